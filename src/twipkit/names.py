@@ -1,0 +1,27 @@
+"""Names and order of the state, input and disturbance vectors (DESIGN.md conventions)."""
+
+from __future__ import annotations
+
+STATE_NAMES: tuple[str, ...] = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
+"""State order: seed 000's (x, x', psi, psi', phi, phi')."""
+
+STATE_UNITS: dict[str, str] = {
+    "x": "m",
+    "v": "m/s",
+    "psi": "rad",
+    "psi_dot": "rad/s",
+    "phi": "rad",
+    "phi_dot": "rad/s",
+}
+
+INPUT_NAMES: tuple[str, ...] = ("left", "right")
+"""Input order: left wheel, right wheel."""
+
+DISTURBANCE_NAMES: tuple[str, ...] = ("f_body", "f_left", "f_right")
+"""Disturbance order: force on the body's centre of mass, at the left and right wheel centres."""
+
+N_STATES = len(STATE_NAMES)
+N_INPUTS = len(INPUT_NAMES)
+N_DISTURBANCES = len(DISTURBANCE_NAMES)
+
+STATE_INDEX: dict[str, int] = {name: i for i, name in enumerate(STATE_NAMES)}
