@@ -1,0 +1,1 @@
+"""Generated numeric model code (see twipkit.model.codegen)."""
