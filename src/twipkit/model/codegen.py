@@ -219,7 +219,7 @@ def generate(kind: str, model: symbolic.SymbolicModel | None = None) -> str:
         f"Inputs: {'wheel torques (N m)' if kind == 'torque' else 'motor voltages (V)'}. "
         f"Parameters in twipkit.params.PARAM_NAMES order.\n"
         f'symbolic.py sha256: {source_hash}\n"""\n\n'
-        "from numpy import cos, sin  # noqa: F401\n\n"
+        "from numpy import cos, sin\n\n"
         f"KIND = {kind!r}\n"
         f"SOURCE_HASH = {source_hash!r}\n\n\n"
     )

@@ -4,7 +4,7 @@ Inputs: motor voltages (V). Parameters in twipkit.params.PARAM_NAMES order.
 symbolic.py sha256: b51d30fc84739e91
 """
 
-from numpy import cos, sin  # noqa: F401
+from numpy import cos, sin
 
 KIND = 'voltage'
 SOURCE_HASH = 'b51d30fc84739e91'

@@ -1,0 +1,102 @@
+"""Robot parameter loading and validation (issue 2, item 2)."""
+
+import math
+from pathlib import Path
+
+import pytest
+
+from twipkit.errors import ParameterError
+from twipkit.model.linear import LinearModel
+from twipkit.params import RobotParams, list_presets, load_params, load_robot, preset_path
+
+GOOD = preset_path("muhammad2013").read_text()
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "robot.toml"
+    path.write_text(text)
+    return path
+
+
+def test_presets_listed_and_cite_sources():
+    assert {"muhammad2013", "lee_kaist", "arduino_pd"} <= set(list_presets())
+    for name in list_presets():
+        robot = load_robot(name)
+        source = robot.source
+        assert "seed 00" in source, f"{name} must cite its seed paper"
+
+
+def test_muhammad2013_matches_table_i():
+    # seed 000 Table I; wheels as uniform discs (m r^2/2, m r^2/4), roll inertia = yaw inertia.
+    p = load_params("muhammad2013")
+    assert (p.body_mass, p.wheel_mass, p.half_track, p.wheel_radius) == (15.0, 0.42, 0.20, 0.106)
+    assert (p.inertia_yaw, p.inertia_pitch, p.com_height, p.gravity) == (0.63, 1.12, 0.212, 9.81)
+    assert p.inertia_roll == p.inertia_yaw
+    assert math.isclose(p.wheel_inertia_spin, 0.42 * 0.106**2 / 2, rel_tol=1e-6)
+    assert math.isclose(p.wheel_inertia_diameter, 0.42 * 0.106**2 / 4, rel_tol=1e-6)
+    assert p.motor is None and p.input_unit == "N m"
+
+
+def test_arduino_preset_has_motor_from_the_paper_and_states_assumptions():
+    p = load_params("arduino_pd")
+    assert p.motor is not None and p.motor.gear_ratio == 46.0 and p.motor.voltage_limit == 12.0
+    # back-EMF constant from the rated 6118 rpm at 24 V (seed 003)
+    assert math.isclose(p.motor.back_emf_constant, 24 / (6118 * 2 * math.pi / 60), rel_tol=2e-3)
+    assert any("ASSUMED" in note for note in p.notes)
+
+
+def test_lee_kaist_is_a_published_linear_model():
+    lin = load_robot("lee_kaist")
+    assert isinstance(lin, LinearModel) and lin.method == "published"
+    assert lin.A[5, 4] == pytest.approx(25.77) and lin.B[3, 1] == pytest.approx(31.22)
+    with pytest.raises(ParameterError, match="published linear model"):
+        load_params("lee_kaist")
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("mass = 15.0", "mas = 15.0"), r"unknown key body\.mas"),
+        (("mass = 15.0", "# removed"), r"missing key body\.mass"),
+        (("mass = 15.0", "mass = -15.0"), r"body_mass must be positive"),
+        (("radius = 0.106", "radius = 0.0"), r"wheel_radius must be positive"),
+        (("half_track = 0.20", "half_track = nan"), r"half_track must be finite"),
+        (("inertia_pitch = 1.12", 'inertia_pitch = "big"'), r"inertia_pitch must be a number"),
+        (("[wheel]", "[wheels]"), r"unknown section \[wheels\]"),
+    ],
+)
+def test_bad_robot_files_name_the_file_and_key(tmp_path, edit, message):
+    path = write(tmp_path, GOOD.replace(*edit, 1))
+    with pytest.raises(ParameterError, match=message) as info:
+        load_params(path)
+    assert str(path) in str(info.value)
+
+
+def test_negative_friction_and_incomplete_motor_rejected(tmp_path):
+    path = write(tmp_path, GOOD + "\n[friction]\nbody_wheel = -0.1\n")
+    with pytest.raises(ParameterError, match="friction_body_wheel must not be negative"):
+        load_params(path)
+    path = write(tmp_path, GOOD + "\n[motor]\ngear_ratio = 30.0\n")
+    with pytest.raises(ParameterError, match=r"missing key motor\.rotor_inertia"):
+        load_params(path)
+
+
+def test_unknown_preset_and_missing_file():
+    with pytest.raises(ParameterError, match=r"unknown robot 'nope'.*muhammad2013"):
+        load_robot("nope")
+    with pytest.raises(ParameterError, match="does not exist"):
+        load_robot("missing/robot.toml")
+
+
+def test_invalid_toml(tmp_path):
+    with pytest.raises(ParameterError, match="not valid TOML"):
+        load_params(write(tmp_path, "[robot\nname="))
+
+
+def test_params_are_frozen_and_scalable():
+    p = load_params("muhammad2013")
+    with pytest.raises(AttributeError):
+        p.body_mass = 1.0  # type: ignore[misc]
+    doubled = p.scaled(body_mass=2.0, body_inertia=2.0)
+    assert doubled.body_mass == 30.0 and doubled.inertia_pitch == 2.24
+    assert isinstance(doubled, RobotParams) and p.body_mass == 15.0
