@@ -25,7 +25,7 @@ from twipkit.errors import ConfigError
 from twipkit.names import N_INPUTS
 
 __all__ = ["MEASUREMENT_NAMES", "MEASUREMENT_UNITS", "Estimator", "check_command",
-           "check_measurements"]
+           "check_measurements", "check_sensor_names"]
 
 MEASUREMENT_UNITS: dict[str, str] = {
     "accel_forward": "m/s^2",

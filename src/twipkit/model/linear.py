@@ -83,8 +83,9 @@ class LinearModel:
     disturbances: tuple[str, ...] = field(default=DISTURBANCE_NAMES)
 
     def __post_init__(self) -> None:
-        A = np.asarray(self.A, dtype=float)
-        B = np.asarray(self.B, dtype=float)
+        # "+ 0.0" turns -0.0 into 0.0, so printed matrices show no negative zeros
+        A = np.asarray(self.A, dtype=float) + 0.0
+        B = np.asarray(self.B, dtype=float) + 0.0
         n, m = len(self.states), len(self.inputs)
         if A.shape != (n, n) or B.shape != (n, m):
             raise DesignError(

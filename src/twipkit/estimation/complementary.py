@@ -1,0 +1,356 @@
+"""Complementary filter of seed 003 and wheel odometry.
+
+Seed 003 (section 3.1, Fig. 3) low-passes the accelerometer's tilt, high-passes the integrated
+gyro rate and adds them; in discrete form, with its eq. 2 coefficient ``a = tau / (tau + dt)``::
+
+    phi_hat(k) = a * (phi_hat(k-1) + gyro(k) * dt) + (1 - a) * phi_acc(k)
+    phi_acc    = atan2(-accel_forward, accel_up)            (docs/internal-contracts.md)
+
+``tau`` (s) is the crossover time constant: slower tilt changes come from the accelerometer,
+faster ones from the gyro. Larger ``a`` (longer ``tau``) rejects more of the accelerometer's
+disturbance (the body's own linear acceleration, noise), but lets a gyro bias ``b`` leave a
+steady error ``a dt b / (1 - a) = tau b`` and corrects an initial or drift error more slowly;
+with a band-limited gyro it also lags more. Seed 003 compared a in {0.90, 0.85, 0.80, 0.75}
+and chose 0.80.
+
+Wheel odometry (contract: encoders read each wheel's angle *relative to the body*, relative =
+absolute - phi; absolute spin rate = v/R -/+ L psi_dot/R for left/right)::
+
+    x   = R/2 (th_L + th_R) + R phi          (absolute wheel angle = relative + phi)
+    psi = R/(2L) (th_R - th_L)               (phi cancels)
+    v   = low-pass( R/2 (d th_L + d th_R)/dt + R phi_dot ),  psi_dot = low-pass(d psi / dt)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, Literal
+
+import numpy as np
+
+from twipkit.errors import ConfigError
+from twipkit.estimation.base import Estimator, check_measurements
+from twipkit.names import N_STATES, STATE_INDEX
+
+__all__ = [
+    "ComplementaryEstimator",
+    "ComplementaryFilter",
+    "WheelOdometry",
+    "complementary_coefficient",
+    "complementary_time_constant",
+    "tilt_from_accelerometer",
+]
+
+
+def _positive(value: Any, what: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what} must be a positive number; got {value!r}") from None
+    if not (math.isfinite(number) and number > 0):
+        raise ConfigError(f"{what} must be a positive number; got {value!r}")
+    return number
+
+
+def tilt_from_accelerometer(accel_forward: np.ndarray, accel_up: np.ndarray) -> np.ndarray:
+    """Static tilt from an accelerometer's specific force, rad.
+
+    At rest tilted forward by phi the accelerometer reads ``accel_forward = -g sin(phi)``,
+    ``accel_up = g cos(phi)`` (docs/internal-contracts.md), so ``phi = atan2(-accel_forward,
+    accel_up)``. Any linear acceleration of the sensor corrupts it (seed 003 Fig. 2).
+
+    Parameters
+    ----------
+    accel_forward, accel_up : array_like
+        Specific force along the body's forward and up axes, m/s^2.
+
+    Returns
+    -------
+    numpy.ndarray
+        Tilt, rad, positive leaning forward.
+    """
+    return np.arctan2(-np.asarray(accel_forward, dtype=float),
+                      np.asarray(accel_up, dtype=float))
+
+
+def complementary_coefficient(*, tau: float, dt: float) -> float:
+    """Seed 003 eq. 2: ``a = tau / (tau + dt)`` (tau and dt in s)."""
+    tau = _positive(tau, "complementary filter time constant tau (s)")
+    dt = _positive(dt, "sample period dt (s)")
+    return tau / (tau + dt)
+
+
+def complementary_time_constant(*, a: float, dt: float) -> float:
+    """Inverse of eq. 2: ``tau = a dt / (1 - a)``, s."""
+    a = float(a)
+    if not (math.isfinite(a) and 0 < a < 1):
+        raise ConfigError(f"complementary filter coefficient a must be in (0, 1); got {a!r}")
+    return a * _positive(dt, "sample period dt (s)") / (1.0 - a)
+
+
+class ComplementaryFilter:
+    """Batch complementary filter for tilt (seed 003 section 3.1, eq. 2).
+
+    Give exactly one of ``a`` or ``tau``.
+
+    Parameters
+    ----------
+    dt : float
+        Sample period, s.
+    a : float, optional
+        Filter coefficient in (0, 1) (seed 003: 0.80).
+    tau : float, optional
+        Time constant, s; ``a = tau / (tau + dt)``.
+
+    Notes
+    -----
+    On each robot's first update after :meth:`reset` (with no ``initial``) the estimate is
+    seeded with the accelerometer's angle, as firmware does at power-up.
+    """
+
+    def __init__(self, *, dt: float, a: float | None = None, tau: float | None = None) -> None:
+        self.dt = _positive(dt, "sample period dt (s)")
+        if (a is None) == (tau is None):
+            raise ConfigError("give the complementary filter exactly one of a (coefficient) "
+                              f"or tau (time constant, s); got a={a!r}, tau={tau!r}")
+        if a is None:
+            self.a = complementary_coefficient(tau=tau, dt=self.dt)
+        else:
+            self.a = float(a)
+            if not (math.isfinite(self.a) and 0 < self.a < 1):
+                raise ConfigError(f"complementary filter coefficient a must be in (0, 1); "
+                                  f"got {a!r}")
+        self.tau = complementary_time_constant(a=self.a, dt=self.dt)
+        self.reset(1)
+
+    def reset(self, batch: int = 1, *, initial: np.ndarray | float | None = None) -> None:
+        """Clear the estimate of ``batch`` robots (or set it to ``initial``, rad)."""
+        self.batch = int(batch)
+        if initial is None:
+            self.estimate = np.zeros(self.batch)
+            self.primed = np.zeros(self.batch, dtype=bool)
+        else:
+            self.estimate = np.broadcast_to(np.asarray(initial, dtype=float),
+                                            (self.batch,)).copy()
+            self.primed = np.ones(self.batch, dtype=bool)
+
+    def update(self, rate: np.ndarray, angle: np.ndarray) -> np.ndarray:
+        """One tick: gyro rate (rad/s) and absolute angle (rad) in, tilt estimate (rad) out."""
+        rate = np.asarray(rate, dtype=float)
+        angle = np.asarray(angle, dtype=float)
+        a = self.a
+        blended = a * (self.estimate + rate * self.dt) + (1.0 - a) * angle
+        self.estimate = np.where(self.primed, blended, angle)
+        self.primed = np.ones(self.batch, dtype=bool)
+        return self.estimate
+
+
+class WheelOdometry:
+    """Wheel encoders (angles relative to the body) to x, v, psi, psi_dot; batch-first.
+
+    Parameters
+    ----------
+    dt : float
+        Sample period, s.
+    wheel_radius : float
+        R, m.
+    half_track : float
+        L, half the distance between the wheels, m.
+    rate_tau : float, optional
+        Time constant of the first-order low-pass on the differenced rates, s (smooths the
+        encoders' quantisation); None or 0 for the raw difference.
+
+    Notes
+    -----
+    Geometry (module docstring): ``x = R/2 (th_L + th_R) + R phi``, ``psi = R/(2L) (th_R -
+    th_L)``. ``v`` differences the encoder part and adds ``R phi_dot`` (from the gyro) rather
+    than differencing the tilt estimate. On the first tick the differenced rates are 0.
+    """
+
+    def __init__(self, *, dt: float, wheel_radius: float, half_track: float,
+                 rate_tau: float | None = None) -> None:
+        self.dt = _positive(dt, "sample period dt (s)")
+        self.radius = _positive(wheel_radius, "wheel_radius R (m)")
+        self.half_track = _positive(half_track, "half_track L (m)")
+        if rate_tau is None or rate_tau == 0:
+            self.rate_tau = 0.0
+        else:
+            self.rate_tau = _positive(rate_tau, "rate_tau (s)")
+        # first-order low-pass y += beta (raw - y), the backward-Euler discretisation
+        self.beta = self.dt / (self.rate_tau + self.dt)
+        self.reset(1)
+
+    def reset(self, batch: int = 1) -> None:
+        """Clear the difference memory and filtered rates of ``batch`` robots."""
+        n = int(batch)
+        self.batch = n
+        self.previous_mean = np.zeros(n)
+        self.previous_psi = np.zeros(n)
+        self.v = np.zeros(n)
+        self.psi_dot = np.zeros(n)
+        self.primed = np.zeros(n, dtype=bool)
+
+    def update(self, wheel_left: np.ndarray, wheel_right: np.ndarray, phi: np.ndarray,
+               phi_dot: np.ndarray, *, psi_dot: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One tick.
+
+        Parameters
+        ----------
+        wheel_left, wheel_right : numpy.ndarray (N,)
+            Encoder angles relative to the body, rad.
+        phi, phi_dot : numpy.ndarray (N,)
+            Tilt estimate (rad) and tilt rate (rad/s, e.g. the gyro).
+        psi_dot : numpy.ndarray (N,), optional
+            A measured yaw rate (rad/s, a yaw gyro) used instead of differencing psi.
+
+        Returns
+        -------
+        x, v, psi, psi_dot : numpy.ndarray (N,)
+            m, m/s, rad, rad/s.
+        """
+        R, L = self.radius, self.half_track
+        mean = 0.5 * R * (wheel_left + wheel_right)    # R/2 (th_L + th_R), m
+        psi = R / (2.0 * L) * (wheel_right - wheel_left)
+        x = mean + R * phi
+        primed = self.primed
+        raw_v = np.where(primed, (mean - self.previous_mean) / self.dt, 0.0) + R * phi_dot
+        raw_psi_dot = np.where(primed, (psi - self.previous_psi) / self.dt, 0.0)
+        self.v = np.where(primed, self.v + self.beta * (raw_v - self.v), raw_v)
+        self.psi_dot = np.where(primed, self.psi_dot + self.beta * (raw_psi_dot - self.psi_dot),
+                                raw_psi_dot)
+        self.previous_mean = mean
+        self.previous_psi = psi
+        self.primed = np.ones(self.batch, dtype=bool)
+        yaw_rate = self.psi_dot if psi_dot is None else np.asarray(psi_dot, dtype=float)
+        return x, self.v, psi, yaw_rate
+
+
+class ComplementaryEstimator(Estimator):
+    """Full state estimate from seed 003's sensors: complementary-filtered tilt, gyro tilt
+    rate, wheel odometry.
+
+    Parameters
+    ----------
+    dt : float
+        Sample period, s.
+    a, tau : float, optional
+        Complementary filter coefficient or time constant (s); exactly one (seed 003: a = 0.8).
+    tilt_source : {"accelerometer", "tilt"}
+        Absolute angle fed to the filter: :func:`tilt_from_accelerometer` of ``accel_forward``
+        and ``accel_up``, or an inclinometer's ``tilt``.
+    wheel_radius, half_track : float, optional
+        R and L, m; required with ``encoders=True``.
+    encoders : bool
+        True (default): read ``wheel_left`` and ``wheel_right`` for x, v, psi, psi_dot. False:
+        those four entries of the estimate are 0 (psi_dot from ``gyro_yaw`` if
+        ``yaw_rate="gyro"``); a balance-only PID reads only phi (and phi_dot).
+    yaw_rate : {"encoders", "gyro"}
+        psi_dot from differenced encoders or from ``gyro_yaw``.
+    rate_tau : float, optional
+        Low-pass time constant of the differenced encoder rates, s (:class:`WheelOdometry`).
+
+    Notes
+    -----
+    ``phi_dot`` is the gyro reading itself (a gyro bias passes straight through; the
+    Kalman filter in :mod:`twipkit.estimation.kalman` estimates it).
+    """
+
+    kind = "complementary"
+
+    def __init__(self, *, dt: float, a: float | None = None, tau: float | None = None,
+                 tilt_source: Literal["accelerometer", "tilt"] = "accelerometer",
+                 wheel_radius: float | None = None, half_track: float | None = None,
+                 encoders: bool = True, yaw_rate: Literal["encoders", "gyro"] = "encoders",
+                 rate_tau: float | None = None) -> None:
+        super().__init__(dt=dt)
+        self.filter = ComplementaryFilter(dt=self.dt, a=a, tau=tau)
+        if tilt_source not in ("accelerometer", "tilt"):
+            raise ConfigError(f"tilt_source must be 'accelerometer' or 'tilt'; got "
+                              f"{tilt_source!r}")
+        if yaw_rate not in ("encoders", "gyro"):
+            raise ConfigError(f"yaw_rate must be 'encoders' or 'gyro'; got {yaw_rate!r}")
+        self.tilt_source = tilt_source
+        self.yaw_rate = yaw_rate
+        self.encoders = bool(encoders)
+        self.odometry: WheelOdometry | None = None
+        if self.encoders:
+            if wheel_radius is None or half_track is None:
+                raise ConfigError("wheel odometry needs wheel_radius and half_track (m); got "
+                                  f"wheel_radius={wheel_radius!r}, half_track={half_track!r} "
+                                  "(or pass encoders=False)")
+            self.odometry = WheelOdometry(dt=self.dt, wheel_radius=wheel_radius,
+                                          half_track=half_track, rate_tau=rate_tau)
+        self.reset(1)
+
+    @classmethod
+    def from_params(cls, params: Any, *, dt: float, a: float | None = None,
+                    tau: float | None = None, **options: Any) -> ComplementaryEstimator:
+        """Build from a :class:`twipkit.params.RobotParams` (its wheel radius and half track)."""
+        return cls(dt=dt, a=a, tau=tau, wheel_radius=params.wheel_radius,
+                   half_track=params.half_track, **options)
+
+    @property
+    def a(self) -> float:
+        """Filter coefficient (eq. 2)."""
+        return self.filter.a
+
+    @property
+    def tau(self) -> float:
+        """Filter time constant, s."""
+        return self.filter.tau
+
+    @property
+    def required_measurements(self) -> tuple[str, ...]:
+        """Measurement keys read by :meth:`update`."""
+        keys = ["gyro_pitch"]
+        keys += ["accel_forward", "accel_up"] if self.tilt_source == "accelerometer" else ["tilt"]
+        if self.encoders:
+            keys += ["wheel_left", "wheel_right"]
+        if self.yaw_rate == "gyro":
+            keys.append("gyro_yaw")
+        return tuple(keys)
+
+    def reset(self, batch: int = 1) -> None:
+        """Clear the filter and odometry of ``batch`` robots."""
+        super().reset(batch)
+        self.filter.reset(self.batch)
+        if self.odometry is not None:
+            self.odometry.reset(self.batch)
+
+    def update(self, t: float, measurements: Mapping[str, np.ndarray],
+               command: np.ndarray | None = None) -> np.ndarray:
+        """One tick; returns the (N, 6) state estimate (the command is not used)."""
+        m = check_measurements(measurements, self.required_measurements, self.batch)
+        if self.tilt_source == "accelerometer":
+            angle = tilt_from_accelerometer(m["accel_forward"], m["accel_up"])
+        else:
+            angle = m["tilt"]
+        gyro = m["gyro_pitch"]
+        phi = self.filter.update(gyro, angle)
+        out = np.zeros((self.batch, N_STATES))
+        out[:, STATE_INDEX["phi"]] = phi
+        out[:, STATE_INDEX["phi_dot"]] = gyro
+        gyro_yaw = m.get("gyro_yaw")
+        if self.odometry is not None:
+            x, v, psi, psi_dot = self.odometry.update(m["wheel_left"], m["wheel_right"], phi,
+                                                      gyro, psi_dot=gyro_yaw)
+            out[:, STATE_INDEX["x"]] = x
+            out[:, STATE_INDEX["v"]] = v
+            out[:, STATE_INDEX["psi"]] = psi
+            out[:, STATE_INDEX["psi_dot"]] = psi_dot
+        elif gyro_yaw is not None:
+            out[:, STATE_INDEX["psi_dot"]] = gyro_yaw
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        out = super().describe()
+        out.update({"a": self.a, "tau": self.tau, "tilt_source": self.tilt_source,
+                    "encoders": self.encoders, "yaw_rate": self.yaw_rate})
+        if self.odometry is not None:
+            out.update({"wheel_radius": self.odometry.radius,
+                        "half_track": self.odometry.half_track,
+                        "rate_tau": self.odometry.rate_tau})
+        return out

@@ -1,0 +1,85 @@
+"""The command-line contract of DESIGN.md (issue 2, item 6)."""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+from typer.testing import CliRunner
+
+from tests.reference.seed000 import A_TABLE
+from twipkit.cli import app, parse_assignments
+
+runner = CliRunner()
+
+
+def run(*args: str):
+    return runner.invoke(app, list(args))
+
+
+def test_linearize_json_prints_model_4():
+    """Done-when of issue 2: `--at phi=10deg,phi_dot=6 --method sector` is seed 000's model 4."""
+    result = run("linearize", "muhammad2013", "--at", "phi=10deg,phi_dot=6", "--method",
+                 "sector", "--format", "json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert set(data) == {"robot", "method", "operating_point", "states", "inputs",
+                         "input_unit", "A", "B", "eigenvalues", "controllable"}
+    assert data["method"] == "sector" and data["controllable"] is True
+    assert data["operating_point"]["phi"] == pytest.approx(math.pi / 18)
+    row = next(r for r in A_TABLE if r[0] == 4)
+    A = data["A"]
+    # seed 000 model 4 (published-values.md); tolerance as in test_seed000_models.py
+    assert A[1][4] == pytest.approx(-row[3], rel=5e-4)
+    assert A[1][5] == pytest.approx(row[4], rel=5e-4)
+    assert A[5][4] == pytest.approx(row[5], rel=5e-4)
+    assert A[5][5] == pytest.approx(-row[6], rel=5e-4)
+    assert data["B"][5] == pytest.approx([-2.3652, -2.3652], rel=5e-4)
+    assert len(data["eigenvalues"]) == 6 and all(len(e) == 2 for e in data["eigenvalues"])
+
+
+def test_linearize_table_and_robot_commands():
+    result = run("linearize", "muhammad2013", "--at", "phi=0.1")
+    assert result.exit_code == 0 and "controllable: True" in result.stdout
+    assert "muhammad2013" in run("robots").stdout
+    shown = run("robot", "show", "muhammad2013")
+    assert shown.exit_code == 0 and "body.mass" in shown.stdout and "15" in shown.stdout
+    lee = run("robot", "show", "lee_kaist", "--format", "json")
+    assert lee.exit_code == 0 and json.loads(lee.stdout)["A"][5][4] == 25.77
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("linearize", "muhammad2013", "--at", "theta=1"), "unknown name 'theta'"),
+        (("linearize", "muhammad2013", "--at", "phi=ten"), "expected a number"),
+        (("linearize", "muhammad2013", "--method", "secant"), "expected 'jacobian' or 'sector'"),
+        (("linearize", "nosuchrobot"), "unknown robot 'nosuchrobot'"),
+        (("linearize", "lee_kaist", "--at", "phi=0.1"), "published linear model"),
+        (("robot", "show", "muhammad2013", "--format", "xml"), "expected 'table' or 'json'"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(args, message):
+    result = run(*args)
+    assert result.exit_code == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.output
+
+
+def test_robot_file_with_a_typo_from_the_installed_command(tmp_path):
+    """Done-when of issue 2: one clear line, exit code 2, no traceback (real subprocess)."""
+    from twipkit.params import preset_path
+
+    path = tmp_path / "typo.toml"
+    path.write_text(preset_path("muhammad2013").read_text().replace("com_height", "com_hieght"))
+    proc = subprocess.run([sys.executable, "-m", "twipkit.cli", "linearize", str(path)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "com_hieght" in lines[0] and str(path) in lines[0]
+
+
+def test_parse_assignments_degrees():
+    assert parse_assignments("phi=10deg, phi_dot=6", option="--at") == pytest.approx(
+        {"phi": math.pi / 18, "phi_dot": 6.0})
