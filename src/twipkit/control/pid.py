@@ -497,8 +497,9 @@ class YawLoop:
 
 # ---------------------------------------------------------------------------- the controller
 class PIDBalanceController(Controller):
-    """Seed 003's balancing controller: PID/PD or two-level adaptive PD on tilt, outer speed
-    loop, yaw loop; see the module docstring for the block diagram, signs and units.
+    """Seed 003's balancing controller: tilt PID or adaptive PD, speed loop, yaw loop.
+
+    The module docstring has the block diagram, the signs and the units.
 
     Parameters
     ----------
@@ -646,9 +647,10 @@ def seed003_gains(kind: str, *, loop_period: float | None = None,
     (kp = 4, kd = 40). The paper gives NO values for P alone, PI, PID or either adaptive set;
     the values below are twipkit's choices, each with its reason in its ``note``:
 
-    * ``"P"``: kp = 10. The paper says kp was "reduced to a minimum level" when D was added,
-      so P alone ran a larger kp than the PD sets' 7 and 4.
-    * ``"PI"``: kp = 10, ki = 5. P's kp plus a modest integral; the paper's PI "does not
+    * ``"P"``: kp = 7, the larger published kp (the paper says kp was "reduced to a minimum
+      level" when D was added, so its P may have run higher). 7 is kept because it pairs with
+      :func:`seed003_controller`'s default speed loop (see there).
+    * ``"PI"``: kp = 7, ki = 5. P's kp plus a modest integral; the paper's PI "does not
       balance" (no damping), and this is there to reproduce that row of its Table 1.
     * ``"PID"``: kp = 7, ki = 2, kd = 20: the published PD_7_20 with a small integral
       (Table 1: "overshoot increases").
@@ -691,10 +693,10 @@ def seed003_gains(kind: str, *, loop_period: float | None = None,
     if kind == "PD_4_40":
         return gains(4.0, 0.0, 40.0, published.format(14))
     if kind == "P":
-        return gains(10.0, 0.0, 0.0, chosen + "kp above the PD sets' (the paper lowered kp "
-                     "when adding D)")
+        return gains(7.0, 0.0, 0.0, chosen + "the larger published kp; the paper gives no "
+                     "P value")
     if kind == "PI":
-        return gains(10.0, 5.0, 0.0, chosen + "P's kp plus a modest integral; the paper's "
+        return gains(7.0, 5.0, 0.0, chosen + "P's kp plus a modest integral; the paper's "
                      "PI does not balance")
     if kind == "PID":
         return gains(7.0, 2.0, 20.0, chosen + "published PD kp=7, kd=20 plus a small integral")
@@ -712,7 +714,7 @@ def seed003_gains(kind: str, *, loop_period: float | None = None,
         note=chosen + "illustrative tuned sets, thresholds 2 / 1 deg")
 
 
-def seed003_controller(*, dt: float, battery_voltage: float, kind: str = "adaptive_tuned",
+def seed003_controller(*, dt: float, battery_voltage: float, kind: str,
                        speed_loop: SpeedLoop | None = None, yaw_loop: YawLoop | None = None,
                        loop_period: float | None = None, signal: SwitchSignal = "error",
                        indexing: Indexing = "paper") -> PIDBalanceController:
@@ -725,13 +727,16 @@ def seed003_controller(*, dt: float, battery_voltage: float, kind: str = "adapti
     battery_voltage : float
         Nominal motor battery voltage, V (seed 003: 12 V); sets ``volts_per_count``.
     kind : str
-        Balance-loop gains, see :func:`seed003_gains` (default ``"adaptive_tuned"``).
+        Balance-loop gains, one of :data:`SEED003_KINDS` (see :func:`seed003_gains`).
     speed_loop : SpeedLoop, optional
         Default: ``SpeedLoop(kp=2.0, error_limit=0.1, tilt_limit=0.2)`` (rad per m/s, m/s,
-        rad) -- chosen, not published. On a hand-derived planar linearisation of the
-        ``arduino_pd`` preset (strong back-EMF through the 46:1 gear), tilt feedback alone
-        leaves an unstable drift mode and the speed loop is what closes it: with P kp = 7
-        counts/deg at 100 Hz, speed gains between about 1.8 and 2.3 rad per m/s were stable.
+        rad) -- chosen, not published. Why 2.0: on the ``arduino_pd`` preset's upright Jacobian
+        linearisation (strong back-EMF through the 46:1 gear), tilt feedback alone leaves an
+        unstable drift mode and the speed loop is what closes it; with kind ``"P"`` (kp = 7
+        counts/deg) at dt = 10 ms, speed gains from about 1.9 to 2.2 rad per m/s balance it
+        (tests/test_pid.py). The stable speed gain scales roughly as 1 / kp, so it has to be
+        re-chosen for other balance gains; on that linearisation the printed kd values made
+        the 100 Hz loop unstable, read per eq. 5 or per tick alike.
     yaw_loop : YawLoop, optional
         Default: ``YawLoop(kp=2.0, kd=0.2)`` (counts/deg, counts/(deg/s)) -- chosen.
     loop_period, signal : see :func:`seed003_gains`.

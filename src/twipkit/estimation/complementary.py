@@ -228,8 +228,9 @@ class WheelOdometry:
 
 
 class ComplementaryEstimator(Estimator):
-    """Full state estimate from seed 003's sensors: complementary-filtered tilt, gyro tilt
-    rate, wheel odometry.
+    """Full state estimate from seed 003's sensors.
+
+    Complementary-filtered tilt, the gyro's tilt rate, wheel odometry.
 
     Parameters
     ----------

@@ -1,0 +1,209 @@
+"""Step metrics (twipkit.analysis.metrics) against analytic second-order responses."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import control
+import numpy as np
+import pytest
+
+from twipkit.analysis.metrics import (
+    StepMetrics,
+    iae,
+    ise,
+    rms,
+    step_metrics,
+    step_metrics_batch,
+)
+from twipkit.errors import ConfigError
+
+DT = 1e-3   # sampling of the analytic responses, s; interpolation errors are well below this
+
+
+def second_order(t: np.ndarray, zeta: float, wn: float) -> np.ndarray:
+    """Unit step response of wn^2 / (s^2 + 2 zeta wn s + wn^2), 0 < zeta < 1."""
+    wd = wn * math.sqrt(1 - zeta * zeta)
+    return 1 - np.exp(-zeta * wn * t) / math.sqrt(1 - zeta * zeta) * np.sin(
+        wd * t + math.acos(zeta))
+
+
+T = np.arange(0.0, 40.0 + DT / 2, DT)
+
+
+@pytest.mark.parametrize("zeta", [0.2, 0.3, 0.5, 0.7])
+def test_second_order_overshoot_settling_rise(zeta: float) -> None:
+    wn = 2.0
+    y = second_order(T, zeta, wn)
+    m = step_metrics(T, y, target=1.0)
+    # textbook overshoot exp(-zeta pi / sqrt(1 - zeta^2)); the sampled peak is within
+    # (wn DT)^2 of the true one, far below 1e-3 %
+    assert m.overshoot == pytest.approx(100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)),
+                                        abs=1e-3)
+    assert m.peak_time == pytest.approx(math.pi / (wn * math.sqrt(1 - zeta**2)), abs=DT)
+    assert m.settled_2 and m.settled_5 and m.rise_time is not None
+    # 4 / (zeta wn) is the envelope rule of thumb: the true 2 % settling time lies within 20 %
+    # of it for these damping ratios (measured 0.84-1.05), and never beyond the envelope's
+    # exact crossing time -ln(0.02 sqrt(1 - zeta^2)) / (zeta wn)
+    assert m.settling_time_2 == pytest.approx(4 / (zeta * wn), rel=0.20)
+    envelope = -math.log(0.02 * math.sqrt(1 - zeta**2)) / (zeta * wn)
+    assert m.settling_time_2 <= envelope + DT
+    assert m.settling_time_5 < m.settling_time_2
+    # python-control's step_info is an independent oracle (2 % band, 10-90 % rise)
+    info = control.step_info(y, T)
+    assert m.settling_time_2 == pytest.approx(info["SettlingTime"], abs=2 * DT)
+    assert m.rise_time == pytest.approx(info["RiseTime"], abs=2 * DT)
+    assert m.overshoot == pytest.approx(info["Overshoot"], abs=1e-3)
+    assert m.steady_state_error == pytest.approx(0.0, abs=1e-6)
+    assert m.undershoot == 0.0
+
+
+def test_negative_step_mirrors_positive_step() -> None:
+    y = second_order(T, 0.5, 2.0)
+    up = step_metrics(T, y, target=1.0)
+    down = step_metrics(T, -y, target=-1.0)
+    assert down.overshoot == pytest.approx(up.overshoot, abs=1e-12)
+    assert down.settling_time_2 == pytest.approx(up.settling_time_2, abs=1e-12)
+    assert down.rise_time == pytest.approx(up.rise_time, abs=1e-12)
+    assert down.peak == pytest.approx(-up.peak)       # the most negative value
+    assert down.steady_state_error == pytest.approx(-up.steady_state_error, abs=1e-12)
+
+
+def test_offset_and_scale_do_not_change_the_metrics() -> None:
+    y = second_order(T, 0.3, 1.5)
+    base = step_metrics(T, y, target=1.0)
+    moved = step_metrics(T, 3.0 + 2.0 * y, target=5.0)
+    for name in ("overshoot", "settling_time_2", "settling_time_5", "rise_time", "peak_time"):
+        assert getattr(moved, name) == pytest.approx(getattr(base, name), abs=1e-9)
+
+
+def test_start_away_from_target_overshoot_is_relative_to_initial_offset() -> None:
+    # seed 000's tilt: released at pi/6, regulated back to 0; the swing past zero is the
+    # overshoot, as a percentage of the initial deviation pi/6
+    phi0 = math.pi / 6
+    zeta = 0.5912                                     # seed 000's specification
+    phi = phi0 * (1 - second_order(T, zeta, 0.6767))
+    m = step_metrics(T, phi, target=0.0)
+    assert m.initial == pytest.approx(phi0)
+    expected = 100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))    # 10.0 %
+    assert m.overshoot == pytest.approx(expected, abs=1e-3)
+    assert m.peak == pytest.approx(-phi0 * expected / 100, rel=1e-4)       # below zero
+    assert m.settling_time_2 == pytest.approx(4 / (zeta * 0.6767), rel=0.20)
+
+
+def test_undershoot_of_a_non_minimum_phase_start() -> None:
+    # first goes the wrong way by 20 % of the step, then settles at the target
+    t = np.linspace(0, 10, 10001)
+    y = np.where(t < 2, -0.2 * np.sin(np.pi * t / 2), 1 - np.exp(-(t - 2) * 3))
+    m = step_metrics(t, y, target=1.0)
+    assert m.undershoot == pytest.approx(20.0, abs=1e-3)
+    assert m.overshoot == 0.0
+
+
+def test_undamped_oscillation_never_settles() -> None:
+    y = 1 - np.cos(2.0 * T)
+    m = step_metrics(T, y, target=1.0)
+    assert not m.settled_2 and not m.settled_5
+    assert m.settling_time_2 is None and m.settling_time_5 is None
+    assert m.steady_state_error is None and not m.converged
+    assert m.overshoot == pytest.approx(100.0, abs=1e-3)
+    d = m.to_dict()
+    assert d["settling_time_2"] is None and d["settled_2"] is False
+    json.dumps(d)
+
+
+def test_diverging_response_never_settles_and_never_rises_wrong_way() -> None:
+    t = np.linspace(0, 5, 501)
+    y = -(np.exp(t) - 1)                 # runs away from a target of +1
+    m = step_metrics(t, y, target=1.0)
+    assert not m.settled_5 and m.settling_time_5 is None
+    assert m.rise_time is None           # never reaches 90 %
+    assert m.undershoot > 1e4
+
+
+def test_entering_the_band_only_at_the_end_is_not_settled() -> None:
+    # first order with time constant 10 s over 30 s: inside 5 % only after 29.96 s
+    t = np.linspace(0, 30, 3001)
+    y = 1 - np.exp(-t / 10)
+    m = step_metrics(t, y, target=1.0)          # min_hold = 3 s by default
+    assert not m.settled_5 and m.settling_time_5 is None
+    relaxed = step_metrics(t, y, target=1.0, min_hold=0.0)
+    assert relaxed.settled_5
+    assert relaxed.settling_time_5 == pytest.approx(10 * math.log(20), abs=0.01)   # 29.957 s
+
+
+def test_steady_state_error_and_integrals_of_a_first_order_response() -> None:
+    tau, gain = 0.5, 0.95
+    t = np.linspace(0, 20, 20001)
+    y = gain * (1 - np.exp(-t / tau))
+    m = step_metrics(t, y, target=1.0)
+    # it settles beside its target: converged with a steady-state error, but never inside
+    # the target's 2 % band
+    assert m.converged and not m.settled_2
+    assert m.steady_state_error == pytest.approx(0.05, abs=1e-9)
+    # |1 - y| = 0.05 + 0.95 e^(-t/tau): IAE = 0.05 * 20 + 0.95 tau (to e^-40)
+    assert m.iae == pytest.approx(0.05 * 20 + 0.95 * tau, rel=1e-6)
+    expected_ise = 0.05**2 * 20 + 2 * 0.05 * 0.95 * tau + 0.95**2 * tau / 2
+    assert m.ise == pytest.approx(expected_ise, rel=1e-6)
+    e = 1 - y
+    assert iae(t, e) == pytest.approx(m.iae)
+    assert ise(t, e) == pytest.approx(m.ise)
+
+
+def test_command_peak_and_rms() -> None:
+    t = np.linspace(0, 4, 40001)                       # four whole periods
+    y = 1 - np.exp(-3 * t)
+    u = np.stack([np.sin(2 * np.pi * t), 2 * np.sin(2 * np.pi * t)], axis=1)
+    m = step_metrics(t, y, target=1.0, command=u)
+    assert m.command_peak == pytest.approx(2.0, abs=1e-6)
+    # RMS over both channels: sqrt(mean(1/2, 4/2)) = sqrt(1.25)
+    assert m.command_rms == pytest.approx(math.sqrt(1.25), rel=1e-6)
+    assert rms(t, u[:, 0]) == pytest.approx(1 / math.sqrt(2), rel=1e-6)
+    assert step_metrics(t, y, target=1.0).command_peak is None
+
+
+def test_batch_matches_single_responses() -> None:
+    zetas = [0.2, 0.5, 0.9]
+    Y = np.stack([second_order(T, z, 2.0) for z in zetas] + [1 - np.cos(2 * T)])
+    batch = step_metrics_batch(T, Y, target=1.0)
+    assert len(batch) == 4
+    for i in range(4):
+        single = step_metrics(T, Y[i], target=1.0).to_dict()
+        for key, value in batch.item(i).to_dict().items():
+            if value is None or isinstance(value, bool):
+                assert single[key] == value, key
+            else:   # summation order differs between batch sizes: rounding only
+                assert single[key] == pytest.approx(value, rel=1e-12, abs=1e-12), key
+    assert batch.settled_2.tolist() == [True, True, True, False]
+    assert np.isnan(batch.settling_time_2[3])
+    assert isinstance(batch.item(0), StepMetrics)
+    json.dumps(batch.item(3).to_dict())
+
+
+def test_nan_input_is_a_config_error() -> None:
+    y = second_order(T, 0.5, 2.0)
+    y[100] = np.nan
+    with pytest.raises(ConfigError, match="y must be finite; got 1 NaN"):
+        step_metrics(T, y, target=1.0)
+    t = T.copy()
+    t[5] = np.inf
+    with pytest.raises(ConfigError, match="t must be finite"):
+        step_metrics(t, second_order(T, 0.5, 2.0), target=1.0)
+    with pytest.raises(ConfigError, match="command must be finite"):
+        step_metrics(T, second_order(T, 0.5, 2.0), target=1.0,
+                     command=np.full(T.size, np.nan))
+    with pytest.raises(ConfigError, match="target must be finite"):
+        step_metrics(T, second_order(T, 0.5, 2.0), target=float("nan"))
+
+
+def test_bad_shapes_and_zero_step_are_config_errors() -> None:
+    y = second_order(T, 0.5, 2.0)
+    with pytest.raises(ConfigError, match="target must differ from the initial value"):
+        step_metrics(T, y, target=0.0, initial=0.0)
+    with pytest.raises(ConfigError, match="strictly increasing"):
+        step_metrics(T[::-1], y, target=1.0)
+    with pytest.raises(ConfigError, match=r"y must have shape \(N, 40001\)"):
+        step_metrics_batch(T, y[:-1][None, :], target=1.0)
+    with pytest.raises(ConfigError, match="min_hold must be between 0"):
+        step_metrics(T, y, target=1.0, min_hold=100.0)

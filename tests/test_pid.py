@@ -1,0 +1,385 @@
+"""PID family of seed 003 (twipkit.control.pid): eq. 3-6, saturation, adaptive PD, loops, sign."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twipkit.control.base import Controller
+from twipkit.control.pid import (
+    SEED003_KINDS,
+    ControllerUnits,
+    DiscretePID,
+    PIDBalanceController,
+    PIDGains,
+    SpeedLoop,
+    TwoLevelSchedule,
+    TwoLevelSwitch,
+    YawLoop,
+    seed003_controller,
+    seed003_gains,
+)
+from twipkit.errors import ConfigError
+from twipkit.estimation.kalman import zoh_discretize
+from twipkit.names import STATE_INDEX
+from twipkit.params import load_robot
+
+PHI, PHI_DOT, V, PSI = (STATE_INDEX[n] for n in ("phi", "phi_dot", "v", "psi"))
+DEG = math.pi / 180
+
+
+def state(n: int = 1, **values: float) -> np.ndarray:
+    x = np.zeros((n, 6))
+    for name, value in values.items():
+        x[:, STATE_INDEX[name]] = value
+    return x
+
+
+# ---------------------------------------------------------------------------- eq. 3-6
+ERRORS = [1.0, 3.0, -2.0, 4.0]
+
+
+def test_paper_indexing_matches_hand_computed_eq_3_to_6() -> None:
+    # kp = 2, ki = 0.5, kd = 0.1, dt = 0.1. Literal eq. 6: u(k) uses e_i(k), e_d(k) from the
+    # previous tick; e(-1) := e(0), so e_d(1) = 0.
+    #   k=0: u = 2*1                     = 2      -> e_i = 0.1, e_d = 0
+    #   k=1: u = 2*3 + 0.5*0.1 + 0.1*0   = 6.05   -> e_i = 0.4, e_d = (3-1)/0.1 = 20
+    #   k=2: u = 2*-2 + 0.5*0.4 + 0.1*20 = -1.8   -> e_i = 0.2, e_d = -50
+    #   k=3: u = 2*4 + 0.5*0.2 - 0.1*50  = 3.1
+    pid = DiscretePID(gains=PIDGains(kp=2.0, ki=0.5, kd=0.1), dt=0.1, indexing="paper")
+    pid.reset(1)
+    out = [pid.step(np.array([e]))[0] for e in ERRORS]
+    assert out == pytest.approx([2.0, 6.05, -1.8, 3.1], abs=1e-12)
+    assert pid.integral[0] == pytest.approx(0.6)          # 0.2 + 0.1*4
+    assert pid.derivative[0] == pytest.approx(60.0)       # (4 - -2)/0.1
+
+
+def test_immediate_indexing_matches_hand_computed_values() -> None:
+    # same gains, u(k) = kp e(k) + ki e_i(k+1) + kd e_d(k+1):
+    #   k=0: 2 + 0.05 + 0 = 2.05; k=1: 6 + 0.2 + 2 = 8.2; k=2: -4 + 0.1 - 5 = -8.9;
+    #   k=3: 8 + 0.3 + 6 = 14.3
+    pid = DiscretePID(gains=PIDGains(kp=2.0, ki=0.5, kd=0.1), dt=0.1, indexing="immediate")
+    pid.reset(1)
+    out = [pid.step(np.array([e]))[0] for e in ERRORS]
+    assert out == pytest.approx([2.05, 8.2, -8.9, 14.3], abs=1e-12)
+
+
+def test_batch_rows_are_independent() -> None:
+    pid = DiscretePID(gains=PIDGains(kp=2.0, ki=0.5, kd=0.1), dt=0.1)
+    pid.reset(3)
+    rows = []
+    for e in ERRORS:
+        rows.append(pid.step(np.array([e, -e, 0.0])))
+    rows = np.array(rows)
+    assert rows[:, 0] == pytest.approx([2.0, 6.05, -1.8, 3.1])
+    assert rows[:, 1] == pytest.approx([-2.0, -6.05, 1.8, -3.1])
+    assert np.all(rows[:, 2] == 0)
+
+
+def test_per_robot_gain_override_and_rate_input() -> None:
+    pid = DiscretePID(gains=PIDGains(kp=1.0, kd=1.0), dt=0.01, indexing="immediate")
+    pid.reset(2)
+    u = pid.step(np.array([1.0, 1.0]), kp=np.array([2.0, 5.0]), rate=np.array([0.5, -0.5]))
+    assert u == pytest.approx([2.0 + 0.5, 5.0 - 0.5])
+
+
+# ---------------------------------------------------------------------------- saturation
+def test_output_saturation_and_conditional_integration() -> None:
+    gains = PIDGains(kp=1.0, ki=10.0)
+    held = DiscretePID(gains=gains, dt=0.1, output_limit=1.0, anti_windup="conditional")
+    wound = DiscretePID(gains=gains, dt=0.1, output_limit=1.0, anti_windup="none")
+    held.reset(1)
+    wound.reset(1)
+    integral_history = []
+    for _ in range(20):                                   # e = 2: saturated from the start
+        assert held.step(np.array([2.0]))[0] == 1.0
+        assert wound.step(np.array([2.0]))[0] == 1.0
+        integral_history.append(held.integral[0])
+        assert held.saturated[0]
+    # the clamped integrator never grew; the plain one wound up to 20 * 0.1 * 2 = 4
+    assert integral_history == [0.0] * 20
+    assert wound.integral[0] == pytest.approx(4.0)
+    # the error reverses: the clamped PID answers at once, the wound-up one stays saturated
+    assert held.step(np.array([-0.5]))[0] == pytest.approx(-0.5)
+    assert wound.step(np.array([-0.5]))[0] == 1.0         # -0.5 + 10*4 clipped
+    # integrating toward leaving saturation is allowed
+    assert held.integral[0] == pytest.approx(-0.05)
+
+
+def test_integrator_stops_at_the_limit_and_resumes() -> None:
+    pid = DiscretePID(gains=PIDGains(kp=1.0, ki=1.0), dt=0.1, output_limit=1.0,
+                      indexing="immediate")
+    pid.reset(1)
+    history = []
+    for _ in range(50):
+        pid.step(np.array([0.5]))
+        history.append((pid.integral[0], pid.saturated[0]))
+    integrals = np.array([h[0] for h in history])
+    saturated = np.array([h[1] for h in history])
+    # e_i grows 0.05 per tick until 0.5 + e_i would exceed 1, then holds
+    assert integrals.max() <= 0.5 + 1e-12
+    assert saturated[-10:].all()
+    assert np.all(np.diff(integrals)[saturated[1:]] == 0.0)
+
+
+# ---------------------------------------------------------------------------- adaptive PD
+def test_hysteresis_switches_once_per_crossing_and_never_inside_the_band() -> None:
+    sched = TwoLevelSchedule(near=PIDGains(kp=4, kd=40), far=PIDGains(kp=7, kd=20),
+                             enter_far=3 * DEG, exit_far=1.5 * DEG)
+    sw = TwoLevelSwitch(sched)
+    sw.reset(1)
+    signal = np.array([0, 1, 2.9, 3.1, 2.0, 1.6, 2.9, 1.6, 1.4, 2.9, 2.0]) * DEG
+    levels = [bool(sw.update(np.array([s]))[0]) for s in signal]
+    assert levels == [False, False, False, True, True, True, True, True, False, False, False]
+    assert sw.switch_count[0] == 2
+
+
+def test_noise_inside_the_band_does_not_chatter() -> None:
+    rng = np.random.default_rng(3)
+    n_robots, ticks = 1000, 500
+    sched = TwoLevelSchedule(near=PIDGains(kp=4, kd=40), far=PIDGains(kp=7, kd=20),
+                             enter_far=3 * DEG, exit_far=1.5 * DEG)
+    sw = TwoLevelSwitch(sched)
+    sw.reset(n_robots)
+    # a tilt error that jumps above 3 deg once, then dithers +/-0.7 deg around 2.5 deg: it
+    # crosses enter_far hundreds of times but never falls to exit_far
+    for k in range(ticks):
+        base = 0.0 if k < 50 else (4.0 if k < 60 else 2.5)
+        sw.update((base + rng.uniform(-0.7, 0.7, n_robots)) * DEG)
+    assert np.all(sw.switch_count == 1)
+    assert np.all(sw.far)
+    # the same signal without hysteresis (exit just below enter) chatters
+    bare = TwoLevelSwitch(TwoLevelSchedule(near=sched.near, far=sched.far, enter_far=2.5 * DEG,
+                                           exit_far=2.5 * DEG - 1e-9))
+    bare.reset(n_robots)
+    rng = np.random.default_rng(3)
+    for k in range(ticks):
+        base = 0.0 if k < 50 else (4.0 if k < 60 else 2.5)
+        bare.update((base + rng.uniform(-0.7, 0.7, n_robots)) * DEG)
+    assert bare.switch_count.min() > 100
+
+
+def test_adaptive_controller_uses_far_gains_after_a_push_and_near_gains_when_upright() -> None:
+    units = ControllerUnits.arduino_pwm(battery_voltage=12.0)
+    sched = seed003_gains("adaptive_untuned")                  # near 4/40, far 7/20; 3/1.5 deg
+    ctrl = PIDBalanceController(dt=0.01, balance=sched, units=units)
+    ctrl.reset(1)
+    u = ctrl.step(0.0, state(phi=5 * DEG), state())
+    assert ctrl.gain_far[0]
+    # first tick: no derivative yet (paper indexing), u = kp_far * 5 deg counts, in volts
+    assert u[0] == pytest.approx([7 * 5 * 12 / 255] * 2)
+    ctrl.step(0.01, state(phi=2 * DEG), state())               # inside the band: stays far
+    assert ctrl.gain_far[0]
+    ctrl.step(0.02, state(phi=1 * DEG), state())               # below exit: near
+    assert not ctrl.gain_far[0]
+    assert ctrl.switch_count[0] == 2
+
+
+def test_reference_signal_switching_follows_the_reference_angle() -> None:
+    sched = seed003_gains("adaptive_tuned", signal="reference")
+    ctrl = PIDBalanceController(dt=0.01, balance=sched, units=ControllerUnits.si())
+    ctrl.reset(2)
+    # robot 0 balances at 0 reference with a large tilt: the paper's rule does not switch;
+    # robot 1 is asked for a 3 deg reference angle: it does
+    ref = np.zeros((2, 6))
+    ref[1, PHI] = 3 * DEG
+    obs = state(2, phi=5 * DEG)
+    ctrl.step(0.0, obs, ref)
+    assert ctrl.gain_far.tolist() == [False, True]
+
+
+# ---------------------------------------------------------------------------- loops
+def test_speed_loop_output_is_limited_by_the_error_limit() -> None:
+    loop = SpeedLoop(kp=2.0, error_limit=0.1)
+    ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=1.0), units=ControllerUnits.si(),
+                                speed_loop=loop)
+    ctrl.reset(3)
+    ref = np.zeros((3, 6))
+    ref[:, V] = [5.0, -5.0, 0.02]
+    ctrl.step(0.0, state(3), ref)
+    # |error| clipped to 0.1 m/s -> tilt reference 2 * 0.1 = 0.2 rad; a small error passes
+    assert ctrl.tilt_reference == pytest.approx([0.2, -0.2, 0.04])
+    limited = PIDBalanceController(dt=0.01, balance=PIDGains(kp=1.0), units=ControllerUnits.si(),
+                                   speed_loop=SpeedLoop(kp=2.0, error_limit=0.1, tilt_limit=0.15))
+    limited.reset(1)
+    limited.step(0.0, state(), state(v=5.0))
+    assert limited.tilt_reference == pytest.approx([0.15])
+
+
+def test_speed_loop_integrates_the_saturated_error() -> None:
+    ctrl = PIDBalanceController(dt=0.1, balance=PIDGains(kp=1.0), units=ControllerUnits.si(),
+                                speed_loop=SpeedLoop(kp=0.0, ki=1.0, error_limit=0.1),
+                                indexing="immediate")
+    ctrl.reset(1)
+    for _ in range(10):
+        ctrl.step(0.0, state(), state(v=5.0))
+    # integral of the limited error: 10 ticks * 0.1 s * 0.1 m/s, not 5 m/s
+    assert ctrl.tilt_reference == pytest.approx([0.1])
+
+
+def test_sign_leaning_forward_drives_forward() -> None:
+    for units in (ControllerUnits.si(), ControllerUnits.arduino_pwm(battery_voltage=12.0)):
+        ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=7.0, kd=20.0), units=units)
+        ctrl.reset(2)
+        obs = state(2)
+        obs[:, PHI] = [0.1, -0.1]
+        u = ctrl.step(0.0, obs, state(2))
+        assert np.all(u[0] > 0) and np.all(u[1] < 0)
+        assert u[0, 0] == u[0, 1]                          # no yaw loop: equal wheels
+        # falling further forward (phi grows) adds forward command through the D term
+        obs[:, PHI] = [0.12, -0.12]
+        u2 = ctrl.step(0.01, obs, state(2))
+        ctrl.step(0.02, obs, state(2))
+        assert np.all(u2[0] > u[0])
+
+
+def test_sign_speed_and_yaw_loops() -> None:
+    ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=5.0), units=ControllerUnits.si(),
+                                speed_loop=SpeedLoop(kp=0.1, error_limit=1.0),
+                                yaw_loop=YawLoop(kp=2.0, kd=0.5))
+    ctrl.reset(1)
+    u = ctrl.step(0.0, state(), state(v=1.0))
+    # too slow: lean forward (positive tilt reference), which an upright robot starts by
+    # driving its wheels backward (the non-minimum-phase first move)
+    assert ctrl.tilt_reference[0] == pytest.approx(0.1)
+    assert np.all(u < 0)
+    ctrl.reset(1)
+    u = ctrl.step(0.0, state(), state(psi=0.2))
+    # turn left (counter-clockwise): right wheel forward, left backward, equal and opposite
+    assert u[0, 1] == pytest.approx(2.0 * 0.2) and u[0, 0] == pytest.approx(-2.0 * 0.2)
+
+
+def test_pwm_units_convert_counts_to_volts_and_saturate_at_255() -> None:
+    units = ControllerUnits.arduino_pwm(battery_voltage=12.0)
+    assert units.volts_per_count == pytest.approx(12.0 / 255)
+    ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=7.0), units=units)
+    ctrl.reset(2)
+    obs = state(2)
+    obs[:, PHI] = [1.0 * DEG, 60.0 * DEG]               # 7 counts; 420 counts -> 255
+    u = ctrl.step(0.0, obs, state(2))
+    assert u[0] == pytest.approx([7 * 12 / 255] * 2)
+    assert u[1] == pytest.approx([12.0, 12.0])
+
+
+def _simulate(ctrl: Controller, x0: np.ndarray, ref: np.ndarray, steps: int) -> np.ndarray:
+    # seed 002's published linear model (preset lee_kaist, torque inputs), ZOH at ctrl.dt
+    model = load_robot("lee_kaist")
+    Ad, Bd = zoh_discretize(model.A, model.B, ctrl.dt)
+    ctrl.reset(x0.shape[0])
+    x = x0.copy()
+    history = np.empty((steps, *x0.shape))
+    for k in range(steps):
+        u = ctrl.step(k * ctrl.dt, x, ref)
+        x = x @ Ad.T + u @ Bd.T
+        history[k] = x
+    return history
+
+
+def _lee_controller() -> PIDBalanceController:
+    # SI gains for the lee_kaist torque robot (chosen in this test: the tilt loop gives
+    # phi'' = (25.77 - 24.38 kp) phi - 24.38 kd phi', about wn = 8.5 rad/s, zeta = 0.57)
+    return PIDBalanceController(
+        dt=0.01, balance=PIDGains(kp=4.0, kd=0.4), units=ControllerUnits.si(output_limit=5.0),
+        speed_loop=SpeedLoop(kp=0.1, error_limit=0.5, tilt_limit=0.2),
+        yaw_loop=YawLoop(kp=0.5, kd=0.1), derivative="rate")
+
+
+def test_closed_loop_balances_seed002_linear_model_and_turns() -> None:
+    x0 = state(phi=0.1)
+    ref = state(psi=0.3)
+    hist = _simulate(_lee_controller(), x0, ref, steps=1000)       # 10 s
+    final = hist[-1, 0]
+    assert abs(final[PHI]) < 1e-3 and abs(final[V]) < 1e-3
+    assert final[PSI] == pytest.approx(0.3, abs=1e-3)
+    # it caught the forward lean by driving forward
+    assert final[STATE_INDEX["x"]] > 0.05
+    assert np.max(np.abs(hist[:, 0, PHI])) <= 0.1 + 1e-9
+
+
+def test_batch_closed_loop_equals_one_robot_at_a_time() -> None:
+    x0 = state(4)
+    x0[:, PHI] = [0.1, -0.05, 0.0, 0.15]
+    x0[:, V] = [0.0, 0.3, -0.2, 0.0]
+    ref = state(4)
+    ref[:, V] = [0.0, 0.5, 0.0, -0.3]
+    together = _simulate(_lee_controller(), x0, ref, steps=1000)
+    for i in range(4):
+        alone = _simulate(_lee_controller(), x0[i:i + 1], ref[i:i + 1], steps=1000)
+        np.testing.assert_allclose(together[:, i], alone[:, 0], rtol=1e-12, atol=1e-14)
+    # a velocity reference is tracked (speed loop drives v to v_ref)
+    assert together[-1, 1, V] == pytest.approx(0.5, abs=0.01)
+
+
+# ---------------------------------------------------------------------------- presets
+def test_seed003_gains_published_and_chosen() -> None:
+    pd1 = seed003_gains("PD_7_20")
+    pd2 = seed003_gains("PD_4_40")
+    assert (pd1.kp, pd1.ki, pd1.kd) == (7.0, 0.0, 20.0) and "published" in pd1.note
+    assert (pd2.kp, pd2.kd) == (4.0, 40.0) and "published" in pd2.note
+    for kind in ("P", "PI", "PID"):
+        gains = seed003_gains(kind)
+        assert gains.kind == kind and gains.note.startswith("chosen (not published)")
+    for kind in ("adaptive_untuned", "adaptive_tuned"):
+        sched = seed003_gains(kind)
+        assert isinstance(sched, TwoLevelSchedule) and "chosen" in sched.note
+        assert sched.exit_far < sched.enter_far
+    assert seed003_gains("PD_7_20", loop_period=0.01).kd == pytest.approx(0.2)
+    assert len(SEED003_KINDS) == 7
+
+
+def test_seed003_controller_builder_runs_in_batch() -> None:
+    ctrl = seed003_controller(dt=0.01, battery_voltage=12.0, kind="adaptive_tuned")
+    ctrl.reset(100_000)
+    obs = np.zeros((100_000, 6))
+    obs[:, PHI] = np.linspace(-0.2, 0.2, 100_000)
+    u = ctrl.step(0.0, obs, np.zeros((100_000, 6)))
+    assert u.shape == (100_000, 2)
+    assert np.all(np.sign(u[:, 0]) == np.sign(obs[:, PHI]))
+    assert np.max(np.abs(u)) <= 12.0 + 1e-12
+    d = ctrl.describe()
+    assert d["kind"] == "pid" and d["units"]["output_unit"] == "PWM counts"
+
+
+def test_seed003_p_controller_defaults_balance_the_arduino_preset_linearisation() -> None:
+    # the arduino_pd preset (seed 003's robot, DC motors, volts) linearised upright, ZOH at
+    # 100 Hz; kind "P" with the builder's default speed and yaw loops, from a 0.02 rad tilt
+    from twipkit.model import load_model
+
+    model = load_model("arduino_pd").linearize()
+    assert model.input_unit == "V"
+    dt = 0.01
+    Ad, Bd = zoh_discretize(model.A, model.B, dt)
+    ctrl = seed003_controller(dt=dt, battery_voltage=12.0, kind="P")
+    ctrl.reset(1)
+    x = state(phi=0.02)
+    ref = state()
+    peak = 0.0
+    for k in range(1000):                                   # 10 s
+        u = ctrl.step(k * dt, x, ref)
+        peak = max(peak, float(np.max(np.abs(u))))
+        x = x @ Ad.T + u @ Bd.T
+    # measured: |phi| 8e-10 rad and |v| 3e-9 m/s after 10 s; peak command 1.4 V of 12 V
+    assert abs(x[0, PHI]) < 1e-4 and abs(x[0, V]) < 1e-4
+    assert peak < 12.0
+
+
+def test_bad_configuration_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="exit_far < enter_far"):
+        TwoLevelSchedule(near=PIDGains(kp=1), far=PIDGains(kp=2), enter_far=0.01,
+                         exit_far=0.02)
+    with pytest.raises(ConfigError, match="must be one of"):
+        seed003_gains("LQR")
+    with pytest.raises(ConfigError, match="PID gain kd must be a finite number"):
+        PIDGains(kp=1.0, kd=float("nan"))
+    with pytest.raises(ConfigError, match="error_limit"):
+        SpeedLoop(kp=1.0, error_limit=0.0)
+    with pytest.raises(ConfigError, match="battery_voltage"):
+        ControllerUnits.arduino_pwm(battery_voltage=-12.0)
+    ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=1.0), units=ControllerUnits.si())
+    ctrl.reset(2)
+    with pytest.raises(ConfigError, match="reset for 2 robots"):
+        ctrl.step(0.0, np.zeros((3, 6)), np.zeros((3, 6)))
+    with pytest.raises(ConfigError, match="indexing must be one of"):
+        DiscretePID(gains=PIDGains(kp=1.0), dt=0.01, indexing="late")
