@@ -1,0 +1,163 @@
+"""Gain scheduling across seed 000's operating points (seed 000 section IV.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from twipkit.control.scheduled import (
+    SEED000_PREMISE_POINTS,
+    GainSchedule,
+    ScheduledController,
+    conventional_controller,
+    design_schedule,
+    seed000_schedule,
+)
+from twipkit.errors import ConfigError, DesignError
+
+# Seed 000 section IV printed K_i (per wheel, magnitudes, order phi', phi, psi', psi, v, x),
+# see published-values.md; K11/K12 omitted (they inherit the B11/B12 misprint, checked in
+# test_state_feedback.py).
+K_PRINTED = {
+    1: [3.0746, 14.3532, 2.1713, 5.7902, 1.0068, 0.4744],
+    2: [2.9521, 10.3608, 2.1713, 5.7902, 0.7249, 0.3416],
+    4: [3.0405, 14.5391, 2.2360, 5.9626, 1.0227, 0.4844],
+    7: [3.8274, 16.7434, 2.7072, 7.2192, 1.1943, 0.5627],
+    10: [4.0533, 18.3066, 3.0570, 8.1520, 1.3048, 0.6282],
+    14: [6.0109, 24.2382, 3.7793, 10.0781, 1.6477, 0.8020],
+}
+ORDER = [5, 4, 3, 2, 1, 0]
+
+
+@pytest.fixture(scope="module")
+def model():
+    pytest.importorskip("twipkit.model.dynamics")
+    from twipkit.model import load_model
+
+    try:
+        return load_model("muhammad2013")
+    except Exception as exc:  # the model is being written; skip until it lands
+        pytest.skip(f"muhammad2013 model not loadable yet: {exc}")
+
+
+@pytest.fixture(scope="module")
+def full(model):
+    return seed000_schedule(model, mirror="full")
+
+
+def test_seed000_points_and_gains(model):
+    s = seed000_schedule(model, mirror="none")
+    assert len(s.designs) == 14 and s.labels[3] == "model 4"
+    np.testing.assert_allclose(s.premises, np.array(SEED000_PREMISE_POINTS))
+    for i, k in K_PRINTED.items():
+        # our sector model's A, B agree with the printed ones to ~2e-4 -> 1e-3 on gains
+        np.testing.assert_allclose(np.abs(s.K[i - 1, 1, ORDER]), k, rtol=1e-3)
+
+
+def test_mirrors(model, full):
+    point = seed000_schedule(model, mirror="point")
+    assert len(point.designs) == 27 and len(full.designs) == 39
+    # the sector model is point-symmetric: (-phi, -phi_dot) gives the same gains
+    for lab, (phi, rate), K in zip(point.labels, point.premises, point.K):
+        if "mirrored" in lab:
+            j = int(np.argmin(np.hypot(full.premises[:, 0] + phi, full.premises[:, 1] + rate)))
+            np.testing.assert_allclose(K, full.K[j], rtol=1e-9, atol=1e-12)
+    # ... but (phi, -phi_dot) is a different model: the phi_dot^2 column changes sign
+    a = full.nearest(np.pi / 6, 6.0)
+    b = full.nearest(np.pi / 6, -6.0)
+    assert abs(full.K[a, 0, 5] - full.K[b, 0, 5]) > 0.1
+    phis, rates, index = full.grid()
+    assert phis.size == 13 and rates.tolist() == [-6.0, 0.0, 6.0] and np.all(index >= 0)
+
+
+def test_nearest_selection(full):
+    c = ScheduledController(full, dt=1e-3)
+    obs = np.zeros((4, 6))
+    obs[:, 4] = [0.1, 0.08, -0.1, 0.3]
+    obs[:, 5] = [2.9, 3.1, -3.1, 0.0]
+    assert c.active_labels(obs) == ["model 3", "model 2", "model 4 mirrored (-phi, -phi_dot)",
+                                    "model 5"]
+    c.reset(4)
+    u = c.step(0.0, obs, np.zeros((4, 6)))
+    K = full.K[full.nearest(obs[:, 4], obs[:, 5])]
+    np.testing.assert_allclose(u, -np.einsum("nij,nj->ni", K, obs))
+
+
+def test_linear_interpolation(model, full):
+    K0, _ = full.gains(np.array([np.pi / 18]), np.array([6.0]), interpolation="linear")
+    np.testing.assert_allclose(K0[0], full.K[full.nearest(np.pi / 18, 6.0)], rtol=1e-12)
+    mid_phi, mid_rate = 1.5 * np.pi / 18, 3.0
+    K, N = full.gains(np.array([mid_phi]), np.array([mid_rate]), interpolation="linear")
+    corners = [full.nearest(p, r) for p in (np.pi / 18, np.pi / 9) for r in (0.0, 6.0)]
+    np.testing.assert_allclose(K[0], full.K[corners].mean(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(N[0], full.N[corners].mean(axis=0), rtol=1e-12)
+    # held at the edge beyond the grid
+    Ke, _ = full.gains(np.array([2.0]), np.array([20.0]), interpolation="linear")
+    np.testing.assert_allclose(Ke[0], full.K[full.nearest(np.pi / 3, 6.0)], rtol=1e-12)
+    # interpolated gains stabilise the frozen sector model at cell centres
+    for p in np.arange(0.5, 6.5) * np.pi / 18:
+        for r in (-3.0, 3.0):
+            Kc, _ = full.gains(np.array([p]), np.array([r]), interpolation="linear")
+            sm = model.sector_model(p, r)
+            assert np.max(np.linalg.eigvals(sm.A - sm.B @ Kc[0]).real) < 0
+
+
+def test_conventional_is_model_1(model, full):
+    c = conventional_controller(model, dt=1e-3)
+    np.testing.assert_allclose(c.design.K, full.K[0], rtol=1e-12)
+    assert c.kind == "conventional"
+
+
+def test_bad_input(model, full):
+    with pytest.raises(DesignError, match="rectangular grid"):
+        ScheduledController(seed000_schedule(model, mirror="point"), dt=1e-3,
+                            interpolation="linear")
+    with pytest.raises(ConfigError, match="interpolation must be"):
+        ScheduledController(full, dt=1e-3, interpolation="cubic")
+    with pytest.raises(ConfigError, match="mirror must be"):
+        seed000_schedule(model, mirror="left")
+    with pytest.raises(DesignError, match="one design and one label per premise point"):
+        GainSchedule(premises=full.premises[:2], designs=full.designs[:1],
+                     labels=full.labels[:2], scales=full.scales)
+    with pytest.raises(DesignError, match="premise points must be distinct"):
+        GainSchedule(premises=np.zeros((2, 2)), designs=full.designs[:2],
+                     labels=("a", "b"), scales=full.scales)
+    with pytest.raises(DesignError, match="needs a model with sector_model"):
+        design_schedule(object(), points=[(0.0, 0.0)])
+
+
+def _balance(model, controllers, *, t_end, dt=1e-3, phi0=0.2):
+    """RK4 (one step per tick) with ZOH; returns phi histories (n_ctrl, n_steps)."""
+    n = len(controllers)
+    x = np.zeros((n, 6))
+    x[:, 4] = phi0
+    for c in controllers:
+        c.reset(1)
+    steps = round(t_end / dt)
+    phis = np.empty((n, steps))
+    ref = np.zeros((1, 6))
+    for k in range(steps):
+        u = np.vstack([c.step(k * dt, x[i:i + 1], ref) for i, c in enumerate(controllers)])
+
+        def f(s, u=u):
+            return model.state_derivative(s, u)
+
+        k1 = f(x)
+        k2 = f(x + dt / 2 * k1)
+        k3 = f(x + dt / 2 * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        phis[:, k] = x[:, 4]
+    return phis
+
+
+def test_scheduled_and_conventional_balance_nonlinear_model(model, full):
+    # 0.2 rad initial tilt, 1 ms ZOH ticks, 15 s: seed 000's slow dominant pair
+    # (-0.4 +/- 0.55j) decays as exp(-0.4 t), 0.2 e^-6 = 5e-4 < 0.01 rad; never beyond 1 rad.
+    ctrls = [ScheduledController(full, dt=1e-3),
+             ScheduledController(full, dt=1e-3, interpolation="linear"),
+             ScheduledController(seed000_schedule(model, mirror="none"), dt=1e-3),
+             conventional_controller(model, dt=1e-3)]
+    phis = _balance(model, ctrls, t_end=15.0)
+    assert np.all(np.isfinite(phis)) and np.all(np.abs(phis) < 1.0)
+    np.testing.assert_array_less(np.abs(phis[:, -1]), 0.01)

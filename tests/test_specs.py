@@ -1,0 +1,69 @@
+"""Specifications -> poles (seed 000 eq. 24-26; seed 001 section 4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twipkit.control.specs import (
+    SEED000_EXTRA_FACTORS,
+    SEED001_EXTRA_FACTORS,
+    damping_from_overshoot,
+    design_spec,
+    overshoot_from_damping,
+    settling_factor,
+)
+from twipkit.errors import DesignError
+
+
+def test_seed000_spec():
+    # seed 000 section IV / published-values.md: 10 %, 10 s -> zeta 0.5912, omega_n 0.6767,
+    # poles -0.4 +/- 0.5458j, other poles -4, -4, -8, -8. The paper prints 4 digits; ours
+    # omega_n is 0.67664 (the paper rounds to 0.6767), so compare to 2e-4 relative.
+    s = design_spec(overshoot=10, settling_time=10)
+    assert s.zeta == pytest.approx(0.5912, abs=5e-5)
+    assert s.omega_n == pytest.approx(0.6767, rel=2e-4)
+    np.testing.assert_allclose(s.dominant_poles, [-0.4 + 0.5458j, -0.4 - 0.5458j], atol=1e-4)
+    np.testing.assert_allclose(s.poles(SEED000_EXTRA_FACTORS)[2:], [-4, -4, -8, -8],
+                               atol=1e-12)
+
+
+def test_seed001_variant_rounds_zeta():
+    # seed 001 section 4: zeta rounded to 0.6, 0.1 s -> omega_n 66.67, -40 +/- 53.33j,
+    # remaining poles -240, -400.
+    s = design_spec(overshoot=10, settling_time=0.1, zeta_decimals=1)
+    assert s.zeta == 0.6
+    assert s.omega_n == pytest.approx(66.67, rel=1e-4)
+    np.testing.assert_allclose(s.poles(SEED001_EXTRA_FACTORS),
+                               [-40 + 53.33j, -40 - 53.33j, -240, -400], atol=5e-3)
+
+
+def test_overshoot_round_trip_and_rules():
+    for mp in (1.0, 5.0, 10.0, 25.0, 60.0):
+        assert overshoot_from_damping(damping_from_overshoot(mp)) == pytest.approx(mp, rel=1e-12)
+    assert settling_factor(zeta=0.5, criterion=0.05) == 3.0
+    env = settling_factor(zeta=0.5, criterion=0.02, rule="envelope")
+    assert env == pytest.approx(math.log(1 / (0.02 * math.sqrt(0.75))), rel=1e-12)
+    s = design_spec(overshoot=10, settling_time=2, criterion=0.01, rule="envelope")
+    assert s.sigma * 2 == pytest.approx(settling_factor(zeta=s.zeta, criterion=0.01,
+                                                        rule="envelope"))
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"overshoot": 0, "settling_time": 1}, "overshoot must be a percentage"),
+    ({"overshoot": 100, "settling_time": 1}, "overshoot must be a percentage"),
+    ({"overshoot": 10, "settling_time": -1}, "settling time must be a positive"),
+    ({"overshoot": 10, "settling_time": 1, "criterion": 0.1}, "textbook settling rule"),
+    ({"overshoot": 10, "settling_time": 1, "rule": "exact"}, "settling rule must be"),
+    ({"overshoot": 99.9, "settling_time": 1, "zeta_decimals": 0}, "rounding zeta"),
+])
+def test_bad_specs(kwargs, match):
+    with pytest.raises(DesignError, match=match):
+        design_spec(**kwargs)
+
+
+def test_bad_extra_factor():
+    with pytest.raises(DesignError, match="extra pole factors must be positive"):
+        design_spec(overshoot=10, settling_time=1).poles([-2])
