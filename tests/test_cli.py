@@ -83,3 +83,49 @@ def test_robot_file_with_a_typo_from_the_installed_command(tmp_path):
 def test_parse_assignments_degrees():
     assert parse_assignments("phi=10deg, phi_dot=6", option="--at") == pytest.approx(
         {"phi": math.pi / 18, "phi_dot": 6.0})
+
+
+def test_design_pole_placement_prints_seed000_k4():
+    """Done-when of issue 3: the CLI prints K_4 of seed 000 (section IV, published-values.md)."""
+    from twipkit.studies.published import SEED000_GAIN_ORDER, SEED000_K
+
+    result = run("design", "pole-placement", "muhammad2013", "--at", "phi=10deg,phi_dot=6",
+                 "--method", "sector", "--poles", "-0.4+0.5458j,-0.4-0.5458j,-4,-4,-8,-8",
+                 "--format", "json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert {"states", "inputs", "K", "N", "closed_loop_poles"} <= set(data)
+    K = data["K"]
+    for wheel in (0, 1):
+        ours = [abs(K[wheel][i]) for i in SEED000_GAIN_ORDER]
+        # 5e-4: 4 significant digits of the printed gains (see test_state_feedback.py)
+        assert ours == pytest.approx(SEED000_K[3], rel=5e-4)
+    assert sorted(p[0] for p in data["closed_loop_poles"]) == pytest.approx(
+        [-8, -8, -4, -4, -0.4, -0.4], abs=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["lqr", "scheduled", "conventional", "qparam", "pid"])
+def test_design_every_kind_runs(kind):
+    extra = {"lqr": ["--q", "phi=100,x=1,psi=1"], "pid": ["--gains", "kp=60,kd=5"]}
+    result = run("design", kind, "muhammad2013", *extra.get(kind, []), "--format", "json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["kind"] == kind
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("design", "pole-placement", "muhammad2013", "--poles", "-1,-1,-1,-2,-3,-4",
+          "--structure", "mimo"), "repeated 3 times"),
+        (("design", "lqr", "muhammad2013", "--q", "phi=100,theta=1"), "unknown name 'theta'"),
+        (("design", "lqr", "muhammad2013", "--q", "phi=-1,x=1,psi=1"), "phi"),
+        (("design", "lqr", "muhammad2013", "--q", "phi=100"), "not asymptotically stable"),
+        (("design", "magic", "muhammad2013"), "unknown controller kind 'magic'"),
+        (("design", "pole-placement", "muhammad2013"), "needs --poles"),
+        (("design", "pole-placement", "muhammad2013", "--poles", "-1,-2,x"), "a pole must be"),
+    ],
+)
+def test_design_bad_input(args, message):
+    result = run(*args)
+    assert result.exit_code == 2, result.output
+    assert message in result.stderr and "Traceback" not in result.output

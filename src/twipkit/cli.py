@@ -90,21 +90,6 @@ def parse_assignments(text: str | None, *, option: str,
     return out
 
 
-def parse_poles(text: str) -> list[complex]:
-    """``"-0.4+0.5458j,-0.4-0.5458j,-4"`` -> complex poles (rad/s)."""
-    poles = []
-    for item in text.split(","):
-        item = item.strip().replace("i", "j")
-        if not item:
-            continue
-        try:
-            poles.append(complex(item))
-        except ValueError:
-            raise ConfigError(f"--poles: expected comma-separated numbers such as "
-                              f"-0.4+0.5458j; got {item!r}") from None
-    return poles
-
-
 def _format_option(fmt: str) -> str:
     if fmt not in ("table", "json"):
         raise ConfigError(f"--format: expected 'table' or 'json'; got {fmt!r}")
@@ -230,6 +215,125 @@ def linearize_command(
     rep = lin.controllability()
     _out.print(f"controllable: {rep.full} (rank {rep.rank}/6, condition {rep.condition:.3g})",
                markup=False)
+
+
+# ----------------------------------------------------------------------------- design
+def _design_config(kind: str, *, at: str | None, method: str, poles: str | None,
+                   overshoot: float | None, settling: float | None, structure: str,
+                   q: str | None, r: str | None, discrete: bool, interpolation: str,
+                   mirror: str, outputs: str | None, qvalue: str | None,
+                   gains: str | None) -> dict[str, Any]:
+    from twipkit.control.factory import CONTROLLER_KINDS
+
+    if kind not in CONTROLLER_KINDS:
+        raise ConfigError(f"unknown controller kind {kind!r}; expected one of "
+                          f"{', '.join(CONTROLLER_KINDS)}")
+    config: dict[str, Any] = {"kind": kind}
+    if kind in ("pole-placement", "lqr"):
+        config["method"] = method
+        config["at"] = parse_assignments(at, option="--at")
+    if kind == "pole-placement":
+        if poles:
+            config["poles"] = [p for p in poles.split(",") if p.strip()]
+        elif overshoot is not None and settling is not None:
+            config["overshoot"], config["settling"] = overshoot, settling
+        else:
+            raise ConfigError("pole-placement needs --poles or both --overshoot and --settling")
+        config["structure"] = structure
+    if kind == "lqr":
+        if not q:
+            raise ConfigError("lqr needs --q weights, e.g. --q phi=100,x=1,psi=1")
+        config["q"] = parse_assignments(q, option="--q")
+        if r:
+            config["r"] = (parse_assignments(r, option="--r", allowed=("left", "right"))
+                           if "=" in r else parse_value(r, what="--r"))
+        config["discrete"] = discrete
+    if kind == "scheduled":
+        config["interpolation"], config["mirror"] = interpolation, mirror
+    if kind == "qparam":
+        if outputs:
+            config["outputs"] = [o.strip() for o in outputs.split(",") if o.strip()]
+        if overshoot is not None or settling is not None:
+            config["overshoot"] = 10.0 if overshoot is None else overshoot
+            config["settling"] = 0.1 if settling is None else settling
+        if qvalue:
+            config["q"] = qvalue if qvalue in ("scalar",) else parse_value(qvalue, what="--qvalue")
+    if kind == "pid":
+        if gains and "=" in gains:
+            config["gains"] = parse_assignments(gains, option="--gains",
+                                                allowed=("kp", "ki", "kd"))
+        elif gains:
+            config["gains"] = gains
+    return config
+
+
+def _print_description(data: dict[str, Any]) -> None:
+    states = list(STATE_NAMES)
+    for key, value in data.items():
+        if key in ("K", "N") and isinstance(value, list) and value and isinstance(value[0], list):
+            _out.print(_matrix_table(f"{key} (u = -K x + N r)" if key == "K" else key,
+                                     ["left", "right"], states, np.asarray(value)))
+        elif key == "closed_loop_poles":
+            text = ", ".join(f"{re:.5g}{im:+.5g}j" if im else f"{re:.5g}" for re, im in value)
+            _out.print(f"closed-loop poles: {text}", markup=False)
+        elif key == "points":
+            for point in value:
+                _out.print(f"point {point.get('label', '')}: phi={point['phi']:.5g} rad, "
+                           f"phi_dot={point['phi_dot']:.5g} rad/s", markup=False)
+                _out.print(_matrix_table("K", ["left", "right"], states, np.asarray(point["K"])))
+        else:
+            _out.print(f"{key}: {json.dumps(value)}", markup=False)
+
+
+@app.command("design")
+@_cli_errors
+def design_command(
+    kind: str = typer.Argument(..., help="pole-placement, lqr, scheduled, conventional, "
+                               "qparam or pid"),
+    robot: str = typer.Argument(..., help="Preset name or path to a robot TOML."),
+    at: str = typer.Option(None, "--at", help="Design point, e.g. phi=10deg,phi_dot=6."),
+    method: str = typer.Option("jacobian", "--method", help="jacobian or sector"),
+    poles: str = typer.Option(None, "--poles", help='e.g. "-0.4+0.5458j,-0.4-0.5458j,-4,-4,-8,-8"'),
+    overshoot: float = typer.Option(None, "--overshoot", help="Percent overshoot (with "
+                                    "--settling)."),
+    settling: float = typer.Option(None, "--settling", help="Settling time, s."),
+    structure: str = typer.Option("decoupled", "--structure", help="decoupled or mimo"),
+    q: str = typer.Option(None, "--q", help="LQR state weights, e.g. phi=100,x=1,psi=1"),
+    r: str = typer.Option(None, "--r", help="LQR input weight, a number or left=..,right=.."),
+    discrete: bool = typer.Option(False, "--discrete", help="Discrete LQR at the rate."),
+    interpolation: str = typer.Option("nearest", "--interpolation", help="nearest or linear"),
+    mirror: str = typer.Option("full", "--mirror", help="full, point or none"),
+    outputs: str = typer.Option(None, "--outputs", help="qparam measured states, e.g. x,phi"),
+    qvalue: str = typer.Option(None, "--qvalue", help="qparam Q: 'scalar' or a number"),
+    gains: str = typer.Option(None, "--gains", help="pid: a seed 003 set (P, PD_7_20, ...) or "
+                              "kp=..,kd=.."),
+    rate: float = typer.Option(1000.0, "--rate", help="Controller rate, Hz."),
+    fmt: str = typer.Option("table", "--format", help="table or json"),
+) -> None:
+    """Design a controller and print its gains and closed-loop poles.
+
+    Example: twip design pole-placement muhammad2013 --at phi=10deg,phi_dot=6 --method sector
+    --poles "-0.4+0.5458j,-0.4-0.5458j,-4,-4,-8,-8"
+    """
+    from twipkit.control.factory import build_controller
+    from twipkit.model import load_model
+
+    fmt = _format_option(fmt)
+    if not (math.isfinite(rate) and rate > 0):
+        raise ConfigError(f"--rate: expected a positive number of Hz; got {rate}")
+    config = _design_config(kind, at=at, method=method, poles=poles, overshoot=overshoot,
+                            settling=settling, structure=structure, q=q, r=r,
+                            discrete=discrete, interpolation=interpolation, mirror=mirror,
+                            outputs=outputs, qvalue=qvalue, gains=gains)
+    model = load_model(robot)
+    controller = build_controller(model, config, 1.0 / rate)
+    data = {"robot": model.name, "states": list(STATE_NAMES), "inputs": ["left", "right"],
+            **controller.describe()}
+    if fmt == "json":
+        _print_json(data)
+        return
+    _out.print(f"{kind} controller for {model.name} at {rate:g} Hz", markup=False)
+    _print_description({k: v for k, v in data.items() if k not in ("states", "inputs", "robot")})
 
 
 def main() -> None:

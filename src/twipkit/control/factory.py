@@ -1,0 +1,344 @@
+"""Build a controller or an estimator from a plain configuration dict.
+
+The one place where a scenario file, the ``twip design`` command and the studies turn a
+controller *kind* and its options into an object. Unknown kinds and unknown option keys are
+:class:`~twipkit.errors.ConfigError` naming them.
+
+Controller kinds and their options (all optional unless marked)::
+
+    pole-placement  method = "jacobian" | "sector"    model to design on (default jacobian)
+                    at = {state: value}               operating point (sector: phi, phi_dot)
+                    poles = [six poles]               complex numbers, "a+bj" strings or [re, im]
+                    overshoot = %, settling = s       instead of poles: seed 000 eq. 24-26
+                    structure = "decoupled" | "mimo"
+                    reference_scaling = "eq21" | "steady-state"
+    lqr             q = {state: weight} (required), r = number or {input: weight}
+                    discrete = bool (design on the ZOH model at the controller rate)
+                    integral = [state, ...], at = {state: value}
+    scheduled       interpolation = "nearest" | "linear", mirror = "full" | "point" | "none"
+    conventional    (seed 000's single-point controller on model 1)
+    qparam          outputs = [state, ...], q = "scalar" | number | "optimized"
+                    overshoot = %, settling = s (drive poles, seed 001's rule; default the
+                    paper's 10 %, 0.1 s), observer_poles = [four poles]
+                    h21_limit = N m per m (for q = "optimized")
+    pid             gains = "P" | "PD_7_20" | ... (seed 003, PWM units) or {kp, ki, kd}
+                    units = "pwm" | "si" (default pwm for a named seed-003 set, else si)
+                    battery_voltage = V (pwm units; default the motor's voltage limit)
+                    output_limit = command limit in the robot's input unit (si units)
+                    speed_loop = {kp, ki, error_limit, tilt_limit}, yaw_loop = {kp, kd}
+                    derivative = "difference" | "rate", indexing = "paper" | "immediate"
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from twipkit.control.base import Controller
+from twipkit.errors import ConfigError
+from twipkit.names import STATE_NAMES
+
+__all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "build_controller", "build_estimator",
+           "design_linear_model", "parse_pole"]
+
+CONTROLLER_KINDS = ("pole-placement", "lqr", "scheduled", "conventional", "qparam", "pid")
+ESTIMATOR_KINDS = ("none", "complementary", "kalman", "observer")
+
+_OPTIONS: dict[str, tuple[str, ...]] = {
+    "pole-placement": ("method", "at", "poles", "overshoot", "settling", "structure",
+                       "reference_scaling"),
+    "lqr": ("q", "r", "discrete", "integral", "method", "at", "reference_scaling"),
+    "scheduled": ("interpolation", "mirror"),
+    "conventional": (),
+    "qparam": ("outputs", "q", "overshoot", "settling", "observer_poles", "h21_limit"),
+    "pid": ("gains", "units", "battery_voltage", "output_limit", "speed_loop", "yaw_loop",
+            "derivative", "indexing"),
+}
+
+
+def _check_keys(config: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
+    unknown = sorted(set(config) - set(allowed))
+    if unknown:
+        raise ConfigError(f"{where}: unknown option {unknown[0]!r}; expected "
+                          f"{', '.join(allowed) if allowed else 'no options'}")
+
+
+def parse_pole(value: Any) -> complex:
+    """A pole from a number, a string such as ``"-0.4+0.5458j"`` or a ``[re, im]`` pair."""
+    try:
+        if isinstance(value, complex):
+            return value
+        if isinstance(value, str):
+            return complex(value.strip().replace("i", "j"))
+        if isinstance(value, (list, tuple)) and len(value) == 2:
+            return complex(float(value[0]), float(value[1]))
+        return complex(float(value))
+    except (TypeError, ValueError):
+        raise ConfigError(f"a pole must be a number, 'a+bj' or [re, im]; got {value!r}") from None
+
+
+def _poles(values: Any, where: str) -> list[complex]:
+    if not isinstance(values, (list, tuple)):
+        raise ConfigError(f"{where}: poles must be a list; got {values!r}")
+    return [parse_pole(v) for v in values]
+
+
+def _point(config: Mapping[str, Any], where: str) -> dict[str, float]:
+    at = config.get("at", {})
+    if not isinstance(at, Mapping):
+        raise ConfigError(f"{where}: 'at' must be a table of state names; got {at!r}")
+    unknown = sorted(set(at) - set(STATE_NAMES))
+    if unknown:
+        raise ConfigError(f"{where}: unknown state {unknown[0]!r} in 'at'; expected "
+                          f"{', '.join(STATE_NAMES)}")
+    return {k: float(v) for k, v in at.items()}
+
+
+def design_linear_model(model: Any, config: Mapping[str, Any], where: str = "controller"):
+    """The linear model a state-feedback design uses: Jacobian or sector, at ``at``."""
+    method = config.get("method", "jacobian")
+    point = _point(config, where)
+    if method == "sector":
+        extra = sorted(set(point) - {"phi", "phi_dot", "v", "psi_dot"})
+        if extra:
+            raise ConfigError(f"{where}: a sector model is scheduled on phi and phi_dot; got "
+                              f"{', '.join(extra)} in 'at'")
+        return model.sector_model(point.get("phi", 0.0), point.get("phi_dot", 0.0),
+                                  v=point.get("v", 0.0), psi_dot=point.get("psi_dot", 0.0))
+    if method != "jacobian":
+        raise ConfigError(f"{where}: method must be 'jacobian' or 'sector'; got {method!r}")
+    return model.linearize(point)
+
+
+def _spec_poles(config: Mapping[str, Any], *, extra: Sequence[float], where: str,
+                zeta_decimals: int | None = None) -> list[complex]:
+    from twipkit.control.specs import design_spec
+
+    if "overshoot" not in config or "settling" not in config:
+        raise ConfigError(f"{where}: give either poles or both overshoot (%) and settling (s)")
+    spec = design_spec(overshoot=float(config["overshoot"]),
+                       settling_time=float(config["settling"]), zeta_decimals=zeta_decimals)
+    return list(spec.poles(extra))
+
+
+def build_controller(model: Any, config: Mapping[str, Any], dt: float) -> Controller:
+    """A controller of ``config["kind"]`` designed on ``model``, running every ``dt`` s.
+
+    Parameters
+    ----------
+    model : TwipModel or LinearPlant
+        From :func:`twipkit.model.load_model`.
+    config : mapping
+        ``kind`` plus the options listed in the module docstring.
+    dt : float
+        Controller sample period, s.
+    """
+    if not isinstance(config, Mapping) or "kind" not in config:
+        raise ConfigError(f"controller: missing key 'kind'; expected one of "
+                          f"{', '.join(CONTROLLER_KINDS)}")
+    kind = config["kind"]
+    if kind not in CONTROLLER_KINDS:
+        raise ConfigError(f"controller: unknown kind {kind!r}; expected one of "
+                          f"{', '.join(CONTROLLER_KINDS)}")
+    options = {k: v for k, v in config.items() if k != "kind"}
+    where = f"controller {kind}"
+    _check_keys(options, _OPTIONS[kind], where)
+    return _BUILDERS[kind](model, options, dt, where)
+
+
+def design_state_feedback(model: Any, kind: str, options: Mapping[str, Any], dt: float):
+    """The :class:`StateFeedbackDesign` for a pole-placement or LQR configuration."""
+    from twipkit.control import state_feedback as sf
+    from twipkit.control.specs import SEED000_EXTRA_FACTORS
+
+    where = f"controller {kind}"
+    if kind == "lqr":
+        lin = design_linear_model(model, options, where)
+        q = options.get("q")
+        if not isinstance(q, Mapping) or not q:
+            raise ConfigError(f"{where}: 'q' must be a table of state weights, e.g. "
+                              "{phi = 100, x = 1}")
+        return sf.lqr(lin, q=dict(q), r=options.get("r", 1.0),
+                      dt=dt if options.get("discrete", False) else None,
+                      integral=tuple(options.get("integral", ())),
+                      reference_scaling=options.get("reference_scaling", "eq21"))
+    lin = design_linear_model(model, options, where)
+    if "poles" in options:
+        poles = _poles(options["poles"], where)
+    else:
+        poles = _spec_poles(options, extra=SEED000_EXTRA_FACTORS, where=where)
+    return sf.pole_placement(lin, poles=poles, structure=options.get("structure", "decoupled"),
+                             reference_scaling=options.get("reference_scaling", "eq21"))
+
+
+def _state_feedback(model: Any, options: Mapping[str, Any], dt: float, where: str):
+    from twipkit.control.state_feedback import StateFeedbackController
+
+    kind = where.removeprefix("controller ")
+    return StateFeedbackController(design_state_feedback(model, kind, options, dt), dt=dt)
+
+
+def _scheduled(model: Any, options: Mapping[str, Any], dt: float, where: str):
+    from twipkit.control.scheduled import seed000_scheduled_controller
+
+    return seed000_scheduled_controller(model, dt=dt,
+                                        interpolation=options.get("interpolation", "nearest"),
+                                        mirror=options.get("mirror", "full"))
+
+
+def _conventional(model: Any, options: Mapping[str, Any], dt: float, where: str):
+    from twipkit.control.scheduled import conventional_controller
+
+    return conventional_controller(model, dt=dt)
+
+
+def design_qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
+    """The :class:`QParamDesign` for a qparam configuration (discrete, at ``dt``)."""
+    from twipkit.control import youla
+    from twipkit.control.specs import SEED001_EXTRA_FACTORS
+
+    lin = model.linearize()
+    outputs = tuple(options.get("outputs", ("x",)))
+    kwargs: dict[str, Any] = {}
+    if "overshoot" in options or "settling" in options:
+        kwargs["drive_poles"] = _spec_poles(options, extra=SEED001_EXTRA_FACTORS, where=where,
+                                            zeta_decimals=1)
+    if "observer_poles" in options:
+        kwargs["observer_poles"] = _poles(options["observer_poles"], where)
+    q = options.get("q", "scalar")
+    if q == "optimized":
+        if "h21_limit" not in options:
+            raise ConfigError(f"{where}: q = 'optimized' needs h21_limit (N m per m)")
+        return youla.optimize_q(lin, dt=dt, h21_limit=float(options["h21_limit"]),
+                                outputs=outputs, **kwargs)
+    if not (q == "scalar" or isinstance(q, (int, float))):
+        raise ConfigError(f"{where}: q must be 'scalar', 'optimized' or a number; got {q!r}")
+    return youla.qparam_design(lin, dt=dt, outputs=outputs, q=q, **kwargs)
+
+
+def _qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
+    from twipkit.control.youla import QParamController
+
+    return QParamController(design_qparam(model, options, dt, where), dt=dt)
+
+
+def _pid(model: Any, options: Mapping[str, Any], dt: float, where: str):
+    from twipkit.control import pid
+
+    def loop(name: str, cls: type, allowed: tuple[str, ...]):
+        table = options.get(name)
+        if table is None:
+            return None
+        if not isinstance(table, Mapping):
+            raise ConfigError(f"{where}: {name} must be a table; got {table!r}")
+        _check_keys(table, allowed, f"{where} {name}")
+        return cls(**{k: float(v) for k, v in table.items()})
+
+    speed = loop("speed_loop", pid.SpeedLoop, ("kp", "ki", "error_limit", "tilt_limit"))
+    yaw = loop("yaw_loop", pid.YawLoop, ("kp", "kd"))
+    gains = options.get("gains", "P")
+    named = isinstance(gains, str)
+    units_name = options.get("units", "pwm" if named else "si")
+    if named:
+        balance = pid.seed003_gains(gains)
+    elif isinstance(gains, Mapping):
+        _check_keys(gains, ("kp", "ki", "kd"), f"{where} gains")
+        balance = pid.PIDGains(**{k: float(v) for k, v in gains.items()},
+                               note="given in the configuration")
+    else:
+        raise ConfigError(f"{where}: gains must be a seed 003 set name "
+                          f"({', '.join(pid.SEED003_KINDS)}) or a table {{kp, ki, kd}}")
+    if units_name == "pwm":
+        battery = options.get("battery_voltage")
+        if battery is None:
+            motor = getattr(getattr(model, "params", None), "motor", None)
+            if motor is None:
+                raise ConfigError(f"{where}: PWM units need battery_voltage (V); the robot "
+                                  "has no motor to take it from")
+            battery = motor.voltage_limit
+        units = pid.ControllerUnits.arduino_pwm(battery_voltage=float(battery))
+    elif units_name == "si":
+        limit = options.get("output_limit")
+        units = pid.ControllerUnits.si(output_limit=None if limit is None else float(limit),
+                                       output_unit=model.input_unit)
+    else:
+        raise ConfigError(f"{where}: units must be 'pwm' or 'si'; got {units_name!r}")
+    return pid.PIDBalanceController(dt=dt, balance=balance, units=units, speed_loop=speed,
+                                    yaw_loop=yaw,
+                                    derivative=options.get("derivative", "difference"),
+                                    indexing=options.get("indexing", "paper"))
+
+
+_BUILDERS = {
+    "pole-placement": _state_feedback,
+    "lqr": _state_feedback,
+    "scheduled": _scheduled,
+    "conventional": _conventional,
+    "qparam": _qparam,
+    "pid": _pid,
+}
+
+_ESTIMATOR_OPTIONS: dict[str, tuple[str, ...]] = {
+    "complementary": ("a", "tau", "tilt_source", "encoders", "yaw_rate", "rate_tau"),
+    "kalman": ("gyro_variance", "bias_walk", "angle_variance", "tilt_source", "encoders",
+               "rate_tau"),
+    "observer": ("process", "measurement"),
+}
+
+
+def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
+                    sensors: Sequence[str]):
+    """An estimator of ``config["kind"]`` (None for kind ``none``/no config).
+
+    Parameters
+    ----------
+    sensors : sequence of str
+        Measurement keys the simulated robot provides (``accel_forward``, ``gyro_pitch``,
+        ``tilt``, ``wheel_left`` ...).
+    """
+    if not config or config.get("kind", "none") == "none":
+        return None
+    kind = config.get("kind")
+    if kind not in ESTIMATOR_KINDS:
+        raise ConfigError(f"estimator: unknown kind {kind!r}; expected one of "
+                          f"{', '.join(ESTIMATOR_KINDS)}")
+    options = {k: v for k, v in config.items() if k != "kind"}
+    _check_keys(options, _ESTIMATOR_OPTIONS[kind], f"estimator {kind}")
+    params = getattr(model, "params", None)
+    geometry = ({} if params is None else
+                {"wheel_radius": params.wheel_radius, "half_track": params.half_track})
+    if kind == "complementary":
+        from twipkit.estimation.complementary import ComplementaryEstimator
+
+        if "a" not in options and "tau" not in options:
+            options["a"] = 0.80  # seed 003's choice (section 4.2)
+        return ComplementaryEstimator(dt=dt, **geometry, **options)
+    if kind == "kalman":
+        from twipkit.estimation.kalman import KalmanTiltEstimator
+
+        missing = [k for k in ("gyro_variance", "bias_walk", "angle_variance")
+                   if k not in options]
+        if missing:
+            raise ConfigError(f"estimator kalman: missing option {missing[0]!r} (noise "
+                              "variances are physics, never defaulted)")
+        return KalmanTiltEstimator(dt=dt, **geometry, **options)
+    from twipkit.estimation.kalman import LinearKalmanObserver
+
+    for key in ("process", "measurement"):
+        if not isinstance(options.get(key), Mapping):
+            raise ConfigError(f"estimator observer: missing table {key!r} of variances by "
+                              "state name")
+    return LinearKalmanObserver(model=model.linearize(), dt=dt, sensors=tuple(sensors),
+                                process_covariance=dict(options["process"]),
+                                measurement_variance=dict(options["measurement"]),
+                                **geometry)
+
+
+def closed_loop_poles(model: Any, controller: Controller) -> np.ndarray | None:
+    """Continuous closed-loop poles of a state-feedback controller on the upright model."""
+    design = getattr(controller, "design", None)
+    if design is None or not hasattr(design, "closed_loop_poles"):
+        return None
+    return np.asarray(design.closed_loop_poles)
