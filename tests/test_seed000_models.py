@@ -48,14 +48,15 @@ def test_model2_puts_the_rate_terms_into_the_phi_column():
 @pytest.mark.parametrize("pair", sorted(B_TABLE), ids=[f"B{a}_{b}" for a, b in sorted(B_TABLE)])
 def test_sector_input_matrices(pair):
     b_v, b_psid, b_phid = B_TABLE[pair]
-    phi = [r[1] for r in A_TABLE if r[0] == pair[1]][0] if pair != (1, 2) else 0.0
+    phi = next(r[1] for r in A_TABLE if r[0] == pair[1]) if pair != (1, 2) else 0.0
     B = MODEL.sector_model(phi, 0.0).B
     ours = np.array([B[1, 0], B[3, 1], -B[5, 0]])
     np.testing.assert_allclose(B[:, 0] * [1, 1, -1, -1, 1, 1], B[:, 1])  # wheel symmetry
     if pair in MISPRINTED_B:
         # The printed B11/B12 do not follow from the paper's own equations (7)-(9): at
         # phi = 5 pi/18 they give B(v) = (1.6738 + 0.3145 cos) / (2.8849 - cos^2) = 0.759 per
-        # wheel and B(phi') = (1.6079 + 2.9667 cos) / (2.8849 - cos^2) = 1.422. We assert our value and that the print differs.
+        # wheel and B(phi') = (1.6079 + 2.9667 cos) / (2.8849 - cos^2) = 1.422. We assert
+        # our value and that the print differs.
         assert ours[0] == pytest.approx(0.759, rel=1e-3)
         assert ours[2] == pytest.approx(1.422, rel=1e-3)
         assert abs(ours[0] - b_v) / b_v > 0.03 and abs(ours[2] - b_phid) / b_phid > 0.1
