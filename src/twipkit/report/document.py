@@ -45,8 +45,14 @@ def write_report(folder: Path, *, title: str, citation: str, summary: str,
         PNG files already in ``folder``.
     """
     tally_text = tally(claims)
-    md = [f"# {title}", "", f"*{citation}*", "", summary, "", f"**Verdicts:** {tally_text}.", "",
-          claims_markdown(claims), ""]
+    sections: dict[str, list[Claim]] = {}
+    for c in claims:
+        sections.setdefault(c.section, []).append(c)
+    md = [f"# {title}", "", f"*{citation}*", "", summary, "", f"**Verdicts:** {tally_text}.", ""]
+    for name, group in sections.items():
+        if name:
+            md += [f"## {name}", ""]
+        md += [claims_markdown(group), ""]
     if notes:
         md += ["## Assumptions and notes", ""] + [f"- {n}" for n in notes] + [""]
     if figures:
@@ -55,10 +61,16 @@ def write_report(folder: Path, *, title: str, citation: str, summary: str,
             md += [f"![{caption}]({name})", "", f"*{caption}*", ""]
     (folder / "report.md").write_text("\n".join(md), encoding="utf-8")
 
-    rows = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(str(cell))}</td>" for cell in (
-            c.claim, _fmt(c.paper, c.unit), _fmt(c.ours, c.unit), c.verdict, c.reason))
-        + "</tr>" for c in claims)
+    tables = ""
+    for name, group in sections.items():
+        rows = "".join(
+            f'<tr class="{"ok" if c.reproduced else "off"}">' + "".join(
+                f"<td>{html.escape(str(cell))}</td>" for cell in (
+                    c.claim, _fmt(c.paper, c.unit), _fmt(c.ours, c.unit), c.verdict, c.reason))
+            + "</tr>" for c in group)
+        tables += (f"<h2>{html.escape(name)}</h2>" if name else "") + (
+            "<table><tr><th>claim</th><th>paper</th><th>twipkit</th><th>verdict</th>"
+            f"<th>reason</th></tr>{rows}</table>")
     figs = ""
     for name, caption in figures:
         data64 = base64.b64encode((folder / name).read_bytes()).decode()
@@ -68,11 +80,10 @@ def write_report(folder: Path, *, title: str, citation: str, summary: str,
     page = f"""<!DOCTYPE html><html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}}
 table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:.3em .6em;vertical-align:top}}
-img{{max-width:100%}}figure{{margin:1.5em 0}}</style></head><body>
+img{{max-width:100%}}figure{{margin:1.5em 0}}tr.off td{{background:#fff3e0}}</style></head><body>
 <h1>{html.escape(title)}</h1><p><em>{html.escape(citation)}</em></p><p>{html.escape(summary)}</p>
 <p><strong>Verdicts:</strong> {html.escape(tally_text)}.</p>
-<table><tr><th>claim</th><th>paper</th><th>twipkit</th><th>verdict</th><th>reason</th></tr>
-{rows}</table>{'<h2>Assumptions and notes</h2><ul>' + notes_html + '</ul>' if notes else ''}
+{tables}{'<h2>Assumptions and notes</h2><ul>' + notes_html + '</ul>' if notes else ''}
 {'<h2>Figures</h2>' + figs if figures else ''}</body></html>"""
     (folder / "report.html").write_text(page, encoding="utf-8")
     payload = {"title": title, "citation": citation, "claims": [c.to_dict() for c in claims],

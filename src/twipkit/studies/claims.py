@@ -38,6 +38,8 @@ class Claim:
         One line: the tolerance used, or why it differs.
     source : str
         Where the paper states it (seed file, table, figure or section).
+    section : str
+        Heading the claim is listed under in the report.
     """
 
     claim: str
@@ -47,6 +49,7 @@ class Claim:
     verdict: str
     reason: str
     source: str = ""
+    section: str = ""
 
     @property
     def reproduced(self) -> bool:
@@ -64,7 +67,7 @@ def _is_missing(value: Any) -> bool:
 
 def compare_number(claim: str, paper: float, ours: float | None, *, unit: str = "",
                    rel_tol: float | None = None, abs_tol: float | None = None,
-                   reason: str = "", source: str = "") -> Claim:
+                   reason: str = "", source: str = "", section: str = "") -> Claim:
     """Compare a published number with ours under an explicit tolerance.
 
     ``reproduced`` if ``|ours - paper| <= max(rel_tol |paper|, abs_tol)``; ``differs by``
@@ -86,26 +89,27 @@ def compare_number(claim: str, paper: float, ours: float | None, *, unit: str = 
         + (f"abs {abs_tol:g}{(' ' + unit) if unit else ''}" if abs_tol is not None else ""))
     if _is_missing(ours):
         return Claim(claim, paper, None, unit, NOT_REPRODUCED,
-                     reason or "no value: the response does not reach it", source)
+                     reason or "no value: the response does not reach it", source, section)
     diff = ours - paper
     if abs(diff) <= tol:
         return Claim(claim, paper, ours, unit, REPRODUCED,
-                     reason or f"within tolerance ({tol_text})", source)
+                     reason or f"within tolerance ({tol_text})", source, section)
     if paper != 0:
         verdict = f"differs by {diff / abs(paper):+.1%}"
     else:
         verdict = f"differs by {diff:+.3g}{(' ' + unit) if unit else ''}"
     return Claim(claim, paper, ours, unit, verdict,
-                 reason or f"outside tolerance ({tol_text})", source)
+                 reason or f"outside tolerance ({tol_text})", source, section)
 
 
 def compare_bool(claim: str, paper: bool, ours: bool | None, *, reason: str = "",
-                 source: str = "") -> Claim:
+                 source: str = "", section: str = "") -> Claim:
     """Compare a yes/no claim ("the conventional controller falls") with what we observe."""
     if ours is None:
-        return Claim(claim, paper, None, "", NOT_REPRODUCED, reason or "not measured", source)
+        return Claim(claim, paper, None, "", NOT_REPRODUCED, reason or "not measured", source,
+                     section)
     verdict = REPRODUCED if bool(ours) == bool(paper) else NOT_REPRODUCED
-    return Claim(claim, bool(paper), bool(ours), "", verdict, reason, source)
+    return Claim(claim, bool(paper), bool(ours), "", verdict, reason, source, section)
 
 
 def tally(claims: list[Claim]) -> str:

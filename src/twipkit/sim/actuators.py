@@ -1,0 +1,280 @@
+"""Actuators: what stands between a controller's command and the plant's input.
+
+Two kinds, one per input unit (DESIGN.md conventions):
+
+* :class:`TorqueActuator` (torque-input robots, N m): a symmetric torque limit and an optional
+  first-order lag (a current loop / motor driver)::
+
+      tau_target = clip(u_request, -torque_limit, +torque_limit)
+      T tau' = tau_target - tau
+
+* :class:`PWMMotorDriver` (robots with DC motors, V): an H-bridge driven by a PWM duty that
+  the firmware computes from the voltage it *requests* and the battery's *nominal* voltage,
+  while the motor sees the battery's *actual*, sagging, voltage::
+
+      duty      = quantise(clip(u_request / V_nominal, -1, 1), pwm_bits)
+      V_batt    = V_nominal - R_internal * i_batt        (i_batt of the previous substep)
+      u_applied = duty * V_batt, and 0 where |duty * V_batt| < deadzone
+
+  This is why seed 003's robot shows a "high dependence on the voltage of the battery": the
+  same duty gives less voltage, hence less torque, as the battery sags or runs down
+  (``battery_voltage`` below the nominal one models a partly discharged battery).
+
+Both are batch-first and stateful; the engine drives them as::
+
+    act.reset(batch, model=model, params=p)   # before the run
+    act.set_request(u_request)                # at every controller tick, (N, 2)
+    u = act.apply(x, h)                       # once per RK4 substep of length h (s); (N, 2)
+
+:meth:`apply` returns the input held constant over the next substep (zero-order hold at the
+substep level), so the plant integration stays a fixed-step RK4 with a constant input.
+Back-EMF and the motor's electrical equation are part of the plant (the generated voltage
+model), not of the actuator.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from twipkit.errors import ConfigError
+from twipkit.names import N_INPUTS
+
+__all__ = ["Actuator", "IdealActuator", "PWMMotorDriver", "TorqueActuator"]
+
+
+def _number(value: Any, what: str, *, positive: bool = False, non_negative: bool = False
+            ) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ConfigError(f"{what} must be a number; got {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ConfigError(f"{what} must be finite; got {value!r}")
+    if positive and number <= 0:
+        raise ConfigError(f"{what} must be positive; got {value!r}")
+    if non_negative and number < 0:
+        raise ConfigError(f"{what} must not be negative; got {value!r}")
+    return number
+
+
+class Actuator:
+    """Base class: maps the (N, 2) command request to the (N, 2) plant input.
+
+    Attributes
+    ----------
+    input_unit : str or None
+        ``"N m"`` or ``"V"``: the robot input unit this actuator drives; None for any.
+    kind : str
+        Short name.
+    """
+
+    input_unit: str | None = None
+    kind: str = "ideal"
+
+    def __init__(self) -> None:
+        self.batch = 0
+        self._request = np.zeros((1, N_INPUTS))
+
+    def reset(self, batch: int, *, model: Any = None, params: np.ndarray | None = None
+              ) -> None:
+        """Clear internal state for ``batch`` robots.
+
+        Parameters
+        ----------
+        batch : int
+            Number of robots.
+        model : TwipModel or LinearPlant, optional
+            The plant (a motor driver needs its armature current).
+        params : numpy.ndarray (N, 19), optional
+            Per-robot parameter rows of the plant (None: the model's own).
+        """
+        if self.input_unit is not None and model is not None and \
+                model.input_unit != self.input_unit:
+            raise ConfigError(f"{type(self).__name__} drives robots whose input is "
+                              f"{self.input_unit!r}; robot {model.name!r} takes "
+                              f"{model.input_unit!r}")
+        self.batch = int(batch)
+        self._request = np.zeros((self.batch, N_INPUTS))
+
+    def set_request(self, request: np.ndarray) -> None:
+        """The command held from this controller tick on, (N, 2), robot input unit."""
+        self._request = np.asarray(request, dtype=float)
+
+    def apply(self, x: np.ndarray, h: float) -> np.ndarray:
+        """The plant input over the next substep of ``h`` s, given the state ``x`` (N, 6)."""
+        return self._request
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        return {"kind": self.kind}
+
+
+class IdealActuator(Actuator):
+    """The plant gets exactly the command requested (no limit, no lag)."""
+
+
+class TorqueActuator(Actuator):
+    """Wheel-torque drive of a torque-input robot: limit and optional first-order lag.
+
+    Parameters
+    ----------
+    torque_limit : float or None
+        Largest torque magnitude per wheel, N m (> 0); None for no limit.
+    time_constant : float
+        First-order lag time constant T, s (>= 0; 0 = no lag).
+
+    Notes
+    -----
+    The lag is integrated exactly for a target held over each substep; :meth:`apply` returns
+    the lag output *averaged* over the substep (``tau_target + (tau0 - tau_target) T/h
+    (1 - exp(-h/T))``), which is the constant input that transfers the same impulse, so the
+    RK4 substep needs no extra state.
+    """
+
+    input_unit = "N m"
+    kind = "torque"
+
+    def __init__(self, *, torque_limit: float | None, time_constant: float = 0.0) -> None:
+        super().__init__()
+        self.torque_limit = None if torque_limit is None else _number(
+            torque_limit, "actuator torque_limit (N m)", positive=True)
+        self.time_constant = _number(time_constant, "actuator time_constant (s)",
+                                     non_negative=True)
+        self._tau = np.zeros((1, N_INPUTS))
+
+    def reset(self, batch: int, *, model: Any = None, params: np.ndarray | None = None
+              ) -> None:
+        """Clear the lag state (torque starts at 0) for ``batch`` robots."""
+        super().reset(batch, model=model, params=params)
+        self._tau = np.zeros((self.batch, N_INPUTS))
+
+    def _target(self) -> np.ndarray:
+        if self.torque_limit is None:
+            return self._request
+        return np.clip(self._request, -self.torque_limit, self.torque_limit)
+
+    def apply(self, x: np.ndarray, h: float) -> np.ndarray:
+        """Torque over the next substep, N m, (N, 2)."""
+        target = self._target()
+        if self.time_constant == 0.0:
+            return target
+        T = self.time_constant
+        decay = math.exp(-h / T)
+        mean = target + (self._tau - target) * (T / h) * (1.0 - decay)
+        self._tau = target + (self._tau - target) * decay
+        return mean
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        return {"kind": self.kind, "torque_limit": self.torque_limit,
+                "time_constant": self.time_constant}
+
+
+class PWMMotorDriver(Actuator):
+    """PWM H-bridge on a battery driving a robot's two DC motors (voltage-input robots).
+
+    Parameters
+    ----------
+    nominal_voltage : float
+        Battery voltage the firmware assumes when turning a voltage request into a duty, V.
+    battery_voltage : float, optional
+        Actual open-circuit battery voltage, V (default: the nominal one). Lower values model
+        a discharged battery.
+    internal_resistance : float
+        Battery internal resistance, ohm (>= 0; 0 = no sag).
+    pwm_bits : int or None
+        PWM resolution: the duty is rounded to a multiple of 1 / (2**pwm_bits - 1) (8 bits:
+        255 steps per direction, an Arduino ``analogWrite``); None for a continuous duty.
+    deadzone : float
+        Applied voltages below this magnitude give no drive, V (>= 0): driver dead time and
+        the motor's breakaway voltage.
+
+    Notes
+    -----
+    Battery sag uses the battery current of the *previous* substep (the current is a function
+    of the applied voltage, so using the present one would need an implicit solve):
+    ``i_batt = sum_k duty_k * i_k`` over both motors, with ``i_k`` the armature current from
+    :meth:`TwipModel.motor_current` at the substep's starting state and the voltage applied
+    in the previous substep. That is the average supply current of an ideal H-bridge
+    (``V_batt i_batt = sum V_k i_k``); it equals the total motor current at full duty and
+    goes negative (charging) when a motor brakes regeneratively.
+    """
+
+    input_unit = "V"
+    kind = "pwm"
+
+    def __init__(self, *, nominal_voltage: float, battery_voltage: float | None = None,
+                 internal_resistance: float = 0.0, pwm_bits: int | None = 8,
+                 deadzone: float = 0.0) -> None:
+        super().__init__()
+        self.nominal_voltage = _number(nominal_voltage, "actuator nominal_voltage (V)",
+                                       positive=True)
+        self.battery_voltage = self.nominal_voltage if battery_voltage is None else _number(
+            battery_voltage, "actuator battery_voltage (V)", positive=True)
+        self.internal_resistance = _number(internal_resistance,
+                                           "actuator internal_resistance (ohm)",
+                                           non_negative=True)
+        if pwm_bits is not None and (isinstance(pwm_bits, bool) or not isinstance(
+                pwm_bits, (int, np.integer)) or not 1 <= pwm_bits <= 32):
+            raise ConfigError(f"actuator pwm_bits must be an integer from 1 to 32 (or None "
+                              f"for a continuous duty); got {pwm_bits!r}")
+        self.pwm_bits = None if pwm_bits is None else int(pwm_bits)
+        self.deadzone = _number(deadzone, "actuator deadzone (V)", non_negative=True)
+        self._model: Any = None
+        self._params: np.ndarray | None = None
+        self._duty = np.zeros((1, N_INPUTS))
+        self._applied = np.zeros((1, N_INPUTS))
+        self.supply_voltage = np.full(1, self.battery_voltage)
+
+    @property
+    def levels(self) -> int | None:
+        """Duty steps per direction (``2**pwm_bits - 1``), None for a continuous duty."""
+        return None if self.pwm_bits is None else 2 ** self.pwm_bits - 1
+
+    def duty(self, request: np.ndarray) -> np.ndarray:
+        """The duty in [-1, 1] the firmware computes for a voltage request (V), (N, 2)."""
+        duty = np.clip(np.asarray(request, dtype=float) / self.nominal_voltage, -1.0, 1.0)
+        if self.levels is not None:
+            # round half away from zero like a firmware's (int)(duty * 255 + 0.5)
+            duty = np.sign(duty) * np.floor(np.abs(duty) * self.levels + 0.5) / self.levels
+        return duty
+
+    def reset(self, batch: int, *, model: Any = None, params: np.ndarray | None = None
+              ) -> None:
+        """Clear the duty, applied voltage and battery state for ``batch`` robots."""
+        super().reset(batch, model=model, params=params)
+        if model is None:
+            raise ConfigError("PWMMotorDriver.reset needs the model (for the motor current)")
+        self._model = model
+        self._params = params
+        self._duty = np.zeros((self.batch, N_INPUTS))
+        self._applied = np.zeros((self.batch, N_INPUTS))
+        self.supply_voltage = np.full(self.batch, self.battery_voltage)
+
+    def set_request(self, request: np.ndarray) -> None:
+        """Latch the new duty at a controller tick (the firmware writes the PWM register)."""
+        super().set_request(request)
+        self._duty = self.duty(self._request)
+
+    def apply(self, x: np.ndarray, h: float) -> np.ndarray:
+        """Motor voltages over the next substep, V, (N, 2); updates the battery voltage."""
+        if self.internal_resistance > 0.0:
+            current = self._model.motor_current(x, self._applied, self._params)
+            i_batt = np.sum(self._duty * current, axis=-1)
+            # a battery cannot reverse: clip at 0 V for absurd currents (a stalled short)
+            self.supply_voltage = np.maximum(
+                self.battery_voltage - self.internal_resistance * i_batt, 0.0)
+        applied = self._duty * self.supply_voltage[:, None]
+        if self.deadzone > 0.0:
+            applied = np.where(np.abs(applied) < self.deadzone, 0.0, applied)
+        self._applied = applied
+        return applied
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        return {"kind": self.kind, "nominal_voltage": self.nominal_voltage,
+                "battery_voltage": self.battery_voltage,
+                "internal_resistance": self.internal_resistance, "pwm_bits": self.pwm_bits,
+                "deadzone": self.deadzone}

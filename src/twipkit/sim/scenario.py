@@ -1,0 +1,647 @@
+"""Scenario files: one TOML file that says everything a simulation needs.
+
+Schema (every table but [scenario], [robot] and [controller] optional; unknown keys, missing
+required keys and wrong types are :class:`~twipkit.errors.ConfigError` naming the file and
+the key). Angles and angular rates are numbers in rad (rad/s) or strings with a ``deg``
+(``deg/s``) suffix: ``phi = "30deg"``. Documented with an example in examples/README.md::
+
+    [scenario]   name (str), duration (s), seed (int >= 0); optional description (str),
+                 substeps (int), delay_ticks (int), fall_limit (angle), record_every (int)
+    [robot]      preset (str) or file (path, relative to the scenario); optional
+                 mass_scale, inertia_scale (factors), slope (angle): the robot itself, which
+                 the controller is designed for
+    [controller] kind (str), rate_hz (Hz); optional [controller.options] (table, passed to
+                 twipkit.control.factory.build_controller)
+    [estimator]  kind = "none" | "complementary" | "kalman" | "observer"; optional
+                 [estimator.options]; runs at the controller's rate
+    [sensors.accelerometer]  mount_height (m); rate_hz, noise_std | noise_density (m/s^2,
+                 m/s^2/sqrt(Hz)), bias (m/s^2, one or [forward, up]), range (m/s^2), seed
+    [sensors.gyro]  rate_hz, noise_std | noise_density (rad/s, rad/s/sqrt(Hz)), bias (rate,
+                 one or [pitch, yaw]), bias_random_walk (rad/s/sqrt(s)), range (rate), seed
+    [sensors.tilt]  resolution (angle, rms); rate_hz, bandwidth_hz (Hz), range (angle), seed
+    [sensors.encoders]  counts_per_rev (int); rate_hz
+    [actuator]   kind = "ideal" | "torque" | "pwm"; torque: torque_limit (N m),
+                 time_constant (s); pwm: nominal_voltage (V); battery_voltage (V),
+                 internal_resistance (ohm), pwm_bits (int), deadzone (V)
+    [initial]    state values by name (x, v, psi, psi_dot, phi, phi_dot); others 0
+    [reference]  constant values by state name and/or ramps ``<state>_rate``:
+                 ``x_rate = 5.0`` means x_ref(t) = x + 5 t (seed 000's tracking)
+    [[disturbance]]  kind = "step" | "pulse" | "impulse"; start (s); on = "body" | "left" |
+                 "right" | "wheels" (default body); height (m above the axle, body only);
+                 step/pulse: force (N, or one per robot); pulse/impulse: duration (s);
+                 impulse: impulse (N s, or one per robot)
+    [variation]  the plant differs from the design robot: mass_scale, inertia_scale, slope
+                 (one value or one per robot), robots (int: batch size)
+
+Random streams: the scenario seed is expanded with :class:`numpy.random.SeedSequence` and
+spawned into one child per sensor in the fixed order accelerometer, gyro, tilt, encoders, so
+adding a sensor never changes another's noise; a sensor's own ``seed`` overrides its child.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from twipkit.errors import ConfigError, DesignError, ParameterError
+from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
+from twipkit.sim.actuators import Actuator, PWMMotorDriver, TorqueActuator
+from twipkit.sim.disturbances import (
+    ForceDisturbance,
+    force_impulse,
+    force_pulse,
+    force_step,
+    varied_params,
+)
+from twipkit.sim.result import SimResult
+from twipkit.sim.sensors import Accelerometer, Gyro, Sensor, SensorSuite, TiltSensor, WheelEncoders
+
+__all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "SENSOR_NAMES", "Scenario", "build_actuator",
+           "build_disturbances", "build_model", "build_plant_params", "build_sensors",
+           "load_scenario", "reference_function", "run_scenario", "scenario_from_dict"]
+
+from twipkit.control.factory import CONTROLLER_KINDS, ESTIMATOR_KINDS
+
+SENSOR_NAMES: tuple[str, ...] = ("accelerometer", "gyro", "tilt", "encoders")
+"""Sensor tables, in the order their random streams are spawned from the scenario seed."""
+
+_ANGULAR = {"psi", "psi_dot", "phi", "phi_dot"}
+
+# key -> (type tag, required). Type tags: "str", "int", "number", "angle", "pair", "table",
+# "number_or_list", "angle_or_list", "int_or_none"
+_Schema = dict[str, tuple[str, bool]]
+_SCENARIO: _Schema = {"name": ("str", True), "duration": ("number", True),
+                      "seed": ("int", True), "description": ("str", False),
+                      "substeps": ("int", False), "delay_ticks": ("int", False),
+                      "fall_limit": ("angle", False), "record_every": ("int", False)}
+_ROBOT: _Schema = {"preset": ("str", False), "file": ("str", False),
+                   "mass_scale": ("number", False), "inertia_scale": ("number", False),
+                   "slope": ("angle", False)}
+_CONTROLLER: _Schema = {"kind": ("str", True), "rate_hz": ("number", True),
+                        "options": ("table", False)}
+_ESTIMATOR: _Schema = {"kind": ("str", True), "options": ("table", False)}
+_SENSORS: dict[str, _Schema] = {
+    "accelerometer": {"rate_hz": ("number", False), "mount_height": ("number", True),
+                      "noise_std": ("number", False), "noise_density": ("number", False),
+                      "bias": ("pair", False), "range": ("number", False),
+                      "seed": ("int", False)},
+    "gyro": {"rate_hz": ("number", False), "noise_std": ("angle", False),
+             "noise_density": ("number", False), "bias": ("angle_pair", False),
+             "bias_random_walk": ("number", False), "range": ("angle", False),
+             "seed": ("int", False)},
+    "tilt": {"rate_hz": ("number", False), "resolution": ("angle", True),
+             "bandwidth_hz": ("number", False), "range": ("angle", False),
+             "seed": ("int", False)},
+    "encoders": {"rate_hz": ("number", False), "counts_per_rev": ("int", True)},
+}
+_ACTUATOR: dict[str, _Schema] = {
+    "ideal": {"kind": ("str", True)},
+    "torque": {"kind": ("str", True), "torque_limit": ("number", False),
+               "time_constant": ("number", False)},
+    "pwm": {"kind": ("str", True), "nominal_voltage": ("number", True),
+            "battery_voltage": ("number", False), "internal_resistance": ("number", False),
+            "pwm_bits": ("int", False), "deadzone": ("number", False)},
+}
+_DISTURBANCE: dict[str, _Schema] = {
+    "step": {"kind": ("str", True), "start": ("number", True), "on": ("str", False),
+             "height": ("number", False), "force": ("number_or_list", True)},
+    "pulse": {"kind": ("str", True), "start": ("number", True), "on": ("str", False),
+              "height": ("number", False), "force": ("number_or_list", True),
+              "duration": ("number", True)},
+    "impulse": {"kind": ("str", True), "start": ("number", True), "on": ("str", False),
+                "height": ("number", False), "impulse": ("number_or_list", True),
+                "duration": ("number", True)},
+}
+_VARIATION: _Schema = {"mass_scale": ("number_or_list", False),
+                       "inertia_scale": ("number_or_list", False),
+                       "slope": ("angle_or_list", False), "robots": ("int", False)}
+_TOP = ("scenario", "robot", "controller", "estimator", "sensors", "actuator", "initial",
+        "reference", "disturbance", "variation")
+
+_ANGLE_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*"
+                       r"(deg|deg/s|rad|rad/s)\s*$")
+
+
+# --------------------------------------------------------------------------- value checks
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _angle(value: Any, where: str) -> float:
+    """A number (rad or rad/s) or a string with a deg, deg/s, rad or rad/s suffix."""
+    if _is_number(value):
+        number = float(value)
+    elif isinstance(value, str) and (match := _ANGLE_RE.match(value)):
+        number = float(match.group(1))
+        if match.group(2).startswith("deg"):
+            number = math.radians(number)
+    else:
+        raise ConfigError(f"{where} must be a number (rad) or a string like \"30deg\"; got "
+                          f"{value!r}")
+    if not math.isfinite(number):
+        raise ConfigError(f"{where} must be finite; got {value!r}")
+    return number
+
+
+def _value(tag: str, value: Any, where: str) -> Any:
+    if tag == "str":
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string; got {value!r}")
+        return value
+    if tag == "int":
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ConfigError(f"{where} must be a non-negative integer; got {value!r}")
+        return value
+    if tag == "number":
+        if not _is_number(value) or not math.isfinite(value):
+            raise ConfigError(f"{where} must be a finite number; got {value!r}")
+        return float(value)
+    if tag == "angle":
+        return _angle(value, where)
+    if tag == "table":
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a table; got {value!r}")
+        return dict(value)
+    if tag in ("pair", "angle_pair"):
+        item = "angle" if tag == "angle_pair" else "number"
+        if isinstance(value, list):
+            if len(value) != 2:
+                raise ConfigError(f"{where} must be one value or a list of two; got {value!r}")
+            return [_value(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return _value(item, value, where)
+    if tag in ("number_or_list", "angle_or_list"):
+        item = "angle" if tag == "angle_or_list" else "number"
+        if isinstance(value, list):
+            if not value:
+                raise ConfigError(f"{where} must be a value or a non-empty list; got []")
+            return [_value(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return _value(item, value, where)
+    raise AssertionError(tag)  # pragma: no cover - programming error
+
+
+def _table(data: Any, schema: _Schema, where: str, name: str) -> dict[str, Any]:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: [{name}] must be a table; got {data!r}")
+    for key in data:
+        if key not in schema:
+            raise ConfigError(f"{where}: unknown key {name}.{key}; expected one of "
+                              f"{', '.join(schema)}")
+    out: dict[str, Any] = {}
+    for key, (tag, required) in schema.items():
+        if key in data:
+            out[key] = _value(tag, data[key], f"{where}: {name}.{key}")
+        elif required:
+            raise ConfigError(f"{where}: missing key {name}.{key}")
+    return out
+
+
+# --------------------------------------------------------------------------- the scenario
+@dataclass(frozen=True, eq=False)   # arrays inside: compare fields explicitly
+class Scenario:
+    """A validated scenario (see the module docstring for the schema).
+
+    Attributes
+    ----------
+    name : str
+    duration : float
+        s.
+    seed : int
+        Root of every random stream.
+    robot : dict
+        ``preset`` or ``file`` (resolved path), ``mass_scale``, ``inertia_scale``, ``slope``.
+    controller : dict
+        ``kind``, ``rate_hz`` (Hz), ``options`` (dict).
+    estimator : dict
+        ``kind``, ``options``.
+    sensors : dict of str to dict
+        Settings per fitted sensor (angles in rad).
+    actuator : dict or None
+        Settings (``kind`` first).
+    initial : numpy.ndarray (6,)
+        Initial state, SI units.
+    reference : numpy.ndarray (6,)
+        Constant part of the reference.
+    reference_rate : numpy.ndarray (6,)
+        Ramp rate of the reference, state unit per s.
+    disturbances : tuple of dict
+        Validated ``[[disturbance]]`` tables.
+    variation : dict
+        Validated ``[variation]`` table.
+    substeps, delay_ticks, record_every : int or None
+    fall_limit : float
+        rad.
+    description : str
+    source : str
+        File the scenario came from (``"<dict>"`` if built from a dict).
+    """
+
+    name: str
+    duration: float
+    seed: int
+    robot: dict[str, Any]
+    controller: dict[str, Any]
+    estimator: dict[str, Any] = field(default_factory=lambda: {"kind": "none", "options": {}})
+    sensors: dict[str, dict[str, Any]] = field(default_factory=dict)
+    actuator: dict[str, Any] | None = None
+    initial: np.ndarray = field(default_factory=lambda: np.zeros(N_STATES))
+    reference: np.ndarray = field(default_factory=lambda: np.zeros(N_STATES))
+    reference_rate: np.ndarray = field(default_factory=lambda: np.zeros(N_STATES))
+    disturbances: tuple[dict[str, Any], ...] = ()
+    variation: dict[str, Any] = field(default_factory=dict)
+    substeps: int | None = None
+    delay_ticks: int = 0
+    record_every: int = 1
+    fall_limit: float = math.radians(80.0)
+    description: str = ""
+    source: str = "<dict>"
+
+    @property
+    def dt(self) -> float:
+        """Controller period, s."""
+        return 1.0 / self.controller["rate_hz"]
+
+    def with_duration(self, duration: float) -> Scenario:
+        """A copy with another duration (s), e.g. a shortened test run."""
+        return replace(self, duration=float(duration))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description."""
+        return {
+            "name": self.name, "source": self.source, "duration": self.duration,
+            "seed": self.seed, "description": self.description, "robot": self.robot,
+            "controller": self.controller, "estimator": self.estimator,
+            "sensors": self.sensors, "actuator": self.actuator,
+            "initial": dict(zip(STATE_NAMES, self.initial.tolist())),
+            "reference": dict(zip(STATE_NAMES, self.reference.tolist())),
+            "reference_rate": dict(zip(STATE_NAMES, self.reference_rate.tolist())),
+            "disturbances": list(self.disturbances), "variation": self.variation,
+            "substeps": self.substeps, "delay_ticks": self.delay_ticks,
+            "record_every": self.record_every, "fall_limit": self.fall_limit,
+        }
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Raises
+    ------
+    ConfigError
+        Missing or unreadable file, invalid TOML, or a schema violation; the message names
+        the file and the key.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"scenario file {str(path)!r} does not exist")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    return scenario_from_dict(data, where=str(path), base_dir=path.parent)
+
+
+def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
+                       base_dir: str | Path | None = None) -> Scenario:
+    """Validate a parsed scenario document (the TOML's dict); see :func:`load_scenario`.
+
+    Parameters
+    ----------
+    data : mapping
+        The document.
+    where : str
+        Name of its source, for error messages.
+    base_dir : path, optional
+        Directory a ``robot.file`` is relative to (the scenario's folder).
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where}: a scenario is a table of sections; got {data!r}")
+    for key in data:
+        if key not in _TOP:
+            raise ConfigError(f"{where}: unknown section [{key}]; expected "
+                              f"{', '.join('[' + s + ']' for s in _TOP)}")
+    for key in ("scenario", "robot", "controller"):
+        if key not in data:
+            raise ConfigError(f"{where}: missing section [{key}]")
+
+    sc = _table(data["scenario"], _SCENARIO, where, "scenario")
+    if sc["duration"] <= 0:
+        raise ConfigError(f"{where}: scenario.duration must be positive seconds; got "
+                          f"{sc['duration']}")
+    for key in ("substeps", "record_every"):
+        if key in sc and sc[key] < 1:
+            raise ConfigError(f"{where}: scenario.{key} must be a positive integer; got "
+                              f"{sc[key]}")
+    if "fall_limit" in sc and not 0 < sc["fall_limit"] <= math.pi:
+        raise ConfigError(f"{where}: scenario.fall_limit must be in (0, 180deg]; got "
+                          f"{sc['fall_limit']} rad")
+
+    robot = _table(data["robot"], _ROBOT, where, "robot")
+    if ("preset" in robot) == ("file" in robot):
+        raise ConfigError(f"{where}: [robot] needs exactly one of robot.preset or robot.file; "
+                          f"got {sorted(k for k in ('preset', 'file') if k in robot) or 'none'}")
+    if "file" in robot:
+        file = Path(robot["file"])
+        if not file.is_absolute() and base_dir is not None:
+            file = Path(base_dir) / file
+        robot["file"] = str(file)
+    for key in ("mass_scale", "inertia_scale"):
+        if key in robot and robot[key] <= 0:
+            raise ConfigError(f"{where}: robot.{key} must be a positive factor; got "
+                              f"{robot[key]}")
+
+    controller = _table(data["controller"], _CONTROLLER, where, "controller")
+    if controller["kind"] not in CONTROLLER_KINDS:
+        raise ConfigError(f"{where}: controller.kind must be one of {list(CONTROLLER_KINDS)}; "
+                          f"got {controller['kind']!r}")
+    if controller["rate_hz"] <= 0:
+        raise ConfigError(f"{where}: controller.rate_hz must be positive; got "
+                          f"{controller['rate_hz']}")
+    controller.setdefault("options", {})
+
+    estimator = {"kind": "none", "options": {}}
+    if "estimator" in data:
+        estimator = _table(data["estimator"], _ESTIMATOR, where, "estimator")
+        if estimator["kind"] not in ESTIMATOR_KINDS:
+            raise ConfigError(f"{where}: estimator.kind must be one of "
+                              f"{list(ESTIMATOR_KINDS)}; got {estimator['kind']!r}")
+        estimator.setdefault("options", {})
+
+    sensors: dict[str, dict[str, Any]] = {}
+    if "sensors" in data:
+        table = data["sensors"]
+        if not isinstance(table, dict):
+            raise ConfigError(f"{where}: [sensors] must hold tables like [sensors.gyro]")
+        for name, settings in table.items():
+            if name not in _SENSORS:
+                raise ConfigError(f"{where}: unknown sensor [sensors.{name}]; expected one of "
+                                  f"{', '.join(SENSOR_NAMES)}")
+            sensors[name] = _table(settings, _SENSORS[name], where, f"sensors.{name}")
+    if estimator["kind"] != "none" and not sensors:
+        raise ConfigError(f"{where}: estimator.kind = {estimator['kind']!r} needs sensors; add "
+                          f"[sensors.*] tables or set estimator.kind = \"none\"")
+
+    actuator = None
+    if "actuator" in data:
+        raw = data["actuator"]
+        kind = raw.get("kind") if isinstance(raw, dict) else None
+        if kind not in _ACTUATOR:
+            raise ConfigError(f"{where}: actuator.kind must be one of {list(_ACTUATOR)}; got "
+                              f"{kind!r}")
+        actuator = _table(raw, _ACTUATOR[kind], where, "actuator")
+
+    initial = np.zeros(N_STATES)
+    if "initial" in data:
+        initial = _states(data["initial"], where, "initial", rates=False)[0]
+    reference = np.zeros(N_STATES)
+    reference_rate = np.zeros(N_STATES)
+    if "reference" in data:
+        reference, reference_rate = _states(data["reference"], where, "reference", rates=True)
+
+    disturbances = []
+    raw_list = data.get("disturbance", [])
+    if not isinstance(raw_list, list):
+        raise ConfigError(f"{where}: disturbances are an array of tables, [[disturbance]]")
+    for i, raw in enumerate(raw_list):
+        name = f"disturbance[{i}]"
+        kind = raw.get("kind") if isinstance(raw, dict) else None
+        if kind not in _DISTURBANCE:
+            raise ConfigError(f"{where}: {name}.kind must be one of {list(_DISTURBANCE)}; got "
+                              f"{kind!r}")
+        dist = _table(raw, _DISTURBANCE[kind], where, name)
+        on = dist.setdefault("on", "body")
+        if on not in ("body", "left", "right", "wheels"):
+            raise ConfigError(f"{where}: {name}.on must be body, left, right or wheels; got "
+                              f"{on!r}")
+        if "height" in dist and on != "body":
+            raise ConfigError(f"{where}: {name}.height applies to on = \"body\" only; got on "
+                              f"= {on!r}")
+        disturbances.append(dist)
+
+    variation = {}
+    if "variation" in data:
+        variation = _table(data["variation"], _VARIATION, where, "variation")
+
+    return Scenario(
+        name=sc["name"], duration=sc["duration"], seed=sc["seed"], robot=robot,
+        controller=controller, estimator=estimator, sensors=sensors, actuator=actuator,
+        initial=initial, reference=reference, reference_rate=reference_rate,
+        disturbances=tuple(disturbances), variation=variation,
+        substeps=sc.get("substeps"), delay_ticks=sc.get("delay_ticks", 0),
+        record_every=sc.get("record_every", 1),
+        fall_limit=sc.get("fall_limit", math.radians(80.0)),
+        description=sc.get("description", ""), source=where)
+
+
+def _states(data: Any, where: str, name: str, *, rates: bool) -> tuple[np.ndarray, np.ndarray]:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: [{name}] must be a table of state values")
+    values = np.zeros(N_STATES)
+    ramps = np.zeros(N_STATES)
+    allowed = list(STATE_NAMES) + ([f"{s}_rate" for s in STATE_NAMES] if rates else [])
+    for key, raw in data.items():
+        if key not in allowed:
+            raise ConfigError(f"{where}: unknown key {name}.{key}; expected one of "
+                              f"{', '.join(allowed)}")
+        state = key[:-5] if key.endswith("_rate") and key not in STATE_INDEX else key
+        tag = "angle" if state in _ANGULAR else "number"
+        value = _value(tag, raw, f"{where}: {name}.{key}")
+        if key == state:
+            values[STATE_INDEX[state]] = value
+        else:
+            ramps[STATE_INDEX[state]] = value
+    return values, ramps
+
+
+# --------------------------------------------------------------------------- building
+def build_model(scenario: Scenario) -> Any:
+    """The design robot: the preset or file with [robot]'s mass/inertia scale and slope."""
+    from twipkit.model import TwipModel, load_model
+    from twipkit.params import load_robot
+
+    source = scenario.robot.get("preset", scenario.robot.get("file"))
+    where = f"{scenario.source}: robot"
+    try:
+        loaded = load_robot(source)
+    except ParameterError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    tweaks = {k: scenario.robot[k] for k in ("mass_scale", "inertia_scale", "slope")
+              if k in scenario.robot}
+    if getattr(loaded, "body_mass", None) is None:
+        if tweaks:
+            raise ConfigError(f"{where}: {source!r} is a published linear model; "
+                              f"{', '.join('robot.' + k for k in tweaks)} need a physical "
+                              "robot")
+        return load_model(loaded)
+    params = loaded
+    if "mass_scale" in tweaks or "inertia_scale" in tweaks:
+        params = params.scaled(body_mass=tweaks.get("mass_scale", 1.0),
+                               body_inertia=tweaks.get("inertia_scale", 1.0))
+    if "slope" in tweaks:
+        try:
+            params = replace(params, slope=tweaks["slope"])
+        except ParameterError as exc:
+            raise ConfigError(f"{where}.slope: {exc}") from None
+    return TwipModel(params)
+
+
+def build_plant_params(scenario: Scenario, model: Any) -> np.ndarray | None:
+    """Per-robot plant parameter rows from [variation] (None: the design robot itself)."""
+    var = scenario.variation
+    if not var:
+        return None
+    where = f"{scenario.source}: variation"
+    if getattr(model, "params", None) is None:
+        raise ConfigError(f"{where}: robot {model.name!r} is a published linear model; "
+                          "[variation] needs a physical robot")
+    try:
+        return varied_params(model.param_vector(), mass_scale=var.get("mass_scale", 1.0),
+                             inertia_scale=var.get("inertia_scale", 1.0),
+                             slope=var.get("slope"), batch=var.get("robots"))
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def build_sensors(scenario: Scenario) -> dict[str, Sensor]:
+    """The fitted sensors, by name, each seeded from the scenario seed (module docstring)."""
+    children = np.random.SeedSequence(scenario.seed).spawn(len(SENSOR_NAMES))
+    seeds = dict(zip(SENSOR_NAMES, children))
+    classes: dict[str, Callable[..., Sensor]] = {
+        "accelerometer": Accelerometer, "gyro": Gyro, "tilt": TiltSensor,
+        "encoders": WheelEncoders}
+    out: dict[str, Sensor] = {}
+    for name in SENSOR_NAMES:
+        if name not in scenario.sensors:
+            continue
+        settings = dict(scenario.sensors[name])
+        settings.setdefault("rate_hz", None)
+        if name != "encoders":
+            settings["seed"] = settings.get("seed", seeds[name])
+        try:
+            out[name] = classes[name](**settings)
+        except ConfigError as exc:
+            raise ConfigError(f"{scenario.source}: [sensors.{name}]: {exc}") from None
+    return out
+
+
+def build_actuator(scenario: Scenario, model: Any) -> Actuator | None:
+    """The actuator of [actuator] (None for none or ``kind = "ideal"``)."""
+    settings = scenario.actuator
+    if settings is None or settings["kind"] == "ideal":
+        return None
+    where = f"{scenario.source}: actuator.kind"
+    options = {k: v for k, v in settings.items() if k != "kind"}
+    need = {"torque": "N m", "pwm": "V"}[settings["kind"]]
+    if model.input_unit != need:
+        raise ConfigError(f"{where} = {settings['kind']!r} drives robots whose input is "
+                          f"{need!r}; robot {model.name!r} takes {model.input_unit!r} (use "
+                          f"{'pwm' if model.input_unit == 'V' else 'torque'})")
+    try:
+        if settings["kind"] == "torque":
+            return TorqueActuator(torque_limit=options.get("torque_limit"),
+                                  time_constant=options.get("time_constant", 0.0))
+        return PWMMotorDriver(**options)
+    except ConfigError as exc:
+        raise ConfigError(f"{scenario.source}: [actuator]: {exc}") from None
+
+
+def build_disturbances(scenario: Scenario, model: Any) -> list[ForceDisturbance]:
+    """The [[disturbance]] list as :class:`ForceDisturbance` objects."""
+    com = getattr(getattr(model, "params", None), "com_height", None)
+    out = []
+    for i, dist in enumerate(scenario.disturbances):
+        common = {"start": dist["start"], "on": dist["on"], "height": dist.get("height"),
+                  "com_height": com}
+        try:
+            if dist["kind"] == "step":
+                out.append(force_step(force=dist["force"], **common))
+            elif dist["kind"] == "pulse":
+                out.append(force_pulse(force=dist["force"], duration=dist["duration"],
+                                       **common))
+            else:
+                out.append(force_impulse(impulse=dist["impulse"], duration=dist["duration"],
+                                         **common))
+        except ConfigError as exc:
+            raise ConfigError(f"{scenario.source}: disturbance[{i}]: {exc}") from None
+    return out
+
+
+def reference_function(scenario: Scenario) -> Callable[[float], np.ndarray]:
+    """``t -> (6,)``: the constant reference plus its ramps."""
+    const, rate = scenario.reference.copy(), scenario.reference_rate.copy()
+    if not np.any(rate):
+        return lambda t: const
+    return lambda t: const + rate * t
+
+
+def _factory() -> Any:
+    try:
+        from twipkit.control import factory
+    except ImportError as exc:
+        raise ConfigError(f"controllers cannot be built from a scenario yet: "
+                          f"twipkit.control.factory is missing ({exc})") from None
+    return factory
+
+
+def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None
+                 ) -> SimResult:
+    """Build everything a scenario names and simulate it.
+
+    The controller comes from ``twipkit.control.factory.build_controller(model,
+    {"kind": ..., **options}, dt)`` and the estimator from
+    ``build_estimator(model, {"kind": ..., **options}, dt, sensors)`` with ``sensors`` the
+    measurement keys the fitted sensors provide; ``options`` are the scenario's
+    ``[controller.options]`` / ``[estimator.options]`` tables.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`load_scenario`.
+    progress : callable ``(ticks_done, ticks_total) -> None``, optional
+        Progress callback (see :func:`twipkit.sim.engine.simulate`).
+    """
+    from twipkit.sim.engine import simulate
+
+    if not isinstance(scenario, Scenario):
+        raise ConfigError(f"run_scenario needs a Scenario (load_scenario(path)); got "
+                          f"{type(scenario).__name__}")
+    model = build_model(scenario)
+    dt = scenario.dt
+    sensors = build_sensors(scenario)
+    factory = _factory()
+    config = {**scenario.controller["options"], "kind": scenario.controller["kind"]}
+    try:
+        controller = factory.build_controller(model, config, dt)
+    except (ConfigError, DesignError, ParameterError) as exc:
+        raise type(exc)(f"{scenario.source}: [controller] kind = {config['kind']!r}: {exc}"
+                        ) from None
+    estimator = None
+    if scenario.estimator["kind"] != "none":
+        est_config = {**scenario.estimator["options"], "kind": scenario.estimator["kind"]}
+        keys = tuple(k for sensor in sensors.values() for k in sensor.keys)
+        try:
+            estimator = factory.build_estimator(model, est_config, dt, keys)
+        except (ConfigError, DesignError, ParameterError) as exc:
+            raise type(exc)(f"{scenario.source}: [estimator] kind = {est_config['kind']!r}: "
+                            f"{exc}") from None
+    params = build_plant_params(scenario, model)
+    return simulate(
+        model, controller, duration=scenario.duration, x0=scenario.initial,
+        reference=reference_function(scenario), substeps=scenario.substeps,
+        delay_ticks=scenario.delay_ticks, actuator=build_actuator(scenario, model),
+        sensors=SensorSuite(list(sensors.values())) if sensors else None,
+        estimator=estimator, disturbances=build_disturbances(scenario, model),
+        params=params, fall_limit=scenario.fall_limit, record_every=scenario.record_every,
+        progress=progress, description={"scenario": scenario.to_dict()})

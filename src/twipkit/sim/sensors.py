@@ -1,0 +1,599 @@
+"""Sensors: accelerometer, gyro, tilt sensor (inclinometer), wheel encoders.
+
+Each sensor has its own sample rate and its own random stream, and produces the measurement
+keys of docs/internal-contracts.md ("Measurements"), each an array of shape (N,)::
+
+    Accelerometer   accel_forward, accel_up   m/s^2   specific force in body axes
+    Gyro            gyro_pitch, gyro_yaw      rad/s   body rates (noise, bias, bias drift)
+    TiltSensor      tilt                      rad     inclinometer (seed 002)
+    WheelEncoders   wheel_left, wheel_right   rad     quantised angle relative to the body
+
+A sensor samples at the first controller tick at or after each of its due times (so a 100 Hz
+sensor under a 1 kHz controller is read every 10th tick, its value held in between); a rate
+above the controller's is rejected because nothing in between ticks could read it. ``rate_hz
+= None`` samples at every tick.
+
+Noise
+-----
+White noise is given either as a standard deviation per sample (``noise_std``) or as a
+density (``noise_density``, unit/sqrt(Hz)); a density ``n`` sampled at ``f`` Hz has
+``std = n sqrt(f)`` (the IMU data-sheet convention, e.g. Kalibr's ``sigma_d = sigma /
+sqrt(dt)``). A bias random walk of ``b`` (unit/sqrt(s)) adds ``b sqrt(dt)`` standard normal
+steps per sample, so the bias variance grows as ``b^2 t``.
+
+Random streams
+--------------
+Every noisy sensor takes a ``seed`` (int, :class:`numpy.random.SeedSequence` or
+:class:`numpy.random.Generator`). An int or SeedSequence is re-expanded at every
+:meth:`Sensor.reset`, so re-running a simulation repeats its noise exactly; a Generator
+continues its stream. Noise for a batch of N robots is drawn as (N,) arrays from the one
+stream: robots in a batch get independent noise, but robot i of a batch does not see the
+noise a single run with the same seed sees (doing so would need N generators, i.e. Python
+work per robot per sample).
+
+Geometry
+--------
+Axes (DESIGN.md): the heading frame (forward e_f, left e_l, up e_u) lies on the ground
+plane; the body's forward axis is ``cos(phi) e_f - sin(phi) e_u`` and its up axis
+``sin(phi) e_f + cos(phi) e_u``. On a slope ``alpha`` (uphill along world +X; the model's
+``phi`` is measured from the ground normal) gravity in the heading frame is
+``-g cos(alpha) e_u - g sin(alpha) (cos(psi) e_f - sin(psi) e_l)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from twipkit.errors import ConfigError
+from twipkit.names import STATE_INDEX
+
+__all__ = ["Accelerometer", "Gyro", "Sensor", "SensorSuite", "TiltSensor", "WheelEncoders",
+           "geometry_from_params", "sensor_point_acceleration", "white_noise_std"]
+
+_X, _V, _PSI, _W, _PHI, _PD = (STATE_INDEX[k] for k in
+                               ("x", "v", "psi", "psi_dot", "phi", "phi_dot"))
+SeedLike = int | np.random.SeedSequence | np.random.Generator
+
+
+def _number(value: Any, what: str, *, positive: bool = False, non_negative: bool = False
+            ) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ConfigError(f"{what} must be a number; got {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ConfigError(f"{what} must be finite; got {value!r}")
+    if positive and number <= 0:
+        raise ConfigError(f"{what} must be positive; got {value!r}")
+    if non_negative and number < 0:
+        raise ConfigError(f"{what} must not be negative; got {value!r}")
+    return number
+
+
+def _pair(value: Any, what: str) -> np.ndarray:
+    """A number or two numbers, as a (2,) array."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        if len(value) != 2:
+            raise ConfigError(f"{what} must be one number or two; got {value!r}")
+        return np.array([_number(v, what) for v in value])
+    number = _number(value, what)
+    return np.array([number, number])
+
+
+def _seed(seed: Any, what: str) -> SeedLike:
+    if isinstance(seed, (np.random.SeedSequence, np.random.Generator)):
+        return seed
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0:
+        return int(seed)
+    raise ConfigError(f"{what} seed must be a non-negative int, a numpy SeedSequence or a "
+                      f"Generator; got {seed!r}")
+
+
+def white_noise_std(*, noise_std: float | None, noise_density: float | None,
+                    rate_hz: float, what: str) -> float:
+    """Standard deviation per sample of white noise given as a std or a density.
+
+    Parameters
+    ----------
+    noise_std : float or None
+        Per-sample standard deviation (sensor unit).
+    noise_density : float or None
+        Density, sensor unit / sqrt(Hz); ``std = noise_density * sqrt(rate_hz)``.
+    rate_hz : float
+        Sample rate, Hz.
+    what : str
+        Name for error messages.
+    """
+    if noise_std is not None and noise_density is not None:
+        raise ConfigError(f"{what}: give noise_std or noise_density, not both; got "
+                          f"noise_std={noise_std!r}, noise_density={noise_density!r}")
+    if noise_std is not None:
+        return _number(noise_std, f"{what} noise_std", non_negative=True)
+    if noise_density is not None:
+        return _number(noise_density, f"{what} noise_density", non_negative=True) * math.sqrt(
+            rate_hz)
+    return 0.0
+
+
+def geometry_from_params(model: Any, params: np.ndarray | None, batch: int
+                         ) -> dict[str, np.ndarray]:
+    """Per-robot geometry the sensors need, each (N,): gravity, wheel_radius, half_track,
+    slope (m/s^2, m, m, rad). Empty for a model without physical parameters."""
+    from twipkit.params import PARAM_NAMES
+
+    if params is None:
+        if model is None or getattr(model, "params", None) is None:
+            return {}
+        params = model.param_vector()
+    p = np.broadcast_to(np.asarray(params, dtype=float), (batch, len(PARAM_NAMES)))
+    index = {name: i for i, name in enumerate(PARAM_NAMES)}
+    return {"gravity": p[:, index["gravity"]].copy(),
+            "wheel_radius": p[:, index["wheel_radius"]].copy(),
+            "half_track": p[:, index["half_track"]].copy(),
+            "slope": p[:, index["slope"]].copy()}
+
+
+def _needs(geometry: Mapping[str, np.ndarray], key: str, sensor: str) -> np.ndarray:
+    if key not in geometry:
+        raise ConfigError(f"the {sensor} needs the robot's {key}, but the model has no "
+                          f"physical parameters (a published linear model); give it in the "
+                          f"sensor's settings")
+    return geometry[key]
+
+
+def sensor_point_acceleration(x: np.ndarray, xdot: np.ndarray, height: float
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Acceleration of the body point ``height`` m above the axle, heading-frame components.
+
+    Parameters
+    ----------
+    x, xdot : numpy.ndarray (N, 6)
+        State and state derivative (``xdot[:, 1]`` = v', ``[:, 3]`` = psi'', ``[:, 5]`` =
+        phi'').
+    height : float
+        Distance from the axle along the body's up axis, m.
+
+    Returns
+    -------
+    a_forward, a_left, a_up : numpy.ndarray (N,)
+        m/s^2. The point is ``O + h (sin phi e_f + cos phi e_u)`` with the axle midpoint O
+        moving at v along e_f and the frame turning at psi_dot; differentiating twice::
+
+            a_f = v' + h (phi'' cos phi - (phi_dot^2 + psi_dot^2) sin phi)
+            a_l = v psi_dot + 2 h phi_dot psi_dot cos phi + h psi'' sin phi
+            a_u = -h (phi'' sin phi + phi_dot^2 cos phi)
+    """
+    v, w, phi, pd = x[:, _V], x[:, _W], x[:, _PHI], x[:, _PD]
+    v_dot, w_dot, pdd = xdot[:, _V], xdot[:, _W], xdot[:, _PD]
+    s, c = np.sin(phi), np.cos(phi)
+    a_f = v_dot + height * (pdd * c - (pd * pd + w * w) * s)
+    a_l = v * w + 2.0 * height * pd * w * c + height * w_dot * s
+    a_u = -height * (pdd * s + pd * pd * c)
+    return a_f, a_l, a_u
+
+
+class Sensor:
+    """Base class: sample rate, random stream, hold between samples.
+
+    Subclasses set :attr:`keys` and implement :meth:`_sample`.
+
+    Attributes
+    ----------
+    name : str
+        Name of the sensor (``"accelerometer"``, ...).
+    keys : tuple of str
+        Measurement keys produced.
+    needs_derivative : bool
+        True if :meth:`_sample` needs the state derivative (accelerations).
+    """
+
+    name: str = "sensor"
+    keys: tuple[str, ...] = ()
+    needs_derivative: bool = False
+
+    def __init__(self, *, rate_hz: float | None, seed: SeedLike | None = None) -> None:
+        self.rate_hz = None if rate_hz is None else _number(rate_hz, f"{self.name} rate_hz",
+                                                            positive=True)
+        self.seed = None if seed is None else _seed(seed, self.name)
+        self.rng: np.random.Generator | None = None
+        self.batch = 0
+        self.period = 0.0
+        self._next_due = 0.0
+        self._last: dict[str, np.ndarray] = {}
+
+    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray]) -> None:
+        """Prepare for ``batch`` robots under a controller of period ``dt`` s.
+
+        Raises
+        ------
+        ConfigError
+            If the sensor is faster than the controller.
+        """
+        if self.rate_hz is not None and 1.0 / self.rate_hz < dt * (1.0 - 1e-9):
+            raise ConfigError(f"{self.name} rate_hz = {self.rate_hz:g} Hz is faster than the "
+                              f"controller ({1.0 / dt:g} Hz); nothing could read the samples "
+                              "in between ticks. Lower it or raise the controller's rate")
+        self.batch = int(batch)
+        self.period = dt if self.rate_hz is None else 1.0 / self.rate_hz
+        self._next_due = -math.inf
+        self._last = {}
+        if isinstance(self.seed, np.random.Generator):
+            self.rng = self.seed
+        elif self.seed is not None:
+            self.rng = np.random.default_rng(self.seed)
+        else:
+            self.rng = None
+        self._geometry = dict(geometry)
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        """Subclass hook: clear internal state after :meth:`reset`."""
+
+    def _normal(self, std: float, shape: tuple[int, ...]) -> np.ndarray | float:
+        if std == 0.0:
+            return 0.0
+        if self.rng is None:
+            raise ConfigError(f"{self.name} has noise but no seed; give it a seed")
+        return std * self.rng.standard_normal(shape)
+
+    def read(self, t: float, x: np.ndarray, xdot: np.ndarray | None) -> dict[str, np.ndarray]:
+        """The held readings at tick time ``t`` (s), sampling first if a sample is due."""
+        if t >= self._next_due - 1e-9 * self.period:
+            self._last = self._sample(t, x, xdot)
+            if self._next_due == -math.inf:
+                self._next_due = t
+            self._next_due += self.period
+            # several due times may have passed if the tick period is not a multiple
+            while self._next_due <= t + 1e-9 * self.period:
+                self._next_due += self.period
+        return self._last
+
+    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
+                ) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        return {"name": self.name, "rate_hz": self.rate_hz}
+
+
+class Accelerometer(Sensor):
+    """Two-axis accelerometer on the body, ``mount_height`` above the axle.
+
+    Reads the specific force (acceleration of the sensor point minus gravity) along the
+    body's forward and up axes: upright at rest ``(0, +g)``; tilted forward by phi at rest
+    ``(-g sin phi, g cos phi)``. The body's own linear, tangential (``h phi''``) and
+    centripetal (``h phi_dot^2``) acceleration is included, which is why a tilt taken from it
+    alone is corrupted whenever the robot accelerates (seed 003 section 3.1).
+
+    Parameters
+    ----------
+    rate_hz : float or None
+        Sample rate, Hz (None: every controller tick).
+    mount_height : float
+        Distance of the sensor from the axle along the body's up axis, m (>= 0).
+    noise_std, noise_density : float, optional
+        White noise per axis: m/s^2 per sample, or m/s^2/sqrt(Hz) (module docstring).
+    bias : float or (float, float)
+        Constant bias (forward, up), m/s^2.
+    range : float, optional
+        Saturation of each axis, +/- m/s^2 (e.g. 2 g = 19.6); None for none.
+    seed : int, SeedSequence or Generator, optional
+        Random stream of the noise (required when there is noise).
+    """
+
+    name = "accelerometer"
+    keys = ("accel_forward", "accel_up")
+    needs_derivative = True
+
+    def __init__(self, *, rate_hz: float | None, mount_height: float,
+                 noise_std: float | None = None, noise_density: float | None = None,
+                 bias: float | Sequence[float] = 0.0, range: float | None = None,
+                 seed: SeedLike | None = None) -> None:
+        super().__init__(rate_hz=rate_hz, seed=seed)
+        self.mount_height = _number(mount_height, "accelerometer mount_height (m)",
+                                    non_negative=True)
+        self.noise_std_setting = noise_std
+        self.noise_density = noise_density
+        white_noise_std(noise_std=noise_std, noise_density=noise_density, rate_hz=1.0,
+                        what="accelerometer")  # validate now
+        self.bias = _pair(bias, "accelerometer bias (m/s^2)")
+        self.range = None if range is None else _number(range, "accelerometer range (m/s^2)",
+                                                        positive=True)
+        if (noise_std or noise_density) and seed is None:
+            raise ConfigError("accelerometer has noise but no seed; give it a seed")
+
+    def _reset_state(self) -> None:
+        self.noise_std = white_noise_std(noise_std=self.noise_std_setting,
+                                         noise_density=self.noise_density,
+                                         rate_hz=1.0 / self.period, what="accelerometer")
+        self._g = _needs(self._geometry, "gravity", self.name)
+        self._alpha = self._geometry.get("slope", np.zeros(self.batch))
+
+    def specific_force(self, x: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Noise-free specific force (forward, up) in body axes, m/s^2, each (N,)."""
+        a_f, _, a_u = sensor_point_acceleration(x, xdot, self.mount_height)
+        g, alpha, psi, phi = self._g, self._alpha, x[:, _PSI], x[:, _PHI]
+        # f = a - g_vec, with g_vec as in the module docstring (heading frame)
+        f_f = a_f + g * np.sin(alpha) * np.cos(psi)
+        f_u = a_u + g * np.cos(alpha)
+        s, c = np.sin(phi), np.cos(phi)
+        return f_f * c - f_u * s, f_f * s + f_u * c
+
+    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
+                ) -> dict[str, np.ndarray]:
+        if xdot is None:
+            raise ConfigError("the accelerometer needs the state derivative; the engine "
+                              "must pass it")
+        fwd, up = self.specific_force(x, xdot)
+        n = (self.batch,)
+        fwd = fwd + self.bias[0] + self._normal(self.noise_std, n)
+        up = up + self.bias[1] + self._normal(self.noise_std, n)
+        if self.range is not None:
+            fwd = np.clip(fwd, -self.range, self.range)
+            up = np.clip(up, -self.range, self.range)
+        return {"accel_forward": fwd, "accel_up": up}
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        return {**super().describe(), "mount_height": self.mount_height,
+                "noise_std": self.noise_std_setting, "noise_density": self.noise_density,
+                "bias": self.bias.tolist(), "range": self.range}
+
+
+class Gyro(Sensor):
+    """Two-axis rate gyro on the body: pitch and yaw rate.
+
+    ``gyro_pitch = phi_dot + b_p + n``, ``gyro_yaw = psi_dot cos(phi) + b_y + n`` (the yaw
+    gyro's axis is the body's up axis, which tilts with the body). Each bias is a constant
+    plus a random walk.
+
+    Parameters
+    ----------
+    rate_hz : float or None
+        Sample rate, Hz (None: every controller tick).
+    noise_std, noise_density : float, optional
+        White noise: rad/s per sample, or rad/s/sqrt(Hz).
+    bias : float or (float, float)
+        Initial bias (pitch, yaw), rad/s.
+    bias_random_walk : float
+        Bias random walk, rad/s/sqrt(s) (>= 0).
+    range : float, optional
+        Saturation, +/- rad/s; None for none.
+    seed : int, SeedSequence or Generator, optional
+        Random stream (required when there is noise or a random walk).
+    """
+
+    name = "gyro"
+    keys = ("gyro_pitch", "gyro_yaw")
+
+    def __init__(self, *, rate_hz: float | None, noise_std: float | None = None,
+                 noise_density: float | None = None, bias: float | Sequence[float] = 0.0,
+                 bias_random_walk: float = 0.0, range: float | None = None,
+                 seed: SeedLike | None = None) -> None:
+        super().__init__(rate_hz=rate_hz, seed=seed)
+        self.noise_std_setting = noise_std
+        self.noise_density = noise_density
+        white_noise_std(noise_std=noise_std, noise_density=noise_density, rate_hz=1.0,
+                        what="gyro")
+        self.bias0 = _pair(bias, "gyro bias (rad/s)")
+        self.bias_random_walk = _number(bias_random_walk, "gyro bias_random_walk "
+                                        "(rad/s/sqrt(s))", non_negative=True)
+        self.range = None if range is None else _number(range, "gyro range (rad/s)",
+                                                        positive=True)
+        if (noise_std or noise_density or self.bias_random_walk) and seed is None:
+            raise ConfigError("gyro has noise or a bias random walk but no seed; give it a "
+                              "seed")
+
+    def _reset_state(self) -> None:
+        self.noise_std = white_noise_std(noise_std=self.noise_std_setting,
+                                         noise_density=self.noise_density,
+                                         rate_hz=1.0 / self.period, what="gyro")
+        self.bias = np.broadcast_to(self.bias0, (self.batch, 2)).copy()
+        self._started = False
+
+    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
+                ) -> dict[str, np.ndarray]:
+        n = (self.batch,)
+        if self._started and self.bias_random_walk > 0.0:
+            self.bias = self.bias + self._normal(
+                self.bias_random_walk * math.sqrt(self.period), (self.batch, 2))
+        self._started = True
+        pitch = x[:, _PD] + self.bias[:, 0] + self._normal(self.noise_std, n)
+        yaw = x[:, _W] * np.cos(x[:, _PHI]) + self.bias[:, 1] + self._normal(self.noise_std, n)
+        if self.range is not None:
+            pitch = np.clip(pitch, -self.range, self.range)
+            yaw = np.clip(yaw, -self.range, self.range)
+        return {"gyro_pitch": pitch, "gyro_yaw": yaw}
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        return {**super().describe(), "noise_std": self.noise_std_setting,
+                "noise_density": self.noise_density, "bias": self.bias0.tolist(),
+                "bias_random_walk": self.bias_random_walk, "range": self.range}
+
+
+class TiltSensor(Sensor):
+    """Inclinometer: tilt from the true vertical, band-limited, with resolution noise and a
+    saturating range (seed 002: 0.05 deg rms, 125 Hz, +/-20 deg).
+
+    ``tilt = clip(lowpass(theta) + n, -range, range)`` where ``theta`` is the body's tilt
+    from gravity's vertical in its pitch plane (``phi`` on level ground, about
+    ``phi - slope cos(psi)`` on a slope) and the low-pass is first order with corner
+    ``bandwidth_hz``, discretised exactly for an input linear between samples (first-order
+    hold; no half-sample lag).
+
+    Parameters
+    ----------
+    rate_hz : float or None
+        Sample rate, Hz (None: every controller tick).
+    resolution : float
+        RMS resolution noise, rad (seed 002: 0.05 deg).
+    bandwidth_hz : float, optional
+        First-order low-pass corner, Hz (seed 002: 125 Hz); None for none.
+    range : float, optional
+        Linear range, +/- rad (seed 002: 20 deg); the output saturates beyond it.
+    seed : int, SeedSequence or Generator, optional
+        Random stream (required when resolution > 0).
+    """
+
+    name = "tilt"
+    keys = ("tilt",)
+
+    def __init__(self, *, rate_hz: float | None, resolution: float,
+                 bandwidth_hz: float | None = None, range: float | None = None,
+                 seed: SeedLike | None = None) -> None:
+        super().__init__(rate_hz=rate_hz, seed=seed)
+        self.resolution = _number(resolution, "tilt resolution (rad rms)", non_negative=True)
+        self.bandwidth_hz = None if bandwidth_hz is None else _number(
+            bandwidth_hz, "tilt bandwidth_hz (Hz)", positive=True)
+        self.range = None if range is None else _number(range, "tilt range (rad)",
+                                                        positive=True)
+        if self.resolution and seed is None:
+            raise ConfigError("tilt sensor has resolution noise but no seed; give it a seed")
+
+    def _reset_state(self) -> None:
+        self._alpha = self._geometry.get("slope", np.zeros(self.batch))
+        self._y: np.ndarray | None = None
+        self._u_prev: np.ndarray | None = None
+        self._t_prev = 0.0
+
+    def true_tilt(self, x: np.ndarray) -> np.ndarray:
+        """Tilt from gravity's vertical in the body's pitch plane, rad, (N,)."""
+        phi, psi, alpha = x[:, _PHI], x[:, _PSI], self._alpha
+        # the true vertical in body axes (forward, up); its angle is the tilt
+        up_f = -np.cos(alpha) * np.sin(phi) + np.sin(alpha) * np.cos(psi) * np.cos(phi)
+        up_u = np.cos(alpha) * np.cos(phi) + np.sin(alpha) * np.cos(psi) * np.sin(phi)
+        return np.arctan2(-up_f, up_u)
+
+    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
+                ) -> dict[str, np.ndarray]:
+        u = self.true_tilt(x)
+        if self.bandwidth_hz is None or self._y is None:
+            # the filter starts settled on the initial tilt (sensor powered on at rest)
+            y = u.copy()
+        else:
+            tau = 1.0 / (2.0 * math.pi * self.bandwidth_hz)
+            step = t - self._t_prev
+            a = math.exp(-step / tau)
+            # exact first-order-hold discretisation of tau y' = u - y (input linear between
+            # samples): y+ = a y + (1-a) u0 + (u1 - u0)(1 - tau (1-a) / step)
+            y = a * self._y + (1.0 - a) * self._u_prev + (u - self._u_prev) * (
+                1.0 - tau * (1.0 - a) / step)
+        self._y, self._u_prev, self._t_prev = y, u, t
+        reading = y + self._normal(self.resolution, (self.batch,))
+        if self.range is not None:
+            reading = np.clip(reading, -self.range, self.range)
+        return {"tilt": reading}
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        return {**super().describe(), "resolution": self.resolution,
+                "bandwidth_hz": self.bandwidth_hz, "range": self.range}
+
+
+class WheelEncoders(Sensor):
+    """Incremental wheel encoders: each wheel's angle relative to the body, quantised.
+
+    ``theta_L,R = (x -/+ L psi) / R - phi`` (the contract's relative angle; zero when
+    upright at ``x = psi = 0``, as if the encoders were zeroed there), read as
+    ``floor(theta / q) q`` with ``q = 2 pi / counts_per_rev``: a counter holds whole counts.
+    Speeds differenced from it are quantised to ``q / dt``.
+
+    Parameters
+    ----------
+    rate_hz : float or None
+        Sample rate, Hz (None: every controller tick).
+    counts_per_rev : int
+        Counts per wheel revolution, after any quadrature decoding and gearing (seed 003:
+        1024).
+    """
+
+    name = "encoders"
+    keys = ("wheel_left", "wheel_right")
+
+    def __init__(self, *, rate_hz: float | None, counts_per_rev: int) -> None:
+        super().__init__(rate_hz=rate_hz, seed=None)
+        if isinstance(counts_per_rev, bool) or not isinstance(counts_per_rev,
+                                                              (int, np.integer)) \
+                or counts_per_rev < 1:
+            raise ConfigError(f"encoders counts_per_rev must be a positive integer; got "
+                              f"{counts_per_rev!r}")
+        self.counts_per_rev = int(counts_per_rev)
+
+    @property
+    def step(self) -> float:
+        """Quantisation step, rad."""
+        return 2.0 * math.pi / self.counts_per_rev
+
+    def _reset_state(self) -> None:
+        self._R = _needs(self._geometry, "wheel_radius", self.name)
+        self._L = _needs(self._geometry, "half_track", self.name)
+
+    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
+                ) -> dict[str, np.ndarray]:
+        R, L = self._R, self._L
+        left = (x[:, _X] - L * x[:, _PSI]) / R - x[:, _PHI]
+        right = (x[:, _X] + L * x[:, _PSI]) / R - x[:, _PHI]
+        q = self.step
+        return {"wheel_left": np.floor(left / q) * q, "wheel_right": np.floor(right / q) * q}
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        return {**super().describe(), "counts_per_rev": self.counts_per_rev}
+
+
+class SensorSuite:
+    """The sensors fitted to a robot, read together at every controller tick.
+
+    Parameters
+    ----------
+    sensors : sequence of Sensor
+        At most one sensor per measurement key.
+    """
+
+    def __init__(self, sensors: Sequence[Sensor]) -> None:
+        self.sensors = tuple(sensors)
+        seen: dict[str, str] = {}
+        for sensor in self.sensors:
+            if not isinstance(sensor, Sensor):
+                raise ConfigError(f"sensors must be Sensor objects; got "
+                                  f"{type(sensor).__name__}")
+            for key in sensor.keys:
+                if key in seen:
+                    raise ConfigError(f"measurement {key!r} would come from two sensors "
+                                      f"({seen[key]} and {sensor.name}); fit one")
+                seen[key] = sensor.name
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """Every measurement key produced, in sensor order."""
+        return tuple(k for s in self.sensors for k in s.keys)
+
+    @property
+    def needs_derivative(self) -> bool:
+        """True if a sensor needs the state derivative."""
+        return any(s.needs_derivative for s in self.sensors)
+
+    def by_name(self) -> dict[str, Sensor]:
+        """The sensors by name."""
+        return {s.name: s for s in self.sensors}
+
+    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray]) -> None:
+        """Reset every sensor (re-seeding its stream)."""
+        for sensor in self.sensors:
+            sensor.reset(batch, dt=dt, geometry=geometry)
+
+    def read(self, t: float, x: np.ndarray, xdot: np.ndarray | None) -> dict[str, np.ndarray]:
+        """All held readings at tick time ``t``; keys as :attr:`keys`, arrays (N,)."""
+        out: dict[str, np.ndarray] = {}
+        for sensor in self.sensors:
+            out.update(sensor.read(t, x, xdot))
+        return out
+
+    def describe(self) -> list[dict[str, Any]]:
+        """JSON-ready settings of every sensor."""
+        return [s.describe() for s in self.sensors]

@@ -1,0 +1,108 @@
+"""Actuators: torque limit and lag, PWM duty quantisation, deadzone, battery voltage and sag
+(twipkit.sim.actuators)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twipkit.errors import ConfigError
+from twipkit.model import load_model
+from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
+
+
+@pytest.fixture(scope="module")
+def motor_robot():
+    return load_model("arduino_pd")
+
+
+@pytest.fixture(scope="module")
+def torque_robot():
+    return load_model("muhammad2013")
+
+
+def test_torque_limit_clips(torque_robot):
+    act = TorqueActuator(torque_limit=2.0)
+    act.reset(2, model=torque_robot)
+    act.set_request(np.array([[5.0, -1.0], [-7.0, 2.5]]))
+    np.testing.assert_array_equal(act.apply(np.zeros((2, 6)), 1e-3), [[2.0, -1.0],
+                                                                       [-2.0, 2.0]])
+
+
+def test_torque_lag_is_exact_first_order(torque_robot):
+    """A step request through T = 20 ms: the lag state after t is 1 - exp(-t/T) exactly, and
+    each substep's applied value is the exact mean over that substep."""
+    T, h = 0.02, 1e-3
+    act = TorqueActuator(torque_limit=None, time_constant=T)
+    act.reset(1, model=torque_robot)
+    act.set_request(np.array([[1.0, 1.0]]))
+    means = [act.apply(np.zeros((1, 6)), h)[0, 0] for _ in range(40)]
+    assert act._tau[0, 0] == pytest.approx(1 - math.exp(-40 * h / T), rel=1e-12)
+    k = np.arange(40)
+    exact = 1 - (T / h) * (np.exp(-k * h / T) - np.exp(-(k + 1) * h / T))
+    np.testing.assert_allclose(means, exact, rtol=1e-12)
+
+
+def test_pwm_duty_quantised_to_bits(motor_robot):
+    drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=8)
+    np.testing.assert_allclose(drv.duty(np.array([[6.0, -6.0]])), [[128 / 255, -128 / 255]])
+    np.testing.assert_allclose(drv.duty(np.array([[0.02, 20.0]])), [[0.0, 1.0]])
+    # every duty is a whole number of 1/255 steps
+    duties = drv.duty(np.linspace(-13, 13, 1001)[:, None].repeat(2, axis=1))
+    np.testing.assert_allclose(duties * 255, np.round(duties * 255), atol=1e-9)
+    assert np.max(np.abs(duties)) == 1.0
+    fine = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None)
+    assert fine.duty(np.array([[6.01, 0]]))[0, 0] == pytest.approx(6.01 / 12)
+
+
+def test_applied_voltage_uses_actual_battery(motor_robot):
+    """The firmware scales by the nominal 12 V; a battery at 10.5 V delivers less (seed 003's
+    dependence on the battery voltage)."""
+    drv = PWMMotorDriver(nominal_voltage=12.0, battery_voltage=10.5, pwm_bits=None)
+    drv.reset(1, model=motor_robot)
+    drv.set_request(np.array([[12.0, 6.0]]))
+    np.testing.assert_allclose(drv.apply(np.zeros((1, 6)), 1e-3), [[10.5, 5.25]])
+
+
+def test_deadzone(motor_robot):
+    drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, deadzone=0.5)
+    drv.reset(1, model=motor_robot)
+    drv.set_request(np.array([[0.4, -0.6]]))
+    np.testing.assert_allclose(drv.apply(np.zeros((1, 6)), 1e-3), [[0.0, -0.6]])
+
+
+def test_battery_sag_from_previous_current(motor_robot):
+    """At rest (no back-EMF) each motor draws V / R_a. The first substep sees no current yet;
+    the second sags by R_int * sum(duty * i) with the first substep's currents."""
+    Ra = motor_robot.params.motor.resistance
+    drv = PWMMotorDriver(nominal_voltage=12.0, internal_resistance=0.3, pwm_bits=None)
+    drv.reset(1, model=motor_robot)
+    drv.set_request(np.array([[6.0, 12.0]]))
+    x = np.zeros((1, 6))
+    first = drv.apply(x, 1e-3)
+    np.testing.assert_allclose(first, [[6.0, 12.0]])
+    second = drv.apply(x, 1e-3)
+    i_batt = 0.5 * 6.0 / Ra + 1.0 * 12.0 / Ra
+    v = 12.0 - 0.3 * i_batt
+    np.testing.assert_allclose(drv.supply_voltage, [v])
+    np.testing.assert_allclose(second, [[0.5 * v, v]])
+    np.testing.assert_allclose(motor_robot.motor_current(x, first), [[6.0 / Ra, 12.0 / Ra]])
+
+
+def test_actuator_must_match_input_unit(motor_robot, torque_robot):
+    with pytest.raises(ConfigError, match="'N m'"):
+        TorqueActuator(torque_limit=1.0).reset(1, model=motor_robot)
+    with pytest.raises(ConfigError, match="'V'"):
+        PWMMotorDriver(nominal_voltage=12.0).reset(1, model=torque_robot)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"nominal_voltage": -1.0}, "nominal_voltage"),
+    ({"nominal_voltage": 12.0, "pwm_bits": 0}, "pwm_bits"),
+    ({"nominal_voltage": 12.0, "deadzone": -0.1}, "deadzone"),
+])
+def test_bad_pwm_settings(kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        PWMMotorDriver(**kwargs)

@@ -1,0 +1,230 @@
+"""Scenario files: validation errors that name the key, running, outputs written atomically,
+every example scenario runs (twipkit.sim.scenario, twipkit.sim.output)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twipkit.errors import ConfigError
+from twipkit.sim import output as output_module
+from twipkit.sim.result import CSV_COLUMNS
+from twipkit.sim.scenario import (
+    build_sensors,
+    load_scenario,
+    reference_function,
+    run_scenario,
+)
+
+EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+
+BASE = """
+[scenario]
+name = "test"
+duration = 0.3
+seed = 1
+
+[robot]
+preset = "muhammad2013"
+
+[controller]
+kind = "lqr"
+rate_hz = 100.0
+[controller.options]
+q = { x = 1.0, v = 1.0, psi = 1.0, psi_dot = 1.0, phi = 100.0, phi_dot = 1.0 }
+
+[sensors.gyro]
+noise_std = 0.01
+
+[sensors.encoders]
+counts_per_rev = 1024
+
+[actuator]
+kind = "torque"
+torque_limit = 30.0
+time_constant = 0.005
+
+[initial]
+phi = "5deg"
+
+[reference]
+x_rate = 0.5
+v = 0.5
+psi = "2deg"
+
+[[disturbance]]
+kind = "impulse"
+start = 0.1
+impulse = 1.0
+duration = 0.02
+"""
+
+
+def _write(tmp_path: Path, text: str, name: str = "scenario.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_base_scenario_parses(tmp_path):
+    sc = load_scenario(_write(tmp_path, BASE))
+    assert sc.name == "test"
+    assert sc.dt == pytest.approx(0.01)
+    assert sc.initial[4] == pytest.approx(math.radians(5))
+    ref = reference_function(sc)
+    np.testing.assert_allclose(ref(2.0), [1.0, 0.5, math.radians(2), 0, 0, 0])
+    assert sc.controller["options"]["q"]["phi"] == 100.0
+
+
+@pytest.mark.parametrize("old, new, match", [
+    ("noise_std = 0.01", "nosie_std = 0.01", r"unknown key sensors\.gyro\.nosie_std"),
+    ("seed = 1", "sed = 1", r"unknown key scenario\.sed"),
+    ("duration = 0.3\n", "", r"missing key scenario\.duration"),
+    ('rate_hz = 100.0', 'rate_hz = "fast"', r"controller\.rate_hz must be a finite number"),
+    ('phi = "5deg"', 'phi = "5 degrees"', r"initial\.phi must be a number \(rad\)"),
+    ('phi = "5deg"', 'theta = 0.1', r"unknown key initial\.theta"),
+    ('kind = "lqr"', 'kind = "lqg"', r"controller\.kind must be one of"),
+    ('[actuator]', '[actuators]', r"unknown section \[actuators\]"),
+    ('kind = "torque"', 'kind = "pwm"', r"unknown key actuator\.torque_limit"),
+    ('torque_limit = 30.0', 'torque_limit = true', r"actuator\.torque_limit must be a finite"),
+    ('counts_per_rev = 1024', 'counts_per_rev = 10.5',
+     r"sensors\.encoders\.counts_per_rev must be a non-negative integer"),
+    ('impulse = 1.0', 'force = 1.0', r"unknown key disturbance\[0\]\.force"),
+])
+def test_typos_are_config_errors_naming_file_and_key(tmp_path, old, new, match):
+    assert old in BASE
+    path = _write(tmp_path, BASE.replace(old, new, 1))
+    with pytest.raises(ConfigError, match=match) as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
+    assert "\n" not in str(info.value)      # one clear line for the CLI
+
+
+def test_invalid_toml_and_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_scenario(_write(tmp_path, "[scenario\nname = 1"))
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_scenario(tmp_path / "nope.toml")
+
+
+def test_wrong_actuator_for_the_robot(tmp_path):
+    sc = load_scenario(_write(tmp_path, BASE.replace('kind = "torque"\ntorque_limit = 30.0\n'
+                                                     'time_constant = 0.005',
+                                                     'kind = "pwm"\nnominal_voltage = 12.0')))
+    with pytest.raises(ConfigError, match=r"actuator\.kind = 'pwm' drives robots whose input "
+                                          r"is 'V'"):
+        run_scenario(sc)
+
+
+def test_sensor_seeds_spawned_from_scenario_seed(tmp_path):
+    sc = load_scenario(_write(tmp_path, BASE))
+    a, b = build_sensors(sc)["gyro"], build_sensors(sc)["gyro"]
+    assert a.seed.entropy == b.seed.entropy == 1
+    assert a.seed.spawn_key == (1,)          # gyro is child 1 of (accelerometer, gyro, ...)
+
+
+def test_run_scenario_same_seed_same_result(tmp_path):
+    sc = load_scenario(_write(tmp_path, BASE))
+    r1, r2 = run_scenario(sc), run_scenario(sc)
+    assert r1.status == ("ok",)
+    np.testing.assert_array_equal(r1.states, r2.states)
+    np.testing.assert_array_equal(r1.measurements["gyro_pitch"], r2.measurements["gyro_pitch"])
+    r3 = run_scenario(load_scenario(_write(tmp_path, BASE.replace("seed = 1", "seed = 2"),
+                                           "other.toml")))
+    assert not np.array_equal(r1.measurements["gyro_pitch"], r3.measurements["gyro_pitch"])
+    # the reference ramp reached the controller
+    np.testing.assert_allclose(r1.references[0, :, 0], 0.5 * r1.t)
+
+
+def test_variation_makes_a_batch(tmp_path):
+    text = BASE + "\n[variation]\nmass_scale = [1.0, 2.0]\ninertia_scale = [1.0, 2.0]\n"
+    res = run_scenario(load_scenario(_write(tmp_path, text)))
+    assert res.n_robots == 2
+    assert res.status == ("ok", "ok")
+    assert np.max(np.abs(res.states[0] - res.states[1])) > 1e-4
+
+
+# ------------------------------------------------------------------ outputs
+def test_write_simulation_files_and_columns(tmp_path):
+    res = run_scenario(load_scenario(_write(tmp_path, BASE)))
+    out = output_module.write_simulation(res, None, tmp_path / "run")
+    assert sorted(p.name for p in out.iterdir()) == [
+        "commands.png", "metrics.json", "path.png", "tilt.png", "trajectory.csv",
+        "velocity.png", "yaw.png"]
+    with (out / "trajectory.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    assert tuple(rows[0][:11]) == CSV_COLUMNS == (
+        "t", "x", "v", "psi", "psi_dot", "phi", "phi_dot", "X", "Y", "u_left", "u_right")
+    assert {"gyro_pitch", "wheel_left"} <= set(rows[0][11:])
+    assert len(rows) == 1 + len(res.t)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["metrics"]["status"] == "ok"
+    assert metrics["metrics"]["fall_time"] is None
+    assert set(metrics["metrics"]["steps"]) == {"phi", "v", "psi"}
+    assert "overshoot" in metrics["metrics"]["steps"]["phi"]
+    assert metrics["metrics"]["command_peak"] > 0
+
+
+def test_write_simulation_is_atomic(tmp_path, monkeypatch):
+    """An error while writing (here: in the plots) leaves no output folder and no temporary
+    folder; a previous result stays as it was."""
+    res = run_scenario(load_scenario(_write(tmp_path, BASE)))
+
+    def boom(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    import twipkit.report.plots as plots
+
+    monkeypatch.setattr(plots, "save_simulation_plots", boom)
+    with pytest.raises(KeyboardInterrupt):
+        output_module.write_simulation(res, None, tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["scenario.toml"]
+
+    previous = tmp_path / "old"
+    previous.mkdir()
+    (previous / "keep.txt").write_text("x")
+    with pytest.raises(KeyboardInterrupt):
+        output_module.write_simulation(res, None, previous)
+    assert [p.name for p in previous.iterdir()] == ["keep.txt"]
+
+
+def test_fallen_run_outputs(tmp_path):
+    text = BASE.replace('phi = "5deg"', 'phi = "60deg"').replace("torque_limit = 30.0",
+                                                                 "torque_limit = 2.0")
+    res = run_scenario(load_scenario(_write(tmp_path, text)))
+    assert res.status == ("fallen",)
+    out = output_module.write_simulation(res, None, tmp_path / "fell", plots=False)
+    metrics = json.loads((out / "metrics.json").read_text())["metrics"]
+    assert metrics["status"] == "fallen"
+    assert metrics["fall_time"] == pytest.approx(res.end_time[0])
+    assert "skipped" in metrics["steps"]["phi"]
+    with (out / "trajectory.csv").open() as fh:
+        assert len(list(csv.reader(fh))) == 1 + res.trajectory_length(0)
+
+
+# ------------------------------------------------------------------ the examples
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_every_example_runs(path):
+    """Each example, shortened to 0.3 s: it loads, builds and runs (the full runs are
+    checked by `twip simulate` in CI)."""
+    sc = load_scenario(path).with_duration(0.3)
+    res = run_scenario(sc)
+    assert res.t[-1] == pytest.approx(0.3)
+    assert res.status[0] in ("ok", "fallen", "diverged")
+    if "qparam" not in path.stem:      # see examples/README.md: the qparam design falls
+        assert res.status == ("ok",) * res.n_robots
+
+
+def test_there_is_an_example_per_controller_kind():
+    from twipkit.control.factory import CONTROLLER_KINDS
+
+    kinds = {load_scenario(p).controller["kind"] for p in EXAMPLES}
+    assert kinds == set(CONTROLLER_KINDS)
+    robots = {load_scenario(p).robot.get("preset") for p in EXAMPLES}
+    assert {"muhammad2013", "arduino_pd"} <= robots

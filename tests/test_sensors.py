@@ -1,0 +1,223 @@
+"""Sensors: statistics measured from samples match their settings; geometry of the
+accelerometer, gyro, tilt sensor and encoders (twipkit.sim.sensors)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twipkit.errors import ConfigError
+from twipkit.estimation.complementary import tilt_from_accelerometer
+from twipkit.model import load_model
+from twipkit.sim.sensors import (
+    Accelerometer,
+    Gyro,
+    SensorSuite,
+    TiltSensor,
+    WheelEncoders,
+    geometry_from_params,
+)
+
+G = 9.81
+N = 20000   # robots per sample: one read gives N independent draws
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model("muhammad2013")
+
+
+def _reset(sensor, model, batch=1, dt=0.001, params=None):
+    sensor.reset(batch, dt=dt, geometry=geometry_from_params(model, params, batch))
+    return sensor
+
+
+def _state(batch=1, **values):
+    x = np.zeros((batch, 6))
+    for k, name in enumerate(("x", "v", "psi", "psi_dot", "phi", "phi_dot")):
+        x[:, k] = values.get(name, 0.0)
+    return x
+
+
+# ------------------------------------------------------------------ accelerometer
+def test_accelerometer_upright_at_rest_reads_0_g(model):
+    acc = _reset(Accelerometer(rate_hz=None, mount_height=0.3), model)
+    x = _state()
+    r = acc.read(0.0, x, model.state_derivative(x, np.zeros(2)))
+    assert r["accel_forward"][0] == pytest.approx(0.0, abs=1e-12)
+    assert r["accel_up"][0] == pytest.approx(G, abs=1e-12)
+
+
+def test_accelerometer_static_tilt_matches_contract(model):
+    """Held still (zero accelerations) at phi: (-g sin phi, g cos phi); the contract's tilt
+    formula recovers phi."""
+    acc = _reset(Accelerometer(rate_hz=None, mount_height=0.3), model)
+    x = _state(phi=0.2)
+    r = acc.read(0.0, x, np.zeros((1, 6)))
+    assert r["accel_forward"][0] == pytest.approx(-G * math.sin(0.2), abs=1e-12)
+    assert r["accel_up"][0] == pytest.approx(G * math.cos(0.2), abs=1e-12)
+    assert tilt_from_accelerometer(r["accel_forward"], r["accel_up"])[0] == pytest.approx(0.2)
+
+
+def test_accelerometer_includes_the_bodys_acceleration(model):
+    """Upright with a wheel torque: the sensor point at h accelerates by v' + h phi'' along
+    the heading, and that appears in accel_forward (the reason seed 003 filters)."""
+    h = 0.3
+    acc = _reset(Accelerometer(rate_hz=None, mount_height=h), model)
+    x = _state()
+    xdot = model.state_derivative(x, np.array([[5.0, 5.0]]))
+    r = acc.read(0.0, x, xdot)
+    expected = xdot[0, 1] + h * xdot[0, 5]
+    assert abs(expected) > 1.0
+    assert r["accel_forward"][0] == pytest.approx(expected, rel=1e-12)
+    assert r["accel_up"][0] == pytest.approx(G, abs=1e-12)
+    # centripetal: spinning in pitch at phi_dot, the point is pulled toward the axle
+    x = _state(phi_dot=2.0)
+    r = acc.read(1.0, x, np.zeros((1, 6)))
+    assert r["accel_up"][0] == pytest.approx(G - h * 4.0, abs=1e-12)
+
+
+def test_accelerometer_on_a_slope_sees_true_gravity(model):
+    """On a 0.1 rad slope (uphill ahead), held still with the body along the true vertical
+    (phi = slope): reads (0, g)."""
+    params = model.param_vector()
+    params[-1] = 0.1
+    acc = _reset(Accelerometer(rate_hz=None, mount_height=0.3), model, params=params)
+    r = acc.read(0.0, _state(phi=0.1), np.zeros((1, 6)))
+    assert r["accel_forward"][0] == pytest.approx(0.0, abs=1e-12)
+    assert r["accel_up"][0] == pytest.approx(G, abs=1e-12)
+
+
+@pytest.mark.parametrize("setting", [{"noise_std": 0.05}, {"noise_density": 0.004}])
+def test_accelerometer_noise_std_from_samples(model, setting):
+    """Per-sample std: 0.05 m/s^2, or density 0.004 m/s^2/sqrt(Hz) at 200 Hz = 0.0566. Over
+    20000 samples the sample std's relative standard error is 0.5 %: 3 % tolerance."""
+    acc = _reset(Accelerometer(rate_hz=200.0, mount_height=0.0, seed=1, **setting), model,
+                 batch=N)
+    r = acc.read(0.0, _state(N), np.zeros((N, 6)))
+    expected = setting.get("noise_std", 0.004 * math.sqrt(200.0))
+    assert np.std(r["accel_forward"]) == pytest.approx(expected, rel=0.03)
+    assert np.std(r["accel_up"]) == pytest.approx(expected, rel=0.03)
+    assert np.mean(r["accel_up"]) == pytest.approx(G, abs=4 * expected / math.sqrt(N))
+
+
+# ------------------------------------------------------------------ gyro
+def test_gyro_noise_and_constant_bias(model):
+    gyro = _reset(Gyro(rate_hz=None, noise_std=0.02, bias=[0.01, -0.03], seed=5), model,
+                  batch=N)
+    r = gyro.read(0.0, _state(N, phi_dot=0.5, psi_dot=0.2), None)
+    assert np.std(r["gyro_pitch"]) == pytest.approx(0.02, rel=0.03)
+    se = 4 * 0.02 / math.sqrt(N)
+    assert np.mean(r["gyro_pitch"]) == pytest.approx(0.51, abs=se)
+    assert np.mean(r["gyro_yaw"]) == pytest.approx(0.17, abs=se)
+
+
+def test_gyro_yaw_axis_tilts_with_the_body(model):
+    gyro = _reset(Gyro(rate_hz=None), model)
+    r = gyro.read(0.0, _state(psi_dot=1.0, phi=0.5), None)
+    assert r["gyro_yaw"][0] == pytest.approx(math.cos(0.5))
+
+
+def test_gyro_bias_random_walk_variance_grows_linearly(model):
+    """Bias random walk 0.01 rad/s/sqrt(s) at 100 Hz: after t s the bias variance is
+    1e-4 t. 4000 robots give the variance to ~2.2 % (standard error sqrt(2/4000)); 10 %."""
+    n, rate, b = 4000, 100.0, 0.01
+    gyro = _reset(Gyro(rate_hz=rate, bias_random_walk=b, seed=9), model, batch=n, dt=0.01)
+    x = _state(n)
+    variances = {}
+    for k in range(301):
+        gyro.read(k / rate, x, None)
+        if k in (100, 300):
+            variances[k / rate] = np.var(gyro.bias[:, 0])
+    assert variances[1.0] == pytest.approx(b * b * 1.0, rel=0.10)
+    assert variances[3.0] == pytest.approx(b * b * 3.0, rel=0.10)
+
+
+def test_same_seed_same_noise_different_seed_differs(model):
+    def draw(seed):
+        g = _reset(Gyro(rate_hz=None, noise_std=0.1, seed=seed), model, batch=5)
+        return g.read(0.0, _state(5), None)["gyro_pitch"]
+
+    np.testing.assert_array_equal(draw(3), draw(3))
+    assert not np.array_equal(draw(3), draw(4))
+    seq = np.random.SeedSequence(7).spawn(2)
+    np.testing.assert_array_equal(draw(seq[0]), draw(seq[0]))   # re-expanded at reset
+
+
+# ------------------------------------------------------------------ tilt sensor
+def test_tilt_resolution_and_range(model):
+    """Seed 002's inclinometer: 0.05 deg rms, +/-20 deg linear range (saturates)."""
+    res = math.radians(0.05)
+    tilt = _reset(TiltSensor(rate_hz=None, resolution=res, range=math.radians(20), seed=2),
+                  model, batch=N)
+    r = tilt.read(0.0, _state(N, phi=0.1), None)["tilt"]
+    assert np.std(r) == pytest.approx(res, rel=0.03)
+    assert np.mean(r) == pytest.approx(0.1, abs=4 * res / math.sqrt(N))
+    clipped = _reset(TiltSensor(rate_hz=None, resolution=0.0, range=math.radians(20)), model)
+    assert clipped.read(0.0, _state(phi=0.6), None)["tilt"][0] == pytest.approx(
+        math.radians(20))
+
+
+def test_tilt_bandwidth_is_a_first_order_low_pass(model):
+    """A 125 Hz tilt sine through the 125 Hz first-order low-pass: gain 1/sqrt(2), phase -45
+    deg (sampled at 50 kHz; FOH discretisation error is O((f dt)^2), far below 0.5 %)."""
+    f, dt = 125.0, 2e-5
+    tilt = _reset(TiltSensor(rate_hz=None, resolution=0.0, bandwidth_hz=f), model, dt=dt)
+    t = np.arange(0, 0.08, dt)
+    amp = 0.01
+    out = np.array([tilt.read(tk, _state(phi=amp * math.sin(2 * math.pi * f * tk)),
+                              None)["tilt"][0] for tk in t])
+    last = t >= 0.04    # after 5 time constants (tau = 1.27 ms) x 6
+    tt = t[last]
+    basis = np.column_stack([np.sin(2 * math.pi * f * tt), np.cos(2 * math.pi * f * tt)])
+    (a, b), *_ = np.linalg.lstsq(basis, out[last], rcond=None)
+    assert math.hypot(a, b) / amp == pytest.approx(1 / math.sqrt(2), rel=5e-3)
+    assert math.degrees(math.atan2(b, a)) == pytest.approx(-45.0, abs=0.3)
+
+
+# ------------------------------------------------------------------ encoders
+def test_encoder_quantisation_step(model):
+    """Seed 003: 1024 counts/rev. Readings are whole counts, floor of the true relative
+    angle, and a slow roll steps through them one count at a time."""
+    enc = _reset(WheelEncoders(rate_hz=None, counts_per_rev=1024), model)
+    q = 2 * math.pi / 1024
+    assert enc.step == pytest.approx(q)
+    R, L = model.params.wheel_radius, model.params.half_track
+    xs = np.linspace(0.0, 0.01, 2001)
+    left = []
+    for k, xv in enumerate(xs):
+        r = enc.read(k * 0.001, _state(x=xv, psi=0.01, phi=0.02), None)
+        true_left = (xv - L * 0.01) / R - 0.02
+        assert true_left - q < r["wheel_left"][0] <= true_left + 1e-12
+        counts = r["wheel_left"][0] / q
+        assert counts == pytest.approx(round(counts), abs=1e-9)
+        left.append(r["wheel_left"][0])
+    steps = np.unique(np.round(np.diff(left) / q, 9))
+    np.testing.assert_array_equal(steps, [0.0, 1.0])
+
+
+def test_sensor_faster_than_controller_rejected(model):
+    with pytest.raises(ConfigError, match="faster than the controller"):
+        _reset(Gyro(rate_hz=2000.0), model, dt=0.001)
+
+
+def test_noisy_sensor_needs_a_seed():
+    with pytest.raises(ConfigError, match="no seed"):
+        Gyro(rate_hz=None, noise_std=0.1)
+    with pytest.raises(ConfigError, match="noise_std or noise_density, not both"):
+        Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.1, noise_density=0.1,
+                      seed=1)
+
+
+def test_suite_rejects_duplicate_keys():
+    with pytest.raises(ConfigError, match="two sensors"):
+        SensorSuite([Gyro(rate_hz=None), Gyro(rate_hz=None)])
+
+
+def test_linear_plant_needs_geometry():
+    plant = load_model("lee_kaist")
+    enc = WheelEncoders(rate_hz=None, counts_per_rev=100)
+    with pytest.raises(ConfigError, match="wheel_radius"):
+        enc.reset(1, dt=0.01, geometry=geometry_from_params(plant, None, 1))
