@@ -115,7 +115,7 @@ def _gain_claims(model: Any) -> tuple[list[Claim], dict[str, Any]]:
                 claims.append(compare_number(
                     f"{label}_{i + 1} {name}", value, float(mine), rel_tol=GAIN_RTOL,
                     reason=reason, source=SOURCE_GAINS,
-                    section=f"Gains K_i and reference scaling N_i (section IV), per wheel"))
+                    section="Gains K_i and reference scaling N_i (section IV), per wheel"))
     return claims, gains
 
 
