@@ -1,13 +1,23 @@
-"""Published values of the four seed papers, each with its citation.
-
-These are comparison targets for the reproductions and the tests -- never output. Cleaned-up
-numbers from shared/reference/published-values.md; magnitudes as printed, with signs (where
-given) in twipkit's conventions. The seed files are in shared/seeds/.
-"""
+"""Seed 000 (Muhammad et al. 2013): published models, gains and simulation results."""
 
 from __future__ import annotations
 
 import math
+
+__all__ = [
+    "SEED000",
+    "SEED000_A_TABLE",
+    "SEED000_B_TABLE",
+    "SEED000_DOUBLED",
+    "SEED000_GAIN_ORDER",
+    "SEED000_K",
+    "SEED000_MISPRINTED_B",
+    "SEED000_N",
+    "SEED000_PREMISES",
+    "SEED000_PUSH",
+    "SEED000_SPEC",
+    "SEED000_TRACKING",
+]
 
 # ============================================================================ seed 000
 SEED000 = "seed 000 (Muhammad, Buyamin, Ahmad, Nawawi, Bature, IJMME-IJENS 13(5), 2013)"
