@@ -27,6 +27,8 @@ Controller kinds and their options (all optional unless marked)::
                     output_limit = command limit in the robot's input unit (si units)
                     speed_loop = {kp, ki, error_limit, tilt_limit}, yaw_loop = {kp, kd}
                     derivative = "difference" | "rate", indexing = "paper" | "immediate"
+                    loop_period = s (a seed-003 set's kd read per loop, not per second)
+                    signal = "error" | "reference" (what switches the two-level gains)
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ _OPTIONS: dict[str, tuple[str, ...]] = {
     "conventional": (),
     "qparam": ("outputs", "q", "overshoot", "settling", "observer_poles", "h21_limit"),
     "pid": ("gains", "units", "battery_voltage", "output_limit", "speed_loop", "yaw_loop",
-            "derivative", "indexing"),
+            "derivative", "indexing", "loop_period", "signal"),
 }
 
 
@@ -242,7 +244,10 @@ def _pid(model: Any, options: Mapping[str, Any], dt: float, where: str):
     named = isinstance(gains, str)
     units_name = options.get("units", "pwm" if named else "si")
     if named:
-        balance = pid.seed003_gains(gains)
+        loop_period = options.get("loop_period")
+        balance = pid.seed003_gains(gains, signal=options.get("signal", "error"),
+                                    loop_period=None if loop_period is None
+                                    else float(loop_period))
     elif isinstance(gains, Mapping):
         _check_keys(gains, ("kp", "ki", "kd"), f"{where} gains")
         balance = pid.PIDGains(**{k: float(v) for k, v in gains.items()},
