@@ -129,3 +129,30 @@ def test_design_bad_input(args, message):
     result = run(*args)
     assert result.exit_code == 2, result.output
     assert message in result.stderr and "Traceback" not in result.output
+
+
+def test_simulate_writes_outputs(tmp_path):
+    out = tmp_path / "run"
+    result = run("simulate", "examples/muhammad2013_lqr.toml", "--out", str(out),
+                 "--duration", "0.5", "--no-plots")
+    assert result.exit_code == 0, result.output
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[:11] == ["t", "x", "v", "psi", "psi_dot", "phi", "phi_dot", "X", "Y",
+                           "u_left", "u_right"]
+    assert json.loads((out / "metrics.json").read_text())["metrics"]["status"] == "ok"
+
+
+def test_simulate_bad_scenario_is_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(open("examples/muhammad2013_lqr.toml").read().replace("duration", "duratoin",
+                                                                         1))
+    result = run("simulate", str(bad), "--out", str(tmp_path / "out"))
+    assert result.exit_code == 2 and "duratoin" in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_reproduce_list_and_unknown():
+    listed = run("reproduce", "--list")
+    assert listed.exit_code == 0 and "muhammad2013" in listed.stdout
+    bad = run("reproduce", "seed999", "--out", "/tmp/never")
+    assert bad.exit_code == 2 and "unknown study 'seed999'" in bad.stderr

@@ -10,6 +10,7 @@ import json
 import math
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
@@ -333,6 +334,95 @@ def design_command(
         return
     _out.print(f"{kind} controller for {model.name} at {rate:g} Hz", markup=False)
     _print_description({k: v for k, v in data.items() if k not in ("states", "inputs", "robot")})
+
+
+# ----------------------------------------------------------------------------- simulate
+def _progress_bar(description: str):
+    """A rich progress bar as a (done, total) callback; a no-op when not on a terminal."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    progress = Progress(TextColumn(description), BarColumn(),
+                        TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(),
+                        console=_err, transient=True,
+                        disable=not _err.is_terminal)
+    task = progress.add_task(description, total=1.0)
+
+    def update(done: int, total: int) -> None:
+        progress.update(task, completed=done, total=max(total, 1))
+
+    return progress, update
+
+
+@app.command("simulate")
+@_cli_errors
+def simulate_command(
+    scenario: Path = typer.Argument(..., help="Scenario TOML file (see examples/)."),
+    out: Path = typer.Option(..., "--out", help="Folder for trajectory.csv, metrics.json and "
+                             "the plots (replaced atomically)."),
+    duration: float = typer.Option(None, "--duration", help="Override the scenario's "
+                                   "duration, s."),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="Write PNG plots."),
+) -> None:
+    """Simulate a scenario and write its trajectory, metrics and plots.
+
+    Example: twip simulate examples/muhammad2013_scheduled.toml --out run/
+    """
+    from twipkit.sim.output import simulation_metrics, write_simulation
+    from twipkit.sim.scenario import load_scenario, run_scenario
+
+    spec = load_scenario(scenario)
+    if duration is not None:
+        if not (math.isfinite(duration) and duration > 0):
+            raise ConfigError(f"--duration: expected a positive number of seconds; got "
+                              f"{duration}")
+        spec = spec.with_duration(duration)
+    bar, update = _progress_bar(f"simulating {scenario.name}")
+    with bar:
+        result = run_scenario(spec, progress=update)
+    metrics = simulation_metrics(result)
+    write_simulation(result, metrics, out, plots=plots)
+    status = ", ".join(sorted(set(result.status)))
+    _out.print(f"{spec.name}: {status}, {result.t[-1]:.3g} s simulated; wrote {out}/",
+               markup=False)
+
+
+# ----------------------------------------------------------------------------- reproduce
+@app.command("reproduce")
+@_cli_errors
+def reproduce_command(
+    study: str = typer.Argument(None, help="A study name (see --list) or 'all'."),
+    out: Path = typer.Option(Path("report"), "--out", help="Folder for the reports."),
+    quick: bool = typer.Option(False, "--quick", help="Shortened simulations (for CI)."),
+    list_: bool = typer.Option(False, "--list", help="List the studies and exit."),
+) -> None:
+    """Reproduce a seed paper's study: figures, results.json, report.md and report.html.
+
+    Example: twip reproduce all --out report/
+    """
+    from twipkit.studies.base import STUDIES, run_studies
+    from twipkit.studies.claims import tally
+
+    if list_:
+        for name, (_module, seed) in STUDIES.items():
+            _out.print(f"{name:14s} {seed}", markup=False)
+        return
+    if not study:
+        raise ConfigError("name a study (twip reproduce --list) or 'all'")
+    names = list(STUDIES) if study == "all" else [study]
+    for name in names:
+        if name not in STUDIES:
+            raise ConfigError(f"unknown study {name!r}; expected one of "
+                              f"{', '.join(STUDIES)} or 'all'")
+
+    def report(message: str) -> None:
+        _err.print(f"  {message}", markup=False, highlight=False)
+
+    done = run_studies(names, out, quick=quick, progress=report)
+    for name, outcome in done:
+        _out.print(f"{name}: {tally(outcome.claims)} -> {out / name / 'report.html'}",
+                   markup=False)
+    if len(done) > 1:
+        _out.print(f"index: {out / 'index.html'}", markup=False)
 
 
 def main() -> None:
