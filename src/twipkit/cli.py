@@ -170,20 +170,11 @@ def robot_show(robot: str = typer.Argument(..., help="Preset name or path to a r
 
 # ----------------------------------------------------------------------------- linearize
 def _linear_model(robot: str, at: str | None, method: str):
+    from twipkit.control.factory import design_linear_model
     from twipkit.model import load_model
 
-    if method not in ("jacobian", "sector"):
-        raise ConfigError(f"--method: expected 'jacobian' or 'sector'; got {method!r}")
-    model = load_model(robot)
-    point = parse_assignments(at, option="--at")
-    if method == "sector":
-        extra = sorted(set(point) - {"phi", "phi_dot", "v", "psi_dot"})
-        if extra:
-            raise ConfigError(f"--at: a sector model is scheduled on phi and phi_dot (and the "
-                              f"speeds v, psi_dot); got {', '.join(extra)}")
-        return model.sector_model(point.get("phi", 0.0), point.get("phi_dot", 0.0),
-                                  v=point.get("v", 0.0), psi_dot=point.get("psi_dot", 0.0))
-    return model.linearize(point)
+    config = {"method": method, "at": parse_assignments(at, option="--at")}
+    return design_linear_model(load_model(robot), config, where="--at/--method")
 
 
 @app.command("linearize")

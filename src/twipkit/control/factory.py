@@ -110,7 +110,7 @@ def design_linear_model(model: Any, config: Mapping[str, Any], where: str = "con
         return model.sector_model(point.get("phi", 0.0), point.get("phi_dot", 0.0),
                                   v=point.get("v", 0.0), psi_dot=point.get("psi_dot", 0.0))
     if method != "jacobian":
-        raise ConfigError(f"{where}: method must be 'jacobian' or 'sector'; got {method!r}")
+        raise ConfigError(f"{where}: method: expected 'jacobian' or 'sector'; got {method!r}")
     return model.linearize(point)
 
 

@@ -41,22 +41,11 @@ import numpy as np
 
 from twipkit.errors import ConfigError
 from twipkit.names import N_INPUTS
+from twipkit.validation import check_number
 
 __all__ = ["Actuator", "IdealActuator", "PWMMotorDriver", "TorqueActuator"]
 
 
-def _number(value: Any, what: str, *, positive: bool = False, non_negative: bool = False
-            ) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(f"{what} must be a number; got {value!r}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ConfigError(f"{what} must be finite; got {value!r}")
-    if positive and number <= 0:
-        raise ConfigError(f"{what} must be positive; got {value!r}")
-    if non_negative and number < 0:
-        raise ConfigError(f"{what} must not be negative; got {value!r}")
-    return number
 
 
 class Actuator:
@@ -138,9 +127,9 @@ class TorqueActuator(Actuator):
 
     def __init__(self, *, torque_limit: float | None, time_constant: float = 0.0) -> None:
         super().__init__()
-        self.torque_limit = None if torque_limit is None else _number(
+        self.torque_limit = None if torque_limit is None else check_number(
             torque_limit, "actuator torque_limit (N m)", positive=True)
-        self.time_constant = _number(time_constant, "actuator time_constant (s)",
+        self.time_constant = check_number(time_constant, "actuator time_constant (s)",
                                      non_negative=True)
         self._tau = np.zeros((1, N_INPUTS))
 
@@ -209,11 +198,11 @@ class PWMMotorDriver(Actuator):
                  internal_resistance: float = 0.0, pwm_bits: int | None = 8,
                  deadzone: float = 0.0) -> None:
         super().__init__()
-        self.nominal_voltage = _number(nominal_voltage, "actuator nominal_voltage (V)",
+        self.nominal_voltage = check_number(nominal_voltage, "actuator nominal_voltage (V)",
                                        positive=True)
-        self.battery_voltage = self.nominal_voltage if battery_voltage is None else _number(
+        self.battery_voltage = self.nominal_voltage if battery_voltage is None else check_number(
             battery_voltage, "actuator battery_voltage (V)", positive=True)
-        self.internal_resistance = _number(internal_resistance,
+        self.internal_resistance = check_number(internal_resistance,
                                            "actuator internal_resistance (ohm)",
                                            non_negative=True)
         if pwm_bits is not None and (isinstance(pwm_bits, bool) or not isinstance(
@@ -221,7 +210,7 @@ class PWMMotorDriver(Actuator):
             raise ConfigError(f"actuator pwm_bits must be an integer from 1 to 32 (or None "
                               f"for a continuous duty); got {pwm_bits!r}")
         self.pwm_bits = None if pwm_bits is None else int(pwm_bits)
-        self.deadzone = _number(deadzone, "actuator deadzone (V)", non_negative=True)
+        self.deadzone = check_number(deadzone, "actuator deadzone (V)", non_negative=True)
         self._model: Any = None
         self._params: np.ndarray | None = None
         self._duty = np.zeros((1, N_INPUTS))

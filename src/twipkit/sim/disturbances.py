@@ -27,6 +27,7 @@ import numpy as np
 from twipkit.errors import ConfigError
 from twipkit.names import N_DISTURBANCES
 from twipkit.params import PARAM_NAMES
+from twipkit.validation import check_number
 
 __all__ = ["ForceDisturbance", "application_vector", "force_impulse", "force_pulse",
            "force_step", "total_force", "varied_params"]
@@ -34,18 +35,6 @@ __all__ = ["ForceDisturbance", "application_vector", "force_impulse", "force_pul
 _TARGETS = ("body", "left", "right", "wheels")
 
 
-def _number(value: Any, what: str, *, positive: bool = False, non_negative: bool = False
-            ) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(f"{what} must be a number; got {value!r}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ConfigError(f"{what} must be finite; got {value!r}")
-    if positive and number <= 0:
-        raise ConfigError(f"{what} must be positive; got {value!r}")
-    if non_negative and number < 0:
-        raise ConfigError(f"{what} must not be negative; got {value!r}")
-    return number
 
 
 def application_vector(on: str, *, height: float | None = None,
@@ -72,11 +61,11 @@ def application_vector(on: str, *, height: float | None = None,
         return np.array([0.0, 0.5, 0.5])
     if height is None:
         return np.array([1.0, 0.0, 0.0])
-    h = _number(height, "force height (m above the axle)")
+    h = check_number(height, "force height (m above the axle)")
     if com_height is None:
         raise ConfigError("a force at a height needs the robot's com_height (a physical "
                           "robot); got none")
-    d = _number(com_height, "com_height (m)", positive=True)
+    d = check_number(com_height, "com_height (m)", positive=True)
     share = h / d    # module docstring: same generalised forces as the force at P
     return np.array([share, 0.5 * (1.0 - share), 0.5 * (1.0 - share)])
 
@@ -147,7 +136,7 @@ class ForceDisturbance:
 
 def _build(kind: str, *, start: float, duration: float, force: Any, on: str,
            height: float | None, com_height: float | None) -> ForceDisturbance:
-    start = _number(start, f"{kind} start (s)", non_negative=True)
+    start = check_number(start, f"{kind} start (s)", non_negative=True)
     magnitude = np.asarray(force, dtype=float)
     if not np.all(np.isfinite(magnitude)) or magnitude.ndim > 1:
         raise ConfigError(f"{kind} force must be a finite number (N) or one per robot; got "
@@ -177,7 +166,7 @@ def force_pulse(*, start: float, duration: float, force: float | Sequence[float]
                 on: str = "body", height: float | None = None,
                 com_height: float | None = None) -> ForceDisturbance:
     """A rectangular force pulse: ``force`` N for ``duration`` s from ``start`` s."""
-    duration = _number(duration, "pulse duration (s)", positive=True)
+    duration = check_number(duration, "pulse duration (s)", positive=True)
     return _build("pulse", start=start, duration=duration, force=force, on=on, height=height,
                   com_height=com_height)
 
@@ -190,7 +179,7 @@ def force_impulse(*, start: float, impulse: float | Sequence[float], duration: f
     The pulse's force is ``impulse / duration``; a real push is never instantaneous, and a
     duration of a few ms (shorter than the controller's reaction) is a fair kick.
     """
-    duration = _number(duration, "impulse duration (s)", positive=True)
+    duration = check_number(duration, "impulse duration (s)", positive=True)
     imp = np.asarray(impulse, dtype=float)
     out = _build("impulse", start=start, duration=duration, force=imp / duration, on=on,
                  height=height, com_height=com_height)

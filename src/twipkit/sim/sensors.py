@@ -50,6 +50,7 @@ import numpy as np
 
 from twipkit.errors import ConfigError
 from twipkit.names import STATE_INDEX
+from twipkit.validation import check_number
 
 __all__ = ["Accelerometer", "Gyro", "Sensor", "SensorSuite", "TiltSensor", "WheelEncoders",
            "geometry_from_params", "sensor_point_acceleration", "white_noise_std"]
@@ -59,18 +60,6 @@ _X, _V, _PSI, _W, _PHI, _PD = (STATE_INDEX[k] for k in
 SeedLike = int | np.random.SeedSequence | np.random.Generator
 
 
-def _number(value: Any, what: str, *, positive: bool = False, non_negative: bool = False
-            ) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(f"{what} must be a number; got {value!r}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ConfigError(f"{what} must be finite; got {value!r}")
-    if positive and number <= 0:
-        raise ConfigError(f"{what} must be positive; got {value!r}")
-    if non_negative and number < 0:
-        raise ConfigError(f"{what} must not be negative; got {value!r}")
-    return number
 
 
 def _pair(value: Any, what: str) -> np.ndarray:
@@ -78,8 +67,8 @@ def _pair(value: Any, what: str) -> np.ndarray:
     if isinstance(value, (list, tuple, np.ndarray)):
         if len(value) != 2:
             raise ConfigError(f"{what} must be one number or two; got {value!r}")
-        return np.array([_number(v, what) for v in value])
-    number = _number(value, what)
+        return np.array([check_number(v, what) for v in value])
+    number = check_number(value, what)
     return np.array([number, number])
 
 
@@ -111,9 +100,9 @@ def white_noise_std(*, noise_std: float | None, noise_density: float | None,
         raise ConfigError(f"{what}: give noise_std or noise_density, not both; got "
                           f"noise_std={noise_std!r}, noise_density={noise_density!r}")
     if noise_std is not None:
-        return _number(noise_std, f"{what} noise_std", non_negative=True)
+        return check_number(noise_std, f"{what} noise_std", non_negative=True)
     if noise_density is not None:
-        return _number(noise_density, f"{what} noise_density", non_negative=True) * math.sqrt(
+        return check_number(noise_density, f"{what} noise_density", non_negative=True) * math.sqrt(
             rate_hz)
     return 0.0
 
@@ -195,7 +184,7 @@ class Sensor:
     needs_derivative: bool = False
 
     def __init__(self, *, rate_hz: float | None, seed: SeedLike | None = None) -> None:
-        self.rate_hz = None if rate_hz is None else _number(rate_hz, f"{self.name} rate_hz",
+        self.rate_hz = None if rate_hz is None else check_number(rate_hz, f"{self.name} rate_hz",
                                                             positive=True)
         self.seed = None if seed is None else _seed(seed, self.name)
         self.rng: np.random.Generator | None = None
@@ -294,14 +283,14 @@ class Accelerometer(Sensor):
                  bias: float | Sequence[float] = 0.0, range: float | None = None,
                  seed: SeedLike | None = None) -> None:
         super().__init__(rate_hz=rate_hz, seed=seed)
-        self.mount_height = _number(mount_height, "accelerometer mount_height (m)",
+        self.mount_height = check_number(mount_height, "accelerometer mount_height (m)",
                                     non_negative=True)
         self.noise_std_setting = noise_std
         self.noise_density = noise_density
         white_noise_std(noise_std=noise_std, noise_density=noise_density, rate_hz=1.0,
                         what="accelerometer")  # validate now
         self.bias = _pair(bias, "accelerometer bias (m/s^2)")
-        self.range = None if range is None else _number(range, "accelerometer range (m/s^2)",
+        self.range = None if range is None else check_number(range, "accelerometer range (m/s^2)",
                                                         positive=True)
         if (noise_std or noise_density) and seed is None:
             raise ConfigError("accelerometer has noise but no seed; give it a seed")
@@ -380,9 +369,9 @@ class Gyro(Sensor):
         white_noise_std(noise_std=noise_std, noise_density=noise_density, rate_hz=1.0,
                         what="gyro")
         self.bias0 = _pair(bias, "gyro bias (rad/s)")
-        self.bias_random_walk = _number(bias_random_walk, "gyro bias_random_walk "
+        self.bias_random_walk = check_number(bias_random_walk, "gyro bias_random_walk "
                                         "(rad/s/sqrt(s))", non_negative=True)
-        self.range = None if range is None else _number(range, "gyro range (rad/s)",
+        self.range = None if range is None else check_number(range, "gyro range (rad/s)",
                                                         positive=True)
         if (noise_std or noise_density or self.bias_random_walk) and seed is None:
             raise ConfigError("gyro has noise or a bias random walk but no seed; give it a "
@@ -447,10 +436,10 @@ class TiltSensor(Sensor):
                  bandwidth_hz: float | None = None, range: float | None = None,
                  seed: SeedLike | None = None) -> None:
         super().__init__(rate_hz=rate_hz, seed=seed)
-        self.resolution = _number(resolution, "tilt resolution (rad rms)", non_negative=True)
-        self.bandwidth_hz = None if bandwidth_hz is None else _number(
+        self.resolution = check_number(resolution, "tilt resolution (rad rms)", non_negative=True)
+        self.bandwidth_hz = None if bandwidth_hz is None else check_number(
             bandwidth_hz, "tilt bandwidth_hz (Hz)", positive=True)
-        self.range = None if range is None else _number(range, "tilt range (rad)",
+        self.range = None if range is None else check_number(range, "tilt range (rad)",
                                                         positive=True)
         if self.resolution and seed is None:
             raise ConfigError("tilt sensor has resolution noise but no seed; give it a seed")
