@@ -21,6 +21,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from twipkit.errors import ParameterError
+from twipkit.validation import check_number
 
 __all__ = [
     "PARAM_NAMES",
@@ -191,14 +192,9 @@ _NON_NEGATIVE = ("friction_body_wheel", "friction_wheel_ground")
 
 
 def _check_number(value: Any, name: str, where: str, *, positive: bool | None) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{where}: {name} must be a number; got {value!r}")
-    if not math.isfinite(value):
-        raise ParameterError(f"{where}: {name} must be finite; got {value!r}")
-    if positive is True and value <= 0:
-        raise ParameterError(f"{where}: {name} must be positive; got {value!r}")
-    if positive is False and value < 0:
-        raise ParameterError(f"{where}: {name} must not be negative; got {value!r}")
+    # positive: True -> > 0, False -> >= 0, None -> any finite number
+    check_number(value, f"{where}: {name}", positive=positive is True,
+                 non_negative=positive is False, error=ParameterError)
 
 
 # --------------------------------------------------------------------------- TOML schema
