@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.closed_loop import balance
 from twipkit.control.scheduled import (
     SEED000_PREMISE_POINTS,
     GainSchedule,
@@ -126,31 +127,6 @@ def test_bad_input(model, full):
         design_schedule(object(), points=[(0.0, 0.0)])
 
 
-def _balance(model, controllers, *, t_end, dt=1e-3, phi0=0.2):
-    """RK4 (one step per tick) with ZOH; returns phi histories (n_ctrl, n_steps)."""
-    n = len(controllers)
-    x = np.zeros((n, 6))
-    x[:, 4] = phi0
-    for c in controllers:
-        c.reset(1)
-    steps = round(t_end / dt)
-    phis = np.empty((n, steps))
-    ref = np.zeros((1, 6))
-    for k in range(steps):
-        u = np.vstack([c.step(k * dt, x[i:i + 1], ref) for i, c in enumerate(controllers)])
-
-        def f(s, u=u):
-            return model.state_derivative(s, u)
-
-        k1 = f(x)
-        k2 = f(x + dt / 2 * k1)
-        k3 = f(x + dt / 2 * k2)
-        k4 = f(x + dt * k3)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        phis[:, k] = x[:, 4]
-    return phis
-
-
 def test_scheduled_and_conventional_balance_nonlinear_model(model, full):
     # 0.2 rad initial tilt, 1 ms ZOH ticks, 15 s: seed 000's slow dominant pair
     # (-0.4 +/- 0.55j) decays as exp(-0.4 t), 0.2 e^-6 = 5e-4 < 0.01 rad; never beyond 1 rad.
@@ -158,6 +134,6 @@ def test_scheduled_and_conventional_balance_nonlinear_model(model, full):
              ScheduledController(full, dt=1e-3, interpolation="linear"),
              ScheduledController(seed000_schedule(model, mirror="none"), dt=1e-3),
              conventional_controller(model, dt=1e-3)]
-    phis = _balance(model, ctrls, t_end=15.0)
+    phis = balance(model, ctrls, t_end=15.0)
     assert np.all(np.isfinite(phis)) and np.all(np.abs(phis) < 1.0)
     np.testing.assert_array_less(np.abs(phis[:, -1]), 0.01)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.closed_loop import balance
 from twipkit.control.state_feedback import (
     SEED000_DRIVE_POLES,
     SEED000_YAW_POLES,
@@ -352,31 +353,6 @@ def test_integral_action_updates():
 
 
 # --------------------------------------------------------------------------- nonlinear
-def _balance(model, controllers, *, t_end, dt=1e-3, phi0=0.2):
-    """RK4 (one step per tick) with ZOH: returns phi histories (n_ctrl, n_steps)."""
-    n = len(controllers)
-    x = np.zeros((n, 6))
-    x[:, 4] = phi0
-    for c in controllers:
-        c.reset(1)
-    steps = round(t_end / dt)
-    phis = np.empty((n, steps))
-    ref = np.zeros((1, 6))
-    for k in range(steps):
-        u = np.vstack([c.step(k * dt, x[i:i + 1], ref) for i, c in enumerate(controllers)])
-
-        def f(s, u=u):
-            return model.state_derivative(s, u)
-
-        k1 = f(x)
-        k2 = f(x + dt / 2 * k1)
-        k3 = f(x + dt / 2 * k2)
-        k4 = f(x + dt * k3)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        phis[:, k] = x[:, 4]
-        if not np.all(np.isfinite(x)):
-            break
-    return phis
 
 
 def test_state_feedback_balances_nonlinear_model():
@@ -391,7 +367,7 @@ def test_state_feedback_balances_nonlinear_model():
         StateFeedbackController(lqr(lin, q={"x": 1, "phi": 100, "psi": 1}), dt=1e-3),
         StateFeedbackController(lqr(lin, q={"x": 1, "phi": 100, "psi": 1}, dt=1e-3), dt=1e-3),
     ]
-    phis = _balance(m, ctrls, t_end=12.0)
+    phis = balance(m, ctrls, t_end=12.0)
     assert np.all(np.isfinite(phis))
     assert np.all(np.abs(phis) < 1.0)
     np.testing.assert_array_less(np.abs(phis[:, -1]), 0.01)
