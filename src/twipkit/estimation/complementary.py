@@ -36,6 +36,7 @@ from twipkit.names import N_STATES, STATE_INDEX
 __all__ = [
     "ComplementaryEstimator",
     "ComplementaryFilter",
+    "TiltOdometryEstimator",
     "WheelOdometry",
     "complementary_coefficient",
     "complementary_time_constant",
@@ -227,17 +228,17 @@ class WheelOdometry:
         return x, self.v, psi, yaw_rate
 
 
-class ComplementaryEstimator(Estimator):
-    """Full state estimate from seed 003's sensors.
+class TiltOdometryEstimator(Estimator):
+    """Shared frame of the tilt-filter estimators: a tilt filter plus wheel odometry.
 
-    Complementary-filtered tilt, the gyro's tilt rate, wheel odometry.
+    Subclasses own ``self.filter`` and define :meth:`_tilt`, which turns this tick's gyro
+    reading and absolute angle into (phi, phi_dot). Everything else -- which measurements are
+    read, the odometry for x, v, psi, psi_dot, resetting -- is here, once.
 
     Parameters
     ----------
     dt : float
         Sample period, s.
-    a, tau : float, optional
-        Complementary filter coefficient or time constant (s); exactly one (seed 003: a = 0.8).
     tilt_source : {"accelerometer", "tilt"}
         Absolute angle fed to the filter: :func:`tilt_from_accelerometer` of ``accel_forward``
         and ``accel_up``, or an inclinometer's ``tilt``.
@@ -251,22 +252,16 @@ class ComplementaryEstimator(Estimator):
         psi_dot from differenced encoders or from ``gyro_yaw``.
     rate_tau : float, optional
         Low-pass time constant of the differenced encoder rates, s (:class:`WheelOdometry`).
-
-    Notes
-    -----
-    ``phi_dot`` is the gyro reading itself (a gyro bias passes straight through; the
-    Kalman filter in :mod:`twipkit.estimation.kalman` estimates it).
     """
 
-    kind = "complementary"
+    filter: Any
 
-    def __init__(self, *, dt: float, a: float | None = None, tau: float | None = None,
+    def __init__(self, *, dt: float,
                  tilt_source: Literal["accelerometer", "tilt"] = "accelerometer",
                  wheel_radius: float | None = None, half_track: float | None = None,
                  encoders: bool = True, yaw_rate: Literal["encoders", "gyro"] = "encoders",
                  rate_tau: float | None = None) -> None:
         super().__init__(dt=dt)
-        self.filter = ComplementaryFilter(dt=self.dt, a=a, tau=tau)
         if tilt_source not in ("accelerometer", "tilt"):
             raise ConfigError(f"tilt_source must be 'accelerometer' or 'tilt'; got "
                               f"{tilt_source!r}")
@@ -283,24 +278,6 @@ class ComplementaryEstimator(Estimator):
                                   "(or pass encoders=False)")
             self.odometry = WheelOdometry(dt=self.dt, wheel_radius=wheel_radius,
                                           half_track=half_track, rate_tau=rate_tau)
-        self.reset(1)
-
-    @classmethod
-    def from_params(cls, params: Any, *, dt: float, a: float | None = None,
-                    tau: float | None = None, **options: Any) -> ComplementaryEstimator:
-        """Build from a :class:`twipkit.params.RobotParams` (its wheel radius and half track)."""
-        return cls(dt=dt, a=a, tau=tau, wheel_radius=params.wheel_radius,
-                   half_track=params.half_track, **options)
-
-    @property
-    def a(self) -> float:
-        """Filter coefficient (eq. 2)."""
-        return self.filter.a
-
-    @property
-    def tau(self) -> float:
-        """Filter time constant, s."""
-        return self.filter.tau
 
     @property
     def required_measurements(self) -> tuple[str, ...]:
@@ -320,6 +297,10 @@ class ComplementaryEstimator(Estimator):
         if self.odometry is not None:
             self.odometry.reset(self.batch)
 
+    def _tilt(self, gyro: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(phi, phi_dot) from this tick's gyro rate (rad/s) and absolute angle (rad)."""
+        raise NotImplementedError
+
     def update(self, t: float, measurements: Mapping[str, np.ndarray],
                command: np.ndarray | None = None) -> np.ndarray:
         """One tick; returns the (N, 6) state estimate (the command is not used)."""
@@ -328,15 +309,14 @@ class ComplementaryEstimator(Estimator):
             angle = tilt_from_accelerometer(m["accel_forward"], m["accel_up"])
         else:
             angle = m["tilt"]
-        gyro = m["gyro_pitch"]
-        phi = self.filter.update(gyro, angle)
+        phi, phi_dot = self._tilt(m["gyro_pitch"], angle)
         out = np.zeros((self.batch, N_STATES))
         out[:, STATE_INDEX["phi"]] = phi
-        out[:, STATE_INDEX["phi_dot"]] = gyro
-        gyro_yaw = m.get("gyro_yaw")
+        out[:, STATE_INDEX["phi_dot"]] = phi_dot
+        gyro_yaw = m["gyro_yaw"] if self.yaw_rate == "gyro" else None
         if self.odometry is not None:
             x, v, psi, psi_dot = self.odometry.update(m["wheel_left"], m["wheel_right"], phi,
-                                                      gyro, psi_dot=gyro_yaw)
+                                                      phi_dot, psi_dot=gyro_yaw)
             out[:, STATE_INDEX["x"]] = x
             out[:, STATE_INDEX["v"]] = v
             out[:, STATE_INDEX["psi"]] = psi
@@ -348,10 +328,67 @@ class ComplementaryEstimator(Estimator):
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
         out = super().describe()
-        out.update({"a": self.a, "tau": self.tau, "tilt_source": self.tilt_source,
-                    "encoders": self.encoders, "yaw_rate": self.yaw_rate})
+        out.update({"tilt_source": self.tilt_source, "encoders": self.encoders,
+                    "yaw_rate": self.yaw_rate})
         if self.odometry is not None:
             out.update({"wheel_radius": self.odometry.radius,
                         "half_track": self.odometry.half_track,
                         "rate_tau": self.odometry.rate_tau})
+        return out
+
+
+class ComplementaryEstimator(TiltOdometryEstimator):
+    """Full state estimate from seed 003's sensors.
+
+    Complementary-filtered tilt, the gyro's tilt rate, wheel odometry; the sensor options are
+    those of :class:`TiltOdometryEstimator`.
+
+    Parameters
+    ----------
+    dt : float
+        Sample period, s.
+    a, tau : float, optional
+        Complementary filter coefficient or time constant (s); exactly one (seed 003: a = 0.8).
+    **options
+        ``tilt_source``, ``wheel_radius``, ``half_track``, ``encoders``, ``yaw_rate``,
+        ``rate_tau`` (:class:`TiltOdometryEstimator`).
+
+    Notes
+    -----
+    ``phi_dot`` is the gyro reading itself (a gyro bias passes straight through; the
+    Kalman filter in :mod:`twipkit.estimation.kalman` estimates it).
+    """
+
+    kind = "complementary"
+
+    def __init__(self, *, dt: float, a: float | None = None, tau: float | None = None,
+                 **options: Any) -> None:
+        super().__init__(dt=dt, **options)
+        self.filter = ComplementaryFilter(dt=self.dt, a=a, tau=tau)
+        self.reset(1)
+
+    @classmethod
+    def from_params(cls, params: Any, *, dt: float, a: float | None = None,
+                    tau: float | None = None, **options: Any) -> ComplementaryEstimator:
+        """Build from a :class:`twipkit.params.RobotParams` (its wheel radius and half track)."""
+        return cls(dt=dt, a=a, tau=tau, wheel_radius=params.wheel_radius,
+                   half_track=params.half_track, **options)
+
+    @property
+    def a(self) -> float:
+        """Filter coefficient (eq. 2)."""
+        return self.filter.a
+
+    @property
+    def tau(self) -> float:
+        """Filter time constant, s."""
+        return self.filter.tau
+
+    def _tilt(self, gyro: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.filter.update(gyro, angle), gyro
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready settings."""
+        out = super().describe()
+        out.update({"a": self.a, "tau": self.tau})
         return out

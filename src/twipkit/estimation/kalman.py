@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -45,7 +45,10 @@ from twipkit.estimation.base import (
     check_measurements,
     check_sensor_names,
 )
-from twipkit.estimation.complementary import WheelOdometry, tilt_from_accelerometer
+from twipkit.estimation.complementary import (
+    TiltOdometryEstimator,
+    tilt_from_accelerometer,
+)
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
 
 __all__ = [
@@ -192,7 +195,7 @@ class TiltBiasKalman:
         return self.angle, self.bias
 
 
-class KalmanTiltEstimator(Estimator):
+class KalmanTiltEstimator(TiltOdometryEstimator):
     """Full state estimate: Kalman tilt and gyro bias, bias-corrected tilt rate, odometry.
 
     Parameters
@@ -201,14 +204,9 @@ class KalmanTiltEstimator(Estimator):
         Sample period, s.
     gyro_variance, bias_walk, angle_variance : float
         Noise model, see :class:`TiltBiasKalman` ((rad/s)^2, (rad/s)^2/s, rad^2).
-    tilt_source : {"accelerometer", "tilt"}
-        Absolute angle measured (accelerometer's atan2, or an inclinometer).
-    wheel_radius, half_track : float, optional
-        R and L, m; required with ``encoders=True``.
-    encoders : bool
-        Read the wheel encoders for x, v, psi, psi_dot (otherwise those are 0).
-    rate_tau : float, optional
-        Low-pass time constant of the differenced encoder rates, s.
+    **options
+        ``tilt_source``, ``wheel_radius``, ``half_track``, ``encoders``, ``yaw_rate``,
+        ``rate_tau`` (:class:`~twipkit.estimation.complementary.TiltOdometryEstimator`).
 
     Notes
     -----
@@ -218,78 +216,27 @@ class KalmanTiltEstimator(Estimator):
     kind = "kalman_tilt"
 
     def __init__(self, *, dt: float, gyro_variance: float, bias_walk: float,
-                 angle_variance: float,
-                 tilt_source: Literal["accelerometer", "tilt"] = "accelerometer",
-                 wheel_radius: float | None = None, half_track: float | None = None,
-                 encoders: bool = True, rate_tau: float | None = None) -> None:
-        super().__init__(dt=dt)
+                 angle_variance: float, **options: Any) -> None:
+        super().__init__(dt=dt, **options)
         self.filter = TiltBiasKalman(dt=self.dt, gyro_variance=gyro_variance,
                                      bias_walk=bias_walk, angle_variance=angle_variance)
-        if tilt_source not in ("accelerometer", "tilt"):
-            raise ConfigError(f"tilt_source must be 'accelerometer' or 'tilt'; got "
-                              f"{tilt_source!r}")
-        self.tilt_source = tilt_source
-        self.encoders = bool(encoders)
-        self.odometry: WheelOdometry | None = None
-        if self.encoders:
-            if wheel_radius is None or half_track is None:
-                raise ConfigError("wheel odometry needs wheel_radius and half_track (m); got "
-                                  f"wheel_radius={wheel_radius!r}, half_track={half_track!r} "
-                                  "(or pass encoders=False)")
-            self.odometry = WheelOdometry(dt=self.dt, wheel_radius=wheel_radius,
-                                          half_track=half_track, rate_tau=rate_tau)
         self.reset(1)
-
-    @property
-    def required_measurements(self) -> tuple[str, ...]:
-        """Measurement keys read by :meth:`update`."""
-        keys = ["gyro_pitch"]
-        keys += ["accel_forward", "accel_up"] if self.tilt_source == "accelerometer" else ["tilt"]
-        if self.encoders:
-            keys += ["wheel_left", "wheel_right"]
-        return tuple(keys)
 
     @property
     def bias(self) -> np.ndarray:
         """Gyro bias estimate, rad/s, (N,)."""
         return self.filter.bias
 
-    def reset(self, batch: int = 1) -> None:
-        """Clear the filter and odometry of ``batch`` robots."""
-        super().reset(batch)
-        self.filter.reset(self.batch)
-        if self.odometry is not None:
-            self.odometry.reset(self.batch)
-
-    def update(self, t: float, measurements: Mapping[str, np.ndarray],
-               command: np.ndarray | None = None) -> np.ndarray:
-        """One tick; returns the (N, 6) state estimate (the command is not used)."""
-        m = check_measurements(measurements, self.required_measurements, self.batch)
-        if self.tilt_source == "accelerometer":
-            angle = tilt_from_accelerometer(m["accel_forward"], m["accel_up"])
-        else:
-            angle = m["tilt"]
-        phi, bias = self.filter.update(m["gyro_pitch"], angle)
-        phi_dot = m["gyro_pitch"] - bias
-        out = np.zeros((self.batch, N_STATES))
-        out[:, STATE_INDEX["phi"]] = phi
-        out[:, STATE_INDEX["phi_dot"]] = phi_dot
-        if self.odometry is not None:
-            x, v, psi, psi_dot = self.odometry.update(m["wheel_left"], m["wheel_right"], phi,
-                                                      phi_dot)
-            out[:, STATE_INDEX["x"]] = x
-            out[:, STATE_INDEX["v"]] = v
-            out[:, STATE_INDEX["psi"]] = psi
-            out[:, STATE_INDEX["psi_dot"]] = psi_dot
-        return out
+    def _tilt(self, gyro: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        phi, bias = self.filter.update(gyro, angle)
+        return phi, gyro - bias
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
         out = super().describe()
         out.update({"gyro_variance": self.filter.gyro_variance,
                     "bias_walk": self.filter.bias_walk,
-                    "angle_variance": self.filter.angle_variance,
-                    "tilt_source": self.tilt_source, "encoders": self.encoders})
+                    "angle_variance": self.filter.angle_variance})
         return out
 
 
