@@ -18,9 +18,10 @@ The controller's command is therefore constant between ticks (zero-order hold), 
 ``delay_ticks = k`` the plant receives, over ``[t_j, t_j+1)``, what the controller computed at
 ``t_{j-k}``. The loop is numpy over the batch: no Python work grows with N.
 
-For speed later (a compiled back end), the plant part is kept in two pure functions of plain
-arrays -- :func:`plant_rhs` and :func:`rk4_step` -- and the generated model code is plain
-arithmetic that numba can compile; user controllers keep this plain-Python path.
+The plant part is kept in two pure functions of plain arrays -- :func:`plant_rhs` and
+:func:`rk4_step` -- and the generated model code is plain arithmetic that numba compiles:
+:func:`simulate` hands the configurations :mod:`twipkit.sim.compiled` covers to its compiled
+loop (same result); user controllers keep this plain-Python path.
 
 :func:`simulate_reference` runs the same tick loop with SciPy's adaptive ``solve_ivp``
 (DOP853, rtol 1e-10) between ticks instead of RK4: the accuracy reference for tests.
@@ -392,7 +393,7 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
              disturbances: Sequence[ForceDisturbance] = (), params: Any = None,
              fall_limit: float = math.radians(80.0), record_every: int = 1,
              progress: Progress | None = None,
-             description: dict[str, Any] | None = None) -> SimResult:
+             description: dict[str, Any] | None = None, backend: str = "auto") -> SimResult:
     """Simulate N robots under a sampled controller (module docstring for the tick order).
 
     Parameters
@@ -435,6 +436,10 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
         Called about 100 times during the run.
     description : dict, optional
         Added to the result's description (scenario name, ...).
+    backend : {"auto", "python"}
+        ``"auto"``: the compiled loop of :mod:`twipkit.sim.compiled` when numba is installed
+        and it covers the configuration (:func:`twipkit.sim.compiled.why_not`), else this
+        module's numpy loop; ``"python"``: always the numpy loop. Same result either way.
 
     Returns
     -------
@@ -454,6 +459,18 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
         raise SimulationError(f"substeps must be a positive integer; got {substeps!r}")
     else:
         n_sub = int(substeps)
+    if backend not in ("auto", "python"):
+        raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
+    if backend == "auto" and dt > 0:
+        from twipkit.sim import compiled
+
+        if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
+                            estimator=estimator) is None:
+            return compiled.run(model, controller, duration=duration, x0=x0,
+                                reference=reference, substeps=n_sub, delay_ticks=delay_ticks,
+                                actuator=actuator, disturbances=disturbances, params=params,
+                                fall_limit=fall_limit, record_every=record_every,
+                                progress=progress, description=description)
     return _run(model, controller, duration=duration, x0=x0, reference=reference,
                 delay_ticks=delay_ticks, actuator=actuator, sensors=sensors,
                 estimator=estimator, disturbances=disturbances, params=params,

@@ -1,0 +1,403 @@
+"""twipkit speed and scale benchmarks (issue 6): one command, one table, one JSON file.
+
+    python benchmarks/run.py            # about 3-5 minutes on 2 cores
+    python benchmarks/run.py --quick    # fewer repeats, smaller batches (a smoke run)
+
+Writes ``benchmarks/results.json`` and prints the table. Sections:
+
+(a) scenario S -- seed 000's tracking run (20 s, 1 kHz, nonlinear muhammad2013 plant, the
+    conventional pole-placement gains K_1/N_1, reference x = 5 t, v = 5, psi = pi/18, x0 phi =
+    pi/6): twipkit compiled and plain, python-control ``interconnect`` +
+    ``input_output_response``, SciPy ``solve_ivp`` RK45; wall time (median) and the error
+    against a tight reference *of the loop each simulates*: twipkit's sampled (ZOH) loop
+    against ``simulate_reference`` (DOP853, rtol 1e-10); python-control and SciPy simulate
+    the continuous static-feedback loop (python-control cannot mix a discrete controller
+    with a continuous plant), checked against solve_ivp DOP853 rtol 1e-12.
+(b) batch throughput, robot-steps/s (one robot-step = one 1 ms control step).
+(c) model load, ``import twipkit``, JIT warm-up (empty cache vs cached).
+(d) peak memory per robot (tracemalloc) for growing N.
+
+Ratios, never assertions: targets are reported with their verdict.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE))
+
+import model_load  # noqa: E402  (benchmarks/model_load.py)
+
+TRACK_START = np.array([0.0, 5.0, math.pi / 18, 0.0, 0.0, 0.0])
+TRACK_RATE = np.array([5.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+X0 = np.array([0.0, 0.0, 0.0, 0.0, math.pi / 6, 0.0])
+DURATION = 20.0
+DT = 1e-3
+
+
+def _median_time(fn: Any, repeats: int) -> tuple[float, Any]:
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def _track(t: float) -> np.ndarray:
+    # the study's reference (twipkit.studies.muhammad2013._tracking_reference): a Python callable
+    return np.array([5.0 * t, 5.0, math.pi / 18, 0.0, 0.0, 0.0])
+
+
+# --------------------------------------------------------------------------- (a) scenario S
+def scenario_s(repeats: int, plain_repeats: int) -> dict[str, Any]:
+    import control
+    from scipy.integrate import solve_ivp
+
+    from twipkit.control.factory import build_controller
+    from twipkit.model import load_model
+    from twipkit.sim.compiled import RampReference
+    from twipkit.sim.engine import simulate, simulate_reference
+
+    model = load_model("muhammad2013")
+    ctrl = build_controller(model, {"kind": "conventional"}, DT)
+    K, N = ctrl.design.K, ctrl.design.N
+    ramp = RampReference(TRACK_START, TRACK_RATE)
+    tp = np.linspace(0.0, DURATION, round(DURATION / DT) + 1)
+
+    def tw(reference: Any, backend: str = "auto") -> Any:
+        return simulate(model, ctrl, duration=DURATION, x0=X0, reference=reference,
+                        backend=backend)
+
+    tw(ramp)   # JIT / cache load outside the timing
+    t_ramp, res = _median_time(lambda: tw(ramp), repeats)
+    t_call, _ = _median_time(lambda: tw(_track), repeats)
+    t_plain, res_plain = _median_time(lambda: tw(_track, "python"), plain_repeats)
+    t0 = time.perf_counter()
+    ref_zoh = simulate_reference(model, ctrl, duration=DURATION, x0=X0, reference=_track,
+                                 rtol=1e-10)
+    t_ref_zoh = time.perf_counter() - t0
+    err_tw = float(np.max(np.abs(res.states[0] - ref_zoh.states[0])))
+    err_plain = float(np.max(np.abs(res_plain.states[0] - ref_zoh.states[0])))
+    agree = float(np.max(np.abs(res.states[0] - res_plain.states[0])))
+
+    # the continuous static-feedback loop u = -K x + N r(t)
+    def f_plant(t: float, x: np.ndarray, u: np.ndarray, params: Any) -> np.ndarray:
+        return model.state_derivative(x, u)
+
+    plant = control.nlsys(f_plant, None, inputs=["u_left", "u_right"],
+                          states=[f"x{i}" for i in range(6)],
+                          outputs=[f"x{i}" for i in range(6)], name="plant")
+    ctrl_sys = control.nlsys(
+        None, lambda t, x, u, params: -K @ u[:6] + N @ u[6:],
+        inputs=[f"x{i}" for i in range(6)] + [f"r{i}" for i in range(6)],
+        outputs=["u_left", "u_right"], name="ctrl")
+    loop = control.interconnect([plant, ctrl_sys], inplist=[f"r{i}" for i in range(6)],
+                                outlist=[f"x{i}" for i in range(6)])
+    r_pts = np.array([_track(t) for t in tp]).T
+
+    def pc() -> Any:
+        return control.input_output_response(loop, tp, r_pts, X0)
+
+    t_pc, resp = _median_time(pc, repeats)
+
+    def closed(t: float, x: np.ndarray) -> np.ndarray:
+        return model.state_derivative(x, -K @ x + N @ _track(t))
+
+    def rk45() -> Any:
+        return solve_ivp(closed, (0.0, DURATION), X0, method="RK45", t_eval=tp)
+
+    t_rk45, sol = _median_time(rk45, repeats)
+    t0 = time.perf_counter()
+    tight = solve_ivp(closed, (0.0, DURATION), X0, method="DOP853", t_eval=tp, rtol=1e-12,
+                      atol=1e-12)
+    t_tight = time.perf_counter() - t0
+    err_pc = float(np.max(np.abs(np.asarray(resp.states) - tight.y)))
+    err_rk45 = float(np.max(np.abs(sol.y - tight.y)))
+    return {
+        "description": "seed 000 tracking run, 20 s at 1 kHz, 20,001 points; error = max "
+                       "|state - reference| over the six states (m, rad, ...) and all points",
+        "twipkit_compiled_ramp_s": t_ramp,
+        "twipkit_compiled_callable_s": t_call,
+        "twipkit_plain_s": t_plain,
+        "python_control_s": t_pc,
+        "scipy_rk45_s": t_rk45,
+        "twipkit_error": err_tw, "twipkit_plain_error": err_plain,
+        "compiled_vs_plain_max_diff": agree,
+        "python_control_error": err_pc, "scipy_rk45_error": err_rk45,
+        "reference_zoh_s": t_ref_zoh, "reference_continuous_s": t_tight,
+        "speedup_vs_python_control": t_pc / t_ramp,
+        "speedup_vs_python_control_callable": t_pc / t_call,
+        "speedup_vs_scipy_rk45": t_rk45 / t_ramp,
+        "speedup_compiled_vs_plain": t_plain / t_ramp,
+    }
+
+
+# --------------------------------------------------------------------------- (b) throughput
+def _configs() -> dict[str, Any]:
+    from twipkit.control.factory import build_controller, build_estimator
+    from twipkit.model import load_model
+    from twipkit.sim.actuators import TorqueActuator
+    from twipkit.sim.sensors import Accelerometer, Gyro, WheelEncoders
+
+    model = load_model("muhammad2013")
+    sf = build_controller(model, {"kind": "conventional"}, DT)
+    pid_cfg = {"kind": "pid", "gains": {"kp": 100.0, "ki": 0.0, "kd": 10.0}, "units": "si",
+               "derivative": "rate", "yaw_loop": {"kp": 2.0, "kd": 0.5},
+               "speed_loop": {"kp": 0.1, "error_limit": 0.5, "tilt_limit": 0.2}}
+
+    def sensors() -> list[Any]:
+        return [Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=1),
+                Gyro(rate_hz=None, noise_std=0.002, bias_random_walk=1e-4, seed=2),
+                WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+
+    keys = tuple(k for s in sensors() for k in s.keys)
+    est_sf = None
+    try:
+        est_sf = build_estimator(model, {"kind": "complementary", "a": 0.98}, DT, keys)
+    except Exception as exc:  # reported, not fatal
+        print(f"  (complementary estimator unavailable: {exc})")
+    return {
+        "state_feedback": dict(model=model, controller=sf, kw={}),
+        "pid_family": dict(model=model, controller=build_controller(model, pid_cfg, DT),
+                           kw={"actuator": TorqueActuator(torque_limit=20.0)}),
+        "state_feedback_sensors": dict(model=model, controller=sf, sensors=sensors,
+                                       estimator=est_sf, kw={}),
+    }
+
+
+def throughput(sizes: list[int], repeats: int, budget: float) -> dict[str, Any]:
+    from twipkit.sim import compiled
+    from twipkit.sim.engine import simulate
+
+    out: dict[str, Any] = {}
+    rng = np.random.default_rng(0)
+    for name, cfg in _configs().items():
+        rows = []
+        for n in sizes:
+            sens = cfg.get("sensors")
+            kw = dict(cfg["kw"])
+            if sens is not None:
+                kw["sensors"] = sens()
+                kw["estimator"] = cfg["estimator"]
+            path = "compiled" if compiled.why_not(cfg["model"], cfg["controller"],
+                                                  **{k: kw.get(k) for k in (
+                                                      "actuator", "sensors", "estimator")}
+                                                  ) is None else "plain"
+            rate_guess = 5e6 if path == "compiled" else min(2e6, 3e3 * n)
+            ticks = int(min(20000, max(20, budget * rate_guess / n)))
+            x0 = np.zeros((n, 6))
+            x0[:, 4] = rng.uniform(-0.1, 0.1, n)
+            x0[:, 5] = rng.uniform(-0.2, 0.2, n)
+
+            def go(ticks: int = ticks, x0: np.ndarray = x0, kw: dict = kw,
+                   cfg: dict = cfg) -> Any:
+                return simulate(cfg["model"], cfg["controller"], duration=ticks * DT, x0=x0,
+                                reference=[0.0, 0.5, 0.0, 0.0, 0.0, 0.0],
+                                record_every=ticks, **kw)
+
+            go(10)   # warm-up (JIT cache, imports)
+            t, res = _median_time(go, repeats if path == "compiled" else 1)
+            ok = float(np.mean(res.ok))
+            rows.append({"N": n, "ticks": ticks, "path": path, "seconds": t,
+                         "robot_steps_per_s": n * ticks / t, "fraction_ok": ok})
+            print(f"  {name:24s} N={n:>7d} ticks={ticks:>6d} {path:8s} "
+                  f"{n * ticks / t:10.3g} robot-steps/s  ok={ok:.2f}")
+        out[name] = rows
+    return out
+
+
+def plant_profile() -> dict[str, Any]:
+    """Where a compiled robot-step goes: the cost of one plant right-hand side (4 per RK4
+    step) measured alone, against the whole step."""
+    from numba import njit, prange
+
+    from twipkit.model import load_model
+    from twipkit.sim import compiled
+
+    p = load_model("muhammad2013").param_vector()
+
+    @njit(parallel=True, fastmath=compiled._FASTMATH)
+    def evals(y: np.ndarray, p: np.ndarray, reps: int) -> float:
+        acc = 0.0
+        for i in prange(y.shape[0]):
+            out = np.empty(8)
+            yy = y[i].copy()
+            for _ in range(reps):
+                compiled._rhs(False, yy, 0.1, 0.1, 0.0, 0.0, 0.0, p, out)
+                yy[4] += 1e-9 * out[5]
+            acc += yy[4]
+        return acc
+
+    y = np.zeros((10000, 8))
+    y[:, 4] = 0.05
+    evals(y, p, 2)
+    reps = 200
+    t, _ = _median_time(lambda: evals(y, p, reps), 3)
+    rate = y.shape[0] * reps / t
+    return {"plant_rhs_evals_per_s": rate, "rk4_step_bound_robot_steps_per_s": rate / 4}
+
+
+# --------------------------------------------------------------------------- (c) start-up
+JIT = """
+import time, math
+t0 = time.perf_counter()
+from twipkit.model import load_model
+from twipkit.control.factory import build_controller
+from twipkit.sim.engine import simulate
+m = load_model("muhammad2013")
+c = build_controller(m, {"kind": "conventional"}, 1e-3)
+t1 = time.perf_counter()
+simulate(m, c, duration=0.01, x0=[0, 0, 0, 0, 0.1, 0])
+print(time.perf_counter() - t1)
+"""
+
+
+def startup(quick: bool) -> dict[str, Any]:
+    out = {
+        "warm_import_load_linearize_s": statistics.median(
+            model_load._fresh(model_load.WARM, 3 if quick else 5)),
+        "import_twipkit_s": statistics.median(model_load._fresh(model_load.IMPORT,
+                                                                3 if quick else 5)),
+    }
+    if not quick:
+        out["cold_derive_and_generate_s"] = statistics.median(
+            model_load._fresh(model_load.COLD, 1))
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}   # an empty cache, then a full one
+        runs = []
+        for _ in range(2):
+            proc = subprocess.run([sys.executable, "-c", JIT], capture_output=True, text=True,
+                                  check=True, env=env)
+            runs.append(float(proc.stdout.strip().splitlines()[-1]))
+    out["jit_first_call_empty_cache_s"] = runs[0]
+    out["jit_first_call_cached_s"] = runs[1]
+    return out
+
+
+# --------------------------------------------------------------------------- (d) memory
+def memory(sizes: list[int]) -> dict[str, Any]:
+    from twipkit.control.factory import build_controller
+    from twipkit.model import load_model
+    from twipkit.sim.engine import simulate
+
+    model = load_model("muhammad2013")
+    ctrl = build_controller(model, {"kind": "conventional"}, DT)
+    rows = []
+    for n in sizes:
+        x0 = np.zeros((n, 6))
+        x0[:, 4] = 0.05
+        tracemalloc.start()
+        simulate(model, ctrl, duration=0.1, x0=x0, record_every=100)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        rows.append({"N": n, "peak_bytes": peak, "bytes_per_robot": peak / n})
+    return {"recorded_samples": 2, "rows": rows,
+            "note": "recording adds N * T * 18 * 8 bytes for T recorded ticks"}
+
+
+# --------------------------------------------------------------------------- report
+def _verdicts(res: dict[str, Any]) -> list[str]:
+    s = res["scenario_s"]
+    fast = s["speedup_vs_python_control"]
+    better = s["twipkit_error"] <= s["python_control_error"]
+    lines = [f"scenario S vs python-control: {fast:.0f}x (target >= 100x; "
+             f"{'met' if fast >= 100 else 'MISSED'}), error {s['twipkit_error']:.2g} vs "
+             f"{s['python_control_error']:.2g} ({'equal or better' if better else 'WORSE'})"]
+    for name, factor in (("state_feedback", 1.0), ("pid_family", 3.0),
+                         ("state_feedback_sensors", 3.0)):
+        rows = [r for r in res["throughput"][name] if r["N"] >= 10000]
+        if not rows:
+            continue
+        best = max(r["robot_steps_per_s"] for r in rows)
+        target = 1e7 / factor
+        verdict = "met" if best >= target else f"MISSED by {target / best:.1f}x"
+        lines.append(f"{name}: {best:.3g} robot-steps/s at N >= 10,000 (target >= "
+                     f"{target:.3g}; {verdict}; path {rows[0]['path']})")
+    st = res["startup"]
+    t = st["warm_import_load_linearize_s"]
+    lines.append(f"import + load + linearise warm: {t:.2f} s (target < 1 s; "
+                 f"{'met' if t < 1 else 'MISSED'})")
+    return lines
+
+
+def table(res: dict[str, Any]) -> str:
+    s = res["scenario_s"]
+    out = ["(a) scenario S (20 s, 1 kHz, 20,001 points)",
+           f"  {'simulator':42s} {'wall s':>9s} {'vs python-control':>18s} {'max error':>10s}"]
+    rows = [("twipkit compiled, RampReference", s["twipkit_compiled_ramp_s"], s["twipkit_error"]),
+            ("twipkit compiled, Python callable ref.", s["twipkit_compiled_callable_s"],
+             s["twipkit_error"]),
+            ("twipkit plain numpy loop", s["twipkit_plain_s"], s["twipkit_plain_error"]),
+            ("python-control input_output_response*", s["python_control_s"],
+             s["python_control_error"]),
+            ("SciPy solve_ivp RK45*", s["scipy_rk45_s"], s["scipy_rk45_error"])]
+    for name, t, e in rows:
+        out.append(f"  {name:42s} {t:9.4f} {s['python_control_s'] / t:17.1f}x {e:10.2g}")
+    out.append("  * continuous static-feedback loop (python-control cannot sample the "
+               "controller); errors are against each loop's own tight reference")
+    out.append(f"  compiled vs plain, max |diff| over the run: "
+               f"{s['compiled_vs_plain_max_diff']:.2g}")
+    out.append("(b) batch throughput, robot-steps/s (1 robot-step = one 1 ms control step)")
+    for name, rows_b in res["throughput"].items():
+        cells = "  ".join(f"N={r['N']}: {r['robot_steps_per_s']:.3g} ({r['path']}, "
+                          f"{r['ticks']} ticks)" for r in rows_b)
+        out.append(f"  {name}: {cells}")
+    prof = res.get("profile")
+    if prof:
+        out.append(f"  profile: plant RHS alone {prof['plant_rhs_evals_per_s']:.3g} evals/s "
+                   f"-> RK4 bound {prof['rk4_step_bound_robot_steps_per_s']:.3g} "
+                   "robot-steps/s (4 RHS per step)")
+    st = res["startup"]
+    out.append("(c) start-up")
+    for k, v in st.items():
+        out.append(f"  {k:40s} {v:8.3f} s")
+    out.append("(d) peak memory per robot (tracemalloc, 2 recorded samples)")
+    for r in res["memory"]["rows"]:
+        out.append(f"  N={r['N']:>7d}: {r['peak_bytes'] / 2**20:8.2f} MiB, "
+                   f"{r['bytes_per_robot']:7.0f} B/robot")
+    out.append("targets")
+    out.extend("  " + v for v in _verdicts(res))
+    return "\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, smaller batches")
+    args = ap.parse_args()
+    q = args.quick
+    res: dict[str, Any] = {"machine": {"python": platform.python_version(),
+                                       "cpus": os.cpu_count(),
+                                       "platform": platform.platform()}}
+    print("(a) scenario S ...", flush=True)
+    res["scenario_s"] = scenario_s(repeats=3 if q else 5, plain_repeats=1 if q else 2)
+    print("(b) throughput ...", flush=True)
+    sizes = [1, 100, 10000] if q else [1, 100, 10000, 100000]
+    res["throughput"] = throughput(sizes, repeats=1 if q else 3, budget=0.3 if q else 1.0)
+    res["profile"] = plant_profile()
+    print("(c) start-up ...", flush=True)
+    res["startup"] = startup(q)
+    print("(d) memory ...", flush=True)
+    res["memory"] = memory([1000, 10000, 100000])
+    res["verdicts"] = _verdicts(res)
+    (HERE / "results.json").write_text(json.dumps(res, indent=2))
+    print(table(res))
+
+
+if __name__ == "__main__":
+    main()

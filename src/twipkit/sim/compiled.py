@@ -1,0 +1,797 @@
+"""The compiled fast path of :func:`twipkit.sim.engine.simulate` (numba, optional).
+
+:func:`simulate` calls :func:`run` whenever :func:`why_not` finds nothing it cannot compile;
+otherwise, or when numba is not installed (``pip install twipkit[fast]``), the plain numpy
+loop of :mod:`twipkit.sim.engine` runs. Both give the same :class:`~twipkit.sim.result.SimResult`
+(same fields, same description), equal to rounding (tests/test_compiled.py states the bound).
+
+What compiles
+-------------
+* plant: a nonlinear :class:`~twipkit.model.dynamics.TwipModel` (torque or motor-voltage
+  inputs), the generated equations compiled unchanged, per-robot parameter rows allowed;
+* controllers: :class:`~twipkit.control.state_feedback.StateFeedbackController` (absolute or
+  deviation form, integral action), :class:`~twipkit.control.scheduled.ScheduledController`
+  (nearest or linear), :class:`~twipkit.control.pid.PIDBalanceController` (fixed or
+  two-level gains, speed and yaw loops, both derivative sources and indexings);
+* actuators: ideal, :class:`~twipkit.sim.actuators.TorqueActuator` (limit, lag),
+  :class:`~twipkit.sim.actuators.PWMMotorDriver` (duty quantisation, battery sag, dead zone);
+* force disturbances, computation delay, constant or callable references
+  (:class:`RampReference` is evaluated inside the kernel; any other callable is tabulated in
+  Python once per tick, ahead of the compiled ticks), falls and divergence, ``record_every``.
+
+What falls back to the plain path: sensors or an estimator (their random streams are
+numpy Generators), a published linear plant, and any controller or actuator that is not one
+of the classes above, or a subclass that overrides ``step``/``apply``.
+
+Layout and numerics
+-------------------
+Each robot runs the whole tick loop of the engine's module docstring in scalar code, its
+state in registers; ``numba.prange`` spreads robots over the cores. Compiled with
+``fastmath={"nsz", "arcp", "contract", "afn"}``: fused multiply-adds and reciprocal division
+change the rounding (results differ from the plain path at the 1e-13 level), but no
+``nnan``/``ninf`` (the finiteness test that marks a diverged robot must stay) and no
+``reassoc`` (the sums keep the plain path's order). ``cache=True`` stores the machine code
+beside this file, so only the first run on a machine pays the compile (tens of seconds).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from twipkit.names import N_INPUTS, N_STATES
+
+__all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
+
+try:  # numba is the optional `fast` extra
+    import numba
+    from numba import njit, prange
+except ImportError:  # pragma: no cover - exercised by a subprocess test
+    numba = None
+    NUMBA_AVAILABLE = False
+else:
+    NUMBA_AVAILABLE = True
+
+_N_Y = N_STATES + 2
+_FASTMATH = {"nsz", "arcp", "contract", "afn"}
+
+# controller codes
+_SF, _SCHED_NEAREST, _SCHED_LINEAR, _PID = 0, 1, 2, 3
+# actuator codes
+_IDEAL, _TORQUE, _PWM = 0, 1, 2
+# status codes
+_STATUS = ("ok", "fallen", "diverged")
+# PID state columns (per robot)
+_BI, _BD, _BPREV, _BPRIMED, _BSAT, _SI, _SD, _SPREV, _SPRIMED, _SSAT, _FAR, _COUNT, _TILT = \
+    range(13)
+_N_PID_STATE = 13
+
+
+class RampReference:
+    """A reference ``r(t) = start + rate * t``, shape (6,) or (N, 6), evaluated in the kernel.
+
+    A plain callable works with :func:`~twipkit.sim.engine.simulate` too; this one costs no
+    Python work per tick on the compiled path (the plain path calls it like any callable,
+    and both get the same numbers).
+
+    Parameters
+    ----------
+    start : array_like (6,) or (N, 6)
+        The reference at t = 0, ``STATE_NAMES`` order, SI units.
+    rate : array_like (6,) or (N, 6)
+        Its rate of change, units per second (seed 000's tracking run: ``x`` ramps at 5 m/s).
+    """
+
+    def __init__(self, start: Any, rate: Any) -> None:
+        from twipkit.errors import ConfigError
+
+        self.start = np.asarray(start, dtype=float)
+        self.rate = np.asarray(rate, dtype=float)
+        for name, arr in (("start", self.start), ("rate", self.rate)):
+            if arr.ndim not in (1, 2) or arr.shape[-1] != N_STATES or \
+                    not np.all(np.isfinite(arr)):
+                raise ConfigError(f"RampReference {name} must be finite, shape (6,) or (N, 6);"
+                                  f" got shape {arr.shape}")
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The reference at time ``t`` (s)."""
+        return self.start + self.rate * t
+
+
+# --------------------------------------------------------------------------- eligibility
+def _controller_code(controller: Any) -> tuple[int | None, str]:
+    from twipkit.control.pid import PIDBalanceController
+    from twipkit.control.scheduled import ScheduledController
+    from twipkit.control.state_feedback import StateFeedbackController
+
+    for cls, code in ((StateFeedbackController, _SF), (ScheduledController, None),
+                      (PIDBalanceController, _PID)):
+        if isinstance(controller, cls):
+            kind = type(controller)
+            if kind.step is not cls.step or kind.reset is not cls.reset:
+                return None, f"{kind.__name__} overrides step/reset"
+            if code is None:
+                code = _SCHED_LINEAR if controller.interpolation == "linear" else \
+                    _SCHED_NEAREST
+            if code == _PID and controller._balance_pid.anti_windup != "conditional":
+                return None, "PID anti_windup other than 'conditional'"
+            return code, ""
+    return None, f"controller {type(controller).__name__} is not compiled"
+
+
+def _actuator_code(actuator: Any) -> tuple[int | None, str]:
+    from twipkit.sim.actuators import Actuator, IdealActuator, PWMMotorDriver, TorqueActuator
+
+    if actuator is None:
+        return _IDEAL, ""
+    for cls, code in ((PWMMotorDriver, _PWM), (TorqueActuator, _TORQUE),
+                      (IdealActuator, _IDEAL)):
+        if type(actuator) is cls:
+            return code, ""
+    if type(actuator) is Actuator:
+        return _IDEAL, ""
+    return None, f"actuator {type(actuator).__name__} is not compiled"
+
+
+def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any = None,
+            estimator: Any = None) -> str | None:
+    """Why a configuration runs on the plain path; None when the compiled path takes it.
+
+    Parameters
+    ----------
+    model, controller, actuator, sensors, estimator
+        As given to :func:`~twipkit.sim.engine.simulate`.
+
+    Returns
+    -------
+    str or None
+        A short reason (``"numba is not installed"``, ``"sensors are fitted"``, ...).
+    """
+    from twipkit.model.dynamics import TwipModel
+
+    if not NUMBA_AVAILABLE:
+        return "numba is not installed (pip install twipkit[fast])"
+    if not isinstance(model, TwipModel):
+        return f"plant {type(model).__name__} is not a nonlinear TwipModel"
+    if sensors is not None or estimator is not None:
+        return "sensors or an estimator are fitted"
+    code, reason = _controller_code(controller)
+    if code is None:
+        return reason
+    code, reason = _actuator_code(actuator)
+    if code is None:
+        return reason
+    return None
+
+
+# --------------------------------------------------------------------------- the kernel
+if NUMBA_AVAILABLE:
+    from twipkit.model.generated import torque as _torque_gen
+    from twipkit.model.generated import voltage as _voltage_gen
+
+    _acc_torque = njit(cache=True, fastmath=_FASTMATH)(_torque_gen.accelerations)
+    _acc_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.accelerations)
+    _current_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.motor_current)
+
+    @njit(cache=True, fastmath=_FASTMATH)
+    def _rhs(voltage: bool, y: np.ndarray, ul: float, ur: float, fb: float, fl: float,
+             fr: float, p: np.ndarray, out: np.ndarray) -> None:
+        """``out = y'`` for the 8-vector ``y`` (engine.plant_rhs for one robot)."""
+        v, psi, w, phi, pd = y[1], y[2], y[3], y[4], y[5]
+        if voltage:
+            a0, a1, a2 = _acc_voltage(psi, phi, v, w, pd, ul, ur, fb, fl, fr, p[0], p[1],
+                                      p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10],
+                                      p[11], p[12], p[13], p[14], p[15], p[16], p[17], p[18])
+        else:
+            a0, a1, a2 = _acc_torque(psi, phi, v, w, pd, ul, ur, fb, fl, fr, p[0], p[1],
+                                     p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10],
+                                     p[11], p[12], p[13], p[14], p[15], p[16], p[17], p[18])
+        out[0] = v
+        out[1] = a0
+        out[2] = w
+        out[3] = a1
+        out[4] = pd
+        out[5] = a2
+        out[6] = v * math.cos(psi)
+        out[7] = v * math.sin(psi)
+
+    @njit(cache=True, fastmath=_FASTMATH)
+    def _clip(x: float, lo: float, hi: float) -> float:
+        return min(max(x, lo), hi)
+
+    @njit(cache=True, fastmath=_FASTMATH)
+    def _pid_step(st: np.ndarray, base: int, e: float, use_rate: bool, rate: float,
+                  kp: float, ki: float, kd: float, dt: float, limit: float,
+                  immediate: bool) -> float:
+        """DiscretePID.step for one robot; state columns st[base:base+5]."""
+        integral0 = st[base]
+        previous = st[base + 2] if st[base + 3] != 0.0 else e
+        newest = (e - previous) / dt
+        if not immediate:
+            integral = integral0
+            derivative = st[base + 1] if not use_rate else rate
+        else:
+            integral = integral0 + dt * e
+            derivative = newest if not use_rate else rate
+        u_unsat = kp * e + ki * integral + kd * derivative
+        candidate = integral0 + dt * e
+        saturated = abs(u_unsat) > limit
+        if saturated and ki * e * u_unsat > 0.0:
+            candidate = integral0
+        if immediate:
+            u_unsat = kp * e + ki * candidate + kd * derivative
+        st[base] = candidate
+        st[base + 1] = newest
+        st[base + 2] = e
+        st[base + 3] = 1.0
+        st[base + 4] = 1.0 if saturated else 0.0
+        return _clip(u_unsat, -limit, limit)
+
+    @njit(cache=True, fastmath=_FASTMATH)
+    def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
+                 Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray,
+                 int_idx: np.ndarray, Ks: np.ndarray, Ns: np.ndarray, prem: np.ndarray,
+                 grid_phi: np.ndarray, grid_rate: np.ndarray, grid_index: np.ndarray,
+                 cf: np.ndarray, ci: np.ndarray, dt: float, u: np.ndarray) -> None:
+        """One controller tick for one robot: ``u`` (2,) from observation x, reference r."""
+        if code == _SF:
+            nz = int_idx.shape[0]
+            for c in range(2):
+                kx = 0.0
+                nr = 0.0
+                for j in range(6):
+                    kx += (x[j] - x_op[j]) * K[c, j]
+                    nr += (r[j] - x_op[j]) * Nr[c, j]
+                uc = u_op[c] - kx + nr
+                if nz:
+                    kz = 0.0
+                    for m in range(nz):
+                        kz += st[m] * Ki[c, m]
+                    uc = uc - kz
+                u[c] = uc
+            for m in range(nz):
+                j = int_idx[m]
+                st[m] = st[m] + dt * (x[j] - r[j])
+        elif code == _SCHED_NEAREST:
+            phi, rate = x[4], x[5]
+            best = 0
+            dbest = np.inf
+            for m in range(prem.shape[0]):
+                a = (phi - prem[m, 0]) / cf[0]
+                b = (rate - prem[m, 1]) / cf[1]
+                d2 = a * a + b * b
+                if d2 < dbest:
+                    dbest = d2
+                    best = m
+            for c in range(2):
+                kx = 0.0
+                nr = 0.0
+                for j in range(6):
+                    kx += Ks[best, c, j] * x[j]
+                    nr += Ns[best, c, j] * r[j]
+                u[c] = -kx + nr
+        elif code == _SCHED_LINEAR:
+            i0, wp = _bracket(grid_phi, x[4])
+            j0, wr = _bracket(grid_rate, x[5])
+            i1 = min(i0 + 1, grid_phi.shape[0] - 1)
+            j1 = min(j0 + 1, grid_rate.shape[0] - 1)
+            a, b = grid_index[i0, j0], grid_index[i0, j1]
+            c2, d = grid_index[i1, j0], grid_index[i1, j1]
+            w00 = (1 - wp) * (1 - wr)
+            w01 = (1 - wp) * wr
+            w10 = wp * (1 - wr)
+            w11 = wp * wr
+            for c in range(2):
+                kx = 0.0
+                nr = 0.0
+                for j in range(6):
+                    kk = w00 * Ks[a, c, j] + w01 * Ks[b, c, j] + w10 * Ks[c2, c, j] + \
+                        w11 * Ks[d, c, j]
+                    nn = w00 * Ns[a, c, j] + w01 * Ns[b, c, j] + w10 * Ns[c2, c, j] + \
+                        w11 * Ns[d, c, j]
+                    kx += kk * x[j]
+                    nr += nn * r[j]
+                u[c] = -kx + nr
+        else:
+            _pid_control(x, r, st, cf, ci, dt, u)
+
+    @njit(cache=True, fastmath=_FASTMATH)
+    def _bracket(grid: np.ndarray, value: float) -> tuple[int, float]:
+        n = grid.shape[0]
+        if n == 1:
+            return 0, 0.0
+        i0 = np.searchsorted(grid, value, side="right") - 1
+        i0 = min(max(i0, 0), n - 2)
+        w = (value - grid[i0]) / (grid[i0 + 1] - grid[i0])
+        return i0, _clip(w, 0.0, 1.0)
+
+    @njit(cache=True, fastmath=_FASTMATH)
+    def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
+                     ci: np.ndarray, dt: float, u: np.ndarray) -> None:
+        """PIDBalanceController.step for one robot (cf/ci layout: _pid_config)."""
+        apr, cpo, out_lim = cf[0], cf[1], cf[2]
+        kp0, ki0, kd0 = cf[3], cf[4], cf[5]
+        fkp, fki, fkd, enter, leave = cf[6], cf[7], cf[8], cf[9], cf[10]
+        skp, ski, s_err_lim, s_tilt_lim = cf[11], cf[12], cf[13], cf[14]
+        ykp, ykd = cf[15], cf[16]
+        has_speed, has_yaw, switching = ci[0] != 0, ci[1] != 0, ci[2] != 0
+        sig_ref, use_rate, immediate = ci[3] != 0, ci[4] != 0, ci[5] != 0
+        phi_r = r[4]
+        if has_speed:
+            err = _clip(r[1] - x[1], -s_err_lim, s_err_lim)
+            phi_r = phi_r + _pid_step(st, _SI, err, False, 0.0, skp, ski, 0.0, dt,
+                                      s_tilt_lim, immediate)
+        st[_TILT] = phi_r
+        error = (phi_r - x[4]) * apr
+        rate = (r[5] - x[5]) * apr if use_rate else 0.0
+        kp, ki, kd = kp0, ki0, kd0
+        if switching:
+            signal = phi_r if sig_ref else phi_r - x[4]
+            s = abs(signal)
+            far_old = st[_FAR] != 0.0
+            far = s > leave if far_old else s > enter
+            if far != far_old:
+                st[_COUNT] += 1.0
+            st[_FAR] = 1.0 if far else 0.0
+            if far:
+                kp, ki, kd = fkp, fki, fkd
+        u_b = _pid_step(st, _BI, error, use_rate, rate, kp, ki, kd, dt, out_lim, immediate)
+        drive = -u_b
+        u_yaw = 0.0
+        if has_yaw:
+            u_yaw = ykp * (r[2] - x[2]) * apr + ykd * (r[3] - x[3]) * apr
+        u[0] = _clip(drive - u_yaw, -out_lim, out_lim) * cpo
+        u[1] = _clip(drive + u_yaw, -out_lim, out_lim) * cpo
+
+    @njit(cache=True, fastmath=_FASTMATH)
+    def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
+                 ast: np.ndarray, af: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
+        """Actuator.apply for one robot: ``u`` (2,) over the next substep."""
+        if code == _IDEAL:
+            u[0] = req_duty[0]
+            u[1] = req_duty[1]
+        elif code == _TORQUE:
+            lim, lag, decay, t_over_h, one_minus = af[0], af[1], af[2], af[3], af[4]
+            for c in range(2):
+                target = _clip(req_duty[c], -lim, lim)
+                if lag == 0.0:
+                    u[c] = target
+                else:
+                    tau = ast[c]
+                    u[c] = target + (tau - target) * t_over_h * one_minus
+                    ast[c] = target + (tau - target) * decay
+        else:
+            v_batt, r_int, dead = af[0], af[1], af[2]
+            if r_int > 0.0 and voltage:
+                cl, cr = _current_voltage(y[1], y[3], y[5], ast[0], ast[1], p[0], p[1],
+                                          p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
+                                          p[10], p[11], p[12], p[13], p[14], p[15], p[16],
+                                          p[17], p[18])
+                i_batt = req_duty[0] * cl + req_duty[1] * cr
+                ast[2] = max(v_batt - r_int * i_batt, 0.0)
+            for c in range(2):
+                a = req_duty[c] * ast[2]
+                if dead > 0.0 and abs(a) < dead:
+                    a = 0.0
+                ast[c] = a
+                u[c] = a
+
+    @njit(cache=True, fastmath=_FASTMATH)
+    def _set_request(code: int, req: np.ndarray, af: np.ndarray, out: np.ndarray) -> None:
+        """What the actuator latches at a tick: the request, or the PWM duty."""
+        if code != _PWM:
+            out[0] = req[0]
+            out[1] = req[1]
+            return
+        v_nom, levels = af[3], af[4]
+        for c in range(2):
+            duty = _clip(req[c] / v_nom, -1.0, 1.0)
+            if levels > 0.0:
+                sgn = 1.0 if duty > 0 else (-1.0 if duty < 0 else 0.0)
+                duty = sgn * np.floor(abs(duty) * levels + 0.5) / levels
+            out[c] = duty
+
+    @njit(cache=True, fastmath=_FASTMATH, parallel=True)
+    def _kernel(k0: int, k1: int, n_ticks: int, dt: float, substeps: int, h: float,
+                limit: float, voltage: bool, y_all: np.ndarray, P: np.ndarray,
+                active: np.ndarray, status: np.ndarray, end_time: np.ndarray,
+                end_slot: np.ndarray, ref_kind: int, ref_a: np.ndarray, ref_b: np.ndarray,
+                ref_k0: int, ctrl_code: int, cst: np.ndarray, K: np.ndarray, Nr: np.ndarray,
+                x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray, int_idx: np.ndarray,
+                Ks: np.ndarray, Ns: np.ndarray, prem: np.ndarray, grid_phi: np.ndarray,
+                grid_rate: np.ndarray, grid_index: np.ndarray, cf: np.ndarray,
+                ci: np.ndarray, act_code: int, ast: np.ndarray, latched: np.ndarray,
+                af: np.ndarray, delay: int, pend: np.ndarray, pend_pos: np.ndarray,
+                d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray,
+                d_mag: np.ndarray, every: int, rec_states: np.ndarray, rec_xy: np.ndarray,
+                rec_cmd: np.ndarray, rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
+        """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) for every robot."""
+        n = y_all.shape[0]
+        n_slots = rec_states.shape[1]
+        n_dist = d_start.shape[0]
+        # stride 0 where one row is shared by every robot
+        s_p = 1 if P.shape[0] > 1 else 0
+        s_a = 1 if ref_a.shape[1] > 1 else 0
+        s_b = 1 if ref_b.shape[1] > 1 else 0
+        s_d = 1 if d_mag.shape[1] > 1 else 0
+        for i in prange(n):
+            p = P[i * s_p]
+            y = y_all[i].copy()
+            ynew = np.empty(_N_Y)
+            tmp = np.empty(_N_Y)
+            k1v = np.empty(_N_Y)
+            k2v = np.empty(_N_Y)
+            k3v = np.empty(_N_Y)
+            k4v = np.empty(_N_Y)
+            x = np.empty(N_STATES)
+            r = np.empty(N_STATES)
+            u_req = np.empty(N_INPUTS)
+            u_cmd = np.empty(N_INPUTS)
+            u = np.empty(N_INPUTS)
+            lat = latched[i]
+            st = cst[i]
+            ac = ast[i]
+            alive = active[i] != 0
+            for k in range(k0, min(k1, n_ticks + 1)):
+                t = k * dt
+                for j in range(N_STATES):
+                    x[j] = y[j]
+                # reference
+                ia = i * s_a
+                if ref_kind == 1:
+                    ib = i * s_b
+                    for j in range(N_STATES):
+                        r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
+                else:
+                    row = k - ref_k0 if ref_kind == 2 else 0
+                    for j in range(N_STATES):
+                        r[j] = ref_a[row, ia, j]
+                _control(ctrl_code, x, r, st, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
+                         grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
+                if delay:
+                    pos = pend_pos[i]
+                    u_cmd[0] = pend[i, pos, 0]
+                    u_cmd[1] = pend[i, pos, 1]
+                    pend[i, pos, 0] = u_req[0]
+                    pend[i, pos, 1] = u_req[1]
+                    pend_pos[i] = (pos + 1) % delay
+                else:
+                    u_cmd[0] = u_req[0]
+                    u_cmd[1] = u_req[1]
+                _set_request(act_code, u_cmd, af, lat)
+                # recording slot of this tick
+                slot = -1
+                if k % every == 0:
+                    slot = k // every
+                elif k == n_ticks:
+                    slot = n_slots - 1
+                if slot >= 0:
+                    for j in range(N_STATES):
+                        rec_states[i, slot, j] = x[j]
+                        rec_ref[i, slot, j] = r[j]
+                    rec_xy[i, slot, 0] = y[6]
+                    rec_xy[i, slot, 1] = y[7]
+                    rec_req[i, slot, 0] = u_req[0]
+                    rec_req[i, slot, 1] = u_req[1]
+                    if end_slot[i] < 0 and not alive:
+                        end_slot[i] = slot
+                if k == n_ticks:
+                    if slot >= 0:
+                        _actuate(act_code, voltage, y, lat, ac, af, p, u)
+                        rec_cmd[i, slot, 0] = u[0]
+                        rec_cmd[i, slot, 1] = u[1]
+                    break
+                for jj in range(substeps):
+                    t_j = t + jj * h
+                    _actuate(act_code, voltage, y, lat, ac, af, p, u)
+                    if jj == 0 and slot >= 0:
+                        rec_cmd[i, slot, 0] = u[0]
+                        rec_cmd[i, slot, 1] = u[1]
+                    if not alive:
+                        continue
+                    t_mid = t_j + 0.5 * h
+                    fb = 0.0
+                    fl = 0.0
+                    fr = 0.0
+                    for m in range(n_dist):
+                        if d_start[m] <= t_mid < d_end[m]:
+                            mag = d_mag[m, i * s_d]
+                            fb = fb + mag * d_vec[m, 0]
+                            fl = fl + mag * d_vec[m, 1]
+                            fr = fr + mag * d_vec[m, 2]
+                    # classical RK4, the same operations as engine.rk4_step
+                    _rhs(voltage, y, u[0], u[1], fb, fl, fr, p, k1v)
+                    for j in range(_N_Y):
+                        tmp[j] = y[j] + (0.5 * h) * k1v[j]
+                    _rhs(voltage, tmp, u[0], u[1], fb, fl, fr, p, k2v)
+                    for j in range(_N_Y):
+                        tmp[j] = y[j] + (0.5 * h) * k2v[j]
+                    _rhs(voltage, tmp, u[0], u[1], fb, fl, fr, p, k3v)
+                    for j in range(_N_Y):
+                        tmp[j] = y[j] + h * k3v[j]
+                    _rhs(voltage, tmp, u[0], u[1], fb, fl, fr, p, k4v)
+                    finite = True
+                    for j in range(_N_Y):
+                        ynew[j] = y[j] + (h / 6.0) * (k1v[j] + 2.0 * (k2v[j] + k3v[j])
+                                                      + k4v[j])
+                        if not math.isfinite(ynew[j]):
+                            finite = False
+                    if not finite:
+                        alive = False
+                        status[i] = 2
+                        end_time[i] = t_j + h
+                    elif abs(ynew[4]) > limit:
+                        alive = False
+                        status[i] = 1
+                        end_time[i] = t_j + h
+                        for j in range(_N_Y):
+                            y[j] = ynew[j]
+                    else:
+                        for j in range(_N_Y):
+                            y[j] = ynew[j]
+            active[i] = 1 if alive else 0
+            for j in range(_N_Y):
+                y_all[i, j] = y[j]
+
+
+# --------------------------------------------------------------------------- set-up
+def _controller_arrays(code: int, controller: Any) -> dict[str, Any]:
+    """The kernel's controller arrays (dummies where unused) and its state columns."""
+    z2 = np.zeros((2, 6))
+    out: dict[str, Any] = {
+        "K": z2, "Nr": z2, "x_op": np.zeros(6), "u_op": np.zeros(2),
+        "Ki": np.zeros((2, 0)), "int_idx": np.zeros(0, dtype=np.int64),
+        "Ks": np.zeros((1, 2, 6)), "Ns": np.zeros((1, 2, 6)), "prem": np.zeros((1, 2)),
+        "grid_phi": np.zeros(1), "grid_rate": np.zeros(1),
+        "grid_index": np.zeros((1, 1), dtype=np.int64), "cf": np.zeros(17),
+        "ci": np.zeros(6, dtype=np.int64), "n_state": 0}
+    if code == _SF:
+        d = controller.design
+        out.update(K=np.ascontiguousarray(d.K, dtype=float),
+                   Nr=np.ascontiguousarray(d.N, dtype=float),
+                   x_op=np.asarray(controller._x_op, dtype=float).copy(),
+                   u_op=np.asarray(controller._u_op, dtype=float).copy(),
+                   Ki=np.ascontiguousarray(d.K_integral, dtype=float).reshape(2, -1),
+                   int_idx=np.asarray(controller._int_index, dtype=np.int64).reshape(-1),
+                   n_state=len(controller._int_index))
+    elif code in (_SCHED_NEAREST, _SCHED_LINEAR):
+        s = controller.schedule
+        out.update(Ks=np.ascontiguousarray(s.K, dtype=float),
+                   Ns=np.ascontiguousarray(s.N, dtype=float),
+                   prem=np.ascontiguousarray(s.premises, dtype=float))
+        cf = np.zeros(17)
+        cf[:2] = s.scales
+        out["cf"] = cf
+        if code == _SCHED_LINEAR:
+            phis, rates, index = s.grid()
+            out.update(grid_phi=np.ascontiguousarray(phis, dtype=float),
+                       grid_rate=np.ascontiguousarray(rates, dtype=float),
+                       grid_index=np.ascontiguousarray(index, dtype=np.int64))
+    else:
+        out["cf"], out["ci"] = _pid_config(controller)
+        out["n_state"] = _N_PID_STATE
+    return out
+
+
+def _pid_config(ctrl: Any) -> tuple[np.ndarray, np.ndarray]:
+    from twipkit.control.pid import TwoLevelSchedule
+
+    units = ctrl.units
+    inf = math.inf
+    lim = inf if units.output_limit is None else float(units.output_limit)
+    bal = ctrl.balance
+    near = bal.near if isinstance(bal, TwoLevelSchedule) else bal
+    far = bal.far if isinstance(bal, TwoLevelSchedule) else bal
+    sl, yl = ctrl.speed_loop, ctrl.yaw_loop
+    cf = np.array([
+        units.angle_per_rad, units.command_per_output, lim,
+        near.kp, near.ki, near.kd, far.kp, far.ki, far.kd,
+        bal.enter_far if isinstance(bal, TwoLevelSchedule) else inf,
+        bal.exit_far if isinstance(bal, TwoLevelSchedule) else inf,
+        0.0 if sl is None else sl.kp, 0.0 if sl is None else sl.ki,
+        inf if sl is None else sl.error_limit,
+        inf if sl is None or sl.tilt_limit is None else sl.tilt_limit,
+        0.0 if yl is None else yl.kp, 0.0 if yl is None else yl.kd], dtype=float)
+    ci = np.array([sl is not None, yl is not None, isinstance(bal, TwoLevelSchedule),
+                   isinstance(bal, TwoLevelSchedule) and bal.signal == "reference",
+                   ctrl.derivative == "rate", ctrl.indexing == "immediate"], dtype=np.int64)
+    return cf, ci
+
+
+def _actuator_arrays(code: int, act: Any, h: float, batch: int) -> tuple[np.ndarray,
+                                                                        np.ndarray]:
+    af = np.zeros(5)
+    ast = np.zeros((batch, 3))
+    if code == _TORQUE:
+        af[0] = math.inf if act.torque_limit is None else act.torque_limit
+        T = act.time_constant
+        af[1] = T
+        if T > 0.0:
+            decay = math.exp(-h / T)
+            af[2], af[3], af[4] = decay, T / h, 1.0 - decay
+    elif code == _PWM:
+        af[0], af[1], af[2] = act.battery_voltage, act.internal_resistance, act.deadzone
+        af[3] = act.nominal_voltage
+        af[4] = 0.0 if act.levels is None else float(act.levels)
+        ast[:, 2] = act.battery_voltage
+    return af, ast
+
+
+def _write_back(code: int, controller: Any, cst: np.ndarray, act_code: int, act: Any,
+                ast: np.ndarray, latched: np.ndarray) -> None:
+    """Leave the controller and actuator in the state the plain path leaves them."""
+    if code == _SF and cst.shape[1]:
+        controller._z = cst.copy()
+    elif code == _PID:
+        bp = controller._balance_pid
+        bp.integral, bp.derivative = cst[:, _BI].copy(), cst[:, _BD].copy()
+        bp.previous_error, bp.primed = cst[:, _BPREV].copy(), cst[:, _BPRIMED] != 0
+        bp.saturated = cst[:, _BSAT] != 0
+        sp = controller._speed_pid
+        if sp is not None:
+            sp.integral, sp.derivative = cst[:, _SI].copy(), cst[:, _SD].copy()
+            sp.previous_error, sp.primed = cst[:, _SPREV].copy(), cst[:, _SPRIMED] != 0
+            sp.saturated = cst[:, _SSAT] != 0
+        if controller._switch is not None:
+            controller._switch.far = cst[:, _FAR] != 0
+            controller._switch.switch_count = cst[:, _COUNT].astype(int)
+            controller.gain_far = cst[:, _FAR] != 0
+        controller.tilt_reference = cst[:, _TILT].copy()
+    if act_code == _TORQUE and act.time_constant > 0.0:
+        act._tau = ast[:, :2].copy()
+    elif act_code == _PWM:
+        act._duty = latched.copy()
+        act._applied = ast[:, :2].copy()
+        act.supply_voltage = ast[:, 2].copy()
+
+
+_TABLE_BYTES = 32 * 2**20   # a tabulated callable reference is built in chunks this large
+
+
+def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any,
+        substeps: int, delay_ticks: int, actuator: Any, disturbances: Sequence[Any],
+        params: Any, fall_limit: float, record_every: int,
+        progress: Callable[[int, int], None] | None,
+        description: dict[str, Any] | None) -> Any:
+    """The compiled :func:`~twipkit.sim.engine.simulate` (same arguments, same result).
+
+    Call it only where :func:`why_not` returns None; validation and errors are the engine's.
+    """
+    from twipkit.errors import SimulationError
+    from twipkit.sim import engine as eng
+    from twipkit.sim.actuators import Actuator, IdealActuator
+    from twipkit.sim.disturbances import ForceDisturbance
+    from twipkit.sim.result import SimResult
+
+    dt, n_ticks, delay, limit, every = eng._check_common(controller, duration, delay_ticks,
+                                                         fall_limit, record_every)
+    x0_arr = np.asarray(x0, dtype=float)
+    p_arr = None if params is None else np.asarray(params, dtype=float)
+    batch = eng._batch_of(x0_arr, p_arr)
+    x = eng._initial(x0_arr, batch)
+    p = eng._params(model, p_arr, batch)
+    disturbances = tuple(disturbances)
+    for dist in disturbances:
+        if not isinstance(dist, ForceDisturbance):
+            raise SimulationError(f"disturbances must be ForceDisturbance objects; got "
+                                  f"{type(dist).__name__}")
+    act = IdealActuator() if actuator is None else actuator
+    if not isinstance(act, Actuator):
+        raise SimulationError(f"actuator must be an Actuator; got {type(act).__name__}")
+    controller.reset(batch)
+    act.reset(batch, model=model, params=p)
+
+    code, _ = _controller_code(controller)
+    act_code, _ = _actuator_code(act)
+    h = dt / substeps
+    carr = _controller_arrays(code, controller)
+    cst = np.zeros((batch, max(carr["n_state"], 1)))
+    af, ast = _actuator_arrays(act_code, act, h, batch)
+    latched = np.zeros((batch, N_INPUTS))
+    P = np.ascontiguousarray(model.param_vector()[None, :] if p is None else p, dtype=float)
+
+    ticks = eng._record_ticks(n_ticks, every)
+    T = len(ticks)
+    rec_states = np.empty((batch, T, N_STATES))
+    rec_xy = np.empty((batch, T, 2))
+    rec_cmd = np.empty((batch, T, N_INPUTS))
+    rec_req = np.empty((batch, T, N_INPUTS))
+    rec_ref = np.empty((batch, T, N_STATES))
+    end_slot = np.full(batch, -1, dtype=np.int64)
+
+    y = np.ascontiguousarray(np.concatenate([x, np.zeros((batch, 2))], axis=1))
+    status = np.zeros(batch, dtype=np.int64)
+    end_time = np.full(batch, n_ticks * dt)
+    fallen0 = np.abs(x[:, eng._PHI]) > limit
+    status[fallen0] = 1
+    end_time[fallen0] = 0.0
+    active = (~fallen0).astype(np.int64)
+
+    n_d = len(disturbances)
+    d_start = np.array([dd.start for dd in disturbances], dtype=float)
+    d_end = np.array([dd.start + dd.duration for dd in disturbances], dtype=float)
+    d_vec = np.array([dd.vector for dd in disturbances], dtype=float).reshape(n_d, 3)
+    d_mag = np.zeros((n_d, 1))
+    if n_d:
+        sizes = {dd._mag.shape[0] for dd in disturbances}
+        width = batch if sizes - {1} else 1
+        for size in sizes - {1, batch}:
+            raise SimulationError(f"a disturbance with per-robot magnitudes has {size} "
+                                  f"values; the batch has {batch} robots")
+        d_mag = np.empty((n_d, width))
+        for m, dd in enumerate(disturbances):
+            d_mag[m] = np.broadcast_to(dd._mag, (width,))
+    pend = np.zeros((batch, max(delay, 1), N_INPUTS))
+    pend_pos = np.zeros(batch, dtype=np.int64)
+
+    # the reference: constant, a ramp, or a callable tabulated chunk by chunk
+    if reference is None or not callable(reference):
+        const = eng._reference_fn(reference, batch)(0.0)
+        const = const[:1] if np.all(const == const[:1]) else const
+        ref_kind, ref_a = 0, np.ascontiguousarray(const, dtype=float)[None]
+        ref_b = np.zeros((1, 1, N_STATES))
+        chunk = n_ticks + 1
+    elif isinstance(reference, RampReference):
+        ref_kind = 1
+        ref_a = np.ascontiguousarray(np.atleast_2d(reference.start), dtype=float)[None]
+        ref_b = np.ascontiguousarray(np.atleast_2d(reference.rate), dtype=float)[None]
+        for arr in (ref_a, ref_b):
+            if arr.shape[1] not in (1, batch):
+                raise SimulationError(f"reference must have shape (6,) or ({batch}, 6); got "
+                                      f"{arr.shape}")
+        chunk = n_ticks + 1
+    else:
+        ref_kind, ref_b = 2, np.zeros((1, 1, N_STATES))
+        check = eng._reference_fn(reference, batch)
+        first = np.asarray(reference(0.0), dtype=float)
+        width = 1 if first.shape == (N_STATES,) else batch
+        chunk = max(1, min(n_ticks + 1, _TABLE_BYTES // (8 * N_STATES * width)))
+        ref_fn = reference if width == 1 else check
+    if progress is not None:
+        chunk = min(chunk, max(1, (n_ticks + 1) // 100))
+
+    k0 = 0
+    with np.errstate(all="ignore"):
+        while k0 <= n_ticks:
+            k1 = min(k0 + chunk, n_ticks + 1)
+            if ref_kind == 2:
+                table = np.empty((k1 - k0, width, N_STATES))
+                for k in range(k0, k1):
+                    value = ref_fn(k * dt)
+                    if width == 1:
+                        value = np.asarray(value, dtype=float)
+                        if value.shape != (N_STATES,):
+                            value = check(k * dt)     # raises the engine's message
+                    table[k - k0] = value
+                ref_a, ref_k0 = table, k0
+            else:
+                ref_k0 = 0
+            _kernel(k0, k1, n_ticks, dt, substeps, h, limit, model.input_unit == "V", y, P,
+                    active, status, end_time, end_slot, ref_kind, ref_a, ref_b, ref_k0,
+                    code, cst, carr["K"], carr["Nr"], carr["x_op"], carr["u_op"],
+                    carr["Ki"], carr["int_idx"], carr["Ks"], carr["Ns"], carr["prem"],
+                    carr["grid_phi"], carr["grid_rate"], carr["grid_index"], carr["cf"],
+                    carr["ci"], act_code, ast, latched, af, delay, pend, pend_pos, d_start,
+                    d_end, d_vec, d_mag, every, rec_states, rec_xy, rec_cmd, rec_req,
+                    rec_ref)
+            k0 = k1
+            if progress is not None:
+                progress(min(k1, n_ticks), n_ticks)
+    _write_back(code, controller, cst, act_code, act, ast, latched)
+
+    end_index = np.where(end_slot < 0, T - 1, end_slot)
+    desc: dict[str, Any] = dict(description or {})
+    desc.setdefault("robot", getattr(model, "name", "?"))
+    desc.setdefault("controller", controller.describe())
+    desc.setdefault("actuator", act.describe())
+    desc.setdefault("disturbances", [dd.describe() for dd in disturbances])
+    desc.setdefault("delay_ticks", delay)
+    return SimResult(
+        t=ticks * dt, states=rec_states, X=rec_xy[:, :, 0].copy(), Y=rec_xy[:, :, 1].copy(),
+        commands=rec_cmd, requested=rec_req, references=rec_ref, measurements={},
+        estimates={}, status=tuple(_STATUS[s] for s in status), end_time=end_time,
+        end_index=end_index, input_unit=model.input_unit, dt=dt, record_every=every,
+        substeps=substeps, fall_limit=limit, description=desc)
