@@ -21,7 +21,9 @@ from twipkit.sim.scenario import (
     run_scenario,
 )
 
-EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+# every scenario example (sweep files, examples/sweep_*.toml, are tested in test_robustness.py)
+EXAMPLES = sorted(p for p in (Path(__file__).parent.parent / "examples").glob("*.toml")
+                  if not p.stem.startswith("sweep"))
 
 BASE = """
 [scenario]
@@ -210,15 +212,16 @@ def test_fallen_run_outputs(tmp_path):
 
 # ------------------------------------------------------------------ the examples
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
-def test_every_example_runs(path):
-    """Each example, shortened to 0.3 s: it loads, builds and runs (the full runs are
-    checked by `twip simulate` in CI)."""
-    sc = load_scenario(path).with_duration(0.3)
+def test_every_example_runs_and_balances(path):
+    """Each example over its full duration: it loads, builds, runs and every robot stays up."""
+    sc = load_scenario(path)
     res = run_scenario(sc)
-    assert res.t[-1] == pytest.approx(0.3)
-    assert res.status[0] in ("ok", "fallen", "diverged")
-    if "qparam" not in path.stem:      # see examples/README.md: the qparam design falls
-        assert res.status == ("ok",) * res.n_robots
+    assert res.t[-1] == pytest.approx(sc.duration, abs=sc_tick(sc))
+    assert res.status == ("ok",) * res.n_robots, (path.name, res.status, res.end_time)
+
+
+def sc_tick(sc):
+    return 1.0 / sc.to_dict()["controller"]["rate_hz"]
 
 
 def test_there_is_an_example_per_controller_kind():

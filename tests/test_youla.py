@@ -256,3 +256,51 @@ def test_qparam_balances_nonlinear_model(model, upright):
     phis = _balance(model, ctrls, t_end=10.0)
     assert np.all(np.isfinite(phis)) and np.all(np.abs(phis) < 1.0)
     np.testing.assert_array_less(np.abs(phis[:, -1]), 0.01)
+
+
+def test_disturbance_response_matches_an_independent_closed_loop(model, upright):
+    # The controller's conventions (e = y - r, u_c shared by both wheels) checked against
+    # python-control's feedback of the ZOH plant with K's realisation: 1 N on each wheel
+    # from t = 0, on the linear plant through the simulator. Position alone (the moderate
+    # design, scalar Q): the tilt swings by ~0.19 rad per newton of total force -- the reason
+    # such a design falls under a 20 N push (youla.py docstring), not a convention error.
+    import control
+
+    from twipkit.control.state_feedback import DRIVE_INDEX, discretize_zoh
+    from twipkit.model import LinearPlant
+    from twipkit.sim.disturbances import force_step
+    from twipkit.sim.engine import simulate
+
+    d = qparam_design(upright, dt=DT, q="scalar", **MODERATE)
+    A, b, C = drive_channel(upright)
+    e = (upright.E[:, 1] + upright.E[:, 2])[DRIVE_INDEX][:, None]   # 1 N on each wheel
+    Ad, Bd = discretize_zoh(A, np.hstack([b, e]), DT)
+    C2 = np.vstack([C, [[0.0, 0.0, 1.0, 0.0]]])                      # outputs x, phi
+    # u_c = Ck xk + Dk x (zero reference), the realisation's own convention
+    loop = control.interconnect(
+        [control.ss(Ad, Bd, C2, np.zeros((2, 2)), DT, inputs=["u", "d"],
+                    outputs=["x", "phi"], name="P"),
+         control.ss(d.Ak, d.Bk, d.Ck, d.Dk, DT, inputs=["x"], outputs=["u"], name="K")],
+        inplist=["d"], outlist=["x", "phi"], dt=DT)
+    n = 3000
+    ref = control.forced_response(loop, T=np.arange(n) * DT, U=np.ones((1, n)))
+    res = simulate(LinearPlant(upright), QParamController(d, dt=DT), duration=(n - 1) * DT,
+                   x0=np.zeros(6), disturbances=(force_step(start=0.0, force=2.0, on="wheels"),),
+                   fall_limit=np.pi)
+    phi_ref = ref.outputs[1]
+    phi_sim = res.states[0, :n, 4]
+    np.testing.assert_allclose(phi_sim, phi_ref, atol=1e-3 * np.max(np.abs(phi_ref)))
+    assert 0.15 < np.max(np.abs(phi_ref)) / 2.0 < 0.25
+
+
+def test_tilt_measured_design_holds_a_20n_wheel_push(model, upright):
+    # The example scenario's design (moderate, x and phi measured, scalar Q) on the nonlinear
+    # robot at 1 kHz with a 20 N step on the wheels: it balances and leans < 0.15 rad.
+    from twipkit.sim.disturbances import force_step
+    from twipkit.sim.engine import simulate
+
+    d = qparam_design(upright, dt=DT, q="scalar", outputs=("x", "phi"), **MODERATE)
+    res = simulate(model, QParamController(d, dt=DT), duration=4.0, x0=np.zeros(6),
+                   disturbances=(force_step(start=0.5, force=20.0, on="wheels"),))
+    assert res.status == ("ok",)
+    assert np.max(np.abs(res.states[0, :, 4])) < 0.15

@@ -41,6 +41,22 @@ a position offset. This is therefore not an error: ``Y - Q Nt`` is rejected (Des
 only when it is singular at infinity (K improper, the loop ill-posed) or identically singular.
 ``Nt(0) = 0`` (no finite scalar Q) is a DesignError.
 
+Position alone, and disturbances
+--------------------------------
+Measuring ``("x",)`` only is what seed 001 does, and it is legitimate but hard: for a TWIP the
+torque -> position channel has zeros at +/- z with z below the unstable pole p (muhammad2013:
+z = 3.83, p = 5.16 rad/s). A real right-half-plane zero below a real unstable pole makes
+every stabilising K itself unstable (parity interlacing) and bounds the sensitivity peak by
+(z + p)/(z - p) (6.7 here). The observer reconstructs the tilt from the position through that
+channel, and an unmeasured force on the body or wheels reaches the tilt long before the
+position shows it: with a 2 s design and observer poles -30..-60 the *linear* loop already
+leans 0.06 rad per newton on the wheels (1.2 rad for 20 N, 3.9 rad with the scalar Q). That,
+not a sign or reference convention, is why such a design falls under a 20 N push on the
+nonlinear robot (checked in tests/test_youla.py against python-control's closed loop). With
+``outputs=("x", "phi")`` the same design leans 0.004 rad per newton. With a tilt output the
+scalar Q's integrator acts on a mix of the position and tilt errors, so a constant force
+(which the robot must lean against) leaves a position offset.
+
 Discrete time
 -------------
 The controller runs at 1/dt. At 1 kHz seed 001's observer pole -1200 rad/s gives

@@ -2,7 +2,8 @@
 
 Comparison targets for the reproductions and the tests -- never output. Cleaned-up numbers
 from shared/reference/published-values.md; magnitudes as printed, signs (where given) in
-twipkit's conventions. The seed texts are in shared/seeds/.
+twipkit's conventions. The seed texts are in shared/seeds/. Import the paper's module, e.g.
+``from twipkit.studies.published import seed001``; seed 000's names are also re-exported here.
 """
 
 from twipkit.studies.published.seed000 import *  # noqa: F403

@@ -1,0 +1,115 @@
+"""Seed 001 reproduction (issue 5, item 2): every published number and claim is a row, and
+the verdicts the physics decides come out as measured."""
+
+import json
+
+import pytest
+
+from twipkit.studies import qparam2016 as study_module
+from twipkit.studies.base import run_study
+from twipkit.studies.published import seed001 as pub
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reports")
+    outcome, folder = run_study("qparam2016", out, quick=True)
+    return outcome, folder
+
+
+def rows(outcome):
+    return {c.claim: c for c in outcome.claims}
+
+
+def test_every_published_design_number_has_a_row(study):
+    outcome, _ = study
+    r = rows(outcome)
+    for name in ("damping ratio zeta for 10 % overshoot",
+                 "natural frequency omega_n (0.1 s, zeta 0.6)", "scalar Q = Y(0) / Nt(0)",
+                 "K(s) denominator s^3 coefficient"):
+        assert name in r
+    assert sum(c.claim.startswith("state-feedback pole ") for c in outcome.claims) == 6
+    assert sum(c.claim.startswith("F1 gain") for c in outcome.claims) == len(pub.SEED001_F1)
+    assert sum(c.claim.startswith("F2 gain") for c in outcome.claims) == len(pub.SEED001_F2)
+    assert sum(c.claim.startswith("K(s) numerator") for c in outcome.claims) == 5
+    # the specification and the plant-independent numbers reproduce exactly
+    for name in ("damping ratio zeta for 10 % overshoot",
+                 "natural frequency omega_n (0.1 s, zeta 0.6)", "F2 gain on X", "F2 gain on v",
+                 "K(s) denominator s^3 coefficient",
+                 "K(s) has an integrator (denominator constant term 0)",
+                 "observer poles placed (largest error)"):
+        assert r[name].reproduced, name
+    assert all(r[f"state-feedback pole {k} (real)"].reproduced for k in range(1, 5))
+    # Q scales with the plant: ours (for a 15 kg robot) is nowhere near the printed 3.4e10,
+    # and the printed K(s) is inconsistent with the printed Q (K(inf) must be Q)
+    assert r["scalar Q = Y(0) / Nt(0)"].ours > 1e14
+    assert not r["printed K(s) is consistent with the printed Q (K(inf) = Q)"].reproduced
+
+
+def test_paper_design_linear_and_nonlinear(study):
+    outcome, _ = study
+    r = rows(outcome)
+    assert r["the designed controller stabilises the TWIP (linear model)"].reproduced
+    # on the robot it falls: the linear loop asks for more than 1e8 N m in every test
+    assert not r["the designed controller stabilises the TWIP (nonlinear robot)"].reproduced
+    demanded = outcome.data["nonlinear_paper"]["torque_demanded_linear_Nm"]
+    assert min(demanded.values()) > 1e8
+    assert all(v["status"] != "ok" for v in outcome.data["nonlinear_paper"]["outcome"].values())
+    label = "(paper's design, linear)"
+    spike = r[f"Q-param shows an initial control spike on the position step {label}"]
+    assert spike.reproduced
+    # the paper's design on our linear plant rejects the 20 % push far worse than LQR
+    m = outcome.data["linear"]["metrics"]
+    assert m["qparam"]["step"]["peak_phi"] > 100 * m["lqr"]["step"]["peak_phi"]
+    # and the step force's static lean is physics: atan-free linear value F E / ... = -0.3 rad
+    assert outcome.data["linear"]["series"]["qparam"]["step"]["phi"][-1] == pytest.approx(
+        outcome.data["linear"]["series"]["lqr"]["step"]["phi"][-1], abs=0.02)
+
+
+def test_realisable_comparison_rows_and_measured_verdicts(study):
+    outcome, _ = study
+    r = rows(outcome)
+    for label in ("realisable, nonlinear", "optimised Q(s), nonlinear"):
+        for name in ("Q-param rejects the 20 % step force better: peak tilt",
+                     "Q-param rejects the 20 % step force better: position ISE",
+                     "Q-param rejects the impulse better: peak tilt",
+                     "Q-param rejects the impulse better: position ISE",
+                     "Q-param responds faster: position step settling (2 %)",
+                     "Q-param responds faster: position step rise time (10-90 %)",
+                     "LQR's tilt response is smoother (impulse): total variation",
+                     "Q-param shows an initial control spike on the position step"):
+            assert f"{name} ({label})" in r
+    m = outcome.data["nonlinear"]["metrics"]
+    # every realisable controller balances through all three tests
+    for c in ("qparam", "qparam_optimised", "lqr"):
+        assert set(m[c]["status"].values()) == {"ok"}, c
+    # under the constant push both keep a position offset (the robot must lean ~0.3 rad into
+    # it; K's integrator acts on a mix of x and phi errors); the Q-param one is smaller
+    assert r["Q-param rejects the 20 % step force better: position ISE "
+             "(realisable, nonlinear)"].reproduced
+    # the scalar Q's first command is Q times the step: hundreds of N m for 0.1 m
+    q = outcome.data["nonlinear"]["scalar_q"]
+    assert m["qparam"]["peak_u"]["reference"] == pytest.approx(q * study_module.REF_NONLINEAR,
+                                                               rel=0.05)
+    assert r["Q-param shows an initial control spike on the position step "
+             "(realisable, nonlinear)"].reproduced
+    # the optimised Q(s) respects its effort limit on the robot, and removes the spike
+    assert r["optimised Q(s) keeps the position-step command within the effort limit"].reproduced
+    assert m["qparam_optimised"]["peak_u"]["reference"] < 0.1 * m["qparam"]["peak_u"]["reference"]
+    # position alone cannot hold the 20 % push: a right-half-plane zero below the RHP pole
+    po = outcome.data["nonlinear"]["position_only"]
+    assert 0 < max(po["zeros"]) < max(po["poles"])
+    assert min(po["peak_tilt_linear_rad"].values()) > 1.0
+
+
+def test_report_files(study):
+    outcome, folder = study
+    for name in ("report.md", "report.html", "results.json", "linear_paper_design.png",
+                 "nonlinear_step.png", "nonlinear_impulse.png", "nonlinear_reference.png",
+                 "comparison.png"):
+        assert (folder / name).is_file(), name
+    html = (folder / "report.html").read_text()
+    assert "data:image/png;base64," in html and "scalar Q" in html
+    data = json.loads((folder / "results.json").read_text())
+    assert len(data["claims"]) == len(outcome.claims)
+    assert data["data"]["step_force_N"] == pytest.approx(0.2 * 15.0 * 9.81)
