@@ -579,11 +579,11 @@ def build_disturbances(scenario: Scenario, model: Any) -> list[ForceDisturbance]
 
 
 def reference_function(scenario: Scenario) -> Callable[[float], np.ndarray]:
-    """``t -> (6,)``: the constant reference plus its ramps."""
-    const, rate = scenario.reference.copy(), scenario.reference_rate.copy()
-    if not np.any(rate):
-        return lambda t: const
-    return lambda t: const + rate * t
+    """``t -> (6,)``: the constant reference plus its ramps (a
+    :class:`~twipkit.sim.compiled.RampReference`, which the compiled path evaluates itself)."""
+    from twipkit.sim.compiled import RampReference
+
+    return RampReference(scenario.reference.copy(), scenario.reference_rate.copy())
 
 
 def _factory() -> Any:

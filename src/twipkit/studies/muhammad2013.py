@@ -26,6 +26,7 @@ from twipkit.control.state_feedback import (
 )
 from twipkit.model import load_model
 from twipkit.names import STATE_NAMES
+from twipkit.sim.compiled import RampReference
 from twipkit.sim.disturbances import force_pulse, varied_params
 from twipkit.sim.engine import simulate
 from twipkit.studies import published as pub
@@ -52,9 +53,9 @@ SOURCE_GAINS = "seed 000 section IV"
 SOURCE_SIM = "seed 000 section V"
 
 
-def _tracking_reference(t: float) -> np.ndarray:
-    # "track v = 5 m/s" with a state reference that includes position: x ramps at 5 m/s
-    return np.array([5.0 * t, 5.0, math.pi / 18, 0.0, 0.0, 0.0])
+# "track v = 5 m/s" with a state reference that includes position: x ramps at 5 m/s
+TRACKING_REFERENCE = RampReference([0.0, 5.0, math.pi / 18, 0.0, 0.0, 0.0],
+                                   [5.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
 X0 = np.array([0.0, 0.0, 0.0, 0.0, math.pi / 6, 0.0])
@@ -125,7 +126,7 @@ def _run(model: Any, kind: str, *, duration: float, params: Any = None,
     controller = build_controller(model, {"kind": kind}, DT)
     x0 = np.tile(X0, (batch, 1))
     return simulate(model, controller, duration=duration, x0=x0,
-                    reference=_tracking_reference, params=params, disturbances=disturbances)
+                    reference=TRACKING_REFERENCE, params=params, disturbances=disturbances)
 
 
 def _series(result: Any, robot: int = 0, every: int = 20) -> dict[str, list[float]]:
