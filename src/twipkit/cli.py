@@ -416,6 +416,92 @@ def reproduce_command(
         _out.print(f"index: {out / 'index.html'}", markup=False)
 
 
+
+# ----------------------------------------------------------------------------- sweep, roa
+def _run_sweep_cli(sweep: Path, out: Path, *, workers: int | None, scheduler: str | None,
+                   plots: bool, monte_carlo: bool, roa: bool) -> dict[str, Any]:
+    """Run or resume a sweep with a progress bar (ETA); dask when asked."""
+    import contextlib
+
+    from twipkit.analysis.robustness import dask_client, load_sweep, run_sweep
+
+    if workers is not None and scheduler is not None:
+        raise ConfigError("give --workers (a local cluster) or --scheduler (an existing "
+                          "one), not both")
+    spec = load_sweep(sweep)
+    if roa and not monte_carlo and spec.roa is None:
+        raise ConfigError(f"{sweep}: twip roa needs a [roa] table (phi, phi_dot grids)")
+    cluster = (dask_client(workers=workers, scheduler=scheduler)
+               if workers is not None or scheduler is not None else contextlib.nullcontext())
+    bar, update = _progress_bar(f"sweep {spec.name}")
+    first = [True]
+
+    def report(done: int, total: int) -> None:
+        if first[0]:      # finished chunks found on resume must not count toward the speed
+            first[0] = False
+            bar.reset(bar.task_ids[0], total=max(total, 1), completed=done)
+            return
+        update(done, total)
+
+    with cluster as client, bar:
+        outcome = run_sweep(spec, out, progress=report, client=client, plots=plots,
+                            monte_carlo=monte_carlo, roa=roa)
+    return outcome.summary | {"_computed": outcome.computed, "_reused": outcome.reused,
+                              "_wall": outcome.wall_time}
+
+
+def _print_sweep(summary: dict[str, Any], out: Path) -> None:
+    from twipkit.analysis.robustness import summary_lines
+
+    for line in summary_lines(summary):
+        _out.print(line, markup=False, highlight=False)
+    _out.print(f"{summary['_computed']} chunks computed, {summary['_reused']} reused, "
+               f"{summary['_wall']:.1f} s; wrote {out}/", markup=False, highlight=False)
+
+
+@app.command("sweep")
+@_cli_errors
+def sweep_command(
+    sweep: Path = typer.Argument(..., help="Sweep TOML file (see examples/sweep_small.toml)."),
+    out: Path = typer.Option(..., "--out", help="Result folder; re-running into it resumes "
+                             "an interrupted sweep."),
+    workers: int = typer.Option(None, "--workers", help="Run on a local dask cluster of N "
+                                "processes."),
+    scheduler: str = typer.Option(None, "--scheduler", help="Run on an existing dask "
+                                  "cluster, e.g. tcp://10.0.0.5:8786."),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="Write PNG plots."),
+) -> None:
+    """Monte Carlo robustness sweep: success rates with 95 % intervals, metric
+    distributions, worst cases as scenario files, plots, and the region of attraction when
+    the file has a [roa] table.
+
+    Example: twip sweep examples/sweep_small.toml --out sweep-small/ --workers 2
+    """
+    summary = _run_sweep_cli(sweep, out, workers=workers, scheduler=scheduler, plots=plots,
+                             monte_carlo=True, roa=True)
+    _print_sweep(summary, out)
+
+
+@app.command("roa")
+@_cli_errors
+def roa_command(
+    sweep: Path = typer.Argument(..., help="Sweep TOML file with a [roa] table."),
+    out: Path = typer.Option(..., "--out", help="Result folder (shared with twip sweep)."),
+    workers: int = typer.Option(None, "--workers", help="Run on a local dask cluster of N "
+                                "processes."),
+    scheduler: str = typer.Option(None, "--scheduler", help="Run on an existing dask "
+                                  "cluster."),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="Write PNG heat maps."),
+) -> None:
+    """Region of attraction over (phi_0, phi_dot_0) per controller: the [roa] grid of a
+    sweep file, heat maps of the fraction balanced and the time to fall.
+
+    Example: twip roa examples/sweep_small.toml --out sweep-small/
+    """
+    summary = _run_sweep_cli(sweep, out, workers=workers, scheduler=scheduler, plots=plots,
+                             monte_carlo=False, roa=True)
+    _print_sweep(summary, out)
+
 def main() -> None:
     """Console-script entry point."""
     app()

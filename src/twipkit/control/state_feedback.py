@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from twipkit.control.base import Controller, check_step_arrays
+from twipkit.control.base import Controller, check_step_arrays, row_product
 from twipkit.errors import ConfigError, DesignError
 from twipkit.model.linear import LinearModel, _rank_report
 from twipkit.names import INPUT_NAMES, N_INPUTS, N_STATES, STATE_INDEX, STATE_NAMES
@@ -660,9 +660,10 @@ class StateFeedbackController(Controller):
         """One tick: the (N, 2) wheel command for observation and reference (N, 6)."""
         x, r = check_step_arrays(observation, reference, self.batch)
         d = self.design
-        u = self._u_op - (x - self._x_op) @ d.K.T + (r - self._x_op) @ d.N.T
+        u = (self._u_op - row_product(x - self._x_op, d.K)
+             + row_product(r - self._x_op, d.N))
         if self._int_index:
-            u = u - self._z @ d.K_integral.T
+            u = u - row_product(self._z, d.K_integral)
             self._z = self._z + self.dt * (x[:, self._int_index] - r[:, self._int_index])
         return u
 

@@ -81,7 +81,7 @@ from typing import Any
 
 import numpy as np
 
-from twipkit.control.base import Controller, check_step_arrays
+from twipkit.control.base import Controller, check_step_arrays, row_product
 from twipkit.control.state_feedback import (
     DRIVE_INDEX,
     DRIVE_STATES,
@@ -876,8 +876,8 @@ class QParamController(Controller):
             self._xk[:, :len(DRIVE_INDEX)] = (x - self._x_op)[:, DRIVE_INDEX]
             self._fresh = False
         e = x[:, self._out] - r[:, self._out]
-        u_c = self._xk @ d.Ck.T + e @ d.Dk.T
-        self._xk = self._xk @ d.Ak.T + e @ d.Bk.T
+        u_c = row_product(self._xk, d.Ck) + row_product(e, d.Dk)
+        self._xk = row_product(self._xk, d.Ak) + row_product(e, d.Bk)
         u_d = -(x[:, self._yaw] - r[:, self._yaw]) @ d.yaw_gain.T
         w = np.hstack([u_c, u_d])
         return self._u_op + w @ WHEEL_TRANSFORM.T

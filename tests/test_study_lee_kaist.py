@@ -1,0 +1,186 @@
+"""Seed 002 reproduction (issue 5, item 3): every published number and claim is a row, and the
+verdicts the linear algebra and the simulation decide come out as measured."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from twipkit.model import load_model
+from twipkit.studies import lee_kaist
+from twipkit.studies.base import run_study
+from twipkit.studies.published import seed002 as pub
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reports")
+    outcome, folder = run_study("lee_kaist", out, quick=True)
+    return outcome, folder
+
+
+def rows(outcome):
+    return {c.claim: c for c in outcome.claims}
+
+
+def test_every_printed_pole_and_gain_entry_has_a_row(study):
+    outcome, _ = study
+    r = rows(outcome)
+    for p in pub.SEED002_POLES:
+        p = complex(p)
+        if p.imag:
+            text = f"closed-loop pole {p.real:.4f} +/- {p.imag:.4f}i"
+            assert f"{text}, real part" in r and f"{text}, imaginary part" in r
+        else:
+            assert f"closed-loop pole {p.real:.4f}" in r
+    for name in ("x", "v", "psi", "psi'", "phi", "phi'"):
+        assert f"gain {name}, LQR Q = diag(20, 5, 5, 1, 100, 0), R = I" in r
+    assert "gain phi' (second row, as printed), LQR Q = diag(20, 5, 5, 1, 100, 0), R = I" in r
+    for key in ("lqr_stable", "balancing", "rectilinear", "reaction_delay", "spinning"):
+        statement = pub.SEED002_CLAIMS[key][0]
+        assert any(c.claim.startswith(statement) for c in outcome.claims), key
+
+
+def test_printed_gain_stabilises_with_exactly_one_sign_pattern():
+    K, patterns = lee_kaist.printed_gain()
+    assert len(patterns) == 1
+    lin = load_model("lee_kaist").linearize()
+    assert np.linalg.eigvals(lin.A - lin.B @ K).real.max() < 0
+
+
+def test_printed_poles_are_not_the_printed_gains(study):
+    """The drive poles of the printed K are 5-10 % off the printed ones, far beyond the
+    ~0.15 % that rounding the printed A, B, K can explain; the yaw pair ~0.9 % off."""
+    outcome, _ = study
+    r = rows(outcome)
+    g = outcome.data["gain"]
+    assert g["rounding_sensitivity"] < 0.003
+    drive = [c for name, c in r.items() if name.startswith("closed-loop pole -11.4653")
+             or name.startswith("closed-loop pole -1.1780")]
+    assert len(drive) == 4
+    for c in drive:
+        assert c.verdict.startswith("differs")
+        assert abs(c.ours - c.paper) / abs(c.paper) > 0.03
+    for name in ("closed-loop pole -44.1030", "closed-loop pole -2.2389"):
+        rel = abs(r[name].ours - r[name].paper) / abs(r[name].paper)
+        assert 0.005 < rel < 0.012
+    assert r[pub.SEED002_CLAIMS["lqr_stable"][0]].reproduced
+    assert not r["the printed poles (eq. 9) are those of the printed gain (eq. 8) on the "
+                 "printed model"].reproduced
+
+
+def test_recovered_weights_give_the_printed_poles(study):
+    """Fitting diagonal Q (R = I) to the printed poles lands on diag(20, 5, 5, 1, 100, ~0);
+    with those weights the LQR poles match the printed ones to well under 0.5 %."""
+    outcome, _ = study
+    g = outcome.data["gain"]
+    fit = g["weights_fitted_to_printed_poles"]
+    for name, expected in lee_kaist.RECOVERED_Q.items():
+        assert fit[name] == pytest.approx(expected, rel=0.01, abs=0.02), name
+    assert g["recovered_weights_pole_error"] < 0.005
+    r = rows(outcome)
+    # x = sqrt(10) and psi = sqrt(2.5) follow from Q alone; v is the worst entry (~3 %)
+    for name in ("x", "psi"):
+        assert r[f"gain {name}, LQR Q = diag(20, 5, 5, 1, 100, 0), R = I"].reproduced
+    v = r["gain v, LQR Q = diag(20, 5, 5, 1, 100, 0), R = I"]
+    assert 0.02 < abs(v.ours - v.paper) / v.paper < 0.05
+    psi_dot = r["gain psi', LQR Q = diag(20, 5, 5, 1, 100, 0), R = I"]
+    assert psi_dot.ours == pytest.approx(0.7421, abs=1e-4)
+    # and no diagonal Q reproduces the printed gain itself
+    assert max(g["gain_fit_relative_error"].values()) > 0.01
+    assert not r["the printed gain is an LQR gain (eq. 6-7) for R = I and some diagonal "
+                 "Q"].reproduced
+
+
+def test_implied_wheel_radius_is_physical():
+    geo = lee_kaist.implied_geometry(load_model("lee_kaist").linearize())
+    assert 0.04 < geo["wheel_radius"] < 0.12          # m: a small lab robot's wheel
+    assert 2.0 < geo["mass_effective"] < 15.0         # kg
+    assert geo["inertia_axle"] > 0
+
+
+def test_the_7_hz_gyro_is_near_the_stability_boundary(study):
+    """Against the ~14 rad/s tilt/drive poles the 7 Hz (44 rad/s) first-order gyro leaves a
+    barely damped pair; without it the loop is well damped."""
+    outcome, _ = study
+    s = outcome.data["sensors"]
+    assert s["cases"]["ideal"]["min_damping"] > 0.7
+    assert s["cases"]["tilt 125 Hz only"]["min_damping"] > 0.5
+    full = s["cases"]["tilt 125 Hz + gyro 7 Hz"]
+    assert full["min_damping"] < lee_kaist.MIN_DAMPING
+    for entry in s["gyro_sweep"].values():
+        assert 5.0 < entry["critical_bandwidth_hz"] < 10.0
+    for rate in s["controller_rates"].values():
+        assert rate["ideal_spectral_radius"] < 1.0
+        assert rate["sensors_min_damping"] < lee_kaist.MIN_DAMPING
+    claim = next(c for c in outcome.claims if c.claim.startswith("the sensors' bandwidths"))
+    assert not claim.reproduced
+
+
+def test_experiments(study):
+    outcome, _ = study
+    d = outcome.data
+    bal = d["balancing"]
+    # ideal sensing and the sensors with an unlimited gyro settle within ~1 s of a 10 deg start
+    for sensing in ("ideal", "sensors, gyro unlimited"):
+        assert all(st == "ok" for st in bal[sensing]["status"])
+        assert all(t is not None and t < 2.0 for t in bal[sensing]["settling_time_5_s"])
+        assert 15.0 < np.mean(bal[sensing]["overshoot_percent"]) < 45.0
+    # the paper's 7 Hz gyro: from 10 deg the gyro saturates and the robot falls
+    assert all(st == "fallen" for st in bal["sensors"]["status"])
+    assert bal["sensors"]["gyro_saturated_fraction"] > 0.5
+    sweep = d["balancing_sweeps"]
+    assert sweep["sensors"]["status"][0] == "ok"                     # 2 deg stays up
+    assert all(st == "ok" for st in sweep["ideal"]["status"])       # linear plant
+    r = rows(outcome)
+    balancing = pub.SEED002_CLAIMS["balancing"][0]
+    assert not r[balancing + " (10 deg), with its sensors"].reproduced
+    assert r[balancing + " (ideal sensing)"].reproduced
+    # rectilinear ramp: tracked with either sensing; non-minimum-phase delay
+    rect = d["rectilinear"]
+    for sensing in ("ideal", "sensors"):
+        assert all(st == "ok" for st in rect[sensing]["status"])
+        assert rect[sensing]["tail_rate_error_rms"] < lee_kaist.TRACK_RTOL * lee_kaist.V_REF
+    delay = np.mean(rect["ideal"]["delay_to_half_s"])
+    assert 0.1 < delay < 1.0
+    assert np.mean(rect["ideal"]["undershoot_percent"]) > 1.0
+    assert rect["step_with_sensors"]["status"] == "fallen"
+    assert r[pub.SEED002_CLAIMS["reaction_delay"][0]].reproduced
+    # spinning: yaw is decoupled in the linear model, so the spot is held either way
+    spin = d["spinning"]
+    for sensing in ("ideal", "sensors"):
+        assert spin[sensing]["world_drift_max_m"] < lee_kaist.SPIN_DRIFT
+        assert spin[sensing]["tail_rate_error_rms"] < 0.05 * lee_kaist.SPIN_RATE
+    assert all(c.reproduced for c in outcome.claims
+               if c.claim.startswith(pub.SEED002_CLAIMS["spinning"][0]))
+
+
+def test_band_limited_gyro_lags_a_sine():
+    """The study's gyro: a first-order 7 Hz low-pass gives |H| = 1/sqrt(2) at 7 Hz."""
+    gyro = lee_kaist.BandLimitedGyro(rate_hz=None, bandwidth_hz=7.0)
+    dt = 1e-4
+    gyro.reset(1, dt=dt, geometry={})
+    t = np.arange(0, 2.0, dt)
+    w = 2 * math.pi * 7.0
+    out = []
+    for tk in t:
+        x = np.zeros((1, 6))
+        x[0, 5] = math.sin(w * tk)
+        out.append(gyro.read(tk, x, None)["gyro_pitch"][0])
+    tail = np.asarray(out)[t > 1.0]
+    assert np.max(np.abs(tail)) == pytest.approx(1 / math.sqrt(2), rel=0.01)
+
+
+def test_report_files(study):
+    _, folder = study
+    md = (folder / "report.md").read_text()
+    assert "closed-loop pole -11.4653 +/- 7.3506i, real part" in md
+    assert "uneven terrain" in md
+    page = (folder / "report.html").read_text()
+    assert "data:image/png;base64," in page and '<img src="balancing.png"' not in page
+    payload = json.loads((folder / "results.json").read_text())
+    assert {c["claim"] for c in payload["claims"]} >= {
+        "closed-loop pole -44.1030", "closed-loop pole -2.2389"}
+    for name in payload["figures"]:
+        assert (folder / name).stat().st_size > 1000
