@@ -729,14 +729,16 @@ def seed003_controller(*, dt: float, battery_voltage: float, kind: str,
     kind : str
         Balance-loop gains, one of :data:`SEED003_KINDS` (see :func:`seed003_gains`).
     speed_loop : SpeedLoop, optional
-        Default: ``SpeedLoop(kp=2.0, error_limit=0.1, tilt_limit=0.2)`` (rad per m/s, m/s,
-        rad) -- chosen, not published. Why 2.0: on the ``arduino_pd`` preset's upright Jacobian
-        linearisation (strong back-EMF through the 46:1 gear), tilt feedback alone leaves an
-        unstable drift mode and the speed loop is what closes it; with kind ``"P"`` (kp = 7
-        counts/deg) at dt = 10 ms, speed gains from about 1.9 to 2.2 rad per m/s balance it
-        (tests/test_pid.py). The stable speed gain scales roughly as 1 / kp, so it has to be
-        re-chosen for other balance gains; on that linearisation the printed kd values made
-        the 100 Hz loop unstable, read per eq. 5 or per tick alike.
+        Default: ``SpeedLoop(kp=1.8, error_limit=0.1, tilt_limit=0.2)`` (rad per m/s, m/s,
+        rad) -- chosen, not published. Why 1.8: on the ``arduino_pd`` preset's upright Jacobian
+        linearisation (strong back-EMF through the 46:1 gear: the motor is speed-source-like),
+        tilt feedback alone leaves an unstable real pole and the speed loop is what closes it,
+        by feeding back ``kp * speed_gain`` counts per m/s that cancel the back-EMF's
+        ``Ke * gear / radius`` volts per m/s and a little more. With kind ``"P"`` (kp = 7
+        counts/deg) at dt = 10 ms, speed gains from about 1.55 to 1.9 rad per m/s balance it,
+        1.8 with the most margin (tests/test_pid.py). The stable speed gain scales roughly as
+        1 / kp, so it has to be re-chosen for other balance gains
+        (:mod:`twipkit.studies.adaptive_pd` chooses it per controller).
     yaw_loop : YawLoop, optional
         Default: ``YawLoop(kp=2.0, kd=0.2)`` (counts/deg, counts/(deg/s)) -- chosen.
     loop_period, signal : see :func:`seed003_gains`.
@@ -747,7 +749,7 @@ def seed003_controller(*, dt: float, battery_voltage: float, kind: str,
         balance=seed003_gains(kind, loop_period=loop_period, signal=signal),
         units=ControllerUnits.arduino_pwm(battery_voltage=battery_voltage),
         speed_loop=speed_loop if speed_loop is not None else SpeedLoop(
-            kp=2.0, error_limit=0.1, tilt_limit=0.2),
+            kp=1.8, error_limit=0.1, tilt_limit=0.2),
         yaw_loop=yaw_loop if yaw_loop is not None else YawLoop(kp=2.0, kd=0.2),
         indexing=indexing,
     )

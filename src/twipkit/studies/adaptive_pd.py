@@ -1,0 +1,942 @@
+"""Seed 003: two-level adaptive PD on an Arduino balancing robot.
+
+What is reproduced, on the ``arduino_pd`` preset (the paper's PITTMAN 24 V / 46:1 motors on
+its 12 V battery; every other robot value ASSUMED, see the preset's notes), simulated as the
+paper's robot runs: PWM motors on the sagging 12 V battery with 8-bit duty, ADXL335-like
+accelerometer and IDG500-like gyro read by a 10-bit ADC, the complementary filter with
+a = 0.80, 1024-count encoders, the firmware loop at 100 Hz, the outer speed loop of Fig. 17
+at zero speed reference:
+
+1. the complementary filter (eq. 2) with a in {0.90, 0.85, 0.80, 0.75} on accelerometer and
+   gyro data of the robot actually driving and being pushed: delay (cross-correlation lag of
+   the estimate against the true tilt, and against the raw accelerometer tilt) and distortion
+   (RMS error, and its part above 5 Hz);
+2. Table 1 regenerated: P, both published PD sets, PI, PID and the two-level adaptive PD
+   (untuned and tuned) -- balances for 20 s from a 3 deg tilt? overshoot of that response?
+   survives a stated push at the body?
+3. driving forward with the speed loop and its error limit (Fig. 17): a speed reference step.
+
+The study's own design choices (stated in the notes): kd is read per loop (firmware computing
+e(k) - e(k-1) without the division of eq. 5); the speed-loop gain is chosen per controller by
+the largest stability margin of the linearised sampled loop. A sensitivity batch re-runs the
+"balances?" column on other robots, other readings of kd and a 200 Hz loop.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.linalg import expm
+
+from twipkit.control.base import Controller, check_step_arrays
+from twipkit.control.pid import (
+    ControllerUnits,
+    PIDBalanceController,
+    PIDGains,
+    SpeedLoop,
+    TwoLevelSchedule,
+    seed003_gains,
+)
+from twipkit.estimation.complementary import (
+    ComplementaryEstimator,
+    ComplementaryFilter,
+    complementary_time_constant,
+    tilt_from_accelerometer,
+)
+from twipkit.model import load_model
+from twipkit.names import STATE_INDEX
+from twipkit.params import RobotParams, load_params
+from twipkit.sim.actuators import PWMMotorDriver
+from twipkit.sim.disturbances import force_pulse
+from twipkit.sim.engine import simulate
+from twipkit.sim.sensors import Accelerometer, Gyro, WheelEncoders
+from twipkit.studies.base import StudyOutcome
+from twipkit.studies.claims import NOT_REPRODUCED, REPRODUCED, Claim, compare_bool
+from twipkit.studies.published import seed003 as pub
+
+TITLE = "Seed 003 — two-level adaptive PD on an Arduino balancing robot"
+CITATION = pub.SEED003
+
+# ------------------------------------------------------------------------------ assumptions
+ROBOT = "arduino_pd"
+DT = 0.01                 # s: firmware loop, ASSUMED 100 Hz (the paper gives no rate)
+SUBSTEPS = 5              # RK4 substeps per tick (2 ms; the fastest plant pole is ~ -100/s)
+BATTERY = 12.0            # V, nominal and open-circuit motor battery (paper: 12 V 2.3 Ah)
+BATTERY_RESISTANCE = 0.2  # ohm, ASSUMED: a new 2.3 Ah SLA (~0.1 ohm) plus wiring and H-bridge
+DEADZONE = 0.3            # V, ASSUMED: H-bridge dead time and gear-motor breakaway
+A_CHOSEN = pub.SEED003_COMPLEMENTARY["chosen"]
+PHI0 = math.radians(3.0)  # initial tilt of the Table 1 runs ("a small initial tilt")
+KD_READINGS = {           # s: what kd (printed) is multiplied by to give eq. 5's kd
+    "per loop": None,     # filled with the loop period: kd multiplies e(k) - e(k-1)
+    "per ms": 1e-3,       # firmware dividing by a millis() difference
+    "literal (per s)": 1.0,   # eq. 5 with dt in seconds
+}
+READING = "per loop"
+ERROR_LIMIT = 0.1         # m/s, the speed loop's error limit block (value ASSUMED)
+TILT_LIMIT = 0.2          # rad, clip of the speed loop's tilt reference (ASSUMED)
+# Sensors (ASSUMED from the parts the paper names, read by the UNO's 10-bit ADC at 5 V):
+# ADXL335 at 300 mV/g gives 4.9 mV / 0.3 V/g = 0.016 g per count -> quantisation noise
+# 0.016 g / sqrt(12) = 0.046 m/s^2; IDG500 XOUT at 2 mV/(deg/s) gives 2.44 deg/s per count
+# -> 0.70 deg/s = 0.0123 rad/s. Both are modelled as white noise of that size.
+ACCEL_NOISE = 0.046       # m/s^2 per sample
+ACCEL_RANGE = 3.0 * 9.81  # m/s^2, ADXL335 +/-3 g
+ACCEL_HEIGHT = 0.10       # m above the axle, ASSUMED (on the electronics deck)
+GYRO_NOISE = 0.0123       # rad/s per sample
+GYRO_RANGE = math.radians(500.0)   # rad/s, IDG500 XOUT
+GYRO_BIAS = 0.002         # rad/s, ASSUMED residual after a power-up zero-rate calibration
+GYRO_WALK = 1e-4          # rad/s/sqrt(s), ASSUMED
+ENCODER_COUNTS = pub.SEED003_HARDWARE["encoder_counts_per_rev"]
+# Pushes: a horizontal force at the body's centre of mass for PUSH_LENGTH s, forward.
+PUSH_LENGTH = 0.1         # s
+PUSH_FORCES = (2.0, 5.0, 8.0, 12.0, 16.0, 20.0, 30.0)   # N -> 0.2 .. 3 N s
+# The stated push (ASSUMED): 0.5 N s, a light tap: on the free 4 kg robot it is a change of
+# speed of 0.125 m/s, under a third of the wheels' 0.42 m/s top speed at 12 V, so a robot
+# that cannot take it cannot take any push worth the name.
+PUSH_REFERENCE = 0.5      # N s
+SEEDS = 3                 # noise realisations per controller for "balances?"
+OVERSHOOT_WINDOW = 2.0    # s after the first zero crossing in which the overshoot is taken
+# Complementary filter analysis
+RECORD_PUSH = 2.0         # N for PUSH_LENGTH s, alternating every 2 s: keeps it moving
+FILTER_BAND = 5.0         # Hz: "higher frequency components" = error content above this
+LAG_RANGE = 40            # samples searched either side in the cross-correlation
+COMPROMISE_RTOL = 0.10    # 0.80 is "a good compromise" if its RMS error is within 10 % of
+                          # the best of the four coefficients
+# Driving (Fig. 17)
+DRIVE_STEPS = (0.1, 0.2, 0.3)     # m/s speed reference steps at DRIVE_START
+DRIVE_START = 2.0                 # s
+NO_LIMIT = 100.0                  # m/s: "no error limit"
+# Sensitivity of the "balances?" column (robot ASSUMPTIONS changed one at a time)
+VARIANTS: dict[str, dict[str, float]] = {
+    "nominal": {},
+    "light 2 kg body": {"body_mass": 2.0, "inertia_pitch": 0.0172, "inertia_yaw": 0.0089,
+                        "inertia_roll": 0.025},
+    "heavy 5 kg body": {"body_mass": 5.0, "inertia_pitch": 0.043, "inertia_yaw": 0.022,
+                        "inertia_roll": 0.0625},
+    "COM 0.10 m": {"com_height": 0.10},
+    "COM 0.18 m": {"com_height": 0.18},
+    "motor 1.5 ohm": {"motor.resistance": 1.5},
+    "motor 4 ohm": {"motor.resistance": 4.0},
+}
+FAST_DT = 0.005           # s: the 200 Hz loop of the sensitivity run
+DEG = 180.0 / math.pi
+
+_X, _V, _PHI = STATE_INDEX["x"], STATE_INDEX["v"], STATE_INDEX["phi"]
+SECTION_FILTER = "Complementary filter (section 4.2, eq. 2, Figs. 8-11)"
+SECTION_TABLE = "Table 1 (P, PD, PI, PID, two-level adaptive PD)"
+SECTION_DRIVE = "Driving with the speed loop (Fig. 17)"
+SOURCE_TABLE = "seed 003 Table 1"
+
+
+# ------------------------------------------------------------------------------ the robot
+def robot_params(**changes: float) -> RobotParams:
+    """The ``arduino_pd`` preset with some values changed (``"motor.resistance"`` for motor
+    fields); the inertias are kept unless given."""
+    base = load_params(ROBOT)
+    motor = {k.split(".", 1)[1]: v for k, v in changes.items() if k.startswith("motor.")}
+    body = {k: v for k, v in changes.items() if not k.startswith("motor.")}
+    if motor:
+        body["motor"] = dataclasses.replace(base.motor, **motor)
+    return dataclasses.replace(base, **body) if body else base
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    n, m = A.shape[0], B.shape[1]
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A, B
+    E = expm(M * dt)
+    return E[:n, :n], E[:n, n:]
+
+
+def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> float:
+    """Spectral radius of the sampled, linearised balance + speed loop (ideal sensing).
+
+    The plant is the upright Jacobian linearisation under a zero-order hold of ``dt`` s (both
+    wheels the same voltage); the controller is eq. 3-6 in PWM units with the immediate
+    indexing (``u(k)`` from ``e(k) - e(k-1)``) and a P speed loop at zero reference. The
+    decoupled yaw states and the pure position integrator (eigenvalue 1) are left out.
+    Below 1: the loop is stable for small motions.
+    """
+    key = (tuple(model.param_vector()), dt)
+    if key not in _PLANTS:
+        lin = model.linearize()
+        Ad, Bd = _zoh(lin.A, lin.B, dt)
+        _PLANTS[key] = (Ad, Bd.sum(axis=1))
+    Ad, b = _PLANTS[key]
+    c = BATTERY / 255.0
+    n = 9                                   # x(6), e(k-1), unused, e_i
+    e = np.zeros(n)
+    e[_V], e[_PHI] = -speed_gain * DEG, -DEG            # e = -k_s v - phi, in degrees
+    previous, integral = np.zeros(n), np.zeros(n)
+    previous[6], integral[8] = 1.0, 1.0
+    u = (gains.kp * e + gains.kd * (e - previous) / dt + gains.ki * (integral + dt * e))
+    M = np.zeros((n, n))
+    M[:6, :6] = Ad
+    M[:6] += np.outer(b, -c * u)
+    M[6], M[8] = e, integral + dt * e
+    ev = np.linalg.eigvals(M)
+    ev = ev[np.abs(ev - 1.0) > 1e-9]
+    return float(np.max(np.abs(ev)))
+
+
+def choose_speed_gain(model: Any, gains: PIDGains, dt: float) -> tuple[float, float]:
+    """The speed-loop gain (rad per m/s) with the smallest :func:`loop_radius`; and that radius.
+
+    This stands in for the paper's "hit and trial": the one gain of the cascade the paper
+    leaves unstated is set, per controller, where its sampled loop has the most margin.
+    """
+    key = (tuple(model.param_vector()), gains.kp, gains.ki, gains.kd, dt)
+    if key not in _SPEED_GAINS:
+        grid = np.arange(0.3, 5.0001, 0.05)
+        radii = np.array([loop_radius(model, gains, k, dt) for k in grid])
+        i = int(np.argmin(radii))
+        _SPEED_GAINS[key] = (float(grid[i]), float(radii[i]))
+    return _SPEED_GAINS[key]
+
+
+_SPEED_GAINS: dict[tuple, tuple[float, float]] = {}
+_PLANTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
+                   error_limit: float = ERROR_LIMIT) -> tuple[PIDBalanceController, dict]:
+    """Seed 003's controller ``kind`` with its kd read as ``reading`` and its speed loop."""
+    scale = dt if KD_READINGS[reading] is None else KD_READINGS[reading]
+    balance = seed003_gains(kind, loop_period=scale)
+    design = balance.near if isinstance(balance, TwoLevelSchedule) else balance
+    speed_gain, radius = choose_speed_gain(model, design, dt)
+    ctrl = PIDBalanceController(
+        dt=dt, balance=balance, units=ControllerUnits.arduino_pwm(battery_voltage=BATTERY),
+        speed_loop=SpeedLoop(kp=speed_gain, error_limit=error_limit, tilt_limit=TILT_LIMIT),
+        indexing="immediate")
+    return ctrl, {"speed_gain": speed_gain, "linear_radius": radius, "kd_scale_s": scale}
+
+
+class _Bank(Controller):
+    """Several controllers side by side, each driving its own contiguous slice of one batch."""
+
+    kind = "bank"
+
+    def __init__(self, groups: Sequence[tuple[Controller, int]], dt: float) -> None:
+        super().__init__(dt=dt)
+        self.groups = list(groups)
+        self.size = sum(n for _, n in self.groups)
+
+    def reset(self, batch: int = 1) -> None:
+        if batch != self.size:
+            raise ValueError(f"bank of {self.size} robots reset for {batch}")
+        super().reset(batch)
+        for c, n in self.groups:
+            c.reset(n)
+
+    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        obs, ref = check_step_arrays(observation, reference, self.batch)
+        out, start = [], 0
+        for c, n in self.groups:
+            out.append(c.step(t, obs[start:start + n], ref[start:start + n]))
+            start += n
+        return np.concatenate(out)
+
+
+def _rig(params: RobotParams, dt: float, seed: int):
+    """Sensors, complementary-filter estimator and PWM driver of the paper's robot."""
+    sensors = [
+        Accelerometer(rate_hz=1.0 / dt, mount_height=ACCEL_HEIGHT, noise_std=ACCEL_NOISE,
+                      range=ACCEL_RANGE, seed=seed),
+        Gyro(rate_hz=1.0 / dt, noise_std=GYRO_NOISE, bias=GYRO_BIAS,
+             bias_random_walk=GYRO_WALK, range=GYRO_RANGE, seed=seed + 1),
+        WheelEncoders(rate_hz=1.0 / dt, counts_per_rev=ENCODER_COUNTS),
+    ]
+    estimator = ComplementaryEstimator.from_params(params, dt=dt, a=A_CHOSEN)
+    actuator = PWMMotorDriver(nominal_voltage=BATTERY, internal_resistance=BATTERY_RESISTANCE,
+                              pwm_bits=8, deadzone=DEADZONE)
+    return sensors, estimator, actuator
+
+
+# ------------------------------------------------------------------------------ one big batch
+@dataclasses.dataclass
+class _Case:
+    group: str
+    label: str
+    kind: str
+    controller: Controller
+    info: dict
+    params: RobotParams
+    push: float = 0.0                       # N, forward at the centre of mass
+    speed_ref: Callable[[float], float] = lambda t: 0.0
+    extra: dict = dataclasses.field(default_factory=dict)
+
+
+def _record_sensors(model: Any, duration: float):
+    """The paper's sensors on a balancing robot that is kept moving by pushes.
+
+    The P controller (speed loop at zero reference) sees the true state here, so the
+    recording does not depend on the filter being compared; the accelerometer and gyro record
+    what they would on the real robot, the body's own acceleration included. The robot is
+    pushed back and forth (:data:`RECORD_PUSH` N for 0.1 s at the centre of mass, alternating,
+    every 2 s) rather than driven: a speed step drives this robot's P speed loop into its
+    error limit, which opens the loop (see the driving section).
+    """
+    ctrl, _ = controller_for("P", model, DT)
+    sensors, _, actuator = _rig(model.params, DT, seed=11)
+    pushes = [force_pulse(start=1.0 + 2.0 * k, duration=PUSH_LENGTH,
+                          force=RECORD_PUSH * (-1.0) ** k, on="body")
+              for k in range(int(duration // 2.0))]
+    return simulate(model, ctrl, duration=duration, x0=np.zeros(6), actuator=actuator,
+                    sensors=sensors, disturbances=pushes, substeps=SUBSTEPS)
+
+
+def _step_profile(v: float) -> Callable[[float], float]:
+    return lambda t: v if t >= DRIVE_START else 0.0
+
+
+def _simulate(cases: list[_Case], *, dt: float, duration: float, push_start: float,
+              seed: int, substeps: int):
+    model = load_model(cases[0].params)
+    params = np.array([c.params.vector() for c in cases])
+    x0 = np.zeros((len(cases), 6))
+    x0[:, _PHI] = [c.extra.get("phi0", PHI0) for c in cases]
+    sensors, estimator, actuator = _rig(cases[0].params, dt, seed)
+    forces = np.array([c.push for c in cases])
+    disturbances = ([force_pulse(start=push_start, duration=PUSH_LENGTH, force=forces,
+                                 on="body")] if np.any(forces) else [])
+    profiles = [c.speed_ref for c in cases]
+
+    def reference(t: float) -> np.ndarray:
+        r = np.zeros((len(cases), 6))
+        r[:, _V] = [f(t) for f in profiles]
+        return r
+
+    groups: list[tuple[Controller, int]] = []
+    for c in cases:       # consecutive cases of one design share one batched controller
+        if groups and groups[-1][0] is c.controller:
+            groups[-1] = (c.controller, groups[-1][1] + 1)
+        else:
+            groups.append((c.controller, 1))
+    return simulate(model, _Bank(groups, dt), duration=duration,
+                    x0=x0, reference=reference, actuator=actuator, sensors=sensors,
+                    estimator=estimator, disturbances=disturbances, params=params,
+                    substeps=substeps)
+
+
+# ------------------------------------------------------------------------------ metrics
+def _overshoot(t: np.ndarray, phi: np.ndarray, phi0: float, end: float) -> float:
+    """Swing past upright after the first zero crossing, % of the initial tilt."""
+    sign = np.sign(phi0)
+    crossed = np.nonzero((sign * phi <= 0) & (t < end))[0]
+    if crossed.size == 0:
+        return 0.0
+    t0 = t[crossed[0]]
+    window = (t >= t0) & (t <= min(t0 + OVERSHOOT_WINDOW, end))
+    return float(max(0.0, np.max(-sign * phi[window])) / abs(phi0) * 100.0)
+
+
+def _lag(estimate: np.ndarray, truth: np.ndarray, dt: float) -> float:
+    """Delay of ``estimate`` behind ``truth`` from the cross-correlation peak, s.
+
+    Means removed; the peak is refined by a parabola through its neighbours. Positive: the
+    estimate lags.
+    """
+    a = estimate - estimate.mean()
+    b = truth - truth.mean()
+    lags = np.arange(-LAG_RANGE, LAG_RANGE + 1)
+    n = len(a)
+    corr = np.array([np.dot(a[max(0, k):n + min(0, k)], b[max(0, -k):n - max(0, k)])
+                     for k in lags])
+    i = int(np.argmax(corr))
+    shift = 0.0
+    if 0 < i < len(lags) - 1:
+        y0, y1, y2 = corr[i - 1], corr[i], corr[i + 1]
+        denom = y0 - 2 * y1 + y2
+        shift = 0.5 * (y0 - y2) / denom if denom != 0 else 0.0
+    return float((lags[i] + shift) * dt)
+
+
+def _high_frequency_rms(signal: np.ndarray, dt: float, band: float) -> float:
+    spectrum = np.fft.rfft(signal - signal.mean())
+    freq = np.fft.rfftfreq(len(signal), dt)
+    spectrum[freq < band] = 0.0
+    return float(np.sqrt(np.mean(np.fft.irfft(spectrum, len(signal)) ** 2)))
+
+
+def filter_metrics(a: float, *, phi: np.ndarray, accel_forward: np.ndarray,
+                   accel_up: np.ndarray, gyro: np.ndarray, dt: float, skip: int) -> dict:
+    """Run the complementary filter offline on recorded sensor data and measure it.
+
+    Parameters
+    ----------
+    a : float
+        Coefficient (eq. 2); 0 < a < 1.
+    phi, accel_forward, accel_up, gyro : numpy.ndarray (T,)
+        True tilt (rad), specific force (m/s^2) and pitch rate reading (rad/s) per tick.
+    dt : float
+        Sample period, s.
+    skip : int
+        Samples left out at the start (filter start-up).
+
+    Returns
+    -------
+    dict
+        ``tau_s``, ``lag_ms`` (vs the true tilt), ``lag_vs_accel_ms`` (vs the raw
+        accelerometer tilt), ``rms_error_deg``, ``hf_error_deg`` (error above
+        :data:`FILTER_BAND`), ``bias_offset_deg`` (mean error).
+    """
+    filt = ComplementaryFilter(dt=dt, a=a)
+    filt.reset(1)
+    angle = tilt_from_accelerometer(accel_forward, accel_up)
+    est = np.array([filt.update(np.array([g]), np.array([q]))[0]
+                    for g, q in zip(gyro, angle)])
+    e, truth, raw = est[skip:], phi[skip:], angle[skip:]
+    err = e - truth
+    return {"a": float(a), "tau_s": complementary_time_constant(a=a, dt=dt),
+            "lag_ms": 1e3 * _lag(e, truth, dt), "lag_vs_accel_ms": 1e3 * _lag(e, raw, dt),
+            "rms_error_deg": float(np.sqrt(np.mean(err ** 2)) * DEG),
+            "hf_error_deg": _high_frequency_rms(err, dt, FILTER_BAND) * DEG,
+            "bias_offset_deg": float(np.mean(err) * DEG),
+            "estimate": e}
+
+
+# ------------------------------------------------------------------------------ the study
+def _table_cases(model: Any, kinds: Sequence[str]) -> tuple[list[_Case], dict]:
+    cases, design = [], {}
+    for kind in kinds:
+        ctrl, info = controller_for(kind, model, DT)     # one batched controller per kind
+        design[kind] = info
+        for s in range(SEEDS):
+            cases.append(_Case("table", f"{kind} seed {s}", kind, ctrl, info, model.params))
+        for force in PUSH_FORCES:
+            cases.append(_Case("push", f"{kind} push {force} N", kind, ctrl, info,
+                               model.params, push=force))
+    return cases, design
+
+
+def _sensitivity_cases(kinds: Sequence[str]) -> list[_Case]:
+    cases = []
+    for name, changes in VARIANTS.items():
+        if name == "nominal":
+            continue
+        params = robot_params(**changes)
+        model = load_model(params)
+        for kind in kinds:
+            ctrl, info = controller_for(kind, model, DT)
+            cases.append(_Case("sensitivity", name, kind, ctrl, info, params))
+    model = load_model(robot_params())
+    for reading in KD_READINGS:
+        if reading == READING:
+            continue
+        for kind in kinds:
+            ctrl, info = controller_for(kind, model, DT, reading=reading)
+            cases.append(_Case("sensitivity", f"kd {reading}", kind, ctrl, info,
+                               model.params))
+    return cases
+
+
+def _drive_cases(model: Any, kind: str) -> list[_Case]:
+    cases = []
+    for limited in (True, False):
+        ctrl, info = controller_for(kind, model, DT,
+                                    error_limit=ERROR_LIMIT if limited else NO_LIMIT)
+        for v in DRIVE_STEPS:
+            label = f"{v:g} m/s, {'error limit' if limited else 'no limit'}"
+            cases.append(_Case("drive", label, kind, ctrl, info, model.params,
+                               speed_ref=_step_profile(v),
+                               extra={"phi0": 0.0, "v_ref": v, "limited": limited}))
+    return cases
+
+
+def _fell(result: Any, i: int) -> bool:
+    return result.status[i] != "ok"
+
+
+def _word(value: float | None, unit: str = "%") -> str:
+    return "-" if value is None else f"{value:.0f} {unit}".strip()
+
+
+def compute(*, quick: bool = False,
+            progress: Callable[[str], None] | None = None) -> StudyOutcome:
+    """Run the study; ``quick`` shortens the simulations (for CI)."""
+    progress = progress or (lambda _msg: None)
+    duration = 8.0 if quick else 20.0
+    push_start = 4.0 if quick else 8.0
+    kinds = [k for _, k in pub.SEED003_TABLE1_CONTROLLERS]
+    labels = dict((k, lab) for lab, k in pub.SEED003_TABLE1_CONTROLLERS)
+    model = load_model(robot_params())
+
+    progress("seed 003: designing the speed loops")
+    cases, design = _table_cases(model, kinds)
+    drive_kind = "P"
+    cases += _drive_cases(model, drive_kind)
+    cases += _sensitivity_cases(kinds)
+    progress(f"seed 003: simulating {len(cases)} robots for {duration:g} s at 100 Hz")
+    res = _simulate(cases, dt=DT, duration=duration, push_start=push_start, seed=3,
+                    substeps=SUBSTEPS)
+    progress("seed 003: the 200 Hz loop")
+    fast_cases = []
+    for kind in kinds:
+        ctrl, info = controller_for(kind, model, FAST_DT)
+        fast_cases.append(_Case("fast", "200 Hz loop", kind, ctrl, info, model.params))
+    fast = _simulate(fast_cases, dt=FAST_DT, duration=duration, push_start=push_start,
+                     seed=5, substeps=max(1, SUBSTEPS // 2))
+
+    progress("seed 003: recording the sensors of a driving robot")
+    recording = _record_sensors(model, duration)
+    t = res.t
+    index = {id(c): i for i, c in enumerate(cases)}
+    claims: list[Claim] = []
+    data: dict[str, Any] = {"design": design, "assumptions": _assumptions(duration)}
+
+    # ---------------------------------------------------------------- 1. complementary filter
+    fi = 0
+    end = int(recording.end_index[fi]) + 1
+    skip = int(1.0 / DT)
+    record = {k: recording.measurements[k][fi, :end] for k in ("accel_forward", "accel_up",
+                                                                 "gyro_pitch")}
+    phi_true = recording.states[fi, :end, _PHI]
+    t_rec = recording.t
+
+    def metrics(a: float) -> dict:
+        return filter_metrics(a, phi=phi_true, accel_forward=record["accel_forward"],
+                              accel_up=record["accel_up"], gyro=record["gyro_pitch"], dt=DT,
+                              skip=skip)
+
+    coefficients = pub.SEED003_COMPLEMENTARY["coefficients"]
+    four = {a: metrics(a) for a in coefficients}
+    sweep_a = np.round(np.arange(0.50, 0.991, 0.01), 2)
+    sweep = [metrics(float(a)) for a in sweep_a]
+    accel_only = tilt_from_accelerometer(record["accel_forward"], record["accel_up"])[skip:]
+    filter_data = {
+        "status": recording.status[fi], "seconds": float(t_rec[end - 1]),
+        "coefficients": {str(a): {k: v for k, v in m.items() if k != "estimate"}
+                         for a, m in four.items()},
+        "accelerometer_only": {
+            "rms_error_deg": float(np.sqrt(np.mean((accel_only - phi_true[skip:]) ** 2)) * DEG),
+            "hf_error_deg": _high_frequency_rms(accel_only - phi_true[skip:], DT,
+                                                FILTER_BAND) * DEG},
+        "sweep": {k: [m[k] for m in sweep] for k in ("a", "lag_ms", "lag_vs_accel_ms",
+                                                      "rms_error_deg", "hf_error_deg")},
+        "series": {"t": t_rec[skip:end].tolist(), "phi_deg": (phi_true[skip:] * DEG).tolist(),
+                   "accel_deg": (accel_only * DEG).tolist(),
+                   **{f"a={a}": (m["estimate"] * DEG).tolist() for a, m in four.items()}},
+    }
+    data["filter"] = filter_data
+    claims += _filter_claims(four, sweep, recording.status[fi])
+
+    # ---------------------------------------------------------------- 2. Table 1
+    rows: dict[str, dict[str, Any]] = {}
+    for kind in kinds:
+        seeds = [c for c in cases if c.group == "table" and c.kind == kind]
+        pushes = [c for c in cases if c.group == "push" and c.kind == kind]
+        falls = [_fell(res, index[id(c)]) for c in seeds]
+        balances = not any(falls)
+        overs = [_overshoot(t, res.states[index[id(c)], :, _PHI], PHI0, push_start)
+                 for c in seeds if not _fell(res, index[id(c)])]
+        wobble = [float(np.sqrt(np.mean(res.states[index[id(c)], (t > 2.0) & (t < push_start),
+                                                   _PHI] ** 2)) * DEG)
+                  for c in seeds if not _fell(res, index[id(c)])]
+        survived = {c.push * PUSH_LENGTH: not _fell(res, index[id(c)]) for c in pushes}
+        toppling = [j for j, ok in sorted(survived.items()) if not ok]
+        first_fall = [float(res.end_time[index[id(c)]]) for c in seeds
+                      if _fell(res, index[id(c)])]
+        rows[kind] = {
+            "label": labels[kind], "balances": balances,
+            "falls_of_seeds": int(sum(falls)), "first_fall_s": min(first_fall, default=None),
+            "overshoot_percent": float(np.mean(overs)) if balances else None,
+            "tilt_rms_deg": float(np.mean(wobble)) if balances else None,
+            "survives_push": {f"{j:.1f}": ok for j, ok in survived.items()},
+            "smallest_toppling_impulse_Ns": toppling[0] if toppling else None,
+            "resists_reference_push": bool(balances and survived.get(PUSH_REFERENCE, False)),
+            **design[kind],
+        }
+    data["table1"] = rows
+    claims += _table_claims(rows, kinds)
+    data["table1_series"] = {
+        kind: {"t": t[::2].tolist(),
+               "phi_deg": (res.states[index[id(next(c for c in cases if c.group == "table"
+                                                    and c.kind == kind))], ::2, _PHI]
+                           * DEG).tolist()}
+        for kind in kinds}
+    ref_push = {kind: next(c for c in cases if c.group == "push" and c.kind == kind
+                           and math.isclose(c.push * PUSH_LENGTH, PUSH_REFERENCE))
+                for kind in kinds}
+    data["push_series"] = {
+        kind: {"t": t[::2].tolist(),
+               "phi_deg": (res.states[index[id(c)], ::2, _PHI] * DEG).tolist()}
+        for kind, c in ref_push.items()}
+
+    # ---------------------------------------------------------------- 3. driving
+    drive = {}
+    for c in (c for c in cases if c.group == "drive"):
+        i = index[id(c)]
+        last = int(res.end_index[i]) + 1
+        v_hat = res.estimates["v"][i, :last]
+        v_ref = np.array([c.speed_ref(tt) for tt in t[:last]])
+        limit = c.controller.speed_loop.error_limit
+        gain = c.controller.speed_loop.kp
+        # the speed loop is P: its tilt reference is recomputed exactly from what it saw
+        tilt_ref = np.clip(gain * np.clip(v_ref - v_hat, -limit, limit), -TILT_LIMIT,
+                           TILT_LIMIT)
+        after = t[:last] > DRIVE_START + 0.5 * (duration - DRIVE_START)
+        drive[c.label] = {
+            "v_ref": c.extra["v_ref"], "error_limit": c.extra["limited"],
+            "status": res.status[i], "end_time_s": float(res.end_time[i]),
+            "max_tilt_reference_deg": float(np.max(np.abs(tilt_ref)) * DEG),
+            "tilt_reference_bound_deg": float(min(gain * limit, TILT_LIMIT) * DEG),
+            "max_tilt_deg": float(np.max(np.abs(res.states[i, :last, _PHI])) * DEG),
+            "speed_reached_mps": (float(np.mean(res.states[i, :last, _V][after]))
+                                  if res.status[i] == "ok" else None),
+            "series": {"t": t[:last:2].tolist(), "v": res.states[i, :last:2, _V].tolist(),
+                       "tilt_ref_deg": (tilt_ref[::2] * DEG).tolist(),
+                       "phi_deg": (res.states[i, :last:2, _PHI] * DEG).tolist()},
+        }
+    data["driving"] = {"controller": drive_kind, "speed_gain": design[drive_kind]["speed_gain"],
+                       "runs": drive}
+    claims += _drive_claims(drive)
+
+    # ---------------------------------------------------------------- sensitivity
+    sens: dict[str, dict[str, bool]] = {"nominal": {k: rows[k]["balances"] for k in kinds}}
+    for c in (c for c in cases if c.group == "sensitivity"):
+        sens.setdefault(c.label, {})[c.kind] = not _fell(res, index[id(c)])
+    sens["200 Hz loop (kd per loop)"] = {c.kind: not _fell(fast, i)
+                                         for i, c in enumerate(fast_cases)}
+    data["sensitivity_balances"] = sens
+    data["sensitivity_speed_gain"] = {
+        c.label: {c.kind: c.info["speed_gain"]} for c in cases if c.group == "sensitivity"}
+
+    notes = _notes(rows, sens, four, design, duration, push_start)
+    held = sum(c.reproduced for c in claims)
+    summary = (f"{held} of {len(claims)} claims hold on the assumed robot. The paper's motors "
+               "on 12 V make a voltage command set a wheel speed, so no tilt-only controller "
+               "balances this robot; the outer speed loop at zero reference is what stabilises "
+               "it, and only in a narrow band of speed gains.")
+    return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes)
+
+
+# ------------------------------------------------------------------------------ claims
+def _filter_claims(four: dict[float, dict], sweep: list[dict], status: str) -> list[Claim]:
+    a_hi, a_lo = max(four), min(four)
+    lag_hi, lag_lo = four[a_hi]["lag_ms"], four[a_lo]["lag_ms"]
+    hf_hi, hf_lo = four[a_hi]["hf_error_deg"], four[a_lo]["hf_error_deg"]
+    best = min(four, key=lambda a: four[a]["rms_error_deg"])
+    rms = {a: four[a]["rms_error_deg"] for a in four}
+    sweep_best = min(sweep, key=lambda m: m["rms_error_deg"])
+    src = "seed 003 section 4.2, Figs. 8-11"
+    claims = [
+        # the paper's plots show the filter output against the accelerometer's reading, so
+        # its "delay" is measured there; a delay must shrink by more than a millisecond (a
+        # tenth of a sample) to count. Against the true tilt the lag is in the reason.
+        compare_bool("delay decreases as a goes from 0.90 to 0.75", True,
+                     four[a_hi]["lag_vs_accel_ms"] - four[a_lo]["lag_vs_accel_ms"] > 1.0,
+                     reason=(f"lag behind the raw accelerometer tilt "
+                             f"{four[a_hi]['lag_vs_accel_ms']:.1f} ms at a = {a_hi} vs "
+                             f"{four[a_lo]['lag_vs_accel_ms']:.1f} ms at a = {a_lo} "
+                             f"(cross-correlation); behind the true tilt {lag_hi:.1f} vs "
+                             f"{lag_lo:.1f} ms (negative: the estimate leads)"),
+                     source=src, section=SECTION_FILTER),
+        compare_bool("distortion (content above 5 Hz) increases as a goes from 0.90 to 0.75",
+                     True, hf_lo > hf_hi,
+                     reason=f"error above {FILTER_BAND:g} Hz {hf_hi:.3f} deg rms at a = {a_hi} "
+                            f"vs {hf_lo:.3f} deg at a = {a_lo}",
+                     source=src, section=SECTION_FILTER),
+        compare_bool("a = 0.80 is a good compromise of the four", True,
+                     rms[0.8] <= (1.0 + COMPROMISE_RTOL) * rms[best],
+                     reason=(f"RMS tilt error {', '.join(f'{a}: {rms[a]:.2f}' for a in four)} "
+                             f"deg; best of the four a = {best}, best of 0.50-0.99 a = "
+                             f"{sweep_best['a']:.2f} ({sweep_best['rms_error_deg']:.2f} deg); "
+                             f"criterion: within {COMPROMISE_RTOL:.0%} of the best of the four"),
+                     source=src, section=SECTION_FILTER),
+    ]
+    if status != "ok":
+        claims = [dataclasses.replace(c, verdict=NOT_REPRODUCED,
+                                      reason="the recording robot fell: " + c.reason)
+                  for c in claims]
+    return claims
+
+
+def _table_claims(rows: dict[str, dict], kinds: Sequence[str]) -> list[Claim]:
+    claims: list[Claim] = []
+    over = {k: rows[k]["overshoot_percent"] for k in kinds}
+    balancing = [k for k in kinds if rows[k]["balances"]]
+
+    def overshoot_row(kind: str, paper: str) -> Claim:
+        ours = over[kind]
+        name = f"{rows[kind]['label']}: overshoot"
+        if paper is None or ours is None:
+            same = paper is None and ours is None
+            return Claim(name, paper or "-", _word(ours), "", REPRODUCED if same
+                         else NOT_REPRODUCED,
+                         "neither balances" if same else
+                         ("it falls, so there is no overshoot to compare" if ours is None
+                          else "the paper's robot fell; ours balances"),
+                         SOURCE_TABLE, SECTION_TABLE)
+        if paper == "present":
+            ok, why = ours > 5.0, "swing past upright > 5 % of the initial tilt"
+        elif paper == "reduced":
+            ref = over["P"]
+            ok = ref is not None and ours < ref
+            why = f"lower than P's ({_word(ref)})"
+        elif paper == "increases":
+            ref = over["PD_7_20"]
+            ok = ref is not None and ours > ref
+            why = f"higher than PD kp 7, kd 20 it extends ({_word(ref)})"
+        else:   # minimized
+            others = [over[k] for k in balancing if k != kind]
+            ok = all(ours <= o for o in others)
+            why = "lowest of the controllers that balance"
+        return Claim(name, paper, _word(ours), "", REPRODUCED if ok else NOT_REPRODUCED,
+                     f"from a 3 deg tilt, mean of {SEEDS} noise seeds; paper's word read as "
+                     f"'{why}'", SOURCE_TABLE, SECTION_TABLE)
+
+    for kind in kinds:
+        balance, overshoot, resists = pub.SEED003_TABLE1[kind]
+        row = rows[kind]
+        label = row["label"]
+        claims.append(compare_bool(
+            f"{label}: balances", balance, row["balances"], source=SOURCE_TABLE,
+            section=SECTION_TABLE,
+            reason=(f"no fall in {SEEDS} runs of the full duration from a 3 deg tilt"
+                    if row["balances"] else
+                    f"fell in {row['falls_of_seeds']} of {SEEDS} runs, first at "
+                    f"{row['first_fall_s']:.1f} s")
+            + f"; speed gain {row['speed_gain']:.2f} rad per m/s"
+              f" (linear margin radius {row['linear_radius']:.3f})"))
+        claims.append(overshoot_row(kind, overshoot))
+        name = f"{label}: resists a push"
+        if resists is None:
+            ours = row["resists_reference_push"]
+            claims.append(Claim(name, "-", "yes" if ours else "-", "",
+                                NOT_REPRODUCED if ours else REPRODUCED,
+                                "the paper's robot fell" + ("; ours survives the push" if ours
+                                                            else "; ours does not balance"),
+                                SOURCE_TABLE, SECTION_TABLE))
+            continue
+        j = row["smallest_toppling_impulse_Ns"]
+        if not row["balances"]:
+            claims.append(compare_bool(name, resists, None, source=SOURCE_TABLE,
+                                       section=SECTION_TABLE,
+                                       reason="it does not balance, so no push can be tested"))
+            continue
+        claims.append(compare_bool(
+            name, resists, row["resists_reference_push"], source=SOURCE_TABLE,
+            section=SECTION_TABLE,
+            reason=(f"survives {PUSH_REFERENCE} N s ({PUSH_REFERENCE / PUSH_LENGTH:g} N for "
+                    f"{PUSH_LENGTH} s at the centre of mass)? smallest toppling impulse "
+                    + (f"{j:.1f} N s" if j is not None else
+                       f"> {max(PUSH_FORCES) * PUSH_LENGTH:.1f} N s")
+                    + ("" if row["balances"] else " (it does not balance at all)"))))
+    # the comparison the paper's PD row rests on: reducing kp lowers the push resistance
+    for kind in ("PD_7_20", "PD_4_40"):
+        p_j = rows["P"]["smallest_toppling_impulse_Ns"]
+        d_j = rows[kind]["smallest_toppling_impulse_Ns"]
+        inf = math.inf
+        tested = rows["P"]["balances"] and rows[kind]["balances"]
+        claims.append(compare_bool(
+            f"{rows[kind]['label']} resists pushes less than P", True,
+            ((d_j if d_j is not None else inf) < (p_j if p_j is not None else inf))
+            if tested else None,
+            reason=(f"smallest toppling impulse: P {p_j}, {rows[kind]['label']} {d_j} N s "
+                    "(None: none of those tried)" if tested else
+                    "not both balance, so their push resistance cannot be compared"),
+            source="seed 003 section 4.3 (PD observations)", section=SECTION_TABLE))
+    return claims
+
+
+def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
+    src = "seed 003 'Robot Movement', Fig. 17"
+    limited = {k: r for k, r in drive.items() if r["error_limit"]}
+    free = {k: r for k, r in drive.items() if not r["error_limit"]}
+    bounded = all(r["max_tilt_reference_deg"] <= r["tilt_reference_bound_deg"] + 1e-9
+                  for r in limited.values())
+    moved = [r for r in limited.values() if r["status"] == "ok"
+             and (r["speed_reached_mps"] or 0.0) > 0.5 * r["v_ref"]]
+    falls_lim = sum(r["status"] != "ok" for r in limited.values())
+    falls_free = sum(r["status"] != "ok" for r in free.values())
+    worst_lim = max(r["max_tilt_deg"] for r in limited.values())
+    worst_free = max(r["max_tilt_deg"] for r in free.values())
+    speeds = ", ".join(f"{r['v_ref']:g} -> "
+                       + ("fell" if r["speed_reached_mps"] is None
+                          else f"{r['speed_reached_mps']:.2f}") for r in limited.values())
+    return [
+        compare_bool("the error limit keeps the tilt reference bounded", True, bounded,
+                     reason="largest |tilt reference| "
+                            + ", ".join(f"{r['max_tilt_reference_deg']:.1f}" for r in
+                                        limited.values())
+                            + f" deg <= speed gain x error limit = "
+                              f"{next(iter(limited.values()))['tilt_reference_bound_deg']:.1f}"
+                              " deg; without the limit "
+                            + ", ".join(f"{r['max_tilt_reference_deg']:.1f}" for r in
+                                        free.values()) + " deg",
+                     source=src, section=SECTION_DRIVE),
+        compare_bool("the error limit protects the balance from a large speed error",
+                     pub.SEED003_DRIVING["error_limit_protects_balance"],
+                     falls_lim < falls_free or (falls_lim == falls_free == 0
+                                                and worst_lim < worst_free),
+                     reason=f"falls with / without the limit: {falls_lim} / {falls_free} of "
+                            f"{len(limited)} steps; largest tilt {worst_lim:.1f} / "
+                            f"{worst_free:.1f} deg",
+                     source=src, section=SECTION_DRIVE),
+        compare_bool("the speed loop drives the robot forward at the reference speed",
+                     pub.SEED003_DRIVING["robot_moves_forward"], len(moved) == len(limited),
+                     reason=f"reference -> mean speed over the second half (m/s): {speeds}; "
+                            "criterion: upright and above half the reference",
+                     source=src, section=SECTION_DRIVE),
+    ]
+
+
+# ------------------------------------------------------------------------------ notes
+def _assumptions(duration: float) -> dict[str, Any]:
+    p = load_params(ROBOT)
+    return {"loop_hz": 1.0 / DT, "kd_reading": READING, "indexing": "immediate",
+            "complementary_a": A_CHOSEN, "battery_V": BATTERY,
+            "battery_resistance_ohm": BATTERY_RESISTANCE, "deadzone_V": DEADZONE,
+            "pwm_bits": 8, "encoder_counts": ENCODER_COUNTS, "accel_noise": ACCEL_NOISE,
+            "accel_height_m": ACCEL_HEIGHT, "gyro_noise": GYRO_NOISE, "gyro_bias": GYRO_BIAS,
+            "initial_tilt_deg": PHI0 * DEG, "duration_s": duration,
+            "push_length_s": PUSH_LENGTH, "push_reference_Ns": PUSH_REFERENCE,
+            "error_limit_mps": ERROR_LIMIT, "tilt_limit_rad": TILT_LIMIT,
+            "robot": {"body_mass": p.body_mass, "com_height": p.com_height,
+                      "wheel_radius": p.wheel_radius, "motor_resistance": p.motor.resistance},
+            "robot_notes": list(p.notes)}
+
+
+def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
+           push_start: float) -> list[str]:
+    p = load_params(ROBOT)
+    m = p.motor
+    ke_wheel = m.back_emf_constant * m.gear_ratio
+    top = BATTERY / ke_wheel * p.wheel_radius
+    per_speed = ke_wheel / p.wheel_radius            # V per m/s of back-EMF
+    counts_per_speed = per_speed / (BATTERY / 255.0)
+    varying = [name for name, by in sens.items() if by != sens["nominal"]]
+    return [
+        "Robot: the arduino_pd preset. The paper gives only the motors (PITTMAN 24 V, 6118 rpm "
+        "rated, 46:1), the batteries and the encoders; mass "
+        f"{p.body_mass + 2 * p.wheel_mass:.1f} kg, centre of mass {p.com_height} m, wheel "
+        f"radius {p.wheel_radius} m and motor resistance {m.resistance} ohm are ASSUMED from "
+        "the parts the paper lists (see the preset's notes), not fitted to its results.",
+        f"Why nothing balances on tilt alone: at the wheel the motor's back-EMF constant is "
+        f"{ke_wheel:.3f} V s/rad and its electrical damping {ke_wheel ** 2 / m.resistance:.2f} "
+        "N m s/rad, so the wheel reaches the commanded speed in ~20 ms while the body falls "
+        "in ~0.2 s: a voltage command sets a speed. A tilt PD that sets a speed leaves a real "
+        "unstable pole (the pendulum needs an acceleration, not a speed, proportional to its "
+        f"tilt). Top speed at 12 V is only {top:.2f} m/s.",
+        "What balances it is the outer speed loop (Fig. 17) at zero reference: it feeds back "
+        "kp x speed gain x 180/pi counts per m/s, and balance needs that to cancel the "
+        f"back-EMF ({per_speed:.1f} V = {counts_per_speed:.0f} counts per m/s) and a bit "
+        "more, which turns the motor back into a torque source. The band of speed gains "
+        "that works is narrow (about 1.0-1.25 times the cancelling gain); the study picks "
+        "each controller's speed gain where its linearised sampled loop has the most margin "
+        "(design in results.json).",
+        "kd reading: eq. 5 divides by dt, but read so (dt in seconds) kd = 20 counts per deg/s "
+        "saturates the 8-bit output at 12.8 deg/s and turns the 0.06 deg sample-to-sample "
+        "jitter of the filtered tilt into ~100 counts of noise; the derivative time kd/kp "
+        "would be 2.9 s and 10 s, against a pendulum time constant of ~0.2 s. Read per loop "
+        "(firmware computing e(k) - e(k-1), kd x dt in eq. 5's units) at 100 Hz, kd/kp is "
+        "29 ms and 100 ms: the size a hand-tuned balancing PD has. We use the per-loop reading; "
+        "'per ms' (a millis() difference, kd x 1 ms) and the literal reading are in the "
+        "sensitivity run.",
+        "Loop rate: ASSUMED 100 Hz (the paper gives none; an Arduino UNO reading two analog "
+        "sensors and two encoders runs balancing loops at 100-200 Hz); a 200 Hz run is in the "
+        "sensitivity run (with kd read per loop it halves the derivative gain in SI units).",
+        "Firmware form: u(k) = kp e(k) + ki e_i + kd (e(k) - e(k-1)) (the immediate indexing, "
+        "as Arduino code computes it); the tilt comes from the complementary filter (a = 0.80) "
+        "and the speed from encoder differences plus R x gyro (no extra filter).",
+        "Chosen (not published) gains, twipkit.control.pid.seed003_gains: P kp = 7; PI kp = 7, "
+        "ki = 5; PID kp = 7, ki = 2, kd = 20; adaptive untuned = the two published PD sets "
+        "(4/40 near upright, 7/20 beyond 3 deg of tilt error); adaptive tuned as documented "
+        "there.",
+        f"Balances: no fall (|tilt| < 80 deg) for {duration:g} s from a 3 deg tilt in each of "
+        f"{SEEDS} sensor-noise seeds. Overshoot: swing past upright within "
+        f"{OVERSHOOT_WINDOW:g} s after the first zero crossing, as % of the 3 deg, before the "
+        f"push. Resists a push: survives {PUSH_REFERENCE} N s ({PUSH_REFERENCE / PUSH_LENGTH:g}"
+        f" N for {PUSH_LENGTH} s, forward, at the centre of mass, at t = {push_start:g} s); "
+        "the smallest toppling impulse of 0.2-3 N s is in results.json.",
+        "Complementary filter: the same recorded accelerometer and gyro data (the P-controlled "
+        "robot, fed the true state, pushed back and forth by "
+        f"{RECORD_PUSH:g} N for {PUSH_LENGTH} s every 2 s, the accelerometer 0.10 m above the axle "
+        "feeling the body's own acceleration) filtered offline with each a. Delay = "
+        "cross-correlation lag of the estimate behind the raw accelerometer tilt (what the "
+        "paper's Figs. 8-11 show) and behind the true tilt; distortion = RMS error "
+        f"and its part above {FILTER_BAND:g} Hz.",
+        "Driving: with P loops the cascade settles where kp x speed gain x (v - v_ref) "
+        "supplies the back-EMF voltage of v, i.e. faster than the reference (about v_ref / "
+        "(1 - 1/1.18) with the chosen gain), so the speed error soon exceeds the error limit; "
+        "once it saturates, the speed loop -- the only thing that balances this robot -- is "
+        "open, and the robot falls. The limit bounds the tilt reference as the paper says, "
+        "but cannot protect this robot's balance.",
+        "Sensitivity of 'balances?' (results.json sensitivity_balances): verdicts change for "
+        + (", ".join(varying) if varying else "none of the variants") + ".",
+    ]
+
+
+# ------------------------------------------------------------------------------ figures
+def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
+    """Figures: filter estimates and metrics, Table 1 responses, driving."""
+    from twipkit.report.study_plots import bar_figure, panels_figure
+
+    data = outcome.data
+    figures = []
+    fd = data["filter"]
+    s = fd["series"]
+    window = [i for i, tt in enumerate(s["t"]) if 3.0 <= tt <= 9.0]
+
+    def cut(values: Sequence[float]) -> list[float]:
+        return [values[i] for i in window]
+
+    tt = cut(s["t"])
+    panels = [{"ylabel": "tilt (deg)", "lines": [
+        (tt, cut(s["accel_deg"]), "accelerometer only"), (tt, cut(s["phi_deg"]), "true"),
+        (tt, cut(s[f"a={a}"]), f"a = {a}")]} for a in pub.SEED003_COMPLEMENTARY["coefficients"]]
+    panels_figure(folder / "complementary_filter.png",
+                  title="Complementary filter on the pushed robot's sensors (cf. Figs. 8-11)",
+                  panels=panels)
+    figures.append(("complementary_filter.png",
+                    "Tilt estimate for a = 0.90, 0.85, 0.80, 0.75 against the true tilt and "
+                    "the accelerometer's own tilt (cf. the paper's Figs. 8-11)"))
+    sw = fd["sweep"]
+    panels_figure(folder / "filter_tradeoff.png", title="Delay and distortion against a",
+                  panels=[
+                      {"ylabel": "error (deg rms)", "xlabel": "a", "lines": [
+                          (sw["a"], sw["rms_error_deg"], "total"),
+                          (sw["a"], sw["hf_error_deg"], f"above {FILTER_BAND:g} Hz")]},
+                      {"ylabel": "lag (ms)", "xlabel": "a", "hline": 0, "lines": [
+                          (sw["a"], sw["lag_ms"], "vs true tilt"),
+                          (sw["a"], sw["lag_vs_accel_ms"], "vs accelerometer tilt")]}])
+    figures.append(("filter_tradeoff.png",
+                    "RMS error, its high-frequency part and the lag for a from 0.50 to 0.99"))
+    ts = data["table1_series"]
+    panels_figure(folder / "table1_initial_tilt.png",
+                  title="From a 3 deg tilt (speed loop at zero reference)", panels=[
+                      {"ylabel": "tilt (deg)", "hline": 0,
+                       "lines": [(ts[k]["t"], ts[k]["phi_deg"], data["table1"][k]["label"])
+                                 for k in group]}
+                      for group in (("P", "PD_7_20", "PD_4_40", "PI"),
+                                    ("P", "PID", "adaptive_untuned", "adaptive_tuned"))])
+    figures.append(("table1_initial_tilt.png",
+                    "Tilt of each controller from a 3 deg initial tilt, with the push "
+                    "(cf. the paper's Figs. 12-16); a line held at +/-80 deg is a fall"))
+    rows = data["table1"]
+    kinds = list(rows)
+    bar_figure(folder / "table1_push.png", title="Smallest toppling push (0.1 s at G)",
+               categories=[rows[k]["label"] for k in kinds],
+               groups={"impulse": [(rows[k]["smallest_toppling_impulse_Ns"] or np.nan)
+                                   if rows[k]["balances"] else 0.0 for k in kinds]},
+               ylabel="impulse (N s)")
+    figures.append(("table1_push.png",
+                    "Smallest forward push (of 0.2-3 N s) that topples each controller; zero: "
+                    "it does not balance; missing: none toppled it"))
+    runs = data["driving"]["runs"]
+    panels_figure(folder / "driving.png",
+                  title=f"Speed reference steps at {DRIVE_START:g} s, "
+                        f"{data['driving']['controller']} controller", panels=[
+                      {"ylabel": "speed v (m/s)", "lines": [
+                          (r["series"]["t"], r["series"]["v"], k) for k, r in runs.items()]},
+                      {"ylabel": "tilt reference (deg)", "lines": [
+                          (r["series"]["t"], r["series"]["tilt_ref_deg"], k)
+                          for k, r in runs.items()]}])
+    figures.append(("driving.png", "Driving forward with the speed loop, with and without its "
+                    "error limit (Fig. 17)"))
+    return figures

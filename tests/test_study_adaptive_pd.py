@@ -1,0 +1,115 @@
+"""Seed 003 study (twipkit.studies.adaptive_pd): rows, physics-determined verdicts, report."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import pytest
+
+from twipkit.studies import adaptive_pd as study
+from twipkit.studies.published import seed003 as pub
+
+
+@pytest.fixture(scope="module")
+def outcome():
+    return study.compute(quick=True)
+
+
+def _claim(outcome, name):
+    matches = [c for c in outcome.claims if c.claim == name]
+    assert len(matches) == 1, f"claim {name!r} appears {len(matches)} times"
+    return matches[0]
+
+
+def test_every_published_claim_is_a_row(outcome) -> None:
+    for label, _kind in pub.SEED003_TABLE1_CONTROLLERS:
+        for column in ("balances", "overshoot", "resists a push"):
+            _claim(outcome, f"{label}: {column}")
+    for name in ("delay decreases as a goes from 0.90 to 0.75",
+                 "distortion (content above 5 Hz) increases as a goes from 0.90 to 0.75",
+                 "a = 0.80 is a good compromise of the four",
+                 "the error limit keeps the tilt reference bounded",
+                 "the error limit protects the balance from a large speed error",
+                 "the speed loop drives the robot forward at the reference speed"):
+        _claim(outcome, name)
+    for c in outcome.claims:
+        assert c.verdict == "reproduced" or c.verdict.startswith(("differs", "not reproduced"))
+        assert c.source and c.section
+
+
+def test_filter_metrics_follow_the_filter_physics(outcome) -> None:
+    coeffs = outcome.data["filter"]["coefficients"]
+    assert outcome.data["filter"]["status"] == "ok"      # the recording robot stayed up
+    hf = [coeffs[str(a)]["hf_error_deg"] for a in pub.SEED003_COMPLEMENTARY["coefficients"]]
+    # more weight on the accelerometer (smaller a) lets more of its noise and the body's own
+    # acceleration through: the high-frequency error grows monotonically from 0.90 to 0.75
+    assert all(x < y for x, y in itertools.pairwise(hf))
+    # tau = a dt / (1 - a) (eq. 2 inverted): 90 ms at 0.90, 30 ms at 0.75
+    assert coeffs["0.9"]["tau_s"] == pytest.approx(0.09)
+    assert coeffs["0.75"]["tau_s"] == pytest.approx(0.03)
+    # behind the raw accelerometer tilt, the lag shrinks with tau (a low-pass's group delay)
+    assert coeffs["0.9"]["lag_vs_accel_ms"] > coeffs["0.75"]["lag_vs_accel_ms"] + 1.0
+    assert _claim(outcome, "distortion (content above 5 Hz) increases as a goes from 0.90 "
+                           "to 0.75").reproduced
+
+
+def test_speed_source_robot_needs_the_speed_loop_gain_in_a_narrow_band(outcome) -> None:
+    from twipkit.control.pid import seed003_gains
+    from twipkit.model import load_model
+
+    model = load_model(study.robot_params())
+    p_gains = seed003_gains("P")
+    # tilt feedback alone (speed gain 0) cannot balance: the linearised loop is unstable
+    assert study.loop_radius(model, p_gains, 0.0, study.DT) > 1.0
+    gain, radius = study.choose_speed_gain(model, p_gains, study.DT)
+    assert radius < 1.0 and 1.5 < gain < 2.0
+    # the published PD set read per loop at 100 Hz is unstable for every speed gain tried
+    pd = seed003_gains("PD_7_20", loop_period=study.DT)
+    assert study.choose_speed_gain(model, pd, study.DT)[1] > 1.0
+    assert outcome.data["design"]["P"]["speed_gain"] == pytest.approx(gain)
+
+
+def test_table1_verdicts_the_physics_determines(outcome) -> None:
+    rows = outcome.data["table1"]
+    # the D-containing controllers fall within seconds (a 5-10 Hz loop instability)
+    for kind in ("PD_7_20", "PD_4_40", "PID", "adaptive_untuned"):
+        assert not rows[kind]["balances"] and rows[kind]["first_fall_s"] < 3.0
+    assert not _claim(outcome, "PD (kp 4, kd 40): balances").reproduced
+    # the paper's PI does not balance; neither does ours
+    assert not rows["PI"]["balances"]
+    assert _claim(outcome, "PI: balances").reproduced
+    # a controller that does not balance has no push verdict
+    assert _claim(outcome, "PID: resists a push").ours is None
+
+
+def test_error_limit_bounds_the_tilt_reference(outcome) -> None:
+    runs = outcome.data["driving"]["runs"]
+    for r in runs.values():
+        if r["error_limit"]:
+            assert r["max_tilt_reference_deg"] <= r["tilt_reference_bound_deg"] + 1e-9
+            assert r["tilt_reference_bound_deg"] == pytest.approx(
+                math.degrees(outcome.data["driving"]["speed_gain"] * study.ERROR_LIMIT))
+    assert _claim(outcome, "the error limit keeps the tilt reference bounded").reproduced
+
+
+def test_sensitivity_and_notes_are_reported(outcome) -> None:
+    sens = outcome.data["sensitivity_balances"]
+    assert set(study.VARIANTS) <= set(sens)
+    assert "200 Hz loop (kd per loop)" in sens and "kd per ms" in sens
+    assert any("ASSUMED" in n for n in outcome.notes)
+    assert any("kd reading" in n for n in outcome.notes)
+
+
+def test_run_study_writes_the_report(tmp_path, outcome, monkeypatch) -> None:
+    from twipkit.studies.base import run_study
+
+    monkeypatch.setattr(study, "compute", lambda **_: outcome)
+    _, folder = run_study("adaptive_pd", tmp_path)
+    assert (folder / "report.md").is_file()
+    html = (folder / "report.html").read_text()
+    assert "data:image/png;base64" in html
+    results = json.loads((folder / "results.json").read_text())
+    assert len(results["claims"]) == len(outcome.claims)
+    assert "P: balances" in (folder / "report.md").read_text()
