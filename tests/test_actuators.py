@@ -106,3 +106,58 @@ def test_actuator_must_match_input_unit(motor_robot, torque_robot):
 def test_bad_pwm_settings(kwargs, match):
     with pytest.raises(ConfigError, match=match):
         PWMMotorDriver(**kwargs)
+
+
+def _rolling(v: float = 0.3) -> np.ndarray:
+    x = np.zeros((1, 6))
+    x[0, 1] = v     # rolling forward, upright: both motors turn, back-EMF > 0
+    return x
+
+
+def test_coast_decay_at_full_and_zero_duty(motor_robot):
+    """Full duty: the bridge always conducts, as in brake mode. Zero duty: the motor is open,
+    it sees its own back-EMF and carries no current (no braking at all)."""
+    x = _rolling()
+    for request, same in ((12.0, True), (0.0, False)):
+        brake = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, decay="brake")
+        coast = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, decay="coast")
+        out = {}
+        for drv in (brake, coast):
+            drv.reset(1, model=motor_robot)
+            drv.set_request(np.full((1, 2), request))
+            out[drv.decay] = drv.apply(x, 1e-3)
+        if same:
+            np.testing.assert_allclose(out["coast"], out["brake"], rtol=1e-12)
+        else:
+            np.testing.assert_allclose(motor_robot.motor_current(x, out["coast"]), 0.0,
+                                       atol=1e-12)
+            assert np.all(motor_robot.motor_current(x, out["brake"]) < 0)  # brake mode brakes
+
+
+def test_coast_decay_brakes_less_at_part_duty(motor_robot):
+    """At 20 % duty against a rolling robot's back-EMF, coast decay's average current is the
+    on-time current times the duty: |d| (V - e) / R, far less braking than (d V - e) / R."""
+    x = _rolling(0.3)
+    R = motor_robot.params.motor.resistance
+    emf = -R * motor_robot.motor_current(x, np.zeros((1, 2)))
+    currents = {}
+    for decay in ("brake", "coast"):
+        drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, decay=decay)
+        drv.reset(1, model=motor_robot)
+        drv.set_request(np.full((1, 2), 0.2 * 12.0))
+        currents[decay] = motor_robot.motor_current(x, drv.apply(x, 1e-3))
+    np.testing.assert_allclose(currents["brake"], (0.2 * 12.0 - emf) / R, rtol=1e-12)
+    np.testing.assert_allclose(currents["coast"], 0.2 * (12.0 - emf) / R, rtol=1e-12)
+    with pytest.raises(ConfigError, match="decay must be 'brake' or 'coast'"):
+        PWMMotorDriver(nominal_voltage=12.0, decay="regen")
+
+
+def test_coast_decay_runs_on_the_plain_path(motor_robot):
+    from twipkit.control.factory import build_controller
+    from twipkit.sim.compiled import why_not
+
+    ctrl = build_controller(motor_robot, {"kind": "pid", "gains": "P", "battery_voltage": 12.0},
+                            0.01)
+    reason = why_not(motor_robot, ctrl, actuator=PWMMotorDriver(nominal_voltage=12.0,
+                                                                 decay="coast"))
+    assert reason is not None and "coast" in reason

@@ -41,9 +41,12 @@ import numpy as np
 
 from twipkit.errors import ConfigError
 from twipkit.names import N_INPUTS
+from twipkit.params import PARAM_NAMES
 from twipkit.validation import check_number
 
 __all__ = ["Actuator", "IdealActuator", "PWMMotorDriver", "TorqueActuator"]
+
+_RESISTANCE = PARAM_NAMES.index("resistance")
 
 
 
@@ -179,6 +182,17 @@ class PWMMotorDriver(Actuator):
     deadzone : float
         Applied voltages below this magnitude give no drive, V (>= 0): driver dead time and
         the motor's breakaway voltage.
+    decay : {"brake", "coast"}
+        What the bridge does in the off part of each PWM period. ``"brake"`` (drive-brake,
+        locked anti-phase, slow decay): the motor is shorted, so it sees the average voltage
+        ``duty * V_batt`` and its back-EMF brakes it at any duty. ``"coast"`` (sign-magnitude
+        with fast decay): every switch opens and, with the armature inductance neglected, the
+        current stops at once, so the motor only conducts during the on-time: its average
+        current is ``|duty| (sign(duty) V_batt - e) / R`` (plus the freewheel diodes' current
+        back into the battery when ``|e| > V_batt``). At small duties it then barely brakes:
+        the drive behaves far more like a torque source, which is how many hobby robots with
+        high-ratio gear motors balance on a tilt PD alone. The plant receives the equivalent
+        terminal voltage ``e + R i_avg``.
 
     Notes
     -----
@@ -196,7 +210,7 @@ class PWMMotorDriver(Actuator):
 
     def __init__(self, *, nominal_voltage: float, battery_voltage: float | None = None,
                  internal_resistance: float = 0.0, pwm_bits: int | None = 8,
-                 deadzone: float = 0.0) -> None:
+                 deadzone: float = 0.0, decay: str = "brake") -> None:
         super().__init__()
         self.nominal_voltage = check_number(nominal_voltage, "actuator nominal_voltage (V)",
                                        positive=True)
@@ -211,6 +225,9 @@ class PWMMotorDriver(Actuator):
                               f"for a continuous duty); got {pwm_bits!r}")
         self.pwm_bits = None if pwm_bits is None else int(pwm_bits)
         self.deadzone = check_number(deadzone, "actuator deadzone (V)", non_negative=True)
+        if decay not in ("brake", "coast"):
+            raise ConfigError(f"actuator decay must be 'brake' or 'coast'; got {decay!r}")
+        self.decay = decay
         self._model: Any = None
         self._params: np.ndarray | None = None
         self._duty = np.zeros((1, N_INPUTS))
@@ -250,20 +267,48 @@ class PWMMotorDriver(Actuator):
     def apply(self, x: np.ndarray, h: float) -> np.ndarray:
         """Motor voltages over the next substep, V, (N, 2); updates the battery voltage."""
         if self.internal_resistance > 0.0:
-            current = self._model.motor_current(x, self._applied, self._params)
+            if self.decay == "brake":
+                current = self._model.motor_current(x, self._applied, self._params)
+            else:  # the supply only sees the on-time current
+                current = self._on_current(x, self.supply_voltage[:, None])
             i_batt = np.sum(self._duty * current, axis=-1)
             # a battery cannot reverse: clip at 0 V for absurd currents (a stalled short)
             self.supply_voltage = np.maximum(
                 self.battery_voltage - self.internal_resistance * i_batt, 0.0)
-        applied = self._duty * self.supply_voltage[:, None]
+        supply = self.supply_voltage[:, None]
+        duty = self._duty
         if self.deadzone > 0.0:
-            applied = np.where(np.abs(applied) < self.deadzone, 0.0, applied)
+            duty = np.where(np.abs(duty * supply) < self.deadzone, 0.0, duty)
+        if self.decay == "brake":
+            applied = duty * supply
+        else:
+            emf, resistance = self._back_emf(x)
+            i_on = (np.sign(duty) * supply - emf) / resistance
+            # off-time: no current, unless the back-EMF exceeds the supply and drives
+            # current through the freewheel diodes back into the battery
+            i_off = np.sign(emf) * np.maximum(np.abs(emf) - supply, 0.0) / resistance
+            i_avg = np.abs(duty) * i_on + (1.0 - np.abs(duty)) * i_off
+            applied = emf + resistance * i_avg
         self._applied = applied
         return applied
+
+    def _back_emf(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Back-EMF of each motor (V, (N, 2)) and the armature resistance (ohm, (N, 1))."""
+        params = self._params if self._params is not None else self._model.param_vector()
+        resistance = np.atleast_2d(np.asarray(params, dtype=float))[:, _RESISTANCE, None]
+        # motor_current(x, 0) = (0 - e) / R
+        emf = -resistance * self._model.motor_current(x, np.zeros((x.shape[0], N_INPUTS)),
+                                                      self._params)
+        return emf, resistance
+
+    def _on_current(self, x: np.ndarray, supply: np.ndarray) -> np.ndarray:
+        """Armature current while the bridge conducts (coast decay), A, (N, 2)."""
+        emf, resistance = self._back_emf(x)
+        return (np.sign(self._duty) * supply - emf) / resistance
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
         return {"kind": self.kind, "nominal_voltage": self.nominal_voltage,
                 "battery_voltage": self.battery_voltage,
                 "internal_resistance": self.internal_resistance, "pwm_bits": self.pwm_bits,
-                "deadzone": self.deadzone}
+                "deadzone": self.deadzone, "decay": self.decay}

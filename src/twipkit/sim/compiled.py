@@ -127,6 +127,8 @@ def _actuator_code(actuator: Any) -> tuple[int | None, str]:
 
     if actuator is None:
         return _IDEAL, ""
+    if type(actuator) is PWMMotorDriver and getattr(actuator, "decay", "brake") != "brake":
+        return None, f"PWM decay {actuator.decay!r} is not compiled"
     for cls, code in ((PWMMotorDriver, _PWM), (TorqueActuator, _TORQUE),
                       (IdealActuator, _IDEAL)):
         if type(actuator) is cls:
@@ -537,6 +539,224 @@ if NUMBA_AVAILABLE:
                 y_all[i, j] = y[j]
 
 
+# --------------------------------------------------------------------------- the block kernel
+# Robots in structure-of-arrays blocks of _W lanes: block b is the row S[b], its quantity q
+# (a state, a flag, a constant) for lane l at S[b, q * _W + l]. Every offset is a compile-time
+# constant from one base pointer, so LLVM's loop vectoriser proves the lanes independent
+# without run-time alias checks, and the inner loops over lanes run in SIMD registers.
+_W = 32
+_RY = 0             # 8 rows: x, v, psi, psi_dot, phi, phi_dot, X, Y
+_RALIVE = 8         # 1.0 while the robot runs, 0.0 once fallen or diverged (a mask)
+_RSTATUS = 9        # status code as a float
+_REND = 10          # end time
+_RUREQ = 11         # 2 rows: the controller's request at this tick
+_RUCMD = 13         # 2 rows: what the actuator applies (the request, torque-limited)
+_RRA = 15           # 6 rows: reference start (or constant)
+_RRB = 21           # 6 rows: reference rate
+_RV = 27            # 4 rows: N_g K_t / R_a, K_e N_g, L, 1/R (voltage -> torque; 1, 0 for torque)
+_RC = 31            # the generated constants (CONSTANTS_LEVEL / CONSTANTS_SLOPED order)
+
+if NUMBA_AVAILABLE:
+    _inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+    _acc_sloped = _inline(_torque_gen.accelerations_sloped_at)
+
+    @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+    def _sincos(x: float) -> tuple[float, float]:
+        """(sin x, cos x) without a libm call: branch-free, so loops over it vectorise.
+
+        Cody-Waite reduction by pi/2 in three parts (exact for |x| < 1e6 rad), fdlibm's
+        __kernel_sin/__kernel_cos polynomials on [-pi/4, pi/4] (below 1 ulp there), the
+        quadrant chosen by selects. Measured against libm: at most 1.2e-16 absolute on
+        |x| <= 20 (tests/test_compiled.py). NaN and inf give NaN, as libm does.
+        """
+        k = math.floor(x * 0.6366197723675814 + 0.5)
+        r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) \
+            - k * 2.02226624879595063154e-21
+        z = r * r
+        s = r + (z * r) * (-1.66666666666666324348e-01 + z * (
+            8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (
+                2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08
+                                                  + z * 1.58969099521155010221e-10)))))
+        cr = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (
+            2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (
+                2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))))
+        hz = 0.5 * z
+        w = 1.0 - hz
+        c = w + (((1.0 - w) - hz) + z * cr)
+        q = k - 4.0 * math.floor(k * 0.25)
+        odd = (q == 1.0) | (q == 3.0)
+        sv = c if odd else s
+        cv = s if odd else c
+        sv = -sv if q >= 2.0 else sv
+        cv = -cv if (q == 1.0) | (q == 2.0) else cv
+        return sv, cv
+
+    @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+    def _f_lane(S: np.ndarray, b: int, lane: int, W: int, v: float, psi: float, w: float,
+                phi: float, pd: float, ul: float, ur: float, fb: float, fl: float,
+                fr: float) -> tuple[float, float, float, float, float]:
+        """(v', psi_dot', phi_dot', X', Y') of one lane, its constants at S[b, q * W + lane]
+        (rows _RV, _RC); the scalar kernel calls it with W = 1 on one robot's row."""
+        s_phi, c_phi = _sincos(phi)
+        s_psi, c_psi = _sincos(psi)
+        # motor voltages -> wheel torques (torque inputs: 1 * (u - 0 * rel) = u exactly)
+        kv = S[b, _RV * W + lane]
+        ke = S[b, (_RV + 1) * W + lane]
+        half = S[b, (_RV + 2) * W + lane]
+        inv_r = S[b, (_RV + 3) * W + lane]
+        tl = kv * (ul - ke * ((v - half * w) * inv_r - pd))
+        tr = kv * (ur - ke * ((v + half * w) * inv_r - pd))
+        a0, a1, a2 = _acc_sloped(s_psi, c_psi, s_phi, c_phi, v, w, pd, tl, tr, fb, fl, fr, S,
+                                 b, _RC * W + lane, W)
+        return a0, a1, a2, v * c_psi, v * s_psi
+
+    @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+    def _rk4_lane(S: np.ndarray, b: int, lane: int, h: float, limit: float,
+                  t_end: float) -> None:
+        """One RK4 substep of one lane, then the fall / divergence masks (no branches)."""
+        W = _W
+        x0 = S[b, 0 * W + lane]
+        x1 = S[b, 1 * W + lane]
+        x2 = S[b, 2 * W + lane]
+        x3 = S[b, 3 * W + lane]
+        x4 = S[b, 4 * W + lane]
+        x5 = S[b, 5 * W + lane]
+        x6 = S[b, 6 * W + lane]
+        x7 = S[b, 7 * W + lane]
+        alive = S[b, _RALIVE * W + lane] != 0.0
+        ul = S[b, _RUCMD * W + lane]
+        ur = S[b, (_RUCMD + 1) * W + lane]
+        hh = 0.5 * h
+        # classical RK4, the same operations as engine.rk4_step (x' = v, psi' = psi_dot, ...)
+        z = 0.0    # no force disturbances on the block path
+        a1, b1, c1, d1, e1 = _f_lane(S, b, lane, W, x1, x2, x3, x4, x5, ul, ur, z, z, z)
+        v2, w2, p2 = x1 + hh * a1, x3 + hh * b1, x5 + hh * c1
+        a2, b2, c2, d2, e2 = _f_lane(S, b, lane, W, v2, x2 + hh * x3, w2, x4 + hh * x5, p2,
+                                     ul, ur, z, z, z)
+        v3, w3, p3 = x1 + hh * a2, x3 + hh * b2, x5 + hh * c2
+        a3, b3, c3, d3, e3 = _f_lane(S, b, lane, W, v3, x2 + hh * w2, w3, x4 + hh * p2, p3,
+                                     ul, ur, z, z, z)
+        v4, w4, p4 = x1 + h * a3, x3 + h * b3, x5 + h * c3
+        a4, b4, c4, d4, e4 = _f_lane(S, b, lane, W, v4, x2 + h * w3, w4, x4 + h * p3, p4,
+                                     ul, ur, z, z, z)
+        h6 = h / 6.0
+        n0 = x0 + h6 * (x1 + 2.0 * (v2 + v3) + v4)
+        n1 = x1 + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        n2 = x2 + h6 * (x3 + 2.0 * (w2 + w3) + w4)
+        n3 = x3 + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+        n4 = x4 + h6 * (x5 + 2.0 * (p2 + p3) + p4)
+        n5 = x5 + h6 * (c1 + 2.0 * (c2 + c3) + c4)
+        n6 = x6 + h6 * (d1 + 2.0 * (d2 + d3) + d4)
+        n7 = x7 + h6 * (e1 + 2.0 * (e2 + e3) + e4)
+        inf = math.inf
+        finite = (abs(n0) < inf) & (abs(n1) < inf) & (abs(n2) < inf) & (abs(n3) < inf) & \
+            (abs(n4) < inf) & (abs(n5) < inf) & (abs(n6) < inf) & (abs(n7) < inf)
+        ok = alive & finite
+        fell = ok & (abs(n4) > limit)
+        bad = alive & ~finite
+        S[b, 0 * W + lane] = n0 if ok else x0
+        S[b, 1 * W + lane] = n1 if ok else x1
+        S[b, 2 * W + lane] = n2 if ok else x2
+        S[b, 3 * W + lane] = n3 if ok else x3
+        S[b, 4 * W + lane] = n4 if ok else x4
+        S[b, 5 * W + lane] = n5 if ok else x5
+        S[b, 6 * W + lane] = n6 if ok else x6
+        S[b, 7 * W + lane] = n7 if ok else x7
+        S[b, _RALIVE * W + lane] = 1.0 if ok & ~fell else 0.0
+        st = S[b, _RSTATUS * W + lane]
+        S[b, _RSTATUS * W + lane] = 2.0 if bad else (1.0 if fell else st)
+        te = S[b, _REND * W + lane]
+        S[b, _REND * W + lane] = t_end if bad | fell else te
+
+    @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+    def _rk4_lanes(S: np.ndarray, b: int, nl: int, h: float, limit: float,
+                   t_end: float) -> None:
+        """_rk4_lane over lanes 0 .. nl-1 of block b: the loop that vectorises."""
+        for lane in range(nl):
+            _rk4_lane(S, b, lane, h, limit, t_end)
+
+    @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+    def _sf_lanes(S: np.ndarray, b: int, nl: int, t: float, tab: tuple, G: tuple) -> None:
+        """State feedback u = u_op - K (x - x_op) + N (r - x_op) for lanes 0 .. nl-1, and
+        the torque limit (G: K row-major, N row-major, x_op, u_op, limit)."""
+        W = _W
+        lim = G[32]
+        for lane in range(nl):
+            x0 = S[b, 0 * W + lane] - G[24]
+            x1 = S[b, 1 * W + lane] - G[25]
+            x2 = S[b, 2 * W + lane] - G[26]
+            x3 = S[b, 3 * W + lane] - G[27]
+            x4 = S[b, 4 * W + lane] - G[28]
+            x5 = S[b, 5 * W + lane] - G[29]
+            r0 = S[b, _RRA * W + lane] + S[b, _RRB * W + lane] * t + tab[0] - G[24]
+            r1 = S[b, (_RRA + 1) * W + lane] + S[b, (_RRB + 1) * W + lane] * t + tab[1] \
+                - G[25]
+            r2 = S[b, (_RRA + 2) * W + lane] + S[b, (_RRB + 2) * W + lane] * t + tab[2] \
+                - G[26]
+            r3 = S[b, (_RRA + 3) * W + lane] + S[b, (_RRB + 3) * W + lane] * t + tab[3] \
+                - G[27]
+            r4 = S[b, (_RRA + 4) * W + lane] + S[b, (_RRB + 4) * W + lane] * t + tab[4] \
+                - G[28]
+            r5 = S[b, (_RRA + 5) * W + lane] + S[b, (_RRB + 5) * W + lane] * t + tab[5] \
+                - G[29]
+            kx = x0 * G[0] + x1 * G[1] + x2 * G[2] + x3 * G[3] + x4 * G[4] + x5 * G[5]
+            nr = r0 * G[12] + r1 * G[13] + r2 * G[14] + r3 * G[15] + r4 * G[16] + r5 * G[17]
+            u0 = G[30] - kx + nr
+            kx = x0 * G[6] + x1 * G[7] + x2 * G[8] + x3 * G[9] + x4 * G[10] + x5 * G[11]
+            nr = r0 * G[18] + r1 * G[19] + r2 * G[20] + r3 * G[21] + r4 * G[22] + r5 * G[23]
+            u1 = G[31] - kx + nr
+            S[b, _RUREQ * W + lane] = u0
+            S[b, (_RUREQ + 1) * W + lane] = u1
+            S[b, _RUCMD * W + lane] = min(max(u0, -lim), lim)
+            S[b, (_RUCMD + 1) * W + lane] = min(max(u1, -lim), lim)
+
+    @njit(cache=True, fastmath=_FASTMATH, parallel=True, error_model="numpy")
+    def _block_kernel(k0: int, k1: int, n_ticks: int, n: int, dt: float, substeps: int,
+                      h: float, limit: float, S: np.ndarray, G: tuple,
+                      table: np.ndarray, ref_k0: int, end_slot: np.ndarray, every: int,
+                      rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
+                      rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
+        """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) for every block."""
+        n_blocks = S.shape[0]
+        n_slots = rec_states.shape[1]
+        W = _W
+        tabulated = table.shape[0] > 0
+        for b in prange(n_blocks):
+            nl = min(W, n - b * W)
+            for k in range(k0, min(k1, n_ticks + 1)):
+                t = k * dt
+                if tabulated:
+                    row = k - ref_k0
+                    tab = (table[row, 0], table[row, 1], table[row, 2], table[row, 3],
+                           table[row, 4], table[row, 5])
+                else:
+                    tab = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                _sf_lanes(S, b, nl, t, tab, G)
+                slot = -1
+                if k % every == 0:
+                    slot = k // every
+                elif k == n_ticks:
+                    slot = n_slots - 1
+                if slot >= 0:
+                    for lane in range(nl):
+                        i = b * W + lane
+                        for j in range(N_STATES):
+                            rec_states[i, slot, j] = S[b, j * W + lane]
+                            rec_ref[i, slot, j] = S[b, (_RRA + j) * W + lane] + \
+                                S[b, (_RRB + j) * W + lane] * t + tab[j]
+                        rec_xy[i, slot, 0] = S[b, 6 * W + lane]
+                        rec_xy[i, slot, 1] = S[b, 7 * W + lane]
+                        for c in range(N_INPUTS):
+                            rec_req[i, slot, c] = S[b, (_RUREQ + c) * W + lane]
+                            rec_cmd[i, slot, c] = S[b, (_RUCMD + c) * W + lane]
+                        if end_slot[i] < 0 and S[b, _RALIVE * W + lane] == 0.0:
+                            end_slot[i] = slot
+                if k == n_ticks:
+                    break
+                for jj in range(substeps):
+                    _rk4_lanes(S, b, nl, h, limit, t + jj * h + h)
+
+
 # --------------------------------------------------------------------------- set-up
 def _controller_arrays(code: int, controller: Any) -> dict[str, Any]:
     """The kernel's controller arrays (dummies where unused) and its state columns."""
@@ -648,6 +868,68 @@ def _write_back(code: int, controller: Any, cst: np.ndarray, act_code: int, act:
         act.supply_voltage = ast[:, 2].copy()
 
 
+def _block_reason(code: int, carr: dict[str, Any], act_code: int, act: Any, delay: int,
+                  n_dist: int, table_per_robot: bool) -> str | None:
+    """Why a compiled run takes the scalar kernel rather than the block kernel; None when
+    the block kernel covers it (state feedback without integral action, an ideal or
+    lag-free torque actuator, no delay, no disturbances, a reference shared by every robot
+    or given per robot as a constant or a RampReference)."""
+    if code != _SF or carr["n_state"]:
+        return "controller other than state feedback without integral action"
+    if act_code == _PWM or (act_code == _TORQUE and act.time_constant > 0.0):
+        return "PWM driver or actuator lag"
+    if delay:
+        return "computation delay"
+    if n_dist:
+        return "force disturbances"
+    if table_per_robot:
+        return "a callable reference with one row per robot"
+    return None
+
+
+def _block_setup(model: Any, code: int, carr: dict[str, Any], act_code: int, act: Any,
+                 P: np.ndarray, y: np.ndarray, active: np.ndarray, status: np.ndarray,
+                 end_time: np.ndarray, ref_kind: int, ref_a: np.ndarray, ref_b: np.ndarray,
+                 batch: int) -> tuple[np.ndarray, tuple]:
+    """The block layout (see _W): the block array S and the gain tuple G."""
+    pp = dict(zip(("g", "m_B", "d", "I_p", "I_y", "I_r", "m_W", "R", "L", "J_s", "J_d", "N_g",
+                   "J_r", "K_t", "K_e", "R_a", "c_bw", "c_wg", "alpha"), P.T))
+    consts = _torque_gen.constants_sloped(*P.T)
+    n_blocks = -(-batch // _W)
+    rows = np.zeros((n_blocks, _RC + len(consts), _W))
+
+    def put(row: int, values: Any) -> None:
+        lanes = np.zeros(n_blocks * _W)
+        lanes[:batch] = np.broadcast_to(np.asarray(values, dtype=float), (batch,))
+        rows[:, row] = lanes.reshape(n_blocks, _W)
+
+    for j in range(_N_Y):
+        put(_RY + j, y[:, j])
+    put(_RALIVE, active.astype(float))
+    put(_RSTATUS, status.astype(float))
+    put(_REND, end_time)
+    if ref_kind in (0, 1):
+        for j in range(N_STATES):
+            put(_RRA + j, ref_a[0][:, j])
+            if ref_kind == 1:
+                put(_RRB + j, ref_b[0][:, j])
+    if model.input_unit == "V":   # the voltage model's torque N_g K_t (u - K_e N_g w_rel) / R_a
+        put(_RV, pp["N_g"] * pp["K_t"] / pp["R_a"])
+        put(_RV + 1, pp["K_e"] * pp["N_g"])
+    else:
+        put(_RV, 1.0)
+    put(_RV + 2, pp["L"])
+    put(_RV + 3, 1.0 / pp["R"])
+    for j, c in enumerate(consts):
+        put(_RC + j, c)
+    lim = math.inf
+    if act_code == _TORQUE and act.torque_limit is not None:
+        lim = float(act.torque_limit)
+    G = tuple(float(g) for g in (*carr["K"].ravel(), *carr["Nr"].ravel(), *carr["x_op"],
+                                 *carr["u_op"], lim))
+    return rows.reshape(n_blocks, -1), G
+
+
 _TABLE_BYTES = 32 * 2**20   # a tabulated callable reference is built in chunks this large
 
 
@@ -753,6 +1035,12 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
     if progress is not None:
         chunk = min(chunk, max(1, (n_ticks + 1) // 100))
 
+    blocks = _block_reason(code, carr, act_code, act, delay, n_d,
+                           ref_kind == 2 and width != 1) is None
+    if blocks:
+        S, G = _block_setup(model, code, carr, act_code, act, P, y, active, status,
+                                     end_time, ref_kind, ref_a, ref_b, batch)
+        no_table = np.zeros((0, N_STATES))
     k0 = 0
     with np.errstate(all="ignore"):
         while k0 <= n_ticks:
@@ -769,6 +1057,14 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
                 ref_a, ref_k0 = table, k0
             else:
                 ref_k0 = 0
+            if blocks:
+                _block_kernel(k0, k1, n_ticks, batch, dt, substeps, h, limit, S, G,
+                              ref_a[:, 0] if ref_kind == 2 else no_table, ref_k0, end_slot,
+                              every, rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
+                k0 = k1
+                if progress is not None:
+                    progress(min(k1, n_ticks), n_ticks)
+                continue
             _kernel(k0, k1, n_ticks, dt, substeps, h, limit, model.input_unit == "V", y, P,
                     active, status, end_time, end_slot, ref_kind, ref_a, ref_b, ref_k0,
                     code, cst, carr["K"], carr["Nr"], carr["x_op"], carr["u_op"],
@@ -780,6 +1076,10 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
             k0 = k1
             if progress is not None:
                 progress(min(k1, n_ticks), n_ticks)
+    if blocks:
+        rows = S.reshape(S.shape[0], -1, _W)
+        status = np.rint(rows[:, _RSTATUS].reshape(-1)[:batch]).astype(np.int64)
+        end_time = rows[:, _REND].reshape(-1)[:batch].copy()
     _write_back(code, controller, cst, act_code, act, ast, latched)
 
     end_index = np.where(end_slot < 0, T - 1, end_slot)

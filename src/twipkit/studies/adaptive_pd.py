@@ -203,17 +203,21 @@ _PLANTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
-                   error_limit: float = ERROR_LIMIT) -> tuple[PIDBalanceController, dict]:
-    """Seed 003's controller ``kind`` with its kd read as ``reading`` and its speed loop."""
+                   error_limit: float = ERROR_LIMIT, speed_loop: bool = True
+                   ) -> tuple[PIDBalanceController, dict]:
+    """Seed 003's controller ``kind`` with its kd read as ``reading`` and its speed loop
+    (``speed_loop=False``: the tilt loop alone)."""
     scale = dt if KD_READINGS[reading] is None else KD_READINGS[reading]
     balance = seed003_gains(kind, loop_period=scale)
     design = balance.near if isinstance(balance, TwoLevelSchedule) else balance
     speed_gain, radius = choose_speed_gain(model, design, dt)
+    loop = (SpeedLoop(kp=speed_gain, error_limit=error_limit, tilt_limit=TILT_LIMIT)
+            if speed_loop else None)
     ctrl = PIDBalanceController(
         dt=dt, balance=balance, units=ControllerUnits.arduino_pwm(battery_voltage=BATTERY),
-        speed_loop=SpeedLoop(kp=speed_gain, error_limit=error_limit, tilt_limit=TILT_LIMIT),
-        indexing="immediate")
-    return ctrl, {"speed_gain": speed_gain, "linear_radius": radius, "kd_scale_s": scale}
+        speed_loop=loop, indexing="immediate")
+    return ctrl, {"speed_gain": speed_gain if speed_loop else None, "linear_radius": radius,
+                  "kd_scale_s": scale}
 
 
 class _Bank(Controller):
@@ -242,7 +246,7 @@ class _Bank(Controller):
         return np.concatenate(out)
 
 
-def _rig(params: RobotParams, dt: float, seed: int):
+def _rig(params: RobotParams, dt: float, seed: int, decay: str = "brake"):
     """Sensors, complementary-filter estimator and PWM driver of the paper's robot."""
     sensors = [
         Accelerometer(rate_hz=1.0 / dt, mount_height=ACCEL_HEIGHT, noise_std=ACCEL_NOISE,
@@ -253,7 +257,7 @@ def _rig(params: RobotParams, dt: float, seed: int):
     ]
     estimator = ComplementaryEstimator.from_params(params, dt=dt, a=A_CHOSEN)
     actuator = PWMMotorDriver(nominal_voltage=BATTERY, internal_resistance=BATTERY_RESISTANCE,
-                              pwm_bits=8, deadzone=DEADZONE)
+                              pwm_bits=8, deadzone=DEADZONE, decay=decay)
     return sensors, estimator, actuator
 
 
@@ -295,12 +299,12 @@ def _step_profile(v: float) -> Callable[[float], float]:
 
 
 def _simulate(cases: list[_Case], *, dt: float, duration: float, push_start: float,
-              seed: int, substeps: int):
+              seed: int, substeps: int, decay: str = "brake"):
     model = load_model(cases[0].params)
     params = np.array([c.params.vector() for c in cases])
     x0 = np.zeros((len(cases), 6))
     x0[:, _PHI] = [c.extra.get("phi0", PHI0) for c in cases]
-    sensors, estimator, actuator = _rig(cases[0].params, dt, seed)
+    sensors, estimator, actuator = _rig(cases[0].params, dt, seed, decay)
     forces = np.array([c.push for c in cases])
     disturbances = ([force_pulse(start=push_start, duration=PUSH_LENGTH, force=forces,
                                  on="body")] if np.any(forces) else [])
@@ -482,6 +486,18 @@ def compute(*, quick: bool = False,
     fast = _simulate(fast_cases, dt=FAST_DT, duration=duration, push_start=push_start,
                      seed=5, substeps=max(1, SUBSTEPS // 2))
 
+    # The H-bridge's decay mode is not stated either: "coast" (sign-magnitude, fast decay)
+    # barely brakes at small duties and makes the drive much more torque-like.
+    progress("seed 003: coast-decay drive")
+    coast_cases = []
+    for kind in kinds:
+        for with_loop in (True, False):
+            ctrl, info = controller_for(kind, model, DT, speed_loop=with_loop)
+            label = "coast decay, speed loop" if with_loop else "coast decay, tilt loop only"
+            coast_cases.append(_Case("coast", label, kind, ctrl, info, model.params))
+    coast = _simulate(coast_cases, dt=DT, duration=duration, push_start=push_start, seed=7,
+                      substeps=SUBSTEPS, decay="coast")
+
     progress("seed 003: recording the sensors of a driving robot")
     recording = _record_sensors(model, duration)
     t = res.t
@@ -602,6 +618,8 @@ def compute(*, quick: bool = False,
         sens.setdefault(c.label, {})[c.kind] = not _fell(res, index[id(c)])
     sens["200 Hz loop (kd per loop)"] = {c.kind: not _fell(fast, i)
                                          for i, c in enumerate(fast_cases)}
+    for i, c in enumerate(coast_cases):
+        sens.setdefault(c.label, {})[c.kind] = not _fell(coast, i)
     data["sensitivity_balances"] = sens
     data["sensitivity_speed_gain"] = {
         c.label: {c.kind: c.info["speed_gain"]} for c in cases if c.group == "sensitivity"}
@@ -867,6 +885,11 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
         "once it saturates, the speed loop -- the only thing that balances this robot -- is "
         "open, and the robot falls. The limit bounds the tilt reference as the paper says, "
         "but cannot protect this robot's balance.",
+        "ASSUMED H-bridge decay mode: 'brake' (drive-brake, the motor shorted between PWM "
+        "pulses, so its back-EMF brakes at any duty). The paper's own bridge is not described; "
+        "a 'coast' (sign-magnitude, fast decay) drive conducts only during the on-time and "
+        "brakes far less at small duties -- results.json sensitivity_balances has both the "
+        "speed-loop and the tilt-loop-only controllers with it.",
         "Sensitivity of 'balances?' (results.json sensitivity_balances): verdicts change for "
         + (", ".join(varying) if varying else "none of the variants") + ".",
     ]
