@@ -383,3 +383,22 @@ def test_bad_configuration_is_a_config_error() -> None:
         ctrl.step(0.0, np.zeros((3, 6)), np.zeros((3, 6)))
     with pytest.raises(ConfigError, match="indexing must be one of"):
         DiscretePID(gains=PIDGains(kp=1.0), dt=0.01, indexing="late")
+
+
+def test_pid_family_balances_the_nonlinear_seed000_robot():
+    """Issue 3's done-when for the PID kind: from a 0.2 rad tilt on the nonlinear
+    muhammad2013 model (1 ms ZOH ticks, RK4), a PD tilt loop with the outer speed loop (SI
+    gains, as examples/muhammad2013_pid.toml) is upright within 0.01 rad after 15 s and never
+    passes 0.5 rad. The speed loop is what stops the drift a tilt-only PD leaves."""
+    from tests.closed_loop import balance
+    from twipkit.control.factory import build_controller
+    from twipkit.model import load_model
+
+    model = load_model("muhammad2013")
+    ctrl = build_controller(model, {
+        "kind": "pid", "units": "si", "gains": {"kp": 200.0, "kd": 40.0},
+        "speed_loop": {"kp": 0.2, "error_limit": 1.0, "tilt_limit": 0.3},
+        "yaw_loop": {"kp": 10.0, "kd": 2.0}, "derivative": "rate"}, 1e-3)
+    phis = balance(model, [ctrl], t_end=15.0)
+    assert np.all(np.isfinite(phis)) and np.max(np.abs(phis)) < 0.5
+    assert abs(phis[0, -1]) < 0.01
