@@ -18,6 +18,7 @@ from twipkit.estimation.complementary import (
     complementary_coefficient,
     tilt_from_accelerometer,
 )
+from twipkit.estimation.direct import DirectEstimator
 from twipkit.estimation.kalman import (
     KalmanTiltEstimator,
     LinearKalmanObserver,
@@ -212,6 +213,49 @@ def test_complementary_estimator_full_state_from_exact_sensors() -> None:
     assert np.max(np.abs(out[:, X] - traj["x"])) <= R_WHEEL * phi_bound + 1e-12
     assert np.max(np.abs(out[:, PSI] - traj["psi"])) < 1e-12   # phi cancels in psi
     assert np.all(out[:, PHI_DOT] == traj["phi_dot"])
+
+
+def test_direct_estimator_uses_the_readings_as_read() -> None:
+    """Seed 002's sensing: phi is the tilt reading and phi_dot the gyro reading, unfiltered
+    (noise and all), and x, v, psi, psi_dot are WheelOdometry's on the same readings."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 2, DT)
+    traj = _trajectory(t)
+    left, right = _encoders(traj, 2000)
+    tilt = traj["phi"] + 0.001 * rng.standard_normal(t.size)     # noisy, as a sensor reads
+    gyro = traj["phi_dot"] + 0.01 * rng.standard_normal(t.size)
+    est = DirectEstimator(dt=DT, tilt_source="tilt", wheel_radius=R_WHEEL, half_track=L_HALF)
+    odo = WheelOdometry(dt=DT, wheel_radius=R_WHEEL, half_track=L_HALF)
+    assert est.kind == "direct" and est.filter is None
+    assert set(est.required_measurements) == {"tilt", "gyro_pitch", "wheel_left",
+                                              "wheel_right"}
+    est.reset(1)
+    odo.reset(1)
+    for k in range(t.size):
+        m = {"tilt": tilt[k:k + 1], "gyro_pitch": gyro[k:k + 1], "wheel_left": left[k:k + 1],
+             "wheel_right": right[k:k + 1]}
+        out = est.update(k * DT, m, None)[0]
+        assert out[PHI] == tilt[k] and out[PHI_DOT] == gyro[k]
+        x, v, psi, psi_dot = odo.update(left[k:k + 1], right[k:k + 1], tilt[k:k + 1],
+                                        gyro[k:k + 1])
+        np.testing.assert_array_equal(out[[X, V, PSI, PSI_DOT]],
+                                      [x[0], v[0], psi[0], psi_dot[0]])
+
+
+def test_direct_estimator_from_the_accelerometer_angle() -> None:
+    """tilt_source = "accelerometer": phi is the accelerometer's static angle as read (its
+    own linear acceleration and all); encoders=False leaves x, v, psi, psi_dot at 0."""
+    est = DirectEstimator(dt=DT, encoders=False)
+    est.reset(2)
+    phi = np.array([0.1, -0.2])
+    out = est.update(0.0, {"accel_forward": -G * np.sin(phi) + 0.5, "accel_up": G * np.cos(phi),
+                           "gyro_pitch": np.array([0.3, 0.4])}, None)
+    np.testing.assert_allclose(out[:, PHI], tilt_from_accelerometer(-G * np.sin(phi) + 0.5,
+                                                                    G * np.cos(phi)))
+    np.testing.assert_array_equal(out[:, PHI_DOT], [0.3, 0.4])
+    np.testing.assert_array_equal(out[:, [X, V, PSI, PSI_DOT]], 0.0)
+    with pytest.raises(ConfigError, match="needs wheel_radius and half_track"):
+        DirectEstimator(dt=DT, tilt_source="tilt")
 
 
 def test_tilting_in_place_does_not_move_the_odometry() -> None:

@@ -1,9 +1,12 @@
 """Building controllers and estimators from configuration dicts."""
 
+import numpy as np
 import pytest
 
 from twipkit.control.factory import build_controller, build_estimator, parse_pole
+from twipkit.control.state_feedback import design_from_gains, reference_gain
 from twipkit.errors import ConfigError, DesignError
+from twipkit.estimation.direct import DirectEstimator
 from twipkit.model import load_model
 
 MODEL = load_model("muhammad2013")
@@ -54,3 +57,118 @@ def test_estimators():
         build_estimator(MODEL, {"kind": "kalman"}, 0.01, ())
     with pytest.raises(ConfigError, match="unknown kind 'ekf'"):
         build_estimator(MODEL, {"kind": "ekf"}, 0.01, ())
+
+
+# ------------------------------------------------------------------ a given gain
+LINEAR = load_model("lee_kaist")      # seed 002's published linear model (no params)
+# seed 002 eq. 8 with the sign pattern that stabilises the printed model (rows left, right)
+K_SEED002 = np.array([[-3.1623, -4.1756, -1.5811, -0.7481, -11.732, -2.0988],
+                      [-3.1623, -4.1756, 1.5811, 0.7481, -11.732, -2.0908]])
+
+
+def test_state_feedback_runs_the_given_gain():
+    """kind state-feedback: K as given; N by eq. 21 (the designs' default) unless given or
+    told otherwise; closed-loop poles eig(A - B K) on the model's linearisation."""
+    ctrl = build_controller(LINEAR, {"kind": "state-feedback", "K": K_SEED002.tolist()}, 5e-3)
+    d = ctrl.design
+    lin = LINEAR.linearize()
+    np.testing.assert_array_equal(d.K, K_SEED002)
+    np.testing.assert_allclose(d.N, reference_gain(lin.A, lin.B, K_SEED002), rtol=0,
+                               atol=1e-12)
+    np.testing.assert_allclose(np.sort_complex(d.closed_loop_poles),
+                               np.sort_complex(np.linalg.eigvals(lin.A - lin.B @ K_SEED002)),
+                               rtol=1e-12)
+    assert d.closed_loop_poles.real.max() < 0        # the printed gain stabilises it
+    assert (ctrl.kind, d.method, d.reference_scaling) == ("state-feedback", "given", "eq21")
+    assert ctrl.describe()["kind"] == "state-feedback"
+    # u = -K x + N r, per robot
+    x = np.array([[0.1, 0.0, 0.05, 0.0, 0.02, -0.1]])
+    np.testing.assert_allclose(ctrl.step(0.0, x, np.zeros((1, 6))), -x @ K_SEED002.T,
+                               rtol=1e-12)
+
+    N = np.arange(12.0).reshape(2, 6)
+    given = build_controller(LINEAR, {"kind": "state-feedback", "K": K_SEED002.tolist(),
+                                      "N": N.tolist()}, 5e-3).design
+    np.testing.assert_array_equal(given.N, N)
+    assert given.reference_scaling == "given"
+    steady = build_controller(LINEAR, {"kind": "state-feedback", "K": K_SEED002.tolist(),
+                                       "reference_scaling": "steady-state"}, 5e-3).design
+    np.testing.assert_allclose(steady.N, reference_gain(lin.A, lin.B, K_SEED002,
+                                                        scaling="steady-state"), atol=1e-12)
+
+
+def test_design_from_gains_matches_a_designed_gain():
+    """Feeding an LQR's own K back gives the LQR's N and poles (one mechanism for both)."""
+    lqr = build_controller(MODEL, {"kind": "lqr", "q": {"x": 1, "psi": 1, "phi": 100}},
+                           1e-3).design
+    given = design_from_gains(lqr.model, lqr.K)
+    np.testing.assert_allclose(given.N, lqr.N, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(given.closed_loop_poles, lqr.closed_loop_poles, rtol=1e-9)
+    assert given.form == lqr.form == "deviation"
+
+
+@pytest.mark.parametrize(
+    ("options", "error", "message"),
+    [
+        ({}, ConfigError, "missing option 'K'"),
+        ({"K": [[1, 2, 3]]}, DesignError, r"gain K must be a \(2, 6\) matrix \(rows left, "
+                                          r"right; .* got shape \(1, 3\)"),
+        ({"K": [[1] * 6, [1] * 5]}, DesignError, r"gain K must be a \(2, 6\) matrix of numbers"),
+        ({"K": [[1] * 6, ["a"] * 6]}, DesignError, "gain K must be a"),
+        ({"K": [[1] * 6] * 2, "N": [[0] * 6]}, DesignError,
+         r"reference gain N must be a \(2, 6\) matrix"),
+        ({"K": [[1] * 6] * 2, "N": [[0] * 6] * 2, "reference_scaling": "eq21"}, ConfigError,
+         "give N or reference_scaling"),
+        ({"K": [[1] * 6] * 2, "gain": 1}, ConfigError, "unknown option 'gain'"),
+        ({"K": [[1] * 6] * 2, "reference_scaling": "exact"}, DesignError,
+         "reference scaling must be"),
+    ],
+)
+def test_state_feedback_configuration_errors(options, error, message):
+    with pytest.raises(error, match=message):
+        build_controller(LINEAR, {"kind": "state-feedback", **options}, 5e-3)
+
+
+def test_design_from_gains_rejects_a_wrong_shape():
+    with pytest.raises(DesignError, match=r"\(2, 6\) matrix .* got shape \(6,\)"):
+        design_from_gains(LINEAR.linearize(), np.ones(6))
+    with pytest.raises(DesignError, match="must be finite"):
+        design_from_gains(LINEAR.linearize(), np.full((2, 6), np.nan))
+
+
+# ------------------------------------------------------------------ estimators
+SEED002_KEYS = ("tilt", "gyro_pitch", "gyro_yaw", "wheel_left", "wheel_right")
+
+
+def test_direct_estimator_on_a_published_linear_model_takes_geometry_from_options():
+    est = build_estimator(LINEAR, {"kind": "direct", "tilt_source": "tilt",
+                                   "wheel_radius": 0.073, "half_track": 0.15}, 5e-3,
+                          SEED002_KEYS)
+    assert isinstance(est, DirectEstimator)
+    assert (est.odometry.radius, est.odometry.half_track) == (0.073, 0.15)
+    # a physical robot's own geometry is used
+    phys = build_estimator(MODEL, {"kind": "direct"}, 5e-3, SEED002_KEYS)
+    assert phys.odometry.radius == MODEL.params.wheel_radius
+    # the other odometry estimators take the same options
+    comp = build_estimator(LINEAR, {"kind": "complementary", "wheel_radius": 0.073,
+                                    "half_track": 0.15}, 5e-3, SEED002_KEYS)
+    assert comp.odometry.radius == 0.073
+    # no encoders, no geometry needed
+    assert build_estimator(LINEAR, {"kind": "direct", "encoders": False}, 5e-3,
+                           SEED002_KEYS).odometry is None
+
+
+@pytest.mark.parametrize(
+    ("model", "options", "message"),
+    [
+        (LINEAR, {}, r"published linear model without wheel geometry; .* needs wheel_radius "
+                     r"and half_track \(m\) in the estimator options"),
+        (LINEAR, {"wheel_radius": 0.07}, "together; got wheel_radius without half_track"),
+        (LINEAR, {"wheel_radius": 0.07, "half_track": -1}, "half_track must be a positive"),
+        (MODEL, {"wheel_radius": 0.07, "half_track": 0.2},
+         "has its own wheel radius and half track"),
+    ],
+)
+def test_estimator_geometry_errors(model, options, message):
+    with pytest.raises(ConfigError, match=message):
+        build_estimator(model, {"kind": "direct", **options}, 5e-3, SEED002_KEYS)

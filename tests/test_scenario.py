@@ -123,6 +123,56 @@ def test_wrong_actuator_for_the_robot(tmp_path):
         run_scenario(sc)
 
 
+def test_gyro_bandwidth_and_resolution_keys(tmp_path):
+    """[sensors.gyro] bandwidth_hz (Hz) and resolution (a rate: "0.1deg/s" or rad/s) reach
+    the Gyro; the gyro's noise is then their quadrature sum (twipkit.sim.sensors.Gyro)."""
+    text = BASE.replace("noise_std = 0.01",
+                        'noise_std = 0.01\nbandwidth_hz = 7.0\nresolution = "0.1deg/s"')
+    gyro = build_sensors(load_scenario(_write(tmp_path, text)))["gyro"]
+    assert gyro.bandwidth_hz == 7.0
+    assert gyro.resolution == pytest.approx(math.radians(0.1))
+    assert gyro.describe()["bandwidth_hz"] == 7.0
+    with pytest.raises(ConfigError, match=r"sensors\.gyro\.resolution must be a number"):
+        load_scenario(_write(tmp_path, BASE.replace("noise_std = 0.01",
+                                                    'resolution = "fine"'), "bad.toml"))
+
+
+LINEAR = BASE.replace('preset = "muhammad2013"', 'preset = "lee_kaist"').replace(
+    '[actuator]\nkind = "torque"\ntorque_limit = 30.0\ntime_constant = 0.005\n', "")
+
+
+def test_encoders_on_a_linear_model_need_geometry_when_loaded(tmp_path):
+    """A published linear model has no wheel radius or half track: [sensors.encoders] must
+    give both, and the file is rejected when loaded, not when the simulation starts."""
+    assert "[actuator]" not in LINEAR
+    path = _write(tmp_path, LINEAR)
+    with pytest.raises(ConfigError, match=r"\[sensors\.encoders\] on robot 'lee_kaist', a "
+                       r"published linear model .* needs wheel_radius and half_track \(m\); "
+                       r"missing wheel_radius, half_track") as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
+    half = LINEAR.replace("counts_per_rev = 1024", "counts_per_rev = 1024\nwheel_radius = 0.07")
+    with pytest.raises(ConfigError, match="missing half_track"):
+        load_scenario(_write(tmp_path, half, "half.toml"))
+    full = half.replace("wheel_radius = 0.07", "wheel_radius = 0.07\nhalf_track = 0.15")
+    sc = load_scenario(_write(tmp_path, full, "full.toml"))
+    enc = build_sensors(sc)["encoders"]
+    assert (enc.wheel_radius, enc.half_track) == (0.07, 0.15)
+    res = run_scenario(sc)
+    assert res.status == ("ok",) and "wheel_left" in res.measurements
+    with pytest.raises(ConfigError, match=r"sensors\.encoders\.half_track must be positive"):
+        load_scenario(_write(tmp_path, full.replace("half_track = 0.15", "half_track = 0.0"),
+                             "zero.toml"))
+
+
+def test_encoder_geometry_on_a_physical_robot_is_an_error_when_loaded(tmp_path):
+    text = BASE.replace("counts_per_rev = 1024",
+                        "counts_per_rev = 1024\nwheel_radius = 0.07\nhalf_track = 0.15")
+    with pytest.raises(ConfigError, match=r"sensors\.encoders\.wheel_radius: robot "
+                       r"'muhammad2013' has its own wheel radius and half track"):
+        load_scenario(_write(tmp_path, text))
+
+
 def test_sensor_seeds_spawned_from_scenario_seed(tmp_path):
     sc = load_scenario(_write(tmp_path, BASE))
     a, b = build_sensors(sc)["gyro"], build_sensors(sc)["gyro"]

@@ -177,6 +177,77 @@ def test_tilt_bandwidth_is_a_first_order_low_pass(model):
     assert math.degrees(math.atan2(b, a)) == pytest.approx(-45.0, abs=0.3)
 
 
+def _sine_response(sensor, model, f, dt, key, channel):
+    """Amplitude ratio and phase (deg) of ``key`` for a 0.01 sine at ``f`` Hz on state
+    ``channel``, fitted over the second half of a 12-period run (the transient gone)."""
+    sensor = _reset(sensor, model, dt=dt)
+    duration = max(0.08, 12.0 / f)
+    t = np.arange(0, duration, dt)
+    amp = 0.01
+    out = np.array([sensor.read(tk, _state(**{channel: amp * math.sin(2 * math.pi * f * tk)}),
+                                None)[key][0] for tk in t])
+    last = t >= duration / 2
+    tt = t[last]
+    basis = np.column_stack([np.sin(2 * math.pi * f * tt), np.cos(2 * math.pi * f * tt)])
+    (a, b), *_ = np.linalg.lstsq(basis, out[last], rcond=None)
+    return math.hypot(a, b) / amp, math.degrees(math.atan2(b, a))
+
+
+@pytest.mark.parametrize(("key", "channel"), [("gyro_pitch", "phi_dot"),
+                                              ("gyro_yaw", "psi_dot")])
+def test_gyro_bandwidth_is_a_first_order_low_pass(model, key, channel):
+    """Seed 002's gyro: a 7 Hz rate sine through the 7 Hz first-order low-pass gives gain
+    1/sqrt(2) and phase -45 deg on both axes (sampled at 10 kHz; the FOH discretisation
+    error is O((f dt)^2) ~ 5e-7; the fit is over 6 whole periods starting 38 time
+    constants in)."""
+    f = 7.0
+    gain, phase = _sine_response(Gyro(rate_hz=None, bandwidth_hz=f), model, f, 1e-4, key,
+                                 channel)
+    assert gain == pytest.approx(1 / math.sqrt(2), rel=5e-3)
+    assert phase == pytest.approx(-45.0, abs=0.3)
+    # a decade below, the first-order magnitude 1/sqrt(1.01) and phase -atan(0.1)
+    gain, phase = _sine_response(Gyro(rate_hz=None, bandwidth_hz=10 * f), model, f, 1e-4,
+                                 key, channel)
+    assert gain == pytest.approx(1 / math.sqrt(1.01), rel=5e-3)
+    assert phase == pytest.approx(-math.degrees(math.atan(0.1)), abs=0.3)
+
+
+def test_gyro_filter_starts_settled_and_passes_dc(model):
+    """At power-on the filter sits on the first reading (no start-up transient), and a
+    constant rate passes unchanged."""
+    gyro = _reset(Gyro(rate_hz=None, bandwidth_hz=7.0), model, dt=0.005)
+    for k in range(50):
+        r = gyro.read(k * 0.005, _state(phi_dot=0.3, psi_dot=-0.2), None)
+        assert r["gyro_pitch"][0] == pytest.approx(0.3, abs=1e-12)
+        assert r["gyro_yaw"][0] == pytest.approx(-0.2, abs=1e-12)
+
+
+def test_gyro_resolution_is_rms_noise_like_the_tilt_sensors(model):
+    """Seed 002's 0.1 deg/s resolution is white noise of that rms per sample (as TiltSensor's
+    resolution), the same at every sample rate; with noise_std the two add in quadrature.
+    N = 20000 draws: the sample std is within 3 % (about 4 standard errors, 0.5 % each)."""
+    res = math.radians(0.1)
+    for dt in (0.001, 0.01):
+        gyro = _reset(Gyro(rate_hz=None, resolution=res, seed=4), model, batch=N, dt=dt)
+        r = gyro.read(0.0, _state(N, phi_dot=0.5, psi_dot=0.2), None)
+        assert np.std(r["gyro_pitch"]) == pytest.approx(res, rel=0.03)
+        assert np.std(r["gyro_yaw"]) == pytest.approx(res, rel=0.03)
+        assert np.mean(r["gyro_pitch"]) == pytest.approx(0.5, abs=4 * res / math.sqrt(N))
+    both = _reset(Gyro(rate_hz=None, noise_std=2 * res, resolution=res, seed=4), model,
+                  batch=N)
+    r = both.read(0.0, _state(N), None)
+    assert np.std(r["gyro_pitch"]) == pytest.approx(math.sqrt(5) * res, rel=0.03)
+    # resolution alone draws exactly what the same noise_std draws (one stream, one draw)
+    a = _reset(Gyro(rate_hz=None, resolution=res, seed=8), model, batch=5)
+    b = _reset(Gyro(rate_hz=None, noise_std=res, seed=8), model, batch=5)
+    np.testing.assert_array_equal(a.read(0.0, _state(5), None)["gyro_pitch"],
+                                  b.read(0.0, _state(5), None)["gyro_pitch"])
+    with pytest.raises(ConfigError, match="no seed"):
+        Gyro(rate_hz=None, resolution=res)
+    with pytest.raises(ConfigError, match="gyro bandwidth_hz"):
+        Gyro(rate_hz=None, bandwidth_hz=0.0)
+
+
 # ------------------------------------------------------------------ encoders
 def test_encoder_quantisation_step(model):
     """Seed 003: 1024 counts/rev. Readings are whole counts, floor of the true relative
@@ -219,5 +290,32 @@ def test_suite_rejects_duplicate_keys():
 def test_linear_plant_needs_geometry():
     plant = load_model("lee_kaist")
     enc = WheelEncoders(rate_hz=None, counts_per_rev=100)
-    with pytest.raises(ConfigError, match="wheel_radius"):
+    with pytest.raises(ConfigError, match="give the encoders wheel_radius and half_track"):
         enc.reset(1, dt=0.01, geometry=geometry_from_params(plant, None, 1))
+
+
+def test_encoders_take_the_geometry_a_linear_plant_lacks():
+    """Seed 002's published model: the encoders read the relative wheel angle with the R and
+    L given to them, exactly as they would with a physical model's."""
+    plant = load_model("lee_kaist")
+    R, L, counts = 0.073, 0.15, 2000
+    enc = WheelEncoders(rate_hz=None, counts_per_rev=counts, wheel_radius=R, half_track=L)
+    enc.reset(3, dt=0.01, geometry=geometry_from_params(plant, None, 3))
+    x = _state(3, x=0.4, psi=0.3, phi=-0.05)
+    r = enc.read(0.0, x, None)
+    q = 2 * math.pi / counts
+    left, right = (0.4 - L * 0.3) / R + 0.05, (0.4 + L * 0.3) / R + 0.05
+    np.testing.assert_allclose(r["wheel_left"], np.floor(left / q) * q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r["wheel_right"], np.floor(right / q) * q, rtol=0, atol=1e-12)
+    assert enc.describe()["wheel_radius"] == R and enc.describe()["half_track"] == L
+
+
+def test_encoder_geometry_settings_are_checked(model):
+    with pytest.raises(ConfigError, match=r"wheel_radius and half_track \(m\) together"):
+        WheelEncoders(rate_hz=None, counts_per_rev=100, wheel_radius=0.07)
+    with pytest.raises(ConfigError, match=r"half_track \(m\) must be"):
+        WheelEncoders(rate_hz=None, counts_per_rev=100, wheel_radius=0.07, half_track=-1.0)
+    # a physical robot has its own: two values for one quantity is an error
+    enc = WheelEncoders(rate_hz=None, counts_per_rev=100, wheel_radius=0.07, half_track=0.2)
+    with pytest.raises(ConfigError, match="has its own wheel radius and half track"):
+        _reset(enc, model)

@@ -156,20 +156,17 @@ def test_experiments(study):
                if c.claim.startswith(pub.SEED002_CLAIMS["spinning"][0]))
 
 
-def test_band_limited_gyro_lags_a_sine():
-    """The study's gyro: a first-order 7 Hz low-pass gives |H| = 1/sqrt(2) at 7 Hz."""
-    gyro = lee_kaist.BandLimitedGyro(rate_hz=None, bandwidth_hz=7.0)
-    dt = 1e-4
-    gyro.reset(1, dt=dt, geometry={})
-    t = np.arange(0, 2.0, dt)
-    w = 2 * math.pi * 7.0
-    out = []
-    for tk in t:
-        x = np.zeros((1, 6))
-        x[0, 5] = math.sin(w * tk)
-        out.append(gyro.read(tk, x, None)["gyro_pitch"][0])
-    tail = np.asarray(out)[t > 1.0]
-    assert np.max(np.abs(tail)) == pytest.approx(1 / math.sqrt(2), rel=0.01)
+def test_the_study_fits_the_library_sensors():
+    """Table 1's gyro and the encoders are twipkit's own (bandwidth and resolution options,
+    geometry for a published linear model), not study-local subclasses."""
+    from twipkit.sim.sensors import Gyro, TiltSensor, WheelEncoders
+
+    tilt, gyro, enc = lee_kaist.paper_sensors(wheel_radius=0.073)
+    assert (type(tilt), type(gyro), type(enc)) == (TiltSensor, Gyro, WheelEncoders)
+    assert gyro.bandwidth_hz == 7.0
+    assert gyro.resolution == pytest.approx(math.radians(0.1))
+    assert gyro.range == pytest.approx(math.radians(80.0))
+    assert (enc.wheel_radius, enc.half_track) == (0.073, lee_kaist.HALF_TRACK)
 
 
 def test_report_files(study):

@@ -15,6 +15,13 @@ Controller kinds and their options (all optional unless marked)::
     lqr             q = {state: weight} (required), r = number or {input: weight}
                     discrete = bool (design on the ZOH model at the controller rate)
                     integral = [state, ...], at = {state: value}
+    state-feedback  K = [[six], [six]] (required): a given gain, rows left, right, columns
+                    x, v, psi, psi_dot, phi, phi_dot, input unit per state unit; u = -K x + N r
+                    N = [[six], [six]]: reference gain (default: from K by
+                    reference_scaling, as the designs above -- eq21 unless told)
+                    reference_scaling = "eq21" | "steady-state" (without N)
+                    method, at: the linearisation K acts on (closed-loop poles; its method
+                    sets the form: deviation for jacobian, absolute for sector)
     scheduled       interpolation = "nearest" | "linear", mirror = "full" | "point" | "none"
     conventional    (seed 000's single-point controller on model 1)
     qparam          outputs = [state, ...], q = "scalar" | number | "optimized"
@@ -29,6 +36,20 @@ Controller kinds and their options (all optional unless marked)::
                     derivative = "difference" | "rate", indexing = "paper" | "immediate"
                     loop_period = s (a seed-003 set's kd read per loop, not per second)
                     signal = "error" | "reference" (what switches the two-level gains)
+
+Estimator kinds (:func:`build_estimator`) and their options::
+
+    complementary   a | tau (default a = 0.80, seed 003), tilt_source, encoders, yaw_rate,
+                    rate_tau
+    kalman          gyro_variance, bias_walk, angle_variance (required), tilt_source,
+                    encoders, rate_tau
+    direct          tilt_source, encoders, yaw_rate, rate_tau: phi and phi_dot as read
+                    (seed 002; twipkit.estimation.direct)
+    observer        process, measurement (tables of variances by state / output name)
+
+Every kind that reads wheel encoders also takes ``wheel_radius`` and ``half_track`` (m) for a
+robot without physical parameters (a published linear model); a physical robot's own are
+used, and giving them for one is an error.
 """
 
 from __future__ import annotations
@@ -45,13 +66,15 @@ from twipkit.names import STATE_NAMES
 __all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "build_controller", "build_estimator",
            "design_linear_model", "parse_pole"]
 
-CONTROLLER_KINDS = ("pole-placement", "lqr", "scheduled", "conventional", "qparam", "pid")
-ESTIMATOR_KINDS = ("none", "complementary", "kalman", "observer")
+CONTROLLER_KINDS = ("pole-placement", "lqr", "state-feedback", "scheduled", "conventional",
+                    "qparam", "pid")
+ESTIMATOR_KINDS = ("none", "complementary", "kalman", "direct", "observer")
 
 _OPTIONS: dict[str, tuple[str, ...]] = {
     "pole-placement": ("method", "at", "poles", "overshoot", "settling", "structure",
                        "reference_scaling"),
     "lqr": ("q", "r", "discrete", "integral", "method", "at", "reference_scaling"),
+    "state-feedback": ("K", "N", "reference_scaling", "method", "at"),
     "scheduled": ("interpolation", "mirror"),
     "conventional": (),
     "qparam": ("outputs", "q", "overshoot", "settling", "observer_poles", "h21_limit"),
@@ -156,6 +179,17 @@ def design_state_feedback(model: Any, kind: str, options: Mapping[str, Any], dt:
     from twipkit.control.specs import SEED000_EXTRA_FACTORS
 
     where = f"controller {kind}"
+    if kind == "state-feedback":
+        lin = design_linear_model(model, options, where)
+        if "K" not in options:
+            raise ConfigError(f"{where}: missing option 'K', the (2, 6) gain: two rows (left, "
+                              f"right) of six numbers ({', '.join(STATE_NAMES)})")
+        if "N" in options and "reference_scaling" in options:
+            raise ConfigError(f"{where}: give N or reference_scaling (how N is computed), "
+                              f"not both; got reference_scaling = "
+                              f"{options['reference_scaling']!r} with N")
+        return sf.design_from_gains(lin, options["K"], N=options.get("N"),
+                                    reference_scaling=options.get("reference_scaling", "eq21"))
     if kind == "lqr":
         lin = design_linear_model(model, options, where)
         q = options.get("q")
@@ -279,18 +313,49 @@ def _pid(model: Any, options: Mapping[str, Any], dt: float, where: str):
 _BUILDERS = {
     "pole-placement": _state_feedback,
     "lqr": _state_feedback,
+    "state-feedback": _state_feedback,
     "scheduled": _scheduled,
     "conventional": _conventional,
     "qparam": _qparam,
     "pid": _pid,
 }
 
+_GEOMETRY = ("wheel_radius", "half_track")
 _ESTIMATOR_OPTIONS: dict[str, tuple[str, ...]] = {
-    "complementary": ("a", "tau", "tilt_source", "encoders", "yaw_rate", "rate_tau"),
+    "complementary": ("a", "tau", "tilt_source", "encoders", "yaw_rate", "rate_tau",
+                      *_GEOMETRY),
     "kalman": ("gyro_variance", "bias_walk", "angle_variance", "tilt_source", "encoders",
-               "rate_tau"),
-    "observer": ("process", "measurement"),
+               "rate_tau", *_GEOMETRY),
+    "direct": ("tilt_source", "encoders", "yaw_rate", "rate_tau", *_GEOMETRY),
+    "observer": ("process", "measurement", *_GEOMETRY),
 }
+
+
+def _estimator_geometry(model: Any, options: dict[str, Any], where: str) -> dict[str, float]:
+    """Wheel radius and half track (m) for an estimator's odometry, popped from ``options``.
+
+    A physical robot's own; for a model without physical parameters (a published linear
+    model), ``wheel_radius`` and ``half_track`` from the options (both or neither).
+    """
+    given = {k: options.pop(k) for k in _GEOMETRY if k in options}
+    params = getattr(model, "params", None)
+    if params is not None:
+        if given:
+            raise ConfigError(f"{where}: robot {model.name!r} has its own wheel radius and "
+                              f"half track; {', '.join(given)} are only for a published "
+                              f"linear model. Remove them")
+        return {"wheel_radius": params.wheel_radius, "half_track": params.half_track}
+    if len(given) == 1:
+        missing = next(k for k in _GEOMETRY if k not in given)
+        raise ConfigError(f"{where}: give wheel_radius and half_track (m) together; got "
+                          f"{', '.join(given)} without {missing}")
+    out = {}
+    for key, value in given.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ConfigError(f"{where}: {key} must be a positive number of metres; got "
+                              f"{value!r}")
+        out[key] = float(value)
+    return out
 
 
 def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
@@ -299,9 +364,23 @@ def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
 
     Parameters
     ----------
+    model : TwipModel or LinearPlant
+        The design robot: its wheel radius and half track feed the odometry; a model
+        without physical parameters takes them from the options ``wheel_radius`` and
+        ``half_track`` (m).
+    config : mapping or None
+        ``kind`` plus the options listed in the module docstring.
+    dt : float
+        Estimator sample period (the controller's), s.
     sensors : sequence of str
         Measurement keys the simulated robot provides (``accel_forward``, ``gyro_pitch``,
         ``tilt``, ``wheel_left`` ...).
+
+    Raises
+    ------
+    ConfigError
+        Unknown kind or option; wheel geometry missing for a published linear model whose
+        estimator reads encoders, or given for a physical robot.
     """
     if not config or config.get("kind", "none") == "none":
         return None
@@ -310,10 +389,17 @@ def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
         raise ConfigError(f"estimator: unknown kind {kind!r}; expected one of "
                           f"{', '.join(ESTIMATOR_KINDS)}")
     options = {k: v for k, v in config.items() if k != "kind"}
-    _check_keys(options, _ESTIMATOR_OPTIONS[kind], f"estimator {kind}")
-    params = getattr(model, "params", None)
-    geometry = ({} if params is None else
-                {"wheel_radius": params.wheel_radius, "half_track": params.half_track})
+    where = f"estimator {kind}"
+    _check_keys(options, _ESTIMATOR_OPTIONS[kind], where)
+    geometry = _estimator_geometry(model, options, where)
+    if (not geometry and kind != "observer" and options.get("encoders", True)):
+        raise ConfigError(f"{where}: robot {model.name!r} is a published linear model without "
+                          f"wheel geometry; its wheel odometry needs wheel_radius and "
+                          f"half_track (m) in the estimator options (or encoders = false)")
+    if kind == "direct":
+        from twipkit.estimation.direct import DirectEstimator
+
+        return DirectEstimator(dt=dt, **geometry, **options)
     if kind == "complementary":
         from twipkit.estimation.complementary import ComplementaryEstimator
 

@@ -1,4 +1,5 @@
-"""State feedback: pole placement (decoupled as seed 000, or MIMO), LQR, reference scaling.
+"""State feedback: pole placement (decoupled as seed 000, or MIMO), LQR, given gains,
+reference scaling.
 
 Every design returns a :class:`StateFeedbackDesign` with ``u = -K x + N r`` (K and N of shape
 (2, 6), rows ``left``, ``right``, columns in :data:`twipkit.STATE_NAMES` order), which a
@@ -52,6 +53,7 @@ __all__ = [
     "YAW_STATES",
     "StateFeedbackController",
     "StateFeedbackDesign",
+    "design_from_gains",
     "discretize_zoh",
     "lqr",
     "pole_placement",
@@ -98,11 +100,12 @@ class StateFeedbackDesign:
     model : LinearModel
         The continuous-time model the design was made on.
     method : str
-        ``"pole-placement-decoupled"``, ``"pole-placement-mimo"``, ``"lqr"`` or ``"dlqr"``.
+        ``"pole-placement-decoupled"``, ``"pole-placement-mimo"``, ``"lqr"``, ``"dlqr"`` or
+        ``"given"`` (:func:`design_from_gains`).
     dt : float or None
         Sample period (s) a discrete design was made for; None for a continuous design.
     reference_scaling : str
-        ``"eq21"`` or ``"steady-state"``.
+        ``"eq21"``, ``"steady-state"`` or ``"given"`` (N given with the gains).
     tracked : tuple of str
         States the ``"steady-state"`` scaling tracks exactly (empty for ``"eq21"``).
     integral_states : tuple of str
@@ -601,6 +604,63 @@ def lqr(model: LinearModel, *, q: Mapping[str, float], r: float | Mapping[str, f
                    integral_states=int_states, K_integral=Ka[:, n:], closed_loop_poles=poles)
 
 
+# ---------------------------------------------------------------------------- given gains
+def _gain_matrix(value: Any, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DesignError(f"{what} must be a (2, 6) matrix of numbers (rows left, right; "
+                          f"columns {', '.join(STATE_NAMES)}); got {value!r}") from None
+    if arr.shape != (N_INPUTS, N_STATES):
+        raise DesignError(f"{what} must be a (2, 6) matrix (rows left, right; columns "
+                          f"{', '.join(STATE_NAMES)}); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise DesignError(f"{what} must be finite; got {arr.tolist()}")
+    return arr
+
+
+def design_from_gains(model: LinearModel, K: Any, *, N: Any = None,
+                      reference_scaling: str = "eq21",
+                      tracked: Sequence[str] = ("x", "psi")) -> StateFeedbackDesign:
+    """A design from a given gain matrix (a published gain, firmware's constants).
+
+    Nothing is designed: ``K`` (and ``N`` if given) are taken as they are and the closed-loop
+    poles ``eig(A - B K)`` are computed on ``model``. A gain that does not stabilise the
+    model is accepted (its poles say so).
+
+    Parameters
+    ----------
+    model : LinearModel
+        The linearisation the gain acts on (rad/s poles); its method sets the controller's
+        form (:attr:`StateFeedbackDesign.form`): deviation from the operating point for a
+        Jacobian or published model, absolute for a sector model.
+    K : array_like, shape (2, 6)
+        State gain, input unit per state unit, ``u = -K x + N r``; rows ``left``, ``right``,
+        columns in :data:`twipkit.STATE_NAMES` order.
+    N : array_like, shape (2, 6), optional
+        Reference gain, same units and layout. Default: computed from ``K`` on ``model`` by
+        :func:`reference_gain` with ``reference_scaling`` and ``tracked`` -- as the
+        pole-placement and LQR designs do (default ``"eq21"``, seed 000 eq. 21).
+    reference_scaling, tracked
+        How the default N is computed (:func:`reference_gain`); not used with ``N``.
+
+    Raises
+    ------
+    DesignError
+        A gain that is not a finite (2, 6) matrix, or a model that is not a standard
+        LinearModel.
+    """
+    model = _check_model(model)
+    K = _gain_matrix(K, "the gain K")
+    if N is None:
+        return _finish(model, K, method="given", dt=None, scaling=reference_scaling,
+                       tracked=tracked, requested=None)
+    N = _gain_matrix(N, "the reference gain N")
+    return StateFeedbackDesign(
+        K=K, N=N, closed_loop_poles=_sorted(np.linalg.eigvals(model.A - model.B @ K)),
+        model=model, method="given", reference_scaling="given")
+
+
 # ---------------------------------------------------------------------------- controller
 class StateFeedbackController(Controller):
     """Runs a :class:`StateFeedbackDesign` at a fixed rate.
@@ -640,7 +700,8 @@ class StateFeedbackController(Controller):
             raise ConfigError(f"the design was discretised for dt = {design.dt} s and must run "
                               f"at that period; got dt = {self.dt} s")
         self.design = design
-        self.kind = "lqr" if design.method in ("lqr", "dlqr") else "pole-placement"
+        self.kind = {"lqr": "lqr", "dlqr": "lqr", "given": "state-feedback"}.get(
+            design.method, "pole-placement")
         if design.form == "absolute":
             self._x_op = np.zeros(N_STATES)
             self._u_op = np.zeros(N_INPUTS)

@@ -231,9 +231,10 @@ class WheelOdometry:
 class TiltOdometryEstimator(Estimator):
     """Shared frame of the tilt-filter estimators: a tilt filter plus wheel odometry.
 
-    Subclasses own ``self.filter`` and define :meth:`_tilt`, which turns this tick's gyro
-    reading and absolute angle into (phi, phi_dot). Everything else -- which measurements are
-    read, the odometry for x, v, psi, psi_dot, resetting -- is here, once.
+    Subclasses define :meth:`_tilt`, which turns this tick's gyro reading and absolute angle
+    into (phi, phi_dot), and own ``self.filter`` if that needs memory (None: no tilt filter,
+    as :class:`~twipkit.estimation.direct.DirectEstimator`). Everything else -- which
+    measurements are read, the odometry for x, v, psi, psi_dot, resetting -- is here, once.
 
     Parameters
     ----------
@@ -254,7 +255,7 @@ class TiltOdometryEstimator(Estimator):
         Low-pass time constant of the differenced encoder rates, s (:class:`WheelOdometry`).
     """
 
-    filter: Any
+    filter: Any = None
 
     def __init__(self, *, dt: float,
                  tilt_source: Literal["accelerometer", "tilt"] = "accelerometer",
@@ -293,7 +294,8 @@ class TiltOdometryEstimator(Estimator):
     def reset(self, batch: int = 1) -> None:
         """Clear the filter and odometry of ``batch`` robots."""
         super().reset(batch)
-        self.filter.reset(self.batch)
+        if self.filter is not None:
+            self.filter.reset(self.batch)
         if self.odometry is not None:
             self.odometry.reset(self.batch)
 

@@ -17,9 +17,13 @@ the key). Angles and angular rates are numbers in rad (rad/s) or strings with a 
     [sensors.accelerometer]  mount_height (m); rate_hz, noise_std | noise_density (m/s^2,
                  m/s^2/sqrt(Hz)), bias (m/s^2, one or [forward, up]), range (m/s^2), seed
     [sensors.gyro]  rate_hz, noise_std | noise_density (rad/s, rad/s/sqrt(Hz)), bias (rate,
-                 one or [pitch, yaw]), bias_random_walk (rad/s/sqrt(s)), range (rate), seed
+                 one or [pitch, yaw]), bias_random_walk (rad/s/sqrt(s)), range (rate),
+                 bandwidth_hz (Hz, first order), resolution (rate, rms noise as the tilt
+                 sensor's), seed
     [sensors.tilt]  resolution (angle, rms); rate_hz, bandwidth_hz (Hz), range (angle), seed
-    [sensors.encoders]  counts_per_rev (int); rate_hz
+    [sensors.encoders]  counts_per_rev (int); rate_hz; wheel_radius, half_track (m): both
+                 required for a robot without physical parameters (a published linear
+                 model), not allowed for a physical one (checked when the file is loaded)
     [actuator]   kind = "ideal" | "torque" | "pwm"; torque: torque_limit (N m),
                  time_constant (s); pwm: nominal_voltage (V); battery_voltage (V),
                  internal_resistance (ohm), pwm_bits (int), deadzone (V)
@@ -100,11 +104,13 @@ _SENSORS: dict[str, _Schema] = {
     "gyro": {"rate_hz": ("number", False), "noise_std": ("angle", False),
              "noise_density": ("number", False), "bias": ("angle_pair", False),
              "bias_random_walk": ("number", False), "range": ("angle", False),
+             "bandwidth_hz": ("number", False), "resolution": ("angle", False),
              "seed": ("int", False)},
     "tilt": {"rate_hz": ("number", False), "resolution": ("angle", True),
              "bandwidth_hz": ("number", False), "range": ("angle", False),
              "seed": ("int", False)},
-    "encoders": {"rate_hz": ("number", False), "counts_per_rev": ("int", True)},
+    "encoders": {"rate_hz": ("number", False), "counts_per_rev": ("int", True),
+                 "wheel_radius": ("number", False), "half_track": ("number", False)},
 }
 _ACTUATOR: dict[str, _Schema] = {
     "ideal": {"kind": ("str", True)},
@@ -389,6 +395,8 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
                 raise ConfigError(f"{where}: unknown sensor [sensors.{name}]; expected one of "
                                   f"{', '.join(SENSOR_NAMES)}")
             sensors[name] = _table(settings, _SENSORS[name], where, f"sensors.{name}")
+    if "encoders" in sensors:
+        _check_encoder_geometry(sensors["encoders"], robot, where)
     if estimator["kind"] != "none" and not sensors:
         raise ConfigError(f"{where}: estimator.kind = {estimator['kind']!r} needs sensors; add "
                           f"[sensors.*] tables or set estimator.kind = \"none\"")
@@ -443,6 +451,38 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
         record_every=sc.get("record_every", 1),
         fall_limit=sc.get("fall_limit", math.radians(80.0)),
         description=sc.get("description", ""), source=where)
+
+
+def _check_encoder_geometry(encoders: dict[str, Any], robot: dict[str, Any], where: str
+                            ) -> None:
+    """[sensors.encoders] geometry against the robot, when the file is loaded.
+
+    The encoders turn the plant's x and psi into wheel angles with its wheel radius and half
+    track: a physical robot's own, or, for a published linear model (none), the table's
+    ``wheel_radius`` and ``half_track``. Exactly one source must exist.
+    """
+    from twipkit.params import load_robot
+
+    given = [k for k in ("wheel_radius", "half_track") if k in encoders]
+    for key in given:
+        if encoders[key] <= 0:
+            raise ConfigError(f"{where}: sensors.encoders.{key} must be positive metres; got "
+                              f"{encoders[key]}")
+    source = robot.get("preset", robot.get("file"))
+    try:
+        loaded = load_robot(source)
+    except ParameterError as exc:
+        raise ConfigError(f"{where}: robot: {exc}") from None
+    physical = getattr(loaded, "wheel_radius", None) is not None
+    if physical and given:
+        raise ConfigError(f"{where}: sensors.encoders.{given[0]}: robot {source!r} has its own "
+                          f"wheel radius and half track; wheel_radius and half_track are only "
+                          f"for a published linear model. Remove them")
+    if not physical and len(given) < 2:
+        missing = [k for k in ("wheel_radius", "half_track") if k not in encoders]
+        raise ConfigError(f"{where}: [sensors.encoders] on robot {source!r}, a published "
+                          f"linear model without physical parameters, needs wheel_radius and "
+                          f"half_track (m); missing {', '.join(missing)}")
 
 
 def _states(data: Any, where: str, name: str, *, rates: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -4,7 +4,8 @@ Each sensor has its own sample rate and its own random stream, and produces the 
 keys of docs/internal-contracts.md ("Measurements"), each an array of shape (N,)::
 
     Accelerometer   accel_forward, accel_up   m/s^2   specific force in body axes
-    Gyro            gyro_pitch, gyro_yaw      rad/s   body rates (noise, bias, bias drift)
+    Gyro            gyro_pitch, gyro_yaw      rad/s   body rates (band-limited; noise, bias,
+                                                      bias drift, resolution)
     TiltSensor      tilt                      rad     inclinometer (seed 002)
     WheelEncoders   wheel_left, wheel_right   rad     quantised angle relative to the body
 
@@ -81,6 +82,42 @@ def _seed(seed: Any, what: str) -> SeedLike:
                       f"Generator; got {seed!r}")
 
 
+class _FirstOrderLowPass:
+    """First-order low-pass ``tau y' = u - y`` (``tau = 1 / (2 pi bandwidth_hz)``), sampled.
+
+    Discretised exactly for an input linear between samples (first-order hold; no
+    half-sample lag)::
+
+        y+ = a y + (1 - a) u0 + (u1 - u0) (1 - tau (1 - a) / step),   a = exp(-step / tau)
+
+    The first sample passes through unfiltered: the filter starts settled on it (a sensor
+    powered on at rest). ``bandwidth_hz = None`` passes every sample through.
+    """
+
+    def __init__(self, bandwidth_hz: float | None) -> None:
+        self.bandwidth_hz = bandwidth_hz
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the filter state (the next sample starts it settled)."""
+        self._y: np.ndarray | None = None
+        self._u_prev: np.ndarray | None = None
+        self._t_prev = 0.0
+
+    def __call__(self, t: float, u: np.ndarray) -> np.ndarray:
+        """Filter the sample ``u`` taken at ``t`` (s); returns the output, same shape."""
+        if self.bandwidth_hz is None or self._y is None:
+            y = u.copy()
+        else:
+            tau = 1.0 / (2.0 * math.pi * self.bandwidth_hz)
+            step = t - self._t_prev
+            a = math.exp(-step / tau)
+            y = a * self._y + (1.0 - a) * self._u_prev + (u - self._u_prev) * (
+                1.0 - tau * (1.0 - a) / step)
+        self._y, self._u_prev, self._t_prev = y, u, t
+        return y
+
+
 def white_noise_std(*, noise_std: float | None, noise_density: float | None,
                     rate_hz: float, what: str) -> float:
     """Standard deviation per sample of white noise given as a std or a density.
@@ -125,11 +162,11 @@ def geometry_from_params(model: Any, params: np.ndarray | None, batch: int
             "slope": p[:, index["slope"]].copy()}
 
 
-def _needs(geometry: Mapping[str, np.ndarray], key: str, sensor: str) -> np.ndarray:
+def _needs(geometry: Mapping[str, np.ndarray], key: str, sensor: str, remedy: str
+           ) -> np.ndarray:
     if key not in geometry:
         raise ConfigError(f"the {sensor} needs the robot's {key}, but the model has no "
-                          f"physical parameters (a published linear model); give it in the "
-                          f"sensor's settings")
+                          f"physical parameters (a published linear model); {remedy}")
     return geometry[key]
 
 
@@ -299,7 +336,8 @@ class Accelerometer(Sensor):
         self.noise_std = white_noise_std(noise_std=self.noise_std_setting,
                                          noise_density=self.noise_density,
                                          rate_hz=1.0 / self.period, what="accelerometer")
-        self._g = _needs(self._geometry, "gravity", self.name)
+        self._g = _needs(self._geometry, "gravity", self.name,
+                         "an accelerometer needs a physical robot")
         self._alpha = self._geometry.get("slope", np.zeros(self.batch))
 
     def specific_force(self, x: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -336,9 +374,14 @@ class Accelerometer(Sensor):
 class Gyro(Sensor):
     """Two-axis rate gyro on the body: pitch and yaw rate.
 
-    ``gyro_pitch = phi_dot + b_p + n``, ``gyro_yaw = psi_dot cos(phi) + b_y + n`` (the yaw
-    gyro's axis is the body's up axis, which tilts with the body). Each bias is a constant
-    plus a random walk.
+    ``gyro_pitch = clip(lowpass(phi_dot) + b_p + n)``, ``gyro_yaw = clip(lowpass(psi_dot
+    cos(phi)) + b_y + n)`` (the yaw gyro's axis is the body's up axis, which tilts with the
+    body). The low-pass is first order with corner ``bandwidth_hz``, discretised as
+    :class:`TiltSensor`'s (exact for an input linear between samples, starting settled on
+    the first sample). Each bias is a constant plus a random walk. ``n`` is white noise of
+    standard deviation ``hypot(noise, resolution)`` per sample: the ``noise_std`` /
+    ``noise_density`` term and the ``resolution`` term are independent, so they add in
+    quadrature.
 
     Parameters
     ----------
@@ -352,8 +395,14 @@ class Gyro(Sensor):
         Bias random walk, rad/s/sqrt(s) (>= 0).
     range : float, optional
         Saturation, +/- rad/s; None for none.
+    bandwidth_hz : float, optional
+        First-order low-pass corner, Hz (seed 002: 7 Hz); None for none.
+    resolution : float
+        Data-sheet resolution, rad/s, modelled as :class:`TiltSensor` models its resolution:
+        white noise of that rms per sample, whatever the sample rate (seed 002: 0.1 deg/s).
+        Not quantisation.
     seed : int, SeedSequence or Generator, optional
-        Random stream (required when there is noise or a random walk).
+        Random stream (required when there is noise, resolution or a random walk).
     """
 
     name = "gyro"
@@ -362,6 +411,7 @@ class Gyro(Sensor):
     def __init__(self, *, rate_hz: float | None, noise_std: float | None = None,
                  noise_density: float | None = None, bias: float | Sequence[float] = 0.0,
                  bias_random_walk: float = 0.0, range: float | None = None,
+                 bandwidth_hz: float | None = None, resolution: float = 0.0,
                  seed: SeedLike | None = None) -> None:
         super().__init__(rate_hz=rate_hz, seed=seed)
         self.noise_std_setting = noise_std
@@ -373,16 +423,25 @@ class Gyro(Sensor):
                                         "(rad/s/sqrt(s))", non_negative=True)
         self.range = None if range is None else check_number(range, "gyro range (rad/s)",
                                                         positive=True)
-        if (noise_std or noise_density or self.bias_random_walk) and seed is None:
-            raise ConfigError("gyro has noise or a bias random walk but no seed; give it a "
-                              "seed")
+        self.bandwidth_hz = None if bandwidth_hz is None else check_number(
+            bandwidth_hz, "gyro bandwidth_hz (Hz)", positive=True)
+        self.resolution = check_number(resolution, "gyro resolution (rad/s rms)",
+                                       non_negative=True)
+        if (noise_std or noise_density or self.resolution or self.bias_random_walk) \
+                and seed is None:
+            raise ConfigError("gyro has noise, resolution or a bias random walk but no seed; "
+                              "give it a seed")
+        self._lowpass = _FirstOrderLowPass(self.bandwidth_hz)
 
     def _reset_state(self) -> None:
-        self.noise_std = white_noise_std(noise_std=self.noise_std_setting,
-                                         noise_density=self.noise_density,
-                                         rate_hz=1.0 / self.period, what="gyro")
+        white = white_noise_std(noise_std=self.noise_std_setting,
+                                noise_density=self.noise_density,
+                                rate_hz=1.0 / self.period, what="gyro")
+        # independent white terms add in quadrature; hypot(s, 0) == s exactly
+        self.noise_std = math.hypot(white, self.resolution)
         self.bias = np.broadcast_to(self.bias0, (self.batch, 2)).copy()
         self._started = False
+        self._lowpass.reset()
 
     def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
                 ) -> dict[str, np.ndarray]:
@@ -391,8 +450,9 @@ class Gyro(Sensor):
             self.bias = self.bias + self._normal(
                 self.bias_random_walk * math.sqrt(self.period), (self.batch, 2))
         self._started = True
-        pitch = x[:, _PD] + self.bias[:, 0] + self._normal(self.noise_std, n)
-        yaw = x[:, _W] * np.cos(x[:, _PHI]) + self.bias[:, 1] + self._normal(self.noise_std, n)
+        rates = self._lowpass(t, np.stack([x[:, _PD], x[:, _W] * np.cos(x[:, _PHI])]))
+        pitch = rates[0] + self.bias[:, 0] + self._normal(self.noise_std, n)
+        yaw = rates[1] + self.bias[:, 1] + self._normal(self.noise_std, n)
         if self.range is not None:
             pitch = np.clip(pitch, -self.range, self.range)
             yaw = np.clip(yaw, -self.range, self.range)
@@ -402,7 +462,8 @@ class Gyro(Sensor):
         """JSON-ready settings."""
         return {**super().describe(), "noise_std": self.noise_std_setting,
                 "noise_density": self.noise_density, "bias": self.bias0.tolist(),
-                "bias_random_walk": self.bias_random_walk, "range": self.range}
+                "bias_random_walk": self.bias_random_walk, "range": self.range,
+                "bandwidth_hz": self.bandwidth_hz, "resolution": self.resolution}
 
 
 class TiltSensor(Sensor):
@@ -413,7 +474,9 @@ class TiltSensor(Sensor):
     from gravity's vertical in its pitch plane (``phi`` on level ground, about
     ``phi - slope cos(psi)`` on a slope) and the low-pass is first order with corner
     ``bandwidth_hz``, discretised exactly for an input linear between samples (first-order
-    hold; no half-sample lag).
+    hold; no half-sample lag), starting settled on the first sample. ``n`` is white noise
+    of rms ``resolution`` per sample, whatever the sample rate (:class:`Gyro` reads its
+    ``resolution`` the same way).
 
     Parameters
     ----------
@@ -443,12 +506,11 @@ class TiltSensor(Sensor):
                                                         positive=True)
         if self.resolution and seed is None:
             raise ConfigError("tilt sensor has resolution noise but no seed; give it a seed")
+        self._lowpass = _FirstOrderLowPass(self.bandwidth_hz)
 
     def _reset_state(self) -> None:
         self._alpha = self._geometry.get("slope", np.zeros(self.batch))
-        self._y: np.ndarray | None = None
-        self._u_prev: np.ndarray | None = None
-        self._t_prev = 0.0
+        self._lowpass.reset()
 
     def true_tilt(self, x: np.ndarray) -> np.ndarray:
         """Tilt from gravity's vertical in the body's pitch plane, rad, (N,)."""
@@ -460,19 +522,7 @@ class TiltSensor(Sensor):
 
     def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
                 ) -> dict[str, np.ndarray]:
-        u = self.true_tilt(x)
-        if self.bandwidth_hz is None or self._y is None:
-            # the filter starts settled on the initial tilt (sensor powered on at rest)
-            y = u.copy()
-        else:
-            tau = 1.0 / (2.0 * math.pi * self.bandwidth_hz)
-            step = t - self._t_prev
-            a = math.exp(-step / tau)
-            # exact first-order-hold discretisation of tau y' = u - y (input linear between
-            # samples): y+ = a y + (1-a) u0 + (u1 - u0)(1 - tau (1-a) / step)
-            y = a * self._y + (1.0 - a) * self._u_prev + (u - self._u_prev) * (
-                1.0 - tau * (1.0 - a) / step)
-        self._y, self._u_prev, self._t_prev = y, u, t
+        y = self._lowpass(t, self.true_tilt(x))
         reading = y + self._normal(self.resolution, (self.batch,))
         if self.range is not None:
             reading = np.clip(reading, -self.range, self.range)
@@ -492,6 +542,11 @@ class WheelEncoders(Sensor):
     ``floor(theta / q) q`` with ``q = 2 pi / counts_per_rev``: a counter holds whole counts.
     Speeds differenced from it are quantised to ``q / dt``.
 
+    The wheel radius R and half track L are the plant's: a physical model's own (per robot),
+    or, for a model without physical parameters (a published linear model), the
+    ``wheel_radius`` and ``half_track`` given here. Giving them for a physical model is an
+    error (two values for one quantity).
+
     Parameters
     ----------
     rate_hz : float or None
@@ -499,12 +554,15 @@ class WheelEncoders(Sensor):
     counts_per_rev : int
         Counts per wheel revolution, after any quadrature decoding and gearing (seed 003:
         1024).
+    wheel_radius, half_track : float, optional
+        R and L, m (> 0), both or neither: the geometry of a robot whose model has none.
     """
 
     name = "encoders"
     keys = ("wheel_left", "wheel_right")
 
-    def __init__(self, *, rate_hz: float | None, counts_per_rev: int) -> None:
+    def __init__(self, *, rate_hz: float | None, counts_per_rev: int,
+                 wheel_radius: float | None = None, half_track: float | None = None) -> None:
         super().__init__(rate_hz=rate_hz, seed=None)
         if isinstance(counts_per_rev, bool) or not isinstance(counts_per_rev,
                                                               (int, np.integer)) \
@@ -512,6 +570,13 @@ class WheelEncoders(Sensor):
             raise ConfigError(f"encoders counts_per_rev must be a positive integer; got "
                               f"{counts_per_rev!r}")
         self.counts_per_rev = int(counts_per_rev)
+        if (wheel_radius is None) != (half_track is None):
+            raise ConfigError(f"encoders: give wheel_radius and half_track (m) together; got "
+                              f"wheel_radius={wheel_radius!r}, half_track={half_track!r}")
+        self.wheel_radius = None if wheel_radius is None else check_number(
+            wheel_radius, "encoders wheel_radius (m)", positive=True)
+        self.half_track = None if half_track is None else check_number(
+            half_track, "encoders half_track (m)", positive=True)
 
     @property
     def step(self) -> float:
@@ -519,8 +584,19 @@ class WheelEncoders(Sensor):
         return 2.0 * math.pi / self.counts_per_rev
 
     def _reset_state(self) -> None:
-        self._R = _needs(self._geometry, "wheel_radius", self.name)
-        self._L = _needs(self._geometry, "half_track", self.name)
+        if self.wheel_radius is not None:
+            if "wheel_radius" in self._geometry:
+                raise ConfigError(
+                    f"encoders: the robot's model has its own wheel radius and half track; "
+                    f"wheel_radius = {self.wheel_radius:g} m and half_track = "
+                    f"{self.half_track:g} m are only for a model without physical parameters "
+                    f"(a published linear model). Remove them")
+            self._R = np.full(self.batch, self.wheel_radius)
+            self._L = np.full(self.batch, self.half_track)
+            return
+        remedy = "give the encoders wheel_radius and half_track (m)"
+        self._R = _needs(self._geometry, "wheel_radius", self.name, remedy)
+        self._L = _needs(self._geometry, "half_track", self.name, remedy)
 
     def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
                 ) -> dict[str, np.ndarray]:
@@ -532,7 +608,8 @@ class WheelEncoders(Sensor):
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
-        return {**super().describe(), "counts_per_rev": self.counts_per_rev}
+        return {**super().describe(), "counts_per_rev": self.counts_per_rev,
+                "wheel_radius": self.wheel_radius, "half_track": self.half_track}
 
 
 class SensorSuite:

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -33,14 +33,9 @@ import scipy.linalg
 from scipy.optimize import brentq, least_squares
 
 from twipkit.analysis.metrics import step_metrics
-from twipkit.control.state_feedback import (
-    StateFeedbackController,
-    StateFeedbackDesign,
-    reference_gain,
-)
+from twipkit.control.state_feedback import StateFeedbackController, design_from_gains
 from twipkit.errors import DesignError
-from twipkit.estimation.base import Estimator, check_measurements
-from twipkit.estimation.complementary import WheelOdometry
+from twipkit.estimation.direct import DirectEstimator
 from twipkit.model import LinearModel, load_model
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.sim.engine import simulate
@@ -49,9 +44,8 @@ from twipkit.studies.base import StudyOutcome
 from twipkit.studies.claims import Claim, compare_bool, compare_number
 from twipkit.studies.published import seed002 as pub
 
-__all__ = ["CITATION", "TITLE", "BandLimitedGyro", "DirectSensing", "GeometryEncoders",
-           "compute", "implied_geometry", "loop_poles", "paper_sensors", "plot",
-           "printed_gain"]
+__all__ = ["CITATION", "TITLE", "compute", "implied_geometry", "loop_poles", "paper_sensors",
+           "plot", "printed_gain"]
 
 TITLE = "Seed 002 — LQR on the published linear model of the KAIST robot (Lee et al.)"
 CITATION = pub.SEED002
@@ -377,135 +371,14 @@ def implied_geometry(lin: LinearModel, *, gravity: float = GRAVITY) -> dict[str,
 
 
 # ============================================================================== sensing
-def _lowpass(y: np.ndarray | None, u_prev: np.ndarray | None, u: np.ndarray, step: float,
-             bandwidth_hz: float | None) -> np.ndarray:
-    """First-order low-pass, exact for an input linear between samples (as TiltSensor)."""
-    if bandwidth_hz is None or y is None or step <= 0:
-        return u.copy()
-    tau = 1.0 / (2.0 * math.pi * bandwidth_hz)
-    a = math.exp(-step / tau)
-    return a * y + (1.0 - a) * u_prev + (u - u_prev) * (1.0 - tau * (1.0 - a) / step)
-
-
-class BandLimitedGyro(Gyro):
-    """A :class:`~twipkit.sim.sensors.Gyro` with a first-order bandwidth.
-
-    ``Gyro`` has no bandwidth option (seed 002's gyro: 7 Hz), so this study adds it: the
-    true body rates (``phi_dot`` and ``psi_dot cos(phi)``) pass a first-order low-pass with
-    corner ``bandwidth_hz`` (discretised like :class:`~twipkit.sim.sensors.TiltSensor`'s),
-    then ``Gyro``'s own noise, bias and range apply.
-
-    Parameters
-    ----------
-    bandwidth_hz : float or None
-        Corner frequency, Hz; None for none.
-    **options
-        As :class:`~twipkit.sim.sensors.Gyro` (``rate_hz``, ``noise_std`` in rad/s, ``range``
-        in rad/s, ``seed`` ...).
-    """
-
-    def __init__(self, *, bandwidth_hz: float | None, **options: Any) -> None:
-        super().__init__(**options)
-        self.bandwidth_hz = None if bandwidth_hz is None else float(bandwidth_hz)
-
-    def _reset_state(self) -> None:
-        super()._reset_state()
-        self._y: np.ndarray | None = None
-        self._u_prev: np.ndarray | None = None
-        self._t_prev = 0.0
-
-    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
-                ) -> dict[str, np.ndarray]:
-        u = np.stack([x[:, _PD], x[:, _W] * np.cos(x[:, _PHI])], axis=1)
-        y = _lowpass(self._y, self._u_prev, u, t - self._t_prev, self.bandwidth_hz)
-        self._y, self._u_prev, self._t_prev = y, u, t
-        filtered = x.copy()       # hand Gyro the filtered rates (phi = 0: no cos twice)
-        filtered[:, _PD], filtered[:, _W], filtered[:, _PHI] = y[:, 0], y[:, 1], 0.0
-        return super()._sample(t, filtered, xdot)
-
-    def describe(self) -> dict[str, Any]:
-        """JSON-ready settings."""
-        return {**super().describe(), "bandwidth_hz": self.bandwidth_hz}
-
-
-class GeometryEncoders(WheelEncoders):
-    """:class:`~twipkit.sim.sensors.WheelEncoders` with the geometry given here.
-
-    A published linear model has no wheel radius or half track, and ``WheelEncoders`` takes
-    them only from the model, so the study passes assumed values.
-
-    Parameters
-    ----------
-    wheel_radius, half_track : float
-        m.
-    **options
-        As :class:`~twipkit.sim.sensors.WheelEncoders`.
-    """
-
-    def __init__(self, *, wheel_radius: float, half_track: float, **options: Any) -> None:
-        super().__init__(**options)
-        self.wheel_radius = float(wheel_radius)
-        self.half_track = float(half_track)
-
-    def _reset_state(self) -> None:
-        self._R = np.full(self.batch, self.wheel_radius)
-        self._L = np.full(self.batch, self.half_track)
-
-    def describe(self) -> dict[str, Any]:
-        """JSON-ready settings."""
-        return {**super().describe(), "wheel_radius": self.wheel_radius,
-                "half_track": self.half_track}
-
-
-class DirectSensing(Estimator):
-    """Seed 002's sensing: tilt from the tilt sensor, tilt rate from the gyro, each used as
-    read (no integration, no blending), and wheel odometry for x, v, psi, psi_dot.
-
-    Parameters
-    ----------
-    dt : float
-        Sample period, s.
-    wheel_radius, half_track : float
-        m (:class:`~twipkit.estimation.complementary.WheelOdometry`).
-    """
-
-    kind = "direct"
-
-    def __init__(self, *, dt: float, wheel_radius: float, half_track: float) -> None:
-        super().__init__(dt=dt)
-        self.odometry = WheelOdometry(dt=self.dt, wheel_radius=wheel_radius,
-                                      half_track=half_track)
-        self.reset(1)
-
-    @property
-    def required_measurements(self) -> tuple[str, ...]:
-        """Measurement keys read by :meth:`update`."""
-        return ("tilt", "gyro_pitch", "wheel_left", "wheel_right")
-
-    def reset(self, batch: int = 1) -> None:
-        """Clear the odometry of ``batch`` robots."""
-        super().reset(batch)
-        self.odometry.reset(self.batch)
-
-    def update(self, t: float, measurements: Mapping[str, np.ndarray],
-               command: np.ndarray | None = None) -> np.ndarray:
-        """One tick; returns the (N, 6) state estimate."""
-        m = check_measurements(measurements, self.required_measurements, self.batch)
-        out = np.zeros((self.batch, N_STATES))
-        out[:, _PHI], out[:, _PD] = m["tilt"], m["gyro_pitch"]
-        out[:, _X], out[:, _V], out[:, _PSI], out[:, _W] = self.odometry.update(
-            m["wheel_left"], m["wheel_right"], m["tilt"], m["gyro_pitch"])
-        return out
-
-
 def paper_sensors(*, wheel_radius: float, gyro_bandwidth_hz: float | None = 7.0,
                   counts_per_rev: int = COUNTS_PER_REV, seed: int = NOISE_SEED
                   ) -> list[Sensor]:
     """Table 1's tilt sensor and gyro, and the (assumed) encoders, sampled every tick.
 
     Resolutions are modelled as white noise of that rms (the tilt sensor's is given as rms;
-    the gyro's 0.1 deg/s is read the same way); bandwidths as first-order low-passes; linear
-    ranges as saturation.
+    the gyro's 0.1 deg/s is read the same way: ``Gyro(resolution=...)``); bandwidths as
+    first-order low-passes; linear ranges as saturation.
 
     Parameters
     ----------
@@ -530,11 +403,11 @@ def paper_sensors(*, wheel_radius: float, gyro_bandwidth_hz: float | None = 7.0,
         TiltSensor(rate_hz=None, resolution=tilt["resolution_deg_rms"] * DEG,
                    bandwidth_hz=tilt["bandwidth_hz"], range=tilt["linear_range_deg"] * DEG,
                    seed=streams[0]),
-        BandLimitedGyro(rate_hz=None, bandwidth_hz=gyro_bandwidth_hz,
-                        noise_std=gyro["resolution_deg_s"] * DEG,
-                        range=gyro["linear_range_deg_s"] * DEG, seed=streams[1]),
-        GeometryEncoders(rate_hz=None, counts_per_rev=counts_per_rev,
-                         wheel_radius=wheel_radius, half_track=HALF_TRACK),
+        Gyro(rate_hz=None, bandwidth_hz=gyro_bandwidth_hz,
+             resolution=gyro["resolution_deg_s"] * DEG,
+             range=gyro["linear_range_deg_s"] * DEG, seed=streams[1]),
+        WheelEncoders(rate_hz=None, counts_per_rev=counts_per_rev,
+                      wheel_radius=wheel_radius, half_track=HALF_TRACK),
     ]
 
 
@@ -545,10 +418,10 @@ def loop_poles(K: np.ndarray, dt: float, *, gyro_hz: float | None, tilt_hz: floa
 
     Exact for the linear loop the simulation runs without noise, quantisation and range:
     the plant and first-order sensor filters under zero-order hold at ``dt``; the controller
-    ``u = -K y`` on :class:`DirectSensing`'s estimate ``y``: ``phi`` = filtered tilt,
-    ``phi_dot`` = filtered gyro, ``x = x - R phi + R tilt``, ``v`` = backward difference of
-    the wheels' ``x - R phi`` plus ``R gyro``, ``psi`` exact, ``psi_dot`` its backward
-    difference.
+    ``u = -K y`` on :class:`~twipkit.estimation.direct.DirectEstimator`'s estimate ``y``:
+    ``phi`` = filtered tilt, ``phi_dot`` = filtered gyro, ``x = x - R phi + R tilt``, ``v``
+    = backward difference of the wheels' ``x - R phi`` plus ``R gyro``, ``psi`` exact,
+    ``psi_dot`` its backward difference.
 
     Parameters
     ----------
@@ -696,11 +569,8 @@ def _sensor_analysis(K: np.ndarray, radius: float, quick: bool
 
 # ============================================================================== simulations
 def _controller(K: np.ndarray) -> StateFeedbackController:
-    lin = _printed_model()
-    design = StateFeedbackDesign(K=K, N=reference_gain(lin.A, lin.B, K), model=lin,
-                                 method="lqr",
-                                 closed_loop_poles=_sorted(np.linalg.eigvals(lin.A - lin.B @ K)))
-    return StateFeedbackController(design, dt=DT)
+    """The given gain on the printed model; N by seed 000 eq. 21 (the library default)."""
+    return StateFeedbackController(design_from_gains(_printed_model(), K), dt=DT)
 
 
 def _velocity_reference(t: float, ramp: float = RAMP_TIME) -> np.ndarray:
@@ -731,7 +601,8 @@ def _run(K: np.ndarray, sensing: str, *, x0: np.ndarray, reference: Any, duratio
             "bandwidth_hz"]
         kwargs["sensors"] = paper_sensors(wheel_radius=radius, gyro_bandwidth_hz=gyro_hz,
                                           counts_per_rev=counts)
-        kwargs["estimator"] = DirectSensing(dt=DT, wheel_radius=radius, half_track=HALF_TRACK)
+        kwargs["estimator"] = DirectEstimator(dt=DT, tilt_source="tilt", wheel_radius=radius,
+                                              half_track=HALF_TRACK)
     x = np.atleast_2d(x0)
     if x.shape[0] == 1 and batch > 1:
         x = np.tile(x, (batch, 1))
@@ -1048,20 +919,22 @@ def compute(*, quick: bool = False,
         f"smallest damping ratio stays below {worst_rate_damping:.3f} at every one of them, "
         "so the sensor verdict does not hinge on the assumed rate.",
         "Sensing as in section 2: tilt from the tilt sensor, tilt rate from the gyro, each "
-        "used as read -- no gyro integration, no filter blending them (DirectSensing); x, v, "
+        "used as read -- no gyro integration, no filter blending them (estimator kind "
+        "'direct', DirectEstimator); x, v, "
         "psi, psi_dot from wheel encoders (WheelOdometry: v = R/2 d(th_L + th_R)/dt + R "
         "gyro, psi_dot by differencing). All sensors are read every controller tick.",
         "Tilt sensor: TiltSensor with 0.05 deg rms white noise, first-order 125 Hz, "
-        "saturating at +/-20 deg. Gyro: twipkit's Gyro has no bandwidth or resolution "
-        "option, so this study adds a first-order 7 Hz low-pass in front of it "
-        "(BandLimitedGyro) and reads the 0.1 deg/s resolution as 0.1 deg/s rms white "
-        "noise; range +/-80 deg/s saturates. Sensitivities (35 mV/deg, 20.4 mV/deg/s) only "
+        "saturating at +/-20 deg. Gyro: Gyro with a first-order 7 Hz low-pass "
+        "(bandwidth_hz) and the 0.1 deg/s resolution read, as the tilt sensor's, as "
+        "0.1 deg/s rms white noise (resolution); range +/-80 deg/s saturates. "
+        "Sensitivities (35 mV/deg, 20.4 mV/deg/s) only "
         "scale voltages and do not enter. A gyro with a higher-order 7 Hz response would "
         "lag more than the first-order one used here.",
         f"Encoders: {COUNTS_PER_REV} counts per wheel revolution, ASSUMED (the paper names "
         "incremental encoders on the motors, no resolution, no gear ratio); "
-        "data.balancing_sweeps.encoder_counts shows 500 to 32000. WheelEncoders takes the "
-        "wheel radius only from a physical model, so GeometryEncoders passes it here.",
+        "data.balancing_sweeps.encoder_counts shows 500 to 32000. The published linear "
+        "model has no wheel geometry, so WheelEncoders is given the wheel radius and half "
+        "track below (wheel_radius, half_track).",
         f"Wheel radius R = {radius:.4f} m is not assumed but implied by the printed A and B "
         "for the standard planar TWIP model (implied_geometry: |B(phi')|/B(v), "
         f"A(v,phi)/A(phi',phi) and A(phi',phi) with g = 9.81; effective mass "
