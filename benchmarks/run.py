@@ -173,7 +173,7 @@ def _configs() -> dict[str, Any]:
     except Exception as exc:  # reported, not fatal
         print(f"  (complementary estimator unavailable: {exc})")
     return {
-        "state_feedback": dict(model=model, controller=sf, kw={}),
+        "state_feedback": dict(model=model, controller=sf, kw={}, rate_guess=3e7),
         "pid_family": dict(model=model, controller=build_controller(model, pid_cfg, DT),
                            kw={"actuator": TorqueActuator(torque_limit=20.0)}),
         "state_feedback_sensors": dict(model=model, controller=sf, sensors=sensors,
@@ -199,7 +199,9 @@ def throughput(sizes: list[int], repeats: int, budget: float) -> dict[str, Any]:
                                                   **{k: kw.get(k) for k in (
                                                       "actuator", "sensors", "estimator")}
                                                   ) is None else "plain"
-            rate_guess = 5e6 if path == "compiled" else min(2e6, 3e3 * n)
+            # ticks sized for about `budget` seconds a run (the block kernel is ~10x faster)
+            rate_guess = cfg.get("rate_guess", 5e6) if path == "compiled" else \
+                min(2e6, 3e3 * n)
             ticks = int(min(20000, max(20, budget * rate_guess / n)))
             x0 = np.zeros((n, 6))
             x0[:, 4] = rng.uniform(-0.1, 0.1, n)
@@ -230,31 +232,58 @@ def plant_profile() -> dict[str, Any]:
     from twipkit.model import load_model
     from twipkit.sim import compiled
 
-    p = load_model("muhammad2013").param_vector()
+    model = load_model("muhammad2013")
+    cc = compiled._plant_constants(model, model.param_vector()[None, :])
 
     @njit(parallel=True, fastmath=compiled._FASTMATH)
-    def evals(y: np.ndarray, p: np.ndarray, reps: int) -> float:
+    def evals(y: np.ndarray, cc: np.ndarray, reps: int) -> float:
         acc = 0.0
         for i in prange(y.shape[0]):
             out = np.empty(8)
             yy = y[i].copy()
             for _ in range(reps):
-                compiled._rhs(False, yy, 0.1, 0.1, 0.0, 0.0, 0.0, p, out)
+                compiled._rhs(cc, 0, yy, 0.1, 0.1, 0.0, 0.0, 0.0, out)
                 yy[4] += 1e-9 * out[5]
             acc += yy[4]
         return acc
 
     y = np.zeros((10000, 8))
     y[:, 4] = 0.05
-    evals(y, p, 2)
+    evals(y, cc, 2)
     reps = 200
-    t, _ = _median_time(lambda: evals(y, p, reps), 3)
+    t, _ = _median_time(lambda: evals(y, cc, reps), 3)
     rate = y.shape[0] * reps / t
-    return {"plant_rhs_evals_per_s": rate, "rk4_step_bound_robot_steps_per_s": rate / 4}
+
+    # the block kernel's RK4 substep alone (SIMD over the lanes of a block), one core
+    n_blocks, ticks = 64, 200
+    x0 = np.zeros((n_blocks * compiled._W, 6))
+    x0[:, 4] = 0.05
+    S, _ = compiled._block_setup(model, compiled._SF, compiled._controller_arrays(
+        compiled._SF, _configs_sf(model)), compiled._IDEAL, None,
+        model.param_vector()[None, :], np.concatenate([x0, np.zeros((len(x0), 2))], axis=1),
+        np.ones(len(x0), dtype=bool), np.zeros(len(x0), dtype=np.int64), np.zeros(len(x0)),
+        0, np.zeros((1, 1, 6)), np.zeros((1, 1, 6)), len(x0))
+
+    @njit(fastmath=compiled._FASTMATH)
+    def block_steps(S: np.ndarray, ticks: int) -> None:
+        for _ in range(ticks):
+            for b in range(S.shape[0]):
+                compiled._rk4_lanes(S, b, compiled._W, 1e-3, 1.4, 1.0)
+
+    block_steps(S, 1)
+    tb, _ = _median_time(lambda: block_steps(S, ticks), 3)
+    return {"plant_rhs_evals_per_s": rate, "rk4_step_bound_robot_steps_per_s": rate / 4,
+            "block_rk4_steps_per_s_one_core": n_blocks * compiled._W * ticks / tb}
+
+
+def _configs_sf(model: Any) -> Any:
+    from twipkit.control.factory import build_controller
+
+    return build_controller(model, {"kind": "conventional"}, DT)
 
 
 # --------------------------------------------------------------------------- (c) start-up
-JIT = """
+JIT = r"""
 import time, math
 t0 = time.perf_counter()
 from twipkit.model import load_model
@@ -265,6 +294,15 @@ c = build_controller(m, {"kind": "conventional"}, 1e-3)
 t1 = time.perf_counter()
 simulate(m, c, duration=0.01, x0=[0, 0, 0, 0, 0.1, 0])
 print(time.perf_counter() - t1)
+# vectorisation evidence (machine code exists only when compiled, not when loaded from cache)
+import re
+from twipkit.sim import compiled
+for sig, fn in compiled._rk4_lanes.overloads.items():
+    asm = fn.library.get_asm_str()
+    if asm:
+        print("ASM", len(re.findall(r"v\w+pd\s+%[yz]mm", asm)),
+              len(re.findall(r"v\w+sd\s+%xmm", asm)), "ymm" if "%ymm" in asm else "",
+              "zmm" if "%zmm" in asm else "")
 """
 
 
@@ -284,9 +322,17 @@ def startup(quick: bool) -> dict[str, Any]:
         for _ in range(2):
             proc = subprocess.run([sys.executable, "-c", JIT], capture_output=True, text=True,
                                   check=True, env=env)
-            runs.append(float(proc.stdout.strip().splitlines()[-1]))
+            lines = proc.stdout.strip().splitlines()
+            runs.append(float(lines[0]))
+            asm = [ln.split()[1:] for ln in lines if ln.startswith("ASM")]
+            if asm:
+                out_asm = {"packed_double_ops": int(asm[0][0]),
+                           "scalar_double_ops": int(asm[0][1]),
+                           "vector_registers": " ".join(asm[0][2:])}
     out["jit_first_call_empty_cache_s"] = runs[0]
     out["jit_first_call_cached_s"] = runs[1]
+    if asm_found := locals().get("out_asm"):
+        out["block_kernel_asm"] = asm_found
     return out
 
 
@@ -363,10 +409,16 @@ def table(res: dict[str, Any]) -> str:
         out.append(f"  profile: plant RHS alone {prof['plant_rhs_evals_per_s']:.3g} evals/s "
                    f"-> RK4 bound {prof['rk4_step_bound_robot_steps_per_s']:.3g} "
                    "robot-steps/s (4 RHS per step)")
+        if "block_rk4_steps_per_s_one_core" in prof:
+            out.append(f"  profile: block kernel RK4 substep alone (SIMD lanes), one core "
+                       f"{prof['block_rk4_steps_per_s_one_core']:.3g} robot-steps/s")
     st = res["startup"]
     out.append("(c) start-up")
     for k, v in st.items():
-        out.append(f"  {k:40s} {v:8.3f} s")
+        if isinstance(v, dict):
+            out.append(f"  {k:40s} " + ", ".join(f"{a}={b}" for a, b in v.items()))
+        else:
+            out.append(f"  {k:40s} {v:8.3f} s")
     out.append("(d) peak memory per robot (tracemalloc, 2 recorded samples)")
     for r in res["memory"]["rows"]:
         out.append(f"  N={r['N']:>7d}: {r['peak_bytes'] / 2**20:8.2f} MiB, "

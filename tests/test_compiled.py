@@ -196,3 +196,97 @@ def test_bad_backend_is_an_error(seed000):
     ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
     with pytest.raises(SimulationError, match="backend must be"):
         simulate(seed000, ctrl, duration=0.01, x0=X0, backend="gpu")
+
+
+# ------------------------------------------------------------------ the block (SIMD) kernel
+@needs_numba
+def test_polynomial_sincos_matches_libm():
+    """The kernels' branch-free sin/cos (fdlibm polynomials, Cody-Waite reduction): within
+    1.2e-16 of libm for |x| <= 20 rad (fall limits, headings), 1e-15 up to 1e5 rad; not
+    finite for non-finite input, so a diverging robot is still caught."""
+    from numba import njit
+
+    f = njit(lambda x: compiled._sincos(x))
+    for xs, bound in ((np.linspace(-20.0, 20.0, 20001), 1.2e-16),
+                      (np.linspace(-1e5, 1e5, 2001), 1e-15)):
+        got = np.array([f(x) for x in xs])
+        assert np.max(np.abs(got[:, 0] - np.sin(xs))) <= bound
+        assert np.max(np.abs(got[:, 1] - np.cos(xs))) <= bound
+    for bad in (math.nan, math.inf, -math.inf):
+        assert not any(math.isfinite(v) for v in f(bad))
+
+
+def _count_block_calls(monkeypatch, name):
+    """Count the Python-level calls of compiled.<name> (patch only what no kernel that may
+    still compile calls)."""
+    calls = []
+    real = getattr(compiled, name)
+    monkeypatch.setattr(compiled, name, lambda *a: calls.append(name) or real(*a))
+    return calls
+
+
+@needs_numba
+def test_block_kernel_agrees_batch_params_slope_limit_falls(seed000, monkeypatch):
+    """70 robots: two full blocks of 32 lanes (the SIMD loop) and a block of 6 (its scalar
+    remainder), per-robot mass and slope, a torque limit, one robot starting beyond the fall
+    limit and some falling, a shared callable reference (tabulated): the plain path's result
+    to RTOL (measured 6e-16 relative on this run)."""
+    ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
+    n = 70
+    rng = np.random.default_rng(5)
+    params = varied_params(seed000.param_vector(), mass_scale=rng.uniform(0.7, 1.5, n),
+                           slope=np.where(np.arange(n) % 3 == 0, 0.0, rng.uniform(-0.05, 0.05, n)))
+    x0 = np.zeros((n, 6))
+    x0[:, 4] = rng.uniform(-0.5, 0.5, n)
+    x0[:, 5] = rng.uniform(-1.0, 1.0, n)
+    x0[3, 4] = 1.5                # starts beyond the fall limit
+    x0[40:44, 4] = 1.1            # fall during the run
+    act = TorqueActuator(torque_limit=6.0)
+    calls = _count_block_calls(monkeypatch, "_block_kernel")
+    kw = dict(duration=1.5, x0=x0, params=params, actuator=act, record_every=7,
+              reference=lambda t: np.array([0.5 * t, 0.5, 0.1 * t, 0.1, 0.0, 0.0]),
+              fall_limit=math.radians(75))
+    a, b = both(seed000, ctrl, **kw)
+    assert calls
+    assert_same(a, b)
+    assert a.status[3] == "fallen" and a.end_time[3] == 0.0
+    assert "fallen" in a.status[40:44] and "ok" in a.status
+
+
+@needs_numba
+def test_block_kernel_agrees_voltage_inputs_ramp_per_robot(arduino, monkeypatch):
+    """A motor-voltage robot on the block path (voltages turned into wheel torques in the
+    kernel), a per-robot RampReference, one block (run without a thread launch)."""
+    ctrl = build_controller(arduino, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}},
+                            1e-2)
+    n = 5
+    start = np.zeros((n, 6))
+    rate = np.zeros((n, 6))
+    rate[:, 0] = np.linspace(0.0, 0.4, n)
+    start[:, 1] = rate[:, 0]
+    x0 = np.zeros((n, 6))
+    x0[:, 4] = np.linspace(-0.1, 0.1, n)
+    calls = _count_block_calls(monkeypatch, "_block_ticks")
+    a, b = both(arduino, ctrl, duration=2.0, x0=x0,
+                reference=compiled.RampReference(start, rate))
+    assert calls
+    assert_same(a, b)
+
+
+@needs_numba
+def test_block_kernel_covers_what_it_claims(seed000):
+    ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
+    code, _ = compiled._controller_code(ctrl)
+    carr = compiled._controller_arrays(code, ctrl)
+    ideal = compiled._IDEAL
+    assert compiled._block_reason(code, carr, ideal, None, 0, 0, False) is None
+    assert "delay" in compiled._block_reason(code, carr, ideal, None, 2, 0, False)
+    assert "disturbances" in compiled._block_reason(code, carr, ideal, None, 0, 1, False)
+    assert "lag" in compiled._block_reason(code, carr, compiled._TORQUE,
+                                           TorqueActuator(torque_limit=1.0, time_constant=0.1),
+                                           0, 0, False)
+    pid = build_controller(seed000, {"kind": "pid", "gains": {"kp": 1.0, "ki": 0.0, "kd": 0.1},
+                                     "units": "si"}, 1e-3)
+    pcode, _ = compiled._controller_code(pid)
+    assert "state feedback" in compiled._block_reason(
+        pcode, compiled._controller_arrays(pcode, pid), ideal, None, 0, 0, False)

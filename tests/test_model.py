@@ -219,3 +219,41 @@ def test_upright_model_is_controllable_and_converts_to_python_control():
     assert sys.input_labels == ["left", "right"]
     assert lin.observability(["x", "psi", "phi"]).full
     assert not lin.observability(["phi", "phi_dot"]).full  # position is invisible from tilt
+
+
+@pytest.mark.parametrize("params", [BASE, TORQUE_FULL, FULL, dataclasses.replace(FULL, slope=0.0)],
+                         ids=["seed000", "torque", "motor", "motor-level"])
+def test_hoisted_and_level_ground_accelerations_equal_the_general_ones(params):
+    """accelerations_sloped (parameter-only subexpressions hoisted into constants_sloped) and,
+    at slope 0, accelerations_level (alpha = 0 substituted symbolically) are the same
+    function as accelerations; only the rounding differs. Measured: 1.3e-15 relative to
+    1 + |a| for seed 000, 2.3e-14 with motors (back-EMF terms ~ K_e N_g^2 / R that cancel)."""
+    model = load_model(params)
+    gen, p = model.generated, model.param_vector()
+    rng = np.random.default_rng(3)
+    n = 2000
+    psi, phi, v, w, pd = rng.uniform(-3.0, 3.0, (5, n))
+    u, f = rng.normal(size=(2, n)), rng.normal(size=(3, n))
+    a = np.array(gen.accelerations(psi, phi, v, w, pd, *u, *f, *p))
+    tol = (3e-15 if params is BASE else 1e-13) * (1.0 + np.abs(a))
+    c = gen.constants_sloped(*p)
+    assert len(c) == len(gen.CONSTANTS_SLOPED)
+    b = np.array(gen.accelerations_sloped(np.sin(psi), np.cos(psi), np.sin(phi), np.cos(phi),
+                                          v, w, pd, *u, *f, *c))
+    assert np.all(np.abs(a - b) <= tol)
+    # the structure-of-arrays form reads the same constants from a block
+    C = np.zeros((2, 3 + 4 * len(c)))
+    C[1, 3::4] = c
+    at = np.array(gen.accelerations_sloped_at(np.sin(psi), np.cos(psi), np.sin(phi),
+                                              np.cos(phi), v, w, pd, *u, *f, C, 1, 3, 4))
+    np.testing.assert_array_equal(at, b)
+    if params.slope == 0.0:
+        cl = gen.constants_level(*p)
+        level = np.array(gen.accelerations_level(np.sin(phi), np.cos(phi), v, w, pd, *u, *f,
+                                                 *cl))
+        assert np.all(np.abs(a - level) <= tol)
+    # no sin/cos in the per-step functions (the caller gives them), none of the slope at 0
+    import inspect
+    for name in ("accelerations_sloped", "accelerations_level", "constants_level"):
+        src = inspect.getsource(getattr(gen, name))
+        assert "sin(" not in src and "cos(" not in src, name

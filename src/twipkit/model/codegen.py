@@ -18,6 +18,23 @@ Each module defines, for the inputs of its kind (wheel torques in N m, or motor 
 ``motor_current(v, psi_dot, phi_dot, u_l, u_r, *p)``
 ``sector(phi, v, psi_dot, phi_dot, *p)`` / ``sector_at_zero(v, psi_dot, phi_dot, *p)``
     Seed 000's multiple-operating-point (sector) model, see :func:`sector_columns`.
+
+and, for compiled loops, the accelerations split into a per-robot and a per-step part
+(:func:`_emit_split`): every subexpression of the parameters alone is computed once by
+
+``constants_sloped(*p)`` / ``constants_level(*p)``
+    The tuple named by ``CONSTANTS_SLOPED`` / ``CONSTANTS_LEVEL`` (parameters used as they
+    are, then the hoisted ``k0, k1, ...``); ``level`` substitutes ``alpha = 0`` symbolically,
+    which removes every ``sin``/``cos`` of the slope and of the heading ``psi``.
+``accelerations_sloped(s_psi, c_psi, s_phi, c_phi, v, psi_dot, phi_dot, *inputs, *forces, *c)``
+``accelerations_level(s_phi, c_phi, v, psi_dot, phi_dot, *inputs, *forces, *c)``
+    The same accelerations as ``accelerations``, from those constants and the sines and
+    cosines of the angles (the caller computes them: a compiled loop shares them with
+    ``X' = v cos psi, Y' = v sin psi`` and may use its own vectorisable sin/cos). No
+    ``sin``/``cos`` call inside.
+``accelerations_sloped_at(..., C, b, i, w)`` / ``accelerations_level_at(..., C, b, i, w)``
+    The same with the constants read from a 2-D array, constant ``j`` at ``C[b, i + j*w]``
+    (robots in structure-of-arrays blocks of width ``w``).
 """
 
 from __future__ import annotations
@@ -156,6 +173,104 @@ def _emit(name: str, args: list[str], outputs: list[sm.Expr], doc: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _hoist(exprs: list[sm.Expr], params: set[sm.Symbol]) -> tuple[list[sm.Expr],
+                                                                  list[tuple[sm.Symbol,
+                                                                             sm.Expr]]]:
+    """Replace every maximal subexpression of the parameters alone by a symbol ``k<i>``.
+
+    In a product, the factors free of state and input symbols are grouped into one
+    (``2*J_r*N_g*x/R`` becomes ``k3*x``); a sum is collected by the non-constant part of its
+    terms (``I_r*x - I_y*x`` becomes ``k4*x``). Returns the rewritten expressions and the
+    definitions, in order.
+    """
+    defs: dict[sm.Expr, sm.Symbol] = {}
+    order: list[tuple[sm.Symbol, sm.Expr]] = []
+
+    def const(e: sm.Expr) -> bool:
+        return e.free_symbols <= params
+
+    def name(e: sm.Expr) -> sm.Expr:
+        if e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0].is_Number
+                         and e.args[1].is_Atom):
+            return e          # a number, a parameter, or number * parameter: kept inline
+        if e not in defs:
+            sym = sm.Symbol(f"k{len(order)}", real=True)
+            defs[e] = sym
+            order.append((sym, e))
+        return defs[e]
+
+    def visit(e: sm.Expr) -> sm.Expr:
+        if e.is_Atom:
+            return e
+        if const(e):
+            return name(e)
+        if e.is_Add:      # collect the terms by their non-constant part: sum(k_i * part_i)
+            groups: dict[sm.Expr, list[sm.Expr]] = {}
+            for a in e.args:
+                c, part = a.as_independent(*(a.free_symbols - params), as_Add=False)
+                groups.setdefault(visit(part), []).append(c)
+            return sm.Add(*(name(sm.Add(*cs)) * part for part, cs in groups.items()))
+        if e.is_Mul:
+            fixed = [a for a in e.args if const(a)]
+            rest = [visit(a) for a in e.args if not const(a)]
+            if fixed:
+                rest.insert(0, name(e.func(*fixed)))
+            return e.func(*rest)
+        return e.func(*[visit(a) for a in e.args])
+
+    return [visit(e) for e in exprs], order
+
+
+def _emit_split(tag: str, acc: list[sm.Expr], z: tuple, inputs: tuple, dist: tuple,
+                params: tuple, level: bool) -> str:
+    """``constants_<tag>`` and ``accelerations_<tag>`` (module docstring)."""
+    psi, phi = z[0], z[1]
+    pset = set(params)
+    s_psi, c_psi, s_phi, c_phi = sm.symbols("s_psi c_psi s_phi c_phi", real=True)
+    trig = {sm.sin(phi): s_phi, sm.cos(phi): c_phi, sm.sin(psi): s_psi, sm.cos(psi): c_psi}
+    if level:
+        acc = [e.xreplace({params[-1]: 0}) for e in acc]
+    acc = [e.xreplace(trig) for e in acc]
+    for e in acc:
+        if e.has(phi) or e.has(psi):
+            raise ValueError("the accelerations use psi or phi outside sin/cos")
+        if level and e.has(s_psi, c_psi):
+            raise ValueError("the level-ground accelerations still depend on psi")
+    reduced, defs = _hoist(acc, pset)
+    used = set().union(*(e.free_symbols for e in reduced))
+    direct = [s for s in params if s in used]
+    hoisted = [k for k, _ in defs if k in used]
+    names = [str(s) for s in (*direct, *hoisted)]
+    pnames = [str(s) for s in params]
+    trig_args = ["s_phi", "c_phi"] if level else ["s_psi", "c_psi", "s_phi", "c_phi"]
+    args = [*trig_args, "v", "psi_dot", "phi_dot", *(str(s) for s in (*inputs, *dist))]
+    # the constants: cse over the definitions the step function needs
+    printer = _Printer()
+    reps, red = sm.cse([e for k, e in defs if k in used], symbols=sm.numbered_symbols("t"),
+                       optimizations="basic")
+    lines = [f"CONSTANTS_{tag.upper()} = {tuple(names)!r}", "", "",
+             f"def constants_{tag}({', '.join(pnames)}):",
+             f'    """Per-robot constants of accelerations_{tag} (CONSTANTS_{tag.upper()} '
+             f'order){" at slope 0" if level else ""}."""']
+    lines += [f"    {sym} = {printer.doprint(ex)}" for sym, ex in reps]
+    lines += [f"    {k} = {printer.doprint(ex)}" for k, ex in zip(hoisted, red)]
+    lines.append("    return (")
+    lines.extend(f"        {n}," for n in names)
+    lines.append("    )")
+    doc = (f"Accelerations (v', psi_dot', phi_dot'){' at slope 0' if level else ''} from "
+           f"constants_{tag}(*p) and the sines/cosines of the angles.")
+    step = _emit(f"accelerations_{tag}", [*args, *names], reduced, doc)
+    # the same, its constants read from a structure-of-arrays block C[b, i + j*w]
+    doc_at = (f"accelerations_{tag} with constant j read from C[b, i + j*w] "
+              f"(CONSTANTS_{tag.upper()} order): robots laid out in blocks.")
+    at = _emit(f"accelerations_{tag}_at", [*args, "C", "b", "i", "w"], reduced, doc_at)
+    at_lines = at.split("\n")    # def line, docstring, body
+    unpack = [f"    {n} = C[b, i{'' if j == 0 else ' + w' if j == 1 else f' + {j}*w'}]"
+              for j, n in enumerate(names)]
+    at = "\n".join([*at_lines[:2], *unpack, *at_lines[2:]])
+    return "\n".join(lines) + "\n\n\n" + step + "\n\n" + at
+
+
 def generate(kind: str, model: symbolic.SymbolicModel | None = None) -> str:
     """Source text of the generated module for ``kind`` ('torque' or 'voltage')."""
     if kind not in KINDS:
@@ -212,6 +327,8 @@ def generate(kind: str, model: symbolic.SymbolicModel | None = None) -> str:
         _emit("sector_at_zero", ["phi", *op_args, *pnames],
               [*list(sec0), *[b.subs(phi, 0) for b in bsec]],
               "Seed 000 sector model at phi = 0 (phi is a dummy argument of value 0)."),
+        _emit_split("sloped", list(acc), z, inputs, (f_b, f_l, f_r), model.params, False),
+        _emit_split("level", list(acc), z, inputs, (f_b, f_l, f_r), model.params, True),
     ]
     source_hash = hashlib.sha256(inspect.getsource(symbolic).encode()).hexdigest()[:16]
     header = (

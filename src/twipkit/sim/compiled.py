@@ -8,7 +8,7 @@ loop of :mod:`twipkit.sim.engine` runs. Both give the same :class:`~twipkit.sim.
 What compiles
 -------------
 * plant: a nonlinear :class:`~twipkit.model.dynamics.TwipModel` (torque or motor-voltage
-  inputs), the generated equations compiled unchanged, per-robot parameter rows allowed;
+  inputs), the generated equations (their split, hoisted form), per-robot parameter rows;
 * controllers: :class:`~twipkit.control.state_feedback.StateFeedbackController` (absolute or
   deviation form, integral action), :class:`~twipkit.control.scheduled.ScheduledController`
   (nearest or linear), :class:`~twipkit.control.pid.PIDBalanceController` (fixed or
@@ -25,13 +25,36 @@ of the classes above, or a subclass that overrides ``step``/``apply``.
 
 Layout and numerics
 -------------------
-Each robot runs the whole tick loop of the engine's module docstring in scalar code, its
-state in registers; ``numba.prange`` spreads robots over the cores. Compiled with
-``fastmath={"nsz", "arcp", "contract", "afn"}``: fused multiply-adds and reciprocal division
-change the rounding (results differ from the plain path at the 1e-13 level), but no
-``nnan``/``ninf`` (the finiteness test that marks a diverged robot must stay) and no
-``reassoc`` (the sums keep the plain path's order). ``cache=True`` stores the machine code
-beside this file, so only the first run on a machine pays the compile (tens of seconds).
+Two kernels. The **block kernel** (:func:`_block_kernel`) takes state feedback without
+integral action, an ideal or lag-free torque-limited actuator, no delay and no force
+disturbances (:func:`_block_reason` says why not otherwise): robots in structure-of-arrays
+blocks of ``_W`` lanes (every quantity of block ``b`` at ``S[b, row * _W + lane]``, so all
+offsets are compile-time constants from one base pointer and LLVM's loop vectoriser needs
+no run-time alias checks), the time loop outside, inner loops over the lanes whose bodies
+are straight-line arithmetic: the controller, then the four RK4 stages with the generated
+accelerations inlined (``accelerations_sloped_at``: parameter-only subexpressions hoisted
+into per-robot constants, one row each), a polynomial sin/cos (:func:`_sincos`, no libm
+call) and the fall / divergence checks as masks. On AVX-512 hardware LLVM picks 256-bit
+ymm vectors (4 robots per instruction). ``prange`` spreads blocks over the cores; a single
+block runs without a thread launch. Motor-voltage robots run through the torque model
+(``tau = N_g K_t (u - K_e N_g w_rel) / R_a`` in the kernel); the sloped form at slope 0 is
+the level-ground model (the generated ``accelerations_level`` is no faster here: sin/cos of
+the heading are needed for X, Y anyway).
+
+Everything else runs the **scalar kernel** (:func:`_kernel`): each robot runs the whole tick
+loop of the engine's module docstring in scalar code, its state in registers, with the
+same right-hand side (:func:`_rhs`: hoisted constants, polynomial sin/cos) and the
+disturbance forces; ``numba.prange`` spreads robots over the cores.
+
+Both compile with ``fastmath={"nsz", "arcp", "contract", "afn"}``: fused multiply-adds and
+reciprocal division change the rounding (results differ from the plain path at the 1e-14
+relative level; tests/test_compiled.py asserts 1e-11), but no ``nnan``/``ninf`` (the
+finiteness test that marks a diverged robot must stay) and no ``reassoc`` (the sums keep the
+plain path's order, and the Cody-Waite reduction of sin/cos stays exact; the lane loops
+vectorise without it since nothing is reduced across lanes). The block kernel uses numpy's
+error model (a division by zero gives inf, as in the plain path). ``cache=True`` stores the
+machine code beside this file, so only the first run on a machine pays the compile (about
+30 s for both kernels).
 """
 
 from __future__ import annotations
@@ -174,31 +197,23 @@ if NUMBA_AVAILABLE:
     from twipkit.model.generated import torque as _torque_gen
     from twipkit.model.generated import voltage as _voltage_gen
 
-    _acc_torque = njit(cache=True, fastmath=_FASTMATH)(_torque_gen.accelerations)
-    _acc_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.accelerations)
     _current_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.motor_current)
 
-    @njit(cache=True, fastmath=_FASTMATH)
-    def _rhs(voltage: bool, y: np.ndarray, ul: float, ur: float, fb: float, fl: float,
-             fr: float, p: np.ndarray, out: np.ndarray) -> None:
-        """``out = y'`` for the 8-vector ``y`` (engine.plant_rhs for one robot)."""
-        v, psi, w, phi, pd = y[1], y[2], y[3], y[4], y[5]
-        if voltage:
-            a0, a1, a2 = _acc_voltage(psi, phi, v, w, pd, ul, ur, fb, fl, fr, p[0], p[1],
-                                      p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10],
-                                      p[11], p[12], p[13], p[14], p[15], p[16], p[17], p[18])
-        else:
-            a0, a1, a2 = _acc_torque(psi, phi, v, w, pd, ul, ur, fb, fl, fr, p[0], p[1],
-                                     p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10],
-                                     p[11], p[12], p[13], p[14], p[15], p[16], p[17], p[18])
-        out[0] = v
+    @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+    def _rhs(CC: np.ndarray, ic: int, y: np.ndarray, ul: float, ur: float, fb: float,
+             fl: float, fr: float, out: np.ndarray) -> None:
+        """``out = y'`` for the 8-vector ``y`` (engine.plant_rhs for one robot); the plant's
+        constants in row ic of CC (_plant_constants: the block layout with one lane)."""
+        a0, a1, a2, dx, dy = _f_lane(CC, ic, 0, 1, y[1], y[2], y[3], y[4], y[5], ul, ur, fb,
+                                     fl, fr)
+        out[0] = y[1]
         out[1] = a0
-        out[2] = w
+        out[2] = y[3]
         out[3] = a1
-        out[4] = pd
+        out[4] = y[5]
         out[5] = a2
-        out[6] = v * math.cos(psi)
-        out[7] = v * math.sin(psi)
+        out[6] = dx
+        out[7] = dy
 
     @njit(cache=True, fastmath=_FASTMATH)
     def _clip(x: float, lo: float, hi: float) -> float:
@@ -398,7 +413,7 @@ if NUMBA_AVAILABLE:
 
     @njit(cache=True, fastmath=_FASTMATH, parallel=True)
     def _kernel(k0: int, k1: int, n_ticks: int, dt: float, substeps: int, h: float,
-                limit: float, voltage: bool, y_all: np.ndarray, P: np.ndarray,
+                limit: float, voltage: bool, y_all: np.ndarray, P: np.ndarray, CC: np.ndarray,
                 active: np.ndarray, status: np.ndarray, end_time: np.ndarray,
                 end_slot: np.ndarray, ref_kind: int, ref_a: np.ndarray, ref_b: np.ndarray,
                 ref_k0: int, ctrl_code: int, cst: np.ndarray, K: np.ndarray, Nr: np.ndarray,
@@ -505,16 +520,16 @@ if NUMBA_AVAILABLE:
                             fl = fl + mag * d_vec[m, 1]
                             fr = fr + mag * d_vec[m, 2]
                     # classical RK4, the same operations as engine.rk4_step
-                    _rhs(voltage, y, u[0], u[1], fb, fl, fr, p, k1v)
+                    _rhs(CC, i * s_p, y, u[0], u[1], fb, fl, fr, k1v)
                     for j in range(_N_Y):
                         tmp[j] = y[j] + (0.5 * h) * k1v[j]
-                    _rhs(voltage, tmp, u[0], u[1], fb, fl, fr, p, k2v)
+                    _rhs(CC, i * s_p, tmp, u[0], u[1], fb, fl, fr, k2v)
                     for j in range(_N_Y):
                         tmp[j] = y[j] + (0.5 * h) * k2v[j]
-                    _rhs(voltage, tmp, u[0], u[1], fb, fl, fr, p, k3v)
+                    _rhs(CC, i * s_p, tmp, u[0], u[1], fb, fl, fr, k3v)
                     for j in range(_N_Y):
                         tmp[j] = y[j] + h * k3v[j]
-                    _rhs(voltage, tmp, u[0], u[1], fb, fl, fr, p, k4v)
+                    _rhs(CC, i * s_p, tmp, u[0], u[1], fb, fl, fr, k4v)
                     finite = True
                     for j in range(_N_Y):
                         ynew[j] = y[j] + (h / 6.0) * (k1v[j] + 2.0 * (k2v[j] + k3v[j])
@@ -567,7 +582,8 @@ if NUMBA_AVAILABLE:
         Cody-Waite reduction by pi/2 in three parts (exact for |x| < 1e6 rad), fdlibm's
         __kernel_sin/__kernel_cos polynomials on [-pi/4, pi/4] (below 1 ulp there), the
         quadrant chosen by selects. Measured against libm: at most 1.2e-16 absolute on
-        |x| <= 20 (tests/test_compiled.py). NaN and inf give NaN, as libm does.
+        |x| <= 20, 1e-15 on |x| <= 1e5 (tests/test_compiled.py); meaningless beyond 1e6
+        rad. NaN and inf give non-finite values (a diverging robot is still caught).
         """
         k = math.floor(x * 0.6366197723675814 + 0.5)
         r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) \
@@ -710,51 +726,60 @@ if NUMBA_AVAILABLE:
             S[b, _RUCMD * W + lane] = min(max(u0, -lim), lim)
             S[b, (_RUCMD + 1) * W + lane] = min(max(u1, -lim), lim)
 
-    @njit(cache=True, fastmath=_FASTMATH, parallel=True, error_model="numpy")
-    def _block_kernel(k0: int, k1: int, n_ticks: int, n: int, dt: float, substeps: int,
-                      h: float, limit: float, S: np.ndarray, G: tuple,
-                      table: np.ndarray, ref_k0: int, end_slot: np.ndarray, every: int,
-                      rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
-                      rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
-        """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) for every block."""
-        n_blocks = S.shape[0]
+    @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+    def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
+                     substeps: int, h: float, limit: float, S: np.ndarray, G: tuple,
+                     table: np.ndarray, ref_k0: int, end_slot: np.ndarray, every: int,
+                     rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
+                     rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
+        """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) of block b."""
         n_slots = rec_states.shape[1]
         W = _W
         tabulated = table.shape[0] > 0
-        for b in prange(n_blocks):
-            nl = min(W, n - b * W)
-            for k in range(k0, min(k1, n_ticks + 1)):
-                t = k * dt
-                if tabulated:
-                    row = k - ref_k0
-                    tab = (table[row, 0], table[row, 1], table[row, 2], table[row, 3],
-                           table[row, 4], table[row, 5])
-                else:
-                    tab = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                _sf_lanes(S, b, nl, t, tab, G)
-                slot = -1
-                if k % every == 0:
-                    slot = k // every
-                elif k == n_ticks:
-                    slot = n_slots - 1
-                if slot >= 0:
-                    for lane in range(nl):
-                        i = b * W + lane
-                        for j in range(N_STATES):
-                            rec_states[i, slot, j] = S[b, j * W + lane]
-                            rec_ref[i, slot, j] = S[b, (_RRA + j) * W + lane] + \
-                                S[b, (_RRB + j) * W + lane] * t + tab[j]
-                        rec_xy[i, slot, 0] = S[b, 6 * W + lane]
-                        rec_xy[i, slot, 1] = S[b, 7 * W + lane]
-                        for c in range(N_INPUTS):
-                            rec_req[i, slot, c] = S[b, (_RUREQ + c) * W + lane]
-                            rec_cmd[i, slot, c] = S[b, (_RUCMD + c) * W + lane]
-                        if end_slot[i] < 0 and S[b, _RALIVE * W + lane] == 0.0:
-                            end_slot[i] = slot
-                if k == n_ticks:
-                    break
-                for jj in range(substeps):
-                    _rk4_lanes(S, b, nl, h, limit, t + jj * h + h)
+        nl = min(W, n - b * W)
+        for k in range(k0, min(k1, n_ticks + 1)):
+            t = k * dt
+            if tabulated:
+                row = k - ref_k0
+                tab = (table[row, 0], table[row, 1], table[row, 2], table[row, 3],
+                       table[row, 4], table[row, 5])
+            else:
+                tab = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            _sf_lanes(S, b, nl, t, tab, G)
+            slot = -1
+            if k % every == 0:
+                slot = k // every
+            elif k == n_ticks:
+                slot = n_slots - 1
+            if slot >= 0:
+                for lane in range(nl):
+                    i = b * W + lane
+                    for j in range(N_STATES):
+                        rec_states[i, slot, j] = S[b, j * W + lane]
+                        rec_ref[i, slot, j] = S[b, (_RRA + j) * W + lane] + \
+                            S[b, (_RRB + j) * W + lane] * t + tab[j]
+                    rec_xy[i, slot, 0] = S[b, 6 * W + lane]
+                    rec_xy[i, slot, 1] = S[b, 7 * W + lane]
+                    for c in range(N_INPUTS):
+                        rec_req[i, slot, c] = S[b, (_RUREQ + c) * W + lane]
+                        rec_cmd[i, slot, c] = S[b, (_RUCMD + c) * W + lane]
+                    if end_slot[i] < 0 and S[b, _RALIVE * W + lane] == 0.0:
+                        end_slot[i] = slot
+            if k == n_ticks:
+                break
+            for jj in range(substeps):
+                _rk4_lanes(S, b, nl, h, limit, t + jj * h + h)
+
+    @njit(cache=True, fastmath=_FASTMATH, parallel=True, error_model="numpy")
+    def _block_kernel(k0: int, k1: int, n_ticks: int, n: int, dt: float, substeps: int,
+                      h: float, limit: float, S: np.ndarray, G: tuple, table: np.ndarray,
+                      ref_k0: int, end_slot: np.ndarray, every: int, rec_states: np.ndarray,
+                      rec_xy: np.ndarray, rec_cmd: np.ndarray, rec_req: np.ndarray,
+                      rec_ref: np.ndarray) -> None:
+        """_block_ticks for every block, blocks spread over the cores."""
+        for b in prange(S.shape[0]):
+            _block_ticks(b, k0, k1, n_ticks, n, dt, substeps, h, limit, S, G, table, ref_k0,
+                         end_slot, every, rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
 
 
 # --------------------------------------------------------------------------- set-up
@@ -887,16 +912,34 @@ def _block_reason(code: int, carr: dict[str, Any], act_code: int, act: Any, dela
     return None
 
 
-def _block_setup(model: Any, code: int, carr: dict[str, Any], act_code: int, act: Any,
-                 P: np.ndarray, y: np.ndarray, active: np.ndarray, status: np.ndarray,
-                 end_time: np.ndarray, ref_kind: int, ref_a: np.ndarray, ref_b: np.ndarray,
-                 batch: int) -> tuple[np.ndarray, tuple]:
-    """The block layout (see _W): the block array S and the gain tuple G."""
+def _plant_constants(model: Any, P: np.ndarray) -> np.ndarray:
+    """Per-robot plant constants (rows of P), shape (len(P), _RC + n): the voltage-to-torque
+    factors at _RV .. _RV+3 and the generated CONSTANTS_SLOPED at _RC (the block layout with
+    one lane; accelerations_sloped at slope 0 is the level-ground model)."""
     pp = dict(zip(("g", "m_B", "d", "I_p", "I_y", "I_r", "m_W", "R", "L", "J_s", "J_d", "N_g",
                    "J_r", "K_t", "K_e", "R_a", "c_bw", "c_wg", "alpha"), P.T))
     consts = _torque_gen.constants_sloped(*P.T)
+    out = np.zeros((P.shape[0], _RC + len(consts)))
+    if model.input_unit == "V":   # the voltage model's torque N_g K_t (u - K_e N_g w_rel) / R_a
+        out[:, _RV] = pp["N_g"] * pp["K_t"] / pp["R_a"]
+        out[:, _RV + 1] = pp["K_e"] * pp["N_g"]
+    else:
+        out[:, _RV] = 1.0
+    out[:, _RV + 2] = pp["L"]
+    out[:, _RV + 3] = 1.0 / pp["R"]
+    for j, c in enumerate(consts):
+        out[:, _RC + j] = c
+    return out
+
+
+def _block_setup(model: Any, code: int, carr: dict[str, Any], act_code: int, act: Any,
+                 P: np.ndarray, y: np.ndarray, active: np.ndarray, status: np.ndarray,
+                 end_time: np.ndarray, ref_kind: int, ref_a: np.ndarray | None,
+                 ref_b: np.ndarray, batch: int) -> tuple[np.ndarray, tuple]:
+    """The block layout (see _W): the block array S and the gain tuple G."""
+    CC = _plant_constants(model, P)
     n_blocks = -(-batch // _W)
-    rows = np.zeros((n_blocks, _RC + len(consts), _W))
+    rows = np.zeros((n_blocks, CC.shape[1], _W))
 
     def put(row: int, values: Any) -> None:
         lanes = np.zeros(n_blocks * _W)
@@ -913,15 +956,8 @@ def _block_setup(model: Any, code: int, carr: dict[str, Any], act_code: int, act
             put(_RRA + j, ref_a[0][:, j])
             if ref_kind == 1:
                 put(_RRB + j, ref_b[0][:, j])
-    if model.input_unit == "V":   # the voltage model's torque N_g K_t (u - K_e N_g w_rel) / R_a
-        put(_RV, pp["N_g"] * pp["K_t"] / pp["R_a"])
-        put(_RV + 1, pp["K_e"] * pp["N_g"])
-    else:
-        put(_RV, 1.0)
-    put(_RV + 2, pp["L"])
-    put(_RV + 3, 1.0 / pp["R"])
-    for j, c in enumerate(consts):
-        put(_RC + j, c)
+    for j in range(_RV, CC.shape[1]):
+        put(j, CC[:, j])
     lim = math.inf
     if act_code == _TORQUE and act.torque_limit is not None:
         lim = float(act.torque_limit)
@@ -974,6 +1010,7 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
     af, ast = _actuator_arrays(act_code, act, h, batch)
     latched = np.zeros((batch, N_INPUTS))
     P = np.ascontiguousarray(model.param_vector()[None, :] if p is None else p, dtype=float)
+    CC = _plant_constants(model, P)
 
     ticks = eng._record_ticks(n_ticks, every)
     T = len(ticks)
@@ -1039,7 +1076,8 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
                            ref_kind == 2 and width != 1) is None
     if blocks:
         S, G = _block_setup(model, code, carr, act_code, act, P, y, active, status,
-                                     end_time, ref_kind, ref_a, ref_b, batch)
+                            end_time, ref_kind, ref_a if ref_kind != 2 else None, ref_b,
+                            batch)
         no_table = np.zeros((0, N_STATES))
     k0 = 0
     with np.errstate(all="ignore"):
@@ -1058,14 +1096,18 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
             else:
                 ref_k0 = 0
             if blocks:
-                _block_kernel(k0, k1, n_ticks, batch, dt, substeps, h, limit, S, G,
-                              ref_a[:, 0] if ref_kind == 2 else no_table, ref_k0, end_slot,
-                              every, rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
+                args = (k0, k1, n_ticks, batch, dt, substeps, h, limit, S, G,
+                        ref_a[:, 0] if ref_kind == 2 else no_table, ref_k0, end_slot, every,
+                        rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
+                if S.shape[0] == 1:   # one block: no thread launch (its latency is ms on
+                    _block_ticks(0, *args)   # a loaded machine)
+                else:
+                    _block_kernel(*args)
                 k0 = k1
                 if progress is not None:
                     progress(min(k1, n_ticks), n_ticks)
                 continue
-            _kernel(k0, k1, n_ticks, dt, substeps, h, limit, model.input_unit == "V", y, P,
+            _kernel(k0, k1, n_ticks, dt, substeps, h, limit, model.input_unit == "V", y, P, CC,
                     active, status, end_time, end_slot, ref_kind, ref_a, ref_b, ref_k0,
                     code, cst, carr["K"], carr["Nr"], carr["x_op"], carr["u_op"],
                     carr["Ki"], carr["int_idx"], carr["Ks"], carr["Ns"], carr["prem"],

@@ -354,3 +354,322 @@ def sector_at_zero(phi, v_i, psi_dot_i, phi_dot_i, g, m_B, d, I_p, I_y, I_r, m_W
         t11,
         t11,
     )
+
+
+CONSTANTS_SLOPED = ('m_B', 'd', 'I_y', 'L', 'c_bw', 'k0', 'k1', 'k2', 'k3', 'k4', 'k5', 'k6', 'k7', 'k8', 'k9', 'k10', 'k11', 'k12', 'k13', 'k14', 'k15', 'k16', 'k17', 'k18', 'k19', 'k20', 'k21', 'k22')
+
+
+def constants_sloped(g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
+    """Per-robot constants of accelerations_sloped (CONSTANTS_SLOPED order)."""
+    t0 = d*m_B
+    t1 = 1.0/R
+    t2 = N_g - 1
+    t3 = 2*J_r
+    t4 = (d*d)*m_B
+    t5 = I_p + (t2*t2)*t3 + t4
+    t6 = R**(-2.0)
+    t7 = J_s*t6
+    t8 = (N_g*N_g)*t6
+    t9 = m_B + 2*m_W
+    t10 = t3*t8 + 2*t7 + t9
+    t11 = K_t*N_g/R_a
+    t12 = g*sin(alpha)
+    t13 = -I_y
+    t14 = I_r + t4
+    t15 = (L*L)
+    t16 = L*t1
+    k0 = t0
+    k1 = -N_g*t1*t2*t3
+    k2 = t10*t5
+    k3 = t1
+    k4 = -K_e*N_g
+    k5 = -c_wg*t1
+    k6 = t11
+    k7 = -t12*t9
+    k8 = g*m_B*cos(alpha)
+    k9 = -m_B*t12
+    k10 = t13 + t14
+    k11 = -t11
+    k12 = t5
+    k13 = 2*J_d + 2*J_r*t15*t8 + 2*m_W*t15 + 2*t15*t7
+    k14 = t14
+    k15 = -I_p - I_r - t13
+    k16 = -I_p + I_r - I_y
+    k17 = t16
+    k18 = -t16
+    k19 = -t0
+    k20 = t0*t12
+    k21 = -2*t4
+    k22 = -t10
+    return (
+        m_B,
+        d,
+        I_y,
+        L,
+        c_bw,
+        k0,
+        k1,
+        k2,
+        k3,
+        k4,
+        k5,
+        k6,
+        k7,
+        k8,
+        k9,
+        k10,
+        k11,
+        k12,
+        k13,
+        k14,
+        k15,
+        k16,
+        k17,
+        k18,
+        k19,
+        k20,
+        k21,
+        k22,
+    )
+
+
+def accelerations_sloped(s_psi, c_psi, s_phi, c_phi, v, psi_dot, phi_dot, u_l, u_r, f_b, f_l, f_r, m_B, d, I_y, L, c_bw, k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22):
+    """Accelerations (v', psi_dot', phi_dot') from constants_sloped(*p) and the sines/cosines of the angles."""
+    t0 = c_phi*k0 + k1
+    t1 = 1.0/(k2 - (t0*t0))
+    t2 = (psi_dot*psi_dot)
+    t3 = s_phi*t2
+    t4 = L*psi_dot
+    t5 = t4 + v
+    t6 = k3*t5 - phi_dot
+    t7 = c_bw*t6
+    t8 = t4 - v
+    t9 = k3*t8 + phi_dot
+    t10 = c_bw*t9
+    t11 = k4*t6 + u_r
+    t12 = -k4*t9 + u_l
+    t13 = c_phi*d*f_b + c_phi*k10*t3 + d*(c_phi*c_psi*k9 + k8*s_phi) + k11*t11 + k11*t12 - t10 + t7
+    t14 = (c_phi*c_phi)
+    t15 = (s_phi*s_phi)
+    t16 = k5*t5 + k6*t11 - t7
+    t17 = k5*t8 - k6*t12 - t10
+    t18 = c_psi*k7 + d*m_B*s_phi*((phi_dot*phi_dot) + t15*t2) + f_b + f_l + f_r + k0*t14*t3 + k3*t16 - k3*t17
+    t19 = psi_dot*s_phi
+    t20 = c_phi*phi_dot*t19
+    return (
+        t1*(k12*t18 - t0*t13),
+        (-L*f_l + L*f_r + k15*t20 - k16*t20 + k17*t16 - k18*t17 + k19*t19*v + k20*s_phi*s_psi + k21*t20)/(I_y*t14 + k13 + k14*t15),
+        -t1*(k22*t13 + t0*t18),
+    )
+
+
+def accelerations_sloped_at(s_psi, c_psi, s_phi, c_phi, v, psi_dot, phi_dot, u_l, u_r, f_b, f_l, f_r, C, b, i, w):
+    """accelerations_sloped with constant j read from C[b, i + j*w] (CONSTANTS_SLOPED order): robots laid out in blocks."""
+    m_B = C[b, i]
+    d = C[b, i + w]
+    I_y = C[b, i + 2*w]
+    L = C[b, i + 3*w]
+    c_bw = C[b, i + 4*w]
+    k0 = C[b, i + 5*w]
+    k1 = C[b, i + 6*w]
+    k2 = C[b, i + 7*w]
+    k3 = C[b, i + 8*w]
+    k4 = C[b, i + 9*w]
+    k5 = C[b, i + 10*w]
+    k6 = C[b, i + 11*w]
+    k7 = C[b, i + 12*w]
+    k8 = C[b, i + 13*w]
+    k9 = C[b, i + 14*w]
+    k10 = C[b, i + 15*w]
+    k11 = C[b, i + 16*w]
+    k12 = C[b, i + 17*w]
+    k13 = C[b, i + 18*w]
+    k14 = C[b, i + 19*w]
+    k15 = C[b, i + 20*w]
+    k16 = C[b, i + 21*w]
+    k17 = C[b, i + 22*w]
+    k18 = C[b, i + 23*w]
+    k19 = C[b, i + 24*w]
+    k20 = C[b, i + 25*w]
+    k21 = C[b, i + 26*w]
+    k22 = C[b, i + 27*w]
+    t0 = c_phi*k0 + k1
+    t1 = 1.0/(k2 - (t0*t0))
+    t2 = (psi_dot*psi_dot)
+    t3 = s_phi*t2
+    t4 = L*psi_dot
+    t5 = t4 + v
+    t6 = k3*t5 - phi_dot
+    t7 = c_bw*t6
+    t8 = t4 - v
+    t9 = k3*t8 + phi_dot
+    t10 = c_bw*t9
+    t11 = k4*t6 + u_r
+    t12 = -k4*t9 + u_l
+    t13 = c_phi*d*f_b + c_phi*k10*t3 + d*(c_phi*c_psi*k9 + k8*s_phi) + k11*t11 + k11*t12 - t10 + t7
+    t14 = (c_phi*c_phi)
+    t15 = (s_phi*s_phi)
+    t16 = k5*t5 + k6*t11 - t7
+    t17 = k5*t8 - k6*t12 - t10
+    t18 = c_psi*k7 + d*m_B*s_phi*((phi_dot*phi_dot) + t15*t2) + f_b + f_l + f_r + k0*t14*t3 + k3*t16 - k3*t17
+    t19 = psi_dot*s_phi
+    t20 = c_phi*phi_dot*t19
+    return (
+        t1*(k12*t18 - t0*t13),
+        (-L*f_l + L*f_r + k15*t20 - k16*t20 + k17*t16 - k18*t17 + k19*t19*v + k20*s_phi*s_psi + k21*t20)/(I_y*t14 + k13 + k14*t15),
+        -t1*(k22*t13 + t0*t18),
+    )
+
+
+CONSTANTS_LEVEL = ('m_B', 'd', 'I_y', 'L', 'c_bw', 'k0', 'k1', 'k2', 'k3', 'k4', 'k5', 'k6', 'k7', 'k8', 'k9', 'k10', 'k11', 'k12', 'k13', 'k14', 'k15', 'k16', 'k17', 'k18', 'k19')
+
+
+def constants_level(g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
+    """Per-robot constants of accelerations_level (CONSTANTS_LEVEL order) at slope 0."""
+    t0 = d*m_B
+    t1 = 1.0/R
+    t2 = N_g - 1
+    t3 = 2*J_r
+    t4 = (d*d)*m_B
+    t5 = I_p + (t2*t2)*t3 + t4
+    t6 = R**(-2.0)
+    t7 = J_s*t6
+    t8 = (N_g*N_g)*t6
+    t9 = m_B + 2*m_W + t3*t8 + 2*t7
+    t10 = K_t*N_g/R_a
+    t11 = -I_y
+    t12 = I_r + t4
+    t13 = (L*L)
+    t14 = L*t1
+    k0 = t0
+    k1 = -N_g*t1*t2*t3
+    k2 = t5*t9
+    k3 = t1
+    k4 = -K_e*N_g
+    k5 = -c_wg*t1
+    k6 = t10
+    k7 = t11 + t12
+    k8 = g*t0
+    k9 = -t10
+    k10 = t5
+    k11 = 2*J_d + 2*J_r*t13*t8 + 2*m_W*t13 + 2*t13*t7
+    k12 = t12
+    k13 = -I_p - I_r - t11
+    k14 = -I_p + I_r - I_y
+    k15 = t14
+    k16 = -t14
+    k17 = -t0
+    k18 = -2*t4
+    k19 = -t9
+    return (
+        m_B,
+        d,
+        I_y,
+        L,
+        c_bw,
+        k0,
+        k1,
+        k2,
+        k3,
+        k4,
+        k5,
+        k6,
+        k7,
+        k8,
+        k9,
+        k10,
+        k11,
+        k12,
+        k13,
+        k14,
+        k15,
+        k16,
+        k17,
+        k18,
+        k19,
+    )
+
+
+def accelerations_level(s_phi, c_phi, v, psi_dot, phi_dot, u_l, u_r, f_b, f_l, f_r, m_B, d, I_y, L, c_bw, k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19):
+    """Accelerations (v', psi_dot', phi_dot') at slope 0 from constants_level(*p) and the sines/cosines of the angles."""
+    t0 = c_phi*k0 + k1
+    t1 = 1.0/(k2 - (t0*t0))
+    t2 = (psi_dot*psi_dot)
+    t3 = s_phi*t2
+    t4 = L*psi_dot
+    t5 = t4 + v
+    t6 = k3*t5 - phi_dot
+    t7 = c_bw*t6
+    t8 = t4 - v
+    t9 = k3*t8 + phi_dot
+    t10 = c_bw*t9
+    t11 = k4*t6 + u_r
+    t12 = -k4*t9 + u_l
+    t13 = c_phi*d*f_b + c_phi*k7*t3 + k8*s_phi + k9*t11 + k9*t12 - t10 + t7
+    t14 = (c_phi*c_phi)
+    t15 = (s_phi*s_phi)
+    t16 = k5*t5 + k6*t11 - t7
+    t17 = k5*t8 - k6*t12 - t10
+    t18 = d*m_B*s_phi*((phi_dot*phi_dot) + t15*t2) + f_b + f_l + f_r + k0*t14*t3 + k3*t16 - k3*t17
+    t19 = psi_dot*s_phi
+    t20 = c_phi*phi_dot*t19
+    return (
+        t1*(k10*t18 - t0*t13),
+        (-L*f_l + L*f_r + k13*t20 - k14*t20 + k15*t16 - k16*t17 + k17*t19*v + k18*t20)/(I_y*t14 + k11 + k12*t15),
+        -t1*(k19*t13 + t0*t18),
+    )
+
+
+def accelerations_level_at(s_phi, c_phi, v, psi_dot, phi_dot, u_l, u_r, f_b, f_l, f_r, C, b, i, w):
+    """accelerations_level with constant j read from C[b, i + j*w] (CONSTANTS_LEVEL order): robots laid out in blocks."""
+    m_B = C[b, i]
+    d = C[b, i + w]
+    I_y = C[b, i + 2*w]
+    L = C[b, i + 3*w]
+    c_bw = C[b, i + 4*w]
+    k0 = C[b, i + 5*w]
+    k1 = C[b, i + 6*w]
+    k2 = C[b, i + 7*w]
+    k3 = C[b, i + 8*w]
+    k4 = C[b, i + 9*w]
+    k5 = C[b, i + 10*w]
+    k6 = C[b, i + 11*w]
+    k7 = C[b, i + 12*w]
+    k8 = C[b, i + 13*w]
+    k9 = C[b, i + 14*w]
+    k10 = C[b, i + 15*w]
+    k11 = C[b, i + 16*w]
+    k12 = C[b, i + 17*w]
+    k13 = C[b, i + 18*w]
+    k14 = C[b, i + 19*w]
+    k15 = C[b, i + 20*w]
+    k16 = C[b, i + 21*w]
+    k17 = C[b, i + 22*w]
+    k18 = C[b, i + 23*w]
+    k19 = C[b, i + 24*w]
+    t0 = c_phi*k0 + k1
+    t1 = 1.0/(k2 - (t0*t0))
+    t2 = (psi_dot*psi_dot)
+    t3 = s_phi*t2
+    t4 = L*psi_dot
+    t5 = t4 + v
+    t6 = k3*t5 - phi_dot
+    t7 = c_bw*t6
+    t8 = t4 - v
+    t9 = k3*t8 + phi_dot
+    t10 = c_bw*t9
+    t11 = k4*t6 + u_r
+    t12 = -k4*t9 + u_l
+    t13 = c_phi*d*f_b + c_phi*k7*t3 + k8*s_phi + k9*t11 + k9*t12 - t10 + t7
+    t14 = (c_phi*c_phi)
+    t15 = (s_phi*s_phi)
+    t16 = k5*t5 + k6*t11 - t7
+    t17 = k5*t8 - k6*t12 - t10
+    t18 = d*m_B*s_phi*((phi_dot*phi_dot) + t15*t2) + f_b + f_l + f_r + k0*t14*t3 + k3*t16 - k3*t17
+    t19 = psi_dot*s_phi
+    t20 = c_phi*phi_dot*t19
+    return (
+        t1*(k10*t18 - t0*t13),
+        (-L*f_l + L*f_r + k13*t20 - k14*t20 + k15*t16 - k16*t17 + k17*t19*v + k18*t20)/(I_y*t14 + k11 + k12*t15),
+        -t1*(k19*t13 + t0*t18),
+    )
