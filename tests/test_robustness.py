@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from twipkit.analysis import robustness
 from twipkit.analysis.robustness import (
     compute_chunk,
     load_results,
@@ -96,8 +97,8 @@ def reference(tmp_path_factory):
      r"parameters.inertia.same_as must name another \[parameters\] key"),
     (lambda d: d["parameters"].update(slope={"dist": "uniform", "low": 0, "high": "95deg"}),
      r"parameters.slope: values must lie in"),
-    (lambda d: d.update(sensors={"tilt": {"resolution": 0.001}}),
-     r"sensors.tilt: the base scenario fits no tilt"),
+    (lambda d: d.update(sensors={"accelerometer": {"noise_std": 0.01}}),
+     r"sensors.accelerometer: the base scenario fits no accelerometer"),
     (lambda d: d["sensors"]["gyro"].update(noise_std=0.01), r"sensors.gyro: give one of"),
     (lambda d: d["timing"].update(delay_ticks={"dist": "uniform", "low": 0, "high": 2}),
      r"timing.delay_ticks: an integer quantity needs dist = \"integers\""),
@@ -163,7 +164,7 @@ def test_chunk_size_7_and_50_give_identical_tables(reference, tmp_path):
     a, b = load_results(ref_dir), load_results(tmp_path / "c7")
     assert a.num_rows == 40
     assert_tables_equal(a, b)
-    # and a single run recomputed on its own (a batch of one, padded) is the same row
+    # and a single run recomputed on its own (a batch of one) is the same row
     alone = compute_chunk(small_spec(), "runs", 13, 14)
     row = [r for r in a.to_pylist() if r["run"] == 13]
     assert [r["status"] for r in row] == alone["status"]
@@ -244,6 +245,42 @@ def test_worst_case_file_reproduces_the_run_exactly(reference, tmp_path):
     n = again.trajectory_length(0)
     np.testing.assert_array_equal(csv["phi"], again.states[0, :n, 4])
     np.testing.assert_array_equal(csv["gyro_pitch"], again.measurements["gyro_pitch"][0, :n])
+    # the file is the run's one-robot scenario: seed = its run seed, no twins, no noise_seed
+    doc = tomllib.loads((out / case["file"]).read_text())
+    assert doc["scenario"]["seed"] == row["run_seed"] and "noise_seed" not in doc["scenario"]
+    assert doc.get("variation", {}).get("robots", 1) == 1
+
+
+def test_each_runs_noise_is_its_one_robot_scenarios():
+    """Run j's sensor k streams are SeedSequence(run_seed_j).spawn(4)[k], exactly the
+    streams of the base scenario with seed = run_seed_j, given to the sensors per robot
+    (so a run's noise does not depend on the runs it is batched with); sampled noise
+    settings are per robot."""
+    from dataclasses import replace
+
+    from twipkit.sim.scenario import build_sensors
+
+    spec = small_spec()
+    draws, seeds = robustness.sample_runs(spec, [3, 5, 9])
+    gyro = next(s for s in robustness._build_sensors(spec.base, draws, seeds, spec)
+                if s.name == "gyro")
+    assert gyro.per_robot_seeds
+    for j, seed in enumerate(seeds):
+        alone = build_sensors(replace(spec.base, seed=int(seed), variation={}))["gyro"].seed
+        assert (gyro.seed[j].entropy, gyro.seed[j].spawn_key) == (alone.entropy,
+                                                                  alone.spawn_key)
+    np.testing.assert_array_equal(gyro.noise_density,
+                                  draws["sensors.gyro.noise_density"])
+
+
+def test_base_scenario_may_not_name_noise_seeds(tmp_path):
+    base = (EXAMPLES / "muhammad2013_scheduled.toml").read_text().replace(
+        "seed = 3\n", "seed = 3\nnoise_seed = 4\n", 1)
+    (tmp_path / "base.toml").write_text(base)
+    data = small_doc()
+    data["sweep"]["scenario"] = str(tmp_path / "base.toml")
+    with pytest.raises(ConfigError, match=r"scenario\.noise_seed of a sweep's base scenario"):
+        sweep_from_dict(data, where="test.toml", base_dir=EXAMPLES)
 
 
 def test_roa_grid(tmp_path):

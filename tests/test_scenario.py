@@ -18,6 +18,7 @@ from twipkit.sim.scenario import (
     build_sensors,
     load_scenario,
     reference_function,
+    robot_noise_seeds,
     run_scenario,
 )
 
@@ -199,6 +200,105 @@ def test_variation_makes_a_batch(tmp_path):
     assert res.n_robots == 2
     assert res.status == ("ok", "ok")
     assert np.max(np.abs(res.states[0] - res.states[1])) > 1e-4
+
+
+# a noisy accelerometer and gyro, and a tilt sensor, on the base scenario (no estimator: the
+# engine's arithmetic is then the same for one robot as for a row of a batch)
+NOISY = BASE.replace("[sensors.gyro]\nnoise_std = 0.01\n", """[sensors.gyro]
+noise_std = 0.01
+bias_random_walk = 0.001
+
+[sensors.accelerometer]
+mount_height = 0.1
+noise_std = 0.05
+
+[sensors.tilt]
+resolution = "0.05deg"
+""")
+
+
+def _seeded(text: str, seed: int) -> str:
+    return text.replace("seed = 1\n", f"seed = {seed}\n", 1)
+
+
+def _assert_same_robot(batch, k, single) -> None:
+    np.testing.assert_array_equal(batch.states[k], single.states[0])
+    for key in ("gyro_pitch", "accel_forward", "tilt"):
+        np.testing.assert_array_equal(batch.measurements[key][k], single.measurements[key][0],
+                                      err_msg=key)
+
+
+def test_variation_batch_row_equals_the_single_run_with_its_seed(tmp_path):
+    """Robot k of a [variation] batch has its own noise seed, robot_noise_seeds(seed, 3)[k]:
+    its trajectory and readings are the one-robot run of the same file with that seed and
+    robot k's plant, bit for bit."""
+    scales = [1.0, 2.0, 1.5]
+    batch = run_scenario(load_scenario(_write(
+        tmp_path, NOISY + f"\n[variation]\nmass_scale = {scales}\n", "batch.toml")))
+    assert batch.n_robots == 3 and batch.status == ("ok",) * 3
+    seeds = robot_noise_seeds(1, 3)
+    assert seeds[0] == int(np.random.SeedSequence(1).spawn(3)[0].generate_state(
+        1, np.uint64)[0] >> np.uint64(1))
+    for k in range(3):
+        single = run_scenario(load_scenario(_write(
+            tmp_path, _seeded(NOISY, seeds[k]) + f"\n[variation]\nmass_scale = {scales[k]}\n",
+            f"single{k}.toml")))
+        _assert_same_robot(batch, k, single)
+    # robots = N makes a batch too: robot 0 of three identical robots is its seed's run
+    same = run_scenario(load_scenario(_write(tmp_path, NOISY + "\n[variation]\nrobots = 3\n",
+                                             "same.toml")))
+    single = run_scenario(load_scenario(_write(tmp_path, _seeded(NOISY, seeds[0]), "s.toml")))
+    _assert_same_robot(same, 0, single)
+    assert not np.array_equal(same.measurements["gyro_pitch"][0],
+                              same.measurements["gyro_pitch"][1])
+
+
+def test_noise_seed_names_each_robots_seed(tmp_path):
+    """[scenario] noise_seed = [a, b]: robot i's noise is the one-robot run with seed = its
+    entry; on one robot, noise_seed = S is seed = S for the noise."""
+    text = NOISY.replace("seed = 1\n", "seed = 1\nnoise_seed = [77, 5]\n", 1)
+    pair = run_scenario(load_scenario(_write(tmp_path, text + "\n[variation]\nrobots = 2\n")))
+    for k, seed in enumerate((77, 5)):
+        single = run_scenario(load_scenario(_write(tmp_path, _seeded(NOISY, seed), "s.toml")))
+        _assert_same_robot(pair, k, single)
+    one = run_scenario(load_scenario(_write(
+        tmp_path, NOISY.replace("seed = 1\n", "seed = 1\nnoise_seed = 77\n", 1), "o.toml")))
+    _assert_same_robot(one, 0, run_scenario(load_scenario(_write(
+        tmp_path, _seeded(NOISY, 77), "s77.toml"))))
+
+
+def test_batch_sensor_streams_spawned_per_robot(tmp_path):
+    """In a batch, robot i's sensor k draws from SeedSequence(robot seed i).spawn(4)[k], the
+    per-sensor order of a one-robot run; a sensor's own int seed stays one stream for the
+    batch and a list of seeds gives each robot's stream of that sensor."""
+    text = NOISY + "\n[variation]\nrobots = 2\n"
+    gyro = build_sensors(load_scenario(_write(tmp_path, text)))["gyro"]
+    seeds = robot_noise_seeds(1, 2)
+    assert [s.entropy for s in gyro.seed] == seeds
+    assert {s.spawn_key for s in gyro.seed} == {(1,)}
+    own = text.replace("bias_random_walk = 0.001", "bias_random_walk = 0.001\nseed = 9")
+    assert build_sensors(load_scenario(_write(tmp_path, own, "own.toml")))["gyro"].seed == 9
+    listed = text.replace("bias_random_walk = 0.001", "bias_random_walk = 0.001\nseed = [9, 4]")
+    assert build_sensors(load_scenario(_write(tmp_path, listed, "l.toml")))["gyro"].seed == (9, 4)
+
+
+@pytest.mark.parametrize(("change", "match"), [
+    (lambda t: t.replace("seed = 1\n", "seed = 1\nnoise_seed = [1, 2, 3]\n", 1)
+     + "\n[variation]\nrobots = 2\n",
+     r"scenario.noise_seed must give one seed per robot \(2\); got 3"),
+    (lambda t: t.replace("seed = 1\n", "seed = 1\nnoise_seed = [1, 2]\n", 1),
+     r"scenario.noise_seed must give one seed per robot \(1\); got 2"),
+    (lambda t: t.replace("seed = 1\n", "seed = 1\nnoise_seed = [1, -2]\n", 1),
+     r"scenario.noise_seed\[1\] must be a non-negative integer; got -2"),
+    (lambda t: t.replace("seed = 1\n", "seed = 1\nnoise_seed = []\n", 1),
+     r"scenario.noise_seed must be an integer or a non-empty list"),
+    (lambda t: t.replace("bias_random_walk = 0.001", "bias_random_walk = 0.001\nseed = [3]")
+     + "\n[variation]\nmass_scale = [1.0, 2.0]\n",
+     r"sensors.gyro.seed must give one seed per robot \(2\); got 1"),
+])
+def test_noise_seed_errors_name_the_key(tmp_path, change, match):
+    with pytest.raises(ConfigError, match=match):
+        load_scenario(_write(tmp_path, change(NOISY)))
 
 
 # ------------------------------------------------------------------ outputs

@@ -319,3 +319,115 @@ def test_encoder_geometry_settings_are_checked(model):
     enc = WheelEncoders(rate_hz=None, counts_per_rev=100, wheel_radius=0.07, half_track=0.2)
     with pytest.raises(ConfigError, match="has its own wheel radius and half track"):
         _reset(enc, model)
+
+
+# ------------------------------------------------------------------ random streams
+_SEEDS = (3, np.random.SeedSequence(9), 17, 5, 101)   # ints and SeedSequences mix
+
+
+def _noisy(kind: str, seed, level):
+    """A noisy sensor of ``kind``; ``level`` its noise setting (one or one per robot)."""
+    if kind == "accelerometer":
+        return Accelerometer(rate_hz=None, mount_height=0.1, noise_std=level, seed=seed)
+    if kind == "gyro":   # below the tick rate, with a bias walk: 4 values per sample
+        return Gyro(rate_hz=500.0, noise_density=level, bias_random_walk=1e-4,
+                    resolution=1e-3, seed=seed)
+    return TiltSensor(rate_hz=None, resolution=level, bandwidth_hz=100.0, seed=seed)
+
+
+_LEVELS = {"accelerometer": [0.05, 0.0, 0.02, 0.05, 0.1], "gyro": [3e-4] * 5,
+           "tilt": [1e-3, 2e-3, 0.0, 1e-3, 5e-4]}
+
+
+def _readings(sensor, model, rows, ticks=2500):
+    """Readings of robots ``rows`` of a fixed 5-robot state history, (ticks, len(rows))
+    per key; 2500 ticks cross several per-robot block refills."""
+    xs = np.random.default_rng(0).standard_normal((ticks, 5, 6)) * 0.1
+    _reset(sensor, model, batch=len(rows), dt=0.001, params=None)
+    out = [sensor.read(k * 0.001, xs[k, rows], 0.5 * xs[k, rows]) for k in range(ticks)]
+    return {key: np.array([o[key] for o in out]) for key in sensor.keys}
+
+
+@pytest.mark.parametrize("kind", ["accelerometer", "gyro", "tilt"])
+def test_per_robot_seeds_robot_alone_equals_row_of_any_batch(model, kind):
+    """With one seed per robot, robot i's readings are bit for bit the same alone (a batch
+    of one, with its seed given per robot or as the one seed of the batch) as in a batch of
+    five or as row 1 of a batch of three in another order -- zero-noise robots included
+    (they draw nothing, as a zero-noise sensor draws nothing)."""
+    level = _LEVELS[kind]
+    big = _readings(_noisy(kind, list(_SEEDS), level), model, [0, 1, 2, 3, 4])
+    for i in range(5):
+        for seed in ([_SEEDS[i]], _SEEDS[i]):
+            alone = _readings(_noisy(kind, seed, [level[i]]), model, [i])
+            for key in big:
+                np.testing.assert_array_equal(alone[key][:, 0], big[key][:, i], err_msg=key)
+    rows = [4, 2, 0]
+    other = _readings(_noisy(kind, [_SEEDS[r] for r in rows], [level[r] for r in rows]),
+                      model, rows)
+    for key in big:
+        np.testing.assert_array_equal(other[key][:, 1], big[key][:, 2], err_msg=key)
+
+
+def test_per_robot_block_size_changes_no_value(model, monkeypatch):
+    """The blocks per-robot streams are pre-drawn in are an implementation detail: 64-value
+    blocks (refilled every 16 gyro samples) give the values 1024-value blocks give."""
+    from twipkit.sim import sensors as sensors_module
+
+    ref = _readings(_noisy("gyro", list(_SEEDS), 3e-4), model, [0, 1, 2, 3, 4], ticks=600)
+    monkeypatch.setattr(sensors_module, "ROBOT_BLOCK", 64)
+    small = _readings(_noisy("gyro", list(_SEEDS), 3e-4), model, [0, 1, 2, 3, 4], ticks=600)
+    for key in ref:
+        np.testing.assert_array_equal(small[key], ref[key], err_msg=key)
+
+
+def test_int_seed_is_one_stream_for_the_batch_unchanged(model):
+    """An int seed draws the batch's noise as (N, ...) arrays from one stream, in the order
+    bias walk (N, 2), pitch (N,), yaw (N,) per sample -- the behaviour existing results
+    rest on, pinned against numpy directly."""
+    s, b, dt, n = 0.01, 0.002, 0.001, 3
+    gyro = _reset(Gyro(rate_hz=None, noise_std=s, bias_random_walk=b, seed=4), model,
+                  batch=n, dt=dt)
+    z = np.random.default_rng(4).standard_normal(18)
+    first = gyro.read(0.0, _state(n), None)
+    np.testing.assert_array_equal(first["gyro_pitch"], s * z[0:3])
+    np.testing.assert_array_equal(first["gyro_yaw"], s * z[3:6])
+    second = gyro.read(dt, _state(n), None)
+    bias = b * math.sqrt(dt) * z[6:12].reshape(n, 2)
+    np.testing.assert_array_equal(second["gyro_pitch"], bias[:, 0] + s * z[12:15])
+    np.testing.assert_array_equal(second["gyro_yaw"], bias[:, 1] + s * z[15:18])
+    # robot 1 of that batch is not what a one-robot run with seed 4 sees
+    alone = _reset(Gyro(rate_hz=None, noise_std=s, seed=4), model).read(0.0, _state(), None)
+    assert alone["gyro_pitch"][0] != first["gyro_pitch"][1]
+
+
+def test_per_robot_streams_are_independent_with_the_set_std(model):
+    """4000 robots, each on its own stream, one sample: the spread across robots is the set
+    std (within 5 %, about 4 standard errors of 1.1 %) and no two robots read alike."""
+    n, std = 4000, 0.02
+    acc = _reset(Accelerometer(rate_hz=None, mount_height=0.0, noise_std=std,
+                               seed=list(range(n))), model, batch=n)
+    r = acc.read(0.0, _state(n), np.zeros((n, 6)))
+    assert np.std(r["accel_forward"]) == pytest.approx(std, rel=0.05)
+    assert np.unique(r["accel_forward"]).size == n
+    assert acc.per_robot_seeds and acc.describe()["noise_std"] == std
+
+
+def test_per_robot_seed_and_setting_errors(model):
+    gyro = Gyro(rate_hz=None, noise_std=0.01, seed=[1, 2, 3])
+    with pytest.raises(ConfigError, match="gyro has 3 per-robot seeds but the batch has 2"):
+        _reset(gyro, model, batch=2)
+    with pytest.raises(ConfigError, match=r"per-robot seeds must be non-negative ints or "
+                       r"numpy SeedSequences; seed\[1\] is -1"):
+        Gyro(rate_hz=None, noise_std=0.01, seed=[1, -1])
+    with pytest.raises(ConfigError, match=r"seed\[0\] is Generator"):
+        Gyro(rate_hz=None, noise_std=0.01, seed=[np.random.default_rng(1)])
+    with pytest.raises(ConfigError, match="non-empty sequence; got \\[\\]"):
+        TiltSensor(rate_hz=None, resolution=0.001, seed=[])
+    tilt = TiltSensor(rate_hz=None, resolution=[0.001, 0.002, 0.0], seed=1)
+    with pytest.raises(ConfigError, match="tilt resolution has 3 per-robot values but the "
+                       "batch has 2 robots"):
+        _reset(tilt, model, batch=2)
+    with pytest.raises(ConfigError, match="accelerometer noise_std must not be negative"):
+        Accelerometer(rate_hz=None, mount_height=0.1, noise_std=[0.1, -0.1], seed=1)
+    with pytest.raises(ConfigError, match="gyro has noise"):
+        Gyro(rate_hz=None, noise_density=[0.0, 1e-4])

@@ -55,10 +55,10 @@ normal mass without a positive ``low``) is an error, never clipped.
 Randomness: run ``i`` draws from ``SeedSequence(seed).spawn(runs)[i]`` (built directly as
 ``SeedSequence(seed, spawn_key=(i,))``): its first child samples the distributions (one
 draw per key, keys in sorted order), its second gives the run's scenario seed, from which
-the sensors' streams come exactly as in a scenario. Nothing depends on chunk order or size,
-on the number of workers, or on which controller runs; every controller sees the same
-plants and noise (common random numbers). Within a batch each robot has its own noise
-stream (:class:`_PerRobotNoise`).
+the sensors' streams come exactly as in a one-robot scenario with that seed (each robot of
+a batch has its own streams: twipkit.sim.sensors, "Random streams"). Nothing depends on
+chunk order or size, on the number of workers, or on which controller runs; every
+controller sees the same plants and noise (common random numbers).
 
 Output folder (``DIR``)::
 
@@ -116,8 +116,9 @@ __all__ = ["Distribution", "RoaSpec", "SweepOutcome", "SweepSpec", "compute_chun
 
 Progress = Callable[[int, int], None]
 
-FORMAT_VERSION = 1
-"""Bumped when the chunk layout or the meaning of a column changes (part of the hash)."""
+FORMAT_VERSION = 2
+"""Bumped when the chunk layout or the meaning of a column changes (part of the hash).
+2: each run's noise is its one-robot scenario's (the sensors' per-robot streams)."""
 
 WILSON_Z = 1.959963984540054
 """Standard normal quantile for a two-sided 95 % interval, ``Phi^-1(0.975)``."""
@@ -577,6 +578,15 @@ def sweep_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
         raise ConfigError(f"{scen_path}: [variation] of a sweep's base scenario must give one "
                           "value per key (the sweep samples one plant per run); got "
                           f"{var}")
+    if base.noise_seed is not None:
+        raise ConfigError(f"{scen_path}: scenario.noise_seed of a sweep's base scenario: each "
+                          "run's noise seed comes from sweep.seed (module docstring); remove "
+                          f"it (got {list(base.noise_seed)})")
+    for name, settings in base.sensors.items():
+        if isinstance(settings.get("seed"), list):
+            raise ConfigError(f"{scen_path}: sensors.{name}.seed of a sweep's base scenario "
+                              "must be one int (every run's stream) or absent; got "
+                              f"{settings['seed']}")
     for i, dist in enumerate(base.disturbances):
         for key in ("force", "impulse"):
             if isinstance(dist.get(key), list):
@@ -833,116 +843,43 @@ def _plant_rows(spec: SweepSpec, model: Any, draws: Mapping[str, np.ndarray], n:
 
 
 # =========================================================================== sensors
-class _PerRobotNoise:
-    """Mixin for a sensor class: every robot of the batch its own random stream.
-
-    A sensor draws a batch's noise as one ``(N, ...)`` array from one stream, so robot i's
-    noise would depend on the batch it shares. Here each robot's stream is the one a
-    scenario run with the robot's own seed gives its sensor, consumed as robot 0 of a batch
-    of two identical robots does (the worst-case files run such a pair: see
-    :func:`_worst_case_document`): every ``(N, *rest)`` draw takes ``2 m`` values
-    (``m = prod(rest)``) from the robot's stream and keeps the first ``m``. Robots with zero
-    noise draw nothing, as a sensor with zero noise does. Streams are drawn in blocks
-    (numpy's normal streams are sequential, so a block is the same values as the single
-    draws) and the sampled noise settings can differ per robot.
-    """
-
-    _robot_seeds: Sequence[Any]
-    _robot_settings: dict[str, np.ndarray]
-    _BLOCK = 2048
-
-    def _reset_state(self) -> None:
-        super()._reset_state()  # type: ignore[misc]
-        n = self.batch  # type: ignore[attr-defined]
-        for key, values in self._robot_settings.items():
-            values = np.asarray(values, dtype=float)
-            if key == "noise_std":
-                self.noise_std = values
-            elif key == "noise_density":
-                # white_noise_std: density * sqrt(rate), the same arithmetic per robot
-                self.noise_std = values * math.sqrt(1.0 / self.period)  # type: ignore
-            elif key == "resolution":
-                self.resolution = values
-        self._streams = [np.random.default_rng(s) for s in self._robot_seeds]
-        self._block = np.empty((n, 0))
-        self._pos = np.zeros(n, dtype=np.intp)
-        self._width = np.zeros(n, dtype=np.intp)
-
-    def _refill(self, need: int) -> None:
-        n = self._block.shape[0]
-        remaining = [self._block[i, self._pos[i]:self._width[i]] for i in range(n)]
-        extra = max(need, self._BLOCK)
-        rows = [np.concatenate([r, s.standard_normal(extra)])
-                for r, s in zip(remaining, self._streams)]
-        width = max(len(r) for r in rows)
-        block = np.zeros((n, width))
-        for i, r in enumerate(rows):
-            block[i, :len(r)] = r
-        self._block = block
-        self._width = np.array([len(r) for r in rows], dtype=np.intp)
-        self._pos = np.zeros(n, dtype=np.intp)
-
-    def _normal(self, std: Any, shape: tuple[int, ...]) -> np.ndarray | float:
-        std_arr = np.broadcast_to(np.asarray(std, dtype=float), (shape[0],))
-        mask = std_arr != 0.0
-        if not mask.any():
-            return 0.0
-        m = int(np.prod(shape[1:], dtype=np.intp))
-        need = 2 * m
-        if np.any(self._pos[mask] + need > self._width[mask]):
-            self._refill(need)
-        idx = self._pos[:, None] + np.arange(m)
-        values = np.take_along_axis(self._block, np.minimum(idx, self._block.shape[1] - 1),
-                                    axis=1)
-        values[~mask] = 0.0
-        self._pos = self._pos + np.where(mask, need, 0)
-        scale = std_arr.reshape((shape[0],) + (1,) * (len(shape) - 1))
-        return scale * values.reshape(shape)
-
-
-def _sensor_classes() -> dict[str, type]:
-    from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
-
-    return {"accelerometer": type("BatchAccelerometer", (_PerRobotNoise, Accelerometer), {}),
-            "gyro": type("BatchGyro", (_PerRobotNoise, Gyro), {}),
-            "tilt": type("BatchTiltSensor", (_PerRobotNoise, TiltSensor), {}),
-            "encoders": WheelEncoders}
-
-
 def _build_sensors(scenario: Scenario, draws: Mapping[str, np.ndarray], seeds: np.ndarray,
                    spec: SweepSpec) -> list[Any]:
-    classes = _sensor_classes()
+    """The base scenario's sensors for a batch of runs, every run with its own streams.
+
+    Run j's sensor k draws from ``SeedSequence(seeds[j]).spawn(4)[k]`` (or the base
+    scenario's own ``seed`` for that sensor), consumed as a one-robot run does
+    (twipkit.sim.sensors, "Random streams"): exactly the streams of the one-robot scenario
+    with ``seed = seeds[j]``, whatever batch the run shares. Sampled noise settings are
+    given per robot.
+    """
+    from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
+
+    classes: dict[str, Callable[..., Any]] = {
+        "accelerometer": Accelerometer, "gyro": Gyro, "tilt": TiltSensor,
+        "encoders": WheelEncoders}
     out = []
     for k, name in enumerate(SENSOR_NAMES):
         if name not in scenario.sensors:
             continue
         settings = dict(scenario.sensors[name])
         settings.setdefault("rate_hz", None)
-        if name == "encoders":
-            out.append(classes[name](**settings))
-            continue
-        robot_settings = {}
-        for key in _SENSOR_KEYS[name]:
-            full = f"sensors.{name}.{key}"
-            if full in draws:
-                values = draws[full]
-                if spec.draws[full].scale:
-                    values = settings[key] * values
-                values = np.where(np.isfinite(values), values, settings.get(key, 0.0))
-                robot_settings[key] = values
-                settings[key] = float(np.max(values))   # for validation at construction
-        own = settings.get("seed")
-        robot_seeds = [own if own is not None else
-                       np.random.SeedSequence(int(s)).spawn(len(SENSOR_NAMES))[k]
-                       for s in seeds]
-        settings["seed"] = 0 if own is None else own   # construction needs one; unused
+        if name != "encoders":
+            for key in _SENSOR_KEYS[name]:
+                full = f"sensors.{name}.{key}"
+                if full in draws:
+                    values = draws[full]
+                    if spec.draws[full].scale:
+                        values = settings[key] * values
+                    settings[key] = np.where(np.isfinite(values), values,
+                                             settings.get(key, 0.0))
+            own = settings.get("seed")
+            settings["seed"] = ([own] * len(seeds) if own is not None else
+                                [np.random.SeedSequence(int(s), spawn_key=(k,)) for s in seeds])
         try:
-            sensor = classes[name](**settings)
+            out.append(classes[name](**settings))
         except ConfigError as exc:
             raise ConfigError(f"{scenario.source}: [sensors.{name}]: {exc}") from None
-        sensor._robot_seeds = robot_seeds
-        sensor._robot_settings = robot_settings
-        out.append(sensor)
     return out
 
 
@@ -1061,19 +998,16 @@ def _simulate(spec: SweepSpec, runs: np.ndarray, *, x0_grid: np.ndarray | None =
         cols = {k: np.full(n, np.nan) for k in metric_cols}
         for value in np.unique(delay):
             idx = np.flatnonzero(delay == value)
-            # pad a batch of one to two: each robot's noise stream is consumed as robot 0
-            # of a pair (_PerRobotNoise), the form the worst-case files re-run
-            sim_idx = np.repeat(idx, 2) if idx.size == 1 else idx
-            sub = {k: v[sim_idx] for k, v in draws.items()}
-            sensors = _build_sensors(scenario, sub, seeds[sim_idx], spec)
+            sub = {k: v[idx] for k, v in draws.items()}
+            sensors = _build_sensors(scenario, sub, seeds[idx], spec)
             result = simulate(
-                model, controller, duration=scenario.duration, x0=x0[sim_idx],
+                model, controller, duration=scenario.duration, x0=x0[idx],
                 reference=reference_function(scenario), substeps=scenario.substeps,
                 delay_ticks=int(value), actuator=build_actuator(scenario, model),
                 sensors=SensorSuite(sensors) if sensors else None,
                 estimator=_estimator(scenario, model, sensors),
                 disturbances=_disturbances(spec, scenario, model, sub),
-                params=None if rows is None else rows[sim_idx],
+                params=None if rows is None else rows[idx],
                 fall_limit=scenario.fall_limit, record_every=scenario.record_every)
             if keep is not None:
                 keep.append((c["name"], idx, result))
@@ -1482,8 +1416,8 @@ def _worst_case_document(spec: SweepSpec, row: Mapping[str, Any], folder: Path
         var["inertia_scale"] = draws["parameters.inertia"]
     if "parameters.slope" in draws:
         var["slope"] = draws["parameters.slope"]
-    var["robots"] = 2
-    doc["variation"] = var
+    if var:
+        doc["variation"] = var
     for key, value in draws.items():
         if key.startswith("sensors."):
             _, sensor, setting = key.split(".")
@@ -1521,10 +1455,7 @@ def _write_worst_cases(spec: SweepSpec, table: Any, out: Path) -> dict[str, list
             stem = f"{name}-{rank:02d}-run{int(row['run']):07d}"
             header = (f"Worst case {rank} of controller {name!r} in sweep {spec.name!r}: run "
                       f"{row['run']}, {row['status']} at {row['end_time']:.6g} s.\n"
-                      f"Reproduce: twip simulate {stem}.toml --out DIR\n"
-                      "[variation] robots = 2: a pair of identical robots, so the batched\n"
-                      "arithmetic (and each robot's noise stream) is the sweep's bit for bit;\n"
-                      "the trajectory and metrics are robot 0's.")
+                      f"Reproduce: twip simulate {stem}.toml --out DIR")
             if missing:
                 header += ("\nNOT an exact re-run: the sweep also varies "
                            f"{', '.join(m.split('.', 1)[1] for m in missing)}, which a "

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from twipkit.batch import row_product
 from twipkit.errors import ConfigError
 from twipkit.names import N_INPUTS, N_STATES
 
@@ -89,12 +90,3 @@ def zero_command(batch: int) -> np.ndarray:
     """A (batch, 2) zero command."""
     return np.zeros((batch, N_INPUTS))
 
-
-def row_product(x: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """``x @ M.T`` row by row: (N, n) times (m, n) -> (N, m).
-
-    Written with ``einsum`` rather than ``@`` because BLAS takes a different path for a single
-    row than for a batch, so ``x @ M.T`` for robot i would differ in the last bit between a
-    batch of one and a batch of many; a robot's trajectory must not depend on its batch.
-    """
-    return np.einsum("nj,kj->nk", x, M)

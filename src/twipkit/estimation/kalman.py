@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from twipkit.batch import row_product
 from twipkit.errors import ConfigError, DesignError
 from twipkit.estimation.base import (
     Estimator,
@@ -466,12 +467,12 @@ class LinearKalmanObserver(Estimator):
         y = self.measurement_vector(measurements)
         u = check_command(command, self.batch)
         if self._primed:
-            prior = self._dx @ self.Ad.T + (u - self._u_op) @ self.Bd.T
+            prior = row_product(self._dx, self.Ad) + row_product(u - self._u_op, self.Bd)
         else:
             prior = self._dx
             self._primed = True
-        innovation = y - self._x_op @ self.C.T - prior @ self.C.T
-        self._dx = prior + innovation @ self.gain.T
+        innovation = y - self.C @ self._x_op - row_product(prior, self.C)
+        self._dx = prior + row_product(innovation, self.gain)
         return self._dx + self._x_op
 
     def describe(self) -> dict[str, Any]:

@@ -6,7 +6,8 @@ the key). Angles and angular rates are numbers in rad (rad/s) or strings with a 
 (``deg/s``) suffix: ``phi = "30deg"``. Documented with an example in examples/README.md::
 
     [scenario]   name (str), duration (s), seed (int >= 0); optional description (str),
-                 substeps (int), delay_ticks (int), fall_limit (angle), record_every (int)
+                 substeps (int), delay_ticks (int), fall_limit (angle), record_every (int),
+                 noise_seed (int, or a list of ints: one per robot; below)
     [robot]      preset (str) or file (path, relative to the scenario); optional
                  mass_scale, inertia_scale (factors), slope (angle): the robot itself, which
                  the controller is designed for
@@ -16,11 +17,13 @@ the key). Angles and angular rates are numbers in rad (rad/s) or strings with a 
                  [estimator.options]; runs at the controller's rate
     [sensors.accelerometer]  mount_height (m); rate_hz, noise_std | noise_density (m/s^2,
                  m/s^2/sqrt(Hz)), bias (m/s^2, one or [forward, up]), range (m/s^2), seed
+                 (int, or a list: one per robot)
     [sensors.gyro]  rate_hz, noise_std | noise_density (rad/s, rad/s/sqrt(Hz)), bias (rate,
                  one or [pitch, yaw]), bias_random_walk (rad/s/sqrt(s)), range (rate),
                  bandwidth_hz (Hz, first order), resolution (rate, rms noise as the tilt
-                 sensor's), seed
+                 sensor's), seed (int or list)
     [sensors.tilt]  resolution (angle, rms); rate_hz, bandwidth_hz (Hz), range (angle), seed
+                 (int or list)
     [sensors.encoders]  counts_per_rev (int); rate_hz; wheel_radius, half_track (m): both
                  required for a robot without physical parameters (a published linear
                  model), not allowed for a physical one (checked when the file is loaded)
@@ -37,9 +40,25 @@ the key). Angles and angular rates are numbers in rad (rad/s) or strings with a 
     [variation]  the plant differs from the design robot: mass_scale, inertia_scale, slope
                  (one value or one per robot), robots (int: batch size)
 
-Random streams: the scenario seed is expanded with :class:`numpy.random.SeedSequence` and
-spawned into one child per sensor in the fixed order accelerometer, gyro, tilt, encoders, so
-adding a sensor never changes another's noise; a sensor's own ``seed`` overrides its child.
+Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
+
+* **One robot** (no batch in [variation]): the scenario ``seed`` is expanded with
+  :class:`numpy.random.SeedSequence` and spawned into one child per sensor in the fixed
+  order accelerometer, gyro, tilt, encoders (:data:`SENSOR_NAMES`), so adding a sensor never
+  changes another's noise: sensor k's stream is ``SeedSequence(seed).spawn(4)[k]``.
+* **A batch** ([variation] with ``robots`` or any per-robot list, N robots): every robot has
+  its own noise seed, an int: ``noise_seed[i]`` if [scenario] gives ``noise_seed`` (a list
+  of N ints), else ``robot_noise_seeds(seed, N)[i]``, the first 63 bits of
+  ``SeedSequence(seed).spawn(N)[i]``. Robot i's sensor k then draws from
+  ``SeedSequence(noise_seed[i]).spawn(4)[k]`` -- the same per-sensor spawning, from the
+  robot's seed -- and consumes it as a one-robot run does. So robot i of a batch equals, in
+  its noise, the one-robot run of the same file with ``seed = noise_seed[i]`` (and no
+  [variation] batch), whatever else is in the batch.
+* ``noise_seed`` also applies to one robot (an int, or a list of one): its streams are then
+  spawned from it instead of ``seed``.
+* A sensor's own ``seed`` overrides its stream: an int is one stream for the whole batch
+  (robots then share it, as :class:`~twipkit.sim.sensors.Sensor` documents); a list gives
+  that sensor's stream of each robot directly (``default_rng(seed[i])``, not spawned).
 """
 
 from __future__ import annotations
@@ -74,7 +93,8 @@ from twipkit.sim.sensors import Accelerometer, Gyro, Sensor, SensorSuite, TiltSe
 
 __all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "SENSOR_NAMES", "Scenario", "build_actuator",
            "build_disturbances", "build_model", "build_plant_params", "build_sensors",
-           "load_scenario", "reference_function", "run_scenario", "scenario_from_dict"]
+           "load_scenario", "reference_function", "robot_noise_seeds", "run_scenario",
+           "scenario_from_dict", "variation_robots"]
 
 from twipkit.control.factory import CONTROLLER_KINDS, ESTIMATOR_KINDS
 
@@ -84,12 +104,13 @@ SENSOR_NAMES: tuple[str, ...] = ("accelerometer", "gyro", "tilt", "encoders")
 _ANGULAR = {"psi", "psi_dot", "phi", "phi_dot"}
 
 # key -> (type tag, required). Type tags: "str", "int", "number", "angle", "pair", "table",
-# "number_or_list", "angle_or_list", "int_or_none"
+# "number_or_list", "angle_or_list", "int_or_list"
 _Schema = dict[str, tuple[str, bool]]
 _SCENARIO: _Schema = {"name": ("str", True), "duration": ("number", True),
                       "seed": ("int", True), "description": ("str", False),
                       "substeps": ("int", False), "delay_ticks": ("int", False),
-                      "fall_limit": ("angle", False), "record_every": ("int", False)}
+                      "fall_limit": ("angle", False), "record_every": ("int", False),
+                      "noise_seed": ("int_or_list", False)}
 _ROBOT: _Schema = {"preset": ("str", False), "file": ("str", False),
                    "mass_scale": ("number", False), "inertia_scale": ("number", False),
                    "slope": ("angle", False)}
@@ -100,15 +121,15 @@ _SENSORS: dict[str, _Schema] = {
     "accelerometer": {"rate_hz": ("number", False), "mount_height": ("number", True),
                       "noise_std": ("number", False), "noise_density": ("number", False),
                       "bias": ("pair", False), "range": ("number", False),
-                      "seed": ("int", False)},
+                      "seed": ("int_or_list", False)},
     "gyro": {"rate_hz": ("number", False), "noise_std": ("angle", False),
              "noise_density": ("number", False), "bias": ("angle_pair", False),
              "bias_random_walk": ("number", False), "range": ("angle", False),
              "bandwidth_hz": ("number", False), "resolution": ("angle", False),
-             "seed": ("int", False)},
+             "seed": ("int_or_list", False)},
     "tilt": {"rate_hz": ("number", False), "resolution": ("angle", True),
              "bandwidth_hz": ("number", False), "range": ("angle", False),
-             "seed": ("int", False)},
+             "seed": ("int_or_list", False)},
     "encoders": {"rate_hz": ("number", False), "counts_per_rev": ("int", True),
                  "wheel_radius": ("number", False), "half_track": ("number", False)},
 }
@@ -187,6 +208,13 @@ def _value(tag: str, value: Any, where: str) -> Any:
                 raise ConfigError(f"{where} must be one value or a list of two; got {value!r}")
             return [_value(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
         return _value(item, value, where)
+    if tag == "int_or_list":
+        if isinstance(value, list):
+            if not value:
+                raise ConfigError(f"{where} must be an integer or a non-empty list of "
+                                  f"integers (one per robot); got []")
+            return [_value("int", v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return _value("int", value, where)
     if tag in ("number_or_list", "angle_or_list"):
         item = "angle" if tag == "angle_or_list" else "number"
         if isinstance(value, list):
@@ -225,6 +253,8 @@ class Scenario:
         s.
     seed : int
         Root of every random stream.
+    noise_seed : tuple of int or None
+        Each robot's noise seed, if [scenario] names them (module docstring).
     robot : dict
         ``preset`` or ``file`` (resolved path), ``mass_scale``, ``inertia_scale``, ``slope``.
     controller : dict
@@ -272,6 +302,7 @@ class Scenario:
     fall_limit: float = math.radians(80.0)
     description: str = ""
     source: str = "<dict>"
+    noise_seed: tuple[int, ...] | None = None
 
     @property
     def dt(self) -> float:
@@ -286,7 +317,8 @@ class Scenario:
         """JSON-ready description."""
         return {
             "name": self.name, "source": self.source, "duration": self.duration,
-            "seed": self.seed, "description": self.description, "robot": self.robot,
+            "seed": self.seed, "noise_seed": None if self.noise_seed is None else list(
+                self.noise_seed), "description": self.description, "robot": self.robot,
             "controller": self.controller, "estimator": self.estimator,
             "sensors": self.sensors, "actuator": self.actuator,
             "initial": dict(zip(STATE_NAMES, self.initial.tolist())),
@@ -441,6 +473,14 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
     variation = {}
     if "variation" in data:
         variation = _table(data["variation"], _VARIATION, where, "variation")
+    robots = _batch(variation) or 1
+    noise_seed = sc.get("noise_seed")
+    if noise_seed is not None:
+        noise_seed = tuple(noise_seed) if isinstance(noise_seed, list) else (noise_seed,)
+        _check_robot_count(len(noise_seed), robots, where, "scenario.noise_seed")
+    for name, settings in sensors.items():
+        if isinstance(settings.get("seed"), list):
+            _check_robot_count(len(settings["seed"]), robots, where, f"sensors.{name}.seed")
 
     return Scenario(
         name=sc["name"], duration=sc["duration"], seed=sc["seed"], robot=robot,
@@ -450,7 +490,46 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
         substeps=sc.get("substeps"), delay_ticks=sc.get("delay_ticks", 0),
         record_every=sc.get("record_every", 1),
         fall_limit=sc.get("fall_limit", math.radians(80.0)),
-        description=sc.get("description", ""), source=where)
+        description=sc.get("description", ""), source=where, noise_seed=noise_seed)
+
+
+def _batch(variation: Mapping[str, Any]) -> int | None:
+    """The number of robots a [variation] table makes, None if it makes no batch (no
+    ``robots`` and no per-robot list)."""
+    if "robots" in variation:
+        return int(variation["robots"])
+    lengths = [len(v) for v in variation.values() if isinstance(v, list)]
+    return max(lengths) if lengths else None
+
+
+def _check_robot_count(given: int, robots: int, where: str, key: str) -> None:
+    if given != robots:
+        raise ConfigError(f"{where}: {key} must give one seed per robot ({robots}); got "
+                          f"{given}")
+
+
+def variation_robots(scenario: Scenario) -> int | None:
+    """The batch size of the scenario's [variation] (``robots`` or the per-robot lists'
+    length), or None if it simulates one robot without a batch (module docstring)."""
+    return _batch(scenario.variation)
+
+
+def robot_noise_seeds(seed: int, robots: int) -> list[int]:
+    """Each robot's noise seed in a [variation] batch without ``noise_seed``.
+
+    Robot i's is the first 63 bits of ``SeedSequence(seed).spawn(robots)[i]`` (built
+    directly as ``SeedSequence(seed, spawn_key=(i,))``), an int a scenario file can hold:
+    the one-robot run with ``seed`` set to it has robot i's noise.
+
+    Parameters
+    ----------
+    seed : int
+        The scenario seed (>= 0).
+    robots : int
+        Batch size (>= 1).
+    """
+    return [int(np.random.SeedSequence(seed, spawn_key=(i,)).generate_state(1, np.uint64)[0]
+                >> np.uint64(1)) for i in range(robots)]
 
 
 def _check_encoder_geometry(encoders: dict[str, Any], robot: dict[str, Any], where: str
@@ -555,20 +634,28 @@ def build_plant_params(scenario: Scenario, model: Any) -> np.ndarray | None:
 
 
 def build_sensors(scenario: Scenario) -> dict[str, Sensor]:
-    """The fitted sensors, by name, each seeded from the scenario seed (module docstring)."""
-    children = np.random.SeedSequence(scenario.seed).spawn(len(SENSOR_NAMES))
-    seeds = dict(zip(SENSOR_NAMES, children))
+    """The fitted sensors, by name, each seeded from the scenario seed: one stream per
+    sensor for one robot, one per sensor and robot for a [variation] batch or with
+    [scenario] ``noise_seed`` (module docstring)."""
+    robots = variation_robots(scenario)
+    roots = scenario.noise_seed
+    if roots is None and robots is not None:
+        roots = tuple(robot_noise_seeds(scenario.seed, robots))
     classes: dict[str, Callable[..., Sensor]] = {
         "accelerometer": Accelerometer, "gyro": Gyro, "tilt": TiltSensor,
         "encoders": WheelEncoders}
     out: dict[str, Sensor] = {}
-    for name in SENSOR_NAMES:
+    for k, name in enumerate(SENSOR_NAMES):
         if name not in scenario.sensors:
             continue
         settings = dict(scenario.sensors[name])
         settings.setdefault("rate_hz", None)
-        if name != "encoders":
-            settings["seed"] = settings.get("seed", seeds[name])
+        if name != "encoders" and "seed" not in settings:
+            # child k of the scenario's seed, or of each robot's: SeedSequence(s).spawn(4)[k]
+            if roots is None:
+                settings["seed"] = np.random.SeedSequence(scenario.seed, spawn_key=(k,))
+            else:
+                settings["seed"] = [np.random.SeedSequence(r, spawn_key=(k,)) for r in roots]
         try:
             out[name] = classes[name](**settings)
         except ConfigError as exc:

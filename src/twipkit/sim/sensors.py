@@ -24,13 +24,36 @@ steps per sample, so the bias variance grows as ``b^2 t``.
 
 Random streams
 --------------
-Every noisy sensor takes a ``seed`` (int, :class:`numpy.random.SeedSequence` or
-:class:`numpy.random.Generator`). An int or SeedSequence is re-expanded at every
-:meth:`Sensor.reset`, so re-running a simulation repeats its noise exactly; a Generator
-continues its stream. Noise for a batch of N robots is drawn as (N,) arrays from the one
-stream: robots in a batch get independent noise, but robot i of a batch does not see the
-noise a single run with the same seed sees (doing so would need N generators, i.e. Python
-work per robot per sample).
+Every noisy sensor takes a ``seed`` in one of two forms:
+
+* **one seed for the batch** -- an int, a :class:`numpy.random.SeedSequence` or a
+  :class:`numpy.random.Generator`. The batch's noise is drawn as ``(N, ...)`` arrays from
+  that one stream: robots get independent noise, but robot i's values depend on the batch
+  it shares (its size and its place in it). An int or SeedSequence is re-expanded at every
+  :meth:`Sensor.reset`, so re-running a simulation repeats its noise exactly; a Generator
+  continues its stream. (This is the behaviour of every release so far, bit for bit.)
+* **one seed per robot** -- a sequence of N ints and/or SeedSequences (not Generators), N
+  the batch size at :meth:`Sensor.reset`. Robot i draws only from its own stream
+  ``default_rng(seed[i])``, and consumes it exactly as a batch of one robot with the int
+  or SeedSequence ``seed[i]`` consumes its stream: the same values, in the same order, for
+  the same draws. So robot i's readings are identical whatever batch it runs in -- alone,
+  or as row k of a batch of any size -- and identical to a one-robot run with
+  ``seed=seed[i]``.
+
+Per-robot streams are pre-drawn in blocks: each robot holds up to :data:`ROBOT_BLOCK`
+(1024) standard normals, read by array indexing, and a block is refilled (one numpy call
+per robot, the only Python work that grows with N) when a robot runs out. A gyro with a
+bias random walk takes 4 values per sample, an accelerometer 2, a tilt sensor 1, so a
+refill comes every 256 to 1024 samples: about 1.5 us per robot per refill, i.e. a few ns
+per robot-sample amortised. For a very large batch the block shrinks so that a sensor's
+buffer stays within :data:`ROBOT_BUFFER_VALUES` values (128 MiB): 167 values per robot at
+N = 100,000. The block size never changes a value (numpy's streams are sequential: a block
+of k draws is the k single draws).
+
+The noise settings (``noise_std``, ``noise_density``, ``resolution``) are one number or one
+per robot (a sequence of N). A robot whose setting is zero draws nothing, exactly as a
+sensor whose setting is zero draws nothing; with one seed for the batch a zero robot in a
+noisy batch still takes its share of the (N, ...) draw.
 
 Geometry
 --------
@@ -53,14 +76,24 @@ from twipkit.errors import ConfigError
 from twipkit.names import STATE_INDEX
 from twipkit.validation import check_number
 
-__all__ = ["Accelerometer", "Gyro", "Sensor", "SensorSuite", "TiltSensor", "WheelEncoders",
-           "geometry_from_params", "sensor_point_acceleration", "white_noise_std"]
+__all__ = ["ROBOT_BLOCK", "ROBOT_BUFFER_VALUES", "Accelerometer", "Gyro", "Sensor",
+           "SensorSuite", "TiltSensor", "WheelEncoders", "geometry_from_params",
+           "sensor_point_acceleration", "white_noise_std"]
 
 _X, _V, _PSI, _W, _PHI, _PD = (STATE_INDEX[k] for k in
                                ("x", "v", "psi", "psi_dot", "phi", "phi_dot"))
 SeedLike = int | np.random.SeedSequence | np.random.Generator
+RobotSeed = int | np.random.SeedSequence
+SeedsLike = SeedLike | Sequence[RobotSeed]
+Level = float | Sequence[float] | np.ndarray
+"""A noise setting: one number for the batch or one per robot."""
 
+ROBOT_BLOCK = 1024
+"""Standard normals pre-drawn per robot and per-robot stream refill (module docstring)."""
 
+ROBOT_BUFFER_VALUES = 2 ** 24
+"""Most values one sensor's per-robot buffer holds (8 bytes each): the block shrinks for a
+batch so large that ``N * ROBOT_BLOCK`` would exceed it (never below 64)."""
 
 
 def _pair(value: Any, what: str) -> np.ndarray:
@@ -73,13 +106,119 @@ def _pair(value: Any, what: str) -> np.ndarray:
     return np.array([number, number])
 
 
-def _seed(seed: Any, what: str) -> SeedLike:
-    if isinstance(seed, (np.random.SeedSequence, np.random.Generator)):
+def _robot_seed(seed: Any) -> RobotSeed | None:
+    """An int (>= 0) or SeedSequence as it is stored; None if it is neither."""
+    if isinstance(seed, np.random.SeedSequence):
         return seed
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0:
         return int(seed)
-    raise ConfigError(f"{what} seed must be a non-negative int, a numpy SeedSequence or a "
-                      f"Generator; got {seed!r}")
+    return None
+
+
+def _seed(seed: Any, what: str) -> SeedLike | tuple[RobotSeed, ...]:
+    """One seed for the batch, or a tuple of per-robot seeds (module docstring)."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    single = _robot_seed(seed)
+    if single is not None:
+        return single
+    if isinstance(seed, (list, tuple, np.ndarray)) and not (
+            isinstance(seed, np.ndarray) and seed.ndim != 1):
+        seeds = [_robot_seed(s) for s in seed]
+        bad = [i for i, s in enumerate(seeds) if s is None]
+        if seeds and not bad:
+            return tuple(seeds)  # type: ignore[arg-type]
+        if bad:
+            raise ConfigError(f"{what} per-robot seeds must be non-negative ints or numpy "
+                              f"SeedSequences; seed[{bad[0]}] is {seed[bad[0]]!r}")
+        raise ConfigError(f"{what} per-robot seeds must be a non-empty sequence; got "
+                          f"{seed!r}")
+    raise ConfigError(f"{what} seed must be a non-negative int, a numpy SeedSequence, a "
+                      f"Generator, or a sequence of per-robot ints / SeedSequences; got "
+                      f"{seed!r}")
+
+
+def _level(value: Any, what: str) -> float | np.ndarray | None:
+    """A non-negative noise setting: None, one number, or one per robot ((N,) array)."""
+    if value is None:
+        return None
+    if isinstance(value, (list, tuple, np.ndarray)):
+        values = np.asarray(value)
+        if values.ndim != 1 or values.size == 0:
+            raise ConfigError(f"{what} must be one number or a non-empty list of one per "
+                              f"robot; got {value!r}")
+        return np.array([check_number(v, what, non_negative=True) for v in values])
+    return check_number(value, what, non_negative=True)
+
+
+def _any(value: float | np.ndarray | None) -> bool:
+    """True if a noise setting is non-zero for some robot."""
+    return value is not None and bool(np.any(np.asarray(value) != 0.0))
+
+
+def _per_robot(value: float | np.ndarray, batch: int, what: str) -> float | np.ndarray:
+    """Check a per-robot setting's length against the batch (a number passes)."""
+    if isinstance(value, np.ndarray) and value.shape != (batch,):
+        raise ConfigError(f"{what} has {value.size} per-robot values but the batch has "
+                          f"{batch} robots; give one number or one per robot")
+    return value
+
+
+class _RobotNormals:
+    """Standard normals from one stream per robot, pre-drawn in blocks.
+
+    ``take(m, active)`` returns an ``(N, m)`` array, valid until the next call: row i
+    holds robot i's next m values (in stream order) if ``active[i]``, zeros otherwise (an
+    inactive robot consumes nothing). Every robot's buffer row is kept full; when an
+    active robot has fewer than m values left, every robot that has consumed something
+    draws what it consumed (one numpy call per robot) after shifting its remaining values
+    to the front.
+    """
+
+    def __init__(self, seeds: Sequence[RobotSeed]) -> None:
+        self._gens = [np.random.default_rng(s) for s in seeds]
+        n = len(self._gens)
+        self.width = max(64, min(ROBOT_BLOCK, ROBOT_BUFFER_VALUES // max(n, 1)))
+        self._buf = np.empty((n, self.width))
+        for gen, row in zip(self._gens, self._buf):
+            gen.standard_normal(out=row)
+        self._pos = np.zeros(n, dtype=np.intp)
+        self._head = 0          # every robot's position while they are aligned
+        self._aligned = True
+        self._rows = np.arange(n)[:, None]
+
+    def _refill(self) -> None:
+        width = self.width
+        pos = np.full(len(self._gens), self._head) if self._aligned else self._pos
+        for gen, row, p in zip(self._gens, self._buf, pos.tolist()):
+            if p:
+                row[:width - p] = row[p:]
+                gen.standard_normal(out=row[width - p:])
+        self._pos[:] = 0
+        self._head = 0
+        self._aligned = True
+
+    def take(self, m: int, active: np.ndarray | None) -> np.ndarray:
+        """The next ``m`` values of every active robot (None: all), ``(N, m)``."""
+        if m > self.width:  # pragma: no cover - no sensor draws more than 4 per sample
+            raise ValueError(f"cannot take {m} values per robot from blocks of {self.width}")
+        if active is None and self._aligned:
+            if self._head + m > self.width:
+                self._refill()
+            out = self._buf[:, self._head:self._head + m]   # a view: read before the next take
+            self._head += m
+            return out
+        if self._aligned:
+            self._pos[:] = self._head
+            self._aligned = False
+        mask = np.ones(len(self._gens), dtype=bool) if active is None else active
+        if np.any(self._pos[mask] + m > self.width):
+            self._refill()
+            self._aligned = False       # the positions part again below
+        out = self._buf[self._rows, self._pos[:, None] + np.arange(m)]
+        out[~mask] = 0.0
+        self._pos += np.where(mask, m, 0)
+        return out
 
 
 class _FirstOrderLowPass:
@@ -118,28 +257,34 @@ class _FirstOrderLowPass:
         return y
 
 
-def white_noise_std(*, noise_std: float | None, noise_density: float | None,
-                    rate_hz: float, what: str) -> float:
+def white_noise_std(*, noise_std: Level | None, noise_density: Level | None,
+                    rate_hz: float, what: str) -> float | np.ndarray:
     """Standard deviation per sample of white noise given as a std or a density.
 
     Parameters
     ----------
-    noise_std : float or None
-        Per-sample standard deviation (sensor unit).
-    noise_density : float or None
-        Density, sensor unit / sqrt(Hz); ``std = noise_density * sqrt(rate_hz)``.
+    noise_std : float, sequence of float or None
+        Per-sample standard deviation (sensor unit), one or one per robot.
+    noise_density : float, sequence of float or None
+        Density, sensor unit / sqrt(Hz), one or one per robot; ``std = noise_density *
+        sqrt(rate_hz)``.
     rate_hz : float
         Sample rate, Hz.
     what : str
         Name for error messages.
+
+    Returns
+    -------
+    float or numpy.ndarray (N,)
+        A number if the setting is one number, else one per robot.
     """
     if noise_std is not None and noise_density is not None:
         raise ConfigError(f"{what}: give noise_std or noise_density, not both; got "
                           f"noise_std={noise_std!r}, noise_density={noise_density!r}")
     if noise_std is not None:
-        return check_number(noise_std, f"{what} noise_std", non_negative=True)
+        return _level(noise_std, f"{what} noise_std")  # type: ignore[return-value]
     if noise_density is not None:
-        return check_number(noise_density, f"{what} noise_density", non_negative=True) * math.sqrt(
+        return _level(noise_density, f"{what} noise_density") * math.sqrt(  # type: ignore
             rate_hz)
     return 0.0
 
@@ -220,11 +365,12 @@ class Sensor:
     keys: tuple[str, ...] = ()
     needs_derivative: bool = False
 
-    def __init__(self, *, rate_hz: float | None, seed: SeedLike | None = None) -> None:
+    def __init__(self, *, rate_hz: float | None, seed: SeedsLike | None = None) -> None:
         self.rate_hz = None if rate_hz is None else check_number(rate_hz, f"{self.name} rate_hz",
                                                             positive=True)
         self.seed = None if seed is None else _seed(seed, self.name)
         self.rng: np.random.Generator | None = None
+        self._robot_normals: _RobotNormals | None = None
         self.batch = 0
         self.period = 0.0
         self._next_due = 0.0
@@ -236,7 +382,8 @@ class Sensor:
         Raises
         ------
         ConfigError
-            If the sensor is faster than the controller.
+            If the sensor is faster than the controller, or its per-robot seeds or
+            settings do not number ``batch``.
         """
         if self.rate_hz is not None and 1.0 / self.rate_hz < dt * (1.0 - 1e-9):
             raise ConfigError(f"{self.name} rate_hz = {self.rate_hz:g} Hz is faster than the "
@@ -246,21 +393,46 @@ class Sensor:
         self.period = dt if self.rate_hz is None else 1.0 / self.rate_hz
         self._next_due = -math.inf
         self._last = {}
-        if isinstance(self.seed, np.random.Generator):
+        self.rng = None
+        self._robot_normals = None
+        if isinstance(self.seed, tuple):
+            if len(self.seed) != self.batch:
+                raise ConfigError(f"{self.name} has {len(self.seed)} per-robot seeds but the "
+                                  f"batch has {self.batch} robots; give one seed per robot "
+                                  "or one int for the batch")
+            self._robot_normals = _RobotNormals(self.seed)
+        elif isinstance(self.seed, np.random.Generator):
             self.rng = self.seed
         elif self.seed is not None:
             self.rng = np.random.default_rng(self.seed)
-        else:
-            self.rng = None
         self._geometry = dict(geometry)
         self._reset_state()
+
+    @property
+    def per_robot_seeds(self) -> bool:
+        """True if every robot has its own random stream (module docstring)."""
+        return isinstance(self.seed, tuple)
 
     def _reset_state(self) -> None:
         """Subclass hook: clear internal state after :meth:`reset`."""
 
-    def _normal(self, std: float, shape: tuple[int, ...]) -> np.ndarray | float:
-        if std == 0.0:
-            return 0.0
+    def _normal(self, std: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray | float:
+        """``std`` times standard normals of ``shape`` (``(N,)`` or ``(N, m)``), 0.0 when
+        there is no noise; ``std`` is a number or one per robot ((N,))."""
+        if not isinstance(std, np.ndarray):
+            if std == 0.0:
+                return 0.0
+            active = None
+        else:
+            active = std != 0.0
+            if not active.any():
+                return 0.0
+            if active.all():
+                active = None
+            std = std.reshape((shape[0],) + (1,) * (len(shape) - 1))
+        if self._robot_normals is not None:
+            m = math.prod(shape[1:])
+            return std * self._robot_normals.take(m, active).reshape(shape)
         if self.rng is None:
             raise ConfigError(f"{self.name} has noise but no seed; give it a seed")
         return std * self.rng.standard_normal(shape)
@@ -286,6 +458,10 @@ class Sensor:
         return {"name": self.name, "rate_hz": self.rate_hz}
 
 
+def _jsonable(value: float | np.ndarray | None) -> float | list[float] | None:
+    return value.tolist() if isinstance(value, np.ndarray) else value
+
+
 class Accelerometer(Sensor):
     """Two-axis accelerometer on the body, ``mount_height`` above the axle.
 
@@ -301,14 +477,16 @@ class Accelerometer(Sensor):
         Sample rate, Hz (None: every controller tick).
     mount_height : float
         Distance of the sensor from the axle along the body's up axis, m (>= 0).
-    noise_std, noise_density : float, optional
-        White noise per axis: m/s^2 per sample, or m/s^2/sqrt(Hz) (module docstring).
+    noise_std, noise_density : float or sequence of float, optional
+        White noise per axis: m/s^2 per sample, or m/s^2/sqrt(Hz) (module docstring); one
+        value, or one per robot.
     bias : float or (float, float)
         Constant bias (forward, up), m/s^2.
     range : float, optional
         Saturation of each axis, +/- m/s^2 (e.g. 2 g = 19.6); None for none.
-    seed : int, SeedSequence or Generator, optional
-        Random stream of the noise (required when there is noise).
+    seed : int, SeedSequence, Generator or sequence of int / SeedSequence, optional
+        Random stream of the noise for the batch, or one per robot (module docstring);
+        required when there is noise.
     """
 
     name = "accelerometer"
@@ -316,26 +494,27 @@ class Accelerometer(Sensor):
     needs_derivative = True
 
     def __init__(self, *, rate_hz: float | None, mount_height: float,
-                 noise_std: float | None = None, noise_density: float | None = None,
+                 noise_std: Level | None = None, noise_density: Level | None = None,
                  bias: float | Sequence[float] = 0.0, range: float | None = None,
-                 seed: SeedLike | None = None) -> None:
+                 seed: SeedsLike | None = None) -> None:
         super().__init__(rate_hz=rate_hz, seed=seed)
         self.mount_height = check_number(mount_height, "accelerometer mount_height (m)",
                                     non_negative=True)
-        self.noise_std_setting = noise_std
-        self.noise_density = noise_density
         white_noise_std(noise_std=noise_std, noise_density=noise_density, rate_hz=1.0,
                         what="accelerometer")  # validate now
+        self.noise_std_setting = _level(noise_std, "accelerometer noise_std")
+        self.noise_density = _level(noise_density, "accelerometer noise_density")
         self.bias = _pair(bias, "accelerometer bias (m/s^2)")
         self.range = None if range is None else check_number(range, "accelerometer range (m/s^2)",
                                                         positive=True)
-        if (noise_std or noise_density) and seed is None:
+        if (_any(self.noise_std_setting) or _any(self.noise_density)) and seed is None:
             raise ConfigError("accelerometer has noise but no seed; give it a seed")
 
     def _reset_state(self) -> None:
-        self.noise_std = white_noise_std(noise_std=self.noise_std_setting,
-                                         noise_density=self.noise_density,
-                                         rate_hz=1.0 / self.period, what="accelerometer")
+        self.noise_std = _per_robot(
+            white_noise_std(noise_std=self.noise_std_setting, noise_density=self.noise_density,
+                            rate_hz=1.0 / self.period, what="accelerometer"),
+            self.batch, "accelerometer noise")
         self._g = _needs(self._geometry, "gravity", self.name,
                          "an accelerometer needs a physical robot")
         self._alpha = self._geometry.get("slope", np.zeros(self.batch))
@@ -367,7 +546,8 @@ class Accelerometer(Sensor):
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
         return {**super().describe(), "mount_height": self.mount_height,
-                "noise_std": self.noise_std_setting, "noise_density": self.noise_density,
+                "noise_std": _jsonable(self.noise_std_setting),
+                "noise_density": _jsonable(self.noise_density),
                 "bias": self.bias.tolist(), "range": self.range}
 
 
@@ -387,8 +567,8 @@ class Gyro(Sensor):
     ----------
     rate_hz : float or None
         Sample rate, Hz (None: every controller tick).
-    noise_std, noise_density : float, optional
-        White noise: rad/s per sample, or rad/s/sqrt(Hz).
+    noise_std, noise_density : float or sequence of float, optional
+        White noise: rad/s per sample, or rad/s/sqrt(Hz); one value, or one per robot.
     bias : float or (float, float)
         Initial bias (pitch, yaw), rad/s.
     bias_random_walk : float
@@ -397,27 +577,28 @@ class Gyro(Sensor):
         Saturation, +/- rad/s; None for none.
     bandwidth_hz : float, optional
         First-order low-pass corner, Hz (seed 002: 7 Hz); None for none.
-    resolution : float
+    resolution : float or sequence of float
         Data-sheet resolution, rad/s, modelled as :class:`TiltSensor` models its resolution:
         white noise of that rms per sample, whatever the sample rate (seed 002: 0.1 deg/s).
-        Not quantisation.
-    seed : int, SeedSequence or Generator, optional
-        Random stream (required when there is noise, resolution or a random walk).
+        Not quantisation. One value, or one per robot.
+    seed : int, SeedSequence, Generator or sequence of int / SeedSequence, optional
+        Random stream for the batch, or one per robot (module docstring); required when
+        there is noise, resolution or a random walk.
     """
 
     name = "gyro"
     keys = ("gyro_pitch", "gyro_yaw")
 
-    def __init__(self, *, rate_hz: float | None, noise_std: float | None = None,
-                 noise_density: float | None = None, bias: float | Sequence[float] = 0.0,
+    def __init__(self, *, rate_hz: float | None, noise_std: Level | None = None,
+                 noise_density: Level | None = None, bias: float | Sequence[float] = 0.0,
                  bias_random_walk: float = 0.0, range: float | None = None,
-                 bandwidth_hz: float | None = None, resolution: float = 0.0,
-                 seed: SeedLike | None = None) -> None:
+                 bandwidth_hz: float | None = None, resolution: Level = 0.0,
+                 seed: SeedsLike | None = None) -> None:
         super().__init__(rate_hz=rate_hz, seed=seed)
-        self.noise_std_setting = noise_std
-        self.noise_density = noise_density
         white_noise_std(noise_std=noise_std, noise_density=noise_density, rate_hz=1.0,
                         what="gyro")
+        self.noise_std_setting = _level(noise_std, "gyro noise_std")
+        self.noise_density = _level(noise_density, "gyro noise_density")
         self.bias0 = _pair(bias, "gyro bias (rad/s)")
         self.bias_random_walk = check_number(bias_random_walk, "gyro bias_random_walk "
                                         "(rad/s/sqrt(s))", non_negative=True)
@@ -425,10 +606,9 @@ class Gyro(Sensor):
                                                         positive=True)
         self.bandwidth_hz = None if bandwidth_hz is None else check_number(
             bandwidth_hz, "gyro bandwidth_hz (Hz)", positive=True)
-        self.resolution = check_number(resolution, "gyro resolution (rad/s rms)",
-                                       non_negative=True)
-        if (noise_std or noise_density or self.resolution or self.bias_random_walk) \
-                and seed is None:
+        self.resolution = _level(resolution, "gyro resolution (rad/s rms)")
+        if (_any(self.noise_std_setting) or _any(self.noise_density)
+                or _any(self.resolution) or self.bias_random_walk) and seed is None:
             raise ConfigError("gyro has noise, resolution or a bias random walk but no seed; "
                               "give it a seed")
         self._lowpass = _FirstOrderLowPass(self.bandwidth_hz)
@@ -438,7 +618,11 @@ class Gyro(Sensor):
                                 noise_density=self.noise_density,
                                 rate_hz=1.0 / self.period, what="gyro")
         # independent white terms add in quadrature; hypot(s, 0) == s exactly
-        self.noise_std = math.hypot(white, self.resolution)
+        if isinstance(white, np.ndarray) or isinstance(self.resolution, np.ndarray):
+            self.noise_std = _per_robot(np.hypot(white, self.resolution), self.batch,
+                                        "gyro noise and resolution")
+        else:
+            self.noise_std = math.hypot(white, self.resolution)
         self.bias = np.broadcast_to(self.bias0, (self.batch, 2)).copy()
         self._started = False
         self._lowpass.reset()
@@ -460,10 +644,10 @@ class Gyro(Sensor):
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
-        return {**super().describe(), "noise_std": self.noise_std_setting,
-                "noise_density": self.noise_density, "bias": self.bias0.tolist(),
+        return {**super().describe(), "noise_std": _jsonable(self.noise_std_setting),
+                "noise_density": _jsonable(self.noise_density), "bias": self.bias0.tolist(),
                 "bias_random_walk": self.bias_random_walk, "range": self.range,
-                "bandwidth_hz": self.bandwidth_hz, "resolution": self.resolution}
+                "bandwidth_hz": self.bandwidth_hz, "resolution": _jsonable(self.resolution)}
 
 
 class TiltSensor(Sensor):
@@ -482,34 +666,36 @@ class TiltSensor(Sensor):
     ----------
     rate_hz : float or None
         Sample rate, Hz (None: every controller tick).
-    resolution : float
-        RMS resolution noise, rad (seed 002: 0.05 deg).
+    resolution : float or sequence of float
+        RMS resolution noise, rad (seed 002: 0.05 deg); one value, or one per robot.
     bandwidth_hz : float, optional
         First-order low-pass corner, Hz (seed 002: 125 Hz); None for none.
     range : float, optional
         Linear range, +/- rad (seed 002: 20 deg); the output saturates beyond it.
-    seed : int, SeedSequence or Generator, optional
-        Random stream (required when resolution > 0).
+    seed : int, SeedSequence, Generator or sequence of int / SeedSequence, optional
+        Random stream for the batch, or one per robot (module docstring); required when
+        resolution > 0.
     """
 
     name = "tilt"
     keys = ("tilt",)
 
-    def __init__(self, *, rate_hz: float | None, resolution: float,
+    def __init__(self, *, rate_hz: float | None, resolution: Level,
                  bandwidth_hz: float | None = None, range: float | None = None,
-                 seed: SeedLike | None = None) -> None:
+                 seed: SeedsLike | None = None) -> None:
         super().__init__(rate_hz=rate_hz, seed=seed)
-        self.resolution = check_number(resolution, "tilt resolution (rad rms)", non_negative=True)
+        self.resolution = _level(resolution, "tilt resolution (rad rms)")
         self.bandwidth_hz = None if bandwidth_hz is None else check_number(
             bandwidth_hz, "tilt bandwidth_hz (Hz)", positive=True)
         self.range = None if range is None else check_number(range, "tilt range (rad)",
                                                         positive=True)
-        if self.resolution and seed is None:
+        if _any(self.resolution) and seed is None:
             raise ConfigError("tilt sensor has resolution noise but no seed; give it a seed")
         self._lowpass = _FirstOrderLowPass(self.bandwidth_hz)
 
     def _reset_state(self) -> None:
         self._alpha = self._geometry.get("slope", np.zeros(self.batch))
+        _per_robot(self.resolution, self.batch, "tilt resolution")  # type: ignore[arg-type]
         self._lowpass.reset()
 
     def true_tilt(self, x: np.ndarray) -> np.ndarray:
@@ -530,7 +716,7 @@ class TiltSensor(Sensor):
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
-        return {**super().describe(), "resolution": self.resolution,
+        return {**super().describe(), "resolution": _jsonable(self.resolution),
                 "bandwidth_hz": self.bandwidth_hz, "range": self.range}
 
 
