@@ -381,3 +381,20 @@ def test_there_is_an_example_per_controller_kind():
     assert kinds == set(CONTROLLER_KINDS)
     robots = {load_scenario(p).robot.get("preset") for p in EXAMPLES}
     assert {"muhammad2013", "arduino_pd"} <= robots
+
+
+def test_pwm_decay_key(tmp_path):
+    """[actuator] decay selects the bridge's off-time behaviour; a bad value names the key."""
+    import tomllib
+
+    from twipkit.sim.scenario import build_actuator, build_model, scenario_from_dict
+
+    base = tomllib.loads((Path(__file__).parent.parent / "examples" / "arduino_pd.toml"
+                          ).read_text())
+    base["actuator"]["decay"] = "coast"
+    sc = scenario_from_dict(base, where="coast.toml")
+    assert build_actuator(sc, build_model(sc)).decay == "coast"
+    base["actuator"]["decay"] = "regen"
+    sc = scenario_from_dict(base, where="bad.toml")
+    with pytest.raises(ConfigError, match=r"bad\.toml: \[actuator\]: actuator decay must be"):
+        build_actuator(sc, build_model(sc))

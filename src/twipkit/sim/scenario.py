@@ -29,7 +29,8 @@ the key). Angles and angular rates are numbers in rad (rad/s) or strings with a 
                  model), not allowed for a physical one (checked when the file is loaded)
     [actuator]   kind = "ideal" | "torque" | "pwm"; torque: torque_limit (N m),
                  time_constant (s); pwm: nominal_voltage (V); battery_voltage (V),
-                 internal_resistance (ohm), pwm_bits (int), deadzone (V)
+                 internal_resistance (ohm), pwm_bits (int), deadzone (V),
+                 decay ("brake" | "coast": what the bridge does between PWM pulses)
     [initial]    state values by name (x, v, psi, psi_dot, phi, phi_dot); others 0
     [reference]  constant values by state name and/or ramps ``<state>_rate``:
                  ``x_rate = 5.0`` means x_ref(t) = x + 5 t (seed 000's tracking)
@@ -139,7 +140,8 @@ _ACTUATOR: dict[str, _Schema] = {
                "time_constant": ("number", False)},
     "pwm": {"kind": ("str", True), "nominal_voltage": ("number", True),
             "battery_voltage": ("number", False), "internal_resistance": ("number", False),
-            "pwm_bits": ("int", False), "deadzone": ("number", False)},
+            "pwm_bits": ("int", False), "deadzone": ("number", False),
+            "decay": ("str", False)},
 }
 _DISTURBANCE: dict[str, _Schema] = {
     "step": {"kind": ("str", True), "start": ("number", True), "on": ("str", False),
