@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.closed_loop import balance
 from twipkit.control.specs import design_spec
 from twipkit.control.youla import (
     SEED001_DRIVE_POLES,
@@ -214,31 +215,6 @@ def test_bad_input(upright):
         qparam_design(upright, dt=DT, q="optimal")
 
 
-def _balance(model, controllers, *, t_end, dt=DT, phi0=0.2):
-    """RK4 (one step per tick) with ZOH; returns phi histories (n_ctrl, n_steps)."""
-    n = len(controllers)
-    x = np.zeros((n, 6))
-    x[:, 4] = phi0
-    for c in controllers:
-        c.reset(1)
-    steps = round(t_end / dt)
-    phis = np.empty((n, steps))
-    ref = np.zeros((1, 6))
-    for k in range(steps):
-        u = np.vstack([c.step(k * dt, x[i:i + 1], ref) for i, c in enumerate(controllers)])
-
-        def f(s, u=u):
-            return model.state_derivative(s, u)
-
-        k1 = f(x)
-        k2 = f(x + dt / 2 * k1)
-        k3 = f(x + dt / 2 * k2)
-        k4 = f(x + dt * k3)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        phis[:, k] = x[:, 4]
-    return phis
-
-
 def test_qparam_balances_nonlinear_model(model, upright):
     # 0.2 rad initial tilt, 1 ms ticks, 10 s, observer started at the first observation:
     # the moderate design with Q = 0, with a first-order Q optimised under h21 <= 1e5 N m/m
@@ -253,7 +229,7 @@ def test_qparam_balances_nonlinear_model(model, upright):
         QParamController(optimize_q(upright, dt=DT, h21_limit=2e4, q_poles=[-20.0],
                                     outputs=("x", "phi"), **MODERATE), dt=DT),
     ]
-    phis = _balance(model, ctrls, t_end=10.0)
+    phis = balance(model, ctrls, t_end=10.0)
     assert np.all(np.isfinite(phis)) and np.all(np.abs(phis) < 1.0)
     np.testing.assert_array_less(np.abs(phis[:, -1]), 0.01)
 

@@ -1,14 +1,44 @@
-"""Writing result folders atomically: all of it or nothing."""
+"""Files in and out: TOML documents read with one wording of every error, result folders
+written atomically (all of it or nothing)."""
 
 from __future__ import annotations
 
 import contextlib
 import shutil
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_directory"]
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from twipkit.errors import ConfigError, TwipError
+
+__all__ = ["atomic_directory", "read_toml"]
+
+
+def read_toml(path: str | Path, *, what: str, error: type[TwipError] = ConfigError
+              ) -> dict[str, Any]:
+    """The parsed TOML document at ``path``, or ``error`` naming the file and the problem.
+
+    Parameters
+    ----------
+    what : str
+        What the file is, for the message ("scenario file", "robot file", "sweep file").
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise error(f"{what} {str(path)!r} does not exist")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{path}: cannot be read ({exc})") from None
 
 
 @contextlib.contextmanager

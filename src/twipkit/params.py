@@ -16,11 +16,12 @@ from pathlib import Path
 from typing import Any
 
 if sys.version_info >= (3, 11):
-    import tomllib
+    pass
 else:  # pragma: no cover
-    import tomli as tomllib
+    pass
 
 from twipkit.errors import ParameterError
+from twipkit.io import read_toml
 from twipkit.validation import check_number
 
 __all__ = [
@@ -240,12 +241,7 @@ def _read_toml(robot: str | Path) -> tuple[dict[str, Any], str]:
         if isinstance(robot, str) and not robot.endswith(".toml"):
             preset_path(robot)  # raises with the list of presets
         raise ParameterError(f"robot file {str(robot)!r} does not exist")
-    try:
-        data = tomllib.loads(text_path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{text_path}: not valid TOML ({exc})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{text_path}: cannot be read ({exc})") from None
+    data = read_toml(text_path, what="robot file", error=ParameterError)
     return data, str(text_path)
 
 

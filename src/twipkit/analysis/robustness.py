@@ -106,6 +106,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from twipkit.errors import ConfigError, DesignError, ParameterError
+from twipkit.io import read_toml
 from twipkit.names import STATE_INDEX, STATE_NAMES
 from twipkit.params import PARAM_NAMES
 from twipkit.sim.scenario import SENSOR_NAMES, Scenario, scenario_from_dict
@@ -492,14 +493,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         the file and the key.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"sweep file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    data = read_toml(path, what="sweep file")
     return sweep_from_dict(data, where=str(path), base_dir=path.parent)
 
 

@@ -980,8 +980,6 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
     """
     from twipkit.errors import SimulationError
     from twipkit.sim import engine as eng
-    from twipkit.sim.actuators import Actuator, IdealActuator
-    from twipkit.sim.disturbances import ForceDisturbance
     from twipkit.sim.result import SimResult
 
     dt, n_ticks, delay, limit, every = eng._check_common(controller, duration, delay_ticks,
@@ -991,14 +989,7 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
     batch = eng._batch_of(x0_arr, p_arr)
     x = eng._initial(x0_arr, batch)
     p = eng._params(model, p_arr, batch)
-    disturbances = tuple(disturbances)
-    for dist in disturbances:
-        if not isinstance(dist, ForceDisturbance):
-            raise SimulationError(f"disturbances must be ForceDisturbance objects; got "
-                                  f"{type(dist).__name__}")
-    act = IdealActuator() if actuator is None else actuator
-    if not isinstance(act, Actuator):
-        raise SimulationError(f"actuator must be an Actuator; got {type(act).__name__}")
+    disturbances, act = eng._check_loads(disturbances, actuator)
     controller.reset(batch)
     act.reset(batch, model=model, params=p)
 

@@ -195,6 +195,20 @@ def _check_common(controller: Any, duration: Any, delay_ticks: Any, fall_limit: 
     return dt, n_ticks, int(delay_ticks), limit, int(record_every)
 
 
+def _check_loads(disturbances: Sequence[ForceDisturbance], actuator: Actuator | None
+                 ) -> tuple[tuple[ForceDisturbance, ...], Actuator]:
+    """The disturbances as a tuple and the actuator (ideal if None), type-checked."""
+    disturbances = tuple(disturbances)
+    for dist in disturbances:
+        if not isinstance(dist, ForceDisturbance):
+            raise SimulationError(f"disturbances must be ForceDisturbance objects; got "
+                                  f"{type(dist).__name__}")
+    act = IdealActuator() if actuator is None else actuator
+    if not isinstance(act, Actuator):
+        raise SimulationError(f"actuator must be an Actuator; got {type(act).__name__}")
+    return disturbances, act
+
+
 def _record_ticks(n_ticks: int, record_every: int) -> np.ndarray:
     ticks = np.arange(0, n_ticks + 1, record_every)
     if ticks[-1] != n_ticks:
@@ -239,14 +253,7 @@ def _run(model: Any, controller: Controller, *, duration: float, x0: Any,
     suite = _suite(sensors)
     if estimator is not None and suite is None:
         raise SimulationError("an estimator needs sensors; give sensors=...")
-    disturbances = tuple(disturbances)
-    for dist in disturbances:
-        if not isinstance(dist, ForceDisturbance):
-            raise SimulationError(f"disturbances must be ForceDisturbance objects; got "
-                                  f"{type(dist).__name__}")
-    act = IdealActuator() if actuator is None else actuator
-    if not isinstance(act, Actuator):
-        raise SimulationError(f"actuator must be an Actuator; got {type(act).__name__}")
+    disturbances, act = _check_loads(disturbances, actuator)
 
     controller.reset(batch)
     act.reset(batch, model=model, params=p)

@@ -75,11 +75,12 @@ from typing import Any
 import numpy as np
 
 if sys.version_info >= (3, 11):
-    import tomllib
+    pass
 else:  # pragma: no cover
-    import tomli as tomllib
+    pass
 
 from twipkit.errors import ConfigError, DesignError, ParameterError
+from twipkit.io import read_toml
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.sim.actuators import Actuator, PWMMotorDriver, TorqueActuator
 from twipkit.sim.disturbances import (
@@ -342,14 +343,7 @@ def load_scenario(path: str | Path) -> Scenario:
         the file and the key.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"scenario file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    data = read_toml(path, what="scenario file")
     return scenario_from_dict(data, where=str(path), base_dir=path.parent)
 
 
