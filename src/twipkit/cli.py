@@ -473,7 +473,7 @@ def sweep_command(
 ) -> None:
     """Monte Carlo robustness sweep: success rates with 95 % intervals, metric
     distributions, worst cases as scenario files, plots, and the region of attraction when
-    the file has a [roa] table.
+    the file has a "roa" table.
 
     Example: twip sweep examples/sweep_small.toml --out sweep-small/ --workers 2
     """
