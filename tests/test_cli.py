@@ -156,3 +156,19 @@ def test_reproduce_list_and_unknown():
     assert listed.exit_code == 0 and "muhammad2013" in listed.stdout
     bad = run("reproduce", "seed999", "--out", "/tmp/never")
     assert bad.exit_code == 2 and "unknown study 'seed999'" in bad.stderr
+
+
+def test_design_state_feedback_with_a_given_gain():
+    """Seed 002's printed LQR gain (one stabilising sign pattern) through --K: its closed-loop
+    poles are those test_seed000_models.py computes by hand (yaw pair within 1 % of the
+    printed -44.1030, -2.2389)."""
+    left = "-3.1623,-4.1756,-1.5811,-0.7481,-11.7320,-2.0908"
+    right = "-3.1623,-4.1756,1.5811,0.7481,-11.7320,-2.0908"
+    result = run("design", "state-feedback", "lee_kaist", "--K", f"{left};{right}",
+                 "--format", "json")
+    assert result.exit_code == 0, result.output
+    poles = [complex(*p) for p in json.loads(result.stdout)["closed_loop_poles"]]
+    real = sorted(p.real for p in poles if abs(p.imag) < 1e-9)
+    assert real == pytest.approx([-44.1030, -2.2389], rel=0.01)
+    bad = run("design", "state-feedback", "lee_kaist", "--K", "1,2;3")
+    assert bad.exit_code == 2 and "(2, 6) matrix" in bad.stderr

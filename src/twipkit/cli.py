@@ -213,14 +213,14 @@ def _design_config(kind: str, *, at: str | None, method: str, poles: str | None,
                    overshoot: float | None, settling: float | None, structure: str,
                    q: str | None, r: str | None, discrete: bool, interpolation: str,
                    mirror: str, outputs: str | None, qvalue: str | None,
-                   gains: str | None) -> dict[str, Any]:
+                   gains: str | None, K: str | None = None) -> dict[str, Any]:
     from twipkit.control.factory import CONTROLLER_KINDS
 
     if kind not in CONTROLLER_KINDS:
         raise ConfigError(f"unknown controller kind {kind!r}; expected one of "
                           f"{', '.join(CONTROLLER_KINDS)}")
     config: dict[str, Any] = {"kind": kind}
-    if kind in ("pole-placement", "lqr"):
+    if kind in ("pole-placement", "lqr", "state-feedback"):
         config["method"] = method
         config["at"] = parse_assignments(at, option="--at")
     if kind == "pole-placement":
@@ -249,6 +249,12 @@ def _design_config(kind: str, *, at: str | None, method: str, poles: str | None,
             config["settling"] = 0.1 if settling is None else settling
         if qvalue:
             config["q"] = qvalue if qvalue in ("scalar",) else parse_value(qvalue, what="--qvalue")
+    if kind == "state-feedback":
+        if not K:
+            raise ConfigError("state-feedback needs --K, two rows of six gains (left; right) "
+                              "in state order, e.g. --K \"1,2,3,4,5,6;1,2,-3,-4,5,6\"")
+        rows = [row for row in K.split(";") if row.strip()]
+        config["K"] = [[parse_value(v, what="--K") for v in row.split(",")] for row in rows]
     if kind == "pid":
         if gains and "=" in gains:
             config["gains"] = parse_assignments(gains, option="--gains",
@@ -298,6 +304,8 @@ def design_command(
     qvalue: str = typer.Option(None, "--qvalue", help="qparam Q: 'scalar' or a number"),
     gains: str = typer.Option(None, "--gains", help="pid: a seed 003 set (P, PD_7_20, ...) or "
                               "kp=..,kd=.."),
+    gain_matrix: str = typer.Option(None, "--K", help="state-feedback: the 2x6 gain, rows "
+                                    "left;right, u = -K x + N r, e.g. \"1,2,3,4,5,6;...\""),
     rate: float = typer.Option(1000.0, "--rate", help="Controller rate, Hz."),
     fmt: str = typer.Option("table", "--format", help="table or json"),
 ) -> None:
@@ -315,7 +323,7 @@ def design_command(
     config = _design_config(kind, at=at, method=method, poles=poles, overshoot=overshoot,
                             settling=settling, structure=structure, q=q, r=r,
                             discrete=discrete, interpolation=interpolation, mirror=mirror,
-                            outputs=outputs, qvalue=qvalue, gains=gains)
+                            outputs=outputs, qvalue=qvalue, gains=gains, K=gain_matrix)
     model = load_model(robot)
     controller = build_controller(model, config, 1.0 / rate)
     data = {"robot": model.name, "states": list(STATE_NAMES), "inputs": ["left", "right"],
