@@ -31,17 +31,6 @@ ORDER = [5, 4, 3, 2, 1, 0]
 
 
 @pytest.fixture(scope="module")
-def model():
-    pytest.importorskip("twipkit.model.dynamics")
-    from twipkit.model import load_model
-
-    try:
-        return load_model("muhammad2013")
-    except Exception as exc:  # the model is being written; skip until it lands
-        pytest.skip(f"muhammad2013 model not loadable yet: {exc}")
-
-
-@pytest.fixture(scope="module")
 def full(model):
     return seed000_schedule(model, mirror="full")
 

@@ -24,11 +24,6 @@ G = 9.81
 N = 20000   # robots per sample: one read gives N independent draws
 
 
-@pytest.fixture(scope="module")
-def model():
-    return load_model("muhammad2013")
-
-
 def _reset(sensor, model, batch=1, dt=0.001, params=None):
     sensor.reset(batch, dt=dt, geometry=geometry_from_params(model, params, batch))
     return sensor

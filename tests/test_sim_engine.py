@@ -23,11 +23,6 @@ PHI = STATE_INDEX["phi"]
 
 
 @pytest.fixture(scope="module")
-def model():
-    return load_model("muhammad2013")
-
-
-@pytest.fixture(scope="module")
 def gain(model):
     lin = model.linearize()
     K, _, _ = control.lqr(lin.A, lin.B, np.diag([1.0, 1.0, 1.0, 1.0, 100.0, 1.0]), np.eye(2))

@@ -30,17 +30,6 @@ MODERATE = {"drive_poles": design_spec(overshoot=10, settling_time=2.0).poles((6
 
 
 @pytest.fixture(scope="module")
-def model():
-    pytest.importorskip("twipkit.model.dynamics")
-    from twipkit.model import load_model
-
-    try:
-        return load_model("muhammad2013")
-    except Exception as exc:  # the model is being written; skip until it lands
-        pytest.skip(f"muhammad2013 model not loadable yet: {exc}")
-
-
-@pytest.fixture(scope="module")
 def upright(model):
     return model.linearize()
 

@@ -396,6 +396,15 @@ if NUMBA_AVAILABLE:
                 ast[c] = a
                 u[c] = a
 
+    @njit(inline="always")
+    def _record_slot(k: int, every: int, n_ticks: int, n_slots: int) -> int:
+        """Recording slot of tick k: every ``every``-th tick and the last one; else -1."""
+        if k % every == 0:
+            return k // every
+        if k == n_ticks:
+            return n_slots - 1
+        return -1
+
     @njit(cache=True, fastmath=_FASTMATH)
     def _set_request(code: int, req: np.ndarray, af: np.ndarray, out: np.ndarray) -> None:
         """What the actuator latches at a tick: the request, or the PWM duty."""
@@ -480,11 +489,7 @@ if NUMBA_AVAILABLE:
                     u_cmd[1] = u_req[1]
                 _set_request(act_code, u_cmd, af, lat)
                 # recording slot of this tick
-                slot = -1
-                if k % every == 0:
-                    slot = k // every
-                elif k == n_ticks:
-                    slot = n_slots - 1
+                slot = _record_slot(k, every, n_ticks, n_slots)
                 if slot >= 0:
                     for j in range(N_STATES):
                         rec_states[i, slot, j] = x[j]
@@ -746,11 +751,7 @@ if NUMBA_AVAILABLE:
             else:
                 tab = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
             _sf_lanes(S, b, nl, t, tab, G)
-            slot = -1
-            if k % every == 0:
-                slot = k // every
-            elif k == n_ticks:
-                slot = n_slots - 1
+            slot = _record_slot(k, every, n_ticks, n_slots)
             if slot >= 0:
                 for lane in range(nl):
                     i = b * W + lane
