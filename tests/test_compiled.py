@@ -14,10 +14,9 @@ from twipkit.control.base import Controller
 from twipkit.control.factory import build_controller
 from twipkit.control.pid import PIDBalanceController
 from twipkit.model import load_model
-from twipkit.sim import compiled
 from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
 from twipkit.sim.disturbances import force_pulse, force_step, varied_params
-from twipkit.sim.engine import simulate
+from twipkit.sim.engine import compiled, simulate
 from twipkit.sim.sensors import Gyro
 
 needs_numba = pytest.mark.skipif(not compiled.NUMBA_AVAILABLE, reason="numba not installed")
@@ -177,7 +176,7 @@ sys.modules["numba"] = None          # import numba -> ImportError
 import math
 from twipkit.model import load_model
 from twipkit.control.factory import build_controller
-from twipkit.sim import compiled
+from twipkit.sim.engine import compiled
 from twipkit.sim.engine import simulate
 assert not compiled.NUMBA_AVAILABLE
 m = load_model("muhammad2013")

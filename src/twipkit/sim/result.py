@@ -68,6 +68,9 @@ class SimResult:
         |phi| beyond which a robot counted as fallen, rad.
     description : dict
         JSON-ready description of the scenario, controller, estimator, sensors, actuator.
+    kernel : str
+        Which of the engine's kernels ran: ``"compiled-block"``, ``"compiled-scalar"`` or
+        ``"numpy"`` (:func:`twipkit.sim.engine.simulate`).
     """
 
     t: np.ndarray
@@ -88,6 +91,7 @@ class SimResult:
     substeps: int = 1
     fall_limit: float = float(np.deg2rad(80.0))
     description: dict[str, Any] = field(default_factory=dict)
+    kernel: str = "numpy"
 
     # ----------------------------------------------------------------- basic facts
     @property
@@ -136,7 +140,7 @@ class SimResult:
             status=(self.status[i],), end_time=self.end_time[sl],
             end_index=self.end_index[sl], input_unit=self.input_unit, dt=self.dt,
             record_every=self.record_every, substeps=self.substeps,
-            fall_limit=self.fall_limit, description=self.description)
+            fall_limit=self.fall_limit, description=self.description, kernel=self.kernel)
 
     def trajectory_length(self, robot: int = 0) -> int:
         """Number of samples of robot ``robot``'s own trajectory (``end_index + 1``)."""

@@ -1,0 +1,653 @@
+"""The closed-loop tick loop: a sampled controller on the continuous nonlinear plant.
+
+One controller tick of period ``dt = controller.dt``, for all N robots at once::
+
+    t_k = k dt
+    readings = sensors.read(t_k, x, x')         # each sensor at its own rate, held between
+    x_hat    = estimator.update(t_k, readings, u_cmd(k-1))   # or x itself (ideal sensing)
+    u_req    = controller.step(t_k, x_hat, r(t_k))           # or the commands given
+    u_cmd    = u_req of tick k - delay_ticks     # computation delay; zeros before that
+    actuator.set_request(u_cmd)
+    repeat `substeps` times (h = dt / substeps):
+        u = actuator.apply(x, h)                 # held over the substep (zero-order hold)
+        d = disturbances at mid-substep          # held over the substep too
+        x = RK4 step of x' = f(x, u, d, p)       # plus X' = v cos psi, Y' = v sin psi
+        robots with |phi| > fall_limit -> "fallen", non-finite -> "diverged": frozen
+
+The controller's command is therefore constant between ticks (zero-order hold), and with
+``delay_ticks = k`` the plant receives, over ``[t_j, t_j+1)``, what the controller computed at
+``t_{j-k}``.
+
+The loop state is one object, :class:`_Loop`, advanced a tick at a time: :func:`simulate`
+makes one, advances it over every tick and packages a :class:`SimResult`;
+:class:`Stepper` hands it to callers that drive the plant from outside (environments,
+software in the loop, identification). :func:`simulate_reference` runs the same loop with
+SciPy's adaptive ``solve_ivp`` (DOP853, rtol 1e-10) between ticks instead of RK4: the
+accuracy reference for tests.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import deque
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from twipkit.control.base import Controller
+from twipkit.errors import SimulationError
+from twipkit.sim.actuators import Actuator
+from twipkit.sim.disturbances import ForceDisturbance, total_force
+from twipkit.sim.engine import setup
+from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
+from twipkit.sim.engine.plant import plant_rhs, rk4_step
+from twipkit.sim.engine.setup import Progress, Reference
+from twipkit.sim.result import SimResult
+from twipkit.sim.sensors import geometry_from_params
+
+__all__ = ["Stepper", "simulate", "simulate_reference"]
+
+_STATE_NAMES = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
+
+Advance = Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+
+
+# --------------------------------------------------------------------------- termination
+def _terminate(y_old: np.ndarray, y_new: np.ndarray, active: np.ndarray, status: np.ndarray,
+               end_time: np.ndarray, t_end: float, limit: float) -> tuple[np.ndarray,
+                                                                         np.ndarray]:
+    """Freeze finished robots; mark newly fallen/diverged ones. Returns (y, active)."""
+    bad = active & ~np.all(np.isfinite(y_new), axis=1)
+    fell = active & ~bad & (np.abs(y_new[:, PHI]) > limit)
+    y_next = np.where(active[:, None] & ~bad[:, None], y_new, y_old)
+    if bad.any() or fell.any():
+        status[bad] = "diverged"
+        status[fell] = "fallen"
+        end_time[bad | fell] = t_end
+        active = active & ~(bad | fell)
+    return y_next, active
+
+
+def _advance_rk4(rhs: Callable, disturbance: Callable, t: float, y: np.ndarray,
+                 act: Actuator, h: float, substeps: int, active: np.ndarray,
+                 status: np.ndarray, end_time: np.ndarray, limit: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One tick of RK4 substeps; returns (y, first substep's input, last's, active)."""
+    u_first = u = None
+    for j in range(substeps):
+        t_j = t + j * h
+        u = act.apply(y[:, :N_STATES], h)
+        if j == 0:
+            u_first = u
+        d = disturbance(t_j + 0.5 * h)
+        y_new = rk4_step(lambda z, u=u, d=d: rhs(z, u, d), y, h)
+        y, active = _terminate(y, y_new, active, status, end_time, t_j + h, limit)
+    return y, u_first, u, active
+
+
+# --------------------------------------------------------------------------- the loop state
+class _Loop:
+    """The state of the tick loop for N robots, advanced one tick at a time.
+
+    A tick is split in two so that a caller can look in between: :meth:`observe` (sensors
+    and estimator at ``t_k``, once per tick) and :meth:`decide` (the controller's command,
+    or one given, through the delay into the actuator), then :meth:`integrate` carries the
+    plant over ``[t_k, t_k+1)``.
+    """
+
+    def __init__(self, model: Any, controller: Controller | None, *, dt: float, x0: Any,
+                 reference: Reference, delay: int, actuator: Actuator | None, sensors: Any,
+                 estimator: Any, disturbances: Sequence[ForceDisturbance], params: Any,
+                 limit: float, substeps: int, advance: Advance, batch: int | None = None,
+                 end_ticks: int | None = None) -> None:
+        self.model, self.controller, self.dt = model, controller, float(dt)
+        x0_arr = np.asarray(x0, dtype=float)
+        p_arr = None if params is None else np.asarray(params, dtype=float)
+        n = setup.batch_of(x0_arr, p_arr)
+        if batch is not None and batch != n:
+            if n != 1:
+                raise SimulationError(f"batch = {batch} robots, but x0/params give {n}")
+            n = batch
+        self.batch = n
+        self.p = setup.plant_params(model, p_arr, n)
+        self._x0 = setup.initial(x0_arr, n)
+        self.ref_fn = setup.reference_fn(reference, n)
+        self.suite = setup.suite(sensors)
+        self.estimator = estimator
+        if estimator is not None and self.suite is None:
+            raise SimulationError("an estimator needs sensors; give sensors=...")
+        self.disturbances, self.act = setup.check_loads(disturbances, actuator)
+        self.delay, self.limit, self.substeps = delay, limit, substeps
+        self.h = dt / substeps if substeps else dt
+        self._advance = advance
+        self._end_ticks = end_ticks
+        self.reset()
+
+    # ----------------------------------------------------------------- set-up
+    def reset(self, x0: Any = None) -> None:
+        """Back to tick 0 at ``x0`` (the initial state given at set-up by default)."""
+        n = self.batch
+        x = self._x0 if x0 is None else setup.initial(x0, n)
+        if self.controller is not None:
+            self.controller.reset(n)
+        self.act.reset(n, model=self.model, params=self.p)
+        if self.suite is not None:
+            self.suite.reset(n, dt=self.dt, geometry=geometry_from_params(self.model, self.p,
+                                                                         n))
+        if self.estimator is not None:
+            self.estimator.reset(n)
+        self.k = 0
+        self.y = np.concatenate([x, np.zeros((n, 2))], axis=1)
+        self.status = np.array(["ok"] * n, dtype=object)
+        self.end_time = np.full(n, math.inf)
+        fallen = np.abs(x[:, PHI]) > self.limit
+        self.status[fallen] = "fallen"
+        self.end_time[fallen] = 0.0
+        self.active = ~fallen
+        self.pending: deque[np.ndarray] = deque(np.zeros((n, N_INPUTS))
+                                                for _ in range(self.delay))
+        self.u_prev_cmd = np.zeros((n, N_INPUTS))       # held over the previous interval
+        self.u_prev_applied = np.zeros((n, N_INPUTS))
+        self.u_req = np.zeros((n, N_INPUTS))
+        self.u_cmd = np.zeros((n, N_INPUTS))
+        self.u_first = np.zeros((n, N_INPUTS))
+        self.ref = self.ref_fn(0.0)
+        self.readings: dict[str, np.ndarray] = {}
+        self.observation: np.ndarray | None = None
+        self._observed_at = -1
+
+    @property
+    def t(self) -> float:
+        """Time of the present tick, s."""
+        return self.k * self.dt
+
+    def _disturbance(self, t_mid: float) -> np.ndarray | None:
+        # disturbances are held per substep at their mid-interval value: a step or pulse
+        # switching on a substep boundary is then integrated exactly (no RK4 stage sees the
+        # neighbouring substep's value)
+        if not self.disturbances:
+            return None
+        return total_force(self.disturbances, t_mid, self.batch)
+
+    def _rhs(self, yy: np.ndarray, u: np.ndarray, d: np.ndarray | None) -> np.ndarray:
+        return plant_rhs(self.model, yy, u, d, self.p)
+
+    # ----------------------------------------------------------------- one tick
+    def observe(self) -> np.ndarray:
+        """Sensors and estimator at ``t_k`` (once per tick); returns the observation."""
+        if self._observed_at == self.k:
+            return self.observation
+        t = self.t
+        xk = self.y[:, :N_STATES]
+        readings: dict[str, np.ndarray] = {}
+        if self.suite is not None:
+            xdot = None
+            if self.suite.needs_derivative:
+                # acceleration at t-, under the input and force held before this tick
+                d = self._disturbance(max(t - 0.5 * self.h, 0.0))
+                xdot = self.model.state_derivative(xk, self.u_prev_applied, d, self.p)
+            readings = self.suite.read(t, xk, xdot)
+        if self.estimator is not None:
+            observation = np.asarray(self.estimator.update(t, readings, self.u_prev_cmd),
+                                     dtype=float)
+        else:
+            observation = xk.copy()
+        self.readings, self.observation, self._observed_at = readings, observation, self.k
+        return observation
+
+    def decide(self, commands: np.ndarray | None = None) -> None:
+        """The request at ``t_k`` (the controller's, or ``commands``) into the actuator."""
+        observation = self.observe()
+        self.ref = self.ref_fn(self.t)
+        if commands is None:
+            if self.controller is None:
+                raise SimulationError("no controller: give the commands (N, 2) to advance")
+            u_req = setup.check_command(self.controller.step(self.t, observation, self.ref),
+                                        self.batch)
+        else:
+            u_req = commands
+        if self.delay:
+            self.pending.append(u_req)
+            u_cmd = self.pending.popleft()
+        else:
+            u_cmd = u_req
+        self.act.set_request(u_cmd)
+        self.u_req, self.u_cmd = u_req, u_cmd
+
+    def integrate(self) -> None:
+        """Carry the plant from ``t_k`` to ``t_k+1`` under the request :meth:`decide` set."""
+        self.y, u_first, u_last, self.active = self._advance(
+            self._rhs, self._disturbance, self.t, self.y, self.act, self.h, self.substeps,
+            self.active, self.status, self.end_time, self.limit)
+        self.u_first = u_first
+        self.u_prev_applied = u_last
+        self.u_prev_cmd = self.u_cmd
+        self.k += 1
+
+    def final_input(self) -> np.ndarray:
+        """The input the actuator would apply right after the last tick (recorded)."""
+        return self.act.apply(self.y[:, :N_STATES], self.h)
+
+    # ----------------------------------------------------------------- description
+    def describe(self, description: dict[str, Any] | None) -> dict[str, Any]:
+        """The run's description (what ran, with the caller's entries first)."""
+        desc: dict[str, Any] = dict(description or {})
+        desc.setdefault("robot", getattr(self.model, "name", "?"))
+        if self.controller is not None:
+            desc.setdefault("controller", self.controller.describe())
+        if self.estimator is not None:
+            desc.setdefault("estimator", self.estimator.describe())
+        if self.suite is not None:
+            desc.setdefault("sensors", self.suite.describe())
+        desc.setdefault("actuator", self.act.describe())
+        desc.setdefault("disturbances", [dd.describe() for dd in self.disturbances])
+        desc.setdefault("delay_ticks", self.delay)
+        return desc
+
+
+# --------------------------------------------------------------------------- recording
+class _Recorder:
+    """Pre-allocated recording buffers (samples at selected ticks)."""
+
+    def __init__(self, ticks: np.ndarray, dt: float, batch: int, keys: Sequence[str],
+                 estimates: bool) -> None:
+        T = len(ticks)
+        self.ticks = ticks
+        self.t = ticks * dt
+        self.slot = {int(k): s for s, k in enumerate(ticks)}
+        self.states = np.empty((batch, T, N_STATES))
+        self.XY = np.empty((batch, T, 2))
+        self.commands = np.empty((batch, T, N_INPUTS))
+        self.requested = np.empty((batch, T, N_INPUTS))
+        self.references = np.empty((batch, T, N_STATES))
+        self.meas = {k: np.empty((batch, T)) for k in keys}
+        self.est = {k: np.empty((batch, T)) for k in _STATE_NAMES} if estimates else {}
+        self.end_index = np.full(batch, -1)
+
+    def tick(self, slot: int, loop: _Loop) -> None:
+        """Record the tick just decided into ``slot``."""
+        self.states[:, slot] = loop.y[:, :N_STATES]
+        self.XY[:, slot] = loop.y[:, N_STATES:]
+        self.requested[:, slot] = loop.u_req
+        self.references[:, slot] = loop.ref
+        for key in self.meas:
+            self.meas[key][:, slot] = loop.readings[key]
+        if loop.estimator is not None:
+            for j, name in enumerate(_STATE_NAMES):
+                self.est[name][:, slot] = loop.observation[:, j]
+        newly = (self.end_index < 0) & ~loop.active
+        self.end_index[newly] = slot
+
+
+def _run(loop: _Loop, n_ticks: int, every: int, progress: Progress | None,
+         description: dict[str, Any] | None) -> SimResult:
+    """Advance ``loop`` over ``n_ticks`` ticks, recording every ``every``-th; the result."""
+    rec = _Recorder(setup.record_ticks(n_ticks, every), loop.dt, loop.batch,
+                    loop.suite.keys if loop.suite is not None else (),
+                    loop.estimator is not None)
+    report_every = max(1, n_ticks // 100)
+    with np.errstate(all="ignore"):     # a diverging robot is a status, not a warning
+        for k in range(n_ticks + 1):
+            loop.decide()
+            slot = rec.slot.get(k)
+            if slot is not None:
+                rec.tick(slot, loop)
+            if k == n_ticks:
+                if slot is not None:
+                    rec.commands[:, slot] = loop.final_input()
+                break
+            loop.integrate()
+            if slot is not None:
+                rec.commands[:, slot] = loop.u_first
+            if progress is not None and (k + 1) % report_every == 0:
+                progress(k + 1, n_ticks)
+    if progress is not None:
+        progress(n_ticks, n_ticks)
+    end_time = np.where(np.isinf(loop.end_time), n_ticks * loop.dt, loop.end_time)
+    end_index = np.where(rec.end_index < 0, len(rec.ticks) - 1, rec.end_index)
+    return SimResult(
+        t=rec.t, states=rec.states, X=rec.XY[:, :, 0].copy(), Y=rec.XY[:, :, 1].copy(),
+        commands=rec.commands, requested=rec.requested, references=rec.references,
+        measurements=rec.meas, estimates=rec.est,
+        status=tuple(str(s) for s in loop.status), end_time=end_time,
+        end_index=end_index, input_unit=loop.model.input_unit, dt=loop.dt,
+        record_every=every, substeps=loop.substeps, fall_limit=loop.limit,
+        description=loop.describe(description), kernel="numpy")
+
+
+# --------------------------------------------------------------------------- public API
+def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
+             reference: Reference = None, substeps: int | None = None, delay_ticks: int = 0,
+             actuator: Actuator | None = None, sensors: Any = None, estimator: Any = None,
+             disturbances: Sequence[ForceDisturbance] = (), params: Any = None,
+             fall_limit: float = math.radians(80.0), record_every: int = 1,
+             progress: Progress | None = None,
+             description: dict[str, Any] | None = None, backend: str = "auto") -> SimResult:
+    """Simulate N robots under a sampled controller (module docstring for the tick order).
+
+    Parameters
+    ----------
+    model : TwipModel or LinearPlant
+        The plant (:func:`twipkit.model.load_model`).
+    controller : Controller
+        Runs every ``controller.dt`` s; ``reset(N)`` is called first.
+    duration : float
+        Simulated time, s; rounded up to whole ticks.
+    x0 : array_like (6,) or (N, 6)
+        Initial state, ``STATE_NAMES`` order, SI units (one row per robot, or shared).
+    reference : callable ``t -> (N, 6) or (6,)``, or array_like (6,) or (N, 6), optional
+        Desired state at each tick (zero by default).
+    substeps : int, optional
+        RK4 substeps per tick; default: the fewest giving a substep <= 1 ms.
+    delay_ticks : int
+        Computation delay, whole ticks: the command computed at tick k is applied from tick
+        k + delay_ticks (zeros before).
+    actuator : Actuator, optional
+        :class:`~twipkit.sim.actuators.TorqueActuator` or
+        :class:`~twipkit.sim.actuators.PWMMotorDriver`; None: the plant gets the command.
+    sensors : SensorSuite or sequence of Sensor, optional
+        Fitted sensors; their readings are recorded and given to the estimator.
+    estimator : Estimator, optional
+        Turns readings into the controller's observation; without one the controller sees
+        the true state (ideal sensing).
+    disturbances : sequence of ForceDisturbance
+        Forces on the body and wheels (:mod:`twipkit.sim.disturbances`), held over each
+        substep at their mid-substep value (exact for switching times on substep
+        boundaries, else the switch moves to the nearest one).
+    params : array_like (19,) or (N, 19), optional
+        Per-robot plant parameters (``PARAM_NAMES`` order); the model's own by default. Use
+        :func:`~twipkit.sim.disturbances.varied_params` for mass/inertia scaling and slope.
+    fall_limit : float
+        |phi| (rad) beyond which a robot has fallen (default 80 deg).
+    record_every : int
+        Record every n-th tick (the final tick is always recorded).
+    progress : callable ``(ticks_done, ticks_total) -> None``, optional
+        Called about 100 times during the run.
+    description : dict, optional
+        Added to the result's description (scenario name, ...).
+    backend : {"auto", "python"}
+        ``"auto"``: the compiled kernel (:mod:`twipkit.sim.engine.compiled`) when it covers
+        the configuration (:func:`~twipkit.sim.engine.compiled.why_not`), else the numpy
+        loop; ``"python"``: always the numpy loop. Same result either way (to rounding);
+        :attr:`SimResult.kernel` says which ran.
+
+    Returns
+    -------
+    SimResult
+        Falling and divergence are statuses in the result, never exceptions.
+
+    Raises
+    ------
+    SimulationError
+        Inconsistent shapes or settings.
+    """
+    dt = float(controller.dt) if isinstance(controller, Controller) else 0.0
+    n_sub = setup.check_substeps(substeps, dt)
+    if backend not in ("auto", "python"):
+        raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
+    if backend == "auto" and dt > 0:
+        from twipkit.sim.engine import compiled
+
+        if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
+                            estimator=estimator) is None:
+            return compiled.run(model, controller, duration=duration, x0=x0,
+                                reference=reference, substeps=n_sub, delay_ticks=delay_ticks,
+                                actuator=actuator, disturbances=disturbances, params=params,
+                                fall_limit=fall_limit, record_every=record_every,
+                                progress=progress, description=description)
+    dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
+                                                          fall_limit, record_every)
+    loop = _Loop(model, controller, dt=dt, x0=x0, reference=reference, delay=delay,
+                 actuator=actuator, sensors=sensors, estimator=estimator,
+                 disturbances=disturbances, params=params, limit=limit, substeps=n_sub,
+                 advance=_advance_rk4)
+    return _run(loop, n_ticks, every, progress, description)
+
+
+def simulate_reference(model: Any, controller: Controller, *, duration: float, x0: Any,
+                       reference: Reference = None, delay_ticks: int = 0,
+                       disturbances: Sequence[ForceDisturbance] = (), params: Any = None,
+                       fall_limit: float = math.radians(80.0), rtol: float = 1e-10,
+                       atol: float = 1e-12, method: str = "DOP853") -> SimResult:
+    """The same sampled loop as :func:`simulate`, integrated adaptively between ticks.
+
+    Ideal sensing and actuation only (stateful sensors and actuators are defined per
+    substep). Each tick interval is integrated by :func:`scipy.integrate.solve_ivp` with the
+    held command, split at disturbance switching times; falls are checked at the end of
+    each tick. Use it to measure :func:`simulate`'s integration error.
+
+    Parameters
+    ----------
+    rtol, atol : float
+        solve_ivp tolerances (defaults 1e-10, 1e-12).
+    method : str
+        solve_ivp method (default ``"DOP853"``).
+
+    Other parameters as :func:`simulate`.
+    """
+    from scipy.integrate import solve_ivp
+
+    breaks = sorted({b for dd in disturbances for b in dd.breakpoints()})
+
+    def advance(rhs: Callable, disturbance: Callable, t: float, y: np.ndarray,
+                act: Actuator, h: float, substeps: int, active: np.ndarray,
+                status: np.ndarray, end_time: np.ndarray, limit: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        u = act.apply(y[:, :N_STATES], h)
+        shape = y.shape
+        edges = [t] + [b for b in breaks if t < b < t + h] + [t + h]
+        y_new = y
+        for a, b in itertools.pairwise(edges):
+            d = disturbance(0.5 * (a + b))    # constant between switching times
+            sol = solve_ivp(lambda tt, z, d=d: rhs(z.reshape(shape), u, d).ravel(), (a, b),
+                            y_new.ravel(), method=method, rtol=rtol, atol=atol)
+            z = sol.y[:, -1] if sol.y.shape[1] else np.full(y.size, np.nan)
+            y_new = z.reshape(shape)
+        y_next, active = _terminate(y, y_new, active, status, end_time, t + h, limit)
+        return y_next, u, u, active
+
+    dt, n_ticks, delay, limit, _ = setup.check_common(controller, duration, delay_ticks,
+                                                      fall_limit, 1)
+    loop = _Loop(model, controller, dt=dt, x0=x0, reference=reference, delay=delay,
+                 actuator=None, sensors=None, estimator=None, disturbances=disturbances,
+                 params=params, limit=limit, substeps=0, advance=advance)
+    return _run(loop, n_ticks, 1, None,
+                {"integrator": f"solve_ivp {method} rtol={rtol:g}"})
+
+
+class Stepper:
+    """Drive the plant tick by tick, with commands from outside or from a controller.
+
+    The same tick loop as :func:`simulate` (module docstring), advanced on request: for
+    Gymnasium environments, software-in-the-loop firmware and system identification.
+
+    Parameters
+    ----------
+    model : TwipModel or LinearPlant
+        The plant.
+    controller : Controller, optional
+        Computes the command when :meth:`advance` is given none (None: commands must be
+        given at every advance).
+    dt : float, optional
+        Tick period, s; the controller's by default (required without a controller; if both
+        are given they must agree).
+    batch : int
+        Number of robots N (x0 and params may instead give N rows).
+    x0 : array_like (6,) or (N, 6)
+        Initial state, ``STATE_NAMES`` order, SI units.
+    actuator, sensors, estimator, disturbances, params, substeps, delay_ticks, fall_limit,
+    reference
+        As for :func:`simulate`. The delay applies to given commands as to the
+        controller's: a command given at tick k reaches the actuator at tick
+        k + delay_ticks. The controller, actuator, sensors and estimator objects hold the
+        run's state: give each Stepper (and each concurrent run) its own.
+
+    Attributes
+    ----------
+    t : float
+        Present time, s (a whole number of ticks).
+    state : numpy.ndarray (N, 6)
+        True state at ``t``.
+    XY : numpy.ndarray (N, 2)
+        World position at ``t``, m.
+    readings : dict of str to numpy.ndarray (N,)
+        The sensors' held readings at ``t`` (empty without sensors).
+    estimate : numpy.ndarray (N, 6) or None
+        The estimator's output at ``t`` (None without an estimator).
+    requested : numpy.ndarray (N, 2)
+        The command requested at the last tick advanced (given or computed), before delay
+        and actuator; zeros before the first advance.
+    applied : numpy.ndarray (N, 2)
+        The plant input over the last substep of the last tick advanced.
+    status : numpy.ndarray (N,) of str
+        ``"ok"``, ``"fallen"`` or ``"diverged"``; a finished robot stays frozen.
+    active : numpy.ndarray (N,) of bool
+        True while a robot's status is ``"ok"``.
+
+    Examples
+    --------
+    >>> s = Stepper(model, dt=0.005, x0=[0, 0, 0, 0, 0.05, 0])    # doctest: +SKIP
+    >>> s.advance(np.zeros((1, 2)), ticks=10); s.t                # doctest: +SKIP
+    0.05
+    """
+
+    def __init__(self, model: Any, controller: Controller | None = None, *,
+                 dt: float | None = None, batch: int = 1, x0: Any,
+                 actuator: Actuator | None = None, sensors: Any = None, estimator: Any = None,
+                 disturbances: Sequence[ForceDisturbance] = (), params: Any = None,
+                 substeps: int | None = None, delay_ticks: int = 0,
+                 fall_limit: float = math.radians(80.0), reference: Reference = None) -> None:
+        if controller is not None:
+            c_dt = setup.check_controller(controller)
+            if dt is not None and not math.isclose(float(dt), c_dt, rel_tol=1e-12):
+                raise SimulationError(f"dt = {dt!r} s disagrees with the controller's period "
+                                      f"{c_dt!r} s; give one or make them agree")
+            dt = c_dt
+        if dt is None:
+            raise SimulationError("give dt (s) or a controller (whose period is the tick)")
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise SimulationError(f"dt must be a positive number of seconds; got {dt!r}"
+                                  ) from None
+        if not (math.isfinite(dt) and dt > 0):
+            raise SimulationError(f"dt must be a positive number of seconds; got {dt!r}")
+        if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+            raise SimulationError(f"batch must be a positive integer; got {batch!r}")
+        delay, limit = setup.check_timing(delay_ticks, fall_limit)
+        self._loop = _Loop(model, controller, dt=dt, x0=x0, reference=reference, delay=delay,
+                           actuator=actuator, sensors=sensors, estimator=estimator,
+                           disturbances=disturbances, params=params, limit=limit,
+                           substeps=setup.check_substeps(substeps, dt), advance=_advance_rk4,
+                           batch=None if batch == 1 else int(batch))
+        with np.errstate(all="ignore"):
+            self._loop.observe()
+
+    @property
+    def batch(self) -> int:
+        """Number of robots N."""
+        return self._loop.batch
+
+    @property
+    def dt(self) -> float:
+        """Tick period, s."""
+        return self._loop.dt
+
+    def reset(self, x0: Any = None) -> None:
+        """Back to t = 0 (sensors re-seeded, controller, estimator and actuator cleared).
+
+        Parameters
+        ----------
+        x0 : array_like (6,) or (N, 6), optional
+            New initial state; the one given at construction by default.
+        """
+        self._loop.reset(x0)
+        with np.errstate(all="ignore"):
+            self._loop.observe()
+
+    def advance(self, commands: Any = None, ticks: int = 1) -> None:
+        """Advance ``ticks`` ticks.
+
+        Parameters
+        ----------
+        commands : array_like (N, 2) or (2,), optional
+            The request held over every one of these ticks, robot input unit (N m or V),
+            in place of the controller's output (through delay and actuator as that would
+            be). None: the controller computes each tick's command.
+        ticks : int
+            Number of ticks (>= 1).
+        """
+        if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 1:
+            raise SimulationError(f"ticks must be a positive integer; got {ticks!r}")
+        loop = self._loop
+        u = None
+        if commands is not None:
+            u = np.asarray(commands, dtype=float)
+            if u.shape == (N_INPUTS,):
+                u = np.broadcast_to(u, (loop.batch, N_INPUTS))
+            u = setup.check_command(u, loop.batch, "commands must have")
+            if not np.all(np.isfinite(u)):
+                raise SimulationError("commands must be finite")
+            u = u.copy()
+        elif loop.controller is None:
+            raise SimulationError("this Stepper has no controller: give commands (N, 2)")
+        with np.errstate(all="ignore"):
+            for _ in range(int(ticks)):
+                loop.decide(u)
+                loop.integrate()
+                loop.observe()
+
+    @property
+    def t(self) -> float:
+        """Present time, s."""
+        return self._loop.t
+
+    @property
+    def state(self) -> np.ndarray:
+        """True state (N, 6) at :attr:`t`."""
+        return self._loop.y[:, :N_STATES].copy()
+
+    @property
+    def XY(self) -> np.ndarray:
+        """World position (N, 2) at :attr:`t`, m."""
+        return self._loop.y[:, N_STATES:].copy()
+
+    @property
+    def readings(self) -> dict[str, np.ndarray]:
+        """Held sensor readings at :attr:`t`, key -> (N,)."""
+        return {k: np.array(v, dtype=float) for k, v in self._loop.readings.items()}
+
+    @property
+    def estimate(self) -> np.ndarray | None:
+        """The estimator's state estimate (N, 6) at :attr:`t`, or None."""
+        if self._loop.estimator is None:
+            return None
+        return np.array(self._loop.observation, dtype=float)
+
+    @property
+    def requested(self) -> np.ndarray:
+        """The request (N, 2) of the last tick advanced."""
+        return np.array(self._loop.u_req, dtype=float)
+
+    @property
+    def applied(self) -> np.ndarray:
+        """The plant input (N, 2) over the last substep of the last tick advanced."""
+        return np.array(self._loop.u_prev_applied, dtype=float)
+
+    @property
+    def status(self) -> np.ndarray:
+        """Per robot ``"ok"``, ``"fallen"`` or ``"diverged"``, (N,) str."""
+        return np.array([str(s) for s in self._loop.status])
+
+    @property
+    def active(self) -> np.ndarray:
+        """(N,) bool: still running."""
+        return self._loop.active.copy()
+
+    @property
+    def end_time(self) -> np.ndarray:
+        """(N,) s: when each finished robot stopped (inf while it runs)."""
+        return self._loop.end_time.copy()
+
