@@ -5,7 +5,8 @@
 
 Writes ``benchmarks/results.json`` and prints the table. Sections:
 
-(a) scenario S -- seed 000's tracking run (20 s, 1 kHz, nonlinear muhammad2013 plant, the
+(a) scenario S -- Muhammad et al. (2013)'s tracking run (20 s, 1 kHz, nonlinear muhammad2013 plant,
+the
     conventional pole-placement gains K_1/N_1, reference x = 5 t, v = 5, psi = pi/18, x0 phi =
     pi/6): twipkit compiled and plain, python-control ``interconnect`` +
     ``input_output_response``, SciPy ``solve_ivp`` RK45; wall time (median) and the error
@@ -130,8 +131,8 @@ def scenario_s(repeats: int, plain_repeats: int) -> dict[str, Any]:
     err_pc = float(np.max(np.abs(np.asarray(resp.states) - tight.y)))
     err_rk45 = float(np.max(np.abs(sol.y - tight.y)))
     return {
-        "description": "seed 000 tracking run, 20 s at 1 kHz, 20,001 points; error = max "
-                       "|state - reference| over the six states (m, rad, ...) and all points",
+        "description": "Muhammad et al. 2013 tracking run, 20 s at 1 kHz, 20,001 points; error = "
+                       "max |state - reference| over the six states (m, rad, ...) and all points",
         "twipkit_compiled_ramp_s": t_ramp,
         "twipkit_compiled_callable_s": t_call,
         "twipkit_plain_s": t_plain,

@@ -58,8 +58,8 @@ def test_pwm_duty_quantised_to_bits(motor_robot):
 
 
 def test_applied_voltage_uses_actual_battery(motor_robot):
-    """The firmware scales by the nominal 12 V; a battery at 10.5 V delivers less (seed 003's
-    dependence on the battery voltage)."""
+    """The firmware scales by the nominal 12 V; a battery at 10.5 V delivers less (the Arduino
+    adaptive-PD robot's dependence on the battery voltage)."""
     drv = PWMMotorDriver(nominal_voltage=12.0, battery_voltage=10.5, pwm_bits=None)
     drv.reset(1, model=motor_robot)
     drv.set_request(np.array([[12.0, 6.0]]))

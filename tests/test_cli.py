@@ -8,7 +8,7 @@ import sys
 import pytest
 from typer.testing import CliRunner
 
-from tests.reference.seed000 import A_TABLE
+from tests.reference.muhammad2013 import A_TABLE
 from twipkit.cli import app, parse_assignments
 
 runner = CliRunner()
@@ -19,7 +19,8 @@ def run(*args: str):
 
 
 def test_linearize_json_prints_model_4():
-    """Done-when of issue 2: `--at phi=10deg,phi_dot=6 --method sector` is seed 000's model 4."""
+    """Done-when of issue 2: `--at phi=10deg,phi_dot=6 --method sector` is
+    Muhammad et al. (2013)'s model 4."""
     result = run("linearize", "muhammad2013", "--at", "phi=10deg,phi_dot=6", "--method",
                  "sector", "--format", "json")
     assert result.exit_code == 0, result.output
@@ -30,7 +31,8 @@ def test_linearize_json_prints_model_4():
     assert data["operating_point"]["phi"] == pytest.approx(math.pi / 18)
     row = next(r for r in A_TABLE if r[0] == 4)
     A = data["A"]
-    # seed 000 model 4 (published-values.md); tolerance as in test_seed000_models.py
+    # Muhammad et al. 2013 model 4 (published-values.md); tolerance as in
+    # test_muhammad2013_models.py
     assert A[1][4] == pytest.approx(-row[3], rel=5e-4)
     assert A[1][5] == pytest.approx(row[4], rel=5e-4)
     assert A[5][4] == pytest.approx(row[5], rel=5e-4)
@@ -85,9 +87,10 @@ def test_parse_assignments_degrees():
         {"phi": math.pi / 18, "phi_dot": 6.0})
 
 
-def test_design_pole_placement_prints_seed000_k4():
-    """Done-when of issue 3: the CLI prints K_4 of seed 000 (section IV, published-values.md)."""
-    from twipkit.studies.published import SEED000_GAIN_ORDER, SEED000_K
+def test_design_pole_placement_prints_muhammad2013_k4():
+    """Done-when of issue 3: the CLI prints K_4 of Muhammad et al. 2013 (section IV)."""
+    from twipkit.studies.published.muhammad2013 import GAIN_ORDER
+    from twipkit.studies.published.muhammad2013 import K as K_PRINTED
 
     result = run("design", "pole-placement", "muhammad2013", "--at", "phi=10deg,phi_dot=6",
                  "--method", "sector", "--poles", "-0.4+0.5458j,-0.4-0.5458j,-4,-4,-8,-8",
@@ -97,9 +100,9 @@ def test_design_pole_placement_prints_seed000_k4():
     assert {"states", "inputs", "K", "N", "closed_loop_poles"} <= set(data)
     K = data["K"]
     for wheel in (0, 1):
-        ours = [abs(K[wheel][i]) for i in SEED000_GAIN_ORDER]
+        ours = [abs(K[wheel][i]) for i in GAIN_ORDER]
         # 5e-4: 4 significant digits of the printed gains (see test_state_feedback.py)
-        assert ours == pytest.approx(SEED000_K[3], rel=5e-4)
+        assert ours == pytest.approx(K_PRINTED[3], rel=5e-4)
     assert sorted(p[0] for p in data["closed_loop_poles"]) == pytest.approx(
         [-8, -8, -4, -4, -0.4, -0.4], abs=1e-6)
 
@@ -159,9 +162,9 @@ def test_reproduce_list_and_unknown():
 
 
 def test_design_state_feedback_with_a_given_gain():
-    """Seed 002's printed LQR gain (one stabilising sign pattern) through --K: its closed-loop
-    poles are those test_seed000_models.py computes by hand (yaw pair within 1 % of the
-    printed -44.1030, -2.2389)."""
+    """Lee, Kim and Kwak's printed LQR gain (one stabilising sign pattern) through --K: its
+    closed-loop poles are those test_muhammad2013_models.py computes by hand (yaw pair within 1 % of
+    the printed -44.1030, -2.2389)."""
     left = "-3.1623,-4.1756,-1.5811,-0.7481,-11.7320,-2.0908"
     right = "-3.1623,-4.1756,1.5811,0.7481,-11.7320,-2.0908"
     result = run("design", "state-feedback", "lee_kaist", "--K", f"{left};{right}",

@@ -22,11 +22,11 @@ from twipkit.sim.sensors import Gyro
 
 needs_numba = pytest.mark.skipif(not compiled.NUMBA_AVAILABLE, reason="numba not installed")
 
-# Agreement bound. The compiled kernel uses fused multiply-adds and reciprocal division
-# (fastmath without reassociation or nnan/ninf) and libm's sin/cos where numpy uses its own
-# SIMD ones: each operation rounds differently at 1e-16 relative. Through a stable closed
-# loop these stay below 1e-12 relative to the signal's size (seed 000's 20 s tracking run
-# measured 3e-14 m on x = 100 m).
+# Agreement bound. The compiled kernel uses fused multiply-adds and reciprocal division (fastmath
+# without reassociation or nnan/ninf) and libm's sin/cos where numpy uses its own SIMD ones: each
+# operation rounds differently at 1e-16 relative. Through a stable closed loop these stay below
+# 1e-12 relative to the signal's size (Muhammad et al. (2013)'s 20 s tracking run measured 3e-14 m
+# on x = 100 m).
 RTOL = 1e-11
 
 
@@ -52,7 +52,7 @@ def both(model, controller, **kw):
 
 
 @pytest.fixture(scope="module")
-def seed000():
+def muhammad():
     return load_model("muhammad2013")
 
 
@@ -67,30 +67,30 @@ X0 = [0.0, 0.0, 0.0, 0.0, math.pi / 6, 0.0]
 
 
 @needs_numba
-def test_seed000_tracking_run_agrees(seed000):
-    ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
-    a, b = both(seed000, ctrl, duration=3.0, x0=X0, reference=TRACK)
+def test_muhammad2013_tracking_run_agrees(muhammad):
+    ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
+    a, b = both(muhammad, ctrl, duration=3.0, x0=X0, reference=TRACK)
     assert_same(a, b)
     # a plain callable reference (tabulated per tick) gives the same run
-    c = simulate(seed000, ctrl, duration=3.0, x0=X0, reference=lambda t: TRACK(t))
+    c = simulate(muhammad, ctrl, duration=3.0, x0=X0, reference=lambda t: TRACK(t))
     assert_same(c, b)
 
 
 @needs_numba
 @pytest.mark.parametrize("interpolation", ["nearest", "linear"])
-def test_scheduled_controller_agrees(seed000, interpolation):
-    ctrl = build_controller(seed000, {"kind": "scheduled", "interpolation": interpolation},
+def test_scheduled_controller_agrees(muhammad, interpolation):
+    ctrl = build_controller(muhammad, {"kind": "scheduled", "interpolation": interpolation},
                             1e-3)
     x0 = np.array([X0, [0.0, 0.0, 0.0, 0.0, 0.4, -1.0]])
-    a, b = both(seed000, ctrl, duration=2.0, x0=x0, reference=TRACK, record_every=7)
+    a, b = both(muhammad, ctrl, duration=2.0, x0=x0, reference=TRACK, record_every=7)
     assert_same(a, b)
 
 
 @needs_numba
-def test_batch_params_disturbances_delay_torque_lag_and_falls(seed000):
-    ctrl = build_controller(seed000, {"kind": "conventional"}, 2e-3)
+def test_batch_params_disturbances_delay_torque_lag_and_falls(muhammad):
+    ctrl = build_controller(muhammad, {"kind": "conventional"}, 2e-3)
     n = 6
-    params = varied_params(seed000.param_vector(), mass_scale=np.linspace(1, 2, n),
+    params = varied_params(muhammad.param_vector(), mass_scale=np.linspace(1, 2, n),
                            slope=np.linspace(0.0, 0.05, n))
     x0 = np.zeros((n, 6))
     x0[:, 4] = np.linspace(-0.3, 0.3, n)
@@ -99,7 +99,7 @@ def test_batch_params_disturbances_delay_torque_lag_and_falls(seed000):
     dist = [force_pulse(start=0.5, duration=0.1, force=np.linspace(-20, 20, n)),
             force_step(start=1.0, force=3.0, on="left")]
     act = TorqueActuator(torque_limit=4.0, time_constant=0.01)
-    a, b = both(seed000, ctrl, duration=2.0, x0=x0, params=params, disturbances=dist,
+    a, b = both(muhammad, ctrl, duration=2.0, x0=x0, params=params, disturbances=dist,
                 actuator=act, delay_ticks=3, substeps=3, fall_limit=math.radians(75))
     assert_same(a, b)
     assert "fallen" in a.status and a.status[-1] == "fallen"
@@ -118,17 +118,17 @@ def test_pid_family_with_pwm_driver_agrees(arduino, gains):
 
 
 @needs_numba
-def test_pid_si_immediate_rate_and_state_written_back(seed000):
+def test_pid_si_immediate_rate_and_state_written_back(muhammad):
     cfg = {"kind": "pid", "gains": {"kp": 60.0, "ki": 5.0, "kd": 4.0}, "units": "si",
            "output_limit": 8.0, "speed_loop": {"kp": 0.2, "ki": 0.05, "error_limit": 0.5,
                                                "tilt_limit": 0.2},
            "yaw_loop": {"kp": 2.0, "kd": 0.5}, "derivative": "rate", "indexing": "immediate"}
-    ctrl = build_controller(seed000, cfg, 1e-3)
+    ctrl = build_controller(muhammad, cfg, 1e-3)
     assert isinstance(ctrl, PIDBalanceController)
     ref = np.array([0.0, 0.5, 0.3, 0.0, 0.0, 0.0])
-    a = simulate(seed000, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref)
+    a = simulate(muhammad, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref)
     integral = ctrl._balance_pid.integral.copy()
-    b = simulate(seed000, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref,
+    b = simulate(muhammad, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref,
                  backend="python")
     assert_same(a, b)
     np.testing.assert_allclose(integral, ctrl._balance_pid.integral, rtol=1e-9, atol=1e-12)
@@ -142,31 +142,31 @@ class UserController(Controller):
         return np.zeros((self.batch, 2))
 
 
-def test_dispatch_picks_compiled_when_possible_plain_otherwise(seed000, monkeypatch):
-    ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
+def test_dispatch_picks_compiled_when_possible_plain_otherwise(muhammad, monkeypatch):
+    ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     expected = None if compiled.NUMBA_AVAILABLE else "numba"
-    reason = compiled.why_not(seed000, ctrl)
+    reason = compiled.why_not(muhammad, ctrl)
     assert reason is None if expected is None else "numba" in reason
-    assert "UserController" in compiled.why_not(seed000, UserController(dt=1e-3)) or \
+    assert "UserController" in compiled.why_not(muhammad, UserController(dt=1e-3)) or \
         not compiled.NUMBA_AVAILABLE
-    assert compiled.why_not(seed000, ctrl, sensors=[Gyro(rate_hz=None)]) is not None
+    assert compiled.why_not(muhammad, ctrl, sensors=[Gyro(rate_hz=None)]) is not None
 
     calls = []
     real = compiled.run
     monkeypatch.setattr(compiled, "run", lambda *a, **k: calls.append(1) or real(*a, **k))
-    simulate(seed000, UserController(dt=1e-3), duration=0.01, x0=X0)
+    simulate(muhammad, UserController(dt=1e-3), duration=0.01, x0=X0)
     assert calls == []
-    simulate(seed000, ctrl, duration=0.01, x0=X0, backend="python")
+    simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="python")
     assert calls == []
-    simulate(seed000, ctrl, duration=0.01, x0=X0)
+    simulate(muhammad, ctrl, duration=0.01, x0=X0)
     assert calls == ([1] if compiled.NUMBA_AVAILABLE else [])
 
 
-def test_forced_plain_path_when_numba_is_missing(seed000, monkeypatch):
+def test_forced_plain_path_when_numba_is_missing(muhammad, monkeypatch):
     monkeypatch.setattr(compiled, "NUMBA_AVAILABLE", False)
-    ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
-    assert "numba" in compiled.why_not(seed000, ctrl)
-    res = simulate(seed000, ctrl, duration=0.05, x0=X0, reference=TRACK)
+    ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
+    assert "numba" in compiled.why_not(muhammad, ctrl)
+    res = simulate(muhammad, ctrl, duration=0.05, x0=X0, reference=TRACK)
     assert res.status == ("ok",) and res.states.shape == (1, 51, 6)
 
 
@@ -190,12 +190,12 @@ print(r.status[0], r.states.shape)
     assert out.stdout.split() == ["ok", "(1,", "51,", "6)"]
 
 
-def test_bad_backend_is_an_error(seed000):
+def test_bad_backend_is_an_error(muhammad):
     from twipkit.errors import SimulationError
 
-    ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
+    ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     with pytest.raises(SimulationError, match="backend must be"):
-        simulate(seed000, ctrl, duration=0.01, x0=X0, backend="gpu")
+        simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="gpu")
 
 
 # ------------------------------------------------------------------ the block (SIMD) kernel
@@ -226,15 +226,15 @@ def _count_block_calls(monkeypatch, name):
 
 
 @needs_numba
-def test_block_kernel_agrees_batch_params_slope_limit_falls(seed000, monkeypatch):
+def test_block_kernel_agrees_batch_params_slope_limit_falls(muhammad, monkeypatch):
     """70 robots: two full blocks of 32 lanes (the SIMD loop) and a block of 6 (its scalar
     remainder), per-robot mass and slope, a torque limit, one robot starting beyond the fall
     limit and some falling, a shared callable reference (tabulated): the plain path's result
     to RTOL (measured 6e-16 relative on this run)."""
-    ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
+    ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     n = 70
     rng = np.random.default_rng(5)
-    params = varied_params(seed000.param_vector(), mass_scale=rng.uniform(0.7, 1.5, n),
+    params = varied_params(muhammad.param_vector(), mass_scale=rng.uniform(0.7, 1.5, n),
                            slope=np.where(np.arange(n) % 3 == 0, 0.0, rng.uniform(-0.05, 0.05, n)))
     x0 = np.zeros((n, 6))
     x0[:, 4] = rng.uniform(-0.5, 0.5, n)
@@ -246,7 +246,7 @@ def test_block_kernel_agrees_batch_params_slope_limit_falls(seed000, monkeypatch
     kw = dict(duration=1.5, x0=x0, params=params, actuator=act, record_every=7,
               reference=lambda t: np.array([0.5 * t, 0.5, 0.1 * t, 0.1, 0.0, 0.0]),
               fall_limit=math.radians(75))
-    a, b = both(seed000, ctrl, **kw)
+    a, b = both(muhammad, ctrl, **kw)
     assert calls
     assert_same(a, b)
     assert a.status[3] == "fallen" and a.end_time[3] == 0.0
@@ -274,8 +274,8 @@ def test_block_kernel_agrees_voltage_inputs_ramp_per_robot(arduino, monkeypatch)
 
 
 @needs_numba
-def test_block_kernel_covers_what_it_claims(seed000):
-    ctrl = build_controller(seed000, {"kind": "conventional"}, 1e-3)
+def test_block_kernel_covers_what_it_claims(muhammad):
+    ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     code, _ = compiled._controller_code(ctrl)
     carr = compiled._controller_arrays(code, ctrl)
     ideal = compiled._IDEAL
@@ -285,8 +285,8 @@ def test_block_kernel_covers_what_it_claims(seed000):
     assert "lag" in compiled._block_reason(code, carr, compiled._TORQUE,
                                            TorqueActuator(torque_limit=1.0, time_constant=0.1),
                                            0, 0, False)
-    pid = build_controller(seed000, {"kind": "pid", "gains": {"kp": 1.0, "ki": 0.0, "kd": 0.1},
-                                     "units": "si"}, 1e-3)
+    pid = build_controller(muhammad, {"kind": "pid", "gains": {"kp": 1.0, "ki": 0.0, "kd": 0.1},
+                                      "units": "si"}, 1e-3)
     pcode, _ = compiled._controller_code(pid)
     assert "state feedback" in compiled._block_reason(
         pcode, compiled._controller_arrays(pcode, pid), ideal, None, 0, 0, False)

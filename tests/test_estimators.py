@@ -1,4 +1,5 @@
-"""Estimators: seed 003's complementary filter, wheel odometry, tilt/bias Kalman, LQG observer."""
+"""Estimators: complementary filter (the Arduino adaptive-PD robot's), wheel odometry, Kalman,
+LQG."""
 
 from __future__ import annotations
 
@@ -113,11 +114,12 @@ def _predicted_response(a: float, f: float, tau_g: float) -> complex:
     return (a * DT * gyro + (1 - a)) / (1 - a * zi)
 
 
-def test_delay_distortion_trade_off_across_seed003_coefficients() -> None:
-    # seed 003 compares a = 0.90, 0.85, 0.80, 0.75 (Figs. 8-11): larger a, more delay, less
-    # distortion. Synthetic signals: a 1 Hz, 0.1 rad tilt swing seen by a gyro band-limited to
-    # 7 Hz (seed 002's gyro bandwidth) and an exact accelerometer (for the delay), and an
-    # upright robot whose accelerometer carries white "linear acceleration" noise (distortion).
+def test_delay_distortion_trade_off_across_adaptive_pd_coefficients() -> None:
+    # the Arduino adaptive-PD paper compares a = 0.90, 0.85, 0.80, 0.75 (Figs. 8-11): larger a, more
+    # delay, less distortion. Synthetic signals: a 1 Hz, 0.1 rad tilt swing seen by a gyro
+    # band-limited to 7 Hz (Lee, Kim and Kwak's gyro bandwidth) and an exact accelerometer (for the
+    # delay), and an upright robot whose accelerometer carries white "linear acceleration" noise
+    # (distortion).
     f, amp, tau_g = 1.0, 0.1, 1 / (2 * math.pi * 7.0)
     t = np.arange(0, 10, DT)
     phi = amp * np.sin(2 * math.pi * f * t)
@@ -216,7 +218,7 @@ def test_complementary_estimator_full_state_from_exact_sensors() -> None:
 
 
 def test_direct_estimator_uses_the_readings_as_read() -> None:
-    """Seed 002's sensing: phi is the tilt reading and phi_dot the gyro reading, unfiltered
+    """Lee, Kim and Kwak's sensing: phi is the tilt reading and phi_dot the gyro reading, unfiltered
     (noise and all), and x, v, psi, psi_dot are WheelOdometry's on the same readings."""
     rng = np.random.default_rng(3)
     t = np.arange(0, 2, DT)
@@ -322,10 +324,10 @@ SENSORS = ("wheel_left", "wheel_right", "gyro_pitch", "tilt")
 
 
 def _observer(dt: float = DT, **kwargs) -> LinearKalmanObserver:
-    model = load_robot("lee_kaist")                # seed 002's published linear model
+    model = load_robot("lee_kaist")                # Lee, Kim and Kwak's published linear model
     variances = odometry_variances(counts_per_rev=1024, wheel_radius=R_WHEEL,
                                    half_track=L_HALF)
-    variances.update({"phi": math.radians(0.05) ** 2,          # seed 002's tilt sensor
+    variances.update({"phi": math.radians(0.05) ** 2,          # Lee, Kim and Kwak's tilt sensor
                       "phi_dot": math.radians(0.1) ** 2})      # and its gyro resolution
     options = {"model": model, "dt": dt, "sensors": SENSORS,
                "process_covariance": {"x": 1e-8, "v": 1e-6, "psi": 1e-8, "psi_dot": 1e-6,
@@ -359,7 +361,7 @@ def _sensor_readings(x: np.ndarray, rng: np.random.Generator | None) -> dict[str
 
 
 @pytest.mark.parametrize("noisy", [False, True])
-def test_lqg_observer_estimate_converges_on_seed002_model(noisy: bool) -> None:
+def test_lqg_observer_estimate_converges_on_lee_kaist_model(noisy: bool) -> None:
     obs = _observer()
     assert obs.outputs == ("x", "psi", "phi", "phi_dot")
     assert np.max(np.abs(obs.poles)) < 1.0
@@ -385,7 +387,7 @@ def test_lqg_observer_estimate_converges_on_seed002_model(noisy: bool) -> None:
         # per 10 ms tick) down to rounding (measured 2e-13 after 3 s)
         assert np.all(errors[-1] < 1e-8)
     else:
-        # quantised 1024-count encoders and seed 002's sensor noise; measured after 3 s:
+        # quantised 1024-count encoders and Lee, Kim and Kwak's sensor noise; measured after 3 s:
         # x 1.4e-4 m, v 1.2e-3 m/s, psi 2.8e-4 rad, phi 5.2e-4 rad, phi_dot 3.3e-3 rad/s
         assert errors[-1, X] < 1e-3 and errors[-1, V] < 0.01
         assert errors[-1, PSI] < 2e-3 and errors[-1, PSI_DOT] < 0.02

@@ -23,7 +23,7 @@ def test_spec_and_explicit_poles_give_the_same_design():
                          1e-3)
     b = build_controller(MODEL, {"kind": "pole-placement", "poles": [
         [-0.4, 0.5458], [-0.4, -0.5458], -4, -4, -8, -8]}, 1e-3)
-    # seed 000 eq. 24-26 round the dominant pair to 4 digits: -0.4 +/- 0.5458j
+    # Muhammad et al. 2013, eq. 24-26 round the dominant pair to 4 digits: -0.4 +/- 0.5458j
     assert a.design.K == pytest.approx(b.design.K, rel=1e-3)
 
 
@@ -60,40 +60,41 @@ def test_estimators():
 
 
 # ------------------------------------------------------------------ a given gain
-LINEAR = load_model("lee_kaist")      # seed 002's published linear model (no params)
-# seed 002 eq. 8 with the sign pattern that stabilises the printed model (rows left, right)
-K_SEED002 = np.array([[-3.1623, -4.1756, -1.5811, -0.7481, -11.732, -2.0988],
-                      [-3.1623, -4.1756, 1.5811, 0.7481, -11.732, -2.0908]])
+LINEAR = load_model("lee_kaist")      # Lee, Kim and Kwak's published linear model (no params)
+# Lee, Kim and Kwak (KAIST), eq. 8 with the sign pattern that stabilises the printed model (rows
+# left, right)
+K_LEE_KAIST = np.array([[-3.1623, -4.1756, -1.5811, -0.7481, -11.732, -2.0988],
+                        [-3.1623, -4.1756, 1.5811, 0.7481, -11.732, -2.0908]])
 
 
 def test_state_feedback_runs_the_given_gain():
     """kind state-feedback: K as given; N by eq. 21 (the designs' default) unless given or
     told otherwise; closed-loop poles eig(A - B K) on the model's linearisation."""
-    ctrl = build_controller(LINEAR, {"kind": "state-feedback", "K": K_SEED002.tolist()}, 5e-3)
+    ctrl = build_controller(LINEAR, {"kind": "state-feedback", "K": K_LEE_KAIST.tolist()}, 5e-3)
     d = ctrl.design
     lin = LINEAR.linearize()
-    np.testing.assert_array_equal(d.K, K_SEED002)
-    np.testing.assert_allclose(d.N, reference_gain(lin.A, lin.B, K_SEED002), rtol=0,
+    np.testing.assert_array_equal(d.K, K_LEE_KAIST)
+    np.testing.assert_allclose(d.N, reference_gain(lin.A, lin.B, K_LEE_KAIST), rtol=0,
                                atol=1e-12)
     np.testing.assert_allclose(np.sort_complex(d.closed_loop_poles),
-                               np.sort_complex(np.linalg.eigvals(lin.A - lin.B @ K_SEED002)),
+                               np.sort_complex(np.linalg.eigvals(lin.A - lin.B @ K_LEE_KAIST)),
                                rtol=1e-12)
     assert d.closed_loop_poles.real.max() < 0        # the printed gain stabilises it
     assert (ctrl.kind, d.method, d.reference_scaling) == ("state-feedback", "given", "eq21")
     assert ctrl.describe()["kind"] == "state-feedback"
     # u = -K x + N r, per robot
     x = np.array([[0.1, 0.0, 0.05, 0.0, 0.02, -0.1]])
-    np.testing.assert_allclose(ctrl.step(0.0, x, np.zeros((1, 6))), -x @ K_SEED002.T,
+    np.testing.assert_allclose(ctrl.step(0.0, x, np.zeros((1, 6))), -x @ K_LEE_KAIST.T,
                                rtol=1e-12)
 
     N = np.arange(12.0).reshape(2, 6)
-    given = build_controller(LINEAR, {"kind": "state-feedback", "K": K_SEED002.tolist(),
+    given = build_controller(LINEAR, {"kind": "state-feedback", "K": K_LEE_KAIST.tolist(),
                                       "N": N.tolist()}, 5e-3).design
     np.testing.assert_array_equal(given.N, N)
     assert given.reference_scaling == "given"
-    steady = build_controller(LINEAR, {"kind": "state-feedback", "K": K_SEED002.tolist(),
+    steady = build_controller(LINEAR, {"kind": "state-feedback", "K": K_LEE_KAIST.tolist(),
                                        "reference_scaling": "steady-state"}, 5e-3).design
-    np.testing.assert_allclose(steady.N, reference_gain(lin.A, lin.B, K_SEED002,
+    np.testing.assert_allclose(steady.N, reference_gain(lin.A, lin.B, K_LEE_KAIST,
                                                         scaling="steady-state"), atol=1e-12)
 
 
@@ -137,25 +138,25 @@ def test_design_from_gains_rejects_a_wrong_shape():
 
 
 # ------------------------------------------------------------------ estimators
-SEED002_KEYS = ("tilt", "gyro_pitch", "gyro_yaw", "wheel_left", "wheel_right")
+LEE_KAIST_KEYS = ("tilt", "gyro_pitch", "gyro_yaw", "wheel_left", "wheel_right")
 
 
 def test_direct_estimator_on_a_published_linear_model_takes_geometry_from_options():
     est = build_estimator(LINEAR, {"kind": "direct", "tilt_source": "tilt",
                                    "wheel_radius": 0.073, "half_track": 0.15}, 5e-3,
-                          SEED002_KEYS)
+                          LEE_KAIST_KEYS)
     assert isinstance(est, DirectEstimator)
     assert (est.odometry.radius, est.odometry.half_track) == (0.073, 0.15)
     # a physical robot's own geometry is used
-    phys = build_estimator(MODEL, {"kind": "direct"}, 5e-3, SEED002_KEYS)
+    phys = build_estimator(MODEL, {"kind": "direct"}, 5e-3, LEE_KAIST_KEYS)
     assert phys.odometry.radius == MODEL.params.wheel_radius
     # the other odometry estimators take the same options
     comp = build_estimator(LINEAR, {"kind": "complementary", "wheel_radius": 0.073,
-                                    "half_track": 0.15}, 5e-3, SEED002_KEYS)
+                                    "half_track": 0.15}, 5e-3, LEE_KAIST_KEYS)
     assert comp.odometry.radius == 0.073
     # no encoders, no geometry needed
     assert build_estimator(LINEAR, {"kind": "direct", "encoders": False}, 5e-3,
-                           SEED002_KEYS).odometry is None
+                           LEE_KAIST_KEYS).odometry is None
 
 
 @pytest.mark.parametrize(
@@ -171,4 +172,4 @@ def test_direct_estimator_on_a_published_linear_model_takes_geometry_from_option
 )
 def test_estimator_geometry_errors(model, options, message):
     with pytest.raises(ConfigError, match=message):
-        build_estimator(model, {"kind": "direct", **options}, 5e-3, SEED002_KEYS)
+        build_estimator(model, {"kind": "direct", **options}, 5e-3, LEE_KAIST_KEYS)

@@ -79,10 +79,10 @@ def test_offset_and_scale_do_not_change_the_metrics() -> None:
 
 
 def test_start_away_from_target_overshoot_is_relative_to_initial_offset() -> None:
-    # seed 000's tilt: released at pi/6, regulated back to 0; the swing past zero is the
-    # overshoot, as a percentage of the initial deviation pi/6
+    # Muhammad et al. (2013)'s tilt: released at pi/6, regulated back to 0; the swing past zero is
+    # the overshoot, as a percentage of the initial deviation pi/6
     phi0 = math.pi / 6
-    zeta = 0.5912                                     # seed 000's specification
+    zeta = 0.5912                                     # Muhammad et al. (2013)'s specification
     phi = phi0 * (1 - second_order(T, zeta, 0.6767))
     m = step_metrics(T, phi, target=0.0)
     assert m.initial == pytest.approx(phi0)

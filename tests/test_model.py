@@ -50,7 +50,8 @@ def lagrange():
 
 
 def test_kane_equals_lagrange_with_every_term(lagrange):
-    """Seed 002 checked Kane against Lagrange; so do we, with motors, friction and a slope.
+    """Lee, Kim and Kwak (KAIST) checked Kane against Lagrange; so do we, with motors, friction and
+    a slope.
 
     The Lagrange derivation uses six coordinates and three constraint multipliers, Kane's
     the three independent speeds; agreement to 1e-9 (relative) is round-off level.
@@ -85,7 +86,8 @@ def test_generated_code_is_what_the_generator_writes():
             f"generated/{kind}.py is stale: run python -m twipkit.model.codegen")
 
 
-@pytest.mark.parametrize("params", [BASE, TORQUE_FULL, FULL], ids=["seed000", "torque", "motor"])
+@pytest.mark.parametrize("params", [BASE, TORQUE_FULL, FULL],
+                         ids=["muhammad2013", "torque", "motor"])
 def test_jacobian_matches_central_differences(params):
     model = load_model(params)
     rng = np.random.default_rng(2)
@@ -222,12 +224,12 @@ def test_upright_model_is_controllable_and_converts_to_python_control():
 
 
 @pytest.mark.parametrize("params", [BASE, TORQUE_FULL, FULL, dataclasses.replace(FULL, slope=0.0)],
-                         ids=["seed000", "torque", "motor", "motor-level"])
+                         ids=["muhammad2013", "torque", "motor", "motor-level"])
 def test_hoisted_and_level_ground_accelerations_equal_the_general_ones(params):
-    """accelerations_sloped (parameter-only subexpressions hoisted into constants_sloped) and,
-    at slope 0, accelerations_level (alpha = 0 substituted symbolically) are the same
-    function as accelerations; only the rounding differs. Measured: 1.3e-15 relative to
-    1 + |a| for seed 000, 2.3e-14 with motors (back-EMF terms ~ K_e N_g^2 / R that cancel)."""
+    """accelerations_sloped (parameter-only subexpressions hoisted into constants_sloped) and, at
+    slope 0, accelerations_level (alpha = 0 substituted symbolically) are the same function as
+    accelerations; only the rounding differs. Measured: 1.3e-15 relative to 1 + |a| for Muhammad et
+    al. 2013, 2.3e-14 with motors (back-EMF terms ~ K_e N_g^2 / R that cancel)."""
     model = load_model(params)
     gen, p = model.generated, model.param_vector()
     rng = np.random.default_rng(3)

@@ -23,11 +23,13 @@ def test_presets_listed_and_cite_sources():
     for name in list_presets():
         robot = load_robot(name)
         source = robot.source
-        assert "seed 00" in source, f"{name} must cite its seed paper"
+        # a paper is named by its authors (and year), never by an internal label ("seed N")
+        assert source.strip() and "seed" not in source.lower(), f"{name} must cite its paper"
 
 
 def test_muhammad2013_matches_table_i():
-    # seed 000 Table I; wheels as uniform discs (m r^2/2, m r^2/4), roll inertia = yaw inertia.
+    # Muhammad et al. 2013, Table I; wheels as uniform discs (m r^2/2, m r^2/4), roll
+    # inertia = yaw inertia.
     p = load_params("muhammad2013")
     assert (p.body_mass, p.wheel_mass, p.half_track, p.wheel_radius) == (15.0, 0.42, 0.20, 0.106)
     assert (p.inertia_yaw, p.inertia_pitch, p.com_height, p.gravity) == (0.63, 1.12, 0.212, 9.81)
@@ -40,7 +42,7 @@ def test_muhammad2013_matches_table_i():
 def test_arduino_preset_has_motor_from_the_paper_and_states_assumptions():
     p = load_params("arduino_pd")
     assert p.motor is not None and p.motor.gear_ratio == 46.0 and p.motor.voltage_limit == 12.0
-    # back-EMF constant from the rated 6118 rpm at 24 V (seed 003)
+    # back-EMF constant from the rated 6118 rpm at 24 V (the Arduino adaptive-PD paper)
     assert math.isclose(p.motor.back_emf_constant, 24 / (6118 * 2 * math.pi / 60), rel_tol=2e-3)
     assert any("ASSUMED" in note for note in p.notes)
 

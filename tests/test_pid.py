@@ -1,4 +1,5 @@
-"""PID family of seed 003 (twipkit.control.pid): eq. 3-6, saturation, adaptive PD, loops, sign."""
+"""PID family of the Arduino adaptive-PD robot (twipkit.control.pid): eq. 3-6, adaptive PD,
+loops."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 
 from twipkit.control.base import Controller
 from twipkit.control.pid import (
-    SEED003_KINDS,
+    ADAPTIVE_PD_KINDS,
     ControllerUnits,
     DiscretePID,
     PIDBalanceController,
@@ -18,8 +19,8 @@ from twipkit.control.pid import (
     TwoLevelSchedule,
     TwoLevelSwitch,
     YawLoop,
-    seed003_controller,
-    seed003_gains,
+    adaptive_pd_controller,
+    adaptive_pd_gains,
 )
 from twipkit.errors import ConfigError
 from twipkit.estimation.kalman import zoh_discretize
@@ -163,7 +164,7 @@ def test_noise_inside_the_band_does_not_chatter() -> None:
 
 def test_adaptive_controller_uses_far_gains_after_a_push_and_near_gains_when_upright() -> None:
     units = ControllerUnits.arduino_pwm(battery_voltage=12.0)
-    sched = seed003_gains("adaptive_untuned")                  # near 4/40, far 7/20; 3/1.5 deg
+    sched = adaptive_pd_gains("adaptive_untuned")                  # near 4/40, far 7/20; 3/1.5 deg
     ctrl = PIDBalanceController(dt=0.01, balance=sched, units=units)
     ctrl.reset(1)
     u = ctrl.step(0.0, state(phi=5 * DEG), state())
@@ -178,7 +179,7 @@ def test_adaptive_controller_uses_far_gains_after_a_push_and_near_gains_when_upr
 
 
 def test_reference_signal_switching_follows_the_reference_angle() -> None:
-    sched = seed003_gains("adaptive_tuned", signal="reference")
+    sched = adaptive_pd_gains("adaptive_tuned", signal="reference")
     ctrl = PIDBalanceController(dt=0.01, balance=sched, units=ControllerUnits.si())
     ctrl.reset(2)
     # robot 0 balances at 0 reference with a large tilt: the paper's rule does not switch;
@@ -264,7 +265,7 @@ def test_pwm_units_convert_counts_to_volts_and_saturate_at_255() -> None:
 
 
 def _simulate(ctrl: Controller, x0: np.ndarray, ref: np.ndarray, steps: int) -> np.ndarray:
-    # seed 002's published linear model (preset lee_kaist, torque inputs), ZOH at ctrl.dt
+    # Lee, Kim and Kwak's published linear model (preset lee_kaist, torque inputs), ZOH at ctrl.dt
     model = load_robot("lee_kaist")
     Ad, Bd = zoh_discretize(model.A, model.B, ctrl.dt)
     ctrl.reset(x0.shape[0])
@@ -286,7 +287,7 @@ def _lee_controller() -> PIDBalanceController:
         yaw_loop=YawLoop(kp=0.5, kd=0.1), derivative="rate")
 
 
-def test_closed_loop_balances_seed002_linear_model_and_turns() -> None:
+def test_closed_loop_balances_lee_kaist_linear_model_and_turns() -> None:
     x0 = state(phi=0.1)
     ref = state(psi=0.3)
     hist = _simulate(_lee_controller(), x0, ref, steps=1000)       # 10 s
@@ -313,24 +314,24 @@ def test_batch_closed_loop_equals_one_robot_at_a_time() -> None:
 
 
 # ---------------------------------------------------------------------------- presets
-def test_seed003_gains_published_and_chosen() -> None:
-    pd1 = seed003_gains("PD_7_20")
-    pd2 = seed003_gains("PD_4_40")
+def test_adaptive_pd_gains_published_and_chosen() -> None:
+    pd1 = adaptive_pd_gains("PD_7_20")
+    pd2 = adaptive_pd_gains("PD_4_40")
     assert (pd1.kp, pd1.ki, pd1.kd) == (7.0, 0.0, 20.0) and "published" in pd1.note
     assert (pd2.kp, pd2.kd) == (4.0, 40.0) and "published" in pd2.note
     for kind in ("P", "PI", "PID"):
-        gains = seed003_gains(kind)
+        gains = adaptive_pd_gains(kind)
         assert gains.kind == kind and gains.note.startswith("chosen (not published)")
     for kind in ("adaptive_untuned", "adaptive_tuned"):
-        sched = seed003_gains(kind)
+        sched = adaptive_pd_gains(kind)
         assert isinstance(sched, TwoLevelSchedule) and "chosen" in sched.note
         assert sched.exit_far < sched.enter_far
-    assert seed003_gains("PD_7_20", loop_period=0.01).kd == pytest.approx(0.2)
-    assert len(SEED003_KINDS) == 7
+    assert adaptive_pd_gains("PD_7_20", loop_period=0.01).kd == pytest.approx(0.2)
+    assert len(ADAPTIVE_PD_KINDS) == 7
 
 
-def test_seed003_controller_builder_runs_in_batch() -> None:
-    ctrl = seed003_controller(dt=0.01, battery_voltage=12.0, kind="adaptive_tuned")
+def test_adaptive_pd_controller_builder_runs_in_batch() -> None:
+    ctrl = adaptive_pd_controller(dt=0.01, battery_voltage=12.0, kind="adaptive_tuned")
     ctrl.reset(100_000)
     obs = np.zeros((100_000, 6))
     obs[:, PHI] = np.linspace(-0.2, 0.2, 100_000)
@@ -342,16 +343,16 @@ def test_seed003_controller_builder_runs_in_batch() -> None:
     assert d["kind"] == "pid" and d["units"]["output_unit"] == "PWM counts"
 
 
-def test_seed003_p_controller_defaults_balance_the_arduino_preset_linearisation() -> None:
-    # the arduino_pd preset (seed 003's robot, DC motors, volts) linearised upright, ZOH at
-    # 100 Hz; kind "P" with the builder's default speed and yaw loops, from a 0.02 rad tilt
+def test_adaptive_pd_p_controller_defaults_balance_the_arduino_preset_linearisation() -> None:
+    # the arduino_pd preset (the Arduino adaptive-PD robot, DC motors, volts) linearised upright,
+    # ZOH at 100 Hz; kind "P" with the builder's default speed and yaw loops, from a 0.02 rad tilt
     from twipkit.model import load_model
 
     model = load_model("arduino_pd").linearize()
     assert model.input_unit == "V"
     dt = 0.01
     Ad, Bd = zoh_discretize(model.A, model.B, dt)
-    ctrl = seed003_controller(dt=dt, battery_voltage=12.0, kind="P")
+    ctrl = adaptive_pd_controller(dt=dt, battery_voltage=12.0, kind="P")
     ctrl.reset(1)
     x = state(phi=0.02)
     ref = state()
@@ -370,7 +371,7 @@ def test_bad_configuration_is_a_config_error() -> None:
         TwoLevelSchedule(near=PIDGains(kp=1), far=PIDGains(kp=2), enter_far=0.01,
                          exit_far=0.02)
     with pytest.raises(ConfigError, match="must be one of"):
-        seed003_gains("LQR")
+        adaptive_pd_gains("LQR")
     with pytest.raises(ConfigError, match="PID gain kd must be a finite number"):
         PIDGains(kp=1.0, kd=float("nan"))
     with pytest.raises(ConfigError, match="error_limit"):
@@ -385,7 +386,7 @@ def test_bad_configuration_is_a_config_error() -> None:
         DiscretePID(gains=PIDGains(kp=1.0), dt=0.01, indexing="late")
 
 
-def test_pid_family_balances_the_nonlinear_seed000_robot():
+def test_pid_family_balances_the_nonlinear_muhammad2013_robot():
     """Issue 3's done-when for the PID kind: from a 0.2 rad tilt on the nonlinear
     muhammad2013 model (1 ms ZOH ticks, RK4), a PD tilt loop with the outer speed loop (SI
     gains, as examples/muhammad2013_pid.toml) is upright within 0.01 rad after 15 s and never

@@ -1,4 +1,4 @@
-"""Gain scheduling across seed 000's operating points (seed 000 section IV.1)."""
+"""Gain scheduling across the operating points of Muhammad et al. 2013 (section IV.1)."""
 
 from __future__ import annotations
 
@@ -7,17 +7,17 @@ import pytest
 
 from tests.closed_loop import balance
 from twipkit.control.scheduled import (
-    SEED000_PREMISE_POINTS,
+    MUHAMMAD2013_PREMISE_POINTS,
     GainSchedule,
     ScheduledController,
     conventional_controller,
     design_schedule,
-    seed000_schedule,
+    muhammad2013_schedule,
 )
 from twipkit.errors import ConfigError, DesignError
 
-# Seed 000 section IV printed K_i (per wheel, magnitudes, order phi', phi, psi', psi, v, x),
-# see published-values.md; K11/K12 omitted (they inherit the B11/B12 misprint, checked in
+# Muhammad et al. 2013, section IV printed K_i (per wheel, magnitudes, order phi', phi, psi', psi,
+# v, x), see published-values.md; K11/K12 omitted (they inherit the B11/B12 misprint, checked in
 # test_state_feedback.py).
 K_PRINTED = {
     1: [3.0746, 14.3532, 2.1713, 5.7902, 1.0068, 0.4744],
@@ -32,20 +32,20 @@ ORDER = [5, 4, 3, 2, 1, 0]
 
 @pytest.fixture(scope="module")
 def full(model):
-    return seed000_schedule(model, mirror="full")
+    return muhammad2013_schedule(model, mirror="full")
 
 
-def test_seed000_points_and_gains(model):
-    s = seed000_schedule(model, mirror="none")
+def test_muhammad2013_points_and_gains(model):
+    s = muhammad2013_schedule(model, mirror="none")
     assert len(s.designs) == 14 and s.labels[3] == "model 4"
-    np.testing.assert_allclose(s.premises, np.array(SEED000_PREMISE_POINTS))
+    np.testing.assert_allclose(s.premises, np.array(MUHAMMAD2013_PREMISE_POINTS))
     for i, k in K_PRINTED.items():
         # our sector model's A, B agree with the printed ones to ~2e-4 -> 1e-3 on gains
         np.testing.assert_allclose(np.abs(s.K[i - 1, 1, ORDER]), k, rtol=1e-3)
 
 
 def test_mirrors(model, full):
-    point = seed000_schedule(model, mirror="point")
+    point = muhammad2013_schedule(model, mirror="point")
     assert len(point.designs) == 27 and len(full.designs) == 39
     # the sector model is point-symmetric: (-phi, -phi_dot) gives the same gains
     for lab, (phi, rate), K in zip(point.labels, point.premises, point.K):
@@ -100,12 +100,12 @@ def test_conventional_is_model_1(model, full):
 
 def test_bad_input(model, full):
     with pytest.raises(DesignError, match="rectangular grid"):
-        ScheduledController(seed000_schedule(model, mirror="point"), dt=1e-3,
+        ScheduledController(muhammad2013_schedule(model, mirror="point"), dt=1e-3,
                             interpolation="linear")
     with pytest.raises(ConfigError, match="interpolation must be"):
         ScheduledController(full, dt=1e-3, interpolation="cubic")
     with pytest.raises(ConfigError, match="mirror must be"):
-        seed000_schedule(model, mirror="left")
+        muhammad2013_schedule(model, mirror="left")
     with pytest.raises(DesignError, match="one design and one label per premise point"):
         GainSchedule(premises=full.premises[:2], designs=full.designs[:1],
                      labels=full.labels[:2], scales=full.scales)
@@ -117,11 +117,11 @@ def test_bad_input(model, full):
 
 
 def test_scheduled_and_conventional_balance_nonlinear_model(model, full):
-    # 0.2 rad initial tilt, 1 ms ZOH ticks, 15 s: seed 000's slow dominant pair
+    # 0.2 rad initial tilt, 1 ms ZOH ticks, 15 s: Muhammad et al. (2013)'s slow dominant pair
     # (-0.4 +/- 0.55j) decays as exp(-0.4 t), 0.2 e^-6 = 5e-4 < 0.01 rad; never beyond 1 rad.
     ctrls = [ScheduledController(full, dt=1e-3),
              ScheduledController(full, dt=1e-3, interpolation="linear"),
-             ScheduledController(seed000_schedule(model, mirror="none"), dt=1e-3),
+             ScheduledController(muhammad2013_schedule(model, mirror="none"), dt=1e-3),
              conventional_controller(model, dt=1e-3)]
     phis = balance(model, ctrls, t_end=15.0)
     assert np.all(np.isfinite(phis)) and np.all(np.abs(phis) < 1.0)

@@ -57,8 +57,9 @@ def test_accelerometer_static_tilt_matches_contract(model):
 
 
 def test_accelerometer_includes_the_bodys_acceleration(model):
-    """Upright with a wheel torque: the sensor point at h accelerates by v' + h phi'' along
-    the heading, and that appears in accel_forward (the reason seed 003 filters)."""
+    """Upright with a wheel torque: the sensor point at h accelerates by v' + h phi'' along the
+    heading, and that appears in accel_forward (the reason the Arduino adaptive-PD paper
+    filters)."""
     h = 0.3
     acc = _reset(Accelerometer(rate_hz=None, mount_height=h), model)
     x = _state()
@@ -143,7 +144,7 @@ def test_same_seed_same_noise_different_seed_differs(model):
 
 # ------------------------------------------------------------------ tilt sensor
 def test_tilt_resolution_and_range(model):
-    """Seed 002's inclinometer: 0.05 deg rms, +/-20 deg linear range (saturates)."""
+    """Lee, Kim and Kwak's inclinometer: 0.05 deg rms, +/-20 deg linear range (saturates)."""
     res = math.radians(0.05)
     tilt = _reset(TiltSensor(rate_hz=None, resolution=res, range=math.radians(20), seed=2),
                   model, batch=N)
@@ -191,7 +192,7 @@ def _sine_response(sensor, model, f, dt, key, channel):
 @pytest.mark.parametrize(("key", "channel"), [("gyro_pitch", "phi_dot"),
                                               ("gyro_yaw", "psi_dot")])
 def test_gyro_bandwidth_is_a_first_order_low_pass(model, key, channel):
-    """Seed 002's gyro: a 7 Hz rate sine through the 7 Hz first-order low-pass gives gain
+    """Lee, Kim and Kwak's gyro: a 7 Hz rate sine through the 7 Hz first-order low-pass gives gain
     1/sqrt(2) and phase -45 deg on both axes (sampled at 10 kHz; the FOH discretisation
     error is O((f dt)^2) ~ 5e-7; the fit is over 6 whole periods starting 38 time
     constants in)."""
@@ -218,9 +219,10 @@ def test_gyro_filter_starts_settled_and_passes_dc(model):
 
 
 def test_gyro_resolution_is_rms_noise_like_the_tilt_sensors(model):
-    """Seed 002's 0.1 deg/s resolution is white noise of that rms per sample (as TiltSensor's
-    resolution), the same at every sample rate; with noise_std the two add in quadrature.
-    N = 20000 draws: the sample std is within 3 % (about 4 standard errors, 0.5 % each)."""
+    """Lee, Kim and Kwak's 0.1 deg/s resolution is white noise of that rms per sample (as
+    TiltSensor's resolution), the same at every sample rate; with noise_std the two add in
+    quadrature. N = 20000 draws: the sample std is within 3 % (about 4 standard errors, 0.5 %
+    each)."""
     res = math.radians(0.1)
     for dt in (0.001, 0.01):
         gyro = _reset(Gyro(rate_hz=None, resolution=res, seed=4), model, batch=N, dt=dt)
@@ -245,8 +247,8 @@ def test_gyro_resolution_is_rms_noise_like_the_tilt_sensors(model):
 
 # ------------------------------------------------------------------ encoders
 def test_encoder_quantisation_step(model):
-    """Seed 003: 1024 counts/rev. Readings are whole counts, floor of the true relative
-    angle, and a slow roll steps through them one count at a time."""
+    """The Arduino adaptive-PD paper: 1024 counts/rev. Readings are whole counts, floor of the true
+    relative angle, and a slow roll steps through them one count at a time."""
     enc = _reset(WheelEncoders(rate_hz=None, counts_per_rev=1024), model)
     q = 2 * math.pi / 1024
     assert enc.step == pytest.approx(q)
@@ -290,8 +292,8 @@ def test_linear_plant_needs_geometry():
 
 
 def test_encoders_take_the_geometry_a_linear_plant_lacks():
-    """Seed 002's published model: the encoders read the relative wheel angle with the R and
-    L given to them, exactly as they would with a physical model's."""
+    """Lee, Kim and Kwak's published model: the encoders read the relative wheel angle with the R
+    and L given to them, exactly as they would with a physical model's."""
     plant = load_model("lee_kaist")
     R, L, counts = 0.073, 0.15, 2000
     enc = WheelEncoders(rate_hz=None, counts_per_rev=counts, wheel_radius=R, half_track=L)

@@ -190,9 +190,9 @@ def test_divergence_is_a_status_and_keeps_the_last_finite_state(model):
 
 
 def test_batch_mixes_outcomes_and_equals_single_runs(model, gain):
-    """Three robots under a 5 N m torque limit with a 10 ms lag: nominal, doubled mass and
-    inertia (seed 000), and one released too far to be caught. Each row of the batch equals
-    its own single run (stateful actuator included)."""
+    """Three robots under a 5 N m torque limit with a 10 ms lag: nominal, doubled mass and inertia
+    (Muhammad et al. 2013), and one released too far to be caught. Each row of the batch equals its
+    own single run (stateful actuator included)."""
     x0 = np.array([[0, 0, 0, 0, 0.3, 0], [0, 0, 0, 0, 0.3, 0], [0, 0, 0, 0, 0.8, 0]])
     params = varied_params(model.param_vector(), mass_scale=[1.0, 2.0, 1.0],
                            inertia_scale=[1.0, 2.0, 1.0])

@@ -1,4 +1,5 @@
-"""Specifications -> poles (seed 000 eq. 24-26; seed 001 section 4)."""
+"""Specifications -> poles (Muhammad et al. 2013, eq. 24-26; Q-parameterisation paper (2016), s.
+4)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ import numpy as np
 import pytest
 
 from twipkit.control.specs import (
-    SEED000_EXTRA_FACTORS,
-    SEED001_EXTRA_FACTORS,
+    MUHAMMAD2013_EXTRA_FACTORS,
+    QPARAM2016_EXTRA_FACTORS,
     damping_from_overshoot,
     design_spec,
     overshoot_from_damping,
@@ -18,25 +19,25 @@ from twipkit.control.specs import (
 from twipkit.errors import DesignError
 
 
-def test_seed000_spec():
-    # seed 000 section IV / published-values.md: 10 %, 10 s -> zeta 0.5912, omega_n 0.6767,
-    # poles -0.4 +/- 0.5458j, other poles -4, -4, -8, -8. The paper prints 4 digits; ours
+def test_muhammad2013_spec():
+    # Muhammad et al. 2013, section IV / published-values.md: 10 %, 10 s -> zeta 0.5912, omega_n
+    # 0.6767, poles -0.4 +/- 0.5458j, other poles -4, -4, -8, -8. The paper prints 4 digits; ours
     # omega_n is 0.67664 (the paper rounds to 0.6767), so compare to 2e-4 relative.
     s = design_spec(overshoot=10, settling_time=10)
     assert s.zeta == pytest.approx(0.5912, abs=5e-5)
     assert s.omega_n == pytest.approx(0.6767, rel=2e-4)
     np.testing.assert_allclose(s.dominant_poles, [-0.4 + 0.5458j, -0.4 - 0.5458j], atol=1e-4)
-    np.testing.assert_allclose(s.poles(SEED000_EXTRA_FACTORS)[2:], [-4, -4, -8, -8],
+    np.testing.assert_allclose(s.poles(MUHAMMAD2013_EXTRA_FACTORS)[2:], [-4, -4, -8, -8],
                                atol=1e-12)
 
 
-def test_seed001_variant_rounds_zeta():
-    # seed 001 section 4: zeta rounded to 0.6, 0.1 s -> omega_n 66.67, -40 +/- 53.33j,
-    # remaining poles -240, -400.
+def test_qparam2016_variant_rounds_zeta():
+    # the Q-parameterisation paper (2016), section 4: zeta rounded to 0.6, 0.1 s -> omega_n 66.67,
+    # -40 +/- 53.33j, remaining poles -240, -400.
     s = design_spec(overshoot=10, settling_time=0.1, zeta_decimals=1)
     assert s.zeta == 0.6
     assert s.omega_n == pytest.approx(66.67, rel=1e-4)
-    np.testing.assert_allclose(s.poles(SEED001_EXTRA_FACTORS),
+    np.testing.assert_allclose(s.poles(QPARAM2016_EXTRA_FACTORS),
                                [-40 + 53.33j, -40 - 53.33j, -240, -400], atol=5e-3)
 
 

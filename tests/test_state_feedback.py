@@ -1,6 +1,7 @@
-"""State feedback: seed 000's K_i and N_i, MIMO placement, LQR, reference scaling, controller.
+"""State feedback: Muhammad et al. (2013)'s K_i and N_i, MIMO placement, LQR, reference scaling,
+controller.
 
-Published values: seed 000 (Muhammad et al. 2013) section III.2 (A_i, B_i) and section IV
+Published values: Muhammad et al. 2013 section III.2 (A_i, B_i) and section IV
 (K_i, N_i), as cleaned up in /work/shared/reference/published-values.md.
 """
 
@@ -11,8 +12,8 @@ import pytest
 
 from tests.closed_loop import balance
 from twipkit.control.state_feedback import (
-    SEED000_DRIVE_POLES,
-    SEED000_YAW_POLES,
+    MUHAMMAD2013_DRIVE_POLES,
+    MUHAMMAD2013_YAW_POLES,
     StateFeedbackController,
     discretize_zoh,
     lqr,
@@ -24,13 +25,14 @@ from twipkit.control.state_feedback import (
 )
 from twipkit.errors import ConfigError, DesignError
 from twipkit.model.linear import LinearModel
-from twipkit.studies.published import SEED000_K, SEED000_N
+from twipkit.studies.published.muhammad2013 import K as K_TABLE
+from twipkit.studies.published.muhammad2013 import N as N_TABLE
 
-# --------------------------------------------------------------------------- seed 000 tables
+# ------------------------------------------------------------- tables of Muhammad et al. 2013
 # (A(v,phi), A(v,phi'), A(phi',phi), A(phi',phi')) magnitudes; signs per published-values.md:
 # A(v,phi) negative (model 2: positive, its phi'^2 terms moved into the phi column),
 # A(v,phi') positive, A(phi',phi) positive, A(phi',phi') negative.
-# Model 2 is not printed in the table; (5.5712, 7.5127) follow from seed 000 eq. 7-9 at
+# Model 2 is not printed in the table; (5.5712, 7.5127) follow from Muhammad et al. 2013, eq. 7-9 at
 # phi = 0, phi' = 6 ((-9.81 + 0.5642*36)/1.8849 and (50.1606 - 36)/1.8849).
 A_ROWS = [
     (-5.2045, 0, 26.6118, 0), (5.5712, 0, 7.5127, 0),
@@ -45,9 +47,9 @@ A_ROWS = [
 B_ROWS = [(1.0549, 2.7633, 2.4270), (1.0357, 2.6834, 2.3652), (0.9840, 2.4772, 2.1958),
           (0.9116, 2.2163, 1.9566), (0.8332, 1.9627, 1.6886), (0.7290, 1.7496, 1.6295),
           (0.6949, 1.5876, 1.1732)]
-# Printed gains (seed 000 section IV), order (phi', phi, psi', psi, v, x), magnitudes.
-K_PRINTED = np.array(SEED000_K)
-N_PRINTED = np.array(SEED000_N)
+# Printed gains (Muhammad et al. 2013, section IV), order (phi', phi, psi', psi, v, x), magnitudes.
+K_PRINTED = np.array(K_TABLE)
+N_PRINTED = np.array(N_TABLE)
 PRINTED_ORDER = [5, 4, 3, 2, 1, 0]  # (phi', phi, psi', psi, v, x) -> state indices
 # The printed entries have 4-5 significant digits (e.g. A = 5.02, 1.217), so gains computed
 # from them agree with the printed gains to about 1e-4 relative (max observed 2.1e-4);
@@ -57,7 +59,7 @@ RTOL_PRINTED = 5e-4
 
 def published_model(i: int, *, b_override: tuple[float, float, float] | None = None
                     ) -> LinearModel:
-    """Seed 000's model i (1-based) from the printed A_i, B_i."""
+    """Muhammad et al. (2013)'s model i (1-based) from the printed A_i, B_i."""
     avp, avw, awp, aww = A_ROWS[i - 1]
     bv, bpsi, bw = b_override or B_ROWS[(i - 1) // 2]
     A = np.zeros((6, 6))
@@ -66,56 +68,58 @@ def published_model(i: int, *, b_override: tuple[float, float, float] | None = N
     B = np.array([[0, 0], [bv, bv], [0, 0], [-bpsi, bpsi], [0, 0], [-bw, -bw]])
     return LinearModel(A=A, B=B, E=None, operating_point={}, operating_input=np.zeros(2),
                        method="sector", robot="muhammad2013",
-                       source=f"seed 000 eq. 10-11, model {i}")
+                       source=f"Muhammad et al. 2013, eq. 10-11, model {i}")
 
 
 def printed(row: np.ndarray) -> np.ndarray:
     return np.abs(row[PRINTED_ORDER])
 
 
-def seed000_design(model: LinearModel):
-    return pole_placement_decoupled(model, drive_poles=SEED000_DRIVE_POLES,
-                                    yaw_poles=SEED000_YAW_POLES)
+def muhammad2013_design(model: LinearModel):
+    return pole_placement_decoupled(model, drive_poles=MUHAMMAD2013_DRIVE_POLES,
+                                    yaw_poles=MUHAMMAD2013_YAW_POLES)
 
 
 # --------------------------------------------------------------------------- K_i, N_i
 @pytest.mark.parametrize("i", [i for i in range(1, 15) if i not in (11, 12)])
-def test_seed000_gains_from_printed_models(i):
-    # seed 000 section IV: every K_i except K11/K12 follows from its printed A_i, B_i
+def test_muhammad2013_gains_from_printed_models(i):
+    # Muhammad et al. 2013, section IV: every K_i except K11/K12 follows from its printed A_i, B_i
     # with drive poles {-0.4 +/- 0.5458j, -4, -8} and yaw poles {-4, -8}; each wheel's gain
     # is the common-mode (drive) / differential (yaw) gain (state_feedback docstring).
-    d = seed000_design(published_model(i))
+    d = muhammad2013_design(published_model(i))
     for wheel in (0, 1):
         np.testing.assert_allclose(printed(d.K[wheel]), K_PRINTED[i - 1], rtol=RTOL_PRINTED)
     # drive columns equal for both wheels, yaw columns of opposite sign
     np.testing.assert_allclose(d.K[0, [0, 1, 4, 5]], d.K[1, [0, 1, 4, 5]], rtol=1e-12)
     np.testing.assert_allclose(d.K[0, [2, 3]], -d.K[1, [2, 3]], rtol=1e-12)
     np.testing.assert_allclose(d.closed_loop_poles,
-                               np.sort_complex(np.r_[SEED000_DRIVE_POLES, SEED000_YAW_POLES]),
+                               np.sort_complex(np.r_[MUHAMMAD2013_DRIVE_POLES,
+                                                     MUHAMMAD2013_YAW_POLES]),
                                atol=1e-8)
 
 
 @pytest.mark.parametrize("i", [i for i in range(1, 15) if i not in (4, 6, 11, 12)])
-def test_seed000_reference_scaling_eq21(i):
-    # seed 000 eq. 21, N = (B^T B)^-1 B^T (B K - A): printed N_i reproduced.
-    d = seed000_design(published_model(i))
+def test_muhammad2013_reference_scaling_eq21(i):
+    # Muhammad et al. 2013, eq. 21, N = (B^T B)^-1 B^T (B K - A): printed N_i reproduced.
+    d = muhammad2013_design(published_model(i))
     np.testing.assert_allclose(printed(d.N[1]), N_PRINTED[i - 1], rtol=RTOL_PRINTED)
     np.testing.assert_allclose(printed(d.N[0]), N_PRINTED[i - 1], rtol=RTOL_PRINTED)
 
 
 @pytest.mark.parametrize("i", [4, 6])
-def test_seed000_n4_n6_phi_dot_entry_is_a_copy_of_k(i):
+def test_muhammad2013_n4_n6_phi_dot_entry_is_a_copy_of_k(i):
     # The printed N4 and N6 phi' entries equal the printed K4/K6 phi' entries, which eq. 21
     # cannot give when A has a phi' column (models 4 and 6 do; models 8-14 are printed with
     # the eq. 21 value). Everything else in N4/N6 matches; the phi' entry is a misprint.
-    d = seed000_design(published_model(i))
+    d = muhammad2013_design(published_model(i))
     ours = printed(d.N[1])
     np.testing.assert_allclose(ours[1:], N_PRINTED[i - 1][1:], rtol=RTOL_PRINTED)
     assert N_PRINTED[i - 1][0] == K_PRINTED[i - 1][0]
     assert abs(ours[0] - N_PRINTED[i - 1][0]) / N_PRINTED[i - 1][0] > 0.03
 
 
-# B(v), B(phi') at phi = 5 pi/18 from seed 000's own eq. 7-9 (published-values.md: "about
+# B(v), B(phi') at phi = 5 pi/18 from Muhammad et al. (2013)'s own eq. 7-9 (published-values.md:
+# "about
 # 0.759 and 1.422"): torque factors (1.6738 + 0.3145 cos phi) and -(1.6079 + 2.9667 cos phi)
 # over (2.8849 - cos^2 phi). (published-values.md prints the x'' factor as
 # 0.3145 + 1.6738 cos phi; that order does not reproduce B3..B10, the one used here does.)
@@ -144,10 +148,10 @@ B11_AS_DESIGNED = (0.7590, 1.7496, 1.6295)
 
 
 @pytest.mark.parametrize("i", [11, 12])
-def test_seed000_k11_k12_inherit_the_b_misprint(i):
+def test_muhammad2013_k11_k12_inherit_the_b_misprint(i):
     # Ours: designed on B from the model's equations (B(v) 0.759, B(phi') 1.422). The
     # printed K11/K12/N11/N12 inherit the wrong B(phi') and differ from ours by 10-16 %.
-    ours = seed000_design(published_model(i, b_override=B11_FROM_EQUATIONS))
+    ours = muhammad2013_design(published_model(i, b_override=B11_FROM_EQUATIONS))
     k, n = printed(ours.K[1]), printed(ours.N[1])
     # yaw gains do not involve the misprinted entries and agree
     np.testing.assert_allclose(k[2:4], K_PRINTED[i - 1][2:4], rtol=RTOL_PRINTED)
@@ -155,11 +159,11 @@ def test_seed000_k11_k12_inherit_the_b_misprint(i):
     assert np.max(np.abs(k[drive] - K_PRINTED[i - 1][drive]) / K_PRINTED[i - 1][drive]) > 0.1
     assert np.max(np.abs(n[drive] - N_PRINTED[i - 1][drive]) / N_PRINTED[i - 1][drive]) > 0.1
     # The printed B11/B12 as printed do not give the printed gains either (B(v) typo) ...
-    as_printed = seed000_design(published_model(i))
+    as_printed = muhammad2013_design(published_model(i))
     assert np.max(np.abs(printed(as_printed.K[1]) - K_PRINTED[i - 1])
                   / K_PRINTED[i - 1]) > 0.05
     # ... but B(v) = 0.7590 with the printed B(phi') does, to the printed digits.
-    theirs = seed000_design(published_model(i, b_override=B11_AS_DESIGNED))
+    theirs = muhammad2013_design(published_model(i, b_override=B11_AS_DESIGNED))
     np.testing.assert_allclose(printed(theirs.K[1]), K_PRINTED[i - 1], rtol=RTOL_PRINTED)
     np.testing.assert_allclose(printed(theirs.N[1]), N_PRINTED[i - 1], rtol=RTOL_PRINTED)
 
@@ -175,16 +179,16 @@ def _physics_model():
 
 
 @pytest.mark.parametrize("i", range(1, 15))
-def test_seed000_gains_from_our_model(i):
-    # The same design on our Kane's-method sector model (seed 000 eq. 10-11). Its A, B agree
-    # with the printed ones to ~2e-4 (26.0603 vs 26.0643 for A3(phi',phi)), so the gains
-    # agree to 1e-3 relative; K11/K12 differ because the printed B11/B12 are misprinted.
+def test_muhammad2013_gains_from_our_model(i):
+    # The same design on our Kane's-method sector model (Muhammad et al. 2013, eq. 10-11). Its A, B
+    # agree with the printed ones to ~2e-4 (26.0603 vs 26.0643 for A3(phi',phi)), so the gains agree
+    # to 1e-3 relative; K11/K12 differ because the printed B11/B12 are misprinted.
     m = _physics_model()
     phi, rate = (i - 1) // 2 * np.pi / 18, 6.0 * ((i - 1) % 2)
-    d = seed000_design(m.sector_model(phi, rate))
+    d = muhammad2013_design(m.sector_model(phi, rate))
     k = printed(d.K[1])
     if i in (11, 12):
-        ref = seed000_design(published_model(i, b_override=B11_FROM_EQUATIONS))
+        ref = muhammad2013_design(published_model(i, b_override=B11_FROM_EQUATIONS))
         np.testing.assert_allclose(k, printed(ref.K[1]), rtol=2e-3)
         assert np.max(np.abs(k - K_PRINTED[i - 1]) / K_PRINTED[i - 1]) > 0.05
     else:
@@ -195,7 +199,7 @@ def test_seed000_gains_from_our_model(i):
 
 def test_split_poles_and_pole_placement_dispatch():
     drive, yaw = split_poles([-0.4 + 0.5458j, -0.4 - 0.5458j, -4, -4, -8, -8])
-    np.testing.assert_allclose(np.sort_complex(drive), np.sort_complex(SEED000_DRIVE_POLES))
+    np.testing.assert_allclose(np.sort_complex(drive), np.sort_complex(MUHAMMAD2013_DRIVE_POLES))
     np.testing.assert_allclose(np.sort(yaw.real), [-8, -4])
     m = published_model(4)
     a = pole_placement(m, poles=[-0.4 + 0.5458j, -0.4 - 0.5458j, -4, -4, -8, -8])
@@ -234,7 +238,7 @@ def test_uncontrollable_design_point():
                       method="sector", robot="test")
     with pytest.raises(DesignError, match=r"drive subsystem .* is not controllable.*rank 2, "
                                           r"expected 4"):
-        seed000_design(bad)
+        muhammad2013_design(bad)
     with pytest.raises(DesignError, match=r"not controllable.*rank 4, expected 6"):
         pole_placement_mimo(bad, poles=[-1, -2, -3, -4, -5, -6])
 
@@ -246,7 +250,7 @@ def test_coupled_model_refused_by_decoupled_design():
     coupled = LinearModel(A=A, B=m.B, E=None, operating_point={},
                           operating_input=np.zeros(2), method="jacobian", robot="test")
     with pytest.raises(DesignError, match=r"does not decouple.*A\[drive, yaw\]"):
-        seed000_design(coupled)
+        muhammad2013_design(coupled)
     d = pole_placement_mimo(coupled, poles=[-1, -2, -3, -4, -5, -6])
     assert np.all(d.closed_loop_poles.real < 0)
 
@@ -315,7 +319,7 @@ def test_steady_state_scaling_tracks_exactly():
 
 # --------------------------------------------------------------------------- controller
 def test_controller_law_and_checks():
-    d = seed000_design(published_model(1))
+    d = muhammad2013_design(published_model(1))
     c = StateFeedbackController(d, dt=0.001)
     c.reset(3)
     rng = np.random.default_rng(1)
@@ -333,7 +337,7 @@ def test_controller_deviation_form_about_operating_point():
     m = published_model(1)
     jac = LinearModel(A=m.A, B=m.B, E=None, operating_point={"phi": 0.1, "v": 1.0},
                       operating_input=np.array([0.5, 0.5]), method="jacobian", robot="t")
-    d = seed000_design(jac)
+    d = muhammad2013_design(jac)
     c = StateFeedbackController(d, dt=0.001)
     x_op = jac.state_vector()
     u = c.step(0.0, x_op, x_op)
@@ -356,12 +360,12 @@ def test_integral_action_updates():
 
 
 def test_state_feedback_balances_nonlinear_model():
-    # 0.2 rad initial tilt, 1 ms ZOH ticks, 12 s: |phi| < 0.01 rad at the end and never
-    # beyond 1 rad (a fall). Seed 000's poles decay as exp(-0.4 t): 0.2 * e^-4.8 < 0.002.
+    # 0.2 rad initial tilt, 1 ms ZOH ticks, 12 s: |phi| < 0.01 rad at the end and never beyond 1 rad
+    # (a fall). Muhammad et al. (2013)'s poles decay as exp(-0.4 t): 0.2 * e^-4.8 < 0.002.
     m = _physics_model()
     lin = m.linearize()
     ctrls = [
-        StateFeedbackController(seed000_design(lin), dt=1e-3),
+        StateFeedbackController(muhammad2013_design(lin), dt=1e-3),
         StateFeedbackController(pole_placement_mimo(lin, poles=[-2 + 1j, -2 - 1j, -3, -4, -5,
                                                                   -6]), dt=1e-3),
         StateFeedbackController(lqr(lin, q={"x": 1, "phi": 100, "psi": 1}), dt=1e-3),

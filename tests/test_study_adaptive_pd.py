@@ -1,4 +1,5 @@
-"""Seed 003 study (twipkit.studies.adaptive_pd): rows, physics-determined verdicts, report."""
+"""The Arduino adaptive-PD study (twipkit.studies.adaptive_pd): rows, physics-given verdicts,
+report."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import math
 import pytest
 
 from twipkit.studies import adaptive_pd as study
-from twipkit.studies.published import seed003 as pub
+from twipkit.studies.published import adaptive_pd as pub
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +25,7 @@ def _claim(outcome, name):
 
 
 def test_every_published_claim_is_a_row(outcome) -> None:
-    for label, _kind in pub.SEED003_TABLE1_CONTROLLERS:
+    for label, _kind in pub.TABLE1_CONTROLLERS:
         for column in ("balances", "overshoot", "resists a push"):
             _claim(outcome, f"{label}: {column}")
     for name in ("delay decreases as a goes from 0.90 to 0.75",
@@ -42,7 +43,7 @@ def test_every_published_claim_is_a_row(outcome) -> None:
 def test_filter_metrics_follow_the_filter_physics(outcome) -> None:
     coeffs = outcome.data["filter"]["coefficients"]
     assert outcome.data["filter"]["status"] == "ok"      # the recording robot stayed up
-    hf = [coeffs[str(a)]["hf_error_deg"] for a in pub.SEED003_COMPLEMENTARY["coefficients"]]
+    hf = [coeffs[str(a)]["hf_error_deg"] for a in pub.COMPLEMENTARY["coefficients"]]
     # more weight on the accelerometer (smaller a) lets more of its noise and the body's own
     # acceleration through: the high-frequency error grows monotonically from 0.90 to 0.75
     assert all(x < y for x, y in itertools.pairwise(hf))
@@ -56,17 +57,17 @@ def test_filter_metrics_follow_the_filter_physics(outcome) -> None:
 
 
 def test_speed_source_robot_needs_the_speed_loop_gain_in_a_narrow_band(outcome) -> None:
-    from twipkit.control.pid import seed003_gains
+    from twipkit.control.pid import adaptive_pd_gains
     from twipkit.model import load_model
 
     model = load_model(study.robot_params())
-    p_gains = seed003_gains("P")
+    p_gains = adaptive_pd_gains("P")
     # tilt feedback alone (speed gain 0) cannot balance: the linearised loop is unstable
     assert study.loop_radius(model, p_gains, 0.0, study.DT) > 1.0
     gain, radius = study.choose_speed_gain(model, p_gains, study.DT)
     assert radius < 1.0 and 1.5 < gain < 2.0
     # the published PD set read per loop at 100 Hz is unstable for every speed gain tried
-    pd = seed003_gains("PD_7_20", loop_period=study.DT)
+    pd = adaptive_pd_gains("PD_7_20", loop_period=study.DT)
     assert study.choose_speed_gain(model, pd, study.DT)[1] > 1.0
     assert outcome.data["design"]["P"]["speed_gain"] == pytest.approx(gain)
 

@@ -1,5 +1,5 @@
-"""Seed 002 reproduction (issue 5, item 3): every published number and claim is a row, and the
-verdicts the linear algebra and the simulation decide come out as measured."""
+"""Lee, Kim and Kwak (KAIST) reproduction (issue 5, item 3): every published number and claim is a
+row, and the verdicts the linear algebra and the simulation decide come out as measured."""
 
 import json
 import math
@@ -10,7 +10,7 @@ import pytest
 from twipkit.model import load_model
 from twipkit.studies import lee_kaist
 from twipkit.studies.base import run_study
-from twipkit.studies.published import seed002 as pub
+from twipkit.studies.published import lee_kaist as pub
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,7 @@ def rows(outcome):
 def test_every_printed_pole_and_gain_entry_has_a_row(study):
     outcome, _ = study
     r = rows(outcome)
-    for p in pub.SEED002_POLES:
+    for p in pub.POLES:
         p = complex(p)
         if p.imag:
             text = f"closed-loop pole {p.real:.4f} +/- {p.imag:.4f}i"
@@ -38,7 +38,7 @@ def test_every_printed_pole_and_gain_entry_has_a_row(study):
         assert f"gain {name}, LQR Q = diag(20, 5, 5, 1, 100, 0), R = I" in r
     assert "gain phi' (second row, as printed), LQR Q = diag(20, 5, 5, 1, 100, 0), R = I" in r
     for key in ("lqr_stable", "balancing", "rectilinear", "reaction_delay", "spinning"):
-        statement = pub.SEED002_CLAIMS[key][0]
+        statement = pub.CLAIMS[key][0]
         assert any(c.claim.startswith(statement) for c in outcome.claims), key
 
 
@@ -65,7 +65,7 @@ def test_printed_poles_are_not_the_printed_gains(study):
     for name in ("closed-loop pole -44.1030", "closed-loop pole -2.2389"):
         rel = abs(r[name].ours - r[name].paper) / abs(r[name].paper)
         assert 0.005 < rel < 0.012
-    assert r[pub.SEED002_CLAIMS["lqr_stable"][0]].reproduced
+    assert r[pub.CLAIMS["lqr_stable"][0]].reproduced
     assert not r["the printed poles (eq. 9) are those of the printed gain (eq. 8) on the "
                  "printed model"].reproduced
 
@@ -134,7 +134,7 @@ def test_experiments(study):
     assert sweep["sensors"]["status"][0] == "ok"                     # 2 deg stays up
     assert all(st == "ok" for st in sweep["ideal"]["status"])       # linear plant
     r = rows(outcome)
-    balancing = pub.SEED002_CLAIMS["balancing"][0]
+    balancing = pub.CLAIMS["balancing"][0]
     assert not r[balancing + " (10 deg), with its sensors"].reproduced
     assert r[balancing + " (ideal sensing)"].reproduced
     # rectilinear ramp: tracked with either sensing; non-minimum-phase delay
@@ -146,14 +146,14 @@ def test_experiments(study):
     assert 0.1 < delay < 1.0
     assert np.mean(rect["ideal"]["undershoot_percent"]) > 1.0
     assert rect["step_with_sensors"]["status"] == "fallen"
-    assert r[pub.SEED002_CLAIMS["reaction_delay"][0]].reproduced
+    assert r[pub.CLAIMS["reaction_delay"][0]].reproduced
     # spinning: yaw is decoupled in the linear model, so the spot is held either way
     spin = d["spinning"]
     for sensing in ("ideal", "sensors"):
         assert spin[sensing]["world_drift_max_m"] < lee_kaist.SPIN_DRIFT
         assert spin[sensing]["tail_rate_error_rms"] < 0.05 * lee_kaist.SPIN_RATE
     assert all(c.reproduced for c in outcome.claims
-               if c.claim.startswith(pub.SEED002_CLAIMS["spinning"][0]))
+               if c.claim.startswith(pub.CLAIMS["spinning"][0]))
 
 
 def test_the_study_fits_the_library_sensors():

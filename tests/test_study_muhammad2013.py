@@ -1,12 +1,12 @@
-"""Seed 000 reproduction (issue 5, item 1): every published number is a row, and the
+"""Muhammad et al. 2013 reproduction (issue 5, item 1): every published number is a row, and the
 verdicts the physics decides come out as measured."""
 
 import json
 
 import pytest
 
-from twipkit.studies import published as pub
 from twipkit.studies.base import run_study
+from twipkit.studies.published import muhammad2013 as pub
 
 
 @pytest.fixture(scope="module")
@@ -23,10 +23,11 @@ def rows(outcome):
 def test_every_published_model_and_gain_entry_has_a_row(study):
     outcome, _ = study
     r = rows(outcome)
-    # 13 printed A_i x 4 entries, 7 B pairs x 3, 14 K_i and N_i x 6 (seed 000 III.2 and IV)
+    # 13 printed A_i x 4 entries, 7 B pairs x 3, 14 K_i and N_i x 6 (Muhammad et al. 2013, III.2 and
+    # IV)
     assert sum(c.section.startswith("Sector models") for c in outcome.claims) == 13 * 4 + 7 * 3
     assert sum(c.section.startswith("Gains") for c in outcome.claims) == 2 * 14 * 6
-    for number, *_ in pub.SEED000_A_TABLE:
+    for number, *_ in pub.A_TABLE:
         assert f"model {number} A(phi',phi)" in r
     # the misprints are named, not hidden
     assert r["models 11/12 B(phi') per wheel"].verdict.startswith("differs")

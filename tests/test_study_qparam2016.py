@@ -1,5 +1,5 @@
-"""Seed 001 reproduction (issue 5, item 2): every published number and claim is a row, and
-the verdicts the physics decides come out as measured."""
+"""The Q-parameterisation paper (2016) reproduction (issue 5, item 2): every published number and
+claim is a row, and the verdicts the physics decides come out as measured."""
 
 import json
 
@@ -7,7 +7,7 @@ import pytest
 
 from twipkit.studies import qparam2016 as study_module
 from twipkit.studies.base import run_study
-from twipkit.studies.published import seed001 as pub
+from twipkit.studies.published import qparam2016 as pub
 
 
 @pytest.fixture(scope="module")
@@ -29,8 +29,8 @@ def test_every_published_design_number_has_a_row(study):
                  "K(s) denominator s^3 coefficient"):
         assert name in r
     assert sum(c.claim.startswith("state-feedback pole ") for c in outcome.claims) == 6
-    assert sum(c.claim.startswith("F1 gain") for c in outcome.claims) == len(pub.SEED001_F1)
-    assert sum(c.claim.startswith("F2 gain") for c in outcome.claims) == len(pub.SEED001_F2)
+    assert sum(c.claim.startswith("F1 gain") for c in outcome.claims) == len(pub.F1)
+    assert sum(c.claim.startswith("F2 gain") for c in outcome.claims) == len(pub.F2)
     assert sum(c.claim.startswith("K(s) numerator") for c in outcome.claims) == 5
     # the specification and the plant-independent numbers reproduce exactly
     for name in ("damping ratio zeta for 10 % overshoot",

@@ -1,4 +1,4 @@
-"""Q-parameterisation (seed 001) on the muhammad2013 robot: factorisation, Q, controller."""
+"""Q-parameterisation (the 2016 paper) on the muhammad2013 robot: factorisation, Q, controller."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import pytest
 from tests.closed_loop import balance
 from twipkit.control.specs import design_spec
 from twipkit.control.youla import (
-    SEED001_DRIVE_POLES,
-    SEED001_OBSERVER_POLES,
+    QPARAM2016_DRIVE_POLES,
+    QPARAM2016_OBSERVER_POLES,
     QParamController,
     QParameter,
     coprime_factorization,
@@ -21,10 +21,11 @@ from twipkit.control.youla import (
 from twipkit.errors import ConfigError, DesignError
 
 DT = 1e-3
-# A moderate design for the numerical and nonlinear checks: seed 001's procedure with a 2 s
-# settling time (poles -2 +/- 2.73j, -12, -20) and observer poles -30 .. -60. Seed 001's own
-# 0.1 s specification gives gains of order 1e7 N m/m (as the paper's printed F1 is), which
-# double precision cannot close into a loop accurately (checked below where it can be).
+# A moderate design for the numerical and nonlinear checks: the 2016 Q-parameterisation paper's
+# procedure with a 2 s settling time (poles -2 +/- 2.73j, -12, -20) and observer poles -30 .. -60.
+# The 2016 Q-parameterisation paper's own 0.1 s specification gives gains of order 1e7 N m/m (as the
+# paper's printed F1 is), which double precision cannot close into a loop accurately (checked below
+# where it can be).
 MODERATE = {"drive_poles": design_spec(overshoot=10, settling_time=2.0).poles((6, 10)),
             "observer_poles": [-30.0, -40.0, -50.0, -60.0]}
 
@@ -46,10 +47,10 @@ def _rel(a, b, c, d):
 
 
 @pytest.mark.parametrize("dt", [None, DT])
-def test_seed001_bezout_identities(upright, dt):
-    # seed 001 section 4: YD + XN = I and Nt Xt + Dt Yt = I; also Y Xt = X Yt, Dt N = Nt D.
-    # The terms are of order 1e7 and cancel to 1, so the residual is judged relative to the
-    # terms' sizes: 1e-10 leaves two orders above what we see (1e-12).
+def test_qparam2016_bezout_identities(upright, dt):
+    # the Q-parameterisation paper (2016), section 4: YD + XN = I and Nt Xt + Dt Yt = I; also Y Xt =
+    # X Yt, Dt N = Nt D. The terms are of order 1e7 and cancel to 1, so the residual is judged
+    # relative to the terms' sizes: 1e-10 leaves two orders above what we see (1e-12).
     f = qparam_design(upright, dt=dt, q=0.0).factorization
     z = _points(dt)
     Y, D, X, N, Nt, Xt, Dt, Yt = (f.evaluate(n, z) for n in
@@ -63,8 +64,9 @@ def test_seed001_bezout_identities(upright, dt):
     P = np.array([C @ np.linalg.solve(w * np.eye(4) - A, B) for w in z])
     np.testing.assert_allclose(N @ np.linalg.inv(D), P, rtol=1e-6)
     np.testing.assert_allclose(np.linalg.inv(Dt) @ Nt, P, rtol=1e-6)
-    # F and L place seed 001's poles (mapped by z = exp(s dt) for the discrete design)
-    fp, lp = SEED001_DRIVE_POLES, SEED001_OBSERVER_POLES
+    # F and L place the 2016 Q-parameterisation paper's poles (mapped by z = exp(s dt) for the
+    # discrete design)
+    fp, lp = QPARAM2016_DRIVE_POLES, QPARAM2016_OBSERVER_POLES
     if dt is not None:
         fp, lp = np.exp(fp * dt), np.exp(lp * dt)
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(f.A0)), np.sort_complex(fp),
@@ -73,12 +75,12 @@ def test_seed001_bezout_identities(upright, dt):
                                rtol=1e-6)
 
 
-def test_seed001_scalar_q_puts_an_integrator_in_k(upright):
-    # Q = Y(0)/Nt(0) (seed 001; paper: 3.4459e10 for its plant). For this robot at 1 kHz it
-    # is ~6e15 N m/m, K's high-frequency gain: so large that K cannot even be evaluated
-    # accurately in double precision (Y - Q Nt cancels 16 digits). On the moderate design
-    # (Q ~ 7e6) the effect is visible: Y - Q Nt vanishes at z = 1, so K has a pole there
-    # (an integrator) and |K| grows like 1/|z - 1| towards DC.
+def test_qparam2016_scalar_q_puts_an_integrator_in_k(upright):
+    # Q = Y(0)/Nt(0) (the Q-parameterisation paper (2016); paper: 3.4459e10 for its plant). For this
+    # robot at 1 kHz it is ~6e15 N m/m, K's high-frequency gain: so large that K cannot even be
+    # evaluated accurately in double precision (Y - Q Nt cancels 16 digits). On the moderate design
+    # (Q ~ 7e6) the effect is visible: Y - Q Nt vanishes at z = 1, so K has a pole there (an
+    # integrator) and |K| grows like 1/|z - 1| towards DC.
     d = qparam_design(upright, dt=DT, q="scalar")
     f = d.factorization
     q = d.Q.D[0, 0]
@@ -140,9 +142,9 @@ def test_continuous_design_union(upright):
 
 @pytest.mark.parametrize("kw", [{}, MODERATE])
 def test_tustin_emulation_fails_discrete_design_holds(upright, kw):
-    # The choice in youla.py: at 1 kHz, a continuous K emulated by Tustin loses stability on
-    # the ZOH plant (seed 001's specification, and even the moderate one: K itself has fast
-    # poles), while the design on the ZOH plant keeps every pole inside the unit circle.
+    # The choice in youla.py: at 1 kHz, a continuous K emulated by Tustin loses stability on the ZOH
+    # plant (the 2016 Q-parameterisation paper's specification, and even the moderate one: K itself
+    # has fast poles), while the design on the ZOH plant keeps every pole inside the unit circle.
     import control
 
     from twipkit.control.state_feedback import discretize_zoh
@@ -157,9 +159,9 @@ def test_tustin_emulation_fails_discrete_design_holds(upright, kw):
     assert np.max(np.abs(dd.closed_loop_poles)) < 1.0
 
 
-def test_seed001_specification_is_beyond_the_robot(upright):
-    # Seed 001's poles on this robot ask for ~1e6 N m from a 0.2 rad tilt (F ~ 1e7, like
-    # the paper's printed F1): the linear design holds, a 15 kg robot cannot follow.
+def test_qparam2016_specification_is_beyond_the_robot(upright):
+    # The 2016 Q-parameterisation paper's poles on this robot ask for ~1e6 N m from a 0.2 rad tilt
+    # (F ~ 1e7, like the paper's printed F1): the linear design holds, a 15 kg robot cannot follow.
     d = qparam_design(upright, dt=DT, q=0.0)
     c = QParamController(d, dt=DT)
     x = np.zeros((1, 6))
@@ -205,12 +207,12 @@ def test_bad_input(upright):
 
 
 def test_qparam_balances_nonlinear_model(model, upright):
-    # 0.2 rad initial tilt, 1 ms ticks, 10 s, observer started at the first observation:
-    # the moderate design with Q = 0, with a first-order Q optimised under h21 <= 1e5 N m/m
-    # (position measured) and under h21 <= 2e4 N m/m (position and tilt measured). Slowest
-    # poles -2 +/- 2.7j: 0.2 e^-20 is far below 0.01 rad. (A Q optimised under the loose
-    # 1e6 limit above does not survive the nonlinear plant: the large Q amplifies the
-    # model mismatch, as seed 001's scalar Q does; the effort limit is what makes it usable.)
+    # 0.2 rad initial tilt, 1 ms ticks, 10 s, observer started at the first observation: the
+    # moderate design with Q = 0, with a first-order Q optimised under h21 <= 1e5 N m/m (position
+    # measured) and under h21 <= 2e4 N m/m (position and tilt measured). Slowest poles -2 +/- 2.7j:
+    # 0.2 e^-20 is far below 0.01 rad. (A Q optimised under the loose 1e6 limit above does not
+    # survive the nonlinear plant: the large Q amplifies the model mismatch, as the 2016
+    # Q-parameterisation paper's scalar Q does; the effort limit is what makes it usable.)
     ctrls = [
         QParamController(qparam_design(upright, dt=DT, q=0.0, **MODERATE), dt=DT),
         QParamController(optimize_q(upright, dt=DT, h21_limit=1e5, q_poles=[-20.0],

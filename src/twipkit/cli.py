@@ -302,8 +302,8 @@ def design_command(
     mirror: str = typer.Option("full", "--mirror", help="full, point or none"),
     outputs: str = typer.Option(None, "--outputs", help="qparam measured states, e.g. x,phi"),
     qvalue: str = typer.Option(None, "--qvalue", help="qparam Q: 'scalar' or a number"),
-    gains: str = typer.Option(None, "--gains", help="pid: a seed 003 set (P, PD_7_20, ...) or "
-                              "kp=..,kd=.."),
+    gains: str = typer.Option(None, "--gains", help="pid: an Arduino adaptive-PD set "
+                              "(P, PD_7_20, ...) or kp=..,kd=.."),
     gain_matrix: str = typer.Option(None, "--K", help="state-feedback: the 2x6 gain, rows "
                                     "left;right, u = -K x + N r, e.g. \"1,2,3,4,5,6;...\""),
     rate: float = typer.Option(1000.0, "--rate", help="Controller rate, Hz."),
@@ -394,7 +394,7 @@ def reproduce_command(
     quick: bool = typer.Option(False, "--quick", help="Shortened simulations (for CI)."),
     list_: bool = typer.Option(False, "--list", help="List the studies and exit."),
 ) -> None:
-    """Reproduce a seed paper's study: figures, results.json, report.md and report.html.
+    """Reproduce a published paper's study: figures, results.json, report.md and report.html.
 
     Example: twip reproduce all --out report/
     """
@@ -402,8 +402,8 @@ def reproduce_command(
     from twipkit.studies.claims import tally
 
     if list_:
-        for name, (_module, seed) in STUDIES.items():
-            _out.print(f"{name:14s} {seed}", markup=False)
+        for name, (_module, paper) in STUDIES.items():
+            _out.print(f"{name:14s} {paper}", markup=False)
         return
     if not study:
         raise ConfigError("name a study (twip reproduce --list) or 'all'")

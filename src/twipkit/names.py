@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 STATE_NAMES: tuple[str, ...] = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
-"""State order: seed 000's (x, x', psi, psi', phi, phi')."""
+"""State order: Muhammad et al. (2013)'s (x, x', psi, psi', phi, phi')."""
 
 STATE_UNITS: dict[str, str] = {
     "x": "m",

@@ -135,7 +135,8 @@ class RobotParams:
     def scaled(self, *, body_mass: float = 1.0, body_inertia: float = 1.0) -> RobotParams:
         """A copy with the body's mass and/or its three inertias multiplied by factors.
 
-        Seed 000's robustness test doubles both (``scaled(body_mass=2, body_inertia=2)``).
+        Muhammad et al. (2013)'s robustness test doubles both (``scaled(body_mass=2,
+        body_inertia=2)``).
         """
         return dataclasses.replace(
             self,

@@ -4,9 +4,9 @@ Every metric is computed on the *normalised* response ``z = (y - y0) / (r - y0)`
 goes from 0 (the initial value ``y0``) to 1 (the target ``r``). That one definition covers:
 
 * **negative steps** (``r < y0``): overshoot is how far y goes *below* the target;
-* **responses that start away from their target**, such as seed 000's tilt released from
-  pi/6 back to 0 (``y0 = pi/6``, ``r = 0``): overshoot is the swing past the target (the tilt
-  undershooting past zero) as a percentage of the initial deviation |r - y0|;
+* **responses that start away from their target**, such as Muhammad et al. (2013)'s tilt released
+  from pi/6 back to 0 (``y0 = pi/6``, ``r = 0``): overshoot is the swing past the target (the
+  tilt undershooting past zero) as a percentage of the initial deviation |r - y0|;
 * **non-minimum-phase starts** (a TWIP first rolls the wrong way): ``undershoot`` is the
   largest excursion away from the target, beyond the initial value, in % of |r - y0|.
 
@@ -376,7 +376,7 @@ def step_metrics(t: np.ndarray, y: np.ndarray, *, target: float, initial: float 
 
     Examples
     --------
-    Seed 000's tilt, released from pi/6 and brought back to 0::
+    Muhammad et al. (2013)'s tilt, released from pi/6 and brought back to 0::
 
         m = step_metrics(t, phi, target=0.0)     # initial = phi[0] = pi/6
         m.overshoot     # how far phi swings below 0, in % of pi/6

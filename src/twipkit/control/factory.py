@@ -9,7 +9,8 @@ Controller kinds and their options (all optional unless marked)::
     pole-placement  method = "jacobian" | "sector"    model to design on (default jacobian)
                     at = {state: value}               operating point (sector: phi, phi_dot)
                     poles = [six poles]               complex numbers, "a+bj" strings or [re, im]
-                    overshoot = %, settling = s       instead of poles: seed 000 eq. 24-26
+                    overshoot = %, settling = s       instead of poles: Muhammad et al. 2013,
+                                                      eq. 24-26
                     structure = "decoupled" | "mimo"
                     reference_scaling = "eq21" | "steady-state"
     lqr             q = {state: weight} (required), r = number or {input: weight}
@@ -23,28 +24,31 @@ Controller kinds and their options (all optional unless marked)::
                     method, at: the linearisation K acts on (closed-loop poles; its method
                     sets the form: deviation for jacobian, absolute for sector)
     scheduled       interpolation = "nearest" | "linear", mirror = "full" | "point" | "none"
-    conventional    (seed 000's single-point controller on model 1)
+    conventional    (the single-point controller of Muhammad et al. 2013, model 1)
     qparam          outputs = [state, ...], q = "scalar" | number | "optimized"
-                    overshoot = %, settling = s (drive poles, seed 001's rule; default the
-                    paper's 10 %, 0.1 s), observer_poles = [four poles]
+                    overshoot = %, settling = s (drive poles, the Q-parameterisation paper's
+                    rule; default the paper's 10 %, 0.1 s), observer_poles = [four poles]
                     h21_limit = N m per m (for q = "optimized")
-    pid             gains = "P" | "PD_7_20" | ... (seed 003, PWM units) or {kp, ki, kd}
-                    units = "pwm" | "si" (default pwm for a named seed-003 set, else si)
+    pid             gains = "P" | "PD_7_20" | ... (the Arduino adaptive-PD robot's sets,
+                    PWM units) or {kp, ki, kd}
+                    units = "pwm" | "si" (default pwm for a named Arduino adaptive-PD set,
+                    else si)
                     battery_voltage = V (pwm units; default the motor's voltage limit)
                     output_limit = command limit in the robot's input unit (si units)
                     speed_loop = {kp, ki, error_limit, tilt_limit}, yaw_loop = {kp, kd}
                     derivative = "difference" | "rate", indexing = "paper" | "immediate"
-                    loop_period = s (a seed-003 set's kd read per loop, not per second)
+                    loop_period = s (an Arduino adaptive-PD set's kd read per loop,
+                    not per second)
                     signal = "error" | "reference" (what switches the two-level gains)
 
 Estimator kinds (:func:`build_estimator`) and their options::
 
-    complementary   a | tau (default a = 0.80, seed 003), tilt_source, encoders, yaw_rate,
-                    rate_tau
+    complementary   a | tau (default a = 0.80, the Arduino adaptive-PD robot's), tilt_source,
+                    encoders, yaw_rate, rate_tau
     kalman          gyro_variance, bias_walk, angle_variance (required), tilt_source,
                     encoders, rate_tau
     direct          tilt_source, encoders, yaw_rate, rate_tau: phi and phi_dot as read
-                    (seed 002; twipkit.estimation.direct)
+                    (Lee, Kim and Kwak (KAIST); twipkit.estimation.direct)
     observer        process, measurement (tables of variances by state / output name)
 
 Every kind that reads wheel encoders also takes ``wheel_radius`` and ``half_track`` (m) for a
@@ -176,7 +180,7 @@ def build_controller(model: Any, config: Mapping[str, Any], dt: float) -> Contro
 def design_state_feedback(model: Any, kind: str, options: Mapping[str, Any], dt: float):
     """The :class:`StateFeedbackDesign` for a pole-placement or LQR configuration."""
     from twipkit.control import state_feedback as sf
-    from twipkit.control.specs import SEED000_EXTRA_FACTORS
+    from twipkit.control.specs import MUHAMMAD2013_EXTRA_FACTORS
 
     where = f"controller {kind}"
     if kind == "state-feedback":
@@ -204,7 +208,7 @@ def design_state_feedback(model: Any, kind: str, options: Mapping[str, Any], dt:
     if "poles" in options:
         poles = _poles(options["poles"], where)
     else:
-        poles = _spec_poles(options, extra=SEED000_EXTRA_FACTORS, where=where)
+        poles = _spec_poles(options, extra=MUHAMMAD2013_EXTRA_FACTORS, where=where)
     return sf.pole_placement(lin, poles=poles, structure=options.get("structure", "decoupled"),
                              reference_scaling=options.get("reference_scaling", "eq21"))
 
@@ -217,11 +221,11 @@ def _state_feedback(model: Any, options: Mapping[str, Any], dt: float, where: st
 
 
 def _scheduled(model: Any, options: Mapping[str, Any], dt: float, where: str):
-    from twipkit.control.scheduled import seed000_scheduled_controller
+    from twipkit.control.scheduled import muhammad2013_scheduled_controller
 
-    return seed000_scheduled_controller(model, dt=dt,
-                                        interpolation=options.get("interpolation", "nearest"),
-                                        mirror=options.get("mirror", "full"))
+    return muhammad2013_scheduled_controller(model, dt=dt,
+                                             interpolation=options.get("interpolation", "nearest"),
+                                             mirror=options.get("mirror", "full"))
 
 
 def _conventional(model: Any, options: Mapping[str, Any], dt: float, where: str):
@@ -233,13 +237,13 @@ def _conventional(model: Any, options: Mapping[str, Any], dt: float, where: str)
 def design_qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
     """The :class:`QParamDesign` for a qparam configuration (discrete, at ``dt``)."""
     from twipkit.control import youla
-    from twipkit.control.specs import SEED001_EXTRA_FACTORS
+    from twipkit.control.specs import QPARAM2016_EXTRA_FACTORS
 
     lin = model.linearize()
     outputs = tuple(options.get("outputs", ("x",)))
     kwargs: dict[str, Any] = {}
     if "overshoot" in options or "settling" in options:
-        kwargs["drive_poles"] = _spec_poles(options, extra=SEED001_EXTRA_FACTORS, where=where,
+        kwargs["drive_poles"] = _spec_poles(options, extra=QPARAM2016_EXTRA_FACTORS, where=where,
                                             zeta_decimals=1)
     if "observer_poles" in options:
         kwargs["observer_poles"] = _poles(options["observer_poles"], where)
@@ -279,16 +283,16 @@ def _pid(model: Any, options: Mapping[str, Any], dt: float, where: str):
     units_name = options.get("units", "pwm" if named else "si")
     if named:
         loop_period = options.get("loop_period")
-        balance = pid.seed003_gains(gains, signal=options.get("signal", "error"),
-                                    loop_period=None if loop_period is None
-                                    else float(loop_period))
+        balance = pid.adaptive_pd_gains(gains, signal=options.get("signal", "error"),
+                                        loop_period=None if loop_period is None
+                                        else float(loop_period))
     elif isinstance(gains, Mapping):
         _check_keys(gains, ("kp", "ki", "kd"), f"{where} gains")
         balance = pid.PIDGains(**{k: float(v) for k, v in gains.items()},
                                note="given in the configuration")
     else:
-        raise ConfigError(f"{where}: gains must be a seed 003 set name "
-                          f"({', '.join(pid.SEED003_KINDS)}) or a table {{kp, ki, kd}}")
+        raise ConfigError(f"{where}: gains must be an Arduino adaptive-PD set name "
+                          f"({', '.join(pid.ADAPTIVE_PD_KINDS)}) or a table {{kp, ki, kd}}")
     if units_name == "pwm":
         battery = options.get("battery_voltage")
         if battery is None:
@@ -404,7 +408,7 @@ def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
         from twipkit.estimation.complementary import ComplementaryEstimator
 
         if "a" not in options and "tau" not in options:
-            options["a"] = 0.80  # seed 003's choice (section 4.2)
+            options["a"] = 0.80  # the Arduino adaptive-PD robot's choice (section 4.2)
         return ComplementaryEstimator(dt=dt, **geometry, **options)
     if kind == "kalman":
         from twipkit.estimation.kalman import KalmanTiltEstimator

@@ -1,6 +1,8 @@
-"""PID family of seed 003: discrete PID, two-level adaptive PD, outer speed loop, yaw loop.
+"""PID family of the Arduino adaptive-PD paper: discrete PID, two-level adaptive PD, outer speed
+loop, yaw loop.
 
-Seed 003 (two-level adaptive PD on an Arduino UNO) balances its robot with the discrete PID of
+The Arduino adaptive-PD paper (two-level adaptive PD on an Arduino UNO) balances its robot with the
+discrete PID of
 its equations 3-6::
 
     e(k)     = r(k) - y(k)                      (3)
@@ -36,13 +38,13 @@ adds to the right wheel and subtracts from the left.
 
 Units
 -----
-:class:`ControllerUnits` says in which units the gains are written. ``ControllerUnits.si()``
-(torque robots, or voltage robots with SI gains): angle errors in rad, output in the robot's
-input unit (N m or V). ``ControllerUnits.arduino_pwm(battery_voltage=...)`` (seed 003): angle
-errors in degrees, output in counts of an 8-bit ``analogWrite`` (+/-255), turned into the
-voltage request the contract asks for with ``volts_per_count = battery_voltage / 255``. Time is
-always seconds (eq. 4-5's dt). The speed loop is always SI: speed error in m/s in, tilt
-reference in rad out.
+:class:`ControllerUnits` says in which units the gains are written. ``ControllerUnits.si()`` (torque
+robots, or voltage robots with SI gains): angle errors in rad, output in the robot's input unit (N m
+or V). ``ControllerUnits.arduino_pwm(battery_voltage=...)`` (the Arduino adaptive-PD paper): angle
+errors in degrees, output in counts of an 8-bit ``analogWrite`` (+/-255), turned into the voltage
+request the contract asks for with ``volts_per_count = battery_voltage / 255``. Time is always
+seconds (eq. 4-5's dt). The speed loop is always SI: speed error in m/s in, tilt reference in rad
+out.
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ from twipkit.errors import ConfigError
 from twipkit.names import STATE_INDEX
 
 __all__ = [
-    "SEED003_KINDS",
+    "ADAPTIVE_PD_KINDS",
     "ControllerUnits",
     "DiscretePID",
     "PIDBalanceController",
@@ -67,8 +69,8 @@ __all__ = [
     "TwoLevelSchedule",
     "TwoLevelSwitch",
     "YawLoop",
-    "seed003_controller",
-    "seed003_gains",
+    "adaptive_pd_controller",
+    "adaptive_pd_gains",
 ]
 
 Indexing = Literal["paper", "immediate"]
@@ -107,7 +109,7 @@ def _choice(value: str, allowed: tuple[str, ...], what: str) -> str:
 # ---------------------------------------------------------------------------- gains and units
 @dataclass(frozen=True)
 class PIDGains:
-    """Gains of one discrete PID (seed 003 eq. 6).
+    """Gains of one discrete PID (the Arduino adaptive-PD paper, eq. 6).
 
     Attributes
     ----------
@@ -191,17 +193,19 @@ class ControllerUnits:
     @classmethod
     def arduino_pwm(cls, *, battery_voltage: float, max_count: int = 255,
                     degrees: bool = True) -> ControllerUnits:
-        """Seed 003's firmware units: degrees in, 8-bit PWM counts out.
+        """The Arduino adaptive-PD robot's firmware units: degrees in, 8-bit PWM counts out.
 
         Parameters
         ----------
         battery_voltage : float
-            Nominal motor battery voltage, V (12 V for seed 003). ``volts_per_count =
-            battery_voltage / max_count``: full duty requests the full nominal voltage.
+            Nominal motor battery voltage, V (12 V for the Arduino adaptive-PD paper).
+            ``volts_per_count = battery_voltage / max_count``: full duty requests the full nominal
+            voltage.
         max_count : int
             Largest ``analogWrite`` value (255 on an Arduino UNO); also the output limit.
         degrees : bool
-            Angle errors in degrees (seed 003 works in degrees); False for radians.
+            Angle errors in degrees (the Arduino adaptive-PD paper works in degrees); False for
+            radians.
         """
         volts = _positive(battery_voltage, "battery_voltage (V)")
         counts = _positive(max_count, "max_count")
@@ -224,7 +228,8 @@ class ControllerUnits:
 
 # ---------------------------------------------------------------------------- discrete PID
 class DiscretePID:
-    """Batch of discrete PIDs, seed 003 eq. 3-6, with output saturation and anti-windup.
+    """Batch of discrete PIDs, the Arduino adaptive-PD paper, eq. 3-6, with output saturation and
+    anti-windup.
 
     Parameters
     ----------
@@ -341,11 +346,12 @@ class DiscretePID:
 # ---------------------------------------------------------------------------- adaptive PD
 @dataclass(frozen=True)
 class TwoLevelSchedule:
-    """Two-level adaptive PD (seed 003): two gain sets chosen by the size of a switching signal.
+    """Two-level adaptive PD (the Arduino adaptive-PD paper): two gain sets chosen by the size of a
+    switching signal.
 
-    Seed 003 switches (kp, kd) "for two ranges of reference angles". While balancing in place
-    the reference angle is constantly 0 and that rule never switches; ``signal="error"``
-    switches on |tilt error| instead, which is what changes while balancing.
+    The Arduino adaptive-PD paper switches (kp, kd) "for two ranges of reference angles". While
+    balancing in place the reference angle is constantly 0 and that rule never switches;
+    ``signal="error"`` switches on |tilt error| instead, which is what changes while balancing.
 
     Hysteresis: a robot on the ``near`` set moves to ``far`` when the signal exceeds
     ``enter_far``; it returns to ``near`` only when the signal falls to ``exit_far`` or below.
@@ -433,7 +439,8 @@ class TwoLevelSwitch:
 # ---------------------------------------------------------------------------- outer loops
 @dataclass(frozen=True)
 class SpeedLoop:
-    """Outer speed loop of seed 003 (Fig. 17): saturated speed error -> tilt reference.
+    """Outer speed loop of the Arduino adaptive-PD paper (Fig. 17): saturated speed error -> tilt
+    reference.
 
     ``phi_r = phi_ref + clip(PID(clip(v_ref - v, +/-error_limit)), +/-tilt_limit)``; the PID
     is eq. 3-6 on the speed error (SI units throughout).
@@ -497,7 +504,8 @@ class YawLoop:
 
 # ---------------------------------------------------------------------------- the controller
 class PIDBalanceController(Controller):
-    """Seed 003's balancing controller: tilt PID or adaptive PD, speed loop, yaw loop.
+    """The Arduino adaptive-PD robot's balancing controller: tilt PID or adaptive PD, speed loop,
+    yaw loop.
 
     The module docstring has the block diagram, the signs and the units.
 
@@ -628,28 +636,28 @@ class PIDBalanceController(Controller):
         return out
 
 
-# ---------------------------------------------------------------------------- seed 003 presets
-SEED003_KINDS: tuple[str, ...] = ("P", "PD_7_20", "PD_4_40", "PI", "PID", "adaptive_untuned",
-                                  "adaptive_tuned")
-"""Kinds :func:`seed003_gains` knows. Only ``PD_7_20`` and ``PD_4_40`` are published values."""
+# ------------------------------------------------------- gain sets of the Arduino adaptive-PD robot
+ADAPTIVE_PD_KINDS: tuple[str, ...] = ("P", "PD_7_20", "PD_4_40", "PI", "PID", "adaptive_untuned",
+                                      "adaptive_tuned")
+"""Kinds :func:`adaptive_pd_gains` knows. Only ``PD_7_20`` and ``PD_4_40`` are published values."""
 
 _DEG = math.pi / 180.0
 
 
-def seed003_gains(kind: str, *, loop_period: float | None = None,
-                  signal: SwitchSignal = "error") -> PIDGains | TwoLevelSchedule:
-    """Balance-loop gains of seed 003's controllers, in its PWM units.
+def adaptive_pd_gains(kind: str, *, loop_period: float | None = None,
+                      signal: SwitchSignal = "error") -> PIDGains | TwoLevelSchedule:
+    """Balance-loop gains of the Arduino adaptive-PD robot's controllers, in its PWM units.
 
     Units: error in degrees, output in 8-bit PWM counts (use with
     ``ControllerUnits.arduino_pwm``): kp counts/deg, ki counts/(deg s), kd counts/(deg/s).
 
-    Published (seed 003, Figs. 13 and 14): ``"PD_7_20"`` (kp = 7, kd = 20) and ``"PD_4_40"``
-    (kp = 4, kd = 40). The paper gives NO values for P alone, PI, PID or either adaptive set;
-    the values below are twipkit's choices, each with its reason in its ``note``:
+    Published (the Arduino adaptive-PD paper, Figs. 13 and 14): ``"PD_7_20"`` (kp = 7, kd = 20) and
+    ``"PD_4_40"`` (kp = 4, kd = 40). The paper gives NO values for P alone, PI, PID or either
+    adaptive set; the values below are twipkit's choices, each with its reason in its ``note``:
 
     * ``"P"``: kp = 7, the larger published kp (the paper says kp was "reduced to a minimum
       level" when D was added, so its P may have run higher). 7 is kept because it pairs with
-      :func:`seed003_controller`'s default speed loop (see there).
+      :func:`adaptive_pd_controller`'s default speed loop (see there).
     * ``"PI"``: kp = 7, ki = 5. P's kp plus a modest integral; the paper's PI "does not
       balance" (no damping), and this is there to reproduce that row of its Table 1.
     * ``"PID"``: kp = 7, ki = 2, kd = 20: the published PD_7_20 with a small integral
@@ -665,7 +673,7 @@ def seed003_gains(kind: str, *, loop_period: float | None = None,
     Parameters
     ----------
     kind : str
-        One of :data:`SEED003_KINDS`.
+        One of :data:`ADAPTIVE_PD_KINDS`.
     loop_period : float, optional
         Eq. 5 divides by dt, and read that way the printed kd (20 or 40 counts per deg/s) is
         very large. If the firmware omitted the division (kd multiplying the per-loop change
@@ -679,14 +687,14 @@ def seed003_gains(kind: str, *, loop_period: float | None = None,
     -------
     PIDGains or TwoLevelSchedule
     """
-    _choice(kind, SEED003_KINDS, "seed 003 controller kind")
+    _choice(kind, ADAPTIVE_PD_KINDS, "Arduino adaptive-PD controller kind")
     scale = 1.0 if loop_period is None else _positive(loop_period, "loop_period (s)")
     how = "" if loop_period is None else f"; kd read per loop and scaled by {scale:g} s"
 
     def gains(kp: float, ki: float, kd: float, note: str) -> PIDGains:
         return PIDGains(kp=kp, ki=ki, kd=kd * scale, note=note + how)
 
-    published = "published: seed 003 Fig. {}, counts/deg and counts/(deg/s)"
+    published = "published: the Arduino adaptive-PD paper, Fig. {}, counts/deg and counts/(deg/s)"
     chosen = "chosen (not published): "
     if kind == "PD_7_20":
         return gains(7.0, 0.0, 20.0, published.format(13))
@@ -714,20 +722,22 @@ def seed003_gains(kind: str, *, loop_period: float | None = None,
         note=chosen + "illustrative tuned sets, thresholds 2 / 1 deg")
 
 
-def seed003_controller(*, dt: float, battery_voltage: float, kind: str,
-                       speed_loop: SpeedLoop | None = None, yaw_loop: YawLoop | None = None,
-                       loop_period: float | None = None, signal: SwitchSignal = "error",
-                       indexing: Indexing = "paper") -> PIDBalanceController:
-    """Seed 003's controller in its firmware units (degrees in, 8-bit PWM counts out).
+def adaptive_pd_controller(*, dt: float, battery_voltage: float, kind: str,
+                           speed_loop: SpeedLoop | None = None, yaw_loop: YawLoop | None = None,
+                           loop_period: float | None = None, signal: SwitchSignal = "error",
+                           indexing: Indexing = "paper") -> PIDBalanceController:
+    """The Arduino adaptive-PD robot's controller in its firmware units (degrees in, 8-bit PWM
+    counts out).
 
     Parameters
     ----------
     dt : float
         Controller sample period, s.
     battery_voltage : float
-        Nominal motor battery voltage, V (seed 003: 12 V); sets ``volts_per_count``.
+        Nominal motor battery voltage, V (the Arduino adaptive-PD paper: 12 V); sets
+        ``volts_per_count``.
     kind : str
-        Balance-loop gains, one of :data:`SEED003_KINDS` (see :func:`seed003_gains`).
+        Balance-loop gains, one of :data:`ADAPTIVE_PD_KINDS` (see :func:`adaptive_pd_gains`).
     speed_loop : SpeedLoop, optional
         Default: ``SpeedLoop(kp=1.8, error_limit=0.1, tilt_limit=0.2)`` (rad per m/s, m/s,
         rad) -- chosen, not published. Why 1.8: on the ``arduino_pd`` preset's upright Jacobian
@@ -741,12 +751,12 @@ def seed003_controller(*, dt: float, battery_voltage: float, kind: str,
         (:mod:`twipkit.studies.adaptive_pd` chooses it per controller).
     yaw_loop : YawLoop, optional
         Default: ``YawLoop(kp=2.0, kd=0.2)`` (counts/deg, counts/(deg/s)) -- chosen.
-    loop_period, signal : see :func:`seed003_gains`.
+    loop_period, signal : see :func:`adaptive_pd_gains`.
     indexing : see :class:`DiscretePID`.
     """
     return PIDBalanceController(
         dt=dt,
-        balance=seed003_gains(kind, loop_period=loop_period, signal=signal),
+        balance=adaptive_pd_gains(kind, loop_period=loop_period, signal=signal),
         units=ControllerUnits.arduino_pwm(battery_voltage=battery_voltage),
         speed_loop=speed_loop if speed_loop is not None else SpeedLoop(
             kp=1.8, error_limit=0.1, tilt_limit=0.2),

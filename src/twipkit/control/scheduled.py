@@ -1,21 +1,21 @@
-"""Gain scheduling across multiple operating points (seed 000, "proposed controller").
+"""Gain scheduling across multiple operating points (Muhammad et al. 2013, "proposed controller").
 
-Seed 000 designs one state feedback ``u = -K_i x + N_i r`` per sector model i, and "selects
-one set of the gains (K_i, N_i) at a time based on the operating point at which the plant
-operates" (section IV.1). The premise variables are the tilt ``phi`` and tilt rate
-``phi_dot``; the paper's 14 points are ``phi in {0, pi/18, ..., pi/3}`` x
-``phi_dot in {0, 6}`` (odd models at 0 rad/s, even ones at 6 rad/s).
+Muhammad et al. 2013 designs one state feedback ``u = -K_i x + N_i r`` per sector model i, and
+"selects one set of the gains (K_i, N_i) at a time based on the operating point at which the plant
+operates" (section IV.1). The premise variables are the tilt ``phi`` and tilt rate ``phi_dot``; the
+paper's 14 points are ``phi in {0, pi/18, ..., pi/3}`` x ``phi_dot in {0, 6}`` (odd models at 0
+rad/s, even ones at 6 rad/s).
 
 Selection
 ---------
 ``"nearest"`` (the paper): the premise point nearest to the measured ``(phi, phi_dot)`` in the
-distance ``((phi - phi_i) / s_phi)^2 + ((phi_dot - phi_dot_i) / s_rate)^2``. On a rectangular
-grid this is the per-variable nearest point whatever the scales; the scales (default: the
-grid spacings) matter only for scattered points. ``"linear"`` (an option the paper lacks):
-bilinear interpolation of K and N between the four surrounding grid points (the points must
-form a rectangular grid), held constant beyond the grid's edge. Interpolated gains are not
-guaranteed to stabilise the frozen model between points; for seed 000's schedule they do (the
-tests check the closed-loop poles at the midpoints).
+distance ``((phi - phi_i) / s_phi)^2 + ((phi_dot - phi_dot_i) / s_rate)^2``. On a rectangular grid
+this is the per-variable nearest point whatever the scales; the scales (default: the grid spacings)
+matter only for scattered points. ``"linear"`` (an option the paper lacks): bilinear interpolation
+of K and N between the four surrounding grid points (the points must form a rectangular grid), held
+constant beyond the grid's edge. Interpolated gains are not guaranteed to stabilise the frozen model
+between points; for Muhammad et al. (2013)'s schedule they do (the tests check the closed-loop poles
+at the midpoints).
 
 Negative tilts and rates (mirroring)
 ------------------------------------
@@ -24,7 +24,7 @@ point-symmetric: ``sin(-phi)/(-phi) = sin(phi)/phi``, ``cos`` is even and
 ``sin(-phi_i) (-phi_dot_i) = sin(phi_i) phi_dot_i``, so the model at ``(-phi, -phi_dot)``
 equals the model at ``(phi, phi_dot)`` (the front-back mirror of the robot). The model at
 ``(phi, -phi_dot)`` is a different one: the ``phi_dot`` column of the ``phi_dot^2`` terms
-changes sign. :func:`seed000_schedule` therefore offers
+changes sign. :func:`muhammad2013_schedule` therefore offers
 
 * ``mirror="none"``: the paper's 14 points only (a negative tilt selects a ``phi = 0`` model);
 * ``mirror="point"``: plus ``(-phi_i, -phi_dot_i)`` (27 points; each mirror designed on its own
@@ -34,7 +34,7 @@ changes sign. :func:`seed000_schedule` therefore offers
   ``(phi, -phi_dot)`` designs are new ones on their own sector models.
 
 Every design here is made on a sector model, so the controllers use the absolute form
-``u = -K x + N r`` (seed 000 eq. 13).
+``u = -K x + N r`` (Muhammad et al. 2013, eq. 13).
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ import numpy as np
 
 from twipkit.control.base import Controller, check_step_arrays
 from twipkit.control.state_feedback import (
-    SEED000_DRIVE_POLES,
-    SEED000_YAW_POLES,
+    MUHAMMAD2013_DRIVE_POLES,
+    MUHAMMAD2013_YAW_POLES,
     StateFeedbackController,
     StateFeedbackDesign,
     pole_placement_decoupled,
@@ -58,26 +58,26 @@ from twipkit.model.linear import LinearModel
 from twipkit.names import STATE_INDEX
 
 __all__ = [
-    "SEED000_PREMISE_POINTS",
+    "MUHAMMAD2013_PREMISE_POINTS",
     "GainSchedule",
     "ScheduledController",
     "SectorModelSource",
     "conventional_controller",
     "design_schedule",
-    "seed000_schedule",
-    "seed000_scheduled_controller",
+    "muhammad2013_schedule",
+    "muhammad2013_scheduled_controller",
 ]
 
-SEED000_PREMISE_POINTS: tuple[tuple[float, float], ...] = tuple(
+MUHAMMAD2013_PREMISE_POINTS: tuple[tuple[float, float], ...] = tuple(
     (i * np.pi / 18.0, rate) for i in range(7) for rate in (0.0, 6.0))
-"""Seed 000 eq. 10-11: model 2i+1 at (i pi/18, 0), model 2i+2 at (i pi/18, 6 rad/s)."""
+"""Muhammad et al. 2013, eq. 10-11: model 2i+1 at (i pi/18, 0), model 2i+2 at (i pi/18, 6 rad/s)."""
 
 _PHI = STATE_INDEX["phi"]
 _PHI_DOT = STATE_INDEX["phi_dot"]
 
 
 class SectorModelSource(Protocol):
-    """Anything with seed 000's sector models (a :class:`twipkit.model.TwipModel`)."""
+    """Anything with Muhammad et al. (2013)'s sector models (a :class:`twipkit.model.TwipModel`)."""
 
     def sector_model(self, phi: float, phi_dot: float = 0.0) -> LinearModel:
         """The sector model at premise (phi, phi_dot)."""
@@ -156,7 +156,7 @@ class GainSchedule:
             raise DesignError(f"linear interpolation needs the premise points to form a "
                               f"rectangular grid; {phis.size} tilts x {rates.size} rates need "
                               f"{phis.size * rates.size} points, got {self.premises.shape[0]} "
-                              f"(use mirror='full' for seed 000's schedule)")
+                              f"(use mirror='full' for Muhammad et al. (2013)'s schedule)")
         return phis, rates, index
 
     def gains(self, phi: np.ndarray, phi_dot: np.ndarray, *,
@@ -213,8 +213,8 @@ def _default_scales(premises: np.ndarray) -> np.ndarray:
 
 def design_schedule(model: SectorModelSource, *, points: Sequence[tuple[float, float]],
                     labels: Sequence[str] | None = None,
-                    drive_poles: Sequence[complex] = tuple(SEED000_DRIVE_POLES),
-                    yaw_poles: Sequence[complex] = tuple(SEED000_YAW_POLES),
+                    drive_poles: Sequence[complex] = tuple(MUHAMMAD2013_DRIVE_POLES),
+                    yaw_poles: Sequence[complex] = tuple(MUHAMMAD2013_YAW_POLES),
                     reference_scaling: str = "eq21",
                     scales: Sequence[float] | None = None) -> GainSchedule:
     """Decoupled pole placement on the sector model at each premise point.
@@ -228,7 +228,7 @@ def design_schedule(model: SectorModelSource, *, points: Sequence[tuple[float, f
     labels : sequence of str, optional
         Names of the points (default ``"phi=..., phi_dot=..."``).
     drive_poles, yaw_poles : sequence of complex
-        Poles for every point (seed 000 uses the same poles everywhere).
+        Poles for every point (Muhammad et al. 2013 uses the same poles everywhere).
     reference_scaling : {"eq21", "steady-state"}
         How each N_i is chosen.
     scales : (float, float), optional
@@ -255,23 +255,24 @@ def design_schedule(model: SectorModelSource, *, points: Sequence[tuple[float, f
                         np.asarray(scales, dtype=float))
 
 
-def seed000_schedule(model: SectorModelSource, *, mirror: str = "full",
-                     drive_poles: Sequence[complex] = tuple(SEED000_DRIVE_POLES),
-                     yaw_poles: Sequence[complex] = tuple(SEED000_YAW_POLES),
-                     reference_scaling: str = "eq21") -> GainSchedule:
-    """Seed 000's 14-point schedule (K_1..K_14, N_1..N_14), with optional mirrored points.
+def muhammad2013_schedule(model: SectorModelSource, *, mirror: str = "full",
+                          drive_poles: Sequence[complex] = tuple(MUHAMMAD2013_DRIVE_POLES),
+                          yaw_poles: Sequence[complex] = tuple(MUHAMMAD2013_YAW_POLES),
+                          reference_scaling: str = "eq21") -> GainSchedule:
+    """Muhammad et al. (2013)'s 14-point schedule (K_1..K_14, N_1..N_14), with optional mirrored
+    points.
 
     Parameters
     ----------
     model : object with ``sector_model``
-        The robot (seed 000's is ``load_model("muhammad2013")``).
+        The robot (Muhammad et al. (2013)'s is ``load_model("muhammad2013")``).
     mirror : {"none", "point", "full"}
         Points for negative tilts and rates (module docstring). The paper's points keep
         the labels ``"model 1"`` .. ``"model 14"`` and come first, in the paper's order.
     drive_poles, yaw_poles, reference_scaling
-        As :func:`design_schedule`; the defaults are seed 000's.
+        As :func:`design_schedule`; the defaults are Muhammad et al. (2013)'s.
     """
-    base = list(SEED000_PREMISE_POINTS)
+    base = list(MUHAMMAD2013_PREMISE_POINTS)
     labels = [f"model {i + 1}" for i in range(len(base))]
     points = list(base)
     if mirror not in ("none", "point", "full"):
@@ -291,12 +292,12 @@ def seed000_schedule(model: SectorModelSource, *, mirror: str = "full",
 
 
 class ScheduledController(Controller):
-    """State feedback whose gains follow the measured tilt and tilt rate (seed 000).
+    """State feedback whose gains follow the measured tilt and tilt rate (Muhammad et al. 2013).
 
-    Each tick, for each robot: ``(K, N) = schedule.gains(phi, phi_dot)`` from the observation,
-    then ``u = -K x + N r`` (seed 000 eq. 13, absolute form, the designs being on sector
-    models). The gains switch without memory or hysteresis, as in the paper; a static gain
-    needs no discretisation (sample-rate remarks as :class:`StateFeedbackController`).
+    Each tick, for each robot: ``(K, N) = schedule.gains(phi, phi_dot)`` from the observation, then
+    ``u = -K x + N r`` (Muhammad et al. 2013, eq. 13, absolute form, the designs being on sector
+    models). The gains switch without memory or hysteresis, as in the paper; a static gain needs no
+    discretisation (sample-rate remarks as :class:`StateFeedbackController`).
 
     Parameters
     ----------
@@ -343,22 +344,22 @@ class ScheduledController(Controller):
                 **self.schedule.to_dict()}
 
 
-def seed000_scheduled_controller(model: SectorModelSource, *, dt: float,
-                                 interpolation: str = "nearest",
-                                 mirror: str = "full") -> ScheduledController:
-    """Seed 000's proposed controller: the 14-point schedule (plus mirrors) at rate 1/dt."""
-    return ScheduledController(seed000_schedule(model, mirror=mirror), dt=dt,
+def muhammad2013_scheduled_controller(model: SectorModelSource, *, dt: float,
+                                      interpolation: str = "nearest",
+                                      mirror: str = "full") -> ScheduledController:
+    """Muhammad et al. (2013)'s proposed controller: the 14-point schedule (+ mirrors) at 1/dt."""
+    return ScheduledController(muhammad2013_schedule(model, mirror=mirror), dt=dt,
                                interpolation=interpolation)
 
 
 def conventional_controller(model: SectorModelSource, *, dt: float,
-                            drive_poles: Sequence[complex] = tuple(SEED000_DRIVE_POLES),
-                            yaw_poles: Sequence[complex] = tuple(SEED000_YAW_POLES),
+                            drive_poles: Sequence[complex] = tuple(MUHAMMAD2013_DRIVE_POLES),
+                            yaw_poles: Sequence[complex] = tuple(MUHAMMAD2013_YAW_POLES),
                             reference_scaling: str = "eq21") -> StateFeedbackController:
-    """Seed 000's conventional controller: one design on model 1 (upright, at rest).
+    """Muhammad et al. (2013)'s conventional controller: one design on model 1 (upright, at rest).
 
-    Seed 000 section IV.2, eq. 27-29: the same poles on the single model linearised about
-    ``phi = 0, phi_dot = 0`` (the sector model there equals the Jacobian).
+    Muhammad et al. 2013, section IV.2, eq. 27-29: the same poles on the single model linearised
+    about ``phi = 0, phi_dot = 0`` (the sector model there equals the Jacobian).
     """
     if not hasattr(model, "sector_model"):
         raise DesignError(f"the conventional controller needs a model with sector_model; got "

@@ -1,18 +1,19 @@
 """Time-domain specifications -> damping ratio, natural frequency and closed-loop poles.
 
-The two model-based seeds design their state feedback the textbook way (seed 000 eq. 24-26,
-seed 001 section 4): a percent overshoot fixes the damping ratio of a dominant second-order
-pair, a settling time fixes its natural frequency, and the remaining poles are put a few times
+The two model-based papers design their state feedback the textbook way (Muhammad et al. 2013, eq.
+24-26, the Q-parameterisation paper (2016), section 4): a percent overshoot fixes the damping ratio
+of a dominant second-order pair, a settling time fixes its natural frequency, and the remaining
+poles are put a few times
 further left::
 
-    Mp = exp(-pi zeta / sqrt(1 - zeta^2))            (seed 000 eq. 25)
-    ts = 4 / (zeta omega_n)                          (seed 000 eq. 26, 2 % criterion)
+    Mp = exp(-pi zeta / sqrt(1 - zeta^2))            (Muhammad et al. 2013, eq. 25)
+    ts = 4 / (zeta omega_n)                          (Muhammad et al. 2013, eq. 26, 2 % criterion)
     p1,2 = -zeta omega_n +/- j omega_n sqrt(1 - zeta^2)
 
-Seed 000: 10 %, 10 s -> zeta 0.5912, omega_n 0.6767 rad/s, poles -0.4 +/- 0.5458j, extra
-poles -4, -4, -8, -8 (10 and 20 times the dominant real part). Seed 001 rounds zeta to 0.6
-before computing omega_n: 10 %, 0.1 s -> omega_n 66.67 rad/s, poles -40 +/- 53.33j, extra
-poles -240, -400 (6 and 10 times the dominant real part).
+Muhammad et al. 2013: 10 %, 10 s -> zeta 0.5912, omega_n 0.6767 rad/s, poles -0.4 +/- 0.5458j, extra
+poles -4, -4, -8, -8 (10 and 20 times the dominant real part). The Q-parameterisation paper (2016)
+rounds zeta to 0.6 before computing omega_n: 10 %, 0.1 s -> omega_n 66.67 rad/s, poles -40 +/-
+53.33j, extra poles -240, -400 (6 and 10 times the dominant real part).
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ import numpy as np
 from twipkit.errors import DesignError
 
 __all__ = [
-    "SEED000_EXTRA_FACTORS",
-    "SEED001_EXTRA_FACTORS",
+    "MUHAMMAD2013_EXTRA_FACTORS",
+    "QPARAM2016_EXTRA_FACTORS",
     "SecondOrderSpec",
     "damping_from_overshoot",
     "design_spec",
@@ -35,11 +36,11 @@ __all__ = [
     "settling_factor",
 ]
 
-SEED000_EXTRA_FACTORS: tuple[float, ...] = (10.0, 10.0, 20.0, 20.0)
-"""Seed 000 section IV: extra poles -4, -4, -8, -8 = 10 and 20 times the real part -0.4."""
+MUHAMMAD2013_EXTRA_FACTORS: tuple[float, ...] = (10.0, 10.0, 20.0, 20.0)
+"""Muhammad et al. 2013, section IV: extra poles -4, -4, -8, -8 (10 and 20 times the real part)."""
 
-SEED001_EXTRA_FACTORS: tuple[float, ...] = (6.0, 10.0)
-"""Seed 001 section 4: extra poles -240, -400 = 6 and 10 times the real part -40."""
+QPARAM2016_EXTRA_FACTORS: tuple[float, ...] = (6.0, 10.0)
+"""The Q-parameterisation paper (2016), section 4: extra poles -240, -400 (6 and 10 times -40)."""
 
 _TEXTBOOK_FACTORS = {0.02: 4.0, 0.05: 3.0}
 
@@ -47,7 +48,7 @@ _TEXTBOOK_FACTORS = {0.02: 4.0, 0.05: 3.0}
 def damping_from_overshoot(overshoot: float) -> float:
     """Damping ratio of a second-order system with the given percent overshoot.
 
-    Inverts seed 000 eq. 25: ``zeta = -ln(Mp) / sqrt(pi^2 + ln(Mp)^2)`` with ``Mp`` the
+    Inverts Muhammad et al. 2013, eq. 25: ``zeta = -ln(Mp) / sqrt(pi^2 + ln(Mp)^2)`` with ``Mp`` the
     overshoot as a fraction.
 
     Parameters
@@ -84,7 +85,7 @@ def settling_factor(*, zeta: float, criterion: float = 0.02, rule: str = "textbo
     criterion : float
         Settling band as a fraction of the final value (0.02 = 2 %).
     rule : {"textbook", "envelope"}
-        ``"textbook"``: 4 for a 2 % band and 3 for 5 % (what both seed papers use, seed 000
+        ``"textbook"``: 4 for a 2 % band and 3 for 5 % (what both papers use, Muhammad et al. 2013
         eq. 26). ``"envelope"``: the time the decay envelope
         ``exp(-zeta omega_n t) / sqrt(1 - zeta^2)`` takes to enter the band,
         ``c = ln(1 / (criterion sqrt(1 - zeta^2)))``; any band in (0, 1).
@@ -153,7 +154,7 @@ class SecondOrderSpec:
         ----------
         extra_factors : sequence of float
             How many times further left than the dominant real part each extra pole lies
-            (each > 0), e.g. :data:`SEED000_EXTRA_FACTORS` -> -4, -4, -8, -8.
+            (each > 0), e.g. :data:`MUHAMMAD2013_EXTRA_FACTORS` -> -4, -4, -8, -8.
         """
         factors = [float(f) for f in extra_factors]
         bad = [f for f in factors if not (np.isfinite(f) and f > 0)]
@@ -177,10 +178,11 @@ def design_spec(*, overshoot: float, settling_time: float, criterion: float = 0.
         Settling band; 0.02 (2 %) as both papers use.
     rule : {"textbook", "envelope"}
         Settling rule, see :func:`settling_factor`. ``"textbook"`` with 2 % gives
-        ``omega_n = 4 / (zeta ts)`` (seed 000 eq. 26).
+        ``omega_n = 4 / (zeta ts)`` (Muhammad et al. 2013, eq. 26).
     zeta_decimals : int, optional
-        Round zeta to this many decimals before computing omega_n. Seed 001 uses 1
-        (zeta 0.5912 -> 0.6, so 0.1 s gives omega_n = 66.67 rad/s); seed 000 uses none.
+        Round zeta to this many decimals before computing omega_n. The Q-parameterisation paper
+        (2016) uses 1 (zeta 0.5912 -> 0.6, so 0.1 s gives omega_n = 66.67 rad/s); Muhammad et al.
+        2013 uses none.
 
     Returns
     -------

@@ -1,11 +1,11 @@
-"""State feedback: pole placement (decoupled as seed 000, or MIMO), LQR, given gains,
+"""State feedback: pole placement (decoupled as Muhammad et al. 2013, or MIMO), LQR, given gains,
 reference scaling.
 
 Every design returns a :class:`StateFeedbackDesign` with ``u = -K x + N r`` (K and N of shape
 (2, 6), rows ``left``, ``right``, columns in :data:`twipkit.STATE_NAMES` order), which a
 :class:`StateFeedbackController` runs at a fixed rate.
 
-Decoupled pole placement (seed 000 section IV)
+Decoupled pole placement (Muhammad et al. 2013, section IV)
 ----------------------------------------------
 The drive subsystem (``x, v, phi, phi_dot``) and the yaw subsystem (``psi, psi_dot``) are
 designed separately, each with one input:
@@ -15,21 +15,21 @@ designed separately, each with one input:
 * differential torque ``u_d``: ``left = -u_d``, ``right = +u_d``, yaw input column
   ``B_right - B_left``.
 
-That is, ``u = T w`` with ``T = [[1, -1], [1, 1]]`` and ``w = (u_c, u_d)``. With this
-convention the gains on each wheel equal the printed K_i of seed 000 to the printed digits:
-drive columns identical for both wheels, yaw columns of opposite sign (the paper's "per wheel"
-gains). Equivalently, the paper designs for the summed torque ``tau = tau_1 + tau_2`` and
-gives each wheel half of it.
+That is, ``u = T w`` with ``T = [[1, -1], [1, 1]]`` and ``w = (u_c, u_d)``. With this convention the
+gains on each wheel equal the printed K_i of Muhammad et al. 2013 to the printed digits: drive
+columns identical for both wheels, yaw columns of opposite sign (the paper's "per wheel" gains).
+Equivalently, the paper designs for the summed torque ``tau = tau_1 + tau_2`` and gives each wheel
+half of it.
 
 Reference scaling
 -----------------
-``"eq21"``: seed 000 eq. 21, ``N = (B^T B)^-1 B^T (B K - A)``, the least-squares solution of
-``(A - B K) r + B N r = 0`` (the closed loop at rest at ``x = r``); exact only for references
-that are equilibria (position and heading), a least-squares compromise otherwise.
-``"steady-state"``: the exact alternative for the tracked states (default ``x`` and
-``psi``): solve ``[A B; C 0] [Nx; Nu] = [0; I]`` and set ``N = Nu + K Nx`` on those columns, so
-that a constant reference of the tracked states is reached exactly and the other reference
-entries are ignored. Discrete designs use ``A_d - I`` in place of ``A``.
+``"eq21"``: Muhammad et al. 2013, eq. 21, ``N = (B^T B)^-1 B^T (B K - A)``, the least-squares
+solution of ``(A - B K) r + B N r = 0`` (the closed loop at rest at ``x = r``); exact only for
+references that are equilibria (position and heading), a least-squares compromise otherwise.
+``"steady-state"``: the exact alternative for the tracked states (default ``x`` and ``psi``): solve
+``[A B; C 0] [Nx; Nu] = [0; I]`` and set ``N = Nu + K Nx`` on those columns, so that a constant
+reference of the tracked states is reached exactly and the other reference entries are ignored.
+Discrete designs use ``A_d - I`` in place of ``A``.
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ from twipkit.names import INPUT_NAMES, N_INPUTS, N_STATES, STATE_INDEX, STATE_NA
 
 __all__ = [
     "DRIVE_STATES",
-    "SEED000_DRIVE_POLES",
-    "SEED000_YAW_POLES",
+    "MUHAMMAD2013_DRIVE_POLES",
+    "MUHAMMAD2013_YAW_POLES",
     "WHEEL_TRANSFORM",
     "YAW_STATES",
     "StateFeedbackController",
@@ -73,10 +73,10 @@ YAW_INDEX = [STATE_INDEX[name] for name in YAW_STATES]
 WHEEL_TRANSFORM = np.array([[1.0, -1.0], [1.0, 1.0]])
 """``(left, right) = T (u_c, u_d)``: common-mode and differential torque to wheel torques."""
 
-SEED000_DRIVE_POLES = np.array([-0.4 + 0.5458j, -0.4 - 0.5458j, -4.0, -8.0])
-"""Seed 000 section IV: drive poles (dominant pair for 10 % / 10 s, then -4 and -8)."""
-SEED000_YAW_POLES = np.array([-4.0, -8.0])
-"""Seed 000 section IV: yaw poles."""
+MUHAMMAD2013_DRIVE_POLES = np.array([-0.4 + 0.5458j, -0.4 - 0.5458j, -4.0, -8.0])
+"""Muhammad et al. 2013, section IV: drive poles (dominant pair for 10 % / 10 s, then -4 and -8)."""
+MUHAMMAD2013_YAW_POLES = np.array([-4.0, -8.0])
+"""Muhammad et al. 2013, section IV: yaw poles."""
 
 _CONJ_TOL = 1e-9
 
@@ -132,11 +132,10 @@ class StateFeedbackDesign:
     def form(self) -> str:
         """``"absolute"`` for a sector model (``u = -K x + N r``), else ``"deviation"``.
 
-        A sector model holds in absolute variables (seed 000 eq. 10-13), so its gain acts on
-        ``x`` itself. A Jacobian (or published) model holds for deviations from its
-        operating point, so the controller applies
-        ``u = u_op - K (x - x_op) + N (r - x_op)``, which is ``-K x + N r`` about the upright
-        rest point.
+        A sector model holds in absolute variables (Muhammad et al. 2013, eq. 10-13), so its gain
+        acts on ``x`` itself. A Jacobian (or published) model holds for deviations from its
+        operating point, so the controller applies ``u = u_op - K (x - x_op) + N (r - x_op)``, which
+        is ``-K x + N r`` about the upright rest point.
         """
         return "absolute" if self.model.method == "sector" else "deviation"
 
@@ -254,11 +253,12 @@ def _place_siso(A: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
 
 
 def split_poles(poles: Sequence[complex]) -> tuple[np.ndarray, np.ndarray]:
-    """Split six poles into four drive poles and two yaw poles, as seed 000 assigns them.
+    """Split six poles into four drive poles and two yaw poles, as Muhammad et al. 2013 assigns
+    them.
 
     Complex pairs go first (they are the tilt specification), then each distinct real pole
     once, then the second copies of repeated real poles; the first four are the drive poles
-    and the last two the yaw poles. Seed 000's list
+    and the last two the yaw poles. Muhammad et al. (2013)'s list
     ``-0.4 +/- 0.5458j, -4, -4, -8, -8`` gives drive ``{-0.4 +/- 0.5458j, -4, -8}`` and yaw
     ``{-4, -8}``.
     """
@@ -293,7 +293,7 @@ def reference_gain(A: np.ndarray, B: np.ndarray, K: np.ndarray, *, scaling: str 
     K : numpy.ndarray, shape (2, 6)
         State gain (for a discrete design, the gain on the ZOH model).
     scaling : {"eq21", "steady-state"}
-        ``"eq21"``: seed 000 eq. 21, ``N = (B^T B)^-1 B^T (B K - A)``.
+        ``"eq21"``: Muhammad et al. 2013, eq. 21, ``N = (B^T B)^-1 B^T (B K - A)``.
         ``"steady-state"``: exact steady state for the ``tracked`` states.
     tracked : sequence of str
         Two state names (as many as inputs) tracked exactly by ``"steady-state"``.
@@ -307,8 +307,8 @@ def reference_gain(A: np.ndarray, B: np.ndarray, K: np.ndarray, *, scaling: str 
     else:
         A_ss, B_ss = A, B
     if scaling == "eq21":
-        # seed 000 eq. 18-21: (A - B K) x_ss + B N x_ss = 0 with x_ss = r, solved in the
-        # least-squares sense by pre-multiplying with (B^T B)^-1 B^T.
+        # Muhammad et al. 2013, eq. 18-21: (A - B K) x_ss + B N x_ss = 0 with x_ss = r, solved in
+        # the least-squares sense by pre-multiplying with (B^T B)^-1 B^T.
         BtB = B_ss.T @ B_ss
         if np.linalg.matrix_rank(BtB) < B_ss.shape[1]:
             raise DesignError("eq. 21 needs B^T B invertible (independent input columns); the "
@@ -360,12 +360,12 @@ def _finish(model: LinearModel, K: np.ndarray, *, method: str, dt: float | None,
 
 # ---------------------------------------------------------------------------- pole placement
 def pole_placement_decoupled(model: LinearModel, *,
-                             drive_poles: Sequence[complex] = tuple(SEED000_DRIVE_POLES),
-                             yaw_poles: Sequence[complex] = tuple(SEED000_YAW_POLES),
+                             drive_poles: Sequence[complex] = tuple(MUHAMMAD2013_DRIVE_POLES),
+                             yaw_poles: Sequence[complex] = tuple(MUHAMMAD2013_YAW_POLES),
                              reference_scaling: str = "eq21",
                              tracked: Sequence[str] = ("x", "psi"),
                              coupling_tolerance: float = 1e-9) -> StateFeedbackDesign:
-    """Pole placement on the drive and yaw subsystems separately (seed 000 section IV).
+    """Pole placement on the drive and yaw subsystems separately (Muhammad et al. 2013, section IV).
 
     Parameters
     ----------
@@ -374,9 +374,10 @@ def pole_placement_decoupled(model: LinearModel, *,
         and yaw (``psi, psi_dot``, differential input), as every upright or sector model of a
         symmetric robot does.
     drive_poles : sequence of 4 complex
-        Closed-loop poles of the drive subsystem, rad/s (seed 000: -0.4 +/- 0.5458j, -4, -8).
+        Closed-loop poles of the drive subsystem, rad/s (Muhammad et al. 2013: -0.4 +/- 0.5458j, -4,
+        -8).
     yaw_poles : sequence of 2 complex
-        Closed-loop poles of the yaw subsystem, rad/s (seed 000: -4, -8).
+        Closed-loop poles of the yaw subsystem, rad/s (Muhammad et al. 2013: -4, -8).
     reference_scaling : {"eq21", "steady-state"}
         How N is chosen (module docstring).
     tracked : sequence of str
@@ -473,7 +474,7 @@ def pole_placement_mimo(model: LinearModel, *, poles: Sequence[complex],
 def pole_placement(model: LinearModel, *, poles: Sequence[complex],
                    structure: str = "decoupled", reference_scaling: str = "eq21",
                    tracked: Sequence[str] = ("x", "psi")) -> StateFeedbackDesign:
-    """Pole placement from six poles, decoupled (seed 000) or MIMO.
+    """Pole placement from six poles, decoupled (Muhammad et al. 2013) or MIMO.
 
     ``structure="decoupled"`` splits the poles with :func:`split_poles` and calls
     :func:`pole_placement_decoupled`; ``"mimo"`` calls :func:`pole_placement_mimo`.
@@ -640,7 +641,7 @@ def design_from_gains(model: LinearModel, K: Any, *, N: Any = None,
     N : array_like, shape (2, 6), optional
         Reference gain, same units and layout. Default: computed from ``K`` on ``model`` by
         :func:`reference_gain` with ``reference_scaling`` and ``tracked`` -- as the
-        pole-placement and LQR designs do (default ``"eq21"``, seed 000 eq. 21).
+        pole-placement and LQR designs do (default ``"eq21"``, Muhammad et al. 2013, eq. 21).
     reference_scaling, tracked
         How the default N is computed (:func:`reference_gain`); not used with ``N``.
 
@@ -667,7 +668,7 @@ class StateFeedbackController(Controller):
 
     Control law, once per tick (``x`` the observation, ``r`` the reference, both (N, 6)):
 
-    * sector design (``design.form == "absolute"``, seed 000 eq. 13):
+    * sector design (``design.form == "absolute"``, Muhammad et al. 2013, eq. 13):
       ``u = -K x + N r``;
     * Jacobian / published design (``"deviation"``):
       ``u = u_op - K (x - x_op) + N (r - x_op)`` (equal to the above about upright rest);
@@ -675,11 +676,11 @@ class StateFeedbackController(Controller):
       command is computed (forward Euler, which is exactly the discrete design's augmented
       model).
 
-    A static gain needs no discretisation, but sampling still changes the loop: the zero-order
-    hold acts roughly as a delay of ``dt / 2``, so a continuous design keeps its poles only
-    while ``|p| dt << 1`` for its fastest closed-loop pole ``p`` (seed 000's -8 rad/s at 1 kHz
-    gives 0.008; above ~0.1 expect visible degradation, above ~1 instability). A discrete
-    design (``lqr(..., dt=...)``) is exact on the ZOH model and must run at its own ``dt``.
+    A static gain needs no discretisation, but sampling still changes the loop: the zero-order hold
+    acts roughly as a delay of ``dt / 2``, so a continuous design keeps its poles only while ``|p|
+    dt << 1`` for its fastest closed-loop pole ``p`` (Muhammad et al. (2013)'s -8 rad/s at 1 kHz
+    gives 0.008; above ~0.1 expect visible degradation, above ~1 instability). A discrete design
+    (``lqr(..., dt=...)``) is exact on the ZOH model and must run at its own ``dt``.
 
     Parameters
     ----------

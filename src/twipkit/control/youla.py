@@ -1,20 +1,20 @@
-"""Q-parameterisation (Youla-Kucera) control of the drive subsystem (seed 001).
+"""Q-parameterisation (Youla-Kucera) control of the drive subsystem (the 2016 paper).
 
 Channel
 -------
-The design plant is the tilt/drive subsystem ``(x, v, phi, phi_dot)`` driven by the
-common-mode wheel torque ``u_c`` (each wheel gets ``u_c``; input column ``B_left + B_right``,
-the convention of :mod:`twipkit.control.state_feedback`), measured at ``outputs`` (default
-``("x",)``: the position alone, as seed 001 does, which makes the loop SISO and
-``K(s)`` the scalar fourth-order controller the paper prints). ``("x", "phi")`` (encoders and
-a tilt sensor) is accepted too; the free parameter Q then acts on the position innovation
-only. The reference enters as the error ``e = y - r_y`` (unity feedback, seed 001 fig. 4), so
-the reference-to-position map is ``h11 = P K / (1 + P K)``. Yaw is held by a separate static
-state feedback on ``(psi, psi_dot)`` with the differential input (seed 001 leaves yaw out;
-default poles seed 000's -4, -8 rad/s).
+The design plant is the tilt/drive subsystem ``(x, v, phi, phi_dot)`` driven by the common-mode
+wheel torque ``u_c`` (each wheel gets ``u_c``; input column ``B_left + B_right``, the convention of
+:mod:`twipkit.control.state_feedback`), measured at ``outputs`` (default ``("x",)``: the position
+alone, as the Q-parameterisation paper (2016) does, which makes the loop SISO and ``K(s)`` the
+scalar fourth-order controller the paper prints). ``("x", "phi")`` (encoders and a tilt sensor) is
+accepted too; the free parameter Q then acts on the position innovation only. The reference enters
+as the error ``e = y - r_y`` (unity feedback, the Q-parameterisation paper (2016) fig. 4), so the
+reference-to-position map is ``h11 = P K / (1 + P K)``. Yaw is held by a separate static state
+feedback on ``(psi, psi_dot)`` with the differential input (the Q-parameterisation paper (2016)
+leaves yaw out; default poles Muhammad et al. (2013)'s -4, -8 rad/s).
 
-Factorisation (state-space formulas, seed 001 eq. 5, negative-feedback convention)
-----------------------------------------------------------------------------------
+Factorisation (state-space formulas, the paper's eq. 5, negative-feedback convention)
+-------------------------------------------------------------------------------------
 With ``A0 = A - B F`` and ``At0 = A - L C`` both stable (F: state feedback, L: observer)::
 
     N  = C (sI - A0)^-1 B            D  = I - F (sI - A0)^-1 B        P = N D^-1
@@ -33,44 +33,43 @@ The closed-loop poles are ``eig(A - B F)``, ``eig(A - L C)`` and the poles of Q.
 
 Scalar Q and DC gain
 --------------------
-Seed 001 picks ``Q = Y(0) / Nt(0)`` "for unit DC gain of h11". For a TWIP the position has a
-double pole at s = 0, so ``D(0) = 0`` and ``h11(0) = 1`` for *every* stable Q; what the
-paper's choice does is make ``Y - Q Nt`` vanish at DC, which puts an integrator into K (the
-printed K(s) has a factor s in its denominator) and rejects a constant pendulum force without
-a position offset. This is therefore not an error: ``Y - Q Nt`` is rejected (DesignError)
-only when it is singular at infinity (K improper, the loop ill-posed) or identically singular.
-``Nt(0) = 0`` (no finite scalar Q) is a DesignError.
+The Q-parameterisation paper (2016) picks ``Q = Y(0) / Nt(0)`` "for unit DC gain of h11". For a TWIP
+the position has a double pole at s = 0, so ``D(0) = 0`` and ``h11(0) = 1`` for *every* stable Q;
+what the paper's choice does is make ``Y - Q Nt`` vanish at DC, which puts an integrator into K (the
+printed K(s) has a factor s in its denominator) and rejects a constant pendulum force without a
+position offset. This is therefore not an error: ``Y - Q Nt`` is rejected (DesignError) only when it
+is singular at infinity (K improper, the loop ill-posed) or identically singular. ``Nt(0) = 0`` (no
+finite scalar Q) is a DesignError.
 
 Position alone, and disturbances
 --------------------------------
-Measuring ``("x",)`` only is what seed 001 does, and it is legitimate but hard: for a TWIP the
-torque -> position channel has zeros at +/- z with z below the unstable pole p (muhammad2013:
-z = 3.83, p = 5.16 rad/s). A real right-half-plane zero below a real unstable pole makes
-every stabilising K itself unstable (parity interlacing) and bounds the sensitivity peak by
-(z + p)/(z - p) (6.7 here). The observer reconstructs the tilt from the position through that
-channel, and an unmeasured force on the body or wheels reaches the tilt long before the
-position shows it: with a 2 s design and observer poles -30..-60 the *linear* loop already
-leans 0.06 rad per newton on the wheels (1.2 rad for 20 N, 3.9 rad with the scalar Q). That,
-not a sign or reference convention, is why such a design falls under a 20 N push on the
-nonlinear robot (checked in tests/test_youla.py against python-control's closed loop). With
-``outputs=("x", "phi")`` the same design leans 0.004 rad per newton. With a tilt output the
-scalar Q's integrator acts on a mix of the position and tilt errors, so a constant force
-(which the robot must lean against) leaves a position offset.
+Measuring ``("x",)`` only is what the Q-parameterisation paper (2016) does, and it is legitimate but
+hard: for a TWIP the torque -> position channel has zeros at +/- z with z below the unstable pole p
+(muhammad2013: z = 3.83, p = 5.16 rad/s). A real right-half-plane zero below a real unstable pole
+makes every stabilising K itself unstable (parity interlacing) and bounds the sensitivity peak by (z
++ p)/(z - p) (6.7 here). The observer reconstructs the tilt from the position through that channel,
+and an unmeasured force on the body or wheels reaches the tilt long before the position shows it:
+with a 2 s design and observer poles -30..-60 the *linear* loop already leans 0.06 rad per newton on
+the wheels (1.2 rad for 20 N, 3.9 rad with the scalar Q). That, not a sign or reference convention,
+is why such a design falls under a 20 N push on the nonlinear robot (checked in tests/test_youla.py
+against python-control's closed loop). With ``outputs=("x", "phi")`` the same design leans 0.004 rad
+per newton. With a tilt output the scalar Q's integrator acts on a mix of the position and tilt
+errors, so a constant force (which the robot must lean against) leaves a position offset.
 
 Discrete time
 -------------
-The controller runs at 1/dt. At 1 kHz seed 001's observer pole -1200 rad/s gives
-``|s| dt = 1.2``: emulating a continuous K(s) (Tustin, or a ZOH on its output) adds about
-half a sample of delay at frequencies where the loop has most of its gain, and the design's
-poles are lost: the tests show the Tustin-emulated loop unstable at 1 kHz both for seed
-001's specification and for a twenty times slower one. K itself is fast and unstable (an
-unstable pole near +312 rad/s even for the slow design, +3.4e5 rad/s for seed 001's, since
-the observer reconstructs the tilt from the position alone). Instead the whole design is
-done on the ZOH-discretised plant: F and L by pole placement at ``z = exp(s dt)`` of the
-specified s-plane poles, the factorisation in z, Q a discrete-time system, and the scalar Q from
-``Y(1) / Nt(1)``. The identities and the pole union then hold exactly for the sampled loop.
-The controller uses the current measurement (no computation delay: ``u_k`` depends on
-``y_k``); a simulator that adds a one-sample delay should be matched by a design with it.
+The controller runs at 1/dt. At 1 kHz the 2016 Q-parameterisation paper's observer pole -1200 rad/s
+gives ``|s| dt = 1.2``: emulating a continuous K(s) (Tustin, or a ZOH on its output) adds about half
+a sample of delay at frequencies where the loop has most of its gain, and the design's poles are
+lost: the tests show the Tustin-emulated loop unstable at 1 kHz both for the paper's specification
+and for a twenty times slower one. K itself is fast and unstable (an unstable pole near +312 rad/s
+even for the slow design, +3.4e5 rad/s for the 2016 Q-parameterisation paper's, since the observer
+reconstructs the tilt from the position alone). Instead the whole design is done on the
+ZOH-discretised plant: F and L by pole placement at ``z = exp(s dt)`` of the specified s-plane
+poles, the factorisation in z, Q a discrete-time system, and the scalar Q from ``Y(1) / Nt(1)``. The
+identities and the pole union then hold exactly for the sampled loop. The controller uses the
+current measurement (no computation delay: ``u_k`` depends on ``y_k``); a simulator that adds a
+one-sample delay should be matched by a design with it.
 """
 
 from __future__ import annotations
@@ -85,7 +84,7 @@ from twipkit.control.base import Controller, check_step_arrays, row_product
 from twipkit.control.state_feedback import (
     DRIVE_INDEX,
     DRIVE_STATES,
-    SEED000_YAW_POLES,
+    MUHAMMAD2013_YAW_POLES,
     WHEEL_TRANSFORM,
     YAW_INDEX,
     _as_poles,
@@ -100,8 +99,8 @@ from twipkit.model.linear import LinearModel
 from twipkit.names import DISTURBANCE_NAMES, STATE_INDEX
 
 __all__ = [
-    "SEED001_DRIVE_POLES",
-    "SEED001_OBSERVER_POLES",
+    "QPARAM2016_DRIVE_POLES",
+    "QPARAM2016_OBSERVER_POLES",
     "CoprimeFactorization",
     "QOptimization",
     "QParamController",
@@ -110,15 +109,16 @@ __all__ = [
     "coprime_factorization",
     "drive_channel",
     "optimize_q",
+    "qparam2016_gains",
     "qparam_design",
     "scalar_q",
-    "seed001_gains",
 ]
 
-SEED001_DRIVE_POLES = np.array([-40 + 53.33j, -40 - 53.33j, -240.0, -400.0])
-"""Seed 001 section 4: state-feedback poles (10 % overshoot, 0.1 s, zeta rounded to 0.6)."""
-SEED001_OBSERVER_POLES = np.array([-600.0, -800.0, -1000.0, -1200.0])
-"""Seed 001 section 4: observer poles."""
+QPARAM2016_DRIVE_POLES = np.array([-40 + 53.33j, -40 - 53.33j, -240.0, -400.0])
+"""The Q-parameterisation paper (2016), section 4: state-feedback poles (10 % overshoot, 0.1 s,
+zeta rounded to 0.6)."""
+QPARAM2016_OBSERVER_POLES = np.array([-600.0, -800.0, -1000.0, -1200.0])
+"""The Q-parameterisation paper (2016), section 4: observer poles."""
 
 _FACTOR_NAMES = ("N", "D", "Nt", "Dt", "X", "Y", "Xt", "Yt")
 
@@ -150,9 +150,9 @@ class CoprimeFactorization:
         Plant, shapes (n, n), (n, m), (p, n): continuous, or the ZOH-discretised plant when
         ``dt`` is given.
     F : numpy.ndarray, shape (m, n)
-        State-feedback gain, ``A - B F`` stable (seed 001's F1).
+        State-feedback gain, ``A - B F`` stable (the 2016 Q-parameterisation paper's F1).
     L : numpy.ndarray, shape (n, p)
-        Observer gain, ``A - L C`` stable (seed 001's F2).
+        Observer gain, ``A - L C`` stable (the 2016 Q-parameterisation paper's F2).
     dt : float or None
         None: continuous time (factors in s); else the sample period (factors in z).
     """
@@ -279,7 +279,7 @@ class QParameter:
 
     @classmethod
     def static(cls, value: float | np.ndarray, *, dt: float | None = None) -> QParameter:
-        """A constant Q (seed 001's scalar choice); ``value`` scalar or (m, p)."""
+        """A constant Q (the Q-parameterisation paper's choice); ``value`` scalar or (m, p)."""
         D = np.atleast_2d(np.asarray(value, dtype=float))
         return cls(A=np.zeros((0, 0)), B=np.zeros((0, D.shape[1])), C=np.zeros((D.shape[0], 0)),
                    D=D, dt=dt, kind="scalar")
@@ -287,7 +287,8 @@ class QParameter:
     @classmethod
     def fixed_poles(cls, numerator: Sequence[float], poles: Sequence[float], *,
                     dt: float | None = None) -> QParameter:
-        """SISO ``Q = (c0 w^n + ... + cn) / prod(w - w_i)`` with fixed poles (seed 001 form c).
+        """SISO ``Q = (c0 w^n + ... + cn) / prod(w - w_i)`` with fixed poles (the Q-parameterisation
+        paper (2016) form c).
 
         Parameters
         ----------
@@ -295,9 +296,9 @@ class QParameter:
             Coefficients ``c0 .. cn`` (n + 1 of them, highest power first) in s, or in z for
             a discrete Q.
         poles : sequence of float
-            The s-plane poles ``-P_i`` (each < 0), rad/s. A discrete Q has its poles at
-            ``w_i = exp(-P_i dt)``. Order 1 is seed 001's form b, ``a (s + b) / (s + P)``
-            (``c0 = a``, ``c1 = a b``; in z the zero is wherever ``c1 / c0`` puts it).
+            The s-plane poles ``-P_i`` (each < 0), rad/s. A discrete Q has its poles at ``w_i =
+            exp(-P_i dt)``. Order 1 is the 2016 Q-parameterisation paper's form b, ``a (s + b) / (s
+            + P)`` (``c0 = a``, ``c1 = a b``; in z the zero is wherever ``c1 / c0`` puts it).
         """
         s_poles = np.asarray(poles, dtype=float).ravel()
         num = np.asarray(numerator, dtype=float).ravel()
@@ -340,7 +341,8 @@ class QParameter:
 
 
 def scalar_q(factorization: CoprimeFactorization, *, output: int = 0) -> float:
-    """Seed 001's scalar ``Q = Y(0) / Nt(0)`` (``z = 1`` for a discrete design).
+    """The 2016 Q-parameterisation paper's scalar ``Q = Y(0) / Nt(0)`` (``z = 1`` for a discrete
+    design).
 
     Makes ``Y - Q Nt`` vanish at DC through innovation ``output`` (the position), so K(s)
     gets an integrator. SISO input (m = 1).
@@ -387,12 +389,13 @@ def drive_channel(model: LinearModel, *, outputs: Sequence[str] = ("x",)
     return A, b, C
 
 
-def seed001_gains(A: np.ndarray, B: np.ndarray, C: np.ndarray, *, dt: float | None = None,
-                  poles: Sequence[complex] = tuple(SEED001_DRIVE_POLES),
-                  observer_poles: Sequence[complex] = tuple(SEED001_OBSERVER_POLES)
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """F and L by pole placement (seed 001: F poles -40 +/- 53.33j, -240, -400; observer
-    -600, -800, -1000, -1200 rad/s), continuous or at ``z = exp(s dt)`` on the ZOH plant.
+def qparam2016_gains(A: np.ndarray, B: np.ndarray, C: np.ndarray, *, dt: float | None = None,
+                     poles: Sequence[complex] = tuple(QPARAM2016_DRIVE_POLES),
+                     observer_poles: Sequence[complex] = tuple(QPARAM2016_OBSERVER_POLES)
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """F and L by pole placement (the Q-parameterisation paper (2016): F poles -40 +/- 53.33j, -240,
+    -400; observer -600, -800, -1000, -1200 rad/s), continuous or at ``z = exp(s dt)`` on the ZOH
+    plant.
 
     ``(A, B, C)`` is the continuous channel (:func:`drive_channel`); with ``dt`` it is
     discretised here. Returns ``(F (1, n), L (n, p))``. For p > 1 outputs the observer gain
@@ -612,7 +615,7 @@ def _base(model: LinearModel, *, dt: float | None, outputs: Sequence[str],
     if (F is None) != (L is None):
         raise DesignError("give both F and L, or neither (then they are placed from the poles)")
     if F is None:
-        F, L = seed001_gains(A, b, C, dt=dt, poles=drive_poles, observer_poles=observer_poles)
+        F, L = qparam2016_gains(A, b, C, dt=dt, poles=drive_poles, observer_poles=observer_poles)
     if dt is not None:
         A, b = discretize_zoh(A, b, dt)
     return coprime_factorization(A, b, C, F=F, L=L, dt=dt)
@@ -620,11 +623,11 @@ def _base(model: LinearModel, *, dt: float | None, outputs: Sequence[str],
 
 def qparam_design(model: LinearModel, *, dt: float | None, outputs: Sequence[str] = ("x",),
                   q: str | float | QParameter = "scalar",
-                  drive_poles: Sequence[complex] = tuple(SEED001_DRIVE_POLES),
-                  observer_poles: Sequence[complex] = tuple(SEED001_OBSERVER_POLES),
+                  drive_poles: Sequence[complex] = tuple(QPARAM2016_DRIVE_POLES),
+                  observer_poles: Sequence[complex] = tuple(QPARAM2016_OBSERVER_POLES),
                   F: np.ndarray | None = None, L: np.ndarray | None = None,
-                  yaw_poles: Sequence[complex] = tuple(SEED000_YAW_POLES)) -> QParamDesign:
-    """Seed 001's design procedure on a TWIP model.
+                  yaw_poles: Sequence[complex] = tuple(MUHAMMAD2013_YAW_POLES)) -> QParamDesign:
+    """The 2016 Q-parameterisation paper's design procedure on a TWIP model.
 
     Parameters
     ----------
@@ -636,10 +639,11 @@ def qparam_design(model: LinearModel, *, dt: float | None, outputs: Sequence[str
     outputs : sequence of str
         Measured drive states (module docstring); must include ``"x"``.
     q : "scalar", float or QParameter
-        ``"scalar"``: ``Q = Y(0) / Nt(0)`` (seed 001); a number: that static Q; a
-        QParameter: any stable Q (1 x len(outputs), same time base).
+        ``"scalar"``: ``Q = Y(0) / Nt(0)`` (the Q-parameterisation paper (2016)); a number: that
+        static Q; a QParameter: any stable Q (1 x len(outputs), same time base).
     drive_poles, observer_poles : sequence of complex
-        s-plane poles for F and L (seed 001's by default); ignored when F and L are given.
+        s-plane poles for F and L (the 2016 Q-parameterisation paper's by default); ignored when F
+        and L are given.
     F, L : numpy.ndarray, optional
         Gains from any other design (``A - B F``, ``A - L C`` stable on the (discretised)
         channel).
@@ -695,29 +699,30 @@ def optimize_q(model: LinearModel, *, dt: float, h21_limit: float,
                h22_limit: float | None = None, q_poles: Sequence[float] = (-100.0,),
                disturbance: str | np.ndarray = "f_body", disturbance_kind: str = "impulse",
                horizon: float = 3.0, outputs: Sequence[str] = ("x",),
-               drive_poles: Sequence[complex] = tuple(SEED001_DRIVE_POLES),
-               observer_poles: Sequence[complex] = tuple(SEED001_OBSERVER_POLES),
-               yaw_poles: Sequence[complex] = tuple(SEED000_YAW_POLES),
+               drive_poles: Sequence[complex] = tuple(QPARAM2016_DRIVE_POLES),
+               observer_poles: Sequence[complex] = tuple(QPARAM2016_OBSERVER_POLES),
+               yaw_poles: Sequence[complex] = tuple(MUHAMMAD2013_YAW_POLES),
                max_evaluations: int = 400) -> QParamDesign:
-    """Dynamic Q with fixed poles, its numerator optimised (seed 001's suggested extension).
+    """Dynamic Q with fixed poles, its numerator optimised (the 2016 Q-parameterisation paper's
+    suggested extension).
 
-    Q (acting on the position innovation) is ``(c0 z^n + ... + cn) / prod(z - exp(-P_i dt))``
-    (order n = len(q_poles); order 1 is seed 001's ``a (s + b) / (s + P)``). The numerator
-    minimises
+    Q (acting on the position innovation) is ``(c0 z^n + ... + cn) / prod(z - exp(-P_i dt))`` (order
+    n = len(q_poles); order 1 is the 2016 Q-parameterisation paper's ``a (s + b) / (s + P)``). The
+    numerator minimises
 
         J = sum_k x_k^2 dt   (ISE of the position, m^2 s)
 
-    after a pendulum disturbance (``disturbance_kind="impulse"``: a unit impulse, 1 N s, in
-    the ``disturbance`` input, J over an infinite horizon from a discrete Lyapunov equation;
-    ``"step"``: a 1 N step, J over ``horizon`` seconds), subject to the control-effort limits
-    ``max_w |h21| <= h21_limit`` (position reference -> common-mode torque, N m per m) and
-    optionally ``max_w |h22| <= h22_limit`` (disturbance -> torque, N m per N), the peaks
-    taken on a grid of 400 frequencies up to Nyquist. The search (Nelder-Mead on scaled
-    coefficients in units of ``h21_limit``, constraint by a quadratic penalty) starts at
-    ``Q = 0``, the plain observer-based controller. (Seed 001's scalar Q is no start: on a
-    real robot with seed 001's poles it is of order 1e15 N m/m, K's high-frequency gain,
-    which is the unconstrained "spike" the paper reports.) Q is stable by construction, so
-    every candidate stabilises the loop.
+    after a pendulum disturbance (``disturbance_kind="impulse"``: a unit impulse, 1 N s, in the
+    ``disturbance`` input, J over an infinite horizon from a discrete Lyapunov equation; ``"step"``:
+    a 1 N step, J over ``horizon`` seconds), subject to the control-effort limits ``max_w |h21| <=
+    h21_limit`` (position reference -> common-mode torque, N m per m) and optionally ``max_w |h22|
+    <= h22_limit`` (disturbance -> torque, N m per N), the peaks taken on a grid of 400 frequencies
+    up to Nyquist. The search (Nelder-Mead on scaled coefficients in units of ``h21_limit``,
+    constraint by a quadratic penalty) starts at ``Q = 0``, the plain observer-based controller.
+    (The 2016 Q-parameterisation paper's scalar Q is no start: on a real robot with the 2016
+    Q-parameterisation paper's poles it is of order 1e15 N m/m, K's high-frequency gain, which is
+    the unconstrained "spike" the paper reports.) Q is stable by construction, so every candidate
+    stabilises the loop.
 
     Returns
     -------
@@ -819,14 +824,14 @@ def optimize_q(model: LinearModel, *, dt: float, h21_limit: float,
 class QParamController(Controller):
     """Runs a discrete :class:`QParamDesign` at its own rate.
 
-    Per tick: ``e = y - r_y`` on the measured drive states, ``u_c = Ck xk + Dk e``,
-    ``xk <- Ak xk + Bk e``; yaw ``u_d = -yaw_gain (psi - psi_r, psi_dot - psi_dot_r)``;
-    wheels ``(left, right) = (u_c - u_d, u_c + u_d)`` plus the model's operating input.
-    After ``reset``, Q's state starts at zero and the observer estimate ``xhat`` at the
-    first observation's drive states (``initial_estimate="observation"``, a bumpless start:
-    the observation is already a state estimate, and seed 001's observer, fed the position
-    alone, would otherwise meet a 0.2 rad initial tilt with its 1e7 N m/rad gains on a
-    wrong estimate) or at zero (``"zero"``, the textbook observer).
+    Per tick: ``e = y - r_y`` on the measured drive states, ``u_c = Ck xk + Dk e``, ``xk <- Ak xk +
+    Bk e``; yaw ``u_d = -yaw_gain (psi - psi_r, psi_dot - psi_dot_r)``; wheels ``(left, right) =
+    (u_c - u_d, u_c + u_d)`` plus the model's operating input. After ``reset``, Q's state starts at
+    zero and the observer estimate ``xhat`` at the first observation's drive states
+    (``initial_estimate="observation"``, a bumpless start: the observation is already a state
+    estimate, and the 2016 Q-parameterisation paper's observer, fed the position alone, would
+    otherwise meet a 0.2 rad initial tilt with its 1e7 N m/rad gains on a wrong estimate) or at zero
+    (``"zero"``, the textbook observer).
 
     Parameters
     ----------

@@ -1,17 +1,18 @@
-"""Complementary filter of seed 003 and wheel odometry.
+"""Complementary filter of the Arduino adaptive-PD paper and wheel odometry.
 
-Seed 003 (section 3.1, Fig. 3) low-passes the accelerometer's tilt, high-passes the integrated
+The Arduino adaptive-PD paper (section 3.1, Fig. 3) low-passes the accelerometer's tilt, high-passes
+the integrated
 gyro rate and adds them; in discrete form, with its eq. 2 coefficient ``a = tau / (tau + dt)``::
 
     phi_hat(k) = a * (phi_hat(k-1) + gyro(k) * dt) + (1 - a) * phi_acc(k)
     phi_acc    = atan2(-accel_forward, accel_up)            (docs/internal-contracts.md)
 
-``tau`` (s) is the crossover time constant: slower tilt changes come from the accelerometer,
-faster ones from the gyro. Larger ``a`` (longer ``tau``) rejects more of the accelerometer's
-disturbance (the body's own linear acceleration, noise), but lets a gyro bias ``b`` leave a
-steady error ``a dt b / (1 - a) = tau b`` and corrects an initial or drift error more slowly;
-with a band-limited gyro it also lags more. Seed 003 compared a in {0.90, 0.85, 0.80, 0.75}
-and chose 0.80.
+``tau`` (s) is the crossover time constant: slower tilt changes come from the accelerometer, faster
+ones from the gyro. Larger ``a`` (longer ``tau``) rejects more of the accelerometer's disturbance
+(the body's own linear acceleration, noise), but lets a gyro bias ``b`` leave a steady error ``a dt
+b / (1 - a) = tau b`` and corrects an initial or drift error more slowly; with a band-limited gyro
+it also lags more. The Arduino adaptive-PD paper compared a in {0.90, 0.85, 0.80, 0.75} and chose
+0.80.
 
 Wheel odometry (contract: encoders read each wheel's angle *relative to the body*, relative =
 absolute - phi; absolute spin rate = v/R -/+ L psi_dot/R for left/right)::
@@ -59,7 +60,8 @@ def tilt_from_accelerometer(accel_forward: np.ndarray, accel_up: np.ndarray) -> 
 
     At rest tilted forward by phi the accelerometer reads ``accel_forward = -g sin(phi)``,
     ``accel_up = g cos(phi)`` (docs/internal-contracts.md), so ``phi = atan2(-accel_forward,
-    accel_up)``. Any linear acceleration of the sensor corrupts it (seed 003 Fig. 2).
+    accel_up)``. Any linear acceleration of the sensor corrupts it (the Arduino adaptive-PD paper,
+    Fig. 2).
 
     Parameters
     ----------
@@ -76,7 +78,7 @@ def tilt_from_accelerometer(accel_forward: np.ndarray, accel_up: np.ndarray) -> 
 
 
 def complementary_coefficient(*, tau: float, dt: float) -> float:
-    """Seed 003 eq. 2: ``a = tau / (tau + dt)`` (tau and dt in s)."""
+    """The Arduino adaptive-PD paper, eq. 2: ``a = tau / (tau + dt)`` (tau and dt in s)."""
     tau = _positive(tau, "complementary filter time constant tau (s)")
     dt = _positive(dt, "sample period dt (s)")
     return tau / (tau + dt)
@@ -91,7 +93,7 @@ def complementary_time_constant(*, a: float, dt: float) -> float:
 
 
 class ComplementaryFilter:
-    """Batch complementary filter for tilt (seed 003 section 3.1, eq. 2).
+    """Batch complementary filter for tilt (the Arduino adaptive-PD paper, section 3.1, eq. 2).
 
     Give exactly one of ``a`` or ``tau``.
 
@@ -100,7 +102,7 @@ class ComplementaryFilter:
     dt : float
         Sample period, s.
     a : float, optional
-        Filter coefficient in (0, 1) (seed 003: 0.80).
+        Filter coefficient in (0, 1) (the Arduino adaptive-PD paper: 0.80).
     tau : float, optional
         Time constant, s; ``a = tau / (tau + dt)``.
 
@@ -340,7 +342,7 @@ class TiltOdometryEstimator(Estimator):
 
 
 class ComplementaryEstimator(TiltOdometryEstimator):
-    """Full state estimate from seed 003's sensors.
+    """Full state estimate from the Arduino adaptive-PD robot's sensors.
 
     Complementary-filtered tilt, the gyro's tilt rate, wheel odometry; the sensor options are
     those of :class:`TiltOdometryEstimator`.
@@ -350,7 +352,8 @@ class ComplementaryEstimator(TiltOdometryEstimator):
     dt : float
         Sample period, s.
     a, tau : float, optional
-        Complementary filter coefficient or time constant (s); exactly one (seed 003: a = 0.8).
+        Complementary filter coefficient or time constant (s); exactly one (the Arduino adaptive-PD
+        paper: a = 0.8).
     **options
         ``tilt_source``, ``wheel_radius``, ``half_track``, ``encoders``, ``yaw_rate``,
         ``rate_tau`` (:class:`TiltOdometryEstimator`).

@@ -1,6 +1,7 @@
 """Direct sensing: the tilt and the tilt rate used as read, no filter blending them.
 
-Seed 002 (section 2, Table 1) measures the tilt with an inclinometer and the tilt rate with a
+Lee, Kim and Kwak (KAIST) (section 2, Table 1) measures the tilt with an inclinometer and the tilt
+rate with a
 rate gyro, independently -- no gyro integration, no complementary or Kalman filter::
 
     phi     = tilt                                  (tilt_source = "tilt"), or
@@ -33,7 +34,7 @@ class DirectEstimator(TiltOdometryEstimator):
         Sample period, s.
     tilt_source : {"accelerometer", "tilt"}
         Where phi comes from: the accelerometer's static angle or an inclinometer's ``tilt``
-        (seed 002: ``"tilt"``).
+        (Lee, Kim and Kwak (KAIST): ``"tilt"``).
     wheel_radius, half_track : float, optional
         R and L, m; required with ``encoders=True`` (the default).
     **options

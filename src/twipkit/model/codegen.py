@@ -17,7 +17,7 @@ Each module defines, for the inputs of its kind (wheel torques in N m, or motor 
 ``mass_matrix(phi, *p)``, ``energy(X, psi, phi, v, psi_dot, phi_dot, *p)``,
 ``motor_current(v, psi_dot, phi_dot, u_l, u_r, *p)``
 ``sector(phi, v, psi_dot, phi_dot, *p)`` / ``sector_at_zero(v, psi_dot, phi_dot, *p)``
-    Seed 000's multiple-operating-point (sector) model, see :func:`sector_columns`.
+    Muhammad et al. (2013)'s multiple-operating-point (sector) model, see :func:`sector_columns`.
 
 and, for compiled loops, the accelerations split into a per-robot and a per-step part
 (:func:`_emit_split`): every subexpression of the parameters alone is computed once by
@@ -109,15 +109,15 @@ def _variant(model: symbolic.SymbolicModel, kind: str):
 
 def sector_columns(model: symbolic.SymbolicModel, F: sm.Matrix, z: tuple, inputs: tuple,
                    at_zero: bool):
-    """Forcing columns of seed 000's sector model.
+    """Forcing columns of Muhammad et al. (2013)'s sector model.
 
-    Seed 000 (eq. 10-11, published-values.md) writes each nonlinear term as a coefficient
-    frozen at the operating point times one state: the gravity terms g(phi) as
-    ``(g(phi_i)/phi_i) * phi``; a product of speeds ``c(phi) s_a s_b`` as
-    ``(c(phi_i) s_a,i) * s_b``, keeping ``phi_dot`` as the variable when it appears (otherwise
-    the later speed in state order); at ``phi_i = 0``, where ``c(0) = 0``, the product goes to
-    the ``phi`` column as ``c'(0) s_a,i s_b,i * phi`` (the paper's model 2). Terms linear in a
-    speed (friction, back-EMF) keep their coefficient at ``phi_i``.
+    Muhammad et al. 2013 (eq. 10-11, published-values.md) writes each nonlinear term as a
+    coefficient frozen at the operating point times one state: the gravity terms g(phi) as
+    ``(g(phi_i)/phi_i) * phi``; a product of speeds ``c(phi) s_a s_b`` as ``(c(phi_i) s_a,i) *
+    s_b``, keeping ``phi_dot`` as the variable when it appears (otherwise the later speed in state
+    order); at ``phi_i = 0``, where ``c(0) = 0``, the product goes to the ``phi`` column as ``c'(0)
+    s_a,i s_b,i * phi`` (the paper's model 2). Terms linear in a speed (friction, back-EMF) keep
+    their coefficient at ``phi_i``.
 
     Returns the 3x6 forcing columns (state order x, v, psi, psi_dot, phi, phi_dot) as
     expressions of ``phi`` (absent when ``at_zero``) and the operating speeds.
@@ -323,10 +323,10 @@ def generate(kind: str, model: symbolic.SymbolicModel | None = None) -> str:
               "Armature currents (left, right), A; zero for torque inputs."),
         _emit("sector", ["phi", *op_args, *pnames],
               [*list(sec), *bsec],
-              "Seed 000 sector model at phi != 0: forcing columns 3x6 then input columns 3x2."),
+              "Sector model (Muhammad et al. 2013), phi != 0: forcing 3x6, then inputs 3x2."),
         _emit("sector_at_zero", ["phi", *op_args, *pnames],
               [*list(sec0), *[b.subs(phi, 0) for b in bsec]],
-              "Seed 000 sector model at phi = 0 (phi is a dummy argument of value 0)."),
+              "Sector model (Muhammad et al. 2013) at phi = 0 (phi: a dummy argument of value 0)."),
         _emit_split("sloped", list(acc), z, inputs, (f_b, f_l, f_r), model.params, False),
         _emit_split("level", list(acc), z, inputs, (f_b, f_l, f_r), model.params, True),
     ]

@@ -4,7 +4,7 @@
 (wheel torques, or motor voltages when the robot has motors). Every function takes a leading
 batch shape: ``x.shape == (..., 6)``; the parameter vector may carry one row per robot, so a
 batch can mix robots (Monte Carlo). :class:`LinearPlant` offers the same interface for a
-published linear model (seed 002), ``dx/dt = A x + B u``.
+published linear model (Lee, Kim and Kwak (KAIST)), ``dx/dt = A x + B u``.
 """
 
 from __future__ import annotations
@@ -210,10 +210,10 @@ class TwipModel:
 
     def sector_model(self, phi: float, phi_dot: float = 0.0, *, v: float = 0.0,
                      psi_dot: float = 0.0) -> LinearModel:
-        """Seed 000's multiple-operating-point (sector) model ``dx/dt = A x + B u``.
+        """Muhammad et al. (2013)'s multiple-operating-point (sector) model ``dx/dt = A x + B u``.
 
         Each nonlinear term is a coefficient frozen at the premise point times one state
-        (seed 000 eq. 10-11; the rule is spelled out in
+        (Muhammad et al. 2013, eq. 10-11; the rule is spelled out in
         :func:`twipkit.model.codegen.sector_columns`). Unlike a Jacobian it holds in absolute
         variables and passes through the origin.
 
@@ -244,7 +244,8 @@ class TwipModel:
         return LinearModel(A=A, B=B, E=None, operating_point=dict(zip(STATE_NAMES, op.tolist())),
                            operating_input=np.zeros(N_INPUTS), method="sector", robot=self.name,
                            input_unit=self.input_unit,
-                           source="seed 000 eq. 10-11 sector form of the Kane's-method model")
+                           source="Muhammad et al. 2013, eq. 10-11 sector form of the "
+                                  "Kane's-method model")
 
 
 @dataclass(frozen=True)

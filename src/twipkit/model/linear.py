@@ -44,7 +44,7 @@ class LinearModel:
     """Continuous-time linear model ``dx/dt = A dx + B du + E dd`` about an operating point.
 
     ``dx = x - x_op``, ``du = u - u_op``; for a sector ("multiple operating point") model,
-    ``dx/dt = A x + B u`` holds in the absolute variables instead (seed 000 eq. 10-11).
+    ``dx/dt = A x + B u`` holds in the absolute variables instead (Muhammad et al. 2013, eq. 10-11).
 
     Attributes
     ----------

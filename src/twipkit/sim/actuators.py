@@ -16,7 +16,8 @@ Two kinds, one per input unit (DESIGN.md conventions):
       V_batt    = V_nominal - R_internal * i_batt        (i_batt of the previous substep)
       u_applied = duty * V_batt, and 0 where |duty * V_batt| < deadzone
 
-  This is why seed 003's robot shows a "high dependence on the voltage of the battery": the
+  This is why the Arduino adaptive-PD robot shows a "high dependence on the voltage of the battery":
+  the
   same duty gives less voltage, hence less torque, as the battery sags or runs down
   (``battery_voltage`` below the nominal one models a partly discharged battery).
 

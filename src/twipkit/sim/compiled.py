@@ -105,7 +105,8 @@ class RampReference:
     start : array_like (6,) or (N, 6)
         The reference at t = 0, ``STATE_NAMES`` order, SI units.
     rate : array_like (6,) or (N, 6)
-        Its rate of change, units per second (seed 000's tracking run: ``x`` ramps at 5 m/s).
+        Its rate of change, units per second (Muhammad et al. (2013)'s tracking run: ``x`` ramps at
+        5 m/s).
     """
 
     def __init__(self, start: Any, rate: Any) -> None:

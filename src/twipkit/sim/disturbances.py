@@ -200,7 +200,7 @@ def varied_params(base: np.ndarray, *, mass_scale: Any = 1.0, inertia_scale: Any
                   slope: Any = None, batch: int | None = None) -> np.ndarray:
     """Per-robot parameter rows with the body's mass / inertias scaled and the slope set.
 
-    Seed 000's robustness test doubles the body's mass and inertia (``mass_scale=2,
+    Muhammad et al. (2013)'s robustness test doubles the body's mass and inertia (``mass_scale=2,
     inertia_scale=2``), the same as :meth:`RobotParams.scaled`.
 
     Parameters

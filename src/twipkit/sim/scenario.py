@@ -33,7 +33,7 @@ the key). Angles and angular rates are numbers in rad (rad/s) or strings with a 
                  decay ("brake" | "coast": what the bridge does between PWM pulses)
     [initial]    state values by name (x, v, psi, psi_dot, phi, phi_dot); others 0
     [reference]  constant values by state name and/or ramps ``<state>_rate``:
-                 ``x_rate = 5.0`` means x_ref(t) = x + 5 t (seed 000's tracking)
+                 ``x_rate = 5.0`` means x_ref(t) = x + 5 t (Muhammad et al. (2013)'s tracking)
     [[disturbance]]  kind = "step" | "pulse" | "impulse"; start (s); on = "body" | "left" |
                  "right" | "wheels" (default body); height (m above the axle, body only);
                  step/pulse: force (N, or one per robot); pulse/impulse: duration (s);

@@ -6,7 +6,7 @@ keys of docs/internal-contracts.md ("Measurements"), each an array of shape (N,)
     Accelerometer   accel_forward, accel_up   m/s^2   specific force in body axes
     Gyro            gyro_pitch, gyro_yaw      rad/s   body rates (band-limited; noise, bias,
                                                       bias drift, resolution)
-    TiltSensor      tilt                      rad     inclinometer (seed 002)
+    TiltSensor      tilt                      rad     inclinometer (Lee, Kim and Kwak (KAIST))
     WheelEncoders   wheel_left, wheel_right   rad     quantised angle relative to the body
 
 A sensor samples at the first controller tick at or after each of its due times (so a 100 Hz
@@ -469,7 +469,7 @@ class Accelerometer(Sensor):
     body's forward and up axes: upright at rest ``(0, +g)``; tilted forward by phi at rest
     ``(-g sin phi, g cos phi)``. The body's own linear, tangential (``h phi''``) and
     centripetal (``h phi_dot^2``) acceleration is included, which is why a tilt taken from it
-    alone is corrupted whenever the robot accelerates (seed 003 section 3.1).
+    alone is corrupted whenever the robot accelerates (the Arduino adaptive-PD paper, section 3.1).
 
     Parameters
     ----------
@@ -576,11 +576,11 @@ class Gyro(Sensor):
     range : float, optional
         Saturation, +/- rad/s; None for none.
     bandwidth_hz : float, optional
-        First-order low-pass corner, Hz (seed 002: 7 Hz); None for none.
+        First-order low-pass corner, Hz (Lee, Kim and Kwak (KAIST): 7 Hz); None for none.
     resolution : float or sequence of float
-        Data-sheet resolution, rad/s, modelled as :class:`TiltSensor` models its resolution:
-        white noise of that rms per sample, whatever the sample rate (seed 002: 0.1 deg/s).
-        Not quantisation. One value, or one per robot.
+        Data-sheet resolution, rad/s, modelled as :class:`TiltSensor` models its resolution: white
+        noise of that rms per sample, whatever the sample rate (Lee, Kim and Kwak (KAIST): 0.1
+        deg/s). Not quantisation. One value, or one per robot.
     seed : int, SeedSequence, Generator or sequence of int / SeedSequence, optional
         Random stream for the batch, or one per robot (module docstring); required when
         there is noise, resolution or a random walk.
@@ -652,7 +652,7 @@ class Gyro(Sensor):
 
 class TiltSensor(Sensor):
     """Inclinometer: tilt from the true vertical, band-limited, with resolution noise and a
-    saturating range (seed 002: 0.05 deg rms, 125 Hz, +/-20 deg).
+    saturating range (Lee, Kim and Kwak (KAIST): 0.05 deg rms, 125 Hz, +/-20 deg).
 
     ``tilt = clip(lowpass(theta) + n, -range, range)`` where ``theta`` is the body's tilt
     from gravity's vertical in its pitch plane (``phi`` on level ground, about
@@ -667,11 +667,12 @@ class TiltSensor(Sensor):
     rate_hz : float or None
         Sample rate, Hz (None: every controller tick).
     resolution : float or sequence of float
-        RMS resolution noise, rad (seed 002: 0.05 deg); one value, or one per robot.
+        RMS resolution noise, rad (Lee, Kim and Kwak (KAIST): 0.05 deg); one value, or one per
+        robot.
     bandwidth_hz : float, optional
-        First-order low-pass corner, Hz (seed 002: 125 Hz); None for none.
+        First-order low-pass corner, Hz (Lee, Kim and Kwak (KAIST): 125 Hz); None for none.
     range : float, optional
-        Linear range, +/- rad (seed 002: 20 deg); the output saturates beyond it.
+        Linear range, +/- rad (Lee, Kim and Kwak (KAIST): 20 deg); the output saturates beyond it.
     seed : int, SeedSequence, Generator or sequence of int / SeedSequence, optional
         Random stream for the batch, or one per robot (module docstring); required when
         resolution > 0.
@@ -738,8 +739,8 @@ class WheelEncoders(Sensor):
     rate_hz : float or None
         Sample rate, Hz (None: every controller tick).
     counts_per_rev : int
-        Counts per wheel revolution, after any quadrature decoding and gearing (seed 003:
-        1024).
+        Counts per wheel revolution, after any quadrature decoding and gearing (the Arduino
+        adaptive-PD paper: 1024).
     wheel_radius, half_track : float, optional
         R and L, m (> 0), both or neither: the geometry of a robot whose model has none.
     """

@@ -1,4 +1,4 @@
-"""Seed 003: two-level adaptive PD on an Arduino balancing robot.
+"""The Arduino adaptive-PD paper: two-level adaptive PD on an Arduino balancing robot.
 
 What is reproduced, on the ``arduino_pd`` preset (the paper's PITTMAN 24 V / 46:1 motors on
 its 12 V battery; every other robot value ASSUMED, see the preset's notes), simulated as the
@@ -40,7 +40,7 @@ from twipkit.control.pid import (
     PIDGains,
     SpeedLoop,
     TwoLevelSchedule,
-    seed003_gains,
+    adaptive_pd_gains,
 )
 from twipkit.estimation.complementary import (
     ComplementaryEstimator,
@@ -57,10 +57,10 @@ from twipkit.sim.engine import simulate
 from twipkit.sim.sensors import Accelerometer, Gyro, WheelEncoders
 from twipkit.studies.base import StudyOutcome
 from twipkit.studies.claims import NOT_REPRODUCED, REPRODUCED, Claim, compare_bool
-from twipkit.studies.published import seed003 as pub
+from twipkit.studies.published import adaptive_pd as pub
 
-TITLE = "Seed 003 — two-level adaptive PD on an Arduino balancing robot"
-CITATION = pub.SEED003
+TITLE = "The Arduino adaptive-PD paper — two-level adaptive PD on an Arduino balancing robot"
+CITATION = pub.CITATION
 
 # ------------------------------------------------------------------------------ assumptions
 ROBOT = "arduino_pd"
@@ -69,7 +69,7 @@ SUBSTEPS = 5              # RK4 substeps per tick (2 ms; the fastest plant pole 
 BATTERY = 12.0            # V, nominal and open-circuit motor battery (paper: 12 V 2.3 Ah)
 BATTERY_RESISTANCE = 0.2  # ohm, ASSUMED: a new 2.3 Ah SLA (~0.1 ohm) plus wiring and H-bridge
 DEADZONE = 0.3            # V, ASSUMED: H-bridge dead time and gear-motor breakaway
-A_CHOSEN = pub.SEED003_COMPLEMENTARY["chosen"]
+A_CHOSEN = pub.COMPLEMENTARY["chosen"]
 PHI0 = math.radians(3.0)  # initial tilt of the Table 1 runs ("a small initial tilt")
 KD_READINGS = {           # s: what kd (printed) is multiplied by to give eq. 5's kd
     "per loop": None,     # filled with the loop period: kd multiplies e(k) - e(k-1)
@@ -90,7 +90,7 @@ GYRO_NOISE = 0.0123       # rad/s per sample
 GYRO_RANGE = math.radians(500.0)   # rad/s, IDG500 XOUT
 GYRO_BIAS = 0.002         # rad/s, ASSUMED residual after a power-up zero-rate calibration
 GYRO_WALK = 1e-4          # rad/s/sqrt(s), ASSUMED
-ENCODER_COUNTS = pub.SEED003_HARDWARE["encoder_counts_per_rev"]
+ENCODER_COUNTS = pub.HARDWARE["encoder_counts_per_rev"]
 # Pushes: a horizontal force at the body's centre of mass for PUSH_LENGTH s, forward.
 PUSH_LENGTH = 0.1         # s
 PUSH_FORCES = (2.0, 5.0, 8.0, 12.0, 16.0, 20.0, 30.0)   # N -> 0.2 .. 3 N s
@@ -129,7 +129,7 @@ _X, _V, _PHI = STATE_INDEX["x"], STATE_INDEX["v"], STATE_INDEX["phi"]
 SECTION_FILTER = "Complementary filter (section 4.2, eq. 2, Figs. 8-11)"
 SECTION_TABLE = "Table 1 (P, PD, PI, PID, two-level adaptive PD)"
 SECTION_DRIVE = "Driving with the speed loop (Fig. 17)"
-SOURCE_TABLE = "seed 003 Table 1"
+SOURCE_TABLE = "the Arduino adaptive-PD paper, Table 1"
 
 
 # ------------------------------------------------------------------------------ the robot
@@ -205,10 +205,10 @@ _PLANTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
                    error_limit: float = ERROR_LIMIT, speed_loop: bool = True
                    ) -> tuple[PIDBalanceController, dict]:
-    """Seed 003's controller ``kind`` with its kd read as ``reading`` and its speed loop
-    (``speed_loop=False``: the tilt loop alone)."""
+    """The Arduino adaptive-PD robot's controller ``kind`` with its kd read as ``reading`` and its
+    speed loop (``speed_loop=False``: the tilt loop alone)."""
     scale = dt if KD_READINGS[reading] is None else KD_READINGS[reading]
-    balance = seed003_gains(kind, loop_period=scale)
+    balance = adaptive_pd_gains(kind, loop_period=scale)
     design = balance.near if isinstance(balance, TwoLevelSchedule) else balance
     speed_gain, radius = choose_speed_gain(model, design, dt)
     loop = (SpeedLoop(kp=speed_gain, error_limit=error_limit, tilt_limit=TILT_LIMIT)
@@ -466,19 +466,20 @@ def compute(*, quick: bool = False,
     progress = progress or (lambda _msg: None)
     duration = 8.0 if quick else 20.0
     push_start = 4.0 if quick else 8.0
-    kinds = [k for _, k in pub.SEED003_TABLE1_CONTROLLERS]
-    labels = dict((k, lab) for lab, k in pub.SEED003_TABLE1_CONTROLLERS)
+    kinds = [k for _, k in pub.TABLE1_CONTROLLERS]
+    labels = dict((k, lab) for lab, k in pub.TABLE1_CONTROLLERS)
     model = load_model(robot_params())
 
-    progress("seed 003: designing the speed loops")
+    progress("the Arduino adaptive-PD paper: designing the speed loops")
     cases, design = _table_cases(model, kinds)
     drive_kind = "P"
     cases += _drive_cases(model, drive_kind)
     cases += _sensitivity_cases(kinds)
-    progress(f"seed 003: simulating {len(cases)} robots for {duration:g} s at 100 Hz")
+    progress(f"the Arduino adaptive-PD robot: simulating {len(cases)} robots for {duration:g} s "
+             "at 100 Hz")
     res = _simulate(cases, dt=DT, duration=duration, push_start=push_start, seed=3,
                     substeps=SUBSTEPS)
-    progress("seed 003: the 200 Hz loop")
+    progress("the Arduino adaptive-PD paper: the 200 Hz loop")
     fast_cases = []
     for kind in kinds:
         ctrl, info = controller_for(kind, model, FAST_DT)
@@ -488,7 +489,7 @@ def compute(*, quick: bool = False,
 
     # The H-bridge's decay mode is not stated either: "coast" (sign-magnitude, fast decay)
     # barely brakes at small duties and makes the drive much more torque-like.
-    progress("seed 003: coast-decay drive")
+    progress("the Arduino adaptive-PD paper: coast-decay drive")
     coast_cases = []
     for kind in kinds:
         for with_loop in (True, False):
@@ -498,7 +499,7 @@ def compute(*, quick: bool = False,
     coast = _simulate(coast_cases, dt=DT, duration=duration, push_start=push_start, seed=7,
                       substeps=SUBSTEPS, decay="coast")
 
-    progress("seed 003: recording the sensors of a driving robot")
+    progress("the Arduino adaptive-PD paper: recording the sensors of a driving robot")
     recording = _record_sensors(model, duration)
     t = res.t
     index = {id(c): i for i, c in enumerate(cases)}
@@ -519,7 +520,7 @@ def compute(*, quick: bool = False,
                               accel_up=record["accel_up"], gyro=record["gyro_pitch"], dt=DT,
                               skip=skip)
 
-    coefficients = pub.SEED003_COMPLEMENTARY["coefficients"]
+    coefficients = pub.COMPLEMENTARY["coefficients"]
     four = {a: metrics(a) for a in coefficients}
     sweep_a = np.round(np.arange(0.50, 0.991, 0.01), 2)
     sweep = [metrics(float(a)) for a in sweep_a]
@@ -641,7 +642,7 @@ def _filter_claims(four: dict[float, dict], sweep: list[dict], status: str) -> l
     best = min(four, key=lambda a: four[a]["rms_error_deg"])
     rms = {a: four[a]["rms_error_deg"] for a in four}
     sweep_best = min(sweep, key=lambda m: m["rms_error_deg"])
-    src = "seed 003 section 4.2, Figs. 8-11"
+    src = "the Arduino adaptive-PD paper, section 4.2, Figs. 8-11"
     claims = [
         # the paper's plots show the filter output against the accelerometer's reading, so
         # its "delay" is measured there; a delay must shrink by more than a millisecond (a
@@ -709,7 +710,7 @@ def _table_claims(rows: dict[str, dict], kinds: Sequence[str]) -> list[Claim]:
                      f"'{why}'", SOURCE_TABLE, SECTION_TABLE)
 
     for kind in kinds:
-        balance, overshoot, resists = pub.SEED003_TABLE1[kind]
+        balance, overshoot, resists = pub.TABLE1[kind]
         row = rows[kind]
         label = row["label"]
         claims.append(compare_bool(
@@ -758,12 +759,13 @@ def _table_claims(rows: dict[str, dict], kinds: Sequence[str]) -> list[Claim]:
             reason=(f"smallest toppling impulse: P {p_j}, {rows[kind]['label']} {d_j} N s "
                     "(None: none of those tried)" if tested else
                     "not both balance, so their push resistance cannot be compared"),
-            source="seed 003 section 4.3 (PD observations)", section=SECTION_TABLE))
+            source="the Arduino adaptive-PD paper, section 4.3 (PD observations)",
+            section=SECTION_TABLE))
     return claims
 
 
 def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
-    src = "seed 003 'Robot Movement', Fig. 17"
+    src = "the Arduino adaptive-PD paper, 'Robot Movement', Fig. 17"
     limited = {k: r for k, r in drive.items() if r["error_limit"]}
     free = {k: r for k, r in drive.items() if not r["error_limit"]}
     bounded = all(r["max_tilt_reference_deg"] <= r["tilt_reference_bound_deg"] + 1e-9
@@ -789,7 +791,7 @@ def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
                                         free.values()) + " deg",
                      source=src, section=SECTION_DRIVE),
         compare_bool("the error limit protects the balance from a large speed error",
-                     pub.SEED003_DRIVING["error_limit_protects_balance"],
+                     pub.DRIVING["error_limit_protects_balance"],
                      falls_lim < falls_free or (falls_lim == falls_free == 0
                                                 and worst_lim < worst_free),
                      reason=f"falls with / without the limit: {falls_lim} / {falls_free} of "
@@ -797,7 +799,7 @@ def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
                             f"{worst_free:.1f} deg",
                      source=src, section=SECTION_DRIVE),
         compare_bool("the speed loop drives the robot forward at the reference speed",
-                     pub.SEED003_DRIVING["robot_moves_forward"], len(moved) == len(limited),
+                     pub.DRIVING["robot_moves_forward"], len(moved) == len(limited),
                      reason=f"reference -> mean speed over the second half (m/s): {speeds}; "
                             "criterion: upright and above half the reference",
                      source=src, section=SECTION_DRIVE),
@@ -862,7 +864,7 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
         "Firmware form: u(k) = kp e(k) + ki e_i + kd (e(k) - e(k-1)) (the immediate indexing, "
         "as Arduino code computes it); the tilt comes from the complementary filter (a = 0.80) "
         "and the speed from encoder differences plus R x gyro (no extra filter).",
-        "Chosen (not published) gains, twipkit.control.pid.seed003_gains: P kp = 7; PI kp = 7, "
+        "Chosen (not published) gains, twipkit.control.pid.adaptive_pd_gains: P kp = 7; PI kp = 7, "
         "ki = 5; PID kp = 7, ki = 2, kd = 20; adaptive untuned = the two published PD sets "
         "(4/40 near upright, 7/20 beyond 3 deg of tilt error); adaptive tuned as documented "
         "there.",
@@ -912,7 +914,7 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
     tt = cut(s["t"])
     panels = [{"ylabel": "tilt (deg)", "lines": [
         (tt, cut(s["accel_deg"]), "accelerometer only"), (tt, cut(s["phi_deg"]), "true"),
-        (tt, cut(s[f"a={a}"]), f"a = {a}")]} for a in pub.SEED003_COMPLEMENTARY["coefficients"]]
+        (tt, cut(s[f"a={a}"]), f"a = {a}")]} for a in pub.COMPLEMENTARY["coefficients"]]
     panels_figure(folder / "complementary_filter.png",
                   title="Complementary filter on the pushed robot's sensors (cf. Figs. 8-11)",
                   panels=panels)

@@ -14,13 +14,13 @@ from twipkit.studies.claims import tally
 
 __all__ = ["STUDIES", "StudyOutcome", "run_studies", "run_study"]
 
-# name -> (module, seed) ; each module defines TITLE, CITATION, compute(quick, progress)
+# name -> (module, paper) ; each module defines TITLE, CITATION, compute(quick, progress)
 # and plot(outcome, folder) -> list of (file name, caption).
 STUDIES: dict[str, tuple[str, str]] = {
-    "muhammad2013": ("twipkit.studies.muhammad2013", "seed 000"),
-    "qparam2016": ("twipkit.studies.qparam2016", "seed 001"),
-    "lee_kaist": ("twipkit.studies.lee_kaist", "seed 002"),
-    "adaptive_pd": ("twipkit.studies.adaptive_pd", "seed 003"),
+    "muhammad2013": ("twipkit.studies.muhammad2013", "Muhammad et al. 2013"),
+    "qparam2016": ("twipkit.studies.qparam2016", "the Q-parameterisation paper (2016)"),
+    "lee_kaist": ("twipkit.studies.lee_kaist", "Lee, Kim and Kwak (KAIST)"),
+    "adaptive_pd": ("twipkit.studies.adaptive_pd", "the Arduino adaptive-PD robot"),
 }
 
 

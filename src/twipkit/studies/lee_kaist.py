@@ -1,4 +1,4 @@
-"""Seed 002: LQR on the published linear model of the KAIST robot (Lee, Kim, Kim, Kwak).
+"""Lee, Kim and Kwak (KAIST): LQR on the published linear model of the KAIST robot.
 
 What is reproduced:
 
@@ -42,13 +42,13 @@ from twipkit.sim.engine import simulate
 from twipkit.sim.sensors import Gyro, Sensor, TiltSensor, WheelEncoders
 from twipkit.studies.base import StudyOutcome
 from twipkit.studies.claims import Claim, compare_bool, compare_number
-from twipkit.studies.published import seed002 as pub
+from twipkit.studies.published import lee_kaist as pub
 
 __all__ = ["CITATION", "TITLE", "compute", "implied_geometry", "loop_poles", "paper_sensors",
            "plot", "printed_gain"]
 
-TITLE = "Seed 002 — LQR on the published linear model of the KAIST robot (Lee et al.)"
-CITATION = pub.SEED002
+TITLE = "Lee, Kim and Kwak (KAIST) — LQR on the published linear model of the KAIST robot"
+CITATION = pub.CITATION
 
 _X, _V, _PSI, _W, _PHI, _PD = (STATE_INDEX[k] for k in STATE_NAMES)
 DEG = math.pi / 180.0
@@ -93,9 +93,9 @@ TRACK_RTOL = 0.10
 SPIN_DRIFT = 0.05
 BALANCE_BAND = 0.05
 
-SOURCE_GAIN = "seed 002 section 4, eq. 8-9"
-SOURCE_SENSORS = "seed 002 section 2, Table 1"
-SOURCE_EXP = "seed 002 section 5"
+SOURCE_GAIN = "Lee, Kim and Kwak (KAIST), section 4, eq. 8-9"
+SOURCE_SENSORS = "Lee, Kim and Kwak (KAIST), section 2, Table 1"
+SOURCE_EXP = "Lee, Kim and Kwak (KAIST), section 5"
 
 
 # ============================================================================== the gain
@@ -138,7 +138,7 @@ def printed_gain(*, row2_as_printed: bool = True) -> tuple[np.ndarray, list[tupl
         Every stabilising sign pattern (+1 / -1 per state).
     """
     lin = _printed_model()
-    k = np.asarray(pub.SEED002_K, dtype=float)
+    k = np.asarray(pub.K, dtype=float)
     stabilising = []
     for signs in itertools.product((1, -1), repeat=N_STATES):
         K = _gain_matrix(k, np.array(signs, dtype=float))
@@ -147,7 +147,7 @@ def printed_gain(*, row2_as_printed: bool = True) -> tuple[np.ndarray, list[tupl
     if not stabilising:
         raise DesignError("no sign pattern of the printed gain stabilises the printed model")
     signs = np.array(stabilising[0], dtype=float)
-    K = _gain_matrix(k, signs, pub.SEED002_K_ROW2_PHI_DOT if row2_as_printed else None)
+    K = _gain_matrix(k, signs, pub.K_ROW2_PHI_DOT if row2_as_printed else None)
     return K, stabilising
 
 
@@ -165,7 +165,7 @@ def _sorted(poles: np.ndarray) -> np.ndarray:
 
 def _printed_poles() -> np.ndarray:
     out = []
-    for p in pub.SEED002_POLES:
+    for p in pub.POLES:
         p = complex(p)
         out += [p, p.conjugate()] if p.imag else [p]
     return _sorted(np.array(out))
@@ -229,7 +229,7 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
     poles_star = _sorted(poles_star)
 
     # the weights behind the printed gain (per-wheel magnitudes, first row)
-    k = np.asarray(pub.SEED002_K)
+    k = np.asarray(pub.K)
 
     def gain_residual(K_fit: np.ndarray, _poles: np.ndarray) -> np.ndarray:
         return (np.abs(K_fit[1]) - k) / k
@@ -238,11 +238,11 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
     K_gfit, poles_gfit = _lqr_gain(lin, q_gain)
     gain_fit_error = np.abs(np.abs(K_gfit[1]) - k) / k
 
-    k_printed = np.asarray(pub.SEED002_K)
+    k_printed = np.asarray(pub.K)
     claims: list[Claim] = []
     # -- printed poles against the printed gain on the printed model
     star_err = _max_pole_error(poles_star, printed)
-    for p in pub.SEED002_POLES:
+    for p in pub.POLES:
         p = complex(p)
         mine = _nearest(ours, p)
         reason = ""
@@ -265,7 +265,7 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
                                          unit="rad/s", rel_tol=POLE_RTOL, reason=reason,
                                          source=SOURCE_GAIN, section=section))
     claims.append(compare_bool(
-        pub.SEED002_CLAIMS["lqr_stable"][0], True, bool(ours.real.max() < 0),
+        pub.CLAIMS["lqr_stable"][0], True, bool(ours.real.max() < 0),
         reason=f"printed K on printed (A, B), slowest pole {ours.real.max():.3f} rad/s; "
                f"{len(patterns)} of 64 sign patterns stabilises",
         source=SOURCE_GAIN, section=section))
@@ -294,10 +294,10 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
             section="LQR weights behind the printed numbers (section 4, eq. 6-9)"))
     claims.append(compare_number(
         "gain phi' (second row, as printed), LQR Q = diag(20, 5, 5, 1, 100, 0), R = I",
-        pub.SEED002_K_ROW2_PHI_DOT, float(abs(K_star[0, _PD])), rel_tol=GAIN_RTOL,
+        pub.K_ROW2_PHI_DOT, float(abs(K_star[0, _PD])), rel_tol=GAIN_RTOL,
         reason=(f"an LQR gives both rows the same entry; the printed rows' {k[_PD]:.4f} and "
-                f"{pub.SEED002_K_ROW2_PHI_DOT:.4f} differ by "
-                f"{abs(pub.SEED002_K_ROW2_PHI_DOT - k[_PD]) / k[_PD]:.1%}"),
+                f"{pub.K_ROW2_PHI_DOT:.4f} differ by "
+                f"{abs(pub.K_ROW2_PHI_DOT - k[_PD]) / k[_PD]:.1%}"),
         source=SOURCE_GAIN,
         section="LQR weights behind the printed numbers (section 4, eq. 6-9)"))
     claims.append(compare_bool(
@@ -396,8 +396,8 @@ def paper_sensors(*, wheel_radius: float, gyro_bandwidth_hz: float | None = 7.0,
     list of Sensor
         Tilt sensor, gyro, encoders.
     """
-    tilt = pub.SEED002_TILT_SENSOR
-    gyro = pub.SEED002_GYRO
+    tilt = pub.TILT_SENSOR
+    gyro = pub.GYRO
     streams = np.random.SeedSequence(seed).spawn(2)
     return [
         TiltSensor(rate_hz=None, resolution=tilt["resolution_deg_rms"] * DEG,
@@ -493,7 +493,7 @@ def _critical_bandwidth(K: np.ndarray, dt: float, radius: float, grid: np.ndarra
     """Gyro bandwidth (Hz) above which the loop is stable: the last crossing of spectral
     radius 1 on the ascending ``grid``, refined by bisection; None if never stable."""
     def margin(g: float) -> float:
-        z = loop_poles(K, dt, gyro_hz=g, tilt_hz=pub.SEED002_TILT_SENSOR["bandwidth_hz"],
+        z = loop_poles(K, dt, gyro_hz=g, tilt_hz=pub.TILT_SENSOR["bandwidth_hz"],
                        wheel_radius=radius)
         return float(np.abs(z).max()) - 1.0
 
@@ -511,8 +511,8 @@ def _sensor_analysis(K: np.ndarray, radius: float, quick: bool
                      ) -> tuple[list[Claim], dict[str, Any]]:
     section = "The sensors in the loop (section 2, Table 1)"
     K_star, _ = _lqr_gain(_printed_model(), np.array([RECOVERED_Q[n] for n in STATE_NAMES]))
-    tilt_hz = pub.SEED002_TILT_SENSOR["bandwidth_hz"]
-    gyro_hz = pub.SEED002_GYRO["bandwidth_hz"]
+    tilt_hz = pub.TILT_SENSOR["bandwidth_hz"]
+    gyro_hz = pub.GYRO["bandwidth_hz"]
     cases = {}
     for label, kw in (("ideal", {"ideal": True, "gyro_hz": None, "tilt_hz": None}),
                       ("tilt 125 Hz only", {"gyro_hz": None, "tilt_hz": tilt_hz}),
@@ -569,7 +569,7 @@ def _sensor_analysis(K: np.ndarray, radius: float, quick: bool
 
 # ============================================================================== simulations
 def _controller(K: np.ndarray) -> StateFeedbackController:
-    """The given gain on the printed model; N by seed 000 eq. 21 (the library default)."""
+    """The given gain on the printed model; N by eq. 21 of Muhammad et al. 2013 (the default)."""
     return StateFeedbackController(design_from_gains(_printed_model(), K), dt=DT)
 
 
@@ -597,7 +597,7 @@ def _run(K: np.ndarray, sensing: str, *, x0: np.ndarray, reference: Any, duratio
          radius: float, batch: int, counts: int = COUNTS_PER_REV):
     kwargs: dict[str, Any] = {}
     if sensing != "ideal":
-        gyro_hz = None if sensing == "sensors, gyro unlimited" else pub.SEED002_GYRO[
+        gyro_hz = None if sensing == "sensors, gyro unlimited" else pub.GYRO[
             "bandwidth_hz"]
         kwargs["sensors"] = paper_sensors(wheel_radius=radius, gyro_bandwidth_hz=gyro_hz,
                                           counts_per_rev=counts)
@@ -647,7 +647,7 @@ def _balancing(K: np.ndarray, radius: float, duration: float, batch: int
         settle = [m.settling_time_5 for m in metrics]
         tail = res.states[:, t >= duration - 1.0, _PHI]
         gyro = res.measurements.get("gyro_pitch")
-        gyro_range = pub.SEED002_GYRO["linear_range_deg_s"] * DEG
+        gyro_range = pub.GYRO["linear_range_deg_s"] * DEG
         out[sensing] = {
             "status": list(res.status),
             "end_time_s": res.end_time.tolist(),
@@ -796,20 +796,20 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
         what = (f"falls at {min(s['end_time_s']):.2f} s, the gyro at its +/-80 deg/s limit "
                 f"{s['gyro_saturated_fraction']:.0%} of the time")
     claims.append(compare_bool(
-        pub.SEED002_CLAIMS["balancing"][0] + f" ({PHI0 / DEG:g} deg), with its sensors", True,
+        pub.CLAIMS["balancing"][0] + f" ({PHI0 / DEG:g} deg), with its sensors", True,
         balanced(s),
         reason=(f"7 Hz gyro: {what}{up_text}; gyro without its 7 Hz limit: 5 % settling "
                 f"{_fmt(_mean(u['settling_time_5_s']), 's')}, overshoot "
                 f"{np.mean(u['overshoot_percent']):.0f} %; ideal: "
                 f"{_fmt(_mean(i['settling_time_5_s']), 's')}, "
                 f"{np.mean(i['overshoot_percent']):.0f} %"),
-        source=pub.SEED002_CLAIMS["balancing"][1], section=section))
+        source=pub.CLAIMS["balancing"][1], section=section))
     claims.append(compare_bool(
-        pub.SEED002_CLAIMS["balancing"][0] + " (ideal sensing)", True, balanced(i),
+        pub.CLAIMS["balancing"][0] + " (ideal sensing)", True, balanced(i),
         reason=(f"5 % settling {_fmt(_mean(i['settling_time_5_s']), 's')}, overshoot "
                 f"{np.mean(i['overshoot_percent']):.1f} %, peak tilt rate "
                 f"{i['peak_tilt_rate_deg_s']:.0f} deg/s"),
-        source=pub.SEED002_CLAIMS["balancing"][1], section=section))
+        source=pub.CLAIMS["balancing"][1], section=section))
 
     def follows(entry: dict[str, Any], target: float) -> bool:
         return (all(st == "ok" for st in entry["status"])
@@ -821,7 +821,7 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
         if step["status"] != "ok" else f"; a {V_REF:g} m/s step instead: stays up")}
     for label, entry in (("with its sensors", rect["sensors"]), ("ideal sensing", rect["ideal"])):
         claims.append(compare_bool(
-            pub.SEED002_CLAIMS["rectilinear"][0] + f" ({V_REF:g} m/s, {RAMP_TIME:g} s ramp), "
+            pub.CLAIMS["rectilinear"][0] + f" ({V_REF:g} m/s, {RAMP_TIME:g} s ramp), "
             f"{label}", True, follows(entry, V_REF),
             reason=(f"falls at {min(entry['end_time_s']):.2f} s"
                     if any(st != "ok" for st in entry["status"]) else
@@ -829,29 +829,29 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
                     f"rise {_fmt(_mean(entry['rise_time_s']), 's')}, overshoot "
                     f"{np.mean(entry['overshoot_percent']):.0f} %, position lag "
                     f"{entry['final_position_lag_m'] * 100:.1f} cm") + step_text.get(label, ""),
-            source=pub.SEED002_CLAIMS["rectilinear"][1], section=section))
+            source=pub.CLAIMS["rectilinear"][1], section=section))
     ri = rect["ideal"]
     delay = _mean(ri["delay_to_half_s"])
     claims.append(compare_bool(
-        pub.SEED002_CLAIMS["reaction_delay"][0], True,
+        pub.CLAIMS["reaction_delay"][0], True,
         delay is not None and delay > 2 * DT,
         reason=(f"ideal sensing: v reaches half the final speed {_fmt(delay, 's')} after "
                 f"v_ref does, first rolling back by {np.mean(ri['undershoot_percent']):.0f} % "
                 "(non-minimum phase: it must lean forward before it can drive forward)"),
-        source=pub.SEED002_CLAIMS["reaction_delay"][1], section=section))
+        source=pub.CLAIMS["reaction_delay"][1], section=section))
 
     def spins(entry: dict[str, Any]) -> bool:
         return follows(entry, SPIN_RATE) and entry["world_drift_max_m"] <= SPIN_DRIFT
 
     for label, entry in (("with its sensors", spin["sensors"]), ("ideal sensing", spin["ideal"])):
         claims.append(compare_bool(
-            pub.SEED002_CLAIMS["spinning"][0] + f" ({SPIN_RATE:g} rad/s), {label}", True,
+            pub.CLAIMS["spinning"][0] + f" ({SPIN_RATE:g} rad/s), {label}", True,
             spins(entry),
             reason=(f"yaw-rate error rms {entry['tail_rate_error_rms']:.3f} rad/s over the last "
                     f"2 s, rise {_fmt(_mean(entry['rise_time_s']), 's')}, world drift "
                     f"{entry['world_drift_max_m'] * 100:.1f} cm; the linear model has no "
                     "yaw-tilt coupling"),
-            source=pub.SEED002_CLAIMS["spinning"][1], section=section))
+            source=pub.CLAIMS["spinning"][1], section=section))
     return claims
 
 
@@ -862,7 +862,7 @@ def _fall_story(bal: dict[str, Any], sensor_data: dict[str, Any]) -> str:
     t = np.asarray(series["t"])
     rate = np.asarray(series["phi_dot"])
     gyro = np.asarray(series["gyro_pitch"])
-    limit = pub.SEED002_GYRO["linear_range_deg_s"] * DEG
+    limit = pub.GYRO["linear_range_deg_s"] * DEG
     hit = np.nonzero(np.abs(gyro) >= limit * (1 - 1e-9))[0]
     damping = sensor_data["cases"]["tilt 125 Hz + gyro 7 Hz"]["min_damping"]
     text = (f"The {PHI0 / DEG:g} deg start with the 7 Hz gyro: the linear loop's smallest "
@@ -884,21 +884,21 @@ def compute(*, quick: bool = False,
             progress: Callable[[str], None] | None = None) -> StudyOutcome:
     """Run the study; ``quick`` shortens the simulations and sweeps (for CI)."""
     progress = progress or (lambda _msg: None)
-    progress("seed 002: printed gain, poles and LQR weights")
+    progress("Lee, Kim and Kwak (KAIST): printed gain, poles and LQR weights")
     claims, gain_data = _gain_study()
     K, _ = printed_gain()
     geometry = implied_geometry(_printed_model())
     radius = geometry["wheel_radius"]
-    progress("seed 002: sampled loop with the sensors' bandwidths")
+    progress("Lee, Kim and Kwak (KAIST): sampled loop with the sensors' bandwidths")
     sensor_claims, sensor_data = _sensor_analysis(K, radius, quick)
     claims += sensor_claims
     batch = 2 if quick else 4
-    progress("seed 002: balancing from an inclined start")
+    progress("Lee, Kim and Kwak (KAIST): balancing from an inclined start")
     bal = _balancing(K, radius, 4.0 if quick else 6.0, batch)
     sweeps = _balancing_sweeps(K, radius, 4.0 if quick else 6.0, quick)
-    progress("seed 002: rectilinear velocity tracking")
+    progress("Lee, Kim and Kwak (KAIST): rectilinear velocity tracking")
     rect = _tracking(K, radius, 6.0 if quick else 8.0, batch, spin=False)
-    progress("seed 002: spinning in place")
+    progress("Lee, Kim and Kwak (KAIST): spinning in place")
     spin = _tracking(K, radius, 6.0 if quick else 8.0, batch, spin=True)
     claims += _experiment_claims(bal, sweeps, rect, spin)
 
@@ -1066,7 +1066,7 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
     ax = fig.add_subplot(1, 1, 1)
     for label, entry in sweep.items():
         ax.semilogx(grid, entry["min_damping"], label=label)
-    ax.axvline(pub.SEED002_GYRO["bandwidth_hz"], color="k", linestyle="--", linewidth=0.8,
+    ax.axvline(pub.GYRO["bandwidth_hz"], color="k", linestyle="--", linewidth=0.8,
                label="the paper's gyro, 7 Hz")
     ax.axhline(0.0, color="grey", linewidth=0.8)
     ax.axhline(MIN_DAMPING, color="grey", linestyle=":", linewidth=0.8)

@@ -1,4 +1,4 @@
-"""Seed 000: multiple operating points model-based control (Muhammad et al. 2013).
+"""Muhammad et al. 2013: multiple operating points model-based control.
 
 What is reproduced: the 14 sector models (eq. 10-11) from our Kane's-method equations, the
 pole-placement gains K_i and reference scaling N_i (section IV), and the three simulations of
@@ -20,8 +20,8 @@ import numpy as np
 from twipkit.analysis.metrics import step_metrics
 from twipkit.control.factory import build_controller
 from twipkit.control.state_feedback import (
-    SEED000_DRIVE_POLES,
-    SEED000_YAW_POLES,
+    MUHAMMAD2013_DRIVE_POLES,
+    MUHAMMAD2013_YAW_POLES,
     pole_placement_decoupled,
 )
 from twipkit.model import load_model
@@ -29,12 +29,12 @@ from twipkit.names import STATE_NAMES
 from twipkit.sim.compiled import RampReference
 from twipkit.sim.disturbances import force_pulse, varied_params
 from twipkit.sim.engine import simulate
-from twipkit.studies import published as pub
 from twipkit.studies.base import StudyOutcome
 from twipkit.studies.claims import Claim, compare_bool, compare_number
+from twipkit.studies.published import muhammad2013 as pub
 
-TITLE = "Seed 000 — multiple operating points model-based control (Muhammad et al. 2013)"
-CITATION = (pub.SEED000 + ": 'Multiple Operating Points Model-Based Control of a Two-Wheeled "
+TITLE = "Muhammad et al. 2013 — multiple operating points model-based control"
+CITATION = (pub.CITATION + ": 'Multiple Operating Points Model-Based Control of a Two-Wheeled "
             "Inverted Pendulum Mobile Robot'")
 
 DT = 1e-3  # the controller rate of the benchmark "scenario S" (1 kHz)
@@ -48,9 +48,9 @@ GAIN_RTOL = 1e-3
 SETTLING_RTOL = 0.10
 OVERSHOOT_ATOL = 1.0
 
-SOURCE_MODELS = "seed 000 eq. 10-11 (section III.2)"
-SOURCE_GAINS = "seed 000 section IV"
-SOURCE_SIM = "seed 000 section V"
+SOURCE_MODELS = "Muhammad et al. 2013, eq. 10-11 (section III.2)"
+SOURCE_GAINS = "Muhammad et al. 2013, section IV"
+SOURCE_SIM = "Muhammad et al. 2013, section V"
 
 
 # "track v = 5 m/s" with a state reference that includes position: x ramps at 5 m/s
@@ -67,7 +67,7 @@ def _model_claims(model: Any) -> tuple[list[Claim], list[dict[str, Any]]]:
     section = "Sector models A_i, B_i (eq. 10-11)"
     entries = (("A(v,phi)", 1, 4, -1), ("A(v,phi')", 1, 5, 1), ("A(phi',phi)", 5, 4, 1),
                ("A(phi',phi')", 5, 5, -1))
-    for number, phi, rate, *printed in pub.SEED000_A_TABLE:
+    for number, phi, rate, *printed in pub.A_TABLE:
         A = model.sector_model(phi, rate).A
         row = {"model": number, "phi": phi, "phi_dot": rate}
         for (name, i, j, sign), value in zip(entries, printed):
@@ -77,11 +77,11 @@ def _model_claims(model: Any) -> tuple[list[Claim], list[dict[str, Any]]]:
                                          rel_tol=MODEL_RTOL, abs_tol=1e-9,
                                          source=SOURCE_MODELS, section=section))
         rows.append(row)
-    for pair, printed in pub.SEED000_B_TABLE.items():
-        phi = pub.SEED000_PREMISES[pair[0] - 1][0]
+    for pair, printed in pub.B_TABLE.items():
+        phi = pub.PREMISES[pair[0] - 1][0]
         B = model.sector_model(phi, 0.0).B
         ours = (B[1, 0], B[3, 1], -B[5, 0])
-        misprint = pair in pub.SEED000_MISPRINTED_B
+        misprint = pair in pub.MISPRINTED_B
         for name, value, mine in zip(("B(v)", "B(psi')", "B(phi')"), printed, ours):
             reason = ""
             if misprint and name != "B(psi')":
@@ -95,15 +95,15 @@ def _model_claims(model: Any) -> tuple[list[Claim], list[dict[str, Any]]]:
 
 def _gain_claims(model: Any) -> tuple[list[Claim], dict[str, Any]]:
     claims = []
-    order = pub.SEED000_GAIN_ORDER
+    order = pub.GAIN_ORDER
     names = [STATE_NAMES[i].replace("_dot", "'") for i in order]
     gains = {"K": [], "N": []}
-    for i, (phi, rate) in enumerate(pub.SEED000_PREMISES):
+    for i, (phi, rate) in enumerate(pub.PREMISES):
         design = pole_placement_decoupled(model.sector_model(phi, rate),
-                                          drive_poles=SEED000_DRIVE_POLES,
-                                          yaw_poles=SEED000_YAW_POLES)
-        for label, matrix, printed in (("K", design.K, pub.SEED000_K[i]),
-                                       ("N", design.N, pub.SEED000_N[i])):
+                                          drive_poles=MUHAMMAD2013_DRIVE_POLES,
+                                          yaw_poles=MUHAMMAD2013_YAW_POLES)
+        for label, matrix, printed in (("K", design.K, pub.K[i]),
+                                       ("N", design.N, pub.N[i])):
             ours = np.abs(matrix[0, list(order)])
             gains[label].append(ours.tolist())
             for name, value, mine in zip(names, printed, ours):
@@ -142,9 +142,9 @@ def _tracking(model: Any, duration: float, progress: Callable[[str], None]):
     section = "Tracking (section V, Fig. 3-6)"
     claims: list[Claim] = []
     data: dict[str, Any] = {}
-    paper = pub.SEED000_TRACKING
+    paper = pub.TRACKING
     for label, kind in CONTROLLERS.items():
-        progress(f"seed 000: tracking, {label} controller")
+        progress(f"Muhammad et al. 2013: tracking, {label} controller")
         res = _run(model, kind, duration=duration)
         t, s = res.t, res.states[0]
         tilt = step_metrics(t, s[:, 4], target=0.0)
@@ -182,13 +182,13 @@ def _doubled(model: Any, duration: float, progress: Callable[[str], None]):
     params = varied_params(model.param_vector(), mass_scale=2.0, inertia_scale=2.0, batch=1)
     data: dict[str, Any] = {}
     for label, kind in CONTROLLERS.items():
-        progress(f"seed 000: doubled mass, {label} controller")
+        progress(f"Muhammad et al. 2013: doubled mass, {label} controller")
         res = _run(model, kind, duration=duration, params=params)
         tilt = step_metrics(res.t[: res.end_index[0] + 1],
                             res.states[0, : res.end_index[0] + 1, 4], target=0.0)
         data[label] = {"status": res.status[0], "end_time": float(res.end_time[0]),
                        "tilt_settling_2": tilt.settling_time_2, "series": _series(res)}
-    paper = pub.SEED000_DOUBLED
+    paper = pub.DOUBLED
     proposed, conventional = data["proposed"], data["conventional"]
     claims = [
         compare_bool("conventional controller fails to balance", paper["conventional_falls"],
@@ -235,7 +235,7 @@ def _push(model: Any, duration: float, quick: bool, progress: Callable[[str], No
                                         "point": "body centre of mass, along the heading"},
                             "thresholds": {}}
     for label, kind in CONTROLLERS.items():
-        progress(f"seed 000: pushes, {label} controller ({batch} runs in one batch)")
+        progress(f"Muhammad et al. 2013: pushes, {label} controller ({batch} runs in one batch)")
         res = _run(model, kind, duration=duration, disturbances=tuple(disturbances),
                    batch=batch)
         fell = {k: res.status[k] != "ok" for k in range(batch)}
@@ -254,13 +254,13 @@ def _push(model: Any, duration: float, quick: bool, progress: Callable[[str], No
     tp = data["thresholds"]["proposed"]["0.5 s at G, forward"]
     claims = [
         compare_bool("conventional controller falls under the 30 N push",
-                     pub.SEED000_PUSH["conventional_falls"], conventional_falls,
+                     pub.PUSH["conventional_falls"], conventional_falls,
                      source=SOURCE_SIM, section=section,
                      reason=(f"assumed 0.5 s at G from t = 5 s; with unlimited torque it first "
                              f"falls at {tc} N forward" if tc else
                              "no tested force up to 800 N topples it")),
         compare_bool("proposed controller withstands the 30 N push",
-                     pub.SEED000_PUSH["proposed_withstands"], proposed_ok,
+                     pub.PUSH["proposed_withstands"], proposed_ok,
                      source=SOURCE_SIM, section=section,
                      reason=f"it first falls at {tp} N forward" if tp else ""),
         compare_bool("proposed controller is more robust to pushes than the conventional",

@@ -1,10 +1,11 @@
-"""Seed 001: Q-parameterisation against LQR (J. Adv. Res. Appl. Mech., 2016).
+"""The Q-parameterisation paper (2016): Q-parameterisation against LQR (J. Adv. Res. Appl. Mech.,
+2016).
 
-Robot: ``muhammad2013`` (seed 000's robot). Seed 001 prints no numeric parameters for its
-plant (Grasser's JOE); muhammad2013 is the physical robot we have with the same inputs --
-two wheel torques plus horizontal forces on the pendulum and at the wheels (seed 001's T_L,
-T_R, f_p, f_dL, f_dR are our left, right, f_body, f_left, f_right) -- and the same model
-structure (a rigid pendulum on two wheels, linearised upright).
+Robot: ``muhammad2013`` (Muhammad et al. (2013)'s robot). The Q-parameterisation paper prints no
+numeric parameters for its plant (Grasser's JOE); muhammad2013 is the physical robot we have with
+the same inputs -- two wheel torques plus horizontal forces on the pendulum and at the wheels (the
+2016 Q-parameterisation paper's T_L, T_R, f_p, f_dL, f_dR are our left, right, f_body, f_left,
+f_right) -- and the same model structure (a rigid pendulum on two wheels, linearised upright).
 
 What is reproduced:
 
@@ -32,7 +33,7 @@ from scipy.linalg import expm
 
 from twipkit.analysis.metrics import step_metrics
 from twipkit.control import youla
-from twipkit.control.specs import SEED001_EXTRA_FACTORS, design_spec
+from twipkit.control.specs import QPARAM2016_EXTRA_FACTORS, design_spec
 from twipkit.control.state_feedback import (
     DRIVE_INDEX,
     StateFeedbackController,
@@ -43,13 +44,13 @@ from twipkit.sim.disturbances import force_impulse, force_step
 from twipkit.sim.engine import simulate
 from twipkit.studies.base import StudyOutcome
 from twipkit.studies.claims import Claim, compare_bool, compare_number
-from twipkit.studies.published import seed001 as pub
+from twipkit.studies.published import qparam2016 as pub
 
-TITLE = "Seed 001 — Q-parameterisation control of a TWIP, against LQR (2016)"
-CITATION = pub.SEED001
+TITLE = "The Q-parameterisation paper (2016) — Q-parameterisation control of a TWIP, against LQR"
+CITATION = pub.CITATION
 
 ROBOT = "muhammad2013"
-DT = 1e-3                 # s: 1 kHz controller (as the seed 000 study)
+DT = 1e-3                 # s: 1 kHz controller (as the Muhammad et al. 2013 study)
 # The tests (section 5). "20 %" is not defined by the paper; we read it as a horizontal force
 # on the pendulum (at its centre of mass) of 20 % of the pendulum's weight: its moment about
 # the axle, F d, equals the weight's moment m g d sin(phi) at a lean of asin(0.2) = 11.5 deg
@@ -81,8 +82,8 @@ TORQUE_LIMIT = 40.0       # N m: the example scenario's actuator
 H21_LIMIT = TORQUE_LIMIT / REF_NONLINEAR
 Q_POLES = (-20.0,)
 
-SOURCE_DESIGN = "seed 001 section 4"
-SOURCE_SIM = "seed 001 section 5 (Fig. 2-3, 5-10)"
+SOURCE_DESIGN = "the Q-parameterisation paper (2016), section 4"
+SOURCE_SIM = "the Q-parameterisation paper (2016), section 5 (Fig. 2-3, 5-10)"
 # Tolerances. zeta and omega_n: the paper rounds zeta to 1 decimal (0.5912 -> 0.6) and
 # prints omega_n to 2 decimals: half a unit of the printed digit. Poles: printed to 2
 # decimals. Gains: half a unit of the last digit of the MATLAB printout (1e7 * 4 decimals
@@ -91,8 +92,8 @@ SOURCE_SIM = "seed 001 section 5 (Fig. 2-3, 5-10)"
 ZETA_ATOL = 0.05
 OMEGA_ATOL = 0.005
 POLE_ATOL = 0.005
-F1_ATOL = 0.5e-4 * pub.SEED001_F1_SCALE
-F2_ATOL = 0.5e-4 * pub.SEED001_F2_SCALE
+F1_ATOL = 0.5e-4 * pub.F1_SCALE
+F2_ATOL = 0.5e-4 * pub.F2_SCALE
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -338,11 +339,11 @@ def _comparison_claims(qp: dict[str, Any], lq: dict[str, Any], *, label: str, se
 
 def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
     section = "Design numbers (section 4), paper's specification on our robot"
-    sp = pub.SEED001_SPEC
+    sp = pub.SPEC
     spec_exact = design_spec(overshoot=sp["overshoot_percent"], settling_time=sp["settling_s"])
     spec = design_spec(overshoot=sp["overshoot_percent"], settling_time=sp["settling_s"],
                        zeta_decimals=1)
-    poles = spec.poles(SEED001_EXTRA_FACTORS)
+    poles = spec.poles(QPARAM2016_EXTRA_FACTORS)
     claims = [
         compare_number("damping ratio zeta for 10 % overshoot", sp["zeta"], spec_exact.zeta,
                        rel_tol=None, abs_tol=ZETA_ATOL, source=SOURCE_DESIGN, section=section,
@@ -352,8 +353,8 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
                        section=section),
     ]
     ours = np.asarray(poles, dtype=complex)
-    matched = [complex(ours[np.argmin(np.abs(ours - pp))]) for pp in pub.SEED001_POLES]
-    for k, (paper, mine) in enumerate(zip(pub.SEED001_POLES, matched)):
+    matched = [complex(ours[np.argmin(np.abs(ours - pp))]) for pp in pub.POLES]
+    for k, (paper, mine) in enumerate(zip(pub.POLES, matched)):
         for part, pv, ov in (("real", paper.real, mine.real), ("imag", paper.imag, mine.imag)):
             if part == "imag" and pv == 0:
                 continue
@@ -366,33 +367,34 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
     placed_l = np.sort(np.linalg.eigvals(f.At0).real)
     claims.append(compare_number(
         "observer poles placed (largest error)", 0.0,
-        float(np.max(np.abs(placed_l - np.sort(pub.SEED001_OBSERVER_POLES)))), unit="rad/s",
+        float(np.max(np.abs(placed_l - np.sort(pub.OBSERVER_POLES)))), unit="rad/s",
         abs_tol=1e-3, source=SOURCE_DESIGN, section=section,
         reason="eig(A - F2 C) on our robot against -600, -800, -1000, -1200"))
     claims.append(compare_number(
         "state-feedback poles placed (largest error)", 0.0,
-        float(np.max(np.abs(placed_f - np.sort_complex(np.asarray(pub.SEED001_POLES))))),
+        float(np.max(np.abs(placed_f - np.sort_complex(np.asarray(pub.POLES))))),
         unit="rad/s", abs_tol=1e-3, source=SOURCE_DESIGN, section=section,
         reason="eig(A - B F1) on our robot"))
-    plant = "plant-dependent: seed 001's plant (JOE) has no printed parameters; magnitude"
+    plant = ("plant-dependent: the Q-parameterisation paper's plant (JOE) has no printed "
+             "parameters; magnitude")
     names = ("X", "v", "theta", "omega")
-    for name, paper, mine in zip(names, pub.SEED001_F1, f.F[0]):
+    for name, paper, mine in zip(names, pub.F1, f.F[0]):
         claims.append(compare_number(
-            f"F1 gain on {name}", abs(paper) * pub.SEED001_F1_SCALE, abs(float(mine)),
+            f"F1 gain on {name}", abs(paper) * pub.F1_SCALE, abs(float(mine)),
             rel_tol=None, abs_tol=F1_ATOL, source=SOURCE_DESIGN, section=section,
             reason=plant + " (same order, 1e5-1e7: the poles set the scale)"))
-    for k, (paper, mine) in enumerate(zip(pub.SEED001_F2, f.L[:, 0])):
+    for k, (paper, mine) in enumerate(zip(pub.F2, f.L[:, 0])):
         # F2[0] = sum of the observer poles (3600) and F2[1] = their pairwise products plus
         # A43 hold for any plant of eq. 4's structure: the printout's precision (5e5) covers
         # them; F2[2], F2[3] depend on A23, A43.
         claims.append(compare_number(
-            f"F2 gain on {names[k]}", paper * pub.SEED001_F2_SCALE, abs(float(mine)),
+            f"F2 gain on {names[k]}", paper * pub.F2_SCALE, abs(float(mine)),
             abs_tol=F2_ATOL, source=SOURCE_DESIGN, section=section,
             reason=("plant-independent to the printed precision (sum and pairwise products of "
                     "the observer poles)" if k < 2 else plant)))
     q_ours = float(d.Q.D[0, 0])
     claims.append(compare_number(
-        "scalar Q = Y(0) / Nt(0)", pub.SEED001_Q, q_ours, unit="N m/m", rel_tol=0.01,
+        "scalar Q = Y(0) / Nt(0)", pub.Q, q_ours, unit="N m/m", rel_tol=0.01,
         source=SOURCE_DESIGN, section=section,
         reason="plant-dependent: Q scales as 1/b (b = torque-to-acceleration gain) and about "
                "as (pole speed)^7; see notes"))
@@ -403,7 +405,7 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
     num, den, q_exact = _k_polynomials(f)
     den_s3 = float(den[1])
     claims.append(compare_number(
-        "K(s) denominator s^3 coefficient", pub.SEED001_K_DEN[1], den_s3, rel_tol=1e-6,
+        "K(s) denominator s^3 coefficient", pub.K_DEN[1], den_s3, rel_tol=1e-6,
         source=SOURCE_DESIGN, section=section,
         reason="= sum of the closed-loop poles (720 + 3600) when trace(A) = 0: "
                "plant-independent"))
@@ -412,23 +414,23 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
         "K(s) has an integrator (denominator constant term 0)", True, integrator,
         source=SOURCE_DESIGN, section=section,
         reason="Q = Y(0)/Nt(0) makes Y - Q Nt vanish at s = 0"))
-    k_inf_paper = pub.SEED001_K_NUM[0] / pub.SEED001_K_DEN[0]
+    k_inf_paper = pub.K_NUM[0] / pub.K_DEN[0]
     k_inf_ours = -float(d.Dk[0, 0])
     claims.append(compare_bool(
         "printed K(s) is consistent with the printed Q (K(inf) = Q)", True,
-        bool(math.isclose(abs(k_inf_paper), pub.SEED001_Q, rel_tol=0.01)),
+        bool(math.isclose(abs(k_inf_paper), pub.Q, rel_tol=0.01)),
         source=SOURCE_DESIGN, section=section,
         reason=f"K(inf) = (Y - Q Nt)^-1 (X + Q Dt) at s = inf = Q for a strictly proper plant; "
-               f"the printed K(inf) = {k_inf_paper:.4g} vs Q = {pub.SEED001_Q:.4g} (ours: "
+               f"the printed K(inf) = {k_inf_paper:.4g} vs Q = {pub.Q:.4g} (ours: "
                f"K(inf) = {k_inf_ours:.4g} = Q)"))
     coeffs = {"num": num.tolist(), "den": den.tolist(), "Q_exact": q_exact}
-    for k, (paper, mine) in enumerate(zip(pub.SEED001_K_NUM, num)):
+    for k, (paper, mine) in enumerate(zip(pub.K_NUM, num)):
         claims.append(compare_number(
             f"K(s) numerator s^{4 - k} coefficient", abs(paper), abs(float(mine)),
             rel_tol=0.01, source=SOURCE_DESIGN, section=section, reason=plant))
     for k in (2, 3):
         claims.append(compare_number(
-            f"K(s) denominator s^{4 - k} coefficient", abs(pub.SEED001_K_DEN[k]),
+            f"K(s) denominator s^{4 - k} coefficient", abs(pub.K_DEN[k]),
             abs(float(den[k])), rel_tol=0.01, source=SOURCE_DESIGN, section=section,
             reason=plant))
     data = {"zeta_exact": spec_exact.zeta, "omega_n": spec.omega_n,
@@ -476,13 +478,13 @@ def _q_scaling(lin: Any) -> dict[str, float]:
     A, b, C = youla.drive_channel(lin)
     out = {}
     base = youla.qparam_design(lin, dt=None, q="scalar").Q.D[0, 0]
-    f2 = youla.coprime_factorization(A, 2 * b, C, F=youla.seed001_gains(A, 2 * b, C)[0],
-                                     L=youla.seed001_gains(A, 2 * b, C)[1])
+    f2 = youla.coprime_factorization(A, 2 * b, C, F=youla.qparam2016_gains(A, 2 * b, C)[0],
+                                     L=youla.qparam2016_gains(A, 2 * b, C)[1])
     out["Q_paper_poles"] = float(base)
     out["Q_input_gain_doubled"] = youla.scalar_q(f2)
     for factor in (0.5, 0.25):
-        Fk, Lk = youla.seed001_gains(A, b, C, poles=youla.SEED001_DRIVE_POLES * factor,
-                                     observer_poles=youla.SEED001_OBSERVER_POLES * factor)
+        Fk, Lk = youla.qparam2016_gains(A, b, C, poles=youla.QPARAM2016_DRIVE_POLES * factor,
+                                        observer_poles=youla.QPARAM2016_OBSERVER_POLES * factor)
         out[f"Q_poles_x{factor}"] = youla.scalar_q(
             youla.coprime_factorization(A, b, C, F=Fk, L=Lk))
     return out
@@ -508,13 +510,13 @@ def compute(*, quick: bool = False,
                                             "lqr": {"bryson_max": BRYSON_MAX,
                                                     "u_max_Nm": BRYSON_U_MAX}}}
 
-    progress("seed 001: design numbers")
+    progress("the Q-parameterisation paper (2016): design numbers")
     design_claims, data["design"] = _design_claims(model, lin)
     claims += design_claims
     data["q_scaling"] = _q_scaling(lin)
 
     # --- the paper's design on the linear model (continuous time, unconstrained)
-    progress("seed 001: paper's design on the linear model")
+    progress("the Q-parameterisation paper (2016): paper's design on the linear model")
     section = "Paper's design on the linear model (continuous time, unconstrained effort)"
     paper_design = youla.qparam_design(lin, dt=None, q="scalar")
     lqr_c = _bryson_lqr(lin)
@@ -527,7 +529,7 @@ def compute(*, quick: bool = False,
     lin_m = {k: _all_metrics(v, REF_LINEAR) for k, v in qp_runs.items()}
     stable = lin_run["stable"]
     claims.append(compare_bool("the designed controller stabilises the TWIP (linear model)",
-                               pub.SEED001_CLAIMS["stabilises"], stable, source=SOURCE_SIM,
+                               pub.CLAIMS["stabilises"], stable, source=SOURCE_SIM,
                                section=section, reason="closed-loop poles = union of F1's, "
                                "F2's (and Q's)"))
     claims += _comparison_claims(lin_m["qparam"], lin_m["lqr"], label="paper's design, "
@@ -537,7 +539,7 @@ def compute(*, quick: bool = False,
                                  for c in qp_runs}}
 
     # --- the paper's design on the nonlinear robot
-    progress("seed 001: paper's design on the nonlinear robot")
+    progress("the Q-parameterisation paper (2016): paper's design on the nonlinear robot")
     section_nl = "Paper's design on the nonlinear robot (1 kHz, ideal sensing, unlimited torque)"
     paper_ctrl = youla.QParamController(youla.qparam_design(lin, dt=DT, q="scalar"), dt=DT)
     nl_paper = _nonlinear_tests(model, paper_ctrl, force=force,
@@ -548,7 +550,7 @@ def compute(*, quick: bool = False,
     survives = all(s == "ok" for s, _ in fell_paper.values())
     claims.append(compare_bool(
         "the designed controller stabilises the TWIP (nonlinear robot)",
-        pub.SEED001_CLAIMS["stabilises"], survives, source=SOURCE_SIM, section=section_nl,
+        pub.CLAIMS["stabilises"], survives, source=SOURCE_SIM, section=section_nl,
         reason="; ".join(f"{k}: {s} at {t:.3f} s" for k, (s, t) in fell_paper.items())
         + f"; the linear loop demands {demanded['impulse']:.2g} (impulse), "
           f"{demanded['step']:.2g} (step), {demanded['reference']:.2g} (1 m reference) N m"))
@@ -558,20 +560,20 @@ def compute(*, quick: bool = False,
 
     # --- realisable designs on the nonlinear robot
     real_kw = {"drive_poles": design_spec(overshoot=10, settling_time=REAL_SETTLING,
-                                          zeta_decimals=1).poles(SEED001_EXTRA_FACTORS),
+                                          zeta_decimals=1).poles(QPARAM2016_EXTRA_FACTORS),
                "observer_poles": REAL_OBSERVER, "outputs": REAL_OUTPUTS}
-    progress("seed 001: optimising a dynamic Q(s)")
+    progress("the Q-parameterisation paper (2016): optimising a dynamic Q(s)")
     opt = youla.optimize_q(lin, dt=DT, h21_limit=H21_LIMIT, q_poles=Q_POLES, **real_kw)
     designs = {"qparam": youla.qparam_design(lin, dt=DT, q="scalar", **real_kw),
                "qparam_optimised": opt}
     nl_runs: dict[str, dict[str, Any]] = {}
     for name, d in designs.items():
-        progress(f"seed 001: nonlinear tests, {name}")
+        progress(f"the Q-parameterisation paper (2016): nonlinear tests, {name}")
         nl_runs[name] = _nonlinear_tests(model, youla.QParamController(d, dt=DT), force=force,
                                          duration=duration)
     rhos = (1.0,) if quick else LQR_RHO
     for rho in rhos:
-        progress(f"seed 001: nonlinear tests, LQR (rho = {rho:g})")
+        progress(f"the Q-parameterisation paper (2016): nonlinear tests, LQR (rho = {rho:g})")
         ctrl = StateFeedbackController(_bryson_lqr(lin, rho, dt=DT), dt=DT)
         nl_runs[_lqr_name(rho)] = _nonlinear_tests(model, ctrl, force=force,
                                                     duration=duration)
@@ -588,7 +590,7 @@ def compute(*, quick: bool = False,
     claims.append(compare_bool(
         "optimised Q(s) keeps the position-step command within the effort limit", True,
         nl_m["qparam_optimised"]["peak_u"]["reference"] <= TORQUE_LIMIT,
-        source="seed 001 section 6 (future work)", section=section_o,
+        source="the Q-parameterisation paper (2016), section 6 (future work)", section=section_o,
         reason=f"peak {nl_m['qparam_optimised']['peak_u']['reference']:.3g} N m for the "
                f"{REF_NONLINEAR} m step (limit {TORQUE_LIMIT:g} N m); h21 peak {o.h21_peak:.4g} "
                f"vs {o.h21_nominal:.4g} N m/m for Q = 0; scalar Q: "
@@ -612,7 +614,8 @@ def compute(*, quick: bool = False,
         "position_only": _position_only(lin, force),
     }
     notes = _notes(data, force, quick)
-    summary = ("Seed 001's Q-parameterisation against LQR on muhammad2013. The paper's 0.1 s "
+    summary = ("The Q-parameterisation paper's (2016) method against LQR on muhammad2013. "
+               "The paper's 0.1 s "
                "design works on the linear model only with gains of ~1e7 N m/m and a scalar Q "
                "of ~1e16 N m/m (torques of 1e8-1e16 N m); on the nonlinear robot it falls "
                "at once. A realisable design (x and tilt measured, 20x slower) is compared "
@@ -642,7 +645,7 @@ def _position_only(lin: Any, force: float) -> dict[str, Any]:
                            "peak_tilt_linear_rad": {}}
     for ts in (1.0, 2.0, 4.0):
         kw = {"drive_poles": design_spec(overshoot=10, settling_time=ts,
-                                         zeta_decimals=1).poles(SEED001_EXTRA_FACTORS),
+                                         zeta_decimals=1).poles(QPARAM2016_EXTRA_FACTORS),
               "observer_poles": tuple(np.array(REAL_OBSERVER) * 2.0 / ts)}
         for q in (0.0, "scalar"):
             d = youla.qparam_design(lin, dt=None, q=q, **kw)
@@ -657,8 +660,10 @@ def _notes(data: dict[str, Any], force: float, quick: bool) -> list[str]:
     po = data["nonlinear"]["position_only"]
     qs = data["q_scaling"]
     return [
-        "Robot: muhammad2013 (seed 000's robot, 15 kg body, wheel torques as inputs, pendulum "
-        "and wheel disturbance forces as seed 001's f_p, f_dL, f_dR). Seed 001 prints no plant "
+        "Robot: muhammad2013 (Muhammad et al. (2013)'s robot, 15 kg body, wheel torques as "
+        "inputs, pendulum "
+        "and wheel disturbance forces as the Q-parameterisation paper's f_p, f_dL, f_dR). "
+        "The Q-parameterisation paper (2016) prints no plant "
         "parameters, so every plant-dependent number differs by construction; the "
         "plant-independent ones are checked exactly.",
         f"'20 % step disturbance on the pendulum' is read as a horizontal force of 20 % of the "
@@ -697,7 +702,8 @@ def _notes(data: dict[str, Any], force: float, quick: bool) -> list[str]:
         + "; ".join(f"{k}: {v:.2f} rad" for k, v in po["peak_tilt_linear_rad"].items())
         + ". The realisable design therefore measures the tilt as well (a tilt sensor, as every "
         "real TWIP has), with Q acting on the position innovation.",
-        f"Realisable design: seed 001's procedure with {REAL_SETTLING:g} s settling (zeta 0.6, "
+        f"Realisable design: the Q-parameterisation paper's procedure with {REAL_SETTLING:g} s "
+        "settling (zeta 0.6, "
         "poles -2 +/- 2.67j, -12, -20), observer poles -30, -40, -50, -60, x and phi measured, "
         f"scalar Q = Y(1)/Nt(1) = {data['nonlinear']['scalar_q']:.4g} N m/m, discrete at 1 kHz "
         "on the ZOH plant; run on the nonlinear robot with ideal sensing and unlimited torque "
@@ -738,7 +744,8 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
                   title="Paper's design vs LQR on the linear model (unconstrained effort)",
                   panels=panels)
     figures.append(("linear_paper_design.png",
-                    "Seed 001's tests on the linear model (cf. Fig. 2-3, 5-10): the paper's "
+                    "The Q-parameterisation paper's tests on the linear model (cf. Fig. 2-3, "
+                    "5-10): the paper's "
                     "0.1 s Q-param design against LQR"))
     nl = outcome.data["nonlinear"]["series"]
     labels = {"qparam": "Q-param, scalar Q", "qparam_optimised": "Q-param, optimised Q(s)",

@@ -270,7 +270,7 @@ def motor_current(v, psi_dot, phi_dot, u_l, u_r, g, m_B, d, I_p, I_y, I_r, m_W, 
 
 
 def sector(phi, v_i, psi_dot_i, phi_dot_i, g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
-    """Seed 000 sector model at phi != 0: forcing columns 3x6 then input columns 3x2."""
+    """Sector model (Muhammad et al. 2013), phi != 0: forcing 3x6, then inputs 3x2."""
     t0 = K_t/R_a
     t1 = K_e*(N_g*N_g)*t0
     t2 = c_bw + t1
@@ -315,7 +315,7 @@ def sector(phi, v_i, psi_dot_i, phi_dot_i, g, m_B, d, I_p, I_y, I_r, m_W, R, L, 
 
 
 def sector_at_zero(phi, v_i, psi_dot_i, phi_dot_i, g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
-    """Seed 000 sector model at phi = 0 (phi is a dummy argument of value 0)."""
+    """Sector model (Muhammad et al. 2013) at phi = 0 (phi: a dummy argument of value 0)."""
     t0 = K_t/R_a
     t1 = K_e*(N_g*N_g)*t0 + c_bw
     t2 = 2*(c_wg + t1)/(R*R)

@@ -1,12 +1,12 @@
-"""Published values of the four seed papers, one module per paper, each with citations.
+"""Published values of the four reproduced papers, one module per paper, each with citations.
 
-Comparison targets for the reproductions and the tests -- never output. Cleaned-up numbers
-from shared/reference/published-values.md; magnitudes as printed, signs (where given) in
-twipkit's conventions. The seed texts are in shared/seeds/. Import the paper's module, e.g.
-``from twipkit.studies.published import seed001``; seed 000's names are also re-exported here.
+Comparison targets for the reproductions and the tests -- never output. Numbers as printed
+(magnitudes, and signs where given, in twipkit's conventions). Import the paper's module, e.g.
+``from twipkit.studies.published import muhammad2013 as pub``:
+
+- :mod:`~twipkit.studies.published.muhammad2013`: Muhammad et al. 2013 (multiple operating
+  points model-based control);
+- :mod:`~twipkit.studies.published.qparam2016`: the Q-parameterisation paper (2016);
+- :mod:`~twipkit.studies.published.lee_kaist`: Lee, Kim and Kwak (KAIST);
+- :mod:`~twipkit.studies.published.adaptive_pd`: the Arduino adaptive-PD robot.
 """
-
-from twipkit.studies.published.seed000 import *  # noqa: F403
-from twipkit.studies.published.seed000 import __all__ as _seed000
-
-__all__ = [*_seed000]

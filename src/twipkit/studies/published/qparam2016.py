@@ -1,4 +1,4 @@
-"""Seed 001 (Q-parameterisation control of a TWIP, 2016): published design and claims.
+"""The Q-parameterisation paper (2016): published design and claims.
 
 The paper prints no numeric plant parameters (its model is Grasser et al.'s JOE, eq. 2-4);
 everything below is as printed in section 4 (design) and section 5 (simulations). Gains are
@@ -8,25 +8,25 @@ the MATLAB printouts, whose last printed digit fixes their precision.
 from __future__ import annotations
 
 __all__ = [
-    "SEED001",
-    "SEED001_CLAIMS",
-    "SEED001_F1",
-    "SEED001_F1_SCALE",
-    "SEED001_F2",
-    "SEED001_F2_SCALE",
-    "SEED001_K_DEN",
-    "SEED001_K_NUM",
-    "SEED001_OBSERVER_POLES",
-    "SEED001_POLES",
-    "SEED001_Q",
-    "SEED001_SPEC",
+    "CITATION",
+    "CLAIMS",
+    "F1",
+    "F1_SCALE",
+    "F2",
+    "F2_SCALE",
+    "K_DEN",
+    "K_NUM",
+    "OBSERVER_POLES",
+    "POLES",
+    "SPEC",
+    "Q",
 ]
 
-SEED001 = ("seed 001 (Q-parameterization control method for a class of two wheel mobile robot, "
-           "J. Adv. Res. Appl. Mech., 2016)")
+CITATION = ("the Q-parameterisation paper (2016): 'Q-parameterization control method for a "
+            "class of two wheel mobile robot', J. Adv. Res. Appl. Mech., 2016")
 
 #: Section 4: specification and what the paper derives from it (zeta rounded from 0.5912).
-SEED001_SPEC = {
+SPEC = {
     "overshoot_percent": 10.0,
     "settling_s": 0.1,
     "zeta": 0.6,
@@ -35,26 +35,26 @@ SEED001_SPEC = {
 }
 
 #: Section 4: state-feedback poles s1 (rad/s) and observer poles s2.
-SEED001_POLES = (complex(-40, 53.33), complex(-40, -53.33), -240.0, -400.0)
-SEED001_OBSERVER_POLES = (-600.0, -800.0, -1000.0, -1200.0)
+POLES = (complex(-40, 53.33), complex(-40, -53.33), -240.0, -400.0)
+OBSERVER_POLES = (-600.0, -800.0, -1000.0, -1200.0)
 
 #: Section 4, MATLAB printout "f1 = 1.0e+07 *": state feedback on (X, v, theta, omega).
-SEED001_F1_SCALE = 1e7
-SEED001_F1 = (-3.7782, -0.0932, 1.3158, 0.0312)
+F1_SCALE = 1e7
+F1 = (-3.7782, -0.0932, 1.3158, 0.0312)
 
 #: Section 4, "f2 = 1.0e+10 *": observer gain (position measured).
-SEED001_F2_SCALE = 1e10
-SEED001_F2 = (0.0000, 0.0005, 0.0245, 5.1689)
+F2_SCALE = 1e10
+F2 = (0.0000, 0.0005, 0.0245, 5.1689)
 
 #: Section 4: the scalar free parameter Q = Y(0) / Nt(0) "for its plant".
-SEED001_Q = 3.4459e10
+Q = 3.4459e10
 
 #: Section 4, eq. 12: the resulting K(s), coefficients highest power first.
-SEED001_K_NUM = (-1.603e18, -5.644e17, -1.33e18, -4.65e17, -1.58e19)
-SEED001_K_DEN = (1.0, 4320.0, 2.075e18, 7.301e17, 0.0)
+K_NUM = (-1.603e18, -5.644e17, -1.33e18, -4.65e17, -1.58e19)
+K_DEN = (1.0, 4320.0, 2.075e18, 7.301e17, 0.0)
 
 #: Section 5 (Fig. 2-3, 5-10) and section 6: the qualitative claims of the comparison.
-SEED001_CLAIMS = {
+CLAIMS = {
     "stabilises": True,                  # abstract, section 6
     "better_disturbance_rejection": True,  # section 5 (Fig. 2, 6), section 6
     "faster_response": True,             # section 5 (Fig. 7-10)

@@ -1,4 +1,5 @@
-"""Seed 003 (two-level adaptive PD on an Arduino UNO): published hardware, gains and results.
+"""The Arduino adaptive-PD robot (two-level adaptive PD on an Arduino UNO): published hardware,
+gains and results.
 
 Everything the paper states that a reproduction can be measured against. The paper prints no
 number for any response (no settling time, overshoot or angle); its results are qualitative
@@ -8,20 +9,20 @@ number for any response (no settling time, overshoot or angle); its results are 
 from __future__ import annotations
 
 __all__ = [
-    "SEED003",
-    "SEED003_COMPLEMENTARY",
-    "SEED003_DRIVING",
-    "SEED003_HARDWARE",
-    "SEED003_PD_GAINS",
-    "SEED003_TABLE1",
-    "SEED003_TABLE1_CONTROLLERS",
+    "CITATION",
+    "COMPLEMENTARY",
+    "DRIVING",
+    "HARDWARE",
+    "PD_GAINS",
+    "TABLE1",
+    "TABLE1_CONTROLLERS",
 ]
 
-SEED003 = ("seed 003 ('Design Implementation of a Two Wheel Self Balancing Robot with a Two "
-           "Level Adaptive Control', Arduino UNO robot)")
+CITATION = ("the Arduino adaptive-PD robot: 'Design Implementation of a Two Wheel Self Balancing "
+            "Robot with a Two Level Adaptive Control' (Arduino UNO robot)")
 
 #: Section 4.1: the hardware.
-SEED003_HARDWARE = {
+HARDWARE = {
     "controller": "Arduino UNO",
     "motor_rated_voltage_V": 24.0,
     "motor_rated_speed_rpm": 6118.0,
@@ -35,7 +36,7 @@ SEED003_HARDWARE = {
 
 #: Section 4.2, eq. 2 and Figs. 8-11: a = tau / (tau + dt); the four coefficients compared and
 #: what the text says of each ("delay" and "distortion" are the paper's words).
-SEED003_COMPLEMENTARY = {
+COMPLEMENTARY = {
     "coefficients": (0.90, 0.85, 0.80, 0.75),
     "chosen": 0.80,
     "figures": {0.90: "Fig. 8", 0.85: "Fig. 9", 0.80: "Fig. 10", 0.75: "Fig. 11"},
@@ -50,14 +51,14 @@ SEED003_COMPLEMENTARY = {
 #: Figs. 13 and 14: the two published PD sets, in the robot's PWM units (error in degrees,
 #: output in 8-bit analogWrite counts). kd multiplies eq. 5's e_d = (e(k) - e(k-1)) / dt; the
 #: paper does not state dt's unit or value.
-SEED003_PD_GAINS = {
+PD_GAINS = {
     "PD_7_20": {"kp": 7.0, "kd": 20.0, "source": "Fig. 13"},
     "PD_4_40": {"kp": 4.0, "kd": 40.0, "source": "Fig. 14"},
 }
 
-#: Table 1's rows in the paper's order: (row label, twipkit.control.pid.seed003_gains kind).
+#: Table 1's rows in the paper's order: (row label, twipkit.control.pid.adaptive_pd_gains kind).
 #: The paper's single "PD" row is tested with both published PD sets.
-SEED003_TABLE1_CONTROLLERS = (
+TABLE1_CONTROLLERS = (
     ("P", "P"),
     ("PD (kp 7, kd 20)", "PD_7_20"),
     ("PD (kp 4, kd 40)", "PD_4_40"),
@@ -69,7 +70,7 @@ SEED003_TABLE1_CONTROLLERS = (
 
 #: Table 1, "System Response on Different Parameters": kind -> (robot balance, overshoots,
 #: resistance against opposite forces). None where the paper prints "-".
-SEED003_TABLE1 = {
+TABLE1 = {
     "P": (True, "present", True),
     "PD_7_20": (True, "reduced", False),
     "PD_4_40": (True, "reduced", False),
@@ -80,7 +81,7 @@ SEED003_TABLE1 = {
 }
 
 #: Section "Robot Movement", Fig. 17: the outer speed loop.
-SEED003_DRIVING = {
+DRIVING = {
     # "If the robot is to be only balanced at its position the speed reference is set to zero."
     "balance_speed_reference_mps": 0.0,
     # "The error limit block saturates the error to a specified range to limit the effect of

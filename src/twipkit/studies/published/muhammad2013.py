@@ -1,30 +1,29 @@
-"""Seed 000 (Muhammad et al. 2013): published models, gains and simulation results."""
+"""Muhammad et al. 2013: published models, gains and simulation results."""
 
 from __future__ import annotations
 
 import math
 
 __all__ = [
-    "SEED000",
-    "SEED000_A_TABLE",
-    "SEED000_B_TABLE",
-    "SEED000_DOUBLED",
-    "SEED000_GAIN_ORDER",
-    "SEED000_K",
-    "SEED000_MISPRINTED_B",
-    "SEED000_N",
-    "SEED000_PREMISES",
-    "SEED000_PUSH",
-    "SEED000_SPEC",
-    "SEED000_TRACKING",
+    "A_TABLE",
+    "B_TABLE",
+    "CITATION",
+    "DOUBLED",
+    "GAIN_ORDER",
+    "MISPRINTED_B",
+    "PREMISES",
+    "PUSH",
+    "SPEC",
+    "TRACKING",
+    "K",
+    "N",
 ]
 
-# ============================================================================ seed 000
-SEED000 = "seed 000 (Muhammad, Buyamin, Ahmad, Nawawi, Bature, IJMME-IJENS 13(5), 2013)"
+CITATION = "Muhammad, Buyamin, Ahmad, Nawawi, Bature, IJMME-IJENS 13(5), 2013"
 
 #: Section III.2, eq. 10-11: (model, phi_i, phi_dot_i, |A(v,phi)|, |A(v,phi')|, |A(phi',phi)|,
 #: |A(phi',phi')|). Model 2 is not printed.
-SEED000_A_TABLE = [
+A_TABLE = [
     (1, 0.0, 0.0, 5.2045, 0.0, 26.6118, 0.0),
     (3, math.pi / 18, 0.0, 5.02, 0.0, 26.0643, 0.0),
     (4, math.pi / 18, 6.0, 5.02, 0.3069, 26.0643, 0.5358),
@@ -41,7 +40,7 @@ SEED000_A_TABLE = [
 ]
 
 #: Per-wheel input entries (|B(v)|, |B(psi')|, |B(phi')|) for the model pairs (eq. 10-11).
-SEED000_B_TABLE = {
+B_TABLE = {
     (1, 2): (1.0549, 2.7633, 2.4270),
     (3, 4): (1.0357, 2.6834, 2.3652),
     (5, 6): (0.9840, 2.4772, 2.1958),
@@ -50,13 +49,13 @@ SEED000_B_TABLE = {
     (11, 12): (0.7290, 1.7496, 1.6295),  # misprinted: eq. 7-9 give 0.759 and 1.422
     (13, 14): (0.6949, 1.5876, 1.1732),
 }
-SEED000_MISPRINTED_B = {(11, 12)}
+MISPRINTED_B = {(11, 12)}
 
 #: Premise points (phi_i, phi_dot_i) of models 1..14 (eq. 10-11).
-SEED000_PREMISES = [(i * math.pi / 18, rate) for i in range(7) for rate in (0.0, 6.0)]
+PREMISES = [(i * math.pi / 18, rate) for i in range(7) for rate in (0.0, 6.0)]
 
 #: Section IV: printed per-wheel gains K_i, order (phi', phi, psi', psi, v, x), magnitudes.
-SEED000_K = [
+K = [
     (3.0746, 14.3532, 2.1713, 5.7902, 1.0068, 0.4744),
     (2.9521, 10.3608, 2.1713, 5.7902, 0.7249, 0.3416),
     (3.1561, 14.6131, 2.2360, 5.9626, 1.0281, 0.4844),
@@ -74,7 +73,7 @@ SEED000_K = [
 ]
 
 #: Section IV, eq. 21: printed reference scaling N_i, same order as K.
-SEED000_N = [
+N = [
     (3.0746, 9.3500, 2.1713, 5.7902, 1.0068, 0.4744),
     (2.9521, 9.4786, 2.1713, 5.7902, 0.7249, 0.3416),
     (3.1561, 9.5997, 2.2360, 5.9626, 1.0281, 0.4844),
@@ -90,22 +89,22 @@ SEED000_N = [
     (6.4633, 19.8544, 3.7793, 10.0781, 1.7021, 0.8020),
     (6.5299, 18.9834, 3.7793, 10.0781, 1.6477, 0.8020),
 ]
-#: Column order of SEED000_K / SEED000_N as state indices (phi', phi, psi', psi, v, x).
-SEED000_GAIN_ORDER = (5, 4, 3, 2, 1, 0)
+#: Column order of K / N as state indices (phi', phi, psi', psi, v, x).
+GAIN_ORDER = (5, 4, 3, 2, 1, 0)
 
 #: Section IV: the design specification (eq. 24-26).
-SEED000_SPEC = {"overshoot_percent": 10.0, "settling_time_s": 10.0, "zeta": 0.5912,
+SPEC = {"overshoot_percent": 10.0, "settling_time_s": 10.0, "zeta": 0.5912,
                 "omega_n": 0.6767, "dominant": (-0.4, 0.5458)}
 
 #: Section V, tracking (v_d = 5 m/s, psi_d = pi/18, phi_0 = pi/6): both controllers.
-SEED000_TRACKING = {
+TRACKING = {
     "tilt_settling_s": 8.5, "tilt_overshoot_percent": 12.8,
     "velocity_settling_s": 10.5, "velocity_overshoot_percent": 25.9,
     "yaw_settling_s": 1.5, "yaw_overshoot_percent": 0.0,
     "initial_torque_Nm": 4.0,  # magnitude, "near -4 N m" in the paper's sign
 }
 #: Section V, doubled body mass and inertia: conventional falls, proposed settles in < 14 s.
-SEED000_DOUBLED = {"conventional_falls": True, "proposed_balances": True,
+DOUBLED = {"conventional_falls": True, "proposed_balances": True,
                    "proposed_settling_max_s": 14.0}
 #: Section V, a 30 N push while moving: conventional falls, proposed withstands it.
-SEED000_PUSH = {"force_N": 30.0, "conventional_falls": True, "proposed_withstands": True}
+PUSH = {"force_N": 30.0, "conventional_falls": True, "proposed_withstands": True}

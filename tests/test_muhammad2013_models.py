@@ -1,10 +1,10 @@
-"""Seed 000's 14 multiple-operating-point models and seed 002's printed LQR loop
-(issue 2, items 5 and 7)."""
+"""Muhammad et al. (2013)'s 14 multiple-operating-point models and Lee, Kim and Kwak's printed LQR
+loop (issue 2, items 5 and 7)."""
 
 import numpy as np
 import pytest
 
-from tests.reference.seed000 import A_TABLE, B_TABLE, MISPRINTED_B
+from tests.reference.muhammad2013 import A_TABLE, B_TABLE, MISPRINTED_B
 from twipkit.model import load_model
 from twipkit.params import load_robot
 
@@ -18,8 +18,8 @@ MODEL = load_model("muhammad2013")
 
 
 @pytest.mark.parametrize("row", A_TABLE, ids=[f"model{r[0]}" for r in A_TABLE])
-def test_sector_state_matrices_reproduce_seed000(row):
-    """Seed 000 eq. 10-11 / published-values.md, A_i table."""
+def test_sector_state_matrices_reproduce_muhammad2013(row):
+    """Muhammad et al. 2013, eq. 10-11 / published-values.md, A_i table."""
     _, phi, phi_dot, a_v_phi, a_v_phid, a_pd_phi, a_pd_pd = row
     A = MODEL.sector_model(phi, phi_dot).A
     assert A[1, 4] == pytest.approx(-a_v_phi, rel=RTOL)
@@ -37,7 +37,7 @@ def test_sector_state_matrices_reproduce_seed000(row):
 def test_model2_puts_the_rate_terms_into_the_phi_column():
     """Model 2 (phi_i = 0, phi_dot_i = 6): sin(phi) phi'^2 -> 36 phi (published-values.md).
 
-    x'' gains 0.5642 * 36 / 1.8849 and phi'' loses 36 / 1.8849 (seed 000 eq. 7, 9).
+    x'' gains 0.5642 * 36 / 1.8849 and phi'' loses 36 / 1.8849 (Muhammad et al. 2013, eq. 7, 9).
     """
     A1, A2 = MODEL.sector_model(0.0, 0.0).A, MODEL.sector_model(0.0, 6.0).A
     assert A2[1, 4] == pytest.approx(A1[1, 4] + 0.5642 * 36 / 1.8849, rel=RTOL)
@@ -73,8 +73,8 @@ def test_jacobian_differs_from_sector_away_from_upright():
     np.testing.assert_allclose(MODEL.linearize().A, MODEL.sector_model(0.0, 0.0).A, atol=1e-12)
 
 
-def test_seed002_printed_lqr_gain_on_its_printed_model():
-    """Seed 002's printed LQR gain [3.1623, 4.1756, 1.5811, 0.7481, 11.7320, 2.0908] on its
+def test_lee_kaist_printed_lqr_gain_on_its_printed_model():
+    """Lee, Kim and Kwak's printed LQR gain [3.1623, 4.1756, 1.5811, 0.7481, 11.7320, 2.0908] on its
     printed (A, B), against its printed closed-loop poles.
 
     Only one sign pattern stabilises (every gain acting against its state). With it the yaw
