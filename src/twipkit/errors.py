@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "ConfigError",
     "DesignError",
+    "LogError",
     "ParameterError",
     "SimulationError",
     "TwipError",
@@ -33,3 +34,7 @@ class DesignError(TwipError):
 
 class SimulationError(TwipError):
     """A simulation cannot be set up as asked (a run that falls is a status, not an error)."""
+
+
+class LogError(TwipError):
+    """A robot log (CSV + sidecar TOML) is missing, malformed or not described."""
