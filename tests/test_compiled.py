@@ -1,5 +1,6 @@
-"""The compiled fast path (twipkit.sim.compiled) against the plain numpy loop of
-twipkit.sim.engine: same SimResult to rounding, fallback without numba, dispatch."""
+"""The compiled kernels (twipkit.sim.engine.compiled: the block kernel; run: the tick
+kernel) against the numpy loop of twipkit.sim.engine.loop: same SimResult to rounding,
+dispatch, and the plain path as the same laws with numba's JIT disabled."""
 
 from __future__ import annotations
 
@@ -18,8 +19,6 @@ from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
 from twipkit.sim.disturbances import force_pulse, force_step, varied_params
 from twipkit.sim.engine import compiled, simulate
 from twipkit.sim.sensors import Gyro
-
-needs_numba = pytest.mark.skipif(not compiled.NUMBA_AVAILABLE, reason="numba not installed")
 
 # Agreement bound. The compiled kernel uses fused multiply-adds and reciprocal division (fastmath
 # without reassociation or nnan/ninf) and libm's sin/cos where numpy uses its own SIMD ones: each
@@ -65,7 +64,6 @@ TRACK = compiled.RampReference([0.0, 5.0, math.pi / 18, 0.0, 0.0, 0.0],
 X0 = [0.0, 0.0, 0.0, 0.0, math.pi / 6, 0.0]
 
 
-@needs_numba
 def test_muhammad2013_tracking_run_agrees(muhammad):
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     a, b = both(muhammad, ctrl, duration=3.0, x0=X0, reference=TRACK)
@@ -75,7 +73,6 @@ def test_muhammad2013_tracking_run_agrees(muhammad):
     assert_same(c, b)
 
 
-@needs_numba
 @pytest.mark.parametrize("interpolation", ["nearest", "linear"])
 def test_scheduled_controller_agrees(muhammad, interpolation):
     ctrl = build_controller(muhammad, {"kind": "scheduled", "interpolation": interpolation},
@@ -85,7 +82,6 @@ def test_scheduled_controller_agrees(muhammad, interpolation):
     assert_same(a, b)
 
 
-@needs_numba
 def test_batch_params_disturbances_delay_torque_lag_and_falls(muhammad):
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 2e-3)
     n = 6
@@ -104,7 +100,6 @@ def test_batch_params_disturbances_delay_torque_lag_and_falls(muhammad):
     assert "fallen" in a.status and a.status[-1] == "fallen"
 
 
-@needs_numba
 @pytest.mark.parametrize("gains", ["PD_4_40", "adaptive_tuned", "PID"])
 def test_pid_family_with_pwm_driver_agrees(arduino, gains):
     ctrl = build_controller(arduino, {"kind": "pid", "gains": gains}, 1e-2)
@@ -116,8 +111,10 @@ def test_pid_family_with_pwm_driver_agrees(arduino, gains):
     assert_same(a, b)
 
 
-@needs_numba
-def test_pid_si_immediate_rate_and_state_written_back(muhammad):
+def test_pid_si_immediate_rate_and_loops_agree(muhammad):
+    """SI PID with rate derivative, immediate indexing, speed and yaw loops. The compiled
+    engine keeps the law's state in its own arrays: the controller object is only reset
+    (no private attributes are written back), so a second run starts from the same state."""
     cfg = {"kind": "pid", "gains": {"kp": 60.0, "ki": 5.0, "kd": 4.0}, "units": "si",
            "output_limit": 8.0, "speed_loop": {"kp": 0.2, "ki": 0.05, "error_limit": 0.5,
                                                "tilt_limit": 0.2},
@@ -126,11 +123,12 @@ def test_pid_si_immediate_rate_and_state_written_back(muhammad):
     assert isinstance(ctrl, PIDBalanceController)
     ref = np.array([0.0, 0.5, 0.3, 0.0, 0.0, 0.0])
     a = simulate(muhammad, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref)
-    integral = ctrl._balance_pid.integral.copy()
+    assert a.kernel == "compiled"
     b = simulate(muhammad, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref,
                  backend="python")
     assert_same(a, b)
-    np.testing.assert_allclose(integral, ctrl._balance_pid.integral, rtol=1e-9, atol=1e-12)
+    again = simulate(muhammad, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref)
+    np.testing.assert_array_equal(again.states, a.states)
 
 
 # ------------------------------------------------------------------ dispatch and fallback
@@ -141,52 +139,52 @@ class UserController(Controller):
         return np.zeros((self.batch, 2))
 
 
-def test_dispatch_picks_compiled_when_possible_plain_otherwise(muhammad, monkeypatch):
+def test_dispatch_picks_compiled_when_possible_plain_otherwise(muhammad):
+    """The result records which kernel ran: the block kernel for ideal state feedback, the
+    tick kernel for sensors, the numpy loop only for a law without a compiled form."""
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
-    expected = None if compiled.NUMBA_AVAILABLE else "numba"
-    reason = compiled.why_not(muhammad, ctrl)
-    assert reason is None if expected is None else "numba" in reason
-    assert "UserController" in compiled.why_not(muhammad, UserController(dt=1e-3)) or \
-        not compiled.NUMBA_AVAILABLE
+    assert compiled.why_not(muhammad, ctrl) is None
+    assert "UserController" in compiled.why_not(muhammad, UserController(dt=1e-3))
     assert compiled.why_not(muhammad, ctrl, sensors=[Gyro(rate_hz=None)]) is not None
-
-    calls = []
-    real = compiled.run
-    monkeypatch.setattr(compiled, "run", lambda *a, **k: calls.append(1) or real(*a, **k))
-    simulate(muhammad, UserController(dt=1e-3), duration=0.01, x0=X0)
-    assert calls == []
-    simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="python")
-    assert calls == []
-    simulate(muhammad, ctrl, duration=0.01, x0=X0)
-    assert calls == ([1] if compiled.NUMBA_AVAILABLE else [])
+    assert simulate(muhammad, UserController(dt=1e-3), duration=0.01,
+                    x0=X0).kernel == "numpy"
+    assert simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="python").kernel == "numpy"
+    assert simulate(muhammad, ctrl, duration=0.01, x0=X0).kernel == "compiled-block"
+    assert simulate(muhammad, ctrl, duration=0.01, x0=X0,
+                    sensors=[Gyro(rate_hz=None)]).kernel == "compiled"
+    assert simulate(muhammad, ctrl, duration=0.01, x0=X0, delay_ticks=1).kernel == "compiled"
 
 
-def test_forced_plain_path_when_numba_is_missing(muhammad, monkeypatch):
-    monkeypatch.setattr(compiled, "NUMBA_AVAILABLE", False)
-    ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
-    assert "numba" in compiled.why_not(muhammad, ctrl)
-    res = simulate(muhammad, ctrl, duration=0.05, x0=X0, reference=TRACK)
-    assert res.status == ("ok",) and res.states.shape == (1, 51, 6)
-
-
-def test_everything_works_without_numba_installed():
+def test_plain_path_is_the_same_laws_with_the_jit_disabled():
+    """NUMBA_DISABLE_JIT=1 runs the same kernel functions as plain Python (for debugging):
+    same result as the compiled run to the compiled bound (fastmath only changes
+    rounding)."""
     code = """
-import sys
-sys.modules["numba"] = None          # import numba -> ImportError
-import math
+import math, numpy as np
 from twipkit.model import load_model
 from twipkit.control.factory import build_controller
-from twipkit.sim.engine import compiled
 from twipkit.sim.engine import simulate
-assert not compiled.NUMBA_AVAILABLE
+from twipkit.sim.sensors import Gyro, WheelEncoders, Accelerometer
+from twipkit.estimation.complementary import ComplementaryEstimator
 m = load_model("muhammad2013")
-c = build_controller(m, {"kind": "conventional"}, 1e-3)
-r = simulate(m, c, duration=0.05, x0=[0, 0, 0, 0, math.pi / 6, 0])
-print(r.status[0], r.states.shape)
+c = build_controller(m, {"kind": "conventional"}, 5e-3)
+sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=1),
+           Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.02, seed=2),
+           WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+est = ComplementaryEstimator.from_params(m.params, dt=5e-3, a=0.98)
+r = simulate(m, c, duration=0.05, x0=[0, 0, 0, 0, 0.1, 0], sensors=sensors, estimator=est)
+print(r.kernel, repr(float(r.states[0, -1, 4])))
 """
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
-    assert out.stdout.split() == ["ok", "(1,", "51,", "6)"]
+    import os
+
+    outs = []
+    for jit in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=jit)
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, env=env)
+        outs.append(out.stdout.split())
+    assert outs[0][0] == outs[1][0] == "compiled"
+    assert abs(float(outs[0][1]) - float(outs[1][1])) <= RTOL * 1.0
 
 
 def test_bad_backend_is_an_error(muhammad):
@@ -198,7 +196,6 @@ def test_bad_backend_is_an_error(muhammad):
 
 
 # ------------------------------------------------------------------ the block (SIMD) kernel
-@needs_numba
 def test_polynomial_sincos_matches_libm():
     """The kernels' branch-free sin/cos (fdlibm polynomials, Cody-Waite reduction): within
     1.2e-16 of libm for |x| <= 20 rad (fall limits, headings), 1e-15 up to 1e5 rad; not
@@ -224,7 +221,6 @@ def _count_block_calls(monkeypatch, name):
     return calls
 
 
-@needs_numba
 def test_block_kernel_agrees_batch_params_slope_limit_falls(muhammad, monkeypatch):
     """70 robots: two full blocks of 32 lanes (the SIMD loop) and a block of 6 (its scalar
     remainder), per-robot mass and slope, a torque limit, one robot starting beyond the fall
@@ -252,7 +248,6 @@ def test_block_kernel_agrees_batch_params_slope_limit_falls(muhammad, monkeypatc
     assert "fallen" in a.status[40:44] and "ok" in a.status
 
 
-@needs_numba
 def test_block_kernel_agrees_voltage_inputs_ramp_per_robot(arduino, monkeypatch):
     """A motor-voltage robot on the block path (voltages turned into wheel torques in the
     kernel), a per-robot RampReference, one block (run without a thread launch)."""
@@ -272,7 +267,6 @@ def test_block_kernel_agrees_voltage_inputs_ramp_per_robot(arduino, monkeypatch)
     assert_same(a, b)
 
 
-@needs_numba
 def test_block_kernel_covers_what_it_claims(muhammad):
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     code, _ = compiled._controller_code(ctrl)

@@ -376,19 +376,25 @@ class Sensor:
         self._next_due = 0.0
         self._last: dict[str, np.ndarray] = {}
 
-    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray]) -> None:
+    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray],
+              allow_fast: bool = False) -> None:
         """Prepare for ``batch`` robots under a controller of period ``dt`` s.
+
+        ``allow_fast``: the compiled engine samples a sensor faster than the controller at
+        RK4 substep boundaries (:mod:`twipkit.sim.engine.laws`); the numpy loop cannot.
 
         Raises
         ------
         ConfigError
-            If the sensor is faster than the controller, or its per-robot seeds or
-            settings do not number ``batch``.
+            If the sensor is faster than the controller (without ``allow_fast``), or its
+            per-robot seeds or settings do not number ``batch``.
         """
-        if self.rate_hz is not None and 1.0 / self.rate_hz < dt * (1.0 - 1e-9):
+        if self.rate_hz is not None and 1.0 / self.rate_hz < dt * (1.0 - 1e-9) and \
+                not allow_fast:
             raise ConfigError(f"{self.name} rate_hz = {self.rate_hz:g} Hz is faster than the "
-                              f"controller ({1.0 / dt:g} Hz); nothing could read the samples "
-                              "in between ticks. Lower it or raise the controller's rate")
+                              f"controller ({1.0 / dt:g} Hz); only the compiled engine "
+                              "samples between ticks, and this configuration runs the numpy "
+                              "loop (SimResult.kernel). Lower the rate or use compiled laws")
         self.batch = int(batch)
         self.period = dt if self.rate_hz is None else 1.0 / self.rate_hz
         self._next_due = -math.inf
@@ -835,10 +841,12 @@ class SensorSuite:
         """The sensors by name."""
         return {s.name: s for s in self.sensors}
 
-    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray]) -> None:
-        """Reset every sensor (re-seeding its stream)."""
+    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray],
+              allow_fast: bool = False) -> None:
+        """Reset every sensor (re-seeding its stream); ``allow_fast`` as
+        :meth:`Sensor.reset`."""
         for sensor in self.sensors:
-            sensor.reset(batch, dt=dt, geometry=geometry)
+            sensor.reset(batch, dt=dt, geometry=geometry, allow_fast=allow_fast)
 
     def read(self, t: float, x: np.ndarray, xdot: np.ndarray | None) -> dict[str, np.ndarray]:
         """All held readings at tick time ``t``; keys as :attr:`keys`, arrays (N,)."""

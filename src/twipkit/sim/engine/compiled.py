@@ -1,60 +1,37 @@
-"""The compiled fast path of :func:`twipkit.sim.engine.simulate` (numba, optional).
+"""The block kernel of the engine, and the controller and actuator laws, compiled (numba).
 
-:func:`simulate` calls :func:`run` whenever :func:`why_not` finds nothing it cannot compile;
-otherwise, or when numba is not installed (``pip install twipkit[fast]``), the plain numpy
-loop of :mod:`twipkit.sim.engine` runs. Both give the same :class:`~twipkit.sim.result.SimResult`
-(same fields, same description), equal to rounding (tests/test_compiled.py states the bound).
+The controller laws (state feedback in absolute or deviation form with integral action;
+scheduling, nearest or linear; the PID family with its two-level switch, speed and yaw
+loops) and the actuator laws (ideal; torque limit and first-order lag; the PWM driver's
+duty quantisation, battery sag and dead zone) are written here once, as functions of one
+robot's arrays (:func:`_control`, :func:`_actuate`, :func:`_set_request`), and run by the
+tick kernel of :mod:`twipkit.sim.engine.kernel` in every configuration.
 
-What compiles
--------------
-* plant: a nonlinear :class:`~twipkit.model.dynamics.TwipModel` (torque or motor-voltage
-  inputs), the generated equations (their split, hoisted form), per-robot parameter rows;
-* controllers: :class:`~twipkit.control.state_feedback.StateFeedbackController` (absolute or
-  deviation form, integral action), :class:`~twipkit.control.scheduled.ScheduledController`
-  (nearest or linear), :class:`~twipkit.control.pid.PIDBalanceController` (fixed or
-  two-level gains, speed and yaw loops, both derivative sources and indexings);
-* actuators: ideal, :class:`~twipkit.sim.actuators.TorqueActuator` (limit, lag),
-  :class:`~twipkit.sim.actuators.PWMMotorDriver` (duty quantisation, battery sag, dead zone);
-* force disturbances, computation delay, constant or callable references
-  (:class:`RampReference` is evaluated inside the kernel; any other callable is tabulated in
-  Python once per tick, ahead of the compiled ticks), falls and divergence, ``record_every``.
+:func:`why_not` says whether the **block kernel** takes an ideal-sensing configuration
+(None), and :func:`run` runs it, handing everything the block kernel does not cover to the
+tick kernel (:func:`twipkit.sim.engine.run.run`).
 
-What falls back to the plain path: sensors or an estimator (their random streams are
-numpy Generators), a published linear plant, and any controller or actuator that is not one
-of the classes above, or a subclass that overrides ``step``/``apply``.
+The block kernel
+----------------
+State feedback without integral action, an ideal or lag-free torque-limited actuator, no
+delay and no force disturbances (:func:`_block_reason` says why not otherwise): robots in
+structure-of-arrays blocks of ``_W`` lanes (every quantity of block ``b`` at ``S[b, row *
+_W + lane]``, so all offsets are compile-time constants from one base pointer and LLVM's
+loop vectoriser needs no run-time alias checks), the time loop outside, inner loops over
+the lanes whose bodies are straight-line arithmetic: the controller, then the four RK4
+stages with the generated accelerations inlined (``accelerations_sloped_at``:
+parameter-only subexpressions hoisted into per-robot constants, one row each), a polynomial
+sin/cos (:func:`_sincos`, no libm call) and the fall / divergence checks as masks.
+``prange`` spreads blocks over the cores; a single block runs without a thread launch.
+Motor-voltage robots run through the torque model (``tau = N_g K_t (u - K_e N_g w_rel) /
+R_a`` in the kernel); the sloped form at slope 0 is the level-ground model.
 
-Layout and numerics
--------------------
-Two kernels. The **block kernel** (:func:`_block_kernel`) takes state feedback without
-integral action, an ideal or lag-free torque-limited actuator, no delay and no force
-disturbances (:func:`_block_reason` says why not otherwise): robots in structure-of-arrays
-blocks of ``_W`` lanes (every quantity of block ``b`` at ``S[b, row * _W + lane]``, so all
-offsets are compile-time constants from one base pointer and LLVM's loop vectoriser needs
-no run-time alias checks), the time loop outside, inner loops over the lanes whose bodies
-are straight-line arithmetic: the controller, then the four RK4 stages with the generated
-accelerations inlined (``accelerations_sloped_at``: parameter-only subexpressions hoisted
-into per-robot constants, one row each), a polynomial sin/cos (:func:`_sincos`, no libm
-call) and the fall / divergence checks as masks. On AVX-512 hardware LLVM picks 256-bit
-ymm vectors (4 robots per instruction). ``prange`` spreads blocks over the cores; a single
-block runs without a thread launch. Motor-voltage robots run through the torque model
-(``tau = N_g K_t (u - K_e N_g w_rel) / R_a`` in the kernel); the sloped form at slope 0 is
-the level-ground model (the generated ``accelerations_level`` is no faster here: sin/cos of
-the heading are needed for X, Y anyway).
-
-Everything else runs the **scalar kernel** (:func:`_kernel`): each robot runs the whole tick
-loop of the engine's module docstring in scalar code, its state in registers, with the
-same right-hand side (:func:`_rhs`: hoisted constants, polynomial sin/cos) and the
-disturbance forces; ``numba.prange`` spreads robots over the cores.
-
-Both compile with ``fastmath={"nsz", "arcp", "contract", "afn"}``: fused multiply-adds and
-reciprocal division change the rounding (results differ from the plain path at the 1e-14
-relative level; tests/test_compiled.py asserts 1e-11), but no ``nnan``/``ninf`` (the
-finiteness test that marks a diverged robot must stay) and no ``reassoc`` (the sums keep the
-plain path's order, and the Cody-Waite reduction of sin/cos stays exact; the lane loops
-vectorise without it since nothing is reduced across lanes). The block kernel uses numpy's
-error model (a division by zero gives inf, as in the plain path). ``cache=True`` stores the
-machine code beside this file, so only the first run on a machine pays the compile (about
-30 s for both kernels).
+Numerics: ``fastmath={"nsz", "arcp", "contract", "afn"}``: fused multiply-adds and
+reciprocal division change the rounding (results differ from the numpy loop at the 1e-14
+relative level; the tests assert 1e-11), but no ``nnan``/``ninf`` (the finiteness test that
+marks a diverged robot must stay) and no ``reassoc`` (the sums keep the numpy loop's order,
+and the Cody-Waite reduction of sin/cos stays exact). ``cache=True`` stores the machine code
+beside this file, so only the first run on a machine pays the compile.
 """
 
 from __future__ import annotations
@@ -65,28 +42,28 @@ from typing import Any
 
 import numpy as np
 
+from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 
 __all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
 
-try:  # numba is the optional `fast` extra
-    import numba
-    from numba import njit, prange
-except ImportError:  # pragma: no cover - exercised by a subprocess test
-    numba = None
-    NUMBA_AVAILABLE = False
-else:
-    NUMBA_AVAILABLE = True
+from numba import njit, prange
+
+from twipkit.model.generated import torque as _torque_gen
+from twipkit.model.generated import voltage as _voltage_gen
+
+NUMBA_AVAILABLE = True      # numba is a core dependency (kept for older imports)
 
 _N_Y = N_STATES + 2
 _FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 # controller codes
-_SF, _SCHED_NEAREST, _SCHED_LINEAR, _PID = 0, 1, 2, 3
+_SF, _SCHED_NEAREST, _SCHED_LINEAR, _PID = (L.CTRL_SF, L.CTRL_SCHED_NEAREST,
+                                            L.CTRL_SCHED_LINEAR, L.CTRL_PID)
 # actuator codes
-_IDEAL, _TORQUE, _PWM = 0, 1, 2
+_IDEAL, _TORQUE, _PWM = L.ACT_IDEAL, L.ACT_TORQUE, L.ACT_PWM
 # status codes
-_STATUS = ("ok", "fallen", "diverged")
+_STATUS = L.STATUS
 # PID state columns (per robot)
 _BI, _BD, _BPREV, _BPRIMED, _BSAT, _SI, _SD, _SPREV, _SPRIMED, _SSAT, _FAR, _COUNT, _TILT = \
     range(13)
@@ -164,7 +141,7 @@ def _actuator_code(actuator: Any) -> tuple[int | None, str]:
 
 def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any = None,
             estimator: Any = None) -> str | None:
-    """Why a configuration runs on the plain path; None when the compiled path takes it.
+    """Why the block kernel's entry point cannot take a configuration; None when it can.
 
     Parameters
     ----------
@@ -174,12 +151,10 @@ def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any =
     Returns
     -------
     str or None
-        A short reason (``"numba is not installed"``, ``"sensors are fitted"``, ...).
+        A short reason (``"sensors or an estimator are fitted"``, ...).
     """
     from twipkit.model.dynamics import TwipModel
 
-    if not NUMBA_AVAILABLE:
-        return "numba is not installed (pip install twipkit[fast])"
     if not isinstance(model, TwipModel):
         return f"plant {type(model).__name__} is not a nonlinear TwipModel"
     if sensors is not None or estimator is not None:
@@ -193,371 +168,230 @@ def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any =
     return None
 
 
-# --------------------------------------------------------------------------- the kernel
-if NUMBA_AVAILABLE:
-    from twipkit.model.generated import torque as _torque_gen
-    from twipkit.model.generated import voltage as _voltage_gen
+# --------------------------------------------------------------------------- the laws
 
-    _current_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.motor_current)
+_current_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.motor_current)
 
-    @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-    def _rhs(CC: np.ndarray, ic: int, y: np.ndarray, ul: float, ur: float, fb: float,
-             fl: float, fr: float, out: np.ndarray) -> None:
-        """``out = y'`` for the 8-vector ``y`` (engine.plant_rhs for one robot); the plant's
-        constants in row ic of CC (_plant_constants: the block layout with one lane)."""
-        a0, a1, a2, dx, dy = _f_lane(CC, ic, 0, 1, y[1], y[2], y[3], y[4], y[5], ul, ur, fb,
-                                     fl, fr)
-        out[0] = y[1]
-        out[1] = a0
-        out[2] = y[3]
-        out[3] = a1
-        out[4] = y[5]
-        out[5] = a2
-        out[6] = dx
-        out[7] = dy
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+def _rhs(CC: np.ndarray, ic: int, y: np.ndarray, ul: float, ur: float, fb: float,
+         fl: float, fr: float, out: np.ndarray) -> None:
+    """``out = y'`` for the 8-vector ``y`` (engine.plant_rhs for one robot); the plant's
+    constants in row ic of CC (_plant_constants: the block layout with one lane)."""
+    a0, a1, a2, dx, dy = _f_lane(CC, ic, 0, 1, y[1], y[2], y[3], y[4], y[5], ul, ur, fb,
+                                 fl, fr)
+    out[0] = y[1]
+    out[1] = a0
+    out[2] = y[3]
+    out[3] = a1
+    out[4] = y[5]
+    out[5] = a2
+    out[6] = dx
+    out[7] = dy
 
-    @njit(cache=True, fastmath=_FASTMATH)
-    def _clip(x: float, lo: float, hi: float) -> float:
-        return min(max(x, lo), hi)
+@njit(cache=True, fastmath=_FASTMATH)
+def _clip(x: float, lo: float, hi: float) -> float:
+    return min(max(x, lo), hi)
 
-    @njit(cache=True, fastmath=_FASTMATH)
-    def _pid_step(st: np.ndarray, base: int, e: float, use_rate: bool, rate: float,
-                  kp: float, ki: float, kd: float, dt: float, limit: float,
-                  immediate: bool) -> float:
-        """DiscretePID.step for one robot; state columns st[base:base+5]."""
-        integral0 = st[base]
-        previous = st[base + 2] if st[base + 3] != 0.0 else e
-        newest = (e - previous) / dt
-        if not immediate:
-            integral = integral0
-            derivative = st[base + 1] if not use_rate else rate
-        else:
-            integral = integral0 + dt * e
-            derivative = newest if not use_rate else rate
-        u_unsat = kp * e + ki * integral + kd * derivative
-        candidate = integral0 + dt * e
-        saturated = abs(u_unsat) > limit
-        if saturated and ki * e * u_unsat > 0.0:
-            candidate = integral0
-        if immediate:
-            u_unsat = kp * e + ki * candidate + kd * derivative
-        st[base] = candidate
-        st[base + 1] = newest
-        st[base + 2] = e
-        st[base + 3] = 1.0
-        st[base + 4] = 1.0 if saturated else 0.0
-        return _clip(u_unsat, -limit, limit)
+@njit(cache=True, fastmath=_FASTMATH)
+def _pid_step(st: np.ndarray, base: int, e: float, use_rate: bool, rate: float,
+              kp: float, ki: float, kd: float, dt: float, limit: float,
+              immediate: bool) -> float:
+    """DiscretePID.step for one robot; state columns st[base:base+5]."""
+    integral0 = st[base]
+    previous = st[base + 2] if st[base + 3] != 0.0 else e
+    newest = (e - previous) / dt
+    if not immediate:
+        integral = integral0
+        derivative = st[base + 1] if not use_rate else rate
+    else:
+        integral = integral0 + dt * e
+        derivative = newest if not use_rate else rate
+    u_unsat = kp * e + ki * integral + kd * derivative
+    candidate = integral0 + dt * e
+    saturated = abs(u_unsat) > limit
+    if saturated and ki * e * u_unsat > 0.0:
+        candidate = integral0
+    if immediate:
+        u_unsat = kp * e + ki * candidate + kd * derivative
+    st[base] = candidate
+    st[base + 1] = newest
+    st[base + 2] = e
+    st[base + 3] = 1.0
+    st[base + 4] = 1.0 if saturated else 0.0
+    return _clip(u_unsat, -limit, limit)
 
-    @njit(cache=True, fastmath=_FASTMATH)
-    def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
-                 Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray,
-                 int_idx: np.ndarray, Ks: np.ndarray, Ns: np.ndarray, prem: np.ndarray,
-                 grid_phi: np.ndarray, grid_rate: np.ndarray, grid_index: np.ndarray,
-                 cf: np.ndarray, ci: np.ndarray, dt: float, u: np.ndarray) -> None:
-        """One controller tick for one robot: ``u`` (2,) from observation x, reference r."""
-        if code == _SF:
-            nz = int_idx.shape[0]
-            for c in range(2):
-                kx = 0.0
-                nr = 0.0
-                for j in range(6):
-                    kx += (x[j] - x_op[j]) * K[c, j]
-                    nr += (r[j] - x_op[j]) * Nr[c, j]
-                uc = u_op[c] - kx + nr
-                if nz:
-                    kz = 0.0
-                    for m in range(nz):
-                        kz += st[m] * Ki[c, m]
-                    uc = uc - kz
-                u[c] = uc
-            for m in range(nz):
-                j = int_idx[m]
-                st[m] = st[m] + dt * (x[j] - r[j])
-        elif code == _SCHED_NEAREST:
-            phi, rate = x[4], x[5]
-            best = 0
-            dbest = np.inf
-            for m in range(prem.shape[0]):
-                a = (phi - prem[m, 0]) / cf[0]
-                b = (rate - prem[m, 1]) / cf[1]
-                d2 = a * a + b * b
-                if d2 < dbest:
-                    dbest = d2
-                    best = m
-            for c in range(2):
-                kx = 0.0
-                nr = 0.0
-                for j in range(6):
-                    kx += Ks[best, c, j] * x[j]
-                    nr += Ns[best, c, j] * r[j]
-                u[c] = -kx + nr
-        elif code == _SCHED_LINEAR:
-            i0, wp = _bracket(grid_phi, x[4])
-            j0, wr = _bracket(grid_rate, x[5])
-            i1 = min(i0 + 1, grid_phi.shape[0] - 1)
-            j1 = min(j0 + 1, grid_rate.shape[0] - 1)
-            a, b = grid_index[i0, j0], grid_index[i0, j1]
-            c2, d = grid_index[i1, j0], grid_index[i1, j1]
-            w00 = (1 - wp) * (1 - wr)
-            w01 = (1 - wp) * wr
-            w10 = wp * (1 - wr)
-            w11 = wp * wr
-            for c in range(2):
-                kx = 0.0
-                nr = 0.0
-                for j in range(6):
-                    kk = w00 * Ks[a, c, j] + w01 * Ks[b, c, j] + w10 * Ks[c2, c, j] + \
-                        w11 * Ks[d, c, j]
-                    nn = w00 * Ns[a, c, j] + w01 * Ns[b, c, j] + w10 * Ns[c2, c, j] + \
-                        w11 * Ns[d, c, j]
-                    kx += kk * x[j]
-                    nr += nn * r[j]
-                u[c] = -kx + nr
-        else:
-            _pid_control(x, r, st, cf, ci, dt, u)
-
-    @njit(cache=True, fastmath=_FASTMATH)
-    def _bracket(grid: np.ndarray, value: float) -> tuple[int, float]:
-        n = grid.shape[0]
-        if n == 1:
-            return 0, 0.0
-        i0 = np.searchsorted(grid, value, side="right") - 1
-        i0 = min(max(i0, 0), n - 2)
-        w = (value - grid[i0]) / (grid[i0 + 1] - grid[i0])
-        return i0, _clip(w, 0.0, 1.0)
-
-    @njit(cache=True, fastmath=_FASTMATH)
-    def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
-                     ci: np.ndarray, dt: float, u: np.ndarray) -> None:
-        """PIDBalanceController.step for one robot (cf/ci layout: _pid_config)."""
-        apr, cpo, out_lim = cf[0], cf[1], cf[2]
-        kp0, ki0, kd0 = cf[3], cf[4], cf[5]
-        fkp, fki, fkd, enter, leave = cf[6], cf[7], cf[8], cf[9], cf[10]
-        skp, ski, s_err_lim, s_tilt_lim = cf[11], cf[12], cf[13], cf[14]
-        ykp, ykd = cf[15], cf[16]
-        has_speed, has_yaw, switching = ci[0] != 0, ci[1] != 0, ci[2] != 0
-        sig_ref, use_rate, immediate = ci[3] != 0, ci[4] != 0, ci[5] != 0
-        phi_r = r[4]
-        if has_speed:
-            err = _clip(r[1] - x[1], -s_err_lim, s_err_lim)
-            phi_r = phi_r + _pid_step(st, _SI, err, False, 0.0, skp, ski, 0.0, dt,
-                                      s_tilt_lim, immediate)
-        st[_TILT] = phi_r
-        error = (phi_r - x[4]) * apr
-        rate = (r[5] - x[5]) * apr if use_rate else 0.0
-        kp, ki, kd = kp0, ki0, kd0
-        if switching:
-            signal = phi_r if sig_ref else phi_r - x[4]
-            s = abs(signal)
-            far_old = st[_FAR] != 0.0
-            far = s > leave if far_old else s > enter
-            if far != far_old:
-                st[_COUNT] += 1.0
-            st[_FAR] = 1.0 if far else 0.0
-            if far:
-                kp, ki, kd = fkp, fki, fkd
-        u_b = _pid_step(st, _BI, error, use_rate, rate, kp, ki, kd, dt, out_lim, immediate)
-        drive = -u_b
-        u_yaw = 0.0
-        if has_yaw:
-            u_yaw = ykp * (r[2] - x[2]) * apr + ykd * (r[3] - x[3]) * apr
-        u[0] = _clip(drive - u_yaw, -out_lim, out_lim) * cpo
-        u[1] = _clip(drive + u_yaw, -out_lim, out_lim) * cpo
-
-    @njit(cache=True, fastmath=_FASTMATH)
-    def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
-                 ast: np.ndarray, af: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
-        """Actuator.apply for one robot: ``u`` (2,) over the next substep."""
-        if code == _IDEAL:
-            u[0] = req_duty[0]
-            u[1] = req_duty[1]
-        elif code == _TORQUE:
-            lim, lag, decay, t_over_h, one_minus = af[0], af[1], af[2], af[3], af[4]
-            for c in range(2):
-                target = _clip(req_duty[c], -lim, lim)
-                if lag == 0.0:
-                    u[c] = target
-                else:
-                    tau = ast[c]
-                    u[c] = target + (tau - target) * t_over_h * one_minus
-                    ast[c] = target + (tau - target) * decay
-        else:
-            v_batt, r_int, dead = af[0], af[1], af[2]
-            if r_int > 0.0 and voltage:
-                cl, cr = _current_voltage(y[1], y[3], y[5], ast[0], ast[1], p[0], p[1],
-                                          p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
-                                          p[10], p[11], p[12], p[13], p[14], p[15], p[16],
-                                          p[17], p[18])
-                i_batt = req_duty[0] * cl + req_duty[1] * cr
-                ast[2] = max(v_batt - r_int * i_batt, 0.0)
-            for c in range(2):
-                a = req_duty[c] * ast[2]
-                if dead > 0.0 and abs(a) < dead:
-                    a = 0.0
-                ast[c] = a
-                u[c] = a
-
-    @njit(inline="always")
-    def _record_slot(k: int, every: int, n_ticks: int, n_slots: int) -> int:
-        """Recording slot of tick k: every ``every``-th tick and the last one; else -1."""
-        if k % every == 0:
-            return k // every
-        if k == n_ticks:
-            return n_slots - 1
-        return -1
-
-    @njit(cache=True, fastmath=_FASTMATH)
-    def _set_request(code: int, req: np.ndarray, af: np.ndarray, out: np.ndarray) -> None:
-        """What the actuator latches at a tick: the request, or the PWM duty."""
-        if code != _PWM:
-            out[0] = req[0]
-            out[1] = req[1]
-            return
-        v_nom, levels = af[3], af[4]
+@njit(cache=True, fastmath=_FASTMATH)
+def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
+             Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray,
+             int_idx: np.ndarray, Ks: np.ndarray, Ns: np.ndarray, prem: np.ndarray,
+             grid_phi: np.ndarray, grid_rate: np.ndarray, grid_index: np.ndarray,
+             cf: np.ndarray, ci: np.ndarray, dt: float, u: np.ndarray) -> None:
+    """One controller tick for one robot: ``u`` (2,) from observation x, reference r."""
+    if code == _SF:
+        nz = int_idx.shape[0]
         for c in range(2):
-            duty = _clip(req[c] / v_nom, -1.0, 1.0)
-            if levels > 0.0:
-                sgn = 1.0 if duty > 0 else (-1.0 if duty < 0 else 0.0)
-                duty = sgn * np.floor(abs(duty) * levels + 0.5) / levels
-            out[c] = duty
+            kx = 0.0
+            nr = 0.0
+            for j in range(6):
+                kx += (x[j] - x_op[j]) * K[c, j]
+                nr += (r[j] - x_op[j]) * Nr[c, j]
+            uc = u_op[c] - kx + nr
+            if nz:
+                kz = 0.0
+                for m in range(nz):
+                    kz += st[m] * Ki[c, m]
+                uc = uc - kz
+            u[c] = uc
+        for m in range(nz):
+            j = int_idx[m]
+            st[m] = st[m] + dt * (x[j] - r[j])
+    elif code == _SCHED_NEAREST:
+        phi, rate = x[4], x[5]
+        best = 0
+        dbest = np.inf
+        for m in range(prem.shape[0]):
+            a = (phi - prem[m, 0]) / cf[0]
+            b = (rate - prem[m, 1]) / cf[1]
+            d2 = a * a + b * b
+            if d2 < dbest:
+                dbest = d2
+                best = m
+        for c in range(2):
+            kx = 0.0
+            nr = 0.0
+            for j in range(6):
+                kx += Ks[best, c, j] * x[j]
+                nr += Ns[best, c, j] * r[j]
+            u[c] = -kx + nr
+    elif code == _SCHED_LINEAR:
+        i0, wp = _bracket(grid_phi, x[4])
+        j0, wr = _bracket(grid_rate, x[5])
+        i1 = min(i0 + 1, grid_phi.shape[0] - 1)
+        j1 = min(j0 + 1, grid_rate.shape[0] - 1)
+        a, b = grid_index[i0, j0], grid_index[i0, j1]
+        c2, d = grid_index[i1, j0], grid_index[i1, j1]
+        w00 = (1 - wp) * (1 - wr)
+        w01 = (1 - wp) * wr
+        w10 = wp * (1 - wr)
+        w11 = wp * wr
+        for c in range(2):
+            kx = 0.0
+            nr = 0.0
+            for j in range(6):
+                kk = w00 * Ks[a, c, j] + w01 * Ks[b, c, j] + w10 * Ks[c2, c, j] + \
+                    w11 * Ks[d, c, j]
+                nn = w00 * Ns[a, c, j] + w01 * Ns[b, c, j] + w10 * Ns[c2, c, j] + \
+                    w11 * Ns[d, c, j]
+                kx += kk * x[j]
+                nr += nn * r[j]
+            u[c] = -kx + nr
+    else:
+        _pid_control(x, r, st, cf, ci, dt, u)
 
-    @njit(cache=True, fastmath=_FASTMATH, parallel=True)
-    def _kernel(k0: int, k1: int, n_ticks: int, dt: float, substeps: int, h: float,
-                limit: float, voltage: bool, y_all: np.ndarray, P: np.ndarray, CC: np.ndarray,
-                active: np.ndarray, status: np.ndarray, end_time: np.ndarray,
-                end_slot: np.ndarray, ref_kind: int, ref_a: np.ndarray, ref_b: np.ndarray,
-                ref_k0: int, ctrl_code: int, cst: np.ndarray, K: np.ndarray, Nr: np.ndarray,
-                x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray, int_idx: np.ndarray,
-                Ks: np.ndarray, Ns: np.ndarray, prem: np.ndarray, grid_phi: np.ndarray,
-                grid_rate: np.ndarray, grid_index: np.ndarray, cf: np.ndarray,
-                ci: np.ndarray, act_code: int, ast: np.ndarray, latched: np.ndarray,
-                af: np.ndarray, delay: int, pend: np.ndarray, pend_pos: np.ndarray,
-                d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray,
-                d_mag: np.ndarray, every: int, rec_states: np.ndarray, rec_xy: np.ndarray,
-                rec_cmd: np.ndarray, rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
-        """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) for every robot."""
-        n = y_all.shape[0]
-        n_slots = rec_states.shape[1]
-        n_dist = d_start.shape[0]
-        # stride 0 where one row is shared by every robot
-        s_p = 1 if P.shape[0] > 1 else 0
-        s_a = 1 if ref_a.shape[1] > 1 else 0
-        s_b = 1 if ref_b.shape[1] > 1 else 0
-        s_d = 1 if d_mag.shape[1] > 1 else 0
-        for i in prange(n):
-            p = P[i * s_p]
-            y = y_all[i].copy()
-            ynew = np.empty(_N_Y)
-            tmp = np.empty(_N_Y)
-            k1v = np.empty(_N_Y)
-            k2v = np.empty(_N_Y)
-            k3v = np.empty(_N_Y)
-            k4v = np.empty(_N_Y)
-            x = np.empty(N_STATES)
-            r = np.empty(N_STATES)
-            u_req = np.empty(N_INPUTS)
-            u_cmd = np.empty(N_INPUTS)
-            u = np.empty(N_INPUTS)
-            lat = latched[i]
-            st = cst[i]
-            ac = ast[i]
-            alive = active[i] != 0
-            for k in range(k0, min(k1, n_ticks + 1)):
-                t = k * dt
-                for j in range(N_STATES):
-                    x[j] = y[j]
-                # reference
-                ia = i * s_a
-                if ref_kind == 1:
-                    ib = i * s_b
-                    for j in range(N_STATES):
-                        r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
-                else:
-                    row = k - ref_k0 if ref_kind == 2 else 0
-                    for j in range(N_STATES):
-                        r[j] = ref_a[row, ia, j]
-                _control(ctrl_code, x, r, st, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
-                         grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
-                if delay:
-                    pos = pend_pos[i]
-                    u_cmd[0] = pend[i, pos, 0]
-                    u_cmd[1] = pend[i, pos, 1]
-                    pend[i, pos, 0] = u_req[0]
-                    pend[i, pos, 1] = u_req[1]
-                    pend_pos[i] = (pos + 1) % delay
-                else:
-                    u_cmd[0] = u_req[0]
-                    u_cmd[1] = u_req[1]
-                _set_request(act_code, u_cmd, af, lat)
-                # recording slot of this tick
-                slot = _record_slot(k, every, n_ticks, n_slots)
-                if slot >= 0:
-                    for j in range(N_STATES):
-                        rec_states[i, slot, j] = x[j]
-                        rec_ref[i, slot, j] = r[j]
-                    rec_xy[i, slot, 0] = y[6]
-                    rec_xy[i, slot, 1] = y[7]
-                    rec_req[i, slot, 0] = u_req[0]
-                    rec_req[i, slot, 1] = u_req[1]
-                    if end_slot[i] < 0 and not alive:
-                        end_slot[i] = slot
-                if k == n_ticks:
-                    if slot >= 0:
-                        _actuate(act_code, voltage, y, lat, ac, af, p, u)
-                        rec_cmd[i, slot, 0] = u[0]
-                        rec_cmd[i, slot, 1] = u[1]
-                    break
-                for jj in range(substeps):
-                    t_j = t + jj * h
-                    _actuate(act_code, voltage, y, lat, ac, af, p, u)
-                    if jj == 0 and slot >= 0:
-                        rec_cmd[i, slot, 0] = u[0]
-                        rec_cmd[i, slot, 1] = u[1]
-                    if not alive:
-                        continue
-                    t_mid = t_j + 0.5 * h
-                    fb = 0.0
-                    fl = 0.0
-                    fr = 0.0
-                    for m in range(n_dist):
-                        if d_start[m] <= t_mid < d_end[m]:
-                            mag = d_mag[m, i * s_d]
-                            fb = fb + mag * d_vec[m, 0]
-                            fl = fl + mag * d_vec[m, 1]
-                            fr = fr + mag * d_vec[m, 2]
-                    # classical RK4, the same operations as engine.rk4_step
-                    _rhs(CC, i * s_p, y, u[0], u[1], fb, fl, fr, k1v)
-                    for j in range(_N_Y):
-                        tmp[j] = y[j] + (0.5 * h) * k1v[j]
-                    _rhs(CC, i * s_p, tmp, u[0], u[1], fb, fl, fr, k2v)
-                    for j in range(_N_Y):
-                        tmp[j] = y[j] + (0.5 * h) * k2v[j]
-                    _rhs(CC, i * s_p, tmp, u[0], u[1], fb, fl, fr, k3v)
-                    for j in range(_N_Y):
-                        tmp[j] = y[j] + h * k3v[j]
-                    _rhs(CC, i * s_p, tmp, u[0], u[1], fb, fl, fr, k4v)
-                    finite = True
-                    for j in range(_N_Y):
-                        ynew[j] = y[j] + (h / 6.0) * (k1v[j] + 2.0 * (k2v[j] + k3v[j])
-                                                      + k4v[j])
-                        if not math.isfinite(ynew[j]):
-                            finite = False
-                    if not finite:
-                        alive = False
-                        status[i] = 2
-                        end_time[i] = t_j + h
-                    elif abs(ynew[4]) > limit:
-                        alive = False
-                        status[i] = 1
-                        end_time[i] = t_j + h
-                        for j in range(_N_Y):
-                            y[j] = ynew[j]
-                    else:
-                        for j in range(_N_Y):
-                            y[j] = ynew[j]
-            active[i] = 1 if alive else 0
-            for j in range(_N_Y):
-                y_all[i, j] = y[j]
+@njit(cache=True, fastmath=_FASTMATH)
+def _bracket(grid: np.ndarray, value: float) -> tuple[int, float]:
+    n = grid.shape[0]
+    if n == 1:
+        return 0, 0.0
+    i0 = np.searchsorted(grid, value, side="right") - 1
+    i0 = min(max(i0, 0), n - 2)
+    w = (value - grid[i0]) / (grid[i0 + 1] - grid[i0])
+    return i0, _clip(w, 0.0, 1.0)
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
+                 ci: np.ndarray, dt: float, u: np.ndarray) -> None:
+    """PIDBalanceController.step for one robot (cf/ci layout: _pid_config)."""
+    apr, cpo, out_lim = cf[0], cf[1], cf[2]
+    kp0, ki0, kd0 = cf[3], cf[4], cf[5]
+    fkp, fki, fkd, enter, leave = cf[6], cf[7], cf[8], cf[9], cf[10]
+    skp, ski, s_err_lim, s_tilt_lim = cf[11], cf[12], cf[13], cf[14]
+    ykp, ykd = cf[15], cf[16]
+    has_speed, has_yaw, switching = ci[0] != 0, ci[1] != 0, ci[2] != 0
+    sig_ref, use_rate, immediate = ci[3] != 0, ci[4] != 0, ci[5] != 0
+    phi_r = r[4]
+    if has_speed:
+        err = _clip(r[1] - x[1], -s_err_lim, s_err_lim)
+        phi_r = phi_r + _pid_step(st, _SI, err, False, 0.0, skp, ski, 0.0, dt,
+                                  s_tilt_lim, immediate)
+    st[_TILT] = phi_r
+    error = (phi_r - x[4]) * apr
+    rate = (r[5] - x[5]) * apr if use_rate else 0.0
+    kp, ki, kd = kp0, ki0, kd0
+    if switching:
+        signal = phi_r if sig_ref else phi_r - x[4]
+        s = abs(signal)
+        far_old = st[_FAR] != 0.0
+        far = s > leave if far_old else s > enter
+        if far != far_old:
+            st[_COUNT] += 1.0
+        st[_FAR] = 1.0 if far else 0.0
+        if far:
+            kp, ki, kd = fkp, fki, fkd
+    u_b = _pid_step(st, _BI, error, use_rate, rate, kp, ki, kd, dt, out_lim, immediate)
+    drive = -u_b
+    u_yaw = 0.0
+    if has_yaw:
+        u_yaw = ykp * (r[2] - x[2]) * apr + ykd * (r[3] - x[3]) * apr
+    u[0] = _clip(drive - u_yaw, -out_lim, out_lim) * cpo
+    u[1] = _clip(drive + u_yaw, -out_lim, out_lim) * cpo
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
+             ast: np.ndarray, af: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
+    """Actuator.apply for one robot: ``u`` (2,) over the next substep."""
+    if code == _IDEAL:
+        u[0] = req_duty[0]
+        u[1] = req_duty[1]
+    elif code == _TORQUE:
+        lim, lag, decay, t_over_h, one_minus = af[0], af[1], af[2], af[3], af[4]
+        for c in range(2):
+            target = _clip(req_duty[c], -lim, lim)
+            if lag == 0.0:
+                u[c] = target
+            else:
+                tau = ast[c]
+                u[c] = target + (tau - target) * t_over_h * one_minus
+                ast[c] = target + (tau - target) * decay
+    else:
+        v_batt, r_int, dead = af[0], af[1], af[2]
+        if r_int > 0.0 and voltage:
+            cl, cr = _current_voltage(y[1], y[3], y[5], ast[0], ast[1], p[0], p[1],
+                                      p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
+                                      p[10], p[11], p[12], p[13], p[14], p[15], p[16],
+                                      p[17], p[18])
+            i_batt = req_duty[0] * cl + req_duty[1] * cr
+            ast[2] = max(v_batt - r_int * i_batt, 0.0)
+        for c in range(2):
+            a = req_duty[c] * ast[2]
+            if dead > 0.0 and abs(a) < dead:
+                a = 0.0
+            ast[c] = a
+            u[c] = a
+
+@njit(inline="always")
+def _record_slot(k: int, every: int, n_ticks: int, n_slots: int) -> int:
+    """Recording slot of tick k: every ``every``-th tick and the last one; else -1."""
+    if k % every == 0:
+        return k // every
+    if k == n_ticks:
+        return n_slots - 1
+    return -1
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _set_request(code: int, req: np.ndarray, af: np.ndarray, out: np.ndarray) -> None:
+    """What the actuator latches at a tick: the request, or the PWM duty."""
+    if code != _PWM:
+        out[0] = req[0]
+        out[1] = req[1]
+        return
+    v_nom, levels = af[3], af[4]
+    for c in range(2):
+        duty = _clip(req[c] / v_nom, -1.0, 1.0)
+        if levels > 0.0:
+            sgn = 1.0 if duty > 0 else (-1.0 if duty < 0 else 0.0)
+            duty = sgn * np.floor(abs(duty) * levels + 0.5) / levels
+        out[c] = duty
 
 
 # --------------------------------------------------------------------------- the block kernel
@@ -577,211 +411,210 @@ _RRB = 21           # 6 rows: reference rate
 _RV = 27            # 4 rows: N_g K_t / R_a, K_e N_g, L, 1/R (voltage -> torque; 1, 0 for torque)
 _RC = 31            # the generated constants (CONSTANTS_LEVEL / CONSTANTS_SLOPED order)
 
-if NUMBA_AVAILABLE:
-    _inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
-    _acc_sloped = _inline(_torque_gen.accelerations_sloped_at)
+_inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+_acc_sloped = _inline(_torque_gen.accelerations_sloped_at)
 
-    @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
-    def _sincos(x: float) -> tuple[float, float]:
-        """(sin x, cos x) without a libm call: branch-free, so loops over it vectorise.
+@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+def _sincos(x: float) -> tuple[float, float]:
+    """(sin x, cos x) without a libm call: branch-free, so loops over it vectorise.
 
-        Cody-Waite reduction by pi/2 in three parts (exact for |x| < 1e6 rad), fdlibm's
-        __kernel_sin/__kernel_cos polynomials on [-pi/4, pi/4] (below 1 ulp there), the
-        quadrant chosen by selects. Measured against libm: at most 1.2e-16 absolute on
-        |x| <= 20, 1e-15 on |x| <= 1e5 (tests/test_compiled.py); meaningless beyond 1e6
-        rad. NaN and inf give non-finite values (a diverging robot is still caught).
-        """
-        k = math.floor(x * 0.6366197723675814 + 0.5)
-        r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) \
-            - k * 2.02226624879595063154e-21
-        z = r * r
-        s = r + (z * r) * (-1.66666666666666324348e-01 + z * (
-            8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (
-                2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08
-                                                  + z * 1.58969099521155010221e-10)))))
-        cr = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (
-            2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (
-                2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))))
-        hz = 0.5 * z
-        w = 1.0 - hz
-        c = w + (((1.0 - w) - hz) + z * cr)
-        q = k - 4.0 * math.floor(k * 0.25)
-        odd = (q == 1.0) | (q == 3.0)
-        sv = c if odd else s
-        cv = s if odd else c
-        sv = -sv if q >= 2.0 else sv
-        cv = -cv if (q == 1.0) | (q == 2.0) else cv
-        return sv, cv
+    Cody-Waite reduction by pi/2 in three parts (exact for |x| < 1e6 rad), fdlibm's
+    __kernel_sin/__kernel_cos polynomials on [-pi/4, pi/4] (below 1 ulp there), the
+    quadrant chosen by selects. Measured against libm: at most 1.2e-16 absolute on
+    |x| <= 20, 1e-15 on |x| <= 1e5 (tests/test_compiled.py); meaningless beyond 1e6
+    rad. NaN and inf give non-finite values (a diverging robot is still caught).
+    """
+    k = math.floor(x * 0.6366197723675814 + 0.5)
+    r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) \
+        - k * 2.02226624879595063154e-21
+    z = r * r
+    s = r + (z * r) * (-1.66666666666666324348e-01 + z * (
+        8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (
+            2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08
+                                              + z * 1.58969099521155010221e-10)))))
+    cr = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (
+        2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (
+            2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * cr)
+    q = k - 4.0 * math.floor(k * 0.25)
+    odd = (q == 1.0) | (q == 3.0)
+    sv = c if odd else s
+    cv = s if odd else c
+    sv = -sv if q >= 2.0 else sv
+    cv = -cv if (q == 1.0) | (q == 2.0) else cv
+    return sv, cv
 
-    @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
-    def _f_lane(S: np.ndarray, b: int, lane: int, W: int, v: float, psi: float, w: float,
-                phi: float, pd: float, ul: float, ur: float, fb: float, fl: float,
-                fr: float) -> tuple[float, float, float, float, float]:
-        """(v', psi_dot', phi_dot', X', Y') of one lane, its constants at S[b, q * W + lane]
-        (rows _RV, _RC); the scalar kernel calls it with W = 1 on one robot's row."""
-        s_phi, c_phi = _sincos(phi)
-        s_psi, c_psi = _sincos(psi)
-        # motor voltages -> wheel torques (torque inputs: 1 * (u - 0 * rel) = u exactly)
-        kv = S[b, _RV * W + lane]
-        ke = S[b, (_RV + 1) * W + lane]
-        half = S[b, (_RV + 2) * W + lane]
-        inv_r = S[b, (_RV + 3) * W + lane]
-        tl = kv * (ul - ke * ((v - half * w) * inv_r - pd))
-        tr = kv * (ur - ke * ((v + half * w) * inv_r - pd))
-        a0, a1, a2 = _acc_sloped(s_psi, c_psi, s_phi, c_phi, v, w, pd, tl, tr, fb, fl, fr, S,
-                                 b, _RC * W + lane, W)
-        return a0, a1, a2, v * c_psi, v * s_psi
+@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+def _f_lane(S: np.ndarray, b: int, lane: int, W: int, v: float, psi: float, w: float,
+            phi: float, pd: float, ul: float, ur: float, fb: float, fl: float,
+            fr: float) -> tuple[float, float, float, float, float]:
+    """(v', psi_dot', phi_dot', X', Y') of one lane, its constants at S[b, q * W + lane]
+    (rows _RV, _RC); the scalar kernel calls it with W = 1 on one robot's row."""
+    s_phi, c_phi = _sincos(phi)
+    s_psi, c_psi = _sincos(psi)
+    # motor voltages -> wheel torques (torque inputs: 1 * (u - 0 * rel) = u exactly)
+    kv = S[b, _RV * W + lane]
+    ke = S[b, (_RV + 1) * W + lane]
+    half = S[b, (_RV + 2) * W + lane]
+    inv_r = S[b, (_RV + 3) * W + lane]
+    tl = kv * (ul - ke * ((v - half * w) * inv_r - pd))
+    tr = kv * (ur - ke * ((v + half * w) * inv_r - pd))
+    a0, a1, a2 = _acc_sloped(s_psi, c_psi, s_phi, c_phi, v, w, pd, tl, tr, fb, fl, fr, S,
+                             b, _RC * W + lane, W)
+    return a0, a1, a2, v * c_psi, v * s_psi
 
-    @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
-    def _rk4_lane(S: np.ndarray, b: int, lane: int, h: float, limit: float,
-                  t_end: float) -> None:
-        """One RK4 substep of one lane, then the fall / divergence masks (no branches)."""
-        W = _W
-        x0 = S[b, 0 * W + lane]
-        x1 = S[b, 1 * W + lane]
-        x2 = S[b, 2 * W + lane]
-        x3 = S[b, 3 * W + lane]
-        x4 = S[b, 4 * W + lane]
-        x5 = S[b, 5 * W + lane]
-        x6 = S[b, 6 * W + lane]
-        x7 = S[b, 7 * W + lane]
-        alive = S[b, _RALIVE * W + lane] != 0.0
-        ul = S[b, _RUCMD * W + lane]
-        ur = S[b, (_RUCMD + 1) * W + lane]
-        hh = 0.5 * h
-        # classical RK4, the same operations as engine.rk4_step (x' = v, psi' = psi_dot, ...)
-        z = 0.0    # no force disturbances on the block path
-        a1, b1, c1, d1, e1 = _f_lane(S, b, lane, W, x1, x2, x3, x4, x5, ul, ur, z, z, z)
-        v2, w2, p2 = x1 + hh * a1, x3 + hh * b1, x5 + hh * c1
-        a2, b2, c2, d2, e2 = _f_lane(S, b, lane, W, v2, x2 + hh * x3, w2, x4 + hh * x5, p2,
-                                     ul, ur, z, z, z)
-        v3, w3, p3 = x1 + hh * a2, x3 + hh * b2, x5 + hh * c2
-        a3, b3, c3, d3, e3 = _f_lane(S, b, lane, W, v3, x2 + hh * w2, w3, x4 + hh * p2, p3,
-                                     ul, ur, z, z, z)
-        v4, w4, p4 = x1 + h * a3, x3 + h * b3, x5 + h * c3
-        a4, b4, c4, d4, e4 = _f_lane(S, b, lane, W, v4, x2 + h * w3, w4, x4 + h * p3, p4,
-                                     ul, ur, z, z, z)
-        h6 = h / 6.0
-        n0 = x0 + h6 * (x1 + 2.0 * (v2 + v3) + v4)
-        n1 = x1 + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-        n2 = x2 + h6 * (x3 + 2.0 * (w2 + w3) + w4)
-        n3 = x3 + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-        n4 = x4 + h6 * (x5 + 2.0 * (p2 + p3) + p4)
-        n5 = x5 + h6 * (c1 + 2.0 * (c2 + c3) + c4)
-        n6 = x6 + h6 * (d1 + 2.0 * (d2 + d3) + d4)
-        n7 = x7 + h6 * (e1 + 2.0 * (e2 + e3) + e4)
-        inf = math.inf
-        finite = (abs(n0) < inf) & (abs(n1) < inf) & (abs(n2) < inf) & (abs(n3) < inf) & \
-            (abs(n4) < inf) & (abs(n5) < inf) & (abs(n6) < inf) & (abs(n7) < inf)
-        ok = alive & finite
-        fell = ok & (abs(n4) > limit)
-        bad = alive & ~finite
-        S[b, 0 * W + lane] = n0 if ok else x0
-        S[b, 1 * W + lane] = n1 if ok else x1
-        S[b, 2 * W + lane] = n2 if ok else x2
-        S[b, 3 * W + lane] = n3 if ok else x3
-        S[b, 4 * W + lane] = n4 if ok else x4
-        S[b, 5 * W + lane] = n5 if ok else x5
-        S[b, 6 * W + lane] = n6 if ok else x6
-        S[b, 7 * W + lane] = n7 if ok else x7
-        S[b, _RALIVE * W + lane] = 1.0 if ok & ~fell else 0.0
-        st = S[b, _RSTATUS * W + lane]
-        S[b, _RSTATUS * W + lane] = 2.0 if bad else (1.0 if fell else st)
-        te = S[b, _REND * W + lane]
-        S[b, _REND * W + lane] = t_end if bad | fell else te
+@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+def _rk4_lane(S: np.ndarray, b: int, lane: int, h: float, limit: float,
+              t_end: float) -> None:
+    """One RK4 substep of one lane, then the fall / divergence masks (no branches)."""
+    W = _W
+    x0 = S[b, 0 * W + lane]
+    x1 = S[b, 1 * W + lane]
+    x2 = S[b, 2 * W + lane]
+    x3 = S[b, 3 * W + lane]
+    x4 = S[b, 4 * W + lane]
+    x5 = S[b, 5 * W + lane]
+    x6 = S[b, 6 * W + lane]
+    x7 = S[b, 7 * W + lane]
+    alive = S[b, _RALIVE * W + lane] != 0.0
+    ul = S[b, _RUCMD * W + lane]
+    ur = S[b, (_RUCMD + 1) * W + lane]
+    hh = 0.5 * h
+    # classical RK4, the same operations as engine.rk4_step (x' = v, psi' = psi_dot, ...)
+    z = 0.0    # no force disturbances on the block path
+    a1, b1, c1, d1, e1 = _f_lane(S, b, lane, W, x1, x2, x3, x4, x5, ul, ur, z, z, z)
+    v2, w2, p2 = x1 + hh * a1, x3 + hh * b1, x5 + hh * c1
+    a2, b2, c2, d2, e2 = _f_lane(S, b, lane, W, v2, x2 + hh * x3, w2, x4 + hh * x5, p2,
+                                 ul, ur, z, z, z)
+    v3, w3, p3 = x1 + hh * a2, x3 + hh * b2, x5 + hh * c2
+    a3, b3, c3, d3, e3 = _f_lane(S, b, lane, W, v3, x2 + hh * w2, w3, x4 + hh * p2, p3,
+                                 ul, ur, z, z, z)
+    v4, w4, p4 = x1 + h * a3, x3 + h * b3, x5 + h * c3
+    a4, b4, c4, d4, e4 = _f_lane(S, b, lane, W, v4, x2 + h * w3, w4, x4 + h * p3, p4,
+                                 ul, ur, z, z, z)
+    h6 = h / 6.0
+    n0 = x0 + h6 * (x1 + 2.0 * (v2 + v3) + v4)
+    n1 = x1 + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+    n2 = x2 + h6 * (x3 + 2.0 * (w2 + w3) + w4)
+    n3 = x3 + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+    n4 = x4 + h6 * (x5 + 2.0 * (p2 + p3) + p4)
+    n5 = x5 + h6 * (c1 + 2.0 * (c2 + c3) + c4)
+    n6 = x6 + h6 * (d1 + 2.0 * (d2 + d3) + d4)
+    n7 = x7 + h6 * (e1 + 2.0 * (e2 + e3) + e4)
+    inf = math.inf
+    finite = (abs(n0) < inf) & (abs(n1) < inf) & (abs(n2) < inf) & (abs(n3) < inf) & \
+        (abs(n4) < inf) & (abs(n5) < inf) & (abs(n6) < inf) & (abs(n7) < inf)
+    ok = alive & finite
+    fell = ok & (abs(n4) > limit)
+    bad = alive & ~finite
+    S[b, 0 * W + lane] = n0 if ok else x0
+    S[b, 1 * W + lane] = n1 if ok else x1
+    S[b, 2 * W + lane] = n2 if ok else x2
+    S[b, 3 * W + lane] = n3 if ok else x3
+    S[b, 4 * W + lane] = n4 if ok else x4
+    S[b, 5 * W + lane] = n5 if ok else x5
+    S[b, 6 * W + lane] = n6 if ok else x6
+    S[b, 7 * W + lane] = n7 if ok else x7
+    S[b, _RALIVE * W + lane] = 1.0 if ok & ~fell else 0.0
+    st = S[b, _RSTATUS * W + lane]
+    S[b, _RSTATUS * W + lane] = 2.0 if bad else (1.0 if fell else st)
+    te = S[b, _REND * W + lane]
+    S[b, _REND * W + lane] = t_end if bad | fell else te
 
-    @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-    def _rk4_lanes(S: np.ndarray, b: int, nl: int, h: float, limit: float,
-                   t_end: float) -> None:
-        """_rk4_lane over lanes 0 .. nl-1 of block b: the loop that vectorises."""
-        for lane in range(nl):
-            _rk4_lane(S, b, lane, h, limit, t_end)
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+def _rk4_lanes(S: np.ndarray, b: int, nl: int, h: float, limit: float,
+               t_end: float) -> None:
+    """_rk4_lane over lanes 0 .. nl-1 of block b: the loop that vectorises."""
+    for lane in range(nl):
+        _rk4_lane(S, b, lane, h, limit, t_end)
 
-    @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-    def _sf_lanes(S: np.ndarray, b: int, nl: int, t: float, tab: tuple, G: tuple) -> None:
-        """State feedback u = u_op - K (x - x_op) + N (r - x_op) for lanes 0 .. nl-1, and
-        the torque limit (G: K row-major, N row-major, x_op, u_op, limit)."""
-        W = _W
-        lim = G[32]
-        for lane in range(nl):
-            x0 = S[b, 0 * W + lane] - G[24]
-            x1 = S[b, 1 * W + lane] - G[25]
-            x2 = S[b, 2 * W + lane] - G[26]
-            x3 = S[b, 3 * W + lane] - G[27]
-            x4 = S[b, 4 * W + lane] - G[28]
-            x5 = S[b, 5 * W + lane] - G[29]
-            r0 = S[b, _RRA * W + lane] + S[b, _RRB * W + lane] * t + tab[0] - G[24]
-            r1 = S[b, (_RRA + 1) * W + lane] + S[b, (_RRB + 1) * W + lane] * t + tab[1] \
-                - G[25]
-            r2 = S[b, (_RRA + 2) * W + lane] + S[b, (_RRB + 2) * W + lane] * t + tab[2] \
-                - G[26]
-            r3 = S[b, (_RRA + 3) * W + lane] + S[b, (_RRB + 3) * W + lane] * t + tab[3] \
-                - G[27]
-            r4 = S[b, (_RRA + 4) * W + lane] + S[b, (_RRB + 4) * W + lane] * t + tab[4] \
-                - G[28]
-            r5 = S[b, (_RRA + 5) * W + lane] + S[b, (_RRB + 5) * W + lane] * t + tab[5] \
-                - G[29]
-            kx = x0 * G[0] + x1 * G[1] + x2 * G[2] + x3 * G[3] + x4 * G[4] + x5 * G[5]
-            nr = r0 * G[12] + r1 * G[13] + r2 * G[14] + r3 * G[15] + r4 * G[16] + r5 * G[17]
-            u0 = G[30] - kx + nr
-            kx = x0 * G[6] + x1 * G[7] + x2 * G[8] + x3 * G[9] + x4 * G[10] + x5 * G[11]
-            nr = r0 * G[18] + r1 * G[19] + r2 * G[20] + r3 * G[21] + r4 * G[22] + r5 * G[23]
-            u1 = G[31] - kx + nr
-            S[b, _RUREQ * W + lane] = u0
-            S[b, (_RUREQ + 1) * W + lane] = u1
-            S[b, _RUCMD * W + lane] = min(max(u0, -lim), lim)
-            S[b, (_RUCMD + 1) * W + lane] = min(max(u1, -lim), lim)
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+def _sf_lanes(S: np.ndarray, b: int, nl: int, t: float, tab: tuple, G: tuple) -> None:
+    """State feedback u = u_op - K (x - x_op) + N (r - x_op) for lanes 0 .. nl-1, and
+    the torque limit (G: K row-major, N row-major, x_op, u_op, limit)."""
+    W = _W
+    lim = G[32]
+    for lane in range(nl):
+        x0 = S[b, 0 * W + lane] - G[24]
+        x1 = S[b, 1 * W + lane] - G[25]
+        x2 = S[b, 2 * W + lane] - G[26]
+        x3 = S[b, 3 * W + lane] - G[27]
+        x4 = S[b, 4 * W + lane] - G[28]
+        x5 = S[b, 5 * W + lane] - G[29]
+        r0 = S[b, _RRA * W + lane] + S[b, _RRB * W + lane] * t + tab[0] - G[24]
+        r1 = S[b, (_RRA + 1) * W + lane] + S[b, (_RRB + 1) * W + lane] * t + tab[1] \
+            - G[25]
+        r2 = S[b, (_RRA + 2) * W + lane] + S[b, (_RRB + 2) * W + lane] * t + tab[2] \
+            - G[26]
+        r3 = S[b, (_RRA + 3) * W + lane] + S[b, (_RRB + 3) * W + lane] * t + tab[3] \
+            - G[27]
+        r4 = S[b, (_RRA + 4) * W + lane] + S[b, (_RRB + 4) * W + lane] * t + tab[4] \
+            - G[28]
+        r5 = S[b, (_RRA + 5) * W + lane] + S[b, (_RRB + 5) * W + lane] * t + tab[5] \
+            - G[29]
+        kx = x0 * G[0] + x1 * G[1] + x2 * G[2] + x3 * G[3] + x4 * G[4] + x5 * G[5]
+        nr = r0 * G[12] + r1 * G[13] + r2 * G[14] + r3 * G[15] + r4 * G[16] + r5 * G[17]
+        u0 = G[30] - kx + nr
+        kx = x0 * G[6] + x1 * G[7] + x2 * G[8] + x3 * G[9] + x4 * G[10] + x5 * G[11]
+        nr = r0 * G[18] + r1 * G[19] + r2 * G[20] + r3 * G[21] + r4 * G[22] + r5 * G[23]
+        u1 = G[31] - kx + nr
+        S[b, _RUREQ * W + lane] = u0
+        S[b, (_RUREQ + 1) * W + lane] = u1
+        S[b, _RUCMD * W + lane] = min(max(u0, -lim), lim)
+        S[b, (_RUCMD + 1) * W + lane] = min(max(u1, -lim), lim)
 
-    @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-    def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
-                     substeps: int, h: float, limit: float, S: np.ndarray, G: tuple,
-                     table: np.ndarray, ref_k0: int, end_slot: np.ndarray, every: int,
-                     rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
-                     rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
-        """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) of block b."""
-        n_slots = rec_states.shape[1]
-        W = _W
-        tabulated = table.shape[0] > 0
-        nl = min(W, n - b * W)
-        for k in range(k0, min(k1, n_ticks + 1)):
-            t = k * dt
-            if tabulated:
-                row = k - ref_k0
-                tab = (table[row, 0], table[row, 1], table[row, 2], table[row, 3],
-                       table[row, 4], table[row, 5])
-            else:
-                tab = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-            _sf_lanes(S, b, nl, t, tab, G)
-            slot = _record_slot(k, every, n_ticks, n_slots)
-            if slot >= 0:
-                for lane in range(nl):
-                    i = b * W + lane
-                    for j in range(N_STATES):
-                        rec_states[i, slot, j] = S[b, j * W + lane]
-                        rec_ref[i, slot, j] = S[b, (_RRA + j) * W + lane] + \
-                            S[b, (_RRB + j) * W + lane] * t + tab[j]
-                    rec_xy[i, slot, 0] = S[b, 6 * W + lane]
-                    rec_xy[i, slot, 1] = S[b, 7 * W + lane]
-                    for c in range(N_INPUTS):
-                        rec_req[i, slot, c] = S[b, (_RUREQ + c) * W + lane]
-                        rec_cmd[i, slot, c] = S[b, (_RUCMD + c) * W + lane]
-                    if end_slot[i] < 0 and S[b, _RALIVE * W + lane] == 0.0:
-                        end_slot[i] = slot
-            if k == n_ticks:
-                break
-            for jj in range(substeps):
-                _rk4_lanes(S, b, nl, h, limit, t + jj * h + h)
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
+                 substeps: int, h: float, limit: float, S: np.ndarray, G: tuple,
+                 table: np.ndarray, ref_k0: int, end_slot: np.ndarray, every: int,
+                 rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
+                 rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
+    """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) of block b."""
+    n_slots = rec_states.shape[1]
+    W = _W
+    tabulated = table.shape[0] > 0
+    nl = min(W, n - b * W)
+    for k in range(k0, min(k1, n_ticks + 1)):
+        t = k * dt
+        if tabulated:
+            row = k - ref_k0
+            tab = (table[row, 0], table[row, 1], table[row, 2], table[row, 3],
+                   table[row, 4], table[row, 5])
+        else:
+            tab = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        _sf_lanes(S, b, nl, t, tab, G)
+        slot = _record_slot(k, every, n_ticks, n_slots)
+        if slot >= 0:
+            for lane in range(nl):
+                i = b * W + lane
+                for j in range(N_STATES):
+                    rec_states[i, slot, j] = S[b, j * W + lane]
+                    rec_ref[i, slot, j] = S[b, (_RRA + j) * W + lane] + \
+                        S[b, (_RRB + j) * W + lane] * t + tab[j]
+                rec_xy[i, slot, 0] = S[b, 6 * W + lane]
+                rec_xy[i, slot, 1] = S[b, 7 * W + lane]
+                for c in range(N_INPUTS):
+                    rec_req[i, slot, c] = S[b, (_RUREQ + c) * W + lane]
+                    rec_cmd[i, slot, c] = S[b, (_RUCMD + c) * W + lane]
+                if end_slot[i] < 0 and S[b, _RALIVE * W + lane] == 0.0:
+                    end_slot[i] = slot
+        if k == n_ticks:
+            break
+        for jj in range(substeps):
+            _rk4_lanes(S, b, nl, h, limit, t + jj * h + h)
 
-    @njit(cache=True, fastmath=_FASTMATH, parallel=True, error_model="numpy")
-    def _block_kernel(k0: int, k1: int, n_ticks: int, n: int, dt: float, substeps: int,
-                      h: float, limit: float, S: np.ndarray, G: tuple, table: np.ndarray,
-                      ref_k0: int, end_slot: np.ndarray, every: int, rec_states: np.ndarray,
-                      rec_xy: np.ndarray, rec_cmd: np.ndarray, rec_req: np.ndarray,
-                      rec_ref: np.ndarray) -> None:
-        """_block_ticks for every block, blocks spread over the cores."""
-        for b in prange(S.shape[0]):
-            _block_ticks(b, k0, k1, n_ticks, n, dt, substeps, h, limit, S, G, table, ref_k0,
-                         end_slot, every, rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
+@njit(cache=True, fastmath=_FASTMATH, parallel=True, error_model="numpy")
+def _block_kernel(k0: int, k1: int, n_ticks: int, n: int, dt: float, substeps: int,
+                  h: float, limit: float, S: np.ndarray, G: tuple, table: np.ndarray,
+                  ref_k0: int, end_slot: np.ndarray, every: int, rec_states: np.ndarray,
+                  rec_xy: np.ndarray, rec_cmd: np.ndarray, rec_req: np.ndarray,
+                  rec_ref: np.ndarray) -> None:
+    """_block_ticks for every block, blocks spread over the cores."""
+    for b in prange(S.shape[0]):
+        _block_ticks(b, k0, k1, n_ticks, n, dt, substeps, h, limit, S, G, table, ref_k0,
+                     end_slot, every, rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
 
 
 # --------------------------------------------------------------------------- set-up
@@ -817,7 +650,7 @@ def _controller_arrays(code: int, controller: Any) -> dict[str, Any]:
             out.update(grid_phi=np.ascontiguousarray(phis, dtype=float),
                        grid_rate=np.ascontiguousarray(rates, dtype=float),
                        grid_index=np.ascontiguousarray(index, dtype=np.int64))
-    else:
+    elif code == _PID:
         out["cf"], out["ci"] = _pid_config(controller)
         out["n_state"] = _N_PID_STATE
     return out
@@ -865,34 +698,6 @@ def _actuator_arrays(code: int, act: Any, h: float, batch: int) -> tuple[np.ndar
         af[4] = 0.0 if act.levels is None else float(act.levels)
         ast[:, 2] = act.battery_voltage
     return af, ast
-
-
-def _write_back(code: int, controller: Any, cst: np.ndarray, act_code: int, act: Any,
-                ast: np.ndarray, latched: np.ndarray) -> None:
-    """Leave the controller and actuator in the state the plain path leaves them."""
-    if code == _SF and cst.shape[1]:
-        controller._z = cst.copy()
-    elif code == _PID:
-        bp = controller._balance_pid
-        bp.integral, bp.derivative = cst[:, _BI].copy(), cst[:, _BD].copy()
-        bp.previous_error, bp.primed = cst[:, _BPREV].copy(), cst[:, _BPRIMED] != 0
-        bp.saturated = cst[:, _BSAT] != 0
-        sp = controller._speed_pid
-        if sp is not None:
-            sp.integral, sp.derivative = cst[:, _SI].copy(), cst[:, _SD].copy()
-            sp.previous_error, sp.primed = cst[:, _SPREV].copy(), cst[:, _SPRIMED] != 0
-            sp.saturated = cst[:, _SSAT] != 0
-        if controller._switch is not None:
-            controller._switch.far = cst[:, _FAR] != 0
-            controller._switch.switch_count = cst[:, _COUNT].astype(int)
-            controller.gain_far = cst[:, _FAR] != 0
-        controller.tilt_reference = cst[:, _TILT].copy()
-    if act_code == _TORQUE and act.time_constant > 0.0:
-        act._tau = ast[:, :2].copy()
-    elif act_code == _PWM:
-        act._duty = latched.copy()
-        act._applied = ast[:, :2].copy()
-        act.supply_voltage = ast[:, 2].copy()
 
 
 def _block_reason(code: int, carr: dict[str, Any], act_code: int, act: Any, delay: int,
@@ -999,11 +804,7 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
     act_code, _ = _actuator_code(act)
     h = dt / substeps
     carr = _controller_arrays(code, controller)
-    cst = np.zeros((batch, max(carr["n_state"], 1)))
-    af, ast = _actuator_arrays(act_code, act, h, batch)
-    latched = np.zeros((batch, N_INPUTS))
     P = np.ascontiguousarray(model.param_vector()[None, :] if p is None else p, dtype=float)
-    CC = _plant_constants(model, P)
 
     ticks = eng.record_ticks(n_ticks, every)
     T = len(ticks)
@@ -1023,21 +824,6 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
     active = (~fallen0).astype(np.int64)
 
     n_d = len(disturbances)
-    d_start = np.array([dd.start for dd in disturbances], dtype=float)
-    d_end = np.array([dd.start + dd.duration for dd in disturbances], dtype=float)
-    d_vec = np.array([dd.vector for dd in disturbances], dtype=float).reshape(n_d, 3)
-    d_mag = np.zeros((n_d, 1))
-    if n_d:
-        sizes = {dd._mag.shape[0] for dd in disturbances}
-        width = batch if sizes - {1} else 1
-        for size in sizes - {1, batch}:
-            raise SimulationError(f"a disturbance with per-robot magnitudes has {size} "
-                                  f"values; the batch has {batch} robots")
-        d_mag = np.empty((n_d, width))
-        for m, dd in enumerate(disturbances):
-            d_mag[m] = np.broadcast_to(dd._mag, (width,))
-    pend = np.zeros((batch, max(delay, 1), N_INPUTS))
-    pend_pos = np.zeros(batch, dtype=np.int64)
 
     # the reference: constant, a ramp, or a callable tabulated chunk by chunk
     if reference is None or not callable(reference):
@@ -1065,13 +851,19 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
     if progress is not None:
         chunk = min(chunk, max(1, (n_ticks + 1) // 100))
 
-    blocks = _block_reason(code, carr, act_code, act, delay, n_d,
-                           ref_kind == 2 and width != 1) is None
-    if blocks:
-        S, G = _block_setup(model, code, carr, act_code, act, P, y, active, status,
-                            end_time, ref_kind, ref_a if ref_kind != 2 else None, ref_b,
-                            batch)
-        no_table = np.zeros((0, N_STATES))
+    if _block_reason(code, carr, act_code, act, delay, n_d,
+                     ref_kind == 2 and width != 1) is not None:
+        from twipkit.sim.engine.run import run as run_scalar
+
+        return run_scalar(model, controller, duration=duration, x0=x0, reference=reference,
+                          substeps=substeps, delay_ticks=delay_ticks, actuator=actuator,
+                          sensors=None, estimator=None, disturbances=disturbances,
+                          params=params, fall_limit=fall_limit, record_every=record_every,
+                          progress=progress, description=description)
+    S, G = _block_setup(model, code, carr, act_code, act, P, y, active, status,
+                        end_time, ref_kind, ref_a if ref_kind != 2 else None, ref_b,
+                        batch)
+    no_table = np.zeros((0, N_STATES))
     k0 = 0
     with np.errstate(all="ignore"):
         while k0 <= n_ticks:
@@ -1088,34 +880,19 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
                 ref_a, ref_k0 = table, k0
             else:
                 ref_k0 = 0
-            if blocks:
-                args = (k0, k1, n_ticks, batch, dt, substeps, h, limit, S, G,
-                        ref_a[:, 0] if ref_kind == 2 else no_table, ref_k0, end_slot, every,
-                        rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
-                if S.shape[0] == 1:   # one block: no thread launch (its latency is ms on
-                    _block_ticks(0, *args)   # a loaded machine)
-                else:
-                    _block_kernel(*args)
-                k0 = k1
-                if progress is not None:
-                    progress(min(k1, n_ticks), n_ticks)
-                continue
-            _kernel(k0, k1, n_ticks, dt, substeps, h, limit, model.input_unit == "V", y, P, CC,
-                    active, status, end_time, end_slot, ref_kind, ref_a, ref_b, ref_k0,
-                    code, cst, carr["K"], carr["Nr"], carr["x_op"], carr["u_op"],
-                    carr["Ki"], carr["int_idx"], carr["Ks"], carr["Ns"], carr["prem"],
-                    carr["grid_phi"], carr["grid_rate"], carr["grid_index"], carr["cf"],
-                    carr["ci"], act_code, ast, latched, af, delay, pend, pend_pos, d_start,
-                    d_end, d_vec, d_mag, every, rec_states, rec_xy, rec_cmd, rec_req,
-                    rec_ref)
+            args = (k0, k1, n_ticks, batch, dt, substeps, h, limit, S, G,
+                    ref_a[:, 0] if ref_kind == 2 else no_table, ref_k0, end_slot, every,
+                    rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
+            if S.shape[0] == 1:   # one block: no thread launch (its latency is ms on
+                _block_ticks(0, *args)   # a loaded machine)
+            else:
+                _block_kernel(*args)
             k0 = k1
             if progress is not None:
                 progress(min(k1, n_ticks), n_ticks)
-    if blocks:
-        rows = S.reshape(S.shape[0], -1, _W)
-        status = np.rint(rows[:, _RSTATUS].reshape(-1)[:batch]).astype(np.int64)
-        end_time = rows[:, _REND].reshape(-1)[:batch].copy()
-    _write_back(code, controller, cst, act_code, act, ast, latched)
+    rows = S.reshape(S.shape[0], -1, _W)
+    status = np.rint(rows[:, _RSTATUS].reshape(-1)[:batch]).astype(np.int64)
+    end_time = rows[:, _REND].reshape(-1)[:batch].copy()
 
     end_index = np.where(end_slot < 0, T - 1, end_slot)
     desc: dict[str, Any] = dict(description or {})
@@ -1129,5 +906,4 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
         commands=rec_cmd, requested=rec_req, references=rec_ref, measurements={},
         estimates={}, status=tuple(_STATUS[s] for s in status), end_time=end_time,
         end_index=end_index, input_unit=model.input_unit, dt=dt, record_every=every,
-        substeps=substeps, fall_limit=limit, description=desc,
-        kernel="compiled-block" if blocks else "compiled-scalar")
+        substeps=substeps, fall_limit=limit, description=desc, kernel="compiled-block")

@@ -47,3 +47,58 @@ STATUS: tuple[str, ...] = ("ok", "fallen", "diverged")
 """Status names by code (the same strings as :data:`twipkit.sim.result.STATUSES`)."""
 
 MAX_SUBSTEP = 1e-3           # s: default RK4 substep bound (DESIGN.md: <= 1 ms)
+
+# ----------------------------------------------------------------------------- law codes
+# plants
+PLANT_NONLINEAR, PLANT_LINEAR = 0, 1
+# controllers (state feedback, scheduled nearest / linear, PID family, LTI filter, table)
+CTRL_SF, CTRL_SCHED_NEAREST, CTRL_SCHED_LINEAR, CTRL_PID, CTRL_LTI, CTRL_PLAYBACK = range(6)
+# actuators
+ACT_IDEAL, ACT_TORQUE, ACT_PWM = 0, 1, 2
+# estimators: none (ideal sensing), the tilt-filter family, the linear observer (LQG)
+EST_NONE, EST_TILT, EST_OBSERVER = 0, 1, 2
+FILTER_DIRECT, FILTER_COMPLEMENTARY, FILTER_KALMAN = 0, 1, 2
+
+# ----------------------------------------------------------------------------- measurements
+# one row per robot, MEASUREMENT_NAMES order (twipkit.estimation.base)
+M_ACCEL_FORWARD, M_ACCEL_UP, M_GYRO_PITCH, M_GYRO_YAW, M_TILT, M_WHEEL_LEFT, \
+    M_WHEEL_RIGHT = range(7)
+N_MEAS = 7
+
+# ----------------------------------------------------------------------------- sensors
+S_ACC, S_GYRO, S_TILT, S_ENC = range(4)
+N_SENSOR_KINDS = 4
+SENSOR_KEYS: tuple[tuple[int, ...], ...] = (
+    (M_ACCEL_FORWARD, M_ACCEL_UP), (M_GYRO_PITCH, M_GYRO_YAW), (M_TILT,),
+    (M_WHEEL_LEFT, M_WHEEL_RIGHT))
+Z_SLOTS = (2, 4, 1, 0)      # standard normals per sample: accel (fwd, up); gyro (walk x2,
+#                             pitch, yaw); tilt; encoders none
+# config row SC[kind] (shared by the batch)
+SC_PRESENT, SC_PERIOD, SC_FAST = 0, 1, 2
+ACC_HEIGHT, ACC_BIAS_F, ACC_BIAS_U, ACC_RANGE = 3, 4, 5, 6
+GYRO_WALK, GYRO_TAU, GYRO_RANGE, GYRO_BIAS_P, GYRO_BIAS_Y = 3, 4, 5, 6, 7
+TILT_TAU, TILT_RANGE = 3, 4
+ENC_Q = 3
+SC_WIDTH = 8
+# per-robot sensor row SR
+SR_ACC_STD, SR_GYRO_STD, SR_TILT_STD, SR_ENC_R, SR_ENC_L, SR_G, SR_ALPHA = range(7)
+SR_WIDTH = 7
+# per-robot sensor state SS
+SS_NEXT_DUE = 0                    # 4 entries, one per kind
+SS_GYRO_BIAS = 4                   # 2
+SS_GYRO_STARTED = 6
+SS_GYRO_LP = 7                     # 2 low-pass blocks of 4 (y, previous input, time, primed)
+SS_TILT_LP = 15                    # 1 block of 4
+SS_WIDTH = 19
+
+# ----------------------------------------------------------------------------- estimators
+# config row EC
+EC_DT, EC_TILT_FROM_ACCEL, EC_FILTER, EC_A, EC_P0_ANGLE, EC_P0_BIAS, EC_Q_ANGLE, EC_Q_BIAS, \
+    EC_R_ANGLE, EC_YAW_GYRO, EC_ODOMETRY, EC_R, EC_L, EC_BETA = range(14)
+EC_WIDTH = 14
+# per-robot state ES (tilt family; the observer uses dx (6) then primed)
+ES_PRIMED, ES_PHI, ES_BIAS, ES_P00, ES_P01, ES_P10, ES_P11, ES_V, ES_YAWRATE, ES_PREV_MEAN, \
+    ES_PREV_PSI = range(11)
+ES_WIDTH = 11
+# observer output codes: the state index measured
+OUT_X, OUT_PSI, OUT_PSI_DOT, OUT_PHI, OUT_PHI_DOT = X, PSI, PSI_DOT, PHI, PHI_DOT

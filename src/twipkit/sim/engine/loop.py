@@ -388,15 +388,24 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
     if backend not in ("auto", "python"):
         raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
     if backend == "auto" and dt > 0:
-        from twipkit.sim.engine import compiled
+        from twipkit.sim.engine import compiled, run
 
-        if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
-                            estimator=estimator) is None:
-            return compiled.run(model, controller, duration=duration, x0=x0,
-                                reference=reference, substeps=n_sub, delay_ticks=delay_ticks,
-                                actuator=actuator, disturbances=disturbances, params=params,
-                                fall_limit=fall_limit, record_every=record_every,
-                                progress=progress, description=description)
+        if run.why_not(model, controller, actuator=actuator, sensors=sensors,
+                       estimator=estimator) is None:
+            if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
+                                estimator=estimator) is None:
+                # ideal sensing: the block kernel where it applies, else the tick kernel
+                return compiled.run(model, controller, duration=duration, x0=x0,
+                                    reference=reference, substeps=n_sub,
+                                    delay_ticks=delay_ticks, actuator=actuator,
+                                    disturbances=disturbances, params=params,
+                                    fall_limit=fall_limit, record_every=record_every,
+                                    progress=progress, description=description)
+            return run.run(model, controller, duration=duration, x0=x0, reference=reference,
+                           substeps=n_sub, delay_ticks=delay_ticks, actuator=actuator,
+                           sensors=sensors, estimator=estimator, disturbances=disturbances,
+                           params=params, fall_limit=fall_limit, record_every=record_every,
+                           progress=progress, description=description)
     dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
                                                           fall_limit, record_every)
     loop = _Loop(model, controller, dt=dt, x0=x0, reference=reference, delay=delay,

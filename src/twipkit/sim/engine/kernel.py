@@ -1,0 +1,283 @@
+"""The compiled tick loop: every robot's whole run in scalar code, one law code per part.
+
+:func:`tick_kernel` runs the tick order of :mod:`twipkit.sim.engine.loop` for ticks
+``k0 .. k1-1`` of every robot (``numba.prange`` over robots), dispatching on integer law
+codes (:mod:`twipkit.sim.engine.layout`): the plant (generated nonlinear equations or a
+published linear model), sensors (each at its own rate, faster than the controller too:
+sampled at RK4 substep boundaries, the controller reading the latest sample), the estimator,
+the controller, the computation delay, the actuator and the force disturbances. One kernel
+serves every combination (the codes are run-time values), so its machine code is compiled
+once and cached (``cache=True``) whatever the scenario. :mod:`twipkit.sim.engine.run`
+builds its arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from twipkit.sim.engine import laws
+from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.compiled import _actuate, _control, _record_slot, _rhs, _set_request
+from twipkit.sim.engine.laws import FASTMATH
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def plant_rhs(code: int, CC: np.ndarray, ic: int, A: np.ndarray, B: np.ndarray,
+              E: np.ndarray, y: np.ndarray, ul: float, ur: float, fb: float, fl: float,
+              fr: float, out: np.ndarray) -> None:
+    """``out = y'`` (8,) for one robot: the generated model (constants row ic of CC) or
+    the linear one."""
+    if code == L.PLANT_LINEAR:
+        laws.linear_rhs(A, B, E, y, ul, ur, fb, fl, fr, out)
+    else:
+        _rhs(CC, ic, y, ul, ur, fb, fl, fr, out)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def schedule(k0: int, k1: int, n_ticks: int, dt: float, substeps: int, h: float,
+             SC: np.ndarray, next_due: np.ndarray, counts: np.ndarray) -> None:
+    """Samples each sensor takes over ticks k0 .. k1-1 (``counts``), advancing
+    ``next_due``: the schedule :func:`tick_kernel` follows, for drawing noise ahead."""
+    for s in range(L.N_SENSOR_KINDS):
+        counts[s] = 0
+    for k in range(k0, min(k1, n_ticks + 1)):
+        t = k * dt
+        for s in range(L.N_SENSOR_KINDS):
+            if SC[s, L.SC_PRESENT] != 0.0:
+                now, next_due[s] = laws.due(t, next_due[s], SC[s, L.SC_PERIOD])
+                if now:
+                    counts[s] += 1
+        if k == n_ticks:
+            break
+        for jj in range(1, substeps):
+            tj = t + jj * h
+            for s in range(L.N_SENSOR_KINDS):
+                if SC[s, L.SC_PRESENT] != 0.0 and SC[s, L.SC_FAST] != 0.0:
+                    now, next_due[s] = laws.due(tj, next_due[s], SC[s, L.SC_PERIOD])
+                    if now:
+                        counts[s] += 1
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.ndarray,
+          sr: np.ndarray, ss: np.ndarray, rd: np.ndarray, z: np.ndarray, ZO: np.ndarray,
+          zc: np.ndarray) -> None:
+    """Sample the sensors due at ``t`` (only the fast ones at a substep boundary) into the
+    held readings ``rd``; ``zc`` counts each sensor's samples in this chunk (its normals
+    are ``z[ZO[s] + zc[s] * Z_SLOTS[s] ...]``)."""
+    for s in range(L.N_SENSOR_KINDS):
+        c = SC[s]
+        if c[L.SC_PRESENT] == 0.0 or (fast_only and c[L.SC_FAST] == 0.0):
+            continue
+        now, ss[L.SS_NEXT_DUE + s] = laws.due(t, ss[L.SS_NEXT_DUE + s], c[L.SC_PERIOD])
+        if not now:
+            continue
+        if s == L.S_ACC:
+            zb = ZO[s] + zc[s] * 2
+            f, u = laws.accelerometer(y, xdot, c, sr[L.SR_G], sr[L.SR_ALPHA],
+                                      sr[L.SR_ACC_STD], z[zb], z[zb + 1])
+            rd[L.M_ACCEL_FORWARD] = f
+            rd[L.M_ACCEL_UP] = u
+        elif s == L.S_GYRO:
+            p, w = laws.gyro(t, y, c, ss, sr[L.SR_GYRO_STD], z, ZO[s] + zc[s] * 4)
+            rd[L.M_GYRO_PITCH] = p
+            rd[L.M_GYRO_YAW] = w
+        elif s == L.S_TILT:
+            rd[L.M_TILT] = laws.tilt_sensor(t, y, c, ss, sr[L.SR_ALPHA], sr[L.SR_TILT_STD],
+                                            z[ZO[s] + zc[s]])
+        else:
+            left, right = laws.encoders(y, c[L.ENC_Q], sr[L.SR_ENC_R], sr[L.SR_ENC_L])
+            rd[L.M_WHEEL_LEFT] = left
+            rd[L.M_WHEEL_RIGHT] = right
+        zc[s] += 1
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _force(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.ndarray,
+           col: int, t_mid: float, f: np.ndarray) -> None:
+    f[0] = 0.0
+    f[1] = 0.0
+    f[2] = 0.0
+    for m in range(d_start.shape[0]):
+        if d_start[m] <= t_mid < d_end[m]:
+            mag = d_mag[m, col]
+            f[0] = f[0] + mag * d_vec[m, 0]
+            f[1] = f[1] + mag * d_vec[m, 1]
+            f[2] = f[2] + mag * d_vec[m, 2]
+
+
+@njit(cache=True, fastmath=FASTMATH, parallel=True, error_model="numpy")
+def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B, E,
+                active, status, end_time, end_slot, ref_a, ref_b, ref_k0,
+                cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem, grid_phi, grid_rate,
+                grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx,
+                Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
+                d_vec, d_mag, SC, SR, SS, RD, Z, ZO, EC, ES, outputs, Ad, Bd, Cm, Kg,
+                ox_op, ou_op, u_prev_cmd, u_prev_app, rec_states, rec_xy, rec_cmd,
+                rec_req, rec_ref, rec_meas, rec_est):
+    """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of every robot.
+
+    ``ints``: the law codes and switches (:mod:`twipkit.sim.engine.run`, ``_INT_*``).
+    """
+    plant, voltage, ref_kind, ctrl, act, delay, est = ints[0], ints[1] != 0, ints[2], \
+        ints[3], ints[4], ints[5], ints[6]
+    sensors, need_xdot, fast, every, record_meas = ints[7] != 0, ints[8] != 0, \
+        ints[9] != 0, ints[10], ints[11] != 0
+    n = y_all.shape[0]
+    n_slots = rec_states.shape[1]
+    s_p = 1 if P.shape[0] > 1 else 0
+    s_c = 1 if CC.shape[0] > 1 else 0
+    s_a = 1 if ref_a.shape[1] > 1 else 0
+    s_b = 1 if ref_b.shape[1] > 1 else 0
+    s_d = 1 if d_mag.shape[1] > 1 else 0
+    s_t = 1 if table.shape[0] > 1 else 0
+    for i in prange(n):
+        p = P[i * s_p]
+        ic = i * s_c
+        y = y_all[i].copy()
+        ynew = np.empty(L.N_Y)
+        tmp = np.empty(L.N_Y)
+        k1v = np.empty(L.N_Y)
+        k2v = np.empty(L.N_Y)
+        k3v = np.empty(L.N_Y)
+        k4v = np.empty(L.N_Y)
+        xdot = np.zeros(L.N_Y)
+        x = np.empty(L.N_STATES)
+        r = np.empty(L.N_STATES)
+        u_req = np.empty(L.N_INPUTS)
+        u_cmd = np.empty(L.N_INPUTS)
+        u = np.empty(L.N_INPUTS)
+        f = np.zeros(3)
+        zc = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
+        lat = latched[i]
+        st = cst[i]
+        ac = ast[i]
+        upa = u_prev_app[i]
+        upc = u_prev_cmd[i]
+        rd = RD[i]
+        z = Z[i]
+        alive = active[i] != 0
+        for k in range(k0, min(k1, n_ticks + 1)):
+            t = k * dt
+            # sensors at the tick (the derivative under the input held before it)
+            if sensors:
+                if need_xdot:
+                    _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0), f)
+                    plant_rhs(plant, CC, ic, A, B, E, y, upa[0], upa[1], f[0], f[1], f[2],
+                              xdot)
+                sense(t, False, y, xdot, SC, SR[i], SS[i], rd, z, ZO, zc)
+            # the observation
+            if est == L.EST_TILT:
+                laws.tilt_odometry(rd, EC, ES[i], x)
+            elif est == L.EST_OBSERVER:
+                laws.linear_observer(rd, upc, EC, outputs, Ad, Bd, Cm, Kg, ox_op, ou_op,
+                                     ES[i], x)
+            else:
+                for j in range(L.N_STATES):
+                    x[j] = y[j]
+            # the reference
+            ia = i * s_a
+            if ref_kind == 1:
+                ib = i * s_b
+                for j in range(L.N_STATES):
+                    r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
+            else:
+                row = k - ref_k0 if ref_kind == 2 else 0
+                for j in range(L.N_STATES):
+                    r[j] = ref_a[row, ia, j]
+            # the controller
+            if ctrl == L.CTRL_LTI:
+                laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain,
+                                    yaw_idx, Wt, x_op, u_op, st, u_req)
+            elif ctrl == L.CTRL_PLAYBACK:
+                laws.playback(table, i * s_t, k - table_k0, u_req)
+            else:
+                _control(ctrl, x, r, st, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
+                         grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
+            # computation delay
+            if delay:
+                pos = pend_pos[i]
+                u_cmd[0] = pend[i, pos, 0]
+                u_cmd[1] = pend[i, pos, 1]
+                pend[i, pos, 0] = u_req[0]
+                pend[i, pos, 1] = u_req[1]
+                pend_pos[i] = (pos + 1) % delay
+            else:
+                u_cmd[0] = u_req[0]
+                u_cmd[1] = u_req[1]
+            _set_request(act, u_cmd, af, lat)
+            slot = _record_slot(k, every, n_ticks, n_slots)
+            if slot >= 0:
+                for j in range(L.N_STATES):
+                    rec_states[i, slot, j] = y[j]
+                    rec_ref[i, slot, j] = r[j]
+                rec_xy[i, slot, 0] = y[6]
+                rec_xy[i, slot, 1] = y[7]
+                rec_req[i, slot, 0] = u_req[0]
+                rec_req[i, slot, 1] = u_req[1]
+                if record_meas:
+                    for j in range(L.N_MEAS):
+                        rec_meas[i, slot, j] = rd[j]
+                    for j in range(L.N_STATES):
+                        rec_est[i, slot, j] = x[j]
+                if end_slot[i] < 0 and not alive:
+                    end_slot[i] = slot
+            if k == n_ticks:
+                if slot >= 0:
+                    _actuate(act, voltage, y, lat, ac, af, p, u)
+                    rec_cmd[i, slot, 0] = u[0]
+                    rec_cmd[i, slot, 1] = u[1]
+                break
+            for jj in range(substeps):
+                t_j = t + jj * h
+                _actuate(act, voltage, y, lat, ac, af, p, u)
+                if jj == 0 and slot >= 0:
+                    rec_cmd[i, slot, 0] = u[0]
+                    rec_cmd[i, slot, 1] = u[1]
+                upa[0] = u[0]
+                upa[1] = u[1]
+                if alive:
+                    _force(d_start, d_end, d_vec, d_mag, i * s_d, t_j + 0.5 * h, f)
+                    # classical RK4, the same operations as plant.rk4_step
+                    plant_rhs(plant, CC, ic, A, B, E, y, u[0], u[1], f[0], f[1], f[2], k1v)
+                    for j in range(L.N_Y):
+                        tmp[j] = y[j] + (0.5 * h) * k1v[j]
+                    plant_rhs(plant, CC, ic, A, B, E, tmp, u[0], u[1], f[0], f[1], f[2], k2v)
+                    for j in range(L.N_Y):
+                        tmp[j] = y[j] + (0.5 * h) * k2v[j]
+                    plant_rhs(plant, CC, ic, A, B, E, tmp, u[0], u[1], f[0], f[1], f[2], k3v)
+                    for j in range(L.N_Y):
+                        tmp[j] = y[j] + h * k3v[j]
+                    plant_rhs(plant, CC, ic, A, B, E, tmp, u[0], u[1], f[0], f[1], f[2], k4v)
+                    finite = True
+                    for j in range(L.N_Y):
+                        ynew[j] = y[j] + (h / 6.0) * (k1v[j] + 2.0 * (k2v[j] + k3v[j])
+                                                      + k4v[j])
+                        if not math.isfinite(ynew[j]):
+                            finite = False
+                    if not finite:
+                        alive = False
+                        status[i] = L.DIVERGED
+                        end_time[i] = t_j + h
+                    else:
+                        if abs(ynew[L.PHI]) > limit:
+                            alive = False
+                            status[i] = L.FALLEN
+                            end_time[i] = t_j + h
+                        for j in range(L.N_Y):
+                            y[j] = ynew[j]
+                # a sensor faster than the controller samples at substep boundaries
+                if fast and jj + 1 < substeps:
+                    if need_xdot:
+                        plant_rhs(plant, CC, ic, A, B, E, y, u[0], u[1], f[0], f[1], f[2],
+                                  xdot)
+                    sense(t + (jj + 1) * h, True, y, xdot, SC, SR[i], SS[i], rd, z, ZO,
+                          zc)
+            upc[0] = u_cmd[0]
+            upc[1] = u_cmd[1]
+        active[i] = 1 if alive else 0
+        for j in range(L.N_Y):
+            y_all[i, j] = y[j]

@@ -1,0 +1,361 @@
+"""The per-tick laws of sensors, estimators, LTI controllers and linear plants, compiled.
+
+Each law is a numba function over one robot's plain arrays: its parameters (a row of
+floats laid out by the offsets in :mod:`twipkit.sim.engine.layout`) and its state (a row it
+updates in place). The compiled tick loop (:mod:`twipkit.sim.engine.kernel`) calls them;
+the Python classes in :mod:`twipkit.sim.sensors`, :mod:`twipkit.estimation` and
+:mod:`twipkit.control.youla` describe the law and produce these arrays.
+
+Sensors (one of each kind at most, :class:`~twipkit.sim.sensors.SensorSuite` rules):
+
+* sampling schedule (:func:`due`): a sensor samples at the first tick (or, for a sensor
+  faster than the controller, the first RK4 substep boundary) at or after each due time,
+  the due times ``t0 + m / rate_hz``; between samples its reading is held, and the
+  controller's tick reads the latest sample (decimation, no averaging);
+* :func:`accelerometer`, :func:`gyro`, :func:`tilt_sensor`, :func:`encoders`: the models of
+  :mod:`twipkit.sim.sensors` (its docstrings state the equations); noise enters as
+  ``std * z`` with ``z`` a standard normal drawn in Python from the sensor's stream, ahead
+  of the compiled ticks, in the order the sensor's docstring fixes.
+
+Estimators: :func:`tilt_odometry` (complementary, direct, Kalman tilt with gyro bias; wheel
+odometry), :func:`linear_observer` (the steady-state Kalman filter of LQG).
+
+Controllers: :func:`lti_controller` (a discrete state-space filter: the Q-parameterised
+controller of the Q-parameterisation paper (2016), or any LTI law in that form),
+:func:`playback` (a command table).
+
+Plant: :func:`linear_rhs` (``A x + B u + E d`` of a published linear model).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from twipkit.sim.engine import layout as L
+
+FASTMATH = {"nsz", "arcp", "contract", "afn"}
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def clip(x: float, lo: float, hi: float) -> float:
+    """min(max(x, lo), hi)."""
+    return min(max(x, lo), hi)
+
+
+# --------------------------------------------------------------------------- sampling
+@njit(cache=True, fastmath=FASTMATH)
+def due(t: float, next_due: float, period: float) -> tuple[bool, float]:
+    """(sample now?, the next due time) at time ``t`` (s) for a sensor of ``period`` s.
+
+    ``next_due = -inf`` before the first sample: the first sample is at the first point
+    offered. Several due times may pass between points (a period that is not a multiple of
+    the points' spacing); they are skipped, never bunched.
+    """
+    eps = 1e-9 * period
+    if t >= next_due - eps:
+        nd = t if next_due == -math.inf else next_due
+        nd += period
+        while nd <= t + eps:
+            nd += period
+        return True, nd
+    return False, next_due
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def lowpass(t: float, u: float, st: np.ndarray, base: int, tau: float) -> float:
+    """First-order low-pass ``tau y' = u - y`` exact for an input linear between samples
+    (first-order hold), starting settled on the first sample; ``tau = 0``: none.
+
+    State ``st[base:base+4]``: y, the previous input, the previous time, primed (0/1).
+    """
+    if tau == 0.0 or st[base + 3] == 0.0:
+        y = u
+    else:
+        step = t - st[base + 2]
+        a = math.exp(-step / tau)
+        y0, u0 = st[base], st[base + 1]
+        y = a * y0 + (1.0 - a) * u0 + (u - u0) * (1.0 - tau * (1.0 - a) / step)
+    st[base] = y
+    st[base + 1] = u
+    st[base + 2] = t
+    st[base + 3] = 1.0
+    return y
+
+
+# --------------------------------------------------------------------------- sensors
+@njit(cache=True, fastmath=FASTMATH)
+def accelerometer(x: np.ndarray, xdot: np.ndarray, c: np.ndarray, g: float, alpha: float,
+                  std: float, z0: float, z1: float) -> tuple[float, float]:
+    """Specific force (forward, up) in body axes, m/s^2, with bias, noise and range.
+
+    ``c``: the sensor's config row (layout.ACC_*). ``xdot`` is the state derivative.
+    """
+    h = c[L.ACC_HEIGHT]
+    w, psi, phi, pd = x[L.PSI_DOT], x[L.PSI], x[L.PHI], x[L.PHI_DOT]
+    s, co = math.sin(phi), math.cos(phi)
+    a_f = xdot[L.V] + h * (xdot[L.PHI_DOT] * co - (pd * pd + w * w) * s)
+    a_u = -h * (xdot[L.PHI_DOT] * s + pd * pd * co)
+    f_f = a_f + g * math.sin(alpha) * math.cos(psi)
+    f_u = a_u + g * math.cos(alpha)
+    fwd = f_f * co - f_u * s + c[L.ACC_BIAS_F] + std * z0
+    up = f_f * s + f_u * co + c[L.ACC_BIAS_U] + std * z1
+    rng = c[L.ACC_RANGE]
+    return clip(fwd, -rng, rng), clip(up, -rng, rng)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def gyro(t: float, x: np.ndarray, c: np.ndarray, st: np.ndarray, std: float,
+         z: np.ndarray, zb: int) -> tuple[float, float]:
+    """(pitch, yaw) rates, rad/s: low-passed body rates plus bias (a random walk) and noise.
+
+    State ``st``: layout.SS_GYRO_* (bias pitch/yaw, started, two low-pass states). Normals
+    at ``z[zb:zb+4]``: the walk's two steps, then pitch and yaw noise.
+    """
+    if st[L.SS_GYRO_STARTED] != 0.0:
+        walk = c[L.GYRO_WALK]
+        st[L.SS_GYRO_BIAS] += walk * z[zb]
+        st[L.SS_GYRO_BIAS + 1] += walk * z[zb + 1]
+    st[L.SS_GYRO_STARTED] = 1.0
+    tau = c[L.GYRO_TAU]
+    p = lowpass(t, x[L.PHI_DOT], st, L.SS_GYRO_LP, tau)
+    y = lowpass(t, x[L.PSI_DOT] * math.cos(x[L.PHI]), st, L.SS_GYRO_LP + 4, tau)
+    pitch = p + st[L.SS_GYRO_BIAS] + std * z[zb + 2]
+    yaw = y + st[L.SS_GYRO_BIAS + 1] + std * z[zb + 3]
+    rng = c[L.GYRO_RANGE]
+    return clip(pitch, -rng, rng), clip(yaw, -rng, rng)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def tilt_sensor(t: float, x: np.ndarray, c: np.ndarray, st: np.ndarray, alpha: float,
+                std: float, z0: float) -> float:
+    """Inclinometer reading, rad: low-passed tilt from the true vertical, noise, range."""
+    phi, psi = x[L.PHI], x[L.PSI]
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    up_f = -ca * math.sin(phi) + sa * math.cos(psi) * math.cos(phi)
+    up_u = ca * math.cos(phi) + sa * math.cos(psi) * math.sin(phi)
+    y = lowpass(t, math.atan2(-up_f, up_u), st, L.SS_TILT_LP, c[L.TILT_TAU])
+    rng = c[L.TILT_RANGE]
+    return clip(y + std * z0, -rng, rng)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def encoders(x: np.ndarray, q: float, R: float, half: float) -> tuple[float, float]:
+    """Wheel angles relative to the body, rad, quantised down to whole counts of ``q``."""
+    left = (x[L.X] - half * x[L.PSI]) / R - x[L.PHI]
+    right = (x[L.X] + half * x[L.PSI]) / R - x[L.PHI]
+    return math.floor(left / q) * q, math.floor(right / q) * q
+
+
+# --------------------------------------------------------------------------- estimators
+@njit(cache=True, fastmath=FASTMATH)
+def tilt_odometry(m: np.ndarray, c: np.ndarray, st: np.ndarray, out: np.ndarray) -> None:
+    """The tilt-filter estimators: ``out`` (6,) from the readings ``m`` (layout.M_*).
+
+    Config ``c`` (layout.EC_*): the filter (complementary, direct, Kalman tilt), the tilt
+    source, odometry on/off, yaw rate source; state ``st`` (layout.ES_*).
+    """
+    dt = c[L.EC_DT]
+    if c[L.EC_TILT_FROM_ACCEL] != 0.0:
+        angle = math.atan2(-m[L.M_ACCEL_FORWARD], m[L.M_ACCEL_UP])
+    else:
+        angle = m[L.M_TILT]
+    rate = m[L.M_GYRO_PITCH]
+    kind = c[L.EC_FILTER]
+    if kind == L.FILTER_COMPLEMENTARY:
+        a = c[L.EC_A]
+        if st[L.ES_PRIMED] != 0.0:
+            phi = a * (st[L.ES_PHI] + rate * dt) + (1.0 - a) * angle
+        else:
+            phi = angle
+        phi_dot = rate
+    elif kind == L.FILTER_KALMAN:
+        if st[L.ES_PRIMED] == 0.0:
+            phi, bias = angle, 0.0
+            st[L.ES_P00] = c[L.EC_P0_ANGLE]
+            st[L.ES_P01] = 0.0
+            st[L.ES_P10] = 0.0
+            st[L.ES_P11] = c[L.EC_P0_BIAS]
+        else:
+            bias = st[L.ES_BIAS]
+            pred = st[L.ES_PHI] + dt * (rate - bias)
+            p00, p01, p10, p11 = st[L.ES_P00], st[L.ES_P01], st[L.ES_P10], st[L.ES_P11]
+            # P = F P F^T + Q with F = [[1, -dt], [0, 1]]
+            a00 = p00 - dt * p10
+            a01 = p01 - dt * p11
+            q00 = (a00 - dt * a01) + c[L.EC_Q_ANGLE]
+            q01 = a01
+            q10 = p10 - dt * p11
+            q11 = p11 + c[L.EC_Q_BIAS]
+            s = q00 + c[L.EC_R_ANGLE]
+            g0 = q00 / s
+            g1 = q10 / s
+            innovation = angle - pred
+            phi = pred + g0 * innovation
+            bias = bias + g1 * innovation
+            st[L.ES_P00] = q00 - g0 * q00
+            st[L.ES_P01] = q01 - g0 * q01
+            st[L.ES_P10] = q10 - g1 * q00
+            st[L.ES_P11] = q11 - g1 * q01
+        st[L.ES_BIAS] = bias
+        phi_dot = rate - bias
+    else:   # direct: as read
+        phi = angle
+        phi_dot = rate
+    st[L.ES_PHI] = phi
+    primed = st[L.ES_PRIMED] != 0.0
+    st[L.ES_PRIMED] = 1.0
+    for j in range(6):
+        out[j] = 0.0
+    out[L.PHI] = phi
+    out[L.PHI_DOT] = phi_dot
+    yaw_gyro = c[L.EC_YAW_GYRO] != 0.0
+    if c[L.EC_ODOMETRY] != 0.0:
+        R, half, beta = c[L.EC_R], c[L.EC_L], c[L.EC_BETA]
+        wl, wr = m[L.M_WHEEL_LEFT], m[L.M_WHEEL_RIGHT]
+        mean = 0.5 * R * (wl + wr)
+        psi = R / (2.0 * half) * (wr - wl)
+        raw_v = ((mean - st[L.ES_PREV_MEAN]) / dt if primed else 0.0) + R * phi_dot
+        raw_w = (psi - st[L.ES_PREV_PSI]) / dt if primed else 0.0
+        v = st[L.ES_V] + beta * (raw_v - st[L.ES_V]) if primed else raw_v
+        w = st[L.ES_YAWRATE] + beta * (raw_w - st[L.ES_YAWRATE]) if primed else raw_w
+        st[L.ES_V] = v
+        st[L.ES_YAWRATE] = w
+        st[L.ES_PREV_MEAN] = mean
+        st[L.ES_PREV_PSI] = psi
+        out[L.X] = mean + R * phi
+        out[L.V] = v
+        out[L.PSI] = psi
+        out[L.PSI_DOT] = m[L.M_GYRO_YAW] if yaw_gyro else w
+    elif yaw_gyro:
+        out[L.PSI_DOT] = m[L.M_GYRO_YAW]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def linear_observer(m: np.ndarray, u_prev: np.ndarray, c: np.ndarray, outputs: np.ndarray,
+                    Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, K: np.ndarray,
+                    x_op: np.ndarray, u_op: np.ndarray, st: np.ndarray, out: np.ndarray
+                    ) -> None:
+    """Steady-state Kalman filter on a linear model (predictor-corrector, the ``u`` held
+    over the last tick); state ``st``: dx (6), then primed."""
+    p = outputs.shape[0]
+    y = np.empty(p)
+    R, half = c[L.EC_R], c[L.EC_L]
+    for r in range(p):
+        code = outputs[r]
+        if code == L.OUT_X:
+            y[r] = 0.5 * R * (m[L.M_WHEEL_LEFT] + m[L.M_WHEEL_RIGHT])
+        elif code == L.OUT_PSI:
+            y[r] = R / (2.0 * half) * (m[L.M_WHEEL_RIGHT] - m[L.M_WHEEL_LEFT])
+        elif code == L.OUT_PHI_DOT:
+            y[r] = m[L.M_GYRO_PITCH]
+        elif code == L.OUT_PSI_DOT:
+            y[r] = m[L.M_GYRO_YAW]
+        elif c[L.EC_TILT_FROM_ACCEL] != 0.0:
+            y[r] = math.atan2(-m[L.M_ACCEL_FORWARD], m[L.M_ACCEL_UP])
+        else:
+            y[r] = m[L.M_TILT]
+    prior = np.empty(6)
+    if st[6] != 0.0:
+        for i in range(6):
+            acc = 0.0
+            for j in range(6):
+                acc += st[j] * Ad[i, j]
+            for j in range(2):
+                acc += (u_prev[j] - u_op[j]) * Bd[i, j]
+            prior[i] = acc
+    else:
+        for i in range(6):
+            prior[i] = st[i]
+        st[6] = 1.0
+    innov = np.empty(p)
+    for r in range(p):
+        cx = 0.0
+        cp = 0.0
+        for j in range(6):
+            cx += C[r, j] * x_op[j]
+            cp += prior[j] * C[r, j]
+        innov[r] = y[r] - cx - cp
+    for i in range(6):
+        acc = 0.0
+        for r in range(p):
+            acc += innov[r] * K[i, r]
+        st[i] = prior[i] + acc
+        out[i] = st[i] + x_op[i]
+
+
+# --------------------------------------------------------------------------- controllers
+@njit(cache=True, fastmath=FASTMATH)
+def lti_controller(x: np.ndarray, r: np.ndarray, Ak: np.ndarray, Bk: np.ndarray,
+                   Ck: np.ndarray, Dk: np.ndarray, e_idx: np.ndarray, init_idx: np.ndarray,
+                   yaw_gain: np.ndarray, yaw_idx: np.ndarray, W: np.ndarray,
+                   x_op: np.ndarray, u_op: np.ndarray, st: np.ndarray, u: np.ndarray) -> None:
+    """A discrete state-space controller: ``e = x[e_idx] - r[e_idx]``, ``w_c = Ck xk + Dk
+    e``, ``xk <- Ak xk + Bk e``, ``w_d = -yaw_gain (x - r)[yaw_idx]``, ``u = u_op + W [w_c,
+    w_d]``. State ``st``: xk, then a flag: 1 until the first tick, which starts
+    ``xk[:len(init_idx)]`` at ``(x - x_op)[init_idx]`` (a bumpless start) when init_idx
+    is not empty."""
+    nk = Ak.shape[0]
+    ne = e_idx.shape[0]
+    if st[nk] != 0.0:
+        for j in range(init_idx.shape[0]):
+            st[j] = x[init_idx[j]] - x_op[init_idx[j]]
+        st[nk] = 0.0
+    e = np.empty(ne)
+    for j in range(ne):
+        e[j] = x[e_idx[j]] - r[e_idx[j]]
+    nc = Ck.shape[0]
+    w = np.empty(nc + yaw_gain.shape[0])
+    for i in range(nc):
+        acc = 0.0
+        for j in range(nk):
+            acc += st[j] * Ck[i, j]
+        for j in range(ne):
+            acc += e[j] * Dk[i, j]
+        w[i] = acc
+    xn = np.empty(nk)
+    for i in range(nk):
+        acc = 0.0
+        for j in range(nk):
+            acc += st[j] * Ak[i, j]
+        for j in range(ne):
+            acc += e[j] * Bk[i, j]
+        xn[i] = acc
+    for i in range(nk):
+        st[i] = xn[i]
+    for i in range(yaw_gain.shape[0]):
+        acc = 0.0
+        for j in range(yaw_idx.shape[0]):
+            acc += (x[yaw_idx[j]] - r[yaw_idx[j]]) * yaw_gain[i, j]
+        w[nc + i] = -acc
+    for c in range(2):
+        acc = 0.0
+        for j in range(w.shape[0]):
+            acc += w[j] * W[c, j]
+        u[c] = u_op[c] + acc
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def playback(table: np.ndarray, row: int, k: int, u: np.ndarray) -> None:
+    """Row ``k`` of a command table (the last row past the end)."""
+    kk = min(max(k, 0), table.shape[1] - 1)
+    u[0] = table[row, kk, 0]
+    u[1] = table[row, kk, 1]
+
+
+# --------------------------------------------------------------------------- plant
+@njit(cache=True, fastmath=FASTMATH)
+def linear_rhs(A: np.ndarray, B: np.ndarray, E: np.ndarray, y: np.ndarray, ul: float,
+               ur: float, fb: float, fl: float, fr: float, out: np.ndarray) -> None:
+    """``x' = A x + B u + E d`` for a published linear model, then X', Y'."""
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += y[j] * A[i, j]
+        acc += ul * B[i, 0] + ur * B[i, 1]
+        acc += fb * E[i, 0] + fl * E[i, 1] + fr * E[i, 2]
+        out[i] = acc
+    out[6] = y[1] * math.cos(y[2])
+    out[7] = y[1] * math.sin(y[2])

@@ -1,0 +1,541 @@
+"""Set-up of the compiled tick loop: law objects to arrays, noise drawn ahead, chunks.
+
+:func:`why_not` says whether the compiled engine runs a configuration (None) or why not (a
+law it has no compiled form of: a user's own controller, estimator, sensor or actuator
+class, or an option without a compiled form); :func:`run` runs it and returns the
+:class:`~twipkit.sim.result.SimResult`. The numbers agree with the numpy loop of
+:mod:`twipkit.sim.engine.loop` to rounding (tests/test_engine_conformance.py states the
+bounds).
+
+Random streams: every noisy sensor's standard normals are drawn here, in Python, from the
+sensor's own stream (one stream for the batch, or one per robot: :mod:`twipkit.sim.sensors`)
+in exactly the order its numpy model consumes them, a chunk of ticks at a time, and passed
+to the kernel. So a run is reproducible bit for bit from its seeds, and with per-robot
+seeds robot i's noise does not depend on the batch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from twipkit.errors import SimulationError
+from twipkit.sim.engine import compiled as C
+from twipkit.sim.engine import layout as L
+from twipkit.sim.engine import setup
+from twipkit.sim.result import SimResult
+
+__all__ = ["run", "why_not"]
+
+_STATE_NAMES = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
+_MEAS_NAMES = ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "tilt", "wheel_left",
+               "wheel_right")
+_CHUNK_VALUES = 2 ** 22     # most standard normals held for one chunk of ticks (32 MiB)
+
+
+# --------------------------------------------------------------------------- law codes
+def _controller_code(controller: Any) -> tuple[int | None, str]:
+    from twipkit.control.playback import CommandPlayback
+    from twipkit.control.youla import QParamController
+
+    for cls, code in ((QParamController, L.CTRL_LTI), (CommandPlayback, L.CTRL_PLAYBACK)):
+        if isinstance(controller, cls):
+            kind = type(controller)
+            if kind.step is not cls.step or kind.reset is not cls.reset:
+                return None, f"{kind.__name__} overrides step/reset"
+            return code, ""
+    return C._controller_code(controller)
+
+
+def _sensor_kind(sensor: Any) -> tuple[int | None, str]:
+    from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
+
+    for cls, code in ((Accelerometer, L.S_ACC), (Gyro, L.S_GYRO), (TiltSensor, L.S_TILT),
+                      (WheelEncoders, L.S_ENC)):
+        if type(sensor) is cls:
+            return code, ""
+    return None, f"sensor {type(sensor).__name__} is not compiled"
+
+
+def _estimator_code(estimator: Any) -> tuple[int | None, int, str]:
+    from twipkit.estimation.complementary import ComplementaryEstimator
+    from twipkit.estimation.direct import DirectEstimator
+    from twipkit.estimation.kalman import KalmanTiltEstimator, LinearKalmanObserver
+
+    if estimator is None:
+        return L.EST_NONE, 0, ""
+    for cls, code, filt in ((ComplementaryEstimator, L.EST_TILT, L.FILTER_COMPLEMENTARY),
+                            (DirectEstimator, L.EST_TILT, L.FILTER_DIRECT),
+                            (KalmanTiltEstimator, L.EST_TILT, L.FILTER_KALMAN),
+                            (LinearKalmanObserver, L.EST_OBSERVER, 0)):
+        if type(estimator) is cls:
+            return code, filt, ""
+    return None, 0, f"estimator {type(estimator).__name__} is not compiled"
+
+
+def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any = None,
+            estimator: Any = None) -> str | None:
+    """Why the compiled engine cannot run a configuration; None when it can.
+
+    Parameters
+    ----------
+    model, controller, actuator, sensors, estimator
+        As given to :func:`~twipkit.sim.engine.simulate`.
+
+    Returns
+    -------
+    str or None
+        A short reason naming the law (``"controller MyController is not compiled"``, ...).
+    """
+    from twipkit.model.dynamics import LinearPlant, TwipModel
+
+    if not isinstance(model, (TwipModel, LinearPlant)):
+        return f"plant {type(model).__name__} is not compiled"
+    code, reason = _controller_code(controller)
+    if code is None:
+        return reason
+    code, reason = C._actuator_code(actuator)
+    if code is None:
+        return reason
+    if isinstance(model, LinearPlant) and code == L.ACT_PWM:
+        return "a PWM driver on a published linear plant (no motor model)"
+    suite = setup.suite(sensors)
+    if suite is not None:
+        for sensor in suite.sensors:
+            kind, reason = _sensor_kind(sensor)
+            if kind is None:
+                return reason
+    code, _, reason = _estimator_code(estimator)
+    if code is None:
+        return reason
+    return None
+
+
+# --------------------------------------------------------------------------- controllers
+def _lti_arrays(code: int, controller: Any, batch: int) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "Ak": np.zeros((0, 0)), "Bk": np.zeros((0, 0)), "Ck": np.zeros((0, 0)),
+        "Dk": np.zeros((0, 0)), "e_idx": np.zeros(0, dtype=np.int64),
+        "init_idx": np.zeros(0, dtype=np.int64), "yaw_gain": np.zeros((0, 0)),
+        "yaw_idx": np.zeros(0, dtype=np.int64), "Wt": np.zeros((2, 0)),
+        "table": np.zeros((1, 1, 2)), "n_state": 0}
+    if code == L.CTRL_LTI:
+        from twipkit.control.youla import DRIVE_INDEX, WHEEL_TRANSFORM, YAW_INDEX
+
+        d = controller.design
+        f = np.ascontiguousarray
+        out.update(Ak=f(d.Ak, dtype=float), Bk=f(d.Bk, dtype=float),
+                   Ck=f(d.Ck, dtype=float), Dk=f(d.Dk, dtype=float),
+                   e_idx=np.asarray(controller._out, dtype=np.int64),
+                   init_idx=np.asarray(DRIVE_INDEX if controller.initial_estimate ==
+                                       "observation" else [], dtype=np.int64),
+                   yaw_gain=f(np.atleast_2d(d.yaw_gain), dtype=float),
+                   yaw_idx=np.asarray(YAW_INDEX, dtype=np.int64),
+                   Wt=f(WHEEL_TRANSFORM, dtype=float), n_state=d.Ak.shape[0] + 1)
+    elif code == L.CTRL_PLAYBACK:
+        out["table"] = controller.table
+    return out
+
+
+def _controller_setup(code: int, controller: Any, batch: int) -> tuple[dict[str, Any],
+                                                                      np.ndarray]:
+    base = C._controller_arrays(code, controller)     # dummies for the codes it lacks
+    lti = _lti_arrays(code, controller, batch)
+    width = max(base["n_state"], lti["n_state"], 1)
+    cst = np.zeros((batch, width))
+    if code == L.CTRL_LTI:
+        cst[:, lti["n_state"] - 1] = 1.0        # the first tick starts the filter's state
+        x_op = np.asarray(controller._x_op, dtype=float).copy()
+        u_op = np.asarray(controller._u_op, dtype=float).copy()
+        base = dict(base, x_op=x_op, u_op=u_op)
+    base.update(lti)
+    return base, cst
+
+
+# --------------------------------------------------------------------------- sensors
+def _level(value: Any, batch: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, dtype=float), (batch,)).astype(float)
+
+
+class _Noise:
+    """One sensor's standard normals, drawn ahead from its stream, in its own order."""
+
+    def __init__(self, sensor: Any, kind: int, batch: int) -> None:
+        self.kind, self.batch, self.taken = kind, batch, 0
+        self.slots = L.Z_SLOTS[kind]
+        # per sample: segments (std setting, first slot, values per robot)
+        if kind == L.S_ACC:
+            self.segments = [(sensor.noise_std, 0, 1), (sensor.noise_std, 1, 1)]
+        elif kind == L.S_GYRO:
+            walk = sensor.bias_random_walk * math.sqrt(sensor.period)
+            self.segments = [(walk if sensor.bias_random_walk > 0.0 else 0.0, 0, 2),
+                             (sensor.noise_std, 2, 1), (sensor.noise_std, 3, 1)]
+        elif kind == L.S_TILT:
+            self.segments = [(sensor.resolution, 0, 1)]
+        else:
+            self.segments = []
+        self.per_robot = sensor.per_robot_seeds
+        self.rng = sensor.rng
+        self.gens = [np.random.default_rng(s) for s in sensor.seed] if self.per_robot else None
+
+    def _plan(self, first: bool) -> list[tuple[Any, int, int]]:
+        """The segments drawn at a sample (the gyro's walk is not stepped at its first)."""
+        out = []
+        for std, slot, m in self.segments:
+            if self.kind == L.S_GYRO and slot == 0 and first:
+                continue
+            if not np.any(np.asarray(std) != 0.0):
+                continue
+            out.append((std, slot, m))
+        return out
+
+    def draw(self, n: int) -> np.ndarray:
+        """The next n samples' normals, (N, n, slots); zeros where nothing is drawn."""
+        out = np.zeros((self.batch, n, self.slots))
+        if n == 0 or not self.segments:
+            return out
+        start = 0
+        if self.taken == 0:
+            self._fill(out, 0, 1, self._plan(True))
+            start = 1
+        self._fill(out, start, n, self._plan(False))
+        self.taken += n
+        return out
+
+    def _fill(self, out: np.ndarray, a: int, b: int, plan: list) -> None:
+        n, N = b - a, self.batch
+        if n <= 0 or not plan:
+            return
+        if not self.per_robot:
+            # one stream: each segment an (N, m) draw, segments in order, sample by sample;
+            # consecutive draws from a Generator are one long draw cut in pieces
+            width = sum(N * m for _, _, m in plan)
+            values = self.rng.standard_normal(n * width).reshape(n, width)
+            off = 0
+            for _, slot, m in plan:
+                block = values[:, off:off + N * m].reshape(n, N, m)
+                out[:, a:b, slot:slot + m] = block.transpose(1, 0, 2)
+                off += N * m
+            return
+        # one stream per robot: robot i draws m values for each segment whose setting is
+        # non-zero for it, in segment order (twipkit.sim.sensors._RobotNormals)
+        for i, gen in enumerate(self.gens):
+            mine = [(slot, m) for std, slot, m in plan
+                    if np.ndim(std) == 0 or np.asarray(std)[i] != 0.0]
+            width = sum(m for _, m in mine)
+            if not width:
+                continue
+            values = gen.standard_normal(n * width).reshape(n, width)
+            off = 0
+            for slot, m in mine:
+                out[i, a:b, slot:slot + m] = values[:, off:off + m]
+                off += m
+
+
+def _sensor_setup(suite: Any, model: Any, p: np.ndarray | None, batch: int, dt: float,
+                  substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, list, bool,
+                                          bool]:
+    """(SC, SR, SS, noises, needs the derivative, has a fast sensor)."""
+    from twipkit.sim.sensors import geometry_from_params
+
+    SC = np.zeros((L.N_SENSOR_KINDS, L.SC_WIDTH))
+    SR = np.zeros((batch, L.SR_WIDTH))
+    SS = np.zeros((batch, L.SS_WIDTH))
+    SS[:, L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS] = -math.inf
+    noises: list[_Noise | None] = [None] * L.N_SENSOR_KINDS
+    if suite is None:
+        return SC, SR, SS, noises, False, False
+    geometry = geometry_from_params(model, p, batch)
+    suite.reset(batch, dt=dt, geometry=geometry, allow_fast=True)
+    inf = math.inf
+    fast = False
+    if "gravity" in geometry:
+        SR[:, L.SR_G] = geometry["gravity"]
+        SR[:, L.SR_ALPHA] = geometry["slope"]
+    for sensor in suite.sensors:
+        kind, _ = _sensor_kind(sensor)
+        c = SC[kind]
+        c[L.SC_PRESENT] = 1.0
+        c[L.SC_PERIOD] = sensor.period
+        c[L.SC_FAST] = 1.0 if sensor.period < dt * (1.0 - 1e-9) else 0.0
+        fast |= bool(c[L.SC_FAST])
+        if kind == L.S_ACC:
+            c[L.ACC_HEIGHT] = sensor.mount_height
+            c[L.ACC_BIAS_F], c[L.ACC_BIAS_U] = sensor.bias
+            c[L.ACC_RANGE] = inf if sensor.range is None else sensor.range
+            SR[:, L.SR_ACC_STD] = _level(sensor.noise_std, batch)
+        elif kind == L.S_GYRO:
+            c[L.GYRO_WALK] = sensor.bias_random_walk * math.sqrt(sensor.period)
+            c[L.GYRO_TAU] = 0.0 if sensor.bandwidth_hz is None else \
+                1.0 / (2.0 * math.pi * sensor.bandwidth_hz)
+            c[L.GYRO_RANGE] = inf if sensor.range is None else sensor.range
+            SR[:, L.SR_GYRO_STD] = _level(sensor.noise_std, batch)
+            SS[:, L.SS_GYRO_BIAS:L.SS_GYRO_BIAS + 2] = sensor.bias0
+        elif kind == L.S_TILT:
+            c[L.TILT_TAU] = 0.0 if sensor.bandwidth_hz is None else \
+                1.0 / (2.0 * math.pi * sensor.bandwidth_hz)
+            c[L.TILT_RANGE] = inf if sensor.range is None else sensor.range
+            SR[:, L.SR_TILT_STD] = _level(sensor.resolution, batch)
+        else:
+            c[L.ENC_Q] = sensor.step
+            SR[:, L.SR_ENC_R] = sensor._R
+            SR[:, L.SR_ENC_L] = sensor._L
+        noises[kind] = _Noise(sensor, kind, batch)
+    return SC, SR, SS, noises, suite.needs_derivative, fast
+
+
+# --------------------------------------------------------------------------- estimators
+def _estimator_setup(estimator: Any, suite: Any, batch: int) -> dict[str, Any]:
+    from twipkit.estimation.base import check_measurements
+
+    code, filt, _ = _estimator_code(estimator)
+    EC = np.zeros(L.EC_WIDTH)
+    out: dict[str, Any] = {"code": code, "EC": EC, "ES": np.zeros((batch, L.ES_WIDTH)),
+                           "outputs": np.zeros(0, dtype=np.int64), "Ad": np.zeros((6, 6)),
+                           "Bd": np.zeros((6, 2)), "Cm": np.zeros((0, 6)),
+                           "Kg": np.zeros((6, 0)), "ox_op": np.zeros(6), "ou_op": np.zeros(2)}
+    if estimator is None:
+        return out
+    if suite is None:
+        raise SimulationError("an estimator needs sensors; give sensors=...")
+    estimator.reset(batch)
+    # the estimator's own check: every measurement it reads must come from a fitted sensor
+    check_measurements({key: np.zeros(batch) for key in suite.keys},
+                       estimator.required_measurements, batch)
+    EC[L.EC_DT] = estimator.dt
+    if code == L.EST_TILT:
+        EC[L.EC_TILT_FROM_ACCEL] = 1.0 if estimator.tilt_source == "accelerometer" else 0.0
+        EC[L.EC_FILTER] = filt
+        EC[L.EC_YAW_GYRO] = 1.0 if estimator.yaw_rate == "gyro" else 0.0
+        odo = estimator.odometry
+        if odo is not None:
+            EC[L.EC_ODOMETRY] = 1.0
+            EC[L.EC_R], EC[L.EC_L], EC[L.EC_BETA] = odo.radius, odo.half_track, odo.beta
+        if filt == L.FILTER_COMPLEMENTARY:
+            EC[L.EC_A] = estimator.filter.a
+        elif filt == L.FILTER_KALMAN:
+            kf = estimator.filter
+            EC[L.EC_P0_ANGLE], EC[L.EC_P0_BIAS] = kf.P0[0, 0], kf.P0[1, 1]
+            EC[L.EC_Q_ANGLE], EC[L.EC_Q_BIAS] = kf.Q[0, 0], kf.Q[1, 1]
+            EC[L.EC_R_ANGLE] = kf.angle_variance
+    else:
+        EC[L.EC_TILT_FROM_ACCEL] = 1.0 if estimator._source.get("phi") == "accelerometer" \
+            else 0.0
+        EC[L.EC_R] = estimator.wheel_radius or 0.0
+        EC[L.EC_L] = estimator.half_track or 0.0
+        ES = np.zeros((batch, max(L.ES_WIDTH, 7)))
+        ES[:, :6] = estimator._initial
+        f = np.ascontiguousarray
+        out.update(ES=ES, outputs=np.asarray([_STATE_NAMES.index(o) for o in
+                                              estimator.outputs], dtype=np.int64),
+                   Ad=f(estimator.Ad, dtype=float), Bd=f(estimator.Bd, dtype=float),
+                   Cm=f(estimator.C, dtype=float), Kg=f(estimator.gain, dtype=float),
+                   ox_op=np.asarray(estimator._x_op, dtype=float).copy(),
+                   ou_op=np.asarray(estimator._u_op, dtype=float).copy())
+    return out
+
+
+# --------------------------------------------------------------------------- the run
+def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any,
+        substeps: int, delay_ticks: int, actuator: Any, sensors: Any, estimator: Any,
+        disturbances: Sequence[Any], params: Any, fall_limit: float, record_every: int,
+        progress: Any, description: dict[str, Any] | None) -> SimResult:
+    """The compiled :func:`~twipkit.sim.engine.simulate` (same arguments, same result to
+    rounding). Call it only where :func:`why_not` returns None."""
+    from twipkit.model.dynamics import LinearPlant
+    from twipkit.sim.engine.kernel import schedule, tick_kernel
+
+    dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
+                                                          fall_limit, record_every)
+    x0_arr = np.asarray(x0, dtype=float)
+    p_arr = None if params is None else np.asarray(params, dtype=float)
+    batch = setup.batch_of(x0_arr, p_arr)
+    x = setup.initial(x0_arr, batch)
+    p = setup.plant_params(model, p_arr, batch)
+    disturbances, act = setup.check_loads(disturbances, actuator)
+    suite = setup.suite(sensors)
+    if estimator is not None and suite is None:
+        raise SimulationError("an estimator needs sensors; give sensors=...")
+    controller.reset(batch)
+    act.reset(batch, model=model, params=p)
+
+    linear = isinstance(model, LinearPlant)
+    h = dt / substeps
+    code, _ = _controller_code(controller)
+    act_code, _ = C._actuator_code(act)
+    carr, cst = _controller_setup(code, controller, batch)
+    af, ast = C._actuator_arrays(act_code, act, h, batch)
+    latched = np.zeros((batch, L.N_INPUTS))
+    if linear:
+        P = np.zeros((1, 1))
+        CC = np.zeros((1, 1))
+        A = np.ascontiguousarray(model.linear.A, dtype=float)
+        B = np.ascontiguousarray(model.linear.B, dtype=float)
+        E = np.zeros((6, 3)) if model.linear.E is None else \
+            np.ascontiguousarray(model.linear.E, dtype=float)
+    else:
+        P = np.ascontiguousarray(model.param_vector()[None, :] if p is None else p,
+                                 dtype=float)
+        CC = C._plant_constants(model, P)
+        A, B, E = np.zeros((6, 6)), np.zeros((6, 2)), np.zeros((6, 3))
+    SC, SR, SS, noises, need_xdot, fast = _sensor_setup(suite, model, p, batch, dt, substeps)
+    est = _estimator_setup(estimator, suite, batch)
+    RD = np.zeros((batch, L.N_MEAS))
+
+    ticks = setup.record_ticks(n_ticks, every)
+    T = len(ticks)
+    rec_states = np.empty((batch, T, L.N_STATES))
+    rec_xy = np.empty((batch, T, 2))
+    rec_cmd = np.empty((batch, T, L.N_INPUTS))
+    rec_req = np.empty((batch, T, L.N_INPUTS))
+    rec_ref = np.empty((batch, T, L.N_STATES))
+    record_meas = suite is not None
+    rec_meas = np.empty((batch, T, L.N_MEAS) if record_meas else (1, 1, L.N_MEAS))
+    rec_est = np.empty((batch, T, L.N_STATES) if record_meas else (1, 1, L.N_STATES))
+    end_slot = np.full(batch, -1, dtype=np.int64)
+
+    y = np.ascontiguousarray(np.concatenate([x, np.zeros((batch, 2))], axis=1))
+    status = np.zeros(batch, dtype=np.int64)
+    end_time = np.full(batch, n_ticks * dt)
+    fallen0 = np.abs(x[:, L.PHI]) > limit
+    status[fallen0] = L.FALLEN
+    end_time[fallen0] = 0.0
+    active = (~fallen0).astype(np.int64)
+
+    d_start, d_end, d_vec, d_mag = _disturbance_arrays(disturbances, batch)
+    pend = np.zeros((batch, max(delay, 1), L.N_INPUTS))
+    pend_pos = np.zeros(batch, dtype=np.int64)
+    u_prev_cmd = np.zeros((batch, L.N_INPUTS))
+    u_prev_app = np.zeros((batch, L.N_INPUTS))
+
+    ref_kind, ref_a, ref_b, table_fn, width, check = _reference_setup(reference, batch,
+                                                                      n_ticks)
+    # chunks: bounded by the noise drawn ahead and the tabulated reference
+    per_tick = sum((n.slots * batch * (substeps if SC[n.kind, L.SC_FAST] else 1))
+                   for n in noises if n is not None and n.segments)
+    if ref_kind == 2:
+        per_tick += L.N_STATES * width
+    chunk = n_ticks + 1 if not per_tick else max(1, min(n_ticks + 1,
+                                                        _CHUNK_VALUES // per_tick))
+    if progress is not None:
+        chunk = min(chunk, max(1, (n_ticks + 1) // 100))
+    ints = np.array([L.PLANT_LINEAR if linear else L.PLANT_NONLINEAR,
+                     int(model.input_unit == "V"), ref_kind, code, act_code, delay,
+                     est["code"], int(suite is not None), int(need_xdot), int(fast), every,
+                     int(record_meas)], dtype=np.int64)
+    next_due = np.full(L.N_SENSOR_KINDS, -math.inf)
+    counts = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
+    k0 = 0
+    with np.errstate(all="ignore"):
+        while k0 <= n_ticks:
+            k1 = min(k0 + chunk, n_ticks + 1)
+            ref_k0 = 0
+            if ref_kind == 2:
+                ref_a, ref_k0 = _tabulate(table_fn, check, k0, k1, dt, width), k0
+            schedule(k0, k1, n_ticks, dt, substeps, h, SC, next_due, counts)
+            blocks, offsets = [], np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
+            off = 0
+            for kind, noise in enumerate(noises):
+                offsets[kind] = off
+                if noise is not None and noise.slots:
+                    block = noise.draw(int(counts[kind])).reshape(batch, -1)
+                    blocks.append(block)
+                    off += block.shape[1]
+            Z = np.ascontiguousarray(np.concatenate(blocks, axis=1)) if blocks else \
+                np.zeros((batch, 1))
+            tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y, P, CC, A, B, E,
+                        active, status, end_time, end_slot, ref_a, ref_b, ref_k0,
+                        cst, carr["K"], carr["Nr"], carr["x_op"], carr["u_op"], carr["Ki"],
+                        carr["int_idx"], carr["Ks"], carr["Ns"], carr["prem"],
+                        carr["grid_phi"], carr["grid_rate"], carr["grid_index"], carr["cf"],
+                        carr["ci"], carr["Ak"], carr["Bk"], carr["Ck"], carr["Dk"],
+                        carr["e_idx"], carr["init_idx"], carr["yaw_gain"], carr["yaw_idx"],
+                        carr["Wt"], carr["table"], 0, ast, latched, af, pend, pend_pos,
+                        d_start, d_end, d_vec, d_mag, SC, SR, SS, RD, Z, offsets,
+                        est["EC"], est["ES"], est["outputs"], est["Ad"], est["Bd"],
+                        est["Cm"], est["Kg"], est["ox_op"], est["ou_op"], u_prev_cmd,
+                        u_prev_app, rec_states, rec_xy, rec_cmd, rec_req, rec_ref,
+                        rec_meas, rec_est)
+            k0 = k1
+            if progress is not None:
+                progress(min(k1, n_ticks), n_ticks)
+
+    end_index = np.where(end_slot < 0, T - 1, end_slot)
+    measurements: dict[str, np.ndarray] = {}
+    estimates: dict[str, np.ndarray] = {}
+    if suite is not None:
+        for key in suite.keys:
+            measurements[key] = rec_meas[:, :, _MEAS_NAMES.index(key)].copy()
+        if estimator is not None:
+            for j, name in enumerate(_STATE_NAMES):
+                estimates[name] = rec_est[:, :, j].copy()
+    desc: dict[str, Any] = dict(description or {})
+    desc.setdefault("robot", getattr(model, "name", "?"))
+    desc.setdefault("controller", controller.describe())
+    if estimator is not None:
+        desc.setdefault("estimator", estimator.describe())
+    if suite is not None:
+        desc.setdefault("sensors", suite.describe())
+    desc.setdefault("actuator", act.describe())
+    desc.setdefault("disturbances", [dd.describe() for dd in disturbances])
+    desc.setdefault("delay_ticks", delay)
+    return SimResult(
+        t=ticks * dt, states=rec_states, X=rec_xy[:, :, 0].copy(), Y=rec_xy[:, :, 1].copy(),
+        commands=rec_cmd, requested=rec_req, references=rec_ref, measurements=measurements,
+        estimates=estimates, status=tuple(L.STATUS[s] for s in status), end_time=end_time,
+        end_index=end_index, input_unit=model.input_unit, dt=dt, record_every=every,
+        substeps=substeps, fall_limit=limit, description=desc, kernel="compiled")
+
+
+def _disturbance_arrays(disturbances: Sequence[Any], batch: int) -> tuple[np.ndarray, ...]:
+    n_d = len(disturbances)
+    d_start = np.array([dd.start for dd in disturbances], dtype=float)
+    d_end = np.array([dd.start + dd.duration for dd in disturbances], dtype=float)
+    d_vec = np.array([dd.vector for dd in disturbances], dtype=float).reshape(n_d, 3)
+    d_mag = np.zeros((n_d, 1))
+    if n_d:
+        sizes = {dd._mag.shape[0] for dd in disturbances}
+        width = batch if sizes - {1} else 1
+        for size in sizes - {1, batch}:
+            raise SimulationError(f"a disturbance with per-robot magnitudes has {size} "
+                                  f"values; the batch has {batch} robots")
+        d_mag = np.empty((n_d, width))
+        for m, dd in enumerate(disturbances):
+            d_mag[m] = np.broadcast_to(dd._mag, (width,))
+    return d_start, d_end, d_vec, d_mag
+
+
+def _reference_setup(reference: Any, batch: int, n_ticks: int) -> tuple:
+    """(kind, a, b, callable, width, check): 0 constant, 1 ramp, 2 tabulated callable."""
+    ref_b = np.zeros((1, 1, L.N_STATES))
+    if reference is None or not callable(reference):
+        const = setup.reference_fn(reference, batch)(0.0)
+        const = const[:1] if np.all(const == const[:1]) else const
+        return 0, np.ascontiguousarray(const, dtype=float)[None], ref_b, None, 1, None
+    if isinstance(reference, C.RampReference):
+        ref_a = np.ascontiguousarray(np.atleast_2d(reference.start), dtype=float)[None]
+        ref_b = np.ascontiguousarray(np.atleast_2d(reference.rate), dtype=float)[None]
+        for arr in (ref_a, ref_b):
+            if arr.shape[1] not in (1, batch):
+                raise SimulationError(f"reference must have shape (6,) or ({batch}, 6); got "
+                                      f"{arr.shape}")
+        return 1, ref_a, ref_b, None, 1, None
+    check = setup.reference_fn(reference, batch)
+    first = np.asarray(reference(0.0), dtype=float)
+    width = 1 if first.shape == (L.N_STATES,) else batch
+    return 2, None, ref_b, reference if width == 1 else check, width, check
+
+
+def _tabulate(fn: Any, check: Any, k0: int, k1: int, dt: float, width: int) -> np.ndarray:
+    table = np.empty((k1 - k0, width, L.N_STATES))
+    for k in range(k0, k1):
+        value = fn(k * dt)
+        if width == 1:
+            value = np.asarray(value, dtype=float)
+            if value.shape != (L.N_STATES,):
+                value = check(k * dt)     # raises the engine's message
+        table[k - k0] = value
+    return table

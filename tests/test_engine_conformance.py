@@ -1,0 +1,324 @@
+"""Conformance of the compiled engine: a generated matrix of controller x estimator x
+actuator x sensor combinations (small batch, short run), each compared with the numpy loop
+of twipkit.sim.engine.loop, so a law that drifts fails by its name; every example file
+through the scenario runner; and the scalar laws against readable oracles written here."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twipkit.control.factory import build_controller, build_estimator
+from twipkit.control.playback import CommandPlayback
+from twipkit.model import load_model
+from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
+from twipkit.sim.disturbances import force_pulse, varied_params
+from twipkit.sim.engine import laws, simulate
+from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.run import why_not
+from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+# Agreement bound between the compiled laws and the numpy loop. The kernel uses fused
+# multiply-adds and libm's sin/cos where numpy uses its own; each operation then rounds
+# differently at 1e-16 relative, and through a stable loop over 0.1 s that stays below
+# 1e-10 of each signal's size (measured: 1e-15 .. 1e-13). Encoders quantise: a reading a
+# rounding away from a count edge could differ by one count, so encoder-fed runs are also
+# allowed one count (2 pi / 1024 rad) in the readings (never observed in these runs).
+RTOL = 1e-10
+
+
+def assert_agree(a, b, what):
+    assert a.kernel.startswith("compiled"), (what, a.kernel)
+    assert b.kernel == "numpy"
+    assert a.status == b.status, what
+    np.testing.assert_array_equal(a.end_index, b.end_index)
+    for name in ("states", "X", "Y", "commands", "requested", "references"):
+        x, y = getattr(a, name), getattr(b, name)
+        scale = max(1.0, float(np.max(np.abs(y))))
+        assert np.max(np.abs(x - y)) <= RTOL * scale, (what, name, np.max(np.abs(x - y)))
+    assert set(a.measurements) == set(b.measurements), what
+    for key in b.measurements:
+        x, y = a.measurements[key], b.measurements[key]
+        scale = max(1.0, float(np.max(np.abs(y))))
+        assert np.max(np.abs(x - y)) <= RTOL * scale, (what, key, np.max(np.abs(x - y)))
+    assert set(a.estimates) == set(b.estimates), what
+    for key in b.estimates:
+        x, y = a.estimates[key], b.estimates[key]
+        scale = max(1.0, float(np.max(np.abs(y))))
+        assert np.max(np.abs(x - y)) <= RTOL * scale, (what, "est", key)
+    assert a.description == b.description, what
+
+
+@pytest.fixture(scope="module")
+def arduino():
+    return load_model("arduino_pd")
+
+
+# ------------------------------------------------------------------ the generated matrix
+CONTROLLERS = {
+    "lqr": {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}},
+    "lqr-integral": {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0,
+                                          "integral_x": 0.5}, "integral": ["x"]},
+    "scheduled-nearest": {"kind": "scheduled", "interpolation": "nearest"},
+    "scheduled-linear": {"kind": "scheduled", "interpolation": "linear"},
+    "pid": {"kind": "pid", "gains": {"kp": 60.0, "ki": 20.0, "kd": 6.0}, "units": "si",
+            "speed_loop": {"kp": 0.05, "ki": 0.01, "error_limit": 1.0, "tilt_limit": 0.1},
+            "yaw_loop": {"kp": 2.0, "kd": 0.5}, "derivative": "rate"},
+    "playback": None,
+}
+ESTIMATORS = {
+    "ideal": None,
+    "complementary": {"kind": "complementary", "a": 0.98},
+    "direct-tilt": {"kind": "direct", "tilt_source": "tilt"},
+    "kalman": {"kind": "kalman", "gyro_variance": 1e-5, "bias_walk": 1e-6,
+               "angle_variance": 1e-3},
+    "observer": {"kind": "observer",
+                 "process": {"x": 1e-8, "v": 1e-6, "psi": 1e-8, "psi_dot": 1e-6,
+                             "phi": 1e-8, "phi_dot": 1e-5},
+                 "measurement": {"x": 1e-8, "psi": 1e-6, "phi_dot": 1e-5, "phi": 1e-4,
+                                 "psi_dot": 1e-5}},
+}
+ACTUATORS = {
+    "ideal": lambda: None,
+    "torque-lag": lambda: TorqueActuator(torque_limit=15.0, time_constant=0.005),
+}
+
+
+def _sensors(estimator: str, rate_hz: float | None, per_robot: bool):
+    seeds = (lambda s: [s, s + 10]) if per_robot else (lambda s: s)
+    out = [Accelerometer(rate_hz=rate_hz, mount_height=0.15, noise_std=0.02, bias=0.01,
+                         seed=seeds(1)),
+           Gyro(rate_hz=rate_hz, noise_density=1e-3, bias=0.003, bias_random_walk=1e-3,
+                bandwidth_hz=80.0, range=10.0, seed=seeds(2)),
+           WheelEncoders(rate_hz=rate_hz, counts_per_rev=2048)]
+    if estimator in ("direct-tilt", "observer"):
+        out.append(TiltSensor(rate_hz=rate_hz, resolution=math.radians(0.05),
+                              bandwidth_hz=125.0, range=math.radians(30.0), seed=seeds(3)))
+        out = [s for s in out if s.name != "accelerometer"]
+    return out
+
+
+def _controller(model, name, dt):
+    if name == "playback":
+        rng = np.random.default_rng(7)
+        return CommandPlayback(rng.uniform(-2.0, 2.0, size=(60, 2)), dt=dt)
+    return build_controller(model, CONTROLLERS[name], dt)
+
+
+@pytest.mark.parametrize("actuator", list(ACTUATORS))
+@pytest.mark.parametrize("estimator", list(ESTIMATORS))
+@pytest.mark.parametrize("controller", list(CONTROLLERS))
+def test_matrix_compiled_laws_match_the_numpy_loop(model, controller, estimator, actuator):
+    """Two robots (different tilt and mass), 0.1 s at 200 Hz with a push: the compiled
+    engine and the numpy loop agree on every recorded signal."""
+    dt = 0.005
+    what = f"{controller} x {estimator} x {actuator}"
+    x0 = np.array([[0, 0, 0, 0, 0.08, 0], [0.01, 0.1, 0.02, 0, -0.05, 0.1]])
+    params = varied_params(model.param_vector(), mass_scale=np.array([1.0, 1.2]))
+    runs = []
+    for backend in ("auto", "python"):
+        sensors = None if estimator == "ideal" else _sensors(estimator, None, False)
+        keys = () if sensors is None else tuple(k for s in sensors for k in s.keys)
+        est = None if estimator == "ideal" else build_estimator(model, ESTIMATORS[estimator],
+                                                                dt, keys)
+        runs.append(simulate(model, _controller(model, controller, dt), duration=0.1,
+                             x0=x0, params=params, sensors=sensors, estimator=est,
+                             actuator=ACTUATORS[actuator](), backend=backend,
+                             disturbances=[force_pulse(start=0.02, duration=0.03,
+                                                       force=15.0)]))
+    assert_agree(*runs, what)
+
+
+@pytest.mark.parametrize("gains", ["P", "PD_7_20", "PID", "adaptive_tuned"])
+@pytest.mark.parametrize("estimator", ["ideal", "complementary"])
+def test_matrix_pwm_driver_on_a_motor_robot(arduino, gains, estimator):
+    dt = 0.01
+    runs = []
+    for backend in ("auto", "python"):
+        sensors = est = None
+        if estimator != "ideal":
+            sensors = _sensors(estimator, None, False)
+            est = build_estimator(arduino, ESTIMATORS[estimator], dt,
+                                  tuple(k for s in sensors for k in s.keys))
+        act = PWMMotorDriver(nominal_voltage=7.4, battery_voltage=7.0,
+                             internal_resistance=0.3, pwm_bits=8, deadzone=0.2)
+        ctrl = build_controller(arduino, {"kind": "pid", "gains": gains,
+                                          "battery_voltage": 7.4}, dt)
+        runs.append(simulate(arduino, ctrl, duration=0.3, x0=[0, 0, 0, 0, 0.05, 0],
+                             actuator=act, sensors=sensors, estimator=est,
+                             backend=backend))
+    assert_agree(*runs, f"pid {gains} x {estimator} x pwm")
+
+
+@pytest.mark.parametrize("rate_hz", [None, 100.0])
+@pytest.mark.parametrize("per_robot", [False, True])
+def test_matrix_sensor_rates_and_streams(model, rate_hz, per_robot):
+    """Sensors every tick or every second tick; one stream for the batch or one per robot."""
+    dt = 0.005
+    runs = []
+    for backend in ("auto", "python"):
+        sensors = _sensors("complementary", rate_hz, per_robot)
+        est = build_estimator(model, ESTIMATORS["complementary"], dt,
+                              tuple(k for s in sensors for k in s.keys))
+        runs.append(simulate(model, _controller(model, "lqr", dt), duration=0.2,
+                             x0=np.array([[0, 0, 0, 0, 0.05, 0], [0, 0, 0, 0, -0.05, 0]]),
+                             sensors=sensors, estimator=est, backend=backend))
+    assert_agree(*runs, f"rate {rate_hz} per_robot {per_robot}")
+
+
+QPARAM = {"kind": "qparam", "outputs": ["x", "phi"], "q": "scalar", "overshoot": 10.0,
+          "settling": 2.0, "observer_poles": [-30.0, -40.0, -50.0, -60.0]}
+
+
+def test_qparam_controller_and_linear_plant_compile():
+    """The Q-parameterised controller (a discrete LTI filter) on the nonlinear robot and
+    on its published linear model: both run compiled and agree with the numpy loop."""
+    for robot in ("muhammad2013",):
+        model = load_model(robot)
+        for plant in (model, load_model(model.linearize())):
+            runs = []
+            for backend in ("auto", "python"):
+                ctrl = build_controller(model, QPARAM, 0.005)
+                runs.append(simulate(plant, ctrl, duration=0.5, x0=[0, 0, 0, 0, 0.05, 0],
+                                     backend=backend,
+                                     disturbances=[force_pulse(start=0.1, duration=0.05,
+                                                               force=10.0)]))
+            assert runs[1].status == ("ok",)
+            assert_agree(*runs, f"qparam on {type(plant).__name__}")
+
+
+def test_sensor_faster_than_the_controller_is_sampled_between_ticks(model):
+    """A 1 kHz IMU under a 200 Hz loop (1 ms substeps): the held reading the controller
+    gets is the latest sample (decimation), taken at the last substep boundary before the
+    tick, and the gyro's bias walks once per 1 ms sample: five steps per tick."""
+    dt = 0.005
+    gyro = Gyro(rate_hz=1000.0, bias_random_walk=0.1, seed=5)
+    res = simulate(model, _controller(model, "lqr", dt), duration=0.05,
+                   x0=[0, 0, 0, 0, 0.05, 0], sensors=[gyro], substeps=5)
+    assert res.kernel == "compiled"
+    # the oracle: the same gyro sampled every 1 ms on the recorded truth would need the
+    # state between ticks; check instead the walk's statistics: 5 steps of 0.1 sqrt(1 ms)
+    # per tick, against 1 step for a 200 Hz gyro with the same seed
+    slow = simulate(model, _controller(model, "lqr", dt), duration=0.05,
+                    x0=[0, 0, 0, 0, 0.05, 0], substeps=5,
+                    sensors=[Gyro(rate_hz=200.0, bias_random_walk=0.1, seed=5)])
+    fast_err = res.measurements["gyro_pitch"][0] - res.states[0, :, L.PHI_DOT]
+    slow_err = slow.measurements["gyro_pitch"][0] - slow.states[0, :, L.PHI_DOT]
+    assert np.std(np.diff(fast_err)) > 1.5 * np.std(np.diff(slow_err))
+    with pytest.raises(Exception, match="faster than the controller"):
+        simulate(model, _controller(model, "lqr", dt), duration=0.05,
+                 x0=[0, 0, 0, 0, 0.05, 0], sensors=[Gyro(rate_hz=1000.0)], backend="python")
+
+
+def test_compiled_runs_repeat_bit_for_bit_and_per_robot_streams_ignore_the_batch(model):
+    dt = 0.005
+
+    def run(x0, seeds):
+        sensors = [Gyro(rate_hz=None, noise_std=0.01, bias_random_walk=0.01, seed=seeds),
+                   Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05,
+                                 seed=[s + 100 for s in seeds]),
+                   WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+        est = build_estimator(model, ESTIMATORS["complementary"], dt,
+                              tuple(k for s in sensors for k in s.keys))
+        return simulate(model, _controller(model, "lqr", dt), duration=0.3, x0=x0,
+                        sensors=sensors, estimator=est)
+
+    x3 = np.array([[0, 0, 0, 0, a, 0] for a in (0.05, -0.02, 0.1)])
+    a, b = run(x3, [1, 2, 3]), run(x3, [1, 2, 3])
+    np.testing.assert_array_equal(a.states, b.states)
+    alone = run(x3[2], [3])
+    np.testing.assert_array_equal(alone.states[0], a.states[2])
+    np.testing.assert_array_equal(alone.measurements["gyro_pitch"][0],
+                                  a.measurements["gyro_pitch"][2])
+
+
+def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
+    """Every example scenario, shortened to 0.3 s, runs compiled and agrees with the numpy
+    loop to RTOL."""
+    from twipkit.sim import engine
+    from twipkit.sim import scenario as sc
+
+    real = engine.simulate
+    for path in sorted(EXAMPLES.glob("*.toml")):
+        try:
+            scenario = sc.load_scenario(path)
+        except Exception:   # a sweep file, not a scenario
+            continue
+        short = dataclasses.replace(scenario, duration=min(scenario.duration, 0.3))
+        compiled = sc.run_scenario(short)
+        monkeypatch.setattr(engine, "simulate",
+                            lambda *a, **k: real(*a, **{**k, "backend": "python"}))
+        plain = sc.run_scenario(short)
+        monkeypatch.setattr(engine, "simulate", real)
+        assert_agree(compiled, plain, path.name)
+
+
+def test_why_not_names_the_law(model):
+    from twipkit.control.base import Controller
+
+    class Mine(Controller):
+        def step(self, t, observation, reference):
+            return np.zeros((self.batch, 2))
+
+    assert "Mine" in why_not(model, Mine(dt=0.01))
+    res = simulate(model, Mine(dt=0.01), duration=0.02, x0=np.zeros(6))
+    assert res.kernel == "numpy"
+    assert why_not(model, _controller(model, "lqr", 0.01),
+                   sensors=[Gyro(rate_hz=None)]) is None
+
+
+# ------------------------------------------------------------------ scalar oracles
+def test_accelerometer_law_oracle():
+    """At rest tilted forward by phi the specific force is (-g sin phi, g cos phi)
+    (docs/internal-contracts.md), plus the bias; with phi'' the sensor point accelerates
+    tangentially, along the body's own forward axis, by h phi''."""
+    c = np.zeros(L.SC_WIDTH)
+    c[L.ACC_HEIGHT], c[L.ACC_BIAS_F], c[L.ACC_BIAS_U], c[L.ACC_RANGE] = 0.2, 0.1, -0.1, 1e9
+    phi, g = 0.3, 9.81
+    x = np.array([0, 0, 0, 0, phi, 0.0])
+    f, u = laws.accelerometer(x, np.zeros(8), c, g, 0.0, 0.0, 0.0, 0.0)
+    assert f == pytest.approx(-g * math.sin(phi) + 0.1, abs=1e-12)
+    assert u == pytest.approx(g * math.cos(phi) - 0.1, abs=1e-12)
+    xdot = np.zeros(8)
+    xdot[L.PHI_DOT] = 2.0
+    f2, _ = laws.accelerometer(x, xdot, c, g, 0.0, 0.0, 0.0, 0.0)
+    # a point h above the pivot turning at phi'' accelerates h phi'' perpendicular to the
+    # body's long axis, i.e. along its forward axis
+    assert f2 - f == pytest.approx(0.2 * 2.0, abs=1e-12)
+
+
+def test_lowpass_law_oracle():
+    """A first-order low-pass fed a ramp u = t settles to the lag t - tau exactly (the
+    discretisation is exact for inputs linear between samples)."""
+    st = np.zeros(4)
+    tau, y = 0.02, 0.0
+    for k in range(400):
+        t = k * 0.001
+        y = laws.lowpass(t, t, st, 0, tau)
+    assert y == pytest.approx(0.399 - tau * (1 - math.exp(-0.399 / tau)), abs=1e-12)
+
+
+def test_encoder_law_oracle():
+    q = 2 * math.pi / 1024
+    left, right = laws.encoders(np.array([0.05, 0, 0.01, 0, 0.02, 0]), q, 0.1, 0.2)
+    true_left = (0.05 - 0.2 * 0.01) / 0.1 - 0.02
+    true_right = (0.05 + 0.2 * 0.01) / 0.1 - 0.02
+    assert left == math.floor(true_left / q) * q
+    assert right == math.floor(true_right / q) * q
+
+
+def test_due_law_oracle():
+    """A 100 Hz sensor offered 1 kHz points samples at every tenth, starting at the first."""
+    nd = -math.inf
+    taken = []
+    for k in range(35):
+        now, nd = laws.due(k * 0.001, nd, 0.01)
+        if now:
+            taken.append(k)
+    assert taken == [0, 10, 20, 30]
