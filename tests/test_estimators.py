@@ -26,8 +26,8 @@ from twipkit.estimation.kalman import (
     TiltBiasKalman,
     encoder_variance,
     odometry_variances,
-    zoh_discretize,
 )
+from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
 from twipkit.params import load_robot
 
@@ -366,7 +366,7 @@ def test_lqg_observer_estimate_converges_on_lee_kaist_model(noisy: bool) -> None
     assert obs.outputs == ("x", "psi", "phi", "phi_dot")
     assert np.max(np.abs(obs.poles)) < 1.0
     model = load_robot("lee_kaist")
-    Ad, Bd = zoh_discretize(model.A, model.B, DT)
+    Ad, Bd = discretize_zoh(model.A, model.B, DT)
     K = _lqr_gain(Ad, Bd)
     rng = np.random.default_rng(11) if noisy else None
     n = 50

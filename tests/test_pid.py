@@ -23,7 +23,7 @@ from twipkit.control.pid import (
     adaptive_pd_gains,
 )
 from twipkit.errors import ConfigError
-from twipkit.estimation.kalman import zoh_discretize
+from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
 from twipkit.params import load_robot
 
@@ -267,7 +267,7 @@ def test_pwm_units_convert_counts_to_volts_and_saturate_at_255() -> None:
 def _simulate(ctrl: Controller, x0: np.ndarray, ref: np.ndarray, steps: int) -> np.ndarray:
     # Lee, Kim and Kwak's published linear model (preset lee_kaist, torque inputs), ZOH at ctrl.dt
     model = load_robot("lee_kaist")
-    Ad, Bd = zoh_discretize(model.A, model.B, ctrl.dt)
+    Ad, Bd = discretize_zoh(model.A, model.B, ctrl.dt)
     ctrl.reset(x0.shape[0])
     x = x0.copy()
     history = np.empty((steps, *x0.shape))
@@ -351,7 +351,7 @@ def test_adaptive_pd_p_controller_defaults_balance_the_arduino_preset_linearisat
     model = load_model("arduino_pd").linearize()
     assert model.input_unit == "V"
     dt = 0.01
-    Ad, Bd = zoh_discretize(model.A, model.B, dt)
+    Ad, Bd = discretize_zoh(model.A, model.B, dt)
     ctrl = adaptive_pd_controller(dt=dt, battery_voltage=12.0, kind="P")
     ctrl.reset(1)
     x = state(phi=0.02)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from twipkit.errors import ConfigError
-from twipkit.sim import output as output_module
+from twipkit.report import simulation as output_module
 from twipkit.sim.result import CSV_COLUMNS
 from twipkit.sim.scenario import (
     build_sensors,

@@ -15,7 +15,6 @@ from twipkit.control.state_feedback import (
     MUHAMMAD2013_DRIVE_POLES,
     MUHAMMAD2013_YAW_POLES,
     StateFeedbackController,
-    discretize_zoh,
     lqr,
     pole_placement,
     pole_placement_decoupled,
@@ -24,7 +23,7 @@ from twipkit.control.state_feedback import (
     split_poles,
 )
 from twipkit.errors import ConfigError, DesignError
-from twipkit.model.linear import LinearModel
+from twipkit.model.linear import LinearModel, discretize_zoh
 from twipkit.studies.published.muhammad2013 import K as K_TABLE
 from twipkit.studies.published.muhammad2013 import N as N_TABLE
 

@@ -147,7 +147,7 @@ def test_tustin_emulation_fails_discrete_design_holds(upright, kw):
     # has fast poles), while the design on the ZOH plant keeps every pole inside the unit circle.
     import control
 
-    from twipkit.control.state_feedback import discretize_zoh
+    from twipkit.model.linear import discretize_zoh
 
     dc = qparam_design(upright, dt=None, q=0.0, **kw)
     Kt = control.c2d(control.ss(dc.Ak, dc.Bk, dc.Ck, dc.Dk), DT, "tustin")
@@ -233,8 +233,9 @@ def test_disturbance_response_matches_an_independent_closed_loop(model, upright)
     # such a design falls under a 20 N push (youla.py docstring), not a convention error.
     import control
 
-    from twipkit.control.state_feedback import DRIVE_INDEX, discretize_zoh
+    from twipkit.control.state_feedback import DRIVE_INDEX
     from twipkit.model import LinearPlant
+    from twipkit.model.linear import discretize_zoh
     from twipkit.sim.disturbances import force_step
     from twipkit.sim.engine import simulate
 

@@ -366,7 +366,8 @@ def simulate_command(
 
     Example: twip simulate examples/muhammad2013_scheduled.toml --out run/
     """
-    from twipkit.sim.output import simulation_metrics, write_simulation
+    from twipkit.analysis.metrics import simulation_metrics
+    from twipkit.report.simulation import write_simulation
     from twipkit.sim.scenario import load_scenario, run_scenario
 
     spec = load_scenario(scenario)

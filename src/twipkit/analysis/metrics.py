@@ -42,8 +42,11 @@ from typing import Any
 import numpy as np
 
 from twipkit.errors import ConfigError
+from twipkit.names import STATE_INDEX
+from twipkit.sim.result import SimResult
 
-__all__ = ["StepMetrics", "StepMetricsBatch", "iae", "ise", "rms", "step_metrics",
+__all__ = ["STEP_SIGNALS", "StepMetrics", "StepMetricsBatch", "iae", "ise", "rms",
+           "simulation_metrics", "step_metrics",
            "step_metrics_batch"]
 
 
@@ -380,6 +383,14 @@ def step_metrics(t: np.ndarray, y: np.ndarray, *, target: float, initial: float 
 
         m = step_metrics(t, phi, target=0.0)     # initial = phi[0] = pi/6
         m.overshoot     # how far phi swings below 0, in % of pi/6
+
+    A first-order response ``1 - e^-t``: no overshoot, 2 % settling at ``ln 50 = 3.91 s``:
+
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 10.0, 1001)
+    >>> m = step_metrics(t, 1 - np.exp(-t), target=1.0)
+    >>> m.overshoot, round(m.settling_time_2, 2)
+    (0.0, 3.91)
     """
     Y = np.asarray(y, dtype=float)
     if Y.ndim != 1:
@@ -390,3 +401,58 @@ def step_metrics(t: np.ndarray, y: np.ndarray, *, target: float, initial: float 
                                initial=None if initial is None else float(initial),
                                command=U, min_hold=min_hold)
     return batch.item(0)
+
+
+# ------------------------------------------------------------ one run's metrics (metrics.json)
+STEP_SIGNALS: tuple[str, ...] = ("phi", "v", "psi")
+"""States whose step metrics ``metrics.json`` reports: tilt, velocity, yaw."""
+
+
+def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
+    """Metrics of one robot's run, JSON-ready.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    robot : int
+        Which robot of the batch.
+
+    Returns
+    -------
+    dict
+        ``status``, ``end_time`` (s), ``fall_time`` (s or None), ``command_peak`` and
+        ``command_rms`` (input unit, over the robot's trajectory, both wheels), ``input_unit``
+        and ``steps``: per signal in :data:`STEP_SIGNALS`,
+        :func:`step_metrics` as a dict, or ``{"skipped": reason}``
+        where the signal starts on its target (no step) or the run did not finish. Each
+        step's target is the reference at the last sample (a ramp's target is its final
+        value, so its metrics read as tracking the end point).
+    """
+    r = result.robot(robot)
+    n = r.trajectory_length(0)
+    t = r.t[:n]
+    u = r.commands[0, :n]
+    ref = r.references[0, n - 1]
+    status = r.status[0]
+    out: dict[str, Any] = {
+        "robot": robot, "status": status, "end_time": float(r.end_time[0]),
+        "fall_time": None if status == "ok" else float(r.end_time[0]),
+        "input_unit": r.input_unit,
+        "command_peak": float(np.max(np.abs(u))) if u.size else None,
+        "command_rms": float(np.mean(np.atleast_1d(rms(t, u.T)))) if n > 1 else None,
+        "steps": {},
+    }
+    for name in STEP_SIGNALS:
+        y = r.states[0, :n, STATE_INDEX[name]]
+        target = float(ref[STATE_INDEX[name]])
+        if status != "ok":
+            out["steps"][name] = {"skipped": f"run ended early ({status})"}
+        elif n < 3:
+            out["steps"][name] = {"skipped": "too few samples"}
+        elif math.isclose(float(y[0]), target, rel_tol=0.0, abs_tol=1e-12):
+            out["steps"][name] = {"skipped": "starts on its target (no step)"}
+        else:
+            out["steps"][name] = step_metrics(t, y, target=target, initial=float(y[0]),
+                                              command=u).to_dict()
+    return out

@@ -66,7 +66,7 @@ Output folder (``DIR``)::
     chunks/runs-A-B.parquet  one row per (run, controller) for runs A <= i < B: run,
                              controller, run_seed, draw.<key>, plant.<param>, status,
                              end_time, fall_time (s), command_peak, command_rms,
-                             <phi|v|psi>.<metric> (twipkit.sim.output.simulation_metrics)
+                             <phi|v|psi>.<metric> (twipkit.analysis.metrics.simulation_metrics)
     roa/items-A-B.parquet    the region-of-attraction runs (cell, phi0, phi_dot0, sample,
                              controller, status, end_time, fall_time)
     summary.json             per controller: success rate, Wilson 95 % interval, status
@@ -958,8 +958,8 @@ def _simulate(spec: SweepSpec, runs: np.ndarray, *, x0_grid: np.ndarray | None =
     Rows are run-major: row ``j * C + c`` is item j under controller c. With ``keep`` (a
     list) each batch's ``(controller name, item indices, SimResult)`` is appended to it.
     """
+    from twipkit.analysis.metrics import STEP_SIGNALS, simulation_metrics
     from twipkit.sim.engine import simulate
-    from twipkit.sim.output import STEP_SIGNALS, simulation_metrics
     from twipkit.sim.scenario import build_actuator, reference_function
     from twipkit.sim.sensors import SensorSuite
 

@@ -686,6 +686,13 @@ def adaptive_pd_gains(kind: str, *, loop_period: float | None = None,
     Returns
     -------
     PIDGains or TwoLevelSchedule
+
+    Examples
+    --------
+    >>> from twipkit import adaptive_pd_gains
+    >>> g = adaptive_pd_gains("PD_7_20")          # Fig. 13: counts/deg, counts/(deg/s)
+    >>> g.kp, g.ki, g.kd
+    (7.0, 0.0, 20.0)
     """
     _choice(kind, ADAPTIVE_PD_KINDS, "Arduino adaptive-PD controller kind")
     scale = 1.0 if loop_period is None else _positive(loop_period, "loop_period (s)")

@@ -271,6 +271,13 @@ def muhammad2013_schedule(model: SectorModelSource, *, mirror: str = "full",
         the labels ``"model 1"`` .. ``"model 14"`` and come first, in the paper's order.
     drive_poles, yaw_poles, reference_scaling
         As :func:`design_schedule`; the defaults are Muhammad et al. (2013)'s.
+
+    Examples
+    --------
+    >>> from twipkit import load_model, muhammad2013_schedule
+    >>> schedule = muhammad2013_schedule(load_model("muhammad2013"), mirror="none")
+    >>> schedule.premises.shape          # (phi, phi_dot) of the 14 published models
+    (14, 2)
     """
     base = list(MUHAMMAD2013_PREMISE_POINTS)
     labels = [f"model {i + 1}" for i in range(len(base))]

@@ -42,7 +42,7 @@ import numpy as np
 
 from twipkit.control.base import Controller, check_step_arrays, row_product
 from twipkit.errors import ConfigError, DesignError
-from twipkit.model.linear import LinearModel, _rank_report
+from twipkit.model.linear import LinearModel, _rank_report, discretize_zoh
 from twipkit.names import INPUT_NAMES, N_INPUTS, N_STATES, STATE_INDEX, STATE_NAMES
 
 __all__ = [
@@ -54,7 +54,6 @@ __all__ = [
     "StateFeedbackController",
     "StateFeedbackDesign",
     "design_from_gains",
-    "discretize_zoh",
     "lqr",
     "pole_placement",
     "pole_placement_decoupled",
@@ -227,18 +226,6 @@ def _check_dt(dt: float | None) -> float | None:
         raise DesignError(f"sample period dt must be a positive number of seconds or None; "
                           f"got {dt!r}")
     return float(dt)
-
-
-def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(A_d, B_d)`` of ``dx/dt = A x + B u`` for period dt."""
-    from scipy.linalg import expm
-
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = expm(M * dt)
-    return E[:n, :n], E[:n, n:]
 
 
 def _place_siso(A: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
@@ -478,6 +465,17 @@ def pole_placement(model: LinearModel, *, poles: Sequence[complex],
 
     ``structure="decoupled"`` splits the poles with :func:`split_poles` and calls
     :func:`pole_placement_decoupled`; ``"mimo"`` calls :func:`pole_placement_mimo`.
+
+    Examples
+    --------
+    Muhammad et al. (2013)'s poles on the upright model:
+
+    >>> import numpy as np
+    >>> from twipkit import load_model, pole_placement
+    >>> lin = load_model("muhammad2013").linearize()
+    >>> d = pole_placement(lin, poles=[-0.4 + 0.5458j, -0.4 - 0.5458j, -4, -4, -8, -8])
+    >>> d.K.shape, np.sort(d.closed_loop_poles.real).round(4).tolist()
+    ((2, 6), [-8.0, -8.0, -4.0, -4.0, -0.4, -0.4])
     """
     if structure == "decoupled":
         drive, yaw = split_poles(poles)
@@ -559,6 +557,13 @@ def lqr(model: LinearModel, *, q: Mapping[str, float], r: float | Mapping[str, f
         Unknown weight names or negative weights (named in the message), an uncontrollable
         model, or a Riccati equation without a stabilising solution (e.g. an integrator mode
         left unweighted).
+
+    Examples
+    --------
+    >>> from twipkit import load_model, lqr
+    >>> d = lqr(load_model("muhammad2013").linearize(), q={"phi": 100, "x": 1, "psi": 1}, r=1)
+    >>> d.K.shape, bool((d.closed_loop_poles.real < 0).all())
+    ((2, 6), True)
     """
     import control
 

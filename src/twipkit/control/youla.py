@@ -92,10 +92,9 @@ from twipkit.control.state_feedback import (
     _check_dt,
     _check_model,
     _place_siso,
-    discretize_zoh,
 )
 from twipkit.errors import ConfigError, DesignError
-from twipkit.model.linear import LinearModel
+from twipkit.model.linear import LinearModel, discretize_zoh
 from twipkit.names import DISTURBANCE_NAMES, STATE_INDEX
 
 __all__ = [
@@ -649,6 +648,18 @@ def qparam_design(model: LinearModel, *, dt: float | None, outputs: Sequence[str
         channel).
     yaw_poles : sequence of complex
         s-plane poles of the separate yaw state feedback.
+
+    Examples
+    --------
+    The Q-parameterisation paper's procedure with a realisable 2 s design, at 1 kHz:
+
+    >>> import numpy as np
+    >>> from twipkit import load_model, qparam_design
+    >>> lin = load_model("muhammad2013").linearize()
+    >>> d = qparam_design(lin, dt=1e-3, drive_poles=[-2 + 2.73j, -2 - 2.73j, -12, -20],
+    ...                   observer_poles=[-30, -40, -50, -60])
+    >>> d.Q.kind, bool(np.abs(d.closed_loop_poles).max() < 1)
+    ('scalar', True)
     """
     model = _check_model(model)
     dt = _check_dt(dt)

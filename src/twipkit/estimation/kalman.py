@@ -50,6 +50,7 @@ from twipkit.estimation.complementary import (
     TiltOdometryEstimator,
     tilt_from_accelerometer,
 )
+from twipkit.model.linear import discretize_zoh
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
 
 __all__ = [
@@ -59,7 +60,6 @@ __all__ = [
     "encoder_variance",
     "odometry_variances",
     "outputs_for_sensors",
-    "zoh_discretize",
 ]
 
 
@@ -91,16 +91,6 @@ def odometry_variances(*, counts_per_rev: int, wheel_radius: float,
     R = _nonnegative(wheel_radius, "wheel_radius (m)", positive=True)
     L = _nonnegative(half_track, "half_track (m)", positive=True)
     return {"x": R * R * s2 / 2.0, "psi": R * R * s2 / (2.0 * L * L)}
-
-
-def zoh_discretize(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation: ``Ad = e^(A dt)``, ``Bd = int_0^dt e^(A s) ds B``."""
-    n, m = B.shape
-    block = np.zeros((n + m, n + m))
-    block[:n, :n] = A * dt
-    block[:n, n:] = B * dt
-    expo = scipy.linalg.expm(block)
-    return expo[:n, :n], expo[:n, n:]
 
 
 def _observability_rank(Ad: np.ndarray, C: np.ndarray) -> int:
@@ -351,7 +341,7 @@ class LinearKalmanObserver(Estimator):
             if name == "x":
                 C[row, STATE_INDEX["phi"]] = -self.wheel_radius   # encoders turn with the body
         self.C = C
-        self.Ad, self.Bd = zoh_discretize(np.asarray(model.A), np.asarray(model.B), self.dt)
+        self.Ad, self.Bd = discretize_zoh(model.A, model.B, self.dt)
         rank = _observability_rank(self.Ad, C)
         if rank < n or not model.observability(self.outputs).full:
             raise DesignError(

@@ -1,7 +1,8 @@
 """The robot model: symbolic derivation, generated numeric code, linearisation."""
 
 from twipkit.model.dynamics import LinearPlant, TwipModel, load_model, parse_operating_point
-from twipkit.model.linear import LinearModel, RankReport
+from twipkit.model.linear import LinearModel, RankReport, discretize_zoh
+from twipkit.model.plant import OperatingPoint, Plant, RobotSource
 
-__all__ = ["LinearModel", "LinearPlant", "RankReport", "TwipModel", "load_model",
-           "parse_operating_point"]
+__all__ = ["LinearModel", "LinearPlant", "OperatingPoint", "Plant", "RankReport", "RobotSource",
+           "TwipModel", "discretize_zoh", "load_model", "parse_operating_point"]

@@ -19,6 +19,7 @@ from twipkit.errors import DesignError, ParameterError, SimulationError
 from twipkit.model.generated import torque as _torque
 from twipkit.model.generated import voltage as _voltage
 from twipkit.model.linear import LinearModel
+from twipkit.model.plant import RobotSource
 from twipkit.names import N_DISTURBANCES, N_INPUTS, N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.params import PARAM_NAMES, RobotParams, load_robot
 
@@ -300,8 +301,22 @@ class LinearPlant:
                           "need the nonlinear equations of a physical robot")
 
 
-def load_model(robot: Any) -> TwipModel | LinearPlant:
-    """A model from a preset name, a TOML path, :class:`RobotParams` or a ``LinearModel``."""
+def load_model(robot: RobotSource) -> TwipModel | LinearPlant:
+    """A model from a preset name, a TOML path, :class:`RobotParams` or a ``LinearModel``.
+
+    A robot with physical parameters gives a :class:`TwipModel` (nonlinear); a published
+    linear model (a preset or a ``LinearModel``) a :class:`LinearPlant`. Both are a
+    :class:`~twipkit.model.plant.Plant`; a model passed in is returned as it is.
+
+    Examples
+    --------
+    >>> from twipkit import load_model
+    >>> model = load_model("muhammad2013")
+    >>> model.name, model.input_unit, model.linearize({"phi": 0.1}).A.shape
+    ('muhammad2013', 'N m', (6, 6))
+    >>> type(load_model("lee_kaist")).__name__
+    'LinearPlant'
+    """
     if isinstance(robot, (TwipModel, LinearPlant)):
         return robot
     if isinstance(robot, LinearModel):

@@ -10,7 +10,48 @@ import numpy as np
 from twipkit.errors import DesignError
 from twipkit.names import DISTURBANCE_NAMES, INPUT_NAMES, STATE_INDEX, STATE_NAMES
 
-__all__ = ["LinearModel", "RankReport"]
+__all__ = ["LinearModel", "RankReport", "discretize_zoh"]
+
+
+def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation of ``dx/dt = A x + B u`` for the sample period ``dt``.
+
+    ``A_d = e^(A dt)`` and ``B_d = (int_0^dt e^(A s) ds) B``, both from one matrix exponential
+    of the block matrix ``[[A, B], [0, 0]] dt`` (Van Loan), which is exact for an input held
+    constant over each period and needs no inverse of A (the TWIP's A is singular).
+
+    Parameters
+    ----------
+    A : array, shape (n, n)
+        State matrix, 1/s.
+    B : array, shape (n, m)
+        Input matrix (any input unit per second).
+    dt : float
+        Sample period, s.
+
+    Returns
+    -------
+    (A_d, B_d) : tuple of numpy.ndarray, shapes (n, n) and (n, m)
+
+    Examples
+    --------
+    A double integrator (position, velocity) driven by a held acceleration:
+
+    >>> import numpy as np
+    >>> Ad, Bd = discretize_zoh(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), 0.1)
+    >>> Ad.round(6).tolist(), Bd.round(6).ravel().tolist()
+    ([[1.0, 0.1], [0.0, 1.0]], [0.005, 0.1])
+    """
+    from scipy.linalg import expm
+
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = expm(M * dt)
+    return E[:n, :n], E[:n, n:]
 
 
 @dataclass(frozen=True)

@@ -31,8 +31,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
+from twipkit.analysis.sampled import pid_loop_radius
 from twipkit.control.base import Controller, check_step_arrays
 from twipkit.control.pid import (
     ControllerUnits,
@@ -49,6 +49,7 @@ from twipkit.estimation.complementary import (
     tilt_from_accelerometer,
 )
 from twipkit.model import load_model
+from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
 from twipkit.params import RobotParams, load_params
 from twipkit.sim.actuators import PWMMotorDriver
@@ -144,14 +145,6 @@ def robot_params(**changes: float) -> RobotParams:
     return dataclasses.replace(base, **body) if body else base
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    n, m = A.shape[0], B.shape[1]
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = expm(M * dt)
-    return E[:n, :n], E[:n, n:]
-
-
 def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> float:
     """Spectral radius of the sampled, linearised balance + speed loop (ideal sensing).
 
@@ -164,23 +157,10 @@ def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> fl
     key = (tuple(model.param_vector()), dt)
     if key not in _PLANTS:
         lin = model.linearize()
-        Ad, Bd = _zoh(lin.A, lin.B, dt)
-        _PLANTS[key] = (Ad, Bd.sum(axis=1))
-    Ad, b = _PLANTS[key]
-    c = BATTERY / 255.0
-    n = 9                                   # x(6), e(k-1), unused, e_i
-    e = np.zeros(n)
-    e[_V], e[_PHI] = -speed_gain * DEG, -DEG            # e = -k_s v - phi, in degrees
-    previous, integral = np.zeros(n), np.zeros(n)
-    previous[6], integral[8] = 1.0, 1.0
-    u = (gains.kp * e + gains.kd * (e - previous) / dt + gains.ki * (integral + dt * e))
-    M = np.zeros((n, n))
-    M[:6, :6] = Ad
-    M[:6] += np.outer(b, -c * u)
-    M[6], M[8] = e, integral + dt * e
-    ev = np.linalg.eigvals(M)
-    ev = ev[np.abs(ev - 1.0) > 1e-9]
-    return float(np.max(np.abs(ev)))
+        _PLANTS[key] = discretize_zoh(lin.A, lin.B, dt)
+    Ad, Bd = _PLANTS[key]
+    return pid_loop_radius(Ad, Bd, gains, speed_gain=speed_gain, dt=dt,
+                           units=ControllerUnits.arduino_pwm(battery_voltage=BATTERY))
 
 
 def choose_speed_gain(model: Any, gains: PIDGains, dt: float) -> tuple[float, float]:

@@ -29,10 +29,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.linalg
-from scipy.optimize import brentq, least_squares
+from scipy.optimize import brentq
 
+from twipkit.analysis.inverse_lqr import fit_lqr_weights, lqr_for_weights
 from twipkit.analysis.metrics import step_metrics
+from twipkit.analysis.sampled import direct_sensing_loop_poles
 from twipkit.control.state_feedback import StateFeedbackController, design_from_gains
 from twipkit.errors import DesignError
 from twipkit.estimation.direct import DirectEstimator
@@ -151,13 +152,6 @@ def printed_gain(*, row2_as_printed: bool = True) -> tuple[np.ndarray, list[tupl
     return K, stabilising
 
 
-def _lqr_gain(lin: LinearModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    import control
-
-    K, _, poles = control.lqr(lin.A, lin.B, np.diag(q), np.eye(2))
-    return np.asarray(K), np.asarray(poles)
-
-
 def _sorted(poles: np.ndarray) -> np.ndarray:
     poles = np.asarray(poles, dtype=complex)
     return poles[np.lexsort((poles.imag, poles.real))]
@@ -196,17 +190,6 @@ def _rounding_sensitivity(K: np.ndarray, samples: int = 2000) -> float:
     return float(shift.max())
 
 
-def _fit_weights(lin: LinearModel, residual: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                 start: np.ndarray) -> np.ndarray:
-    """Diagonal Q (R = I) minimising ``residual(K, poles)``; weights as squares, so >= 0."""
-    def fun(theta: np.ndarray) -> np.ndarray:
-        K, poles = _lqr_gain(lin, theta ** 2)
-        return residual(K, poles)
-
-    sol = least_squares(fun, np.sqrt(start), method="lm", xtol=1e-10, ftol=1e-10, gtol=1e-10)
-    return sol.x ** 2
-
-
 def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
     """Section 4: printed gain on the printed model; the weights; consistency."""
     section = "LQR gain and closed-loop poles (section 4, eq. 8-9)"
@@ -223,9 +206,9 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
     def poly_residual(_K: np.ndarray, poles: np.ndarray) -> np.ndarray:
         return (np.real(np.poly(poles))[1:] - target_poly[1:]) / target_poly[1:]
 
-    q_poles = _fit_weights(lin, poly_residual, np.array([10.0, 1.0, 1.0, 1.0, 10.0, 1.0]))
+    q_poles = fit_lqr_weights(lin, poly_residual, np.array([10.0, 1.0, 1.0, 1.0, 10.0, 1.0]))
     q_star = np.array([RECOVERED_Q[s] for s in STATE_NAMES])
-    K_star, poles_star = _lqr_gain(lin, q_star)
+    K_star, poles_star = lqr_for_weights(lin, q_star)
     poles_star = _sorted(poles_star)
 
     # the weights behind the printed gain (per-wheel magnitudes, first row)
@@ -234,8 +217,8 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
     def gain_residual(K_fit: np.ndarray, _poles: np.ndarray) -> np.ndarray:
         return (np.abs(K_fit[1]) - k) / k
 
-    q_gain = _fit_weights(lin, gain_residual, q_star + 0.5)
-    K_gfit, poles_gfit = _lqr_gain(lin, q_gain)
+    q_gain = fit_lqr_weights(lin, gain_residual, q_star + 0.5)
+    K_gfit, poles_gfit = lqr_for_weights(lin, q_gain)
     gain_fit_error = np.abs(np.abs(K_gfit[1]) - k) / k
 
     k_printed = np.asarray(pub.K)
@@ -414,65 +397,13 @@ def paper_sensors(*, wheel_radius: float, gyro_bandwidth_hz: float | None = 7.0,
 # ============================================================================== loop analysis
 def loop_poles(K: np.ndarray, dt: float, *, gyro_hz: float | None, tilt_hz: float | None,
                wheel_radius: float, ideal: bool = False) -> np.ndarray:
-    """Closed-loop poles (z-plane) of the sampled loop with the sensors' dynamics.
+    """Closed-loop poles (z-plane) of gain ``K`` on the printed model, sensors as read.
 
-    Exact for the linear loop the simulation runs without noise, quantisation and range:
-    the plant and first-order sensor filters under zero-order hold at ``dt``; the controller
-    ``u = -K y`` on :class:`~twipkit.estimation.direct.DirectEstimator`'s estimate ``y``:
-    ``phi`` = filtered tilt, ``phi_dot`` = filtered gyro, ``x = x - R phi + R tilt``, ``v``
-    = backward difference of the wheels' ``x - R phi`` plus ``R gyro``, ``psi`` exact,
-    ``psi_dot`` its backward difference.
-
-    Parameters
-    ----------
-    K : numpy.ndarray (2, 6)
-        Gain.
-    dt : float
-        Controller period, s.
-    gyro_hz, tilt_hz : float or None
-        First-order bandwidths, Hz (None: no filter).
-    wheel_radius : float
-        R, m (enters through the odometry's ``R phi`` terms).
-    ideal : bool
-        The controller sees the sampled true state instead (no sensors).
-
-    Returns
-    -------
-    numpy.ndarray
-        Eigenvalues of the discrete closed loop.
+    :func:`twipkit.analysis.sampled.direct_sensing_loop_poles` on the paper's printed linear
+    model (see there for the loop and the parameters).
     """
-    lin = _printed_model()
-    A, B = lin.A, lin.B
-    Ac = np.zeros((8, 8))
-    Ac[:6, :6] = A
-    Bc = np.zeros((8, 2))
-    Bc[:6] = B
-    tilt_i, gyro_i = 4, 5                      # un-filtered: read phi / phi_dot directly
-    if tilt_hz is not None:
-        w = 2 * math.pi * tilt_hz
-        Ac[6, _PHI], Ac[6, 6], tilt_i = w, -w, 6
-    else:
-        Ac[6, 6] = -1.0                        # unused filter state: keep it stable
-    if gyro_hz is not None:
-        w = 2 * math.pi * gyro_hz
-        Ac[7, _PD], Ac[7, 7], gyro_i = w, -w, 7
-    else:
-        Ac[7, 7] = -1.0
-    M = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((2, 10))]]) * dt)
-    Phi, Gam = M[:8, :8], M[:8, 8:]
-    if ideal:
-        return np.linalg.eigvals(Phi[:6, :6] - Gam[:6] @ K)
-    n = 10                                     # z = (x 6, tilt_f, gyro_f, w_prev, psi_prev)
-    e = np.eye(n)
-    R = wheel_radius
-    wheel = e[_X] - R * e[_PHI]               # the encoders' x - R phi
-    C = np.vstack([wheel + R * e[tilt_i], (wheel - e[8]) / dt + R * e[gyro_i], e[_PSI],
-                   (e[_PSI] - e[9]) / dt, e[tilt_i], e[gyro_i]])
-    F = np.zeros((n, n))
-    G = np.zeros((n, 2))
-    F[:8, :8], G[:8] = Phi, Gam
-    F[8], F[9] = wheel, e[_PSI]
-    return np.linalg.eigvals(F - G @ K @ C)
+    return direct_sensing_loop_poles(_printed_model(), K, dt, gyro_hz=gyro_hz, tilt_hz=tilt_hz,
+                                     wheel_radius=wheel_radius, ideal=ideal)
 
 
 def _s_plane(z: np.ndarray, dt: float) -> np.ndarray:
@@ -510,7 +441,7 @@ def _critical_bandwidth(K: np.ndarray, dt: float, radius: float, grid: np.ndarra
 def _sensor_analysis(K: np.ndarray, radius: float, quick: bool
                      ) -> tuple[list[Claim], dict[str, Any]]:
     section = "The sensors in the loop (section 2, Table 1)"
-    K_star, _ = _lqr_gain(_printed_model(), np.array([RECOVERED_Q[n] for n in STATE_NAMES]))
+    K_star, _ = lqr_for_weights(_printed_model(), np.array([RECOVERED_Q[n] for n in STATE_NAMES]))
     tilt_hz = pub.TILT_SENSOR["bandwidth_hz"]
     gyro_hz = pub.GYRO["bandwidth_hz"]
     cases = {}

@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
 from twipkit.analysis.metrics import step_metrics
+from twipkit.analysis.sampled import lti_response
 from twipkit.control import youla
 from twipkit.control.specs import QPARAM2016_EXTRA_FACTORS, design_spec
 from twipkit.control.state_feedback import (
@@ -132,23 +132,6 @@ def _reference_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, ref: float
 
 
 # ------------------------------------------------------------------------------ linear model
-def _lti_run(M: np.ndarray, G: np.ndarray, z0: np.ndarray, *, h: float, n: int,
-             d_of_k: Callable[[int], np.ndarray], jumps: dict[int, np.ndarray]) -> np.ndarray:
-    """Exact sampled response of ``z' = M z + G d`` (d held over each step): (n + 1, nz)."""
-    nz, nd = M.shape[0], G.shape[1]
-    big = np.zeros((nz + nd, nz + nd))
-    big[:nz, :nz], big[:nz, nz:] = M * h, G * h
-    e = expm(big)
-    Phi, Gam = e[:nz, :nz], e[:nz, nz:]
-    z = np.empty((n + 1, nz))
-    z[0] = z0 + jumps.get(0, 0.0)
-    for k in range(n):
-        z[k + 1] = Phi @ z[k] + Gam @ d_of_k(k)
-        if k + 1 in jumps:
-            z[k + 1] = z[k + 1] + jumps[k + 1]
-    return z
-
-
 def _linear_tests(lin: Any, *, design: youla.QParamDesign | None, lqr_design: Any,
                   force: float, h: float, duration: float) -> dict[str, Any]:
     """The three tests on the linear model in continuous time, unconstrained effort.
@@ -197,7 +180,8 @@ def _linear_tests(lin: Any, *, design: youla.QParamDesign | None, lqr_design: An
                               r=REF_LINEAR),
         }
         for name, run in runs.items():
-            z = _lti_run(M, G, run["z0"], h=h, n=n, d_of_k=run["d"], jumps=run["jumps"])
+            z = lti_response(M, G, run["z0"], dt=h, steps=n, input_of_step=run["d"],
+                             jumps=run["jumps"])
             tests[name]["qparam"] = {"x": z[:, 0] + run["r"], "phi": z[:, 2],
                                      "phi_dot": z[:, 3], "u": z @ Cu}
     # LQR on the 6-state model: u = -K x + N r (both wheels), exact sampled response
@@ -212,7 +196,7 @@ def _linear_tests(lin: Any, *, design: youla.QParamDesign | None, lqr_design: An
         "reference": ({}, lambda k: np.array([0.0, 1.0]), 1.0),
     }
     for name, (jumps, d, on) in runs6.items():
-        z = _lti_run(Acl, G6, np.zeros(6), h=h, n=n, d_of_k=d, jumps=jumps)
+        z = lti_response(Acl, G6, np.zeros(6), dt=h, steps=n, input_of_step=d, jumps=jumps)
         u = -z @ K[0] + on * (N @ r_vec)[0]
         tests[name]["lqr"] = {"x": z[:, 0], "phi": z[:, 4], "phi_dot": z[:, 5], "u": u}
     stable = tests.pop("stable", None)
