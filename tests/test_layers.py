@@ -16,9 +16,10 @@ The order, highest first (a module may import its own layer and the layers below
     model
     params, errors, names, io, ...        and config's schemas (they read robot files)
 
-``report`` (plots, pages) is imported only by the command line and the studies, never by
-compute code, and only ``report`` imports matplotlib. ``sim`` does not import
-``control.factory`` (turning configuration into controllers is the assembly's job).
+``report`` (plots, pages) is imported only by code at the studies' level or above (studies,
+envs, export, identify, the command line), never by compute code, and only ``report``
+imports matplotlib. ``sim`` does not import ``control.factory`` (turning configuration into
+controllers is the assembly's job).
 
 Known exceptions are listed in ``ALLOWED`` with the reason and who removes them; each must
 still exist (a stale entry fails), so the list only shrinks.
@@ -52,8 +53,8 @@ LAYERS: dict[str, int] = {
     "twipkit.commands": 7,
     "twipkit.cli": 7,
 }
-#: Who may import twipkit.report (plots): the command line and the studies.
-REPORT_USERS = ("twipkit.cli", "twipkit.commands", "twipkit.studies", "twipkit.report")
+#: The lowest layer that may import twipkit.report (plots): the studies' level.
+REPORT_USERS_FROM = LAYERS["twipkit.studies"]
 
 #: Imports that break no rank but are still forbidden: (importer prefix, imported, why).
 FORBIDDEN: tuple[tuple[str, str, str], ...] = (
@@ -180,9 +181,9 @@ def test_no_upward_imports():
     assert not upward, "imports that point up:\n" + "\n".join(upward)
 
 
-def test_only_the_command_line_and_the_studies_import_report():
+def test_compute_code_does_not_import_report():
     bad = sorted(f"{a} imports {b}" for a, targets in GRAPH.items() for b in targets
-                 if b.startswith("twipkit.report") and not a.startswith(REPORT_USERS)
+                 if b.startswith("twipkit.report") and _layer(a) < REPORT_USERS_FROM
                  and (a, b) not in ALLOWED)
     assert not bad, "compute code importing report/:\n" + "\n".join(bad)
 
