@@ -13,7 +13,7 @@ import sys
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 if sys.version_info >= (3, 11):
     pass
@@ -23,6 +23,9 @@ else:  # pragma: no cover
 from twipkit.errors import ParameterError
 from twipkit.io import read_toml
 from twipkit.validation import check_number
+
+if TYPE_CHECKING:  # a published linear-model robot loads as one (a type, not a run-time import)
+    from twipkit.model.linear import LinearModel
 
 __all__ = [
     "PARAM_NAMES",
@@ -246,7 +249,7 @@ def _read_toml(robot: str | Path) -> tuple[dict[str, Any], str]:
     return data, str(text_path)
 
 
-def load_robot(robot: str | Path | RobotParams) -> Any:
+def load_robot(robot: str | Path | RobotParams) -> RobotParams | LinearModel:
     """Load a robot: a :class:`RobotParams`, or a published ``LinearModel`` preset.
 
     Parameters

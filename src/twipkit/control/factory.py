@@ -65,6 +65,8 @@ import numpy as np
 
 from twipkit.control.base import Controller
 from twipkit.errors import ConfigError
+from twipkit.model.linear import LinearModel
+from twipkit.model.plant import Plant
 from twipkit.names import STATE_NAMES
 
 __all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "build_controller", "build_estimator",
@@ -125,7 +127,8 @@ def _point(config: Mapping[str, Any], where: str) -> dict[str, float]:
     return {k: float(v) for k, v in at.items()}
 
 
-def design_linear_model(model: Any, config: Mapping[str, Any], where: str = "controller"):
+def design_linear_model(model: Plant, config: Mapping[str, Any], where: str = "controller"
+                        ) -> LinearModel:
     """The linear model a state-feedback design uses: Jacobian or sector, at ``at``."""
     method = config.get("method", "jacobian")
     point = _point(config, where)
@@ -152,7 +155,7 @@ def _spec_poles(config: Mapping[str, Any], *, extra: Sequence[float], where: str
     return list(spec.poles(extra))
 
 
-def build_controller(model: Any, config: Mapping[str, Any], dt: float) -> Controller:
+def build_controller(model: Plant, config: Mapping[str, Any], dt: float) -> Controller:
     """A controller of ``config["kind"]`` designed on ``model``, running every ``dt`` s.
 
     Parameters
@@ -177,7 +180,7 @@ def build_controller(model: Any, config: Mapping[str, Any], dt: float) -> Contro
     return _BUILDERS[kind](model, options, dt, where)
 
 
-def design_state_feedback(model: Any, kind: str, options: Mapping[str, Any], dt: float):
+def design_state_feedback(model: Plant, kind: str, options: Mapping[str, Any], dt: float):
     """The :class:`StateFeedbackDesign` for a pole-placement or LQR configuration."""
     from twipkit.control import state_feedback as sf
     from twipkit.control.specs import MUHAMMAD2013_EXTRA_FACTORS
@@ -213,14 +216,14 @@ def design_state_feedback(model: Any, kind: str, options: Mapping[str, Any], dt:
                              reference_scaling=options.get("reference_scaling", "eq21"))
 
 
-def _state_feedback(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _state_feedback(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.state_feedback import StateFeedbackController
 
     kind = where.removeprefix("controller ")
     return StateFeedbackController(design_state_feedback(model, kind, options, dt), dt=dt)
 
 
-def _scheduled(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _scheduled(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.scheduled import muhammad2013_scheduled_controller
 
     return muhammad2013_scheduled_controller(model, dt=dt,
@@ -228,13 +231,13 @@ def _scheduled(model: Any, options: Mapping[str, Any], dt: float, where: str):
                                              mirror=options.get("mirror", "full"))
 
 
-def _conventional(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _conventional(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.scheduled import conventional_controller
 
     return conventional_controller(model, dt=dt)
 
 
-def design_qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def design_qparam(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     """The :class:`QParamDesign` for a qparam configuration (discrete, at ``dt``)."""
     from twipkit.control import youla
     from twipkit.control.specs import QPARAM2016_EXTRA_FACTORS
@@ -258,13 +261,13 @@ def design_qparam(model: Any, options: Mapping[str, Any], dt: float, where: str)
     return youla.qparam_design(lin, dt=dt, outputs=outputs, q=q, **kwargs)
 
 
-def _qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _qparam(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.youla import QParamController
 
     return QParamController(design_qparam(model, options, dt, where), dt=dt)
 
 
-def _pid(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _pid(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control import pid
 
     def loop(name: str, cls: type, allowed: tuple[str, ...]):
@@ -335,7 +338,7 @@ _ESTIMATOR_OPTIONS: dict[str, tuple[str, ...]] = {
 }
 
 
-def _estimator_geometry(model: Any, options: dict[str, Any], where: str) -> dict[str, float]:
+def _estimator_geometry(model: Plant, options: dict[str, Any], where: str) -> dict[str, float]:
     """Wheel radius and half track (m) for an estimator's odometry, popped from ``options``.
 
     A physical robot's own; for a model without physical parameters (a published linear
@@ -362,7 +365,7 @@ def _estimator_geometry(model: Any, options: dict[str, Any], where: str) -> dict
     return out
 
 
-def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
+def build_estimator(model: Plant, config: Mapping[str, Any] | None, dt: float,
                     sensors: Sequence[str]):
     """An estimator of ``config["kind"]`` (None for kind ``none``/no config).
 
@@ -431,7 +434,7 @@ def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
                                 **geometry)
 
 
-def closed_loop_poles(model: Any, controller: Controller) -> np.ndarray | None:
+def closed_loop_poles(model: Plant, controller: Controller) -> np.ndarray | None:
     """Continuous closed-loop poles of a state-feedback controller on the upright model."""
     design = getattr(controller, "design", None)
     if design is None or not hasattr(design, "closed_loop_poles"):

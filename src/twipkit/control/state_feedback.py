@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from twipkit.control.base import Controller, check_step_arrays, row_product
 from twipkit.errors import ConfigError, DesignError
@@ -625,7 +626,7 @@ def _gain_matrix(value: Any, what: str) -> np.ndarray:
     return arr
 
 
-def design_from_gains(model: LinearModel, K: Any, *, N: Any = None,
+def design_from_gains(model: LinearModel, K: ArrayLike, *, N: ArrayLike | None = None,
                       reference_scaling: str = "eq21",
                       tracked: Sequence[str] = ("x", "psi")) -> StateFeedbackDesign:
     """A design from a given gain matrix (a published gain, firmware's constants).

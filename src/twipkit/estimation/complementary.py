@@ -26,13 +26,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from twipkit.errors import ConfigError
 from twipkit.estimation.base import Estimator, check_measurements
 from twipkit.names import N_STATES, STATE_INDEX
+
+if TYPE_CHECKING:
+    from twipkit.params import RobotParams
 
 __all__ = [
     "ComplementaryEstimator",
@@ -373,7 +376,7 @@ class ComplementaryEstimator(TiltOdometryEstimator):
         self.reset(1)
 
     @classmethod
-    def from_params(cls, params: Any, *, dt: float, a: float | None = None,
+    def from_params(cls, params: RobotParams, *, dt: float, a: float | None = None,
                     tau: float | None = None, **options: Any) -> ComplementaryEstimator:
         """Build from a :class:`twipkit.params.RobotParams` (its wheel radius and half track)."""
         return cls(dt=dt, a=a, tau=tau, wheel_radius=params.wheel_radius,

@@ -50,7 +50,7 @@ from twipkit.estimation.complementary import (
     TiltOdometryEstimator,
     tilt_from_accelerometer,
 )
-from twipkit.model.linear import discretize_zoh
+from twipkit.model.linear import LinearModel, discretize_zoh
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
 
 __all__ = [
@@ -313,7 +313,7 @@ class LinearKalmanObserver(Estimator):
 
     kind = "linear_kalman"
 
-    def __init__(self, *, model: Any, dt: float, sensors: Sequence[str],
+    def __init__(self, *, model: LinearModel, dt: float, sensors: Sequence[str],
                  process_covariance: np.ndarray | Mapping[str, float],
                  measurement_variance: Mapping[str, float], wheel_radius: float | None = None,
                  half_track: float | None = None,

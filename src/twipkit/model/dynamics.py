@@ -9,9 +9,9 @@ published linear model (Lee, Kim and Kwak (KAIST)), ``dx/dt = A x + B u``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from types import ModuleType
-from typing import Any
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from twipkit.errors import DesignError, ParameterError, SimulationError
 from twipkit.model.generated import torque as _torque
 from twipkit.model.generated import voltage as _voltage
 from twipkit.model.linear import LinearModel
-from twipkit.model.plant import RobotSource
+from twipkit.model.plant import OperatingPoint, RobotSource
 from twipkit.names import N_DISTURBANCES, N_INPUTS, N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.params import PARAM_NAMES, RobotParams, load_robot
 
@@ -275,7 +275,7 @@ class LinearPlant:
         return np.zeros(0)
 
     def state_derivative(self, x: np.ndarray, u: np.ndarray, d: np.ndarray | None = None,
-                         p: Any = None) -> np.ndarray:
+                         p: np.ndarray | None = None) -> np.ndarray:
         """``A x + B u`` (+ ``E d`` when the model has E), batch-first."""
         out = np.asarray(x, dtype=float) @ self.linear.A.T + np.asarray(u, dtype=float
                                                                          ) @ self.linear.B.T
@@ -283,11 +283,13 @@ class LinearPlant:
             out = out + np.asarray(d, dtype=float) @ self.linear.E.T
         return out
 
-    def motor_current(self, x: np.ndarray, u: np.ndarray, p: Any = None) -> np.ndarray:
+    def motor_current(self, x: np.ndarray, u: np.ndarray, p: np.ndarray | None = None
+                      ) -> np.ndarray:
         """Zeros: no motor model."""
         return np.zeros((*np.broadcast_shapes(np.shape(x)[:-1], np.shape(u)[:-1]), N_INPUTS))
 
-    def linearize(self, x_op: Any = None, u_op: Any = None) -> LinearModel:
+    def linearize(self, x_op: OperatingPoint = None,
+                  u_op: np.ndarray | Sequence[float] | None = None) -> LinearModel:
         """The published model; only its own (upright, at rest) operating point exists."""
         x0 = parse_operating_point(x_op)
         if np.any(x0 != 0) or (u_op is not None and np.any(np.asarray(u_op) != 0)):

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from twipkit.errors import DesignError
 from twipkit.names import DISTURBANCE_NAMES, INPUT_NAMES, STATE_INDEX, STATE_NAMES
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["LinearModel", "RankReport", "discretize_zoh"]
 
@@ -195,7 +198,8 @@ class LinearModel:
             C[row, STATE_INDEX[name]] = 1.0
         return C
 
-    def to_control(self, outputs: tuple[str, ...] | list[str] | None = None) -> Any:
+    def to_control(self, outputs: tuple[str, ...] | list[str] | None = None
+                   ) -> control.StateSpace:
         """A python-control ``StateSpace`` with named states, inputs and outputs.
 
         Parameters

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from twipkit.errors import ConfigError
+from twipkit.model.plant import Plant
 from twipkit.names import N_INPUTS
 from twipkit.params import PARAM_NAMES
 from twipkit.validation import check_number
@@ -70,7 +71,8 @@ class Actuator:
         self.batch = 0
         self._request = np.zeros((1, N_INPUTS))
 
-    def reset(self, batch: int, *, model: Any = None, params: np.ndarray | None = None
+    def reset(self, batch: int, *, model: Plant | None = None,
+              params: np.ndarray | None = None
               ) -> None:
         """Clear internal state for ``batch`` robots.
 
@@ -137,7 +139,8 @@ class TorqueActuator(Actuator):
                                      non_negative=True)
         self._tau = np.zeros((1, N_INPUTS))
 
-    def reset(self, batch: int, *, model: Any = None, params: np.ndarray | None = None
+    def reset(self, batch: int, *, model: Plant | None = None,
+              params: np.ndarray | None = None
               ) -> None:
         """Clear the lag state (torque starts at 0) for ``batch`` robots."""
         super().reset(batch, model=model, params=params)
@@ -229,7 +232,7 @@ class PWMMotorDriver(Actuator):
         if decay not in ("brake", "coast"):
             raise ConfigError(f"actuator decay must be 'brake' or 'coast'; got {decay!r}")
         self.decay = decay
-        self._model: Any = None
+        self._model: Plant | None = None
         self._params: np.ndarray | None = None
         self._duty = np.zeros((1, N_INPUTS))
         self._applied = np.zeros((1, N_INPUTS))
@@ -248,7 +251,8 @@ class PWMMotorDriver(Actuator):
             duty = np.sign(duty) * np.floor(np.abs(duty) * self.levels + 0.5) / self.levels
         return duty
 
-    def reset(self, batch: int, *, model: Any = None, params: np.ndarray | None = None
+    def reset(self, batch: int, *, model: Plant | None = None,
+              params: np.ndarray | None = None
               ) -> None:
         """Clear the duty, applied voltage and battery state for ``batch`` robots."""
         super().reset(batch, model=model, params=params)

@@ -81,6 +81,7 @@ else:  # pragma: no cover
 
 from twipkit.errors import ConfigError, DesignError, ParameterError
 from twipkit.io import read_toml
+from twipkit.model.plant import Plant
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.sim.actuators import Actuator, PWMMotorDriver, TorqueActuator
 from twipkit.sim.disturbances import (
@@ -581,7 +582,7 @@ def _states(data: Any, where: str, name: str, *, rates: bool) -> tuple[np.ndarra
 
 
 # --------------------------------------------------------------------------- building
-def build_model(scenario: Scenario) -> Any:
+def build_model(scenario: Scenario) -> Plant:
     """The design robot: the preset or file with [robot]'s mass/inertia scale and slope."""
     from twipkit.model import TwipModel, load_model
     from twipkit.params import load_robot
@@ -612,7 +613,7 @@ def build_model(scenario: Scenario) -> Any:
     return TwipModel(params)
 
 
-def build_plant_params(scenario: Scenario, model: Any) -> np.ndarray | None:
+def build_plant_params(scenario: Scenario, model: Plant) -> np.ndarray | None:
     """Per-robot plant parameter rows from [variation] (None: the design robot itself)."""
     var = scenario.variation
     if not var:
@@ -659,7 +660,7 @@ def build_sensors(scenario: Scenario) -> dict[str, Sensor]:
     return out
 
 
-def build_actuator(scenario: Scenario, model: Any) -> Actuator | None:
+def build_actuator(scenario: Scenario, model: Plant) -> Actuator | None:
     """The actuator of [actuator] (None for none or ``kind = "ideal"``)."""
     settings = scenario.actuator
     if settings is None or settings["kind"] == "ideal":
@@ -680,7 +681,7 @@ def build_actuator(scenario: Scenario, model: Any) -> Actuator | None:
         raise ConfigError(f"{scenario.source}: [actuator]: {exc}") from None
 
 
-def build_disturbances(scenario: Scenario, model: Any) -> list[ForceDisturbance]:
+def build_disturbances(scenario: Scenario, model: Plant) -> list[ForceDisturbance]:
     """The [[disturbance]] list as :class:`ForceDisturbance` objects."""
     com = getattr(getattr(model, "params", None), "com_height", None)
     out = []

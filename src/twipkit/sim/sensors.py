@@ -73,6 +73,7 @@ from typing import Any
 import numpy as np
 
 from twipkit.errors import ConfigError
+from twipkit.model.plant import Plant
 from twipkit.names import STATE_INDEX
 from twipkit.validation import check_number
 
@@ -289,7 +290,7 @@ def white_noise_std(*, noise_std: Level | None, noise_density: Level | None,
     return 0.0
 
 
-def geometry_from_params(model: Any, params: np.ndarray | None, batch: int
+def geometry_from_params(model: Plant | None, params: np.ndarray | None, batch: int
                          ) -> dict[str, np.ndarray]:
     """Per-robot geometry the sensors need, each (N,): gravity, wheel_radius, half_track,
     slope (m/s^2, m, m, rad). Empty for a model without physical parameters."""

@@ -50,6 +50,7 @@ from twipkit.estimation.complementary import (
 )
 from twipkit.model import load_model
 from twipkit.model.linear import discretize_zoh
+from twipkit.model.plant import Plant
 from twipkit.names import STATE_INDEX
 from twipkit.params import RobotParams, load_params
 from twipkit.sim.actuators import PWMMotorDriver
@@ -145,7 +146,7 @@ def robot_params(**changes: float) -> RobotParams:
     return dataclasses.replace(base, **body) if body else base
 
 
-def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> float:
+def loop_radius(model: Plant, gains: PIDGains, speed_gain: float, dt: float) -> float:
     """Spectral radius of the sampled, linearised balance + speed loop (ideal sensing).
 
     The plant is the upright Jacobian linearisation under a zero-order hold of ``dt`` s (both
@@ -163,7 +164,7 @@ def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> fl
                            units=ControllerUnits.arduino_pwm(battery_voltage=BATTERY))
 
 
-def choose_speed_gain(model: Any, gains: PIDGains, dt: float) -> tuple[float, float]:
+def choose_speed_gain(model: Plant, gains: PIDGains, dt: float) -> tuple[float, float]:
     """The speed-loop gain (rad per m/s) with the smallest :func:`loop_radius`; and that radius.
 
     This stands in for the paper's "hit and trial": the one gain of the cascade the paper
@@ -182,7 +183,7 @@ _SPEED_GAINS: dict[tuple, tuple[float, float]] = {}
 _PLANTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
+def controller_for(kind: str, model: Plant, dt: float, *, reading: str = READING,
                    error_limit: float = ERROR_LIMIT, speed_loop: bool = True
                    ) -> tuple[PIDBalanceController, dict]:
     """The Arduino adaptive-PD robot's controller ``kind`` with its kd read as ``reading`` and its
