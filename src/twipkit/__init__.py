@@ -31,7 +31,6 @@ Disturbances: ``f_body``, ``f_left``, ``f_right`` (N, horizontal, along the head
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
 
 from twipkit.errors import ConfigError, DesignError, ParameterError, SimulationError, TwipError
 from twipkit.names import DISTURBANCE_NAMES, INPUT_NAMES, STATE_NAMES
@@ -159,7 +158,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'twipkit' has no attribute {name!r}")
@@ -172,7 +171,10 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
-if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ imports these
+# What type checkers and IDEs see; at run time __getattr__ imports these. TYPE_CHECKING is set
+# here rather than imported from typing, so that `import twipkit` does not load typing.
+TYPE_CHECKING = False
+if TYPE_CHECKING:
     from twipkit.analysis.metrics import StepMetrics, simulation_metrics, step_metrics
     from twipkit.control.base import Controller
     from twipkit.control.factory import build_controller, build_estimator
