@@ -154,8 +154,11 @@ def robot_show(robot: str = typer.Argument(..., help="Preset name or path to a r
                                  list(loaded.inputs), loaded.B))
         return
     rows = loaded.table()
+    from twipkit.commands import identify as identify_commands
+
     if fmt == "json":
-        _print_json({name: value for name, value, _ in rows} | {"notes": list(loaded.notes)})
+        _print_json({name: value for name, value, _ in rows} | {"notes": list(loaded.notes)}
+                    | {"derived": identify_commands.derived_json(loaded)})
         return
     table = Table(title=f"robot {loaded.name}")
     table.add_column("parameter")
@@ -166,6 +169,7 @@ def robot_show(robot: str = typer.Argument(..., help="Preset name or path to a r
     _out.print(table)
     for note in loaded.notes:
         _out.print(f"note: {note}", markup=False)
+    identify_commands.print_derived(loaded, _out)
 
 
 # ----------------------------------------------------------------------------- linearize
@@ -509,6 +513,17 @@ def roa_command(
     summary = _run_sweep_cli(sweep, out, workers=workers, scheduler=scheduler, plots=plots,
                              monte_carlo=False, roa=True)
     _print_sweep(summary, out)
+
+# ----------------------------------------------------------------------------- identify
+def _register_identify() -> None:
+    from twipkit.commands import identify as cmds
+
+    app.command("motor")(_cli_errors(cmds.motor))
+    app.command("assess")(_cli_errors(cmds.assess))
+
+
+_register_identify()
+
 
 def main() -> None:
     """Console-script entry point."""

@@ -1,0 +1,183 @@
+"""``twip motor``, ``twip assess``, ``twip identify`` and the derived figures of ``twip robot
+show``: thin wrappers that parse, call :mod:`twipkit.identify`, print and write.
+
+Registered in :mod:`twipkit.cli`, which turns every TwipError into one line and exit 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from twipkit.errors import ConfigError
+
+__all__ = ["motor", "parse_quantity", "print_derived"]
+
+# suffix -> factor to SI, per kind of quantity; a bare number is SI
+_SUFFIXES: dict[str, dict[str, float]] = {
+    "speed": {"rpm": 2 * math.pi / 60, "rad/s": 1.0},
+    "torque": {"mNm": 1e-3, "Nm": 1.0, "kgcm": 9.80665e-2, "ozin": 7.0615518e-3},
+    "current": {"mA": 1e-3, "A": 1.0},
+    "voltage": {"V": 1.0},
+    "resistance": {"ohm": 1.0},
+    "inertia": {"gcm2": 1e-7, "kgm2": 1.0},
+}
+
+
+def parse_quantity(text: str | None, *, kind: str, option: str) -> float | None:
+    """A number in SI units, or with one of the suffixes of its kind (``6118rpm``,
+    ``2.5kgcm``, ``80mA``, ``12gcm2``); None stays None."""
+    if text is None:
+        return None
+    raw = text.strip().replace(" ", "")
+    scale = 1.0
+    for suffix, factor in sorted(_SUFFIXES[kind].items(), key=lambda kv: -len(kv[0])):
+        if raw.endswith(suffix):
+            raw, scale = raw[: -len(suffix)], factor
+            break
+    try:
+        value = float(raw) * scale
+    except ValueError:
+        units = ", ".join(_SUFFIXES[kind])
+        raise ConfigError(f"{option}: expected a number in SI units or with a suffix ({units}); "
+                          f"got {text!r}") from None
+    if not math.isfinite(value):
+        raise ConfigError(f"{option}: expected a finite number; got {text!r}")
+    return value
+
+
+def motor(
+    voltage: str = typer.Option(..., "--voltage", help="Rated voltage, V."),
+    no_load_speed: str = typer.Option(..., "--no-load-speed",
+                                      help="No-load speed: rad/s, or with rpm suffix."),
+    stall_torque: str = typer.Option(..., "--stall-torque",
+                                     help="Stall torque: N m, or with mNm, kgcm, ozin suffix."),
+    gear_ratio: float = typer.Option(..., "--gear-ratio", help="Motor turns per wheel turn."),
+    side: str = typer.Option(..., "--side", help="Where speed and torque are quoted: gearbox "
+                                                 "(output shaft) or motor."),
+    stall_current: str | None = typer.Option(None, "--stall-current", help="A (or mA)."),
+    resistance: str | None = typer.Option(None, "--resistance",
+                                          help="Measured terminal resistance, ohm."),
+    no_load_current: str = typer.Option("0", "--no-load-current", help="A (or mA)."),
+    rotor_inertia: str | None = typer.Option(None, "--rotor-inertia",
+                                             help="kg m^2, or with gcm2 suffix."),
+    voltage_limit: str | None = typer.Option(None, "--voltage-limit",
+                                             help="Most the drive applies (battery), V; "
+                                                  "default: the rated voltage."),
+    out: Path | None = typer.Option(None, "--out", help="Write the [motor] table here too."),
+) -> None:
+    """Turn a gear motor's data sheet into the robot file's [motor] table.
+
+    Checks that the torque constant (stall torque / stall current) and the back-EMF
+    constant (voltage / no-load speed) agree in SI units, which catches a torque or speed
+    taken on the wrong side of the gearbox or in the wrong unit.
+
+    Example: twip motor --voltage 12 --no-load-speed 251rpm --stall-torque 0.85
+    --stall-current 2.1 --gear-ratio 30 --side gearbox
+    """
+    from twipkit.identify.motor import MotorDatasheet, motor_from_datasheet, motor_toml
+
+    sheet = MotorDatasheet(
+        rated_voltage=parse_quantity(voltage, kind="voltage", option="--voltage"),
+        no_load_speed=parse_quantity(no_load_speed, kind="speed", option="--no-load-speed"),
+        stall_torque=parse_quantity(stall_torque, kind="torque", option="--stall-torque"),
+        stall_current=parse_quantity(stall_current, kind="current", option="--stall-current"),
+        gear_ratio=gear_ratio, side=side,
+        resistance=parse_quantity(resistance, kind="resistance", option="--resistance"),
+        no_load_current=parse_quantity(no_load_current, kind="current",
+                                       option="--no-load-current"),
+        rotor_inertia=parse_quantity(rotor_inertia, kind="inertia", option="--rotor-inertia"),
+        voltage_limit=parse_quantity(voltage_limit, kind="voltage", option="--voltage-limit"))
+    fit = motor_from_datasheet(sheet)
+    text = motor_toml(fit)
+    sys.stdout.write(text)
+    for warning in fit.warnings:
+        sys.stderr.write(f"warning: {warning}\n")
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+
+
+def print_derived(robot: Any, console: Any) -> dict[str, Any]:
+    """Print the figures a builder checks first (``twip robot show``); returns them."""
+    from twipkit.identify.figures import derived_figures
+
+    fig = derived_figures(robot)
+    rate = fig["loop_rate"]
+    lines = [f"open-loop unstable pole {fig['unstable_pole']:.4g} 1/s: fall time constant "
+             f"{fig['fall_time_constant'] * 1e3:.4g} ms",
+             f"control loop rate: at least {rate['minimum_hz']:.0f} Hz, recommended "
+             f"{rate['recommended_hz']:.0f} Hz ({rate['rule']})"]
+    if "wheel_stall_torque" in fig:
+        lines.append(f"at the wheel at {robot.motor.voltage_limit:g} V: stall torque "
+                     f"{fig['wheel_stall_torque']:.4g} N m per wheel")
+    if "wheel_no_load_speed" in fig:
+        lines.append(f"no-load wheel speed {fig['wheel_no_load_speed']:.4g} rad/s = "
+                     f"{fig['top_ground_speed']:.4g} m/s on the ground (no load, no "
+                     "friction; twip assess gives the real top speed)")
+    if robot.motor is None:
+        lines.append("no [motor] table: the inputs are wheel torques, so stall torque and top "
+                     "speed depend on your actuator (twip motor derives the table)")
+    for line in lines:
+        console.print(line, markup=False, highlight=False)
+    return fig
+
+
+def derived_json(robot: Any) -> dict[str, Any]:
+    """The derived figures, JSON-ready (``twip robot show --format json``)."""
+    from twipkit.identify.figures import derived_figures
+
+    return json.loads(json.dumps(derived_figures(robot)))
+
+
+def assess(
+    robot: str = typer.Argument(..., help="Preset name or path to a robot TOML."),
+    controller: Path | None = typer.Option(None, "--controller", help="A scenario TOML whose "
+                                           "[controller] (kind, rate, options) is assessed; "
+                                           "default: twipkit's LQR at the recommended rate."),
+    torque_limit: float | None = typer.Option(None, "--torque-limit",
+                                              help="N m per wheel (torque-input robots)."),
+    push_height: float | None = typer.Option(None, "--push-height",
+                                             help="m above the axle (default 2 x com_height)."),
+    position_resolution: float = typer.Option(1e-3, "--position-resolution",
+                                              help="m, for the encoder resolution needed."),
+    out: Path | None = typer.Option(None, "--out", help="Write datasheet.md, .json, .png "
+                                                        "here."),
+    fmt: str = typer.Option("table", "--format", help="table or json (stdout)"),
+) -> None:
+    """A one-page feasibility datasheet: fall time, loop rate, recoverable tilt and rate,
+    push, top speed, slope, sensor needs (engine runs, not linear bounds).
+
+    Example: twip assess arduino_pd --out datasheet/
+    """
+    from twipkit.identify.assess import assess as run_assess
+    from twipkit.io import atomic_directory
+
+    if fmt not in ("table", "json"):
+        raise ConfigError(f"--format: expected 'table' or 'json'; got {fmt!r}")
+    config = None
+    if controller is not None:
+        from twipkit.sim.scenario import load_scenario
+
+        sc = load_scenario(controller)
+        config = {"kind": sc.controller["kind"], "rate_hz": 1.0 / sc.dt,
+                  "options": dict(sc.controller["options"])}
+    sheet = run_assess(robot, controller=config, torque_limit=torque_limit,
+                       push_height=push_height, position_resolution=position_resolution)
+    if out is not None:
+        from twipkit.report.identify_plots import save_datasheet_plot
+
+        with atomic_directory(out) as tmp:
+            (tmp / "datasheet.md").write_text(sheet.markdown(), encoding="utf-8")
+            (tmp / "datasheet.json").write_text(json.dumps(sheet.to_dict(), indent=2) + "\n",
+                                                encoding="utf-8")
+            save_datasheet_plot(sheet, tmp / "datasheet.png")
+    if fmt == "json":
+        sys.stdout.write(json.dumps(sheet.to_dict(), indent=2) + "\n")
+    else:
+        sys.stdout.write(sheet.markdown())
