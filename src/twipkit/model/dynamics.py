@@ -4,7 +4,7 @@
 (wheel torques, or motor voltages when the robot has motors). Every function takes a leading
 batch shape: ``x.shape == (..., 6)``; the parameter vector may carry one row per robot, so a
 batch can mix robots (Monte Carlo). :class:`LinearPlant` offers the same interface for a
-published linear model (seed 002), ``dx/dt = A x + B u``.
+published linear model (Lee, Kim and Kwak (KAIST)), ``dx/dt = A x + B u``.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from twipkit.errors import DesignError, ParameterError, SimulationError
 from twipkit.model.generated import torque as _torque
 from twipkit.model.generated import voltage as _voltage
 from twipkit.model.linear import LinearModel
+from twipkit.model.plant import RobotSource
 from twipkit.names import N_DISTURBANCES, N_INPUTS, N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.params import PARAM_NAMES, RobotParams, load_robot
 
@@ -210,10 +211,10 @@ class TwipModel:
 
     def sector_model(self, phi: float, phi_dot: float = 0.0, *, v: float = 0.0,
                      psi_dot: float = 0.0) -> LinearModel:
-        """Seed 000's multiple-operating-point (sector) model ``dx/dt = A x + B u``.
+        """Muhammad et al. (2013)'s multiple-operating-point (sector) model ``dx/dt = A x + B u``.
 
         Each nonlinear term is a coefficient frozen at the premise point times one state
-        (seed 000 eq. 10-11; the rule is spelled out in
+        (Muhammad et al. 2013, eq. 10-11; the rule is spelled out in
         :func:`twipkit.model.codegen.sector_columns`). Unlike a Jacobian it holds in absolute
         variables and passes through the origin.
 
@@ -244,7 +245,8 @@ class TwipModel:
         return LinearModel(A=A, B=B, E=None, operating_point=dict(zip(STATE_NAMES, op.tolist())),
                            operating_input=np.zeros(N_INPUTS), method="sector", robot=self.name,
                            input_unit=self.input_unit,
-                           source="seed 000 eq. 10-11 sector form of the Kane's-method model")
+                           source="Muhammad et al. 2013, eq. 10-11 sector form of the "
+                                  "Kane's-method model")
 
 
 @dataclass(frozen=True)
@@ -299,8 +301,22 @@ class LinearPlant:
                           "need the nonlinear equations of a physical robot")
 
 
-def load_model(robot: Any) -> TwipModel | LinearPlant:
-    """A model from a preset name, a TOML path, :class:`RobotParams` or a ``LinearModel``."""
+def load_model(robot: RobotSource) -> TwipModel | LinearPlant:
+    """A model from a preset name, a TOML path, :class:`RobotParams` or a ``LinearModel``.
+
+    A robot with physical parameters gives a :class:`TwipModel` (nonlinear); a published
+    linear model (a preset or a ``LinearModel``) a :class:`LinearPlant`. Both are a
+    :class:`~twipkit.model.plant.Plant`; a model passed in is returned as it is.
+
+    Examples
+    --------
+    >>> from twipkit import load_model
+    >>> model = load_model("muhammad2013")
+    >>> model.name, model.input_unit, model.linearize({"phi": 0.1}).A.shape
+    ('muhammad2013', 'N m', (6, 6))
+    >>> type(load_model("lee_kaist")).__name__
+    'LinearPlant'
+    """
     if isinstance(robot, (TwipModel, LinearPlant)):
         return robot
     if isinstance(robot, LinearModel):
