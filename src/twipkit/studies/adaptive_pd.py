@@ -31,8 +31,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
+from twipkit.analysis.sampled import pid_loop_radius
 from twipkit.control.base import Controller, check_step_arrays
 from twipkit.control.pid import (
     ControllerUnits,
@@ -49,6 +49,8 @@ from twipkit.estimation.complementary import (
     tilt_from_accelerometer,
 )
 from twipkit.model import load_model
+from twipkit.model.linear import discretize_zoh
+from twipkit.model.plant import Plant
 from twipkit.names import STATE_INDEX
 from twipkit.params import RobotParams, load_params
 from twipkit.sim.actuators import PWMMotorDriver
@@ -144,15 +146,7 @@ def robot_params(**changes: float) -> RobotParams:
     return dataclasses.replace(base, **body) if body else base
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    n, m = A.shape[0], B.shape[1]
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = expm(M * dt)
-    return E[:n, :n], E[:n, n:]
-
-
-def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> float:
+def loop_radius(model: Plant, gains: PIDGains, speed_gain: float, dt: float) -> float:
     """Spectral radius of the sampled, linearised balance + speed loop (ideal sensing).
 
     The plant is the upright Jacobian linearisation under a zero-order hold of ``dt`` s (both
@@ -164,26 +158,13 @@ def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> fl
     key = (tuple(model.param_vector()), dt)
     if key not in _PLANTS:
         lin = model.linearize()
-        Ad, Bd = _zoh(lin.A, lin.B, dt)
-        _PLANTS[key] = (Ad, Bd.sum(axis=1))
-    Ad, b = _PLANTS[key]
-    c = BATTERY / 255.0
-    n = 9                                   # x(6), e(k-1), unused, e_i
-    e = np.zeros(n)
-    e[_V], e[_PHI] = -speed_gain * DEG, -DEG            # e = -k_s v - phi, in degrees
-    previous, integral = np.zeros(n), np.zeros(n)
-    previous[6], integral[8] = 1.0, 1.0
-    u = (gains.kp * e + gains.kd * (e - previous) / dt + gains.ki * (integral + dt * e))
-    M = np.zeros((n, n))
-    M[:6, :6] = Ad
-    M[:6] += np.outer(b, -c * u)
-    M[6], M[8] = e, integral + dt * e
-    ev = np.linalg.eigvals(M)
-    ev = ev[np.abs(ev - 1.0) > 1e-9]
-    return float(np.max(np.abs(ev)))
+        _PLANTS[key] = discretize_zoh(lin.A, lin.B, dt)
+    Ad, Bd = _PLANTS[key]
+    return pid_loop_radius(Ad, Bd, gains, speed_gain=speed_gain, dt=dt,
+                           units=ControllerUnits.arduino_pwm(battery_voltage=BATTERY))
 
 
-def choose_speed_gain(model: Any, gains: PIDGains, dt: float) -> tuple[float, float]:
+def choose_speed_gain(model: Plant, gains: PIDGains, dt: float) -> tuple[float, float]:
     """The speed-loop gain (rad per m/s) with the smallest :func:`loop_radius`; and that radius.
 
     This stands in for the paper's "hit and trial": the one gain of the cascade the paper
@@ -202,7 +183,7 @@ _SPEED_GAINS: dict[tuple, tuple[float, float]] = {}
 _PLANTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
+def controller_for(kind: str, model: Plant, dt: float, *, reading: str = READING,
                    error_limit: float = ERROR_LIMIT, speed_loop: bool = True
                    ) -> tuple[PIDBalanceController, dict]:
     """The Arduino adaptive-PD robot's controller ``kind`` with its kd read as ``reading`` and its
