@@ -71,9 +71,6 @@ ALLOWED: dict[tuple[str, str], str] = {
         "twipkit.config (issue 11.1, the config work), which should return plain data",
     ("twipkit.analysis.robustness", "twipkit.report.sweep_plots"):
         "the sweep writes its plots itself; goes with the robustness.py split (issue 11.4)",
-    ("twipkit.sim.engine", "twipkit.sim.compiled"):
-        "the plain and the compiled tick loops dispatch to each other; one compiled engine "
-        "replaces both (issue 9)",
     ("twipkit.sim.scenario", "twipkit.control.factory"):
         "run_scenario assembles the controller; moves to the one assembly in twipkit.config "
         "(issue 11.1)",

@@ -8,8 +8,8 @@ robot's arrays (:func:`_control`, :func:`_actuate`, :func:`_set_request`), and r
 tick kernel of :mod:`twipkit.sim.engine.kernel` in every configuration.
 
 :func:`why_not` says whether the **block kernel** takes an ideal-sensing configuration
-(None), and :func:`run` runs it, handing everything the block kernel does not cover to the
-tick kernel (:func:`twipkit.sim.engine.run.run`).
+(None), and :func:`run` runs it, returning None for what the block kernel does not cover
+(the caller then runs the tick kernel, :func:`twipkit.sim.engine.run.run`).
 
 The block kernel
 ----------------
@@ -853,13 +853,7 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
 
     if _block_reason(code, carr, act_code, act, delay, n_d,
                      ref_kind == 2 and width != 1) is not None:
-        from twipkit.sim.engine.run import run as run_scalar
-
-        return run_scalar(model, controller, duration=duration, x0=x0, reference=reference,
-                          substeps=substeps, delay_ticks=delay_ticks, actuator=actuator,
-                          sensors=None, estimator=None, disturbances=disturbances,
-                          params=params, fall_limit=fall_limit, record_every=record_every,
-                          progress=progress, description=description)
+        return None     # the tick kernel's (twipkit.sim.engine.run.run)
     S, G = _block_setup(model, code, carr, act_code, act, P, y, active, status,
                         end_time, ref_kind, ref_a if ref_kind != 2 else None, ref_b,
                         batch)

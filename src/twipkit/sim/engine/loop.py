@@ -394,13 +394,15 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
                        estimator=estimator) is None:
             if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
                                 estimator=estimator) is None:
-                # ideal sensing: the block kernel where it applies, else the tick kernel
-                return compiled.run(model, controller, duration=duration, x0=x0,
-                                    reference=reference, substeps=n_sub,
-                                    delay_ticks=delay_ticks, actuator=actuator,
-                                    disturbances=disturbances, params=params,
-                                    fall_limit=fall_limit, record_every=record_every,
-                                    progress=progress, description=description)
+                # ideal sensing: the block kernel where it applies (None: it does not)
+                res = compiled.run(model, controller, duration=duration, x0=x0,
+                                   reference=reference, substeps=n_sub,
+                                   delay_ticks=delay_ticks, actuator=actuator,
+                                   disturbances=disturbances, params=params,
+                                   fall_limit=fall_limit, record_every=record_every,
+                                   progress=progress, description=description)
+                if res is not None:
+                    return res
             return run.run(model, controller, duration=duration, x0=x0, reference=reference,
                            substeps=n_sub, delay_ticks=delay_ticks, actuator=actuator,
                            sensors=sensors, estimator=estimator, disturbances=disturbances,
