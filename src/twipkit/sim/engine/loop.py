@@ -519,9 +519,13 @@ class Stepper:
 
     Examples
     --------
-    >>> s = Stepper(model, dt=0.005, x0=[0, 0, 0, 0, 0.05, 0])    # doctest: +SKIP
-    >>> s.advance(np.zeros((1, 2)), ticks=10); s.t                # doctest: +SKIP
-    0.05
+    Ten ticks of 10 ms with a small forward torque on both wheels, no controller:
+
+    >>> from twipkit.model import load_model
+    >>> s = Stepper(load_model("muhammad2013"), dt=0.01, x0=[0, 0, 0, 0, 0.0, 0])
+    >>> s.advance([0.1, 0.1], ticks=10)
+    >>> round(s.t, 9), s.status.tolist(), bool(s.state[0, 1] > 0)
+    (0.1, ['ok'], True)
     """
 
     def __init__(self, model: Any, controller: Controller | None = None, *,
