@@ -72,8 +72,7 @@ def scenario_s(repeats: int, plain_repeats: int) -> dict[str, Any]:
 
     from twipkit.control.factory import build_controller
     from twipkit.model import load_model
-    from twipkit.sim.compiled import RampReference
-    from twipkit.sim.engine import simulate, simulate_reference
+    from twipkit.sim.engine import RampReference, simulate, simulate_reference
 
     model = load_model("muhammad2013")
     ctrl = build_controller(model, {"kind": "conventional"}, DT)
@@ -183,8 +182,8 @@ def _configs() -> dict[str, Any]:
 
 
 def throughput(sizes: list[int], repeats: int, budget: float) -> dict[str, Any]:
-    from twipkit.sim import compiled
     from twipkit.sim.engine import simulate
+    from twipkit.sim.engine.run import why_not as run_why_not
 
     out: dict[str, Any] = {}
     rng = np.random.default_rng(0)
@@ -196,7 +195,7 @@ def throughput(sizes: list[int], repeats: int, budget: float) -> dict[str, Any]:
             if sens is not None:
                 kw["sensors"] = sens()
                 kw["estimator"] = cfg["estimator"]
-            path = "compiled" if compiled.why_not(cfg["model"], cfg["controller"],
+            path = "compiled" if run_why_not(cfg["model"], cfg["controller"],
                                                   **{k: kw.get(k) for k in (
                                                       "actuator", "sensors", "estimator")}
                                                   ) is None else "plain"
@@ -231,7 +230,7 @@ def plant_profile() -> dict[str, Any]:
     from numba import njit, prange
 
     from twipkit.model import load_model
-    from twipkit.sim import compiled
+    from twipkit.sim.engine import compiled
 
     model = load_model("muhammad2013")
     cc = compiled._plant_constants(model, model.param_vector()[None, :])
@@ -297,7 +296,7 @@ simulate(m, c, duration=0.01, x0=[0, 0, 0, 0, 0.1, 0])
 print(time.perf_counter() - t1)
 # vectorisation evidence (machine code exists only when compiled, not when loaded from cache)
 import re
-from twipkit.sim import compiled
+from twipkit.sim.engine import compiled
 for sig, fn in compiled._rk4_lanes.overloads.items():
     asm = fn.library.get_asm_str()
     if asm:
@@ -356,6 +355,368 @@ def memory(sizes: list[int]) -> dict[str, Any]:
         rows.append({"N": n, "peak_bytes": peak, "bytes_per_robot": peak / n})
     return {"recorded_samples": 2, "rows": rows,
             "note": "recording adds N * T * 18 * 8 bytes for T recorded ticks"}
+
+
+# --------------------------------------------------------------------------- (e) the engine
+def _realistic_setup(n: int) -> dict[str, Any]:
+    """Muhammad et al. (2013)'s robot under LQR at 1 kHz, a lagged torque limit and a push;
+    realistic: an IMU (accelerometer + gyro with bias walk), 1024-count encoders and a
+    complementary filter, one noise stream per robot."""
+    from twipkit.control.factory import build_controller, build_estimator
+    from twipkit.model import load_model
+    from twipkit.sim.actuators import TorqueActuator
+    from twipkit.sim.disturbances import force_pulse
+    from twipkit.sim.sensors import Accelerometer, Gyro, WheelEncoders
+
+    model = load_model("muhammad2013")
+    ctrl = build_controller(model, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0,
+                                                         "psi": 1.0}}, DT)
+
+    def sensors() -> list[Any]:
+        return [Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05,
+                              seed=list(range(n))),
+                Gyro(rate_hz=None, noise_std=0.002, bias_random_walk=1e-4,
+                     seed=list(range(10 ** 6, 10 ** 6 + n))),
+                WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+
+    keys = tuple(k for s in sensors() for k in s.keys)
+    est = build_estimator(model, {"kind": "complementary", "a": 0.98}, DT, keys)
+    x0 = np.zeros((n, 6))
+    x0[:, 4] = 0.1
+    return dict(model=model, ctrl=ctrl, sensors=sensors, est=est, x0=x0,
+                kw=lambda: dict(actuator=TorqueActuator(torque_limit=20.0, time_constant=0.01),
+                                disturbances=[force_pulse(start=0.3, duration=0.1,
+                                                          force=20.0)]))
+
+
+def realistic_vs_ideal(repeats: int) -> dict[str, Any]:
+    from twipkit.sim.engine import simulate
+
+    out: dict[str, Any] = {}
+    for n, duration in ((1, 10.0), (2000, 1.0)):
+        cfg = _realistic_setup(n)
+        row: dict[str, Any] = {"N": n, "duration_s": duration}
+        for kind in ("ideal", "realistic"):
+            def go(kind: str = kind, cfg: dict = cfg, duration: float = duration) -> Any:
+                extra = {} if kind == "ideal" else {"sensors": cfg["sensors"](),
+                                                    "estimator": cfg["est"]}
+                return simulate(cfg["model"], cfg["ctrl"], duration=duration, x0=cfg["x0"],
+                                record_every=100, **cfg["kw"](), **extra)
+
+            go()   # cache load
+            t, res = _median_time(go, repeats)
+            row[f"{kind}_s"] = t
+            row[f"{kind}_kernel"] = res.kernel
+        row["ratio"] = row["realistic_s"] / row["ideal_s"]
+        print(f"  N={n:>5d} {duration:g} s: ideal {row['ideal_s']:.4f} s "
+              f"({row['ideal_kernel']}), realistic {row['realistic_s']:.4f} s "
+              f"({row['realistic_kernel']}): {row['ratio']:.2f}x")
+        out[f"N{n}"] = row
+    return out
+
+
+def _hand_scalar_loop() -> Any:
+    """A plain hand-written scalar numba RK4 loop of scenario S: the generated equations,
+    the conventional gains in their deviation form, the ramp reference, one 1 ms step per
+    tick. Written here only, as the yardstick the issue names."""
+    from numba import njit
+
+    from twipkit.model.generated import torque
+
+    acc = njit(inline="always", fastmath=True)(torque.accelerations)
+
+    @njit(fastmath=True)
+    def loop(x0: np.ndarray, K: np.ndarray, N: np.ndarray, x_op: np.ndarray,
+             u_op: np.ndarray, p: np.ndarray, r0: np.ndarray, rr: np.ndarray, n: int,
+             h: float, out: np.ndarray) -> None:
+        y = np.zeros(8)
+        y[:6] = x0
+        k = np.empty((4, 8))
+        tmp = np.empty(8)
+        for step in range(n + 1):
+            t = step * h
+            u0 = u_op[0]
+            u1 = u_op[1]
+            for j in range(6):
+                r = r0[j] + rr[j] * t
+                u0 += -K[0, j] * (y[j] - x_op[j]) + N[0, j] * (r - x_op[j])
+                u1 += -K[1, j] * (y[j] - x_op[j]) + N[1, j] * (r - x_op[j])
+            for j in range(6):
+                out[step, j] = y[j]
+            if step == n:
+                break
+            for s in range(4):
+                if s == 0:
+                    for j in range(8):
+                        tmp[j] = y[j]
+                else:
+                    c = h if s == 3 else 0.5 * h
+                    for j in range(8):
+                        tmp[j] = y[j] + c * k[s - 1, j]
+                a0, a1, a2 = acc(tmp[2], tmp[4], tmp[1], tmp[3], tmp[5], u0, u1, 0.0, 0.0,
+                                 0.0, p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],
+                                 p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16],
+                                 p[17], p[18])
+                k[s, 0] = tmp[1]
+                k[s, 1] = a0
+                k[s, 2] = tmp[3]
+                k[s, 3] = a1
+                k[s, 4] = tmp[5]
+                k[s, 5] = a2
+                k[s, 6] = tmp[1] * math.cos(tmp[2])
+                k[s, 7] = tmp[1] * math.sin(tmp[2])
+            for j in range(8):
+                y[j] += h / 6.0 * (k[0, j] + 2.0 * (k[1, j] + k[2, j]) + k[3, j])
+
+    return loop
+
+
+def scenario_s_vs_hand(repeats: int) -> dict[str, Any]:
+    """Scenario S through a scenario file (the user's route) against the hand-written loop."""
+    import dataclasses
+
+    from twipkit.control.factory import build_controller
+    from twipkit.model import load_model
+    from twipkit.sim import scenario as sc
+
+    text = f"""
+[scenario]
+name = "scenario-s"
+seed = 1
+duration = {DURATION}
+[robot]
+preset = "muhammad2013"
+[controller]
+kind = "conventional"
+rate_hz = 1000.0
+[initial]
+phi = {math.pi / 6}
+[reference]
+v = 5.0
+psi = {math.pi / 18}
+x_rate = 5.0
+"""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "s.toml"
+        path.write_text(text)
+        try:
+            scen = sc.load_scenario(path)
+        except Exception as exc:   # the scenario schema moved under us: say so
+            return {"error": f"scenario file not accepted: {exc}"}
+    scen = dataclasses.replace(scen)
+    sc.run_scenario(scen)
+    t_file, res = _median_time(lambda: sc.run_scenario(scen), repeats)
+    model = load_model("muhammad2013")
+    ctrl = build_controller(model, {"kind": "conventional"}, DT)
+    loop = _hand_scalar_loop()
+    n = round(DURATION / DT)
+    out = np.empty((n + 1, 6))
+    args = (X0.copy(), np.ascontiguousarray(ctrl.design.K), np.ascontiguousarray(ctrl.design.N),
+            np.asarray(ctrl._x_op, dtype=float), np.asarray(ctrl._u_op, dtype=float),
+            model.param_vector(), TRACK_START, TRACK_RATE, n, DT, out)
+    loop(*args)
+    t_hand, _ = _median_time(lambda: loop(*args), repeats)
+    diff = float(np.max(np.abs(out - res.states[0])))
+    ratio = t_file / t_hand
+    print(f"  scenario file {t_file * 1e3:.2f} ms ({res.kernel}), hand-written scalar "
+          f"{t_hand * 1e3:.2f} ms: {ratio:.2f}x; max |diff| {diff:.2g}")
+    return {"scenario_file_s": t_file, "kernel": res.kernel, "hand_scalar_s": t_hand,
+            "ratio": ratio, "max_abs_diff": diff}
+
+
+def _hand_batch_kernel() -> Any:
+    """A hand-written SIMD-friendly numba batch kernel of the same model: structure of
+    arrays, robots in the inner loop, state feedback and RK4 per tick (yardstick only)."""
+    from numba import njit, prange
+
+    from twipkit.model.generated import torque
+
+    acc0 = njit(inline="always", fastmath=True)(torque.accelerations)
+
+    @njit(inline="always", fastmath=True)
+    def acc(psi, phi, v, w, pd, ul, ur, fb, fl, fr, p):
+        return acc0(psi, phi, v, w, pd, ul, ur, fb, fl, fr, p[0], p[1], p[2], p[3], p[4],
+                    p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12], p[13], p[14], p[15],
+                    p[16], p[17], p[18])
+
+    @njit(fastmath=True, parallel=True)
+    def batch(Y: np.ndarray, K: np.ndarray, p: np.ndarray, ticks: int, h: float) -> None:
+        n = Y.shape[1]
+        chunk = 256
+        for c in prange((n + chunk - 1) // chunk):
+            lo = c * chunk
+            hi = min(n, lo + chunk)
+            for _ in range(ticks):
+                for i in range(lo, hi):
+                    x = (Y[0, i], Y[1, i], Y[2, i], Y[3, i], Y[4, i], Y[5, i])
+                    u0 = 0.0
+                    u1 = 0.0
+                    for j in range(6):
+                        u0 -= K[0, j] * x[j]
+                        u1 -= K[1, j] * x[j]
+                    v, psi, w, phi, pd = x[1], x[2], x[3], x[4], x[5]
+                    a1, b1, c1 = acc(psi, phi, v, w, pd, u0, u1, 0.0, 0.0, 0.0, p)
+                    v2, w2, p2 = v + 0.5 * h * a1, w + 0.5 * h * b1, pd + 0.5 * h * c1
+                    a2, b2, c2 = acc(psi + 0.5 * h * w, phi + 0.5 * h * pd, v2, w2, p2, u0,
+                                     u1, 0.0, 0.0, 0.0, p)
+                    v3, w3, p3 = v + 0.5 * h * a2, w + 0.5 * h * b2, pd + 0.5 * h * c2
+                    a3, b3, c3 = acc(psi + 0.5 * h * w2, phi + 0.5 * h * p2, v3, w3, p3, u0,
+                                     u1, 0.0, 0.0, 0.0, p)
+                    v4, w4, p4 = v + h * a3, w + h * b3, pd + h * c3
+                    a4, b4, c4 = acc(psi + h * w3, phi + h * p3, v4, w4, p4, u0, u1, 0.0,
+                                     0.0, 0.0, p)
+                    h6 = h / 6.0
+                    Y[0, i] = x[0] + h6 * (v + 2.0 * (v2 + v3) + v4)
+                    Y[1, i] = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+                    Y[2, i] = psi + h6 * (w + 2.0 * (w2 + w3) + w4)
+                    Y[3, i] = w + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                    Y[4, i] = phi + h6 * (pd + 2.0 * (p2 + p3) + p4)
+                    Y[5, i] = pd + h6 * (c1 + 2.0 * (c2 + c3) + c4)
+
+    return batch
+
+
+def batch_vs_hand(n: int, ticks: int, repeats: int) -> dict[str, Any]:
+    from twipkit.control.factory import build_controller
+    from twipkit.model import load_model
+    from twipkit.sim.engine import simulate
+
+    model = load_model("muhammad2013")
+    ctrl = build_controller(model, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0,
+                                                         "psi": 1.0}}, DT)
+    rng = np.random.default_rng(0)
+    x0 = np.zeros((n, 6))
+    x0[:, 4] = rng.uniform(-0.1, 0.1, n)
+
+    def eng() -> Any:
+        return simulate(model, ctrl, duration=ticks * DT, x0=x0, record_every=ticks)
+
+    res = eng()
+    t_eng, _ = _median_time(eng, repeats)
+    batch = _hand_batch_kernel()
+    p = model.param_vector()
+    K = np.ascontiguousarray(ctrl.design.K)
+    Y = np.ascontiguousarray(x0.T)
+    batch(Y.copy(), K, p, 2, DT)
+    t_hand, _ = _median_time(lambda: batch(Y.copy(), K, p, ticks, DT), repeats)
+    out = {"N": n, "ticks": ticks, "engine_s": t_eng, "engine_kernel": res.kernel,
+           "engine_robot_steps_per_s": n * ticks / t_eng, "hand_s": t_hand,
+           "hand_robot_steps_per_s": n * ticks / t_hand, "ratio": t_hand / t_eng}
+    print(f"  N={n} {ticks} ticks: engine {out['engine_robot_steps_per_s']:.3g} "
+          f"({res.kernel}), hand-written batch {out['hand_robot_steps_per_s']:.3g} "
+          f"robot-steps/s: engine/hand {out['ratio']:.2f}x")
+    # realistic sensors + estimator batch against the ideal one
+    cfg = _realistic_setup(n)
+    kw = dict(duration=ticks * DT, x0=cfg["x0"], record_every=ticks)
+
+    def realistic() -> Any:
+        return simulate(cfg["model"], cfg["ctrl"], sensors=cfg["sensors"](),
+                        estimator=cfg["est"], **kw)
+
+    realistic()
+    t_real, _ = _median_time(realistic, repeats)
+    out["realistic_robot_steps_per_s"] = n * ticks / t_real
+    out["realistic_over_ideal"] = t_eng / t_real
+    print(f"  realistic sensors + estimator batch {out['realistic_robot_steps_per_s']:.3g} "
+          f"robot-steps/s: {out['realistic_over_ideal']:.2f} of the ideal batch")
+    return out
+
+
+ENGINE_START = r"""
+import time
+t0 = time.perf_counter()
+from twipkit.model import load_model
+from twipkit.control.factory import build_controller, build_estimator
+from twipkit.sim.engine import simulate
+from twipkit.sim.sensors import Gyro, Accelerometer, WheelEncoders, TiltSensor
+m = load_model("muhammad2013")
+kind = "{kind}"
+c = build_controller(m, {{"kind": "lqr", "q": {{"phi": 100.0, "x": 1.0, "psi": 1.0}}}}
+                     if kind == "a" else {{"kind": "pid", "gains": {{"kp": 60.0, "ki": 0.0,
+                     "kd": 6.0}}, "units": "si"}}, 1e-3)
+if kind == "a":
+    s = [Gyro(rate_hz=None, noise_std=0.01, seed=1),
+         Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.02, seed=2),
+         WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+    e = build_estimator(m, {{"kind": "complementary", "a": 0.98}}, 1e-3,
+                        ("gyro_pitch", "gyro_yaw", "accel_forward", "accel_up",
+                         "wheel_left", "wheel_right"))
+else:
+    s = [Gyro(rate_hz=500.0, noise_std=0.01, seed=1), TiltSensor(rate_hz=None,
+         resolution=1e-3, seed=3), WheelEncoders(rate_hz=None, counts_per_rev=2048)]
+    e = build_estimator(m, {{"kind": "kalman", "tilt_source": "tilt", "gyro_variance": 1e-4,
+                        "bias_walk": 1e-6, "angle_variance": 1e-6}}, 1e-3,
+                        ("gyro_pitch", "gyro_yaw", "tilt", "wheel_left", "wheel_right"))
+t1 = time.perf_counter()
+r = simulate(m, c, duration=0.01, x0=[0, 0, 0, 0, 0.1, 0], sensors=s, estimator=e)
+print(time.perf_counter() - t1, time.perf_counter() - t0, r.kernel)
+"""
+
+
+def engine_start() -> dict[str, Any]:
+    """The tick kernel's first run with an empty numba cache, a cached run, and a cached
+    run of a new combination of laws (another controller, estimator and sensor set)."""
+    out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for name, kind in (("empty_cache", "a"), ("cached", "a"), ("cached_new_combo", "b")):
+            proc = subprocess.run([sys.executable, "-c", ENGINE_START.format(kind=kind)],
+                                  capture_output=True, text=True, check=True, env=env)
+            first, total, kernel = proc.stdout.split()
+            out[f"{name}_first_run_s"] = float(first)
+            out[f"{name}_process_s"] = float(total)
+            print(f"  {name}: first simulate {float(first):.2f} s ({kernel}), whole script "
+                  f"{float(total):.2f} s")
+    return out
+
+
+def reproduce_all() -> dict[str, Any]:
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "twipkit.cli", "reproduce", "all",
+                               "--out", tmp], capture_output=True, text=True)
+        t = time.perf_counter() - t0
+    print(f"  twip reproduce all: {t:.1f} s (exit {proc.returncode})")
+    return {"seconds": t, "exit": proc.returncode}
+
+
+def engine_section(quick: bool) -> dict[str, Any]:
+    print("(e) the engine ...", flush=True)
+    res: dict[str, Any] = {"realistic_vs_ideal": realistic_vs_ideal(2 if quick else 3),
+                           "scenario_s_vs_hand": scenario_s_vs_hand(3 if quick else 5),
+                           "batch_vs_hand": batch_vs_hand(10000, 200 if quick else 1000,
+                                                          1 if quick else 3),
+                           "start": engine_start()}
+    if not quick:
+        res["reproduce_all"] = reproduce_all()
+    return res
+
+
+def engine_verdicts(e: dict[str, Any]) -> list[str]:
+    def v(ok: bool) -> str:
+        return "met" if ok else "MISSED"
+
+    lines = []
+    for key, row in e["realistic_vs_ideal"].items():
+        lines.append(f"realistic vs ideal {key} ({row['duration_s']:g} s): "
+                     f"{row['ratio']:.2f}x (target <= 3x: {v(row['ratio'] <= 3)}; goal 1.5x: "
+                     f"{v(row['ratio'] <= 1.5)})")
+    s = e["scenario_s_vs_hand"]
+    if "ratio" in s:
+        lines.append(f"scenario S file vs hand-written scalar RK4: {s['ratio']:.2f}x (target "
+                     f"<= 2x: {v(s['ratio'] <= 2)}; goal 1.5x: {v(s['ratio'] <= 1.5)})")
+    b = e["batch_vs_hand"]
+    lines.append(f"batch state feedback N={b['N']}: engine/hand-written {b['ratio']:.2f}x "
+                 f"(target >= 1: {v(b['ratio'] >= 1)})")
+    lines.append(f"realistic batch / ideal batch: {b['realistic_over_ideal']:.2f} (target >= "
+                 f"1/3: {v(b['realistic_over_ideal'] >= 1 / 3)})")
+    st = e["start"]
+    lines.append(f"empty-cache first run {st['empty_cache_first_run_s']:.1f} s (target: no "
+                 f"slower than about 9 s: {v(st['empty_cache_first_run_s'] <= 9)}); cached "
+                 f"{st['cached_first_run_s']:.2f} s, new combination cached "
+                 f"{st['cached_new_combo_first_run_s']:.2f} s (target < 1 s: "
+                 f"{v(max(st['cached_first_run_s'], st['cached_new_combo_first_run_s']) < 1)})")
+    return lines
 
 
 # --------------------------------------------------------------------------- report
@@ -432,8 +793,18 @@ def table(res: dict[str, Any]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats, smaller batches")
+    ap.add_argument("--engine-only", action="store_true",
+                    help="only section (e), merged into an existing results.json")
     args = ap.parse_args()
     q = args.quick
+    if args.engine_only:
+        path = HERE / "results.json"
+        res = json.loads(path.read_text()) if path.exists() else {}
+        res["engine"] = engine_section(q)
+        res["engine_verdicts"] = engine_verdicts(res["engine"])
+        path.write_text(json.dumps(res, indent=2))
+        print("\n".join(res["engine_verdicts"]))
+        return
     res: dict[str, Any] = {"machine": {"python": platform.python_version(),
                                        "cpus": os.cpu_count(),
                                        "platform": platform.platform()}}
@@ -447,9 +818,12 @@ def main() -> None:
     res["startup"] = startup(q)
     print("(d) memory ...", flush=True)
     res["memory"] = memory([1000, 10000, 100000])
+    res["engine"] = engine_section(q)
     res["verdicts"] = _verdicts(res)
+    res["engine_verdicts"] = engine_verdicts(res["engine"])
     (HERE / "results.json").write_text(json.dumps(res, indent=2))
     print(table(res))
+    print("\n".join(res["engine_verdicts"]))
 
 
 if __name__ == "__main__":
