@@ -1,29 +1,52 @@
-"""Verdict logic of the paper reproductions (issue 5, item 6)."""
+"""Verdict logic of the paper reproductions: four verdicts, matrices as one claim, Monte Carlo
+rates with Wilson intervals, numbers printed to the precision they deserve."""
 
 import math
 
 import pytest
 
 from twipkit.errors import ConfigError
-from twipkit.studies.claims import NOT_REPRODUCED, REPRODUCED, compare_bool, compare_number
+from twipkit.studies.claims import (
+    DIFFERS,
+    NOT_APPLICABLE,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    Claim,
+    compare_bool,
+    compare_number,
+    compare_rate,
+    format_difference,
+    format_number,
+    matrix_claim,
+    tally,
+    tally_text,
+    value_text,
+    wilson_interval,
+)
 
 
 def test_within_tolerance_is_reproduced():
     c = compare_number("settling", 8.5, 8.9, unit="s", rel_tol=0.1)
-    assert c.verdict == REPRODUCED and c.reproduced and "rel 0.1" in c.reason
+    assert c.verdict == REPRODUCED and c.reproduced and "10 %" in c.reason
 
 
-def test_outside_tolerance_differs_by_relative_amount():
+def test_outside_tolerance_differs_with_the_difference_beside_it():
     c = compare_number("overshoot", 12.8, 16.0, unit="%", rel_tol=0.1)
-    assert c.verdict == "differs by +25.0%"
+    assert c.verdict == DIFFERS and c.difference == "+25 %"
     c = compare_number("overshoot", 12.8, 6.4, unit="%", abs_tol=1.0)
-    assert c.verdict == "differs by -50.0%"
+    assert c.verdict == DIFFERS and c.difference == "-50 %"
+    # past 1000 % a ratio, never "+132681248.4%"
+    c = compare_number("scalar Q", 3.4459e10, 4.57e16, rel_tol=0.01)
+    assert c.difference == "1.3e6x"
 
 
 def test_zero_paper_value_uses_absolute_difference():
     c = compare_number("orientation overshoot", 0.0, 0.5, unit="%", abs_tol=0.1)
-    assert c.verdict == "differs by +0.5 %"
+    assert c.verdict == DIFFERS and c.difference == "+0.5 %"
     assert compare_number("x", 0.0, 0.05, unit="%", abs_tol=0.1).verdict == REPRODUCED
+    # no negative zero reaches the report
+    assert compare_number("x", 0.0, -0.0, abs_tol=0.1).ours == 0.0
+    assert math.copysign(1.0, compare_number("x", 0.0, -0.0, abs_tol=0.1).ours) == 1.0
 
 
 def test_missing_value_is_not_reproduced():
@@ -37,7 +60,58 @@ def test_tolerance_is_required():
         compare_number("x", 1.0, 1.0)
 
 
-def test_boolean_claims():
+def test_boolean_claims_and_untestable_ones():
     assert compare_bool("falls", True, True).verdict == REPRODUCED
     assert compare_bool("falls", True, False).verdict == NOT_REPRODUCED
-    assert compare_bool("falls", True, None).verdict == NOT_REPRODUCED
+    assert compare_bool("falls", True, None, reason="it never stood").verdict == NOT_APPLICABLE
+    with pytest.raises(ConfigError, match="verdict must be one of"):
+        Claim("x", 1, 1, "", "differs by 3 %", "")
+
+
+def test_a_matrix_is_one_claim_decided_by_its_worst_entry():
+    entries = [compare_number(f"a{i}", 1.0, 1.0 + 1e-4 * i, rel_tol=5e-4) for i in range(4)]
+    entries += [compare_number("zero", 0.0, -0.0, abs_tol=1e-9)]     # structural zero
+    m = matrix_claim("A", entries)
+    assert m.verdict == REPRODUCED and m.claim == "A"
+    assert len(m.entries) == 5 and m.uncounted == 1
+    assert "worst a3" in m.reason and "not counted" in m.reason
+    entries.append(compare_number("bad", 2.0, 2.5, rel_tol=5e-4))
+    m = matrix_claim("A", entries, by_construction=[compare_number("N", 1.0, 1.0,
+                                                                   rel_tol=1e-3)])
+    assert m.verdict == DIFFERS and m.ours == 2.5 and m.difference == "+25 %"
+    assert m.uncounted == 2 and len(m.entries) == 7
+    assert tally([m]) == {REPRODUCED: 0, DIFFERS: 1, NOT_REPRODUCED: 0, NOT_APPLICABLE: 0}
+    assert tally_text([m, entries[0]]) == "1 reproduced, 1 differ"
+
+
+def test_wilson_interval_matches_the_textbook_values():
+    # Wilson (1927) / Agresti & Coull (1998): 30 of 30 -> (0.886, 1); 15 of 30 -> (0.332,
+    # 0.668) at 95 %
+    lo, hi = wilson_interval(30, 30)
+    assert lo == pytest.approx(0.8865, abs=5e-4) and hi == 1.0
+    lo, hi = wilson_interval(15, 30)
+    assert (lo, hi) == pytest.approx((0.3315, 0.6685), abs=5e-4)
+    with pytest.raises(ConfigError):
+        wilson_interval(4, 3)
+
+
+def test_stochastic_claims_need_a_monte_carlo_and_report_its_interval():
+    with pytest.raises(ConfigError, match="at least 30"):
+        compare_rate("P balances", True, 3, 3, what="balanced")
+    assert compare_rate("P balances", True, 40, 40, what="balanced").verdict == REPRODUCED
+    assert compare_rate("P balances", True, 2, 40, what="balanced").verdict == NOT_REPRODUCED
+    c = compare_rate("P balances", True, 20, 40, what="balanced")
+    assert c.verdict == DIFFERS and c.difference == "sometimes"
+    assert c.ours == "balanced 20/40" and "95 % interval" in c.reason
+    assert c.interval[0] < 0.5 < c.interval[1]
+
+
+def test_numbers_print_to_the_precision_they_deserve():
+    assert format_number(13.928371486058882, "s") == "13.9 s"
+    assert format_number(-0.0) == "0"
+    assert format_number(4.6e16, "N m") == "4.6e16 N m"
+    assert format_number(None) == "\u2014" and format_number(True) == "yes"
+    # as many figures as the paper printed: 5.02 beside 5.02, not 5.019
+    assert value_text(5.019, "", 5.02) == "5.02"
+    assert value_text(26.61183, "", 26.6118) == "26.6118"
+    assert format_difference(8.5, -90.0) == "-11x"

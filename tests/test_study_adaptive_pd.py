@@ -24,19 +24,60 @@ def _claim(outcome, name):
 
 
 def test_every_published_claim_is_a_row(outcome) -> None:
-    for label, _kind in pub.SEED003_TABLE1_CONTROLLERS:
-        for column in ("balances", "overshoot", "resists a push"):
-            _claim(outcome, f"{label}: {column}")
+    for label, kind in pub.SEED003_TABLE1_CONTROLLERS:
+        for column, paper in zip(("balances", "overshoot", "resists a push"),
+                                 pub.SEED003_TABLE1[kind]):
+            if paper is None:      # the paper's "-": not a claim, no row
+                assert not [c for c in outcome.claims if c.claim == f"{label}: {column}"]
+            else:
+                _claim(outcome, f"{label}: {column}")
     for name in ("delay decreases as a goes from 0.90 to 0.75",
                  "distortion (content above 5 Hz) increases as a goes from 0.90 to 0.75",
                  "a = 0.80 is a good compromise of the four",
-                 "the error limit keeps the tilt reference bounded",
                  "the error limit protects the balance from a large speed error",
                  "the speed loop drives the robot forward at the reference speed"):
         _claim(outcome, name)
+    # true by construction (the clip bounds what it clips): checked, not claimed
+    assert not [c for c in outcome.claims if "keeps the tilt reference bounded" in c.claim]
     for c in outcome.claims:
-        assert c.verdict == "reproduced" or c.verdict.startswith(("differs", "not reproduced"))
+        assert c.verdict in ("reproduced", "differs", "not reproduced", "not applicable")
         assert c.source and c.section
+
+
+def test_stochastic_claims_rest_on_a_monte_carlo(outcome) -> None:
+    rows = outcome.data["table1"]
+    for label, kind in pub.SEED003_TABLE1_CONTROLLERS:
+        c = _claim(outcome, f"{label}: balances")
+        assert rows[kind]["runs"] >= 30 and c.interval is not None
+        assert "95 % interval" in c.reason
+        lo, hi = c.interval
+        assert lo <= rows[kind]["balanced"] / rows[kind]["runs"] <= hi
+    for c in outcome.claims:
+        if c.claim.endswith(": resists a push") and c.verdict != "not applicable":
+            assert c.interval is not None
+
+
+def test_the_hardware_variants_settle_the_question(outcome) -> None:
+    hw = outcome.data["hardware"]
+    assert set(hw) == set(study.HARDWARE)
+    nominal = hw[study.NOMINAL]
+    # on the voltage drive as assumed the D-containing controllers all fall: Table 1 does
+    # not come true
+    assert not nominal["table1_holds"]
+    for kind in ("PD_7_20", "PD_4_40", "PID", "adaptive_untuned", "adaptive_tuned"):
+        assert nominal["balanced"][kind][0] == 0
+    # a current-controlled (torque-source) drive makes the motor a torque source: every
+    # published PD set balances every run there
+    current = [h for h in hw if hw[h]["drive"] == "current"]
+    for h in current:
+        for kind in ("P", "PD_7_20", "PID", "adaptive_untuned", "adaptive_tuned"):
+            ok, n = hw[h]["balanced"][kind]
+            assert ok == n, (h, kind)
+    best = max(hw.values(), key=lambda h: h["as_published"])
+    assert best["drive"] == "current" and best["as_published"] > nominal["as_published"]
+    table = outcome.tables[0]
+    assert table["rows"][0][0] == "the paper (Table 1)" and len(table["rows"]) == 5
+    assert any("hardware" in f or "Table 1 comes true" in f for f in outcome.findings)
 
 
 def test_filter_metrics_follow_the_filter_physics(outcome) -> None:
@@ -77,21 +118,24 @@ def test_table1_verdicts_the_physics_determines(outcome) -> None:
     for kind in ("PD_7_20", "PD_4_40", "PID", "adaptive_untuned"):
         assert not rows[kind]["balances"] and rows[kind]["first_fall_s"] < 3.0
     assert not _claim(outcome, "PD (kp 4, kd 40): balances").reproduced
-    # the paper's PI does not balance; neither does ours
+    # the paper's PI does not balance; neither does ours (P does, so the verdict says
+    # something here; were P to fall too it would be "not applicable")
     assert not rows["PI"]["balances"]
-    assert _claim(outcome, "PI: balances").reproduced
+    assert _claim(outcome, "PI: balances").verdict == (
+        "reproduced" if rows["P"]["balances"] else "not applicable")
     # a controller that does not balance has no push verdict
-    assert _claim(outcome, "PID: resists a push").ours is None
+    c = _claim(outcome, "PID: resists a push")
+    assert c.ours is None and c.verdict == "not applicable"
 
 
 def test_error_limit_bounds_the_tilt_reference(outcome) -> None:
     runs = outcome.data["driving"]["runs"]
     for r in runs.values():
+        assert r["runs"] >= 30
         if r["error_limit"]:
             assert r["max_tilt_reference_deg"] <= r["tilt_reference_bound_deg"] + 1e-9
             assert r["tilt_reference_bound_deg"] == pytest.approx(
                 math.degrees(outcome.data["driving"]["speed_gain"] * study.ERROR_LIMIT))
-    assert _claim(outcome, "the error limit keeps the tilt reference bounded").reproduced
 
 
 def test_sensitivity_and_notes_are_reported(outcome) -> None:

@@ -21,7 +21,10 @@ def study(tmp_path_factory):
 
 
 def rows(outcome):
-    return {c.claim: c for c in outcome.claims}
+    """Every claim and every entry of a matrix claim, by name."""
+    out = {c.claim: c for c in outcome.claims}
+    out.update({e.claim: e for c in outcome.claims for e in c.entries})
+    return out
 
 
 def test_every_printed_pole_and_gain_entry_has_a_row(study):
@@ -66,8 +69,11 @@ def test_printed_poles_are_not_the_printed_gains(study):
         rel = abs(r[name].ours - r[name].paper) / abs(r[name].paper)
         assert 0.005 < rel < 0.012
     assert r[pub.SEED002_CLAIMS["lqr_stable"][0]].reproduced
-    assert not r["the printed poles (eq. 9) are those of the printed gain (eq. 8) on the "
-                 "printed model"].reproduced
+    poles = r["the printed poles (eq. 9) are those of the printed gain (eq. 8) on the "
+              "printed model"]
+    # one claim for the six printed numbers (they are one statement of the paper)
+    assert poles.verdict == "differs" and len(poles.entries) == 6
+    assert sum(c.claim.startswith("closed-loop pole") for c in outcome.claims) == 0
 
 
 def test_recovered_weights_give_the_printed_poles(study):
@@ -135,7 +141,9 @@ def test_experiments(study):
     assert all(st == "ok" for st in sweep["ideal"]["status"])       # linear plant
     r = rows(outcome)
     balancing = pub.SEED002_CLAIMS["balancing"][0]
-    assert not r[balancing + " (10 deg), with its sensors"].reproduced
+    sensed = r[balancing + " (10 deg), with its sensors"]
+    # decided from a Monte Carlo of the sensor noise, not from a couple of runs
+    assert not sensed.reproduced and sensed.ours == "balanced 0/30" and sensed.interval
     assert r[balancing + " (ideal sensing)"].reproduced
     # rectilinear ramp: tracked with either sensing; non-minimum-phase delay
     rect = d["rectilinear"]
@@ -177,7 +185,7 @@ def test_report_files(study):
     page = (folder / "report.html").read_text()
     assert "data:image/png;base64," in page and '<img src="balancing.png"' not in page
     payload = json.loads((folder / "results.json").read_text())
-    assert {c["claim"] for c in payload["claims"]} >= {
+    assert {e["claim"] for c in payload["claims"] for e in c["entries"]} >= {
         "closed-loop pole -44.1030", "closed-loop pole -2.2389"}
     for name in payload["figures"]:
         assert (folder / name).stat().st_size > 1000

@@ -20,24 +20,35 @@ def rows(outcome):
     return {c.claim: c for c in outcome.claims}
 
 
-def test_every_published_model_and_gain_entry_has_a_row(study):
+def test_every_published_model_and_gain_entry_is_in_one_claim(study):
     outcome, _ = study
     r = rows(outcome)
-    # 13 printed A_i x 4 entries, 7 B pairs x 3, 14 K_i and N_i x 6 (seed 000 III.2 and IV)
-    assert sum(c.section.startswith("Sector models") for c in outcome.claims) == 13 * 4 + 7 * 3
-    assert sum(c.section.startswith("Gains") for c in outcome.claims) == 2 * 14 * 6
+    models = [c for c in outcome.claims if c.section.startswith("Sector models")]
+    gains = [c for c in outcome.claims if c.section.startswith("Gains")]
+    # a printed table is one claim: 3 for the models, 4 for the gains, each entry kept inside
+    assert len(models) == 3 and len(gains) == 4
+    # 13 printed A_i x 4 entries, 7 B pairs x 3, 14 K_i and N_i x 6 (section III.2 and IV)
+    assert sum(len(c.entries) for c in models) == 13 * 4 + 7 * 3
+    assert sum(len(c.entries) for c in gains) == 2 * 14 * 6
+    a = r["A_i of the 13 printed sector models (4 entries each)"]
+    # the 14 printed zeros are zero by the model's structure: listed, not counted
+    assert a.reproduced and a.uncounted == 14
     for number, *_ in pub.SEED000_A_TABLE:
-        assert f"model {number} A(phi',phi)" in r
+        assert any(e.claim == f"model {number} A(phi',phi)" for e in a.entries)
+    # N_i = K_i by eq. 21 in 64 of its 84 entries: not counted again
+    n = next(c for c in gains if c.claim.startswith("N_i entries"))
+    assert n.reproduced and n.uncounted == 64
     # the misprints are named, not hidden
-    assert r["models 11/12 B(phi') per wheel"].verdict.startswith("differs")
-    assert "misprint" in r["models 11/12 B(phi') per wheel"].reason
-    assert r["K_11 phi"].verdict.startswith("differs") and "B11/B12" in r["K_11 phi"].reason
-    assert r["N_4 phi'"].verdict.startswith("differs")
-    # everything else about the models and gains reproduces
-    others = [c for c in outcome.claims if c.section.startswith(("Sector", "Gains"))
-              and "11" not in c.claim and "12" not in c.claim
-              and c.claim not in ("N_4 phi'", "N_6 phi'")]
-    assert others and all(c.reproduced for c in others)
+    b = r["B_11/B_12 B(v) and B(phi') as printed (a misprint)"]
+    assert b.verdict == "differs" and "misprint" in b.reason and len(b.entries) == 2
+    inherited = r["K_11, K_12, N_11, N_12 as printed (inherit the B_11/B_12 misprint)"]
+    assert inherited.verdict == "differs"
+    assert any(e.claim == "K_11 phi" and e.verdict == "differs" for e in inherited.entries)
+    assert r["N_4 and N_6 phi' as printed (copies of K's entries)"].verdict == "differs"
+    # everything else about the models and gains reproduces, entry by entry
+    others = [c for c in models + gains if "as printed" not in c.claim]
+    assert len(others) == 4 and all(c.reproduced for c in others)
+    assert all(e.reproduced for c in others for e in c.entries[: len(c.entries) - c.uncounted])
 
 
 def test_simulation_claims(study):
@@ -63,6 +74,10 @@ def test_report_files(study):
         assert (folder / name).is_file()
     html = (folder / "report.html").read_text()
     assert "data:image/png;base64," in html and "tilt settling time" in html
+    # the summary (badges and findings) comes before the figures, the figures before tables
+    assert html.index('id="summary"') < html.index('id="results"') < html.index('id="claims"')
+    assert "Misprints found" in html and "paper: overshoot 12.8 %" not in html  # in the PNG
+    assert len(outcome.findings) >= 3
     data = json.loads((folder / "results.json").read_text())
     assert len(data["claims"]) == len(outcome.claims)
     assert data["data"]["push"]["assumed"]["duration_s"] == 0.5

@@ -21,29 +21,39 @@ def rows(outcome):
     return {c.claim: c for c in outcome.claims}
 
 
-def test_every_published_design_number_has_a_row(study):
+def _entries(claim):
+    return {e.claim: e for e in claim.entries}
+
+
+def test_every_published_design_number_is_in_one_claim(study):
     outcome, _ = study
     r = rows(outcome)
     for name in ("damping ratio zeta for 10 % overshoot",
-                 "natural frequency omega_n (0.1 s, zeta 0.6)", "scalar Q = Y(0) / Nt(0)",
-                 "K(s) denominator s^3 coefficient"):
-        assert name in r
-    assert sum(c.claim.startswith("state-feedback pole ") for c in outcome.claims) == 6
-    assert sum(c.claim.startswith("F1 gain") for c in outcome.claims) == len(pub.SEED001_F1)
-    assert sum(c.claim.startswith("F2 gain") for c in outcome.claims) == len(pub.SEED001_F2)
-    assert sum(c.claim.startswith("K(s) numerator") for c in outcome.claims) == 5
-    # the specification and the plant-independent numbers reproduce exactly
-    for name in ("damping ratio zeta for 10 % overshoot",
-                 "natural frequency omega_n (0.1 s, zeta 0.6)", "F2 gain on X", "F2 gain on v",
-                 "K(s) denominator s^3 coefficient",
-                 "K(s) has an integrator (denominator constant term 0)",
-                 "observer poles placed (largest error)"):
+                 "natural frequency omega_n (0.1 s, zeta 0.6)"):
         assert r[name].reproduced, name
-    assert all(r[f"state-feedback pole {k} (real)"].reproduced for k in range(1, 5))
-    # Q scales with the plant: ours (for a 15 kg robot) is nowhere near the printed 3.4e10,
-    # and the printed K(s) is inconsistent with the printed Q (K(inf) must be Q)
-    assert r["scalar Q = Y(0) / Nt(0)"].ours > 1e14
+    poles = r["state-feedback poles s1 from the specification"]
+    assert poles.reproduced and len(poles.entries) == 6
+    shared = r["design numbers any plant of eq. 4's structure shares (F2 on X and v, K(s)'s "
+               "s^3 coefficient)"]
+    assert shared.reproduced
+    assert set(_entries(shared)) == {"F2 gain on X", "F2 gain on v",
+                                     "K(s) denominator s^3 coefficient"}
+    plant = r["plant-dependent design numbers (F1, F2 on theta and omega, Q, K(s))"]
+    # the paper prints no plant: its plant-dependent numbers cannot be compared, one claim
+    assert plant.verdict == "not applicable"
+    e = _entries(plant)
+    assert sum(k.startswith("F1 gain") for k in e) == len(pub.SEED001_F1)
+    assert sum(k.startswith("K(s) numerator") for k in e) == 5
+    # Q scales with the plant: ours (for a 15 kg robot) is nowhere near the printed 3.4e10
+    # (a ratio, not a percentage), and the printed K(s) is inconsistent with the printed Q
+    assert e["scalar Q = Y(0) / Nt(0)"].ours > 1e14
+    assert e["scalar Q = Y(0) / Nt(0)"].difference.endswith("x")
     assert not r["printed K(s) is consistent with the printed Q (K(inf) = Q)"].reproduced
+    # checks true by construction of our own design are not claims
+    assert "observer poles placed (largest error)" not in r
+    assert "K(s) has an integrator (denominator constant term 0)" not in r
+    assert outcome.data["design"]["self_checks"]["K_has_integrator"]
+    assert outcome.data["design"]["self_checks"]["observer_poles_placed_error"] < 1e-3
 
 
 def test_paper_design_linear_and_nonlinear(study):
@@ -56,8 +66,11 @@ def test_paper_design_linear_and_nonlinear(study):
     assert min(demanded.values()) > 1e8
     assert all(v["status"] != "ok" for v in outcome.data["nonlinear_paper"]["outcome"].values())
     label = "(paper's design, linear)"
-    spike = r[f"Q-param shows an initial control spike on the position step {label}"]
-    assert spike.reproduced
+    # its tilt reaches 1e5-1e12 deg on the linear model: no comparison there counts as
+    # reproduced (or as not reproduced): all are "not applicable"
+    linear = [c for c in outcome.claims if c.claim.endswith(label)]
+    assert len(linear) == 9 and all(c.verdict == "not applicable" for c in linear)
+    assert "the linear model holds for a few degrees" in linear[0].reason
     # the paper's design on our linear plant rejects the 20 % push far worse than LQR
     m = outcome.data["linear"]["metrics"]
     assert m["qparam"]["step"]["peak_phi"] > 100 * m["lqr"]["step"]["peak_phi"]

@@ -399,7 +399,7 @@ def reproduce_command(
     Example: twip reproduce all --out report/
     """
     from twipkit.studies.base import STUDIES, run_studies
-    from twipkit.studies.claims import tally
+    from twipkit.studies.claims import tally_text
 
     if list_:
         for name, (_module, seed) in STUDIES.items():
@@ -418,7 +418,7 @@ def reproduce_command(
 
     done = run_studies(names, out, quick=quick, progress=report)
     for name, outcome in done:
-        _out.print(f"{name}: {tally(outcome.claims)} -> {out / name / 'report.html'}",
+        _out.print(f"{name}: {tally_text(outcome.claims)} -> {out / name / 'report.html'}",
                    markup=False)
     if len(done) > 1:
         _out.print(f"index: {out / 'index.html'}", markup=False)

@@ -13,54 +13,144 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["bar_figure", "panels_figure"]
+__all__ = ["PAPER_COLOR", "bar_figure", "metric_panels_figure", "panels_figure"]
+
+
+PAPER_COLOR = "#b3261e"   # the paper's values: one colour, dashed/dotted, always labelled
+
+
+def _paper_marks(ax: Any, panel: dict[str, Any]) -> None:
+    """Reference lines and markers from the paper, each labelled "paper: ..."."""
+    for y, label in panel.get("paper_hlines", ()):
+        ax.axhline(y, color=PAPER_COLOR, linestyle=(0, (5, 3)), linewidth=1.1,
+                   label=f"paper: {label}")
+    for x, label in panel.get("paper_vlines", ()):
+        ax.axvline(x, color=PAPER_COLOR, linestyle=":", linewidth=1.4,
+                   label=f"paper: {label}")
+    for x, y, label in panel.get("paper_points", ()):
+        ax.plot([x], [y], marker="D", color=PAPER_COLOR, markersize=7, linestyle="none",
+                label=f"paper: {label}")
 
 
 def panels_figure(path: Path, *, title: str, panels: Sequence[dict[str, Any]],
-                  columns: int = 2) -> Path:
+                  columns: int = 2, note: str | None = None) -> Path:
     """A grid of time-series panels, each with several labelled lines.
 
     Parameters
     ----------
     panels : sequence of dict
-        Each with ``ylabel``, ``lines`` (list of ``(t, y, label)``), optional ``hline``
-        (a reference value drawn dashed) and ``xlabel`` (default ``t (s)``).
+        Each with ``ylabel``, ``lines`` (list of ``(t, y, label)`` or ``(t, y, label,
+        style)`` with ``style`` a dict of matplotlib line keywords), optional ``title``,
+        ``hline`` (our reference value, grey dashed), ``xlabel`` (default ``t (s)``),
+        ``yscale`` (``"symlog"``, ``"log"``), ``linthresh`` (for symlog), ``ylim``,
+        ``xlim``, and the paper's values: ``paper_hlines`` ((y, label) ...),
+        ``paper_vlines`` ((x, label) ...), ``paper_points`` ((x, y, label) ...), drawn in
+        :data:`PAPER_COLOR` and labelled "paper: ...".
+    note : str, optional
+        A line under the title (e.g. a sign convention that differs from the paper's).
     """
     rows = (len(panels) + columns - 1) // columns
-    fig = Figure(figsize=(5.0 * columns, 3.0 * rows), dpi=100)
+    fig = Figure(figsize=(5.4 * columns, 3.3 * rows + (0.3 if note else 0.0)), dpi=100)
     FigureCanvasAgg(fig)
-    fig.suptitle(title)
+    fig.suptitle(title + (f"\n{note}" if note else ""), fontsize=11 if note else 12)
     for k, panel in enumerate(panels):
         ax = fig.add_subplot(rows, columns, k + 1)
-        for t, y, label in panel["lines"]:
-            ax.plot(t, y, label=label, linewidth=1.2)
+        for line in panel["lines"]:
+            t, y, label = line[:3]
+            style = {"linewidth": 1.2, **(line[3] if len(line) > 3 else {})}
+            ax.plot(t, y, label=label, **style)
         if panel.get("hline") is not None:
             ax.axhline(panel["hline"], color="grey", linestyle="--", linewidth=0.8)
+        _paper_marks(ax, panel)
+        if panel.get("yscale") == "symlog":
+            ax.set_yscale("symlog", linthresh=panel.get("linthresh", 1.0))
+        elif panel.get("yscale"):
+            ax.set_yscale(panel["yscale"])
+        if panel.get("ylim") is not None:
+            ax.set_ylim(*panel["ylim"])
+        if panel.get("xlim") is not None:
+            ax.set_xlim(*panel["xlim"])
+        if panel.get("title"):
+            ax.set_title(panel["title"], fontsize=10)
         ax.set_xlabel(panel.get("xlabel", "t (s)"))
         ax.set_ylabel(panel["ylabel"])
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7.5)
     fig.tight_layout()
     fig.savefig(path)
     return path
 
 
 def bar_figure(path: Path, *, title: str, categories: Sequence[str],
-               groups: dict[str, Sequence[float]], ylabel: str) -> Path:
-    """Grouped bars: one bar per group in each category (NaN drawn as missing)."""
-    fig = Figure(figsize=(8.0, 4.0), dpi=100)
+               groups: dict[str, Sequence[float]], ylabel: str,
+               paper_hlines: Sequence[tuple[float, str]] = (), yscale: str | None = None,
+               annotate: bool = False, note: str | None = None) -> Path:
+    """Grouped bars: one bar per group in each category (NaN drawn as missing).
+
+    ``paper_hlines``: the paper's values as labelled lines; ``yscale="log"`` where bars of
+    very different heights would hide each other; ``annotate`` writes each bar's value on it.
+    """
+    fig = Figure(figsize=(8.5, 4.4), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     x = np.arange(len(categories))
     width = 0.8 / max(1, len(groups))
     for k, (label, values) in enumerate(groups.items()):
-        ax.bar(x + (k - (len(groups) - 1) / 2) * width, np.asarray(values, float), width,
-               label=label)
+        bars = ax.bar(x + (k - (len(groups) - 1) / 2) * width, np.asarray(values, float),
+                      width, label=label)
+        if annotate:
+            ax.bar_label(bars, fmt="%.3g", fontsize=7, padding=1)
+    for y, label in paper_hlines:
+        ax.axhline(y, color=PAPER_COLOR, linestyle=(0, (5, 3)), linewidth=1.2,
+                   label=f"paper: {label}")
+    if yscale:
+        ax.set_yscale(yscale)
     ax.set_xticks(x, list(categories), rotation=20, ha="right", fontsize=8)
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    ax.set_title(title + (f"\n{note}" if note else ""), fontsize=11)
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def metric_panels_figure(path: Path, *, title: str, metrics: Sequence[dict[str, Any]],
+                         groups: Sequence[str], columns: int = 3) -> Path:
+    """One small bar panel per measure, each with its own unit on its own axis.
+
+    Parameters
+    ----------
+    metrics : sequence of dict
+        Each with ``title``, ``unit`` and ``values`` (one per group, NaN: none, e.g. fell);
+        optional ``yscale``.
+    groups : sequence of str
+        The bars' labels (same order as ``values``).
+    """
+    rows = (len(metrics) + columns - 1) // columns
+    fig = Figure(figsize=(4.0 * columns, 3.2 * rows + 0.4), dpi=100)
+    FigureCanvasAgg(fig)
+    fig.suptitle(title)
+    colors = [f"C{k}" for k in range(len(groups))]
+    for k, m in enumerate(metrics):
+        ax = fig.add_subplot(rows, columns, k + 1)
+        vals = np.asarray(m["values"], float)
+        x = np.arange(len(groups))
+        bars = ax.bar(x, np.nan_to_num(vals, nan=0.0), color=colors)
+        for b, v in zip(bars, vals):
+            ax.annotate("fell" if not np.isfinite(v) else f"{v:.3g}",
+                        (b.get_x() + b.get_width() / 2, b.get_height()), ha="center",
+                        va="bottom", fontsize=7)
+        if m.get("yscale"):
+            ax.set_yscale(m["yscale"])
+        ax.set_xticks(x, [""] * len(groups))
+        ax.set_title(m["title"], fontsize=9)
+        ax.set_ylabel(m["unit"])
+        ax.grid(True, axis="y", alpha=0.3)
+    from matplotlib.patches import Patch
+
+    fig.legend([Patch(color=c) for c in colors], list(groups), loc="lower center",
+               ncol=min(len(groups), 4), fontsize=8)
+    fig.tight_layout(rect=(0, 0.07 + 0.03 * (len(groups) > 4), 1, 0.95))
     fig.savefig(path)
     return path

@@ -51,16 +51,32 @@ from twipkit.estimation.complementary import (
 from twipkit.model import load_model
 from twipkit.names import STATE_INDEX
 from twipkit.params import RobotParams, load_params
-from twipkit.sim.actuators import PWMMotorDriver
+from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
 from twipkit.sim.disturbances import force_pulse
 from twipkit.sim.engine import simulate
 from twipkit.sim.sensors import Accelerometer, Gyro, WheelEncoders
 from twipkit.studies.base import StudyOutcome
-from twipkit.studies.claims import NOT_REPRODUCED, REPRODUCED, Claim, compare_bool
+from twipkit.studies.claims import (
+    MIN_SEEDS,
+    NOT_APPLICABLE,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    Claim,
+    compare_bool,
+    compare_rate,
+    not_applicable,
+    wilson_interval,
+    with_verdict,
+)
 from twipkit.studies.published import seed003 as pub
 
-TITLE = "Seed 003 — two-level adaptive PD on an Arduino balancing robot"
-CITATION = pub.SEED003
+TITLE = "Two-level adaptive PD on an Arduino balancing robot"
+AUTHORS = "the Arduino adaptive-PD robot"
+PAPER = ("Design Implementation of a Two Wheel Self Balancing Robot with a Two Level "
+         "Adaptive Control")
+THUMBNAIL = "hardware.png"
+CITATION = ("'Design Implementation of a Two Wheel Self Balancing Robot with a Two Level "
+            "Adaptive Control' (Arduino UNO robot)")
 
 # ------------------------------------------------------------------------------ assumptions
 ROBOT = "arduino_pd"
@@ -98,7 +114,6 @@ PUSH_FORCES = (2.0, 5.0, 8.0, 12.0, 16.0, 20.0, 30.0)   # N -> 0.2 .. 3 N s
 # speed of 0.125 m/s, under a third of the wheels' 0.42 m/s top speed at 12 V, so a robot
 # that cannot take it cannot take any push worth the name.
 PUSH_REFERENCE = 0.5      # N s
-SEEDS = 3                 # noise realisations per controller for "balances?"
 OVERSHOOT_WINDOW = 2.0    # s after the first zero crossing in which the overshoot is taken
 # Complementary filter analysis
 RECORD_PUSH = 2.0         # N for PUSH_LENGTH s, alternating every 2 s: keeps it moving
@@ -125,7 +140,7 @@ VARIANTS: dict[str, dict[str, float]] = {
 FAST_DT = 0.005           # s: the 200 Hz loop of the sensitivity run
 DEG = 180.0 / math.pi
 
-_X, _V, _PHI = STATE_INDEX["x"], STATE_INDEX["v"], STATE_INDEX["phi"]
+_X, _V, _PHI, _PD = (STATE_INDEX[k] for k in ("x", "v", "phi", "phi_dot"))
 SECTION_FILTER = "Complementary filter (section 4.2, eq. 2, Figs. 8-11)"
 SECTION_TABLE = "Table 1 (P, PD, PI, PID, two-level adaptive PD)"
 SECTION_DRIVE = "Driving with the speed loop (Fig. 17)"
@@ -152,28 +167,64 @@ def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarra
     return E[:n, :n], E[:n, n:]
 
 
-def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> float:
+def torque_source_params(params: RobotParams | None = None) -> RobotParams:
+    """The robot driven by current-controlled (torque-source) H-bridges.
+
+    A current loop around each motor makes the command a torque, whatever the back-EMF: the
+    model drops the motor's electrical part (torque input, ``motor=None``) and keeps what is
+    mechanical -- the rotor and gear-head inertia, reflected to the wheel as ``N^2 J_rotor``
+    (46^2 x 5e-6 = 0.0106 kg m^2, 30 times the wheel's own spin inertia), and the gear-head
+    friction. An ideal current source: it ignores the voltage headroom that limits the torque
+    near the 0.42 m/s top speed.
+    """
+    p = params or load_params(ROBOT)
+    m = p.motor
+    return dataclasses.replace(
+        p, motor=None,
+        wheel_inertia_spin=p.wheel_inertia_spin + m.gear_ratio ** 2 * m.rotor_inertia)
+
+
+def stall_torque(params: RobotParams | None = None) -> float:
+    """Wheel torque at the stall current of the 12 V battery, N m: the current-controlled
+    drive's full scale (255 counts), ASSUMED (``N k_t V / R``)."""
+    m = (params or load_params(ROBOT)).motor
+    return m.gear_ratio * m.torque_constant * BATTERY / m.resistance
+
+
+def command_per_count(drive: str) -> float:
+    """Robot command per PWM count: V for the voltage drive, N m for the current drive."""
+    return BATTERY / 255.0 if drive == "voltage" else stall_torque() / 255.0
+
+
+def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float, *,
+                drive: str = "voltage", derivative: str = "difference") -> float:
     """Spectral radius of the sampled, linearised balance + speed loop (ideal sensing).
 
     The plant is the upright Jacobian linearisation under a zero-order hold of ``dt`` s (both
-    wheels the same voltage); the controller is eq. 3-6 in PWM units with the immediate
-    indexing (``u(k)`` from ``e(k) - e(k-1)``) and a P speed loop at zero reference. The
-    decoupled yaw states and the pure position integrator (eigenvalue 1) are left out.
-    Below 1: the loop is stable for small motions.
+    wheels the same command: volts for ``drive="voltage"``, N m for ``"current"``); the
+    controller is eq. 3-6 in PWM units with the immediate indexing (``u(k)`` from
+    ``e(k) - e(k-1)``, or from the measured tilt rate with ``derivative="rate"``) and a P
+    speed loop at zero reference. The decoupled yaw states and the pure position integrator
+    (eigenvalue 1) are left out. Below 1: the loop is stable for small motions.
     """
-    key = (tuple(model.param_vector()), dt)
+    key = (tuple(model.param_vector()), model.input_unit, dt)
     if key not in _PLANTS:
         lin = model.linearize()
         Ad, Bd = _zoh(lin.A, lin.B, dt)
         _PLANTS[key] = (Ad, Bd.sum(axis=1))
     Ad, b = _PLANTS[key]
-    c = BATTERY / 255.0
+    c = command_per_count(drive)
     n = 9                                   # x(6), e(k-1), unused, e_i
     e = np.zeros(n)
     e[_V], e[_PHI] = -speed_gain * DEG, -DEG            # e = -k_s v - phi, in degrees
     previous, integral = np.zeros(n), np.zeros(n)
     previous[6], integral[8] = 1.0, 1.0
-    u = (gains.kp * e + gains.kd * (e - previous) / dt + gains.ki * (integral + dt * e))
+    if derivative == "rate":                 # e_d = phi_dot_ref - phi_dot = -phi_dot, deg/s
+        e_d = np.zeros(n)
+        e_d[_PD] = -DEG
+    else:
+        e_d = (e - previous) / dt
+    u = gains.kp * e + gains.kd * e_d + gains.ki * (integral + dt * e)
     M = np.zeros((n, n))
     M[:6, :6] = Ad
     M[:6] += np.outer(b, -c * u)
@@ -183,16 +234,18 @@ def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float) -> fl
     return float(np.max(np.abs(ev)))
 
 
-def choose_speed_gain(model: Any, gains: PIDGains, dt: float) -> tuple[float, float]:
+def choose_speed_gain(model: Any, gains: PIDGains, dt: float, *, drive: str = "voltage",
+                      derivative: str = "difference") -> tuple[float, float]:
     """The speed-loop gain (rad per m/s) with the smallest :func:`loop_radius`; and that radius.
 
     This stands in for the paper's "hit and trial": the one gain of the cascade the paper
     leaves unstated is set, per controller, where its sampled loop has the most margin.
     """
-    key = (tuple(model.param_vector()), gains.kp, gains.ki, gains.kd, dt)
+    key = (tuple(model.param_vector()), gains.kp, gains.ki, gains.kd, dt, drive, derivative)
     if key not in _SPEED_GAINS:
         grid = np.arange(0.3, 5.0001, 0.05)
-        radii = np.array([loop_radius(model, gains, k, dt) for k in grid])
+        radii = np.array([loop_radius(model, gains, k, dt, drive=drive, derivative=derivative)
+                          for k in grid])
         i = int(np.argmin(radii))
         _SPEED_GAINS[key] = (float(grid[i]), float(radii[i]))
     return _SPEED_GAINS[key]
@@ -203,19 +256,29 @@ _PLANTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
-                   error_limit: float = ERROR_LIMIT, speed_loop: bool = True
+                   error_limit: float = ERROR_LIMIT, speed_loop: bool = True,
+                   drive: str = "voltage", derivative: str = "difference"
                    ) -> tuple[PIDBalanceController, dict]:
     """Seed 003's controller ``kind`` with its kd read as ``reading`` and its speed loop
-    (``speed_loop=False``: the tilt loop alone)."""
+    (``speed_loop=False``: the tilt loop alone); ``drive`` ("voltage": counts are PWM duty on
+    the 12 V battery; "current": counts are a current command, full scale the stall torque)
+    and ``derivative`` ("difference" of the tilt error, eq. 5; "rate": the measured tilt
+    rate) pick the hardware variant."""
     scale = dt if KD_READINGS[reading] is None else KD_READINGS[reading]
     balance = seed003_gains(kind, loop_period=scale)
     design = balance.near if isinstance(balance, TwoLevelSchedule) else balance
-    speed_gain, radius = choose_speed_gain(model, design, dt)
+    speed_gain, radius = choose_speed_gain(model, design, dt, drive=drive,
+                                           derivative=derivative)
     loop = (SpeedLoop(kp=speed_gain, error_limit=error_limit, tilt_limit=TILT_LIMIT)
             if speed_loop else None)
-    ctrl = PIDBalanceController(
-        dt=dt, balance=balance, units=ControllerUnits.arduino_pwm(battery_voltage=BATTERY),
-        speed_loop=loop, indexing="immediate")
+    if drive == "voltage":
+        units = ControllerUnits.arduino_pwm(battery_voltage=BATTERY)
+    else:
+        units = ControllerUnits(name="arduino_current", angle_per_rad=DEG,
+                                command_per_output=command_per_count("current"),
+                                output_limit=255.0, angle_unit="deg", output_unit="counts")
+    ctrl = PIDBalanceController(dt=dt, balance=balance, units=units, speed_loop=loop,
+                                indexing="immediate", derivative=derivative)
     return ctrl, {"speed_gain": speed_gain if speed_loop else None, "linear_radius": radius,
                   "kd_scale_s": scale}
 
@@ -246,18 +309,28 @@ class _Bank(Controller):
         return np.concatenate(out)
 
 
-def _rig(params: RobotParams, dt: float, seed: int, decay: str = "brake"):
-    """Sensors, complementary-filter estimator and PWM driver of the paper's robot."""
+def _rig(params: RobotParams, dt: float, seed: Any, decay: str = "brake",
+         drive: str = "voltage"):
+    """Sensors, complementary-filter estimator and drive (PWM H-bridge, or a current-
+    controlled one for ``drive="current"``) of the paper's robot. ``seed``: one int for the
+    batch or one per robot."""
+    def shifted(k: int) -> Any:
+        return seed + k if isinstance(seed, int) else [x + k for x in seed]
+
     sensors = [
         Accelerometer(rate_hz=1.0 / dt, mount_height=ACCEL_HEIGHT, noise_std=ACCEL_NOISE,
-                      range=ACCEL_RANGE, seed=seed),
+                      range=ACCEL_RANGE, seed=shifted(0)),
         Gyro(rate_hz=1.0 / dt, noise_std=GYRO_NOISE, bias=GYRO_BIAS,
-             bias_random_walk=GYRO_WALK, range=GYRO_RANGE, seed=seed + 1),
+             bias_random_walk=GYRO_WALK, range=GYRO_RANGE, seed=shifted(1)),
         WheelEncoders(rate_hz=1.0 / dt, counts_per_rev=ENCODER_COUNTS),
     ]
     estimator = ComplementaryEstimator.from_params(params, dt=dt, a=A_CHOSEN)
-    actuator = PWMMotorDriver(nominal_voltage=BATTERY, internal_resistance=BATTERY_RESISTANCE,
-                              pwm_bits=8, deadzone=DEADZONE, decay=decay)
+    if drive == "voltage":
+        actuator = PWMMotorDriver(nominal_voltage=BATTERY,
+                                  internal_resistance=BATTERY_RESISTANCE, pwm_bits=8,
+                                  deadzone=DEADZONE, decay=decay)
+    else:
+        actuator = TorqueActuator(torque_limit=stall_torque())
     return sensors, estimator, actuator
 
 
@@ -273,6 +346,7 @@ class _Case:
     push: float = 0.0                       # N, forward at the centre of mass
     speed_ref: Callable[[float], float] = lambda t: 0.0
     extra: dict = dataclasses.field(default_factory=dict)
+    seed: int | None = None                 # noise stream of this robot (None: by position)
 
 
 def _record_sensors(model: Any, duration: float):
@@ -299,12 +373,15 @@ def _step_profile(v: float) -> Callable[[float], float]:
 
 
 def _simulate(cases: list[_Case], *, dt: float, duration: float, push_start: float,
-              seed: int, substeps: int, decay: str = "brake"):
+              seed: int, substeps: int, decay: str = "brake", drive: str = "voltage"):
     model = load_model(cases[0].params)
     params = np.array([c.params.vector() for c in cases])
     x0 = np.zeros((len(cases), 6))
     x0[:, _PHI] = [c.extra.get("phi0", PHI0) for c in cases]
-    sensors, estimator, actuator = _rig(cases[0].params, dt, seed, decay)
+    # per-robot noise streams: a robot's noise does not depend on what else is in the batch
+    seeds = [10 * (seed * 100000 + (k if c.seed is None else c.seed))
+             for k, c in enumerate(cases)]
+    sensors, estimator, actuator = _rig(cases[0].params, dt, seeds, decay, drive)
     forces = np.array([c.push for c in cases])
     disturbances = ([force_pulse(start=push_start, duration=PUSH_LENGTH, force=forces,
                                  on="body")] if np.any(forces) else [])
@@ -405,16 +482,43 @@ def filter_metrics(a: float, *, phi: np.ndarray, accel_forward: np.ndarray,
 
 
 # ------------------------------------------------------------------------------ the study
-def _table_cases(model: Any, kinds: Sequence[str]) -> tuple[list[_Case], dict]:
+#: The hardware that decides Table 1: the H-bridge drive and where the derivative is taken.
+#: The first is the documented assumption (the preset, PWM voltage drive, eq. 5's
+#: difference of the error); the others change one or both.
+HARDWARE: dict[str, tuple[str, str]] = {
+    "PWM voltage drive, D on the error (as assumed)": ("voltage", "difference"),
+    "PWM voltage drive, D on the measured tilt rate": ("voltage", "rate"),
+    "current drive (torque source), D on the error": ("current", "difference"),
+    "current drive (torque source), D on the measured tilt rate": ("current", "rate"),
+}
+NOMINAL = next(iter(HARDWARE))
+MC_SEEDS = MIN_SEEDS      # noise realisations per controller, hardware and test
+
+
+def _table_cases(kinds: Sequence[str], hardware: str, *, test: str
+                 ) -> tuple[list[_Case], dict]:
+    """Monte Carlo cases of Table 1 on one hardware: ``test="balance"``: MC_SEEDS runs from
+    3 deg (and, on the nominal hardware, one run per push size for the toppling sweep);
+    ``test="push"``: MC_SEEDS runs with the reference push (only run for the controllers
+    that balance: a push on a robot that cannot stand tests nothing)."""
+    drive, derivative = HARDWARE[hardware]
+    params = robot_params() if drive == "voltage" else torque_source_params()
+    model = load_model(params)
     cases, design = [], {}
     for kind in kinds:
-        ctrl, info = controller_for(kind, model, DT)     # one batched controller per kind
+        ctrl, info = controller_for(kind, model, DT, drive=drive, derivative=derivative)
         design[kind] = info
-        for s in range(SEEDS):
-            cases.append(_Case("table", f"{kind} seed {s}", kind, ctrl, info, model.params))
-        for force in PUSH_FORCES:
-            cases.append(_Case("push", f"{kind} push {force} N", kind, ctrl, info,
-                               model.params, push=force))
+        extra = {"hw": hardware}
+        if test == "balance":
+            cases += [_Case("table", f"{kind} seed {s}", kind, ctrl, info, params,
+                            extra=extra, seed=s) for s in range(MC_SEEDS)]
+            if hardware == NOMINAL:
+                cases += [_Case("sweep", f"{kind} push {force} N", kind, ctrl, info, params,
+                                push=force, extra=extra, seed=2000) for force in PUSH_FORCES]
+        else:
+            cases += [_Case("push", f"{kind} push seed {s}", kind, ctrl, info, params,
+                            push=PUSH_REFERENCE / PUSH_LENGTH, extra=extra, seed=1000 + s)
+                      for s in range(MC_SEEDS)]
     return cases, design
 
 
@@ -446,9 +550,11 @@ def _drive_cases(model: Any, kind: str) -> list[_Case]:
                                     error_limit=ERROR_LIMIT if limited else NO_LIMIT)
         for v in DRIVE_STEPS:
             label = f"{v:g} m/s, {'error limit' if limited else 'no limit'}"
-            cases.append(_Case("drive", label, kind, ctrl, info, model.params,
-                               speed_ref=_step_profile(v),
-                               extra={"phi0": 0.0, "v_ref": v, "limited": limited}))
+            for s in range(MC_SEEDS):
+                cases.append(_Case("drive", label, kind, ctrl, info, model.params,
+                                   speed_ref=_step_profile(v), seed=3000 + s,
+                                   extra={"phi0": 0.0, "v_ref": v, "limited": limited,
+                                          "mc": s}))
     return cases
 
 
@@ -458,6 +564,57 @@ def _fell(result: Any, i: int) -> bool:
 
 def _word(value: float | None, unit: str = "%") -> str:
     return "-" if value is None else f"{value:.0f} {unit}".strip()
+
+
+def _balances(row: dict) -> bool | None:
+    """Whether a Monte Carlo row balances: True / False when the 95 % interval of the rate
+    is above / below one half, None when it straddles it (sometimes)."""
+    lo, hi = row["balance_interval"]
+    return True if lo > 0.5 else (False if hi < 0.5 else None)
+
+
+def _rows(res: Any, cases: list[_Case], pushed: tuple[Any, list[_Case]], kinds: Sequence[str],
+          hardware: str, design: dict, labels: dict, push_start: float
+          ) -> dict[str, dict[str, Any]]:
+    """Table 1's rows on one hardware, from its Monte Carlo runs in ``res`` (and the push
+    runs ``pushed``: result and cases)."""
+    t = res.t
+    rows: dict[str, dict[str, Any]] = {}
+    for kind in kinds:
+        mine = [(i, c) for i, c in enumerate(cases) if c.kind == kind
+                and c.extra.get("hw") == hardware]
+        table = [i for i, c in mine if c.group == "table"]
+        push_res, push_cases = pushed
+        pushes = [i for i, c in enumerate(push_cases) if c.kind == kind
+                  and c.extra.get("hw") == hardware]
+        sweep = {c.push * PUSH_LENGTH: not _fell(res, i) for i, c in mine if c.group == "sweep"}
+        stood = [i for i in table if not _fell(res, i)]
+        overs = [_overshoot(t, res.states[i, :, _PHI], PHI0, push_start) for i in stood]
+        wobble = [float(np.sqrt(np.mean(res.states[i, (t > 2.0) & (t < push_start), _PHI]
+                                        ** 2)) * DEG) for i in stood]
+        survived = sum(not _fell(push_res, i) for i in pushes)
+        toppling = [j for j, ok in sorted(sweep.items()) if not ok]
+        first_fall = [float(res.end_time[i]) for i in table if _fell(res, i)]
+        row = {
+            "label": labels[kind], "hardware": hardware,
+            "balanced": len(stood), "runs": len(table),
+            "balance_interval": wilson_interval(len(stood), len(table)),
+            "first_fall_s": min(first_fall, default=None),
+            "median_fall_s": float(np.median(first_fall)) if first_fall else None,
+            "overshoot_percent": float(np.mean(overs)) if overs else None,
+            "tilt_rms_deg": float(np.mean(wobble)) if wobble else None,
+            "survived_push": survived, "push_runs": len(pushes),
+            "push_interval": wilson_interval(survived, len(pushes)) if pushes else None,
+            "survives_push_sweep": {f"{j:.1f}": ok for j, ok in sweep.items()},
+            "smallest_toppling_impulse_Ns": toppling[0] if toppling else None,
+            "series_index": (stood[0] if stood else table[0]),
+            "example_indices": table[:6],
+            **design[kind],
+        }
+        row["balances"] = _balances(row) is True
+        row["overshoot_percent"] = row["overshoot_percent"] if row["balances"] else None
+        rows[kind] = row
+    return rows
 
 
 def compute(*, quick: bool = False,
@@ -470,15 +627,39 @@ def compute(*, quick: bool = False,
     labels = dict((k, lab) for lab, k in pub.SEED003_TABLE1_CONTROLLERS)
     model = load_model(robot_params())
 
-    progress("seed 003: designing the speed loops")
-    cases, design = _table_cases(model, kinds)
+    progress("Arduino adaptive PD: designing the speed loops")
+    volt_cases, current_cases, designs = [], [], {}
+    for hw, (drive, _) in HARDWARE.items():
+        cases_hw, designs[hw] = _table_cases(kinds, hw, test="balance")
+        (volt_cases if drive == "voltage" else current_cases).extend(cases_hw)
+    design = designs[NOMINAL]
     drive_kind = "P"
-    cases += _drive_cases(model, drive_kind)
-    cases += _sensitivity_cases(kinds)
-    progress(f"seed 003: simulating {len(cases)} robots for {duration:g} s at 100 Hz")
+    cases = volt_cases + _drive_cases(model, drive_kind) + _sensitivity_cases(kinds)
+    progress(f"Arduino adaptive PD: PWM voltage drive, {len(cases)} robots for {duration:g} s "
+             f"at 100 Hz ({MC_SEEDS} noise seeds per controller and test)")
     res = _simulate(cases, dt=DT, duration=duration, push_start=push_start, seed=3,
                     substeps=SUBSTEPS)
-    progress("seed 003: the 200 Hz loop")
+    progress(f"Arduino adaptive PD: current-controlled drive, {len(current_cases)} robots")
+    res_current = _simulate(current_cases, dt=DT, duration=duration, push_start=push_start,
+                            seed=3, substeps=SUBSTEPS, drive="current")
+    # the push Monte Carlo, for the controllers that balance on each hardware
+    standing: dict[str, list[str]] = {}
+    for hw, (drive, _) in HARDWARE.items():
+        r, cs = (res, cases) if drive == "voltage" else (res_current, current_cases)
+        counts = {k: sum(1 for i, c in enumerate(cs) if c.group == "table" and c.kind == k
+                         and c.extra["hw"] == hw and not _fell(r, i)) for k in kinds}
+        standing[hw] = [k for k in kinds
+                        if wilson_interval(counts[k], MC_SEEDS)[0] > 0.5]
+    push_runs = {}
+    for drive in ("voltage", "current"):
+        pc: list[_Case] = []
+        for hw in (h for h, (d, _) in HARDWARE.items() if d == drive):
+            pc += _table_cases(standing[hw], hw, test="push")[0]
+        progress(f"Arduino adaptive PD: pushes, {drive} drive, {len(pc)} robots")
+        push_runs[drive] = (_simulate(pc, dt=DT, duration=duration, push_start=push_start,
+                                      seed=4, substeps=SUBSTEPS, drive=drive), pc) if pc \
+            else (None, [])
+    progress("Arduino adaptive PD: the 200 Hz loop")
     fast_cases = []
     for kind in kinds:
         ctrl, info = controller_for(kind, model, FAST_DT)
@@ -488,7 +669,7 @@ def compute(*, quick: bool = False,
 
     # The H-bridge's decay mode is not stated either: "coast" (sign-magnitude, fast decay)
     # barely brakes at small duties and makes the drive much more torque-like.
-    progress("seed 003: coast-decay drive")
+    progress("Arduino adaptive PD: coast-decay drive")
     coast_cases = []
     for kind in kinds:
         for with_loop in (True, False):
@@ -498,12 +679,13 @@ def compute(*, quick: bool = False,
     coast = _simulate(coast_cases, dt=DT, duration=duration, push_start=push_start, seed=7,
                       substeps=SUBSTEPS, decay="coast")
 
-    progress("seed 003: recording the sensors of a driving robot")
+    progress("Arduino adaptive PD: recording the sensors of a driving robot")
     recording = _record_sensors(model, duration)
     t = res.t
     index = {id(c): i for i, c in enumerate(cases)}
     claims: list[Claim] = []
-    data: dict[str, Any] = {"design": design, "assumptions": _assumptions(duration)}
+    data: dict[str, Any] = {"design": design, "assumptions": _assumptions(duration),
+                            "monte_carlo_seeds": MC_SEEDS}
 
     # ---------------------------------------------------------------- 1. complementary filter
     fi = 0
@@ -541,50 +723,34 @@ def compute(*, quick: bool = False,
     data["filter"] = filter_data
     claims += _filter_claims(four, sweep, recording.status[fi])
 
-    # ---------------------------------------------------------------- 2. Table 1
-    rows: dict[str, dict[str, Any]] = {}
-    for kind in kinds:
-        seeds = [c for c in cases if c.group == "table" and c.kind == kind]
-        pushes = [c for c in cases if c.group == "push" and c.kind == kind]
-        falls = [_fell(res, index[id(c)]) for c in seeds]
-        balances = not any(falls)
-        overs = [_overshoot(t, res.states[index[id(c)], :, _PHI], PHI0, push_start)
-                 for c in seeds if not _fell(res, index[id(c)])]
-        wobble = [float(np.sqrt(np.mean(res.states[index[id(c)], (t > 2.0) & (t < push_start),
-                                                   _PHI] ** 2)) * DEG)
-                  for c in seeds if not _fell(res, index[id(c)])]
-        survived = {c.push * PUSH_LENGTH: not _fell(res, index[id(c)]) for c in pushes}
-        toppling = [j for j, ok in sorted(survived.items()) if not ok]
-        first_fall = [float(res.end_time[index[id(c)]]) for c in seeds
-                      if _fell(res, index[id(c)])]
-        rows[kind] = {
-            "label": labels[kind], "balances": balances,
-            "falls_of_seeds": int(sum(falls)), "first_fall_s": min(first_fall, default=None),
-            "overshoot_percent": float(np.mean(overs)) if balances else None,
-            "tilt_rms_deg": float(np.mean(wobble)) if balances else None,
-            "survives_push": {f"{j:.1f}": ok for j, ok in survived.items()},
-            "smallest_toppling_impulse_Ns": toppling[0] if toppling else None,
-            "resists_reference_push": bool(balances and survived.get(PUSH_REFERENCE, False)),
-            **design[kind],
-        }
+    # ---------------------------------------------------------------- 2. Table 1, per hardware
+    all_rows: dict[str, dict[str, dict[str, Any]]] = {}
+    hardware_claims: dict[str, list[Claim]] = {}
+    for hw, (drive, _) in HARDWARE.items():
+        r, cs = (res, cases) if drive == "voltage" else (res_current, current_cases)
+        all_rows[hw] = _rows(r, cs, push_runs[drive], kinds, hw, designs[hw], labels,
+                             push_start)
+        hardware_claims[hw] = _table_claims(all_rows[hw], kinds)
+    rows = all_rows[NOMINAL]
     data["table1"] = rows
-    claims += _table_claims(rows, kinds)
-    data["table1_series"] = {
-        kind: {"t": t[::2].tolist(),
-               "phi_deg": (res.states[index[id(next(c for c in cases if c.group == "table"
-                                                    and c.kind == kind))], ::2, _PHI]
-                           * DEG).tolist()}
-        for kind in kinds}
-    ref_push = {kind: next(c for c in cases if c.group == "push" and c.kind == kind
-                           and math.isclose(c.push * PUSH_LENGTH, PUSH_REFERENCE))
-                for kind in kinds}
-    data["push_series"] = {
-        kind: {"t": t[::2].tolist(),
-               "phi_deg": (res.states[index[id(c)], ::2, _PHI] * DEG).tolist()}
-        for kind, c in ref_push.items()}
+    claims += hardware_claims[NOMINAL]
+    data["hardware"] = _hardware_summary(all_rows, hardware_claims, kinds)
+
+    def series(r: Any, i: int) -> dict[str, list[float]]:
+        return {"t": r.t[::2].tolist(), "phi_deg": (r.states[i, ::2, _PHI] * DEG).tolist(),
+                "status": r.status[i], "end_time": float(r.end_time[i])}
+
+    data["table1_series"] = {kind: series(res, rows[kind]["series_index"]) for kind in kinds}
+    data["table1_examples"] = {
+        hw: {kind: [series(res if HARDWARE[hw][0] == "voltage" else res_current, i)
+                    for i in all_rows[hw][kind]["example_indices"]] for kind in kinds}
+        for hw in HARDWARE}
+    for hw_rows in all_rows.values():
+        for row in hw_rows.values():
+            row.pop("example_indices"), row.pop("series_index")
 
     # ---------------------------------------------------------------- 3. driving
-    drive = {}
+    drive: dict[str, dict[str, Any]] = {}
     for c in (c for c in cases if c.group == "drive"):
         i = index[id(c)]
         last = int(res.end_index[i]) + 1
@@ -596,24 +762,37 @@ def compute(*, quick: bool = False,
         tilt_ref = np.clip(gain * np.clip(v_ref - v_hat, -limit, limit), -TILT_LIMIT,
                            TILT_LIMIT)
         after = t[:last] > DRIVE_START + 0.5 * (duration - DRIVE_START)
-        drive[c.label] = {
-            "v_ref": c.extra["v_ref"], "error_limit": c.extra["limited"],
-            "status": res.status[i], "end_time_s": float(res.end_time[i]),
-            "max_tilt_reference_deg": float(np.max(np.abs(tilt_ref)) * DEG),
+        ok = res.status[i] == "ok"
+        speed = float(np.mean(res.states[i, :last, _V][after])) if ok else None
+        run = drive.setdefault(c.label, {
+            "v_ref": c.extra["v_ref"], "error_limit": c.extra["limited"], "runs": 0,
+            "upright": 0, "moved": 0, "max_tilt_reference_deg": 0.0, "max_tilt_deg": 0.0,
             "tilt_reference_bound_deg": float(min(gain * limit, TILT_LIMIT) * DEG),
-            "max_tilt_deg": float(np.max(np.abs(res.states[i, :last, _PHI])) * DEG),
-            "speed_reached_mps": (float(np.mean(res.states[i, :last, _V][after]))
-                                  if res.status[i] == "ok" else None),
-            "series": {"t": t[:last:2].tolist(), "v": res.states[i, :last:2, _V].tolist(),
-                       "tilt_ref_deg": (tilt_ref[::2] * DEG).tolist(),
-                       "phi_deg": (res.states[i, :last:2, _PHI] * DEG).tolist()},
-        }
+            "speeds_reached_mps": []})
+        run["runs"] += 1
+        run["upright"] += ok
+        run["moved"] += bool(ok and speed > 0.5 * c.extra["v_ref"])
+        run["max_tilt_reference_deg"] = max(run["max_tilt_reference_deg"],
+                                            float(np.max(np.abs(tilt_ref)) * DEG))
+        run["max_tilt_deg"] = max(run["max_tilt_deg"],
+                                  float(np.max(np.abs(res.states[i, :last, _PHI])) * DEG))
+        if speed is not None:
+            run["speeds_reached_mps"].append(speed)
+        if c.extra["mc"] == 0:
+            run["status"] = res.status[i]
+            run["end_time_s"] = float(res.end_time[i])
+            run["series"] = {"t": t[:last:2].tolist(), "v": res.states[i, :last:2, _V].tolist(),
+                             "tilt_ref_deg": (tilt_ref[::2] * DEG).tolist(),
+                             "phi_deg": (res.states[i, :last:2, _PHI] * DEG).tolist()}
+    for run in drive.values():
+        sp = run.pop("speeds_reached_mps")
+        run["speed_reached_mps"] = float(np.mean(sp)) if sp else None
     data["driving"] = {"controller": drive_kind, "speed_gain": design[drive_kind]["speed_gain"],
                        "runs": drive}
     claims += _drive_claims(drive)
 
     # ---------------------------------------------------------------- sensitivity
-    sens: dict[str, dict[str, bool]] = {"nominal": {k: rows[k]["balances"] for k in kinds}}
+    sens: dict[str, dict[str, Any]] = {"nominal": {k: rows[k]["balances"] for k in kinds}}
     for c in (c for c in cases if c.group == "sensitivity"):
         sens.setdefault(c.label, {})[c.kind] = not _fell(res, index[id(c)])
     sens["200 Hz loop (kd per loop)"] = {c.kind: not _fell(fast, i)
@@ -625,12 +804,93 @@ def compute(*, quick: bool = False,
         c.label: {c.kind: c.info["speed_gain"]} for c in cases if c.group == "sensitivity"}
 
     notes = _notes(rows, sens, four, design, duration, push_start)
-    held = sum(c.reproduced for c in claims)
-    summary = (f"{held} of {len(claims)} claims hold on the assumed robot. The paper's motors "
-               "on 12 V make a voltage command set a wheel speed, so no tilt-only controller "
-               "balances this robot; the outer speed loop at zero reference is what stabilises "
-               "it, and only in a narrow band of speed gains.")
-    return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes)
+    summary = ("On the robot the paper describes (its 24 V motors on 12 V, every other value "
+               "assumed and documented), a PWM voltage command sets a wheel speed, so the "
+               "tilt loop alone cannot balance it and Table 1 does not come true. Monte Carlo "
+               f"runs ({MC_SEEDS} noise seeds per controller and test) on four hardware "
+               "variants show what would make it come true.")
+    tables = [_hardware_table(data["hardware"], kinds, labels)]
+    return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes,
+                        findings=_findings(claims, data, kinds), tables=tables)
+
+
+def _hardware_summary(all_rows: dict, hardware_claims: dict, kinds: Sequence[str]) -> dict:
+    """Per hardware: each controller's balance and push rates, and how many of Table 1's
+    entries come out as published."""
+    out: dict[str, Any] = {}
+    for hw, rows in all_rows.items():
+        cl = hardware_claims[hw]
+        table1 = [c for c in cl if c.claim.endswith((": balances", ": overshoot",
+                                                     ": resists a push"))]
+        out[hw] = {
+            "drive": HARDWARE[hw][0], "derivative": HARDWARE[hw][1],
+            "balanced": {k: [rows[k]["balanced"], rows[k]["runs"]] for k in kinds},
+            "survived_push": {k: [rows[k]["survived_push"], rows[k]["push_runs"]]
+                              for k in kinds},
+            "speed_gain": {k: rows[k]["speed_gain"] for k in kinds},
+            "entries": len(table1),
+            "as_published": sum(c.reproduced for c in table1),
+            "balance_as_published": sum(c.reproduced for c in table1
+                                        if c.claim.endswith(": balances")),
+            "verdicts": {c.claim: c.verdict for c in cl},
+        }
+        out[hw]["table1_holds"] = out[hw]["as_published"] == out[hw]["entries"]
+    return out
+
+
+def _hardware_table(hardware: dict, kinds: Sequence[str], labels: dict) -> dict[str, Any]:
+    columns = ["hardware"] + [labels[k] for k in kinds] + ["Table 1 entries as published"]
+    rows = []
+    paper = ["the paper (Table 1)"] + [
+        "balances" if pub.SEED003_TABLE1[k][0] else "falls" for k in kinds] + ["-"]
+    rows.append(paper)
+    for hw, h in hardware.items():
+        rows.append([hw] + [f"{h['balanced'][k][0]}/{h['balanced'][k][1]} balanced"
+                            + (f", {h['survived_push'][k][0]}/{h['survived_push'][k][1]} "
+                               "survive the push" if h["survived_push"][k][1] else "")
+                            for k in kinds]
+                    + [f"{h['as_published']} of {h['entries']}"])
+    return {"title": "Which hardware makes Table 1 come true (Monte Carlo)",
+            "caption": f"{MC_SEEDS} sensor-noise seeds per controller and test, from a 3 deg "
+                       f"tilt; the push is {PUSH_REFERENCE} N s at the centre of mass. Counted "
+                       "entries: the balance, overshoot and push columns where the paper gives "
+                       "a value.", "columns": columns, "rows": rows}
+
+
+def _findings(claims: list[Claim], data: dict, kinds: Sequence[str]) -> list[str]:
+    by = {c.claim: c for c in claims}
+    hw = data["hardware"]
+    rows = data["table1"]
+    standing = [rows[k]["label"] for k in kinds if rows[k]["balances"]]
+    nominal = hw[NOMINAL]
+    best = max(hw, key=lambda h: hw[h]["as_published"])
+    holds = [h for h in hw if hw[h]["table1_holds"]]
+    f = data["filter"]["coefficients"]
+    out = [
+        f"On the hardware as assumed ({NOMINAL.split(' (')[0]}), "
+        + (("only " + ", ".join(standing) + " balance" + ("s" if len(standing) == 1 else ""))
+           if standing else "no controller balances")
+        + f" in the Monte Carlo runs; {nominal['as_published']} of {nominal['entries']} "
+        "Table 1 entries come out as published.",
+        ("Table 1 comes true on: " + "; ".join(holds) + "." if holds else
+         f"No hardware variant makes all of Table 1 come true; the closest is '{best}' "
+         f"({hw[best]['as_published']} of {hw[best]['entries']} entries, balance column "
+         f"{hw[best]['balance_as_published']} of {len(kinds)}).") + " Table below.",
+        "The complementary filter behaves as the paper says: from a = 0.90 to 0.75 the lag "
+        f"behind the accelerometer shrinks ({f['0.9']['lag_vs_accel_ms']:.0f} to "
+        f"{f['0.75']['lag_vs_accel_ms']:.0f} ms) and the error above 5 Hz grows "
+        f"({f['0.9']['hf_error_deg']:.2f} to {f['0.75']['hf_error_deg']:.2f} deg); a = 0.80 "
+        + ("is" if by["a = 0.80 is a good compromise of the four"].reproduced else "is not")
+        + " the best compromise of the four.",
+        "Driving (Fig. 17): "
+        + by["the speed loop drives the robot forward at the reference speed"].ours.replace(
+            "moved ", "").replace("/", " of ")
+        + " runs stay up and reach half the reference speed; the error limit "
+        + ("protects" if by["the error limit protects the balance from a large speed "
+                            "error"].reproduced else "does not protect")
+        + " the balance.",
+    ]
+    return out
 
 
 # ------------------------------------------------------------------------------ claims
@@ -668,136 +928,143 @@ def _filter_claims(four: dict[float, dict], sweep: list[dict], status: str) -> l
                      source=src, section=SECTION_FILTER),
     ]
     if status != "ok":
-        claims = [dataclasses.replace(c, verdict=NOT_REPRODUCED,
-                                      reason="the recording robot fell: " + c.reason)
+        claims = [with_verdict(c, NOT_APPLICABLE, "the recording robot fell: " + c.reason)
                   for c in claims]
     return claims
 
 
 def _table_claims(rows: dict[str, dict], kinds: Sequence[str]) -> list[Claim]:
+    """Table 1's entries on one hardware, each from its Monte Carlo rate.
+
+    "-" entries (the paper's PI row) are not claims. A controller that does not balance has
+    no overshoot or push to compare (not applicable); "PI does not balance" says nothing when
+    no controller balances (not applicable).
+    """
     claims: list[Claim] = []
     over = {k: rows[k]["overshoot_percent"] for k in kinds}
     balancing = [k for k in kinds if rows[k]["balances"]]
+    none_balances = not balancing
+
+    def na(name: str, paper: Any, why: str) -> Claim:
+        return not_applicable(name, paper, why, source=SOURCE_TABLE, section=SECTION_TABLE)
 
     def overshoot_row(kind: str, paper: str) -> Claim:
         ours = over[kind]
         name = f"{rows[kind]['label']}: overshoot"
-        if paper is None or ours is None:
-            same = paper is None and ours is None
-            return Claim(name, paper or "-", _word(ours), "", REPRODUCED if same
-                         else NOT_REPRODUCED,
-                         "neither balances" if same else
-                         ("it falls, so there is no overshoot to compare" if ours is None
-                          else "the paper's robot fell; ours balances"),
-                         SOURCE_TABLE, SECTION_TABLE)
+        if ours is None:
+            return na(name, paper, "it does not balance, so there is no overshoot to compare")
         if paper == "present":
             ok, why = ours > 5.0, "swing past upright > 5 % of the initial tilt"
         elif paper == "reduced":
             ref = over["P"]
-            ok = ref is not None and ours < ref
-            why = f"lower than P's ({_word(ref)})"
+            if ref is None:
+                return na(name, paper, "P does not balance: no overshoot to be reduced from")
+            ok, why = ours < ref, f"lower than P's ({_word(ref)})"
         elif paper == "increases":
             ref = over["PD_7_20"]
-            ok = ref is not None and ours > ref
-            why = f"higher than PD kp 7, kd 20 it extends ({_word(ref)})"
+            if ref is None:
+                return na(name, paper, "PD kp 7, kd 20 does not balance: nothing to compare")
+            ok, why = ours > ref, f"higher than PD kp 7, kd 20 it extends ({_word(ref)})"
         else:   # minimized
             others = [over[k] for k in balancing if k != kind]
-            ok = all(ours <= o for o in others)
-            why = "lowest of the controllers that balance"
+            if not others:
+                return na(name, paper, "no other controller balances to compare with")
+            ok, why = all(ours <= o for o in others), "lowest of the controllers that balance"
         return Claim(name, paper, _word(ours), "", REPRODUCED if ok else NOT_REPRODUCED,
-                     f"from a 3 deg tilt, mean of {SEEDS} noise seeds; paper's word read as "
+                     f"from a 3 deg tilt, mean of the runs that balance; paper's word read as "
                      f"'{why}'", SOURCE_TABLE, SECTION_TABLE)
 
     for kind in kinds:
         balance, overshoot, resists = pub.SEED003_TABLE1[kind]
         row = rows[kind]
         label = row["label"]
-        claims.append(compare_bool(
-            f"{label}: balances", balance, row["balances"], source=SOURCE_TABLE,
-            section=SECTION_TABLE,
-            reason=(f"no fall in {SEEDS} runs of the full duration from a 3 deg tilt"
-                    if row["balances"] else
-                    f"fell in {row['falls_of_seeds']} of {SEEDS} runs, first at "
-                    f"{row['first_fall_s']:.1f} s")
-            + f"; speed gain {row['speed_gain']:.2f} rad per m/s"
-              f" (linear margin radius {row['linear_radius']:.3f})"))
-        claims.append(overshoot_row(kind, overshoot))
+        fall = (f"; falls first at {row['first_fall_s']:.1f} s, median "
+                f"{row['median_fall_s']:.1f} s" if row["first_fall_s"] is not None else "")
+        c = compare_rate(f"{label}: balances", balance, row["balanced"], row["runs"],
+                         what="balanced", source=SOURCE_TABLE, section=SECTION_TABLE,
+                         reason=f"no fall (|tilt| < 80 deg) for the full run from 3 deg{fall}; "
+                                f"speed gain {row['speed_gain']:.2f} rad per m/s (linear "
+                                f"margin radius {row['linear_radius']:.3f})")
+        if not balance and none_balances and c.verdict == REPRODUCED:
+            c = with_verdict(c, NOT_APPLICABLE,
+                             "no controller balances this robot, so this one falling says "
+                             "nothing about it; " + c.reason)
+        claims.append(c)
+        if overshoot is not None:              # "-" in the paper: not a claim
+            claims.append(overshoot_row(kind, overshoot))
+        if resists is None:                    # "-" in the paper: not a claim
+            continue
         name = f"{label}: resists a push"
-        if resists is None:
-            ours = row["resists_reference_push"]
-            claims.append(Claim(name, "-", "yes" if ours else "-", "",
-                                NOT_REPRODUCED if ours else REPRODUCED,
-                                "the paper's robot fell" + ("; ours survives the push" if ours
-                                                            else "; ours does not balance"),
-                                SOURCE_TABLE, SECTION_TABLE))
+        if not row["balances"]:
+            claims.append(na(name, resists, "it does not balance (reliably), so no push can "
+                                            "be tested"))
             continue
         j = row["smallest_toppling_impulse_Ns"]
-        if not row["balances"]:
-            claims.append(compare_bool(name, resists, None, source=SOURCE_TABLE,
-                                       section=SECTION_TABLE,
-                                       reason="it does not balance, so no push can be tested"))
-            continue
-        claims.append(compare_bool(
-            name, resists, row["resists_reference_push"], source=SOURCE_TABLE,
-            section=SECTION_TABLE,
-            reason=(f"survives {PUSH_REFERENCE} N s ({PUSH_REFERENCE / PUSH_LENGTH:g} N for "
-                    f"{PUSH_LENGTH} s at the centre of mass)? smallest toppling impulse "
-                    + (f"{j:.1f} N s" if j is not None else
-                       f"> {max(PUSH_FORCES) * PUSH_LENGTH:.1f} N s")
-                    + ("" if row["balances"] else " (it does not balance at all)"))))
+        claims.append(compare_rate(
+            name, resists, row["survived_push"], row["push_runs"], what="survived",
+            source=SOURCE_TABLE, section=SECTION_TABLE,
+            reason=(f"{PUSH_REFERENCE} N s ({PUSH_REFERENCE / PUSH_LENGTH:g} N for "
+                    f"{PUSH_LENGTH} s, forward, at the centre of mass)"
+                    + ("" if "smallest_toppling_impulse_Ns" not in row or not row.get(
+                        "survives_push_sweep") else
+                       "; smallest toppling impulse of one run per size: "
+                       + (f"{j:.1f} N s" if j is not None else
+                          f"> {max(PUSH_FORCES) * PUSH_LENGTH:.1f} N s")))))
     # the comparison the paper's PD row rests on: reducing kp lowers the push resistance
     for kind in ("PD_7_20", "PD_4_40"):
-        p_j = rows["P"]["smallest_toppling_impulse_Ns"]
-        d_j = rows[kind]["smallest_toppling_impulse_Ns"]
-        inf = math.inf
-        tested = rows["P"]["balances"] and rows[kind]["balances"]
+        name = f"{rows[kind]['label']} resists pushes less than P"
+        src = "seed 003 section 4.3 (PD observations)"
+        if not (rows["P"]["balances"] and rows[kind]["balances"]):
+            claims.append(not_applicable(name, True, "not both balance, so their push "
+                                         "resistance cannot be compared", source=src,
+                                         section=SECTION_TABLE))
+            continue
+        lo_p, _ = rows["P"]["push_interval"]
+        _, hi_d = rows[kind]["push_interval"]
         claims.append(compare_bool(
-            f"{rows[kind]['label']} resists pushes less than P", True,
-            ((d_j if d_j is not None else inf) < (p_j if p_j is not None else inf))
-            if tested else None,
-            reason=(f"smallest toppling impulse: P {p_j}, {rows[kind]['label']} {d_j} N s "
-                    "(None: none of those tried)" if tested else
-                    "not both balance, so their push resistance cannot be compared"),
-            source="seed 003 section 4.3 (PD observations)", section=SECTION_TABLE))
+            name, True, hi_d < lo_p, source=src, section=SECTION_TABLE,
+            reason=(f"survived the push: P {rows['P']['survived_push']}/"
+                    f"{rows['P']['push_runs']}, {rows[kind]['label']} "
+                    f"{rows[kind]['survived_push']}/{rows[kind]['push_runs']} (less: 95 % "
+                    "intervals apart)")))
     return claims
 
 
 def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
+    """Fig. 17's two statements, from Monte Carlo runs of the speed steps.
+
+    That the error limit keeps the tilt reference within speed gain x limit is true by
+    construction of the clip, so it is checked (results.json) but not claimed.
+    """
     src = "seed 003 'Robot Movement', Fig. 17"
-    limited = {k: r for k, r in drive.items() if r["error_limit"]}
-    free = {k: r for k, r in drive.items() if not r["error_limit"]}
-    bounded = all(r["max_tilt_reference_deg"] <= r["tilt_reference_bound_deg"] + 1e-9
-                  for r in limited.values())
-    moved = [r for r in limited.values() if r["status"] == "ok"
-             and (r["speed_reached_mps"] or 0.0) > 0.5 * r["v_ref"]]
-    falls_lim = sum(r["status"] != "ok" for r in limited.values())
-    falls_free = sum(r["status"] != "ok" for r in free.values())
-    worst_lim = max(r["max_tilt_deg"] for r in limited.values())
-    worst_free = max(r["max_tilt_deg"] for r in free.values())
+    limited = [r for r in drive.values() if r["error_limit"]]
+    free = [r for r in drive.values() if not r["error_limit"]]
+    n_lim = sum(r["runs"] for r in limited)
+    n_free = sum(r["runs"] for r in free)
+    up_lim = sum(r["upright"] for r in limited)
+    up_free = sum(r["upright"] for r in free)
+    moved = sum(r["moved"] for r in limited)
+    lo_lim, hi_lim = wilson_interval(up_lim, n_lim)
+    lo_free, hi_free = wilson_interval(up_free, n_free)
+    worst_lim = max(r["max_tilt_deg"] for r in limited)
+    worst_free = max(r["max_tilt_deg"] for r in free)
+    if up_lim == n_lim and up_free == n_free:
+        protects = worst_lim < worst_free
+    else:
+        protects = lo_lim > hi_free
     speeds = ", ".join(f"{r['v_ref']:g} -> "
                        + ("fell" if r["speed_reached_mps"] is None
-                          else f"{r['speed_reached_mps']:.2f}") for r in limited.values())
+                          else f"{r['speed_reached_mps']:.2f}") for r in limited)
     return [
-        compare_bool("the error limit keeps the tilt reference bounded", True, bounded,
-                     reason="largest |tilt reference| "
-                            + ", ".join(f"{r['max_tilt_reference_deg']:.1f}" for r in
-                                        limited.values())
-                            + f" deg <= speed gain x error limit = "
-                              f"{next(iter(limited.values()))['tilt_reference_bound_deg']:.1f}"
-                              " deg; without the limit "
-                            + ", ".join(f"{r['max_tilt_reference_deg']:.1f}" for r in
-                                        free.values()) + " deg",
-                     source=src, section=SECTION_DRIVE),
         compare_bool("the error limit protects the balance from a large speed error",
-                     pub.SEED003_DRIVING["error_limit_protects_balance"],
-                     falls_lim < falls_free or (falls_lim == falls_free == 0
-                                                and worst_lim < worst_free),
-                     reason=f"falls with / without the limit: {falls_lim} / {falls_free} of "
-                            f"{len(limited)} steps; largest tilt {worst_lim:.1f} / "
-                            f"{worst_free:.1f} deg",
+                     pub.SEED003_DRIVING["error_limit_protects_balance"], protects,
+                     reason=f"upright with / without the limit: {up_lim}/{n_lim} / "
+                            f"{up_free}/{n_free} runs (95 % intervals "
+                            f"{lo_lim:.0%}-{hi_lim:.0%} / {lo_free:.0%}-{hi_free:.0%}); "
+                            f"largest tilt {worst_lim:.1f} / {worst_free:.1f} deg",
                      source=src, section=SECTION_DRIVE),
-        compare_bool("the speed loop drives the robot forward at the reference speed",
-                     pub.SEED003_DRIVING["robot_moves_forward"], len(moved) == len(limited),
+        compare_rate("the speed loop drives the robot forward at the reference speed",
+                     pub.SEED003_DRIVING["robot_moves_forward"], moved, n_lim, what="moved",
                      reason=f"reference -> mean speed over the second half (m/s): {speeds}; "
                             "criterion: upright and above half the reference",
                      source=src, section=SECTION_DRIVE),
@@ -866,12 +1133,25 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
         "ki = 5; PID kp = 7, ki = 2, kd = 20; adaptive untuned = the two published PD sets "
         "(4/40 near upright, 7/20 beyond 3 deg of tilt error); adaptive tuned as documented "
         "there.",
-        f"Balances: no fall (|tilt| < 80 deg) for {duration:g} s from a 3 deg tilt in each of "
-        f"{SEEDS} sensor-noise seeds. Overshoot: swing past upright within "
+        f"Balances: no fall (|tilt| < 80 deg) for {duration:g} s from a 3 deg tilt, decided "
+        f"from {MC_SEEDS} runs with independent sensor noise: balances if the 95 % Wilson "
+        "interval of the rate lies above one half, falls if below, 'sometimes' (differs) if "
+        "it straddles it. Overshoot: mean over the runs that balance of the swing past "
+        "upright within "
         f"{OVERSHOOT_WINDOW:g} s after the first zero crossing, as % of the 3 deg, before the "
         f"push. Resists a push: survives {PUSH_REFERENCE} N s ({PUSH_REFERENCE / PUSH_LENGTH:g}"
-        f" N for {PUSH_LENGTH} s, forward, at the centre of mass, at t = {push_start:g} s); "
-        "the smallest toppling impulse of 0.2-3 N s is in results.json.",
+        f" N for {PUSH_LENGTH} s, forward, at the centre of mass, at t = {push_start:g} s), "
+        f"from another {MC_SEEDS} runs; the smallest toppling impulse of 0.2-3 N s (one run "
+        "per impulse, indicative only) is in results.json. '-' entries of the paper (PI's "
+        "overshoot and push) are not claims.",
+        "Hardware variants (results.json hardware), each with the same gains and the same "
+        "Monte Carlo: the PWM voltage drive as assumed; the derivative taken on the measured "
+        "tilt rate (the gyro through the filter, derivative='rate') instead of eq. 5's "
+        "difference of the error (which also differentiates the speed loop's tilt reference); "
+        "a current-controlled H-bridge (torque source: 255 counts = the stall torque "
+        f"{stall_torque():.2f} N m per wheel at 12 V, ASSUMED; model: torque input, the rotor "
+        "and gear-head inertia reflected to the wheels), with either derivative. The speed "
+        "gain is re-chosen per variant by the same margin rule.",
         "Complementary filter: the same recorded accelerometer and gyro data (the P-controlled "
         "robot, fed the true state, pushed back and forth by "
         f"{RECORD_PUSH:g} N for {PUSH_LENGTH} s every 2 s, the accelerometer 0.10 m above the axle "
@@ -896,12 +1176,79 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
 
 
 # ------------------------------------------------------------------------------ figures
+def _hardware_figure(path: Path, data: dict) -> None:
+    """The answer at a glance: balance rate per hardware (rows) and controller (columns),
+    each cell "k/n" with a tick where it agrees with the paper's Table 1."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    hw = data["hardware"]
+    kinds = [k for _, k in pub.SEED003_TABLE1_CONTROLLERS]
+    labels = [lab for lab, _ in pub.SEED003_TABLE1_CONTROLLERS]
+    rates = np.array([[hw[h]["balanced"][k][0] / hw[h]["balanced"][k][1] for k in kinds]
+                      for h in hw])
+    fig = Figure(figsize=(11.0, 4.6), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    im = ax.imshow(rates, vmin=0, vmax=1, cmap="viridis", aspect="auto")
+    for r, h in enumerate(hw):
+        for c, k in enumerate(kinds):
+            n_ok, n = hw[h]["balanced"][k]
+            verdict = hw[h]["verdicts"].get(f"{labels[c]}: balances", "")
+            mark = {"reproduced": "\u2713", "not reproduced": "\u2717",
+                    "differs": "\u2248"}.get(verdict, "\u2205")
+            ax.text(c, r, f"{n_ok}/{n} {mark}", ha="center", va="center", fontsize=10,
+                    color="white" if rates[r, c] < 0.6 else "black")
+    import textwrap
+
+    ax.set_xticks(range(len(kinds)),
+                  [textwrap.fill(lab, 16) + "\npaper: "
+                   + ("balances" if pub.SEED003_TABLE1[k][0] else "falls")
+                   for lab, k in zip(labels, kinds)], fontsize=7.5)
+    ax.set_yticks(range(len(hw)), [f"{h}\n({hw[h]['as_published']} of {hw[h]['entries']} "
+                                   "Table 1 entries as published)" for h in hw], fontsize=7.5)
+    ax.set_title(f"Runs that balance from 3 deg, of {MC_SEEDS} noise seeds "
+                 "(\u2713 agrees with the paper, \u2717 contradicts it, \u2248 sometimes)",
+                 fontsize=10)
+    fig.colorbar(im, ax=ax, label="fraction balanced", fraction=0.03)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
 def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
-    """Figures: filter estimates and metrics, Table 1 responses, driving."""
+    """Figures: the hardware answer, Table 1 responses, filter estimates and metrics,
+    pushes, driving."""
     from twipkit.report.study_plots import bar_figure, panels_figure
 
     data = outcome.data
     figures = []
+    _hardware_figure(folder / "hardware.png", data)
+    figures.append(("hardware.png", "Which hardware makes Table 1's balance column come true: "
+                    "Monte Carlo balance counts per controller on four drives (PWM voltage or "
+                    "current-controlled; derivative of the error or of the measured tilt)"))
+    rows = data["table1"]
+    kinds = list(rows)
+    ex = data["table1_examples"][NOMINAL]
+    panels = []
+    for k in kinds:
+        r = rows[k]
+        paper = "balances" if pub.SEED003_TABLE1[k][0] else "falls"
+        panels.append({
+            "title": f"{r['label']}: balanced {r['balanced']}/{r['runs']} (paper: {paper})",
+            "ylabel": "tilt (deg)", "ylim": (-85, 85), "hline": 0,
+            "lines": [(e["t"], e["phi_deg"],
+                       f"seed {n}" + ("" if e["status"] == "ok" else
+                                      f" (falls at {e['end_time']:.1f} s)"),
+                       {"linewidth": 0.9})
+                      for n, e in enumerate(ex[k][:4])]})
+    panels_figure(folder / "table1_initial_tilt.png",
+                  title="From a 3 deg tilt, PWM voltage drive as assumed (cf. the paper's "
+                        "Figs. 12-16): four of the Monte Carlo runs per controller",
+                  note="a line that leaves the plot at +/-80 deg is a fall; the counts are of "
+                       f"all {MC_SEEDS} runs", panels=panels, columns=2)
+    figures.append(("table1_initial_tilt.png",
+                    "Tilt of each controller from a 3 deg initial tilt (four of its Monte "
+                    "Carlo runs), with the counts and the paper's Table 1 entry in each title"))
     fd = data["filter"]
     s = fd["series"]
     window = [i for i, tt in enumerate(s["t"]) if 3.0 <= tt <= 9.0]
@@ -910,56 +1257,60 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
         return [values[i] for i in window]
 
     tt = cut(s["t"])
-    panels = [{"ylabel": "tilt (deg)", "lines": [
-        (tt, cut(s["accel_deg"]), "accelerometer only"), (tt, cut(s["phi_deg"]), "true"),
-        (tt, cut(s[f"a={a}"]), f"a = {a}")]} for a in pub.SEED003_COMPLEMENTARY["coefficients"]]
+    panels = [{"title": f"a = {a} ({pub.SEED003_COMPLEMENTARY['figures'][a]})",
+               "ylabel": "tilt (deg)", "lines": [
+                   (tt, cut(s["accel_deg"]), "accelerometer only",
+                    {"color": "0.65", "linewidth": 0.8}),
+                   (tt, cut(s["phi_deg"]), "true", {"color": "black", "linewidth": 1.6}),
+                   (tt, cut(s[f"a={a}"]), f"estimate, a = {a}",
+                    {"color": "C1", "linestyle": "--", "linewidth": 1.2})]}
+              for a in pub.SEED003_COMPLEMENTARY["coefficients"]]
     panels_figure(folder / "complementary_filter.png",
                   title="Complementary filter on the pushed robot's sensors (cf. Figs. 8-11)",
                   panels=panels)
     figures.append(("complementary_filter.png",
-                    "Tilt estimate for a = 0.90, 0.85, 0.80, 0.75 against the true tilt and "
-                    "the accelerometer's own tilt (cf. the paper's Figs. 8-11)"))
+                    "Tilt estimate (dashed) for a = 0.90, 0.85, 0.80, 0.75 against the true "
+                    "tilt (black) and the accelerometer's own tilt (grey), cf. the paper's "
+                    "Figs. 8-11"))
     sw = fd["sweep"]
+    chosen = pub.SEED003_COMPLEMENTARY["chosen"]
     panels_figure(folder / "filter_tradeoff.png", title="Delay and distortion against a",
                   panels=[
                       {"ylabel": "error (deg rms)", "xlabel": "a", "lines": [
                           (sw["a"], sw["rms_error_deg"], "total"),
-                          (sw["a"], sw["hf_error_deg"], f"above {FILTER_BAND:g} Hz")]},
+                          (sw["a"], sw["hf_error_deg"], f"above {FILTER_BAND:g} Hz")],
+                       "paper_vlines": [(chosen, f"a = {chosen} chosen")]},
                       {"ylabel": "lag (ms)", "xlabel": "a", "hline": 0, "lines": [
                           (sw["a"], sw["lag_ms"], "vs true tilt"),
-                          (sw["a"], sw["lag_vs_accel_ms"], "vs accelerometer tilt")]}])
+                          (sw["a"], sw["lag_vs_accel_ms"], "vs accelerometer tilt")],
+                       "paper_vlines": [(chosen, f"a = {chosen} chosen")]}])
     figures.append(("filter_tradeoff.png",
-                    "RMS error, its high-frequency part and the lag for a from 0.50 to 0.99"))
-    ts = data["table1_series"]
-    panels_figure(folder / "table1_initial_tilt.png",
-                  title="From a 3 deg tilt (speed loop at zero reference)", panels=[
-                      {"ylabel": "tilt (deg)", "hline": 0,
-                       "lines": [(ts[k]["t"], ts[k]["phi_deg"], data["table1"][k]["label"])
-                                 for k in group]}
-                      for group in (("P", "PD_7_20", "PD_4_40", "PI"),
-                                    ("P", "PID", "adaptive_untuned", "adaptive_tuned"))])
-    figures.append(("table1_initial_tilt.png",
-                    "Tilt of each controller from a 3 deg initial tilt, with the push "
-                    "(cf. the paper's Figs. 12-16); a line held at +/-80 deg is a fall"))
-    rows = data["table1"]
-    kinds = list(rows)
-    bar_figure(folder / "table1_push.png", title="Smallest toppling push (0.1 s at G)",
+                    "RMS error, its high-frequency part and the lag for a from 0.50 to 0.99, "
+                    "with the paper's choice a = 0.80"))
+    bar_figure(folder / "table1_push.png",
+               title="Smallest toppling push (0.1 s at G), one run per impulse",
+               note="zero: it does not balance; missing: none of 0.2-3 N s toppled it",
                categories=[rows[k]["label"] for k in kinds],
                groups={"impulse": [(rows[k]["smallest_toppling_impulse_Ns"] or np.nan)
                                    if rows[k]["balances"] else 0.0 for k in kinds]},
-               ylabel="impulse (N s)")
+               ylabel="impulse (N s)", annotate=True,
+               paper_hlines=[(PUSH_REFERENCE, f"{PUSH_REFERENCE} N s tested (ASSUMED)")])
     figures.append(("table1_push.png",
-                    "Smallest forward push (of 0.2-3 N s) that topples each controller; zero: "
-                    "it does not balance; missing: none toppled it"))
+                    "Smallest forward push (of 0.2-3 N s) that topples each controller, one "
+                    "noise realisation per impulse (indicative; the verdicts use the Monte "
+                    "Carlo at the tested push)"))
     runs = data["driving"]["runs"]
     panels_figure(folder / "driving.png",
                   title=f"Speed reference steps at {DRIVE_START:g} s, "
-                        f"{data['driving']['controller']} controller", panels=[
+                        f"{data['driving']['controller']} controller (seed 0 of {MC_SEEDS})",
+                  panels=[
                       {"ylabel": "speed v (m/s)", "lines": [
-                          (r["series"]["t"], r["series"]["v"], k) for k, r in runs.items()]},
+                          (r["series"]["t"], r["series"]["v"],
+                           f"{k} (upright {r['upright']}/{r['runs']})")
+                          for k, r in runs.items()]},
                       {"ylabel": "tilt reference (deg)", "lines": [
                           (r["series"]["t"], r["series"]["tilt_ref_deg"], k)
                           for k, r in runs.items()]}])
     figures.append(("driving.png", "Driving forward with the speed loop, with and without its "
-                    "error limit (Fig. 17)"))
+                    "error limit (Fig. 17); the legend counts the runs that stayed upright"))
     return figures

@@ -10,7 +10,6 @@ from typing import Any
 
 from twipkit.errors import ConfigError
 from twipkit.io import atomic_directory
-from twipkit.studies.claims import tally
 
 __all__ = ["STUDIES", "StudyOutcome", "run_studies", "run_study"]
 
@@ -32,6 +31,8 @@ class StudyOutcome:
     claims: list
     data: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    findings: list[str] = field(default_factory=list)
+    tables: list[dict[str, Any]] = field(default_factory=list)
 
 
 def _module(name: str):
@@ -53,20 +54,31 @@ def run_study(name: str, out: str | Path, *, quick: bool = False,
         figures = module.plot(outcome, folder)
         write_report(folder, title=module.TITLE, citation=module.CITATION,
                      summary=outcome.summary, claims=outcome.claims, figures=figures,
-                     notes=outcome.notes, data=outcome.data)
+                     notes=outcome.notes, data=outcome.data, findings=outcome.findings,
+                     tables=outcome.tables)
     return outcome, target
 
 
 def run_studies(names: list[str], out: str | Path, *, quick: bool = False,
                 progress: Callable[[str], None] | None = None) -> list[tuple[str, StudyOutcome]]:
     """Run several studies and write ``out/index.html`` linking them."""
-    from twipkit.report.document import write_index
+    import json
+
+    from twipkit.report.document import StudyCard, write_index
+    from twipkit.studies.claims import tally
 
     for name in names:
         _module(name)  # fail on an unknown name before any work
-    done = []
+    done, cards = [], []
     for name in names:
-        outcome, _ = run_study(name, out, quick=quick, progress=progress)
+        outcome, folder = run_study(name, out, quick=quick, progress=progress)
         done.append((name, outcome))
-    write_index(Path(out), [(n, _module(n).TITLE, tally(o.claims)) for n, o in done])
+        module = _module(name)
+        figures = json.loads((folder / "results.json").read_text(encoding="utf-8"))["figures"]
+        cards.append(StudyCard(
+            name=name, title=module.TITLE, authors=getattr(module, "AUTHORS", STUDIES[name][1]),
+            paper=getattr(module, "PAPER", module.TITLE), counts=tally(outcome.claims),
+            finding=outcome.findings[0] if outcome.findings else outcome.summary,
+            thumbnail=getattr(module, "THUMBNAIL", figures[0] if figures else None)))
+    write_index(Path(out), cards)
     return done

@@ -41,14 +41,24 @@ from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.sim.engine import simulate
 from twipkit.sim.sensors import Gyro, Sensor, TiltSensor, WheelEncoders
 from twipkit.studies.base import StudyOutcome
-from twipkit.studies.claims import Claim, compare_bool, compare_number
+from twipkit.studies.claims import (
+    MIN_SEEDS,
+    Claim,
+    compare_bool,
+    compare_number,
+    compare_rate,
+    matrix_claim,
+)
 from twipkit.studies.published import seed002 as pub
 
 __all__ = ["CITATION", "TITLE", "compute", "implied_geometry", "loop_poles", "paper_sensors",
            "plot", "printed_gain"]
 
-TITLE = "Seed 002 — LQR on the published linear model of the KAIST robot (Lee et al.)"
-CITATION = pub.SEED002
+TITLE = "LQR on the published linear model of the KAIST robot (Lee, Kim and Kwak)"
+AUTHORS = "Lee, Kim and Kwak (KAIST)"
+PAPER = "Dynamics and Control of Non-holonomic Two Wheeled Inverted Pendulum Robot"
+CITATION = ("D. Y. Lee, Y. H. Kim, B. S. Kim, Y. K. Kwak (KAIST), 'Dynamics and Control of "
+            "Non-holonomic Two Wheeled Inverted Pendulum Robot'")
 
 _X, _V, _PSI, _W, _PHI, _PD = (STATE_INDEX[k] for k in STATE_NAMES)
 DEG = math.pi / 180.0
@@ -238,48 +248,42 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
     K_gfit, poles_gfit = _lqr_gain(lin, q_gain)
     gain_fit_error = np.abs(np.abs(K_gfit[1]) - k) / k
 
-    k_printed = np.asarray(pub.SEED002_K)
     claims: list[Claim] = []
-    # -- printed poles against the printed gain on the printed model
+    # -- printed poles against the printed gain on the printed model: one claim
     star_err = _max_pole_error(poles_star, printed)
+    own_err = _max_pole_error(ours, printed)
+    pole_entries = []
     for p in pub.SEED002_POLES:
         p = complex(p)
         mine = _nearest(ours, p)
-        reason = ""
-        if abs(mine - p) / abs(p) > POLE_RTOL:
-            reason = (f"printed K on printed (A, B); LQR with Q = diag(20, 5, 5, 1, 100, 0), "
-                      f"R = I gives {_nearest(poles_star, p):.4f}")
+        reason = (f"LQR with Q = diag(20, 5, 5, 1, 100, 0), R = I gives "
+                  f"{_nearest(poles_star, p):.4f}")
         if p.imag:
             text = f"{p.real:.4f} +/- {p.imag:.4f}i"
-            for part, a, b in (("real part", p.real, mine.real),
-                               ("imaginary part", p.imag, abs(mine.imag))):
-                claims.append(compare_number(f"closed-loop pole {text}, {part}", a, b,
-                                             unit="rad/s", rel_tol=POLE_RTOL, reason=reason,
-                                             source=SOURCE_GAIN, section=section))
+            for part, a_, b_ in (("real part", p.real, mine.real),
+                                 ("imaginary part", p.imag, abs(mine.imag))):
+                pole_entries.append(compare_number(
+                    f"closed-loop pole {text}, {part}", a_, b_, unit="rad/s",
+                    rel_tol=POLE_RTOL, reason=reason, source=SOURCE_GAIN, section=section))
         else:
-            if abs(mine - p) / abs(p) > POLE_RTOL:
-                reason = (f"printed psi' gain {k_printed[_W]:.4f} gives it; "
-                          f"{abs(K_star[1, _W]):.4f} (LQR, Q_psi' = 1) gives "
-                          f"{_nearest(poles_star, p).real:.4f}")
-            claims.append(compare_number(f"closed-loop pole {p.real:.4f}", p.real, mine.real,
-                                         unit="rad/s", rel_tol=POLE_RTOL, reason=reason,
-                                         source=SOURCE_GAIN, section=section))
+            pole_entries.append(compare_number(
+                f"closed-loop pole {p.real:.4f}", p.real, mine.real, unit="rad/s",
+                rel_tol=POLE_RTOL, reason=reason, source=SOURCE_GAIN, section=section))
+    claims.append(matrix_claim(
+        "the printed poles (eq. 9) are those of the printed gain (eq. 8) on the printed "
+        "model", pole_entries, source=SOURCE_GAIN, section=section,
+        reason=(f"up to {own_err:.1%} apart (rounding explains {sensitivity:.2%}); LQR with "
+                f"Q = diag(20, 5, 5, 1, 100, 0), R = I gives the printed poles to "
+                f"{star_err:.2%}: the gain printed is not the one whose poles are printed")))
     claims.append(compare_bool(
         pub.SEED002_CLAIMS["lqr_stable"][0], True, bool(ours.real.max() < 0),
         reason=f"printed K on printed (A, B), slowest pole {ours.real.max():.3f} rad/s; "
                f"{len(patterns)} of 64 sign patterns stabilises",
         source=SOURCE_GAIN, section=section))
-    own_err = _max_pole_error(ours, printed)
-    claims.append(compare_bool(
-        "the printed poles (eq. 9) are those of the printed gain (eq. 8) on the printed model",
-        True, own_err <= POLE_RTOL,
-        reason=(f"up to {own_err:.1%} apart (rounding explains {sensitivity:.2%}); LQR with "
-                f"Q = diag(20, 5, 5, 1, 100, 0), R = I gives the printed poles to "
-                f"{star_err:.2%}: the gain printed is not the one whose poles are printed"),
-        source=SOURCE_GAIN, section=section))
     # -- the printed gain against the LQR gain of the recovered weights
     names = ("x", "v", "psi", "psi'", "phi", "phi'")
     k_star = np.abs(K_star[1])
+    gain_entries: list[Claim] = []
     for name, printed_k, mine in zip(names, k, k_star):
         reason = ""
         if name == "psi'":
@@ -288,11 +292,11 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
         elif name in ("v", "phi", "phi'"):
             reason = ("the printed drive gain is not this LQR's, whose poles are the printed "
                       "ones")
-        claims.append(compare_number(
+        gain_entries.append(compare_number(
             f"gain {name}, LQR Q = diag(20, 5, 5, 1, 100, 0), R = I", printed_k, float(mine),
             rel_tol=GAIN_RTOL, reason=reason, source=SOURCE_GAIN,
             section="LQR weights behind the printed numbers (section 4, eq. 6-9)"))
-    claims.append(compare_number(
+    gain_entries.append(compare_number(
         "gain phi' (second row, as printed), LQR Q = diag(20, 5, 5, 1, 100, 0), R = I",
         pub.SEED002_K_ROW2_PHI_DOT, float(abs(K_star[0, _PD])), rel_tol=GAIN_RTOL,
         reason=(f"an LQR gives both rows the same entry; the printed rows' {k[_PD]:.4f} and "
@@ -300,6 +304,11 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
                 f"{abs(pub.SEED002_K_ROW2_PHI_DOT - k[_PD]) / k[_PD]:.1%}"),
         source=SOURCE_GAIN,
         section="LQR weights behind the printed numbers (section 4, eq. 6-9)"))
+    claims.append(matrix_claim(
+        "the printed gain (eq. 8) is the LQR gain whose poles are the printed ones (Q = "
+        "diag(20, 5, 5, 1, 100, 0), R = I)", gain_entries, source=SOURCE_GAIN,
+        section="LQR weights behind the printed numbers (section 4, eq. 6-9)",
+        reason="x and psi match (sqrt(10), sqrt(2.5)); psi' looks like a one-digit misprint"))
     claims.append(compare_bool(
         "the printed gain is an LQR gain (eq. 6-7) for R = I and some diagonal Q", True,
         bool(gain_fit_error.max() <= GAIN_RTOL),
@@ -310,7 +319,14 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
         section="LQR weights behind the printed numbers (section 4, eq. 6-9)"))
 
     sym_poles = _sorted(np.linalg.eigvals(lin.A - lin.B @ K_sym))
+    yaw = np.ix_([_PSI, _W], [_PSI, _W])     # the yaw block is decoupled from the drive
+
+    def yaw_poles(gain: np.ndarray) -> list[list[float]]:
+        return [[p.real, p.imag] for p in np.linalg.eigvals((lin.A - lin.B @ gain)[yaw])]
+
     data = {
+        "yaw_poles_printed_gain": yaw_poles(K),
+        "yaw_poles_recovered_weights": yaw_poles(np.asarray(K_star)),
         "printed_gain": K.tolist(),
         "stabilising_sign_patterns": [list(p) for p in patterns],
         "poles_printed": [[p.real, p.imag] for p in printed],
@@ -639,8 +655,9 @@ def _balancing(K: np.ndarray, radius: float, duration: float, batch: int
     x0[_PHI] = PHI0
     out: dict[str, Any] = {}
     for sensing in SENSING:
+        # ideal sensing is deterministic: one run; with sensors, a Monte Carlo of the noise
         res = _run(K, sensing, x0=x0, reference=None, duration=duration, radius=radius,
-                   batch=batch)
+                   batch=1 if sensing == "ideal" else batch)
         t = res.t
         metrics = [step_metrics(t, res.states[i, :, _PHI], target=0.0, initial=PHI0,
                                 min_hold=1.0) for i in range(res.n_robots)]
@@ -656,6 +673,7 @@ def _balancing(K: np.ndarray, radius: float, duration: float, batch: int
             "overshoot_percent": [m.overshoot for m in metrics],
             "undershoot_percent": [m.undershoot for m in metrics],
             "tail_tilt_max_deg": float(np.abs(tail).max() / DEG),
+            "tail_tilt_max_each_deg": (np.abs(tail).max(axis=1) / DEG).tolist(),
             "tail_tilt_rms_deg": _window_rms(t, res.states[:, :, _PHI], duration - 1.0) / DEG,
             "tail_torque_rms_Nm": _window_rms(t, res.commands, duration - 1.0),
             "peak_tilt_rate_deg_s": float(np.abs(res.states[:, :, _PD]).max() / DEG),
@@ -711,7 +729,7 @@ def _tracking(K: np.ndarray, radius: float, duration: float, batch: int, *, spin
     out: dict[str, Any] = {}
     for sensing in SENSING:
         res = _run(K, sensing, x0=np.zeros(N_STATES), reference=ref_fn, duration=duration,
-                   radius=radius, batch=batch)
+                   radius=radius, batch=1 if sensing == "ideal" else batch)
         t = res.t
         after = t >= STEP_TIME
         tt = t[after] - STEP_TIME
@@ -736,6 +754,7 @@ def _tracking(K: np.ndarray, radius: float, duration: float, batch: int, *, spin
             "overshoot_percent": [m.overshoot for m in metrics],
             "undershoot_percent": [m.undershoot for m in metrics],
             "tail_rate_error_rms": float(np.sqrt(np.mean(err[:, tail] ** 2))),
+            "tail_rate_error_rms_each": np.sqrt(np.mean(err[:, tail] ** 2, axis=1)).tolist(),
             "tail_rate_error_mean": float(np.mean(err[:, tail])),
             "tail_tilt_rms_deg": _window_rms(t, res.states[:, :, _PHI], t[-1] - 2.0) / DEG,
             "tail_torque_rms_Nm": _window_rms(t, res.commands, t[-1] - 2.0),
@@ -743,6 +762,7 @@ def _tracking(K: np.ndarray, radius: float, duration: float, batch: int, *, spin
         }
         if spin:
             entry["world_drift_max_m"] = float(np.hypot(res.X, res.Y).max())
+            entry["world_drift_each_m"] = np.hypot(res.X, res.Y).max(axis=1).tolist()
         else:
             lag = res.references[:, after, _X] - res.states[:, after, _X]
             entry["final_position_lag_m"] = float(np.mean(lag[:, -1]))
@@ -780,6 +800,17 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
         return (all(s == "ok" for s in entry["status"])
                 and entry["tail_tilt_max_deg"] <= BALANCE_BAND * PHI0 / DEG)
 
+    def balanced_runs(entry: dict[str, Any]) -> int:
+        return sum(st == "ok" and tail <= BALANCE_BAND * PHI0 / DEG
+                   for st, tail in zip(entry["status"], entry["tail_tilt_max_each_deg"]))
+
+    def follows_runs(entry: dict[str, Any], target: float, drift: float | None = None) -> int:
+        drifts = entry.get("world_drift_each_m", [0.0] * len(entry["status"]))
+        return sum(st == "ok" and err <= TRACK_RTOL * target
+                   and (drift is None or d <= drift)
+                   for st, err, d in zip(entry["status"], entry["tail_rate_error_rms_each"],
+                                         drifts))
+
     s, i, u = bal["sensors"], bal["ideal"], bal["sensors, gyro unlimited"]
     sw = sweeps["sensors"]
     up = [(a, tail) for a, st, tail in zip(sweeps["initial_tilt_deg"], sw["status"],
@@ -795,9 +826,9 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
     else:
         what = (f"falls at {min(s['end_time_s']):.2f} s, the gyro at its +/-80 deg/s limit "
                 f"{s['gyro_saturated_fraction']:.0%} of the time")
-    claims.append(compare_bool(
+    claims.append(compare_rate(
         pub.SEED002_CLAIMS["balancing"][0] + f" ({PHI0 / DEG:g} deg), with its sensors", True,
-        balanced(s),
+        balanced_runs(s), len(s["status"]), what="balanced",
         reason=(f"7 Hz gyro: {what}{up_text}; gyro without its 7 Hz limit: 5 % settling "
                 f"{_fmt(_mean(u['settling_time_5_s']), 's')}, overshoot "
                 f"{np.mean(u['overshoot_percent']):.0f} %; ideal: "
@@ -820,16 +851,18 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
         f"; a {V_REF:g} m/s step instead: falls at {step['end_time_s']:.2f} s"
         if step["status"] != "ok" else f"; a {V_REF:g} m/s step instead: stays up")}
     for label, entry in (("with its sensors", rect["sensors"]), ("ideal sensing", rect["ideal"])):
-        claims.append(compare_bool(
-            pub.SEED002_CLAIMS["rectilinear"][0] + f" ({V_REF:g} m/s, {RAMP_TIME:g} s ramp), "
-            f"{label}", True, follows(entry, V_REF),
+        name = (pub.SEED002_CLAIMS["rectilinear"][0] + f" ({V_REF:g} m/s, {RAMP_TIME:g} s "
+                f"ramp), {label}")
+        verdict = (compare_rate(name, True, follows_runs(entry, V_REF), len(entry["status"]),
+                                what="followed") if label != "ideal sensing" else
+                   compare_bool(name, True, follows(entry, V_REF)))
+        claims.append(_with_reason(verdict, pub.SEED002_CLAIMS["rectilinear"][1], section,
             reason=(f"falls at {min(entry['end_time_s']):.2f} s"
                     if any(st != "ok" for st in entry["status"]) else
                     f"v error rms {entry['tail_rate_error_rms']:.3f} m/s over the last 2 s; "
                     f"rise {_fmt(_mean(entry['rise_time_s']), 's')}, overshoot "
                     f"{np.mean(entry['overshoot_percent']):.0f} %, position lag "
-                    f"{entry['final_position_lag_m'] * 100:.1f} cm") + step_text.get(label, ""),
-            source=pub.SEED002_CLAIMS["rectilinear"][1], section=section))
+                    f"{entry['final_position_lag_m'] * 100:.1f} cm") + step_text.get(label, "")))
     ri = rect["ideal"]
     delay = _mean(ri["delay_to_half_s"])
     claims.append(compare_bool(
@@ -844,15 +877,24 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
         return follows(entry, SPIN_RATE) and entry["world_drift_max_m"] <= SPIN_DRIFT
 
     for label, entry in (("with its sensors", spin["sensors"]), ("ideal sensing", spin["ideal"])):
-        claims.append(compare_bool(
-            pub.SEED002_CLAIMS["spinning"][0] + f" ({SPIN_RATE:g} rad/s), {label}", True,
-            spins(entry),
+        name = pub.SEED002_CLAIMS["spinning"][0] + f" ({SPIN_RATE:g} rad/s), {label}"
+        verdict = (compare_rate(name, True, follows_runs(entry, SPIN_RATE, SPIN_DRIFT),
+                                len(entry["status"]), what="spun in place")
+                   if label != "ideal sensing" else compare_bool(name, True, spins(entry)))
+        claims.append(_with_reason(verdict, pub.SEED002_CLAIMS["spinning"][1], section,
             reason=(f"yaw-rate error rms {entry['tail_rate_error_rms']:.3f} rad/s over the last "
                     f"2 s, rise {_fmt(_mean(entry['rise_time_s']), 's')}, world drift "
                     f"{entry['world_drift_max_m'] * 100:.1f} cm; the linear model has no "
-                    "yaw-tilt coupling"),
-            source=pub.SEED002_CLAIMS["spinning"][1], section=section))
+                    "yaw-tilt coupling")))
     return claims
+
+
+def _with_reason(claim: Claim, source: str, section: str, *, reason: str) -> Claim:
+    """The claim with its source and section, and ``reason`` after any Monte Carlo text."""
+    import dataclasses
+
+    text = f"{claim.reason}; {reason}" if claim.reason else reason
+    return dataclasses.replace(claim, reason=text, source=source, section=section)
 
 
 # ============================================================================== compute
@@ -892,7 +934,7 @@ def compute(*, quick: bool = False,
     progress("seed 002: sampled loop with the sensors' bandwidths")
     sensor_claims, sensor_data = _sensor_analysis(K, radius, quick)
     claims += sensor_claims
-    batch = 2 if quick else 4
+    batch = MIN_SEEDS         # noise realisations of every "with its sensors" experiment
     progress("seed 002: balancing from an inclined start")
     bal = _balancing(K, radius, 4.0 if quick else 6.0, batch)
     sweeps = _balancing_sweeps(K, radius, 4.0 if quick else 6.0, quick)
@@ -975,7 +1017,36 @@ def compute(*, quick: bool = False,
             "assumed": {"controller_rate_hz": 1 / DT, "initial_tilt_deg": PHI0 / DEG,
                         "velocity_step_m_s": V_REF, "spin_rate_rad_s": SPIN_RATE,
                         "step_time_s": STEP_TIME}}
-    return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes)
+    return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes,
+                        findings=_findings(claims, data))
+
+
+def _findings(claims: list[Claim], data: dict[str, Any]) -> list[str]:
+    """The findings that matter, in words, from the computed claims."""
+    from twipkit.studies.claims import format_number
+
+    poles = next(c for c in claims if c.claim.startswith("the printed poles (eq. 9)"))
+    gain = next(c for c in claims if c.claim.startswith("the printed gain (eq. 8) is the LQR"))
+    psi = next(e for e in gain.entries if e.claim.startswith("gain psi',"))
+    sensed = [c for c in claims if c.claim.endswith("with its sensors")]
+    ideal = [c for c in claims if c.claim.endswith(("ideal sensing", "(ideal sensing)"))]
+    damping = data["sensors"]["cases"]["tilt 125 Hz + gyro 7 Hz"]["min_damping"]
+    return [
+        "Inconsistency found: the printed poles (eq. 9) are not those of the printed gain "
+        f"(eq. 8) on the printed model ({poles.verdict}, worst {poles.difference}); they are "
+        "the poles of an LQR with Q = diag(20, 5, 5, 1, 100, 0), R = I, whose gain matches the "
+        "printed one in x and psi only.",
+        f"Likely misprint: the printed psi' gain {format_number(psi.paper, sig=4)} for "
+        f"{format_number(psi.ours, sig=4)}, which the printed yaw poles need.",
+        "With ideal sensing the printed gain "
+        + ("does all three experiments as published (balancing, velocity ramp, spin)"
+           if all(c.reproduced for c in ideal) else "fails some of the experiments")
+        + ".",
+        f"With the paper's 7 Hz gyro in the loop the smallest closed-loop damping is "
+        f"{format_number(damping, sig=2)}: "
+        + "; ".join(f"{c.claim.split(' (')[0].split(' from')[0]}: {c.ours}" for c in sensed)
+        + " (Monte Carlo of the sensor noise).",
+    ]
 
 
 # ============================================================================== figures
@@ -1030,23 +1101,42 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
     figures.append(("spinning.png", "Spinning in place: yaw rate, tilt, torque and the world "
                     "position (it should stay put)"))
 
-    # s-plane: printed poles, printed gain's, the recovered LQR's, with the sensors
+    # s-plane: printed poles, printed gain's, the recovered LQR's, with the sensors; the
+    # drive (x, v, phi) and yaw (psi) subsystems are decoupled, so each gets its own panel
     g = d["gain"]
-    fig = Figure(figsize=(10.0, 4.2), dpi=100)
+    yaw_ref = np.asarray(g["yaw_poles_printed_gain"] + g["yaw_poles_recovered_weights"])
+
+    def split(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(drive, yaw) poles: yaw = within 3 % of a yaw pole of either gain."""
+        zp = p[:, 0] + 1j * p[:, 1]
+        zy = yaw_ref[:, 0] + 1j * yaw_ref[:, 1]
+        near = np.array([np.min(np.abs(zy - z) / np.abs(z)) < 0.03 for z in zp])
+        return p[~near], p[near]
+
+    fig = Figure(figsize=(13.0, 4.4), dpi=100)
     FigureCanvasAgg(fig)
-    for k, (xlim, title) in enumerate((((-48, 1), "all poles"), ((-14, 0.5), "drive poles"))):
-        ax = fig.add_subplot(1, 2, k + 1)
-        for key, label, marker in (
-                ("poles_printed", "printed (eq. 9)", "o"),
-                ("poles_printed_gain", "printed gain on printed model", "x"),
-                ("poles_recovered_weights", "LQR Q = diag(20,5,5,1,100,0)", "+")):
+    sets = (("poles_printed", "paper: printed poles (eq. 9)", "o"),
+            ("poles_printed_gain", "printed gain on printed model", "x"),
+            ("poles_recovered_weights", "LQR Q = diag(20,5,5,1,100,0)", "+"))
+    sp_all = np.asarray(d["sensors"]["cases"]["tilt 125 Hz + gyro 7 Hz"]["poles"])
+    for k, (xlim, which, title) in enumerate((((-48, 1), None, "all poles"),
+                                              ((-14, 0.5), 0, "drive poles (x, v, phi)"),
+                                              ((-48, 1), 1, "yaw poles (psi)"))):
+        ax = fig.add_subplot(1, 3, k + 1)
+        for key, label, marker in sets:
             p = np.asarray(g[key])
-            ax.scatter(p[:, 0], p[:, 1], marker=marker, s=60 if marker != "o" else 80,
+            if which is not None:
+                p = split(p)[which]
+            ax.scatter(p[:, 0], p[:, 1], marker=marker, s=70 if marker != "o" else 90,
                        facecolors="none" if marker == "o" else None,
-                       edgecolors="k" if marker == "o" else None, label=label)
-        sp = np.asarray(d["sensors"]["cases"]["tilt 125 Hz + gyro 7 Hz"]["poles"])
-        sp = sp[(sp[:, 0] > xlim[0]) & (np.abs(sp[:, 1]) < 60)]
-        ax.scatter(sp[:, 0], sp[:, 1], marker="^", s=30, label="with 125 Hz tilt + 7 Hz gyro")
+                       edgecolors="#b3261e" if marker == "o" else None,
+                       linewidths=1.6 if marker == "o" else None, label=label)
+        if which != 1:
+            sp = sp_all[(sp_all[:, 0] > xlim[0]) & (np.abs(sp_all[:, 1]) < 60)]
+            if which == 0:
+                sp = split(sp)[0]
+            ax.scatter(sp[:, 0], sp[:, 1], marker="^", s=30,
+                       label="with 125 Hz tilt + 7 Hz gyro")
         ax.axvline(0.0, color="grey", linewidth=0.8)
         ax.set_xlim(*xlim)
         ax.set_xlabel("real (rad/s)")
@@ -1056,8 +1146,9 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(folder / "poles.png")
-    figures.append(("poles.png", "Closed-loop poles: printed, from the printed gain, from the "
-                    "recovered LQR weights, and the sampled loop with the sensors' bandwidths"))
+    figures.append(("poles.png", "Closed-loop poles: the paper's printed ones (red circles), "
+                    "the printed gain's, the recovered LQR weights', and the sampled loop with "
+                    "the sensors' bandwidths; drive and yaw poles apart"))
 
     sweep = d["sensors"]["gyro_sweep"]
     grid = d["sensors"]["gyro_bandwidth_grid_hz"]

@@ -31,11 +31,21 @@ from twipkit.sim.disturbances import force_pulse, varied_params
 from twipkit.sim.engine import simulate
 from twipkit.studies import published as pub
 from twipkit.studies.base import StudyOutcome
-from twipkit.studies.claims import Claim, compare_bool, compare_number
+from twipkit.studies.claims import (
+    Claim,
+    compare_bool,
+    compare_number,
+    format_number,
+    matrix_claim,
+)
 
-TITLE = "Seed 000 — multiple operating points model-based control (Muhammad et al. 2013)"
-CITATION = (pub.SEED000 + ": 'Multiple Operating Points Model-Based Control of a Two-Wheeled "
-            "Inverted Pendulum Mobile Robot'")
+TITLE = "Multiple operating points model-based control (Muhammad et al. 2013)"
+AUTHORS = "Muhammad et al. 2013"
+PAPER = ("Multiple Operating Points Model-Based Control of a Two-Wheeled Inverted Pendulum "
+         "Mobile Robot")
+CITATION = ("M. Muhammad, S. Buyamin, M. N. Ahmad, S. W. Nawawi, A. A. Bature, 'Multiple "
+            "Operating Points Model-Based Control of a Two-Wheeled Inverted Pendulum Mobile "
+            "Robot', IJMME-IJENS 13(5), 2013")
 
 DT = 1e-3  # the controller rate of the benchmark "scenario S" (1 kHz)
 CONTROLLERS = {"proposed": "scheduled", "conventional": "conventional"}
@@ -63,60 +73,99 @@ X0 = np.array([0.0, 0.0, 0.0, 0.0, math.pi / 6, 0.0])
 
 # ------------------------------------------------------------------------------- models
 def _model_claims(model: Any) -> tuple[list[Claim], list[dict[str, Any]]]:
-    claims, rows = [], []
+    """The printed A_i and B_i: one claim for the A's, one for the B's, one for the misprint.
+
+    Printed zeros of A (the rate entries of the phi_dot_i = 0 models) are zero by the model's
+    structure and are not counted (matrix_claim's structural_zero).
+    """
     section = "Sector models A_i, B_i (eq. 10-11)"
     entries = (("A(v,phi)", 1, 4, -1), ("A(v,phi')", 1, 5, 1), ("A(phi',phi)", 5, 4, 1),
                ("A(phi',phi')", 5, 5, -1))
+    a_entries, rows = [], []
     for number, phi, rate, *printed in pub.SEED000_A_TABLE:
         A = model.sector_model(phi, rate).A
         row = {"model": number, "phi": phi, "phi_dot": rate}
         for (name, i, j, sign), value in zip(entries, printed):
             ours = sign * A[i, j]
             row[name] = ours
-            claims.append(compare_number(f"model {number} {name}", value, ours,
-                                         rel_tol=MODEL_RTOL, abs_tol=1e-9,
-                                         source=SOURCE_MODELS, section=section))
+            a_entries.append(compare_number(f"model {number} {name}", value, ours,
+                                            rel_tol=MODEL_RTOL, abs_tol=1e-9,
+                                            source=SOURCE_MODELS, section=section))
         rows.append(row)
+    b_entries, misprinted = [], []
     for pair, printed in pub.SEED000_B_TABLE.items():
         phi = pub.SEED000_PREMISES[pair[0] - 1][0]
         B = model.sector_model(phi, 0.0).B
         ours = (B[1, 0], B[3, 1], -B[5, 0])
         misprint = pair in pub.SEED000_MISPRINTED_B
         for name, value, mine in zip(("B(v)", "B(psi')", "B(phi')"), printed, ours):
-            reason = ""
-            if misprint and name != "B(psi')":
-                reason = ("misprint: the paper's own eq. 7-9 give 0.759 and 1.422 at "
-                          "5 pi/18; its K11/K12 were computed with B(v) = 0.7590")
-            claims.append(compare_number(f"models {pair[0]}/{pair[1]} {name} per wheel", value,
-                                         mine, rel_tol=MODEL_RTOL, reason=reason,
-                                         source=SOURCE_MODELS, section=section))
+            c = compare_number(f"models {pair[0]}/{pair[1]} {name} per wheel", value, mine,
+                               rel_tol=MODEL_RTOL, source=SOURCE_MODELS, section=section)
+            (misprinted if misprint and name != "B(psi')" else b_entries).append(c)
+    tol = f"tolerance {MODEL_RTOL:.0e} relative (the paper prints 4-5 digits)"
+    claims = [
+        matrix_claim("A_i of the 13 printed sector models (4 entries each)", a_entries,
+                     source=SOURCE_MODELS, section=section, reason=tol),
+        matrix_claim("B_i per wheel of the 7 model pairs, but the misprinted B_11/B_12 "
+                     "entries", b_entries, source=SOURCE_MODELS, section=section, reason=tol),
+        matrix_claim("B_11/B_12 B(v) and B(phi') as printed (a misprint)", misprinted,
+                     source=SOURCE_MODELS, section=section,
+                     reason="misprint: the paper's own eq. 7-9 give 0.759 and 1.422 at "
+                            "5 pi/18, and its K11/K12 were computed with B(v) = 0.7590"),
+    ]
     return claims, rows
 
 
 def _gain_claims(model: Any) -> tuple[list[Claim], dict[str, Any]]:
-    claims = []
+    """K_i and N_i: one claim each, the misprints and what inherits them apart.
+
+    N_i equals K_i by construction (eq. 21) in every entry but phi, and phi' of the moving
+    models (phi_dot_i = 6): those 70 entries are listed but not counted again.
+    """
+    section = "Gains K_i and reference scaling N_i (section IV), per wheel"
     order = pub.SEED000_GAIN_ORDER
     names = [STATE_NAMES[i].replace("_dot", "'") for i in order]
     gains = {"K": [], "N": []}
+    k_ok, inherited, n_ok, n_copied, n_same = [], [], [], [], []
     for i, (phi, rate) in enumerate(pub.SEED000_PREMISES):
         design = pole_placement_decoupled(model.sector_model(phi, rate),
                                           drive_poles=SEED000_DRIVE_POLES,
                                           yaw_poles=SEED000_YAW_POLES)
-        for label, matrix, printed in (("K", design.K, pub.SEED000_K[i]),
-                                       ("N", design.N, pub.SEED000_N[i])):
-            ours = np.abs(matrix[0, list(order)])
-            gains[label].append(ours.tolist())
-            for name, value, mine in zip(names, printed, ours):
-                reason = ""
-                if i in (10, 11):
-                    reason = "inherits the printed B11/B12 misprint"
-                elif label == "N" and i in (3, 5) and name == "phi'":
-                    reason = ("printed value is a copy of K's phi' entry; eq. 21 gives "
-                              "the value shown")
-                claims.append(compare_number(
-                    f"{label}_{i + 1} {name}", value, float(mine), rel_tol=GAIN_RTOL,
-                    reason=reason, source=SOURCE_GAINS,
-                    section="Gains K_i and reference scaling N_i (section IV), per wheel"))
+        k_abs = np.abs(design.K[0, list(order)])
+        n_abs = np.abs(design.N[0, list(order)])
+        for label, ours_row, printed in (("K", k_abs, pub.SEED000_K[i]),
+                                         ("N", n_abs, pub.SEED000_N[i])):
+            gains[label].append(ours_row.tolist())
+            for j, (name, value, mine) in enumerate(zip(names, printed, ours_row)):
+                c = compare_number(f"{label}_{i + 1} {name}", value, float(mine),
+                                   rel_tol=GAIN_RTOL, source=SOURCE_GAINS, section=section)
+                # N = K here by eq. 21 (same number to rounding): not counted again
+                same = label == "N" and math.isclose(mine, k_abs[j], rel_tol=1e-9)
+                if i in (10, 11) and not same:
+                    inherited.append(c)
+                elif label == "K":
+                    k_ok.append(c)
+                elif same:
+                    n_same.append(c)
+                elif i in (3, 5) and name == "phi'":
+                    n_copied.append(c)
+                else:
+                    n_ok.append(c)
+    tol = f"tolerance {GAIN_RTOL:.0e} relative"
+    claims = [
+        matrix_claim("K_i of the 12 models not touched by the B misprint (6 entries each)",
+                     k_ok, source=SOURCE_GAINS, section=section, reason=tol),
+        matrix_claim("N_i entries that eq. 21 sets apart from K_i (phi; phi' where phi_i > 0 and "
+                     "phi_dot_i = 6)", n_ok, source=SOURCE_GAINS, section=section, reason=tol,
+                     by_construction=n_same),
+        matrix_claim("N_4 and N_6 phi' as printed (copies of K's entries)", n_copied,
+                     source=SOURCE_GAINS, section=section,
+                     reason="misprint: the printed value is K's phi' entry; eq. 21 gives the "
+                            "value shown"),
+        matrix_claim("K_11, K_12, N_11, N_12 as printed (inherit the B_11/B_12 misprint)",
+                     inherited, source=SOURCE_GAINS, section=section,
+                     reason="computed by the paper from the misprinted B(v) = 0.7590"),
+    ]
     return claims, gains
 
 
@@ -201,7 +250,7 @@ def _doubled(model: Any, duration: float, progress: Callable[[str], None]):
                      proposed["tilt_settling_2"] is not None
                      and proposed["tilt_settling_2"] < paper["proposed_settling_max_s"],
                      source=SOURCE_SIM, section=section,
-                     reason=f"2 % settling time {proposed['tilt_settling_2']} s"),
+                     reason="2 % settling time " + format_number(proposed["tilt_settling_2"], "s")),
     ]
     return claims, data
 
@@ -257,12 +306,12 @@ def _push(model: Any, duration: float, quick: bool, progress: Callable[[str], No
                      pub.SEED000_PUSH["conventional_falls"], conventional_falls,
                      source=SOURCE_SIM, section=section,
                      reason=(f"assumed 0.5 s at G from t = 5 s; with unlimited torque it first "
-                             f"falls at {tc} N forward" if tc else
+                             f"falls at {tc:g} N forward" if tc else
                              "no tested force up to 800 N topples it")),
         compare_bool("proposed controller withstands the 30 N push",
                      pub.SEED000_PUSH["proposed_withstands"], proposed_ok,
                      source=SOURCE_SIM, section=section,
-                     reason=f"it first falls at {tp} N forward" if tp else ""),
+                     reason=f"it first falls at {tp:g} N forward" if tp else ""),
         compare_bool("proposed controller is more robust to pushes than the conventional",
                      True, (tp or math.inf) >= (tc or math.inf), source=SOURCE_SIM,
                      section=section,
@@ -302,52 +351,123 @@ def compute(*, quick: bool = False,
     summary = ("Our Kane's-method model reproduces the printed sector models and gains; the "
                "gain-scheduled and conventional controllers are then simulated as in section V.")
     return StudyOutcome(summary=summary, claims=claims,
+                        findings=_findings(claims, track_data, doubled_data, push_data),
                         data={"models": model_rows, "gains": gains, "tracking": track_data,
                               "doubled": doubled_data, "push": push_data},
                         notes=notes)
 
 
+def _findings(claims: list[Claim], track: dict, doubled: dict, push: dict) -> list[str]:
+    """The four findings that matter, in words, from the computed claims and runs."""
+    from twipkit.studies.claims import format_number as fmt
+
+    by = {c.claim: c for c in claims}
+    matrices = [c for c in claims if c.entries]
+    held = [c for c in matrices if c.reproduced]
+    entries = sum(len(c.entries) - c.uncounted for c in held)
+    misprints = [c for c in matrices if not c.reproduced]
+    p = track["proposed"]
+    tilt_os = by["tilt overshoot, proposed"]
+    vel_os = by["velocity overshoot, proposed"]
+    tilt_ts = by["tilt settling time (2 %), proposed"]
+    vel_ts = by["velocity settling time (2 %), proposed"]
+    tc = push["thresholds"]["conventional"].get("0.5 s at G, forward")
+    tp = push["thresholds"]["proposed"].get("0.5 s at G, forward")
+    conv = doubled["conventional"]
+    return [
+        f"The printed sector models and gains reproduce from our Kane's-method model: "
+        f"{len(held)} of {len(matrices)} printed tables hold entry by entry ({entries} "
+        "numbers to 4 digits).",
+        "Misprints found: " + "; ".join(c.claim.replace(" as printed", "") for c in misprints)
+        + ".",
+        f"Tracking (proposed controller): tilt overshoot {fmt(tilt_os.ours, '%')} (paper "
+        f"12.8 %), tilt settles in {fmt(tilt_ts.ours, 's')} (paper 8.5 s); velocity overshoot "
+        f"{fmt(vel_os.ours, '%')} (paper 25.9 %), settles in {fmt(vel_ts.ours, 's')} (paper "
+        f"10.5 s); status {p['status']}.",
+        "Doubled body mass and inertia: the conventional controller "
+        + (f"falls at {fmt(conv['end_time'], 's')}" if conv["status"] != "ok" else "stays up")
+        + f", the scheduled one settles in {fmt(doubled['proposed']['tilt_settling_2'], 's')} "
+        "(paper: under 14 s), as published.",
+        "The 30 N push topples neither controller with unlimited torque (not reproduced for "
+        f"the conventional one): the smallest toppling force of a 0.5 s push at G is "
+        f"{fmt(tc, 'N') if tc else 'above 800 N'} (conventional) and "
+        f"{fmt(tp, 'N') if tp else 'above 800 N'} (scheduled).",
+    ]
+
+
 def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
-    """The paper's figures regenerated: tracking, doubled mass, push, toppling forces."""
+    """The paper's figures regenerated, the paper's numbers drawn on them: tracking, doubled
+    mass, push, toppling forces."""
     from twipkit.report.study_plots import bar_figure, panels_figure
 
     figures = []
     tr = outcome.data["tracking"]
+    paper = pub.SEED000_TRACKING
 
     def lines(data: dict[str, Any], key: str, scale: float = 1.0):
         return [(data[label]["series"]["t"], np.asarray(data[label]["series"][key]) * scale,
                  label) for label in CONTROLLERS]
 
     deg = 180 / math.pi
+    phi0 = X0[4] * deg
     panels_figure(folder / "tracking.png", title="Tracking: v_d = 5 m/s, psi_d = 10 deg, "
-                  "phi_0 = 30 deg", panels=[
-                      {"ylabel": "tilt phi (deg)", "lines": lines(tr, "phi", deg), "hline": 0},
-                      {"ylabel": "velocity v (m/s)", "lines": lines(tr, "v"), "hline": 5},
+                  "phi_0 = 30 deg (cf. the paper's Fig. 3-6)",
+                  note="torques drawn in the paper's sign convention (ours x -1: the paper's "
+                       "positive torque tilts the body forward)",
+                  panels=[
+                      {"ylabel": "tilt phi (deg)", "lines": lines(tr, "phi", deg), "hline": 0,
+                       "paper_hlines": [(-paper["tilt_overshoot_percent"] / 100 * phi0,
+                                         f"overshoot {paper['tilt_overshoot_percent']} %")],
+                       "paper_vlines": [(paper["tilt_settling_s"],
+                                         f"settles {paper['tilt_settling_s']} s (2 %)")],
+                       "ylim": (-8, 32)},
+                      {"ylabel": "velocity v (m/s)", "lines": lines(tr, "v"), "hline": 5,
+                       "paper_hlines": [(5.0 * (1 + paper["velocity_overshoot_percent"] / 100),
+                                         f"overshoot {paper['velocity_overshoot_percent']} %")],
+                       "paper_vlines": [(paper["velocity_settling_s"],
+                                         f"settles {paper['velocity_settling_s']} s")]},
                       {"ylabel": "orientation psi (deg)", "lines": lines(tr, "psi", deg),
-                       "hline": 10},
-                      {"ylabel": "wheel torques (N m)",
-                       "lines": [(tr[c]["series"]["t"], tr[c]["series"][w], f"{c} {w[2:]}")
-                                 for c in CONTROLLERS for w in ("u_left", "u_right")]},
+                       "hline": 10, "paper_vlines": [(paper["yaw_settling_s"],
+                                                      f"settles {paper['yaw_settling_s']} s")],
+                       "xlim": (0, 6)},
+                      {"ylabel": "wheel torque, paper's sign (N m)", "xlim": (0, 6),
+                       "lines": [(tr[c]["series"]["t"], -np.asarray(tr[c]["series"][w]),
+                                  f"{c} {w[2:]}", {"linestyle": "-" if w == "u_left" else "--"})
+                                 for c in CONTROLLERS for w in ("u_left", "u_right")],
+                       "paper_points": [(0.0, -paper["initial_torque_Nm"],
+                                         f"start near -{paper['initial_torque_Nm']:g} N m")]},
                   ])
-    figures.append(("tracking.png", "Tracking (cf. the paper's Fig. 3-6)"))
+    figures.append(("tracking.png", "Tracking with the paper's values drawn in red: the tilt "
+                    "overshoot and settling time, the velocity overshoot and settling time, "
+                    "the yaw settling time and the starting torque"))
     db = outcome.data["doubled"]
     panels_figure(folder / "doubled_mass.png", title="Doubled body mass and inertia",
                   panels=[{"ylabel": "tilt phi (deg)", "lines": lines(db, "phi", deg),
-                           "hline": 0},
-                          {"ylabel": "velocity v (m/s)", "lines": lines(db, "v"), "hline": 5}])
-    figures.append(("doubled_mass.png", "Doubled body mass and inertia"))
+                           "hline": 0, "ylim": (-60, 60),
+                           "paper_vlines": [(pub.SEED000_DOUBLED["proposed_settling_max_s"],
+                                             "proposed settles before 14 s")]},
+                          {"ylabel": "velocity v (m/s)", "lines": lines(db, "v"), "hline": 5,
+                           "ylim": (-5, 15)}])
+    figures.append(("doubled_mass.png", "Doubled body mass and inertia: the conventional "
+                    "controller falls (its line ends), the scheduled one settles before the "
+                    "paper's 14 s"))
     pu = outcome.data["push"]
-    panels_figure(folder / "push.png", title="30 N push at G for 0.5 s from t = 5 s",
+    panels_figure(folder / "push.png", title="30 N push at G for 0.5 s from t = 5 s (ASSUMED "
+                  "duration and point)",
                   panels=[{"ylabel": "tilt phi (deg)", "lines": lines(pu, "phi", deg),
-                           "hline": 0},
+                           "hline": 0, "paper_vlines": [(PUSH_START, "30 N push")]},
                           {"ylabel": "velocity v (m/s)", "lines": lines(pu, "v"), "hline": 5}])
-    figures.append(("push.png", "The 30 N push (assumed 0.5 s at the centre of mass)"))
+    figures.append(("push.png", "The 30 N push (assumed 0.5 s at the centre of mass): the "
+                    "paper has the conventional controller fall; here both stay up"))
     cats = list(pu["thresholds"]["proposed"])
-    bar_figure(folder / "push_thresholds.png", title="Smallest toppling force",
-               categories=cats,
+    bar_figure(folder / "push_thresholds.png",
+               title="Smallest toppling force (of 30-800 N tried)",
+               note="missing bar: no force tried toppled it", categories=cats,
                groups={label: [pu["thresholds"][label][c] or np.nan for c in cats]
-                       for label in CONTROLLERS}, ylabel="force (N)")
+                       for label in CONTROLLERS}, ylabel="force (N, log scale)",
+               paper_hlines=[(pub.SEED000_PUSH["force_N"], "30 N topples the conventional")],
+               yscale="log", annotate=True)
     figures.append(("push_thresholds.png",
-                    "Smallest force (of 30-800 N) that topples each controller, by push "
-                    "duration, direction and point of application; missing bar: none did"))
+                    "Smallest force that topples each controller, by push duration, direction "
+                    "and point of application, against the paper's 30 N"))
     return figures

@@ -42,11 +42,22 @@ from twipkit.model import load_model
 from twipkit.sim.disturbances import force_impulse, force_step
 from twipkit.sim.engine import simulate
 from twipkit.studies.base import StudyOutcome
-from twipkit.studies.claims import Claim, compare_bool, compare_number
+from twipkit.studies.claims import (
+    NOT_APPLICABLE,
+    Claim,
+    compare_bool,
+    compare_number,
+    format_number,
+    matrix_claim,
+    with_verdict,
+)
 from twipkit.studies.published import seed001 as pub
 
-TITLE = "Seed 001 — Q-parameterisation control of a TWIP, against LQR (2016)"
-CITATION = pub.SEED001
+TITLE = "Q-parameterisation control of a TWIP, against LQR (2016)"
+AUTHORS = "the Q-parameterisation paper (2016)"
+PAPER = "Q-parameterization control method for a class of two wheel mobile robot"
+CITATION = ("'Q-parameterization control method for a class of two wheel mobile robot', "
+            "J. Adv. Res. Appl. Mech., 2016")
 
 ROBOT = "muhammad2013"
 DT = 1e-3                 # s: 1 kHz controller (as the seed 000 study)
@@ -81,6 +92,8 @@ TORQUE_LIMIT = 40.0       # N m: the example scenario's actuator
 H21_LIMIT = TORQUE_LIMIT / REF_NONLINEAR
 Q_POLES = (-20.0,)
 
+DEG = 180.0 / math.pi
+LINEAR_VALIDITY = math.radians(30.0)   # rad: a linearised TWIP is a model for tilts below this
 SOURCE_DESIGN = "seed 001 section 4"
 SOURCE_SIM = "seed 001 section 5 (Fig. 2-3, 5-10)"
 # Tolerances. zeta and omega_n: the paper rounds zeta to 1 decimal (0.5912 -> 0.6) and
@@ -117,13 +130,14 @@ def _window_metrics(t: np.ndarray, x: np.ndarray, phi: np.ndarray, phi_dot: np.n
             "peak_phi_dot": float(np.max(np.abs(rr))), "peak_u": float(np.max(np.abs(uu)))}
 
 
-def _reference_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, ref: float
-                       ) -> dict[str, Any]:
+def _reference_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, ref: float,
+                       phi: np.ndarray | None = None) -> dict[str, Any]:
     w = t >= REF_START - 1e-12
     m = step_metrics(t[w] - REF_START, x[w], target=ref, initial=0.0)
     early = w & (t < REF_START + 0.05)
     return {"rise_time": m.rise_time, "settling_time_2": m.settling_time_2,
             "overshoot": m.overshoot, "peak_x": float(np.max(np.abs(x[w]))),
+            "peak_phi": float(np.max(np.abs(phi[w]))) if phi is not None else None,
             "peak_u": float(np.max(np.abs(u[w]))),
             "peak_u_first_50ms": float(np.max(np.abs(u[early]))),
             "peak_u_after_50ms": float(np.max(np.abs(u[w & ~early]))) if np.any(w & ~early)
@@ -256,7 +270,7 @@ def _all_metrics(run: dict[str, Any], ref: float) -> dict[str, Any]:
                      if ok else None)
     s = run["tests"]["reference"]
     tt = t[: len(s["x"])]
-    out["reference"] = (_reference_metrics(tt, s["x"], s["u"], ref)
+    out["reference"] = (_reference_metrics(tt, s["x"], s["u"], ref, s["phi"])
                         if s.get("status", "ok") == "ok" else None)
     out["status"] = {k: run["tests"][k].get("status", "ok") for k in run["tests"]}
     out["end_time"] = {k: run["tests"][k].get("end_time") for k in run["tests"]}
@@ -274,8 +288,28 @@ def _series(run: dict[str, Any], test: str, every: int) -> dict[str, list[float]
 
 # ------------------------------------------------------------------------------ claims
 def _comparison_claims(qp: dict[str, Any], lq: dict[str, Any], *, label: str, section: str,
-                       spike_factor: float = 5.0) -> list[Claim]:
-    """The four claims of section 5, Q-param (``qp``) against LQR (``lq``) metrics."""
+                       spike_factor: float = 5.0, valid_tilt: float | None = None
+                       ) -> list[Claim]:
+    """The four claims of section 5, Q-param (``qp``) against LQR (``lq``) metrics.
+
+    ``valid_tilt`` (rad): on a linear model, a response whose tilt exceeds it has left the
+    range the model describes; every comparison on it is then ``not applicable`` (an
+    inequality between a 1e6-degree response and LQR's says nothing about the paper).
+    """
+    claims = _comparison_rows(qp, lq, label=label, section=section, spike_factor=spike_factor)
+    peaks = [qp[t]["peak_phi"] for t in ("step", "impulse", "reference")
+             if qp.get(t) and qp[t].get("peak_phi") is not None]
+    if valid_tilt is not None and peaks and max(peaks) > valid_tilt:
+        peak = format_number(max(peaks) * DEG, "deg", sig=2)
+        why = (f"not applicable: the Q-param loop's tilt reaches {peak} "
+               f"(the linear model holds for a few degrees; limit {valid_tilt * DEG:.0f} deg), "
+               "so its response says nothing about the paper's figures; measured: ")
+        claims = [with_verdict(c, NOT_APPLICABLE, why + c.reason) for c in claims]
+    return claims
+
+
+def _comparison_rows(qp: dict[str, Any], lq: dict[str, Any], *, label: str, section: str,
+                     spike_factor: float) -> list[Claim]:
     claims: list[Claim] = []
 
     def row(name: str, paper: bool, ours: bool | None, reason: str) -> None:
@@ -337,6 +371,13 @@ def _comparison_claims(qp: dict[str, Any], lq: dict[str, Any], *, label: str, se
 
 
 def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
+    """Section 4's numbers: what any plant of eq. 4's structure must give (claims), what
+    depends on the paper's unprinted plant (one claim, not applicable), and whether the
+    printed K(s) and Q agree with each other.
+
+    Checks that hold by construction of our own design (the poles we placed are where we
+    placed them; Q = Y(0)/Nt(0) puts an integrator in K(s)) are kept in the data, not claimed.
+    """
     section = "Design numbers (section 4), paper's specification on our robot"
     sp = pub.SEED001_SPEC
     spec_exact = design_spec(overshoot=sp["overshoot_percent"], settling_time=sp["settling_s"])
@@ -353,31 +394,26 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
     ]
     ours = np.asarray(poles, dtype=complex)
     matched = [complex(ours[np.argmin(np.abs(ours - pp))]) for pp in pub.SEED001_POLES]
+    pole_entries = []
     for k, (paper, mine) in enumerate(zip(pub.SEED001_POLES, matched)):
         for part, pv, ov in (("real", paper.real, mine.real), ("imag", paper.imag, mine.imag)):
             if part == "imag" and pv == 0:
                 continue
-            claims.append(compare_number(f"state-feedback pole {k + 1} ({part})", pv, ov,
-                                         unit="rad/s", abs_tol=POLE_ATOL, source=SOURCE_DESIGN,
-                                         section=section))
+            pole_entries.append(compare_number(f"state-feedback pole {k + 1} ({part})", pv, ov,
+                                               unit="rad/s", abs_tol=POLE_ATOL,
+                                               source=SOURCE_DESIGN, section=section))
+    claims.append(matrix_claim("state-feedback poles s1 from the specification", pole_entries,
+                               source=SOURCE_DESIGN, section=section,
+                               reason="printed to 2 decimals: tolerance 0.005 rad/s"))
     d = youla.qparam_design(lin, dt=None, q="scalar")
     f = d.factorization
     placed_f = np.sort_complex(np.linalg.eigvals(f.A0))
     placed_l = np.sort(np.linalg.eigvals(f.At0).real)
-    claims.append(compare_number(
-        "observer poles placed (largest error)", 0.0,
-        float(np.max(np.abs(placed_l - np.sort(pub.SEED001_OBSERVER_POLES)))), unit="rad/s",
-        abs_tol=1e-3, source=SOURCE_DESIGN, section=section,
-        reason="eig(A - F2 C) on our robot against -600, -800, -1000, -1200"))
-    claims.append(compare_number(
-        "state-feedback poles placed (largest error)", 0.0,
-        float(np.max(np.abs(placed_f - np.sort_complex(np.asarray(pub.SEED001_POLES))))),
-        unit="rad/s", abs_tol=1e-3, source=SOURCE_DESIGN, section=section,
-        reason="eig(A - B F1) on our robot"))
-    plant = "plant-dependent: seed 001's plant (JOE) has no printed parameters; magnitude"
+    plant = "plant-dependent: the paper's plant (JOE) has no printed parameters; magnitude"
     names = ("X", "v", "theta", "omega")
+    independent, dependent = [], []
     for name, paper, mine in zip(names, pub.SEED001_F1, f.F[0]):
-        claims.append(compare_number(
+        dependent.append(compare_number(
             f"F1 gain on {name}", abs(paper) * pub.SEED001_F1_SCALE, abs(float(mine)),
             rel_tol=None, abs_tol=F1_ATOL, source=SOURCE_DESIGN, section=section,
             reason=plant + " (same order, 1e5-1e7: the poles set the scale)"))
@@ -385,13 +421,14 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
         # F2[0] = sum of the observer poles (3600) and F2[1] = their pairwise products plus
         # A43 hold for any plant of eq. 4's structure: the printout's precision (5e5) covers
         # them; F2[2], F2[3] depend on A23, A43.
-        claims.append(compare_number(
+        c = compare_number(
             f"F2 gain on {names[k]}", paper * pub.SEED001_F2_SCALE, abs(float(mine)),
             abs_tol=F2_ATOL, source=SOURCE_DESIGN, section=section,
             reason=("plant-independent to the printed precision (sum and pairwise products of "
-                    "the observer poles)" if k < 2 else plant)))
+                    "the observer poles)" if k < 2 else plant))
+        (independent if k < 2 else dependent).append(c)
     q_ours = float(d.Q.D[0, 0])
-    claims.append(compare_number(
+    dependent.append(compare_number(
         "scalar Q = Y(0) / Nt(0)", pub.SEED001_Q, q_ours, unit="N m/m", rel_tol=0.01,
         source=SOURCE_DESIGN, section=section,
         reason="plant-dependent: Q scales as 1/b (b = torque-to-acceleration gain) and about "
@@ -402,16 +439,14 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
     # as eq. 4's (no friction terms).
     num, den, q_exact = _k_polynomials(f)
     den_s3 = float(den[1])
-    claims.append(compare_number(
+    independent.append(compare_number(
         "K(s) denominator s^3 coefficient", pub.SEED001_K_DEN[1], den_s3, rel_tol=1e-6,
         source=SOURCE_DESIGN, section=section,
         reason="= sum of the closed-loop poles (720 + 3600) when trace(A) = 0: "
                "plant-independent"))
-    integrator = bool(den[-1] == 0.0)
-    claims.append(compare_bool(
-        "K(s) has an integrator (denominator constant term 0)", True, integrator,
-        source=SOURCE_DESIGN, section=section,
-        reason="Q = Y(0)/Nt(0) makes Y - Q Nt vanish at s = 0"))
+    claims.append(matrix_claim(
+        "design numbers any plant of eq. 4's structure shares (F2 on X and v, K(s)'s s^3 "
+        "coefficient)", independent, source=SOURCE_DESIGN, section=section))
     k_inf_paper = pub.SEED001_K_NUM[0] / pub.SEED001_K_DEN[0]
     k_inf_ours = -float(d.Dk[0, 0])
     claims.append(compare_bool(
@@ -423,19 +458,32 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
                f"K(inf) = {k_inf_ours:.4g} = Q)"))
     coeffs = {"num": num.tolist(), "den": den.tolist(), "Q_exact": q_exact}
     for k, (paper, mine) in enumerate(zip(pub.SEED001_K_NUM, num)):
-        claims.append(compare_number(
+        dependent.append(compare_number(
             f"K(s) numerator s^{4 - k} coefficient", abs(paper), abs(float(mine)),
             rel_tol=0.01, source=SOURCE_DESIGN, section=section, reason=plant))
     for k in (2, 3):
-        claims.append(compare_number(
+        dependent.append(compare_number(
             f"K(s) denominator s^{4 - k} coefficient", abs(pub.SEED001_K_DEN[k]),
             abs(float(den[k])), rel_tol=0.01, source=SOURCE_DESIGN, section=section,
             reason=plant))
+    plant_claim = matrix_claim(
+        "plant-dependent design numbers (F1, F2 on theta and omega, Q, K(s))", dependent,
+        source=SOURCE_DESIGN, section=section)
+    claims.append(with_verdict(
+        plant_claim, NOT_APPLICABLE,
+        "not applicable: they depend on the paper's plant, whose parameters it does not print "
+        f"(ours shown for scale, {len(dependent)} entries); " + plant_claim.reason))
     data = {"zeta_exact": spec_exact.zeta, "omega_n": spec.omega_n,
             "poles": [[p.real, p.imag] for p in poles],
             "F1": f.F[0].tolist(), "F2": f.L[:, 0].tolist(), "Q": q_ours,
             "b": f.B[:, 0].tolist(), "K_coefficients": coeffs,
-            "K_den_s3": den_s3, "K_inf_paper": k_inf_paper}
+            "K_den_s3": den_s3, "K_inf_paper": k_inf_paper,
+            "self_checks": {
+                "observer_poles_placed_error": float(np.max(np.abs(
+                    placed_l - np.sort(pub.SEED001_OBSERVER_POLES)))),
+                "state_feedback_poles_placed_error": float(np.max(np.abs(
+                    placed_f - np.sort_complex(np.asarray(pub.SEED001_POLES))))),
+                "K_has_integrator": bool(den[-1] == 0.0)}}
     return claims, data
 
 
@@ -529,9 +577,10 @@ def compute(*, quick: bool = False,
     claims.append(compare_bool("the designed controller stabilises the TWIP (linear model)",
                                pub.SEED001_CLAIMS["stabilises"], stable, source=SOURCE_SIM,
                                section=section, reason="closed-loop poles = union of F1's, "
-                               "F2's (and Q's)"))
+                               "F2's (and Q's), all in the left half-plane: a property of the "
+                               "linear model, however large its excursions"))
     claims += _comparison_claims(lin_m["qparam"], lin_m["lqr"], label="paper's design, "
-                                 "linear", section=section)
+                                 "linear", section=section, valid_tilt=LINEAR_VALIDITY)
     data["linear"] = {"metrics": _strip(lin_m),
                       "series": {c: {t: _series(qp_runs[c], t, 50) for t in qp_runs[c]["tests"]}
                                  for c in qp_runs}}
@@ -617,7 +666,60 @@ def compute(*, quick: bool = False,
                "of ~1e16 N m/m (torques of 1e8-1e16 N m); on the nonlinear robot it falls "
                "at once. A realisable design (x and tilt measured, 20x slower) is compared "
                "with LQR on the nonlinear robot, with and without an optimised Q(s).")
-    return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes)
+    return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes,
+                        findings=_findings(claims, data, section_r))
+
+
+def _findings(claims: list[Claim], data: dict[str, Any], section_r: str) -> list[str]:
+    """The findings that matter, in words, from the computed claims and runs."""
+    by = {c.claim: c for c in claims}
+    design = [c for c in claims if c.section.startswith("Design numbers")]
+    indep = [c for c in design if c.verdict != NOT_APPLICABLE
+             and not c.claim.startswith("printed K(s)")]
+    held = sum(c.reproduced for c in indep)
+    lin = data["linear"]["metrics"]["qparam"]
+    peak_tilt = max(lin[t]["peak_phi"] for t in ("step", "impulse", "reference")
+                    if lin.get(t) and lin[t].get("peak_phi") is not None)
+    demanded = data["nonlinear_paper"]["torque_demanded_linear_Nm"]
+    fell = data["nonlinear_paper"]["outcome"]
+    real = [c for c in claims if c.section == section_r and "(realisable" in c.claim]
+    short = {"rejects the 20 % step force better: peak tilt": "a smaller peak tilt under the "
+             "step force", "rejects the 20 % step force better: position ISE": "a smaller "
+             "position error under the step force", "rejects the impulse better: peak tilt":
+             "a smaller peak tilt after the impulse", "rejects the impulse better: position "
+             "ISE": "a smaller position error after the impulse", "responds faster: position "
+             "step settling (2 %)": "faster settling", "responds faster: position step rise "
+             "time (10-90 %)": "a faster rise", "tilt response is smoother (impulse): total "
+             "variation": "LQR's smoother tilt (total variation)", "tilt response is smoother "
+             "(impulse): peak tilt rate": "LQR's smoother tilt (peak rate)",
+             "shows an initial control spike on the position step": "the initial command "
+             "spike"}
+
+    def word(c: Claim) -> str:
+        text = c.claim.split(" (realisable")[0].removeprefix("Q-param ").removeprefix("LQR's ")
+        return short.get(text, text)
+
+    good = [word(c) for c in real if c.reproduced]
+    bad = [word(c) for c in real if not c.reproduced]
+    consistent = by["printed K(s) is consistent with the printed Q (K(inf) = Q)"]
+    return [
+        f"The plant-independent design numbers reproduce ({held} of {len(indep)} claims: "
+        "zeta, omega_n, the poles, F2's first two entries, K(s)'s s^3 coefficient); the "
+        "plant-dependent ones cannot be compared, the paper prints no plant parameters.",
+        "Inconsistency found: the printed K(s) has K(inf) = "
+        f"{format_number(abs(data['design']['K_inf_paper']), sig=2)}, which must equal Q, but "
+        f"the printed Q is {format_number(pub.SEED001_Q, sig=5)}"
+        + (" (not reproduced)." if not consistent.reproduced else "."),
+        "The paper's 0.1 s design is stable on the linear model only with tilts of "
+        f"{format_number(peak_tilt * DEG, 'deg', sig=2)} and torques up to "
+        f"{format_number(max(demanded.values()), 'N m', sig=2)}: its comparison with LQR there "
+        "is not applicable; on the nonlinear robot it falls at once ("
+        + ", ".join(f"{k} at {format_number(v['end_time'], 's', sig=2)}"
+                    for k, v in fell.items()) + ").",
+        "A realisable version (x and tilt measured, 20x slower poles) on the nonlinear robot: "
+        + (("as claimed, " + ", ".join(good)) if good else "none of the claims holds")
+        + (("; not as claimed, " + ", ".join(bad)) if bad else "") + ".",
+    ]
 
 
 def _lqr_name(rho: float) -> str:
@@ -714,12 +816,15 @@ def _notes(data: dict[str, Any], force: float, quick: bool) -> list[str]:
 
 # ------------------------------------------------------------------------------ plot
 def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
-    """Position and tilt responses of the three tests, linear and nonlinear, and effort."""
-    from twipkit.report.study_plots import bar_figure, panels_figure
+    """Position and tilt responses of the three tests, linear and nonlinear, and effort.
 
-    deg = 180 / math.pi
+    The paper prints no number for its section 5 figures, so there is no paper value to
+    draw; the linear-model figure uses a symmetric log scale so that LQR's centimetres and
+    the paper's design's 1e5-1e11 excursions are both visible.
+    """
+    from twipkit.report.study_plots import metric_panels_figure, panels_figure
+
     figures = []
-    lin = outcome.data["linear"]["series"]
     names = {"qparam": "Q-param (paper's design)", "lqr": "LQR (Bryson)"}
 
     def lines(series: dict[str, Any], test: str, key: str, labels: dict[str, str],
@@ -727,19 +832,6 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
         return [(series[c][test]["t"], np.asarray(series[c][test][key]) * scale, label)
                 for c, label in labels.items() if c in series]
 
-    panels = []
-    for test, title in (("step", "20 % step on the pendulum at 5 s"),
-                        ("impulse", "impulse on the pendulum at 2 s"),
-                        ("reference", "1 m position step")):
-        panels.append({"ylabel": f"position x (m): {title}",
-                       "lines": lines(lin, test, "x", names)})
-        panels.append({"ylabel": "tilt phi (deg)", "lines": lines(lin, test, "phi", names, deg)})
-    panels_figure(folder / "linear_paper_design.png",
-                  title="Paper's design vs LQR on the linear model (unconstrained effort)",
-                  panels=panels)
-    figures.append(("linear_paper_design.png",
-                    "Seed 001's tests on the linear model (cf. Fig. 2-3, 5-10): the paper's "
-                    "0.1 s Q-param design against LQR"))
     nl = outcome.data["nonlinear"]["series"]
     labels = {"qparam": "Q-param, scalar Q", "qparam_optimised": "Q-param, optimised Q(s)",
               "lqr": "LQR (Bryson)"}
@@ -749,27 +841,58 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
             ("reference", f"{REF_NONLINEAR} m position step", "nonlinear_reference.png")):
         panels_figure(folder / fname, title=f"Nonlinear robot: {title}", panels=[
             {"ylabel": "position x (m)", "lines": lines(nl, test, "x", labels)},
-            {"ylabel": "tilt phi (deg)", "lines": lines(nl, test, "phi", labels, deg)},
-            {"ylabel": "largest wheel torque (N m)", "lines": lines(nl, test, "u", labels)},
+            {"ylabel": "tilt phi (deg)", "lines": lines(nl, test, "phi", labels, DEG)},
+            {"ylabel": "wheel torque (N m, symlog)", "lines": lines(nl, test, "u", labels),
+             "yscale": "symlog", "linthresh": 1.0},
         ], columns=3)
-        figures.append((fname, f"Nonlinear robot, realisable designs: {title}"))
+        figures.append((fname, f"Nonlinear robot, realisable designs: {title} (the paper "
+                        "prints no number for these responses)"))
+    lin = outcome.data["linear"]["series"]
+    panels = []
+    for test, title in (("step", "20 % step on the pendulum at 5 s"),
+                        ("impulse", "impulse on the pendulum at 2 s"),
+                        ("reference", "1 m position step at 0 s")):
+        panels.append({"title": title, "ylabel": "position x (m, symlog)",
+                       "lines": lines(lin, test, "x", names), "yscale": "symlog",
+                       "linthresh": 0.01})
+        panels.append({"title": title, "ylabel": "tilt phi (deg, symlog)",
+                       "lines": lines(lin, test, "phi", names, DEG), "yscale": "symlog",
+                       "linthresh": 1.0, "paper_hlines": ()})
+    panels_figure(folder / "linear_paper_design.png",
+                  title="The paper's 0.1 s design vs LQR on the linear model (unconstrained "
+                        "effort)",
+                  note="symmetric log scale: linear within +/-1 cm and +/-1 deg, logarithmic "
+                       "beyond; the linear model is meaningless past ~30 deg",
+                  panels=panels)
+    figures.append(("linear_paper_design.png",
+                    "The paper's tests on the linear model (cf. its Fig. 2-3, 5-10): its 0.1 s "
+                    "Q-param design reaches 1e5-1e11 deg of tilt, so its comparison with LQR "
+                    "is not applicable"))
     m = outcome.data["nonlinear"]["metrics"]
-    cats = ["step: peak tilt (rad)", "step: x ISE (m^2 s)", "impulse: peak tilt (x10 rad)",
-            "impulse: tilt TV (x10 rad)", "reference: settling (s)"]
+    groups = [c for c in m]
 
-    def vals(c: str) -> list[float]:
-        mm = m[c]
+    def vals(test: str, key: str, scale: float = 1.0) -> list[float]:
+        out = []
+        for c in groups:
+            v = m[c][test][key] if m[c].get(test) else None
+            out.append(np.nan if v is None else v * scale)
+        return out
 
-        def g(test: str, key: str, scale: float = 1.0) -> float:
-            v = mm[test][key] if mm.get(test) else None
-            return np.nan if v is None else v * scale
-
-        return [g("step", "peak_phi"), g("step", "ise_x"), g("impulse", "peak_phi", 10),
-                g("impulse", "tv_phi", 10), g("reference", "settling_time_2")]
-
-    groups = {labels.get(c, c.replace("lqr_rho", "LQR rho=")): vals(c) for c in m}
-    bar_figure(folder / "comparison.png", title="Nonlinear robot: Q-param vs LQR",
-               categories=cats, groups=groups, ylabel="value")
-    figures.append(("comparison.png", "The measures behind the verdicts, for every controller "
-                    "(LQR at three input weights in the full run)"))
+    metric_panels_figure(
+        folder / "comparison.png", title="Nonlinear robot: the measures behind the verdicts",
+        groups=[labels.get(c, c.replace("lqr_rho", "LQR rho=")) for c in groups],
+        metrics=[
+            {"title": "step: peak tilt", "unit": "deg", "values": vals("step", "peak_phi", DEG)},
+            {"title": "step: position ISE", "unit": "m^2 s", "values": vals("step", "ise_x")},
+            {"title": "impulse: peak tilt", "unit": "deg",
+             "values": vals("impulse", "peak_phi", DEG)},
+            {"title": "impulse: tilt total variation", "unit": "deg",
+             "values": vals("impulse", "tv_phi", DEG)},
+            {"title": "position step: 2 % settling", "unit": "s",
+             "values": vals("reference", "settling_time_2")},
+            {"title": "position step: peak torque (log)", "unit": "N m",
+             "values": vals("reference", "peak_u"), "yscale": "log"},
+        ])
+    figures.append(("comparison.png", "The measures behind the verdicts, one unit per panel, "
+                    "for every controller (LQR at three input weights in the full run)"))
     return figures
