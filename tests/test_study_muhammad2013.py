@@ -1,12 +1,12 @@
-"""Seed 000 reproduction (issue 5, item 1): every published number is a row, and the
+"""Muhammad et al. 2013 reproduction (issue 5, item 1): every published number is a row, and the
 verdicts the physics decides come out as measured."""
 
 import json
 
 import pytest
 
-from twipkit.studies import published as pub
 from twipkit.studies.base import run_study
+from twipkit.studies.published import muhammad2013 as pub
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def test_every_published_model_and_gain_entry_is_in_one_claim(study):
     a = r["A_i of the 13 printed sector models (4 entries each)"]
     # the 14 printed zeros are zero by the model's structure: listed, not counted
     assert a.reproduced and a.uncounted == 14
-    for number, *_ in pub.SEED000_A_TABLE:
+    for number, *_ in pub.A_TABLE:
         assert any(e.claim == f"model {number} A(phi',phi)" for e in a.entries)
     # N_i = K_i by eq. 21 in 64 of its 84 entries: not counted again
     n = next(c for c in gains if c.claim.startswith("N_i entries"))

@@ -1,5 +1,5 @@
-"""Seed 001 reproduction (issue 5, item 2): every published number and claim is a row, and
-the verdicts the physics decides come out as measured."""
+"""The Q-parameterisation paper (2016) reproduction (issue 5, item 2): every published number and
+claim is a row, and the verdicts the physics decides come out as measured."""
 
 import json
 
@@ -7,7 +7,7 @@ import pytest
 
 from twipkit.studies import qparam2016 as study_module
 from twipkit.studies.base import run_study
-from twipkit.studies.published import seed001 as pub
+from twipkit.studies.published import qparam2016 as pub
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +42,7 @@ def test_every_published_design_number_is_in_one_claim(study):
     # the paper prints no plant: its plant-dependent numbers cannot be compared, one claim
     assert plant.verdict == "not applicable"
     e = _entries(plant)
-    assert sum(k.startswith("F1 gain") for k in e) == len(pub.SEED001_F1)
+    assert sum(k.startswith("F1 gain") for k in e) == len(pub.F1)
     assert sum(k.startswith("K(s) numerator") for k in e) == 5
     # Q scales with the plant: ours (for a 15 kg robot) is nowhere near the printed 3.4e10
     # (a ratio, not a percentage), and the printed K(s) is inconsistent with the printed Q

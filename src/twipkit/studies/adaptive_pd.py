@@ -1,4 +1,4 @@
-"""Seed 003: two-level adaptive PD on an Arduino balancing robot.
+"""The Arduino adaptive-PD paper: two-level adaptive PD on an Arduino balancing robot.
 
 What is reproduced, on the ``arduino_pd`` preset (the paper's PITTMAN 24 V / 46:1 motors on
 its 12 V battery; every other robot value ASSUMED, see the preset's notes), simulated as the
@@ -40,7 +40,7 @@ from twipkit.control.pid import (
     PIDGains,
     SpeedLoop,
     TwoLevelSchedule,
-    seed003_gains,
+    adaptive_pd_gains,
 )
 from twipkit.estimation.complementary import (
     ComplementaryEstimator,
@@ -68,7 +68,7 @@ from twipkit.studies.claims import (
     wilson_interval,
     with_verdict,
 )
-from twipkit.studies.published import seed003 as pub
+from twipkit.studies.published import adaptive_pd as pub
 
 TITLE = "Two-level adaptive PD on an Arduino balancing robot"
 AUTHORS = "the Arduino adaptive-PD robot"
@@ -85,7 +85,7 @@ SUBSTEPS = 5              # RK4 substeps per tick (2 ms; the fastest plant pole 
 BATTERY = 12.0            # V, nominal and open-circuit motor battery (paper: 12 V 2.3 Ah)
 BATTERY_RESISTANCE = 0.2  # ohm, ASSUMED: a new 2.3 Ah SLA (~0.1 ohm) plus wiring and H-bridge
 DEADZONE = 0.3            # V, ASSUMED: H-bridge dead time and gear-motor breakaway
-A_CHOSEN = pub.SEED003_COMPLEMENTARY["chosen"]
+A_CHOSEN = pub.COMPLEMENTARY["chosen"]
 PHI0 = math.radians(3.0)  # initial tilt of the Table 1 runs ("a small initial tilt")
 KD_READINGS = {           # s: what kd (printed) is multiplied by to give eq. 5's kd
     "per loop": None,     # filled with the loop period: kd multiplies e(k) - e(k-1)
@@ -106,7 +106,7 @@ GYRO_NOISE = 0.0123       # rad/s per sample
 GYRO_RANGE = math.radians(500.0)   # rad/s, IDG500 XOUT
 GYRO_BIAS = 0.002         # rad/s, ASSUMED residual after a power-up zero-rate calibration
 GYRO_WALK = 1e-4          # rad/s/sqrt(s), ASSUMED
-ENCODER_COUNTS = pub.SEED003_HARDWARE["encoder_counts_per_rev"]
+ENCODER_COUNTS = pub.HARDWARE["encoder_counts_per_rev"]
 # Pushes: a horizontal force at the body's centre of mass for PUSH_LENGTH s, forward.
 PUSH_LENGTH = 0.1         # s
 PUSH_FORCES = (2.0, 5.0, 8.0, 12.0, 16.0, 20.0, 30.0)   # N -> 0.2 .. 3 N s
@@ -144,7 +144,7 @@ _X, _V, _PHI, _PD = (STATE_INDEX[k] for k in ("x", "v", "phi", "phi_dot"))
 SECTION_FILTER = "Complementary filter (section 4.2, eq. 2, Figs. 8-11)"
 SECTION_TABLE = "Table 1 (P, PD, PI, PID, two-level adaptive PD)"
 SECTION_DRIVE = "Driving with the speed loop (Fig. 17)"
-SOURCE_TABLE = "seed 003 Table 1"
+SOURCE_TABLE = "the Arduino adaptive-PD paper Table 1"
 
 
 # ------------------------------------------------------------------------------ the robot
@@ -259,13 +259,13 @@ def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
                    error_limit: float = ERROR_LIMIT, speed_loop: bool = True,
                    drive: str = "voltage", derivative: str = "difference"
                    ) -> tuple[PIDBalanceController, dict]:
-    """Seed 003's controller ``kind`` with its kd read as ``reading`` and its speed loop
-    (``speed_loop=False``: the tilt loop alone); ``drive`` ("voltage": counts are PWM duty on
-    the 12 V battery; "current": counts are a current command, full scale the stall torque)
-    and ``derivative`` ("difference" of the tilt error, eq. 5; "rate": the measured tilt
+    """The Arduino adaptive-PD robot's controller ``kind``, its kd read as ``reading``, its
+    speed loop (``speed_loop=False``: the tilt loop alone); ``drive`` ("voltage": counts are
+    PWM duty on the 12 V battery; "current": counts are a current command, full scale the
+    stall torque) and ``derivative`` ("difference" of the tilt error, eq. 5; "rate": the measured tilt
     rate) pick the hardware variant."""
     scale = dt if KD_READINGS[reading] is None else KD_READINGS[reading]
-    balance = seed003_gains(kind, loop_period=scale)
+    balance = adaptive_pd_gains(kind, loop_period=scale)
     design = balance.near if isinstance(balance, TwoLevelSchedule) else balance
     speed_gain, radius = choose_speed_gain(model, design, dt, drive=drive,
                                            derivative=derivative)
@@ -623,8 +623,8 @@ def compute(*, quick: bool = False,
     progress = progress or (lambda _msg: None)
     duration = 8.0 if quick else 20.0
     push_start = 4.0 if quick else 8.0
-    kinds = [k for _, k in pub.SEED003_TABLE1_CONTROLLERS]
-    labels = dict((k, lab) for lab, k in pub.SEED003_TABLE1_CONTROLLERS)
+    kinds = [k for _, k in pub.TABLE1_CONTROLLERS]
+    labels = dict((k, lab) for lab, k in pub.TABLE1_CONTROLLERS)
     model = load_model(robot_params())
 
     progress("Arduino adaptive PD: designing the speed loops")
@@ -701,7 +701,7 @@ def compute(*, quick: bool = False,
                               accel_up=record["accel_up"], gyro=record["gyro_pitch"], dt=DT,
                               skip=skip)
 
-    coefficients = pub.SEED003_COMPLEMENTARY["coefficients"]
+    coefficients = pub.COMPLEMENTARY["coefficients"]
     four = {a: metrics(a) for a in coefficients}
     sweep_a = np.round(np.arange(0.50, 0.991, 0.01), 2)
     sweep = [metrics(float(a)) for a in sweep_a]
@@ -842,7 +842,7 @@ def _hardware_table(hardware: dict, kinds: Sequence[str], labels: dict) -> dict[
     columns = ["hardware"] + [labels[k] for k in kinds] + ["Table 1 entries as published"]
     rows = []
     paper = ["the paper (Table 1)"] + [
-        "balances" if pub.SEED003_TABLE1[k][0] else "falls" for k in kinds] + ["-"]
+        "balances" if pub.TABLE1[k][0] else "falls" for k in kinds] + ["-"]
     rows.append(paper)
     for hw, h in hardware.items():
         rows.append([hw] + [f"{h['balanced'][k][0]}/{h['balanced'][k][1]} balanced"
@@ -901,7 +901,7 @@ def _filter_claims(four: dict[float, dict], sweep: list[dict], status: str) -> l
     best = min(four, key=lambda a: four[a]["rms_error_deg"])
     rms = {a: four[a]["rms_error_deg"] for a in four}
     sweep_best = min(sweep, key=lambda m: m["rms_error_deg"])
-    src = "seed 003 section 4.2, Figs. 8-11"
+    src = "the Arduino adaptive-PD paper section 4.2, Figs. 8-11"
     claims = [
         # the paper's plots show the filter output against the accelerometer's reading, so
         # its "delay" is measured there; a delay must shrink by more than a millisecond (a
@@ -975,7 +975,7 @@ def _table_claims(rows: dict[str, dict], kinds: Sequence[str]) -> list[Claim]:
                      f"'{why}'", SOURCE_TABLE, SECTION_TABLE)
 
     for kind in kinds:
-        balance, overshoot, resists = pub.SEED003_TABLE1[kind]
+        balance, overshoot, resists = pub.TABLE1[kind]
         row = rows[kind]
         label = row["label"]
         fall = (f"; falls first at {row['first_fall_s']:.1f} s, median "
@@ -1013,7 +1013,7 @@ def _table_claims(rows: dict[str, dict], kinds: Sequence[str]) -> list[Claim]:
     # the comparison the paper's PD row rests on: reducing kp lowers the push resistance
     for kind in ("PD_7_20", "PD_4_40"):
         name = f"{rows[kind]['label']} resists pushes less than P"
-        src = "seed 003 section 4.3 (PD observations)"
+        src = "the Arduino adaptive-PD paper section 4.3 (PD observations)"
         if not (rows["P"]["balances"] and rows[kind]["balances"]):
             claims.append(not_applicable(name, True, "not both balance, so their push "
                                          "resistance cannot be compared", source=src,
@@ -1036,7 +1036,7 @@ def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
     That the error limit keeps the tilt reference within speed gain x limit is true by
     construction of the clip, so it is checked (results.json) but not claimed.
     """
-    src = "seed 003 'Robot Movement', Fig. 17"
+    src = "the Arduino adaptive-PD paper, 'Robot Movement', Fig. 17"
     limited = [r for r in drive.values() if r["error_limit"]]
     free = [r for r in drive.values() if not r["error_limit"]]
     n_lim = sum(r["runs"] for r in limited)
@@ -1057,14 +1057,14 @@ def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
                           else f"{r['speed_reached_mps']:.2f}") for r in limited)
     return [
         compare_bool("the error limit protects the balance from a large speed error",
-                     pub.SEED003_DRIVING["error_limit_protects_balance"], protects,
+                     pub.DRIVING["error_limit_protects_balance"], protects,
                      reason=f"upright with / without the limit: {up_lim}/{n_lim} / "
                             f"{up_free}/{n_free} runs (95 % intervals "
                             f"{lo_lim:.0%}-{hi_lim:.0%} / {lo_free:.0%}-{hi_free:.0%}); "
                             f"largest tilt {worst_lim:.1f} / {worst_free:.1f} deg",
                      source=src, section=SECTION_DRIVE),
         compare_rate("the speed loop drives the robot forward at the reference speed",
-                     pub.SEED003_DRIVING["robot_moves_forward"], moved, n_lim, what="moved",
+                     pub.DRIVING["robot_moves_forward"], moved, n_lim, what="moved",
                      reason=f"reference -> mean speed over the second half (m/s): {speeds}; "
                             "criterion: upright and above half the reference",
                      source=src, section=SECTION_DRIVE),
@@ -1129,7 +1129,7 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
         "Firmware form: u(k) = kp e(k) + ki e_i + kd (e(k) - e(k-1)) (the immediate indexing, "
         "as Arduino code computes it); the tilt comes from the complementary filter (a = 0.80) "
         "and the speed from encoder differences plus R x gyro (no extra filter).",
-        "Chosen (not published) gains, twipkit.control.pid.seed003_gains: P kp = 7; PI kp = 7, "
+        "Chosen (not published) gains, twipkit.control.pid.adaptive_pd_gains: P kp = 7; PI kp = 7, "
         "ki = 5; PID kp = 7, ki = 2, kd = 20; adaptive untuned = the two published PD sets "
         "(4/40 near upright, 7/20 beyond 3 deg of tilt error); adaptive tuned as documented "
         "there.",
@@ -1183,8 +1183,8 @@ def _hardware_figure(path: Path, data: dict) -> None:
     from matplotlib.figure import Figure
 
     hw = data["hardware"]
-    kinds = [k for _, k in pub.SEED003_TABLE1_CONTROLLERS]
-    labels = [lab for lab, _ in pub.SEED003_TABLE1_CONTROLLERS]
+    kinds = [k for _, k in pub.TABLE1_CONTROLLERS]
+    labels = [lab for lab, _ in pub.TABLE1_CONTROLLERS]
     rates = np.array([[hw[h]["balanced"][k][0] / hw[h]["balanced"][k][1] for k in kinds]
                       for h in hw])
     fig = Figure(figsize=(11.0, 4.6), dpi=100)
@@ -1203,7 +1203,7 @@ def _hardware_figure(path: Path, data: dict) -> None:
 
     ax.set_xticks(range(len(kinds)),
                   [textwrap.fill(lab, 16) + "\npaper: "
-                   + ("balances" if pub.SEED003_TABLE1[k][0] else "falls")
+                   + ("balances" if pub.TABLE1[k][0] else "falls")
                    for lab, k in zip(labels, kinds)], fontsize=7.5)
     ax.set_yticks(range(len(hw)), [f"{h}\n({hw[h]['as_published']} of {hw[h]['entries']} "
                                    "Table 1 entries as published)" for h in hw], fontsize=7.5)
@@ -1232,7 +1232,7 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
     panels = []
     for k in kinds:
         r = rows[k]
-        paper = "balances" if pub.SEED003_TABLE1[k][0] else "falls"
+        paper = "balances" if pub.TABLE1[k][0] else "falls"
         panels.append({
             "title": f"{r['label']}: balanced {r['balanced']}/{r['runs']} (paper: {paper})",
             "ylabel": "tilt (deg)", "ylim": (-85, 85), "hline": 0,
@@ -1257,14 +1257,14 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
         return [values[i] for i in window]
 
     tt = cut(s["t"])
-    panels = [{"title": f"a = {a} ({pub.SEED003_COMPLEMENTARY['figures'][a]})",
+    panels = [{"title": f"a = {a} ({pub.COMPLEMENTARY['figures'][a]})",
                "ylabel": "tilt (deg)", "lines": [
                    (tt, cut(s["accel_deg"]), "accelerometer only",
                     {"color": "0.65", "linewidth": 0.8}),
                    (tt, cut(s["phi_deg"]), "true", {"color": "black", "linewidth": 1.6}),
                    (tt, cut(s[f"a={a}"]), f"estimate, a = {a}",
                     {"color": "C1", "linestyle": "--", "linewidth": 1.2})]}
-              for a in pub.SEED003_COMPLEMENTARY["coefficients"]]
+              for a in pub.COMPLEMENTARY["coefficients"]]
     panels_figure(folder / "complementary_filter.png",
                   title="Complementary filter on the pushed robot's sensors (cf. Figs. 8-11)",
                   panels=panels)
@@ -1273,7 +1273,7 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
                     "tilt (black) and the accelerometer's own tilt (grey), cf. the paper's "
                     "Figs. 8-11"))
     sw = fd["sweep"]
-    chosen = pub.SEED003_COMPLEMENTARY["chosen"]
+    chosen = pub.COMPLEMENTARY["chosen"]
     panels_figure(folder / "filter_tradeoff.png", title="Delay and distortion against a",
                   panels=[
                       {"ylabel": "error (deg rms)", "xlabel": "a", "lines": [
