@@ -262,8 +262,8 @@ def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
     """The Arduino adaptive-PD robot's controller ``kind``, its kd read as ``reading``, its
     speed loop (``speed_loop=False``: the tilt loop alone); ``drive`` ("voltage": counts are
     PWM duty on the 12 V battery; "current": counts are a current command, full scale the
-    stall torque) and ``derivative`` ("difference" of the tilt error, eq. 5; "rate": the measured tilt
-    rate) pick the hardware variant."""
+    stall torque) and ``derivative`` ("difference" of the tilt error, eq. 5; "rate": the
+    measured tilt rate) pick the hardware variant."""
     scale = dt if KD_READINGS[reading] is None else KD_READINGS[reading]
     balance = adaptive_pd_gains(kind, loop_period=scale)
     design = balance.near if isinstance(balance, TwoLevelSchedule) else balance

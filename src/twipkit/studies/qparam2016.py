@@ -665,8 +665,9 @@ def compute(*, quick: bool = False,
     summary = ("The Q-parameterisation paper's (2016) method against LQR on muhammad2013. "
                "The paper's 0.1 s design works on the linear model only with gains of ~1e7 "
                "N m/m and a scalar Q of ~1e16 N m/m (torques of 1e8-1e16 N m); on the "
-               "nonlinear robot it falls at once. A realisable design (x and tilt measured, 20x slower) is compared "
-               "with LQR on the nonlinear robot, with and without an optimised Q(s).")
+               "nonlinear robot it falls at once. A realisable design (x and tilt measured, "
+               "20x slower) is compared with LQR on the nonlinear robot, with and without an "
+               "optimised Q(s).")
     return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes,
                         findings=_findings(claims, data, section_r))
 
