@@ -43,7 +43,8 @@ import numpy as np
 
 from twipkit.errors import ConfigError
 
-__all__ = ["StepMetrics", "StepMetricsBatch", "iae", "ise", "rms", "step_metrics",
+__all__ = ["DisturbanceResponse", "StepMetrics", "StepMetricsBatch", "disturbance_response", "iae",
+           "ise", "rms", "step_metrics",
            "step_metrics_batch"]
 
 
@@ -390,3 +391,126 @@ def step_metrics(t: np.ndarray, y: np.ndarray, *, target: float, initial: float 
                                initial=None if initial is None else float(initial),
                                command=U, min_hold=min_hold)
     return batch.item(0)
+
+
+# ---------------------------------------------------------------------------- disturbances
+@dataclass(frozen=True)
+class DisturbanceResponse:
+    """How one signal answers one disturbance, apart from any initial-condition step.
+
+    Attributes
+    ----------
+    start, end : float
+        When the disturbance acts, s (``end`` = ``start`` for an impulse-like pulse that has
+        ended by the next sample; inf for a held step).
+    window_end : float
+        End of the window measured (the next disturbance's start or the record's end), s.
+    before : float
+        The signal at ``start`` (y's unit): what it was doing when the disturbance came.
+    peak_deviation : float
+        Largest |y - before| in the window, y's unit.
+    peak_time : float
+        When it happens, s after ``start``.
+    final_value : float
+        Mean of y over the last 10 % of the window, y's unit (for a held force, the new
+        equilibrium).
+    recovery_time : float or None
+        s after the disturbance ends (after ``start`` for a held step) until |y - final_value|
+        stays within ``band`` to the end of the window; None if it never does, or only in the
+        window's last 10 %, or if it still moves by more than ``band`` over the window's last
+        fifth (a drift, not a recovery).
+    band : float
+        10 % of ``peak_deviation`` (at least 1e-9), y's unit.
+    command_energy : float or None
+        Integral over the window of the sum of the squared commands, (command unit)^2 s;
+        None without a command.
+    """
+
+    start: float
+    end: float
+    window_end: float
+    before: float
+    peak_deviation: float
+    peak_time: float
+    final_value: float
+    recovery_time: float | None
+    band: float
+    command_energy: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (inf as None)."""
+        out = asdict(self)
+        out["end"] = None if math.isinf(self.end) else self.end
+        return out
+
+
+def disturbance_response(t: np.ndarray, y: np.ndarray, *, start: float, end: float,
+                         window_end: float | None = None,
+                         command: np.ndarray | None = None) -> DisturbanceResponse:
+    """Peak deviation, recovery time and command energy of ``y`` after a disturbance.
+
+    Measured from the value at ``start`` over ``[start, window_end]``, so that the initial
+    condition's own step (before ``start``) does not mix in: a push at 2 s on a robot still
+    settling from its release gets its own numbers, not a share of the step's overshoot.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (T,)
+        Sample times, s.
+    y : numpy.ndarray, shape (T,)
+        The signal.
+    start, end : float
+        When the disturbance starts and stops, s (inf: held).
+    window_end : float, optional
+        End of the window (default: the record's end), s.
+    command : numpy.ndarray, shape (T,) or (T, m), optional
+        The command, for ``command_energy``.
+
+    Raises
+    ------
+    ConfigError
+        Fewer than 2 samples in the window, or non-finite input.
+    """
+    t = _check_time(t)
+    y = np.asarray(y, dtype=float)
+    if y.shape != t.shape:
+        raise ConfigError(f"y must have the shape of t {t.shape}; got {y.shape}")
+    stop = float(t[-1]) if window_end is None else min(float(window_end), float(t[-1]))
+    w = (t >= start - 1e-12) & (t <= stop + 1e-12)
+    if np.sum(w) < 2:
+        raise ConfigError(f"disturbance window {start:g}-{stop:g} s holds fewer than 2 "
+                          "samples of the record")
+    tw, yw = t[w], y[w]
+    _check_finite(yw, "y")
+    before = float(yw[0])
+    dev = np.abs(yw - before)
+    k = int(np.argmax(dev))
+    peak = float(dev[k])
+    tail = tw >= tw[-1] - 0.1 * (tw[-1] - tw[0])
+    final = float(np.mean(yw[tail]))
+    band = max(0.1 * peak, 1e-9)
+    outside = np.abs(yw - final) > band
+    release = start if math.isinf(end) else end
+    late = yw[tw >= tw[-1] - 0.2 * (tw[-1] - tw[0])]
+    if np.ptp(late) > band:           # still moving over the window's last fifth: a drift
+        recovery: float | None = None
+    elif not outside.any():
+        recovery = 0.0
+    elif outside[-1]:
+        recovery = None
+    else:
+        last = int(np.nonzero(outside)[0][-1])
+        back = float(tw[last + 1])
+        # back inside only within the averaging tail: not shown to stay there (a drift)
+        recovery = None if back > tw[-1] - 0.1 * (tw[-1] - tw[0]) else max(0.0, back - release)
+    energy = None
+    if command is not None:
+        u = np.asarray(command, dtype=float)
+        u = u[w] if u.ndim == 1 else u[w, :]
+        _check_finite(u, "command")
+        power = u * u if u.ndim == 1 else np.sum(u * u, axis=1)
+        energy = float(_trapezoid(power, tw))
+    return DisturbanceResponse(start=float(start), end=float(end), window_end=stop,
+                               before=before, peak_deviation=peak,
+                               peak_time=float(tw[k] - start), final_value=final,
+                               recovery_time=recovery, band=band, command_energy=energy)

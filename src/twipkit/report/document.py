@@ -314,8 +314,7 @@ def write_index(folder: Path, studies: list[StudyCard]) -> None:
                   f"{_badges(s.counts)}<p>{_e(s.finding)}</p>{thumb}"
                   f'<p><a href="{_e(link)}">read the report &rarr;</a></p></article>')
     (folder / "index.md").write_text("\n".join(md) + "\n", encoding="utf-8")
-    legend = " &middot; ".join(f'<span class="badge {_CLASS[v]}">{SYMBOLS[v]} {_e(v)}</span>'
-                               for v in VERDICTS)
+    legend_text = " &middot; ".join(f"{SYMBOLS[v]} {_e(v)}" for v in VERDICTS)
     (folder / "index.html").write_text(
         f"""<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width,initial-scale=1">
@@ -324,6 +323,8 @@ def write_index(folder: Path, studies: list[StudyCard]) -> None:
 <p class="cite">Four papers on two-wheeled inverted pendulum robots, re-derived and re-simulated:
 each claim of the paper beside our number, with a verdict and its reason.</p></header>
 <section id="summary" class="summary">{_badges(total)}
-<p class="legend">{legend}. A printed matrix counts as one claim; stochastic claims rest on
-Monte Carlo runs with 95 % intervals.</p></section>
+<p>{sum(total.values())} claims over {len(studies)} papers, counted as a reader would: a printed
+matrix is one claim (its worst entry decides), entries equal by construction are not counted
+again, and stochastic claims ("it balances", "a push topples it") rest on Monte Carlo runs with
+95 % intervals.</p><p class="legend">Verdicts: {legend_text}</p></section>
 <div class="cards">{cards}</div>{_PRINT_JS}</body></html>""", encoding="utf-8")

@@ -32,6 +32,19 @@ def _mark_end(ax: Any, result: Any, i: int) -> None:
         ax.legend(loc="best", fontsize="small")
 
 
+def _mark_disturbances(ax: Any, result: Any) -> None:
+    """Shade each disturbance's time span (a thin line for an impulse), labelled once."""
+    t_end = float(result.t[-1])
+    for k, d in enumerate((result.description or {}).get("disturbances", [])):
+        if not isinstance(d, dict) or d.get("start") is None:
+            continue
+        start = float(d["start"])
+        end = t_end if d.get("duration") is None else min(t_end, start + float(d["duration"]))
+        label = "disturbance" if k == 0 else None
+        ax.axvspan(start, max(end, start + 0.004 * t_end), color="#f4b400", alpha=0.25,
+                   linewidth=0, label=label)
+
+
 def simulation_figures(result: Any, *, robot: int = 0) -> dict[str, Figure]:
     """Figures of one robot's run by file stem: ``tilt``, ``velocity``, ``yaw``, ``path``,
     ``commands`` and, where an estimator ran, ``estimate``."""
@@ -42,11 +55,16 @@ def simulation_figures(result: Any, *, robot: int = 0) -> dict[str, Figure]:
 
     def state_plot(name: str, label: str, scale: float, unit: str) -> Figure:
         fig, ax = _figure()
-        ax.plot(t, result.states[i, :n, STATE_INDEX[name]] * scale, label="true")
+        # true signal solid and wide underneath; the estimate dashed on top in another
+        # colour, so that where they agree both stay visible
+        ax.plot(t, result.states[i, :n, STATE_INDEX[name]] * scale, label="true",
+                color="black", linewidth=1.8, zorder=2)
         ax.plot(t, result.references[i, :n, STATE_INDEX[name]] * scale, label="reference",
-                linestyle="--", color="grey")
+                linestyle=":", color="grey", zorder=1)
         if name in result.estimates:
-            ax.plot(t, result.estimates[name][i, :n] * scale, label="estimate", alpha=0.8)
+            ax.plot(t, result.estimates[name][i, :n] * scale, label="estimate",
+                    color="#d95f02", linestyle="--", linewidth=1.1, zorder=3)
+        _mark_disturbances(ax, result)
         ax.legend(loc="best", fontsize="small")
         ax.set_xlabel("t (s)")
         ax.set_ylabel(f"{label} ({unit})")
@@ -83,21 +101,34 @@ def simulation_figures(result: Any, *, robot: int = 0) -> dict[str, Figure]:
     figs["commands"] = fig
 
     if result.estimates:
-        fig, ax = _figure()
+        fig = Figure(figsize=(7.0, 5.6), dpi=100)
+        FigureCanvasAgg(fig)
+        ax, err = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": (2.2, 1.0)})
         phi = result.states[i, :n, STATE_INDEX["phi"]]
-        ax.plot(t, phi * deg, label="true tilt", color="black")
-        ax.plot(t, result.estimates["phi"][i, :n] * deg, label="estimated tilt")
+        est = result.estimates["phi"][i, :n]
         if "accel_forward" in result.measurements:
             acc = tilt_from_accelerometer(result.measurements["accel_forward"][i, :n],
                                           result.measurements["accel_up"][i, :n])
-            ax.plot(t, acc * deg, label="accelerometer tilt", alpha=0.4)
+            ax.plot(t, acc * deg, label="accelerometer tilt", color="0.7", linewidth=0.8,
+                    zorder=1)
         if "tilt" in result.measurements:
             ax.plot(t, result.measurements["tilt"][i, :n] * deg, label="tilt sensor",
-                    alpha=0.5)
-        ax.set_xlabel("t (s)")
+                    color="0.6", linewidth=0.8, zorder=1)
+        ax.plot(t, phi * deg, label="true tilt", color="black", linewidth=1.8, zorder=2)
+        ax.plot(t, est * deg, label="estimated tilt", color="#d95f02", linestyle="--",
+                linewidth=1.1, zorder=3)
+        _mark_disturbances(ax, result)
         ax.set_ylabel("tilt (deg)")
         ax.set_title("sensors vs estimate")
+        ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
+        # the estimate's error on its own axis: where it is small it cannot hide
+        err.plot(t, (est - phi) * deg, color="#d95f02", linewidth=1.0)
+        err.axhline(0.0, color="black", linewidth=0.6)
+        err.set_xlabel("t (s)")
+        err.set_ylabel("estimate - true (deg)")
+        err.grid(True, alpha=0.3)
+        fig.tight_layout()
         figs["estimate"] = fig
     return figs
 

@@ -59,13 +59,17 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
     dict
         ``status``, ``end_time`` (s), ``fall_time`` (s or None), ``command_peak`` and
         ``command_rms`` (input unit, over the robot's trajectory, both wheels), ``input_unit``
-        and ``steps``: per signal in :data:`STEP_SIGNALS`,
+        ``steps``: per signal in :data:`STEP_SIGNALS`,
         :func:`twipkit.analysis.metrics.step_metrics` as a dict, or ``{"skipped": reason}``
         where the signal starts on its target (no step) or the run did not finish. Each
         step's target is the reference at the last sample (a ramp's target is its final
-        value, so its metrics read as tracking the end point).
+        value, so its metrics read as tracking the end point). The step is measured up to the
+        first disturbance (``step_window_end``, s), so a push does not count as overshoot.
+        ``disturbances``: one entry per disturbance of the scenario (kind, start, duration)
+        with, per signal, :func:`twipkit.analysis.metrics.disturbance_response` (peak
+        deviation, recovery time, command energy) over the time until the next disturbance.
     """
-    from twipkit.analysis.metrics import rms, step_metrics
+    from twipkit.analysis.metrics import disturbance_response, rms, step_metrics
 
     r = result.robot(robot)
     n = r.trajectory_length(0)
@@ -81,18 +85,45 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
         "command_rms": float(np.mean(np.atleast_1d(rms(t, u.T)))) if n > 1 else None,
         "steps": {},
     }
+    pushes = sorted((d for d in (result.description or {}).get("disturbances", [])
+                     if isinstance(d, dict) and d.get("start") is not None),
+                    key=lambda d: d["start"])
+    # the initial-condition step is measured before the first disturbance acts
+    cut = n
+    if pushes and pushes[0]["start"] > t[0]:
+        cut = int(np.searchsorted(t, pushes[0]["start"], side="left"))
+    out["step_window_end"] = float(t[cut - 1]) if n else None
     for name in STEP_SIGNALS:
-        y = r.states[0, :n, STATE_INDEX[name]]
+        y = r.states[0, :cut, STATE_INDEX[name]]
         target = float(ref[STATE_INDEX[name]])
         if status != "ok":
             out["steps"][name] = {"skipped": f"run ended early ({status})"}
-        elif n < 3:
-            out["steps"][name] = {"skipped": "too few samples"}
+        elif cut < 3:
+            out["steps"][name] = {"skipped": "too few samples before the first disturbance"
+                                  if cut < n else "too few samples"}
         elif math.isclose(float(y[0]), target, rel_tol=0.0, abs_tol=1e-12):
             out["steps"][name] = {"skipped": "starts on its target (no step)"}
         else:
-            out["steps"][name] = step_metrics(t, y, target=target, initial=float(y[0]),
-                                              command=u).to_dict()
+            out["steps"][name] = step_metrics(t[:cut], y, target=target, initial=float(y[0]),
+                                              command=u[:cut]).to_dict()
+    out["disturbances"] = []
+    for k, d in enumerate(pushes):
+        start = float(d["start"])
+        duration = d.get("duration")
+        end = math.inf if duration is None else start + float(duration)
+        nxt = pushes[k + 1]["start"] if k + 1 < len(pushes) else float(t[-1])
+        entry: dict[str, Any] = {"kind": d.get("kind"), "on": d.get("on"), "start": start,
+                                 "duration": duration, "signals": {}}
+        if start >= t[-1]:
+            entry["skipped"] = f"the run ended ({status}) before it"
+        else:
+            for name in ("phi", "v"):
+                entry["signals"][name] = disturbance_response(
+                    t, r.states[0, :n, STATE_INDEX[name]], start=start, end=end,
+                    window_end=nxt, command=u).to_dict()
+            if status != "ok" and float(r.end_time[0]) <= nxt:
+                entry["fell"] = True
+        out["disturbances"].append(entry)
     return out
 
 

@@ -1,0 +1,66 @@
+"""A disturbance gets its own response metrics, apart from the initial-condition step."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twipkit.analysis.metrics import disturbance_response
+from twipkit.errors import ConfigError
+
+
+def test_peak_recovery_and_energy_of_a_known_response():
+    # oracle: flat until the 0.1 s pulse at 2 s, a linear rise to 1 at 2.5 s, then
+    # exp(-(t - 2.5) / 0.2): |y - 0| <= 0.1 from 2.5 + 0.2 ln 10 = 2.9605 s on, i.e. 0.8605 s
+    # after the pulse ends at 2.1 s
+    t = np.linspace(0.0, 8.0, 80001)
+    y = np.where(t < 2.0, 0.0, np.where(t < 2.5, (t - 2.0) / 0.5,
+                                          np.exp(-(t - 2.5) / 0.2)))
+    u = np.where((t >= 2.0) & (t < 2.1), 3.0, 0.0)
+    r = disturbance_response(t, y, start=2.0, end=2.1, command=u)
+    assert r.before == 0.0 and r.peak_deviation == pytest.approx(1.0)
+    assert r.peak_time == pytest.approx(0.5, abs=1e-3)
+    assert r.recovery_time == pytest.approx(0.2 * math.log(10) + 0.4, abs=1e-3)
+    assert r.command_energy == pytest.approx(9.0 * 0.1, rel=1e-2)     # 3^2 N^2 m^2 x 0.1 s
+    # a held force: recovery is to the new equilibrium, counted from the start
+    y_held = np.where(t < 2.0, 0.0, 0.5 * (1 - np.exp(-(t - 2.0) / 0.3)))
+    held = disturbance_response(t, y_held, start=2.0, end=math.inf)
+    assert held.final_value == pytest.approx(0.5, abs=1e-6)
+    assert held.recovery_time == pytest.approx(-0.3 * math.log(0.1), abs=2e-3)
+    assert held.to_dict()["end"] is None
+    # one that never comes back has no recovery time
+    grow = disturbance_response(t, np.where(t < 2.0, 0.0, t - 2.0), start=2.0, end=2.1)
+    assert grow.recovery_time is None
+
+
+def test_window_must_hold_samples():
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(ConfigError, match="fewer than 2 samples"):
+        disturbance_response(t, np.zeros(11), start=5.0, end=5.1)
+
+
+def test_simulation_metrics_keep_the_push_out_of_the_step():
+    from twipkit.control.state_feedback import StateFeedbackController, lqr
+    from twipkit.model import load_model
+    from twipkit.sim.disturbances import force_pulse
+    from twipkit.sim.engine import simulate
+    from twipkit.sim.output import simulation_metrics
+
+    model = load_model("muhammad2013")
+    design = lqr(model.linearize(), q={"x": 1, "v": 1, "psi": 1, "psi_dot": 1, "phi": 100,
+                                       "phi_dot": 1}, r=1.0, dt=0.005)
+    x0 = np.zeros(6)
+    x0[4] = 0.1
+    res = simulate(model, StateFeedbackController(design, dt=0.005), duration=12.0, x0=x0,
+                   disturbances=(force_pulse(start=3.0, duration=0.1, force=40.0, on="body"),))
+    m = simulation_metrics(res)
+    # the tilt step from 0.1 rad is measured up to the push, not through it
+    assert m["step_window_end"] < 3.0
+    assert m["steps"]["phi"]["initial"] == pytest.approx(0.1)
+    (push,) = m["disturbances"]
+    assert push["kind"] == "pulse" and push["start"] == 3.0
+    phi = push["signals"]["phi"]
+    assert phi["peak_deviation"] > 0.01 and phi["recovery_time"] is not None
+    assert phi["command_energy"] > 0
