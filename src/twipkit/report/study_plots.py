@@ -63,7 +63,19 @@ def panels_figure(path: Path, *, title: str, panels: Sequence[dict[str, Any]],
             ax.axhline(panel["hline"], color="grey", linestyle="--", linewidth=0.8)
         _paper_marks(ax, panel)
         if panel.get("yscale") == "symlog":
-            ax.set_yscale("symlog", linthresh=panel.get("linthresh", 1.0))
+            from matplotlib.ticker import FixedLocator, NullLocator
+
+            linthresh = panel.get("linthresh", 1.0)
+            ax.set_yscale("symlog", linthresh=linthresh)
+            top = max((float(np.nanmax(np.abs(np.asarray(line[1], float))))
+                       for line in panel["lines"] if len(line[1])), default=linthresh)
+            decades = max(1.0, np.log10(max(top, linthresh) / linthresh))
+            # at most ~4 labelled decades each side (a tick every `step` decades, none
+            # inside the linear band but 0, where labels would collide)
+            step = int(np.ceil(decades / 4.0))
+            mags = [linthresh * 10.0 ** (step * k) for k in range(1, int(decades // step) + 2)]
+            ax.yaxis.set_major_locator(FixedLocator([-m for m in mags[::-1]] + [0.0] + mags))
+            ax.yaxis.set_minor_locator(NullLocator())
         elif panel.get("yscale"):
             ax.set_yscale(panel["yscale"])
         if panel.get("ylim") is not None:

@@ -1170,7 +1170,9 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
         "a 'coast' (sign-magnitude, fast decay) drive conducts only during the on-time and "
         "brakes far less at small duties -- results.json sensitivity_balances has both the "
         "speed-loop and the tilt-loop-only controllers with it.",
-        "Sensitivity of 'balances?' (results.json sensitivity_balances): verdicts change for "
+        "Sensitivity of 'balances?' to the robot's assumed values, kd readings, a 200 Hz loop "
+        "and a coast-decay bridge (results.json sensitivity_balances; one run each, so "
+        "indicative, not verdicts): the outcome differs from the nominal Monte Carlo for "
         + (", ".join(varying) if varying else "none of the variants") + ".",
     ]
 

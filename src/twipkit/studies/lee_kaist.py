@@ -1140,6 +1140,8 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
                        label="with 125 Hz tilt + 7 Hz gyro")
         ax.axvline(0.0, color="grey", linewidth=0.8)
         ax.set_xlim(*xlim)
+        if which == 1:
+            ax.set_ylim(-5, 5)                  # the yaw poles are real
         ax.set_xlabel("real (rad/s)")
         ax.set_ylabel("imaginary (rad/s)")
         ax.set_title(title)
