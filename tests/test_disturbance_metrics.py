@@ -46,7 +46,7 @@ def test_simulation_metrics_keep_the_push_out_of_the_step():
     from twipkit.model import load_model
     from twipkit.sim.disturbances import force_pulse
     from twipkit.sim.engine import simulate
-    from twipkit.sim.output import simulation_metrics
+    from twipkit.analysis.metrics import simulation_metrics
 
     model = load_model("muhammad2013")
     design = lqr(model.linearize(), q={"x": 1, "v": 1, "psi": 1, "psi_dot": 1, "phi": 100,

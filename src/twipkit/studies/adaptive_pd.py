@@ -31,8 +31,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
+from twipkit.analysis.sampled import pid_loop_radius
 from twipkit.control.base import Controller, check_step_arrays
 from twipkit.control.pid import (
     ControllerUnits,
@@ -49,6 +49,7 @@ from twipkit.estimation.complementary import (
     tilt_from_accelerometer,
 )
 from twipkit.model import load_model
+from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
 from twipkit.params import RobotParams, load_params
 from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
@@ -159,14 +160,6 @@ def robot_params(**changes: float) -> RobotParams:
     return dataclasses.replace(base, **body) if body else base
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    n, m = A.shape[0], B.shape[1]
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = expm(M * dt)
-    return E[:n, :n], E[:n, n:]
-
-
 def torque_source_params(params: RobotParams | None = None) -> RobotParams:
     """The robot driven by current-controlled (torque-source) H-bridges.
 
@@ -196,6 +189,17 @@ def command_per_count(drive: str) -> float:
     return BATTERY / 255.0 if drive == "voltage" else stall_torque() / 255.0
 
 
+def controller_units(drive: str) -> ControllerUnits:
+    """The firmware's units: degrees in, 8-bit counts out -- PWM duty on the 12 V battery
+    (``"voltage"``) or a current command whose full scale is the stall torque
+    (``"current"``)."""
+    if drive == "voltage":
+        return ControllerUnits.arduino_pwm(battery_voltage=BATTERY)
+    return ControllerUnits(name="arduino_current", angle_per_rad=DEG,
+                           command_per_output=command_per_count("current"),
+                           output_limit=255.0, angle_unit="deg", output_unit="counts")
+
+
 def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float, *,
                 drive: str = "voltage", derivative: str = "difference") -> float:
     """Spectral radius of the sampled, linearised balance + speed loop (ideal sensing).
@@ -210,28 +214,10 @@ def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float, *,
     key = (tuple(model.param_vector()), model.input_unit, dt)
     if key not in _PLANTS:
         lin = model.linearize()
-        Ad, Bd = _zoh(lin.A, lin.B, dt)
-        _PLANTS[key] = (Ad, Bd.sum(axis=1))
-    Ad, b = _PLANTS[key]
-    c = command_per_count(drive)
-    n = 9                                   # x(6), e(k-1), unused, e_i
-    e = np.zeros(n)
-    e[_V], e[_PHI] = -speed_gain * DEG, -DEG            # e = -k_s v - phi, in degrees
-    previous, integral = np.zeros(n), np.zeros(n)
-    previous[6], integral[8] = 1.0, 1.0
-    if derivative == "rate":                 # e_d = phi_dot_ref - phi_dot = -phi_dot, deg/s
-        e_d = np.zeros(n)
-        e_d[_PD] = -DEG
-    else:
-        e_d = (e - previous) / dt
-    u = gains.kp * e + gains.kd * e_d + gains.ki * (integral + dt * e)
-    M = np.zeros((n, n))
-    M[:6, :6] = Ad
-    M[:6] += np.outer(b, -c * u)
-    M[6], M[8] = e, integral + dt * e
-    ev = np.linalg.eigvals(M)
-    ev = ev[np.abs(ev - 1.0) > 1e-9]
-    return float(np.max(np.abs(ev)))
+        _PLANTS[key] = discretize_zoh(lin.A, lin.B, dt)
+    Ad, Bd = _PLANTS[key]
+    return pid_loop_radius(Ad, Bd, gains, speed_gain=speed_gain, dt=dt,
+                           units=controller_units(drive), derivative=derivative)
 
 
 def choose_speed_gain(model: Any, gains: PIDGains, dt: float, *, drive: str = "voltage",
@@ -271,13 +257,8 @@ def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
                                            derivative=derivative)
     loop = (SpeedLoop(kp=speed_gain, error_limit=error_limit, tilt_limit=TILT_LIMIT)
             if speed_loop else None)
-    if drive == "voltage":
-        units = ControllerUnits.arduino_pwm(battery_voltage=BATTERY)
-    else:
-        units = ControllerUnits(name="arduino_current", angle_per_rad=DEG,
-                                command_per_output=command_per_count("current"),
-                                output_limit=255.0, angle_unit="deg", output_unit="counts")
-    ctrl = PIDBalanceController(dt=dt, balance=balance, units=units, speed_loop=loop,
+    ctrl = PIDBalanceController(dt=dt, balance=balance, units=controller_units(drive),
+                                speed_loop=loop,
                                 indexing="immediate", derivative=derivative)
     return ctrl, {"speed_gain": speed_gain if speed_loop else None, "linear_radius": radius,
                   "kd_scale_s": scale}
