@@ -42,11 +42,11 @@ def test_window_must_hold_samples():
 
 
 def test_simulation_metrics_keep_the_push_out_of_the_step():
+    from twipkit.analysis.metrics import simulation_metrics
     from twipkit.control.state_feedback import StateFeedbackController, lqr
     from twipkit.model import load_model
     from twipkit.sim.disturbances import force_pulse
     from twipkit.sim.engine import simulate
-    from twipkit.analysis.metrics import simulation_metrics
 
     model = load_model("muhammad2013")
     design = lqr(model.linearize(), q={"x": 1, "v": 1, "psi": 1, "psi_dot": 1, "phi": 100,

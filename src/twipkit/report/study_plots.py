@@ -13,7 +13,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["PAPER_COLOR", "bar_figure", "metric_panels_figure", "panels_figure"]
+__all__ = ["PAPER_COLOR", "bar_figure", "metric_panels_figure", "panels_figure",
+           "rate_grid_figure"]
 
 
 PAPER_COLOR = "#b3261e"   # the paper's values: one colour, dashed/dotted, always labelled
@@ -164,5 +165,28 @@ def metric_panels_figure(path: Path, *, title: str, metrics: Sequence[dict[str, 
     fig.legend([Patch(color=c) for c in colors], list(groups), loc="lower center",
                ncol=min(len(groups), 4), fontsize=8)
     fig.tight_layout(rect=(0, 0.07 + 0.03 * (len(groups) > 4), 1, 0.95))
+    fig.savefig(path)
+    return path
+
+
+def rate_grid_figure(path: Path, *, counts: Sequence[Sequence[Sequence[int]]],
+                     marks: Sequence[Sequence[str]], rows: Sequence[str],
+                     columns: Sequence[str], title: str, label: str) -> Path:
+    """A grid of Monte Carlo rates: cell (r, c) coloured by ``k / n`` of ``counts[r][c] =
+    (k, n)``, written "k/n" with ``marks[r][c]`` (e.g. a verdict symbol) beside it."""
+    rates = np.array([[k / n if n else np.nan for k, n in row] for row in counts])
+    fig = Figure(figsize=(11.0, 1.0 + 0.9 * len(rows) + 1.0), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    im = ax.imshow(rates, vmin=0, vmax=1, cmap="viridis", aspect="auto")
+    for r, row in enumerate(counts):
+        for c, (k, n) in enumerate(row):
+            ax.text(c, r, f"{k}/{n} {marks[r][c]}", ha="center", va="center", fontsize=10,
+                    color="white" if rates[r, c] < 0.6 else "black")
+    ax.set_xticks(range(len(columns)), list(columns), fontsize=7.5)
+    ax.set_yticks(range(len(rows)), list(rows), fontsize=7.5)
+    ax.set_title(title, fontsize=10)
+    fig.colorbar(im, ax=ax, label=label, fraction=0.03)
+    fig.tight_layout()
     fig.savefig(path)
     return path

@@ -1161,41 +1161,27 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
 # ------------------------------------------------------------------------------ figures
 def _hardware_figure(path: Path, data: dict) -> None:
     """The answer at a glance: balance rate per hardware (rows) and controller (columns),
-    each cell "k/n" with a tick where it agrees with the paper's Table 1."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    each cell "k/n" with a mark where it agrees with the paper's Table 1 or not."""
+    import textwrap
+
+    from twipkit.report.study_plots import rate_grid_figure
 
     hw = data["hardware"]
     kinds = [k for _, k in pub.TABLE1_CONTROLLERS]
     labels = [lab for lab, _ in pub.TABLE1_CONTROLLERS]
-    rates = np.array([[hw[h]["balanced"][k][0] / hw[h]["balanced"][k][1] for k in kinds]
-                      for h in hw])
-    fig = Figure(figsize=(11.0, 4.6), dpi=100)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    im = ax.imshow(rates, vmin=0, vmax=1, cmap="viridis", aspect="auto")
-    for r, h in enumerate(hw):
-        for c, k in enumerate(kinds):
-            n_ok, n = hw[h]["balanced"][k]
-            verdict = hw[h]["verdicts"].get(f"{labels[c]}: balances", "")
-            mark = {"reproduced": "\u2713", "not reproduced": "\u2717",
-                    "differs": "\u2248"}.get(verdict, "\u2205")
-            ax.text(c, r, f"{n_ok}/{n} {mark}", ha="center", va="center", fontsize=10,
-                    color="white" if rates[r, c] < 0.6 else "black")
-    import textwrap
-
-    ax.set_xticks(range(len(kinds)),
-                  [textwrap.fill(lab, 16) + "\npaper: "
-                   + ("balances" if pub.TABLE1[k][0] else "falls")
-                   for lab, k in zip(labels, kinds)], fontsize=7.5)
-    ax.set_yticks(range(len(hw)), [f"{h}\n({hw[h]['as_published']} of {hw[h]['entries']} "
-                                   "Table 1 entries as published)" for h in hw], fontsize=7.5)
-    ax.set_title(f"Runs that balance from 3 deg, of {MC_SEEDS} noise seeds "
-                 "(\u2713 agrees with the paper, \u2717 contradicts it, \u2248 sometimes)",
-                 fontsize=10)
-    fig.colorbar(im, ax=ax, label="fraction balanced", fraction=0.03)
-    fig.tight_layout()
-    fig.savefig(path)
+    marks = {"reproduced": "\u2713", "not reproduced": "\u2717", "differs": "\u2248"}
+    rate_grid_figure(
+        path, counts=[[hw[h]["balanced"][k] for k in kinds] for h in hw],
+        marks=[[marks.get(hw[h]["verdicts"].get(f"{lab}: balances", ""), "\u2205")
+                for lab in labels] for h in hw],
+        columns=[textwrap.fill(lab, 16) + "\npaper: "
+                 + ("balances" if pub.TABLE1[k][0] else "falls")
+                 for lab, k in zip(labels, kinds)],
+        rows=[f"{h}\n({hw[h]['as_published']} of {hw[h]['entries']} Table 1 entries as "
+              "published)" for h in hw],
+        title=f"Runs that balance from 3 deg, of {MC_SEEDS} noise seeds (\u2713 agrees with "
+              "the paper, \u2717 contradicts it, \u2248 sometimes)",
+        label="fraction balanced")
 
 
 def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
