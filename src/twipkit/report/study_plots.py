@@ -72,9 +72,11 @@ def panels_figure(path: Path, *, title: str, panels: Sequence[dict[str, Any]],
                        for line in panel["lines"] if len(line[1])), default=linthresh)
             decades = max(1.0, np.log10(max(top, linthresh) / linthresh))
             # at most ~4 labelled decades each side (a tick every `step` decades, none
-            # inside the linear band but 0, where labels would collide)
+            # inside the linear band but 0 and its edges, where labels would collide)
             step = int(np.ceil(decades / 4.0))
-            mags = [linthresh * 10.0 ** (step * k) for k in range(1, int(decades // step) + 2)]
+            first = 0 if decades < 3 else 1       # few decades: label the band edges too
+            mags = [linthresh * 10.0 ** (step * k)
+                    for k in range(first, int(decades // step) + 2)]
             ax.yaxis.set_major_locator(FixedLocator([-m for m in mags[::-1]] + [0.0] + mags))
             ax.yaxis.set_minor_locator(NullLocator())
         elif panel.get("yscale"):

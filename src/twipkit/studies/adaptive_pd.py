@@ -856,7 +856,14 @@ def _findings(claims: list[Claim], data: dict, kinds: Sequence[str]) -> list[str
         ("Table 1 comes true on: " + "; ".join(holds) + "." if holds else
          f"No hardware variant makes all of Table 1 come true; the closest is '{best}' "
          f"({hw[best]['as_published']} of {hw[best]['entries']} entries, balance column "
-         f"{hw[best]['balance_as_published']} of {len(kinds)}).") + " Table below.",
+         f"{hw[best]['balance_as_published']} of {len(kinds)}); there, not as published: "
+         + ", ".join(f"{c} ({v})" for c, v in hw[best]["verdicts"].items()
+                     if v != "reproduced" and c.endswith((": balances", ": overshoot",
+                                                          ": resists a push")))
+         + ". On the PWM voltage drive: "
+         + "; ".join(f"{h.split(', ', 1)[1]}: {hw[h]['as_published']} of {hw[h]['entries']}"
+                     for h in hw if hw[h]["drive"] == "voltage") + ".")
+        + " Table below.",
         "The complementary filter behaves as the paper says: from a = 0.90 to 0.75 the lag "
         f"behind the accelerometer shrinks ({f['0.9']['lag_vs_accel_ms']:.0f} to "
         f"{f['0.75']['lag_vs_accel_ms']:.0f} ms) and the error above 5 Hz grows "
