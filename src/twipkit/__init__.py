@@ -24,8 +24,14 @@ Inputs: ``left``, ``right`` wheel torques (N m) or, with a motor model, motor vo
 Disturbances: ``f_body``, ``f_left``, ``f_right`` (N, horizontal, along the heading).
 
 >>> import twipkit as tk
->>> tk.load_model("muhammad2013").input_unit
+>>> model = tk.load_model("muhammad2013")
+>>> model.input_unit
 'N m'
+>>> ctrl = tk.build_controller(model, {"kind": "lqr", "q": {"phi": 100, "x": 1, "psi": 1}},
+...                            dt=5e-3)
+>>> result = tk.simulate(model, ctrl, duration=1.0, x0=[0, 0, 0, 0, 0.1, 0])
+>>> result.status, bool(abs(result.states[0, -1, 4]) < 0.1)   # balanced: tilt back near 0
+(('ok',), True)
 """
 
 from __future__ import annotations
@@ -93,6 +99,8 @@ _LAZY: dict[str, str] = {
     "step_metrics": "twipkit.analysis.metrics",
     "StepMetrics": "twipkit.analysis.metrics",
     "simulation_metrics": "twipkit.analysis.metrics",
+    # output
+    "write_simulation": "twipkit.report.simulation",
 }
 
 __all__ = [
@@ -155,6 +163,7 @@ __all__ = [
     "simulate",
     "simulation_metrics",
     "step_metrics",
+    "write_simulation",
 ]
 
 
@@ -212,6 +221,7 @@ if TYPE_CHECKING:
     from twipkit.model.linear import LinearModel, discretize_zoh
     from twipkit.model.plant import Plant
     from twipkit.params import MotorParams, RobotParams, list_presets, load_params, load_robot
+    from twipkit.report.simulation import write_simulation
     from twipkit.sim.engine import simulate
     from twipkit.sim.result import SimResult
     from twipkit.sim.scenario import Scenario, load_scenario, run_scenario
