@@ -103,8 +103,13 @@ def _is_type_checking(test: ast.expr) -> bool:
 def _imports(module: str) -> set[str]:
     """twipkit modules (as in MODULES) that ``module`` imports."""
     path = MODULES[module]
-    tree = ast.parse(path.read_text(), filename=str(path))
-    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    return _imports_in(path.read_text(), module, is_package=path.name == "__init__.py")
+
+
+def _imports_in(source: str, module: str, *, is_package: bool = False) -> set[str]:
+    """twipkit modules (as in MODULES) that ``source``, the text of ``module``, imports."""
+    tree = ast.parse(source)
+    package = module if is_package else module.rpartition(".")[0]
     found: set[str] = set()
 
     def resolve(name: str) -> str | None:
@@ -166,6 +171,30 @@ def test_the_graph_sees_the_package():
     assert "twipkit.model.dynamics" in GRAPH["twipkit.cli"] or any(
         "twipkit.model" in m for m in GRAPH["twipkit.cli"])
     assert GRAPH["twipkit.model.dynamics"] and all(m in MODULES for g in GRAPH.values() for m in g)
+
+
+def test_the_parser_sees_every_kind_of_import():
+    # what the checks rely on: deferred, relative and from-package imports count; imports
+    # under TYPE_CHECKING and of other packages do not
+    source = """
+import numpy
+from typing import TYPE_CHECKING
+import twipkit.model.dynamics
+from twipkit.sim import engine
+from .result import SimResult
+from .. import names
+
+def later():
+    from twipkit.report.plots import save_simulation_plots
+
+if TYPE_CHECKING:
+    from twipkit.analysis.metrics import StepMetrics
+"""
+    found = _imports_in(source, "twipkit.sim.output")
+    assert found == {"twipkit.model.dynamics", "twipkit.sim.engine", "twipkit.sim.result",
+                     "twipkit.names", "twipkit.report.plots"}
+    # ... and the rules flag such an import: sim importing report points up
+    assert _layer("twipkit.report.plots") > _layer("twipkit.sim.output")
 
 
 def test_every_module_has_a_layer():
