@@ -79,6 +79,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from twipkit.control.base import Controller, check_step_arrays, row_product
 from twipkit.control.state_feedback import (
@@ -212,7 +213,7 @@ class CoprimeFactorization:
             raise DesignError(f"factor name must be one of {list(_FACTOR_NAMES)}; got {name!r}")
         return table[name]
 
-    def evaluate(self, name: str, points: Any) -> np.ndarray:
+    def evaluate(self, name: str, points: ArrayLike) -> np.ndarray:
         """A factor's frequency response at complex points (s, or z for a discrete design);
         shape (len(points), rows, cols)."""
         return _freqresp(*self.realization(name), points)
@@ -334,7 +335,7 @@ class QParameter:
         """Poles of Q (s- or z-plane)."""
         return np.linalg.eigvals(self.A) if self.A.size else np.zeros(0, dtype=complex)
 
-    def evaluate(self, points: Any) -> np.ndarray:
+    def evaluate(self, points: ArrayLike) -> np.ndarray:
         """Frequency response at complex points, shape (len(points), m, p)."""
         return _freqresp(self.A, self.B, self.C, self.D, points)
 
@@ -502,7 +503,7 @@ class QParamDesign:
     closed_loop_poles: np.ndarray
     optimization: QOptimization | None = field(default=None)
 
-    def controller_response(self, points: Any) -> np.ndarray:
+    def controller_response(self, points: ArrayLike) -> np.ndarray:
         """``K`` (``u_c = -K e``) at complex points, shape (len(points), 1, p)."""
         return -_freqresp(self.Ak, self.Bk, self.Ck, self.Dk, points)
 
@@ -527,7 +528,7 @@ class QParamDesign:
                                         np.zeros(nk)])[:, None]
         return out
 
-    def h11(self, points: Any) -> np.ndarray:
+    def h11(self, points: ArrayLike) -> np.ndarray:
         """Reference -> position at complex points, shape (len(points),)."""
         lp = self.loop()
         return _freqresp(lp["Acl"], lp["Br"], lp["Cx"], np.zeros((1, 1)), points)[:, 0, 0]

@@ -20,6 +20,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from twipkit.errors import ConfigError
 from twipkit.names import N_INPUTS
@@ -90,7 +91,7 @@ def check_measurements(measurements: Mapping[str, Any], required: Iterable[str],
     return out
 
 
-def check_command(command: Any, batch: int) -> np.ndarray:
+def check_command(command: ArrayLike | None, batch: int) -> np.ndarray:
     """Validate a (batch, 2) command; None means zeros."""
     if command is None:
         return np.zeros((batch, N_INPUTS))

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from twipkit.errors import ConfigError
 from twipkit.names import N_DISTURBANCES
@@ -196,8 +197,9 @@ def total_force(disturbances: Sequence[ForceDisturbance], t: float, batch: int
     return out
 
 
-def varied_params(base: np.ndarray, *, mass_scale: Any = 1.0, inertia_scale: Any = 1.0,
-                  slope: Any = None, batch: int | None = None) -> np.ndarray:
+def varied_params(base: np.ndarray, *, mass_scale: ArrayLike = 1.0,
+                  inertia_scale: ArrayLike = 1.0, slope: ArrayLike | None = None,
+                  batch: int | None = None) -> np.ndarray:
     """Per-robot parameter rows with the body's mass / inertias scaled and the slope set.
 
     Muhammad et al. (2013)'s robustness test doubles the body's mass and inertia (``mass_scale=2,
