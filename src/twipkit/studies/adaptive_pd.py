@@ -50,6 +50,7 @@ from twipkit.estimation.complementary import (
 )
 from twipkit.model import load_model
 from twipkit.model.linear import discretize_zoh
+from twipkit.model.plant import Plant
 from twipkit.names import STATE_INDEX
 from twipkit.params import RobotParams, load_params
 from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
@@ -200,7 +201,7 @@ def controller_units(drive: str) -> ControllerUnits:
                            output_limit=255.0, angle_unit="deg", output_unit="counts")
 
 
-def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float, *,
+def loop_radius(model: Plant, gains: PIDGains, speed_gain: float, dt: float, *,
                 drive: str = "voltage", derivative: str = "difference") -> float:
     """Spectral radius of the sampled, linearised balance + speed loop (ideal sensing).
 
@@ -220,7 +221,7 @@ def loop_radius(model: Any, gains: PIDGains, speed_gain: float, dt: float, *,
                            units=controller_units(drive), derivative=derivative)
 
 
-def choose_speed_gain(model: Any, gains: PIDGains, dt: float, *, drive: str = "voltage",
+def choose_speed_gain(model: Plant, gains: PIDGains, dt: float, *, drive: str = "voltage",
                       derivative: str = "difference") -> tuple[float, float]:
     """The speed-loop gain (rad per m/s) with the smallest :func:`loop_radius`; and that radius.
 
@@ -241,7 +242,7 @@ _SPEED_GAINS: dict[tuple, tuple[float, float]] = {}
 _PLANTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def controller_for(kind: str, model: Any, dt: float, *, reading: str = READING,
+def controller_for(kind: str, model: Plant, dt: float, *, reading: str = READING,
                    error_limit: float = ERROR_LIMIT, speed_loop: bool = True,
                    drive: str = "voltage", derivative: str = "difference"
                    ) -> tuple[PIDBalanceController, dict]:
