@@ -108,7 +108,7 @@ def _verdict_cell(c: Claim) -> str:
 
 
 def _row(c: Claim, *, with_source: bool = True) -> str:
-    cells = [f"<td>{_e(c.claim)}</td>", f"<td>{_e(value_text(c.paper, c.unit))}</td>",
+    cells = [f"<td>{_e(c.claim)}</td>", f"<td>{_e(value_text(c.paper, c.unit, c.paper))}</td>",
              f"<td>{_e(value_text(c.ours, c.unit, c.paper))}</td>", _verdict_cell(c),
              f"<td>{_e(c.reason)}</td>"]
     if with_source:
@@ -145,12 +145,12 @@ def claims_markdown(claims: list[Claim]) -> str:
     for c in claims:
         verdict = f"{SYMBOLS[c.verdict]} {c.verdict}" + (f" ({c.difference})"
                                                          if c.difference else "")
-        lines.append(f"| {c.claim} | {value_text(c.paper, c.unit)} | "
+        lines.append(f"| {c.claim} | {value_text(c.paper, c.unit, c.paper)} | "
                      f"{value_text(c.ours, c.unit, c.paper)} | {verdict} | {c.reason} |")
         for e in c.entries:
             ev = f"{SYMBOLS[e.verdict]} {e.verdict}" + (f" ({e.difference})"
                                                         if e.difference else "")
-            lines.append(f"| &nbsp;&nbsp;&rarr; {e.claim} | {value_text(e.paper, e.unit)} | "
+            lines.append(f"| &nbsp;&nbsp;&rarr; {e.claim} | {value_text(e.paper, e.unit, e.paper)} | "
                          f"{value_text(e.ours, e.unit, e.paper)} | {ev} | {e.reason} |")
     return "\n".join(lines)
 
