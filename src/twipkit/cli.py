@@ -510,6 +510,17 @@ def roa_command(
                              monte_carlo=False, roa=True)
     _print_sweep(summary, out)
 
+# ----------------------------------------------------------------------------- export
+def _register_export() -> None:
+    from twipkit.commands import export as cmds
+
+    cmds.export_app.command("firmware")(_cli_errors(cmds.firmware_command))
+    app.add_typer(cmds.export_app, name="export")
+
+
+_register_export()
+
+
 def main() -> None:
     """Console-script entry point."""
     app()

@@ -718,8 +718,8 @@ def _factory() -> Any:
     return factory
 
 
-def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None
-                 ) -> SimResult:
+def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None, *,
+                 laws: Callable[[Any, Any, Any], tuple[Any, Any]] | None = None) -> SimResult:
     """Build everything a scenario names and simulate it.
 
     The controller comes from ``twipkit.control.factory.build_controller(model,
@@ -734,6 +734,9 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
         From :func:`load_scenario`.
     progress : callable ``(ticks_done, ticks_total) -> None``, optional
         Progress callback (see :func:`twipkit.sim.engine.simulate`).
+    laws : callable ``(model, controller, estimator) -> (controller, estimator)``, optional
+        Replaces the built controller and estimator (an exported firmware library in the
+        loop: :func:`twipkit.export.sil.run_with_firmware`).
     """
     from twipkit.sim.engine import simulate
 
@@ -759,6 +762,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
         except (ConfigError, DesignError, ParameterError) as exc:
             raise type(exc)(f"{scenario.source}: [estimator] kind = {est_config['kind']!r}: "
                             f"{exc}") from None
+    if laws is not None:
+        controller, estimator = laws(model, controller, estimator)
     params = build_plant_params(scenario, model)
     return simulate(
         model, controller, duration=scenario.duration, x0=scenario.initial,

@@ -1,0 +1,1 @@
+"""Command-line commands kept in their own modules and registered in :mod:`twipkit.cli`."""
