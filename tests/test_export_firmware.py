@@ -236,3 +236,120 @@ def test_cli_exports_the_library(tmp_path):
     header = (out / "twip_controller.h").read_text()
     assert "#define TWIP_DT (0.005f)" in header         # 200 Hz, float
     assert "[0] accel_forward (m/s^2)" in header
+
+
+# ----------------------------------------------------------------------------- Arduino
+NEEDS_AVR = pytest.mark.skipif(
+    bool(missing_tools(["avr-gcc", "avr-g++", "avr-size"]))
+    or not Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino").is_dir(),
+    reason="the sketch build needs gcc-avr, avr-libc and the Arduino AVR core "
+           "(apt-get install gcc-avr avr-libc arduino-core-avr)")
+NEEDS_SIMAVR = pytest.mark.skipif(
+    bool(missing_tools(["avr-gcc", "avr-size", "simavr"])),
+    reason="processor-in-the-loop runs need gcc-avr, avr-libc and simavr "
+           "(apt-get install gcc-avr avr-libc simavr)")
+
+
+def test_arduino_export_writes_sketch_readme_and_a_sidecar_the_log_reader_accepts(tmp_path):
+    from twipkit.identify.log import read_log
+
+    out = _export("arduino_pd", tmp_path, "float", target="arduino")
+    sketch = (out / "twip_firmware" / "twip_firmware.ino").read_text()
+    readme = (out / "README.md").read_text()
+    assert "static const float RAD_PER_COUNT = 0.006135923151542565f;" in sketch  # 2pi/1024
+    assert "TILT_CUTOFF" in sketch and "EEPROM.put" in sketch and "excite" in sketch
+    assert "D2 (INT0)" in readme and "Calibration" in readme
+    # the sketch's telemetry lines, as its loop prints them, read back as a robot log
+    header = ("t,u_left,u_right,enc_left,enc_right,gyro_pitch,gyro_yaw,accel_forward,"
+              "accel_up,battery,mode")
+    assert header in sketch
+    log = tmp_path / "run.csv"
+    log.write_text("# twip_firmware: arduino_pd at 100 Hz; send 'log on'\n" + header + "\n"
+                   "0.0,0.125,0.125,0,0,-12,3,410,8190,12.05,1\n"
+                   "10.0,-0.250,-0.250,2,-1,40,0,-105,8188,12.04,1\n")
+    (tmp_path / "run.toml").write_text((out / "telemetry.toml").read_text())
+    data = read_log(log)
+    assert data.command_unit == "voltage"
+    np.testing.assert_allclose(data.t, [0.0, 0.01])
+    # +/-2 g (the scenario's 19.62 m/s^2 range) over 16 bits; 1024 counts per revolution
+    assert data.readings["accel_up"][0] == pytest.approx(8190 * 2 * 9.80665 / 32768)
+    assert data.readings["wheel_left"][1] == pytest.approx(2 * 2 * math.pi / 1024)
+
+
+def test_cli_unexportable_to_the_arduino_is_one_line_exit_2(tmp_path):
+    """Ideal sensing (no estimator) needs the true state, which no sketch hardware gives."""
+    out = tmp_path / "fw"
+    proc = _twip("export", "firmware", str(EXAMPLES / "muhammad2013_conventional.toml"),
+                 "--out", str(out), "--target", "arduino", "--no-measure", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0
+    assert "muhammad2013_conventional.toml" in proc.stderr and "torque" in proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unexportable_controller_names_what_has_a_c_form():
+    from twipkit.control.base import Controller
+    from twipkit.errors import ConfigError
+    from twipkit.export.c_library import generate_library
+
+    class Mine(Controller):
+        kind = "mine"
+
+        def step(self, t, observation, reference):
+            return np.zeros((1, 2))
+
+    with pytest.raises(ConfigError, match=r"Mine \(kind 'mine'\) has no C form; exportable: "):
+        generate_library(controller=Mine(dt=0.01), estimator=None, precision="float",
+                         title="t", input_unit="N m")
+
+
+@NEEDS_AVR
+def test_sketch_compiles_against_the_arduino_core_and_fits(tmp_path):
+    from twipkit.export.arduino import build_sketch
+
+    out = _export("arduino_pd", tmp_path, "float", target="arduino")
+    size = build_sketch(out, tmp_path / "build")
+    assert 0 < size["flash"] <= 32 * 1024
+    assert 0 < size["ram"] <= 2 * 1024
+
+
+@NEEDS_SIMAVR
+def test_pil_matches_host_float32_and_measures_cycles(tmp_path):
+    """The ATmega328P build in simavr, on recorded readings: commands within 1e-5 of the
+    host float32 build (same IEEE single arithmetic; avr-libc's atan2f differs from glibc's
+    in the last bits), cycles measured per tick."""
+    from twipkit.export.firmware import build_laws
+    from twipkit.export.pil import recorded_sequence, run_pil
+    from twipkit.export.sil import load_exported
+
+    laws = build_laws(EXAMPLES / "arduino_pd.toml")
+    src = _export("arduino_pd", tmp_path, "float")
+    readings, refs = recorded_sequence(laws, 40)
+    pil = run_pil(src, readings, refs, tmp_path)
+    host = load_exported(src, tmp_path / "host")
+    host_u = np.array([host.step(readings[k:k + 1], refs[k:k + 1])[0] for k in range(40)])
+    assert _normalised(pil["commands"], host_u) <= 1e-5
+    assert np.all(pil["cycles"] > 1000)                 # a float PID + filter: thousands
+    assert np.max(pil["cycles"]) < 0.25 * 0.01 * 16e6    # within the 25 % budget at 100 Hz
+    assert pil["state_bytes"] > 0
+
+
+@NEEDS_GCC
+def test_simulate_controller_from_runs_the_exported_library(tmp_path):
+    fw, run_c, run_py = tmp_path / "fw", tmp_path / "c", tmp_path / "py"
+    scenario = str(EXAMPLES / "muhammad2013_lqr.toml")
+    assert _twip("export", "firmware", scenario, "--out", str(fw), "--precision", "double",
+                 "--no-measure", cwd=tmp_path).returncode == 0
+    for out, extra in ((run_c, ["--controller-from", str(fw)]), (run_py, [])):
+        proc = _twip("simulate", scenario, "--out", str(out), "--duration", "1.0",
+                     "--no-plots", *extra, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    c = json.loads((run_c / "metrics.json").read_text())["metrics"]
+    py = json.loads((run_py / "metrics.json").read_text())["metrics"]
+    assert c["status"] == py["status"] == "ok"
+    assert c["command_rms"] == pytest.approx(py["command_rms"], rel=1e-9)
+    # bad input: a folder that is no export
+    proc = _twip("simulate", scenario, "--out", str(tmp_path / "x"), "--controller-from",
+                 str(tmp_path), cwd=tmp_path)
+    assert proc.returncode == 2 and "--controller-from" in proc.stderr
+    assert not (tmp_path / "x").exists()

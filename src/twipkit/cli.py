@@ -361,6 +361,10 @@ def simulate_command(
     duration: float = typer.Option(None, "--duration", help="Override the scenario's "
                                    "duration, s."),
     plots: bool = typer.Option(True, "--plots/--no-plots", help="Write PNG plots."),
+    controller_from: Path = typer.Option(None, "--controller-from", help="A folder written "
+                                         "by `twip export firmware`: its C library (built "
+                                         "with the host gcc) runs as the controller and "
+                                         "estimator."),
 ) -> None:
     """Simulate a scenario and write its trajectory, metrics and plots.
 
@@ -375,9 +379,19 @@ def simulate_command(
             raise ConfigError(f"--duration: expected a positive number of seconds; got "
                               f"{duration}")
         spec = spec.with_duration(duration)
+    firmware = None
+    if controller_from is not None:
+        from twipkit.export.sil import load_exported
+
+        firmware = load_exported(controller_from)
     bar, update = _progress_bar(f"simulating {scenario.name}")
     with bar:
-        result = run_scenario(spec, progress=update)
+        if firmware is None:
+            result = run_scenario(spec, progress=update)
+        else:
+            from twipkit.export.sil import run_with_firmware
+
+            result, _ = run_with_firmware(spec, firmware, progress=update)
     metrics = simulation_metrics(result)
     write_simulation(result, metrics, out, plots=plots)
     status = ", ".join(sorted(set(result.status)))

@@ -24,8 +24,6 @@ __all__ = ["AVR_CLOCK_HZ", "HOST_FLAGS", "avr_size", "build_avr", "build_host_li
 HOST_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2",
               "-ffp-contract=off")
 """Host build flags: strict C99, and no fused multiply-add (the engine rounds each product)."""
-AVR_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-Os", "-mmcu=atmega328p",
-             "-DF_CPU=16000000UL")
 AVR_CLOCK_HZ = 16_000_000
 """The ATmega328P's clock on an Arduino UNO, Hz."""
 
@@ -60,13 +58,27 @@ def build_host_library(source_dir: Path, build_dir: Path) -> Path:
 
 
 def build_avr(sources: Sequence[Path], out: Path, *, include: Sequence[Path] = (),
-              extra: Sequence[str] = (), cxx: bool = False) -> Path:
-    """Compile and link an ATmega328P ELF with ``avr-gcc -Os`` (``avr-g++`` for C++)."""
+              extra: Sequence[str] = (), cxx: bool = False, strict: bool = True,
+              link_only: bool = False) -> Path:
+    """Compile (and link) for the ATmega328P with ``-Os`` (``avr-g++`` for C++).
+
+    ``strict``: ``-Wall -Wextra -Werror`` (and ``-std=c99`` for C); off for third-party
+    sources (the Arduino core). ``link_only``: link the given objects.
+    """
     tool = "avr-g++" if cxx else "avr-gcc"
-    flags = [f for f in AVR_FLAGS if not (cxx and f == "-std=c99")]
+    base = ["-Os", "-mmcu=atmega328p", "-DF_CPU=16000000UL"]
+    if link_only:
+        flags = base
+    elif strict:
+        flags = [*base, "-Wall", "-Wextra", "-Werror"] + ([] if cxx else ["-std=c99"])
+    else:
+        flags = base + ([] if cxx else ["-std=gnu11"])
+    extra = [e for e in extra if not (strict and e == "-Wno-error")]
     cmd = [tool, *flags, *[f"-I{p}" for p in include], *extra, "-o", str(out),
-           *[str(s) for s in sources], "-lm"]
-    _run(cmd, f"the AVR build ({tool})")
+           *[str(s) for s in sources]]
+    if "-c" not in extra:
+        cmd.append("-lm")
+    _run(cmd, f"the AVR build ({tool} {Path(sources[0]).name})")
     return out
 
 
