@@ -33,9 +33,9 @@ NEEDS_GCC = pytest.mark.skipif(bool(missing_tools(["gcc"])),
                                       "(apt-get install gcc)")
 
 # Every example scenario that has a controller (the sweeps are not scenarios).
-SCENARIOS = ["arduino_pd", "lee_kaist_lqr", "muhammad2013_conventional", "muhammad2013_lqr",
-             "muhammad2013_pid", "muhammad2013_pole_placement", "muhammad2013_qparam",
-             "muhammad2013_scheduled"]
+SCENARIOS = ["arduino_lqr", "arduino_pd", "lee_kaist_lqr", "muhammad2013_conventional",
+             "muhammad2013_lqr", "muhammad2013_pid", "muhammad2013_pole_placement",
+             "muhammad2013_qparam", "muhammad2013_scheduled"]
 # Test runs are shortened to keep the suite fast; benchmarks/firmware.py runs them whole.
 DURATION = 1.5
 

@@ -203,8 +203,12 @@ def measure_budget(laws: Any, folder: Path, *, ticks: int = 200) -> dict[str, An
     agreement = float(np.max(np.abs(pil["commands"] - host_u)) / scale)
     period = dt * AVR_CLOCK_HZ
     worst = int(np.max(pil["cycles"]))
-    size = sketch if sketch is not None else pil["library_size"]
-    what = "sketch with drivers" if sketch is not None else "library alone"
+    if sketch is not None:
+        size, what = sketch, "sketch with drivers and the Arduino core"
+    else:   # the library's own sections plus one twip_state (the caller's memory)
+        size = {"flash": pil["library_size"]["flash"],
+                "ram": pil["library_size"]["ram"] + (pil["state_bytes"] or 0)}
+        what = "library and its twip_state"
     out = {
         "ticks": int(readings.shape[0]),
         "cycles_max": worst,
