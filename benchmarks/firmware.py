@@ -27,11 +27,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from twipkit.analysis.metrics import simulation_metrics  # noqa: E402
 from twipkit.errors import ConfigError  # noqa: E402
-from twipkit.export.firmware import build_laws, export_firmware  # noqa: E402
+from twipkit.export.firmware import build_laws, export_firmware, library_for  # noqa: E402
 from twipkit.export.pil import measure_budget  # noqa: E402
 from twipkit.export.sil import load_exported, run_with_firmware  # noqa: E402
-from twipkit.sim.output import simulation_metrics  # noqa: E402
 from twipkit.sim.scenario import load_scenario, run_scenario  # noqa: E402
 
 SCENARIOS = ["arduino_pd", "arduino_lqr", "lee_kaist_lqr", "muhammad2013_conventional",
@@ -87,7 +87,7 @@ def main() -> None:
                 out = work / f"{name}-float"
                 row["arduino"] = False
                 row["arduino_refused"] = str(exc).split(": ", 2)[-1]
-            budget = measure_budget(laws, out)
+            budget = measure_budget(laws, out, library_for(laws, "float"))
             budget.pop("lines", None)
             row["pil"] = budget
             rows.append(row)

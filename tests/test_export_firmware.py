@@ -124,8 +124,8 @@ def test_falls_and_saturation_keep_agreement(precision, tmp_path):
 @pytest.mark.parametrize("name", ["arduino_pd", "muhammad2013_lqr", "muhammad2013_pid"])
 def test_closed_loop_metrics_agree(name, tmp_path):
     """The C library driving the plant gives the metrics the Python laws give."""
+    from twipkit.analysis.metrics import simulation_metrics
     from twipkit.export.sil import load_exported, run_with_firmware
-    from twipkit.sim.output import simulation_metrics
     from twipkit.sim.scenario import load_scenario, run_scenario
 
     spec = load_scenario(EXAMPLES / f"{name}.toml").with_duration(3.0)

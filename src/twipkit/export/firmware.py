@@ -18,7 +18,6 @@ temporary sibling and moved into place.
 
 from __future__ import annotations
 
-import json
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -93,9 +92,7 @@ def library_for(laws: FirmwareLaws, precision: str) -> CLibrary:
 
 def write_library(lib: CLibrary, folder: Path) -> None:
     """Write ``twip_controller.h/.c/.json`` into ``folder`` (which must exist)."""
-    (folder / "twip_controller.h").write_text(lib.header)
-    (folder / "twip_controller.c").write_text(lib.source)
-    (folder / "twip_controller.json").write_text(json.dumps(lib.manifest, indent=2) + "\n")
+    lib.write(folder)
 
 
 def check_out_folder(out: Path) -> None:
@@ -170,5 +167,6 @@ def export_firmware(scenario: str | Path, out: str | Path, *, target: str = "c",
     if measure:
         from twipkit.export.pil import measure_budget
 
-        report["budget"] = measure_budget(laws, out)
+        float_lib = lib if precision == "float" else library_for(laws, "float")
+        report["budget"] = measure_budget(laws, out, float_lib)
     return report

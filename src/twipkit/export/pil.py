@@ -167,13 +167,14 @@ def run_pil(folder: Path, readings: np.ndarray, references: np.ndarray,
             "library_size": avr_size(obj)}
 
 
-def measure_budget(laws: Any, folder: Path, *, ticks: int = 200) -> dict[str, Any]:
+def measure_budget(laws: Any, folder: Path, float_library: Any, *,
+                   ticks: int = 200) -> dict[str, Any]:
     """PIL measurement of an export (module docstring), JSON-ready, with printable ``lines``.
 
-    The library in ``folder`` is rebuilt for the AVR in float precision whatever the export's
-    precision (avr-gcc's double is 32 bits).
+    ``float_library`` is the export's :class:`~twipkit.export.c_library.CLibrary` in float
+    precision (the AVR build is float whatever the export's precision: avr-gcc's double is
+    32 bits); ``folder`` is the export (its sketch is built when there is one).
     """
-    from twipkit.export.firmware import library_for, write_library
     from twipkit.export.sil import FirmwareLibrary
     from twipkit.export.toolchain import build_host_library
 
@@ -186,7 +187,7 @@ def measure_budget(laws: Any, folder: Path, *, ticks: int = 200) -> dict[str, An
         work = Path(tmp)
         src = work / "float"
         src.mkdir()
-        write_library(library_for(laws, "float"), src)
+        float_library.write(src)
         readings, references = recorded_sequence(laws, ticks)
         pil = run_pil(src, readings, references, work)
         host = FirmwareLibrary(build_host_library(src, work / "host"),
