@@ -255,7 +255,7 @@ def _estimator(b: _Builder, estimator: Any, readings: Sequence[str], dt: float) 
 def _observer(b: _Builder, est: Any, R: dict[str, str]) -> str:
     """The steady-state Kalman observer (LQG): predict with the held command, correct."""
     p = len(est.outputs)
-    Ad = b.array("TWIP_OBS_AD", est.Ad, "state units", "observer Ad = expm(A dt) (ZOH of the "
+    Ad = b.array("TWIP_OBS_AD", est.Ad, "state units", "observer Ad = e^(A dt) (ZOH of the "
                  "upright linear model)")
     Bd = b.array("TWIP_OBS_BD", est.Bd, "state unit per input unit", "observer Bd (ZOH)")
     C = b.array("TWIP_OBS_C", est.C, "1, m/rad", f"observer output matrix, outputs "
