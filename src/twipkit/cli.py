@@ -510,6 +510,11 @@ def roa_command(
                              monte_carlo=False, roa=True)
     _print_sweep(summary, out)
 
+from twipkit.commands import export as _export_commands  # noqa: E402
+
+_export_commands.register(app, _cli_errors, _out)
+
+
 def main() -> None:
     """Console-script entry point."""
     app()
