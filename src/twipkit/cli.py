@@ -361,6 +361,8 @@ def simulate_command(
     duration: float = typer.Option(None, "--duration", help="Override the scenario's "
                                    "duration, s."),
     plots: bool = typer.Option(True, "--plots/--no-plots", help="Write PNG plots."),
+    animate: bool = typer.Option(False, "--animate", help="Also write DIR/animation.gif "
+                                 "(a batch: every robot in the top view)."),
 ) -> None:
     """Simulate a scenario and write its trajectory, metrics and plots.
 
@@ -380,6 +382,10 @@ def simulate_command(
         result = run_scenario(spec, progress=update)
     metrics = simulation_metrics(result)
     write_simulation(result, metrics, out, plots=plots)
+    if animate:
+        from twipkit.report.animation import animate_scenario_run
+
+        animate_scenario_run(spec, result, out / "animation.gif")
     status = ", ".join(sorted(set(result.status)))
     _out.print(f"{spec.name}: {status}, {result.t[-1]:.3g} s simulated; wrote {out}/",
                markup=False)
@@ -510,9 +516,11 @@ def roa_command(
                              monte_carlo=False, roa=True)
     _print_sweep(summary, out)
 
+from twipkit.commands import animate as _animate_commands  # noqa: E402
 from twipkit.commands import export as _export_commands  # noqa: E402
 
 _export_commands.register(app, _cli_errors, _out)
+_animate_commands.register(app, _cli_errors, _out)
 
 
 def main() -> None:

@@ -42,6 +42,7 @@ from twipkit.errors import SimulationError
 from twipkit.names import N_INPUTS, N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.sim.actuators import Actuator, IdealActuator
 from twipkit.sim.disturbances import ForceDisturbance, total_force
+from twipkit.sim.reference import ReferenceLaw
 from twipkit.sim.result import SimResult
 from twipkit.sim.sensors import Sensor, SensorSuite, geometry_from_params
 
@@ -147,6 +148,14 @@ def _reference_fn(reference: Reference, batch: int) -> Callable[[float], np.ndar
     return lambda t: const
 
 
+def _check_reference(r: Any, batch: int) -> np.ndarray:
+    arr = np.asarray(r, dtype=float)
+    if arr.shape != (batch, N_STATES):
+        raise SimulationError(f"a reference law must return shape ({batch}, 6); got "
+                              f"{arr.shape}")
+    return arr
+
+
 def _suite(sensors: Any) -> SensorSuite | None:
     if sensors is None:
         return None
@@ -249,7 +258,11 @@ def _run(model: Any, controller: Controller, *, duration: float, x0: Any,
     batch = _batch_of(x0_arr, p_arr)
     x = _initial(x0_arr, batch)
     p = _params(model, p_arr, batch)
-    ref_fn = _reference_fn(reference, batch)
+    # a reference law (a path follower) is evaluated each tick from the state: see below
+    law = reference if isinstance(reference, ReferenceLaw) else None
+    ref_fn = _reference_fn(None if law is not None else reference, batch)
+    if law is not None:
+        law.reset(batch)
     suite = _suite(sensors)
     if estimator is not None and suite is None:
         raise SimulationError("an estimator needs sensors; give sensors=...")
@@ -305,7 +318,8 @@ def _run(model: Any, controller: Controller, *, duration: float, x0: Any,
                                          dtype=float)
             else:
                 observation = xk.copy()
-            ref = ref_fn(t)
+            ref = ref_fn(t) if law is None else _check_reference(
+                law(t, xk, y[:, N_STATES:]), batch)
             u_req = _check_command(controller.step(t, observation, ref), batch)
             if delay:
                 pending.append(u_req)
@@ -413,8 +427,10 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
         Simulated time, s; rounded up to whole ticks.
     x0 : array_like (6,) or (N, 6)
         Initial state, ``STATE_NAMES`` order, SI units (one row per robot, or shared).
-    reference : callable ``t -> (N, 6) or (6,)``, or array_like (6,) or (N, 6), optional
-        Desired state at each tick (zero by default).
+    reference : callable ``t -> (N, 6) or (6,)``, array_like (6,) or (N, 6), or ReferenceLaw
+        Desired state at each tick (zero by default). A
+        :class:`~twipkit.sim.reference.ReferenceLaw` (a path follower) is called each tick
+        with the true state and position (this numpy loop runs it).
     substeps : int, optional
         RK4 substeps per tick; default: the fewest giving a substep <= 1 ms.
     delay_ticks : int
@@ -468,7 +484,7 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
         n_sub = int(substeps)
     if backend not in ("auto", "python"):
         raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
-    if backend == "auto" and dt > 0:
+    if backend == "auto" and dt > 0 and not isinstance(reference, ReferenceLaw):
         from twipkit.sim import compiled
 
         if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,

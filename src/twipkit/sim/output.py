@@ -61,7 +61,8 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
         ``command_rms`` (input unit, over the robot's trajectory, both wheels), ``input_unit``
         and ``steps``: per signal in :data:`STEP_SIGNALS`,
         :func:`twipkit.analysis.metrics.step_metrics` as a dict, or ``{"skipped": reason}``
-        where the signal starts on its target (no step) or the run did not finish. Each
+        where the signal starts on its target (no step) or the run did not finish; with a
+        [course], ``course``: :func:`twipkit.analysis.course.course_metrics`. Each
         step's target is the reference at the last sample (a ramp's target is its final
         value, so its metrics read as tracking the end point).
     """
@@ -81,6 +82,14 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
         "command_rms": float(np.mean(np.atleast_1d(rms(t, u.T)))) if n > 1 else None,
         "steps": {},
     }
+    course = result.description.get("scenario", {}).get("course")
+    if course is not None:
+        from twipkit.analysis.course import course_metrics
+        from twipkit.sim.course import Course
+
+        spec = Course(course["waypoints"], course["speed"], loop=course["loop"],
+                      lookahead=course["lookahead"], reach_radius=course["reach_radius"])
+        out["course"] = course_metrics(spec, t, r.X[0, :n], r.Y[0, :n])
     for name in STEP_SIGNALS:
         y = r.states[0, :n, STATE_INDEX[name]]
         target = float(ref[STATE_INDEX[name]])

@@ -40,6 +40,10 @@ the key). Angles and angular rates are numbers in rad (rad/s) or strings with a 
                  impulse: impulse (N s, or one per robot)
     [variation]  the plant differs from the design robot: mass_scale, inertia_scale, slope
                  (one value or one per robot), robots (int: batch size)
+    [course]     a course to drive (twipkit.sim.course): waypoints ([[X, Y], ...], m, at
+                 least two), speed (m/s, one or one per leg); optional loop (bool),
+                 lookahead (m, pure pursuit's, default 0.5), reach_radius (m, default
+                 0.25). Replaces [reference]: a path follower makes the v and psi references
 
 Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
 
@@ -158,7 +162,8 @@ _VARIATION: _Schema = {"mass_scale": ("number_or_list", False),
                        "inertia_scale": ("number_or_list", False),
                        "slope": ("angle_or_list", False), "robots": ("int", False)}
 _TOP = ("scenario", "robot", "controller", "estimator", "sensors", "actuator", "initial",
-        "reference", "disturbance", "variation")
+        "reference", "disturbance", "variation", "course")
+_COURSE_KEYS = ("waypoints", "speed", "loop", "lookahead", "reach_radius")
 
 _ANGLE_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*"
                        r"(deg|deg/s|rad|rad/s)\s*$")
@@ -306,6 +311,7 @@ class Scenario:
     description: str = ""
     source: str = "<dict>"
     noise_seed: tuple[int, ...] | None = None
+    course: Any = None
 
     @property
     def dt(self) -> float:
@@ -330,6 +336,7 @@ class Scenario:
             "disturbances": list(self.disturbances), "variation": self.variation,
             "substeps": self.substeps, "delay_ticks": self.delay_ticks,
             "record_every": self.record_every, "fall_limit": self.fall_limit,
+            **({"course": self.course.to_dict()} if self.course is not None else {}),
         }
 
 
@@ -478,7 +485,13 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
         if isinstance(settings.get("seed"), list):
             _check_robot_count(len(settings["seed"]), robots, where, f"sensors.{name}.seed")
 
+    course = _course(data["course"], where) if "course" in data else None
+    if course is not None and "reference" in data:
+        raise ConfigError(f"{where}: [course] makes the references (a path follower); remove "
+                          f"[reference] or [course]")
+
     return Scenario(
+        course=course,
         name=sc["name"], duration=sc["duration"], seed=sc["seed"], robot=robot,
         controller=controller, estimator=estimator, sensors=sensors, actuator=actuator,
         initial=initial, reference=reference, reference_rate=reference_rate,
@@ -487,6 +500,26 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
         record_every=sc.get("record_every", 1),
         fall_limit=sc.get("fall_limit", math.radians(80.0)),
         description=sc.get("description", ""), source=where, noise_seed=noise_seed)
+
+
+def _course(data: Any, where: str) -> Any:
+    """The [course] table as a :class:`~twipkit.sim.course.Course` (validated there)."""
+    from twipkit.sim.course import Course
+
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: [course] must be a table; got {data!r}")
+    for key in data:
+        if key not in _COURSE_KEYS:
+            raise ConfigError(f"{where}: unknown key course.{key}; expected one of "
+                              f"{', '.join(_COURSE_KEYS)}")
+    for key in ("waypoints", "speed"):
+        if key not in data:
+            raise ConfigError(f"{where}: missing key course.{key}")
+    if "loop" in data and not isinstance(data["loop"], bool):
+        raise ConfigError(f"{where}: course.loop must be true or false; got {data['loop']!r}")
+    options = {k: data[k] for k in ("lookahead", "reach_radius") if k in data}
+    return Course(data["waypoints"], data["speed"], loop=data.get("loop", False),
+                  where=f"{where}: course", **options)
 
 
 def _batch(variation: Mapping[str, Any]) -> int | None:
@@ -760,9 +793,15 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
             raise type(exc)(f"{scenario.source}: [estimator] kind = {est_config['kind']!r}: "
                             f"{exc}") from None
     params = build_plant_params(scenario, model)
+    if scenario.course is not None:
+        from twipkit.sim.course import CourseFollower
+
+        reference: Any = CourseFollower(scenario.course)
+    else:
+        reference = reference_function(scenario)
     return simulate(
         model, controller, duration=scenario.duration, x0=scenario.initial,
-        reference=reference_function(scenario), substeps=scenario.substeps,
+        reference=reference, substeps=scenario.substeps,
         delay_ticks=scenario.delay_ticks, actuator=build_actuator(scenario, model),
         sensors=SensorSuite(list(sensors.values())) if sensors else None,
         estimator=estimator, disturbances=build_disturbances(scenario, model),

@@ -1,0 +1,34 @@
+"""``twip animate RUN_DIR --out run.gif``: animate a result folder of ``twip simulate``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import typer
+
+__all__ = ["register"]
+
+
+def register(app: typer.Typer, cli_errors: Callable[[Any], Any], out: Any) -> None:
+    """Add ``twip animate`` to ``app``; ``cli_errors`` turns a TwipError into exit 2."""
+
+    @app.command("animate")
+    @cli_errors
+    def animate_command(
+        run_dir: Path = typer.Argument(..., help="Result folder of twip simulate."),
+        out_file: Path = typer.Option(..., "--out", help="Animation to write: .gif or .mp4."),
+        fps: float = typer.Option(20.0, "--fps", help="Frames per second."),
+        speed: float = typer.Option(1.0, "--speed", help="Simulated seconds per second of "
+                                    "animation."),
+    ) -> None:
+        """Animate a run: side view (tilt, wheels, command arrow), top view (path, heading,
+        course) and the tilt/command plots with a time cursor.
+
+        Example: twip animate run/ --out run.gif
+        """
+        from twipkit.report.animation import animate, animation_data_from_run
+
+        path = animate(animation_data_from_run(run_dir), out_file, fps=fps, speed=speed)
+        out.print(f"wrote {path}", markup=False)

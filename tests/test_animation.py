@@ -1,0 +1,112 @@
+"""Animations (report/animation.py) and ``twip animate`` / ``twip simulate --animate``."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+from typer.testing import CliRunner
+
+from twipkit.cli import app
+from twipkit.errors import ConfigError
+from twipkit.report.animation import _build, animate, animation_data_from_run
+from twipkit.sim.output import write_simulation
+from twipkit.sim.scenario import load_scenario, run_scenario
+
+EXAMPLE = "examples/muhammad2013_lqr.toml"
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    spec = load_scenario(EXAMPLE).with_duration(1.0)
+    out = tmp_path_factory.mktemp("run") / "run"
+    write_simulation(run_scenario(spec), None, out, plots=False)
+    return out
+
+
+def test_gif_frames_follow_the_run(run_dir, tmp_path):
+    data = animation_data_from_run(run_dir)
+    assert data.wheel_radius == pytest.approx(0.106)      # muhammad2013's, from the scenario
+    gif = animate(data, tmp_path / "run.gif", fps=5, dpi=40)
+    with Image.open(gif) as im:
+        assert im.n_frames == 6                           # 0, 0.2, ..., 1.0 s at 5 fps
+        im.seek(0)
+        first = np.asarray(im.convert("L"), dtype=float)
+        im.seek(5)
+        last = np.asarray(im.convert("L"), dtype=float)
+    assert np.abs(first - last).mean() > 0.5              # the robot and the cursor moved
+
+
+def test_frame_is_synchronised_with_the_run(run_dir):
+    data = animation_data_from_run(run_dir)
+    fig = _build(data, 0, False)
+    side, _top, plots = fig.axes[:3]
+    k = 120                                               # 0.6 s at 200 Hz
+    fig._twip_update(float(data.t[k]))
+    (cursor,) = [line for line in plots.lines if line.get_gid() == "cursor"]
+    assert cursor.get_xdata()[0] == pytest.approx(data.t[k])            # the time cursor
+    (rod,) = [line for line in side.lines if line.get_gid() == "body"]
+    (x0, x1), (z0, z1) = rod.get_xdata(), rod.get_ydata()
+    phi = data.states[0, k, 4]
+    assert math.atan2(x1 - x0, z1 - z0) == pytest.approx(phi, abs=1e-9)  # body tilt drawn
+    assert x0 == pytest.approx(data.states[0, k, 0])                    # at the robot's x
+
+
+def test_mp4(run_dir, tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    mp4 = animate(animation_data_from_run(run_dir), tmp_path / "run.mp4", fps=5, dpi=40)
+    assert mp4.read_bytes()[4:8] == b"ftyp"               # an MP4 container
+
+
+def test_bad_input(run_dir, tmp_path):
+    data = animation_data_from_run(run_dir)
+    with pytest.raises(ConfigError, match=r"expected a \.gif or \.mp4"):
+        animate(data, tmp_path / "run.avi")
+    with pytest.raises(ConfigError, match="robot index from 0 to 0 or 'all'"):
+        animate(data, tmp_path / "run.gif", robot=3)
+    with pytest.raises(ConfigError, match=r"trajectory\.csv"):
+        animation_data_from_run(tmp_path / "nothing")
+
+
+def test_cli(run_dir, tmp_path):
+    ok = runner.invoke(app, ["animate", str(run_dir), "--out", str(tmp_path / "a.gif"),
+                             "--fps", "4"])
+    assert ok.exit_code == 0, ok.output
+    assert (tmp_path / "a.gif").is_file()
+    bad = runner.invoke(app, ["animate", str(tmp_path / "none"), "--out",
+                              str(tmp_path / "b.gif")])
+    assert bad.exit_code == 2 and "trajectory.csv" in bad.output
+    assert not (tmp_path / "b.gif").exists()
+
+
+def test_simulate_animate_writes_a_swarm(tmp_path):
+    scenario = tmp_path / "batch.toml"
+    scenario.write_text("""
+[scenario]
+name = "swarm"
+duration = 0.5
+seed = 0
+[robot]
+preset = "muhammad2013"
+[controller]
+kind = "lqr"
+rate_hz = 100.0
+[controller.options]
+q = { x = 1.0, v = 1.0, psi = 1.0, psi_dot = 1.0, phi = 100.0, phi_dot = 1.0 }
+[initial]
+phi = 0.1
+[reference]
+psi_dot_rate = 0.0
+v = 0.5
+[variation]
+mass_scale = [0.8, 1.0, 1.2]
+""", encoding="utf-8")
+    out = tmp_path / "run"
+    res = runner.invoke(app, ["simulate", str(scenario), "--out", str(out), "--no-plots",
+                              "--animate"])
+    assert res.exit_code == 0, res.output
+    with Image.open(out / "animation.gif") as im:
+        assert im.n_frames == 11                          # 0 .. 0.5 s at 20 fps
