@@ -22,6 +22,8 @@ def register(app: typer.Typer, cli_errors: Callable[[Any], Any], out: Any) -> No
         fps: float = typer.Option(20.0, "--fps", help="Frames per second."),
         speed: float = typer.Option(1.0, "--speed", help="Simulated seconds per second of "
                                     "animation."),
+        dpi: int = typer.Option(80, "--dpi", help="Resolution: 10 x 6 inch frames at this "
+                                "many dots per inch."),
     ) -> None:
         """Animate a run: side view (tilt, wheels, command arrow), top view (path, heading,
         course) and the tilt/command plots with a time cursor.
@@ -30,5 +32,6 @@ def register(app: typer.Typer, cli_errors: Callable[[Any], Any], out: Any) -> No
         """
         from twipkit.report.animation import animate, animation_data_from_run
 
-        path = animate(animation_data_from_run(run_dir), out_file, fps=fps, speed=speed)
+        path = animate(animation_data_from_run(run_dir), out_file, fps=fps, speed=speed,
+                       dpi=dpi)
         out.print(f"wrote {path}", markup=False)

@@ -195,6 +195,8 @@ def animate(data: AnimationData, out: str | Path, *, robot: int | str = 0, fps: 
     else:
         raise ConfigError(f"--robot: expected a robot index from 0 to {n - 1} or 'all'; got "
                           f"{robot!r}")
+    if isinstance(dpi, bool) or not isinstance(dpi, (int, np.integer)) or not 10 <= dpi <= 600:
+        raise ConfigError(f"--dpi: expected an integer from 10 to 600; got {dpi!r}")
     for name, value in (("fps", fps), ("speed", speed)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ConfigError(f"--{name}: expected a positive number; got {value!r}")
