@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 from twipkit.cli import app
 from twipkit.errors import ConfigError
 from twipkit.report.animation import _build, animate, animation_data_from_run
-from twipkit.sim.output import write_simulation
+from twipkit.report.simulation import write_simulation
 from twipkit.sim.scenario import load_scenario, run_scenario
 
 EXAMPLE = "examples/muhammad2013_lqr.toml"

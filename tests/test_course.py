@@ -74,7 +74,7 @@ def test_metrics_count_waypoints_in_order():
 
 
 def test_scenario_course_runs_and_reports_metrics():
-    from twipkit.sim.output import simulation_metrics
+    from twipkit.analysis.metrics import simulation_metrics
 
     spec = scenario_from_dict(_scenario({"waypoints": [[0, 0], [3, 0]], "speed": 0.5}))
     res = run_scenario(spec)
