@@ -19,9 +19,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from tests.test_export_mjcf import SIGNALS, _both, _lqr, _relative_errors, _zero  # noqa: E402
-from twipkit.model import TwipModel, load_model  # noqa: E402
-from twipkit.params import load_params  # noqa: E402
+from tests.test_export_mjcf import SIGNALS, _both, _lqr, _relative_errors, _zero
+
+from twipkit.model import TwipModel, load_model
+from twipkit.params import load_params
 
 CASES = [
     ("passive fall, muhammad2013", "muhammad2013", "zero", [0, 0, 0, 0, 0.1, 0], None),
