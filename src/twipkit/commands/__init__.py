@@ -1,2 +1,1 @@
-"""``twip`` sub-commands kept in their own modules; each has ``register(app, cli_errors, out)``
-which :mod:`twipkit.cli` calls (so cli.py stays thin and merges stay easy)."""
+"""Command-line commands kept in their own modules and registered in :mod:`twipkit.cli`."""
