@@ -365,6 +365,8 @@ def simulate_command(
     duration: float = typer.Option(None, "--duration", help="Override the scenario's "
                                    "duration, s."),
     plots: bool = typer.Option(True, "--plots/--no-plots", help="Write PNG plots."),
+    animate: bool = typer.Option(False, "--animate", help="Also write DIR/animation.gif "
+                                 "(a batch: every robot in the top view)."),
     controller_from: Path = typer.Option(None, "--controller-from", help="A folder written "
                                          "by `twip export firmware`: its C library (built "
                                          "with the host gcc) runs as the controller and "
@@ -399,6 +401,10 @@ def simulate_command(
             result, _ = run_with_firmware(spec, firmware, progress=update)
     metrics = simulation_metrics(result)
     write_simulation(result, metrics, out, plots=plots)
+    if animate:
+        from twipkit.report.animation import animate_scenario_run
+
+        animate_scenario_run(spec, result, out / "animation.gif")
     status = ", ".join(sorted(set(result.status)))
     _out.print(f"{spec.name}: {status}, {result.t[-1]:.3g} s simulated; wrote {out}/",
                markup=False)
@@ -529,6 +535,15 @@ def roa_command(
                              monte_carlo=False, roa=True)
     _print_sweep(summary, out)
 
+
+# ----------------------------------------------------------------------------- export, animate
+from twipkit.commands import animate as _animate_commands  # noqa: E402
+from twipkit.commands import export as _export_commands  # noqa: E402
+
+_export_commands.register(app, _cli_errors, _out)
+_animate_commands.register(app, _cli_errors, _out)
+
+
 # ----------------------------------------------------------------------------- identify
 def _register_identify() -> None:
     from twipkit.commands import identify as cmds
@@ -540,15 +555,6 @@ def _register_identify() -> None:
 _register_identify()
 
 
-# ----------------------------------------------------------------------------- export
-def _register_export() -> None:
-    from twipkit.commands import export as cmds
-
-    cmds.export_app.command("firmware")(_cli_errors(cmds.firmware_command))
-    app.add_typer(cmds.export_app, name="export")
-
-
-_register_export()
 
 
 def main() -> None:

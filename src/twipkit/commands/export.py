@@ -1,19 +1,45 @@
-"""``twip export ...``: a design handed to other tools (``twip export firmware``).
-
-Registered in :mod:`twipkit.cli` as the ``export`` command group; each subcommand is a
-function here, wrapped by the CLI's error handler (a TwipError is one line and exit code 2).
-"""
+"""``twip export mjcf``: a robot as a MuJoCo model (:mod:`twipkit.export.mjcf`);
+``twip export firmware``: a scenario's controller and estimator as C / Arduino firmware
+(:mod:`twipkit.export.firmware`)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import typer
 
-__all__ = ["export_app", "firmware_command"]
+__all__ = ["export_app", "firmware_command", "register"]
 
-export_app = typer.Typer(help="Export a design to other tools: C / Arduino firmware.",
-                         no_args_is_help=True)
+export_app = typer.Typer(help="Export a robot or a design to other tools: MuJoCo, C / Arduino "
+                         "firmware.", no_args_is_help=True)
+
+
+def register(app: typer.Typer, cli_errors: Callable[[Any], Any], out: Any) -> None:
+    """Add ``twip export ...`` to ``app``; ``cli_errors`` turns a TwipError into exit 2."""
+
+    @export_app.command("mjcf")
+    @cli_errors
+    def mjcf_command(
+        robot: str = typer.Argument(..., help="Preset name or path to a robot TOML."),
+        out_file: Path = typer.Option(..., "--out", help="MJCF file to write (.xml)."),
+        timestep: float = typer.Option(0.0001, "--timestep", help="MuJoCo timestep, s."),
+    ) -> None:
+        """Write a MuJoCo model (MJCF) of a robot: body, wheels rolling on the ground,
+        motors as actuators, the slope.
+
+        Example: twip export mjcf muhammad2013 --out robot.xml
+        """
+        from twipkit.export.mjcf import MjcfOptions, write_mjcf
+
+        options = MjcfOptions(timestep=timestep, solref=(2 * timestep, 1.0))
+        path = write_mjcf(robot, out_file, options=options)
+        out.print(f"wrote {path} (MuJoCo model of robot {robot}; load it with "
+                  f"mujoco.MjModel.from_xml_path)", markup=False)
+
+    export_app.command("firmware")(cli_errors(firmware_command))
+    app.add_typer(export_app, name="export")
 
 
 def firmware_command(

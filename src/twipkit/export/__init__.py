@@ -1,1 +1,2 @@
-"""Exports of a design to other tools: C and Arduino firmware (:mod:`twipkit.export.firmware`)."""
+"""Exports to other tools: a MuJoCo model (:mod:`twipkit.export.mjcf`), C and Arduino
+firmware of a scenario's controller and estimator (:mod:`twipkit.export.firmware`)."""
