@@ -431,6 +431,12 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
         count as overshoot. ``disturbances``: one entry per disturbance of the run (kind,
         start, duration) with, for tilt and velocity, :func:`disturbance_response` (peak
         deviation, recovery time, command energy) until the next disturbance.
+        and ``steps``: per signal in :data:`STEP_SIGNALS`,
+        :func:`step_metrics` as a dict, or ``{"skipped": reason}``
+        where the signal starts on its target (no step) or the run did not finish; with a
+        [course], ``course``: :func:`twipkit.analysis.course.course_metrics`. Each
+        step's target is the reference at the last sample (a ramp's target is its final
+        value, so its metrics read as tracking the end point).
     """
     r = result.robot(robot)
     n = r.trajectory_length(0)
@@ -454,6 +460,14 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
     if pushes and pushes[0]["start"] > t[0]:
         cut = int(np.searchsorted(t, pushes[0]["start"], side="left"))
     out["step_window_end"] = float(t[cut - 1]) if n else None
+    course = result.description.get("scenario", {}).get("course")
+    if course is not None:
+        from twipkit.analysis.course import course_metrics
+        from twipkit.sim.course import Course
+
+        spec = Course(course["waypoints"], course["speed"], loop=course["loop"],
+                      lookahead=course["lookahead"], reach_radius=course["reach_radius"])
+        out["course"] = course_metrics(spec, t, r.X[0, :n], r.Y[0, :n])
     for name in STEP_SIGNALS:
         y = r.states[0, :cut, STATE_INDEX[name]]
         target = float(ref[STATE_INDEX[name]])

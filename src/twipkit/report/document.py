@@ -150,7 +150,8 @@ def claims_markdown(claims: list[Claim]) -> str:
         for e in c.entries:
             ev = f"{SYMBOLS[e.verdict]} {e.verdict}" + (f" ({e.difference})"
                                                         if e.difference else "")
-            lines.append(f"| &nbsp;&nbsp;&rarr; {e.claim} | {value_text(e.paper, e.unit, e.paper)} | "
+            lines.append(f"| &nbsp;&nbsp;&rarr; {e.claim} | "
+                         f"{value_text(e.paper, e.unit, e.paper)} | "
                          f"{value_text(e.ours, e.unit, e.paper)} | {ev} | {e.reason} |")
     return "\n".join(lines)
 
