@@ -44,6 +44,7 @@ from twipkit.sim.engine import setup
 from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 from twipkit.sim.engine.plant import plant_rhs, rk4_step
 from twipkit.sim.engine.setup import Progress, Reference
+from twipkit.sim.reference import ReferenceLaw
 from twipkit.sim.result import SimResult
 from twipkit.sim.sensors import geometry_from_params
 
@@ -113,7 +114,9 @@ class _Loop:
         self.batch = n
         self.p = setup.plant_params(model, p_arr, n)
         self._x0 = setup.initial(x0_arr, n)
-        self.ref_fn = setup.reference_fn(reference, n)
+        # a reference law (a path follower) is evaluated each tick from the state
+        self.law = reference if isinstance(reference, ReferenceLaw) else None
+        self.ref_fn = setup.reference_fn(None if self.law is not None else reference, n)
         self.suite = setup.suite(sensors)
         self.estimator = estimator
         if estimator is not None and self.suite is None:
@@ -138,6 +141,8 @@ class _Loop:
                                                                          n))
         if self.estimator is not None:
             self.estimator.reset(n)
+        if self.law is not None:
+            self.law.reset(n)
         self.k = 0
         self.y = np.concatenate([x, np.zeros((n, 2))], axis=1)
         self.status = np.array(["ok"] * n, dtype=object)
@@ -200,7 +205,15 @@ class _Loop:
     def decide(self, commands: np.ndarray | None = None) -> None:
         """The request at ``t_k`` (the controller's, or ``commands``) into the actuator."""
         observation = self.observe()
-        self.ref = self.ref_fn(self.t)
+        if self.law is None:
+            self.ref = self.ref_fn(self.t)
+        else:
+            ref = np.asarray(self.law(self.t, self.y[:, :N_STATES], self.y[:, N_STATES:]),
+                             dtype=float)
+            if ref.shape != (self.batch, N_STATES):
+                raise SimulationError(f"a reference law must return shape ({self.batch}, 6); "
+                                      f"got {ref.shape}")
+            self.ref = ref
         if commands is None:
             if self.controller is None:
                 raise SimulationError("no controller: give the commands (N, 2) to advance")
@@ -337,8 +350,10 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
         Simulated time, s; rounded up to whole ticks.
     x0 : array_like (6,) or (N, 6)
         Initial state, ``STATE_NAMES`` order, SI units (one row per robot, or shared).
-    reference : callable ``t -> (N, 6) or (6,)``, or array_like (6,) or (N, 6), optional
-        Desired state at each tick (zero by default).
+    reference : callable ``t -> (N, 6) or (6,)``, array_like (6,) or (N, 6), or ReferenceLaw
+        Desired state at each tick (zero by default). A
+        :class:`~twipkit.sim.reference.ReferenceLaw` (a path follower) is called each tick
+        with the true state and position (the numpy loop runs it: ``SimResult.kernel``).
     substeps : int, optional
         RK4 substeps per tick; default: the fewest giving a substep <= 1 ms.
     delay_ticks : int
@@ -387,7 +402,7 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
     n_sub = setup.check_substeps(substeps, dt)
     if backend not in ("auto", "python"):
         raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
-    if backend == "auto" and dt > 0:
+    if backend == "auto" and dt > 0 and not isinstance(reference, ReferenceLaw):
         from twipkit.sim.engine import compiled, run
 
         if run.why_not(model, controller, actuator=actuator, sensors=sensors,
