@@ -33,8 +33,8 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 RTOL = 1e-10
 
 
-def assert_agree(a, b, what):
-    assert a.kernel.startswith("compiled"), (what, a.kernel)
+def assert_agree(a, b, what, compiled=True):
+    assert a.kernel.startswith("compiled") == compiled, (what, a.kernel)
     assert b.kernel == "numpy"
     assert a.status == b.status, what
     np.testing.assert_array_equal(a.end_index, b.end_index)
@@ -240,7 +240,8 @@ def test_compiled_runs_repeat_bit_for_bit_and_per_robot_streams_ignore_the_batch
 
 def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
     """Every example scenario, shortened to 0.3 s, runs compiled and agrees with the numpy
-    loop to RTOL."""
+    loop to RTOL; except a scenario with a ``[course]``, whose path follower is a Python
+    reference law evaluated every tick: it runs the numpy loop, and the result says so."""
     from twipkit.sim import engine
     from twipkit.sim import scenario as sc
 
@@ -256,7 +257,8 @@ def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
                             lambda *a, **k: real(*a, **{**k, "backend": "python"}))
         plain = sc.run_scenario(short)
         monkeypatch.setattr(engine, "simulate", real)
-        assert_agree(compiled, plain, path.name)
+        assert_agree(compiled, plain, path.name,
+                     compiled="[course]" not in path.read_text(encoding="utf-8"))
 
 
 def test_why_not_names_the_law(model):
