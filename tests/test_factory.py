@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from twipkit.control.factory import build_controller, build_estimator, parse_pole
-from twipkit.control.state_feedback import design_from_gains, reference_gain
+from twipkit.control.state_feedback import design_from_gains
 from twipkit.errors import ConfigError, DesignError
 from twipkit.estimation.direct import DirectEstimator
 from twipkit.model import load_model
@@ -47,12 +47,19 @@ def test_bad_configurations(config, error, message):
         build_controller(MODEL, config, 1e-3)
 
 
-def test_estimators():
+def test_estimators_none_complementary_defaults_and_bad_kinds():
     assert build_estimator(MODEL, None, 1e-3, ()) is None
     comp = build_estimator(MODEL, {"kind": "complementary"}, 0.01,
                            ("accel_forward", "accel_up", "gyro_pitch", "wheel_left",
                             "wheel_right"))
-    assert comp is not None
+    from twipkit.estimation.complementary import ComplementaryEstimator
+
+    assert isinstance(comp, ComplementaryEstimator) and comp.dt == 0.01
+    d = comp.describe()
+    # without a or tau the factory takes seed 003's a = 0.80 (section 4.2); tau follows from
+    # a = tau / (tau + dt): 0.8 * 0.01 / 0.2 = 0.04 s
+    assert d["kind"] == "complementary" and d["a"] == 0.80
+    assert d["tau"] == pytest.approx(0.80 * 0.01 / (1 - 0.80), rel=1e-12)
     with pytest.raises(ConfigError, match="noise variances are physics"):
         build_estimator(MODEL, {"kind": "kalman"}, 0.01, ())
     with pytest.raises(ConfigError, match="unknown kind 'ekf'"):
@@ -66,6 +73,14 @@ K_SEED002 = np.array([[-3.1623, -4.1756, -1.5811, -0.7481, -11.732, -2.0988],
                       [-3.1623, -4.1756, 1.5811, 0.7481, -11.732, -2.0908]])
 
 
+def assert_tracks(lin, design):
+    """The closed loop's equilibrium for r = (0.7 m, 0, 0.3 rad, 0, 0, 0) is r itself."""
+    r = np.array([0.7, 0.0, 0.3, 0.0, 0.0, 0.0])
+    x_ss = np.linalg.solve(lin.A - lin.B @ design.K, -lin.B @ design.N @ r)
+    # a 6x6 solve on a stable closed loop: 1e-9 of the 0.7 m reference
+    np.testing.assert_allclose(x_ss, r, atol=1e-9)
+
+
 def test_state_feedback_runs_the_given_gain():
     """kind state-feedback: K as given; N by eq. 21 (the designs' default) unless given or
     told otherwise; closed-loop poles eig(A - B K) on the model's linearisation."""
@@ -73,8 +88,9 @@ def test_state_feedback_runs_the_given_gain():
     d = ctrl.design
     lin = LINEAR.linearize()
     np.testing.assert_array_equal(d.K, K_SEED002)
-    np.testing.assert_allclose(d.N, reference_gain(lin.A, lin.B, K_SEED002), rtol=0,
-                               atol=1e-12)
+    # N's defining property (seed 000 eq. 18-21): the closed loop 0 = (A - B K) x + B N r
+    # rests at x = r for references on the states that can rest anywhere (x and psi)
+    assert_tracks(lin, d)
     np.testing.assert_allclose(np.sort_complex(d.closed_loop_poles),
                                np.sort_complex(np.linalg.eigvals(lin.A - lin.B @ K_SEED002)),
                                rtol=1e-12)
@@ -93,8 +109,8 @@ def test_state_feedback_runs_the_given_gain():
     assert given.reference_scaling == "given"
     steady = build_controller(LINEAR, {"kind": "state-feedback", "K": K_SEED002.tolist(),
                                        "reference_scaling": "steady-state"}, 5e-3).design
-    np.testing.assert_allclose(steady.N, reference_gain(lin.A, lin.B, K_SEED002,
-                                                        scaling="steady-state"), atol=1e-12)
+    assert steady.reference_scaling == "steady-state"
+    assert_tracks(lin, steady)
 
 
 def test_design_from_gains_matches_a_designed_gain():

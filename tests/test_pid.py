@@ -219,20 +219,37 @@ def test_speed_loop_integrates_the_saturated_error() -> None:
     assert ctrl.tilt_reference == pytest.approx([0.1])
 
 
-def test_sign_leaning_forward_drives_forward() -> None:
+def test_sign_leaning_forward_drives_forward_and_the_d_term_adds_one_tick_late() -> None:
+    """Forward lean drives forward (positive command, left = right without a yaw loop); a
+    growing lean adds forward command through the D term, which in the paper's indexing
+    (seed 003 eq. 5: the derivative of the previous loop) acts one tick late. Hand values
+    in SI units (kp = 7 N m/rad, kd = 20 N m s/rad, dt = 0.01 s)."""
+    kp, kd, dt = 7.0, 20.0, 0.01
     for units in (ControllerUnits.si(), ControllerUnits.arduino_pwm(battery_voltage=12.0)):
-        ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=7.0, kd=20.0), units=units)
+        ctrl = PIDBalanceController(dt=dt, balance=PIDGains(kp=kp, kd=kd), units=units)
         ctrl.reset(2)
         obs = state(2)
         obs[:, PHI] = [0.1, -0.1]
         u = ctrl.step(0.0, obs, state(2))
         assert np.all(u[0] > 0) and np.all(u[1] < 0)
         assert u[0, 0] == u[0, 1]                          # no yaw loop: equal wheels
-        # falling further forward (phi grows) adds forward command through the D term
+        np.testing.assert_array_equal(u[1], -u[0])         # mirror lean, mirror command
+        # falling further forward (phi grows by 0.02 rad in one tick)
         obs[:, PHI] = [0.12, -0.12]
-        u2 = ctrl.step(0.01, obs, state(2))
-        ctrl.step(0.02, obs, state(2))
-        assert np.all(u2[0] > u[0])
+        u2 = ctrl.step(dt, obs, state(2))
+        u3 = ctrl.step(2 * dt, obs, state(2))
+        u4 = ctrl.step(3 * dt, obs, state(2))
+        assert np.all(u2[0] > u[0]) and np.all(u3[0] > u2[0])
+        assert np.all(u4[0] < u3[0])                       # the lean stopped growing
+        if units.name == "si":
+            # tick 1: P only (the D term still holds tick 0's zero derivative)
+            assert u2[0] == pytest.approx([kp * 0.12] * 2, rel=1e-12)
+            # tick 2: P plus the derivative of tick 1, kd * 0.02 / dt
+            assert u3[0] == pytest.approx([kp * 0.12 + kd * 0.02 / dt] * 2, rel=1e-12)
+            # tick 3: the lean held still; the derivative of tick 2 is zero
+            assert u4[0] == pytest.approx([kp * 0.12] * 2, rel=1e-12)
+        else:   # PWM units: the D kick saturates at 255 counts = the battery's 12 V
+            assert u3[0] == pytest.approx([12.0, 12.0], rel=1e-12)
 
 
 def test_sign_speed_and_yaw_loops() -> None:

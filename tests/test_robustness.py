@@ -204,7 +204,7 @@ def test_resume_after_interruption_recomputes_only_missing_chunks(reference, tmp
 
 
 # --------------------------------------------------------------------------- outputs
-def test_summary_and_worst_cases(reference):
+def test_summary_counts_rates_intervals_and_worst_case_files(reference):
     out, _ = reference
     summary = json.loads((out / "summary.json").read_text())
     table = load_results(out)
@@ -213,7 +213,14 @@ def test_summary_and_worst_cases(reference):
         status = [r["status"] for r in table.to_pylist() if r["controller"] == name]
         k = status.count("ok")
         assert result["runs"] == 20 and result["balanced"] == k
-        assert result["ci95"] == pytest.approx(list(wilson_interval(k, 20)))
+        # Wilson 1927 by hand (not wilson_interval itself), z = 1.959964
+        z, n = 1.959963984540054, 20
+        centre = (k / n + z * z / (2 * n)) / (1 + z * z / n)
+        half = z / (1 + z * z / n) * math.sqrt(k / n * (1 - k / n) / n + z * z / (4 * n * n))
+        lo = 0.0 if k == 0 else centre - half
+        hi = 1.0 if k == n else centre + half
+        assert result["ci95"] == pytest.approx([lo, hi], abs=1e-12)
+        assert result["success_rate"] == pytest.approx(k / n, abs=1e-15)
         assert len(result["worst_cases"]) == 2
         assert all((out / case["file"]).is_file() for case in result["worst_cases"])
     q = summary["results"]["scheduled"]["metrics"]["phi.iae"]["quantiles"]
@@ -283,13 +290,25 @@ def test_base_scenario_may_not_name_noise_seeds(tmp_path):
         sweep_from_dict(data, where="test.toml", base_dir=EXAMPLES)
 
 
-def test_roa_grid(tmp_path):
+def test_roa_fractions_count_the_tables_balanced_runs_and_the_heat_map_is_written(tmp_path):
+    """The map against a brute-force count of the ROA table's rows (the independent check
+    against single runs is test_oracles.py's test_roa_map_equals_individual_runs_...)."""
     spec = small_spec(runs=2)
     outcome = run_sweep(spec, tmp_path / "roa", monte_carlo=False, plots=True)
     roa = outcome.summary["roa"]
-    frac = np.array(roa["controllers"]["scheduled"]["balanced_fraction"])
-    assert frac.shape == (3, 2) and set(np.unique(frac)) <= {0.0, 1.0}
-    assert (tmp_path / "roa" / "roa_scheduled.png").is_file()
+    table = robustness.load_roa_results(tmp_path / "roa").to_pylist()
+    assert len(table) == 3 * 2 * 2          # 3 x 2 grid, one sample, two controllers
+    for name in ("conventional", "scheduled"):
+        frac = np.array(roa["controllers"][name]["balanced_fraction"])
+        assert frac.shape == (3, 2)
+        count = np.zeros((3, 2))
+        for row in table:
+            if row["controller"] == name:
+                count[row["i_phi"], row["i_phi_dot"]] += row["status"] == "ok"
+        np.testing.assert_array_equal(frac, count)       # one sample per cell
+        assert roa["controllers"][name]["grid_balanced"] == pytest.approx(count.mean())
+    png = tmp_path / "roa" / "roa_scheduled.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 # --------------------------------------------------------------------------- dask

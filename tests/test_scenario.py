@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,11 @@ from twipkit.sim.scenario import (
     robot_noise_seeds,
     run_scenario,
 )
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10: the tomli backport (a dependency there)
+    import tomli as tomllib
 
 # every scenario example (sweep files, examples/sweep_*.toml, are tested in test_robustness.py)
 EXAMPLES = sorted(p for p in (Path(__file__).parent.parent / "examples").glob("*.toml")
@@ -385,8 +391,6 @@ def test_there_is_an_example_per_controller_kind():
 
 def test_pwm_decay_key(tmp_path):
     """[actuator] decay selects the bridge's off-time behaviour; a bad value names the key."""
-    import tomllib
-
     from twipkit.sim.scenario import build_actuator, build_model, scenario_from_dict
 
     base = tomllib.loads((Path(__file__).parent.parent / "examples" / "arduino_pd.toml"

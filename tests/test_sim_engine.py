@@ -103,12 +103,14 @@ X0 = np.array([0.0, 0.0, 0.0, 0.0, 0.3, 0.0])
 
 
 # ------------------------------------------------------------------ accuracy
-def test_rk4_at_1ms_matches_adaptive_reference(model, gain):
+def test_rk4_at_1ms_matches_adaptive_reference_integration_to_1e_6(model, gain):
     """RK4 with 1 ms substeps (10 per 100 Hz tick) vs solve_ivp DOP853 rtol 1e-10, same ZOH
     controller, released from 0.3 rad with a body pulse at substep boundaries. RK4's global
     error is O(h^4): ~1e-12 here (measured 8e-12); the bound 1e-6 leaves room for other
-    platforms' rounding while failing on any real integration bug (a wrong stage or hold
-    gives >1e-4)."""
+    platforms' rounding while failing on an integration bug (a wrong RK4 stage gives >1e-4).
+    Both run the same tick loop, so this measures integration error only: the loop's timing
+    (hold, delay, sensor instants) is checked against a hand-written loop in
+    test_oracles.py."""
     ctrl = StateFeedback(gain, dt=0.01)
     dist = [force_pulse(start=0.5, duration=0.1, force=20.0)]
     fixed = simulate(model, ctrl, duration=1.5, x0=X0, substeps=10, disturbances=dist)

@@ -164,22 +164,12 @@ def test_seed000_k11_k12_inherit_the_b_misprint(i):
     np.testing.assert_allclose(printed(theirs.N[1]), N_PRINTED[i - 1], rtol=RTOL_PRINTED)
 
 
-def _physics_model():
-    pytest.importorskip("twipkit.model.dynamics")
-    from twipkit.model import load_model
-
-    try:
-        return load_model("muhammad2013")
-    except Exception as exc:  # the model is being written; skip, do not fail, until it lands
-        pytest.skip(f"muhammad2013 model not loadable yet: {exc}")
-
-
 @pytest.mark.parametrize("i", range(1, 15))
-def test_seed000_gains_from_our_model(i):
+def test_seed000_gains_from_our_model(model, i):
     # The same design on our Kane's-method sector model (seed 000 eq. 10-11). Its A, B agree
     # with the printed ones to ~2e-4 (26.0603 vs 26.0643 for A3(phi',phi)), so the gains
     # agree to 1e-3 relative; K11/K12 differ because the printed B11/B12 are misprinted.
-    m = _physics_model()
+    m = model
     phi, rate = (i - 1) // 2 * np.pi / 18, 6.0 * ((i - 1) % 2)
     d = seed000_design(m.sector_model(phi, rate))
     k = printed(d.K[1])
@@ -355,10 +345,10 @@ def test_integral_action_updates():
 # --------------------------------------------------------------------------- nonlinear
 
 
-def test_state_feedback_balances_nonlinear_model():
+def test_state_feedback_balances_nonlinear_model(model):
     # 0.2 rad initial tilt, 1 ms ZOH ticks, 12 s: |phi| < 0.01 rad at the end and never
     # beyond 1 rad (a fall). Seed 000's poles decay as exp(-0.4 t): 0.2 * e^-4.8 < 0.002.
-    m = _physics_model()
+    m = model
     lin = m.linearize()
     ctrls = [
         StateFeedbackController(seed000_design(lin), dt=1e-3),

@@ -1,0 +1,154 @@
+"""Mutation score of one group of twipkit's core modules with mutmut (docs/mutation.md).
+
+    python tests/mutation/run_mutmut.py critical            # the fast subset
+    python tests/mutation/run_mutmut.py metrics --children 2
+    python tests/mutation/run_mutmut.py --list
+
+Each group names the source files to mutate and the test files that exercise them, so a
+mutant runs only the tests that can see it. The run happens in a scratch copy of the
+project (``--work``, default a temporary folder) configured from ``[tool.mutmut]`` in
+pyproject.toml with the group's files, so the working tree is never touched. Prints the
+per-file score and every surviving mutant (``mutmut show NAME`` in the scratch folder gives
+its diff); ``--fail-under`` makes it a check (exit 1 below the score, in per cent).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections import Counter, defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# group: (source files under src/, test files). The compiled kernels (sim/compiled.py) are
+# numba functions, which mutmut's trampolines cannot enter; tests/mutation/hand_mutants.py
+# covers them by hand.
+GROUPS: dict[str, tuple[list[str], list[str]]] = {
+    "metrics": (["src/twipkit/analysis/metrics.py"], ["tests/test_metrics.py"]),
+    "specs": (["src/twipkit/control/specs.py"], ["tests/test_specs.py"]),
+    "state_feedback": (["src/twipkit/control/state_feedback.py"],
+                       ["tests/test_state_feedback.py", "tests/test_factory.py",
+                        "tests/test_oracles.py::test_continuous_reference_gain_gives_zero_"
+                        "steady_state_error",
+                        "tests/test_oracles.py::test_discrete_reference_gain_gives_zero_"
+                        "steady_state_error",
+                        "tests/test_oracles.py::test_integral_action_steps_its_state_by_dt_"
+                        "times_error"]),
+    "actuators": (["src/twipkit/sim/actuators.py"],
+                  ["tests/test_actuators.py",
+                   "tests/test_oracles.py::test_pwm_duty_rounds_to_the_nearest_level_by_hand"]),
+    "sensors": (["src/twipkit/sim/sensors.py"], ["tests/test_sensors.py"]),
+    "model": (["src/twipkit/model/dynamics.py", "src/twipkit/model/linear.py"],
+              ["tests/test_model.py", "tests/test_seed000_models.py"]),
+    "estimation": (["src/twipkit/estimation/complementary.py",
+                    "src/twipkit/estimation/kalman.py", "src/twipkit/estimation/direct.py",
+                    "src/twipkit/estimation/base.py"], ["tests/test_estimators.py"]),
+    "pid": (["src/twipkit/control/pid.py"], ["tests/test_pid.py"]),
+    "scheduled": (["src/twipkit/control/scheduled.py"], ["tests/test_scheduled.py"]),
+    "sweep_statistics": (["src/twipkit/analysis/robustness.py"],
+                         ["tests/test_robustness.py::test_wilson_interval_against_hand_"
+                          "computation",
+                          "tests/test_oracles.py::test_wilson_bounds_are_where_the_score_test_"
+                          "stops_rejecting"]),
+    "engine": (["src/twipkit/sim/engine.py"],
+               ["tests/test_sim_engine.py", "tests/test_oracles.py"]),
+}
+# the critical files: fast enough for CI (docs/mutation.md gives the times)
+GROUPS["critical"] = (GROUPS["metrics"][0] + GROUPS["specs"][0],
+                      GROUPS["metrics"][1] + GROUPS["specs"][1])
+
+COPY = ("src", "tests", "examples", "pyproject.toml", "README.md")
+
+
+def _scratch(work: Path, files: list[str], tests: list[str]) -> None:
+    """A copy of the project whose [tool.mutmut] names the group's files and tests."""
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc", "mutants")
+    for name in COPY:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, work / name, ignore=ignore)
+        else:
+            shutil.copy2(src, work / name)
+    text = (work / "pyproject.toml").read_text()
+    block = re.search(r"^\[tool\.mutmut\]\n(?:(?!^\[).*\n?)*", text, flags=re.M)
+    config = ("[tool.mutmut]\n"
+              f"only_mutate = {json.dumps(files)}\n"
+              'source_paths = ["src/twipkit"]\n'
+              f"pytest_add_cli_args_test_selection = {json.dumps(tests)}\n"
+              'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q"]\n'
+              'also_copy = ["examples", "tests"]\n')
+    text = text.replace(block.group(0), config) if block else text + "\n" + config
+    (work / "pyproject.toml").write_text(text)
+
+
+def _scores(work: Path) -> tuple[dict[str, Counter], dict[str, list[str]]]:
+    """Per source file: Counter of statuses, and the surviving mutants' names."""
+    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
+                         cwd=work, capture_output=True, text=True, check=True).stdout
+    counts: dict[str, Counter] = defaultdict(Counter)
+    survivors: dict[str, list[str]] = defaultdict(list)
+    for line in out.splitlines():
+        m = re.match(r"\s*(\S+): (.+)$", line)
+        if not m:
+            continue
+        name, status = m.groups()
+        module = name.split(".x")[0].split("__mutmut")[0]
+        module = module.rsplit(".", 1)[0] if "." in module else module
+        counts[module][status] += 1
+        if status != "killed":
+            survivors[module].append(f"{name}: {status}")
+    return counts, survivors
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("group", nargs="?", default="critical")
+    parser.add_argument("--list", action="store_true", help="list the groups and exit")
+    parser.add_argument("--children", type=int, default=os.cpu_count() or 2)
+    parser.add_argument("--work", type=Path, default=None, help="scratch folder")
+    parser.add_argument("--fail-under", type=float, default=None, help="per cent")
+    args = parser.parse_args(argv)
+    if args.list:
+        for name, (files, tests) in GROUPS.items():
+            print(f"{name}: {' '.join(files)}  <- {' '.join(tests)}")
+        return 0
+    files, tests = GROUPS[args.group]
+    work = args.work or Path(tempfile.gettempdir()) / f"twipkit-mutation-{args.group}"
+    _scratch(work, files, tests)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["NUMBA_CACHE_DIR"] = str(work / ".numba-cache")
+    run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
+                          str(args.children)], cwd=work, env=env)
+    if run.returncode != 0:
+        print(f"mutmut run failed (exit {run.returncode}); see {work}", file=sys.stderr)
+        return 2
+    counts, survivors = _scores(work)
+    total_killed = total = 0
+    for module in sorted(counts):
+        c = counts[module]
+        n = sum(c.values())
+        total += n
+        total_killed += c["killed"]
+        detail = ", ".join(f"{v} {k}" for k, v in sorted(c.items()))
+        print(f"{module}: {100 * c['killed'] / n:.1f} % killed ({detail})")
+        for s in survivors[module]:
+            print(f"    {s}")
+    score = 100 * total_killed / total if total else 0.0
+    print(f"{args.group}: {score:.1f} % of {total} mutants killed (scratch: {work})")
+    if args.fail_under is not None and score < args.fail_under:
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
