@@ -21,8 +21,7 @@ ALLOWED_SKIPS: dict[str, str] = {}
 
 @pytest.fixture(scope="module")
 def model():
-    """The robot of Muhammad et al. 2013 (preset muhammad2013), the nonlinear model most
-    tests run on."""
+    """Muhammad et al. (2013)'s robot (muhammad2013), the nonlinear model most tests run on."""
     return load_model("muhammad2013")
 
 
