@@ -57,8 +57,7 @@ def test_estimators_none_complementary_defaults_and_bad_kinds():
     assert isinstance(comp, ComplementaryEstimator) and comp.dt == 0.01
     d = comp.describe()
     # without a or tau the factory takes the Arduino adaptive-PD paper's a = 0.80 (section
-    # 4.2); tau follows from
-    # a = tau / (tau + dt): 0.8 * 0.01 / 0.2 = 0.04 s
+    # 4.2); tau follows from a = tau / (tau + dt): 0.8 * 0.01 / 0.2 = 0.04 s
     assert d["kind"] == "complementary" and d["a"] == 0.80
     assert d["tau"] == pytest.approx(0.80 * 0.01 / (1 - 0.80), rel=1e-12)
     with pytest.raises(ConfigError, match="noise variances are physics"):

@@ -207,3 +207,72 @@ def test_bad_shapes_and_zero_step_are_config_errors() -> None:
         step_metrics_batch(T, y[:-1][None, :], target=1.0)
     with pytest.raises(ConfigError, match="min_hold must be between 0"):
         step_metrics(T, y, target=1.0, min_hold=100.0)
+
+
+# ------------------------------------------------------------------ by hand
+# A piecewise-linear record that starts at t0 = 5 s with uneven spacing, so that every
+# interpolation, offset and normalisation is visible: a step from 2 to 4 whose normalised
+# response z = (y - 2) / 2 is 0, 0.5, 1.2, 0.9, 1.0, 1.0 at t - t0 = 0, 1, 2, 3, 4, 10 s.
+HAND_T = 5.0 + np.array([0.0, 1.0, 2.0, 3.0, 4.0, 10.0])
+HAND_Z = np.array([0.0, 0.5, 1.2, 0.9, 1.0, 1.0])
+HAND_Y = 2.0 + 2.0 * HAND_Z
+HAND_U = np.array([[1.0, -1.0], [2.0, 0.0], [0.0, 0.0], [-3.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
+
+
+def test_step_metrics_by_hand_on_a_piecewise_linear_record():
+    m = step_metrics(HAND_T, HAND_Y, target=4.0, command=HAND_U)
+    # z crosses 0.1 on [0, 1] at 0.1 / 0.5 = 0.2 s and 0.9 on [1, 2] at 1 + 0.4 / 0.7 s
+    assert m.rise_time == pytest.approx(1 + 0.4 / 0.7 - 0.2, abs=1e-12)
+    # |z - 1| leaves the 2 % band last at 3 s (0.10 - 0.02 = 0.08 out) and is 0.02 inside at
+    # 4 s: linear crossing at 3 + 0.08 / 0.10 = 3.8 s; the 5 % band at 3 + 0.05 / 0.10 = 3.5 s
+    assert m.settled_2 and m.settled_5
+    assert m.settling_time_2 == pytest.approx(3.8, abs=1e-12)
+    assert m.settling_time_5 == pytest.approx(3.5, abs=1e-12)
+    assert m.overshoot == pytest.approx(20.0, abs=1e-12)        # z peaks at 1.2
+    assert m.undershoot == 0.0
+    assert (m.peak, m.peak_time) == (pytest.approx(4.4), pytest.approx(2.0))
+    # default hold: 10 % of the 10 s record; only the last sample lies in [14, 15] s
+    assert m.min_hold == pytest.approx(1.0)
+    assert m.final_value == pytest.approx(4.0) and m.converged
+    assert m.steady_state_error == pytest.approx(0.0, abs=1e-12)
+    assert (m.initial, m.target) == (2.0, 4.0)
+    # error r - y = 2, 1, -0.4, 0.2, 0, 0 over steps of 1, 1, 1, 1, 6 s (trapezoids)
+    assert m.iae == pytest.approx((2 + 1) / 2 + (1 + 0.4) / 2 + (0.4 + 0.2) / 2 + 0.2 / 2,
+                                  abs=1e-12)
+    assert m.ise == pytest.approx((4 + 1) / 2 + (1 + 0.16) / 2 + (0.16 + 0.04) / 2 + 0.04 / 2,
+                                  abs=1e-12)
+    # command: peak |u| = 3; mean over wheels of u^2 = 1, 2, 0, 5, 0, 0 -> trapezoid 7.5
+    # over 10 s
+    assert m.command_peak == 3.0
+    assert m.command_rms == pytest.approx(math.sqrt(7.5 / 10.0), abs=1e-12)
+
+
+def test_step_metrics_by_hand_unsettled_undershoot_and_never_risen():
+    t = 5.0 + np.array([0.0, 1.0, 2.0, 3.0, 4.0, 10.0])
+    # dips to -0.2 first (20 % undershoot), ends 10 % high: outside both bands at the end
+    m = step_metrics(t, np.array([0.0, -0.2, 0.5, 1.0, 1.1, 1.1]), target=1.0)
+    assert m.undershoot == pytest.approx(20.0, abs=1e-12)
+    assert m.overshoot == pytest.approx(10.0, abs=1e-12)
+    assert not m.settled_2 and not m.settled_5
+    assert m.settling_time_2 is None and m.settling_time_5 is None
+    # 0.1 is crossed on [1, 2] s: -0.2 + 0.3 / 0.7 * 0.7; 0.9 on [2, 3] s: 0.4 / 0.5 of it
+    assert m.rise_time == pytest.approx((2 + 0.4 / 0.5) - (1 + 0.3 / 0.7), abs=1e-12)
+    # never reaching 90 %: no rise time
+    slow = step_metrics(t, np.array([0.0, 0.3, 0.5, 0.6, 0.6, 0.6]), target=1.0)
+    assert slow.rise_time is None
+    # already at the target from the first sample (initial given): settled at once
+    at_once = step_metrics(t, np.ones(6), target=1.0, initial=0.0)
+    assert at_once.settling_time_2 == 0.0 and at_once.rise_time == 0.0
+    # a hold longer than the time since the 2 % crossing (6.2 s) makes it unsettled
+    held = step_metrics(HAND_T, HAND_Y, target=4.0, min_hold=7.0)
+    assert not held.settled_2 and held.settled_5 is False
+    assert step_metrics(HAND_T, HAND_Y, target=4.0, min_hold=6.0).settled_2
+
+
+def test_integral_metrics_by_hand_with_an_offset_time_axis():
+    t = np.array([5.0, 6.0, 8.0])
+    # trapezoids: (1 + 3) / 2 * 1 + (3 + 1) / 2 * 2 = 6 for |e| = 1, 3, 1
+    assert iae(t, np.array([1.0, -3.0, 1.0])) == pytest.approx(6.0, abs=1e-12)
+    assert ise(t, np.array([1.0, -3.0, 1.0])) == pytest.approx((1 + 9) / 2 + (9 + 1), abs=1e-12)
+    # time-RMS over the 3 s the record lasts (not over t[-1] or t[-1] + t[0])
+    assert rms(t, np.array([2.0, 2.0, 2.0])) == pytest.approx(2.0, abs=1e-12)

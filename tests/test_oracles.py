@@ -153,6 +153,18 @@ def test_continuous_reference_gain_gives_zero_steady_state_error(model, scaling)
         x_ss = _steady_state_continuous(lin.A, lin.B, d.K, d.N, R_TRACK)
         # linear algebra on a well-conditioned 6x6 system: 1e-9 of the 0.7 m reference
         np.testing.assert_allclose(x_ss, R_TRACK, atol=1e-9)
+        if scaling == "eq21":
+            _assert_least_squares(lin.A, lin.B, d)
+
+
+def _assert_least_squares(A_ss, B_ss, design):
+    """Muhammad et al. 2013, eq. 18-21: N solves (A - B K) r + B N r = 0 for every r in the
+    least-squares sense, so B N - (B K - A) is orthogonal to B's columns (the normal
+    equations). For references on x and psi alone A r = 0, so this is what pins N's other
+    columns (a sign error on A there leaves the x/psi steady state exact)."""
+    residual = B_ss.T @ (B_ss @ design.N - (B_ss @ design.K - A_ss))
+    scale = np.max(np.abs(B_ss.T @ B_ss @ design.N))
+    np.testing.assert_allclose(residual, 0.0, atol=1e-10 * scale)
 
 
 @pytest.mark.parametrize("scaling", ["eq21", "steady-state"])
@@ -165,6 +177,8 @@ def test_discrete_reference_gain_gives_zero_steady_state_error(model, scaling, d
     Ad, Bd = discretize_zoh(lin.A, lin.B, dt)
     x_ss = _steady_state_discrete(Ad, Bd, d.K, d.N, R_TRACK)
     np.testing.assert_allclose(x_ss, R_TRACK, atol=1e-9)
+    if scaling == "eq21":     # the equilibrium condition x = Ad x + Bd u: A -> Ad - I
+        _assert_least_squares(Ad - np.eye(6), Bd, d)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

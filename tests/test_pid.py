@@ -224,8 +224,7 @@ def test_sign_leaning_forward_drives_forward_and_the_d_term_adds_one_tick_late()
     """Forward lean drives forward (positive command, left = right without a yaw loop); a
     growing lean adds forward command through the D term, which in the paper's indexing
     (the Arduino adaptive-PD paper, eq. 5: the derivative of the previous loop) acts one tick
-    late. Hand values
-    in SI units (kp = 7 N m/rad, kd = 20 N m s/rad, dt = 0.01 s)."""
+    late. Hand values in SI units (kp = 7 N m/rad, kd = 20 N m s/rad, dt = 0.01 s)."""
     kp, kd, dt = 7.0, 20.0, 0.01
     for units in (ControllerUnits.si(), ControllerUnits.arduino_pwm(battery_voltage=12.0)):
         ctrl = PIDBalanceController(dt=dt, balance=PIDGains(kp=kp, kd=kd), units=units)

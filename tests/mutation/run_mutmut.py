@@ -91,8 +91,36 @@ def _scratch(work: Path, files: list[str], tests: list[str]) -> None:
     (work / "pyproject.toml").write_text(text)
 
 
+def _module(name: str) -> str:
+    """``twipkit.analysis.metrics.x_iae__mutmut_5`` -> ``twipkit.analysis.metrics``."""
+    m = re.match(r"(.+?)\.x[_\u01c1]", name)
+    return m.group(1) if m else name
+
+
+_STRING = re.compile(r"(?:[rbfu]{0,2})(\"[^\"]*\"|'[^']*')")
+
+
+def _message_only(work: Path, name: str) -> bool:
+    """True if the mutant changes nothing but string literals (or a raise's message): the
+    wording of an error message or a label, which the behaviour tests do not pin."""
+    diff = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=work,
+                          capture_output=True, text=True).stdout.splitlines()
+    old = [line[1:] for line in diff if line.startswith("-") and not line.startswith("---")]
+    new = [line[1:] for line in diff if line.startswith("+") and not line.startswith("+++")]
+    if not old or not new:
+        return False
+
+    def bare(lines: list[str]) -> str:
+        text = " ".join(s.strip() for s in lines)
+        text = _STRING.sub("S", text)
+        return re.sub(r"Error\((?:S\s*)+\)|Error\(None\)", "Error(S)", text)
+
+    return bare(old) == bare(new)
+
+
 def _scores(work: Path) -> tuple[dict[str, Counter], dict[str, list[str]]]:
-    """Per source file: Counter of statuses, and the surviving mutants' names."""
+    """Per source module: Counter of statuses, and the surviving mutants' names (with
+    ``[message]`` for those that only change string literals)."""
     out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
                          cwd=work, capture_output=True, text=True, check=True).stdout
     counts: dict[str, Counter] = defaultdict(Counter)
@@ -102,10 +130,11 @@ def _scores(work: Path) -> tuple[dict[str, Counter], dict[str, list[str]]]:
         if not m:
             continue
         name, status = m.groups()
-        module = name.split(".x")[0].split("__mutmut")[0]
-        module = module.rsplit(".", 1)[0] if "." in module else module
+        module = _module(name)
+        if status != "killed" and _message_only(work, name):
+            status = f"{status} [message]"
         counts[module][status] += 1
-        if status != "killed":
+        if not status.startswith("killed"):
             survivors[module].append(f"{name}: {status}")
     return counts, survivors
 
@@ -140,7 +169,10 @@ def main(argv: list[str] | None = None) -> int:
         total += n
         total_killed += c["killed"]
         detail = ", ".join(f"{v} {k}" for k, v in sorted(c.items()))
-        print(f"{module}: {100 * c['killed'] / n:.1f} % killed ({detail})")
+        messages = sum(v for k, v in c.items() if k.endswith("[message]"))
+        print(f"{module}: {100 * c['killed'] / n:.1f} % killed ({detail}); "
+              f"{100 * c['killed'] / max(n - messages, 1):.1f} % of the mutants that change "
+              "more than a message's wording")
         for s in survivors[module]:
             print(f"    {s}")
     score = 100 * total_killed / total if total else 0.0
