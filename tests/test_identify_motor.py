@@ -13,6 +13,11 @@ from twipkit.errors import ParameterError
 from twipkit.identify.motor import MotorDatasheet, motor_from_datasheet
 from twipkit.params import load_params
 
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10: the tomli backport (a dependency there)
+    import tomli as tomllib
+
 # An ideal DC motor (oracle): k_t = k_e = k, stall current V/R, stall torque k V/R,
 # no-load speed V/k; through a gearbox G the torque is x G and the speed / G (lossless).
 K, R, V, G = 0.0375, 2.5, 24.0, 46.0
@@ -79,7 +84,6 @@ def test_cli_motor_writes_a_loadable_table(tmp_path):
               "--gear-ratio", "46", "--side", "motor", "--rotor-inertia", "50gcm2",
               "--voltage-limit", "12", "--out", str(out))
     assert r.returncode == 0, r.stderr
-    import tomllib
 
     motor = tomllib.loads(out.read_text())["motor"]
     assert motor["torque_constant"] == pytest.approx(K, rel=1e-5)     # 6 digits printed
