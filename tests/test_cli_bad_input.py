@@ -46,6 +46,11 @@ CASES: dict[str, tuple[list[str], str]] = {
                                     "not both"),
     "roa-without-roa-table": (["roa", "{tmp}/no_roa.toml", "--out", "{tmp}/out"],
                               "needs a [roa] table"),
+    "motor-bad-quantity": (["motor", "--voltage", "twelve", "--no-load-speed", "100rpm",
+                            "--stall-torque", "1Nm", "--gear-ratio", "46", "--side", "motor",
+                            "--out", "{tmp}/motor.toml"], "--voltage"),
+    "assess-unknown-robot": (["assess", "nosuchrobot", "--out", "{tmp}/out"],
+                             "unknown robot 'nosuchrobot'"),
 }
 
 

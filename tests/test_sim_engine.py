@@ -170,7 +170,22 @@ def test_fall_is_a_status_and_keeps_the_trajectory(model):
     limit = math.radians(80)
     res = simulate(model, Zero(dt=0.01), duration=3.0, x0=[0, 0, 0, 0, 0.2, 0])
     assert res.status == ("fallen",)
-    assert 0.3 < res.end_time[0] < 3.0
+    # the fall time by hand: the unforced plant from 0.2 rad, RK4 with the engine's 1 ms
+    # substeps (10 per 10 ms tick); the run ends at the end of the first substep past 80 deg
+    x, h, t_fall = np.array([[0, 0, 0, 0, 0.2, 0.0]]), 1e-3, None
+    for j in range(1, 3001):
+        def f(s):
+            return model.state_derivative(s, np.zeros((1, 2)))
+        k1 = f(x)
+        k2 = f(x + h / 2 * k1)
+        k3 = f(x + h / 2 * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if abs(x[0, 4]) > limit:
+            t_fall = j * h
+            break
+    assert t_fall is not None
+    assert res.end_time[0] == pytest.approx(t_fall, abs=1e-9)
     i = res.end_index[0]
     phi = res.state("phi")[0]
     assert abs(phi[i]) > limit                        # the state that ended the run

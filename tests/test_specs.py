@@ -68,3 +68,52 @@ def test_bad_specs(kwargs, match):
 def test_bad_extra_factor():
     with pytest.raises(DesignError, match="extra pole factors must be positive"):
         design_spec(overshoot=10, settling_time=1).poles([-2])
+
+
+# ------------------------------------------------------------------ the edges of each range
+@pytest.mark.parametrize("zeta", [0.0, 1.0, 1.5, -0.1])
+def test_overshoot_from_damping_refuses_zeta_outside_the_open_unit_interval(zeta):
+    with pytest.raises(DesignError, match="strictly between 0 and 1"):
+        overshoot_from_damping(zeta)
+
+
+@pytest.mark.parametrize("criterion", [0.0, 1.0, 1.5])
+def test_envelope_settling_rule_refuses_bands_outside_0_1(criterion):
+    with pytest.raises(DesignError, match=r"fraction in \(0, 1\)"):
+        settling_factor(zeta=0.5, criterion=criterion, rule="envelope")
+
+
+def test_textbook_settling_factor_is_4_for_2_percent_and_3_for_5_percent():
+    # Muhammad et al. 2013, eq. 26: ts = 4 / (zeta omega_n) for 2 %; 3 for the 5 % band
+    assert settling_factor(zeta=0.5) == 4
+    assert settling_factor(zeta=0.5, criterion=0.05) == 3
+
+
+def test_extra_pole_factors_must_be_positive_and_the_poles_are_real_multiples():
+    s = design_spec(overshoot=10, settling_time=10)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(DesignError, match="must be positive"):
+            s.poles([bad])
+    # factors in (0, 1] are allowed: a real pole between the pair's real part and the axis
+    poles = s.poles([0.5, 1.0, 4.0])
+    assert poles.dtype == complex and poles.shape == (5,)
+    np.testing.assert_array_equal(poles[2:], [-0.5 * s.sigma + 0j, -s.sigma + 0j,
+                                              -4 * s.sigma + 0j])
+    assert s.poles([]).dtype == complex
+
+
+@pytest.mark.parametrize("settling_time", [0, 0.0, -1.0])
+def test_design_spec_refuses_a_zero_or_negative_settling_time(settling_time):
+    with pytest.raises(DesignError, match="positive number of seconds"):
+        design_spec(overshoot=10, settling_time=settling_time)
+
+
+def test_design_spec_keeps_what_was_asked_and_refuses_rounding_zeta_to_1():
+    s = design_spec(overshoot=10, settling_time=2.5, criterion=0.05, rule="envelope")
+    assert (s.overshoot, s.settling_time, s.criterion, s.rule) == (10.0, 2.5, 0.05, "envelope")
+    assert isinstance(s.overshoot, float) and isinstance(s.criterion, float)
+    # 0.01 % overshoot needs zeta = 0.946, which rounds to 1 with no decimals: refused
+    with pytest.raises(DesignError, match="not in \\(0, 1\\)"):
+        design_spec(overshoot=0.01, settling_time=1.0, zeta_decimals=0)
+    # ... and to 0.9 with one decimal (below 1): allowed
+    assert design_spec(overshoot=0.01, settling_time=1.0, zeta_decimals=1).zeta == 0.9
