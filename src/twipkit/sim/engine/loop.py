@@ -163,6 +163,20 @@ class _Loop:
         self.observation: np.ndarray | None = None
         self._observed_at = -1
 
+    def reset_robots(self, mask: np.ndarray, x0: Any) -> None:
+        """Robots ``mask`` restart at ``x0`` (one row each) at the present tick (the batch's
+        clock runs on); their held commands and delay line are cleared."""
+        x = np.asarray(x0, dtype=float).reshape(-1, N_STATES)
+        self.y[mask] = np.concatenate([x, np.zeros((x.shape[0], 2))], axis=1)
+        fallen = np.abs(x[:, PHI]) > self.limit
+        self.status[mask] = np.where(fallen, "fallen", "ok")
+        self.end_time[mask] = np.where(fallen, self.t, math.inf)
+        self.active[mask] = ~fallen
+        for queued in self.pending:
+            queued[mask] = 0.0
+        for held in (self.u_prev_cmd, self.u_prev_applied, self.u_req, self.u_cmd):
+            held[mask] = 0.0
+
     @property
     def t(self) -> float:
         """Time of the present tick, s."""
@@ -596,6 +610,30 @@ class Stepper:
         self._loop.reset(x0)
         with np.errstate(all="ignore"):
             self._loop.observe()
+
+    def reset_robots(self, robots: Any, x0: Any) -> None:
+        """Restart some robots at new states, now (per-robot episodes: environments).
+
+        The batch's clock runs on (timed disturbances follow it); the robots' held
+        commands and delay line are cleared; an actuator's lag and the sensors' held
+        readings and filters carry over (the next tick's readings see the new state).
+
+        Parameters
+        ----------
+        robots : array_like (N,) of bool
+            Which robots restart.
+        x0 : array_like (k, 6)
+            Their states, one row per restarting robot (``STATE_NAMES`` order, SI units).
+        """
+        mask = np.asarray(robots, dtype=bool)
+        if mask.shape != (self._loop.batch,):
+            raise SimulationError(f"robots must be a boolean mask of shape "
+                                  f"({self._loop.batch},); got {mask.shape}")
+        x = np.asarray(x0, dtype=float)
+        if x.shape != (int(mask.sum()), N_STATES) or not np.all(np.isfinite(x)):
+            raise SimulationError(f"x0 must be finite, one row of 6 per restarting robot "
+                                  f"({int(mask.sum())}, 6); got {x.shape}")
+        self._loop.reset_robots(mask, x)
 
     def advance(self, commands: Any = None, ticks: int = 1) -> None:
         """Advance ``ticks`` ticks.
