@@ -108,8 +108,9 @@ def reference(tmp_path_factory):
     (lambda d: d["controller"].append({"kind": "scheduled", "rate_hz": 500.0}),
      r"two controllers are named 'scheduled'"),
     (lambda d: d["controller"][0].update(kind="magic"),
-     r"test.toml: controller\[0\]: controller.kind must be one of"),
-    (lambda d: d["disturbance"][0].update(on="roof"), r"disturbance\[0\].on must be"),
+     r"test.toml: controller\[0\]: \[controller\] kind: expected one of 'pole-placement'"),
+    (lambda d: d["disturbance"][0].update(on="roof"),
+     r"\[\[disturbance\]\] 1 on: expected one of 'body'"),
     (lambda d: d["roa"].update(samples=4), r"roa.samples > 1 needs plants = \"sampled\""),
 ])
 def test_spec_errors_name_file_and_key(change, match):

@@ -85,19 +85,30 @@ def test_base_scenario_parses(tmp_path):
 
 
 @pytest.mark.parametrize("old, new, match", [
-    ("noise_std = 0.01", "nosie_std = 0.01", r"unknown key sensors\.gyro\.nosie_std"),
-    ("seed = 1", "sed = 1", r"unknown key scenario\.sed"),
-    ("duration = 0.3\n", "", r"missing key scenario\.duration"),
-    ('rate_hz = 100.0', 'rate_hz = "fast"', r"controller\.rate_hz must be a finite number"),
-    ('phi = "5deg"', 'phi = "5 degrees"', r"initial\.phi must be a number \(rad\)"),
-    ('phi = "5deg"', 'theta = 0.1', r"unknown key initial\.theta"),
-    ('kind = "lqr"', 'kind = "lqg"', r"controller\.kind must be one of"),
-    ('[actuator]', '[actuators]', r"unknown section \[actuators\]"),
-    ('kind = "torque"', 'kind = "pwm"', r"unknown key actuator\.torque_limit"),
-    ('torque_limit = 30.0', 'torque_limit = true', r"actuator\.torque_limit must be a finite"),
+    ("noise_std = 0.01", "nosie_std = 0.01",
+     r"\[sensors\.gyro\] nosie_std: unknown key; expected one of rate_hz, noise_std"),
+    ("seed = 1", "sed = 1", r"\[scenario\] sed: unknown key"),
+    ("duration = 0.3\n", "", r"\[scenario\] duration: required, missing"),
+    ('rate_hz = 100.0', 'rate_hz = "fast"',
+     r'\[controller\] rate_hz: expected a number > 0 \(Hz\); got "fast"'),
+    ('phi = "5deg"', 'phi = "5 degrees"',
+     r'\[initial\] phi: expected an angle \(rad, or a string like "30deg"\); got "5 degrees"'),
+    ('phi = "5deg"', 'phi = "5deg/s"', r'\[initial\] phi: expected an angle'),
+    ('phi = "5deg"', 'theta = 0.1', r"\[initial\] theta: unknown key; expected one of x, v"),
+    ('kind = "lqr"', 'kind = "lqg"', r"\[controller\] kind: expected one of 'pole-placement'"),
+    ('[actuator]', '[actuators]', r"\[actuators\]: unknown section; expected one of \[scenario\]"),
+    ('kind = "torque"', 'kind = "pwm"', r"\[actuator\] torque_limit: unknown key"),
+    ('torque_limit = 30.0', 'torque_limit = true',
+     r"\[actuator\] torque_limit: expected a number > 0 \(N m\); got true"),
+    ('torque_limit = 30.0', 'torque_limit = -30.0',
+     r"\[actuator\] torque_limit: expected a number > 0 \(N m\); got -30.0"),
     ('counts_per_rev = 1024', 'counts_per_rev = 10.5',
-     r"sensors\.encoders\.counts_per_rev must be a non-negative integer"),
-    ('impulse = 1.0', 'force = 1.0', r"unknown key disturbance\[0\]\.force"),
+     r"\[sensors\.encoders\] counts_per_rev: expected an integer >= 1 \(counts\); got 10.5"),
+    ('impulse = 1.0', 'force = 1.0', r"\[\[disturbance\]\] 1 force: unknown key"),
+    ('start = 0.1', 'start = -0.1',
+     r"\[\[disturbance\]\] 1 start: expected a number >= 0 \(s\); got -0.1"),
+    ('duration = 0.02', 'duration = 0.0',
+     r"\[\[disturbance\]\] 1 duration: expected a number > 0 \(s\); got 0.0"),
 ])
 def test_typos_are_config_errors_naming_file_and_key(tmp_path, old, new, match):
     assert old in BASE
@@ -115,13 +126,14 @@ def test_invalid_toml_and_missing_file(tmp_path):
         load_scenario(tmp_path / "nope.toml")
 
 
-def test_wrong_actuator_for_the_robot(tmp_path):
-    sc = load_scenario(_write(tmp_path, BASE.replace('kind = "torque"\ntorque_limit = 30.0\n'
-                                                     'time_constant = 0.005',
-                                                     'kind = "pwm"\nnominal_voltage = 12.0')))
-    with pytest.raises(ConfigError, match=r"actuator\.kind = 'pwm' drives robots whose input "
-                                          r"is 'V'"):
-        run_scenario(sc)
+def test_wrong_actuator_for_the_robot_is_refused_when_loaded(tmp_path):
+    """A pwm driver on a torque robot is a load-time error (before any design work)."""
+    path = _write(tmp_path, BASE.replace('kind = "torque"\ntorque_limit = 30.0\n'
+                                         'time_constant = 0.005',
+                                         'kind = "pwm"\nnominal_voltage = 12.0'))
+    with pytest.raises(ConfigError, match=r"\[actuator\] kind: 'pwm' drives robots whose "
+                                          r"input is 'V'"):
+        load_scenario(path)
 
 
 def test_gyro_bandwidth_and_resolution_keys(tmp_path):
@@ -133,7 +145,8 @@ def test_gyro_bandwidth_and_resolution_keys(tmp_path):
     assert gyro.bandwidth_hz == 7.0
     assert gyro.resolution == pytest.approx(math.radians(0.1))
     assert gyro.describe()["bandwidth_hz"] == 7.0
-    with pytest.raises(ConfigError, match=r"sensors\.gyro\.resolution must be a number"):
+    with pytest.raises(ConfigError,
+                       match=r"\[sensors\.gyro\] resolution: expected an angular rate"):
         load_scenario(_write(tmp_path, BASE.replace("noise_std = 0.01",
                                                     'resolution = "fine"'), "bad.toml"))
 
@@ -161,7 +174,8 @@ def test_encoders_on_a_linear_model_need_geometry_when_loaded(tmp_path):
     assert (enc.wheel_radius, enc.half_track) == (0.07, 0.15)
     res = run_scenario(sc)
     assert res.status == ("ok",) and "wheel_left" in res.measurements
-    with pytest.raises(ConfigError, match=r"sensors\.encoders\.half_track must be positive"):
+    with pytest.raises(ConfigError,
+                       match=r"\[sensors\.encoders\] half_track: expected a number > 0"):
         load_scenario(_write(tmp_path, full.replace("half_track = 0.15", "half_track = 0.0"),
                              "zero.toml"))
 
@@ -169,7 +183,7 @@ def test_encoders_on_a_linear_model_need_geometry_when_loaded(tmp_path):
 def test_encoder_geometry_on_a_physical_robot_is_an_error_when_loaded(tmp_path):
     text = BASE.replace("counts_per_rev = 1024",
                         "counts_per_rev = 1024\nwheel_radius = 0.07\nhalf_track = 0.15")
-    with pytest.raises(ConfigError, match=r"sensors\.encoders\.wheel_radius: robot "
+    with pytest.raises(ConfigError, match=r"\[sensors\.encoders\] wheel_radius: robot "
                        r"'muhammad2013' has its own wheel radius and half track"):
         load_scenario(_write(tmp_path, text))
 
@@ -285,16 +299,17 @@ def test_batch_sensor_streams_spawned_per_robot(tmp_path):
 @pytest.mark.parametrize(("change", "match"), [
     (lambda t: t.replace("seed = 1\n", "seed = 1\nnoise_seed = [1, 2, 3]\n", 1)
      + "\n[variation]\nrobots = 2\n",
-     r"scenario.noise_seed must give one seed per robot \(2\); got 3"),
+     r"\[scenario\] noise_seed: expected one value per robot \(2, the \[variation\] batch\); "
+     r"got 3"),
     (lambda t: t.replace("seed = 1\n", "seed = 1\nnoise_seed = [1, 2]\n", 1),
-     r"scenario.noise_seed must give one seed per robot \(1\); got 2"),
+     r"\[scenario\] noise_seed: expected one value per robot \(1, .*got 2"),
     (lambda t: t.replace("seed = 1\n", "seed = 1\nnoise_seed = [1, -2]\n", 1),
-     r"scenario.noise_seed\[1\] must be a non-negative integer; got -2"),
+     r"\[scenario\] noise_seed: item 2: expected an integer >= 0; got -2"),
     (lambda t: t.replace("seed = 1\n", "seed = 1\nnoise_seed = []\n", 1),
-     r"scenario.noise_seed must be an integer or a non-empty list"),
+     r"\[scenario\] noise_seed: expected an integer >= 0, or a list of them"),
     (lambda t: t.replace("bias_random_walk = 0.001", "bias_random_walk = 0.001\nseed = [3]")
      + "\n[variation]\nmass_scale = [1.0, 2.0]\n",
-     r"sensors.gyro.seed must give one seed per robot \(2\); got 1"),
+     r"\[sensors\.gyro\] seed: expected one value per robot \(2, .*got 1"),
 ])
 def test_noise_seed_errors_name_the_key(tmp_path, change, match):
     with pytest.raises(ConfigError, match=match):
@@ -395,6 +410,6 @@ def test_pwm_decay_key(tmp_path):
     sc = scenario_from_dict(base, where="coast.toml")
     assert build_actuator(sc, build_model(sc)).decay == "coast"
     base["actuator"]["decay"] = "regen"
-    sc = scenario_from_dict(base, where="bad.toml")
-    with pytest.raises(ConfigError, match=r"bad\.toml: \[actuator\]: actuator decay must be"):
-        build_actuator(sc, build_model(sc))
+    with pytest.raises(ConfigError, match=r"bad\.toml: \[actuator\] decay: expected one of "
+                                          r"'brake', 'coast'; got \"regen\""):
+        scenario_from_dict(base, where="bad.toml")

@@ -18,7 +18,7 @@ else:  # pragma: no cover
 
 from twipkit.errors import ConfigError, TwipError
 
-__all__ = ["atomic_directory", "read_toml"]
+__all__ = ["atomic_directory", "check_input_file", "read_toml"]
 
 
 def read_toml(path: str | Path, *, what: str, error: type[TwipError] = ConfigError
@@ -31,14 +31,29 @@ def read_toml(path: str | Path, *, what: str, error: type[TwipError] = ConfigErr
         What the file is, for the message ("scenario file", "robot file", "sweep file").
     """
     path = Path(path)
-    if not path.is_file():
-        raise error(f"{what} {str(path)!r} does not exist")
+    check_input_file(path, what=what, error=error)
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: not valid TOML ({exc})") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"{path}: cannot be read ({exc})") from None
+
+
+def check_input_file(path: str | Path, *, what: str, error: type[TwipError] = ConfigError
+                     ) -> Path:
+    """``path`` if it is a readable file, else ``error`` saying what it is instead."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise error(f"{what} {str(path)!r} is a folder, not a file")
+        if not path.exists():
+            raise error(f"{what} {str(path)!r} does not exist")
+        if not path.is_file():
+            raise error(f"{what} {str(path)!r} is not a regular file")
+    except OSError as exc:          # a name too long, a loop of links
+        raise error(f"{what} {str(path)!r} cannot be read ({exc.strerror})") from None
+    return path
 
 
 @contextlib.contextmanager

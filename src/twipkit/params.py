@@ -1,6 +1,7 @@
 """Robot parameters: a validated, frozen description of a physical TWIP robot.
 
-Robots come from TOML files (schema in DESIGN.md) or preset names (``twip robots``). A preset
+Robots come from TOML files (schema: :mod:`twipkit.config.robot`; key reference:
+docs/reference/robot.md) or preset names (``twip robots``). A preset
 may also be a *published linear model* (a paper's A and B with no physical parameters); it
 loads as a :class:`~twipkit.model.linear.LinearModel` through :func:`load_robot`.
 """
@@ -8,21 +9,13 @@ loads as a :class:`~twipkit.model.linear.LinearModel` through :func:`load_robot`
 from __future__ import annotations
 
 import dataclasses
-import math
-import sys
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    pass
-else:  # pragma: no cover
-    pass
-
 from twipkit.errors import ParameterError
 from twipkit.io import read_toml
-from twipkit.validation import check_number
 
 __all__ = [
     "PARAM_NAMES",
@@ -95,19 +88,30 @@ class RobotParams:
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        where = f"robot {self.name!r}"
-        for name in _POSITIVE:
-            _check_number(getattr(self, name), name, where, positive=True)
-        for name in _NON_NEGATIVE:
-            _check_number(getattr(self, name), name, where, positive=False)
-        _check_number(self.slope, "slope", where, positive=None)
-        if abs(self.slope) >= math.pi / 2:
-            raise ParameterError(f"{where}: slope must be in (-pi/2, pi/2) rad; got {self.slope}")
+        # the robot file's schema is the one definition of what a robot may be
+        from twipkit.config.messages import validate
+        from twipkit.config.robot import PhysicalRobotFile
+
+        validate(PhysicalRobotFile, self.document(), f"robot {self.name!r}", ParameterError)
+
+    def document(self) -> dict[str, Any]:
+        """The robot file's document (sections and keys of the file, SI values)."""
+        doc: dict[str, Any] = {
+            "robot": {"name": self.name, "source": self.source, "gravity": self.gravity,
+                      "notes": list(self.notes)},
+            "body": {"mass": self.body_mass, "com_height": self.com_height,
+                     "inertia_pitch": self.inertia_pitch, "inertia_yaw": self.inertia_yaw,
+                     "inertia_roll": self.inertia_roll},
+            "wheel": {"mass": self.wheel_mass, "radius": self.wheel_radius,
+                      "half_track": self.half_track, "inertia_spin": self.wheel_inertia_spin,
+                      "inertia_diameter": self.wheel_inertia_diameter},
+        }
         if self.motor is not None:
-            for name in ("gear_ratio", "resistance", "voltage_limit"):
-                _check_number(getattr(self.motor, name), f"motor.{name}", where, positive=True)
-            for name in ("rotor_inertia", "torque_constant", "back_emf_constant"):
-                _check_number(getattr(self.motor, name), f"motor.{name}", where, positive=False)
+            doc["motor"] = dataclasses.asdict(self.motor)
+        doc["friction"] = {"body_wheel": self.friction_body_wheel,
+                           "wheel_ground": self.friction_wheel_ground}
+        doc["ground"] = {"slope": self.slope}
+        return doc
 
     @property
     def input_unit(self) -> str:
@@ -186,38 +190,6 @@ PARAM_NAMES: tuple[str, ...] = (
 )
 """Order of the parameter vector the generated code takes (:meth:`RobotParams.vector`)."""
 
-_POSITIVE = ("gravity", "body_mass", "com_height", "inertia_pitch", "inertia_yaw",
-             "inertia_roll", "wheel_mass", "wheel_radius", "half_track", "wheel_inertia_spin",
-             "wheel_inertia_diameter")
-_NON_NEGATIVE = ("friction_body_wheel", "friction_wheel_ground")
-
-
-def _check_number(value: Any, name: str, where: str, *, positive: bool | None) -> None:
-    # positive: True -> > 0, False -> >= 0, None -> any finite number
-    check_number(value, f"{where}: {name}", positive=positive is True,
-                 non_negative=positive is False, error=ParameterError)
-
-
-# --------------------------------------------------------------------------- TOML schema
-# section -> {key: (field name, required)}
-_SCHEMA: dict[str, dict[str, tuple[str, bool]]] = {
-    "robot": {"name": ("name", True), "source": ("source", True), "gravity": ("gravity", True),
-              "notes": ("notes", False)},
-    "body": {"mass": ("body_mass", True), "com_height": ("com_height", True),
-             "inertia_pitch": ("inertia_pitch", True), "inertia_yaw": ("inertia_yaw", True),
-             "inertia_roll": ("inertia_roll", True)},
-    "wheel": {"mass": ("wheel_mass", True), "radius": ("wheel_radius", True),
-              "half_track": ("half_track", True), "inertia_spin": ("wheel_inertia_spin", True),
-              "inertia_diameter": ("wheel_inertia_diameter", True)},
-    "motor": {k: (k, True) for k in ("gear_ratio", "rotor_inertia", "torque_constant",
-                                     "back_emf_constant", "resistance", "voltage_limit")},
-    "friction": {"body_wheel": ("friction_body_wheel", False),
-                 "wheel_ground": ("friction_wheel_ground", False)},
-    "ground": {"slope": ("slope", False)},
-}
-_REQUIRED_SECTIONS = ("robot", "body", "wheel")
-_LINEAR_SECTIONS = ("robot", "linear_model")
-
 
 def list_presets() -> list[str]:
     """Names of the robot presets shipped with twipkit."""
@@ -271,74 +243,41 @@ def load_params(robot: str | Path | RobotParams) -> RobotParams:
 
 
 def params_from_dict(data: dict[str, Any], where: str = "<dict>") -> RobotParams:
-    """Build :class:`RobotParams` from a parsed robot TOML document, validating every key."""
-    unknown_sections = sorted(set(data) - set(_SCHEMA))
-    if unknown_sections:
-        raise ParameterError(f"{where}: unknown section [{unknown_sections[0]}]; expected "
-                             f"{', '.join('[' + s + ']' for s in _SCHEMA)}")
-    fields: dict[str, Any] = {}
-    for section in _SCHEMA:
-        if section not in data:
-            if section in _REQUIRED_SECTIONS:
-                raise ParameterError(f"{where}: missing section [{section}]")
-            continue
-        table = data[section]
-        if not isinstance(table, dict):
-            raise ParameterError(f"{where}: [{section}] must be a table of keys")
-        schema = _SCHEMA[section]
-        for key in table:
-            if key not in schema:
-                raise ParameterError(f"{where}: unknown key {section}.{key}; expected one of "
-                                     f"{', '.join(schema)}")
-        for key, (field_name, required) in schema.items():
-            if key in table:
-                fields[field_name] = table[key]
-            elif required:
-                raise ParameterError(f"{where}: missing key {section}.{key}")
-    motor = None
-    if "motor" in data:
-        motor = MotorParams(**{k: fields.pop(k) for k in _SCHEMA["motor"]})
-    notes = fields.pop("notes", ())
-    if isinstance(notes, str) or not all(isinstance(n, str) for n in notes):
-        raise ParameterError(f"{where}: robot.notes must be a list of strings")
-    for key in ("name", "source"):
-        if not isinstance(fields[key], str) or not fields[key]:
-            raise ParameterError(f"{where}: robot.{key} must be a non-empty string")
-    try:
-        return RobotParams(motor=motor, notes=tuple(notes), **fields)
-    except ParameterError as exc:
-        raise ParameterError(f"{where}: {exc}") from None
+    """Build :class:`RobotParams` from a parsed robot TOML document, validating every key
+    against the robot file's schema (:mod:`twipkit.config.robot`)."""
+    from twipkit.config.messages import validate
+    from twipkit.config.robot import PhysicalRobotFile
+
+    doc = validate(PhysicalRobotFile, data, where, ParameterError)
+    return params_from_document(doc)
+
+
+def params_from_document(doc: Any) -> RobotParams:
+    """:class:`RobotParams` from a validated :class:`~twipkit.config.robot.PhysicalRobotFile`."""
+    motor = None if doc.motor is None else MotorParams(**doc.motor.model_dump())
+    return RobotParams(
+        name=doc.robot.name, source=doc.robot.source, gravity=doc.robot.gravity,
+        body_mass=doc.body.mass, com_height=doc.body.com_height,
+        inertia_pitch=doc.body.inertia_pitch, inertia_yaw=doc.body.inertia_yaw,
+        inertia_roll=doc.body.inertia_roll, wheel_mass=doc.wheel.mass,
+        wheel_radius=doc.wheel.radius, half_track=doc.wheel.half_track,
+        wheel_inertia_spin=doc.wheel.inertia_spin,
+        wheel_inertia_diameter=doc.wheel.inertia_diameter, motor=motor,
+        friction_body_wheel=doc.friction.body_wheel,
+        friction_wheel_ground=doc.friction.wheel_ground, slope=doc.ground.slope,
+        notes=tuple(doc.robot.notes))
 
 
 def _linear_from_dict(data: dict[str, Any], where: str) -> Any:
     import numpy as np
 
+    from twipkit.config.messages import validate
+    from twipkit.config.robot import LinearRobotFile
     from twipkit.model.linear import LinearModel
 
-    unknown = sorted(set(data) - set(_LINEAR_SECTIONS))
-    if unknown:
-        raise ParameterError(f"{where}: unknown section [{unknown[0]}] in a linear-model robot")
-    robot, lin = data.get("robot", {}), data["linear_model"]
-    for key in ("name", "source"):
-        if key not in robot:
-            raise ParameterError(f"{where}: missing key robot.{key}")
-    expected = {"A", "B", "input_unit", "notes"}
-    for key in lin:
-        if key not in expected:
-            raise ParameterError(f"{where}: unknown key linear_model.{key}; expected one of "
-                                 f"{', '.join(sorted(expected))}")
-    for key in ("A", "B", "input_unit"):
-        if key not in lin:
-            raise ParameterError(f"{where}: missing key linear_model.{key}")
-    try:
-        A = np.array(lin["A"], dtype=float)
-        B = np.array(lin["B"], dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{where}: linear_model.A and .B must be tables of numbers") from None
-    if A.shape != (6, 6) or B.shape != (6, 2) or not np.all(np.isfinite(A)) or not np.all(
-            np.isfinite(B)):
-        raise ParameterError(f"{where}: linear_model.A must be 6x6 and B 6x2, finite; got "
-                             f"{A.shape} and {B.shape}")
-    return LinearModel(A=A, B=B, E=None, operating_point={}, operating_input=np.zeros(2),
-                       method="published", robot=robot["name"], input_unit=lin["input_unit"],
-                       source=robot["source"])
+    doc = validate(LinearRobotFile, data, where, ParameterError)
+    lin = doc.linear_model
+    return LinearModel(A=np.array(lin.A, dtype=float), B=np.array(lin.B, dtype=float), E=None,
+                       operating_point={}, operating_input=np.zeros(2), method="published",
+                       robot=doc.robot.name, input_unit=lin.input_unit,
+                       source=doc.robot.source)

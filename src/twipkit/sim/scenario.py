@@ -1,45 +1,12 @@
 """Scenario files: one TOML file that says everything a simulation needs.
 
-Schema (every table but [scenario], [robot] and [controller] optional; unknown keys, missing
-required keys and wrong types are :class:`~twipkit.errors.ConfigError` naming the file and
-the key). Angles and angular rates are numbers in rad (rad/s) or strings with a ``deg``
-(``deg/s``) suffix: ``phi = "30deg"``. Documented with an example in examples/README.md::
-
-    [scenario]   name (str), duration (s), seed (int >= 0); optional description (str),
-                 substeps (int), delay_ticks (int), fall_limit (angle), record_every (int),
-                 noise_seed (int, or a list of ints: one per robot; below)
-    [robot]      preset (str) or file (path, relative to the scenario); optional
-                 mass_scale, inertia_scale (factors), slope (angle): the robot itself, which
-                 the controller is designed for
-    [controller] kind (str), rate_hz (Hz); optional [controller.options] (table, passed to
-                 twipkit.control.factory.build_controller)
-    [estimator]  kind = "none" | "complementary" | "kalman" | "observer"; optional
-                 [estimator.options]; runs at the controller's rate
-    [sensors.accelerometer]  mount_height (m); rate_hz, noise_std | noise_density (m/s^2,
-                 m/s^2/sqrt(Hz)), bias (m/s^2, one or [forward, up]), range (m/s^2), seed
-                 (int, or a list: one per robot)
-    [sensors.gyro]  rate_hz, noise_std | noise_density (rad/s, rad/s/sqrt(Hz)), bias (rate,
-                 one or [pitch, yaw]), bias_random_walk (rad/s/sqrt(s)), range (rate),
-                 bandwidth_hz (Hz, first order), resolution (rate, rms noise as the tilt
-                 sensor's), seed (int or list)
-    [sensors.tilt]  resolution (angle, rms); rate_hz, bandwidth_hz (Hz), range (angle), seed
-                 (int or list)
-    [sensors.encoders]  counts_per_rev (int); rate_hz; wheel_radius, half_track (m): both
-                 required for a robot without physical parameters (a published linear
-                 model), not allowed for a physical one (checked when the file is loaded)
-    [actuator]   kind = "ideal" | "torque" | "pwm"; torque: torque_limit (N m),
-                 time_constant (s); pwm: nominal_voltage (V); battery_voltage (V),
-                 internal_resistance (ohm), pwm_bits (int), deadzone (V),
-                 decay ("brake" | "coast": what the bridge does between PWM pulses)
-    [initial]    state values by name (x, v, psi, psi_dot, phi, phi_dot); others 0
-    [reference]  constant values by state name and/or ramps ``<state>_rate``:
-                 ``x_rate = 5.0`` means x_ref(t) = x + 5 t (seed 000's tracking)
-    [[disturbance]]  kind = "step" | "pulse" | "impulse"; start (s); on = "body" | "left" |
-                 "right" | "wheels" (default body); height (m above the axle, body only);
-                 step/pulse: force (N, or one per robot); pulse/impulse: duration (s);
-                 impulse: impulse (N s, or one per robot)
-    [variation]  the plant differs from the design robot: mass_scale, inertia_scale, slope
-                 (one value or one per robot), robots (int: batch size)
+The schema is declared once in :mod:`twipkit.config.scenario` (every key's unit, meaning,
+default and bounds: docs/reference/scenario.md); :func:`load_scenario` validates a file with
+it, checks what needs the robot (encoder geometry, the actuator against the robot's input,
+[variation] keys against the robot), and returns a :class:`Scenario`. Errors are
+:class:`~twipkit.errors.ConfigError` naming the file and the key as written
+(``[sensors.gyro] noise_std``), before any work. :func:`run_scenario` builds the engine's
+inputs with the one assembly (:func:`twipkit.config.assembly.assemble`) and simulates.
 
 Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
 
@@ -65,8 +32,6 @@ Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
 from __future__ import annotations
 
 import math
-import re
-import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -74,174 +39,32 @@ from typing import Any
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    pass
-else:  # pragma: no cover
-    pass
-
-from twipkit.errors import ConfigError, DesignError, ParameterError
+from twipkit.config.scenario import CONTROLLER_KINDS, ESTIMATOR_KINDS, ScenarioFile
+from twipkit.errors import ConfigError, ParameterError
 from twipkit.io import read_toml
-from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
-from twipkit.sim.actuators import Actuator, PWMMotorDriver, TorqueActuator
-from twipkit.sim.disturbances import (
-    ForceDisturbance,
-    force_impulse,
-    force_pulse,
-    force_step,
-    varied_params,
-)
+from twipkit.names import N_STATES, STATE_NAMES
 from twipkit.sim.result import SimResult
-from twipkit.sim.sensors import Accelerometer, Gyro, Sensor, SensorSuite, TiltSensor, WheelEncoders
 
-__all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "SENSOR_NAMES", "Scenario", "build_actuator",
-           "build_disturbances", "build_model", "build_plant_params", "build_sensors",
-           "load_scenario", "reference_function", "robot_noise_seeds", "run_scenario",
-           "scenario_from_dict", "variation_robots"]
-
-from twipkit.control.factory import CONTROLLER_KINDS, ESTIMATOR_KINDS
+__all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "SENSOR_NAMES", "Scenario", "load_scenario",
+           "robot_noise_seeds", "run_scenario", "scenario_from_dict", "variation_robots"]
 
 SENSOR_NAMES: tuple[str, ...] = ("accelerometer", "gyro", "tilt", "encoders")
 """Sensor tables, in the order their random streams are spawned from the scenario seed."""
 
-_ANGULAR = {"psi", "psi_dot", "phi", "phi_dot"}
-
-# key -> (type tag, required). Type tags: "str", "int", "number", "angle", "pair", "table",
-# "number_or_list", "angle_or_list", "int_or_list"
-_Schema = dict[str, tuple[str, bool]]
-_SCENARIO: _Schema = {"name": ("str", True), "duration": ("number", True),
-                      "seed": ("int", True), "description": ("str", False),
-                      "substeps": ("int", False), "delay_ticks": ("int", False),
-                      "fall_limit": ("angle", False), "record_every": ("int", False),
-                      "noise_seed": ("int_or_list", False)}
-_ROBOT: _Schema = {"preset": ("str", False), "file": ("str", False),
-                   "mass_scale": ("number", False), "inertia_scale": ("number", False),
-                   "slope": ("angle", False)}
-_CONTROLLER: _Schema = {"kind": ("str", True), "rate_hz": ("number", True),
-                        "options": ("table", False)}
-_ESTIMATOR: _Schema = {"kind": ("str", True), "options": ("table", False)}
-_SENSORS: dict[str, _Schema] = {
-    "accelerometer": {"rate_hz": ("number", False), "mount_height": ("number", True),
-                      "noise_std": ("number", False), "noise_density": ("number", False),
-                      "bias": ("pair", False), "range": ("number", False),
-                      "seed": ("int_or_list", False)},
-    "gyro": {"rate_hz": ("number", False), "noise_std": ("angle", False),
-             "noise_density": ("number", False), "bias": ("angle_pair", False),
-             "bias_random_walk": ("number", False), "range": ("angle", False),
-             "bandwidth_hz": ("number", False), "resolution": ("angle", False),
-             "seed": ("int_or_list", False)},
-    "tilt": {"rate_hz": ("number", False), "resolution": ("angle", True),
-             "bandwidth_hz": ("number", False), "range": ("angle", False),
-             "seed": ("int_or_list", False)},
-    "encoders": {"rate_hz": ("number", False), "counts_per_rev": ("int", True),
-                 "wheel_radius": ("number", False), "half_track": ("number", False)},
-}
-_ACTUATOR: dict[str, _Schema] = {
-    "ideal": {"kind": ("str", True)},
-    "torque": {"kind": ("str", True), "torque_limit": ("number", False),
-               "time_constant": ("number", False)},
-    "pwm": {"kind": ("str", True), "nominal_voltage": ("number", True),
-            "battery_voltage": ("number", False), "internal_resistance": ("number", False),
-            "pwm_bits": ("int", False), "deadzone": ("number", False),
-            "decay": ("str", False)},
-}
-_DISTURBANCE: dict[str, _Schema] = {
-    "step": {"kind": ("str", True), "start": ("number", True), "on": ("str", False),
-             "height": ("number", False), "force": ("number_or_list", True)},
-    "pulse": {"kind": ("str", True), "start": ("number", True), "on": ("str", False),
-              "height": ("number", False), "force": ("number_or_list", True),
-              "duration": ("number", True)},
-    "impulse": {"kind": ("str", True), "start": ("number", True), "on": ("str", False),
-                "height": ("number", False), "impulse": ("number_or_list", True),
-                "duration": ("number", True)},
-}
-_VARIATION: _Schema = {"mass_scale": ("number_or_list", False),
-                       "inertia_scale": ("number_or_list", False),
-                       "slope": ("angle_or_list", False), "robots": ("int", False)}
-_TOP = ("scenario", "robot", "controller", "estimator", "sensors", "actuator", "initial",
-        "reference", "disturbance", "variation")
-
-_ANGLE_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*"
-                       r"(deg|deg/s|rad|rad/s)\s*$")
-
-
-# --------------------------------------------------------------------------- value checks
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
 
 def _angle(value: Any, where: str) -> float:
-    """A number (rad or rad/s) or a string with a deg, deg/s, rad or rad/s suffix."""
-    if _is_number(value):
-        number = float(value)
-    elif isinstance(value, str) and (match := _ANGLE_RE.match(value)):
-        number = float(match.group(1))
-        if match.group(2).startswith("deg"):
-            number = math.radians(number)
-    else:
-        raise ConfigError(f"{where} must be a number (rad) or a string like \"30deg\"; got "
-                          f"{value!r}")
-    if not math.isfinite(number):
-        raise ConfigError(f"{where} must be finite; got {value!r}")
+    """A number (rad, rad/s) or a string with a deg, deg/s, rad or rad/s suffix."""
+    import math
+
+    from twipkit.config.fields import given, parse_angle
+
+    number = parse_angle(value) if isinstance(value, str) else (
+        float(value) if isinstance(value, (int, float)) and not isinstance(value, bool)
+        else None)
+    if number is None or not math.isfinite(number):
+        raise ConfigError(f'{where}: expected an angle (rad, or a string like "30deg"); got '
+                          f"{given(value)}")
     return number
-
-
-def _value(tag: str, value: Any, where: str) -> Any:
-    if tag == "str":
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string; got {value!r}")
-        return value
-    if tag == "int":
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ConfigError(f"{where} must be a non-negative integer; got {value!r}")
-        return value
-    if tag == "number":
-        if not _is_number(value) or not math.isfinite(value):
-            raise ConfigError(f"{where} must be a finite number; got {value!r}")
-        return float(value)
-    if tag == "angle":
-        return _angle(value, where)
-    if tag == "table":
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where} must be a table; got {value!r}")
-        return dict(value)
-    if tag in ("pair", "angle_pair"):
-        item = "angle" if tag == "angle_pair" else "number"
-        if isinstance(value, list):
-            if len(value) != 2:
-                raise ConfigError(f"{where} must be one value or a list of two; got {value!r}")
-            return [_value(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
-        return _value(item, value, where)
-    if tag == "int_or_list":
-        if isinstance(value, list):
-            if not value:
-                raise ConfigError(f"{where} must be an integer or a non-empty list of "
-                                  f"integers (one per robot); got []")
-            return [_value("int", v, f"{where}[{i}]") for i, v in enumerate(value)]
-        return _value("int", value, where)
-    if tag in ("number_or_list", "angle_or_list"):
-        item = "angle" if tag == "angle_or_list" else "number"
-        if isinstance(value, list):
-            if not value:
-                raise ConfigError(f"{where} must be a value or a non-empty list; got []")
-            return [_value(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
-        return _value(item, value, where)
-    raise AssertionError(tag)  # pragma: no cover - programming error
-
-
-def _table(data: Any, schema: _Schema, where: str, name: str) -> dict[str, Any]:
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: [{name}] must be a table; got {data!r}")
-    for key in data:
-        if key not in schema:
-            raise ConfigError(f"{where}: unknown key {name}.{key}; expected one of "
-                              f"{', '.join(schema)}")
-    out: dict[str, Any] = {}
-    for key, (tag, required) in schema.items():
-        if key in data:
-            out[key] = _value(tag, data[key], f"{where}: {name}.{key}")
-        elif required:
-            raise ConfigError(f"{where}: missing key {name}.{key}")
-    return out
 
 
 # --------------------------------------------------------------------------- the scenario
@@ -360,133 +183,58 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
     base_dir : path, optional
         Directory a ``robot.file`` is relative to (the scenario's folder).
     """
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{where}: a scenario is a table of sections; got {data!r}")
-    for key in data:
-        if key not in _TOP:
-            raise ConfigError(f"{where}: unknown section [{key}]; expected "
-                              f"{', '.join('[' + s + ']' for s in _TOP)}")
-    for key in ("scenario", "robot", "controller"):
-        if key not in data:
-            raise ConfigError(f"{where}: missing section [{key}]")
+    from twipkit.config.messages import validate
 
-    sc = _table(data["scenario"], _SCENARIO, where, "scenario")
-    if sc["duration"] <= 0:
-        raise ConfigError(f"{where}: scenario.duration must be positive seconds; got "
-                          f"{sc['duration']}")
-    for key in ("substeps", "record_every"):
-        if key in sc and sc[key] < 1:
-            raise ConfigError(f"{where}: scenario.{key} must be a positive integer; got "
-                              f"{sc[key]}")
-    if "fall_limit" in sc and not 0 < sc["fall_limit"] <= math.pi:
-        raise ConfigError(f"{where}: scenario.fall_limit must be in (0, 180deg]; got "
-                          f"{sc['fall_limit']} rad")
-
-    robot = _table(data["robot"], _ROBOT, where, "robot")
-    if ("preset" in robot) == ("file" in robot):
-        raise ConfigError(f"{where}: [robot] needs exactly one of robot.preset or robot.file; "
-                          f"got {sorted(k for k in ('preset', 'file') if k in robot) or 'none'}")
+    doc = validate(ScenarioFile, data, where, ConfigError)
+    sc = doc.scenario
+    robot = doc.robot.model_dump(exclude_none=True)
     if "file" in robot:
         file = Path(robot["file"])
         if not file.is_absolute() and base_dir is not None:
             file = Path(base_dir) / file
         robot["file"] = str(file)
-    for key in ("mass_scale", "inertia_scale"):
-        if key in robot and robot[key] <= 0:
-            raise ConfigError(f"{where}: robot.{key} must be a positive factor; got "
-                              f"{robot[key]}")
-
-    controller = _table(data["controller"], _CONTROLLER, where, "controller")
-    if controller["kind"] not in CONTROLLER_KINDS:
-        raise ConfigError(f"{where}: controller.kind must be one of {list(CONTROLLER_KINDS)}; "
-                          f"got {controller['kind']!r}")
-    if controller["rate_hz"] <= 0:
-        raise ConfigError(f"{where}: controller.rate_hz must be positive; got "
-                          f"{controller['rate_hz']}")
-    controller.setdefault("options", {})
-
-    estimator = {"kind": "none", "options": {}}
-    if "estimator" in data:
-        estimator = _table(data["estimator"], _ESTIMATOR, where, "estimator")
-        if estimator["kind"] not in ESTIMATOR_KINDS:
-            raise ConfigError(f"{where}: estimator.kind must be one of "
-                              f"{list(ESTIMATOR_KINDS)}; got {estimator['kind']!r}")
-        estimator.setdefault("options", {})
-
-    sensors: dict[str, dict[str, Any]] = {}
-    if "sensors" in data:
-        table = data["sensors"]
-        if not isinstance(table, dict):
-            raise ConfigError(f"{where}: [sensors] must hold tables like [sensors.gyro]")
-        for name, settings in table.items():
-            if name not in _SENSORS:
-                raise ConfigError(f"{where}: unknown sensor [sensors.{name}]; expected one of "
-                                  f"{', '.join(SENSOR_NAMES)}")
-            sensors[name] = _table(settings, _SENSORS[name], where, f"sensors.{name}")
-    if "encoders" in sensors:
-        _check_encoder_geometry(sensors["encoders"], robot, where)
-    if estimator["kind"] != "none" and not sensors:
-        raise ConfigError(f"{where}: estimator.kind = {estimator['kind']!r} needs sensors; add "
-                          f"[sensors.*] tables or set estimator.kind = \"none\"")
-
-    actuator = None
-    if "actuator" in data:
-        raw = data["actuator"]
-        kind = raw.get("kind") if isinstance(raw, dict) else None
-        if kind not in _ACTUATOR:
-            raise ConfigError(f"{where}: actuator.kind must be one of {list(_ACTUATOR)}; got "
-                              f"{kind!r}")
-        actuator = _table(raw, _ACTUATOR[kind], where, "actuator")
-
-    initial = np.zeros(N_STATES)
-    if "initial" in data:
-        initial = _states(data["initial"], where, "initial", rates=False)[0]
-    reference = np.zeros(N_STATES)
-    reference_rate = np.zeros(N_STATES)
-    if "reference" in data:
-        reference, reference_rate = _states(data["reference"], where, "reference", rates=True)
-
+    controller = doc.controller.model_dump()
+    estimator = doc.estimator.model_dump()
+    sensors = {name: getattr(doc.sensors, name).model_dump(exclude_unset=True)
+               for name in SENSOR_NAMES if getattr(doc.sensors, name) is not None}
+    actuator = None if doc.actuator is None else doc.actuator.model_dump(exclude_unset=True)
+    initial = np.array([getattr(doc.initial, k) for k in STATE_NAMES], dtype=float)
+    reference = np.array([getattr(doc.reference, k) for k in STATE_NAMES], dtype=float)
+    reference_rate = np.array([getattr(doc.reference, f"{k}_rate") for k in STATE_NAMES],
+                              dtype=float)
     disturbances = []
-    raw_list = data.get("disturbance", [])
-    if not isinstance(raw_list, list):
-        raise ConfigError(f"{where}: disturbances are an array of tables, [[disturbance]]")
-    for i, raw in enumerate(raw_list):
-        name = f"disturbance[{i}]"
-        kind = raw.get("kind") if isinstance(raw, dict) else None
-        if kind not in _DISTURBANCE:
-            raise ConfigError(f"{where}: {name}.kind must be one of {list(_DISTURBANCE)}; got "
-                              f"{kind!r}")
-        dist = _table(raw, _DISTURBANCE[kind], where, name)
-        on = dist.setdefault("on", "body")
-        if on not in ("body", "left", "right", "wheels"):
-            raise ConfigError(f"{where}: {name}.on must be body, left, right or wheels; got "
-                              f"{on!r}")
-        if "height" in dist and on != "body":
-            raise ConfigError(f"{where}: {name}.height applies to on = \"body\" only; got on "
-                              f"= {on!r}")
-        disturbances.append(dist)
-
-    variation = {}
-    if "variation" in data:
-        variation = _table(data["variation"], _VARIATION, where, "variation")
+    for dist in doc.disturbance:
+        table = dist.model_dump(exclude_unset=True)
+        table["on"] = dist.on
+        disturbances.append(table)
+    variation = doc.variation.flat()
+    if doc.variation.robots is not None:
+        variation["robots"] = doc.variation.robots
     robots = _batch(variation) or 1
-    noise_seed = sc.get("noise_seed")
+    noise_seed = sc.noise_seed
     if noise_seed is not None:
         noise_seed = tuple(noise_seed) if isinstance(noise_seed, list) else (noise_seed,)
-        _check_robot_count(len(noise_seed), robots, where, "scenario.noise_seed")
+        _check_robot_count(len(noise_seed), robots, where, "[scenario] noise_seed")
     for name, settings in sensors.items():
-        if isinstance(settings.get("seed"), list):
-            _check_robot_count(len(settings["seed"]), robots, where, f"sensors.{name}.seed")
+        for key, value in settings.items():
+            if isinstance(value, list) and key not in ("bias",):
+                _check_robot_count(len(value), robots, where, f"[sensors.{name}] {key}")
+    for i, dist in enumerate(disturbances):
+        for key in ("force", "impulse"):
+            if isinstance(dist.get(key), list):
+                _check_robot_count(len(dist[key]), robots, where,
+                                   f"[[disturbance]] {i + 1} {key}")
 
-    return Scenario(
-        name=sc["name"], duration=sc["duration"], seed=sc["seed"], robot=robot,
+    scenario = Scenario(
+        name=sc.name, duration=sc.duration, seed=sc.seed, robot=robot,
         controller=controller, estimator=estimator, sensors=sensors, actuator=actuator,
         initial=initial, reference=reference, reference_rate=reference_rate,
         disturbances=tuple(disturbances), variation=variation,
-        substeps=sc.get("substeps"), delay_ticks=sc.get("delay_ticks", 0),
-        record_every=sc.get("record_every", 1),
-        fall_limit=sc.get("fall_limit", math.radians(80.0)),
-        description=sc.get("description", ""), source=where, noise_seed=noise_seed)
+        substeps=sc.substeps, delay_ticks=sc.delay_ticks, record_every=sc.record_every,
+        fall_limit=sc.fall_limit, description=sc.description, source=where,
+        noise_seed=noise_seed)
+    _check_against_robot(scenario)
+    return scenario
 
 
 def _batch(variation: Mapping[str, Any]) -> int | None:
@@ -500,8 +248,8 @@ def _batch(variation: Mapping[str, Any]) -> int | None:
 
 def _check_robot_count(given: int, robots: int, where: str, key: str) -> None:
     if given != robots:
-        raise ConfigError(f"{where}: {key} must give one seed per robot ({robots}); got "
-                          f"{given}")
+        raise ConfigError(f"{where}: {key}: expected one value per robot ({robots}, the "
+                          f"[variation] batch); got {given}")
 
 
 def variation_robots(scenario: Scenario) -> int | None:
@@ -528,205 +276,80 @@ def robot_noise_seeds(seed: int, robots: int) -> list[int]:
                 >> np.uint64(1)) for i in range(robots)]
 
 
-def _check_encoder_geometry(encoders: dict[str, Any], robot: dict[str, Any], where: str
-                            ) -> None:
-    """[sensors.encoders] geometry against the robot, when the file is loaded.
-
-    The encoders turn the plant's x and psi into wheel angles with its wheel radius and half
-    track: a physical robot's own, or, for a published linear model (none), the table's
-    ``wheel_radius`` and ``half_track``. Exactly one source must exist.
-    """
-    from twipkit.params import load_robot
-
-    given = [k for k in ("wheel_radius", "half_track") if k in encoders]
-    for key in given:
-        if encoders[key] <= 0:
-            raise ConfigError(f"{where}: sensors.encoders.{key} must be positive metres; got "
-                              f"{encoders[key]}")
-    source = robot.get("preset", robot.get("file"))
-    try:
-        loaded = load_robot(source)
-    except ParameterError as exc:
-        raise ConfigError(f"{where}: robot: {exc}") from None
-    physical = getattr(loaded, "wheel_radius", None) is not None
-    if physical and given:
-        raise ConfigError(f"{where}: sensors.encoders.{given[0]}: robot {source!r} has its own "
-                          f"wheel radius and half track; wheel_radius and half_track are only "
-                          f"for a published linear model. Remove them")
-    if not physical and len(given) < 2:
-        missing = [k for k in ("wheel_radius", "half_track") if k not in encoders]
-        raise ConfigError(f"{where}: [sensors.encoders] on robot {source!r}, a published "
-                          f"linear model without physical parameters, needs wheel_radius and "
-                          f"half_track (m); missing {', '.join(missing)}")
-
-
-def _states(data: Any, where: str, name: str, *, rates: bool) -> tuple[np.ndarray, np.ndarray]:
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: [{name}] must be a table of state values")
-    values = np.zeros(N_STATES)
-    ramps = np.zeros(N_STATES)
-    allowed = list(STATE_NAMES) + ([f"{s}_rate" for s in STATE_NAMES] if rates else [])
-    for key, raw in data.items():
-        if key not in allowed:
-            raise ConfigError(f"{where}: unknown key {name}.{key}; expected one of "
-                              f"{', '.join(allowed)}")
-        state = key[:-5] if key.endswith("_rate") and key not in STATE_INDEX else key
-        tag = "angle" if state in _ANGULAR else "number"
-        value = _value(tag, raw, f"{where}: {name}.{key}")
-        if key == state:
-            values[STATE_INDEX[state]] = value
-        else:
-            ramps[STATE_INDEX[state]] = value
-    return values, ramps
-
-
-# --------------------------------------------------------------------------- building
-def build_model(scenario: Scenario) -> Any:
-    """The design robot: the preset or file with [robot]'s mass/inertia scale and slope."""
-    from twipkit.model import TwipModel, load_model
+def _load_design_robot(scenario: Scenario) -> Any:
+    """The [robot] preset or file as loaded (RobotParams or a published LinearModel)."""
     from twipkit.params import load_robot
 
     source = scenario.robot.get("preset", scenario.robot.get("file"))
-    where = f"{scenario.source}: robot"
+    key = "preset" if "preset" in scenario.robot else "file"
     try:
-        loaded = load_robot(source)
+        return load_robot(source)
     except ParameterError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-    tweaks = {k: scenario.robot[k] for k in ("mass_scale", "inertia_scale", "slope")
-              if k in scenario.robot}
-    if getattr(loaded, "body_mass", None) is None:
-        if tweaks:
-            raise ConfigError(f"{where}: {source!r} is a published linear model; "
-                              f"{', '.join('robot.' + k for k in tweaks)} need a physical "
-                              "robot")
-        return load_model(loaded)
-    params = loaded
-    if "mass_scale" in tweaks or "inertia_scale" in tweaks:
-        params = params.scaled(body_mass=tweaks.get("mass_scale", 1.0),
-                               body_inertia=tweaks.get("inertia_scale", 1.0))
-    if "slope" in tweaks:
-        try:
-            params = replace(params, slope=tweaks["slope"])
-        except ParameterError as exc:
-            raise ConfigError(f"{where}.slope: {exc}") from None
-    return TwipModel(params)
+        text = str(exc)
+        if key == "file" and not text.startswith(str(source)):
+            text = f"[robot] file: {text}"
+        raise ConfigError(f"{scenario.source}: {text}" if key == "preset" or
+                          not text.startswith(str(source)) else text) from None
 
 
-def build_plant_params(scenario: Scenario, model: Any) -> np.ndarray | None:
-    """Per-robot plant parameter rows from [variation] (None: the design robot itself)."""
-    var = scenario.variation
-    if not var:
-        return None
-    where = f"{scenario.source}: variation"
-    if getattr(model, "params", None) is None:
-        raise ConfigError(f"{where}: robot {model.name!r} is a published linear model; "
-                          "[variation] needs a physical robot")
-    try:
-        return varied_params(model.param_vector(), mass_scale=var.get("mass_scale", 1.0),
-                             inertia_scale=var.get("inertia_scale", 1.0),
-                             slope=var.get("slope"), batch=var.get("robots"))
-    except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
+def _check_against_robot(scenario: Scenario) -> None:
+    """What the file says against the robot it names, when it is loaded (before any work).
+
+    * [sensors.encoders] geometry: the encoders turn the plant's x and psi into wheel angles
+      with its wheel radius and half track: a physical robot's own, or, for a published
+      linear model (none), the table's ``wheel_radius`` and ``half_track``. Exactly one
+      source must exist.
+    * [actuator]: ``torque`` drives robots whose inputs are torques, ``pwm`` motor robots.
+    * [robot] scales and [variation] need a physical robot; motor keys a motor robot.
+    """
+    where = scenario.source
+    loaded = _load_design_robot(scenario)
+    source = scenario.robot.get("preset", scenario.robot.get("file"))
+    physical = getattr(loaded, "wheel_radius", None) is not None
+    encoders = scenario.sensors.get("encoders")
+    if encoders is not None:
+        given = [k for k in ("wheel_radius", "half_track") if k in encoders]
+        if physical and given:
+            raise ConfigError(f"{where}: [sensors.encoders] {given[0]}: robot {source!r} has "
+                              f"its own wheel radius and half track; wheel_radius and "
+                              f"half_track are only for a published linear model. Remove them")
+        if not physical and len(given) < 2:
+            missing = [k for k in ("wheel_radius", "half_track") if k not in encoders]
+            raise ConfigError(f"{where}: [sensors.encoders] on robot {source!r}, a published "
+                              f"linear model without physical parameters, needs wheel_radius "
+                              f"and half_track (m); missing {', '.join(missing)}")
+    actuator = scenario.actuator
+    if actuator is not None and actuator["kind"] != "ideal":
+        unit = "V" if getattr(loaded, "motor", None) is not None or getattr(
+            loaded, "input_unit", "N m") == "V" else "N m"
+        need = {"torque": "N m", "pwm": "V"}[actuator["kind"]]
+        if unit != need:
+            raise ConfigError(f"{where}: [actuator] kind: {actuator['kind']!r} drives robots "
+                              f"whose input is {need!r}; robot {source!r} takes {unit!r} (use "
+                              f"{'pwm' if unit == 'V' else 'torque'})")
+    tweaks = [k for k in ("mass_scale", "inertia_scale", "slope") if k in scenario.robot]
+    if not physical and tweaks:
+        raise ConfigError(f"{where}: [robot] {tweaks[0]}: {source!r} is a published linear "
+                          "model; scaling it needs a physical robot")
+    varied = [k for k in scenario.variation if k != "robots"]
+    if varied and not physical:
+        raise ConfigError(f"{where}: [variation] {varied[0]}: robot {source!r} is a published "
+                          "linear model; [variation] needs a physical robot")
+    motor_keys = [k for k in varied if k.startswith("motor.")]
+    if motor_keys and physical and loaded.motor is None:
+        raise ConfigError(f"{where}: [variation.motor] {motor_keys[0].split('.')[1]}: robot "
+                          f"{source!r} has no [motor]; its inputs are torques")
 
 
-def build_sensors(scenario: Scenario) -> dict[str, Sensor]:
-    """The fitted sensors, by name, each seeded from the scenario seed: one stream per
-    sensor for one robot, one per sensor and robot for a [variation] batch or with
-    [scenario] ``noise_seed`` (module docstring)."""
-    robots = variation_robots(scenario)
-    roots = scenario.noise_seed
-    if roots is None and robots is not None:
-        roots = tuple(robot_noise_seeds(scenario.seed, robots))
-    classes: dict[str, Callable[..., Sensor]] = {
-        "accelerometer": Accelerometer, "gyro": Gyro, "tilt": TiltSensor,
-        "encoders": WheelEncoders}
-    out: dict[str, Sensor] = {}
-    for k, name in enumerate(SENSOR_NAMES):
-        if name not in scenario.sensors:
-            continue
-        settings = dict(scenario.sensors[name])
-        settings.setdefault("rate_hz", None)
-        if name != "encoders" and "seed" not in settings:
-            # child k of the scenario's seed, or of each robot's: SeedSequence(s).spawn(4)[k]
-            if roots is None:
-                settings["seed"] = np.random.SeedSequence(scenario.seed, spawn_key=(k,))
-            else:
-                settings["seed"] = [np.random.SeedSequence(r, spawn_key=(k,)) for r in roots]
-        try:
-            out[name] = classes[name](**settings)
-        except ConfigError as exc:
-            raise ConfigError(f"{scenario.source}: [sensors.{name}]: {exc}") from None
-    return out
-
-
-def build_actuator(scenario: Scenario, model: Any) -> Actuator | None:
-    """The actuator of [actuator] (None for none or ``kind = "ideal"``)."""
-    settings = scenario.actuator
-    if settings is None or settings["kind"] == "ideal":
-        return None
-    where = f"{scenario.source}: actuator.kind"
-    options = {k: v for k, v in settings.items() if k != "kind"}
-    need = {"torque": "N m", "pwm": "V"}[settings["kind"]]
-    if model.input_unit != need:
-        raise ConfigError(f"{where} = {settings['kind']!r} drives robots whose input is "
-                          f"{need!r}; robot {model.name!r} takes {model.input_unit!r} (use "
-                          f"{'pwm' if model.input_unit == 'V' else 'torque'})")
-    try:
-        if settings["kind"] == "torque":
-            return TorqueActuator(torque_limit=options.get("torque_limit"),
-                                  time_constant=options.get("time_constant", 0.0))
-        return PWMMotorDriver(**options)
-    except ConfigError as exc:
-        raise ConfigError(f"{scenario.source}: [actuator]: {exc}") from None
-
-
-def build_disturbances(scenario: Scenario, model: Any) -> list[ForceDisturbance]:
-    """The [[disturbance]] list as :class:`ForceDisturbance` objects."""
-    com = getattr(getattr(model, "params", None), "com_height", None)
-    out = []
-    for i, dist in enumerate(scenario.disturbances):
-        common = {"start": dist["start"], "on": dist["on"], "height": dist.get("height"),
-                  "com_height": com}
-        try:
-            if dist["kind"] == "step":
-                out.append(force_step(force=dist["force"], **common))
-            elif dist["kind"] == "pulse":
-                out.append(force_pulse(force=dist["force"], duration=dist["duration"],
-                                       **common))
-            else:
-                out.append(force_impulse(impulse=dist["impulse"], duration=dist["duration"],
-                                         **common))
-        except ConfigError as exc:
-            raise ConfigError(f"{scenario.source}: disturbance[{i}]: {exc}") from None
-    return out
-
-
-def reference_function(scenario: Scenario) -> Callable[[float], np.ndarray]:
-    """``t -> (6,)``: the constant reference plus its ramps (a
-    :class:`~twipkit.sim.compiled.RampReference`, which the compiled path evaluates itself)."""
-    from twipkit.sim.compiled import RampReference
-
-    return RampReference(scenario.reference.copy(), scenario.reference_rate.copy())
-
-
-def _factory() -> Any:
-    try:
-        from twipkit.control import factory
-    except ImportError as exc:
-        raise ConfigError(f"controllers cannot be built from a scenario yet: "
-                          f"twipkit.control.factory is missing ({exc})") from None
-    return factory
-
-
+# --------------------------------------------------------------------------- running
 def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None
                  ) -> SimResult:
     """Build everything a scenario names and simulate it.
 
-    The controller comes from ``twipkit.control.factory.build_controller(model,
-    {"kind": ..., **options}, dt)`` and the estimator from
-    ``build_estimator(model, {"kind": ..., **options}, dt, sensors)`` with ``sensors`` the
-    measurement keys the fitted sensors provide; ``options`` are the scenario's
-    ``[controller.options]`` / ``[estimator.options]`` tables.
+    The engine's inputs come from the one assembly,
+    :func:`twipkit.config.assembly.assemble` (model, plant parameters, controller,
+    sensors with their noise streams, estimator, actuator, disturbances, reference, initial
+    state); the run is :func:`twipkit.sim.engine.simulate`.
 
     Parameters
     ----------
@@ -735,36 +358,19 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
     progress : callable ``(ticks_done, ticks_total) -> None``, optional
         Progress callback (see :func:`twipkit.sim.engine.simulate`).
     """
-    from twipkit.sim.engine import simulate
+    from twipkit.config.assembly import assemble
 
     if not isinstance(scenario, Scenario):
         raise ConfigError(f"run_scenario needs a Scenario (load_scenario(path)); got "
                           f"{type(scenario).__name__}")
-    model = build_model(scenario)
-    dt = scenario.dt
-    sensors = build_sensors(scenario)
-    factory = _factory()
-    config = {**scenario.controller["options"], "kind": scenario.controller["kind"]}
-    try:
-        controller = factory.build_controller(model, config, dt)
-    except (ConfigError, DesignError, ParameterError) as exc:
-        raise type(exc)(f"{scenario.source}: [controller] kind = {config['kind']!r}: {exc}"
-                        ) from None
-    estimator = None
-    if scenario.estimator["kind"] != "none":
-        est_config = {**scenario.estimator["options"], "kind": scenario.estimator["kind"]}
-        keys = tuple(k for sensor in sensors.values() for k in sensor.keys)
-        try:
-            estimator = factory.build_estimator(model, est_config, dt, keys)
-        except (ConfigError, DesignError, ParameterError) as exc:
-            raise type(exc)(f"{scenario.source}: [estimator] kind = {est_config['kind']!r}: "
-                            f"{exc}") from None
-    params = build_plant_params(scenario, model)
-    return simulate(
-        model, controller, duration=scenario.duration, x0=scenario.initial,
-        reference=reference_function(scenario), substeps=scenario.substeps,
-        delay_ticks=scenario.delay_ticks, actuator=build_actuator(scenario, model),
-        sensors=SensorSuite(list(sensors.values())) if sensors else None,
-        estimator=estimator, disturbances=build_disturbances(scenario, model),
-        params=params, fall_limit=scenario.fall_limit, record_every=scenario.record_every,
-        progress=progress, description={"scenario": scenario.to_dict()})
+    return assemble(scenario).simulate(progress=progress)
+
+
+def __getattr__(name: str) -> Any:
+    # the builders moved to the one assembly; these names stay importable from here
+    if name in ("build_actuator", "build_disturbances", "build_model", "build_plant_params",
+                "build_sensors", "reference_function"):
+        from twipkit.config import assembly
+
+        return getattr(assembly, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,464 @@
+"""The one assembly: a validated scenario to the engine's inputs.
+
+:func:`assemble` turns a :class:`~twipkit.sim.scenario.Scenario` into
+:class:`EngineInputs` -- the design model, the plant's parameter rows, the controller, the
+sensors with their noise streams, the estimator, the actuator, the disturbances, the
+reference and the initial state -- that :func:`twipkit.sim.engine.simulate` runs. ``twip
+simulate`` (:func:`~twipkit.sim.scenario.run_scenario`), sweeps (each batch of runs is a
+scenario whose [variation] gives one value per run) and studies use it, so a worst case
+written as a scenario file re-runs exactly.
+
+The cheap, file-checking parts are built first, the controller design last: a bad sensor or
+disturbance is reported before any design work. Resources are estimated before the run
+(:func:`check_resources`): a run whose recording would not fit in memory, or whose tick
+count is absurd, is refused with the estimate and the key to change.
+
+Random streams (the noise-seeding contract, here once; twipkit.sim.sensors, "Random
+streams"):
+
+* **One robot** (no batch in [variation]): the scenario ``seed`` is expanded with
+  :class:`numpy.random.SeedSequence` and spawned into one child per sensor in the fixed
+  order accelerometer, gyro, tilt, encoders (``SENSOR_NAMES``), so adding a sensor never
+  changes another's noise: sensor k's stream is ``SeedSequence(seed).spawn(4)[k]``.
+* **A batch** (N robots): every robot has its own noise seed, an int: ``noise_seed[i]`` if
+  [scenario] gives it (a list of N ints), else ``robot_noise_seeds(seed, N)[i]``, the first
+  63 bits of ``SeedSequence(seed).spawn(N)[i]``. Robot i's sensor k draws from
+  ``SeedSequence(noise_seed[i]).spawn(4)[k]``, consumed as a one-robot run does. So robot i
+  of a batch equals, in its noise, the one-robot run with ``seed = noise_seed[i]``.
+* ``noise_seed`` also applies to one robot (an int, or a list of one).
+* A sensor's own ``seed`` overrides its stream: an int is one stream for the whole batch
+  (its robots share it); a list gives that sensor's stream of each robot directly.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import threading
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from twipkit.config.scenario import FOLLOW_RULES, VARIABLE_KEYS
+from twipkit.errors import ConfigError, DesignError, ParameterError
+from twipkit.names import N_STATES
+from twipkit.params import PARAM_NAMES
+from twipkit.sim.scenario import (
+    SENSOR_NAMES,
+    Scenario,
+    _load_design_robot,
+    robot_noise_seeds,
+    variation_robots,
+)
+
+__all__ = [
+    "MAX_SUBSTEPS_TOTAL",
+    "MAX_TICKS",
+    "EngineInputs",
+    "assemble",
+    "build_actuator",
+    "build_controller",
+    "build_disturbances",
+    "build_estimator",
+    "build_model",
+    "build_plant_params",
+    "build_sensors",
+    "check_resources",
+    "plant_rows",
+    "reference_function",
+]
+
+MAX_TICKS = 100_000_000
+"""Most controller ticks one run may have (27 h of simulated time at 1 kHz): beyond, the run
+would take days; refused up front."""
+MAX_SUBSTEPS_TOTAL = 10_000_000_000_000
+"""Most robot-substeps a run (or one batch) may integrate: about 4 days at the compiled
+engine's 3e7 robot-steps per second; refused up front."""
+
+_INDEX = {name: i for i, name in enumerate(PARAM_NAMES)}
+_BODY_INERTIAS = ("inertia_pitch", "inertia_yaw", "inertia_roll")
+
+
+# --------------------------------------------------------------------------- the model
+def build_model(scenario: Scenario) -> Any:
+    """The design robot: the preset or file with [robot]'s mass/inertia scale and slope."""
+    from twipkit.model import TwipModel, load_model
+
+    loaded = _load_design_robot(scenario)
+    tweaks = {k: scenario.robot[k] for k in ("mass_scale", "inertia_scale", "slope")
+              if k in scenario.robot}
+    if getattr(loaded, "body_mass", None) is None:
+        return load_model(loaded)
+    params = loaded
+    if "mass_scale" in tweaks or "inertia_scale" in tweaks:
+        params = params.scaled(body_mass=tweaks.get("mass_scale", 1.0),
+                               body_inertia=tweaks.get("inertia_scale", 1.0))
+    if "slope" in tweaks:
+        params = replace(params, slope=tweaks["slope"])
+    return TwipModel(params)
+
+
+def plant_rows(base: np.ndarray, values: Mapping[str, Any], robots: int | None = None
+               ) -> np.ndarray:
+    """Per-robot plant parameter rows (``PARAM_NAMES`` order) from [variation] values.
+
+    Parameters
+    ----------
+    base : numpy.ndarray (19,)
+        The design robot's parameter vector.
+    values : mapping
+        [variation] keys (``mass_scale``, ``inertia_scale``, ``slope``, robot-file keys such
+        as ``body.com_height``) to one value or one per robot (SI units).
+    robots : int, optional
+        Batch size (default: the longest per-robot list, or 1).
+
+    Returns
+    -------
+    numpy.ndarray (robots, 19)
+
+    Notes
+    -----
+    What follows a change (twipkit.config.scenario.FOLLOW_RULES): a robot-file
+    ``body.mass`` carries the body inertias in proportion, ``wheel.mass`` the wheel
+    inertias, ``wheel.radius`` the wheel inertias with its square, unless those are given
+    too (or, for the body, ``inertia_scale``); ``mass_scale`` and ``inertia_scale`` are
+    factors on the body mass alone and the three body inertias.
+    """
+    base = np.asarray(base, dtype=float)
+    arrays = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in values.items()}
+    lengths = {len(a) for a in arrays.values() if len(a) > 1}
+    if len(lengths) > 1:
+        raise ConfigError(f"[variation]: per-robot lists must all have the same length; got "
+                          f"{sorted(lengths)}")
+    n = robots if robots is not None else (lengths.pop() if lengths else 1)
+    rows = np.tile(base, (n, 1))
+    if "mass_scale" in arrays:
+        rows[:, _INDEX["body_mass"]] *= arrays["mass_scale"]
+    if "inertia_scale" in arrays:
+        for name in _BODY_INERTIAS:
+            rows[:, _INDEX[name]] *= arrays["inertia_scale"]
+    if "slope" in arrays:
+        rows[:, _INDEX["slope"]] = arrays["slope"]
+    for key, name in VARIABLE_KEYS.items():
+        if key in arrays:
+            rows[:, _INDEX[name]] = arrays[key]
+    for key, follows in FOLLOW_RULES.items():
+        if key not in arrays:
+            continue
+        ratio = arrays[key] / base[_INDEX[VARIABLE_KEYS[key]]]
+        for target, how in follows.items():
+            if target in arrays or (target.startswith("body.inertia")
+                                    and "inertia_scale" in arrays):
+                continue
+            j = _INDEX[VARIABLE_KEYS[target]]
+            rows[:, j] = base[j] * (ratio if how == "mass" else ratio * ratio)
+    return rows
+
+
+def build_plant_params(scenario: Scenario, model: Any) -> np.ndarray | None:
+    """Per-robot plant parameter rows from [variation] (None: the design robot itself)."""
+    var = {k: v for k, v in scenario.variation.items() if k != "robots"}
+    if not var and "robots" not in scenario.variation:
+        return None
+    if getattr(model, "params", None) is None:
+        raise ConfigError(f"{scenario.source}: [variation]: robot {model.name!r} is a "
+                          "published linear model; [variation] needs a physical robot")
+    return plant_rows(model.param_vector(), var, variation_robots(scenario))
+
+
+# --------------------------------------------------------------------------- sensors ...
+def build_sensors(scenario: Scenario) -> dict[str, Any]:
+    """The fitted sensors, by name, with the streams of the module docstring."""
+    from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
+
+    robots = variation_robots(scenario)
+    roots = scenario.noise_seed
+    if roots is None and robots is not None:
+        roots = tuple(robot_noise_seeds(scenario.seed, robots))
+    classes: dict[str, Callable[..., Any]] = {
+        "accelerometer": Accelerometer, "gyro": Gyro, "tilt": TiltSensor,
+        "encoders": WheelEncoders}
+    out: dict[str, Any] = {}
+    for k, name in enumerate(SENSOR_NAMES):
+        if name not in scenario.sensors:
+            continue
+        settings = dict(scenario.sensors[name])
+        settings.setdefault("rate_hz", None)
+        if name != "encoders" and "seed" not in settings:
+            # child k of the scenario's seed, or of each robot's: SeedSequence(s).spawn(4)[k]
+            if roots is None:
+                settings["seed"] = np.random.SeedSequence(scenario.seed, spawn_key=(k,))
+            else:
+                settings["seed"] = [np.random.SeedSequence(int(r), spawn_key=(k,))
+                                    for r in roots]
+        try:
+            out[name] = classes[name](**settings)
+        except ConfigError as exc:
+            raise ConfigError(f"{scenario.source}: [sensors.{name}]: {exc}") from None
+    return out
+
+
+def build_actuator(scenario: Scenario, model: Any) -> Any:
+    """The actuator of [actuator] (None for none or ``kind = "ideal"``)."""
+    from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
+
+    settings = scenario.actuator
+    if settings is None or settings["kind"] == "ideal":
+        return None
+    options = {k: v for k, v in settings.items() if k != "kind"}
+    need = {"torque": "N m", "pwm": "V"}[settings["kind"]]
+    if model.input_unit != need:
+        raise ConfigError(f"{scenario.source}: [actuator] kind: {settings['kind']!r} drives "
+                          f"robots whose input is {need!r}; robot {model.name!r} takes "
+                          f"{model.input_unit!r} (use "
+                          f"{'pwm' if model.input_unit == 'V' else 'torque'})")
+    try:
+        if settings["kind"] == "torque":
+            return TorqueActuator(torque_limit=options.get("torque_limit"),
+                                  time_constant=options.get("time_constant", 0.0))
+        return PWMMotorDriver(**options)
+    except ConfigError as exc:
+        raise ConfigError(f"{scenario.source}: [actuator]: {exc}") from None
+
+
+def build_disturbances(scenario: Scenario, model: Any) -> list[Any]:
+    """The [[disturbance]] list as :class:`~twipkit.sim.disturbances.ForceDisturbance`."""
+    from twipkit.sim.disturbances import force_impulse, force_pulse, force_step
+
+    com = getattr(getattr(model, "params", None), "com_height", None)
+    out = []
+    for i, dist in enumerate(scenario.disturbances):
+        common = {"start": dist["start"], "on": dist.get("on", "body"),
+                  "height": dist.get("height"), "com_height": com}
+        try:
+            if dist["kind"] == "step":
+                out.append(force_step(force=dist["force"], **common))
+            elif dist["kind"] == "pulse":
+                out.append(force_pulse(force=dist["force"], duration=dist["duration"],
+                                       **common))
+            else:
+                out.append(force_impulse(impulse=dist["impulse"], duration=dist["duration"],
+                                         **common))
+        except ConfigError as exc:
+            raise ConfigError(f"{scenario.source}: [[disturbance]] {i + 1}: {exc}") from None
+    return out
+
+
+def reference_function(scenario: Scenario) -> Callable[[float], np.ndarray]:
+    """``t -> (6,)``: the constant reference plus its ramps (a
+    :class:`~twipkit.sim.compiled.RampReference`, which the compiled path evaluates itself)."""
+    from twipkit.sim.compiled import RampReference
+
+    return RampReference(scenario.reference.copy(), scenario.reference_rate.copy())
+
+
+# --------------------------------------------------------------------------- designs
+def build_controller(scenario: Scenario, model: Any, *, where: str | None = None) -> Any:
+    """The [controller] designed on ``model`` (errors name ``where``'s [controller])."""
+    from twipkit.control.factory import build_controller as factory_build
+
+    config = {**scenario.controller["options"], "kind": scenario.controller["kind"]}
+    label = where or f"{scenario.source}: [controller]"
+    try:
+        return factory_build(model, config, scenario.dt)
+    except (ConfigError, DesignError, ParameterError) as exc:
+        raise type(exc)(f"{label} kind = {config['kind']!r}: {exc}") from None
+
+
+def build_estimator(scenario: Scenario, model: Any, sensors: Mapping[str, Any]) -> Any:
+    """The [estimator] (None for kind ``none``), reading the fitted sensors' keys."""
+    from twipkit.control.factory import build_estimator as factory_build
+
+    if scenario.estimator["kind"] == "none":
+        return None
+    config = {**scenario.estimator["options"], "kind": scenario.estimator["kind"]}
+    keys = tuple(k for sensor in sensors.values() for k in sensor.keys)
+    try:
+        return factory_build(model, config, scenario.dt, keys)
+    except (ConfigError, DesignError, ParameterError) as exc:
+        raise type(exc)(f"{scenario.source}: [estimator] kind = {config['kind']!r}: {exc}"
+                        ) from None
+
+
+_local = threading.local()      # per thread: design models and controllers (they hold state)
+
+
+def _cached(kind: str, key: Any, build: Callable[[], Any]) -> Any:
+    cache = _local.__dict__.setdefault(kind, {})
+    text = json.dumps(key, sort_keys=True, default=str)
+    if text not in cache:
+        cache[text] = build()
+    return cache[text]
+
+
+# --------------------------------------------------------------------------- resources
+def _physical_memory() -> int:
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 8 * 2**30
+
+
+def check_resources(scenario: Scenario, *, robots: int = 1, channels: int = 16,
+                    where: str | None = None) -> dict[str, float]:
+    """Refuse a run that would take absurdly long or not fit in memory, before any work.
+
+    Parameters
+    ----------
+    robots : int
+        Robots simulated together (a batch).
+    channels : int
+        Values recorded per robot and sample (states, commands, readings, estimate).
+    where : str, optional
+        The file to blame (default the scenario's).
+
+    Returns
+    -------
+    dict
+        ``ticks``, ``substeps``, ``robot_substeps``, ``recording_bytes``.
+    """
+    where = where or scenario.source
+    rate = scenario.controller["rate_hz"]
+    ticks = math.ceil(scenario.duration * rate - 1e-9)
+    if ticks > MAX_TICKS:
+        raise ConfigError(f"{where}: [scenario] duration: {scenario.duration:.6g} s at "
+                          f"{rate:g} Hz is {ticks:.3g} controller ticks; the most a run may "
+                          f"have is {MAX_TICKS:.0e} (shorten duration or lower "
+                          "[controller] rate_hz)")
+    dt = 1.0 / rate
+    substeps = scenario.substeps or max(1, math.ceil(dt / 1e-3 - 1e-9))
+    total = float(ticks) * substeps * robots
+    if total > MAX_SUBSTEPS_TOTAL:
+        key = "substeps" if scenario.substeps else "duration"
+        raise ConfigError(f"{where}: [scenario] {key}: {ticks:.3g} ticks x {substeps:.3g} "
+                          f"substeps x {robots} robots = {total:.3g} integration steps, about "
+                          f"{total / 3e7 / 3600:.3g} h at 3e7 steps/s; the most a run may take "
+                          f"is {MAX_SUBSTEPS_TOTAL:.0e} steps (lower [scenario] substeps or "
+                          "duration)")
+    samples = ticks // scenario.record_every + 2
+    nbytes = float(samples) * robots * channels * 8
+    limit = _physical_memory() / 2
+    if nbytes > limit:
+        raise ConfigError(f"{where}: [scenario] record_every: recording {samples:.3g} samples "
+                          f"x {robots} robots x {channels} channels needs "
+                          f"{nbytes / 2**30:.3g} GiB; this machine has "
+                          f"{2 * limit / 2**30:.3g} GiB (raise record_every to at least "
+                          f"{math.ceil(scenario.record_every * nbytes / limit)}, or shorten "
+                          "duration)")
+    return {"ticks": ticks, "substeps": substeps, "robot_substeps": total,
+            "recording_bytes": nbytes}
+
+
+# --------------------------------------------------------------------------- assembly
+@dataclass(frozen=True, eq=False)
+class EngineInputs:
+    """Everything :func:`twipkit.sim.engine.simulate` needs for one scenario.
+
+    Attributes
+    ----------
+    model : TwipModel or LinearPlant
+        The design robot (also the plant, with ``params`` rows if any).
+    controller : Controller
+    x0 : numpy.ndarray (6,) or (N, 6)
+    params : numpy.ndarray (N, 19) or None
+        Per-robot plant parameters ([variation]); None: the design robot.
+    sensors : dict of str to Sensor
+    estimator, actuator : object or None
+    disturbances : list of ForceDisturbance
+    reference : callable
+    duration : float
+        s.
+    substeps, delay_ticks, record_every : int or None
+    fall_limit : float
+        rad.
+    description : dict
+        Recorded with the result.
+    """
+
+    model: Any
+    controller: Any
+    x0: np.ndarray
+    params: np.ndarray | None
+    sensors: dict[str, Any]
+    estimator: Any
+    actuator: Any
+    disturbances: list[Any]
+    reference: Any
+    duration: float
+    substeps: int | None
+    delay_ticks: int
+    record_every: int
+    fall_limit: float
+    description: dict[str, Any] = field(default_factory=dict)
+
+    def engine_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`twipkit.sim.engine.simulate` (besides model,
+        controller)."""
+        from twipkit.sim.sensors import SensorSuite
+
+        return {"duration": self.duration, "x0": self.x0, "reference": self.reference,
+                "substeps": self.substeps, "delay_ticks": self.delay_ticks,
+                "actuator": self.actuator,
+                "sensors": SensorSuite(list(self.sensors.values())) if self.sensors else None,
+                "estimator": self.estimator, "disturbances": self.disturbances,
+                "params": self.params, "fall_limit": self.fall_limit,
+                "record_every": self.record_every, "description": self.description}
+
+    def simulate(self, progress: Callable[[int, int], None] | None = None) -> Any:
+        """Run it on the engine; returns a :class:`~twipkit.sim.result.SimResult`."""
+        from twipkit.sim.engine import simulate
+
+        return simulate(self.model, self.controller, progress=progress,
+                        **self.engine_kwargs())
+
+
+def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str | None = None,
+             describe: bool = True) -> EngineInputs:
+    """The engine's inputs for a validated scenario (module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`twipkit.sim.scenario.load_scenario` (or a sweep's batch of runs).
+    cache : bool
+        Reuse this thread's design model and controller for the same robot and controller
+        (sweeps: every batch of a controller uses one design).
+    controller_where : str, optional
+        What a design error blames (a sweep's ``[[controller]] 2``); default the scenario's
+        [controller].
+    describe : bool
+        Record the scenario's description with the result.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ConfigError(f"assemble needs a Scenario (load_scenario(path)); got "
+                          f"{type(scenario).__name__}")
+    robots = variation_robots(scenario)
+    x0 = np.asarray(scenario.initial, dtype=float)
+    if x0.ndim == 2 and robots is None:
+        robots = x0.shape[0]
+    sensors = build_sensors(scenario)
+    channels = 2 * N_STATES + 8 + sum(len(s.keys) for s in sensors.values())
+    check_resources(scenario, robots=robots or 1, channels=channels)
+    if cache:
+        model = _cached("models", scenario.robot, lambda: build_model(scenario))
+    else:
+        model = build_model(scenario)
+    params = build_plant_params(scenario, model)
+    actuator = build_actuator(scenario, model)
+    disturbances = build_disturbances(scenario, model)
+    if cache:
+        controller = _cached("controllers", [scenario.robot, scenario.controller],
+                             lambda: build_controller(scenario, model, where=controller_where))
+    else:
+        controller = build_controller(scenario, model, where=controller_where)
+    estimator = build_estimator(scenario, model, sensors)
+    return EngineInputs(
+        model=model, controller=controller, x0=x0, params=params, sensors=sensors,
+        estimator=estimator, actuator=actuator, disturbances=disturbances,
+        reference=reference_function(scenario), duration=scenario.duration,
+        substeps=scenario.substeps, delay_ticks=scenario.delay_ticks,
+        record_every=scenario.record_every, fall_limit=scenario.fall_limit,
+        description={"scenario": scenario.to_dict()} if describe else {})
