@@ -25,6 +25,7 @@ from twipkit.analysis.robustness import (
 )
 from twipkit.cli import app
 from twipkit.errors import ConfigError
+from twipkit.report.grid_plots import save_all_sweep_plots
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -75,43 +76,50 @@ def reference(tmp_path_factory):
 
 # --------------------------------------------------------------------------- validation
 @pytest.mark.parametrize("change, match", [
-    (lambda d: d.update(extra={}), r"test.toml: unknown section \[extra\]"),
-    (lambda d: d["sweep"].update(runz=3), r"test.toml: unknown key sweep.runz"),
-    (lambda d: d["sweep"].pop("runs"), r"test.toml: missing key sweep.runs"),
-    (lambda d: d["sweep"].update(runs=0), r"sweep.runs must be an integer >= 1"),
-    (lambda d: d["sweep"].update(scenario="nope.toml"), r"sweep.scenario: .*nope.toml"),
-    (lambda d: d["sweep"].update(worst_metric="phi.fast"), r"sweep.worst_metric"),
+    (lambda d: d.update(extra={}), r"test\.toml:\ \[extra\]:\ unknown\ section"),
+    (lambda d: d["sweep"].update(runz=3), r"test\.toml:\ \[sweep\]\ runz:\ unknown\ key"),
+    (lambda d: d["sweep"].pop("runs"),
+     r"test\.toml: \[sweep\] runs: required, missing \(or give a \[grid\]\)"),
+    (lambda d: d["sweep"].update(runs=0),
+     r"test\.toml: \[sweep\] runs: expected an integer >= 1"),
+    (lambda d: d["sweep"].update(scenario="nope.toml"),
+     r"test.toml: \[sweep\] scenario: scenario file '.*nope.toml' does not exist"),
+    (lambda d: d["sweep"].update(worst_metric="phi.fast"),
+     r"test\.toml: \[sweep\] worst_metric: expected one of 'end_time', 'command_peak',"),
     (lambda d: d["parameters"].update(body_mass={"dist": "gamma"}),
-     r"parameters.body_mass.dist must be one of"),
+     r"test\.toml: \[parameters\] body_mass: dist: expected one of 'constant', 'uniform', 'integ"),
     (lambda d: d["parameters"].update(body_mass={"dist": "uniform", "low": 1.0}),
-     r"parameters.body_mass: dist = 'uniform' needs high"),
+     r"test\.toml: \[parameters\] body_mass: dist = 'uniform' needs high"),
     (lambda d: d["parameters"].update(body_mass={"dist": "normal", "mean": 15.0, "std": 3.0}),
-     r"parameters.body_mass: the value must be positive; the distribution reaches -inf"),
+     r"test\.toml: \[parameters\] body_mass: the value must be positive"),
     (lambda d: d["parameters"].update(com_height={"dist": "uniform", "low": 2.0,
                                                   "high": 1.0}),
-     r"parameters.com_height: needs low <= high"),
+     r"test\.toml: \[parameters\] com_height: needs low <= high"),
     (lambda d: d["parameters"].update(resistance=2.0),
-     r"parameters.resistance: robot 'muhammad2013' has no motor model"),
-    (lambda d: d["parameters"].update(masss=2.0), r"unknown key parameters.masss"),
+     r"test\.toml: \[parameters\] resistance: robot 'muhammad2013' has no \[motor\] \(its inputs"),
+    (lambda d: d["parameters"].update(masss=2.0),
+     r"test\.toml: \[parameters\] masss: unknown key"),
     (lambda d: d["parameters"].update(inertia={"same_as": "com_height"}),
-     r"parameters.inertia.same_as must name another \[parameters\] key"),
+     r"test\.toml: \[parameters\] inertia same_as: must name another \[parameters\] key drawn wi"),
     (lambda d: d["parameters"].update(slope={"dist": "uniform", "low": 0, "high": "95deg"}),
-     r"parameters.slope: values must lie in"),
+     r"test\.toml: \[parameters\] slope: values must lie in \(-1\.5708, 1\.5708\)"),
     (lambda d: d.update(sensors={"accelerometer": {"noise_std": 0.01}}),
-     r"sensors.accelerometer: the base scenario fits no accelerometer"),
-    (lambda d: d["sensors"]["gyro"].update(noise_std=0.01), r"sensors.gyro: give one of"),
+     r"test\.toml: \[sensors\.accelerometer\]: the base scenario fits no accelerometer \(add \[s"),
+    (lambda d: d["sensors"]["gyro"].update(noise_std=0.01),
+     r"test\.toml: \[sensors\.gyro\]: give one of noise_std, noise_density"),
     (lambda d: d["timing"].update(delay_ticks={"dist": "uniform", "low": 0, "high": 2}),
-     r"timing.delay_ticks: an integer quantity needs dist = \"integers\""),
+     r'test\.toml: \[timing\] delay_ticks: an integer quantity needs dist = "integers" or a cons'),
     (lambda d: d["initial"].update(phi={"dist": "uniform", "low": 1, "high": 2,
                                         "scale": True}),
-     r"initial.phi: scale = true is not allowed here"),
+     r"test\.toml: \[initial\] phi: scale = true is not allowed here \(give values in the key's "),
     (lambda d: d["controller"].append({"kind": "scheduled", "rate_hz": 500.0}),
-     r"two controllers are named 'scheduled'"),
+     r"test\.toml: \[\[controller\]\] 3 name: two controllers are named 'scheduled'"),
     (lambda d: d["controller"][0].update(kind="magic"),
-     r"test.toml: controller\[0\]: \[controller\] kind: expected one of 'pole-placement'"),
+     r"test\.toml: \[\[controller\]\] 1 kind: expected one of 'pole-placement', 'lqr', 'state-fe"),
     (lambda d: d["disturbance"][0].update(on="roof"),
-     r"\[\[disturbance\]\] 1 on: expected one of 'body'"),
-    (lambda d: d["roa"].update(samples=4), r"roa.samples > 1 needs plants = \"sampled\""),
+     r"test\.toml: \[\[disturbance\]\] 1 on: expected one of 'body', 'left', 'right', 'wheels'"),
+    (lambda d: d["roa"].update(samples=4),
+     r'test\.toml: \[roa\] samples: > 1 needs plants = "sampled" \(the nominal pla'),
 ])
 def test_spec_errors_name_file_and_key(change, match):
     data = small_doc()
@@ -259,12 +267,13 @@ def test_each_runs_noise_is_its_one_robot_scenarios():
     settings are per robot."""
     from dataclasses import replace
 
+    from twipkit.analysis.sweeps.sampling import batch_scenario
     from twipkit.sim.scenario import build_sensors
 
     spec = small_spec()
     draws, seeds = robustness.sample_runs(spec, [3, 5, 9])
-    gyro = next(s for s in robustness._build_sensors(spec.base, draws, seeds, spec)
-                if s.name == "gyro")
+    batch = batch_scenario(spec, spec.controllers[0], [3, 5, 9], draws=draws, seeds=seeds)
+    gyro = build_sensors(batch)["gyro"]
     assert gyro.per_robot_seeds
     for j, seed in enumerate(seeds):
         alone = build_sensors(replace(spec.base, seed=int(seed), variation={}))["gyro"].seed
@@ -280,13 +289,14 @@ def test_base_scenario_may_not_name_noise_seeds(tmp_path):
     (tmp_path / "base.toml").write_text(base)
     data = small_doc()
     data["sweep"]["scenario"] = str(tmp_path / "base.toml")
-    with pytest.raises(ConfigError, match=r"scenario\.noise_seed of a sweep's base scenario"):
+    with pytest.raises(ConfigError,
+                       match=r"base.toml: \[scenario\] noise_seed: each run's noise seed"):
         sweep_from_dict(data, where="test.toml", base_dir=EXAMPLES)
 
 
 def test_roa_grid(tmp_path):
     spec = small_spec(runs=2)
-    outcome = run_sweep(spec, tmp_path / "roa", monte_carlo=False, plots=True)
+    outcome = run_sweep(spec, tmp_path / "roa", monte_carlo=False, plots=save_all_sweep_plots)
     roa = outcome.summary["roa"]
     frac = np.array(roa["controllers"]["scheduled"]["balanced_fraction"])
     assert frac.shape == (3, 2) and set(np.unique(frac)) <= {0.0, 1.0}

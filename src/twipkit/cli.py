@@ -431,7 +431,7 @@ def _run_sweep_cli(sweep: Path, out: Path, *, workers: int | None, scheduler: st
     """Run or resume a sweep with a progress bar (ETA); dask when asked."""
     import contextlib
 
-    from twipkit.analysis.robustness import dask_client, load_sweep, run_sweep
+    from twipkit.analysis.sweeps import dask_client, load_sweep, run_sweep
 
     if workers is not None and scheduler is not None:
         raise ConfigError("give --workers (a local cluster) or --scheduler (an existing "
@@ -451,15 +451,18 @@ def _run_sweep_cli(sweep: Path, out: Path, *, workers: int | None, scheduler: st
             return
         update(done, total)
 
+    plotter = None
+    if plots:
+        from twipkit.report.grid_plots import save_all_sweep_plots as plotter
     with cluster as client, bar:
-        outcome = run_sweep(spec, out, progress=report, client=client, plots=plots,
+        outcome = run_sweep(spec, out, progress=report, client=client, plots=plotter,
                             monte_carlo=monte_carlo, roa=roa)
     return outcome.summary | {"_computed": outcome.computed, "_reused": outcome.reused,
                               "_wall": outcome.wall_time}
 
 
 def _print_sweep(summary: dict[str, Any], out: Path) -> None:
-    from twipkit.analysis.robustness import summary_lines
+    from twipkit.analysis.sweeps import summary_lines
 
     for line in summary_lines(summary):
         _out.print(line, markup=False, highlight=False)

@@ -4,6 +4,7 @@ written atomically (all of it or nothing)."""
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import sys
 import tempfile
@@ -18,7 +19,8 @@ else:  # pragma: no cover
 
 from twipkit.errors import ConfigError, TwipError
 
-__all__ = ["atomic_directory", "check_input_file", "read_toml"]
+__all__ = ["atomic_directory", "check_input_file", "check_output_dir", "read_toml",
+           "user_mode_dir"]
 
 
 def read_toml(path: str | Path, *, what: str, error: type[TwipError] = ConfigError
@@ -56,6 +58,70 @@ def check_input_file(path: str | Path, *, what: str, error: type[TwipError] = Co
     return path
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def user_mode_dir(path: str | Path) -> Path:
+    """Create the folder ``path`` (and parents) with the user's umask, as ``mkdir`` would."""
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _chmod_user(path: Path) -> None:
+    """Give a folder made by :func:`tempfile.mkdtemp` (always 0700) the user's umask."""
+    os.chmod(path, 0o777 & ~_umask())
+
+
+def check_output_dir(path: str | Path, *, what: str = "--out", allow_existing: bool = True,
+                     error: type[TwipError] = ConfigError) -> Path:
+    """``path`` if a result folder can be written there, else ``error``, before any work.
+
+    Refused: an existing file (not a folder); a parent that is a file; a name longer than
+    the file system allows; a folder (or its nearest existing parent) this user cannot
+    write; with ``allow_existing=False``, an existing folder.
+    """
+    path = Path(path)
+    text = str(path)
+    try:
+        limit = os.pathconf(_nearest_existing(path), "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    for part in path.parts:
+        if len(os.fsencode(part)) > limit:
+            raise error(f"{what} {text!r}: the name {part[:24]!r}... is {len(part)} "
+                        f"characters; the file system allows {limit}")
+    try:
+        if path.exists() and not path.is_dir():
+            raise error(f"{what} {text!r} is a file; expected a folder (or a new name)")
+        if path.is_dir() and not allow_existing:
+            raise error(f"{what} {text!r} exists; expected a new folder")
+        for parent in path.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise error(f"{what} {text!r}: {str(parent)!r} is a file, not a folder")
+                break
+        target = path if path.is_dir() else _nearest_existing(path)
+        if not os.access(target, os.W_OK | os.X_OK):
+            raise error(f"{what} {text!r}: no permission to write in {str(target)!r}")
+    except OSError as exc:
+        raise error(f"{what} {text!r}: cannot be used ({exc.strerror})") from None
+    return path
+
+
+def _nearest_existing(path: Path) -> Path:
+    for candidate in (path, *path.parents):
+        try:
+            if candidate.exists():
+                return candidate
+        except OSError:
+            continue
+    return Path(".")
+
+
 @contextlib.contextmanager
 def atomic_directory(target: str | Path) -> Iterator[Path]:
     """Yield a temporary folder beside ``target``; move it into place only on success.
@@ -63,13 +129,18 @@ def atomic_directory(target: str | Path) -> Iterator[Path]:
     An exception or Ctrl-C inside the block removes the temporary folder and leaves any
     previous ``target`` untouched, so no half-written result is ever left behind.
     """
-    target = Path(target)
+    target = check_output_dir(target, what="output folder")
+    created = [p for p in (target.parent, *target.parent.parents) if not p.exists()]
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    _chmod_user(tmp)
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        for parent in created:          # nothing left behind by a failed command
+            with contextlib.suppress(OSError):
+                parent.rmdir()
         raise
     old = None
     if target.exists():
