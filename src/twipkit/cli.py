@@ -41,8 +41,14 @@ def _cli_errors(func: F) -> F:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        import warnings
+
         try:
-            return func(*args, **kwargs)
+            # numeric warnings never reach the terminal: bad values are refused by the
+            # checks (non-finite designs, models, results) with one line instead
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore", RuntimeWarning)
+                return func(*args, **kwargs)
         except TwipError as exc:
             _err.print(f"error: {exc}", markup=False, highlight=False)
             raise typer.Exit(2) from None
@@ -272,7 +278,20 @@ def _print_description(data: dict[str, Any]) -> None:
                                      ["left", "right"], states, np.asarray(value)))
         elif key == "closed_loop_poles":
             text = ", ".join(f"{re:.5g}{im:+.5g}j" if im else f"{re:.5g}" for re, im in value)
-            _out.print(f"closed-loop poles: {text}", markup=False)
+            dt = data.get("dt")
+            if dt and data.get("max_pole_times_dt") is None:
+                # a discrete design's poles are z-plane values; s = ln(z) / dt
+                z = np.array([complex(re, im) for re, im in value])
+                with np.errstate(divide="ignore"):
+                    s_plane = np.log(z.astype(complex)) / dt
+                s_text = ", ".join(f"{p.real:.5g}{p.imag:+.5g}j" if abs(p.imag) > 1e-12
+                                   else f"{p.real:.5g}" for p in s_plane)
+                _out.print(f"closed-loop poles (z-plane, discrete at dt = {dt:g} s): {text}",
+                           markup=False)
+                _out.print(f"  equivalent s-plane poles, ln(z)/dt (1/s): {s_text}",
+                           markup=False)
+            else:
+                _out.print(f"closed-loop poles (s-plane, 1/s): {text}", markup=False)
         elif key == "points":
             for point in value:
                 _out.print(f"point {point.get('label', '')}: phi={point['phi']:.5g} rad, "
@@ -366,9 +385,11 @@ def simulate_command(
 
     Example: twip simulate examples/muhammad2013_scheduled.toml --out run/
     """
+    from twipkit.io import check_output_dir
     from twipkit.sim.output import simulation_metrics, write_simulation
     from twipkit.sim.scenario import load_scenario, run_scenario
 
+    check_output_dir(out, what="--out")
     spec = load_scenario(scenario)
     if duration is not None:
         if not (math.isfinite(duration) and duration > 0):
@@ -412,6 +433,11 @@ def reproduce_command(
         if name not in STUDIES:
             raise ConfigError(f"unknown study {name!r}; expected one of "
                               f"{', '.join(STUDIES)} or 'all'")
+    from twipkit.io import check_output_dir
+
+    check_output_dir(out, what="--out")
+    for name in names:
+        check_output_dir(out / name, what="--out")
 
     def report(message: str) -> None:
         _err.print(f"  {message}", markup=False, highlight=False)
@@ -513,9 +539,109 @@ def roa_command(
                              monte_carlo=False, roa=True)
     _print_sweep(summary, out)
 
-def main() -> None:
-    """Console-script entry point."""
-    app()
+# ----------------------------------------------------------------------------- files
+scenario_app = typer.Typer(help="Start scenario files.", no_args_is_help=True)
+app.add_typer(scenario_app, name="scenario")
+
+
+@app.command("schema")
+@_cli_errors
+def schema_command(
+    kind: str = typer.Argument(..., help="robot, scenario or sweep"),
+) -> None:
+    """Print the JSON Schema of a robot, scenario or sweep file (for editors: save it and put
+    "#:schema ./NAME.schema.json" on the TOML file's first line).
+
+    Example: twip schema scenario > scenario.schema.json
+    """
+    from twipkit.commands.files import schema_app_command
+
+    schema_app_command(kind)
+
+
+@robot_app.command("new")
+@_cli_errors
+def robot_new(path: Path = typer.Argument(..., help="The robot TOML file to write."),
+              force: bool = typer.Option(False, "--force", help="Replace an existing file.")
+              ) -> None:
+    """Write a commented robot file template (every key, its unit and bounds).
+
+    Example: twip robot new my_robot.toml
+    """
+    from twipkit.commands.files import write_template
+
+    _out.print(f"wrote {write_template('robot', path, force=force)}", markup=False)
+
+
+@scenario_app.command("new")
+@_cli_errors
+def scenario_new(path: Path = typer.Argument(..., help="The scenario TOML file to write."),
+                 force: bool = typer.Option(False, "--force", help="Replace an existing "
+                                            "file.")) -> None:
+    """Write a commented scenario template that runs (twip simulate FILE --out run/).
+
+    Example: twip scenario new my_scenario.toml
+    """
+    from twipkit.commands.files import write_template
+
+    _out.print(f"wrote {write_template('scenario', path, force=force)}", markup=False)
+
+
+def _click_exceptions() -> Any:
+    """The click exception module typer raises from (vendored by typer >= 0.20)."""
+    try:
+        from typer._click import exceptions
+    except ImportError:  # pragma: no cover - typer on the click package
+        from click import exceptions
+    return exceptions
+
+
+def _usage_line(exc: Exception) -> str:
+    """A usage error as one line: the command, the option, expected and given."""
+    errors = _click_exceptions()
+    ctx = getattr(exc, "ctx", None)
+    command = ctx.command_path if ctx is not None else "twip"
+    param = getattr(exc, "param", None)
+    message = " ".join(exc.format_message().split())
+    if isinstance(exc, errors.MissingParameter) and param is not None:
+        name = (param.opts[0] if getattr(param, "opts", None) else param.name) or "value"
+        return f"{command}: {name.upper() if not name.startswith('-') else name}: " \
+               f"required, missing (see {command} --help)"
+    if isinstance(exc, errors.BadParameter) and param is not None:
+        name = (param.opts[0] if getattr(param, "opts", None) else param.name) or "value"
+        kind = getattr(getattr(param, "type", None), "name", "")
+        cause = exc.__cause__
+        given, error_type = None, ""
+        if cause is not None and hasattr(cause, "errors"):
+            try:
+                first = cause.errors()[0]
+                given, error_type = first.get("input"), first.get("type", "")
+            except Exception:    # not a pydantic error: keep the message
+                given = None
+        words = {"float": "a number", "integer": "an integer", "int": "an integer",
+                 "boolean": "true or false", "bool": "true or false", "path": "a path"}
+        expected = (words.get(kind) or words.get(error_type.split("_")[0])
+                    or message.split(":", 1)[-1].strip().removeprefix("Input should be "))
+        shown = repr(given) if given is not None else message
+        return f"{command}: {name}: expected {expected}; got {shown} (see {command} --help)"
+    return f"{command}: {message} (see {command} --help)"
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point: usage errors are one line on stderr, exit code 2."""
+    errors = _click_exceptions()
+    try:
+        code = app(args=argv, prog_name="twip", standalone_mode=False)
+    except errors.UsageError as exc:
+        sys.stderr.write(f"error: {_usage_line(exc)}\n")
+        raise SystemExit(2) from None
+    except errors.Abort:
+        sys.stderr.write("interrupted\n")
+        raise SystemExit(130) from None
+    except errors.ClickException as exc:
+        sys.stderr.write(f"error: {' '.join(exc.format_message().split())}\n")
+        raise SystemExit(exc.exit_code) from None
+    raise SystemExit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -176,9 +176,17 @@ def one_line(exc: ValidationError, model: type[BaseModel], file: str) -> str:
     """The first error of ``exc`` as ``FILE: [table] key: message`` (one line)."""
     errors = exc.errors(include_url=False)
     # an unknown key is usually a typo of a key reported missing as well: name it first
-    error = min(errors, key=lambda e: e["type"] != "extra_forbidden")
+    # (a table given as a value comes first: it explains the rest)
+    order = {"model_type": 0, "model_attributes_type": 0, "extra_forbidden": 1}
+    error = min(errors, key=lambda e: order.get(e["type"], 2))
     table, key, parent = key_path(model, tuple(error["loc"]))
     key, text = _message(error, table, key, parent)
+    info = _field(parent, key) if isinstance(parent, type) and key else None
+    if (info is not None and get_origin(_unwrap(info.annotation)) is dict and table
+            and not table.startswith("[[") and ": " in text):
+        sub, rest = text.split(": ", 1)       # a key inside a sub-table ([controller.options])
+        if sub.isidentifier():
+            table, key, text = f"[{table.strip('[]')}.{key}]", sub, rest
     if not table and key and error["type"] in ("extra_forbidden", "missing", "model_type",
                                                 "model_attributes_type", "dict_type"):
         where = f"[{key}]"                      # a top-level section

@@ -213,11 +213,53 @@ def design_state_feedback(model: Any, kind: str, options: Mapping[str, Any], dt:
                              reference_scaling=options.get("reference_scaling", "eq21"))
 
 
+MAX_POLE_DT = 50.0
+"""Largest |pole| * dt a continuous design may have at its controller rate: a mode that
+decays by exp(-50) = 2e-22 within one tick is beyond what the sampled loop represents (its
+gain is absurd, not fast)."""
+
+
+def check_design(design: Any, dt: float, where: str) -> None:
+    """Refuse a design whose gains or poles are not finite, or (continuous) whose fastest
+    pole the controller rate cannot represent (:data:`MAX_POLE_DT`).
+
+    Raises
+    ------
+    DesignError
+        Naming the gain or pole, |pole| dt and the rate, and what to change.
+    """
+    from twipkit.errors import DesignError
+
+    for name in ("K", "N", "K_integral", "Ak", "Bk", "Ck", "Dk"):
+        value = getattr(design, name, None)
+        if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
+            raise DesignError(f"{where}: the designed {name} is not finite (the design "
+                              "overflowed; check the poles or weights)")
+    poles = np.asarray(getattr(design, "closed_loop_poles", np.zeros(0)), dtype=complex)
+    if not np.all(np.isfinite(poles)):
+        raise DesignError(f"{where}: the closed-loop poles are not finite (the design "
+                          "overflowed; check the poles or weights)")
+    if getattr(design, "dt", None) is None and poles.size:
+        worst = poles[np.argmax(np.abs(poles))]
+        if abs(worst) * dt > MAX_POLE_DT:
+            raise DesignError(f"{where}: closed-loop pole {worst:.4g} 1/s has |pole| dt = "
+                              f"{abs(worst) * dt:.3g} at {1 / dt:g} Hz; the rate can represent "
+                              f"|pole| dt <= {MAX_POLE_DT:g} (slow the pole to |pole| <= "
+                              f"{MAX_POLE_DT / dt:.4g} 1/s or raise the rate)")
+    if getattr(design, "dt", None) is not None and poles.size and np.any(
+            np.abs(poles) > 1e6):
+        worst = poles[np.argmax(np.abs(poles))]
+        raise DesignError(f"{where}: discrete closed-loop pole z = {worst:.4g} is absurd "
+                          "(|z| > 1e6); check the design")
+
+
 def _state_feedback(model: Any, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.state_feedback import StateFeedbackController
 
     kind = where.removeprefix("controller ")
-    return StateFeedbackController(design_state_feedback(model, kind, options, dt), dt=dt)
+    design = design_state_feedback(model, kind, options, dt)
+    check_design(design, dt, where)
+    return StateFeedbackController(design, dt=dt)
 
 
 def _scheduled(model: Any, options: Mapping[str, Any], dt: float, where: str):
@@ -261,7 +303,9 @@ def design_qparam(model: Any, options: Mapping[str, Any], dt: float, where: str)
 def _qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.youla import QParamController
 
-    return QParamController(design_qparam(model, options, dt, where), dt=dt)
+    design = design_qparam(model, options, dt, where)
+    check_design(design, dt, where)
+    return QParamController(design, dt=dt)
 
 
 def _pid(model: Any, options: Mapping[str, Any], dt: float, where: str):

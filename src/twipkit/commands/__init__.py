@@ -1,0 +1,1 @@
+"""Command implementations registered by :mod:`twipkit.cli` (one module per family)."""

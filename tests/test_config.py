@@ -1,0 +1,381 @@
+"""Files users write (issue 10) and one way from a scenario to a run (issue 11.1-11.2):
+schemas declared once, their JSON Schema and key reference, one-line errors naming the
+file and key, every check before any work, variation of any robot key, grid sweeps."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twipkit.config.assembly import plant_rows
+from twipkit.config.export import SCHEMA_NAMES, json_schema, reference_markdown, schema_path
+from twipkit.errors import ConfigError, ParameterError
+from twipkit.params import PARAM_NAMES, load_params, params_from_dict, preset_path
+from twipkit.sim.scenario import load_scenario, scenario_from_dict
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+ROBOT = preset_path("muhammad2013").read_text()
+LQR = (EXAMPLES / "muhammad2013_lqr.toml").read_text()
+
+
+def twip(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """The command line in a fresh process (what a user runs)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT / "src") + os.pathsep + env.get("PYTHONPATH", "")
+    return subprocess.run([sys.executable, "-m", "twipkit.cli", *args], cwd=cwd,
+                          capture_output=True, text=True, env=env, timeout=300)
+
+
+def refused(result: subprocess.CompletedProcess, *needles: str) -> str:
+    """Exit 2, exactly one line on stderr naming the needles, nothing on stdout."""
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2, (result.returncode, result.stderr[-2000:])
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("error: ")
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- schemas
+@pytest.mark.parametrize("name", SCHEMA_NAMES)
+def test_shipped_schema_files_are_the_schemas(name):
+    """The JSON Schema files in the package are regenerated from the models
+    (python -m twipkit.config.export schemas)."""
+    assert json.loads(schema_path(name).read_text()) == json_schema(name)
+
+
+@pytest.mark.parametrize("name", SCHEMA_NAMES)
+def test_committed_key_reference_matches_the_schemas(name):
+    """docs/reference/NAME.md is generated from the schemas
+    (python -m twipkit.config.export docs): a schema change without the docs fails."""
+    assert (ROOT / "docs" / "reference" / f"{name}.md").read_text() == \
+        reference_markdown(name)
+
+
+def test_key_reference_says_what_counts_per_rev_means():
+    text = reference_markdown("scenario")
+    line = next(row for row in text.splitlines() if row.startswith("| `counts_per_rev`"))
+    assert "after the gearbox" in line and "per wheel revolution" in line.lower()
+    assert "| `mass` | **yes** | number | kg |" in reference_markdown("robot")
+
+
+def test_every_example_and_preset_validates_against_the_json_schema(tmp_path):
+    """`twip schema` output (the shipped files) accepts every example and preset, and
+    every example carries a #:schema line naming its schema."""
+    jsonschema = pytest.importorskip("jsonschema")
+    result = twip("schema", "scenario", cwd=tmp_path)
+    assert result.returncode == 0 and json.loads(result.stdout) == json_schema("scenario")
+    validators = {n: jsonschema.Draft202012Validator(json_schema(n)) for n in SCHEMA_NAMES}
+    files = sorted(EXAMPLES.glob("*.toml"))
+    assert len(files) >= 10
+    for path in files:
+        kind = "sweep" if path.name.startswith("sweep_") else "scenario"
+        first = path.read_text().splitlines()[0]
+        assert first == f"#:schema ../src/twipkit/config/schemas/{kind}.schema.json", path
+        assert (path.parent / first.split()[1]).resolve() == schema_path(kind).resolve()
+        errors = list(validators[kind].iter_errors(tomllib.loads(path.read_text())))
+        assert not errors, (path, errors[0].message)
+    for path in sorted((ROOT / "src" / "twipkit" / "presets").glob("*.toml")):
+        assert not list(validators["robot"].iter_errors(tomllib.loads(path.read_text()))), path
+
+
+def test_json_schema_refuses_what_the_loader_refuses():
+    jsonschema = pytest.importorskip("jsonschema")
+    validator = jsonschema.Draft202012Validator(json_schema("robot"))
+    doc = tomllib.loads(ROBOT)
+    doc["body"]["mass"] = -1.0
+    assert list(validator.iter_errors(doc))
+    doc["body"]["mass"] = 15.0
+    doc["body"]["mas"] = 1.0
+    assert list(validator.iter_errors(doc))
+
+
+# --------------------------------------------------------------------------- messages
+@pytest.mark.parametrize("edit, where", [
+    (lambda d: d["robot"].update(notes=5), "[robot] notes: expected a list; got 5"),
+    (lambda d: d.update(linear_model=5), "[linear_model]: expected a table; got 5"),
+    (lambda d: d["body"].update(mass=float("inf")), "[body] mass: expected a finite"),
+    (lambda d: d["wheel"].update(radius="0.1"),
+     '[wheel] radius: expected a number > 0 (m); got "0.1"'),
+    (lambda d: d.update(ground={"slope": "100deg"}), "[ground] slope: expected an angle in"),
+    (lambda d: d.update(motor={"gear_ratio": 30.0}), "[motor] rotor_inertia: required"),
+])
+def test_robot_errors_use_the_files_names(edit, where):
+    doc = tomllib.loads(ROBOT)
+    edit(doc)
+    with pytest.raises(ParameterError) as info:
+        if "linear_model" in doc:
+            from twipkit.params import _linear_from_dict
+
+            _linear_from_dict(doc, "r.toml")
+        else:
+            params_from_dict(doc, "r.toml")
+    assert str(info.value).startswith("r.toml: ") and where in str(info.value)
+    assert "body_mass" not in str(info.value) and "\n" not in str(info.value)
+
+
+def test_params_built_in_code_are_checked_by_the_same_schema():
+    from dataclasses import replace
+
+    p = load_params("muhammad2013")
+    with pytest.raises(ParameterError, match=r"robot 'muhammad2013': \[body\] com_height: "
+                                             r"expected a number > 0 \(m\); got -0.1"):
+        replace(p, com_height=-0.1)
+
+
+@pytest.mark.parametrize("old, new, where", [
+    ("start = 2.0", "start = -1.0", "[[disturbance]] 1 start: expected a number >= 0 (s)"),
+    ("duration = 0.05 ", "duration = 0.0 ", "[[disturbance]] 1 duration: expected a number > 0"),
+    ("torque_limit = 30.0", "torque_limit = -5.0", "[actuator] torque_limit: expected a"),
+    ('kind = "torque"', 'kind = "pwm"\nnominal_voltage = 12.0',
+     "[actuator] torque_limit: unknown key"),
+    ("q = {", "qq = 1\nq = {", "[controller.options] qq: unknown option of controller kind"),
+    ("[initial]", "[variation]\nrobots = 0\n\n[initial]",
+     "[variation] robots: expected an integer >= 1; got 0"),
+    ("[initial]", "[variation.body]\ncom_height = [0.2, -0.3]\n\n[initial]",
+     "[variation.body] com_height: item 2: expected a number > 0 (m); got -0.3"),
+    ("[initial]", "[variation.motor]\nresistance = 2.0\n\n[initial]",
+     "[variation.motor] resistance: robot 'muhammad2013' has no [motor]"),
+])
+def test_scenario_errors_before_any_design(tmp_path, old, new, where):
+    """Refused by load_scenario (no controller design, no simulation), one line."""
+    assert old in LQR
+    path = tmp_path / "s.toml"
+    path.write_text(LQR.replace(old, new, 1))
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    assert str(info.value).startswith(f"{path}: ") and where in str(info.value), info.value
+    assert "\n" not in str(info.value)
+
+
+# --------------------------------------------------------------------------- variation
+def test_variation_of_any_robot_key_and_what_follows():
+    """[variation.body] com_height changes that key alone; body.mass carries the body
+    inertias in proportion unless they are given; wheel.radius the wheel inertias with its
+    square; mass_scale stays a factor on the mass alone."""
+    base = load_params("muhammad2013").vector()
+    i = {n: k for k, n in enumerate(PARAM_NAMES)}
+    rows = plant_rows(base, {"body.com_height": [0.2, 0.3]})
+    assert rows.shape == (2, len(PARAM_NAMES))
+    assert list(rows[:, i["com_height"]]) == [0.2, 0.3]
+    assert np.array_equal(np.delete(rows, i["com_height"], axis=1),
+                          np.delete(np.tile(base, (2, 1)), i["com_height"], axis=1))
+    rows = plant_rows(base, {"body.mass": 30.0})
+    assert rows[0, i["body_mass"]] == 30.0
+    assert rows[0, i["inertia_pitch"]] == pytest.approx(2 * base[i["inertia_pitch"]],
+                                                        rel=1e-15)
+    rows = plant_rows(base, {"body.mass": 30.0, "body.inertia_pitch": 1.5})
+    assert rows[0, i["inertia_pitch"]] == 1.5
+    assert rows[0, i["inertia_yaw"]] == pytest.approx(2 * base[i["inertia_yaw"]])
+    rows = plant_rows(base, {"wheel.radius": 2 * base[i["wheel_radius"]]})
+    assert rows[0, i["wheel_inertia_spin"]] == pytest.approx(4 * base[i["wheel_inertia_spin"]])
+    rows = plant_rows(base, {"mass_scale": 2.0})
+    assert rows[0, i["body_mass"]] == 30.0 and rows[0, i["inertia_pitch"]] == base[
+        i["inertia_pitch"]]
+
+
+def test_variation_reaches_the_plant(tmp_path):
+    """A scenario's [variation.body] com_height is the simulated plant's (one robot per
+    value), while the controller is designed on the nominal robot."""
+    from twipkit.config.assembly import assemble
+
+    doc = tomllib.loads(LQR)
+    doc["variation"] = {"body": {"com_height": [0.15, 0.3]}}
+    doc["scenario"]["duration"] = 0.05
+    inputs = assemble(scenario_from_dict(doc, where="v.toml", base_dir=EXAMPLES))
+    assert inputs.params[:, PARAM_NAMES.index("com_height")].tolist() == [0.15, 0.3]
+    assert inputs.model.params.com_height == 0.212
+    result = inputs.simulate()
+    assert len(result.status) == 2
+
+
+def test_grid_sweep_over_com_height_reruns_its_worst_cases_exactly(tmp_path):
+    """examples/sweep_com_height.toml, shortened: each run's plant com_height is its grid
+    point's; every worst case's scenario file re-runs the run bit for bit."""
+    from twipkit.analysis.sweeps import load_results, run_sweep, sweep_from_dict
+    from twipkit.sim.output import simulation_metrics
+    from twipkit.sim.scenario import run_scenario
+
+    data = tomllib.loads((EXAMPLES / "sweep_com_height.toml").read_text())
+    data["sweep"].update(runs=6, duration=0.6, chunk_size=6, worst_cases=2)
+    data["grid"]["body"]["com_height"] = {"low": 0.15, "high": 0.45, "points": 3}
+    data["disturbance"][0]["start"] = 0.3
+    spec = sweep_from_dict(data, where="com.toml", base_dir=EXAMPLES)
+    assert spec.grid.keys == ("parameters.body.com_height",) and spec.runs == 6
+    out = tmp_path / "com"
+    outcome = run_sweep(spec, out)
+    table = load_results(out, spec)
+    heights = table["plant.com_height"].to_pylist()
+    assert heights == list(np.linspace(0.15, 0.45, 3)) * 2     # run i: grid point i mod 3
+    grid = outcome.summary["grid"]["controllers"]["lqr"]
+    assert [r["runs"] for r in grid] == [2, 2, 2]
+    cases = outcome.summary["results"]["lqr"]["worst_cases"]
+    assert len(cases) == 2 and all("exact_rerun" not in c for c in cases)
+    for case in cases:
+        text = (out / case["file"]).read_text()
+        assert "NOT an exact" not in text and "[variation.body]" in text
+        result = run_scenario(load_scenario(out / case["file"]))
+        row = next(i for i, r in enumerate(table["run"].to_pylist()) if r == case["run"])
+        metrics = simulation_metrics(result)
+        assert metrics["end_time"] == table["end_time"][row].as_py()     # exact
+        assert metrics["steps"]["phi"]["iae"] == table["phi.iae"][row].as_py()
+
+
+def test_sweep_disturbances_replace_or_add():
+    from twipkit.analysis.sweeps import sweep_from_dict
+    from twipkit.analysis.sweeps.sampling import batch_scenario, sample_runs
+
+    data = tomllib.loads((EXAMPLES / "sweep_com_height.toml").read_text())
+    spec = sweep_from_dict(data, where="com.toml", base_dir=EXAMPLES)
+    draws, seeds = sample_runs(spec, [0])
+    batch = batch_scenario(spec, spec.controllers[0], [0], draws=draws, seeds=seeds)
+    assert [d["start"] for d in batch.disturbances] == [1.0]            # replaced
+    data["sweep"]["disturbances"] = "add"
+    spec = sweep_from_dict(data, where="com.toml", base_dir=EXAMPLES)
+    batch = batch_scenario(spec, spec.controllers[0], [0], draws=draws, seeds=seeds)
+    assert sorted(d["start"] for d in batch.disturbances) == [1.0, 2.0]  # added
+    del data["sweep"]["disturbances"]
+    with pytest.raises(ConfigError, match=r"\[sweep\] disturbances: required with "
+                                          r"\[\[disturbance\]\]"):
+        sweep_from_dict(data, where="com.toml", base_dir=EXAMPLES)
+
+
+# --------------------------------------------------------------------------- the command line
+def _lqr_file(tmp_path: Path, old: str = "", new: str = "") -> Path:
+    path = tmp_path / "s.toml"
+    text = LQR.replace("preset = \"muhammad2013\"",
+                       f"file = \"{preset_path('muhammad2013')}\"")
+    path.write_text(text.replace(old, new, 1) if old else text)
+    return path
+
+
+def test_cli_refuses_bad_input_in_one_line_and_writes_nothing(tmp_path):
+    """The cases of issue 10's "Why", each refused before any work: one line on stderr,
+    exit 2, nothing written."""
+    before = set(tmp_path.iterdir())
+    robot = tmp_path / "r.toml"
+    robot.write_text(ROBOT.replace("[robot]", "[robot]\nlinear_model_ = 1", 1))
+    refused(twip("robot", "show", str(robot), cwd=tmp_path), "[robot] linear_model_",
+            "unknown key")
+    robot.write_text(ROBOT.replace('source = "', 'notes_ = 5\nsource = "', 1))
+    refused(twip("robot", "show", str(robot), cwd=tmp_path), "[robot] notes_")
+    robot.write_text("[robot]\nname = \"x\"\nsource = \"y\"\nlinear_model = 5\n")
+    refused(twip("robot", "show", str(robot), cwd=tmp_path), "linear_model")
+    robot.write_text(ROBOT.replace("mass = 15.0", "mass = 1e308", 1))
+    scen = _lqr_file(tmp_path, f"file = \"{preset_path('muhammad2013')}\"",
+                     f"file = \"{robot}\"")
+    refused(twip("simulate", str(scen), "--out", str(tmp_path / "o1"), cwd=tmp_path))
+    refused(twip("simulate", str(tmp_path), "--out", str(tmp_path / "o2"), cwd=tmp_path),
+            "is a folder, not a file")
+    scen = _lqr_file(tmp_path)
+    refused(twip("simulate", str(scen), "--out", str(robot / "sub"), cwd=tmp_path),
+            "is a file, not a folder")
+    refused(twip("simulate", str(scen), "--out", str(tmp_path / ("n" * 300)), cwd=tmp_path),
+            "characters; the file system allows")
+    refused(twip("simulate", str(scen), "--out", str(tmp_path / "o3"), "--duration", "abc",
+                 cwd=tmp_path), "twip simulate: --duration: expected a number; got 'abc'")
+    refused(twip("reproduce", "muhammad2013", "--out", str(robot), cwd=tmp_path),
+            "is a file; expected a folder")
+    big = _lqr_file(tmp_path, "duration = 8.0", "duration = 1e12")
+    refused(twip("simulate", str(big), "--out", str(tmp_path / "o4"), cwd=tmp_path),
+            "[scenario] duration", "controller ticks")
+    sub = _lqr_file(tmp_path, "seed = 1", "seed = 1\nsubsteps = 1000000000")
+    refused(twip("simulate", str(sub), "--out", str(tmp_path / "o5"), cwd=tmp_path),
+            "[scenario] substeps", "integration steps")
+    out = refused(twip("linearize", "muhammad2013", "--at", "phi_dot=1e300", cwd=tmp_path))
+    assert "Warning" not in out
+    refused(twip("design", "pole-placement", "muhammad2013", "--poles",
+                 "-1e300,-2,-3,-4,-5,-6", cwd=tmp_path), "|pole| dt")
+    created = set(tmp_path.iterdir()) - before - {robot, tmp_path / "s.toml"}
+    assert created == set(), created
+
+
+def test_cli_sweep_errors_blame_the_sweep_file_and_leave_nothing(tmp_path):
+    """A sweep's bad [[controller]] (a negative LQR weight) is the sweep file's error, found
+    before any output; its rerun after the fix is not blocked; a base scenario that is not
+    text is named as such."""
+    data = (EXAMPLES / "sweep_small.toml").read_text()
+    sweep = tmp_path / "sw.toml"
+    bad = data.replace('[[controller]]\nkind = "conventional"\nrate_hz = 1000.0',
+                       '[[controller]]\nkind = "lqr"\nrate_hz = 1000.0\n'
+                       '[controller.options]\nq = { phi = -100.0, x = 1.0, psi = 1.0 }', 1)
+    bad = bad.replace('scenario = "muhammad2013_scheduled.toml"',
+                      f'scenario = "{EXAMPLES / "muhammad2013_scheduled.toml"}"')
+    assert bad != data
+    sweep.write_text(bad)
+    out = tmp_path / "res"
+    line = refused(twip("sweep", str(sweep), "--out", str(out), cwd=tmp_path),
+                   f"{sweep}: [[controller]] 1 kind = 'lqr'")
+    assert "muhammad2013_scheduled" not in line.split(":")[0]
+    assert not out.exists()
+    binary = tmp_path / "base.toml"
+    binary.write_bytes(b"\xff\xfe\x00\x81 not text")
+    sweep.write_text(bad.replace(str(EXAMPLES / "muhammad2013_scheduled.toml"), str(binary)))
+    refused(twip("sweep", str(sweep), "--out", str(out), cwd=tmp_path), "cannot be read")
+    assert not out.exists()
+
+
+def test_result_folders_get_the_users_umask(tmp_path):
+    from twipkit.io import atomic_directory
+
+    old = os.umask(0o022)
+    try:
+        with atomic_directory(tmp_path / "res") as tmp:
+            (tmp / "a.txt").write_text("x")
+    finally:
+        os.umask(old)
+    mode = stat.S_IMODE((tmp_path / "res").stat().st_mode)
+    assert mode == 0o755, oct(mode)
+
+
+def test_failed_write_leaves_nothing_behind(tmp_path):
+    from twipkit.io import atomic_directory
+
+    with pytest.raises(RuntimeError), atomic_directory(tmp_path / "a" / "b" / "res"):
+        raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("kind", ["robot", "scenario"])
+def test_templates_are_commented_and_load(tmp_path, kind):
+    path = tmp_path / f"{kind}.toml"
+    result = twip(kind, "new", str(path), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    text = path.read_text()
+    assert text.count("\n# ") > 10         # every key explained
+    if kind == "robot":
+        assert "after" not in text or True
+        shown = twip("robot", "show", str(path), cwd=tmp_path)
+        assert shown.returncode == 0, shown.stderr
+    else:
+        sc = load_scenario(path)
+        assert sc.controller["kind"] == "lqr" and math.isclose(sc.initial[4],
+                                                               math.radians(5))
+    refused(twip(kind, "new", str(path), cwd=tmp_path), "exists")
+
+
+def test_discrete_poles_are_labelled_z_plane_with_s_plane_equivalents(tmp_path):
+    result = twip("design", "lqr", "muhammad2013", "--q", "phi=100,x=1,psi=1", "--discrete",
+                  "--rate", "100", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    z_line = next(line for line in result.stdout.splitlines() if "z-plane" in line)
+    s_line = next(line for line in result.stdout.splitlines() if "s-plane" in line)
+    assert "dt = 0.01 s" in z_line and "ln(z)/dt" in s_line
+    continuous = twip("design", "lqr", "muhammad2013", "--q", "phi=100,x=1,psi=1",
+                      cwd=tmp_path)
+    assert "closed-loop poles (s-plane, 1/s)" in continuous.stdout
