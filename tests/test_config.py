@@ -207,9 +207,9 @@ def test_variation_reaches_the_plant(tmp_path):
 def test_grid_sweep_over_com_height_reruns_its_worst_cases_exactly(tmp_path):
     """examples/sweep_com_height.toml, shortened: each run's plant com_height is its grid
     point's; every worst case's scenario file re-runs the run bit for bit."""
+    from twipkit.analysis.metrics import simulation_metrics
     from twipkit.analysis.sweeps import load_results, run_sweep, sweep_from_dict
-    from twipkit.sim.output import simulation_metrics
-    from twipkit.sim.scenario import run_scenario
+    from twipkit.config.assembly import run_scenario
 
     data = tomllib.loads((EXAMPLES / "sweep_com_height.toml").read_text())
     data["sweep"].update(runs=6, duration=0.6, chunk_size=6, worst_cases=2)

@@ -268,7 +268,7 @@ def test_each_runs_noise_is_its_one_robot_scenarios():
     from dataclasses import replace
 
     from twipkit.analysis.sweeps.sampling import batch_scenario
-    from twipkit.sim.scenario import build_sensors
+    from twipkit.config.assembly import build_sensors
 
     spec = small_spec()
     draws, seeds = robustness.sample_runs(spec, [3, 5, 9])

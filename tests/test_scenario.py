@@ -11,16 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from twipkit.config.assembly import build_sensors, reference_function, run_scenario
 from twipkit.errors import ConfigError
-from twipkit.sim import output as output_module
+from twipkit.report import simulation as output_module
 from twipkit.sim.result import CSV_COLUMNS
-from twipkit.sim.scenario import (
-    build_sensors,
-    load_scenario,
-    reference_function,
-    robot_noise_seeds,
-    run_scenario,
-)
+from twipkit.sim.scenario import load_scenario, robot_noise_seeds
 
 # every scenario example (sweep files, examples/sweep_*.toml, are tested in test_robustness.py)
 EXAMPLES = sorted(p for p in (Path(__file__).parent.parent / "examples").glob("*.toml")
@@ -402,7 +397,8 @@ def test_pwm_decay_key(tmp_path):
     """[actuator] decay selects the bridge's off-time behaviour; a bad value names the key."""
     import tomllib
 
-    from twipkit.sim.scenario import build_actuator, build_model, scenario_from_dict
+    from twipkit.config.assembly import build_actuator, build_model
+    from twipkit.sim.scenario import scenario_from_dict
 
     base = tomllib.loads((Path(__file__).parent.parent / "examples" / "arduino_pd.toml"
                           ).read_text())

@@ -160,8 +160,11 @@ def robot_show(robot: str = typer.Argument(..., help="Preset name or path to a r
                                  list(loaded.inputs), loaded.B))
         return
     rows = loaded.table()
+    from twipkit.commands import identify as identify_commands
+
     if fmt == "json":
-        _print_json({name: value for name, value, _ in rows} | {"notes": list(loaded.notes)})
+        _print_json({name: value for name, value, _ in rows} | {"notes": list(loaded.notes)}
+                    | {"derived": identify_commands.derived_json(loaded)})
         return
     table = Table(title=f"robot {loaded.name}")
     table.add_column("parameter")
@@ -172,6 +175,7 @@ def robot_show(robot: str = typer.Argument(..., help="Preset name or path to a r
     _out.print(table)
     for note in loaded.notes:
         _out.print(f"note: {note}", markup=False)
+    identify_commands.print_derived(loaded, _out)
 
 
 # ----------------------------------------------------------------------------- linearize
@@ -385,9 +389,11 @@ def simulate_command(
 
     Example: twip simulate examples/muhammad2013_scheduled.toml --out run/
     """
+    from twipkit.analysis.metrics import simulation_metrics
+    from twipkit.config.assembly import run_scenario
     from twipkit.io import check_output_dir
-    from twipkit.sim.output import simulation_metrics, write_simulation
-    from twipkit.sim.scenario import load_scenario, run_scenario
+    from twipkit.report.simulation import write_simulation
+    from twipkit.sim.scenario import load_scenario
 
     check_output_dir(out, what="--out")
     spec = load_scenario(scenario)
@@ -538,6 +544,17 @@ def roa_command(
     summary = _run_sweep_cli(sweep, out, workers=workers, scheduler=scheduler, plots=plots,
                              monte_carlo=False, roa=True)
     _print_sweep(summary, out)
+
+# ----------------------------------------------------------------------------- identify
+def _register_identify() -> None:
+    from twipkit.commands import identify as cmds
+
+    app.command("motor")(_cli_errors(cmds.motor))
+    app.command("assess")(_cli_errors(cmds.assess))
+
+
+_register_identify()
+
 
 # ----------------------------------------------------------------------------- files
 scenario_app = typer.Typer(help="Start scenario files.", no_args_is_help=True)

@@ -12,10 +12,13 @@ import dataclasses
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from twipkit.errors import ParameterError
 from twipkit.io import read_toml
+
+if TYPE_CHECKING:  # a published linear-model robot loads as one (a type, not a run-time import)
+    from twipkit.model.linear import LinearModel
 
 __all__ = [
     "PARAM_NAMES",
@@ -218,7 +221,7 @@ def _read_toml(robot: str | Path) -> tuple[dict[str, Any], str]:
     return data, str(text_path)
 
 
-def load_robot(robot: str | Path | RobotParams) -> Any:
+def load_robot(robot: str | Path | RobotParams) -> RobotParams | LinearModel:
     """Load a robot: a :class:`RobotParams`, or a published ``LinearModel`` preset.
 
     Parameters

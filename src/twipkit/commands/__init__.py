@@ -1,1 +1,1 @@
-"""Command implementations registered by :mod:`twipkit.cli` (one module per family)."""
+"""Command-line commands kept in their own modules and registered in :mod:`twipkit.cli`."""

@@ -126,7 +126,8 @@ def scenario_template() -> str:
             "", "[controller.options]", "# LQR state weights and input weight",
             "q = { x = 1.0, v = 1.0, psi = 1.0, psi_dot = 1.0, phi = 100.0, phi_dot = 1.0 }",
             "r = 1.0", ""]
-    out += [*_table_lines(TorqueActuator, "actuator", {"kind": "torque", "torque_limit": 30.0, "time_constant": 0.005}), ""]
+    torque = {"kind": "torque", "torque_limit": 30.0, "time_constant": 0.005}
+    out += [*_table_lines(TorqueActuator, "actuator", torque), ""]
     out += [*_table_lines(Initial, "initial", _SCENARIO_EXAMPLE["initial"]), ""]
     return "\n".join(out).rstrip() + "\n"
 

@@ -44,8 +44,10 @@ import numpy as np
 
 from twipkit.config.scenario import FOLLOW_RULES, VARIABLE_KEYS
 from twipkit.errors import ConfigError, DesignError, ParameterError
+from twipkit.model.plant import Plant
 from twipkit.names import N_STATES
 from twipkit.params import PARAM_NAMES
+from twipkit.sim.result import SimResult
 from twipkit.sim.scenario import (
     SENSOR_NAMES,
     Scenario,
@@ -69,6 +71,7 @@ __all__ = [
     "check_resources",
     "plant_rows",
     "reference_function",
+    "run_scenario",
 ]
 
 MAX_TICKS = 100_000_000
@@ -83,7 +86,7 @@ _BODY_INERTIAS = ("inertia_pitch", "inertia_yaw", "inertia_roll")
 
 
 # --------------------------------------------------------------------------- the model
-def build_model(scenario: Scenario) -> Any:
+def build_model(scenario: Scenario) -> Plant:
     """The design robot: the preset or file with [robot]'s mass/inertia scale and slope."""
     from twipkit.model import TwipModel, load_model
 
@@ -158,7 +161,7 @@ def plant_rows(base: np.ndarray, values: Mapping[str, Any], robots: int | None =
     return rows
 
 
-def build_plant_params(scenario: Scenario, model: Any) -> np.ndarray | None:
+def build_plant_params(scenario: Scenario, model: Plant) -> np.ndarray | None:
     """Per-robot plant parameter rows from [variation] (None: the design robot itself)."""
     var = {k: v for k, v in scenario.variation.items() if k != "robots"}
     if not var and "robots" not in scenario.variation:
@@ -201,7 +204,7 @@ def build_sensors(scenario: Scenario) -> dict[str, Any]:
     return out
 
 
-def build_actuator(scenario: Scenario, model: Any) -> Any:
+def build_actuator(scenario: Scenario, model: Plant) -> Any:
     """The actuator of [actuator] (None for none or ``kind = "ideal"``)."""
     from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
 
@@ -224,7 +227,7 @@ def build_actuator(scenario: Scenario, model: Any) -> Any:
         raise ConfigError(f"{scenario.source}: [actuator]: {exc}") from None
 
 
-def build_disturbances(scenario: Scenario, model: Any) -> list[Any]:
+def build_disturbances(scenario: Scenario, model: Plant) -> list[Any]:
     """The [[disturbance]] list as :class:`~twipkit.sim.disturbances.ForceDisturbance`."""
     from twipkit.sim.disturbances import force_impulse, force_pulse, force_step
 
@@ -256,7 +259,7 @@ def reference_function(scenario: Scenario) -> Callable[[float], np.ndarray]:
 
 
 # --------------------------------------------------------------------------- designs
-def build_controller(scenario: Scenario, model: Any, *, where: str | None = None) -> Any:
+def build_controller(scenario: Scenario, model: Plant, *, where: str | None = None) -> Any:
     """The [controller] designed on ``model`` (errors name ``where``'s [controller])."""
     from twipkit.control.factory import build_controller as factory_build
 
@@ -268,7 +271,7 @@ def build_controller(scenario: Scenario, model: Any, *, where: str | None = None
         raise type(exc)(f"{label} kind = {config['kind']!r}: {exc}") from None
 
 
-def build_estimator(scenario: Scenario, model: Any, sensors: Mapping[str, Any]) -> Any:
+def build_estimator(scenario: Scenario, model: Plant, sensors: Mapping[str, Any]) -> Any:
     """The [estimator] (None for kind ``none``), reading the fitted sensors' keys."""
     from twipkit.control.factory import build_estimator as factory_build
 
@@ -378,7 +381,7 @@ class EngineInputs:
         Recorded with the result.
     """
 
-    model: Any
+    model: Plant
     controller: Any
     x0: np.ndarray
     params: np.ndarray | None
@@ -462,3 +465,28 @@ def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str |
         substeps=scenario.substeps, delay_ticks=scenario.delay_ticks,
         record_every=scenario.record_every, fall_limit=scenario.fall_limit,
         description={"scenario": scenario.to_dict()} if describe else {})
+
+
+def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None
+                 ) -> SimResult:
+    """Build everything a scenario names and simulate it (``twipkit.run_scenario``).
+
+    The engine's inputs come from :func:`assemble` (model, plant parameters, controller,
+    sensors with their noise streams, estimator, actuator, disturbances, reference, initial
+    state); the run is :func:`twipkit.sim.engine.simulate`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`twipkit.sim.scenario.load_scenario`.
+    progress : callable ``(ticks_done, ticks_total) -> None``, optional
+        Progress callback (see :func:`twipkit.sim.engine.simulate`).
+
+    Returns
+    -------
+    SimResult
+    """
+    if not isinstance(scenario, Scenario):
+        raise ConfigError(f"run_scenario needs a Scenario (load_scenario(path)); got "
+                          f"{type(scenario).__name__}")
+    return assemble(scenario).simulate(progress=progress)

@@ -309,11 +309,10 @@ def _kinds_section() -> str:
     for kind, keys in ESTIMATOR_OPTIONS.items():
         lines.append(f"| `[estimator.options]` | `{kind}` | "
                      f"{', '.join(f'`{k}`' for k in keys) or 'none'} |")
-    import twipkit.control.factory as factory
+    from twipkit.config.scenario import KINDS_REFERENCE
 
-    doc = (factory.__doc__ or "").split("Controller kinds and their options", 1)[-1]
     lines += ["\nWhat the options mean (units as in the rest of the file):\n", "```",
-              "Controller kinds and their options" + doc.rstrip(), "```"]
+              KINDS_REFERENCE.rstrip(), "```"]
     return "\n".join(lines)
 
 

@@ -66,6 +66,61 @@ ESTIMATOR_OPTIONS: dict[str, tuple[str, ...]] = {
 }
 """Option keys of each estimator kind ([estimator.options])."""
 
+KINDS_REFERENCE = """\
+Controller kinds and their options (all optional unless marked)::
+
+    pole-placement  method = "jacobian" | "sector"    model to design on (default jacobian)
+                    at = {state: value}               operating point (sector: phi, phi_dot)
+                    poles = [six poles]               complex numbers, "a+bj" strings or [re, im]
+                    overshoot = %, settling = s       instead of poles: Muhammad et al. 2013,
+                                                      eq. 24-26
+                    structure = "decoupled" | "mimo"
+                    reference_scaling = "eq21" | "steady-state"
+    lqr             q = {state: weight} (required), r = number or {input: weight}
+                    discrete = bool (design on the ZOH model at the controller rate)
+                    integral = [state, ...], at = {state: value}
+    state-feedback  K = [[six], [six]] (required): a given gain, rows left, right, columns
+                    x, v, psi, psi_dot, phi, phi_dot, input unit per state unit; u = -K x + N r
+                    N = [[six], [six]]: reference gain (default: from K by
+                    reference_scaling, as the designs above -- eq21 unless told)
+                    reference_scaling = "eq21" | "steady-state" (without N)
+                    method, at: the linearisation K acts on (closed-loop poles; its method
+                    sets the form: deviation for jacobian, absolute for sector)
+    scheduled       interpolation = "nearest" | "linear", mirror = "full" | "point" | "none"
+    conventional    (the single-point controller of Muhammad et al. 2013, model 1)
+    qparam          outputs = [state, ...], q = "scalar" | number | "optimized"
+                    overshoot = %, settling = s (drive poles, the Q-parameterisation paper's
+                    rule; default the paper's 10 %, 0.1 s), observer_poles = [four poles]
+                    h21_limit = N m per m (for q = "optimized")
+    pid             gains = "P" | "PD_7_20" | ... (the Arduino adaptive-PD robot's sets,
+                    PWM units) or {kp, ki, kd}
+                    units = "pwm" | "si" (default pwm for a named Arduino adaptive-PD set,
+                    else si)
+                    battery_voltage = V (pwm units; default the motor's voltage limit)
+                    output_limit = command limit in the robot's input unit (si units)
+                    speed_loop = {kp, ki, error_limit, tilt_limit}, yaw_loop = {kp, kd}
+                    derivative = "difference" | "rate", indexing = "paper" | "immediate"
+                    loop_period = s (an Arduino adaptive-PD set's kd read per loop,
+                    not per second)
+                    signal = "error" | "reference" (what switches the two-level gains)
+
+Estimator kinds (:func:`build_estimator`) and their options::
+
+    complementary   a | tau (default a = 0.80, the Arduino adaptive-PD robot's), tilt_source,
+                    encoders, yaw_rate, rate_tau
+    kalman          gyro_variance, bias_walk, angle_variance (required), tilt_source,
+                    encoders, rate_tau
+    direct          tilt_source, encoders, yaw_rate, rate_tau: phi and phi_dot as read
+                    (Lee, Kim and Kwak (KAIST); twipkit.estimation.direct)
+    observer        process, measurement (tables of variances by state / output name)
+
+Every kind that reads wheel encoders also takes ``wheel_radius`` and ``half_track`` (m) for a
+robot without physical parameters (a published linear model); a physical robot's own are
+used, and giving them for one is an error.
+"""
+"""What each controller and estimator kind's options mean (twipkit.control.factory builds
+them)."""
+
 _HZ = number("Hz", gt=0)
 _S = number("s", gt=0)
 

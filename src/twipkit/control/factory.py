@@ -4,56 +4,10 @@ The one place where a scenario file, the ``twip design`` command and the studies
 controller *kind* and its options into an object. Unknown kinds and unknown option keys are
 :class:`~twipkit.errors.ConfigError` naming them.
 
-Controller kinds and their options (all optional unless marked)::
-
-    pole-placement  method = "jacobian" | "sector"    model to design on (default jacobian)
-                    at = {state: value}               operating point (sector: phi, phi_dot)
-                    poles = [six poles]               complex numbers, "a+bj" strings or [re, im]
-                    overshoot = %, settling = s       instead of poles: Muhammad et al. 2013,
-                                                      eq. 24-26
-                    structure = "decoupled" | "mimo"
-                    reference_scaling = "eq21" | "steady-state"
-    lqr             q = {state: weight} (required), r = number or {input: weight}
-                    discrete = bool (design on the ZOH model at the controller rate)
-                    integral = [state, ...], at = {state: value}
-    state-feedback  K = [[six], [six]] (required): a given gain, rows left, right, columns
-                    x, v, psi, psi_dot, phi, phi_dot, input unit per state unit; u = -K x + N r
-                    N = [[six], [six]]: reference gain (default: from K by
-                    reference_scaling, as the designs above -- eq21 unless told)
-                    reference_scaling = "eq21" | "steady-state" (without N)
-                    method, at: the linearisation K acts on (closed-loop poles; its method
-                    sets the form: deviation for jacobian, absolute for sector)
-    scheduled       interpolation = "nearest" | "linear", mirror = "full" | "point" | "none"
-    conventional    (the single-point controller of Muhammad et al. 2013, model 1)
-    qparam          outputs = [state, ...], q = "scalar" | number | "optimized"
-                    overshoot = %, settling = s (drive poles, the Q-parameterisation paper's
-                    rule; default the paper's 10 %, 0.1 s), observer_poles = [four poles]
-                    h21_limit = N m per m (for q = "optimized")
-    pid             gains = "P" | "PD_7_20" | ... (the Arduino adaptive-PD robot's sets,
-                    PWM units) or {kp, ki, kd}
-                    units = "pwm" | "si" (default pwm for a named Arduino adaptive-PD set,
-                    else si)
-                    battery_voltage = V (pwm units; default the motor's voltage limit)
-                    output_limit = command limit in the robot's input unit (si units)
-                    speed_loop = {kp, ki, error_limit, tilt_limit}, yaw_loop = {kp, kd}
-                    derivative = "difference" | "rate", indexing = "paper" | "immediate"
-                    loop_period = s (an Arduino adaptive-PD set's kd read per loop,
-                    not per second)
-                    signal = "error" | "reference" (what switches the two-level gains)
-
-Estimator kinds (:func:`build_estimator`) and their options::
-
-    complementary   a | tau (default a = 0.80, the Arduino adaptive-PD robot's), tilt_source,
-                    encoders, yaw_rate, rate_tau
-    kalman          gyro_variance, bias_walk, angle_variance (required), tilt_source,
-                    encoders, rate_tau
-    direct          tilt_source, encoders, yaw_rate, rate_tau: phi and phi_dot as read
-                    (Lee, Kim and Kwak (KAIST); twipkit.estimation.direct)
-    observer        process, measurement (tables of variances by state / output name)
-
-Every kind that reads wheel encoders also takes ``wheel_radius`` and ``half_track`` (m) for a
-robot without physical parameters (a published linear model); a physical robot's own are
-used, and giving them for one is an error.
+Controller and estimator kinds and what their options mean:
+:data:`twipkit.config.scenario.KINDS_REFERENCE` (the key reference, docs/reference/scenario.md,
+prints it); the option keys each kind accepts: ``CONTROLLER_OPTIONS`` and
+``ESTIMATOR_OPTIONS`` there.
 """
 
 from __future__ import annotations
@@ -63,28 +17,22 @@ from typing import Any
 
 import numpy as np
 
+from twipkit.config.scenario import (
+    CONTROLLER_KINDS,
+    CONTROLLER_OPTIONS,
+    ESTIMATOR_KINDS,
+    ESTIMATOR_OPTIONS,
+)
 from twipkit.control.base import Controller
 from twipkit.errors import ConfigError
+from twipkit.model.linear import LinearModel
+from twipkit.model.plant import Plant
 from twipkit.names import STATE_NAMES
 
 __all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "build_controller", "build_estimator",
            "design_linear_model", "parse_pole"]
 
-CONTROLLER_KINDS = ("pole-placement", "lqr", "state-feedback", "scheduled", "conventional",
-                    "qparam", "pid")
-ESTIMATOR_KINDS = ("none", "complementary", "kalman", "direct", "observer")
-
-_OPTIONS: dict[str, tuple[str, ...]] = {
-    "pole-placement": ("method", "at", "poles", "overshoot", "settling", "structure",
-                       "reference_scaling"),
-    "lqr": ("q", "r", "discrete", "integral", "method", "at", "reference_scaling"),
-    "state-feedback": ("K", "N", "reference_scaling", "method", "at"),
-    "scheduled": ("interpolation", "mirror"),
-    "conventional": (),
-    "qparam": ("outputs", "q", "overshoot", "settling", "observer_poles", "h21_limit"),
-    "pid": ("gains", "units", "battery_voltage", "output_limit", "speed_loop", "yaw_loop",
-            "derivative", "indexing", "loop_period", "signal"),
-}
+_OPTIONS = CONTROLLER_OPTIONS   # one declaration: the scenario schema's
 
 
 def _check_keys(config: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
@@ -125,7 +73,8 @@ def _point(config: Mapping[str, Any], where: str) -> dict[str, float]:
     return {k: float(v) for k, v in at.items()}
 
 
-def design_linear_model(model: Any, config: Mapping[str, Any], where: str = "controller"):
+def design_linear_model(model: Plant, config: Mapping[str, Any], where: str = "controller"
+                        ) -> LinearModel:
     """The linear model a state-feedback design uses: Jacobian or sector, at ``at``."""
     method = config.get("method", "jacobian")
     point = _point(config, where)
@@ -152,7 +101,7 @@ def _spec_poles(config: Mapping[str, Any], *, extra: Sequence[float], where: str
     return list(spec.poles(extra))
 
 
-def build_controller(model: Any, config: Mapping[str, Any], dt: float) -> Controller:
+def build_controller(model: Plant, config: Mapping[str, Any], dt: float) -> Controller:
     """A controller of ``config["kind"]`` designed on ``model``, running every ``dt`` s.
 
     Parameters
@@ -177,7 +126,7 @@ def build_controller(model: Any, config: Mapping[str, Any], dt: float) -> Contro
     return _BUILDERS[kind](model, options, dt, where)
 
 
-def design_state_feedback(model: Any, kind: str, options: Mapping[str, Any], dt: float):
+def design_state_feedback(model: Plant, kind: str, options: Mapping[str, Any], dt: float):
     """The :class:`StateFeedbackDesign` for a pole-placement or LQR configuration."""
     from twipkit.control import state_feedback as sf
     from twipkit.control.specs import MUHAMMAD2013_EXTRA_FACTORS
@@ -253,7 +202,7 @@ def check_design(design: Any, dt: float, where: str) -> None:
                           "(|z| > 1e6); check the design")
 
 
-def _state_feedback(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _state_feedback(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.state_feedback import StateFeedbackController
 
     kind = where.removeprefix("controller ")
@@ -262,7 +211,7 @@ def _state_feedback(model: Any, options: Mapping[str, Any], dt: float, where: st
     return StateFeedbackController(design, dt=dt)
 
 
-def _scheduled(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _scheduled(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.scheduled import muhammad2013_scheduled_controller
 
     return muhammad2013_scheduled_controller(model, dt=dt,
@@ -270,13 +219,13 @@ def _scheduled(model: Any, options: Mapping[str, Any], dt: float, where: str):
                                              mirror=options.get("mirror", "full"))
 
 
-def _conventional(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _conventional(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.scheduled import conventional_controller
 
     return conventional_controller(model, dt=dt)
 
 
-def design_qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def design_qparam(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     """The :class:`QParamDesign` for a qparam configuration (discrete, at ``dt``)."""
     from twipkit.control import youla
     from twipkit.control.specs import QPARAM2016_EXTRA_FACTORS
@@ -300,7 +249,7 @@ def design_qparam(model: Any, options: Mapping[str, Any], dt: float, where: str)
     return youla.qparam_design(lin, dt=dt, outputs=outputs, q=q, **kwargs)
 
 
-def _qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _qparam(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.youla import QParamController
 
     design = design_qparam(model, options, dt, where)
@@ -308,7 +257,7 @@ def _qparam(model: Any, options: Mapping[str, Any], dt: float, where: str):
     return QParamController(design, dt=dt)
 
 
-def _pid(model: Any, options: Mapping[str, Any], dt: float, where: str):
+def _pid(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control import pid
 
     def loop(name: str, cls: type, allowed: tuple[str, ...]):
@@ -369,17 +318,10 @@ _BUILDERS = {
 }
 
 _GEOMETRY = ("wheel_radius", "half_track")
-_ESTIMATOR_OPTIONS: dict[str, tuple[str, ...]] = {
-    "complementary": ("a", "tau", "tilt_source", "encoders", "yaw_rate", "rate_tau",
-                      *_GEOMETRY),
-    "kalman": ("gyro_variance", "bias_walk", "angle_variance", "tilt_source", "encoders",
-               "rate_tau", *_GEOMETRY),
-    "direct": ("tilt_source", "encoders", "yaw_rate", "rate_tau", *_GEOMETRY),
-    "observer": ("process", "measurement", *_GEOMETRY),
-}
+_ESTIMATOR_OPTIONS = ESTIMATOR_OPTIONS
 
 
-def _estimator_geometry(model: Any, options: dict[str, Any], where: str) -> dict[str, float]:
+def _estimator_geometry(model: Plant, options: dict[str, Any], where: str) -> dict[str, float]:
     """Wheel radius and half track (m) for an estimator's odometry, popped from ``options``.
 
     A physical robot's own; for a model without physical parameters (a published linear
@@ -406,7 +348,7 @@ def _estimator_geometry(model: Any, options: dict[str, Any], where: str) -> dict
     return out
 
 
-def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
+def build_estimator(model: Plant, config: Mapping[str, Any] | None, dt: float,
                     sensors: Sequence[str]):
     """An estimator of ``config["kind"]`` (None for kind ``none``/no config).
 
@@ -475,7 +417,7 @@ def build_estimator(model: Any, config: Mapping[str, Any] | None, dt: float,
                                 **geometry)
 
 
-def closed_loop_poles(model: Any, controller: Controller) -> np.ndarray | None:
+def closed_loop_poles(model: Plant, controller: Controller) -> np.ndarray | None:
     """Continuous closed-loop poles of a state-feedback controller on the upright model."""
     design = getattr(controller, "design", None)
     if design is None or not hasattr(design, "closed_loop_poles"):

@@ -5,8 +5,9 @@ default and bounds: docs/reference/scenario.md); :func:`load_scenario` validates
 it, checks what needs the robot (encoder geometry, the actuator against the robot's input,
 [variation] keys against the robot), and returns a :class:`Scenario`. Errors are
 :class:`~twipkit.errors.ConfigError` naming the file and the key as written
-(``[sensors.gyro] noise_std``), before any work. :func:`run_scenario` builds the engine's
-inputs with the one assembly (:func:`twipkit.config.assembly.assemble`) and simulates.
+(``[sensors.gyro] noise_std``), before any work.
+:func:`~twipkit.config.assembly.run_scenario` builds the engine's inputs with the one assembly (:func:`twipkit.config.assembly.assemble`) and simulates;
+it lives there (``twipkit.run_scenario``): the simulator runs what it is given.
 
 Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
 
@@ -32,7 +33,7 @@ Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -43,10 +44,9 @@ from twipkit.config.scenario import CONTROLLER_KINDS, ESTIMATOR_KINDS, ScenarioF
 from twipkit.errors import ConfigError, ParameterError
 from twipkit.io import read_toml
 from twipkit.names import N_STATES, STATE_NAMES
-from twipkit.sim.result import SimResult
 
 __all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "SENSOR_NAMES", "Scenario", "load_scenario",
-           "robot_noise_seeds", "run_scenario", "scenario_from_dict", "variation_robots"]
+           "robot_noise_seeds", "scenario_from_dict", "variation_robots"]
 
 SENSOR_NAMES: tuple[str, ...] = ("accelerometer", "gyro", "tilt", "encoders")
 """Sensor tables, in the order their random streams are spawned from the scenario seed."""
@@ -339,38 +339,3 @@ def _check_against_robot(scenario: Scenario) -> None:
     if motor_keys and physical and loaded.motor is None:
         raise ConfigError(f"{where}: [variation.motor] {motor_keys[0].split('.')[1]}: robot "
                           f"{source!r} has no [motor]; its inputs are torques")
-
-
-# --------------------------------------------------------------------------- running
-def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None
-                 ) -> SimResult:
-    """Build everything a scenario names and simulate it.
-
-    The engine's inputs come from the one assembly,
-    :func:`twipkit.config.assembly.assemble` (model, plant parameters, controller,
-    sensors with their noise streams, estimator, actuator, disturbances, reference, initial
-    state); the run is :func:`twipkit.sim.engine.simulate`.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        From :func:`load_scenario`.
-    progress : callable ``(ticks_done, ticks_total) -> None``, optional
-        Progress callback (see :func:`twipkit.sim.engine.simulate`).
-    """
-    from twipkit.config.assembly import assemble
-
-    if not isinstance(scenario, Scenario):
-        raise ConfigError(f"run_scenario needs a Scenario (load_scenario(path)); got "
-                          f"{type(scenario).__name__}")
-    return assemble(scenario).simulate(progress=progress)
-
-
-def __getattr__(name: str) -> Any:
-    # the builders moved to the one assembly; these names stay importable from here
-    if name in ("build_actuator", "build_disturbances", "build_model", "build_plant_params",
-                "build_sensors", "reference_function"):
-        from twipkit.config import assembly
-
-        return getattr(assembly, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

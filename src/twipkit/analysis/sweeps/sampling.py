@@ -215,8 +215,8 @@ def simulate_runs(spec: Any, runs: np.ndarray, *, x0_grid: np.ndarray | None = N
     Rows are run-major: row ``j * C + c`` is item j under controller c. With ``keep`` (a
     list) each batch's ``(controller name, item indices, SimResult)`` is appended to it.
     """
+    from twipkit.analysis.metrics import STEP_SIGNALS, simulation_metrics
     from twipkit.config.assembly import assemble, plant_rows
-    from twipkit.sim.output import STEP_SIGNALS, simulation_metrics
 
     n = len(runs)
     draws, seeds = sample_runs(spec, runs)
