@@ -6,8 +6,8 @@ it, checks what needs the robot (encoder geometry, the actuator against the robo
 [variation] keys against the robot), and returns a :class:`Scenario`. Errors are
 :class:`~twipkit.errors.ConfigError` naming the file and the key as written
 (``[sensors.gyro] noise_std``), before any work.
-:func:`~twipkit.config.assembly.run_scenario` builds the engine's inputs with the one assembly (:func:`twipkit.config.assembly.assemble`) and simulates;
-it lives there (``twipkit.run_scenario``): the simulator runs what it is given.
+:func:`twipkit.config.assembly.run_scenario` (``twipkit.run_scenario``) builds the engine's
+inputs with the one assembly and simulates: the simulator runs what it is given.
 
 Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
 
