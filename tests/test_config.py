@@ -111,7 +111,7 @@ def test_json_schema_refuses_what_the_loader_refuses():
     (lambda d: d.update(linear_model=5), "[linear_model]: expected a table; got 5"),
     (lambda d: d["body"].update(mass=float("inf")), "[body] mass: expected a finite"),
     (lambda d: d["wheel"].update(radius="0.1"),
-     '[wheel] radius: expected a number > 0 (m); got "0.1"'),
+     '[wheel] radius: expected a number in (0, 1000) (m); got "0.1"'),
     (lambda d: d.update(ground={"slope": "100deg"}), "[ground] slope: expected an angle in"),
     (lambda d: d.update(motor={"gear_ratio": 30.0}), "[motor] rotor_inertia: required"),
 ])
@@ -134,7 +134,7 @@ def test_params_built_in_code_are_checked_by_the_same_schema():
 
     p = load_params("muhammad2013")
     with pytest.raises(ParameterError, match=r"robot 'muhammad2013': \[body\] com_height: "
-                                             r"expected a number > 0 \(m\); got -0.1"):
+                                             r"expected a number in \(0, 1000\) \(m\); got -0.1"):
         replace(p, com_height=-0.1)
 
 
@@ -148,7 +148,7 @@ def test_params_built_in_code_are_checked_by_the_same_schema():
     ("[initial]", "[variation]\nrobots = 0\n\n[initial]",
      "[variation] robots: expected an integer >= 1; got 0"),
     ("[initial]", "[variation.body]\ncom_height = [0.2, -0.3]\n\n[initial]",
-     "[variation.body] com_height: item 2: expected a number > 0 (m); got -0.3"),
+     "[variation.body] com_height: item 2: expected a number in (0, 1000) (m); got -0.3"),
     ("[initial]", "[variation.motor]\nresistance = 2.0\n\n[initial]",
      "[variation.motor] resistance: robot 'muhammad2013' has no [motor]"),
 ])
@@ -328,6 +328,22 @@ def test_cli_sweep_errors_blame_the_sweep_file_and_leave_nothing(tmp_path):
     sweep.write_text(bad.replace(str(EXAMPLES / "muhammad2013_scheduled.toml"), str(binary)))
     refused(twip("sweep", str(sweep), "--out", str(out), cwd=tmp_path), "cannot be read")
     assert not out.exists()
+
+
+def test_a_recording_that_would_not_fit_in_memory_is_refused_up_front(tmp_path):
+    """A batch whose recording exceeds this machine's memory is refused by run_scenario
+    before any stream, design or tick, naming the key to change and the estimate."""
+    from twipkit.config.assembly import _physical_memory, run_scenario
+
+    doc = tomllib.loads(LQR)
+    # 2001 ticks at 200 Hz, >= 20 channels of 8 bytes: twice the memory, refused at half
+    robots = int(2 * _physical_memory() / (2002 * 20 * 8)) + 1
+    doc["variation"] = {"robots": robots}
+    doc["scenario"]["duration"] = 10.0
+    scenario = scenario_from_dict(doc, where="big.toml", base_dir=EXAMPLES)
+    with pytest.raises(ConfigError, match=r"big.toml: \[scenario\] record_every: recording "
+                                          r".* GiB; this machine has .* \(raise record_every"):
+        run_scenario(scenario)
 
 
 def test_result_folders_get_the_users_umask(tmp_path):

@@ -62,16 +62,16 @@ def test_lee_kaist_is_a_published_linear_model():
          r"\[body\] mas: unknown key; expected one of mass, com_height"),
         (("mass = 15.0", "# removed"), r"\[body\] mass: required, missing"),
         (("mass = 15.0", "mass = -15.0"),
-         r"\[body\] mass: expected a number > 0 \(kg\); got -15\.0"),
-        (("radius = 0.106", "radius = 0.0"), r"\[wheel\] radius: expected a number > 0"),
+         r"\[body\] mass: expected a number in \(0, 100000\) \(kg\); got -15\.0"),
+        (("radius = 0.106", "radius = 0.0"), r"\[wheel\] radius: expected a number in \(0, 1000\)"),
         (("half_track = 0.20", "half_track = nan"), r"\[wheel\] half_track: expected a finite"),
         (("inertia_pitch = 1.12", 'inertia_pitch = "big"'),
-         r'\[body\] inertia_pitch: expected a number > 0 \(kg m\^2\); got "big"'),
+         r'\[body\] inertia_pitch: expected a number in \(0, 1e\+06\) \(kg m\^2\); got "big"'),
         (("[wheel]", "[wheels]"), r"\[wheels\]: unknown section; expected one of \[robot\]"),
         (('name = "muhammad2013"', "name = 5"),
          r"\[robot\] name: expected a non-empty string; got 5"),
         (('gravity = 9.81', 'gravity = "9.81"'),
-         r'\[robot\] gravity: expected a number > 0 \(m/s\^2\); got "9.81"'),
+         r'\[robot\] gravity: expected a number in \(0, 1000\) \(m/s\^2\); got "9.81"'),
     ],
 )
 def test_bad_robot_files_name_the_file_and_key(tmp_path, edit, message):
@@ -83,7 +83,8 @@ def test_bad_robot_files_name_the_file_and_key(tmp_path, edit, message):
 
 def test_negative_friction_and_incomplete_motor_rejected(tmp_path):
     path = write(tmp_path, GOOD + "\n[friction]\nbody_wheel = -0.1\n")
-    with pytest.raises(ParameterError, match=r"\[friction\] body_wheel: expected a number >= 0"):
+    with pytest.raises(ParameterError,
+                       match=r"\[friction\] body_wheel: expected a number in \[0, "):
         load_params(path)
     path = write(tmp_path, GOOD + "\n[motor]\ngear_ratio = 30.0\n")
     with pytest.raises(ParameterError, match=r"\[motor\] rotor_inertia: required, missing"):

@@ -57,6 +57,7 @@ from twipkit.sim.scenario import (
 )
 
 __all__ = [
+    "MAX_SUBSTEPS_PER_ROBOT",
     "MAX_SUBSTEPS_TOTAL",
     "MAX_TICKS",
     "EngineInputs",
@@ -77,9 +78,11 @@ __all__ = [
 MAX_TICKS = 100_000_000
 """Most controller ticks one run may have (27 h of simulated time at 1 kHz): beyond, the run
 would take days; refused up front."""
-MAX_SUBSTEPS_TOTAL = 10_000_000_000_000
-"""Most robot-substeps a run (or one batch) may integrate: about 4 days at the compiled
-engine's 3e7 robot-steps per second; refused up front."""
+MAX_SUBSTEPS_TOTAL = 1_000_000_000_000
+"""Most robot-substeps a run (or one batch) may integrate: about 9 hours at the compiled
+engine's batched 3e7 robot-steps per second; refused up front."""
+MAX_SUBSTEPS_PER_ROBOT = 10_000_000_000
+"""Most integration substeps one robot may take (hours even alone on the engine)."""
 
 _INDEX = {name: i for i, name in enumerate(PARAM_NAMES)}
 _BODY_INERTIAS = ("inertia_pitch", "inertia_yaw", "inertia_roll")
@@ -333,7 +336,14 @@ def check_resources(scenario: Scenario, *, robots: int = 1, channels: int = 16,
                           "[controller] rate_hz)")
     dt = 1.0 / rate
     substeps = scenario.substeps or max(1, math.ceil(dt / 1e-3 - 1e-9))
-    total = float(ticks) * substeps * robots
+    per_robot = float(ticks) * substeps
+    if per_robot > MAX_SUBSTEPS_PER_ROBOT:
+        key = "substeps" if scenario.substeps else "duration"
+        raise ConfigError(f"{where}: [scenario] {key}: {ticks:.3g} ticks x {substeps:.3g} "
+                          f"substeps = {per_robot:.3g} integration steps per robot; the most "
+                          f"a run may take is {MAX_SUBSTEPS_PER_ROBOT:.0e} (lower [scenario] "
+                          f"{key})")
+    total = per_robot * robots
     if total > MAX_SUBSTEPS_TOTAL:
         key = "substeps" if scenario.substeps else "duration"
         raise ConfigError(f"{where}: [scenario] {key}: {ticks:.3g} ticks x {substeps:.3g} "
@@ -442,9 +452,11 @@ def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str |
     x0 = np.asarray(scenario.initial, dtype=float)
     if x0.ndim == 2 and robots is None:
         robots = x0.shape[0]
-    sensors = build_sensors(scenario)
-    channels = 2 * N_STATES + 8 + sum(len(s.keys) for s in sensors.values())
+    # states, estimate, commands, XY, up to 3 readings per sensor: checked before anything
+    # is built (a million robots' noise streams take time to make)
+    channels = 2 * N_STATES + 8 + 3 * len(scenario.sensors)
     check_resources(scenario, robots=robots or 1, channels=channels)
+    sensors = build_sensors(scenario)
     if cache:
         model = _cached("models", scenario.robot, lambda: build_model(scenario))
     else:

@@ -19,9 +19,11 @@ from twipkit.config.fields import NonEmptyStr, angle, fail, given, number
 __all__ = ["Body", "Friction", "Ground", "LinearModelTable", "LinearRobotFile", "Motor",
            "PhysicalRobotFile", "RobotInfo", "Wheel", "robot_model_for"]
 
-_KG = number("kg", gt=0)
-_M = number("m", gt=0)
-_KGM2 = number("kg m^2", gt=0)
+# Upper bounds far beyond any two-wheeled robot (a car weighs 1e3 kg): values past them are
+# typos or overflow tests, refused with the key instead of overflowing the model
+_KG = number("kg", gt=0, lt=1e5)
+_M = number("m", gt=0, lt=1e3)
+_KGM2 = number("kg m^2", gt=0, lt=1e6)
 
 
 class RobotInfo(Table):
@@ -31,7 +33,7 @@ class RobotInfo(Table):
     """Short name, shown in results and plots."""
     source: NonEmptyStr
     """Where the numbers come from (a paper, a datasheet, your measurements)."""
-    gravity: number("m/s^2", gt=0) = 9.81  # type: ignore[valid-type]
+    gravity: number("m/s^2", gt=0, lt=1e3) = 9.81  # type: ignore[valid-type]
     """Gravitational acceleration, m/s^2."""
     notes: list[str] = Field(default_factory=list)
     """Free-text notes (assumptions, measurements), a list of strings."""
@@ -40,7 +42,7 @@ class RobotInfo(Table):
 class LinearRobotInfo(RobotInfo):
     """[robot] of a published linear model (gravity is inside its A matrix)."""
 
-    gravity: number("m/s^2", gt=0) | None = None  # type: ignore[valid-type]
+    gravity: number("m/s^2", gt=0, lt=1e3) | None = None  # type: ignore[valid-type]
     """Not used by a linear model (its A matrix holds gravity); allowed for symmetry."""
 
 
@@ -80,28 +82,28 @@ class Motor(Table):
     """[motor]: a brushed DC motor with a gear head on each wheel (armature inductance
     neglected). With it the robot's inputs are motor voltages (V); without, wheel torques."""
 
-    gear_ratio: number("", gt=0)  # type: ignore[valid-type]
+    gear_ratio: number("", gt=0, lt=1e5)  # type: ignore[valid-type]
     """Rotor turns per wheel turn (relative to the body), dimensionless."""
-    rotor_inertia: number("kg m^2", ge=0)  # type: ignore[valid-type]
+    rotor_inertia: number("kg m^2", ge=0, lt=1e3)  # type: ignore[valid-type]
     """Rotor inertia about its axis, kg m^2 (reflected through the gear head by the
     model)."""
-    torque_constant: number("N m/A", ge=0)  # type: ignore[valid-type]
+    torque_constant: number("N m/A", ge=0, lt=1e3)  # type: ignore[valid-type]
     """Motor torque constant at the rotor, N m/A."""
-    back_emf_constant: number("V s/rad", ge=0)  # type: ignore[valid-type]
+    back_emf_constant: number("V s/rad", ge=0, lt=1e3)  # type: ignore[valid-type]
     """Back-EMF constant at the rotor, V s/rad (equal to the torque constant in SI units for
     an ideal motor)."""
-    resistance: number("ohm", gt=0)  # type: ignore[valid-type]
+    resistance: number("ohm", gt=0, lt=1e6)  # type: ignore[valid-type]
     """Armature (terminal) resistance, ohm."""
-    voltage_limit: number("V", gt=0)  # type: ignore[valid-type]
+    voltage_limit: number("V", gt=0, lt=1e5)  # type: ignore[valid-type]
     """Largest voltage the drive can apply, V."""
 
 
 class Friction(Table):
     """[friction]: viscous friction (linear in speed)."""
 
-    body_wheel: number("N m s/rad", ge=0) = 0.0  # type: ignore[valid-type]
+    body_wheel: number("N m s/rad", ge=0, lt=1e6) = 0.0  # type: ignore[valid-type]
     """Between body and wheel (bearing, gear head), N m s/rad of relative wheel speed."""
-    wheel_ground: number("N m s/rad", ge=0) = 0.0  # type: ignore[valid-type]
+    wheel_ground: number("N m s/rad", ge=0, lt=1e6) = 0.0  # type: ignore[valid-type]
     """Rolling resistance between wheel and ground, N m s/rad of wheel speed."""
 
 

@@ -52,21 +52,6 @@ SENSOR_NAMES: tuple[str, ...] = ("accelerometer", "gyro", "tilt", "encoders")
 """Sensor tables, in the order their random streams are spawned from the scenario seed."""
 
 
-def _angle(value: Any, where: str) -> float:
-    """A number (rad, rad/s) or a string with a deg, deg/s, rad or rad/s suffix."""
-    import math
-
-    from twipkit.config.fields import given, parse_angle
-
-    number = parse_angle(value) if isinstance(value, str) else (
-        float(value) if isinstance(value, (int, float)) and not isinstance(value, bool)
-        else None)
-    if number is None or not math.isfinite(number):
-        raise ConfigError(f'{where}: expected an angle (rad, or a string like "30deg"); got '
-                          f"{given(value)}")
-    return number
-
-
 # --------------------------------------------------------------------------- the scenario
 @dataclass(frozen=True, eq=False)   # arrays inside: compare fields explicitly
 class Scenario:
