@@ -255,8 +255,14 @@ def build_disturbances(scenario: Scenario, model: Plant) -> list[Any]:
 
 def reference_function(scenario: Scenario) -> Callable[[float], np.ndarray]:
     """``t -> (6,)``: the constant reference plus its ramps (a
-    :class:`~twipkit.sim.compiled.RampReference`, which the compiled path evaluates itself)."""
+    :class:`~twipkit.sim.compiled.RampReference`, which the compiled path evaluates itself),
+    or, with a [course], the path follower that makes the references."""
     from twipkit.sim.compiled import RampReference
+
+    if scenario.course is not None:
+        from twipkit.sim.course import CourseFollower
+
+        return CourseFollower(scenario.course)
 
     return RampReference(scenario.reference.copy(), scenario.reference_rate.copy())
 
@@ -429,7 +435,7 @@ class EngineInputs:
 
 
 def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str | None = None,
-             describe: bool = True) -> EngineInputs:
+             describe: bool = True, laws: Callable[..., Any] | None = None) -> EngineInputs:
     """The engine's inputs for a validated scenario (module docstring).
 
     Parameters
@@ -444,6 +450,9 @@ def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str |
         [controller].
     describe : bool
         Record the scenario's description with the result.
+    laws : callable ``(model, controller, estimator) -> (controller, estimator)``, optional
+        Replaces the built controller and estimator (an exported firmware library in the
+        loop: :func:`twipkit.export.sil.run_with_firmware`).
     """
     if not isinstance(scenario, Scenario):
         raise ConfigError(f"assemble needs a Scenario (load_scenario(path)); got "
@@ -470,6 +479,8 @@ def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str |
     else:
         controller = build_controller(scenario, model, where=controller_where)
     estimator = build_estimator(scenario, model, sensors)
+    if laws is not None:
+        controller, estimator = laws(model, controller, estimator)
     return EngineInputs(
         model=model, controller=controller, x0=x0, params=params, sensors=sensors,
         estimator=estimator, actuator=actuator, disturbances=disturbances,
@@ -479,8 +490,8 @@ def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str |
         description={"scenario": scenario.to_dict()} if describe else {})
 
 
-def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None
-                 ) -> SimResult:
+def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None = None,
+                 laws: Callable[..., Any] | None = None) -> SimResult:
     """Build everything a scenario names and simulate it (``twipkit.run_scenario``).
 
     The engine's inputs come from :func:`assemble` (model, plant parameters, controller,
@@ -493,6 +504,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
         From :func:`twipkit.sim.scenario.load_scenario`.
     progress : callable ``(ticks_done, ticks_total) -> None``, optional
         Progress callback (see :func:`twipkit.sim.engine.simulate`).
+    laws : callable ``(model, controller, estimator) -> (controller, estimator)``, optional
+        Replaces the built controller and estimator (:func:`assemble`).
 
     Returns
     -------
@@ -501,4 +514,4 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
     if not isinstance(scenario, Scenario):
         raise ConfigError(f"run_scenario needs a Scenario (load_scenario(path)); got "
                           f"{type(scenario).__name__}")
-    return assemble(scenario).simulate(progress=progress)
+    return assemble(scenario, laws=laws).simulate(progress=progress)

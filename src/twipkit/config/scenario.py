@@ -1,8 +1,8 @@
 """The scenario file: everything one simulation needs, declared once.
 
-Tables: [scenario], [robot], [controller] required; [estimator], [sensors.*], [actuator],
-[initial], [reference], [[disturbance]], [variation] optional. Angles are numbers in rad or
-strings such as ``"30deg"``; angular rates rad/s or ``"5deg/s"``. Unknown keys are refused.
+Tables: [scenario], [robot], [controller] required; [estimator], [sensors.*],
+[actuator], [initial], [reference] or [course], [[disturbance]], [variation] optional.
+Angles are numbers in rad or strings such as ``"30deg"``; angular rates rad/s or ``"5deg/s"``. Unknown keys are refused.
 Cross-references that need the robot (encoder geometry, the actuator against the robot's
 input) are checked by :func:`twipkit.sim.scenario.scenario_from_dict` when the file is
 loaded, before any work.
@@ -28,10 +28,28 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationInfo, create_model, field_validator, model_validator
+from pydantic import (
+    Field,
+    PlainValidator,
+    ValidationInfo,
+    WithJsonSchema,
+    create_model,
+    field_validator,
+    model_validator,
+)
 
 from twipkit.config.base import Table
-from twipkit.config.fields import NonEmptyStr, angle, count, given, integer, number, one_of, seeds
+from twipkit.config.fields import (
+    NonEmptyStr,
+    angle,
+    count,
+    fail,
+    given,
+    integer,
+    number,
+    one_of,
+    seeds,
+)
 from twipkit.config.robot import Body, Friction, Ground, Motor, RobotInfo, Wheel
 
 __all__ = ["CONTROLLER_KINDS", "CONTROLLER_OPTIONS", "ESTIMATOR_KINDS", "ESTIMATOR_OPTIONS",
@@ -551,6 +569,39 @@ class Variation(Table):
         return out
 
 
+def _waypoints(value: Any) -> list[list[float]]:
+    import math as _m
+
+    if not isinstance(value, list) or len(value) < 2 or not all(
+            isinstance(p, list) and len(p) == 2 for p in value):
+        raise fail(f"expected at least two [X, Y] pairs (m); got {given(value)}")
+    for i, point in enumerate(value):
+        for v in point:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not _m.isfinite(v):
+                raise fail(f"point {i + 1}: expected finite numbers (m); got {given(point)}")
+    return [[float(x), float(y)] for x, y in value]
+
+
+class Course(Table):
+    """[course]: a course to drive instead of [reference]: a pure-pursuit follower makes the
+    v, psi and psi_dot references each tick (twipkit.sim.course)."""
+
+    waypoints: Annotated[list, PlainValidator(_waypoints), WithJsonSchema(
+        {"type": "array", "minItems": 2, "items": {"type": "array", "minItems": 2,
+                                                   "maxItems": 2,
+                                                   "items": {"type": "number"}},
+         "x-unit": "m"})]
+    """Points (X, Y) in the plane, m: at least two, consecutive points distinct."""
+    speed: number("m/s", gt=0, per_robot=True)  # type: ignore[valid-type]
+    """Speed along the course, m/s: one, or one per leg."""
+    loop: bool = False
+    """Close the course back to the first waypoint (driven lap after lap)."""
+    lookahead: number("m", gt=0) = 0.5  # type: ignore[valid-type]
+    """Pure-pursuit lookahead distance, m."""
+    reach_radius: number("m", gt=0) = 0.25  # type: ignore[valid-type]
+    """A waypoint counts as reached within this distance, m."""
+
+
 class ScenarioFile(Table):
     """A scenario file."""
 
@@ -565,6 +616,14 @@ class ScenarioFile(Table):
     disturbance: list[Disturbance] = Field(default_factory=list)
     """[[disturbance]]: forces on the robot, one table each."""
     variation: Variation = Field(default_factory=Variation)
+    course: Course | None = None
+
+    @model_validator(mode="after")
+    def _course_or_reference(self) -> ScenarioFile:
+        if self.course is not None and "reference" in self.model_fields_set:
+            raise ValueError("[course] makes the references (a path follower); remove "
+                             "[reference] or [course]")
+        return self
 
     @model_validator(mode="after")
     def _estimator_needs_sensors(self) -> ScenarioFile:

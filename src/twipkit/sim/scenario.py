@@ -114,6 +114,7 @@ class Scenario:
     description: str = ""
     source: str = "<dict>"
     noise_seed: tuple[int, ...] | None = None
+    course: Any = None
 
     @property
     def dt(self) -> float:
@@ -138,6 +139,7 @@ class Scenario:
             "disturbances": list(self.disturbances), "variation": self.variation,
             "substeps": self.substeps, "delay_ticks": self.delay_ticks,
             "record_every": self.record_every, "fall_limit": self.fall_limit,
+            **({"course": self.course.to_dict()} if self.course is not None else {}),
         }
 
 
@@ -210,8 +212,18 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
                 _check_robot_count(len(dist[key]), robots, where,
                                    f"[[disturbance]] {i + 1} {key}")
 
+    course = None
+    if doc.course is not None:
+        from twipkit.sim.course import Course
+
+        c = doc.course
+        try:        # the cross-field checks (distinct points, one speed per leg) are its
+            course = Course(c.waypoints, c.speed, loop=c.loop, lookahead=c.lookahead,
+                            reach_radius=c.reach_radius, where="\0course")
+        except ConfigError as exc:
+            raise ConfigError(str(exc).replace("\0course.", f"{where}: [course] ")) from None
     scenario = Scenario(
-        name=sc.name, duration=sc.duration, seed=sc.seed, robot=robot,
+        course=course, name=sc.name, duration=sc.duration, seed=sc.seed, robot=robot,
         controller=controller, estimator=estimator, sensors=sensors, actuator=actuator,
         initial=initial, reference=reference, reference_rate=reference_rate,
         disturbances=tuple(disturbances), variation=variation,
