@@ -2,7 +2,8 @@
 
 Tables: [scenario], [robot], [controller] required; [estimator], [sensors.*],
 [actuator], [initial], [reference] or [course], [[disturbance]], [variation] optional.
-Angles are numbers in rad or strings such as ``"30deg"``; angular rates rad/s or ``"5deg/s"``. Unknown keys are refused.
+Angles are numbers in rad or strings such as ``"30deg"``; angular rates rad/s or
+``"5deg/s"``. Unknown keys are refused.
 Cross-references that need the robot (encoder geometry, the actuator against the robot's
 input) are checked by :func:`twipkit.sim.scenario.scenario_from_dict` when the file is
 loaded, before any work.
