@@ -70,7 +70,7 @@ def _check_distribution(value: Any) -> Any:
             raise fail(f"same_as: expected a key name; got {given(value['same_as'])}")
         return value
     kind = value.get("dist")
-    if kind not in _DIST_KEYS:
+    if not isinstance(kind, str) or kind not in _DIST_KEYS:
         raise fail(f"dist: expected one of {', '.join(repr(k) for k in _DIST_KEYS)}; got "
                    f"{given(kind) if 'dist' in value else 'nothing (dist is required)'}")
     allowed = ("dist", *_DIST_KEYS[kind], "scale") + (("low", "high") if kind == "normal"
