@@ -69,9 +69,6 @@ ALLOWED: dict[tuple[str, str], str] = {
     ("twipkit.params", "twipkit.model.linear"):
         "load_robot returns a published LinearModel; robot files are being moved to "
         "twipkit.config (issue 11.1, the config work), which should return plain data",
-    ("twipkit.sim.engine", "twipkit.sim.compiled"):
-        "the plain and the compiled tick loops dispatch to each other; one compiled engine "
-        "replaces both (issue 9)",
 }
 #: Modules outside report/ that still import matplotlib, with the reason.
 MATPLOTLIB_ALLOWED: dict[str, str] = {

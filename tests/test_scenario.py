@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,11 @@ from twipkit.errors import ConfigError
 from twipkit.report import simulation as output_module
 from twipkit.sim.result import CSV_COLUMNS
 from twipkit.sim.scenario import load_scenario, robot_noise_seeds
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10: the tomli backport (a dependency there)
+    import tomli as tomllib
 
 # every scenario example (sweep files, examples/sweep_*.toml, are tested in test_robustness.py)
 EXAMPLES = sorted(p for p in (Path(__file__).parent.parent / "examples").glob("*.toml")
