@@ -413,7 +413,8 @@ BASE_TOML = ('[scenario]\nname = "roa-base"\nduration = 1.0\nseed = 1\n'
 
 def _one_run(tmp_path, kind: str, duration: float, **initial) -> str:
     """Status of one robot run alone through run_scenario (no sweep code)."""
-    from twipkit.sim.scenario import run_scenario, scenario_from_dict
+    from twipkit.config.assembly import run_scenario
+    from twipkit.sim.scenario import scenario_from_dict
 
     one = scenario_from_dict({
         "scenario": {"name": "one", "duration": duration, "seed": 1},

@@ -401,8 +401,6 @@ def test_there_is_an_example_per_controller_kind():
 
 def test_pwm_decay_key(tmp_path):
     """[actuator] decay selects the bridge's off-time behaviour; a bad value names the key."""
-    import tomllib
-
     from twipkit.config.assembly import build_actuator, build_model
     from twipkit.sim.scenario import scenario_from_dict
 
