@@ -129,9 +129,14 @@ def test_spec_errors_name_file_and_key(change, match):
 
 
 def test_examples_load():
-    for path in sorted(EXAMPLES.glob("sweep_*.toml")):
+    expected = {"sweep_small": {"conventional", "scheduled"},
+                "sweep_doubled_mass": {"conventional", "scheduled"},
+                "sweep_com_height": {"lqr"}}
+    paths = sorted(EXAMPLES.glob("sweep_*.toml"))
+    assert {p.stem for p in paths} == set(expected)
+    for path in paths:
         spec = load_sweep(path)
-        assert set(spec.controller_names) == {"conventional", "scheduled"}, path
+        assert set(spec.controller_names) == expected[path.stem], path
     assert load_sweep(EXAMPLES / "sweep_doubled_mass.toml").runs == 10_000
 
 
