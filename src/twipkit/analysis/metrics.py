@@ -45,8 +45,8 @@ from twipkit.errors import ConfigError
 from twipkit.names import STATE_INDEX
 from twipkit.sim.result import SimResult
 
-__all__ = ["STEP_SIGNALS", "StepMetrics", "StepMetricsBatch", "iae", "ise", "rms",
-           "simulation_metrics", "step_metrics",
+__all__ = ["STEP_SIGNALS", "DisturbanceResponse", "StepMetrics", "StepMetricsBatch",
+           "disturbance_response", "iae", "ise", "rms", "simulation_metrics", "step_metrics",
            "step_metrics_batch"]
 
 
@@ -423,6 +423,14 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
     dict
         ``status``, ``end_time`` (s), ``fall_time`` (s or None), ``command_peak`` and
         ``command_rms`` (input unit, over the robot's trajectory, both wheels), ``input_unit``
+        ``steps``: per signal in :data:`STEP_SIGNALS`, :func:`step_metrics` as a dict, or
+        ``{"skipped": reason}`` where the signal starts on its target (no step) or the run
+        did not finish. Each step's target is the reference at the last sample (a ramp's
+        target is its final value, so its metrics read as tracking the end point). The step
+        is measured up to the first disturbance (``step_window_end``, s), so a push does not
+        count as overshoot. ``disturbances``: one entry per disturbance of the run (kind,
+        start, duration) with, for tilt and velocity, :func:`disturbance_response` (peak
+        deviation, recovery time, command energy) until the next disturbance.
         and ``steps``: per signal in :data:`STEP_SIGNALS`,
         :func:`step_metrics` as a dict, or ``{"skipped": reason}``
         where the signal starts on its target (no step) or the run did not finish; with a
@@ -444,6 +452,14 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
         "command_rms": float(np.mean(np.atleast_1d(rms(t, u.T)))) if n > 1 else None,
         "steps": {},
     }
+    pushes = sorted((d for d in (result.description or {}).get("disturbances", [])
+                     if isinstance(d, dict) and d.get("start") is not None),
+                    key=lambda d: d["start"])
+    # the initial-condition step is measured before the first disturbance acts
+    cut = n
+    if pushes and pushes[0]["start"] > t[0]:
+        cut = int(np.searchsorted(t, pushes[0]["start"], side="left"))
+    out["step_window_end"] = float(t[cut - 1]) if n else None
     course = result.description.get("scenario", {}).get("course")
     if course is not None:
         from twipkit.analysis.course import course_metrics
@@ -453,15 +469,157 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
                       lookahead=course["lookahead"], reach_radius=course["reach_radius"])
         out["course"] = course_metrics(spec, t, r.X[0, :n], r.Y[0, :n])
     for name in STEP_SIGNALS:
-        y = r.states[0, :n, STATE_INDEX[name]]
+        y = r.states[0, :cut, STATE_INDEX[name]]
         target = float(ref[STATE_INDEX[name]])
         if status != "ok":
             out["steps"][name] = {"skipped": f"run ended early ({status})"}
-        elif n < 3:
-            out["steps"][name] = {"skipped": "too few samples"}
+        elif cut < 3:
+            out["steps"][name] = {"skipped": "too few samples before the first disturbance"
+                                  if cut < n else "too few samples"}
         elif math.isclose(float(y[0]), target, rel_tol=0.0, abs_tol=1e-12):
             out["steps"][name] = {"skipped": "starts on its target (no step)"}
         else:
-            out["steps"][name] = step_metrics(t, y, target=target, initial=float(y[0]),
-                                              command=u).to_dict()
+            out["steps"][name] = step_metrics(t[:cut], y, target=target, initial=float(y[0]),
+                                              command=u[:cut]).to_dict()
+    out["disturbances"] = []
+    for k, d in enumerate(pushes):
+        start = float(d["start"])
+        duration = d.get("duration")
+        end = math.inf if duration is None else start + float(duration)
+        nxt = pushes[k + 1]["start"] if k + 1 < len(pushes) else float(t[-1])
+        entry: dict[str, Any] = {"kind": d.get("kind"), "on": d.get("on"), "start": start,
+                                 "duration": duration, "signals": {}}
+        if start >= t[-1]:
+            entry["skipped"] = f"the run ended ({status}) before it"
+        else:
+            for name in ("phi", "v"):
+                entry["signals"][name] = disturbance_response(
+                    t, r.states[0, :n, STATE_INDEX[name]], start=start, end=end,
+                    window_end=nxt, command=u).to_dict()
+            if status != "ok" and float(r.end_time[0]) <= nxt:
+                entry["fell"] = True
+        out["disturbances"].append(entry)
     return out
+
+
+# ---------------------------------------------------------------------------- disturbances
+@dataclass(frozen=True)
+class DisturbanceResponse:
+    """How one signal answers one disturbance, apart from any initial-condition step.
+
+    Attributes
+    ----------
+    start, end : float
+        When the disturbance acts, s (``end`` = ``start`` for an impulse-like pulse that has
+        ended by the next sample; inf for a held step).
+    window_end : float
+        End of the window measured (the next disturbance's start or the record's end), s.
+    before : float
+        The signal at ``start`` (y's unit): what it was doing when the disturbance came.
+    peak_deviation : float
+        Largest |y - before| in the window, y's unit.
+    peak_time : float
+        When it happens, s after ``start``.
+    final_value : float
+        Mean of y over the last 10 % of the window, y's unit (for a held force, the new
+        equilibrium).
+    recovery_time : float or None
+        s after the disturbance ends (after ``start`` for a held step) until |y - final_value|
+        stays within ``band`` to the end of the window; None if it never does, or only in the
+        window's last 10 %, or if it still moves by more than ``band`` over the window's last
+        fifth (a drift, not a recovery).
+    band : float
+        10 % of ``peak_deviation`` (at least 1e-9), y's unit.
+    command_energy : float or None
+        Integral over the window of the sum of the squared commands, (command unit)^2 s;
+        None without a command.
+    """
+
+    start: float
+    end: float
+    window_end: float
+    before: float
+    peak_deviation: float
+    peak_time: float
+    final_value: float
+    recovery_time: float | None
+    band: float
+    command_energy: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (inf as None)."""
+        out = asdict(self)
+        out["end"] = None if math.isinf(self.end) else self.end
+        return out
+
+
+def disturbance_response(t: np.ndarray, y: np.ndarray, *, start: float, end: float,
+                         window_end: float | None = None,
+                         command: np.ndarray | None = None) -> DisturbanceResponse:
+    """Peak deviation, recovery time and command energy of ``y`` after a disturbance.
+
+    Measured from the value at ``start`` over ``[start, window_end]``, so that the initial
+    condition's own step (before ``start``) does not mix in: a push at 2 s on a robot still
+    settling from its release gets its own numbers, not a share of the step's overshoot.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (T,)
+        Sample times, s.
+    y : numpy.ndarray, shape (T,)
+        The signal.
+    start, end : float
+        When the disturbance starts and stops, s (inf: held).
+    window_end : float, optional
+        End of the window (default: the record's end), s.
+    command : numpy.ndarray, shape (T,) or (T, m), optional
+        The command, for ``command_energy``.
+
+    Raises
+    ------
+    ConfigError
+        Fewer than 2 samples in the window, or non-finite input.
+    """
+    t = _check_time(t)
+    y = np.asarray(y, dtype=float)
+    if y.shape != t.shape:
+        raise ConfigError(f"y must have the shape of t {t.shape}; got {y.shape}")
+    stop = float(t[-1]) if window_end is None else min(float(window_end), float(t[-1]))
+    w = (t >= start - 1e-12) & (t <= stop + 1e-12)
+    if np.sum(w) < 2:
+        raise ConfigError(f"disturbance window {start:g}-{stop:g} s holds fewer than 2 "
+                          "samples of the record")
+    tw, yw = t[w], y[w]
+    _check_finite(yw, "y")
+    before = float(yw[0])
+    dev = np.abs(yw - before)
+    k = int(np.argmax(dev))
+    peak = float(dev[k])
+    tail = tw >= tw[-1] - 0.1 * (tw[-1] - tw[0])
+    final = float(np.mean(yw[tail]))
+    band = max(0.1 * peak, 1e-9)
+    outside = np.abs(yw - final) > band
+    release = start if math.isinf(end) else end
+    late = yw[tw >= tw[-1] - 0.2 * (tw[-1] - tw[0])]
+    if np.ptp(late) > band:           # still moving over the window's last fifth: a drift
+        recovery: float | None = None
+    elif not outside.any():
+        recovery = 0.0
+    elif outside[-1]:
+        recovery = None
+    else:
+        last = int(np.nonzero(outside)[0][-1])
+        back = float(tw[last + 1])
+        # back inside only within the averaging tail: not shown to stay there (a drift)
+        recovery = None if back > tw[-1] - 0.1 * (tw[-1] - tw[0]) else max(0.0, back - release)
+    energy = None
+    if command is not None:
+        u = np.asarray(command, dtype=float)
+        u = u[w] if u.ndim == 1 else u[w, :]
+        _check_finite(u, "command")
+        power = u * u if u.ndim == 1 else np.sum(u * u, axis=1)
+        energy = float(_trapezoid(power, tw))
+    return DisturbanceResponse(start=float(start), end=float(end), window_end=stop,
+                               before=before, peak_deviation=peak,
+                               peak_time=float(tw[k] - start), final_value=final,
+                               recovery_time=recovery, band=band, command_energy=energy)
