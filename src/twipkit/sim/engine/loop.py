@@ -38,6 +38,7 @@ import numpy as np
 
 from twipkit.control.base import Controller
 from twipkit.errors import SimulationError
+from twipkit.model.plant import Plant
 from twipkit.sim.actuators import Actuator
 from twipkit.sim.disturbances import ForceDisturbance, total_force
 from twipkit.sim.engine import setup
@@ -98,7 +99,7 @@ class _Loop:
     plant over ``[t_k, t_k+1)``.
     """
 
-    def __init__(self, model: Any, controller: Controller | None, *, dt: float, x0: Any,
+    def __init__(self, model: Plant, controller: Controller | None, *, dt: float, x0: Any,
                  reference: Reference, delay: int, actuator: Actuator | None, sensors: Any,
                  estimator: Any, disturbances: Sequence[ForceDisturbance], params: Any,
                  limit: float, substeps: int, advance: Advance, batch: int | None = None,
@@ -331,7 +332,7 @@ def _run(loop: _Loop, n_ticks: int, every: int, progress: Progress | None,
 
 
 # --------------------------------------------------------------------------- public API
-def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
+def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
              reference: Reference = None, substeps: int | None = None, delay_ticks: int = 0,
              actuator: Actuator | None = None, sensors: Any = None, estimator: Any = None,
              disturbances: Sequence[ForceDisturbance] = (), params: Any = None,
@@ -432,7 +433,7 @@ def simulate(model: Any, controller: Controller, *, duration: float, x0: Any,
     return _run(loop, n_ticks, every, progress, description)
 
 
-def simulate_reference(model: Any, controller: Controller, *, duration: float, x0: Any,
+def simulate_reference(model: Plant, controller: Controller, *, duration: float, x0: Any,
                        reference: Reference = None, delay_ticks: int = 0,
                        disturbances: Sequence[ForceDisturbance] = (), params: Any = None,
                        fall_limit: float = math.radians(80.0), rtol: float = 1e-10,
@@ -543,7 +544,7 @@ class Stepper:
     (0.1, ['ok'], True)
     """
 
-    def __init__(self, model: Any, controller: Controller | None = None, *,
+    def __init__(self, model: Plant, controller: Controller | None = None, *,
                  dt: float | None = None, batch: int = 1, x0: Any,
                  actuator: Actuator | None = None, sensors: Any = None, estimator: Any = None,
                  disturbances: Sequence[ForceDisturbance] = (), params: Any = None,

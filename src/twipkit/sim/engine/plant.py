@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
+from twipkit.model.plant import Plant
 from twipkit.sim.engine.layout import MAX_SUBSTEP, N_STATES, PSI, V
 
 __all__ = ["default_substeps", "plant_rhs", "rk4_step"]
@@ -24,7 +24,7 @@ def default_substeps(dt: float) -> int:
     return max(1, math.ceil(dt / MAX_SUBSTEP - 1e-9))
 
 
-def plant_rhs(model: Any, y: np.ndarray, u: np.ndarray, d: np.ndarray | None,
+def plant_rhs(model: Plant, y: np.ndarray, u: np.ndarray, d: np.ndarray | None,
               params: np.ndarray | None) -> np.ndarray:
     """Time derivative of the integrated vector ``y = (x, v, psi, psi_dot, phi, phi_dot, X,
     Y)``, shape (N, 8), for the input ``u`` (N, 2) and disturbance ``d`` (N, 3) or None,

@@ -10,6 +10,7 @@ import numpy as np
 
 from twipkit.control.base import Controller
 from twipkit.errors import SimulationError
+from twipkit.model.plant import Plant
 from twipkit.names import N_INPUTS, N_STATES, STATE_NAMES
 from twipkit.sim.actuators import Actuator, IdealActuator
 from twipkit.sim.disturbances import ForceDisturbance
@@ -46,7 +47,7 @@ def initial(x0: Any, batch: int) -> np.ndarray:
     return np.broadcast_to(x, (batch, N_STATES)).copy()
 
 
-def plant_params(model: Any, params: Any, batch: int) -> np.ndarray | None:
+def plant_params(model: Plant, params: Any, batch: int) -> np.ndarray | None:
     """Per-robot parameter rows (batch, n), or None for the model's own."""
     if params is None:
         return None
