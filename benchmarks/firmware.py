@@ -28,11 +28,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from twipkit.analysis.metrics import simulation_metrics  # noqa: E402
+from twipkit.config.assembly import run_scenario  # noqa: E402
 from twipkit.errors import ConfigError  # noqa: E402
 from twipkit.export.firmware import build_laws, export_firmware, library_for  # noqa: E402
 from twipkit.export.pil import measure_budget  # noqa: E402
 from twipkit.export.sil import load_exported, run_with_firmware  # noqa: E402
-from twipkit.sim.scenario import load_scenario, run_scenario  # noqa: E402
+from twipkit.sim.scenario import load_scenario  # noqa: E402
 
 SCENARIOS = ["arduino_pd", "arduino_lqr", "lee_kaist_lqr", "muhammad2013_conventional",
              "muhammad2013_lqr", "muhammad2013_pid", "muhammad2013_pole_placement",

@@ -10,10 +10,11 @@ from PIL import Image
 from typer.testing import CliRunner
 
 from twipkit.cli import app
+from twipkit.config.assembly import run_scenario
 from twipkit.errors import ConfigError
 from twipkit.report.animation import _build, animate, animation_data_from_run
 from twipkit.report.simulation import write_simulation
-from twipkit.sim.scenario import load_scenario, run_scenario
+from twipkit.sim.scenario import load_scenario
 
 EXAMPLE = "examples/muhammad2013_lqr.toml"
 runner = CliRunner()

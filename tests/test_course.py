@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from twipkit.analysis.course import course_metrics
+from twipkit.config.assembly import run_scenario
 from twipkit.control.state_feedback import StateFeedbackController, lqr
 from twipkit.errors import ConfigError
 from twipkit.model import load_model
 from twipkit.sim.course import Course, CourseFollower
 from twipkit.sim.engine import simulate
-from twipkit.sim.scenario import run_scenario, scenario_from_dict
+from twipkit.sim.scenario import scenario_from_dict
 
 Q = {"x": 1.0, "v": 1.0, "psi": 1.0, "psi_dot": 1.0, "phi": 100.0, "phi_dot": 1.0}
 
@@ -86,14 +87,16 @@ def test_scenario_course_runs_and_reports_metrics():
 @pytest.mark.parametrize(("course", "message"), [
     ({"waypoints": [[0, 0]], "speed": 1.0}, r"at least two \[X, Y\] pairs"),
     ({"waypoints": [[0, 0], [1, float("nan")]], "speed": 1.0},
-     r"waypoints\[1\] must be finite"),
+     r"\[course\] waypoints: point 2: expected finite numbers"),
     ({"waypoints": [[0, 0], [0, 0], [1, 1]], "speed": 1.0}, "same point"),
-    ({"waypoints": [[0, 0], [1, 1]], "speed": -1.0}, "positive speed"),
+    ({"waypoints": [[0, 0], [1, 1]], "speed": -1.0},
+     r"\[course\] speed: expected a number > 0 \(m/s\)"),
     ({"waypoints": [[0, 0], [1, 1]], "speed": [1.0, 2.0]}, r"one per leg \(1 legs\)"),
-    ({"waypoints": [[0, 0], [1, 1]]}, "missing key course.speed"),
-    ({"waypoints": [[0, 0], [1, 1]], "speed": 1.0, "laps": 2}, "unknown key course.laps"),
+    ({"waypoints": [[0, 0], [1, 1]]}, r"\[course\] speed: required, missing"),
+    ({"waypoints": [[0, 0], [1, 1]], "speed": 1.0, "laps": 2}, r"\[course\] laps: unknown key"),
     ({"waypoints": [[0, 0], [1, 1]], "speed": 1.0, "loop": "yes"}, "true or false"),
-    ({"waypoints": [[0, 0], [1, 1]], "speed": 1.0, "lookahead": 0}, "positive distance"),
+    ({"waypoints": [[0, 0], [1, 1]], "speed": 1.0, "lookahead": 0},
+     r"\[course\] lookahead: expected a number > 0 \(m\)"),
 ])
 def test_bad_courses_name_the_key(course, message):
     with pytest.raises(ConfigError, match=message) as info:

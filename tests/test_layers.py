@@ -69,11 +69,6 @@ ALLOWED: dict[tuple[str, str], str] = {
     ("twipkit.params", "twipkit.model.linear"):
         "load_robot returns a published LinearModel; robot files are being moved to "
         "twipkit.config (issue 11.1, the config work), which should return plain data",
-    ("twipkit.analysis.robustness", "twipkit.report.sweep_plots"):
-        "the sweep writes its plots itself; goes with the robustness.py split (issue 11.4)",
-    ("twipkit.sim.scenario", "twipkit.control.factory"):
-        "run_scenario assembles the controller; moves to the one assembly in twipkit.config "
-        "(issue 11.1)",
 }
 #: Modules outside report/ that still import matplotlib, with the reason.
 MATPLOTLIB_ALLOWED: dict[str, str] = {

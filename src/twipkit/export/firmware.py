@@ -57,8 +57,9 @@ class FirmwareLaws:
 
 def build_laws(scenario: Any) -> FirmwareLaws:
     """The controller, estimator and sensors of a scenario (path or Scenario)."""
+    from twipkit.config.assembly import build_model, build_sensors
     from twipkit.control import factory
-    from twipkit.sim.scenario import Scenario, build_model, build_sensors, load_scenario
+    from twipkit.sim.scenario import Scenario, load_scenario
 
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     model = build_model(spec)

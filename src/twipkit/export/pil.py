@@ -125,8 +125,8 @@ def _floats(values: np.ndarray) -> str:
 def recorded_sequence(laws: Any, ticks: int) -> tuple[np.ndarray, np.ndarray]:
     """Readings (ticks, n_readings) and references (ticks, 6) of the scenario's first
     ``ticks`` ticks, from a simulation with its own (Python) laws in the engine's loop."""
+    from twipkit.config.assembly import run_scenario
     from twipkit.export.c_library import reading_names
-    from twipkit.sim.scenario import run_scenario
 
     spec = laws.scenario
     result = run_scenario(spec.with_duration((ticks - 1) * spec.dt))

@@ -283,7 +283,7 @@ def run_with_firmware(scenario: Any, lib: FirmwareLibrary, *, shadow: bool = Fal
 
     Returns the :class:`~twipkit.sim.result.SimResult` and the :class:`LoopRecord`.
     """
-    from twipkit.sim.scenario import run_scenario
+    from twipkit.config.assembly import run_scenario
 
     made: dict[str, Any] = {}
 

@@ -354,7 +354,7 @@ def _build(data: AnimationData, i: int, swarm: bool) -> Figure:
 def animate_scenario_run(scenario: Any, result: Any, out: str | Path, **options: Any) -> Path:
     """Animate a scenario's run (``twip simulate --animate``): the robot's geometry from the
     scenario, its course if it has one, every robot of a batch in the top view."""
-    from twipkit.sim.scenario import build_model
+    from twipkit.config.assembly import build_model
 
     course = getattr(scenario, "course", None)
     waypoints = None if course is None else course.vertices
