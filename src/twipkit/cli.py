@@ -520,6 +520,7 @@ def _register_identify() -> None:
 
     app.command("motor")(_cli_errors(cmds.motor))
     app.command("assess")(_cli_errors(cmds.assess))
+    app.command("identify")(_cli_errors(cmds.identify))
 
 
 _register_identify()

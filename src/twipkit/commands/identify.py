@@ -181,3 +181,67 @@ def assess(
         sys.stdout.write(json.dumps(sheet.to_dict(), indent=2) + "\n")
     else:
         sys.stdout.write(sheet.markdown())
+
+
+def identify(
+    log: Path | None = typer.Argument(None, help="The log CSV (its sidecar TOML beside it)."),
+    robot: str | None = typer.Option(None, "--robot", help="Start robot: preset or TOML."),
+    free: str | None = typer.Option(None, "--free", help="Comma-separated parameters to fit "
+                                    "(mass, com_height, inertia_pitch, torque_constant, ...)."),
+    out: Path = typer.Option(..., "--out", help="Folder for the results."),
+    plan: str | None = typer.Option(None, "--plan", help="Design an excitation experiment "
+                                    "for this robot (preset or TOML) instead of fitting."),
+    segment: float | None = typer.Option(None, "--segment", help="Multiple-shooting segment "
+                                         "length, s (default 2 / unstable pole)."),
+    holdout: float = typer.Option(0.25, "--holdout", help="Fraction of the log held out."),
+    duration: float = typer.Option(30.0, "--duration", help="With --plan: experiment "
+                                   "length, s."),
+) -> None:
+    """Fit a robot's physical parameters to a log (output error, multiple shooting), or with
+    --plan design the excitation experiment to record.
+
+    Example: twip identify run.csv --robot my_robot.toml --free mass,com_height --out fit/
+
+    Example: twip identify --plan my_robot.toml --out experiment/
+    """
+    from twipkit.io import atomic_directory
+
+    if plan is not None:
+        if log is not None:
+            raise ConfigError("give a LOG to fit or --plan ROBOT to design an experiment, not "
+                              "both")
+        from twipkit.identify.plan import plan_experiment, write_plan
+        from twipkit.params import load_params
+
+        robot_p = load_params(plan)
+        names = None
+        if free is not None:
+            from twipkit.identify.fit import parse_free
+
+            names = parse_free(free, robot=robot_p)
+        experiment = plan_experiment(robot_p, duration=duration, free=names)
+        with atomic_directory(out) as tmp:
+            write_plan(experiment, tmp)
+        sys.stdout.write(experiment.summary() + f"\nwritten to {out}\n")
+        return
+    if log is None or robot is None or free is None:
+        raise ConfigError("twip identify needs LOG.csv, --robot START.toml and --free "
+                          "NAMES (or --plan ROBOT.toml)")
+    from twipkit.identify.fit import fit_log, parse_free
+    from twipkit.identify.log import read_log
+    from twipkit.identify.report import write_fit
+    from twipkit.params import load_params
+
+    recorded = read_log(log)
+    start = load_params(robot)
+    names = parse_free(free, robot=start, log=recorded)
+    recorded.plant_input(start.input_unit)     # a command unit that does not fit: now
+    recorded.sample_period()
+    fit = fit_log(recorded, start, names, segment=segment, holdout=holdout)
+    with atomic_directory(out) as tmp:
+        write_fit(fit, tmp, log_name=log.name)
+    for name in fit.free:
+        flag = "  POORLY DETERMINED" if name in fit.poorly_determined else ""
+        sys.stdout.write(f"{name} = {fit.values[name]:.6g} +/- {fit.std[name]:.2g} "
+                         f"(start {fit.start[name]:.6g}){flag}\n")
+    sys.stdout.write(f"written to {out} (robot.toml, report.md, report.json, fit.png)\n")

@@ -83,7 +83,7 @@ from twipkit.errors import LogError
 from twipkit.io import read_toml
 
 __all__ = ["COMMAND_UNITS", "LOG_COLUMNS", "LOG_VERSION", "RobotLog", "read_log",
-           "sidecar_path", "write_log"]
+           "sidecar_path", "write_log", "write_log_arrays"]
 
 LOG_VERSION = 1
 """The schema version this module reads and writes."""
@@ -575,9 +575,6 @@ def write_log(result: Any, path: str | Path, *, robot: int = 0, command_unit: st
     Path
         The CSV file.
     """
-    path = Path(path)
-    if path.suffix != ".csv":
-        raise LogError(f"a log file must end in .csv; got {str(path)!r}")
     input_unit = result.input_unit
     unit = command_unit or ("torque" if input_unit == "N m" else "voltage")
     if unit not in COMMAND_UNITS:
@@ -599,20 +596,41 @@ def write_log(result: Any, path: str | Path, *, robot: int = 0, command_unit: st
             raise LogError(f"the commands exceed the battery voltage {battery_voltage:g} V "
                            f"(largest {np.max(np.abs(u)) * battery_voltage:g} V)")
         u = np.clip(u, -1.0, 1.0)
-    sensors = _sensor_tables(result)
+    known = {v[1] for v in LOG_COLUMNS.values()}
+    log = RobotLog(path=Path(path), t=result.t[:n], commands=u, command_unit=unit,
+                   battery_voltage=battery_voltage if unit == "duty" else None,
+                   readings={k: v[i, :n] for k, v in result.measurements.items() if k in known},
+                   sensors=_sensor_tables(result),
+                   robot=str(result.description.get("robot", "")), notes=notes)
+    return write_log_arrays(log, path)[0]
+
+
+def write_log_arrays(log: RobotLog, path: str | Path) -> list[Path]:
+    """Write a :class:`RobotLog` (readings in SI) as ``path`` (CSV) and its sidecar.
+
+    Encoder readings are written as whole counts (``round(angle / (2 pi / counts_per_rev))``),
+    the rest in SI units with 17 significant digits; time in s.
+
+    Returns
+    -------
+    list of Path
+        The CSV file and the sidecar.
+    """
+    path = Path(path)
+    if path.suffix != ".csv":
+        raise LogError(f"a log file must end in .csv; got {str(path)!r}")
     key_to_col = {v[1]: k for k, v in LOG_COLUMNS.items()}
-    cols: dict[str, np.ndarray] = {"t": result.t[:n], "u_left": u[:, 0], "u_right": u[:, 1]}
+    cols: dict[str, np.ndarray] = {"t": log.t, "u_left": log.commands[:, 0],
+                                   "u_right": log.commands[:, 1]}
     units: dict[str, str] = {"t": "s"}
-    for key, values in result.measurements.items():
-        if key not in key_to_col:
-            continue
+    for key, values in log.readings.items():
         name = key_to_col[key]
         if key.startswith("wheel_"):
-            q = 2.0 * math.pi / sensors["encoders"]["counts_per_rev"]
-            cols[name] = np.round(values[i, :n] / q)
+            q = 2.0 * math.pi / log.sensors["encoders"]["counts_per_rev"]
+            cols[name] = np.round(values / q)
             units[name] = "counts"
         else:
-            cols[name] = values[i, :n]
+            cols[name] = values
             units[name] = LOG_COLUMNS[name][2][1]
     names = list(cols)
     data = np.column_stack([cols[k] for k in names])
@@ -624,19 +642,19 @@ def write_log(result: Any, path: str | Path, *, robot: int = 0, command_unit: st
             writer.writerow([repr(float(v)) if k not in ("enc_left", "enc_right")
                              else str(int(v)) for k, v in zip(names, row)])
     lines = ["# twipkit robot log sidecar (docs/robot-log.md)", "[log]",
-             f"version = {LOG_VERSION}",
-             f"robot = {_toml_value(str(result.description.get('robot', '')))}"]
-    if notes:
-        lines.append(f"notes = {_toml_value(notes)}")
-    lines += ["", "[commands]", f"unit = {_toml_value(unit)}"]
-    if unit == "duty":
-        lines.append(f"battery_voltage = {_toml_value(float(battery_voltage))}")  # type: ignore
+             f"version = {LOG_VERSION}", f"robot = {_toml_value(log.robot)}"]
+    if log.notes:
+        lines.append(f"notes = {_toml_value(log.notes)}")
+    lines += ["", "[commands]", f"unit = {_toml_value(log.command_unit)}"]
+    if log.command_unit == "duty":
+        lines.append(f"battery_voltage = {_toml_value(float(log.battery_voltage))}")  # type: ignore
     lines += ["", "[columns]"] + [f"{k} = {_toml_value(v)}" for k, v in units.items()]
     used = {LOG_COLUMNS[k][0] for k in units if k in LOG_COLUMNS}
-    for name, table in sensors.items():
+    for name, table in log.sensors.items():
         if name not in used:
             continue
         lines += ["", f"[sensors.{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in
                                                table.items()]
-    sidecar_path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
+    side = sidecar_path(path)
+    side.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return [path, side]
