@@ -137,8 +137,14 @@ class Experiment:
 
 
 def default_free(robot: RobotParams) -> tuple[str, ...]:
-    """The parameters planned for when none are named."""
-    names = ["mass", "com_height", "inertia_pitch", "inertia_yaw"]
+    """The parameters planned for when none are named.
+
+    Not the yaw inertia: with voltage inputs, freeing mass, both body inertias and the
+    torque constant together leaves only the (fixed) wheel and rotor inertias to set the
+    overall mass scale, and the experiment cannot separate them (the plan says so if you
+    name them all).
+    """
+    names = ["mass", "com_height", "inertia_pitch"]
     if robot.motor is not None:
         names += ["torque_constant", "back_emf_constant"]
     return tuple([*names, "gyro_pitch_bias"])
@@ -312,6 +318,14 @@ def _toml(value: Any) -> str:
     return repr(float(value))
 
 
+def _c_float(value: float) -> str:
+    """A C float literal (always with a decimal point or exponent)."""
+    text = f"{value:.7g}"
+    if not any(ch in text for ch in ".e"):
+        text += ".0"
+    return text + "f"
+
+
 def write_plan(exp: Experiment, folder: Path) -> list[Path]:
     """Write ``experiment.toml``, ``firmware_excitation.h``, ``simulated.csv``/``.toml``,
     ``robot.toml`` and ``plan.md`` into ``folder``."""
@@ -351,20 +365,20 @@ def write_plan(exp: Experiment, folder: Path) -> list[Path]:
          "   excitation(t) to the balancing controller's wheel commands, in the robot's",
          f"   input unit ({unit}); log every loop at TWIP_EXC_RATE_HZ. */",
          "#ifndef TWIP_EXCITATION_H", "#define TWIP_EXCITATION_H",
-         f"#define TWIP_EXC_RATE_HZ {exp.rate_hz:.1f}f",
-         f"#define TWIP_EXC_DURATION_S {exp.duration:.1f}f"]
+         f"#define TWIP_EXC_RATE_HZ {_c_float(exp.rate_hz)}",
+         f"#define TWIP_EXC_DURATION_S {_c_float(exp.duration)}"]
     for ch in ("common", "differential"):
         n = len(exp.freqs[ch])
         up = ch.upper()
         h += [f"#define TWIP_EXC_{up}_N {n}",
-              f"#define TWIP_EXC_{up}_AMPLITUDE {exp.amplitude[ch] / math.sqrt(n):.6g}f"
+              f"#define TWIP_EXC_{up}_AMPLITUDE {_c_float(exp.amplitude[ch] / math.sqrt(n))}"
               "  /* per sine */",
               f"static const float twip_exc_{ch}_freq_hz[{n}] = {{"
-              + ", ".join(f"{f:.6g}f" for f in exp.freqs[ch]) + "};",
+              + ", ".join(_c_float(f) for f in exp.freqs[ch]) + "};",
               f"static const float twip_exc_{ch}_phase_rad[{n}] = {{"
-              + ", ".join(f"{p:.6g}f" for p in exp.phases[ch]) + "};"]
+              + ", ".join(_c_float(p) for p in exp.phases[ch]) + "};"]
     if exp.robot.motor is not None:
-        h += [f"#define TWIP_SPINDOWN_VOLTS {0.5 * exp.robot.motor.voltage_limit:.3g}f",
+        h += [f"#define TWIP_SPINDOWN_VOLTS {_c_float(0.5 * exp.robot.motor.voltage_limit)}",
               "#define TWIP_SPINDOWN_DRIVE_S 2.0f", "#define TWIP_SPINDOWN_COAST_S 3.0f"]
     h += ["#endif", ""]
     paths[1].write_text("\n".join(h), encoding="utf-8")
