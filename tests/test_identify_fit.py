@@ -106,6 +106,13 @@ def test_cli_identify_and_plan_write_results(round_trip, experiment, tmp_path):
     for name in ("experiment.toml", "firmware_excitation.h", "simulated.csv", "simulated.toml",
                  "robot.toml", "plan.md"):
         assert (tmp_path / name).is_file(), name
+    import shutil
+
+    if shutil.which("gcc"):                      # the firmware header is valid C
+        c = subprocess.run(["gcc", "-fsyntax-only", "-Wall", "-Werror", "-Wno-unused-variable",
+                            "-x", "c", str(tmp_path / "firmware_excitation.h")],
+                           capture_output=True, text=True)
+        assert c.returncode == 0, c.stderr
     log = read_log(tmp_path / "simulated.csv")          # the plan's log reads as a log
     assert log.n_samples == exp.log.n_samples
     from twipkit.sim.scenario import load_scenario
