@@ -438,7 +438,7 @@ def _initial_guess(log: Any, rows: np.ndarray, robot: RobotParams, biases: dict[
 
 def fit_log(log: Any, robot: RobotParams, free: tuple[str, ...] | str, *,
             segment: float | None = None, holdout: float = 0.25, max_segments: int = 40,
-            max_nfev: int = 30, truth_states: np.ndarray | None = None) -> FitResult:
+            max_nfev: int = 60, truth_states: np.ndarray | None = None) -> FitResult:
     """Fit ``free`` parameters of ``robot`` to ``log`` (module docstring for the method).
 
     Parameters
