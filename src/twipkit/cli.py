@@ -367,6 +367,10 @@ def simulate_command(
     plots: bool = typer.Option(True, "--plots/--no-plots", help="Write PNG plots."),
     animate: bool = typer.Option(False, "--animate", help="Also write DIR/animation.gif "
                                  "(a batch: every robot in the top view)."),
+    controller_from: Path = typer.Option(None, "--controller-from", help="A folder written "
+                                         "by `twip export firmware`: its C library (built "
+                                         "with the host gcc) runs as the controller and "
+                                         "estimator."),
 ) -> None:
     """Simulate a scenario and write its trajectory, metrics and plots.
 
@@ -382,9 +386,19 @@ def simulate_command(
             raise ConfigError(f"--duration: expected a positive number of seconds; got "
                               f"{duration}")
         spec = spec.with_duration(duration)
+    firmware = None
+    if controller_from is not None:
+        from twipkit.export.sil import load_exported
+
+        firmware = load_exported(controller_from)
     bar, update = _progress_bar(f"simulating {scenario.name}")
     with bar:
-        result = run_scenario(spec, progress=update)
+        if firmware is None:
+            result = run_scenario(spec, progress=update)
+        else:
+            from twipkit.export.sil import run_with_firmware
+
+            result, _ = run_with_firmware(spec, firmware, progress=update)
     metrics = simulation_metrics(result)
     write_simulation(result, metrics, out, plots=plots)
     if animate:
@@ -540,6 +554,8 @@ def _register_identify() -> None:
 
 
 _register_identify()
+
+
 
 
 def main() -> None:

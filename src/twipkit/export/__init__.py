@@ -1,1 +1,2 @@
-"""Exporting a robot to other tools: a MuJoCo model (:mod:`twipkit.export.mjcf`)."""
+"""Exports to other tools: a MuJoCo model (:mod:`twipkit.export.mjcf`), C and Arduino
+firmware of a scenario's controller and estimator (:mod:`twipkit.export.firmware`)."""
