@@ -69,9 +69,9 @@ def motor(
     voltage_limit: str | None = typer.Option(None, "--voltage-limit",
                                              help="Most the drive applies (battery), V; "
                                                   "default: the rated voltage."),
-    out: Path | None = typer.Option(None, "--out", help="Write the [motor] table here too."),
+    out: Path | None = typer.Option(None, "--out", help="Write the motor table here too."),
 ) -> None:
-    """Turn a gear motor's data sheet into the robot file's [motor] table.
+    """Turn a gear motor's data sheet into the robot file's motor table.
 
     Checks that the torque constant (stall torque / stall current) and the back-EMF
     constant (voltage / no-load speed) agree in SI units, which catches a torque or speed
