@@ -154,7 +154,7 @@ def direct_sensing_loop_poles(model: LinearModel, K: np.ndarray, dt: float, *,
 
 
 def pid_loop_radius(Ad: np.ndarray, Bd: np.ndarray, gains: PIDGains, *, speed_gain: float,
-                    dt: float, units: ControllerUnits) -> float:
+                    dt: float, units: ControllerUnits, derivative: str = "difference") -> float:
     """Spectral radius of the sampled tilt PID + P speed loop on a linear plant.
 
     The controller is eq. 3-6 of the Arduino adaptive-PD paper in ``units`` with the
@@ -176,6 +176,10 @@ def pid_loop_radius(Ad: np.ndarray, Bd: np.ndarray, gains: PIDGains, *, speed_ga
         Controller period, s.
     units : ControllerUnits
         What the gains are written in (angle unit per rad, command per output unit).
+    derivative : {"difference", "rate"}
+        The D term's input, as :class:`~twipkit.control.pid.PIDBalanceController`'s:
+        ``"difference"`` of the tilt error (eq. 5, which also differentiates the speed loop's
+        tilt reference) or ``"rate"``, the measured tilt rate ``-phi_dot``.
 
     Returns
     -------
@@ -203,7 +207,12 @@ def pid_loop_radius(Ad: np.ndarray, Bd: np.ndarray, gains: PIDGains, *, speed_ga
     e[_V], e[_PHI] = -speed_gain * a, -a                # e = -k_s v - phi, in angle units
     previous, integral = np.zeros(n), np.zeros(n)
     previous[6], integral[8] = 1.0, 1.0
-    u = (gains.kp * e + gains.kd * (e - previous) / dt + gains.ki * (integral + dt * e))
+    if derivative == "rate":                # e_d = phi_dot_ref - phi_dot, angle units / s
+        e_d = np.zeros(n)
+        e_d[_PD] = -a
+    else:
+        e_d = (e - previous) / dt
+    u = gains.kp * e + gains.kd * e_d + gains.ki * (integral + dt * e)
     M = np.zeros((n, n))
     M[:6, :6] = Ad
     M[:6] += np.outer(b, -c * u)
