@@ -103,12 +103,14 @@ X0 = np.array([0.0, 0.0, 0.0, 0.0, 0.3, 0.0])
 
 
 # ------------------------------------------------------------------ accuracy
-def test_rk4_at_1ms_matches_adaptive_reference(model, gain):
+def test_rk4_at_1ms_matches_adaptive_reference_integration_to_1e_6(model, gain):
     """RK4 with 1 ms substeps (10 per 100 Hz tick) vs solve_ivp DOP853 rtol 1e-10, same ZOH
     controller, released from 0.3 rad with a body pulse at substep boundaries. RK4's global
     error is O(h^4): ~1e-12 here (measured 8e-12); the bound 1e-6 leaves room for other
-    platforms' rounding while failing on any real integration bug (a wrong stage or hold
-    gives >1e-4)."""
+    platforms' rounding while failing on an integration bug (a wrong RK4 stage gives >1e-4).
+    Both run the same tick loop, so this measures integration error only: the loop's timing
+    (hold, delay, sensor instants) is checked against a hand-written loop in
+    test_oracles.py."""
     ctrl = StateFeedback(gain, dt=0.01)
     dist = [force_pulse(start=0.5, duration=0.1, force=20.0)]
     fixed = simulate(model, ctrl, duration=1.5, x0=X0, substeps=10, disturbances=dist)
@@ -168,7 +170,22 @@ def test_fall_is_a_status_and_keeps_the_trajectory(model):
     limit = math.radians(80)
     res = simulate(model, Zero(dt=0.01), duration=3.0, x0=[0, 0, 0, 0, 0.2, 0])
     assert res.status == ("fallen",)
-    assert 0.3 < res.end_time[0] < 3.0
+    # the fall time by hand: the unforced plant from 0.2 rad, RK4 with the engine's 1 ms
+    # substeps (10 per 10 ms tick); the run ends at the end of the first substep past 80 deg
+    x, h, t_fall = np.array([[0, 0, 0, 0, 0.2, 0.0]]), 1e-3, None
+    for j in range(1, 3001):
+        def f(s):
+            return model.state_derivative(s, np.zeros((1, 2)))
+        k1 = f(x)
+        k2 = f(x + h / 2 * k1)
+        k3 = f(x + h / 2 * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if abs(x[0, 4]) > limit:
+            t_fall = j * h
+            break
+    assert t_fall is not None
+    assert res.end_time[0] == pytest.approx(t_fall, abs=1e-9)
     i = res.end_index[0]
     phi = res.state("phi")[0]
     assert abs(phi[i]) > limit                        # the state that ended the run
