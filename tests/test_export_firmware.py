@@ -125,8 +125,9 @@ def test_falls_and_saturation_keep_agreement(precision, tmp_path):
 def test_closed_loop_metrics_agree(name, tmp_path):
     """The C library driving the plant gives the metrics the Python laws give."""
     from twipkit.analysis.metrics import simulation_metrics
+    from twipkit.config.assembly import run_scenario
     from twipkit.export.sil import load_exported, run_with_firmware
-    from twipkit.sim.scenario import load_scenario, run_scenario
+    from twipkit.sim.scenario import load_scenario
 
     spec = load_scenario(EXAMPLES / f"{name}.toml").with_duration(3.0)
     lib = load_exported(_export(name, tmp_path, "double"), tmp_path / "build")

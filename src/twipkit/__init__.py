@@ -93,7 +93,7 @@ _LAZY: dict[str, str] = {
     "simulate": "twipkit.sim.engine",
     "SimResult": "twipkit.sim.result",
     "load_scenario": "twipkit.sim.scenario",
-    "run_scenario": "twipkit.sim.scenario",
+    "run_scenario": "twipkit.config.assembly",
     "Scenario": "twipkit.sim.scenario",
     # analysis
     "step_metrics": "twipkit.analysis.metrics",
@@ -185,6 +185,7 @@ def __dir__() -> list[str]:
 TYPE_CHECKING = False
 if TYPE_CHECKING:
     from twipkit.analysis.metrics import StepMetrics, simulation_metrics, step_metrics
+    from twipkit.config.assembly import run_scenario
     from twipkit.control.base import Controller
     from twipkit.control.factory import build_controller, build_estimator
     from twipkit.control.pid import (
@@ -224,4 +225,4 @@ if TYPE_CHECKING:
     from twipkit.report.simulation import write_simulation
     from twipkit.sim.engine import simulate
     from twipkit.sim.result import SimResult
-    from twipkit.sim.scenario import Scenario, load_scenario, run_scenario
+    from twipkit.sim.scenario import Scenario, load_scenario

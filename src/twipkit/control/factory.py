@@ -4,56 +4,10 @@ The one place where a scenario file, the ``twip design`` command and the studies
 controller *kind* and its options into an object. Unknown kinds and unknown option keys are
 :class:`~twipkit.errors.ConfigError` naming them.
 
-Controller kinds and their options (all optional unless marked)::
-
-    pole-placement  method = "jacobian" | "sector"    model to design on (default jacobian)
-                    at = {state: value}               operating point (sector: phi, phi_dot)
-                    poles = [six poles]               complex numbers, "a+bj" strings or [re, im]
-                    overshoot = %, settling = s       instead of poles: Muhammad et al. 2013,
-                                                      eq. 24-26
-                    structure = "decoupled" | "mimo"
-                    reference_scaling = "eq21" | "steady-state"
-    lqr             q = {state: weight} (required), r = number or {input: weight}
-                    discrete = bool (design on the ZOH model at the controller rate)
-                    integral = [state, ...], at = {state: value}
-    state-feedback  K = [[six], [six]] (required): a given gain, rows left, right, columns
-                    x, v, psi, psi_dot, phi, phi_dot, input unit per state unit; u = -K x + N r
-                    N = [[six], [six]]: reference gain (default: from K by
-                    reference_scaling, as the designs above -- eq21 unless told)
-                    reference_scaling = "eq21" | "steady-state" (without N)
-                    method, at: the linearisation K acts on (closed-loop poles; its method
-                    sets the form: deviation for jacobian, absolute for sector)
-    scheduled       interpolation = "nearest" | "linear", mirror = "full" | "point" | "none"
-    conventional    (the single-point controller of Muhammad et al. 2013, model 1)
-    qparam          outputs = [state, ...], q = "scalar" | number | "optimized"
-                    overshoot = %, settling = s (drive poles, the Q-parameterisation paper's
-                    rule; default the paper's 10 %, 0.1 s), observer_poles = [four poles]
-                    h21_limit = N m per m (for q = "optimized")
-    pid             gains = "P" | "PD_7_20" | ... (the Arduino adaptive-PD robot's sets,
-                    PWM units) or {kp, ki, kd}
-                    units = "pwm" | "si" (default pwm for a named Arduino adaptive-PD set,
-                    else si)
-                    battery_voltage = V (pwm units; default the motor's voltage limit)
-                    output_limit = command limit in the robot's input unit (si units)
-                    speed_loop = {kp, ki, error_limit, tilt_limit}, yaw_loop = {kp, kd}
-                    derivative = "difference" | "rate", indexing = "paper" | "immediate"
-                    loop_period = s (an Arduino adaptive-PD set's kd read per loop,
-                    not per second)
-                    signal = "error" | "reference" (what switches the two-level gains)
-
-Estimator kinds (:func:`build_estimator`) and their options::
-
-    complementary   a | tau (default a = 0.80, the Arduino adaptive-PD robot's), tilt_source,
-                    encoders, yaw_rate, rate_tau
-    kalman          gyro_variance, bias_walk, angle_variance (required), tilt_source,
-                    encoders, rate_tau
-    direct          tilt_source, encoders, yaw_rate, rate_tau: phi and phi_dot as read
-                    (Lee, Kim and Kwak (KAIST); twipkit.estimation.direct)
-    observer        process, measurement (tables of variances by state / output name)
-
-Every kind that reads wheel encoders also takes ``wheel_radius`` and ``half_track`` (m) for a
-robot without physical parameters (a published linear model); a physical robot's own are
-used, and giving them for one is an error.
+Controller and estimator kinds and what their options mean:
+:data:`twipkit.config.scenario.KINDS_REFERENCE` (the key reference, docs/reference/scenario.md,
+prints it); the option keys each kind accepts: ``CONTROLLER_OPTIONS`` and
+``ESTIMATOR_OPTIONS`` there.
 """
 
 from __future__ import annotations
@@ -63,6 +17,12 @@ from typing import Any
 
 import numpy as np
 
+from twipkit.config.scenario import (
+    CONTROLLER_KINDS,
+    CONTROLLER_OPTIONS,
+    ESTIMATOR_KINDS,
+    ESTIMATOR_OPTIONS,
+)
 from twipkit.control.base import Controller
 from twipkit.errors import ConfigError
 from twipkit.model.linear import LinearModel
@@ -72,21 +32,7 @@ from twipkit.names import STATE_NAMES
 __all__ = ["CONTROLLER_KINDS", "ESTIMATOR_KINDS", "build_controller", "build_estimator",
            "design_linear_model", "parse_pole"]
 
-CONTROLLER_KINDS = ("pole-placement", "lqr", "state-feedback", "scheduled", "conventional",
-                    "qparam", "pid")
-ESTIMATOR_KINDS = ("none", "complementary", "kalman", "direct", "observer")
-
-_OPTIONS: dict[str, tuple[str, ...]] = {
-    "pole-placement": ("method", "at", "poles", "overshoot", "settling", "structure",
-                       "reference_scaling"),
-    "lqr": ("q", "r", "discrete", "integral", "method", "at", "reference_scaling"),
-    "state-feedback": ("K", "N", "reference_scaling", "method", "at"),
-    "scheduled": ("interpolation", "mirror"),
-    "conventional": (),
-    "qparam": ("outputs", "q", "overshoot", "settling", "observer_poles", "h21_limit"),
-    "pid": ("gains", "units", "battery_voltage", "output_limit", "speed_loop", "yaw_loop",
-            "derivative", "indexing", "loop_period", "signal"),
-}
+_OPTIONS = CONTROLLER_OPTIONS   # one declaration: the scenario schema's
 
 
 def _check_keys(config: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
@@ -216,11 +162,53 @@ def design_state_feedback(model: Plant, kind: str, options: Mapping[str, Any], d
                              reference_scaling=options.get("reference_scaling", "eq21"))
 
 
+MAX_POLE_DT = 50.0
+"""Largest |pole| * dt a continuous design may have at its controller rate: a mode that
+decays by exp(-50) = 2e-22 within one tick is beyond what the sampled loop represents (its
+gain is absurd, not fast)."""
+
+
+def check_design(design: Any, dt: float, where: str) -> None:
+    """Refuse a design whose gains or poles are not finite, or (continuous) whose fastest
+    pole the controller rate cannot represent (:data:`MAX_POLE_DT`).
+
+    Raises
+    ------
+    DesignError
+        Naming the gain or pole, |pole| dt and the rate, and what to change.
+    """
+    from twipkit.errors import DesignError
+
+    for name in ("K", "N", "K_integral", "Ak", "Bk", "Ck", "Dk"):
+        value = getattr(design, name, None)
+        if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
+            raise DesignError(f"{where}: the designed {name} is not finite (the design "
+                              "overflowed; check the poles or weights)")
+    poles = np.asarray(getattr(design, "closed_loop_poles", np.zeros(0)), dtype=complex)
+    if not np.all(np.isfinite(poles)):
+        raise DesignError(f"{where}: the closed-loop poles are not finite (the design "
+                          "overflowed; check the poles or weights)")
+    if getattr(design, "dt", None) is None and poles.size:
+        worst = poles[np.argmax(np.abs(poles))]
+        if abs(worst) * dt > MAX_POLE_DT:
+            raise DesignError(f"{where}: closed-loop pole {worst:.4g} 1/s has |pole| dt = "
+                              f"{abs(worst) * dt:.3g} at {1 / dt:g} Hz; the rate can represent "
+                              f"|pole| dt <= {MAX_POLE_DT:g} (slow the pole to |pole| <= "
+                              f"{MAX_POLE_DT / dt:.4g} 1/s or raise the rate)")
+    if getattr(design, "dt", None) is not None and poles.size and np.any(
+            np.abs(poles) > 1e6):
+        worst = poles[np.argmax(np.abs(poles))]
+        raise DesignError(f"{where}: discrete closed-loop pole z = {worst:.4g} is absurd "
+                          "(|z| > 1e6); check the design")
+
+
 def _state_feedback(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.state_feedback import StateFeedbackController
 
     kind = where.removeprefix("controller ")
-    return StateFeedbackController(design_state_feedback(model, kind, options, dt), dt=dt)
+    design = design_state_feedback(model, kind, options, dt)
+    check_design(design, dt, where)
+    return StateFeedbackController(design, dt=dt)
 
 
 def _scheduled(model: Plant, options: Mapping[str, Any], dt: float, where: str):
@@ -264,7 +252,9 @@ def design_qparam(model: Plant, options: Mapping[str, Any], dt: float, where: st
 def _qparam(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     from twipkit.control.youla import QParamController
 
-    return QParamController(design_qparam(model, options, dt, where), dt=dt)
+    design = design_qparam(model, options, dt, where)
+    check_design(design, dt, where)
+    return QParamController(design, dt=dt)
 
 
 def _pid(model: Plant, options: Mapping[str, Any], dt: float, where: str):
@@ -328,14 +318,7 @@ _BUILDERS = {
 }
 
 _GEOMETRY = ("wheel_radius", "half_track")
-_ESTIMATOR_OPTIONS: dict[str, tuple[str, ...]] = {
-    "complementary": ("a", "tau", "tilt_source", "encoders", "yaw_rate", "rate_tau",
-                      *_GEOMETRY),
-    "kalman": ("gyro_variance", "bias_walk", "angle_variance", "tilt_source", "encoders",
-               "rate_tau", *_GEOMETRY),
-    "direct": ("tilt_source", "encoders", "yaw_rate", "rate_tau", *_GEOMETRY),
-    "observer": ("process", "measurement", *_GEOMETRY),
-}
+_ESTIMATOR_OPTIONS = ESTIMATOR_OPTIONS
 
 
 def _estimator_geometry(model: Plant, options: dict[str, Any], where: str) -> dict[str, float]:
