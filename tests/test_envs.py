@@ -11,11 +11,12 @@ gym = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import twipkit.envs  # noqa: E402, F401  (registers the environments)
+from twipkit.config.assembly import build_model  # noqa: E402
 from twipkit.control.factory import build_controller  # noqa: E402
 from twipkit.envs import TwipVectorEnv  # noqa: E402
 from twipkit.envs.core import BALANCE_INITIAL, default_scenario  # noqa: E402
 from twipkit.errors import ConfigError  # noqa: E402
-from twipkit.sim.scenario import build_model, load_scenario  # noqa: E402
+from twipkit.sim.scenario import load_scenario  # noqa: E402
 
 SENSED = "examples/muhammad2013_lqr.toml"      # IMU + encoders, 30 N m torque limit
 

@@ -60,16 +60,15 @@ class TwipBatch:
 
     def __init__(self, scenario: Any, task: str, n: int, *, observation: str = "state",
                  max_command: float | None = None) -> None:
-        from twipkit.sim.engine import Stepper
-        from twipkit.sim.scenario import (
-            Scenario,
+        from twipkit.config.assembly import (
             build_actuator,
             build_disturbances,
             build_model,
             build_plant_params,
             build_sensors,
-            load_scenario,
         )
+        from twipkit.sim.engine import Stepper
+        from twipkit.sim.scenario import Scenario, load_scenario
         from twipkit.sim.sensors import SensorSuite
 
         if task not in TASKS:
@@ -124,7 +123,7 @@ class TwipBatch:
         act = spec.actuator or {}
         if act.get("torque_limit") is not None:
             return float(act["torque_limit"])
-        from twipkit.sim.scenario import build_model
+        from twipkit.config.assembly import build_model
 
         motor = getattr(getattr(build_model(spec), "params", None), "motor", None)
         if motor is not None:
