@@ -135,10 +135,8 @@ def scenario_template() -> str:
 def write_template(kind: str, path: Path, *, force: bool = False) -> Path:
     """Write a robot or scenario template to ``path`` (refused if it exists, unless
     ``force``); the text is checked to load before it is written."""
-    import tomllib
-
     from twipkit.errors import ConfigError
-    from twipkit.io import check_output_dir
+    from twipkit.io import check_output_dir, tomllib   # tomli on Python 3.10
 
     text = robot_template() if kind == "robot" else scenario_template()
     data = tomllib.loads(text)
