@@ -136,7 +136,7 @@ def write_template(kind: str, path: Path, *, force: bool = False) -> Path:
     """Write a robot or scenario template to ``path`` (refused if it exists, unless
     ``force``); the text is checked to load before it is written."""
     from twipkit.errors import ConfigError
-    from twipkit.io import check_output_dir, tomllib   # tomli on Python 3.10
+    from twipkit.io import check_output_dir, tomllib  # tomli on Python 3.10
 
     text = robot_template() if kind == "robot" else scenario_template()
     data = tomllib.loads(text)
