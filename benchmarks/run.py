@@ -475,6 +475,7 @@ def scenario_s_vs_hand(repeats: int) -> dict[str, Any]:
     """Scenario S through a scenario file (the user's route) against the hand-written loop."""
     import dataclasses
 
+    from twipkit.config.assembly import run_scenario
     from twipkit.control.factory import build_controller
     from twipkit.model import load_model
     from twipkit.sim import scenario as sc
@@ -504,8 +505,8 @@ x_rate = 5.0
         except Exception as exc:   # the scenario schema moved under us: say so
             return {"error": f"scenario file not accepted: {exc}"}
     scen = dataclasses.replace(scen)
-    sc.run_scenario(scen)
-    t_file, res = _median_time(lambda: sc.run_scenario(scen), repeats)
+    run_scenario(scen)
+    t_file, res = _median_time(lambda: run_scenario(scen), repeats)
     model = load_model("muhammad2013")
     ctrl = build_controller(model, {"kind": "conventional"}, DT)
     loop = _hand_scalar_loop()

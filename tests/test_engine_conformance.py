@@ -242,6 +242,7 @@ def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
     """Every example scenario, shortened to 0.3 s, runs compiled and agrees with the numpy
     loop to RTOL; except a scenario with a ``[course]``, whose path follower is a Python
     reference law evaluated every tick: it runs the numpy loop, and the result says so."""
+    from twipkit.config.assembly import run_scenario
     from twipkit.sim import engine
     from twipkit.sim import scenario as sc
 
@@ -252,10 +253,10 @@ def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
         except Exception:   # a sweep file, not a scenario
             continue
         short = dataclasses.replace(scenario, duration=min(scenario.duration, 0.3))
-        compiled = sc.run_scenario(short)
+        compiled = run_scenario(short)
         monkeypatch.setattr(engine, "simulate",
                             lambda *a, **k: real(*a, **{**k, "backend": "python"}))
-        plain = sc.run_scenario(short)
+        plain = run_scenario(short)
         monkeypatch.setattr(engine, "simulate", real)
         assert_agree(compiled, plain, path.name,
                      compiled="[course]" not in path.read_text(encoding="utf-8"))

@@ -4,7 +4,7 @@
 :class:`EngineInputs` -- the design model, the plant's parameter rows, the controller, the
 sensors with their noise streams, the estimator, the actuator, the disturbances, the
 reference and the initial state -- that :func:`twipkit.sim.engine.simulate` runs. ``twip
-simulate`` (:func:`~twipkit.sim.scenario.run_scenario`), sweeps (each batch of runs is a
+simulate`` (:func:`run_scenario`), sweeps (each batch of runs is a
 scenario whose [variation] gives one value per run) and studies use it, so a worst case
 written as a scenario file re-runs exactly.
 
