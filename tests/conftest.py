@@ -25,6 +25,16 @@ def model():
     return load_model("muhammad2013")
 
 
+@pytest.fixture(scope="session")
+def quick_reports(tmp_path_factory):
+    """``twip reproduce all --quick`` run once per test session, shared by the study tests
+    and the browser tests: (report folder, {study name: StudyOutcome}). Read only."""
+    from twipkit.studies.base import STUDIES, run_studies
+
+    out = tmp_path_factory.mktemp("quick-reports")
+    return out, dict(run_studies(list(STUDIES), out, quick=True))
+
+
 def skip_allowed(nodeid: str) -> bool:
     """True if a skip of ``nodeid`` is on the allow-list."""
     return any(nodeid.startswith(prefix) for prefix in ALLOWED_SKIPS)

@@ -115,3 +115,11 @@ def test_numbers_print_to_the_precision_they_deserve():
     assert value_text(5.019, "", 5.02) == "5.02"
     assert value_text(26.61183, "", 26.6118) == "26.6118"
     assert format_difference(8.5, -90.0) == "-11x"
+    # negligible magnitudes in units a reader judges by eye print as a bound, not a number
+    assert format_number(4.01e-6, "%") == "< 0.001 %"
+    assert format_number(-4e-6, "%") == "> -0.001 %"
+    assert format_number(2e-5, "rad/s") == "< 0.0001 rad/s"
+    assert format_number(0.0012, "%") == "0.0012 %"          # at the bound: a number
+    assert format_number(2.5e-5) == "2.5e-5"                  # no unit: no bound
+    assert format_number(1e-6, "%", floor=1e-9) == "1e-6 %"
+    assert format_difference(1.0, 1.0 + 4e-8) == "< 0.001 %"

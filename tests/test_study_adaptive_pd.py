@@ -14,8 +14,9 @@ from twipkit.studies.published import adaptive_pd as pub
 
 
 @pytest.fixture(scope="module")
-def outcome():
-    return study.compute(quick=True)
+def outcome(quick_reports):
+    """The study's quick run, from the session's one quick report."""
+    return quick_reports[1]["adaptive_pd"]
 
 
 def _claim(outcome, name):
@@ -140,9 +141,45 @@ def test_error_limit_bounds_the_tilt_reference(outcome) -> None:
 
 
 def test_sensitivity_and_notes_are_reported(outcome) -> None:
+    from twipkit.studies.claims import wilson_interval
+
     sens = outcome.data["sensitivity_balances"]
     assert set(study.VARIANTS) <= set(sens)
     assert "200 Hz loop (kd per loop)" in sens and "kd per ms" in sens
+    # every cell is a Monte Carlo decided as the balance column is, not one run
+    for variant, by_kind in sens.items():
+        assert set(by_kind) == set(outcome.data["table1"])
+        for kind, cell in by_kind.items():
+            assert cell["runs"] >= 30, (variant, kind)
+            lo, hi = wilson_interval(cell["balanced"], cell["runs"])
+            assert cell["outcome"] == ("balances" if lo > 0.5 else
+                                       "falls" if hi < 0.5 else "sometimes")
+    rows = outcome.data["table1"]
+    assert sens["nominal"]["P"]["balanced"] == rows["P"]["balanced"]
+    assert outcome.tables[1]["rows"][0][0] == "nominal"
+    assert len(outcome.tables[1]["rows"]) == len(sens)
+
+
+def test_the_toppling_sweep_is_a_monte_carlo(outcome) -> None:
+    from twipkit.studies.claims import wilson_interval
+
+    sweeps = outcome.data["push_sweep"]
+    assert set(sweeps) == set(study.SWEEP_HARDWARE)
+    hw = outcome.data["hardware"]
+    for h, by_kind in sweeps.items():
+        # only the controllers that balance on that hardware are swept
+        assert set(by_kind) == {k for k, ok in hw[h]["balances"].items() if ok}
+        for sweep in by_kind.values():
+            impulses = [float(j) for j in sweep]
+            assert impulses == sorted(impulses) and len(impulses) == len(study.PUSH_FORCES)
+            for cell in sweep.values():
+                assert cell["runs"] >= 30
+                assert tuple(cell["interval"]) == wilson_interval(cell["survived"],
+                                                                  cell["runs"])
+    for kind, row in outcome.data["table1"].items():
+        j = row["smallest_toppling_impulse_Ns"]
+        if j is not None:
+            assert sweeps[study.NOMINAL][kind][f"{j:.1f}"]["interval"][1] < 0.5
     assert any("ASSUMED" in n for n in outcome.notes)
     assert any("kd reading" in n for n in outcome.notes)
 

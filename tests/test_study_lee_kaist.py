@@ -9,15 +9,14 @@ import pytest
 
 from twipkit.model import load_model
 from twipkit.studies import lee_kaist
-from twipkit.studies.base import run_study
 from twipkit.studies.published import lee_kaist as pub
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reports")
-    outcome, folder = run_study("lee_kaist", out, quick=True)
-    return outcome, folder
+def study(quick_reports):
+    """The study's quick run (outcome, folder), from the session's one quick report."""
+    out, outcomes = quick_reports
+    return outcomes["lee_kaist"], out / "lee_kaist"
 
 
 def rows(outcome):

@@ -5,15 +5,14 @@ import json
 
 import pytest
 
-from twipkit.studies.base import run_study
 from twipkit.studies.published import muhammad2013 as pub
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reports")
-    outcome, folder = run_study("muhammad2013", out, quick=True)
-    return outcome, folder
+def study(quick_reports):
+    """The study's quick run (outcome, folder), from the session's one quick report."""
+    out, outcomes = quick_reports
+    return outcomes["muhammad2013"], out / "muhammad2013"
 
 
 def rows(outcome):

@@ -6,15 +6,14 @@ import json
 import pytest
 
 from twipkit.studies import qparam2016 as study_module
-from twipkit.studies.base import run_study
 from twipkit.studies.published import qparam2016 as pub
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reports")
-    outcome, folder = run_study("qparam2016", out, quick=True)
-    return outcome, folder
+def study(quick_reports):
+    """The study's quick run (outcome, folder), from the session's one quick report."""
+    out, outcomes = quick_reports
+    return outcomes["qparam2016"], out / "qparam2016"
 
 
 def rows(outcome):

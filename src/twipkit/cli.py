@@ -440,10 +440,12 @@ def reproduce_command(
     out: Path = typer.Option(Path("report"), "--out", help="Folder for the reports."),
     quick: bool = typer.Option(False, "--quick", help="Shortened simulations (for CI)."),
     list_: bool = typer.Option(False, "--list", help="List the studies and exit."),
+    pdf: bool = typer.Option(False, "--pdf", help="Also print OUT/report.pdf (the dashboard "
+                             "and every study page) with a headless Chromium."),
 ) -> None:
     """Reproduce a published paper's study: figures, results.json, report.md and report.html.
 
-    Example: twip reproduce all --out report/
+    Example: twip reproduce all --out report/ --pdf
     """
     from twipkit.studies.base import STUDIES, run_studies
     from twipkit.studies.claims import tally_text
@@ -464,6 +466,10 @@ def reproduce_command(
     check_output_dir(out, what="--out")
     for name in names:
         check_output_dir(out / name, what="--out")
+    if pdf:
+        from twipkit.report.pdf import require_browser, write_pdf
+
+        browser = require_browser()          # before any work: no browser, no run
 
     def report(message: str) -> None:
         _err.print(f"  {message}", markup=False, highlight=False)
@@ -474,6 +480,11 @@ def reproduce_command(
                    markup=False)
     if len(done) > 1:
         _out.print(f"index: {out / 'index.html'}", markup=False)
+    if pdf:
+        from twipkit.report.pdf import pdf_page_count
+
+        written = write_pdf(out, names, browser=browser)
+        _out.print(f"pdf: {written} ({pdf_page_count(written)} pages)", markup=False)
 
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +20,8 @@ from typing import Any
 
 from twipkit.studies.claims import VERDICTS, Claim, tally, value_text
 
-__all__ = ["SYMBOLS", "StudyCard", "claims_markdown", "write_index", "write_report"]
+__all__ = ["SYMBOLS", "StudyCard", "claims_markdown", "print_document", "write_index",
+           "write_report"]
 
 #: One symbol per verdict, legible without colour.
 SYMBOLS = {"reproduced": "\u2713", "differs": "\u2248", "not reproduced": "\u2717",
@@ -70,6 +72,8 @@ display:flex;flex-direction:column;gap:.3em;min-width:0}
 .card img{width:100%;height:auto;border:1px solid var(--line)}
 .card p{margin:.2em 0}
 .legend{font-size:.9em;color:#424a53}
+@page{size:A4;margin:12mm}
+.print-study{break-before:page}
 @media print{nav,.noprint{display:none}body{max-width:none;padding:0}
 details>summary{list-style:none}a{color:inherit;text-decoration:none}
 .summary{background:none}table{font-size:8pt}figure{break-inside:avoid}}
@@ -329,3 +333,31 @@ matrix is one claim (its worst entry decides), entries equal by construction are
 again, and stochastic claims ("it balances", "a push topples it") rest on Monte Carlo runs with
 95 % intervals.</p><p class="legend">Verdicts: {legend_text}</p></section>
 <div class="cards">{cards}</div>{_PRINT_JS}</body></html>""", encoding="utf-8")
+
+
+def _body(page: str) -> str:
+    """What a page shows: its <body> without the navigation and scripts."""
+    body = page.split("<body>", 1)[1].rsplit("</body>", 1)[0]
+    body = re.sub(r"<nav>.*?</nav>", "", body, flags=re.S)
+    return re.sub(r"<script>.*?</script>", "", body, flags=re.S)
+
+
+def print_document(folder: Path, names: Sequence[str]) -> str:
+    """One HTML document to print: the dashboard (more than one study) and each study's
+    page from a new page, every collapsed table opened, links to the studies made links
+    inside the document. ``folder`` holds ``index.html`` and ``NAME/report.html``."""
+    folder = Path(folder)
+    parts = []
+    if len(names) > 1 and (folder / "index.html").is_file():
+        index = _body((folder / "index.html").read_text(encoding="utf-8"))
+        for name in names:
+            index = index.replace(f'href="{name}/report.html"', f'href="#page-{name}"')
+        parts.append(index)
+    for name in names:
+        body = _body((folder / name / "report.html").read_text(encoding="utf-8"))
+        body = re.sub(r'\bid="', f'id="{name}-', body)      # ids unique across the studies
+        parts.append(f'<section class="print-study" id="page-{name}">{body}</section>')
+    doc = "".join(parts).replace("<details>", "<details open>")
+    return (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+            f"<title>twipkit paper reproductions</title><style>{_CSS}</style></head>"
+            f"<body>{doc}</body></html>")

@@ -41,10 +41,14 @@ def panels_figure(path: Path, *, title: str, panels: Sequence[dict[str, Any]],
     ----------
     panels : sequence of dict
         Each with ``ylabel``, ``lines`` (list of ``(t, y, label)`` or ``(t, y, label,
-        style)`` with ``style`` a dict of matplotlib line keywords), optional ``title``,
-        ``hline`` (our reference value, grey dashed), ``xlabel`` (default ``t (s)``),
+        style)`` with ``style`` a dict of matplotlib line keywords, plus ``band``: (lo, hi)
+        arrays shaded around the line in its colour, e.g. a 95 % interval), optional
+        ``title``,
+        ``hline`` (our reference value, grey dashed), ``vlines`` ((x, label) ...: our own
+        marks, grey dotted), ``xlabel`` (default ``t (s)``),
         ``yscale`` (``"symlog"``, ``"log"``), ``linthresh`` (for symlog), ``ylim``,
-        ``xlim``, and the paper's values: ``paper_hlines`` ((y, label) ...),
+        ``xlim``, ``legend_loc`` (matplotlib's ``loc``, default "best"), and the paper's
+        values: ``paper_hlines`` ((y, label) ...),
         ``paper_vlines`` ((x, label) ...), ``paper_points`` ((x, y, label) ...), drawn in
         :data:`PAPER_COLOR` and labelled "paper: ...".
     note : str, optional
@@ -59,9 +63,15 @@ def panels_figure(path: Path, *, title: str, panels: Sequence[dict[str, Any]],
         for line in panel["lines"]:
             t, y, label = line[:3]
             style = {"linewidth": 1.2, **(line[3] if len(line) > 3 else {})}
-            ax.plot(t, y, label=label, **style)
+            band = style.pop("band", None)
+            (drawn,) = ax.plot(t, y, label=label, **style)
+            if band is not None:
+                ax.fill_between(t, band[0], band[1], color=drawn.get_color(), alpha=0.18,
+                                linewidth=0)
         if panel.get("hline") is not None:
             ax.axhline(panel["hline"], color="grey", linestyle="--", linewidth=0.8)
+        for x, label in panel.get("vlines", ()):
+            ax.axvline(x, color="0.45", linestyle=":", linewidth=1.2, label=label)
         _paper_marks(ax, panel)
         if panel.get("yscale") == "symlog":
             from matplotlib.ticker import FixedLocator, NullLocator
@@ -90,7 +100,7 @@ def panels_figure(path: Path, *, title: str, panels: Sequence[dict[str, Any]],
         ax.set_xlabel(panel.get("xlabel", "t (s)"))
         ax.set_ylabel(panel["ylabel"])
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7.5)
+        ax.legend(fontsize=7.5, loc=panel.get("legend_loc", "best"))
     fig.tight_layout()
     fig.savefig(path)
     return path

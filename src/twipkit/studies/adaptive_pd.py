@@ -66,10 +66,12 @@ from twipkit.studies.claims import (
     Claim,
     compare_bool,
     compare_rate,
+    format_number,
     not_applicable,
     wilson_interval,
     with_verdict,
 )
+from twipkit.studies.claims import format_number as fmt
 from twipkit.studies.published import adaptive_pd as pub
 
 TITLE = "Two-level adaptive PD on an Arduino balancing robot"
@@ -328,7 +330,8 @@ class _Case:
     push: float = 0.0                       # N, forward at the centre of mass
     speed_ref: Callable[[float], float] = lambda t: 0.0
     extra: dict = dataclasses.field(default_factory=dict)
-    seed: int | None = None                 # noise stream of this robot (None: by position)
+    seed: int = 0                           # this robot's noise seed within ``stream``
+    stream: int = 3                         # which test the seed belongs to (table, push...)
 
 
 def _record_sensors(model: Any, duration: float):
@@ -354,36 +357,93 @@ def _step_profile(v: float) -> Callable[[float], float]:
     return lambda t: v if t >= DRIVE_START else 0.0
 
 
+@dataclasses.dataclass(frozen=True)
+class _Runs:
+    """What the study keeps of a batch: per robot its tilt, speed and speed estimate
+    (N, T), status, end time and end index (the full :class:`SimResult` of thousands of
+    robots would hold ~30 signals per tick each)."""
+
+    t: np.ndarray
+    phi: np.ndarray
+    v: np.ndarray
+    v_hat: np.ndarray
+    status: tuple[str, ...]
+    end_time: np.ndarray
+    end_index: np.ndarray
+
+
+def _compiled(model: Any, controller: Controller, actuator: Any, sensors: Any,
+              estimator: Any) -> bool:
+    """Whether the engine's compiled kernel runs this configuration (one controller for
+    the whole batch)."""
+    from twipkit.sim.engine import run
+
+    return run.why_not(model, controller, actuator=actuator, sensors=sensors,
+                       estimator=estimator) is None
+
+
 def _simulate(cases: list[_Case], *, dt: float, duration: float, push_start: float,
-              seed: int, substeps: int, decay: str = "brake", drive: str = "voltage"):
+              substeps: int, decay: str = "brake", drive: str = "voltage") -> _Runs:
+    """Simulate ``cases`` (all on one drive, at one rate, for one duration).
+
+    Consecutive cases of one design share one controller; each such group is one batch of
+    the engine's compiled kernel. Where the kernel does not cover the drive (the coast-decay
+    bridge) all groups run side by side in one batch of the numpy loop instead (one call,
+    not one per group: its cost is per tick). Each robot's sensor noise has its own stream
+    (``_Case.stream`` and ``_Case.seed``), so a robot's noise does not depend on the batch it
+    runs in.
+    """
+    groups: list[list[_Case]] = []
+    for c in cases:
+        if groups and groups[-1][0].controller is c.controller:
+            groups[-1].append(c)
+        else:
+            groups.append([c])
+    model = load_model(cases[0].params)
+    probe = _rig(cases[0].params, dt, 0, decay, drive)
+    if not _compiled(model, cases[0].controller, probe[2], probe[0], probe[1]):
+        return _run_batch(cases, [(g[0].controller, len(g)) for g in groups], dt=dt,
+                          duration=duration, push_start=push_start, substeps=substeps,
+                          decay=decay, drive=drive)
+    runs = [_run_batch(g, [(g[0].controller, len(g))], dt=dt, duration=duration,
+                       push_start=push_start, substeps=substeps, decay=decay, drive=drive)
+            for g in groups]
+    return _Runs(t=runs[0].t, phi=np.concatenate([r.phi for r in runs]),
+                 v=np.concatenate([r.v for r in runs]),
+                 v_hat=np.concatenate([r.v_hat for r in runs]),
+                 status=tuple(s for r in runs for s in r.status),
+                 end_time=np.concatenate([r.end_time for r in runs]),
+                 end_index=np.concatenate([r.end_index for r in runs]))
+
+
+def _run_batch(cases: list[_Case], groups: list[tuple[Controller, int]], *, dt: float,
+               duration: float, push_start: float, substeps: int, decay: str,
+               drive: str) -> _Runs:
     model = load_model(cases[0].params)
     params = np.array([c.params.vector() for c in cases])
     x0 = np.zeros((len(cases), 6))
     x0[:, _PHI] = [c.extra.get("phi0", PHI0) for c in cases]
-    # per-robot noise streams: a robot's noise does not depend on what else is in the batch
-    seeds = [10 * (seed * 100000 + (k if c.seed is None else c.seed))
-             for k, c in enumerate(cases)]
+    seeds = [10 * (c.stream * 100000 + c.seed) for c in cases]
     sensors, estimator, actuator = _rig(cases[0].params, dt, seeds, decay, drive)
     forces = np.array([c.push for c in cases])
     disturbances = ([force_pulse(start=push_start, duration=PUSH_LENGTH, force=forces,
                                  on="body")] if np.any(forces) else [])
     profiles = [c.speed_ref for c in cases]
-
-    def reference(t: float) -> np.ndarray:
-        r = np.zeros((len(cases), 6))
-        r[:, _V] = [f(t) for f in profiles]
-        return r
-
-    groups: list[tuple[Controller, int]] = []
-    for c in cases:       # consecutive cases of one design share one batched controller
-        if groups and groups[-1][0] is c.controller:
-            groups[-1] = (c.controller, groups[-1][1] + 1)
-        else:
-            groups.append((c.controller, 1))
-    return simulate(model, _Bank(groups, dt), duration=duration,
-                    x0=x0, reference=reference, actuator=actuator, sensors=sensors,
-                    estimator=estimator, disturbances=disturbances, params=params,
-                    substeps=substeps)
+    if any(c.extra.get("v_ref") for c in cases):
+        def reference(t: float) -> np.ndarray:
+            r = np.zeros((len(cases), 6))
+            r[:, _V] = [f(t) for f in profiles]
+            return r
+    else:
+        reference = None    # zero speed reference: no Python call per tick
+    controller = groups[0][0] if len(groups) == 1 else _Bank(groups, dt)
+    res = simulate(model, controller, duration=duration, x0=x0, reference=reference,
+                   actuator=actuator, sensors=sensors, estimator=estimator,
+                   disturbances=disturbances, params=params, substeps=substeps)
+    return _Runs(t=res.t, phi=res.states[:, :, _PHI].copy(), v=res.states[:, :, _V].copy(),
+                 v_hat=res.estimates["v"].copy(), status=tuple(res.status),
+                 end_time=np.asarray(res.end_time, float),
+                 end_index=np.asarray(res.end_index, int))
 
 
 # ------------------------------------------------------------------------------ metrics
@@ -477,12 +537,25 @@ NOMINAL = next(iter(HARDWARE))
 MC_SEEDS = MIN_SEEDS      # noise realisations per controller, hardware and test
 
 
-def _table_cases(kinds: Sequence[str], hardware: str, *, test: str
-                 ) -> tuple[list[_Case], dict]:
-    """Monte Carlo cases of Table 1 on one hardware: ``test="balance"``: MC_SEEDS runs from
-    3 deg (and, on the nominal hardware, one run per push size for the toppling sweep);
-    ``test="push"``: MC_SEEDS runs with the reference push (only run for the controllers
-    that balance: a push on a robot that cannot stand tests nothing)."""
+#: Hardware on which the toppling-impulse sweep is run: as assumed, and the drive on which
+#: the most controllers balance (a sweep of a controller that cannot stand tests nothing).
+SWEEP_HARDWARE = (NOMINAL, "current drive (torque source), D on the measured tilt rate")
+#: Noise streams of the tests (a robot's seed is ``10 (stream 1e5 + seed)``).
+STREAMS = {"table": 3, "push": 4, "sweep": 6, "drive": 3, "sensitivity": 8, "fast": 5,
+           "coast": 7}
+
+
+def _mc(group: str, label: str, kind: str, ctrl: Controller, info: dict, params: RobotParams,
+        **kw: Any) -> list[_Case]:
+    """MC_SEEDS cases of one test, each with its own noise seed."""
+    return [_Case(group, label, kind, ctrl, info, params, seed=s, stream=STREAMS[group], **kw)
+            for s in range(MC_SEEDS)]
+
+
+def _table_cases(kinds: Sequence[str], hardware: str) -> tuple[list[_Case], dict]:
+    """Monte Carlo cases of Table 1 on one hardware, MC_SEEDS of each: from 3 deg
+    (``table``), with the reference push (``push``; its verdict only counts for a controller
+    that balances) and, on :data:`SWEEP_HARDWARE`, with each push of the toppling sweep."""
     drive, derivative = HARDWARE[hardware]
     params = robot_params() if drive == "voltage" else torque_source_params()
     model = load_model(params)
@@ -491,20 +564,18 @@ def _table_cases(kinds: Sequence[str], hardware: str, *, test: str
         ctrl, info = controller_for(kind, model, DT, drive=drive, derivative=derivative)
         design[kind] = info
         extra = {"hw": hardware}
-        if test == "balance":
-            cases += [_Case("table", f"{kind} seed {s}", kind, ctrl, info, params,
-                            extra=extra, seed=s) for s in range(MC_SEEDS)]
-            if hardware == NOMINAL:
-                cases += [_Case("sweep", f"{kind} push {force} N", kind, ctrl, info, params,
-                                push=force, extra=extra, seed=2000) for force in PUSH_FORCES]
-        else:
-            cases += [_Case("push", f"{kind} push seed {s}", kind, ctrl, info, params,
-                            push=PUSH_REFERENCE / PUSH_LENGTH, extra=extra, seed=1000 + s)
-                      for s in range(MC_SEEDS)]
+        cases += _mc("table", f"{kind} from 3 deg", kind, ctrl, info, params, extra=extra)
+        cases += _mc("push", f"{kind} push", kind, ctrl, info, params, extra=extra,
+                     push=PUSH_REFERENCE / PUSH_LENGTH)
+        if hardware in SWEEP_HARDWARE:
+            for force in PUSH_FORCES:
+                cases += _mc("sweep", f"{kind} push {force} N", kind, ctrl, info, params,
+                             push=force, extra=extra)
     return cases, design
 
 
 def _sensitivity_cases(kinds: Sequence[str]) -> list[_Case]:
+    """The balance test (MC_SEEDS seeds) on other robots and other readings of kd."""
     cases = []
     for name, changes in VARIANTS.items():
         if name == "nominal":
@@ -513,15 +584,14 @@ def _sensitivity_cases(kinds: Sequence[str]) -> list[_Case]:
         model = load_model(params)
         for kind in kinds:
             ctrl, info = controller_for(kind, model, DT)
-            cases.append(_Case("sensitivity", name, kind, ctrl, info, params))
+            cases += _mc("sensitivity", name, kind, ctrl, info, params)
     model = load_model(robot_params())
     for reading in KD_READINGS:
         if reading == READING:
             continue
         for kind in kinds:
             ctrl, info = controller_for(kind, model, DT, reading=reading)
-            cases.append(_Case("sensitivity", f"kd {reading}", kind, ctrl, info,
-                               model.params))
+            cases += _mc("sensitivity", f"kd {reading}", kind, ctrl, info, model.params)
     return cases
 
 
@@ -535,6 +605,7 @@ def _drive_cases(model: Any, kind: str) -> list[_Case]:
             for s in range(MC_SEEDS):
                 cases.append(_Case("drive", label, kind, ctrl, info, model.params,
                                    speed_ref=_step_profile(v), seed=3000 + s,
+                                   stream=STREAMS["drive"],
                                    extra={"phi0": 0.0, "v_ref": v, "limited": limited,
                                           "mc": s}))
     return cases
@@ -545,7 +616,7 @@ def _fell(result: Any, i: int) -> bool:
 
 
 def _word(value: float | None, unit: str = "%") -> str:
-    return "-" if value is None else f"{value:.0f} {unit}".strip()
+    return "-" if value is None else fmt(value, unit, sig=2)
 
 
 def _balances(row: dict) -> bool | None:
@@ -555,27 +626,37 @@ def _balances(row: dict) -> bool | None:
     return True if lo > 0.5 else (False if hi < 0.5 else None)
 
 
-def _rows(res: Any, cases: list[_Case], pushed: tuple[Any, list[_Case]], kinds: Sequence[str],
-          hardware: str, design: dict, labels: dict, push_start: float
-          ) -> dict[str, dict[str, Any]]:
-    """Table 1's rows on one hardware, from its Monte Carlo runs in ``res`` (and the push
-    runs ``pushed``: result and cases)."""
+def _outcome(balanced: int, runs: int) -> str:
+    """A Monte Carlo balance count in words, by its 95 % Wilson interval against one half."""
+    lo, hi = wilson_interval(balanced, runs)
+    return "balances" if lo > 0.5 else ("falls" if hi < 0.5 else "sometimes")
+
+
+def _rows(res: _Runs, cases: list[_Case], kinds: Sequence[str], hardware: str, design: dict,
+          labels: dict, push_start: float) -> dict[str, dict[str, Any]]:
+    """Table 1's rows on one hardware, from its Monte Carlo runs in ``res``."""
     t = res.t
     rows: dict[str, dict[str, Any]] = {}
     for kind in kinds:
         mine = [(i, c) for i, c in enumerate(cases) if c.kind == kind
                 and c.extra.get("hw") == hardware]
         table = [i for i, c in mine if c.group == "table"]
-        push_res, push_cases = pushed
-        pushes = [i for i, c in enumerate(push_cases) if c.kind == kind
-                  and c.extra.get("hw") == hardware]
-        sweep = {c.push * PUSH_LENGTH: not _fell(res, i) for i, c in mine if c.group == "sweep"}
+        pushes = [i for i, c in mine if c.group == "push"]
+        impulses = sorted({c.push * PUSH_LENGTH for _, c in mine if c.group == "sweep"})
+        sweep = {}
+        for j in impulses:
+            runs = [i for i, c in mine if c.group == "sweep"
+                    and math.isclose(c.push * PUSH_LENGTH, j)]
+            ok = sum(not _fell(res, i) for i in runs)
+            sweep[f"{j:.1f}"] = {"survived": ok, "runs": len(runs),
+                                 "interval": wilson_interval(ok, len(runs))}
         stood = [i for i in table if not _fell(res, i)]
-        overs = [_overshoot(t, res.states[i, :, _PHI], PHI0, push_start) for i in stood]
-        wobble = [float(np.sqrt(np.mean(res.states[i, (t > 2.0) & (t < push_start), _PHI]
-                                        ** 2)) * DEG) for i in stood]
-        survived = sum(not _fell(push_res, i) for i in pushes)
-        toppling = [j for j, ok in sorted(sweep.items()) if not ok]
+        overs = [_overshoot(t, res.phi[i], PHI0, push_start) for i in stood]
+        wobble = [float(np.sqrt(np.mean(res.phi[i, (t > 2.0) & (t < push_start)] ** 2)) * DEG)
+                  for i in stood]
+        survived = sum(not _fell(res, i) for i in pushes)
+        # toppling: the push topples it in most runs (survival interval below one half)
+        toppling = [float(j) for j, r in sweep.items() if r["interval"][1] < 0.5]
         first_fall = [float(res.end_time[i]) for i in table if _fell(res, i)]
         row = {
             "label": labels[kind], "hardware": hardware,
@@ -586,8 +667,8 @@ def _rows(res: Any, cases: list[_Case], pushed: tuple[Any, list[_Case]], kinds: 
             "overshoot_percent": float(np.mean(overs)) if overs else None,
             "tilt_rms_deg": float(np.mean(wobble)) if wobble else None,
             "survived_push": survived, "push_runs": len(pushes),
-            "push_interval": wilson_interval(survived, len(pushes)) if pushes else None,
-            "survives_push_sweep": {f"{j:.1f}": ok for j, ok in sweep.items()},
+            "push_interval": wilson_interval(survived, len(pushes)),
+            "push_sweep": sweep,
             "smallest_toppling_impulse_Ns": toppling[0] if toppling else None,
             "series_index": (stood[0] if stood else table[0]),
             "example_indices": table[:6],
@@ -612,53 +693,37 @@ def compute(*, quick: bool = False,
     progress("Arduino adaptive PD: designing the speed loops")
     volt_cases, current_cases, designs = [], [], {}
     for hw, (drive, _) in HARDWARE.items():
-        cases_hw, designs[hw] = _table_cases(kinds, hw, test="balance")
+        cases_hw, designs[hw] = _table_cases(kinds, hw)
         (volt_cases if drive == "voltage" else current_cases).extend(cases_hw)
     design = designs[NOMINAL]
     drive_kind = "P"
     cases = volt_cases + _drive_cases(model, drive_kind) + _sensitivity_cases(kinds)
     progress(f"Arduino adaptive PD: PWM voltage drive, {len(cases)} robots for {duration:g} s "
              f"at 100 Hz ({MC_SEEDS} noise seeds per controller and test)")
-    res = _simulate(cases, dt=DT, duration=duration, push_start=push_start, seed=3,
+    res = _simulate(cases, dt=DT, duration=duration, push_start=push_start,
                     substeps=SUBSTEPS)
     progress(f"Arduino adaptive PD: current-controlled drive, {len(current_cases)} robots")
     res_current = _simulate(current_cases, dt=DT, duration=duration, push_start=push_start,
-                            seed=3, substeps=SUBSTEPS, drive="current")
-    # the push Monte Carlo, for the controllers that balance on each hardware
-    standing: dict[str, list[str]] = {}
-    for hw, (drive, _) in HARDWARE.items():
-        r, cs = (res, cases) if drive == "voltage" else (res_current, current_cases)
-        counts = {k: sum(1 for i, c in enumerate(cs) if c.group == "table" and c.kind == k
-                         and c.extra["hw"] == hw and not _fell(r, i)) for k in kinds}
-        standing[hw] = [k for k in kinds
-                        if wilson_interval(counts[k], MC_SEEDS)[0] > 0.5]
-    push_runs = {}
-    for drive in ("voltage", "current"):
-        pc: list[_Case] = []
-        for hw in (h for h, (d, _) in HARDWARE.items() if d == drive):
-            pc += _table_cases(standing[hw], hw, test="push")[0]
-        progress(f"Arduino adaptive PD: pushes, {drive} drive, {len(pc)} robots")
-        push_runs[drive] = (_simulate(pc, dt=DT, duration=duration, push_start=push_start,
-                                      seed=4, substeps=SUBSTEPS, drive=drive), pc) if pc \
-            else (None, [])
-    progress("Arduino adaptive PD: the 200 Hz loop")
+                            substeps=SUBSTEPS, drive="current")
     fast_cases = []
     for kind in kinds:
         ctrl, info = controller_for(kind, model, FAST_DT)
-        fast_cases.append(_Case("fast", "200 Hz loop", kind, ctrl, info, model.params))
+        fast_cases += _mc("fast", "200 Hz loop (kd per loop)", kind, ctrl, info,
+                          model.params)
+    progress(f"Arduino adaptive PD: the 200 Hz loop, {len(fast_cases)} robots")
     fast = _simulate(fast_cases, dt=FAST_DT, duration=duration, push_start=push_start,
-                     seed=5, substeps=max(1, SUBSTEPS // 2))
+                     substeps=max(1, SUBSTEPS // 2))
 
     # The H-bridge's decay mode is not stated either: "coast" (sign-magnitude, fast decay)
     # barely brakes at small duties and makes the drive much more torque-like.
-    progress("Arduino adaptive PD: coast-decay drive")
     coast_cases = []
     for kind in kinds:
         for with_loop in (True, False):
             ctrl, info = controller_for(kind, model, DT, speed_loop=with_loop)
             label = "coast decay, speed loop" if with_loop else "coast decay, tilt loop only"
-            coast_cases.append(_Case("coast", label, kind, ctrl, info, model.params))
-    coast = _simulate(coast_cases, dt=DT, duration=duration, push_start=push_start, seed=7,
+            coast_cases += _mc("coast", label, kind, ctrl, info, model.params)
+    progress(f"Arduino adaptive PD: coast-decay drive, {len(coast_cases)} robots")
+    coast = _simulate(coast_cases, dt=DT, duration=duration, push_start=push_start,
                       substeps=SUBSTEPS, decay="coast")
 
     progress("Arduino adaptive PD: recording the sensors of a driving robot")
@@ -710,16 +775,17 @@ def compute(*, quick: bool = False,
     hardware_claims: dict[str, list[Claim]] = {}
     for hw, (drive, _) in HARDWARE.items():
         r, cs = (res, cases) if drive == "voltage" else (res_current, current_cases)
-        all_rows[hw] = _rows(r, cs, push_runs[drive], kinds, hw, designs[hw], labels,
-                             push_start)
+        all_rows[hw] = _rows(r, cs, kinds, hw, designs[hw], labels, push_start)
         hardware_claims[hw] = _table_claims(all_rows[hw], kinds)
     rows = all_rows[NOMINAL]
     data["table1"] = rows
+    data["push_sweep"] = {hw: {k: r["push_sweep"] for k, r in all_rows[hw].items()
+                               if r["balances"]} for hw in SWEEP_HARDWARE}
     claims += hardware_claims[NOMINAL]
     data["hardware"] = _hardware_summary(all_rows, hardware_claims, kinds)
 
     def series(r: Any, i: int) -> dict[str, list[float]]:
-        return {"t": r.t[::2].tolist(), "phi_deg": (r.states[i, ::2, _PHI] * DEG).tolist(),
+        return {"t": r.t[::2].tolist(), "phi_deg": (r.phi[i, ::2] * DEG).tolist(),
                 "status": r.status[i], "end_time": float(r.end_time[i])}
 
     data["table1_series"] = {kind: series(res, rows[kind]["series_index"]) for kind in kinds}
@@ -736,7 +802,7 @@ def compute(*, quick: bool = False,
     for c in (c for c in cases if c.group == "drive"):
         i = index[id(c)]
         last = int(res.end_index[i]) + 1
-        v_hat = res.estimates["v"][i, :last]
+        v_hat = res.v_hat[i, :last]
         v_ref = np.array([c.speed_ref(tt) for tt in t[:last]])
         limit = c.controller.speed_loop.error_limit
         gain = c.controller.speed_loop.kp
@@ -745,7 +811,7 @@ def compute(*, quick: bool = False,
                            TILT_LIMIT)
         after = t[:last] > DRIVE_START + 0.5 * (duration - DRIVE_START)
         ok = res.status[i] == "ok"
-        speed = float(np.mean(res.states[i, :last, _V][after])) if ok else None
+        speed = float(np.mean(res.v[i, :last][after])) if ok else None
         run = drive.setdefault(c.label, {
             "v_ref": c.extra["v_ref"], "error_limit": c.extra["limited"], "runs": 0,
             "upright": 0, "moved": 0, "max_tilt_reference_deg": 0.0, "max_tilt_deg": 0.0,
@@ -757,15 +823,15 @@ def compute(*, quick: bool = False,
         run["max_tilt_reference_deg"] = max(run["max_tilt_reference_deg"],
                                             float(np.max(np.abs(tilt_ref)) * DEG))
         run["max_tilt_deg"] = max(run["max_tilt_deg"],
-                                  float(np.max(np.abs(res.states[i, :last, _PHI])) * DEG))
+                                  float(np.max(np.abs(res.phi[i, :last])) * DEG))
         if speed is not None:
             run["speeds_reached_mps"].append(speed)
         if c.extra["mc"] == 0:
             run["status"] = res.status[i]
             run["end_time_s"] = float(res.end_time[i])
-            run["series"] = {"t": t[:last:2].tolist(), "v": res.states[i, :last:2, _V].tolist(),
+            run["series"] = {"t": t[:last:2].tolist(), "v": res.v[i, :last:2].tolist(),
                              "tilt_ref_deg": (tilt_ref[::2] * DEG).tolist(),
-                             "phi_deg": (res.states[i, :last:2, _PHI] * DEG).tolist()}
+                             "phi_deg": (res.phi[i, :last:2] * DEG).tolist()}
     for run in drive.values():
         sp = run.pop("speeds_reached_mps")
         run["speed_reached_mps"] = float(np.mean(sp)) if sp else None
@@ -774,16 +840,24 @@ def compute(*, quick: bool = False,
     claims += _drive_claims(drive)
 
     # ---------------------------------------------------------------- sensitivity
-    sens: dict[str, dict[str, Any]] = {"nominal": {k: rows[k]["balances"] for k in kinds}}
-    for c in (c for c in cases if c.group == "sensitivity"):
-        sens.setdefault(c.label, {})[c.kind] = not _fell(res, index[id(c)])
-    sens["200 Hz loop (kd per loop)"] = {c.kind: not _fell(fast, i)
-                                         for i, c in enumerate(fast_cases)}
-    for i, c in enumerate(coast_cases):
-        sens.setdefault(c.label, {})[c.kind] = not _fell(coast, i)
+    # each variant's balance test is a Monte Carlo of MC_SEEDS runs, decided as Table 1's
+    # balance column is (the 95 % interval of the rate against one half)
+    counts: dict[str, dict[str, list[int]]] = {
+        "nominal": {k: [rows[k]["balanced"], rows[k]["runs"]] for k in kinds}}
+    for r, group in ((res, [(i, c) for i, c in enumerate(cases) if c.group == "sensitivity"]),
+                     (fast, list(enumerate(fast_cases))), (coast, list(enumerate(coast_cases)))):
+        for i, c in group:
+            k_n = counts.setdefault(c.label, {}).setdefault(c.kind, [0, 0])
+            k_n[0] += not _fell(r, i)
+            k_n[1] += 1
+    sens = {label: {k: {"balanced": b, "runs": n, "outcome": _outcome(b, n)}
+                    for k, (b, n) in by.items()} for label, by in counts.items()}
     data["sensitivity_balances"] = sens
-    data["sensitivity_speed_gain"] = {
-        c.label: {c.kind: c.info["speed_gain"]} for c in cases if c.group == "sensitivity"}
+    speed_gains: dict[str, dict[str, float | None]] = {}
+    for c in cases:
+        if c.group == "sensitivity":
+            speed_gains.setdefault(c.label, {})[c.kind] = c.info["speed_gain"]
+    data["sensitivity_speed_gain"] = speed_gains
 
     notes = _notes(rows, sens, four, design, duration, push_start)
     summary = ("On the robot the paper describes (its 24 V motors on 12 V, every other value "
@@ -791,7 +865,8 @@ def compute(*, quick: bool = False,
                "tilt loop alone cannot balance it and Table 1 does not come true. Monte Carlo "
                f"runs ({MC_SEEDS} noise seeds per controller and test) on four hardware "
                "variants show what would make it come true.")
-    tables = [_hardware_table(data["hardware"], kinds, labels)]
+    tables = [_hardware_table(data["hardware"], kinds, labels),
+              _sensitivity_table(sens, kinds, labels)]
     return StudyOutcome(summary=summary, claims=claims, data=data, notes=notes,
                         findings=_findings(claims, data, kinds), tables=tables)
 
@@ -809,6 +884,7 @@ def _hardware_summary(all_rows: dict, hardware_claims: dict, kinds: Sequence[str
             "balanced": {k: [rows[k]["balanced"], rows[k]["runs"]] for k in kinds},
             "survived_push": {k: [rows[k]["survived_push"], rows[k]["push_runs"]]
                               for k in kinds},
+            "balances": {k: rows[k]["balances"] for k in kinds},
             "speed_gain": {k: rows[k]["speed_gain"] for k in kinds},
             "entries": len(table1),
             "as_published": sum(c.reproduced for c in table1),
@@ -829,7 +905,7 @@ def _hardware_table(hardware: dict, kinds: Sequence[str], labels: dict) -> dict[
     for hw, h in hardware.items():
         rows.append([hw] + [f"{h['balanced'][k][0]}/{h['balanced'][k][1]} balanced"
                             + (f", {h['survived_push'][k][0]}/{h['survived_push'][k][1]} "
-                               "survive the push" if h["survived_push"][k][1] else "")
+                               "survive the push" if h["balances"][k] else "")
                             for k in kinds]
                     + [f"{h['as_published']} of {h['entries']}"])
     return {"title": "Which hardware makes Table 1 come true (Monte Carlo)",
@@ -837,6 +913,18 @@ def _hardware_table(hardware: dict, kinds: Sequence[str], labels: dict) -> dict[
                        f"tilt; the push is {PUSH_REFERENCE} N s at the centre of mass. Counted "
                        "entries: the balance, overshoot and push columns where the paper gives "
                        "a value.", "columns": columns, "rows": rows}
+
+
+def _sensitivity_table(sens: dict, kinds: Sequence[str], labels: dict) -> dict[str, Any]:
+    words = {"balances": "balances", "falls": "falls", "sometimes": "sometimes"}
+    rows = [[name] + [f"{by[k]['balanced']}/{by[k]['runs']} ({words[by[k]['outcome']]})"
+                      for k in kinds] for name, by in sens.items()]
+    return {"title": "Does the balance column depend on what we assumed? (Monte Carlo)",
+            "caption": f"PWM voltage drive; one assumption changed per row, {MC_SEEDS} "
+                       "sensor-noise seeds per cell, runs from 3 deg that balance for the "
+                       "full run; 'balances' / 'falls' where the 95 % interval of the rate "
+                       "lies above / below one half, 'sometimes' where it straddles it.",
+            "columns": ["variant"] + [labels[k] for k in kinds], "rows": rows}
 
 
 def _findings(claims: list[Claim], data: dict, kinds: Sequence[str]) -> list[str]:
@@ -874,10 +962,12 @@ def _findings(claims: list[Claim], data: dict, kinds: Sequence[str]) -> list[str
         "Driving (Fig. 17): "
         + by["the speed loop drives the robot forward at the reference speed"].ours.replace(
             "moved ", "").replace("/", " of ")
-        + " runs stay up and reach half the reference speed; the error limit "
-        + ("protects" if by["the error limit protects the balance from a large speed "
-                            "error"].reproduced else "does not protect")
-        + " the balance.",
+        + " runs stay up and reach half the reference speed; "
+        + {"reproduced": "the error limit protects the balance.",
+           "not applicable": "it falls with and without the error limit (P, PWM voltage "
+                             "drive as assumed).",
+           }.get(by["the error limit protects the balance from a large speed error"].verdict,
+                 "the error limit does not protect the balance."),
     ]
     return out
 
@@ -913,7 +1003,8 @@ def _filter_claims(four: dict[float, dict], sweep: list[dict], status: str) -> l
                      reason=(f"RMS tilt error {', '.join(f'{a}: {rms[a]:.2f}' for a in four)} "
                              f"deg; best of the four a = {best}, best of 0.50-0.99 a = "
                              f"{sweep_best['a']:.2f} ({sweep_best['rms_error_deg']:.2f} deg); "
-                             f"criterion: within {COMPROMISE_RTOL:.0%} of the best of the four"),
+                             f"criterion: within {fmt(100 * COMPROMISE_RTOL, '%', sig=2)} of the "
+                             f"best of the four"),
                      source=src, section=SECTION_FILTER),
     ]
     if status != "ok":
@@ -993,12 +1084,13 @@ def _table_claims(rows: dict[str, dict], kinds: Sequence[str]) -> list[Claim]:
             name, resists, row["survived_push"], row["push_runs"], what="survived",
             source=SOURCE_TABLE, section=SECTION_TABLE,
             reason=(f"{PUSH_REFERENCE} N s ({PUSH_REFERENCE / PUSH_LENGTH:g} N for "
-                    f"{PUSH_LENGTH} s, forward, at the centre of mass)"
-                    + ("" if "smallest_toppling_impulse_Ns" not in row or not row.get(
-                        "survives_push_sweep") else
-                       "; smallest toppling impulse of one run per size: "
-                       + (f"{j:.1f} N s" if j is not None else
-                          f"> {max(PUSH_FORCES) * PUSH_LENGTH:.1f} N s")))))
+                    f"{PUSH_LENGTH} s, forward, at the centre of mass); a pushed run that "
+                    f"fell before the push counts as a fall (unpushed: balanced "
+                    f"{row['balanced']}/{row['runs']})"
+                    + ("" if not row["push_sweep"] else
+                       f"; smallest impulse that topples most of {MC_SEEDS} runs: "
+                       + (format_number(j, "N s") if j is not None else
+                          f"none up to {format_number(max(PUSH_FORCES) * PUSH_LENGTH)} N s")))))
     # the comparison the paper's PD row rests on: reducing kp lowers the push resistance
     for kind in ("PD_7_20", "PD_4_40"):
         name = f"{rows[kind]['label']} resists pushes less than P"
@@ -1037,7 +1129,9 @@ def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
     lo_free, hi_free = wilson_interval(up_free, n_free)
     worst_lim = max(r["max_tilt_deg"] for r in limited)
     worst_free = max(r["max_tilt_deg"] for r in free)
-    if up_lim == n_lim and up_free == n_free:
+    if up_lim == 0 and up_free == 0:
+        protects = None          # it falls either way: the limit's effect cannot be seen
+    elif up_lim == n_lim and up_free == n_free:
         protects = worst_lim < worst_free
     else:
         protects = lo_lim > hi_free
@@ -1047,9 +1141,13 @@ def _drive_claims(drive: dict[str, dict]) -> list[Claim]:
     return [
         compare_bool("the error limit protects the balance from a large speed error",
                      pub.DRIVING["error_limit_protects_balance"], protects,
-                     reason=f"upright with / without the limit: {up_lim}/{n_lim} / "
+                     reason=("the robot falls with and without the limit, so what the limit "
+                             "protects cannot be seen (driving itself fails: next claim); "
+                             if protects is None else "")
+                     + f"upright with / without the limit: {up_lim}/{n_lim} / "
                             f"{up_free}/{n_free} runs (95 % intervals "
-                            f"{lo_lim:.0%}-{hi_lim:.0%} / {lo_free:.0%}-{hi_free:.0%}); "
+                            f"{fmt(100 * lo_lim, '%', sig=2)}-{fmt(100 * hi_lim, '%', sig=2)} / "
+                            f"{fmt(100 * lo_free, '%', sig=2)}-{fmt(100 * hi_free, '%', sig=2)}); "
                             f"largest tilt {worst_lim:.1f} / {worst_free:.1f} deg",
                      source=src, section=SECTION_DRIVE),
         compare_rate("the speed loop drives the robot forward at the reference speed",
@@ -1084,7 +1182,11 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
     top = BATTERY / ke_wheel * p.wheel_radius
     per_speed = ke_wheel / p.wheel_radius            # V per m/s of back-EMF
     counts_per_speed = per_speed / (BATTERY / 255.0)
-    varying = [name for name, by in sens.items() if by != sens["nominal"]]
+    nominal = {k: v["outcome"] for k, v in sens["nominal"].items()}
+    varying = [f"{name} ({', '.join(f'{k} {v}' for k, v in changed.items())})"
+               for name, by in sens.items()
+               if (changed := {k: v["outcome"] for k, v in by.items()
+                               if v["outcome"] != nominal[k]})]
     return [
         "Robot: the arduino_pd preset. The paper gives only the motors (PITTMAN 24 V, 6118 rpm "
         "rated, 46:1), the batteries and the encoders; mass "
@@ -1130,9 +1232,12 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
         f"{OVERSHOOT_WINDOW:g} s after the first zero crossing, as % of the 3 deg, before the "
         f"push. Resists a push: survives {PUSH_REFERENCE} N s ({PUSH_REFERENCE / PUSH_LENGTH:g}"
         f" N for {PUSH_LENGTH} s, forward, at the centre of mass, at t = {push_start:g} s), "
-        f"from another {MC_SEEDS} runs; the smallest toppling impulse of 0.2-3 N s (one run "
-        "per impulse, indicative only) is in results.json. '-' entries of the paper (PI's "
-        "overshoot and push) are not claims.",
+        f"from another {MC_SEEDS} runs (a run that falls before the push counts as a fall). "
+        f"Toppling sweep: {MC_SEEDS} runs per impulse of 0.2-3 N s on the hardware as "
+        "assumed and on the current drive with the derivative on the measured rate; the "
+        "smallest toppling impulse is the smallest that topples most runs (the survival "
+        "rate's 95 % interval below one half). '-' entries of the paper (PI's overshoot and "
+        "push) are not claims.",
         "Hardware variants (results.json hardware), each with the same gains and the same "
         "Monte Carlo: the PWM voltage drive as assumed; the derivative taken on the measured "
         "tilt rate (the gyro through the filter, derivative='rate') instead of eq. 5's "
@@ -1160,9 +1265,10 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
         "brakes far less at small duties -- results.json sensitivity_balances has both the "
         "speed-loop and the tilt-loop-only controllers with it.",
         "Sensitivity of 'balances?' to the robot's assumed values, kd readings, a 200 Hz loop "
-        "and a coast-decay bridge (results.json sensitivity_balances; one run each, so "
-        "indicative, not verdicts): the outcome differs from the nominal Monte Carlo for "
-        + (", ".join(varying) if varying else "none of the variants") + ".",
+        f"and a coast-decay bridge (table above; results.json sensitivity_balances): {MC_SEEDS} "
+        "noise seeds per variant and controller, decided as the balance column is. The "
+        "outcome differs from the nominal one for "
+        + ("; ".join(varying) if varying else "none of the variants") + ".",
     ]
 
 
@@ -1195,7 +1301,9 @@ def _hardware_figure(path: Path, data: dict) -> None:
 def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
     """Figures: the hardware answer, Table 1 responses, filter estimates and metrics,
     pushes, driving."""
-    from twipkit.report.study_plots import bar_figure, panels_figure
+    import textwrap
+
+    from twipkit.report.study_plots import panels_figure
 
     data = outcome.data
     figures = []
@@ -1264,18 +1372,31 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
     figures.append(("filter_tradeoff.png",
                     "RMS error, its high-frequency part and the lag for a from 0.50 to 0.99, "
                     "with the paper's choice a = 0.80"))
-    bar_figure(folder / "table1_push.png",
-               title="Smallest toppling push (0.1 s at G), one run per impulse",
-               note="zero: it does not balance; missing: none of 0.2-3 N s toppled it",
-               categories=[rows[k]["label"] for k in kinds],
-               groups={"impulse": [(rows[k]["smallest_toppling_impulse_Ns"] or np.nan)
-                                   if rows[k]["balances"] else 0.0 for k in kinds]},
-               ylabel="impulse (N s)", annotate=True,
-               paper_hlines=[(PUSH_REFERENCE, f"{PUSH_REFERENCE} N s tested (ASSUMED)")])
+    sweep_panels = []
+    for hw, by_kind in data["push_sweep"].items():
+        lines = []
+        for k, sw in by_kind.items():
+            x = [float(j) for j in sw]
+            lines.append((x, [r["survived"] / r["runs"] for r in sw.values()],
+                          rows[k]["label"],
+                          {"marker": "o", "markersize": 3,
+                           "band": ([r["interval"][0] for r in sw.values()],
+                                    [r["interval"][1] for r in sw.values()])}))
+        sweep_panels.append({
+            "title": textwrap.fill(hw, 60), "ylabel": f"survived (of {MC_SEEDS} runs)",
+            "xlabel": f"push impulse (N s, {PUSH_LENGTH:g} s at the centre of mass)",
+            "ylim": (-0.03, 1.03), "hline": 0.5,
+            "vlines": [(PUSH_REFERENCE, f"{PUSH_REFERENCE:g} N s: the verdicts' push "
+                                        "(ASSUMED)")], "legend_loc": "lower left",
+            "lines": lines or [([0.0], [np.nan], "no controller balances")]})
+    panels_figure(folder / "table1_push.png",
+                  title="Which push topples it: survival rate per impulse, 95 % intervals "
+                        "shaded", panels=sweep_panels, columns=len(sweep_panels))
     figures.append(("table1_push.png",
-                    "Smallest forward push (of 0.2-3 N s) that topples each controller, one "
-                    "noise realisation per impulse (indicative; the verdicts use the Monte "
-                    "Carlo at the tested push)"))
+                    f"Share of {MC_SEEDS} noise seeds that survive a forward push of 0.2-3 N s, "
+                    "for the controllers that balance, on the hardware as assumed and on the "
+                    "current drive with the derivative on the measured rate; the shaded band "
+                    "is the 95 % Wilson interval"))
     runs = data["driving"]["runs"]
     panels_figure(folder / "driving.png",
                   title=f"Speed reference steps at {DRIVE_START:g} s, "

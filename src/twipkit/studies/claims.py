@@ -36,8 +36,8 @@ from typing import Any
 
 from twipkit.errors import ConfigError
 
-__all__ = ["DIFFERS", "MIN_SEEDS", "NOT_APPLICABLE", "NOT_REPRODUCED", "REPRODUCED",
-           "VERDICTS", "Claim", "compare_bool", "compare_number", "compare_rate",
+__all__ = ["DIFFERS", "MIN_SEEDS", "NEGLIGIBLE", "NOT_APPLICABLE", "NOT_REPRODUCED",
+           "REPRODUCED", "VERDICTS", "Claim", "compare_bool", "compare_number", "compare_rate",
            "format_difference", "format_number", "matrix_claim", "not_applicable", "tally",
            "tally_text", "wilson_interval"]
 
@@ -123,20 +123,41 @@ def _sig_digits(value: float) -> int:
     return max(1, len(digits))
 
 
-def format_number(value: Any, unit: str = "", *, sig: int = 3) -> str:
-    """A number as a reader wants it: ``sig`` significant figures, no ``-0``, scientific
-    notation outside 1e-3..1e5, the unit after a space; booleans as yes/no, None as an
-    em dash."""
+#: Below these magnitudes a value in that unit is negligible for a reader and prints as
+#: ``< 0.001 %``: an overshoot of 4e-6 % is "none", not a number to read.
+NEGLIGIBLE = {"%": 1e-3, "s": 1e-3, "ms": 1e-2, "deg": 1e-3, "deg/s": 1e-3, "cm": 1e-2,
+              "m/s": 1e-4, "rad/s": 1e-4}
+
+
+def format_number(value: Any, unit: str = "", *, sig: int = 3,
+                  floor: float | None = None) -> str:
+    """A number as a reader wants it -- the one number format of the reports.
+
+    ``sig`` significant figures, no ``-0``, scientific notation (``4.6e16``) outside
+    1e-3..1e5, the unit after a space; a magnitude below ``floor`` (default: the unit's
+    entry in :data:`NEGLIGIBLE`, none for other units) as ``< 0.001 %``; booleans as yes/no,
+    None as an em dash, infinities as the symbol.
+
+    Examples
+    --------
+    >>> format_number(13.928371486058882, "s"), format_number(4.01e-6, "%")
+    ('13.9 s', '< 0.001 %')
+    >>> format_number(-0.0), format_number(4.6e16, "N m"), format_number(2.5e-5)
+    ('0', '4.6e16 N m', '2.5e-5')
+    """
     if value is None:
         return "\u2014"
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         v = float(value)
+        limit = NEGLIGIBLE.get(unit) if floor is None else floor
         if not math.isfinite(v):
             text = "\u221e" if v > 0 else ("-\u221e" if v < 0 else "NaN")
         elif v == 0.0:
             text = "0"
+        elif limit is not None and abs(v) < limit:
+            text = (f"< {limit:g}" if v > 0 else f"> -{limit:g}")
         elif abs(v) >= 1e5 or abs(v) < 1e-3:
             mant, exp = f"{v:.{max(0, sig - 1)}e}".split("e")
             mant = mant.rstrip("0").rstrip(".") if "." in mant else mant
@@ -168,6 +189,8 @@ def format_difference(paper: float, ours: float, unit: str = "") -> str:
     rel = (ours - paper) / abs(paper)
     if abs(rel) < 10.0:
         pct = rel * 100.0
+        if abs(pct) < NEGLIGIBLE["%"]:
+            return format_number(abs(pct), "%")         # "< 0.001 %": a magnitude
         text = format_number(abs(pct), sig=2)
         return f"{'+' if pct >= 0 else '-'}{text} %"
     ratio = ours / paper

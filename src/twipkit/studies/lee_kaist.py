@@ -50,6 +50,7 @@ from twipkit.studies.claims import (
     compare_rate,
     matrix_claim,
 )
+from twipkit.studies.claims import format_number as fmt
 from twipkit.studies.published import lee_kaist as pub
 
 __all__ = ["CITATION", "TITLE", "compute", "implied_geometry", "loop_poles", "paper_sensors",
@@ -255,9 +256,11 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
     claims.append(matrix_claim(
         "the printed poles (eq. 9) are those of the printed gain (eq. 8) on the printed "
         "model", pole_entries, source=SOURCE_GAIN, section=section,
-        reason=(f"up to {own_err:.1%} apart (rounding explains {sensitivity:.2%}); LQR with "
+        reason=(f"up to {fmt(100 * own_err, '%', sig=2)} apart (rounding explains "
+                f"{fmt(100 * sensitivity, '%', sig=3)}); LQR with "
                 f"Q = diag(20, 5, 5, 1, 100, 0), R = I gives the printed poles to "
-                f"{star_err:.2%}: the gain printed is not the one whose poles are printed")))
+                f"{fmt(100 * star_err, '%', sig=3)}: the gain printed is not the one whose poles "
+                f"are printed")))
     claims.append(compare_bool(
         pub.CLAIMS["lqr_stable"][0], True, bool(ours.real.max() < 0),
         reason=f"printed K on printed (A, B), slowest pole {ours.real.max():.3f} rad/s; "
@@ -284,7 +287,7 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
         pub.K_ROW2_PHI_DOT, float(abs(K_star[0, _PD])), rel_tol=GAIN_RTOL,
         reason=(f"an LQR gives both rows the same entry; the printed rows' {k[_PD]:.4f} and "
                 f"{pub.K_ROW2_PHI_DOT:.4f} differ by "
-                f"{abs(pub.K_ROW2_PHI_DOT - k[_PD]) / k[_PD]:.1%}"),
+                f"{fmt(100 * (abs(pub.K_ROW2_PHI_DOT - k[_PD]) / k[_PD]), '%', sig=2)}"),
         source=SOURCE_GAIN,
         section="LQR weights behind the printed numbers (section 4, eq. 6-9)"))
     claims.append(matrix_claim(
@@ -295,9 +298,9 @@ def _gain_study() -> tuple[list[Claim], dict[str, Any]]:
     claims.append(compare_bool(
         "the printed gain is an LQR gain (eq. 6-7) for R = I and some diagonal Q", True,
         bool(gain_fit_error.max() <= GAIN_RTOL),
-        reason=(f"best diagonal Q = diag({', '.join(f'{q:.3g}' for q in q_gain)}) still "
-                f"misses entries by up to {gain_fit_error.max():.1%} (v: "
-                f"{gain_fit_error[_V]:.1%}); a non-diagonal Q was not searched"),
+        reason=(f"best diagonal Q = diag({', '.join(f'{fmt(q, sig=3)}' for q in q_gain)}) still "
+                f"misses entries by up to {fmt(100 * gain_fit_error.max(), '%', sig=2)} (v: "
+                f"{fmt(100 * gain_fit_error[_V], '%', sig=2)}); a non-diagonal Q was not searched"),
         source=SOURCE_GAIN,
         section="LQR weights behind the printed numbers (section 4, eq. 6-9)"))
 
@@ -719,8 +722,9 @@ def _mean(values: list[Any]) -> float | None:
     return float(np.mean(finite)) if len(finite) == len(values) and finite else None
 
 
-def _fmt(value: float | None, unit: str, digits: int = 2) -> str:
-    return "never" if value is None else f"{value:.{digits}f} {unit}"
+def _fmt(value: float | None, unit: str) -> str:
+    """The report's number format; "never" for a time that is not reached."""
+    return "never" if value is None else fmt(value, unit)
 
 
 def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[str, Any],
@@ -757,7 +761,7 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
                 f"settling {_fmt(_mean(s['settling_time_5_s']), 's')}")
     else:
         what = (f"falls at {min(s['end_time_s']):.2f} s, the gyro at its +/-80 deg/s limit "
-                f"{s['gyro_saturated_fraction']:.0%} of the time")
+                f"{fmt(100 * s['gyro_saturated_fraction'], '%', sig=2)} of the time")
     claims.append(compare_rate(
         pub.CLAIMS["balancing"][0] + f" ({PHI0 / DEG:g} deg), with its sensors", True,
         balanced_runs(s), len(s["status"]), what="balanced",
@@ -791,10 +795,11 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
         claims.append(_with_reason(verdict, pub.CLAIMS["rectilinear"][1], section,
             reason=(f"falls at {min(entry['end_time_s']):.2f} s"
                     if any(st != "ok" for st in entry["status"]) else
-                    f"v error rms {entry['tail_rate_error_rms']:.3f} m/s over the last 2 s; "
-                    f"rise {_fmt(_mean(entry['rise_time_s']), 's')}, overshoot "
-                    f"{np.mean(entry['overshoot_percent']):.0f} %, position lag "
-                    f"{entry['final_position_lag_m'] * 100:.1f} cm") + step_text.get(label, "")))
+                    f"v error rms {fmt(entry['tail_rate_error_rms'], 'm/s', sig=2)} over the "
+                    f"last 2 s; rise {_fmt(_mean(entry['rise_time_s']), 's')}, overshoot "
+                    f"{fmt(np.mean(entry['overshoot_percent']), '%', sig=2)}, position lag "
+                    f"{fmt(entry['final_position_lag_m'] * 100, 'cm', sig=2)}")
+            + step_text.get(label, "")))
     ri = rect["ideal"]
     delay = _mean(ri["delay_to_half_s"])
     claims.append(compare_bool(
@@ -814,10 +819,10 @@ def _experiment_claims(bal: dict[str, Any], sweeps: dict[str, Any], rect: dict[s
                                 len(entry["status"]), what="spun in place")
                    if label != "ideal sensing" else compare_bool(name, True, spins(entry)))
         claims.append(_with_reason(verdict, pub.CLAIMS["spinning"][1], section,
-            reason=(f"yaw-rate error rms {entry['tail_rate_error_rms']:.3f} rad/s over the last "
-                    f"2 s, rise {_fmt(_mean(entry['rise_time_s']), 's')}, world drift "
-                    f"{entry['world_drift_max_m'] * 100:.1f} cm; the linear model has no "
-                    "yaw-tilt coupling")))
+            reason=(f"yaw-rate error rms {fmt(entry['tail_rate_error_rms'], 'rad/s', sig=2)} "
+                    f"over the last 2 s, rise {_fmt(_mean(entry['rise_time_s']), 's')}, world "
+                    f"drift {fmt(entry['world_drift_max_m'] * 100, 'cm', sig=2)}; the linear "
+                    "model has no yaw-tilt coupling")))
     return claims
 
 

@@ -37,6 +37,7 @@ from twipkit.studies.claims import (
     format_number,
     matrix_claim,
 )
+from twipkit.studies.claims import format_number as fmt
 from twipkit.studies.published import muhammad2013 as pub
 
 TITLE = "Multiple operating points model-based control (Muhammad et al. 2013)"
@@ -102,7 +103,7 @@ def _model_claims(model: Any) -> tuple[list[Claim], list[dict[str, Any]]]:
             c = compare_number(f"models {pair[0]}/{pair[1]} {name} per wheel", value, mine,
                                rel_tol=MODEL_RTOL, source=SOURCE_MODELS, section=section)
             (misprinted if misprint and name != "B(psi')" else b_entries).append(c)
-    tol = f"tolerance {MODEL_RTOL:.0e} relative (the paper prints 4-5 digits)"
+    tol = f"tolerance {fmt(MODEL_RTOL)} relative (the paper prints 4-5 digits)"
     claims = [
         matrix_claim("A_i of the 13 printed sector models (4 entries each)", a_entries,
                      source=SOURCE_MODELS, section=section, reason=tol),
@@ -151,7 +152,7 @@ def _gain_claims(model: Any) -> tuple[list[Claim], dict[str, Any]]:
                     n_copied.append(c)
                 else:
                     n_ok.append(c)
-    tol = f"tolerance {GAIN_RTOL:.0e} relative"
+    tol = f"tolerance {fmt(GAIN_RTOL)} relative"
     claims = [
         matrix_claim("K_i of the 12 models not touched by the B misprint (6 entries each)",
                      k_ok, source=SOURCE_GAINS, section=section, reason=tol),
@@ -359,7 +360,6 @@ def compute(*, quick: bool = False,
 
 def _findings(claims: list[Claim], track: dict, doubled: dict, push: dict) -> list[str]:
     """The four findings that matter, in words, from the computed claims and runs."""
-    from twipkit.studies.claims import format_number as fmt
 
     by = {c.claim: c for c in claims}
     matrices = [c for c in claims if c.entries]

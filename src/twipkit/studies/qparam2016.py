@@ -52,6 +52,7 @@ from twipkit.studies.claims import (
     matrix_claim,
     with_verdict,
 )
+from twipkit.studies.claims import format_number as fmt
 from twipkit.studies.published import qparam2016 as pub
 
 TITLE = "Q-parameterisation control of a TWIP, against LQR (2016)"
@@ -314,7 +315,7 @@ def _comparison_rows(qp: dict[str, Any], lq: dict[str, Any], *, label: str, sect
                     fell(qp, test) if a is None else "LQR fell")
                 continue
             row(f"Q-param rejects the {what} better: {nice}", True, a[key] < b[key],
-                f"Q-param {a[key]:.3g} vs LQR {b[key]:.3g} {unit}")
+                f"Q-param {fmt(a[key], sig=3)} vs LQR {fmt(b[key], sig=3)} {unit}")
     a, b = qp["reference"], lq["reference"]
     if a is None or b is None:
         row("Q-param responds faster: position step settling (2 %)", True, None,
@@ -337,10 +338,11 @@ def _comparison_rows(qp: dict[str, Any], lq: dict[str, Any], *, label: str, sect
             fell(qp, "impulse") if a is None else "LQR fell")
     else:
         row("LQR's tilt response is smoother (impulse): total variation", True,
-            b["tv_phi"] < a["tv_phi"], f"LQR {b['tv_phi']:.3g} vs Q-param {a['tv_phi']:.3g} rad")
+            b["tv_phi"] < a["tv_phi"], f"LQR {fmt(b['tv_phi'], sig=3)} vs Q-param "
+                                       f"{fmt(a['tv_phi'], sig=3)} rad")
         row("LQR's tilt response is smoother (impulse): peak tilt rate", True,
             b["peak_phi_dot"] < a["peak_phi_dot"],
-            f"LQR {b['peak_phi_dot']:.3g} vs Q-param {a['peak_phi_dot']:.3g} rad/s")
+            f"LQR {fmt(b['peak_phi_dot'], sig=3)} vs Q-param {fmt(a['peak_phi_dot'], sig=3)} rad/s")
     ua, ub = qp["peak_u"]["reference"], lq["peak_u"]["reference"]
     spike = None
     if qp["reference"] is not None:
@@ -350,7 +352,8 @@ def _comparison_rows(qp: dict[str, Any], lq: dict[str, Any], *, label: str, sect
     else:
         spike = ua > spike_factor * ub
     row("Q-param shows an initial control spike on the position step", True, spike,
-        f"peak command Q-param {ua:.3g} vs LQR {ub:.3g} N m (spike: > {spike_factor:g} x "
+        f"peak command Q-param {fmt(ua, sig=3)} vs LQR {fmt(ub, sig=3)} N m (spike: > "
+        f"{spike_factor:g} x "
         f"LQR's peak and x its own later peak, within 50 ms)")
     return claims
 
@@ -439,8 +442,8 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
         bool(math.isclose(abs(k_inf_paper), pub.Q, rel_tol=0.01)),
         source=SOURCE_DESIGN, section=section,
         reason=f"K(inf) = (Y - Q Nt)^-1 (X + Q Dt) at s = inf = Q for a strictly proper plant; "
-               f"the printed K(inf) = {k_inf_paper:.4g} vs Q = {pub.Q:.4g} (ours: "
-               f"K(inf) = {k_inf_ours:.4g} = Q)"))
+               f"the printed K(inf) = {fmt(k_inf_paper, sig=4)} vs Q = {fmt(pub.Q, sig=4)} (ours: "
+               f"K(inf) = {fmt(k_inf_ours, sig=4)} = Q)"))
     coeffs = {"num": num.tolist(), "den": den.tolist(), "Q_exact": q_exact}
     for k, (paper, mine) in enumerate(zip(pub.K_NUM, num)):
         dependent.append(compare_number(
@@ -533,7 +536,8 @@ def compute(*, quick: bool = False,
     every = 10
     claims: list[Claim] = []
     data: dict[str, Any] = {"robot": ROBOT, "step_force_N": force,
-                            "assumptions": {"step": f"{STEP_FRACTION:.0%} of the pendulum's "
+                            "assumptions": {"step": f"{fmt(100 * STEP_FRACTION, '%')} of the "
+                                                    f"pendulum's "
                                             f"weight at its centre of mass, from {STEP_START} s",
                                             "impulse_Ns": IMPULSE, "impulse_start_s":
                                             IMPULSE_START, "reference_linear_m": REF_LINEAR,
@@ -584,8 +588,9 @@ def compute(*, quick: bool = False,
         "the designed controller stabilises the TWIP (nonlinear robot)",
         pub.CLAIMS["stabilises"], survives, source=SOURCE_SIM, section=section_nl,
         reason="; ".join(f"{k}: {s} at {t:.3f} s" for k, (s, t) in fell_paper.items())
-        + f"; the linear loop demands {demanded['impulse']:.2g} (impulse), "
-          f"{demanded['step']:.2g} (step), {demanded['reference']:.2g} (1 m reference) N m"))
+        + f"; the linear loop demands {fmt(demanded['impulse'], sig=2)} (impulse), "
+          f"{fmt(demanded['step'], sig=2)} (step), {fmt(demanded['reference'], sig=2)} (1 m "
+          f"reference) N m"))
     data["nonlinear_paper"] = {"outcome": {k: {"status": s, "end_time": t}
                                            for k, (s, t) in fell_paper.items()},
                                "torque_demanded_linear_Nm": demanded}
@@ -623,10 +628,11 @@ def compute(*, quick: bool = False,
         "optimised Q(s) keeps the position-step command within the effort limit", True,
         nl_m["qparam_optimised"]["peak_u"]["reference"] <= TORQUE_LIMIT,
         source="the Q-parameterisation paper (2016), section 6 (future work)", section=section_o,
-        reason=f"peak {nl_m['qparam_optimised']['peak_u']['reference']:.3g} N m for the "
-               f"{REF_NONLINEAR} m step (limit {TORQUE_LIMIT:g} N m); h21 peak {o.h21_peak:.4g} "
-               f"vs {o.h21_nominal:.4g} N m/m for Q = 0; scalar Q: "
-               f"{nl_m['qparam']['peak_u']['reference']:.3g} N m"))
+        reason=f"peak {fmt(nl_m['qparam_optimised']['peak_u']['reference'], sig=3)} N m for the "
+               f"{REF_NONLINEAR} m step (limit {TORQUE_LIMIT:g} N m); h21 peak "
+               f"{fmt(o.h21_peak, sig=4)} "
+               f"vs {fmt(o.h21_nominal, sig=4)} N m/m for Q = 0; scalar Q: "
+               f"{fmt(nl_m['qparam']['peak_u']['reference'], sig=3)} N m"))
     # sensitivity of the verdicts to the LQR weights
     sens: dict[str, dict[str, Any]] = {}
     for rho in rhos:
@@ -768,9 +774,12 @@ def _notes(data: dict[str, Any], force: float, quick: bool) -> list[str]:
         "Q ~ 1e16 loop stays computable; the discrete 1 kHz realisation of the same design "
         "cannot even be evaluated in double precision (Y - Q Nt cancels 16 digits).",
         "Why the paper's numbers are what they are: Q = Y(0)/Nt(0) scales as 1/b (b, the "
-        f"torque-to-acceleration gain: doubling b takes our Q from {qs['Q_paper_poles']:.3g} "
-        f"to {qs['Q_input_gain_doubled']:.3g}) and steeply with the pole speed (all poles x0.5: "
-        f"{qs['Q_poles_x0.5']:.3g}; x0.25: {qs['Q_poles_x0.25']:.3g}). The paper's printed "
+        f"torque-to-acceleration gain: doubling b takes our Q from "
+        f"{fmt(qs['Q_paper_poles'], sig=3)} "
+        f"to {fmt(qs['Q_input_gain_doubled'], sig=3)}) and steeply with the pole speed (all "
+        f"poles x0.5: "
+        f"{fmt(qs['Q_poles_x0.5'], sig=3)}; x0.25: {fmt(qs['Q_poles_x0.25'], sig=3)}). The "
+        f"paper's printed "
         "A0 = A - B F1 and F1 give its b = (0.0815, 0.2456), 26 times smaller than ours in v, "
         "so for the same poles its Q should exceed ours, not be 1e6 times smaller. Its printed "
         "K(s) has the structure ours has (s^4 + 4320 s^3 + ... + 0, coefficients 1e16-1e19) "
@@ -789,7 +798,8 @@ def _notes(data: dict[str, Any], force: float, quick: bool) -> list[str]:
         f"Realisable design: the Q-parameterisation paper's procedure with {REAL_SETTLING:g} s "
         "settling (zeta 0.6, "
         "poles -2 +/- 2.67j, -12, -20), observer poles -30, -40, -50, -60, x and phi measured, "
-        f"scalar Q = Y(1)/Nt(1) = {data['nonlinear']['scalar_q']:.4g} N m/m, discrete at 1 kHz "
+        f"scalar Q = Y(1)/Nt(1) = {fmt(data['nonlinear']['scalar_q'], sig=4)} N m/m, discrete at "
+        f"1 kHz "
         "on the ZOH plant; run on the nonlinear robot with ideal sensing and unlimited torque "
         "(as the paper). Optimised Q(s): first order, pole -20 rad/s, numerator minimising the "
         f"ISE of x after a unit pendulum impulse subject to |h21| <= {H21_LIMIT:g} N m/m "
