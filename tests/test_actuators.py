@@ -152,12 +152,11 @@ def test_coast_decay_brakes_less_at_part_duty(motor_robot):
         PWMMotorDriver(nominal_voltage=12.0, decay="regen")
 
 
-def test_coast_decay_runs_on_the_plain_path(motor_robot):
+def test_coast_decay_runs_compiled(motor_robot):
     from twipkit.control.factory import build_controller
-    from twipkit.sim.compiled import why_not
+    from twipkit.sim.engine.codes import why_not
 
     ctrl = build_controller(motor_robot, {"kind": "pid", "gains": "P", "battery_voltage": 12.0},
                             0.01)
-    reason = why_not(motor_robot, ctrl, actuator=PWMMotorDriver(nominal_voltage=12.0,
-                                                                 decay="coast"))
-    assert reason is not None and "coast" in reason
+    assert why_not(motor_robot, ctrl, actuator=PWMMotorDriver(nominal_voltage=12.0,
+                                                              decay="coast")) is None

@@ -135,9 +135,10 @@ def test_matrix_compiled_laws_match_the_numpy_loop(model, controller, estimator,
     assert_agree(*runs, what)
 
 
+@pytest.mark.parametrize("decay", ["brake", "coast"])
 @pytest.mark.parametrize("gains", ["P", "PD_7_20", "PID", "adaptive_tuned"])
 @pytest.mark.parametrize("estimator", ["ideal", "complementary"])
-def test_matrix_pwm_driver_on_a_motor_robot(arduino, gains, estimator):
+def test_matrix_pwm_driver_on_a_motor_robot(arduino, gains, estimator, decay):
     dt = 0.01
     runs = []
     for backend in ("auto", "python"):
@@ -147,13 +148,38 @@ def test_matrix_pwm_driver_on_a_motor_robot(arduino, gains, estimator):
             est = build_estimator(arduino, ESTIMATORS[estimator], dt,
                                   tuple(k for s in sensors for k in s.keys))
         act = PWMMotorDriver(nominal_voltage=7.4, battery_voltage=7.0,
-                             internal_resistance=0.3, pwm_bits=8, deadzone=0.2)
+                             internal_resistance=0.3, pwm_bits=8, deadzone=0.2, decay=decay)
         ctrl = build_controller(arduino, {"kind": "pid", "gains": gains,
                                           "battery_voltage": 7.4}, dt)
         runs.append(simulate(arduino, ctrl, duration=0.3, x0=[0, 0, 0, 0, 0.05, 0],
                              actuator=act, sensors=sensors, estimator=est,
                              backend=backend))
-    assert_agree(*runs, f"pid {gains} x {estimator} x pwm")
+    assert_agree(*runs, f"pid {gains} x {estimator} x pwm {decay}")
+
+
+@pytest.mark.parametrize("indexing", ["paper", "immediate"])
+@pytest.mark.parametrize("anti_windup", ["conditional", "none"])
+def test_pid_anti_windup_options_compile(model, anti_windup, indexing):
+    """The balance and speed PIDs with and without conditional integration, both
+    indexings, driven into saturation by a speed request: compiled = numpy loop, and the
+    option changes the run (so the kernel does not ignore it)."""
+    from twipkit.control import pid
+
+    dt = 0.005
+
+    def ctrl(aw):
+        return pid.PIDBalanceController(
+            dt=dt, balance=pid.PIDGains(kp=60.0, ki=40.0, kd=6.0),
+            units=pid.ControllerUnits.si(output_limit=2.0),
+            speed_loop=pid.SpeedLoop(kp=0.2, ki=0.5, error_limit=1.0, tilt_limit=0.03),
+            derivative="rate", indexing=indexing, anti_windup=aw)
+
+    runs = [simulate(model, ctrl(anti_windup), duration=0.4, x0=[0, 0, 0, 0, 0.1, 0],
+                     reference=[0, 1.0, 0, 0, 0, 0], backend=b) for b in ("auto", "python")]
+    assert_agree(*runs, f"pid anti_windup {anti_windup} {indexing}")
+    other = simulate(model, ctrl("none" if anti_windup == "conditional" else "conditional"),
+                     duration=0.4, x0=[0, 0, 0, 0, 0.1, 0], reference=[0, 1.0, 0, 0, 0, 0])
+    assert np.max(np.abs(other.commands - runs[0].commands)) > 1e-6
 
 
 @pytest.mark.parametrize("rate_hz", [None, 100.0])
@@ -325,3 +351,93 @@ def test_due_law_oracle():
         if now:
             taken.append(k)
     assert taken == [0, 10, 20, 30]
+
+
+# ------------------------------------------------------------------ the law-code table
+def _fields(cls):
+    """A law class's options: its constructor's parameters (a dataclass: its fields)."""
+    import inspect
+
+    if dataclasses.is_dataclass(cls):
+        return {f.name for f in dataclasses.fields(cls) if f.init}
+    sig = inspect.signature(cls.__init__)
+    return {name for name, p in sig.parameters.items() if name != "self"}
+
+
+def test_every_law_option_is_mapped_into_the_kernel_or_declared_inert():
+    """Every parameter of every law class (and of the option types they take: gains,
+    loops, designs) is either mapped into the kernel's arrays or listed, with its reason,
+    as not affecting the tick law; a new option fails here until the engine runs it."""
+    from twipkit.sim.engine.codes import LAWS
+
+    for law in LAWS:
+        cls = law.resolve()
+        fields = _fields(cls)
+        declared = set(law.mapped) | set(law.inert)
+        assert fields - declared == set(), (law.cls, "not mapped nor inert",
+                                            sorted(fields - declared))
+        assert declared - fields == set(), (law.cls, "declared but not a parameter",
+                                            sorted(declared - fields))
+
+
+def test_every_law_class_is_in_the_table():
+    """Every concrete controller, estimator, sensor and actuator class twipkit defines is
+    in the law-code table (so why_not accepts it) or is a base class."""
+    import importlib
+    import inspect
+
+    from twipkit.control.base import Controller
+    from twipkit.estimation.base import Estimator
+    from twipkit.sim.actuators import Actuator
+    from twipkit.sim.engine.codes import LAWS
+    from twipkit.sim.sensors import Sensor
+
+    known = {law.resolve() for law in LAWS}
+    bases = {Controller, Estimator, Sensor}
+    for module in ("twipkit.control.state_feedback", "twipkit.control.scheduled",
+                   "twipkit.control.pid", "twipkit.control.youla", "twipkit.control.playback",
+                   "twipkit.estimation.complementary", "twipkit.estimation.kalman",
+                   "twipkit.estimation.direct", "twipkit.sim.sensors",
+                   "twipkit.sim.actuators"):
+        for _, cls in inspect.getmembers(importlib.import_module(module), inspect.isclass):
+            if cls.__module__ != module or cls in bases:
+                continue
+            if issubclass(cls, (Controller, Estimator, Sensor, Actuator)):
+                # TiltOdometryEstimator is the shared base of the tilt-filter estimators
+                assert cls in known, f"{module}.{cls.__name__} is not in the law table"
+
+
+def test_fast_sensor_readout_latest_and_mean_oracle(model):
+    """A 1 kHz gyro and encoders under a 200 Hz tick, open loop (the readings do not act
+    on the plant): the oracle is the same run at a 1 kHz tick with the same 1 ms
+    substeps, whose readings are every sample. ``latest`` reads the sample at the tick;
+    ``mean`` the mean of the five samples in (t_{k-1}, t_k] (the first tick: the sample
+    at 0)."""
+    rng = np.random.default_rng(3)
+    table = np.repeat(rng.uniform(-0.5, 0.5, size=(1, 12, 2)), 5, axis=1)
+
+    def run(dt, readout, table):
+        sensors = [Gyro(rate_hz=1000.0, bandwidth_hz=100.0, readout=readout),
+                   WheelEncoders(rate_hz=1000.0, counts_per_rev=4096, readout=readout)]
+        return simulate(model, CommandPlayback(table, dt=dt), duration=0.05,
+                        x0=[0, 0, 0, 0, 0.02, 0], sensors=sensors,
+                        substeps=round(dt / 1e-3))
+
+    fine = run(0.001, "latest", table)
+    coarse = table[:, ::5]
+    latest, mean = run(0.005, "latest", coarse), run(0.005, "mean", coarse)
+    assert latest.kernel == mean.kernel == "compiled"
+    # the same RK4 substeps under the same held commands: the states agree to rounding
+    # (t = k dt is computed from different dt, so a substep time may differ by an ulp;
+    # nothing else does); 1e-13 on states of size 0.1 leaves that rounding room
+    np.testing.assert_allclose(latest.states[0], fine.states[0, ::5], atol=1e-13)
+    for key in ("gyro_pitch", "gyro_yaw", "wheel_left", "wheel_right"):
+        samples = fine.measurements[key][0]
+        np.testing.assert_allclose(latest.measurements[key][0], samples[::5], atol=1e-12,
+                                   err_msg=key)
+        want = [samples[0]] + [samples[5 * k - 4:5 * k + 1].mean() for k in
+                               range(1, len(latest.t))]
+        np.testing.assert_allclose(mean.measurements[key][0], want, atol=1e-12,
+                                   err_msg=key)
+    assert np.max(np.abs(mean.measurements["gyro_pitch"] -
+                         latest.measurements["gyro_pitch"])) > 1e-4

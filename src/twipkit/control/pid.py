@@ -527,6 +527,9 @@ class PIDBalanceController(Controller):
         ``"rate"``: the error rate ``phi_dot_ref - phi_dot`` from the observation (a gyro).
     indexing : {"paper", "immediate"}
         See :class:`DiscretePID` (applies to the balance and speed PIDs).
+    anti_windup : {"conditional", "none"}
+        See :class:`DiscretePID` (applies to the balance and speed PIDs); default
+        ``"conditional"``.
 
     Notes
     -----
@@ -541,7 +544,8 @@ class PIDBalanceController(Controller):
     def __init__(self, *, dt: float, balance: PIDGains | TwoLevelSchedule,
                  units: ControllerUnits, speed_loop: SpeedLoop | None = None,
                  yaw_loop: YawLoop | None = None, derivative: DerivativeSource = "difference",
-                 indexing: Indexing = "paper") -> None:
+                 indexing: Indexing = "paper", anti_windup: AntiWindup = "conditional"
+                 ) -> None:
         super().__init__(dt=dt)
         if not isinstance(balance, (PIDGains, TwoLevelSchedule)):
             raise ConfigError("balance must be PIDGains or a TwoLevelSchedule; got "
@@ -560,15 +564,17 @@ class PIDBalanceController(Controller):
         self.yaw_loop = yaw_loop
         self.derivative = _choice(derivative, ("difference", "rate"), "derivative")
         self.indexing = _choice(indexing, ("paper", "immediate"), "indexing")
+        self.anti_windup = _choice(anti_windup, ("conditional", "none"), "anti_windup")
         default = balance.near if isinstance(balance, TwoLevelSchedule) else balance
         self._balance_pid = DiscretePID(gains=default, dt=self.dt,
-                                        output_limit=units.output_limit, indexing=indexing)
+                                        output_limit=units.output_limit, indexing=indexing,
+                                        anti_windup=anti_windup)
         self._switch = TwoLevelSwitch(balance) if isinstance(balance, TwoLevelSchedule) else None
         self._speed_pid = None
         if speed_loop is not None:
             self._speed_pid = DiscretePID(gains=PIDGains(kp=speed_loop.kp, ki=speed_loop.ki),
                                           dt=self.dt, output_limit=speed_loop.tilt_limit,
-                                          indexing=indexing)
+                                          indexing=indexing, anti_windup=anti_windup)
         self.reset(1)
 
     def reset(self, batch: int = 1) -> None:
@@ -632,6 +638,7 @@ class PIDBalanceController(Controller):
             "yaw_loop": None if self.yaw_loop is None else self.yaw_loop.to_dict(),
             "derivative": self.derivative,
             "indexing": self.indexing,
+            "anti_windup": self.anti_windup,
         })
         return out
 

@@ -15,7 +15,11 @@ Each module defines, for the inputs of its kind (wheel torques in N m, or motor 
     (psi, phi, v, psi_dot, phi_dot), then 3x2 with respect to the inputs, then 3x3 with respect
     to the disturbances, row-major: 30 values, exact (``M^-1 (dF/dz - dM/dz u')``).
 ``mass_matrix(phi, *p)``, ``energy(X, psi, phi, v, psi_dot, phi_dot, *p)``,
-``motor_current(v, psi_dot, phi_dot, u_l, u_r, *p)``
+``motor_current(v, psi_dot, phi_dot, u_l, u_r, *p)``,
+``wheel_torque(v, psi_dot, phi_dot, u_l, u_r, *p)`` (the motor law: N_g K_t i, or the torques)
+``torque_constants(*p)``, ``wheel_torque_at(v, psi_dot, phi_dot, u_l, u_r, C, b, i, w)``
+    The motor law split as the accelerations below are (constants hoisted, read from a
+    block array): what a compiled loop calls.
 ``sector(phi, v, psi_dot, phi_dot, *p)`` / ``sector_at_zero(v, psi_dot, phi_dot, *p)``
     Muhammad et al. (2013)'s multiple-operating-point (sector) model, see :func:`sector_columns`.
 
@@ -104,7 +108,8 @@ def _variant(model: symbolic.SymbolicModel, kind: str):
                model.inputs[1]: p["N_g"] * p["K_t"] * i_r}
         current = (i_l, i_r)
     F = model.forcing.xreplace(tau)
-    return F, (u_l, u_r), current, (psi, phi, v, w, pd)
+    torque = (tau[model.inputs[0]], tau[model.inputs[1]])
+    return F, (u_l, u_r), current, torque, (psi, phi, v, w, pd)
 
 
 def sector_columns(model: symbolic.SymbolicModel, F: sm.Matrix, z: tuple, inputs: tuple,
@@ -271,12 +276,38 @@ def _emit_split(tag: str, acc: list[sm.Expr], z: tuple, inputs: tuple, dist: tup
     return "\n".join(lines) + "\n\n\n" + step + "\n\n" + at
 
 
+def _emit_torque_split(torque: tuple, params: tuple) -> str:
+    """``torque_constants(*p)`` and ``wheel_torque_at(v, psi_dot, phi_dot, u_l, u_r, C, b,
+    i, w)``: the motor law with its parameter-only subexpressions hoisted (module
+    docstring)."""
+    reduced, defs = _hoist(list(torque), set(params))
+    used = set().union(*(e.free_symbols for e in reduced))
+    direct = [s for s in params if s in used]
+    hoisted = [k for k, _ in defs if k in used]
+    names = [str(s) for s in (*direct, *hoisted)]
+    printer = _Printer()
+    lines = [f"TORQUE_CONSTANTS = {tuple(names)!r}", "", "",
+             f"def torque_constants({', '.join(str(s) for s in params)}):",
+             '    """Per-robot constants of wheel_torque_at (TORQUE_CONSTANTS order)."""']
+    lines += [f"    {k} = {printer.doprint(ex)}" for k, ex in defs if k in used]
+    lines.append("    return (" + "".join(f"{n}, " for n in names) + ")")
+    at = _emit("wheel_torque_at", ["v", "psi_dot", "phi_dot", "u_l", "u_r", "C", "b", "i",
+                                   "w"], reduced,
+               "wheel_torque with constant j read from C[b, i + j*w] (TORQUE_CONSTANTS "
+               "order): robots laid out in blocks.")
+    at_lines = at.split("\n")
+    unpack = [f"    {n} = C[b, i{'' if j == 0 else ' + w' if j == 1 else f' + {j}*w'}]"
+              for j, n in enumerate(names)]
+    at = "\n".join([*at_lines[:2], *unpack, *at_lines[2:]])
+    return "\n".join(lines) + "\n\n\n" + at
+
+
 def generate(kind: str, model: symbolic.SymbolicModel | None = None) -> str:
     """Source text of the generated module for ``kind`` ('torque' or 'voltage')."""
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}; got {kind!r}")
     model = model or symbolic.derive()
-    F, inputs, current, z = _variant(model, kind)
+    F, inputs, current, torque, z = _variant(model, kind)
     phi = z[1]
     M = model.mass_matrix
     f_b, f_l, f_r = model.disturbances
@@ -321,12 +352,17 @@ def generate(kind: str, model: symbolic.SymbolicModel | None = None) -> str:
         _emit("motor_current", ["v", "psi_dot", "phi_dot", "u_l", "u_r", *pnames],
               [c.xreplace({}) for c in current],
               "Armature currents (left, right), A; zero for torque inputs."),
+        _emit("wheel_torque", ["v", "psi_dot", "phi_dot", "u_l", "u_r", *pnames],
+              list(torque),
+              "Motor torques on the wheels (left, right), N m: the inputs themselves for "
+              "torque inputs, N_g K_t i for motor voltages (the motor law)."),
         _emit("sector", ["phi", *op_args, *pnames],
               [*list(sec), *bsec],
               "Sector model (Muhammad et al. 2013), phi != 0: forcing 3x6, then inputs 3x2."),
         _emit("sector_at_zero", ["phi", *op_args, *pnames],
               [*list(sec0), *[b.subs(phi, 0) for b in bsec]],
               "Sector model (Muhammad et al. 2013) at phi = 0 (phi: a dummy argument of value 0)."),
+        _emit_torque_split(torque, model.params),
         _emit_split("sloped", list(acc), z, inputs, (f_b, f_l, f_r), model.params, False),
         _emit_split("level", list(acc), z, inputs, (f_b, f_l, f_r), model.params, True),
     ]

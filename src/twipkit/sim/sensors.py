@@ -10,9 +10,20 @@ keys of docs/internal-contracts.md ("Measurements"), each an array of shape (N,)
     WheelEncoders   wheel_left, wheel_right   rad     quantised angle relative to the body
 
 A sensor samples at the first controller tick at or after each of its due times (so a 100 Hz
-sensor under a 1 kHz controller is read every 10th tick, its value held in between); a rate
-above the controller's is rejected because nothing in between ticks could read it. ``rate_hz
-= None`` samples at every tick.
+sensor under a 1 kHz controller is read every 10th tick, its value held in between). ``rate_hz
+= None`` samples at every tick. A sensor faster than the controller (a 1 kHz IMU under a 200 Hz
+loop) samples at the RK4 substep boundaries between ticks (the first at or after each due
+time; the compiled engine, :mod:`twipkit.sim.engine.laws`), and its ``readout`` says what the
+controller's tick gets:
+
+* ``"latest"`` (default; decimation): the latest sample, the one at the tick itself when one
+  is due then;
+* ``"mean"`` (averaging, as a firmware that accumulates samples in an interrupt does): the
+  mean of the samples taken since the previous tick, the one at this tick included, i.e.
+  over ``(t_{k-1}, t_k]`` (the first tick: the sample at ``t = 0``).
+
+The readout does not change what is sampled, nor the random stream; for a sensor no faster
+than the controller it makes no difference (one sample per tick at most).
 
 Noise
 -----
@@ -77,7 +88,7 @@ from twipkit.model.plant import Plant
 from twipkit.names import STATE_INDEX
 from twipkit.validation import check_number
 
-__all__ = ["ROBOT_BLOCK", "ROBOT_BUFFER_VALUES", "Accelerometer", "Gyro", "Sensor",
+__all__ = ["READOUTS", "ROBOT_BLOCK", "ROBOT_BUFFER_VALUES", "Accelerometer", "Gyro", "Sensor",
            "SensorSuite", "TiltSensor", "WheelEncoders", "geometry_from_params",
            "sensor_point_acceleration", "white_noise_std"]
 
@@ -88,6 +99,9 @@ RobotSeed = int | np.random.SeedSequence
 SeedsLike = SeedLike | Sequence[RobotSeed]
 Level = float | Sequence[float] | np.ndarray
 """A noise setting: one number for the batch or one per robot."""
+
+READOUTS = ("latest", "mean")
+"""What a sensor faster than the controller gives at a tick (module docstring)."""
 
 ROBOT_BLOCK = 1024
 """Standard normals pre-drawn per robot and per-robot stream refill (module docstring)."""
@@ -366,9 +380,14 @@ class Sensor:
     keys: tuple[str, ...] = ()
     needs_derivative: bool = False
 
-    def __init__(self, *, rate_hz: float | None, seed: SeedsLike | None = None) -> None:
+    def __init__(self, *, rate_hz: float | None, seed: SeedsLike | None = None,
+                 readout: str = "latest") -> None:
         self.rate_hz = None if rate_hz is None else check_number(rate_hz, f"{self.name} rate_hz",
                                                             positive=True)
+        if readout not in READOUTS:
+            raise ConfigError(f"{self.name} readout must be one of {list(READOUTS)}; got "
+                              f"{readout!r}")
+        self.readout = readout
         self.seed = None if seed is None else _seed(seed, self.name)
         self.rng: np.random.Generator | None = None
         self._robot_normals: _RobotNormals | None = None
@@ -462,7 +481,10 @@ class Sensor:
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
-        return {"name": self.name, "rate_hz": self.rate_hz}
+        out: dict[str, Any] = {"name": self.name, "rate_hz": self.rate_hz}
+        if self.readout != "latest":
+            out["readout"] = self.readout
+        return out
 
 
 def _jsonable(value: float | np.ndarray | None) -> float | list[float] | None:
@@ -494,6 +516,9 @@ class Accelerometer(Sensor):
     seed : int, SeedSequence, Generator or sequence of int / SeedSequence, optional
         Random stream of the noise for the batch, or one per robot (module docstring);
         required when there is noise.
+    readout : {"latest", "mean"}
+        Faster than the controller: the latest sample, or the mean of those since the last
+        tick (module docstring).
     """
 
     name = "accelerometer"
@@ -503,8 +528,8 @@ class Accelerometer(Sensor):
     def __init__(self, *, rate_hz: float | None, mount_height: float,
                  noise_std: Level | None = None, noise_density: Level | None = None,
                  bias: float | Sequence[float] = 0.0, range: float | None = None,
-                 seed: SeedsLike | None = None) -> None:
-        super().__init__(rate_hz=rate_hz, seed=seed)
+                 seed: SeedsLike | None = None, readout: str = "latest") -> None:
+        super().__init__(rate_hz=rate_hz, seed=seed, readout=readout)
         self.mount_height = check_number(mount_height, "accelerometer mount_height (m)",
                                     non_negative=True)
         white_noise_std(noise_std=noise_std, noise_density=noise_density, rate_hz=1.0,
@@ -574,6 +599,9 @@ class Gyro(Sensor):
     ----------
     rate_hz : float or None
         Sample rate, Hz (None: every controller tick).
+    readout : {"latest", "mean"}
+        Faster than the controller: the latest sample, or the mean of those since the last
+        tick (module docstring).
     noise_std, noise_density : float or sequence of float, optional
         White noise: rad/s per sample, or rad/s/sqrt(Hz); one value, or one per robot.
     bias : float or (float, float)
@@ -600,8 +628,8 @@ class Gyro(Sensor):
                  noise_density: Level | None = None, bias: float | Sequence[float] = 0.0,
                  bias_random_walk: float = 0.0, range: float | None = None,
                  bandwidth_hz: float | None = None, resolution: Level = 0.0,
-                 seed: SeedsLike | None = None) -> None:
-        super().__init__(rate_hz=rate_hz, seed=seed)
+                 seed: SeedsLike | None = None, readout: str = "latest") -> None:
+        super().__init__(rate_hz=rate_hz, seed=seed, readout=readout)
         white_noise_std(noise_std=noise_std, noise_density=noise_density, rate_hz=1.0,
                         what="gyro")
         self.noise_std_setting = _level(noise_std, "gyro noise_std")
@@ -673,6 +701,9 @@ class TiltSensor(Sensor):
     ----------
     rate_hz : float or None
         Sample rate, Hz (None: every controller tick).
+    readout : {"latest", "mean"}
+        Faster than the controller: the latest sample, or the mean of those since the last
+        tick (module docstring).
     resolution : float or sequence of float
         RMS resolution noise, rad (Lee, Kim and Kwak (KAIST): 0.05 deg); one value, or one per
         robot.
@@ -690,8 +721,8 @@ class TiltSensor(Sensor):
 
     def __init__(self, *, rate_hz: float | None, resolution: Level,
                  bandwidth_hz: float | None = None, range: float | None = None,
-                 seed: SeedsLike | None = None) -> None:
-        super().__init__(rate_hz=rate_hz, seed=seed)
+                 seed: SeedsLike | None = None, readout: str = "latest") -> None:
+        super().__init__(rate_hz=rate_hz, seed=seed, readout=readout)
         self.resolution = _level(resolution, "tilt resolution (rad rms)")
         self.bandwidth_hz = None if bandwidth_hz is None else check_number(
             bandwidth_hz, "tilt bandwidth_hz (Hz)", positive=True)
@@ -745,6 +776,9 @@ class WheelEncoders(Sensor):
     ----------
     rate_hz : float or None
         Sample rate, Hz (None: every controller tick).
+    readout : {"latest", "mean"}
+        Faster than the controller: the latest sample, or the mean of those since the last
+        tick (module docstring).
     counts_per_rev : int
         Counts per wheel revolution, after any quadrature decoding and gearing (the Arduino
         adaptive-PD paper: 1024).
@@ -756,8 +790,9 @@ class WheelEncoders(Sensor):
     keys = ("wheel_left", "wheel_right")
 
     def __init__(self, *, rate_hz: float | None, counts_per_rev: int,
-                 wheel_radius: float | None = None, half_track: float | None = None) -> None:
-        super().__init__(rate_hz=rate_hz, seed=None)
+                 wheel_radius: float | None = None, half_track: float | None = None,
+                 readout: str = "latest") -> None:
+        super().__init__(rate_hz=rate_hz, seed=None, readout=readout)
         if isinstance(counts_per_rev, bool) or not isinstance(counts_per_rev,
                                                               (int, np.integer)) \
                 or counts_per_rev < 1:

@@ -246,6 +246,14 @@ def motor_current(v, psi_dot, phi_dot, u_l, u_r, g, m_B, d, I_p, I_y, I_r, m_W, 
     )
 
 
+def wheel_torque(v, psi_dot, phi_dot, u_l, u_r, g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
+    """Motor torques on the wheels (left, right), N m: the inputs themselves for torque inputs, N_g K_t i for motor voltages (the motor law)."""
+    return (
+        u_l,
+        u_r,
+    )
+
+
 def sector(phi, v_i, psi_dot_i, phi_dot_i, g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
     """Sector model (Muhammad et al. 2013), phi != 0: forcing 3x6, then inputs 3x2."""
     t0 = R**(-2.0)
@@ -322,6 +330,22 @@ def sector_at_zero(phi, v_i, psi_dot_i, phi_dot_i, g, m_B, d, I_p, I_y, I_r, m_W
         t7,
         -1,
         -1,
+    )
+
+
+TORQUE_CONSTANTS = ()
+
+
+def torque_constants(g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
+    """Per-robot constants of wheel_torque_at (TORQUE_CONSTANTS order)."""
+    return ()
+
+
+def wheel_torque_at(v, psi_dot, phi_dot, u_l, u_r, C, b, i, w):
+    """wheel_torque with constant j read from C[b, i + j*w] (TORQUE_CONSTANTS order): robots laid out in blocks."""
+    return (
+        u_l,
+        u_r,
     )
 
 

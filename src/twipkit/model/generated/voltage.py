@@ -269,6 +269,18 @@ def motor_current(v, psi_dot, phi_dot, u_l, u_r, g, m_B, d, I_p, I_y, I_r, m_W, 
     )
 
 
+def wheel_torque(v, psi_dot, phi_dot, u_l, u_r, g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
+    """Motor torques on the wheels (left, right), N m: the inputs themselves for torque inputs, N_g K_t i for motor voltages (the motor law)."""
+    t0 = 1.0/R
+    t1 = L*psi_dot
+    t2 = K_e*N_g
+    t3 = K_t*N_g/R_a
+    return (
+        t3*(t2*(phi_dot - t0*(-t1 + v)) + u_l),
+        t3*(t2*(phi_dot - t0*(t1 + v)) + u_r),
+    )
+
+
 def sector(phi, v_i, psi_dot_i, phi_dot_i, g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
     """Sector model (Muhammad et al. 2013), phi != 0: forcing 3x6, then inputs 3x2."""
     t0 = K_t/R_a
@@ -353,6 +365,30 @@ def sector_at_zero(phi, v_i, psi_dot_i, phi_dot_i, g, m_B, d, I_p, I_y, I_r, m_W
         t10,
         t11,
         t11,
+    )
+
+
+TORQUE_CONSTANTS = ('L', 'k0', 'k1', 'k2')
+
+
+def torque_constants(g, m_B, d, I_p, I_y, I_r, m_W, R, L, J_s, J_d, N_g, J_r, K_t, K_e, R_a, c_bw, c_wg, alpha):
+    """Per-robot constants of wheel_torque_at (TORQUE_CONSTANTS order)."""
+    k0 = 1.0/R
+    k1 = -K_e*N_g
+    k2 = K_t*N_g/R_a
+    return (L, k0, k1, k2, )
+
+
+def wheel_torque_at(v, psi_dot, phi_dot, u_l, u_r, C, b, i, w):
+    """wheel_torque with constant j read from C[b, i + j*w] (TORQUE_CONSTANTS order): robots laid out in blocks."""
+    L = C[b, i]
+    k0 = C[b, i + w]
+    k1 = C[b, i + 2*w]
+    k2 = C[b, i + 3*w]
+    t0 = L*psi_dot
+    return (
+        k2*(-k1*(k0*(t0 - v) + phi_dot) + u_l),
+        k2*(k1*(k0*(t0 + v) - phi_dot) + u_r),
     )
 
 

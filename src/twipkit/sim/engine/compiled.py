@@ -23,8 +23,9 @@ stages with the generated accelerations inlined (``accelerations_sloped_at``:
 parameter-only subexpressions hoisted into per-robot constants, one row each), a polynomial
 sin/cos (:func:`_sincos`, no libm call) and the fall / divergence checks as masks.
 ``prange`` spreads blocks over the cores; a single block runs without a thread launch.
-Motor-voltage robots run through the torque model (``tau = N_g K_t (u - K_e N_g w_rel) /
-R_a`` in the kernel); the sloped form at slope 0 is the level-ground model.
+Motor-voltage robots run through the torque model, their wheel torques from the generated
+motor law (``wheel_torque_at`` of :mod:`twipkit.model.generated.voltage`); the sloped form at
+slope 0 is the level-ground model.
 
 Numerics: ``fastmath={"nsz", "arcp", "contract", "afn"}``: fused multiply-adds and
 reciprocal division change the rounding (results differ from the numpy loop at the 1e-14
@@ -68,6 +69,8 @@ _STATUS = L.STATUS
 _BI, _BD, _BPREV, _BPRIMED, _BSAT, _SI, _SD, _SPREV, _SPRIMED, _SSAT, _FAR, _COUNT, _TILT = \
     range(13)
 _N_PID_STATE = 13
+_N_PID_INTS = 7     # ci: speed loop, yaw loop, switching, switch on the reference, rate
+#                     derivative, immediate indexing, conditional anti-windup
 
 
 class RampReference:
@@ -104,44 +107,24 @@ class RampReference:
 
 # --------------------------------------------------------------------------- eligibility
 def _controller_code(controller: Any) -> tuple[int | None, str]:
-    from twipkit.control.pid import PIDBalanceController
-    from twipkit.control.scheduled import ScheduledController
-    from twipkit.control.state_feedback import StateFeedbackController
+    from twipkit.sim.engine.codes import controller_code
 
-    for cls, code in ((StateFeedbackController, _SF), (ScheduledController, None),
-                      (PIDBalanceController, _PID)):
-        if isinstance(controller, cls):
-            kind = type(controller)
-            if kind.step is not cls.step or kind.reset is not cls.reset:
-                return None, f"{kind.__name__} overrides step/reset"
-            if code is None:
-                code = _SCHED_LINEAR if controller.interpolation == "linear" else \
-                    _SCHED_NEAREST
-            if code == _PID and controller._balance_pid.anti_windup != "conditional":
-                return None, "PID anti_windup other than 'conditional'"
-            return code, ""
-    return None, f"controller {type(controller).__name__} is not compiled"
+    return controller_code(controller)
 
 
 def _actuator_code(actuator: Any) -> tuple[int | None, str]:
-    from twipkit.sim.actuators import Actuator, IdealActuator, PWMMotorDriver, TorqueActuator
+    from twipkit.sim.engine.codes import actuator_code
 
-    if actuator is None:
-        return _IDEAL, ""
-    if type(actuator) is PWMMotorDriver and getattr(actuator, "decay", "brake") != "brake":
-        return None, f"PWM decay {actuator.decay!r} is not compiled"
-    for cls, code in ((PWMMotorDriver, _PWM), (TorqueActuator, _TORQUE),
-                      (IdealActuator, _IDEAL)):
-        if type(actuator) is cls:
-            return code, ""
-    if type(actuator) is Actuator:
-        return _IDEAL, ""
-    return None, f"actuator {type(actuator).__name__} is not compiled"
+    return actuator_code(actuator)
 
 
 def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any = None,
             estimator: Any = None) -> str | None:
     """Why the block kernel's entry point cannot take a configuration; None when it can.
+
+    The compiled engine runs every configuration :func:`twipkit.sim.engine.codes.why_not`
+    accepts; this says whether the SIMD block kernel's entry may (ideal sensing on the
+    nonlinear plant), :func:`_block_reason` then whether it does.
 
     Parameters
     ----------
@@ -154,23 +137,23 @@ def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any =
         A short reason (``"sensors or an estimator are fitted"``, ...).
     """
     from twipkit.model.dynamics import TwipModel
+    from twipkit.sim.engine.codes import why_not as engine_why_not
 
+    reason = engine_why_not(model, controller, actuator=actuator, sensors=sensors,
+                            estimator=estimator)
+    if reason is not None:
+        return reason
     if not isinstance(model, TwipModel):
         return f"plant {type(model).__name__} is not a nonlinear TwipModel"
     if sensors is not None or estimator is not None:
         return "sensors or an estimator are fitted"
-    code, reason = _controller_code(controller)
-    if code is None:
-        return reason
-    code, reason = _actuator_code(actuator)
-    if code is None:
-        return reason
     return None
 
 
 # --------------------------------------------------------------------------- the laws
 
 _current_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.motor_current)
+_RA = 15    # the armature resistance's place in a parameter row (PARAM_NAMES)
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
 def _rhs(CC: np.ndarray, ic: int, y: np.ndarray, ul: float, ur: float, fb: float,
@@ -195,8 +178,10 @@ def _clip(x: float, lo: float, hi: float) -> float:
 @njit(cache=True, fastmath=_FASTMATH)
 def _pid_step(st: np.ndarray, base: int, e: float, use_rate: bool, rate: float,
               kp: float, ki: float, kd: float, dt: float, limit: float,
-              immediate: bool) -> float:
-    """DiscretePID.step for one robot; state columns st[base:base+5]."""
+              immediate: bool, conditional: bool) -> float:
+    """One discrete PID tick (the Arduino adaptive-PD paper, eq. 3-6, with the output
+    limit and, if ``conditional``, conditional integration: :class:`DiscretePID`'s
+    docstring) for one robot; state columns st[base:base+5]."""
     integral0 = st[base]
     previous = st[base + 2] if st[base + 3] != 0.0 else e
     newest = (e - previous) / dt
@@ -209,9 +194,9 @@ def _pid_step(st: np.ndarray, base: int, e: float, use_rate: bool, rate: float,
     u_unsat = kp * e + ki * integral + kd * derivative
     candidate = integral0 + dt * e
     saturated = abs(u_unsat) > limit
-    if saturated and ki * e * u_unsat > 0.0:
+    if conditional and saturated and ki * e * u_unsat > 0.0:
         candidate = integral0
-    if immediate:
+    if conditional and immediate:
         u_unsat = kp * e + ki * candidate + kd * derivative
     st[base] = candidate
     st[base + 1] = newest
@@ -309,11 +294,12 @@ def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
     ykp, ykd = cf[15], cf[16]
     has_speed, has_yaw, switching = ci[0] != 0, ci[1] != 0, ci[2] != 0
     sig_ref, use_rate, immediate = ci[3] != 0, ci[4] != 0, ci[5] != 0
+    conditional = ci[6] != 0
     phi_r = r[4]
     if has_speed:
         err = _clip(r[1] - x[1], -s_err_lim, s_err_lim)
         phi_r = phi_r + _pid_step(st, _SI, err, False, 0.0, skp, ski, 0.0, dt,
-                                  s_tilt_lim, immediate)
+                                  s_tilt_lim, immediate, conditional)
     st[_TILT] = phi_r
     error = (phi_r - x[4]) * apr
     rate = (r[5] - x[5]) * apr if use_rate else 0.0
@@ -328,7 +314,8 @@ def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
         st[_FAR] = 1.0 if far else 0.0
         if far:
             kp, ki, kd = fkp, fki, fkd
-    u_b = _pid_step(st, _BI, error, use_rate, rate, kp, ki, kd, dt, out_lim, immediate)
+    u_b = _pid_step(st, _BI, error, use_rate, rate, kp, ki, kd, dt, out_lim, immediate,
+                    conditional)
     drive = -u_b
     u_yaw = 0.0
     if has_yaw:
@@ -354,20 +341,48 @@ def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
                 u[c] = target + (tau - target) * t_over_h * one_minus
                 ast[c] = target + (tau - target) * decay
     else:
-        v_batt, r_int, dead = af[0], af[1], af[2]
+        # the PWM driver (twipkit.sim.actuators.PWMMotorDriver's docstring has the laws)
+        v_batt, r_int, dead, coast = af[0], af[1], af[2], af[5] != 0.0
+        emf_l = emf_r = 0.0
+        ra = p[_RA]
+        if coast:
+            # back-EMF of each motor: motor_current(x, u = 0) = -e / R_a (generated)
+            i0l, i0r = _current_voltage(y[1], y[3], y[5], 0.0, 0.0, p[0], p[1], p[2], p[3],
+                                        p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11],
+                                        p[12], p[13], p[14], p[15], p[16], p[17], p[18])
+            emf_l, emf_r = -ra * i0l, -ra * i0r
         if r_int > 0.0 and voltage:
-            cl, cr = _current_voltage(y[1], y[3], y[5], ast[0], ast[1], p[0], p[1],
-                                      p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
-                                      p[10], p[11], p[12], p[13], p[14], p[15], p[16],
-                                      p[17], p[18])
+            if coast:   # the supply only sees the on-time current
+                cl = (_sign(req_duty[0]) * ast[2] - emf_l) / ra
+                cr = (_sign(req_duty[1]) * ast[2] - emf_r) / ra
+            else:
+                cl, cr = _current_voltage(y[1], y[3], y[5], ast[0], ast[1], p[0], p[1],
+                                          p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
+                                          p[10], p[11], p[12], p[13], p[14], p[15], p[16],
+                                          p[17], p[18])
             i_batt = req_duty[0] * cl + req_duty[1] * cr
             ast[2] = max(v_batt - r_int * i_batt, 0.0)
+        supply = ast[2]
         for c in range(2):
-            a = req_duty[c] * ast[2]
-            if dead > 0.0 and abs(a) < dead:
-                a = 0.0
+            duty = req_duty[c]
+            if dead > 0.0 and abs(duty * supply) < dead:
+                duty = 0.0
+            if coast:
+                emf = emf_l if c == 0 else emf_r
+                i_on = (_sign(duty) * supply - emf) / ra
+                # off-time: no current, unless the back-EMF exceeds the supply and drives
+                # current through the freewheel diodes back into the battery
+                i_off = _sign(emf) * max(abs(emf) - supply, 0.0) / ra
+                a = emf + ra * (abs(duty) * i_on + (1.0 - abs(duty)) * i_off)
+            else:
+                a = duty * supply
             ast[c] = a
             u[c] = a
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _sign(x: float) -> float:
+    """numpy.sign for a float: -1, 0 or 1."""
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 @njit(inline="always")
 def _record_slot(k: int, every: int, n_ticks: int, n_slots: int) -> int:
@@ -408,11 +423,14 @@ _RUREQ = 11         # 2 rows: the controller's request at this tick
 _RUCMD = 13         # 2 rows: what the actuator applies (the request, torque-limited)
 _RRA = 15           # 6 rows: reference start (or constant)
 _RRB = 21           # 6 rows: reference rate
-_RV = 27            # 4 rows: N_g K_t / R_a, K_e N_g, L, 1/R (voltage -> torque; 1, 0 for torque)
-_RC = 31            # the generated constants (CONSTANTS_LEVEL / CONSTANTS_SLOPED order)
+_RV = 27            # the motor law's constants (generated TORQUE_CONSTANTS of the voltage
+#                     model; zeros for a torque-input robot)
+_RVOLT = _RV + len(_voltage_gen.TORQUE_CONSTANTS)   # 1.0: motor voltages in, 0.0: torques
+_RC = _RVOLT + 1    # the generated constants (CONSTANTS_SLOPED order)
 
 _inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
 _acc_sloped = _inline(_torque_gen.accelerations_sloped_at)
+_motor_torque = _inline(_voltage_gen.wheel_torque_at)     # the motor law (generated)
 
 @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
 def _sincos(x: float) -> tuple[float, float]:
@@ -454,13 +472,12 @@ def _f_lane(S: np.ndarray, b: int, lane: int, W: int, v: float, psi: float, w: f
     (rows _RV, _RC); the scalar kernel calls it with W = 1 on one robot's row."""
     s_phi, c_phi = _sincos(phi)
     s_psi, c_psi = _sincos(psi)
-    # motor voltages -> wheel torques (torque inputs: 1 * (u - 0 * rel) = u exactly)
-    kv = S[b, _RV * W + lane]
-    ke = S[b, (_RV + 1) * W + lane]
-    half = S[b, (_RV + 2) * W + lane]
-    inv_r = S[b, (_RV + 3) * W + lane]
-    tl = kv * (ul - ke * ((v - half * w) * inv_r - pd))
-    tr = kv * (ur - ke * ((v + half * w) * inv_r - pd))
+    # motor voltages -> wheel torques by the generated motor law; torque inputs as given
+    # (a select, no branch: the lanes stay vectorised)
+    ml, mr = _motor_torque(v, w, pd, ul, ur, S, b, _RV * W + lane, W)
+    volt = S[b, _RVOLT * W + lane] != 0.0
+    tl = ml if volt else ul
+    tr = mr if volt else ur
     a0, a1, a2 = _acc_sloped(s_psi, c_psi, s_phi, c_phi, v, w, pd, tl, tr, fb, fl, fr, S,
                              b, _RC * W + lane, W)
     return a0, a1, a2, v * c_psi, v * s_psi
@@ -627,7 +644,7 @@ def _controller_arrays(code: int, controller: Any) -> dict[str, Any]:
         "Ks": np.zeros((1, 2, 6)), "Ns": np.zeros((1, 2, 6)), "prem": np.zeros((1, 2)),
         "grid_phi": np.zeros(1), "grid_rate": np.zeros(1),
         "grid_index": np.zeros((1, 1), dtype=np.int64), "cf": np.zeros(17),
-        "ci": np.zeros(6, dtype=np.int64), "n_state": 0}
+        "ci": np.zeros(_N_PID_INTS, dtype=np.int64), "n_state": 0}
     if code == _SF:
         d = controller.design
         out.update(K=np.ascontiguousarray(d.K, dtype=float),
@@ -677,13 +694,14 @@ def _pid_config(ctrl: Any) -> tuple[np.ndarray, np.ndarray]:
         0.0 if yl is None else yl.kp, 0.0 if yl is None else yl.kd], dtype=float)
     ci = np.array([sl is not None, yl is not None, isinstance(bal, TwoLevelSchedule),
                    isinstance(bal, TwoLevelSchedule) and bal.signal == "reference",
-                   ctrl.derivative == "rate", ctrl.indexing == "immediate"], dtype=np.int64)
+                   ctrl.derivative == "rate", ctrl.indexing == "immediate",
+                   ctrl.anti_windup == "conditional"], dtype=np.int64)
     return cf, ci
 
 
 def _actuator_arrays(code: int, act: Any, h: float, batch: int) -> tuple[np.ndarray,
                                                                         np.ndarray]:
-    af = np.zeros(5)
+    af = np.zeros(6)
     ast = np.zeros((batch, 3))
     if code == _TORQUE:
         af[0] = math.inf if act.torque_limit is None else act.torque_limit
@@ -696,6 +714,7 @@ def _actuator_arrays(code: int, act: Any, h: float, batch: int) -> tuple[np.ndar
         af[0], af[1], af[2] = act.battery_voltage, act.internal_resistance, act.deadzone
         af[3] = act.nominal_voltage
         af[4] = 0.0 if act.levels is None else float(act.levels)
+        af[5] = 1.0 if act.decay == "coast" else 0.0
         ast[:, 2] = act.battery_voltage
     return af, ast
 
@@ -720,20 +739,16 @@ def _block_reason(code: int, carr: dict[str, Any], act_code: int, act: Any, dela
 
 
 def _plant_constants(model: Any, P: np.ndarray) -> np.ndarray:
-    """Per-robot plant constants (rows of P), shape (len(P), _RC + n): the voltage-to-torque
-    factors at _RV .. _RV+3 and the generated CONSTANTS_SLOPED at _RC (the block layout with
-    one lane; accelerations_sloped at slope 0 is the level-ground model)."""
-    pp = dict(zip(("g", "m_B", "d", "I_p", "I_y", "I_r", "m_W", "R", "L", "J_s", "J_d", "N_g",
-                   "J_r", "K_t", "K_e", "R_a", "c_bw", "c_wg", "alpha"), P.T))
+    """Per-robot plant constants (rows of P), shape (len(P), _RC + n): the generated motor
+    law's TORQUE_CONSTANTS at _RV (motor-voltage robots), the voltage flag at _RVOLT and the
+    generated CONSTANTS_SLOPED at _RC (the block layout with one lane;
+    accelerations_sloped at slope 0 is the level-ground model)."""
     consts = _torque_gen.constants_sloped(*P.T)
     out = np.zeros((P.shape[0], _RC + len(consts)))
-    if model.input_unit == "V":   # the voltage model's torque N_g K_t (u - K_e N_g w_rel) / R_a
-        out[:, _RV] = pp["N_g"] * pp["K_t"] / pp["R_a"]
-        out[:, _RV + 1] = pp["K_e"] * pp["N_g"]
-    else:
-        out[:, _RV] = 1.0
-    out[:, _RV + 2] = pp["L"]
-    out[:, _RV + 3] = 1.0 / pp["R"]
+    if model.input_unit == "V":
+        for j, c in enumerate(_voltage_gen.torque_constants(*P.T)):
+            out[:, _RV + j] = c
+        out[:, _RVOLT] = 1.0
     for j, c in enumerate(consts):
         out[:, _RC + j] = c
     return out

@@ -67,7 +67,9 @@ def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.nda
           zc: np.ndarray) -> None:
     """Sample the sensors due at ``t`` (only the fast ones at a substep boundary) into the
     held readings ``rd``; ``zc`` counts each sensor's samples in this chunk (its normals
-    are ``z[ZO[s] + zc[s] * Z_SLOTS[s] ...]``)."""
+    are ``z[ZO[s] + zc[s] * Z_SLOTS[s] ...]``). A fast sensor whose readout is the mean
+    adds its sample to the sums in ``ss`` instead (:func:`readout_mean` turns them into
+    the tick's reading)."""
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
         if c[L.SC_PRESENT] == 0.0 or (fast_only and c[L.SC_FAST] == 0.0):
@@ -75,24 +77,46 @@ def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.nda
         now, ss[L.SS_NEXT_DUE + s] = laws.due(t, ss[L.SS_NEXT_DUE + s], c[L.SC_PERIOD])
         if not now:
             continue
+        b = 0.0
         if s == L.S_ACC:
             zb = ZO[s] + zc[s] * 2
-            f, u = laws.accelerometer(y, xdot, c, sr[L.SR_G], sr[L.SR_ALPHA],
+            a, b = laws.accelerometer(y, xdot, c, sr[L.SR_G], sr[L.SR_ALPHA],
                                       sr[L.SR_ACC_STD], z[zb], z[zb + 1])
-            rd[L.M_ACCEL_FORWARD] = f
-            rd[L.M_ACCEL_UP] = u
         elif s == L.S_GYRO:
-            p, w = laws.gyro(t, y, c, ss, sr[L.SR_GYRO_STD], z, ZO[s] + zc[s] * 4)
-            rd[L.M_GYRO_PITCH] = p
-            rd[L.M_GYRO_YAW] = w
+            a, b = laws.gyro(t, y, c, ss, sr[L.SR_GYRO_STD], z, ZO[s] + zc[s] * 4)
         elif s == L.S_TILT:
-            rd[L.M_TILT] = laws.tilt_sensor(t, y, c, ss, sr[L.SR_ALPHA], sr[L.SR_TILT_STD],
-                                            z[ZO[s] + zc[s]])
+            a = laws.tilt_sensor(t, y, c, ss, sr[L.SR_ALPHA], sr[L.SR_TILT_STD],
+                                 z[ZO[s] + zc[s]])
         else:
-            left, right = laws.encoders(y, c[L.ENC_Q], sr[L.SR_ENC_R], sr[L.SR_ENC_L])
-            rd[L.M_WHEEL_LEFT] = left
-            rd[L.M_WHEEL_RIGHT] = right
+            a, b = laws.encoders(y, c[L.ENC_Q], sr[L.SR_ENC_R], sr[L.SR_ENC_L])
+        m0 = L.SENSOR_FIRST_KEY[s]
+        two = L.SENSOR_N_KEYS[s] == 2
+        if c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0:
+            ss[L.SS_SUM + m0] += a
+            if two:
+                ss[L.SS_SUM + m0 + 1] += b
+            ss[L.SS_COUNT + s] += 1.0
+        else:
+            rd[m0] = a
+            if two:
+                rd[m0 + 1] = b
         zc[s] += 1
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def readout_mean(SC: np.ndarray, ss: np.ndarray, rd: np.ndarray) -> None:
+    """At a tick: each fast sensor whose readout is the mean reads the mean of its samples
+    since the previous tick (this tick's included), and its sums start again."""
+    for s in range(L.N_SENSOR_KINDS):
+        c = SC[s]
+        n = ss[L.SS_COUNT + s]
+        if c[L.SC_PRESENT] == 0.0 or c[L.SC_MEAN] == 0.0 or c[L.SC_FAST] == 0.0 or n == 0.0:
+            continue
+        m0 = L.SENSOR_FIRST_KEY[s]
+        for j in range(L.SENSOR_N_KEYS[s]):
+            rd[m0 + j] = ss[L.SS_SUM + m0 + j] / n
+            ss[L.SS_SUM + m0 + j] = 0.0
+        ss[L.SS_COUNT + s] = 0.0
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -169,6 +193,8 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                     plant_rhs(plant, CC, ic, A, B, E, y, upa[0], upa[1], f[0], f[1], f[2],
                               xdot)
                 sense(t, False, y, xdot, SC, SR[i], SS[i], rd, z, ZO, zc)
+                if fast:
+                    readout_mean(SC, SS[i], rd)
             # the observation
             if est == L.EST_TILT:
                 laws.tilt_odometry(rd, EC, ES[i], x)

@@ -10,8 +10,10 @@ Sensors (one of each kind at most, :class:`~twipkit.sim.sensors.SensorSuite` rul
 
 * sampling schedule (:func:`due`): a sensor samples at the first tick (or, for a sensor
   faster than the controller, the first RK4 substep boundary) at or after each due time,
-  the due times ``t0 + m / rate_hz``; between samples its reading is held, and the
-  controller's tick reads the latest sample (decimation, no averaging);
+  the due times ``t0 + m / rate_hz``; between samples its reading is held. A sensor faster
+  than the controller gives the tick its latest sample (``readout = "latest"``,
+  decimation) or the mean of its samples since the previous tick (``"mean"``, averaging;
+  :func:`twipkit.sim.engine.kernel.readout_mean`);
 * :func:`accelerometer`, :func:`gyro`, :func:`tilt_sensor`, :func:`encoders`: the models of
   :mod:`twipkit.sim.sensors` (its docstrings state the equations); noise enters as
   ``std * z`` with ``z`` a standard normal drawn in Python from the sensor's stream, ahead

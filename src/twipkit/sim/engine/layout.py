@@ -79,7 +79,12 @@ ACC_HEIGHT, ACC_BIAS_F, ACC_BIAS_U, ACC_RANGE = 3, 4, 5, 6
 GYRO_WALK, GYRO_TAU, GYRO_RANGE, GYRO_BIAS_P, GYRO_BIAS_Y = 3, 4, 5, 6, 7
 TILT_TAU, TILT_RANGE = 3, 4
 ENC_Q = 3
-SC_WIDTH = 8
+SC_MEAN = 8                 # 1: a sensor faster than the controller gives the mean of its
+#                             samples since the last tick; 0: the latest (Sensor.readout)
+SC_WIDTH = 9
+# each kind's first measurement (M_*) and how many it produces
+SENSOR_FIRST_KEY = (M_ACCEL_FORWARD, M_GYRO_PITCH, M_TILT, M_WHEEL_LEFT)
+SENSOR_N_KEYS = (2, 2, 1, 2)
 # per-robot sensor row SR
 SR_ACC_STD, SR_GYRO_STD, SR_TILT_STD, SR_ENC_R, SR_ENC_L, SR_G, SR_ALPHA = range(7)
 SR_WIDTH = 7
@@ -89,7 +94,9 @@ SS_GYRO_BIAS = 4                   # 2
 SS_GYRO_STARTED = 6
 SS_GYRO_LP = 7                     # 2 low-pass blocks of 4 (y, previous input, time, primed)
 SS_TILT_LP = 15                    # 1 block of 4
-SS_WIDTH = 19
+SS_SUM = 19                        # N_MEAS: sums of the samples since the last tick
+SS_COUNT = 26                      # 4: their number, per kind (readout "mean")
+SS_WIDTH = 30
 
 # ----------------------------------------------------------------------------- estimators
 # config row EC

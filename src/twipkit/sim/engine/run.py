@@ -23,9 +23,9 @@ from typing import Any
 import numpy as np
 
 from twipkit.errors import SimulationError
+from twipkit.sim.engine import codes, setup
 from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import layout as L
-from twipkit.sim.engine import setup
 from twipkit.sim.result import SimResult
 
 __all__ = ["run", "why_not"]
@@ -37,81 +37,11 @@ _CHUNK_VALUES = 2 ** 22     # most standard normals held for one chunk of ticks 
 
 
 # --------------------------------------------------------------------------- law codes
-def _controller_code(controller: Any) -> tuple[int | None, str]:
-    from twipkit.control.playback import CommandPlayback
-    from twipkit.control.youla import QParamController
-
-    for cls, code in ((QParamController, L.CTRL_LTI), (CommandPlayback, L.CTRL_PLAYBACK)):
-        if isinstance(controller, cls):
-            kind = type(controller)
-            if kind.step is not cls.step or kind.reset is not cls.reset:
-                return None, f"{kind.__name__} overrides step/reset"
-            return code, ""
-    return C._controller_code(controller)
-
-
-def _sensor_kind(sensor: Any) -> tuple[int | None, str]:
-    from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
-
-    for cls, code in ((Accelerometer, L.S_ACC), (Gyro, L.S_GYRO), (TiltSensor, L.S_TILT),
-                      (WheelEncoders, L.S_ENC)):
-        if type(sensor) is cls:
-            return code, ""
-    return None, f"sensor {type(sensor).__name__} is not compiled"
-
-
-def _estimator_code(estimator: Any) -> tuple[int | None, int, str]:
-    from twipkit.estimation.complementary import ComplementaryEstimator
-    from twipkit.estimation.direct import DirectEstimator
-    from twipkit.estimation.kalman import KalmanTiltEstimator, LinearKalmanObserver
-
-    if estimator is None:
-        return L.EST_NONE, 0, ""
-    for cls, code, filt in ((ComplementaryEstimator, L.EST_TILT, L.FILTER_COMPLEMENTARY),
-                            (DirectEstimator, L.EST_TILT, L.FILTER_DIRECT),
-                            (KalmanTiltEstimator, L.EST_TILT, L.FILTER_KALMAN),
-                            (LinearKalmanObserver, L.EST_OBSERVER, 0)):
-        if type(estimator) is cls:
-            return code, filt, ""
-    return None, 0, f"estimator {type(estimator).__name__} is not compiled"
-
-
-def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any = None,
-            estimator: Any = None) -> str | None:
-    """Why the compiled engine cannot run a configuration; None when it can.
-
-    Parameters
-    ----------
-    model, controller, actuator, sensors, estimator
-        As given to :func:`~twipkit.sim.engine.simulate`.
-
-    Returns
-    -------
-    str or None
-        A short reason naming the law (``"controller MyController is not compiled"``, ...).
-    """
-    from twipkit.model.dynamics import LinearPlant, TwipModel
-
-    if not isinstance(model, (TwipModel, LinearPlant)):
-        return f"plant {type(model).__name__} is not compiled"
-    code, reason = _controller_code(controller)
-    if code is None:
-        return reason
-    code, reason = C._actuator_code(actuator)
-    if code is None:
-        return reason
-    if isinstance(model, LinearPlant) and code == L.ACT_PWM:
-        return "a PWM driver on a published linear plant (no motor model)"
-    suite = setup.suite(sensors)
-    if suite is not None:
-        for sensor in suite.sensors:
-            kind, reason = _sensor_kind(sensor)
-            if kind is None:
-                return reason
-    code, _, reason = _estimator_code(estimator)
-    if code is None:
-        return reason
-    return None
+# one table says which class and option maps to which code (twipkit.sim.engine.codes)
+_controller_code = codes.controller_code
+_sensor_kind = codes.sensor_code
+_estimator_code = codes.estimator_code
+why_not = codes.why_not
 
 
 # --------------------------------------------------------------------------- controllers
@@ -261,6 +191,7 @@ def _sensor_setup(suite: Any, model: Any, p: np.ndarray | None, batch: int, dt: 
         c[L.SC_PRESENT] = 1.0
         c[L.SC_PERIOD] = sensor.period
         c[L.SC_FAST] = 1.0 if sensor.period < dt * (1.0 - 1e-9) else 0.0
+        c[L.SC_MEAN] = 1.0 if sensor.readout == "mean" else 0.0
         fast |= bool(c[L.SC_FAST])
         if kind == L.S_ACC:
             c[L.ACC_HEIGHT] = sensor.mount_height
@@ -365,7 +296,7 @@ def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any
     linear = isinstance(model, LinearPlant)
     h = dt / substeps
     code, _ = _controller_code(controller)
-    act_code, _ = C._actuator_code(act)
+    act_code, _ = codes.actuator_code(act)
     carr, cst = _controller_setup(code, controller, batch)
     af, ast = C._actuator_arrays(act_code, act, h, batch)
     latched = np.zeros((batch, L.N_INPUTS))
