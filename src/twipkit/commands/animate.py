@@ -22,16 +22,22 @@ def register(app: typer.Typer, cli_errors: Callable[[Any], Any], out: Any) -> No
         fps: float = typer.Option(20.0, "--fps", help="Frames per second."),
         speed: float = typer.Option(1.0, "--speed", help="Simulated seconds per second of "
                                     "animation."),
-        dpi: int = typer.Option(80, "--dpi", help="Resolution: 10 x 6 inch frames at this "
-                                "many dots per inch."),
+        dpi: int = typer.Option(80, "--dpi", help="Resolution: 10 x 6 inch frames (wider "
+                                "with side-by-side views) at this many dots per inch."),
+        robots: str = typer.Option("0", "--robots", "--robot", help="A batch's robots to "
+                                   "draw: one index (3), a list (0,5,7) or all. Up to 4 get "
+                                   "side views side by side, more are overlaid on one axle; "
+                                   "each is labelled in the top view and the tilt plot. A "
+                                   "result folder keeps a batch's first 64 robots."),
     ) -> None:
         """Animate a run: side view (tilt, wheels, command arrow), top view (path, heading,
         course) and the tilt/command plots with a time cursor.
 
-        Example: twip animate run/ --out run.gif
+        Example: twip animate run/ --out run.gif --robots 0,5,7
         """
-        from twipkit.report.animation import animate, animation_data_from_run
+        from twipkit.report.animation import animate, animation_data_from_run, select_robots
 
-        path = animate(animation_data_from_run(run_dir), out_file, fps=fps, speed=speed,
-                       dpi=dpi)
+        data = animation_data_from_run(run_dir)
+        picked = select_robots(robots, data)          # bad input: before any work
+        path = animate(data, out_file, robots=picked, fps=fps, speed=speed, dpi=dpi)
         out.print(f"wrote {path}", markup=False)

@@ -16,7 +16,11 @@ import numpy as np
 
 from twipkit.sim.result import SimResult
 
-__all__ = ["write_result_files"]
+__all__ = ["BATCH_TRAJECTORIES", "write_result_files"]
+
+BATCH_TRAJECTORIES = 64
+"""A batch's result folder keeps the trajectories of its first this many robots
+(``trajectories.npz``, for ``twip animate --robots``): at 200 Hz over 10 s about 5 MB."""
 
 
 def _jsonable(value: Any) -> Any:
@@ -52,11 +56,24 @@ def write_result_files(folder: str | Path, result: SimResult, metrics: dict[str,
         What ``metrics.json`` holds under ``"metrics"``, beside every robot's status and end
         time (``"robots"``) and the run's description.
     robot : int
-        Which robot of a batch the CSV holds.
+        Which robot of a batch the CSV holds. A batch also gets ``trajectories.npz``: ``t``
+        (T,), ``states`` (n, T, 6), ``X``, ``Y`` (n, T), ``commands`` (n, T, 2), ``end_index``
+        and ``status`` (n,) of its first n = min(N, :data:`BATCH_TRAJECTORIES`) robots,
+        float32 (what an animation draws).
     """
     folder = Path(folder)
     document = {"metrics": metrics, "robots": result.summary(),
                 "description": result.description}
     result.to_csv(folder / "trajectory.csv", robot=robot)
+    if result.n_robots > 1:
+        n = min(result.n_robots, BATCH_TRAJECTORIES)
+        np.savez_compressed(
+            folder / "trajectories.npz", t=np.asarray(result.t),
+            states=np.asarray(result.states[:n], dtype=np.float32),
+            X=np.asarray(result.X[:n], dtype=np.float32),
+            Y=np.asarray(result.Y[:n], dtype=np.float32),
+            commands=np.asarray(result.commands[:n], dtype=np.float32),
+            end_index=np.asarray(result.end_index[:n]),
+            status=np.array(result.status[:n], dtype=str), n_robots=result.n_robots)
     (folder / "metrics.json").write_text(
         json.dumps(_jsonable(document), indent=2, default=str) + "\n", encoding="utf-8")
