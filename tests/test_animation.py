@@ -66,7 +66,8 @@ def test_bad_input(run_dir, tmp_path):
     data = animation_data_from_run(run_dir)
     with pytest.raises(ConfigError, match=r"expected a \.gif or \.mp4"):
         animate(data, tmp_path / "run.avi")
-    with pytest.raises(ConfigError, match=r"robot indices from 0 to 0 or 'all' \(robot 0 in this run\); got 3"):
+    with pytest.raises(ConfigError,
+                       match=r"robot indices from 0 to 0 or 'all' \(robot 0 in this run\); got 3"):
         animate(data, tmp_path / "run.gif", robots=3)
     with pytest.raises(ConfigError, match=r"trajectory\.csv"):
         animation_data_from_run(tmp_path / "nothing")
@@ -169,7 +170,7 @@ def test_side_by_side_and_overlaid_views(batch_dir):
         assert math.atan2(x1 - x0, z1 - z0) == pytest.approx(data.states[j, k, 4], abs=1e-6)
         assert x0 == pytest.approx(data.states[j, k, 0], abs=1e-6)
     # the tilt plot labels each robot
-    plots = [ax for ax in fig.axes if ax.get_xlabel() == "t (s)"][0]
+    plots = next(ax for ax in fig.axes if ax.get_xlabel() == "t (s)")
     assert [t.get_text() for t in plots.get_legend().get_texts()] == [
         "robot 0", "robot 2", "robot 5"]
     over = _build(data, list(range(6)))
