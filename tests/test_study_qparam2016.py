@@ -105,6 +105,17 @@ def test_realisable_comparison_rows_and_measured_verdicts(study):
                                                                rel=0.05)
     assert r["Q-param shows an initial control spike on the position step "
              "(realisable, nonlinear)"].reproduced
+    # a response that overshoots by more than its step has no speed-of-response rise time:
+    # 10 % and 90 % are crossed on the way up of the spike (the scalar Q's overshoots
+    # ~300 % with its first command at hundreds of N m)
+    assert m["qparam"]["reference"]["overshoot"] > study_module.OVERSHOOT_RISE_LIMIT
+    for c, label in (("qparam", "realisable, nonlinear"),
+                     ("qparam_optimised", "optimised Q(s), nonlinear")):
+        rise = r[f"Q-param responds faster: position step rise time (10-90 %) ({label})"]
+        if m[c]["reference"]["overshoot"] > study_module.OVERSHOOT_RISE_LIMIT:
+            assert rise.verdict == "not applicable" and "spike" in rise.reason
+        else:
+            assert rise.verdict in ("reproduced", "not reproduced")
     # the optimised Q(s) respects its effort limit on the robot, and removes the spike
     assert r["optimised Q(s) keeps the position-step command within the effort limit"].reproduced
     assert m["qparam_optimised"]["peak_u"]["reference"] < 0.1 * m["qparam"]["peak_u"]["reference"]

@@ -44,7 +44,9 @@ from twipkit.sim.disturbances import force_impulse, force_step
 from twipkit.sim.engine import simulate
 from twipkit.studies.base import StudyOutcome
 from twipkit.studies.claims import (
+    DIFFERS,
     NOT_APPLICABLE,
+    NOT_REPRODUCED,
     Claim,
     compare_bool,
     compare_number,
@@ -294,6 +296,10 @@ def _comparison_claims(qp: dict[str, Any], lq: dict[str, Any], *, label: str, se
     return claims
 
 
+#: % overshoot beyond which a step's 10-90 % rise time is not read as its speed of response
+OVERSHOOT_RISE_LIMIT = 100.0
+
+
 def _comparison_rows(qp: dict[str, Any], lq: dict[str, Any], *, label: str, section: str,
                      spike_factor: float) -> list[Claim]:
     claims: list[Claim] = []
@@ -322,16 +328,26 @@ def _comparison_rows(qp: dict[str, Any], lq: dict[str, Any], *, label: str, sect
             fell(qp, "reference") if a is None else "LQR fell")
     else:
         ta, tb = a["settling_time_2"], b["settling_time_2"]
+        never = "never settles"
         row("Q-param responds faster: position step settling (2 %)", True,
             None if ta is None or tb is None else ta < tb,
-            f"Q-param {ta if ta is None else round(ta, 3)} s vs LQR "
-            f"{tb if tb is None else round(tb, 3)} s (overshoot {a['overshoot']:.0f} % vs "
-            f"{b['overshoot']:.0f} %)")
+            f"Q-param {never if ta is None else fmt(ta, 's')} vs LQR "
+            f"{never if tb is None else fmt(tb, 's')} (overshoot {fmt(a['overshoot'], '%')} "
+            f"vs {fmt(b['overshoot'], '%')})")
         ra, rb = a["rise_time"], b["rise_time"]
-        row("Q-param responds faster: position step rise time (10-90 %)", True,
-            None if ra is None or rb is None else ra < rb,
-            f"Q-param {ra if ra is None else round(ra, 4)} s vs LQR "
-            f"{rb if rb is None else round(rb, 4)} s")
+        text = (f"Q-param {'never' if ra is None else fmt(ra, 's')} vs LQR "
+                f"{'never' if rb is None else fmt(rb, 's')}")
+        if a["overshoot"] > OVERSHOOT_RISE_LIMIT:
+            # a response that shoots past its target by more than the step itself crosses
+            # 10 % and 90 % on the way up of that spike: its rise time measures the spike,
+            # not how fast it gets there (settling, above, does)
+            row("Q-param responds faster: position step rise time (10-90 %)", True, None,
+                f"the Q-param response overshoots by {fmt(a['overshoot'], '%')} (over "
+                f"{OVERSHOOT_RISE_LIMIT:g} %): its 10-90 % rise is the overshoot's spike, not "
+                f"a speed of response; measured: {text}")
+        else:
+            row("Q-param responds faster: position step rise time (10-90 %)", True,
+                None if ra is None or rb is None else ra < rb, text)
     a, b = qp["impulse"], lq["impulse"]
     if a is None or b is None:
         row("LQR's tilt response is smoother (impulse): total variation", True, None,
@@ -412,8 +428,9 @@ def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
         c = compare_number(
             f"F2 gain on {names[k]}", paper * pub.F2_SCALE, abs(float(mine)),
             abs_tol=F2_ATOL, source=SOURCE_DESIGN, section=section,
-            reason=("plant-independent to the printed precision (sum and pairwise products of "
-                    "the observer poles)" if k < 2 else plant))
+            reason=(f"plant-independent to the printed precision (printed as {paper:.4f} x "
+                    f"1e10: anything within {fmt(F2_ATOL)} prints so; the sum and pairwise "
+                    "products of the observer poles)" if k < 2 else plant))
         (independent if k < 2 else dependent).append(c)
     q_ours = float(d.Q.D[0, 0])
     dependent.append(compare_number(
@@ -692,7 +709,8 @@ def _findings(claims: list[Claim], data: dict[str, Any], section_r: str) -> list
         return short.get(text, text)
 
     good = [word(c) for c in real if c.reproduced]
-    bad = [word(c) for c in real if not c.reproduced]
+    bad = [word(c) for c in real if c.verdict in (DIFFERS, NOT_REPRODUCED)]
+    moot = [word(c) for c in real if c.verdict == NOT_APPLICABLE]
     consistent = by["printed K(s) is consistent with the printed Q (K(inf) = Q)"]
     return [
         f"The plant-independent design numbers reproduce ({held} of {len(indep)} claims: "
@@ -710,7 +728,10 @@ def _findings(claims: list[Claim], data: dict[str, Any], section_r: str) -> list
                     for k, v in fell.items()) + ").",
         "A realisable version (x and tilt measured, 20x slower poles) on the nonlinear robot: "
         + (("as claimed, " + ", ".join(good)) if good else "none of the claims holds")
-        + (("; not as claimed, " + ", ".join(bad)) if bad else "") + ".",
+        + (("; not as claimed, " + ", ".join(bad)) if bad else "")
+        + (("; not measurable, " + ", ".join(moot) + " (the position step overshoots by "
+            + fmt(data["nonlinear"]["metrics"]["qparam"]["reference"]["overshoot"], "%", sig=2)
+            + ")") if moot else "") + ".",
     ]
 
 
