@@ -16,10 +16,11 @@ from twipkit.studies.base import STUDIES
 
 
 def _outline(pdf: Path) -> list[str]:
-    """The PDF's bookmark titles (Chromium writes one per heading), spaces removed (a
-    heading wrapped over two lines loses the space at the break)."""
+    """The PDF's bookmark titles (Chromium writes one per heading, each with a /Dest; the
+    document's own /Title has none), spaces removed (a heading wrapped over two lines loses
+    the space at the break). In file order, which is not the document's."""
     titles = []
-    for raw in re.findall(rb"/Title\s*(\((?:[^()\\]|\\.)*\)|<[0-9A-Fa-f]+>)",
+    for raw in re.findall(rb"/Title\s*(\((?:[^()\\]|\\.)*\)|<[0-9A-Fa-f]+>)\s*/Dest",
                           pdf.read_bytes()):
         if raw.startswith(b"<"):
             data = bytes.fromhex(raw[1:-1].decode())
@@ -58,11 +59,10 @@ def test_the_pdf_holds_the_dashboard_and_every_study(quick_reports, tmp_path):
     outline = _outline(pdf)
     titles = [re.sub(r"\s+", "", importlib.import_module(module).TITLE)
               for module, _ in STUDIES.values()]
-    # the dashboard, then each study's page in order, each with its sections
-    assert outline[0] == "twipkitpaperreproductions"
-    where = [next(i for i, t in enumerate(outline) if t.startswith(title[:40]))
-             for title in titles]
-    assert where == sorted(where)
+    # the dashboard's heading and each study's page with its sections
+    assert "twipkitpaperreproductions" in outline
+    for title in titles:
+        assert sum(t.startswith(title[:40]) for t in outline) == 1, title
     assert outline.count("Everyclaim") == len(STUDIES)
     # every study starts on a new page and its collapsed tables are printed open: far more
     # pages than one per study (the full quick report prints to about 40 A4 pages)
@@ -71,5 +71,7 @@ def test_the_pdf_holds_the_dashboard_and_every_study(quick_reports, tmp_path):
     one = tmp_path / "one"
     shutil.copytree(quick_reports[0] / "lee_kaist", one / "lee_kaist")
     single = write_pdf(one, ["lee_kaist"])
-    assert _outline(single)[0].startswith(titles[2][:40])
+    alone = _outline(single)
+    assert "twipkitpaperreproductions" not in alone and alone.count("Everyclaim") == 1
+    assert any(t.startswith(titles[list(STUDIES).index("lee_kaist")][:40]) for t in alone)
     assert pdf_page_count(single) < pdf_page_count(pdf)

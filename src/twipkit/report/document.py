@@ -69,7 +69,7 @@ table.headline{table-layout:auto;font-size:.85em}h3{font-size:1.05em;margin-top:
 .card{border:1px solid var(--line);border-radius:8px;padding:.8em 1em;background:#fff;
 display:flex;flex-direction:column;gap:.3em;min-width:0}
 .card h2{font-size:1.1em;margin:0;border:0;padding:0}.card .who{color:#59636e;font-size:.9em}
-.card img{width:100%;height:auto;border:1px solid var(--line)}
+.card img{width:100%;height:15em;object-fit:contain;background:#fff;border:1px solid var(--line)}
 .card p{margin:.2em 0}
 .legend{font-size:.9em;color:#424a53}
 @page{size:A4;margin:12mm}
@@ -358,6 +358,10 @@ def print_document(folder: Path, names: Sequence[str]) -> str:
         body = re.sub(r'\bid="', f'id="{name}-', body)      # ids unique across the studies
         parts.append(f'<section class="print-study" id="page-{name}">{body}</section>')
     doc = "".join(parts).replace("<details>", "<details open>")
+    title = "twipkit paper reproductions"
+    if len(names) == 1:
+        page = (folder / names[0] / "report.html").read_text(encoding="utf-8")
+        title = html.unescape(page.split("<title>", 1)[1].split("</title>", 1)[0])
     return (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
-            f"<title>twipkit paper reproductions</title><style>{_CSS}</style></head>"
+            f"<title>{_e(title)}</title><style>{_CSS}</style></head>"
             f"<body>{doc}</body></html>")
