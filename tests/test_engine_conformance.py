@@ -22,6 +22,8 @@ from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.run import why_not
 from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
 
+from tests import engine_oracles
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 # Agreement bound between the compiled laws and the numpy loop. The kernel uses fused
@@ -441,3 +443,165 @@ def test_fast_sensor_readout_latest_and_mean_oracle(model):
                                    err_msg=key)
     assert np.max(np.abs(mean.measurements["gyro_pitch"] -
                          latest.measurements["gyro_pitch"])) > 1e-4
+
+
+# ------------------------------------------------------------------ against the scalar oracles
+# tests/engine_oracles.py: every law written again, readable and scalar, for these tests only.
+# The engine and the oracles do the same arithmetic in different orders (fused multiply-adds,
+# the hoisted model constants, numpy's vs libm's sin/cos): 1e-15 relative per operation,
+# which over these short stable runs stays below 1e-11 of each signal's size (measured: up to
+# 1e-13). 1e-9 leaves room for the loops' growth; a wrong law is off by orders more.
+ORACLE_RTOL = 1e-9
+
+
+def assert_oracle(res, ref, robot, what):
+    assert res.kernel.startswith("compiled"), (what, res.kernel)
+    assert res.status[robot] == ref.status, what
+    got = {"states": res.states[robot], "XY": np.stack([res.X[robot], res.Y[robot]], -1),
+           "commands": res.commands[robot], "requested": res.requested[robot]}
+    want = {"states": ref.states, "XY": ref.XY, "commands": ref.commands,
+            "requested": ref.requested}
+    for key, value in ref.measurements.items():
+        got[key], want[key] = res.measurements[key][robot], value
+    if ref.estimates is not None:
+        got["estimates"] = np.stack([res.estimates[n][robot] for n in
+                                     ("x", "v", "psi", "psi_dot", "phi", "phi_dot")], -1)
+        want["estimates"] = ref.estimates
+    for name, w in want.items():
+        g = got[name]
+        assert g.shape == w.shape, (what, name, g.shape, w.shape)
+        scale = max(1.0, float(np.max(np.abs(w))))
+        err = float(np.max(np.abs(g - w)))
+        assert err <= ORACLE_RTOL * scale, (what, name, err)
+
+
+def _oracle_sensors(estimator, rate_hz, readout="latest"):
+    """Noisy sensors with one stream per robot (so each robot's oracle draws its own)."""
+    out = [Accelerometer(rate_hz=rate_hz, mount_height=0.15, noise_std=0.02, bias=0.01,
+                         seed=[1, 11], readout=readout),
+           Gyro(rate_hz=rate_hz, noise_density=1e-3, bias=0.003, bias_random_walk=1e-3,
+                bandwidth_hz=80.0, range=10.0, seed=[2, 12], readout=readout),
+           WheelEncoders(rate_hz=rate_hz, counts_per_rev=2048, readout=readout)]
+    if estimator in ("direct-tilt", "observer"):
+        out.append(TiltSensor(rate_hz=rate_hz, resolution=math.radians(0.05),
+                              bandwidth_hz=125.0, range=math.radians(30.0), seed=[3, 13],
+                              readout=readout))
+        out = [s for s in out if s.name != "accelerometer"]
+    return out
+
+
+ORACLE_ACTUATORS = {
+    "ideal": lambda: None,
+    "torque-limit": lambda: TorqueActuator(torque_limit=3.0),
+    "torque-lag": lambda: TorqueActuator(torque_limit=15.0, time_constant=0.005),
+}
+
+
+@pytest.mark.parametrize("actuator", list(ORACLE_ACTUATORS))
+@pytest.mark.parametrize("estimator", list(ESTIMATORS))
+@pytest.mark.parametrize("controller", list(CONTROLLERS))
+def test_oracle_matrix(model, controller, estimator, actuator):
+    """Two robots (different tilt and mass), 0.1 s at 200 Hz with a push and a reference:
+    every recorded signal of the engine equals the scalar oracles' run of each robot."""
+    dt = 0.005
+    what = f"{controller} x {estimator} x {actuator}"
+    x0 = np.array([[0, 0, 0, 0, 0.08, 0], [0.01, 0.1, 0.02, 0, -0.05, 0.1]])
+    params = varied_params(model.param_vector(), mass_scale=np.array([1.0, 1.2]))
+    ref = [0.05, 0.1, 0.02, 0.0, 0.0, 0.0]
+    push = [force_pulse(start=0.02, duration=0.03, force=15.0)]
+
+    def parts():
+        sensors = None if estimator == "ideal" else _oracle_sensors(estimator, None)
+        keys = () if sensors is None else tuple(k for s in sensors for k in s.keys)
+        est = None if estimator == "ideal" else build_estimator(model, ESTIMATORS[estimator],
+                                                                dt, keys)
+        return (_controller(model, controller, dt), sensors, est,
+                ORACLE_ACTUATORS[actuator]())
+
+    ctrl, sensors, est, act = parts()
+    res = simulate(model, ctrl, duration=0.1, x0=x0, params=params, sensors=sensors,
+                   estimator=est, actuator=act, disturbances=push, reference=ref)
+    for i in range(2):
+        ctrl, sensors, est, act = parts()
+        want = engine_oracles.run(model, ctrl, duration=0.1, x0=x0[i], params=params[i],
+                                  sensors=sensors, estimator_obj=est, actuator=act,
+                                  disturbances=push, reference=ref, robot=i)
+        assert_oracle(res, want, i, f"{what}, robot {i}")
+
+
+@pytest.mark.parametrize("decay", ["brake", "coast"])
+@pytest.mark.parametrize("gains", ["P", "PID", "adaptive_tuned"])
+def test_oracle_pwm_driver(arduino, gains, decay):
+    """The PWM driver (8-bit duty, a 7.0 V battery for a 7.4 V nominal one, sag through
+    0.3 ohm, 0.2 V dead zone, brake or coast decay) on the Arduino adaptive-PD robot under
+    the PID family with a complementary filter: engine = scalar oracles."""
+    dt = 0.01
+
+    def parts():
+        sensors = _oracle_sensors("complementary", None)
+        est = build_estimator(arduino, ESTIMATORS["complementary"], dt,
+                              tuple(k for s in sensors for k in s.keys))
+        act = PWMMotorDriver(nominal_voltage=7.4, battery_voltage=7.0,
+                             internal_resistance=0.3, pwm_bits=8, deadzone=0.2, decay=decay)
+        ctrl = build_controller(arduino, {"kind": "pid", "gains": gains,
+                                          "battery_voltage": 7.4}, dt)
+        return ctrl, sensors, est, act
+
+    x0 = np.array([[0, 0, 0, 0, 0.05, 0], [0, 0.2, 0, 0.1, -0.03, 0]])
+    ctrl, sensors, est, act = parts()
+    res = simulate(arduino, ctrl, duration=0.3, x0=x0, actuator=act, sensors=sensors,
+                   estimator=est)
+    for i in range(2):
+        ctrl, sensors, est, act = parts()
+        want = engine_oracles.run(arduino, ctrl, duration=0.3, x0=x0[i], actuator=act,
+                                  sensors=sensors, estimator_obj=est, robot=i)
+        assert_oracle(res, want, i, f"pid {gains} x pwm {decay}, robot {i}")
+
+
+@pytest.mark.parametrize("case", ["delay", "fast-latest", "fast-mean", "slow-sensors",
+                                  "linear-plant", "anti-windup-none",
+                                  "anti-windup-conditional"])
+def test_oracle_timing_and_plants(model, case):
+    """Computation delay; sensors at 1 kHz under a 200 Hz loop (latest or mean readout)
+    and at 100 Hz (held); the Q-parameterised controller on the published linear plant;
+    the PID saturating, with and without conditional integration: engine = scalar
+    oracles."""
+    from twipkit.control import pid
+
+    dt, delay, plant, rate, readout, est_name = 0.005, 0, model, None, "latest", None
+    ctrl_fn = (lambda: _controller(model, "lqr-integral", dt))
+    if case == "delay":
+        delay = 2
+    elif case.startswith("fast"):
+        rate, readout, est_name = 1000.0, case.split("-")[1], "complementary"
+    elif case == "slow-sensors":
+        rate, est_name = 100.0, "kalman"
+    elif case == "linear-plant":
+        plant = load_model(model.linearize())
+        ctrl_fn = (lambda: build_controller(model, QPARAM, dt))
+    else:
+        ctrl_fn = (lambda: pid.PIDBalanceController(
+            dt=dt, balance=pid.PIDGains(kp=60.0, ki=40.0, kd=6.0),
+            units=pid.ControllerUnits.si(output_limit=2.0),
+            speed_loop=pid.SpeedLoop(kp=0.2, ki=0.5, error_limit=1.0, tilt_limit=0.03),
+            indexing="immediate", anti_windup=case.split("-")[-1]))
+
+    def parts():
+        sensors = est = None
+        if est_name is not None:
+            sensors = _oracle_sensors(est_name, rate, readout)
+            est = build_estimator(model, ESTIMATORS[est_name], dt,
+                                  tuple(k for s in sensors for k in s.keys))
+        return ctrl_fn(), sensors, est
+
+    x0 = np.array([[0, 0, 0, 0, 0.06, 0], [0, 0.1, 0, 0, -0.04, 0.2]])
+    ref = [0.0, 0.3, 0.0, 0.0, 0.0, 0.0]
+    ctrl, sensors, est = parts()
+    res = simulate(plant, ctrl, duration=0.2, x0=x0, sensors=sensors, estimator=est,
+                   delay_ticks=delay, reference=ref, substeps=5)
+    for i in range(2):
+        ctrl, sensors, est = parts()
+        want = engine_oracles.run(plant, ctrl, duration=0.2, x0=x0[i], sensors=sensors,
+                                  estimator_obj=est, delay_ticks=delay, reference=ref,
+                                  substeps=5, robot=i)
+        assert_oracle(res, want, i, f"{case}, robot {i}")
