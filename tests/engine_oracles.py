@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 X, V, PSI, W, PHI, PD = range(6)
+FALL_LIMIT = math.radians(80.0)      # the engine's default
 KEYS = ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "tilt", "wheel_left",
         "wheel_right")
 
@@ -575,7 +576,7 @@ class Result:
 
 def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks=0,
         actuator=None, sensors=None, estimator_obj=None, disturbances=(), params=None,
-        fall_limit=math.radians(80.0), robot=0):
+        fall_limit=FALL_LIMIT, robot=0):
     """One robot (``robot``: its row of per-robot seeds) through the tick loop of
     twipkit.sim.engine.loop's docstring, with the scalar laws above; the recorded signals at
     every tick. ``x0`` (6,), ``params`` (19,) or None."""

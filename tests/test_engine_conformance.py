@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests import engine_oracles
 from twipkit.control.factory import build_controller, build_estimator
 from twipkit.control.playback import CommandPlayback
 from twipkit.model import load_model
@@ -21,8 +22,6 @@ from twipkit.sim.engine import laws, simulate
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.run import why_not
 from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
-
-from tests import engine_oracles
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -569,7 +568,6 @@ def test_oracle_timing_and_plants(model, case):
     from twipkit.control import pid
 
     dt, delay, plant, rate, readout, est_name = 0.005, 0, model, None, "latest", None
-    ctrl_fn = (lambda: _controller(model, "lqr-integral", dt))
     if case == "delay":
         delay = 2
     elif case.startswith("fast"):
@@ -578,13 +576,17 @@ def test_oracle_timing_and_plants(model, case):
         rate, est_name = 100.0, "kalman"
     elif case == "linear-plant":
         plant = load_model(model.linearize())
-        ctrl_fn = (lambda: build_controller(model, QPARAM, dt))
-    else:
-        ctrl_fn = (lambda: pid.PIDBalanceController(
-            dt=dt, balance=pid.PIDGains(kp=60.0, ki=40.0, kd=6.0),
-            units=pid.ControllerUnits.si(output_limit=2.0),
-            speed_loop=pid.SpeedLoop(kp=0.2, ki=0.5, error_limit=1.0, tilt_limit=0.03),
-            indexing="immediate", anti_windup=case.split("-")[-1]))
+
+    def ctrl_fn():
+        if case == "linear-plant":
+            return build_controller(model, QPARAM, dt)
+        if case.startswith("anti-windup"):
+            return pid.PIDBalanceController(
+                dt=dt, balance=pid.PIDGains(kp=60.0, ki=40.0, kd=6.0),
+                units=pid.ControllerUnits.si(output_limit=2.0),
+                speed_loop=pid.SpeedLoop(kp=0.2, ki=0.5, error_limit=1.0, tilt_limit=0.03),
+                indexing="immediate", anti_windup=case.split("-")[-1])
+        return _controller(model, "lqr-integral", dt)
 
     def parts():
         sensors = est = None
