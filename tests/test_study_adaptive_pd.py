@@ -158,6 +158,8 @@ def test_sensitivity_and_notes_are_reported(outcome) -> None:
     assert sens["nominal"]["P"]["balanced"] == rows["P"]["balanced"]
     assert outcome.tables[1]["rows"][0][0] == "nominal"
     assert len(outcome.tables[1]["rows"]) == len(sens)
+    assert any("ASSUMED" in n for n in outcome.notes)
+    assert any("kd reading" in n for n in outcome.notes)
 
 
 def test_the_toppling_sweep_is_a_monte_carlo(outcome) -> None:
@@ -180,8 +182,9 @@ def test_the_toppling_sweep_is_a_monte_carlo(outcome) -> None:
         j = row["smallest_toppling_impulse_Ns"]
         if j is not None:
             assert sweeps[study.NOMINAL][kind][f"{j:.1f}"]["interval"][1] < 0.5
-    assert any("ASSUMED" in n for n in outcome.notes)
-    assert any("kd reading" in n for n in outcome.notes)
+        else:   # none topples most runs, or it does not balance (nothing to topple)
+            assert not row["balances"] or all(
+                c["interval"][1] >= 0.5 for c in sweeps[study.NOMINAL][kind].values())
 
 
 def test_run_study_writes_the_report(tmp_path, outcome, monkeypatch) -> None:

@@ -676,6 +676,8 @@ def _rows(res: _Runs, cases: list[_Case], kinds: Sequence[str], hardware: str, d
         }
         row["balances"] = _balances(row) is True
         row["overshoot_percent"] = row["overshoot_percent"] if row["balances"] else None
+        if not row["balances"]:         # a robot that cannot stand has no toppling push
+            row["smallest_toppling_impulse_Ns"] = None
         rows[kind] = row
     return rows
 
