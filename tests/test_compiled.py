@@ -141,13 +141,14 @@ class UserController(Controller):
 
 def test_dispatch_picks_compiled_when_possible_plain_otherwise(muhammad):
     """The result records which kernel ran: the block kernel for ideal state feedback, the
-    tick kernel for sensors, the numpy loop only for a law without a compiled form."""
+    tick kernel for sensors, the tick kernel with the controller called in Python for a
+    controller without a compiled law."""
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     assert compiled.why_not(muhammad, ctrl) is None
     assert "UserController" in compiled.why_not(muhammad, UserController(dt=1e-3))
     assert compiled.why_not(muhammad, ctrl, sensors=[Gyro(rate_hz=None)]) is not None
     assert simulate(muhammad, UserController(dt=1e-3), duration=0.01,
-                    x0=X0).kernel == "numpy"
+                    x0=X0).kernel == "compiled+python controller"
     assert simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="python").kernel == "numpy"
     assert simulate(muhammad, ctrl, duration=0.01, x0=X0).kernel == "compiled-block"
     assert simulate(muhammad, ctrl, duration=0.01, x0=X0,

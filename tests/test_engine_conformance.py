@@ -240,8 +240,8 @@ def test_compiled_runs_repeat_bit_for_bit_and_per_robot_streams_ignore_the_batch
 
 def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
     """Every example scenario, shortened to 0.3 s, runs compiled and agrees with the numpy
-    loop to RTOL; except a scenario with a ``[course]``, whose path follower is a Python
-    reference law evaluated every tick: it runs the numpy loop, and the result says so."""
+    loop to RTOL; a scenario with a ``[course]`` too, its path follower (a Python reference
+    law) evaluated every tick between kernel calls, and the result says so."""
     from twipkit.config.assembly import run_scenario
     from twipkit.sim import engine
     from twipkit.sim import scenario as sc
@@ -258,8 +258,9 @@ def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
                             lambda *a, **k: real(*a, **{**k, "backend": "python"}))
         plain = run_scenario(short)
         monkeypatch.setattr(engine, "simulate", real)
-        assert_agree(compiled, plain, path.name,
-                     compiled="[course]" not in path.read_text(encoding="utf-8"))
+        assert_agree(compiled, plain, path.name)
+        if "[course]" in path.read_text(encoding="utf-8"):
+            assert compiled.kernel == "compiled+python reference", path.name
 
 
 def test_why_not_names_the_law(model):
@@ -271,7 +272,7 @@ def test_why_not_names_the_law(model):
 
     assert "Mine" in why_not(model, Mine(dt=0.01))
     res = simulate(model, Mine(dt=0.01), duration=0.02, x0=np.zeros(6))
-    assert res.kernel == "numpy"
+    assert res.kernel == "compiled+python controller"
     assert why_not(model, _controller(model, "lqr", 0.01),
                    sensors=[Gyro(rate_hz=None)]) is None
 

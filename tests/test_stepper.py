@@ -36,15 +36,54 @@ def _estimator(model, dt):
     return ComplementaryEstimator.from_params(model.params, dt=dt, a=0.98)
 
 
-def test_stepping_with_the_controller_is_simulate(model, lqr):
-    """Ticks advanced one by one reproduce simulate()'s numpy loop bit for bit (the same
-    loop object runs both), sensors, estimator, actuator lag and a push included."""
-    kw = dict(actuator=TorqueActuator(torque_limit=5.0, time_constant=0.01),
-              disturbances=[force_pulse(start=0.1, duration=0.05, force=10.0)])
-    sensors, est = _sensors(), _estimator(model, lqr.dt)
-    res = simulate(model, lqr, duration=0.25, x0=X0, sensors=sensors, estimator=est,
-                   backend="python", **kw)
-    s = Stepper(model, lqr, x0=X0, sensors=sensors, estimator=est, **kw)
+def _pid(model, dt):
+    from twipkit.control.factory import build_controller
+
+    return build_controller(model, {"kind": "pid", "gains": {"kp": 60.0, "ki": 20.0,
+                                                             "kd": 6.0}}, dt)
+
+
+def _combinations(model, lqr):
+    """(name, controller, simulate/Stepper keywords): law combinations the kernel runs."""
+    from twipkit.estimation.kalman import KalmanTiltEstimator
+    from twipkit.sim.actuators import PWMMotorDriver
+
+    push = [force_pulse(start=0.1, duration=0.05, force=10.0)]
+    return [
+        ("lqr, lag, push, complementary", lqr,
+         dict(actuator=TorqueActuator(torque_limit=5.0, time_constant=0.01),
+              disturbances=push, sensors=_sensors(), estimator=_estimator(model, lqr.dt))),
+        ("lqr, kalman, slow encoders, delay", lqr,
+         dict(sensors=[Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=5),
+                       Gyro(rate_hz=1000.0, noise_std=0.002, seed=6),
+                       WheelEncoders(rate_hz=100.0, counts_per_rev=512)],
+              estimator=KalmanTiltEstimator(dt=lqr.dt, gyro_variance=4e-6, bias_walk=1e-6,
+                                            angle_variance=1e-3,
+                                            wheel_radius=model.params.wheel_radius,
+                                            half_track=model.params.half_track),
+              delay_ticks=2)),
+        ("pid, ideal sensing, pwm on the voltage robot", None,
+         dict(actuator=PWMMotorDriver(nominal_voltage=12.0, pwm_bits=8,
+                                      internal_resistance=0.3))),
+    ]
+
+
+@pytest.mark.parametrize("case", range(3))
+def test_stepping_with_the_controller_is_simulate(model, lqr, case):
+    """Ticks advanced one by one with the Stepper's own controller reproduce simulate() bit
+    for bit (the same compiled kernel runs both): states, readings and estimates, for
+    several law combinations (sensors at their own rates, estimators, actuator lag, PWM,
+    delay, a push)."""
+    name, ctrl, kw = _combinations(model, lqr)[case]
+    if ctrl is None:
+        from twipkit.model import load_model
+
+        model = load_model("arduino_pd")
+        ctrl = _pid(model, 0.01)
+    res = simulate(model, ctrl, duration=0.25, x0=X0, **kw)
+    assert res.kernel.startswith("compiled"), name
+    kw = _combinations(model, lqr)[case][2]     # fresh law objects
+    s = Stepper(model, ctrl, x0=X0, **kw)
     assert s.t == 0.0 and s.batch == 1
     np.testing.assert_array_equal(s.state[0], X0)
     for k in range(res.t.size):
@@ -52,13 +91,81 @@ def test_stepping_with_the_controller_is_simulate(model, lqr):
         np.testing.assert_array_equal(s.state[0], res.states[0, k])
         np.testing.assert_array_equal(s.XY[0], [res.X[0, k], res.Y[0, k]])
         for key, values in res.measurements.items():
-            assert s.readings[key][0] == values[0, k], key
-        for j, name in enumerate(("x", "v", "psi", "psi_dot", "phi", "phi_dot")):
-            assert s.estimate[0, j] == res.estimates[name][0, k], name
+            assert s.readings[key][0] == values[0, k], (name, key, k)
+        for j, est_name in enumerate(("x", "v", "psi", "psi_dot", "phi", "phi_dot")):
+            if res.estimates:
+                assert s.estimate[0, j] == res.estimates[est_name][0, k], (name, k)
         if k < res.t.size - 1:
             s.advance()
             np.testing.assert_array_equal(s.requested[0], res.requested[0, k])
     assert list(s.status) == list(res.status) and s.active.all()
+
+
+def test_stepper_fed_the_recorded_commands_is_simulate(model, lqr):
+    """A Stepper without a controller, given the requests simulate() recorded, one tick at
+    a time, runs the same ticks bit for bit (sensors sampled and noise drawn as in the
+    closed loop); several ticks per advance give the same as one per advance."""
+    _, ctrl, kw = _combinations(model, lqr)[1]
+    res = simulate(model, ctrl, duration=0.2, x0=X0, **kw)
+    _, _, kw = _combinations(model, lqr)[1]
+    s = Stepper(model, dt=lqr.dt, x0=X0, **kw)
+    for k in range(res.t.size - 1):
+        s.advance(res.requested[:, k])
+        np.testing.assert_array_equal(s.state, res.states[:, k + 1])
+        for key, values in res.measurements.items():
+            np.testing.assert_array_equal(s.readings[key], values[:, k + 1])
+    # one held command over many ticks == that many single advances, noise included
+    _, _, kw_a = _combinations(model, lqr)[0]
+    _, _, kw_b = _combinations(model, lqr)[0]
+    kw_a.pop("estimator")
+    kw_b.pop("estimator")
+    a = Stepper(model, dt=lqr.dt, x0=X0, **kw_a)
+    b = Stepper(model, dt=lqr.dt, x0=X0, **kw_b)
+    a.advance([0.2, -0.1], ticks=7)
+    for _ in range(7):
+        b.advance([0.2, -0.1])
+    np.testing.assert_array_equal(a.state, b.state)
+    for key in a.readings:
+        np.testing.assert_array_equal(a.readings[key], b.readings[key])
+
+
+def test_a_restarted_robot_runs_as_a_fresh_one(model):
+    """reset_robots clears every law state of the restarted robots (actuator lag, the
+    complementary filter, the PID integrator, the delay line) and re-samples their
+    sensors: robot 0 restarted at x0 after 30 ticks then runs exactly as a fresh Stepper
+    started at x0 (noise-free sensors at the tick rate, no timed disturbance: the batch
+    clock is then not seen); robot 1, not restarted, is unaffected."""
+    dt = 0.01
+
+    def make(x0):
+        ctrl = _pid(model, dt)
+        return Stepper(model, ctrl, x0=x0,
+                       actuator=TorqueActuator(torque_limit=5.0, time_constant=0.03),
+                       sensors=[Accelerometer(rate_hz=None, mount_height=0.1),
+                                Gyro(rate_hz=None), WheelEncoders(rate_hz=None,
+                                                                  counts_per_rev=1024)],
+                       estimator=_estimator(model, dt), delay_ticks=1)
+
+    start = np.array([[0, 0, 0, 0, 0.15, 0.3], [0, 0, 0, 0, -0.1, 0]])
+    s = make(start)
+    other = make(start)
+    s.advance(ticks=30)
+    other.advance(ticks=30)
+    x0 = np.array([[0.0, 0.1, 0.0, 0.2, -0.12, 0.1]])
+    s.reset_robots(np.array([True, False]), x0)
+    fresh = make(x0)
+    np.testing.assert_array_equal(s.estimate[0], fresh.estimate[0])
+    for key in fresh.readings:
+        np.testing.assert_array_equal(s.readings[key][0], fresh.readings[key][0])
+    for _ in range(40):
+        s.advance()
+        other.advance()
+        fresh.advance()
+        np.testing.assert_array_equal(s.state[0], fresh.state[0])
+        np.testing.assert_array_equal(s.estimate[0], fresh.estimate[0])
+        np.testing.assert_array_equal(s.applied[0], fresh.applied[0])
+        np.testing.assert_array_equal(s.state[1], other.state[1])
+    assert np.max(np.abs(s.state[0] - other.state[0])) > 1e-3
 
 
 def test_given_commands_replace_the_controller(model):
@@ -70,7 +177,7 @@ def test_given_commands_replace_the_controller(model):
     act = TorqueActuator(torque_limit=0.3, time_constant=0.02)
     x0 = np.array([X0, -X0])
     res = simulate(model, CommandPlayback(table, dt=dt), duration=n * dt, x0=x0,
-                   actuator=act, backend="python")
+                   actuator=act)
     s = Stepper(model, dt=dt, x0=x0, actuator=act)
     assert s.batch == 2 and s.estimate is None and s.readings == {}
     for k in range(n):
@@ -170,7 +277,108 @@ def test_playback_rows_hold_and_shapes(model):
 def test_playback_replays_a_closed_loop_run(model, lqr):
     """Recording a closed-loop run's requests and replaying them open loop reproduces the
     run (ideal sensing, no noise): the same requests drive the same plant."""
-    closed = simulate(model, lqr, duration=0.5, x0=X0, backend="python")
+    # (an actuator lag: both runs take the tick kernel; the block kernel's polynomial
+    # sin/cos rounds differently)
+    closed = simulate(model, lqr, duration=0.5, x0=X0,
+                      actuator=TorqueActuator(torque_limit=None, time_constant=0.01))
     replay = simulate(model, CommandPlayback(closed.requested, dt=lqr.dt), duration=0.5,
-                      x0=X0, backend="python")
+                      x0=X0, actuator=TorqueActuator(torque_limit=None, time_constant=0.01))
+    assert closed.kernel == replay.kernel == "compiled"
     np.testing.assert_array_equal(replay.states, closed.states)
+
+
+class _UserFeedback:
+    """A user's own controller (the Controller protocol, its own step): u = -K x + N r,
+    written here in numpy; the compiled state feedback is the same law."""
+
+    def __new__(cls, design, dt):
+        from twipkit.control.base import Controller
+
+        class UserFeedback(Controller):
+            kind = "user"
+
+            def __init__(self) -> None:
+                super().__init__(dt=dt)
+                self.calls = 0
+
+            def step(self, t, observation, reference):
+                self.calls += 1
+                return -observation @ design.K.T + reference @ design.N.T
+
+            def describe(self):
+                return {"kind": "user", "dt": self.dt}
+
+        return UserFeedback()
+
+
+def test_a_python_controller_runs_with_every_other_law_compiled(model, lqr):
+    """A controller that is not a built-in law runs in Python once per tick, the sensors,
+    estimator, delay, actuator and plant compiled (SimResult.kernel says so); it agrees with
+    the compiled state feedback of the same gains to rounding (1e-9: the two evaluate
+    -K x + N r in different orders, and the loop is closed for 0.3 s), and the Stepper
+    driven by it is simulate() bit for bit."""
+    _, _, kw = _combinations(model, lqr)[0]
+    ref = simulate(model, lqr, duration=0.3, x0=X0, **kw)
+    user = _UserFeedback(lqr.design, lqr.dt)
+    _, _, kw = _combinations(model, lqr)[0]
+    res = simulate(model, user, duration=0.3, x0=X0, **kw)
+    assert res.kernel == "compiled+python controller"
+    assert user.calls == res.t.size
+    np.testing.assert_allclose(res.states, ref.states, rtol=0, atol=1e-9)
+    for key in ref.measurements:
+        np.testing.assert_allclose(res.measurements[key], ref.measurements[key], atol=1e-6)
+    _, _, kw = _combinations(model, lqr)[0]
+    s = Stepper(model, _UserFeedback(lqr.design, lqr.dt), x0=X0, **kw)
+    s.advance(ticks=res.t.size - 1)
+    np.testing.assert_array_equal(s.state[0], res.states[0, -1])
+    np.testing.assert_array_equal(s.estimate[0], [res.estimates[n][0, -1] for n in
+                                                  ("x", "v", "psi", "psi_dot", "phi",
+                                                   "phi_dot")])
+
+
+def test_a_reference_law_runs_per_tick_with_the_compiled_controller(model, lqr):
+    """A ReferenceLaw (here a made-up one: ask for 0.3 m/s while x > -1 cm, read from the
+    true state) is evaluated in Python each tick from the true state and position, and the
+    built-in controller runs compiled on it: the same run as a tabulated reference of the
+    values it returned."""
+    from twipkit.sim.reference import ReferenceLaw
+
+    class Creep(ReferenceLaw):
+        def reset(self, batch):
+            self.seen = 0
+
+        def __call__(self, t, x, XY):
+            self.seen += 1
+            r = np.zeros((x.shape[0], 6))
+            r[:, 1] = np.where(x[:, 0] > -0.01, 0.3, 0.0)
+            return r
+
+    law = Creep()
+    res = simulate(model, lqr, duration=0.4, x0=X0, reference=law,
+                   actuator=TorqueActuator(torque_limit=None, time_constant=0.01))
+    assert res.kernel == "compiled+python reference"
+    assert law.seen == res.t.size
+    table = res.references.copy()
+    again = simulate(model, lqr, duration=0.4, x0=X0,
+                     reference=lambda t: table[:, round(t / lqr.dt)],
+                     actuator=TorqueActuator(torque_limit=None, time_constant=0.01))
+    np.testing.assert_array_equal(again.states, res.states)
+    assert np.any(table[:, :, 1] == 0.3)
+
+
+def test_the_stepper_gives_its_controllers_command_without_advancing(model, lqr):
+    """command() returns the built-in controller's request at t (its state stepped once);
+    advancing with it is the closed-loop tick (PID with integral action: the state steps
+    exactly once per tick either way)."""
+    dt = 0.01
+    a = Stepper(model, _pid(model, dt), x0=X0)
+    b = Stepper(model, _pid(model, dt), x0=X0)
+    for _ in range(20):
+        u = a.command()
+        a.advance(u)
+        b.advance()
+        np.testing.assert_array_equal(a.requested, b.requested)
+        np.testing.assert_array_equal(a.state, b.state)
+    assert a.t == b.t
+    with pytest.raises(SimulationError, match="no controller"):
+        Stepper(model, dt=dt, x0=X0).command()

@@ -23,8 +23,8 @@ class TwipVectorEnv(VectorEnv):
     whose episode ended is reset by the following ``step`` (which returns its first
     observation, reward 0, not terminated). All robots share the batch's clock: a scenario's
     timed ``[[disturbance]]`` acts at the batch time, not the robot's episode time. A reset
-    robot's actuator lag and sensor filters carry over from its last episode (their
-    transients are a few ticks); its sensor readings are the held ones until the next tick.
+    robot starts afresh (actuator lag, sensor filters and bias, delay line: the engine's
+    ``Stepper.reset_robots``), its sensors sampled again at its new state.
 
     The same ``seed`` gives the same episodes (every draw comes from one generator seeded at
     ``reset``).

@@ -38,19 +38,25 @@ def plant_rhs(code: int, CC: np.ndarray, ic: int, A: np.ndarray, B: np.ndarray,
 
 @njit(cache=True, fastmath=FASTMATH)
 def schedule(k0: int, k1: int, n_ticks: int, dt: float, substeps: int, h: float,
-             SC: np.ndarray, next_due: np.ndarray, counts: np.ndarray) -> None:
-    """Samples each sensor takes over ticks k0 .. k1-1 (``counts``), advancing
-    ``next_due``: the schedule :func:`tick_kernel` follows, for drawing noise ahead."""
+             SC: np.ndarray, next_due: np.ndarray, counts: np.ndarray, resume: bool,
+             end: bool) -> None:
+    """Samples each sensor takes in a :func:`tick_kernel` call over ticks k0 .. k1-1 with
+    the same ``resume`` and ``end`` (``counts``), advancing ``next_due``: the schedule the
+    kernel follows, for drawing noise ahead."""
     for s in range(L.N_SENSOR_KINDS):
         counts[s] = 0
-    for k in range(k0, min(k1, n_ticks + 1)):
+    last = min(k1, n_ticks + 1)
+    if end and k1 <= n_ticks:
+        last = k1 + 1
+    for k in range(k0, last):
         t = k * dt
-        for s in range(L.N_SENSOR_KINDS):
-            if SC[s, L.SC_PRESENT] != 0.0:
-                now, next_due[s] = laws.due(t, next_due[s], SC[s, L.SC_PERIOD])
-                if now:
-                    counts[s] += 1
-        if k == n_ticks:
+        if not (resume and k == k0):
+            for s in range(L.N_SENSOR_KINDS):
+                if SC[s, L.SC_PRESENT] != 0.0:
+                    now, next_due[s] = laws.due(t, next_due[s], SC[s, L.SC_PERIOD])
+                    if now:
+                        counts[s] += 1
+        if k == n_ticks or k == k1:
             break
         for jj in range(1, substeps):
             tj = t + jj * h
@@ -96,6 +102,18 @@ def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.nda
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def keep_normals(z: np.ndarray, ZO: np.ndarray, zc: np.ndarray, lz: np.ndarray) -> None:
+    """Copy each sensor's latest sample's normals into ``lz`` (``LZ_OFFSET`` layout): a
+    restarted robot re-samples its sensors with them (:func:`tick_kernel`, ``resample``)."""
+    for s in range(L.N_SENSOR_KINDS):
+        m = L.Z_SLOTS[s]
+        if m and zc[s] > 0:
+            base = ZO[s] + (zc[s] - 1) * m
+            for j in range(m):
+                lz[L.LZ_OFFSET[s] + j] = z[base + j]
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def _force(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.ndarray,
            col: int, t_mid: float, f: np.ndarray) -> None:
     f[0] = 0.0
@@ -117,15 +135,35 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                 Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
                 d_vec, d_mag, SC, SR, SS, RD, Z, ZO, EC, ES, outputs, Ad, Bd, Cm, Kg,
                 ox_op, ou_op, u_prev_cmd, u_prev_app, rec_states, rec_xy, rec_cmd,
-                rec_req, rec_ref, rec_meas, rec_est):
+                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, LZ, sel):
     """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of every robot.
 
-    ``ints``: the law codes and switches (:mod:`twipkit.sim.engine.run`, ``_INT_*``).
+    ``ints``: the law codes and switches (:mod:`twipkit.sim.engine.run`, ``_INT_*``); the
+    last three say how the call joins the previous one:
+
+    * ``resume``: the sensors and the estimator at k0 ran in the previous call (its
+      ``end``): their readings ``RD`` and estimate ``XH`` are used, nothing is sampled
+      twice;
+    * ``end``: after the last tick, the sensors and estimator run at k1 (the readings and
+      estimate a caller sees at the new time, the next call's ``resume``);
+    * ``given``: ``cmd`` (N, 2) is the request at every tick, in place of the controller
+      (then through the delay and the actuator as the controller's would be);
+    * ``decide``: the call stops at k0 once the controller has decided (its state stepped,
+      the request in ``UREQ``), before the delay, the actuator and the plant.
+
+    ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls,
+    ``LZ`` (N, ``LZ_WIDTH``) each sensor's latest normals; ``sel`` (N,) int, or (1,) for
+    every robot: the robots this call runs.
     """
     plant, voltage, ref_kind, ctrl, act, delay, est = ints[0], ints[1] != 0, ints[2], \
         ints[3], ints[4], ints[5], ints[6]
     sensors, need_xdot, fast, every, record_meas = ints[7] != 0, ints[8] != 0, \
         ints[9] != 0, ints[10], ints[11] != 0
+    resume, end, given, decide = ints[12] != 0, ints[13] != 0, ints[14] != 0, ints[15] != 0
+    every_robot = sel.shape[0] != y_all.shape[0]
+    last = min(k1, n_ticks + 1)
+    if end and k1 <= n_ticks:
+        last = k1 + 1      # the observation at k1 closes the call
     n = y_all.shape[0]
     n_slots = rec_states.shape[1]
     s_p = 1 if P.shape[0] > 1 else 0
@@ -135,6 +173,8 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
     s_d = 1 if d_mag.shape[1] > 1 else 0
     s_t = 1 if table.shape[0] > 1 else 0
     for i in prange(n):
+        if not every_robot and sel[i] == 0:
+            continue
         p = P[i * s_p]
         ic = i * s_c
         y = y_all[i].copy()
@@ -160,24 +200,34 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
         rd = RD[i]
         z = Z[i]
         alive = active[i] != 0
-        for k in range(k0, min(k1, n_ticks + 1)):
+        for j in range(L.N_STATES):
+            x[j] = XH[i, j]
+        u_req[0] = UREQ[i, 0]
+        u_req[1] = UREQ[i, 1]
+        for k in range(k0, last):
             t = k * dt
+            observe = not (resume and k == k0)
             # sensors at the tick (the derivative under the input held before it)
-            if sensors:
+            if sensors and observe:
                 if need_xdot:
                     _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0), f)
                     plant_rhs(plant, CC, ic, A, B, E, y, upa[0], upa[1], f[0], f[1], f[2],
                               xdot)
                 sense(t, False, y, xdot, SC, SR[i], SS[i], rd, z, ZO, zc)
+                keep_normals(z, ZO, zc, LZ[i])
             # the observation
             if est == L.EST_TILT:
-                laws.tilt_odometry(rd, EC, ES[i], x)
+                if observe:
+                    laws.tilt_odometry(rd, EC, ES[i], x)
             elif est == L.EST_OBSERVER:
-                laws.linear_observer(rd, upc, EC, outputs, Ad, Bd, Cm, Kg, ox_op, ou_op,
-                                     ES[i], x)
+                if observe:
+                    laws.linear_observer(rd, upc, EC, outputs, Ad, Bd, Cm, Kg, ox_op,
+                                         ou_op, ES[i], x)
             else:
                 for j in range(L.N_STATES):
                     x[j] = y[j]
+            if k == k1:
+                break      # the closing observation only
             # the reference
             ia = i * s_a
             if ref_kind == 1:
@@ -189,7 +239,10 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                 for j in range(L.N_STATES):
                     r[j] = ref_a[row, ia, j]
             # the controller
-            if ctrl == L.CTRL_LTI:
+            if given:
+                u_req[0] = cmd[i, 0]
+                u_req[1] = cmd[i, 1]
+            elif ctrl == L.CTRL_LTI:
                 laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain,
                                     yaw_idx, Wt, x_op, u_op, st, u_req)
             elif ctrl == L.CTRL_PLAYBACK:
@@ -197,6 +250,8 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
             else:
                 _control(ctrl, x, r, st, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
                          grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
+            if decide:
+                break      # the request only (UREQ)
             # computation delay
             if delay:
                 pos = pend_pos[i]
@@ -276,8 +331,13 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                                   xdot)
                     sense(t + (jj + 1) * h, True, y, xdot, SC, SR[i], SS[i], rd, z, ZO,
                           zc)
+                    keep_normals(z, ZO, zc, LZ[i])
             upc[0] = u_cmd[0]
             upc[1] = u_cmd[1]
         active[i] = 1 if alive else 0
         for j in range(L.N_Y):
             y_all[i, j] = y[j]
+        for j in range(L.N_STATES):
+            XH[i, j] = x[j]
+        UREQ[i, 0] = u_req[0]
+        UREQ[i, 1] = u_req[1]

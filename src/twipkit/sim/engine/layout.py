@@ -73,6 +73,8 @@ SENSOR_KEYS: tuple[tuple[int, ...], ...] = (
     (M_WHEEL_LEFT, M_WHEEL_RIGHT))
 Z_SLOTS = (2, 4, 1, 0)      # standard normals per sample: accel (fwd, up); gyro (walk x2,
 #                             pitch, yaw); tilt; encoders none
+LZ_OFFSET = (0, 2, 6, 7)    # each kind's normals in a robot's row of the latest ones (LZ)
+LZ_WIDTH = 7
 # config row SC[kind] (shared by the batch)
 SC_PRESENT, SC_PERIOD, SC_FAST = 0, 1, 2
 ACC_HEIGHT, ACC_BIAS_F, ACC_BIAS_U, ACC_RANGE = 3, 4, 5, 6

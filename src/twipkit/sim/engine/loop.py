@@ -417,9 +417,22 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     n_sub = setup.check_substeps(substeps, dt)
     if backend not in ("auto", "python"):
         raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
-    if backend == "auto" and dt > 0 and not isinstance(reference, ReferenceLaw):
+    if backend == "auto" and dt > 0:
         from twipkit.sim.engine import compiled, run
 
+        if run.why_not(model, None, actuator=actuator, sensors=sensors,
+                       estimator=estimator) is None and (
+                isinstance(reference, ReferenceLaw) or run.why_not(model, controller) is not
+                None):
+            # a controller without a compiled law or a reference law: called in Python
+            # once per tick, every other law compiled
+            return _run_python_parts(model, controller, duration=duration, x0=x0,
+                                     reference=reference, substeps=n_sub,
+                                     delay_ticks=delay_ticks, actuator=actuator,
+                                     sensors=sensors, estimator=estimator,
+                                     disturbances=disturbances, params=params,
+                                     fall_limit=fall_limit, record_every=record_every,
+                                     progress=progress, description=description)
         if run.why_not(model, controller, actuator=actuator, sensors=sensors,
                        estimator=estimator) is None:
             if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
@@ -445,6 +458,40 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
                  disturbances=disturbances, params=params, limit=limit, substeps=n_sub,
                  advance=_advance_rk4)
     return _run(loop, n_ticks, every, progress, description)
+
+
+def _run_python_parts(model: Plant, controller: Controller, *, duration: float, x0: Any,
+                      reference: Reference, substeps: int, delay_ticks: int,
+                      actuator: Actuator | None, sensors: Any, estimator: Any,
+                      disturbances: Sequence[ForceDisturbance], params: Any,
+                      fall_limit: float, record_every: int, progress: Progress | None,
+                      description: dict[str, Any] | None) -> SimResult:
+    """:func:`simulate` with the controller and/or the reference law in Python: one kernel
+    call per tick, the Python part between them (``SimResult.kernel`` says which)."""
+    from twipkit.sim.engine.run import Session
+
+    dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
+                                                          fall_limit, record_every)
+    s = Session(model, controller, dt=dt, n_ticks=n_ticks, x0=x0, reference=reference,
+                substeps=substeps, delay=delay, actuator=actuator, sensors=sensors,
+                estimator=estimator, disturbances=disturbances, params=params, limit=limit,
+                every=every)
+    ticker = _PythonTicks(s)
+    report_every = max(1, n_ticks // 100)
+    with np.errstate(all="ignore"):
+        s.call(0, 0, resume=False, end=True)
+        for k in range(n_ticks + 1):
+            ticker.tick(None)
+            if progress is not None and k < n_ticks and (k + 1) % report_every == 0:
+                progress(k + 1, n_ticks)
+    if progress is not None:
+        progress(n_ticks, n_ticks)
+    parts = ["compiled"]
+    if ticker.python_controller:
+        parts.append("python controller")
+    if ticker.law is not None:
+        parts.append("python reference")
+    return s.result(description, "+".join(parts))
 
 
 def simulate_reference(model: Plant, controller: Controller, *, duration: float, x0: Any,
@@ -501,8 +548,14 @@ def simulate_reference(model: Plant, controller: Controller, *, duration: float,
 class Stepper:
     """Drive the plant tick by tick, with commands from outside or from a controller.
 
-    The same tick loop as :func:`simulate` (module docstring), advanced on request: for
-    Gymnasium environments, software-in-the-loop firmware and system identification.
+    The same tick loop as :func:`simulate` (module docstring), advanced on request, on the
+    compiled tick kernel (:mod:`twipkit.sim.engine.kernel`): for Gymnasium environments,
+    software-in-the-loop firmware and system identification. Each :meth:`advance` is one
+    kernel call over its ticks (a built-in controller, or the commands given, held over
+    them); a controller without a compiled law (a user's own, a firmware wrapper) or a
+    :class:`~twipkit.sim.reference.ReferenceLaw` is called in Python once per tick, every
+    other law still compiled. The readings and estimate at :attr:`t` are sampled once: the
+    next advance starts from them.
 
     Parameters
     ----------
@@ -522,8 +575,9 @@ class Stepper:
     reference
         As for :func:`simulate`. The delay applies to given commands as to the
         controller's: a command given at tick k reaches the actuator at tick
-        k + delay_ticks. The controller, actuator, sensors and estimator objects hold the
-        run's state: give each Stepper (and each concurrent run) its own.
+        k + delay_ticks. The controller, actuator, sensors and estimator objects describe
+        the laws; give each Stepper (and each concurrent run) its own all the same (a
+        controller run in Python holds its state).
 
     Attributes
     ----------
@@ -582,42 +636,65 @@ class Stepper:
         if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
             raise SimulationError(f"batch must be a positive integer; got {batch!r}")
         delay, limit = setup.check_timing(delay_ticks, fall_limit)
-        self._loop = _Loop(model, controller, dt=dt, x0=x0, reference=reference, delay=delay,
-                           actuator=actuator, sensors=sensors, estimator=estimator,
-                           disturbances=disturbances, params=params, limit=limit,
-                           substeps=setup.check_substeps(substeps, dt), advance=_advance_rk4,
-                           batch=None if batch == 1 else int(batch))
+        reason = _unsupported(model, actuator, sensors, estimator)
+        if reason is not None:
+            raise SimulationError(f"the engine cannot run this configuration: {reason}")
+        self._args = dict(model=model, controller=controller, dt=dt, x0=x0,
+                          reference=reference, substeps=setup.check_substeps(substeps, dt),
+                          delay=delay, actuator=actuator, sensors=sensors,
+                          estimator=estimator, disturbances=disturbances, params=params,
+                          limit=limit, batch=None if batch == 1 else int(batch))
+        self._start(None)
+
+    def _start(self, x0: Any) -> None:
+        from twipkit.sim.engine.run import UNBOUNDED, Session
+
+        args = dict(self._args)
+        if x0 is not None:
+            args["x0"] = x0
+            if args["batch"] is None:
+                args["batch"] = setup.batch_of(np.asarray(self._args["x0"], dtype=float),
+                                               None if args["params"] is None else
+                                               np.asarray(args["params"], dtype=float))
+        self._s = Session(n_ticks=UNBOUNDED, record=False, **args)
+        self._ticker = _PythonTicks(self._s)
         with np.errstate(all="ignore"):
-            self._loop.observe()
+            self._s.call(0, 0, resume=False, end=True)      # the readings at t = 0
 
     @property
     def batch(self) -> int:
         """Number of robots N."""
-        return self._loop.batch
+        return self._s.batch
 
     @property
     def dt(self) -> float:
         """Tick period, s."""
-        return self._loop.dt
+        return self._s.dt
 
     def reset(self, x0: Any = None) -> None:
-        """Back to t = 0 (sensors re-seeded, controller, estimator and actuator cleared).
+        """Back to t = 0: every law's state fresh (sensor streams re-seeded, controller,
+        estimator, actuator and delay line cleared).
 
         Parameters
         ----------
         x0 : array_like (6,) or (N, 6), optional
             New initial state; the one given at construction by default.
         """
-        self._loop.reset(x0)
-        with np.errstate(all="ignore"):
-            self._loop.observe()
+        self._start(x0)
 
     def reset_robots(self, robots: Any, x0: Any) -> None:
         """Restart some robots at new states, now (per-robot episodes: environments).
 
-        The batch's clock runs on (timed disturbances follow it); the robots' held
-        commands and delay line are cleared; an actuator's lag and the sensors' held
-        readings and filters carry over (the next tick's readings see the new state).
+        The batch's clock runs on (timed disturbances and each sensor's sampling schedule
+        follow it). Everything else of a restarted robot starts afresh: its controller's
+        state (integrators, filters), the actuator's lag and the PWM driver's battery
+        state, the estimator, the delay line, the held commands, the sensors' filters and
+        bias; its sensors are sampled again at the new state and its estimator restarted
+        on them, so its next ticks are those of a fresh robot started at ``x0`` (a
+        sensor that is due then, tested). The re-sampling reuses the normals of each
+        sensor's latest sample: no noise stream moves, so the other robots' noise is the
+        same as without the restart. A controller run in Python (not a built-in law) is
+        reset by the caller.
 
         Parameters
         ----------
@@ -626,15 +703,20 @@ class Stepper:
         x0 : array_like (k, 6)
             Their states, one row per restarting robot (``STATE_NAMES`` order, SI units).
         """
+        s = self._s
         mask = np.asarray(robots, dtype=bool)
-        if mask.shape != (self._loop.batch,):
+        if mask.shape != (s.batch,):
             raise SimulationError(f"robots must be a boolean mask of shape "
-                                  f"({self._loop.batch},); got {mask.shape}")
+                                  f"({s.batch},); got {mask.shape}")
         x = np.asarray(x0, dtype=float)
         if x.shape != (int(mask.sum()), N_STATES) or not np.all(np.isfinite(x)):
             raise SimulationError(f"x0 must be finite, one row of 6 per restarting robot "
                                   f"({int(mask.sum())}, 6); got {x.shape}")
-        self._loop.reset_robots(mask, x)
+        if not mask.any():
+            return
+        s.place(mask, x, self.t)
+        with np.errstate(all="ignore"):
+            s.resample(mask)
 
     def advance(self, commands: Any = None, ticks: int = 1) -> None:
         """Advance ``ticks`` ticks.
@@ -650,73 +732,163 @@ class Stepper:
         """
         if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 1:
             raise SimulationError(f"ticks must be a positive integer; got {ticks!r}")
-        loop = self._loop
+        s = self._s
         u = None
         if commands is not None:
             u = np.asarray(commands, dtype=float)
             if u.shape == (N_INPUTS,):
-                u = np.broadcast_to(u, (loop.batch, N_INPUTS))
-            u = setup.check_command(u, loop.batch, "commands must have")
+                u = np.broadcast_to(u, (s.batch, N_INPUTS))
+            u = setup.check_command(u, s.batch, "commands must have")
             if not np.all(np.isfinite(u)):
                 raise SimulationError("commands must be finite")
-            u = u.copy()
-        elif loop.controller is None:
+            u = np.ascontiguousarray(u, dtype=float)
+        elif s.controller is None:
             raise SimulationError("this Stepper has no controller: give commands (N, 2)")
         with np.errstate(all="ignore"):
-            for _ in range(int(ticks)):
-                loop.decide(u)
-                loop.integrate()
-                loop.observe()
+            if self._ticker.needed(u):
+                for _ in range(int(ticks)):
+                    self._ticker.tick(u)
+            else:
+                s.advance(int(ticks), commands=u)
+
+    def command(self) -> np.ndarray:
+        """The controller's request (N, 2) at :attr:`t`, from the estimate (or state) and
+        the reference there, without advancing; the controller's state steps once, as at a
+        tick (give it to :meth:`advance` next to run that tick: firmware-side additions
+        such as an excitation go on top).
+
+        Raises
+        ------
+        SimulationError
+            Without a controller.
+        """
+        s = self._s
+        if s.controller is None:
+            raise SimulationError("this Stepper has no controller to ask for a command")
+        with np.errstate(all="ignore"):
+            return self._ticker.command()
 
     @property
     def t(self) -> float:
         """Present time, s."""
-        return self._loop.t
+        return self._s.k * self._s.dt
 
     @property
     def state(self) -> np.ndarray:
         """True state (N, 6) at :attr:`t`."""
-        return self._loop.y[:, :N_STATES].copy()
+        return self._s.y[:, :N_STATES].copy()
 
     @property
     def XY(self) -> np.ndarray:
         """World position (N, 2) at :attr:`t`, m."""
-        return self._loop.y[:, N_STATES:].copy()
+        return self._s.y[:, N_STATES:].copy()
 
     @property
     def readings(self) -> dict[str, np.ndarray]:
         """Held sensor readings at :attr:`t`, key -> (N,)."""
-        return {k: np.array(v, dtype=float) for k, v in self._loop.readings.items()}
+        from twipkit.sim.engine.run import _MEAS_NAMES
+
+        s = self._s
+        if s.suite is None:
+            return {}
+        rd = s.state["RD"]
+        return {key: rd[:, _MEAS_NAMES.index(key)].copy() for key in s.suite.keys}
 
     @property
     def estimate(self) -> np.ndarray | None:
         """The estimator's state estimate (N, 6) at :attr:`t`, or None."""
-        if self._loop.estimator is None:
+        if self._s.estimator is None:
             return None
-        return np.array(self._loop.observation, dtype=float)
+        return self._s.state["XH"].copy()
 
     @property
     def requested(self) -> np.ndarray:
         """The request (N, 2) of the last tick advanced."""
-        return np.array(self._loop.u_req, dtype=float)
+        return self._s.state["UREQ"].copy()
 
     @property
     def applied(self) -> np.ndarray:
         """The plant input (N, 2) over the last substep of the last tick advanced."""
-        return np.array(self._loop.u_prev_applied, dtype=float)
+        return self._s.state["u_prev_app"].copy()
 
     @property
     def status(self) -> np.ndarray:
         """Per robot ``"ok"``, ``"fallen"`` or ``"diverged"``, (N,) str."""
-        return np.array([str(s) for s in self._loop.status])
+        from twipkit.sim.engine.layout import STATUS
+
+        return np.array([STATUS[c] for c in self._s.status])
 
     @property
     def active(self) -> np.ndarray:
         """(N,) bool: still running."""
-        return self._loop.active.copy()
+        return self._s.active.astype(bool)
 
     @property
     def end_time(self) -> np.ndarray:
         """(N,) s: when each finished robot stopped (inf while it runs)."""
-        return self._loop.end_time.copy()
+        return self._s.end_time.copy()
 
+
+class _PythonTicks:
+    """The per-tick Python part of a compiled session: a controller without a compiled law
+    and/or a ReferenceLaw, called once per tick between kernel calls of one tick."""
+
+    def __init__(self, session: Any) -> None:
+        self.s = session
+        self.law = session.reference if session.ref_given and isinstance(
+            session.reference, ReferenceLaw) else None
+        if self.law is not None:
+            self.law.reset(session.batch)
+            self.ref_fn = None
+        else:
+            self.ref_fn = setup.reference_fn(session.reference if session.ref_given else None,
+                                             session.batch)
+        self.python_controller = session.controller is not None and \
+            not session.compiled_controller
+
+    def needed(self, commands: np.ndarray | None) -> bool:
+        """Whether ticks with these commands need Python between them."""
+        return self.s.ref_given and (self.law is not None or commands is None)
+
+    def reference(self) -> np.ndarray:
+        """The reference (N, 6) at the present tick."""
+        s = self.s
+        t = s.k * s.dt
+        if self.law is None:
+            return np.ascontiguousarray(self.ref_fn(t), dtype=float)
+        ref = np.asarray(self.law(t, s.y[:, :N_STATES], s.y[:, N_STATES:]), dtype=float)
+        if ref.shape != (s.batch, N_STATES):
+            raise SimulationError(f"a reference law must return shape ({s.batch}, 6); "
+                                  f"got {ref.shape}")
+        return np.ascontiguousarray(ref)
+
+    def command(self) -> np.ndarray:
+        """The controller's request at the present tick (its state steps once)."""
+        if self.python_controller:
+            return self._python_step(self.reference())
+        # a compiled controller: one kernel call that decides and stops before the plant
+        return self.s.decide(self.reference()[None] if self.s.ref_given else None)
+
+    def _python_step(self, ref: np.ndarray) -> np.ndarray:
+        s = self.s
+        t = s.k * s.dt
+        obs = s.state["XH"] if s.estimator is not None else s.y[:, :N_STATES]
+        u = setup.check_command(s.controller.step(t, obs.copy(), ref), s.batch)
+        return np.ascontiguousarray(u, dtype=float)
+
+    def tick(self, commands: np.ndarray | None) -> None:
+        """One tick: the Python parts, then the kernel for the rest."""
+        s = self.s
+        ref = self.reference()
+        if commands is None and self.python_controller:
+            commands = self._python_step(ref)
+        s.call(s.k, s.k + 1, resume=True, end=True, commands=commands, ref_rows=ref[None])
+        s.k += 1
+
+
+def _unsupported(model: Plant, actuator: Any, sensors: Any, estimator: Any) -> str | None:
+    """Why the compiled engine cannot run these laws at all (None: it can; the controller
+    and the reference may always run in Python)."""
+    from twipkit.sim.engine import run
+
+    return run.why_not(model, None, actuator=actuator, sensors=sensors, estimator=estimator)

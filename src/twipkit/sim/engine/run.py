@@ -20,6 +20,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numba
 import numpy as np
 
 from twipkit.errors import SimulationError
@@ -34,6 +35,7 @@ _STATE_NAMES = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
 _MEAS_NAMES = ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "tilt", "wheel_left",
                "wheel_right")
 _CHUNK_VALUES = 2 ** 22     # most standard normals held for one chunk of ticks (32 MiB)
+_PARALLEL_WORK = 4096       # robot-substeps below which a call runs on one thread
 
 
 # --------------------------------------------------------------------------- law codes
@@ -94,9 +96,10 @@ def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any =
 
     if not isinstance(model, (TwipModel, LinearPlant)):
         return f"plant {type(model).__name__} is not compiled"
-    code, reason = _controller_code(controller)
-    if code is None:
-        return reason
+    if controller is not None:
+        code, reason = _controller_code(controller)
+        if code is None:
+            return reason
     code, reason = C._actuator_code(actuator)
     if code is None:
         return reason
@@ -339,155 +342,344 @@ def _estimator_setup(estimator: Any, suite: Any, batch: int) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- the run
+UNBOUNDED = 2 ** 62
+"""``n_ticks`` of a :class:`Session` without an end (the Stepper's)."""
+
+
+class Session:
+    """The compiled loop's arrays for one batch, advanced a call of ticks at a time.
+
+    :func:`run` and the :class:`~twipkit.sim.engine.Stepper` both drive one: each
+    :meth:`advance` is one :func:`~twipkit.sim.engine.kernel.tick_kernel` call, with the
+    noise its sensors sample drawn ahead (:func:`~twipkit.sim.engine.kernel.schedule`).
+
+    Parameters
+    ----------
+    model, controller, x0, reference, substeps, delay, actuator, sensors, estimator,
+    disturbances, params, limit
+        As for :func:`~twipkit.sim.engine.simulate` (validated by the caller). The
+        controller may be None, or one without a compiled law: then every call gives the
+        commands (``advance(commands=...)``).
+    dt : float
+        Tick period, s.
+    n_ticks : int
+        The run's last tick (:data:`UNBOUNDED`: none).
+    every : int
+        Record every n-th tick (``record=False``: nothing is recorded).
+    batch : int, optional
+        Robots, where x0 and params give one row.
+    """
+
+    def __init__(self, model: Any, controller: Any, *, dt: float, n_ticks: int, x0: Any,
+                 reference: Any, substeps: int, delay: int, actuator: Any, sensors: Any,
+                 estimator: Any, disturbances: Sequence[Any], params: Any, limit: float,
+                 every: int = 1, record: bool = True, batch: int | None = None) -> None:
+        from twipkit.model.dynamics import LinearPlant
+        from twipkit.sim.reference import ReferenceLaw
+
+        x0_arr = np.asarray(x0, dtype=float)
+        p_arr = None if params is None else np.asarray(params, dtype=float)
+        n = setup.batch_of(x0_arr, p_arr)
+        if batch is not None and batch != n:
+            if n != 1:
+                raise SimulationError(f"batch = {batch} robots, but x0/params give {n}")
+            n = batch
+        self.model, self.controller, self.estimator = model, controller, estimator
+        self.batch, self.dt, self.n_ticks, self.substeps = n, float(dt), n_ticks, substeps
+        self.delay, self.limit, self.every = delay, limit, every
+        x = setup.initial(x0_arr, n)
+        p = setup.plant_params(model, p_arr, n)
+        self.p = p
+        self.disturbances, act = setup.check_loads(disturbances, actuator)
+        self.act = act
+        self.suite = suite = setup.suite(sensors)
+        if estimator is not None and suite is None:
+            raise SimulationError("an estimator needs sensors; give sensors=...")
+        code = None
+        if controller is not None:
+            code, _ = _controller_code(controller)
+            controller.reset(n)
+        self.compiled_controller = code is not None
+        act.reset(n, model=model, params=p)
+
+        linear = isinstance(model, LinearPlant)
+        self.h = h = dt / substeps
+        act_code, reason = C._actuator_code(act)
+        if act_code is None:
+            raise SimulationError(f"the compiled engine cannot run this actuator: {reason}")
+        carr, cst = _controller_setup(-1 if code is None else code, controller, n)
+        self.carr = carr
+        af, ast = C._actuator_arrays(act_code, act, h, n)
+        self.af = af
+        if linear:
+            self.P = np.zeros((1, 1))
+            self.CC = np.zeros((1, 1))
+            self.A = np.ascontiguousarray(model.linear.A, dtype=float)
+            self.B = np.ascontiguousarray(model.linear.B, dtype=float)
+            self.E = np.zeros((6, 3)) if model.linear.E is None else \
+                np.ascontiguousarray(model.linear.E, dtype=float)
+        else:
+            self.P = np.ascontiguousarray(model.param_vector()[None, :] if p is None else p,
+                                          dtype=float)
+            self.CC = C._plant_constants(model, self.P)
+            self.A, self.B, self.E = np.zeros((6, 6)), np.zeros((6, 2)), np.zeros((6, 3))
+        SC, SR, SS, noises, need_xdot, fast = _sensor_setup(suite, model, p, n, dt, substeps)
+        self.SC, self.SR, self.noises = SC, SR, noises
+        self.est = est = _estimator_setup(estimator, suite, n)
+
+        # recording
+        self.record_meas = record and suite is not None
+        if record:
+            self.ticks = setup.record_ticks(n_ticks, every)
+            T = len(self.ticks)
+        else:
+            self.ticks, T, every = np.zeros(1, dtype=np.int64), 1, UNBOUNDED
+        self.rec_every = every
+        self.rec_states = np.empty((n, T, L.N_STATES))
+        self.rec_xy = np.empty((n, T, 2))
+        self.rec_cmd = np.empty((n, T, L.N_INPUTS))
+        self.rec_req = np.empty((n, T, L.N_INPUTS))
+        self.rec_ref = np.empty((n, T, L.N_STATES))
+        self.rec_meas = np.empty((n, T, L.N_MEAS) if self.record_meas else (1, 1, L.N_MEAS))
+        self.rec_est = np.empty((n, T, L.N_STATES) if self.record_meas else
+                                (1, 1, L.N_STATES))
+        self.end_slot = np.full(n, -1, dtype=np.int64)
+
+        # the per-robot state of every law, and its fresh values (reset_robots)
+        self.y = np.zeros((n, L.N_Y))
+        self.status = np.zeros(n, dtype=np.int64)
+        self.end_time = np.full(n, math.inf if n_ticks == UNBOUNDED else n_ticks * dt)
+        self.active = np.ones(n, dtype=np.int64)
+        self.state = {
+            "cst": cst, "ast": ast, "latched": np.zeros((n, L.N_INPUTS)),
+            "pend": np.zeros((n, max(delay, 1), L.N_INPUTS)),
+            "pend_pos": np.zeros(n, dtype=np.int64), "SS": SS, "RD": np.zeros((n, L.N_MEAS)),
+            "ES": est["ES"], "u_prev_cmd": np.zeros((n, L.N_INPUTS)),
+            "u_prev_app": np.zeros((n, L.N_INPUTS)), "XH": np.zeros((n, L.N_STATES)),
+            "UREQ": np.zeros((n, L.N_INPUTS)), "LZ": np.zeros((n, L.LZ_WIDTH))}
+        self.fresh = {key: value.copy() for key, value in self.state.items()}
+        self.place(np.ones(n, dtype=bool), x, 0.0)
+
+        self.d = _disturbance_arrays(self.disturbances, n)
+        if isinstance(reference, ReferenceLaw) or (controller is not None and code is None):
+            # the caller evaluates the reference per tick (advance(ref=...))
+            self.ref_kind, self.ref_a, self.ref_b = 2, None, np.zeros((1, 1, L.N_STATES))
+            self.ref_fn, self.ref_width, self.ref_check = None, n, None
+            self.ref_given = True
+            self.reference = reference
+        else:
+            (self.ref_kind, self.ref_a, self.ref_b, self.ref_fn, self.ref_width,
+             self.ref_check) = _reference_setup(reference, n, n_ticks)
+            self.ref_given = False
+        # calls: bounded by the noise drawn ahead and the tabulated reference
+        per_tick = sum((nz.slots * n * (substeps if SC[nz.kind, L.SC_FAST] else 1))
+                       for nz in noises if nz is not None and nz.segments)
+        if self.ref_kind == 2:
+            per_tick += L.N_STATES * self.ref_width
+        self.chunk = UNBOUNDED if not per_tick else max(1, _CHUNK_VALUES // per_tick)
+        self.ints = np.array([L.PLANT_LINEAR if linear else L.PLANT_NONLINEAR,
+                              int(model.input_unit == "V"), self.ref_kind,
+                              L.CTRL_SF if code is None else code, act_code, delay,
+                              est["code"], int(suite is not None), int(need_xdot), int(fast),
+                              every, int(self.record_meas), 0, 0, 0, 0], dtype=np.int64)
+        self.next_due = np.full(L.N_SENSOR_KINDS, -math.inf)
+        self.counts = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
+        self.no_cmd = np.zeros((1, L.N_INPUTS))
+        self.all_robots = np.ones(1, dtype=np.int64)
+        self.k = 0
+
+    # ----------------------------------------------------------------- state
+    def place(self, mask: np.ndarray, x: np.ndarray, t: float) -> None:
+        """Robots ``mask`` at states ``x`` (one row each) with fresh law state, at time t."""
+        rows = np.flatnonzero(mask)
+        for key, value in self.state.items():
+            value[rows] = self.fresh[key][rows]
+        self.y[rows] = np.concatenate([x, np.zeros((x.shape[0], 2))], axis=1)
+        fallen = np.abs(x[:, L.PHI]) > self.limit
+        self.status[rows] = np.where(fallen, L.FALLEN, L.OK)
+        self.end_time[rows] = np.where(fallen, t, math.inf if self.n_ticks == UNBOUNDED
+                                       else self.n_ticks * self.dt)
+        self.active[rows] = (~fallen).astype(np.int64)
+
+    # ----------------------------------------------------------------- calls
+    def _normals(self, k0: int, k1: int, resume: bool, end: bool
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """The normals the sensors sample in a call, (N, values), and each kind's offset."""
+        from twipkit.sim.engine.kernel import schedule
+
+        offsets = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
+        if not any(nz is not None and nz.slots for nz in self.noises):
+            return np.zeros((self.batch, 1)), offsets
+        schedule(k0, k1, self.n_ticks, self.dt, self.substeps, self.h, self.SC,
+                 self.next_due, self.counts, resume, end)
+        blocks, off = [], 0
+        for kind, noise in enumerate(self.noises):
+            offsets[kind] = off
+            if noise is not None and noise.slots:
+                block = noise.draw(int(self.counts[kind])).reshape(self.batch, -1)
+                blocks.append(block)
+                off += block.shape[1]
+        return np.ascontiguousarray(np.concatenate(blocks, axis=1)), offsets
+
+    def decide(self, ref_rows: np.ndarray | None = None) -> np.ndarray:
+        """The built-in controller's request (N, 2) at the present tick, its state stepped
+        once, nothing else advanced (``ref_rows`` (1, N, 6): a reference the caller
+        evaluated)."""
+        self.call(self.k, self.k + 1, resume=True, end=False, ref_rows=ref_rows,
+                  decide=True)
+        return self.state["UREQ"].copy()
+
+    def call(self, k0: int, k1: int, *, resume: bool, end: bool,
+             commands: np.ndarray | None = None, ref_rows: np.ndarray | None = None,
+             select: np.ndarray | None = None, Z: Any = None, decide: bool = False) -> None:
+        """One kernel call over ticks k0 .. k1-1 (:func:`tick_kernel` for ``resume``,
+        ``end``, ``commands``; ``ref_rows`` (k1-k0, N, 6): the reference the caller
+        evaluated; ``select`` (N,) bool: only these robots; ``Z``: (normals, offsets) in
+        place of drawn ones)."""
+        ints = self.ints.copy()
+        ints[12], ints[13], ints[14] = int(resume), int(end), int(commands is not None)
+        ints[15] = int(decide)
+        ref_a, ref_k0 = self.ref_a, 0
+        if self.ref_kind == 2:
+            if ref_rows is not None:
+                ref_a, ref_k0 = ref_rows, k0
+            elif self.ref_given:
+                ref_a = np.zeros((max(k1 - k0, 1), self.batch, L.N_STATES))
+                ref_k0 = k0
+            else:
+                ref_a = _tabulate(self.ref_fn, self.ref_check, k0,
+                                  max(min(k1, self.n_ticks + 1), k0 + 1), self.dt,
+                                  self.ref_width)
+                ref_k0 = k0
+        if Z is not None:
+            z, offsets = Z
+        elif decide:    # nothing is sampled
+            z, offsets = np.zeros((self.batch, 1)), np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
+        else:
+            z, offsets = self._normals(k0, k1, resume, end)
+        # a small call runs on this thread alone: waking the worker threads costs more
+        # than the work (milliseconds on a loaded machine)
+        threads = numba.get_num_threads()
+        work = (self.batch if select is None else 1) * max(k1 - k0, 1) * self.substeps
+        if work < _PARALLEL_WORK and threads > 1:
+            numba.set_num_threads(1)
+        try:
+            self._kernel(k0, k1, ints, ref_a, ref_k0, z, offsets, commands, select)
+        finally:
+            if threads != numba.get_num_threads():
+                numba.set_num_threads(threads)
+
+    def _kernel(self, k0: int, k1: int, ints: np.ndarray, ref_a: np.ndarray, ref_k0: int,
+                z: np.ndarray, offsets: np.ndarray, commands: np.ndarray | None,
+                select: np.ndarray | None) -> None:
+        from twipkit.sim.engine.kernel import tick_kernel
+
+        st, c, d = self.state, self.carr, self.d
+        est = self.est
+        tick_kernel(k0, k1, self.n_ticks, self.dt, self.substeps, self.h, self.limit, ints,
+                    self.y, self.P, self.CC, self.A, self.B, self.E, self.active,
+                    self.status, self.end_time, self.end_slot, ref_a, self.ref_b, ref_k0,
+                    st["cst"], c["K"], c["Nr"], c["x_op"], c["u_op"], c["Ki"], c["int_idx"],
+                    c["Ks"], c["Ns"], c["prem"], c["grid_phi"], c["grid_rate"],
+                    c["grid_index"], c["cf"], c["ci"], c["Ak"], c["Bk"], c["Ck"], c["Dk"],
+                    c["e_idx"], c["init_idx"], c["yaw_gain"], c["yaw_idx"], c["Wt"],
+                    c["table"], 0, st["ast"], st["latched"], self.af, st["pend"],
+                    st["pend_pos"], d[0], d[1], d[2], d[3], self.SC, self.SR, st["SS"],
+                    st["RD"], z, offsets, est["EC"], st["ES"], est["outputs"], est["Ad"],
+                    est["Bd"], est["Cm"], est["Kg"], est["ox_op"], est["ou_op"],
+                    st["u_prev_cmd"], st["u_prev_app"], self.rec_states, self.rec_xy,
+                    self.rec_cmd, self.rec_req, self.rec_ref, self.rec_meas, self.rec_est,
+                    st["XH"], st["UREQ"], self.no_cmd if commands is None else commands,
+                    st["LZ"], self.all_robots if select is None else
+                    select.astype(np.int64))
+
+    def resample(self, mask: np.ndarray) -> None:
+        """Robots ``mask`` sample every sensor and estimate again at the present tick
+        (restarted robots), with the normals of each sensor's latest sample: no new draws,
+        so every noise stream stays where the batch's schedule has it."""
+        if self.suite is None:
+            self.call(self.k, self.k, resume=False, end=True, select=mask)
+            return
+        nd = self.state["SS"][:, L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS]
+        kept = nd[mask].copy()
+        nd[mask] = -math.inf
+        self.call(self.k, self.k, resume=False, end=True, select=mask,
+                  Z=(self.state["LZ"], np.asarray(L.LZ_OFFSET, dtype=np.int64)))
+        nd[mask] = kept
+
+    def advance(self, ticks: int, commands: np.ndarray | None = None,
+                ref_rows: np.ndarray | None = None) -> None:
+        """``ticks`` ticks from the present one, closing on the observation at the new
+        present tick (as many kernel calls as the noise drawn ahead bounds)."""
+        done = 0
+        while done < ticks:
+            m = min(ticks - done, self.chunk)
+            rows = None if ref_rows is None else ref_rows[done:done + m]
+            self.call(self.k, self.k + m, resume=True, end=True, commands=commands,
+                      ref_rows=rows)
+            self.k += m
+            done += m
+
+    # ----------------------------------------------------------------- results
+    def result(self, description: dict[str, Any] | None, kernel: str) -> SimResult:
+        """The recorded run as a :class:`SimResult`."""
+        n_ticks, dt = self.n_ticks, self.dt
+        T = len(self.ticks)
+        end_index = np.where(self.end_slot < 0, T - 1, self.end_slot)
+        measurements: dict[str, np.ndarray] = {}
+        estimates: dict[str, np.ndarray] = {}
+        if self.suite is not None:
+            for key in self.suite.keys:
+                measurements[key] = self.rec_meas[:, :, _MEAS_NAMES.index(key)].copy()
+            if self.estimator is not None:
+                for j, name in enumerate(_STATE_NAMES):
+                    estimates[name] = self.rec_est[:, :, j].copy()
+        desc: dict[str, Any] = dict(description or {})
+        desc.setdefault("robot", getattr(self.model, "name", "?"))
+        if self.controller is not None:
+            desc.setdefault("controller", self.controller.describe())
+        if self.estimator is not None:
+            desc.setdefault("estimator", self.estimator.describe())
+        if self.suite is not None:
+            desc.setdefault("sensors", self.suite.describe())
+        desc.setdefault("actuator", self.act.describe())
+        desc.setdefault("disturbances", [dd.describe() for dd in self.disturbances])
+        desc.setdefault("delay_ticks", self.delay)
+        return SimResult(
+            t=self.ticks * dt, states=self.rec_states, X=self.rec_xy[:, :, 0].copy(),
+            Y=self.rec_xy[:, :, 1].copy(), commands=self.rec_cmd, requested=self.rec_req,
+            references=self.rec_ref, measurements=measurements, estimates=estimates,
+            status=tuple(L.STATUS[s] for s in self.status),
+            end_time=np.where(np.isinf(self.end_time), n_ticks * dt, self.end_time),
+            end_index=end_index, input_unit=self.model.input_unit, dt=dt,
+            record_every=self.every, substeps=self.substeps, fall_limit=self.limit,
+            description=desc, kernel=kernel)
+
+
 def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any,
         substeps: int, delay_ticks: int, actuator: Any, sensors: Any, estimator: Any,
         disturbances: Sequence[Any], params: Any, fall_limit: float, record_every: int,
         progress: Any, description: dict[str, Any] | None) -> SimResult:
-    """The compiled :func:`~twipkit.sim.engine.simulate` (same arguments, same result to
-    rounding). Call it only where :func:`why_not` returns None."""
-    from twipkit.model.dynamics import LinearPlant
-    from twipkit.sim.engine.kernel import schedule, tick_kernel
-
+    """The compiled :func:`~twipkit.sim.engine.simulate` (same arguments). Call it only
+    where :func:`why_not` returns None."""
     dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
                                                           fall_limit, record_every)
-    x0_arr = np.asarray(x0, dtype=float)
-    p_arr = None if params is None else np.asarray(params, dtype=float)
-    batch = setup.batch_of(x0_arr, p_arr)
-    x = setup.initial(x0_arr, batch)
-    p = setup.plant_params(model, p_arr, batch)
-    disturbances, act = setup.check_loads(disturbances, actuator)
-    suite = setup.suite(sensors)
-    if estimator is not None and suite is None:
-        raise SimulationError("an estimator needs sensors; give sensors=...")
-    controller.reset(batch)
-    act.reset(batch, model=model, params=p)
-
-    linear = isinstance(model, LinearPlant)
-    h = dt / substeps
-    code, _ = _controller_code(controller)
-    act_code, _ = C._actuator_code(act)
-    carr, cst = _controller_setup(code, controller, batch)
-    af, ast = C._actuator_arrays(act_code, act, h, batch)
-    latched = np.zeros((batch, L.N_INPUTS))
-    if linear:
-        P = np.zeros((1, 1))
-        CC = np.zeros((1, 1))
-        A = np.ascontiguousarray(model.linear.A, dtype=float)
-        B = np.ascontiguousarray(model.linear.B, dtype=float)
-        E = np.zeros((6, 3)) if model.linear.E is None else \
-            np.ascontiguousarray(model.linear.E, dtype=float)
-    else:
-        P = np.ascontiguousarray(model.param_vector()[None, :] if p is None else p,
-                                 dtype=float)
-        CC = C._plant_constants(model, P)
-        A, B, E = np.zeros((6, 6)), np.zeros((6, 2)), np.zeros((6, 3))
-    SC, SR, SS, noises, need_xdot, fast = _sensor_setup(suite, model, p, batch, dt, substeps)
-    est = _estimator_setup(estimator, suite, batch)
-    RD = np.zeros((batch, L.N_MEAS))
-
-    ticks = setup.record_ticks(n_ticks, every)
-    T = len(ticks)
-    rec_states = np.empty((batch, T, L.N_STATES))
-    rec_xy = np.empty((batch, T, 2))
-    rec_cmd = np.empty((batch, T, L.N_INPUTS))
-    rec_req = np.empty((batch, T, L.N_INPUTS))
-    rec_ref = np.empty((batch, T, L.N_STATES))
-    record_meas = suite is not None
-    rec_meas = np.empty((batch, T, L.N_MEAS) if record_meas else (1, 1, L.N_MEAS))
-    rec_est = np.empty((batch, T, L.N_STATES) if record_meas else (1, 1, L.N_STATES))
-    end_slot = np.full(batch, -1, dtype=np.int64)
-
-    y = np.ascontiguousarray(np.concatenate([x, np.zeros((batch, 2))], axis=1))
-    status = np.zeros(batch, dtype=np.int64)
-    end_time = np.full(batch, n_ticks * dt)
-    fallen0 = np.abs(x[:, L.PHI]) > limit
-    status[fallen0] = L.FALLEN
-    end_time[fallen0] = 0.0
-    active = (~fallen0).astype(np.int64)
-
-    d_start, d_end, d_vec, d_mag = _disturbance_arrays(disturbances, batch)
-    pend = np.zeros((batch, max(delay, 1), L.N_INPUTS))
-    pend_pos = np.zeros(batch, dtype=np.int64)
-    u_prev_cmd = np.zeros((batch, L.N_INPUTS))
-    u_prev_app = np.zeros((batch, L.N_INPUTS))
-
-    ref_kind, ref_a, ref_b, table_fn, width, check = _reference_setup(reference, batch,
-                                                                      n_ticks)
-    # chunks: bounded by the noise drawn ahead and the tabulated reference
-    per_tick = sum((n.slots * batch * (substeps if SC[n.kind, L.SC_FAST] else 1))
-                   for n in noises if n is not None and n.segments)
-    if ref_kind == 2:
-        per_tick += L.N_STATES * width
-    chunk = n_ticks + 1 if not per_tick else max(1, min(n_ticks + 1,
-                                                        _CHUNK_VALUES // per_tick))
+    s = Session(model, controller, dt=dt, n_ticks=n_ticks, x0=x0, reference=reference,
+                substeps=substeps, delay=delay, actuator=actuator, sensors=sensors,
+                estimator=estimator, disturbances=disturbances, params=params, limit=limit,
+                every=every)
+    chunk = min(s.chunk, n_ticks + 1)
     if progress is not None:
         chunk = min(chunk, max(1, (n_ticks + 1) // 100))
-    ints = np.array([L.PLANT_LINEAR if linear else L.PLANT_NONLINEAR,
-                     int(model.input_unit == "V"), ref_kind, code, act_code, delay,
-                     est["code"], int(suite is not None), int(need_xdot), int(fast), every,
-                     int(record_meas)], dtype=np.int64)
-    next_due = np.full(L.N_SENSOR_KINDS, -math.inf)
-    counts = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
     k0 = 0
     with np.errstate(all="ignore"):
         while k0 <= n_ticks:
             k1 = min(k0 + chunk, n_ticks + 1)
-            ref_k0 = 0
-            if ref_kind == 2:
-                ref_a, ref_k0 = _tabulate(table_fn, check, k0, k1, dt, width), k0
-            schedule(k0, k1, n_ticks, dt, substeps, h, SC, next_due, counts)
-            blocks, offsets = [], np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
-            off = 0
-            for kind, noise in enumerate(noises):
-                offsets[kind] = off
-                if noise is not None and noise.slots:
-                    block = noise.draw(int(counts[kind])).reshape(batch, -1)
-                    blocks.append(block)
-                    off += block.shape[1]
-            Z = np.ascontiguousarray(np.concatenate(blocks, axis=1)) if blocks else \
-                np.zeros((batch, 1))
-            tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y, P, CC, A, B, E,
-                        active, status, end_time, end_slot, ref_a, ref_b, ref_k0,
-                        cst, carr["K"], carr["Nr"], carr["x_op"], carr["u_op"], carr["Ki"],
-                        carr["int_idx"], carr["Ks"], carr["Ns"], carr["prem"],
-                        carr["grid_phi"], carr["grid_rate"], carr["grid_index"], carr["cf"],
-                        carr["ci"], carr["Ak"], carr["Bk"], carr["Ck"], carr["Dk"],
-                        carr["e_idx"], carr["init_idx"], carr["yaw_gain"], carr["yaw_idx"],
-                        carr["Wt"], carr["table"], 0, ast, latched, af, pend, pend_pos,
-                        d_start, d_end, d_vec, d_mag, SC, SR, SS, RD, Z, offsets,
-                        est["EC"], est["ES"], est["outputs"], est["Ad"], est["Bd"],
-                        est["Cm"], est["Kg"], est["ox_op"], est["ou_op"], u_prev_cmd,
-                        u_prev_app, rec_states, rec_xy, rec_cmd, rec_req, rec_ref,
-                        rec_meas, rec_est)
+            s.call(k0, k1, resume=False, end=False)
             k0 = k1
             if progress is not None:
                 progress(min(k1, n_ticks), n_ticks)
-
-    end_index = np.where(end_slot < 0, T - 1, end_slot)
-    measurements: dict[str, np.ndarray] = {}
-    estimates: dict[str, np.ndarray] = {}
-    if suite is not None:
-        for key in suite.keys:
-            measurements[key] = rec_meas[:, :, _MEAS_NAMES.index(key)].copy()
-        if estimator is not None:
-            for j, name in enumerate(_STATE_NAMES):
-                estimates[name] = rec_est[:, :, j].copy()
-    desc: dict[str, Any] = dict(description or {})
-    desc.setdefault("robot", getattr(model, "name", "?"))
-    desc.setdefault("controller", controller.describe())
-    if estimator is not None:
-        desc.setdefault("estimator", estimator.describe())
-    if suite is not None:
-        desc.setdefault("sensors", suite.describe())
-    desc.setdefault("actuator", act.describe())
-    desc.setdefault("disturbances", [dd.describe() for dd in disturbances])
-    desc.setdefault("delay_ticks", delay)
-    return SimResult(
-        t=ticks * dt, states=rec_states, X=rec_xy[:, :, 0].copy(), Y=rec_xy[:, :, 1].copy(),
-        commands=rec_cmd, requested=rec_req, references=rec_ref, measurements=measurements,
-        estimates=estimates, status=tuple(L.STATUS[s] for s in status), end_time=end_time,
-        end_index=end_index, input_unit=model.input_unit, dt=dt, record_every=every,
-        substeps=substeps, fall_limit=limit, description=desc, kernel="compiled")
+    return s.result(description, "compiled")
 
 
 def _disturbance_arrays(disturbances: Sequence[Any], batch: int) -> tuple[np.ndarray, ...]:
