@@ -24,9 +24,9 @@ import numba
 import numpy as np
 
 from twipkit.errors import SimulationError
+from twipkit.sim.engine import codes, setup
 from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import layout as L
-from twipkit.sim.engine import setup
 from twipkit.sim.result import SimResult
 
 __all__ = ["run", "why_not"]
@@ -39,82 +39,11 @@ _PARALLEL_WORK = 4096       # robot-substeps below which a call runs on one thre
 
 
 # --------------------------------------------------------------------------- law codes
-def _controller_code(controller: Any) -> tuple[int | None, str]:
-    from twipkit.control.playback import CommandPlayback
-    from twipkit.control.youla import QParamController
-
-    for cls, code in ((QParamController, L.CTRL_LTI), (CommandPlayback, L.CTRL_PLAYBACK)):
-        if isinstance(controller, cls):
-            kind = type(controller)
-            if kind.step is not cls.step or kind.reset is not cls.reset:
-                return None, f"{kind.__name__} overrides step/reset"
-            return code, ""
-    return C._controller_code(controller)
-
-
-def _sensor_kind(sensor: Any) -> tuple[int | None, str]:
-    from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
-
-    for cls, code in ((Accelerometer, L.S_ACC), (Gyro, L.S_GYRO), (TiltSensor, L.S_TILT),
-                      (WheelEncoders, L.S_ENC)):
-        if type(sensor) is cls:
-            return code, ""
-    return None, f"sensor {type(sensor).__name__} is not compiled"
-
-
-def _estimator_code(estimator: Any) -> tuple[int | None, int, str]:
-    from twipkit.estimation.complementary import ComplementaryEstimator
-    from twipkit.estimation.direct import DirectEstimator
-    from twipkit.estimation.kalman import KalmanTiltEstimator, LinearKalmanObserver
-
-    if estimator is None:
-        return L.EST_NONE, 0, ""
-    for cls, code, filt in ((ComplementaryEstimator, L.EST_TILT, L.FILTER_COMPLEMENTARY),
-                            (DirectEstimator, L.EST_TILT, L.FILTER_DIRECT),
-                            (KalmanTiltEstimator, L.EST_TILT, L.FILTER_KALMAN),
-                            (LinearKalmanObserver, L.EST_OBSERVER, 0)):
-        if type(estimator) is cls:
-            return code, filt, ""
-    return None, 0, f"estimator {type(estimator).__name__} is not compiled"
-
-
-def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any = None,
-            estimator: Any = None) -> str | None:
-    """Why the compiled engine cannot run a configuration; None when it can.
-
-    Parameters
-    ----------
-    model, controller, actuator, sensors, estimator
-        As given to :func:`~twipkit.sim.engine.simulate`.
-
-    Returns
-    -------
-    str or None
-        A short reason naming the law (``"controller MyController is not compiled"``, ...).
-    """
-    from twipkit.model.dynamics import LinearPlant, TwipModel
-
-    if not isinstance(model, (TwipModel, LinearPlant)):
-        return f"plant {type(model).__name__} is not compiled"
-    if controller is not None:
-        code, reason = _controller_code(controller)
-        if code is None:
-            return reason
-    code, reason = C._actuator_code(actuator)
-    if code is None:
-        return reason
-    if isinstance(model, LinearPlant) and code == L.ACT_PWM:
-        return "a PWM driver on a published linear plant (no motor model)"
-    suite = setup.suite(sensors)
-    if suite is not None:
-        for sensor in suite.sensors:
-            kind, reason = _sensor_kind(sensor)
-            if kind is None:
-                return reason
-    code, _, reason = _estimator_code(estimator)
-    if code is None:
-        return reason
-    return None
+# one table says which class and option maps to which code (twipkit.sim.engine.codes)
+_controller_code = codes.controller_code
+_sensor_kind = codes.sensor_code
+_estimator_code = codes.estimator_code
+why_not = codes.why_not
 
 
 # --------------------------------------------------------------------------- controllers
@@ -264,6 +193,7 @@ def _sensor_setup(suite: Any, model: Any, p: np.ndarray | None, batch: int, dt: 
         c[L.SC_PRESENT] = 1.0
         c[L.SC_PERIOD] = sensor.period
         c[L.SC_FAST] = 1.0 if sensor.period < dt * (1.0 - 1e-9) else 0.0
+        c[L.SC_MEAN] = 1.0 if sensor.readout == "mean" else 0.0
         fast |= bool(c[L.SC_FAST])
         if kind == L.S_ACC:
             c[L.ACC_HEIGHT] = sensor.mount_height
@@ -404,7 +334,7 @@ class Session:
 
         linear = isinstance(model, LinearPlant)
         self.h = h = dt / substeps
-        act_code, reason = C._actuator_code(act)
+        act_code, reason = codes.actuator_code(act)
         if act_code is None:
             raise SimulationError(f"the compiled engine cannot run this actuator: {reason}")
         carr, cst = _controller_setup(-1 if code is None else code, controller, n)
