@@ -2,6 +2,7 @@
 verdicts the physics decides come out as measured."""
 
 import json
+import math
 
 import pytest
 
@@ -80,3 +81,17 @@ def test_report_files(study):
     data = json.loads((folder / "results.json").read_text())
     assert len(data["claims"]) == len(outcome.claims)
     assert data["data"]["push"]["assumed"]["duration_s"] == 0.5
+
+
+def test_the_push_robustness_claim_follows_the_thresholds(study):
+    outcome, _ = study
+    th = outcome.data["push"]["thresholds"]
+    tp, tc = th["proposed"]["0.5 s at G, forward"], th["conventional"]["0.5 s at G, forward"]
+    c = rows(outcome)["proposed controller is more robust to pushes than the conventional"]
+    if tp is None and tc is None:
+        assert c.verdict == "not applicable"       # nothing toppled either: no comparison
+    else:
+        # strictly more: an equal smallest toppling force is not "more robust"
+        more = (tp if tp is not None else math.inf) > (tc if tc is not None else math.inf)
+        assert c.verdict == ("reproduced" if more else "not reproduced")
+    assert "proposed" in c.reason and "conventional" in c.reason

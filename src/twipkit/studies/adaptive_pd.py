@@ -1185,7 +1185,8 @@ def _notes(rows: dict, sens: dict, four: dict, design: dict, duration: float,
     per_speed = ke_wheel / p.wheel_radius            # V per m/s of back-EMF
     counts_per_speed = per_speed / (BATTERY / 255.0)
     nominal = {k: v["outcome"] for k, v in sens["nominal"].items()}
-    varying = [f"{name} ({', '.join(f'{k} {v}' for k, v in changed.items())})"
+    label = {k: lab for lab, k in pub.TABLE1_CONTROLLERS}
+    varying = [f"{name} ({', '.join(f'{label[k]} {v}' for k, v in changed.items())})"
                for name, by in sens.items()
                if (changed := {k: v["outcome"] for k, v in by.items()
                                if v["outcome"] != nominal[k]})]
@@ -1389,11 +1390,15 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
             "xlabel": f"push impulse (N s, {PUSH_LENGTH:g} s at the centre of mass)",
             "ylim": (-0.03, 1.03), "hline": 0.5,
             "vlines": [(PUSH_REFERENCE, f"{PUSH_REFERENCE:g} N s: the verdicts' push "
-                                        "(ASSUMED)")], "legend_loc": "lower left",
+                                        "(ASSUMED)")],
+            # where the curves are not: they start high on the current drive, low on the
+            # voltage drive
+            "legend_loc": "upper right" if hw == NOMINAL else "lower left",
             "lines": lines or [([0.0], [np.nan], "no controller balances")]})
     panels_figure(folder / "table1_push.png",
                   title="Which push topples it: survival rate per impulse, 95 % intervals "
-                        "shaded", panels=sweep_panels, columns=len(sweep_panels))
+                        "shaded", panels=sweep_panels, columns=len(sweep_panels),
+                  note="controllers with the same counts draw one line over another")
     figures.append(("table1_push.png",
                     f"Share of {MC_SEEDS} noise seeds that survive a forward push of 0.2-3 N s, "
                     "for the controllers that balance, on the hardware as assumed and on the "

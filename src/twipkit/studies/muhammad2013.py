@@ -308,15 +308,20 @@ def _push(model: Any, duration: float, quick: bool, progress: Callable[[str], No
                      source=SOURCE_SIM, section=section,
                      reason=(f"assumed 0.5 s at G from t = 5 s; with unlimited torque it first "
                              f"falls at {tc:g} N forward" if tc else
-                             "no tested force up to 800 N topples it")),
+                             f"no tested force up to {fmt(max(PUSH_FORCES), 'N')} topples it")),
         compare_bool("proposed controller withstands the 30 N push",
                      pub.PUSH["proposed_withstands"], proposed_ok,
                      source=SOURCE_SIM, section=section,
                      reason=f"it first falls at {tp:g} N forward" if tp else ""),
         compare_bool("proposed controller is more robust to pushes than the conventional",
-                     True, (tp or math.inf) >= (tc or math.inf), source=SOURCE_SIM,
-                     section=section,
-                     reason="smallest toppling force, 0.5 s push at G (see thresholds)"),
+                     True,
+                     # neither toppled by any tested force: no comparison to make
+                     None if tp is None and tc is None else (tp or math.inf) > (tc or math.inf),
+                     source=SOURCE_SIM, section=section,
+                     reason="smallest toppling force, 0.5 s push at G: "
+                            + ", ".join(f"{name} " + (f"none up to {fmt(max(PUSH_FORCES), 'N')}"
+                                                      if f is None else fmt(f, "N"))
+                                        for name, f in (("proposed", tp), ("conventional", tc)))),
     ]
     return claims, data
 
@@ -390,8 +395,8 @@ def _findings(claims: list[Claim], track: dict, doubled: dict, push: dict) -> li
         "(paper: under 14 s), as published.",
         "The 30 N push topples neither controller with unlimited torque (not reproduced for "
         f"the conventional one): the smallest toppling force of a 0.5 s push at G is "
-        f"{fmt(tc, 'N') if tc else 'above 800 N'} (conventional) and "
-        f"{fmt(tp, 'N') if tp else 'above 800 N'} (scheduled).",
+        f"{fmt(tc, 'N') if tc else 'above ' + fmt(max(PUSH_FORCES), 'N')} (conventional) and "
+        f"{fmt(tp, 'N') if tp else 'above ' + fmt(max(PUSH_FORCES), 'N')} (scheduled).",
     ]
 
 
