@@ -12,7 +12,7 @@ from twipkit.errors import ConfigError, SimulationError
 from twipkit.estimation.complementary import ComplementaryEstimator
 from twipkit.sim.actuators import TorqueActuator
 from twipkit.sim.disturbances import force_pulse
-from twipkit.sim.engine import CommandPlayback, Stepper, simulate
+from twipkit.sim.engine import CommandPlayback, Stepper, simulate, simulate_reference
 from twipkit.sim.sensors import Accelerometer, Gyro, WheelEncoders
 
 X0 = np.array([0.0, 0.0, 0.0, 0.0, 0.1, 0.0])
@@ -382,3 +382,88 @@ def test_the_stepper_gives_its_controllers_command_without_advancing(model, lqr)
     assert a.t == b.t
     with pytest.raises(SimulationError, match="no controller"):
         Stepper(model, dt=dt, x0=X0).command()
+
+
+def test_simulate_reference_runs_the_engines_laws_with_scipy_between_ticks(model, lqr):
+    """simulate_reference: the engine's controller and delay line decide each tick, SciPy's
+    DOP853 carries the plant; it agrees with simulate()'s RK4 at a fine substep (0.25 ms:
+    RK4's error there is ~1e-10 over this 0.6 s run; bound 1e-7) through a one-tick delay
+    and a push, and the held commands are the same."""
+    push = [force_pulse(start=0.1, duration=0.05, force=10.0)]
+    ref = simulate_reference(model, lqr, duration=0.6, x0=X0, delay_ticks=1,
+                             disturbances=push)
+    fine = simulate(model, lqr, duration=0.6, x0=X0, delay_ticks=1, disturbances=push,
+                    substeps=20)
+    assert ref.kernel == "compiled laws+solve_ivp DOP853"
+    assert ref.description["integrator"].startswith("solve_ivp DOP853")
+    np.testing.assert_allclose(ref.states, fine.states, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(ref.commands, fine.commands, rtol=0, atol=1e-6)
+    # the delay: the first tick's command is the zero the line starts with
+    np.testing.assert_array_equal(ref.commands[0, 0], [0.0, 0.0])
+    assert np.any(ref.requested[0, 0] != 0.0)
+
+
+def test_hold_and_accept_let_a_caller_integrate_the_plant(model, lqr):
+    """hold() gives the input over the tick (the controller's request through the delay);
+    accept() takes the caller's state, marks a non-finite one diverged (kept at its last
+    state) and one past the fall limit fallen; advance() refuses while a tick is open."""
+    s = Stepper(model, lqr, x0=np.tile(X0, (3, 1)), delay_ticks=1)
+    u = s.hold()
+    np.testing.assert_array_equal(u, np.zeros((3, 2)))       # the delay line's zero
+    with pytest.raises(SimulationError, match="accept"):
+        s.advance()
+    state = np.tile(X0, (3, 1))
+    state[1, 0] = math.nan
+    state[2, 4] = 1.5                                         # past 80 deg
+    s.accept(state, np.zeros((3, 2)))
+    assert list(s.status) == ["ok", "diverged", "fallen"]
+    np.testing.assert_array_equal(s.state[1], X0)
+    assert s.t == pytest.approx(lqr.dt) and s.end_time[2] == pytest.approx(lqr.dt)
+    u2 = s.hold()
+    assert u2.shape == (3, 2) and np.all(u2[0] != 0.0)   # the first request, a tick late
+    with pytest.raises(SimulationError, match="ideal actuator"):
+        Stepper(model, lqr, x0=X0, actuator=TorqueActuator(time_constant=0.01,
+                                                           torque_limit=None)).hold()
+
+
+def test_a_python_estimator_updates_once_per_tick_between_kernel_calls(model, lqr):
+    """An estimator without a compiled law (a user's own: here phi_dot read off the gyro,
+    the rest zero) runs in Python once per tick, on the readings the compiled sensors took
+    at that tick and the command held before it; its estimate is what the (compiled)
+    controller sees and what the result records; the Stepper updates it once per tick."""
+    from twipkit.estimation.base import Estimator
+
+    class GyroOnly(Estimator):
+        kind = "gyro-only"
+        required_measurements = ("gyro_pitch",)
+
+        def reset(self, batch=1):
+            super().reset(batch)
+            self.calls = []
+
+        def update(self, t, measurements, command):
+            self.calls.append((t, measurements["gyro_pitch"].copy(), command.copy()))
+            x = np.zeros((self.batch, 6))
+            x[:, 5] = measurements["gyro_pitch"]
+            return x
+
+    sensors = lambda: [Gyro(rate_hz=None, noise_std=0.01, seed=4)]  # noqa: E731
+    est = GyroOnly(dt=lqr.dt)
+    res = simulate(model, lqr, duration=0.1, x0=X0, sensors=sensors(), estimator=est)
+    assert res.kernel == "compiled+python estimator"
+    assert len(est.calls) == res.t.size
+    for k, (t, gyro, command) in enumerate(est.calls):
+        assert t == pytest.approx(res.t[k])
+        np.testing.assert_array_equal(gyro, res.measurements["gyro_pitch"][:, k])
+        np.testing.assert_array_equal(command, res.commands[:, k - 1] if k else 0.0 * command)
+    np.testing.assert_array_equal(res.estimates["phi_dot"], res.measurements["gyro_pitch"])
+    np.testing.assert_array_equal(res.estimates["phi"], 0.0 * res.estimates["phi"])
+    # the controller saw the estimate (phi = 0 seen: no balancing push from the tilt)
+    seen = simulate(model, lqr, duration=0.1, x0=X0 * 0, sensors=sensors())
+    assert not np.allclose(res.requested, seen.requested)
+    est2 = GyroOnly(dt=lqr.dt)
+    s = Stepper(model, lqr, x0=X0, sensors=sensors(), estimator=est2)
+    s.advance(ticks=5)
+    assert len(est2.calls) == 6
+    np.testing.assert_array_equal(s.estimate[:, 5], s.readings["gyro_pitch"])
+    np.testing.assert_array_equal(s.state, res.states[:, 5])

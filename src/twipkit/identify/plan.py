@@ -189,16 +189,14 @@ def simulate_experiment(robot: RobotParams, *, controller: dict[str, Any],
     dt = 1.0 / float(controller["rate_hz"])
     ctrl = build_controller(model, {"kind": controller["kind"], **controller["options"]}, dt)
     limit = robot.motor.voltage_limit if robot.motor is not None else math.inf
-    stepper = Stepper(model, dt=dt, x0=np.zeros(N_STATES) if x0 is None else x0,
+    stepper = Stepper(model, ctrl, x0=np.zeros(N_STATES) if x0 is None else x0,
                       sensors=_sensor_objects(sensors))
-    ctrl.reset(1)
     n = round(duration / dt) + 1
     t = np.arange(n) * dt
     states = np.empty((n, N_STATES))
     commands = np.empty((n, N_INPUTS))
     keys = None
     readings: dict[str, np.ndarray] = {}
-    zero_ref = np.zeros((1, N_STATES))
     exc = excitation(t)
     for k in range(n):
         x = stepper.state
@@ -209,7 +207,9 @@ def simulate_experiment(robot: RobotParams, *, controller: dict[str, Any],
             readings = {key: np.empty(n) for key in keys}
         for key in keys:
             readings[key][k] = r[key][0]
-        u = np.asarray(ctrl.step(float(t[k]), x, zero_ref), dtype=float) + exc[k]
+        # the controller's command at this tick (it sees the true state), plus the
+        # excitation the firmware adds
+        u = stepper.command() + exc[k]
         u = np.clip(u, -limit, limit)
         commands[k] = u[0]
         if k < n - 1:

@@ -172,8 +172,10 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
       estimate a caller sees at the new time, the next call's ``resume``);
     * ``given``: ``cmd`` (N, 2) is the request at every tick, in place of the controller
       (then through the delay and the actuator as the controller's would be);
-    * ``decide``: the call stops at k0 once the controller has decided (its state stepped,
-      the request in ``UREQ``), before the delay, the actuator and the plant.
+    * ``decide``: 1, the call stops at k0 once the controller has decided (its state
+      stepped, the request in ``UREQ``), before the delay, the actuator and the plant; 2,
+      it stops after the delay and the actuator's latch, the tick recorded (the caller
+      integrates the plant over the tick under ``latched``, an ideal actuator's input).
 
     ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls,
     ``LZ`` (N, ``LZ_WIDTH``) each sensor's latest normals; ``sel`` (N,) int, or (1,) for
@@ -183,7 +185,7 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
         ints[3], ints[4], ints[5], ints[6]
     sensors, need_xdot, fast, every, record_meas = ints[7] != 0, ints[8] != 0, \
         ints[9] != 0, ints[10], ints[11] != 0
-    resume, end, given, decide = ints[12] != 0, ints[13] != 0, ints[14] != 0, ints[15] != 0
+    resume, end, given, decide = ints[12] != 0, ints[13] != 0, ints[14] != 0, ints[15]
     every_robot = sel.shape[0] != y_all.shape[0]
     last = min(k1, n_ticks + 1)
     if end and k1 <= n_ticks:
@@ -249,6 +251,8 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                 if observe:
                     laws.linear_observer(rd, upc, EC, outputs, Ad, Bd, Cm, Kg, ox_op,
                                          ou_op, ES[i], x)
+            elif est == L.EST_GIVEN:
+                pass       # XH, written by the caller
             else:
                 for j in range(L.N_STATES):
                     x[j] = y[j]
@@ -276,7 +280,7 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
             else:
                 _control(ctrl, x, r, st, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
                          grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
-            if decide:
+            if decide == 1:
                 break      # the request only (UREQ)
             # computation delay
             if delay:
@@ -306,6 +310,16 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                         rec_est[i, slot, j] = x[j]
                 if end_slot[i] < 0 and not alive:
                     end_slot[i] = slot
+            if decide == 2:
+                # the input is held over the tick: the caller integrates the plant
+                if slot >= 0:
+                    rec_cmd[i, slot, 0] = lat[0]
+                    rec_cmd[i, slot, 1] = lat[1]
+                upa[0] = lat[0]
+                upa[1] = lat[1]
+                upc[0] = u_cmd[0]
+                upc[1] = u_cmd[1]
+                break
             if k == n_ticks:
                 if slot >= 0:
                     _actuate(act, voltage, y, lat, ac, af, p, u)

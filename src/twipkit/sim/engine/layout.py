@@ -57,6 +57,7 @@ CTRL_SF, CTRL_SCHED_NEAREST, CTRL_SCHED_LINEAR, CTRL_PID, CTRL_LTI, CTRL_PLAYBAC
 ACT_IDEAL, ACT_TORQUE, ACT_PWM = 0, 1, 2
 # estimators: none (ideal sensing), the tilt-filter family, the linear observer (LQG)
 EST_NONE, EST_TILT, EST_OBSERVER = 0, 1, 2
+EST_GIVEN = 3        # the caller's estimate (XH): an estimator run in Python between ticks
 FILTER_DIRECT, FILTER_COMPLEMENTARY, FILTER_KALMAN = 0, 1, 2
 
 # ----------------------------------------------------------------------------- measurements

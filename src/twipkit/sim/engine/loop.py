@@ -420,10 +420,10 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     if backend == "auto" and dt > 0:
         from twipkit.sim.engine import compiled, run
 
-        if run.why_not(model, None, actuator=actuator, sensors=sensors,
-                       estimator=estimator) is None and (
+        if run.why_not(model, None, actuator=actuator, sensors=sensors) is None and (
                 isinstance(reference, ReferenceLaw) or run.why_not(model, controller) is not
-                None):
+                None or run.why_not(model, None, sensors=sensors, estimator=estimator)
+                is not None):
             # a controller without a compiled law or a reference law: called in Python
             # once per tick, every other law compiled
             return _run_python_parts(model, controller, duration=duration, x0=x0,
@@ -480,6 +480,7 @@ def _run_python_parts(model: Plant, controller: Controller, *, duration: float, 
     report_every = max(1, n_ticks // 100)
     with np.errstate(all="ignore"):
         s.call(0, 0, resume=False, end=True)
+        ticker.estimate()
         for k in range(n_ticks + 1):
             ticker.tick(None)
             if progress is not None and k < n_ticks and (k + 1) % report_every == 0:
@@ -487,6 +488,8 @@ def _run_python_parts(model: Plant, controller: Controller, *, duration: float, 
     if progress is not None:
         progress(n_ticks, n_ticks)
     parts = ["compiled"]
+    if ticker.python_estimator:
+        parts.append("python estimator")
     if ticker.python_controller:
         parts.append("python controller")
     if ticker.law is not None:
@@ -517,32 +520,40 @@ def simulate_reference(model: Plant, controller: Controller, *, duration: float,
     """
     from scipy.integrate import solve_ivp
 
-    breaks = sorted({b for dd in disturbances for b in dd.breakpoints()})
-
-    def advance(rhs: Callable, disturbance: Callable, t: float, y: np.ndarray,
-                act: Actuator, h: float, substeps: int, active: np.ndarray,
-                status: np.ndarray, end_time: np.ndarray, limit: float
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        u = act.apply(y[:, :N_STATES], h)
-        shape = y.shape
-        edges = [t] + [b for b in breaks if t < b < t + h] + [t + h]
-        y_new = y
-        for a, b in itertools.pairwise(edges):
-            d = disturbance(0.5 * (a + b))    # constant between switching times
-            sol = solve_ivp(lambda tt, z, d=d: rhs(z.reshape(shape), u, d).ravel(), (a, b),
-                            y_new.ravel(), method=method, rtol=rtol, atol=atol)
-            z = sol.y[:, -1] if sol.y.shape[1] else np.full(y.size, np.nan)
-            y_new = z.reshape(shape)
-        y_next, active = _terminate(y, y_new, active, status, end_time, t + h, limit)
-        return y_next, u, u, active
+    from twipkit.sim.engine.run import Session
 
     dt, n_ticks, delay, limit, _ = setup.check_common(controller, duration, delay_ticks,
                                                       fall_limit, 1)
-    loop = _Loop(model, controller, dt=dt, x0=x0, reference=reference, delay=delay,
-                 actuator=None, sensors=None, estimator=None, disturbances=disturbances,
-                 params=params, limit=limit, substeps=0, advance=advance)
-    return _run(loop, n_ticks, 1, None,
-                {"integrator": f"solve_ivp {method} rtol={rtol:g}"})
+    s = Session(model, controller, dt=dt, n_ticks=n_ticks, x0=x0, reference=reference,
+                substeps=1, delay=delay, actuator=None, sensors=None, estimator=None,
+                disturbances=disturbances, params=params, limit=limit)
+    ticker = _PythonTicks(s)
+    breaks = sorted({b for dd in s.disturbances for b in dd.breakpoints()})
+    shape = s.y.shape
+    with np.errstate(all="ignore"):
+        s.call(0, 0, resume=False, end=True)
+        for k in range(n_ticks + 1):
+            # the engine's laws decide the tick (controller, delay, ideal actuator) ...
+            u = ticker.hold(None)
+            if k == n_ticks:
+                break
+            # ... and SciPy carries the plant over it, split at disturbance switches
+            t = k * dt
+            edges = [t] + [b for b in breaks if t < b < t + dt] + [t + dt]
+            y_new = s.y.copy()
+            for a, b in itertools.pairwise(edges):
+                d = None if not s.disturbances else total_force(s.disturbances, 0.5 * (a + b),
+                                                                s.batch)
+                sol = solve_ivp(lambda tt, z, d=d, u=u: plant_rhs(model, z.reshape(shape), u,
+                                                                  d, s.p).ravel(),
+                                (a, b), y_new.ravel(), method=method, rtol=rtol, atol=atol)
+                z = sol.y[:, -1] if sol.y.shape[1] else np.full(y_new.size, np.nan)
+                y_new = z.reshape(shape)
+            s.accept(y_new)
+    parts = ["compiled laws", f"solve_ivp {method}"]
+    if ticker.python_controller:
+        parts.insert(1, "python controller")
+    return s.result({"integrator": f"solve_ivp {method} rtol={rtol:g}"}, "+".join(parts))
 
 
 class Stepper:
@@ -658,8 +669,10 @@ class Stepper:
                                                np.asarray(args["params"], dtype=float))
         self._s = Session(n_ticks=UNBOUNDED, record=False, **args)
         self._ticker = _PythonTicks(self._s)
+        self._held = False
         with np.errstate(all="ignore"):
             self._s.call(0, 0, resume=False, end=True)      # the readings at t = 0
+            self._ticker.estimate()
 
     @property
     def batch(self) -> int:
@@ -733,15 +746,11 @@ class Stepper:
         if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 1:
             raise SimulationError(f"ticks must be a positive integer; got {ticks!r}")
         s = self._s
+        if self._held:
+            raise SimulationError("a tick begun with hold() is open: close it with accept()")
         u = None
         if commands is not None:
-            u = np.asarray(commands, dtype=float)
-            if u.shape == (N_INPUTS,):
-                u = np.broadcast_to(u, (s.batch, N_INPUTS))
-            u = setup.check_command(u, s.batch, "commands must have")
-            if not np.all(np.isfinite(u)):
-                raise SimulationError("commands must be finite")
-            u = np.ascontiguousarray(u, dtype=float)
+            u = self._commands(commands)
         elif s.controller is None:
             raise SimulationError("this Stepper has no controller: give commands (N, 2)")
         with np.errstate(all="ignore"):
@@ -767,6 +776,51 @@ class Stepper:
             raise SimulationError("this Stepper has no controller to ask for a command")
         with np.errstate(all="ignore"):
             return self._ticker.command()
+
+    def hold(self, commands: Any = None) -> np.ndarray:
+        """Begin a tick whose plant a caller integrates: the request (the controller's, or
+        ``commands``) through the delay into the actuator, which must be ideal; returns the
+        plant input (N, 2) held over ``[t, t + dt)``. Close the tick with :meth:`accept`.
+
+        For an accuracy reference (:func:`simulate_reference` integrates with SciPy this
+        way) or a plant of one's own.
+        """
+        s = self._s
+        u = None if commands is None else self._commands(commands)
+        if u is None and s.controller is None:
+            raise SimulationError("this Stepper has no controller: give commands (N, 2)")
+        with np.errstate(all="ignore"):
+            out = self._ticker.hold(u)
+        self._held = True
+        return out
+
+    def accept(self, state: Any, XY: Any) -> None:
+        """Close the tick :meth:`hold` began with the state (N, 6) and world position
+        (N, 2) the caller integrated to ``t + dt``: a running robot whose state is not
+        finite becomes "diverged" (kept at its last state), one past the fall limit
+        "fallen"; then the sensors and the estimator sample at the new :attr:`t`."""
+        if not self._held:
+            raise SimulationError("accept() closes a tick that hold() began; call hold()")
+        s = self._s
+        x = np.asarray(state, dtype=float)
+        xy = np.asarray(XY, dtype=float)
+        if x.shape != (s.batch, N_STATES) or xy.shape != (s.batch, 2):
+            raise SimulationError(f"state must have shape ({s.batch}, 6) and XY "
+                                  f"({s.batch}, 2); got {x.shape} and {xy.shape}")
+        self._held = False
+        with np.errstate(all="ignore"):
+            s.accept(np.concatenate([x, xy], axis=1))
+            self._ticker.estimate()
+
+    def _commands(self, commands: Any) -> np.ndarray:
+        s = self._s
+        u = np.asarray(commands, dtype=float)
+        if u.shape == (N_INPUTS,):
+            u = np.broadcast_to(u, (s.batch, N_INPUTS))
+        u = setup.check_command(u, s.batch, "commands must have")
+        if not np.all(np.isfinite(u)):
+            raise SimulationError("commands must be finite")
+        return np.ascontiguousarray(u, dtype=float)
 
     @property
     def t(self) -> float:
@@ -845,10 +899,29 @@ class _PythonTicks:
                                              session.batch)
         self.python_controller = session.controller is not None and \
             not session.compiled_controller
+        self.python_estimator = session.python_estimator
 
     def needed(self, commands: np.ndarray | None) -> bool:
         """Whether ticks with these commands need Python between them."""
-        return self.s.ref_given and (self.law is not None or commands is None)
+        return self.python_estimator or (
+            self.s.ref_given and (self.law is not None or commands is None))
+
+    def estimate(self) -> None:
+        """A Python estimator's update at the present tick, on the readings the kernel
+        sampled there and the command held before it, into XH (the kernel's estimate)."""
+        if not self.python_estimator or self.s.k > self.s.n_ticks:
+            return
+        from twipkit.sim.engine.run import _MEAS_NAMES
+
+        s = self.s
+        rd = s.state["RD"]
+        readings = {key: rd[:, _MEAS_NAMES.index(key)].copy() for key in s.suite.keys}
+        xhat = np.asarray(s.estimator.update(s.k * s.dt, readings,
+                                             s.state["u_prev_cmd"].copy()), dtype=float)
+        if xhat.shape != (s.batch, N_STATES):
+            raise SimulationError(f"estimator.update must return shape ({s.batch}, 6); got "
+                                  f"{xhat.shape}")
+        s.state["XH"][:] = xhat
 
     def reference(self) -> np.ndarray:
         """The reference (N, 6) at the present tick."""
@@ -876,6 +949,15 @@ class _PythonTicks:
         u = setup.check_command(s.controller.step(t, obs.copy(), ref), s.batch)
         return np.ascontiguousarray(u, dtype=float)
 
+    def hold(self, commands: np.ndarray | None) -> np.ndarray:
+        """The present tick up to the plant (Session.hold), the Python parts first; the
+        input (N, 2) held over it."""
+        s = self.s
+        ref = self.reference() if s.ref_given else None
+        if commands is None and self.python_controller:
+            commands = self._python_step(ref)
+        return s.hold(commands, None if ref is None else ref[None])
+
     def tick(self, commands: np.ndarray | None) -> None:
         """One tick: the Python parts, then the kernel for the rest."""
         s = self.s
@@ -884,6 +966,7 @@ class _PythonTicks:
             commands = self._python_step(ref)
         s.call(s.k, s.k + 1, resume=True, end=True, commands=commands, ref_rows=ref[None])
         s.k += 1
+        self.estimate()
 
 
 def _unsupported(model: Plant, actuator: Any, sensors: Any, estimator: Any) -> str | None:
@@ -891,4 +974,4 @@ def _unsupported(model: Plant, actuator: Any, sensors: Any, estimator: Any) -> s
     and the reference may always run in Python)."""
     from twipkit.sim.engine import run
 
-    return run.why_not(model, None, actuator=actuator, sensors=sensors, estimator=estimator)
+    return run.why_not(model, None, actuator=actuator, sensors=sensors)

@@ -355,7 +355,22 @@ class Session:
             self.A, self.B, self.E = np.zeros((6, 6)), np.zeros((6, 2)), np.zeros((6, 3))
         SC, SR, SS, noises, need_xdot, fast = _sensor_setup(suite, model, p, n, dt, substeps)
         self.SC, self.SR, self.noises = SC, SR, noises
-        self.est = est = _estimator_setup(estimator, suite, n)
+        self.python_estimator = estimator is not None and \
+            _estimator_code(estimator)[0] is None
+        if self.python_estimator:
+            # run in Python between ticks (its estimate written into XH)
+            from twipkit.estimation.base import check_measurements
+
+            if suite is None:
+                raise SimulationError("an estimator needs sensors; give sensors=...")
+            estimator.reset(n)
+            check_measurements({key: np.zeros(n) for key in suite.keys},
+                               estimator.required_measurements, n)
+            est = _estimator_setup(None, suite, n)
+            est["code"] = L.EST_GIVEN
+        else:
+            est = _estimator_setup(estimator, suite, n)
+        self.est = est
 
         # recording
         self.record_meas = record and suite is not None
@@ -456,12 +471,46 @@ class Session:
         once, nothing else advanced (``ref_rows`` (1, N, 6): a reference the caller
         evaluated)."""
         self.call(self.k, self.k + 1, resume=True, end=False, ref_rows=ref_rows,
-                  decide=True)
+                  decide=1)
         return self.state["UREQ"].copy()
+
+    def hold(self, commands: np.ndarray | None = None,
+             ref_rows: np.ndarray | None = None) -> np.ndarray:
+        """The present tick up to the plant: the request (the controller's, or
+        ``commands``) through the delay into an ideal actuator, the tick recorded; returns
+        the input (N, 2) held over the tick. :meth:`accept` closes the tick."""
+        if self.ints[4] != L.ACT_IDEAL:
+            raise SimulationError("an externally integrated tick needs an ideal actuator "
+                                  "(a lag or a PWM driver changes the input within it)")
+        self.call(self.k, self.k + 1, resume=True, end=False, commands=commands,
+                  ref_rows=ref_rows, decide=2)
+        return self.state["latched"].copy()
+
+    def accept(self, y_new: np.ndarray) -> None:
+        """Close the tick :meth:`hold` began with the plant's state (N, 8) at its end
+        (integrated by the caller): running robots with a non-finite state are
+        "diverged" (kept at their last state), those past the fall limit "fallen"
+        (frozen there); then the sensors and the estimator at the new tick."""
+        y_new = np.asarray(y_new, dtype=float)
+        if y_new.shape != self.y.shape:
+            raise SimulationError(f"the integrated state must have shape {self.y.shape}; "
+                                  f"got {y_new.shape}")
+        t_end = (self.k + 1) * self.dt
+        run_ = self.active != 0
+        bad = run_ & ~np.all(np.isfinite(y_new), axis=1)
+        fell = run_ & ~bad & (np.abs(y_new[:, L.PHI]) > self.limit)
+        take = run_ & ~bad
+        self.y[take] = y_new[take]
+        self.status[bad] = L.DIVERGED
+        self.status[fell] = L.FALLEN
+        self.end_time[bad | fell] = t_end
+        self.active[bad | fell] = 0
+        self.k += 1
+        self.call(self.k, self.k, resume=False, end=True)
 
     def call(self, k0: int, k1: int, *, resume: bool, end: bool,
              commands: np.ndarray | None = None, ref_rows: np.ndarray | None = None,
-             select: np.ndarray | None = None, Z: Any = None, decide: bool = False) -> None:
+             select: np.ndarray | None = None, Z: Any = None, decide: int = 0) -> None:
         """One kernel call over ticks k0 .. k1-1 (:func:`tick_kernel` for ``resume``,
         ``end``, ``commands``; ``ref_rows`` (k1-k0, N, 6): the reference the caller
         evaluated; ``select`` (N,) bool: only these robots; ``Z``: (normals, offsets) in
