@@ -467,3 +467,17 @@ def test_a_python_estimator_updates_once_per_tick_between_kernel_calls(model, lq
     assert len(est2.calls) == 6
     np.testing.assert_array_equal(s.estimate[:, 5], s.readings["gyro_pitch"])
     np.testing.assert_array_equal(s.state, res.states[:, 5])
+
+
+def test_a_law_the_engine_cannot_run_is_an_error_never_a_fallback(model, lqr):
+    """An actuator class of one's own has no compiled form: simulate() and the Stepper say
+    so and name it, instead of running some other loop."""
+    from twipkit.sim.actuators import IdealActuator
+
+    class MyDrive(IdealActuator):
+        pass
+
+    with pytest.raises(SimulationError, match=r"cannot run this configuration.*MyDrive"):
+        simulate(model, lqr, duration=0.05, x0=X0, actuator=MyDrive())
+    with pytest.raises(SimulationError, match=r"cannot run this configuration.*MyDrive"):
+        Stepper(model, lqr, x0=X0, actuator=MyDrive())

@@ -398,10 +398,17 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     description : dict, optional
         Added to the result's description (scenario name, ...).
     backend : {"auto", "python"}
-        ``"auto"``: the compiled kernel (:mod:`twipkit.sim.engine.compiled`) when it covers
-        the configuration (:func:`~twipkit.sim.engine.compiled.why_not`), else the numpy
-        loop; ``"python"``: always the numpy loop. Same result either way (to rounding);
-        :attr:`SimResult.kernel` says which ran.
+        ``"auto"``: the compiled engine, every law compiled: the block kernel for ideal
+        state feedback, else the tick kernel (:mod:`twipkit.sim.engine.kernel`); a
+        controller, an estimator or a reference law without a compiled form (one's own
+        class, a firmware wrapper) is called in Python once per tick between kernel calls,
+        everything else compiled. An actuator, sensor or plant the engine has no compiled
+        form of is an error that says why. ``"python"``: the older numpy loop, kept only
+        as the tests' second opinion while they move to the scalar oracles (it goes away;
+        to debug the engine's own code as plain Python run with ``NUMBA_DISABLE_JIT=1``).
+        :attr:`SimResult.kernel` says what ran (``"compiled-block"``, ``"compiled"``,
+        ``"compiled+python controller"``, ``"compiled+python estimator"``,
+        ``"compiled+python reference"``, or ``"numpy"``).
 
     Returns
     -------
@@ -417,15 +424,21 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     n_sub = setup.check_substeps(substeps, dt)
     if backend not in ("auto", "python"):
         raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
-    if backend == "auto" and dt > 0:
+    if backend == "auto":
         from twipkit.sim.engine import compiled, run
 
-        if run.why_not(model, None, actuator=actuator, sensors=sensors) is None and (
-                isinstance(reference, ReferenceLaw) or run.why_not(model, controller) is not
-                None or run.why_not(model, None, sensors=sensors, estimator=estimator)
-                is not None):
-            # a controller without a compiled law or a reference law: called in Python
-            # once per tick, every other law compiled
+        setup.check_common(controller, duration, delay_ticks, fall_limit, record_every)
+        reason = run.why_not(model, None, actuator=actuator, sensors=sensors)
+        if reason is not None:
+            raise SimulationError(f"the engine cannot run this configuration: {reason} (the "
+                                  "plant, actuator and sensors must be built-in laws; a "
+                                  "controller, estimator or reference law of one's own "
+                                  "runs in Python between ticks)")
+        if isinstance(reference, ReferenceLaw) or run.why_not(model, controller) is not \
+                None or run.why_not(model, None, sensors=sensors, estimator=estimator) \
+                is not None:
+            # a controller, estimator or reference law without a compiled law: called in
+            # Python once per tick, every other law compiled
             return _run_python_parts(model, controller, duration=duration, x0=x0,
                                      reference=reference, substeps=n_sub,
                                      delay_ticks=delay_ticks, actuator=actuator,
@@ -433,24 +446,22 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
                                      disturbances=disturbances, params=params,
                                      fall_limit=fall_limit, record_every=record_every,
                                      progress=progress, description=description)
-        if run.why_not(model, controller, actuator=actuator, sensors=sensors,
-                       estimator=estimator) is None:
-            if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
-                                estimator=estimator) is None:
-                # ideal sensing: the block kernel where it applies (None: it does not)
-                res = compiled.run(model, controller, duration=duration, x0=x0,
-                                   reference=reference, substeps=n_sub,
-                                   delay_ticks=delay_ticks, actuator=actuator,
-                                   disturbances=disturbances, params=params,
-                                   fall_limit=fall_limit, record_every=record_every,
-                                   progress=progress, description=description)
-                if res is not None:
-                    return res
-            return run.run(model, controller, duration=duration, x0=x0, reference=reference,
-                           substeps=n_sub, delay_ticks=delay_ticks, actuator=actuator,
-                           sensors=sensors, estimator=estimator, disturbances=disturbances,
-                           params=params, fall_limit=fall_limit, record_every=record_every,
-                           progress=progress, description=description)
+        if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
+                            estimator=estimator) is None:
+            # ideal sensing: the block kernel where it applies (None: it does not)
+            res = compiled.run(model, controller, duration=duration, x0=x0,
+                               reference=reference, substeps=n_sub,
+                               delay_ticks=delay_ticks, actuator=actuator,
+                               disturbances=disturbances, params=params,
+                               fall_limit=fall_limit, record_every=record_every,
+                               progress=progress, description=description)
+            if res is not None:
+                return res
+        return run.run(model, controller, duration=duration, x0=x0, reference=reference,
+                       substeps=n_sub, delay_ticks=delay_ticks, actuator=actuator,
+                       sensors=sensors, estimator=estimator, disturbances=disturbances,
+                       params=params, fall_limit=fall_limit, record_every=record_every,
+                       progress=progress, description=description)
     dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
                                                           fall_limit, record_every)
     loop = _Loop(model, controller, dt=dt, x0=x0, reference=reference, delay=delay,
