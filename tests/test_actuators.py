@@ -161,3 +161,109 @@ def test_coast_decay_runs_on_the_plain_path(motor_robot):
     reason = why_not(motor_robot, ctrl, actuator=PWMMotorDriver(nominal_voltage=12.0,
                                                                  decay="coast"))
     assert reason is not None and "coast" in reason
+
+
+# ------------------------------------------------------------------ settings at their edges
+# (the actuators' settings checks; the mutation score of sim/actuators.py, docs/mutation.md)
+def test_pwm_bits_accepts_1_to_32_and_none_and_rejects_the_rest():
+    for bits, levels in ((1, 1), (8, 255), (32, 2**32 - 1), (np.int64(10), 1023)):
+        drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=bits)
+        assert drv.pwm_bits == int(bits) and type(drv.pwm_bits) is int
+        assert drv.levels == levels
+    assert PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None).levels is None
+    for bad in (0, 33, -8, True, 8.0, "8"):
+        with pytest.raises(ConfigError) as err:
+            PWMMotorDriver(nominal_voltage=12.0, pwm_bits=bad)
+        assert str(err.value) == ("actuator pwm_bits must be an integer from 1 to 32 (or None "
+                                  f"for a continuous duty); got {bad!r}")
+
+
+def test_one_bit_pwm_is_full_on_or_off_with_the_half_duty_rounding_up():
+    # levels = 1: duty 0.5 (6 V of 12) rounds half away from zero to 1, just below to 0
+    drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=1)
+    np.testing.assert_array_equal(drv.duty(np.array([[6.0, -6.0], [5.999, -5.999]])),
+                                  [[1.0, -1.0], [0.0, 0.0]])
+
+
+def test_duty_clips_requests_beyond_the_nominal_voltage_both_ways():
+    drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None)
+    np.testing.assert_array_equal(drv.duty(np.array([[24.0, -24.0], [12.0, -12.0]])),
+                                  [[1.0, -1.0], [1.0, -1.0]])
+    # the duty is scaled by the nominal voltage, not by the battery's actual one
+    low = PWMMotorDriver(nominal_voltage=12.0, battery_voltage=9.0, pwm_bits=None)
+    assert low.duty(np.array([[3.0, 0.0]]))[0, 0] == 0.25
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("nominal_voltage", 0.0, "actuator nominal_voltage (V) must be positive; got 0.0"),
+    ("battery_voltage", 0.0, "actuator battery_voltage (V) must be positive; got 0.0"),
+    ("battery_voltage", -9.0, "actuator battery_voltage (V) must be positive; got -9.0"),
+    ("internal_resistance", -1e-9,
+     "actuator internal_resistance (ohm) must not be negative; got -1e-09"),
+    ("deadzone", -1e-9, "actuator deadzone (V) must not be negative; got -1e-09"),
+    ("decay", "Brake", "actuator decay must be 'brake' or 'coast'; got 'Brake'"),
+])
+def test_pwm_settings_just_beyond_their_ranges_are_refused_by_name(key, value, message):
+    kwargs = {"nominal_voltage": 12.0, key: value}
+    with pytest.raises(ConfigError) as err:
+        PWMMotorDriver(**kwargs)
+    assert str(err.value) == message
+
+
+def test_pwm_settings_at_their_edges_are_kept_as_given():
+    drv = PWMMotorDriver(nominal_voltage=12.0, internal_resistance=0.0, deadzone=0.0)
+    assert (drv.battery_voltage, drv.internal_resistance, drv.deadzone) == (12.0, 0.0, 0.0)
+    # the defaults: the nominal battery, no sag, an 8-bit duty, no dead zone, brake decay
+    drv = PWMMotorDriver(nominal_voltage=12.0)
+    assert drv.describe() == {"kind": "pwm", "nominal_voltage": 12.0, "battery_voltage": 12.0,
+                              "internal_resistance": 0.0, "pwm_bits": 8, "deadzone": 0.0,
+                              "decay": "brake"}
+    drv = PWMMotorDriver(nominal_voltage=7.4, battery_voltage=6.6, internal_resistance=0.2,
+                         pwm_bits=10, deadzone=0.3, decay="coast")
+    assert drv.describe() == {"kind": "pwm", "nominal_voltage": 7.4, "battery_voltage": 6.6,
+                              "internal_resistance": 0.2, "pwm_bits": 10, "deadzone": 0.3,
+                              "decay": "coast"}
+    np.testing.assert_array_equal(drv.supply_voltage, [6.6])
+
+
+def test_pwm_reset_needs_the_model_and_starts_at_the_open_circuit_voltage(motor_robot):
+    drv = PWMMotorDriver(nominal_voltage=12.0, battery_voltage=11.0)
+    with pytest.raises(ConfigError) as err:
+        drv.reset(3)
+    assert str(err.value) == "PWMMotorDriver.reset needs the model (for the motor current)"
+    drv.reset(3, model=motor_robot)
+    assert drv.batch == 3
+    np.testing.assert_array_equal(drv.supply_voltage, [11.0, 11.0, 11.0])
+
+
+def test_actuator_unit_mismatch_names_both_units_and_the_robot(motor_robot, torque_robot):
+    with pytest.raises(ConfigError) as err:
+        TorqueActuator(torque_limit=1.0).reset(1, model=motor_robot)
+    assert str(err.value) == (f"TorqueActuator drives robots whose input is 'N m'; robot "
+                              f"{motor_robot.name!r} takes 'V'")
+    # the matching unit and no model at all are both accepted
+    TorqueActuator(torque_limit=1.0).reset(2, model=torque_robot)
+    TorqueActuator(torque_limit=1.0).reset(2)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"torque_limit": 0.0}, "actuator torque_limit (N m) must be positive; got 0.0"),
+    ({"torque_limit": -2.0}, "actuator torque_limit (N m) must be positive; got -2.0"),
+    ({"torque_limit": 1.0, "time_constant": -1e-9},
+     "actuator time_constant (s) must not be negative; got -1e-09"),
+])
+def test_torque_settings_just_beyond_their_ranges_are_refused_by_name(kwargs, message):
+    with pytest.raises(ConfigError) as err:
+        TorqueActuator(**kwargs)
+    assert str(err.value) == message
+
+
+def test_torque_settings_at_their_edges_and_describe():
+    act = TorqueActuator(torque_limit=None)
+    assert act.describe() == {"kind": "torque", "torque_limit": None, "time_constant": 0.0}
+    act = TorqueActuator(torque_limit=1.5, time_constant=0.02)
+    assert act.describe() == {"kind": "torque", "torque_limit": 1.5, "time_constant": 0.02}
+    from twipkit.sim.actuators import IdealActuator
+    assert IdealActuator().describe() == {"kind": "ideal"}
+    assert (IdealActuator.input_unit, TorqueActuator.input_unit,
+            PWMMotorDriver.input_unit) == (None, "N m", "V")

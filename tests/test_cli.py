@@ -65,8 +65,10 @@ def test_linearize_table_and_robot_commands():
 def test_bad_input_is_one_line_and_exit_code_2(args, message):
     result = run(*args)
     assert result.exit_code == 2
+    # exactly one line, on stderr, starting "error: "; nothing on stdout
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
     assert message in result.stderr
-    assert "Traceback" not in result.output
+    assert result.stdout == ""
 
 
 def test_robot_file_with_a_typo_from_the_installed_command(tmp_path):
@@ -145,13 +147,14 @@ def test_simulate_writes_outputs(tmp_path):
     assert json.loads((out / "metrics.json").read_text())["metrics"]["status"] == "ok"
 
 
-def test_simulate_bad_scenario_is_one_line(tmp_path):
+def test_simulate_bad_scenario_is_one_line_exit_2_nothing_written(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(open("examples/muhammad2013_lqr.toml").read().replace("duration", "duratoin",
                                                                          1))
     result = run("simulate", str(bad), "--out", str(tmp_path / "out"))
     assert result.exit_code == 2 and "duratoin" in result.stderr
-    assert not (tmp_path / "out").exists()
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
 
 
 def test_reproduce_list_and_unknown():

@@ -20,15 +20,21 @@ def test_peak_recovery_and_energy_of_a_known_response():
                                           np.exp(-(t - 2.5) / 0.2)))
     u = np.where((t >= 2.0) & (t < 2.1), 3.0, 0.0)
     r = disturbance_response(t, y, start=2.0, end=2.1, command=u)
-    assert r.before == 0.0 and r.peak_deviation == pytest.approx(1.0)
-    assert r.peak_time == pytest.approx(0.5, abs=1e-3)
-    assert r.recovery_time == pytest.approx(0.2 * math.log(10) + 0.4, abs=1e-3)
-    assert r.command_energy == pytest.approx(9.0 * 0.1, rel=1e-2)     # 3^2 N^2 m^2 x 0.1 s
+    # tolerances from the 1e-4 s sample spacing: the peak sits on a sample (2.5 s is one),
+    # the recovery instant is the first sample back inside the band, so it is late by less
+    # than one spacing; the trapezoid rule trims half a sample off each edge of the pulse,
+    # less than one sample's worth (3^2 N^2 m^2 x 1e-4 s) of energy
+    assert r.before == 0.0 and r.peak_deviation == pytest.approx(1.0, abs=1e-15)
+    assert r.peak_time == pytest.approx(0.5, abs=1e-12)
+    assert r.recovery_time == pytest.approx(0.2 * math.log(10) + 0.4, abs=1e-4)
+    assert r.command_energy == pytest.approx(9.0 * 0.1, abs=9.0 * 1e-4)  # 3^2 N^2 m^2 x 0.1 s
     # a held force: recovery is to the new equilibrium, counted from the start
     y_held = np.where(t < 2.0, 0.0, 0.5 * (1 - np.exp(-(t - 2.0) / 0.3)))
     held = disturbance_response(t, y_held, start=2.0, end=math.inf)
-    assert held.final_value == pytest.approx(0.5, abs=1e-6)
-    assert held.recovery_time == pytest.approx(-0.3 * math.log(0.1), abs=2e-3)
+    # the final value is the tail's mean: 0.5 (1 - e^(-t/0.3)) at t >= ~5 s is within
+    # 0.5 e^-10 = 2e-5 of 0.5 and the mean is closer; recovery within one sample, as above
+    assert held.final_value == pytest.approx(0.5, abs=2e-5)
+    assert held.recovery_time == pytest.approx(-0.3 * math.log(0.1), abs=1e-4)
     assert held.to_dict()["end"] is None
     # one that never comes back has no recovery time
     grow = disturbance_response(t, np.where(t < 2.0, 0.0, t - 2.0), start=2.0, end=2.1)

@@ -206,7 +206,7 @@ def test_cli_unknown_target_is_one_line_exit_2_nothing_written(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_cli_out_is_a_file_is_one_line_exit_2(tmp_path):
+def test_cli_out_is_a_file_is_one_line_exit_2_file_untouched(tmp_path):
     out = tmp_path / "fw"
     out.write_text("not a folder")
     proc = _twip("export", "firmware", str(EXAMPLES / "arduino_pd.toml"), "--out", str(out),
@@ -218,12 +218,13 @@ def test_cli_out_is_a_file_is_one_line_exit_2(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fw"]
 
 
-def test_cli_bad_precision_is_one_line_exit_2(tmp_path):
+def test_cli_bad_precision_is_one_line_exit_2_nothing_written(tmp_path):
     out = tmp_path / "fw"
     proc = _twip("export", "firmware", str(EXAMPLES / "arduino_pd.toml"), "--out", str(out),
                  "--precision", "half", "--no-measure", cwd=tmp_path)
     assert proc.returncode == 2 and "--precision" in proc.stderr and "half" in proc.stderr
-    assert not out.exists()
+    assert proc.stderr.strip().count("\n") == 0
+    assert list(tmp_path.iterdir()) == []
 
 
 @NEEDS_GCC

@@ -91,7 +91,8 @@ def test_reads_units_and_scalings(tmp_path):
     (CSV, SIDECAR.replace('debug = "ignore"', 'debug = "ignore"\nghost = "rad"'),
      r"columns.ghost describes a column that run.csv does not have"),
 ])
-def test_bad_logs_one_line(tmp_path, csv_text, sidecar, match):
+def test_bad_logs_raise_a_one_line_log_error_naming_the_file(tmp_path, csv_text, sidecar,
+                                                              match):
     path = _write(tmp_path, csv_text, sidecar)
     with pytest.raises(LogError, match=match) as info:
         read_log(path)

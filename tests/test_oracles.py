@@ -56,20 +56,32 @@ CONTROLLER_CONFIGS = {
 }
 # Paths through the engine: ideal actuator without delay (the compiled block kernel on the
 # "auto" backend for state feedback), a one-tick delay and a lagged torque drive (the scalar
-# kernel), each also on the plain numpy loop.
+# kernel), noise-free sensors read by a complementary filter (the controller sees
+# estimates, not the state), each also on the plain numpy loop.
 PATHS = {
     "ideal": {},
     "delay": {"delay_ticks": 1},
     "lagged-drive": {"actuator": "lag"},
+    "sensed": {"sensors": "imu"},
 }
 FALL_LIMIT = 0.6      # rad: a small limit, so a fall happens within a few ticks
 DT = 5e-3
 
 
 def _fall_kwargs(path: str) -> dict:
+    """The path's keyword arguments, with fresh stateful objects (actuators, sensors and
+    estimators hold state, so each run gets its own)."""
     kw = dict(PATHS[path])
     if kw.get("actuator") == "lag":
         kw["actuator"] = TorqueActuator(torque_limit=50.0, time_constant=0.004)
+    if kw.pop("sensors", None) == "imu":
+        from twipkit.estimation.complementary import ComplementaryEstimator
+        from twipkit.sim.sensors import Accelerometer, WheelEncoders
+
+        kw["sensors"] = [Accelerometer(rate_hz=None, mount_height=0.1),
+                         Gyro(rate_hz=None), WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+        kw["estimator"] = ComplementaryEstimator.from_params(load_model("muhammad2013").params,
+                                                             dt=DT, a=0.98)
     return kw
 
 
@@ -127,6 +139,43 @@ def test_robots_starting_beyond_the_limit_either_side_are_fallen_at_t0(model, co
                    backend=backend)
     assert res.status == ("fallen", "fallen")
     np.testing.assert_array_equal(res.end_time, [0.0, 0.0])
+
+
+@pytest.mark.parametrize("kind", ["lqr", "conventional", "pid"])
+def test_stepper_counts_falls_forwards_and_backwards(model, controllers, kind):
+    """The stepping API (gymnasium environments, software in the loop) reports the same
+    falls: tilted 0.55 rad at +-20 rad/s, both robots past |phi| = 0.6 rad within the first
+    tick (see the test above), frozen there; the upright one stays active."""
+    from twipkit.sim.engine import Stepper
+
+    x0 = np.zeros((3, 6))
+    x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
+    x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
+    s = Stepper(model, controllers[kind], dt=DT, batch=3, x0=x0, fall_limit=FALL_LIMIT)
+    s.advance(ticks=1)
+    assert tuple(s.status) == ("fallen", "fallen", "ok")
+    assert s.active.tolist() == [False, False, True]
+    assert s.state[0, PHI] > FALL_LIMIT and s.state[1, PHI] < -FALL_LIMIT
+    frozen = s.state[:2].copy()
+    s.advance(ticks=3)
+    np.testing.assert_array_equal(s.state[:2], frozen)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_pwm_voltage_robot_falls_forwards_and_backwards(voltage_model, backend):
+    """The motor-voltage robot (the Arduino adaptive-PD robot) through the PWM driver: the
+    same mirrored starts at +-20 rad/s both fall within the first tick."""
+    ctrl = build_controller(voltage_model, {"kind": "pid", "gains": "P",
+                                            "battery_voltage": 12.0}, 0.01)
+    x0 = np.zeros((3, 6))
+    x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
+    x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
+    res = simulate(voltage_model, ctrl, x0=x0, duration=0.1, fall_limit=FALL_LIMIT,
+                   backend=backend, actuator=PWMMotorDriver(nominal_voltage=12.0))
+    assert res.status == ("fallen", "fallen", "ok")
+    for i, sign in ((0, 1.0), (1, -1.0)):
+        assert 0.0 < res.end_time[i] <= 0.01
+        assert sign * res.states[i, res.trajectory_length(i) - 1, PHI] > FALL_LIMIT
 
 
 # =========================================================================== reference gains

@@ -363,7 +363,7 @@ def test_cli_sweep_prints_one_line_per_controller(tmp_path):
     assert result.output.strip().count("\n") == 0 and "needs a [roa] table" in result.output
 
 
-def test_cli_errors_are_one_line(tmp_path):
+def test_cli_sweep_errors_are_one_line_exit_2_nothing_written(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('[sweep]\nname = "x"\nscenario = "none.toml"\nruns = 2\nseed = 1\n'
                    '[[controller]]\nkind = "lqr"\nrate_hz = 100.0\n')
@@ -374,3 +374,4 @@ def test_cli_errors_are_one_line(tmp_path):
         result = runner.invoke(app, args)
         assert result.exit_code == 2, result.output
         assert result.output.startswith("error: ") and result.output.count("\n") == 1
+        assert not (tmp_path / "o").exists()

@@ -46,19 +46,32 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
                    "tests/test_oracles.py::test_pwm_duty_rounds_to_the_nearest_level_by_hand"]),
     "sensors": (["src/twipkit/sim/sensors.py"], ["tests/test_sensors.py"]),
     "model": (["src/twipkit/model/dynamics.py", "src/twipkit/model/linear.py"],
-              ["tests/test_model.py", "tests/test_seed000_models.py"]),
+              ["tests/test_model.py", "tests/test_muhammad2013_models.py"]),
     "estimation": (["src/twipkit/estimation/complementary.py",
                     "src/twipkit/estimation/kalman.py", "src/twipkit/estimation/direct.py",
                     "src/twipkit/estimation/base.py"], ["tests/test_estimators.py"]),
     "pid": (["src/twipkit/control/pid.py"], ["tests/test_pid.py"]),
     "scheduled": (["src/twipkit/control/scheduled.py"], ["tests/test_scheduled.py"]),
-    "sweep_statistics": (["src/twipkit/analysis/robustness.py"],
-                         ["tests/test_robustness.py::test_wilson_interval_against_hand_"
+    "sweep_statistics": (["src/twipkit/analysis/sweeps/statistics.py"],
+                         ["tests/test_sweep_statistics.py",
+                          "tests/test_robustness.py::test_wilson_interval_against_hand_"
                           "computation",
                           "tests/test_oracles.py::test_wilson_bounds_are_where_the_score_test_"
                           "stops_rejecting"]),
-    "engine": (["src/twipkit/sim/engine.py"],
-               ["tests/test_sim_engine.py", "tests/test_oracles.py"]),
+}
+# Per-tick step methods of the law classes: issue 9 moves every built-in law's tick into
+# compiled code and the Python classes lose these methods, so their mutants are counted apart
+# (reported, not part of the score); the score is over the design, validation and analysis
+# code that stays. Keyed by group; each entry is a regular expression on the mutated
+# function's name (``Class.method`` or ``function``).
+TICK: dict[str, str] = {
+    "actuators": r"(Actuator|TorqueActuator|PWMMotorDriver)\.(apply|_target|set_request|"
+                 r"_back_emf|_on_current)",
+    "state_feedback": r"StateFeedbackController\.(step|reset)",
+    "sensors": r"\w+\.(_sample|read|__call__|take|_refill|_normal)",
+    "estimation": r"\w+\.(update|_tilt)",
+    "pid": r"(DiscretePID|TwoLevelSwitch|\w+Controller)\.(step|update|__call__)",
+    "scheduled": r"ScheduledController\.step",
 }
 # the critical files: fast enough for CI (docs/mutation.md gives the times)
 GROUPS["critical"] = (GROUPS["metrics"][0] + GROUPS["specs"][0],
@@ -97,6 +110,13 @@ def _module(name: str) -> str:
     return m.group(1) if m else name
 
 
+def _function(name: str) -> str:
+    """``pkg.mod.x\u01c1Cls\u01c1apply__mutmut_3`` -> ``Cls.apply``; ``pkg.mod.x_f__mutmut_1``
+    -> ``f``."""
+    m = re.match(r".+?\.x[_\u01c1](.+)__mutmut_\d+$", name)
+    return m.group(1).replace("\u01c1", ".") if m else name
+
+
 _STRING = re.compile(r"(?:[rbfu]{0,2})(\"[^\"]*\"|'[^']*')")
 
 
@@ -118,9 +138,11 @@ def _message_only(work: Path, name: str) -> bool:
     return bare(old) == bare(new)
 
 
-def _scores(work: Path) -> tuple[dict[str, Counter], dict[str, list[str]]]:
+def _scores(work: Path, tick: str | None = None
+            ) -> tuple[dict[str, Counter], dict[str, list[str]]]:
     """Per source module: Counter of statuses, and the surviving mutants' names (with
-    ``[message]`` for those that only change string literals)."""
+    ``[message]`` for those that only change string literals). Mutants of functions that
+    match ``tick`` get the module name with `` [tick]`` appended (counted apart)."""
     out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
                          cwd=work, capture_output=True, text=True, check=True).stdout
     counts: dict[str, Counter] = defaultdict(Counter)
@@ -131,6 +153,8 @@ def _scores(work: Path) -> tuple[dict[str, Counter], dict[str, list[str]]]:
             continue
         name, status = m.groups()
         module = _module(name)
+        if tick and re.fullmatch(tick, _function(name)):
+            module += " [tick]"
         if status != "killed" and _message_only(work, name):
             status = f"{status} [message]"
         counts[module][status] += 1
@@ -161,13 +185,14 @@ def main(argv: list[str] | None = None) -> int:
     if run.returncode != 0:
         print(f"mutmut run failed (exit {run.returncode}); see {work}", file=sys.stderr)
         return 2
-    counts, survivors = _scores(work)
+    counts, survivors = _scores(work, TICK.get(args.group))
     total_killed = total = 0
     for module in sorted(counts):
         c = counts[module]
         n = sum(c.values())
-        total += n
-        total_killed += c["killed"]
+        if not module.endswith("[tick]"):
+            total += n
+            total_killed += c["killed"]
         detail = ", ".join(f"{v} {k}" for k, v in sorted(c.items()))
         messages = sum(v for k, v in c.items() if k.endswith("[message]"))
         print(f"{module}: {100 * c['killed'] / n:.1f} % killed ({detail}); "
@@ -176,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
         for s in survivors[module]:
             print(f"    {s}")
     score = 100 * total_killed / total if total else 0.0
-    print(f"{args.group}: {score:.1f} % of {total} mutants killed (scratch: {work})")
+    print(f"{args.group}: {score:.1f} % of {total} mutants killed, per-tick step methods "
+          f"apart (scratch: {work})")
     if args.fail_under is not None and score < args.fail_under:
         return 1
     return 0
