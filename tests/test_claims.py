@@ -87,10 +87,11 @@ def test_a_matrix_is_one_claim_decided_by_its_worst_entry():
 def test_wilson_interval_matches_the_textbook_values():
     # Wilson (1927) / Agresti & Coull (1998): 30 of 30 -> (0.886, 1); 15 of 30 -> (0.332,
     # 0.668) at 95 %
+    # the textbook prints 4 decimals: within half a unit of the last digit
     lo, hi = wilson_interval(30, 30)
-    assert lo == pytest.approx(0.8865, abs=5e-4) and hi == 1.0
+    assert lo == pytest.approx(0.8865, abs=5e-5) and hi == 1.0
     lo, hi = wilson_interval(15, 30)
-    assert (lo, hi) == pytest.approx((0.3315, 0.6685), abs=5e-4)
+    assert (lo, hi) == pytest.approx((0.3315, 0.6685), abs=5e-5)
     with pytest.raises(ConfigError):
         wilson_interval(4, 3)
 

@@ -140,6 +140,9 @@ def test_delay_distortion_trade_off_across_adaptive_pd_coefficients() -> None:
         run = _accelerometer_run(a, bias=0.0, accel_noise=0.5, ticks=600, n_robots=1000,
                                  seed=2)[100:]
         noise.append(run.std())
+        # the stationary std of a first-order filter on white noise, sigma sqrt((1-a)/(1+a));
+        # 1000 robots x 500 ticks, correlated over ~(1+a)/(1-a) ticks: >= 25 000 effective
+        # samples, a relative standard error of the std below 0.5 %, so 3 % is 6 errors
         assert noise[-1] == pytest.approx(0.5 / G * math.sqrt((1 - a) / (1 + a)), rel=0.03)
     # measured: delays 5.4, 3.0, 1.8, 1.2 ms; noise 11.6, 14.4, 16.9, 19.2 mrad (predicted
     # 11.7, 14.5, 17.0, 19.3: sigma sqrt((1 - a) / (1 + a)) for sigma = 0.5 / g rad)
@@ -314,9 +317,13 @@ def test_kalman_tilt_estimator_reports_bias_corrected_rate() -> None:
     est.reset(3)
     for k in range(2000):
         out = est.update(k * DT, {"gyro_pitch": np.full(3, 0.02), "tilt": np.zeros(3)}, None)
-    assert est.bias == pytest.approx([0.02] * 3, abs=1e-4)
-    assert out[:, PHI_DOT] == pytest.approx([0.0] * 3, abs=1e-4)
-    assert out[:, PHI] == pytest.approx([0.0] * 3, abs=1e-4)
+    # noise-free inputs: the error decays geometrically with the steady-state gain (by a
+    # factor of about 4e3 every 1000 ticks, a 1.2 s time constant), from 0.02 rad/s to
+    # ~5e-13 after 2000 ticks; 1e-9 leaves three orders for rounding, while a filter that
+    # only approaches the bias (a wrong gain, a lost sign) stays many orders above it
+    assert est.bias == pytest.approx([0.02] * 3, abs=1e-9)
+    assert out[:, PHI_DOT] == pytest.approx([0.0] * 3, abs=1e-9)
+    assert out[:, PHI] == pytest.approx([0.0] * 3, abs=1e-9)
 
 
 # ---------------------------------------------------------------------------- LQG observer

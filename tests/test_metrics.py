@@ -54,8 +54,13 @@ def test_second_order_overshoot_settling_rise(zeta: float) -> None:
     info = control.step_info(y, T)
     assert m.settling_time_2 == pytest.approx(info["SettlingTime"], abs=2 * DT)
     assert m.rise_time == pytest.approx(info["RiseTime"], abs=2 * DT)
-    assert m.overshoot == pytest.approx(info["Overshoot"], abs=1e-3)
-    assert m.steady_state_error == pytest.approx(0.0, abs=1e-6)
+    # both take the largest sample; step_info measures it from the last sample y(40 s),
+    # ours from the target 1: y(40 s) is within 1.2e-7 of 1 (below), which moves the
+    # percentage by at most 100 x 1.2e-7 x peak = 2e-5 (peak < 1.6)
+    assert m.overshoot == pytest.approx(info["Overshoot"], abs=2e-5)
+    # the envelope exp(-zeta wn t) / sqrt(1 - zeta^2) at the end, 40 s, is at most
+    # exp(-16) / 0.98 = 1.2e-7 (zeta = 0.2)
+    assert m.steady_state_error == pytest.approx(0.0, abs=2e-7)
     assert m.undershoot == 0.0
 
 
@@ -97,7 +102,8 @@ def test_undershoot_of_a_non_minimum_phase_start() -> None:
     t = np.linspace(0, 10, 10001)
     y = np.where(t < 2, -0.2 * np.sin(np.pi * t / 2), 1 - np.exp(-(t - 2) * 3))
     m = step_metrics(t, y, target=1.0)
-    assert m.undershoot == pytest.approx(20.0, abs=1e-3)
+    # the dip's bottom, t = 1 s, is a sample: exact up to round-off
+    assert m.undershoot == pytest.approx(20.0, abs=1e-12)
     assert m.overshoot == 0.0
 
 
@@ -107,7 +113,9 @@ def test_undamped_oscillation_never_settles() -> None:
     assert not m.settled_2 and not m.settled_5
     assert m.settling_time_2 is None and m.settling_time_5 is None
     assert m.steady_state_error is None and not m.converged
-    assert m.overshoot == pytest.approx(100.0, abs=1e-3)
+    # the peaks 2 at t = pi/2 + k pi fall between samples: the largest sample is at most
+    # DT / 2 off, 1 - cos(2 t) is then below 2 by at most (2 DT/2)^2 / 2 = 5e-7, 5e-5 %
+    assert m.overshoot == pytest.approx(100.0, abs=5e-5)
     d = m.to_dict()
     assert d["settling_time_2"] is None and d["settled_2"] is False
     json.dumps(d)
@@ -156,10 +164,11 @@ def test_command_peak_and_rms() -> None:
     y = 1 - np.exp(-3 * t)
     u = np.stack([np.sin(2 * np.pi * t), 2 * np.sin(2 * np.pi * t)], axis=1)
     m = step_metrics(t, y, target=1.0, command=u)
-    assert m.command_peak == pytest.approx(2.0, abs=1e-6)
-    # RMS over both channels: sqrt(mean(1/2, 4/2)) = sqrt(1.25)
-    assert m.command_rms == pytest.approx(math.sqrt(1.25), rel=1e-6)
-    assert rms(t, u[:, 0]) == pytest.approx(1 / math.sqrt(2), rel=1e-6)
+    assert m.command_peak == pytest.approx(2.0, abs=1e-12)       # t = 0.25 s is a sample
+    # RMS over both channels: sqrt(mean(1/2, 4/2)) = sqrt(1.25); the trapezoid rule on
+    # uniform samples of sin^2 over whole periods is exact, so only round-off is left
+    assert m.command_rms == pytest.approx(math.sqrt(1.25), rel=1e-12)
+    assert rms(t, u[:, 0]) == pytest.approx(1 / math.sqrt(2), rel=1e-12)
     assert step_metrics(t, y, target=1.0).command_peak is None
 
 

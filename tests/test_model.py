@@ -99,18 +99,20 @@ def test_jacobian_matches_central_differences(params):
         e = np.zeros(6)
         e[j] = h
         col = (model.state_derivative(x0 + e, u0) - model.state_derivative(x0 - e, u0)) / (2 * h)
-        # central differences are accurate to O(h^2) ~ 1e-12 plus round-off eps/h ~ 1e-10
-        np.testing.assert_allclose(lin.A[:, j], col, rtol=1e-6, atol=1e-7)
+        # central differences: truncation O(h^2 f''') ~ 1e-12, round-off ~ eps |f| / h with
+        # |f| up to ~50 here: 1e-8 at worst (measured at most 6.3e-9 (1 + |entry|) over the
+        # three robots); 2e-8 + 2e-8 |entry| is three times that
+        np.testing.assert_allclose(lin.A[:, j], col, rtol=2e-8, atol=2e-8)
     for j in range(2):
         e = np.zeros(2)
         e[j] = h
         col = (model.state_derivative(x0, u0 + e) - model.state_derivative(x0, u0 - e)) / (2 * h)
-        np.testing.assert_allclose(lin.B[:, j], col, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(lin.B[:, j], col, rtol=2e-8, atol=2e-8)     # as for A
     for j in range(3):
         e = np.zeros(3)
         e[j] = h
         col = (model.state_derivative(x0, u0, e) - model.state_derivative(x0, u0, -e)) / (2 * h)
-        np.testing.assert_allclose(lin.E[:, j], col, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(lin.E[:, j], col, rtol=2e-8, atol=2e-8)     # as for A
 
 
 def test_energy_conserved_without_input_or_friction():

@@ -26,7 +26,8 @@ def test_muhammad2013_spec():
     s = design_spec(overshoot=10, settling_time=10)
     assert s.zeta == pytest.approx(0.5912, abs=5e-5)
     assert s.omega_n == pytest.approx(0.6767, rel=2e-4)
-    np.testing.assert_allclose(s.dominant_poles, [-0.4 + 0.5458j, -0.4 - 0.5458j], atol=1e-4)
+    # printed to 4 decimals: within half a unit of the last digit (ours 0.545751 -> 0.5458)
+    np.testing.assert_allclose(s.dominant_poles, [-0.4 + 0.5458j, -0.4 - 0.5458j], atol=5e-5)
     np.testing.assert_allclose(s.poles(MUHAMMAD2013_EXTRA_FACTORS)[2:], [-4, -4, -8, -8],
                                atol=1e-12)
 
@@ -37,6 +38,7 @@ def test_qparam2016_variant_rounds_zeta():
     s = design_spec(overshoot=10, settling_time=0.1, zeta_decimals=1)
     assert s.zeta == 0.6
     assert s.omega_n == pytest.approx(66.67, rel=1e-4)
+    # printed to 2 decimals: half a unit of the last digit (ours 53.3333)
     np.testing.assert_allclose(s.poles(QPARAM2016_EXTRA_FACTORS),
                                [-40 + 53.33j, -40 - 53.33j, -240, -400], atol=5e-3)
 

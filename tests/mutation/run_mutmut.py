@@ -34,7 +34,8 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     "metrics": (["src/twipkit/analysis/metrics.py"], ["tests/test_metrics.py"]),
     "specs": (["src/twipkit/control/specs.py"], ["tests/test_specs.py"]),
     "state_feedback": (["src/twipkit/control/state_feedback.py"],
-                       ["tests/test_state_feedback.py", "tests/test_factory.py",
+                       ["tests/test_state_feedback.py", "tests/test_state_feedback_design.py",
+                        "tests/test_factory.py",
                         "tests/test_oracles.py::test_continuous_reference_gain_gives_zero_"
                         "steady_state_error",
                         "tests/test_oracles.py::test_discrete_reference_gain_gives_zero_"

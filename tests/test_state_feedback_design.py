@@ -1,0 +1,289 @@
+"""State-feedback design code at its edges: the design's JSON summary field by field, the
+pole split's real/complex threshold, the decoupling check's tolerance and scale, the
+subsystem named in each refusal, the pole-placement dispatch passing every option on, given
+gains, and the controller's construction (docs/mutation.md: what these were written to
+kill). Expected values come from the definitions (eigenvalues of A - B K computed here,
+the thresholds as documented), not from the code under test."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.test_state_feedback import published_model
+from twipkit.control.state_feedback import (
+    WHEEL_TRANSFORM,
+    StateFeedbackController,
+    design_from_gains,
+    lqr,
+    pole_placement,
+    pole_placement_decoupled,
+    pole_placement_mimo,
+    reference_gain,
+    split_poles,
+)
+from twipkit.errors import ConfigError, DesignError
+from twipkit.model.linear import LinearModel, discretize_zoh
+from twipkit.names import INPUT_NAMES, STATE_NAMES
+
+POLES = [-0.4 + 0.5458j, -0.4 - 0.5458j, -4, -4, -8, -8]   # Muhammad et al. 2013, section IV
+
+
+def _model(A=None, B=None, method="sector", **op) -> LinearModel:
+    base = published_model(1)
+    return LinearModel(A=base.A if A is None else A, B=base.B if B is None else B, E=None,
+                       operating_point=op, operating_input=np.zeros(2), method=method,
+                       robot="test")
+
+
+# ------------------------------------------------------------------------- to_dict
+def test_design_summary_names_every_field_with_its_value():
+    m = _model(method="jacobian", phi=0.1)
+    d = lqr(m, q={"x": 1.0, "phi": 100.0, "psi": 1.0, "integral_x": 0.5}, r=1.0, dt=0.01,
+            integral=["x"])
+    out = d.to_dict()
+    assert list(out) == ["method", "robot", "model_method", "operating_point", "states",
+                         "inputs", "dt", "form", "K", "N", "reference_scaling", "tracked",
+                         "integral_states", "K_integral", "closed_loop_poles"]
+    assert out["method"] == d.method == "dlqr"
+    assert (out["robot"], out["model_method"]) == ("test", "jacobian")
+    assert out["operating_point"] == {"phi": 0.1} and type(out["operating_point"]["phi"]) is float
+    assert out["states"] == list(STATE_NAMES) and out["inputs"] == list(INPUT_NAMES)
+    assert out["dt"] == 0.01 and out["form"] == "deviation"
+    assert out["K"] == d.K.tolist() and out["N"] == d.N.tolist()
+    assert out["reference_scaling"] == "eq21" and out["tracked"] == []
+    assert out["integral_states"] == ["x"]
+    assert out["K_integral"] == d.K_integral.tolist() and np.shape(out["K_integral"]) == (2, 1)
+    # [re, im] pairs sorted by real part, then imaginary part
+    poles = np.array([complex(re, im) for re, im in out["closed_loop_poles"]])
+    assert poles.size == 7                          # six states and one integral
+    keys = list(zip(poles.real, poles.imag))
+    assert keys == sorted(keys)
+    np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(d.closed_loop_poles),
+                               rtol=0, atol=0)
+    sector = pole_placement(_model(), poles=POLES, reference_scaling="steady-state",
+                            tracked=("x", "psi")).to_dict()
+    assert sector["form"] == "absolute" and sector["dt"] is None
+    assert sector["reference_scaling"] == "steady-state" and sector["tracked"] == ["x", "psi"]
+    assert sector["integral_states"] == [] and sector["K_integral"] == [[], []]
+
+
+# ------------------------------------------------------------------------- split_poles
+def test_split_poles_threshold_between_real_and_complex_is_1e_9_relative():
+    """A pole counts as complex when |Im p| > 1e-9 max(1, |p|): a pair -8 +- 2e-9j is real
+    (the threshold is 8e-9 at |p| = 8), so its copies go one to drive and one to yaw like
+    two real -8 poles; -1 +- 1.5e-9j is complex (threshold 1e-9 at |p| < 1 ... 1.0) and
+    both go to the drive; exactly at the threshold (-0.5 +- 1e-9j) a pole is real."""
+    drive, yaw = split_poles([-0.4 + 0.5458j, -0.4 - 0.5458j, -4, -4, -8 + 2e-9j, -8 - 2e-9j])
+    np.testing.assert_array_equal(np.sort(drive.real), [-8, -4, -0.4, -0.4])
+    np.testing.assert_array_equal(np.sort(yaw.real), [-8, -4])
+    drive, yaw = split_poles([-1 + 1.5e-9j, -1 - 1.5e-9j, -4, -4, -8, -8])
+    assert sorted(drive.imag.tolist()) == [-1.5e-9, 0.0, 0.0, 1.5e-9]
+    np.testing.assert_array_equal(np.sort(yaw.real), [-8, -4])
+    drive, yaw = split_poles([-0.5 + 1e-9j, -0.5 - 1e-9j, -4, -4, -8, -8])
+    # both -0.5 are real: distinct reals first (-0.5, -4, -8), then the repeats (-0.5, ...)
+    np.testing.assert_array_equal(drive, [-0.5, -4, -8, -0.5])
+    np.testing.assert_array_equal(yaw, [-4, -8])
+    assert drive.dtype == complex and yaw.dtype == complex
+
+
+def test_split_poles_takes_up_to_four_complex_poles_for_the_drive():
+    drive, yaw = split_poles([-1 + 1j, -1 - 1j, -2 + 2j, -2 - 2j, -4, -8])
+    assert np.all(drive.imag != 0) and np.all(yaw.imag == 0)
+    with pytest.raises(DesignError) as err:
+        split_poles([-1 + 1j, -1 - 1j, -2 + 2j, -2 - 2j, -3 + 3j, -3 - 3j])
+    assert str(err.value).startswith("the yaw subsystem (psi, psi_dot) takes the last two "
+                                     "poles; with 6 complex poles give drive_poles and "
+                                     "yaw_poles explicitly; got ")
+
+
+def test_split_poles_refuses_a_near_conjugate_pair_that_leaves_the_drive_complex():
+    # within the 1e-6 conjugate match but not exact: the drive set's imaginary parts sum
+    # to -5e-7, more than the 1e-9 a real gain needs
+    poles = [-1 + 1j, -1 - (1 + 5e-7) * 1j, -4, -4, -8, -8]
+    with pytest.raises(DesignError) as err:
+        split_poles(poles)
+    assert "into conjugate-closed drive and yaw sets; give drive_poles and yaw_poles" in str(
+        err.value)
+    with pytest.raises(DesignError, match=r"^decoupled pole placement needs exactly 6 poles"):
+        split_poles([-1, -2, -3])
+
+
+# ------------------------------------------------------------------------- decoupled
+def test_decoupled_refusals_name_the_subsystem():
+    m = _model()
+    with pytest.raises(DesignError, match=r"^drive subsystem \(x, v, phi, phi_dot\) needs "
+                                          r"exactly 4 poles; got 3"):
+        pole_placement_decoupled(m, drive_poles=[-1, -2, -3], yaw_poles=[-1, -2])
+    with pytest.raises(DesignError, match=r"^yaw subsystem \(psi, psi_dot\) needs exactly 2 "
+                                          r"poles; got 1"):
+        pole_placement_decoupled(m, drive_poles=[-1, -2, -3, -4], yaw_poles=[-1])
+    B = m.B.copy()
+    B[3] = 0.0                                 # no differential torque reaches the yaw
+    with pytest.raises(DesignError, match=r"^the yaw subsystem \(psi, psi_dot\) with the "
+                                          r"differential input is not controllable"):
+        pole_placement_decoupled(_model(B=B))
+    B = m.B.copy()
+    B[5] = 0.0
+    with pytest.raises(DesignError, match=r"^the drive subsystem \(x, v, phi, phi_dot\) with "
+                                          r"the common-mode input is not controllable"):
+        pole_placement_decoupled(_model(B=B))
+
+
+CROSS = {   # entry to couple -> the name the refusal gives
+    "A[drive, yaw]": ("A", (1, 3)),
+    "A[yaw, drive]": ("A", (3, 1)),
+    "B[drive rows] (differential input)": ("B", (1, 0)),
+    "B[yaw rows] (common-mode input)": ("B", (3, 0)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CROSS))
+def test_decoupling_tolerance_is_relative_to_the_largest_entry_of_a_and_b(name):
+    """An entry coupling the subsystems is refused above 1e-9 x max(|A|, |B|) and accepted
+    below; the refusal names the block, the entry and the tolerance. Checked with A's
+    entries the largest (26.6), with B's (scaled to 266) and with both below 1."""
+    which, (i, j) = CROSS[name]
+    base = published_model(1)
+    for a_scale, b_scale in ((1.0, 1.0), (1.0, 100.0), (1e-3, 1e-3)):
+        A, B = base.A * a_scale, base.B * b_scale
+        scale = max(np.max(np.abs(A)), np.max(np.abs(B)))
+        tol = 1e-9 * scale
+        for factor, refused in ((0.5, False), (2.0, True)):
+            A2, B2 = A.copy(), B.copy()
+            if which == "A":
+                A2[i, j] = factor * tol
+            else:
+                # the entry in the (common-mode, differential) input columns W = B T
+                dW = np.zeros((6, 2))
+                dW[i, 1 if "differential" in name else 0] = factor * tol
+                B2 = B + dW @ np.linalg.inv(WHEEL_TRANSFORM)
+            model = _model(A=A2, B=B2)
+            if not refused:
+                pole_placement_decoupled(model)
+                continue
+            with pytest.raises(DesignError) as err:
+                pole_placement_decoupled(model)
+            text = str(err.value)
+            assert text.startswith("the model does not decouple into drive and yaw "
+                                   f"subsystems: {name} has an entry of "), text
+            assert f"(tolerance {tol:.3g}); use pole_placement_mimo" in text
+
+
+def test_decoupled_design_places_the_requested_poles_and_records_them():
+    m = _model()
+    d = pole_placement_decoupled(m, drive_poles=POLES[:4], yaw_poles=[-5, -7])
+    # the eigenvalues of A - B K, computed here
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(m.A - m.B @ d.K)),
+                               np.sort_complex(np.array([*POLES[:4], -5, -7])), atol=1e-9)
+    np.testing.assert_array_equal(d.requested_poles, np.array([*POLES[:4], -5, -7]))
+    assert d.method == "pole-placement-decoupled" and d.dt is None
+
+
+# ------------------------------------------------------------------------- dispatch
+@pytest.mark.parametrize("structure", ["decoupled", "mimo"])
+def test_pole_placement_passes_the_poles_and_reference_options_on(structure):
+    m = _model()
+    d = pole_placement(m, poles=POLES, structure=structure, reference_scaling="steady-state",
+                       tracked=("psi", "x"))
+    direct = (pole_placement_mimo(m, poles=POLES, reference_scaling="steady-state",
+                                  tracked=("psi", "x")) if structure == "mimo" else
+              pole_placement_decoupled(m, drive_poles=[POLES[0], POLES[1], -4, -8],
+                                       yaw_poles=[-4, -8], reference_scaling="steady-state",
+                                       tracked=("psi", "x")))
+    np.testing.assert_array_equal(d.K, direct.K)
+    np.testing.assert_array_equal(d.N, direct.N)
+    assert d.tracked == ("psi", "x") and d.reference_scaling == "steady-state"
+    assert d.method == f"pole-placement-{structure}"
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(m.A - m.B @ d.K)),
+                               np.sort_complex(np.array(POLES, dtype=complex)), atol=1e-8)
+    # N by its definition (the steady-state reference gain for v and psi)
+    np.testing.assert_array_equal(d.N, reference_gain(m.A, m.B, d.K, scaling="steady-state",
+                                                      tracked=("psi", "x")))
+    with pytest.raises(DesignError, match="structure must be 'decoupled' or 'mimo'; got "
+                                          "'MIMO'"):
+        pole_placement(m, poles=POLES, structure="MIMO")
+
+
+# ------------------------------------------------------------------------- given gains
+K_GIVEN = np.array([[-1.0, -3.0, 1.0, 1.0, -60.0, -8.0], [-1.0, -3.0, -1.0, -1.0, -60.0, -8.0]])
+
+
+def test_given_gains_with_and_without_n():
+    m = _model()
+    eig = np.sort_complex(np.linalg.eigvals(m.A - m.B @ K_GIVEN))
+    with_n = design_from_gains(m, K_GIVEN, N=2 * K_GIVEN)
+    without = design_from_gains(m, K_GIVEN)
+    for d in (with_n, without):
+        assert d.method == "given"
+        np.testing.assert_allclose(np.sort_complex(d.closed_loop_poles), eig, atol=1e-12)
+        assert d.requested_poles is None and d.dt is None
+    assert with_n.reference_scaling == "given"
+    np.testing.assert_array_equal(with_n.N, 2 * K_GIVEN)
+    assert without.reference_scaling == "eq21"
+    np.testing.assert_array_equal(without.N, reference_gain(m.A, m.B, K_GIVEN))
+    columns = ", ".join(STATE_NAMES)
+    with pytest.raises(DesignError) as err:
+        design_from_gains(m, [[1, 2, 3]])
+    assert str(err.value) == ("the gain K must be a (2, 6) matrix (rows left, right; columns "
+                              f"{columns}); got shape (1, 3)")
+    with pytest.raises(DesignError) as err:
+        design_from_gains(m, K_GIVEN, N=[["a"] * 6] * 2)
+    assert str(err.value).startswith("the reference gain N must be a (2, 6) matrix of numbers "
+                                     f"(rows left, right; columns {columns}); got ")
+
+
+# ------------------------------------------------------------------------- controller
+def test_controller_kind_follows_the_design_method():
+    m = _model()
+    cases = {"lqr": lqr(m, q={"x": 1.0, "phi": 100.0, "psi": 1.0}),
+             "dlqr": lqr(m, q={"x": 1.0, "phi": 100.0, "psi": 1.0}, dt=0.01),
+             "given": design_from_gains(m, K_GIVEN),
+             "pole-placement-decoupled": pole_placement(m, poles=POLES)}
+    kinds = {"lqr": "lqr", "dlqr": "lqr", "given": "state-feedback",
+             "pole-placement-decoupled": "pole-placement"}
+    for method, d in cases.items():
+        assert d.method == method
+        c = StateFeedbackController(d, dt=0.01)
+        assert c.kind == kinds[method]
+        out = c.describe()
+        assert out["kind"] == kinds[method] and out["dt"] == 0.01
+        if d.dt is None:
+            # the fastest closed-loop pole times dt (the sampling check of the docstring)
+            fastest = np.max(np.abs(np.linalg.eigvals(m.A - m.B @ d.K)))
+            assert out["max_pole_times_dt"] == pytest.approx(fastest * 0.01, rel=1e-12)
+        else:
+            assert out["max_pole_times_dt"] is None
+
+
+def test_controller_refuses_another_design_and_another_period():
+    with pytest.raises(ConfigError) as err:
+        StateFeedbackController({"K": K_GIVEN}, dt=0.01)
+    assert str(err.value) == "StateFeedbackController needs a StateFeedbackDesign; got dict"
+    d = lqr(_model(), q={"x": 1.0, "phi": 100.0, "psi": 1.0}, dt=0.01)
+    StateFeedbackController(d, dt=0.01 * (1 + 5e-10))       # within the 1e-9 relative match
+    with pytest.raises(ConfigError, match=r"discretised for dt = 0.01 s and must run at that "
+                                          r"period; got dt = 0.0100000001 s"):
+        StateFeedbackController(d, dt=0.0100000001)         # 1e-8 relative: refused
+    with pytest.raises(ConfigError, match="must run at that period"):
+        StateFeedbackController(d, dt=0.02)
+
+
+def test_deviation_controller_holds_the_operating_input_as_floats():
+    base = published_model(1)
+    m = LinearModel(A=base.A, B=base.B, E=None, operating_point={"phi": 0.05},
+                    operating_input=[1, -2], method="jacobian", robot="test")
+    c = StateFeedbackController(design_from_gains(m, K_GIVEN), dt=0.01)
+    x = m.state_vector()[None, :]
+    u = c.step(0.0, x, x)        # at the operating point, on the reference: u = u_op
+    np.testing.assert_array_equal(u, [[1.0, -2.0]])
+    assert u.dtype == float
+
+
+def test_discrete_reference_gain_uses_the_zoh_model():
+    m = _model()
+    d = lqr(m, q={"x": 1.0, "phi": 100.0, "psi": 1.0}, dt=0.02)
+    Ad, Bd = discretize_zoh(m.A, m.B, 0.02)
+    # eq. 21 with A -> Ad - I, B -> Bd, by hand
+    N = np.linalg.solve(Bd.T @ Bd, Bd.T @ (Bd @ d.K - (Ad - np.eye(6))))
+    np.testing.assert_allclose(d.N, N, rtol=1e-12, atol=1e-12)
