@@ -285,3 +285,128 @@ def test_integral_metrics_by_hand_with_an_offset_time_axis():
     assert ise(t, np.array([1.0, -3.0, 1.0])) == pytest.approx((1 + 9) / 2 + (9 + 1), abs=1e-12)
     # time-RMS over the 3 s the record lasts (not over t[-1] or t[-1] + t[0])
     assert rms(t, np.array([2.0, 2.0, 2.0])) == pytest.approx(2.0, abs=1e-12)
+
+
+# ------------------------------------------------------------------ a run's metrics
+def _hand_result(status=("ok", "ok"), end_index=None, disturbances=()):
+    """Two robots over 4 s at 1 kHz, built by hand (no simulation): robot 1 tilts back
+    from 0.1 rad as 0.1 e^(-2t), rolls to 0.5 m/s as 0.5 (1 - e^(-t)), keeps psi on its
+    0.2 rad reference, and commands u = (1 + sin(2 pi t), -2 sin(2 pi t)) N m; robot 0 is
+    all zeros (a wrong robot index gives other numbers)."""
+    from twipkit.sim.result import SimResult
+
+    t = np.round(np.arange(0, 4001) * 1e-3, 12)
+    T = t.size
+    states = np.zeros((2, T, 6))
+    states[1, :, 4] = 0.1 * np.exp(-2 * t)
+    states[1, :, 1] = 0.5 * (1 - np.exp(-t))
+    states[1, :, 2] = 0.2
+    refs = np.zeros((2, T, 6))
+    refs[1, :, 1] = 0.5
+    refs[1, :, 2] = 0.2
+    u = np.zeros((2, T, 2))
+    u[1, :, 0] = 1 + np.sin(2 * np.pi * t)
+    u[1, :, 1] = -2 * np.sin(2 * np.pi * t)
+    end_index = np.array([T - 1, T - 1] if end_index is None else end_index)
+    end_time = t[end_index]
+    return SimResult(t=t, states=states, X=np.zeros((2, T)), Y=np.zeros((2, T)), commands=u,
+                     requested=u.copy(), references=refs, measurements={}, estimates={},
+                     status=tuple(status), end_time=end_time, end_index=end_index,
+                     input_unit="N m", dt=1e-3,
+                     description={"disturbances": list(disturbances), "scenario": {}})
+
+
+def test_simulation_metrics_of_a_hand_built_run():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result()
+    out = simulation_metrics(res, robot=1)
+    t = res.t
+    assert (out["robot"], out["status"], out["end_time"], out["fall_time"]) == (1, "ok", 4.0,
+                                                                                None)
+    assert out["input_unit"] == "N m"
+    # |u| peaks at 1 + 1 = 2 (t = 0.25 s) and 2 |sin| = 2 on the other wheel
+    assert out["command_peak"] == pytest.approx(2.0, abs=1e-12)
+    # rms over 4 whole periods, the mean of the two wheels' rms: sqrt(1 + 1/2) and sqrt(2);
+    # the trapezoid rule is exact for these trigonometric sums up to the 1e-3 s end effect
+    # of the constant 1 (none: the record spans whole periods)
+    assert out["command_rms"] == pytest.approx(0.5 * (math.sqrt(1.5) + math.sqrt(2.0)),
+                                               rel=1e-9)
+    assert out["step_window_end"] == 4.0 and out["disturbances"] == []
+    assert out["steps"]["psi"] == {"skipped": "starts on its target (no step)"}
+    # phi: from 0.1 to its target 0; v: from 0 to 0.5 (the reference at the last sample)
+    phi = out["steps"]["phi"]
+    # the final value is the mean over the last min_hold seconds, by hand on the samples
+    tail = t >= 4.0 - phi["min_hold"]
+    assert phi["final_value"] == pytest.approx(float(np.mean(0.1 * np.exp(-2 * t[tail]))),
+                                               rel=1e-12)
+    assert phi["undershoot"] == 0.0 and phi["overshoot"] == 0.0
+    # IAE of 0.1 e^(-2t) over [0, 4]: 0.05 (1 - e^-8); trapezoid error (h^2/12) |y'|
+    # integrated: 1e-6/12 x 0.2 = 1.7e-8
+    assert phi["iae"] == pytest.approx(0.05 * (1 - math.exp(-8.0)), abs=2e-8)
+    v = out["steps"]["v"]
+    # 10-90 % rise of 1 - e^-t: ln 9 = 2.1972 s, to the 1 ms sampling
+    assert v["rise_time"] == pytest.approx(math.log(9.0), abs=1e-3)
+    assert v["final_value"] == pytest.approx(float(np.mean(0.5 * (1 - np.exp(-t[tail])))),
+                                             rel=1e-12)
+    np.testing.assert_array_equal(t, res.t)                 # unchanged input
+    # the other robot: no step anywhere, no command
+    zero = simulation_metrics(res, robot=0)
+    assert zero["command_peak"] == 0.0 and zero["command_rms"] == 0.0
+    assert all(s == {"skipped": "starts on its target (no step)"}
+               for s in zero["steps"].values())
+
+
+def test_simulation_metrics_measure_the_step_up_to_the_first_push_and_each_push_apart():
+    from twipkit.analysis.metrics import disturbance_response, simulation_metrics
+
+    pushes = [{"kind": "force", "on": "body", "start": 3.0, "duration": None},
+              {"kind": "impulse", "on": "body", "start": 2.0, "duration": 0.1},
+              {"kind": "note"}]                        # no start: not a push
+    res = _hand_result(disturbances=pushes)
+    out = simulation_metrics(res, robot=1)
+    # the step window ends at the last sample before 2.0 s
+    assert out["step_window_end"] == 1.999
+    t, y = res.t[:2000], res.states[1, :2000, 4]
+    assert out["steps"]["phi"] == step_metrics(t, y, target=0.0, initial=0.1,
+                                               command=res.commands[1, :2000]).to_dict()
+    # the pushes sorted by start; each measured until the next (the last until the end)
+    assert [d["start"] for d in out["disturbances"]] == [2.0, 3.0]
+    first, second = out["disturbances"]
+    assert (first["kind"], first["on"], first["duration"]) == ("impulse", "body", 0.1)
+    assert second["duration"] is None and "fell" not in first
+    for entry, end, window in ((first, 2.1, 3.0), (second, math.inf, 4.0)):
+        for name, j in (("phi", 4), ("v", 1)):
+            assert entry["signals"][name] == disturbance_response(
+                res.t, res.states[1, :, j], start=entry["start"], end=end,
+                window_end=window, command=res.commands[1]).to_dict()
+
+
+def test_simulation_metrics_of_a_fall_skip_the_steps_and_flag_the_push():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    pushes = [{"kind": "force", "on": "body", "start": 1.0, "duration": 0.2},
+              {"kind": "force", "on": "body", "start": 3.5, "duration": 0.2}]
+    res = _hand_result(status=("ok", "fallen"), end_index=[4000, 2500], disturbances=pushes)
+    out = simulation_metrics(res, robot=1)
+    assert (out["status"], out["end_time"], out["fall_time"]) == ("fallen", 2.5, 2.5)
+    assert all(s == {"skipped": "run ended early (fallen)"} for s in out["steps"].values())
+    # the first push is followed by the fall (before the next push): flagged; the second
+    # comes after the end of the record
+    first, second = out["disturbances"]
+    assert first["fell"] is True and set(first["signals"]) == {"phi", "v"}
+    assert second == {"kind": "force", "on": "body", "start": 3.5, "duration": 0.2,
+                      "signals": {}, "skipped": "the run ended (fallen) before it"}
+    # the command statistics stop at the fall: over [0, 2.5] s, 2.5 whole periods
+    assert out["command_peak"] == pytest.approx(2.0, abs=1e-12)
+
+
+def test_simulation_metrics_with_too_few_samples_before_the_first_push():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result(disturbances=[{"kind": "force", "start": 0.002, "duration": 0.1}])
+    out = simulation_metrics(res, robot=1)
+    assert out["steps"]["phi"] == {"skipped": "too few samples before the first disturbance"}
+    # a push at the very start does not cut the window
+    res = _hand_result(disturbances=[{"kind": "force", "start": 0.0, "duration": 0.1}])
+    assert simulation_metrics(res, robot=1)["step_window_end"] == 4.0

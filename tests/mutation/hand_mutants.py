@@ -8,7 +8,7 @@ a temporary folder), so the working tree is never touched.
 Prints one line per mutant: name, file:line, KILLED/SURVIVED, the failing tests. The table
 in docs/mutation.md is this script's output. Each mutant runs only the tests named in its
 ``selection`` (a pytest -k expression on tests/test_oracles.py and friends) to keep it
-quick; a mutant of twipkit.sim.compiled recompiles the numba kernels (tens of seconds).
+quick; a mutant recompiles the numba kernels in a fresh cache (tens of seconds).
 """
 
 from __future__ import annotations
@@ -28,17 +28,18 @@ SRC = WORK / "src" / "twipkit"
 # name: (file under src/twipkit, original text, mutated text, pytest arguments)
 ORACLES = "tests/test_oracles.py"
 MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
-    "fall-engine": ("sim/engine.py", "(np.abs(y_new[:, _PHI]) > limit)",
-                    "(y_new[:, _PHI] > limit)", [ORACLES, "-k", "falls_forwards"]),
-    "fall-engine-start": ("sim/engine.py", "started_fallen = np.abs(x[:, _PHI]) > limit",
-                          "started_fallen = x[:, _PHI] > limit",
+    "fall-engine": ("sim/engine/loop.py", "(np.abs(y_new[:, PHI]) > limit)",
+                    "(y_new[:, PHI] > limit)", [ORACLES, "-k", "falls_forwards"]),
+    "fall-engine-start": ("sim/engine/loop.py",
+                          "fallen = np.abs(x[:, PHI]) > self.limit\n        self.status[fallen]",
+                          "fallen = x[:, PHI] > self.limit\n        self.status[fallen]",
                           [ORACLES, "-k", "beyond_the_limit"]),
-    "fall-compiled-scalar": ("sim/compiled.py", "elif abs(ynew[4]) > limit:",
-                             "elif ynew[4] > limit:", [ORACLES, "-k", "falls_forwards"]),
-    "fall-compiled-block": ("sim/compiled.py", "fell = ok & (abs(n4) > limit)",
+    "fall-compiled-scalar": ("sim/engine/kernel.py", "if abs(ynew[L.PHI]) > limit:",
+                             "if ynew[L.PHI] > limit:", [ORACLES, "-k", "falls_forwards"]),
+    "fall-compiled-block": ("sim/engine/compiled.py", "fell = ok & (abs(n4) > limit)",
                             "fell = ok & (n4 > limit)", [ORACLES, "-k", "falls_forwards"]),
-    "fall-compiled-start": ("sim/compiled.py", "fallen0 = np.abs(x[:, eng._PHI]) > limit",
-                            "fallen0 = x[:, eng._PHI] > limit",
+    "fall-compiled-start": ("sim/engine/compiled.py", "fallen0 = np.abs(x[:, PHI]) > limit",
+                            "fallen0 = x[:, PHI] > limit",
                             [ORACLES, "-k", "beyond_the_limit"]),
     "ref-gain-discrete": ("control/state_feedback.py", "A_ss, B_ss = Ad - np.eye(A.shape[0]), Bd",
                           "A_ss, B_ss = Ad, Bd", [ORACLES, "-k", "reference_gain or tracks"]),
@@ -54,32 +55,33 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                               "self._z = self._z + self.dt * (x[:, self._int_index] - r[",
                               "self._z = self._z - self.dt * (x[:, self._int_index] - r[",
                               [ORACLES, "-k", "integral"]),
-    "integral-sign-compiled": ("sim/compiled.py", "uc = uc - kz", "uc = uc + kz",
+    "integral-sign-compiled": ("sim/engine/compiled.py", "uc = uc - kz", "uc = uc + kz",
                                [ORACLES, "-k", "integral"]),
-    "integral-update-compiled": ("sim/compiled.py", "st[m] = st[m] + dt * (x[j] - r[j])",
+    "integral-update-compiled": ("sim/engine/compiled.py", "st[m] = st[m] + dt * (x[j] - r[j])",
                                  "st[m] = st[m] - dt * (x[j] - r[j])",
                                  [ORACLES, "-k", "integral"]),
     "pwm-round-numpy": ("sim/actuators.py", "np.floor(np.abs(duty) * self.levels + 0.5)",
                         "np.floor(np.abs(duty) * self.levels)", [ORACLES, "-k", "pwm"]),
-    "pwm-round-compiled": ("sim/compiled.py", "np.floor(abs(duty) * levels + 0.5)",
+    "pwm-round-compiled": ("sim/engine/compiled.py", "np.floor(abs(duty) * levels + 0.5)",
                            "np.floor(abs(duty) * levels)", [ORACLES, "-k", "pwm"]),
-    "roa-inverted": ("analysis/robustness.py", "weights=ok[sel]", "weights=~ok[sel]",
+    "roa-inverted": ("analysis/sweeps/roa.py", "weights=ok[sel]", "weights=~ok[sel]",
                      [ORACLES, "-k", "roa_map"]),
-    "wilson-centre": ("analysis/robustness.py", "centre = (p + z2 / (2 * n)) / (1 + z2 / n)",
+    "wilson-centre": ("analysis/sweeps/statistics.py", "centre = (p + z2 / (2 * n)) / (1 + z2 / n)",
                       "centre = (p + z2 / n) / (1 + z2 / n)",
-                      [ORACLES, "-k", "wilson or success_rates"]),
-    "success-rate": ("analysis/robustness.py", '"success_rate": k / n if n else None',
-                     '"success_rate": k / (n + 1) if n else None',
+                      [ORACLES, "tests/test_sweep_statistics.py", "-k",
+                       "wilson or success_rates"]),
+    "success-rate": ("analysis/sweeps/statistics.py",
+                     '"balanced": k, "success_rate": k / n if n else None',
+                     '"balanced": k, "success_rate": k / (n + 1) if n else None',
                      [ORACLES, "-k", "success_rates"]),
-    "delay-engine": ("sim/engine.py",
-                     "deque(np.zeros((batch, N_INPUTS)) for _ in range(delay))",
-                     "deque(np.zeros((batch, N_INPUTS)) for _ in range(delay + (delay > 0)))",
+    "delay-engine": ("sim/engine/loop.py", "for _ in range(self.delay))",
+                     "for _ in range(self.delay + (self.delay > 0)))",
                      [ORACLES, "-k", "hand_written"]),
-    "delay-compiled": ("sim/compiled.py", "pend_pos[i] = (pos + 1) % delay",
+    "delay-compiled": ("sim/engine/kernel.py", "pend_pos[i] = (pos + 1) % delay",
                        "pend_pos[i] = pos", [ORACLES, "-k", "hand_written"]),
-    "rk4-stage-engine": ("sim/engine.py", "k2 = f(y + (0.5 * h) * k1)", "k2 = f(y + h * k1)",
+    "rk4-stage-engine": ("sim/engine/plant.py", "k2 = f(y + (0.5 * h) * k1)", "k2 = f(y + h * k1)",
                          [ORACLES, "-k", "hand_written"]),
-    "rk4-stage-compiled": ("sim/compiled.py", "tmp[j] = y[j] + h * k3v[j]",
+    "rk4-stage-compiled": ("sim/engine/kernel.py", "tmp[j] = y[j] + h * k3v[j]",
                            "tmp[j] = y[j] + h * k2v[j]", [ORACLES, "-k", "hand_written"]),
     "sensor-sample-late": ("sim/sensors.py", "if t >= self._next_due - 1e-9 * self.period:",
                            "if t > self._next_due + 1e-9 * self.period:",
@@ -101,8 +103,12 @@ def run(name: str) -> str:
     line = line_of(original, old)
     try:
         path.write_text(original.replace(old, new))
-        env = {**os.environ, "PYTHONPATH": str(WORK / "src"),
-               "NUMBA_CACHE_DIR": str(WORK / ".numba-cache")}
+        # a fresh numba cache per mutant: numba keys a cached kernel on the file holding the
+        # jitted entry function, so a mutant in a file it calls (compiled.py from kernel.py)
+        # would otherwise run the unmutated cached code and survive falsely
+        cache = WORK / f".numba-cache-{name}"
+        shutil.rmtree(cache, ignore_errors=True)
+        env = {**os.environ, "PYTHONPATH": str(WORK / "src"), "NUMBA_CACHE_DIR": str(cache)}
         proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p",
                                "no:cacheprovider", *args], cwd=WORK, env=env,
                               capture_output=True, text=True)

@@ -1,6 +1,6 @@
 """Mutation score of one group of twipkit's core modules with mutmut (docs/mutation.md).
 
-    python tests/mutation/run_mutmut.py critical            # the fast subset
+    python tests/mutation/run_mutmut.py critical --fail-under 90   # the fast subset (CI)
     python tests/mutation/run_mutmut.py metrics --children 2
     python tests/mutation/run_mutmut.py --list
 
@@ -31,7 +31,8 @@ ROOT = Path(__file__).resolve().parents[2]
 # numba functions, which mutmut's trampolines cannot enter; tests/mutation/hand_mutants.py
 # covers them by hand.
 GROUPS: dict[str, tuple[list[str], list[str]]] = {
-    "metrics": (["src/twipkit/analysis/metrics.py"], ["tests/test_metrics.py"]),
+    "metrics": (["src/twipkit/analysis/metrics.py"],
+                ["tests/test_metrics.py", "tests/test_disturbance_metrics.py"]),
     "specs": (["src/twipkit/control/specs.py"], ["tests/test_specs.py"]),
     "state_feedback": (["src/twipkit/control/state_feedback.py"],
                        ["tests/test_state_feedback.py", "tests/test_state_feedback_design.py",
@@ -74,9 +75,12 @@ TICK: dict[str, str] = {
     "pid": r"(DiscretePID|TwoLevelSwitch|\w+Controller)\.(step|update|__call__)",
     "scheduled": r"ScheduledController\.step",
 }
-# the critical files: fast enough for CI (docs/mutation.md gives the times)
-GROUPS["critical"] = (GROUPS["metrics"][0] + GROUPS["specs"][0],
-                      GROUPS["metrics"][1] + GROUPS["specs"][1])
+# the critical files, fast enough for CI (.ci/run; docs/mutation.md gives the times): the
+# design-spec formulas, the sweep statistics and the actuators' settings
+CRITICAL = ("specs", "sweep_statistics", "actuators")
+GROUPS["critical"] = ([f for g in CRITICAL for f in GROUPS[g][0]],
+                      [t for g in CRITICAL for t in GROUPS[g][1]])
+TICK["critical"] = TICK["actuators"]
 
 COPY = ("src", "tests", "examples", "pyproject.toml", "README.md")
 
