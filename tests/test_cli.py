@@ -175,6 +175,8 @@ def test_design_state_feedback_with_a_given_gain():
     assert result.exit_code == 0, result.output
     poles = [complex(*p) for p in json.loads(result.stdout)["closed_loop_poles"]]
     real = sorted(p.real for p in poles if abs(p.imag) < 1e-9)
+    # 1 %: ours are -44.49 and -2.219 (0.9 % off), the paper's own inconsistency between its
+    # printed gain and model (test_muhammad2013_models.py measures and explains it)
     assert real == pytest.approx([-44.1030, -2.2389], rel=0.01)
     bad = run("design", "state-feedback", "lee_kaist", "--K", "1,2;3")
     assert bad.exit_code == 2 and "(2, 6) matrix" in bad.stderr

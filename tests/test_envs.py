@@ -41,7 +41,8 @@ def test_sensor_observation_is_the_readings():
                              "wheel_left", "wheel_right")
     obs, *_ = env.step(np.zeros(2, np.float32))
     readings = env.core.stepper.readings
-    np.testing.assert_allclose(obs, [readings[k][0] for k in env.core.keys], rtol=1e-6)
+    # the observation is float32: one rounding, at most half an ulp (2^-24 relative)
+    np.testing.assert_allclose(obs, [readings[k][0] for k in env.core.keys], rtol=2.0**-24)
     assert abs(obs[1] - 9.81) < 1.0                     # accel_up reads about g upright
 
 

@@ -420,3 +420,47 @@ def test_observer_configuration_errors() -> None:
     with pytest.raises(ConfigError, match="need wheel_radius"):
         _observer(wheel_radius=None)
     assert encoder_variance(1024) == pytest.approx((2 * math.pi / 1024) ** 2 / 12)
+
+
+def test_lqg_observer_gain_is_the_limit_of_the_kalman_recursion_by_hand() -> None:
+    """The stationary gain by its definition: iterate the Kalman filter's covariance
+    recursion (predict P <- Ad P Ad^T + Q, gain K = P C^T (C P C^T + R)^-1, update
+    P <- (I - K C) P) from P = I until it stops changing, with C, Q and R written out from
+    the model and the settings here, not taken from the observer."""
+    obs = _observer()
+    model = load_robot("lee_kaist")
+    Ad, _ = discretize_zoh(model.A, model.B, DT)
+    # outputs x, psi, phi, phi_dot; the encoders turn with the body: x_meas = x - R phi
+    C = np.zeros((4, 6))
+    C[0, X], C[0, PHI] = 1.0, -R_WHEEL
+    C[1, PSI] = C[2, PHI] = C[3, PHI_DOT] = 1.0
+    np.testing.assert_array_equal(obs.C, C)
+    Q = np.diag([1e-8, 1e-6, 1e-8, 1e-6, 1e-8, 1e-5])
+    np.testing.assert_array_equal(obs.Q, Q)
+    variances = odometry_variances(counts_per_rev=1024, wheel_radius=R_WHEEL,
+                                   half_track=L_HALF)
+    R = np.diag([variances["x"], variances["psi"], math.radians(0.05) ** 2,
+                 math.radians(0.1) ** 2])
+    np.testing.assert_array_equal(obs.R, R)
+    P = np.eye(6)                                    # a-priori covariance
+    for _ in range(20000):
+        S = C @ P @ C.T + R
+        K = P @ C.T @ np.linalg.inv(S)
+        P_next = Ad @ ((np.eye(6) - K @ C) @ P) @ Ad.T + Q
+        if np.max(np.abs(P_next - P)) <= 1e-15 * np.max(np.abs(P)):
+            break
+        P = P_next
+    else:
+        pytest.fail("the Kalman recursion did not settle in 20000 ticks")
+    K = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+    # the recursion's limit to its last change (1e-15 of |P|) against the Riccati solution:
+    # the gain is a smooth function of P, so 1e-8 relative leaves room for the conditioning
+    # of S (its entries span 1e-9 ... 1e-5)
+    np.testing.assert_allclose(obs.covariance, P, rtol=1e-8, atol=1e-8 * np.max(np.abs(P)))
+    np.testing.assert_allclose(obs.gain, K, rtol=1e-8, atol=1e-8 * np.max(np.abs(K)))
+    # its error dynamics (I - K C) Ad: inside the unit circle, as the observer reports
+    np.testing.assert_allclose(np.sort_complex(obs.poles),
+                               np.sort_complex(np.linalg.eigvals((np.eye(6) - K @ C) @ Ad)),
+                               atol=1e-8)
+    assert np.max(np.abs(obs.poles)) < 1.0
+    assert obs.describe()["outputs"] == ["x", "psi", "phi", "phi_dot"]

@@ -410,3 +410,78 @@ def test_simulation_metrics_with_too_few_samples_before_the_first_push():
     # a push at the very start does not cut the window
     res = _hand_result(disturbances=[{"kind": "force", "start": 0.0, "duration": 0.1}])
     assert simulation_metrics(res, robot=1)["step_window_end"] == 4.0
+
+
+# ------------------------------------------------------------------ input checks at the edges
+def test_two_samples_are_enough_and_one_or_a_2d_time_axis_is_not():
+    m = step_metrics(np.array([0.0, 1.0]), np.array([0.0, 1.0]), target=1.0)
+    assert m.overshoot == 0.0 and m.final_value == 1.0
+    for t in (np.array([0.0]), np.zeros((2, 2)), np.array(3.0)):
+        with pytest.raises(ConfigError) as err:
+            iae(t, np.zeros(np.shape(t)))
+        assert str(err.value) == ("t must be a 1-D array of at least 2 sample times (s); got "
+                                  f"shape {np.shape(t)}")
+
+
+def test_repeated_or_decreasing_sample_times_are_refused_everywhere():
+    for t in (np.array([0.0, 1.0, 1.0, 2.0]), np.array([0.0, 2.0, 1.0, 3.0])):
+        for call in (lambda t=t: iae(t, np.zeros(4)), lambda t=t: rms(t, np.zeros(4)),
+                     lambda t=t: step_metrics(t, np.arange(4.0), target=5.0)):
+            with pytest.raises(ConfigError) as err:
+                call()
+            assert str(err.value) == ("t must be strictly increasing; got repeated or "
+                                      "decreasing times")
+    for bad in (np.array([0.0, np.nan, 2.0]), np.array([0.0, 1.0, np.inf])):
+        with pytest.raises(ConfigError) as err:
+            ise(bad, np.zeros(3))
+        assert str(err.value) == "t must be finite; got NaN or inf sample times"
+
+
+def test_non_finite_values_are_counted_in_the_message():
+    t = np.linspace(0.0, 1.0, 5)
+    with pytest.raises(ConfigError) as err:
+        step_metrics(t, np.array([0.0, np.nan, np.inf, 1.0, 1.0]), target=1.0)
+    assert str(err.value) == ("y must be finite; got 2 NaN or inf value(s) (a run that fell "
+                              "or diverged should be cut before its metrics are taken)")
+    with pytest.raises(ConfigError, match=r"^initial must be finite; got 1 NaN"):
+        step_metrics(t, np.linspace(0, 1, 5), target=1.0, initial=math.nan)
+
+
+def test_batch_shape_checks_name_the_expected_shape():
+    t = np.linspace(0.0, 1.0, 5)
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, np.zeros(5), target=1.0)
+    assert str(err.value) == ("y must have shape (N, 5) (one row per response, one column per "
+                              "sample time); got (5,)")
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, np.zeros((2, 4)), target=1.0)
+    assert str(err.value).endswith("got (2, 4)")
+    with pytest.raises(ConfigError) as err:
+        step_metrics(t, np.zeros((1, 5)), target=1.0)
+    assert str(err.value) == ("y must be a 1-D response (use step_metrics_batch for several); "
+                              "got shape (1, 5)")
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, np.zeros((2, 5)), target=1.0, command=np.zeros((2, 4)))
+    assert str(err.value) == "command must have shape (2, 5) or (2, 5, m); got (2, 4)"
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, np.zeros((2, 5)), target=[1.0, 0.0])
+    assert str(err.value) == ("step metrics need a step: the target must differ from the "
+                              "initial value; got target == initial for 1 response(s) (use "
+                              "iae/ise for a regulation run)")
+
+
+def test_min_hold_edges_zero_and_the_whole_record_are_allowed():
+    t = np.linspace(0.0, 2.0, 201)
+    y = 1 - np.exp(-5 * t)
+    whole = step_metrics(t, y, target=1.0, min_hold=2.0)
+    # the final value over the whole record is the mean of every sample
+    assert whole.final_value == pytest.approx(float(np.mean(y)), rel=1e-12)
+    zero = step_metrics(t, y, target=1.0, min_hold=0.0)
+    assert zero.final_value == pytest.approx(y[-1], rel=1e-15)    # the last sample alone
+    for bad in (-1e-9, 2.0 + 1e-9, math.inf, math.nan):
+        with pytest.raises(ConfigError) as err:
+            step_metrics(t, y, target=1.0, min_hold=bad)
+        assert str(err.value) == ("min_hold must be between 0 and the record length 2 s; got "
+                                  f"{bad!r}")
+    # the default hold is a tenth of the record
+    assert step_metrics(t, y, target=1.0).min_hold == pytest.approx(0.2, abs=1e-15)

@@ -440,6 +440,8 @@ def test_wilson_bounds_are_where_the_score_test_stops_rejecting():
     for k, n in ((18, 24), (1, 7), (97, 100), (0, 10), (10, 10), (500, 1000)):
         accepted = p[np.abs(k / n - p) <= z * np.sqrt(p * (1 - p) / n)]
         lo, hi = wilson_interval(k, n)
+        # the first (last) accepted grid point lies within one spacing, 1e-6, inside the
+        # exact bound; 1.5e-6 adds room for the rounding of the score test at the edge
         assert lo == pytest.approx(accepted.min(), abs=1.5e-6), (k, n)
         assert hi == pytest.approx(accepted.max(), abs=1.5e-6), (k, n)
 

@@ -104,6 +104,8 @@ def test_gyro_noise_and_constant_bias(model):
     gyro = _reset(Gyro(rate_hz=None, noise_std=0.02, bias=[0.01, -0.03], seed=5), model,
                   batch=N)
     r = gyro.read(0.0, _state(N, phi_dot=0.5, psi_dot=0.2), None)
+    # N = 20000 draws: the sample std's relative standard error is 1/sqrt(2N) = 0.5 %, so
+    # 3 % is 6 standard errors; the mean's standard error is sigma/sqrt(N), 4 of them allowed
     assert np.std(r["gyro_pitch"]) == pytest.approx(0.02, rel=0.03)
     se = 4 * 0.02 / math.sqrt(N)
     assert np.mean(r["gyro_pitch"]) == pytest.approx(0.51, abs=se)
@@ -149,6 +151,7 @@ def test_tilt_resolution_and_range(model):
     tilt = _reset(TiltSensor(rate_hz=None, resolution=res, range=math.radians(20), seed=2),
                   model, batch=N)
     r = tilt.read(0.0, _state(N, phi=0.1), None)["tilt"]
+    # as for the gyro: 3 % = 6 standard errors of the std, 4 of the mean (N = 20000)
     assert np.std(r) == pytest.approx(res, rel=0.03)
     assert np.mean(r) == pytest.approx(0.1, abs=4 * res / math.sqrt(N))
     clipped = _reset(TiltSensor(rate_hz=None, resolution=0.0, range=math.radians(20)), model)
