@@ -120,4 +120,6 @@ def test_fit_lqr_weights_recovers_the_weights_behind_poles():
     q = fit_lqr_weights(lin, residual, [10.0, 1.0, 1.0, 1.0, 10.0, 1.0])
     assert np.all(q >= 0)
     _, got = lqr_for_weights(lin, q)
+    # a numerical fit (least squares on the polynomial's coefficients, stopped at the
+    # optimiser's tolerance), not an identity: the poles agree to its convergence
     np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(target), rtol=1e-5)

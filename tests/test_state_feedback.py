@@ -133,6 +133,8 @@ def test_equation_b_reproduces_printed_b_elsewhere():
         c = np.cos(i * np.pi / 18)
         if i == 5:
             continue
+        # the equations' coefficients and the B entries are printed to 4-5 significant
+        # digits: RTOL_PRINTED (5e-4); B11's recomputed entries to 3 decimals, half a unit
         assert (1.6738 + 0.3145 * c) / (2.8849 - c**2) == pytest.approx(bv, rel=5e-4), phi
         assert (1.6079 + 2.9667 * c) / (2.8849 - c**2) == pytest.approx(bw, rel=5e-4), phi
     assert B11_FROM_EQUATIONS[0] == pytest.approx(0.759, abs=5e-4)

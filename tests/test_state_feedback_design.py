@@ -287,3 +287,99 @@ def test_discrete_reference_gain_uses_the_zoh_model():
     # eq. 21 with A -> Ad - I, B -> Bd, by hand
     N = np.linalg.solve(Bd.T @ Bd, Bd.T @ (Bd @ d.K - (Ad - np.eye(6))))
     np.testing.assert_allclose(d.N, N, rtol=1e-12, atol=1e-12)
+
+
+# ------------------------------------------------------------------------- LQR
+Q3 = {"x": 1.0, "phi": 100.0, "psi": 1.0}
+
+
+def test_lqr_weights_at_their_edges():
+    m = _model()
+    # zero state weights and integer weights are allowed; a zero input weight is not
+    d = lqr(m, q={"x": 1, "v": 0, "phi": 100, "psi": 1}, r=2)
+    import control
+
+    K, _, _ = control.lqr(m.A, m.B, np.diag([1.0, 0, 1, 0, 100, 0]), 2 * np.eye(2))
+    np.testing.assert_allclose(d.K, K, rtol=1e-9, atol=1e-12)     # solver round-off
+    for r, bad in ((0.0, "{'left': 0.0, 'right': 0.0}"),
+                   (float("inf"), "{'left': inf, 'right': inf}"),
+                   ({"left": 1.0, "right": "1"}, "{'right': '1'}")):
+        with pytest.raises(DesignError) as err:
+            lqr(m, q=Q3, r=r)
+        assert str(err.value) == f"LQR input weights must be positive numbers; got {bad}"
+    for q, bad in (({**Q3, "v": float("nan")}, "{'v': nan}"), ({**Q3, "v": "1"}, "{'v': '1'}")):
+        with pytest.raises(DesignError) as err:
+            lqr(m, q=q)
+        assert str(err.value) == f"LQR weights must be non-negative numbers; got {bad}"
+    with pytest.raises(DesignError) as err:
+        lqr(m, q=[("x", 1.0)])
+    assert str(err.value) == ("LQR state weights must be a dict of state name -> weight; got "
+                              "list")
+    with pytest.raises(DesignError) as err:
+        lqr(m, q=Q3, r={"left": 1.0})
+    assert str(err.value) == ("LQR input weights need every input ['left', 'right']; missing "
+                              "['right']")
+    with pytest.raises(DesignError) as err:
+        lqr(m, q={"integral_v": 1.0, **Q3}, integral=["x"])
+    assert str(err.value).startswith("unknown LQR weight name(s) ['integral_v']; expected names "
+                                     "from ['x', 'v', 'psi', 'psi_dot', 'phi', 'phi_dot', "
+                                     "'integral_x']")
+
+
+def test_lqr_per_wheel_input_weights_are_in_input_order():
+    import control
+
+    m = _model()
+    d = lqr(m, q=Q3, r={"right": 3.0, "left": 1.0})
+    K, _, _ = control.lqr(m.A, m.B, np.diag([1.0, 0, 1, 0, 100, 0]), np.diag([1.0, 3.0]))
+    np.testing.assert_allclose(d.K, K, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("integral", [["x", "x"], ["theta"]])
+def test_lqr_integral_states_must_be_distinct_state_names(integral):
+    with pytest.raises(DesignError) as err:
+        lqr(_model(), q=Q3, integral=integral)
+    assert str(err.value) == ("integral action takes distinct state names from "
+                              f"{list(STATE_NAMES)}; got {integral}")
+
+
+@pytest.mark.parametrize("dt", [None, 0.01])
+def test_lqr_integral_design_is_the_augmented_lqr_by_hand(dt):
+    """The integral design is LQR on the model augmented by hand: z' = x - r (continuous)
+    or z <- z + dt (x - r) (discrete), integral weights last."""
+    import control
+
+    m = _model()
+    q = {**Q3, "integral_x": 0.5, "integral_psi": 0.25}
+    d = lqr(m, q=q, dt=dt, integral=["x", "psi"])
+    Ci = np.zeros((2, 6))
+    Ci[0, 0] = Ci[1, 2] = 1.0
+    Qa = np.diag([1.0, 0, 1, 0, 100, 0, 0.5, 0.25])
+    if dt is None:
+        Aa = np.block([[m.A, np.zeros((6, 2))], [Ci, np.zeros((2, 2))]])
+        Ba = np.vstack([m.B, np.zeros((2, 2))])
+        Ka, _, _ = control.lqr(Aa, Ba, Qa, np.eye(2))
+    else:
+        Ad, Bd = discretize_zoh(m.A, m.B, dt)
+        Aa = np.block([[Ad, np.zeros((6, 2))], [dt * Ci, np.eye(2)]])
+        Ba = np.vstack([Bd, np.zeros((2, 2))])
+        Ka, _, _ = control.dlqr(Aa, Ba, Qa, np.eye(2))
+    # the same solver on the same matrices: round-off only
+    np.testing.assert_allclose(d.K, Ka[:, :6], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(d.K_integral, Ka[:, 6:], rtol=1e-9, atol=1e-12)
+    assert d.integral_states == ("x", "psi") and d.dt == dt
+    assert d.method == ("lqr" if dt is None else "dlqr")
+    np.testing.assert_allclose(np.sort_complex(d.closed_loop_poles),
+                               np.sort_complex(np.linalg.eigvals(Aa - Ba @ Ka)), atol=1e-9)
+
+
+def test_lqr_bad_dt_and_model_are_refused_by_name():
+    for dt in (0.0, -0.01, float("nan"), "0.01"):
+        with pytest.raises(DesignError) as err:
+            lqr(_model(), q=Q3, dt=dt)
+        assert str(err.value) == ("sample period dt must be a positive number of seconds or "
+                                  f"None; got {dt!r}")
+    with pytest.raises(DesignError) as err:
+        lqr(np.eye(6), q=Q3)
+    assert str(err.value) == ("a design needs a twipkit LinearModel (from model.linearize or "
+                              "model.sector_model); got ndarray")

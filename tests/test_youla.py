@@ -69,10 +69,12 @@ def test_qparam2016_bezout_identities(upright, dt):
     fp, lp = QPARAM2016_DRIVE_POLES, QPARAM2016_OBSERVER_POLES
     if dt is not None:
         fp, lp = np.exp(fp * dt), np.exp(lp * dt)
+    # eigenvalues of 4 x 4 matrices with distinct, well-separated poles: measured within
+    # 2e-9 relative (continuous and discrete); 1e-8 is five times that
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(f.A0)), np.sort_complex(fp),
-                               rtol=1e-6)
+                               rtol=1e-8)
     np.testing.assert_allclose(np.sort(np.linalg.eigvals(f.At0).real), np.sort(lp.real),
-                               rtol=1e-6)
+                               rtol=1e-8)
 
 
 def test_qparam2016_scalar_q_puts_an_integrator_in_k(upright):
@@ -90,6 +92,9 @@ def test_qparam2016_scalar_q_puts_an_integrator_in_k(upright):
     m = qparam_design(upright, dt=DT, q="scalar", **MODERATE)
     near = 1 + np.array([1e-5, 1e-6, 1e-7])
     k = np.abs(m.controller_response(near)[:, 0, 0])
+    # |K| = c / |z - 1| + O(1): the ratio is 10 up to the O(1) term's share, which shrinks
+    # with |z - 1| (measured 0.27 % at 1e-5 -> 1e-6); 1 % still refuses a 1/|z - 1|^2 or a
+    # finite K(1) (ratios 100 and 1)
     np.testing.assert_allclose(k[1:] / k[:-1], 10.0, rtol=0.01)
     k0 = np.abs(qparam_design(upright, dt=DT, q=0.0, **MODERATE).controller_response(near))
     assert np.ptp(k0) < 0.01 * k0.max()  # Q = 0: no integrator, K(1) finite
@@ -257,7 +262,11 @@ def test_disturbance_response_matches_an_independent_closed_loop(model, upright)
                    fall_limit=np.pi)
     phi_ref = ref.outputs[1]
     phi_sim = res.states[0, :n, 4]
-    np.testing.assert_allclose(phi_sim, phi_ref, atol=1e-3 * np.max(np.abs(phi_ref)))
+    # the controller is discrete in both; the plant is ZOH-exact in python-control and RK4
+    # at 1 kHz in the simulator, whose global error on this plant (open-loop |lambda| ~ 5
+    # rad/s) is O((|lambda| dt)^4) ~ 1e-9 of the response (measured 1.8e-9 rad); a
+    # convention error (a sign, a shared input) would be of the response's own size
+    np.testing.assert_allclose(phi_sim, phi_ref, atol=1e-7 * np.max(np.abs(phi_ref)))
     assert 0.15 < np.max(np.abs(phi_ref)) / 2.0 < 0.25
 
 
