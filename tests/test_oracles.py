@@ -542,3 +542,41 @@ def test_sweep_success_rates_and_intervals_by_hand(tmp_path):
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
     assert result["ci95"] == pytest.approx([centre - half, centre + half], abs=1e-12)
     assert result["status"]["ok"] == k and result["status"]["fallen"] == n - k
+
+
+ESTIMATOR_CONFIGS = {
+    "complementary": {"kind": "complementary", "a": 0.98},
+    "kalman": {"kind": "kalman", "gyro_variance": 1e-4, "bias_walk": 1e-6,
+               "angle_variance": 1e-4},
+    "direct": {"kind": "direct"},
+    "observer": {"kind": "observer",
+                 "process": {"x": 1e-8, "v": 1e-6, "psi": 1e-8, "psi_dot": 1e-6, "phi": 1e-8,
+                             "phi_dot": 1e-5},
+                 "measurement": {"x": 1e-8, "psi": 1e-6, "psi_dot": 1e-6, "phi": 1e-6,
+                                 "phi_dot": 1e-6}},
+}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("estimator", sorted(ESTIMATOR_CONFIGS))
+def test_falls_forwards_and_backwards_with_every_estimator_kind(model, controllers,
+                                                                estimator, backend):
+    """The fall check is on the plant's state whatever the controller sees: with each
+    estimator kind between the sensors and the LQR, the mirrored +-20 rad/s starts both
+    fall within the first tick and the upright robot stays up."""
+    from twipkit.control.factory import build_estimator
+    from twipkit.sim.sensors import Accelerometer, WheelEncoders
+
+    sensors = [Accelerometer(rate_hz=None, mount_height=0.1), Gyro(rate_hz=None),
+               WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+    keys = ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "wheel_left", "wheel_right")
+    est = build_estimator(model, ESTIMATOR_CONFIGS[estimator], DT, keys)
+    x0 = np.zeros((3, 6))
+    x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
+    x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
+    res = simulate(model, controllers["lqr"], x0=x0, duration=0.1, fall_limit=FALL_LIMIT,
+                   backend=backend, sensors=sensors, estimator=est)
+    assert res.status == ("fallen", "fallen", "ok")
+    for i, sign in ((0, 1.0), (1, -1.0)):
+        assert 0.0 < res.end_time[i] <= DT
+        assert sign * res.states[i, res.trajectory_length(i) - 1, PHI] > FALL_LIMIT
