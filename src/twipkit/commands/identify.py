@@ -196,15 +196,42 @@ def identify(
     holdout: float = typer.Option(0.25, "--holdout", help="Fraction of the log held out."),
     duration: float = typer.Option(30.0, "--duration", help="With --plan: experiment "
                                    "length, s."),
+    spin_down: bool = typer.Option(False, "--spin-down", help="LOG is a free-wheel "
+                                   "spin-down (robot held, wheels off the ground; command 0 "
+                                   "= terminals open): fit each wheel's inertia, viscous and "
+                                   "Coulomb friction (no --free)."),
 ) -> None:
     """Fit a robot's physical parameters to a log (output error, multiple shooting), or with
-    --plan design the excitation experiment to record.
+    --plan design the excitation experiment to record, or with --spin-down fit the wheels'
+    friction and inertia to a spin-down log.
 
     Example: twip identify run.csv --robot my_robot.toml --free mass,com_height --out fit/
 
     Example: twip identify --plan my_robot.toml --out experiment/
+
+    Example: twip identify spin.csv --robot my_robot.toml --spin-down --out friction/
     """
     from twipkit.io import atomic_directory
+
+    if spin_down:
+        if plan is not None or free is not None or log is None or robot is None:
+            raise ConfigError("twip identify --spin-down needs LOG.csv and --robot START.toml "
+                              "(and neither --free nor --plan)")
+        from twipkit.identify.log import read_log
+        from twipkit.identify.report import write_spin_down
+        from twipkit.identify.spindown import fit_spin_down
+        from twipkit.params import load_params
+
+        recorded = read_log(log)
+        start = load_params(robot)
+        recorded.plant_input(start.input_unit)     # a command unit that does not fit: now
+        recorded.sample_period()
+        found = fit_spin_down(recorded, start)
+        with atomic_directory(out) as tmp:
+            write_spin_down(found, tmp, log_name=log.name)
+        sys.stdout.write(found.summary() + f"\nwritten to {out} (robot.toml, spin_down.md, "
+                         "spin_down.json)\n")
+        return
 
     if plan is not None:
         if log is not None:

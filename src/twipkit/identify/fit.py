@@ -512,6 +512,11 @@ def fit_log(log: Any, robot: RobotParams, free: tuple[str, ...] | str, *,
             fs = log.sensors.get(table, {}).get("full_scale") if table else None
             if fs is not None:
                 m[..., j] = np.abs(full[rows, j]) < 0.999 * fs
+            if k.startswith("accel_"):
+                # a segment's first accelerometer reading is the acceleration under the
+                # input held BEFORE the segment, which the segment's model does not have
+                # (it starts with none): a model error at every segment start, left out
+                m[:, 0, j] = False
         return m
 
     def problem_for(starts: np.ndarray, sigma: np.ndarray) -> _Problem:
@@ -579,8 +584,11 @@ def fit_log(log: Any, robot: RobotParams, free: tuple[str, ...] | str, *,
     dof = max(r.size - J.shape[1], 1)
     s2 = float(r @ r) / dof
     info = (J.T @ J).toarray()
-    cov = np.linalg.pinv(info) * s2
+    cov_white = np.linalg.pinv(info) * s2
+    cov = cov_white if truth_states is not None else _cluster_covariance(
+        J, r, info, prob.starts.size)
     cov_g = cov[:n_g, :n_g]
+    std_white_z = np.sqrt(np.maximum(np.diag(cov_white[:n_g, :n_g]), 0.0))
     std_z = np.sqrt(np.maximum(np.diag(cov_g), 0.0))
     values = pz.values(x_hat[:n_g])
     std: dict[str, float] = {}
@@ -591,11 +599,13 @@ def fit_log(log: Any, robot: RobotParams, free: tuple[str, ...] | str, *,
             std[name] = _ZERO_SCALE.get(name, 1.0) * std_z[i]
         else:
             std[name] = _BIAS_SCALE[FREE_PARAMETERS[name][1]] * std_z[i]
+    std_white = {name: std[name] * (std_white_z[i] / std_z[i] if std_z[i] > 0 else 1.0)
+                 for i, name in enumerate(free)}
     d = np.where(std_z > 0, std_z, 1.0)
     corr = cov_g / np.outer(d, d)
     np.fill_diagonal(corr, 1.0)
     # the weakest direction of the globals' information (nuisance states marginalised)
-    schur = np.linalg.pinv(cov_g / s2) if n_g else np.zeros((0, 0))
+    schur = np.linalg.pinv(cov_white[:n_g, :n_g] / s2) if n_g else np.zeros((0, 0))
     _w_eig, v_eig = np.linalg.eigh(schur) if n_g else (np.zeros(0), np.zeros((0, 0)))
     weakest = {n: float(v) for n, v in zip(free, v_eig[:, 0])} if n_g else {}
 
@@ -648,10 +658,38 @@ def fit_log(log: Any, robot: RobotParams, free: tuple[str, ...] | str, *,
         sigma={k: float(s) for k, s in zip(keys, prob.sigma)}, rms_fit=rms_fit,
         rms_holdout=rms_hold, rms_holdout_start=rms_hold_start, segment=(L - 1) * dt,
         n_segments=int(fit_starts.size), n_holdout_segments=int(hold_starts.size),
-        solver={**solver, "residual_variance_per_dof": s2},
+        solver={**solver, "residual_variance_per_dof": s2,
+                "std_if_white_noise": std_white,
+                "covariance": "Cramer-Rao bound (white noise)" if truth_states is not None
+                else "cluster-robust sandwich over the segments (Liang and Zeger 1986)"},
         plot={"t": log.t - log.t[0], "measured": {k: log.readings[k] for k in keys},
               "predicted": plot_pred, "split": float(log.t[split] - log.t[0])
               if split < T else float(log.t[-1] - log.t[0])})
+
+
+def _cluster_covariance(J: Any, r: np.ndarray, info: np.ndarray, n_segments: int
+                        ) -> np.ndarray:
+    """Covariance of all unknowns, robust to errors correlated within a segment.
+
+    ``A^-1 B A^-1 S / (S - 1)`` with ``A = J^T J`` and ``B = sum_s g_s g_s^T``, ``g_s`` the
+    score ``J_s^T r_s`` of segment s (Liang and Zeger 1986, Biometrika 73; Cameron and
+    Miller 2015, J. Human Resources 50, for the small-sample factor). An encoder's
+    quantisation error is the same for every sample while the wheel stays within one count
+    (a balancing robot's wheels barely turn), and sensor filters and model error colour the
+    rest: counted as independent, such errors make ``s^2 (J^T J)^-1`` optimistic. The
+    segments are fitted independently (each its own initial state), so the errors of
+    different segments are nearly independent, which is what this estimator assumes.
+    """
+    from scipy.sparse import csr_matrix
+
+    m = r.size
+    rows_per = m // n_segments
+    seg = np.arange(m) // rows_per
+    C = csr_matrix((np.ones(m), (seg, np.arange(m))), shape=(n_segments, m))
+    G = (C @ J.multiply(r[:, None])).toarray()            # (S, P) segment scores
+    A_inv = np.linalg.pinv(info)
+    B = G.T @ G * n_segments / max(n_segments - 1, 1)
+    return A_inv @ B @ A_inv
 
 
 def _fill_prediction(problem: _Problem, pz: _Parameterisation, zg: np.ndarray,

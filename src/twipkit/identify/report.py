@@ -11,7 +11,7 @@ import numpy as np
 
 from twipkit.params import RobotParams
 
-__all__ = ["report_markdown", "robot_toml", "write_fit"]
+__all__ = ["report_markdown", "robot_toml", "write_fit", "write_spin_down"]
 
 
 def _value(v: Any) -> str:
@@ -102,6 +102,42 @@ def write_fit(fit: Any, folder: Path, *, log_name: str) -> list[Path]:
     paths[2].write_text(report_markdown(fit, log_name=log_name,
                                         plots=[p.name for p in plots]), encoding="utf-8")
     return paths + plots
+
+
+def write_spin_down(found: Any, folder: Path, *, log_name: str) -> list[Path]:
+    """Write ``robot.toml``, ``spin_down.json`` and ``spin_down.md`` (a spin-down fit,
+    :mod:`twipkit.identify.spindown`) into ``folder``."""
+    folder = Path(folder)
+    header = (f"Friction and rotor inertia from the spin-down {log_name} (twip identify "
+              "--spin-down):\n" + found.summary())
+    paths = [folder / "robot.toml", folder / "spin_down.json", folder / "spin_down.md"]
+    paths[0].write_text(robot_toml(found.robot, header=header), encoding="utf-8")
+    paths[1].write_text(json.dumps(_jsonable(found.report()), indent=2) + "\n",
+                        encoding="utf-8")
+    lines = [f"# Spin-down of {found.robot.name} from {log_name}", "",
+             "Model (each wheel, body held, wheels off the ground):", "",
+             "    J w' = tau - b w - c sign(w),   J = J_s + N^2 J_r", "",
+             "tau: the motor torque while driven (twipkit's motor law), 0 while the terminals "
+             "are open. Fitted by scipy least_squares on the encoder angles; standard errors "
+             "robust to the quantisation error's correlation (Newey-West).", "",
+             "| wheel | J (kg m^2) | b (N m s/rad) | c (N m) | rotor J_r (kg m^2) | rms (rad) |",
+             "|---|---|---|---|---|---|"]
+    for key, w in found.wheels.items():
+        sd = w["std"]
+        rotor = (f"{w['rotor_inertia']:.4g} +/- {w['rotor_inertia_std']:.2g}"
+                 if "rotor_inertia" in w else "n/a")
+        lines.append(f"| {key} | {w['inertia']:.5g} +/- {sd['inertia']:.2g} | "
+                     f"{w['viscous']:.4g} +/- {sd['viscous']:.2g} | {w['coulomb']:.4g} +/- "
+                     f"{sd['coulomb']:.2g} | {rotor} | {w['rms']:.3g} |")
+    lines += ["", "`robot.toml` gets the mean viscous friction as `[friction] body_wheel` and "
+              "the mean rotor inertia; twipkit's plant has no Coulomb friction, so `c` is "
+              "reported only (a large `c` against `b w` at the speeds the robot runs says "
+              "the viscous model is an approximation).", ""]
+    if found.poorly_determined:
+        lines += ["## Poorly determined", ""] + [f"- **{k}**: {v}." for k, v in
+                                                 found.poorly_determined.items()] + [""]
+    paths[2].write_text("\n".join(lines), encoding="utf-8")
+    return paths
 
 
 def _jsonable(value: Any) -> Any:
