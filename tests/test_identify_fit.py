@@ -115,6 +115,19 @@ def test_cli_identify_and_plan_write_results(round_trip, experiment, tmp_path):
         assert c.returncode == 0, c.stderr
     log = read_log(tmp_path / "simulated.csv")          # the plan's log reads as a log
     assert log.n_samples == exp.log.n_samples
+    # the planned spin-down, as the start robot predicts it, fits back to the start robot's
+    # friction and wheel + rotor inertia (quantisation only: within 2 %), and the plan's
+    # expected accuracy is that fit's standard error
+    from twipkit.identify.spindown import fit_spin_down
+
+    start = load_params(START)
+    spin = fit_spin_down(read_log(tmp_path / "spin_down_simulated.csv"), start)
+    left = spin.wheels["wheel_left"]
+    assert left["viscous"] == pytest.approx(start.friction_body_wheel, rel=0.02)
+    assert left["inertia"] == pytest.approx(start.wheel_inertia_spin + 30 ** 2 * 1e-6,
+                                               rel=0.02)   # J_s + N^2 J_r
+    assert exp.spin_down["predicted"]["viscous"] == pytest.approx(left["std"]["viscous"])
+    assert "--spin-down" in (tmp_path / "plan.md").read_text()
     from twipkit.sim.scenario import load_scenario
 
     assert load_scenario(tmp_path / "experiment.toml").controller["kind"] == "lqr"

@@ -148,7 +148,7 @@ def test_coast_alone_leaves_the_inertia_undetermined(robot):
 
     log = _spin_log(robot, seed=1)
     log = dataclasses.replace(log, commands=np.zeros_like(log.commands))
-    with pytest.raises(ConfigError, match="needs a driven part .* and a coast"):
+    with pytest.raises(ConfigError, match=r"needs a driven part .* and a coast"):
         fit_spin_down(log, robot)
 
 

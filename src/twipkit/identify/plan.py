@@ -12,9 +12,9 @@ The experiment (``twip identify --plan``):
    :data:`TILT_BUDGET` of upright: rich excitation, no fall;
 2. **free-wheel spin-down** (friction): robot held with its wheels off the ground, both
    wheels driven at half the voltage limit for 2 s, then the motor terminals opened and
-   the encoders logged for 3 s. twipkit's model has the wheels on the ground, so
-   ``twip identify`` does not fit this part: its decay time ``J / b`` gives the bearing
-   friction ``b`` by an exponential fit (documented in docs/identification.md).
+   the encoders logged for 3 s. ``twip identify --spin-down`` fits it with its own model
+   (the wheel alone, :mod:`twipkit.identify.spindown`): each wheel's inertia, viscous and
+   Coulomb friction.
 
 It is written as ``experiment.toml`` (the balancing scenario, runnable with ``twip
 simulate``, plus the excitation table), ``firmware_excitation.h`` (the same as C constants
@@ -70,6 +70,12 @@ class Experiment:
     Attributes
     ----------
     robot : RobotParams
+    spin_down : dict
+        The spin-down's settings (``command``, ``drive_s``, ``coast_s``) and its expected
+        accuracy (``predicted``: the spin-down fit's standard errors on the simulated
+        spin-down, by parameter); empty for a torque-input robot.
+    spin_log : RobotLog or None
+        The spin-down simulated.
     rate_hz : float
         Control and logging rate, Hz.
     duration : float
@@ -108,6 +114,8 @@ class Experiment:
     poorly_determined: dict[str, str]
     max_tilt: float
     log: Any = field(repr=False)
+    spin_down: dict[str, Any] = field(default_factory=dict)
+    spin_log: Any = field(default=None, repr=False)
 
     def excitation(self, t: np.ndarray) -> np.ndarray:
         """The command added at times ``t`` (s): (..., 2) left, right."""
@@ -133,6 +141,14 @@ class Experiment:
             rel = f" ({self.predicted_std[name] / abs(v):.2%})" if v else ""
             flag = "  POORLY DETERMINED" if name in self.poorly_determined else ""
             lines.append(f"  {name}: +/- {self.predicted_std[name]:.3g}{rel}{flag}")
+        if self.spin_down:
+            sd = self.spin_down
+            p = sd["predicted"]
+            lines.append(f"spin-down (wheels off the ground): {sd['command']:.3g} "
+                         f"{unit} for {sd['drive_s']:g} s, then terminals open for "
+                         f"{sd['coast_s']:g} s; expected accuracy per wheel: inertia +/- "
+                         f"{p['inertia']:.2g} kg m^2, viscous friction +/- {p['viscous']:.2g} "
+                         f"N m s/rad, Coulomb +/- {p['coulomb']:.2g} N m")
         return "\n".join(lines)
 
 
@@ -298,10 +314,20 @@ def plan_experiment(robot: RobotParams, *, duration: float = 30.0,
     max_tilt = float(np.max(np.abs(states[:, 4])))
     fit = fit_log(log, robot, free, holdout=0.0, max_nfev=1,
                   truth_states=states)
+    spin: dict[str, Any] = {}
+    spin_log = None
+    if robot.motor is not None:
+        from twipkit.identify.spindown import fit_spin_down, simulate_spin_down
+
+        spin = {"command": 0.5 * robot.motor.voltage_limit, "drive_s": 2.0, "coast_s": 3.0}
+        counts = int(sensors.get("encoders", {}).get("counts_per_rev", 1024))
+        spin_log = simulate_spin_down(robot, command=spin["command"], drive_s=2.0,
+                                      coast_s=3.0, rate_hz=rate_hz, counts_per_rev=counts)
+        spin["predicted"] = fit_spin_down(spin_log, robot).wheels["wheel_left"]["std"]
     return Experiment(robot=robot, rate_hz=rate_hz, duration=duration, freqs=freqs,
                       phases=phases, amplitude=amp, controller=controller, sensors=sensors,
                       free=free, predicted_std=fit.std, poorly_determined=fit.poorly_determined,
-                      max_tilt=max_tilt, log=log)
+                      max_tilt=max_tilt, log=log, spin_down=spin, spin_log=spin_log)
 
 
 def _toml(value: Any) -> str:
@@ -355,9 +381,10 @@ def write_plan(exp: Experiment, folder: Path) -> list[Path]:
         lines += [f"# {ch}_amplitude = {exp.amplitude[ch]!r}",
                   f"# {ch}_freqs_hz = {_toml(np.round(exp.freqs[ch], 6))}",
                   f"# {ch}_phases_rad = {_toml(np.round(exp.phases[ch], 6))}"]
-    lines += ["# spin_down = { volts = "
-              f"{0.5 * exp.robot.motor.voltage_limit if exp.robot.motor else 0.0!r}, "
-              "drive_s = 2.0, coast_s = 3.0 }   # wheels off the ground, then terminals open"]
+    if exp.spin_down:
+        lines += ["# spin_down = { volts = "
+                  f"{exp.spin_down['command']!r}, drive_s = 2.0, coast_s = 3.0 }}   # wheels "
+                  "off the ground, then terminals open (log 0 as the command while open)"]
     paths = [folder / "experiment.toml", folder / "firmware_excitation.h",
              folder / "robot.toml", folder / "plan.md"]
     paths[0].write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -389,9 +416,16 @@ def write_plan(exp: Experiment, folder: Path) -> list[Path]:
           "`firmware_excitation.h` (the same for firmware), `simulated.csv` (the experiment "
           "simulated, robot log format).", "",
           "Spin-down for friction: hold the robot with its wheels off the ground, drive both "
-          "wheels at half the voltage limit for 2 s, open the motor terminals and log the "
-          "encoders for 3 s; the speed decays as exp(-b t / J). `twip identify` does not fit "
-          "this part (its model keeps the wheels on the ground).", ""]
+          "wheels at half the voltage limit for 2 s, open the motor terminals (the driver's "
+          "outputs off: no braking) and log the encoders for 3 s, writing 0 as the command "
+          "while they are open. Fit it with `twip identify spin.csv --robot robot.toml "
+          "--spin-down --out friction/`: each wheel's inertia J (wheel plus rotor through "
+          "the gearbox), viscous friction b and Coulomb friction c in J w' = tau - b w - c "
+          "sign(w). `spin_down_simulated.csv` is that experiment as the robot file predicts "
+          "it." if exp.spin_down else "A torque-input robot has no motor model to plan a "
+          "spin-down with.", ""]
     paths[3].write_text("\n".join(md), encoding="utf-8")
     paths += write_log_arrays(exp.log, folder / "simulated.csv")
+    if exp.spin_log is not None:
+        paths += write_log_arrays(exp.spin_log, folder / "spin_down_simulated.csv")
     return paths

@@ -23,8 +23,8 @@ With the body fixed, each wheel turns about its axle at ``w`` (rad/s, relative t
   beside ``b`` (a large ``c`` says the viscous model is an approximation) and not written to
   the robot file; when ``|tau| <= c`` a stopped wheel stays stopped;
 * ``tau`` the motor torque at the wheel: with the terminals at voltage ``V``
-  ``tau = N K_t (V - K_e N w) / R_a`` (twipkit's motor law, evaluated through
-  :meth:`TwipModel.motor_current`), ``0`` with the terminals open (command exactly 0 in the
+  ``tau = N K_t (V - K_e N w) / R_a`` (twipkit's motor law, the generated
+  ``wheel_torque``), ``0`` with the terminals open (command exactly 0 in the
   log: **a spin-down log writes 0 only while the terminals are open**); a torque-input
   robot's command is ``tau`` itself.
 
@@ -67,7 +67,8 @@ import numpy as np
 from twipkit.errors import ConfigError
 from twipkit.params import RobotParams
 
-__all__ = ["SpinDownFit", "fit_spin_down", "motor_coefficients", "wheel_angle"]
+__all__ = ["SpinDownFit", "fit_spin_down", "motor_coefficients", "simulate_spin_down",
+           "wheel_angle"]
 
 _KEYS = ("wheel_left", "wheel_right")
 
@@ -75,19 +76,18 @@ _KEYS = ("wheel_left", "wheel_right")
 def motor_coefficients(robot: RobotParams) -> tuple[float, float]:
     """``(a, k)`` of the wheel torque ``tau = a u - k w`` with the terminals driven (u the
     command: V or N m; w the wheel's rate relative to the body, rad/s), from twipkit's
-    motor law (:meth:`TwipModel.motor_current`): ``a = N K_t / R_a``, ``k = N^2 K_t K_e /
-    R_a``; a torque-input robot has ``(1, 0)``."""
+    motor law (the generated ``wheel_torque`` of :mod:`twipkit.model.generated.voltage`):
+    ``a = N K_t / R_a``, ``k = N^2 K_t K_e / R_a``; a torque-input robot has ``(1, 0)``."""
     if robot.motor is None:
         return 1.0, 0.0
-    from twipkit.model import load_model
+    from twipkit.model.generated import voltage
 
-    model = load_model(robot)
-    R = robot.wheel_radius
-    gain = robot.motor.gear_ratio * robot.motor.torque_constant     # N m per A at the wheel
-    # left wheel turning at 1 rad/s relative to the fixed body: v = R, psi_dot = phi_dot = 0
-    i_volt = model.motor_current(np.zeros(6), np.array([1.0, 0.0]))[0]
-    i_speed = model.motor_current(np.array([0.0, R, 0.0, 0.0, 0.0, 0.0]), np.zeros(2))[0]
-    return float(gain * i_volt), float(-gain * i_speed)
+    p = tuple(float(v) for v in robot.vector())
+    # the left wheel at 1 V, at rest; then turning at 1 rad/s relative to the fixed body
+    # (v = R, psi_dot = phi_dot = 0) with 0 V
+    per_volt = voltage.wheel_torque(0.0, 0.0, 0.0, 1.0, 0.0, *p)[0]
+    per_speed = voltage.wheel_torque(robot.wheel_radius, 0.0, 0.0, 0.0, 0.0, *p)[0]
+    return float(per_volt), float(-per_speed)
 
 
 @numba.njit(cache=True)
@@ -252,6 +252,23 @@ def _longest_run(values: np.ndarray) -> int:
     return best
 
 
+def _unpack(zf: np.ndarray, setting: tuple) -> tuple[float, float, float, float, float]:
+    """J, b, c, theta0, omega0 of the scaled free unknowns ``zf``."""
+    z0, free, J0, scales, theta_first, _ = setting
+    z = z0.copy()
+    z[free] = zf
+    return (J0 * math.exp(z[0]), scales[1] * z[1], scales[2] * z[2],
+            theta_first + scales[3] * z[3], scales[4] * z[4])
+
+
+def _residual(zf: np.ndarray, setting: tuple) -> np.ndarray:
+    """Model angle (less the counter's mean offset q/2) minus reading, in counts."""
+    J, b, c, th0, w0 = _unpack(zf, setting)
+    tt, uu, mm, q, a, k = setting[5]
+    model = wheel_angle(tt, uu, J=J, b=b, c=c, theta0=th0, omega0=w0, a=a, k=k)
+    return (model - 0.5 * q - mm) / q
+
+
 def fit_spin_down(log: Any, robot: RobotParams, *, coulomb: bool = True) -> SpinDownFit:
     """Fit each wheel's ``J``, ``b`` (and ``c``) to a spin-down log (module docstring).
 
@@ -309,31 +326,15 @@ def fit_spin_down(log: Any, robot: RobotParams, *, coulomb: bool = True) -> Spin
             b0 = max(-slope * J0, 1e-6)
         scales = np.array([1.0, b0, max(b0 * 1.0, 1e-6), q, 1.0])
 
-        def unpack(z: np.ndarray) -> tuple[float, float, float, float, float]:
-            return (J0 * math.exp(z[0]), scales[1] * z[1],
-                    scales[2] * z[2] if coulomb else 0.0, mm[0] + scales[3] * z[3],
-                    scales[4] * z[4])
-
-        def resid(z: np.ndarray) -> np.ndarray:
-            J, b, c, th0, w0 = unpack(z)
-            model = wheel_angle(tt, uu, J=J, b=b, c=c, theta0=th0, omega0=w0, a=a, k=k)
-            return (model - 0.5 * q - mm) / q
-
         z0 = np.array([0.0, 1.0, 0.1 if coulomb else 0.0, 0.5, 0.0])
         lo = np.array([-np.inf, 0.0, 0.0, -np.inf, -np.inf])
         hi = np.full(5, np.inf)
         free = [0, 1, 2, 3, 4] if coulomb else [0, 1, 3, 4]
-
-        def rfree(zf: np.ndarray) -> np.ndarray:
-            z = z0.copy()
-            z[free] = zf
-            return resid(z)
-
-        sol = least_squares(rfree, z0[free], bounds=(lo[free], hi[free]), method="trf",
-                            x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
-        z = z0.copy()
-        z[free] = sol.x
-        J, b, c, _, _ = unpack(z)
+        setting = (z0, free, J0, scales, mm[0], (tt, uu, mm, q, a, k))
+        sol = least_squares(_residual, z0[free], bounds=(lo[free], hi[free]), method="trf",
+                            x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200,
+                            args=(setting,))
+        J, b, c, _, _ = _unpack(sol.x, setting)
         r = sol.fun
         # standard errors: Newey-West over a window spanning the longest run of equal
         # readings (a quantisation error repeated over that many samples)
@@ -392,3 +393,32 @@ def fit_spin_down(log: Any, robot: RobotParams, *, coulomb: bool = True) -> Spin
         fields["motor"] = dataclasses.replace(robot.motor, rotor_inertia=max(jr, 0.0))
     return SpinDownFit(wheels=wheels, robot=dataclasses.replace(robot, **fields),
                        poorly_determined=poor)
+
+
+def simulate_spin_down(robot: RobotParams, *, command: float, drive_s: float = 2.0,
+                       coast_s: float = 3.0, rate_hz: float = 100.0,
+                       counts_per_rev: int = 1024) -> Any:
+    """The spin-down of ``robot`` as the model predicts it, as a robot log (``twip identify
+    --plan``): both wheels driven at ``command`` (V, or N m for a torque robot) for
+    ``drive_s`` s, then open for ``coast_s`` s; encoders quantised to ``counts_per_rev``;
+    the robot file's wheel and rotor inertia and viscous friction, no Coulomb friction."""
+    from pathlib import Path
+
+    from twipkit.identify.log import RobotLog
+
+    t = np.arange(round((drive_s + coast_s) * rate_hz) + 1) / rate_hz
+    u = np.where(t < drive_s - 1e-9, float(command), 0.0)
+    a, k = motor_coefficients(robot)
+    N = robot.motor.gear_ratio if robot.motor is not None else 1.0
+    J = robot.wheel_inertia_spin + (N * N * robot.motor.rotor_inertia
+                                    if robot.motor is not None else 0.0)
+    theta = wheel_angle(t, u, J=J, b=robot.friction_body_wheel, c=0.0, theta0=0.0,
+                        omega0=0.0, a=a, k=k)
+    q = 2.0 * math.pi / counts_per_rev
+    counts = np.floor(theta / q) * q
+    return RobotLog(path=Path("spin_down_simulated.csv"), t=t, commands=np.column_stack(
+        [u, u]), command_unit="voltage" if robot.motor is not None else "torque",
+        battery_voltage=None, readings={"wheel_left": counts, "wheel_right": counts.copy()},
+        sensors={"encoders": {"counts_per_rev": int(counts_per_rev), "rate_hz": rate_hz}},
+        robot=robot.name, notes="spin-down simulated by twip identify --plan (robot held, "
+                                "wheels off the ground; command 0 = terminals open)")
