@@ -88,6 +88,55 @@ def test_predicted_accuracy_matches_the_fit(round_trip):
         assert 1 / 3 < ratio < 3, (name, ratio)
 
 
+def test_standard_errors_cover_the_true_error_over_seeds(experiment):
+    """Five more logs of the round trip, each with its own sensor noise, excitation phases
+    and encoder zero (a different quantisation error), fitted with 16 segments: the
+    reported standard errors must cover the true error at the stated rate. Measured over 10
+    seeds built the same way: rms of (error / standard error) 0.88, 97 % within 2 and 77 %
+    within 1 (Gaussian: 1, 95 %, 68 %). With 30 values (6 per log, correlated within a
+    log) the bands below reject standard errors 1.6x too small (rms z then about 1.4) or
+    1.5x too large (about 0.6); before quantisation and the accelerometer's first samples
+    were handled (white-noise errors, 12 segments), rms z was 2.0, 72 % within 2."""
+    import math
+
+    import numpy as np
+
+    from twipkit.identify.plan import multisine, simulate_experiment
+
+    start, exp = experiment
+    truth = _truth(start)
+    true = {"mass": truth.body_mass, "com_height": truth.com_height,
+            "inertia_pitch": truth.inertia_pitch,
+            "torque_constant": truth.motor.torque_constant,
+            "back_emf_constant": truth.motor.back_emf_constant, "gyro_pitch_bias": 0.01}
+    free = tuple(true)
+    z = []
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        sensors = {k: dict(v) for k, v in exp.sensors.items()}
+        sensors["gyro"].update(bias=(0.01, 0.0), seed=100 + seed)
+        sensors["accelerometer"]["seed"] = 200 + seed
+        x0 = np.zeros(6)
+        x0[0] = rng.uniform(0, 2 * math.pi / 1024) * start.wheel_radius   # encoder zero
+        shift = rng.uniform(0, 2 * math.pi, 18)
+
+        def excitation(t, shift=shift):
+            c = multisine(t, exp.freqs["common"], exp.phases["common"] + shift[:12],
+                          exp.amplitude["common"])
+            d = multisine(t, exp.freqs["differential"], exp.phases["differential"]
+                          + shift[12:], exp.amplitude["differential"])
+            return np.stack([c - d, c + d], axis=-1)
+
+        log, _ = simulate_experiment(truth, controller=exp.controller, excitation=excitation,
+                                     duration=exp.duration, sensors=sensors, x0=x0)
+        fit = fit_log(log, start, free, max_segments=16, max_nfev=40)
+        z += [(fit.values[n] - v) / fit.std[n] for n, v in true.items()]
+    z = np.abs(np.array(z))
+    rms = float(np.sqrt(np.mean(z ** 2)))
+    assert 0.6 < rms < 1.4, rms
+    assert np.mean(z < 2) >= 0.8, np.mean(z < 2)
+
+
 def test_held_out_prediction_better_than_start(round_trip):
     _, _, fit = round_trip
     assert fit.rms_holdout["gyro_pitch"] < fit.rms_holdout_start["gyro_pitch"]

@@ -169,24 +169,27 @@ class TwipBatch:
     # ----------------------------------------------------------------- one step
     def commands(self, actions: Any) -> np.ndarray:
         """Actions (N, 2) in [-1, 1] (clipped) as commands in the robot's unit."""
+        return self._clipped(actions) * self.max_command
+
+    def _clipped(self, actions: Any) -> np.ndarray:
         a = np.asarray(actions, dtype=float)
         if a.shape != (self.n, 2):
             want = "(2,)" if self.n == 1 else f"({self.n}, 2)"
             raise ConfigError(f"action must have shape {want}: (left, right) wheel commands "
                               f"in [-1, 1]; got shape {np.shape(actions)}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ConfigError(f"action must be finite numbers in [-1, 1]; got {a.tolist()}")
-        return np.clip(a, -1.0, 1.0) * self.max_command
+        return np.clip(a, -1.0, 1.0)
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance one tick; (observation, reward, terminated, truncated), each per robot."""
-        a = np.clip(np.asarray(actions, dtype=float), -1.0, 1.0)
-        self.stepper.advance(self.commands(actions))
+        a = self._clipped(actions)
+        self.stepper.advance(a * self.max_command)
         self.steps += 1
-        obs = self.observe()
         x = self.stepper.state
+        obs = self.observe(x)
         fell = ~self.stepper.active
-        effort = 0.05 * np.mean(a * a, axis=1)
+        effort = 0.05 * np.einsum("ij,ij->i", a, a) / 2.0       # 0.05 mean(a^2) per robot
         if self.task == "balance":
             limit = self.scenario.fall_limit
             reward = 1.0 - (x[:, _PHI] / limit) ** 2 - 0.01 * x[:, _V] ** 2 - effort
@@ -202,17 +205,18 @@ class TwipBatch:
         truncated = (self.steps >= self.max_steps) & ~done
         return obs, reward, done, truncated
 
-    def observe(self) -> np.ndarray:
-        """The observation (N, obs_size) at the present tick, float32."""
+    def observe(self, state: np.ndarray | None = None) -> np.ndarray:
+        """The observation (N, obs_size) at the present tick, float32 (``state``: the
+        stepper's state, if the caller has it already)."""
         s = self.stepper
         if self.observation == "state":
-            base = s.state
+            base = s.state if state is None else state
         else:
             readings = s.readings
             base = np.column_stack([readings[k] for k in self.keys])
         if self.follower is None:
             return _finite32(base)
-        x, XY = s.state, s.XY
+        x, XY = (s.state if state is None else state), s.XY
         ref = self.follower(s.t, x, XY)      # advances progress: what the reward counts
         self._cross_track = self.scenario.course.distance_to_path(XY)
         extra = np.column_stack([ref[:, _V], ref[:, _PSI] - x[:, _PSI], self._cross_track])
@@ -220,5 +224,8 @@ class TwipBatch:
 
 
 def _finite32(values: np.ndarray) -> np.ndarray:
-    # a diverged robot's frozen state is finite; clip to float32's range all the same
+    # a diverged robot's frozen state is finite; clip to float32's range all the same (one
+    # reduction decides: NaN compares false, so it takes the slow path too)
+    if np.abs(values).max(initial=0.0) <= OBS_BOUND:
+        return values.astype(np.float32)
     return np.clip(np.nan_to_num(values), -OBS_BOUND, OBS_BOUND).astype(np.float32)

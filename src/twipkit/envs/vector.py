@@ -81,4 +81,4 @@ class TwipVectorEnv(VectorEnv):
             terminated = terminated & ~again
             truncated = truncated & ~again
         self._needs_reset = terminated | truncated
-        return obs, reward.astype(np.float64), terminated, truncated, {}
+        return obs, reward.astype(np.float64, copy=False), terminated, truncated, {}

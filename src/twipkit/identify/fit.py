@@ -36,9 +36,17 @@ linearly with a lower bound of 0. Sensor biases add to the model's readings.
 
 Uncertainty
 -----------
-At the solution, the covariance of all parameters is ``s^2 (J^T J)^-1`` (``s^2`` the
-residual variance per degree of freedom); the block of the physical parameters is their
-covariance with the nuisance initial states marginalised. A parameter is **poorly
+At the solution, the white-noise covariance of all parameters is ``s^2 (J^T J)^-1``
+(``s^2`` the residual variance per degree of freedom). Encoder quantisation is not white:
+while a wheel stays within one count its reading's error stays the same for many samples
+(and sensor filters and model error colour the rest), so the fit also forms the
+cluster-robust sandwich over the segments (:func:`_cluster_covariance`: errors correlated
+in any way within a segment, independent between segments) and reports, per parameter, the
+larger of the two standard errors. The block of the physical parameters is their covariance
+with the nuisance initial states marginalised. A segment's first accelerometer reading is
+left out: it is the acceleration under the input held before the segment, which the
+segment's model does not have (kept, it biased every fitted parameter by several standard
+errors). A parameter is **poorly
 determined** if its relative standard error exceeds :data:`POOR_RELATIVE` (or, for one that
 can be zero, its standard error exceeds its value), or if it is correlated beyond
 :data:`POOR_CORRELATION` with another; the smallest singular direction of the scaled
@@ -585,8 +593,16 @@ def fit_log(log: Any, robot: RobotParams, free: tuple[str, ...] | str, *,
     s2 = float(r @ r) / dof
     info = (J.T @ J).toarray()
     cov_white = np.linalg.pinv(info) * s2
-    cov = cov_white if truth_states is not None else _cluster_covariance(
-        J, r, info, prob.starts.size)
+    cov = cov_white
+    if truth_states is None:
+        # the larger of the white-noise and the cluster-robust standard error, parameter by
+        # parameter (each alone fell short on some seeds of the round trips in
+        # tests/test_identify_fit.py; the larger covers at the stated rate), correlations
+        # the white ones
+        robust = _cluster_covariance(J, r, info, prob.starts.size)
+        var_w = np.maximum(np.diag(cov_white), 1e-300)
+        scale = np.sqrt(np.maximum(np.diag(robust), var_w) / var_w)
+        cov = cov_white * np.outer(scale, scale)
     cov_g = cov[:n_g, :n_g]
     std_white_z = np.sqrt(np.maximum(np.diag(cov_white[:n_g, :n_g]), 0.0))
     std_z = np.sqrt(np.maximum(np.diag(cov_g), 0.0))
@@ -661,7 +677,8 @@ def fit_log(log: Any, robot: RobotParams, free: tuple[str, ...] | str, *,
         solver={**solver, "residual_variance_per_dof": s2,
                 "std_if_white_noise": std_white,
                 "covariance": "Cramer-Rao bound (white noise)" if truth_states is not None
-                else "cluster-robust sandwich over the segments (Liang and Zeger 1986)"},
+                else "the larger of white-noise and cluster-robust over the segments (Liang "
+                     "and Zeger 1986), per parameter"},
         plot={"t": log.t - log.t[0], "measured": {k: log.readings[k] for k in keys},
               "predicted": plot_pred, "split": float(log.t[split] - log.t[0])
               if split < T else float(log.t[-1] - log.t[0])})
