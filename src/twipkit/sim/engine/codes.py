@@ -213,7 +213,8 @@ def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any =
     Parameters
     ----------
     model, controller, actuator, sensors, estimator
-        As given to :func:`~twipkit.sim.engine.simulate`.
+        As given to :func:`~twipkit.sim.engine.simulate`; controller None: every law but
+        the controller (which the engine may call in Python, once per tick).
 
     Returns
     -------
@@ -225,9 +226,10 @@ def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any =
 
     if not isinstance(model, (TwipModel, LinearPlant)):
         return f"plant {type(model).__name__} is not compiled"
-    code, reason = controller_code(controller)
-    if code is None:
-        return reason
+    if controller is not None:      # None: the laws other than the controller only
+        code, reason = controller_code(controller)
+        if code is None:
+            return reason
     code, reason = actuator_code(actuator)
     if code is None:
         return reason
