@@ -5,7 +5,9 @@
 
 * twipkit's native vector environment (``twipkit.envs.TwipVectorEnv``, task balance, the
   default Balance-v0 scenario: muhammad2013 at 100 Hz, RK4 at 5 ms), N robots in one engine
-  ``Stepper`` call per step, random actions, autoreset;
+  ``Stepper`` call per step, random actions, autoreset (a robot falls most steps: each
+  autoreset is one more engine call); the same driven by its LQR design (no falls); and
+  its ``Stepper`` alone with the same commands (the env's own overhead is the rest);
 * Gymnasium's ``SyncVectorEnv`` of the single ``twipkit/Balance-v0`` (N Python envs);
 * MuJoCo stepping the exported model of the same robot (``twip export mjcf``), one
   ``MjData`` per robot stepped in a Python loop (10 ms of simulated time per env-step: 100
@@ -50,6 +52,51 @@ def vector_env(n: int, steps: int) -> float:
     def run(k: int) -> None:
         for j in range(k):
             venv.step(actions[j])
+
+    return _median_rate(run, steps, n)
+
+
+def stepper_alone(n: int, steps: int) -> float:
+    """The engine's part of a vector-env step: the same Stepper, commands given, no
+    observation, reward or autoreset (the env-side overhead is the difference)."""
+    from twipkit.envs import TwipVectorEnv
+
+    venv = TwipVectorEnv(n, task="balance")
+    venv.reset(seed=0)
+    stepper, scale = venv.core.stepper, venv.core.max_command
+    rng = np.random.default_rng(0)
+    commands = rng.uniform(-0.1, 0.1, (steps, n, 2)) * scale
+    stepper.advance(commands[0])
+
+    def run(k: int) -> None:
+        for j in range(k):
+            stepper.advance(commands[j])
+
+    return _median_rate(run, steps, n)
+
+
+def vector_env_upright(n: int, steps: int) -> float:
+    """The vector env driven by its LQR design (robots stay up: no autoresets)."""
+    from twipkit.config.assembly import build_model
+    from twipkit.control.factory import build_controller
+    from twipkit.envs import TwipVectorEnv
+
+    venv = TwipVectorEnv(n, task="balance")
+    core = venv.core
+    lqr = build_controller(build_model(core.scenario), {"kind": "lqr", **core.scenario.
+                                                        controller["options"]},
+                           core.scenario.dt)
+    K = lqr.design.K / core.max_command          # u = -K x, as actions in [-1, 1]
+    obs, _ = venv.reset(seed=0)
+
+    def policy(o: np.ndarray) -> np.ndarray:
+        return np.clip(-(o @ K.T), -1.0, 1.0)
+
+    state = {"obs": obs}
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            state["obs"], *_ = venv.step(policy(state["obs"]))
 
     return _median_rate(run, steps, n)
 
@@ -103,6 +150,8 @@ def main() -> None:
     steps = 20 if args.quick else 100
     rows = [
         ("twipkit TwipVectorEnv (one Stepper call)", n, vector_env(n, steps)),
+        ("  the same, LQR actions (no autoresets)", n, vector_env_upright(n, steps)),
+        ("  its Stepper alone (no env-side work)", n, stepper_alone(n, steps)),
         ("gymnasium SyncVectorEnv of Balance-v0", n, sync_vector_env(n, max(2, steps // 20))),
         ("MuJoCo, exported model, 0.1 ms steps", 64, mujoco_export(64, max(2, steps // 10),
                                                                    1e-4)),

@@ -89,6 +89,76 @@ def test_vector_env_determinism_and_autoreset():
     assert abs(obs[5]) <= BALANCE_INITIAL["phi_dot"] + 1e-6
 
 
+LAGGED = """
+[scenario]
+name = "lagged"
+duration = 10.0
+seed = 0
+substeps = 2
+[robot]
+preset = "muhammad2013"
+[controller]
+kind = "lqr"
+rate_hz = 100.0
+[actuator]
+kind = "torque"
+torque_limit = 10.0
+time_constant = 0.05          # s: a lag of 5 ticks, whose state a reset must clear
+[sensors.gyro]
+rate_hz = 100.0
+bandwidth_hz = 5.0            # Hz: a low-pass of ~3 ticks, whose state too
+bias = [0.01, -0.02]          # rad/s: carried by a fresh robot as by a reset one
+[sensors.accelerometer]
+rate_hz = 100.0
+mount_height = 0.1
+[sensors.encoders]
+counts_per_rev = 1024
+"""
+
+
+def test_a_reset_robot_behaves_like_a_fresh_env(tmp_path):
+    """Robot 0 is driven over (full forward command), autoreset, then driven on: from its
+    restart it must give exactly the observations and rewards of a fresh single
+    environment started in the same state under the same actions, although its actuator
+    lag and gyro low-pass were loaded when it fell. (No sensor noise: a fresh robot draws
+    its own noise stream; no timed disturbances: they follow the batch's clock.)"""
+    from twipkit.envs.core import TwipBatch
+
+    path = tmp_path / "lagged.toml"
+    path.write_text(LAGGED, encoding="utf-8")
+    venv = TwipVectorEnv(3, scenario=str(path), observation="sensors")
+    venv.reset(seed=5)
+    rng = np.random.default_rng(1)
+    steps = 0
+    while True:                                  # push robot 0 over, hold the others up
+        actions = np.vstack([[1.0, 1.0], rng.uniform(-0.02, 0.02, (2, 2))])
+        _, _, term, trunc, _ = venv.step(actions)
+        steps += 1
+        assert steps < 300 and not trunc.any()
+        if term[0]:
+            break
+    assert not term[1:].any()
+    obs, rew, term, _, _ = venv.step(np.zeros((3, 2)))   # next-step autoreset of robot 0
+    assert rew[0] == 0.0 and not term[0]
+    x0 = venv.core.stepper.state[0]
+
+    fresh = TwipBatch(load_scenario(path), "balance", 1, observation="sensors")
+    fresh.stepper.reset(x0[None])
+    first = fresh.observe()
+    # bit for bit up to the batch's arithmetic (same engine, same laws): 1e-12 relative
+    np.testing.assert_allclose(obs[0], first[0], rtol=1e-12, atol=1e-12)
+    for k in range(60):                          # 0.6 s: lag and filter settle 10 times
+        a = rng.uniform(-0.3, 0.3, (3, 2))
+        obs, rew, term, trunc, _ = venv.step(a)
+        f_obs, f_rew, f_term, _ = fresh.step(a[:1])
+        np.testing.assert_allclose(obs[0], f_obs[0], rtol=1e-12, atol=1e-12,
+                                   err_msg=f"step {k} after the restart")
+        assert rew[0] == pytest.approx(f_rew[0], rel=1e-12, abs=1e-12)
+        assert term[0] == f_term[0]
+        if term[0]:
+            break
+
+
 def test_vector_env_spaces():
     venv = TwipVectorEnv(4, task="drive")
     obs, _ = venv.reset(seed=0)
@@ -164,3 +234,42 @@ def test_cross_entropy_learns_to_balance_about_as_well_as_lqr():
     assert learned.mean() > 0.95 * lqr_total.mean(), (learned.mean(), lqr_total.mean())
     # and a tilt gain of LQR's sign (u = -K x: leaning forward drives the wheels forward)
     assert -lqr.design.K[0, 4] > 0 and mean[4] > 0
+
+
+def test_vector_env_passes_check_env_s_checks():
+    """Gymnasium 1.x's check_env takes single environments only; the same checks, made on
+    the vector environment: spaces and dtypes, reset and step determinism under a seed,
+    a fresh observation array every call, reset options accepted, autoreset mode."""
+    from gymnasium.utils.env_checker import data_equivalence
+    from gymnasium.vector import AutoresetMode
+
+    venv = TwipVectorEnv(5, task="drive")
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    obs1, info = venv.reset(seed=123)
+    assert isinstance(info, dict) and venv.observation_space.contains(obs1)
+    assert obs1.dtype == np.float32 and obs1.shape == (5, venv.single_observation_space.shape[0])
+    obs2, _ = venv.reset(seed=123)
+    assert data_equivalence(obs1, obs2, exact=True)             # check_reset_seed_determinism
+    obs3, _ = venv.reset()
+    assert not data_equivalence(obs1, obs3)                     # ... the draws moved on
+    venv.reset(seed=7, options={})                              # check_reset_options
+    actions = np.random.default_rng(0).uniform(-1, 1, (20, 5, 2)).astype(np.float32)
+
+    def run():
+        venv.reset(seed=9)
+        out = []
+        for a in actions:
+            out.append(venv.step(a))
+        return out
+
+    first, second = run(), run()
+    for s1, s2 in zip(first, second):                           # check_step_determinism
+        for part1, part2 in zip(s1[:4], s2[:4]):
+            assert data_equivalence(part1, part2, exact=True)
+    obs, rew, term, trunc, info = first[0]
+    assert venv.observation_space.contains(obs)
+    assert rew.dtype == np.float64 and term.dtype == trunc.dtype == bool
+    assert rew.shape == term.shape == trunc.shape == (5,) and isinstance(info, dict)
+    # check_returned_data_not_reused: no two calls hand out the same buffer
+    assert not np.shares_memory(first[0][0], first[1][0])
+    assert not np.shares_memory(obs1, obs2)

@@ -118,8 +118,9 @@ def write_spin_down(found: Any, folder: Path, *, log_name: str) -> list[Path]:
              "Model (each wheel, body held, wheels off the ground):", "",
              "    J w' = tau - b w - c sign(w),   J = J_s + N^2 J_r", "",
              "tau: the motor torque while driven (twipkit's motor law), 0 while the terminals "
-             "are open. Fitted by scipy least_squares on the encoder angles; standard errors "
-             "robust to the quantisation error's correlation (Newey-West).", "",
+             "are open. Fitted by scipy least_squares on the encoder angles; each standard error "
+             "the larger of the white-noise one and a Newey-West one (robust to the "
+             "quantisation error's correlation).", "",
              "| wheel | J (kg m^2) | b (N m s/rad) | c (N m) | rotor J_r (kg m^2) | rms (rad) |",
              "|---|---|---|---|---|---|"]
     for key, w in found.wheels.items():
@@ -133,6 +134,11 @@ def write_spin_down(found: Any, folder: Path, *, log_name: str) -> list[Path]:
               "the mean rotor inertia; twipkit's plant has no Coulomb friction, so `c` is "
               "reported only (a large `c` against `b w` at the speeds the robot runs says "
               "the viscous model is an approximation).", ""]
+    zero = [f"{key}: {n}" for key, w in found.wheels.items()
+            for n in w.get("consistent_with_zero", [])]
+    if zero:
+        lines += ["Consistent with none (value below twice its standard error): "
+                  + ", ".join(zero) + ".", ""]
     if found.poorly_determined:
         lines += ["## Poorly determined", ""] + [f"- **{k}**: {v}." for k, v in
                                                  found.poorly_determined.items()] + [""]

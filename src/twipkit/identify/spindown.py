@@ -198,7 +198,9 @@ class SpinDownFit:
         The start robot with ``friction_body_wheel`` and the rotor inertia (motor robots)
         set to the two wheels' mean.
     poorly_determined : dict of str to str
-        ``wheel: parameter`` -> why.
+        ``wheel: parameter`` -> why (an inertia with a relative standard error above 5 %).
+        A friction whose value is below twice its standard error is listed in the wheel's
+        ``consistent_with_zero`` instead: the log cannot tell it from none.
     """
 
     wheels: dict[str, dict[str, Any]]
@@ -216,6 +218,9 @@ class SpinDownFit:
             if "rotor_inertia" in w:
                 line += (f", rotor J_r = {w['rotor_inertia']:.4g} +/- "
                          f"{w['rotor_inertia_std']:.2g} kg m^2")
+            if w.get("consistent_with_zero"):
+                line += (f" ({' and '.join(w['consistent_with_zero'])} friction consistent "
+                         "with none)")
             lines.append(line)
         lines += [f"POORLY DETERMINED {k}: {v}" for k, v in self.poorly_determined.items()]
         return "\n".join(lines)
@@ -373,12 +378,16 @@ def fit_spin_down(log: Any, robot: RobotParams, *, coulomb: bool = True) -> Spin
         entry["samples"] = int(T)
         entry["newey_west_lag"] = int(lag)
         wheels[key] = entry
+        entry["consistent_with_zero"] = []
         for n in phys:
             v, s = values[n], std[n]
-            if (n == "inertia" and s > 0.05 * v) or (n != "inertia" and s > abs(v)):
-                poor[f"{key}: {n}"] = (f"standard error {s:.3g} against the value {v:.3g}; a "
-                                       "longer coast (lower friction takes longer) or a "
-                                       "finer encoder")
+            if n == "inertia" and s > 0.05 * v:
+                poor[f"{key}: {n}"] = (f"relative standard error {s / v:.1%}: a longer "
+                                       "spin-up at a higher command, or a finer encoder")
+            elif n != "inertia" and v < 2 * s:
+                # at (or near) its bound of 0: the experiment says "below 2 s", which is an
+                # answer, not a failure
+                entry["consistent_with_zero"].append(n)
         if robot.motor is not None and entry["rotor_inertia"] < -2 * entry[
                 "rotor_inertia_std"]:
             poor[f"{key}: rotor_inertia"] = (
