@@ -179,6 +179,10 @@ def test_bad_input():
     venv.reset(seed=0)
     with pytest.raises(ConfigError, match=r"action must have shape \(3, 2\)"):
         venv.step(np.zeros((2, 2)))
+    with pytest.raises(ConfigError, match=r"action must be finite numbers in \[-1, 1\]"):
+        venv.step(np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]))
+    with pytest.raises(ConfigError, match=r"action must be finite numbers"):
+        env.step(np.array([np.inf, 0.0], np.float32))
     with pytest.raises(ConfigError, match="needs \\[sensors"):
         gym.make("twipkit/Balance-v0", observation="sensors")
     with pytest.raises(ConfigError, match="needs a \\[course\\]"):
