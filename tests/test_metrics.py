@@ -54,8 +54,13 @@ def test_second_order_overshoot_settling_rise(zeta: float) -> None:
     info = control.step_info(y, T)
     assert m.settling_time_2 == pytest.approx(info["SettlingTime"], abs=2 * DT)
     assert m.rise_time == pytest.approx(info["RiseTime"], abs=2 * DT)
-    assert m.overshoot == pytest.approx(info["Overshoot"], abs=1e-3)
-    assert m.steady_state_error == pytest.approx(0.0, abs=1e-6)
+    # both take the largest sample; step_info measures it from the last sample y(40 s),
+    # ours from the target 1: y(40 s) is within 1.2e-7 of 1 (below), which moves the
+    # percentage by at most 100 x 1.2e-7 x peak = 2e-5 (peak < 1.6)
+    assert m.overshoot == pytest.approx(info["Overshoot"], abs=2e-5)
+    # the envelope exp(-zeta wn t) / sqrt(1 - zeta^2) at the end, 40 s, is at most
+    # exp(-16) / 0.98 = 1.2e-7 (zeta = 0.2)
+    assert m.steady_state_error == pytest.approx(0.0, abs=2e-7)
     assert m.undershoot == 0.0
 
 
@@ -97,7 +102,8 @@ def test_undershoot_of_a_non_minimum_phase_start() -> None:
     t = np.linspace(0, 10, 10001)
     y = np.where(t < 2, -0.2 * np.sin(np.pi * t / 2), 1 - np.exp(-(t - 2) * 3))
     m = step_metrics(t, y, target=1.0)
-    assert m.undershoot == pytest.approx(20.0, abs=1e-3)
+    # the dip's bottom, t = 1 s, is a sample: exact up to round-off
+    assert m.undershoot == pytest.approx(20.0, abs=1e-12)
     assert m.overshoot == 0.0
 
 
@@ -107,7 +113,9 @@ def test_undamped_oscillation_never_settles() -> None:
     assert not m.settled_2 and not m.settled_5
     assert m.settling_time_2 is None and m.settling_time_5 is None
     assert m.steady_state_error is None and not m.converged
-    assert m.overshoot == pytest.approx(100.0, abs=1e-3)
+    # the peaks 2 at t = pi/2 + k pi fall between samples: the largest sample is at most
+    # DT / 2 off, 1 - cos(2 t) is then below 2 by at most (2 DT/2)^2 / 2 = 5e-7, 5e-5 %
+    assert m.overshoot == pytest.approx(100.0, abs=5e-5)
     d = m.to_dict()
     assert d["settling_time_2"] is None and d["settled_2"] is False
     json.dumps(d)
@@ -156,10 +164,11 @@ def test_command_peak_and_rms() -> None:
     y = 1 - np.exp(-3 * t)
     u = np.stack([np.sin(2 * np.pi * t), 2 * np.sin(2 * np.pi * t)], axis=1)
     m = step_metrics(t, y, target=1.0, command=u)
-    assert m.command_peak == pytest.approx(2.0, abs=1e-6)
-    # RMS over both channels: sqrt(mean(1/2, 4/2)) = sqrt(1.25)
-    assert m.command_rms == pytest.approx(math.sqrt(1.25), rel=1e-6)
-    assert rms(t, u[:, 0]) == pytest.approx(1 / math.sqrt(2), rel=1e-6)
+    assert m.command_peak == pytest.approx(2.0, abs=1e-12)       # t = 0.25 s is a sample
+    # RMS over both channels: sqrt(mean(1/2, 4/2)) = sqrt(1.25); the trapezoid rule on
+    # uniform samples of sin^2 over whole periods is exact, so only round-off is left
+    assert m.command_rms == pytest.approx(math.sqrt(1.25), rel=1e-12)
+    assert rms(t, u[:, 0]) == pytest.approx(1 / math.sqrt(2), rel=1e-12)
     assert step_metrics(t, y, target=1.0).command_peak is None
 
 
@@ -276,3 +285,203 @@ def test_integral_metrics_by_hand_with_an_offset_time_axis():
     assert ise(t, np.array([1.0, -3.0, 1.0])) == pytest.approx((1 + 9) / 2 + (9 + 1), abs=1e-12)
     # time-RMS over the 3 s the record lasts (not over t[-1] or t[-1] + t[0])
     assert rms(t, np.array([2.0, 2.0, 2.0])) == pytest.approx(2.0, abs=1e-12)
+
+
+# ------------------------------------------------------------------ a run's metrics
+def _hand_result(status=("ok", "ok"), end_index=None, disturbances=()):
+    """Two robots over 4 s at 1 kHz, built by hand (no simulation): robot 1 tilts back
+    from 0.1 rad as 0.1 e^(-2t), rolls to 0.5 m/s as 0.5 (1 - e^(-t)), keeps psi on its
+    0.2 rad reference, and commands u = (1 + sin(2 pi t), -2 sin(2 pi t)) N m; robot 0 is
+    all zeros (a wrong robot index gives other numbers)."""
+    from twipkit.sim.result import SimResult
+
+    t = np.round(np.arange(0, 4001) * 1e-3, 12)
+    T = t.size
+    states = np.zeros((2, T, 6))
+    states[1, :, 4] = 0.1 * np.exp(-2 * t)
+    states[1, :, 1] = 0.5 * (1 - np.exp(-t))
+    states[1, :, 2] = 0.2
+    refs = np.zeros((2, T, 6))
+    refs[1, :, 1] = 0.5
+    refs[1, :, 2] = 0.2
+    u = np.zeros((2, T, 2))
+    u[1, :, 0] = 1 + np.sin(2 * np.pi * t)
+    u[1, :, 1] = -2 * np.sin(2 * np.pi * t)
+    end_index = np.array([T - 1, T - 1] if end_index is None else end_index)
+    end_time = t[end_index]
+    return SimResult(t=t, states=states, X=np.zeros((2, T)), Y=np.zeros((2, T)), commands=u,
+                     requested=u.copy(), references=refs, measurements={}, estimates={},
+                     status=tuple(status), end_time=end_time, end_index=end_index,
+                     input_unit="N m", dt=1e-3,
+                     description={"disturbances": list(disturbances), "scenario": {}})
+
+
+def test_simulation_metrics_of_a_hand_built_run():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result()
+    out = simulation_metrics(res, robot=1)
+    t = res.t
+    assert (out["robot"], out["status"], out["end_time"], out["fall_time"]) == (1, "ok", 4.0,
+                                                                                None)
+    assert out["input_unit"] == "N m"
+    # |u| peaks at 1 + 1 = 2 (t = 0.25 s) and 2 |sin| = 2 on the other wheel
+    assert out["command_peak"] == pytest.approx(2.0, abs=1e-12)
+    # rms over 4 whole periods, the mean of the two wheels' rms: sqrt(1 + 1/2) and sqrt(2);
+    # the trapezoid rule is exact for these trigonometric sums up to the 1e-3 s end effect
+    # of the constant 1 (none: the record spans whole periods)
+    assert out["command_rms"] == pytest.approx(0.5 * (math.sqrt(1.5) + math.sqrt(2.0)),
+                                               rel=1e-9)
+    assert out["step_window_end"] == 4.0 and out["disturbances"] == []
+    assert out["steps"]["psi"] == {"skipped": "starts on its target (no step)"}
+    # phi: from 0.1 to its target 0; v: from 0 to 0.5 (the reference at the last sample)
+    phi = out["steps"]["phi"]
+    # the final value is the mean over the last min_hold seconds, by hand on the samples
+    tail = t >= 4.0 - phi["min_hold"]
+    assert phi["final_value"] == pytest.approx(float(np.mean(0.1 * np.exp(-2 * t[tail]))),
+                                               rel=1e-12)
+    assert phi["undershoot"] == 0.0 and phi["overshoot"] == 0.0
+    # IAE of 0.1 e^(-2t) over [0, 4]: 0.05 (1 - e^-8); trapezoid error (h^2/12) |y'|
+    # integrated: 1e-6/12 x 0.2 = 1.7e-8
+    assert phi["iae"] == pytest.approx(0.05 * (1 - math.exp(-8.0)), abs=2e-8)
+    v = out["steps"]["v"]
+    # 10-90 % rise of 1 - e^-t: ln 9 = 2.1972 s, to the 1 ms sampling
+    assert v["rise_time"] == pytest.approx(math.log(9.0), abs=1e-3)
+    assert v["final_value"] == pytest.approx(float(np.mean(0.5 * (1 - np.exp(-t[tail])))),
+                                             rel=1e-12)
+    np.testing.assert_array_equal(t, res.t)                 # unchanged input
+    # the other robot: no step anywhere, no command
+    zero = simulation_metrics(res, robot=0)
+    assert zero["command_peak"] == 0.0 and zero["command_rms"] == 0.0
+    assert all(s == {"skipped": "starts on its target (no step)"}
+               for s in zero["steps"].values())
+
+
+def test_simulation_metrics_measure_the_step_up_to_the_first_push_and_each_push_apart():
+    from twipkit.analysis.metrics import disturbance_response, simulation_metrics
+
+    pushes = [{"kind": "force", "on": "body", "start": 3.0, "duration": None},
+              {"kind": "impulse", "on": "body", "start": 2.0, "duration": 0.1},
+              {"kind": "note"}]                        # no start: not a push
+    res = _hand_result(disturbances=pushes)
+    out = simulation_metrics(res, robot=1)
+    # the step window ends at the last sample before 2.0 s
+    assert out["step_window_end"] == 1.999
+    t, y = res.t[:2000], res.states[1, :2000, 4]
+    assert out["steps"]["phi"] == step_metrics(t, y, target=0.0, initial=0.1,
+                                               command=res.commands[1, :2000]).to_dict()
+    # the pushes sorted by start; each measured until the next (the last until the end)
+    assert [d["start"] for d in out["disturbances"]] == [2.0, 3.0]
+    first, second = out["disturbances"]
+    assert (first["kind"], first["on"], first["duration"]) == ("impulse", "body", 0.1)
+    assert second["duration"] is None and "fell" not in first
+    for entry, end, window in ((first, 2.1, 3.0), (second, math.inf, 4.0)):
+        for name, j in (("phi", 4), ("v", 1)):
+            assert entry["signals"][name] == disturbance_response(
+                res.t, res.states[1, :, j], start=entry["start"], end=end,
+                window_end=window, command=res.commands[1]).to_dict()
+
+
+def test_simulation_metrics_of_a_fall_skip_the_steps_and_flag_the_push():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    pushes = [{"kind": "force", "on": "body", "start": 1.0, "duration": 0.2},
+              {"kind": "force", "on": "body", "start": 3.5, "duration": 0.2}]
+    res = _hand_result(status=("ok", "fallen"), end_index=[4000, 2500], disturbances=pushes)
+    out = simulation_metrics(res, robot=1)
+    assert (out["status"], out["end_time"], out["fall_time"]) == ("fallen", 2.5, 2.5)
+    assert all(s == {"skipped": "run ended early (fallen)"} for s in out["steps"].values())
+    # the first push is followed by the fall (before the next push): flagged; the second
+    # comes after the end of the record
+    first, second = out["disturbances"]
+    assert first["fell"] is True and set(first["signals"]) == {"phi", "v"}
+    assert second == {"kind": "force", "on": "body", "start": 3.5, "duration": 0.2,
+                      "signals": {}, "skipped": "the run ended (fallen) before it"}
+    # the command statistics stop at the fall: over [0, 2.5] s, 2.5 whole periods
+    assert out["command_peak"] == pytest.approx(2.0, abs=1e-12)
+
+
+def test_simulation_metrics_with_too_few_samples_before_the_first_push():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result(disturbances=[{"kind": "force", "start": 0.002, "duration": 0.1}])
+    out = simulation_metrics(res, robot=1)
+    assert out["steps"]["phi"] == {"skipped": "too few samples before the first disturbance"}
+    # a push at the very start does not cut the window
+    res = _hand_result(disturbances=[{"kind": "force", "start": 0.0, "duration": 0.1}])
+    assert simulation_metrics(res, robot=1)["step_window_end"] == 4.0
+
+
+# ------------------------------------------------------------------ input checks at the edges
+def test_two_samples_are_enough_and_one_or_a_2d_time_axis_is_not():
+    m = step_metrics(np.array([0.0, 1.0]), np.array([0.0, 1.0]), target=1.0)
+    assert m.overshoot == 0.0 and m.final_value == 1.0
+    for t in (np.array([0.0]), np.zeros((2, 2)), np.array(3.0)):
+        with pytest.raises(ConfigError) as err:
+            iae(t, np.zeros(np.shape(t)))
+        assert str(err.value) == ("t must be a 1-D array of at least 2 sample times (s); got "
+                                  f"shape {np.shape(t)}")
+
+
+def test_repeated_or_decreasing_sample_times_are_refused_everywhere():
+    for t in (np.array([0.0, 1.0, 1.0, 2.0]), np.array([0.0, 2.0, 1.0, 3.0])):
+        for call in (lambda t=t: iae(t, np.zeros(4)), lambda t=t: rms(t, np.zeros(4)),
+                     lambda t=t: step_metrics(t, np.arange(4.0), target=5.0)):
+            with pytest.raises(ConfigError) as err:
+                call()
+            assert str(err.value) == ("t must be strictly increasing; got repeated or "
+                                      "decreasing times")
+    for bad in (np.array([0.0, np.nan, 2.0]), np.array([0.0, 1.0, np.inf])):
+        with pytest.raises(ConfigError) as err:
+            ise(bad, np.zeros(3))
+        assert str(err.value) == "t must be finite; got NaN or inf sample times"
+
+
+def test_non_finite_values_are_counted_in_the_message():
+    t = np.linspace(0.0, 1.0, 5)
+    with pytest.raises(ConfigError) as err:
+        step_metrics(t, np.array([0.0, np.nan, np.inf, 1.0, 1.0]), target=1.0)
+    assert str(err.value) == ("y must be finite; got 2 NaN or inf value(s) (a run that fell "
+                              "or diverged should be cut before its metrics are taken)")
+    with pytest.raises(ConfigError, match=r"^initial must be finite; got 1 NaN"):
+        step_metrics(t, np.linspace(0, 1, 5), target=1.0, initial=math.nan)
+
+
+def test_batch_shape_checks_name_the_expected_shape():
+    t = np.linspace(0.0, 1.0, 5)
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, np.zeros(5), target=1.0)
+    assert str(err.value) == ("y must have shape (N, 5) (one row per response, one column per "
+                              "sample time); got (5,)")
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, np.zeros((2, 4)), target=1.0)
+    assert str(err.value).endswith("got (2, 4)")
+    with pytest.raises(ConfigError) as err:
+        step_metrics(t, np.zeros((1, 5)), target=1.0)
+    assert str(err.value) == ("y must be a 1-D response (use step_metrics_batch for several); "
+                              "got shape (1, 5)")
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, np.zeros((2, 5)), target=1.0, command=np.zeros((2, 4)))
+    assert str(err.value) == "command must have shape (2, 5) or (2, 5, m); got (2, 4)"
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, np.zeros((2, 5)), target=[1.0, 0.0])
+    assert str(err.value) == ("step metrics need a step: the target must differ from the "
+                              "initial value; got target == initial for 1 response(s) (use "
+                              "iae/ise for a regulation run)")
+
+
+def test_min_hold_edges_zero_and_the_whole_record_are_allowed():
+    t = np.linspace(0.0, 2.0, 201)
+    y = 1 - np.exp(-5 * t)
+    whole = step_metrics(t, y, target=1.0, min_hold=2.0)
+    # the final value over the whole record is the mean of every sample
+    assert whole.final_value == pytest.approx(float(np.mean(y)), rel=1e-12)
+    zero = step_metrics(t, y, target=1.0, min_hold=0.0)
+    assert zero.final_value == pytest.approx(y[-1], rel=1e-15)    # the last sample alone
+    for bad in (-1e-9, 2.0 + 1e-9, math.inf, math.nan):
+        with pytest.raises(ConfigError) as err:
+            step_metrics(t, y, target=1.0, min_hold=bad)
+        assert str(err.value) == ("min_hold must be between 0 and the record length 2 s; got "
+                                  f"{bad!r}")
+    # the default hold is a tenth of the record
+    assert step_metrics(t, y, target=1.0).min_hold == pytest.approx(0.2, abs=1e-15)

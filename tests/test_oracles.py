@@ -56,20 +56,32 @@ CONTROLLER_CONFIGS = {
 }
 # Paths through the engine: ideal actuator without delay (the compiled block kernel on the
 # "auto" backend for state feedback), a one-tick delay and a lagged torque drive (the scalar
-# kernel), each also on the plain numpy loop.
+# kernel), noise-free sensors read by a complementary filter (the controller sees
+# estimates, not the state), each also on the plain numpy loop.
 PATHS = {
     "ideal": {},
     "delay": {"delay_ticks": 1},
     "lagged-drive": {"actuator": "lag"},
+    "sensed": {"sensors": "imu"},
 }
 FALL_LIMIT = 0.6      # rad: a small limit, so a fall happens within a few ticks
 DT = 5e-3
 
 
 def _fall_kwargs(path: str) -> dict:
+    """The path's keyword arguments, with fresh stateful objects (actuators, sensors and
+    estimators hold state, so each run gets its own)."""
     kw = dict(PATHS[path])
     if kw.get("actuator") == "lag":
         kw["actuator"] = TorqueActuator(torque_limit=50.0, time_constant=0.004)
+    if kw.pop("sensors", None) == "imu":
+        from twipkit.estimation.complementary import ComplementaryEstimator
+        from twipkit.sim.sensors import Accelerometer, WheelEncoders
+
+        kw["sensors"] = [Accelerometer(rate_hz=None, mount_height=0.1),
+                         Gyro(rate_hz=None), WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+        kw["estimator"] = ComplementaryEstimator.from_params(load_model("muhammad2013").params,
+                                                             dt=DT, a=0.98)
     return kw
 
 
@@ -127,6 +139,43 @@ def test_robots_starting_beyond_the_limit_either_side_are_fallen_at_t0(model, co
                    backend=backend)
     assert res.status == ("fallen", "fallen")
     np.testing.assert_array_equal(res.end_time, [0.0, 0.0])
+
+
+@pytest.mark.parametrize("kind", ["lqr", "conventional", "pid"])
+def test_stepper_counts_falls_forwards_and_backwards(model, controllers, kind):
+    """The stepping API (gymnasium environments, software in the loop) reports the same
+    falls: tilted 0.55 rad at +-20 rad/s, both robots past |phi| = 0.6 rad within the first
+    tick (see the test above), frozen there; the upright one stays active."""
+    from twipkit.sim.engine import Stepper
+
+    x0 = np.zeros((3, 6))
+    x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
+    x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
+    s = Stepper(model, controllers[kind], dt=DT, batch=3, x0=x0, fall_limit=FALL_LIMIT)
+    s.advance(ticks=1)
+    assert tuple(s.status) == ("fallen", "fallen", "ok")
+    assert s.active.tolist() == [False, False, True]
+    assert s.state[0, PHI] > FALL_LIMIT and s.state[1, PHI] < -FALL_LIMIT
+    frozen = s.state[:2].copy()
+    s.advance(ticks=3)
+    np.testing.assert_array_equal(s.state[:2], frozen)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_pwm_voltage_robot_falls_forwards_and_backwards(voltage_model, backend):
+    """The motor-voltage robot (the Arduino adaptive-PD robot) through the PWM driver: the
+    same mirrored starts at +-20 rad/s both fall within the first tick."""
+    ctrl = build_controller(voltage_model, {"kind": "pid", "gains": "P",
+                                            "battery_voltage": 12.0}, 0.01)
+    x0 = np.zeros((3, 6))
+    x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
+    x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
+    res = simulate(voltage_model, ctrl, x0=x0, duration=0.1, fall_limit=FALL_LIMIT,
+                   backend=backend, actuator=PWMMotorDriver(nominal_voltage=12.0))
+    assert res.status == ("fallen", "fallen", "ok")
+    for i, sign in ((0, 1.0), (1, -1.0)):
+        assert 0.0 < res.end_time[i] <= 0.01
+        assert sign * res.states[i, res.trajectory_length(i) - 1, PHI] > FALL_LIMIT
 
 
 # =========================================================================== reference gains
@@ -391,6 +440,8 @@ def test_wilson_bounds_are_where_the_score_test_stops_rejecting():
     for k, n in ((18, 24), (1, 7), (97, 100), (0, 10), (10, 10), (500, 1000)):
         accepted = p[np.abs(k / n - p) <= z * np.sqrt(p * (1 - p) / n)]
         lo, hi = wilson_interval(k, n)
+        # the first (last) accepted grid point lies within one spacing, 1e-6, inside the
+        # exact bound; 1.5e-6 adds room for the rounding of the score test at the edge
         assert lo == pytest.approx(accepted.min(), abs=1.5e-6), (k, n)
         assert hi == pytest.approx(accepted.max(), abs=1.5e-6), (k, n)
 
@@ -491,3 +542,41 @@ def test_sweep_success_rates_and_intervals_by_hand(tmp_path):
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
     assert result["ci95"] == pytest.approx([centre - half, centre + half], abs=1e-12)
     assert result["status"]["ok"] == k and result["status"]["fallen"] == n - k
+
+
+ESTIMATOR_CONFIGS = {
+    "complementary": {"kind": "complementary", "a": 0.98},
+    "kalman": {"kind": "kalman", "gyro_variance": 1e-4, "bias_walk": 1e-6,
+               "angle_variance": 1e-4},
+    "direct": {"kind": "direct"},
+    "observer": {"kind": "observer",
+                 "process": {"x": 1e-8, "v": 1e-6, "psi": 1e-8, "psi_dot": 1e-6, "phi": 1e-8,
+                             "phi_dot": 1e-5},
+                 "measurement": {"x": 1e-8, "psi": 1e-6, "psi_dot": 1e-6, "phi": 1e-6,
+                                 "phi_dot": 1e-6}},
+}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("estimator", sorted(ESTIMATOR_CONFIGS))
+def test_falls_forwards_and_backwards_with_every_estimator_kind(model, controllers,
+                                                                estimator, backend):
+    """The fall check is on the plant's state whatever the controller sees: with each
+    estimator kind between the sensors and the LQR, the mirrored +-20 rad/s starts both
+    fall within the first tick and the upright robot stays up."""
+    from twipkit.control.factory import build_estimator
+    from twipkit.sim.sensors import Accelerometer, WheelEncoders
+
+    sensors = [Accelerometer(rate_hz=None, mount_height=0.1), Gyro(rate_hz=None),
+               WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+    keys = ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "wheel_left", "wheel_right")
+    est = build_estimator(model, ESTIMATOR_CONFIGS[estimator], DT, keys)
+    x0 = np.zeros((3, 6))
+    x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
+    x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
+    res = simulate(model, controllers["lqr"], x0=x0, duration=0.1, fall_limit=FALL_LIMIT,
+                   backend=backend, sensors=sensors, estimator=est)
+    assert res.status == ("fallen", "fallen", "ok")
+    for i, sign in ((0, 1.0), (1, -1.0)):
+        assert 0.0 < res.end_time[i] <= DT
+        assert sign * res.states[i, res.trajectory_length(i) - 1, PHI] > FALL_LIMIT
