@@ -310,7 +310,9 @@ def test_closed_loop_balances_lee_kaist_linear_model_and_turns() -> None:
     hist = _simulate(_lee_controller(), x0, ref, steps=1000)       # 10 s
     final = hist[-1, 0]
     assert abs(final[PHI]) < 1e-3 and abs(final[V]) < 1e-3
-    assert final[PSI] == pytest.approx(0.3, abs=1e-3)
+    # the yaw PD loop on a linear model decays exponentially: 2.7e-8 rad off at 5 s, 1e-14
+    # at 10 s (measured); 1e-9 at 10 s refuses a loop that only approaches the reference
+    assert final[PSI] == pytest.approx(0.3, abs=1e-9)
     # it caught the forward lean by driving forward
     assert final[STATE_INDEX["x"]] > 0.05
     assert np.max(np.abs(hist[:, 0, PHI])) <= 0.1 + 1e-9
@@ -327,7 +329,9 @@ def test_batch_closed_loop_equals_one_robot_at_a_time() -> None:
         alone = _simulate(_lee_controller(), x0[i:i + 1], ref[i:i + 1], steps=1000)
         np.testing.assert_allclose(together[:, i], alone[:, 0], rtol=1e-12, atol=1e-14)
     # a velocity reference is tracked (speed loop drives v to v_ref)
-    assert together[-1, 1, V] == pytest.approx(0.5, abs=0.01)
+    # its slowest mode has a time constant of about 1.4 s: measured 6.5e-3 m/s off at 5 s
+    # and 1.9e-4 at 10 s (the end here); 1e-3 at 10 s is five times that
+    assert together[-1, 1, V] == pytest.approx(0.5, abs=1e-3)
 
 
 # ---------------------------------------------------------------------------- presets

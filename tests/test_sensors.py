@@ -172,8 +172,12 @@ def test_tilt_bandwidth_is_a_first_order_low_pass(model):
     tt = t[last]
     basis = np.column_stack([np.sin(2 * math.pi * f * tt), np.cos(2 * math.pi * f * tt)])
     (a, b), *_ = np.linalg.lstsq(basis, out[last], rcond=None)
-    assert math.hypot(a, b) / amp == pytest.approx(1 / math.sqrt(2), rel=5e-3)
-    assert math.degrees(math.atan2(b, a)) == pytest.approx(-45.0, abs=0.3)
+    # the discretised low-pass's gain is low by (omega dt)^2 / 12 = 2.1e-5 here (measured
+    # 2.06e-5) and its phase exact (measured 2e-8 deg): bands of twice that error and 1e-6
+    # deg, so a half-sample timing slip (omega dt / 2 = 0.45 deg) or a 1e-4 gain error fails
+    wdt = 2 * math.pi * f * dt
+    assert math.hypot(a, b) / amp == pytest.approx(1 / math.sqrt(2), rel=wdt**2 / 6)
+    assert math.degrees(math.atan2(b, a)) == pytest.approx(-45.0, abs=1e-6)
 
 
 def _sine_response(sensor, model, f, dt, key, channel):
@@ -202,13 +206,16 @@ def test_gyro_bandwidth_is_a_first_order_low_pass(model, key, channel):
     f = 7.0
     gain, phase = _sine_response(Gyro(rate_hz=None, bandwidth_hz=f), model, f, 1e-4, key,
                                  channel)
-    assert gain == pytest.approx(1 / math.sqrt(2), rel=5e-3)
-    assert phase == pytest.approx(-45.0, abs=0.3)
+    # as for the tilt sensor: gain low by (omega dt)^2 / 12 = 1.6e-6 (measured), phase
+    # exact to 1e-9 deg; a half-sample slip would move the phase by 0.13 deg
+    wdt = 2 * math.pi * f * 1e-4
+    assert gain == pytest.approx(1 / math.sqrt(2), rel=wdt**2 / 6)
+    assert phase == pytest.approx(-45.0, abs=1e-6)
     # a decade below, the first-order magnitude 1/sqrt(1.01) and phase -atan(0.1)
     gain, phase = _sine_response(Gyro(rate_hz=None, bandwidth_hz=10 * f), model, f, 1e-4,
                                  key, channel)
-    assert gain == pytest.approx(1 / math.sqrt(1.01), rel=5e-3)
-    assert phase == pytest.approx(-math.degrees(math.atan(0.1)), abs=0.3)
+    assert gain == pytest.approx(1 / math.sqrt(1.01), rel=wdt**2 / 6)
+    assert phase == pytest.approx(-math.degrees(math.atan(0.1)), abs=1e-6)
 
 
 def test_gyro_filter_starts_settled_and_passes_dc(model):
