@@ -181,22 +181,27 @@ def test_decoupled_design_places_the_requested_poles_and_records_them():
 
 
 # ------------------------------------------------------------------------- dispatch
+# not Muhammad et al.'s poles, which are pole_placement_decoupled's defaults: a dispatch that
+# dropped the drive or yaw poles would otherwise give the same design
+OTHER_POLES = [-1 + 1j, -1 - 1j, -3, -5, -6, -7]
+
+
 @pytest.mark.parametrize("structure", ["decoupled", "mimo"])
 def test_pole_placement_passes_the_poles_and_reference_options_on(structure):
     m = _model()
-    d = pole_placement(m, poles=POLES, structure=structure, reference_scaling="steady-state",
-                       tracked=("psi", "x"))
-    direct = (pole_placement_mimo(m, poles=POLES, reference_scaling="steady-state",
+    d = pole_placement(m, poles=OTHER_POLES, structure=structure,
+                       reference_scaling="steady-state", tracked=("psi", "x"))
+    direct = (pole_placement_mimo(m, poles=OTHER_POLES, reference_scaling="steady-state",
                                   tracked=("psi", "x")) if structure == "mimo" else
-              pole_placement_decoupled(m, drive_poles=[POLES[0], POLES[1], -4, -8],
-                                       yaw_poles=[-4, -8], reference_scaling="steady-state",
+              pole_placement_decoupled(m, drive_poles=[-1 + 1j, -1 - 1j, -3, -5],
+                                       yaw_poles=[-6, -7], reference_scaling="steady-state",
                                        tracked=("psi", "x")))
     np.testing.assert_array_equal(d.K, direct.K)
     np.testing.assert_array_equal(d.N, direct.N)
     assert d.tracked == ("psi", "x") and d.reference_scaling == "steady-state"
     assert d.method == f"pole-placement-{structure}"
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(m.A - m.B @ d.K)),
-                               np.sort_complex(np.array(POLES, dtype=complex)), atol=1e-8)
+                               np.sort_complex(np.array(OTHER_POLES, dtype=complex)), atol=1e-8)
     # N by its definition (the steady-state reference gain for v and psi)
     np.testing.assert_array_equal(d.N, reference_gain(m.A, m.B, d.K, scaling="steady-state",
                                                       tracked=("psi", "x")))
@@ -219,6 +224,8 @@ def test_given_gains_with_and_without_n():
         np.testing.assert_allclose(np.sort_complex(d.closed_loop_poles), eig, atol=1e-12)
         assert d.requested_poles is None and d.dt is None
     assert with_n.reference_scaling == "given"
+    np.testing.assert_array_equal(with_n.K, K_GIVEN)
+    np.testing.assert_array_equal(without.K, K_GIVEN)
     np.testing.assert_array_equal(with_n.N, 2 * K_GIVEN)
     assert without.reference_scaling == "eq21"
     np.testing.assert_array_equal(without.N, reference_gain(m.A, m.B, K_GIVEN))
