@@ -390,3 +390,22 @@ def test_lqr_bad_dt_and_model_are_refused_by_name():
         lqr(np.eye(6), q=Q3)
     assert str(err.value) == ("a design needs a twipkit LinearModel (from model.linearize or "
                               "model.sector_model); got ndarray")
+
+
+def test_sector_design_acts_on_absolute_states_and_jacobian_on_deviations():
+    """Muhammad et al. 2013, eq. 13: a sector model's gain acts on x itself (u = -K x + N r);
+    a Jacobian model's on the deviation from its operating point
+    (u = u_op - K (x - x_op) + N (r - x_op)). At x = x_op with r = 0 the two differ by
+    exactly the terms written out here."""
+    base = published_model(1)
+    N = 2 * K_GIVEN
+    x_op = np.array([0.0, 0.0, 0.0, 0.0, 0.2, 0.0])
+    for method, expected in (("sector", -K_GIVEN @ x_op),
+                             ("jacobian", np.array([0.5, -0.5]) - N @ x_op)):
+        m = LinearModel(A=base.A, B=base.B, E=None, operating_point={"phi": 0.2},
+                        operating_input=[0.5, -0.5], method=method, robot="test")
+        d = design_from_gains(m, K_GIVEN, N=N)
+        assert d.form == ("absolute" if method == "sector" else "deviation")
+        c = StateFeedbackController(d, dt=0.01)
+        u = c.step(0.0, x_op[None, :], np.zeros((1, 6)))
+        np.testing.assert_allclose(u[0], expected, rtol=1e-15, atol=1e-15)
