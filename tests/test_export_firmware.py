@@ -3,9 +3,10 @@
 Every example scenario's controller and estimator is exported, compiled by the host gcc with
 ``-std=c99 -Wall -Wextra -Werror -pedantic`` and run *as* the controller and estimator of the
 engine's closed loop (:func:`twipkit.export.sil.run_with_firmware`: the simulated sensors feed
-the C code, its commands drive the simulated actuators). Each tick the scenario's Python laws
-run beside it on the same readings and the same held command ("shadow"), so the commands
-are compared tick by tick over whole runs.
+the C code, its commands drive the simulated actuators). The scenario's own laws run on the
+engine beside it ("shadow": a Stepper of the same scenario driven by the C commands), on the
+same readings -- checked bit for bit -- and the same held command, so the commands are
+compared tick by tick over whole runs.
 
 Error measure: ``max_k |u_C(k) - u_py(k)| / max_k |u_py(k)|`` (both wheels), the largest
 difference as a fraction of the run's largest command -- a relative measure that does not
@@ -85,6 +86,8 @@ def test_double_build_matches_the_engine_laws_tick_by_tick(name, tmp_path):
     ticks = len(rec["c_command"])
     assert ticks == round(DURATION / result.dt) + 1      # the whole run, every tick
     assert np.all(np.isfinite(rec["c_command"]))
+    # the shadow's plant follows the C run's: the engine's laws saw exactly what the C saw
+    np.testing.assert_array_equal(rec["py_readings"], rec["readings"])
     assert _normalised(rec["c_command"], rec["py_command"]) <= DOUBLE_TOL
     if "py_estimate" in rec:
         assert _normalised(rec["c_estimate"], rec["py_estimate"]) <= DOUBLE_TOL
@@ -94,6 +97,7 @@ def test_double_build_matches_the_engine_laws_tick_by_tick(name, tmp_path):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_float_build_within_its_stated_bound(name, tmp_path):
     _, _, rec = _run(name, tmp_path, "float")
+    np.testing.assert_array_equal(rec["py_readings"], rec["readings"])
     tol = FLOAT_TOL_QPARAM if name.endswith("qparam") else FLOAT_TOL
     err = _normalised(rec["c_command"], rec["py_command"])
     assert err <= tol

@@ -5,9 +5,11 @@
 an :class:`~twipkit.estimation.base.Estimator` that hands the simulated sensors' readings to
 ``twip_update_estimate`` and a :class:`~twipkit.control.base.Controller` that calls
 ``twip_control`` -- so the engine's own tick loop runs the C code (no second loop): its
-commands drive the simulated actuators. With ``shadow`` (the scenario's Python laws), every
-tick also runs the Python estimator and controller on the same readings and the same held
-command, and :class:`LoopRecord` keeps both commands and both estimates for comparison.
+commands drive the simulated actuators. With ``shadow``, the scenario's own laws are run
+on the engine beside it (:func:`run_with_firmware`): a :class:`~twipkit.sim.engine.Stepper`
+of the same scenario driven by the C library's commands, so its plant, its sensors' readings
+and the held command are those the C code saw, tick by tick, and :class:`LoopRecord` keeps
+both commands and both estimates for comparison.
 
 With no estimator in the scenario (ideal sensing) the controller's observation -- the true
 state -- is the library's reading.
@@ -137,7 +139,15 @@ def load_exported(folder: str | Path, build_dir: Path | None = None) -> Firmware
 
 @dataclass
 class LoopRecord:
-    """Per-tick record of a run with the C library in the loop (lists of (N, k) arrays)."""
+    """Per-tick record of a run with the C library in the loop (lists of (N, k) arrays).
+
+    ``readings``: what the C library was given (the library's readings, or the true state
+    without an estimator); ``c_command``, ``c_estimate``: its outputs. With a shadow run
+    (:func:`run_with_firmware`): ``py_command``, ``py_estimate``, the scenario's own laws on
+    the engine, and ``py_readings``, what they were given (equal to ``readings`` when the
+    shadow's plant follows the C run's, as it should). ``c_sync``: the C controller's state
+    where the manifest names it (the Q-parameterised controller's).
+    """
 
     t: list[float] = field(default_factory=list)
     c_command: list[np.ndarray] = field(default_factory=list)
@@ -145,34 +155,28 @@ class LoopRecord:
     c_estimate: list[np.ndarray] = field(default_factory=list)
     py_estimate: list[np.ndarray] = field(default_factory=list)
     readings: list[np.ndarray] = field(default_factory=list)
+    py_readings: list[np.ndarray] = field(default_factory=list)
+    c_sync: list[np.ndarray] = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The record as arrays of shape (ticks, N, k)."""
         return {k: np.asarray(getattr(self, k)) for k in
-                ("t", "c_command", "py_command", "c_estimate", "py_estimate", "readings")
+                ("t", "c_command", "py_command", "c_estimate", "py_estimate", "readings",
+                 "py_readings")
                 if getattr(self, k)}
 
 
 class _Session:
-    def __init__(self, lib: FirmwareLibrary, shadow: tuple[Any, Any] | None,
-                 has_estimator: bool, sync: bool = False) -> None:
-        self.sync = sync and lib.manifest.get("sync") is not None
+    def __init__(self, lib: FirmwareLibrary, has_estimator: bool) -> None:
         self.lib = lib
-        self.shadow = shadow
         self.has_estimator = has_estimator
         self.record = LoopRecord()
-        self._py_estimate: np.ndarray | None = None
         self._last = np.zeros((1, 2))
 
     def reset(self, batch: int) -> None:
         self.lib.reset(batch)
         self.record = LoopRecord()
         self._last = np.zeros((batch, 2))
-        if self.shadow is not None:
-            controller, estimator = self.shadow
-            controller.reset(batch)
-            if estimator is not None:
-                estimator.reset(batch)
 
     def estimate(self, t: float, measurements: Mapping[str, np.ndarray],
                  command: np.ndarray | None) -> np.ndarray:
@@ -188,10 +192,6 @@ class _Session:
         self.record.readings.append(readings)
         xhat = self.lib.update_estimate(readings)
         self.record.c_estimate.append(xhat)
-        if self.shadow is not None and self.shadow[1] is not None:
-            self._py_estimate = np.asarray(self.shadow[1].update(t, measurements, held),
-                                           dtype=float)
-            self.record.py_estimate.append(self._py_estimate)
         return xhat
 
     def control(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -200,18 +200,13 @@ class _Session:
             self.record.t.append(t)
             self.record.readings.append(obs.copy())
             self.lib.update_estimate(obs)
-            self._py_estimate = obs
         u = self.lib.control(ref)
         self.record.c_command.append(u)
-        if self.shadow is not None:
-            self.record.py_command.append(np.asarray(
-                self.shadow[0].step(t, self._py_estimate, ref), dtype=float))
-            if self.sync:
-                # the Python controller continues from the C state: each tick compares the
-                # law itself, not rounding amplified by the controller's unstable modes
-                where = self.lib.manifest["sync"]
-                for i in range(self.lib.batch):
-                    self.shadow[0]._xk[i] = self.lib._view(i, where["offset"], where["size"])
+        if self.lib.manifest.get("sync") is not None:
+            where = self.lib.manifest["sync"]
+            self.record.c_sync.append(np.stack([self.lib._view(i, where["offset"],
+                                                               where["size"])
+                                                for i in range(self.lib.batch)]))
         self._last = u
         return u
 
@@ -260,16 +255,13 @@ class _FirmwareController(Controller):
                             if k in ("title", "controller", "estimator", "precision")}}
 
 
-def firmware_laws(lib: FirmwareLibrary, *, has_estimator: bool,
-                  shadow: tuple[Any, Any] | None = None, sync: bool = False
+def firmware_laws(lib: FirmwareLibrary, *, has_estimator: bool
                   ) -> tuple[Controller, Estimator | None, LoopRecord]:
     """The engine laws that run ``lib``: (controller, estimator or None, its record).
 
-    ``sync``: after each tick, the shadow controller's internal state is set to the C
-    library's (only for controllers whose manifest names it: the Q-parameterised one). The
-    record is replaced at every reset; after a run read ``controller.session.record``.
+    The record is replaced at every reset; after a run read ``controller.session.record``.
     """
-    session = _Session(lib, shadow, has_estimator, sync)
+    session = _Session(lib, has_estimator)
     controller = _FirmwareController(session)
     estimator = _FirmwareEstimator(session) if has_estimator else None
     controller.session = session  # type: ignore[attr-defined]
@@ -279,11 +271,20 @@ def firmware_laws(lib: FirmwareLibrary, *, has_estimator: bool,
 def run_with_firmware(scenario: Any, lib: FirmwareLibrary, *, shadow: bool = False,
                       sync: bool = False, progress: Any = None) -> tuple[Any, LoopRecord]:
     """Run a scenario with ``lib`` as its controller and estimator (engine loop, its sensors,
-    actuators, disturbances); ``shadow`` also runs the Python laws on the same readings.
+    actuators, disturbances).
+
+    ``shadow``: the scenario's own controller and estimator are then run on the engine on
+    what the C code saw: a :class:`~twipkit.sim.engine.Stepper` of the same scenario (same
+    plant, sensors and noise streams, actuator, disturbances) advanced tick by tick with the
+    C library's commands, asked at each tick for its estimate and its controller's command
+    (``py_estimate``, ``py_command`` in the record; ``py_readings`` what they were given).
+    ``sync``: after each tick the shadow controller's state is set to the C library's (only
+    for controllers whose manifest names it: the Q-parameterised one), so each tick compares
+    the law itself, not rounding amplified by the controller's unstable modes.
 
     Returns the :class:`~twipkit.sim.result.SimResult` and the :class:`LoopRecord`.
     """
-    from twipkit.config.assembly import run_scenario
+    from twipkit.config.assembly import assemble
 
     made: dict[str, Any] = {}
 
@@ -295,11 +296,44 @@ def run_with_firmware(scenario: Any, lib: FirmwareLibrary, *, shadow: bool = Fal
             raise ConfigError("the exported library and the scenario disagree on the "
                               f"estimator: library {lib.manifest['estimator']}, scenario "
                               f"{'none' if estimator is None else estimator.kind}")
-        c, e, _ = firmware_laws(lib, has_estimator=estimator is not None,
-                                shadow=(controller, estimator) if shadow else None,
-                                sync=sync)
-        made["controller"] = c
+        c, e, _ = firmware_laws(lib, has_estimator=estimator is not None)
+        made.update(controller=c, py=(controller, estimator))
         return c, e
 
-    result = run_scenario(scenario, progress=progress, laws=laws)
-    return result, made["controller"].session.record
+    inputs = assemble(scenario, laws=laws)
+    result = inputs.simulate(progress=progress)
+    record = made["controller"].session.record
+    if shadow:
+        _shadow(inputs, lib, *made["py"], record,
+                sync=sync and lib.manifest.get("sync") is not None)
+    return result, record
+
+
+def _shadow(inputs: Any, lib: FirmwareLibrary, controller: Any, estimator: Any,
+            record: LoopRecord, *, sync: bool) -> None:
+    """The scenario's own laws on the engine, fed the C run's commands (run_with_firmware)."""
+    from twipkit.sim.engine import Stepper
+
+    kw = inputs.engine_kwargs()
+    stepper = Stepper(inputs.model, controller, x0=kw["x0"], actuator=kw["actuator"],
+                      sensors=kw["sensors"], estimator=estimator,
+                      disturbances=kw["disturbances"], params=kw["params"],
+                      substeps=kw["substeps"], delay_ticks=kw["delay_ticks"],
+                      fall_limit=kw["fall_limit"], reference=kw["reference"])
+    ticks = len(record.c_command)
+    for k in range(ticks):
+        if estimator is not None:
+            readings = stepper.readings
+            record.py_readings.append(np.stack([readings[key] for key in lib.readings],
+                                               axis=1))
+            record.py_estimate.append(stepper.estimate)
+        else:
+            record.py_readings.append(stepper.state)
+        record.py_command.append(stepper.command())
+        if sync:
+            # the shadow continues from the C controller's state (the compiled state-space
+            # controller's state row is xk, then its first-tick flag)
+            cst = stepper._s.state["cst"]
+            cst[:, :record.c_sync[k].shape[1]] = record.c_sync[k]
+        if k + 1 < ticks:
+            stepper.advance(commands=record.c_command[k])

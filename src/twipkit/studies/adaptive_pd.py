@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from twipkit.analysis.sampled import pid_loop_radius
-from twipkit.control.base import Controller, check_step_arrays
+from twipkit.control.base import Controller
 from twipkit.control.pid import (
     ControllerUnits,
     PIDBalanceController,
@@ -56,6 +56,7 @@ from twipkit.params import RobotParams, load_params
 from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
 from twipkit.sim.disturbances import force_pulse
 from twipkit.sim.engine import simulate
+from twipkit.sim.result import SimResult
 from twipkit.sim.sensors import Accelerometer, Gyro, WheelEncoders
 from twipkit.studies.base import StudyOutcome
 from twipkit.studies.claims import (
@@ -265,32 +266,6 @@ def controller_for(kind: str, model: Plant, dt: float, *, reading: str = READING
                   "kd_scale_s": scale}
 
 
-class _Bank(Controller):
-    """Several controllers side by side, each driving its own contiguous slice of one batch."""
-
-    kind = "bank"
-
-    def __init__(self, groups: Sequence[tuple[Controller, int]], dt: float) -> None:
-        super().__init__(dt=dt)
-        self.groups = list(groups)
-        self.size = sum(n for _, n in self.groups)
-
-    def reset(self, batch: int = 1) -> None:
-        if batch != self.size:
-            raise ValueError(f"bank of {self.size} robots reset for {batch}")
-        super().reset(batch)
-        for c, n in self.groups:
-            c.reset(n)
-
-    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        obs, ref = check_step_arrays(observation, reference, self.batch)
-        out, start = [], 0
-        for c, n in self.groups:
-            out.append(c.step(t, obs[start:start + n], ref[start:start + n]))
-            start += n
-        return np.concatenate(out)
-
-
 def _rig(params: RobotParams, dt: float, seed: Any, decay: str = "brake",
          drive: str = "voltage"):
     """Sensors, complementary-filter estimator and drive (PWM H-bridge, or a current-
@@ -363,27 +338,60 @@ def _simulate(cases: list[_Case], *, dt: float, duration: float, push_start: flo
     # per-robot noise streams: a robot's noise does not depend on what else is in the batch
     seeds = [10 * (seed * 100000 + (k if c.seed is None else c.seed))
              for k, c in enumerate(cases)]
-    sensors, estimator, actuator = _rig(cases[0].params, dt, seeds, decay, drive)
     forces = np.array([c.push for c in cases])
-    disturbances = ([force_pulse(start=push_start, duration=PUSH_LENGTH, force=forces,
-                                 on="body")] if np.any(forces) else [])
-    profiles = [c.speed_ref for c in cases]
+    # one compiled batch per controller design (the engine runs one controller law per
+    # batch), the robots of a design in their batch order; the per-robot noise streams make
+    # each robot's run independent of what else is in its batch
+    designs: dict[int, list[int]] = {}
+    for k, c in enumerate(cases):
+        designs.setdefault(id(c.controller), []).append(k)
+    parts = []
+    for rows in designs.values():
+        sensors, estimator, actuator = _rig(cases[0].params, dt, [seeds[k] for k in rows],
+                                            decay, drive)
+        disturbances = ([force_pulse(start=push_start, duration=PUSH_LENGTH,
+                                     force=forces[rows], on="body")]
+                        if np.any(forces) else [])
+        parts.append((rows, simulate(
+            model, cases[rows[0]].controller, duration=duration, x0=x0[rows],
+            reference=_speed_reference([cases[k].speed_ref for k in rows]),
+            actuator=actuator, sensors=sensors, estimator=estimator,
+            disturbances=disturbances, params=params[rows], substeps=substeps)))
+    return _join(parts, len(cases))
 
+
+def _speed_reference(profiles: list[Callable[[float], float]]) -> Callable[[float], np.ndarray]:
     def reference(t: float) -> np.ndarray:
-        r = np.zeros((len(cases), 6))
+        r = np.zeros((len(profiles), 6))
         r[:, _V] = [f(t) for f in profiles]
         return r
+    return reference
 
-    groups: list[tuple[Controller, int]] = []
-    for c in cases:       # consecutive cases of one design share one batched controller
-        if groups and groups[-1][0] is c.controller:
-            groups[-1] = (c.controller, groups[-1][1] + 1)
-        else:
-            groups.append((c.controller, 1))
-    return simulate(model, _Bank(groups, dt), duration=duration,
-                    x0=x0, reference=reference, actuator=actuator, sensors=sensors,
-                    estimator=estimator, disturbances=disturbances, params=params,
-                    substeps=substeps)
+
+def _join(parts: list[tuple[list[int], SimResult]], n: int) -> SimResult:
+    """One result of ``n`` robots from batches of the same run length, each part's robots
+    put back at their rows."""
+    first = parts[0][1]
+
+    def gather(get: Callable[[SimResult], np.ndarray]) -> np.ndarray:
+        out = np.empty((n, *get(first).shape[1:]), dtype=get(first).dtype)
+        for rows, r in parts:
+            out[rows] = get(r)
+        return out
+
+    status = [""] * n
+    for rows, r in parts:
+        for k, st in zip(rows, r.status, strict=True):
+            status[k] = st
+    return dataclasses.replace(
+        first, states=gather(lambda r: r.states), X=gather(lambda r: r.X),
+        Y=gather(lambda r: r.Y), commands=gather(lambda r: r.commands),
+        requested=gather(lambda r: r.requested), references=gather(lambda r: r.references),
+        measurements={key: gather(lambda r, key=key: r.measurements[key])
+                      for key in first.measurements},
+        estimates={key: gather(lambda r, key=key: r.estimates[key]) for key in first.estimates},
+        status=tuple(status), end_time=gather(lambda r: r.end_time),
+        end_index=gather(lambda r: r.end_index))
 
 
 # ------------------------------------------------------------------------------ metrics
