@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from twipkit.analysis.sampled import pid_loop_radius
-from twipkit.control.base import Controller, check_step_arrays
+from twipkit.control.base import Controller
 from twipkit.control.pid import (
     ControllerUnits,
     PIDBalanceController,
@@ -267,32 +267,6 @@ def controller_for(kind: str, model: Plant, dt: float, *, reading: str = READING
                   "kd_scale_s": scale}
 
 
-class _Bank(Controller):
-    """Several controllers side by side, each driving its own contiguous slice of one batch."""
-
-    kind = "bank"
-
-    def __init__(self, groups: Sequence[tuple[Controller, int]], dt: float) -> None:
-        super().__init__(dt=dt)
-        self.groups = list(groups)
-        self.size = sum(n for _, n in self.groups)
-
-    def reset(self, batch: int = 1) -> None:
-        if batch != self.size:
-            raise ValueError(f"bank of {self.size} robots reset for {batch}")
-        super().reset(batch)
-        for c, n in self.groups:
-            c.reset(n)
-
-    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        obs, ref = check_step_arrays(observation, reference, self.batch)
-        out, start = [], 0
-        for c, n in self.groups:
-            out.append(c.step(t, obs[start:start + n], ref[start:start + n]))
-            start += n
-        return np.concatenate(out)
-
-
 def _rig(params: RobotParams, dt: float, seed: Any, decay: str = "brake",
          drive: str = "voltage"):
     """Sensors, complementary-filter estimator and drive (PWM H-bridge, or a current-
@@ -372,24 +346,13 @@ class _Runs:
     end_index: np.ndarray
 
 
-def _compiled(model: Any, controller: Controller, actuator: Any, sensors: Any,
-              estimator: Any) -> bool:
-    """Whether the engine's compiled kernel runs this configuration (one controller for
-    the whole batch)."""
-    from twipkit.sim.engine import run
-
-    return run.why_not(model, controller, actuator=actuator, sensors=sensors,
-                       estimator=estimator) is None
-
-
 def _simulate(cases: list[_Case], *, dt: float, duration: float, push_start: float,
               substeps: int, decay: str = "brake", drive: str = "voltage") -> _Runs:
     """Simulate ``cases`` (all on one drive, at one rate, for one duration).
 
     Consecutive cases of one design share one controller; each such group is one batch of
-    the engine's compiled kernel. Where the kernel does not cover the drive (the coast-decay
-    bridge) all groups run side by side in one batch of the numpy loop instead (one call,
-    not one per group: its cost is per tick). Each robot's sensor noise has its own stream
+    the engine's compiled kernel (the engine runs one controller law per batch). Each
+    robot's sensor noise has its own stream
     (``_Case.stream`` and ``_Case.seed``), so a robot's noise does not depend on the batch it
     runs in.
     """
@@ -399,12 +362,6 @@ def _simulate(cases: list[_Case], *, dt: float, duration: float, push_start: flo
             groups[-1].append(c)
         else:
             groups.append([c])
-    model = load_model(cases[0].params)
-    probe = _rig(cases[0].params, dt, 0, decay, drive)
-    if not _compiled(model, cases[0].controller, probe[2], probe[0], probe[1]):
-        return _run_batch(cases, [(g[0].controller, len(g)) for g in groups], dt=dt,
-                          duration=duration, push_start=push_start, substeps=substeps,
-                          decay=decay, drive=drive)
     runs = [_run_batch(g, [(g[0].controller, len(g))], dt=dt, duration=duration,
                        push_start=push_start, substeps=substeps, decay=decay, drive=drive)
             for g in groups]
@@ -436,8 +393,7 @@ def _run_batch(cases: list[_Case], groups: list[tuple[Controller, int]], *, dt: 
             return r
     else:
         reference = None    # zero speed reference: no Python call per tick
-    controller = groups[0][0] if len(groups) == 1 else _Bank(groups, dt)
-    res = simulate(model, controller, duration=duration, x0=x0, reference=reference,
+    res = simulate(model, groups[0][0], duration=duration, x0=x0, reference=reference,
                    actuator=actuator, sensors=sensors, estimator=estimator,
                    disturbances=disturbances, params=params, substeps=substeps)
     return _Runs(t=res.t, phi=res.states[:, :, _PHI].copy(), v=res.states[:, :, _V].copy(),
