@@ -718,5 +718,9 @@ def _fill_prediction(problem: _Problem, pz: _Parameterisation, zg: np.ndarray,
                       np.tile(bias, (S, 1)))
     for s, start in enumerate(problem.starts):
         for j, k in enumerate(problem.keys):
-            out[k][start:start + L] = y[s, :, j]
+            # only the readings the fit uses (not a segment's first accelerometer sample,
+            # whose model value lacks the previous command; not saturated ones); a sample
+            # shared with the previous segment keeps that segment's value then
+            rows = out[k][start:start + L]
+            out[k][start:start + L] = np.where(problem.mask[s, :, j], y[s, :, j], rows)
 
