@@ -278,8 +278,11 @@ def _bracket(grid: np.ndarray, value: float) -> tuple[int, float]:
     n = grid.shape[0]
     if n == 1:
         return 0, 0.0
-    i0 = np.searchsorted(grid, value, side="right") - 1
-    i0 = min(max(i0, 0), n - 2)
+    # the last i0 <= n - 2 with grid[i0] <= value (0 below the grid): a plain loop, not
+    # np.searchsorted, whose generic implementation costs a second of compilation
+    i0 = 0
+    while i0 < n - 2 and grid[i0 + 1] <= value:
+        i0 += 1
     w = (value - grid[i0]) / (grid[i0 + 1] - grid[i0])
     return i0, _clip(w, 0.0, 1.0)
 
@@ -293,12 +296,16 @@ def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
     skp, ski, s_err_lim, s_tilt_lim = cf[11], cf[12], cf[13], cf[14]
     ykp, ykd = cf[15], cf[16]
     has_speed, has_yaw, switching = ci[0] != 0, ci[1] != 0, ci[2] != 0
+    # run-time values, not literals: _pid_step is then compiled once for both loops
+    # (numba specialises a callee on literal arguments)
+    speed_base, balance_base, no_rate = ci.shape[0] * 0 + _SI, ci.shape[0] * 0 + _BI, \
+        ci.shape[0] < 0
     sig_ref, use_rate, immediate = ci[3] != 0, ci[4] != 0, ci[5] != 0
     conditional = ci[6] != 0
     phi_r = r[4]
     if has_speed:
         err = _clip(r[1] - x[1], -s_err_lim, s_err_lim)
-        phi_r = phi_r + _pid_step(st, _SI, err, False, 0.0, skp, ski, 0.0, dt,
+        phi_r = phi_r + _pid_step(st, speed_base, err, no_rate, 0.0, skp, ski, 0.0, dt,
                                   s_tilt_lim, immediate, conditional)
     st[_TILT] = phi_r
     error = (phi_r - x[4]) * apr
@@ -314,7 +321,8 @@ def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
         st[_FAR] = 1.0 if far else 0.0
         if far:
             kp, ki, kd = fkp, fki, fkd
-    u_b = _pid_step(st, _BI, error, use_rate, rate, kp, ki, kd, dt, out_lim, immediate,
+    u_b = _pid_step(st, balance_base, error, use_rate, rate, kp, ki, kd, dt, out_lim,
+                    immediate,
                     conditional)
     drive = -u_b
     u_yaw = 0.0

@@ -192,7 +192,8 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                     _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0), f)
                     plant_rhs(plant, CC, ic, A, B, E, y, upa[0], upa[1], f[0], f[1], f[2],
                               xdot)
-                sense(t, False, y, xdot, SC, SR[i], SS[i], rd, z, ZO, zc)
+                # k < 0 is False: a run-time bool, so sense compiles once for both calls
+                sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, z, ZO, zc)
                 if fast:
                     readout_mean(SC, SS[i], rd)
             # the observation
@@ -300,7 +301,7 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                     if need_xdot:
                         plant_rhs(plant, CC, ic, A, B, E, y, u[0], u[1], f[0], f[1], f[2],
                                   xdot)
-                    sense(t + (jj + 1) * h, True, y, xdot, SC, SR[i], SS[i], rd, z, ZO,
+                    sense(t + (jj + 1) * h, fast, y, xdot, SC, SR[i], SS[i], rd, z, ZO,
                           zc)
             upc[0] = u_cmd[0]
             upc[1] = u_cmd[1]
