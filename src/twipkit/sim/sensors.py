@@ -191,7 +191,13 @@ class _RobotNormals:
     """
 
     def __init__(self, seeds: Sequence[RobotSeed]) -> None:
-        self._gens = [np.random.default_rng(s) for s in seeds]
+        # the streams start at the first take: a run that draws its normals elsewhere (the
+        # compiled engine, twipkit.sim.engine.run) does not pay for N generators and blocks
+        self._seeds = tuple(seeds)
+        self._gens: list[np.random.Generator] | None = None
+
+    def _start(self) -> None:
+        self._gens = [np.random.default_rng(s) for s in self._seeds]
         n = len(self._gens)
         self.width = max(64, min(ROBOT_BLOCK, ROBOT_BUFFER_VALUES // max(n, 1)))
         self._buf = np.empty((n, self.width))
@@ -215,6 +221,8 @@ class _RobotNormals:
 
     def take(self, m: int, active: np.ndarray | None) -> np.ndarray:
         """The next ``m`` values of every active robot (None: all), ``(N, m)``."""
+        if self._gens is None:
+            self._start()
         if m > self.width:  # pragma: no cover - no sensor draws more than 4 per sample
             raise ValueError(f"cannot take {m} values per robot from blocks of {self.width}")
         if active is None and self._aligned:

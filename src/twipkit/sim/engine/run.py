@@ -151,17 +151,28 @@ class _Noise:
                 off += N * m
             return
         # one stream per robot: robot i draws m values for each segment whose setting is
-        # non-zero for it, in segment order (twipkit.sim.sensors._RobotNormals)
-        for i, gen in enumerate(self.gens):
-            mine = [(slot, m) for std, slot, m in plan
-                    if np.ndim(std) == 0 or np.asarray(std)[i] != 0.0]
+        # non-zero for it, in segment order (twipkit.sim.sensors._RobotNormals). Robots
+        # with the same segments (all of them, for settings shared by the batch) draw
+        # straight into one buffer row each and are scattered together.
+        code = np.zeros(N, dtype=np.int64)      # bit k: segment k draws for the robot
+        for k, (std, _, _) in enumerate(plan):
+            code |= (np.ones(N, dtype=bool) if np.ndim(std) == 0 else
+                     np.asarray(std) != 0.0).astype(np.int64) << k
+        for c in np.unique(code).tolist():
+            mine = [(slot, m) for k, (_, slot, m) in enumerate(plan) if c >> k & 1]
+            rows = np.flatnonzero(code == c).tolist()
             width = sum(m for _, m in mine)
             if not width:
                 continue
-            values = gen.standard_normal(n * width).reshape(n, width)
+            values = np.empty((len(rows), n * width))
+            gens = self.gens
+            for r, i in enumerate(rows):
+                gens[i].standard_normal(out=values[r])
+            values = values.reshape(len(rows), n, width)
+            idx = np.asarray(rows)
             off = 0
             for slot, m in mine:
-                out[i, a:b, slot:slot + m] = values[:, off:off + m]
+                out[idx, a:b, slot:slot + m] = values[:, :, off:off + m]
                 off += m
 
 
