@@ -656,18 +656,26 @@ print(time.perf_counter() - t1, time.perf_counter() - t0, r.kernel)
 
 def engine_start() -> dict[str, Any]:
     """The tick kernel's first run with an empty numba cache, a cached run, and a cached
-    run of a new combination of laws (another controller, estimator and sensor set)."""
+    run of a new combination of laws (another controller, estimator and sensor set); with
+    the process's CPU time, which a loaded machine inflates far less than wall time (the
+    compile is single-threaded)."""
+    import resource
+
     out: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         for name, kind in (("empty_cache", "a"), ("cached", "a"), ("cached_new_combo", "b")):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             proc = subprocess.run([sys.executable, "-c", ENGINE_START.format(kind=kind)],
                                   capture_output=True, text=True, check=True, env=env)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
             first, total, kernel = proc.stdout.split()
             out[f"{name}_first_run_s"] = float(first)
             out[f"{name}_process_s"] = float(total)
+            out[f"{name}_process_cpu_s"] = cpu
             print(f"  {name}: first simulate {float(first):.2f} s ({kernel}), whole script "
-                  f"{float(total):.2f} s")
+                  f"{float(total):.2f} s, {cpu:.2f} s of CPU")
     return out
 
 

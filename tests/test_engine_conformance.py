@@ -608,3 +608,42 @@ def test_oracle_timing_and_plants(model, case):
                                   estimator_obj=est, delay_ticks=delay, reference=ref,
                                   substeps=5, robot=i)
         assert_oracle(res, want, i, f"{case}, robot {i}")
+
+
+def test_robots_shared_among_threads_give_the_same_run_bit_for_bit(model, monkeypatch):
+    """The tick kernel shares a batch's robots among numba.get_num_threads() threads; each
+    robot's run is independent, so one thread or several give identical numbers."""
+    from twipkit.sim.engine import kernel
+
+    n = 4 * kernel._MIN_ROBOTS_PER_THREAD + 3
+    x0 = np.zeros((n, 6))
+    x0[:, 4] = np.linspace(-0.1, 0.1, n)
+    dt = 0.005
+
+    def run():
+        sensors = _oracle_sensors("complementary", None)
+        for s in sensors:
+            if isinstance(s.seed, list | tuple):
+                s.seed = tuple(range(s.seed[0], s.seed[0] + n))
+        est = build_estimator(model, ESTIMATORS["complementary"], dt,
+                              tuple(k for s in sensors for k in s.keys))
+        return simulate(model, _controller(model, "lqr", dt), duration=0.5, x0=x0,
+                        sensors=sensors, estimator=est)
+
+    real, shares = kernel.tick_range, []
+
+    def counting(lo, hi, *args):
+        shares.append((lo, hi))
+        real(lo, hi, *args)
+
+    monkeypatch.setattr(kernel, "_threads", lambda: 1)
+    one = run()
+    # three threads whatever the machine (Python threads: numba's count does not limit them)
+    monkeypatch.setattr(kernel, "_threads", lambda: 3)
+    monkeypatch.setattr(kernel, "tick_range", counting)
+    counting.signatures = real.signatures
+    many = run()
+    assert {lo for lo, _ in shares} >= {0, n // 3, 2 * n // 3}    # the batch was split
+    np.testing.assert_array_equal(one.states, many.states)
+    np.testing.assert_array_equal(one.measurements["gyro_pitch"],
+                                  many.measurements["gyro_pitch"])

@@ -1,7 +1,7 @@
 """The compiled tick loop: every robot's whole run in scalar code, one law code per part.
 
 :func:`tick_kernel` runs the tick order of :mod:`twipkit.sim.engine.loop` for ticks
-``k0 .. k1-1`` of every robot (``numba.prange`` over robots), dispatching on integer law
+``k0 .. k1-1`` of every robot (the robots shared among threads), dispatching on integer law
 codes (:mod:`twipkit.sim.engine.layout`): the plant (generated nonlinear equations or a
 published linear model), sensors (each at its own rate, faster than the controller too:
 sampled at RK4 substep boundaries, the controller reading the latest sample), the estimator,
@@ -14,9 +14,12 @@ builds its arrays.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
+import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from twipkit.sim.engine import laws
 from twipkit.sim.engine import layout as L
@@ -151,8 +154,43 @@ def _force(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.
             f[2] = f[2] + mag * d_vec[m, 2]
 
 
-@njit(cache=True, fastmath=FASTMATH, parallel=True, error_model="numpy")
-def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B, E,
+_MIN_ROBOTS_PER_THREAD = 32     # a smaller share is not worth a thread hand-off
+_POOL: list[ThreadPoolExecutor] = []
+
+
+def _threads() -> int:
+    """Threads a call may use: numba's setting (NUMBA_NUM_THREADS, numba.set_num_threads)."""
+    return numba.get_num_threads()
+
+
+def tick_kernel(*args: Any) -> None:
+    """:func:`tick_range` over every robot, the robots shared among
+    ``numba.get_num_threads()`` threads (each robot's run is independent of the others, so
+    the result does not depend on the split).
+
+    The compiled code is serial and releases the GIL (``nogil``); the threads are Python's.
+    A numba ``prange`` over the robots would compile the whole tick loop a second time as a
+    parallel kernel, which doubles a cold compile for no speed.
+    """
+    n = args[8].shape[0]        # y_all
+    threads = min(_threads(), n // _MIN_ROBOTS_PER_THREAD)
+    if threads <= 1 or not tick_range.signatures:   # (the first call compiles: alone)
+        tick_range(0, n, *args)
+        return
+    if not _POOL or _POOL[0]._max_workers < threads - 1:
+        _POOL[:] = [ThreadPoolExecutor(max_workers=threads - 1,
+                                       thread_name_prefix="twipkit-engine")]
+    bounds = [n * j // threads for j in range(threads + 1)]
+    futures = [_POOL[0].submit(tick_range, bounds[j], bounds[j + 1], *args)
+               for j in range(1, threads)]
+    tick_range(bounds[0], bounds[1], *args)
+    for f in futures:
+        f.result()
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
+def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B,
+               E,
                 active, status, end_time, end_slot, ref_a, ref_b, ref_k0,
                 cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem, grid_phi, grid_rate,
                 grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx,
@@ -160,7 +198,7 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
                 d_vec, d_mag, SC, SR, SS, RD, Z, ZO, EC, ES, outputs, Ad, Bd, Cm, Kg,
                 ox_op, ou_op, u_prev_cmd, u_prev_app, rec_states, rec_xy, rec_cmd,
                 rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, LZ, sel):
-    """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of every robot.
+    """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of robots lo .. hi-1.
 
     ``ints``: the law codes and switches (:mod:`twipkit.sim.engine.run`, ``_INT_*``); the
     last three say how the call joins the previous one:
@@ -188,7 +226,6 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
     last = min(k1, n_ticks + 1)
     if end and k1 <= n_ticks:
         last = k1 + 1      # the observation at k1 closes the call
-    n = y_all.shape[0]
     n_slots = rec_states.shape[1]
     s_p = 1 if P.shape[0] > 1 else 0
     s_c = 1 if CC.shape[0] > 1 else 0
@@ -196,7 +233,7 @@ def tick_kernel(k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, 
     s_b = 1 if ref_b.shape[1] > 1 else 0
     s_d = 1 if d_mag.shape[1] > 1 else 0
     s_t = 1 if table.shape[0] > 1 else 0
-    for i in prange(n):
+    for i in range(lo, hi):
         if not every_robot and sel[i] == 0:
             continue
         p = P[i * s_p]
