@@ -1,7 +1,8 @@
 """Conformance of the compiled engine: a generated matrix of controller x estimator x
-actuator x sensor combinations (small batch, short run), each compared with the numpy loop
-of twipkit.sim.engine.loop, so a law that drifts fails by its name; every example file
-through the scenario runner; and the scalar laws against readable oracles written here."""
+actuator x sensor combinations (small batch, short run) against readable scalar oracles of
+every law (tests/engine_oracles.py) and against the numpy loop of twipkit.sim.engine.loop,
+so a law that drifts fails by its name; every example file through the scenario runner; the
+law-code table against every law class's parameters; and the scalar laws' oracles."""
 
 from __future__ import annotations
 
