@@ -16,7 +16,13 @@ import numpy as np
 import pytest
 
 from twipkit.config.assembly import plant_rows
-from twipkit.config.export import SCHEMA_NAMES, json_schema, reference_markdown, schema_path
+from twipkit.config.export import (
+    SCHEMA_NAMES,
+    json_schema,
+    reference_markdown,
+    schema_path,
+    schema_text,
+)
 from twipkit.errors import ConfigError, ParameterError
 from twipkit.params import PARAM_NAMES, load_params, params_from_dict, preset_path
 from twipkit.sim.scenario import load_scenario, scenario_from_dict
@@ -103,6 +109,30 @@ def test_json_schema_refuses_what_the_loader_refuses():
     doc["body"]["mass"] = 15.0
     doc["body"]["mas"] = 1.0
     assert list(validator.iter_errors(doc))
+
+
+def test_sweep_schema_holds_the_distribution_once_and_still_checks_it():
+    """The distribution schema is one $defs entry that every draw refers to (it was written
+    out at each of ~40 keys: a 270 KB file); a bad draw is still refused."""
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json_schema("sweep")
+    text = schema_text("sweep")
+    assert text.count('"lognormal"') == 1 and "Distribution" in schema["$defs"]
+    # 28 KB when the distribution is held once; each repeated copy added ~6 KB
+    assert len(text) < 60_000, len(text)
+    validator = jsonschema.Draft202012Validator(schema)
+    doc = tomllib.loads((EXAMPLES / "sweep_small.toml").read_text())
+    assert not list(validator.iter_errors(doc))
+    doc.setdefault("parameters", {})["body_mass"] = {"dist": "uniform", "low": 1.0}
+    assert list(validator.iter_errors(doc))
+    doc["parameters"]["body_mass"] = {"dist": "uniform", "low": 1.0, "high": 2.0}
+    assert not list(validator.iter_errors(doc))
+
+
+def test_course_speed_is_one_per_leg_in_the_reference():
+    line = next(row for row in reference_markdown("scenario").splitlines()
+                if row.startswith("| `speed`"))
+    assert "one per leg" in line and "per robot" not in line
 
 
 # --------------------------------------------------------------------------- messages

@@ -27,9 +27,9 @@ from twipkit.estimation.kalman import (
     encoder_variance,
     odometry_variances,
 )
+from twipkit.model import load_robot
 from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
-from twipkit.params import load_robot
 
 G = 9.81
 DT = 0.01

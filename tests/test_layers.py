@@ -30,8 +30,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = SRC / "twipkit"
 
@@ -65,11 +63,7 @@ FORBIDDEN: tuple[tuple[str, str, str], ...] = (
 
 #: Known exceptions, each (importer, imported) with the reason it is allowed and who removes
 #: it. Keep it short: each entry is work still to do (issue 11).
-ALLOWED: dict[tuple[str, str], str] = {
-    ("twipkit.params", "twipkit.model.linear"):
-        "load_robot returns a published LinearModel; robot files are being moved to "
-        "twipkit.config (issue 11.1, the config work), which should return plain data",
-}
+ALLOWED: dict[tuple[str, str], str] = {}
 #: Modules outside report/ that still import matplotlib, with the reason.
 MATPLOTLIB_ALLOWED: dict[str, str] = {
     "twipkit.studies.lee_kaist": "its figures are drawn in the study; they move to "
@@ -270,7 +264,15 @@ def test_no_import_cycles():
         "\n".join(" <-> ".join(c) for c in cycles)
 
 
-@pytest.mark.parametrize("pair", sorted(ALLOWED))
-def test_each_allowed_exception_is_still_needed(pair):
-    a, b = pair
-    assert b in GRAPH.get(a, set()), f"{a} no longer imports {b}: drop it from ALLOWED"
+def test_each_allowed_exception_is_still_needed():
+    """A stale entry fails (the list only shrinks; it is empty now)."""
+    stale = [f"{a} -> {b}" for a, b in sorted(ALLOWED) if b not in GRAPH.get(a, set())]
+    assert not stale, f"no longer imported: drop them from ALLOWED: {stale}"
+
+
+def test_params_builds_no_model():
+    """A published linear-model robot file is read by params (plain data) and built into a
+    LinearModel by the model layer (twipkit.model.load_robot): params imports nothing above
+    it."""
+    assert not {m for m in GRAPH.get("twipkit.params", set())
+                if m.startswith("twipkit.model")}

@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 
 from tests.reference.muhammad2013 import A_TABLE, B_TABLE, MISPRINTED_B
-from twipkit.model import load_model
-from twipkit.params import load_robot
+from twipkit.model import load_model, load_robot
 
 # The paper prints 4-5 significant digits, and its rounded normalised coefficients (eq. 7-9:
 # 50.1606, 2.8849, ...) reproduce its own tables only to ~1.6e-4 relative (e.g. model 3's

@@ -6,8 +6,9 @@ from pathlib import Path
 import pytest
 
 from twipkit.errors import ParameterError
+from twipkit.model import load_robot
 from twipkit.model.linear import LinearModel
-from twipkit.params import RobotParams, list_presets, load_params, load_robot, preset_path
+from twipkit.params import RobotParams, list_presets, load_params, preset_path
 
 GOOD = preset_path("muhammad2013").read_text()
 

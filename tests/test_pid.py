@@ -23,9 +23,9 @@ from twipkit.control.pid import (
     adaptive_pd_gains,
 )
 from twipkit.errors import ConfigError
+from twipkit.model import load_robot
 from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
-from twipkit.params import load_robot
 
 PHI, PHI_DOT, V, PSI = (STATE_INDEX[n] for n in ("phi", "phi_dot", "v", "psi"))
 DEG = math.pi / 180

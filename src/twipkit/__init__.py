@@ -46,7 +46,7 @@ __version__ = "0.1.0"
 #: Public name -> the module that defines it (imported when the name is first used).
 _LAZY: dict[str, str] = {
     # robots and models
-    "load_robot": "twipkit.params",
+    "load_robot": "twipkit.model.dynamics",
     "load_params": "twipkit.params",
     "list_presets": "twipkit.params",
     "RobotParams": "twipkit.params",
@@ -218,10 +218,10 @@ if TYPE_CHECKING:
         reference_gain,
     )
     from twipkit.control.youla import QParamController, QParamDesign, optimize_q, qparam_design
-    from twipkit.model.dynamics import LinearPlant, TwipModel, load_model
+    from twipkit.model.dynamics import LinearPlant, TwipModel, load_model, load_robot
     from twipkit.model.linear import LinearModel, discretize_zoh
     from twipkit.model.plant import Plant
-    from twipkit.params import MotorParams, RobotParams, list_presets, load_params, load_robot
+    from twipkit.params import MotorParams, RobotParams, list_presets, load_params
     from twipkit.report.simulation import write_simulation
     from twipkit.sim.engine import simulate
     from twipkit.sim.result import SimResult

@@ -124,7 +124,8 @@ def robots_command() -> None:
 
     Example: twip robots
     """
-    from twipkit.params import list_presets, load_robot
+    from twipkit.model import load_robot
+    from twipkit.params import list_presets
 
     table = Table(title="twipkit robot presets")
     table.add_column("name")
@@ -146,7 +147,7 @@ def robot_show(robot: str = typer.Argument(..., help="Preset name or path to a r
 
     Example: twip robot show muhammad2013
     """
-    from twipkit.params import load_robot
+    from twipkit.model import load_robot
 
     fmt = _format_option(fmt)
     loaded = load_robot(robot)
@@ -682,7 +683,8 @@ def main(argv: list[str] | None = None) -> None:
     except errors.UsageError as exc:
         sys.stderr.write(f"error: {_usage_line(exc)}\n")
         raise SystemExit(2) from None
-    except errors.Abort:
+    except (getattr(errors, "Abort", KeyboardInterrupt), KeyboardInterrupt):
+        # typer's vendored click (>= 0.20) has no Abort: Ctrl-C arrives as KeyboardInterrupt
         sys.stderr.write("interrupted\n")
         raise SystemExit(130) from None
     except errors.ClickException as exc:

@@ -2,8 +2,10 @@
 
 Robots come from TOML files (schema: :mod:`twipkit.config.robot`; key reference:
 docs/reference/robot.md) or preset names (``twip robots``). A preset
-may also be a *published linear model* (a paper's A and B with no physical parameters); it
-loads as a :class:`~twipkit.model.linear.LinearModel` through :func:`load_robot`.
+may also be a *published linear model* (a paper's A and B with no physical parameters): this
+module reads its file (:func:`read_robot_file`) but builds no model; it loads as a
+:class:`~twipkit.model.linear.LinearModel` through :func:`twipkit.model.load_robot`
+(the model layer, where that type lives).
 """
 
 from __future__ import annotations
@@ -12,22 +14,20 @@ import dataclasses
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from twipkit.errors import ParameterError
 from twipkit.io import read_toml
-
-if TYPE_CHECKING:  # a published linear-model robot loads as one (a type, not a run-time import)
-    from twipkit.model.linear import LinearModel
 
 __all__ = [
     "PARAM_NAMES",
     "MotorParams",
     "RobotParams",
+    "is_linear_robot",
     "list_presets",
     "load_params",
-    "load_robot",
     "preset_path",
+    "read_robot_file",
 ]
 
 
@@ -209,7 +209,14 @@ def preset_path(name: str) -> Path:
     return Path(str(resources.files("twipkit") / "presets" / f"{name}.toml"))
 
 
-def _read_toml(robot: str | Path) -> tuple[dict[str, Any], str]:
+def read_robot_file(robot: str | Path) -> tuple[dict[str, Any], str]:
+    """The parsed TOML of a robot preset name or robot file, and the name errors give it.
+
+    Raises
+    ------
+    ParameterError
+        An unknown preset, a missing file, invalid TOML.
+    """
     text_path = Path(robot)
     if isinstance(robot, str) and not robot.endswith(".toml") and robot in list_presets():
         text_path = preset_path(robot)
@@ -221,29 +228,26 @@ def _read_toml(robot: str | Path) -> tuple[dict[str, Any], str]:
     return data, str(text_path)
 
 
-def load_robot(robot: str | Path | RobotParams) -> RobotParams | LinearModel:
-    """Load a robot: a :class:`RobotParams`, or a published ``LinearModel`` preset.
-
-    Parameters
-    ----------
-    robot : str or Path or RobotParams
-        A preset name (``twip robots``), a path to a robot TOML file, or parameters.
-    """
-    if isinstance(robot, RobotParams):
-        return robot
-    data, where = _read_toml(robot)
-    if "linear_model" in data:
-        return _linear_from_dict(data, where)
-    return params_from_dict(data, where)
+def is_linear_robot(data: dict[str, Any]) -> bool:
+    """Whether a parsed robot file is a published linear model ([linear_model])."""
+    return "linear_model" in data
 
 
 def load_params(robot: str | Path | RobotParams) -> RobotParams:
-    """Like :func:`load_robot`, but the robot must have physical parameters."""
-    loaded = load_robot(robot)
-    if not isinstance(loaded, RobotParams):
+    """The physical parameters of a robot (preset name, robot file or parameters).
+
+    Raises
+    ------
+    ParameterError
+        A bad file, or a published linear model (no physical parameters).
+    """
+    if isinstance(robot, RobotParams):
+        return robot
+    data, where = read_robot_file(robot)
+    if is_linear_robot(data):
         raise ParameterError(f"robot {robot!s} is a published linear model without physical "
                              "parameters; this needs a physical robot (e.g. muhammad2013)")
-    return loaded
+    return params_from_dict(data, where)
 
 
 def params_from_dict(data: dict[str, Any], where: str = "<dict>") -> RobotParams:
@@ -270,18 +274,3 @@ def params_from_document(doc: Any) -> RobotParams:
         friction_body_wheel=doc.friction.body_wheel,
         friction_wheel_ground=doc.friction.wheel_ground, slope=doc.ground.slope,
         notes=tuple(doc.robot.notes))
-
-
-def _linear_from_dict(data: dict[str, Any], where: str) -> Any:
-    import numpy as np
-
-    from twipkit.config.messages import validate
-    from twipkit.config.robot import LinearRobotFile
-    from twipkit.model.linear import LinearModel
-
-    doc = validate(LinearRobotFile, data, where, ParameterError)
-    lin = doc.linear_model
-    return LinearModel(A=np.array(lin.A, dtype=float), B=np.array(lin.B, dtype=float), E=None,
-                       operating_point={}, operating_input=np.zeros(2), method="published",
-                       robot=doc.robot.name, input_unit=lin.input_unit,
-                       source=doc.robot.source)

@@ -69,6 +69,26 @@ def _clean(node: Any) -> Any:
     return node
 
 
+_OWN = ("description", "default", "title", "examples")
+"""Keys a use site keeps beside a ``$ref`` (what the key means there)."""
+
+
+def _hoist(node: Any, defs: dict[str, Any]) -> Any:
+    """Replace every schema marked ``"x-def": NAME`` (a value type used in many places, such
+    as a sweep's distribution) by a ``$ref`` to one copy in ``$defs``; the use site keeps its
+    own description and default beside the reference."""
+    if isinstance(node, list):
+        return [_hoist(v, defs) for v in node]
+    if not isinstance(node, dict):
+        return node
+    if "x-def" in node:
+        name = node["x-def"]
+        shared = {k: v for k, v in node.items() if k != "x-def" and k not in _OWN}
+        defs.setdefault(name, _hoist(shared, defs))
+        return {"$ref": f"#/$defs/{name}", **{k: node[k] for k in _OWN if k in node}}
+    return {k: _hoist(v, defs) for k, v in node.items()}
+
+
 def json_schema(name: str) -> dict[str, Any]:
     """The JSON Schema (draft 2020-12) of a ``robot``, ``scenario`` or ``sweep`` file."""
     from pydantic.json_schema import models_json_schema
@@ -81,6 +101,10 @@ def json_schema(name: str) -> dict[str, Any]:
                                         ref_template="#/$defs/{model}")
         schema = {"anyOf": [refs[(m, "validation")] for m in models], **defs}
     schema = _clean(schema)
+    defs: dict[str, Any] = {}
+    schema = _hoist(schema, defs)
+    if defs:
+        schema["$defs"] = {**schema.get("$defs", {}), **defs}
     return {"$schema": "https://json-schema.org/draft/2020-12/schema",
             "$id": f"https://twipkit.invalid/schemas/{name}.schema.json",
             "title": _TITLES[name], **{k: v for k, v in schema.items() if k != "title"}}
@@ -137,6 +161,8 @@ def _type_text(node: dict[str, Any], defs: dict[str, Any]) -> str:
                 text += ", or a pair `[a, b]`"
             elif node.get("x-per-robot"):
                 text += ", or a list: one per robot"
+            elif node.get("x-per-leg"):
+                text += ", or a list: one per leg"
             else:
                 text += (", or a list" if text else "list of " + _type_text(
                     arr.get("items", {}), defs))

@@ -164,14 +164,18 @@ def parse_angle(text: str, *, rate: bool | None = None) -> float | None:
     return math.radians(value) if unit.startswith("deg") else value
 
 
-def _field(spec: _Spec, *, per_robot: bool = False, pair: bool = False) -> Any:
-    """An Annotated type checking one value (or a per-robot list, or a pair) with ``spec``."""
-    if per_robot or pair:
-        what = "one per robot" if per_robot else "[first, second]"
+def _field(spec: _Spec, *, per_robot: bool = False, pair: bool = False,
+           per_leg: bool = False) -> Any:
+    """An Annotated type checking one value (or a per-robot list, a per-leg list of a course,
+    or a pair) with ``spec``."""
+    if per_robot or pair or per_leg:
+        what = ("one per robot" if per_robot else "one per leg" if per_leg
+                else "[first, second]")
+        many = per_robot or per_leg
 
         def check(value: Any) -> Any:
             if isinstance(value, list):
-                if (per_robot and not value) or (pair and len(value) != 2):
+                if (many and not value) or (pair and len(value) != 2):
                     raise fail(f"expected {spec.expected()}, or a list of them ({what}); "
                                f"got {given(value)}")
                 out = []
@@ -186,12 +190,14 @@ def _field(spec: _Spec, *, per_robot: bool = False, pair: bool = False) -> Any:
         item = spec.json()
         unit = item.pop("x-unit", None) if "anyOf" not in item else item.get("x-unit")
         schema: dict[str, Any] = {"anyOf": [item, {"type": "array", "items": item,
-                                                   **({"minItems": 1} if per_robot else
+                                                   **({"minItems": 1} if many else
                                                       {"minItems": 2, "maxItems": 2})}]}
         if unit:
             schema["x-unit"] = unit
         if per_robot:
             schema["x-per-robot"] = True
+        if per_leg:
+            schema["x-per-leg"] = True
         return Annotated[Any, PlainValidator(check), WithJsonSchema(schema)]
     return Annotated[float if spec.kind != "integer" else int, PlainValidator(spec.check),
                      WithJsonSchema(spec.json())]
@@ -199,9 +205,12 @@ def _field(spec: _Spec, *, per_robot: bool = False, pair: bool = False) -> Any:
 
 def number(unit: str = "", *, gt: float | None = None, ge: float | None = None,
            lt: float | None = None, le: float | None = None, per_robot: bool = False,
-           pair: bool = False) -> Any:
-    """A finite number in ``unit`` (SI), with optional bounds."""
-    return _field(_Spec(unit, gt, ge, lt, le, "number"), per_robot=per_robot, pair=pair)
+           pair: bool = False, per_leg: bool = False) -> Any:
+    """A finite number in ``unit`` (SI), with optional bounds; with ``per_robot`` (or
+    ``per_leg``) also a non-empty list of them, one per robot of a batch (one per leg of a
+    course); with ``pair`` a list of two."""
+    return _field(_Spec(unit, gt, ge, lt, le, "number"), per_robot=per_robot, pair=pair,
+                  per_leg=per_leg)
 
 
 def angle(*, gt: float | None = None, ge: float | None = None, lt: float | None = None,

@@ -593,8 +593,9 @@ class Course(Table):
                                                    "items": {"type": "number"}},
          "x-unit": "m"})]
     """Points (X, Y) in the plane, m: at least two, consecutive points distinct."""
-    speed: number("m/s", gt=0, per_robot=True)  # type: ignore[valid-type]
-    """Speed along the course, m/s: one, or one per leg."""
+    speed: number("m/s", gt=0, per_leg=True)  # type: ignore[valid-type]
+    """Speed along the course, m/s: one for every leg, or a list of one per leg (leg i runs
+    from waypoint i to waypoint i + 1; with loop, the last leg closes the course)."""
     loop: bool = False
     """Close the course back to the first waypoint (driven lap after lap)."""
     lookahead: number("m", gt=0) = 0.5  # type: ignore[valid-type]

@@ -98,7 +98,8 @@ _DIST_SCHEMA = {
                                                        else ()))}},
            "required": ["dist", *v], "additionalProperties": False}
           for k, v in _DIST_KEYS.items()]],
-    "description": "A constant, or a distribution {dist = ..., ...}."}
+    "description": "A constant, or a distribution {dist = ..., ...}.",
+    "x-def": "Distribution"}       # one copy in the JSON Schema's $defs (config.export)
 
 Distribution = Annotated[Any, PlainValidator(_check_distribution),
                          WithJsonSchema(_DIST_SCHEMA)]

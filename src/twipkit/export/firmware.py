@@ -1,10 +1,10 @@
 """``twip export firmware``: a scenario's controller and estimator as C (and an Arduino sketch).
 
 :func:`export_firmware` builds the scenario's controller and estimator exactly as a
-simulation does (:func:`twipkit.control.factory.build_controller` /
-:func:`~twipkit.control.factory.build_estimator`), writes the C library generated from their
-arrays (:mod:`twipkit.export.c_library`), and for ``target="arduino"`` the sketch, its README
-(pin map, calibration) and the telemetry log's sidecar (:mod:`twipkit.export.arduino`). The
+simulation does (the one assembly, :mod:`twipkit.config.assembly`), writes the C library
+generated from their arrays (:mod:`twipkit.export.c_library`), and for ``target="arduino"``
+the sketch, its README (pin map, calibration) and the telemetry log's sidecar
+(:mod:`twipkit.export.arduino`). The
 output folder then holds::
 
     twip_controller.h, twip_controller.c   the library (C99, fixed memory)
@@ -22,10 +22,16 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from twipkit.errors import ConfigError, DesignError, ParameterError
+from twipkit.errors import ConfigError
 from twipkit.export.c_library import CLibrary, generate_library
+
+if TYPE_CHECKING:
+    from twipkit.control.base import Controller
+    from twipkit.estimation.base import Estimator
+    from twipkit.model.plant import Plant
+    from twipkit.sim.scenario import Scenario
 
 __all__ = ["TARGETS", "FirmwareLaws", "build_laws", "export_firmware", "write_library"]
 
@@ -48,33 +54,29 @@ class FirmwareLaws:
         The fitted sensors (their models set the sketch's scaling).
     """
 
-    scenario: Any
-    model: Any
-    controller: Any
-    estimator: Any
+    scenario: Scenario
+    model: Plant
+    controller: Controller
+    estimator: Estimator | None
     sensors: dict[str, Any]
 
 
-def build_laws(scenario: Any) -> FirmwareLaws:
-    """The controller, estimator and sensors of a scenario (path or Scenario)."""
-    from twipkit.config.assembly import build_model, build_sensors
-    from twipkit.control import factory
+def build_laws(scenario: str | Path | Scenario) -> FirmwareLaws:
+    """The controller, estimator and sensors of a scenario (path or Scenario), built by the
+    one assembly (:mod:`twipkit.config.assembly`) exactly as a simulation builds them."""
+    from twipkit.config.assembly import (
+        build_controller,
+        build_estimator,
+        build_model,
+        build_sensors,
+    )
     from twipkit.sim.scenario import Scenario, load_scenario
 
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     model = build_model(spec)
     sensors = build_sensors(spec)
-    dt = spec.dt
-    config = {**spec.controller["options"], "kind": spec.controller["kind"]}
-    try:
-        controller = factory.build_controller(model, config, dt)
-        estimator = None
-        if spec.estimator["kind"] != "none":
-            keys = tuple(k for sensor in sensors.values() for k in sensor.keys)
-            estimator = factory.build_estimator(
-                model, {**spec.estimator["options"], "kind": spec.estimator["kind"]}, dt, keys)
-    except (ConfigError, DesignError, ParameterError) as exc:
-        raise type(exc)(f"{spec.source}: {exc}") from None
+    controller = build_controller(spec, model)
+    estimator = build_estimator(spec, model, sensors)
     return FirmwareLaws(scenario=spec, model=model, controller=controller, estimator=estimator,
                         sensors=sensors)
 

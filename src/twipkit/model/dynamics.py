@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
@@ -21,7 +22,13 @@ from twipkit.model.generated import voltage as _voltage
 from twipkit.model.linear import LinearModel
 from twipkit.model.plant import OperatingPoint, RobotSource
 from twipkit.names import N_DISTURBANCES, N_INPUTS, N_STATES, STATE_INDEX, STATE_NAMES
-from twipkit.params import PARAM_NAMES, RobotParams, load_robot
+from twipkit.params import (
+    PARAM_NAMES,
+    RobotParams,
+    is_linear_robot,
+    params_from_dict,
+    read_robot_file,
+)
 
 __all__ = ["LinearPlant", "TwipModel", "load_model", "parse_operating_point"]
 
@@ -301,6 +308,48 @@ class LinearPlant:
         """Not available for a published linear model (no nonlinear equations)."""
         raise DesignError(f"robot {self.name!r} is a published linear model; sector models "
                           "need the nonlinear equations of a physical robot")
+
+
+def load_robot(robot: str | Path | RobotParams) -> RobotParams | LinearModel:
+    """Load a robot: its :class:`~twipkit.params.RobotParams`, or, for a published linear
+    model (a paper's A and B), a :class:`~twipkit.model.linear.LinearModel`.
+
+    Parameters
+    ----------
+    robot : str or Path or RobotParams
+        A preset name (``twip robots``), a path to a robot TOML file, or parameters.
+
+    Raises
+    ------
+    ParameterError
+        An unknown preset, a missing or invalid file (the message names the file and key).
+
+    Examples
+    --------
+    >>> from twipkit import load_robot
+    >>> load_robot("muhammad2013").body_mass, type(load_robot("lee_kaist")).__name__
+    (15.0, 'LinearModel')
+    """
+    if isinstance(robot, RobotParams):
+        return robot
+    data, where = read_robot_file(robot)
+    if is_linear_robot(data):
+        return linear_model_from_dict(data, where)
+    return params_from_dict(data, where)
+
+
+def linear_model_from_dict(data: dict, where: str = "<dict>") -> LinearModel:
+    """A published linear model from a parsed robot file with [linear_model], validated
+    against the robot file's schema (:class:`twipkit.config.robot.LinearRobotFile`)."""
+    from twipkit.config.messages import validate
+    from twipkit.config.robot import LinearRobotFile
+
+    doc = validate(LinearRobotFile, data, where, ParameterError)
+    lin = doc.linear_model
+    return LinearModel(A=np.array(lin.A, dtype=float), B=np.array(lin.B, dtype=float), E=None,
+                       operating_point={}, operating_input=np.zeros(2), method="published",
+                       robot=doc.robot.name, input_unit=lin.input_unit,
+                       source=doc.robot.source)
 
 
 def load_model(robot: RobotSource) -> TwipModel | LinearPlant:

@@ -136,7 +136,7 @@ def animation_data_from_run(run_dir: str | Path) -> AnimationData:
     source = scenario.get("robot", {})
     name = source.get("preset", source.get("file"))
     if name is not None:
-        from twipkit.params import load_robot
+        from twipkit.model import load_robot
 
         try:
             robot = load_robot(name)

@@ -275,7 +275,7 @@ def robot_noise_seeds(seed: int, robots: int) -> list[int]:
 
 def _load_design_robot(scenario: Scenario) -> Any:
     """The [robot] preset or file as loaded (RobotParams or a published LinearModel)."""
-    from twipkit.params import load_robot
+    from twipkit.model import load_robot
 
     source = scenario.robot.get("preset", scenario.robot.get("file"))
     key = "preset" if "preset" in scenario.robot else "file"
