@@ -150,9 +150,9 @@ def test_robot_errors_use_the_files_names(edit, where):
     edit(doc)
     with pytest.raises(ParameterError) as info:
         if "linear_model" in doc:
-            from twipkit.params import _linear_from_dict
+            from twipkit.model.dynamics import linear_model_from_dict
 
-            _linear_from_dict(doc, "r.toml")
+            linear_model_from_dict(doc, "r.toml")
         else:
             params_from_dict(doc, "r.toml")
     assert str(info.value).startswith("r.toml: ") and where in str(info.value)
@@ -194,6 +194,148 @@ def test_scenario_errors_before_any_design(tmp_path, old, new, where):
 
 
 # --------------------------------------------------------------------------- variation
+_KIND_FILE = """[scenario]
+name = "k"
+duration = 1.0
+seed = 1
+
+[robot]
+preset = "{robot}"
+
+[controller]
+kind = "{kind}"
+rate_hz = 100.0
+
+[controller.options]
+{options}
+
+[estimator]
+kind = "{estimator}"
+
+[estimator.options]
+{estimator_options}
+{sensors}
+"""
+_SENSORS = "[sensors.gyro]\nnoise_std = 0.01\n[sensors.accelerometer]\nmount_height = 0.1\n"
+
+
+def _kind_file(tmp_path, kind="lqr", options="q = {phi = 100.0, x = 1.0, psi = 1.0}",
+               estimator="none", estimator_options="", robot="muhammad2013"):
+    path = tmp_path / "k.toml"
+    path.write_text(_KIND_FILE.format(kind=kind, options=options, estimator=estimator,
+                                      estimator_options=estimator_options, robot=robot,
+                                      sensors=_SENSORS if estimator != "none" else ""))
+    return path
+
+
+@pytest.mark.parametrize("kind, options, where", [
+    ("lqr", 'q = "abc"', '[controller.options] q: expected a table of state weights by name'),
+    ("lqr", 'q = {phi = "x"}', '[controller.options] q.phi: expected a number >= 0; got "x"'),
+    ("lqr", "q = {phi = -1.0}", "[controller.options] q.phi: expected a number >= 0; got -1.0"),
+    ("lqr", "q = {theta = 1.0}", "[controller.options] q.theta: unknown name; expected x, v"),
+    ("lqr", "q = {phi = 1.0}\nr = 0", "[controller.options] r: expected a number > 0"),
+    ("lqr", "q = {phi = 1.0}\nr = {left = -1}", "[controller.options] r.left: expected a "
+                                                 "number > 0; got -1"),
+    ("lqr", "q = {phi = 1.0}\ndiscrete = 3", "[controller.options] discrete: expected true or "
+                                              "false; got 3"),
+    ("lqr", 'q = {phi = 1.0}\nintegral = ["y"]', "[controller.options] integral: expected "
+                                                  "state names"),
+    ("lqr", "q = {phi = 1.0, integral_x = 1.0}", "q: integral_x weights an integral state"),
+    ("lqr", "r = 1.0", "[controller.options] q: required, missing"),
+    ("lqr", "q = {phi = 1.0}\nat = {phi = \"x\"}", "[controller.options.at] phi: expected an "
+                                                   "angle"),
+    ("lqr", 'q = {phi = 1.0}\nmethod = "sector"\nat = {x = 1.0}',
+     "at: a sector model is scheduled on phi, phi_dot, v and psi_dot; got x"),
+    ("pole-placement", "poles = 5", "[controller.options] poles: expected a list of 6 poles"),
+    ("pole-placement", 'poles = [-1, -2, -3, -4, -5, "w"]', "poles: pole 6: expected a pole"),
+    ("pole-placement", "poles = [-1, -2, -3, -4, -5, 1e400]", "poles: pole 6: expected"),
+    ("pole-placement", 'overshoot = "x"\nsettling = 1.0', "[controller.options] overshoot: "
+                                                          "expected a number in (0, 100) (%)"),
+    ("pole-placement", "overshoot = 5.0", "missing settling"),
+    ("pole-placement", "poles = [-1, -2, -3, -4, -5, -6]\novershoot = 5.0",
+     "give poles, or overshoot and settling; got poles with overshoot"),
+    ("pole-placement", 'structure = "tree"\npoles = [-1, -2, -3, -4, -5, -6]',
+     "[controller.options] structure: expected one of 'decoupled', 'mimo'; got \"tree\""),
+    ("state-feedback", "K = [[1, 2, 3]]", "[controller.options] K: expected two rows"),
+    ("state-feedback", "K = [[1, 2, 3, 4, 5, 6], [1, 2, 3, 4, 5, 6]]\nN = 1",
+     "[controller.options] N: expected two rows"),
+    ("scheduled", 'interpolation = "cubic"', "[controller.options] interpolation: expected "
+                                             "one of 'nearest', 'linear'"),
+    ("conventional", "poles = [1]", "[controller.options] poles: unknown option of controller "
+                                    "kind 'conventional'"),
+    ("qparam", 'q = "best"', '[controller.options] q: expected "scalar", "optimized" or a '
+                             'number; got "best"'),
+    ("qparam", 'q = "optimized"', 'q = "optimized" needs h21_limit'),
+    ("qparam", 'outputs = ["x", "q"]', "[controller.options] outputs: expected state names"),
+    ("qparam", "observer_poles = [-1, -2]", "observer_poles: expected a list of 4 poles"),
+    ("pid", 'gains = {kp = "a"}', '[controller.options] gains.kp: expected a finite number; '
+                                  'got "a"'),
+    ("pid", 'gains = "PD_9_9"', "[controller.options] gains: expected a gain set of the "
+                                "Arduino adaptive-PD robot"),
+    ("pid", "battery_voltage = -12.0", "[controller.options] battery_voltage: expected a "
+                                       "number > 0 (V); got -12.0"),
+    ("pid", "speed_loop = {kp = 1.0}", "[controller.options.speed_loop] error_limit: "
+                                       "required, missing"),
+    ("pid", "yaw_loop = {kp = 1.0, ki = 2.0}", "[controller.options.yaw_loop] ki: unknown key"),
+    ("pid", 'gains = {kp = 1.0}\nloop_period = 0.01', "loop_period applies to a named gain"),
+])
+def test_controller_options_are_checked_when_the_file_is_loaded(tmp_path, kind, options,
+                                                                where):
+    """Each kind's options are declared (twipkit.config.options) and checked by
+    load_scenario -- no design, no run -- with the file and the key as written."""
+    path = _kind_file(tmp_path, kind=kind, options=options)
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    text = str(info.value)
+    assert text.startswith(f"{path}: ") and where in text and "\n" not in text, text
+
+
+@pytest.mark.parametrize("estimator, options, where", [
+    ("complementary", "a = 1.5", "[estimator.options] a: expected a number in (0, 1); got 1.5"),
+    ("complementary", "a = 0.5\ntau = 0.2", "give a (coefficient) or tau"),
+    ("complementary", 'tilt_source = "gps"', "[estimator.options] tilt_source: expected one "
+                                             "of 'accelerometer', 'tilt'"),
+    ("complementary", "encoders = 1", "[estimator.options] encoders: expected true or false"),
+    ("kalman", "gyro_variance = 1e-4\nbias_walk = 1e-6", "[estimator.options] angle_variance:"
+                                                         " required, missing"),
+    ("kalman", "gyro_variance = -1.0\nbias_walk = 1e-6\nangle_variance = 1e-3",
+     "[estimator.options] gyro_variance: expected a number >= 0"),
+    ("direct", "wheel_radius = 0.1", "give wheel_radius and half_track (m) together"),
+    ("direct", "a = 0.5", "[estimator.options] a: unknown option of estimator kind 'direct'"),
+    ("observer", 'process = {phi = 1.0}\nmeasurement = {gyro_pitch = "x"}',
+     '[estimator.options] measurement.gyro_pitch: expected a number >= 0; got "x"'),
+])
+def test_estimator_options_are_checked_when_the_file_is_loaded(tmp_path, estimator, options,
+                                                               where):
+    path = _kind_file(tmp_path, estimator=estimator, estimator_options=options)
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    text = str(info.value)
+    assert text.startswith(f"{path}: ") and where in text and "\n" not in text, text
+
+
+def test_controller_options_convert_units_and_keep_what_was_given(tmp_path):
+    """Options are converted as the rest of the file (angles in rad) and only what the file
+    gives is passed on (the design's defaults stay the design's)."""
+    path = _kind_file(tmp_path, options='q = {phi = 100, x = 1, psi = 1}\n'
+                                        'at = {phi = "5deg"}')
+    scenario = load_scenario(path)
+    assert scenario.controller == {"kind": "lqr", "rate_hz": 100.0, "options": {
+        "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}, "at": {"phi": math.radians(5.0)}}}
+    path = _kind_file(tmp_path, kind="pole-placement",
+                      options='poles = [[-0.4, 0.5458], [-0.4, -0.5458], -4, -4, "-8", -8]')
+    assert load_scenario(path).controller["options"]["poles"][4] == "-8"
+
+
+def test_a_bad_option_on_the_command_line_is_one_line_before_any_work(tmp_path):
+    """Through ``twip simulate``: exit 2, one line, nothing written (it was a traceback)."""
+    path = _kind_file(tmp_path, kind="pid", options='gains = {kp = "a"}')
+    out = tmp_path / "out"
+    refused(twip("simulate", str(path), "--out", str(out), cwd=tmp_path),
+            f"{path}: [controller.options] gains.kp: expected a finite number")
+    assert not out.exists()
+
+
 def test_variation_of_any_robot_key_and_what_follows():
     """[variation.body] com_height changes that key alone; body.mass carries the body
     inertias in proportion unless they are given; wheel.radius the wheel inertias with its
@@ -349,9 +491,18 @@ def test_cli_sweep_errors_blame_the_sweep_file_and_leave_nothing(tmp_path):
     assert bad != data
     sweep.write_text(bad)
     out = tmp_path / "res"
+    # the weight's type and bound are checked when the sweep file is read (the schema)
     line = refused(twip("sweep", str(sweep), "--out", str(out), cwd=tmp_path),
-                   f"{sweep}: [[controller]] 1 kind = 'lqr'")
+                   f"{sweep}: [[controller]] 1 options.q.phi: expected a number >= 0; got "
+                   "-100.0")
     assert "muhammad2013_scheduled" not in line.split(":")[0]
+    assert not out.exists()
+    # a design that fails (no stabilising LQR without weights on x and psi) is blamed on
+    # the sweep's [[controller]] too, before any output
+    bad = bad.replace("q = { phi = -100.0, x = 1.0, psi = 1.0 }", "q = { phi = 1.0 }")
+    sweep.write_text(bad)
+    refused(twip("sweep", str(sweep), "--out", str(out), cwd=tmp_path),
+            f"{sweep}: [[controller]] 1 kind = 'lqr'", "no stabilising solution")
     assert not out.exists()
     binary = tmp_path / "base.toml"
     binary.write_bytes(b"\xff\xfe\x00\x81 not text")

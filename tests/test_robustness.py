@@ -87,7 +87,7 @@ def reference(tmp_path_factory):
     (lambda d: d["sweep"].update(worst_metric="phi.fast"),
      r"test\.toml: \[sweep\] worst_metric: expected one of 'end_time', 'command_peak',"),
     (lambda d: d["parameters"].update(body_mass={"dist": "gamma"}),
-     r"test\.toml: \[parameters\] body_mass: dist: expected one of 'constant', 'uniform', 'integ"),
+     r"test\.toml: \[parameters\] body_mass.dist: expected one of 'constant', 'uniform', 'integ"),
     (lambda d: d["parameters"].update(body_mass={"dist": "uniform", "low": 1.0}),
      r"test\.toml: \[parameters\] body_mass: dist = 'uniform' needs high"),
     (lambda d: d["parameters"].update(body_mass={"dist": "normal", "mean": 15.0, "std": 3.0}),

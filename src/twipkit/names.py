@@ -25,3 +25,9 @@ N_INPUTS = len(INPUT_NAMES)
 N_DISTURBANCES = len(DISTURBANCE_NAMES)
 
 STATE_INDEX: dict[str, int] = {name: i for i, name in enumerate(STATE_NAMES)}
+
+ADAPTIVE_PD_SETS: tuple[str, ...] = ("P", "PD_7_20", "PD_4_40", "PI", "PID", "adaptive_untuned",
+                                     "adaptive_tuned")
+"""Names of the Arduino adaptive-PD robot's balance gain sets
+(:func:`twipkit.control.pid.adaptive_pd_gains`; the schema of ``[controller.options] gains``
+checks a file's against them)."""

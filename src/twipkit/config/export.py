@@ -138,6 +138,8 @@ def _is_table(node: dict[str, Any], defs: dict[str, Any]) -> bool:
 
 def _type_text(node: dict[str, Any], defs: dict[str, Any]) -> str:
     node = _resolve(node, defs)
+    if "x-type" in node:              # a value type that says itself what it is
+        return str(node["x-type"])
     if "enum" in node:
         return "one of " + ", ".join(f'`"{v}"`' for v in node["enum"])
     if "const" in node:
@@ -216,9 +218,17 @@ def _default_text(node: dict[str, Any]) -> str:
 
 
 def _rows(table: dict[str, Any], defs: dict[str, Any], heading: str,
-          out: list[str], seen: set[str]) -> None:
-    """Markdown for one table and, after it, its sub-tables."""
+          out: list[str], seen: set[str], path: str | None = None) -> None:
+    """Markdown for one table and, after it, its sub-tables. ``heading`` is what the section
+    is called (``[controller.options] (kind = "lqr")``), ``path`` its dotted table name
+    (``controller.options``; default the heading without brackets)."""
     table = _resolve(table, defs)
+    path = heading.strip("[]") if path is None else path
+    tag = ""                    # a variant's sub-tables say whose they are
+    if " (kind = " in heading:
+        tag = " (" + heading.split(" (", 1)[1]
+    elif " kind = " in heading:
+        tag = " (kind = " + heading.split(" kind = ", 1)[1] + ")"
     required = set(table.get("required", []))
     props = table.get("properties", {})
     subtables: list[tuple[str, dict[str, Any], bool]] = []
@@ -229,7 +239,9 @@ def _rows(table: dict[str, Any], defs: dict[str, Any], heading: str,
         if variants is not None:
             subtables.append((key, node, False))
             continue
-        if resolved.get("type") == "array" and _is_table(resolved.get("items", {}), defs):
+        if resolved.get("type") == "array" and (
+                _is_table(resolved.get("items", {}), defs)
+                or _table_variants(_resolve(resolved.get("items", {}), defs), defs)):
             subtables.append((key, resolved["items"], True))
             continue
         if _is_table(resolved, defs):
@@ -250,30 +262,21 @@ def _rows(table: dict[str, Any], defs: dict[str, Any], heading: str,
             out.append("|---|---|---|---|---|---|---|")
             out.extend(lines)
     for key, node, array in subtables:
-        inner = heading.strip("[]") + "." + key if heading else key
+        inner = f"{path}.{key}" if path else key
         resolved = _resolve(node, defs)
         variants = _table_variants(resolved, defs)
         if variants is not None:
             for variant in variants:
                 vres = _resolve(variant, defs)
-                tag = vres.get("properties", {}).get("kind", {}).get("const")
+                kind = vres.get("properties", {}).get("kind", {}).get("const")
                 label = (f"[[{inner}]]" if array else f"[{inner}]") + (
-                    f' kind = "{tag}"' if tag else "")
-                _rows(vres, defs, label, out, seen)
+                    f' kind = "{kind}"' if kind else "")
+                _rows(vres, defs, label, out, seen, path=inner)
             continue
         if array:
-            items = _resolve(node, defs)
-            variants = _table_variants(items, defs)
-            if variants is not None:
-                for variant in variants:
-                    vres = _resolve(variant, defs)
-                    tag = vres.get("properties", {}).get("kind", {}).get("const")
-                    _rows(vres, defs, f"[[{inner}]]" + (f' kind = "{tag}"' if tag else ""),
-                          out, seen)
-                continue
-            _rows(items, defs, f"[[{inner}]]", out, seen)
+            _rows(resolved, defs, f"[[{inner}]]", out, seen, path=inner)
         else:
-            _rows(resolved, defs, f"[{inner}]", out, seen)
+            _rows(resolved, defs, f"[{inner}]{tag}", out, seen, path=inner)
 
 
 def _table_variants(node: dict[str, Any], defs: dict[str, Any]) -> list[Any] | None:
@@ -309,6 +312,8 @@ def reference_markdown(name: str) -> str:
            "`\"0.2rad\"`); angular rates rad/s or `\"5deg/s\"`. Unknown keys are errors. "
            f"The JSON Schema is `twip schema {name}` (editors: put `#:schema "
            f"{name}.schema.json` on the file's first line).\n"]
+    if name == "sweep":
+        _sweep_controller_row(schema, defs)
     seen: set[str] = set()
     roots = schema.get("anyOf") or [schema]
     for root in roots:
@@ -321,13 +326,35 @@ def reference_markdown(name: str) -> str:
     return "\n".join(out).rstrip() + "\n"
 
 
+def _sweep_controller_row(schema: dict[str, Any], defs: dict[str, Any]) -> None:
+    """A sweep's [[controller]] is a scenario's [controller] plus a name: its reference shows
+    the common keys once and points to the scenario reference for each kind's options."""
+    node = schema["properties"]["controller"]
+    variants = _table_variants(_resolve(node["items"], defs), defs) or []
+    first = _resolve(variants[0], defs)
+    props = {k: v for k, v in first.get("properties", {}).items() if k not in ("kind",
+                                                                                "options")}
+    kinds = [_resolve(v, defs)["properties"]["kind"]["const"] for v in variants]
+    node["items"] = {
+        "type": "object", "required": ["kind", "rate_hz"],
+        "description": "[[controller]]: a scenario's [controller] table (kind, rate_hz, "
+                       "[controller.options]) plus an optional unique name.",
+        "properties": {"kind": {"enum": kinds, "description": "The controller kind."},
+                       **props,
+                       "options": {"type": "object", "description": (
+                           "[controller.options]: the kind's options, as in a scenario file "
+                           "(docs/reference/scenario.md, [controller.options] (kind = "
+                           "...)).")}}}
+
+
 def _kinds_section() -> str:
     """The option keys of every controller and estimator kind, with the factory's notes."""
     from twipkit.config.scenario import CONTROLLER_OPTIONS, ESTIMATOR_OPTIONS
 
     lines = ["\n## Controller and estimator kinds\n",
-             "`[controller.options]` and `[estimator.options]` take the keys of their kind "
-             "(others are refused when the file is loaded):\n",
+             "`[controller.options]` and `[estimator.options]` take the keys of their kind, "
+             "each table above (others are refused when the file is loaded, with their types "
+             "and bounds):\n",
              "| table | kind | option keys |", "|---|---|---|"]
     for kind, keys in CONTROLLER_OPTIONS.items():
         lines.append(f"| `[controller.options]` | `{kind}` | "

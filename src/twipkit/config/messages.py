@@ -136,12 +136,17 @@ def _message(error: dict[str, Any], table: str, key: str, parent: Any) -> tuple[
     value = error.get("input")
     ctx = error.get("ctx") or {}
     if kind == "twip":
-        return key, ctx.get("message", error["msg"])
+        text = ctx.get("message", error["msg"])
+        sub, _, rest = text.partition(": ")
+        if isinstance(value, dict) and sub in value and rest:
+            return f"{key}.{sub}" if key else sub, rest   # a key inside a table value
+        return key, text
     if kind == "missing":
         return key, "required, missing" if key else "required table, missing"
     if kind == "extra_forbidden":
         allowed = _allowed(parent)
         what = "section" if isinstance(value, dict) and not table else "key"
+        what = getattr(parent, "__twip_key_label__", what)
         listing = ", ".join(f"[{a}]" if what == "section" else a for a in allowed)
         return key, f"unknown {what}; expected one of {listing}" if allowed else \
             f"unknown {what}"

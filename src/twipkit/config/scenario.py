@@ -27,15 +27,13 @@ robot-file key that the plant's parameter vector holds (:data:`VARIABLE_KEYS`:
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 from pydantic import (
     Field,
     PlainValidator,
-    ValidationInfo,
     WithJsonSchema,
     create_model,
-    field_validator,
     model_validator,
 )
 
@@ -51,38 +49,26 @@ from twipkit.config.fields import (
     one_of,
     seeds,
 )
+from twipkit.config.options import (
+    CONTROLLER_OPTION_MODELS,
+    ESTIMATOR_OPTION_MODELS,
+    controller_union,
+    estimator_union,
+    option_keys,
+)
 from twipkit.config.robot import Body, Friction, Ground, Motor, RobotInfo, Wheel
 
 __all__ = ["CONTROLLER_KINDS", "CONTROLLER_OPTIONS", "ESTIMATOR_KINDS", "ESTIMATOR_OPTIONS",
            "FOLLOW_RULES", "VARIABLE_KEYS", "ScenarioFile"]
 
-CONTROLLER_KINDS = ("pole-placement", "lqr", "state-feedback", "scheduled", "conventional",
-                    "qparam", "pid")
-ESTIMATOR_KINDS = ("none", "complementary", "kalman", "direct", "observer")
+CONTROLLER_KINDS = tuple(CONTROLLER_OPTION_MODELS)
+ESTIMATOR_KINDS = tuple(ESTIMATOR_OPTION_MODELS)
 
-CONTROLLER_OPTIONS: dict[str, tuple[str, ...]] = {
-    "pole-placement": ("method", "at", "poles", "overshoot", "settling", "structure",
-                       "reference_scaling"),
-    "lqr": ("q", "r", "discrete", "integral", "method", "at", "reference_scaling"),
-    "state-feedback": ("K", "N", "reference_scaling", "method", "at"),
-    "scheduled": ("interpolation", "mirror"),
-    "conventional": (),
-    "qparam": ("outputs", "q", "overshoot", "settling", "observer_poles", "h21_limit"),
-    "pid": ("gains", "units", "battery_voltage", "output_limit", "speed_loop", "yaw_loop",
-            "derivative", "indexing", "loop_period", "signal"),
-}
-"""Option keys of each controller kind ([controller.options]; twipkit.control.factory)."""
+CONTROLLER_OPTIONS: dict[str, tuple[str, ...]] = option_keys(CONTROLLER_OPTION_MODELS)
+"""Option keys of each controller kind ([controller.options]; the tables themselves, with
+their types and bounds: twipkit.config.options)."""
 
-_GEOMETRY = ("wheel_radius", "half_track")
-ESTIMATOR_OPTIONS: dict[str, tuple[str, ...]] = {
-    "none": (),
-    "complementary": ("a", "tau", "tilt_source", "encoders", "yaw_rate", "rate_tau",
-                      *_GEOMETRY),
-    "kalman": ("gyro_variance", "bias_walk", "angle_variance", "tilt_source", "encoders",
-               "rate_tau", *_GEOMETRY),
-    "direct": ("tilt_source", "encoders", "yaw_rate", "rate_tau", *_GEOMETRY),
-    "observer": ("process", "measurement", *_GEOMETRY),
-}
+ESTIMATOR_OPTIONS: dict[str, tuple[str, ...]] = option_keys(ESTIMATOR_OPTION_MODELS)
 """Option keys of each estimator kind ([estimator.options])."""
 
 KINDS_REFERENCE = """\
@@ -144,18 +130,6 @@ _HZ = number("Hz", gt=0)
 _S = number("s", gt=0)
 
 
-def _check_options(value: dict[str, Any], kind: Any, allowed: dict[str, tuple[str, ...]],
-                   what: str) -> dict[str, Any]:
-    if kind not in allowed:
-        return value          # the kind's own error is reported
-    unknown = [k for k in value if k not in allowed[kind]]
-    if unknown:
-        listing = ", ".join(allowed[kind]) or "no options"
-        raise ValueError(f"{unknown[0]}: unknown option of {what} kind {kind!r}; expected "
-                         f"{listing}")
-    return value
-
-
 class ScenarioTable(Table):
     """[scenario]: what the run is."""
 
@@ -204,35 +178,34 @@ class RobotRef(Table):
         return self
 
 
-class ControllerTable(Table):
-    """[controller]: the control law and its rate."""
+class ControllerBase(Table):
+    """[controller]: the control law and its rate (kind and options: one table per kind)."""
 
-    kind: one_of(*CONTROLLER_KINDS)  # type: ignore[valid-type]
-    """The controller kind."""
     rate_hz: _HZ  # type: ignore[valid-type]
     """Controller (and estimator) rate, Hz."""
-    options: dict[str, Any] = Field(default_factory=dict)
-    """[controller.options]: the kind's design options (docs/reference/scenario.md,
-    controller kinds)."""
 
-    @field_validator("options")
-    @classmethod
-    def _options(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
-        return _check_options(value, info.data.get("kind"), CONTROLLER_OPTIONS, "controller")
+    def config(self) -> dict[str, Any]:
+        """``{"kind", "rate_hz", "options"}`` with the options as given (converted to SI)."""
+        return {"kind": self.kind,  # type: ignore[attr-defined]
+                **self.model_dump(exclude={"kind", "options"}),
+                "options": self.options.model_dump(exclude_unset=True)}  # type: ignore[attr-defined]
 
 
-class EstimatorTable(Table):
-    """[estimator]: what turns the sensor readings into the state the controller uses."""
+class EstimatorBase(Table):
+    """[estimator]: what turns the sensor readings into the state the controller uses
+    (kind none: the controller sees the true state)."""
 
-    kind: one_of(*ESTIMATOR_KINDS)  # type: ignore[valid-type]
-    """The estimator kind (none: the controller sees the true state)."""
-    options: dict[str, Any] = Field(default_factory=dict)
-    """[estimator.options]: the kind's options."""
+    def config(self) -> dict[str, Any]:
+        """``{"kind", "options"}`` with the options as given."""
+        return {"kind": self.kind,  # type: ignore[attr-defined]
+                "options": self.options.model_dump(exclude_unset=True)}  # type: ignore[attr-defined]
 
-    @field_validator("options")
-    @classmethod
-    def _options(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
-        return _check_options(value, info.data.get("kind"), ESTIMATOR_OPTIONS, "estimator")
+
+ControllerTable = controller_union(ControllerBase)
+"""[controller]: one table per kind, each with its own [controller.options]."""
+EstimatorTable = estimator_union(EstimatorBase)
+"""[estimator]: one table per kind, each with its own [estimator.options]."""
+_NO_ESTIMATOR = get_args(get_args(EstimatorTable)[0])[0]   # the kind = "none" table
 
 
 def _one_noise(table: Any) -> Any:
@@ -609,8 +582,9 @@ class ScenarioFile(Table):
 
     scenario: ScenarioTable
     robot: RobotRef
-    controller: ControllerTable
-    estimator: EstimatorTable = Field(default_factory=lambda: EstimatorTable(kind="none"))
+    controller: ControllerTable  # type: ignore[valid-type]
+    estimator: EstimatorTable = Field(  # type: ignore[valid-type]
+        default_factory=lambda: _NO_ESTIMATOR(kind="none"))
     sensors: Sensors = Field(default_factory=Sensors)
     actuator: Actuator | None = None
     initial: Initial = Field(default_factory=Initial)

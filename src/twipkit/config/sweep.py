@@ -28,9 +28,10 @@ from pydantic import Field, PlainValidator, WithJsonSchema, model_validator
 
 from twipkit.config.base import Table
 from twipkit.config.fields import NonEmptyStr, count, fail, given, integer, number, one_of
+from twipkit.config.options import controller_union
 from twipkit.config.scenario import (
     VARIABLE_KEYS,
-    ControllerTable,
+    ControllerBase,
     Disturbance,
 )
 
@@ -140,13 +141,17 @@ class SweepTable(Table):
     "replace" them (required when the sweep has [[disturbance]])."""
 
 
-class SweepController(ControllerTable):
+class SweepControllerBase(ControllerBase):
     """[[controller]]: a scenario's [controller] table plus an optional unique name."""
 
     name: Annotated[str, PlainValidator(_name),
                     WithJsonSchema({"type": "string", "pattern": "^[A-Za-z0-9_.-]+$"})
                     ] | None = None
     """Label (default: the kind)."""
+
+
+SweepController = controller_union(SweepControllerBase, "SweepController")
+"""[[controller]]: one table per kind, each with its own options (as a scenario's)."""
 
 
 def _draw_table(section: str) -> type[Table]:
@@ -350,7 +355,7 @@ class SweepFile(Table):
     """A sweep file."""
 
     sweep: SweepTable
-    controller: list[SweepController] = Field(min_length=1)
+    controller: list[SweepController] = Field(min_length=1)  # type: ignore[valid-type]
     """[[controller]]: one or more controllers, each run on every plant."""
     parameters: Parameters | None = None  # type: ignore[valid-type]
     sensors: SensorDraws | None = None

@@ -57,7 +57,7 @@ import numpy as np
 
 from twipkit.control.base import Controller, check_step_arrays
 from twipkit.errors import ConfigError
-from twipkit.names import STATE_INDEX
+from twipkit.names import ADAPTIVE_PD_SETS, STATE_INDEX
 
 __all__ = [
     "ADAPTIVE_PD_KINDS",
@@ -637,8 +637,7 @@ class PIDBalanceController(Controller):
 
 
 # ------------------------------------------------------- gain sets of the Arduino adaptive-PD robot
-ADAPTIVE_PD_KINDS: tuple[str, ...] = ("P", "PD_7_20", "PD_4_40", "PI", "PID", "adaptive_untuned",
-                                      "adaptive_tuned")
+ADAPTIVE_PD_KINDS: tuple[str, ...] = ADAPTIVE_PD_SETS   # declared once (twipkit.names)
 """Kinds :func:`adaptive_pd_gains` knows. Only ``PD_7_20`` and ``PD_4_40`` are published values."""
 
 _DEG = math.pi / 180.0

@@ -180,8 +180,8 @@ def scenario_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
         if not file.is_absolute() and base_dir is not None:
             file = Path(base_dir) / file
         robot["file"] = str(file)
-    controller = doc.controller.model_dump()
-    estimator = doc.estimator.model_dump()
+    controller = doc.controller.config()
+    estimator = doc.estimator.config()
     sensors = {name: getattr(doc.sensors, name).model_dump(exclude_unset=True)
                for name in SENSOR_NAMES if getattr(doc.sensors, name) is not None}
     actuator = None if doc.actuator is None else doc.actuator.model_dump(exclude_unset=True)

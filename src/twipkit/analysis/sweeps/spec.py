@@ -464,15 +464,14 @@ def sweep_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
     # ---- controllers: a [[controller]]'s errors name the sweep file
     controllers = []
     for i, ctrl in enumerate(doc.controller):
-        table = ctrl.model_dump(exclude_none=True, exclude={"name"})
-        table = {k: v for k, v in table.items() if not (k == "options" and not v)}
+        config = {k: v for k, v in ctrl.config().items() if k != "name"}
+        table = {k: v for k, v in config.items() if not (k == "options" and not v)}
         name = ctrl.name or ctrl.kind
         label = f"{where}: [[controller]] {i + 1}"
         if any(c["name"] == name for c in controllers):
             raise ConfigError(f"{label} name: two controllers are named {name!r}; give each "
                               "a unique name")
-        scen = replace(base, controller={"kind": ctrl.kind, "rate_hz": ctrl.rate_hz,
-                                         "options": dict(ctrl.options)})
+        scen = replace(base, controller=config)
         controllers.append({"name": name, "table": table, "scenario": scen, "where": label})
 
     # ---- draws
