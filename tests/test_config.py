@@ -408,6 +408,65 @@ def test_grid_sweep_over_com_height_reruns_its_worst_cases_exactly(tmp_path):
         assert metrics["steps"]["phi"]["iae"] == table["phi.iae"][row].as_py()
 
 
+def test_sweep_draws_actuator_settings_and_reruns_its_worst_cases_exactly(tmp_path):
+    """[actuator] draws (the base scenario's torque drive: torque_limit, time_constant) reach
+    each run's actuator, and every worst case re-runs bit for bit with its drawn values."""
+    from twipkit.analysis.metrics import simulation_metrics
+    from twipkit.analysis.sweeps import load_results, run_sweep, sweep_from_dict
+    from twipkit.config.assembly import run_scenario
+
+    data = tomllib.loads((EXAMPLES / "sweep_small.toml").read_text())
+    for key in ("roa", "timing", "parameters", "sensors"):
+        data.pop(key)
+    data["sweep"].update(runs=6, duration=0.6, chunk_size=6, worst_cases=2)
+    data["controller"] = data["controller"][:1]
+    data["initial"] = {"phi": "20deg"}
+    data["disturbance"][0]["start"] = 0.3
+    # 100 N m in the base scenario; 3-40 N m reaches from falling to holding 20 deg
+    data["actuator"] = {"torque_limit": {"dist": "uniform", "low": 3.0, "high": 40.0},
+                        "time_constant": {"dist": "uniform", "low": 0.0, "high": 0.01}}
+    spec = sweep_from_dict(data, where="act.toml", base_dir=EXAMPLES)
+    assert set(spec.draws) >= {"actuator.torque_limit", "actuator.time_constant"}
+    out = tmp_path / "act"
+    outcome = run_sweep(spec, out)
+    table = load_results(out, spec)
+    limits = table["draw.actuator.torque_limit"].to_pylist()
+    assert len(set(limits)) == 6 and all(3.0 <= v <= 40.0 for v in limits)
+    # the limit reaches the plant: the applied torque never exceeds it
+    assert all(peak <= lim * (1 + 1e-12) for peak, lim in
+               zip(table["command_peak"].to_pylist(), limits)), (limits,
+                                                                   table["command_peak"])
+    cases = outcome.summary["results"]["conventional"]["worst_cases"]
+    assert len(cases) == 2
+    for case in cases:
+        scenario = load_scenario(out / case["file"])
+        row = table["run"].to_pylist().index(case["run"])
+        assert scenario.actuator["torque_limit"] == limits[row]
+        result = run_scenario(scenario)
+        metrics = simulation_metrics(result)
+        assert metrics["end_time"] == table["end_time"][row].as_py()     # exact
+        assert metrics["steps"]["phi"]["iae"] == table["phi.iae"][row].as_py()
+
+
+@pytest.mark.parametrize("draw, where", [
+    ({"battery_voltage": 12.0}, "[actuator] battery_voltage: a setting of [actuator] kind = "
+                                "'pwm'; the base scenario's actuator is kind = 'torque'"),
+    ({"torque_limit": {"dist": "uniform", "low": -1.0, "high": 2.0}},
+     "[actuator] torque_limit: the value must be positive"),
+    ({"torque_lmit": 2.0}, "[actuator] torque_lmit: unknown key"),
+    ({"torque_limit": {"dist": "uniform", "low": 0.0, "high": 2.0, "scale": True}},
+     "[actuator] torque_limit: scale factors must be positive"),
+])
+def test_sweep_actuator_draw_errors_name_the_key(draw, where):
+    from twipkit.analysis.sweeps import sweep_from_dict
+
+    data = tomllib.loads((EXAMPLES / "sweep_small.toml").read_text())
+    data["actuator"] = draw
+    with pytest.raises(ConfigError) as info:
+        sweep_from_dict(data, where="act.toml", base_dir=EXAMPLES)
+    assert str(info.value).startswith("act.toml: ") and where in str(info.value), info.value
+
+
 def test_sweep_disturbances_replace_or_add():
     from twipkit.analysis.sweeps import sweep_from_dict
     from twipkit.analysis.sweeps.sampling import batch_scenario, sample_runs

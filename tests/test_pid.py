@@ -389,7 +389,7 @@ def test_bad_configuration_is_a_config_error() -> None:
                          exit_far=0.02)
     with pytest.raises(ConfigError, match="must be one of"):
         adaptive_pd_gains("LQR")
-    with pytest.raises(ConfigError, match="PID gain kd must be a finite number"):
+    with pytest.raises(ConfigError, match="PID gain kd must be finite"):
         PIDGains(kp=1.0, kd=float("nan"))
     with pytest.raises(ConfigError, match="error_limit"):
         SpeedLoop(kp=1.0, error_limit=0.0)

@@ -26,6 +26,7 @@ __all__ = [
     "NonEmptyStr",
     "angle",
     "count",
+    "finite",
     "given",
     "integer",
     "number",
@@ -65,6 +66,15 @@ def given(value: Any) -> str:
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def finite(value: Any, expected: str = "a finite number") -> float:
+    """A TOML number inside a structured value (a matrix entry, a pole, a gain) as a float:
+    never a boolean or a string, always finite; else the check's error, "expected
+    ``expected``; got ..."."""
+    if not _is_number(value) or not math.isfinite(value):
+        raise fail(f"expected {expected}; got {given(value)}")
+    return float(value)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, PlainValidator, WithJsonSchema, create_model, model_validator
 
 from twipkit.config.base import Table
-from twipkit.config.fields import angle, fail, given, number, one_of
+from twipkit.config.fields import angle, fail, finite, given, number, one_of
 from twipkit.names import ADAPTIVE_PD_SETS, INPUT_NAMES, STATE_NAMES
 
 __all__ = ["CONTROLLER_OPTION_MODELS", "ESTIMATOR_OPTION_MODELS", "controller_union",
@@ -31,13 +31,6 @@ __all__ = ["CONTROLLER_OPTION_MODELS", "ESTIMATOR_OPTION_MODELS", "controller_un
 _REF_SCALING = one_of("eq21", "steady-state")
 _METHOD = one_of("jacobian", "sector")
 _S = number("s", gt=0)
-
-
-def _finite(value: Any, what: str = "a finite number") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-            value):
-        raise fail(f"expected {what}; got {given(value)}")
-    return float(value)
 
 
 # --------------------------------------------------------------------------- value types
@@ -56,8 +49,8 @@ def _pole(value: Any) -> Any:
     if isinstance(value, list):
         if len(value) != 2:
             raise fail(f"expected {what}; got {given(value)}")
-        return [_finite(v, "a finite [re, im] pair") for v in value]
-    return _finite(value, what)
+        return [finite(v, "a finite [re, im] pair") for v in value]
+    return finite(value, what)
 
 
 _POLE_SCHEMA = {"anyOf": [{"type": "number"}, {"type": "string"},
@@ -144,7 +137,7 @@ def _gain_matrix(value: Any) -> list[list[float]]:
             or not all(isinstance(row, list) and len(row) == 6 for row in value)):
         raise fail(f"expected two rows (left, right) of six numbers ({', '.join(STATE_NAMES)});"
                    f" got {given(value)}")
-    return [[_finite(v) for v in row] for row in value]
+    return [[finite(v) for v in row] for row in value]
 
 
 _GAIN = Annotated[list, PlainValidator(_gain_matrix), WithJsonSchema(
@@ -163,14 +156,14 @@ def _input_weight(value: Any) -> Any:
             if key not in INPUT_NAMES:
                 raise fail(f"{key}: unknown input; expected {', '.join(INPUT_NAMES)}")
             try:
-                w = _finite(item, "a number > 0")
+                w = finite(item, "a number > 0")
             except Exception as exc:
                 raise fail(f"{key}: {_text(exc)}") from None
             if not w > 0:
                 raise fail(f"{key}: expected a number > 0; got {given(item)}")
             out[key] = w
         return out
-    w = _finite(value, "a number > 0, or a table {left, right} of them")
+    w = finite(value, "a number > 0, or a table {left, right} of them")
     if not w > 0:
         raise fail(f"expected a number > 0, or a table {{left, right}} of them; got "
                    f"{given(value)}")
@@ -300,7 +293,7 @@ def _qparam_q(value: Any) -> Any:
         return value
     if isinstance(value, str):
         raise fail(f'expected "scalar", "optimized" or a number; got {given(value)}')
-    return _finite(value, '"scalar", "optimized" or a finite number')
+    return finite(value, '"scalar", "optimized" or a finite number')
 
 
 class QparamOptions(Table):
@@ -347,7 +340,7 @@ def _pid_gains(value: Any) -> Any:
         if key not in ("kp", "ki", "kd"):
             raise fail(f"{key}: unknown gain; expected kp, ki, kd")
         try:
-            out[key] = _finite(item)
+            out[key] = finite(item)
         except Exception as exc:
             raise fail(f"{key}: {_text(exc)}") from None
     return out

@@ -1,6 +1,6 @@
 """The sweep file: a base scenario run many times, declared once.
 
-Tables: [sweep] and [[controller]] required; [parameters], [sensors.*], [timing],
+Tables: [sweep] and [[controller]] required; [parameters], [sensors.*], [actuator], [timing],
 [initial], [[disturbance]], [grid], [roa] optional. What each draw means and how runs are
 seeded: :mod:`twipkit.analysis.sweeps`. Distributions are checked here for their form
 (``dist`` and its keys); their values against the key they vary (units, positivity) when
@@ -231,6 +231,28 @@ class SensorDraws(Table):
     tilt: TiltDraws | None = None
 
 
+class ActuatorDraws(Table):
+    """[actuator]: sampled settings of the base scenario's [actuator] (its kind's keys: a
+    torque drive's torque_limit and time_constant; a PWM driver's voltages, resistance,
+    dead zone and bits). Each drawn value replaces the base scenario's (or, with
+    ``scale = true``, multiplies it)."""
+
+    torque_limit: Distribution | None = None
+    """N m per wheel (kind = "torque"), > 0."""
+    time_constant: Distribution | None = None
+    """First-order lag of the torque, s (kind = "torque"), >= 0."""
+    nominal_voltage: Distribution | None = None
+    """V a full-scale command means (kind = "pwm"), > 0."""
+    battery_voltage: Distribution | None = None
+    """Battery open-circuit voltage, V (kind = "pwm"), > 0."""
+    internal_resistance: Distribution | None = None
+    """Battery internal resistance, ohm (kind = "pwm"), >= 0."""
+    deadzone: Distribution | None = None
+    """Voltage below which the motor does not turn, V (kind = "pwm"), >= 0."""
+    pwm_bits: Distribution | None = None
+    """PWM resolution, bits (kind = "pwm"): dist = "integers" or a constant, 1 to 32."""
+
+
 class Timing(Table):
     """[timing]: computation delay."""
 
@@ -359,6 +381,7 @@ class SweepFile(Table):
     """[[controller]]: one or more controllers, each run on every plant."""
     parameters: Parameters | None = None  # type: ignore[valid-type]
     sensors: SensorDraws | None = None
+    actuator: ActuatorDraws | None = None
     timing: Timing | None = None
     initial: InitialDraws | None = None
     disturbance: list[SweepDisturbance] = Field(default_factory=list)

@@ -58,6 +58,7 @@ import numpy as np
 from twipkit.control.base import Controller, check_step_arrays
 from twipkit.errors import ConfigError
 from twipkit.names import ADAPTIVE_PD_SETS, STATE_INDEX
+from twipkit.validation import check_number
 
 __all__ = [
     "ADAPTIVE_PD_KINDS",
@@ -81,23 +82,6 @@ DerivativeSource = Literal["difference", "rate"]
 _V = STATE_INDEX["v"]
 _PSI, _PSI_DOT = STATE_INDEX["psi"], STATE_INDEX["psi_dot"]
 _PHI, _PHI_DOT = STATE_INDEX["phi"], STATE_INDEX["phi_dot"]
-
-
-def _finite(value: Any, what: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{what} must be a finite number; got {value!r}") from None
-    if not math.isfinite(number):
-        raise ConfigError(f"{what} must be a finite number; got {value!r}")
-    return number
-
-
-def _positive(value: Any, what: str) -> float:
-    number = _finite(value, what)
-    if number <= 0:
-        raise ConfigError(f"{what} must be positive; got {value!r}")
-    return number
 
 
 def _choice(value: str, allowed: tuple[str, ...], what: str) -> str:
@@ -130,7 +114,7 @@ class PIDGains:
 
     def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd"):
-            object.__setattr__(self, name, _finite(getattr(self, name), f"PID gain {name}"))
+            object.__setattr__(self, name, check_number(getattr(self, name), f"PID gain {name}"))
 
     @property
     def kind(self) -> str:
@@ -171,10 +155,10 @@ class ControllerUnits:
     output_unit: str
 
     def __post_init__(self) -> None:
-        _positive(self.angle_per_rad, "ControllerUnits.angle_per_rad")
-        _positive(self.command_per_output, "ControllerUnits.command_per_output")
+        check_number(self.angle_per_rad, "ControllerUnits.angle_per_rad", positive=True)
+        check_number(self.command_per_output, "ControllerUnits.command_per_output", positive=True)
         if self.output_limit is not None:
-            _positive(self.output_limit, "ControllerUnits.output_limit")
+            check_number(self.output_limit, "ControllerUnits.output_limit", positive=True)
 
     @classmethod
     def si(cls, *, output_limit: float | None = None, output_unit: str = "N m") -> ControllerUnits:
@@ -207,8 +191,8 @@ class ControllerUnits:
             Angle errors in degrees (the Arduino adaptive-PD paper works in degrees); False for
             radians.
         """
-        volts = _positive(battery_voltage, "battery_voltage (V)")
-        counts = _positive(max_count, "max_count")
+        volts = check_number(battery_voltage, "battery_voltage (V)", positive=True)
+        counts = check_number(max_count, "max_count", positive=True)
         return cls(name="arduino_pwm", angle_per_rad=(180.0 / math.pi) if degrees else 1.0,
                    command_per_output=volts / counts, output_limit=counts,
                    angle_unit="deg" if degrees else "rad", output_unit="PWM counts")
@@ -265,9 +249,9 @@ class DiscretePID:
         if not isinstance(gains, PIDGains):
             raise ConfigError(f"gains must be a PIDGains; got {type(gains).__name__}")
         self.gains = gains
-        self.dt = _positive(dt, "PID sample period dt (s)")
+        self.dt = check_number(dt, "PID sample period dt (s)", positive=True)
         self.output_limit = (None if output_limit is None
-                             else _positive(output_limit, "PID output_limit"))
+                             else check_number(output_limit, "PID output_limit", positive=True))
         self.indexing = _choice(indexing, ("paper", "immediate"), "PID indexing")
         self.anti_windup = _choice(anti_windup, ("conditional", "none"), "PID anti_windup")
         self.reset(1)
@@ -385,8 +369,8 @@ class TwoLevelSchedule:
         if not isinstance(self.near, PIDGains) or not isinstance(self.far, PIDGains):
             raise ConfigError("TwoLevelSchedule.near and .far must be PIDGains; got "
                               f"{type(self.near).__name__} and {type(self.far).__name__}")
-        enter = _finite(self.enter_far, "TwoLevelSchedule.enter_far (rad)")
-        leave = _finite(self.exit_far, "TwoLevelSchedule.exit_far (rad)")
+        enter = check_number(self.enter_far, "TwoLevelSchedule.enter_far (rad)")
+        leave = check_number(self.exit_far, "TwoLevelSchedule.exit_far (rad)")
         if not 0 <= leave < enter:
             raise ConfigError("the adaptive PD's hysteresis needs 0 <= exit_far < enter_far "
                               f"(rad); got exit_far={leave!r}, enter_far={enter!r}")
@@ -463,11 +447,11 @@ class SpeedLoop:
     tilt_limit: float | None = None
 
     def __post_init__(self) -> None:
-        _finite(self.kp, "SpeedLoop.kp (rad per m/s)")
-        _finite(self.ki, "SpeedLoop.ki (rad per m)")
-        _positive(self.error_limit, "SpeedLoop.error_limit (m/s)")
+        check_number(self.kp, "SpeedLoop.kp (rad per m/s)")
+        check_number(self.ki, "SpeedLoop.ki (rad per m)")
+        check_number(self.error_limit, "SpeedLoop.error_limit (m/s)", positive=True)
         if self.tilt_limit is not None:
-            _positive(self.tilt_limit, "SpeedLoop.tilt_limit (rad)")
+            check_number(self.tilt_limit, "SpeedLoop.tilt_limit (rad)", positive=True)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
@@ -494,8 +478,8 @@ class YawLoop:
     kd: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite(self.kp, "YawLoop.kp")
-        _finite(self.kd, "YawLoop.kd")
+        check_number(self.kp, "YawLoop.kp")
+        check_number(self.kd, "YawLoop.kd")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
@@ -701,7 +685,8 @@ def adaptive_pd_gains(kind: str, *, loop_period: float | None = None,
     (7.0, 0.0, 20.0)
     """
     _choice(kind, ADAPTIVE_PD_KINDS, "Arduino adaptive-PD controller kind")
-    scale = 1.0 if loop_period is None else _positive(loop_period, "loop_period (s)")
+    scale = 1.0 if loop_period is None else check_number(loop_period, "loop_period (s)",
+                                                         positive=True)
     how = "" if loop_period is None else f"; kd read per loop and scaled by {scale:g} s"
 
     def gains(kp: float, ki: float, kd: float, note: str) -> PIDGains:

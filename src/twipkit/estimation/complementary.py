@@ -33,6 +33,7 @@ import numpy as np
 from twipkit.errors import ConfigError
 from twipkit.estimation.base import Estimator, check_measurements
 from twipkit.names import N_STATES, STATE_INDEX
+from twipkit.validation import check_number
 
 if TYPE_CHECKING:
     from twipkit.params import RobotParams
@@ -46,16 +47,6 @@ __all__ = [
     "complementary_time_constant",
     "tilt_from_accelerometer",
 ]
-
-
-def _positive(value: Any, what: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{what} must be a positive number; got {value!r}") from None
-    if not (math.isfinite(number) and number > 0):
-        raise ConfigError(f"{what} must be a positive number; got {value!r}")
-    return number
 
 
 def tilt_from_accelerometer(accel_forward: np.ndarray, accel_up: np.ndarray) -> np.ndarray:
@@ -82,8 +73,8 @@ def tilt_from_accelerometer(accel_forward: np.ndarray, accel_up: np.ndarray) -> 
 
 def complementary_coefficient(*, tau: float, dt: float) -> float:
     """The Arduino adaptive-PD paper, eq. 2: ``a = tau / (tau + dt)`` (tau and dt in s)."""
-    tau = _positive(tau, "complementary filter time constant tau (s)")
-    dt = _positive(dt, "sample period dt (s)")
+    tau = check_number(tau, "complementary filter time constant tau (s)", positive=True)
+    dt = check_number(dt, "sample period dt (s)", positive=True)
     return tau / (tau + dt)
 
 
@@ -92,7 +83,7 @@ def complementary_time_constant(*, a: float, dt: float) -> float:
     a = float(a)
     if not (math.isfinite(a) and 0 < a < 1):
         raise ConfigError(f"complementary filter coefficient a must be in (0, 1); got {a!r}")
-    return a * _positive(dt, "sample period dt (s)") / (1.0 - a)
+    return a * check_number(dt, "sample period dt (s)", positive=True) / (1.0 - a)
 
 
 class ComplementaryFilter:
@@ -116,7 +107,7 @@ class ComplementaryFilter:
     """
 
     def __init__(self, *, dt: float, a: float | None = None, tau: float | None = None) -> None:
-        self.dt = _positive(dt, "sample period dt (s)")
+        self.dt = check_number(dt, "sample period dt (s)", positive=True)
         if (a is None) == (tau is None):
             raise ConfigError("give the complementary filter exactly one of a (coefficient) "
                               f"or tau (time constant, s); got a={a!r}, tau={tau!r}")
@@ -176,13 +167,13 @@ class WheelOdometry:
 
     def __init__(self, *, dt: float, wheel_radius: float, half_track: float,
                  rate_tau: float | None = None) -> None:
-        self.dt = _positive(dt, "sample period dt (s)")
-        self.radius = _positive(wheel_radius, "wheel_radius R (m)")
-        self.half_track = _positive(half_track, "half_track L (m)")
+        self.dt = check_number(dt, "sample period dt (s)", positive=True)
+        self.radius = check_number(wheel_radius, "wheel_radius R (m)", positive=True)
+        self.half_track = check_number(half_track, "half_track L (m)", positive=True)
         if rate_tau is None or rate_tau == 0:
             self.rate_tau = 0.0
         else:
-            self.rate_tau = _positive(rate_tau, "rate_tau (s)")
+            self.rate_tau = check_number(rate_tau, "rate_tau (s)", positive=True)
         # first-order low-pass y += beta (raw - y), the backward-Euler discretisation
         self.beta = self.dt / (self.rate_tau + self.dt)
         self.reset(1)

@@ -52,6 +52,7 @@ from twipkit.estimation.complementary import (
 )
 from twipkit.model.linear import LinearModel, discretize_zoh
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
+from twipkit.validation import check_number
 
 __all__ = [
     "KalmanTiltEstimator",
@@ -63,20 +64,9 @@ __all__ = [
 ]
 
 
-def _nonnegative(value: Any, what: str, *, positive: bool = False) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{what} must be a finite number; got {value!r}") from None
-    if not math.isfinite(number) or number < 0 or (positive and number == 0):
-        word = "positive" if positive else "non-negative"
-        raise ConfigError(f"{what} must be a finite {word} number; got {value!r}")
-    return number
-
-
 def encoder_variance(counts_per_rev: int) -> float:
     """Variance of an encoder's quantisation error, rad^2: ``(2 pi / counts)^2 / 12``."""
-    counts = _nonnegative(counts_per_rev, "counts_per_rev", positive=True)
+    counts = check_number(counts_per_rev, "counts_per_rev", positive=True)
     return (2.0 * math.pi / counts) ** 2 / 12.0
 
 
@@ -88,8 +78,8 @@ def odometry_variances(*, counts_per_rev: int, wheel_radius: float,
     var(R/(2L) (th_R - th_L)) = R^2 s^2 / (2 L^2).
     """
     s2 = encoder_variance(counts_per_rev)
-    R = _nonnegative(wheel_radius, "wheel_radius (m)", positive=True)
-    L = _nonnegative(half_track, "half_track (m)", positive=True)
+    R = check_number(wheel_radius, "wheel_radius (m)", positive=True)
+    L = check_number(half_track, "half_track (m)", positive=True)
     return {"x": R * R * s2 / 2.0, "psi": R * R * s2 / (2.0 * L * L)}
 
 
@@ -141,13 +131,15 @@ class TiltBiasKalman:
     def __init__(self, *, dt: float, gyro_variance: float, bias_walk: float,
                  angle_variance: float, initial_angle_variance: float = (10 * math.pi / 180) ** 2,
                  initial_bias_variance: float = (5 * math.pi / 180) ** 2) -> None:
-        self.dt = _nonnegative(dt, "sample period dt (s)", positive=True)
-        self.gyro_variance = _nonnegative(gyro_variance, "gyro_variance ((rad/s)^2)")
-        self.bias_walk = _nonnegative(bias_walk, "bias_walk ((rad/s)^2/s)", positive=True)
-        self.angle_variance = _nonnegative(angle_variance, "angle_variance (rad^2)",
+        self.dt = check_number(dt, "sample period dt (s)", positive=True)
+        self.gyro_variance = check_number(gyro_variance, "gyro_variance ((rad/s)^2)",
+                                          non_negative=True)
+        self.bias_walk = check_number(bias_walk, "bias_walk ((rad/s)^2/s)", positive=True)
+        self.angle_variance = check_number(angle_variance, "angle_variance (rad^2)",
                                            positive=True)
-        self.P0 = np.diag([_nonnegative(initial_angle_variance, "initial_angle_variance"),
-                           _nonnegative(initial_bias_variance, "initial_bias_variance")])
+        self.P0 = np.diag([
+            check_number(initial_angle_variance, "initial_angle_variance", non_negative=True),
+            check_number(initial_bias_variance, "initial_bias_variance", non_negative=True)])
         dt = self.dt
         self.F = np.array([[1.0, -dt], [0.0, 1.0]])
         self.Q = np.diag([dt * dt * self.gyro_variance, dt * self.bias_walk])
@@ -331,8 +323,8 @@ class LinearKalmanObserver(Estimator):
             if wheel_radius is None or half_track is None:
                 raise ConfigError("encoder outputs need wheel_radius and half_track (m); got "
                                   f"wheel_radius={wheel_radius!r}, half_track={half_track!r}")
-            self.wheel_radius = _nonnegative(wheel_radius, "wheel_radius (m)", positive=True)
-            self.half_track = _nonnegative(half_track, "half_track (m)", positive=True)
+            self.wheel_radius = check_number(wheel_radius, "wheel_radius (m)", positive=True)
+            self.half_track = check_number(half_track, "half_track (m)", positive=True)
         else:
             self.wheel_radius = self.half_track = None
         C = np.zeros((len(self.outputs), n))
@@ -386,8 +378,8 @@ class LinearKalmanObserver(Estimator):
                                   f"{list(STATE_NAMES)}; got unknown {unknown}")
             Q = np.zeros((n, n))
             for name, var in value.items():
-                Q[STATE_INDEX[name], STATE_INDEX[name]] = _nonnegative(
-                    var, f"process variance of {name!r}")
+                Q[STATE_INDEX[name], STATE_INDEX[name]] = check_number(
+                    var, f"process variance of {name!r}", non_negative=True)
             return Q
         Q = np.asarray(value, dtype=float)
         if Q.shape != (n, n) or not np.all(np.isfinite(Q)):
@@ -408,7 +400,7 @@ class LinearKalmanObserver(Estimator):
         if missing or extra:
             raise ConfigError(f"measurement_variance needs exactly the outputs "
                               f"{list(self.outputs)}; missing {missing}, not measured {extra}")
-        return np.diag([_nonnegative(value[name], f"measurement variance of {name!r}",
+        return np.diag([check_number(value[name], f"measurement variance of {name!r}",
                                      positive=True) for name in self.outputs])
 
     @property

@@ -81,6 +81,7 @@ import numpy as np
 
 from twipkit.errors import LogError
 from twipkit.io import read_toml
+from twipkit.validation import check_number
 
 __all__ = ["COMMAND_UNITS", "LOG_COLUMNS", "LOG_VERSION", "RobotLog", "read_log",
            "sidecar_path", "write_log", "write_log_arrays"]
@@ -301,17 +302,10 @@ def _table(data: dict[str, Any], name: str, side: Path, *, required: bool,
 
 
 def _number(value: Any, what: str, side: Path, kind: str) -> float | int:
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise LogError(f"{side}: {what} must be a positive integer; got {value!r}")
-        return int(value)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-            value):
-        raise LogError(f"{side}: {what} must be a finite number; got {value!r}")
-    if (kind == "positive" and value <= 0) or (kind == "non_negative" and value < 0):
-        expected = "positive" if kind == "positive" else "non-negative"
-        raise LogError(f"{side}: {what} must be {expected}; got {value!r}")
-    return float(value)
+    """A sidecar number (twipkit.validation.check_number, naming the sidecar file)."""
+    return check_number(value, what, integer=kind == "int",
+                        positive=kind in ("positive", "int"),
+                        non_negative=kind == "non_negative", error=LogError, where=str(side))
 
 
 def _parse_csv(path: Path) -> tuple[list[str], np.ndarray, list[int]]:

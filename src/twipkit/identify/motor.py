@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 from twipkit.errors import ParameterError
 from twipkit.params import MotorParams
+from twipkit.validation import check_number
 
 __all__ = ["MotorDatasheet", "MotorFit", "motor_from_datasheet", "motor_toml"]
 
@@ -103,12 +104,11 @@ class MotorFit:
     wheel_no_load_speed: float
 
 
-def _positive(value: float | None, what: str, *, allow_zero: bool = False) -> float:
-    if value is None or isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        raise ParameterError(f"{what} must be a {'non-negative' if allow_zero else 'positive'} "
-                             f"finite number; got {value!r}")
-    return float(value)
+def _figure(value: float | None, what: str, *, positive: bool = False,
+            non_negative: bool = False) -> float:
+    """A datasheet figure: the one number check (twipkit.validation), as a ParameterError."""
+    return check_number(value, what, positive=positive, non_negative=non_negative,
+                        error=ParameterError)
 
 
 def _diagnose(ratio: float, gear: float) -> str:
@@ -147,19 +147,19 @@ def motor_from_datasheet(sheet: MotorDatasheet) -> MotorFit:
         A figure missing or out of range, or k_t and k_e more than a factor 2 apart (a unit
         or gearbox-side mistake, named in the message).
     """
-    V = _positive(sheet.rated_voltage, "rated voltage (V)")
-    w0 = _positive(sheet.no_load_speed, "no-load speed (rad/s)")
-    Ts = _positive(sheet.stall_torque, "stall torque (N m)")
-    G = _positive(sheet.gear_ratio, "gear ratio")
-    I0 = _positive(sheet.no_load_current, "no-load current (A)", allow_zero=True)
+    V = _figure(sheet.rated_voltage, "rated voltage (V)", positive=True)
+    w0 = _figure(sheet.no_load_speed, "no-load speed (rad/s)", positive=True)
+    Ts = _figure(sheet.stall_torque, "stall torque (N m)", positive=True)
+    G = _figure(sheet.gear_ratio, "gear ratio", positive=True)
+    I0 = _figure(sheet.no_load_current, "no-load current (A)", non_negative=True)
     if sheet.side not in ("gearbox", "motor"):
         raise ParameterError(f"side must be 'gearbox' or 'motor' (where the speed and torque "
                              f"are quoted); got {sheet.side!r}")
     warnings: list[str] = []
-    Is = None if sheet.stall_current is None else _positive(sheet.stall_current,
-                                                            "stall current (A)")
+    Is = None if sheet.stall_current is None else _figure(sheet.stall_current,
+                                                          "stall current (A)", positive=True)
     if sheet.resistance is not None:
-        R = _positive(sheet.resistance, "resistance (ohm)")
+        R = _figure(sheet.resistance, "resistance (ohm)", positive=True)
         if Is is not None and not 0.7 < (V / Is) / R < 1.4:
             warnings.append(f"the measured resistance {R:g} ohm and V / I_stall = "
                             f"{V / Is:g} ohm differ by more than 30 %; the measured one is "
@@ -193,9 +193,9 @@ def motor_from_datasheet(sheet: MotorDatasheet) -> MotorFit:
                         "identify it from a log (twip identify --free rotor_inertia)")
         J = 0.0
     else:
-        J = _positive(sheet.rotor_inertia, "rotor inertia (kg m^2)", allow_zero=True)
-    limit = V if sheet.voltage_limit is None else _positive(sheet.voltage_limit,
-                                                            "voltage limit (V)")
+        J = _figure(sheet.rotor_inertia, "rotor inertia (kg m^2)", non_negative=True)
+    limit = V if sheet.voltage_limit is None else _figure(sheet.voltage_limit,
+                                                          "voltage limit (V)", positive=True)
     motor = MotorParams(gear_ratio=G, rotor_inertia=J, torque_constant=kt,
                         back_emf_constant=ke, resistance=R, voltage_limit=limit)
     return MotorFit(motor=motor, ratio=ratio, warnings=tuple(warnings),

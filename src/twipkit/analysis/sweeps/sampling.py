@@ -159,6 +159,26 @@ def _sensors(spec: Any, scenario: Scenario, draws: Mapping[str, np.ndarray], n: 
     return out
 
 
+def _actuators(spec: Any, scenario: Scenario, draws: Mapping[str, np.ndarray], n: int
+               ) -> list[tuple[tuple[str, Any], ...]]:
+    """Each run's drawn [actuator] settings as ``((key, value), ...)`` (empty: the base
+    scenario's actuator; NaN draws, the nominal run, keep the base values)."""
+    keys = sorted(k for k in draws if k.startswith("actuator."))
+    out = []
+    for j in range(n):
+        settings = []
+        for full in keys:
+            key = full.split(".", 1)[1]
+            value = float(draws[full][j])
+            if not np.isfinite(value):
+                continue
+            if spec.draws[full].scale:
+                value *= scenario.actuator[key]
+            settings.append((key, int(value) if key == "pwm_bits" else value))
+        out.append(tuple(settings))
+    return out
+
+
 def _disturbances(spec: Any, scenario: Scenario, draws: Mapping[str, np.ndarray]
                   ) -> tuple[dict[str, Any], ...]:
     base = list(scenario.disturbances)
@@ -241,9 +261,16 @@ def simulate_runs(spec: Any, runs: np.ndarray, *, x0_grid: np.ndarray | None = N
             var = {k: v for k, v in batch.variation.items() if k != "robots"}
             rows = plant_rows(base_vec, var, n)
             plant = {f"plant.{p}": rows[:, i] for i, p in enumerate(PARAM_NAMES)}
-        for value in np.unique(delay):
-            idx = np.flatnonzero(delay == value)
-            sub = _subset(batch, idx, delay=int(value))
+        actuators = _actuators(spec, scenario, draws, n)
+        # one engine batch per (delay, actuator settings): both are one value per batch
+        groups: dict[tuple[Any, ...], list[int]] = {}
+        for j in range(n):
+            groups.setdefault((int(delay[j]), actuators[j]), []).append(j)
+        for (value, act), members in groups.items():
+            idx = np.asarray(members)
+            sub = _subset(batch, idx, delay=value)
+            if act:
+                sub = replace(sub, actuator={**(scenario.actuator or {}), **dict(act)})
             inputs = assemble(sub, cache=True, controller_where=c.get("where"),
                               describe=False)
             result = inputs.simulate()

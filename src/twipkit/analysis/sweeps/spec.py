@@ -5,7 +5,9 @@ Draw keys (:attr:`SweepSpec.draws`), sorted: ``parameters.<robot-file key>`` (e.
 ``parameters.body.com_height``; the flat names of the first format map to them, and
 ``parameters.mass_scale`` / ``parameters.inertia_scale`` are the factors of the legacy
 ``body_mass``/``inertia``), ``sensors.<sensor>.<key>``, ``timing.delay_ticks``,
-``initial.<state>``, ``disturbance.<i>.force|impulse``. Grid keys (:attr:`SweepSpec.grid`):
+``initial.<state>``, ``disturbance.<i>.force|impulse``, ``actuator.<key>`` (the base
+scenario's actuator settings; runs with different settings are simulated as separate
+batches). Grid keys (:attr:`SweepSpec.grid`):
 ``parameters.<robot-file key>`` or ``initial.<state>``.
 """
 
@@ -39,6 +41,14 @@ FORMAT_VERSION = 3
 2: each run's noise is its one-robot scenario's (the sensors' per-robot streams).
 3: runs are assembled as scenarios (twipkit.config.assembly); plant.<param> columns hold
 every parameter; robot-file keys and grids."""
+
+_ACTUATOR_KEYS: dict[str, tuple[str, bool | None]] = {
+    "torque_limit": ("torque", True), "time_constant": ("torque", False),
+    "nominal_voltage": ("pwm", True), "battery_voltage": ("pwm", True),
+    "internal_resistance": ("pwm", False), "deadzone": ("pwm", False),
+    "pwm_bits": ("pwm", True)}
+"""[actuator] keys a sweep can draw: the actuator kind each belongs to, and its support
+(True: > 0, False: >= 0)."""
 
 _ANGULAR = {"psi", "psi_dot", "phi", "phi_dot"}
 _RATES = {"psi_dot", "phi_dot"}
@@ -176,7 +186,7 @@ def _distribution(raw: Any, where: str, *, angle: bool = False, rate: bool = Fal
                           f"constant; got dist = {kind!r}")
     if kind == "integers" and not integer:
         raise ConfigError(f'{where}: dist = "integers" is for whole-tick quantities '
-                          "(delay_ticks)")
+                          "(delay_ticks, pwm_bits)")
     names = _DIST_KEYS[kind]
     if integer:
         a = float(_int(raw[names[0]], f"{where} {names[0]}"))
@@ -530,6 +540,25 @@ def sweep_from_dict(data: Mapping[str, Any], *, where: str = "<dict>",
                 raise ConfigError(f"{w}: scale = true needs a base value; the base scenario "
                                   f"gives no {sensor} {key}")
             draws[f"sensors.{sensor}.{key}"] = dist
+    actuator = doc.actuator.model_dump(exclude_none=True) if doc.actuator else {}
+    for key, raw in actuator.items():
+        w = f"{where}: [actuator] {key}"
+        kind = (base.actuator or {}).get("kind", "ideal")
+        if kind != _ACTUATOR_KEYS[key][0]:
+            raise ConfigError(f"{w}: a setting of [actuator] kind = "
+                              f"{_ACTUATOR_KEYS[key][0]!r}; the base scenario's actuator is "
+                              f"{'kind = ' + repr(kind) if base.actuator else 'none (ideal)'}")
+        dist = _distribution(raw, w, integer=key == "pwm_bits", support=_ACTUATOR_KEYS[key][1],
+                             scale_allowed=key != "pwm_bits")
+        if dist.scale and base.actuator.get(key) is None:
+            raise ConfigError(f"{w}: scale = true needs a base value; the base scenario's "
+                              f"[actuator] gives no {key}")
+        if key == "pwm_bits":
+            lo, hi = dist.support()
+            if lo < 1 or hi > 32:
+                raise ConfigError(f"{w}: PWM bits must lie in 1..32; the distribution spans "
+                                  f"{lo:.0f}..{hi:.0f}")
+        draws[f"actuator.{key}"] = dist
     if doc.timing is not None and doc.timing.delay_ticks is not None:
         draws["timing.delay_ticks"] = _distribution(
             doc.timing.delay_ticks, f"{where}: [timing] delay_ticks", integer=True,

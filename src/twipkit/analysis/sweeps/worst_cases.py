@@ -134,6 +134,11 @@ def worst_case_document(spec: Any, row: Mapping[str, Any], folder: Path) -> dict
             doc["sensors"][sensor][setting] = base * value if spec.draws[key].scale else value
         elif key.startswith("initial."):
             doc.setdefault("initial", {})[key.split(".", 1)[1]] = value
+        elif key.startswith("actuator."):
+            setting = key.split(".", 1)[1]
+            if spec.draws[key].scale:
+                value = spec.base.actuator[setting] * value
+            doc["actuator"][setting] = int(value) if setting == "pwm_bits" else value
     extra = []
     for i, dist in enumerate(spec.disturbances):
         table = {k: v for k, v in dist.items() if v is not None}
