@@ -21,7 +21,7 @@ import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from twipkit.control.base import Controller, check_step_arrays
 from twipkit.errors import ConfigError
 from twipkit.estimation.base import Estimator, check_command, check_measurements
 from twipkit.export.toolchain import build_host_library
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 __all__ = ["FirmwareLibrary", "LoopRecord", "firmware_laws", "load_exported", "run_with_firmware"]
 
@@ -287,7 +290,7 @@ def run_with_firmware(scenario: Any, lib: FirmwareLibrary, *, shadow: bool = Fal
 
     made: dict[str, Any] = {}
 
-    def laws(model: Any, controller: Any, estimator: Any) -> tuple[Any, Any]:
+    def laws(model: Plant, controller: Any, estimator: Any) -> tuple[Any, Any]:
         if not np.isclose(controller.dt, lib.dt, rtol=1e-12, atol=0):
             raise ConfigError(f"the exported library runs every {lib.dt} s; the scenario's "
                               f"controller every {controller.dt} s")

@@ -28,13 +28,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from twipkit.errors import ConfigError, ParameterError
 from twipkit.identify.figures import loop_rate, unstable_pole
 from twipkit.names import STATE_INDEX
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 __all__ = ["Datasheet", "assess", "default_controller"]
 
@@ -97,7 +100,7 @@ class Datasheet:
         return "\n".join(lines)
 
 
-def default_controller(model: Any, rate_hz: float) -> dict[str, Any]:
+def default_controller(model: Plant, rate_hz: float) -> dict[str, Any]:
     """The controller assessed when none is given: an LQR on the upright linearisation."""
     del model
     return {"kind": "lqr", "rate_hz": rate_hz,
@@ -105,7 +108,7 @@ def default_controller(model: Any, rate_hz: float) -> dict[str, Any]:
                               "phi_dot": 1.0}, "r": 1.0}}
 
 
-def _actuator(model: Any, torque_limit: float | None) -> tuple[Any, float]:
+def _actuator(model: Plant, torque_limit: float | None) -> tuple[Any, float]:
     from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
 
     if model.input_unit == "V":
@@ -151,7 +154,7 @@ def _solve2(eqs: Any, guess: tuple[float, float]) -> tuple[float, float] | None:
     return float(z[0]), float(z[1])
 
 
-def _top_speed(model: Any, u: float, p: np.ndarray, guess: float) -> tuple[float, float] | None:
+def _top_speed(model: Plant, u: float, p: np.ndarray, guess: float) -> tuple[float, float] | None:
     """(v, phi) with v' = phi'' = 0 at the input u on both wheels (level ground)."""
     def eqs(z: np.ndarray) -> np.ndarray:
         x = np.zeros(6)
@@ -162,7 +165,7 @@ def _top_speed(model: Any, u: float, p: np.ndarray, guess: float) -> tuple[float
     return _solve2(eqs, (guess, 0.0))
 
 
-def _holding_input(model: Any, slope: float, p: np.ndarray) -> float | None:
+def _holding_input(model: Plant, slope: float, p: np.ndarray) -> float | None:
     """|u| on both wheels that holds the robot still on ``slope`` (rad), from the model."""
     pp = p.copy()
     pp[model_slope_index()] = slope
@@ -181,7 +184,7 @@ SLOPE_SEARCH = math.radians(45.0)
 """Steepest slope searched: beyond it traction (not modelled) decides, not the motors."""
 
 
-def _steepest_slope(model: Any, limit: float, p: np.ndarray, n: int = 46) -> float | None:
+def _steepest_slope(model: Plant, limit: float, p: np.ndarray, n: int = 46) -> float | None:
     slopes = np.linspace(0.0, SLOPE_SEARCH, n)
     need = [_holding_input(model, float(a), p) for a in slopes]
     best = None

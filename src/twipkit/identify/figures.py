@@ -20,9 +20,12 @@ engine.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 __all__ = ["LOOP_RATE_RULE", "derived_figures", "loop_rate", "unstable_pole"]
 
@@ -33,7 +36,7 @@ LOOP_RATE_RULE = ("crossover w_c >= 2 p (Astrom 2000, Limitations on control sys
 """The rule behind :func:`loop_rate`, with its sources, as printed."""
 
 
-def unstable_pole(model: Any) -> float:
+def unstable_pole(model: Plant) -> float:
     """The open-loop pole with the largest real part at upright rest, 1/s.
 
     For a robot with motors the open loop is the motor terminals at 0 V (shorted: back-EMF

@@ -54,13 +54,16 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from twipkit.errors import ConfigError
 from twipkit.names import N_STATES
 from twipkit.params import PARAM_NAMES, RobotParams
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 __all__ = ["FREE_PARAMETERS", "POOR_CORRELATION", "POOR_RELATIVE", "FitResult", "fit_log",
            "parse_free", "segment_model"]
@@ -185,7 +188,7 @@ def _with_values(robot: RobotParams, values: dict[str, float], source: str) -> R
 class _Problem:
     """Everything fixed during a fit: the segments, the robot, the channels."""
 
-    model: Any
+    model: Plant
     dt: float
     starts: np.ndarray          # (S,) first row of each segment
     length: int                 # ticks per segment (rows)

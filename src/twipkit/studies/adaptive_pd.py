@@ -331,7 +331,7 @@ class _Case:
     seed: int | None = None                 # noise stream of this robot (None: by position)
 
 
-def _record_sensors(model: Any, duration: float):
+def _record_sensors(model: Plant, duration: float):
     """The paper's sensors on a balancing robot that is kept moving by pushes.
 
     The P controller (speed loop at zero reference) sees the true state here, so the
@@ -525,7 +525,7 @@ def _sensitivity_cases(kinds: Sequence[str]) -> list[_Case]:
     return cases
 
 
-def _drive_cases(model: Any, kind: str) -> list[_Case]:
+def _drive_cases(model: Plant, kind: str) -> list[_Case]:
     cases = []
     for limited in (True, False):
         ctrl, info = controller_for(kind, model, DT,

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from twipkit.studies.claims import (
     matrix_claim,
 )
 from twipkit.studies.published import muhammad2013 as pub
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 TITLE = "Multiple operating points model-based control (Muhammad et al. 2013)"
 AUTHORS = "Muhammad et al. 2013"
@@ -72,7 +75,7 @@ X0 = np.array([0.0, 0.0, 0.0, 0.0, math.pi / 6, 0.0])
 
 
 # ------------------------------------------------------------------------------- models
-def _model_claims(model: Any) -> tuple[list[Claim], list[dict[str, Any]]]:
+def _model_claims(model: Plant) -> tuple[list[Claim], list[dict[str, Any]]]:
     """The printed A_i and B_i: one claim for the A's, one for the B's, one for the misprint.
 
     Printed zeros of A (the rate entries of the phi_dot_i = 0 models) are zero by the model's
@@ -116,7 +119,7 @@ def _model_claims(model: Any) -> tuple[list[Claim], list[dict[str, Any]]]:
     return claims, rows
 
 
-def _gain_claims(model: Any) -> tuple[list[Claim], dict[str, Any]]:
+def _gain_claims(model: Plant) -> tuple[list[Claim], dict[str, Any]]:
     """K_i and N_i: one claim each, the misprints and what inherits them apart.
 
     N_i equals K_i by construction (eq. 21) in every entry but phi, and phi' of the moving
@@ -170,7 +173,7 @@ def _gain_claims(model: Any) -> tuple[list[Claim], dict[str, Any]]:
 
 
 # ------------------------------------------------------------------------------- simulations
-def _run(model: Any, kind: str, *, duration: float, params: Any = None,
+def _run(model: Plant, kind: str, *, duration: float, params: Any = None,
          disturbances: tuple = (), batch: int = 1):
     controller = build_controller(model, {"kind": kind}, DT)
     x0 = np.tile(X0, (batch, 1))
@@ -187,7 +190,7 @@ def _series(result: Any, robot: int = 0, every: int = 20) -> dict[str, list[floa
             "u_right": result.commands[robot, :end:every, 1].tolist()}
 
 
-def _tracking(model: Any, duration: float, progress: Callable[[str], None]):
+def _tracking(model: Plant, duration: float, progress: Callable[[str], None]):
     section = "Tracking (section V, Fig. 3-6)"
     claims: list[Claim] = []
     data: dict[str, Any] = {}
@@ -226,7 +229,7 @@ def _tracking(model: Any, duration: float, progress: Callable[[str], None]):
     return claims, data
 
 
-def _doubled(model: Any, duration: float, progress: Callable[[str], None]):
+def _doubled(model: Plant, duration: float, progress: Callable[[str], None]):
     section = "Doubled body mass and inertia (section V)"
     params = varied_params(model.param_vector(), mass_scale=2.0, inertia_scale=2.0, batch=1)
     data: dict[str, Any] = {}
@@ -267,7 +270,7 @@ PUSH_CASES = (  # (label, start s, duration s, height above the axle m or None f
 )
 
 
-def _push(model: Any, duration: float, quick: bool, progress: Callable[[str], None]):
+def _push(model: Plant, duration: float, quick: bool, progress: Callable[[str], None]):
     section = "30 N push while moving (section V)"
     d = model.params.com_height
     cases = PUSH_CASES[:2] if quick else PUSH_CASES

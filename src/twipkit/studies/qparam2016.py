@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -53,6 +53,9 @@ from twipkit.studies.claims import (
     with_verdict,
 )
 from twipkit.studies.published import qparam2016 as pub
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 TITLE = "Q-parameterisation control of a TWIP, against LQR (2016)"
 AUTHORS = "the Q-parameterisation paper (2016)"
@@ -110,7 +113,7 @@ F2_ATOL = 0.5e-4 * pub.F2_SCALE
 
 
 # ------------------------------------------------------------------------------ helpers
-def _step_force(model: Any) -> float:
+def _step_force(model: Plant) -> float:
     return STEP_FRACTION * model.params.body_mass * model.params.gravity
 
 
@@ -218,7 +221,7 @@ def _linear_tests(lin: Any, *, design: youla.QParamDesign | None, lqr_design: An
 
 
 # ------------------------------------------------------------------------------ nonlinear
-def _nonlinear_tests(model: Any, controller: Any, *, force: float, duration: float
+def _nonlinear_tests(model: Plant, controller: Any, *, force: float, duration: float
                      ) -> dict[str, Any]:
     """The three tests as one batch of three robots on the nonlinear model (ideal sensing,
     unlimited torque, 1 kHz): robot 0 impulse, robot 1 step force, robot 2 reference."""
@@ -355,7 +358,7 @@ def _comparison_rows(qp: dict[str, Any], lq: dict[str, Any], *, label: str, sect
     return claims
 
 
-def _design_claims(model: Any, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
+def _design_claims(model: Plant, lin: Any) -> tuple[list[Claim], dict[str, Any]]:
     """Section 4's numbers: what any plant of eq. 4's structure must give (claims), what
     depends on the paper's unprinted plant (one claim, not applicable), and whether the
     printed K(s) and Q agree with each other.

@@ -18,9 +18,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from twipkit.sim.engine import layout as L
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 __all__ = ["LAWS", "Law", "actuator_code", "controller_code", "estimator_code", "law_of",
            "sensor_code", "why_not"]
@@ -206,7 +209,7 @@ def estimator_code(estimator: Any) -> tuple[int | None, int, str]:
     return _code(estimator, "estimator", "estimator")
 
 
-def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any = None,
+def why_not(model: Plant, controller: Any, *, actuator: Any = None, sensors: Any = None,
             estimator: Any = None) -> str | None:
     """Why the compiled engine cannot run a configuration; None when it can.
 

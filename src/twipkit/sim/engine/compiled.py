@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -52,6 +52,9 @@ from numba import njit, prange
 
 from twipkit.model.generated import torque as _torque_gen
 from twipkit.model.generated import voltage as _voltage_gen
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 NUMBA_AVAILABLE = True      # numba is a core dependency (kept for older imports)
 
@@ -118,7 +121,7 @@ def _actuator_code(actuator: Any) -> tuple[int | None, str]:
     return actuator_code(actuator)
 
 
-def why_not(model: Any, controller: Any, *, actuator: Any = None, sensors: Any = None,
+def why_not(model: Plant, controller: Any, *, actuator: Any = None, sensors: Any = None,
             estimator: Any = None) -> str | None:
     """Why the block kernel's entry point cannot take a configuration; None when it can.
 
@@ -738,7 +741,7 @@ def _block_reason(code: int, carr: dict[str, Any], act_code: int, act: Any, dela
     return None
 
 
-def _plant_constants(model: Any, P: np.ndarray) -> np.ndarray:
+def _plant_constants(model: Plant, P: np.ndarray) -> np.ndarray:
     """Per-robot plant constants (rows of P), shape (len(P), _RC + n): the generated motor
     law's TORQUE_CONSTANTS at _RV (motor-voltage robots), the voltage flag at _RVOLT and the
     generated CONSTANTS_SLOPED at _RC (the block layout with one lane;
@@ -754,7 +757,7 @@ def _plant_constants(model: Any, P: np.ndarray) -> np.ndarray:
     return out
 
 
-def _block_setup(model: Any, code: int, carr: dict[str, Any], act_code: int, act: Any,
+def _block_setup(model: Plant, code: int, carr: dict[str, Any], act_code: int, act: Any,
                  P: np.ndarray, y: np.ndarray, active: np.ndarray, status: np.ndarray,
                  end_time: np.ndarray, ref_kind: int, ref_a: np.ndarray | None,
                  ref_b: np.ndarray, batch: int) -> tuple[np.ndarray, tuple]:
@@ -791,7 +794,7 @@ def _block_setup(model: Any, code: int, carr: dict[str, Any], act_code: int, act
 _TABLE_BYTES = 32 * 2**20   # a tabulated callable reference is built in chunks this large
 
 
-def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any,
+def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: Any,
         substeps: int, delay_ticks: int, actuator: Any, disturbances: Sequence[Any],
         params: Any, fall_limit: float, record_every: int,
         progress: Callable[[int, int], None] | None,

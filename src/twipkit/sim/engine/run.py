@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,6 +27,9 @@ from twipkit.sim.engine import codes, setup
 from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import layout as L
 from twipkit.sim.result import SimResult
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 __all__ = ["run", "why_not"]
 
@@ -165,7 +168,7 @@ class _Noise:
                 off += m
 
 
-def _sensor_setup(suite: Any, model: Any, p: np.ndarray | None, batch: int, dt: float,
+def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int, dt: float,
                   substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, list, bool,
                                           bool]:
     """(SC, SR, SS, noises, needs the derivative, has a fast sensor)."""
@@ -270,7 +273,7 @@ def _estimator_setup(estimator: Any, suite: Any, batch: int) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- the run
-def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any,
+def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: Any,
         substeps: int, delay_ticks: int, actuator: Any, sensors: Any, estimator: Any,
         disturbances: Sequence[Any], params: Any, fall_limit: float, record_every: int,
         progress: Any, description: dict[str, Any] | None) -> SimResult:
