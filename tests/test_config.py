@@ -314,6 +314,32 @@ def test_estimator_options_are_checked_when_the_file_is_loaded(tmp_path, estimat
     assert text.startswith(f"{path}: ") and where in text and "\n" not in text, text
 
 
+def test_an_estimator_reading_sensors_not_fitted_is_a_file_error_before_the_design(
+        tmp_path, monkeypatch):
+    """A Kalman filter on a gyro alone (it also reads the accelerometer and encoders): the
+    scenario's [estimator] is blamed, naming the sensor tables to add, and no controller is
+    designed (the estimator is built first)."""
+    from twipkit.config import assembly
+    from twipkit.control import factory
+
+    path = _kind_file(tmp_path, estimator="kalman", estimator_options=(
+        "gyro_variance = 1e-4\nbias_walk = 1e-6\nangle_variance = 1e-3"))
+    path.write_text(path.read_text().replace(_SENSORS, "[sensors.gyro]\nnoise_std = 0.01\n"))
+    scenario = load_scenario(path)
+
+    def no_design(*args, **kwargs):
+        raise AssertionError("the controller was designed before the estimator was checked")
+
+    monkeypatch.setattr(factory, "build_controller", no_design)
+    with pytest.raises(ConfigError) as info:
+        assembly.assemble(scenario)
+    assert str(info.value) == (
+        f"{path}: [estimator] kind = 'kalman': reads accel_forward, accel_up, wheel_left, "
+        "wheel_right, which no fitted sensor gives (add [sensors.accelerometer], "
+        "[sensors.encoders], or choose options that read the sensors fitted: gyro_pitch, "
+        "gyro_yaw)")
+
+
 def test_controller_options_convert_units_and_keep_what_was_given(tmp_path):
     """Options are converted as the rest of the file (angles in rad) and only what the file
     gives is passed on (the design's defaults stay the design's)."""

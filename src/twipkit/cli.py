@@ -26,6 +26,7 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    rich_markup_mode="markdown",   # single newlines in docstrings join (wrapped text)
 )
 robot_app = typer.Typer(help="Inspect robot parameter sets.", no_args_is_help=True)
 app.add_typer(robot_app, name="robot")

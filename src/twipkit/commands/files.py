@@ -25,7 +25,7 @@ def _describe(info: Any, model: Any, key: str) -> str:
     node = schema["properties"][key]
     defs = schema.get("$defs", {})
     text = " ".join(str(info.description or "").split())
-    kind = _type_text(node, defs)
+    kind = _type_text(node, defs).replace("`", "")     # Markdown quoting: not in TOML
     unit = node.get("x-unit") or next((a.get("x-unit") for a in node.get("anyOf", [])
                                        if isinstance(a, dict) and a.get("x-unit")), "")
     bounds = _bounds_text(node, defs)

@@ -277,7 +277,8 @@ def build_controller(scenario: Scenario, model: Plant, *, where: str | None = No
     try:
         return factory_build(model, config, scenario.dt)
     except (ConfigError, DesignError, ParameterError) as exc:
-        raise type(exc)(f"{label} kind = {config['kind']!r}: {exc}") from None
+        text = str(exc).removeprefix(f"controller {config['kind']}: ")   # said once
+        raise type(exc)(f"{label} kind = {config['kind']!r}: {text}") from None
 
 
 def build_estimator(scenario: Scenario, model: Plant, sensors: Mapping[str, Any]) -> Any:
@@ -288,11 +289,23 @@ def build_estimator(scenario: Scenario, model: Plant, sensors: Mapping[str, Any]
         return None
     config = {**scenario.estimator["options"], "kind": scenario.estimator["kind"]}
     keys = tuple(k for sensor in sensors.values() for k in sensor.keys)
+    label = f"{scenario.source}: [estimator] kind = {config['kind']!r}"
     try:
-        return factory_build(model, config, scenario.dt, keys)
+        estimator = factory_build(model, config, scenario.dt, keys)
     except (ConfigError, DesignError, ParameterError) as exc:
-        raise type(exc)(f"{scenario.source}: [estimator] kind = {config['kind']!r}: {exc}"
-                        ) from None
+        text = str(exc).removeprefix(f"estimator {config['kind']}: ")
+        raise type(exc)(f"{label}: {text}") from None
+    missing = [k for k in getattr(estimator, "required_measurements", ()) if k not in keys]
+    if missing:
+        tables = sorted({f"[sensors.{_SENSOR_OF.get(k.split('_')[0], k)}]" for k in missing})
+        raise ConfigError(f"{label}: reads {', '.join(missing)}, which no fitted sensor gives "
+                          f"(add {', '.join(tables)}, or choose options that read the "
+                          f"sensors fitted: {', '.join(keys) or 'none'})")
+    return estimator
+
+
+_SENSOR_OF = {"accel": "accelerometer", "gyro": "gyro", "tilt": "tilt", "wheel": "encoders"}
+"""The sensor table whose readings a measurement key is (``accel_forward`` ...)."""
 
 
 _local = threading.local()      # per thread: design models and controllers (they hold state)
@@ -473,12 +486,12 @@ def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str |
     params = build_plant_params(scenario, model)
     actuator = build_actuator(scenario, model)
     disturbances = build_disturbances(scenario, model)
+    estimator = build_estimator(scenario, model, sensors)   # cheap: before the design
     if cache:
         controller = _cached("controllers", [scenario.robot, scenario.controller],
                              lambda: build_controller(scenario, model, where=controller_where))
     else:
         controller = build_controller(scenario, model, where=controller_where)
-    estimator = build_estimator(scenario, model, sensors)
     if laws is not None:
         controller, estimator = laws(model, controller, estimator)
     return EngineInputs(

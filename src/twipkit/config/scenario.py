@@ -303,12 +303,14 @@ class IdealActuator(Table):
     """[actuator] kind = "ideal": the command is applied as asked."""
 
     kind: Literal["ideal"]
+    """The actuator kind."""
 
 
 class TorqueActuator(Table):
     """[actuator] kind = "torque": a torque drive (robots without a motor model)."""
 
     kind: Literal["torque"]
+    """The actuator kind."""
     torque_limit: number("N m", gt=0) | None = None  # type: ignore[valid-type]
     """Largest torque per wheel, N m (default: none)."""
     time_constant: number("s", ge=0) = 0.0  # type: ignore[valid-type]
@@ -319,6 +321,7 @@ class PwmActuator(Table):
     """[actuator] kind = "pwm": an H-bridge PWM driver (robots with a motor model)."""
 
     kind: Literal["pwm"]
+    """The actuator kind."""
     nominal_voltage: number("V", gt=0)  # type: ignore[valid-type]
     """Voltage a full-scale command means, V."""
     battery_voltage: number("V", gt=0) | None = None  # type: ignore[valid-type]
@@ -393,6 +396,7 @@ class StepDisturbance(_Disturbance):
     """[[disturbance]] kind = "step": a force switched on at start and held."""
 
     kind: Literal["step"]
+    """The disturbance kind."""
     force: number("N", per_robot=True)  # type: ignore[valid-type]
     """Horizontal force along the heading, N (one, or one per robot)."""
 
@@ -401,6 +405,7 @@ class PulseDisturbance(_Disturbance):
     """[[disturbance]] kind = "pulse": a rectangular force pulse."""
 
     kind: Literal["pulse"]
+    """The disturbance kind."""
     force: number("N", per_robot=True)  # type: ignore[valid-type]
     """Horizontal force along the heading, N (one, or one per robot)."""
     duration: _S  # type: ignore[valid-type]
@@ -411,6 +416,7 @@ class ImpulseDisturbance(_Disturbance):
     """[[disturbance]] kind = "impulse": an impulse delivered as a short pulse."""
 
     kind: Literal["impulse"]
+    """The disturbance kind."""
     impulse: number("N s", per_robot=True)  # type: ignore[valid-type]
     """Impulse, N s (one, or one per robot)."""
     duration: _S  # type: ignore[valid-type]
@@ -604,6 +610,6 @@ class ScenarioFile(Table):
     @model_validator(mode="after")
     def _estimator_needs_sensors(self) -> ScenarioFile:
         if self.estimator.kind != "none" and not self.sensors.model_dump(exclude_none=True):
-            raise ValueError(f"estimator kind {self.estimator.kind!r} needs sensors: add "
-                             '[sensors.*] tables or set [estimator] kind = "none"')
+            raise ValueError(f"[estimator] kind: {self.estimator.kind!r} reads sensors and "
+                             'the file fits none: add [sensors.*] tables or set kind = "none"')
         return self
