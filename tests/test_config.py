@@ -129,6 +129,11 @@ def test_sweep_schema_holds_the_distribution_once_and_still_checks_it():
     assert not list(validator.iter_errors(doc))
 
 
+def test_twip_schema_refuses_an_unknown_kind_in_one_line(tmp_path):
+    refused(twip("schema", "robots", cwd=tmp_path),
+            "twip schema: KIND: expected one of robot, scenario, sweep; got 'robots'")
+
+
 def test_course_speed_is_one_per_leg_in_the_reference():
     line = next(row for row in reference_markdown("scenario").splitlines()
                 if row.startswith("| `speed`"))
@@ -244,6 +249,8 @@ def _kind_file(tmp_path, kind="lqr", options="q = {phi = 100.0, x = 1.0, psi = 1
     ("lqr", "r = 1.0", "[controller.options] q: required, missing"),
     ("lqr", "q = {phi = 1.0}\nat = {phi = \"x\"}", "[controller.options.at] phi: expected an "
                                                    "angle"),
+    ("lqr", 'q = {phi = 1.0}\nat = {phi = "100deg"}', "[controller.options.at] phi: expected "
+                                                     "an angle in (-90deg, 90deg)"),
     ("lqr", 'q = {phi = 1.0}\nmethod = "sector"\nat = {x = 1.0}',
      "at: a sector model is scheduled on phi, phi_dot, v and psi_dot; got x"),
     ("pole-placement", "poles = 5", "[controller.options] poles: expected a list of 6 poles"),

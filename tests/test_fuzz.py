@@ -172,3 +172,85 @@ def test_command_lines(capsys, tmp_path_factory, monkeypatch, argv):
         assert len(lines) == 1 and lines[0].startswith("error: "), (argv, out.err)
     else:
         assert out.err.strip() == "", (argv, out.err)
+
+
+# plausible option values per key (most pass the schema, so the design is reached), mixed
+# with arbitrary TOML values
+_STATE_POINTS = [{"phi": "10deg"}, {"phi": 0.1, "phi_dot": 1.0}, {"x": 1.0}, {}]
+_OPTION_VALUES = {
+    "q": [{"phi": 100.0, "x": 1.0, "psi": 1.0}, {"phi": 1.0}, {"phi": 1e6, "x": 1e-6,
+                                                              "psi": 0.0},
+          {"phi": 100.0, "x": 1.0, "psi": 1.0, "integral_x": 1.0}, "scalar", 1.0, 0.0,
+          "optimized"],
+    "r": [1.0, 0.01, {"left": 1.0, "right": 2.0}, 1e9],
+    "poles": [[-1, -2, -4, -4, -8, -8], ["-0.4+0.5458j", "-0.4-0.5458j", -4, -4, -8, -8],
+              [[-1, 0.5], [-1, -0.5], -2, -3, -4, -5], [0, 1, 2, 3, 4, 5],
+              [-1e4, -2, -3, -4, -5, -6]],
+    "observer_poles": [[-10, -11, -12, -13], [0.5, 0.5, 0.5, 0.5]],
+    "overshoot": [5.0, 50.0, 99.0], "settling": [0.5, 2.0, 1e-3],
+    "method": ["jacobian", "sector"], "at": _STATE_POINTS,
+    "structure": ["decoupled", "mimo"], "reference_scaling": ["eq21", "steady-state"],
+    "discrete": [True, False], "integral": [["x"], [], ["x", "psi"]],
+    "K": [[[1.0] * 6, [1.0] * 6], [[0.0] * 6, [0.0] * 6], [[-3, -5, 1, 1, -40, -5]] * 2],
+    "N": [[[1.0] * 6, [1.0] * 6]],
+    "interpolation": ["nearest", "linear"], "mirror": ["full", "point", "none"],
+    "outputs": [["x"], ["x", "phi"], ["phi"]], "h21_limit": [10.0, 1e-3],
+    "gains": ["P", "PD_7_20", "adaptive_tuned", {"kp": 10.0, "kd": 1.0}, {"ki": 1.0}],
+    "units": ["pwm", "si"], "battery_voltage": [12.0, 1e-3], "output_limit": [5.0],
+    "speed_loop": [{"kp": 0.1, "error_limit": 1.0}, {"kp": 0.1, "error_limit": 1.0,
+                                                     "tilt_limit": "5deg"}],
+    "yaw_loop": [{"kp": 1.0}, {"kp": 1.0, "kd": 0.1}],
+    "derivative": ["difference", "rate"], "indexing": ["paper", "immediate"],
+    "loop_period": [0.01], "signal": ["error", "reference"],
+}
+
+
+@st.composite
+def controller_configs(draw):
+    from twipkit.config.scenario import CONTROLLER_OPTIONS
+
+    kind = draw(st.sampled_from(["pole-placement", "lqr", "state-feedback", "qparam",
+                                 "pid"]))
+    keys = draw(st.lists(st.sampled_from(CONTROLLER_OPTIONS[kind]), unique=True,
+                         max_size=3))
+    # the keys a design needs, most of the time (else the file is refused, never designed)
+    needed = {"lqr": ["q"], "state-feedback": ["K"],
+              "pole-placement": draw(st.sampled_from([["poles"], ["overshoot", "settling"]]))}
+    if draw(st.integers(0, 4)):
+        keys = [*needed.get(kind, []), *keys]
+    options = {}
+    for key in keys:
+        plausible = st.sampled_from(_OPTION_VALUES.get(key, [1.0]))
+        arbitrary = draw(st.integers(0, 9)) == 0
+        options[key] = draw(values if arbitrary else plausible)
+    robot = draw(st.sampled_from(["muhammad2013", "arduino_pd"]))
+    return kind, options, robot
+
+
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(controller_configs())
+def test_controller_options_the_schema_accepts_design_or_fail_cleanly(config):
+    """[controller.options]: the file either is refused when loaded (one line naming the
+    file) or its controller is designed or refused with a TwipError -- never a crash of the
+    design on a value the schema let through."""
+    from twipkit.config.assembly import build_controller, build_model
+    from twipkit.control.base import Controller
+
+    kind, options, robot = config
+    doc = {"scenario": {"name": "f", "duration": 1.0, "seed": 1},
+           "robot": {"preset": robot},
+           "controller": {"kind": kind, "rate_hz": 100.0, "options": options}}
+    where = str(EXAMPLES / "fuzz.toml")
+    scenario = _clean(lambda: scenario_from_dict(doc, where=where), where, Scenario)
+    if scenario is None:
+        return
+    model = build_model(scenario)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")       # the command line silences numeric warnings
+        try:
+            controller = build_controller(scenario, model)
+        except TwipError as exc:
+            assert "\n" not in str(exc) and str(exc).startswith(where), str(exc)
+            return
+    assert isinstance(controller, Controller)

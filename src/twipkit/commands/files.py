@@ -160,8 +160,12 @@ def write_template(kind: str, path: Path, *, force: bool = False) -> Path:
 
 def schema_app_command(name: str) -> None:
     """Print the JSON Schema of a file kind to stdout."""
-    from twipkit.config.export import schema_text
+    from twipkit.config.export import SCHEMA_NAMES, schema_text
+    from twipkit.errors import ConfigError
 
+    if name not in SCHEMA_NAMES:
+        raise ConfigError(f"twip schema: KIND: expected one of {', '.join(SCHEMA_NAMES)}; got "
+                          f"{name!r} (see twip schema --help)")
     sys.stdout.write(schema_text(name))
 
 

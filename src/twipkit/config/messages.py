@@ -162,7 +162,7 @@ def _message(error: dict[str, Any], table: str, key: str, parent: Any) -> tuple[
         return key, f"expected one of {ctx.get('expected', '')}; got {given(value)}"
     if kind == "union_tag_invalid":
         name = str(ctx.get("discriminator", "'kind'")).strip("'")
-        tag = ctx.get("tag")
+        tag = value.get(name, ctx.get("tag")) if isinstance(value, dict) else ctx.get("tag")
         return (f"{key}.{name}" if key else name,
                 f"expected one of {ctx.get('expected_tags', '')}; got {given(tag)}")
     if kind == "union_tag_not_found":

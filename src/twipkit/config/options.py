@@ -188,8 +188,8 @@ class StatePoint(Table):
     """Yaw, rad."""
     psi_dot: angle(rate=True) | None = None  # type: ignore[valid-type]
     """Yaw rate, rad/s."""
-    phi: angle() | None = None  # type: ignore[valid-type]
-    """Tilt, rad."""
+    phi: angle(gt=-math.pi / 2, lt=math.pi / 2) | None = None  # type: ignore[valid-type]
+    """Tilt, rad (the body above the axle: within +/-90 deg)."""
     phi_dot: angle(rate=True) | None = None  # type: ignore[valid-type]
     """Tilt rate, rad/s."""
 
