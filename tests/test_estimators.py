@@ -140,6 +140,9 @@ def test_delay_distortion_trade_off_across_adaptive_pd_coefficients() -> None:
         run = _accelerometer_run(a, bias=0.0, accel_noise=0.5, ticks=600, n_robots=1000,
                                  seed=2)[100:]
         noise.append(run.std())
+        # the stationary std of a first-order filter on white noise, sigma sqrt((1-a)/(1+a));
+        # 1000 robots x 500 ticks, correlated over ~(1+a)/(1-a) ticks: >= 25 000 effective
+        # samples, a relative standard error of the std below 0.5 %, so 3 % is 6 errors
         assert noise[-1] == pytest.approx(0.5 / G * math.sqrt((1 - a) / (1 + a)), rel=0.03)
     # measured: delays 5.4, 3.0, 1.8, 1.2 ms; noise 11.6, 14.4, 16.9, 19.2 mrad (predicted
     # 11.7, 14.5, 17.0, 19.3: sigma sqrt((1 - a) / (1 + a)) for sigma = 0.5 / g rad)
@@ -314,9 +317,13 @@ def test_kalman_tilt_estimator_reports_bias_corrected_rate() -> None:
     est.reset(3)
     for k in range(2000):
         out = est.update(k * DT, {"gyro_pitch": np.full(3, 0.02), "tilt": np.zeros(3)}, None)
-    assert est.bias == pytest.approx([0.02] * 3, abs=1e-4)
-    assert out[:, PHI_DOT] == pytest.approx([0.0] * 3, abs=1e-4)
-    assert out[:, PHI] == pytest.approx([0.0] * 3, abs=1e-4)
+    # noise-free inputs: the error decays geometrically with the steady-state gain (by a
+    # factor of about 4e3 every 1000 ticks, a 1.2 s time constant), from 0.02 rad/s to
+    # ~5e-13 after 2000 ticks; 1e-9 leaves three orders for rounding, while a filter that
+    # only approaches the bias (a wrong gain, a lost sign) stays many orders above it
+    assert est.bias == pytest.approx([0.02] * 3, abs=1e-9)
+    assert out[:, PHI_DOT] == pytest.approx([0.0] * 3, abs=1e-9)
+    assert out[:, PHI] == pytest.approx([0.0] * 3, abs=1e-9)
 
 
 # ---------------------------------------------------------------------------- LQG observer
@@ -413,3 +420,47 @@ def test_observer_configuration_errors() -> None:
     with pytest.raises(ConfigError, match="need wheel_radius"):
         _observer(wheel_radius=None)
     assert encoder_variance(1024) == pytest.approx((2 * math.pi / 1024) ** 2 / 12)
+
+
+def test_lqg_observer_gain_is_the_limit_of_the_kalman_recursion_by_hand() -> None:
+    """The stationary gain by its definition: iterate the Kalman filter's covariance
+    recursion (predict P <- Ad P Ad^T + Q, gain K = P C^T (C P C^T + R)^-1, update
+    P <- (I - K C) P) from P = I until it stops changing, with C, Q and R written out from
+    the model and the settings here, not taken from the observer."""
+    obs = _observer()
+    model = load_robot("lee_kaist")
+    Ad, _ = discretize_zoh(model.A, model.B, DT)
+    # outputs x, psi, phi, phi_dot; the encoders turn with the body: x_meas = x - R phi
+    C = np.zeros((4, 6))
+    C[0, X], C[0, PHI] = 1.0, -R_WHEEL
+    C[1, PSI] = C[2, PHI] = C[3, PHI_DOT] = 1.0
+    np.testing.assert_array_equal(obs.C, C)
+    Q = np.diag([1e-8, 1e-6, 1e-8, 1e-6, 1e-8, 1e-5])
+    np.testing.assert_array_equal(obs.Q, Q)
+    variances = odometry_variances(counts_per_rev=1024, wheel_radius=R_WHEEL,
+                                   half_track=L_HALF)
+    R = np.diag([variances["x"], variances["psi"], math.radians(0.05) ** 2,
+                 math.radians(0.1) ** 2])
+    np.testing.assert_array_equal(obs.R, R)
+    P = np.eye(6)                                    # a-priori covariance
+    for _ in range(20000):
+        S = C @ P @ C.T + R
+        K = P @ C.T @ np.linalg.inv(S)
+        P_next = Ad @ ((np.eye(6) - K @ C) @ P) @ Ad.T + Q
+        if np.max(np.abs(P_next - P)) <= 1e-15 * np.max(np.abs(P)):
+            break
+        P = P_next
+    else:
+        pytest.fail("the Kalman recursion did not settle in 20000 ticks")
+    K = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+    # the recursion's limit to its last change (1e-15 of |P|) against the Riccati solution:
+    # the gain is a smooth function of P, so 1e-8 relative leaves room for the conditioning
+    # of S (its entries span 1e-9 ... 1e-5)
+    np.testing.assert_allclose(obs.covariance, P, rtol=1e-8, atol=1e-8 * np.max(np.abs(P)))
+    np.testing.assert_allclose(obs.gain, K, rtol=1e-8, atol=1e-8 * np.max(np.abs(K)))
+    # its error dynamics (I - K C) Ad: inside the unit circle, as the observer reports
+    np.testing.assert_allclose(np.sort_complex(obs.poles),
+                               np.sort_complex(np.linalg.eigvals((np.eye(6) - K @ C) @ Ad)),
+                               atol=1e-8)
+    assert np.max(np.abs(obs.poles)) < 1.0
+    assert obs.describe()["outputs"] == ["x", "psi", "phi", "phi_dot"]
