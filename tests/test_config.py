@@ -118,7 +118,8 @@ def test_sweep_schema_holds_the_distribution_once_and_still_checks_it():
     schema = json_schema("sweep")
     text = schema_text("sweep")
     assert text.count('"lognormal"') == 1 and "Distribution" in schema["$defs"]
-    # 28 KB when the distribution is held once; each repeated copy added ~6 KB
+    # 52 KB with the distribution held once (and the seven controller kinds' option
+    # tables); written out at each draw it was 272 KB
     assert len(text) < 60_000, len(text)
     validator = jsonschema.Draft202012Validator(schema)
     doc = tomllib.loads((EXAMPLES / "sweep_small.toml").read_text())

@@ -177,7 +177,7 @@ def test_command_lines(capsys, tmp_path_factory, monkeypatch, argv):
 # plausible option values per key (most pass the schema, so the design is reached), mixed
 # with arbitrary TOML values
 _STATE_POINTS = [{"phi": "10deg"}, {"phi": 0.1, "phi_dot": 1.0}, {"x": 1.0}, {}]
-_OPTION_VALUES = {
+_CONTROLLER_OPTION_VALUES = {
     "q": [{"phi": 100.0, "x": 1.0, "psi": 1.0}, {"phi": 1.0}, {"phi": 1e6, "x": 1e-6,
                                                               "psi": 0.0},
           {"phi": 100.0, "x": 1.0, "psi": 1.0, "integral_x": 1.0}, "scalar", 1.0, 0.0,
@@ -220,7 +220,7 @@ def controller_configs(draw):
         keys = [*needed.get(kind, []), *keys]
     options = {}
     for key in keys:
-        plausible = st.sampled_from(_OPTION_VALUES.get(key, [1.0]))
+        plausible = st.sampled_from(_CONTROLLER_OPTION_VALUES.get(key, [1.0]))
         arbitrary = draw(st.integers(0, 9)) == 0
         options[key] = draw(values if arbitrary else plausible)
     robot = draw(st.sampled_from(["muhammad2013", "arduino_pd"]))
