@@ -101,6 +101,8 @@ preset = "muhammad2013"
 [controller]
 kind = "lqr"
 rate_hz = 100.0
+[controller.options]
+q = { x = 1.0, psi = 1.0, phi = 100.0 }   # the file's LQR needs weights (actions drive it)
 [actuator]
 kind = "torque"
 torque_limit = 10.0

@@ -552,7 +552,9 @@ def _union(base: type[Table], models: dict[str, type[Table]], suffix: str, table
             f"{_title(kind)}{suffix}", __base__=base,
             __doc__=f"{table} kind = \"{kind}\": {KIND_TEXT[kind]}.",
             kind=(Literal[kind], Field(description=f"The {what} kind.")),
-            options=(options, Field(default_factory=options, description=(
+            # the default ({}) is validated, so a kind with a required option reports it
+            # at [controller.options] KEY when the table is missing
+            options=(options, Field(default_factory=dict, validate_default=True, description=(
                 f"[{table.strip('[]')}.options]: the {kind} options."))))
         variants.append(variant)
     return Annotated[_Union(variants), Field(discriminator="kind")]
