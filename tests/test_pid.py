@@ -23,9 +23,9 @@ from twipkit.control.pid import (
     adaptive_pd_gains,
 )
 from twipkit.errors import ConfigError
+from twipkit.model import load_robot
 from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
-from twipkit.params import load_robot
 
 PHI, PHI_DOT, V, PSI = (STATE_INDEX[n] for n in ("phi", "phi_dot", "v", "psi"))
 DEG = math.pi / 180
@@ -393,7 +393,7 @@ def test_bad_configuration_is_a_config_error() -> None:
                          exit_far=0.02)
     with pytest.raises(ConfigError, match="must be one of"):
         adaptive_pd_gains("LQR")
-    with pytest.raises(ConfigError, match="PID gain kd must be a finite number"):
+    with pytest.raises(ConfigError, match="PID gain kd must be finite"):
         PIDGains(kp=1.0, kd=float("nan"))
     with pytest.raises(ConfigError, match="error_limit"):
         SpeedLoop(kp=1.0, error_limit=0.0)

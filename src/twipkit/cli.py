@@ -26,6 +26,7 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    rich_markup_mode="markdown",   # single newlines in docstrings join (wrapped text)
 )
 robot_app = typer.Typer(help="Inspect robot parameter sets.", no_args_is_help=True)
 app.add_typer(robot_app, name="robot")
@@ -124,7 +125,8 @@ def robots_command() -> None:
 
     Example: twip robots
     """
-    from twipkit.params import list_presets, load_robot
+    from twipkit.model import load_robot
+    from twipkit.params import list_presets
 
     table = Table(title="twipkit robot presets")
     table.add_column("name")
@@ -146,7 +148,7 @@ def robot_show(robot: str = typer.Argument(..., help="Preset name or path to a r
 
     Example: twip robot show muhammad2013
     """
-    from twipkit.params import load_robot
+    from twipkit.model import load_robot
 
     fmt = _format_option(fmt)
     loaded = load_robot(robot)
@@ -693,7 +695,8 @@ def main(argv: list[str] | None = None) -> None:
     except errors.UsageError as exc:
         sys.stderr.write(f"error: {_usage_line(exc)}\n")
         raise SystemExit(2) from None
-    except errors.Abort:
+    except (getattr(errors, "Abort", KeyboardInterrupt), KeyboardInterrupt):
+        # typer's vendored click (>= 0.20) has no Abort: Ctrl-C arrives as KeyboardInterrupt
         sys.stderr.write("interrupted\n")
         raise SystemExit(130) from None
     except errors.ClickException as exc:

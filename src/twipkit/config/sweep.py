@@ -1,6 +1,6 @@
 """The sweep file: a base scenario run many times, declared once.
 
-Tables: [sweep] and [[controller]] required; [parameters], [sensors.*], [timing],
+Tables: [sweep] and [[controller]] required; [parameters], [sensors.*], [actuator], [timing],
 [initial], [[disturbance]], [grid], [roa] optional. What each draw means and how runs are
 seeded: :mod:`twipkit.analysis.sweeps`. Distributions are checked here for their form
 (``dist`` and its keys); their values against the key they vary (units, positivity) when
@@ -28,9 +28,10 @@ from pydantic import Field, PlainValidator, WithJsonSchema, model_validator
 
 from twipkit.config.base import Table
 from twipkit.config.fields import NonEmptyStr, count, fail, given, integer, number, one_of
+from twipkit.config.options import controller_union
 from twipkit.config.scenario import (
     VARIABLE_KEYS,
-    ControllerTable,
+    ControllerBase,
     Disturbance,
 )
 
@@ -98,7 +99,8 @@ _DIST_SCHEMA = {
                                                        else ()))}},
            "required": ["dist", *v], "additionalProperties": False}
           for k, v in _DIST_KEYS.items()]],
-    "description": "A constant, or a distribution {dist = ..., ...}."}
+    "description": "A constant, or a distribution {dist = ..., ...}.",
+    "x-def": "Distribution"}       # one copy in the JSON Schema's $defs (config.export)
 
 Distribution = Annotated[Any, PlainValidator(_check_distribution),
                          WithJsonSchema(_DIST_SCHEMA)]
@@ -139,13 +141,17 @@ class SweepTable(Table):
     "replace" them (required when the sweep has [[disturbance]])."""
 
 
-class SweepController(ControllerTable):
+class SweepControllerBase(ControllerBase):
     """[[controller]]: a scenario's [controller] table plus an optional unique name."""
 
     name: Annotated[str, PlainValidator(_name),
                     WithJsonSchema({"type": "string", "pattern": "^[A-Za-z0-9_.-]+$"})
                     ] | None = None
     """Label (default: the kind)."""
+
+
+SweepController = controller_union(SweepControllerBase, "SweepController")
+"""[[controller]]: one table per kind, each with its own options (as a scenario's)."""
 
 
 def _draw_table(section: str) -> type[Table]:
@@ -223,6 +229,28 @@ class SensorDraws(Table):
     accelerometer: AccelerometerDraws | None = None
     gyro: GyroDraws | None = None
     tilt: TiltDraws | None = None
+
+
+class ActuatorDraws(Table):
+    """[actuator]: sampled settings of the base scenario's [actuator] (its kind's keys: a
+    torque drive's torque_limit and time_constant; a PWM driver's voltages, resistance,
+    dead zone and bits). Each drawn value replaces the base scenario's (or, with
+    ``scale = true``, multiplies it)."""
+
+    torque_limit: Distribution | None = None
+    """N m per wheel (kind = "torque"), > 0."""
+    time_constant: Distribution | None = None
+    """First-order lag of the torque, s (kind = "torque"), >= 0."""
+    nominal_voltage: Distribution | None = None
+    """V a full-scale command means (kind = "pwm"), > 0."""
+    battery_voltage: Distribution | None = None
+    """Battery open-circuit voltage, V (kind = "pwm"), > 0."""
+    internal_resistance: Distribution | None = None
+    """Battery internal resistance, ohm (kind = "pwm"), >= 0."""
+    deadzone: Distribution | None = None
+    """Voltage below which the motor does not turn, V (kind = "pwm"), >= 0."""
+    pwm_bits: Distribution | None = None
+    """PWM resolution, bits (kind = "pwm"): dist = "integers" or a constant, 1 to 32."""
 
 
 class Timing(Table):
@@ -349,10 +377,11 @@ class SweepFile(Table):
     """A sweep file."""
 
     sweep: SweepTable
-    controller: list[SweepController] = Field(min_length=1)
+    controller: list[SweepController] = Field(min_length=1)  # type: ignore[valid-type]
     """[[controller]]: one or more controllers, each run on every plant."""
     parameters: Parameters | None = None  # type: ignore[valid-type]
     sensors: SensorDraws | None = None
+    actuator: ActuatorDraws | None = None
     timing: Timing | None = None
     initial: InitialDraws | None = None
     disturbance: list[SweepDisturbance] = Field(default_factory=list)

@@ -308,7 +308,7 @@ class _Case:
     stream: int = 3                         # which test the seed belongs to (table, push...)
 
 
-def _record_sensors(model: Any, duration: float):
+def _record_sensors(model: Plant, duration: float):
     """The paper's sensors on a balancing robot that is kept moving by pushes.
 
     The P controller (speed loop at zero reference) sees the true state here, so the
@@ -551,7 +551,7 @@ def _sensitivity_cases(kinds: Sequence[str]) -> list[_Case]:
     return cases
 
 
-def _drive_cases(model: Any, kind: str) -> list[_Case]:
+def _drive_cases(model: Plant, kind: str) -> list[_Case]:
     cases = []
     for limited in (True, False):
         ctrl, info = controller_for(kind, model, DT,

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -28,6 +28,9 @@ from twipkit.sim.engine import codes, setup
 from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import layout as L
 from twipkit.sim.result import SimResult
+
+if TYPE_CHECKING:  # annotations only
+    from twipkit.model.plant import Plant
 
 __all__ = ["run", "why_not"]
 
@@ -178,7 +181,7 @@ class _Noise:
                 off += m
 
 
-def _sensor_setup(suite: Any, model: Any, p: np.ndarray | None, batch: int, dt: float,
+def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int, dt: float,
                   substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, list, bool,
                                           bool]:
     """(SC, SR, SS, noises, needs the derivative, has a fast sensor)."""
@@ -311,7 +314,7 @@ class Session:
         Robots, where x0 and params give one row.
     """
 
-    def __init__(self, model: Any, controller: Any, *, dt: float, n_ticks: int, x0: Any,
+    def __init__(self, model: Plant, controller: Any, *, dt: float, n_ticks: int, x0: Any,
                  reference: Any, substeps: int, delay: int, actuator: Any, sensors: Any,
                  estimator: Any, disturbances: Sequence[Any], params: Any, limit: float,
                  every: int = 1, record: bool = True, batch: int | None = None) -> None:
@@ -646,7 +649,7 @@ class Session:
             description=desc, kernel=kernel)
 
 
-def run(model: Any, controller: Any, *, duration: float, x0: Any, reference: Any,
+def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: Any,
         substeps: int, delay_ticks: int, actuator: Any, sensors: Any, estimator: Any,
         disturbances: Sequence[Any], params: Any, fall_limit: float, record_every: int,
         progress: Any, description: dict[str, Any] | None) -> SimResult:
