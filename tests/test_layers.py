@@ -65,10 +65,7 @@ FORBIDDEN: tuple[tuple[str, str, str], ...] = (
 #: it. Keep it short: each entry is work still to do (issue 11).
 ALLOWED: dict[tuple[str, str], str] = {}
 #: Modules outside report/ that still import matplotlib, with the reason.
-MATPLOTLIB_ALLOWED: dict[str, str] = {
-    "twipkit.studies.lee_kaist": "its figures are drawn in the study; they move to "
-                                 "report/ with the studies' rewrite (issue 12)",
-}
+MATPLOTLIB_ALLOWED: dict[str, str] = {}
 
 
 def _module_name(path: Path) -> str:

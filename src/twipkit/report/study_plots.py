@@ -13,8 +13,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["PAPER_COLOR", "bar_figure", "metric_panels_figure", "panels_figure",
-           "rate_grid_figure"]
+__all__ = ["PAPER_COLOR", "bar_figure", "damping_sweep_figure", "metric_panels_figure",
+           "panels_figure", "pole_map_figure", "rate_grid_figure", "tilt_runs_figure"]
 
 
 PAPER_COLOR = "#b3261e"   # the paper's values: one colour, dashed/dotted, always labelled
@@ -202,3 +202,119 @@ def rate_grid_figure(path: Path, *, counts: Sequence[Sequence[Sequence[int]]],
     fig.tight_layout()
     fig.savefig(path)
     return path
+
+
+def pole_map_figure(path: Path, *, sets: Sequence[tuple[np.ndarray, str, str]],
+                    sensed: tuple[np.ndarray, str], yaw_reference: np.ndarray) -> None:
+    """Closed-loop poles in the s-plane: all of them, the drive poles and the yaw poles.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG written.
+    sets : sequence of (poles (n, 2), label, marker)
+        Pole sets as (real, imaginary) rows, rad/s; marker ``"o"`` is the paper's (open
+        circles in the paper's colour).
+    sensed : (poles (m, 2), label)
+        The sampled loop with its sensors, drawn in the first two panels.
+    yaw_reference : ndarray (k, 2)
+        Yaw poles: a pole within 3 % of one of these is a yaw pole (the drive (x, v, phi)
+        and yaw (psi) subsystems are decoupled, so each gets its own panel).
+    """
+    zy = yaw_reference[:, 0] + 1j * yaw_reference[:, 1]
+
+    def split(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(drive, yaw) poles."""
+        zp = p[:, 0] + 1j * p[:, 1]
+        near = np.array([np.min(np.abs(zy - z) / np.abs(z)) < 0.03 for z in zp], dtype=bool)
+        return p[~near], p[near]
+
+    fig = Figure(figsize=(13.0, 4.4), dpi=100)
+    FigureCanvasAgg(fig)
+    sp_all, sensed_label = sensed
+    for k, (xlim, which, title) in enumerate((((-48, 1), None, "all poles"),
+                                              ((-14, 0.5), 0, "drive poles (x, v, phi)"),
+                                              ((-48, 1), 1, "yaw poles (psi)"))):
+        ax = fig.add_subplot(1, 3, k + 1)
+        for poles, label, marker in sets:
+            p = poles if which is None else split(poles)[which]
+            paper = marker == "o"
+            ax.scatter(p[:, 0], p[:, 1], marker=marker, s=90 if paper else 70,
+                       facecolors="none" if paper else None,
+                       edgecolors=PAPER_COLOR if paper else None,
+                       linewidths=1.6 if paper else None, label=label)
+        if which != 1:
+            sp = sp_all[(sp_all[:, 0] > xlim[0]) & (np.abs(sp_all[:, 1]) < 60)]
+            if which == 0:
+                sp = split(sp)[0]
+            ax.scatter(sp[:, 0], sp[:, 1], marker="^", s=30, label=sensed_label)
+        ax.axvline(0.0, color="grey", linewidth=0.8)
+        ax.set_xlim(*xlim)
+        if which == 1:
+            ax.set_ylim(-5, 5)                  # the yaw poles are real
+        ax.set_xlabel("real (rad/s)")
+        ax.set_ylabel("imaginary (rad/s)")
+        ax.set_title(title)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def damping_sweep_figure(path: Path, *, grid_hz: Sequence[float],
+                         sweep: dict[str, Sequence[float]], paper_hz: float,
+                         min_damping: float, title: str) -> None:
+    """The smallest closed-loop damping ratio against a sensor's bandwidth (Hz, log axis).
+
+    ``sweep`` maps a curve's label to its damping at each ``grid_hz``; the paper's sensor
+    (``paper_hz``) and the damping asked for (``min_damping``) are drawn as lines.
+    """
+    from matplotlib.ticker import NullFormatter
+
+    fig = Figure(figsize=(8.0, 4.0), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for label, damping in sweep.items():
+        ax.semilogx(grid_hz, damping, label=label)
+    ax.axvline(paper_hz, color="k", linestyle="--", linewidth=0.8,
+               label=f"the paper's gyro, {paper_hz:g} Hz")
+    ax.axhline(0.0, color="grey", linewidth=0.8)
+    ax.axhline(min_damping, color="grey", linestyle=":", linewidth=0.8)
+    ticks = [2, 3, 5, 7, 10, 20, 30, 50]
+    ax.set_xticks(ticks, [str(t) for t in ticks])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("gyro bandwidth (Hz, first order)")
+    ax.set_ylabel("smallest closed-loop damping ratio")
+    ax.set_ylim(-0.3, 1.0)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def tilt_runs_figure(path: Path, *, panels: Sequence[tuple[Any, Sequence[float], Sequence[Any],
+                                                             Sequence[str], str]],
+                     limit_deg: float) -> None:
+    """Tilt (deg) against time for runs from several initial tilts, one panel per case.
+
+    Each panel is ``(t, initial_tilts_deg, tilt_series_deg, statuses, title)``; a run whose
+    status is not ``"ok"`` is labelled "(falls)"; ``limit_deg`` is drawn dotted (a sensor's
+    range).
+    """
+    fig = Figure(figsize=(10.0, 4.0), dpi=100)
+    FigureCanvasAgg(fig)
+    for k, (t, angles, series, statuses, title) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), k + 1)
+        for angle, phi, status in zip(angles, series, statuses):
+            ax.plot(t, phi, linewidth=1.0,
+                    label=f"{angle:g} deg" + ("" if status == "ok" else " (falls)"))
+        ax.axhline(limit_deg, color="grey", linestyle=":", linewidth=0.8)
+        ax.set_ylim(-32, 32)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("tilt phi (deg)")
+        ax.set_title(title)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)

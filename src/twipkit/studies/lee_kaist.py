@@ -989,11 +989,12 @@ def _findings(claims: list[Claim], data: dict[str, Any]) -> list[str]:
 # ============================================================================== figures
 def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
     """The paper's Fig. 4-6 regenerated, the poles, and the gyro-bandwidth sweep."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.ticker import NullFormatter
-
-    from twipkit.report.study_plots import panels_figure
+    from twipkit.report.study_plots import (
+        damping_sweep_figure,
+        panels_figure,
+        pole_map_figure,
+        tilt_runs_figure,
+    )
 
     d = outcome.data
     deg = 1.0 / DEG
@@ -1038,102 +1039,37 @@ def plot(outcome: StudyOutcome, folder: Path) -> list[tuple[str, str]]:
     figures.append(("spinning.png", "Spinning in place: yaw rate, tilt, torque and the world "
                     "position (it should stay put)"))
 
-    # s-plane: printed poles, printed gain's, the recovered LQR's, with the sensors; the
-    # drive (x, v, phi) and yaw (psi) subsystems are decoupled, so each gets its own panel
+    # s-plane: printed poles, printed gain's, the recovered LQR's, with the sensors
     g = d["gain"]
-    yaw_ref = np.asarray(g["yaw_poles_printed_gain"] + g["yaw_poles_recovered_weights"])
-
-    def split(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(drive, yaw) poles: yaw = within 3 % of a yaw pole of either gain."""
-        zp = p[:, 0] + 1j * p[:, 1]
-        zy = yaw_ref[:, 0] + 1j * yaw_ref[:, 1]
-        near = np.array([np.min(np.abs(zy - z) / np.abs(z)) < 0.03 for z in zp])
-        return p[~near], p[near]
-
-    fig = Figure(figsize=(13.0, 4.4), dpi=100)
-    FigureCanvasAgg(fig)
-    sets = (("poles_printed", "paper: printed poles (eq. 9)", "o"),
-            ("poles_printed_gain", "printed gain on printed model", "x"),
-            ("poles_recovered_weights", "LQR Q = diag(20,5,5,1,100,0)", "+"))
-    sp_all = np.asarray(d["sensors"]["cases"]["tilt 125 Hz + gyro 7 Hz"]["poles"])
-    for k, (xlim, which, title) in enumerate((((-48, 1), None, "all poles"),
-                                              ((-14, 0.5), 0, "drive poles (x, v, phi)"),
-                                              ((-48, 1), 1, "yaw poles (psi)"))):
-        ax = fig.add_subplot(1, 3, k + 1)
-        for key, label, marker in sets:
-            p = np.asarray(g[key])
-            if which is not None:
-                p = split(p)[which]
-            ax.scatter(p[:, 0], p[:, 1], marker=marker, s=70 if marker != "o" else 90,
-                       facecolors="none" if marker == "o" else None,
-                       edgecolors="#b3261e" if marker == "o" else None,
-                       linewidths=1.6 if marker == "o" else None, label=label)
-        if which != 1:
-            sp = sp_all[(sp_all[:, 0] > xlim[0]) & (np.abs(sp_all[:, 1]) < 60)]
-            if which == 0:
-                sp = split(sp)[0]
-            ax.scatter(sp[:, 0], sp[:, 1], marker="^", s=30,
-                       label="with 125 Hz tilt + 7 Hz gyro")
-        ax.axvline(0.0, color="grey", linewidth=0.8)
-        ax.set_xlim(*xlim)
-        if which == 1:
-            ax.set_ylim(-5, 5)                  # the yaw poles are real
-        ax.set_xlabel("real (rad/s)")
-        ax.set_ylabel("imaginary (rad/s)")
-        ax.set_title(title)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(folder / "poles.png")
+    pole_sets = (("poles_printed", "paper: printed poles (eq. 9)", "o"),
+                 ("poles_printed_gain", "printed gain on printed model", "x"),
+                 ("poles_recovered_weights", "LQR Q = diag(20,5,5,1,100,0)", "+"))
+    pole_map_figure(folder / "poles.png",
+                    sets=[(np.asarray(g[key]), label, marker) for key, label, marker in pole_sets],
+                    sensed=(np.asarray(d["sensors"]["cases"]["tilt 125 Hz + gyro 7 Hz"]["poles"]),
+                            "with 125 Hz tilt + 7 Hz gyro"),
+                    yaw_reference=np.asarray(g["yaw_poles_printed_gain"]
+                                             + g["yaw_poles_recovered_weights"]))
     figures.append(("poles.png", "Closed-loop poles: the paper's printed ones (red circles), "
                     "the printed gain's, the recovered LQR weights', and the sampled loop with "
                     "the sensors' bandwidths; drive and yaw poles apart"))
 
-    sweep = d["sensors"]["gyro_sweep"]
-    grid = d["sensors"]["gyro_bandwidth_grid_hz"]
-    fig = Figure(figsize=(8.0, 4.0), dpi=100)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    for label, entry in sweep.items():
-        ax.semilogx(grid, entry["min_damping"], label=label)
-    ax.axvline(pub.GYRO["bandwidth_hz"], color="k", linestyle="--", linewidth=0.8,
-               label="the paper's gyro, 7 Hz")
-    ax.axhline(0.0, color="grey", linewidth=0.8)
-    ax.axhline(MIN_DAMPING, color="grey", linestyle=":", linewidth=0.8)
-    ticks = [2, 3, 5, 7, 10, 20, 30, 50]
-    ax.set_xticks(ticks, [str(t) for t in ticks])
-    ax.xaxis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel("gyro bandwidth (Hz, first order)")
-    ax.set_ylabel("smallest closed-loop damping ratio")
-    ax.set_ylim(-0.3, 1.0)
-    ax.set_title(f"Printed gain at {1 / DT:g} Hz with the 125 Hz tilt sensor")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(folder / "gyro_bandwidth.png")
+    damping_sweep_figure(folder / "gyro_bandwidth.png",
+                         grid_hz=d["sensors"]["gyro_bandwidth_grid_hz"],
+                         sweep={label: entry["min_damping"]
+                                for label, entry in d["sensors"]["gyro_sweep"].items()},
+                         paper_hz=pub.GYRO["bandwidth_hz"], min_damping=MIN_DAMPING,
+                         title=f"Printed gain at {1 / DT:g} Hz with the 125 Hz tilt sensor")
     figures.append(("gyro_bandwidth.png", "How much gyro bandwidth the loop needs: below zero "
                     "damping it is unstable; R is the wheel radius in the velocity odometry"))
 
     sw = d["balancing_sweeps"]
-    fig = Figure(figsize=(10.0, 4.0), dpi=100)
-    FigureCanvasAgg(fig)
-    for k, sensing in enumerate(("ideal", "sensors")):
-        ax = fig.add_subplot(1, 2, k + 1)
-        t = sw[sensing]["series"]["t"]
-        for angle, phi, status in zip(sw["initial_tilt_deg"], sw[sensing]["series"]["phi_deg"],
-                                      sw[sensing]["status"]):
-            ax.plot(t, phi, linewidth=1.0,
-                    label=f"{angle:g} deg" + ("" if status == "ok" else " (falls)"))
-        ax.axhline(-20.0, color="grey", linestyle=":", linewidth=0.8)
-        ax.set_ylim(-32, 32)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("tilt phi (deg)")
-        ax.set_title("ideal sensing" if sensing == "ideal" else
-                     "tilt sensor (+/-20 deg) and 7 Hz gyro (+/-80 deg/s)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(folder / "initial_tilt.png")
+    tilt_runs_figure(folder / "initial_tilt.png", panels=[
+        (sw[sensing]["series"]["t"], sw["initial_tilt_deg"], sw[sensing]["series"]["phi_deg"],
+         sw[sensing]["status"],
+         "ideal sensing" if sensing == "ideal" else
+         "tilt sensor (+/-20 deg) and 7 Hz gyro (+/-80 deg/s)")
+        for sensing in ("ideal", "sensors")], limit_deg=-20.0)
     figures.append(("initial_tilt.png", "Balancing from initial tilts of 2 to 30 deg: the linear "
                     "plant recovers from any (left); with the paper's sensors only the small "
                     "starts stay up, and they keep ringing at ~5 Hz (right)"))
