@@ -669,3 +669,31 @@ def test_discrete_poles_are_labelled_z_plane_with_s_plane_equivalents(tmp_path):
     continuous = twip("design", "lqr", "muhammad2013", "--q", "phi=100,x=1,psi=1",
                       cwd=tmp_path)
     assert "closed-loop poles (s-plane, 1/s)" in continuous.stdout
+
+
+def test_sensor_readout_and_pid_anti_windup_reach_the_engine(tmp_path):
+    """[sensors.*] readout and the pid kind's anti_windup, set in a file, are the built
+    laws' settings, and the run changes with them (a 1 kHz gyro under the 100 Hz loop read
+    as the mean of its samples gives other readings than its latest sample); a bad value is
+    refused at load with the key as written."""
+    from twipkit.config.assembly import assemble
+
+    doc = tomllib.loads((EXAMPLES / "arduino_pd.toml").read_text())
+    doc["scenario"]["duration"] = 0.2
+    doc["sensors"]["gyro"]["rate_hz"] = 1000.0
+    runs = {}
+    for readout in ("latest", "mean"):
+        doc["sensors"]["gyro"]["readout"] = readout
+        doc["controller"]["options"]["anti_windup"] = "none"
+        inputs = assemble(scenario_from_dict(doc, where="r.toml", base_dir=EXAMPLES))
+        assert inputs.sensors["gyro"].readout == readout
+        assert inputs.controller.anti_windup == "none"
+        runs[readout] = inputs.simulate().measurements["gyro_pitch"]
+    assert not np.array_equal(runs["latest"], runs["mean"])
+    doc["sensors"]["gyro"]["readout"] = "average"
+    with pytest.raises(ConfigError, match=r"readout.*'latest'.*'mean'|readout.*latest.*mean"):
+        scenario_from_dict(doc, where="r.toml", base_dir=EXAMPLES)
+    doc["sensors"]["gyro"]["readout"] = "mean"
+    doc["controller"]["options"]["anti_windup"] = "clamp"
+    with pytest.raises(ConfigError, match="anti_windup"):
+        scenario_from_dict(doc, where="r.toml", base_dir=EXAMPLES)

@@ -394,6 +394,9 @@ class PidOptions(Table):
     """A named set's kd read per loop of this period, s (not per second)."""
     signal: one_of("error", "reference") | None = None  # type: ignore[valid-type]
     """What switches the two-level gains: the tilt "error" (default) or the "reference"."""
+    anti_windup: one_of("conditional", "none") | None = None  # type: ignore[valid-type]
+    """The integrators' anti-windup: "conditional" (default: an integrator holds while its
+    output saturates and the error would drive it further) or "none"."""
 
     @model_validator(mode="after")
     def _units(self) -> Any:

@@ -222,6 +222,9 @@ class Accelerometer(Table):
     """Height above the axle, m."""
     rate_hz: _HZ | None = None  # type: ignore[valid-type]
     """Sample rate, Hz (default: every controller tick)."""
+    readout: one_of("latest", "mean") = "latest"  # type: ignore[valid-type]
+    """A sensor faster than the controller: the controller reads its "latest" sample
+    (decimation, default) or the "mean" of its samples since the previous tick."""
     noise_std: number("m/s^2", ge=0, per_robot=True) | None = None  # type: ignore[valid-type]
     """White noise per sample, m/s^2 rms (or give noise_density)."""
     noise_density: number("m/s^2/sqrt(Hz)", ge=0, per_robot=True) | None = None  # type: ignore[valid-type]
@@ -241,6 +244,9 @@ class Gyro(Table):
 
     rate_hz: _HZ | None = None  # type: ignore[valid-type]
     """Sample rate, Hz (default: every controller tick)."""
+    readout: one_of("latest", "mean") = "latest"  # type: ignore[valid-type]
+    """A sensor faster than the controller: the controller reads its "latest" sample
+    (decimation, default) or the "mean" of its samples since the previous tick."""
     noise_std: angle(ge=0, rate=True, per_robot=True) | None = None  # type: ignore[valid-type]
     """White noise per sample, rad/s rms (or give noise_density)."""
     noise_density: number("rad/s/sqrt(Hz)", ge=0, per_robot=True) | None = None  # type: ignore[valid-type]
@@ -268,6 +274,9 @@ class Tilt(Table):
     """Resolution as rms white noise per sample, rad."""
     rate_hz: _HZ | None = None  # type: ignore[valid-type]
     """Sample rate, Hz (default: every controller tick)."""
+    readout: one_of("latest", "mean") = "latest"  # type: ignore[valid-type]
+    """A sensor faster than the controller: the controller reads its "latest" sample
+    (decimation, default) or the "mean" of its samples since the previous tick."""
     bandwidth_hz: _HZ | None = None  # type: ignore[valid-type]
     """First-order bandwidth, Hz."""
     range: angle(gt=0) | None = None  # type: ignore[valid-type]
@@ -284,6 +293,9 @@ class Encoders(Table):
     encoder behind a 30:1 gear head is 360."""
     rate_hz: _HZ | None = None  # type: ignore[valid-type]
     """Sample rate, Hz (default: every controller tick)."""
+    readout: one_of("latest", "mean") = "latest"  # type: ignore[valid-type]
+    """A sensor faster than the controller: the controller reads its "latest" sample
+    (decimation, default) or the "mean" of its samples since the previous tick."""
     wheel_radius: number("m", gt=0) | None = None  # type: ignore[valid-type]
     """Wheel radius, m: only for a published linear model (a physical robot has its own)."""
     half_track: number("m", gt=0) | None = None  # type: ignore[valid-type]

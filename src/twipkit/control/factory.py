@@ -304,7 +304,8 @@ def _pid(model: Plant, options: Mapping[str, Any], dt: float, where: str):
     return pid.PIDBalanceController(dt=dt, balance=balance, units=units, speed_loop=speed,
                                     yaw_loop=yaw,
                                     derivative=options.get("derivative", "difference"),
-                                    indexing=options.get("indexing", "paper"))
+                                    indexing=options.get("indexing", "paper"),
+                                    anti_windup=options.get("anti_windup", "conditional"))
 
 
 _BUILDERS = {
