@@ -279,6 +279,9 @@ def test_lqr_discrete_and_integral():
     ({"phi": 1.0}, -2.0, "input weights must be positive"),
     ({"phi": 1.0}, {"left": 1.0, "middle": 1.0}, r"unknown LQR input weight.*'middle'"),
     ({"integral_x": 1.0}, 1.0, r"unknown LQR weight name\(s\) \['integral_x'\]"),
+    ({"phi": True}, 1.0, r"non-negative numbers; got \{'phi': True\}"),
+    ({"phi": 1.0}, True, "input weights must be positive"),
+    ({"phi": 1.0}, {"left": 1.0, "right": np.True_}, "input weights must be positive"),
 ])
 def test_lqr_bad_weights(q, r, match):
     with pytest.raises(DesignError, match=match):

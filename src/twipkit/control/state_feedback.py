@@ -34,6 +34,7 @@ Discrete designs use ``A_d - I`` in place of ``A``.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -220,10 +221,17 @@ def _check_model(model: Any) -> LinearModel:
     return model
 
 
+def _real(value: object) -> bool:
+    """A finite real number; a bool is not one (``True`` is an int to Python, never a weight
+    or a period)."""
+    return (isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+            and bool(np.isfinite(value)))
+
+
 def _check_dt(dt: float | None) -> float | None:
     if dt is None:
         return None
-    if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
+    if not (_real(dt) and dt > 0):
         raise DesignError(f"sample period dt must be a positive number of seconds or None; "
                           f"got {dt!r}")
     return float(dt)
@@ -499,7 +507,7 @@ def _weights(q: Mapping[str, float], integral_states: tuple[str, ...]) -> np.nda
     if unknown:
         raise DesignError(f"unknown LQR weight name(s) {unknown}; expected names from {names}")
     bad = {k: v for k, v in q.items()
-           if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0)}
+           if not (_real(v) and v >= 0)}
     if bad:
         raise DesignError(f"LQR weights must be non-negative numbers; got {bad}")
     return np.diag([float(q.get(name, 0.0)) for name in names])
@@ -519,7 +527,7 @@ def _input_weights(r: float | Mapping[str, float]) -> np.ndarray:
     else:
         values = dict.fromkeys(INPUT_NAMES, r)
     bad = {k: v for k, v in values.items()
-           if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0)}
+           if not (_real(v) and v > 0)}
     if bad:
         raise DesignError(f"LQR input weights must be positive numbers; got {bad}")
     return np.diag([float(values[name]) for name in INPUT_NAMES])
