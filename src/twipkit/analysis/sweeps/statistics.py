@@ -74,7 +74,8 @@ def summarise(spec: Any, table: Any) -> dict[str, Any]:
         metrics = {key: _quantiles(np.asarray(cols[key], float)[ok])
                    for key in metric_columns() if key not in ("fall_time", "end_time")}
         metrics["fall_time"] = _quantiles(np.asarray(cols["fall_time"], float)[sel & ~ok])
-        out[name] = {"runs": n, "balanced": k, "success_rate": k / n if n else None,
+        # every controller of a sweep has runs (wilson_interval refuses n = 0 above)
+        out[name] = {"runs": n, "balanced": k, "success_rate": k / n,
                      "ci95": [lo, hi], "ci_method": "Wilson score, 95 %",
                      "status": {s: int((sel & (status == s)).sum())
                                 for s in ("ok", "fallen", "diverged")},
