@@ -87,7 +87,7 @@ def test_base_scenario_parses(tmp_path):
 
 @pytest.mark.parametrize("old, new, match", [
     ("noise_std = 0.01", "nosie_std = 0.01",
-     r"\[sensors\.gyro\] nosie_std: unknown key; expected one of rate_hz, noise_std"),
+     r"\[sensors\.gyro\] nosie_std: unknown key; expected one of rate_hz, readout, noise_std"),
     ("seed = 1", "sed = 1", r"\[scenario\] sed: unknown key"),
     ("duration = 0.3\n", "", r"\[scenario\] duration: required, missing"),
     ('rate_hz = 100.0', 'rate_hz = "fast"',
