@@ -261,18 +261,10 @@ class _Loop:
     # ----------------------------------------------------------------- description
     def describe(self, description: dict[str, Any] | None) -> dict[str, Any]:
         """The run's description (what ran, with the caller's entries first)."""
-        desc: dict[str, Any] = dict(description or {})
-        desc.setdefault("robot", getattr(self.model, "name", "?"))
-        if self.controller is not None:
-            desc.setdefault("controller", self.controller.describe())
-        if self.estimator is not None:
-            desc.setdefault("estimator", self.estimator.describe())
-        if self.suite is not None:
-            desc.setdefault("sensors", self.suite.describe())
-        desc.setdefault("actuator", self.act.describe())
-        desc.setdefault("disturbances", [dd.describe() for dd in self.disturbances])
-        desc.setdefault("delay_ticks", self.delay)
-        return desc
+        return setup.describe_run(description, model=self.model, controller=self.controller,
+                                  estimator=self.estimator, suite=self.suite,
+                                  actuator=self.act, disturbances=self.disturbances,
+                                  delay=self.delay)
 
 
 # --------------------------------------------------------------------------- recording
@@ -479,14 +471,13 @@ def _run_python_parts(model: Plant, controller: Controller, *, duration: float, 
                       description: dict[str, Any] | None) -> SimResult:
     """:func:`simulate` with the controller and/or the reference law in Python: one kernel
     call per tick, the Python part between them (``SimResult.kernel`` says which)."""
-    from twipkit.sim.engine.run import Session
+    from twipkit.sim.engine.run import session_for_run
 
-    dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
-                                                          fall_limit, record_every)
-    s = Session(model, controller, dt=dt, n_ticks=n_ticks, x0=x0, reference=reference,
-                substeps=substeps, delay=delay, actuator=actuator, sensors=sensors,
-                estimator=estimator, disturbances=disturbances, params=params, limit=limit,
-                every=every)
+    s = session_for_run(model, controller, duration=duration, x0=x0, reference=reference,
+                        substeps=substeps, delay_ticks=delay_ticks, actuator=actuator,
+                        sensors=sensors, estimator=estimator, disturbances=disturbances,
+                        params=params, fall_limit=fall_limit, record_every=record_every)
+    n_ticks = s.n_ticks
     ticker = _PythonTicks(s)
     report_every = max(1, n_ticks // 100)
     with np.errstate(all="ignore"):

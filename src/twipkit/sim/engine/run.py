@@ -627,17 +627,10 @@ class Session:
             if self.estimator is not None:
                 for j, name in enumerate(_STATE_NAMES):
                     estimates[name] = self.rec_est[:, :, j].copy()
-        desc: dict[str, Any] = dict(description or {})
-        desc.setdefault("robot", getattr(self.model, "name", "?"))
-        if self.controller is not None:
-            desc.setdefault("controller", self.controller.describe())
-        if self.estimator is not None:
-            desc.setdefault("estimator", self.estimator.describe())
-        if self.suite is not None:
-            desc.setdefault("sensors", self.suite.describe())
-        desc.setdefault("actuator", self.act.describe())
-        desc.setdefault("disturbances", [dd.describe() for dd in self.disturbances])
-        desc.setdefault("delay_ticks", self.delay)
+        desc = setup.describe_run(description, model=self.model, controller=self.controller,
+                                  estimator=self.estimator, suite=self.suite,
+                                  actuator=self.act, disturbances=self.disturbances,
+                                  delay=self.delay)
         return SimResult(
             t=self.ticks * dt, states=self.rec_states, X=self.rec_xy[:, :, 0].copy(),
             Y=self.rec_xy[:, :, 1].copy(), commands=self.rec_cmd, requested=self.rec_req,
@@ -649,18 +642,31 @@ class Session:
             description=desc, kernel=kernel)
 
 
+def session_for_run(model: Plant, controller: Any, *, duration: float, x0: Any,
+                    reference: Any, substeps: int, delay_ticks: int, actuator: Any,
+                    sensors: Any, estimator: Any, disturbances: Sequence[Any], params: Any,
+                    fall_limit: float, record_every: int) -> Session:
+    """The :class:`Session` of a whole run with :func:`~twipkit.sim.engine.simulate`'s
+    arguments, checked (duration, delay, fall limit, recording) as ``simulate`` checks them."""
+    dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
+                                                          fall_limit, record_every)
+    return Session(model, controller, dt=dt, n_ticks=n_ticks, x0=x0, reference=reference,
+                   substeps=substeps, delay=delay, actuator=actuator, sensors=sensors,
+                   estimator=estimator, disturbances=disturbances, params=params, limit=limit,
+                   every=every)
+
+
 def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: Any,
         substeps: int, delay_ticks: int, actuator: Any, sensors: Any, estimator: Any,
         disturbances: Sequence[Any], params: Any, fall_limit: float, record_every: int,
         progress: Any, description: dict[str, Any] | None) -> SimResult:
     """The compiled :func:`~twipkit.sim.engine.simulate` (same arguments). Call it only
     where :func:`why_not` returns None."""
-    dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
-                                                          fall_limit, record_every)
-    s = Session(model, controller, dt=dt, n_ticks=n_ticks, x0=x0, reference=reference,
-                substeps=substeps, delay=delay, actuator=actuator, sensors=sensors,
-                estimator=estimator, disturbances=disturbances, params=params, limit=limit,
-                every=every)
+    s = session_for_run(model, controller, duration=duration, x0=x0, reference=reference,
+                        substeps=substeps, delay_ticks=delay_ticks, actuator=actuator,
+                        sensors=sensors, estimator=estimator, disturbances=disturbances,
+                        params=params, fall_limit=fall_limit, record_every=record_every)
+    n_ticks = s.n_ticks
     chunk = min(s.chunk, n_ticks + 1)
     if progress is not None:
         chunk = min(chunk, max(1, (n_ticks + 1) // 100))

@@ -178,3 +178,22 @@ def record_ticks(n_ticks: int, record_every: int) -> np.ndarray:
     if ticks[-1] != n_ticks:
         ticks = np.append(ticks, n_ticks)
     return ticks
+
+
+def describe_run(description: dict[str, Any] | None, *, model: Plant, controller: Any,
+                 estimator: Any, suite: SensorSuite | None, actuator: Actuator,
+                 disturbances: Sequence[ForceDisturbance], delay: int) -> dict[str, Any]:
+    """A run's description: the caller's entries first, then what ran (robot, controller,
+    estimator, sensors, actuator, disturbances, delay), each part's own ``describe()``."""
+    desc: dict[str, Any] = dict(description or {})
+    desc.setdefault("robot", getattr(model, "name", "?"))
+    if controller is not None:
+        desc.setdefault("controller", controller.describe())
+    if estimator is not None:
+        desc.setdefault("estimator", estimator.describe())
+    if suite is not None:
+        desc.setdefault("sensors", suite.describe())
+    desc.setdefault("actuator", actuator.describe())
+    desc.setdefault("disturbances", [dd.describe() for dd in disturbances])
+    desc.setdefault("delay_ticks", delay)
+    return desc
