@@ -644,7 +644,9 @@ def test_robots_shared_among_threads_give_the_same_run_bit_for_bit(model, monkey
     monkeypatch.setattr(kernel, "tick_range", counting)
     counting.signatures = real.signatures
     many = run()
-    assert {lo for lo, _ in shares} >= {0, n // 3, 2 * n // 3}    # the batch was split
+    # the batch was split, in whole blocks of the tick loop's lanes
+    assert {lo for lo, _ in shares} == set(kernel._bounds(n, 3)[:-1])
+    assert len({lo for lo, _ in shares}) == 3
     np.testing.assert_array_equal(one.states, many.states)
     np.testing.assert_array_equal(one.measurements["gyro_pitch"],
                                   many.measurements["gyro_pitch"])

@@ -352,43 +352,57 @@ def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
                 u[c] = target + (tau - target) * t_over_h * one_minus
                 ast[c] = target + (tau - target) * decay
     else:
-        # the PWM driver (twipkit.sim.actuators.PWMMotorDriver's docstring has the laws)
-        v_batt, r_int, dead, coast = af[0], af[1], af[2], af[5] != 0.0
-        emf_l = emf_r = 0.0
-        ra = p[_RA]
+        _actuate_pwm(voltage, y, req_duty, ast, af, p, u)
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _steady(code: int, af: np.ndarray) -> bool:
+    """Whether :func:`_actuate`'s output is the same at every substep of a tick: the
+    ideal actuator and the torque limit without lag (no state, no dependence on the
+    plant's state)."""
+    return code == _IDEAL or (code == _TORQUE and af[1] == 0.0)
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _actuate_pwm(voltage: bool, y: np.ndarray, req_duty: np.ndarray, ast: np.ndarray,
+                 af: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
+    """The PWM driver's part of :func:`_actuate` (a function of its own, so that the
+    small rest inlines into the tick loop's lane loops)."""
+    # the PWM driver (twipkit.sim.actuators.PWMMotorDriver's docstring has the laws)
+    v_batt, r_int, dead, coast = af[0], af[1], af[2], af[5] != 0.0
+    emf_l = emf_r = 0.0
+    ra = p[_RA]
+    if coast:
+        # back-EMF of each motor: motor_current(x, u = 0) = -e / R_a (generated)
+        i0l, i0r = _current_voltage(y[1], y[3], y[5], 0.0, 0.0, p[0], p[1], p[2], p[3],
+                                    p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11],
+                                    p[12], p[13], p[14], p[15], p[16], p[17], p[18])
+        emf_l, emf_r = -ra * i0l, -ra * i0r
+    if r_int > 0.0 and voltage:
+        if coast:   # the supply only sees the on-time current
+            cl = (_sign(req_duty[0]) * ast[2] - emf_l) / ra
+            cr = (_sign(req_duty[1]) * ast[2] - emf_r) / ra
+        else:
+            cl, cr = _current_voltage(y[1], y[3], y[5], ast[0], ast[1], p[0], p[1],
+                                      p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
+                                      p[10], p[11], p[12], p[13], p[14], p[15], p[16],
+                                      p[17], p[18])
+        i_batt = req_duty[0] * cl + req_duty[1] * cr
+        ast[2] = max(v_batt - r_int * i_batt, 0.0)
+    supply = ast[2]
+    for c in range(2):
+        duty = req_duty[c]
+        if dead > 0.0 and abs(duty * supply) < dead:
+            duty = 0.0
         if coast:
-            # back-EMF of each motor: motor_current(x, u = 0) = -e / R_a (generated)
-            i0l, i0r = _current_voltage(y[1], y[3], y[5], 0.0, 0.0, p[0], p[1], p[2], p[3],
-                                        p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11],
-                                        p[12], p[13], p[14], p[15], p[16], p[17], p[18])
-            emf_l, emf_r = -ra * i0l, -ra * i0r
-        if r_int > 0.0 and voltage:
-            if coast:   # the supply only sees the on-time current
-                cl = (_sign(req_duty[0]) * ast[2] - emf_l) / ra
-                cr = (_sign(req_duty[1]) * ast[2] - emf_r) / ra
-            else:
-                cl, cr = _current_voltage(y[1], y[3], y[5], ast[0], ast[1], p[0], p[1],
-                                          p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
-                                          p[10], p[11], p[12], p[13], p[14], p[15], p[16],
-                                          p[17], p[18])
-            i_batt = req_duty[0] * cl + req_duty[1] * cr
-            ast[2] = max(v_batt - r_int * i_batt, 0.0)
-        supply = ast[2]
-        for c in range(2):
-            duty = req_duty[c]
-            if dead > 0.0 and abs(duty * supply) < dead:
-                duty = 0.0
-            if coast:
-                emf = emf_l if c == 0 else emf_r
-                i_on = (_sign(duty) * supply - emf) / ra
-                # off-time: no current, unless the back-EMF exceeds the supply and drives
-                # current through the freewheel diodes back into the battery
-                i_off = _sign(emf) * max(abs(emf) - supply, 0.0) / ra
-                a = emf + ra * (abs(duty) * i_on + (1.0 - abs(duty)) * i_off)
-            else:
-                a = duty * supply
-            ast[c] = a
-            u[c] = a
+            emf = emf_l if c == 0 else emf_r
+            i_on = (_sign(duty) * supply - emf) / ra
+            # off-time: no current, unless the back-EMF exceeds the supply and drives
+            # current through the freewheel diodes back into the battery
+            i_off = _sign(emf) * max(abs(emf) - supply, 0.0) / ra
+            a = emf + ra * (abs(duty) * i_on + (1.0 - abs(duty)) * i_off)
+        else:
+            a = duty * supply
+        ast[c] = a
+        u[c] = a
 
 @njit(cache=True, fastmath=_FASTMATH)
 def _sign(x: float) -> float:
@@ -434,7 +448,9 @@ _RUREQ = 11         # 2 rows: the controller's request at this tick
 _RUCMD = 13         # 2 rows: what the actuator applies (the request, torque-limited)
 _RRA = 15           # 6 rows: reference start (or constant)
 _RRB = 21           # 6 rows: reference rate
-_RV = 27            # the motor law's constants (generated TORQUE_CONSTANTS of the voltage
+_RF = 27            # 3 rows: the force disturbances over the substep (fb, fl, fr; zeros on
+#                     this kernel's path, set per substep by the tick kernel's)
+_RV = 30            # the motor law's constants (generated TORQUE_CONSTANTS of the voltage
 #                     model; zeros for a torque-input robot)
 _RVOLT = _RV + len(_voltage_gen.TORQUE_CONSTANTS)   # 1.0: motor voltages in, 0.0: torques
 _RC = _RVOLT + 1    # the generated constants (CONSTANTS_SLOPED order)
@@ -509,19 +525,21 @@ def _rk4_lane(S: np.ndarray, b: int, lane: int, h: float, limit: float,
     alive = S[b, _RALIVE * W + lane] != 0.0
     ul = S[b, _RUCMD * W + lane]
     ur = S[b, (_RUCMD + 1) * W + lane]
+    fb = S[b, _RF * W + lane]
+    fl = S[b, (_RF + 1) * W + lane]
+    fr = S[b, (_RF + 2) * W + lane]
     hh = 0.5 * h
     # classical RK4, the same operations as engine.rk4_step (x' = v, psi' = psi_dot, ...)
-    z = 0.0    # no force disturbances on the block path
-    a1, b1, c1, d1, e1 = _f_lane(S, b, lane, W, x1, x2, x3, x4, x5, ul, ur, z, z, z)
+    a1, b1, c1, d1, e1 = _f_lane(S, b, lane, W, x1, x2, x3, x4, x5, ul, ur, fb, fl, fr)
     v2, w2, p2 = x1 + hh * a1, x3 + hh * b1, x5 + hh * c1
     a2, b2, c2, d2, e2 = _f_lane(S, b, lane, W, v2, x2 + hh * x3, w2, x4 + hh * x5, p2,
-                                 ul, ur, z, z, z)
+                                 ul, ur, fb, fl, fr)
     v3, w3, p3 = x1 + hh * a2, x3 + hh * b2, x5 + hh * c2
     a3, b3, c3, d3, e3 = _f_lane(S, b, lane, W, v3, x2 + hh * w2, w3, x4 + hh * p2, p3,
-                                 ul, ur, z, z, z)
+                                 ul, ur, fb, fl, fr)
     v4, w4, p4 = x1 + h * a3, x3 + h * b3, x5 + h * c3
     a4, b4, c4, d4, e4 = _f_lane(S, b, lane, W, v4, x2 + h * w3, w4, x4 + h * p3, p4,
-                                 ul, ur, z, z, z)
+                                 ul, ur, fb, fl, fr)
     h6 = h / 6.0
     n0 = x0 + h6 * (x1 + 2.0 * (v2 + v3) + v4)
     n1 = x1 + h6 * (a1 + 2.0 * (a2 + a3) + a4)

@@ -19,12 +19,50 @@ from typing import Any
 
 import numba
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import intrinsic
 
+from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import laws
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _control, _record_slot, _rhs, _set_request
 from twipkit.sim.engine.laws import FASTMATH
+
+
+@intrinsic
+def _borrow(typingctx: Any, arr: Any) -> Any:
+    """The same array without its reference count (a NULL meminfo): valid while the
+    caller's array lives (the whole kernel call). numba counts references to every array
+    a function receives or slices, with an atomic instruction each; in the tick loop's
+    per-lane law calls that costs more than the laws themselves (measured: 3x on the
+    actuator phase), and on a borrowed array the count is a test of NULL."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        src = context.make_array(arr)(context, builder, value=args[0])
+        out = context.make_array(arr)(context, builder)
+        context.populate_array(out, data=src.data, shape=src.shape, strides=src.strides,
+                               itemsize=src.itemsize, meminfo=None)
+        return out._getvalue()
+
+    return arr(arr), codegen
+
+
+if numba.config.DISABLE_JIT:      # the plain path (the same functions in Python)
+    def _borrow(arr: Any) -> Any:
+        return arr
+
+
+@njit(cache=True)
+def _keep(*arrays: Any) -> None:
+    """Nothing: a use that keeps its arguments alive until here (their borrowed views
+    are used up to this point)."""
+
+
+BLOCK = C._W
+"""Lanes per block of the tick loop (:func:`tick_range`): the plant's RK4 runs over a
+block's robots at once."""
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -163,29 +201,274 @@ def _threads() -> int:
     return numba.get_num_threads()
 
 
+def _bounds(n: int, threads: int) -> list[int]:
+    """Robot ranges of ``threads`` threads, split at block boundaries (``BLOCK`` lanes)."""
+    n_blocks = -(-n // BLOCK)
+    return [min(n, (n_blocks * j // threads) * BLOCK) for j in range(threads + 1)]
+
+
 def tick_kernel(*args: Any) -> None:
     """:func:`tick_range` over every robot, the robots shared among
-    ``numba.get_num_threads()`` threads (each robot's run is independent of the others, so
-    the result does not depend on the split).
+    ``numba.get_num_threads()`` threads in whole blocks (each robot's run is independent of
+    the others, so the result does not depend on the split).
 
     The compiled code is serial and releases the GIL (``nogil``); the threads are Python's.
     A numba ``prange`` over the robots would compile the whole tick loop a second time as a
     parallel kernel, which doubles a cold compile for no speed.
     """
     n = args[8].shape[0]        # y_all
-    threads = min(_threads(), n // _MIN_ROBOTS_PER_THREAD)
+    threads = min(_threads(), n // _MIN_ROBOTS_PER_THREAD, -(-n // BLOCK))
     if threads <= 1 or not tick_range.signatures:   # (the first call compiles: alone)
         tick_range(0, n, *args)
         return
     if not _POOL or _POOL[0]._max_workers < threads - 1:
         _POOL[:] = [ThreadPoolExecutor(max_workers=threads - 1,
                                        thread_name_prefix="twipkit-engine")]
-    bounds = [n * j // threads for j in range(threads + 1)]
+    bounds = _bounds(n, threads)
     futures = [_POOL[0].submit(tick_range, bounds[j], bounds[j + 1], *args)
                for j in range(1, threads)]
     tick_range(bounds[0], bounds[1], *args)
     for f in futures:
         f.result()
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _rk4_linear(S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np.ndarray,
+                E: np.ndarray, h: float, limit: float, t_end: float, y: np.ndarray,
+                tmp: np.ndarray, k1v: np.ndarray, k2v: np.ndarray, k3v: np.ndarray,
+                k4v: np.ndarray) -> None:
+    """One RK4 substep of a published linear plant for lanes 0 .. nl-1 of block b (the
+    block layout of :func:`_rk4_lanes`), lane by lane; the same operations and the same
+    fall / divergence rules."""
+    W = BLOCK
+    for lane in range(nl):
+        if S[b, C._RALIVE * W + lane] == 0.0:
+            continue
+        for j in range(L.N_Y):
+            y[j] = S[b, j * W + lane]
+        ul = S[b, C._RUCMD * W + lane]
+        ur = S[b, (C._RUCMD + 1) * W + lane]
+        fb = S[b, C._RF * W + lane]
+        fl = S[b, (C._RF + 1) * W + lane]
+        fr = S[b, (C._RF + 2) * W + lane]
+        laws.linear_rhs(A, B, E, y, ul, ur, fb, fl, fr, k1v)
+        for j in range(L.N_Y):
+            tmp[j] = y[j] + (0.5 * h) * k1v[j]
+        laws.linear_rhs(A, B, E, tmp, ul, ur, fb, fl, fr, k2v)
+        for j in range(L.N_Y):
+            tmp[j] = y[j] + (0.5 * h) * k2v[j]
+        laws.linear_rhs(A, B, E, tmp, ul, ur, fb, fl, fr, k3v)
+        for j in range(L.N_Y):
+            tmp[j] = y[j] + h * k3v[j]
+        laws.linear_rhs(A, B, E, tmp, ul, ur, fb, fl, fr, k4v)
+        finite = True
+        for j in range(L.N_Y):
+            tmp[j] = y[j] + (h / 6.0) * (k1v[j] + 2.0 * (k2v[j] + k3v[j]) + k4v[j])
+            if not math.isfinite(tmp[j]):
+                finite = False
+        if not finite:
+            S[b, C._RALIVE * W + lane] = 0.0
+            S[b, C._RSTATUS * W + lane] = float(L.DIVERGED)
+            S[b, C._REND * W + lane] = t_end
+            continue
+        if abs(tmp[L.PHI]) > limit:
+            S[b, C._RALIVE * W + lane] = 0.0
+            S[b, C._RSTATUS * W + lane] = float(L.FALLEN)
+            S[b, C._REND * W + lane] = t_end
+        for j in range(L.N_Y):
+            S[b, j * W + lane] = tmp[j]
+
+
+# ----------------------------------------------------------------------------- block phases
+# The tick loop's phases over one block's lanes, each a small function of its own: LLVM
+# then inlines the law functions into the loop over the lanes and drops the reference
+# counting of their array arguments, which inside one large function costs more than the
+# laws themselves.
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _observe(S, b, i0, nl, run, t, k, observe, sensors, need_xdot, fast, plant, est, CC,
+             s_c, A, B, E, d_start, d_end, d_vec, d_mag, s_d, h, u_prev_app, SC, SR, SS, RD,
+             Z, ZO, LZ, ZC, F, X, EC, ES, outputs, Ad, Bd, Cm, Kg, ox_op, ou_op, u_prev_cmd,
+             y, xdot) -> None:
+    """The sensors due at tick k (time t) and the estimator, lane by lane (``observe``:
+    False at a tick the previous call observed)."""
+    W = BLOCK
+    for lane in range(nl):
+        if not run[lane]:
+            continue
+        i = i0 + lane
+        for j in range(L.N_Y):
+            y[j] = S[b, j * W + lane]
+        x = X[lane]
+        rd = RD[i]
+        # sensors at the tick (the derivative under the input held before it)
+        if sensors and observe:
+            f = F[lane]
+            if need_xdot:
+                _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0), f)
+                plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0],
+                          u_prev_app[i, 1], f[0], f[1], f[2], xdot)
+            # k < 0 is False: a run-time bool, so sense compiles once for both calls
+            sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, Z[i], ZO, ZC[lane])
+            keep_normals(Z[i], ZO, ZC[lane], LZ[i])
+            if fast:
+                readout_mean(SC, SS[i], rd)
+        # the observation
+        if est == L.EST_TILT:
+            if observe:
+                laws.tilt_odometry(rd, EC, ES[i], x)
+        elif est == L.EST_OBSERVER:
+            if observe:
+                laws.linear_observer(rd, u_prev_cmd[i], EC, outputs, Ad, Bd, Cm, Kg, ox_op,
+                                     ou_op, ES[i], x)
+        elif est == L.EST_GIVEN:
+            pass       # XH, written by the caller
+        else:
+            for j in range(L.N_STATES):
+                x[j] = y[j]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _decide(S, b, i0, nl, run, k, t, slot, n_ticks, ref_kind, ref_a, ref_b, ref_k0, s_a,
+            s_b, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
+            grid_phi, grid_rate, grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx,
+            yaw_gain, yaw_idx, Wt, table, s_t, table_k0, dt, decide, delay, pend, pend_pos,
+            act, voltage, af, latched, ast, P, s_p, X, UQ, UC, record_meas, RD, rec_states,
+            rec_xy, rec_cmd, rec_req, rec_ref, rec_meas, rec_est, end_slot, u_prev_app,
+            u_prev_cmd, r, y, U) -> None:
+    """Tick k's reference, controller (or the given commands), delay and actuator latch,
+    lane by lane, and its record (``slot``); ``decide`` 1 stops after the controller,
+    2 after the latch (the caller integrates the plant); at the last tick the final
+    input is recorded."""
+    W = BLOCK
+    for lane in range(nl):
+        if not run[lane]:
+            continue
+        i = i0 + lane
+        x = X[lane]
+        u_req = UQ[lane]
+        u_cmd = UC[lane]
+        # the reference
+        ia = i * s_a
+        if ref_kind == 1:
+            ib = i * s_b
+            for j in range(L.N_STATES):
+                r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
+        else:
+            row = k - ref_k0 if ref_kind == 2 else 0
+            for j in range(L.N_STATES):
+                r[j] = ref_a[row, ia, j]
+        # the controller
+        if given:
+            u_req[0] = cmd[i, 0]
+            u_req[1] = cmd[i, 1]
+        elif ctrl == L.CTRL_LTI:
+            laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx,
+                                Wt, x_op, u_op, cst[i], u_req)
+        elif ctrl == L.CTRL_PLAYBACK:
+            laws.playback(table, i * s_t, k - table_k0, u_req)
+        else:
+            _control(ctrl, x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
+                     grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
+        if decide == 1:
+            continue   # the request only (UREQ)
+        # computation delay
+        if delay:
+            pos = pend_pos[i]
+            u_cmd[0] = pend[i, pos, 0]
+            u_cmd[1] = pend[i, pos, 1]
+            pend[i, pos, 0] = u_req[0]
+            pend[i, pos, 1] = u_req[1]
+            pend_pos[i] = (pos + 1) % delay
+        else:
+            u_cmd[0] = u_req[0]
+            u_cmd[1] = u_req[1]
+        lat = latched[i]
+        _set_request(act, u_cmd, af, lat)
+        if slot >= 0:
+            for j in range(L.N_STATES):
+                rec_states[i, slot, j] = S[b, j * W + lane]
+                rec_ref[i, slot, j] = r[j]
+            rec_xy[i, slot, 0] = S[b, L.WORLD_X * W + lane]
+            rec_xy[i, slot, 1] = S[b, L.WORLD_Y * W + lane]
+            rec_req[i, slot, 0] = u_req[0]
+            rec_req[i, slot, 1] = u_req[1]
+            if record_meas:
+                for j in range(L.N_MEAS):
+                    rec_meas[i, slot, j] = RD[i, j]
+                for j in range(L.N_STATES):
+                    rec_est[i, slot, j] = x[j]
+            if end_slot[i] < 0 and S[b, C._RALIVE * W + lane] == 0.0:
+                end_slot[i] = slot
+        if decide == 2:
+            # the input is held over the tick: the caller integrates the plant
+            if slot >= 0:
+                rec_cmd[i, slot, 0] = lat[0]
+                rec_cmd[i, slot, 1] = lat[1]
+            u_prev_app[i, 0] = lat[0]
+            u_prev_app[i, 1] = lat[1]
+            u_prev_cmd[i, 0] = u_cmd[0]
+            u_prev_cmd[i, 1] = u_cmd[1]
+        elif k == n_ticks and slot >= 0:
+            for j in range(L.N_Y):
+                y[j] = S[b, j * W + lane]
+            _actuate(act, voltage, y, lat, ast[i], af, P[i * s_p], U)
+            rec_cmd[i, slot, 0] = U[0]
+            rec_cmd[i, slot, 1] = U[1]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _inputs(S, b, i0, nl, run, first, slot, act, voltage, latched, ast, af, P, s_p,
+            u_prev_app, rec_cmd, forces, d_start, d_end, d_vec, d_mag, s_d, t_mid, F, y,
+            U) -> None:
+    """The actuator's output over the next substep and the force disturbances at its
+    midpoint ``t_mid``, lane by lane, into the block's input rows (``first``: the tick's
+    first substep, whose input is recorded)."""
+    W = BLOCK
+    RA, RU, RF = C._RALIVE * W, C._RUCMD * W, C._RF * W
+    # an actuator whose output is the same at every substep of a tick (no state, no
+    # dependence on the plant's state) is asked once per tick
+    again = first or not C._steady(act, af)
+    for lane in range(nl):
+        if not run[lane]:
+            continue
+        i = i0 + lane
+        if again:
+            for j in range(L.N_Y):
+                y[j] = S[b, j * W + lane]
+            _actuate(act, voltage, y, latched[i], ast[i], af, P[i * s_p], U)
+            if first and slot >= 0:
+                rec_cmd[i, slot, 0] = U[0]
+                rec_cmd[i, slot, 1] = U[1]
+            u_prev_app[i, 0] = U[0]
+            u_prev_app[i, 1] = U[1]
+            S[b, RU + lane] = U[0]
+            S[b, RU + W + lane] = U[1]
+        if forces and S[b, RA + lane] != 0.0:
+            f = F[lane]
+            _force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
+            S[b, RF + lane] = f[0]
+            S[b, RF + W + lane] = f[1]
+            S[b, RF + 2 * W + lane] = f[2]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _sense_fast(S, b, i0, nl, run, t, fast, need_xdot, plant, CC, s_c, A, B, E, u_prev_app, SC,
+                SR, SS, RD, Z, ZO, LZ, ZC, F, y, xdot) -> None:
+    """The sensors faster than the controller at a substep boundary (time t), lane by
+    lane."""
+    W = BLOCK
+    for lane in range(nl):
+        if not run[lane]:
+            continue
+        i = i0 + lane
+        for j in range(L.N_Y):
+            y[j] = S[b, j * W + lane]
+        if need_xdot:
+            f = F[lane]
+            plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0], u_prev_app[i, 1],
+                      f[0], f[1], f[2], xdot)
+        sense(t, fast, y, xdot, SC, SR[i], SS[i], RD[i], Z[i], ZO, ZC[lane])
+        keep_normals(Z[i], ZO, ZC[lane], LZ[i])
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
@@ -197,8 +480,16 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
                 d_vec, d_mag, SC, SR, SS, RD, Z, ZO, EC, ES, outputs, Ad, Bd, Cm, Kg,
                 ox_op, ou_op, u_prev_cmd, u_prev_app, rec_states, rec_xy, rec_cmd,
-                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, LZ, sel):
+                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, LZ, sel, S):
     """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of robots lo .. hi-1.
+
+    Robots run in blocks of ``BLOCK`` lanes (lo a multiple of it), the time loop outside:
+    at each tick the per-tick laws run lane by lane (the same scalar law functions for
+    every robot: :func:`_observe`, :func:`_decide`, :func:`_inputs`), and each RK4 substep
+    of the generated plant runs over the block's lanes at once
+    (:func:`twipkit.sim.engine.compiled._rk4_lanes`: structure of arrays in the block
+    array ``S`` (n_blocks, rows * BLOCK), its constant rows filled by the caller, SIMD over
+    the lanes). A robot's numbers do not depend on its block or lane.
 
     ``ints``: the law codes and switches (:mod:`twipkit.sim.engine.run`, ``_INT_*``); the
     last three say how the call joins the previous one:
@@ -219,6 +510,29 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     ``LZ`` (N, ``LZ_WIDTH``) each sensor's latest normals; ``sel`` (N,) int, or (1,) for
     every robot: the robots this call runs.
     """
+    # every array borrowed for the call (_borrow): no reference counting below
+    ints, y_all, P, CC = _borrow(ints), _borrow(y_all), _borrow(P), _borrow(CC)
+    A, B, E, active = _borrow(A), _borrow(B), _borrow(E), _borrow(active)
+    status, end_time, end_slot = _borrow(status), _borrow(end_time), _borrow(end_slot)
+    ref_a, ref_b, cst, K = _borrow(ref_a), _borrow(ref_b), _borrow(cst), _borrow(K)
+    Nr, x_op, u_op, Ki = _borrow(Nr), _borrow(x_op), _borrow(u_op), _borrow(Ki)
+    int_idx, Ks, Ns, prem = _borrow(int_idx), _borrow(Ks), _borrow(Ns), _borrow(prem)
+    grid_phi, grid_rate = _borrow(grid_phi), _borrow(grid_rate)
+    grid_index, cf, ci, Ak = _borrow(grid_index), _borrow(cf), _borrow(ci), _borrow(Ak)
+    Bk, Ck, Dk, e_idx = _borrow(Bk), _borrow(Ck), _borrow(Dk), _borrow(e_idx)
+    init_idx, yaw_gain, yaw_idx = _borrow(init_idx), _borrow(yaw_gain), _borrow(yaw_idx)
+    Wt, table, ast, latched = _borrow(Wt), _borrow(table), _borrow(ast), _borrow(latched)
+    af, pend, pend_pos = _borrow(af), _borrow(pend), _borrow(pend_pos)
+    d_start, d_end, d_vec = _borrow(d_start), _borrow(d_end), _borrow(d_vec)
+    d_mag, SC, SR, SS = _borrow(d_mag), _borrow(SC), _borrow(SR), _borrow(SS)
+    RD, Z, ZO, EC, ES = _borrow(RD), _borrow(Z), _borrow(ZO), _borrow(EC), _borrow(ES)
+    outputs, Ad, Bd, Cm = _borrow(outputs), _borrow(Ad), _borrow(Bd), _borrow(Cm)
+    Kg, ox_op, ou_op = _borrow(Kg), _borrow(ox_op), _borrow(ou_op)
+    u_prev_cmd, u_prev_app = _borrow(u_prev_cmd), _borrow(u_prev_app)
+    rec_states, rec_xy, rec_cmd = _borrow(rec_states), _borrow(rec_xy), _borrow(rec_cmd)
+    rec_req, rec_ref, rec_meas = _borrow(rec_req), _borrow(rec_ref), _borrow(rec_meas)
+    rec_est, XH, UREQ, cmd = _borrow(rec_est), _borrow(XH), _borrow(UREQ), _borrow(cmd)
+    LZ, sel, S = _borrow(LZ), _borrow(sel), _borrow(S)
     plant, voltage, ref_kind, ctrl, act, delay, est = ints[0], ints[1] != 0, ints[2], \
         ints[3], ints[4], ints[5], ints[6]
     sensors, need_xdot, fast, every, record_meas = ints[7] != 0, ints[8] != 0, \
@@ -235,187 +549,107 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     s_b = 1 if ref_b.shape[1] > 1 else 0
     s_d = 1 if d_mag.shape[1] > 1 else 0
     s_t = 1 if table.shape[0] > 1 else 0
-    for i in range(lo, hi):
-        if not every_robot and sel[i] == 0:
-            continue
-        p = P[i * s_p]
-        ic = i * s_c
-        y = y_all[i].copy()
-        ynew = np.empty(L.N_Y)
-        tmp = np.empty(L.N_Y)
-        k1v = np.empty(L.N_Y)
-        k2v = np.empty(L.N_Y)
-        k3v = np.empty(L.N_Y)
-        k4v = np.empty(L.N_Y)
-        xdot = np.zeros(L.N_Y)
-        x = np.empty(L.N_STATES)
-        r = np.empty(L.N_STATES)
-        u_req = np.empty(L.N_INPUTS)
-        u_cmd = np.empty(L.N_INPUTS)
-        u = np.empty(L.N_INPUTS)
-        f = np.zeros(3)
-        zc = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
-        lat = latched[i]
-        st = cst[i]
-        ac = ast[i]
-        upa = u_prev_app[i]
-        upc = u_prev_cmd[i]
-        rd = RD[i]
-        z = Z[i]
-        alive = active[i] != 0
-        for j in range(L.N_STATES):
-            x[j] = XH[i, j]
-        u_req[0] = UREQ[i, 0]
-        u_req[1] = UREQ[i, 1]
+    forces = d_start.shape[0] > 0
+    W = BLOCK
+    RA, RF = C._RALIVE * W, C._RF * W
+    # work arrays, allocated once per call (an allocation per robot costs as much as a
+    # robot's tick when a call is one tick: the Stepper's) and borrowed like the rest; per
+    # lane where a lane's value lasts over the call. ``fw``, ``iw``, ``bw`` own them: they
+    # are used again at the end (_keep) so that they live as long as the views.
+    n_y, n_x, n_u = L.N_Y, L.N_STATES, L.N_INPUTS
+    fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3))
+    iw = np.empty(W * L.N_SENSOR_KINDS, dtype=np.int64)
+    bw = np.empty(W, dtype=np.bool_)
+    fb, ZC, run = _borrow(fw), _borrow(iw).reshape((W, L.N_SENSOR_KINDS)), _borrow(bw)
+    y, xdot, ys, tmp = fb[0:n_y], fb[n_y:2 * n_y], fb[2 * n_y:3 * n_y], fb[3 * n_y:4 * n_y]
+    k1v, k2v, k3v = fb[4 * n_y:5 * n_y], fb[5 * n_y:6 * n_y], fb[6 * n_y:7 * n_y]
+    k4v = fb[7 * n_y:8 * n_y]
+    o = 8 * n_y
+    r, U = fb[o:o + n_x], fb[o + n_x:o + n_x + n_u]
+    o += n_x + n_u
+    X = fb[o:o + W * n_x].reshape((W, n_x))
+    o += W * n_x
+    UQ = fb[o:o + W * n_u].reshape((W, n_u))
+    o += W * n_u
+    UC = fb[o:o + W * n_u].reshape((W, n_u))
+    o += W * n_u
+    F = fb[o:o + W * 3].reshape((W, 3))
+    for b in range(lo // W, (hi + W - 1) // W):
+        i0 = b * W
+        nl = min(W, hi - i0)
+        # the block's robots into the lanes
+        for lane in range(nl):
+            i = i0 + lane
+            run[lane] = every_robot or sel[i] != 0
+            for j in range(L.N_Y):
+                S[b, j * W + lane] = y_all[i, j]
+            S[b, RA + lane] = float(active[i]) if run[lane] else 0.0
+            S[b, C._RSTATUS * W + lane] = float(status[i])
+            S[b, C._REND * W + lane] = end_time[i]
+            for j in range(3):
+                F[lane, j] = 0.0
+                S[b, RF + j * W + lane] = 0.0
+            for j in range(L.N_SENSOR_KINDS):
+                ZC[lane, j] = 0
+            for j in range(L.N_STATES):
+                X[lane, j] = XH[i, j]
+            UQ[lane, 0] = UREQ[i, 0]
+            UQ[lane, 1] = UREQ[i, 1]
         for k in range(k0, last):
             t = k * dt
             observe = not (resume and k == k0)
-            # sensors at the tick (the derivative under the input held before it)
-            if sensors and observe:
-                if need_xdot:
-                    _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0), f)
-                    plant_rhs(plant, CC, ic, A, B, E, y, upa[0], upa[1], f[0], f[1], f[2],
-                              xdot)
-                # k < 0 is False: a run-time bool, so sense compiles once for both calls
-                sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, z, ZO, zc)
-                keep_normals(z, ZO, zc, LZ[i])
-                if fast:
-                    readout_mean(SC, SS[i], rd)
-            # the observation
-            if est == L.EST_TILT:
-                if observe:
-                    laws.tilt_odometry(rd, EC, ES[i], x)
-            elif est == L.EST_OBSERVER:
-                if observe:
-                    laws.linear_observer(rd, upc, EC, outputs, Ad, Bd, Cm, Kg, ox_op,
-                                         ou_op, ES[i], x)
-            elif est == L.EST_GIVEN:
-                pass       # XH, written by the caller
-            else:
-                for j in range(L.N_STATES):
-                    x[j] = y[j]
+            _observe(S, b, i0, nl, run, t, k, observe, sensors, need_xdot,
+                     fast, plant, est, CC, s_c, A, B, E, d_start, d_end, d_vec, d_mag, s_d,
+                     h, u_prev_app, SC, SR, SS, RD, Z, ZO, LZ, ZC, F, X, EC, ES, outputs, Ad,
+                     Bd, Cm, Kg, ox_op, ou_op, u_prev_cmd, y, xdot)
             if k == k1:
                 break      # the closing observation only
-            # the reference
-            ia = i * s_a
-            if ref_kind == 1:
-                ib = i * s_b
-                for j in range(L.N_STATES):
-                    r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
-            else:
-                row = k - ref_k0 if ref_kind == 2 else 0
-                for j in range(L.N_STATES):
-                    r[j] = ref_a[row, ia, j]
-            # the controller
-            if given:
-                u_req[0] = cmd[i, 0]
-                u_req[1] = cmd[i, 1]
-            elif ctrl == L.CTRL_LTI:
-                laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain,
-                                    yaw_idx, Wt, x_op, u_op, st, u_req)
-            elif ctrl == L.CTRL_PLAYBACK:
-                laws.playback(table, i * s_t, k - table_k0, u_req)
-            else:
-                _control(ctrl, x, r, st, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
-                         grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
-            if decide == 1:
-                break      # the request only (UREQ)
-            # computation delay
-            if delay:
-                pos = pend_pos[i]
-                u_cmd[0] = pend[i, pos, 0]
-                u_cmd[1] = pend[i, pos, 1]
-                pend[i, pos, 0] = u_req[0]
-                pend[i, pos, 1] = u_req[1]
-                pend_pos[i] = (pos + 1) % delay
-            else:
-                u_cmd[0] = u_req[0]
-                u_cmd[1] = u_req[1]
-            _set_request(act, u_cmd, af, lat)
             slot = _record_slot(k, every, n_ticks, n_slots)
-            if slot >= 0:
-                for j in range(L.N_STATES):
-                    rec_states[i, slot, j] = y[j]
-                    rec_ref[i, slot, j] = r[j]
-                rec_xy[i, slot, 0] = y[6]
-                rec_xy[i, slot, 1] = y[7]
-                rec_req[i, slot, 0] = u_req[0]
-                rec_req[i, slot, 1] = u_req[1]
-                if record_meas:
-                    for j in range(L.N_MEAS):
-                        rec_meas[i, slot, j] = rd[j]
-                    for j in range(L.N_STATES):
-                        rec_est[i, slot, j] = x[j]
-                if end_slot[i] < 0 and not alive:
-                    end_slot[i] = slot
-            if decide == 2:
-                # the input is held over the tick: the caller integrates the plant
-                if slot >= 0:
-                    rec_cmd[i, slot, 0] = lat[0]
-                    rec_cmd[i, slot, 1] = lat[1]
-                upa[0] = lat[0]
-                upa[1] = lat[1]
-                upc[0] = u_cmd[0]
-                upc[1] = u_cmd[1]
-                break
-            if k == n_ticks:
-                if slot >= 0:
-                    _actuate(act, voltage, y, lat, ac, af, p, u)
-                    rec_cmd[i, slot, 0] = u[0]
-                    rec_cmd[i, slot, 1] = u[1]
+            _decide(S, b, i0, nl, run, k, t, slot, n_ticks, ref_kind, ref_a, ref_b, ref_k0,
+                    s_a, s_b, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns,
+                    prem, grid_phi, grid_rate, grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx,
+                    init_idx, yaw_gain, yaw_idx, Wt, table, s_t, table_k0, dt, decide,
+                    delay, pend, pend_pos, act, voltage, af, latched, ast, P, s_p, X, UQ,
+                    UC, record_meas, RD, rec_states, rec_xy, rec_cmd, rec_req, rec_ref,
+                    rec_meas, rec_est, end_slot, u_prev_app, u_prev_cmd, r, y, U)
+            if decide != 0 or k == n_ticks:
                 break
             for jj in range(substeps):
                 t_j = t + jj * h
-                _actuate(act, voltage, y, lat, ac, af, p, u)
-                if jj == 0 and slot >= 0:
-                    rec_cmd[i, slot, 0] = u[0]
-                    rec_cmd[i, slot, 1] = u[1]
-                upa[0] = u[0]
-                upa[1] = u[1]
-                if alive:
-                    _force(d_start, d_end, d_vec, d_mag, i * s_d, t_j + 0.5 * h, f)
-                    # classical RK4, the same operations as plant.rk4_step
-                    plant_rhs(plant, CC, ic, A, B, E, y, u[0], u[1], f[0], f[1], f[2], k1v)
-                    for j in range(L.N_Y):
-                        tmp[j] = y[j] + (0.5 * h) * k1v[j]
-                    plant_rhs(plant, CC, ic, A, B, E, tmp, u[0], u[1], f[0], f[1], f[2], k2v)
-                    for j in range(L.N_Y):
-                        tmp[j] = y[j] + (0.5 * h) * k2v[j]
-                    plant_rhs(plant, CC, ic, A, B, E, tmp, u[0], u[1], f[0], f[1], f[2], k3v)
-                    for j in range(L.N_Y):
-                        tmp[j] = y[j] + h * k3v[j]
-                    plant_rhs(plant, CC, ic, A, B, E, tmp, u[0], u[1], f[0], f[1], f[2], k4v)
-                    finite = True
-                    for j in range(L.N_Y):
-                        ynew[j] = y[j] + (h / 6.0) * (k1v[j] + 2.0 * (k2v[j] + k3v[j])
-                                                      + k4v[j])
-                        if not math.isfinite(ynew[j]):
-                            finite = False
-                    if not finite:
-                        alive = False
-                        status[i] = L.DIVERGED
-                        end_time[i] = t_j + h
-                    else:
-                        if abs(ynew[L.PHI]) > limit:
-                            alive = False
-                            status[i] = L.FALLEN
-                            end_time[i] = t_j + h
-                        for j in range(L.N_Y):
-                            y[j] = ynew[j]
+                t_mid = t_j + 0.5 * h
+                first = jj == 0
+                _inputs(S, b, i0, nl, run, first, slot, act, voltage, latched, ast, af,
+                        P, s_p, u_prev_app, rec_cmd, forces, d_start, d_end, d_vec, d_mag,
+                        s_d, t_mid, F, y, U)
+                # the plant over the substep, every lane at once
+                if plant == L.PLANT_LINEAR:
+                    _rk4_linear(S, b, nl, A, B, E, h, limit, t_j + h, ys, tmp, k1v, k2v,
+                                k3v, k4v)
+                else:
+                    C._rk4_lanes(S, b, nl, h, limit, t_j + h)
                 # a sensor faster than the controller samples at substep boundaries
                 if fast and jj + 1 < substeps:
-                    if need_xdot:
-                        plant_rhs(plant, CC, ic, A, B, E, y, u[0], u[1], f[0], f[1], f[2],
-                                  xdot)
-                    sense(t + (jj + 1) * h, fast, y, xdot, SC, SR[i], SS[i], rd, z, ZO,
-                          zc)
-                    keep_normals(z, ZO, zc, LZ[i])
-            upc[0] = u_cmd[0]
-            upc[1] = u_cmd[1]
-        active[i] = 1 if alive else 0
-        for j in range(L.N_Y):
-            y_all[i, j] = y[j]
-        for j in range(L.N_STATES):
-            XH[i, j] = x[j]
-        UREQ[i, 0] = u_req[0]
-        UREQ[i, 1] = u_req[1]
+                    t_next = t + (jj + 1) * h
+                    _sense_fast(S, b, i0, nl, run, t_next, fast, need_xdot,
+                                plant, CC, s_c, A, B, E, u_prev_app, SC, SR, SS, RD, Z, ZO,
+                                LZ, ZC, F, y, xdot)
+            for lane in range(nl):
+                if run[lane]:
+                    i = i0 + lane
+                    u_prev_cmd[i, 0] = UC[lane, 0]
+                    u_prev_cmd[i, 1] = UC[lane, 1]
+        # the lanes back into the robots
+        for lane in range(nl):
+            if not run[lane]:
+                continue
+            i = i0 + lane
+            for j in range(L.N_Y):
+                y_all[i, j] = S[b, j * W + lane]
+            active[i] = 1 if S[b, RA + lane] != 0.0 else 0
+            status[i] = int(S[b, C._RSTATUS * W + lane])
+            end_time[i] = S[b, C._REND * W + lane]
+            for j in range(L.N_STATES):
+                XH[i, j] = X[lane, j]
+            UREQ[i, 0] = UQ[lane, 0]
+            UREQ[i, 1] = UQ[lane, 1]
+    _keep(fw, iw, bw)

@@ -367,6 +367,7 @@ class Session:
                                           dtype=float)
             self.CC = C._plant_constants(model, self.P)
             self.A, self.B, self.E = np.zeros((6, 6)), np.zeros((6, 2)), np.zeros((6, 3))
+        self.S = _plant_block(self.CC, n)
         SC, SR, SS, noises, need_xdot, fast = _sensor_setup(suite, model, p, n, dt, substeps)
         self.SC, self.SR, self.noises = SC, SR, noises
         self.python_estimator = estimator is not None and \
@@ -584,14 +585,16 @@ class Session:
                     self.rec_cmd, self.rec_req, self.rec_ref, self.rec_meas, self.rec_est,
                     st["XH"], st["UREQ"], self.no_cmd if commands is None else commands,
                     st["LZ"], self.all_robots if select is None else
-                    select.astype(np.int64))
+                    select.astype(np.int64), self.S)
 
     def resample(self, mask: np.ndarray) -> None:
         """Robots ``mask`` sample every sensor and estimate again at the present tick
         (restarted robots), with the normals of each sensor's latest sample: no new draws,
         so every noise stream stays where the batch's schedule has it."""
         if self.suite is None:
-            self.call(self.k, self.k, resume=False, end=True, select=mask)
+            # no sensors, so no estimator: the observation is the state (what the kernel's
+            # closing observation would do, without a kernel call)
+            self.state["XH"][mask] = self.y[mask, :L.N_STATES]
             return
         nd = self.state["SS"][:, L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS]
         kept = nd[mask].copy()
@@ -679,6 +682,21 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
             if progress is not None:
                 progress(min(k1, n_ticks), n_ticks)
     return s.result(description, "compiled")
+
+
+def _plant_block(CC: np.ndarray, batch: int) -> np.ndarray:
+    """The tick loop's block array (n_blocks, rows * BLOCK): the plant's constant rows
+    (``CC``, one row per robot or one for all) laid out lane by lane
+    (:mod:`twipkit.sim.engine.compiled`'s block layout); the loop fills the other rows."""
+    W = C._W
+    n_blocks = -(-batch // W)
+    rows = max(CC.shape[1], C._RV)
+    S = np.zeros((n_blocks, rows, W))
+    if CC.shape[1] > C._RV:
+        lanes = np.zeros((n_blocks * W, CC.shape[1] - C._RV))
+        lanes[:batch] = np.broadcast_to(CC[:, C._RV:], (batch, CC.shape[1] - C._RV))
+        S[:, C._RV:, :] = lanes.reshape(n_blocks, W, -1).transpose(0, 2, 1)
+    return np.ascontiguousarray(S.reshape(n_blocks, rows * W))
 
 
 def _disturbance_arrays(disturbances: Sequence[Any], batch: int) -> tuple[np.ndarray, ...]:
