@@ -26,13 +26,33 @@ def model():
 
 
 @pytest.fixture(scope="session")
-def quick_reports(tmp_path_factory):
-    """``twip reproduce all --quick`` run once per test session, shared by the study tests
-    and the browser tests: (report folder, {study name: StudyOutcome}). Read only."""
-    from twipkit.studies.base import STUDIES, run_studies
+def quick_study(tmp_path_factory):
+    """``twip reproduce NAME --quick``, run on first use and kept for the test session: a
+    function ``name -> (report folder, StudyOutcome)``, the study's pages in
+    ``folder / name``. A study test file runs only its own study. Read only."""
+    from twipkit.studies.base import run_study
 
     out = tmp_path_factory.mktemp("quick-reports")
-    return out, dict(run_studies(list(STUDIES), out, quick=True))
+    done: dict = {}
+
+    def get(name: str):
+        if name not in done:
+            done[name] = run_study(name, out, quick=True)[0]
+        return out, done[name]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def quick_reports(quick_study):
+    """``twip reproduce all --quick`` (every study and the index page), shared by the
+    browser and PDF tests: (report folder, {study name: StudyOutcome}). Read only."""
+    from twipkit.studies.base import STUDIES, write_studies_index
+
+    outcomes = {name: quick_study(name)[1] for name in STUDIES}
+    out = quick_study(next(iter(STUDIES)))[0]
+    write_studies_index(out, list(outcomes.items()))
+    return out, outcomes
 
 
 def skip_allowed(nodeid: str) -> bool:

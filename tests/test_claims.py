@@ -124,3 +124,30 @@ def test_numbers_print_to_the_precision_they_deserve():
     assert format_number(2.5e-5) == "2.5e-5"                  # no unit: no bound
     assert format_number(1e-6, "%", floor=1e-9) == "1e-6 %"
     assert format_difference(1.0, 1.0 + 4e-8) == "< 0.001 %"
+
+
+def test_a_printed_zero_within_its_precision_is_not_the_matrix_s_worst_entry():
+    # F2 printed as 0.0000 x 1e10 (the Q-parameterisation paper, section 4): ours 3600 is
+    # within the printout's precision (5e5), so it has no relative distance and the
+    # headline is the entry with the largest relative distance (0.0005e10 vs 0.00052e10)
+    zero = compare_number("F2 on X", 0.0, 3600.0, abs_tol=5e5, printed="0.0000 x 1e10")
+    near = compare_number("F2 on v", 5e6, 5.2e6, abs_tol=5e5, printed="0.0005 x 1e10")
+    m = matrix_claim("F2", [zero, near])
+    assert m.verdict == REPRODUCED and m.paper == 5e6 and m.printed == "0.0005 x 1e10"
+    assert "worst F2 on v" in m.reason
+    # outside its tolerance a printed zero is worse than any relative miss
+    bad = compare_number("F2 on X", 0.0, 9e5, abs_tol=5e5)
+    far = compare_number("F2 on v", 5e6, 9e6, abs_tol=5e5)
+    assert matrix_claim("F2", [far, bad]).ours == 9e5
+
+
+def test_the_report_shows_the_paper_s_value_as_printed(tmp_path):
+    from twipkit.report.document import claims_markdown
+    from twipkit.studies.claims import paper_text
+
+    c = compare_number("F2 on X", 0.0, 3600.0, abs_tol=5e5, printed="0.0000 x 1e10")
+    assert paper_text(c) == "0.0000 x 1e10" and c.to_dict()["printed"] == "0.0000 x 1e10"
+    row = claims_markdown([c]).splitlines()[-1]
+    assert row.split("|")[2].strip() == "0.0000 x 1e10"
+    # without a printed form the number is shown as before
+    assert paper_text(compare_number("t", 8.5, 8.9, unit="s", rel_tol=0.1)) == "8.5 s"

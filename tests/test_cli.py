@@ -147,6 +147,21 @@ def test_simulate_writes_outputs(tmp_path):
     assert json.loads((out / "metrics.json").read_text())["metrics"]["status"] == "ok"
 
 
+def test_the_lqr_example_recovers_from_its_push_and_reports_when(tmp_path):
+    """The example's push comes once the initial 5 deg has settled, so the tilt's recovery
+    time (back within 10 % of the peak deviation of its pre-push value) is a number, well
+    before the run ends 7 s after the push."""
+    out = tmp_path / "run"
+    result = run("simulate", "examples/muhammad2013_lqr.toml", "--out", str(out), "--no-plots")
+    assert result.exit_code == 0, result.output
+    metrics = json.loads((out / "metrics.json").read_text())["metrics"]
+    (push,) = metrics["disturbances"]
+    phi = push["signals"]["phi"]
+    assert push["start"] == 5.0 and metrics["status"] == "ok"
+    assert phi["recovery_time"] is not None and 0.5 < phi["recovery_time"] < 6.0
+    assert abs(phi["final_value"] - phi["before"]) < phi["band"]
+
+
 def test_simulate_bad_scenario_is_one_line_exit_2_nothing_written(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(open("examples/muhammad2013_lqr.toml").read().replace("duration", "duratoin",

@@ -14,9 +14,9 @@ from twipkit.studies.published import adaptive_pd as pub
 
 
 @pytest.fixture(scope="module")
-def outcome(quick_reports):
+def outcome(quick_study):
     """The study's quick run, from the session's one quick report."""
-    return quick_reports[1]["adaptive_pd"]
+    return quick_study("adaptive_pd")[1]
 
 
 def _claim(outcome, name):

@@ -13,10 +13,10 @@ from twipkit.studies.published import lee_kaist as pub
 
 
 @pytest.fixture(scope="module")
-def study(quick_reports):
+def study(quick_study):
     """The study's quick run (outcome, folder), from the session's one quick report."""
-    out, outcomes = quick_reports
-    return outcomes["lee_kaist"], out / "lee_kaist"
+    out, outcome = quick_study("lee_kaist")
+    return outcome, out / "lee_kaist"
 
 
 def rows(outcome):

@@ -10,10 +10,10 @@ from twipkit.studies.published import muhammad2013 as pub
 
 
 @pytest.fixture(scope="module")
-def study(quick_reports):
+def study(quick_study):
     """The study's quick run (outcome, folder), from the session's one quick report."""
-    out, outcomes = quick_reports
-    return outcomes["muhammad2013"], out / "muhammad2013"
+    out, outcome = quick_study("muhammad2013")
+    return outcome, out / "muhammad2013"
 
 
 def rows(outcome):

@@ -10,10 +10,10 @@ from twipkit.studies.published import qparam2016 as pub
 
 
 @pytest.fixture(scope="module")
-def study(quick_reports):
+def study(quick_study):
     """The study's quick run (outcome, folder), from the session's one quick report."""
-    out, outcomes = quick_reports
-    return outcomes["qparam2016"], out / "qparam2016"
+    out, outcome = quick_study("qparam2016")
+    return outcome, out / "qparam2016"
 
 
 def rows(outcome):

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from twipkit.studies.claims import VERDICTS, Claim, tally, value_text
+from twipkit.studies.claims import VERDICTS, Claim, paper_text, tally, value_text
 
 __all__ = ["SYMBOLS", "StudyCard", "claims_markdown", "print_document", "write_index",
            "write_report"]
@@ -112,7 +112,7 @@ def _verdict_cell(c: Claim) -> str:
 
 
 def _row(c: Claim, *, with_source: bool = True) -> str:
-    cells = [f"<td>{_e(c.claim)}</td>", f"<td>{_e(value_text(c.paper, c.unit, c.paper))}</td>",
+    cells = [f"<td>{_e(c.claim)}</td>", f"<td>{_e(paper_text(c))}</td>",
              f"<td>{_e(value_text(c.ours, c.unit, c.paper))}</td>", _verdict_cell(c),
              f"<td>{_e(c.reason)}</td>"]
     if with_source:
@@ -149,13 +149,13 @@ def claims_markdown(claims: list[Claim]) -> str:
     for c in claims:
         verdict = f"{SYMBOLS[c.verdict]} {c.verdict}" + (f" ({c.difference})"
                                                          if c.difference else "")
-        lines.append(f"| {c.claim} | {value_text(c.paper, c.unit, c.paper)} | "
+        lines.append(f"| {c.claim} | {paper_text(c)} | "
                      f"{value_text(c.ours, c.unit, c.paper)} | {verdict} | {c.reason} |")
         for e in c.entries:
             ev = f"{SYMBOLS[e.verdict]} {e.verdict}" + (f" ({e.difference})"
                                                         if e.difference else "")
             lines.append(f"| &nbsp;&nbsp;&rarr; {e.claim} | "
-                         f"{value_text(e.paper, e.unit, e.paper)} | "
+                         f"{paper_text(e)} | "
                          f"{value_text(e.ours, e.unit, e.paper)} | {ev} | {e.reason} |")
     return "\n".join(lines)
 

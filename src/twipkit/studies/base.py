@@ -62,23 +62,29 @@ def run_study(name: str, out: str | Path, *, quick: bool = False,
 def run_studies(names: list[str], out: str | Path, *, quick: bool = False,
                 progress: Callable[[str], None] | None = None) -> list[tuple[str, StudyOutcome]]:
     """Run several studies and write ``out/index.html`` linking them."""
+    for name in names:
+        _module(name)  # fail on an unknown name before any work
+    done = [(name, run_study(name, out, quick=quick, progress=progress)[0]) for name in names]
+    write_studies_index(out, done)
+    return done
+
+
+def write_studies_index(out: str | Path, done: list[tuple[str, StudyOutcome]]) -> None:
+    """Write ``out/index.html``, the dashboard of the studies whose folders ``out/name``
+    :func:`run_study` wrote (one card each: verdict counts, first finding, thumbnail)."""
     import json
 
     from twipkit.report.document import StudyCard, write_index
     from twipkit.studies.claims import tally
 
-    for name in names:
-        _module(name)  # fail on an unknown name before any work
-    done, cards = [], []
-    for name in names:
-        outcome, folder = run_study(name, out, quick=quick, progress=progress)
-        done.append((name, outcome))
+    cards = []
+    for name, outcome in done:
         module = _module(name)
-        figures = json.loads((folder / "results.json").read_text(encoding="utf-8"))["figures"]
+        results = Path(out) / name / "results.json"
+        figures = json.loads(results.read_text(encoding="utf-8"))["figures"]
         cards.append(StudyCard(
             name=name, title=module.TITLE, authors=getattr(module, "AUTHORS", STUDIES[name][1]),
             paper=getattr(module, "PAPER", module.TITLE), counts=tally(outcome.claims),
             finding=outcome.findings[0] if outcome.findings else outcome.summary,
             thumbnail=getattr(module, "THUMBNAIL", figures[0] if figures else None)))
     write_index(Path(out), cards)
-    return done

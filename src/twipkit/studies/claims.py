@@ -81,6 +81,9 @@ class Claim:
         How many of ``entries`` are equal by construction and not counted (listed last).
     interval : tuple of float or None
         For a Monte Carlo rate: the 95 % Wilson interval of the rate, (low, high), in [0, 1].
+    printed : str
+        The paper's value as it is printed, where the number alone would mislead (a gain
+        printed as ``0.0000 x 1e10`` is a bound, not zero); ``""`` otherwise.
     """
 
     claim: str
@@ -95,6 +98,7 @@ class Claim:
     entries: tuple[Claim, ...] = ()
     uncounted: int = 0
     interval: tuple[float, float] | None = None
+    printed: str = ""
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -181,6 +185,12 @@ def value_text(value: Any, unit: str, paper: Any = None) -> str:
     return format_number(value, unit, sig=sig)
 
 
+def paper_text(c: Claim) -> str:
+    """The paper's value of a claim as the report shows it: as printed where that was
+    recorded (:attr:`Claim.printed`), else :func:`value_text`."""
+    return c.printed or value_text(c.paper, c.unit, c.paper)
+
+
 def format_difference(paper: float, ours: float, unit: str = "") -> str:
     """How far ours is from the paper: ``+3.2 %`` up to 1000 %, then a ratio ``1.3e6x``
     (``-2.1x`` when the sign flips); absolute (``+0.41 s``) when the paper's value is 0."""
@@ -204,7 +214,8 @@ def _is_missing(value: Any) -> bool:
 
 def compare_number(claim: str, paper: float, ours: float | None, *, unit: str = "",
                    rel_tol: float | None = None, abs_tol: float | None = None,
-                   reason: str = "", source: str = "", section: str = "") -> Claim:
+                   reason: str = "", source: str = "", section: str = "",
+                   printed: str = "") -> Claim:
     """Compare a published number with ours under an explicit tolerance.
 
     ``reproduced`` if ``|ours - paper| <= max(rel_tol |paper|, abs_tol)``; ``differs``
@@ -214,6 +225,9 @@ def compare_number(claim: str, paper: float, ours: float | None, *, unit: str = 
     ----------
     rel_tol, abs_tol : float
         At least one is required: a tolerance must be stated, never implied.
+    printed : str
+        The paper's value as printed, shown in its place where the number would mislead
+        (``"0.0000 x 1e10"``: printed as zero to a precision, not zero).
     """
     if rel_tol is None and abs_tol is None:
         raise ConfigError(f"claim {claim!r}: a tolerance (rel_tol or abs_tol) must be given")
@@ -229,14 +243,16 @@ def compare_number(claim: str, paper: float, ours: float | None, *, unit: str = 
     tol_text = " or ".join(parts)
     if _is_missing(ours):
         return Claim(claim, paper, None, unit, NOT_REPRODUCED,
-                     reason or "no value: the response does not reach it", source, section)
+                     reason or "no value: the response does not reach it", source, section,
+                     printed=printed)
     ours = float(ours) + 0.0          # no -0.0
     if abs(ours - paper) <= tol:
         return Claim(claim, paper, ours, unit, REPRODUCED,
-                     reason or f"within tolerance ({tol_text})", source, section)
+                     reason or f"within tolerance ({tol_text})", source, section,
+                     printed=printed)
     return Claim(claim, paper, ours, unit, DIFFERS,
                  reason or f"outside tolerance ({tol_text})", source, section,
-                 difference=format_difference(paper, ours, unit))
+                 difference=format_difference(paper, ours, unit), printed=printed)
 
 
 def compare_bool(claim: str, paper: bool, ours: bool | None, *, reason: str = "",
@@ -311,12 +327,18 @@ def compare_rate(claim: str, paper: bool, successes: int, trials: int, *, what: 
 
 
 def _severity(c: Claim) -> tuple[int, float]:
-    """Sort key, worst first: verdict rank, then relative distance from the paper."""
+    """Sort key, worst first: verdict rank, then relative distance from the paper.
+
+    A printed zero has no relative distance: within its tolerance it ranks as the closest
+    entry (the printout's precision covers it), outside it as the farthest.
+    """
     dist = 0.0
     if isinstance(c.paper, (int, float)) and isinstance(c.ours, (int, float)) \
             and not isinstance(c.paper, bool):
-        scale = abs(c.paper) if c.paper else 1.0
-        dist = abs(c.ours - c.paper) / scale
+        if c.paper:
+            dist = abs(c.ours - c.paper) / abs(c.paper)
+        elif c.ours and c.verdict != REPRODUCED:
+            dist = math.inf
     return (_WORST_FIRST.index(c.verdict), -dist)
 
 
@@ -370,7 +392,8 @@ def matrix_claim(claim: str, entries: list[Claim], *, source: str = "", section:
     return Claim(claim, worst.paper, worst.ours, unit or worst.unit, worst.verdict,
                  (reason + "; " if reason else "") + text, source or worst.source,
                  section or worst.section, difference=worst.difference,
-                 entries=tuple(counted + skipped), uncounted=len(skipped))
+                 entries=tuple(counted + skipped), uncounted=len(skipped),
+                 printed=worst.printed)
 
 
 def tally(claims: list[Claim]) -> dict[str, int]:

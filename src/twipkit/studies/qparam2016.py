@@ -423,7 +423,8 @@ def _design_claims(model: Plant, lin: Any) -> tuple[list[Claim], dict[str, Any]]
         dependent.append(compare_number(
             f"F1 gain on {name}", abs(paper) * pub.F1_SCALE, abs(float(mine)),
             rel_tol=None, abs_tol=F1_ATOL, source=SOURCE_DESIGN, section=section,
-            reason=plant + " (same order, 1e5-1e7: the poles set the scale)"))
+            reason=plant + " (same order, 1e5-1e7: the poles set the scale)",
+            printed=f"{abs(paper):.4f} x 1e7"))
     for k, (paper, mine) in enumerate(zip(pub.F2, f.L[:, 0])):
         # F2[0] = sum of the observer poles (3600) and F2[1] = their pairwise products plus
         # A43 hold for any plant of eq. 4's structure: the printout's precision (5e5) covers
@@ -433,7 +434,8 @@ def _design_claims(model: Plant, lin: Any) -> tuple[list[Claim], dict[str, Any]]
             abs_tol=F2_ATOL, source=SOURCE_DESIGN, section=section,
             reason=(f"plant-independent to the printed precision (printed as {paper:.4f} x "
                     f"1e10: anything within {fmt(F2_ATOL)} prints so; the sum and pairwise "
-                    "products of the observer poles)" if k < 2 else plant))
+                    "products of the observer poles)" if k < 2 else plant),
+            printed=f"{paper:.4f} x 1e10")
         (independent if k < 2 else dependent).append(c)
     q_ours = float(d.Q.D[0, 0])
     dependent.append(compare_number(
