@@ -175,7 +175,7 @@ def test_params_built_in_code_are_checked_by_the_same_schema():
 
 
 @pytest.mark.parametrize("old, new, where", [
-    ("start = 2.0", "start = -1.0", "[[disturbance]] 1 start: expected a number >= 0 (s)"),
+    ("start = 5.0", "start = -1.0", "[[disturbance]] 1 start: expected a number >= 0 (s)"),
     ("duration = 0.05 ", "duration = 0.0 ", "[[disturbance]] 1 duration: expected a number > 0"),
     ("torque_limit = 30.0", "torque_limit = -5.0", "[actuator] torque_limit: expected a"),
     ('kind = "torque"', 'kind = "pwm"\nnominal_voltage = 12.0',
@@ -513,7 +513,7 @@ def test_sweep_disturbances_replace_or_add():
     data["sweep"]["disturbances"] = "add"
     spec = sweep_from_dict(data, where="com.toml", base_dir=EXAMPLES)
     batch = batch_scenario(spec, spec.controllers[0], [0], draws=draws, seeds=seeds)
-    assert sorted(d["start"] for d in batch.disturbances) == [1.0, 2.0]  # added
+    assert sorted(d["start"] for d in batch.disturbances) == [1.0, 5.0]  # added
     del data["sweep"]["disturbances"]
     with pytest.raises(ConfigError, match=r"\[sweep\] disturbances: required with "
                                           r"\[\[disturbance\]\]"):
@@ -556,7 +556,7 @@ def test_cli_refuses_bad_input_in_one_line_and_writes_nothing(tmp_path):
                  cwd=tmp_path), "twip simulate: --duration: expected a number; got 'abc'")
     refused(twip("reproduce", "muhammad2013", "--out", str(robot), cwd=tmp_path),
             "is a file; expected a folder")
-    big = _lqr_file(tmp_path, "duration = 8.0", "duration = 1e12")
+    big = _lqr_file(tmp_path, "duration = 12.0", "duration = 1e12")
     refused(twip("simulate", str(big), "--out", str(tmp_path / "o4"), cwd=tmp_path),
             "[scenario] duration", "controller ticks")
     sub = _lqr_file(tmp_path, "seed = 1", "seed = 1\nsubsteps = 1000000000")
