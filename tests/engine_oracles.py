@@ -562,6 +562,81 @@ def force(disturbances, t):
     return f
 
 
+# ---------------------------------------------------------------------------- references
+class PurePursuit:
+    """The course follower (twipkit.sim.course's docstring) for one robot: progress along
+    the course from the nearest point on the current leg or the next ``window`` (never
+    backward); the goal ``lookahead`` further on; heading toward it, the pursuit arc's yaw
+    rate; the leg's speed, braking on an open course's last metres and stopping at its
+    end with a distance reference at the end point."""
+
+    def __init__(self, follower):
+        from twipkit.sim.course import BRAKE_TIME
+
+        c = follower.course
+        self.points = [list(map(float, v)) for v in c.vertices]     # legs + 1 vertices
+        self.legs = len(self.points) - 1
+        self.lengths = [math.dist(self.points[j], self.points[j + 1])
+                        for j in range(self.legs)]
+        self.starts = [sum(self.lengths[:j]) for j in range(self.legs + 1)]
+        self.total = self.starts[-1]
+        self.speeds = [float(v) for v in c.speed]
+        self.loop, self.ahead, self.window = c.loop, c.lookahead, follower.window
+        self.brake_time = BRAKE_TIME
+        self.progress = 0.0
+
+    def _wrap(self, s):
+        return s % self.total if self.loop else clip(s, 0.0, self.total)
+
+    def _leg(self, s):
+        """The leg holding arc length s (already wrapped or clamped)."""
+        leg = 0
+        while leg + 1 < self.legs and self.starts[leg + 1] <= s:
+            leg += 1
+        return leg
+
+    def _point(self, s):
+        s = self._wrap(s)
+        leg = self._leg(s)
+        (ax, ay), (bx, by) = self.points[leg], self.points[leg + 1]
+        f = (s - self.starts[leg]) / self.lengths[leg]
+        return ax + f * (bx - ax), ay + f * (by - ay)
+
+    def reference(self, y):
+        px, py = y[6], y[7]
+        lap = self.progress // self.total if self.loop else 0.0
+        leg0 = self._leg(self._wrap(self.progress))
+        best_s, best_d = self.progress, math.inf
+        for k in range(self.window + 1):
+            leg, wrap = leg0 + k, 0
+            if self.loop:
+                wrap, leg = divmod(leg, self.legs)
+            elif leg >= self.legs:
+                break
+            (ax, ay), (bx, by) = self.points[leg], self.points[leg + 1]
+            dx, dy = bx - ax, by - ay
+            u = clip(((px - ax) * dx + (py - ay) * dy) / self.lengths[leg] ** 2, 0.0, 1.0)
+            d = math.hypot(px - ax - u * dx, py - ay - u * dy)
+            if d < best_d - 1e-12:
+                best_d = d
+                best_s = (lap + wrap) * self.total + self.starts[leg] + u * self.lengths[leg]
+        self.progress = max(self.progress, best_s)
+        gx, gy = self._point(self.progress + self.ahead)
+        speed = self.speeds[self._leg(self._wrap(self.progress))]
+        alpha = (math.atan2(gy - py, gx - px) - y[PSI] + math.pi) % (2 * math.pi) - math.pi
+        x_ref = y[X]
+        if not self.loop:
+            remaining = self.total - self.progress
+            speed *= clip(remaining / max(self.ahead, 0.5 * speed * self.brake_time), 0, 1)
+            if remaining < 0.05 * self.ahead:
+                (ax, ay), (bx, by) = self.points[-2], self.points[-1]
+                n = self.lengths[-1]
+                x_ref += (bx - px) * (bx - ax) / n + (by - py) * (by - ay) / n
+                alpha, speed = 0.0, 0.0
+        return [x_ref, speed, y[PSI] + alpha, speed * 2 * math.sin(alpha) / self.ahead,
+                0.0, 0.0]
+
+
 # ---------------------------------------------------------------------------- the loop
 @dataclass
 class Result:
@@ -572,14 +647,16 @@ class Result:
     measurements: dict
     estimates: np.ndarray | None
     status: str
+    references: np.ndarray | None = None
 
 
 def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks=0,
         actuator=None, sensors=None, estimator_obj=None, disturbances=(), params=None,
-        fall_limit=FALL_LIMIT, robot=0):
+        fall_limit=FALL_LIMIT, robot=0, follower=None):
     """One robot (``robot``: its row of per-robot seeds) through the tick loop of
     twipkit.sim.engine.loop's docstring, with the scalar laws above; the recorded signals at
-    every tick. ``x0`` (6,), ``params`` (19,) or None."""
+    every tick. ``x0`` (6,), ``params`` (19,) or None; ``follower``: a reference law's
+    oracle (:class:`PurePursuit`), evaluated each tick from the true state and position."""
     from twipkit.sim.engine.plant import default_substeps
 
     dt = ctrl.dt
@@ -602,7 +679,7 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
                                     np.asarray(f)[None], p if p is None else p[None])[0]
         return [*map(float, xd), yy[V] * math.cos(yy[PSI]), yy[V] * math.sin(yy[PSI])]
 
-    rec = {k: [] for k in ("states", "XY", "commands", "requested", "est")}
+    rec = {k: [] for k in ("states", "XY", "commands", "requested", "est", "refs")}
     meas = {}
     for k in range(n_ticks + 1):
         t = k * dt
@@ -611,6 +688,8 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
             sens.sense(t, y, xdot, False)
             sens.tick()
         xhat = y[:6] if est is None else est.update(sens.readings, u_prev_cmd)
+        if follower is not None:
+            ref = follower.reference(y)
         u_req = c.step(list(xhat), ref)
         if delay_ticks:
             pending.append(u_req)
@@ -621,6 +700,7 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
         rec["states"].append(y[:6])
         rec["XY"].append(y[6:])
         rec["requested"].append(u_req)
+        rec["refs"].append(list(ref))
         rec["est"].append(list(xhat))
         if sens is not None:
             for key, value in sens.readings.items():
@@ -653,4 +733,5 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
         u_prev_cmd = u_cmd
     return Result(np.array(rec["states"]), np.array(rec["XY"]), np.array(rec["commands"]),
                   np.array(rec["requested"]), {k: np.array(v) for k, v in meas.items()},
-                  None if est is None else np.array(rec["est"]), status)
+                  None if est is None else np.array(rec["est"]), status,
+                  np.array(rec["refs"]))

@@ -108,3 +108,108 @@ def test_course_and_reference_are_exclusive():
     with pytest.raises(ConfigError, match=r"remove \[reference\] or \[course\]"):
         scenario_from_dict(_scenario({"waypoints": [[0, 0], [1, 0]], "speed": 1.0},
                                      reference={"v": 1.0}))
+
+
+# ------------------------------------------------------------------ the compiled law
+L_COURSE = dict(waypoints=[[0, 0], [2, 0], [2, 2]], speed=[0.5, 0.4], lookahead=0.4,
+                reach_radius=0.15)
+
+
+def _figure_eight():
+    from twipkit.sim.scenario import load_scenario
+
+    return load_scenario(EXAMPLES / "muhammad2013_figure_eight.toml")
+
+
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.parametrize("which", ["open", "loop"])
+def test_compiled_follower_matches_the_oracle_call_by_call(which):
+    """The compiled law (called from Python, for a batch) against the scalar oracle of
+    tests/engine_oracles.py, robot by robot, on paths that wander around the course (off
+    it, backward, across a figure-eight's crossing, past an open course's end). Bound
+    1e-12: the two compute the same operations in the same order, except that the
+    compiled law may fuse a multiply-add (fastmath "contract"), a rounding of 1e-16
+    relative on values of at most ~10 (m, rad, m/s)."""
+    from tests.engine_oracles import PurePursuit
+
+    course = Course(**L_COURSE) if which == "open" else _figure_eight().course
+    follower = CourseFollower(course)
+    n, steps = 16, 400
+    follower.reset(n)
+    oracles = [PurePursuit(follower) for _ in range(n)]
+    rng = np.random.default_rng(11)
+    # each robot walks along the course (at 1.5 its length over the run) with lateral
+    # wander and occasional backward steps
+    s = np.cumsum(rng.uniform(-0.01, 0.03, size=(steps, n)) * course.length / 8, axis=0)
+    for k in range(steps):
+        point, _ = course.point_at(np.clip(s[k], 0, None))
+        XY = point + rng.normal(0.0, 0.1, size=(n, 2))
+        x = rng.normal(0.0, 0.5, size=(n, 6))
+        ref = follower(k * 0.02, x, XY)
+        for i in range(n):
+            y = [*x[i], *XY[i]]
+            want = oracles[i].reference(y)
+            assert np.max(np.abs(ref[i] - want)) <= 1e-12, (k, i, ref[i], want)
+            assert abs(follower.progress[i] - oracles[i].progress) <= 1e-12
+
+
+@pytest.mark.parametrize("which", ["open", "loop"])
+def test_engine_runs_the_follower_compiled_and_matches_the_oracle_loop(which):
+    """A whole closed-loop run: the engine, with the follower compiled inside the tick
+    loop (SimResult.kernel "compiled"), against tests/engine_oracles.run with the
+    follower's oracle evaluated each tick (the L-shaped open course to its stop; the
+    figure-eight example's lap, across its crossing). Bound 1e-9 on every recorded
+    signal: the per-tick laws agree to ~1e-15 and the LQR loop is stable, so rounding
+    differences do not grow (measured: ~1e-14); a law that drifts (another leg, another
+    speed) moves the path by millimetres."""
+    from tests import engine_oracles
+    from tests.engine_oracles import PurePursuit
+
+    model = load_model("muhammad2013")
+    if which == "open":
+        course, duration, x0 = Course(**L_COURSE), 14.0, np.zeros(6)
+        ctrl = StateFeedbackController(lqr(model.linearize(), q=Q, r=1.0), dt=0.02)
+    else:
+        from twipkit.config.assembly import assemble
+
+        spec = _figure_eight()
+        course, duration = spec.course, spec.duration
+        ctrl = assemble(spec).controller
+        x0 = np.zeros(6)
+        x0[2] = math.pi / 4
+    follower = CourseFollower(course)
+    res = simulate(model, ctrl, duration=duration, x0=x0, reference=follower, substeps=4)
+    assert res.kernel == "compiled"
+    ctrl.reset(1)
+    want = engine_oracles.run(model, ctrl, duration=duration, x0=x0, substeps=4,
+                              follower=PurePursuit(follower))
+    assert res.status == (want.status,)
+    for got, ref in ((res.states[0], want.states), (res.references[0], want.references),
+                     (np.stack([res.X[0], res.Y[0]], axis=1), want.XY),
+                     (res.commands[0], want.commands)):
+        assert np.max(np.abs(got - ref)) <= 1e-9
+    # the run drives the course: every waypoint reached
+    assert course_metrics(course, res.t, res.X[0], res.Y[0])["finished"]
+
+
+def test_a_restarted_robot_follows_the_course_as_a_fresh_one():
+    """reset_robots clears the follower's progress with every other law state: robot 0,
+    restarted after 3 s of driving, then runs as a fresh robot would."""
+    from twipkit.sim.engine import Stepper
+
+    model = load_model("muhammad2013")
+    ctrl = StateFeedbackController(lqr(model.linearize(), q=Q, r=1.0), dt=0.02)
+    course = Course(**L_COURSE)
+    s = Stepper(model, ctrl, batch=2, x0=np.zeros(6), reference=CourseFollower(course),
+                substeps=4)
+    s.advance(ticks=150)
+    assert s.XY[0, 0] > 0.8         # driven along the first leg (~1 m in 3 s)
+    s.reset_robots(np.array([True, False]), np.zeros((1, 6)))
+    s.advance(ticks=200)
+    fresh = Stepper(model, ctrl, x0=np.zeros(6), reference=CourseFollower(course),
+                    substeps=4)
+    fresh.advance(ticks=200)
+    np.testing.assert_allclose(s.state[0], fresh.state[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.XY[0], fresh.XY[0], rtol=0, atol=1e-12)

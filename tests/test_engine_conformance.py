@@ -268,8 +268,8 @@ def test_compiled_runs_repeat_bit_for_bit_and_per_robot_streams_ignore_the_batch
 
 def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
     """Every example scenario, shortened to 0.3 s, runs compiled and agrees with the numpy
-    loop to RTOL; a scenario with a ``[course]`` too, its path follower (a Python reference
-    law) evaluated every tick between kernel calls, and the result says so."""
+    loop to RTOL; a scenario with a ``[course]`` too, its path follower compiled in the
+    tick loop ("compiled", not a Python part)."""
     from twipkit.config.assembly import run_scenario
     from twipkit.sim import engine
     from twipkit.sim import scenario as sc
@@ -288,7 +288,7 @@ def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
         monkeypatch.setattr(engine, "simulate", real)
         assert_agree(compiled, plain, path.name)
         if "[course]" in path.read_text(encoding="utf-8"):
-            assert compiled.kernel == "compiled+python reference", path.name
+            assert compiled.kernel == "compiled", path.name
 
 
 def test_why_not_names_the_law(model):

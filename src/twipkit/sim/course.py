@@ -19,8 +19,10 @@ it turns every robot's pose into references for any controller kind:
   distance to the end point along the last leg, so a position loop brings the robot back to
   it after an overshoot.
 
-The metrics of a run (cross-track error, time to finish, waypoints reached) are in
-:mod:`twipkit.analysis.course`.
+The follower is a compiled law of the engine (:func:`twipkit.sim.engine.laws.pure_pursuit`,
+run inside the tick loop); :class:`CourseFollower` holds its parameters. The metrics of a run
+(cross-track error, time to finish, waypoints reached) are computed from the recorded path
+by :mod:`twipkit.analysis.course`.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from twipkit.errors import ConfigError
-from twipkit.names import N_STATES, STATE_INDEX
+from twipkit.names import N_STATES
 from twipkit.sim.reference import ReferenceLaw
 
 __all__ = ["BRAKE_TIME", "Course", "CourseFollower"]
@@ -157,6 +159,10 @@ class Course:
 class CourseFollower(ReferenceLaw):
     """Pure pursuit of a :class:`Course` (module docstring), for N robots at once.
 
+    The law itself is compiled (:func:`twipkit.sim.engine.laws.pure_pursuit`); this class
+    holds its validated parameters, their arrays (:meth:`arrays`) and, when called outside
+    the engine's tick loop (an environment's observation), the robots' progress.
+
     Parameters
     ----------
     course : Course
@@ -169,80 +175,62 @@ class CourseFollower(ReferenceLaw):
     def __init__(self, course: Course, *, window: int = 2) -> None:
         if not isinstance(course, Course):
             raise ConfigError(f"CourseFollower needs a Course; got {type(course).__name__}")
+        if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or \
+                window < 0:
+            raise ConfigError(f"CourseFollower window must be a whole number of legs >= 0; "
+                              f"got {window!r}")
         self.course = course
         self.window = int(window)
         self.reset(1)
 
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The law's parameters: the course table (legs + 1, ``CW_WIDTH``) and the config
+        row (``CP_WIDTH``,), laid out by :mod:`twipkit.sim.engine.layout`."""
+        from twipkit.sim.engine import layout as L
+
+        c = self.course
+        W = np.zeros((c.legs + 1, L.CW_WIDTH))
+        W[:, L.CW_X:L.CW_Y + 1] = c.vertices
+        W[:, L.CW_START] = c._starts  # type: ignore[attr-defined]
+        W[:-1, L.CW_LEN] = c._lengths  # type: ignore[attr-defined]
+        W[:-1, L.CW_SPEED] = c.speed
+        P = np.zeros(L.CP_WIDTH)
+        P[L.CP_LOOP] = 1.0 if c.loop else 0.0
+        P[L.CP_LOOKAHEAD] = c.lookahead
+        P[L.CP_WINDOW] = self.window
+        P[L.CP_LENGTH] = c.length
+        P[L.CP_BRAKE_TIME] = BRAKE_TIME
+        P[L.CP_DONE] = 0.05 * c.lookahead     # m to go at which an open course is done
+        return W, P
+
     def reset(self, batch: int) -> None:
         """Every robot starts at the beginning of the course."""
-        self.batch = int(batch)
-        self.progress = np.zeros(self.batch)     # arc length along the course, m (laps add)
+        from twipkit.sim.engine import layout as L
 
-    def _advance(self, XY: np.ndarray) -> None:
-        c = self.course
-        starts = c._starts  # type: ignore[attr-defined]
-        lengths = c._lengths  # type: ignore[attr-defined]
-        v = c.vertices
-        lap, s_in = np.divmod(self.progress, c.length) if c.loop else (
-            np.zeros(self.batch), np.clip(self.progress, 0.0, c.length))
-        leg0 = np.clip(np.searchsorted(starts, s_in, side="right") - 1, 0, c.legs - 1)
-        best_s = self.progress.copy()
-        best_d = np.full(self.batch, np.inf)
-        for k in range(self.window + 1):
-            leg = leg0 + k
-            if c.loop:
-                wrap = leg // c.legs
-                leg = leg % c.legs
-            else:
-                wrap = np.zeros(self.batch)
-                if k and np.all(leg >= c.legs):
-                    break
-                leg = np.minimum(leg, c.legs - 1)
-            a, d = v[leg], v[leg + 1] - v[leg]
-            u = np.clip(((XY - a) * d).sum(1) / (lengths[leg] ** 2), 0.0, 1.0)
-            dist = np.hypot(*(XY - a - u[:, None] * d).T)
-            s = (lap + wrap) * c.length + starts[leg] + u * lengths[leg]
-            better = dist < best_d - 1e-12
-            best_d = np.where(better, dist, best_d)
-            best_s = np.where(better, s, best_s)
-        self.progress = np.maximum(self.progress, best_s)   # never backward
+        self.batch = int(batch)
+        self.state = np.zeros((self.batch, L.CS_WIDTH))   # the law's per-robot state
+
+    @property
+    def progress(self) -> np.ndarray:
+        """(N,) each robot's arc length along the course, m (laps add); a view: writing
+        it moves the robots' progress."""
+        from twipkit.sim.engine import layout as L
+
+        return self.state[:, L.CS_PROGRESS]
 
     def __call__(self, t: float, x: np.ndarray, XY: np.ndarray) -> np.ndarray:
-        """References (N, 6) for states ``x`` (N, 6) and positions ``XY`` (N, 2)."""
-        c = self.course
+        """References (N, 6) for states ``x`` (N, 6) and positions ``XY`` (N, 2), the
+        robots' progress advanced (the compiled law, called from Python)."""
+        from twipkit.sim.engine.laws import pure_pursuit_batch
+
         x = np.asarray(x, dtype=float)
         XY = np.asarray(XY, dtype=float)
         if x.shape != (self.batch, N_STATES) or XY.shape != (self.batch, 2):
             raise ConfigError(f"CourseFollower: expected states ({self.batch}, 6) and "
                               f"positions ({self.batch}, 2); got {x.shape} and {XY.shape}")
-        self._advance(XY)
-        goal, _ = c.point_at(self.progress + c.lookahead)
-        _, leg = c.point_at(self.progress)
-        psi = x[:, STATE_INDEX["psi"]]
-        bearing = np.arctan2(goal[:, 1] - XY[:, 1], goal[:, 0] - XY[:, 0])
-        alpha = np.mod(bearing - psi + math.pi, 2 * math.pi) - math.pi
-        speed = c.speed[leg]
-        x_ref = x[:, STATE_INDEX["x"]].copy()
-        if not c.loop:
-            remaining = c.length - self.progress
-            # brake over the distance a linear ramp from the leg's speed takes BRAKE_TIME
-            braking = np.maximum(c.lookahead, 0.5 * speed * BRAKE_TIME)
-            speed = speed * np.clip(remaining / braking, 0.0, 1.0)
-            # at the end, a distance reference at the end point (signed along the last leg,
-            # so an overshoot is driven back), which a position loop settles on
-            v = c.vertices
-            last = (v[-1] - v[-2]) / c._lengths[-1]  # type: ignore[attr-defined]
-            to_go = ((v[-1] - XY) * last).sum(axis=1)
-            # at the end: stop and hold the heading (the bearing to a point passed flips)
-            done = remaining < 0.05 * c.lookahead
-            x_ref = np.where(done, x_ref + to_go, x_ref)
-            alpha = np.where(done, 0.0, alpha)
-            speed = np.where(done, 0.0, speed)
+        W, P = self.arrays()
         ref = np.zeros((self.batch, N_STATES))
-        ref[:, STATE_INDEX["x"]] = x_ref
-        ref[:, STATE_INDEX["v"]] = speed
-        ref[:, STATE_INDEX["psi"]] = psi + alpha
-        ref[:, STATE_INDEX["psi_dot"]] = speed * 2.0 * np.sin(alpha) / c.lookahead
+        pure_pursuit_batch(np.concatenate([x, XY], axis=1), W, P, self.state, ref)
         return ref
 
     def describe(self) -> dict[str, Any]:

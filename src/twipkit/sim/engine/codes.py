@@ -26,7 +26,7 @@ if TYPE_CHECKING:  # annotations only
     from twipkit.model.plant import Plant
 
 __all__ = ["LAWS", "Law", "actuator_code", "controller_code", "estimator_code", "law_of",
-           "sensor_code", "why_not"]
+           "reference_code", "sensor_code", "why_not"]
 
 
 @dataclass(frozen=True)
@@ -155,6 +155,13 @@ LAWS: tuple[Law, ...] = (
     Law("twipkit.sim.actuators:PWMMotorDriver", "actuator", _fixed(L.ACT_PWM),
         ("nominal_voltage", "battery_voltage", "internal_resistance", "pwm_bits",
          "deadzone", "decay")),
+    # ------------------------------------------------------------------ references
+    Law("twipkit.sim.course:CourseFollower", "reference", _fixed(L.REF_COURSE),
+        ("course", "window")),
+    Law("twipkit.sim.course:Course", "option", None,
+        ("waypoints", "speed", "loop", "lookahead"),
+        {"reach_radius": "a metric's setting (twipkit.analysis.course), not the law's",
+         "where": "the key's name for error messages"}),
     # ------------------------------------------------------------------ disturbances
     Law("twipkit.sim.disturbances:ForceDisturbance", "disturbance", None,
         ("start", "duration", "magnitude", "vector"),
@@ -198,6 +205,12 @@ def actuator_code(actuator: Any) -> tuple[int | None, str]:
 def sensor_code(sensor: Any) -> tuple[int | None, str]:
     """(sensor kind, "") of a built-in sensor; (None, why) for any other."""
     code, _, reason = _code(sensor, "sensor", "sensor")
+    return code, reason
+
+
+def reference_code(reference: Any) -> tuple[int | None, str]:
+    """(reference kind, "") of a built-in reference law; (None, why) for any other."""
+    code, _, reason = _code(reference, "reference", "reference law")
     return code, reason
 
 

@@ -191,7 +191,7 @@ def tick_kernel(*args: Any) -> None:
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B,
                E,
-                active, status, end_time, end_slot, ref_a, ref_b, ref_k0,
+                active, status, end_time, end_slot, ref_a, ref_b, ref_k0, CW, CP, CS,
                 cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem, grid_phi, grid_rate,
                 grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx,
                 Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
@@ -214,6 +214,11 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
       stepped, the request in ``UREQ``), before the delay, the actuator and the plant; 2,
       it stops after the delay and the actuator's latch, the tick recorded (the caller
       integrates the plant over the tick under ``latched``, an ideal actuator's input).
+
+    The reference (``ref_kind``, ``L.REF_*``): constant ``ref_a``, a ramp ``ref_a + ref_b
+    t``, the rows ``ref_a[k - ref_k0]`` a caller tabulated, or the course follower
+    (:func:`~twipkit.sim.engine.laws.pure_pursuit`: the course ``CW``, its config ``CP``,
+    the robots' progress ``CS``, evaluated at each tick from the true position).
 
     ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls,
     ``LZ`` (N, ``LZ_WIDTH``) each sensor's latest normals; ``sel`` (N,) int, or (1,) for
@@ -298,12 +303,14 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 break      # the closing observation only
             # the reference
             ia = i * s_a
-            if ref_kind == 1:
+            if ref_kind == L.REF_COURSE:
+                laws.pure_pursuit(y, CW, CP, CS[i], r)
+            elif ref_kind == L.REF_RAMP:
                 ib = i * s_b
                 for j in range(L.N_STATES):
                     r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
             else:
-                row = k - ref_k0 if ref_kind == 2 else 0
+                row = k - ref_k0 if ref_kind == L.REF_TABLE else 0
                 for j in range(L.N_STATES):
                     r[j] = ref_a[row, ia, j]
             # the controller

@@ -26,6 +26,10 @@ Controllers: :func:`lti_controller` (a discrete state-space filter: the Q-parame
 controller of the Q-parameterisation paper (2016), or any LTI law in that form),
 :func:`playback` (a command table).
 
+References: :func:`pure_pursuit` (the course follower of :mod:`twipkit.sim.course`; its
+docstring states the law), :func:`pure_pursuit_batch` (the same over a batch, for callers
+outside the tick loop).
+
 Plant: :func:`linear_rhs` (``A x + B u + E d`` of a published linear model).
 """
 
@@ -345,6 +349,110 @@ def playback(table: np.ndarray, row: int, k: int, u: np.ndarray) -> None:
     kk = min(max(k, 0), table.shape[1] - 1)
     u[0] = table[row, kk, 0]
     u[1] = table[row, kk, 1]
+
+
+# --------------------------------------------------------------------------- references
+@njit(cache=True, fastmath=FASTMATH)
+def _mod(a: float, b: float) -> float:
+    """``a mod b`` into [0, b) for b > 0: Python's float ``%`` (fmod, then the sign
+    fixed), the same as ``np.mod``."""
+    return a % b
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _leg_at(W: np.ndarray, s: float) -> int:
+    """The leg holding arc length ``s`` (in [0, length]): the last leg starting at or
+    before it, clamped to the legs."""
+    legs = W.shape[0] - 1
+    leg = 0
+    while leg + 1 < legs and W[leg + 1, L.CW_START] <= s:
+        leg += 1
+    return leg
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def pure_pursuit(y: np.ndarray, W: np.ndarray, c: np.ndarray, st: np.ndarray,
+                 r: np.ndarray) -> None:
+    """Pure pursuit of a course (:mod:`twipkit.sim.course` states the law): advance the
+    robot's progress from its position ``y[6:8]``, then the reference ``r`` (6,).
+
+    ``W``: the course table (layout.CW_*), ``c``: the config row (layout.CP_*), ``st``:
+    the robot's state (layout.CS_*: the progress, m, laps adding).
+    """
+    legs = W.shape[0] - 1
+    length = c[L.CP_LENGTH]
+    loop = c[L.CP_LOOP] != 0.0
+    ahead = c[L.CP_LOOKAHEAD]
+    px, py = y[L.WORLD_X], y[L.WORLD_Y]
+    progress = st[L.CS_PROGRESS]
+    # progress: the nearest point on the current leg or the next ones, never backward
+    if loop:
+        s_in = _mod(progress, length)
+        lap = math.floor((progress - s_in) / length + 0.5)
+    else:
+        s_in = min(max(progress, 0.0), length)
+        lap = 0.0
+    leg0 = _leg_at(W, s_in)
+    best_s = progress
+    best_d = math.inf
+    for k in range(int(c[L.CP_WINDOW]) + 1):
+        leg = leg0 + k
+        wrap = 0.0
+        if loop:
+            wrap = float(leg // legs)
+            leg = leg % legs
+        elif k > 0 and leg >= legs:
+            break
+        ax, ay = W[leg, L.CW_X], W[leg, L.CW_Y]
+        dx, dy = W[leg + 1, L.CW_X] - ax, W[leg + 1, L.CW_Y] - ay
+        n = W[leg, L.CW_LEN]
+        u = min(max(((px - ax) * dx + (py - ay) * dy) / (n * n), 0.0), 1.0)
+        dist = math.hypot(px - ax - u * dx, py - ay - u * dy)
+        if dist < best_d - 1e-12:
+            best_d = dist
+            best_s = (lap + wrap) * length + W[leg, L.CW_START] + u * n
+    progress = max(progress, best_s)
+    st[L.CS_PROGRESS] = progress
+    # the goal point, lookahead further along the course
+    sg = _mod(progress + ahead, length) if loop else min(max(progress + ahead, 0.0), length)
+    g = _leg_at(W, sg)
+    frac = (sg - W[g, L.CW_START]) / W[g, L.CW_LEN]
+    gx = W[g, L.CW_X] + frac * (W[g + 1, L.CW_X] - W[g, L.CW_X])
+    gy = W[g, L.CW_Y] + frac * (W[g + 1, L.CW_Y] - W[g, L.CW_Y])
+    here = _mod(progress, length) if loop else min(max(progress, 0.0), length)
+    speed = W[_leg_at(W, here), L.CW_SPEED]
+    psi = y[L.PSI]
+    alpha = _mod(math.atan2(gy - py, gx - px) - psi + math.pi, 2.0 * math.pi) - math.pi
+    x_ref = y[L.X]
+    if not loop:
+        remaining = length - progress
+        # brake over the distance a linear ramp from the leg's speed takes BRAKE_TIME
+        braking = max(ahead, 0.5 * speed * c[L.CP_BRAKE_TIME])
+        speed = speed * min(max(remaining / braking, 0.0), 1.0)
+        if remaining < c[L.CP_DONE]:
+            # the end: stop, hold the heading, a distance reference at the end point
+            # (signed along the last leg, so an overshoot is driven back)
+            ex, ey = W[legs, L.CW_X], W[legs, L.CW_Y]
+            n = W[legs - 1, L.CW_LEN]
+            lx, ly = (ex - W[legs - 1, L.CW_X]) / n, (ey - W[legs - 1, L.CW_Y]) / n
+            x_ref = x_ref + ((ex - px) * lx + (ey - py) * ly)
+            alpha = 0.0
+            speed = 0.0
+    for j in range(L.N_STATES):
+        r[j] = 0.0
+    r[L.X] = x_ref
+    r[L.V] = speed
+    r[L.PSI] = psi + alpha
+    r[L.PSI_DOT] = speed * 2.0 * math.sin(alpha) / ahead
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def pure_pursuit_batch(Y: np.ndarray, W: np.ndarray, c: np.ndarray, S: np.ndarray,
+                       R: np.ndarray) -> None:
+    """:func:`pure_pursuit` for every robot: ``Y`` (N, 8) states and positions, ``S``
+    (N, CS_WIDTH) their follower states, ``R`` (N, 6) the references."""
+    for i in range(Y.shape[0]):
+        pure_pursuit(Y[i], W, c, S[i], R[i])
 
 
 # --------------------------------------------------------------------------- plant

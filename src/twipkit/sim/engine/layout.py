@@ -112,3 +112,19 @@ ES_PRIMED, ES_PHI, ES_BIAS, ES_P00, ES_P01, ES_P10, ES_P11, ES_V, ES_YAWRATE, ES
 ES_WIDTH = 11
 # observer output codes: the state index measured
 OUT_X, OUT_PSI, OUT_PSI_DOT, OUT_PHI, OUT_PHI_DOT = X, PSI, PSI_DOT, PHI, PHI_DOT
+
+# ----------------------------------------------------------------------------- references
+# reference kinds (ints[2]): constant, ramp r0 + r1 t, a table evaluated by the caller,
+# the pure-pursuit course follower (twipkit.sim.course.CourseFollower)
+REF_CONST, REF_RAMP, REF_TABLE, REF_COURSE = 0, 1, 2, 3
+# the course table CW (legs + 1, CW_WIDTH): row j the vertex j, the arc length at which
+# leg j starts, its length and speed (the last row: the end vertex, the course's length,
+# 0, 0)
+CW_X, CW_Y, CW_START, CW_LEN, CW_SPEED = range(5)
+CW_WIDTH = 5
+# the follower's config row CP
+CP_LOOP, CP_LOOKAHEAD, CP_WINDOW, CP_LENGTH, CP_BRAKE_TIME, CP_DONE = range(6)
+CP_WIDTH = 6
+# per-robot follower state CS: the arc length along the course, m (laps add)
+CS_PROGRESS = 0
+CS_WIDTH = 1

@@ -359,8 +359,10 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
         Initial state, ``STATE_NAMES`` order, SI units (one row per robot, or shared).
     reference : callable ``t -> (N, 6) or (6,)``, array_like (6,) or (N, 6), or ReferenceLaw
         Desired state at each tick (zero by default). A
-        :class:`~twipkit.sim.reference.ReferenceLaw` (a path follower) is called each tick
-        with the true state and position (the numpy loop runs it: ``SimResult.kernel``).
+        :class:`~twipkit.sim.reference.ReferenceLaw` (a path follower) is evaluated each
+        tick from the true state and position: the course follower
+        (:class:`~twipkit.sim.course.CourseFollower`) compiled in the tick loop, a law of
+        one's own in Python between kernel calls (``SimResult.kernel`` says which).
     substeps : int, optional
         RK4 substeps per tick; default: the fewest giving a substep <= 1 ms.
     delay_ticks : int
@@ -393,11 +395,12 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
         ``"auto"``: the compiled engine, every law compiled: the block kernel for ideal
         state feedback, else the tick kernel (:mod:`twipkit.sim.engine.kernel`); a
         controller, an estimator or a reference law without a compiled form (one's own
-        class, a firmware wrapper) is called in Python once per tick between kernel calls,
-        everything else compiled. An actuator, sensor or plant the engine has no compiled
-        form of is an error that says why. ``"python"``: the older numpy loop, kept only
-        as the tests' second opinion while they move to the scalar oracles (it goes away;
-        to debug the engine's own code as plain Python run with ``NUMBA_DISABLE_JIT=1``).
+        class, a firmware wrapper; the course follower is compiled) is called in Python
+        once per tick between kernel calls, everything else compiled. An actuator, sensor
+        or plant the engine has no compiled form of is an error that says why.
+        ``"python"``: the older numpy loop, kept only as the tests' second opinion while
+        they move to the scalar oracles (it goes away; to debug the engine's own code as
+        plain Python run with ``NUMBA_DISABLE_JIT=1``).
         :attr:`SimResult.kernel` says what ran (``"compiled-block"``, ``"compiled"``,
         ``"compiled+python controller"``, ``"compiled+python estimator"``,
         ``"compiled+python reference"``, or ``"numpy"``).
@@ -417,7 +420,7 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     if backend not in ("auto", "python"):
         raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
     if backend == "auto":
-        from twipkit.sim.engine import compiled, run
+        from twipkit.sim.engine import codes, compiled, run
 
         setup.check_common(controller, duration, delay_ticks, fall_limit, record_every)
         reason = run.why_not(model, None, actuator=actuator, sensors=sensors)
@@ -426,9 +429,10 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
                                   "plant, actuator and sensors must be built-in laws; a "
                                   "controller, estimator or reference law of one's own "
                                   "runs in Python between ticks)")
-        if isinstance(reference, ReferenceLaw) or run.why_not(model, controller) is not \
-                None or run.why_not(model, None, sensors=sensors, estimator=estimator) \
-                is not None:
+        law = isinstance(reference, ReferenceLaw)
+        if (law and codes.reference_code(reference)[0] is None) or run.why_not(
+                model, controller) is not None or run.why_not(
+                model, None, sensors=sensors, estimator=estimator) is not None:
             # a controller, estimator or reference law without a compiled law: called in
             # Python once per tick, every other law compiled
             return _run_python_parts(model, controller, duration=duration, x0=x0,
@@ -438,8 +442,8 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
                                      disturbances=disturbances, params=params,
                                      fall_limit=fall_limit, record_every=record_every,
                                      progress=progress, description=description)
-        if compiled.why_not(model, controller, actuator=actuator, sensors=sensors,
-                            estimator=estimator) is None:
+        if not law and compiled.why_not(model, controller, actuator=actuator,
+                                        sensors=sensors, estimator=estimator) is None:
             # ideal sensing: the block kernel where it applies (None: it does not)
             res = compiled.run(model, controller, duration=duration, x0=x0,
                                reference=reference, substeps=n_sub,

@@ -415,25 +415,34 @@ class Session:
             "pend_pos": np.zeros(n, dtype=np.int64), "SS": SS, "RD": np.zeros((n, L.N_MEAS)),
             "ES": est["ES"], "u_prev_cmd": np.zeros((n, L.N_INPUTS)),
             "u_prev_app": np.zeros((n, L.N_INPUTS)), "XH": np.zeros((n, L.N_STATES)),
-            "UREQ": np.zeros((n, L.N_INPUTS)), "LZ": np.zeros((n, L.LZ_WIDTH))}
+            "UREQ": np.zeros((n, L.N_INPUTS)), "LZ": np.zeros((n, L.LZ_WIDTH)),
+            "CS": np.zeros((n, L.CS_WIDTH))}
         self.fresh = {key: value.copy() for key, value in self.state.items()}
         self.place(np.ones(n, dtype=bool), x, 0.0)
 
         self.d = _disturbance_arrays(self.disturbances, n)
-        if isinstance(reference, ReferenceLaw) or (controller is not None and code is None):
-            # the caller evaluates the reference per tick (advance(ref=...))
-            self.ref_kind, self.ref_a, self.ref_b = 2, None, np.zeros((1, 1, L.N_STATES))
+        self.CW, self.CP = np.zeros((2, L.CW_WIDTH)), np.zeros(L.CP_WIDTH)
+        self.reference = reference
+        python_law = isinstance(reference, ReferenceLaw) and \
+            codes.reference_code(reference)[0] is None
+        if python_law or (controller is not None and code is None):
+            # the caller evaluates the reference per tick (advance(ref=...)): a reference
+            # law of one's own, or any reference under a controller run in Python (which
+            # needs it before the kernel call)
+            self.ref_kind, self.ref_a, self.ref_b = L.REF_TABLE, None, \
+                np.zeros((1, 1, L.N_STATES))
             self.ref_fn, self.ref_width, self.ref_check = None, n, None
             self.ref_given = True
-            self.reference = reference
         else:
             (self.ref_kind, self.ref_a, self.ref_b, self.ref_fn, self.ref_width,
              self.ref_check) = _reference_setup(reference, n, n_ticks)
             self.ref_given = False
+            if self.ref_kind == L.REF_COURSE:
+                self.CW, self.CP = reference.arrays()
         # calls: bounded by the noise drawn ahead and the tabulated reference
         per_tick = sum((nz.slots * n * (substeps if SC[nz.kind, L.SC_FAST] else 1))
                        for nz in noises if nz is not None and nz.segments)
-        if self.ref_kind == 2:
+        if self.ref_kind == L.REF_TABLE:
             per_tick += L.N_STATES * self.ref_width
         self.chunk = UNBOUNDED if not per_tick else max(1, _CHUNK_VALUES // per_tick)
         self.ints = np.array([L.PLANT_LINEAR if linear else L.PLANT_NONLINEAR,
@@ -533,7 +542,7 @@ class Session:
         ints[12], ints[13], ints[14] = int(resume), int(end), int(commands is not None)
         ints[15] = int(decide)
         ref_a, ref_k0 = self.ref_a, 0
-        if self.ref_kind == 2:
+        if self.ref_kind == L.REF_TABLE:
             if ref_rows is not None:
                 ref_a, ref_k0 = ref_rows, k0
             elif self.ref_given:
@@ -572,6 +581,7 @@ class Session:
         tick_kernel(k0, k1, self.n_ticks, self.dt, self.substeps, self.h, self.limit, ints,
                     self.y, self.P, self.CC, self.A, self.B, self.E, self.active,
                     self.status, self.end_time, self.end_slot, ref_a, self.ref_b, ref_k0,
+                    self.CW, self.CP, st["CS"],
                     st["cst"], c["K"], c["Nr"], c["x_op"], c["u_op"], c["Ki"], c["int_idx"],
                     c["Ks"], c["Ns"], c["prem"], c["grid_phi"], c["grid_rate"],
                     c["grid_index"], c["cf"], c["ci"], c["Ak"], c["Bk"], c["Ck"], c["Dk"],
@@ -700,8 +710,11 @@ def _disturbance_arrays(disturbances: Sequence[Any], batch: int) -> tuple[np.nda
 
 
 def _reference_setup(reference: Any, batch: int, n_ticks: int) -> tuple:
-    """(kind, a, b, callable, width, check): 0 constant, 1 ramp, 2 tabulated callable."""
+    """(kind, a, b, callable, width, check): kinds ``L.REF_*``, constant, ramp, tabulated
+    callable, or the compiled course follower (its arrays: ``CourseFollower.arrays``)."""
     ref_b = np.zeros((1, 1, L.N_STATES))
+    if codes.reference_code(reference)[0] == L.REF_COURSE:
+        return L.REF_COURSE, np.zeros((1, 1, L.N_STATES)), ref_b, None, 1, None
     if reference is None or not callable(reference):
         const = setup.reference_fn(reference, batch)(0.0)
         const = const[:1] if np.all(const == const[:1]) else const
