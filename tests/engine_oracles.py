@@ -585,6 +585,14 @@ class PurePursuit:
         self.brake_time = BRAKE_TIME
         self.progress = 0.0
 
+    # the ReferenceLaw interface (a batch of one), for a loop that calls reference laws
+    def reset(self, batch):
+        assert batch == 1
+        self.progress = 0.0
+
+    def __call__(self, t, x, XY):
+        return np.array([self.reference([*map(float, x[0]), *map(float, XY[0])])])
+
     def _wrap(self, s):
         return s % self.total if self.loop else clip(s, 0.0, self.total)
 
