@@ -329,7 +329,7 @@ def _observe(S, b, i0, nl, run, t, k, observe, sensors, need_xdot, fast, plant, 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _decide(S, b, i0, nl, run, k, t, slot, n_ticks, ref_kind, ref_a, ref_b, ref_k0, s_a,
-            s_b, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
+            s_b, CW, CP, CS, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
             grid_phi, grid_rate, grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx,
             yaw_gain, yaw_idx, Wt, table, s_t, table_k0, dt, decide, delay, pend, pend_pos,
             act, voltage, af, latched, ast, P, s_p, X, UQ, UC, record_meas, RD, rec_states,
@@ -349,12 +349,16 @@ def _decide(S, b, i0, nl, run, k, t, slot, n_ticks, ref_kind, ref_a, ref_b, ref_
         u_cmd = UC[lane]
         # the reference
         ia = i * s_a
-        if ref_kind == 1:
+        if ref_kind == L.REF_COURSE:
+            for j in range(L.N_Y):
+                y[j] = S[b, j * W + lane]
+            laws.pure_pursuit(y, CW, CP, CS[i], r)
+        elif ref_kind == L.REF_RAMP:
             ib = i * s_b
             for j in range(L.N_STATES):
                 r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
         else:
-            row = k - ref_k0 if ref_kind == 2 else 0
+            row = k - ref_k0 if ref_kind == L.REF_TABLE else 0
             for j in range(L.N_STATES):
                 r[j] = ref_a[row, ia, j]
         # the controller
@@ -474,7 +478,7 @@ def _sense_fast(S, b, i0, nl, run, t, fast, need_xdot, plant, CC, s_c, A, B, E, 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B,
                E,
-                active, status, end_time, end_slot, ref_a, ref_b, ref_k0,
+                active, status, end_time, end_slot, ref_a, ref_b, ref_k0, CW, CP, CS,
                 cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem, grid_phi, grid_rate,
                 grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx,
                 Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
@@ -506,11 +510,17 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
       it stops after the delay and the actuator's latch, the tick recorded (the caller
       integrates the plant over the tick under ``latched``, an ideal actuator's input).
 
+    The reference (``ref_kind``, ``L.REF_*``): constant ``ref_a``, a ramp ``ref_a + ref_b
+    t``, the rows ``ref_a[k - ref_k0]`` a caller tabulated, or the course follower
+    (:func:`~twipkit.sim.engine.laws.pure_pursuit`: the course ``CW``, its config ``CP``,
+    the robots' progress ``CS``, evaluated at each tick from the true position).
+
     ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls,
     ``LZ`` (N, ``LZ_WIDTH``) each sensor's latest normals; ``sel`` (N,) int, or (1,) for
     every robot: the robots this call runs.
     """
     # every array borrowed for the call (_borrow): no reference counting below
+    CW, CP, CS = _borrow(CW), _borrow(CP), _borrow(CS)
     ints, y_all, P, CC = _borrow(ints), _borrow(y_all), _borrow(P), _borrow(CC)
     A, B, E, active = _borrow(A), _borrow(B), _borrow(E), _borrow(active)
     status, end_time, end_slot = _borrow(status), _borrow(end_time), _borrow(end_slot)
@@ -606,11 +616,11 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 break      # the closing observation only
             slot = _record_slot(k, every, n_ticks, n_slots)
             _decide(S, b, i0, nl, run, k, t, slot, n_ticks, ref_kind, ref_a, ref_b, ref_k0,
-                    s_a, s_b, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns,
-                    prem, grid_phi, grid_rate, grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx,
-                    init_idx, yaw_gain, yaw_idx, Wt, table, s_t, table_k0, dt, decide,
-                    delay, pend, pend_pos, act, voltage, af, latched, ast, P, s_p, X, UQ,
-                    UC, record_meas, RD, rec_states, rec_xy, rec_cmd, rec_req, rec_ref,
+                    s_a, s_b, CW, CP, CS, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki,
+                    int_idx, Ks, Ns, prem, grid_phi, grid_rate, grid_index, cf, ci, Ak, Bk,
+                    Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx, Wt, table, s_t, table_k0, dt,
+                    decide, delay, pend, pend_pos, act, voltage, af, latched, ast, P, s_p, X,
+                    UQ, UC, record_meas, RD, rec_states, rec_xy, rec_cmd, rec_req, rec_ref,
                     rec_meas, rec_est, end_slot, u_prev_app, u_prev_cmd, r, y, U)
             if decide != 0 or k == n_ticks:
                 break
