@@ -454,6 +454,8 @@ _RV = 30            # the motor law's constants (generated TORQUE_CONSTANTS of t
 #                     model; zeros for a torque-input robot)
 _RVOLT = _RV + len(_voltage_gen.TORQUE_CONSTANTS)   # 1.0: motor voltages in, 0.0: torques
 _RC = _RVOLT + 1    # the generated constants (CONSTANTS_SLOPED order)
+_RK = _RC + len(_torque_gen.CONSTANTS_SLOPED)  # 32 rows: the four RK4 stages' derivatives
+_N_ROWS = _RK + 4 * _N_Y
 
 _inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
 _acc_sloped = _inline(_torque_gen.accelerations_sloped_at)
@@ -509,72 +511,104 @@ def _f_lane(S: np.ndarray, b: int, lane: int, W: int, v: float, psi: float, w: f
                              b, _RC * W + lane, W)
     return a0, a1, a2, v * c_psi, v * s_psi
 
-@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
-def _rk4_lane(S: np.ndarray, b: int, lane: int, h: float, limit: float,
-              t_end: float) -> None:
-    """One RK4 substep of one lane, then the fall / divergence masks (no branches)."""
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+def _stage_lanes(S: np.ndarray, b: int, nl: int, c: float, kin: np.ndarray,
+                 kout: np.ndarray) -> None:
+    """One RK4 stage over lanes 0 .. nl-1 of block b: the derivative at ``y + c k`` (``y``
+    the state rows, ``k`` the 8 rows of ``kin``; ``c = 0``: at ``y`` itself) into the 8
+    rows of ``kout`` (``kin`` and ``kout``: other rows of the block, each its own view, so
+    that every offset within one is a constant and the loop vectorises), under the input
+    and force rows. The right-hand side is inlined once: it compiles once for the four
+    stages."""
     W = _W
-    x0 = S[b, 0 * W + lane]
-    x1 = S[b, 1 * W + lane]
-    x2 = S[b, 2 * W + lane]
-    x3 = S[b, 3 * W + lane]
-    x4 = S[b, 4 * W + lane]
-    x5 = S[b, 5 * W + lane]
-    x6 = S[b, 6 * W + lane]
-    x7 = S[b, 7 * W + lane]
-    alive = S[b, _RALIVE * W + lane] != 0.0
-    ul = S[b, _RUCMD * W + lane]
-    ur = S[b, (_RUCMD + 1) * W + lane]
-    fb = S[b, _RF * W + lane]
-    fl = S[b, (_RF + 1) * W + lane]
-    fr = S[b, (_RF + 2) * W + lane]
-    hh = 0.5 * h
-    # classical RK4, the same operations as engine.rk4_step (x' = v, psi' = psi_dot, ...)
-    a1, b1, c1, d1, e1 = _f_lane(S, b, lane, W, x1, x2, x3, x4, x5, ul, ur, fb, fl, fr)
-    v2, w2, p2 = x1 + hh * a1, x3 + hh * b1, x5 + hh * c1
-    a2, b2, c2, d2, e2 = _f_lane(S, b, lane, W, v2, x2 + hh * x3, w2, x4 + hh * x5, p2,
-                                 ul, ur, fb, fl, fr)
-    v3, w3, p3 = x1 + hh * a2, x3 + hh * b2, x5 + hh * c2
-    a3, b3, c3, d3, e3 = _f_lane(S, b, lane, W, v3, x2 + hh * w2, w3, x4 + hh * p2, p3,
-                                 ul, ur, fb, fl, fr)
-    v4, w4, p4 = x1 + h * a3, x3 + h * b3, x5 + h * c3
-    a4, b4, c4, d4, e4 = _f_lane(S, b, lane, W, v4, x2 + h * w3, w4, x4 + h * p3, p4,
-                                 ul, ur, fb, fl, fr)
-    h6 = h / 6.0
-    n0 = x0 + h6 * (x1 + 2.0 * (v2 + v3) + v4)
-    n1 = x1 + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-    n2 = x2 + h6 * (x3 + 2.0 * (w2 + w3) + w4)
-    n3 = x3 + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-    n4 = x4 + h6 * (x5 + 2.0 * (p2 + p3) + p4)
-    n5 = x5 + h6 * (c1 + 2.0 * (c2 + c3) + c4)
-    n6 = x6 + h6 * (d1 + 2.0 * (d2 + d3) + d4)
-    n7 = x7 + h6 * (e1 + 2.0 * (e2 + e3) + e4)
-    inf = math.inf
-    finite = (abs(n0) < inf) & (abs(n1) < inf) & (abs(n2) < inf) & (abs(n3) < inf) & \
-        (abs(n4) < inf) & (abs(n5) < inf) & (abs(n6) < inf) & (abs(n7) < inf)
-    ok = alive & finite
-    fell = ok & (abs(n4) > limit)
-    bad = alive & ~finite
-    S[b, 0 * W + lane] = n0 if ok else x0
-    S[b, 1 * W + lane] = n1 if ok else x1
-    S[b, 2 * W + lane] = n2 if ok else x2
-    S[b, 3 * W + lane] = n3 if ok else x3
-    S[b, 4 * W + lane] = n4 if ok else x4
-    S[b, 5 * W + lane] = n5 if ok else x5
-    S[b, 6 * W + lane] = n6 if ok else x6
-    S[b, 7 * W + lane] = n7 if ok else x7
-    S[b, _RALIVE * W + lane] = 1.0 if ok & ~fell else 0.0
-    st = S[b, _RSTATUS * W + lane]
-    S[b, _RSTATUS * W + lane] = 2.0 if bad else (1.0 if fell else st)
-    te = S[b, _REND * W + lane]
-    S[b, _REND * W + lane] = t_end if bad | fell else te
+    first = c == 0.0
+    for lane in range(nl):
+        y1 = S[b, 1 * W + lane]
+        y2 = S[b, 2 * W + lane]
+        y3 = S[b, 3 * W + lane]
+        y4 = S[b, 4 * W + lane]
+        y5 = S[b, 5 * W + lane]
+        # y + c k (the stage's point); the first stage takes y as it is (the loads are
+        # unconditional and the choice a select: a branch around a load stops the loop
+        # from vectorising)
+        q1 = kin[1 * W + lane]
+        q2 = kin[2 * W + lane]
+        q3 = kin[3 * W + lane]
+        q4 = kin[4 * W + lane]
+        q5 = kin[5 * W + lane]
+        v = y1 if first else y1 + c * q1
+        psi = y2 if first else y2 + c * q2
+        w = y3 if first else y3 + c * q3
+        phi = y4 if first else y4 + c * q4
+        pd = y5 if first else y5 + c * q5
+        a0, a1, a2, dx, dy = _f_lane(S, b, lane, W, v, psi, w, phi, pd,
+                                     S[b, _RUCMD * W + lane], S[b, (_RUCMD + 1) * W + lane],
+                                     S[b, _RF * W + lane], S[b, (_RF + 1) * W + lane],
+                                     S[b, (_RF + 2) * W + lane])
+        kout[0 * W + lane] = v
+        kout[1 * W + lane] = a0
+        kout[2 * W + lane] = w
+        kout[3 * W + lane] = a1
+        kout[4 * W + lane] = pd
+        kout[5 * W + lane] = a2
+        kout[6 * W + lane] = dx
+        kout[7 * W + lane] = dy
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
 def _rk4_lanes(S: np.ndarray, b: int, nl: int, h: float, limit: float,
                t_end: float) -> None:
-    """_rk4_lane over lanes 0 .. nl-1 of block b: the loop that vectorises."""
+    """One classical RK4 substep (the same operations as engine.rk4_step) of lanes 0 ..
+    nl-1 of block b, stage by stage (:func:`_stage_lanes`, the stages in rows _RK), then
+    the fall / divergence masks (no branches: the loop vectorises)."""
+    W = _W
+    hh = 0.5 * h
+    n8 = _N_Y * W
+    k1 = S[b, _RK * W:_RK * W + n8]
+    k2 = S[b, _RK * W + n8:_RK * W + 2 * n8]
+    k3 = S[b, _RK * W + 2 * n8:_RK * W + 3 * n8]
+    k4 = S[b, _RK * W + 3 * n8:_RK * W + 4 * n8]
+    _stage_lanes(S, b, nl, 0.0, k4, k1)      # (k4: not read at c = 0)
+    _stage_lanes(S, b, nl, hh, k1, k2)
+    _stage_lanes(S, b, nl, hh, k2, k3)
+    _stage_lanes(S, b, nl, h, k3, k4)
+    h6 = h / 6.0
+    inf = math.inf
     for lane in range(nl):
-        _rk4_lane(S, b, lane, h, limit, t_end)
+        alive = S[b, _RALIVE * W + lane] != 0.0
+        n0 = S[b, 0 * W + lane] + h6 * (k1[0 * W + lane] + 2.0 * (
+            k2[0 * W + lane] + k3[0 * W + lane]) + k4[0 * W + lane])
+        n1 = S[b, 1 * W + lane] + h6 * (k1[1 * W + lane] + 2.0 * (
+            k2[1 * W + lane] + k3[1 * W + lane]) + k4[1 * W + lane])
+        n2 = S[b, 2 * W + lane] + h6 * (k1[2 * W + lane] + 2.0 * (
+            k2[2 * W + lane] + k3[2 * W + lane]) + k4[2 * W + lane])
+        n3 = S[b, 3 * W + lane] + h6 * (k1[3 * W + lane] + 2.0 * (
+            k2[3 * W + lane] + k3[3 * W + lane]) + k4[3 * W + lane])
+        n4 = S[b, 4 * W + lane] + h6 * (k1[4 * W + lane] + 2.0 * (
+            k2[4 * W + lane] + k3[4 * W + lane]) + k4[4 * W + lane])
+        n5 = S[b, 5 * W + lane] + h6 * (k1[5 * W + lane] + 2.0 * (
+            k2[5 * W + lane] + k3[5 * W + lane]) + k4[5 * W + lane])
+        n6 = S[b, 6 * W + lane] + h6 * (k1[6 * W + lane] + 2.0 * (
+            k2[6 * W + lane] + k3[6 * W + lane]) + k4[6 * W + lane])
+        n7 = S[b, 7 * W + lane] + h6 * (k1[7 * W + lane] + 2.0 * (
+            k2[7 * W + lane] + k3[7 * W + lane]) + k4[7 * W + lane])
+        finite = (abs(n0) < inf) & (abs(n1) < inf) & (abs(n2) < inf) & (abs(n3) < inf) & \
+            (abs(n4) < inf) & (abs(n5) < inf) & (abs(n6) < inf) & (abs(n7) < inf)
+        ok = alive & finite
+        fell = ok & (abs(n4) > limit)
+        bad = alive & ~finite
+        S[b, 0 * W + lane] = n0 if ok else S[b, 0 * W + lane]
+        S[b, 1 * W + lane] = n1 if ok else S[b, 1 * W + lane]
+        S[b, 2 * W + lane] = n2 if ok else S[b, 2 * W + lane]
+        S[b, 3 * W + lane] = n3 if ok else S[b, 3 * W + lane]
+        S[b, 4 * W + lane] = n4 if ok else S[b, 4 * W + lane]
+        S[b, 5 * W + lane] = n5 if ok else S[b, 5 * W + lane]
+        S[b, 6 * W + lane] = n6 if ok else S[b, 6 * W + lane]
+        S[b, 7 * W + lane] = n7 if ok else S[b, 7 * W + lane]
+        S[b, _RALIVE * W + lane] = 1.0 if ok & ~fell else 0.0
+        st = S[b, _RSTATUS * W + lane]
+        S[b, _RSTATUS * W + lane] = 2.0 if bad else (1.0 if fell else st)
+        te = S[b, _REND * W + lane]
+        S[b, _REND * W + lane] = t_end if bad | fell else te
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
 def _sf_lanes(S: np.ndarray, b: int, nl: int, t: float, tab: tuple, G: tuple) -> None:
@@ -790,7 +824,7 @@ def _block_setup(model: Plant, code: int, carr: dict[str, Any], act_code: int, a
     """The block layout (see _W): the block array S and the gain tuple G."""
     CC = _plant_constants(model, P)
     n_blocks = -(-batch // _W)
-    rows = np.zeros((n_blocks, CC.shape[1], _W))
+    rows = np.zeros((n_blocks, _N_ROWS, _W))
 
     def put(row: int, values: Any) -> None:
         lanes = np.zeros(n_blocks * _W)

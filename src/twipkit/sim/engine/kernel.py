@@ -207,17 +207,18 @@ def _bounds(n: int, threads: int) -> list[int]:
     return [min(n, (n_blocks * j // threads) * BLOCK) for j in range(threads + 1)]
 
 
-def tick_kernel(*args: Any) -> None:
-    """:func:`tick_range` over every robot, the robots shared among
-    ``numba.get_num_threads()`` threads in whole blocks (each robot's run is independent of
-    the others, so the result does not depend on the split).
+def tick_kernel(*args: Any, threads: int | None = None) -> None:
+    """:func:`tick_range` over every robot, the robots shared among ``threads`` threads
+    (by default ``numba.get_num_threads()``) in whole blocks (each robot's run is
+    independent of the others, so the result does not depend on the split).
 
     The compiled code is serial and releases the GIL (``nogil``); the threads are Python's.
     A numba ``prange`` over the robots would compile the whole tick loop a second time as a
     parallel kernel, which doubles a cold compile for no speed.
     """
     n = args[8].shape[0]        # y_all
-    threads = min(_threads(), n // _MIN_ROBOTS_PER_THREAD, -(-n // BLOCK))
+    threads = min(_threads() if threads is None else threads, n // _MIN_ROBOTS_PER_THREAD,
+                  -(-n // BLOCK))
     if threads <= 1 or not tick_range.signatures:   # (the first call compiles: alone)
         tick_range(0, n, *args)
         return
@@ -279,202 +280,6 @@ def _rk4_linear(S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np.ndarray,
             S[b, j * W + lane] = tmp[j]
 
 
-# ----------------------------------------------------------------------------- block phases
-# The tick loop's phases over one block's lanes, each a small function of its own: LLVM
-# then inlines the law functions into the loop over the lanes and drops the reference
-# counting of their array arguments, which inside one large function costs more than the
-# laws themselves.
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _observe(S, b, i0, nl, run, t, k, observe, sensors, need_xdot, fast, plant, est, CC,
-             s_c, A, B, E, d_start, d_end, d_vec, d_mag, s_d, h, u_prev_app, SC, SR, SS, RD,
-             Z, ZO, LZ, ZC, F, X, EC, ES, outputs, Ad, Bd, Cm, Kg, ox_op, ou_op, u_prev_cmd,
-             y, xdot) -> None:
-    """The sensors due at tick k (time t) and the estimator, lane by lane (``observe``:
-    False at a tick the previous call observed)."""
-    W = BLOCK
-    for lane in range(nl):
-        if not run[lane]:
-            continue
-        i = i0 + lane
-        for j in range(L.N_Y):
-            y[j] = S[b, j * W + lane]
-        x = X[lane]
-        rd = RD[i]
-        # sensors at the tick (the derivative under the input held before it)
-        if sensors and observe:
-            f = F[lane]
-            if need_xdot:
-                _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0), f)
-                plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0],
-                          u_prev_app[i, 1], f[0], f[1], f[2], xdot)
-            # k < 0 is False: a run-time bool, so sense compiles once for both calls
-            sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, Z[i], ZO, ZC[lane])
-            keep_normals(Z[i], ZO, ZC[lane], LZ[i])
-            if fast:
-                readout_mean(SC, SS[i], rd)
-        # the observation
-        if est == L.EST_TILT:
-            if observe:
-                laws.tilt_odometry(rd, EC, ES[i], x)
-        elif est == L.EST_OBSERVER:
-            if observe:
-                laws.linear_observer(rd, u_prev_cmd[i], EC, outputs, Ad, Bd, Cm, Kg, ox_op,
-                                     ou_op, ES[i], x)
-        elif est == L.EST_GIVEN:
-            pass       # XH, written by the caller
-        else:
-            for j in range(L.N_STATES):
-                x[j] = y[j]
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _decide(S, b, i0, nl, run, k, t, slot, n_ticks, ref_kind, ref_a, ref_b, ref_k0, s_a,
-            s_b, CW, CP, CS, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
-            grid_phi, grid_rate, grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx,
-            yaw_gain, yaw_idx, Wt, table, s_t, table_k0, dt, decide, delay, pend, pend_pos,
-            act, voltage, af, latched, ast, P, s_p, X, UQ, UC, record_meas, RD, rec_states,
-            rec_xy, rec_cmd, rec_req, rec_ref, rec_meas, rec_est, end_slot, u_prev_app,
-            u_prev_cmd, r, y, U) -> None:
-    """Tick k's reference, controller (or the given commands), delay and actuator latch,
-    lane by lane, and its record (``slot``); ``decide`` 1 stops after the controller,
-    2 after the latch (the caller integrates the plant); at the last tick the final
-    input is recorded."""
-    W = BLOCK
-    for lane in range(nl):
-        if not run[lane]:
-            continue
-        i = i0 + lane
-        x = X[lane]
-        u_req = UQ[lane]
-        u_cmd = UC[lane]
-        # the reference
-        ia = i * s_a
-        if ref_kind == L.REF_COURSE:
-            for j in range(L.N_Y):
-                y[j] = S[b, j * W + lane]
-            laws.pure_pursuit(y, CW, CP, CS[i], r)
-        elif ref_kind == L.REF_RAMP:
-            ib = i * s_b
-            for j in range(L.N_STATES):
-                r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
-        else:
-            row = k - ref_k0 if ref_kind == L.REF_TABLE else 0
-            for j in range(L.N_STATES):
-                r[j] = ref_a[row, ia, j]
-        # the controller
-        if given:
-            u_req[0] = cmd[i, 0]
-            u_req[1] = cmd[i, 1]
-        elif ctrl == L.CTRL_LTI:
-            laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx,
-                                Wt, x_op, u_op, cst[i], u_req)
-        elif ctrl == L.CTRL_PLAYBACK:
-            laws.playback(table, i * s_t, k - table_k0, u_req)
-        else:
-            _control(ctrl, x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
-                     grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
-        if decide == 1:
-            continue   # the request only (UREQ)
-        # computation delay
-        if delay:
-            pos = pend_pos[i]
-            u_cmd[0] = pend[i, pos, 0]
-            u_cmd[1] = pend[i, pos, 1]
-            pend[i, pos, 0] = u_req[0]
-            pend[i, pos, 1] = u_req[1]
-            pend_pos[i] = (pos + 1) % delay
-        else:
-            u_cmd[0] = u_req[0]
-            u_cmd[1] = u_req[1]
-        lat = latched[i]
-        _set_request(act, u_cmd, af, lat)
-        if slot >= 0:
-            for j in range(L.N_STATES):
-                rec_states[i, slot, j] = S[b, j * W + lane]
-                rec_ref[i, slot, j] = r[j]
-            rec_xy[i, slot, 0] = S[b, L.WORLD_X * W + lane]
-            rec_xy[i, slot, 1] = S[b, L.WORLD_Y * W + lane]
-            rec_req[i, slot, 0] = u_req[0]
-            rec_req[i, slot, 1] = u_req[1]
-            if record_meas:
-                for j in range(L.N_MEAS):
-                    rec_meas[i, slot, j] = RD[i, j]
-                for j in range(L.N_STATES):
-                    rec_est[i, slot, j] = x[j]
-            if end_slot[i] < 0 and S[b, C._RALIVE * W + lane] == 0.0:
-                end_slot[i] = slot
-        if decide == 2:
-            # the input is held over the tick: the caller integrates the plant
-            if slot >= 0:
-                rec_cmd[i, slot, 0] = lat[0]
-                rec_cmd[i, slot, 1] = lat[1]
-            u_prev_app[i, 0] = lat[0]
-            u_prev_app[i, 1] = lat[1]
-            u_prev_cmd[i, 0] = u_cmd[0]
-            u_prev_cmd[i, 1] = u_cmd[1]
-        elif k == n_ticks and slot >= 0:
-            for j in range(L.N_Y):
-                y[j] = S[b, j * W + lane]
-            _actuate(act, voltage, y, lat, ast[i], af, P[i * s_p], U)
-            rec_cmd[i, slot, 0] = U[0]
-            rec_cmd[i, slot, 1] = U[1]
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _inputs(S, b, i0, nl, run, first, slot, act, voltage, latched, ast, af, P, s_p,
-            u_prev_app, rec_cmd, forces, d_start, d_end, d_vec, d_mag, s_d, t_mid, F, y,
-            U) -> None:
-    """The actuator's output over the next substep and the force disturbances at its
-    midpoint ``t_mid``, lane by lane, into the block's input rows (``first``: the tick's
-    first substep, whose input is recorded)."""
-    W = BLOCK
-    RA, RU, RF = C._RALIVE * W, C._RUCMD * W, C._RF * W
-    # an actuator whose output is the same at every substep of a tick (no state, no
-    # dependence on the plant's state) is asked once per tick
-    again = first or not C._steady(act, af)
-    for lane in range(nl):
-        if not run[lane]:
-            continue
-        i = i0 + lane
-        if again:
-            for j in range(L.N_Y):
-                y[j] = S[b, j * W + lane]
-            _actuate(act, voltage, y, latched[i], ast[i], af, P[i * s_p], U)
-            if first and slot >= 0:
-                rec_cmd[i, slot, 0] = U[0]
-                rec_cmd[i, slot, 1] = U[1]
-            u_prev_app[i, 0] = U[0]
-            u_prev_app[i, 1] = U[1]
-            S[b, RU + lane] = U[0]
-            S[b, RU + W + lane] = U[1]
-        if forces and S[b, RA + lane] != 0.0:
-            f = F[lane]
-            _force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
-            S[b, RF + lane] = f[0]
-            S[b, RF + W + lane] = f[1]
-            S[b, RF + 2 * W + lane] = f[2]
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _sense_fast(S, b, i0, nl, run, t, fast, need_xdot, plant, CC, s_c, A, B, E, u_prev_app, SC,
-                SR, SS, RD, Z, ZO, LZ, ZC, F, y, xdot) -> None:
-    """The sensors faster than the controller at a substep boundary (time t), lane by
-    lane."""
-    W = BLOCK
-    for lane in range(nl):
-        if not run[lane]:
-            continue
-        i = i0 + lane
-        for j in range(L.N_Y):
-            y[j] = S[b, j * W + lane]
-        if need_xdot:
-            f = F[lane]
-            plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0], u_prev_app[i, 1],
-                      f[0], f[1], f[2], xdot)
-        sense(t, fast, y, xdot, SC, SR[i], SS[i], RD[i], Z[i], ZO, ZC[lane])
-        keep_normals(Z[i], ZO, ZC[lane], LZ[i])
-
-
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B,
                E,
@@ -489,8 +294,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
 
     Robots run in blocks of ``BLOCK`` lanes (lo a multiple of it), the time loop outside:
     at each tick the per-tick laws run lane by lane (the same scalar law functions for
-    every robot: :func:`_observe`, :func:`_decide`, :func:`_inputs`), and each RK4 substep
-    of the generated plant runs over the block's lanes at once
+    every robot), and each RK4 substep of the generated plant runs over the block's lanes
+    at once
     (:func:`twipkit.sim.engine.compiled._rk4_lanes`: structure of arrays in the block
     array ``S`` (n_blocks, rows * BLOCK), its constant rows filled by the caller, SIMD over
     the lanes). A robot's numbers do not depend on its block or lane.
@@ -561,7 +366,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     s_t = 1 if table.shape[0] > 1 else 0
     forces = d_start.shape[0] > 0
     W = BLOCK
-    RA, RF = C._RALIVE * W, C._RF * W
+    RA, RU, RF = C._RALIVE * W, C._RUCMD * W, C._RF * W
+    steady = C._steady(act, af)
     # work arrays, allocated once per call (an allocation per robot costs as much as a
     # robot's tick when a call is one tick: the Stepper's) and borrowed like the rest; per
     # lane where a lane's value lasts over the call. ``fw``, ``iw``, ``bw`` own them: they
@@ -608,29 +414,158 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
         for k in range(k0, last):
             t = k * dt
             observe = not (resume and k == k0)
-            _observe(S, b, i0, nl, run, t, k, observe, sensors, need_xdot,
-                     fast, plant, est, CC, s_c, A, B, E, d_start, d_end, d_vec, d_mag, s_d,
-                     h, u_prev_app, SC, SR, SS, RD, Z, ZO, LZ, ZC, F, X, EC, ES, outputs, Ad,
-                     Bd, Cm, Kg, ox_op, ou_op, u_prev_cmd, y, xdot)
+            # the sensors due at the tick and the estimator, lane by lane
+            for lane in range(nl):
+                if not run[lane]:
+                    continue
+                i = i0 + lane
+                for j in range(L.N_Y):
+                    y[j] = S[b, j * W + lane]
+                x = X[lane]
+                rd = RD[i]
+                # sensors at the tick (the derivative under the input held before it)
+                if sensors and observe:
+                    f = F[lane]
+                    if need_xdot:
+                        _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0),
+                               f)
+                        plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0],
+                                  u_prev_app[i, 1], f[0], f[1], f[2], xdot)
+                    # k < 0 is False: a run-time bool, so sense compiles once for both calls
+                    sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, Z[i], ZO, ZC[lane])
+                    keep_normals(Z[i], ZO, ZC[lane], LZ[i])
+                    if fast:
+                        readout_mean(SC, SS[i], rd)
+                # the observation
+                if est == L.EST_TILT:
+                    if observe:
+                        laws.tilt_odometry(rd, EC, ES[i], x)
+                elif est == L.EST_OBSERVER:
+                    if observe:
+                        laws.linear_observer(rd, u_prev_cmd[i], EC, outputs, Ad, Bd, Cm, Kg,
+                                             ox_op, ou_op, ES[i], x)
+                elif est == L.EST_GIVEN:
+                    pass       # XH, written by the caller
+                else:
+                    for j in range(L.N_STATES):
+                        x[j] = y[j]
             if k == k1:
                 break      # the closing observation only
             slot = _record_slot(k, every, n_ticks, n_slots)
-            _decide(S, b, i0, nl, run, k, t, slot, n_ticks, ref_kind, ref_a, ref_b, ref_k0,
-                    s_a, s_b, CW, CP, CS, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki,
-                    int_idx, Ks, Ns, prem, grid_phi, grid_rate, grid_index, cf, ci, Ak, Bk,
-                    Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx, Wt, table, s_t, table_k0, dt,
-                    decide, delay, pend, pend_pos, act, voltage, af, latched, ast, P, s_p, X,
-                    UQ, UC, record_meas, RD, rec_states, rec_xy, rec_cmd, rec_req, rec_ref,
-                    rec_meas, rec_est, end_slot, u_prev_app, u_prev_cmd, r, y, U)
+            # the reference, the controller (or the given commands), the delay and the
+            # actuator's latch, lane by lane, and the record; decide 1 stops after the
+            # controller, 2 after the latch (the caller integrates the plant); at the last
+            # tick the final input is recorded
+            for lane in range(nl):
+                if not run[lane]:
+                    continue
+                i = i0 + lane
+                x = X[lane]
+                u_req = UQ[lane]
+                u_cmd = UC[lane]
+                # the reference
+                ia = i * s_a
+                if ref_kind == L.REF_COURSE:
+                    for j in range(L.N_Y):
+                        y[j] = S[b, j * W + lane]
+                    laws.pure_pursuit(y, CW, CP, CS[i], r)
+                elif ref_kind == L.REF_RAMP:
+                    ib = i * s_b
+                    for j in range(L.N_STATES):
+                        r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
+                else:
+                    row = k - ref_k0 if ref_kind == L.REF_TABLE else 0
+                    for j in range(L.N_STATES):
+                        r[j] = ref_a[row, ia, j]
+                # the controller
+                if given:
+                    u_req[0] = cmd[i, 0]
+                    u_req[1] = cmd[i, 1]
+                elif ctrl == L.CTRL_LTI:
+                    laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain,
+                                        yaw_idx, Wt, x_op, u_op, cst[i], u_req)
+                elif ctrl == L.CTRL_PLAYBACK:
+                    laws.playback(table, i * s_t, k - table_k0, u_req)
+                else:
+                    _control(ctrl, x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
+                             grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
+                if decide == 1:
+                    continue   # the request only (UREQ)
+                # computation delay
+                if delay:
+                    pos = pend_pos[i]
+                    u_cmd[0] = pend[i, pos, 0]
+                    u_cmd[1] = pend[i, pos, 1]
+                    pend[i, pos, 0] = u_req[0]
+                    pend[i, pos, 1] = u_req[1]
+                    pend_pos[i] = (pos + 1) % delay
+                else:
+                    u_cmd[0] = u_req[0]
+                    u_cmd[1] = u_req[1]
+                lat = latched[i]
+                _set_request(act, u_cmd, af, lat)
+                if slot >= 0:
+                    for j in range(L.N_STATES):
+                        rec_states[i, slot, j] = S[b, j * W + lane]
+                        rec_ref[i, slot, j] = r[j]
+                    rec_xy[i, slot, 0] = S[b, L.WORLD_X * W + lane]
+                    rec_xy[i, slot, 1] = S[b, L.WORLD_Y * W + lane]
+                    rec_req[i, slot, 0] = u_req[0]
+                    rec_req[i, slot, 1] = u_req[1]
+                    if record_meas:
+                        for j in range(L.N_MEAS):
+                            rec_meas[i, slot, j] = RD[i, j]
+                        for j in range(L.N_STATES):
+                            rec_est[i, slot, j] = x[j]
+                    if end_slot[i] < 0 and S[b, RA + lane] == 0.0:
+                        end_slot[i] = slot
+                if decide == 2:
+                    # the input is held over the tick: the caller integrates the plant
+                    if slot >= 0:
+                        rec_cmd[i, slot, 0] = lat[0]
+                        rec_cmd[i, slot, 1] = lat[1]
+                    u_prev_app[i, 0] = lat[0]
+                    u_prev_app[i, 1] = lat[1]
+                    u_prev_cmd[i, 0] = u_cmd[0]
+                    u_prev_cmd[i, 1] = u_cmd[1]
+                elif k == n_ticks and slot >= 0:
+                    for j in range(L.N_Y):
+                        y[j] = S[b, j * W + lane]
+                    _actuate(act, voltage, y, lat, ast[i], af, P[i * s_p], U)
+                    rec_cmd[i, slot, 0] = U[0]
+                    rec_cmd[i, slot, 1] = U[1]
             if decide != 0 or k == n_ticks:
                 break
             for jj in range(substeps):
                 t_j = t + jj * h
                 t_mid = t_j + 0.5 * h
                 first = jj == 0
-                _inputs(S, b, i0, nl, run, first, slot, act, voltage, latched, ast, af,
-                        P, s_p, u_prev_app, rec_cmd, forces, d_start, d_end, d_vec, d_mag,
-                        s_d, t_mid, F, y, U)
+                # the actuator's output over the substep and the forces at its midpoint,
+                # lane by lane, into the block's input rows; an actuator whose output is
+                # the same at every substep of a tick (no state, no dependence on the
+                # plant's state) is asked once per tick
+                again = first or not steady
+                for lane in range(nl):
+                    if not run[lane]:
+                        continue
+                    i = i0 + lane
+                    if again:
+                        for j in range(L.N_Y):
+                            y[j] = S[b, j * W + lane]
+                        _actuate(act, voltage, y, latched[i], ast[i], af, P[i * s_p], U)
+                        if first and slot >= 0:
+                            rec_cmd[i, slot, 0] = U[0]
+                            rec_cmd[i, slot, 1] = U[1]
+                        u_prev_app[i, 0] = U[0]
+                        u_prev_app[i, 1] = U[1]
+                        S[b, RU + lane] = U[0]
+                        S[b, RU + W + lane] = U[1]
+                    if forces and S[b, RA + lane] != 0.0:
+                        f = F[lane]
+                        _force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
+                        S[b, RF + lane] = f[0]
+                        S[b, RF + W + lane] = f[1]
+                        S[b, RF + 2 * W + lane] = f[2]
                 # the plant over the substep, every lane at once
                 if plant == L.PLANT_LINEAR:
                     _rk4_linear(S, b, nl, A, B, E, h, limit, t_j + h, ys, tmp, k1v, k2v,
@@ -640,9 +575,19 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 # a sensor faster than the controller samples at substep boundaries
                 if fast and jj + 1 < substeps:
                     t_next = t + (jj + 1) * h
-                    _sense_fast(S, b, i0, nl, run, t_next, fast, need_xdot,
-                                plant, CC, s_c, A, B, E, u_prev_app, SC, SR, SS, RD, Z, ZO,
-                                LZ, ZC, F, y, xdot)
+                    for lane in range(nl):
+                        if not run[lane]:
+                            continue
+                        i = i0 + lane
+                        for j in range(L.N_Y):
+                            y[j] = S[b, j * W + lane]
+                        if need_xdot:
+                            f = F[lane]
+                            plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0],
+                                      u_prev_app[i, 1], f[0], f[1], f[2], xdot)
+                        sense(t_next, fast, y, xdot, SC, SR[i], SS[i], RD[i], Z[i], ZO,
+                              ZC[lane])
+                        keep_normals(Z[i], ZO, ZC[lane], LZ[i])
             for lane in range(nl):
                 if run[lane]:
                     i = i0 + lane

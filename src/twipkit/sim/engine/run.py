@@ -20,7 +20,6 @@ import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-import numba
 import numpy as np
 
 from twipkit.errors import SimulationError
@@ -562,19 +561,13 @@ class Session:
             z, offsets = self._normals(k0, k1, resume, end)
         # a small call runs on this thread alone: waking the worker threads costs more
         # than the work (milliseconds on a loaded machine)
-        threads = numba.get_num_threads()
         work = (self.batch if select is None else 1) * max(k1 - k0, 1) * self.substeps
-        if work < _PARALLEL_WORK and threads > 1:
-            numba.set_num_threads(1)
-        try:
-            self._kernel(k0, k1, ints, ref_a, ref_k0, z, offsets, commands, select)
-        finally:
-            if threads != numba.get_num_threads():
-                numba.set_num_threads(threads)
+        self._kernel(k0, k1, ints, ref_a, ref_k0, z, offsets, commands, select,
+                     1 if work < _PARALLEL_WORK else None)
 
     def _kernel(self, k0: int, k1: int, ints: np.ndarray, ref_a: np.ndarray, ref_k0: int,
                 z: np.ndarray, offsets: np.ndarray, commands: np.ndarray | None,
-                select: np.ndarray | None) -> None:
+                select: np.ndarray | None, threads: int | None = None) -> None:
         from twipkit.sim.engine.kernel import tick_kernel
 
         st, c, d = self.state, self.carr, self.d
@@ -595,7 +588,7 @@ class Session:
                     self.rec_cmd, self.rec_req, self.rec_ref, self.rec_meas, self.rec_est,
                     st["XH"], st["UREQ"], self.no_cmd if commands is None else commands,
                     st["LZ"], self.all_robots if select is None else
-                    select.astype(np.int64), self.S)
+                    select.astype(np.int64), self.S, threads=threads)
 
     def resample(self, mask: np.ndarray) -> None:
         """Robots ``mask`` sample every sensor and estimate again at the present tick
@@ -700,12 +693,12 @@ def _plant_block(CC: np.ndarray, batch: int) -> np.ndarray:
     (:mod:`twipkit.sim.engine.compiled`'s block layout); the loop fills the other rows."""
     W = C._W
     n_blocks = -(-batch // W)
-    rows = max(CC.shape[1], C._RV)
+    rows = C._N_ROWS
     S = np.zeros((n_blocks, rows, W))
     if CC.shape[1] > C._RV:
         lanes = np.zeros((n_blocks * W, CC.shape[1] - C._RV))
         lanes[:batch] = np.broadcast_to(CC[:, C._RV:], (batch, CC.shape[1] - C._RV))
-        S[:, C._RV:, :] = lanes.reshape(n_blocks, W, -1).transpose(0, 2, 1)
+        S[:, C._RV:CC.shape[1], :] = lanes.reshape(n_blocks, W, -1).transpose(0, 2, 1)
     return np.ascontiguousarray(S.reshape(n_blocks, rows * W))
 
 
