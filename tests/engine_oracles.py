@@ -276,7 +276,7 @@ class Sensors:
     noise: standard normals from one robot's stream, drawn sample by sample in the order the
     sensor's docstring fixes."""
 
-    def __init__(self, sensors, model, p, dt, robot):
+    def __init__(self, sensors, model, p, dt, robot, batch=1):
         import copy
 
         from twipkit.sim.sensors import geometry_from_params
@@ -293,6 +293,10 @@ class Sensors:
             item = Sensor(s, s.period, s.period < dt * (1 - 1e-9))
             item.rng = None if s.seed is None else np.random.default_rng(
                 s.seed[0] if isinstance(s.seed, tuple) else s.seed)
+            # one stream for the whole batch (a single seed): each draw takes one value
+            # per robot (m per robot for the gyro's walk), robot after robot
+            item.shared = not isinstance(s.seed, tuple) and batch > 1
+            item.robot, item.batch = robot, batch
             item.lp = [LowPass(getattr(s, "bandwidth_hz", None)) for _ in range(2)]
             item.bias = [float(b) for b in np.ravel(getattr(s, "bias0", [0.0, 0.0]))]
             item.samples = 0
@@ -304,8 +308,16 @@ class Sensors:
     def _std(value):
         return float(np.ravel(value)[0]) if value is not None else 0.0
 
+    @staticmethod
+    def _normals(item, m):
+        """The next m standard normals of this robot's draw."""
+        if item.shared:
+            return list(item.rng.standard_normal(item.batch * m).reshape(item.batch, m)
+                        [item.robot])
+        return list(item.rng.standard_normal(m))
+
     def _normal(self, item, std):
-        return std * item.rng.standard_normal() if std != 0.0 else 0.0
+        return std * self._normals(item, 1)[0] if std != 0.0 else 0.0
 
     def _sample(self, item, t, x, xdot):
         from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor
@@ -327,8 +339,9 @@ class Sensors:
         if isinstance(s, Gyro):
             walk = s.bias_random_walk * math.sqrt(s.period)
             if item.samples and walk > 0:      # the walk steps from the second sample on
-                item.bias[0] += walk * item.rng.standard_normal()
-                item.bias[1] += walk * item.rng.standard_normal()
+                steps = self._normals(item, 2)
+                item.bias[0] += walk * steps[0]
+                item.bias[1] += walk * steps[1]
             std = self._std(s.noise_std)
             p = item.lp[0](t, x[PD]) + item.bias[0] + self._normal(item, std)
             w = item.lp[1](t, x[W] * math.cos(x[PHI])) + item.bias[1] + self._normal(item, std)
@@ -551,12 +564,14 @@ class Actuator:
 
 
 # ---------------------------------------------------------------------------- disturbances
-def force(disturbances, t):
-    """(f_body, f_left, f_right) at t: each active force's magnitude times its vector."""
+def force(disturbances, t, robot=0):
+    """(f_body, f_left, f_right) at t: each active force's magnitude (this robot's, when
+    each robot has its own) times its vector."""
     f = [0.0, 0.0, 0.0]
     for d in disturbances:
         if d.start <= t < d.start + d.duration:
-            mag = float(np.ravel(d.magnitude)[0])
+            mags = np.ravel(d.magnitude)
+            mag = float(mags[robot] if mags.size > 1 else mags[0])
             for j in range(3):
                 f[j] += mag * float(d.vector[j])
     return f
@@ -572,12 +587,37 @@ class Result:
     measurements: dict
     estimates: np.ndarray | None
     status: str
+    references: np.ndarray = None
+    end_time: float = math.inf
+
+
+def _reference(reference, robot):
+    """``(t, y) -> r`` (6 floats) for one robot: zero (None); a constant (6,) or one row per
+    robot (N, 6); a callable ``t -> (6,) or (N, 6)``; a ReferenceLaw (a path follower)
+    called with this robot's true state and position, its batch of one."""
+    from twipkit.sim.reference import ReferenceLaw
+
+    def row(value):
+        a = np.asarray(value, dtype=float)
+        return [float(v) for v in (a[robot] if a.ndim == 2 and a.shape[0] > 1 else
+                                   a.reshape(-1, 6)[0])]
+
+    if reference is None:
+        return lambda t, y: [0.0] * 6
+    if isinstance(reference, ReferenceLaw):
+        reference.reset(1)
+        return lambda t, y: row(reference(t, np.asarray(y[:6])[None], np.asarray(y[6:])[None]))
+    if callable(reference):
+        return lambda t, y: row(reference(t))
+    fixed = row(reference)
+    return lambda t, y: list(fixed)
 
 
 def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks=0,
         actuator=None, sensors=None, estimator_obj=None, disturbances=(), params=None,
-        fall_limit=FALL_LIMIT, robot=0):
-    """One robot (``robot``: its row of per-robot seeds) through the tick loop of
+        fall_limit=FALL_LIMIT, robot=0, batch=1):
+    """One robot (``robot``: its row of per-robot seeds, references and forces; ``batch``:
+    the robots sharing a single-seed noise stream) through the tick loop of
     twipkit.sim.engine.loop's docstring, with the scalar laws above; the recorded signals at
     every tick. ``x0`` (6,), ``params`` (19,) or None."""
     from twipkit.sim.engine.plant import default_substeps
@@ -589,11 +629,13 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
     p = None if params is None else np.asarray(params, dtype=float)
     c = controller(ctrl)
     act = Actuator(actuator, model, p)
-    sens = None if not sensors else Sensors(sensors, model, p, dt, robot)
+    sens = None if not sensors else Sensors(sensors, model, p, dt, robot, batch)
     est = None if estimator_obj is None else estimator(estimator_obj)
-    ref = [0.0] * 6 if reference is None else [float(v) for v in reference]
+    ref_at = _reference(reference, robot)
     y = [float(v) for v in x0] + [0.0, 0.0]
-    alive, status = True, "ok"
+    # a robot starting beyond the fall limit is fallen at t = 0 (frozen from the start)
+    alive = abs(y[PHI]) <= fall_limit
+    status, end_time = ("ok", math.inf) if alive else ("fallen", 0.0)
     pending = [[0.0, 0.0] for _ in range(delay_ticks)]
     u_prev_cmd, u_prev_app = [0.0, 0.0], [0.0, 0.0]
 
@@ -602,15 +644,19 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
                                     np.asarray(f)[None], p if p is None else p[None])[0]
         return [*map(float, xd), yy[V] * math.cos(yy[PSI]), yy[V] * math.sin(yy[PSI])]
 
-    rec = {k: [] for k in ("states", "XY", "commands", "requested", "est")}
+    def push(t):
+        return force(disturbances, t, robot)
+
+    rec = {k: [] for k in ("states", "XY", "commands", "requested", "est", "ref")}
     meas = {}
     for k in range(n_ticks + 1):
         t = k * dt
         if sens is not None:
-            xdot = rhs(y, u_prev_app, force(disturbances, max(t - 0.5 * h, 0.0)))
+            xdot = rhs(y, u_prev_app, push(max(t - 0.5 * h, 0.0)))
             sens.sense(t, y, xdot, False)
             sens.tick()
         xhat = y[:6] if est is None else est.update(sens.readings, u_prev_cmd)
+        ref = ref_at(t, y)
         u_req = c.step(list(xhat), ref)
         if delay_ticks:
             pending.append(u_req)
@@ -622,6 +668,7 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
         rec["XY"].append(y[6:])
         rec["requested"].append(u_req)
         rec["est"].append(list(xhat))
+        rec["ref"].append(list(ref))
         if sens is not None:
             for key, value in sens.readings.items():
                 meas.setdefault(key, []).append(value)
@@ -634,7 +681,7 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
                 rec["commands"].append(u)
             u_prev_app = u
             if alive:
-                f = force(disturbances, t + j * h + 0.5 * h)
+                f = push(t + j * h + 0.5 * h)
                 k1 = rhs(y, u, f)
                 k2 = rhs([a + 0.5 * h * b for a, b in zip(y, k1)], u, f)
                 k3 = rhs([a + 0.5 * h * b for a, b in zip(y, k2)], u, f)
@@ -642,15 +689,53 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
                 new = [a + h / 6 * (b1 + 2 * (b2 + b3) + b4)
                        for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
                 if not all(map(math.isfinite, new)):
-                    alive, status = False, "diverged"
+                    alive, status, end_time = False, "diverged", t + (j + 1) * h
                 else:
                     if abs(new[PHI]) > fall_limit:
-                        alive, status = False, "fallen"
+                        alive, status, end_time = False, "fallen", t + (j + 1) * h
                     y = new
             if sens is not None and any(i.fast for i in sens.items) and j + 1 < substeps:
-                xdot = rhs(y, u, force(disturbances, t + j * h + 0.5 * h))
+                xdot = rhs(y, u, push(t + j * h + 0.5 * h))
                 sens.sense(t + (j + 1) * h, y, xdot, True)
         u_prev_cmd = u_cmd
     return Result(np.array(rec["states"]), np.array(rec["XY"]), np.array(rec["commands"]),
                   np.array(rec["requested"]), {k: np.array(v) for k, v in meas.items()},
-                  None if est is None else np.array(rec["est"]), status)
+                  None if est is None else np.array(rec["est"]), status,
+                  np.array(rec["ref"]), end_time)
+
+
+# ---------------------------------------------------------------------------- comparison
+STATE_NAMES = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
+
+
+def compare(res, ref, robot, what, rtol, every=1):
+    """Every recorded signal of robot ``robot`` of the engine's SimResult ``res`` (recorded
+    every ``every``-th tick and the last) equal to the oracle's run ``ref`` to ``rtol`` of
+    that signal's size (at least 1): states, position, applied and requested commands, the
+    references, each reading, the estimates; the status and the end time."""
+    n = ref.states.shape[0] - 1
+    ticks = list(range(0, n + 1, every))
+    if ticks[-1] != n:
+        ticks.append(n)
+    assert res.status[robot] == ref.status, (what, res.status[robot], ref.status)
+    if ref.status != "ok":
+        assert abs(res.end_time[robot] - ref.end_time) <= 1e-12, (what, res.end_time[robot],
+                                                                  ref.end_time)
+    got = {"states": res.states[robot], "XY": np.stack([res.X[robot], res.Y[robot]], -1),
+           "commands": res.commands[robot], "requested": res.requested[robot],
+           "references": res.references[robot]}
+    want = {"states": ref.states, "XY": ref.XY, "commands": ref.commands,
+            "requested": ref.requested, "references": ref.references}
+    assert set(res.measurements) == set(ref.measurements), what
+    for key, value in ref.measurements.items():
+        got[key], want[key] = res.measurements[key][robot], value
+    assert bool(res.estimates) == (ref.estimates is not None), what
+    if ref.estimates is not None:
+        got["estimates"] = np.stack([res.estimates[s][robot] for s in STATE_NAMES], -1)
+        want["estimates"] = ref.estimates
+    for name, w in want.items():
+        w, g = w[ticks], got[name]
+        assert g.shape == w.shape, (what, name, g.shape, w.shape)
+        scale = max(1.0, float(np.max(np.abs(w))))
+        err = float(np.max(np.abs(g - w)))
+        assert err <= rtol * scale, (what, name, err)

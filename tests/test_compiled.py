@@ -1,6 +1,7 @@
 """The compiled kernels (twipkit.sim.engine.compiled: the block kernel; run: the tick
-kernel) against the numpy loop of twipkit.sim.engine.loop: same SimResult to rounding,
-dispatch, and the plain path as the same laws with numba's JIT disabled."""
+kernel) against the scalar oracles of tests/engine_oracles.py and against each other: the
+same SimResult to rounding, dispatch, and the plain path as the same laws with numba's JIT
+disabled."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import sys
 import numpy as np
 import pytest
 
+from tests import engine_oracles
 from twipkit.control.base import Controller
 from twipkit.control.factory import build_controller
 from twipkit.control.pid import PIDBalanceController
@@ -20,12 +22,18 @@ from twipkit.sim.disturbances import force_pulse, force_step, varied_params
 from twipkit.sim.engine import compiled, simulate
 from twipkit.sim.sensors import Gyro
 
-# Agreement bound. The compiled kernel uses fused multiply-adds and reciprocal division (fastmath
-# without reassociation or nnan/ninf) and libm's sin/cos where numpy uses its own SIMD ones: each
-# operation rounds differently at 1e-16 relative. Through a stable closed loop these stay below
-# 1e-12 relative to the signal's size (Muhammad et al. (2013)'s 20 s tracking run measured 3e-14 m
-# on x = 100 m).
+# Agreement bound between the block kernel and the tick kernel. Both are compiled with
+# fastmath (fused multiply-adds, reciprocal division) but lay the arithmetic out
+# differently (32 SIMD lanes and a polynomial sin/cos against scalar code and libm): each
+# operation rounds differently at 1e-16 relative. Through a stable closed loop these stay
+# below 1e-12 relative to the signal's size (Muhammad et al. (2013)'s 20 s tracking run
+# measured 3e-14 m on x = 100 m).
 RTOL = 1e-11
+# Agreement bound with the scalar oracles: the same arithmetic again in another order
+# (numpy's sin/cos, the model's own state_derivative), over runs of 1-3 s of up to 3000
+# ticks: measured up to 1e-12 of each signal's size; 1e-9 leaves room for the loops' growth
+# (a wrong law is off by orders more).
+ORACLE_RTOL = 1e-9
 
 
 def assert_same(a, b, rtol=RTOL):
@@ -44,9 +52,28 @@ def assert_same(a, b, rtol=RTOL):
         (b.input_unit, b.dt, b.record_every, b.substeps, b.fall_limit)
 
 
-def both(model, controller, **kw):
-    return (simulate(model, controller, backend="auto", **kw),
-            simulate(model, controller, backend="python", **kw))
+def tick_kernel(monkeypatch, model, controller, **kw):
+    """The run on the tick kernel, the block kernel turned down (its entry says "not
+    here": the dispatcher then takes the tick kernel)."""
+    with monkeypatch.context() as m:
+        m.setattr(compiled, "run", lambda *a, **k: None)
+        res = simulate(model, controller, **kw)
+    assert res.kernel == "compiled"
+    return res
+
+
+def assert_oracles(res, model, make_controller, robots, **kw):
+    """Robots ``robots`` of ``res`` equal the scalar oracles' run of each (its own row of
+    x0, params and per-robot forces), recorded every ``record_every``-th tick."""
+    x0 = np.asarray(kw.pop("x0"), dtype=float).reshape(-1, 6)
+    params = kw.pop("params", None)
+    every = kw.pop("record_every", 1)
+    make_actuator = kw.pop("make_actuator", lambda: None)
+    for i in robots:
+        want = engine_oracles.run(model, make_controller(), x0=x0[i if len(x0) > 1 else 0],
+                                  params=None if params is None else params[i],
+                                  actuator=make_actuator(), robot=i, **kw)
+        engine_oracles.compare(res, want, i, f"robot {i}", ORACLE_RTOL, every)
 
 
 @pytest.fixture(scope="module")
@@ -64,26 +91,45 @@ TRACK = compiled.RampReference([0.0, 5.0, math.pi / 18, 0.0, 0.0, 0.0],
 X0 = [0.0, 0.0, 0.0, 0.0, math.pi / 6, 0.0]
 
 
-def test_muhammad2013_tracking_run_agrees(muhammad):
+def test_muhammad2013_tracking_run_agrees(muhammad, monkeypatch):
+    """Muhammad et al. (2013)'s tracking run (conventional gains, 1 kHz, 30 deg start, a
+    ramp in x and a heading step): the block kernel equals the tick kernel over 3 s, and
+    the scalar oracles over its first second; a plain callable reference (tabulated per
+    tick) gives the same run."""
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
-    a, b = both(muhammad, ctrl, duration=3.0, x0=X0, reference=TRACK)
-    assert_same(a, b)
-    # a plain callable reference (tabulated per tick) gives the same run
+    a = simulate(muhammad, ctrl, duration=3.0, x0=X0, reference=TRACK)
+    assert a.kernel == "compiled-block"
+    assert_same(a, tick_kernel(monkeypatch, muhammad, ctrl, duration=3.0, x0=X0,
+                               reference=TRACK))
     c = simulate(muhammad, ctrl, duration=3.0, x0=X0, reference=lambda t: TRACK(t))
-    assert_same(c, b)
+    assert_same(c, a)
+    first = simulate(muhammad, ctrl, duration=1.0, x0=X0, reference=TRACK)
+    assert_oracles(first, muhammad, lambda: ctrl, [0], duration=1.0, x0=X0, reference=TRACK)
 
 
 @pytest.mark.parametrize("interpolation", ["nearest", "linear"])
 def test_scheduled_controller_agrees(muhammad, interpolation):
-    ctrl = build_controller(muhammad, {"kind": "scheduled", "interpolation": interpolation},
-                            1e-3)
+    """The gain-scheduled controller (nearest design or bilinear between designs) on two
+    robots, one far from upright and turning back fast, recorded every 7th tick: engine =
+    scalar oracles (engine_oracles.Scheduled)."""
+    def make():
+        return build_controller(muhammad, {"kind": "scheduled",
+                                           "interpolation": interpolation}, 1e-3)
+
     x0 = np.array([X0, [0.0, 0.0, 0.0, 0.0, 0.4, -1.0]])
-    a, b = both(muhammad, ctrl, duration=2.0, x0=x0, reference=TRACK, record_every=7)
-    assert_same(a, b)
+    kw = dict(duration=1.0, x0=x0, reference=TRACK, record_every=7)
+    res = simulate(muhammad, make(), **kw)
+    assert_oracles(res, muhammad, make, [0, 1], **kw)
 
 
 def test_batch_params_disturbances_delay_torque_lag_and_falls(muhammad):
-    ctrl = build_controller(muhammad, {"kind": "conventional"}, 2e-3)
+    """Six robots of different mass on different slopes, a per-robot push and a step on
+    the left wheel, a lagged torque limit, three ticks of delay, three substeps, one robot
+    starting beyond the fall limit and one falling: engine = scalar oracles for the robots
+    that balance, fall and start fallen."""
+    def make():
+        return build_controller(muhammad, {"kind": "conventional"}, 2e-3)
+
     n = 6
     params = varied_params(muhammad.param_vector(), mass_scale=np.linspace(1, 2, n),
                            slope=np.linspace(0.0, 0.05, n))
@@ -93,28 +139,42 @@ def test_batch_params_disturbances_delay_torque_lag_and_falls(muhammad):
     x0[-2, 4] = 1.2          # falls during the run
     dist = [force_pulse(start=0.5, duration=0.1, force=np.linspace(-20, 20, n)),
             force_step(start=1.0, force=3.0, on="left")]
-    act = TorqueActuator(torque_limit=4.0, time_constant=0.01)
-    a, b = both(muhammad, ctrl, duration=2.0, x0=x0, params=params, disturbances=dist,
-                actuator=act, delay_ticks=3, substeps=3, fall_limit=math.radians(75))
-    assert_same(a, b)
-    assert "fallen" in a.status and a.status[-1] == "fallen"
+
+    def act():
+        return TorqueActuator(torque_limit=4.0, time_constant=0.01)
+
+    kw = dict(duration=1.2, x0=x0, params=params, disturbances=dist, delay_ticks=3,
+              substeps=3, fall_limit=math.radians(75))
+    res = simulate(muhammad, make(), actuator=act(), **kw)
+    assert "fallen" in res.status and res.status[-1] == "fallen"
+    assert res.status[0] == "ok" and res.status[-2] == "fallen"
+    assert_oracles(res, muhammad, make, [0, 3, 4, 5], make_actuator=act, **kw)
 
 
 @pytest.mark.parametrize("gains", ["PD_4_40", "adaptive_tuned", "PID"])
 def test_pid_family_with_pwm_driver_agrees(arduino, gains):
-    ctrl = build_controller(arduino, {"kind": "pid", "gains": gains}, 1e-2)
-    act = PWMMotorDriver(nominal_voltage=12.0, battery_voltage=11.5,
-                         internal_resistance=0.3, pwm_bits=None, deadzone=0.05)
+    """The Arduino adaptive-PD robot's PID family through an unquantised PWM driver on a
+    sagging 11.5 V battery with a dead zone, two robots, a speed and heading reference:
+    engine = scalar oracles."""
+    def make():
+        return build_controller(arduino, {"kind": "pid", "gains": gains}, 1e-2)
+
+    def act():
+        return PWMMotorDriver(nominal_voltage=12.0, battery_voltage=11.5,
+                              internal_resistance=0.3, pwm_bits=None, deadzone=0.05)
+
     x0 = np.array([[0.0, 0.0, 0.0, 0.0, 0.05, 0.0], [0.0, 0.2, 0.1, 0.0, -0.08, 0.3]])
     ref = np.array([0.0, 0.3, 0.2, 0.0, 0.0, 0.0])
-    a, b = both(arduino, ctrl, duration=3.0, x0=x0, reference=ref, actuator=act)
-    assert_same(a, b)
+    kw = dict(duration=1.0, x0=x0, reference=ref)
+    res = simulate(arduino, make(), actuator=act(), **kw)
+    assert_oracles(res, arduino, make, [0, 1], make_actuator=act, **kw)
 
 
 def test_pid_si_immediate_rate_and_loops_agree(muhammad):
-    """SI PID with rate derivative, immediate indexing, speed and yaw loops. The compiled
-    engine keeps the law's state in its own arrays: the controller object is only reset
-    (no private attributes are written back), so a second run starts from the same state."""
+    """SI PID with rate derivative, immediate indexing, speed and yaw loops: engine =
+    scalar oracles. The compiled engine keeps the law's state in its own arrays: the
+    controller object is only reset (no private attributes are written back), so a second
+    run starts from the same state."""
     cfg = {"kind": "pid", "gains": {"kp": 60.0, "ki": 5.0, "kd": 4.0}, "units": "si",
            "output_limit": 8.0, "speed_loop": {"kp": 0.2, "ki": 0.05, "error_limit": 0.5,
                                                "tilt_limit": 0.2},
@@ -122,12 +182,11 @@ def test_pid_si_immediate_rate_and_loops_agree(muhammad):
     ctrl = build_controller(muhammad, cfg, 1e-3)
     assert isinstance(ctrl, PIDBalanceController)
     ref = np.array([0.0, 0.5, 0.3, 0.0, 0.0, 0.0])
-    a = simulate(muhammad, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref)
+    kw = dict(duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref)
+    a = simulate(muhammad, ctrl, **kw)
     assert a.kernel == "compiled"
-    b = simulate(muhammad, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref,
-                 backend="python")
-    assert_same(a, b)
-    again = simulate(muhammad, ctrl, duration=1.5, x0=[0, 0, 0, 0, 0.1, 0], reference=ref)
+    assert_oracles(a, muhammad, lambda: build_controller(muhammad, cfg, 1e-3), [0], **kw)
+    again = simulate(muhammad, ctrl, **kw)
     np.testing.assert_array_equal(again.states, a.states)
 
 
@@ -149,7 +208,6 @@ def test_dispatch_picks_compiled_when_possible_plain_otherwise(muhammad):
     assert compiled.why_not(muhammad, ctrl, sensors=[Gyro(rate_hz=None)]) is not None
     assert simulate(muhammad, UserController(dt=1e-3), duration=0.01,
                     x0=X0).kernel == "compiled+python controller"
-    assert simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="python").kernel == "numpy"
     assert simulate(muhammad, ctrl, duration=0.01, x0=X0).kernel == "compiled-block"
     assert simulate(muhammad, ctrl, duration=0.01, x0=X0,
                     sensors=[Gyro(rate_hz=None)]).kernel == "compiled"
@@ -225,8 +283,9 @@ def _count_block_calls(monkeypatch, name):
 def test_block_kernel_agrees_batch_params_slope_limit_falls(muhammad, monkeypatch):
     """70 robots: two full blocks of 32 lanes (the SIMD loop) and a block of 6 (its scalar
     remainder), per-robot mass and slope, a torque limit, one robot starting beyond the fall
-    limit and some falling, a shared callable reference (tabulated): the plain path's result
-    to RTOL (measured 6e-16 relative on this run)."""
+    limit and some falling, a shared callable reference (tabulated): the tick kernel's
+    result to RTOL for every robot (measured 6e-16 relative on this run), and the scalar
+    oracles' for a robot of each block, one starting fallen and one that falls."""
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     n = 70
     rng = np.random.default_rng(5)
@@ -239,19 +298,23 @@ def test_block_kernel_agrees_batch_params_slope_limit_falls(muhammad, monkeypatc
     x0[40:44, 4] = 1.1            # fall during the run
     act = TorqueActuator(torque_limit=6.0)
     calls = _count_block_calls(monkeypatch, "_block_kernel")
-    kw = dict(duration=1.5, x0=x0, params=params, actuator=act, record_every=7,
+    kw = dict(duration=1.5, x0=x0, params=params, record_every=7,
               reference=lambda t: np.array([0.5 * t, 0.5, 0.1 * t, 0.1, 0.0, 0.0]),
               fall_limit=math.radians(75))
-    a, b = both(muhammad, ctrl, **kw)
-    assert calls
-    assert_same(a, b)
+    a = simulate(muhammad, ctrl, actuator=act, **kw)
+    assert calls and a.kernel == "compiled-block"
+    assert_same(a, tick_kernel(monkeypatch, muhammad, ctrl, actuator=act, **kw))
     assert a.status[3] == "fallen" and a.end_time[3] == 0.0
     assert "fallen" in a.status[40:44] and "ok" in a.status
+    fell = 40 + [a.status[i] for i in range(40, 44)].index("fallen")
+    assert_oracles(a, muhammad, lambda: ctrl, [3, fell, 45, 69],
+                   make_actuator=lambda: TorqueActuator(torque_limit=6.0), **kw)
 
 
 def test_block_kernel_agrees_voltage_inputs_ramp_per_robot(arduino, monkeypatch):
     """A motor-voltage robot on the block path (voltages turned into wheel torques in the
-    kernel), a per-robot RampReference, one block (run without a thread launch)."""
+    kernel), a per-robot RampReference, one block (run without a thread launch): the tick
+    kernel's result, and the scalar oracles' for the first and last robot."""
     ctrl = build_controller(arduino, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}},
                             1e-2)
     n = 5
@@ -262,10 +325,13 @@ def test_block_kernel_agrees_voltage_inputs_ramp_per_robot(arduino, monkeypatch)
     x0 = np.zeros((n, 6))
     x0[:, 4] = np.linspace(-0.1, 0.1, n)
     calls = _count_block_calls(monkeypatch, "_block_ticks")
-    a, b = both(arduino, ctrl, duration=2.0, x0=x0,
-                reference=compiled.RampReference(start, rate))
-    assert calls
-    assert_same(a, b)
+    ramp = compiled.RampReference(start, rate)
+    a = simulate(arduino, ctrl, duration=2.0, x0=x0, reference=ramp)
+    assert calls and a.kernel == "compiled-block"
+    assert_same(a, tick_kernel(monkeypatch, arduino, ctrl, duration=2.0, x0=x0,
+                               reference=ramp))
+    assert_oracles(a, arduino, lambda: ctrl, [0, n - 1], duration=2.0, x0=x0,
+                   reference=ramp)
 
 
 def test_block_kernel_covers_what_it_claims(muhammad):

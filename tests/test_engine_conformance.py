@@ -1,8 +1,8 @@
 """Conformance of the compiled engine: a generated matrix of controller x estimator x
 actuator x sensor combinations (small batch, short run) against readable scalar oracles of
-every law (tests/engine_oracles.py) and against the numpy loop of twipkit.sim.engine.loop,
-so a law that drifts fails by its name; every example file through the scenario runner; the
-law-code table against every law class's parameters; and the scalar laws' oracles."""
+every law (tests/engine_oracles.py), so a law that drifts fails by its name; every example
+file through the scenario runner against the same oracles; the law-code table against every
+law class's parameters; and the scalar laws' oracles."""
 
 from __future__ import annotations
 
@@ -26,35 +26,20 @@ from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-# Agreement bound between the compiled laws and the numpy loop. The kernel uses fused
-# multiply-adds and libm's sin/cos where numpy uses its own; each operation then rounds
-# differently at 1e-16 relative, and through a stable loop over 0.1 s that stays below
-# 1e-10 of each signal's size (measured: 1e-15 .. 1e-13). Encoders quantise: a reading a
-# rounding away from a count edge could differ by one count, so encoder-fed runs are also
-# allowed one count (2 pi / 1024 rad) in the readings (never observed in these runs).
-RTOL = 1e-10
+# The engine and the scalar oracles (tests/engine_oracles.py) do the same arithmetic in
+# different orders (fused multiply-adds, the hoisted model constants, numpy's vs libm's
+# sin/cos): 1e-15 relative per operation, which over these short stable runs stays below 1e-11
+# of each signal's size (measured: up to 1e-13). 1e-9 leaves room for the loops' growth; a
+# wrong law is off by orders more. Encoders quantise: a reading a rounding away from a count
+# edge could differ by one count (never observed in these runs: the bound holds as it is).
+ORACLE_RTOL = 1e-9
 
 
-def assert_agree(a, b, what, compiled=True):
-    assert a.kernel.startswith("compiled") == compiled, (what, a.kernel)
-    assert b.kernel == "numpy"
-    assert a.status == b.status, what
-    np.testing.assert_array_equal(a.end_index, b.end_index)
-    for name in ("states", "X", "Y", "commands", "requested", "references"):
-        x, y = getattr(a, name), getattr(b, name)
-        scale = max(1.0, float(np.max(np.abs(y))))
-        assert np.max(np.abs(x - y)) <= RTOL * scale, (what, name, np.max(np.abs(x - y)))
-    assert set(a.measurements) == set(b.measurements), what
-    for key in b.measurements:
-        x, y = a.measurements[key], b.measurements[key]
-        scale = max(1.0, float(np.max(np.abs(y))))
-        assert np.max(np.abs(x - y)) <= RTOL * scale, (what, key, np.max(np.abs(x - y)))
-    assert set(a.estimates) == set(b.estimates), what
-    for key in b.estimates:
-        x, y = a.estimates[key], b.estimates[key]
-        scale = max(1.0, float(np.max(np.abs(y))))
-        assert np.max(np.abs(x - y)) <= RTOL * scale, (what, "est", key)
-    assert a.description == b.description, what
+def assert_oracle(res, ref, robot, what, every=1):
+    """Robot ``robot`` of the engine's run equals the oracle's run of it, signal by signal
+    (engine_oracles.compare), and the run took the compiled engine."""
+    assert res.kernel.startswith("compiled"), (what, res.kernel)
+    engine_oracles.compare(res, ref, robot, what, ORACLE_RTOL, every)
 
 
 @pytest.fixture(scope="module")
@@ -86,12 +71,6 @@ ESTIMATORS = {
                  "measurement": {"x": 1e-8, "psi": 1e-6, "phi_dot": 1e-5, "phi": 1e-4,
                                  "psi_dot": 1e-5}},
 }
-ACTUATORS = {
-    "ideal": lambda: None,
-    "torque-lag": lambda: TorqueActuator(torque_limit=15.0, time_constant=0.005),
-}
-
-
 def _sensors(estimator: str, rate_hz: float | None, per_robot: bool):
     seeds = (lambda s: [s, s + 10]) if per_robot else (lambda s: s)
     out = [Accelerometer(rate_hz=rate_hz, mount_height=0.15, noise_std=0.02, bias=0.01,
@@ -113,58 +92,13 @@ def _controller(model, name, dt):
     return build_controller(model, CONTROLLERS[name], dt)
 
 
-@pytest.mark.parametrize("actuator", list(ACTUATORS))
-@pytest.mark.parametrize("estimator", list(ESTIMATORS))
-@pytest.mark.parametrize("controller", list(CONTROLLERS))
-def test_matrix_compiled_laws_match_the_numpy_loop(model, controller, estimator, actuator):
-    """Two robots (different tilt and mass), 0.1 s at 200 Hz with a push: the compiled
-    engine and the numpy loop agree on every recorded signal."""
-    dt = 0.005
-    what = f"{controller} x {estimator} x {actuator}"
-    x0 = np.array([[0, 0, 0, 0, 0.08, 0], [0.01, 0.1, 0.02, 0, -0.05, 0.1]])
-    params = varied_params(model.param_vector(), mass_scale=np.array([1.0, 1.2]))
-    runs = []
-    for backend in ("auto", "python"):
-        sensors = None if estimator == "ideal" else _sensors(estimator, None, False)
-        keys = () if sensors is None else tuple(k for s in sensors for k in s.keys)
-        est = None if estimator == "ideal" else build_estimator(model, ESTIMATORS[estimator],
-                                                                dt, keys)
-        runs.append(simulate(model, _controller(model, controller, dt), duration=0.1,
-                             x0=x0, params=params, sensors=sensors, estimator=est,
-                             actuator=ACTUATORS[actuator](), backend=backend,
-                             disturbances=[force_pulse(start=0.02, duration=0.03,
-                                                       force=15.0)]))
-    assert_agree(*runs, what)
-
-
-@pytest.mark.parametrize("decay", ["brake", "coast"])
-@pytest.mark.parametrize("gains", ["P", "PD_7_20", "PID", "adaptive_tuned"])
-@pytest.mark.parametrize("estimator", ["ideal", "complementary"])
-def test_matrix_pwm_driver_on_a_motor_robot(arduino, gains, estimator, decay):
-    dt = 0.01
-    runs = []
-    for backend in ("auto", "python"):
-        sensors = est = None
-        if estimator != "ideal":
-            sensors = _sensors(estimator, None, False)
-            est = build_estimator(arduino, ESTIMATORS[estimator], dt,
-                                  tuple(k for s in sensors for k in s.keys))
-        act = PWMMotorDriver(nominal_voltage=7.4, battery_voltage=7.0,
-                             internal_resistance=0.3, pwm_bits=8, deadzone=0.2, decay=decay)
-        ctrl = build_controller(arduino, {"kind": "pid", "gains": gains,
-                                          "battery_voltage": 7.4}, dt)
-        runs.append(simulate(arduino, ctrl, duration=0.3, x0=[0, 0, 0, 0, 0.05, 0],
-                             actuator=act, sensors=sensors, estimator=est,
-                             backend=backend))
-    assert_agree(*runs, f"pid {gains} x {estimator} x pwm {decay}")
-
-
 @pytest.mark.parametrize("indexing", ["paper", "immediate"])
 @pytest.mark.parametrize("anti_windup", ["conditional", "none"])
 def test_pid_anti_windup_options_compile(model, anti_windup, indexing):
     """The balance and speed PIDs with and without conditional integration, both
-    indexings, driven into saturation by a speed request: compiled = numpy loop, and the
-    option changes the run (so the kernel does not ignore it)."""
+    indexings, the derivative on the measured rate, driven into saturation by a speed
+    request: engine = scalar oracles (engine_oracles.PID), and the option changes the run
+    (so the kernel does not ignore it)."""
     from twipkit.control import pid
 
     dt = 0.005
@@ -176,49 +110,58 @@ def test_pid_anti_windup_options_compile(model, anti_windup, indexing):
             speed_loop=pid.SpeedLoop(kp=0.2, ki=0.5, error_limit=1.0, tilt_limit=0.03),
             derivative="rate", indexing=indexing, anti_windup=aw)
 
-    runs = [simulate(model, ctrl(anti_windup), duration=0.4, x0=[0, 0, 0, 0, 0.1, 0],
-                     reference=[0, 1.0, 0, 0, 0, 0], backend=b) for b in ("auto", "python")]
-    assert_agree(*runs, f"pid anti_windup {anti_windup} {indexing}")
+    kw = dict(duration=0.4, x0=[0, 0, 0, 0, 0.1, 0], reference=[0, 1.0, 0, 0, 0, 0])
+    res = simulate(model, ctrl(anti_windup), **kw)
+    assert_oracle(res, engine_oracles.run(model, ctrl(anti_windup), **kw), 0,
+                  f"pid anti_windup {anti_windup} {indexing}")
     other = simulate(model, ctrl("none" if anti_windup == "conditional" else "conditional"),
-                     duration=0.4, x0=[0, 0, 0, 0, 0.1, 0], reference=[0, 1.0, 0, 0, 0, 0])
-    assert np.max(np.abs(other.commands - runs[0].commands)) > 1e-6
+                     **kw)
+    assert np.max(np.abs(other.commands - res.commands)) > 1e-6
 
 
 @pytest.mark.parametrize("rate_hz", [None, 100.0])
 @pytest.mark.parametrize("per_robot", [False, True])
 def test_matrix_sensor_rates_and_streams(model, rate_hz, per_robot):
-    """Sensors every tick or every second tick; one stream for the batch or one per robot."""
+    """Sensors every tick or every second tick; one noise stream for the batch (each draw
+    one value per robot, robot after robot) or one per robot: engine = scalar oracles,
+    each robot's noise drawn as the stream contract says."""
     dt = 0.005
-    runs = []
-    for backend in ("auto", "python"):
+    x0 = np.array([[0, 0, 0, 0, 0.05, 0], [0, 0, 0, 0, -0.05, 0]])
+
+    def parts():
         sensors = _sensors("complementary", rate_hz, per_robot)
         est = build_estimator(model, ESTIMATORS["complementary"], dt,
                               tuple(k for s in sensors for k in s.keys))
-        runs.append(simulate(model, _controller(model, "lqr", dt), duration=0.2,
-                             x0=np.array([[0, 0, 0, 0, 0.05, 0], [0, 0, 0, 0, -0.05, 0]]),
-                             sensors=sensors, estimator=est, backend=backend))
-    assert_agree(*runs, f"rate {rate_hz} per_robot {per_robot}")
+        return _controller(model, "lqr", dt), sensors, est
+
+    ctrl, sensors, est = parts()
+    res = simulate(model, ctrl, duration=0.2, x0=x0, sensors=sensors, estimator=est)
+    for i in range(2):
+        ctrl, sensors, est = parts()
+        want = engine_oracles.run(model, ctrl, duration=0.2, x0=x0[i], sensors=sensors,
+                                  estimator_obj=est, robot=i, batch=2)
+        assert_oracle(res, want, i, f"rate {rate_hz} per_robot {per_robot}, robot {i}")
+    # the two robots' noise differs (a stream is not read twice)
+    assert np.max(np.abs(np.diff(res.measurements["gyro_pitch"], axis=0))) > 1e-6
 
 
 QPARAM = {"kind": "qparam", "outputs": ["x", "phi"], "q": "scalar", "overshoot": 10.0,
           "settling": 2.0, "observer_poles": [-30.0, -40.0, -50.0, -60.0]}
 
 
-def test_qparam_controller_and_linear_plant_compile():
+@pytest.mark.parametrize("linear", [False, True])
+def test_qparam_controller_and_linear_plant_compile(linear):
     """The Q-parameterised controller (a discrete LTI filter) on the nonlinear robot and
-    on its published linear model: both run compiled and agree with the numpy loop."""
-    for robot in ("muhammad2013",):
-        model = load_model(robot)
-        for plant in (model, load_model(model.linearize())):
-            runs = []
-            for backend in ("auto", "python"):
-                ctrl = build_controller(model, QPARAM, 0.005)
-                runs.append(simulate(plant, ctrl, duration=0.5, x0=[0, 0, 0, 0, 0.05, 0],
-                                     backend=backend,
-                                     disturbances=[force_pulse(start=0.1, duration=0.05,
-                                                               force=10.0)]))
-            assert runs[1].status == ("ok",)
-            assert_agree(*runs, f"qparam on {type(plant).__name__}")
+    on its published linear model, with a push: it runs compiled, balances, and equals the
+    scalar oracles (engine_oracles.LTI on the model's own state derivative)."""
+    model = load_model("muhammad2013")
+    plant = load_model(model.linearize()) if linear else model
+    kw = dict(duration=0.5, x0=[0, 0, 0, 0, 0.05, 0],
+              disturbances=[force_pulse(start=0.1, duration=0.05, force=10.0)])
+    res = simulate(plant, build_controller(model, QPARAM, 0.005), **kw)
+    assert res.status == ("ok",)
+    assert_oracle(res, engine_oracles.run(plant, build_controller(model, QPARAM, 0.005),
+                                          **kw), 0, f"qparam on {type(plant).__name__}")
 
 
 def test_sensor_faster_than_the_controller_is_sampled_between_ticks(model):
@@ -239,9 +182,6 @@ def test_sensor_faster_than_the_controller_is_sampled_between_ticks(model):
     fast_err = res.measurements["gyro_pitch"][0] - res.states[0, :, L.PHI_DOT]
     slow_err = slow.measurements["gyro_pitch"][0] - slow.states[0, :, L.PHI_DOT]
     assert np.std(np.diff(fast_err)) > 1.5 * np.std(np.diff(slow_err))
-    with pytest.raises(Exception, match="faster than the controller"):
-        simulate(model, _controller(model, "lqr", dt), duration=0.05,
-                 x0=[0, 0, 0, 0, 0.05, 0], sensors=[Gyro(rate_hz=1000.0)], backend="python")
 
 
 def test_compiled_runs_repeat_bit_for_bit_and_per_robot_streams_ignore_the_batch(model):
@@ -266,29 +206,43 @@ def test_compiled_runs_repeat_bit_for_bit_and_per_robot_streams_ignore_the_batch
                                   a.measurements["gyro_pitch"][2])
 
 
-def test_every_example_takes_the_compiled_engine_and_agrees(monkeypatch):
-    """Every example scenario, shortened to 0.3 s, runs compiled and agrees with the numpy
-    loop to RTOL; a scenario with a ``[course]`` too, its path follower (a Python reference
-    law) evaluated every tick between kernel calls, and the result says so."""
-    from twipkit.config.assembly import run_scenario
-    from twipkit.sim import engine
+def test_every_example_takes_the_compiled_engine_and_agrees():
+    """Every example scenario, shortened to 0.3 s, runs compiled and equals the scalar
+    oracles' run of its first and last robot under the same laws (the scenario's own
+    controller, sensors with their noise streams, estimator, actuator, disturbances,
+    reference and parameters, as the assembly builds them); a scenario with a ``[course]``
+    too, its path follower (a Python reference law) evaluated every tick between kernel
+    calls, and the result says so."""
+    from twipkit.config.assembly import assemble
     from twipkit.sim import scenario as sc
 
-    real = engine.simulate
+    ran = 0
     for path in sorted(EXAMPLES.glob("*.toml")):
         try:
             scenario = sc.load_scenario(path)
         except Exception:   # a sweep file, not a scenario
             continue
         short = dataclasses.replace(scenario, duration=min(scenario.duration, 0.3))
-        compiled = run_scenario(short)
-        monkeypatch.setattr(engine, "simulate",
-                            lambda *a, **k: real(*a, **{**k, "backend": "python"}))
-        plain = run_scenario(short)
-        monkeypatch.setattr(engine, "simulate", real)
-        assert_agree(compiled, plain, path.name)
+        res = assemble(short).simulate()
         if "[course]" in path.read_text(encoding="utf-8"):
-            assert compiled.kernel == "compiled+python reference", path.name
+            assert res.kernel == "compiled+python reference", path.name
+        n = res.states.shape[0]
+        for i in sorted({0, n - 1}):
+            inp = assemble(short)       # fresh law objects (a path follower holds state)
+            x0 = np.asarray(inp.x0, dtype=float).reshape(-1, 6)
+            params = None if inp.params is None else np.asarray(inp.params).reshape(-1, 19)
+            want = engine_oracles.run(
+                inp.model, inp.controller, duration=inp.duration,
+                x0=x0[i if x0.shape[0] > 1 else 0],
+                params=None if params is None else params[i if params.shape[0] > 1 else 0],
+                reference=inp.reference, substeps=inp.substeps,
+                delay_ticks=inp.delay_ticks, actuator=inp.actuator,
+                sensors=list(inp.sensors.values()) or None, estimator_obj=inp.estimator,
+                disturbances=inp.disturbances, fall_limit=inp.fall_limit, robot=i,
+                batch=n)
+            assert_oracle(res, want, i, f"{path.name}, robot {i}", inp.record_every)
+        ran += 1
+    assert ran >= 8
 
 
 def test_why_not_names_the_law(model):
@@ -447,33 +401,8 @@ def test_fast_sensor_readout_latest_and_mean_oracle(model):
 
 
 # ------------------------------------------------------------------ against the scalar oracles
-# tests/engine_oracles.py: every law written again, readable and scalar, for these tests only.
-# The engine and the oracles do the same arithmetic in different orders (fused multiply-adds,
-# the hoisted model constants, numpy's vs libm's sin/cos): 1e-15 relative per operation,
-# which over these short stable runs stays below 1e-11 of each signal's size (measured: up to
-# 1e-13). 1e-9 leaves room for the loops' growth; a wrong law is off by orders more.
-ORACLE_RTOL = 1e-9
-
-
-def assert_oracle(res, ref, robot, what):
-    assert res.kernel.startswith("compiled"), (what, res.kernel)
-    assert res.status[robot] == ref.status, what
-    got = {"states": res.states[robot], "XY": np.stack([res.X[robot], res.Y[robot]], -1),
-           "commands": res.commands[robot], "requested": res.requested[robot]}
-    want = {"states": ref.states, "XY": ref.XY, "commands": ref.commands,
-            "requested": ref.requested}
-    for key, value in ref.measurements.items():
-        got[key], want[key] = res.measurements[key][robot], value
-    if ref.estimates is not None:
-        got["estimates"] = np.stack([res.estimates[n][robot] for n in
-                                     ("x", "v", "psi", "psi_dot", "phi", "phi_dot")], -1)
-        want["estimates"] = ref.estimates
-    for name, w in want.items():
-        g = got[name]
-        assert g.shape == w.shape, (what, name, g.shape, w.shape)
-        scale = max(1.0, float(np.max(np.abs(w))))
-        err = float(np.max(np.abs(g - w)))
-        assert err <= ORACLE_RTOL * scale, (what, name, err)
+# tests/engine_oracles.py: every law written again, readable and scalar, for these tests only
+# (ORACLE_RTOL and assert_oracle at the top of this file).
 
 
 def _oracle_sensors(estimator, rate_hz, readout="latest"):
@@ -531,17 +460,21 @@ def test_oracle_matrix(model, controller, estimator, actuator):
 
 
 @pytest.mark.parametrize("decay", ["brake", "coast"])
-@pytest.mark.parametrize("gains", ["P", "PID", "adaptive_tuned"])
-def test_oracle_pwm_driver(arduino, gains, decay):
+@pytest.mark.parametrize("gains", ["P", "PD_7_20", "PID", "adaptive_tuned"])
+@pytest.mark.parametrize("estimator", ["ideal", "complementary"])
+def test_oracle_pwm_driver(arduino, gains, decay, estimator):
     """The PWM driver (8-bit duty, a 7.0 V battery for a 7.4 V nominal one, sag through
     0.3 ohm, 0.2 V dead zone, brake or coast decay) on the Arduino adaptive-PD robot under
-    the PID family with a complementary filter: engine = scalar oracles."""
+    the PID family (the paper's gain sets, the two-level switch of adaptive_tuned), with
+    ideal sensing or a complementary filter: engine = scalar oracles."""
     dt = 0.01
 
     def parts():
-        sensors = _oracle_sensors("complementary", None)
-        est = build_estimator(arduino, ESTIMATORS["complementary"], dt,
-                              tuple(k for s in sensors for k in s.keys))
+        sensors = est = None
+        if estimator != "ideal":
+            sensors = _oracle_sensors("complementary", None)
+            est = build_estimator(arduino, ESTIMATORS["complementary"], dt,
+                                  tuple(k for s in sensors for k in s.keys))
         act = PWMMotorDriver(nominal_voltage=7.4, battery_voltage=7.0,
                              internal_resistance=0.3, pwm_bits=8, deadzone=0.2, decay=decay)
         ctrl = build_controller(arduino, {"kind": "pid", "gains": gains,
@@ -556,7 +489,7 @@ def test_oracle_pwm_driver(arduino, gains, decay):
         ctrl, sensors, est, act = parts()
         want = engine_oracles.run(arduino, ctrl, duration=0.3, x0=x0[i], actuator=act,
                                   sensors=sensors, estimator_obj=est, robot=i)
-        assert_oracle(res, want, i, f"pid {gains} x pwm {decay}, robot {i}")
+        assert_oracle(res, want, i, f"pid {gains} x {estimator} x pwm {decay}, robot {i}")
 
 
 @pytest.mark.parametrize("case", ["delay", "fast-latest", "fast-mean", "slow-sensors",

@@ -30,7 +30,6 @@ from twipkit.sim.engine import simulate
 from twipkit.sim.sensors import Gyro
 
 PHI, PHI_DOT, X, V, PSI = (STATE_INDEX[s] for s in ("phi", "phi_dot", "x", "v", "psi"))
-BACKENDS = ("python", "auto")   # the numpy loop; the compiled path where it applies
 
 
 @pytest.fixture(scope="module")
@@ -54,10 +53,9 @@ CONTROLLER_CONFIGS = {
     "qparam": {"kind": "qparam"},
     "pid": {"kind": "pid", "gains": {"kp": 80.0, "ki": 0.0, "kd": 8.0}, "units": "si"},
 }
-# Paths through the engine: ideal actuator without delay (the compiled block kernel on the
-# "auto" backend for state feedback), a one-tick delay and a lagged torque drive (the scalar
-# kernel), noise-free sensors read by a complementary filter (the controller sees
-# estimates, not the state), each also on the plain numpy loop.
+# Paths through the engine: ideal actuator without delay (the compiled block kernel for
+# state feedback), a one-tick delay and a lagged torque drive (the tick kernel), noise-free
+# sensors read by a complementary filter (the controller sees estimates, not the state).
 PATHS = {
     "ideal": {},
     "delay": {"delay_ticks": 1},
@@ -91,10 +89,8 @@ def controllers(model):
 
 
 @pytest.mark.parametrize("path", sorted(PATHS))
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kind", sorted(CONTROLLER_CONFIGS))
-def test_falls_forwards_and_backwards_are_both_fallen(model, controllers, kind, backend,
-                                                      path):
+def test_falls_forwards_and_backwards_are_both_fallen(model, controllers, kind, path):
     """A batch of three: tilted 0.55 rad and spinning at 20 rad/s forwards, the mirror
     image backwards, and one upright at rest. The first two cross |phi| = 0.6 rad on their
     own side within the first tick (0.05 rad at 20 rad/s is 2.5 ms; no controller here can
@@ -104,7 +100,7 @@ def test_falls_forwards_and_backwards_are_both_fallen(model, controllers, kind, 
     x0 = np.zeros((3, 6))
     x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
     x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
-    kw = dict(duration=0.1, fall_limit=FALL_LIMIT, backend=backend, **_fall_kwargs(path))
+    kw = dict(duration=0.1, fall_limit=FALL_LIMIT, **_fall_kwargs(path))
     res = simulate(model, ctrl, x0=x0, **kw)
     assert res.status == ("fallen", "fallen", "ok")
     for i, sign in ((0, 1.0), (1, -1.0)):
@@ -129,14 +125,12 @@ def _fall_again(kw: dict, path: str) -> dict:
     return {**kw, **_fall_kwargs(path)}
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kind", ["lqr", "conventional", "pid"])
 def test_robots_starting_beyond_the_limit_either_side_are_fallen_at_t0(model, controllers,
-                                                                       kind, backend):
+                                                                       kind):
     x0 = np.zeros((2, 6))
     x0[:, PHI] = FALL_LIMIT + 0.01, -(FALL_LIMIT + 0.01)
-    res = simulate(model, controllers[kind], x0=x0, duration=0.05, fall_limit=FALL_LIMIT,
-                   backend=backend)
+    res = simulate(model, controllers[kind], x0=x0, duration=0.05, fall_limit=FALL_LIMIT)
     assert res.status == ("fallen", "fallen")
     np.testing.assert_array_equal(res.end_time, [0.0, 0.0])
 
@@ -161,8 +155,7 @@ def test_stepper_counts_falls_forwards_and_backwards(model, controllers, kind):
     np.testing.assert_array_equal(s.state[:2], frozen)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_pwm_voltage_robot_falls_forwards_and_backwards(voltage_model, backend):
+def test_pwm_voltage_robot_falls_forwards_and_backwards(voltage_model):
     """The motor-voltage robot (the Arduino adaptive-PD robot) through the PWM driver: the
     same mirrored starts at +-20 rad/s both fall within the first tick."""
     ctrl = build_controller(voltage_model, {"kind": "pid", "gains": "P",
@@ -171,7 +164,7 @@ def test_pwm_voltage_robot_falls_forwards_and_backwards(voltage_model, backend):
     x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
     x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
     res = simulate(voltage_model, ctrl, x0=x0, duration=0.1, fall_limit=FALL_LIMIT,
-                   backend=backend, actuator=PWMMotorDriver(nominal_voltage=12.0))
+                   actuator=PWMMotorDriver(nominal_voltage=12.0))
     assert res.status == ("fallen", "fallen", "ok")
     for i, sign in ((0, 1.0), (1, -1.0)):
         assert 0.0 < res.end_time[i] <= 0.01
@@ -230,8 +223,7 @@ def test_discrete_reference_gain_gives_zero_steady_state_error(model, scaling, d
         _assert_least_squares(Ad - np.eye(6), Bd, d)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_discrete_lqr_tracks_a_position_step_on_the_nonlinear_plant(model, backend):
+def test_discrete_lqr_tracks_a_position_step_on_the_nonlinear_plant(model):
     """The closed loop itself: a discrete LQR at 50 Hz told to go to x = 0.2 m ends there.
     Its slowest closed-loop pole decays as exp(-1.4 t), so at 6 s the transient is below
     exp(-8.4) ~ 2e-4 of the 0.2 m step (measured 9e-6 m); the plant is its linearisation to
@@ -242,8 +234,7 @@ def test_discrete_lqr_tracks_a_position_step_on_the_nonlinear_plant(model, backe
         lqr(model.linearize(), q={"x": 100, "psi": 1, "phi": 100}, dt=dt), dt=dt)
     ref = np.zeros(6)
     ref[X] = 0.2
-    res = simulate(model, ctrl, x0=np.zeros(6), reference=ref, duration=6.0, substeps=2,
-                   backend=backend)
+    res = simulate(model, ctrl, x0=np.zeros(6), reference=ref, duration=6.0, substeps=2)
     assert res.status == ("ok",)
     assert abs(res.states[0, -1, X] - 0.2) < 1e-4
 
@@ -269,8 +260,7 @@ def test_integral_action_steps_its_state_by_dt_times_error():
                                    rtol=1e-10, atol=1e-14)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_integral_action_rejects_a_constant_push(model, backend):
+def test_integral_action_rejects_a_constant_push(model):
     """A constant 5 N push on the body from t = 0.5 s. Without integral action the robot
     settles at an offset x; with integral action on x the offset goes to zero. A sign error
     in the integral makes it a positive feedback: the robot runs away or falls."""
@@ -281,9 +271,9 @@ def test_integral_action_rejects_a_constant_push(model, backend):
     plain = StateFeedbackController(lqr(lin, q=q, dt=dt), dt=dt)
     design = lqr(lin, q={**q, "integral_x": 20.0}, dt=dt, integral=["x"])
     integ = StateFeedbackController(design, dt=dt)
-    # one RK4 step per 20 ms tick: the fastest closed-loop pole is far below 1/h, and both
-    # backends integrate alike (this is about the integral's sign, not the plant's accuracy)
-    kw = dict(x0=np.zeros(6), duration=15.0, disturbances=[push], backend=backend,
+    # one RK4 step per 20 ms tick: the fastest closed-loop pole is far below 1/h (this is
+    # about the integral's sign, not the plant's accuracy)
+    kw = dict(x0=np.zeros(6), duration=15.0, disturbances=[push],
               substeps=1, record_every=5)
     res_plain = simulate(model, plain, **kw)
     res_int = simulate(model, integ, **kw)
@@ -322,8 +312,7 @@ def test_pwm_duty_rounds_to_the_nearest_level_by_hand():
     np.testing.assert_array_equal(act.duty(req), expected)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_pwm_applied_voltage_is_duty_level_times_battery(voltage_model, backend):
+def test_pwm_applied_voltage_is_duty_level_times_battery(voltage_model):
     """Seven robots, each asking for a constant voltage (K = 0: u = N r, with N picking r's
     v entry), on a 12 V battery without sag: the motors get exactly level/7 * 12 V."""
     lin = voltage_model.linearize()
@@ -334,7 +323,7 @@ def test_pwm_applied_voltage_is_duty_level_times_battery(voltage_model, backend)
     ref[:, V] = [v for v, _ in PWM_CASES]
     res = simulate(voltage_model, ctrl, x0=np.zeros((len(PWM_CASES), 6)), reference=ref,
                    duration=0.03,
-                   actuator=PWMMotorDriver(nominal_voltage=12.0, pwm_bits=3), backend=backend)
+                   actuator=PWMMotorDriver(nominal_voltage=12.0, pwm_bits=3))
     expected = np.array([d * 12.0 for _, d in PWM_CASES])
     for c in range(2):
         np.testing.assert_allclose(res.requested[:, :, c], ref[:, V, None] *
@@ -376,9 +365,8 @@ K_TIMING = np.array([[-2.0, -4.0, 1.5, 1.0, -70.0, -9.0],
                      [-2.0, -4.0, -1.5, -1.0, -70.0, -9.0]])
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("delay, substeps", [(0, 1), (0, 4), (2, 4), (3, None)])
-def test_tick_loop_matches_a_hand_written_zoh_delay_loop(model, backend, delay, substeps):
+def test_tick_loop_matches_a_hand_written_zoh_delay_loop(model, delay, substeps):
     dt = 0.01
     N = np.zeros((2, 6))
     N[:, X] = -2.0
@@ -387,7 +375,7 @@ def test_tick_loop_matches_a_hand_written_zoh_delay_loop(model, backend, delay, 
     x0 = np.array([0.0, 0.0, 0.05, 0.0, 0.1, -0.2])
     ticks = 30
     res = simulate(model, ctrl, x0=x0, reference=r, duration=ticks * dt, delay_ticks=delay,
-                   substeps=substeps, backend=backend)
+                   substeps=substeps)
     n_sub = substeps if substeps is not None else 10   # the default: substeps <= 1 ms
     xs, reqs, applied = _hand_loop(model, K_TIMING, N, r, x0, dt=dt, substeps=n_sub,
                                    delay=delay, ticks=ticks)
@@ -557,10 +545,9 @@ ESTIMATOR_CONFIGS = {
 }
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("estimator", sorted(ESTIMATOR_CONFIGS))
 def test_falls_forwards_and_backwards_with_every_estimator_kind(model, controllers,
-                                                                estimator, backend):
+                                                                estimator):
     """The fall check is on the plant's state whatever the controller sees: with each
     estimator kind between the sensors and the LQR, the mirrored +-20 rad/s starts both
     fall within the first tick and the upright robot stays up."""
@@ -575,7 +562,7 @@ def test_falls_forwards_and_backwards_with_every_estimator_kind(model, controlle
     x0[0, [PHI, PHI_DOT]] = 0.55, 20.0
     x0[1, [PHI, PHI_DOT]] = -0.55, -20.0
     res = simulate(model, controllers["lqr"], x0=x0, duration=0.1, fall_limit=FALL_LIMIT,
-                   backend=backend, sensors=sensors, estimator=est)
+                   sensors=sensors, estimator=est)
     assert res.status == ("fallen", "fallen", "ok")
     for i, sign in ((0, 1.0), (1, -1.0)):
         assert 0.0 < res.end_time[i] <= DT
