@@ -211,10 +211,11 @@ def test_every_example_takes_the_compiled_engine_and_agrees():
     oracles' run of its first and last robot under the same laws (the scenario's own
     controller, sensors with their noise streams, estimator, actuator, disturbances,
     reference and parameters, as the assembly builds them); a scenario with a ``[course]``
-    too, its path follower (a Python reference law) evaluated every tick between kernel
-    calls, and the result says so."""
+    too, its path follower compiled in the tick loop ("compiled", not a Python part) and
+    checked against its own oracle (engine_oracles.PurePursuit)."""
     from twipkit.config.assembly import assemble
     from twipkit.sim import scenario as sc
+    from twipkit.sim.course import CourseFollower
 
     ran = 0
     for path in sorted(EXAMPLES.glob("*.toml")):
@@ -225,10 +226,14 @@ def test_every_example_takes_the_compiled_engine_and_agrees():
         short = dataclasses.replace(scenario, duration=min(scenario.duration, 0.3))
         res = assemble(short).simulate()
         if "[course]" in path.read_text(encoding="utf-8"):
-            assert res.kernel == "compiled+python reference", path.name
+            assert res.kernel == "compiled", path.name
         n = res.states.shape[0]
         for i in sorted({0, n - 1}):
             inp = assemble(short)       # fresh law objects (a path follower holds state)
+            follower = None
+            if isinstance(inp.reference, CourseFollower):
+                follower, inp = engine_oracles.PurePursuit(inp.reference), \
+                    dataclasses.replace(inp, reference=None)
             x0 = np.asarray(inp.x0, dtype=float).reshape(-1, 6)
             params = None if inp.params is None else np.asarray(inp.params).reshape(-1, 19)
             want = engine_oracles.run(
@@ -239,7 +244,7 @@ def test_every_example_takes_the_compiled_engine_and_agrees():
                 delay_ticks=inp.delay_ticks, actuator=inp.actuator,
                 sensors=list(inp.sensors.values()) or None, estimator_obj=inp.estimator,
                 disturbances=inp.disturbances, fall_limit=inp.fall_limit, robot=i,
-                batch=n)
+                batch=n, follower=follower)
             assert_oracle(res, want, i, f"{path.name}, robot {i}", inp.record_every)
         ran += 1
     assert ran >= 8
