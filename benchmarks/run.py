@@ -8,7 +8,8 @@ Writes ``benchmarks/results.json`` and prints the table. Sections:
 (a) scenario S -- Muhammad et al. (2013)'s tracking run (20 s, 1 kHz, nonlinear muhammad2013 plant,
 the
     conventional pole-placement gains K_1/N_1, reference x = 5 t, v = 5, psi = pi/18, x0 phi =
-    pi/6): twipkit compiled and plain, python-control ``interconnect`` +
+    pi/6): twipkit compiled (a RampReference and the study's Python callable), the engine's
+    laws under SciPy's DOP853 (``simulate_reference``), python-control ``interconnect`` +
     ``input_output_response``, SciPy ``solve_ivp`` RK45; wall time (median) and the error
     against a tight reference *of the loop each simulates*: twipkit's sampled (ZOH) loop
     against ``simulate_reference`` (DOP853, rtol 1e-10); python-control and SciPy simulate
@@ -66,7 +67,7 @@ def _track(t: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- (a) scenario S
-def scenario_s(repeats: int, plain_repeats: int) -> dict[str, Any]:
+def scenario_s(repeats: int) -> dict[str, Any]:
     import control
     from scipy.integrate import solve_ivp
 
@@ -80,21 +81,19 @@ def scenario_s(repeats: int, plain_repeats: int) -> dict[str, Any]:
     ramp = RampReference(TRACK_START, TRACK_RATE)
     tp = np.linspace(0.0, DURATION, round(DURATION / DT) + 1)
 
-    def tw(reference: Any, backend: str = "auto") -> Any:
-        return simulate(model, ctrl, duration=DURATION, x0=X0, reference=reference,
-                        backend=backend)
+    def tw(reference: Any) -> Any:
+        return simulate(model, ctrl, duration=DURATION, x0=X0, reference=reference)
 
     tw(ramp)   # JIT / cache load outside the timing
     t_ramp, res = _median_time(lambda: tw(ramp), repeats)
-    t_call, _ = _median_time(lambda: tw(_track), repeats)
-    t_plain, res_plain = _median_time(lambda: tw(_track, "python"), plain_repeats)
+    t_call, res_call = _median_time(lambda: tw(_track), repeats)
     t0 = time.perf_counter()
     ref_zoh = simulate_reference(model, ctrl, duration=DURATION, x0=X0, reference=_track,
                                  rtol=1e-10)
     t_ref_zoh = time.perf_counter() - t0
     err_tw = float(np.max(np.abs(res.states[0] - ref_zoh.states[0])))
-    err_plain = float(np.max(np.abs(res_plain.states[0] - ref_zoh.states[0])))
-    agree = float(np.max(np.abs(res.states[0] - res_plain.states[0])))
+    err_call = float(np.max(np.abs(res_call.states[0] - ref_zoh.states[0])))
+    agree = float(np.max(np.abs(res.states[0] - res_call.states[0])))
 
     # the continuous static-feedback loop u = -K x + N r(t)
     def f_plant(t: float, x: np.ndarray, u: np.ndarray, params: Any) -> np.ndarray:
@@ -134,17 +133,15 @@ def scenario_s(repeats: int, plain_repeats: int) -> dict[str, Any]:
                        "max |state - reference| over the six states (m, rad, ...) and all points",
         "twipkit_compiled_ramp_s": t_ramp,
         "twipkit_compiled_callable_s": t_call,
-        "twipkit_plain_s": t_plain,
         "python_control_s": t_pc,
         "scipy_rk45_s": t_rk45,
-        "twipkit_error": err_tw, "twipkit_plain_error": err_plain,
-        "compiled_vs_plain_max_diff": agree,
+        "twipkit_error": err_tw, "twipkit_callable_error": err_call,
+        "ramp_vs_callable_max_diff": agree,
         "python_control_error": err_pc, "scipy_rk45_error": err_rk45,
         "reference_zoh_s": t_ref_zoh, "reference_continuous_s": t_tight,
         "speedup_vs_python_control": t_pc / t_ramp,
         "speedup_vs_python_control_callable": t_pc / t_call,
         "speedup_vs_scipy_rk45": t_rk45 / t_ramp,
-        "speedup_compiled_vs_plain": t_plain / t_ramp,
     }
 
 
@@ -198,7 +195,7 @@ def throughput(sizes: list[int], repeats: int, budget: float) -> dict[str, Any]:
             path = "compiled" if run_why_not(cfg["model"], cfg["controller"],
                                                   **{k: kw.get(k) for k in (
                                                       "actuator", "sensors", "estimator")}
-                                                  ) is None else "plain"
+                                                  ) is None else "python parts"
             # ticks sized for about `budget` seconds a run (the block kernel is ~10x faster)
             rate_guess = cfg.get("rate_guess", 5e6) if path == "compiled" else \
                 min(2e6, 3e3 * n)
@@ -759,8 +756,8 @@ def table(res: dict[str, Any]) -> str:
            f"  {'simulator':42s} {'wall s':>9s} {'vs python-control':>18s} {'max error':>10s}"]
     rows = [("twipkit compiled, RampReference", s["twipkit_compiled_ramp_s"], s["twipkit_error"]),
             ("twipkit compiled, Python callable ref.", s["twipkit_compiled_callable_s"],
-             s["twipkit_error"]),
-            ("twipkit plain numpy loop", s["twipkit_plain_s"], s["twipkit_plain_error"]),
+             s["twipkit_callable_error"]),
+            ("twipkit simulate_reference (DOP853)**", s["reference_zoh_s"], 0.0),
             ("python-control input_output_response*", s["python_control_s"],
              s["python_control_error"]),
             ("SciPy solve_ivp RK45*", s["scipy_rk45_s"], s["scipy_rk45_error"])]
@@ -768,8 +765,10 @@ def table(res: dict[str, Any]) -> str:
         out.append(f"  {name:42s} {t:9.4f} {s['python_control_s'] / t:17.1f}x {e:10.2g}")
     out.append("  * continuous static-feedback loop (python-control cannot sample the "
                "controller); errors are against each loop's own tight reference")
-    out.append(f"  compiled vs plain, max |diff| over the run: "
-               f"{s['compiled_vs_plain_max_diff']:.2g}")
+    out.append("  ** the engine's laws with SciPy's DOP853 (rtol 1e-10) between ticks: the "
+               "twipkit rows' error reference")
+    out.append(f"  RampReference vs callable reference, max |diff| over the run: "
+               f"{s['ramp_vs_callable_max_diff']:.2g}")
     out.append("(b) batch throughput, robot-steps/s (1 robot-step = one 1 ms control step)")
     for name, rows_b in res["throughput"].items():
         cells = "  ".join(f"N={r['N']}: {r['robot_steps_per_s']:.3g} ({r['path']}, "
@@ -818,7 +817,7 @@ def main() -> None:
                                        "cpus": os.cpu_count(),
                                        "platform": platform.platform()}}
     print("(a) scenario S ...", flush=True)
-    res["scenario_s"] = scenario_s(repeats=3 if q else 5, plain_repeats=1 if q else 2)
+    res["scenario_s"] = scenario_s(repeats=3 if q else 5)
     print("(b) throughput ...", flush=True)
     sizes = [1, 100, 10000] if q else [1, 100, 10000, 100000]
     res["throughput"] = throughput(sizes, repeats=1 if q else 3, budget=0.3 if q else 1.0)

@@ -154,14 +154,15 @@ def test_batch_params_disturbances_delay_torque_lag_and_falls(muhammad):
 @pytest.mark.parametrize("gains", ["PD_4_40", "adaptive_tuned", "PID"])
 def test_pid_family_with_pwm_driver_agrees(arduino, gains):
     """The Arduino adaptive-PD robot's PID family through an unquantised PWM driver on a
-    sagging 11.5 V battery with a dead zone, two robots, a speed and heading reference:
-    engine = scalar oracles."""
+    sagging 11.5 V battery with a 0.3 V dead zone (wide enough that the balancing commands
+    fall in it at times: a dead zone of half that width fails here), two robots, a speed
+    and heading reference: engine = scalar oracles."""
     def make():
         return build_controller(arduino, {"kind": "pid", "gains": gains}, 1e-2)
 
     def act():
         return PWMMotorDriver(nominal_voltage=12.0, battery_voltage=11.5,
-                              internal_resistance=0.3, pwm_bits=None, deadzone=0.05)
+                              internal_resistance=0.3, pwm_bits=None, deadzone=0.3)
 
     x0 = np.array([[0.0, 0.0, 0.0, 0.0, 0.05, 0.0], [0.0, 0.2, 0.1, 0.0, -0.08, 0.3]])
     ref = np.array([0.0, 0.3, 0.2, 0.0, 0.0, 0.0])
@@ -247,11 +248,17 @@ print(r.kernel, repr(float(r.states[0, -1, 4])))
 
 
 def test_bad_backend_is_an_error(muhammad):
+    """The compiled engine is the only one: the numpy loop's name is refused, with the way
+    to run the engine as plain Python instead."""
     from twipkit.errors import SimulationError
 
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
-    with pytest.raises(SimulationError, match="backend must be"):
+    with pytest.raises(SimulationError, match="backend must be 'auto'"):
         simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="gpu")
+    with pytest.raises(SimulationError, match="NUMBA_DISABLE_JIT=1"):
+        simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="python")
+    assert simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="auto").kernel == \
+        "compiled-block"
 
 
 # ------------------------------------------------------------------ the block (SIMD) kernel

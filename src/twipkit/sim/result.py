@@ -69,8 +69,10 @@ class SimResult:
     description : dict
         JSON-ready description of the scenario, controller, estimator, sensors, actuator.
     kernel : str
-        Which of the engine's kernels ran: ``"compiled-block"``, ``"compiled-scalar"`` or
-        ``"numpy"`` (:func:`twipkit.sim.engine.simulate`).
+        Which of the engine's kernels ran: ``"compiled-block"``, ``"compiled"``, with
+        ``"+python controller"`` / ``"+python estimator"`` / ``"+python reference"`` for
+        laws of one's own run in Python between ticks, or ``"compiled laws+solve_ivp ..."``
+        (:func:`twipkit.sim.engine.simulate`, :func:`~twipkit.sim.engine.simulate_reference`).
     """
 
     t: np.ndarray
@@ -91,7 +93,7 @@ class SimResult:
     substeps: int = 1
     fall_limit: float = float(np.deg2rad(80.0))
     description: dict[str, Any] = field(default_factory=dict)
-    kernel: str = "numpy"
+    kernel: str = "compiled"
 
     # ----------------------------------------------------------------- basic facts
     @property

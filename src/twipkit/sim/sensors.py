@@ -409,7 +409,8 @@ class Sensor:
         """Prepare for ``batch`` robots under a controller of period ``dt`` s.
 
         ``allow_fast``: the compiled engine samples a sensor faster than the controller at
-        RK4 substep boundaries (:mod:`twipkit.sim.engine.laws`); the numpy loop cannot.
+        RK4 substep boundaries (:mod:`twipkit.sim.engine.laws`); the sensor's own
+        :meth:`read` cannot.
 
         Raises
         ------

@@ -44,7 +44,6 @@ from twipkit.control.pid import (
 )
 from twipkit.estimation.complementary import (
     ComplementaryEstimator,
-    ComplementaryFilter,
     complementary_time_constant,
     tilt_from_accelerometer,
 )
@@ -55,7 +54,7 @@ from twipkit.names import STATE_INDEX
 from twipkit.params import RobotParams, load_params
 from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
 from twipkit.sim.disturbances import force_pulse
-from twipkit.sim.engine import simulate
+from twipkit.sim.engine import estimate_offline, simulate
 from twipkit.sim.sensors import Accelerometer, Gyro, WheelEncoders
 from twipkit.studies.base import StudyOutcome
 from twipkit.studies.claims import (
@@ -446,6 +445,11 @@ def filter_metrics(a: float, *, phi: np.ndarray, accel_forward: np.ndarray,
                    accel_up: np.ndarray, gyro: np.ndarray, dt: float, skip: int) -> dict:
     """Run the complementary filter offline on recorded sensor data and measure it.
 
+    The filter is the engine's compiled complementary-filter law
+    (:func:`twipkit.sim.engine.estimate_offline` with a
+    :class:`~twipkit.estimation.complementary.ComplementaryEstimator` without encoders),
+    the code the closed-loop runs use.
+
     Parameters
     ----------
     a : float
@@ -464,11 +468,10 @@ def filter_metrics(a: float, *, phi: np.ndarray, accel_forward: np.ndarray,
         accelerometer tilt), ``rms_error_deg``, ``hf_error_deg`` (error above
         :data:`FILTER_BAND`), ``bias_offset_deg`` (mean error).
     """
-    filt = ComplementaryFilter(dt=dt, a=a)
-    filt.reset(1)
     angle = tilt_from_accelerometer(accel_forward, accel_up)
-    est = np.array([filt.update(np.array([g]), np.array([q]))[0]
-                    for g, q in zip(gyro, angle)])
+    est = estimate_offline(ComplementaryEstimator(dt=dt, a=a, encoders=False),
+                           {"accel_forward": accel_forward, "accel_up": accel_up,
+                            "gyro_pitch": gyro})[:, _PHI]
     e, truth, raw = est[skip:], phi[skip:], angle[skip:]
     err = e - truth
     return {"a": float(a), "tau_s": complementary_time_constant(a=a, dt=dt),

@@ -28,9 +28,10 @@ motor law (``wheel_torque_at`` of :mod:`twipkit.model.generated.voltage`); the s
 slope 0 is the level-ground model.
 
 Numerics: ``fastmath={"nsz", "arcp", "contract", "afn"}``: fused multiply-adds and
-reciprocal division change the rounding (results differ from the numpy loop at the 1e-14
-relative level; the tests assert 1e-11), but no ``nnan``/``ninf`` (the finiteness test that
-marks a diverged robot must stay) and no ``reassoc`` (the sums keep the numpy loop's order,
+reciprocal division change the rounding (results differ from the scalar oracles of the
+tests and from the tick kernel at the 1e-14 relative level; the tests assert 1e-11 and
+1e-9), but no ``nnan``/``ninf`` (the finiteness test that marks a diverged robot must stay)
+and no ``reassoc`` (the sums keep the order they are written in,
 and the Cody-Waite reduction of sin/cos stays exact). ``cache=True`` stores the machine code
 beside this file, so only the first run on a machine pays the compile.
 """

@@ -3,13 +3,13 @@
 One controller tick of period ``dt = controller.dt``, for all N robots at once::
 
     t_k = k dt
-    readings = sensors.read(t_k, x, x')         # each sensor at its own rate, held between
-    x_hat    = estimator.update(t_k, readings, u_cmd(k-1))   # or x itself (ideal sensing)
-    u_req    = controller.step(t_k, x_hat, r(t_k))           # or the commands given
+    readings = sensors at t_k (x, x')            # each sensor at its own rate, held between
+    x_hat    = estimator(readings, u_cmd(k-1))   # or x itself (ideal sensing)
+    u_req    = controller(x_hat, r(t_k))         # or the commands given
     u_cmd    = u_req of tick k - delay_ticks     # computation delay; zeros before that
-    actuator.set_request(u_cmd)
+    actuator latches u_cmd
     repeat `substeps` times (h = dt / substeps):
-        u = actuator.apply(x, h)                 # held over the substep (zero-order hold)
+        u = actuator output over the substep     # held over it (zero-order hold)
         d = disturbances at mid-substep          # held over the substep too
         x = RK4 step of x' = f(x, u, d, p)       # plus X' = v cos psi, Y' = v sin psi
         robots with |phi| > fall_limit -> "fallen", non-finite -> "diverged": frozen
@@ -18,20 +18,26 @@ The controller's command is therefore constant between ticks (zero-order hold), 
 ``delay_ticks = k`` the plant receives, over ``[t_j, t_j+1)``, what the controller computed at
 ``t_{j-k}``.
 
-The loop state is one object, :class:`_Loop`, advanced a tick at a time: :func:`simulate`
-makes one, advances it over every tick and packages a :class:`SimResult`;
-:class:`Stepper` hands it to callers that drive the plant from outside (environments,
-software in the loop, identification). :func:`simulate_reference` runs the same loop with
+Every law of that loop runs compiled (:mod:`twipkit.sim.engine.kernel`, the tick kernel,
+and :mod:`twipkit.sim.engine.compiled`, the block kernel for ideal state feedback), each
+written once in :mod:`twipkit.sim.engine.laws` and its neighbours. A controller, estimator
+or reference law of one's own (a :class:`~twipkit.control.base.Controller`,
+:class:`~twipkit.estimation.base.Estimator` or :class:`~twipkit.sim.reference.ReferenceLaw`
+subclass: its ``step``/``update``/call) runs in Python once per tick between kernel calls
+(:class:`_PythonTicks`), everything else still compiled. :func:`simulate` runs a whole run;
+:class:`Stepper` hands the loop to callers that drive the plant from outside (environments,
+software in the loop, identification); :func:`simulate_reference` runs the same laws with
 SciPy's adaptive ``solve_ivp`` (DOP853, rtol 1e-10) between ticks instead of RK4: the
-accuracy reference for tests.
+accuracy reference for tests. To debug the engine's own code as plain Python, run with the
+environment variable ``NUMBA_DISABLE_JIT=1`` (the same functions, not compiled: slow, the
+same numbers to rounding).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -42,299 +48,13 @@ from twipkit.model.plant import Plant
 from twipkit.sim.actuators import Actuator
 from twipkit.sim.disturbances import ForceDisturbance, total_force
 from twipkit.sim.engine import setup
-from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
-from twipkit.sim.engine.plant import plant_rhs, rk4_step
+from twipkit.sim.engine.layout import N_INPUTS, N_STATES
+from twipkit.sim.engine.plant import plant_rhs
 from twipkit.sim.engine.setup import Progress, Reference
 from twipkit.sim.reference import ReferenceLaw
 from twipkit.sim.result import SimResult
-from twipkit.sim.sensors import geometry_from_params
 
 __all__ = ["Stepper", "simulate", "simulate_reference"]
-
-_STATE_NAMES = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
-
-Advance = Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
-
-
-# --------------------------------------------------------------------------- termination
-def _terminate(y_old: np.ndarray, y_new: np.ndarray, active: np.ndarray, status: np.ndarray,
-               end_time: np.ndarray, t_end: float, limit: float) -> tuple[np.ndarray,
-                                                                         np.ndarray]:
-    """Freeze finished robots; mark newly fallen/diverged ones. Returns (y, active)."""
-    bad = active & ~np.all(np.isfinite(y_new), axis=1)
-    fell = active & ~bad & (np.abs(y_new[:, PHI]) > limit)
-    y_next = np.where(active[:, None] & ~bad[:, None], y_new, y_old)
-    if bad.any() or fell.any():
-        status[bad] = "diverged"
-        status[fell] = "fallen"
-        end_time[bad | fell] = t_end
-        active = active & ~(bad | fell)
-    return y_next, active
-
-
-def _advance_rk4(rhs: Callable, disturbance: Callable, t: float, y: np.ndarray,
-                 act: Actuator, h: float, substeps: int, active: np.ndarray,
-                 status: np.ndarray, end_time: np.ndarray, limit: float
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One tick of RK4 substeps; returns (y, first substep's input, last's, active)."""
-    u_first = u = None
-    for j in range(substeps):
-        t_j = t + j * h
-        u = act.apply(y[:, :N_STATES], h)
-        if j == 0:
-            u_first = u
-        d = disturbance(t_j + 0.5 * h)
-        y_new = rk4_step(lambda z, u=u, d=d: rhs(z, u, d), y, h)
-        y, active = _terminate(y, y_new, active, status, end_time, t_j + h, limit)
-    return y, u_first, u, active
-
-
-# --------------------------------------------------------------------------- the loop state
-class _Loop:
-    """The state of the tick loop for N robots, advanced one tick at a time.
-
-    A tick is split in two so that a caller can look in between: :meth:`observe` (sensors
-    and estimator at ``t_k``, once per tick) and :meth:`decide` (the controller's command,
-    or one given, through the delay into the actuator), then :meth:`integrate` carries the
-    plant over ``[t_k, t_k+1)``.
-    """
-
-    def __init__(self, model: Plant, controller: Controller | None, *, dt: float, x0: Any,
-                 reference: Reference, delay: int, actuator: Actuator | None, sensors: Any,
-                 estimator: Any, disturbances: Sequence[ForceDisturbance], params: Any,
-                 limit: float, substeps: int, advance: Advance, batch: int | None = None,
-                 end_ticks: int | None = None) -> None:
-        self.model, self.controller, self.dt = model, controller, float(dt)
-        x0_arr = np.asarray(x0, dtype=float)
-        p_arr = None if params is None else np.asarray(params, dtype=float)
-        n = setup.batch_of(x0_arr, p_arr)
-        if batch is not None and batch != n:
-            if n != 1:
-                raise SimulationError(f"batch = {batch} robots, but x0/params give {n}")
-            n = batch
-        self.batch = n
-        self.p = setup.plant_params(model, p_arr, n)
-        self._x0 = setup.initial(x0_arr, n)
-        # a reference law (a path follower) is evaluated each tick from the state
-        self.law = reference if isinstance(reference, ReferenceLaw) else None
-        self.ref_fn = setup.reference_fn(None if self.law is not None else reference, n)
-        self.suite = setup.suite(sensors)
-        self.estimator = estimator
-        if estimator is not None and self.suite is None:
-            raise SimulationError("an estimator needs sensors; give sensors=...")
-        self.disturbances, self.act = setup.check_loads(disturbances, actuator)
-        self.delay, self.limit, self.substeps = delay, limit, substeps
-        self.h = dt / substeps if substeps else dt
-        self._advance = advance
-        self._end_ticks = end_ticks
-        self.reset()
-
-    # ----------------------------------------------------------------- set-up
-    def reset(self, x0: Any = None) -> None:
-        """Back to tick 0 at ``x0`` (the initial state given at set-up by default)."""
-        n = self.batch
-        x = self._x0 if x0 is None else setup.initial(x0, n)
-        if self.controller is not None:
-            self.controller.reset(n)
-        self.act.reset(n, model=self.model, params=self.p)
-        if self.suite is not None:
-            self.suite.reset(n, dt=self.dt, geometry=geometry_from_params(self.model, self.p,
-                                                                         n))
-        if self.estimator is not None:
-            self.estimator.reset(n)
-        if self.law is not None:
-            self.law.reset(n)
-        self.k = 0
-        self.y = np.concatenate([x, np.zeros((n, 2))], axis=1)
-        self.status = np.array(["ok"] * n, dtype=object)
-        self.end_time = np.full(n, math.inf)
-        fallen = np.abs(x[:, PHI]) > self.limit
-        self.status[fallen] = "fallen"
-        self.end_time[fallen] = 0.0
-        self.active = ~fallen
-        self.pending: deque[np.ndarray] = deque(np.zeros((n, N_INPUTS))
-                                                for _ in range(self.delay))
-        self.u_prev_cmd = np.zeros((n, N_INPUTS))       # held over the previous interval
-        self.u_prev_applied = np.zeros((n, N_INPUTS))
-        self.u_req = np.zeros((n, N_INPUTS))
-        self.u_cmd = np.zeros((n, N_INPUTS))
-        self.u_first = np.zeros((n, N_INPUTS))
-        self.ref = self.ref_fn(0.0)
-        self.readings: dict[str, np.ndarray] = {}
-        self.observation: np.ndarray | None = None
-        self._observed_at = -1
-
-    def reset_robots(self, mask: np.ndarray, x0: Any) -> None:
-        """Robots ``mask`` restart at ``x0`` (one row each) at the present tick (the batch's
-        clock runs on); their held commands and delay line are cleared."""
-        x = np.asarray(x0, dtype=float).reshape(-1, N_STATES)
-        self.y[mask] = np.concatenate([x, np.zeros((x.shape[0], 2))], axis=1)
-        fallen = np.abs(x[:, PHI]) > self.limit
-        self.status[mask] = np.where(fallen, "fallen", "ok")
-        self.end_time[mask] = np.where(fallen, self.t, math.inf)
-        self.active[mask] = ~fallen
-        for queued in self.pending:
-            queued[mask] = 0.0
-        for held in (self.u_prev_cmd, self.u_prev_applied, self.u_req, self.u_cmd):
-            held[mask] = 0.0
-
-    @property
-    def t(self) -> float:
-        """Time of the present tick, s."""
-        return self.k * self.dt
-
-    def _disturbance(self, t_mid: float) -> np.ndarray | None:
-        # disturbances are held per substep at their mid-interval value: a step or pulse
-        # switching on a substep boundary is then integrated exactly (no RK4 stage sees the
-        # neighbouring substep's value)
-        if not self.disturbances:
-            return None
-        return total_force(self.disturbances, t_mid, self.batch)
-
-    def _rhs(self, yy: np.ndarray, u: np.ndarray, d: np.ndarray | None) -> np.ndarray:
-        return plant_rhs(self.model, yy, u, d, self.p)
-
-    # ----------------------------------------------------------------- one tick
-    def observe(self) -> np.ndarray:
-        """Sensors and estimator at ``t_k`` (once per tick); returns the observation."""
-        if self._observed_at == self.k:
-            return self.observation
-        t = self.t
-        xk = self.y[:, :N_STATES]
-        readings: dict[str, np.ndarray] = {}
-        if self.suite is not None:
-            xdot = None
-            if self.suite.needs_derivative:
-                # acceleration at t-, under the input and force held before this tick
-                d = self._disturbance(max(t - 0.5 * self.h, 0.0))
-                xdot = self.model.state_derivative(xk, self.u_prev_applied, d, self.p)
-            readings = self.suite.read(t, xk, xdot)
-        if self.estimator is not None:
-            observation = np.asarray(self.estimator.update(t, readings, self.u_prev_cmd),
-                                     dtype=float)
-        else:
-            observation = xk.copy()
-        self.readings, self.observation, self._observed_at = readings, observation, self.k
-        return observation
-
-    def decide(self, commands: np.ndarray | None = None) -> None:
-        """The request at ``t_k`` (the controller's, or ``commands``) into the actuator."""
-        observation = self.observe()
-        if self.law is None:
-            self.ref = self.ref_fn(self.t)
-        else:
-            ref = np.asarray(self.law(self.t, self.y[:, :N_STATES], self.y[:, N_STATES:]),
-                             dtype=float)
-            if ref.shape != (self.batch, N_STATES):
-                raise SimulationError(f"a reference law must return shape ({self.batch}, 6); "
-                                      f"got {ref.shape}")
-            self.ref = ref
-        if commands is None:
-            if self.controller is None:
-                raise SimulationError("no controller: give the commands (N, 2) to advance")
-            u_req = setup.check_command(self.controller.step(self.t, observation, self.ref),
-                                        self.batch)
-        else:
-            u_req = commands
-        if self.delay:
-            self.pending.append(u_req)
-            u_cmd = self.pending.popleft()
-        else:
-            u_cmd = u_req
-        self.act.set_request(u_cmd)
-        self.u_req, self.u_cmd = u_req, u_cmd
-
-    def integrate(self) -> None:
-        """Carry the plant from ``t_k`` to ``t_k+1`` under the request :meth:`decide` set."""
-        self.y, u_first, u_last, self.active = self._advance(
-            self._rhs, self._disturbance, self.t, self.y, self.act, self.h, self.substeps,
-            self.active, self.status, self.end_time, self.limit)
-        self.u_first = u_first
-        self.u_prev_applied = u_last
-        self.u_prev_cmd = self.u_cmd
-        self.k += 1
-
-    def final_input(self) -> np.ndarray:
-        """The input the actuator would apply right after the last tick (recorded)."""
-        return self.act.apply(self.y[:, :N_STATES], self.h)
-
-    # ----------------------------------------------------------------- description
-    def describe(self, description: dict[str, Any] | None) -> dict[str, Any]:
-        """The run's description (what ran, with the caller's entries first)."""
-        return setup.describe_run(description, model=self.model, controller=self.controller,
-                                  estimator=self.estimator, suite=self.suite,
-                                  actuator=self.act, disturbances=self.disturbances,
-                                  delay=self.delay)
-
-
-# --------------------------------------------------------------------------- recording
-class _Recorder:
-    """Pre-allocated recording buffers (samples at selected ticks)."""
-
-    def __init__(self, ticks: np.ndarray, dt: float, batch: int, keys: Sequence[str],
-                 estimates: bool) -> None:
-        T = len(ticks)
-        self.ticks = ticks
-        self.t = ticks * dt
-        self.slot = {int(k): s for s, k in enumerate(ticks)}
-        self.states = np.empty((batch, T, N_STATES))
-        self.XY = np.empty((batch, T, 2))
-        self.commands = np.empty((batch, T, N_INPUTS))
-        self.requested = np.empty((batch, T, N_INPUTS))
-        self.references = np.empty((batch, T, N_STATES))
-        self.meas = {k: np.empty((batch, T)) for k in keys}
-        self.est = {k: np.empty((batch, T)) for k in _STATE_NAMES} if estimates else {}
-        self.end_index = np.full(batch, -1)
-
-    def tick(self, slot: int, loop: _Loop) -> None:
-        """Record the tick just decided into ``slot``."""
-        self.states[:, slot] = loop.y[:, :N_STATES]
-        self.XY[:, slot] = loop.y[:, N_STATES:]
-        self.requested[:, slot] = loop.u_req
-        self.references[:, slot] = loop.ref
-        for key in self.meas:
-            self.meas[key][:, slot] = loop.readings[key]
-        if loop.estimator is not None:
-            for j, name in enumerate(_STATE_NAMES):
-                self.est[name][:, slot] = loop.observation[:, j]
-        newly = (self.end_index < 0) & ~loop.active
-        self.end_index[newly] = slot
-
-
-def _run(loop: _Loop, n_ticks: int, every: int, progress: Progress | None,
-         description: dict[str, Any] | None) -> SimResult:
-    """Advance ``loop`` over ``n_ticks`` ticks, recording every ``every``-th; the result."""
-    rec = _Recorder(setup.record_ticks(n_ticks, every), loop.dt, loop.batch,
-                    loop.suite.keys if loop.suite is not None else (),
-                    loop.estimator is not None)
-    report_every = max(1, n_ticks // 100)
-    with np.errstate(all="ignore"):     # a diverging robot is a status, not a warning
-        for k in range(n_ticks + 1):
-            loop.decide()
-            slot = rec.slot.get(k)
-            if slot is not None:
-                rec.tick(slot, loop)
-            if k == n_ticks:
-                if slot is not None:
-                    rec.commands[:, slot] = loop.final_input()
-                break
-            loop.integrate()
-            if slot is not None:
-                rec.commands[:, slot] = loop.u_first
-            if progress is not None and (k + 1) % report_every == 0:
-                progress(k + 1, n_ticks)
-    if progress is not None:
-        progress(n_ticks, n_ticks)
-    end_time = np.where(np.isinf(loop.end_time), n_ticks * loop.dt, loop.end_time)
-    end_index = np.where(rec.end_index < 0, len(rec.ticks) - 1, rec.end_index)
-    return SimResult(
-        t=rec.t, states=rec.states, X=rec.XY[:, :, 0].copy(), Y=rec.XY[:, :, 1].copy(),
-        commands=rec.commands, requested=rec.requested, references=rec.references,
-        measurements=rec.meas, estimates=rec.est,
-        status=tuple(str(s) for s in loop.status), end_time=end_time,
-        end_index=end_index, input_unit=loop.model.input_unit, dt=loop.dt,
-        record_every=every, substeps=loop.substeps, fall_limit=loop.limit,
-        description=loop.describe(description), kernel="numpy")
 
 
 # --------------------------------------------------------------------------- public API
@@ -391,19 +111,17 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
         Called about 100 times during the run.
     description : dict, optional
         Added to the result's description (scenario name, ...).
-    backend : {"auto", "python"}
-        ``"auto"``: the compiled engine, every law compiled: the block kernel for ideal
-        state feedback, else the tick kernel (:mod:`twipkit.sim.engine.kernel`); a
-        controller, an estimator or a reference law without a compiled form (one's own
-        class, a firmware wrapper; the course follower is compiled) is called in Python
-        once per tick between kernel calls, everything else compiled. An actuator, sensor
-        or plant the engine has no compiled form of is an error that says why.
-        ``"python"``: the older numpy loop, kept only as the tests' second opinion while
-        they move to the scalar oracles (it goes away; to debug the engine's own code as
-        plain Python run with ``NUMBA_DISABLE_JIT=1``).
-        :attr:`SimResult.kernel` says what ran (``"compiled-block"``, ``"compiled"``,
-        ``"compiled+python controller"``, ``"compiled+python estimator"``,
-        ``"compiled+python reference"``, or ``"numpy"``).
+    backend : {"auto"}
+        The only engine: every law compiled, the block kernel for ideal state feedback,
+        else the tick kernel (:mod:`twipkit.sim.engine.kernel`); a controller, an
+        estimator or a reference law without a compiled form (one's own class, a firmware
+        wrapper; the course follower is compiled) is called in Python once per tick
+        between kernel calls, everything else compiled. An actuator, sensor or plant the
+        engine has no compiled form of is an error that says why. :attr:`SimResult.kernel`
+        says what ran (``"compiled-block"``, ``"compiled"``, ``"compiled+python
+        controller"``, ``"compiled+python estimator"``, ``"compiled+python reference"``).
+        The older numpy loop (``"python"``) is gone: to debug the engine's own code as
+        plain Python, run with ``NUMBA_DISABLE_JIT=1``.
 
     Returns
     -------
@@ -417,54 +135,48 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     """
     dt = float(controller.dt) if isinstance(controller, Controller) else 0.0
     n_sub = setup.check_substeps(substeps, dt)
-    if backend not in ("auto", "python"):
-        raise SimulationError(f"backend must be 'auto' or 'python'; got {backend!r}")
-    if backend == "auto":
-        from twipkit.sim.engine import codes, compiled, run
+    if backend != "auto":
+        raise SimulationError(f"backend must be 'auto' (the compiled engine; the numpy loop "
+                              f"'python' was removed: to run the engine as plain Python for "
+                              f"debugging, set NUMBA_DISABLE_JIT=1); got {backend!r}")
+    from twipkit.sim.engine import codes, compiled, run
 
-        setup.check_common(controller, duration, delay_ticks, fall_limit, record_every)
-        reason = run.why_not(model, None, actuator=actuator, sensors=sensors)
-        if reason is not None:
-            raise SimulationError(f"the engine cannot run this configuration: {reason} (the "
-                                  "plant, actuator and sensors must be built-in laws; a "
-                                  "controller, estimator or reference law of one's own "
-                                  "runs in Python between ticks)")
-        law = isinstance(reference, ReferenceLaw)
-        if (law and codes.reference_code(reference)[0] is None) or run.why_not(
-                model, controller) is not None or run.why_not(
-                model, None, sensors=sensors, estimator=estimator) is not None:
-            # a controller, estimator or reference law without a compiled law: called in
-            # Python once per tick, every other law compiled
-            return _run_python_parts(model, controller, duration=duration, x0=x0,
-                                     reference=reference, substeps=n_sub,
-                                     delay_ticks=delay_ticks, actuator=actuator,
-                                     sensors=sensors, estimator=estimator,
-                                     disturbances=disturbances, params=params,
-                                     fall_limit=fall_limit, record_every=record_every,
-                                     progress=progress, description=description)
-        if not law and compiled.why_not(model, controller, actuator=actuator,
-                                        sensors=sensors, estimator=estimator) is None:
-            # ideal sensing: the block kernel where it applies (None: it does not)
-            res = compiled.run(model, controller, duration=duration, x0=x0,
-                               reference=reference, substeps=n_sub,
-                               delay_ticks=delay_ticks, actuator=actuator,
-                               disturbances=disturbances, params=params,
-                               fall_limit=fall_limit, record_every=record_every,
-                               progress=progress, description=description)
-            if res is not None:
-                return res
-        return run.run(model, controller, duration=duration, x0=x0, reference=reference,
-                       substeps=n_sub, delay_ticks=delay_ticks, actuator=actuator,
-                       sensors=sensors, estimator=estimator, disturbances=disturbances,
-                       params=params, fall_limit=fall_limit, record_every=record_every,
-                       progress=progress, description=description)
-    dt, n_ticks, delay, limit, every = setup.check_common(controller, duration, delay_ticks,
-                                                          fall_limit, record_every)
-    loop = _Loop(model, controller, dt=dt, x0=x0, reference=reference, delay=delay,
-                 actuator=actuator, sensors=sensors, estimator=estimator,
-                 disturbances=disturbances, params=params, limit=limit, substeps=n_sub,
-                 advance=_advance_rk4)
-    return _run(loop, n_ticks, every, progress, description)
+    setup.check_common(controller, duration, delay_ticks, fall_limit, record_every)
+    reason = run.why_not(model, None, actuator=actuator, sensors=sensors)
+    if reason is not None:
+        raise SimulationError(f"the engine cannot run this configuration: {reason} (the "
+                              "plant, actuator and sensors must be built-in laws; a "
+                              "controller, estimator or reference law of one's own "
+                              "runs in Python between ticks)")
+    law = isinstance(reference, ReferenceLaw)
+    if (law and codes.reference_code(reference)[0] is None) or run.why_not(
+            model, controller) is not None or run.why_not(
+            model, None, sensors=sensors, estimator=estimator) is not None:
+        # a controller, estimator or reference law without a compiled law: called in
+        # Python once per tick, every other law compiled
+        return _run_python_parts(model, controller, duration=duration, x0=x0,
+                                 reference=reference, substeps=n_sub,
+                                 delay_ticks=delay_ticks, actuator=actuator,
+                                 sensors=sensors, estimator=estimator,
+                                 disturbances=disturbances, params=params,
+                                 fall_limit=fall_limit, record_every=record_every,
+                                 progress=progress, description=description)
+    if not law and compiled.why_not(model, controller, actuator=actuator,
+                                    sensors=sensors, estimator=estimator) is None:
+        # ideal sensing: the block kernel where it applies (None: it does not)
+        res = compiled.run(model, controller, duration=duration, x0=x0,
+                           reference=reference, substeps=n_sub,
+                           delay_ticks=delay_ticks, actuator=actuator,
+                           disturbances=disturbances, params=params,
+                           fall_limit=fall_limit, record_every=record_every,
+                           progress=progress, description=description)
+        if res is not None:
+            return res
+    return run.run(model, controller, duration=duration, x0=x0, reference=reference,
+                   substeps=n_sub, delay_ticks=delay_ticks, actuator=actuator,
+                   sensors=sensors, estimator=estimator, disturbances=disturbances,
+                   params=params, fall_limit=fall_limit, record_every=record_every,
+                   progress=progress, description=description)
 
 
 def _run_python_parts(model: Plant, controller: Controller, *, duration: float, x0: Any,

@@ -3,9 +3,8 @@
 :func:`why_not` says whether the compiled engine runs a configuration (None) or why not (a
 law it has no compiled form of: a user's own controller, estimator, sensor or actuator
 class, or an option without a compiled form); :func:`run` runs it and returns the
-:class:`~twipkit.sim.result.SimResult`. The numbers agree with the numpy loop of
-:mod:`twipkit.sim.engine.loop` to rounding (tests/test_engine_conformance.py states the
-bounds).
+:class:`~twipkit.sim.result.SimResult`. The numbers agree with the readable scalar
+oracles of the tests to rounding (tests/test_engine_conformance.py states the bounds).
 
 Random streams: every noisy sensor's standard normals are drawn here, in Python, from the
 sensor's own stream (one stream for the batch, or one per robot: :mod:`twipkit.sim.sensors`)
