@@ -1,7 +1,11 @@
-"""A minimal closed loop for controller tests, independent of twipkit.sim (so a simulator
-bug cannot hide a controller bug): RK4, one step per tick, zero-order hold."""
+"""A minimal closed loop for controller tests, independent of twipkit's tick loop (so a
+simulator bug cannot hide a controller bug): RK4, one step per tick, zero-order hold. The
+controllers' laws are the engine's compiled ones, stepped by ControllerSteps (a controller
+of one's own: its own step)."""
 
 import numpy as np
+
+from twipkit.sim.engine import ControllerSteps, codes
 
 
 def balance(model, controllers, *, t_end, dt=1e-3, phi0=0.2):
@@ -11,6 +15,8 @@ def balance(model, controllers, *, t_end, dt=1e-3, phi0=0.2):
     x[:, 4] = phi0
     for c in controllers:
         c.reset(1)
+    controllers = [ControllerSteps(c) if codes.controller_code(c)[0] is not None else c
+                   for c in controllers]
     steps = round(t_end / dt)
     phis = np.full((n, steps), np.nan)
     ref = np.zeros((1, 6))

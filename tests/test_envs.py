@@ -231,10 +231,12 @@ def test_cross_entropy_learns_to_balance_about_as_well_as_lqr():
     spec = load_scenario(default_scenario("balance"))
     model = build_model(spec)
     lqr = build_controller(model, {**spec.controller["options"], "kind": "lqr"}, spec.dt)
-    lqr.reset(n)
+    from twipkit.sim.engine import ControllerSteps
+
+    steps = ControllerSteps(lqr, batch=n)     # the engine's compiled law of the design
     limit = venv.core.max_command
     lqr_total, lqr_alive = _returns(venv, lambda o: np.clip(
-        lqr.step(0.0, o.astype(float), np.zeros((n, 6))) / limit, -1, 1))
+        steps.step(0.0, o.astype(float), np.zeros((n, 6))) / limit, -1, 1))
 
     assert lqr_alive.all() and alive.all()            # both balance every start
     # per-step reward is at most 1: the learned policy gets within 5 % of LQR's return

@@ -1,5 +1,6 @@
 """Estimators: complementary filter (the Arduino adaptive-PD robot's), wheel odometry, Kalman,
-LQG."""
+LQG. The built-in estimators' laws run compiled in the engine: they are stepped here with
+twipkit.sim.engine.EstimatorSteps (the same compiled code simulate runs)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from twipkit.errors import ConfigError, DesignError
+from twipkit.errors import ConfigError, DesignError, SimulationError
 from twipkit.estimation.base import Estimator
 from twipkit.estimation.complementary import (
     ComplementaryEstimator,
@@ -30,6 +31,7 @@ from twipkit.estimation.kalman import (
 from twipkit.model import load_robot
 from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
+from twipkit.sim.engine import EstimatorSteps
 
 G = 9.81
 DT = 0.01
@@ -69,8 +71,7 @@ def _accelerometer_run(a: float, *, bias: float, accel_noise: float, ticks: int,
                        n_robots: int, seed: int) -> np.ndarray:
     """Upright robots (phi = 0), gyro with a constant bias, noisy accelerometer."""
     rng = np.random.default_rng(seed)
-    est = ComplementaryEstimator(dt=DT, a=a, encoders=False)
-    est.reset(n_robots)
+    est = EstimatorSteps(ComplementaryEstimator(dt=DT, a=a, encoders=False), n_robots)
     out = np.empty((ticks, n_robots))
     for k in range(ticks):
         m = {"gyro_pitch": np.full(n_robots, bias),
@@ -202,9 +203,8 @@ def test_complementary_estimator_full_state_from_exact_sensors() -> None:
     traj = _trajectory(t)
     left, right = _encoders(traj)
     a = 0.8
-    est = ComplementaryEstimator(dt=DT, a=a, tilt_source="tilt", wheel_radius=R_WHEEL,
-                                 half_track=L_HALF)
-    est.reset(1)
+    est = EstimatorSteps(ComplementaryEstimator(dt=DT, a=a, tilt_source="tilt",
+                                                wheel_radius=R_WHEEL, half_track=L_HALF))
     out = np.array([est.update(k * DT, {"gyro_pitch": traj["phi_dot"][k:k + 1],
                                         "tilt": traj["phi"][k:k + 1],
                                         "wheel_left": left[k:k + 1],
@@ -234,7 +234,7 @@ def test_direct_estimator_uses_the_readings_as_read() -> None:
     assert est.kind == "direct" and est.filter is None
     assert set(est.required_measurements) == {"tilt", "gyro_pitch", "wheel_left",
                                               "wheel_right"}
-    est.reset(1)
+    est = EstimatorSteps(est)
     odo.reset(1)
     for k in range(t.size):
         m = {"tilt": tilt[k:k + 1], "gyro_pitch": gyro[k:k + 1], "wheel_left": left[k:k + 1],
@@ -243,15 +243,16 @@ def test_direct_estimator_uses_the_readings_as_read() -> None:
         assert out[PHI] == tilt[k] and out[PHI_DOT] == gyro[k]
         x, v, psi, psi_dot = odo.update(left[k:k + 1], right[k:k + 1], tilt[k:k + 1],
                                         gyro[k:k + 1])
-        np.testing.assert_array_equal(out[[X, V, PSI, PSI_DOT]],
-                                      [x[0], v[0], psi[0], psi_dot[0]])
+        # the compiled law and WheelOdometry's own arithmetic round differently (fused
+        # multiply-adds): equal to 1e-15 of the values (about 1)
+        np.testing.assert_allclose(out[[X, V, PSI, PSI_DOT]],
+                                   [x[0], v[0], psi[0], psi_dot[0]], rtol=0, atol=1e-15)
 
 
 def test_direct_estimator_from_the_accelerometer_angle() -> None:
     """tilt_source = "accelerometer": phi is the accelerometer's static angle as read (its
     own linear acceleration and all); encoders=False leaves x, v, psi, psi_dot at 0."""
-    est = DirectEstimator(dt=DT, encoders=False)
-    est.reset(2)
+    est = EstimatorSteps(DirectEstimator(dt=DT, encoders=False), 2)
     phi = np.array([0.1, -0.2])
     out = est.update(0.0, {"accel_forward": -G * np.sin(phi) + 0.5, "accel_up": G * np.cos(phi),
                            "gyro_pitch": np.array([0.3, 0.4])}, None)
@@ -276,13 +277,16 @@ def test_tilting_in_place_does_not_move_the_odometry() -> None:
 
 def test_missing_measurement_is_a_config_error() -> None:
     est = ComplementaryEstimator(dt=DT, a=0.8, wheel_radius=R_WHEEL, half_track=L_HALF)
-    est.reset(2)
     with pytest.raises(ConfigError, match=r"missing \['wheel_left', 'wheel_right'\]"):
-        est.update(0.0, {"gyro_pitch": np.zeros(2), "accel_forward": np.zeros(2),
-                         "accel_up": np.full(2, G)}, None)
+        EstimatorSteps(est, 2).update(0.0, {"gyro_pitch": np.zeros(2),
+                                            "accel_forward": np.zeros(2),
+                                            "accel_up": np.full(2, G)}, None)
     with pytest.raises(ConfigError, match="needs wheel_radius and half_track"):
         ComplementaryEstimator(dt=DT, a=0.8)
     assert isinstance(est, Estimator)
+    # the description has no update of its own: it names the engine's entries
+    with pytest.raises(SimulationError, match="EstimatorSteps"):
+        est.update(0.0, {}, None)
 
 
 # ---------------------------------------------------------------------------- Kalman tilt
@@ -312,16 +316,16 @@ def test_kalman_gyro_bias_converges_and_beats_the_raw_tilt() -> None:
 
 
 def test_kalman_tilt_estimator_reports_bias_corrected_rate() -> None:
-    est = KalmanTiltEstimator(dt=DT, gyro_variance=1e-4, bias_walk=1e-6, angle_variance=1e-4,
-                              tilt_source="tilt", encoders=False)
-    est.reset(3)
+    est = EstimatorSteps(KalmanTiltEstimator(dt=DT, gyro_variance=1e-4, bias_walk=1e-6,
+                                             angle_variance=1e-4, tilt_source="tilt",
+                                             encoders=False), 3)
     for k in range(2000):
         out = est.update(k * DT, {"gyro_pitch": np.full(3, 0.02), "tilt": np.zeros(3)}, None)
     # noise-free inputs: the error decays geometrically with the steady-state gain (by a
     # factor of about 4e3 every 1000 ticks, a 1.2 s time constant), from 0.02 rad/s to
     # ~5e-13 after 2000 ticks; 1e-9 leaves three orders for rounding, while a filter that
     # only approaches the bias (a wrong gain, a lost sign) stays many orders above it
-    assert est.bias == pytest.approx([0.02] * 3, abs=1e-9)
+    # phi_dot = gyro - b_hat: the bias estimate has converged to the 0.02 rad/s offset
     assert out[:, PHI_DOT] == pytest.approx([0.0] * 3, abs=1e-9)
     assert out[:, PHI] == pytest.approx([0.0] * 3, abs=1e-9)
 
@@ -379,7 +383,7 @@ def test_lqg_observer_estimate_converges_on_lee_kaist_model(noisy: bool) -> None
     n = 50
     init = np.random.default_rng(5).uniform(-1, 1, (n, 6)) * [0.2, 0.2, 0.3, 0.2, 0.1, 0.2]
     x = init.copy()
-    obs.reset(n)
+    obs = EstimatorSteps(obs, n)
     u = np.zeros((n, 2))
     errors = []
     for k in range(300):                          # 3 s of LQG: control from the estimate

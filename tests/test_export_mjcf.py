@@ -45,7 +45,9 @@ def _both(robot, controller, x0, duration, reference=None):
     m = mujoco.MjModel.from_xml_string(mjcf_xml(model.params))
     d = mujoco.MjData(m)
     set_twip_state(m, d, x0)
-    controller.reset(1)
+    from twipkit.sim.engine import ControllerSteps
+
+    steps = ControllerSteps(controller)       # the engine's compiled law, on MuJoCo's state
     n_sub = round(DT / m.opt.timestep)
     # the last recorded sample of a fallen robot is mid-tick (frozen where it fell): compare
     # the whole ticks before it
@@ -53,7 +55,7 @@ def _both(robot, controller, x0, duration, reference=None):
     mj = np.empty((end + 1, 8))
     for k in range(end + 1):
         mj[k] = twip_state(m, d)
-        d.ctrl[:] = controller.step(k * DT, mj[k, None, :6], reference[None, :])[0]
+        d.ctrl[:] = steps.step(k * DT, mj[k, None, :6], reference[None, :])[0]
         mujoco.mj_step(m, d, nstep=n_sub)
     tw = np.concatenate([res.states[0], res.X[0][:, None], res.Y[0][:, None]], axis=1)
     return tw[:end + 1], mj, res

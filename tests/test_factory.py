@@ -8,6 +8,7 @@ from twipkit.control.state_feedback import design_from_gains
 from twipkit.errors import ConfigError, DesignError
 from twipkit.estimation.direct import DirectEstimator
 from twipkit.model import load_model
+from twipkit.sim.engine import ControllerSteps
 
 MODEL = load_model("muhammad2013")
 
@@ -101,7 +102,8 @@ def test_state_feedback_runs_the_given_gain():
     assert ctrl.describe()["kind"] == "state-feedback"
     # u = -K x + N r, per robot
     x = np.array([[0.1, 0.0, 0.05, 0.0, 0.02, -0.1]])
-    np.testing.assert_allclose(ctrl.step(0.0, x, np.zeros((1, 6))), -x @ K_LEE_KAIST.T,
+    np.testing.assert_allclose(ControllerSteps(ctrl).step(0.0, x, np.zeros((1, 6))),
+                               -x @ K_LEE_KAIST.T,
                                rtol=1e-12)
 
     N = np.arange(12.0).reshape(2, 6)

@@ -37,7 +37,9 @@ def _mujoco_log(truth, exp, *, seed=5):
     n_sub = round(dt / m.opt.timestep)
     ctrl = build_controller(load_model(exp.robot), {"kind": exp.controller["kind"],
                                                     **exp.controller["options"]}, dt)
-    ctrl.reset(1)
+    from twipkit.sim.engine import ControllerSteps
+
+    ctrl = ControllerSteps(ctrl)              # the engine's compiled law, on MuJoCo's state
     rng = np.random.default_rng(seed)
     qa = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
           for j in ("wheel_left", "wheel_right")]

@@ -247,12 +247,13 @@ def test_integral_action_steps_its_state_by_dt_times_error():
     dt = 0.01
     d = lqr(model.linearize(), q={"x": 1, "psi": 1, "phi": 100, "integral_x": 1}, dt=dt,
             integral=["x"])
-    ctrl = StateFeedbackController(d, dt=dt)
-    ctrl.reset(1)
+    from twipkit.sim.engine import ControllerSteps
+
+    steps = ControllerSteps(StateFeedbackController(d, dt=dt))    # the engine's compiled law
     x = np.zeros((1, 6))
     x[0, X] = 0.1
     r = np.zeros((1, 6))
-    u = [ctrl.step(k * dt, x, r)[0] for k in range(4)]
+    u = [steps.step(k * dt, x, r)[0] for k in range(4)]
     expected_u0 = -d.K @ x[0]
     np.testing.assert_allclose(u[0], expected_u0, rtol=1e-12)     # z_0 = 0
     for k in range(1, 4):

@@ -22,10 +22,11 @@ from twipkit.control.pid import (
     adaptive_pd_controller,
     adaptive_pd_gains,
 )
-from twipkit.errors import ConfigError
+from twipkit.errors import ConfigError, SimulationError
 from twipkit.model import load_robot
 from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
+from twipkit.sim.engine import ControllerSteps
 
 PHI, PHI_DOT, V, PSI = (STATE_INDEX[n] for n in ("phi", "phi_dot", "v", "psi"))
 DEG = math.pi / 180
@@ -165,59 +166,65 @@ def test_noise_inside_the_band_does_not_chatter() -> None:
 def test_adaptive_controller_uses_far_gains_after_a_push_and_near_gains_when_upright() -> None:
     units = ControllerUnits.arduino_pwm(battery_voltage=12.0)
     sched = adaptive_pd_gains("adaptive_untuned")                  # near 4/40, far 7/20; 3/1.5 deg
-    ctrl = PIDBalanceController(dt=0.01, balance=sched, units=units)
-    ctrl.reset(1)
+    ctrl = ControllerSteps(PIDBalanceController(dt=0.01, balance=sched, units=units))
     u = ctrl.step(0.0, state(phi=5 * DEG), state())
-    assert ctrl.gain_far[0]
     # first tick: no derivative yet (paper indexing), u = kp_far * 5 deg counts, in volts
     assert u[0] == pytest.approx([7 * 5 * 12 / 255] * 2)
-    ctrl.step(0.01, state(phi=2 * DEG), state())               # inside the band: stays far
-    assert ctrl.gain_far[0]
-    ctrl.step(0.02, state(phi=1 * DEG), state())               # below exit: near
-    assert not ctrl.gain_far[0]
-    assert ctrl.switch_count[0] == 2
+    # inside the band: stays far; the D term still holds tick 0's zero derivative, so
+    # u = kp_far * 2 deg counts (near gains would give 4 * 2)
+    u = ctrl.step(0.01, state(phi=2 * DEG), state())
+    assert u[0] == pytest.approx([7 * 2 * 12 / 255] * 2)
+    for k in (2, 3):                                            # below exit: near
+        ctrl.step(0.01 * k, state(phi=1 * DEG), state())        # (D kicks saturate here)
+    # the lean held still since tick 2: the derivative of tick 3 is zero, u = kp_near * 1
+    u = ctrl.step(0.04, state(phi=1 * DEG), state())
+    assert u[0] == pytest.approx([4 * 1 * 12 / 255] * 2)
 
 
 def test_reference_signal_switching_follows_the_reference_angle() -> None:
     sched = adaptive_pd_gains("adaptive_tuned", signal="reference")
-    ctrl = PIDBalanceController(dt=0.01, balance=sched, units=ControllerUnits.si())
-    ctrl.reset(2)
+    ctrl = ControllerSteps(PIDBalanceController(dt=0.01, balance=sched,
+                                                units=ControllerUnits.si()), batch=2)
     # robot 0 balances at 0 reference with a large tilt: the paper's rule does not switch;
     # robot 1 is asked for a 3 deg reference angle: it does
     ref = np.zeros((2, 6))
     ref[1, PHI] = 3 * DEG
     obs = state(2, phi=5 * DEG)
-    ctrl.step(0.0, obs, ref)
-    assert ctrl.gain_far.tolist() == [False, True]
+    u = ctrl.step(0.0, obs, ref)
+    # the first tick is P alone: u = -kp (phi_r - phi), near gains for robot 0, far for 1
+    assert sched.near.kp != sched.far.kp
+    assert u[:, 0] == pytest.approx([sched.near.kp * 5 * DEG, sched.far.kp * 2 * DEG],
+                                    rel=1e-12)
 
 
 # ---------------------------------------------------------------------------- loops
 def test_speed_loop_output_is_limited_by_the_error_limit() -> None:
     loop = SpeedLoop(kp=2.0, error_limit=0.1)
-    ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=1.0), units=ControllerUnits.si(),
-                                speed_loop=loop)
-    ctrl.reset(3)
+    # an upright robot under a unit P balance loop: the command is -(tilt reference)
+    ctrl = ControllerSteps(PIDBalanceController(dt=0.01, balance=PIDGains(kp=1.0),
+                                                units=ControllerUnits.si(), speed_loop=loop),
+                           batch=3)
     ref = np.zeros((3, 6))
     ref[:, V] = [5.0, -5.0, 0.02]
-    ctrl.step(0.0, state(3), ref)
+    u = ctrl.step(0.0, state(3), ref)
     # |error| clipped to 0.1 m/s -> tilt reference 2 * 0.1 = 0.2 rad; a small error passes
-    assert ctrl.tilt_reference == pytest.approx([0.2, -0.2, 0.04])
-    limited = PIDBalanceController(dt=0.01, balance=PIDGains(kp=1.0), units=ControllerUnits.si(),
-                                   speed_loop=SpeedLoop(kp=2.0, error_limit=0.1, tilt_limit=0.15))
-    limited.reset(1)
-    limited.step(0.0, state(), state(v=5.0))
-    assert limited.tilt_reference == pytest.approx([0.15])
+    assert -u[:, 0] == pytest.approx([0.2, -0.2, 0.04])
+    limited = ControllerSteps(PIDBalanceController(
+        dt=0.01, balance=PIDGains(kp=1.0), units=ControllerUnits.si(),
+        speed_loop=SpeedLoop(kp=2.0, error_limit=0.1, tilt_limit=0.15)))
+    u = limited.step(0.0, state(), state(v=5.0))
+    assert -u[:, 0] == pytest.approx([0.15])
 
 
 def test_speed_loop_integrates_the_saturated_error() -> None:
-    ctrl = PIDBalanceController(dt=0.1, balance=PIDGains(kp=1.0), units=ControllerUnits.si(),
-                                speed_loop=SpeedLoop(kp=0.0, ki=1.0, error_limit=0.1),
-                                indexing="immediate")
-    ctrl.reset(1)
-    for _ in range(10):
-        ctrl.step(0.0, state(), state(v=5.0))
-    # integral of the limited error: 10 ticks * 0.1 s * 0.1 m/s, not 5 m/s
-    assert ctrl.tilt_reference == pytest.approx([0.1])
+    ctrl = ControllerSteps(PIDBalanceController(
+        dt=0.1, balance=PIDGains(kp=1.0), units=ControllerUnits.si(),
+        speed_loop=SpeedLoop(kp=0.0, ki=1.0, error_limit=0.1), indexing="immediate"))
+    for k in range(10):
+        u = ctrl.step(0.1 * k, state(), state(v=5.0))
+    # integral of the limited error: 10 ticks * 0.1 s * 0.1 m/s, not 5 m/s (the unit P
+    # balance loop of an upright robot commands -(tilt reference))
+    assert -u[:, 0] == pytest.approx([0.1])
 
 
 def test_sign_leaning_forward_drives_forward_and_the_d_term_adds_one_tick_late() -> None:
@@ -227,8 +234,8 @@ def test_sign_leaning_forward_drives_forward_and_the_d_term_adds_one_tick_late()
     late. Hand values in SI units (kp = 7 N m/rad, kd = 20 N m s/rad, dt = 0.01 s)."""
     kp, kd, dt = 7.0, 20.0, 0.01
     for units in (ControllerUnits.si(), ControllerUnits.arduino_pwm(battery_voltage=12.0)):
-        ctrl = PIDBalanceController(dt=dt, balance=PIDGains(kp=kp, kd=kd), units=units)
-        ctrl.reset(2)
+        ctrl = ControllerSteps(PIDBalanceController(dt=dt, balance=PIDGains(kp=kp, kd=kd),
+                                                    units=units), batch=2)
         obs = state(2)
         obs[:, PHI] = [0.1, -0.1]
         u = ctrl.step(0.0, obs, state(2))
@@ -254,16 +261,14 @@ def test_sign_leaning_forward_drives_forward_and_the_d_term_adds_one_tick_late()
 
 
 def test_sign_speed_and_yaw_loops() -> None:
-    ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=5.0), units=ControllerUnits.si(),
-                                speed_loop=SpeedLoop(kp=0.1, error_limit=1.0),
-                                yaw_loop=YawLoop(kp=2.0, kd=0.5))
-    ctrl.reset(1)
+    ctrl = ControllerSteps(PIDBalanceController(
+        dt=0.01, balance=PIDGains(kp=5.0), units=ControllerUnits.si(),
+        speed_loop=SpeedLoop(kp=0.1, error_limit=1.0), yaw_loop=YawLoop(kp=2.0, kd=0.5)))
     u = ctrl.step(0.0, state(), state(v=1.0))
-    # too slow: lean forward (positive tilt reference), which an upright robot starts by
-    # driving its wheels backward (the non-minimum-phase first move)
-    assert ctrl.tilt_reference[0] == pytest.approx(0.1)
-    assert np.all(u < 0)
-    ctrl.reset(1)
+    # too slow: lean forward (positive tilt reference 0.1 rad), which an upright robot
+    # starts by driving its wheels backward (the non-minimum-phase first move): -5 * 0.1
+    assert u[0] == pytest.approx([-0.5, -0.5])
+    ctrl.reset()
     u = ctrl.step(0.0, state(), state(psi=0.2))
     # turn left (counter-clockwise): right wheel forward, left backward, equal and opposite
     assert u[0, 1] == pytest.approx(2.0 * 0.2) and u[0, 0] == pytest.approx(-2.0 * 0.2)
@@ -272,8 +277,8 @@ def test_sign_speed_and_yaw_loops() -> None:
 def test_pwm_units_convert_counts_to_volts_and_saturate_at_255() -> None:
     units = ControllerUnits.arduino_pwm(battery_voltage=12.0)
     assert units.volts_per_count == pytest.approx(12.0 / 255)
-    ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=7.0), units=units)
-    ctrl.reset(2)
+    ctrl = ControllerSteps(PIDBalanceController(dt=0.01, balance=PIDGains(kp=7.0),
+                                                units=units), batch=2)
     obs = state(2)
     obs[:, PHI] = [1.0 * DEG, 60.0 * DEG]               # 7 counts; 420 counts -> 255
     u = ctrl.step(0.0, obs, state(2))
@@ -285,7 +290,7 @@ def _simulate(ctrl: Controller, x0: np.ndarray, ref: np.ndarray, steps: int) -> 
     # Lee, Kim and Kwak's published linear model (preset lee_kaist, torque inputs), ZOH at ctrl.dt
     model = load_robot("lee_kaist")
     Ad, Bd = discretize_zoh(model.A, model.B, ctrl.dt)
-    ctrl.reset(x0.shape[0])
+    ctrl = ControllerSteps(ctrl, batch=x0.shape[0])      # the engine's compiled law
     x = x0.copy()
     history = np.empty((steps, *x0.shape))
     for k in range(steps):
@@ -353,10 +358,9 @@ def test_adaptive_pd_gains_published_and_chosen() -> None:
 
 def test_adaptive_pd_controller_builder_runs_in_batch() -> None:
     ctrl = adaptive_pd_controller(dt=0.01, battery_voltage=12.0, kind="adaptive_tuned")
-    ctrl.reset(100_000)
     obs = np.zeros((100_000, 6))
     obs[:, PHI] = np.linspace(-0.2, 0.2, 100_000)
-    u = ctrl.step(0.0, obs, np.zeros((100_000, 6)))
+    u = ControllerSteps(ctrl, batch=100_000).step(0.0, obs, np.zeros((100_000, 6)))
     assert u.shape == (100_000, 2)
     assert np.all(np.sign(u[:, 0]) == np.sign(obs[:, PHI]))
     assert np.max(np.abs(u)) <= 12.0 + 1e-12
@@ -373,8 +377,7 @@ def test_adaptive_pd_p_controller_defaults_balance_the_arduino_preset_linearisat
     assert model.input_unit == "V"
     dt = 0.01
     Ad, Bd = discretize_zoh(model.A, model.B, dt)
-    ctrl = adaptive_pd_controller(dt=dt, battery_voltage=12.0, kind="P")
-    ctrl.reset(1)
+    ctrl = ControllerSteps(adaptive_pd_controller(dt=dt, battery_voltage=12.0, kind="P"))
     x = state(phi=0.02)
     ref = state()
     peak = 0.0
@@ -399,9 +402,9 @@ def test_bad_configuration_is_a_config_error() -> None:
         SpeedLoop(kp=1.0, error_limit=0.0)
     with pytest.raises(ConfigError, match="battery_voltage"):
         ControllerUnits.arduino_pwm(battery_voltage=-12.0)
-    ctrl = PIDBalanceController(dt=0.01, balance=PIDGains(kp=1.0), units=ControllerUnits.si())
-    ctrl.reset(2)
-    with pytest.raises(ConfigError, match="reset for 2 robots"):
+    ctrl = ControllerSteps(PIDBalanceController(dt=0.01, balance=PIDGains(kp=1.0),
+                                                units=ControllerUnits.si()), batch=2)
+    with pytest.raises(SimulationError, match=r"shape \(2, 6\) for the 2 robots"):
         ctrl.step(0.0, np.zeros((3, 6)), np.zeros((3, 6)))
     with pytest.raises(ConfigError, match="indexing must be one of"):
         DiscretePID(gains=PIDGains(kp=1.0), dt=0.01, indexing="late")

@@ -15,6 +15,7 @@ from twipkit.control.scheduled import (
     muhammad2013_schedule,
 )
 from twipkit.errors import ConfigError, DesignError
+from twipkit.sim.engine import ControllerSteps
 
 # Muhammad et al. 2013, section IV printed K_i (per wheel, magnitudes, order phi', phi, psi', psi,
 # v, x), see published-values.md; K11/K12 omitted (they inherit the B11/B12 misprint, checked in
@@ -67,8 +68,7 @@ def test_nearest_selection(full):
     obs[:, 5] = [2.9, 3.1, -3.1, 0.0]
     assert c.active_labels(obs) == ["model 3", "model 2", "model 4 mirrored (-phi, -phi_dot)",
                                     "model 5"]
-    c.reset(4)
-    u = c.step(0.0, obs, np.zeros((4, 6)))
+    u = ControllerSteps(c, batch=4).step(0.0, obs, np.zeros((4, 6)))
     K = full.K[full.nearest(obs[:, 4], obs[:, 5])]
     np.testing.assert_allclose(u, -np.einsum("nij,nj->ni", K, obs))
 

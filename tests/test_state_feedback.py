@@ -22,8 +22,9 @@ from twipkit.control.state_feedback import (
     reference_gain,
     split_poles,
 )
-from twipkit.errors import ConfigError, DesignError
+from twipkit.errors import ConfigError, DesignError, SimulationError
 from twipkit.model.linear import LinearModel, discretize_zoh
+from twipkit.sim.engine import ControllerSteps
 from twipkit.studies.published.muhammad2013 import K as K_TABLE
 from twipkit.studies.published.muhammad2013 import N as N_TABLE
 
@@ -315,13 +316,15 @@ def test_steady_state_scaling_tracks_exactly():
 def test_controller_law_and_checks():
     d = muhammad2013_design(published_model(1))
     c = StateFeedbackController(d, dt=0.001)
-    c.reset(3)
+    steps = ControllerSteps(c, batch=3)       # the engine's compiled law, stepped here
     rng = np.random.default_rng(1)
     x, r = rng.normal(size=(3, 6)), rng.normal(size=(3, 6))
-    np.testing.assert_allclose(c.step(0.0, x, r), -x @ d.K.T + r @ d.N.T)
+    np.testing.assert_allclose(steps.step(0.0, x, r), -x @ d.K.T + r @ d.N.T)
     assert c.kind == "pole-placement" and d.form == "absolute"
-    with pytest.raises(ConfigError, match="reset for 3 robots"):
-        c.step(0.0, x[:2], r[:2])
+    with pytest.raises(SimulationError, match=r"shape \(3, 6\) for the 3 robots"):
+        steps.step(0.0, x[:2], r[:2])
+    with pytest.raises(SimulationError, match="ControllerSteps"):
+        c.step(0.0, x, r)                     # the description has no step of its own
     dd = lqr(published_model(1), q={"x": 1, "phi": 1, "psi": 1}, dt=0.01)
     with pytest.raises(ConfigError, match=r"discretised for dt = 0\.01 s"):
         StateFeedbackController(dd, dt=0.001)
@@ -334,7 +337,7 @@ def test_controller_deviation_form_about_operating_point():
     d = muhammad2013_design(jac)
     c = StateFeedbackController(d, dt=0.001)
     x_op = jac.state_vector()
-    u = c.step(0.0, x_op, x_op)
+    u = ControllerSteps(c).step(0.0, x_op, x_op)
     np.testing.assert_allclose(u, [[0.5, 0.5]], atol=1e-12)
     assert d.form == "deviation"
 
@@ -345,8 +348,9 @@ def test_integral_action_updates():
     c = StateFeedbackController(di, dt=0.01)
     x = np.zeros((1, 6))
     x[0, 0] = 1.0
-    u0 = c.step(0.0, x, np.zeros(6))
-    u1 = c.step(0.01, x, np.zeros(6))
+    steps = ControllerSteps(c)
+    u0 = steps.step(0.0, x, np.zeros(6))
+    u1 = steps.step(0.01, x, np.zeros(6))
     np.testing.assert_allclose(u1 - u0, -0.01 * di.K_integral[:, 0][None, :])
 
 

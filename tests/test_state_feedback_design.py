@@ -25,6 +25,7 @@ from twipkit.control.state_feedback import (
 from twipkit.errors import ConfigError, DesignError
 from twipkit.model.linear import LinearModel, discretize_zoh
 from twipkit.names import INPUT_NAMES, STATE_NAMES
+from twipkit.sim.engine import ControllerSteps
 
 POLES = [-0.4 + 0.5458j, -0.4 - 0.5458j, -4, -4, -8, -8]   # Muhammad et al. 2013, section IV
 
@@ -282,7 +283,7 @@ def test_deviation_controller_holds_the_operating_input_as_floats():
                     operating_input=[1, -2], method="jacobian", robot="test")
     c = StateFeedbackController(design_from_gains(m, K_GIVEN), dt=0.01)
     x = m.state_vector()[None, :]
-    u = c.step(0.0, x, x)        # at the operating point, on the reference: u = u_op
+    u = ControllerSteps(c).step(0.0, x, x)   # at the operating point, on the reference: u_op
     np.testing.assert_array_equal(u, [[1.0, -2.0]])
     assert u.dtype == float
 
@@ -407,5 +408,5 @@ def test_sector_design_acts_on_absolute_states_and_jacobian_on_deviations():
         d = design_from_gains(m, K_GIVEN, N=N)
         assert d.form == ("absolute" if method == "sector" else "deviation")
         c = StateFeedbackController(d, dt=0.01)
-        u = c.step(0.0, x_op[None, :], np.zeros((1, 6)))
+        u = ControllerSteps(c).step(0.0, x_op[None, :], np.zeros((1, 6)))
         np.testing.assert_allclose(u[0], expected, rtol=1e-15, atol=1e-15)

@@ -257,14 +257,16 @@ def test_stepper_errors_name_the_problem(model, lqr):
 
 def test_playback_rows_hold_and_shapes(model):
     table = np.arange(10.0).reshape(5, 2)
-    c = CommandPlayback(table, dt=0.1)
-    c.reset(3)
+    from twipkit.sim.engine import ControllerSteps
+
+    c = ControllerSteps(CommandPlayback(table, dt=0.1), batch=3)   # the compiled law
     obs = np.zeros((3, 6))
     np.testing.assert_array_equal(c.step(0.2, obs, obs), np.tile([4.0, 5.0], (3, 1)))
     # past the end: the last row held; the index is round(t / dt), not a call count
     np.testing.assert_array_equal(c.step(7.0, obs, obs), np.tile([8.0, 9.0], (3, 1)))
     np.testing.assert_array_equal(c.step(0.1 - 1e-12, obs, obs), np.tile([2.0, 3.0], (3, 1)))
-    assert c.describe() == {"kind": "playback", "dt": 0.1, "ticks": 5, "per_robot": False}
+    assert c.controller.describe() == {"kind": "playback", "dt": 0.1, "ticks": 5,
+                                       "per_robot": False}
     with pytest.raises(ConfigError, match=r"shape \(ticks, 2\) or \(N, ticks, 2\)"):
         CommandPlayback(np.zeros((4, 3)), dt=0.1)
     with pytest.raises(ConfigError, match="finite"):

@@ -171,7 +171,9 @@ def test_qparam2016_specification_is_beyond_the_robot(upright):
     c = QParamController(d, dt=DT)
     x = np.zeros((1, 6))
     x[0, 4] = 0.2
-    assert np.max(np.abs(c.step(0.0, x, np.zeros(6)))) > 1e5
+    from twipkit.sim.engine import ControllerSteps
+
+    assert np.max(np.abs(ControllerSteps(c).step(0.0, x, np.zeros(6)))) > 1e5
 
 
 def test_optimised_q_trades_ise_against_effort(upright):

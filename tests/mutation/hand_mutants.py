@@ -3,7 +3,7 @@ check that a named test fails. Works on a scratch copy of the project (``--work`
 a temporary folder), so the working tree is never touched.
 
     python tests/mutation/hand_mutants.py            # all mutants
-    python tests/mutation/hand_mutants.py fall-engine pwm-round-compiled
+    python tests/mutation/hand_mutants.py fall-compiled-scalar pwm-round-compiled
 
 Prints one line per mutant: name, file:line, KILLED/SURVIVED, the failing tests. The table
 in docs/mutation.md is this script's output. Each mutant runs only the tests named in its
@@ -28,12 +28,6 @@ SRC = WORK / "src" / "twipkit"
 # name: (file under src/twipkit, original text, mutated text, pytest arguments)
 ORACLES = "tests/test_oracles.py"
 MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
-    "fall-engine": ("sim/engine/loop.py", "(np.abs(y_new[:, PHI]) > limit)",
-                    "(y_new[:, PHI] > limit)", [ORACLES, "-k", "falls_forwards"]),
-    "fall-engine-start": ("sim/engine/loop.py",
-                          "fallen = np.abs(x[:, PHI]) > self.limit\n        self.status[fallen]",
-                          "fallen = x[:, PHI] > self.limit\n        self.status[fallen]",
-                          [ORACLES, "-k", "beyond_the_limit"]),
     "fall-compiled-scalar": ("sim/engine/kernel.py", "if abs(ynew[L.PHI]) > limit:",
                              "if ynew[L.PHI] > limit:", [ORACLES, "-k", "falls_forwards"]),
     "fall-compiled-block": ("sim/engine/compiled.py", "fell = ok & (abs(n4) > limit)",
@@ -47,14 +41,6 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                            "B_ss.T @ (B_ss @ K + A_ss))", [ORACLES, "-k", "reference_gain"]),
     "ref-gain-steady-state": ("control/state_feedback.py", "= Nu + K @ Nx", "= Nu - K @ Nx",
                               [ORACLES, "-k", "reference_gain"]),
-    "integral-sign-numpy": ("control/state_feedback.py",
-                            "u = u - row_product(self._z, d.K_integral)",
-                            "u = u + row_product(self._z, d.K_integral)",
-                            [ORACLES, "-k", "integral"]),
-    "integral-update-numpy": ("control/state_feedback.py",
-                              "self._z = self._z + self.dt * (x[:, self._int_index] - r[",
-                              "self._z = self._z - self.dt * (x[:, self._int_index] - r[",
-                              [ORACLES, "-k", "integral"]),
     "integral-sign-compiled": ("sim/engine/compiled.py", "uc = uc - kz", "uc = uc + kz",
                                [ORACLES, "-k", "integral"]),
     "integral-update-compiled": ("sim/engine/compiled.py", "st[m] = st[m] + dt * (x[j] - r[j])",
@@ -74,9 +60,6 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                      '"balanced": k, "success_rate": k / n if n else None',
                      '"balanced": k, "success_rate": k / (n + 1) if n else None',
                      [ORACLES, "-k", "success_rates"]),
-    "delay-engine": ("sim/engine/loop.py", "for _ in range(self.delay))",
-                     "for _ in range(self.delay + (self.delay > 0)))",
-                     [ORACLES, "-k", "hand_written"]),
     "delay-compiled": ("sim/engine/kernel.py", "pend_pos[i] = (pos + 1) % delay",
                        "pend_pos[i] = pos", [ORACLES, "-k", "hand_written"]),
     "rk4-stage-engine": ("sim/engine/plant.py", "k2 = f(y + (0.5 * h) * k1)", "k2 = f(y + h * k1)",

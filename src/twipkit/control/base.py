@@ -13,6 +13,14 @@ A controller is a discrete-time system that runs at a fixed rate, as firmware wo
   torque-input robot, V for a motor robot), before actuator limits.
 
 Continuous-time designs are discretised explicitly by each controller (its docstring says how).
+
+The built-in controllers (:class:`BuiltinController`: state feedback, scheduling, the PID
+family, Q-parameterised, playback) describe their law and the arrays it needs; the law itself
+exists once, compiled, in :mod:`twipkit.sim.engine` (``simulate`` and the ``Stepper`` run
+it). To step one on observations of one's own (another simulator, a plant of one's own), use
+``twipkit.sim.engine.ControllerSteps(controller, batch=N).step(t, observation, reference)``:
+the same compiled code. A controller of one's own subclasses :class:`Controller` and
+implements ``step``; the engine calls it once per tick.
 """
 
 from __future__ import annotations
@@ -23,10 +31,10 @@ from typing import Any
 import numpy as np
 
 from twipkit.batch import row_product
-from twipkit.errors import ConfigError
+from twipkit.errors import ConfigError, SimulationError
 from twipkit.names import N_INPUTS, N_STATES
 
-__all__ = ["Controller", "check_step_arrays", "row_product"]
+__all__ = ["BuiltinController", "Controller", "check_step_arrays", "row_product"]
 
 
 class Controller(ABC):
@@ -62,6 +70,26 @@ class Controller(ABC):
     def describe(self) -> dict[str, Any]:
         """JSON-ready description of the design (gains, matrices, poles)."""
         return {"kind": self.kind, "dt": self.dt}
+
+
+class BuiltinController(Controller):
+    """Base class of the built-in controllers: a validated description of a law that the
+    engine runs compiled (module docstring); it has no per-tick code of its own."""
+
+    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """Not here: the law runs compiled (module docstring).
+
+        Raises
+        ------
+        SimulationError
+            Always, naming ``twipkit.sim.engine.ControllerSteps``, which steps this
+            controller's compiled law.
+        """
+        raise SimulationError(f"{type(self).__name__} describes a compiled law and has no "
+                              f"step of its own: run it with twipkit.sim.engine.simulate or "
+                              f"Stepper, or step it on observations of your own with "
+                              f"twipkit.sim.engine.ControllerSteps(controller, batch=N)"
+                              f".step(t, observation, reference)")
 
 
 def check_step_arrays(observation: np.ndarray, reference: np.ndarray,

@@ -55,7 +55,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from twipkit.control.base import Controller, check_step_arrays
+from twipkit.control.base import BuiltinController
 from twipkit.errors import ConfigError
 from twipkit.names import ADAPTIVE_PD_SETS, STATE_INDEX
 from twipkit.validation import check_number
@@ -487,11 +487,13 @@ class YawLoop:
 
 
 # ---------------------------------------------------------------------------- the controller
-class PIDBalanceController(Controller):
+class PIDBalanceController(BuiltinController):
     """The Arduino adaptive-PD robot's balancing controller: tilt PID or adaptive PD, speed loop,
     yaw loop.
 
-    The module docstring has the block diagram, the signs and the units.
+    The module docstring has the block diagram, the signs and the units. The law runs compiled
+    in the engine (:class:`~twipkit.control.base.BuiltinController`; step it on observations
+    of one's own with :class:`twipkit.sim.engine.ControllerSteps`).
 
     Parameters
     ----------
@@ -519,8 +521,7 @@ class PIDBalanceController(Controller):
     -----
     The observation is a state estimate (N, 6) in ``STATE_NAMES`` order; this controller reads
     ``v``, ``psi``, ``psi_dot``, ``phi`` and ``phi_dot`` (the last only with
-    ``derivative="rate"``). After each :meth:`step`, ``tilt_reference`` (rad, (N,)) and
-    ``gain_far`` ((N,) bool, adaptive only) hold the tick's internal signals.
+    ``derivative="rate"``).
     """
 
     kind = "pid"
@@ -549,68 +550,17 @@ class PIDBalanceController(Controller):
         self.derivative = _choice(derivative, ("difference", "rate"), "derivative")
         self.indexing = _choice(indexing, ("paper", "immediate"), "indexing")
         self.anti_windup = _choice(anti_windup, ("conditional", "none"), "anti_windup")
+        # the two PIDs as descriptions (validated settings; the C export writes them out)
         default = balance.near if isinstance(balance, TwoLevelSchedule) else balance
         self._balance_pid = DiscretePID(gains=default, dt=self.dt,
                                         output_limit=units.output_limit, indexing=indexing,
                                         anti_windup=anti_windup)
-        self._switch = TwoLevelSwitch(balance) if isinstance(balance, TwoLevelSchedule) else None
         self._speed_pid = None
         if speed_loop is not None:
             self._speed_pid = DiscretePID(gains=PIDGains(kp=speed_loop.kp, ki=speed_loop.ki),
                                           dt=self.dt, output_limit=speed_loop.tilt_limit,
                                           indexing=indexing, anti_windup=anti_windup)
         self.reset(1)
-
-    def reset(self, batch: int = 1) -> None:
-        """Clear integrators, derivative memory and the gain level for ``batch`` robots."""
-        super().reset(batch)
-        self._balance_pid.reset(self.batch)
-        if self._speed_pid is not None:
-            self._speed_pid.reset(self.batch)
-        if self._switch is not None:
-            self._switch.reset(self.batch)
-        self.tilt_reference = np.zeros(self.batch)
-        self.gain_far = np.zeros(self.batch, dtype=bool)
-
-    @property
-    def switch_count(self) -> np.ndarray | None:
-        """Adaptive PD: switches per robot since reset, (N,); None for fixed gains."""
-        return None if self._switch is None else self._switch.switch_count
-
-    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """One tick; returns the (N, 2) command (left, right) in the robot's input unit."""
-        obs, ref = check_step_arrays(observation, reference, self.batch)
-        units = self.units
-        # outer speed loop (Fig. 17): error limit block, then eq. 3-6, gives the tilt reference
-        phi_r = ref[:, _PHI].copy()
-        if self._speed_pid is not None:
-            limit = self.speed_loop.error_limit
-            speed_error = np.clip(ref[:, _V] - obs[:, _V], -limit, limit)
-            phi_r = phi_r + self._speed_pid.step(speed_error)
-        self.tilt_reference = phi_r
-        # balance loop, eq. 3 in controller angle units
-        error = (phi_r - obs[:, _PHI]) * units.angle_per_rad
-        rate = None
-        if self.derivative == "rate":
-            rate = (ref[:, _PHI_DOT] - obs[:, _PHI_DOT]) * units.angle_per_rad
-        if self._switch is not None:
-            signal = phi_r if self.balance.signal == "reference" else phi_r - obs[:, _PHI]
-            self.gain_far = self._switch.update(signal)
-            kp, ki, kd = self._switch.gains()
-            u_balance = self._balance_pid.step(error, rate=rate, kp=kp, ki=ki, kd=kd)
-        else:
-            u_balance = self._balance_pid.step(error, rate=rate)
-        drive = -u_balance       # leaning forward (e < 0) -> positive, forward, command
-        if self.yaw_loop is not None:
-            scale = units.angle_per_rad
-            u_yaw = (self.yaw_loop.kp * (ref[:, _PSI] - obs[:, _PSI]) * scale
-                     + self.yaw_loop.kd * (ref[:, _PSI_DOT] - obs[:, _PSI_DOT]) * scale)
-        else:
-            u_yaw = np.zeros(self.batch)
-        command = np.stack([drive - u_yaw, drive + u_yaw], axis=1)
-        if units.output_limit is not None:
-            command = np.clip(command, -units.output_limit, units.output_limit)
-        return command * units.command_per_output
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description of the gains, loops and units."""

@@ -11,14 +11,14 @@ from typing import Any
 
 import numpy as np
 
-from twipkit.control.base import Controller
+from twipkit.control.base import BuiltinController
 from twipkit.errors import ConfigError
 from twipkit.names import N_INPUTS
 
 __all__ = ["CommandPlayback"]
 
 
-class CommandPlayback(Controller):
+class CommandPlayback(BuiltinController):
     """Replay a command table, one row per tick (open loop).
 
     Parameters
@@ -31,9 +31,10 @@ class CommandPlayback(Controller):
 
     Notes
     -----
-    The tick index is ``round(t / dt)``, so the output does not depend on how often
-    :meth:`step` was called. Past the end of the table the last row is held (a zero-order
-    hold on the recording).
+    The law runs compiled in the engine (:func:`twipkit.sim.engine.laws.playback`; step it
+    on its own with :class:`twipkit.sim.engine.ControllerSteps`, whose tick index is
+    ``round(t / dt)``). Past the end of the table the last row is held (a zero-order hold on
+    the recording).
     """
 
     kind = "playback"
@@ -62,11 +63,6 @@ class CommandPlayback(Controller):
             raise ConfigError(f"playback has {self.table.shape[0]} per-robot tables but the "
                               f"batch has {self.batch} robots; give one table or one per "
                               "robot")
-
-    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """Row ``round(t / dt)`` of the table (the last past the end), (N, 2)."""
-        k = min(max(round(t / self.dt), 0), self.ticks - 1)
-        return np.broadcast_to(self.table[:, k], (self.batch, N_INPUTS)).copy()
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description (the table's size, not its values)."""

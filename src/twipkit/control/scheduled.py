@@ -45,7 +45,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from twipkit.control.base import Controller, check_step_arrays
+from twipkit.control.base import BuiltinController
 from twipkit.control.state_feedback import (
     MUHAMMAD2013_DRIVE_POLES,
     MUHAMMAD2013_YAW_POLES,
@@ -298,8 +298,9 @@ def muhammad2013_schedule(model: SectorModelSource, *, mirror: str = "full",
                            scales=(np.pi / 18.0, 6.0))
 
 
-class ScheduledController(Controller):
-    """State feedback whose gains follow the measured tilt and tilt rate (Muhammad et al. 2013).
+class ScheduledController(BuiltinController):
+    """State feedback whose gains follow the measured tilt and tilt rate (Muhammad et al. 2013);
+    the law runs compiled in the engine (:class:`~twipkit.control.base.BuiltinController`).
 
     Each tick, for each robot: ``(K, N) = schedule.gains(phi, phi_dot)`` from the observation, then
     ``u = -K x + N r`` (Muhammad et al. 2013, eq. 13, absolute form, the designs being on sector
@@ -332,12 +333,6 @@ class ScheduledController(Controller):
         self.schedule = schedule
         self.interpolation = interpolation
         self.reset(1)
-
-    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """One tick: the (N, 2) wheel command."""
-        x, r = check_step_arrays(observation, reference, self.batch)
-        K, N = self.schedule.gains(x[:, _PHI], x[:, _PHI_DOT], interpolation=self.interpolation)
-        return -np.einsum("nij,nj->ni", K, x) + np.einsum("nij,nj->ni", N, r)
 
     def active_labels(self, observation: np.ndarray) -> list[str]:
         """Labels of the nearest premise points for an (N, 6) observation."""

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from twipkit.control.base import Controller, check_step_arrays, row_product
+from twipkit.control.base import BuiltinController
 from twipkit.errors import ConfigError, DesignError
 from twipkit.model.linear import LinearModel, _rank_report, discretize_zoh
 from twipkit.names import INPUT_NAMES, N_INPUTS, N_STATES, STATE_INDEX, STATE_NAMES
@@ -677,8 +677,9 @@ def design_from_gains(model: LinearModel, K: ArrayLike, *, N: ArrayLike | None =
 
 
 # ---------------------------------------------------------------------------- controller
-class StateFeedbackController(Controller):
-    """Runs a :class:`StateFeedbackDesign` at a fixed rate.
+class StateFeedbackController(BuiltinController):
+    """Runs a :class:`StateFeedbackDesign` at a fixed rate (the law runs compiled in the
+    engine: :class:`~twipkit.control.base.BuiltinController`).
 
     Control law, once per tick (``x`` the observation, ``r`` the reference, both (N, 6)):
 
@@ -724,24 +725,7 @@ class StateFeedbackController(Controller):
             self._x_op = design.model.state_vector()
             self._u_op = np.asarray(design.model.operating_input, dtype=float)
         self._int_index = [STATE_INDEX[s] for s in design.integral_states]
-        self._z = np.zeros((1, len(self._int_index)))
         self.reset(1)
-
-    def reset(self, batch: int = 1) -> None:
-        """Clear the integral states for ``batch`` robots."""
-        super().reset(batch)
-        self._z = np.zeros((self.batch, len(self._int_index)))
-
-    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """One tick: the (N, 2) wheel command for observation and reference (N, 6)."""
-        x, r = check_step_arrays(observation, reference, self.batch)
-        d = self.design
-        u = (self._u_op - row_product(x - self._x_op, d.K)
-             + row_product(r - self._x_op, d.N))
-        if self._int_index:
-            u = u - row_product(self._z, d.K_integral)
-            self._z = self._z + self.dt * (x[:, self._int_index] - r[:, self._int_index])
-        return u
 
     def describe(self) -> dict[str, Any]:
         """The design's JSON summary plus the controller's rate."""

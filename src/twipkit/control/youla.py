@@ -81,7 +81,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from twipkit.control.base import Controller, check_step_arrays, row_product
+from twipkit.control.base import BuiltinController
 from twipkit.control.state_feedback import (
     DRIVE_INDEX,
     DRIVE_STATES,
@@ -833,8 +833,10 @@ def optimize_q(model: LinearModel, *, dt: float, h21_limit: float,
 
 
 # ---------------------------------------------------------------------------- controller
-class QParamController(Controller):
-    """Runs a discrete :class:`QParamDesign` at its own rate.
+class QParamController(BuiltinController):
+    """Runs a discrete :class:`QParamDesign` at its own rate (the law runs compiled in the
+    engine, :func:`twipkit.sim.engine.laws.lti_controller`:
+    :class:`~twipkit.control.base.BuiltinController`).
 
     Per tick: ``e = y - r_y`` on the measured drive states, ``u_c = Ck xk + Dk e``, ``xk <- Ak xk +
     Bk e``; yaw ``u_d = -yaw_gain (psi - psi_r, psi_dot - psi_dot_r)``; wheels ``(left, right) =
@@ -878,26 +880,6 @@ class QParamController(Controller):
         self._x_op = design.model.state_vector()
         self._u_op = np.asarray(design.model.operating_input, dtype=float)
         self.reset(1)
-
-    def reset(self, batch: int = 1) -> None:
-        """Zero the observer and Q states for ``batch`` robots."""
-        super().reset(batch)
-        self._xk = np.zeros((self.batch, self.design.Ak.shape[0]))
-        self._fresh = self.initial_estimate == "observation"
-
-    def step(self, t: float, observation: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """One tick: the (N, 2) wheel command."""
-        x, r = check_step_arrays(observation, reference, self.batch)
-        d = self.design
-        if self._fresh:
-            self._xk[:, :len(DRIVE_INDEX)] = (x - self._x_op)[:, DRIVE_INDEX]
-            self._fresh = False
-        e = x[:, self._out] - r[:, self._out]
-        u_c = row_product(self._xk, d.Ck) + row_product(e, d.Dk)
-        self._xk = row_product(self._xk, d.Ak) + row_product(e, d.Bk)
-        u_d = -(x[:, self._yaw] - r[:, self._yaw]) @ d.yaw_gain.T
-        w = np.hstack([u_c, u_d])
-        return self._u_op + w @ WHEEL_TRANSFORM.T
 
     def describe(self) -> dict[str, Any]:
         """The design's summary plus the rate."""

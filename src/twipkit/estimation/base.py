@@ -11,6 +11,14 @@ An estimator is a discrete-time system that runs at a fixed rate (docs/internal-
   over the interval ending at ``t`` (the previous controller tick's output; zeros on the first
   tick). Estimators that do not use a model ignore it.
 * returns: shape (N, 6), the state estimate in :data:`twipkit.STATE_NAMES` order, SI units.
+
+That protocol is for estimators of one's own (the engine calls their ``update`` once per
+tick). The built-in estimators (:class:`BuiltinEstimator`: complementary, Kalman tilt,
+direct, the LQG observer) describe their law and the arrays it needs; the law exists once,
+compiled, in :mod:`twipkit.sim.engine`: ``simulate`` and the ``Stepper`` run it,
+``twipkit.sim.engine.estimate_offline(estimator, readings)`` runs it on a recorded series and
+``twipkit.sim.engine.EstimatorSteps(estimator, batch=N).update(t, measurements, command)``
+a tick at a time.
 """
 
 from __future__ import annotations
@@ -22,10 +30,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from twipkit.errors import ConfigError
+from twipkit.errors import ConfigError, SimulationError
 from twipkit.names import N_INPUTS
 
-__all__ = ["MEASUREMENT_NAMES", "MEASUREMENT_UNITS", "Estimator", "check_command",
+__all__ = ["MEASUREMENT_NAMES", "MEASUREMENT_UNITS", "BuiltinEstimator", "Estimator",
+           "check_command",
            "check_measurements", "check_sensor_names"]
 
 MEASUREMENT_UNITS: dict[str, str] = {
@@ -150,3 +159,25 @@ class Estimator(ABC):
         """JSON-ready description of the estimator's settings."""
         return {"kind": self.kind, "dt": self.dt,
                 "measurements": list(self.required_measurements)}
+
+
+class BuiltinEstimator(Estimator):
+    """Base class of the built-in estimators: a validated description of a law that the
+    engine runs compiled (module docstring); it has no per-tick code of its own."""
+
+    def update(self, t: float, measurements: Mapping[str, np.ndarray],
+               command: np.ndarray | None) -> np.ndarray:
+        """Not here: the law runs compiled (module docstring).
+
+        Raises
+        ------
+        SimulationError
+            Always, naming ``twipkit.sim.engine.EstimatorSteps`` and
+            ``estimate_offline``, which run this estimator's compiled law.
+        """
+        raise SimulationError(f"{type(self).__name__} describes a compiled law and has no "
+                              f"update of its own: run it with twipkit.sim.engine.simulate "
+                              f"or Stepper, on recorded readings with "
+                              f"twipkit.sim.engine.estimate_offline(estimator, readings), or "
+                              f"a tick at a time with twipkit.sim.engine.EstimatorSteps("
+                              f"estimator, batch=N).update(t, measurements, command)")

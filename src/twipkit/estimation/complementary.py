@@ -25,14 +25,12 @@ absolute - phi; absolute spin rate = v/R -/+ L psi_dot/R for left/right)::
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from twipkit.errors import ConfigError
-from twipkit.estimation.base import Estimator, check_measurements
-from twipkit.names import N_STATES, STATE_INDEX
+from twipkit.estimation.base import BuiltinEstimator
 from twipkit.validation import check_number
 
 if TYPE_CHECKING:
@@ -224,13 +222,14 @@ class WheelOdometry:
         return x, self.v, psi, yaw_rate
 
 
-class TiltOdometryEstimator(Estimator):
+class TiltOdometryEstimator(BuiltinEstimator):
     """Shared frame of the tilt-filter estimators: a tilt filter plus wheel odometry.
 
-    Subclasses define :meth:`_tilt`, which turns this tick's gyro reading and absolute angle
-    into (phi, phi_dot), and own ``self.filter`` if that needs memory (None: no tilt filter,
-    as :class:`~twipkit.estimation.direct.DirectEstimator`). Everything else -- which
-    measurements are read, the odometry for x, v, psi, psi_dot, resetting -- is here, once.
+    Subclasses own ``self.filter``, the tilt filter's description (None: no tilt filter, as
+    :class:`~twipkit.estimation.direct.DirectEstimator`). Everything else -- which
+    measurements are read, the odometry's settings, resetting -- is here, once. The law
+    runs compiled in the engine (:func:`twipkit.sim.engine.laws.tilt_odometry`:
+    :class:`~twipkit.estimation.base.BuiltinEstimator`).
 
     Parameters
     ----------
@@ -295,34 +294,6 @@ class TiltOdometryEstimator(Estimator):
         if self.odometry is not None:
             self.odometry.reset(self.batch)
 
-    def _tilt(self, gyro: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(phi, phi_dot) from this tick's gyro rate (rad/s) and absolute angle (rad)."""
-        raise NotImplementedError
-
-    def update(self, t: float, measurements: Mapping[str, np.ndarray],
-               command: np.ndarray | None = None) -> np.ndarray:
-        """One tick; returns the (N, 6) state estimate (the command is not used)."""
-        m = check_measurements(measurements, self.required_measurements, self.batch)
-        if self.tilt_source == "accelerometer":
-            angle = tilt_from_accelerometer(m["accel_forward"], m["accel_up"])
-        else:
-            angle = m["tilt"]
-        phi, phi_dot = self._tilt(m["gyro_pitch"], angle)
-        out = np.zeros((self.batch, N_STATES))
-        out[:, STATE_INDEX["phi"]] = phi
-        out[:, STATE_INDEX["phi_dot"]] = phi_dot
-        gyro_yaw = m["gyro_yaw"] if self.yaw_rate == "gyro" else None
-        if self.odometry is not None:
-            x, v, psi, psi_dot = self.odometry.update(m["wheel_left"], m["wheel_right"], phi,
-                                                      phi_dot, psi_dot=gyro_yaw)
-            out[:, STATE_INDEX["x"]] = x
-            out[:, STATE_INDEX["v"]] = v
-            out[:, STATE_INDEX["psi"]] = psi
-            out[:, STATE_INDEX["psi_dot"]] = psi_dot
-        elif gyro_yaw is not None:
-            out[:, STATE_INDEX["psi_dot"]] = gyro_yaw
-        return out
-
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
         out = super().describe()
@@ -382,9 +353,6 @@ class ComplementaryEstimator(TiltOdometryEstimator):
     def tau(self) -> float:
         """Filter time constant, s."""
         return self.filter.tau
-
-    def _tilt(self, gyro: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.filter.update(gyro, angle), gyro
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""

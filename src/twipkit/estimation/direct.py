@@ -18,8 +18,6 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-import numpy as np
-
 from twipkit.estimation.complementary import TiltOdometryEstimator
 
 __all__ = ["DirectEstimator"]
@@ -51,7 +49,3 @@ class DirectEstimator(TiltOdometryEstimator):
         super().__init__(dt=dt, tilt_source=tilt_source, wheel_radius=wheel_radius,
                          half_track=half_track, **options)
         self.reset(1)
-
-    def _tilt(self, gyro: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(phi, phi_dot) = (the angle, the gyro rate), as read."""
-        return angle, gyro

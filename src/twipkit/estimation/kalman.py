@@ -38,17 +38,10 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from twipkit.batch import row_product
 from twipkit.errors import ConfigError, DesignError
-from twipkit.estimation.base import (
-    Estimator,
-    check_command,
-    check_measurements,
-    check_sensor_names,
-)
+from twipkit.estimation.base import BuiltinEstimator, check_sensor_names
 from twipkit.estimation.complementary import (
     TiltOdometryEstimator,
-    tilt_from_accelerometer,
 )
 from twipkit.model.linear import LinearModel, discretize_zoh
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
@@ -193,7 +186,7 @@ class KalmanTiltEstimator(TiltOdometryEstimator):
 
     Notes
     -----
-    ``phi_dot`` is reported as ``gyro_pitch - b_hat``; ``bias`` (rad/s, (N,)) holds b_hat.
+    ``phi_dot`` is reported as ``gyro_pitch - b_hat``.
     """
 
     kind = "kalman_tilt"
@@ -204,15 +197,6 @@ class KalmanTiltEstimator(TiltOdometryEstimator):
         self.filter = TiltBiasKalman(dt=self.dt, gyro_variance=gyro_variance,
                                      bias_walk=bias_walk, angle_variance=angle_variance)
         self.reset(1)
-
-    @property
-    def bias(self) -> np.ndarray:
-        """Gyro bias estimate, rad/s, (N,)."""
-        return self.filter.bias
-
-    def _tilt(self, gyro: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        phi, bias = self.filter.update(gyro, angle)
-        return phi, gyro - bias
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
@@ -258,7 +242,7 @@ def outputs_for_sensors(sensors: Iterable[str]) -> tuple[tuple[str, ...], dict[s
     return tuple(name for name in STATE_NAMES if name in outputs), source
 
 
-class LinearKalmanObserver(Estimator):
+class LinearKalmanObserver(BuiltinEstimator):
     """Steady-state discrete Kalman filter on a linear model: the "E" of LQG.
 
     Parameters
@@ -416,46 +400,6 @@ class LinearKalmanObserver(Estimator):
         if "phi" in self.outputs:
             keys += ["tilt"] if self._source["phi"] == "tilt" else ["accel_forward", "accel_up"]
         return tuple(keys)
-
-    def reset(self, batch: int = 1) -> None:
-        """Set the estimate of ``batch`` robots to the initial state."""
-        super().reset(batch)
-        self._dx = np.broadcast_to(self._initial, (self.batch, N_STATES)).copy()
-        self._primed = False
-
-    def measurement_vector(self, measurements: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The outputs y (N, p) built from the measurements (module docstring table)."""
-        m = check_measurements(measurements, self.required_measurements, self.batch)
-        columns = []
-        for name in self.outputs:
-            if name == "x":
-                columns.append(0.5 * self.wheel_radius * (m["wheel_left"] + m["wheel_right"]))
-            elif name == "psi":
-                columns.append(self.wheel_radius / (2.0 * self.half_track)
-                               * (m["wheel_right"] - m["wheel_left"]))
-            elif name == "phi_dot":
-                columns.append(m["gyro_pitch"])
-            elif name == "psi_dot":
-                columns.append(m["gyro_yaw"])
-            elif self._source["phi"] == "tilt":
-                columns.append(m["tilt"])
-            else:
-                columns.append(tilt_from_accelerometer(m["accel_forward"], m["accel_up"]))
-        return np.stack(columns, axis=1)
-
-    def update(self, t: float, measurements: Mapping[str, np.ndarray],
-               command: np.ndarray | None = None) -> np.ndarray:
-        """One tick; ``command`` is the (N, 2) input held over the tick that just ended."""
-        y = self.measurement_vector(measurements)
-        u = check_command(command, self.batch)
-        if self._primed:
-            prior = row_product(self._dx, self.Ad) + row_product(u - self._u_op, self.Bd)
-        else:
-            prior = self._dx
-            self._primed = True
-        innovation = y - self.C @ self._x_op - row_product(prior, self.C)
-        self._dx = prior + row_product(innovation, self.gain)
-        return self._dx + self._x_op
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings: outputs, gain and error poles."""

@@ -4,8 +4,10 @@
 * :mod:`~twipkit.sim.engine.plant` -- the right-hand side and the RK4 step;
 * :mod:`~twipkit.sim.engine.loop` -- the tick loop (:func:`simulate`,
   :func:`simulate_reference`, :class:`Stepper`);
-* :mod:`~twipkit.sim.engine.offline` -- an estimator on given readings
-  (:func:`estimate_offline`);
+* :mod:`~twipkit.sim.engine.offline` -- the compiled laws on inputs of one's own: an
+  estimator on given readings (:func:`estimate_offline`, or a tick at a time:
+  :class:`EstimatorSteps`), a controller stepped on given observations
+  (:class:`ControllerSteps`);
 * :mod:`~twipkit.sim.engine.compiled` -- the compiled kernels (numba).
 
 ``from twipkit.sim.engine import simulate, Stepper, CommandPlayback, estimate_offline``.
@@ -17,8 +19,9 @@ from twipkit.control.playback import CommandPlayback
 from twipkit.sim.engine.compiled import RampReference
 from twipkit.sim.engine.layout import MAX_SUBSTEP
 from twipkit.sim.engine.loop import Stepper, simulate, simulate_reference
-from twipkit.sim.engine.offline import estimate_offline
+from twipkit.sim.engine.offline import ControllerSteps, EstimatorSteps, estimate_offline
 from twipkit.sim.engine.plant import default_substeps, plant_rhs, rk4_step
 
-__all__ = ["MAX_SUBSTEP", "CommandPlayback", "RampReference", "Stepper", "default_substeps",
+__all__ = ["MAX_SUBSTEP", "CommandPlayback", "ControllerSteps", "EstimatorSteps",
+           "RampReference", "Stepper", "default_substeps",
            "estimate_offline", "plant_rhs", "rk4_step", "simulate", "simulate_reference"]

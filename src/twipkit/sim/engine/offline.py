@@ -1,11 +1,18 @@
-"""An estimator run on given readings: the engine's compiled estimator law, offline.
+"""The engine's compiled laws on inputs of one's own: an estimator on given readings, a
+controller on given observations.
 
-:func:`estimate_offline` feeds recorded (or made-up) sensor readings, tick by tick, to an
-estimator, and returns its estimates: the same compiled law functions
-(:func:`~twipkit.sim.engine.laws.tilt_odometry`, :func:`~twipkit.sim.engine.laws.linear_observer`)
-the tick loop runs inside :func:`~twipkit.sim.engine.simulate`, with the same array set-up.
-For filter studies on logged data, and for comparing an estimator with firmware on the
-same readings.
+* :func:`estimate_offline` feeds recorded (or made-up) sensor readings, tick by tick, to an
+  estimator and returns its estimates: the same compiled law functions
+  (:func:`~twipkit.sim.engine.laws.tilt_odometry`,
+  :func:`~twipkit.sim.engine.laws.linear_observer`) the tick loop runs inside
+  :func:`~twipkit.sim.engine.simulate`, with the same array set-up. For filter studies on
+  logged data, and for comparing an estimator with firmware on the same readings.
+* :class:`EstimatorSteps` steps an estimator's compiled law one tick at a time (a closed
+  loop of one's own feeds it readings that depend on its last estimate).
+* :class:`ControllerSteps` steps a built-in controller's compiled law (state feedback,
+  scheduling, the PID family, Q-parameterised/LTI, playback: the code the tick kernel
+  runs) one tick at a time on observations from elsewhere: another simulator (MuJoCo), a
+  plant of one's own, a test. The controller classes themselves only describe their law.
 """
 
 from __future__ import annotations
@@ -19,9 +26,10 @@ from numba import njit
 from twipkit.errors import SimulationError
 from twipkit.sim.engine import codes, laws
 from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.compiled import _control
 from twipkit.sim.engine.laws import FASTMATH
 
-__all__ = ["estimate_offline"]
+__all__ = ["ControllerSteps", "EstimatorSteps", "estimate_offline"]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -40,6 +48,201 @@ def estimate_ticks(code: int, RD: np.ndarray, U: np.ndarray, EC: np.ndarray,
             else:
                 laws.linear_observer(RD[i, k], U[i, k], EC, outputs, Ad, Bd, Cm, Kg, ox_op,
                                      ou_op, ES[i], out[i, k])
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def control_ticks(code: int, X: np.ndarray, R: np.ndarray, k0: int, dt: float,
+                  cst: np.ndarray, K: np.ndarray, Nr: np.ndarray, x_op: np.ndarray,
+                  u_op: np.ndarray, Ki: np.ndarray, int_idx: np.ndarray, Ks: np.ndarray,
+                  Ns: np.ndarray, prem: np.ndarray, grid_phi: np.ndarray,
+                  grid_rate: np.ndarray, grid_index: np.ndarray, cf: np.ndarray,
+                  ci: np.ndarray, Ak: np.ndarray, Bk: np.ndarray, Ck: np.ndarray,
+                  Dk: np.ndarray, e_idx: np.ndarray, init_idx: np.ndarray,
+                  yaw_gain: np.ndarray, yaw_idx: np.ndarray, Wt: np.ndarray,
+                  table: np.ndarray, U: np.ndarray) -> None:
+    """Every robot's controller over ticks k0 .. k0+T-1: ``U[i, k]`` (2,) from the
+    observation ``X[i, k]`` and reference ``R[i, k]``, the law's state in ``cst[i]``; the
+    controller arrays of :func:`twipkit.sim.engine.run`'s set-up, dispatched as the tick
+    kernel dispatches them."""
+    s_t = 1 if table.shape[0] > 1 else 0
+    for i in range(X.shape[0]):
+        st = cst[i]
+        for k in range(X.shape[1]):
+            if code == L.CTRL_LTI:
+                laws.lti_controller(X[i, k], R[i, k], Ak, Bk, Ck, Dk, e_idx, init_idx,
+                                    yaw_gain, yaw_idx, Wt, x_op, u_op, st, U[i, k])
+            elif code == L.CTRL_PLAYBACK:
+                laws.playback(table, i * s_t, k0 + k, U[i, k])
+            else:
+                _control(code, X[i, k], R[i, k], st, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns,
+                         prem, grid_phi, grid_rate, grid_index, cf, ci, dt, U[i, k])
+
+
+class ControllerSteps:
+    """A built-in controller's compiled law, stepped one tick at a time on observations of
+    one's own (the :class:`~twipkit.control.base.Controller` protocol: ``reset``, ``step``).
+
+    Each :meth:`step` runs the law the tick kernel runs inside
+    :func:`~twipkit.sim.engine.simulate` (the same compiled functions on the same arrays),
+    so a controller driven here against another simulator behaves as in twipkit's own
+    loop. The law's state (integrators, filters, the PID's memory) lives
+    in this object, not in the controller, which stays a description.
+
+    Parameters
+    ----------
+    controller : Controller
+        A built-in controller (:mod:`twipkit.control`, or one built by
+        :func:`twipkit.control.factory.build_controller`).
+    batch : int
+        Number of robots N.
+
+    Raises
+    ------
+    SimulationError
+        A controller without a compiled law (one's own class: call its ``step``), or a
+        bad batch.
+
+    Examples
+    --------
+    Muhammad et al. (2013)'s conventional gains on a robot tilted 0.1 rad forward: the
+    wheels drive forward (positive torques) to catch it.
+
+    >>> import numpy as np
+    >>> from twipkit.model import load_model
+    >>> from twipkit.control.factory import build_controller
+    >>> ctrl = build_controller(load_model("muhammad2013"), {"kind": "conventional"}, 0.01)
+    >>> steps = ControllerSteps(ctrl)
+    >>> u = steps.step(0.0, np.array([[0, 0, 0, 0, 0.1, 0]]), np.zeros((1, 6)))
+    >>> u.shape, bool(np.all(u > 0))
+    ((1, 2), True)
+    """
+
+    def __init__(self, controller: Any, batch: int = 1) -> None:
+        from twipkit.control.base import Controller
+
+        if not isinstance(controller, Controller):
+            raise SimulationError(f"controller must be a Controller (twipkit.control); got "
+                                  f"{type(controller).__name__}")
+        code, reason = codes.controller_code(controller)
+        if code is None:
+            raise SimulationError(f"ControllerSteps runs built-in controllers' compiled "
+                                  f"laws; {reason} (call its own step)")
+        if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+            raise SimulationError(f"batch must be a positive integer; got {batch!r}")
+        self.controller, self.code, self.batch = controller, int(code), int(batch)
+        self.dt = controller.dt
+        self.reset(self.batch)
+
+    def reset(self, batch: int | None = None) -> None:
+        """The law's state back to its start (integrators, filters, memory), for ``batch``
+        robots (the same number by default)."""
+        from twipkit.sim.engine.run import _controller_setup
+
+        if batch is not None:
+            if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or \
+                    batch < 1:
+                raise SimulationError(f"batch must be a positive integer; got {batch!r}")
+            self.batch = int(batch)
+        self.controller.reset(self.batch)
+        self._arrays, self._state = _controller_setup(self.code, self.controller, self.batch)
+
+    def step(self, t: float, observation: Any, reference: Any = None) -> np.ndarray:
+        """One tick: the command (N, 2) for the observation (N, 6) (or (6,) for every
+        robot) and the reference (N, 6) or (6,) (zero by default); ``STATE_NAMES``
+        order, SI units; the command in the robot's input unit (N m or V), before the
+        actuator. ``t`` (s) is the tick's time, for the protocol's sake: the laws count
+        ticks: the playback reads row ``round(t / dt)`` of its table."""
+        from twipkit.control.base import check_step_arrays
+
+        n = self.batch
+        obs, ref = check_step_arrays(observation, np.zeros(L.N_STATES) if reference is None
+                                     else reference, 0)
+        if obs.shape[0] == 1 and n > 1:
+            obs = np.broadcast_to(obs, (n, L.N_STATES))
+        if ref.shape[0] == 1 and n > 1:
+            ref = np.broadcast_to(ref, (n, L.N_STATES))
+        if obs.shape != (n, L.N_STATES) or ref.shape != (n, L.N_STATES):
+            raise SimulationError(f"observation and reference must have shape ({n}, 6) for "
+                                  f"the {n} robots; got {obs.shape} and {ref.shape}")
+        X = np.ascontiguousarray(obs, dtype=float).reshape(n, 1, L.N_STATES)
+        R = np.ascontiguousarray(ref, dtype=float).reshape(n, 1, L.N_STATES)
+        U = np.zeros((n, 1, L.N_INPUTS))
+        c = self._arrays
+        k = round(float(t) / self.dt)
+        control_ticks(self.code, X, R, k, self.dt, self._state, c["K"], c["Nr"],
+                      c["x_op"], c["u_op"], c["Ki"], c["int_idx"], c["Ks"], c["Ns"],
+                      c["prem"], c["grid_phi"], c["grid_rate"], c["grid_index"], c["cf"],
+                      c["ci"], c["Ak"], c["Bk"], c["Ck"], c["Dk"], c["e_idx"],
+                      c["init_idx"], c["yaw_gain"], c["yaw_idx"], c["Wt"], c["table"], U)
+        return U[:, 0]
+
+
+class EstimatorSteps:
+    """A built-in estimator's compiled law, stepped one tick at a time on readings of one's
+    own (the :class:`~twipkit.estimation.base.Estimator` protocol: ``reset``, ``update``).
+
+    Each :meth:`update` runs the law the tick kernel runs inside
+    :func:`~twipkit.sim.engine.simulate` (the same compiled functions on the same arrays);
+    the law's state lives here, the estimator stays a description. For a whole recorded
+    series at once, :func:`estimate_offline` is simpler.
+
+    Parameters
+    ----------
+    estimator : Estimator
+        A built-in estimator (:mod:`twipkit.estimation`).
+    batch : int
+        Number of robots N.
+    keys : sequence of str, optional
+        The measurement keys the readings will have (default: those the estimator reads).
+
+    Raises
+    ------
+    SimulationError
+        An estimator without a compiled law (one's own class: call its ``update``).
+    """
+
+    def __init__(self, estimator: Any, batch: int = 1, keys: Any = None) -> None:
+        from twipkit.estimation.base import Estimator
+
+        if not isinstance(estimator, Estimator):
+            raise SimulationError(f"estimator must be an Estimator (twipkit.estimation); got "
+                                  f"{type(estimator).__name__}")
+        code, _, reason = codes.estimator_code(estimator)
+        if code is None:
+            raise SimulationError(f"EstimatorSteps runs built-in estimators' compiled laws; "
+                                  f"{reason} (call its own update)")
+        if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+            raise SimulationError(f"batch must be a positive integer; got {batch!r}")
+        self.estimator, self.batch, self.dt = estimator, int(batch), estimator.dt
+        self.keys = tuple(estimator.required_measurements if keys is None else keys)
+        self.reset()
+
+    def reset(self) -> None:
+        """The law's state back to its start (the filters unprimed, as after ``reset``)."""
+        from twipkit.sim.engine.run import _estimator_setup
+
+        self._arrays = _estimator_setup(self.estimator, _Keys(self.keys), self.batch)
+
+    def update(self, t: float, measurements: Mapping[str, Any],
+               command: Any = None) -> np.ndarray:
+        """One tick: the estimate (N, 6) from this tick's readings (key -> (N,), SI units)
+        and the command (N, 2) held over the interval ending now (zeros by default);
+        ``t`` (s) for the protocol's sake (the laws count ticks)."""
+        from twipkit.estimation.base import check_command, check_measurements
+        from twipkit.sim.engine.run import _MEAS_NAMES
+
+        n = self.batch
+        m = check_measurements(measurements, self.estimator.required_measurements, n)
+        u = check_command(command, n)
+        RD = np.zeros((n, 1, L.N_MEAS))
+        for key, value in m.items():
+            RD[:, 0, _MEAS_NAMES.index(key)] = value
+        U = np.ascontiguousarray(np.asarray(u, dtype=float).reshape(n, 1, L.N_INPUTS))
+        out = np.zeros((n, 1, L.N_STATES))
+        a = self._arrays
+        estimate_ticks(a["code"], RD, U, a["EC"], a["ES"], a["outputs"], a["Ad"], a["Bd"],
+                       a["Cm"], a["Kg"], a["ox_op"], a["ou_op"], out)
+        return out[:, 0]
 
 
 class _Keys:
