@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from tests import engine_oracles
 from twipkit.errors import ConfigError, DesignError, SimulationError
 from twipkit.estimation.base import Estimator
 from twipkit.estimation.complementary import (
     ComplementaryEstimator,
     ComplementaryFilter,
-    WheelOdometry,
     complementary_coefficient,
     tilt_from_accelerometer,
 )
@@ -24,14 +24,13 @@ from twipkit.estimation.direct import DirectEstimator
 from twipkit.estimation.kalman import (
     KalmanTiltEstimator,
     LinearKalmanObserver,
-    TiltBiasKalman,
     encoder_variance,
     odometry_variances,
 )
 from twipkit.model import load_robot
 from twipkit.model.linear import discretize_zoh
 from twipkit.names import STATE_INDEX
-from twipkit.sim.engine import EstimatorSteps
+from twipkit.sim.engine import EstimatorSteps, estimate_offline
 
 G = 9.81
 DT = 0.01
@@ -58,12 +57,17 @@ def test_coefficient_from_tau_or_a() -> None:
         ComplementaryFilter(dt=DT, a=1.0)
 
 
+def _tilt_only(angle: float, gyro: float) -> dict[str, np.ndarray]:
+    """An accelerometer reading whose static angle is ``angle`` (rad), and the gyro's rate."""
+    return {"accel_forward": np.array([-G * math.sin(angle)]),
+            "accel_up": np.array([G * math.cos(angle)]), "gyro_pitch": np.array([gyro])}
+
+
 def test_filter_step_matches_the_formula() -> None:
-    f = ComplementaryFilter(dt=DT, a=0.8)
-    f.reset(1)
-    assert f.update(np.array([0.0]), np.array([0.1]))[0] == pytest.approx(0.1)   # seeded
+    f = EstimatorSteps(ComplementaryEstimator(dt=DT, a=0.8, encoders=False))
+    assert f.update(0.0, _tilt_only(0.1, 0.0))[0, PHI] == pytest.approx(0.1)   # seeded
     # 0.8 (0.1 + 0.5 * 0.01) + 0.2 * 0.2 = 0.124
-    assert f.update(np.array([0.5]), np.array([0.2]))[0] == pytest.approx(0.124)
+    assert f.update(DT, _tilt_only(0.2, 0.5))[0, PHI] == pytest.approx(0.124)
 
 
 # ---------------------------------------------------------------------------- bias and noise
@@ -129,10 +133,10 @@ def test_delay_distortion_trade_off_across_adaptive_pd_coefficients() -> None:
     late = t >= 2.0
     delays, noise = [], []
     for a in (0.90, 0.85, 0.80, 0.75):
-        filt = ComplementaryFilter(dt=DT, a=a)
-        filt.reset(1)
-        est = np.array([filt.update(np.array([g]), np.array([p]))[0]
-                        for g, p in zip(gyro, phi, strict=True)])
+        # an exact accelerometer: its static angle is the tilt itself
+        est = estimate_offline(ComplementaryEstimator(dt=DT, a=a, encoders=False),
+                               {"accel_forward": -G * np.sin(phi), "accel_up": G * np.cos(phi),
+                                "gyro_pitch": gyro})[:, PHI]
         s, c = np.linalg.lstsq(basis[late], est[late], rcond=None)[0]
         lag = -math.atan2(c, s)                           # rad, positive = estimate lags
         predicted = -np.angle(_predicted_response(a, f, tau_g))
@@ -180,11 +184,11 @@ def test_odometry_geometry_recovers_position_heading_and_rates(counts: int | Non
     t = np.arange(0, 5, DT)
     traj = _trajectory(t)
     left, right = _encoders(traj, counts)
-    odo = WheelOdometry(dt=DT, wheel_radius=R_WHEEL, half_track=L_HALF)
-    odo.reset(1)
-    out = np.array([np.concatenate(odo.update(left[k:k + 1], right[k:k + 1],
-                                              traj["phi"][k:k + 1], traj["phi_dot"][k:k + 1]))
-                    for k in range(t.size)])          # columns x, v, psi, psi_dot
+    # the odometry of the direct estimator, fed the true tilt and tilt rate
+    est = DirectEstimator(dt=DT, tilt_source="tilt", wheel_radius=R_WHEEL, half_track=L_HALF)
+    out = estimate_offline(est, {"tilt": traj["phi"], "gyro_pitch": traj["phi_dot"],
+                                 "wheel_left": left, "wheel_right": right})
+    out = out[:, [X, V, PSI, PSI_DOT]]                # columns x, v, psi, psi_dot
     # with the true tilt, x and psi are exact up to quantisation (R q / 2 per wheel for x,
     # R q / (2 L) for psi)
     q = 0.0 if counts is None else 2 * math.pi / counts
@@ -222,7 +226,8 @@ def test_complementary_estimator_full_state_from_exact_sensors() -> None:
 
 def test_direct_estimator_uses_the_readings_as_read() -> None:
     """Lee, Kim and Kwak's sensing: phi is the tilt reading and phi_dot the gyro reading, unfiltered
-    (noise and all), and x, v, psi, psi_dot are WheelOdometry's on the same readings."""
+    (noise and all), and x, v, psi, psi_dot are the odometry's on the same readings (the
+    scalar oracle of tests/engine_oracles.py, written from WheelOdometry's docstring)."""
     rng = np.random.default_rng(3)
     t = np.arange(0, 2, DT)
     traj = _trajectory(t)
@@ -230,23 +235,22 @@ def test_direct_estimator_uses_the_readings_as_read() -> None:
     tilt = traj["phi"] + 0.001 * rng.standard_normal(t.size)     # noisy, as a sensor reads
     gyro = traj["phi_dot"] + 0.01 * rng.standard_normal(t.size)
     est = DirectEstimator(dt=DT, tilt_source="tilt", wheel_radius=R_WHEEL, half_track=L_HALF)
-    odo = WheelOdometry(dt=DT, wheel_radius=R_WHEEL, half_track=L_HALF)
+    odo = engine_oracles.estimator(est)
     assert est.kind == "direct" and est.filter is None
     assert set(est.required_measurements) == {"tilt", "gyro_pitch", "wheel_left",
                                               "wheel_right"}
     est = EstimatorSteps(est)
-    odo.reset(1)
     for k in range(t.size):
         m = {"tilt": tilt[k:k + 1], "gyro_pitch": gyro[k:k + 1], "wheel_left": left[k:k + 1],
              "wheel_right": right[k:k + 1]}
         out = est.update(k * DT, m, None)[0]
         assert out[PHI] == tilt[k] and out[PHI_DOT] == gyro[k]
-        x, v, psi, psi_dot = odo.update(left[k:k + 1], right[k:k + 1], tilt[k:k + 1],
-                                        gyro[k:k + 1])
-        # the compiled law and WheelOdometry's own arithmetic round differently (fused
-        # multiply-adds): equal to 1e-15 of the values (about 1)
+        want = odo.update({key: float(value[0]) for key, value in m.items()}, [0.0, 0.0])
+        # the compiled law and the oracle round differently (fused multiply-adds): equal
+        # to 1e-15 of the values (about 1)
         np.testing.assert_allclose(out[[X, V, PSI, PSI_DOT]],
-                                   [x[0], v[0], psi[0], psi_dot[0]], rtol=0, atol=1e-15)
+                                   [want[X], want[V], want[PSI], want[PSI_DOT]], rtol=0,
+                                   atol=1e-15)
 
 
 def test_direct_estimator_from_the_accelerometer_angle() -> None:
@@ -267,12 +271,11 @@ def test_direct_estimator_from_the_accelerometer_angle() -> None:
 def test_tilting_in_place_does_not_move_the_odometry() -> None:
     # the body rocks, the wheels stay put on the ground: both encoders read -phi, x stays 0
     phi = 0.2 * np.sin(4 * np.arange(0, 1, DT))
-    odo = WheelOdometry(dt=DT, wheel_radius=R_WHEEL, half_track=L_HALF, rate_tau=0.02)
-    odo.reset(1)
-    for p in phi:
-        x, _v, psi, _ = odo.update(np.array([-p]), np.array([-p]), np.array([p]),
-                                  np.array([0.0]))
-        assert abs(x[0]) < 1e-12 and abs(psi[0]) == 0.0
+    est = DirectEstimator(dt=DT, tilt_source="tilt", wheel_radius=R_WHEEL, half_track=L_HALF,
+                          rate_tau=0.02)
+    out = estimate_offline(est, {"tilt": phi, "gyro_pitch": np.zeros(phi.size),
+                                 "wheel_left": -phi, "wheel_right": -phi})
+    assert np.max(np.abs(out[:, X])) < 1e-12 and np.all(out[:, PSI] == 0.0)
 
 
 def test_missing_measurement_is_a_config_error() -> None:
@@ -294,9 +297,9 @@ def test_kalman_gyro_bias_converges_and_beats_the_raw_tilt() -> None:
     rng = np.random.default_rng(7)
     n_robots, ticks = 200, 3000                   # 30 s
     bias, sigma_g, sigma_z = 0.05, 0.01, 0.01     # rad/s, rad/s, rad
-    kf = TiltBiasKalman(dt=DT, gyro_variance=sigma_g**2, bias_walk=1e-6,
-                        angle_variance=sigma_z**2)
-    kf.reset(n_robots)
+    kf = EstimatorSteps(KalmanTiltEstimator(dt=DT, gyro_variance=sigma_g**2, bias_walk=1e-6,
+                                            angle_variance=sigma_z**2, tilt_source="tilt",
+                                            encoders=False), n_robots)
     errors = []
     for k in range(ticks):
         tk = k * DT
@@ -304,13 +307,13 @@ def test_kalman_gyro_bias_converges_and_beats_the_raw_tilt() -> None:
         rate = 0.1 * np.pi * np.cos(np.pi * tk)
         gyro = rate + bias + sigma_g * rng.standard_normal(n_robots)
         z = phi + sigma_z * rng.standard_normal(n_robots)
-        angle, b = kf.update(gyro, z)
-        errors.append(angle - phi)
+        out = kf.update(tk, {"gyro_pitch": gyro, "tilt": z})
+        b = gyro - out[:, PHI_DOT]                    # phi_dot = gyro - b_hat
+        errors.append(out[:, PHI] - phi)
     errors = np.array(errors)
     # converged: every robot within 0.01 rad/s (the estimate's steady sigma is ~1.4e-3)
     assert np.mean(b) == pytest.approx(bias, abs=1e-3)
     assert np.max(np.abs(b - bias)) < 0.01
-    assert math.sqrt(kf.P[1, 1]) < 3e-3
     # tilt error well below the measurement's own noise once converged
     assert np.sqrt(np.mean(errors[1000:] ** 2)) < 0.5 * sigma_z
 

@@ -17,7 +17,6 @@ from twipkit.control.pid import (
     PIDGains,
     SpeedLoop,
     TwoLevelSchedule,
-    TwoLevelSwitch,
     YawLoop,
     adaptive_pd_controller,
     adaptive_pd_gains,
@@ -40,7 +39,31 @@ def state(n: int = 1, **values: float) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- eq. 3-6
+# The PID law runs compiled in the engine; these tests step it through the balance loop of a
+# PIDBalanceController in SI units with no outer loops (ControllerSteps): with a zero
+# reference and the tilt phi = -e, the balance PID's input is e (eq. 3) and its output u
+# comes out as the command -u on both wheels.
 ERRORS = [1.0, 3.0, -2.0, 4.0]
+
+
+def _balance_pid(gains, dt, *, output_limit=None, batch=1, **options):
+    ctrl = PIDBalanceController(dt=dt, balance=gains,
+                                units=ControllerUnits.si(output_limit=output_limit), **options)
+    steps = ControllerSteps(ctrl, batch=batch)
+    k = [0]
+
+    def step(e, rate=None):
+        """The PID's output u(k) for errors e (N,); ``rate``: the error's measured rate."""
+        obs = np.zeros((batch, 6))
+        obs[:, PHI] = -np.asarray(e, dtype=float)
+        if rate is not None:
+            obs[:, PHI_DOT] = -np.asarray(rate, dtype=float)
+        u = -steps.step(k[0] * dt, obs, np.zeros((batch, 6)))
+        k[0] += 1
+        assert np.array_equal(u[:, 0], u[:, 1])          # no yaw loop: equal wheels
+        return u[:, 0]
+
+    return step
 
 
 def test_paper_indexing_matches_hand_computed_eq_3_to_6() -> None:
@@ -49,118 +72,112 @@ def test_paper_indexing_matches_hand_computed_eq_3_to_6() -> None:
     #   k=0: u = 2*1                     = 2      -> e_i = 0.1, e_d = 0
     #   k=1: u = 2*3 + 0.5*0.1 + 0.1*0   = 6.05   -> e_i = 0.4, e_d = (3-1)/0.1 = 20
     #   k=2: u = 2*-2 + 0.5*0.4 + 0.1*20 = -1.8   -> e_i = 0.2, e_d = -50
-    #   k=3: u = 2*4 + 0.5*0.2 - 0.1*50  = 3.1
-    pid = DiscretePID(gains=PIDGains(kp=2.0, ki=0.5, kd=0.1), dt=0.1, indexing="paper")
-    pid.reset(1)
-    out = [pid.step(np.array([e]))[0] for e in ERRORS]
-    assert out == pytest.approx([2.0, 6.05, -1.8, 3.1], abs=1e-12)
-    assert pid.integral[0] == pytest.approx(0.6)          # 0.2 + 0.1*4
-    assert pid.derivative[0] == pytest.approx(60.0)       # (4 - -2)/0.1
+    #   k=3: u = 2*4 + 0.5*0.2 - 0.1*50  = 3.1    -> e_i = 0.6, e_d = (4 - -2)/0.1 = 60
+    #   k=4 (e = 0): u = 0.5*0.6 + 0.1*60 = 6.3: the state eq. 4-5 left after k=3
+    pid = _balance_pid(PIDGains(kp=2.0, ki=0.5, kd=0.1), 0.1, indexing="paper")
+    out = [pid([e])[0] for e in [*ERRORS, 0.0]]
+    assert out == pytest.approx([2.0, 6.05, -1.8, 3.1, 6.3], abs=1e-12)
 
 
 def test_immediate_indexing_matches_hand_computed_values() -> None:
     # same gains, u(k) = kp e(k) + ki e_i(k+1) + kd e_d(k+1):
     #   k=0: 2 + 0.05 + 0 = 2.05; k=1: 6 + 0.2 + 2 = 8.2; k=2: -4 + 0.1 - 5 = -8.9;
     #   k=3: 8 + 0.3 + 6 = 14.3
-    pid = DiscretePID(gains=PIDGains(kp=2.0, ki=0.5, kd=0.1), dt=0.1, indexing="immediate")
-    pid.reset(1)
-    out = [pid.step(np.array([e]))[0] for e in ERRORS]
+    pid = _balance_pid(PIDGains(kp=2.0, ki=0.5, kd=0.1), 0.1, indexing="immediate")
+    out = [pid([e])[0] for e in ERRORS]
     assert out == pytest.approx([2.05, 8.2, -8.9, 14.3], abs=1e-12)
 
 
 def test_batch_rows_are_independent() -> None:
-    pid = DiscretePID(gains=PIDGains(kp=2.0, ki=0.5, kd=0.1), dt=0.1)
-    pid.reset(3)
-    rows = []
-    for e in ERRORS:
-        rows.append(pid.step(np.array([e, -e, 0.0])))
-    rows = np.array(rows)
+    pid = _balance_pid(PIDGains(kp=2.0, ki=0.5, kd=0.1), 0.1, batch=3)
+    rows = np.array([pid([e, -e, 0.0]) for e in ERRORS])
     assert rows[:, 0] == pytest.approx([2.0, 6.05, -1.8, 3.1])
     assert rows[:, 1] == pytest.approx([-2.0, -6.05, 1.8, -3.1])
     assert np.all(rows[:, 2] == 0)
 
 
-def test_per_robot_gain_override_and_rate_input() -> None:
-    pid = DiscretePID(gains=PIDGains(kp=1.0, kd=1.0), dt=0.01, indexing="immediate")
-    pid.reset(2)
-    u = pid.step(np.array([1.0, 1.0]), kp=np.array([2.0, 5.0]), rate=np.array([0.5, -0.5]))
-    assert u == pytest.approx([2.0 + 0.5, 5.0 - 0.5])
+def test_rate_input_replaces_the_difference() -> None:
+    # derivative = "rate": the measured error rate stands in for eq. 5's difference
+    pid = _balance_pid(PIDGains(kp=1.0, kd=1.0), 0.01, batch=2, indexing="immediate",
+                       derivative="rate")
+    u = pid([1.0, 1.0], rate=[0.5, -0.5])
+    assert u == pytest.approx([1.0 + 0.5, 1.0 - 0.5])
 
 
 # ---------------------------------------------------------------------------- saturation
 def test_output_saturation_and_conditional_integration() -> None:
     gains = PIDGains(kp=1.0, ki=10.0)
-    held = DiscretePID(gains=gains, dt=0.1, output_limit=1.0, anti_windup="conditional")
-    wound = DiscretePID(gains=gains, dt=0.1, output_limit=1.0, anti_windup="none")
-    held.reset(1)
-    wound.reset(1)
-    integral_history = []
+    held = _balance_pid(gains, 0.1, output_limit=1.0, anti_windup="conditional")
+    wound = _balance_pid(gains, 0.1, output_limit=1.0, anti_windup="none")
     for _ in range(20):                                   # e = 2: saturated from the start
-        assert held.step(np.array([2.0]))[0] == 1.0
-        assert wound.step(np.array([2.0]))[0] == 1.0
-        integral_history.append(held.integral[0])
-        assert held.saturated[0]
-    # the clamped integrator never grew; the plain one wound up to 20 * 0.1 * 2 = 4
-    assert integral_history == [0.0] * 20
-    assert wound.integral[0] == pytest.approx(4.0)
-    # the error reverses: the clamped PID answers at once, the wound-up one stays saturated
-    assert held.step(np.array([-0.5]))[0] == pytest.approx(-0.5)
-    assert wound.step(np.array([-0.5]))[0] == 1.0         # -0.5 + 10*4 clipped
-    # integrating toward leaving saturation is allowed
-    assert held.integral[0] == pytest.approx(-0.05)
+        assert held([2.0])[0] == 1.0
+        assert wound([2.0])[0] == 1.0
+    # the error reverses: the clamped PID (its integrator never grew) answers at once, the
+    # wound-up one (20 * 0.1 * 2 = 4) stays saturated: -0.5 + 10 * 4 clipped
+    assert held([-0.5])[0] == pytest.approx(-0.5)
+    assert wound([-0.5])[0] == 1.0
+    # integrating toward leaving saturation is allowed: e_i = -0.05, so at e = 0 the output
+    # is ki e_i = -0.5
+    assert held([0.0])[0] == pytest.approx(-0.5)
 
 
 def test_integrator_stops_at_the_limit_and_resumes() -> None:
-    pid = DiscretePID(gains=PIDGains(kp=1.0, ki=1.0), dt=0.1, output_limit=1.0,
-                      indexing="immediate")
-    pid.reset(1)
-    history = []
-    for _ in range(50):
-        pid.step(np.array([0.5]))
-        history.append((pid.integral[0], pid.saturated[0]))
-    integrals = np.array([h[0] for h in history])
-    saturated = np.array([h[1] for h in history])
-    # e_i grows 0.05 per tick until 0.5 + e_i would exceed 1, then holds
-    assert integrals.max() <= 0.5 + 1e-12
-    assert saturated[-10:].all()
-    assert np.all(np.diff(integrals)[saturated[1:]] == 0.0)
+    pid = _balance_pid(PIDGains(kp=1.0, ki=1.0), 0.1, output_limit=1.0, indexing="immediate")
+    out = np.array([pid([0.5])[0] for _ in range(50)])
+    # u = 0.5 + e_i(k+1): e_i grows 0.05 per tick until 0.5 + e_i would exceed 1, then holds
+    assert np.all(out <= 1.0) and np.all(out[-10:] == 1.0)
+    assert out[:5] == pytest.approx([0.55, 0.6, 0.65, 0.7, 0.75])
+    # the held integral is what is left when the error goes: ki e_i <= 0.5, not a wound-up
+    # 0.05 * 50 = 2.5
+    rest = pid([0.0])[0]
+    assert 0.45 - 1e-12 <= rest <= 0.5 + 1e-12
 
 
 # ---------------------------------------------------------------------------- adaptive PD
+def _levels(signal: np.ndarray, sched: TwoLevelSchedule) -> np.ndarray:
+    """The gain level (True: far) the compiled two-level switch picks at each tick for the
+    switching signals (ticks, N) of the tilt error (rad): with P-only gain sets the command
+    is kp e, so the active kp is |command / e|."""
+    ticks, n = signal.shape
+    ctrl = ControllerSteps(PIDBalanceController(dt=0.01, balance=sched,
+                                                units=ControllerUnits.si()), batch=n)
+    out = np.empty((ticks, n), dtype=bool)
+    for k in range(ticks):
+        obs = np.zeros((n, 6))
+        obs[:, PHI] = -signal[k]
+        u = ctrl.step(0.01 * k, obs, np.zeros((n, 6)))[:, 0]
+        kp = np.abs(u / signal[k])
+        assert np.allclose(kp, np.where(kp > 5.5, sched.far.kp, sched.near.kp), rtol=1e-12)
+        out[k] = kp > 5.5
+    return out
+
+
 def test_hysteresis_switches_once_per_crossing_and_never_inside_the_band() -> None:
-    sched = TwoLevelSchedule(near=PIDGains(kp=4, kd=40), far=PIDGains(kp=7, kd=20),
-                             enter_far=3 * DEG, exit_far=1.5 * DEG)
-    sw = TwoLevelSwitch(sched)
-    sw.reset(1)
-    signal = np.array([0, 1, 2.9, 3.1, 2.0, 1.6, 2.9, 1.6, 1.4, 2.9, 2.0]) * DEG
-    levels = [bool(sw.update(np.array([s]))[0]) for s in signal]
+    sched = TwoLevelSchedule(near=PIDGains(kp=4), far=PIDGains(kp=7), enter_far=3 * DEG,
+                             exit_far=1.5 * DEG)
+    signal = np.array([0.5, 1, 2.9, 3.1, 2.0, 1.6, 2.9, 1.6, 1.4, 2.9, 2.0]) * DEG
+    levels = _levels(signal[:, None], sched)[:, 0].tolist()
     assert levels == [False, False, False, True, True, True, True, True, False, False, False]
-    assert sw.switch_count[0] == 2
 
 
 def test_noise_inside_the_band_does_not_chatter() -> None:
     rng = np.random.default_rng(3)
     n_robots, ticks = 1000, 500
-    sched = TwoLevelSchedule(near=PIDGains(kp=4, kd=40), far=PIDGains(kp=7, kd=20),
-                             enter_far=3 * DEG, exit_far=1.5 * DEG)
-    sw = TwoLevelSwitch(sched)
-    sw.reset(n_robots)
+    sched = TwoLevelSchedule(near=PIDGains(kp=4), far=PIDGains(kp=7), enter_far=3 * DEG,
+                             exit_far=1.5 * DEG)
     # a tilt error that jumps above 3 deg once, then dithers +/-0.7 deg around 2.5 deg: it
     # crosses enter_far hundreds of times but never falls to exit_far
-    for k in range(ticks):
-        base = 0.0 if k < 50 else (4.0 if k < 60 else 2.5)
-        sw.update((base + rng.uniform(-0.7, 0.7, n_robots)) * DEG)
-    assert np.all(sw.switch_count == 1)
-    assert np.all(sw.far)
+    base = np.where(np.arange(ticks) < 50, 0.8, np.where(np.arange(ticks) < 60, 4.0, 2.5))
+    signal = (base[:, None] + rng.uniform(-0.7, 0.7, (ticks, n_robots))) * DEG
+    levels = _levels(signal, sched)
+    switches = np.sum(levels[1:] != levels[:-1], axis=0) + levels[0]
+    assert np.all(switches == 1) and np.all(levels[-1])
     # the same signal without hysteresis (exit just below enter) chatters
-    bare = TwoLevelSwitch(TwoLevelSchedule(near=sched.near, far=sched.far, enter_far=2.5 * DEG,
-                                           exit_far=2.5 * DEG - 1e-9))
-    bare.reset(n_robots)
-    rng = np.random.default_rng(3)
-    for k in range(ticks):
-        base = 0.0 if k < 50 else (4.0 if k < 60 else 2.5)
-        bare.update((base + rng.uniform(-0.7, 0.7, n_robots)) * DEG)
-    assert bare.switch_count.min() > 100
+    bare = TwoLevelSchedule(near=sched.near, far=sched.far, enter_far=2.5 * DEG,
+                            exit_far=2.5 * DEG - 1e-9)
+    levels = _levels(signal, bare)
+    switches = np.sum(levels[1:] != levels[:-1], axis=0) + levels[0]
+    assert switches.min() > 100
 
 
 def test_adaptive_controller_uses_far_gains_after_a_push_and_near_gains_when_upright() -> None:

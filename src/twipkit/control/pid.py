@@ -53,8 +53,6 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import numpy as np
-
 from twipkit.control.base import BuiltinController
 from twipkit.errors import ConfigError
 from twipkit.names import ADAPTIVE_PD_SETS, STATE_INDEX
@@ -68,7 +66,6 @@ __all__ = [
     "PIDGains",
     "SpeedLoop",
     "TwoLevelSchedule",
-    "TwoLevelSwitch",
     "YawLoop",
     "adaptive_pd_controller",
     "adaptive_pd_gains",
@@ -212,13 +209,14 @@ class ControllerUnits:
 
 # ---------------------------------------------------------------------------- discrete PID
 class DiscretePID:
-    """Batch of discrete PIDs, the Arduino adaptive-PD paper, eq. 3-6, with output saturation and
-    anti-windup.
+    """A discrete PID's settings: the Arduino adaptive-PD paper, eq. 3-6, with output
+    saturation and anti-windup. A description: the law runs compiled in the engine (the
+    balance and speed PIDs of :class:`PIDBalanceController`), and the C export writes it out.
 
     Parameters
     ----------
     gains : PIDGains
-        Default gains (each :meth:`step` may override them per robot).
+        The gains (the adaptive PD switches between two sets: :class:`TwoLevelSchedule`).
     dt : float
         Sample period, s (eq. 4-5's dt).
     output_limit : float, optional
@@ -238,10 +236,9 @@ class DiscretePID:
 
     Notes
     -----
-    State arrays, shape (N,): ``integral`` (e_i, error unit s), ``derivative`` (the stored
-    e_d, error unit / s), ``previous_error`` (e(k-1)). On each robot's first tick after
-    :meth:`reset` there is no e(k-1); it is taken equal to e(k), so eq. 5 gives 0 (no
-    derivative kick from the initial error).
+    The law's state per robot: e_i (error unit s), the stored e_d (error unit / s) and
+    e(k-1). On a robot's first tick there is no e(k-1); it is taken equal to e(k), so eq. 5
+    gives 0 (no derivative kick from the initial error).
     """
 
     def __init__(self, *, gains: PIDGains, dt: float, output_limit: float | None = None,
@@ -254,77 +251,6 @@ class DiscretePID:
                              else check_number(output_limit, "PID output_limit", positive=True))
         self.indexing = _choice(indexing, ("paper", "immediate"), "PID indexing")
         self.anti_windup = _choice(anti_windup, ("conditional", "none"), "PID anti_windup")
-        self.reset(1)
-
-    def reset(self, batch: int = 1) -> None:
-        """Zero the integrators and derivative memory of ``batch`` PIDs."""
-        if int(batch) < 1:
-            raise ConfigError(f"batch must be a positive number of robots; got {batch}")
-        n = int(batch)
-        self.batch = n
-        self.integral = np.zeros(n)
-        self.derivative = np.zeros(n)
-        self.previous_error = np.zeros(n)
-        self.primed = np.zeros(n, dtype=bool)
-        self.saturated = np.zeros(n, dtype=bool)
-
-    def step(self, error: np.ndarray, *, rate: np.ndarray | None = None,
-             kp: np.ndarray | float | None = None, ki: np.ndarray | float | None = None,
-             kd: np.ndarray | float | None = None) -> np.ndarray:
-        """One tick: error e(k) in, saturated output u(k) out.
-
-        Parameters
-        ----------
-        error : numpy.ndarray, shape (N,)
-            e(k) = r(k) - y(k) (eq. 3), error units.
-        rate : numpy.ndarray, shape (N,), optional
-            A measured derivative of the error (error unit / s, e.g. from a gyro) used this
-            tick instead of eq. 5's difference. The difference memory is still updated.
-        kp, ki, kd : float or numpy.ndarray (N,), optional
-            Per-robot gains for this tick (the adaptive PD switches them); default
-            ``self.gains``.
-
-        Returns
-        -------
-        numpy.ndarray, shape (N,)
-            u(k), output units, within ``+/-output_limit``.
-        """
-        e = np.asarray(error, dtype=float)
-        if e.shape != (self.batch,):
-            raise ConfigError(f"PID error must have shape ({self.batch},) (one entry per robot "
-                              f"since reset); got {e.shape}")
-        kp = self.gains.kp if kp is None else kp
-        ki = self.gains.ki if ki is None else ki
-        kd = self.gains.kd if kd is None else kd
-        dt = self.dt
-        previous = np.where(self.primed, self.previous_error, e)
-        newest_derivative = (e - previous) / dt            # eq. 5: e_d(k+1)
-        if self.indexing == "paper":
-            integral = self.integral                       # e_i(k)
-            derivative = self.derivative if rate is None else rate   # e_d(k)
-        else:
-            integral = self.integral + dt * e              # e_i(k+1)
-            derivative = newest_derivative if rate is None else rate
-        u_unsat = kp * e + ki * integral + kd * derivative  # eq. 6
-        candidate = self.integral + dt * e                 # eq. 4
-        if self.output_limit is not None:
-            saturated = np.abs(u_unsat) > self.output_limit
-            if self.anti_windup == "conditional":
-                winding = saturated & (ki * e * u_unsat > 0)
-                candidate = np.where(winding, self.integral, candidate)
-                if self.indexing == "immediate":
-                    # the held integrator is the one this tick's output is made of
-                    u_unsat = kp * e + ki * candidate + kd * derivative
-            u = np.clip(u_unsat, -self.output_limit, self.output_limit)
-        else:
-            saturated = np.zeros(self.batch, dtype=bool)
-            u = u_unsat
-        self.saturated = saturated
-        self.integral = candidate
-        self.derivative = newest_derivative
-        self.previous_error = e
-        self.primed = np.ones(self.batch, dtype=bool)
-        return u
 
 
 # ---------------------------------------------------------------------------- adaptive PD
@@ -383,41 +309,6 @@ class TwoLevelSchedule:
         return {"near": self.near.to_dict(), "far": self.far.to_dict(),
                 "enter_far": self.enter_far, "exit_far": self.exit_far,
                 "signal": self.signal, "note": self.note}
-
-
-class TwoLevelSwitch:
-    """Hysteresis switch of a :class:`TwoLevelSchedule`, batch-first.
-
-    Attributes
-    ----------
-    far : numpy.ndarray of bool, shape (N,)
-        True where the ``far`` gain set is active.
-    switch_count : numpy.ndarray of int, shape (N,)
-        Number of switches (either way) since :meth:`reset`.
-    """
-
-    def __init__(self, schedule: TwoLevelSchedule) -> None:
-        self.schedule = schedule
-        self.reset(1)
-
-    def reset(self, batch: int = 1) -> None:
-        """All robots start on the ``near`` set."""
-        self.far = np.zeros(int(batch), dtype=bool)
-        self.switch_count = np.zeros(int(batch), dtype=int)
-
-    def update(self, signal: np.ndarray) -> np.ndarray:
-        """Update with the switching signal's magnitude (rad, shape (N,)); returns ``far``."""
-        s = np.abs(np.asarray(signal, dtype=float))
-        new = np.where(self.far, s > self.schedule.exit_far, s > self.schedule.enter_far)
-        self.switch_count += new != self.far
-        self.far = new
-        return new
-
-    def gains(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-robot (kp, ki, kd) of the active sets, each shape (N,)."""
-        near, far = self.schedule.near, self.schedule.far
-        return (np.where(self.far, far.kp, near.kp), np.where(self.far, far.ki, near.ki),
-                np.where(self.far, far.kd, near.kd))
 
 
 # ---------------------------------------------------------------------------- outer loops

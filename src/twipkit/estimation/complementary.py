@@ -85,7 +85,9 @@ def complementary_time_constant(*, a: float, dt: float) -> float:
 
 
 class ComplementaryFilter:
-    """Batch complementary filter for tilt (the Arduino adaptive-PD paper, section 3.1, eq. 2).
+    """The complementary filter for tilt (the Arduino adaptive-PD paper, section 3.1, eq. 2):
+    its settings (the law runs compiled in the engine, as part of
+    :class:`ComplementaryEstimator`).
 
     Give exactly one of ``a`` or ``tau``.
 
@@ -100,8 +102,8 @@ class ComplementaryFilter:
 
     Notes
     -----
-    On each robot's first update after :meth:`reset` (with no ``initial``) the estimate is
-    seeded with the accelerometer's angle, as firmware does at power-up.
+    On each robot's first tick the estimate is seeded with the absolute angle (the
+    accelerometer's), as firmware does at power-up.
     """
 
     def __init__(self, *, dt: float, a: float | None = None, tau: float | None = None) -> None:
@@ -117,32 +119,11 @@ class ComplementaryFilter:
                 raise ConfigError(f"complementary filter coefficient a must be in (0, 1); "
                                   f"got {a!r}")
         self.tau = complementary_time_constant(a=self.a, dt=self.dt)
-        self.reset(1)
-
-    def reset(self, batch: int = 1, *, initial: np.ndarray | float | None = None) -> None:
-        """Clear the estimate of ``batch`` robots (or set it to ``initial``, rad)."""
-        self.batch = int(batch)
-        if initial is None:
-            self.estimate = np.zeros(self.batch)
-            self.primed = np.zeros(self.batch, dtype=bool)
-        else:
-            self.estimate = np.broadcast_to(np.asarray(initial, dtype=float),
-                                            (self.batch,)).copy()
-            self.primed = np.ones(self.batch, dtype=bool)
-
-    def update(self, rate: np.ndarray, angle: np.ndarray) -> np.ndarray:
-        """One tick: gyro rate (rad/s) and absolute angle (rad) in, tilt estimate (rad) out."""
-        rate = np.asarray(rate, dtype=float)
-        angle = np.asarray(angle, dtype=float)
-        a = self.a
-        blended = a * (self.estimate + rate * self.dt) + (1.0 - a) * angle
-        self.estimate = np.where(self.primed, blended, angle)
-        self.primed = np.ones(self.batch, dtype=bool)
-        return self.estimate
 
 
 class WheelOdometry:
-    """Wheel encoders (angles relative to the body) to x, v, psi, psi_dot; batch-first.
+    """Wheel encoders (angles relative to the body) to x, v, psi, psi_dot: the settings (the
+    law runs compiled in the engine, as part of the tilt-filter estimators).
 
     Parameters
     ----------
@@ -174,52 +155,6 @@ class WheelOdometry:
             self.rate_tau = check_number(rate_tau, "rate_tau (s)", positive=True)
         # first-order low-pass y += beta (raw - y), the backward-Euler discretisation
         self.beta = self.dt / (self.rate_tau + self.dt)
-        self.reset(1)
-
-    def reset(self, batch: int = 1) -> None:
-        """Clear the difference memory and filtered rates of ``batch`` robots."""
-        n = int(batch)
-        self.batch = n
-        self.previous_mean = np.zeros(n)
-        self.previous_psi = np.zeros(n)
-        self.v = np.zeros(n)
-        self.psi_dot = np.zeros(n)
-        self.primed = np.zeros(n, dtype=bool)
-
-    def update(self, wheel_left: np.ndarray, wheel_right: np.ndarray, phi: np.ndarray,
-               phi_dot: np.ndarray, *, psi_dot: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """One tick.
-
-        Parameters
-        ----------
-        wheel_left, wheel_right : numpy.ndarray (N,)
-            Encoder angles relative to the body, rad.
-        phi, phi_dot : numpy.ndarray (N,)
-            Tilt estimate (rad) and tilt rate (rad/s, e.g. the gyro).
-        psi_dot : numpy.ndarray (N,), optional
-            A measured yaw rate (rad/s, a yaw gyro) used instead of differencing psi.
-
-        Returns
-        -------
-        x, v, psi, psi_dot : numpy.ndarray (N,)
-            m, m/s, rad, rad/s.
-        """
-        R, L = self.radius, self.half_track
-        mean = 0.5 * R * (wheel_left + wheel_right)    # R/2 (th_L + th_R), m
-        psi = R / (2.0 * L) * (wheel_right - wheel_left)
-        x = mean + R * phi
-        primed = self.primed
-        raw_v = np.where(primed, (mean - self.previous_mean) / self.dt, 0.0) + R * phi_dot
-        raw_psi_dot = np.where(primed, (psi - self.previous_psi) / self.dt, 0.0)
-        self.v = np.where(primed, self.v + self.beta * (raw_v - self.v), raw_v)
-        self.psi_dot = np.where(primed, self.psi_dot + self.beta * (raw_psi_dot - self.psi_dot),
-                                raw_psi_dot)
-        self.previous_mean = mean
-        self.previous_psi = psi
-        self.primed = np.ones(self.batch, dtype=bool)
-        yaw_rate = self.psi_dot if psi_dot is None else np.asarray(psi_dot, dtype=float)
-        return x, self.v, psi, yaw_rate
 
 
 class TiltOdometryEstimator(BuiltinEstimator):
@@ -285,14 +220,6 @@ class TiltOdometryEstimator(BuiltinEstimator):
         if self.yaw_rate == "gyro":
             keys.append("gyro_yaw")
         return tuple(keys)
-
-    def reset(self, batch: int = 1) -> None:
-        """Clear the filter and odometry of ``batch`` robots."""
-        super().reset(batch)
-        if self.filter is not None:
-            self.filter.reset(self.batch)
-        if self.odometry is not None:
-            self.odometry.reset(self.batch)
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""

@@ -116,9 +116,9 @@ class TiltBiasKalman:
 
     Notes
     -----
-    Every robot of the batch runs the same noise model on the same schedule, so the 2 x 2
-    covariance is shared (one Riccati step per tick, whatever N). The first update after
-    :meth:`reset` seeds phi with the measured angle and b with 0.
+    The settings of the filter; the law runs compiled in the engine, as part of
+    :class:`KalmanTiltEstimator`. Its first tick seeds phi with the measured angle and b
+    with 0.
     """
 
     def __init__(self, *, dt: float, gyro_variance: float, bias_walk: float,
@@ -136,39 +136,6 @@ class TiltBiasKalman:
         dt = self.dt
         self.F = np.array([[1.0, -dt], [0.0, 1.0]])
         self.Q = np.diag([dt * dt * self.gyro_variance, dt * self.bias_walk])
-        self.reset(1)
-
-    def reset(self, batch: int = 1) -> None:
-        """Clear the estimates of ``batch`` robots and restore the prior covariance."""
-        n = int(batch)
-        self.batch = n
-        self.angle = np.zeros(n)
-        self.bias = np.zeros(n)
-        self.P = self.P0.copy()
-        self.primed = False
-
-    def update(self, rate: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One tick: gyro rate (rad/s) and measured angle (rad) in; (phi, b) estimates out."""
-        rate = np.asarray(rate, dtype=float)
-        z = np.asarray(angle, dtype=float)
-        if not self.primed:
-            self.angle = z.copy()
-            self.bias = np.zeros(self.batch)
-            self.primed = True
-            return self.angle, self.bias
-        dt = self.dt
-        # predict: phi += dt (gyro - b); P = F P F^T + Q
-        phi = self.angle + dt * (rate - self.bias)
-        bias = self.bias
-        P = self.F @ self.P @ self.F.T + self.Q
-        # correct with z = phi + n
-        s = P[0, 0] + self.angle_variance
-        gain = P[:, 0] / s
-        innovation = z - phi
-        self.angle = phi + gain[0] * innovation
-        self.bias = bias + gain[1] * innovation
-        self.P = P - np.outer(gain, P[0, :])
-        return self.angle, self.bias
 
 
 class KalmanTiltEstimator(TiltOdometryEstimator):
