@@ -1,9 +1,8 @@
 """Actuators: torque limit and lag, PWM duty quantisation, deadzone, battery voltage and sag
-(twipkit.sim.actuators)."""
+(twipkit.sim.actuators). The laws run compiled in the engine; ActuatorSteps runs them here on
+requests and states given by hand (the same compiled functions the tick kernel calls)."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ import pytest
 from twipkit.errors import ConfigError
 from twipkit.model import load_model
 from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
+from twipkit.sim.engine import ActuatorSteps
 
 
 @pytest.fixture(scope="module")
@@ -24,66 +24,70 @@ def torque_robot():
 
 
 def test_torque_limit_clips(torque_robot):
-    act = TorqueActuator(torque_limit=2.0)
-    act.reset(2, model=torque_robot)
+    act = ActuatorSteps(TorqueActuator(torque_limit=2.0), torque_robot, batch=2, h=1e-3)
     act.set_request(np.array([[5.0, -1.0], [-7.0, 2.5]]))
-    np.testing.assert_array_equal(act.apply(np.zeros((2, 6)), 1e-3), [[2.0, -1.0],
-                                                                       [-2.0, 2.0]])
+    np.testing.assert_array_equal(act.apply(np.zeros((2, 6))), [[2.0, -1.0], [-2.0, 2.0]])
 
 
 def test_torque_lag_is_exact_first_order(torque_robot):
-    """A step request through T = 20 ms: the lag state after t is 1 - exp(-t/T) exactly, and
-    each substep's applied value is the exact mean over that substep."""
+    """A step request through T = 20 ms: each substep's applied value is the exact mean of
+    1 - exp(-t/T) over that substep (so the lag state it carries on is exact too)."""
     T, h = 0.02, 1e-3
-    act = TorqueActuator(torque_limit=None, time_constant=T)
-    act.reset(1, model=torque_robot)
+    act = ActuatorSteps(TorqueActuator(torque_limit=None, time_constant=T), torque_robot,
+                        h=h)
     act.set_request(np.array([[1.0, 1.0]]))
-    means = [act.apply(np.zeros((1, 6)), h)[0, 0] for _ in range(40)]
-    assert act._tau[0, 0] == pytest.approx(1 - math.exp(-40 * h / T), rel=1e-12)
+    means = [act.apply(np.zeros((1, 6)))[0, 0] for _ in range(40)]
     k = np.arange(40)
     exact = 1 - (T / h) * (np.exp(-k * h / T) - np.exp(-(k + 1) * h / T))
     np.testing.assert_allclose(means, exact, rtol=1e-12)
 
 
+def _duty(drv, request):
+    """The duty the compiled PWM law latches for requests (N, 2), V."""
+    request = np.asarray(request, dtype=float)
+    return ActuatorSteps(drv, load_model("arduino_pd"), batch=request.shape[0],
+                         h=1e-3).duty(request)
+
+
 def test_pwm_duty_quantised_to_bits(motor_robot):
     drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=8)
-    np.testing.assert_allclose(drv.duty(np.array([[6.0, -6.0]])), [[128 / 255, -128 / 255]])
-    np.testing.assert_allclose(drv.duty(np.array([[0.02, 20.0]])), [[0.0, 1.0]])
+    np.testing.assert_allclose(_duty(drv, [[6.0, -6.0]]), [[128 / 255, -128 / 255]])
+    np.testing.assert_allclose(_duty(drv, [[0.02, 20.0]]), [[0.0, 1.0]])
     # every duty is a whole number of 1/255 steps
-    duties = drv.duty(np.linspace(-13, 13, 1001)[:, None].repeat(2, axis=1))
+    duties = _duty(drv, np.linspace(-13, 13, 1001)[:, None].repeat(2, axis=1))
     np.testing.assert_allclose(duties * 255, np.round(duties * 255), atol=1e-9)
     assert np.max(np.abs(duties)) == 1.0
     fine = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None)
-    assert fine.duty(np.array([[6.01, 0]]))[0, 0] == pytest.approx(6.01 / 12)
+    assert _duty(fine, [[6.01, 0]])[0, 0] == pytest.approx(6.01 / 12)
 
 
 def test_applied_voltage_uses_actual_battery(motor_robot):
     """The firmware scales by the nominal 12 V; a battery at 10.5 V delivers less (the Arduino
     adaptive-PD robot's dependence on the battery voltage)."""
-    drv = PWMMotorDriver(nominal_voltage=12.0, battery_voltage=10.5, pwm_bits=None)
-    drv.reset(1, model=motor_robot)
+    drv = ActuatorSteps(PWMMotorDriver(nominal_voltage=12.0, battery_voltage=10.5,
+                                       pwm_bits=None), motor_robot, h=1e-3)
     drv.set_request(np.array([[12.0, 6.0]]))
-    np.testing.assert_allclose(drv.apply(np.zeros((1, 6)), 1e-3), [[10.5, 5.25]])
+    np.testing.assert_allclose(drv.apply(np.zeros((1, 6))), [[10.5, 5.25]])
 
 
 def test_deadzone(motor_robot):
-    drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, deadzone=0.5)
-    drv.reset(1, model=motor_robot)
+    drv = ActuatorSteps(PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, deadzone=0.5),
+                        motor_robot, h=1e-3)
     drv.set_request(np.array([[0.4, -0.6]]))
-    np.testing.assert_allclose(drv.apply(np.zeros((1, 6)), 1e-3), [[0.0, -0.6]])
+    np.testing.assert_allclose(drv.apply(np.zeros((1, 6))), [[0.0, -0.6]])
 
 
 def test_battery_sag_from_previous_current(motor_robot):
     """At rest (no back-EMF) each motor draws V / R_a. The first substep sees no current yet;
     the second sags by R_int * sum(duty * i) with the first substep's currents."""
     Ra = motor_robot.params.motor.resistance
-    drv = PWMMotorDriver(nominal_voltage=12.0, internal_resistance=0.3, pwm_bits=None)
-    drv.reset(1, model=motor_robot)
+    drv = ActuatorSteps(PWMMotorDriver(nominal_voltage=12.0, internal_resistance=0.3,
+                                       pwm_bits=None), motor_robot, h=1e-3)
     drv.set_request(np.array([[6.0, 12.0]]))
     x = np.zeros((1, 6))
-    first = drv.apply(x, 1e-3)
+    first = drv.apply(x)
     np.testing.assert_allclose(first, [[6.0, 12.0]])
-    second = drv.apply(x, 1e-3)
+    second = drv.apply(x)
     i_batt = 0.5 * 6.0 / Ra + 1.0 * 12.0 / Ra
     v = 12.0 - 0.3 * i_batt
     np.testing.assert_allclose(drv.supply_voltage, [v])
@@ -123,9 +127,9 @@ def test_coast_decay_at_full_and_zero_duty(motor_robot):
         coast = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, decay="coast")
         out = {}
         for drv in (brake, coast):
-            drv.reset(1, model=motor_robot)
-            drv.set_request(np.full((1, 2), request))
-            out[drv.decay] = drv.apply(x, 1e-3)
+            steps = ActuatorSteps(drv, motor_robot, h=1e-3)
+            steps.set_request(np.full((1, 2), request))
+            out[drv.decay] = steps.apply(x)
         if same:
             np.testing.assert_allclose(out["coast"], out["brake"], rtol=1e-12)
         else:
@@ -142,10 +146,10 @@ def test_coast_decay_brakes_less_at_part_duty(motor_robot):
     emf = -R * motor_robot.motor_current(x, np.zeros((1, 2)))
     currents = {}
     for decay in ("brake", "coast"):
-        drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, decay=decay)
-        drv.reset(1, model=motor_robot)
+        drv = ActuatorSteps(PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None, decay=decay),
+                            motor_robot, h=1e-3)
         drv.set_request(np.full((1, 2), 0.2 * 12.0))
-        currents[decay] = motor_robot.motor_current(x, drv.apply(x, 1e-3))
+        currents[decay] = motor_robot.motor_current(x, drv.apply(x))
     np.testing.assert_allclose(currents["brake"], (0.2 * 12.0 - emf) / R, rtol=1e-12)
     np.testing.assert_allclose(currents["coast"], 0.2 * (12.0 - emf) / R, rtol=1e-12)
     with pytest.raises(ConfigError, match="decay must be 'brake' or 'coast'"):
@@ -180,17 +184,17 @@ def test_pwm_bits_accepts_1_to_32_and_none_and_rejects_the_rest():
 def test_one_bit_pwm_is_full_on_or_off_with_the_half_duty_rounding_up():
     # levels = 1: duty 0.5 (6 V of 12) rounds half away from zero to 1, just below to 0
     drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=1)
-    np.testing.assert_array_equal(drv.duty(np.array([[6.0, -6.0], [5.999, -5.999]])),
+    np.testing.assert_array_equal(_duty(drv, [[6.0, -6.0], [5.999, -5.999]]),
                                   [[1.0, -1.0], [0.0, 0.0]])
 
 
 def test_duty_clips_requests_beyond_the_nominal_voltage_both_ways():
     drv = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=None)
-    np.testing.assert_array_equal(drv.duty(np.array([[24.0, -24.0], [12.0, -12.0]])),
+    np.testing.assert_array_equal(_duty(drv, [[24.0, -24.0], [12.0, -12.0]]),
                                   [[1.0, -1.0], [1.0, -1.0]])
     # the duty is scaled by the nominal voltage, not by the battery's actual one
     low = PWMMotorDriver(nominal_voltage=12.0, battery_voltage=9.0, pwm_bits=None)
-    assert low.duty(np.array([[3.0, 0.0]]))[0, 0] == 0.25
+    assert _duty(low, [[3.0, 0.0]])[0, 0] == 0.25
 
 
 @pytest.mark.parametrize(("key", "value", "message"), [
@@ -222,7 +226,8 @@ def test_pwm_settings_at_their_edges_are_kept_as_given():
     assert drv.describe() == {"kind": "pwm", "nominal_voltage": 7.4, "battery_voltage": 6.6,
                               "internal_resistance": 0.2, "pwm_bits": 10, "deadzone": 0.3,
                               "decay": "coast"}
-    np.testing.assert_array_equal(drv.supply_voltage, [6.6])
+    steps = ActuatorSteps(drv, load_model("arduino_pd"), h=1e-3)
+    np.testing.assert_array_equal(steps.supply_voltage, [6.6])
 
 
 def test_pwm_reset_needs_the_model_and_starts_at_the_open_circuit_voltage(motor_robot):
@@ -232,7 +237,8 @@ def test_pwm_reset_needs_the_model_and_starts_at_the_open_circuit_voltage(motor_
     assert str(err.value) == "PWMMotorDriver.reset needs the model (for the motor current)"
     drv.reset(3, model=motor_robot)
     assert drv.batch == 3
-    np.testing.assert_array_equal(drv.supply_voltage, [11.0, 11.0, 11.0])
+    steps = ActuatorSteps(drv, motor_robot, batch=3, h=1e-3)
+    np.testing.assert_array_equal(steps.supply_voltage, [11.0, 11.0, 11.0])
 
 
 def test_actuator_unit_mismatch_names_both_units_and_the_robot(motor_robot, torque_robot):

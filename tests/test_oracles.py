@@ -307,10 +307,15 @@ PWM_CASES = [
 
 
 def test_pwm_duty_rounds_to_the_nearest_level_by_hand():
+    from twipkit.sim.engine import ActuatorSteps
+
     act = PWMMotorDriver(nominal_voltage=12.0, pwm_bits=3)
     req = np.array([[v, v] for v, _ in PWM_CASES])
     expected = np.array([[d, d] for _, d in PWM_CASES])
-    np.testing.assert_array_equal(act.duty(req), expected)
+    steps = ActuatorSteps(act, load_model("arduino_pd"), batch=len(PWM_CASES), h=1e-3)
+    # the compiled law's duty; it divides by the level count as a multiply by its
+    # reciprocal (fastmath "arcp"), so a level may be 1 ulp (1.1e-16) off the exact n/7
+    np.testing.assert_allclose(steps.duty(req), expected, rtol=0, atol=2.3e-16)
 
 
 def test_pwm_applied_voltage_is_duty_level_times_battery(voltage_model):

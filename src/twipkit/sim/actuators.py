@@ -21,34 +21,29 @@ Two kinds, one per input unit (DESIGN.md conventions):
   same duty gives less voltage, hence less torque, as the battery sags or runs down
   (``battery_voltage`` below the nominal one models a partly discharged battery).
 
-Both are batch-first and stateful; the engine drives them as::
-
-    act.reset(batch, model=model, params=p)   # before the run
-    act.set_request(u_request)                # at every controller tick, (N, 2)
-    u = act.apply(x, h)                       # once per RK4 substep of length h (s); (N, 2)
-
-:meth:`apply` returns the input held constant over the next substep (zero-order hold at the
-substep level), so the plant integration stays a fixed-step RK4 with a constant input.
+The classes describe the law (validated settings); the law itself runs compiled in the engine
+(:mod:`twipkit.sim.engine`), per robot: at every controller tick the request is latched (a
+PWM driver turns it into its duty), and once per RK4 substep of ``h`` s the actuator gives
+the input held constant over that substep (zero-order hold at the substep level), so the
+plant integration stays a fixed-step RK4 with a constant input.
+``twipkit.sim.engine.ActuatorSteps(actuator, model, batch=N, h=h)`` runs that compiled law
+on requests and states of one's own (``set_request``, ``apply``, ``duty``).
 Back-EMF and the motor's electrical equation are part of the plant (the generated voltage
 model), not of the actuator.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from twipkit.errors import ConfigError
 from twipkit.model.plant import Plant
-from twipkit.names import N_INPUTS
-from twipkit.params import PARAM_NAMES
 from twipkit.validation import check_number
 
 __all__ = ["Actuator", "IdealActuator", "PWMMotorDriver", "TorqueActuator"]
 
-_RESISTANCE = PARAM_NAMES.index("resistance")
 
 
 
@@ -69,12 +64,11 @@ class Actuator:
 
     def __init__(self) -> None:
         self.batch = 0
-        self._request = np.zeros((1, N_INPUTS))
 
     def reset(self, batch: int, *, model: Plant | None = None,
               params: np.ndarray | None = None
               ) -> None:
-        """Clear internal state for ``batch`` robots.
+        """Check the actuator fits ``model``'s input unit, for ``batch`` robots.
 
         Parameters
         ----------
@@ -91,15 +85,6 @@ class Actuator:
                               f"{self.input_unit!r}; robot {model.name!r} takes "
                               f"{model.input_unit!r}")
         self.batch = int(batch)
-        self._request = np.zeros((self.batch, N_INPUTS))
-
-    def set_request(self, request: np.ndarray) -> None:
-        """The command held from this controller tick on, (N, 2), robot input unit."""
-        self._request = np.asarray(request, dtype=float)
-
-    def apply(self, x: np.ndarray, h: float) -> np.ndarray:
-        """The plant input over the next substep of ``h`` s, given the state ``x`` (N, 6)."""
-        return self._request
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
@@ -122,8 +107,8 @@ class TorqueActuator(Actuator):
 
     Notes
     -----
-    The lag is integrated exactly for a target held over each substep; :meth:`apply` returns
-    the lag output *averaged* over the substep (``tau_target + (tau0 - tau_target) T/h
+    The lag is integrated exactly for a target held over each substep; the input over a
+    substep is the lag output *averaged* over it (``tau_target + (tau0 - tau_target) T/h
     (1 - exp(-h/T))``), which is the constant input that transfers the same impulse, so the
     RK4 substep needs no extra state.
     """
@@ -137,30 +122,6 @@ class TorqueActuator(Actuator):
             torque_limit, "actuator torque_limit (N m)", positive=True)
         self.time_constant = check_number(time_constant, "actuator time_constant (s)",
                                      non_negative=True)
-        self._tau = np.zeros((1, N_INPUTS))
-
-    def reset(self, batch: int, *, model: Plant | None = None,
-              params: np.ndarray | None = None
-              ) -> None:
-        """Clear the lag state (torque starts at 0) for ``batch`` robots."""
-        super().reset(batch, model=model, params=params)
-        self._tau = np.zeros((self.batch, N_INPUTS))
-
-    def _target(self) -> np.ndarray:
-        if self.torque_limit is None:
-            return self._request
-        return np.clip(self._request, -self.torque_limit, self.torque_limit)
-
-    def apply(self, x: np.ndarray, h: float) -> np.ndarray:
-        """Torque over the next substep, N m, (N, 2)."""
-        target = self._target()
-        if self.time_constant == 0.0:
-            return target
-        T = self.time_constant
-        decay = math.exp(-h / T)
-        mean = target + (self._tau - target) * (T / h) * (1.0 - decay)
-        self._tau = target + (self._tau - target) * decay
-        return mean
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
@@ -204,7 +165,9 @@ class PWMMotorDriver(Actuator):
     of the applied voltage, so using the present one would need an implicit solve):
     ``i_batt = sum_k duty_k * i_k`` over both motors, with ``i_k`` the armature current from
     :meth:`TwipModel.motor_current` at the substep's starting state and the voltage applied
-    in the previous substep. That is the average supply current of an ideal H-bridge
+    in the previous substep. The duty is ``round_half_away(clip(V_request / V_nominal, -1,
+    1) * levels) / levels`` (a firmware's ``(int)(duty * 255 + 0.5)``); the battery starts
+    at its open-circuit voltage. That is the average supply current of an ideal H-bridge
     (``V_batt i_batt = sum V_k i_k``); it equals the total motor current at full duty and
     goes negative (charging) when a motor brakes regeneratively.
     """
@@ -232,84 +195,19 @@ class PWMMotorDriver(Actuator):
         if decay not in ("brake", "coast"):
             raise ConfigError(f"actuator decay must be 'brake' or 'coast'; got {decay!r}")
         self.decay = decay
-        self._model: Plant | None = None
-        self._params: np.ndarray | None = None
-        self._duty = np.zeros((1, N_INPUTS))
-        self._applied = np.zeros((1, N_INPUTS))
-        self.supply_voltage = np.full(1, self.battery_voltage)
 
     @property
     def levels(self) -> int | None:
         """Duty steps per direction (``2**pwm_bits - 1``), None for a continuous duty."""
         return None if self.pwm_bits is None else 2 ** self.pwm_bits - 1
 
-    def duty(self, request: np.ndarray) -> np.ndarray:
-        """The duty in [-1, 1] the firmware computes for a voltage request (V), (N, 2)."""
-        duty = np.clip(np.asarray(request, dtype=float) / self.nominal_voltage, -1.0, 1.0)
-        if self.levels is not None:
-            # round half away from zero like a firmware's (int)(duty * 255 + 0.5)
-            duty = np.sign(duty) * np.floor(np.abs(duty) * self.levels + 0.5) / self.levels
-        return duty
-
     def reset(self, batch: int, *, model: Plant | None = None,
               params: np.ndarray | None = None
               ) -> None:
-        """Clear the duty, applied voltage and battery state for ``batch`` robots."""
+        """Check the model (a voltage-input robot, whose motor current the law needs)."""
         super().reset(batch, model=model, params=params)
         if model is None:
             raise ConfigError("PWMMotorDriver.reset needs the model (for the motor current)")
-        self._model = model
-        self._params = params
-        self._duty = np.zeros((self.batch, N_INPUTS))
-        self._applied = np.zeros((self.batch, N_INPUTS))
-        self.supply_voltage = np.full(self.batch, self.battery_voltage)
-
-    def set_request(self, request: np.ndarray) -> None:
-        """Latch the new duty at a controller tick (the firmware writes the PWM register)."""
-        super().set_request(request)
-        self._duty = self.duty(self._request)
-
-    def apply(self, x: np.ndarray, h: float) -> np.ndarray:
-        """Motor voltages over the next substep, V, (N, 2); updates the battery voltage."""
-        if self.internal_resistance > 0.0:
-            if self.decay == "brake":
-                current = self._model.motor_current(x, self._applied, self._params)
-            else:  # the supply only sees the on-time current
-                current = self._on_current(x, self.supply_voltage[:, None])
-            i_batt = np.sum(self._duty * current, axis=-1)
-            # a battery cannot reverse: clip at 0 V for absurd currents (a stalled short)
-            self.supply_voltage = np.maximum(
-                self.battery_voltage - self.internal_resistance * i_batt, 0.0)
-        supply = self.supply_voltage[:, None]
-        duty = self._duty
-        if self.deadzone > 0.0:
-            duty = np.where(np.abs(duty * supply) < self.deadzone, 0.0, duty)
-        if self.decay == "brake":
-            applied = duty * supply
-        else:
-            emf, resistance = self._back_emf(x)
-            i_on = (np.sign(duty) * supply - emf) / resistance
-            # off-time: no current, unless the back-EMF exceeds the supply and drives
-            # current through the freewheel diodes back into the battery
-            i_off = np.sign(emf) * np.maximum(np.abs(emf) - supply, 0.0) / resistance
-            i_avg = np.abs(duty) * i_on + (1.0 - np.abs(duty)) * i_off
-            applied = emf + resistance * i_avg
-        self._applied = applied
-        return applied
-
-    def _back_emf(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Back-EMF of each motor (V, (N, 2)) and the armature resistance (ohm, (N, 1))."""
-        params = self._params if self._params is not None else self._model.param_vector()
-        resistance = np.atleast_2d(np.asarray(params, dtype=float))[:, _RESISTANCE, None]
-        # motor_current(x, 0) = (0 - e) / R
-        emf = -resistance * self._model.motor_current(x, np.zeros((x.shape[0], N_INPUTS)),
-                                                      self._params)
-        return emf, resistance
-
-    def _on_current(self, x: np.ndarray, supply: np.ndarray) -> np.ndarray:
-        """Armature current while the bridge conducts (coast decay), A, (N, 2)."""
-        emf, resistance = self._back_emf(x)
-        return (np.sign(self._duty) * supply - emf) / resistance
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""

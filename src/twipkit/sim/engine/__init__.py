@@ -19,9 +19,14 @@ from twipkit.control.playback import CommandPlayback
 from twipkit.sim.engine.compiled import RampReference
 from twipkit.sim.engine.layout import MAX_SUBSTEP
 from twipkit.sim.engine.loop import Stepper, simulate, simulate_reference
-from twipkit.sim.engine.offline import ControllerSteps, EstimatorSteps, estimate_offline
+from twipkit.sim.engine.offline import (
+    ActuatorSteps,
+    ControllerSteps,
+    EstimatorSteps,
+    estimate_offline,
+)
 from twipkit.sim.engine.plant import default_substeps, plant_rhs, rk4_step
 
-__all__ = ["MAX_SUBSTEP", "CommandPlayback", "ControllerSteps", "EstimatorSteps",
+__all__ = ["MAX_SUBSTEP", "ActuatorSteps", "CommandPlayback", "ControllerSteps", "EstimatorSteps",
            "RampReference", "Stepper", "default_substeps",
            "estimate_offline", "plant_rhs", "rk4_step", "simulate", "simulate_reference"]

@@ -13,6 +13,8 @@ controller on given observations.
   scheduling, the PID family, Q-parameterised/LTI, playback: the code the tick kernel
   runs) one tick at a time on observations from elsewhere: another simulator (MuJoCo), a
   plant of one's own, a test. The controller classes themselves only describe their law.
+* :class:`ActuatorSteps` runs an actuator's compiled law (torque limit and lag, the PWM
+  driver's duty, battery sag, dead zone and decay) on requests and states of one's own.
 """
 
 from __future__ import annotations
@@ -26,10 +28,10 @@ from numba import njit
 from twipkit.errors import SimulationError
 from twipkit.sim.engine import codes, laws
 from twipkit.sim.engine import layout as L
-from twipkit.sim.engine.compiled import _control
+from twipkit.sim.engine.compiled import _actuate, _control, _set_request
 from twipkit.sim.engine.laws import FASTMATH
 
-__all__ = ["ControllerSteps", "EstimatorSteps", "estimate_offline"]
+__all__ = ["ActuatorSteps", "ControllerSteps", "EstimatorSteps", "estimate_offline"]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -243,6 +245,104 @@ class EstimatorSteps:
         estimate_ticks(a["code"], RD, U, a["EC"], a["ES"], a["outputs"], a["Ad"], a["Bd"],
                        a["Cm"], a["Kg"], a["ox_op"], a["ou_op"], out)
         return out[:, 0]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def latch_requests(code: int, REQ: np.ndarray, af: np.ndarray, LAT: np.ndarray) -> None:
+    """Every robot's actuator latch at a tick: the request, or the PWM duty."""
+    for i in range(REQ.shape[0]):
+        _set_request(code, REQ[i], af, LAT[i])
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def actuate_substep(code: int, voltage: bool, Y: np.ndarray, LAT: np.ndarray,
+                    AST: np.ndarray, af: np.ndarray, P: np.ndarray, U: np.ndarray) -> None:
+    """Every robot's actuator output ``U[i]`` over the next substep at state ``Y[i]`` (8,),
+    its state in ``AST[i]`` (lag torques; the PWM driver's last voltages and supply)."""
+    s_p = 1 if P.shape[0] > 1 else 0
+    for i in range(Y.shape[0]):
+        _actuate(code, voltage, Y[i], LAT[i], AST[i], af, P[i * s_p], U[i])
+
+
+class ActuatorSteps:
+    """A built-in actuator's compiled law on requests and states of one's own.
+
+    :meth:`set_request` latches a tick's request (a PWM driver turns it into its duty),
+    :meth:`apply` gives the plant input over the next RK4 substep of ``h`` s at a state:
+    the functions the tick kernel runs, on the same arrays (``twipkit.sim.actuators``'
+    docstrings state the laws).
+
+    Parameters
+    ----------
+    actuator : Actuator or None
+        :class:`~twipkit.sim.actuators.TorqueActuator`, :class:`~twipkit.sim.actuators.
+        PWMMotorDriver` (None: ideal).
+    model : TwipModel or LinearPlant
+        The plant it drives (its input unit; a PWM driver needs its motor).
+    batch : int
+        Number of robots N.
+    h : float
+        Substep, s (the lag is exact for it).
+    params : array_like (N, 19), optional
+        Per-robot plant parameters (the model's own by default).
+    """
+
+    def __init__(self, actuator: Any, model: Any, *, batch: int = 1, h: float,
+                 params: Any = None) -> None:
+        from twipkit.sim.actuators import IdealActuator
+        from twipkit.sim.engine.compiled import _actuator_arrays
+
+        act = IdealActuator() if actuator is None else actuator
+        code, reason = codes.actuator_code(act)
+        if code is None:
+            raise SimulationError(f"ActuatorSteps runs built-in actuators' compiled laws; "
+                                  f"{reason}")
+        n = int(batch)
+        p = None if params is None else np.ascontiguousarray(params, dtype=float)
+        act.reset(n, model=model, params=p)
+        self.actuator, self.code, self.batch, self.h = act, int(code), n, float(h)
+        self.voltage = model.input_unit == "V"
+        self.P = p if p is not None else np.ascontiguousarray(
+            model.param_vector()[None, :] if hasattr(model, "param_vector") else
+            np.zeros((1, 19)), dtype=float)
+        self.af, self.ast = _actuator_arrays(self.code, act, self.h, n)
+        self.latched = np.zeros((n, L.N_INPUTS))
+
+    def _rows(self, value: Any, width: int, what: str) -> np.ndarray:
+        a = np.asarray(value, dtype=float)
+        if a.ndim == 1:
+            a = np.broadcast_to(a, (self.batch, a.shape[0]))
+        if a.shape != (self.batch, width):
+            raise SimulationError(f"{what} must have shape ({self.batch}, {width}); got "
+                                  f"{a.shape}")
+        return np.ascontiguousarray(a)
+
+    def duty(self, request: Any) -> np.ndarray:
+        """What the actuator latches for a request (N, 2) without latching it: the PWM
+        driver's duty in [-1, 1] (rounded half away from zero to its levels), else the
+        request itself."""
+        out = np.zeros((self.batch, L.N_INPUTS))
+        latch_requests(self.code, self._rows(request, L.N_INPUTS, "request"), self.af, out)
+        return out
+
+    def set_request(self, request: Any) -> None:
+        """Latch a tick's request (N, 2), robot input unit (N m or V)."""
+        latch_requests(self.code, self._rows(request, L.N_INPUTS, "request"), self.af,
+                       self.latched)
+
+    def apply(self, x: Any) -> np.ndarray:
+        """The plant input (N, 2) over the next substep from the state ``x`` (N, 6)."""
+        y = np.zeros((self.batch, L.N_Y))
+        y[:, :L.N_STATES] = self._rows(x, L.N_STATES, "state")
+        u = np.zeros((self.batch, L.N_INPUTS))
+        actuate_substep(self.code, self.voltage, y, self.latched, self.ast, self.af, self.P,
+                        u)
+        return u
+
+    @property
+    def supply_voltage(self) -> np.ndarray:
+        """A PWM driver's battery voltage under load (N,), V."""
+        return self.ast[:, 2].copy()
 
 
 class _Keys:
