@@ -25,7 +25,7 @@ from numba.extending import intrinsic
 from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import laws
 from twipkit.sim.engine import layout as L
-from twipkit.sim.engine.compiled import _actuate, _control, _record_slot, _rhs, _set_request
+from twipkit.sim.engine.compiled import _actuate, _control, _record_slot, _set_request
 from twipkit.sim.engine.laws import FASTMATH
 
 
@@ -63,18 +63,6 @@ def _keep(*arrays: Any) -> None:
 BLOCK = C._W
 """Lanes per block of the tick loop (:func:`tick_range`): the plant's RK4 runs over a
 block's robots at once."""
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def plant_rhs(code: int, CC: np.ndarray, ic: int, A: np.ndarray, B: np.ndarray,
-              E: np.ndarray, y: np.ndarray, ul: float, ur: float, fb: float, fl: float,
-              fr: float, out: np.ndarray) -> None:
-    """``out = y'`` (8,) for one robot: the generated model (constants row ic of CC) or
-    the linear one."""
-    if code == L.PLANT_LINEAR:
-        laws.linear_rhs(A, B, E, y, ul, ur, fb, fl, fr, out)
-    else:
-        _rhs(CC, ic, y, ul, ur, fb, fl, fr, out)
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -280,6 +268,27 @@ def _rk4_linear(S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np.ndarray,
             S[b, j * W + lane] = tmp[j]
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _derivative(plant: int, S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np.ndarray,
+                E: np.ndarray, y: np.ndarray, out: np.ndarray, XD: np.ndarray,
+                unused: np.ndarray) -> None:
+    """``y'`` of lanes 0 .. nl-1 of block b under the block's input and force rows into
+    ``XD`` (8 rows): the generated model over the lanes at once (the RK4's first stage,
+    :func:`twipkit.sim.engine.compiled._stage_lanes`), or the linear one lane by lane."""
+    W = BLOCK
+    if plant != L.PLANT_LINEAR:
+        C._stage_lanes(S, b, nl, 0.0, unused, XD)
+        return
+    for lane in range(nl):
+        for j in range(L.N_Y):
+            y[j] = S[b, j * W + lane]
+        laws.linear_rhs(A, B, E, y, S[b, C._RUCMD * W + lane],
+                        S[b, (C._RUCMD + 1) * W + lane], S[b, C._RF * W + lane],
+                        S[b, (C._RF + 1) * W + lane], S[b, (C._RF + 2) * W + lane], out)
+        for j in range(L.N_Y):
+            XD[j * W + lane] = out[j]
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B,
                E,
@@ -359,7 +368,6 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
         last = k1 + 1      # the observation at k1 closes the call
     n_slots = rec_states.shape[1]
     s_p = 1 if P.shape[0] > 1 else 0
-    s_c = 1 if CC.shape[0] > 1 else 0
     s_a = 1 if ref_a.shape[1] > 1 else 0
     s_b = 1 if ref_b.shape[1] > 1 else 0
     s_d = 1 if d_mag.shape[1] > 1 else 0
@@ -390,9 +398,14 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     UC = fb[o:o + W * n_u].reshape((W, n_u))
     o += W * n_u
     F = fb[o:o + W * 3].reshape((W, 3))
+    n8 = L.N_Y * W
     for b in range(lo // W, (hi + W - 1) // W):
         i0 = b * W
         nl = min(W, hi - i0)
+        # a derivative for the sensors: in the first RK4 stage's rows (free between
+        # substeps); K4: the last stage's rows, not read (see _derivative)
+        XD = S[b, C._RK * W:C._RK * W + n8]
+        K4 = S[b, C._RK * W + 3 * n8:C._RK * W + 4 * n8]
         # the block's robots into the lanes
         for lane in range(nl):
             i = i0 + lane
@@ -414,6 +427,20 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
         for k in range(k0, last):
             t = k * dt
             observe = not (resume and k == k0)
+            if sensors and observe and need_xdot:
+                # the derivative at the tick under the input held before it (the
+                # accelerometer's), every lane at once
+                for lane in range(nl):
+                    if run[lane]:
+                        i = i0 + lane
+                        f = F[lane]
+                        _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0),
+                               f)
+                        S[b, RU + lane] = u_prev_app[i, 0]
+                        S[b, RU + W + lane] = u_prev_app[i, 1]
+                        for j in range(3):
+                            S[b, RF + j * W + lane] = f[j]
+                _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
             # the sensors due at the tick and the estimator, lane by lane
             for lane in range(nl):
                 if not run[lane]:
@@ -425,12 +452,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 rd = RD[i]
                 # sensors at the tick (the derivative under the input held before it)
                 if sensors and observe:
-                    f = F[lane]
                     if need_xdot:
-                        _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0),
-                               f)
-                        plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0],
-                                  u_prev_app[i, 1], f[0], f[1], f[2], xdot)
+                        for j in range(L.N_Y):
+                            xdot[j] = XD[j * W + lane]
                     # k < 0 is False: a run-time bool, so sense compiles once for both calls
                     sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, Z[i], ZO, ZC[lane])
                     keep_normals(Z[i], ZO, ZC[lane], LZ[i])
@@ -575,6 +599,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 # a sensor faster than the controller samples at substep boundaries
                 if fast and jj + 1 < substeps:
                     t_next = t + (jj + 1) * h
+                    if need_xdot:
+                        _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
                     for lane in range(nl):
                         if not run[lane]:
                             continue
@@ -582,9 +608,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                         for j in range(L.N_Y):
                             y[j] = S[b, j * W + lane]
                         if need_xdot:
-                            f = F[lane]
-                            plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0],
-                                      u_prev_app[i, 1], f[0], f[1], f[2], xdot)
+                            for j in range(L.N_Y):
+                                xdot[j] = XD[j * W + lane]
                         sense(t_next, fast, y, xdot, SC, SR[i], SS[i], RD[i], Z[i], ZO,
                               ZC[lane])
                         keep_normals(Z[i], ZO, ZC[lane], LZ[i])
