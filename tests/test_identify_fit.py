@@ -68,7 +68,15 @@ def test_identifiable_parameters_recovered_within_3_percent(round_trip):
     for name, value in true.items():
         assert fit.values[name] == pytest.approx(value, rel=0.03), name     # the issue's 3 %
         assert name not in fit.poorly_determined, fit.poorly_determined
-    assert fit.values["gyro_pitch_bias"] == pytest.approx(0.01, abs=2e-3)
+        # and within 4 of the fit's own standard errors (measured: |z| <= 0.84, errors
+        # 0.03-0.4 %): two-sided Gaussian false-alarm rate 6e-5 per parameter, the
+        # errors' calibration checked over seeds by
+        # test_standard_errors_cover_the_true_error_over_seeds
+        assert abs(fit.values[name] - value) < 4 * fit.std[name], name
+    # the bias: no percentage target in the issue; the same 4-sigma band (std 5.9e-4
+    # rad/s, error 5.7e-4 measured; the former fixed 2e-3 was 3.4 sigma)
+    assert fit.values["gyro_pitch_bias"] == pytest.approx(
+        0.01, abs=4 * fit.std["gyro_pitch_bias"])
 
 
 def test_unidentifiable_flagged_not_silently_wrong(round_trip):
@@ -83,7 +91,10 @@ def test_predicted_accuracy_matches_the_fit(round_trip):
     _, exp, fit = round_trip
     for name in IDENTIFIABLE:
         # the Cramer-Rao prediction on the start robot and the fit's own standard error
-        # on the true one: same experiment, parameters 8-20 % apart: within a factor 3
+        # on the true one: same experiment, parameters 8-20 % apart (measured ratios
+        # 0.85-1.67). The planner sizes the experiment from the prediction, and a standard
+        # error scales as 1/sqrt(duration): a factor 3 in it is a factor 9 in the length
+        # of experiment asked for, the most a user could act on without noticing
         ratio = fit.std[name] / exp.predicted_std[name]
         assert 1 / 3 < ratio < 3, (name, ratio)
 

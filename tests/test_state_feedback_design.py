@@ -409,3 +409,27 @@ def test_sector_design_acts_on_absolute_states_and_jacobian_on_deviations():
         c = StateFeedbackController(d, dt=0.01)
         u = c.step(0.0, x_op[None, :], np.zeros((1, 6)))
         np.testing.assert_allclose(u[0], expected, rtol=1e-15, atol=1e-15)
+
+
+# ------------------------------------------------------------------------- multiplicity
+@pytest.mark.parametrize(("pole", "spread", "refused"), [
+    # |p| = 5: the tolerance is 1e-9 * 5 = 5e-9; copies 3e-9 apart are one pole placed
+    # three times (refused with two inputs), copies 8e-9 apart are distinct poles
+    (-5.0, 3e-9, True), (-5.0, 8e-9, False),
+    # |p| = 0.5 < 1: the tolerance is 1e-9 absolute (max(1, |p|)); 1.5e-9 apart is distinct
+    (-0.5, 0.5e-9, True), (-0.5, 1.5e-9, False),
+])
+# poles 1e-8 apart are distinct but ill-conditioned for scipy's YT placement, which warns
+@pytest.mark.filterwarnings("ignore:Convergence was not reached")
+def test_mimo_pole_multiplicity_is_judged_within_1e_9_relative_to_max_1_and_the_pole(
+        pole, spread, refused):
+    """A pole may be placed at most as many times as there are inputs (two); copies count as
+    the same pole within 1e-9 max(1, |p|) of each other (the docstring's "each may appear at
+    most twice")."""
+    poles = [pole, pole + spread, pole - spread, -1.0, -2.0, -3.0]
+    if refused:
+        with pytest.raises(DesignError, match=r"is repeated 3 times but the system has 2 inputs"):
+            pole_placement_mimo(_model(), poles=poles)
+    else:
+        d = pole_placement_mimo(_model(), poles=poles)
+        assert d.K.shape == (2, 6)

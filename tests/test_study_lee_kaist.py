@@ -57,16 +57,22 @@ def test_printed_poles_are_not_the_printed_gains(study):
     outcome, _ = study
     r = rows(outcome)
     g = outcome.data["gain"]
+    # rounding every printed entry of A, B and K by half its last digit moves the poles by
+    # 0.15 % (measured, deterministic linear algebra); the band is a tenth of the 3 % below,
+    # so a pole that differs by more than 3 % cannot be the printing's rounding
     assert g["rounding_sensitivity"] < 0.003
     drive = [c for name, c in r.items() if name.startswith("closed-loop pole -11.4653")
              or name.startswith("closed-loop pole -1.1780")]
     assert len(drive) == 4
     for c in drive:
         assert c.verdict.startswith("differs")
+        # measured 4.9-10.2 %; 3 % is 20 times the rounding sensitivity above
         assert abs(c.ours - c.paper) / abs(c.paper) > 0.03
     for name in ("closed-loop pole -44.1030", "closed-loop pole -2.2389"):
         rel = abs(r[name].ours - r[name].paper) / abs(r[name].paper)
-        assert 0.005 < rel < 0.012
+        # the docstring's "~0.9 %" (measured 0.88 % and 0.89 %: deterministic): above 3
+        # rounding sensitivities (0.45 %), below half the drive poles' smallest gap (2.5 %)
+        assert 0.0045 < rel < 0.012
     assert r[pub.CLAIMS["lqr_stable"][0]].reproduced
     poles = r["the printed poles (eq. 9) are those of the printed gain (eq. 8) on the "
               "printed model"]
@@ -82,27 +88,56 @@ def test_recovered_weights_give_the_printed_poles(study):
     g = outcome.data["gain"]
     fit = g["weights_fitted_to_printed_poles"]
     for name, expected in lee_kaist.RECOVERED_Q.items():
+        # the weights the paper's authors most likely used are round numbers; the fit is
+        # to poles printed to 5 significant figures, whose rounding (0.15 %, above) moves
+        # a weight by at most 0.2 % here (measured: the largest miss 0.08 % on x, and
+        # 0.005 absolute on the zero weight): 1 % and 0.02 leave a factor 5 for the
+        # optimiser's stopping tolerance
         assert fit[name] == pytest.approx(expected, rel=0.01, abs=0.02), name
+    # pole error of the recovered weights: measured 0.23 %, about the 0.15 % rounding of the
+    # printed numbers plus the fitted weights' own rounding; 0.5 % is 3.3 rounding
+    # sensitivities, and a tenth of the 5 % the printed gain's poles miss by
     assert g["recovered_weights_pole_error"] < 0.005
     r = rows(outcome)
     # x = sqrt(10) and psi = sqrt(2.5) follow from Q alone; v is the worst entry (~3 %)
     for name in ("x", "psi"):
         assert r[f"gain {name}, LQR Q = diag(20, 5, 5, 1, 100, 0), R = I"].reproduced
     v = r["gain v, LQR Q = diag(20, 5, 5, 1, 100, 0), R = I"]
+    # measured 3.2 % (deterministic): the comment's "~3 %", to within a third either way,
+    # and far above the 0.15 % rounding
     assert 0.02 < abs(v.ours - v.paper) / v.paper < 0.05
     psi_dot = r["gain psi', LQR Q = diag(20, 5, 5, 1, 100, 0), R = I"]
-    assert psi_dot.ours == pytest.approx(0.7421, abs=1e-4)
-    # and no diagonal Q reproduces the printed gain itself
+    # deterministic (the LQR of the printed model, measured 0.742055); 0.7421 is that to
+    # the paper's 4 decimals, so the band is half a unit in the last printed digit (the
+    # paper prints 0.7481)
+    assert psi_dot.ours == pytest.approx(0.7421, abs=5e-5)
+    # and no diagonal Q reproduces the printed gain itself: the best fit misses an entry
+    # by 1.9 % (measured), over 10 times the 0.15 % rounding; 1 % is 6 roundings
     assert max(g["gain_fit_relative_error"].values()) > 0.01
     assert not r["the printed gain is an LQR gain (eq. 6-7) for R = I and some diagonal "
                  "Q"].reproduced
 
 
 def test_implied_wheel_radius_is_physical():
-    geo = lee_kaist.implied_geometry(load_model("lee_kaist").linearize())
-    assert 0.04 < geo["wheel_radius"] < 0.12          # m: a small lab robot's wheel
-    assert 2.0 < geo["mass_effective"] < 15.0         # kg
-    assert geo["inertia_axle"] > 0
+    lin = load_model("lee_kaist").linearize()
+    geo = lee_kaist.implied_geometry(lin)
+    # the planar model M_a x'' + ml phi'' = tau / R, ml x'' + I_a phi'' - ml g phi = -tau
+    # (implied_geometry's docstring) solved here for the accelerations, with the implied
+    # numbers: it must give back the printed entries (four equations, four unknowns: exact
+    # up to rounding, 1e-9)
+    R, Ma, ml, Ia = (geo[k] for k in ("wheel_radius", "mass_effective", "ml", "inertia_axle"))
+    g = 9.81
+    D = Ma * Ia - ml ** 2
+    V, PHI, PHI_DOT = 1, 4, 5
+    assert -ml ** 2 * g / D == pytest.approx(lin.A[V, PHI], rel=1e-9)
+    assert Ma * ml * g / D == pytest.approx(lin.A[PHI_DOT, PHI], rel=1e-9)
+    assert (Ia / R + ml) / D == pytest.approx(lin.B[V, 0], rel=1e-9)
+    assert -(Ma + ml / R) / D == pytest.approx(lin.B[PHI_DOT, 0], rel=1e-9)
+    # and it is a plausible robot (a sanity check, not a derivation: the paper gives no
+    # geometry): a small lab robot's wheel, a few kg, a positive inertia
+    assert 0.04 < R < 0.12
+    assert 2.0 < Ma < 15.0
+    assert Ia > 0
 
 
 def test_the_7_hz_gyro_is_near_the_stability_boundary(study):

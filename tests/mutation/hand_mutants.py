@@ -1,14 +1,17 @@
 """Put the deliberate bugs of issue 16 (and others like them) into the code one at a time and
-check that a named test fails. Works on a scratch copy of the project (``--work``, default
-a temporary folder), so the working tree is never touched.
+check that a named test fails. Works on a scratch copy of the project (a temporary folder),
+so the working tree is never touched.
 
     python tests/mutation/hand_mutants.py            # all mutants
     python tests/mutation/hand_mutants.py fall-engine pwm-round-compiled
 
-Prints one line per mutant: name, file:line, KILLED/SURVIVED, the failing tests. The table
-in docs/mutation.md is this script's output. Each mutant runs only the tests named in its
-``selection`` (a pytest -k expression on tests/test_oracles.py and friends) to keep it
-quick; a mutant recompiles the numba kernels in a fresh cache (tens of seconds).
+Prints one markdown row per mutant: name, file:line, the change, killed/SURVIVED, the first
+failing test; the table in docs/mutation.md is this script's output. Each mutant runs only
+the tests named in its entry (pytest arguments), with ``-x``. A mutant is text replaced by
+pattern in the present source: a pattern not found exactly once is reported as NOT APPLIED
+and the script exits 1 (as it does for a survivor), so a mutant never goes stale in
+silence. A mutant in compiled code recompiles the tick kernel (a minute or more on a
+loaded machine): run it ``nice -n 19``, a few mutants at a time when the machine is busy.
 """
 
 from __future__ import annotations
@@ -24,10 +27,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 WORK = Path(tempfile.gettempdir()) / "twipkit-hand-mutants"
 SRC = WORK / "src" / "twipkit"
+BASE_CACHE = WORK / ".numba-cache-base"
 
-# name: (file under src/twipkit, original text, mutated text, pytest arguments)
+# name: (file under src/twipkit, original text, mutated text, pytest arguments). The original
+# text must occur exactly once in the file; otherwise the script says so and exits non-zero
+# (the engine's files change under other work: a mutant that no longer applies is reported,
+# never skipped in silence). Mutants of the numpy law copies that issue 9 removes are in
+# NUMPY_COPIES: once their code is gone they are reported as such, not as a failure.
 ORACLES = "tests/test_oracles.py"
+# the tests that can see the compiled laws: the oracles, the engine conformance tests and the
+# Stepper's (-x stops at the first failure, which is the row's "killed by")
+ENGINE = [ORACLES, "tests/test_engine_conformance.py", "tests/test_stepper.py"]
 MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
+    # ------------------------------------------------------------------ falls, every path
     "fall-engine": ("sim/engine/loop.py", "(np.abs(y_new[:, PHI]) > limit)",
                     "(y_new[:, PHI] > limit)", [ORACLES, "-k", "falls_forwards"]),
     "fall-engine-start": ("sim/engine/loop.py",
@@ -41,12 +53,21 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
     "fall-compiled-start": ("sim/engine/compiled.py", "fallen0 = np.abs(x[:, PHI]) > limit",
                             "fallen0 = x[:, PHI] > limit",
                             [ORACLES, "-k", "beyond_the_limit"]),
+    "fall-session-start": ("sim/engine/run.py", "fallen = np.abs(x[:, L.PHI]) > self.limit",
+                           "fallen = x[:, L.PHI] > self.limit", ENGINE),
+    "fall-session-accept": ("sim/engine/run.py",
+                            "fell = run_ & ~bad & (np.abs(y_new[:, L.PHI]) > self.limit)",
+                            "fell = run_ & ~bad & (y_new[:, L.PHI] > self.limit)", ENGINE),
+    # ------------------------------------------------------------------ reference gain
     "ref-gain-discrete": ("control/state_feedback.py", "A_ss, B_ss = Ad - np.eye(A.shape[0]), Bd",
                           "A_ss, B_ss = Ad, Bd", [ORACLES, "-k", "reference_gain or tracks"]),
     "ref-gain-eq21-sign": ("control/state_feedback.py", "B_ss.T @ (B_ss @ K - A_ss))",
                            "B_ss.T @ (B_ss @ K + A_ss))", [ORACLES, "-k", "reference_gain"]),
     "ref-gain-steady-state": ("control/state_feedback.py", "= Nu + K @ Nx", "= Nu - K @ Nx",
                               [ORACLES, "-k", "reference_gain"]),
+    "ref-gain-compiled-sign": ("sim/engine/compiled.py", "uc = u_op[c] - kx + nr",
+                               "uc = u_op[c] - kx - nr", ENGINE),
+    # ------------------------------------------------------------------ integral action
     "integral-sign-numpy": ("control/state_feedback.py",
                             "u = u - row_product(self._z, d.K_integral)",
                             "u = u + row_product(self._z, d.K_integral)",
@@ -60,10 +81,90 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
     "integral-update-compiled": ("sim/engine/compiled.py", "st[m] = st[m] + dt * (x[j] - r[j])",
                                  "st[m] = st[m] - dt * (x[j] - r[j])",
                                  [ORACLES, "-k", "integral"]),
+    "integral-error-sign-compiled": ("sim/engine/compiled.py",
+                                     "st[m] = st[m] + dt * (x[j] - r[j])",
+                                     "st[m] = st[m] + dt * (x[j] + r[j])", ENGINE),
+    # ------------------------------------------------------------------ PWM duty
     "pwm-round-numpy": ("sim/actuators.py", "np.floor(np.abs(duty) * self.levels + 0.5)",
                         "np.floor(np.abs(duty) * self.levels)", [ORACLES, "-k", "pwm"]),
     "pwm-round-compiled": ("sim/engine/compiled.py", "np.floor(abs(duty) * levels + 0.5)",
                            "np.floor(abs(duty) * levels)", [ORACLES, "-k", "pwm"]),
+    "pwm-duty-clip-compiled": ("sim/engine/compiled.py",
+                               "duty = _clip(req[c] / v_nom, -1.0, 1.0)",
+                               "duty = req[c] / v_nom", ENGINE),
+    "pwm-dead-zone-compiled": ("sim/engine/compiled.py",
+                               "if dead > 0.0 and abs(duty * supply) < dead:",
+                               "if dead > 0.0 and abs(duty * supply) > dead:", ENGINE),
+    # ------------------------------------------------------------------ saturation
+    "torque-limit-compiled": ("sim/engine/compiled.py",
+                              "target = _clip(req_duty[c], -lim, lim)",
+                              "target = req_duty[c]", ENGINE),
+    "torque-limit-block": ("sim/engine/compiled.py",
+                           "S[b, _RUCMD * W + lane] = min(max(u0, -lim), lim)",
+                           "S[b, _RUCMD * W + lane] = u0", ENGINE),
+    "pid-output-limit-compiled": ("sim/engine/compiled.py",
+                                  "    return _clip(u_unsat, -limit, limit)",
+                                  "    return u_unsat", ENGINE),
+    "pid-anti-windup-compiled": ("sim/engine/compiled.py",
+                                 "if conditional and saturated and ki * e * u_unsat > 0.0:",
+                                 "if conditional and saturated and ki * e * u_unsat < 0.0:",
+                                 ENGINE),
+    "accelerometer-range": ("sim/engine/laws.py",
+                            "return clip(fwd, -rng, rng), clip(up, -rng, rng)",
+                            "return fwd, clip(up, -rng, rng)", ENGINE),
+    # ------------------------------------------------------------------ computation delay
+    "delay-engine": ("sim/engine/loop.py", "for _ in range(self.delay))",
+                     "for _ in range(self.delay + (self.delay > 0)))",
+                     [ORACLES, "-k", "hand_written"]),
+    "delay-compiled": ("sim/engine/kernel.py", "pend_pos[i] = (pos + 1) % delay",
+                       "pend_pos[i] = pos", [ORACLES, "-k", "hand_written"]),
+    "delay-compiled-short": ("sim/engine/kernel.py", "pend_pos[i] = (pos + 1) % delay",
+                             "pend_pos[i] = (pos + 1) % max(delay - 1, 1)", ENGINE),
+    # ------------------------------------------------------------------ RK4
+    "rk4-stage-engine": ("sim/engine/plant.py", "k2 = f(y + (0.5 * h) * k1)", "k2 = f(y + h * k1)",
+                         [ORACLES, "-k", "hand_written"]),
+    "rk4-stage-compiled": ("sim/engine/kernel.py", "tmp[j] = y[j] + h * k3v[j]",
+                           "tmp[j] = y[j] + h * k2v[j]", [ORACLES, "-k", "hand_written"]),
+    "linear-plant-input-swap": ("sim/engine/laws.py", "acc += ul * B[i, 0] + ur * B[i, 1]",
+                                "acc += ul * B[i, 1] + ur * B[i, 0]", ENGINE),
+    # ------------------------------------------------------------------ sensor rate, decimation
+    "sensor-sample-late": ("sim/sensors.py", "if t >= self._next_due - 1e-9 * self.period:",
+                           "if t > self._next_due + 1e-9 * self.period:",
+                           [ORACLES, "-k", "sensors_are_read"]),
+    "sensor-due-late-compiled": ("sim/engine/laws.py", "if t >= next_due - eps:",
+                                 "if t > next_due + eps:", ENGINE),
+    "sensor-rate-half-compiled": ("sim/engine/laws.py", "        nd += period\n        while",
+                                  "        nd += 2.0 * period\n        while", ENGINE),
+    "sensor-fast-substep-time": ("sim/engine/kernel.py", "sense(t + (jj + 1) * h, fast,",
+                                 "sense(t + jj * h, fast,", ENGINE),
+    "sensor-mean-count": ("sim/engine/kernel.py", "rd[m0 + j] = ss[L.SS_SUM + m0 + j] / n",
+                          "rd[m0 + j] = ss[L.SS_SUM + m0 + j] / (n + 1.0)", ENGINE),
+    "sensor-mean-is-latest": ("sim/engine/kernel.py",
+                              "if c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0:\n"
+                              "            ss[L.SS_SUM + m0] += a",
+                              "if c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0 and False:\n"
+                              "            ss[L.SS_SUM + m0] += a", ENGINE),
+    "encoder-rounding": ("sim/engine/laws.py",
+                         "return math.floor(left / q) * q, math.floor(right / q) * q",
+                         "return round(left / q) * q, round(right / q) * q", ENGINE),
+    "lowpass-time-constant": ("sim/engine/laws.py", "a = math.exp(-step / tau)",
+                              "a = math.exp(-step * tau)", ENGINE),
+    # ------------------------------------------------------------------ estimator gains
+    "kalman-gain-sign": ("sim/engine/laws.py", "phi = pred + g0 * innovation",
+                         "phi = pred - g0 * innovation", ENGINE),
+    "kalman-bias-gain-sign": ("sim/engine/laws.py", "bias = bias + g1 * innovation",
+                              "bias = bias - g1 * innovation", ENGINE),
+    "complementary-weight": ("sim/engine/laws.py",
+                             "phi = a * (st[L.ES_PHI] + rate * dt) + (1.0 - a) * angle",
+                             "phi = (1.0 - a) * (st[L.ES_PHI] + rate * dt) + a * angle",
+                             ENGINE),
+    "observer-gain-sign": ("sim/engine/laws.py", "st[i] = prior[i] + acc",
+                           "st[i] = prior[i] - acc", ENGINE),
+    "odometry-yaw-sign": ("sim/engine/laws.py", "psi = R / (2.0 * half) * (wr - wl)",
+                          "psi = R / (2.0 * half) * (wl - wr)", ENGINE),
+    # ------------------------------------------------------------------ LTI controller
+    "lti-yaw-sign": ("sim/engine/laws.py", "w[nc + i] = -acc", "w[nc + i] = acc", ENGINE),
+    # ------------------------------------------------------------------ sweep statistics
     "roa-inverted": ("analysis/sweeps/roa.py", "weights=ok[sel]", "weights=~ok[sel]",
                      [ORACLES, "-k", "roa_map"]),
     "wilson-centre": ("analysis/sweeps/statistics.py", "centre = (p + z2 / (2 * n)) / (1 + z2 / n)",
@@ -71,58 +172,87 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                       [ORACLES, "tests/test_sweep_statistics.py", "-k",
                        "wilson or success_rates"]),
     "success-rate": ("analysis/sweeps/statistics.py",
-                     '"balanced": k, "success_rate": k / n if n else None',
-                     '"balanced": k, "success_rate": k / (n + 1) if n else None',
+                     '"balanced": k, "success_rate": k / n,',
+                     '"balanced": k, "success_rate": k / (n + 1),',
                      [ORACLES, "-k", "success_rates"]),
-    "delay-engine": ("sim/engine/loop.py", "for _ in range(self.delay))",
-                     "for _ in range(self.delay + (self.delay > 0)))",
-                     [ORACLES, "-k", "hand_written"]),
-    "delay-compiled": ("sim/engine/kernel.py", "pend_pos[i] = (pos + 1) % delay",
-                       "pend_pos[i] = pos", [ORACLES, "-k", "hand_written"]),
-    "rk4-stage-engine": ("sim/engine/plant.py", "k2 = f(y + (0.5 * h) * k1)", "k2 = f(y + h * k1)",
-                         [ORACLES, "-k", "hand_written"]),
-    "rk4-stage-compiled": ("sim/engine/kernel.py", "tmp[j] = y[j] + h * k3v[j]",
-                           "tmp[j] = y[j] + h * k2v[j]", [ORACLES, "-k", "hand_written"]),
-    "sensor-sample-late": ("sim/sensors.py", "if t >= self._next_due - 1e-9 * self.period:",
-                           "if t > self._next_due + 1e-9 * self.period:",
-                           [ORACLES, "-k", "sensors_are_read"]),
 }
+# a clean run that compiles the engine's kernels once (the tick kernel, the block kernel, the
+# laws the conformance tests call directly) for BASE_CACHE
+WARM = [ORACLES, "tests/test_engine_conformance.py", "-k",
+        "falls_forwards and lqr or law_oracle or readout_latest"]
+# the numpy law copies issue 9 removes (the numpy _Loop, the classes' numpy step methods): when
+# their text is gone the row says so and the run does not fail
+NUMPY_COPIES = {"fall-engine", "fall-engine-start", "integral-sign-numpy",
+                "integral-update-numpy", "pwm-round-numpy", "delay-engine", "rk4-stage-engine",
+                "sensor-sample-late"}
 
 
 def line_of(text: str, needle: str) -> int:
     return text[: text.index(needle)].count("\n") + 1
 
 
-def run(name: str) -> str:
+def _cell(text: str) -> str:
+    """Code for a markdown table cell: one line, pipes escaped."""
+    return "`" + text.strip().replace("\n", " ").replace("|", "\\|") + "`"
+
+
+def run(name: str) -> tuple[str, str]:
+    """(verdict, table row) of one mutant; verdict is killed, SURVIVED, ERROR, GONE (a
+    numpy copy that issue 9 removed) or NOT APPLIED."""
     rel, old, new, args = MUTANTS[name]
     path = SRC / rel
-    original = path.read_text()
+    original = path.read_text() if path.exists() else ""
     count = original.count(old)
     if count != 1:
-        return f"| {name} | src/twipkit/{rel} | NOT APPLIED (found {count} times) | |"
+        if count == 0 and name in NUMPY_COPIES:
+            return "GONE", (f"| {name} | src/twipkit/{rel} | {_cell(old)} | gone: the numpy "
+                            "copy was removed (issue 9) | - |")
+        return "NOT APPLIED", (f"| {name} | src/twipkit/{rel} | {_cell(old)} | NOT APPLIED "
+                               f"(found {count} times) | - |")
     line = line_of(original, old)
+    compiled = "@njit" in original
+    kernel = SRC / "sim" / "engine" / "kernel.py"
+    stamps = {f: os.stat(f).st_mtime_ns for f in (path, kernel)}
     try:
         path.write_text(original.replace(old, new))
-        # a fresh numba cache per mutant: numba keys a cached kernel on the file holding the
-        # jitted entry function, so a mutant in a file it calls (compiled.py from kernel.py)
-        # would otherwise run the unmutated cached code and survive falsely
-        cache = WORK / f".numba-cache-{name}"
-        shutil.rmtree(cache, ignore_errors=True)
+        if compiled:
+            # numba keys a cached function on its own file's stamp (mtime, size) only, so the
+            # tick kernel (kernel.py), which inlines the laws (laws.py) and the controller and
+            # actuator laws (compiled.py), would run a mutant's callee from its stale cache
+            # (a false survivor): kernel.py's stamp is moved too, and each mutant starts from
+            # a copy of the clean run's cache (BASE_CACHE), so only the mutated file and the
+            # tick kernel compile again
+            os.utime(kernel, ns=(stamps[kernel] + 10**9, stamps[kernel] + 10**9))
+        cache = WORK / f".numba-cache-{name}" if compiled else BASE_CACHE
+        if compiled:
+            shutil.rmtree(cache, ignore_errors=True)
+            if BASE_CACHE.exists():
+                shutil.copytree(BASE_CACHE, cache)
         env = {**os.environ, "PYTHONPATH": str(WORK / "src"), "NUMBA_CACHE_DIR": str(cache)}
         proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p",
                                "no:cacheprovider", *args], cwd=WORK, env=env,
                               capture_output=True, text=True)
+        if compiled:
+            shutil.rmtree(cache, ignore_errors=True)
     finally:
+        # the original text and stamps back, so the base cache stays valid for the next one
         path.write_text(original)
+        for f, ns in stamps.items():
+            os.utime(f, ns=(ns, ns))
     failed = re.findall(r"^FAILED (\S+)", proc.stdout, flags=re.M)
-    verdict = "killed" if proc.returncode != 0 and failed else (
-        "ERROR" if proc.returncode not in (0, 1) else "SURVIVED")
+    verdict = "killed" if proc.returncode == 1 and failed else (
+        "SURVIVED" if proc.returncode == 0 else "ERROR")
     tests = ", ".join(f"`{f.split('::', 1)[1]}`" for f in failed) or "-"
-    return f"| {name} | src/twipkit/{rel}:{line} | `{old}` -> `{new}` | {verdict} | {tests} |"
+    if verdict == "ERROR":
+        last = " ".join(proc.stdout.strip().splitlines()[-1:])
+        tests = f"pytest exit {proc.returncode}: {last}"
+    return verdict, (f"| {name} | src/twipkit/{rel}:{line} | {_cell(old)} -> {_cell(new)} | "
+                     f"{verdict} | {tests} |")
 
 
 def scratch() -> None:
-    """A fresh copy of the project's sources and tests in WORK."""
+    """A fresh copy of the project's sources and tests in WORK, and the numba cache of the
+    unmutated engine (BASE_CACHE: the kernels the engine mutants' tests compile)."""
     if WORK.exists():
         shutil.rmtree(WORK)
     ignore = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc")
@@ -130,12 +260,33 @@ def scratch() -> None:
         shutil.copytree(ROOT / name, WORK / name, ignore=ignore)
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(ROOT / name, WORK / name)
+    env = {**os.environ, "PYTHONPATH": str(WORK / "src"), "NUMBA_CACHE_DIR": str(BASE_CACHE)}
+    subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *WARM],
+                   cwd=WORK, env=env, capture_output=True, text=True)
 
 
-if __name__ == "__main__":
-    names = sys.argv[1:] or list(MUTANTS)
+def main(argv: list[str]) -> int:
+    """Run the named mutants (all by default); exit 1 if one survived, did not apply, or
+    its tests could not run."""
+    names = argv or list(MUTANTS)
+    unknown = [n for n in names if n not in MUTANTS]
+    if unknown:
+        print(f"unknown mutant(s): {', '.join(unknown)}", file=sys.stderr)
+        return 2
     scratch()
     print("| mutant | file:line | change | result | killed by |")
     print("|---|---|---|---|---|")
+    bad = []
     for n in names:
-        print(run(n), flush=True)
+        verdict, row = run(n)
+        print(row, flush=True)
+        if verdict not in ("killed", "GONE"):
+            bad.append(f"{n}: {verdict}")
+    if bad:
+        print("\nFAILED: " + "; ".join(bad), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -2,6 +2,7 @@
 
     python tests/mutation/run_mutmut.py critical --fail-under 90   # the fast subset (CI)
     python tests/mutation/run_mutmut.py metrics --children 2
+    python tests/mutation/run_mutmut.py model_generated --sample 300 --seed 16
     python tests/mutation/run_mutmut.py --list
 
 Each group names the source files to mutate and the test files that exercise them, so a
@@ -10,6 +11,9 @@ project (``--work``, default a temporary folder) configured from ``[tool.mutmut]
 pyproject.toml with the group's files, so the working tree is never touched. Prints the
 per-file score and every surviving mutant (``mutmut show NAME`` in the scratch folder gives
 its diff); ``--fail-under`` makes it a check (exit 1 below the score, in per cent).
+``--sample N --seed S`` runs a random sample of N of the scored mutants (drawn with
+``random.Random(S)`` from the sorted names, per-tick ones left out) and scores those only:
+for a group too slow to run whole on the shared machine (docs/mutation.md states which).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import random
 import re
 import shutil
 import subprocess
@@ -47,8 +52,19 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
                   ["tests/test_actuators.py",
                    "tests/test_oracles.py::test_pwm_duty_rounds_to_the_nearest_level_by_hand"]),
     "sensors": (["src/twipkit/sim/sensors.py"], ["tests/test_sensors.py"]),
-    "model": (["src/twipkit/model/dynamics.py", "src/twipkit/model/linear.py"],
-              ["tests/test_model.py", "tests/test_muhammad2013_models.py"]),
+    "model": (["src/twipkit/params.py", "src/twipkit/model/dynamics.py",
+               "src/twipkit/model/linear.py"],
+              ["tests/test_model.py", "tests/test_muhammad2013_models.py",
+               "tests/test_params.py", "tests/test_model_contracts.py"]),
+    # the generated equations of motion (model/generated/, written by model/codegen.py from
+    # model/symbolic.py): thousands of arithmetic mutants, scored on a sample (docs/mutation.md).
+    # The test that compares the files with the generator's output is left out: mutmut's copy
+    # of a mutated file holds its trampolines, so that test fails on every run, clean included.
+    "model_generated": (["src/twipkit/model/generated/torque.py",
+                         "src/twipkit/model/generated/voltage.py"],
+                        ["tests/test_model.py", "tests/test_muhammad2013_models.py",
+                         "tests/test_model_contracts.py", "--deselect",
+                         "tests/test_model.py::test_generated_code_is_what_the_generator_writes"]),
     "estimation": (["src/twipkit/estimation/complementary.py",
                     "src/twipkit/estimation/kalman.py", "src/twipkit/estimation/direct.py",
                     "src/twipkit/estimation/base.py"], ["tests/test_estimators.py"]),
@@ -143,20 +159,39 @@ def _message_only(work: Path, name: str) -> bool:
     return bare(old) == bare(new)
 
 
-def _scores(work: Path, tick: str | None = None
+def _results(work: Path) -> list[tuple[str, str]]:
+    """(mutant name, status) for every mutant mutmut has made in ``work``."""
+    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
+                         cwd=work, capture_output=True, text=True, check=True).stdout
+    return [m.groups() for line in out.splitlines()
+            if (m := re.match(r"\s*(\S+): (.+)$", line))]
+
+
+def _sample(work: Path, env: dict, n: int, seed: int, tick: str | None) -> list[str]:
+    """Make the mutants (and mutmut's per-test coverage) without running them, then draw n
+    of the scored ones. mutmut has no "generate only" command: a run filtered on a name
+    that matches nothing generates the mutants and collects the test statistics, then
+    stops at its "nothing matches" check (a non-zero exit, expected here)."""
+    subprocess.run([sys.executable, "-m", "mutmut", "run", "no-such-mutant"], cwd=work,
+                   env=env, capture_output=True, text=True)
+    names = sorted(name for name, _ in _results(work)
+                   if not (tick and re.fullmatch(tick, _function(name))))
+    if not names:
+        raise SystemExit(f"no mutants made in {work}")
+    return sorted(random.Random(seed).sample(names, min(n, len(names))))
+
+
+def _scores(work: Path, tick: str | None = None, only: set[str] | None = None
             ) -> tuple[dict[str, Counter], dict[str, list[str]]]:
     """Per source module: Counter of statuses, and the surviving mutants' names (with
     ``[message]`` for those that only change string literals). Mutants of functions that
-    match ``tick`` get the module name with `` [tick]`` appended (counted apart)."""
-    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
-                         cwd=work, capture_output=True, text=True, check=True).stdout
+    match ``tick`` get the module name with `` [tick]`` appended (counted apart). ``only``
+    (a sample's names) leaves every other mutant out."""
     counts: dict[str, Counter] = defaultdict(Counter)
     survivors: dict[str, list[str]] = defaultdict(list)
-    for line in out.splitlines():
-        m = re.match(r"\s*(\S+): (.+)$", line)
-        if not m:
+    for name, status in _results(work):
+        if only is not None and name not in only:
             continue
-        name, status = m.groups()
         module = _module(name)
         if tick and re.fullmatch(tick, _function(name)):
             module += " [tick]"
@@ -175,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--children", type=int, default=os.cpu_count() or 2)
     parser.add_argument("--work", type=Path, default=None, help="scratch folder")
     parser.add_argument("--fail-under", type=float, default=None, help="per cent")
+    parser.add_argument("--sample", type=int, default=None,
+                        help="run and score a random sample of this many mutants")
+    parser.add_argument("--seed", type=int, default=16, help="the sample's seed")
     args = parser.parse_args(argv)
     if args.list:
         for name, (files, tests) in GROUPS.items():
@@ -185,12 +223,14 @@ def main(argv: list[str] | None = None) -> int:
     _scratch(work, files, tests)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["NUMBA_CACHE_DIR"] = str(work / ".numba-cache")
+    tick = TICK.get(args.group)
+    chosen = _sample(work, env, args.sample, args.seed, tick) if args.sample else []
     run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
-                          str(args.children)], cwd=work, env=env)
+                          str(args.children), *chosen], cwd=work, env=env)
     if run.returncode != 0:
         print(f"mutmut run failed (exit {run.returncode}); see {work}", file=sys.stderr)
         return 2
-    counts, survivors = _scores(work, TICK.get(args.group))
+    counts, survivors = _scores(work, tick, set(chosen) if chosen else None)
     total_killed = total = 0
     for module in sorted(counts):
         c = counts[module]
@@ -206,8 +246,10 @@ def main(argv: list[str] | None = None) -> int:
         for s in survivors[module]:
             print(f"    {s}")
     score = 100 * total_killed / total if total else 0.0
-    print(f"{args.group}: {score:.1f} % of {total} mutants killed, per-tick step methods "
-          f"apart (scratch: {work})")
+    sampled = (f" (a random sample, seed {args.seed}, of {len(_results(work))} made)"
+               if chosen else "")
+    print(f"{args.group}: {score:.1f} % of {total} mutants killed{sampled}, per-tick step "
+          f"methods apart (scratch: {work})")
     if args.fail_under is not None and score < args.fail_under:
         return 1
     return 0
