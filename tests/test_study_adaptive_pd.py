@@ -48,6 +48,10 @@ def test_every_published_claim_is_a_row(outcome) -> None:
 
 def test_stochastic_claims_rest_on_a_monte_carlo(outcome) -> None:
     rows = outcome.data["table1"]
+    # 30 runs: the Wilson 95 % interval's half-width is then at most 0.17 (at a rate of
+    # 0.5), so a verdict against 0.5 ("balances" / "falls") is decided for a measured rate
+    # outside about 0.5 +- 0.17, and an all-or-nothing row (0/30, 30/30) has its far bound
+    # within 0.12 of 0 or 1
     for label, kind in pub.TABLE1_CONTROLLERS:
         c = _claim(outcome, f"{label}: balances")
         assert rows[kind]["runs"] >= 30 and c.interval is not None
@@ -92,8 +96,10 @@ def test_filter_metrics_follow_the_filter_physics(outcome) -> None:
     # tau = a dt / (1 - a) (eq. 2 inverted): 90 ms at 0.90, 30 ms at 0.75
     assert coeffs["0.9"]["tau_s"] == pytest.approx(0.09)
     assert coeffs["0.75"]["tau_s"] == pytest.approx(0.03)
-    # behind the raw accelerometer tilt, the lag shrinks with tau (a low-pass's group delay)
-    assert coeffs["0.9"]["lag_vs_accel_ms"] > coeffs["0.75"]["lag_vs_accel_ms"] + 1.0
+    # behind the raw accelerometer tilt, the lag shrinks with tau: a first-order low-pass
+    # delays slow content by its time constant, so the lags differ by about 90 - 30 = 60 ms
+    # (measured 70.5 and 15.5 ms: 55 ms); half that difference, 30 ms, is the band
+    assert coeffs["0.9"]["lag_vs_accel_ms"] > coeffs["0.75"]["lag_vs_accel_ms"] + 30.0
     assert _claim(outcome, "distortion (content above 5 Hz) increases as a goes from 0.90 "
                            "to 0.75").reproduced
 
@@ -107,7 +113,9 @@ def test_speed_source_robot_needs_the_speed_loop_gain_in_a_narrow_band(outcome) 
     # tilt feedback alone (speed gain 0) cannot balance: the linearised loop is unstable
     assert study.loop_radius(model, p_gains, 0.0, study.DT) > 1.0
     gain, radius = study.choose_speed_gain(model, p_gains, study.DT)
-    assert radius < 1.0 and 1.5 < gain < 2.0
+    # the least spectral radius on choose_speed_gain's 0.05 grid (deterministic: measured
+    # 1.80, radius 0.976); the band is half a grid step either side
+    assert radius < 1.0 and gain == pytest.approx(1.8, abs=0.025)
     # the published PD set read per loop at 100 Hz is unstable for every speed gain tried
     pd = adaptive_pd_gains("PD_7_20", loop_period=study.DT)
     assert study.choose_speed_gain(model, pd, study.DT)[1] > 1.0
@@ -116,7 +124,10 @@ def test_speed_source_robot_needs_the_speed_loop_gain_in_a_narrow_band(outcome) 
 
 def test_table1_verdicts_the_physics_determines(outcome) -> None:
     rows = outcome.data["table1"]
-    # the D-containing controllers fall within seconds (a 5-10 Hz loop instability)
+    # the D-containing controllers fall within seconds (a 5-10 Hz loop instability; measured
+    # first falls 0.76-1.17 s): 3 s is over twice the latest of them, and well before the
+    # first fall of P, the controller that balances (5.5 s, 2 of its 30 runs), so the band
+    # separates the instability from a rare noise-driven fall
     for kind in ("PD_7_20", "PD_4_40", "PID", "adaptive_untuned"):
         assert not rows[kind]["balances"] and rows[kind]["first_fall_s"] < 3.0
     assert not _claim(outcome, "PD (kp 4, kd 40): balances").reproduced

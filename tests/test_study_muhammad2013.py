@@ -58,9 +58,10 @@ def test_simulation_claims(study):
         for what in ("tilt", "velocity", "orientation"):
             assert f"{what} settling time (2 %), {label}" in r
             assert f"{what} overshoot, {label}" in r
-    # measured, not copied: the proposed controller's tilt overshoot is within a point of the
-    # paper's 12.8 % even in the shortened run
-    assert r["tilt overshoot, proposed"].ours == pytest.approx(12.8, abs=1.0)
+    # measured, not copied: the proposed controller's tilt overshoot is the paper's 12.8 %
+    # even in the shortened run (measured 12.806 %, a deterministic run): the band is half a
+    # unit in the paper's last printed digit (Muhammad et al. 2013, section V: 12.8 %)
+    assert r["tilt overshoot, proposed"].ours == pytest.approx(12.8, abs=0.05)
     assert r["conventional controller fails to balance"].reproduced
     assert r["proposed controller balances"].reproduced
     # with unlimited torque a 30 N push does not topple the conventional controller

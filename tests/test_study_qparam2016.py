@@ -45,6 +45,8 @@ def test_every_published_design_number_is_in_one_claim(study):
     assert sum(k.startswith("K(s) numerator") for k in e) == 5
     # Q scales with the plant: ours (for a 15 kg robot) is nowhere near the printed 3.4e10
     # (a ratio, not a percentage), and the printed K(s) is inconsistent with the printed Q
+    # (measured 4.6e16 against 3.4e10: 1e14 is over 1000 times the printed value, so the
+    # verdict does not hang on the plant's details)
     assert e["scalar Q = Y(0) / Nt(0)"].ours > 1e14
     assert e["scalar Q = Y(0) / Nt(0)"].difference.endswith("x")
     assert not r["printed K(s) is consistent with the printed Q (K(inf) = Q)"].reproduced
@@ -52,7 +54,9 @@ def test_every_published_design_number_is_in_one_claim(study):
     assert "observer poles placed (largest error)" not in r
     assert "K(s) has an integrator (denominator constant term 0)" not in r
     assert outcome.data["design"]["self_checks"]["K_has_integrator"]
-    assert outcome.data["design"]["self_checks"]["observer_poles_placed_error"] < 1e-3
+    # pole placement on the 6-state observer: measured 1e-11 (rounding times the
+    # eigenvector conditioning); 1e-8 leaves a factor 1000 for another LAPACK
+    assert outcome.data["design"]["self_checks"]["observer_poles_placed_error"] < 1e-8
 
 
 def test_paper_design_linear_and_nonlinear(study):
@@ -62,6 +66,8 @@ def test_paper_design_linear_and_nonlinear(study):
     # on the robot it falls: the linear loop asks for more than 1e8 N m in every test
     assert not r["the designed controller stabilises the TWIP (nonlinear robot)"].reproduced
     demanded = outcome.data["nonlinear_paper"]["torque_demanded_linear_Nm"]
+    # (measured 8e9 at least): 1e8 N m is seven orders of magnitude above a wheel motor's
+    # few N m, so "falls" is no near miss
     assert min(demanded.values()) > 1e8
     assert all(v["status"] != "ok" for v in outcome.data["nonlinear_paper"]["outcome"].values())
     label = "(paper's design, linear)"
@@ -72,10 +78,14 @@ def test_paper_design_linear_and_nonlinear(study):
     assert "the linear model holds for a few degrees" in linear[0].reason
     # the paper's design on our linear plant rejects the 20 % push far worse than LQR
     m = outcome.data["linear"]["metrics"]
+    # measured 1.2e5 rad against 0.38 rad (3e5 times); 100 times is the claim "far worse"
+    # with room for any plant detail
     assert m["qparam"]["step"]["peak_phi"] > 100 * m["lqr"]["step"]["peak_phi"]
     # and the step force's static lean is physics: atan-free linear value F E / ... = -0.3 rad
+    # (measured 1.8e-4 rad apart at the end of the run: the LQR's remaining transient;
+    # 1e-3 rad is 5 times that)
     assert outcome.data["linear"]["series"]["qparam"]["step"]["phi"][-1] == pytest.approx(
-        outcome.data["linear"]["series"]["lqr"]["step"]["phi"][-1], abs=0.02)
+        outcome.data["linear"]["series"]["lqr"]["step"]["phi"][-1], abs=1e-3)
 
 
 def test_realisable_comparison_rows_and_measured_verdicts(study):
@@ -101,8 +111,10 @@ def test_realisable_comparison_rows_and_measured_verdicts(study):
              "(realisable, nonlinear)"].reproduced
     # the scalar Q's first command is Q times the step: hundreds of N m for 0.1 m
     q = outcome.data["nonlinear"]["scalar_q"]
+    # the first command is Q times the step exactly (an ideal actuator; measured equal to
+    # the last digit): 1e-9 for rounding
     assert m["qparam"]["peak_u"]["reference"] == pytest.approx(q * study_module.REF_NONLINEAR,
-                                                               rel=0.05)
+                                                               rel=1e-9)
     assert r["Q-param shows an initial control spike on the position step "
              "(realisable, nonlinear)"].reproduced
     # a response that overshoots by more than its step has no speed-of-response rise time:

@@ -37,7 +37,8 @@ BASE_CACHE = WORK / ".numba-cache-base"
 ORACLES = "tests/test_oracles.py"
 # the tests that can see the compiled laws: the oracles, the engine conformance tests and the
 # Stepper's (-x stops at the first failure, which is the row's "killed by")
-ENGINE = [ORACLES, "tests/test_engine_conformance.py", "tests/test_stepper.py"]
+ENGINE = [ORACLES, "tests/test_engine_conformance.py", "tests/test_stepper.py",
+          "tests/test_engine_laws.py"]
 MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
     # ------------------------------------------------------------------ falls, every path
     "fall-engine": ("sim/engine/loop.py", "(np.abs(y_new[:, PHI]) > limit)",
@@ -46,8 +47,8 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                           "fallen = np.abs(x[:, PHI]) > self.limit\n        self.status[fallen]",
                           "fallen = x[:, PHI] > self.limit\n        self.status[fallen]",
                           [ORACLES, "-k", "beyond_the_limit"]),
-    "fall-compiled-scalar": ("sim/engine/kernel.py", "if abs(ynew[L.PHI]) > limit:",
-                             "if ynew[L.PHI] > limit:", [ORACLES, "-k", "falls_forwards"]),
+    "fall-linear-plant": ("sim/engine/kernel.py", "if abs(tmp[L.PHI]) > limit:",
+                          "if tmp[L.PHI] > limit:", ENGINE),
     "fall-compiled-block": ("sim/engine/compiled.py", "fell = ok & (abs(n4) > limit)",
                             "fell = ok & (n4 > limit)", [ORACLES, "-k", "falls_forwards"]),
     "fall-compiled-start": ("sim/engine/compiled.py", "fallen0 = np.abs(x[:, PHI]) > limit",
@@ -135,8 +136,8 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                                  "if t > next_due + eps:", ENGINE),
     "sensor-rate-half-compiled": ("sim/engine/laws.py", "        nd += period\n        while",
                                   "        nd += 2.0 * period\n        while", ENGINE),
-    "sensor-fast-substep-time": ("sim/engine/kernel.py", "sense(t + (jj + 1) * h, fast,",
-                                 "sense(t + jj * h, fast,", ENGINE),
+    "sensor-fast-substep-time": ("sim/engine/kernel.py", "t_next = t + (jj + 1) * h",
+                                 "t_next = t + jj * h", ENGINE),
     "sensor-mean-count": ("sim/engine/kernel.py", "rd[m0 + j] = ss[L.SS_SUM + m0 + j] / n",
                           "rd[m0 + j] = ss[L.SS_SUM + m0 + j] / (n + 1.0)", ENGINE),
     "sensor-mean-is-latest": ("sim/engine/kernel.py",

@@ -14,6 +14,8 @@ its diff); ``--fail-under`` makes it a check (exit 1 below the score, in per cen
 ``--sample N --seed S`` runs a random sample of N of the scored mutants (drawn with
 ``random.Random(S)`` from the sorted names, per-tick ones left out) and scores those only:
 for a group too slow to run whole on the shared machine (docs/mutation.md states which).
+The per-tick methods' mutants (TICK) are not run unless ``--tick`` is given: that code
+leaves with issue 9, and its mutants are the slowest (each runs simulations).
 """
 
 from __future__ import annotations
@@ -213,6 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sample", type=int, default=None,
                         help="run and score a random sample of this many mutants")
     parser.add_argument("--seed", type=int, default=16, help="the sample's seed")
+    parser.add_argument("--tick", action="store_true",
+                        help="run the per-tick methods' mutants too (reported apart)")
     args = parser.parse_args(argv)
     if args.list:
         for name, (files, tests) in GROUPS.items():
@@ -224,7 +228,13 @@ def main(argv: list[str] | None = None) -> int:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["NUMBA_CACHE_DIR"] = str(work / ".numba-cache")
     tick = TICK.get(args.group)
-    chosen = _sample(work, env, args.sample, args.seed, tick) if args.sample else []
+    if args.sample:
+        chosen = _sample(work, env, args.sample, args.seed, tick)
+    elif tick and not args.tick:
+        # every scored mutant, the per-tick methods' left out (their code is leaving: issue 9)
+        chosen = _sample(work, env, 10**9, args.seed, tick)
+    else:
+        chosen = []
     run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
                           str(args.children), *chosen], cwd=work, env=env)
     if run.returncode != 0:
@@ -247,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"    {s}")
     score = 100 * total_killed / total if total else 0.0
     sampled = (f" (a random sample, seed {args.seed}, of {len(_results(work))} made)"
-               if chosen else "")
+               if args.sample else "")
     print(f"{args.group}: {score:.1f} % of {total} mutants killed{sampled}, per-tick step "
           f"methods apart (scratch: {work})")
     if args.fail_under is not None and score < args.fail_under:
