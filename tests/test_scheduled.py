@@ -13,6 +13,7 @@ from twipkit.control.scheduled import (
     conventional_controller,
     design_schedule,
     muhammad2013_schedule,
+    muhammad2013_scheduled_controller,
 )
 from twipkit.errors import ConfigError, DesignError
 
@@ -126,3 +127,49 @@ def test_scheduled_and_conventional_balance_nonlinear_model(model, full):
     phis = balance(model, ctrls, t_end=15.0)
     assert np.all(np.isfinite(phis)) and np.all(np.abs(phis) < 1.0)
     np.testing.assert_array_less(np.abs(phis[:, -1]), 0.01)
+
+
+# ------------------------------------------------------------------ summaries and defaults
+def test_schedule_summary_lists_every_point_with_its_gains(model):
+    """GainSchedule.to_dict (the scheduled controller's part of a run's description): one
+    entry per premise point, in order, with its label, premise, K, N and closed-loop poles as
+    the point's own design gives them, and the distance scales."""
+    s = design_schedule(model, points=[(0.0, 0.0), (0.2, 0.0), (0.2, 1.0)],
+                        labels=["upright", "leaning", "leaning, turning"], scales=(0.1, 2.0))
+    d = s.to_dict()
+    assert list(d) == ["points", "scales"] and d["scales"] == [0.1, 2.0]
+    assert [p["label"] for p in d["points"]] == ["upright", "leaning", "leaning, turning"]
+    assert [(p["phi"], p["phi_dot"]) for p in d["points"]] == [(0.0, 0.0), (0.2, 0.0),
+                                                               (0.2, 1.0)]
+    for p, design in zip(d["points"], s.designs):
+        assert set(p) == {"label", "phi", "phi_dot", "K", "N", "closed_loop_poles"}
+        own = design.to_dict()
+        assert p["K"] == own["K"] and p["N"] == own["N"]
+        assert p["closed_loop_poles"] == own["closed_loop_poles"]
+        assert isinstance(p["phi"], float) and isinstance(p["phi_dot"], float)
+
+
+def test_default_distance_scales_are_the_smallest_grid_spacings(model):
+    """Without given scales, nearest-point selection measures each axis in its smallest
+    spacing between premise values (rad, rad/s); an axis with one value gets 1."""
+    s = design_schedule(model, points=[(0.0, 0.0), (0.1, 0.0), (0.25, 0.0), (0.25, 2.0)])
+    assert s.scales.tolist() == pytest.approx([0.1, 2.0], rel=1e-12)
+    one = design_schedule(model, points=[(0.0, 0.5), (0.3, 0.5)])
+    assert one.scales.tolist() == pytest.approx([0.3, 1.0], rel=1e-12)
+    labels = design_schedule(model, points=[(0.1, -0.25)]).labels
+    assert labels == ("phi=0.1, phi_dot=-0.25",)
+
+
+def test_muhammad2013_controller_passes_its_options_on(model):
+    """muhammad2013_scheduled_controller: the paper's schedule at 1/dt, with the given
+    interpolation and mirroring; describe() says so and carries the schedule."""
+    c = muhammad2013_scheduled_controller(model, dt=2e-3, interpolation="linear",
+                                          mirror="full")
+    assert c.dt == 2e-3 and c.interpolation == "linear"
+    assert len(c.schedule.designs) == len(muhammad2013_schedule(model, mirror="full").designs)
+    d = c.describe()
+    assert (d["kind"], d["dt"], d["interpolation"]) == ("scheduled", 2e-3, "linear")
+    assert d["points"] == c.schedule.to_dict()["points"]
+    assert d["scales"] == c.schedule.to_dict()["scales"]
+    c = muhammad2013_scheduled_controller(model, dt=1e-3, mirror="none")
+    assert c.interpolation == "nearest" and len(c.schedule.designs) == 14
