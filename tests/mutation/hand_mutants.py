@@ -41,12 +41,6 @@ ENGINE = [ORACLES, "tests/test_engine_conformance.py", "tests/test_stepper.py",
           "tests/test_engine_laws.py"]
 MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
     # ------------------------------------------------------------------ falls, every path
-    "fall-engine": ("sim/engine/loop.py", "(np.abs(y_new[:, PHI]) > limit)",
-                    "(y_new[:, PHI] > limit)", [ORACLES, "-k", "falls_forwards"]),
-    "fall-engine-start": ("sim/engine/loop.py",
-                          "fallen = np.abs(x[:, PHI]) > self.limit\n        self.status[fallen]",
-                          "fallen = x[:, PHI] > self.limit\n        self.status[fallen]",
-                          [ORACLES, "-k", "beyond_the_limit"]),
     "fall-linear-plant": ("sim/engine/kernel.py", "if abs(tmp[L.PHI]) > limit:",
                           "if tmp[L.PHI] > limit:", ENGINE),
     "fall-compiled-block": ("sim/engine/compiled.py", "fell = ok & (abs(n4) > limit)",
@@ -69,14 +63,6 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
     "ref-gain-compiled-sign": ("sim/engine/compiled.py", "uc = u_op[c] - kx + nr",
                                "uc = u_op[c] - kx - nr", ENGINE),
     # ------------------------------------------------------------------ integral action
-    "integral-sign-numpy": ("control/state_feedback.py",
-                            "u = u - row_product(self._z, d.K_integral)",
-                            "u = u + row_product(self._z, d.K_integral)",
-                            [ORACLES, "-k", "integral"]),
-    "integral-update-numpy": ("control/state_feedback.py",
-                              "self._z = self._z + self.dt * (x[:, self._int_index] - r[",
-                              "self._z = self._z - self.dt * (x[:, self._int_index] - r[",
-                              [ORACLES, "-k", "integral"]),
     "integral-sign-compiled": ("sim/engine/compiled.py", "uc = uc - kz", "uc = uc + kz",
                                [ORACLES, "-k", "integral"]),
     "integral-update-compiled": ("sim/engine/compiled.py", "st[m] = st[m] + dt * (x[j] - r[j])",
@@ -114,9 +100,6 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                             "return clip(fwd, -rng, rng), clip(up, -rng, rng)",
                             "return fwd, clip(up, -rng, rng)", ENGINE),
     # ------------------------------------------------------------------ computation delay
-    "delay-engine": ("sim/engine/loop.py", "for _ in range(self.delay))",
-                     "for _ in range(self.delay + (self.delay > 0)))",
-                     [ORACLES, "-k", "hand_written"]),
     "delay-compiled": ("sim/engine/kernel.py", "pend_pos[i] = (pos + 1) % delay",
                        "pend_pos[i] = pos", [ORACLES, "-k", "hand_written"]),
     "delay-compiled-short": ("sim/engine/kernel.py", "pend_pos[i] = (pos + 1) % delay",
@@ -183,9 +166,8 @@ WARM = [ORACLES, "tests/test_engine_conformance.py", "-k",
         "falls_forwards and lqr or law_oracle or readout_latest"]
 # the numpy law copies issue 9 removes (the numpy _Loop, the classes' numpy step methods): when
 # their text is gone the row says so and the run does not fail
-NUMPY_COPIES = {"fall-engine", "fall-engine-start", "integral-sign-numpy",
-                "integral-update-numpy", "pwm-round-numpy", "delay-engine", "rk4-stage-engine",
-                "sensor-sample-late"}
+# (the numpy loop's and the state-feedback step's mutants, gone with them, were dropped)
+NUMPY_COPIES = {"pwm-round-numpy", "rk4-stage-engine", "sensor-sample-late"}
 
 
 def line_of(text: str, needle: str) -> int:
