@@ -271,10 +271,43 @@ class Sensor:
         return True
 
 
+STREAMS = {"Accelerometer": 0, "Gyro": 1, "TiltSensor": 2}
+"""The stream word of each sensor kind's counter (twipkit.sim.sensors, "Random streams")."""
+
+
+class Philox:
+    """One robot's noise stream for one sensor, from the sensors' docstring: the k-th sample's
+    four normals are Box-Muller of the four 64-bit words of Philox4x64-10 at counter (k,
+    stream, robot word, 0) under the seed's key. The words come from numpy's own Philox bit
+    generator (an independent implementation of the same published function), which
+    increments its counter before each block: so it is started one below."""
+
+    def __init__(self, seed, stream, word):
+        if isinstance(seed, np.random.SeedSequence):
+            k = seed.generate_state(2, np.uint64)
+            self.key = int(k[0]) + (int(k[1]) << 64)
+        else:
+            self.key = int(seed)
+        self.stream, self.word = stream, word
+        self.normals = [0.0] * 4
+
+    def draw(self, k):
+        counter = k + (self.stream << 64) + (self.word << 128)
+        bits = np.random.Philox(counter=(counter - 1) % 2 ** 256, key=self.key)
+        words = [int(w) for w in bits.random_raw(4)]
+        out = []
+        for a, b in ((words[0], words[1]), (words[2], words[3])):
+            u1 = ((a >> 11) + 1) * 2.0 ** -53
+            u2 = (b >> 11) * 2.0 ** -53
+            r = math.sqrt(-2.0 * math.log(u1))
+            out += [r * math.cos(2.0 * math.pi * u2), r * math.sin(2.0 * math.pi * u2)]
+        self.normals = out
+
+
 class Sensors:
     """Accelerometer, gyro, tilt sensor and encoders (twipkit.sim.sensors docstrings); the
-    noise: standard normals from one robot's stream, drawn sample by sample in the order the
-    sensor's docstring fixes."""
+    noise: each sample's normals from the robot's stream (:class:`Philox`), used in the order
+    the sensors' docstring fixes."""
 
     def __init__(self, sensors, model, p, dt, robot):
         import copy
@@ -291,8 +324,11 @@ class Sensors:
                 s.seed = (s.seed[robot],)
             s.reset(1, dt=dt, geometry=geometry, allow_fast=True)
             item = Sensor(s, s.period, s.period < dt * (1 - 1e-9))
-            item.rng = None if s.seed is None else np.random.default_rng(
-                s.seed[0] if isinstance(s.seed, tuple) else s.seed)
+            # per-robot seeds: this robot's (s.seed was cut to it above), word 0; one seed
+            # for the batch: the robot's index is its word
+            item.rng = None if s.seed is None else Philox(
+                s.seed[0] if isinstance(s.seed, tuple) else s.seed,
+                STREAMS[type(s).__name__], 0 if isinstance(s.seed, tuple) else robot)
             item.lp = [LowPass(getattr(s, "bandwidth_hz", None)) for _ in range(2)]
             item.bias = [float(b) for b in np.ravel(getattr(s, "bias0", [0.0, 0.0]))]
             item.samples = 0
@@ -304,8 +340,8 @@ class Sensors:
     def _std(value):
         return float(np.ravel(value)[0]) if value is not None else 0.0
 
-    def _normal(self, item, std):
-        return std * item.rng.standard_normal() if std != 0.0 else 0.0
+    def _normal(self, item, j, std):
+        return std * item.rng.normals[j] if std != 0.0 else 0.0
 
     def _sample(self, item, t, x, xdot):
         from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor
@@ -319,7 +355,7 @@ class Sensors:
             # specific force: acceleration minus gravity, heading frame, then body axes
             f_f = a_f + self.g * math.sin(self.alpha) * math.cos(x[PSI])
             f_u = a_u + self.g * math.cos(self.alpha)
-            n_f, n_u = self._normal(item, std), self._normal(item, std)
+            n_f, n_u = self._normal(item, 0, std), self._normal(item, 1, std)
             fwd = f_f * math.cos(x[PHI]) - f_u * math.sin(x[PHI]) + s.bias[0] + n_f
             up = f_f * math.sin(x[PHI]) + f_u * math.cos(x[PHI]) + s.bias[1] + n_u
             rng = math.inf if s.range is None else s.range
@@ -327,11 +363,12 @@ class Sensors:
         if isinstance(s, Gyro):
             walk = s.bias_random_walk * math.sqrt(s.period)
             if item.samples and walk > 0:      # the walk steps from the second sample on
-                item.bias[0] += walk * item.rng.standard_normal()
-                item.bias[1] += walk * item.rng.standard_normal()
+                item.bias[0] += walk * item.rng.normals[0]
+                item.bias[1] += walk * item.rng.normals[1]
             std = self._std(s.noise_std)
-            p = item.lp[0](t, x[PD]) + item.bias[0] + self._normal(item, std)
-            w = item.lp[1](t, x[W] * math.cos(x[PHI])) + item.bias[1] + self._normal(item, std)
+            p = item.lp[0](t, x[PD]) + item.bias[0] + self._normal(item, 2, std)
+            w = item.lp[1](t, x[W] * math.cos(x[PHI])) + item.bias[1] + \
+                self._normal(item, 3, std)
             rng = math.inf if s.range is None else s.range
             return {"gyro_pitch": clip(p, -rng, rng), "gyro_yaw": clip(w, -rng, rng)}
         if isinstance(s, TiltSensor):
@@ -339,7 +376,7 @@ class Sensors:
             up_f = -ca * math.sin(x[PHI]) + sa * math.cos(x[PSI]) * math.cos(x[PHI])
             up_u = ca * math.cos(x[PHI]) + sa * math.cos(x[PSI]) * math.sin(x[PHI])
             y = item.lp[0](t, math.atan2(-up_f, up_u))
-            y += self._normal(item, self._std(s.resolution))
+            y += self._normal(item, 0, self._std(s.resolution))
             rng = math.inf if s.range is None else s.range
             return {"tilt": clip(y, -rng, rng)}
         # encoders: wheel angle relative to the body, down to whole counts
@@ -352,6 +389,8 @@ class Sensors:
         for item in self.items:
             if (fast_only and not item.fast) or not item.due(t):
                 continue
+            if item.rng is not None:
+                item.rng.draw(item.samples)
             value = self._sample(item, t, x, xdot)
             item.samples += 1
             if item.fast and item.obj.readout == "mean":

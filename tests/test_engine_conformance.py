@@ -223,22 +223,31 @@ def test_qparam_controller_and_linear_plant_compile():
 
 def test_sensor_faster_than_the_controller_is_sampled_between_ticks(model):
     """A 1 kHz IMU under a 200 Hz loop (1 ms substeps): the held reading the controller
-    gets is the latest sample (decimation), taken at the last substep boundary before the
-    tick, and the gyro's bias walks once per 1 ms sample: five steps per tick."""
+    gets is the latest sample (decimation), taken at the tick, and the gyro's bias walks
+    once per 1 ms sample: five steps per tick. The oracle: the bias at tick k is the walk's
+    scale times the sum of the first normal of samples 1 .. 5k of the gyro's stream (the
+    sensors' docstring), from tests/engine_oracles.Philox (numpy's Philox); a 200 Hz gyro
+    with the same seed takes samples 1 .. k at its own scale."""
     dt = 0.005
-    gyro = Gyro(rate_hz=1000.0, bias_random_walk=0.1, seed=5)
-    res = simulate(model, _controller(model, "lqr", dt), duration=0.05,
+    walk = 0.1
+    gyro = Gyro(rate_hz=1000.0, bias_random_walk=walk, seed=5)
+    res = simulate(model, _controller(model, "lqr", dt), duration=0.1,
                    x0=[0, 0, 0, 0, 0.05, 0], sensors=[gyro], substeps=5)
     assert res.kernel == "compiled"
-    # the oracle: the same gyro sampled every 1 ms on the recorded truth would need the
-    # state between ticks; check instead the walk's statistics: 5 steps of 0.1 sqrt(1 ms)
-    # per tick, against 1 step for a 200 Hz gyro with the same seed
-    slow = simulate(model, _controller(model, "lqr", dt), duration=0.05,
+    slow = simulate(model, _controller(model, "lqr", dt), duration=0.1,
                     x0=[0, 0, 0, 0, 0.05, 0], substeps=5,
-                    sensors=[Gyro(rate_hz=200.0, bias_random_walk=0.1, seed=5)])
-    fast_err = res.measurements["gyro_pitch"][0] - res.states[0, :, L.PHI_DOT]
-    slow_err = slow.measurements["gyro_pitch"][0] - slow.states[0, :, L.PHI_DOT]
-    assert np.std(np.diff(fast_err)) > 1.5 * np.std(np.diff(slow_err))
+                    sensors=[Gyro(rate_hz=200.0, bias_random_walk=walk, seed=5)])
+    stream = engine_oracles.Philox(5, engine_oracles.STREAMS["Gyro"], 0)
+    z0 = []
+    for j in range(5 * len(res.t)):
+        stream.draw(j)
+        z0.append(stream.normals[0])
+    for result, per_tick, period in ((res, 5, 1e-3), (slow, 1, 5e-3)):
+        err = result.measurements["gyro_pitch"][0] - result.states[0, :, L.PHI_DOT]
+        want = [walk * math.sqrt(period) * sum(z0[1:per_tick * k + 1])
+                for k in range(len(result.t))]
+        # rounding only: a sum of up to 100 steps of ~3e-3 and rates of ~1 rad/s
+        np.testing.assert_allclose(err, want, rtol=0, atol=1e-12)
     with pytest.raises(Exception, match="faster than the controller"):
         simulate(model, _controller(model, "lqr", dt), duration=0.05,
                  x0=[0, 0, 0, 0, 0.05, 0], sensors=[Gyro(rate_hz=1000.0)], backend="python")

@@ -14,20 +14,19 @@ disturbance is reported before any design work. Resources are estimated before t
 count is absurd, is refused with the estimate and the key to change.
 
 Random streams (the noise-seeding contract, here once; twipkit.sim.sensors, "Random
-streams"):
+streams"; the generator: twipkit.sim.engine.rng, Philox4x64-10):
 
-* **One robot** (no batch in [variation]): the scenario ``seed`` is expanded with
-  :class:`numpy.random.SeedSequence` and spawned into one child per sensor in the fixed
-  order accelerometer, gyro, tilt, encoders (``SENSOR_NAMES``), so adding a sensor never
-  changes another's noise: sensor k's stream is ``SeedSequence(seed).spawn(4)[k]``.
+* **One robot** (no batch in [variation]): every noisy sensor is keyed by the scenario
+  ``seed``; the sensors' streams differ by the counter's stream word (accelerometer 0,
+  gyro 1, tilt 2), so adding a sensor never changes another's noise.
 * **A batch** (N robots): every robot has its own noise seed, an int: ``noise_seed[i]`` if
   [scenario] gives it (a list of N ints), else ``robot_noise_seeds(seed, N)[i]``, the first
-  63 bits of ``SeedSequence(seed).spawn(N)[i]``. Robot i's sensor k draws from
-  ``SeedSequence(noise_seed[i]).spawn(4)[k]``, consumed as a one-robot run does. So robot i
-  of a batch equals, in its noise, the one-robot run with ``seed = noise_seed[i]``.
+  63 bits of ``SeedSequence(seed).spawn(N)[i]``. Robot i's sensors are keyed by
+  ``noise_seed[i]``, exactly as a one-robot run with ``seed = noise_seed[i]``: robot i of a
+  batch equals that run in its noise, whatever the batch.
 * ``noise_seed`` also applies to one robot (an int, or a list of one).
-* A sensor's own ``seed`` overrides its stream: an int is one stream for the whole batch
-  (its robots share it); a list gives that sensor's stream of each robot directly.
+* A sensor's own ``seed`` overrides its stream: an int is one key for the whole batch (robot
+  i's counter then carries its index i in the batch); a list gives each robot's key.
 """
 
 from __future__ import annotations
@@ -188,18 +187,14 @@ def build_sensors(scenario: Scenario) -> dict[str, Any]:
         "accelerometer": Accelerometer, "gyro": Gyro, "tilt": TiltSensor,
         "encoders": WheelEncoders}
     out: dict[str, Any] = {}
-    for k, name in enumerate(SENSOR_NAMES):
+    for name in SENSOR_NAMES:
         if name not in scenario.sensors:
             continue
         settings = dict(scenario.sensors[name])
         settings.setdefault("rate_hz", None)
         if name != "encoders" and "seed" not in settings:
-            # child k of the scenario's seed, or of each robot's: SeedSequence(s).spawn(4)[k]
-            if roots is None:
-                settings["seed"] = np.random.SeedSequence(scenario.seed, spawn_key=(k,))
-            else:
-                settings["seed"] = [np.random.SeedSequence(int(r), spawn_key=(k,))
-                                    for r in roots]
+            # keyed by the scenario's seed, or each robot's (the module docstring)
+            settings["seed"] = scenario.seed if roots is None else [int(r) for r in roots]
         try:
             out[name] = classes[name](**settings)
         except ConfigError as exc:

@@ -11,23 +11,22 @@ inputs with the one assembly and simulates: the simulator runs what it is given.
 
 Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
 
-* **One robot** (no batch in [variation]): the scenario ``seed`` is expanded with
-  :class:`numpy.random.SeedSequence` and spawned into one child per sensor in the fixed
-  order accelerometer, gyro, tilt, encoders (:data:`SENSOR_NAMES`), so adding a sensor never
-  changes another's noise: sensor k's stream is ``SeedSequence(seed).spawn(4)[k]``.
+* **One robot** (no batch in [variation]): every noisy sensor is keyed by the scenario
+  ``seed`` (Philox4x64-10, :mod:`twipkit.sim.engine.rng`); the sensors' streams differ by
+  the stream word of the generator's counter (accelerometer 0, gyro 1, tilt 2), so adding
+  a sensor never changes another's noise.
 * **A batch** ([variation] with ``robots`` or any per-robot list, N robots): every robot has
   its own noise seed, an int: ``noise_seed[i]`` if [scenario] gives ``noise_seed`` (a list
   of N ints), else ``robot_noise_seeds(seed, N)[i]``, the first 63 bits of
-  ``SeedSequence(seed).spawn(N)[i]``. Robot i's sensor k then draws from
-  ``SeedSequence(noise_seed[i]).spawn(4)[k]`` -- the same per-sensor spawning, from the
-  robot's seed -- and consumes it as a one-robot run does. So robot i of a batch equals, in
-  its noise, the one-robot run of the same file with ``seed = noise_seed[i]`` (and no
-  [variation] batch), whatever else is in the batch.
-* ``noise_seed`` also applies to one robot (an int, or a list of one): its streams are then
-  spawned from it instead of ``seed``.
-* A sensor's own ``seed`` overrides its stream: an int is one stream for the whole batch
-  (robots then share it, as :class:`~twipkit.sim.sensors.Sensor` documents); a list gives
-  that sensor's stream of each robot directly (``default_rng(seed[i])``, not spawned).
+  ``SeedSequence(seed).spawn(N)[i]``. Robot i's sensors are then keyed by ``noise_seed[i]``
+  exactly as a one-robot run's are by its seed. So robot i of a batch equals, in its noise,
+  the one-robot run of the same file with ``seed = noise_seed[i]`` (and no [variation]
+  batch), whatever else is in the batch.
+* ``noise_seed`` also applies to one robot (an int, or a list of one): its sensors are then
+  keyed by it instead of ``seed``.
+* A sensor's own ``seed`` overrides its stream: an int is one key for the whole batch (robot
+  i's counter then carries its index i, :class:`~twipkit.sim.sensors.Sensor`); a list gives
+  each robot's key directly.
 """
 
 from __future__ import annotations

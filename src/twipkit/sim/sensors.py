@@ -35,36 +35,36 @@ steps per sample, so the bias variance grows as ``b^2 t``.
 
 Random streams
 --------------
-Every noisy sensor takes a ``seed`` in one of two forms:
+The engine computes each noisy sensor's standard normals where the sensor samples, inside
+the compiled loop, from a counter-based generator (:mod:`twipkit.sim.engine.rng`):
+Philox4x64-10 (Salmon et al. 2011, the Random123 generator; numpy's
+:class:`numpy.random.Philox` is the same function) of a 128-bit key and the counter
+(sample index, stream, robot word, 0), turned into normals by the Box-Muller transform.
+The stream is the sensor kind (accelerometer 0, gyro 1, tilt sensor 2), so two sensors with
+the same seed still have independent noise. Nothing is drawn ahead or held in Python. Every
+noisy sensor takes a ``seed`` in one of two forms:
 
-* **one seed for the batch** -- an int, a :class:`numpy.random.SeedSequence` or a
-  :class:`numpy.random.Generator`. The batch's noise is drawn as ``(N, ...)`` arrays from
-  that one stream: robots get independent noise, but robot i's values depend on the batch
-  it shares (its size and its place in it). An int or SeedSequence is re-expanded at every
-  :meth:`Sensor.reset`, so re-running a simulation repeats its noise exactly; a Generator
-  continues its stream. (This is the behaviour of every release so far, bit for bit.)
+* **one seed for the batch** -- an int (below 2**128: the key itself), a
+  :class:`numpy.random.SeedSequence` (the key its ``generate_state(2, uint64)``) or a
+  :class:`numpy.random.Generator` (a key drawn from it each run, so it continues). Robot i's
+  counter carries its index i in the batch: robots get independent noise, and robot i's
+  values depend on its index only, not on the batch size.
 * **one seed per robot** -- a sequence of N ints and/or SeedSequences (not Generators), N
-  the batch size at :meth:`Sensor.reset`. Robot i draws only from its own stream
-  ``default_rng(seed[i])``, and consumes it exactly as a batch of one robot with the int
-  or SeedSequence ``seed[i]`` consumes its stream: the same values, in the same order, for
-  the same draws. So robot i's readings are identical whatever batch it runs in -- alone,
-  or as row k of a batch of any size -- and identical to a one-robot run with
-  ``seed=seed[i]``.
+  the batch size at :meth:`Sensor.reset`. Robot i is keyed by ``seed[i]`` with robot word
+  0: exactly a one-robot run with ``seed=seed[i]``. So robot i's readings are identical
+  whatever batch it runs in -- alone, or as row k of a batch of any size.
 
-Per-robot streams are pre-drawn in blocks: each robot holds up to :data:`ROBOT_BLOCK`
-(1024) standard normals, read by array indexing, and a block is refilled (one numpy call
-per robot, the only Python work that grows with N) when a robot runs out. A gyro with a
-bias random walk takes 4 values per sample, an accelerometer 2, a tilt sensor 1, so a
-refill comes every 256 to 1024 samples: about 1.5 us per robot per refill, i.e. a few ns
-per robot-sample amortised. For a very large batch the block shrinks so that a sensor's
-buffer stays within :data:`ROBOT_BUFFER_VALUES` values (128 MiB): 167 values per robot at
-N = 100,000. The block size never changes a value (numpy's streams are sequential: a block
-of k draws is the k single draws).
+A sensor's k-th sample (k = 0, 1, ...) takes the four normals of counter k: an
+accelerometer uses the first two (forward, up), a gyro the first two for its bias walk
+(from its second sample on) and the last two for its noise (pitch, yaw), a tilt sensor the
+first. The same file therefore gives the same noise bit for bit, on every run and in any
+batch. A restarted robot (``Stepper.reset_robots``) re-samples with its latest sample's
+normals and then runs on in its stream.
 
 The noise settings (``noise_std``, ``noise_density``, ``resolution``) are one number or one
-per robot (a sequence of N). A robot whose setting is zero draws nothing, exactly as a
-sensor whose setting is zero draws nothing; with one seed for the batch a zero robot in a
-noisy batch still takes its share of the (N, ...) draw.
+per robot (a sequence of N); a robot whose setting is zero gets no noise. (The older numpy
+loop, ``backend="python"``, still draws from numpy Generators seeded the same way; it is
+being removed and is not this contract.)
 
 Geometry
 --------

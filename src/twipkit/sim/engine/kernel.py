@@ -21,7 +21,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from twipkit.sim.engine import laws
+from twipkit.sim.engine import laws, rng
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _control, _record_slot, _rhs, _set_request
 from twipkit.sim.engine.laws import FASTMATH
@@ -40,45 +40,15 @@ def plant_rhs(code: int, CC: np.ndarray, ic: int, A: np.ndarray, B: np.ndarray,
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def schedule(k0: int, k1: int, n_ticks: int, dt: float, substeps: int, h: float,
-             SC: np.ndarray, next_due: np.ndarray, counts: np.ndarray, resume: bool,
-             end: bool) -> None:
-    """Samples each sensor takes in a :func:`tick_kernel` call over ticks k0 .. k1-1 with
-    the same ``resume`` and ``end`` (``counts``), advancing ``next_due``: the schedule the
-    kernel follows, for drawing noise ahead."""
-    for s in range(L.N_SENSOR_KINDS):
-        counts[s] = 0
-    last = min(k1, n_ticks + 1)
-    if end and k1 <= n_ticks:
-        last = k1 + 1
-    for k in range(k0, last):
-        t = k * dt
-        if not (resume and k == k0):
-            for s in range(L.N_SENSOR_KINDS):
-                if SC[s, L.SC_PRESENT] != 0.0:
-                    now, next_due[s] = laws.due(t, next_due[s], SC[s, L.SC_PERIOD])
-                    if now:
-                        counts[s] += 1
-        if k == n_ticks or k == k1:
-            break
-        for jj in range(1, substeps):
-            tj = t + jj * h
-            for s in range(L.N_SENSOR_KINDS):
-                if SC[s, L.SC_PRESENT] != 0.0 and SC[s, L.SC_FAST] != 0.0:
-                    now, next_due[s] = laws.due(tj, next_due[s], SC[s, L.SC_PERIOD])
-                    if now:
-                        counts[s] += 1
-
-
-@njit(cache=True, fastmath=FASTMATH)
 def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.ndarray,
-          sr: np.ndarray, ss: np.ndarray, rd: np.ndarray, z: np.ndarray, ZO: np.ndarray,
-          zc: np.ndarray) -> None:
+          sr: np.ndarray, ss: np.ndarray, rd: np.ndarray, nk: np.ndarray, ns: np.ndarray,
+          z: np.ndarray) -> None:
     """Sample the sensors due at ``t`` (only the fast ones at a substep boundary) into the
-    held readings ``rd``; ``zc`` counts each sensor's samples in this chunk (its normals
-    are ``z[ZO[s] + zc[s] * Z_SLOTS[s] ...]``). A fast sensor whose readout is the mean
-    adds its sample to the sums in ``ss`` instead (:func:`readout_mean` turns them into
-    the tick's reading)."""
+    held readings ``rd``. A noisy sensor's normals are computed from its key row ``nk[s]``
+    and sample index ``ns[s]`` (:func:`~twipkit.sim.engine.rng.normals4`, into the scratch
+    ``z`` (4,)); ``ns[s]`` counts the sample. A fast sensor whose readout is the mean adds
+    its sample to the sums in ``ss`` instead (:func:`readout_mean` turns them into the
+    tick's reading)."""
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
         if c[L.SC_PRESENT] == 0.0 or (fast_only and c[L.SC_FAST] == 0.0):
@@ -86,16 +56,19 @@ def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.nda
         now, ss[L.SS_NEXT_DUE + s] = laws.due(t, ss[L.SS_NEXT_DUE + s], c[L.SC_PERIOD])
         if not now:
             continue
+        if c[L.SC_NOISY] != 0.0:
+            rng.normals4(nk[s, L.NK_KEY0], nk[s, L.NK_KEY1], ns[s], s, nk[s, L.NK_ROBOT], z)
+        else:
+            z[0] = z[1] = z[2] = z[3] = 0.0
+        ns[s] += 1
         b = 0.0
         if s == L.S_ACC:
-            zb = ZO[s] + zc[s] * 2
             a, b = laws.accelerometer(y, xdot, c, sr[L.SR_G], sr[L.SR_ALPHA],
-                                      sr[L.SR_ACC_STD], z[zb], z[zb + 1])
+                                      sr[L.SR_ACC_STD], z[0], z[1])
         elif s == L.S_GYRO:
-            a, b = laws.gyro(t, y, c, ss, sr[L.SR_GYRO_STD], z, ZO[s] + zc[s] * 4)
+            a, b = laws.gyro(t, y, c, ss, sr[L.SR_GYRO_STD], z)
         elif s == L.S_TILT:
-            a = laws.tilt_sensor(t, y, c, ss, sr[L.SR_ALPHA], sr[L.SR_TILT_STD],
-                                 z[ZO[s] + zc[s]])
+            a = laws.tilt_sensor(t, y, c, ss, sr[L.SR_ALPHA], sr[L.SR_TILT_STD], z[0])
         else:
             a, b = laws.encoders(y, c[L.ENC_Q], sr[L.SR_ENC_R], sr[L.SR_ENC_L])
         m0 = L.SENSOR_FIRST_KEY[s]
@@ -109,19 +82,6 @@ def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.nda
             rd[m0] = a
             if two:
                 rd[m0 + 1] = b
-        zc[s] += 1
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def keep_normals(z: np.ndarray, ZO: np.ndarray, zc: np.ndarray, lz: np.ndarray) -> None:
-    """Copy each sensor's latest sample's normals into ``lz`` (``LZ_OFFSET`` layout): a
-    restarted robot re-samples its sensors with them (:func:`tick_kernel`, ``resample``)."""
-    for s in range(L.N_SENSOR_KINDS):
-        m = L.Z_SLOTS[s]
-        if m and zc[s] > 0:
-            base = ZO[s] + (zc[s] - 1) * m
-            for j in range(m):
-                lz[L.LZ_OFFSET[s] + j] = z[base + j]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -195,9 +155,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem, grid_phi, grid_rate,
                 grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx,
                 Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
-                d_vec, d_mag, SC, SR, SS, RD, Z, ZO, EC, ES, outputs, Ad, Bd, Cm, Kg,
+                d_vec, d_mag, SC, SR, SS, RD, NK, NS, EC, ES, outputs, Ad, Bd, Cm, Kg,
                 ox_op, ou_op, u_prev_cmd, u_prev_app, rec_states, rec_xy, rec_cmd,
-                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, LZ, sel):
+                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, sel):
     """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of robots lo .. hi-1.
 
     ``ints``: the law codes and switches (:mod:`twipkit.sim.engine.run`, ``_INT_*``); the
@@ -220,9 +180,10 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     (:func:`~twipkit.sim.engine.laws.pure_pursuit`: the course ``CW``, its config ``CP``,
     the robots' progress ``CS``, evaluated at each tick from the true position).
 
-    ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls,
-    ``LZ`` (N, ``LZ_WIDTH``) each sensor's latest normals; ``sel`` (N,) int, or (1,) for
-    every robot: the robots this call runs.
+    ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls;
+    ``NK`` (N, kinds, ``NK_WIDTH``) uint64 each robot's noise keys, ``NS`` (N, kinds) the
+    samples each sensor has taken (:func:`sense`); ``sel`` (N,) int, or (1,) for every
+    robot: the robots this call runs.
     """
     plant, voltage, ref_kind, ctrl, act, delay, est = ints[0], ints[1] != 0, ints[2], \
         ints[3], ints[4], ints[5], ints[6]
@@ -259,14 +220,13 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
         u_cmd = np.empty(L.N_INPUTS)
         u = np.empty(L.N_INPUTS)
         f = np.zeros(3)
-        zc = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
+        zs = np.zeros(4)
         lat = latched[i]
         st = cst[i]
         ac = ast[i]
         upa = u_prev_app[i]
         upc = u_prev_cmd[i]
         rd = RD[i]
-        z = Z[i]
         alive = active[i] != 0
         for j in range(L.N_STATES):
             x[j] = XH[i, j]
@@ -282,8 +242,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     plant_rhs(plant, CC, ic, A, B, E, y, upa[0], upa[1], f[0], f[1], f[2],
                               xdot)
                 # k < 0 is False: a run-time bool, so sense compiles once for both calls
-                sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, z, ZO, zc)
-                keep_normals(z, ZO, zc, LZ[i])
+                sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, NK[i], NS[i], zs)
                 if fast:
                     readout_mean(SC, SS[i], rd)
             # the observation
@@ -414,9 +373,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     if need_xdot:
                         plant_rhs(plant, CC, ic, A, B, E, y, u[0], u[1], f[0], f[1], f[2],
                                   xdot)
-                    sense(t + (jj + 1) * h, fast, y, xdot, SC, SR[i], SS[i], rd, z, ZO,
-                          zc)
-                    keep_normals(z, ZO, zc, LZ[i])
+                    sense(t + (jj + 1) * h, fast, y, xdot, SC, SR[i], SS[i], rd, NK[i],
+                          NS[i], zs)
             upc[0] = u_cmd[0]
             upc[1] = u_cmd[1]
         active[i] = 1 if alive else 0

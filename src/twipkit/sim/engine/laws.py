@@ -16,8 +16,9 @@ Sensors (one of each kind at most, :class:`~twipkit.sim.sensors.SensorSuite` rul
   :func:`twipkit.sim.engine.kernel.readout_mean`);
 * :func:`accelerometer`, :func:`gyro`, :func:`tilt_sensor`, :func:`encoders`: the models of
   :mod:`twipkit.sim.sensors` (its docstrings state the equations); noise enters as
-  ``std * z`` with ``z`` a standard normal drawn in Python from the sensor's stream, ahead
-  of the compiled ticks, in the order the sensor's docstring fixes.
+  ``std * z`` with ``z`` a standard normal computed where the sensor samples, from its
+  counter-based stream (:mod:`twipkit.sim.engine.rng`: Philox4x64-10 of the robot's key
+  and the sample index, then Box-Muller).
 
 Estimators: :func:`tilt_odometry` (complementary, direct, Kalman tilt with gyro bias; wheel
 odometry), :func:`linear_observer` (the steady-state Kalman filter of LQG).
@@ -114,22 +115,22 @@ def accelerometer(x: np.ndarray, xdot: np.ndarray, c: np.ndarray, g: float, alph
 
 @njit(cache=True, fastmath=FASTMATH)
 def gyro(t: float, x: np.ndarray, c: np.ndarray, st: np.ndarray, std: float,
-         z: np.ndarray, zb: int) -> tuple[float, float]:
+         z: np.ndarray) -> tuple[float, float]:
     """(pitch, yaw) rates, rad/s: low-passed body rates plus bias (a random walk) and noise.
 
     State ``st``: layout.SS_GYRO_* (bias pitch/yaw, started, two low-pass states). Normals
-    at ``z[zb:zb+4]``: the walk's two steps, then pitch and yaw noise.
+    ``z[0:4]``: the walk's two steps (from the second sample on), then pitch and yaw noise.
     """
     if st[L.SS_GYRO_STARTED] != 0.0:
         walk = c[L.GYRO_WALK]
-        st[L.SS_GYRO_BIAS] += walk * z[zb]
-        st[L.SS_GYRO_BIAS + 1] += walk * z[zb + 1]
+        st[L.SS_GYRO_BIAS] += walk * z[0]
+        st[L.SS_GYRO_BIAS + 1] += walk * z[1]
     st[L.SS_GYRO_STARTED] = 1.0
     tau = c[L.GYRO_TAU]
     p = lowpass(t, x[L.PHI_DOT], st, L.SS_GYRO_LP, tau)
     y = lowpass(t, x[L.PSI_DOT] * math.cos(x[L.PHI]), st, L.SS_GYRO_LP + 4, tau)
-    pitch = p + st[L.SS_GYRO_BIAS] + std * z[zb + 2]
-    yaw = y + st[L.SS_GYRO_BIAS + 1] + std * z[zb + 3]
+    pitch = p + st[L.SS_GYRO_BIAS] + std * z[2]
+    yaw = y + st[L.SS_GYRO_BIAS + 1] + std * z[3]
     rng = c[L.GYRO_RANGE]
     return clip(pitch, -rng, rng), clip(yaw, -rng, rng)
 

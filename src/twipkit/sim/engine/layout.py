@@ -72,10 +72,11 @@ N_SENSOR_KINDS = 4
 SENSOR_KEYS: tuple[tuple[int, ...], ...] = (
     (M_ACCEL_FORWARD, M_ACCEL_UP), (M_GYRO_PITCH, M_GYRO_YAW), (M_TILT,),
     (M_WHEEL_LEFT, M_WHEEL_RIGHT))
-Z_SLOTS = (2, 4, 1, 0)      # standard normals per sample: accel (fwd, up); gyro (walk x2,
-#                             pitch, yaw); tilt; encoders none
-LZ_OFFSET = (0, 2, 6, 7)    # each kind's normals in a robot's row of the latest ones (LZ)
-LZ_WIDTH = 7
+# noise (twipkit.sim.engine.rng): each robot's key row NK (N, N_SENSOR_KINDS, NK_WIDTH)
+# uint64 per kind (the Philox key, the robot's counter word), and NS (N, N_SENSOR_KINDS)
+# int64, the samples each sensor has taken (the counter's sample index)
+NK_KEY0, NK_KEY1, NK_ROBOT = range(3)
+NK_WIDTH = 3
 # config row SC[kind] (shared by the batch)
 SC_PRESENT, SC_PERIOD, SC_FAST = 0, 1, 2
 ACC_HEIGHT, ACC_BIAS_F, ACC_BIAS_U, ACC_RANGE = 3, 4, 5, 6
@@ -84,7 +85,8 @@ TILT_TAU, TILT_RANGE = 3, 4
 ENC_Q = 3
 SC_MEAN = 8                 # 1: a sensor faster than the controller gives the mean of its
 #                             samples since the last tick; 0: the latest (Sensor.readout)
-SC_WIDTH = 9
+SC_NOISY = 9                # 1: some robot's sensor has noise (its normals are computed)
+SC_WIDTH = 10
 # each kind's first measurement (M_*) and how many it produces
 SENSOR_FIRST_KEY = (M_ACCEL_FORWARD, M_GYRO_PITCH, M_TILT, M_WHEEL_LEFT)
 SENSOR_N_KEYS = (2, 2, 1, 2)

@@ -1,4 +1,4 @@
-"""Set-up of the compiled tick loop: law objects to arrays, noise drawn ahead, chunks.
+"""Set-up of the compiled tick loop: law objects to arrays, the noise keys, chunks.
 
 :func:`why_not` says whether the compiled engine runs a configuration (None) or why not (a
 law it has no compiled form of: a user's own controller, estimator, sensor or actuator
@@ -7,11 +7,11 @@ class, or an option without a compiled form); :func:`run` runs it and returns th
 :mod:`twipkit.sim.engine.loop` to rounding (tests/test_engine_conformance.py states the
 bounds).
 
-Random streams: every noisy sensor's standard normals are drawn here, in Python, from the
-sensor's own stream (one stream for the batch, or one per robot: :mod:`twipkit.sim.sensors`)
-in exactly the order its numpy model consumes them, a chunk of ticks at a time, and passed
-to the kernel. So a run is reproducible bit for bit from its seeds, and with per-robot
-seeds robot i's noise does not depend on the batch.
+Random streams: every noisy sensor's standard normals are computed inside the compiled
+loop where it samples, from a counter-based generator (:mod:`twipkit.sim.engine.rng`:
+Philox4x64-10 of the robot's key, the sensor's stream and the sample index). So a run is
+reproducible bit for bit from its seeds, no noise is drawn or held in Python, and robot
+i's noise does not depend on the rest of the batch.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ __all__ = ["run", "why_not"]
 _STATE_NAMES = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
 _MEAS_NAMES = ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "tilt", "wheel_left",
                "wheel_right")
-_CHUNK_VALUES = 2 ** 22     # most standard normals held for one chunk of ticks (32 MiB)
+_CHUNK_VALUES = 2 ** 22     # most tabulated reference values held for one chunk of ticks
 _PARALLEL_WORK = 4096       # robot-substeps below which a call runs on one thread
 
 
@@ -95,105 +95,20 @@ def _level(value: Any, batch: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=float), (batch,)).astype(float)
 
 
-class _Noise:
-    """One sensor's standard normals, drawn ahead from its stream, in its own order."""
-
-    def __init__(self, sensor: Any, kind: int, batch: int) -> None:
-        self.kind, self.batch, self.taken = kind, batch, 0
-        self.slots = L.Z_SLOTS[kind]
-        # per sample: segments (std setting, first slot, values per robot)
-        if kind == L.S_ACC:
-            self.segments = [(sensor.noise_std, 0, 1), (sensor.noise_std, 1, 1)]
-        elif kind == L.S_GYRO:
-            walk = sensor.bias_random_walk * math.sqrt(sensor.period)
-            self.segments = [(walk if sensor.bias_random_walk > 0.0 else 0.0, 0, 2),
-                             (sensor.noise_std, 2, 1), (sensor.noise_std, 3, 1)]
-        elif kind == L.S_TILT:
-            self.segments = [(sensor.resolution, 0, 1)]
-        else:
-            self.segments = []
-        self.per_robot = sensor.per_robot_seeds
-        self.rng = sensor.rng
-        self.gens = [np.random.default_rng(s) for s in sensor.seed] if self.per_robot else None
-
-    def _plan(self, first: bool) -> list[tuple[Any, int, int]]:
-        """The segments drawn at a sample (the gyro's walk is not stepped at its first)."""
-        out = []
-        for std, slot, m in self.segments:
-            if self.kind == L.S_GYRO and slot == 0 and first:
-                continue
-            if not np.any(np.asarray(std) != 0.0):
-                continue
-            out.append((std, slot, m))
-        return out
-
-    def draw(self, n: int) -> np.ndarray:
-        """The next n samples' normals, (N, n, slots); zeros where nothing is drawn."""
-        out = np.zeros((self.batch, n, self.slots))
-        if n == 0 or not self.segments:
-            return out
-        start = 0
-        if self.taken == 0:
-            self._fill(out, 0, 1, self._plan(True))
-            start = 1
-        self._fill(out, start, n, self._plan(False))
-        self.taken += n
-        return out
-
-    def _fill(self, out: np.ndarray, a: int, b: int, plan: list) -> None:
-        n, N = b - a, self.batch
-        if n <= 0 or not plan:
-            return
-        if not self.per_robot:
-            # one stream: each segment an (N, m) draw, segments in order, sample by sample;
-            # consecutive draws from a Generator are one long draw cut in pieces
-            width = sum(N * m for _, _, m in plan)
-            values = self.rng.standard_normal(n * width).reshape(n, width)
-            off = 0
-            for _, slot, m in plan:
-                block = values[:, off:off + N * m].reshape(n, N, m)
-                out[:, a:b, slot:slot + m] = block.transpose(1, 0, 2)
-                off += N * m
-            return
-        # one stream per robot: robot i draws m values for each segment whose setting is
-        # non-zero for it, in segment order (twipkit.sim.sensors._RobotNormals). Robots
-        # with the same segments (all of them, for settings shared by the batch) draw
-        # straight into one buffer row each and are scattered together.
-        code = np.zeros(N, dtype=np.int64)      # bit k: segment k draws for the robot
-        for k, (std, _, _) in enumerate(plan):
-            code |= (np.ones(N, dtype=bool) if np.ndim(std) == 0 else
-                     np.asarray(std) != 0.0).astype(np.int64) << k
-        for c in np.unique(code).tolist():
-            mine = [(slot, m) for k, (_, slot, m) in enumerate(plan) if c >> k & 1]
-            rows = np.flatnonzero(code == c).tolist()
-            width = sum(m for _, m in mine)
-            if not width:
-                continue
-            values = np.empty((len(rows), n * width))
-            gens = self.gens
-            for r, i in enumerate(rows):
-                gens[i].standard_normal(out=values[r])
-            values = values.reshape(len(rows), n, width)
-            idx = np.asarray(rows)
-            off = 0
-            for slot, m in mine:
-                out[idx, a:b, slot:slot + m] = values[:, :, off:off + m]
-                off += m
-
-
 def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int, dt: float,
-                  substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, list, bool,
-                                          bool]:
-    """(SC, SR, SS, noises, needs the derivative, has a fast sensor)."""
+                  substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                          bool, bool]:
+    """(SC, SR, SS, NK the noise keys, needs the derivative, has a fast sensor)."""
+    from twipkit.sim.engine.rng import stream_keys
     from twipkit.sim.sensors import geometry_from_params
 
     SC = np.zeros((L.N_SENSOR_KINDS, L.SC_WIDTH))
     SR = np.zeros((batch, L.SR_WIDTH))
     SS = np.zeros((batch, L.SS_WIDTH))
     SS[:, L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS] = -math.inf
-    noises: list[_Noise | None] = [None] * L.N_SENSOR_KINDS
+    NK = np.zeros((batch, L.N_SENSOR_KINDS, L.NK_WIDTH), dtype=np.uint64)
     if suite is None:
-        return SC, SR, SS, noises, False, False
+        return SC, SR, SS, NK, False, False
     geometry = geometry_from_params(model, p, batch)
     suite.reset(batch, dt=dt, geometry=geometry, allow_fast=True)
     inf = math.inf
@@ -230,8 +145,15 @@ def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int, dt
             c[L.ENC_Q] = sensor.step
             SR[:, L.SR_ENC_R] = sensor._R
             SR[:, L.SR_ENC_L] = sensor._L
-        noises[kind] = _Noise(sensor, kind, batch)
-    return SC, SR, SS, noises, suite.needs_derivative, fast
+        if kind != L.S_ENC:
+            # the sensor's stream (twipkit.sim.engine.rng): computed where it samples
+            noisy = np.any(SR[:, (L.SR_ACC_STD, L.SR_GYRO_STD, L.SR_TILT_STD)[kind]] != 0.0)
+            if kind == L.S_GYRO:
+                noisy = noisy or c[L.GYRO_WALK] != 0.0
+            c[L.SC_NOISY] = 1.0 if noisy else 0.0
+            if noisy:
+                NK[:, kind] = stream_keys(sensor.seed, batch)
+    return SC, SR, SS, NK, suite.needs_derivative, fast
 
 
 # --------------------------------------------------------------------------- estimators
@@ -294,8 +216,8 @@ class Session:
     """The compiled loop's arrays for one batch, advanced a call of ticks at a time.
 
     :func:`run` and the :class:`~twipkit.sim.engine.Stepper` both drive one: each
-    :meth:`advance` is one :func:`~twipkit.sim.engine.kernel.tick_kernel` call, with the
-    noise its sensors sample drawn ahead (:func:`~twipkit.sim.engine.kernel.schedule`).
+    :meth:`advance` is one :func:`~twipkit.sim.engine.kernel.tick_kernel` call (the
+    sensors' noise computed inside it, :mod:`twipkit.sim.engine.rng`).
 
     Parameters
     ----------
@@ -367,8 +289,11 @@ class Session:
                                           dtype=float)
             self.CC = C._plant_constants(model, self.P)
             self.A, self.B, self.E = np.zeros((6, 6)), np.zeros((6, 2)), np.zeros((6, 3))
-        SC, SR, SS, noises, need_xdot, fast = _sensor_setup(suite, model, p, n, dt, substeps)
-        self.SC, self.SR, self.noises = SC, SR, noises
+        SC, SR, SS, NK, need_xdot, fast = _sensor_setup(suite, model, p, n, dt, substeps)
+        self.SC, self.SR, self.NK = SC, SR, NK
+        # each sensor's samples taken (its noise counter): not law state, so a restarted
+        # robot's stream runs on (reset_robots)
+        self.NS = np.zeros((n, L.N_SENSOR_KINDS), dtype=np.int64)
         self.python_estimator = estimator is not None and \
             _estimator_code(estimator)[0] is None
         if self.python_estimator:
@@ -415,8 +340,7 @@ class Session:
             "pend_pos": np.zeros(n, dtype=np.int64), "SS": SS, "RD": np.zeros((n, L.N_MEAS)),
             "ES": est["ES"], "u_prev_cmd": np.zeros((n, L.N_INPUTS)),
             "u_prev_app": np.zeros((n, L.N_INPUTS)), "XH": np.zeros((n, L.N_STATES)),
-            "UREQ": np.zeros((n, L.N_INPUTS)), "LZ": np.zeros((n, L.LZ_WIDTH)),
-            "CS": np.zeros((n, L.CS_WIDTH))}
+            "UREQ": np.zeros((n, L.N_INPUTS)), "CS": np.zeros((n, L.CS_WIDTH))}
         self.fresh = {key: value.copy() for key, value in self.state.items()}
         self.place(np.ones(n, dtype=bool), x, 0.0)
 
@@ -439,19 +363,14 @@ class Session:
             self.ref_given = False
             if self.ref_kind == L.REF_COURSE:
                 self.CW, self.CP = reference.arrays()
-        # calls: bounded by the noise drawn ahead and the tabulated reference
-        per_tick = sum((nz.slots * n * (substeps if SC[nz.kind, L.SC_FAST] else 1))
-                       for nz in noises if nz is not None and nz.segments)
-        if self.ref_kind == L.REF_TABLE:
-            per_tick += L.N_STATES * self.ref_width
+        # calls: bounded by the tabulated reference
+        per_tick = L.N_STATES * self.ref_width if self.ref_kind == L.REF_TABLE else 0
         self.chunk = UNBOUNDED if not per_tick else max(1, _CHUNK_VALUES // per_tick)
         self.ints = np.array([L.PLANT_LINEAR if linear else L.PLANT_NONLINEAR,
                               int(model.input_unit == "V"), self.ref_kind,
                               L.CTRL_SF if code is None else code, act_code, delay,
                               est["code"], int(suite is not None), int(need_xdot), int(fast),
                               every, int(self.record_meas), 0, 0, 0, 0], dtype=np.int64)
-        self.next_due = np.full(L.N_SENSOR_KINDS, -math.inf)
-        self.counts = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
         self.no_cmd = np.zeros((1, L.N_INPUTS))
         self.all_robots = np.ones(1, dtype=np.int64)
         self.k = 0
@@ -470,25 +389,6 @@ class Session:
         self.active[rows] = (~fallen).astype(np.int64)
 
     # ----------------------------------------------------------------- calls
-    def _normals(self, k0: int, k1: int, resume: bool, end: bool
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """The normals the sensors sample in a call, (N, values), and each kind's offset."""
-        from twipkit.sim.engine.kernel import schedule
-
-        offsets = np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
-        if not any(nz is not None and nz.slots for nz in self.noises):
-            return np.zeros((self.batch, 1)), offsets
-        schedule(k0, k1, self.n_ticks, self.dt, self.substeps, self.h, self.SC,
-                 self.next_due, self.counts, resume, end)
-        blocks, off = [], 0
-        for kind, noise in enumerate(self.noises):
-            offsets[kind] = off
-            if noise is not None and noise.slots:
-                block = noise.draw(int(self.counts[kind])).reshape(self.batch, -1)
-                blocks.append(block)
-                off += block.shape[1]
-        return np.ascontiguousarray(np.concatenate(blocks, axis=1)), offsets
-
     def decide(self, ref_rows: np.ndarray | None = None) -> np.ndarray:
         """The built-in controller's request (N, 2) at the present tick, its state stepped
         once, nothing else advanced (``ref_rows`` (1, N, 6): a reference the caller
@@ -533,11 +433,10 @@ class Session:
 
     def call(self, k0: int, k1: int, *, resume: bool, end: bool,
              commands: np.ndarray | None = None, ref_rows: np.ndarray | None = None,
-             select: np.ndarray | None = None, Z: Any = None, decide: int = 0) -> None:
+             select: np.ndarray | None = None, decide: int = 0) -> None:
         """One kernel call over ticks k0 .. k1-1 (:func:`tick_kernel` for ``resume``,
         ``end``, ``commands``; ``ref_rows`` (k1-k0, N, 6): the reference the caller
-        evaluated; ``select`` (N,) bool: only these robots; ``Z``: (normals, offsets) in
-        place of drawn ones)."""
+        evaluated; ``select`` (N,) bool: only these robots)."""
         ints = self.ints.copy()
         ints[12], ints[13], ints[14] = int(resume), int(end), int(commands is not None)
         ints[15] = int(decide)
@@ -553,12 +452,6 @@ class Session:
                                   max(min(k1, self.n_ticks + 1), k0 + 1), self.dt,
                                   self.ref_width)
                 ref_k0 = k0
-        if Z is not None:
-            z, offsets = Z
-        elif decide:    # nothing is sampled
-            z, offsets = np.zeros((self.batch, 1)), np.zeros(L.N_SENSOR_KINDS, dtype=np.int64)
-        else:
-            z, offsets = self._normals(k0, k1, resume, end)
         # a small call runs on this thread alone: waking the worker threads costs more
         # than the work (milliseconds on a loaded machine)
         threads = numba.get_num_threads()
@@ -566,14 +459,13 @@ class Session:
         if work < _PARALLEL_WORK and threads > 1:
             numba.set_num_threads(1)
         try:
-            self._kernel(k0, k1, ints, ref_a, ref_k0, z, offsets, commands, select)
+            self._kernel(k0, k1, ints, ref_a, ref_k0, commands, select)
         finally:
             if threads != numba.get_num_threads():
                 numba.set_num_threads(threads)
 
     def _kernel(self, k0: int, k1: int, ints: np.ndarray, ref_a: np.ndarray, ref_k0: int,
-                z: np.ndarray, offsets: np.ndarray, commands: np.ndarray | None,
-                select: np.ndarray | None) -> None:
+                commands: np.ndarray | None, select: np.ndarray | None) -> None:
         from twipkit.sim.engine.kernel import tick_kernel
 
         st, c, d = self.state, self.carr, self.d
@@ -588,27 +480,30 @@ class Session:
                     c["e_idx"], c["init_idx"], c["yaw_gain"], c["yaw_idx"], c["Wt"],
                     c["table"], 0, st["ast"], st["latched"], self.af, st["pend"],
                     st["pend_pos"], d[0], d[1], d[2], d[3], self.SC, self.SR, st["SS"],
-                    st["RD"], z, offsets, est["EC"], st["ES"], est["outputs"], est["Ad"],
+                    st["RD"], self.NK, self.NS, est["EC"], st["ES"], est["outputs"], est["Ad"],
                     est["Bd"], est["Cm"], est["Kg"], est["ox_op"], est["ou_op"],
                     st["u_prev_cmd"], st["u_prev_app"], self.rec_states, self.rec_xy,
                     self.rec_cmd, self.rec_req, self.rec_ref, self.rec_meas, self.rec_est,
                     st["XH"], st["UREQ"], self.no_cmd if commands is None else commands,
-                    st["LZ"], self.all_robots if select is None else
+                    self.all_robots if select is None else
                     select.astype(np.int64))
 
     def resample(self, mask: np.ndarray) -> None:
         """Robots ``mask`` sample every sensor and estimate again at the present tick
-        (restarted robots), with the normals of each sensor's latest sample: no new draws,
-        so every noise stream stays where the batch's schedule has it."""
+        (restarted robots), with the normals of each sensor's latest sample (its sample
+        index stepped back by one, then counted again): no stream moves, so a restarted
+        robot's noise runs on where it was and nobody else's changes."""
         if self.suite is None:
             self.call(self.k, self.k, resume=False, end=True, select=mask)
             return
         nd = self.state["SS"][:, L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS]
         kept = nd[mask].copy()
+        counts = self.NS[mask].copy()
         nd[mask] = -math.inf
-        self.call(self.k, self.k, resume=False, end=True, select=mask,
-                  Z=(self.state["LZ"], np.asarray(L.LZ_OFFSET, dtype=np.int64)))
+        self.NS[mask] = np.maximum(counts - 1, 0)
+        self.call(self.k, self.k, resume=False, end=True, select=mask)
         nd[mask] = kept
+        self.NS[mask] = counts
 
     def advance(self, ticks: int, commands: np.ndarray | None = None,
                 ref_rows: np.ndarray | None = None) -> None:

@@ -1,0 +1,142 @@
+"""Counter-based random numbers for the compiled sensor laws: Philox4x64-10 and Box-Muller.
+
+A sensor's noise is a pure function of (its key, the sample index, its stream, the robot's
+word): no generator state is carried, so each robot's noise is computed where its sensor
+samples, inside the compiled tick loop, and is the same whatever batch the robot runs in.
+
+* **Generator**: Philox4x64-10 (J. K. Salmon, M. A. Moraes, R. O. Dror and D. E. Shaw,
+  "Parallel random numbers: as easy as 1, 2, 3", SC '11, 2011, doi:10.1145/2063384.2063405;
+  the Random123 library's ``philox4x64_R(10, ctr, key)``), the same function as numpy's
+  :class:`numpy.random.Philox` bit generator: a 256-bit counter ``(c0, c1, c2, c3)`` and a
+  128-bit key ``(k0, k1)`` give four 64-bit words. tests/test_rng.py checks it against
+  Random123's published known-answer vectors and against numpy's ``Philox``.
+* **Counter**: ``c0`` the sensor's sample index (0 for its first sample), ``c1`` the stream
+  (the sensor kind: 0 accelerometer, 1 gyro, 2 tilt sensor), ``c2`` the robot's word (its
+  index in the batch for a sensor seeded once for the batch, 0 for per-robot seeds), ``c3``
+  0. The key comes from the seed (:func:`stream_keys`).
+* **Normals**: the four words make four standard normals by the Box-Muller transform (G. E.
+  P. Box and M. E. Muller, "A note on the generation of random normal deviates", Ann. Math.
+  Statist. 29, 1958): words ``2j`` and ``2j + 1`` give ``u1 = (w >> 11 + 1) 2^-53`` in
+  (0, 1] and ``u2 = (w >> 11) 2^-53`` in [0, 1), then ``r = sqrt(-2 ln u1)``,
+  ``z_2j = r cos(2 pi u2)``, ``z_2j+1 = r sin(2 pi u2)``: exact normals up to rounding. Each
+  sample of a sensor takes one block of four (an accelerometer uses z0, z1; a gyro z0, z1 for
+  its bias walk and z2, z3 for its noise; a tilt sensor z0).
+
+These functions are compiled without fastmath, so the words are exact integers and the
+normals the plain libm evaluation of the formulas above.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+__all__ = ["normals4", "philox4x64", "stream_keys"]
+
+_M0 = np.uint64(0xD2E7470EE14C6C93)     # Philox4x64 multipliers (Salmon et al. 2011)
+_M1 = np.uint64(0xCA5A826395121157)
+_W0 = np.uint64(0x9E3779B97F4A7C15)     # key schedule (Weyl) increments
+_W1 = np.uint64(0xBB67AE8584CAA73B)
+_LO32 = np.uint64(0xFFFFFFFF)
+_S32 = np.uint64(32)
+_S11 = np.uint64(11)
+_TWO_M53 = 2.0 ** -53
+
+
+@njit(cache=True)
+def _mulhilo(a: np.uint64, b: np.uint64) -> tuple[np.uint64, np.uint64]:
+    """(high, low) 64-bit halves of the 128-bit product a * b, from 32-bit pieces."""
+    a_lo, a_hi = a & _LO32, a >> _S32
+    b_lo, b_hi = b & _LO32, b >> _S32
+    ll = a_lo * b_lo
+    lh = a_lo * b_hi
+    hl = a_hi * b_lo
+    hh = a_hi * b_hi
+    mid = (ll >> _S32) + (hl & _LO32) + (lh & _LO32)
+    hi = hh + (hl >> _S32) + (lh >> _S32) + (mid >> _S32)
+    return hi, a * b
+
+
+@njit(cache=True)
+def philox4x64(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64,
+               k1: np.uint64) -> tuple[np.uint64, np.uint64, np.uint64, np.uint64]:
+    """Philox4x64-10 of counter (c0, c1, c2, c3) under key (k0, k1): four 64-bit words."""
+    for r in range(10):
+        if r > 0:
+            k0 = k0 + _W0
+            k1 = k1 + _W1
+        hi0, lo0 = _mulhilo(_M0, c0)
+        hi1, lo1 = _mulhilo(_M1, c2)
+        c0, c1, c2, c3 = hi1 ^ c1 ^ k0, lo1, hi0 ^ c3 ^ k1, lo0
+    return c0, c1, c2, c3
+
+
+@njit(cache=True)
+def _box_muller(a: np.uint64, b: np.uint64) -> tuple[float, float]:
+    u1 = (float(a >> _S11) + 1.0) * _TWO_M53
+    u2 = float(b >> _S11) * _TWO_M53
+    r = math.sqrt(-2.0 * math.log(u1))
+    angle = 2.0 * math.pi * u2
+    return r * math.cos(angle), r * math.sin(angle)
+
+
+@njit(cache=True)
+def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
+             robot: np.uint64, z: np.ndarray) -> None:
+    """The four standard normals of one sample into ``z[0:4]`` (module docstring)."""
+    w0, w1, w2, w3 = philox4x64(np.uint64(sample), np.uint64(stream), robot, np.uint64(0),
+                                k0, k1)
+    z[0], z[1] = _box_muller(w0, w1)
+    z[2], z[3] = _box_muller(w2, w3)
+
+
+# ----------------------------------------------------------------------------- keys
+_MASK64 = (1 << 64) - 1
+
+
+def _key_of(seed: Any) -> tuple[int, int]:
+    """The 128-bit key (k0, k1) of one seed: an int below 2**128 is the key itself (low
+    word first, as numpy's ``Philox(key=int)``); a SeedSequence gives
+    ``generate_state(2, uint64)``."""
+    if isinstance(seed, np.random.SeedSequence):
+        k = seed.generate_state(2, np.uint64)
+        return int(k[0]), int(k[1])
+    s = int(seed)
+    if not 0 <= s < 2 ** 128:
+        raise ValueError(f"a noise seed must be an int in [0, 2**128); got {seed!r}")
+    return s & _MASK64, s >> 64
+
+
+def stream_keys(seed: Any, batch: int) -> np.ndarray:
+    """Each robot's (k0, k1, robot word) for a sensor's ``seed``, (batch, 3) uint64.
+
+    Parameters
+    ----------
+    seed : int, SeedSequence, Generator, tuple of int / SeedSequence, or None
+        One seed for the batch (every robot the same key, its word its index in the batch;
+        a Generator gives a fresh key drawn from it at each call, so it continues), or one
+        per robot (robot i's key from ``seed[i]``, word 0: the same as a one-robot run with
+        ``seed[i]``); None: no noise (zeros).
+    batch : int
+        Robots.
+    """
+    out = np.zeros((batch, 3), dtype=np.uint64)
+    if seed is None:
+        return out
+    if isinstance(seed, tuple):
+        if all(isinstance(s, (int, np.integer)) and 0 <= s < 2 ** 64 for s in seed):
+            out[:, 0] = np.asarray(seed, dtype=np.uint64)      # one C loop, no per-robot work
+        else:
+            out[:, :2] = np.array([_key_of(s) for s in seed], dtype=np.uint64)
+        return out
+    if isinstance(seed, np.random.Generator):
+        k0, k1 = (int(v) for v in seed.integers(0, 2 ** 64, size=2, dtype=np.uint64))
+    else:
+        k0, k1 = _key_of(seed)
+    out[:, 0] = k0
+    out[:, 1] = k1
+    out[:, 2] = np.arange(batch, dtype=np.uint64)
+    return out
