@@ -375,35 +375,36 @@ def test_per_robot_seeds_robot_alone_equals_row_of_any_batch(model, kind):
         np.testing.assert_array_equal(other[key][:, 1], big[key][:, 2], err_msg=key)
 
 
-def test_per_robot_block_size_changes_no_value(model, monkeypatch):
-    """The blocks per-robot streams are pre-drawn in are an implementation detail: 64-value
-    blocks (refilled every 16 gyro samples) give the values 1024-value blocks give."""
-    from twipkit.sim import sensors as sensors_module
+def test_int_seed_is_one_key_for_the_batch_pinned_to_philox(model):
+    """An int seed keys every robot's stream, robot i's counter word its index i: sample k
+    of robot i takes the four normals of counter (k, 1 (the gyro's stream), i, 0), bias
+    walk from the first two (from the second sample on), pitch and yaw noise from the last
+    two -- pinned against numpy's Philox (tests/engine_oracles.Philox)."""
+    from tests.engine_oracles import Philox
 
-    ref = _readings(_noisy("gyro", list(_SEEDS), 3e-4), model, [0, 1, 2, 3, 4], ticks=600)
-    monkeypatch.setattr(sensors_module, "ROBOT_BLOCK", 64)
-    small = _readings(_noisy("gyro", list(_SEEDS), 3e-4), model, [0, 1, 2, 3, 4], ticks=600)
-    for key in ref:
-        np.testing.assert_array_equal(small[key], ref[key], err_msg=key)
-
-
-def test_int_seed_is_one_stream_for_the_batch_unchanged(model):
-    """An int seed draws the batch's noise as (N, ...) arrays from one stream, in the order
-    bias walk (N, 2), pitch (N,), yaw (N,) per sample -- the behaviour existing results
-    rest on, pinned against numpy directly."""
     s, b, dt, n = 0.01, 0.002, 0.001, 3
     gyro = _reset(Gyro(rate_hz=None, noise_std=s, bias_random_walk=b, seed=4), model,
                   batch=n, dt=dt)
-    z = np.random.default_rng(4).standard_normal(18)
+    streams = [Philox(4, 1, i) for i in range(n)]
+
+    def block(k):
+        for st in streams:
+            st.draw(k)
+        return np.array([st.normals for st in streams])
+
     first = gyro.read(0.0, _state(n), None)
-    np.testing.assert_array_equal(first["gyro_pitch"], s * z[0:3])
-    np.testing.assert_array_equal(first["gyro_yaw"], s * z[3:6])
+    z = block(0)
+    # rounding only: the engine's Box-Muller and the oracle's are the same formulas
+    np.testing.assert_allclose(first["gyro_pitch"], s * z[:, 2], rtol=1e-14, atol=0)
+    np.testing.assert_allclose(first["gyro_yaw"], s * z[:, 3], rtol=1e-14, atol=0)
     second = gyro.read(dt, _state(n), None)
-    bias = b * math.sqrt(dt) * z[6:12].reshape(n, 2)
-    np.testing.assert_array_equal(second["gyro_pitch"], bias[:, 0] + s * z[12:15])
-    np.testing.assert_array_equal(second["gyro_yaw"], bias[:, 1] + s * z[15:18])
-    # robot 1 of that batch is not what a one-robot run with seed 4 sees
+    z = block(1)
+    bias = b * math.sqrt(dt) * z[:, :2]
+    np.testing.assert_allclose(second["gyro_pitch"], bias[:, 0] + s * z[:, 2], rtol=1e-13)
+    np.testing.assert_allclose(second["gyro_yaw"], bias[:, 1] + s * z[:, 3], rtol=1e-13)
+    # robot 0 of that batch is what a one-robot run with seed 4 sees; robot 1 is not
     alone = _reset(Gyro(rate_hz=None, noise_std=s, seed=4), model).read(0.0, _state(), None)
+    assert alone["gyro_pitch"][0] == first["gyro_pitch"][0]
     assert alone["gyro_pitch"][0] != first["gyro_pitch"][1]
 
 

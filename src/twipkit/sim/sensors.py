@@ -62,9 +62,8 @@ batch. A restarted robot (``Stepper.reset_robots``) re-samples with its latest s
 normals and then runs on in its stream.
 
 The noise settings (``noise_std``, ``noise_density``, ``resolution``) are one number or one
-per robot (a sequence of N); a robot whose setting is zero gets no noise. (The older numpy
-loop, ``backend="python"``, still draws from numpy Generators seeded the same way; it is
-being removed and is not this contract.)
+per robot (a sequence of N); a robot whose setting is zero gets no noise. A sensor's own
+:meth:`Sensor.read` (outside the engine) takes the same normals from the same generator.
 
 Geometry
 --------
@@ -88,9 +87,9 @@ from twipkit.model.plant import Plant
 from twipkit.names import STATE_INDEX
 from twipkit.validation import check_number
 
-__all__ = ["READOUTS", "ROBOT_BLOCK", "ROBOT_BUFFER_VALUES", "Accelerometer", "Gyro", "Sensor",
-           "SensorSuite", "TiltSensor", "WheelEncoders", "geometry_from_params",
-           "sensor_point_acceleration", "white_noise_std"]
+__all__ = ["READOUTS", "Accelerometer", "Gyro", "Sensor", "SensorSuite", "TiltSensor",
+           "WheelEncoders", "geometry_from_params", "sensor_point_acceleration",
+           "white_noise_std"]
 
 _X, _V, _PSI, _W, _PHI, _PD = (STATE_INDEX[k] for k in
                                ("x", "v", "psi", "psi_dot", "phi", "phi_dot"))
@@ -102,14 +101,6 @@ Level = float | Sequence[float] | np.ndarray
 
 READOUTS = ("latest", "mean")
 """What a sensor faster than the controller gives at a tick (module docstring)."""
-
-ROBOT_BLOCK = 1024
-"""Standard normals pre-drawn per robot and per-robot stream refill (module docstring)."""
-
-ROBOT_BUFFER_VALUES = 2 ** 24
-"""Most values one sensor's per-robot buffer holds (8 bytes each): the block shrinks for a
-batch so large that ``N * ROBOT_BLOCK`` would exceed it (never below 64)."""
-
 
 def _pair(value: Any, what: str) -> np.ndarray:
     """A number or two numbers, as a (2,) array."""
@@ -177,71 +168,6 @@ def _per_robot(value: float | np.ndarray, batch: int, what: str) -> float | np.n
         raise ConfigError(f"{what} has {value.size} per-robot values but the batch has "
                           f"{batch} robots; give one number or one per robot")
     return value
-
-
-class _RobotNormals:
-    """Standard normals from one stream per robot, pre-drawn in blocks.
-
-    ``take(m, active)`` returns an ``(N, m)`` array, valid until the next call: row i
-    holds robot i's next m values (in stream order) if ``active[i]``, zeros otherwise (an
-    inactive robot consumes nothing). Every robot's buffer row is kept full; when an
-    active robot has fewer than m values left, every robot that has consumed something
-    draws what it consumed (one numpy call per robot) after shifting its remaining values
-    to the front.
-    """
-
-    def __init__(self, seeds: Sequence[RobotSeed]) -> None:
-        # the streams start at the first take: a run that draws its normals elsewhere (the
-        # compiled engine, twipkit.sim.engine.run) does not pay for N generators and blocks
-        self._seeds = tuple(seeds)
-        self._gens: list[np.random.Generator] | None = None
-
-    def _start(self) -> None:
-        self._gens = [np.random.default_rng(s) for s in self._seeds]
-        n = len(self._gens)
-        self.width = max(64, min(ROBOT_BLOCK, ROBOT_BUFFER_VALUES // max(n, 1)))
-        self._buf = np.empty((n, self.width))
-        for gen, row in zip(self._gens, self._buf):
-            gen.standard_normal(out=row)
-        self._pos = np.zeros(n, dtype=np.intp)
-        self._head = 0          # every robot's position while they are aligned
-        self._aligned = True
-        self._rows = np.arange(n)[:, None]
-
-    def _refill(self) -> None:
-        width = self.width
-        pos = np.full(len(self._gens), self._head) if self._aligned else self._pos
-        for gen, row, p in zip(self._gens, self._buf, pos.tolist()):
-            if p:
-                row[:width - p] = row[p:]
-                gen.standard_normal(out=row[width - p:])
-        self._pos[:] = 0
-        self._head = 0
-        self._aligned = True
-
-    def take(self, m: int, active: np.ndarray | None) -> np.ndarray:
-        """The next ``m`` values of every active robot (None: all), ``(N, m)``."""
-        if self._gens is None:
-            self._start()
-        if m > self.width:  # pragma: no cover - no sensor draws more than 4 per sample
-            raise ValueError(f"cannot take {m} values per robot from blocks of {self.width}")
-        if active is None and self._aligned:
-            if self._head + m > self.width:
-                self._refill()
-            out = self._buf[:, self._head:self._head + m]   # a view: read before the next take
-            self._head += m
-            return out
-        if self._aligned:
-            self._pos[:] = self._head
-            self._aligned = False
-        mask = np.ones(len(self._gens), dtype=bool) if active is None else active
-        if np.any(self._pos[mask] + m > self.width):
-            self._refill()
-            self._aligned = False       # the positions part again below
-        out = self._buf[self._rows, self._pos[:, None] + np.arange(m)]
-        out[~mask] = 0.0
-        self._pos += np.where(mask, m, 0)
-        return out
 
 
 class _FirstOrderLowPass:
@@ -397,8 +323,9 @@ class Sensor:
                               f"{readout!r}")
         self.readout = readout
         self.seed = None if seed is None else _seed(seed, self.name)
-        self.rng: np.random.Generator | None = None
-        self._robot_normals: _RobotNormals | None = None
+        self._keys: np.ndarray | None = None      # the noise keys (twipkit.sim.engine.rng)
+        self._block: np.ndarray | None = None     # the present sample's normals (N, 4)
+        self._samples = 0
         self.batch = 0
         self.period = 0.0
         self._next_due = 0.0
@@ -427,18 +354,13 @@ class Sensor:
         self.period = dt if self.rate_hz is None else 1.0 / self.rate_hz
         self._next_due = -math.inf
         self._last = {}
-        self.rng = None
-        self._robot_normals = None
-        if isinstance(self.seed, tuple):
-            if len(self.seed) != self.batch:
-                raise ConfigError(f"{self.name} has {len(self.seed)} per-robot seeds but the "
-                                  f"batch has {self.batch} robots; give one seed per robot "
-                                  "or one int for the batch")
-            self._robot_normals = _RobotNormals(self.seed)
-        elif isinstance(self.seed, np.random.Generator):
-            self.rng = self.seed
-        elif self.seed is not None:
-            self.rng = np.random.default_rng(self.seed)
+        self._keys = None
+        self._block = None
+        self._samples = 0
+        if isinstance(self.seed, tuple) and len(self.seed) != self.batch:
+            raise ConfigError(f"{self.name} has {len(self.seed)} per-robot seeds but the "
+                              f"batch has {self.batch} robots; give one seed per robot "
+                              "or one int for the batch")
         self._geometry = dict(geometry)
         self._reset_state()
 
@@ -450,31 +372,40 @@ class Sensor:
     def _reset_state(self) -> None:
         """Subclass hook: clear internal state after :meth:`reset`."""
 
-    def _normal(self, std: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray | float:
-        """``std`` times standard normals of ``shape`` (``(N,)`` or ``(N, m)``), 0.0 when
-        there is no noise; ``std`` is a number or one per robot ((N,))."""
+    _STREAM = 0
+    """The stream word of this sensor kind's noise counter (module docstring)."""
+
+    def _normal(self, std: float | np.ndarray, shape: tuple[int, ...], slot: int
+                ) -> np.ndarray | float:
+        """``std`` times the present sample's standard normals ``slot ..`` (module
+        docstring: computed by the engine's generator, :mod:`twipkit.sim.engine.rng`) in
+        ``shape`` (``(N,)`` or ``(N, m)``), 0.0 when there is no noise; ``std`` is a number
+        or one per robot ((N,))."""
         if not isinstance(std, np.ndarray):
             if std == 0.0:
                 return 0.0
-            active = None
         else:
-            active = std != 0.0
-            if not active.any():
+            if not np.any(std != 0.0):
                 return 0.0
-            if active.all():
-                active = None
             std = std.reshape((shape[0],) + (1,) * (len(shape) - 1))
-        if self._robot_normals is not None:
-            m = math.prod(shape[1:])
-            return std * self._robot_normals.take(m, active).reshape(shape)
-        if self.rng is None:
+        if self.seed is None:
             raise ConfigError(f"{self.name} has noise but no seed; give it a seed")
-        return std * self.rng.standard_normal(shape)
+        if self._block is None:
+            from twipkit.sim.engine import rng
+
+            if self._keys is None:
+                self._keys = rng.stream_keys(self.seed, self.batch)
+            self._block = np.empty((self.batch, 4))
+            rng.normals_rows(self._keys, self._samples, self._STREAM, self._block)
+        m = math.prod(shape[1:])
+        return std * self._block[:, slot:slot + m].reshape(shape)
 
     def read(self, t: float, x: np.ndarray, xdot: np.ndarray | None) -> dict[str, np.ndarray]:
         """The held readings at tick time ``t`` (s), sampling first if a sample is due."""
         if t >= self._next_due - 1e-9 * self.period:
             self._last = self._sample(t, x, xdot)
+            self._samples += 1
+            self._block = None
             if self._next_due == -math.inf:
                 self._next_due = t
             self._next_due += self.period
@@ -529,6 +460,8 @@ class Accelerometer(Sensor):
         tick (module docstring).
     """
 
+    _STREAM = 0
+
     name = "accelerometer"
     keys = ("accel_forward", "accel_up")
     needs_derivative = True
@@ -576,8 +509,8 @@ class Accelerometer(Sensor):
                               "must pass it")
         fwd, up = self.specific_force(x, xdot)
         n = (self.batch,)
-        fwd = fwd + self.bias[0] + self._normal(self.noise_std, n)
-        up = up + self.bias[1] + self._normal(self.noise_std, n)
+        fwd = fwd + self.bias[0] + self._normal(self.noise_std, n, 0)
+        up = up + self.bias[1] + self._normal(self.noise_std, n, 1)
         if self.range is not None:
             fwd = np.clip(fwd, -self.range, self.range)
             up = np.clip(up, -self.range, self.range)
@@ -629,6 +562,8 @@ class Gyro(Sensor):
         there is noise, resolution or a random walk.
     """
 
+    _STREAM = 1
+
     name = "gyro"
     keys = ("gyro_pitch", "gyro_yaw")
 
@@ -675,11 +610,11 @@ class Gyro(Sensor):
         n = (self.batch,)
         if self._started and self.bias_random_walk > 0.0:
             self.bias = self.bias + self._normal(
-                self.bias_random_walk * math.sqrt(self.period), (self.batch, 2))
+                self.bias_random_walk * math.sqrt(self.period), (self.batch, 2), 0)
         self._started = True
         rates = self._lowpass(t, np.stack([x[:, _PD], x[:, _W] * np.cos(x[:, _PHI])]))
-        pitch = rates[0] + self.bias[:, 0] + self._normal(self.noise_std, n)
-        yaw = rates[1] + self.bias[:, 1] + self._normal(self.noise_std, n)
+        pitch = rates[0] + self.bias[:, 0] + self._normal(self.noise_std, n, 2)
+        yaw = rates[1] + self.bias[:, 1] + self._normal(self.noise_std, n, 3)
         if self.range is not None:
             pitch = np.clip(pitch, -self.range, self.range)
             yaw = np.clip(yaw, -self.range, self.range)
@@ -724,6 +659,8 @@ class TiltSensor(Sensor):
         resolution > 0.
     """
 
+    _STREAM = 2
+
     name = "tilt"
     keys = ("tilt",)
 
@@ -756,7 +693,7 @@ class TiltSensor(Sensor):
     def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
                 ) -> dict[str, np.ndarray]:
         y = self._lowpass(t, self.true_tilt(x))
-        reading = y + self._normal(self.resolution, (self.batch,))
+        reading = y + self._normal(self.resolution, (self.batch,), 0)
         if self.range is not None:
             reading = np.clip(reading, -self.range, self.range)
         return {"tilt": reading}

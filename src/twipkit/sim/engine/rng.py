@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-__all__ = ["normals4", "philox4x64", "stream_keys"]
+__all__ = ["normals4", "normals_rows", "philox4x64", "stream_keys"]
 
 _M0 = np.uint64(0xD2E7470EE14C6C93)     # Philox4x64 multipliers (Salmon et al. 2011)
 _M1 = np.uint64(0xCA5A826395121157)
@@ -91,6 +91,15 @@ def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
                                 k0, k1)
     z[0], z[1] = _box_muller(w0, w1)
     z[2], z[3] = _box_muller(w2, w3)
+
+
+@njit(cache=True)
+def normals_rows(keys: np.ndarray, sample: int, stream: int, out: np.ndarray) -> None:
+    """Every robot's four normals of one sample, ``out`` (N, 4), for key rows ``keys``
+    (N, 3) (:func:`stream_keys`): :func:`normals4` row by row (for a sensor sampled
+    outside the tick loop)."""
+    for i in range(keys.shape[0]):
+        normals4(keys[i, 0], keys[i, 1], sample, stream, keys[i, 2], out[i])
 
 
 # ----------------------------------------------------------------------------- keys
