@@ -273,10 +273,9 @@ def test_worst_case_file_reproduces_the_run_exactly(reference, tmp_path):
 
 
 def test_each_runs_noise_is_its_one_robot_scenarios():
-    """Run j's sensor k streams are SeedSequence(run_seed_j).spawn(4)[k], exactly the
-    streams of the base scenario with seed = run_seed_j, given to the sensors per robot
-    (so a run's noise does not depend on the runs it is batched with); sampled noise
-    settings are per robot."""
+    """Run j's sensors are keyed by run_seed_j, exactly the keys of the base scenario with
+    seed = run_seed_j, given to the sensors per robot (so a run's noise does not depend on
+    the runs it is batched with); sampled noise settings are per robot."""
     from dataclasses import replace
 
     from twipkit.analysis.sweeps.sampling import batch_scenario
@@ -289,8 +288,7 @@ def test_each_runs_noise_is_its_one_robot_scenarios():
     assert gyro.per_robot_seeds
     for j, seed in enumerate(seeds):
         alone = build_sensors(replace(spec.base, seed=int(seed), variation={}))["gyro"].seed
-        assert (gyro.seed[j].entropy, gyro.seed[j].spawn_key) == (alone.entropy,
-                                                                  alone.spawn_key)
+        assert gyro.seed[j] == alone == int(seed)
     np.testing.assert_array_equal(gyro.noise_density,
                                   draws["sensors.gyro.noise_density"])
 

@@ -189,11 +189,12 @@ def test_encoder_geometry_on_a_physical_robot_is_an_error_when_loaded(tmp_path):
         load_scenario(_write(tmp_path, text))
 
 
-def test_sensor_seeds_spawned_from_scenario_seed(tmp_path):
+def test_sensor_seeds_are_the_scenario_seed(tmp_path):
+    """Every noisy sensor is keyed by the scenario seed (the sensor kind is the stream word
+    of the generator's counter, twipkit.sim.engine.rng)."""
     sc = load_scenario(_write(tmp_path, BASE))
     a, b = build_sensors(sc)["gyro"], build_sensors(sc)["gyro"]
-    assert a.seed.entropy == b.seed.entropy == 1
-    assert a.seed.spawn_key == (1,)          # gyro is child 1 of (accelerometer, gyro, ...)
+    assert a.seed == b.seed == 1
 
 
 def test_run_scenario_same_seed_same_result(tmp_path):
@@ -283,14 +284,13 @@ def test_noise_seed_names_each_robots_seed(tmp_path):
 
 
 def test_batch_sensor_streams_spawned_per_robot(tmp_path):
-    """In a batch, robot i's sensor k draws from SeedSequence(robot seed i).spawn(4)[k], the
-    per-sensor order of a one-robot run; a sensor's own int seed stays one stream for the
-    batch and a list of seeds gives each robot's stream of that sensor."""
+    """In a batch, robot i's sensors are keyed by robot seed i, as a one-robot run's by its
+    seed; a sensor's own int seed stays one key for the batch and a list of seeds gives
+    each robot's key of that sensor."""
     text = NOISY + "\n[variation]\nrobots = 2\n"
     gyro = build_sensors(load_scenario(_write(tmp_path, text)))["gyro"]
     seeds = robot_noise_seeds(1, 2)
-    assert [s.entropy for s in gyro.seed] == seeds
-    assert {s.spawn_key for s in gyro.seed} == {(1,)}
+    assert list(gyro.seed) == seeds
     own = text.replace("bias_random_walk = 0.001", "bias_random_walk = 0.001\nseed = 9")
     assert build_sensors(load_scenario(_write(tmp_path, own, "own.toml")))["gyro"].seed == 9
     listed = text.replace("bias_random_walk = 0.001", "bias_random_walk = 0.001\nseed = [9, 4]")

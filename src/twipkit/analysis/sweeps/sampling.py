@@ -2,8 +2,8 @@
 
 Randomness: run ``i`` draws from ``SeedSequence(seed).spawn(runs)[i]`` (built directly as
 ``SeedSequence(seed, spawn_key=(i,))``): its first child samples the distributions (one draw
-per key, keys in sorted order), its second gives the run's scenario seed, from which the
-sensors' streams come exactly as in a one-robot scenario with that seed. A [grid] key takes
+per key, keys in sorted order), its second gives the run's scenario seed, which keys the
+sensors' streams exactly as in a one-robot scenario with that seed. A [grid] key takes
 grid point ``i mod points``. Nothing depends on chunk order or size, on the number of
 workers, or on which controller runs; every controller sees the same plants and noise.
 
