@@ -85,12 +85,19 @@ def _box_muller(a: np.uint64, b: np.uint64) -> tuple[float, float]:
 
 @njit(cache=True)
 def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
-             robot: np.uint64, z: np.ndarray) -> None:
-    """The four standard normals of one sample into ``z[0:4]`` (module docstring)."""
+             robot: np.uint64, z: np.ndarray, pairs: np.int64 = 3) -> None:
+    """The four standard normals of one sample into ``z[0:4]`` (module docstring).
+
+    ``pairs``: which Box-Muller pairs to compute (bit 0: z0, z1; bit 1: z2, z3), the others
+    left as they are: a sensor that uses only some of its block skips the rest (the values
+    it uses do not change).
+    """
     w0, w1, w2, w3 = philox4x64(np.uint64(sample), np.uint64(stream), robot, np.uint64(0),
                                 k0, k1)
-    z[0], z[1] = _box_muller(w0, w1)
-    z[2], z[3] = _box_muller(w2, w3)
+    if pairs & 1:
+        z[0], z[1] = _box_muller(w0, w1)
+    if pairs & 2:
+        z[2], z[3] = _box_muller(w2, w3)
 
 
 @njit(cache=True)
