@@ -17,6 +17,7 @@ from twipkit.names import STATE_INDEX
 from twipkit.sim.actuators import TorqueActuator
 from twipkit.sim.disturbances import force_impulse, force_pulse, force_step, varied_params
 from twipkit.sim.engine import default_substeps, simulate, simulate_reference
+from twipkit.sim.engine.offline import disturbance_forces
 from twipkit.sim.sensors import Gyro, TiltSensor
 
 PHI = STATE_INDEX["phi"]
@@ -292,9 +293,25 @@ def test_force_at_height_matches_generalised_forces(model, gain):
 
 def test_impulse_is_a_pulse_of_impulse_over_duration():
     imp = force_impulse(start=0.2, impulse=3.0, duration=0.005)
-    f = imp.force(0.201, 2)
+    f = disturbance_forces([imp], 0.201, 2)
     np.testing.assert_allclose(f, [[600.0, 0, 0]] * 2)
-    assert not imp.force(0.2051, 1).any()
+    assert not disturbance_forces([imp], 0.2051, 1).any()
+    assert not disturbance_forces([imp], 0.1999, 1).any()
+
+
+def test_disturbance_forces_sum_active_forces_per_robot():
+    """The compiled force law: active forces summed, each robot its own magnitude; a
+    per-robot magnitude of the wrong length is refused."""
+    step = force_step(start=0.1, force=[2.0, -4.0], on="wheels")
+    pulse = force_pulse(start=0.0, duration=0.2, force=1.0, on="left")
+    np.testing.assert_allclose(disturbance_forces([step, pulse], 0.05, 2),
+                               [[0, 1, 0], [0, 1, 0]])
+    np.testing.assert_allclose(disturbance_forces([step, pulse], 0.15, 2),
+                               [[0, 2, 1], [0, -1, -2]])
+    np.testing.assert_allclose(disturbance_forces([step, pulse], 9.0, 2),
+                               [[0, 1, 1], [0, -2, -2]])
+    with pytest.raises(SimulationError, match="2 values; the batch has 3"):
+        disturbance_forces([step], 0.0, 3)
 
 
 # ------------------------------------------------------------------ bookkeeping

@@ -1,9 +1,12 @@
 """Disturbances: force steps, pulses and impulses on the body or the wheels; parameter
 variation (body mass and inertia scaling, ground slope) as per-robot parameter rows.
 
-A force disturbance evaluates, batch-first, to the model's disturbance input at time ``t``::
-
-    d = disturbance.force(t, batch)      # (N, 3): f_body, f_left, f_right, N
+A force disturbance adds, while it acts (``start <= t < start + duration``), its magnitude
+times its application vector to the model's disturbance input ``d`` (N, 3): f_body, f_left,
+f_right, N. The classes here describe the forces; the law that sums them at a time is
+compiled once (:func:`twipkit.sim.engine.laws.force`) and runs in the tick loop and in
+:func:`~twipkit.sim.engine.simulate_reference`;
+:func:`twipkit.sim.engine.offline.disturbance_forces` evaluates it at a time of one's own.
 
 ``f_body`` acts at the body's centre of mass G, ``f_left``/``f_right`` at the wheel centres,
 all horizontal along the heading (DESIGN.md conventions). A push at another height ``h`` on
@@ -26,16 +29,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from twipkit.errors import ConfigError
-from twipkit.names import N_DISTURBANCES
 from twipkit.params import PARAM_NAMES
 from twipkit.validation import check_number
 
 __all__ = ["ForceDisturbance", "application_vector", "force_impulse", "force_pulse",
-           "force_step", "total_force", "varied_params"]
+           "force_step", "varied_params"]
 
 _TARGETS = ("body", "left", "right", "wheels")
-
-
 
 
 def application_vector(on: str, *, height: float | None = None,
@@ -108,20 +108,6 @@ class ForceDisturbance:
         object.__setattr__(self, "_mag", np.atleast_1d(np.asarray(self.magnitude,
                                                                   dtype=float)))
 
-    def active(self, t: float) -> bool:
-        """True while the force acts."""
-        return self.start <= t < self.start + self.duration
-
-    def force(self, t: float, batch: int) -> np.ndarray:
-        """The (batch, 3) disturbance input at time ``t``, N."""
-        if not self.active(t):
-            return np.zeros((batch, N_DISTURBANCES))
-        mag = self._mag
-        if mag.shape[0] not in (1, batch):
-            raise ConfigError(f"a disturbance with per-robot magnitudes has {mag.shape[0]} "
-                              f"values; the batch has {batch} robots")
-        return np.broadcast_to(mag[:, None] * self.vector, (batch, N_DISTURBANCES))
-
     def breakpoints(self) -> tuple[float, ...]:
         """Times where the force jumps, s (an adaptive solver must stop there)."""
         end = self.start + self.duration
@@ -184,16 +170,6 @@ def force_impulse(*, start: float, impulse: float | Sequence[float], duration: f
     imp = np.asarray(impulse, dtype=float)
     out = _build("impulse", start=start, duration=duration, force=imp / duration, on=on,
                  height=height, com_height=com_height)
-    return out
-
-
-def total_force(disturbances: Sequence[ForceDisturbance], t: float, batch: int
-                ) -> np.ndarray:
-    """Sum of the disturbances at time ``t``, (batch, 3) N."""
-    out = np.zeros((batch, N_DISTURBANCES))
-    for dist in disturbances:
-        if dist.active(t):
-            out = out + dist.force(t, batch)
     return out
 
 

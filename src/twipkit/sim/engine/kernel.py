@@ -178,20 +178,6 @@ def readout_mean(SC: np.ndarray, ss: np.ndarray, rd: np.ndarray) -> None:
         ss[L.SS_COUNT + s] = 0.0
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _force(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.ndarray,
-           col: int, t_mid: float, f: np.ndarray) -> None:
-    f[0] = 0.0
-    f[1] = 0.0
-    f[2] = 0.0
-    for m in range(d_start.shape[0]):
-        if d_start[m] <= t_mid < d_end[m]:
-            mag = d_mag[m, col]
-            f[0] = f[0] + mag * d_vec[m, 0]
-            f[1] = f[1] + mag * d_vec[m, 1]
-            f[2] = f[2] + mag * d_vec[m, 2]
-
-
 _MIN_ROBOTS_PER_THREAD = 32     # a smaller share is not worth a thread hand-off
 _POOL: list[ThreadPoolExecutor] = []
 
@@ -427,8 +413,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 if sensors and observe:
                     f = F[lane]
                     if need_xdot:
-                        _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0),
-                               f)
+                        laws.force(d_start, d_end, d_vec, d_mag, i * s_d,
+                                   max(t - 0.5 * h, 0.0), f)
                         plant_rhs(plant, CC, i * s_c, A, B, E, y, u_prev_app[i, 0],
                                   u_prev_app[i, 1], f[0], f[1], f[2], xdot)
                     # k < 0 is False: a run-time bool, so sense compiles once for both calls
@@ -562,7 +548,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                         S[b, RU + W + lane] = U[1]
                     if forces and S[b, RA + lane] != 0.0:
                         f = F[lane]
-                        _force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
+                        laws.force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
                         S[b, RF + lane] = f[0]
                         S[b, RF + W + lane] = f[1]
                         S[b, RF + 2 * W + lane] = f[2]

@@ -31,6 +31,11 @@ docstring states the law), :func:`pure_pursuit_batch` (the same over a batch, fo
 outside the tick loop).
 
 Plant: :func:`linear_rhs` (``A x + B u + E d`` of a published linear model).
+
+Disturbances: :func:`force` (the sum of the force steps, pulses and impulses of
+:mod:`twipkit.sim.disturbances` acting at a time), :func:`forces` (the same for every robot,
+for callers outside the tick loop: :func:`~twipkit.sim.engine.simulate_reference`,
+:func:`~twipkit.sim.engine.offline.disturbance_forces`).
 """
 
 from __future__ import annotations
@@ -469,3 +474,32 @@ def linear_rhs(A: np.ndarray, B: np.ndarray, E: np.ndarray, y: np.ndarray, ul: f
         out[i] = acc
     out[6] = y[1] * math.cos(y[2])
     out[7] = y[1] * math.sin(y[2])
+
+
+# --------------------------------------------------------------------------- disturbances
+@njit(cache=True, fastmath=FASTMATH)
+def force(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.ndarray,
+          col: int, t: float, f: np.ndarray) -> None:
+    """The disturbance input ``f`` (3,) (f_body, f_left, f_right, N) at time ``t`` (s): the
+    sum over the forces m active at t (``d_start[m] <= t < d_end[m]``) of their magnitude
+    ``d_mag[m, col]`` (column ``col``: the robot's, or 0 for a magnitude shared by all)
+    times their application vector ``d_vec[m]`` (:func:`twipkit.sim.disturbances.
+    application_vector`); the arrays of :func:`twipkit.sim.engine.run`'s set-up."""
+    f[0] = 0.0
+    f[1] = 0.0
+    f[2] = 0.0
+    for m in range(d_start.shape[0]):
+        if d_start[m] <= t < d_end[m]:
+            mag = d_mag[m, col]
+            f[0] = f[0] + mag * d_vec[m, 0]
+            f[1] = f[1] + mag * d_vec[m, 1]
+            f[2] = f[2] + mag * d_vec[m, 2]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def forces(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.ndarray,
+           t: float, F: np.ndarray) -> None:
+    """:func:`force` for every robot: ``F`` (N, 3) at time ``t`` (s)."""
+    s_d = 1 if d_mag.shape[1] > 1 else 0
+    for i in range(F.shape[0]):
+        force(d_start, d_end, d_vec, d_mag, i * s_d, t, F[i])

@@ -46,8 +46,8 @@ from twipkit.control.base import Controller
 from twipkit.errors import SimulationError
 from twipkit.model.plant import Plant
 from twipkit.sim.actuators import Actuator
-from twipkit.sim.disturbances import ForceDisturbance, total_force
-from twipkit.sim.engine import setup
+from twipkit.sim.disturbances import ForceDisturbance
+from twipkit.sim.engine import laws, setup
 from twipkit.sim.engine.layout import N_INPUTS, N_STATES
 from twipkit.sim.engine.plant import plant_rhs
 from twipkit.sim.engine.setup import Progress, Reference
@@ -260,8 +260,10 @@ def simulate_reference(model: Plant, controller: Controller, *, duration: float,
             edges = [t] + [b for b in breaks if t < b < t + dt] + [t + dt]
             y_new = s.y.copy()
             for a, b in itertools.pairwise(edges):
-                d = None if not s.disturbances else total_force(s.disturbances, 0.5 * (a + b),
-                                                                s.batch)
+                d = None
+                if s.disturbances:      # the kernel's force law, at the piece's midpoint
+                    d = np.zeros((s.batch, 3))
+                    laws.forces(*s.d, 0.5 * (a + b), d)
                 sol = solve_ivp(lambda tt, z, d=d, u=u: plant_rhs(model, z.reshape(shape), u,
                                                                   d, s.p).ravel(),
                                 (a, b), y_new.ravel(), method=method, rtol=rtol, atol=atol)

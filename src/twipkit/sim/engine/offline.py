@@ -15,6 +15,8 @@ controller on given observations.
   plant of one's own, a test. The controller classes themselves only describe their law.
 * :class:`ActuatorSteps` runs an actuator's compiled law (torque limit and lag, the PWM
   driver's duty, battery sag, dead zone and decay) on requests and states of one's own.
+* :func:`disturbance_forces` evaluates the compiled force law
+  (:func:`~twipkit.sim.engine.laws.force`) of a set of disturbances at a time.
 """
 
 from __future__ import annotations
@@ -31,7 +33,8 @@ from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _control, _set_request
 from twipkit.sim.engine.laws import FASTMATH
 
-__all__ = ["ActuatorSteps", "ControllerSteps", "EstimatorSteps", "estimate_offline"]
+__all__ = ["ActuatorSteps", "ControllerSteps", "EstimatorSteps", "disturbance_forces",
+           "estimate_offline"]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -343,6 +346,43 @@ class ActuatorSteps:
     def supply_voltage(self) -> np.ndarray:
         """A PWM driver's battery voltage under load (N,), V."""
         return self.ast[:, 2].copy()
+
+
+def disturbance_forces(disturbances: Any, t: float, batch: int = 1) -> np.ndarray:
+    """The disturbance input (batch, 3) (f_body, f_left, f_right, N) of ``disturbances``
+    at time ``t`` (s): the compiled force law the tick loop runs
+    (:func:`~twipkit.sim.engine.laws.force`), on the engine's own arrays.
+
+    Parameters
+    ----------
+    disturbances : sequence of ForceDisturbance
+        Force steps, pulses, impulses (:mod:`twipkit.sim.disturbances`).
+    t : float
+        Time, s.
+    batch : int
+        Number of robots N (a per-robot magnitude must have N values).
+
+    Raises
+    ------
+    SimulationError
+        Per-robot magnitudes whose number is not ``batch``.
+
+    Examples
+    --------
+    An impulse of 3 N s over 5 ms is a 600 N pulse on the body:
+
+    >>> from twipkit.sim.disturbances import force_impulse
+    >>> kick = force_impulse(start=0.2, impulse=3.0, duration=0.005)
+    >>> disturbance_forces([kick], 0.201).round(9).tolist()
+    [[600.0, 0.0, 0.0]]
+    """
+    from twipkit.sim.engine.run import _disturbance_arrays
+
+    if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+        raise SimulationError(f"batch must be a positive integer; got {batch!r}")
+    F = np.zeros((int(batch), 3))
+    laws.forces(*_disturbance_arrays(tuple(disturbances), int(batch)), float(t), F)
+    return F
 
 
 class _Keys:
