@@ -23,7 +23,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from twipkit.sim.engine import compiled as C
-from twipkit.sim.engine import laws
+from twipkit.sim.engine import laws, rng
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _control, _record_slot, _set_request
 from twipkit.sim.engine.laws import FASTMATH
@@ -66,45 +66,15 @@ block's robots at once."""
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def schedule(k0: int, k1: int, n_ticks: int, dt: float, substeps: int, h: float,
-             SC: np.ndarray, next_due: np.ndarray, counts: np.ndarray, resume: bool,
-             end: bool) -> None:
-    """Samples each sensor takes in a :func:`tick_kernel` call over ticks k0 .. k1-1 with
-    the same ``resume`` and ``end`` (``counts``), advancing ``next_due``: the schedule the
-    kernel follows, for drawing noise ahead."""
-    for s in range(L.N_SENSOR_KINDS):
-        counts[s] = 0
-    last = min(k1, n_ticks + 1)
-    if end and k1 <= n_ticks:
-        last = k1 + 1
-    for k in range(k0, last):
-        t = k * dt
-        if not (resume and k == k0):
-            for s in range(L.N_SENSOR_KINDS):
-                if SC[s, L.SC_PRESENT] != 0.0:
-                    now, next_due[s] = laws.due(t, next_due[s], SC[s, L.SC_PERIOD])
-                    if now:
-                        counts[s] += 1
-        if k == n_ticks or k == k1:
-            break
-        for jj in range(1, substeps):
-            tj = t + jj * h
-            for s in range(L.N_SENSOR_KINDS):
-                if SC[s, L.SC_PRESENT] != 0.0 and SC[s, L.SC_FAST] != 0.0:
-                    now, next_due[s] = laws.due(tj, next_due[s], SC[s, L.SC_PERIOD])
-                    if now:
-                        counts[s] += 1
-
-
-@njit(cache=True, fastmath=FASTMATH)
 def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.ndarray,
-          sr: np.ndarray, ss: np.ndarray, rd: np.ndarray, z: np.ndarray, ZO: np.ndarray,
-          zc: np.ndarray) -> None:
+          sr: np.ndarray, ss: np.ndarray, rd: np.ndarray, nk: np.ndarray, ns: np.ndarray,
+          z: np.ndarray) -> None:
     """Sample the sensors due at ``t`` (only the fast ones at a substep boundary) into the
-    held readings ``rd``; ``zc`` counts each sensor's samples in this chunk (its normals
-    are ``z[ZO[s] + zc[s] * Z_SLOTS[s] ...]``). A fast sensor whose readout is the mean
-    adds its sample to the sums in ``ss`` instead (:func:`readout_mean` turns them into
-    the tick's reading)."""
+    held readings ``rd``. A noisy sensor's normals are computed from its key row ``nk[s]``
+    and sample index ``ns[s]`` (:func:`~twipkit.sim.engine.rng.normals4`, into the scratch
+    ``z`` (4,)); ``ns[s]`` counts the sample. A fast sensor whose readout is the mean adds
+    its sample to the sums in ``ss`` instead (:func:`readout_mean` turns them into the
+    tick's reading)."""
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
         if c[L.SC_PRESENT] == 0.0 or (fast_only and c[L.SC_FAST] == 0.0):
@@ -112,16 +82,25 @@ def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.nda
         now, ss[L.SS_NEXT_DUE + s] = laws.due(t, ss[L.SS_NEXT_DUE + s], c[L.SC_PERIOD])
         if not now:
             continue
+        if c[L.SC_NOISY] != 0.0:
+            # the pairs the sensor uses: the gyro's walk (z0, z1) from its second sample on
+            # and its noise (z2, z3); the others' first pair
+            pairs = 1
+            if s == L.S_GYRO:
+                pairs = 2 if ss[L.SS_GYRO_STARTED] == 0.0 or c[L.GYRO_WALK] == 0.0 else 3
+            rng.normals4(nk[s, L.NK_KEY0], nk[s, L.NK_KEY1], ns[s], s, nk[s, L.NK_ROBOT], z,
+                         pairs)
+        else:
+            z[0] = z[1] = z[2] = z[3] = 0.0
+        ns[s] += 1
         b = 0.0
         if s == L.S_ACC:
-            zb = ZO[s] + zc[s] * 2
             a, b = laws.accelerometer(y, xdot, c, sr[L.SR_G], sr[L.SR_ALPHA],
-                                      sr[L.SR_ACC_STD], z[zb], z[zb + 1])
+                                      sr[L.SR_ACC_STD], z[0], z[1])
         elif s == L.S_GYRO:
-            a, b = laws.gyro(t, y, c, ss, sr[L.SR_GYRO_STD], z, ZO[s] + zc[s] * 4)
+            a, b = laws.gyro(t, y, c, ss, sr[L.SR_GYRO_STD], z)
         elif s == L.S_TILT:
-            a = laws.tilt_sensor(t, y, c, ss, sr[L.SR_ALPHA], sr[L.SR_TILT_STD],
-                                 z[ZO[s] + zc[s]])
+            a = laws.tilt_sensor(t, y, c, ss, sr[L.SR_ALPHA], sr[L.SR_TILT_STD], z[0])
         else:
             a, b = laws.encoders(y, c[L.ENC_Q], sr[L.SR_ENC_R], sr[L.SR_ENC_L])
         m0 = L.SENSOR_FIRST_KEY[s]
@@ -135,19 +114,6 @@ def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.nda
             rd[m0] = a
             if two:
                 rd[m0 + 1] = b
-        zc[s] += 1
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def keep_normals(z: np.ndarray, ZO: np.ndarray, zc: np.ndarray, lz: np.ndarray) -> None:
-    """Copy each sensor's latest sample's normals into ``lz`` (``LZ_OFFSET`` layout): a
-    restarted robot re-samples its sensors with them (:func:`tick_kernel`, ``resample``)."""
-    for s in range(L.N_SENSOR_KINDS):
-        m = L.Z_SLOTS[s]
-        if m and zc[s] > 0:
-            base = ZO[s] + (zc[s] - 1) * m
-            for j in range(m):
-                lz[L.LZ_OFFSET[s] + j] = z[base + j]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -164,20 +130,6 @@ def readout_mean(SC: np.ndarray, ss: np.ndarray, rd: np.ndarray) -> None:
             rd[m0 + j] = ss[L.SS_SUM + m0 + j] / n
             ss[L.SS_SUM + m0 + j] = 0.0
         ss[L.SS_COUNT + s] = 0.0
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def _force(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.ndarray,
-           col: int, t_mid: float, f: np.ndarray) -> None:
-    f[0] = 0.0
-    f[1] = 0.0
-    f[2] = 0.0
-    for m in range(d_start.shape[0]):
-        if d_start[m] <= t_mid < d_end[m]:
-            mag = d_mag[m, col]
-            f[0] = f[0] + mag * d_vec[m, 0]
-            f[1] = f[1] + mag * d_vec[m, 1]
-            f[2] = f[2] + mag * d_vec[m, 2]
 
 
 _MIN_ROBOTS_PER_THREAD = 32     # a smaller share is not worth a thread hand-off
@@ -296,9 +248,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem, grid_phi, grid_rate,
                 grid_index, cf, ci, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain, yaw_idx,
                 Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
-                d_vec, d_mag, SC, SR, SS, RD, Z, ZO, EC, ES, outputs, Ad, Bd, Cm, Kg,
+                d_vec, d_mag, SC, SR, SS, RD, NK, NS, EC, ES, outputs, Ad, Bd, Cm, Kg,
                 ox_op, ou_op, u_prev_cmd, u_prev_app, rec_states, rec_xy, rec_cmd,
-                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, LZ, sel, S):
+                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, sel, S):
     """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of robots lo .. hi-1.
 
     Robots run in blocks of ``BLOCK`` lanes (lo a multiple of it), the time loop outside:
@@ -329,9 +281,10 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     (:func:`~twipkit.sim.engine.laws.pure_pursuit`: the course ``CW``, its config ``CP``,
     the robots' progress ``CS``, evaluated at each tick from the true position).
 
-    ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls,
-    ``LZ`` (N, ``LZ_WIDTH``) each sensor's latest normals; ``sel`` (N,) int, or (1,) for
-    every robot: the robots this call runs.
+    ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls;
+    ``NK`` (N, kinds, ``NK_WIDTH``) uint64 each robot's noise keys, ``NS`` (N, kinds) the
+    samples each sensor has taken (:func:`sense`); ``sel`` (N,) int, or (1,) for every
+    robot: the robots this call runs.
     """
     # every array borrowed for the call (_borrow): no reference counting below
     CW, CP, CS = _borrow(CW), _borrow(CP), _borrow(CS)
@@ -349,14 +302,14 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     af, pend, pend_pos = _borrow(af), _borrow(pend), _borrow(pend_pos)
     d_start, d_end, d_vec = _borrow(d_start), _borrow(d_end), _borrow(d_vec)
     d_mag, SC, SR, SS = _borrow(d_mag), _borrow(SC), _borrow(SR), _borrow(SS)
-    RD, Z, ZO, EC, ES = _borrow(RD), _borrow(Z), _borrow(ZO), _borrow(EC), _borrow(ES)
+    RD, NK, NS, EC, ES = _borrow(RD), _borrow(NK), _borrow(NS), _borrow(EC), _borrow(ES)
     outputs, Ad, Bd, Cm = _borrow(outputs), _borrow(Ad), _borrow(Bd), _borrow(Cm)
     Kg, ox_op, ou_op = _borrow(Kg), _borrow(ox_op), _borrow(ou_op)
     u_prev_cmd, u_prev_app = _borrow(u_prev_cmd), _borrow(u_prev_app)
     rec_states, rec_xy, rec_cmd = _borrow(rec_states), _borrow(rec_xy), _borrow(rec_cmd)
     rec_req, rec_ref, rec_meas = _borrow(rec_req), _borrow(rec_ref), _borrow(rec_meas)
     rec_est, XH, UREQ, cmd = _borrow(rec_est), _borrow(XH), _borrow(UREQ), _borrow(cmd)
-    LZ, sel, S = _borrow(LZ), _borrow(sel), _borrow(S)
+    sel, S = _borrow(sel), _borrow(S)
     plant, voltage, ref_kind, ctrl, act, delay, est = ints[0], ints[1] != 0, ints[2], \
         ints[3], ints[4], ints[5], ints[6]
     sensors, need_xdot, fast, every, record_meas = ints[7] != 0, ints[8] != 0, \
@@ -378,13 +331,12 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     steady = C._steady(act, af)
     # work arrays, allocated once per call (an allocation per robot costs as much as a
     # robot's tick when a call is one tick: the Stepper's) and borrowed like the rest; per
-    # lane where a lane's value lasts over the call. ``fw``, ``iw``, ``bw`` own them: they
-    # are used again at the end (_keep) so that they live as long as the views.
+    # lane where a lane's value lasts over the call. ``fw``, ``bw`` own them: they are
+    # used again at the end (_keep) so that they live as long as the views.
     n_y, n_x, n_u = L.N_Y, L.N_STATES, L.N_INPUTS
-    fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3))
-    iw = np.empty(W * L.N_SENSOR_KINDS, dtype=np.int64)
+    fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3) + 4)
     bw = np.empty(W, dtype=np.bool_)
-    fb, ZC, run = _borrow(fw), _borrow(iw).reshape((W, L.N_SENSOR_KINDS)), _borrow(bw)
+    fb, run = _borrow(fw), _borrow(bw)
     y, xdot, ys, tmp = fb[0:n_y], fb[n_y:2 * n_y], fb[2 * n_y:3 * n_y], fb[3 * n_y:4 * n_y]
     k1v, k2v, k3v = fb[4 * n_y:5 * n_y], fb[5 * n_y:6 * n_y], fb[6 * n_y:7 * n_y]
     k4v = fb[7 * n_y:8 * n_y]
@@ -398,6 +350,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     UC = fb[o:o + W * n_u].reshape((W, n_u))
     o += W * n_u
     F = fb[o:o + W * 3].reshape((W, 3))
+    o += W * 3
+    zs = fb[o:o + 4]            # a sample's four normals (sense)
     n8 = L.N_Y * W
     for b in range(lo // W, (hi + W - 1) // W):
         i0 = b * W
@@ -418,8 +372,6 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
             for j in range(3):
                 F[lane, j] = 0.0
                 S[b, RF + j * W + lane] = 0.0
-            for j in range(L.N_SENSOR_KINDS):
-                ZC[lane, j] = 0
             for j in range(L.N_STATES):
                 X[lane, j] = XH[i, j]
             UQ[lane, 0] = UREQ[i, 0]
@@ -434,8 +386,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     if run[lane]:
                         i = i0 + lane
                         f = F[lane]
-                        _force(d_start, d_end, d_vec, d_mag, i * s_d, max(t - 0.5 * h, 0.0),
-                               f)
+                        laws.force(d_start, d_end, d_vec, d_mag, i * s_d,
+                                   max(t - 0.5 * h, 0.0), f)
                         S[b, RU + lane] = u_prev_app[i, 0]
                         S[b, RU + W + lane] = u_prev_app[i, 1]
                         for j in range(3):
@@ -456,8 +408,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                         for j in range(L.N_Y):
                             xdot[j] = XD[j * W + lane]
                     # k < 0 is False: a run-time bool, so sense compiles once for both calls
-                    sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, Z[i], ZO, ZC[lane])
-                    keep_normals(Z[i], ZO, ZC[lane], LZ[i])
+                    sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, NK[i], NS[i], zs)
                     if fast:
                         readout_mean(SC, SS[i], rd)
                 # the observation
@@ -586,7 +537,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                         S[b, RU + W + lane] = U[1]
                     if forces and S[b, RA + lane] != 0.0:
                         f = F[lane]
-                        _force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
+                        laws.force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
                         S[b, RF + lane] = f[0]
                         S[b, RF + W + lane] = f[1]
                         S[b, RF + 2 * W + lane] = f[2]
@@ -610,9 +561,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                         if need_xdot:
                             for j in range(L.N_Y):
                                 xdot[j] = XD[j * W + lane]
-                        sense(t_next, fast, y, xdot, SC, SR[i], SS[i], RD[i], Z[i], ZO,
-                              ZC[lane])
-                        keep_normals(Z[i], ZO, ZC[lane], LZ[i])
+                        sense(t_next, fast, y, xdot, SC, SR[i], SS[i], RD[i], NK[i],
+                              NS[i], zs)
             for lane in range(nl):
                 if run[lane]:
                     i = i0 + lane
@@ -632,4 +582,4 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 XH[i, j] = X[lane, j]
             UREQ[i, 0] = UQ[lane, 0]
             UREQ[i, 1] = UQ[lane, 1]
-    _keep(fw, iw, bw)
+    _keep(fw, bw)

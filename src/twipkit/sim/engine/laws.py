@@ -16,8 +16,9 @@ Sensors (one of each kind at most, :class:`~twipkit.sim.sensors.SensorSuite` rul
   :func:`twipkit.sim.engine.kernel.readout_mean`);
 * :func:`accelerometer`, :func:`gyro`, :func:`tilt_sensor`, :func:`encoders`: the models of
   :mod:`twipkit.sim.sensors` (its docstrings state the equations); noise enters as
-  ``std * z`` with ``z`` a standard normal drawn in Python from the sensor's stream, ahead
-  of the compiled ticks, in the order the sensor's docstring fixes.
+  ``std * z`` with ``z`` a standard normal computed where the sensor samples, from its
+  counter-based stream (:mod:`twipkit.sim.engine.rng`: Philox4x64-10 of the robot's key
+  and the sample index, then Box-Muller).
 
 Estimators: :func:`tilt_odometry` (complementary, direct, Kalman tilt with gyro bias; wheel
 odometry), :func:`linear_observer` (the steady-state Kalman filter of LQG).
@@ -31,6 +32,11 @@ docstring states the law), :func:`pure_pursuit_batch` (the same over a batch, fo
 outside the tick loop).
 
 Plant: :func:`linear_rhs` (``A x + B u + E d`` of a published linear model).
+
+Disturbances: :func:`force` (the sum of the force steps, pulses and impulses of
+:mod:`twipkit.sim.disturbances` acting at a time), :func:`forces` (the same for every robot,
+for callers outside the tick loop: :func:`~twipkit.sim.engine.simulate_reference`,
+:func:`~twipkit.sim.engine.offline.disturbance_forces`).
 """
 
 from __future__ import annotations
@@ -114,22 +120,22 @@ def accelerometer(x: np.ndarray, xdot: np.ndarray, c: np.ndarray, g: float, alph
 
 @njit(cache=True, fastmath=FASTMATH)
 def gyro(t: float, x: np.ndarray, c: np.ndarray, st: np.ndarray, std: float,
-         z: np.ndarray, zb: int) -> tuple[float, float]:
+         z: np.ndarray) -> tuple[float, float]:
     """(pitch, yaw) rates, rad/s: low-passed body rates plus bias (a random walk) and noise.
 
     State ``st``: layout.SS_GYRO_* (bias pitch/yaw, started, two low-pass states). Normals
-    at ``z[zb:zb+4]``: the walk's two steps, then pitch and yaw noise.
+    ``z[0:4]``: the walk's two steps (from the second sample on), then pitch and yaw noise.
     """
     if st[L.SS_GYRO_STARTED] != 0.0:
         walk = c[L.GYRO_WALK]
-        st[L.SS_GYRO_BIAS] += walk * z[zb]
-        st[L.SS_GYRO_BIAS + 1] += walk * z[zb + 1]
+        st[L.SS_GYRO_BIAS] += walk * z[0]
+        st[L.SS_GYRO_BIAS + 1] += walk * z[1]
     st[L.SS_GYRO_STARTED] = 1.0
     tau = c[L.GYRO_TAU]
     p = lowpass(t, x[L.PHI_DOT], st, L.SS_GYRO_LP, tau)
     y = lowpass(t, x[L.PSI_DOT] * math.cos(x[L.PHI]), st, L.SS_GYRO_LP + 4, tau)
-    pitch = p + st[L.SS_GYRO_BIAS] + std * z[zb + 2]
-    yaw = y + st[L.SS_GYRO_BIAS + 1] + std * z[zb + 3]
+    pitch = p + st[L.SS_GYRO_BIAS] + std * z[2]
+    yaw = y + st[L.SS_GYRO_BIAS + 1] + std * z[3]
     rng = c[L.GYRO_RANGE]
     return clip(pitch, -rng, rng), clip(yaw, -rng, rng)
 
@@ -469,3 +475,32 @@ def linear_rhs(A: np.ndarray, B: np.ndarray, E: np.ndarray, y: np.ndarray, ul: f
         out[i] = acc
     out[6] = y[1] * math.cos(y[2])
     out[7] = y[1] * math.sin(y[2])
+
+
+# --------------------------------------------------------------------------- disturbances
+@njit(cache=True, fastmath=FASTMATH)
+def force(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.ndarray,
+          col: int, t: float, f: np.ndarray) -> None:
+    """The disturbance input ``f`` (3,) (f_body, f_left, f_right, N) at time ``t`` (s): the
+    sum over the forces m active at t (``d_start[m] <= t < d_end[m]``) of their magnitude
+    ``d_mag[m, col]`` (column ``col``: the robot's, or 0 for a magnitude shared by all)
+    times their application vector ``d_vec[m]`` (:func:`twipkit.sim.disturbances.
+    application_vector`); the arrays of :func:`twipkit.sim.engine.run`'s set-up."""
+    f[0] = 0.0
+    f[1] = 0.0
+    f[2] = 0.0
+    for m in range(d_start.shape[0]):
+        if d_start[m] <= t < d_end[m]:
+            mag = d_mag[m, col]
+            f[0] = f[0] + mag * d_vec[m, 0]
+            f[1] = f[1] + mag * d_vec[m, 1]
+            f[2] = f[2] + mag * d_vec[m, 2]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def forces(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.ndarray,
+           t: float, F: np.ndarray) -> None:
+    """:func:`force` for every robot: ``F`` (N, 3) at time ``t`` (s)."""
+    s_d = 1 if d_mag.shape[1] > 1 else 0
+    for i in range(F.shape[0]):
+        force(d_start, d_end, d_vec, d_mag, i * s_d, t, F[i])
