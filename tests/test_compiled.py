@@ -357,3 +357,29 @@ def test_block_kernel_covers_what_it_claims(muhammad):
     pcode, _ = compiled._controller_code(pid)
     assert "state feedback" in compiled._block_reason(
         pcode, compiled._controller_arrays(pcode, pid), ideal, None, 0, 0, False)
+
+
+def test_block_kernel_and_tick_loop_give_the_same_numbers(muhammad, monkeypatch):
+    """Ideal state feedback runs on the block kernel ("compiled-block"); the tick loop runs
+    the same plant (compiled._rk4_lanes over blocks of lanes) and the same controller law,
+    so the same batch on the tick loop gives the same numbers, bit for bit: a batch of 40
+    (a full block of 32 lanes and a partial one), some robots falling."""
+    ctrl = build_controller(muhammad, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0,
+                                                      "psi": 1.0}}, 1e-3)
+    x0 = np.zeros((40, 6))
+    x0[:, 4] = np.linspace(-1.3, 1.3, 40)
+    x0[:, 1] = np.linspace(-0.5, 0.5, 40)
+
+    def run():
+        return simulate(muhammad, ctrl, duration=0.2, x0=x0, reference=[0, 0.2, 0, 0, 0, 0],
+                        actuator=TorqueActuator(torque_limit=5.0))
+
+    block = run()
+    monkeypatch.setattr(compiled, "run", lambda *a, **k: None)    # the block kernel declines
+    tick = run()
+    assert (block.kernel, tick.kernel) == ("compiled-block", "compiled")
+    assert "fallen" in block.status and "ok" in block.status
+    np.testing.assert_array_equal(block.states, tick.states)
+    np.testing.assert_array_equal(block.commands, tick.commands)
+    np.testing.assert_array_equal(block.end_time, tick.end_time)
+    assert block.status == tick.status
