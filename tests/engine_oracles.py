@@ -322,7 +322,7 @@ class Sensors:
             s = copy.copy(s)
             if isinstance(s.seed, tuple):       # one stream per robot: this robot's
                 s.seed = (s.seed[robot],)
-            s.reset(1, dt=dt, geometry=geometry, allow_fast=True)
+            s.reset(1, dt=dt, geometry=geometry)
             item = Sensor(s, s.period, s.period < dt * (1 - 1e-9))
             # per-robot seeds: this robot's (s.seed was cut to it above), word 0; one seed
             # for the batch: the robot's index is its word

@@ -1,5 +1,7 @@
 """Sensors: statistics measured from samples match their settings; geometry of the
-accelerometer, gyro, tilt sensor and encoders (twipkit.sim.sensors)."""
+accelerometer, gyro, tilt sensor and encoders (twipkit.sim.sensors). The sensors are read
+through SensorSteps (twipkit.sim.engine.offline): the compiled laws and noise the engine
+runs, at times and states given here."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import pytest
 from twipkit.errors import ConfigError
 from twipkit.estimation.complementary import tilt_from_accelerometer
 from twipkit.model import load_model
+from twipkit.sim.engine.offline import SensorSteps
 from twipkit.sim.sensors import (
     Accelerometer,
     Gyro,
@@ -25,8 +28,8 @@ N = 20000   # robots per sample: one read gives N independent draws
 
 
 def _reset(sensor, model, batch=1, dt=0.001, params=None):
-    sensor.reset(batch, dt=dt, geometry=geometry_from_params(model, params, batch))
-    return sensor
+    """The sensor's compiled law for ``batch`` robots under a controller of period ``dt``."""
+    return SensorSteps(sensor, model, dt=dt, batch=batch, params=params)
 
 
 def _state(batch=1, **values):
@@ -128,7 +131,7 @@ def test_gyro_bias_random_walk_variance_grows_linearly(model):
     for k in range(301):
         gyro.read(k / rate, x, None)
         if k in (100, 300):
-            variances[k / rate] = np.var(gyro.bias[:, 0])
+            variances[k / rate] = np.var(gyro.gyro_bias[:, 0])
     assert variances[1.0] == pytest.approx(b * b * 1.0, rel=0.10)
     assert variances[3.0] == pytest.approx(b * b * 3.0, rel=0.10)
 
@@ -259,9 +262,10 @@ def test_gyro_resolution_is_rms_noise_like_the_tilt_sensors(model):
 def test_encoder_quantisation_step(model):
     """The Arduino adaptive-PD paper: 1024 counts/rev. Readings are whole counts, floor of the true
     relative angle, and a slow roll steps through them one count at a time."""
-    enc = _reset(WheelEncoders(rate_hz=None, counts_per_rev=1024), model)
+    sensor = WheelEncoders(rate_hz=None, counts_per_rev=1024)
+    enc = _reset(sensor, model)
     q = 2 * math.pi / 1024
-    assert enc.step == pytest.approx(q)
+    assert sensor.step == pytest.approx(q)
     R, L = model.params.wheel_radius, model.params.half_track
     xs = np.linspace(0.0, 0.01, 2001)
     left = []
@@ -276,9 +280,19 @@ def test_encoder_quantisation_step(model):
     np.testing.assert_array_equal(steps, [0.0, 1.0])
 
 
-def test_sensor_faster_than_controller_rejected(model):
-    with pytest.raises(ConfigError, match="faster than the controller"):
-        _reset(Gyro(rate_hz=2000.0), model, dt=0.001)
+def test_sensor_read_between_its_due_times_holds_its_reading(model):
+    """A 100 Hz gyro read every 1 ms samples at 0, 10, 20 ms and holds in between (its
+    bias walk steps once per sample); a 2 kHz one read every 1 ms samples at every read
+    (the engine samples it at substep boundaries too: tests/test_engine_conformance.py)."""
+    slow = _reset(Gyro(rate_hz=100.0, bias_random_walk=0.1, seed=3), model, dt=0.001)
+    reads = np.array([slow.read(k * 0.001, _state(), None)["gyro_pitch"][0]
+                      for k in range(21)])
+    np.testing.assert_array_equal(reads[1:10], reads[0])
+    np.testing.assert_array_equal(reads[11:20], reads[10])
+    assert reads[0] != reads[10] != reads[20]
+    fast = _reset(Gyro(rate_hz=2000.0, bias_random_walk=0.1, seed=3), model, dt=0.001)
+    reads = [fast.read(k * 0.001, _state(), None)["gyro_pitch"][0] for k in range(5)]
+    assert len(set(reads)) == 5
 
 
 def test_noisy_sensor_needs_a_seed():
@@ -307,9 +321,8 @@ def test_encoders_take_the_geometry_a_linear_plant_lacks():
     plant = load_model("lee_kaist")
     R, L, counts = 0.073, 0.15, 2000
     enc = WheelEncoders(rate_hz=None, counts_per_rev=counts, wheel_radius=R, half_track=L)
-    enc.reset(3, dt=0.01, geometry=geometry_from_params(plant, None, 3))
     x = _state(3, x=0.4, psi=0.3, phi=-0.05)
-    r = enc.read(0.0, x, None)
+    r = _reset(enc, plant, batch=3, dt=0.01).read(0.0, x, None)
     q = 2 * math.pi / counts
     left, right = (0.4 - L * 0.3) / R + 0.05, (0.4 + L * 0.3) / R + 0.05
     np.testing.assert_allclose(r["wheel_left"], np.floor(left / q) * q, rtol=0, atol=1e-12)
@@ -350,8 +363,8 @@ def _readings(sensor, model, rows, ticks=2500):
     """Readings of robots ``rows`` of a fixed 5-robot state history, (ticks, len(rows))
     per key; 2500 ticks cross several per-robot block refills."""
     xs = np.random.default_rng(0).standard_normal((ticks, 5, 6)) * 0.1
-    _reset(sensor, model, batch=len(rows), dt=0.001, params=None)
-    out = [sensor.read(k * 0.001, xs[k, rows], 0.5 * xs[k, rows]) for k in range(ticks)]
+    steps = _reset(sensor, model, batch=len(rows), dt=0.001, params=None)
+    out = [steps.read(k * 0.001, xs[k, rows], 0.5 * xs[k, rows]) for k in range(ticks)]
     return {key: np.array([o[key] for o in out]) for key in sensor.keys}
 
 
@@ -412,9 +425,8 @@ def test_per_robot_streams_are_independent_with_the_set_std(model):
     """4000 robots, each on its own stream, one sample: the spread across robots is the set
     std (within 5 %, about 4 standard errors of 1.1 %) and no two robots read alike."""
     n, std = 4000, 0.02
-    acc = _reset(Accelerometer(rate_hz=None, mount_height=0.0, noise_std=std,
-                               seed=list(range(n))), model, batch=n)
-    r = acc.read(0.0, _state(n), np.zeros((n, 6)))
+    acc = Accelerometer(rate_hz=None, mount_height=0.0, noise_std=std, seed=list(range(n)))
+    r = _reset(acc, model, batch=n).read(0.0, _state(n), np.zeros((n, 6)))
     assert np.std(r["accel_forward"]) == pytest.approx(std, rel=0.05)
     assert np.unique(r["accel_forward"]).size == n
     assert acc.per_robot_seeds and acc.describe()["noise_std"] == std
@@ -439,3 +451,45 @@ def test_per_robot_seed_and_setting_errors(model):
         Accelerometer(rate_hz=None, mount_height=0.1, noise_std=[0.1, -0.1], seed=1)
     with pytest.raises(ConfigError, match="gyro has noise"):
         Gyro(rate_hz=None, noise_density=[0.0, 1e-4])
+
+
+# ------------------------------------------------------------------ the engine's readings
+@pytest.mark.parametrize("seed", [[11, np.random.SeedSequence(12)], 5])
+def test_sensor_steps_read_what_simulate_reads(model, seed):
+    """SensorSteps on simulate's recorded states reads, bit for bit, the readings simulate
+    recorded at every tick: the same laws, schedule (a 50 Hz gyro under a 100 Hz loop),
+    filters, bias walk and noise streams (per-robot seeds, and one seed for the batch)."""
+    from twipkit.control.factory import build_controller
+    from twipkit.sim.engine import simulate
+
+    def sensors():
+        return [Gyro(rate_hz=50.0, noise_std=0.01, bias_random_walk=0.01, bandwidth_hz=20.0,
+                     seed=seed),
+                TiltSensor(rate_hz=None, resolution=1e-3, bandwidth_hz=30.0, seed=seed),
+                WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+
+    ctrl = build_controller(model, {"kind": "conventional"}, 0.01)
+    x0 = np.array([[0, 0, 0, 0, 0.05, 0], [0.1, 0, 0.2, 0, -0.03, 0.1]])
+    res = simulate(model, ctrl, duration=0.5, x0=x0, sensors=sensors())
+    steps = SensorSteps(sensors(), model, dt=0.01, batch=2)
+    assert steps.keys == tuple(res.measurements)
+    for k, t in enumerate(res.t):
+        r = steps.read(t, res.states[:, k])
+        for key, values in res.measurements.items():
+            np.testing.assert_array_equal(r[key], values[:, k], err_msg=f"{key} at {t}")
+    assert np.ptp(res.measurements["gyro_pitch"]) > 0.0
+
+
+def test_sensor_steps_input_errors(model):
+    from twipkit.errors import SimulationError
+
+    acc = SensorSteps(Accelerometer(rate_hz=None, mount_height=0.1), model, dt=0.01)
+    with pytest.raises(SimulationError, match="needs the state derivative"):
+        acc.read(0.0, np.zeros(6))
+    with pytest.raises(SimulationError, match=r"state x must be finite, of shape \(1, 6\)"):
+        acc.read(0.0, np.zeros((2, 6)), np.zeros((2, 6)))
+    with pytest.raises(SimulationError, match="batch must be a positive integer"):
+        SensorSteps(Gyro(rate_hz=None), model, dt=0.01, batch=0)
+    with pytest.raises(ConfigError, match="an accelerometer needs a physical robot"):
+        SensorSteps(Accelerometer(rate_hz=None, mount_height=0.1), load_model("lee_kaist"),
+                    dt=0.01)

@@ -62,8 +62,13 @@ batch. A restarted robot (``Stepper.reset_robots``) re-samples with its latest s
 normals and then runs on in its stream.
 
 The noise settings (``noise_std``, ``noise_density``, ``resolution``) are one number or one
-per robot (a sequence of N); a robot whose setting is zero gets no noise. A sensor's own
-:meth:`Sensor.read` (outside the engine) takes the same normals from the same generator.
+per robot (a sequence of N); a robot whose setting is zero gets no noise.
+
+The classes here describe the sensors (validated settings, seeds, :meth:`Sensor.describe`);
+their laws run compiled (:mod:`twipkit.sim.engine.laws`) in the engine's tick loop. To read
+sensors outside :func:`~twipkit.sim.engine.simulate` (a test, a state history of one's own),
+:class:`twipkit.sim.engine.offline.SensorSteps` samples them at given times and states with
+the same laws and the same noise.
 
 Geometry
 --------
@@ -84,15 +89,11 @@ import numpy as np
 
 from twipkit.errors import ConfigError
 from twipkit.model.plant import Plant
-from twipkit.names import STATE_INDEX
 from twipkit.validation import check_number
 
 __all__ = ["READOUTS", "Accelerometer", "Gyro", "Sensor", "SensorSuite", "TiltSensor",
-           "WheelEncoders", "geometry_from_params", "sensor_point_acceleration",
-           "white_noise_std"]
+           "WheelEncoders", "geometry_from_params", "white_noise_std"]
 
-_X, _V, _PSI, _W, _PHI, _PD = (STATE_INDEX[k] for k in
-                               ("x", "v", "psi", "psi_dot", "phi", "phi_dot"))
 SeedLike = int | np.random.SeedSequence | np.random.Generator
 RobotSeed = int | np.random.SeedSequence
 SeedsLike = SeedLike | Sequence[RobotSeed]
@@ -170,42 +171,6 @@ def _per_robot(value: float | np.ndarray, batch: int, what: str) -> float | np.n
     return value
 
 
-class _FirstOrderLowPass:
-    """First-order low-pass ``tau y' = u - y`` (``tau = 1 / (2 pi bandwidth_hz)``), sampled.
-
-    Discretised exactly for an input linear between samples (first-order hold; no
-    half-sample lag)::
-
-        y+ = a y + (1 - a) u0 + (u1 - u0) (1 - tau (1 - a) / step),   a = exp(-step / tau)
-
-    The first sample passes through unfiltered: the filter starts settled on it (a sensor
-    powered on at rest). ``bandwidth_hz = None`` passes every sample through.
-    """
-
-    def __init__(self, bandwidth_hz: float | None) -> None:
-        self.bandwidth_hz = bandwidth_hz
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget the filter state (the next sample starts it settled)."""
-        self._y: np.ndarray | None = None
-        self._u_prev: np.ndarray | None = None
-        self._t_prev = 0.0
-
-    def __call__(self, t: float, u: np.ndarray) -> np.ndarray:
-        """Filter the sample ``u`` taken at ``t`` (s); returns the output, same shape."""
-        if self.bandwidth_hz is None or self._y is None:
-            y = u.copy()
-        else:
-            tau = 1.0 / (2.0 * math.pi * self.bandwidth_hz)
-            step = t - self._t_prev
-            a = math.exp(-step / tau)
-            y = a * self._y + (1.0 - a) * self._u_prev + (u - self._u_prev) * (
-                1.0 - tau * (1.0 - a) / step)
-        self._y, self._u_prev, self._t_prev = y, u, t
-        return y
-
-
 def white_noise_std(*, noise_std: Level | None, noise_density: Level | None,
                     rate_hz: float, what: str) -> float | np.ndarray:
     """Standard deviation per sample of white noise given as a std or a density.
@@ -264,41 +229,10 @@ def _needs(geometry: Mapping[str, np.ndarray], key: str, sensor: str, remedy: st
     return geometry[key]
 
 
-def sensor_point_acceleration(x: np.ndarray, xdot: np.ndarray, height: float
-                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Acceleration of the body point ``height`` m above the axle, heading-frame components.
-
-    Parameters
-    ----------
-    x, xdot : numpy.ndarray (N, 6)
-        State and state derivative (``xdot[:, 1]`` = v', ``[:, 3]`` = psi'', ``[:, 5]`` =
-        phi'').
-    height : float
-        Distance from the axle along the body's up axis, m.
-
-    Returns
-    -------
-    a_forward, a_left, a_up : numpy.ndarray (N,)
-        m/s^2. The point is ``O + h (sin phi e_f + cos phi e_u)`` with the axle midpoint O
-        moving at v along e_f and the frame turning at psi_dot; differentiating twice::
-
-            a_f = v' + h (phi'' cos phi - (phi_dot^2 + psi_dot^2) sin phi)
-            a_l = v psi_dot + 2 h phi_dot psi_dot cos phi + h psi'' sin phi
-            a_u = -h (phi'' sin phi + phi_dot^2 cos phi)
-    """
-    v, w, phi, pd = x[:, _V], x[:, _W], x[:, _PHI], x[:, _PD]
-    v_dot, w_dot, pdd = xdot[:, _V], xdot[:, _W], xdot[:, _PD]
-    s, c = np.sin(phi), np.cos(phi)
-    a_f = v_dot + height * (pdd * c - (pd * pd + w * w) * s)
-    a_l = v * w + 2.0 * height * pd * w * c + height * w_dot * s
-    a_u = -height * (pdd * s + pd * pd * c)
-    return a_f, a_l, a_u
-
-
 class Sensor:
-    """Base class: sample rate, random stream, hold between samples.
+    """Base class: sample rate, random stream, readout (the law is the engine's).
 
-    Subclasses set :attr:`keys` and implement :meth:`_sample`.
+    Subclasses set :attr:`keys` and their settings.
 
     Attributes
     ----------
@@ -307,7 +241,7 @@ class Sensor:
     keys : tuple of str
         Measurement keys produced.
     needs_derivative : bool
-        True if :meth:`_sample` needs the state derivative (accelerations).
+        True if the law needs the state derivative (accelerations).
     """
 
     name: str = "sensor"
@@ -323,41 +257,22 @@ class Sensor:
                               f"{readout!r}")
         self.readout = readout
         self.seed = None if seed is None else _seed(seed, self.name)
-        self._keys: np.ndarray | None = None      # the noise keys (twipkit.sim.engine.rng)
-        self._block: np.ndarray | None = None     # the present sample's normals (N, 4)
-        self._samples = 0
         self.batch = 0
         self.period = 0.0
-        self._next_due = 0.0
-        self._last: dict[str, np.ndarray] = {}
 
-    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray],
-              allow_fast: bool = False) -> None:
-        """Prepare for ``batch`` robots under a controller of period ``dt`` s.
-
-        ``allow_fast``: the compiled engine samples a sensor faster than the controller at
-        RK4 substep boundaries (:mod:`twipkit.sim.engine.laws`); the sensor's own
-        :meth:`read` cannot.
+    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray]) -> None:
+        """Check and settle the settings for ``batch`` robots under a controller of period
+        ``dt`` s (the sample period, the per-robot noise levels, the geometry): what the
+        engine's set-up reads (:mod:`twipkit.sim.engine.run`).
 
         Raises
         ------
         ConfigError
-            If the sensor is faster than the controller (without ``allow_fast``), or its
-            per-robot seeds or settings do not number ``batch``.
+            If its per-robot seeds or settings do not number ``batch``, or the robot lacks
+            the geometry it needs.
         """
-        if self.rate_hz is not None and 1.0 / self.rate_hz < dt * (1.0 - 1e-9) and \
-                not allow_fast:
-            raise ConfigError(f"{self.name} rate_hz = {self.rate_hz:g} Hz is faster than the "
-                              f"controller ({1.0 / dt:g} Hz); only the compiled engine "
-                              "samples between ticks, and this configuration runs the numpy "
-                              "loop (SimResult.kernel). Lower the rate or use compiled laws")
         self.batch = int(batch)
         self.period = dt if self.rate_hz is None else 1.0 / self.rate_hz
-        self._next_due = -math.inf
-        self._last = {}
-        self._keys = None
-        self._block = None
-        self._samples = 0
         if isinstance(self.seed, tuple) and len(self.seed) != self.batch:
             raise ConfigError(f"{self.name} has {len(self.seed)} per-robot seeds but the "
                               f"batch has {self.batch} robots; give one seed per robot "
@@ -372,52 +287,6 @@ class Sensor:
 
     def _reset_state(self) -> None:
         """Subclass hook: clear internal state after :meth:`reset`."""
-
-    _STREAM = 0
-    """The stream word of this sensor kind's noise counter (module docstring)."""
-
-    def _normal(self, std: float | np.ndarray, shape: tuple[int, ...], slot: int
-                ) -> np.ndarray | float:
-        """``std`` times the present sample's standard normals ``slot ..`` (module
-        docstring: computed by the engine's generator, :mod:`twipkit.sim.engine.rng`) in
-        ``shape`` (``(N,)`` or ``(N, m)``), 0.0 when there is no noise; ``std`` is a number
-        or one per robot ((N,))."""
-        if not isinstance(std, np.ndarray):
-            if std == 0.0:
-                return 0.0
-        else:
-            if not np.any(std != 0.0):
-                return 0.0
-            std = std.reshape((shape[0],) + (1,) * (len(shape) - 1))
-        if self.seed is None:
-            raise ConfigError(f"{self.name} has noise but no seed; give it a seed")
-        if self._block is None:
-            from twipkit.sim.engine import rng
-
-            if self._keys is None:
-                self._keys = rng.stream_keys(self.seed, self.batch)
-            self._block = np.empty((self.batch, 4))
-            rng.normals_rows(self._keys, self._samples, self._STREAM, self._block)
-        m = math.prod(shape[1:])
-        return std * self._block[:, slot:slot + m].reshape(shape)
-
-    def read(self, t: float, x: np.ndarray, xdot: np.ndarray | None) -> dict[str, np.ndarray]:
-        """The held readings at tick time ``t`` (s), sampling first if a sample is due."""
-        if t >= self._next_due - 1e-9 * self.period:
-            self._last = self._sample(t, x, xdot)
-            self._samples += 1
-            self._block = None
-            if self._next_due == -math.inf:
-                self._next_due = t
-            self._next_due += self.period
-            # several due times may have passed if the tick period is not a multiple
-            while self._next_due <= t + 1e-9 * self.period:
-                self._next_due += self.period
-        return self._last
-
-    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
-                ) -> dict[str, np.ndarray]:
-        raise NotImplementedError
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
@@ -440,6 +309,17 @@ class Accelerometer(Sensor):
     centripetal (``h phi_dot^2``) acceleration is included, which is why a tilt taken from it
     alone is corrupted whenever the robot accelerates (the Arduino adaptive-PD paper, section 3.1).
 
+    The sensor point is ``O + h (sin phi e_f + cos phi e_u)`` (``h = mount_height``) with the
+    axle midpoint O moving at v along e_f and the frame turning at psi_dot; differentiating
+    twice, its acceleration in the heading frame (forward, up) is::
+
+        a_f = v' + h (phi'' cos phi - (phi_dot^2 + psi_dot^2) sin phi)
+        a_u = -h (phi'' sin phi + phi_dot^2 cos phi)
+
+    and the reading is ``f = a - g_vec`` (gravity as in the module docstring) along the
+    body axes, ``(f_f cos phi - f_u sin phi, f_f sin phi + f_u cos phi)``, plus bias and
+    noise, clipped to the range.
+
     Parameters
     ----------
     rate_hz : float or None
@@ -460,8 +340,6 @@ class Accelerometer(Sensor):
         Faster than the controller: the latest sample, or the mean of those since the last
         tick (module docstring).
     """
-
-    _STREAM = 0
 
     name = "accelerometer"
     keys = ("accel_forward", "accel_up")
@@ -489,33 +367,7 @@ class Accelerometer(Sensor):
             white_noise_std(noise_std=self.noise_std_setting, noise_density=self.noise_density,
                             rate_hz=1.0 / self.period, what="accelerometer"),
             self.batch, "accelerometer noise")
-        self._g = _needs(self._geometry, "gravity", self.name,
-                         "an accelerometer needs a physical robot")
-        self._alpha = self._geometry.get("slope", np.zeros(self.batch))
-
-    def specific_force(self, x: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Noise-free specific force (forward, up) in body axes, m/s^2, each (N,)."""
-        a_f, _, a_u = sensor_point_acceleration(x, xdot, self.mount_height)
-        g, alpha, psi, phi = self._g, self._alpha, x[:, _PSI], x[:, _PHI]
-        # f = a - g_vec, with g_vec as in the module docstring (heading frame)
-        f_f = a_f + g * np.sin(alpha) * np.cos(psi)
-        f_u = a_u + g * np.cos(alpha)
-        s, c = np.sin(phi), np.cos(phi)
-        return f_f * c - f_u * s, f_f * s + f_u * c
-
-    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
-                ) -> dict[str, np.ndarray]:
-        if xdot is None:
-            raise ConfigError("the accelerometer needs the state derivative; the engine "
-                              "must pass it")
-        fwd, up = self.specific_force(x, xdot)
-        n = (self.batch,)
-        fwd = fwd + self.bias[0] + self._normal(self.noise_std, n, 0)
-        up = up + self.bias[1] + self._normal(self.noise_std, n, 1)
-        if self.range is not None:
-            fwd = np.clip(fwd, -self.range, self.range)
-            up = np.clip(up, -self.range, self.range)
-        return {"accel_forward": fwd, "accel_up": up}
+        _needs(self._geometry, "gravity", self.name, "an accelerometer needs a physical robot")
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
@@ -563,8 +415,6 @@ class Gyro(Sensor):
         there is noise, resolution or a random walk.
     """
 
-    _STREAM = 1
-
     name = "gyro"
     keys = ("gyro_pitch", "gyro_yaw")
 
@@ -590,7 +440,6 @@ class Gyro(Sensor):
                 or _any(self.resolution) or self.bias_random_walk) and seed is None:
             raise ConfigError("gyro has noise, resolution or a bias random walk but no seed; "
                               "give it a seed")
-        self._lowpass = _FirstOrderLowPass(self.bandwidth_hz)
 
     def _reset_state(self) -> None:
         white = white_noise_std(noise_std=self.noise_std_setting,
@@ -602,24 +451,6 @@ class Gyro(Sensor):
                                         "gyro noise and resolution")
         else:
             self.noise_std = math.hypot(white, self.resolution)
-        self.bias = np.broadcast_to(self.bias0, (self.batch, 2)).copy()
-        self._started = False
-        self._lowpass.reset()
-
-    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
-                ) -> dict[str, np.ndarray]:
-        n = (self.batch,)
-        if self._started and self.bias_random_walk > 0.0:
-            self.bias = self.bias + self._normal(
-                self.bias_random_walk * math.sqrt(self.period), (self.batch, 2), 0)
-        self._started = True
-        rates = self._lowpass(t, np.stack([x[:, _PD], x[:, _W] * np.cos(x[:, _PHI])]))
-        pitch = rates[0] + self.bias[:, 0] + self._normal(self.noise_std, n, 2)
-        yaw = rates[1] + self.bias[:, 1] + self._normal(self.noise_std, n, 3)
-        if self.range is not None:
-            pitch = np.clip(pitch, -self.range, self.range)
-            yaw = np.clip(yaw, -self.range, self.range)
-        return {"gyro_pitch": pitch, "gyro_yaw": yaw}
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
@@ -660,8 +491,6 @@ class TiltSensor(Sensor):
         resolution > 0.
     """
 
-    _STREAM = 2
-
     name = "tilt"
     keys = ("tilt",)
 
@@ -676,28 +505,9 @@ class TiltSensor(Sensor):
                                                         positive=True)
         if _any(self.resolution) and seed is None:
             raise ConfigError("tilt sensor has resolution noise but no seed; give it a seed")
-        self._lowpass = _FirstOrderLowPass(self.bandwidth_hz)
 
     def _reset_state(self) -> None:
-        self._alpha = self._geometry.get("slope", np.zeros(self.batch))
         _per_robot(self.resolution, self.batch, "tilt resolution")  # type: ignore[arg-type]
-        self._lowpass.reset()
-
-    def true_tilt(self, x: np.ndarray) -> np.ndarray:
-        """Tilt from gravity's vertical in the body's pitch plane, rad, (N,)."""
-        phi, psi, alpha = x[:, _PHI], x[:, _PSI], self._alpha
-        # the true vertical in body axes (forward, up); its angle is the tilt
-        up_f = -np.cos(alpha) * np.sin(phi) + np.sin(alpha) * np.cos(psi) * np.cos(phi)
-        up_u = np.cos(alpha) * np.cos(phi) + np.sin(alpha) * np.cos(psi) * np.sin(phi)
-        return np.arctan2(-up_f, up_u)
-
-    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
-                ) -> dict[str, np.ndarray]:
-        y = self._lowpass(t, self.true_tilt(x))
-        reading = y + self._normal(self.resolution, (self.batch,), 0)
-        if self.range is not None:
-            reading = np.clip(reading, -self.range, self.range)
-        return {"tilt": reading}
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
@@ -773,14 +583,6 @@ class WheelEncoders(Sensor):
         self._R = _needs(self._geometry, "wheel_radius", self.name, remedy)
         self._L = _needs(self._geometry, "half_track", self.name, remedy)
 
-    def _sample(self, t: float, x: np.ndarray, xdot: np.ndarray | None
-                ) -> dict[str, np.ndarray]:
-        R, L = self._R, self._L
-        left = (x[:, _X] - L * x[:, _PSI]) / R - x[:, _PHI]
-        right = (x[:, _X] + L * x[:, _PSI]) / R - x[:, _PHI]
-        q = self.step
-        return {"wheel_left": np.floor(left / q) * q, "wheel_right": np.floor(right / q) * q}
-
     def describe(self) -> dict[str, Any]:
         """JSON-ready settings."""
         return {**super().describe(), "counts_per_rev": self.counts_per_rev,
@@ -823,19 +625,10 @@ class SensorSuite:
         """The sensors by name."""
         return {s.name: s for s in self.sensors}
 
-    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray],
-              allow_fast: bool = False) -> None:
-        """Reset every sensor (re-seeding its stream); ``allow_fast`` as
-        :meth:`Sensor.reset`."""
+    def reset(self, batch: int, *, dt: float, geometry: Mapping[str, np.ndarray]) -> None:
+        """:meth:`Sensor.reset` every sensor."""
         for sensor in self.sensors:
-            sensor.reset(batch, dt=dt, geometry=geometry, allow_fast=allow_fast)
-
-    def read(self, t: float, x: np.ndarray, xdot: np.ndarray | None) -> dict[str, np.ndarray]:
-        """All held readings at tick time ``t``; keys as :attr:`keys`, arrays (N,)."""
-        out: dict[str, np.ndarray] = {}
-        for sensor in self.sensors:
-            out.update(sensor.read(t, x, xdot))
-        return out
+            sensor.reset(batch, dt=dt, geometry=geometry)
 
     def describe(self) -> list[dict[str, Any]]:
         """JSON-ready settings of every sensor."""

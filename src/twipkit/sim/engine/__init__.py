@@ -7,7 +7,8 @@
 * :mod:`~twipkit.sim.engine.offline` -- the compiled laws on inputs of one's own: an
   estimator on given readings (:func:`estimate_offline`, or a tick at a time:
   :class:`EstimatorSteps`), a controller stepped on given observations
-  (:class:`ControllerSteps`);
+  (:class:`ControllerSteps`), an actuator's law (:class:`ActuatorSteps`), sensors sampled at
+  given times and states (:class:`SensorSteps`);
 * :mod:`~twipkit.sim.engine.compiled` -- the compiled kernels (numba).
 
 ``from twipkit.sim.engine import simulate, Stepper, CommandPlayback, estimate_offline``.
@@ -23,10 +24,11 @@ from twipkit.sim.engine.offline import (
     ActuatorSteps,
     ControllerSteps,
     EstimatorSteps,
+    SensorSteps,
     estimate_offline,
 )
 from twipkit.sim.engine.plant import default_substeps, plant_rhs, rk4_step
 
 __all__ = ["MAX_SUBSTEP", "ActuatorSteps", "CommandPlayback", "ControllerSteps", "EstimatorSteps",
-           "RampReference", "Stepper", "default_substeps",
+           "RampReference", "SensorSteps", "Stepper", "default_substeps",
            "estimate_offline", "plant_rhs", "rk4_step", "simulate", "simulate_reference"]

@@ -15,6 +15,9 @@ controller on given observations.
   plant of one's own, a test. The controller classes themselves only describe their law.
 * :class:`ActuatorSteps` runs an actuator's compiled law (torque limit and lag, the PWM
   driver's duty, battery sag, dead zone and decay) on requests and states of one's own.
+* :class:`SensorSteps` samples a robot's sensors (the compiled accelerometer, gyro, tilt
+  sensor and encoder laws, with the engine's noise streams) at times and states of one's
+  own.
 * :func:`disturbance_forces` evaluates the compiled force law
   (:func:`~twipkit.sim.engine.laws.force`) of a set of disturbances at a time.
 """
@@ -31,10 +34,11 @@ from twipkit.errors import SimulationError
 from twipkit.sim.engine import codes, laws
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _control, _set_request
+from twipkit.sim.engine.kernel import readout_mean, sense
 from twipkit.sim.engine.laws import FASTMATH
 
-__all__ = ["ActuatorSteps", "ControllerSteps", "EstimatorSteps", "disturbance_forces",
-           "estimate_offline"]
+__all__ = ["ActuatorSteps", "ControllerSteps", "EstimatorSteps", "SensorSteps",
+           "disturbance_forces", "estimate_offline"]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -383,6 +387,142 @@ def disturbance_forces(disturbances: Any, t: float, batch: int = 1) -> np.ndarra
     F = np.zeros((int(batch), 3))
     laws.forces(*_disturbance_arrays(tuple(disturbances), int(batch)), float(t), F)
     return F
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def sense_rows(t: float, Y: np.ndarray, XD: np.ndarray, SC: np.ndarray, SR: np.ndarray,
+               SS: np.ndarray, RD: np.ndarray, NK: np.ndarray, NS: np.ndarray,
+               z: np.ndarray) -> None:
+    """Every robot's sensors at time ``t``: those due sample (the tick kernel's
+    :func:`~twipkit.sim.engine.kernel.sense`, then its mean readout), into the held
+    readings ``RD[i]`` (layout.M_* order); ``Y[i]`` (8,) the state and position, ``XD[i]``
+    (8,) their derivative; the arrays of :func:`twipkit.sim.engine.run`'s sensor set-up."""
+    for i in range(Y.shape[0]):
+        sense(t, False, Y[i], XD[i], SC, SR[i], SS[i], RD[i], NK[i], NS[i], z)
+        readout_mean(SC, SS[i], RD[i])
+
+
+class SensorSteps:
+    """A robot's sensors sampled at times and states of one's own: the compiled sensor
+    laws the tick kernel runs (:func:`~twipkit.sim.engine.laws.accelerometer`,
+    :func:`~twipkit.sim.engine.laws.gyro`, :func:`~twipkit.sim.engine.laws.tilt_sensor`,
+    :func:`~twipkit.sim.engine.laws.encoders`, each on its schedule
+    :func:`~twipkit.sim.engine.laws.due`), on the engine's own array set-up, with the same
+    noise: a sensor's k-th sample here takes the normals its k-th sample takes inside
+    :func:`~twipkit.sim.engine.simulate` (:mod:`twipkit.sim.sensors`, "Random streams").
+
+    Each :meth:`read` is one point a sensor may sample at (a controller tick, in the
+    engine): every sensor due at ``t`` samples, the others hold their last reading. The
+    sensors' state (gyro bias walk, low-pass filters, sample counters) lives here; the
+    sensor objects stay descriptions.
+
+    Parameters
+    ----------
+    sensors : Sensor, sequence of Sensor or SensorSuite
+        The sensors (:mod:`twipkit.sim.sensors`), at most one of each kind.
+    model : TwipModel or LinearPlant
+        The robot (gravity, slope, wheel radius and half track; per-robot ``params``).
+    dt : float
+        The controller period, s: the sample period of a sensor with ``rate_hz=None``.
+    batch : int
+        Number of robots N.
+    params : array_like (19,) or (N, 19), optional
+        Per-robot plant parameters (the model's own by default).
+
+    Raises
+    ------
+    ConfigError
+        Settings the sensors refuse for this robot and batch (per-robot seeds or levels of
+        another length, an accelerometer on a model without physical parameters, ...).
+    SimulationError
+        A bad batch.
+
+    Examples
+    --------
+    Encoders of 1024 counts per revolution (the Arduino adaptive-PD paper) on Muhammad et
+    al. (2013)'s robot rolled 5 cm forward, upright: each wheel turned 0.05 / R rad,
+    read as whole counts.
+
+    >>> import numpy as np
+    >>> from twipkit.model import load_model
+    >>> from twipkit.sim.sensors import WheelEncoders
+    >>> model = load_model("muhammad2013")
+    >>> steps = SensorSteps(WheelEncoders(rate_hz=None, counts_per_rev=1024), model,
+    ...                     dt=0.01)
+    >>> r = steps.read(0.0, np.array([0.05, 0, 0, 0, 0, 0]))
+    >>> counts = r["wheel_left"] / (2 * np.pi / 1024)
+    >>> float(counts[0]) == float(np.floor(0.05 / model.params.wheel_radius / (2 * np.pi)
+    ...                                    * 1024))
+    True
+    """
+
+    def __init__(self, sensors: Any, model: Any, *, dt: float, batch: int = 1,
+                 params: Any = None) -> None:
+        from twipkit.sim.engine import setup
+        from twipkit.validation import check_number
+
+        if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+            raise SimulationError(f"batch must be a positive integer; got {batch!r}")
+        self.suite = setup.suite(sensors)
+        if self.suite is None or not self.suite.sensors:
+            raise SimulationError("SensorSteps needs at least one sensor; got none")
+        self.model, self.batch = model, int(batch)
+        self.dt = check_number(dt, "dt (s)", positive=True)
+        self.params = None if params is None else np.ascontiguousarray(
+            np.broadcast_to(np.asarray(params, dtype=float), (self.batch, 19)))
+        self.reset()
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The measurement keys the readings have, in sensor order."""
+        return self.suite.keys
+
+    def reset(self) -> None:
+        """Every sensor back to its start: filters unprimed, gyro bias at its initial
+        value, the noise at each sensor's first sample (a Generator seed: a fresh key)."""
+        from twipkit.sim.engine.run import _sensor_setup
+
+        SC, SR, SS, NK, need_xdot, _ = _sensor_setup(self.suite, self.model, self.params,
+                                                     self.batch, self.dt, 1)
+        self._SC, self._SR, self._SS, self._NK = SC, SR, SS, NK
+        self._NS = np.zeros((self.batch, L.N_SENSOR_KINDS), dtype=np.int64)
+        self._RD = np.zeros((self.batch, L.N_MEAS))
+        self.needs_derivative = bool(need_xdot)
+
+    def _rows(self, value: Any, what: str) -> np.ndarray:
+        a = np.asarray(value, dtype=float)
+        if a.ndim == 1:
+            a = np.broadcast_to(a, (self.batch, a.shape[0]))
+        if a.shape != (self.batch, L.N_STATES) or not np.all(np.isfinite(a)):
+            raise SimulationError(f"{what} must be finite, of shape ({self.batch}, 6) or "
+                                  f"(6,); got {a.shape}")
+        return a
+
+    def read(self, t: float, x: Any, xdot: Any = None) -> dict[str, np.ndarray]:
+        """The readings (key -> (N,), SI units) at time ``t`` (s), the sensors due then
+        sampling the state ``x`` (N, 6) (or (6,) for every robot; ``STATE_NAMES`` order);
+        ``xdot`` (N, 6) its time derivative, which an accelerometer needs (the body's
+        linear acceleration)."""
+        from twipkit.sim.engine.run import _MEAS_NAMES
+
+        n = self.batch
+        Y = np.zeros((n, L.N_Y))
+        Y[:, :L.N_STATES] = self._rows(x, "state x")
+        XD = np.zeros((n, L.N_Y))
+        if xdot is not None:
+            XD[:, :L.N_STATES] = self._rows(xdot, "derivative xdot")
+        elif self.needs_derivative:
+            raise SimulationError("the accelerometer needs the state derivative; give "
+                                  "xdot (N, 6)")
+        sense_rows(float(t), Y, XD, self._SC, self._SR, self._SS, self._RD, self._NK,
+                   self._NS, np.zeros(4))
+        return {key: self._RD[:, _MEAS_NAMES.index(key)].copy() for key in self.keys}
+
+    @property
+    def gyro_bias(self) -> np.ndarray:
+        """The gyro's present bias (pitch, yaw) (N, 2), rad/s: its initial bias plus the
+        random walk so far."""
+        return self._SS[:, L.SS_GYRO_BIAS:L.SS_GYRO_BIAS + 2].copy()
 
 
 class _Keys:

@@ -108,7 +108,7 @@ def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int, dt
     if suite is None:
         return SC, SR, SS, NK, False, False
     geometry = geometry_from_params(model, p, batch)
-    suite.reset(batch, dt=dt, geometry=geometry, allow_fast=True)
+    suite.reset(batch, dt=dt, geometry=geometry)
     inf = math.inf
     fast = False
     if "gravity" in geometry:
