@@ -173,3 +173,38 @@ def test_muhammad2013_controller_passes_its_options_on(model):
     assert d["scales"] == c.schedule.to_dict()["scales"]
     c = muhammad2013_scheduled_controller(model, dt=1e-3, mirror="none")
     assert c.interpolation == "nearest" and len(c.schedule.designs) == 14
+
+
+def test_bilinear_gains_on_a_two_by_two_grid_and_held_at_its_edges(model):
+    """Linear interpolation (bilinear on the premise grid): at the centre of a 2 x 2 grid the
+    gains are the mean of the four corners' (weights 1/4 each, by definition); beyond the
+    grid they are held at the nearest edge, and a one-value axis interpolates only along
+    the other."""
+    s = design_schedule(model, points=[(0.0, 0.0), (0.2, 0.0), (0.0, 1.0), (0.2, 1.0)])
+    K, N = s.gains(np.array([0.1]), np.array([0.5]), interpolation="linear")
+    assert K[0] == pytest.approx(s.K.mean(axis=0), rel=1e-12)
+    assert N[0] == pytest.approx(s.N.mean(axis=0), rel=1e-12)
+    K_out, _ = s.gains(np.array([-1.0, 5.0]), np.array([0.0, 1.0]), interpolation="linear")
+    assert K_out[0] == pytest.approx(s.K[0], rel=1e-12)      # (0, 0): held below
+    assert K_out[1] == pytest.approx(s.K[3], rel=1e-12)      # (0.2, 1): held above
+    line = design_schedule(model, points=[(0.0, 0.5), (0.2, 0.5)])
+    K_line, _ = line.gains(np.array([0.05]), np.array([3.0]), interpolation="linear")
+    assert K_line[0] == pytest.approx(0.75 * line.K[0] + 0.25 * line.K[1], rel=1e-12)
+
+
+def test_conventional_controller_passes_its_design_options_on(model):
+    """The conventional controller is the decoupled design on model 1 (upright, at rest)
+    with the poles and reference scaling given, not the defaults."""
+    from twipkit.control.state_feedback import pole_placement_decoupled
+
+    drive, yaw = [-1.0, -2.0, -3.0, -4.0], [-5.0, -6.0]
+    c = conventional_controller(model, dt=1e-3, drive_poles=drive, yaw_poles=yaw,
+                                reference_scaling="steady-state")
+    ref = pole_placement_decoupled(model.sector_model(0.0, 0.0), drive_poles=drive,
+                                   yaw_poles=yaw, reference_scaling="steady-state")
+    assert c.kind == "conventional"
+    assert c.design.K == pytest.approx(ref.K, rel=1e-12)
+    assert c.design.N == pytest.approx(ref.N, rel=1e-12)
+    with pytest.raises(DesignError, match=r"^the conventional controller needs a model with "
+                                          r"sector_model; got object$"):
+        conventional_controller(object(), dt=1e-3)

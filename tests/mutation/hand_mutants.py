@@ -161,7 +161,8 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                      [ORACLES, "-k", "success_rates"]),
 }
 # a clean run that compiles the engine's kernels once (the tick kernel, the block kernel, the
-# laws the conformance tests call directly) for BASE_CACHE
+# laws the conformance tests call directly) for BASE_CACHE, which the plain Python mutants
+# share
 WARM = [ORACLES, "tests/test_engine_conformance.py", "-k",
         "falls_forwards and lqr or law_oracle or readout_latest"]
 # the numpy law copies issue 9 removes (the numpy _Loop, the classes' numpy step methods): when
@@ -194,23 +195,17 @@ def run(name: str) -> tuple[str, str]:
                                f"(found {count} times) | - |")
     line = line_of(original, old)
     compiled = "@njit" in original
-    kernel = SRC / "sim" / "engine" / "kernel.py"
-    stamps = {f: os.stat(f).st_mtime_ns for f in (path, kernel)}
     try:
         path.write_text(original.replace(old, new))
-        if compiled:
-            # numba keys a cached function on its own file's stamp (mtime, size) only, so the
-            # tick kernel (kernel.py), which inlines the laws (laws.py) and the controller and
-            # actuator laws (compiled.py), would run a mutant's callee from its stale cache
-            # (a false survivor): kernel.py's stamp is moved too, and each mutant starts from
-            # a copy of the clean run's cache (BASE_CACHE), so only the mutated file and the
-            # tick kernel compile again
-            os.utime(kernel, ns=(stamps[kernel] + 10**9, stamps[kernel] + 10**9))
+        # a mutant in a file with compiled code gets a fresh, empty numba cache: numba
+        # validates a cached function by its own file's contents only, so the tick kernel
+        # (kernel.py), which inlines the laws of laws.py and compiled.py, would run a
+        # mutant's callee from a cache made before the mutation (a false survivor). A
+        # plain Python mutant shares the clean run's cache (BASE_CACHE): no compiled code
+        # changed.
         cache = WORK / f".numba-cache-{name}" if compiled else BASE_CACHE
         if compiled:
             shutil.rmtree(cache, ignore_errors=True)
-            if BASE_CACHE.exists():
-                shutil.copytree(BASE_CACHE, cache)
         env = {**os.environ, "PYTHONPATH": str(WORK / "src"), "NUMBA_CACHE_DIR": str(cache)}
         proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p",
                                "no:cacheprovider", *args], cwd=WORK, env=env,
@@ -218,10 +213,7 @@ def run(name: str) -> tuple[str, str]:
         if compiled:
             shutil.rmtree(cache, ignore_errors=True)
     finally:
-        # the original text and stamps back, so the base cache stays valid for the next one
         path.write_text(original)
-        for f, ns in stamps.items():
-            os.utime(f, ns=(ns, ns))
     failed = re.findall(r"^FAILED (\S+)", proc.stdout, flags=re.M)
     verdict = "killed" if proc.returncode == 1 and failed else (
         "SURVIVED" if proc.returncode == 0 else "ERROR")
@@ -235,7 +227,7 @@ def run(name: str) -> tuple[str, str]:
 
 def scratch() -> None:
     """A fresh copy of the project's sources and tests in WORK, and the numba cache of the
-    unmutated engine (BASE_CACHE: the kernels the engine mutants' tests compile)."""
+    unmutated engine (BASE_CACHE, for the mutants in plain Python files)."""
     if WORK.exists():
         shutil.rmtree(WORK)
     ignore = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc")
