@@ -74,8 +74,6 @@ def _scheduled(ctrl: Any) -> tuple[int, int]:
 
 _DT = "the tick period, shared by the whole loop (the kernel's dt)"
 _DESCRIBE = "description only (a note or a name for reports)"
-_SEED = ("the random stream: its normals are drawn outside the kernel, in the order the "
-         "sensor's docstring fixes, and passed in (twipkit.sim.engine.run)")
 
 LAWS: tuple[Law, ...] = (
     # ------------------------------------------------------------------ controllers
@@ -139,12 +137,12 @@ LAWS: tuple[Law, ...] = (
     # ------------------------------------------------------------------ sensors
     Law("twipkit.sim.sensors:Accelerometer", "sensor", _fixed(L.S_ACC),
         ("rate_hz", "mount_height", "noise_std", "noise_density", "bias", "range",
-         "readout"), {"seed": _SEED}),
+         "readout", "seed")),
     Law("twipkit.sim.sensors:Gyro", "sensor", _fixed(L.S_GYRO),
         ("rate_hz", "noise_std", "noise_density", "bias", "bias_random_walk", "range",
-         "bandwidth_hz", "resolution", "readout"), {"seed": _SEED}),
+         "bandwidth_hz", "resolution", "readout", "seed")),
     Law("twipkit.sim.sensors:TiltSensor", "sensor", _fixed(L.S_TILT),
-        ("rate_hz", "resolution", "bandwidth_hz", "range", "readout"), {"seed": _SEED}),
+        ("rate_hz", "resolution", "bandwidth_hz", "range", "readout", "seed")),
     Law("twipkit.sim.sensors:WheelEncoders", "sensor", _fixed(L.S_ENC),
         ("rate_hz", "counts_per_rev", "wheel_radius", "half_track", "readout")),
     # ------------------------------------------------------------------ actuators
