@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests import engine_oracles
+from tests.test_engine_conformance import ESTIMATORS as CONFORMANCE_ESTIMATORS
 from twipkit.control.factory import build_controller, build_estimator
 from twipkit.errors import SimulationError
 from twipkit.estimation.base import Estimator
@@ -17,17 +18,9 @@ from twipkit.estimation.complementary import ComplementaryEstimator
 from twipkit.sim.engine import estimate_offline, simulate
 from twipkit.sim.sensors import Accelerometer, Gyro, TiltSensor, WheelEncoders
 
-ESTIMATORS = {
-    "complementary": {"kind": "complementary", "a": 0.98},
-    "direct-tilt": {"kind": "direct", "tilt_source": "tilt"},
-    "kalman": {"kind": "kalman", "gyro_variance": 1e-5, "bias_walk": 1e-6,
-               "angle_variance": 1e-3},
-    "observer": {"kind": "observer",
-                 "process": {"x": 1e-8, "v": 1e-6, "psi": 1e-8, "psi_dot": 1e-6,
-                             "phi": 1e-8, "phi_dot": 1e-5},
-                 "measurement": {"x": 1e-8, "psi": 1e-6, "phi_dot": 1e-5, "phi": 1e-4,
-                                 "psi_dot": 1e-5}},
-}
+# the estimator options of the conformance matrix, less its ideal sensing (no estimator)
+ESTIMATORS = {name: options for name, options in CONFORMANCE_ESTIMATORS.items()
+              if options is not None}
 STATES = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
 DT = 0.005
 
