@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -208,3 +210,183 @@ def test_conventional_controller_passes_its_design_options_on(model):
     with pytest.raises(DesignError, match=r"^the conventional controller needs a model with "
                                           r"sector_model; got object$"):
         conventional_controller(object(), dt=1e-3)
+
+
+# ------------------------------------------------------------------ the checks, exactly as stated
+def _design(model, phi=0.0, rate=0.0):
+    from twipkit.control.state_feedback import pole_placement_decoupled
+    return pole_placement_decoupled(model.sector_model(phi, rate))
+
+
+def test_gain_schedule_refuses_malformed_points_designs_and_scales(model):
+    """Each of GainSchedule's checks refuses what it names, with the whole message: a
+    premise array that is not a non-empty (n, 2) list (a 3-column, a 3-D and an empty one),
+    a count that does not match, an entry that is not a design, a discrete or integral
+    design, duplicate points (within 1e-12 after rounding), and distance scales that are
+    not two positive numbers."""
+    import dataclasses
+
+    d = _design(model)
+    for bad, shape in ((np.zeros((2, 3)), "(2, 3)"), (np.zeros((1, 2, 2)), "(1, 2, 2)"),
+                       (np.zeros((0, 2)), "(0, 2)")):
+        with pytest.raises(DesignError, match=r"^premise points must be a non-empty list of "
+                                              r"\(phi, phi_dot\) pairs; got shape "
+                                              + re.escape(shape) + "$"):
+            GainSchedule(premises=bad, designs=(d, d), labels=("a", "b"), scales=(1.0, 1.0))
+    with pytest.raises(DesignError, match=r"^a schedule needs one design and one label per "
+                                          r"premise point; got 3 points, 2 designs, 3 labels$"):
+        GainSchedule(premises=[(0.0, 0.0), (0.1, 0.0), (0.2, 0.0)], designs=(d, d),
+                     labels=("a", "b", "c"), scales=(1.0, 1.0))
+    with pytest.raises(DesignError, match=r"^schedule entry 1 must be a StateFeedbackDesign; "
+                                          r"got str$"):
+        GainSchedule(premises=[(0.0, 0.0), (0.1, 0.0)], designs=(d, "K"), labels=("a", "b"),
+                     scales=(1.0, 1.0))
+    discrete = dataclasses.replace(d, dt=0.01)
+    integral = dataclasses.replace(d, integral_states=("x",), K_integral=np.zeros((2, 1)))
+    for bad in (discrete, integral):
+        with pytest.raises(DesignError, match=r"^schedule entry 1 \(b\): scheduled gains must "
+                                              r"be continuous static designs without integral "
+                                              r"action$"):
+            GainSchedule(premises=[(0.0, 0.0), (0.1, 0.0)], designs=(d, bad),
+                         labels=("a", "b"), scales=(1.0, 1.0))
+    with pytest.raises(DesignError, match=r"^premise points must be distinct; got duplicates "
+                                          r"in \[\[0\.0, 0\.0\], \[0\.0, 0\.0\]\]$"):
+        GainSchedule(premises=np.zeros((2, 2)), designs=(d, d), labels=("a", "b"),
+                     scales=(1.0, 1.0))
+    # 3e-13 rad apart: the same point after rounding to 1e-12 (nearest-point selection
+    # between them would be decided by rounding noise)
+    with pytest.raises(DesignError, match="premise points must be distinct"):
+        GainSchedule(premises=[(0.0, 0.0), (3e-13, 0.0)], designs=(d, d), labels=("a", "b"),
+                     scales=(1.0, 1.0))
+    for scales in ((1.0, 1.0, 1.0), (0.0, 1.0), (1.0, -2.0)):
+        with pytest.raises(DesignError, match=r"^distance scales must be two positive numbers "
+                                              r"\(rad, rad/s\); got "
+                                              + re.escape(repr(scales)) + "$"):
+            GainSchedule(premises=[(0.0, 0.0), (0.1, 0.0)], designs=(d, d), labels=("a", "b"),
+                         scales=scales)
+
+
+def test_gain_schedule_keeps_its_points_and_scales_as_float_arrays(model):
+    """Points and scales given as lists of integers are kept as float arrays (the schedule's
+    summary and the engine's gain tables read them as numbers of rad and rad/s)."""
+    d = _design(model)
+    s = GainSchedule(premises=[(0, 0), (1, 0)], designs=(d, d), labels=("a", "b"),
+                     scales=[1, 2])
+    assert isinstance(s.premises, np.ndarray) and s.premises.dtype == np.float64
+    assert isinstance(s.scales, np.ndarray) and s.scales.dtype == np.float64
+    assert s.premises.tolist() == [[0.0, 0.0], [1.0, 0.0]] and s.scales.tolist() == [1.0, 2.0]
+
+
+def test_nearest_point_weighs_each_axis_by_its_own_scale(model):
+    """Scattered points (not a grid), where the distance scales decide: at (0.08, 0.5) with
+    scales (0.1 rad, 2 rad/s), point A = (0, 0) is at (0.8^2 + 0.25^2) = 0.7025 and point
+    B = (0.1, 2) at (0.2^2 + 0.75^2) = 0.6025, so B is nearest (by the scales multiplied, or
+    both in rad/s, A would be). The default selection of gains() is this nearest point."""
+    da, db = _design(model), _design(model, 0.1, 2.0)
+    s = GainSchedule(premises=[(0.0, 0.0), (0.1, 2.0)], designs=(da, db), labels=("A", "B"),
+                     scales=(0.1, 2.0))
+    assert s.nearest(np.array([0.08, 0.02]), np.array([0.5, 0.5])).tolist() == [1, 0]
+    K, N = s.gains([0.08, 0.02], [0.5, 0.5])
+    assert K.shape == (2, 2, 6) and N.shape == (2, 2, 6)
+    np.testing.assert_array_equal(K[0], db.K)
+    np.testing.assert_array_equal(K[1], da.K)
+    np.testing.assert_array_equal(N[0], db.N)
+    K2, _ = s.gains([0.08], [0.5], interpolation="nearest")
+    np.testing.assert_array_equal(K2[0], db.K)
+    with pytest.raises(ConfigError, match=r"^gain-schedule interpolation must be 'nearest' or "
+                                          r"'linear'; got 'cubic'$"):
+        s.gains([0.0], [0.0], interpolation="cubic")
+
+
+def test_bilinear_gains_in_the_lower_cell_of_a_three_rate_grid(model):
+    """On a 2 x 3 grid (tilts 0, 0.2; rates -1, 0, 1) the centre of the lower cell takes the
+    mean of its own four corners (weights 1/4 each), not those of the upper cell; on a grid
+    with one tilt the interpolation runs along the rate only, at any tilt (held)."""
+    pts = [(p, r) for p in (0.0, 0.2) for r in (-1.0, 0.0, 1.0)]
+    s = design_schedule(model, points=pts)
+    K, N = s.gains(np.array([0.1]), np.array([-0.5]), interpolation="linear")
+    lower = [pts.index(c) for c in ((0.0, -1.0), (0.0, 0.0), (0.2, -1.0), (0.2, 0.0))]
+    assert K[0] == pytest.approx(s.K[lower].mean(axis=0), rel=1e-12)
+    assert N[0] == pytest.approx(s.N[lower].mean(axis=0), rel=1e-12)
+    one_tilt = design_schedule(model, points=[(0.1, 0.0), (0.1, 1.0)])
+    K1, _ = one_tilt.gains(np.array([0.3]), np.array([0.25]), interpolation="linear")
+    assert K1[0] == pytest.approx(0.75 * one_tilt.K[0] + 0.25 * one_tilt.K[1], rel=1e-12)
+    with pytest.raises(DesignError, match=r"^linear interpolation needs the premise points to "
+                                          r"form a rectangular grid; 2 tilts x 2 rates need 4 "
+                                          r"points, got 3 \(use mirror='full'"):
+        design_schedule(model, points=[(0.0, 0.0), (0.1, 0.0), (0.0, 1.0)]).grid()
+
+
+def test_design_schedule_passes_its_options_to_every_point(model):
+    """design_schedule designs each point with the poles and reference scaling given (here
+    not the defaults): each point's design is the decoupled pole placement on that point's
+    sector model with those options. Bad points and a failing design say which."""
+    from twipkit.control.state_feedback import pole_placement_decoupled
+
+    drive, yaw = [-1.0, -2.0, -3.0, -4.0], [-5.0, -6.0]
+    pts = [(0.0, 0.0), (0.2, 1.0)]
+    s = design_schedule(model, points=pts, drive_poles=drive, yaw_poles=yaw,
+                        reference_scaling="steady-state")
+    for (p, r), d in zip(pts, s.designs):
+        ref = pole_placement_decoupled(model.sector_model(p, r), drive_poles=drive,
+                                       yaw_poles=yaw, reference_scaling="steady-state")
+        assert d.K == pytest.approx(ref.K, rel=1e-12) and d.N == pytest.approx(ref.N, rel=1e-12)
+        assert d.reference_scaling == "steady-state"
+    with pytest.raises(DesignError, match=r"^premise points must be \(phi, phi_dot\) pairs; got "
+                                          r"\[\(0\.0, 0\.0, 0\.0\)\]$"):
+        design_schedule(model, points=[(0.0, 0.0, 0.0)])
+    with pytest.raises(DesignError, match=r"^operating point upright: drive subsystem"):
+        design_schedule(model, points=[(0.0, 0.0)], labels=["upright"],
+                        drive_poles=[-1 + 1j, -2.0, -3.0, -4.0])
+    with pytest.raises(DesignError, match=r"^gain scheduling needs a model with "
+                                          r"sector_model\(phi, phi_dot\); got object$"):
+        design_schedule(object(), points=[(0.0, 0.0)])
+
+
+def test_muhammad2013_schedule_defaults_labels_signs_and_scales(model, full):
+    """The paper's schedule: mirroring is "full" by default (39 points, for the schedule and
+    the controller); every mirrored point's label names the signs that map the paper's model
+    onto it ("model k mirrored (s phi, s phi_dot)" with the premise equal to the signed
+    premise of model k, each sign given as - or +); no premise is a negative zero; the
+    distance scales are the grid's spacings, pi/18 rad and 6 rad/s (the smallest differences
+    of the paper's premise values, computed here from them)."""
+    assert len(muhammad2013_schedule(model).designs) == 39
+    assert len(muhammad2013_scheduled_controller(model, dt=1e-3).schedule.designs) == 39
+    base = np.array(MUHAMMAD2013_PREMISE_POINTS)
+    seen = set()
+    for label, premise in zip(full.labels, full.premises):
+        m = re.fullmatch(r"model (\d+)(?: mirrored \(([-+])phi, ([-+])phi_dot\))?", label)
+        assert m, label
+        k = int(m.group(1))
+        signs = (1.0, 1.0) if m.group(2) is None else tuple(
+            -1.0 if g == "-" else 1.0 for g in m.group(2, 3))
+        assert signs != (1.0, 1.0) or m.group(2) is None, label
+        np.testing.assert_array_equal(premise, np.array(signs) * base[k - 1])
+        seen.add(m.group(2, 3))
+    assert seen == {(None, None), ("-", "-"), ("+", "-"), ("-", "+")}
+    assert not np.any(np.signbit(full.premises) & (full.premises == 0.0))
+    spacing = [np.min(np.diff(np.unique(base[:, i]))) for i in range(2)]
+    for mirror in ("none", "point", "full"):
+        s = full if mirror == "full" else muhammad2013_schedule(model, mirror=mirror)
+        assert s.scales.tolist() == pytest.approx(spacing, rel=1e-12)
+    assert spacing == pytest.approx([np.pi / 18, 6.0], rel=1e-12)
+
+
+def test_muhammad2013_schedule_passes_its_design_options_on(model):
+    """The paper's points designed with other poles and the steady-state scaling: each of
+    the 14 designs is the decoupled placement with those options on its sector model."""
+    from twipkit.control.state_feedback import pole_placement_decoupled
+
+    drive, yaw = [-1.0, -2.0, -3.0, -4.0], [-5.0, -6.0]
+    s = muhammad2013_schedule(model, mirror="none", drive_poles=drive, yaw_poles=yaw,
+                              reference_scaling="steady-state")
+    for (p, r), d in zip(s.premises, s.designs):
+        ref = pole_placement_decoupled(model.sector_model(p, r), drive_poles=drive,
+                                       yaw_poles=yaw, reference_scaling="steady-state")
+        assert d.K == pytest.approx(ref.K, rel=1e-12) and d.N == pytest.approx(ref.N, rel=1e-12)
+
+
+def test_scheduled_controller_refuses_what_is_not_a_schedule():
+    with pytest.raises(ConfigError, match=r"^ScheduledController needs a GainSchedule; got "
+                                          r"dict$"):
+        ScheduledController({}, dt=1e-3)

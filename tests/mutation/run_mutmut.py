@@ -12,10 +12,9 @@ pyproject.toml with the group's files, so the working tree is never touched. Pri
 per-file score and every surviving mutant (``mutmut show NAME`` in the scratch folder gives
 its diff); ``--fail-under`` makes it a check (exit 1 below the score, in per cent).
 ``--sample N --seed S`` runs a random sample of N of the scored mutants (drawn with
-``random.Random(S)`` from the sorted names, per-tick ones left out) and scores those only:
-for a group too slow to run whole on the shared machine (docs/mutation.md states which).
-The per-tick methods' mutants (TICK) are not run unless ``--tick`` is given: that code
-leaves with issue 9, and its mutants are the slowest (each runs simulations).
+``random.Random(S)`` from the sorted names) and scores those only, with the score's 95 %
+Wilson interval: for a group too slow to run whole on the shared machine (docs/mutation.md
+states which).
 """
 
 from __future__ import annotations
@@ -79,26 +78,15 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
                           "tests/test_oracles.py::test_wilson_bounds_are_where_the_score_test_"
                           "stops_rejecting"]),
 }
-# Per-tick step methods of the law classes: issue 9 moves every built-in law's tick into
-# compiled code and the Python classes lose these methods, so their mutants are counted apart
-# (reported, not part of the score); the score is over the design, validation and analysis
-# code that stays. Keyed by group; each entry is a regular expression on the mutated
-# function's name (``Class.method`` or ``function``).
-TICK: dict[str, str] = {
-    "actuators": r"(Actuator|TorqueActuator|PWMMotorDriver)\.(apply|_target|set_request|"
-                 r"_back_emf|_on_current)",
-    "state_feedback": r"StateFeedbackController\.(step|reset)",
-    "sensors": r"\w+\.(_sample|read|__call__|take|_refill|_normal)",
-    "estimation": r"\w+\.(update|_tilt)",
-    "pid": r"(DiscretePID|TwoLevelSwitch|\w+Controller)\.(step|update|__call__)",
-    "scheduled": r"ScheduledController\.step",
-}
+# Per-tick step methods: issue 9 moved every built-in law's tick into compiled code (the
+# numba functions of sim/engine/, checked by tests/mutation/hand_mutants.py), so the law
+# classes have no per-tick Python left and every mutant mutmut makes is scored (the option
+# --tick and the per-tick names that scores before session 5 set apart are gone).
 # the critical files, fast enough for CI (.ci/run; docs/mutation.md gives the times): the
 # design-spec formulas, the sweep statistics and the actuators' settings
 CRITICAL = ("specs", "sweep_statistics", "actuators")
 GROUPS["critical"] = ([f for g in CRITICAL for f in GROUPS[g][0]],
                       [t for g in CRITICAL for t in GROUPS[g][1]])
-TICK["critical"] = TICK["actuators"]
 
 COPY = ("src", "tests", "examples", "pyproject.toml", "README.md")
 
@@ -133,13 +121,6 @@ def _module(name: str) -> str:
     return m.group(1) if m else name
 
 
-def _function(name: str) -> str:
-    """``pkg.mod.x\u01c1Cls\u01c1apply__mutmut_3`` -> ``Cls.apply``; ``pkg.mod.x_f__mutmut_1``
-    -> ``f``."""
-    m = re.match(r".+?\.x[_\u01c1](.+)__mutmut_\d+$", name)
-    return m.group(1).replace("\u01c1", ".") if m else name
-
-
 _STRING = re.compile(r"(?:[rbfu]{0,2})(\"[^\"]*\"|'[^']*')")
 
 
@@ -169,40 +150,44 @@ def _results(work: Path) -> list[tuple[str, str]]:
             if (m := re.match(r"\s*(\S+): (.+)$", line))]
 
 
-def _sample(work: Path, env: dict, n: int, seed: int, tick: str | None) -> list[str]:
+def _sample(work: Path, env: dict, n: int, seed: int) -> list[str]:
     """Make the mutants (and mutmut's per-test coverage) without running them, then draw n
     of the scored ones. mutmut has no "generate only" command: a run filtered on a name
     that matches nothing generates the mutants and collects the test statistics, then
     stops at its "nothing matches" check (a non-zero exit, expected here)."""
     subprocess.run([sys.executable, "-m", "mutmut", "run", "no-such-mutant"], cwd=work,
                    env=env, capture_output=True, text=True)
-    names = sorted(name for name, _ in _results(work)
-                   if not (tick and re.fullmatch(tick, _function(name))))
+    names = sorted(name for name, _ in _results(work))
     if not names:
         raise SystemExit(f"no mutants made in {work}")
     return sorted(random.Random(seed).sample(names, min(n, len(names))))
 
 
-def _scores(work: Path, tick: str | None = None, only: set[str] | None = None
+def _scores(work: Path, only: set[str] | None = None
             ) -> tuple[dict[str, Counter], dict[str, list[str]]]:
     """Per source module: Counter of statuses, and the surviving mutants' names (with
-    ``[message]`` for those that only change string literals). Mutants of functions that
-    match ``tick`` get the module name with `` [tick]`` appended (counted apart). ``only``
-    (a sample's names) leaves every other mutant out."""
+    ``[message]`` for those that only change string literals). ``only`` (a sample's names)
+    leaves every other mutant out."""
     counts: dict[str, Counter] = defaultdict(Counter)
     survivors: dict[str, list[str]] = defaultdict(list)
     for name, status in _results(work):
         if only is not None and name not in only:
             continue
         module = _module(name)
-        if tick and re.fullmatch(tick, _function(name)):
-            module += " [tick]"
         if status != "killed" and _message_only(work, name):
             status = f"{status} [message]"
         counts[module][status] += 1
         if not status.startswith("killed"):
             survivors[module].append(f"{name}: {status}")
     return counts, survivors
+
+
+def _wilson(killed: int, n: int) -> tuple[float, float]:
+    """95 % Wilson interval of a sample's kill fraction: twipkit's own (the sweep statistics),
+    imported from this tree's source."""
+    sys.path.insert(0, str(ROOT / "src"))
+    from twipkit.analysis.sweeps.statistics import wilson_interval
+    return wilson_interval(killed, n)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -215,39 +200,47 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sample", type=int, default=None,
                         help="run and score a random sample of this many mutants")
     parser.add_argument("--seed", type=int, default=16, help="the sample's seed")
-    parser.add_argument("--tick", action="store_true",
-                        help="run the per-tick methods' mutants too (reported apart)")
+    parser.add_argument("--names", type=Path, default=None,
+                        help="run and score only the mutants named in this file (one a line, "
+                             "e.g. a run's survivors, re-checked after new tests)")
     args = parser.parse_args(argv)
     if args.list:
         for name, (files, tests) in GROUPS.items():
             print(f"{name}: {' '.join(files)}  <- {' '.join(tests)}")
         return 0
     files, tests = GROUPS[args.group]
-    work = args.work or Path(tempfile.gettempdir()) / f"twipkit-mutation-{args.group}"
+    if args.names and args.sample:
+        parser.error("--names and --sample exclude each other")
+    # a re-check (--names) gets a folder of its own: the full run's stays for mutmut show
+    work = args.work or Path(tempfile.gettempdir()) / (
+        f"twipkit-mutation-{args.group}" + ("-names" if args.names else ""))
     _scratch(work, files, tests)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["NUMBA_CACHE_DIR"] = str(work / ".numba-cache")
-    tick = TICK.get(args.group)
-    if args.sample:
-        chosen = _sample(work, env, args.sample, args.seed, tick)
-    elif tick and not args.tick:
-        # every scored mutant, the per-tick methods' left out (their code is leaving: issue 9)
-        chosen = _sample(work, env, 10**9, args.seed, tick)
-    else:
-        chosen = []
+    chosen = _sample(work, env, args.sample, args.seed) if args.sample else []
+    if args.names:
+        wanted = {line.split(":")[0].strip() for line in args.names.read_text().splitlines()
+                  if line.strip() and not line.startswith("#")}
+        made = set(_sample(work, env, 10**9, args.seed))
+        missing = sorted(wanted - made)
+        if missing:
+            # the source changed since the names were taken: a stale list would score
+            # other code
+            raise SystemExit(f"{len(missing)} named mutants are not made from this source, "
+                             f"e.g. {missing[0]}")
+        chosen = sorted(wanted)
     run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
                           str(args.children), *chosen], cwd=work, env=env)
     if run.returncode != 0:
         print(f"mutmut run failed (exit {run.returncode}); see {work}", file=sys.stderr)
         return 2
-    counts, survivors = _scores(work, tick, set(chosen) if chosen else None)
+    counts, survivors = _scores(work, set(chosen) if chosen else None)
     total_killed = total = 0
     for module in sorted(counts):
         c = counts[module]
         n = sum(c.values())
-        if not module.endswith("[tick]"):
-            total += n
-            total_killed += c["killed"]
+        total += n
+        total_killed += c["killed"]
         detail = ", ".join(f"{v} {k}" for k, v in sorted(c.items()))
         messages = sum(v for k, v in c.items() if k.endswith("[message]"))
         print(f"{module}: {100 * c['killed'] / n:.1f} % killed ({detail}); "
@@ -256,10 +249,13 @@ def main(argv: list[str] | None = None) -> int:
         for s in survivors[module]:
             print(f"    {s}")
     score = 100 * total_killed / total if total else 0.0
-    sampled = (f" (a random sample, seed {args.seed}, of {len(_results(work))} made)"
-               if args.sample else "")
-    print(f"{args.group}: {score:.1f} % of {total} mutants killed{sampled}, per-tick step "
-          f"methods apart (scratch: {work})")
+    sampled = ""
+    if args.sample and total:
+        lo, hi = _wilson(total_killed, total)
+        sampled = (f" (a random sample, seed {args.seed}, of {len(_results(work))} made; "
+                   f"the group's score is in [{100 * lo:.1f}, {100 * hi:.1f}] % at 95 %, "
+                   "Wilson)")
+    print(f"{args.group}: {score:.1f} % of {total} mutants killed{sampled} (scratch: {work})")
     if args.fail_under is not None and score < args.fail_under:
         return 1
     return 0
