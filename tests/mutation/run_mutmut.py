@@ -68,7 +68,8 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
                          "tests/test_model.py::test_generated_code_is_what_the_generator_writes"]),
     "estimation": (["src/twipkit/estimation/complementary.py",
                     "src/twipkit/estimation/kalman.py", "src/twipkit/estimation/direct.py",
-                    "src/twipkit/estimation/base.py"], ["tests/test_estimators.py"]),
+                    "src/twipkit/estimation/base.py"],
+                   ["tests/test_estimators.py", "tests/test_estimation_settings.py"]),
     "pid": (["src/twipkit/control/pid.py"], ["tests/test_pid.py"]),
     "scheduled": (["src/twipkit/control/scheduled.py"], ["tests/test_scheduled.py"]),
     "sweep_statistics": (["src/twipkit/analysis/sweeps/statistics.py"],
@@ -124,13 +125,33 @@ def _module(name: str) -> str:
 _STRING = re.compile(r"(?:[rbfu]{0,2})(\"[^\"]*\"|'[^']*')")
 
 
-def _message_only(work: Path, name: str) -> bool:
+_DIFFS = """
+import json, sys
+from mutmut.mutation.diff_apply import find_mutant, get_diff_for_mutant
+out = {}
+for name in json.load(sys.stdin):
+    out[name] = get_diff_for_mutant(name, path=find_mutant(name).path)
+json.dump(out, sys.stdout)
+"""
+
+
+def _diffs(work: Path, names: list[str]) -> dict[str, list[str]]:
+    """The changed lines (``-old`` / ``+new``) of each mutant, as ``mutmut show`` prints
+    them, read in one process (one ``mutmut show`` per survivor took minutes)."""
+    if not names:
+        return {}
+    proc = subprocess.run([sys.executable, "-c", _DIFFS], cwd=work, input=json.dumps(names),
+                          capture_output=True, text=True, check=True)
+    return {name: [line for line in diff.splitlines()
+                   if line[:1] in "-+" and not line.startswith(("---", "+++"))]
+            for name, diff in json.loads(proc.stdout).items()}
+
+
+def _message_only(diff: list[str]) -> bool:
     """True if the mutant changes nothing but string literals (or a raise's message): the
     wording of an error message or a label, which the behaviour tests do not pin."""
-    diff = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=work,
-                          capture_output=True, text=True).stdout.splitlines()
-    old = [line[1:] for line in diff if line.startswith("-") and not line.startswith("---")]
-    new = [line[1:] for line in diff if line.startswith("+") and not line.startswith("+++")]
+    old = [line[1:] for line in diff if line.startswith("-")]
+    new = [line[1:] for line in diff if line.startswith("+")]
     if not old or not new:
         return False
 
@@ -165,20 +186,22 @@ def _sample(work: Path, env: dict, n: int, seed: int) -> list[str]:
 
 def _scores(work: Path, only: set[str] | None = None
             ) -> tuple[dict[str, Counter], dict[str, list[str]]]:
-    """Per source module: Counter of statuses, and the surviving mutants' names (with
-    ``[message]`` for those that only change string literals). ``only`` (a sample's names)
-    leaves every other mutant out."""
+    """Per source module: Counter of statuses, and the surviving mutants (their names, with
+    ``[message]`` for those that only change string literals, and their changed lines).
+    ``only`` (a sample's names) leaves every other mutant out."""
+    results = [(name, status) for name, status in _results(work)
+               if only is None or name in only]
+    diffs = _diffs(work, [name for name, status in results if status != "killed"])
     counts: dict[str, Counter] = defaultdict(Counter)
     survivors: dict[str, list[str]] = defaultdict(list)
-    for name, status in _results(work):
-        if only is not None and name not in only:
-            continue
+    for name, status in results:
         module = _module(name)
-        if status != "killed" and _message_only(work, name):
+        if status != "killed" and _message_only(diffs[name]):
             status = f"{status} [message]"
         counts[module][status] += 1
         if not status.startswith("killed"):
             survivors[module].append(f"{name}: {status}")
+            survivors[module] += [f"        {line[:150]}" for line in diffs[name]]
     return counts, survivors
 
 
@@ -219,8 +242,9 @@ def main(argv: list[str] | None = None) -> int:
     env["NUMBA_CACHE_DIR"] = str(work / ".numba-cache")
     chosen = _sample(work, env, args.sample, args.seed) if args.sample else []
     if args.names:
-        wanted = {line.split(":")[0].strip() for line in args.names.read_text().splitlines()
-                  if line.strip() and not line.startswith("#")}
+        # the names of a run's survivor listing ("    name: status"; diff lines skipped)
+        wanted = {m.group(1) for line in args.names.read_text().splitlines()
+                  if (m := re.match(r"\s*(twipkit\.\S+?)(?::|$)", line))}
         made = set(_sample(work, env, 10**9, args.seed))
         missing = sorted(wanted - made)
         if missing:
