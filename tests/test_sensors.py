@@ -480,6 +480,146 @@ def test_sensor_steps_read_what_simulate_reads(model, seed):
     assert np.ptp(res.measurements["gyro_pitch"]) > 0.0
 
 
+def _fast_imu_run(model, readout):
+    """simulate with a 1 kHz IMU (accelerometer, gyro with bias walk and a 100 Hz band) and
+    a tick-rate encoder under a 200 Hz conventional loop, 5 RK4 substeps, two robots, a
+    push on the body; and the same plant run again at 1 kHz (substeps 1) replaying the
+    first run's commands, each held over its 5 substeps, so its ticks are the first run's
+    substep boundaries: the states a fast sensor samples between the first run's ticks."""
+    from twipkit.control.factory import build_controller
+    from twipkit.control.playback import CommandPlayback
+    from twipkit.sim.disturbances import force_pulse
+    from twipkit.sim.engine import simulate
+
+    def sensors():
+        return [Accelerometer(rate_hz=1000.0, mount_height=0.1, noise_std=0.05, seed=3,
+                              readout=readout),
+                Gyro(rate_hz=1000.0, noise_std=0.01, bias_random_walk=0.05,
+                     bandwidth_hz=100.0, seed=[4, 5], readout=readout),
+                WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+
+    dt, S, duration = 0.005, 5, 0.3
+    push = [force_pulse(start=0.1, duration=0.02, force=5.0)]
+    x0 = np.array([[0, 0, 0, 0, 0.05, 0], [0.1, 0.2, 0.3, 0.5, -0.08, 0.4]])
+    ctrl = build_controller(model, {"kind": "conventional"}, dt)
+    res = simulate(model, ctrl, duration=duration, x0=x0, sensors=sensors(), substeps=S,
+                   disturbances=push)
+    fine = simulate(model, CommandPlayback(np.repeat(res.commands, S, axis=1), dt=dt / S),
+                    duration=duration, x0=x0, substeps=1, disturbances=push)
+    return res, fine, sensors, push, dt, S
+
+
+def _derivative(model, x, u, push, t, h):
+    """The derivative an accelerometer sample at ``t`` sees inside simulate: under the
+    input applied over the substep just ended and the force at that substep's midpoint
+    (at t = 0: no input yet, the force at 0)."""
+    from twipkit.sim.engine import plant_rhs
+    from twipkit.sim.engine.offline import disturbance_forces
+
+    y = np.zeros((x.shape[0], 8))
+    y[:, :6] = x
+    d = disturbance_forces(push, max(t - 0.5 * h, 0.0), x.shape[0])
+    return plant_rhs(model, y, u, d, None)[:, :6]
+
+
+@pytest.mark.parametrize("readout", ["mean", "latest"])
+def test_sensor_steps_fast_imu_reads_what_simulate_reads(model, readout):
+    """A sensor faster than the controller (a 1 kHz IMU under a 200 Hz loop, readout mean
+    or latest) samples inside simulate at the RK4 substep boundaries too; SensorSteps
+    given the states there (substep_states, substep_xdot) reads simulate's recorded
+    readings at every tick, and from the tick states alone it refuses, naming the sensors
+    and their rates."""
+    from twipkit.errors import SimulationError
+
+    res, fine, sensors, push, dt, S = _fast_imu_run(model, readout)
+    h = dt / S
+    # the premise: the 1 kHz replay's ticks are the first run's substep boundaries. The
+    # same RK4 step h on the same held inputs from the same states: equal to rounding
+    # (the two runs may take different compiled loops, whose fused multiply-adds differ in
+    # the last bits: states of order 1, ~1e-16 per step, 300 steps)
+    np.testing.assert_allclose(fine.states[:, ::S], res.states, rtol=0, atol=1e-12)
+    U = res.commands
+    steps = SensorSteps(sensors(), model, dt=dt, batch=2, substeps=S)
+    worst = {key: 0.0 for key in res.measurements}
+    for k, t in enumerate(res.t):
+        x = res.states[:, k]
+        if k == 0:
+            r = steps.read(t, x, _derivative(model, x, np.zeros((2, 2)), push, t, h))
+        else:
+            tj = [res.t[k - 1] + j * h for j in range(1, S)]
+            xs = fine.states[:, S * (k - 1) + 1:S * k]
+            xds = np.stack([_derivative(model, xs[:, j - 1], U[:, k - 1], push, tj[j - 1],
+                                        h) for j in range(1, S)], axis=1)
+            r = steps.read(t, x, _derivative(model, x, U[:, k - 1], push, t, h),
+                           substep_states=xs, substep_xdot=xds)
+        for key, values in res.measurements.items():
+            worst[key] = max(worst[key], float(np.max(np.abs(r[key] - values[:, k]))))
+    # Bound: the same compiled laws and the same normals (the sample counters agree), on
+    # states that equal the engine's substep states to rounding (the premise above) and on
+    # derivatives from plant_rhs instead of the kernel's vectorised first RK4 stage, which
+    # round differently: a few ulps of accelerations of order 10 m/s^2, ~2e-15 each. A
+    # reading is a sum of those with O(1) weights (a low-pass step, a mean of 5), so 1e-13
+    # allows ~50 ulps of rounding (measured: 1.8e-15 accelerometer, 0 gyro) and is 11 orders
+    # below the noise (0.01 rad/s, 0.05 m/s^2) that a wrong sample count changes. The
+    # encoders sample at the ticks only, on the tick states themselves: bit for bit.
+    for key, err in worst.items():
+        assert err <= (0.0 if key.startswith("wheel") else 1e-13), (key, err)
+    # what the fix is for: a tick-only read (as if the run had one substep per tick) is
+    # another number, by far more than the bound: its noise streams are at another sample
+    # (1 sample per tick instead of 5) and a mean readout averages one sample
+    ticks_only = SensorSteps(sensors(), model, dt=dt, batch=2, substeps=1)
+    diff = 0.0
+    for k, t in enumerate(res.t):
+        x = res.states[:, k]
+        u = np.zeros((2, 2)) if k == 0 else U[:, k - 1]
+        r = ticks_only.read(t, x, _derivative(model, x, u, push, t, h))
+        diff = max(diff, float(np.max(np.abs(r["gyro_pitch"] - res.measurements[
+            "gyro_pitch"][:, k]))))
+    assert diff > 1e-3
+    # from the tick states alone, the engine's substeps: an error naming sensor and rate
+    steps.reset()
+    steps.read(0.0, res.states[:, 0], np.zeros((2, 6)))
+    with pytest.raises(SimulationError, match=r"the accelerometer \(1000 Hz, readout "
+                       rf"'{readout}'\), the gyro \(1000 Hz, readout '{readout}'\) "
+                       r"sample\(s\) faster than the ticks \(dt = 0.005 s\).*4 RK4 "
+                       r"substep boundaries.*substep_states \(2, 4, 6\)"):
+        steps.read(dt, res.states[:, 1], np.zeros((2, 6)))
+
+
+def test_sensor_steps_fast_sensor_errors(model):
+    """A fast sensor's reads: substep states of the right shape, on every read after the
+    first and never on the first, reads a tick apart, derivatives for an accelerometer."""
+    from twipkit.errors import SimulationError
+
+    gyro = SensorSteps(Gyro(rate_hz=1000.0), model, dt=0.005, substeps=5)
+    with pytest.raises(SimulationError, match="substep_states on the first read"):
+        gyro.read(0.0, np.zeros(6), substep_states=np.zeros((4, 6)))
+    gyro.read(0.0, np.zeros(6))
+    with pytest.raises(SimulationError, match=r"substep_states must be finite, of shape "
+                       r"\(1, 4, 6\) or \(4, 6\).*substeps = 5\); got \(1, 3, 6\)"):
+        gyro.read(0.005, np.zeros(6), substep_states=np.zeros((3, 6)))
+    with pytest.raises(SimulationError, match=r"the gyro \(1000 Hz, readout 'latest'\) "
+                       r"sample\(s\) faster than the ticks \(dt = 0.005 s\): read every "
+                       r"tick, dt apart; got t = 0.01 s after t = 0 s"):
+        gyro.read(0.01, np.zeros(6), substep_states=np.zeros((4, 6)))
+    acc = SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1), model, dt=0.005,
+                      substeps=5)
+    acc.read(0.0, np.zeros(6), np.zeros(6))
+    with pytest.raises(SimulationError, match=r"samples between ticks and needs the state "
+                       r"derivative there; give substep_xdot \(1, 4, 6\)"):
+        acc.read(0.005, np.zeros(6), np.zeros(6), substep_states=np.zeros((4, 6)))
+    # a sensor no faster than the controller never needs them (the engine samples it at
+    # the ticks only); one substep per tick leaves none between ticks
+    slow = SensorSteps(Gyro(rate_hz=200.0), model, dt=0.005, substeps=5)
+    for k in range(3):
+        slow.read(0.005 * k, np.zeros(6))
+    one = SensorSteps(Gyro(rate_hz=1000.0), model, dt=0.005, substeps=1)
+    for k in range(3):
+        one.read(0.005 * k, np.zeros(6))
+    with pytest.raises(SimulationError, match="substeps must be a positive integer"):
+        SensorSteps(Gyro(rate_hz=1000.0), model, dt=0.005, substeps=0)
+
+
 def test_sensor_steps_input_errors(model):
     from twipkit.errors import SimulationError
 

@@ -68,7 +68,9 @@ The classes here describe the sensors (validated settings, seeds, :meth:`Sensor.
 their laws run compiled (:mod:`twipkit.sim.engine.laws`) in the engine's tick loop. To read
 sensors outside :func:`~twipkit.sim.engine.simulate` (a test, a state history of one's own),
 :class:`twipkit.sim.engine.offline.SensorSteps` samples them at given times and states with
-the same laws and the same noise.
+the same laws and the same noise; a sensor faster than the controller needs the states at
+the substep boundaries between ticks there too (its ``substep_states``), as it samples
+there inside the engine.
 
 Geometry
 --------

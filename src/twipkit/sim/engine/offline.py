@@ -17,7 +17,8 @@ controller on given observations.
   driver's duty, battery sag, dead zone and decay) on requests and states of one's own.
 * :class:`SensorSteps` samples a robot's sensors (the compiled accelerometer, gyro, tilt
   sensor and encoder laws, with the engine's noise streams) at times and states of one's
-  own.
+  own; a sensor faster than the controller also takes the states at the RK4 substep
+  boundaries between ticks, where the engine samples it too.
 * :func:`disturbance_forces` evaluates the compiled force law
   (:func:`~twipkit.sim.engine.laws.force`) of a set of disturbances at a time.
 """
@@ -390,14 +391,21 @@ def disturbance_forces(disturbances: Any, t: float, batch: int = 1) -> np.ndarra
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def sense_rows(t: float, Y: np.ndarray, XD: np.ndarray, SC: np.ndarray, SR: np.ndarray,
+def sense_rows(t_prev: float, h: float, t: float, YS: np.ndarray, XDS: np.ndarray,
+               Y: np.ndarray, XD: np.ndarray, SC: np.ndarray, SR: np.ndarray,
                SS: np.ndarray, RD: np.ndarray, NK: np.ndarray, NS: np.ndarray,
                z: np.ndarray) -> None:
-    """Every robot's sensors at time ``t``: those due sample (the tick kernel's
-    :func:`~twipkit.sim.engine.kernel.sense`, then its mean readout), into the held
-    readings ``RD[i]`` (layout.M_* order); ``Y[i]`` (8,) the state and position, ``XD[i]``
-    (8,) their derivative; the arrays of :func:`twipkit.sim.engine.run`'s sensor set-up."""
+    """Every robot's sensors over one tick, in the tick kernel's order: at each RK4
+    substep boundary ``t_prev + (j + 1) h`` the sensors faster than the controller that are
+    due sample the state ``YS[i, j]`` (8,) (derivative ``XDS[i, j]``), then at the tick
+    ``t`` every sensor due samples ``Y[i]`` (derivative ``XD[i]``) and the mean readout
+    closes the tick: the kernel's :func:`~twipkit.sim.engine.kernel.sense` and
+    :func:`~twipkit.sim.engine.kernel.readout_mean`, into the held readings ``RD[i]``
+    (layout.M_* order), on the arrays of :func:`twipkit.sim.engine.run`'s sensor set-up."""
     for i in range(Y.shape[0]):
+        for j in range(YS.shape[1]):
+            sense(t_prev + (j + 1) * h, True, YS[i, j], XDS[i, j], SC, SR[i], SS[i], RD[i],
+                  NK[i], NS[i], z)
         sense(t, False, Y[i], XD[i], SC, SR[i], SS[i], RD[i], NK[i], NS[i], z)
         readout_mean(SC, SS[i], RD[i])
 
@@ -407,14 +415,27 @@ class SensorSteps:
     laws the tick kernel runs (:func:`~twipkit.sim.engine.laws.accelerometer`,
     :func:`~twipkit.sim.engine.laws.gyro`, :func:`~twipkit.sim.engine.laws.tilt_sensor`,
     :func:`~twipkit.sim.engine.laws.encoders`, each on its schedule
-    :func:`~twipkit.sim.engine.laws.due`), on the engine's own array set-up, with the same
-    noise: a sensor's k-th sample here takes the normals its k-th sample takes inside
-    :func:`~twipkit.sim.engine.simulate` (:mod:`twipkit.sim.sensors`, "Random streams").
+    :func:`~twipkit.sim.engine.laws.due`, through the kernel's
+    :func:`~twipkit.sim.engine.kernel.sense` and
+    :func:`~twipkit.sim.engine.kernel.readout_mean`), on the engine's own array set-up,
+    with the same noise: a sensor's k-th sample here takes the normals its k-th sample
+    takes inside :func:`~twipkit.sim.engine.simulate` (:mod:`twipkit.sim.sensors`, "Random
+    streams").
 
-    Each :meth:`read` is one point a sensor may sample at (a controller tick, in the
-    engine): every sensor due at ``t`` samples, the others hold their last reading. The
-    sensors' state (gyro bias walk, low-pass filters, sample counters) lives here; the
-    sensor objects stay descriptions.
+    Each :meth:`read` is one controller tick: every sensor due at ``t`` samples, the others
+    hold their last reading. The sensors' state (gyro bias walk, low-pass filters, sample
+    counters, a mean readout's sums) lives here; the sensor objects stay descriptions.
+
+    A sensor faster than the controller (period below ``dt``: a 1 kHz IMU under a 200 Hz
+    loop) also samples, inside :func:`~twipkit.sim.engine.simulate`, at the RK4 substep
+    boundaries between ticks, ``t_{k-1} + j dt / substeps`` for ``j = 1 .. substeps - 1``;
+    each of those samples advances its noise stream, bias walk and filters, and a
+    ``readout="mean"`` sensor reads the mean of them and the tick's. The states at those
+    boundaries are not in a run's recorded states (ticks only), so :meth:`read` takes them
+    as ``substep_states`` (and ``substep_xdot`` for an accelerometer), and refuses a tick
+    without them, naming the sensor and its rate, rather than read a quietly different
+    number. With them, the readings are the engine's to rounding (tested against
+    :func:`~twipkit.sim.engine.simulate` with a 1 kHz IMU under a 200 Hz loop).
 
     Parameters
     ----------
@@ -423,11 +444,18 @@ class SensorSteps:
     model : TwipModel or LinearPlant
         The robot (gravity, slope, wheel radius and half track; per-robot ``params``).
     dt : float
-        The controller period, s: the sample period of a sensor with ``rate_hz=None``.
+        The controller period, s: the sample period of a sensor with ``rate_hz=None``, and
+        the spacing of the reads when a sensor is faster than it.
     batch : int
         Number of robots N.
     params : array_like (19,) or (N, 19), optional
         Per-robot plant parameters (the model's own by default).
+    substeps : int, optional
+        RK4 substeps per tick of the run the states come from (default: the engine's, the
+        fewest giving a substep <= 1 ms, :func:`~twipkit.sim.engine.default_substeps`): a
+        sensor faster than the controller samples at the ``substeps - 1`` boundaries
+        between ticks, so each :meth:`read` after the first needs that many substep
+        states.
 
     Raises
     ------
@@ -435,7 +463,7 @@ class SensorSteps:
         Settings the sensors refuse for this robot and batch (per-robot seeds or levels of
         another length, an accelerometer on a model without physical parameters, ...).
     SimulationError
-        A bad batch.
+        A bad batch or substeps.
 
     Examples
     --------
@@ -454,10 +482,26 @@ class SensorSteps:
     >>> float(counts[0]) == float(np.floor(0.05 / model.params.wheel_radius / (2 * np.pi)
     ...                                    * 1024))
     True
+
+    A 1 kHz gyro averaged over each tick of a 200 Hz loop (``readout="mean"``) with 5
+    substeps: the tick at 5 ms reads the mean of the samples at 1, 2, 3, 4 and 5 ms, so
+    the four states between the ticks come with it (here a pitch rate rising 0.1 rad/s
+    per ms):
+
+    >>> from twipkit.sim.sensors import Gyro
+    >>> gyro = SensorSteps(Gyro(rate_hz=1000.0, readout="mean"), model, dt=0.005,
+    ...                    substeps=5)
+    >>> rate = lambda ms: np.array([0, 0, 0, 0, 0, 0.1 * ms])
+    >>> float(gyro.read(0.0, rate(0))["gyro_pitch"][0])
+    0.0
+    >>> between = np.array([rate(ms) for ms in (1, 2, 3, 4)])
+    >>> round(float(gyro.read(0.005, rate(5), substep_states=between)["gyro_pitch"][0]),
+    ...       12)
+    0.3
     """
 
     def __init__(self, sensors: Any, model: Any, *, dt: float, batch: int = 1,
-                 params: Any = None) -> None:
+                 params: Any = None, substeps: int | None = None) -> None:
         from twipkit.sim.engine import setup
         from twipkit.validation import check_number
 
@@ -468,6 +512,7 @@ class SensorSteps:
             raise SimulationError("SensorSteps needs at least one sensor; got none")
         self.model, self.batch = model, int(batch)
         self.dt = check_number(dt, "dt (s)", positive=True)
+        self.substeps = setup.check_substeps(substeps, self.dt)
         self.params = None if params is None else np.ascontiguousarray(
             np.broadcast_to(np.asarray(params, dtype=float), (self.batch, 19)))
         self.reset()
@@ -479,15 +524,20 @@ class SensorSteps:
 
     def reset(self) -> None:
         """Every sensor back to its start: filters unprimed, gyro bias at its initial
-        value, the noise at each sensor's first sample (a Generator seed: a fresh key)."""
+        value, the noise at each sensor's first sample (a Generator seed: a fresh key); the
+        next :meth:`read` is the first tick."""
         from twipkit.sim.engine.run import _sensor_setup
 
         SC, SR, SS, NK, need_xdot, _ = _sensor_setup(self.suite, self.model, self.params,
-                                                     self.batch, self.dt, 1)
+                                                     self.batch, self.dt, self.substeps)
         self._SC, self._SR, self._SS, self._NK = SC, SR, SS, NK
         self._NS = np.zeros((self.batch, L.N_SENSOR_KINDS), dtype=np.int64)
         self._RD = np.zeros((self.batch, L.N_MEAS))
         self.needs_derivative = bool(need_xdot)
+        # the sensors faster than the controller (the set-up's SC_FAST): they sample between
+        # ticks too
+        self._fast = [s for s in self.suite.sensors if s.period < self.dt * (1.0 - 1e-9)]
+        self._t_prev: float | None = None
 
     def _rows(self, value: Any, what: str) -> np.ndarray:
         a = np.asarray(value, dtype=float)
@@ -498,11 +548,45 @@ class SensorSteps:
                                   f"(6,); got {a.shape}")
         return a
 
-    def read(self, t: float, x: Any, xdot: Any = None) -> dict[str, np.ndarray]:
-        """The readings (key -> (N,), SI units) at time ``t`` (s), the sensors due then
-        sampling the state ``x`` (N, 6) (or (6,) for every robot; ``STATE_NAMES`` order);
-        ``xdot`` (N, 6) its time derivative, which an accelerometer needs (the body's
-        linear acceleration)."""
+    def _substep_rows(self, value: Any, what: str, m: int) -> np.ndarray:
+        a = np.asarray(value, dtype=float)
+        if a.ndim == 2:
+            a = np.broadcast_to(a, (self.batch, *a.shape))
+        if a.shape != (self.batch, m, L.N_STATES) or not np.all(np.isfinite(a)):
+            raise SimulationError(f"{what} must be finite, of shape ({self.batch}, {m}, 6) "
+                                  f"or ({m}, 6) (the {m} RK4 substep boundaries between "
+                                  f"ticks, substeps = {self.substeps}); got {a.shape}")
+        return a
+
+    def _fast_names(self) -> str:
+        return ", ".join(f"the {s.name} ({1.0 / s.period:g} Hz, readout {s.readout!r})"
+                         for s in self._fast)
+
+    def read(self, t: float, x: Any, xdot: Any = None, *, substep_states: Any = None,
+             substep_xdot: Any = None) -> dict[str, np.ndarray]:
+        """One controller tick: the readings (key -> (N,), SI units) at time ``t`` (s), the
+        sensors due then sampling the state ``x`` (N, 6) (or (6,) for every robot;
+        ``STATE_NAMES`` order); ``xdot`` (N, 6) its time derivative, which an
+        accelerometer needs (the body's linear acceleration; inside
+        :func:`~twipkit.sim.engine.simulate`, under the input held before the tick).
+
+        ``substep_states`` (N, substeps - 1, 6) (or (substeps - 1, 6) for every robot):
+        the states at the RK4 substep boundaries ``t - dt + j dt / substeps``, j = 1 ..
+        substeps - 1, since the previous tick, where the sensors faster than the
+        controller sample first (the others ignore them); ``substep_xdot`` their
+        derivatives (under the input applied over the substep just ended), for a fast
+        accelerometer. Required on every read after the first when a sensor is faster
+        than the controller (and ``substeps > 1``), and the reads then come ``dt`` apart;
+        never on the first read (the run starts at it).
+
+        Raises
+        ------
+        SimulationError
+            States of the wrong shape or not finite; a missing ``xdot`` for an
+            accelerometer; for a sensor faster than the controller, missing substep states
+            (naming the sensor and its rate), reads not ``dt`` apart, or substep states on
+            the first read.
+        """
         from twipkit.sim.engine.run import _MEAS_NAMES
 
         n = self.batch
@@ -514,8 +598,41 @@ class SensorSteps:
         elif self.needs_derivative:
             raise SimulationError("the accelerometer needs the state derivative; give "
                                   "xdot (N, 6)")
-        sense_rows(float(t), Y, XD, self._SC, self._SR, self._SS, self._RD, self._NK,
-                   self._NS, np.zeros(4))
+        t = float(t)
+        m = self.substeps - 1
+        between = bool(self._fast) and m > 0 and self._t_prev is not None
+        if self._fast and m > 0 and self._t_prev is None and substep_states is not None:
+            raise SimulationError("substep_states on the first read: the run starts at it, "
+                                  "with no substep boundaries before it")
+        if between:
+            gap = t - self._t_prev
+            if abs(gap - self.dt) > 1e-9 * self.dt:
+                raise SimulationError(
+                    f"{self._fast_names()} sample(s) faster than the ticks (dt = "
+                    f"{self.dt:g} s): read every tick, dt apart; got t = {t:g} s after "
+                    f"t = {self._t_prev:g} s")
+            if substep_states is None:
+                raise SimulationError(
+                    f"{self._fast_names()} sample(s) faster than the ticks (dt = "
+                    f"{self.dt:g} s): inside simulate it samples at the {m} RK4 substep "
+                    f"boundaries between ticks too (substeps = {self.substeps}), so a read "
+                    f"from the tick states alone would differ; give those states as "
+                    f"substep_states ({n}, {m}, 6)")
+        YS = np.zeros((n, m if substep_states is not None else 0, L.N_Y))
+        XDS = np.zeros_like(YS)
+        if substep_states is not None:
+            YS[:, :, :L.N_STATES] = self._substep_rows(substep_states, "substep_states", m)
+            fast_acc = any(s.needs_derivative for s in self._fast)
+            if substep_xdot is not None:
+                XDS[:, :, :L.N_STATES] = self._substep_rows(substep_xdot, "substep_xdot", m)
+            elif fast_acc and m > 0:
+                raise SimulationError("the accelerometer samples between ticks and needs "
+                                      f"the state derivative there; give substep_xdot "
+                                      f"({n}, {m}, 6)")
+        t_prev = t if self._t_prev is None else self._t_prev
+        sense_rows(t_prev, self.dt / self.substeps, t, YS, XDS, Y, XD, self._SC, self._SR,
+                   self._SS, self._RD, self._NK, self._NS, np.zeros(4))
+        self._t_prev = t
         return {key: self._RD[:, _MEAS_NAMES.index(key)].copy() for key in self.keys}
 
     @property
