@@ -71,7 +71,7 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
                     "src/twipkit/estimation/kalman.py", "src/twipkit/estimation/direct.py",
                     "src/twipkit/estimation/base.py"],
                    ["tests/test_estimators.py", "tests/test_estimation_settings.py"]),
-    "pid": (["src/twipkit/control/pid.py"], ["tests/test_pid.py"]),
+    "pid": (["src/twipkit/control/pid.py"], ["tests/test_pid.py", "tests/test_pid_settings.py"]),
     "scheduled": (["src/twipkit/control/scheduled.py"], ["tests/test_scheduled.py"]),
     "sweep_statistics": (["src/twipkit/analysis/sweeps/statistics.py"],
                          ["tests/test_sweep_statistics.py",
