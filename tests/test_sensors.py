@@ -633,3 +633,17 @@ def test_sensor_steps_input_errors(model):
     with pytest.raises(ConfigError, match="an accelerometer needs a physical robot"):
         SensorSteps(Accelerometer(rate_hz=None, mount_height=0.1), load_model("lee_kaist"),
                     dt=0.01)
+
+
+def test_accelerometer_saturates_each_axis_at_its_range(model):
+    """Held still at phi = 60 deg the axes read (-g sin 60, g cos 60) = (-8.50, 4.90) m/s^2;
+    with a 6 m/s^2 range the forward axis saturates at -6 and the up axis is untouched; at
+    phi = -30 deg, (4.90, 8.50) -> (4.90, 6). Each axis is clipped on its own."""
+    acc = _reset(Accelerometer(rate_hz=None, mount_height=0.3, range=6.0), model)
+    r = acc.read(0.0, _state(phi=math.radians(60)), np.zeros((1, 6)))
+    assert r["accel_forward"][0] == pytest.approx(-6.0, abs=1e-12)
+    assert r["accel_up"][0] == pytest.approx(G * math.cos(math.radians(60)), abs=1e-12)
+    acc = _reset(Accelerometer(rate_hz=None, mount_height=0.3, range=6.0), model)
+    r = acc.read(0.0, _state(phi=math.radians(-30)), np.zeros((1, 6)))
+    assert r["accel_forward"][0] == pytest.approx(G * math.sin(math.radians(30)), abs=1e-12)
+    assert r["accel_up"][0] == pytest.approx(6.0, abs=1e-12)

@@ -39,6 +39,10 @@ ORACLES = "tests/test_oracles.py"
 # Stepper's (-x stops at the first failure, which is the row's "killed by")
 ENGINE = [ORACLES, "tests/test_engine_conformance.py", "tests/test_stepper.py",
           "tests/test_engine_laws.py"]
+# the sensor and estimator laws: their own tests (read through SensorSteps and
+# EstimatorSteps, the same compiled laws) first, then the engine's
+SENSING = ["tests/test_sensors.py", "tests/test_estimators.py", "tests/test_offline.py",
+           *ENGINE]
 MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
     # ------------------------------------------------------------------ falls, every path
     "fall-linear-plant": ("sim/engine/kernel.py", "if abs(tmp[L.PHI]) > limit:",
@@ -98,7 +102,7 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                                  ENGINE),
     "accelerometer-range": ("sim/engine/laws.py",
                             "return clip(fwd, -rng, rng), clip(up, -rng, rng)",
-                            "return fwd, clip(up, -rng, rng)", ENGINE),
+                            "return fwd, clip(up, -rng, rng)", SENSING),
     # ------------------------------------------------------------------ computation delay
     "delay-compiled": ("sim/engine/kernel.py", "pend_pos[i] = (pos + 1) % delay",
                        "pend_pos[i] = pos", [ORACLES, "-k", "hand_written"]),
@@ -116,36 +120,36 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                            "if t > self._next_due + 1e-9 * self.period:",
                            [ORACLES, "-k", "sensors_are_read"]),
     "sensor-due-late-compiled": ("sim/engine/laws.py", "if t >= next_due - eps:",
-                                 "if t > next_due + eps:", ENGINE),
+                                 "if t > next_due + eps:", SENSING),
     "sensor-rate-half-compiled": ("sim/engine/laws.py", "        nd += period\n        while",
-                                  "        nd += 2.0 * period\n        while", ENGINE),
+                                  "        nd += 2.0 * period\n        while", SENSING),
     "sensor-fast-substep-time": ("sim/engine/kernel.py", "t_next = t + (jj + 1) * h",
-                                 "t_next = t + jj * h", ENGINE),
+                                 "t_next = t + jj * h", SENSING),
     "sensor-mean-count": ("sim/engine/kernel.py", "rd[m0 + j] = ss[L.SS_SUM + m0 + j] / n",
-                          "rd[m0 + j] = ss[L.SS_SUM + m0 + j] / (n + 1.0)", ENGINE),
+                          "rd[m0 + j] = ss[L.SS_SUM + m0 + j] / (n + 1.0)", SENSING),
     "sensor-mean-is-latest": ("sim/engine/kernel.py",
                               "if c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0:\n"
                               "            ss[L.SS_SUM + m0] += a",
                               "if c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0 and False:\n"
-                              "            ss[L.SS_SUM + m0] += a", ENGINE),
+                              "            ss[L.SS_SUM + m0] += a", SENSING),
     "encoder-rounding": ("sim/engine/laws.py",
                          "return math.floor(left / q) * q, math.floor(right / q) * q",
-                         "return round(left / q) * q, round(right / q) * q", ENGINE),
+                         "return round(left / q) * q, round(right / q) * q", SENSING),
     "lowpass-time-constant": ("sim/engine/laws.py", "a = math.exp(-step / tau)",
-                              "a = math.exp(-step * tau)", ENGINE),
+                              "a = math.exp(-step * tau)", SENSING),
     # ------------------------------------------------------------------ estimator gains
     "kalman-gain-sign": ("sim/engine/laws.py", "phi = pred + g0 * innovation",
-                         "phi = pred - g0 * innovation", ENGINE),
+                         "phi = pred - g0 * innovation", SENSING),
     "kalman-bias-gain-sign": ("sim/engine/laws.py", "bias = bias + g1 * innovation",
-                              "bias = bias - g1 * innovation", ENGINE),
+                              "bias = bias - g1 * innovation", SENSING),
     "complementary-weight": ("sim/engine/laws.py",
                              "phi = a * (st[L.ES_PHI] + rate * dt) + (1.0 - a) * angle",
                              "phi = (1.0 - a) * (st[L.ES_PHI] + rate * dt) + a * angle",
-                             ENGINE),
+                             SENSING),
     "observer-gain-sign": ("sim/engine/laws.py", "st[i] = prior[i] + acc",
-                           "st[i] = prior[i] - acc", ENGINE),
+                           "st[i] = prior[i] - acc", SENSING),
     "odometry-yaw-sign": ("sim/engine/laws.py", "psi = R / (2.0 * half) * (wr - wl)",
-                          "psi = R / (2.0 * half) * (wl - wr)", ENGINE),
+                          "psi = R / (2.0 * half) * (wl - wr)", SENSING),
     # ------------------------------------------------------------------ LTI controller
     "lti-yaw-sign": ("sim/engine/laws.py", "w[nc + i] = -acc", "w[nc + i] = acc", ENGINE),
     # ------------------------------------------------------------------ sweep statistics
