@@ -42,6 +42,7 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     "specs": (["src/twipkit/control/specs.py"], ["tests/test_specs.py"]),
     "state_feedback": (["src/twipkit/control/state_feedback.py"],
                        ["tests/test_state_feedback.py", "tests/test_state_feedback_design.py",
+                        "tests/test_state_feedback_settings.py",
                         "tests/test_factory.py",
                         "tests/test_oracles.py::test_continuous_reference_gain_gives_zero_"
                         "steady_state_error",
