@@ -278,3 +278,23 @@ def test_sensor_descriptions_carry_every_setting():
     suite.reset(2, dt=0.01, geometry=GEOMETRY)
     assert [s.batch for s in suite.sensors] == [2, 2, 2, 2]
     assert [s.period for s in suite.sensors] == [1 / 400.0, 0.01, 1 / 125.0, 1 / 200.0]
+
+
+def test_every_sensor_keeps_its_readout_and_the_rest_of_its_settings():
+    """The readout option reaches every sensor kind (the description names it when it is
+    not the default); a one-count encoder is a positive integer count; the descriptions
+    carry a noise density and a noise std when they are set; an object without physical
+    parameters gives no geometry."""
+    for sensor in (Accelerometer(rate_hz=400.0, mount_height=0.1, readout="mean"),
+                   Gyro(rate_hz=400.0, readout="mean"),
+                   TiltSensor(rate_hz=400.0, resolution=0.0, readout="mean"),
+                   WheelEncoders(rate_hz=400.0, counts_per_rev=512, readout="mean")):
+        assert sensor.readout == "mean" and sensor.describe()["readout"] == "mean"
+        assert sensor.seed is None
+    assert WheelEncoders(rate_hz=None, counts_per_rev=1).step == pytest.approx(2 * math.pi)
+    acc = Accelerometer(rate_hz=None, mount_height=0.1, noise_density=0.003, seed=1)
+    assert acc.describe()["noise_density"] == 0.003 and acc.describe()["noise_std"] is None
+    gyro = Gyro(rate_hz=None, noise_std=[0.01, 0.02], seed=1)
+    assert gyro.describe()["noise_std"] == [0.01, 0.02]
+    assert gyro.describe()["noise_density"] is None
+    assert geometry_from_params(object(), None, 2) == {}
