@@ -389,3 +389,31 @@ def test_observer_noise_matrices_initial_state_and_description():
                                           r"psi, a tilt sensor or accelerometer phi, gyros the "
                                           r"rates\)$"):
         _observer(sensors=("gyro_pitch",), measurement_variance={"phi_dot": 1e-6})
+
+
+def test_observer_initial_state_is_kept_relative_to_its_operating_point(model):
+    """On a Jacobian model about x = 0.5 m, psi = 0.2 rad, an initial estimate of all zeros
+    is (-0.5, 0, -0.2, 0, 0, 0) from the operating point (the observer works in deviations)."""
+    J = model.linearize(x_op={"x": 0.5, "psi": 0.2})
+    obs = _observer(model=J, initial_state=np.zeros(6))
+    np.testing.assert_array_equal(obs._initial, [-0.5, 0.0, -0.2, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(obs._x_op, [0.5, 0.0, 0.2, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(obs._initial, np.zeros(6) - J.state_vector())
+
+
+def test_observer_process_covariance_tolerance_and_riccati_failure():
+    """A full process covariance may have a negative eigenvalue down to -1e-12 x (1 + its
+    largest entry) (rounding); -1e-12 at scale 1 is accepted, -2.5e-12 refused. Without any
+    process noise the Riccati equation has no stabilising solution, and the message says
+    which outputs and what to do. Without encoders the observer has no wheel geometry."""
+    accepted = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, -1e-12])
+    assert _observer(process_covariance=accepted).Q[5, 5] == -1e-12
+    refused = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, -2.5e-12])
+    with pytest.raises(ConfigError, match=r"^process_covariance must be symmetric positive "
+                                          r"semi-definite"):
+        _observer(process_covariance=refused)
+    with pytest.raises(DesignError, match=r"^the observer's Riccati equation has no "
+                                          r"stabilising solution for outputs \['x', 'psi', "
+                                          r"'phi', 'phi_dot'\] \(.+\); give every state some "
+                                          r"process variance$"):
+        _observer(process_covariance={})
