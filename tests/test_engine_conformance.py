@@ -296,11 +296,11 @@ def test_accelerometer_law_oracle():
 def test_lowpass_law_oracle():
     """A first-order low-pass fed a ramp u = t settles to the lag t - tau exactly (the
     discretisation is exact for inputs linear between samples)."""
-    st = np.zeros(4)
+    st = np.zeros((1, 4))
     tau, y = 0.02, 0.0
     for k in range(400):
         t = k * 0.001
-        y = laws.lowpass(t, t, st, 0, tau)
+        y = laws.lowpass(t, t, st, 0, 0, tau)
     assert y == pytest.approx(0.399 - tau * (1 - math.exp(-0.399 / tau)), abs=1e-12)
 
 

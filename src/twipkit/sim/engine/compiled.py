@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.elementary import sincos
 from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 
 __all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
@@ -462,37 +463,7 @@ _inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
 _acc_sloped = _inline(_torque_gen.accelerations_sloped_at)
 _motor_torque = _inline(_voltage_gen.wheel_torque_at)     # the motor law (generated)
 
-@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
-def _sincos(x: float) -> tuple[float, float]:
-    """(sin x, cos x) without a libm call: branch-free, so loops over it vectorise.
-
-    Cody-Waite reduction by pi/2 in three parts (exact for |x| < 1e6 rad), fdlibm's
-    __kernel_sin/__kernel_cos polynomials on [-pi/4, pi/4] (below 1 ulp there), the
-    quadrant chosen by selects. Measured against libm: at most 1.2e-16 absolute on
-    |x| <= 20, 1e-15 on |x| <= 1e5 (tests/test_compiled.py); meaningless beyond 1e6
-    rad. NaN and inf give non-finite values (a diverging robot is still caught).
-    """
-    k = math.floor(x * 0.6366197723675814 + 0.5)
-    r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) \
-        - k * 2.02226624879595063154e-21
-    z = r * r
-    s = r + (z * r) * (-1.66666666666666324348e-01 + z * (
-        8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (
-            2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08
-                                              + z * 1.58969099521155010221e-10)))))
-    cr = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (
-        2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (
-            2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))))
-    hz = 0.5 * z
-    w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * cr)
-    q = k - 4.0 * math.floor(k * 0.25)
-    odd = (q == 1.0) | (q == 3.0)
-    sv = c if odd else s
-    cv = s if odd else c
-    sv = -sv if q >= 2.0 else sv
-    cv = -cv if (q == 1.0) | (q == 2.0) else cv
-    return sv, cv
+_sincos = sincos       # (sin x, cos x) without a libm call (elementary.sincos)
 
 @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
 def _f_lane(S: np.ndarray, b: int, lane: int, W: int, v: float, psi: float, w: float,

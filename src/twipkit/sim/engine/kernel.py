@@ -65,71 +65,101 @@ BLOCK = C._W
 block's robots at once."""
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def sense(t: float, fast_only: bool, y: np.ndarray, xdot: np.ndarray, SC: np.ndarray,
-          sr: np.ndarray, ss: np.ndarray, rd: np.ndarray, nk: np.ndarray, ns: np.ndarray,
-          z: np.ndarray) -> None:
-    """Sample the sensors due at ``t`` (only the fast ones at a substep boundary) into the
-    held readings ``rd``. A noisy sensor's normals are computed from its key row ``nk[s]``
-    and sample index ``ns[s]`` (:func:`~twipkit.sim.engine.rng.normals4`, into the scratch
-    ``z`` (4,)); ``ns[s]`` counts the sample. A fast sensor whose readout is the mean adds
-    its sample to the sums in ``ss`` instead (:func:`readout_mean` turns them into the
-    tick's reading)."""
+@njit(**laws.LAW_FLAGS)
+def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i0: int,
+          nl: int, run: np.ndarray, SC: np.ndarray, SR: np.ndarray, SS: np.ndarray,
+          RD: np.ndarray, NK: np.ndarray, NS: np.ndarray, Z: np.ndarray,
+          now: np.ndarray) -> None:
+    """Sample the sensors due at ``t`` (only the fast ones at a substep boundary) of robots
+    i0 .. i0+nl-1 (lane ``l`` is robot ``i0 + l``; ``run[l]`` False: skipped) into their
+    held readings ``RD[i]``, sensor by sensor, each over the lanes at once.
+
+    The lanes' states are ``YX[b, j * W + l]`` (row j of the integrated vector) and their
+    derivatives ``YX[b, xd0 + j * W + l]`` (the tick loop's block array; a caller with
+    robots in rows passes them transposed, W the number of robots). A noisy sensor's
+    normals come for every lane at once from its key rows ``NK[i, s]`` and sample indices
+    ``NS[i, s]`` (:func:`~twipkit.sim.engine.rng.normals_lanes`, into the scratch ``Z``
+    (4, >= nl)); ``NS[i, s]`` counts the sample. A fast sensor whose readout is the mean
+    adds its sample to the sums in ``SS[i]`` instead (:func:`readout_mean` turns them into
+    the tick's reading). ``now`` (>= nl,) bool: scratch.
+    """
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
         if c[L.SC_PRESENT] == 0.0 or (fast_only and c[L.SC_FAST] == 0.0):
             continue
-        now, ss[L.SS_NEXT_DUE + s] = laws.due(t, ss[L.SS_NEXT_DUE + s], c[L.SC_PERIOD])
-        if not now:
+        period = c[L.SC_PERIOD]
+        some = False
+        for lane in range(nl):
+            d = False
+            if run[lane]:
+                i = i0 + lane
+                d, SS[i, L.SS_NEXT_DUE + s] = laws.due(t, SS[i, L.SS_NEXT_DUE + s], period)
+            now[lane] = d
+            some = some or d
+        if not some:
             continue
-        if c[L.SC_NOISY] != 0.0:
-            # the pairs the sensor uses: the gyro's walk (z0, z1) from its second sample on
-            # and its noise (z2, z3); the others' first pair
-            pairs = 1
-            if s == L.S_GYRO:
-                pairs = 2 if ss[L.SS_GYRO_STARTED] == 0.0 or c[L.GYRO_WALK] == 0.0 else 3
-            rng.normals4(nk[s, L.NK_KEY0], nk[s, L.NK_KEY1], ns[s], s, nk[s, L.NK_ROBOT], z,
-                         pairs)
-        else:
-            z[0] = z[1] = z[2] = z[3] = 0.0
-        ns[s] += 1
-        b = 0.0
-        if s == L.S_ACC:
-            a, b = laws.accelerometer(y, xdot, c, sr[L.SR_G], sr[L.SR_ALPHA],
-                                      sr[L.SR_ACC_STD], z[0], z[1])
-        elif s == L.S_GYRO:
-            a, b = laws.gyro(t, y, c, ss, sr[L.SR_GYRO_STD], z)
-        elif s == L.S_TILT:
-            a = laws.tilt_sensor(t, y, c, ss, sr[L.SR_ALPHA], sr[L.SR_TILT_STD], z[0])
-        else:
-            a, b = laws.encoders(y, c[L.ENC_Q], sr[L.SR_ENC_R], sr[L.SR_ENC_L])
+        noisy = c[L.SC_NOISY] != 0.0
+        if noisy:
+            rng.normals_lanes(NK, NS, s, i0, nl, Z)
         m0 = L.SENSOR_FIRST_KEY[s]
         two = L.SENSOR_N_KEYS[s] == 2
-        if c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0:
-            ss[L.SS_SUM + m0] += a
-            if two:
-                ss[L.SS_SUM + m0 + 1] += b
-            ss[L.SS_COUNT + s] += 1.0
-        else:
-            rd[m0] = a
-            if two:
-                rd[m0 + 1] = b
+        mean = c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0
+        for lane in range(nl):
+            if not now[lane]:
+                continue
+            i = i0 + lane
+            NS[i, s] += 1
+            z0 = Z[0, lane] if noisy else 0.0
+            z1 = Z[1, lane] if noisy else 0.0
+            y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane], YX[b, 3 * W + lane],
+                 YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+            bb = 0.0
+            if s == L.S_ACC:
+                o = xd0 + lane
+                xdot = (YX[b, o], YX[b, o + W], YX[b, o + 2 * W], YX[b, o + 3 * W],
+                        YX[b, o + 4 * W], YX[b, o + 5 * W])
+                a, bb = laws.accelerometer(y, xdot, c, SR[i, L.SR_G], SR[i, L.SR_ALPHA],
+                                           SR[i, L.SR_ACC_STD], z0, z1)
+            elif s == L.S_GYRO:
+                z2 = Z[2, lane] if noisy else 0.0
+                z3 = Z[3, lane] if noisy else 0.0
+                a, bb = laws.gyro(t, y, c, SS, i, SR[i, L.SR_GYRO_STD], z0, z1, z2, z3)
+            elif s == L.S_TILT:
+                a = laws.tilt_sensor(t, y, c, SS, i, SR[i, L.SR_ALPHA], SR[i, L.SR_TILT_STD],
+                                     z0)
+            else:
+                a, bb = laws.encoders(y, c[L.ENC_Q], SR[i, L.SR_ENC_R], SR[i, L.SR_ENC_L])
+            if mean:
+                SS[i, L.SS_SUM + m0] += a
+                if two:
+                    SS[i, L.SS_SUM + m0 + 1] += bb
+                SS[i, L.SS_COUNT + s] += 1.0
+            else:
+                RD[i, m0] = a
+                if two:
+                    RD[i, m0 + 1] = bb
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def readout_mean(SC: np.ndarray, ss: np.ndarray, rd: np.ndarray) -> None:
+@njit(**laws.LAW_FLAGS)
+def readout_mean(SC: np.ndarray, SS: np.ndarray, RD: np.ndarray, i0: int, nl: int,
+                 run: np.ndarray) -> None:
     """At a tick: each fast sensor whose readout is the mean reads the mean of its samples
-    since the previous tick (this tick's included), and its sums start again."""
+    since the previous tick (this tick's included), and its sums start again; robots
+    i0 .. i0+nl-1 (``run[lane]``)."""
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
-        n = ss[L.SS_COUNT + s]
-        if c[L.SC_PRESENT] == 0.0 or c[L.SC_MEAN] == 0.0 or c[L.SC_FAST] == 0.0 or n == 0.0:
+        if c[L.SC_PRESENT] == 0.0 or c[L.SC_MEAN] == 0.0 or c[L.SC_FAST] == 0.0:
             continue
         m0 = L.SENSOR_FIRST_KEY[s]
-        for j in range(L.SENSOR_N_KEYS[s]):
-            rd[m0 + j] = ss[L.SS_SUM + m0 + j] / n
-            ss[L.SS_SUM + m0 + j] = 0.0
-        ss[L.SS_COUNT + s] = 0.0
+        for lane in range(nl):
+            i = i0 + lane
+            n = SS[i, L.SS_COUNT + s]
+            if not run[lane] or n == 0.0:
+                continue
+            for j in range(L.SENSOR_N_KEYS[s]):
+                RD[i, m0 + j] = SS[i, L.SS_SUM + m0 + j] / n
+                SS[i, L.SS_SUM + m0 + j] = 0.0
+            SS[i, L.SS_COUNT + s] = 0.0
 
 
 _MIN_ROBOTS_PER_THREAD = 32     # a smaller share is not worth a thread hand-off
@@ -334,10 +364,11 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     # lane where a lane's value lasts over the call. ``fw``, ``bw`` own them: they are
     # used again at the end (_keep) so that they live as long as the views.
     n_y, n_x, n_u = L.N_Y, L.N_STATES, L.N_INPUTS
-    fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3) + 4)
-    bw = np.empty(W, dtype=np.bool_)
-    fb, run = _borrow(fw), _borrow(bw)
-    y, xdot, ys, tmp = fb[0:n_y], fb[n_y:2 * n_y], fb[2 * n_y:3 * n_y], fb[3 * n_y:4 * n_y]
+    fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3 + 4))
+    bw = np.zeros(2 * W, dtype=np.bool_)
+    fb, bb = _borrow(fw), _borrow(bw)
+    run, now = bb[0:W], bb[W:2 * W]
+    y, ys, tmp = fb[0:n_y], fb[2 * n_y:3 * n_y], fb[3 * n_y:4 * n_y]
     k1v, k2v, k3v = fb[4 * n_y:5 * n_y], fb[5 * n_y:6 * n_y], fb[6 * n_y:7 * n_y]
     k4v = fb[7 * n_y:8 * n_y]
     o = 8 * n_y
@@ -351,7 +382,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     o += W * n_u
     F = fb[o:o + W * 3].reshape((W, 3))
     o += W * 3
-    zs = fb[o:o + 4]            # a sample's four normals (sense)
+    Z = fb[o:o + 4 * W].reshape((4, W))     # a sample's four normals per lane (sense)
     n8 = L.N_Y * W
     for b in range(lo // W, (hi + W - 1) // W):
         i0 = b * W
@@ -393,37 +424,30 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                         for j in range(3):
                             S[b, RF + j * W + lane] = f[j]
                 _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
-            # the sensors due at the tick and the estimator, lane by lane
-            for lane in range(nl):
-                if not run[lane]:
-                    continue
-                i = i0 + lane
-                for j in range(L.N_Y):
-                    y[j] = S[b, j * W + lane]
-                x = X[lane]
-                rd = RD[i]
-                # sensors at the tick (the derivative under the input held before it)
-                if sensors and observe:
-                    if need_xdot:
-                        for j in range(L.N_Y):
-                            xdot[j] = XD[j * W + lane]
-                    # k < 0 is False: a run-time bool, so sense compiles once for both calls
-                    sense(t, k < 0, y, xdot, SC, SR[i], SS[i], rd, NK[i], NS[i], zs)
-                    if fast:
-                        readout_mean(SC, SS[i], rd)
-                # the observation
-                if est == L.EST_TILT:
-                    if observe:
-                        laws.tilt_odometry(rd, EC, ES[i], x)
-                elif est == L.EST_OBSERVER:
-                    if observe:
-                        laws.linear_observer(rd, u_prev_cmd[i], EC, outputs, Ad, Bd, Cm, Kg,
-                                             ox_op, ou_op, ES[i], x)
-                elif est == L.EST_GIVEN:
-                    pass       # XH, written by the caller
-                else:
-                    for j in range(L.N_STATES):
-                        x[j] = y[j]
+            # the sensors due at the tick, each over the lanes at once (the derivative
+            # under the input held before it), then the estimator
+            if sensors and observe:
+                # k < 0 is False: a run-time bool, so sense compiles once for both calls
+                sense(t, k < 0, S, b, W, C._RK * W, i0, nl, run, SC, SR, SS, RD, NK, NS,
+                      Z, now)
+                if fast:
+                    readout_mean(SC, SS, RD, i0, nl, run)
+            if est == L.EST_TILT:
+                if observe:
+                    laws.tilt_odometry_lanes(RD, EC, ES, X, i0, nl, run)
+            elif est != L.EST_GIVEN:    # EST_GIVEN: XH, written by the caller
+                for lane in range(nl):
+                    if not run[lane]:
+                        continue
+                    i = i0 + lane
+                    x = X[lane]
+                    if est == L.EST_OBSERVER:
+                        if observe:
+                            laws.linear_observer(RD[i], u_prev_cmd[i], EC, outputs, Ad, Bd,
+                                                 Cm, Kg, ox_op, ou_op, ES[i], x)
+                    else:
+                        for j in range(L.N_STATES):
+                            x[j] = S[b, j * W + lane]
             if k == k1:
                 break      # the closing observation only
             slot = _record_slot(k, every, n_ticks, n_slots)
@@ -552,17 +576,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     t_next = t + (jj + 1) * h
                     if need_xdot:
                         _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
-                    for lane in range(nl):
-                        if not run[lane]:
-                            continue
-                        i = i0 + lane
-                        for j in range(L.N_Y):
-                            y[j] = S[b, j * W + lane]
-                        if need_xdot:
-                            for j in range(L.N_Y):
-                                xdot[j] = XD[j * W + lane]
-                        sense(t_next, fast, y, xdot, SC, SR[i], SS[i], RD[i], NK[i],
-                              NS[i], zs)
+                    sense(t_next, fast, S, b, W, C._RK * W, i0, nl, run, SC, SR, SS, RD,
+                          NK, NS, Z, now)
             for lane in range(nl):
                 if run[lane]:
                     i = i0 + lane

@@ -42,13 +42,26 @@ for callers outside the tick loop: :func:`~twipkit.sim.engine.simulate_reference
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.elementary import atan2, sincos
 
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
+
+# a sensor or estimator law, run per lane inside the tick loop's loops over a block:
+# inlined (no call, no array views counted per lane); its scalar callers (offline, tests)
+# call the same function. Inlined code takes its caller's flags: the callers that run these
+# laws (kernel.sense, tilt_odometry_lanes, the offline steppers) are compiled without
+# fastmath (LAW_FLAGS; "fastmath": False said explicitly, else a callee compiled for a
+# fastmath caller inherits its flags), so that every operation is the IEEE one, the same in
+# a SIMD lane as in a scalar one and in every caller (fused multiply-adds, which fastmath's
+# "contract" allows, are chosen by the code generator and could differ between them)
+_law = njit(inline="always", error_model="numpy")
+LAW_FLAGS = {"cache": True, "error_model": "numpy", "fastmath": False}
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -76,85 +89,91 @@ def due(t: float, next_due: float, period: float) -> tuple[bool, float]:
     return False, next_due
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def lowpass(t: float, u: float, st: np.ndarray, base: int, tau: float) -> float:
+@_law
+def lowpass(t: float, u: float, st: np.ndarray, row: int, base: int, tau: float) -> float:
     """First-order low-pass ``tau y' = u - y`` exact for an input linear between samples
     (first-order hold), starting settled on the first sample; ``tau = 0``: none.
 
-    State ``st[base:base+4]``: y, the previous input, the previous time, primed (0/1).
+    State ``st[row, base:base+4]``: y, the previous input, the previous time, primed (0/1).
     """
-    if tau == 0.0 or st[base + 3] == 0.0:
+    if tau == 0.0 or st[row, base + 3] == 0.0:
         y = u
     else:
-        step = t - st[base + 2]
+        step = t - st[row, base + 2]
         a = math.exp(-step / tau)
-        y0, u0 = st[base], st[base + 1]
+        y0, u0 = st[row, base], st[row, base + 1]
         y = a * y0 + (1.0 - a) * u0 + (u - u0) * (1.0 - tau * (1.0 - a) / step)
-    st[base] = y
-    st[base + 1] = u
-    st[base + 2] = t
-    st[base + 3] = 1.0
+    st[row, base] = y
+    st[row, base + 1] = u
+    st[row, base + 2] = t
+    st[row, base + 3] = 1.0
     return y
 
 
 # --------------------------------------------------------------------------- sensors
-@njit(cache=True, fastmath=FASTMATH)
-def accelerometer(x: np.ndarray, xdot: np.ndarray, c: np.ndarray, g: float, alpha: float,
+@_law
+def accelerometer(x: Any, xdot: Any, c: np.ndarray, g: float, alpha: float,
                   std: float, z0: float, z1: float) -> tuple[float, float]:
     """Specific force (forward, up) in body axes, m/s^2, with bias, noise and range.
 
-    ``c``: the sensor's config row (layout.ACC_*). ``xdot`` is the state derivative.
+    ``x``: the state (indexed by layout.PHI, ...), ``xdot`` its derivative; ``c``: the
+    sensor's config row (layout.ACC_*).
     """
     h = c[L.ACC_HEIGHT]
     w, psi, phi, pd = x[L.PSI_DOT], x[L.PSI], x[L.PHI], x[L.PHI_DOT]
-    s, co = math.sin(phi), math.cos(phi)
+    s, co = sincos(phi)
+    s_a, c_a = sincos(alpha)
+    c_psi = sincos(psi)[1]
     a_f = xdot[L.V] + h * (xdot[L.PHI_DOT] * co - (pd * pd + w * w) * s)
     a_u = -h * (xdot[L.PHI_DOT] * s + pd * pd * co)
-    f_f = a_f + g * math.sin(alpha) * math.cos(psi)
-    f_u = a_u + g * math.cos(alpha)
+    f_f = a_f + g * s_a * c_psi
+    f_u = a_u + g * c_a
     fwd = f_f * co - f_u * s + c[L.ACC_BIAS_F] + std * z0
     up = f_f * s + f_u * co + c[L.ACC_BIAS_U] + std * z1
     rng = c[L.ACC_RANGE]
     return clip(fwd, -rng, rng), clip(up, -rng, rng)
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def gyro(t: float, x: np.ndarray, c: np.ndarray, st: np.ndarray, std: float,
-         z: np.ndarray) -> tuple[float, float]:
+@_law
+def gyro(t: float, x: Any, c: np.ndarray, st: np.ndarray, row: int, std: float,
+         z0: float, z1: float, z2: float, z3: float) -> tuple[float, float]:
     """(pitch, yaw) rates, rad/s: low-passed body rates plus bias (a random walk) and noise.
 
-    State ``st``: layout.SS_GYRO_* (bias pitch/yaw, started, two low-pass states). Normals
-    ``z[0:4]``: the walk's two steps (from the second sample on), then pitch and yaw noise.
+    State ``st[row]``: layout.SS_GYRO_* (bias pitch/yaw, started, two low-pass states).
+    Normals: the walk's two steps ``z0, z1`` (from the second sample on), then pitch and
+    yaw noise ``z2, z3``.
     """
-    if st[L.SS_GYRO_STARTED] != 0.0:
+    if st[row, L.SS_GYRO_STARTED] != 0.0:
         walk = c[L.GYRO_WALK]
-        st[L.SS_GYRO_BIAS] += walk * z[0]
-        st[L.SS_GYRO_BIAS + 1] += walk * z[1]
-    st[L.SS_GYRO_STARTED] = 1.0
+        st[row, L.SS_GYRO_BIAS] += walk * z0
+        st[row, L.SS_GYRO_BIAS + 1] += walk * z1
+    st[row, L.SS_GYRO_STARTED] = 1.0
     tau = c[L.GYRO_TAU]
-    p = lowpass(t, x[L.PHI_DOT], st, L.SS_GYRO_LP, tau)
-    y = lowpass(t, x[L.PSI_DOT] * math.cos(x[L.PHI]), st, L.SS_GYRO_LP + 4, tau)
-    pitch = p + st[L.SS_GYRO_BIAS] + std * z[2]
-    yaw = y + st[L.SS_GYRO_BIAS + 1] + std * z[3]
+    p = lowpass(t, x[L.PHI_DOT], st, row, L.SS_GYRO_LP, tau)
+    y = lowpass(t, x[L.PSI_DOT] * sincos(x[L.PHI])[1], st, row, L.SS_GYRO_LP + 4, tau)
+    pitch = p + st[row, L.SS_GYRO_BIAS] + std * z2
+    yaw = y + st[row, L.SS_GYRO_BIAS + 1] + std * z3
     rng = c[L.GYRO_RANGE]
     return clip(pitch, -rng, rng), clip(yaw, -rng, rng)
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def tilt_sensor(t: float, x: np.ndarray, c: np.ndarray, st: np.ndarray, alpha: float,
+@_law
+def tilt_sensor(t: float, x: Any, c: np.ndarray, st: np.ndarray, row: int, alpha: float,
                 std: float, z0: float) -> float:
     """Inclinometer reading, rad: low-passed tilt from the true vertical, noise, range."""
     phi, psi = x[L.PHI], x[L.PSI]
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    up_f = -ca * math.sin(phi) + sa * math.cos(psi) * math.cos(phi)
-    up_u = ca * math.cos(phi) + sa * math.cos(psi) * math.sin(phi)
-    y = lowpass(t, math.atan2(-up_f, up_u), st, L.SS_TILT_LP, c[L.TILT_TAU])
+    sa, ca = sincos(alpha)
+    s_phi, c_phi = sincos(phi)
+    c_psi = sincos(psi)[1]
+    up_f = -ca * s_phi + sa * c_psi * c_phi
+    up_u = ca * c_phi + sa * c_psi * s_phi
+    y = lowpass(t, atan2(-up_f, up_u), st, row, L.SS_TILT_LP, c[L.TILT_TAU])
     rng = c[L.TILT_RANGE]
     return clip(y + std * z0, -rng, rng)
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def encoders(x: np.ndarray, q: float, R: float, half: float) -> tuple[float, float]:
+@_law
+def encoders(x: Any, q: float, R: float, half: float) -> tuple[float, float]:
     """Wheel angles relative to the body, rad, quantised down to whole counts of ``q``."""
     left = (x[L.X] - half * x[L.PSI]) / R - x[L.PHI]
     right = (x[L.X] + half * x[L.PSI]) / R - x[L.PHI]
@@ -162,38 +181,42 @@ def encoders(x: np.ndarray, q: float, R: float, half: float) -> tuple[float, flo
 
 
 # --------------------------------------------------------------------------- estimators
-@njit(cache=True, fastmath=FASTMATH)
-def tilt_odometry(m: np.ndarray, c: np.ndarray, st: np.ndarray, out: np.ndarray) -> None:
-    """The tilt-filter estimators: ``out`` (6,) from the readings ``m`` (layout.M_*).
+@_law
+def tilt_odometry(m: np.ndarray, im: int, c: np.ndarray, st: np.ndarray, row: int,
+                  out: np.ndarray, io: int) -> None:
+    """The tilt-filter estimators: ``out[io]`` (6,) from the readings ``m[im]``
+    (layout.M_*).
 
     Config ``c`` (layout.EC_*): the filter (complementary, direct, Kalman tilt), the tilt
-    source, odometry on/off, yaw rate source; state ``st`` (layout.ES_*).
+    source, odometry on/off, yaw rate source; state ``st[row]`` (layout.ES_*).
     """
     dt = c[L.EC_DT]
     if c[L.EC_TILT_FROM_ACCEL] != 0.0:
-        angle = math.atan2(-m[L.M_ACCEL_FORWARD], m[L.M_ACCEL_UP])
+        angle = atan2(-m[im, L.M_ACCEL_FORWARD], m[im, L.M_ACCEL_UP])
     else:
-        angle = m[L.M_TILT]
-    rate = m[L.M_GYRO_PITCH]
+        angle = m[im, L.M_TILT]
+    rate = m[im, L.M_GYRO_PITCH]
     kind = c[L.EC_FILTER]
+    primed = st[row, L.ES_PRIMED] != 0.0
     if kind == L.FILTER_COMPLEMENTARY:
         a = c[L.EC_A]
-        if st[L.ES_PRIMED] != 0.0:
-            phi = a * (st[L.ES_PHI] + rate * dt) + (1.0 - a) * angle
+        if primed:
+            phi = a * (st[row, L.ES_PHI] + rate * dt) + (1.0 - a) * angle
         else:
             phi = angle
         phi_dot = rate
     elif kind == L.FILTER_KALMAN:
-        if st[L.ES_PRIMED] == 0.0:
+        if not primed:
             phi, bias = angle, 0.0
-            st[L.ES_P00] = c[L.EC_P0_ANGLE]
-            st[L.ES_P01] = 0.0
-            st[L.ES_P10] = 0.0
-            st[L.ES_P11] = c[L.EC_P0_BIAS]
+            st[row, L.ES_P00] = c[L.EC_P0_ANGLE]
+            st[row, L.ES_P01] = 0.0
+            st[row, L.ES_P10] = 0.0
+            st[row, L.ES_P11] = c[L.EC_P0_BIAS]
         else:
-            bias = st[L.ES_BIAS]
-            pred = st[L.ES_PHI] + dt * (rate - bias)
-            p00, p01, p10, p11 = st[L.ES_P00], st[L.ES_P01], st[L.ES_P10], st[L.ES_P11]
+            bias = st[row, L.ES_BIAS]
+            pred = st[row, L.ES_PHI] + dt * (rate - bias)
+            p00, p01 = st[row, L.ES_P00], st[row, L.ES_P01]
+            p10, p11 = st[row, L.ES_P10], st[row, L.ES_P11]
             # P = F P F^T + Q with F = [[1, -dt], [0, 1]]
             a00 = p00 - dt * p10
             a01 = p01 - dt * p11
@@ -207,42 +230,53 @@ def tilt_odometry(m: np.ndarray, c: np.ndarray, st: np.ndarray, out: np.ndarray)
             innovation = angle - pred
             phi = pred + g0 * innovation
             bias = bias + g1 * innovation
-            st[L.ES_P00] = q00 - g0 * q00
-            st[L.ES_P01] = q01 - g0 * q01
-            st[L.ES_P10] = q10 - g1 * q00
-            st[L.ES_P11] = q11 - g1 * q01
-        st[L.ES_BIAS] = bias
+            st[row, L.ES_P00] = q00 - g0 * q00
+            st[row, L.ES_P01] = q01 - g0 * q01
+            st[row, L.ES_P10] = q10 - g1 * q00
+            st[row, L.ES_P11] = q11 - g1 * q01
+        st[row, L.ES_BIAS] = bias
         phi_dot = rate - bias
     else:   # direct: as read
         phi = angle
         phi_dot = rate
-    st[L.ES_PHI] = phi
-    primed = st[L.ES_PRIMED] != 0.0
-    st[L.ES_PRIMED] = 1.0
+    st[row, L.ES_PHI] = phi
+    st[row, L.ES_PRIMED] = 1.0
     for j in range(6):
-        out[j] = 0.0
-    out[L.PHI] = phi
-    out[L.PHI_DOT] = phi_dot
+        out[io, j] = 0.0
+    out[io, L.PHI] = phi
+    out[io, L.PHI_DOT] = phi_dot
     yaw_gyro = c[L.EC_YAW_GYRO] != 0.0
     if c[L.EC_ODOMETRY] != 0.0:
         R, half, beta = c[L.EC_R], c[L.EC_L], c[L.EC_BETA]
-        wl, wr = m[L.M_WHEEL_LEFT], m[L.M_WHEEL_RIGHT]
+        wl, wr = m[im, L.M_WHEEL_LEFT], m[im, L.M_WHEEL_RIGHT]
         mean = 0.5 * R * (wl + wr)
         psi = R / (2.0 * half) * (wr - wl)
-        raw_v = ((mean - st[L.ES_PREV_MEAN]) / dt if primed else 0.0) + R * phi_dot
-        raw_w = (psi - st[L.ES_PREV_PSI]) / dt if primed else 0.0
-        v = st[L.ES_V] + beta * (raw_v - st[L.ES_V]) if primed else raw_v
-        w = st[L.ES_YAWRATE] + beta * (raw_w - st[L.ES_YAWRATE]) if primed else raw_w
-        st[L.ES_V] = v
-        st[L.ES_YAWRATE] = w
-        st[L.ES_PREV_MEAN] = mean
-        st[L.ES_PREV_PSI] = psi
-        out[L.X] = mean + R * phi
-        out[L.V] = v
-        out[L.PSI] = psi
-        out[L.PSI_DOT] = m[L.M_GYRO_YAW] if yaw_gyro else w
+        raw_v = ((mean - st[row, L.ES_PREV_MEAN]) / dt if primed else 0.0) + R * phi_dot
+        raw_w = (psi - st[row, L.ES_PREV_PSI]) / dt if primed else 0.0
+        v = st[row, L.ES_V] + beta * (raw_v - st[row, L.ES_V]) if primed else raw_v
+        w = st[row, L.ES_YAWRATE] + beta * (raw_w - st[row, L.ES_YAWRATE]) if primed \
+            else raw_w
+        st[row, L.ES_V] = v
+        st[row, L.ES_YAWRATE] = w
+        st[row, L.ES_PREV_MEAN] = mean
+        st[row, L.ES_PREV_PSI] = psi
+        out[io, L.X] = mean + R * phi
+        out[io, L.V] = v
+        out[io, L.PSI] = psi
+        out[io, L.PSI_DOT] = m[im, L.M_GYRO_YAW] if yaw_gyro else w
     elif yaw_gyro:
-        out[L.PSI_DOT] = m[L.M_GYRO_YAW]
+        out[io, L.PSI_DOT] = m[im, L.M_GYRO_YAW]
+
+
+@njit(**LAW_FLAGS)
+def tilt_odometry_lanes(RD: np.ndarray, EC: np.ndarray, ES: np.ndarray, X: np.ndarray,
+                        i0: int, nl: int, run: np.ndarray) -> None:
+    """:func:`tilt_odometry` of robots i0 .. i0+nl-1 (``run[lane]``) into ``X[lane]``: the
+    readings ``RD[i]``, the state ``ES[i]`` of robot i = i0 + lane (a block of the tick
+    loop at once, the law inlined in one loop over the lanes)."""
+    for lane in range(nl):
+        if run[lane]:
+            tilt_odometry(RD, i0 + lane, EC, ES, i0 + lane, X, lane)
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -266,7 +300,7 @@ def linear_observer(m: np.ndarray, u_prev: np.ndarray, c: np.ndarray, outputs: n
         elif code == L.OUT_PSI_DOT:
             y[r] = m[L.M_GYRO_YAW]
         elif c[L.EC_TILT_FROM_ACCEL] != 0.0:
-            y[r] = math.atan2(-m[L.M_ACCEL_FORWARD], m[L.M_ACCEL_UP])
+            y[r] = atan2(-m[L.M_ACCEL_FORWARD], m[L.M_ACCEL_UP])
         else:
             y[r] = m[L.M_TILT]
     prior = np.empty(6)

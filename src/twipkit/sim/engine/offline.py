@@ -41,7 +41,7 @@ __all__ = ["ActuatorSteps", "ControllerSteps", "EstimatorSteps", "SensorSteps",
            "disturbance_forces", "estimate_offline"]
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**laws.LAW_FLAGS)
 def estimate_ticks(code: int, RD: np.ndarray, U: np.ndarray, EC: np.ndarray,
                    ES: np.ndarray, outputs: np.ndarray, Ad: np.ndarray, Bd: np.ndarray,
                    Cm: np.ndarray, Kg: np.ndarray, ox_op: np.ndarray, ou_op: np.ndarray,
@@ -53,7 +53,7 @@ def estimate_ticks(code: int, RD: np.ndarray, U: np.ndarray, EC: np.ndarray,
     for i in range(RD.shape[0]):
         for k in range(RD.shape[1]):
             if code == L.EST_TILT:
-                laws.tilt_odometry(RD[i, k], EC, ES[i], out[i, k])
+                laws.tilt_odometry(RD[i], k, EC, ES, i, out[i], k)
             else:
                 laws.linear_observer(RD[i, k], U[i, k], EC, outputs, Ad, Bd, Cm, Kg, ox_op,
                                      ou_op, ES[i], out[i, k])
@@ -389,17 +389,26 @@ def disturbance_forces(disturbances: Any, t: float, batch: int = 1) -> np.ndarra
     return F
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**laws.LAW_FLAGS)
 def sense_rows(t: float, Y: np.ndarray, XD: np.ndarray, SC: np.ndarray, SR: np.ndarray,
-               SS: np.ndarray, RD: np.ndarray, NK: np.ndarray, NS: np.ndarray,
-               z: np.ndarray) -> None:
+               SS: np.ndarray, RD: np.ndarray, NK: np.ndarray, NS: np.ndarray) -> None:
     """Every robot's sensors at time ``t``: those due sample (the tick kernel's
     :func:`~twipkit.sim.engine.kernel.sense`, then its mean readout), into the held
     readings ``RD[i]`` (layout.M_* order); ``Y[i]`` (8,) the state and position, ``XD[i]``
     (8,) their derivative; the arrays of :func:`twipkit.sim.engine.run`'s sensor set-up."""
-    for i in range(Y.shape[0]):
-        sense(t, False, Y[i], XD[i], SC, SR[i], SS[i], RD[i], NK[i], NS[i], z)
-        readout_mean(SC, SS[i], RD[i])
+    n = Y.shape[0]
+    YX = np.empty((1, 2 * L.N_Y * n))
+    for i in range(n):
+        for j in range(L.N_Y):
+            YX[0, j * n + i] = Y[i, j]
+            YX[0, (L.N_Y + j) * n + i] = XD[i, j]
+    run = np.ones(n, dtype=np.bool_)
+    now = np.empty(n, dtype=np.bool_)
+    Z = np.zeros((4, n))
+    # n < 0 is False: a run-time bool, as the tick kernel passes it (a literal False would
+    # compile another specialisation of sense, whose rounding may differ)
+    sense(t, n < 0, YX, 0, n, L.N_Y * n, 0, n, run, SC, SR, SS, RD, NK, NS, Z, now)
+    readout_mean(SC, SS, RD, 0, n, run)
 
 
 class SensorSteps:
@@ -515,7 +524,7 @@ class SensorSteps:
             raise SimulationError("the accelerometer needs the state derivative; give "
                                   "xdot (N, 6)")
         sense_rows(float(t), Y, XD, self._SC, self._SR, self._SS, self._RD, self._NK,
-                   self._NS, np.zeros(4))
+                   self._NS)
         return {key: self._RD[:, _MEAS_NAMES.index(key)].copy() for key in self.keys}
 
     @property

@@ -22,8 +22,13 @@ samples, inside the compiled tick loop, and is the same whatever batch the robot
   sample of a sensor takes one block of four (an accelerometer uses z0, z1; a gyro z0, z1 for
   its bias walk and z2, z3 for its noise; a tilt sensor z0).
 
-These functions are compiled without fastmath, so the words are exact integers and the
-normals the plain libm evaluation of the formulas above.
+These functions are compiled without fastmath, so the words are exact integers. The
+logarithm, sine and cosine are not libm's but :mod:`twipkit.sim.engine.elementary`'s
+(fdlibm's algorithms as straight-line arithmetic, within about 1 ulp of libm), so that
+:func:`normals_lanes`, which computes a block of robots' normals at once, compiles to SIMD
+code; the angle ``2 pi u2`` is reduced exactly, in integers. The same IEEE operations run
+whether a robot's lane is in a SIMD register or not, so a robot's normals do not depend on
+its lane or its batch, bit for bit.
 """
 
 from __future__ import annotations
@@ -34,7 +39,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-__all__ = ["normals4", "normals_rows", "philox4x64", "stream_keys"]
+from twipkit.sim.engine.elementary import log_pos, sincos_turns53
+
+__all__ = ["normals4", "normals_lanes", "normals_rows", "philox4x64", "stream_keys"]
 
 _M0 = np.uint64(0xD2E7470EE14C6C93)     # Philox4x64 multipliers (Salmon et al. 2011)
 _M1 = np.uint64(0xCA5A826395121157)
@@ -46,7 +53,7 @@ _S11 = np.uint64(11)
 _TWO_M53 = 2.0 ** -53
 
 
-@njit(cache=True)
+@njit(inline="always", error_model="numpy")
 def _mulhilo(a: np.uint64, b: np.uint64) -> tuple[np.uint64, np.uint64]:
     """(high, low) 64-bit halves of the 128-bit product a * b, from 32-bit pieces."""
     a_lo, a_hi = a & _LO32, a >> _S32
@@ -60,30 +67,57 @@ def _mulhilo(a: np.uint64, b: np.uint64) -> tuple[np.uint64, np.uint64]:
     return hi, a * b
 
 
-@njit(cache=True)
+@njit(inline="always", error_model="numpy")
+def _round(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64,
+           k1: np.uint64) -> tuple[np.uint64, np.uint64, np.uint64, np.uint64]:
+    """One Philox4x64 round under the round key (k0, k1)."""
+    hi0, lo0 = _mulhilo(_M0, c0)
+    hi1, lo1 = _mulhilo(_M1, c2)
+    return hi1 ^ c1 ^ k0, lo1, hi0 ^ c3 ^ k1, lo0
+
+
+@njit(inline="always", error_model="numpy")
 def philox4x64(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64,
                k1: np.uint64) -> tuple[np.uint64, np.uint64, np.uint64, np.uint64]:
-    """Philox4x64-10 of counter (c0, c1, c2, c3) under key (k0, k1): four 64-bit words."""
-    for r in range(10):
-        if r > 0:
-            k0 = k0 + _W0
-            k1 = k1 + _W1
-        hi0, lo0 = _mulhilo(_M0, c0)
-        hi1, lo1 = _mulhilo(_M1, c2)
-        c0, c1, c2, c3 = hi1 ^ c1 ^ k0, lo1, hi0 ^ c3 ^ k1, lo0
-    return c0, c1, c2, c3
+    """Philox4x64-10 of counter (c0, c1, c2, c3) under key (k0, k1): four 64-bit words.
+
+    The ten rounds are written out (the key bumped by the Weyl increments between them):
+    a loop over the rounds inside a loop over lanes would keep the lane loop from
+    vectorising (LLVM vectorises innermost loops only)."""
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
+    k0, k1 = k0 + _W0, k1 + _W1
+    return _round(c0, c1, c2, c3, k0, k1)
 
 
-@njit(cache=True)
+@njit(inline="always", error_model="numpy")
 def _box_muller(a: np.uint64, b: np.uint64) -> tuple[float, float]:
-    u1 = (float(a >> _S11) + 1.0) * _TWO_M53
-    u2 = float(b >> _S11) * _TWO_M53
-    r = math.sqrt(-2.0 * math.log(u1))
-    angle = 2.0 * math.pi * u2
-    return r * math.cos(angle), r * math.sin(angle)
+    """The normal pair of two words (module docstring), without libm calls: u1 is taken
+    as the integer ``m = (a >> 11) + 1`` (u1 = m 2^-53, exact), the angle as the integer
+    ``b >> 11`` turns of 2^-53 (reduced exactly, :func:`~twipkit.sim.engine.elementary.
+    sincos_turns53`)."""
+    u1 = float(np.int64(a >> _S11) + 1) * _TWO_M53
+    r = math.sqrt(-2.0 * log_pos(u1))
+    s, c = sincos_turns53(np.int64(b >> _S11))
+    return r * c, r * s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=False)
 def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
              robot: np.uint64, z: np.ndarray, pairs: np.int64 = 3) -> None:
     """The four standard normals of one sample into ``z[0:4]`` (module docstring).
@@ -100,7 +134,24 @@ def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
         z[2], z[3] = _box_muller(w2, w3)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=False)
+def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
+                  Z: np.ndarray) -> None:
+    """The four normals of the next sample of sensor ``stream`` of robots i0 .. i0+nl-1,
+    ``Z[j, lane]`` for robot i0 + lane: :func:`normals4` at each robot's key row
+    ``NK[i, stream]`` (layout.NK_*) and sample index ``NS[i, stream]``, for a block of
+    robots at once (one loop over the lanes, the generator and the transform inlined and
+    free of libm calls, so that it compiles to SIMD code)."""
+    for lane in range(nl):
+        i = i0 + lane
+        w0, w1, w2, w3 = philox4x64(np.uint64(NS[i, stream]), np.uint64(stream),
+                                    NK[i, stream, 2], np.uint64(0), NK[i, stream, 0],
+                                    NK[i, stream, 1])
+        Z[0, lane], Z[1, lane] = _box_muller(w0, w1)
+        Z[2, lane], Z[3, lane] = _box_muller(w2, w3)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
 def normals_rows(keys: np.ndarray, sample: int, stream: int, out: np.ndarray) -> None:
     """Every robot's four normals of one sample, ``out`` (N, 4), for key rows ``keys``
     (N, 3) (:func:`stream_keys`): :func:`normals4` row by row (for a sensor sampled
