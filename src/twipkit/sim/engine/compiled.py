@@ -49,7 +49,9 @@ from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 
 __all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
 
-from numba import njit, prange
+import numba
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from twipkit.model.generated import torque as _torque_gen
 from twipkit.model.generated import voltage as _voltage_gen
@@ -155,6 +157,32 @@ def why_not(model: Plant, controller: Any, *, actuator: Any = None, sensors: Any
 
 
 # --------------------------------------------------------------------------- the laws
+
+@intrinsic
+def _borrow(typingctx: Any, arr: Any) -> Any:
+    """The same array without its reference count (a NULL meminfo): valid while the
+    caller's array lives (the whole kernel call). numba counts references to every array
+    a function receives or slices, with an atomic instruction each; in the kernels' loops
+    that costs more than the laws themselves (measured: 3x on the tick loop's actuator
+    phase, a third of the block kernel's time on one robot), and on a borrowed array the
+    count is a test of NULL."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        src = context.make_array(arr)(context, builder, value=args[0])
+        out = context.make_array(arr)(context, builder)
+        context.populate_array(out, data=src.data, shape=src.shape, strides=src.strides,
+                               itemsize=src.itemsize, meminfo=None)
+        return out._getvalue()
+
+    return arr(arr), codegen
+
+
+if numba.config.DISABLE_JIT:      # the plain path (the same functions in Python)
+    def _borrow(arr: Any) -> Any:
+        return arr
+
 
 _current_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.motor_current)
 _RA = 15    # the armature resistance's place in a parameter row (PARAM_NAMES)
@@ -653,6 +681,10 @@ def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
                  rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
                  rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
     """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) of block b."""
+    # borrowed (no reference counting: the caller's arrays live for the call)
+    S, table, end_slot = _borrow(S), _borrow(table), _borrow(end_slot)
+    rec_states, rec_xy, rec_cmd = _borrow(rec_states), _borrow(rec_xy), _borrow(rec_cmd)
+    rec_req, rec_ref = _borrow(rec_req), _borrow(rec_ref)
     n_slots = rec_states.shape[1]
     W = _W
     tabulated = table.shape[0] > 0
@@ -674,8 +706,8 @@ def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
                     rec_states[i, slot, j] = S[b, j * W + lane]
                     rec_ref[i, slot, j] = S[b, (_RRA + j) * W + lane] + \
                         S[b, (_RRB + j) * W + lane] * t + tab[j]
-                rec_xy[i, slot, 0] = S[b, 6 * W + lane]
-                rec_xy[i, slot, 1] = S[b, 7 * W + lane]
+                rec_xy[0, i, slot] = S[b, 6 * W + lane]
+                rec_xy[1, i, slot] = S[b, 7 * W + lane]
                 for c in range(N_INPUTS):
                     rec_req[i, slot, c] = S[b, (_RUREQ + c) * W + lane]
                     rec_cmd[i, slot, c] = S[b, (_RUCMD + c) * W + lane]
@@ -825,25 +857,18 @@ def _block_setup(model: Plant, code: int, carr: dict[str, Any], act_code: int, a
     """The block layout (see _W): the block array S and the gain tuple G."""
     CC = _plant_constants(model, P)
     n_blocks = -(-batch // _W)
-    rows = np.zeros((n_blocks, _N_ROWS, _W))
-
-    def put(row: int, values: Any) -> None:
-        lanes = np.zeros(n_blocks * _W)
-        lanes[:batch] = np.broadcast_to(np.asarray(values, dtype=float), (batch,))
-        rows[:, row] = lanes.reshape(n_blocks, _W)
-
-    for j in range(_N_Y):
-        put(_RY + j, y[:, j])
-    put(_RALIVE, active.astype(float))
-    put(_RSTATUS, status.astype(float))
-    put(_REND, end_time)
+    # robot by robot (one column per row of the layout), then lanes within blocks
+    cols = np.zeros((n_blocks * _W, _N_ROWS))
+    cols[:batch, _RY:_RY + _N_Y] = y
+    cols[:batch, _RALIVE] = active
+    cols[:batch, _RSTATUS] = status
+    cols[:batch, _REND] = end_time
     if ref_kind in (0, 1):
-        for j in range(N_STATES):
-            put(_RRA + j, ref_a[0][:, j])
-            if ref_kind == 1:
-                put(_RRB + j, ref_b[0][:, j])
-    for j in range(_RV, CC.shape[1]):
-        put(j, CC[:, j])
+        cols[:batch, _RRA:_RRA + N_STATES] = ref_a[0]
+        if ref_kind == 1:
+            cols[:batch, _RRB:_RRB + N_STATES] = ref_b[0]
+    cols[:batch, _RV:CC.shape[1]] = CC[:, _RV:]
+    rows = np.ascontiguousarray(cols.reshape(n_blocks, _W, _N_ROWS).transpose(0, 2, 1))
     lim = math.inf
     if act_code == _TORQUE and act.torque_limit is not None:
         lim = float(act.torque_limit)
@@ -888,7 +913,7 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
     ticks = eng.record_ticks(n_ticks, every)
     T = len(ticks)
     rec_states = np.empty((batch, T, N_STATES))
-    rec_xy = np.empty((batch, T, 2))
+    rec_xy = np.empty((2, batch, T))      # X, Y: the result's arrays as they are
     rec_cmd = np.empty((batch, T, N_INPUTS))
     rec_req = np.empty((batch, T, N_INPUTS))
     rec_ref = np.empty((batch, T, N_STATES))
@@ -975,7 +1000,7 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
     desc.setdefault("disturbances", [dd.describe() for dd in disturbances])
     desc.setdefault("delay_ticks", delay)
     return SimResult(
-        t=ticks * dt, states=rec_states, X=rec_xy[:, :, 0].copy(), Y=rec_xy[:, :, 1].copy(),
+        t=ticks * dt, states=rec_states, X=rec_xy[0], Y=rec_xy[1],
         commands=rec_cmd, requested=rec_req, references=rec_ref, measurements={},
         estimates={}, status=tuple(_STATUS[s] for s in status), end_time=end_time,
         end_index=end_index, input_unit=model.input_unit, dt=dt, record_every=every,

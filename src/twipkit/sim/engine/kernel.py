@@ -19,39 +19,13 @@ from typing import Any
 
 import numba
 import numpy as np
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import laws, rng
 from twipkit.sim.engine import layout as L
-from twipkit.sim.engine.compiled import _actuate, _control, _record_slot, _set_request
+from twipkit.sim.engine.compiled import _actuate, _borrow, _control, _record_slot, _set_request
 from twipkit.sim.engine.laws import FASTMATH
-
-
-@intrinsic
-def _borrow(typingctx: Any, arr: Any) -> Any:
-    """The same array without its reference count (a NULL meminfo): valid while the
-    caller's array lives (the whole kernel call). numba counts references to every array
-    a function receives or slices, with an atomic instruction each; in the tick loop's
-    per-lane law calls that costs more than the laws themselves (measured: 3x on the
-    actuator phase), and on a borrowed array the count is a test of NULL."""
-    if not isinstance(arr, types.Array):
-        return None
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        src = context.make_array(arr)(context, builder, value=args[0])
-        out = context.make_array(arr)(context, builder)
-        context.populate_array(out, data=src.data, shape=src.shape, strides=src.strides,
-                               itemsize=src.itemsize, meminfo=None)
-        return out._getvalue()
-
-    return arr(arr), codegen
-
-
-if numba.config.DISABLE_JIT:      # the plain path (the same functions in Python)
-    def _borrow(arr: Any) -> Any:
-        return arr
 
 
 @njit(cache=True)
