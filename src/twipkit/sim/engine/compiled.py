@@ -50,6 +50,7 @@ from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 __all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
 
 import numba
+from llvmlite.ir import Constant
 from numba import njit, prange, types
 from numba.extending import intrinsic
 
@@ -170,11 +171,15 @@ def _borrow(typingctx: Any, arr: Any) -> Any:
         return None
 
     def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        src = context.make_array(arr)(context, builder, value=args[0])
-        out = context.make_array(arr)(context, builder)
-        context.populate_array(out, data=src.data, shape=src.shape, strides=src.strides,
-                               itemsize=src.itemsize, meminfo=None)
-        return out._getvalue()
+        # the struct value with its meminfo and parent fields set to NULL, in place (no
+        # stack copy: LLVM's SROA pass took seconds of a cold compile to take apart one
+        # such copy per borrowed array)
+        model = context.data_model_manager[arr]
+        value = args[0]
+        for field in ("meminfo", "parent"):
+            pos = model.get_field_position(field)
+            value = builder.insert_value(value, Constant(value.type.elements[pos], None), pos)
+        return value
 
     return arr(arr), codegen
 
