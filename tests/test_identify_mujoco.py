@@ -97,4 +97,18 @@ def test_mujoco_round_trip(tmp_path):
         assert fit.values[name] == pytest.approx(value, rel=0.03), (name, fit.values[name])
         assert name not in fit.poorly_determined
     assert "inertia_roll" in fit.poorly_determined
-    assert fit.values["gyro_pitch_bias"] == pytest.approx(GYRO_BIAS, abs=2e-3)
+    # The gyro bias is fitted with every segment's initial state, and a constant rate offset
+    # trades against each segment's initial tilt rate, so its error is the fit's standard
+    # error (Jacobian-based; calibrated over noise seeds in test_identify_fit.py), not the
+    # GYRO_NOISE / sqrt(801 samples) = 7e-5 rad/s of a plain mean: 9.3e-4 rad/s for this
+    # 8 s, 100 Hz, 12-segment log. MuJoCo's soft contact adds ~1e-4 of the pitch-rate signal
+    # (test_export_mjcf; 0.17 rad/s RMS here: 2e-5 rad/s). Band: 4 standard errors
+    # (two-sided Gaussian false alarm 6e-5, as test_identify_fit.py) plus that. The band
+    # before, 2e-3, was 2.1 standard errors (a 3.5 % false alarm for another noise seed),
+    # so the derivation widens it (to 3.8e-3, still 38 % of the bias itself); the standard
+    # error is held to its design value + 25 %, so a fit that lost the bias's information
+    # cannot widen its own band.
+    bias_se = fit.std["gyro_pitch_bias"]
+    assert bias_se < 1.25 * 9.3e-4
+    assert fit.values["gyro_pitch_bias"] == pytest.approx(GYRO_BIAS,
+                                                          abs=4 * bias_se + 2e-5)
