@@ -8,6 +8,27 @@ import numpy as np
 from twipkit.sim.engine import ControllerSteps, codes
 
 
+def _derivative(model):
+    """``f(x (n, 6), u (n, 2)) -> dx/dt (n, 6)``: the model's generated equations
+    (``model.generated.accelerations``, the function ``model.state_derivative`` evaluates),
+    called robot by robot on Python floats, which is several times faster than numpy on
+    one-robot arrays; a model without them (a linear plant) uses ``state_derivative``."""
+    gen = getattr(model, "generated", None)
+    if gen is None or not hasattr(gen, "accelerations"):
+        return model.state_derivative
+    p = tuple(float(v) for v in model.param_vector())
+    acc = gen.accelerations
+
+    def f(x, u):
+        out = np.empty_like(x)
+        for i, (xi, ui) in enumerate(zip(x.tolist(), u.tolist())):
+            a = acc(xi[2], xi[4], xi[1], xi[3], xi[5], ui[0], ui[1], 0.0, 0.0, 0.0, *p)
+            out[i] = (xi[1], float(a[0]), xi[3], float(a[1]), xi[5], float(a[2]))
+        return out
+
+    return f
+
+
 def balance(model, controllers, *, t_end, dt=1e-3, phi0=0.2):
     """Run each controller from a ``phi0`` tilt; returns phi histories (n_ctrl, n_steps)."""
     n = len(controllers)
@@ -20,11 +41,17 @@ def balance(model, controllers, *, t_end, dt=1e-3, phi0=0.2):
     steps = round(t_end / dt)
     phis = np.full((n, steps), np.nan)
     ref = np.zeros((1, 6))
+    deriv = _derivative(model)
     for k in range(steps):
         u = np.vstack([c.step(k * dt, x[i:i + 1], ref) for i, c in enumerate(controllers)])
+        if k == 0:
+            # the fast evaluation is the model's own derivative (to rounding: numpy's sin
+            # and cos on scalars and on arrays may differ in the last bit)
+            np.testing.assert_allclose(deriv(x, u), model.state_derivative(x, u),
+                                       rtol=1e-12, atol=1e-12)
 
         def f(s, u=u):
-            return model.state_derivative(s, u)
+            return deriv(s, u)
 
         k1 = f(x)
         k2 = f(x + dt / 2 * k1)

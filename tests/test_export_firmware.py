@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.cli_here import twip_here
 from twipkit.export.toolchain import missing_tools
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -234,8 +235,8 @@ def test_cli_bad_precision_is_one_line_exit_2_nothing_written(tmp_path):
 @NEEDS_GCC
 def test_cli_exports_the_library(tmp_path):
     out = tmp_path / "fw"
-    proc = _twip("export", "firmware", str(EXAMPLES / "muhammad2013_lqr.toml"), "--out",
-                 str(out), "--no-measure", cwd=tmp_path)
+    proc = twip_here("export", "firmware", str(EXAMPLES / "muhammad2013_lqr.toml"), "--out",
+                      str(out), "--no-measure")
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in out.iterdir()) == ["twip_controller.c", "twip_controller.h",
                                                     "twip_controller.json"]
@@ -344,11 +345,11 @@ def test_pil_matches_host_float32_and_measures_cycles(tmp_path):
 def test_simulate_controller_from_runs_the_exported_library(tmp_path):
     fw, run_c, run_py = tmp_path / "fw", tmp_path / "c", tmp_path / "py"
     scenario = str(EXAMPLES / "muhammad2013_lqr.toml")
-    assert _twip("export", "firmware", scenario, "--out", str(fw), "--precision", "double",
-                 "--no-measure", cwd=tmp_path).returncode == 0
+    assert twip_here("export", "firmware", scenario, "--out", str(fw), "--precision",
+                      "double", "--no-measure").returncode == 0
     for out, extra in ((run_c, ["--controller-from", str(fw)]), (run_py, [])):
-        proc = _twip("simulate", scenario, "--out", str(out), "--duration", "1.0",
-                     "--no-plots", *extra, cwd=tmp_path)
+        proc = twip_here("simulate", scenario, "--out", str(out), "--duration", "1.0",
+                          "--no-plots", *extra)
         assert proc.returncode == 0, proc.stderr
     c = json.loads((run_c / "metrics.json").read_text())["metrics"]
     py = json.loads((run_py / "metrics.json").read_text())["metrics"]

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli_here import twip_here
 from twipkit.identify.fit import fit_log
 from twipkit.identify.log import read_log, write_log_arrays
 from twipkit.params import load_params
@@ -192,8 +193,8 @@ def test_cli_identify_and_plan_write_results(round_trip, experiment, tmp_path):
 
     assert load_scenario(tmp_path / "experiment.toml").controller["kind"] == "lqr"
     out = tmp_path / "fit"
-    r = _twip("identify", str(tmp_path / "simulated.csv"), "--robot", str(START), "--free",
-              "mass,com_height", "--out", str(out), "--holdout", "0.3")
+    r = twip_here("identify", str(tmp_path / "simulated.csv"), "--robot", str(START),
+                  "--free", "mass,com_height", "--out", str(out), "--holdout", "0.3")
     assert r.returncode == 0, r.stderr
     report = json.loads((out / "report.json").read_text())
     # the log was simulated on the start robot itself: the fit stays there (1 %)

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from tests.cli_here import twip_here
 from twipkit.identify.log import RobotLog, read_log, write_log_arrays
 from twipkit.identify.spindown import fit_spin_down, motor_coefficients, wheel_angle
 from twipkit.params import load_params
@@ -157,9 +158,8 @@ def test_cli_spin_down(robot, tmp_path):
     write_log_arrays(_spin_log(robot, seed=2), path)
     assert read_log(path).n_samples == _times().size
     out = tmp_path / "friction"
-    r = subprocess.run([sys.executable, "-m", "twipkit.cli", "identify", str(path), "--robot",
-                        str(START), "--spin-down", "--out", str(out)], capture_output=True,
-                       text=True, timeout=300)
+    r = twip_here("identify", str(path), "--robot", str(START), "--spin-down", "--out",
+                  str(out))
     assert r.returncode == 0, r.stderr
     assert "wheel_left: J = " in r.stdout
     report = json.loads((out / "spin_down.json").read_text())
