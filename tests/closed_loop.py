@@ -5,26 +5,18 @@ of one's own: its own step)."""
 
 import numpy as np
 
+from tests.engine_oracles import plant_derivative
 from twipkit.sim.engine import ControllerSteps, codes
 
 
 def _derivative(model):
-    """``f(x (n, 6), u (n, 2)) -> dx/dt (n, 6)``: the model's generated equations
-    (``model.generated.accelerations``, the function ``model.state_derivative`` evaluates),
-    called robot by robot on Python floats, which is several times faster than numpy on
-    one-robot arrays; a model without them (a linear plant) uses ``state_derivative``."""
-    gen = getattr(model, "generated", None)
-    if gen is None or not hasattr(gen, "accelerations"):
-        return model.state_derivative
-    p = tuple(float(v) for v in model.param_vector())
-    acc = gen.accelerations
+    """``f(x (n, 6), u (n, 2)) -> dx/dt (n, 6)``, robot by robot on Python floats
+    (:func:`tests.engine_oracles.plant_derivative`: the model's generated equations)."""
+    deriv = plant_derivative(model)
 
     def f(x, u):
-        out = np.empty_like(x)
-        for i, (xi, ui) in enumerate(zip(x.tolist(), u.tolist())):
-            a = acc(xi[2], xi[4], xi[1], xi[3], xi[5], ui[0], ui[1], 0.0, 0.0, 0.0, *p)
-            out[i] = (xi[1], float(a[0]), xi[3], float(a[1]), xi[5], float(a[2]))
-        return out
+        return np.array([deriv(xi, ui, (0.0, 0.0, 0.0))
+                         for xi, ui in zip(x.tolist(), u.tolist())])
 
     return f
 

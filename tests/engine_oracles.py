@@ -3,8 +3,9 @@
 One robot, plain Python floats and lists, written from the laws' docstrings (twipkit.sim.engine
 docstrings, the classes in control/, estimation/, sim/), independent of the engine's arrays
 and kernels. :func:`run` strings them into the tick loop of twipkit.sim.engine.loop's
-docstring; the plant is the model's own ``state_derivative`` (the generated equations, not a
-law) under classical RK4. tests/test_engine_conformance.py compares the engine against it.
+docstring; the plant is the model's own generated equations (the function
+``state_derivative`` evaluates, on floats: :func:`plant_derivative`; not a law) under
+classical RK4. tests/test_engine_conformance.py compares the engine against it.
 
 The law objects are read only for their validated parameters (public attributes, and the
 few private ones the engine's own array builders read: operating points, index lists).
@@ -13,6 +14,7 @@ few private ones the engine's own array builders read: operating points, index l
 from __future__ import annotations
 
 import math
+import types
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -722,6 +724,37 @@ def _reference(reference, robot):
     return lambda t, y: list(fixed)
 
 
+def plant_derivative(model, params=None):
+    """``f(x, u, f) -> dx/dt``, six floats from the state (its first 6 entries), input (2)
+    and forces (3):
+    the model's generated equations (``model.generated.accelerations``, the function
+    ``model.state_derivative`` evaluates, with ``params`` (19,) or the model's own), called
+    on Python floats, several times faster than ``state_derivative`` on one-robot arrays; a
+    model without them (a published linear plant) uses ``state_derivative``."""
+    gen = getattr(model, "generated", None)
+    if gen is None or not hasattr(gen, "accelerations"):
+        p = None if params is None else np.asarray(params, dtype=float)[None]
+
+        def slow(x, u, f):
+            return [float(v) for v in model.state_derivative(
+                np.asarray(x[:6], dtype=float)[None], np.asarray(u, dtype=float)[None],
+                np.asarray(f, dtype=float)[None], p)[0]]
+
+        return slow
+    p = tuple(float(v) for v in (model.param_vector() if params is None else params))
+    # the generated function's own code, with math's sin and cos for numpy's (the module's
+    # only imports): the same expressions on floats, without numpy scalars
+    plain = gen.accelerations
+    acc = types.FunctionType(plain.__code__, {**plain.__globals__, "cos": math.cos,
+                                              "sin": math.sin}, plain.__name__)
+
+    def fast(x, u, f):
+        a = acc(x[PSI], x[PHI], x[V], x[W], x[PD], u[0], u[1], f[0], f[1], f[2], *p)
+        return [x[V], float(a[0]), x[W], float(a[1]), x[PD], float(a[2])]
+
+    return fast
+
+
 def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks=0,
         actuator=None, sensors=None, estimator_obj=None, disturbances=(), params=None,
         fall_limit=FALL_LIMIT, robot=0, batch=1, follower=None):
@@ -750,10 +783,16 @@ def run(model, ctrl, *, duration, x0, reference=None, substeps=None, delay_ticks
     pending = [[0.0, 0.0] for _ in range(delay_ticks)]
     u_prev_cmd, u_prev_app = [0.0, 0.0], [0.0, 0.0]
 
+    derivative = plant_derivative(model, p)
+    # the float evaluation is the model's own derivative (to rounding: numpy's sin and cos
+    # on scalars and on arrays may differ in the last bit)
+    y_test, u_test, f_test = [0.1, 0.2, 0.3, 0.4, 0.3, -0.5], [0.1, -0.2], [1.0, 0.5, -0.5]
+    np.testing.assert_allclose(derivative(y_test, u_test, f_test), model.state_derivative(
+        np.array([y_test]), np.array([u_test]), np.array([f_test]),
+        p if p is None else p[None])[0], rtol=1e-12, atol=1e-12)
+
     def rhs(yy, u, f):
-        xd = model.state_derivative(np.asarray(yy[:6])[None], np.asarray(u)[None],
-                                    np.asarray(f)[None], p if p is None else p[None])[0]
-        return [*map(float, xd), yy[V] * math.cos(yy[PSI]), yy[V] * math.sin(yy[PSI])]
+        return [*derivative(yy, u, f), yy[V] * math.cos(yy[PSI]), yy[V] * math.sin(yy[PSI])]
 
     def push(t):
         return force(disturbances, t, robot)

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.cli_here import twip_here
 from twipkit.config.assembly import plant_rows
 from twipkit.config.export import (
     SCHEMA_NAMES,
@@ -84,7 +85,7 @@ def test_every_example_and_preset_validates_against_the_json_schema(tmp_path):
     """`twip schema` output (the shipped files) accepts every example and preset, and
     every example carries a #:schema line naming its schema."""
     jsonschema = pytest.importorskip("jsonschema")
-    result = twip("schema", "scenario", cwd=tmp_path)
+    result = twip_here("schema", "scenario")
     assert result.returncode == 0 and json.loads(result.stdout) == json_schema("scenario")
     validators = {n: jsonschema.Draft202012Validator(json_schema(n)) for n in SCHEMA_NAMES}
     files = sorted(EXAMPLES.glob("*.toml"))
@@ -644,13 +645,13 @@ def test_failed_write_leaves_nothing_behind(tmp_path):
 @pytest.mark.parametrize("kind", ["robot", "scenario"])
 def test_templates_are_commented_and_load(tmp_path, kind):
     path = tmp_path / f"{kind}.toml"
-    result = twip(kind, "new", str(path), cwd=tmp_path)
+    result = twip_here(kind, "new", str(path))
     assert result.returncode == 0, result.stderr
     text = path.read_text()
     assert text.count("\n# ") > 10         # every key explained
     if kind == "robot":
         assert "after" not in text or True
-        shown = twip("robot", "show", str(path), cwd=tmp_path)
+        shown = twip_here("robot", "show", str(path))
         assert shown.returncode == 0, shown.stderr
     else:
         sc = load_scenario(path)
@@ -660,14 +661,13 @@ def test_templates_are_commented_and_load(tmp_path, kind):
 
 
 def test_discrete_poles_are_labelled_z_plane_with_s_plane_equivalents(tmp_path):
-    result = twip("design", "lqr", "muhammad2013", "--q", "phi=100,x=1,psi=1", "--discrete",
-                  "--rate", "100", cwd=tmp_path)
+    result = twip_here("design", "lqr", "muhammad2013", "--q", "phi=100,x=1,psi=1",
+                       "--discrete", "--rate", "100")
     assert result.returncode == 0, result.stderr
     z_line = next(line for line in result.stdout.splitlines() if "z-plane" in line)
     s_line = next(line for line in result.stdout.splitlines() if "s-plane" in line)
     assert "dt = 0.01 s" in z_line and "ln(z)/dt" in s_line
-    continuous = twip("design", "lqr", "muhammad2013", "--q", "phi=100,x=1,psi=1",
-                      cwd=tmp_path)
+    continuous = twip_here("design", "lqr", "muhammad2013", "--q", "phi=100,x=1,psi=1")
     assert "closed-loop poles (s-plane, 1/s)" in continuous.stdout
 
 

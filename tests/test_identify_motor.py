@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from tests.cli_here import twip_here
 from twipkit.errors import ParameterError
 from twipkit.identify.motor import MotorDatasheet, motor_from_datasheet
 from twipkit.params import load_params
@@ -79,10 +80,10 @@ def _twip(*args):
 
 def test_cli_motor_writes_a_loadable_table(tmp_path):
     out = tmp_path / "motor.toml"
-    r = _twip("motor", "--voltage", "24", "--no-load-speed", f"{V / K * 60 / (2 * math.pi)}rpm",
-              "--stall-torque", f"{K * V / R * 1e3}mNm", "--stall-current", f"{V / R}",
-              "--gear-ratio", "46", "--side", "motor", "--rotor-inertia", "50gcm2",
-              "--voltage-limit", "12", "--out", str(out))
+    r = twip_here("motor", "--voltage", "24", "--no-load-speed",
+                  f"{V / K * 60 / (2 * math.pi)}rpm", "--stall-torque", f"{K * V / R * 1e3}mNm",
+                  "--stall-current", f"{V / R}", "--gear-ratio", "46", "--side", "motor",
+                  "--rotor-inertia", "50gcm2", "--voltage-limit", "12", "--out", str(out))
     assert r.returncode == 0, r.stderr
 
     motor = tomllib.loads(out.read_text())["motor"]
@@ -102,7 +103,7 @@ def test_cli_motor_bad_unit_one_line_nothing_written(tmp_path):
 
 
 def test_robot_show_derived_figures():
-    r = _twip("robot", "show", "arduino_pd", "--format", "json")
+    r = twip_here("robot", "show", "arduino_pd", "--format", "json")
     assert r.returncode == 0, r.stderr
     import json
 
