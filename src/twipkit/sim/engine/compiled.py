@@ -243,6 +243,37 @@ def _pid_step(st: np.ndarray, base: int, e: float, use_rate: bool, rate: float,
     st[base + 4] = 1.0 if saturated else 0.0
     return _clip(u_unsat, -limit, limit)
 
+# a law the tick loop runs in its loops over a block's lanes: inlined there (no call, no
+# array views counted per lane); its other callers (_control, the offline steppers) run the
+# same function
+_lane_law = njit(inline="always", fastmath=_FASTMATH)
+
+
+@_lane_law
+def _state_feedback(x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
+                    Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray,
+                    int_idx: np.ndarray, dt: float, u: np.ndarray) -> None:
+    """State feedback ``u = u_op - K (x - x_op) + Nr (r - x_op) - Ki z`` with the integral
+    ``z`` of ``(x - r)[int_idx]`` (state ``st``, stepped after the output)."""
+    nz = int_idx.shape[0]
+    for c in range(2):
+        kx = 0.0
+        nr = 0.0
+        for j in range(6):
+            kx += (x[j] - x_op[j]) * K[c, j]
+            nr += (r[j] - x_op[j]) * Nr[c, j]
+        uc = u_op[c] - kx + nr
+        if nz:
+            kz = 0.0
+            for m in range(nz):
+                kz += st[m] * Ki[c, m]
+            uc = uc - kz
+        u[c] = uc
+    for m in range(nz):
+        j = int_idx[m]
+        st[m] = st[m] + dt * (x[j] - r[j])
+
+
 @njit(cache=True, fastmath=_FASTMATH)
 def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
              Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray,
@@ -251,23 +282,7 @@ def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndar
              cf: np.ndarray, ci: np.ndarray, dt: float, u: np.ndarray) -> None:
     """One controller tick for one robot: ``u`` (2,) from observation x, reference r."""
     if code == _SF:
-        nz = int_idx.shape[0]
-        for c in range(2):
-            kx = 0.0
-            nr = 0.0
-            for j in range(6):
-                kx += (x[j] - x_op[j]) * K[c, j]
-                nr += (r[j] - x_op[j]) * Nr[c, j]
-            uc = u_op[c] - kx + nr
-            if nz:
-                kz = 0.0
-                for m in range(nz):
-                    kz += st[m] * Ki[c, m]
-                uc = uc - kz
-            u[c] = uc
-        for m in range(nz):
-            j = int_idx[m]
-            st[m] = st[m] + dt * (x[j] - r[j])
+        _state_feedback(x, r, st, K, Nr, x_op, u_op, Ki, int_idx, dt, u)
     elif code == _SCHED_NEAREST:
         phi, rate = x[4], x[5]
         best = 0
@@ -369,7 +384,7 @@ def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
     u[0] = _clip(drive - u_yaw, -out_lim, out_lim) * cpo
     u[1] = _clip(drive + u_yaw, -out_lim, out_lim) * cpo
 
-@njit(cache=True, fastmath=_FASTMATH)
+@_lane_law
 def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
              ast: np.ndarray, af: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
     """Actuator.apply for one robot: ``u`` (2,) over the next substep."""
@@ -453,7 +468,7 @@ def _record_slot(k: int, every: int, n_ticks: int, n_slots: int) -> int:
         return n_slots - 1
     return -1
 
-@njit(cache=True, fastmath=_FASTMATH)
+@_lane_law
 def _set_request(code: int, req: np.ndarray, af: np.ndarray, out: np.ndarray) -> None:
     """What the actuator latches at a tick: the request, or the PWM duty."""
     if code != _PWM:

@@ -459,6 +459,10 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                                         yaw_idx, Wt, x_op, u_op, cst[i], u_req)
                 elif ctrl == L.CTRL_PLAYBACK:
                     laws.playback(table, i * s_t, k - table_k0, u_req)
+                elif ctrl == L.CTRL_SF:
+                    # inlined here (the lane loop's hot law); _control runs the same one
+                    C._state_feedback(x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, dt,
+                                      u_req)
                 else:
                     _control(ctrl, x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
                              grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
@@ -502,8 +506,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     u_prev_cmd[i, 0] = u_cmd[0]
                     u_prev_cmd[i, 1] = u_cmd[1]
                 elif k == n_ticks and slot >= 0:
-                    for j in range(L.N_Y):
-                        y[j] = S[b, j * W + lane]
+                    if act == L.ACT_PWM:    # (the only actuator law that reads the state)
+                        for j in range(L.N_Y):
+                            y[j] = S[b, j * W + lane]
                     _actuate(act, voltage, y, lat, ast[i], af, P[i * s_p], U)
                     rec_cmd[i, slot, 0] = U[0]
                     rec_cmd[i, slot, 1] = U[1]
@@ -523,8 +528,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                         continue
                     i = i0 + lane
                     if again:
-                        for j in range(L.N_Y):
-                            y[j] = S[b, j * W + lane]
+                        if act == L.ACT_PWM:    # (the only actuator law reading the state)
+                            for j in range(L.N_Y):
+                                y[j] = S[b, j * W + lane]
                         _actuate(act, voltage, y, latched[i], ast[i], af, P[i * s_p], U)
                         if first and slot >= 0:
                             rec_cmd[i, slot, 0] = U[0]
