@@ -45,11 +45,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.elementary import sincos
 from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 
 __all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
 
-from numba import njit, prange
+import numba
+from llvmlite.ir import Constant
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from twipkit.model.generated import torque as _torque_gen
 from twipkit.model.generated import voltage as _voltage_gen
@@ -156,6 +160,36 @@ def why_not(model: Plant, controller: Any, *, actuator: Any = None, sensors: Any
 
 # --------------------------------------------------------------------------- the laws
 
+@intrinsic
+def _borrow(typingctx: Any, arr: Any) -> Any:
+    """The same array without its reference count (a NULL meminfo): valid while the
+    caller's array lives (the whole kernel call). numba counts references to every array
+    a function receives or slices, with an atomic instruction each; in the kernels' loops
+    that costs more than the laws themselves (measured: 3x on the tick loop's actuator
+    phase, a third of the block kernel's time on one robot), and on a borrowed array the
+    count is a test of NULL."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        # the struct value with its meminfo and parent fields set to NULL, in place (no
+        # stack copy: LLVM's SROA pass took seconds of a cold compile to take apart one
+        # such copy per borrowed array)
+        model = context.data_model_manager[arr]
+        value = args[0]
+        for field in ("meminfo", "parent"):
+            pos = model.get_field_position(field)
+            value = builder.insert_value(value, Constant(value.type.elements[pos], None), pos)
+        return value
+
+    return arr(arr), codegen
+
+
+if numba.config.DISABLE_JIT:      # the plain path (the same functions in Python)
+    def _borrow(arr: Any) -> Any:
+        return arr
+
+
 _current_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.motor_current)
 _RA = 15    # the armature resistance's place in a parameter row (PARAM_NAMES)
 
@@ -209,6 +243,37 @@ def _pid_step(st: np.ndarray, base: int, e: float, use_rate: bool, rate: float,
     st[base + 4] = 1.0 if saturated else 0.0
     return _clip(u_unsat, -limit, limit)
 
+# a law the tick loop runs in its loops over a block's lanes: inlined there (no call, no
+# array views counted per lane); its other callers (_control, the offline steppers) run the
+# same function
+_lane_law = njit(inline="always", fastmath=_FASTMATH)
+
+
+@_lane_law
+def _state_feedback(x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
+                    Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray,
+                    int_idx: np.ndarray, dt: float, u: np.ndarray) -> None:
+    """State feedback ``u = u_op - K (x - x_op) + Nr (r - x_op) - Ki z`` with the integral
+    ``z`` of ``(x - r)[int_idx]`` (state ``st``, stepped after the output)."""
+    nz = int_idx.shape[0]
+    for c in range(2):
+        kx = 0.0
+        nr = 0.0
+        for j in range(6):
+            kx += (x[j] - x_op[j]) * K[c, j]
+            nr += (r[j] - x_op[j]) * Nr[c, j]
+        uc = u_op[c] - kx + nr
+        if nz:
+            kz = 0.0
+            for m in range(nz):
+                kz += st[m] * Ki[c, m]
+            uc = uc - kz
+        u[c] = uc
+    for m in range(nz):
+        j = int_idx[m]
+        st[m] = st[m] + dt * (x[j] - r[j])
+
+
 @njit(cache=True, fastmath=_FASTMATH)
 def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
              Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray,
@@ -217,23 +282,7 @@ def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndar
              cf: np.ndarray, ci: np.ndarray, dt: float, u: np.ndarray) -> None:
     """One controller tick for one robot: ``u`` (2,) from observation x, reference r."""
     if code == _SF:
-        nz = int_idx.shape[0]
-        for c in range(2):
-            kx = 0.0
-            nr = 0.0
-            for j in range(6):
-                kx += (x[j] - x_op[j]) * K[c, j]
-                nr += (r[j] - x_op[j]) * Nr[c, j]
-            uc = u_op[c] - kx + nr
-            if nz:
-                kz = 0.0
-                for m in range(nz):
-                    kz += st[m] * Ki[c, m]
-                uc = uc - kz
-            u[c] = uc
-        for m in range(nz):
-            j = int_idx[m]
-            st[m] = st[m] + dt * (x[j] - r[j])
+        _state_feedback(x, r, st, K, Nr, x_op, u_op, Ki, int_idx, dt, u)
     elif code == _SCHED_NEAREST:
         phi, rate = x[4], x[5]
         best = 0
@@ -335,7 +384,7 @@ def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
     u[0] = _clip(drive - u_yaw, -out_lim, out_lim) * cpo
     u[1] = _clip(drive + u_yaw, -out_lim, out_lim) * cpo
 
-@njit(cache=True, fastmath=_FASTMATH)
+@_lane_law
 def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
              ast: np.ndarray, af: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
     """Actuator.apply for one robot: ``u`` (2,) over the next substep."""
@@ -419,7 +468,7 @@ def _record_slot(k: int, every: int, n_ticks: int, n_slots: int) -> int:
         return n_slots - 1
     return -1
 
-@njit(cache=True, fastmath=_FASTMATH)
+@_lane_law
 def _set_request(code: int, req: np.ndarray, af: np.ndarray, out: np.ndarray) -> None:
     """What the actuator latches at a tick: the request, or the PWM duty."""
     if code != _PWM:
@@ -462,37 +511,7 @@ _inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
 _acc_sloped = _inline(_torque_gen.accelerations_sloped_at)
 _motor_torque = _inline(_voltage_gen.wheel_torque_at)     # the motor law (generated)
 
-@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
-def _sincos(x: float) -> tuple[float, float]:
-    """(sin x, cos x) without a libm call: branch-free, so loops over it vectorise.
-
-    Cody-Waite reduction by pi/2 in three parts (exact for |x| < 1e6 rad), fdlibm's
-    __kernel_sin/__kernel_cos polynomials on [-pi/4, pi/4] (below 1 ulp there), the
-    quadrant chosen by selects. Measured against libm: at most 1.2e-16 absolute on
-    |x| <= 20, 1e-15 on |x| <= 1e5 (tests/test_compiled.py); meaningless beyond 1e6
-    rad. NaN and inf give non-finite values (a diverging robot is still caught).
-    """
-    k = math.floor(x * 0.6366197723675814 + 0.5)
-    r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11) \
-        - k * 2.02226624879595063154e-21
-    z = r * r
-    s = r + (z * r) * (-1.66666666666666324348e-01 + z * (
-        8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (
-            2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08
-                                              + z * 1.58969099521155010221e-10)))))
-    cr = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (
-        2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (
-            2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))))
-    hz = 0.5 * z
-    w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * cr)
-    q = k - 4.0 * math.floor(k * 0.25)
-    odd = (q == 1.0) | (q == 3.0)
-    sv = c if odd else s
-    cv = s if odd else c
-    sv = -sv if q >= 2.0 else sv
-    cv = -cv if (q == 1.0) | (q == 2.0) else cv
-    return sv, cv
+_sincos = sincos       # (sin x, cos x) without a libm call (elementary.sincos)
 
 @njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
 def _f_lane(S: np.ndarray, b: int, lane: int, W: int, v: float, psi: float, w: float,
@@ -653,6 +672,10 @@ def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
                  rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
                  rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
     """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) of block b."""
+    # borrowed (no reference counting: the caller's arrays live for the call)
+    S, table, end_slot = _borrow(S), _borrow(table), _borrow(end_slot)
+    rec_states, rec_xy, rec_cmd = _borrow(rec_states), _borrow(rec_xy), _borrow(rec_cmd)
+    rec_req, rec_ref = _borrow(rec_req), _borrow(rec_ref)
     n_slots = rec_states.shape[1]
     W = _W
     tabulated = table.shape[0] > 0
@@ -674,8 +697,8 @@ def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
                     rec_states[i, slot, j] = S[b, j * W + lane]
                     rec_ref[i, slot, j] = S[b, (_RRA + j) * W + lane] + \
                         S[b, (_RRB + j) * W + lane] * t + tab[j]
-                rec_xy[i, slot, 0] = S[b, 6 * W + lane]
-                rec_xy[i, slot, 1] = S[b, 7 * W + lane]
+                rec_xy[0, i, slot] = S[b, 6 * W + lane]
+                rec_xy[1, i, slot] = S[b, 7 * W + lane]
                 for c in range(N_INPUTS):
                     rec_req[i, slot, c] = S[b, (_RUREQ + c) * W + lane]
                     rec_cmd[i, slot, c] = S[b, (_RUCMD + c) * W + lane]
@@ -825,25 +848,18 @@ def _block_setup(model: Plant, code: int, carr: dict[str, Any], act_code: int, a
     """The block layout (see _W): the block array S and the gain tuple G."""
     CC = _plant_constants(model, P)
     n_blocks = -(-batch // _W)
-    rows = np.zeros((n_blocks, _N_ROWS, _W))
-
-    def put(row: int, values: Any) -> None:
-        lanes = np.zeros(n_blocks * _W)
-        lanes[:batch] = np.broadcast_to(np.asarray(values, dtype=float), (batch,))
-        rows[:, row] = lanes.reshape(n_blocks, _W)
-
-    for j in range(_N_Y):
-        put(_RY + j, y[:, j])
-    put(_RALIVE, active.astype(float))
-    put(_RSTATUS, status.astype(float))
-    put(_REND, end_time)
+    # robot by robot (one column per row of the layout), then lanes within blocks
+    cols = np.zeros((n_blocks * _W, _N_ROWS))
+    cols[:batch, _RY:_RY + _N_Y] = y
+    cols[:batch, _RALIVE] = active
+    cols[:batch, _RSTATUS] = status
+    cols[:batch, _REND] = end_time
     if ref_kind in (0, 1):
-        for j in range(N_STATES):
-            put(_RRA + j, ref_a[0][:, j])
-            if ref_kind == 1:
-                put(_RRB + j, ref_b[0][:, j])
-    for j in range(_RV, CC.shape[1]):
-        put(j, CC[:, j])
+        cols[:batch, _RRA:_RRA + N_STATES] = ref_a[0]
+        if ref_kind == 1:
+            cols[:batch, _RRB:_RRB + N_STATES] = ref_b[0]
+    cols[:batch, _RV:CC.shape[1]] = CC[:, _RV:]
+    rows = np.ascontiguousarray(cols.reshape(n_blocks, _W, _N_ROWS).transpose(0, 2, 1))
     lim = math.inf
     if act_code == _TORQUE and act.torque_limit is not None:
         lim = float(act.torque_limit)
@@ -888,7 +904,7 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
     ticks = eng.record_ticks(n_ticks, every)
     T = len(ticks)
     rec_states = np.empty((batch, T, N_STATES))
-    rec_xy = np.empty((batch, T, 2))
+    rec_xy = np.empty((2, batch, T))      # X, Y: the result's arrays as they are
     rec_cmd = np.empty((batch, T, N_INPUTS))
     rec_req = np.empty((batch, T, N_INPUTS))
     rec_ref = np.empty((batch, T, N_STATES))
@@ -975,7 +991,7 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
     desc.setdefault("disturbances", [dd.describe() for dd in disturbances])
     desc.setdefault("delay_ticks", delay)
     return SimResult(
-        t=ticks * dt, states=rec_states, X=rec_xy[:, :, 0].copy(), Y=rec_xy[:, :, 1].copy(),
+        t=ticks * dt, states=rec_states, X=rec_xy[0], Y=rec_xy[1],
         commands=rec_cmd, requested=rec_req, references=rec_ref, measurements={},
         estimates={}, status=tuple(_STATUS[s] for s in status), end_time=end_time,
         end_index=end_index, input_unit=model.input_unit, dt=dt, record_every=every,

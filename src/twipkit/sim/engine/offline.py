@@ -42,7 +42,7 @@ __all__ = ["ActuatorSteps", "ControllerSteps", "EstimatorSteps", "SensorSteps",
            "disturbance_forces", "estimate_offline"]
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**laws.LAW_FLAGS)
 def estimate_ticks(code: int, RD: np.ndarray, U: np.ndarray, EC: np.ndarray,
                    ES: np.ndarray, outputs: np.ndarray, Ad: np.ndarray, Bd: np.ndarray,
                    Cm: np.ndarray, Kg: np.ndarray, ox_op: np.ndarray, ou_op: np.ndarray,
@@ -54,7 +54,7 @@ def estimate_ticks(code: int, RD: np.ndarray, U: np.ndarray, EC: np.ndarray,
     for i in range(RD.shape[0]):
         for k in range(RD.shape[1]):
             if code == L.EST_TILT:
-                laws.tilt_odometry(RD[i, k], EC, ES[i], out[i, k])
+                laws.tilt_odometry(RD[i], k, EC, ES, i, out[i], k)
             else:
                 laws.linear_observer(RD[i, k], U[i, k], EC, outputs, Ad, Bd, Cm, Kg, ox_op,
                                      ou_op, ES[i], out[i, k])
@@ -390,24 +390,35 @@ def disturbance_forces(disturbances: Any, t: float, batch: int = 1) -> np.ndarra
     return F
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**laws.LAW_FLAGS)
 def sense_rows(t_prev: float, h: float, t: float, YS: np.ndarray, XDS: np.ndarray,
                Y: np.ndarray, XD: np.ndarray, SC: np.ndarray, SR: np.ndarray,
-               SS: np.ndarray, RD: np.ndarray, NK: np.ndarray, NS: np.ndarray,
-               z: np.ndarray) -> None:
+               SS: np.ndarray, RD: np.ndarray, NK: np.ndarray, NS: np.ndarray) -> None:
     """Every robot's sensors over one tick, in the tick kernel's order: at each RK4
     substep boundary ``t_prev + (j + 1) h`` the sensors faster than the controller that are
     due sample the state ``YS[i, j]`` (8,) (derivative ``XDS[i, j]``), then at the tick
     ``t`` every sensor due samples ``Y[i]`` (derivative ``XD[i]``) and the mean readout
     closes the tick: the kernel's :func:`~twipkit.sim.engine.kernel.sense` and
     :func:`~twipkit.sim.engine.kernel.readout_mean`, into the held readings ``RD[i]``
-    (layout.M_* order), on the arrays of :func:`twipkit.sim.engine.run`'s sensor set-up."""
-    for i in range(Y.shape[0]):
-        for j in range(YS.shape[1]):
-            sense(t_prev + (j + 1) * h, True, YS[i, j], XDS[i, j], SC, SR[i], SS[i], RD[i],
-                  NK[i], NS[i], z)
-        sense(t, False, Y[i], XD[i], SC, SR[i], SS[i], RD[i], NK[i], NS[i], z)
-        readout_mean(SC, SS[i], RD[i])
+    (layout.M_* order), on the arrays of :func:`twipkit.sim.engine.run`'s sensor set-up.
+    The robots are the kernel's lanes: each point samples them all at once (robots are
+    independent, so the order across robots does not matter)."""
+    n = Y.shape[0]
+    m = YS.shape[1]
+    YX = np.empty((1, 2 * L.N_Y * n))       # the kernel's layout: row q of robot i at q n + i
+    run = np.ones(n, dtype=np.bool_)
+    now = np.empty(n, dtype=np.bool_)
+    Z = np.zeros((4, n))
+    for j in range(m + 1):
+        tick = j == m
+        for i in range(n):
+            for q in range(L.N_Y):
+                YX[0, q * n + i] = Y[i, q] if tick else YS[i, j, q]
+                YX[0, (L.N_Y + q) * n + i] = XD[i, q] if tick else XDS[i, j, q]
+        tj = t if tick else t_prev + (j + 1) * h
+        # only the fast sensors between ticks (a run-time bool, as the kernel passes it)
+        sense(tj, not tick, YX, 0, n, L.N_Y * n, 0, n, run, SC, SR, SS, RD, NK, NS, Z, now)
+    readout_mean(SC, SS, RD, 0, n, run)
 
 
 class SensorSteps:
@@ -631,7 +642,7 @@ class SensorSteps:
                                       f"({n}, {m}, 6)")
         t_prev = t if self._t_prev is None else self._t_prev
         sense_rows(t_prev, self.dt / self.substeps, t, YS, XDS, Y, XD, self._SC, self._SR,
-                   self._SS, self._RD, self._NK, self._NS, np.zeros(4))
+                   self._SS, self._RD, self._NK, self._NS)
         self._t_prev = t
         return {key: self._RD[:, _MEAS_NAMES.index(key)].copy() for key in self.keys}
 
