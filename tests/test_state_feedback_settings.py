@@ -147,3 +147,23 @@ def test_the_controller_takes_its_designs_kind_form_and_operating_point(model, j
     assert li._int_index == [0] and li.batch == 1
     with _raises("StateFeedbackController needs a StateFeedbackDesign; got dict", ConfigError):
         StateFeedbackController({}, dt=0.01)
+
+
+def test_mimo_and_lqr_name_an_uncontrollable_model_and_mimo_keeps_its_poles(jacobian):
+    """With no torque reaching the tilt (B's phi_dot row zero) both full-state designs say
+    which model is not controllable and its rank; a MIMO placement records the poles asked
+    for."""
+    from twipkit.model.linear import LinearModel
+
+    B = jacobian.B.copy()
+    B[5] = 0.0
+    bad = LinearModel(A=jacobian.A, B=B, E=None, operating_point={},
+                      operating_input=np.zeros(2), method="jacobian", robot="test")
+    message = ("the jacobian model of 'test' at {} is not controllable: its controllability "
+               "matrix has rank 4, expected 6 (smallest singular values [0.0, 0.0])")
+    with _raises(message):
+        pole_placement_mimo(bad, poles=[-1, -2, -3, -4, -5, -6])
+    with _raises(message):
+        lqr(bad, q=Q)
+    d = pole_placement_mimo(jacobian, poles=[-6, -5, -4, -3, -2, -1])
+    np.testing.assert_array_equal(np.sort(d.requested_poles.real), [-6, -5, -4, -3, -2, -1])
