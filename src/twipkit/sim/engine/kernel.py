@@ -72,46 +72,73 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
             some = some or d
         if not some:
             continue
-        noisy = c[L.SC_NOISY] != 0.0
-        if noisy:
+        if c[L.SC_NOISY] != 0.0:
             rng.normals_lanes(NK, NS, s, i0, nl, Z)
+        else:
+            for lane in range(nl):
+                Z[0, lane] = Z[1, lane] = Z[2, lane] = Z[3, lane] = 0.0
+        for lane in range(nl):
+            if now[lane]:
+                NS[i0 + lane, s] += 1
         m0 = L.SENSOR_FIRST_KEY[s]
         two = L.SENSOR_N_KEYS[s] == 2
         mean = c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0
-        for lane in range(nl):
-            if not now[lane]:
-                continue
-            i = i0 + lane
-            NS[i, s] += 1
-            z0 = Z[0, lane] if noisy else 0.0
-            z1 = Z[1, lane] if noisy else 0.0
-            y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane], YX[b, 3 * W + lane],
-                 YX[b, 4 * W + lane], YX[b, 5 * W + lane])
-            bb = 0.0
-            if s == L.S_ACC:
-                o = xd0 + lane
-                xdot = (YX[b, o], YX[b, o + W], YX[b, o + 2 * W], YX[b, o + 3 * W],
-                        YX[b, o + 4 * W], YX[b, o + 5 * W])
-                a, bb = laws.accelerometer(y, xdot, c, SR[i, L.SR_G], SR[i, L.SR_ALPHA],
-                                           SR[i, L.SR_ACC_STD], z0, z1)
-            elif s == L.S_GYRO:
-                z2 = Z[2, lane] if noisy else 0.0
-                z3 = Z[3, lane] if noisy else 0.0
-                a, bb = laws.gyro(t, y, c, SS, i, SR[i, L.SR_GYRO_STD], z0, z1, z2, z3)
-            elif s == L.S_TILT:
-                a = laws.tilt_sensor(t, y, c, SS, i, SR[i, L.SR_ALPHA], SR[i, L.SR_TILT_STD],
-                                     z0)
-            else:
-                a, bb = laws.encoders(y, c[L.ENC_Q], SR[i, L.SR_ENC_R], SR[i, L.SR_ENC_L])
-            if mean:
-                SS[i, L.SS_SUM + m0] += a
-                if two:
-                    SS[i, L.SS_SUM + m0 + 1] += bb
-                SS[i, L.SS_COUNT + s] += 1.0
-            else:
-                RD[i, m0] = a
-                if two:
-                    RD[i, m0 + 1] = bb
+        # the law over the lanes due, one loop per kind (no branch on the kind per lane)
+        if s == L.S_ACC:
+            for lane in range(nl):
+                if now[lane]:
+                    i = i0 + lane
+                    o = xd0 + lane
+                    y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
+                         YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                    xdot = (YX[b, o], YX[b, o + W], YX[b, o + 2 * W], YX[b, o + 3 * W],
+                            YX[b, o + 4 * W], YX[b, o + 5 * W])
+                    a, bb = laws.accelerometer(y, xdot, c, SR[i, L.SR_G], SR[i, L.SR_ALPHA],
+                                               SR[i, L.SR_ACC_STD], Z[0, lane], Z[1, lane])
+                    _store(SS, RD, i, s, m0, two, mean, a, bb)
+        elif s == L.S_GYRO:
+            for lane in range(nl):
+                if now[lane]:
+                    i = i0 + lane
+                    y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
+                         YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                    a, bb = laws.gyro(t, y, c, SS, i, SR[i, L.SR_GYRO_STD], Z[0, lane],
+                                      Z[1, lane], Z[2, lane], Z[3, lane])
+                    _store(SS, RD, i, s, m0, two, mean, a, bb)
+        elif s == L.S_TILT:
+            for lane in range(nl):
+                if now[lane]:
+                    i = i0 + lane
+                    y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
+                         YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                    a = laws.tilt_sensor(t, y, c, SS, i, SR[i, L.SR_ALPHA],
+                                         SR[i, L.SR_TILT_STD], Z[0, lane])
+                    _store(SS, RD, i, s, m0, two, mean, a, 0.0)
+        else:
+            q = c[L.ENC_Q]
+            for lane in range(nl):
+                if now[lane]:
+                    i = i0 + lane
+                    y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
+                         YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                    a, bb = laws.encoders(y, q, SR[i, L.SR_ENC_R], SR[i, L.SR_ENC_L])
+                    _store(SS, RD, i, s, m0, two, mean, a, bb)
+
+
+@njit(inline="always")
+def _store(SS: np.ndarray, RD: np.ndarray, i: int, s: int, m0: int, two: bool, mean: bool,
+           a: float, b: float) -> None:
+    """A sample of sensor s (its values a, b) as robot i's reading, or into the sums of a
+    fast sensor whose readout is the mean."""
+    if mean:
+        SS[i, L.SS_SUM + m0] += a
+        if two:
+            SS[i, L.SS_SUM + m0 + 1] += b
+        SS[i, L.SS_COUNT + s] += 1.0
+    else:
+        RD[i, m0] = a
+        if two:
+            RD[i, m0 + 1] = b
 
 
 @njit(**laws.LAW_FLAGS)
@@ -390,13 +417,14 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 for lane in range(nl):
                     if run[lane]:
                         i = i0 + lane
-                        f = F[lane]
-                        laws.force(d_start, d_end, d_vec, d_mag, i * s_d,
-                                   max(t - 0.5 * h, 0.0), f)
                         S[b, RU + lane] = u_prev_app[i, 0]
                         S[b, RU + W + lane] = u_prev_app[i, 1]
-                        for j in range(3):
-                            S[b, RF + j * W + lane] = f[j]
+                        if forces:      # (else the force rows hold zeros)
+                            f = F[lane]
+                            laws.force(d_start, d_end, d_vec, d_mag, i * s_d,
+                                       max(t - 0.5 * h, 0.0), f)
+                            for j in range(3):
+                                S[b, RF + j * W + lane] = f[j]
                 _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
             # the sensors due at the tick, each over the lanes at once (the derivative
             # under the input held before it), then the estimator

@@ -64,14 +64,14 @@ _law = njit(inline="always", error_model="numpy")
 LAW_FLAGS = {"cache": True, "error_model": "numpy", "fastmath": False}
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@_law
 def clip(x: float, lo: float, hi: float) -> float:
     """min(max(x, lo), hi)."""
     return min(max(x, lo), hi)
 
 
 # --------------------------------------------------------------------------- sampling
-@njit(cache=True, fastmath=FASTMATH)
+@_law
 def due(t: float, next_due: float, period: float) -> tuple[bool, float]:
     """(sample now?, the next due time) at time ``t`` (s) for a sensor of ``period`` s.
 

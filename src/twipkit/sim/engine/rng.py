@@ -142,11 +142,20 @@ def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
     ``NK[i, stream]`` (layout.NK_*) and sample index ``NS[i, stream]``, for a block of
     robots at once (one loop over the lanes, the generator and the transform inlined and
     free of libm calls, so that it compiles to SIMD code)."""
+    # the lanes' counters and keys into contiguous rows first (a loop over them, with the
+    # sensor's column a run-time index, does not vectorise), then the generator and the
+    # transform in one loop over those rows
+    q = np.empty((4, nl), dtype=np.uint64)
     for lane in range(nl):
         i = i0 + lane
-        w0, w1, w2, w3 = philox4x64(np.uint64(NS[i, stream]), np.uint64(stream),
-                                    NK[i, stream, 2], np.uint64(0), NK[i, stream, 0],
-                                    NK[i, stream, 1])
+        q[0, lane] = NS[i, stream]
+        q[1, lane] = NK[i, stream, 2]
+        q[2, lane] = NK[i, stream, 0]
+        q[3, lane] = NK[i, stream, 1]
+    s = np.uint64(stream)
+    for lane in range(nl):
+        w0, w1, w2, w3 = philox4x64(q[0, lane], s, q[1, lane], np.uint64(0), q[2, lane],
+                                    q[3, lane])
         Z[0, lane], Z[1, lane] = _box_muller(w0, w1)
         Z[2, lane], Z[3, lane] = _box_muller(w2, w3)
 
