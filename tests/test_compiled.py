@@ -237,12 +237,16 @@ print(r.kernel, repr(float(r.states[0, -1, 4])))
 """
     import os
 
+    # the two interpreters side by side (each takes seconds to start)
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True,
+                              env=dict(os.environ, NUMBA_DISABLE_JIT=jit))
+             for jit in ("0", "1")]
     outs = []
-    for jit in ("0", "1"):
-        env = dict(os.environ, NUMBA_DISABLE_JIT=jit)
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             check=True, env=env)
-        outs.append(out.stdout.split())
+    for proc in procs:
+        stdout, stderr = proc.communicate(timeout=300)
+        assert proc.returncode == 0, stderr
+        outs.append(stdout.split())
     assert outs[0][0] == outs[1][0] == "compiled"
     assert abs(float(outs[0][1]) - float(outs[1][1])) <= RTOL * 1.0
 
