@@ -105,7 +105,7 @@ def test_mujoco_round_trip(tmp_path):
     # (test_export_mjcf; 0.17 rad/s RMS here: 2e-5 rad/s). Band: 4 standard errors
     # (two-sided Gaussian false alarm 6e-5, as test_identify_fit.py) plus that. The band
     # before, 2e-3, was 2.1 standard errors (a 3.5 % false alarm for another noise seed),
-    # so the derivation widens it (to 3.8e-3, still 38 % of the bias itself); the standard
+    # so the derivation widens it (to 3.7e-3, still 37 % of the bias itself); the standard
     # error is held to its design value + 25 %, so a fit that lost the bias's information
     # cannot widen its own band.
     bias_se = fit.std["gyro_pitch_bias"]
