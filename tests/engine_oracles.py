@@ -745,8 +745,9 @@ def plant_derivative(model, params=None):
     # the generated function's own code, with math's sin and cos for numpy's (the module's
     # only imports): the same expressions on floats, without numpy scalars
     plain = gen.accelerations
-    acc = types.FunctionType(plain.__code__, {**plain.__globals__, "cos": math.cos,
-                                              "sin": math.sin}, plain.__name__)
+    acc = plain if plain.__code__.co_freevars else types.FunctionType(
+        plain.__code__, {**plain.__globals__, "cos": math.cos, "sin": math.sin},
+        plain.__name__)
 
     def fast(x, u, f):
         a = acc(x[PSI], x[PHI], x[V], x[W], x[PD], u[0], u[1], f[0], f[1], f[2], *p)
