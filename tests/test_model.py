@@ -261,3 +261,16 @@ def test_hoisted_and_level_ground_accelerations_equal_the_general_ones(params):
     for name in ("accelerations_sloped", "accelerations_level", "constants_level"):
         src = inspect.getsource(getattr(gen, name))
         assert "sin(" not in src and "cos(" not in src, name
+
+
+def test_voltage_model_energy_decreases_with_the_motors_shorted():
+    """The Arduino adaptive-PD robot (voltage inputs) released at 0.3 rad with 0 V on both
+    motors: the back-EMF drives current through the windings' resistance, which only
+    dissipates (and so does the friction), so the mechanical energy never rises along the
+    motion (1e-9 J for the integration's rounding; RK4 at 1 ms, 2 s)."""
+    model = load_model("arduino_pd")
+    traj = rk4(lambda s: model.state_derivative(s, np.zeros(2)),
+               np.array([0.0, 0.0, 0.0, 0.5, 0.3, 0.0]), 1e-3, 2000)
+    energy = model.energy(traj)
+    assert np.all(np.diff(energy) <= 1e-9)
+    assert energy[0] - energy[-1] > 1e-3            # it really lost energy
