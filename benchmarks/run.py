@@ -503,7 +503,25 @@ x_rate = 5.0
             return {"error": f"scenario file not accepted: {exc}"}
     scen = dataclasses.replace(scen)
     run_scenario(scen)
-    t_file, res = _median_time(lambda: run_scenario(scen), repeats)
+    # the split: the compiled kernel's own calls (the block kernel's, or the tick loop's)
+    # against everything else of the run (Python: assembly, set-up, the result)
+    from twipkit.sim.engine import compiled as block
+    from twipkit.sim.engine import kernel as tick
+
+    kernel_times: list[float] = []
+
+    def timed(fn: Any) -> Any:
+        def call(*a: Any, **k: Any) -> Any:
+            t0 = time.perf_counter()
+            out = fn(*a, **k)
+            kernel_times[-1] += time.perf_counter() - t0
+            return out
+        return call
+
+    def file_run() -> Any:
+        kernel_times.append(0.0)
+        return run_scenario(scen)
+
     model = load_model("muhammad2013")
     ctrl = build_controller(model, {"kind": "conventional"}, DT)
     loop = _hand_scalar_loop()
@@ -513,13 +531,34 @@ x_rate = 5.0
             np.asarray(ctrl._x_op, dtype=float), np.asarray(ctrl._u_op, dtype=float),
             model.param_vector(), TRACK_START, TRACK_RATE, n, DT, out)
     loop(*args)
-    t_hand, _ = _median_time(lambda: loop(*args), repeats)
+    # the two side by side, one of each in turn (a loaded machine disturbs both alike)
+    saved = block._block_ticks, tick.tick_kernel
+    block._block_ticks, tick.tick_kernel = timed(saved[0]), timed(saved[1])
+    times, hand_times = [], []
+    try:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            res = file_run()
+            times.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            loop(*args)
+            hand_times.append(time.perf_counter() - t0)
+    finally:
+        block._block_ticks, tick.tick_kernel = saved
+    t_file = statistics.median(times)
+    t_kernel = statistics.median(kernel_times)
+    t_hand = statistics.median(hand_times)
     diff = float(np.max(np.abs(out - res.states[0])))
     ratio = t_file / t_hand
-    print(f"  scenario file {t_file * 1e3:.2f} ms ({res.kernel}), hand-written scalar "
-          f"{t_hand * 1e3:.2f} ms: {ratio:.2f}x; max |diff| {diff:.2g}")
-    return {"scenario_file_s": t_file, "kernel": res.kernel, "hand_scalar_s": t_hand,
-            "ratio": ratio, "max_abs_diff": diff}
+    # and the median of the ratios of the pairs run in turn (steadier under load)
+    ratio_pairs = statistics.median(a / b for a, b in zip(times, hand_times))
+    print(f"  scenario file {t_file * 1e3:.2f} ms ({res.kernel}: kernel {t_kernel * 1e3:.2f} ms, "
+          f"the rest {(t_file - t_kernel) * 1e3:.2f} ms), hand-written scalar "
+          f"{t_hand * 1e3:.2f} ms: {ratio:.2f}x (pairs in turn {ratio_pairs:.2f}x); "
+          f"max |diff| {diff:.2g}")
+    return {"scenario_file_s": t_file, "kernel": res.kernel, "kernel_call_s": t_kernel,
+            "outside_kernel_s": t_file - t_kernel, "hand_scalar_s": t_hand,
+            "ratio": ratio, "ratio_pairs": ratio_pairs, "max_abs_diff": diff}
 
 
 def _hand_batch_kernel() -> Any:
@@ -689,7 +728,7 @@ def reproduce_all() -> dict[str, Any]:
 def engine_section(quick: bool) -> dict[str, Any]:
     print("(e) the engine ...", flush=True)
     res: dict[str, Any] = {"realistic_vs_ideal": realistic_vs_ideal(2 if quick else 3),
-                           "scenario_s_vs_hand": scenario_s_vs_hand(3 if quick else 5),
+                           "scenario_s_vs_hand": scenario_s_vs_hand(9 if quick else 21),
                            "batch_vs_hand": batch_vs_hand(10000, 200 if quick else 1000,
                                                           1 if quick else 3),
                            "start": engine_start()}
