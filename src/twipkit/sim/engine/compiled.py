@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.jit import compiled_callers
 from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 
 __all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
@@ -1010,3 +1011,8 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
         estimates={}, status=tuple(_STATUS[s] for s in status), end_time=end_time,
         end_index=end_index, input_unit=model.input_unit, dt=dt, record_every=every,
         substeps=substeps, fall_limit=limit, description=desc, kernel="compiled-block")
+
+
+# the laws above are compiled for compiled callers only (twipkit.sim.engine.jit); the block
+# kernel's entries keep their Python entry points
+compiled_callers(globals(), entries=("_block_ticks", "_block_kernel"))

@@ -25,6 +25,7 @@ from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import laws, rng
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _borrow, _control, _record_slot, _set_request
+from twipkit.sim.engine.jit import compiled_callers
 from twipkit.sim.engine.laws import FASTMATH
 
 
@@ -557,3 +558,6 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
             UREQ[i, 0] = UQ[lane, 0]
             UREQ[i, 1] = UQ[lane, 1]
     _keep(fw, bw)
+
+
+compiled_callers(globals(), entries=("tick_range",))   # (twipkit.sim.engine.jit)

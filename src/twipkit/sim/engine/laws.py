@@ -47,6 +47,7 @@ import numpy as np
 from numba import njit
 
 from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.jit import compiled_callers
 
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
@@ -504,3 +505,6 @@ def forces(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.
     s_d = 1 if d_mag.shape[1] > 1 else 0
     for i in range(F.shape[0]):
         force(d_start, d_end, d_vec, d_mag, i * s_d, t, F[i])
+
+
+compiled_callers(globals(), entries=("pure_pursuit_batch", "forces"))   # (jit.py)

@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from twipkit.sim.engine.jit import compiled_callers
+
 __all__ = ["normals4", "normals_rows", "philox4x64", "stream_keys"]
 
 _M0 = np.uint64(0xD2E7470EE14C6C93)     # Philox4x64 multipliers (Salmon et al. 2011)
@@ -156,3 +158,6 @@ def stream_keys(seed: Any, batch: int) -> np.ndarray:
     out[:, 1] = k1
     out[:, 2] = np.arange(batch, dtype=np.uint64)
     return out
+
+
+compiled_callers(globals(), entries=("normals_rows",))   # (twipkit.sim.engine.jit)
