@@ -72,8 +72,10 @@ def compiled_callers(namespace: dict[str, Any], *, entries: Iterable[str] = ()) 
     """
     keep = set(entries)
     for name, obj in list(namespace.items()):
-        # (a law imported from a module that marked it is a _Law already)
         if type(obj) is not CPUDispatcher or name in keep or obj.signatures:
             continue
+        home = obj.py_func.__module__
+        if home != namespace.get("__name__") and home.startswith("twipkit.sim.engine."):
+            continue        # imported from another engine module: its own to mark
         obj.targetoptions.update(_NO_ENTRY)     # read by the compiler at each compile
         obj.__class__ = _Law
