@@ -1,0 +1,64 @@
+"""The engine's laws compiled for compiled callers only (twipkit.sim.engine.jit)."""
+
+import numba
+import numpy as np
+import pytest
+from numba import njit
+from numba.core.caching import NullCache
+from numba.core.registry import CPUDispatcher
+
+from twipkit.sim.engine import compiled, jit, kernel, laws, rng
+
+pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="the plain path has no "
+                                "dispatchers to mark")
+
+
+def test_the_kernels_laws_are_marked_and_their_entry_points_are_not():
+    for law in (compiled._control, compiled._actuate, compiled._stage_lanes,
+                compiled._rk4_lanes, kernel.sense, kernel._derivative, laws.gyro,
+                rng.normals4):
+        assert isinstance(law, jit._Law), law
+        assert law.targetoptions["no_cpython_wrapper"]
+    for entry in (kernel.tick_range, compiled._block_ticks, compiled._block_kernel,
+                  rng.normals_rows):
+        assert type(entry) is CPUDispatcher, entry
+        assert not entry.targetoptions.get("no_cpython_wrapper", False)
+
+
+def test_a_marked_law_called_from_python_runs_its_cached_twin_with_the_same_numbers():
+    x = np.linspace(-3.0, 3.0, 7)
+    got = [compiled._clip(v, -1.0, 2.0) for v in x]
+    assert got == [compiled._clip.py_func(v, -1.0, 2.0) for v in x]
+    twin = compiled._clip.__dict__["_twin"]
+    assert twin.py_func.__qualname__ == "_clip" + jit._TWIN_SUFFIX   # its own cache files
+    assert not isinstance(twin._cache, NullCache)
+    assert not twin.targetoptions.get("no_cpython_wrapper", False)
+
+
+def test_compiled_callers_marks_a_namespace_except_its_entries():
+    def plus_one(x):
+        return x + 1.0
+
+    def twice(x):
+        return 2.0 * x
+
+    ns = {"__name__": "tests.fake_laws", "plus_one": njit(plus_one), "twice": njit(twice),
+          "not_a_law": 3}
+    jit.compiled_callers(ns, entries=("twice",))
+    assert isinstance(ns["plus_one"], jit._Law)
+    assert type(ns["twice"]) is CPUDispatcher
+    law = ns["plus_one"]
+
+    @njit
+    def caller(x):
+        return law(x) * 3.0
+
+    assert caller(1.0) == 6.0        # the compiled caller: the law without its wrappers
+    assert law.signatures             # compiled for the caller
+    assert law(1.0) == 2.0            # from Python: the twin
+    assert "_twin" in law.__dict__
+    # a law compiled already keeps what it was compiled with
+    ns2 = {"__name__": "tests.fake_laws2", "twice": ns["twice"]}
+    ns["twice"](1.0)
+    jit.compiled_callers(ns2)
+    assert type(ns2["twice"]) is CPUDispatcher
