@@ -40,6 +40,7 @@ import numpy as np
 from numba import njit
 
 from twipkit.sim.engine.elementary import log_pos, sincos_turns53
+from twipkit.sim.engine.jit import compiled_callers
 
 __all__ = ["normals4", "normals_lanes", "normals_rows", "philox4x64", "stream_keys"]
 
@@ -216,3 +217,6 @@ def stream_keys(seed: Any, batch: int) -> np.ndarray:
     out[:, 1] = k1
     out[:, 2] = np.arange(batch, dtype=np.uint64)
     return out
+
+
+compiled_callers(globals(), entries=("normals_rows",))   # (twipkit.sim.engine.jit)
