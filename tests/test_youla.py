@@ -283,3 +283,25 @@ def test_tilt_measured_design_holds_a_20n_wheel_push(model, upright):
                    disturbances=(force_step(start=0.5, force=20.0, on="wheels"),))
     assert res.status == ("ok",)
     assert np.max(np.abs(res.states[0, :, 4])) < 0.15
+
+
+def test_the_yaw_loop_opposes_a_yaw_error(upright):
+    """The Q-parameterised controller's yaw part, stepped through the compiled law: a yaw
+    error e = (psi - psi_r, psi_dot - psi_dot_r) alone gives u_d = -yaw_gain e, added to
+    the right wheel and taken from the left (u = (-u_d, u_d)), and so a yaw acceleration
+    B_psi_dot u against the error (negative feedback; the drive states are 0, so the drive
+    part is 0)."""
+    from twipkit.sim.engine import ControllerSteps
+
+    d = qparam_design(upright, dt=DT, q=0.0, **MODERATE)
+    c = QParamController(d, dt=DT)
+    for psi, rate, psi_ref in ((0.1, 0.0, 0.0), (0.0, 0.2, 0.0), (0.0, 0.0, 0.1)):
+        x = np.zeros((1, 6))
+        x[0, 2], x[0, 3] = psi, rate
+        r = np.zeros(6)
+        r[2] = psi_ref
+        u = ControllerSteps(c).step(0.0, x, r)[0]
+        u_d = -float(d.yaw_gain[0] @ np.array([psi - psi_ref, rate]))
+        np.testing.assert_allclose(u, [-u_d, u_d], rtol=1e-12, atol=1e-15)
+        yaw_acceleration = float(upright.B[3] @ u)
+        assert yaw_acceleration * ((psi - psi_ref) + rate) < 0

@@ -151,7 +151,8 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
     "odometry-yaw-sign": ("sim/engine/laws.py", "psi = R / (2.0 * half) * (wr - wl)",
                           "psi = R / (2.0 * half) * (wl - wr)", SENSING),
     # ------------------------------------------------------------------ LTI controller
-    "lti-yaw-sign": ("sim/engine/laws.py", "w[nc + i] = -acc", "w[nc + i] = acc", ENGINE),
+    "lti-yaw-sign": ("sim/engine/laws.py", "w[nc + i] = -acc", "w[nc + i] = acc",
+                     ["tests/test_youla.py", *ENGINE]),
     # ------------------------------------------------------------------ sweep statistics
     "roa-inverted": ("analysis/sweeps/roa.py", "weights=ok[sel]", "weights=~ok[sel]",
                      [ORACLES, "-k", "roa_map"]),
