@@ -110,9 +110,9 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                              "pend_pos[i] = (pos + 1) % max(delay - 1, 1)", ENGINE),
     # ------------------------------------------------------------------ RK4
     "rk4-stage-engine": ("sim/engine/plant.py", "k2 = f(y + (0.5 * h) * k1)", "k2 = f(y + h * k1)",
-                         [ORACLES, "-k", "hand_written"]),
+                         ENGINE),
     "rk4-stage-compiled": ("sim/engine/kernel.py", "tmp[j] = y[j] + h * k3v[j]",
-                           "tmp[j] = y[j] + h * k2v[j]", [ORACLES, "-k", "hand_written"]),
+                           "tmp[j] = y[j] + h * k2v[j]", ENGINE),
     "linear-plant-input-swap": ("sim/engine/laws.py", "acc += ul * B[i, 0] + ur * B[i, 1]",
                                 "acc += ul * B[i, 1] + ur * B[i, 0]", ENGINE),
     # ------------------------------------------------------------------ sensor rate, decimation
