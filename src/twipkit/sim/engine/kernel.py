@@ -85,17 +85,26 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
         mean = c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0
         # the law over the lanes due, one loop per kind (no branch on the kind per lane)
         if s == L.S_ACC:
+            # a stateless law: the robots' settings into contiguous rows, the law over
+            # every lane in one branch-free loop (SIMD), then the samples of the lanes due
+            q = np.empty((5, nl))
+            for lane in range(nl):
+                i = i0 + lane
+                q[0, lane] = SR[i, L.SR_G]
+                q[1, lane] = SR[i, L.SR_ALPHA]
+                q[2, lane] = SR[i, L.SR_ACC_STD]
+            for lane in range(nl):
+                o = xd0 + lane
+                y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
+                     YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                xdot = (YX[b, o], YX[b, o + W], YX[b, o + 2 * W], YX[b, o + 3 * W],
+                        YX[b, o + 4 * W], YX[b, o + 5 * W])
+                q[3, lane], q[4, lane] = laws.accelerometer(y, xdot, c, q[0, lane],
+                                                            q[1, lane], q[2, lane],
+                                                            Z[0, lane], Z[1, lane])
             for lane in range(nl):
                 if now[lane]:
-                    i = i0 + lane
-                    o = xd0 + lane
-                    y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
-                         YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
-                    xdot = (YX[b, o], YX[b, o + W], YX[b, o + 2 * W], YX[b, o + 3 * W],
-                            YX[b, o + 4 * W], YX[b, o + 5 * W])
-                    a, bb = laws.accelerometer(y, xdot, c, SR[i, L.SR_G], SR[i, L.SR_ALPHA],
-                                               SR[i, L.SR_ACC_STD], Z[0, lane], Z[1, lane])
-                    _store(SS, RD, i, s, m0, two, mean, a, bb)
+                    _store(SS, RD, i0 + lane, s, m0, two, mean, q[3, lane], q[4, lane])
         elif s == L.S_GYRO:
             for lane in range(nl):
                 if now[lane]:
@@ -115,14 +124,20 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                                          SR[i, L.SR_TILT_STD], Z[0, lane])
                     _store(SS, RD, i, s, m0, two, mean, a, 0.0)
         else:
-            q = c[L.ENC_Q]
+            # stateless too: as the accelerometer
+            q = np.empty((4, nl))
+            for lane in range(nl):
+                i = i0 + lane
+                q[0, lane] = SR[i, L.SR_ENC_R]
+                q[1, lane] = SR[i, L.SR_ENC_L]
+            counts = c[L.ENC_Q]
+            for lane in range(nl):
+                y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
+                     YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                q[2, lane], q[3, lane] = laws.encoders(y, counts, q[0, lane], q[1, lane])
             for lane in range(nl):
                 if now[lane]:
-                    i = i0 + lane
-                    y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
-                         YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
-                    a, bb = laws.encoders(y, q, SR[i, L.SR_ENC_R], SR[i, L.SR_ENC_L])
-                    _store(SS, RD, i, s, m0, two, mean, a, bb)
+                    _store(SS, RD, i0 + lane, s, m0, two, mean, q[2, lane], q[3, lane])
 
 
 @njit(inline="always")
