@@ -42,7 +42,7 @@ block's robots at once."""
 @njit(**laws.LAW_FLAGS)
 def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i0: int,
           nl: int, run: np.ndarray, SC: np.ndarray, SR: np.ndarray, SS: np.ndarray,
-          RD: np.ndarray, NK: np.ndarray, NS: np.ndarray, Z: np.ndarray,
+          RD: np.ndarray, NK: np.ndarray, NS: np.ndarray, Z: np.ndarray, ZU: np.ndarray,
           now: np.ndarray) -> None:
     """Sample the sensors due at ``t`` (only the fast ones at a substep boundary) of robots
     i0 .. i0+nl-1 (lane ``l`` is robot ``i0 + l``; ``run[l]`` False: skipped) into their
@@ -53,10 +53,11 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
     robots in rows passes them transposed, W the number of robots). A noisy sensor's
     normals come for every lane at once from its key rows ``NK[i, s]`` and sample indices
     ``NS[i, s]`` (:func:`~twipkit.sim.engine.rng.normals_lanes`, into the scratch ``Z``
-    (4, >= nl)); ``NS[i, s]`` counts the sample. A fast sensor whose readout is the mean
-    adds its sample to the sums in ``SS[i]`` instead (:func:`readout_mean` turns them into
-    the tick's reading). ``now`` (>= nl,) bool: scratch.
-    """
+    (12, >= nl): rows 0-3, the normals; 4-11, a stateless law's settings and values; ``ZU``
+    (4, >= nl) uint64, the generator's); ``NS[i, s]`` counts the sample. A fast sensor
+    whose readout is the mean adds its sample to the sums in ``SS[i]`` instead
+    (:func:`readout_mean` turns them into the tick's reading). ``now`` (>= nl,) bool:
+    scratch."""
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
         if c[L.SC_PRESENT] == 0.0 or (fast_only and c[L.SC_FAST] == 0.0):
@@ -73,7 +74,7 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
         if not some:
             continue
         if c[L.SC_NOISY] != 0.0:
-            rng.normals_lanes(NK, NS, s, i0, nl, Z)
+            rng.normals_lanes(NK, NS, s, i0, nl, Z, ZU)
         else:
             for lane in range(nl):
                 Z[0, lane] = Z[1, lane] = Z[2, lane] = Z[3, lane] = 0.0
@@ -87,24 +88,23 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
         if s == L.S_ACC:
             # a stateless law: the robots' settings into contiguous rows, the law over
             # every lane in one branch-free loop (SIMD), then the samples of the lanes due
-            q = np.empty((5, nl))
             for lane in range(nl):
                 i = i0 + lane
-                q[0, lane] = SR[i, L.SR_G]
-                q[1, lane] = SR[i, L.SR_ALPHA]
-                q[2, lane] = SR[i, L.SR_ACC_STD]
+                Z[4, lane] = SR[i, L.SR_G]
+                Z[5, lane] = SR[i, L.SR_ALPHA]
+                Z[6, lane] = SR[i, L.SR_ACC_STD]
             for lane in range(nl):
                 o = xd0 + lane
                 y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
                      YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
                 xdot = (YX[b, o], YX[b, o + W], YX[b, o + 2 * W], YX[b, o + 3 * W],
                         YX[b, o + 4 * W], YX[b, o + 5 * W])
-                q[3, lane], q[4, lane] = laws.accelerometer(y, xdot, c, q[0, lane],
-                                                            q[1, lane], q[2, lane],
+                Z[7, lane], Z[8, lane] = laws.accelerometer(y, xdot, c, Z[4, lane],
+                                                            Z[5, lane], Z[6, lane],
                                                             Z[0, lane], Z[1, lane])
             for lane in range(nl):
                 if now[lane]:
-                    _store(SS, RD, i0 + lane, s, m0, two, mean, q[3, lane], q[4, lane])
+                    _store(SS, RD, i0 + lane, s, m0, two, mean, Z[7, lane], Z[8, lane])
         elif s == L.S_GYRO:
             for lane in range(nl):
                 if now[lane]:
@@ -125,19 +125,18 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                     _store(SS, RD, i, s, m0, two, mean, a, 0.0)
         else:
             # stateless too: as the accelerometer
-            q = np.empty((4, nl))
             for lane in range(nl):
                 i = i0 + lane
-                q[0, lane] = SR[i, L.SR_ENC_R]
-                q[1, lane] = SR[i, L.SR_ENC_L]
+                Z[4, lane] = SR[i, L.SR_ENC_R]
+                Z[5, lane] = SR[i, L.SR_ENC_L]
             counts = c[L.ENC_Q]
             for lane in range(nl):
                 y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
                      YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
-                q[2, lane], q[3, lane] = laws.encoders(y, counts, q[0, lane], q[1, lane])
+                Z[6, lane], Z[7, lane] = laws.encoders(y, counts, Z[4, lane], Z[5, lane])
             for lane in range(nl):
                 if now[lane]:
-                    _store(SS, RD, i0 + lane, s, m0, two, mean, q[2, lane], q[3, lane])
+                    _store(SS, RD, i0 + lane, s, m0, two, mean, Z[6, lane], Z[7, lane])
 
 
 @njit(inline="always")
@@ -380,9 +379,10 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     # lane where a lane's value lasts over the call. ``fw``, ``bw`` own them: they are
     # used again at the end (_keep) so that they live as long as the views.
     n_y, n_x, n_u = L.N_Y, L.N_STATES, L.N_INPUTS
-    fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3 + 4))
+    fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3 + 12))
     bw = np.zeros(2 * W, dtype=np.bool_)
-    fb, bb = _borrow(fw), _borrow(bw)
+    uw = np.zeros(4 * W, dtype=np.uint64)
+    fb, bb, ZU = _borrow(fw), _borrow(bw), _borrow(uw).reshape((4, W))
     run, now = bb[0:W], bb[W:2 * W]
     y, ys, tmp = fb[0:n_y], fb[2 * n_y:3 * n_y], fb[3 * n_y:4 * n_y]
     k1v, k2v, k3v = fb[4 * n_y:5 * n_y], fb[5 * n_y:6 * n_y], fb[6 * n_y:7 * n_y]
@@ -398,7 +398,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     o += W * n_u
     F = fb[o:o + W * 3].reshape((W, 3))
     o += W * 3
-    Z = fb[o:o + 4 * W].reshape((4, W))     # a sample's four normals per lane (sense)
+    Z = fb[o:o + 12 * W].reshape((12, W))   # a sample's normals per lane, scratch (sense)
     n8 = L.N_Y * W
     for b in range(lo // W, (hi + W - 1) // W):
         i0 = b * W
@@ -446,7 +446,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
             if sensors and observe:
                 # k < 0 is False: a run-time bool, so sense compiles once for both calls
                 sense(t, k < 0, S, b, W, C._RK * W, i0, nl, run, SC, SR, SS, RD, NK, NS,
-                      Z, now)
+                      Z, ZU, now)
                 if fast:
                     readout_mean(SC, SS, RD, i0, nl, run)
             if est == L.EST_TILT:
@@ -600,7 +600,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     if need_xdot:
                         _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
                     sense(t_next, fast, S, b, W, C._RK * W, i0, nl, run, SC, SR, SS, RD,
-                          NK, NS, Z, now)
+                          NK, NS, Z, ZU, now)
             for lane in range(nl):
                 if run[lane]:
                     i = i0 + lane
@@ -620,4 +620,4 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 XH[i, j] = X[lane, j]
             UREQ[i, 0] = UQ[lane, 0]
             UREQ[i, 1] = UQ[lane, 1]
-    _keep(fw, bw)
+    _keep(fw, bw, uw)

@@ -2,7 +2,8 @@
 
 Each law is a numba function over one robot's plain arrays: its parameters (a row of
 floats laid out by the offsets in :mod:`twipkit.sim.engine.layout`) and its state (a row it
-updates in place). The compiled tick loop (:mod:`twipkit.sim.engine.kernel`) calls them;
+updates in place; the sensor and estimator laws take the batch's state array and the
+robot's row, and are inlined into the tick loop's loops over a block's lanes). The compiled tick loop (:mod:`twipkit.sim.engine.kernel`) calls them;
 the Python classes in :mod:`twipkit.sim.sensors`, :mod:`twipkit.estimation` and
 :mod:`twipkit.control.youla` describe the law and produce these arrays.
 

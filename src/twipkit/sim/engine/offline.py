@@ -408,7 +408,8 @@ def sense_rows(t_prev: float, h: float, t: float, YS: np.ndarray, XDS: np.ndarra
     YX = np.empty((1, 2 * L.N_Y * n))       # the kernel's layout: row q of robot i at q n + i
     run = np.ones(n, dtype=np.bool_)
     now = np.empty(n, dtype=np.bool_)
-    Z = np.zeros((4, n))
+    Z = np.zeros((12, n))
+    ZU = np.zeros((4, n), dtype=np.uint64)
     for j in range(m + 1):
         tick = j == m
         for i in range(n):
@@ -417,7 +418,8 @@ def sense_rows(t_prev: float, h: float, t: float, YS: np.ndarray, XDS: np.ndarra
                 YX[0, (L.N_Y + q) * n + i] = XD[i, q] if tick else XDS[i, j, q]
         tj = t if tick else t_prev + (j + 1) * h
         # only the fast sensors between ticks (a run-time bool, as the kernel passes it)
-        sense(tj, not tick, YX, 0, n, L.N_Y * n, 0, n, run, SC, SR, SS, RD, NK, NS, Z, now)
+        sense(tj, not tick, YX, 0, n, L.N_Y * n, 0, n, run, SC, SR, SS, RD, NK, NS, Z, ZU,
+              now)
     readout_mean(SC, SS, RD, 0, n, run)
 
 

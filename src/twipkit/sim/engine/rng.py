@@ -136,7 +136,7 @@ def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
 
 @njit(cache=True, error_model="numpy", fastmath=False)
 def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
-                  Z: np.ndarray) -> None:
+                  Z: np.ndarray, q: np.ndarray) -> None:
     """The four normals of the next sample of sensor ``stream`` of robots i0 .. i0+nl-1,
     ``Z[j, lane]`` for robot i0 + lane: :func:`normals4` at each robot's key row
     ``NK[i, stream]`` (layout.NK_*) and sample index ``NS[i, stream]``, for a block of
@@ -144,8 +144,7 @@ def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
     free of libm calls, so that it compiles to SIMD code)."""
     # the lanes' counters and keys into contiguous rows first (a loop over them, with the
     # sensor's column a run-time index, does not vectorise), then the generator and the
-    # transform in one loop over those rows
-    q = np.empty((4, nl), dtype=np.uint64)
+    # transform in one loop over those rows; ``q`` (4, >= nl) uint64: scratch for them
     for lane in range(nl):
         i = i0 + lane
         q[0, lane] = NS[i, stream]
