@@ -3,9 +3,10 @@
 Each law is a numba function over one robot's plain arrays: its parameters (a row of
 floats laid out by the offsets in :mod:`twipkit.sim.engine.layout`) and its state (a row it
 updates in place; the sensor and estimator laws take the batch's state array and the
-robot's row, and are inlined into the tick loop's loops over a block's lanes). The compiled tick loop (:mod:`twipkit.sim.engine.kernel`) calls them;
-the Python classes in :mod:`twipkit.sim.sensors`, :mod:`twipkit.estimation` and
-:mod:`twipkit.control.youla` describe the law and produce these arrays.
+robot's row, and are inlined into the tick loop's loops over a block's lanes). The
+compiled tick loop (:mod:`twipkit.sim.engine.kernel`) calls them; the Python classes in
+:mod:`twipkit.sim.sensors`, :mod:`twipkit.estimation` and :mod:`twipkit.control.youla`
+describe the law and produce these arrays.
 
 Sensors (one of each kind at most, :class:`~twipkit.sim.sensors.SensorSuite` rules):
 
@@ -50,6 +51,7 @@ from numba import njit
 
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.elementary import atan2, sincos
+from twipkit.sim.engine.jit import compiled_callers
 
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
@@ -539,3 +541,6 @@ def forces(d_start: np.ndarray, d_end: np.ndarray, d_vec: np.ndarray, d_mag: np.
     s_d = 1 if d_mag.shape[1] > 1 else 0
     for i in range(F.shape[0]):
         force(d_start, d_end, d_vec, d_mag, i * s_d, t, F[i])
+
+
+compiled_callers(globals(), entries=("pure_pursuit_batch", "forces"))   # (jit.py)
