@@ -340,3 +340,29 @@ def test_bad_inputs_are_errors(model, gain):
 
     with pytest.raises(SimulationError, match=r"must return shape \(1, 2\)"):
         simulate(model, Bad(dt=0.01), duration=0.1, x0=X0)
+
+
+def test_rk4_step_is_fourth_order_on_the_pendulum(model):
+    """``rk4_step`` (the public classical RK4 step) has a local error of order h^5: on the
+    robot's unforced fall from 0.2 rad, one step of h and of h/2 against a tight DOP853
+    solution of the same held-input ODE, the error shrinks 32x (2^5) per halving. A wrong
+    stage weight or stage point (k2 at y + h k1, say) makes the method first or second
+    order, whose ratio is 4-8x. Bound: between 24x and 40x (the h^6 term moves the ratio a
+    few per cent at these steps; measured about 32)."""
+    from scipy.integrate import solve_ivp
+
+    from twipkit.sim.engine import plant_rhs, rk4_step
+
+    y0 = np.array([[0.0, 0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0]])
+    u = np.zeros((1, 2))
+
+    def f(y):
+        return plant_rhs(model, y, u, None, None)
+
+    def exact(h):
+        sol = solve_ivp(lambda t, y: f(y[None, :])[0], (0.0, h), y0[0], method="DOP853",
+                        rtol=1e-13, atol=1e-15)
+        return sol.y[:, -1]
+
+    errors = [np.max(np.abs(rk4_step(f, y0, h)[0] - exact(h))) for h in (0.04, 0.02)]
+    assert 24.0 < errors[0] / errors[1] < 40.0, errors

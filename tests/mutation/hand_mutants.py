@@ -110,7 +110,7 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                              "pend_pos[i] = (pos + 1) % max(delay - 1, 1)", ENGINE),
     # ------------------------------------------------------------------ RK4
     "rk4-stage-engine": ("sim/engine/plant.py", "k2 = f(y + (0.5 * h) * k1)", "k2 = f(y + h * k1)",
-                         ENGINE),
+                         ["tests/test_sim_engine.py", *ENGINE]),
     "rk4-stage-compiled": ("sim/engine/kernel.py", "tmp[j] = y[j] + h * k3v[j]",
                            "tmp[j] = y[j] + h * k2v[j]", ENGINE),
     "linear-plant-input-swap": ("sim/engine/laws.py", "acc += ul * B[i, 0] + ur * B[i, 1]",
@@ -173,7 +173,7 @@ WARM = [ORACLES, "tests/test_engine_conformance.py", "-k",
 # the numpy law copies issue 9 removes (the numpy _Loop, the classes' numpy step methods): when
 # their text is gone the row says so and the run does not fail
 # (the numpy loop's and the state-feedback step's mutants, gone with them, were dropped)
-NUMPY_COPIES = {"pwm-round-numpy", "rk4-stage-engine", "sensor-sample-late"}
+NUMPY_COPIES = {"pwm-round-numpy", "sensor-sample-late"}
 
 
 def line_of(text: str, needle: str) -> int:
