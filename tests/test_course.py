@@ -82,6 +82,33 @@ def test_scenario_course_runs_and_reports_metrics():
     metrics = simulation_metrics(res)["course"]
     assert metrics["finished"] and metrics["waypoints_reached"] == 2
     assert spec.to_dict()["course"]["length"] == pytest.approx(3.0)
+    # the run's metrics are course_metrics of the scenario's own course on the recorded
+    # track (the same numbers, key by key)
+    n = res.trajectory_length(0)
+    mine = course_metrics(Course([[0, 0], [3, 0]], speed=0.5), res.t[:n], res.X[0, :n],
+                          res.Y[0, :n])
+    assert metrics == mine
+
+
+def test_scenario_course_metrics_use_the_files_reach_radius():
+    """An L-shaped course with a 0.6 m reach radius in the file: the run's course metrics
+    are course_metrics with that radius (the end counts as reached 0.6 m early: finished
+    at 7.38 s, against 8.26 s with the default 0.1 m), so a metric that dropped the file's
+    radius, or read another track, fails."""
+    from twipkit.analysis.metrics import simulation_metrics
+
+    course = {"waypoints": [[0, 0], [2, 0], [2, 2]], "speed": 0.5, "reach_radius": 0.6,
+              "lookahead": 0.8}
+    res = run_scenario(scenario_from_dict(_scenario(course)))
+    n = res.trajectory_length(0)
+    metrics = simulation_metrics(res)["course"]
+    wide = course_metrics(Course(course["waypoints"], speed=0.5, reach_radius=0.6),
+                          res.t[:n], res.X[0, :n], res.Y[0, :n])
+    narrow = course_metrics(Course(course["waypoints"], speed=0.5), res.t[:n],
+                            res.X[0, :n], res.Y[0, :n])
+    assert metrics == wide and metrics["finished"]
+    # the radius matters on this run (finished earlier with the wider one)
+    assert metrics["time_to_finish"] < narrow["time_to_finish"] - 0.5
 
 
 @pytest.mark.parametrize(("course", "message"), [

@@ -38,7 +38,8 @@ ROOT = Path(__file__).resolve().parents[2]
 # covers them by hand.
 GROUPS: dict[str, tuple[list[str], list[str]]] = {
     "metrics": (["src/twipkit/analysis/metrics.py"],
-                ["tests/test_metrics.py", "tests/test_disturbance_metrics.py"]),
+                ["tests/test_metrics.py", "tests/test_disturbance_metrics.py",
+                 "tests/test_course.py"]),
     "specs": (["src/twipkit/control/specs.py"], ["tests/test_specs.py"]),
     "state_feedback": (["src/twipkit/control/state_feedback.py"],
                        ["tests/test_state_feedback.py", "tests/test_state_feedback_design.py",
