@@ -70,3 +70,14 @@ def test_simulation_metrics_keep_the_push_out_of_the_step():
     phi = push["signals"]["phi"]
     assert phi["peak_deviation"] > 0.01 and phi["recovery_time"] is not None
     assert phi["command_energy"] > 0
+
+
+def test_disturbance_response_reports_its_band():
+    """The recovery band is a tenth of the peak deviation (floored at 1e-9), and the result
+    says which band its recovery time was measured against."""
+    t = np.linspace(0.0, 10.0, 1001)
+    y = np.where(t < 2.0, 0.0, 0.3 * np.exp(-(t - 2.0)) * np.sin(3.0 * (t - 2.0)))
+    r = disturbance_response(t, y, start=2.0, end=2.1)
+    assert r.band == pytest.approx(0.1 * r.peak_deviation, rel=1e-15)
+    flat = disturbance_response(t, np.zeros_like(t), start=2.0, end=2.1)
+    assert flat.band == 1e-9 and flat.recovery_time == 0.0

@@ -485,3 +485,22 @@ def test_min_hold_edges_zero_and_the_whole_record_are_allowed():
                                   f"{bad!r}")
     # the default hold is a tenth of the record
     assert step_metrics(t, y, target=1.0).min_hold == pytest.approx(0.2, abs=1e-15)
+
+
+def test_simulation_metrics_of_a_run_described_without_disturbances():
+    """A result whose description has no "disturbances" key (a result built in Python, not
+    from a scenario file) gets the same metrics as one that lists none."""
+    import dataclasses
+
+    from twipkit.analysis.metrics import simulation_metrics
+
+    listed = _hand_result()
+    bare = dataclasses.replace(listed, description={"scenario": {}})
+    assert simulation_metrics(bare, robot=1) == simulation_metrics(listed, robot=1)
+
+
+@pytest.mark.parametrize(("fn", "name"), [(iae, "error"), (ise, "error"), (rms, "signal")])
+def test_integral_metrics_name_the_non_finite_argument(fn, name):
+    t = np.linspace(0.0, 1.0, 5)
+    with pytest.raises(ConfigError, match=rf"^{name} must be finite; got 1 NaN or inf"):
+        fn(t, np.array([0.0, 1.0, np.nan, 1.0, 0.0]))
