@@ -96,10 +96,8 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                 Z[6, lane] = SR[i, L.SR_ACC_STD]
             for lane in range(nl):
                 o = xd0 + lane
-                y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
-                     YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
-                xdot = (YX[b, o], YX[b, o + W], YX[b, o + 2 * W], YX[b, o + 3 * W],
-                        YX[b, o + 4 * W], YX[b, o + 5 * W])
+                y = _six(YX, b, lane, W)
+                xdot = _six(YX, b, o, W)
                 Z[7, lane], Z[8, lane] = laws.accelerometer(y, xdot, c, Z[4, lane],
                                                             Z[5, lane], Z[6, lane],
                                                             Z[0, lane], Z[1, lane])
@@ -110,8 +108,7 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
             for lane in range(nl):
                 if now[lane]:
                     i = i0 + lane
-                    y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
-                         YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                    y = _six(YX, b, lane, W)
                     a, bb = laws.gyro(t, y, c, SS, i, SR[i, L.SR_GYRO_STD], Z[0, lane],
                                       Z[1, lane], Z[2, lane], Z[3, lane])
                     _store(SS, RD, i, s, m0, two, mean, a, bb)
@@ -119,8 +116,7 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
             for lane in range(nl):
                 if now[lane]:
                     i = i0 + lane
-                    y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
-                         YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                    y = _six(YX, b, lane, W)
                     a = laws.tilt_sensor(t, y, c, SS, i, SR[i, L.SR_ALPHA],
                                          SR[i, L.SR_TILT_STD], Z[0, lane])
                     _store(SS, RD, i, s, m0, two, mean, a, 0.0)
@@ -132,12 +128,20 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                 Z[5, lane] = SR[i, L.SR_ENC_L]
             counts = c[L.ENC_Q]
             for lane in range(nl):
-                y = (YX[b, lane], YX[b, W + lane], YX[b, 2 * W + lane],
-                     YX[b, 3 * W + lane], YX[b, 4 * W + lane], YX[b, 5 * W + lane])
+                y = _six(YX, b, lane, W)
                 Z[6, lane], Z[7, lane] = laws.encoders(y, counts, Z[4, lane], Z[5, lane])
             for lane in range(nl):
                 if now[lane]:
                     _store(SS, RD, i0 + lane, s, m0, two, mean, Z[6, lane], Z[7, lane])
+
+
+@njit(inline="always")
+def _six(YX: np.ndarray, b: int, o: int, W: int) -> tuple:
+    """The six values of block ``b``'s rows 0-5 at column ``o`` of each (the block layout:
+    row j of a lane at ``j * W + o``): a lane's state, or its derivative's with ``o``
+    offset to the derivative rows."""
+    return (YX[b, o], YX[b, W + o], YX[b, 2 * W + o], YX[b, 3 * W + o], YX[b, 4 * W + o],
+            YX[b, 5 * W + o])
 
 
 @njit(inline="always")
