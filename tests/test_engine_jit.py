@@ -1,5 +1,7 @@
 """The engine's laws compiled for compiled callers only (twipkit.sim.engine.jit)."""
 
+import re
+
 import numba
 import numpy as np
 import pytest
@@ -62,3 +64,53 @@ def test_compiled_callers_marks_a_namespace_except_its_entries():
     ns["twice"](1.0)
     jit.compiled_callers(ns2)
     assert type(ns2["twice"]) is CPUDispatcher
+
+
+def _fma_candidate(a, b, c):
+    return a * b + c
+
+
+def test_an_inlined_function_is_compiled_with_each_callers_flags_and_inlined_by_llvm():
+    f = jit.inlined(error_model="numpy")(_fma_candidate)
+
+    @njit(fastmath=False)
+    def ieee(a, b, c):
+        return f(a, b, c)
+
+    @njit(fastmath={"contract"})
+    def fast(a, b, c):
+        return f(a, b, c)
+
+    # IEEE first, then fastmath: the second caller must not get the first one's code
+    assert ieee(1.5, 2.0, 0.25) == 3.25
+    assert fast(1.5, 2.0, 0.25) == 3.25
+
+    def body(disp):     # the caller's own function in its optimised module
+        ir = disp.inspect_llvm(disp.signatures[0])
+        name = disp.py_func.__name__
+        start = next(m.start() for m in re.finditer(r"^define .*$", ir, re.M)
+                     if f"{len(name)}{name}B" in m.group() and "cpython" not in m.group()
+                     and "@cfunc" not in m.group())
+        return ir[start:ir.index("\n}", start)]
+
+    ieee_ir, fast_ir = body(ieee), body(fast)
+    for code in (ieee_ir, fast_ir):
+        assert "fmul" in code and "_fma_candidate" not in code   # inlined: no call left
+    assert "contract" not in ieee_ir            # the IEEE caller's code is IEEE
+    assert "fmul contract" in fast_ir           # the fastmath caller's carries its flags
+
+
+def test_an_inlined_function_called_from_python_runs_a_cached_twin():
+    f = jit.inlined(error_model="numpy")(_fma_candidate)
+    assert f(1.5, 2.0, 0.25) == _fma_candidate(1.5, 2.0, 0.25)
+    twin = f.__dict__["_twin"]
+    assert twin.py_func.__qualname__ == "_fma_candidate" + jit._TWIN_SUFFIX
+    assert twin.signatures
+
+
+def test_the_elementary_functions_are_inlined_by_llvm():
+    from twipkit.sim.engine import elementary
+
+    for fn in (elementary.sincos, elementary.atan2, elementary.log_pos,
+               elementary.sincos_turns53):
+        assert isinstance(fn, jit._Inlined), fn

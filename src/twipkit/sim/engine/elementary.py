@@ -15,9 +15,9 @@ branches), so a loop over lanes that uses them compiles to SIMD code:
   selects.
 
 Each is within about 1 ulp of libm (tests/test_elementary.py measures it); none is
-exactly libm's rounding. They are ``inline="always"``: the caller's fastmath flags apply
-to the inlined code.
-"""
+exactly libm's rounding. Compiled callers inline them through LLVM
+(:func:`twipkit.sim.engine.jit.inlined`), each compiled with its caller's fastmath flags
+(an IEEE caller's code is IEEE, a fastmath caller's may fuse multiply-adds)."""
 
 from __future__ import annotations
 
@@ -29,6 +29,8 @@ import numba
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
+
+from twipkit.sim.engine.jit import inlined
 
 __all__ = ["atan2", "log_pos", "sincos", "sincos_turns53"]
 
@@ -98,7 +100,7 @@ def _quadrant(s: float, c: float, q: float) -> tuple[float, float]:
     return sv, cv
 
 
-@_inline
+@inlined(error_model="numpy")
 def sincos(x: float) -> tuple[float, float]:
     """(sin x, cos x) without a libm call: branch-free, so loops over it vectorise.
 
@@ -119,7 +121,7 @@ _TWO_PI_HI = 6.283185307179586              # 2 pi = _TWO_PI_HI + _TWO_PI_LO
 _TWO_PI_LO = 2.4492935982947064e-16
 
 
-@_inline
+@inlined(error_model="numpy")
 def sincos_turns53(n: int) -> tuple[float, float]:
     """(sin, cos) of the angle ``2 pi n 2^-53`` for an integer 0 <= n < 2^53 (int64).
 
@@ -146,7 +148,7 @@ _LG6 = 1.531383769920937332e-01
 _LG7 = 1.479819860511658591e-01
 
 
-@_inline
+@inlined(error_model="numpy")
 def log_pos(x: float) -> float:
     """Natural logarithm of a positive normal float (fdlibm's __ieee754_log, below 1 ulp),
     branch-free: zero, negative, subnormal, inf and NaN arguments are not handled."""
@@ -185,7 +187,7 @@ _PIO2_HI, _PIO2_LO = 1.57079632679489655800e+00, 6.12323399573676603587e-17
 _PI_HI, _PI_LO = 3.1415926535897931160e+00, 1.2246467991473531772e-16
 
 
-@_inline
+@inlined(error_model="numpy")
 def atan2(y: float, x: float) -> float:
     """atan2(y, x) in [-pi, pi] without a libm call, branch-free: fdlibm's atan of
     ``t = min(|x|, |y|) / max(|x|, |y|)`` in [0, 1] (its reductions at 7/16 and 11/16,
