@@ -66,7 +66,8 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     # of a mutated file holds its trampolines, so that test fails on every run, clean included.
     "model_generated": (["src/twipkit/model/generated/torque.py",
                          "src/twipkit/model/generated/voltage.py"],
-                        ["tests/test_model.py", "tests/test_muhammad2013_models.py",
+                        ["tests/test_model.py", "tests/test_model_generated.py",
+                         "tests/test_muhammad2013_models.py",
                          "tests/test_model_contracts.py", "--deselect",
                          "tests/test_model.py::test_generated_code_is_what_the_generator_writes"]),
     "estimation": (["src/twipkit/estimation/complementary.py",
