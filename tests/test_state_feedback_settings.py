@@ -167,3 +167,156 @@ def test_mimo_and_lqr_name_an_uncontrollable_model_and_mimo_keeps_its_poles(jaco
         lqr(bad, q=Q)
     d = pole_placement_mimo(jacobian, poles=[-6, -5, -4, -3, -2, -1])
     np.testing.assert_array_equal(np.sort(d.requested_poles.real), [-6, -5, -4, -3, -2, -1])
+
+
+# ------------------------------------------------------------------ tolerances at their edges
+def test_a_pole_is_real_up_to_1e_9_of_max_1_and_its_size(jacobian):
+    """A pole is taken as real (it needs no conjugate) while its imaginary part is at most
+    1e-9 x max(1, |p|): exactly 1e-9 at |p| = 0.5 is real; 5e-9 at |p| = 10 (allowed 1e-8) is
+    real; 1.5e-9 at |p| = 0.5 (allowed 1e-9, not 2e-9) is complex and has no conjugate."""
+    drive = "drive subsystem (x, v, phi, phi_dot)"
+    d = pole_placement_decoupled(jacobian, drive_poles=[-0.5 + 1e-9j, -1, -2, -10 + 5e-9j],
+                                 yaw_poles=[-3, -4])
+    assert np.all(np.isfinite(d.K)) and np.isrealobj(d.K)
+    with _raises(f"{drive} poles: complex pole (-0.5+1.5e-09j) has no conjugate in the list "
+                 "[(-0.5+1.5e-09j), (-1+0j), (-2+0j), (-10+0j)]"):
+        pole_placement_decoupled(jacobian, drive_poles=[-0.5 + 1.5e-9j, -1, -2, -10],
+                                 yaw_poles=[-3, -4])
+
+
+def test_a_conjugate_matches_within_1e_6_of_max_1_and_the_pole(jacobian):
+    """Two complex poles pair as conjugates when they are within 1e-6 x max(1, |p|) of
+    conjugate: 5e-6 apart at |p| = 14 (allowed 1.4e-5) pair, and so do 0.5j and 1e-6 - 0.5j,
+    exactly 1e-6 apart at |p| = 0.5 (the limit is inclusive); 1.5e-6 apart at |p| = 0.71
+    (allowed 1e-6, not 2e-6) and 1e-3 apart do not."""
+    from twipkit.control.state_feedback import _as_poles
+
+    p = _as_poles([-10 + 10j, -10 - 10j + 5e-6, -1, -2, -3, -4], 6, "test")
+    assert p.shape == (6,)
+    p = _as_poles([0.5j, 1e-6 - 0.5j, -1, -2, -3, -4], 6, "test")
+    assert p.shape == (6,)
+    for off in (1.5e-6, 1e-3):
+        q = -0.5 - 0.5j + off
+        with _raises(f"test poles: complex pole (-0.5+0.5j) has no conjugate in the list "
+                     f"{[(-0.5 + 0.5j), q, (-1 + 0j), (-2 + 0j), (-3 + 0j), (-4 + 0j)]}"):
+            _as_poles([-0.5 + 0.5j, q, -1, -2, -3, -4], 6, "test")
+
+
+def test_poles_exactly_1e_9_apart_count_as_repeated():
+    """The repeated-pole distance is inclusive: 0, 1e-9 and -1e-9 are within 1e-9 x max(1, 0)
+    of 0, one pole three times, which two inputs cannot place."""
+    from twipkit.control.state_feedback import _check_multiplicity
+
+    with _raises("test: pole 0.0 is repeated 3 times but the system has 2 inputs; a pole can "
+                 "be placed at most 2 times (give distinct poles, e.g. perturb the copies)"):
+        _check_multiplicity(np.array([0.0, 1e-9, -1e-9, -1.0, -2.0, -3.0]), 2, "test")
+
+
+def test_the_drive_set_may_sum_to_exactly_1e_9_imaginary(jacobian):
+    """split_poles refuses drive or yaw sets whose imaginary parts sum to more than 1e-9 (not
+    conjugate-closed); -0.5 + 2.5e-9j and -0.5 - 1.5e-9j pair as conjugates (1e-9 apart) and
+    sum to exactly 1e-9 (in floating point too), which is accepted; 2e-7 apart they sum to
+    2e-7 and are refused."""
+    from twipkit.control.state_feedback import split_poles
+
+    drive, yaw = split_poles([-0.5 + 2.5e-9j, -0.5 - 1.5e-9j, -1, -2, -3, -4])
+    assert np.sum(drive.imag) == 1e-9 and np.all(yaw.imag == 0)
+    with _raises("cannot split [(-0.5+0.5j), (-0.5-0.4999998j), (-1+0j), (-2+0j), (-3+0j), "
+                 "(-4+0j)] into conjugate-closed drive and yaw sets; give drive_poles and "
+                 "yaw_poles explicitly"):
+        split_poles([-0.5 + 0.5j, -0.5 - 0.4999998j, -1, -2, -3, -4])
+
+
+def test_a_coupling_entry_at_the_tolerance_is_accepted(jacobian):
+    """The decoupling check refuses entries above coupling_tolerance x scale, not at it: the
+    upright Jacobian of a symmetric robot has cross-coupling entries exactly 0, so a
+    tolerance of 0 still passes; a coupled model is refused by name."""
+    d = pole_placement_decoupled(jacobian, coupling_tolerance=0.0)
+    assert np.all(np.isfinite(d.K))
+    from twipkit.model.linear import LinearModel
+
+    A = jacobian.A.copy()
+    A[3, 4] = 1e-3                       # tilt driving the yaw acceleration
+    coupled = LinearModel(A=A, B=jacobian.B, E=None, operating_point={},
+                          operating_input=np.zeros(2), method="jacobian", robot="test")
+    scale = max(np.max(np.abs(A)), np.max(np.abs(jacobian.B)))
+    with _raises(f"the model does not decouple into drive and yaw subsystems: A[yaw, drive] "
+                 f"has an entry of 0.001 (tolerance {1e-9 * scale:.3g}); use "
+                 f"pole_placement_mimo"):
+        pole_placement_decoupled(coupled)
+
+
+# ------------------------------------------------------------------ the remaining messages
+def test_a_model_with_other_states_or_inputs_is_refused_with_both_lists(jacobian):
+    """The standard states and the standard inputs are each required (either one wrong is
+    refused); the message lists both, expected and given."""
+    from twipkit.model.linear import LinearModel
+
+    for states, inputs in ((("a", "b", "c", "d", "e", "f"), ("left", "right")),
+                           (("x", "v", "psi", "psi_dot", "phi", "phi_dot"), ("u1", "u2"))):
+        other = LinearModel(A=jacobian.A, B=jacobian.B, E=None, operating_point={},
+                            operating_input=np.zeros(2), method="jacobian", robot="test",
+                            states=states, inputs=inputs)
+        with _raises(f"a design needs the standard states {STATES} and inputs "
+                     f"['left', 'right']; got {list(states)} and {list(inputs)}"):
+            lqr(other, q=Q)
+
+
+def test_reference_gain_refuses_dependent_inputs_and_bad_tracked_states(jacobian):
+    """eq. 21 needs independent input columns; steady-state scaling tracks exactly as many
+    known states as there are inputs (an unknown name or a wrong count is refused before any
+    algebra), and states that can rest at any value; the designs pass ``tracked`` on."""
+    from twipkit.control.state_feedback import reference_gain
+
+    K = lqr(jacobian, q=Q).K
+    B = np.column_stack([jacobian.B[:, 0], jacobian.B[:, 0]])
+    with _raises("eq. 21 needs B^T B invertible (independent input columns); the model's "
+                 "input columns are dependent"):
+        reference_gain(jacobian.A, B, K)
+    for tracked in (("x", "theta"), ("x",), ("x", "psi", "v")):
+        with _raises(f"steady-state scaling tracks exactly 2 states (one per input) named "
+                     f"from {STATES}; got {list(tracked)}"):
+            reference_gain(jacobian.A, jacobian.B, K, scaling="steady-state", tracked=tracked)
+    singular = ("no equilibrium holds the tracked states ['x', 'phi'] at an arbitrary value "
+                "(the matrix [A B; C 0] is singular); track states that can rest anywhere, "
+                "such as x and psi")
+    with _raises(singular):
+        lqr(jacobian, q=Q, reference_scaling="steady-state", tracked=("x", "phi"))
+    with _raises(singular):
+        pole_placement_decoupled(jacobian, reference_scaling="steady-state",
+                                 tracked=("x", "phi"))
+
+
+def test_mimo_placement_names_the_poles_when_scipy_fails(jacobian, monkeypatch):
+    """A failure inside scipy's place_poles (after twipkit's own checks pass) is reported as
+    a DesignError naming the poles and scipy's reason."""
+    import scipy.signal
+
+    def fail(*args, **kwargs):
+        raise ValueError("did not converge")
+
+    monkeypatch.setattr(scipy.signal, "place_poles", fail)
+    with _raises("MIMO pole placement failed for poles [(-1+0j), (-2+0j), (-3+0j), (-4+0j), "
+                 "(-5+0j), (-6+0j)]: did not converge"):
+        pole_placement_mimo(jacobian, poles=[-1, -2, -3, -4, -5, -6])
+
+
+@pytest.mark.parametrize("dt", [None, 0.01], ids=["continuous", "discrete"])
+def test_lqr_refuses_a_riccati_gain_that_leaves_marginal_modes(jacobian, monkeypatch, dt):
+    """The stability guard after the Riccati solver: a gain whose closed loop keeps the
+    position and heading integrators (poles at exactly 0, or on the unit circle for a
+    discrete design) is refused, not returned. The solver is replaced by one returning such
+    a gain: a real LQR gain with its x and psi columns zeroed."""
+    import control
+
+    good = lqr(jacobian, q=Q, dt=dt).K.copy()
+    good[:, [0, 2]] = 0.0
+    name = "lqr" if dt is None else "dlqr"
+    monkeypatch.setattr(control, name, lambda *a, **k: (good, None, None))
+    with pytest.raises(DesignError) as info:
+        lqr(jacobian, q=Q, dt=dt)
+    text = str(info.value)
+    assert text.startswith("LQR with weights q={'phi': 1.0, 'x': 1.0, 'psi': 1.0} leaves "
+                           "closed-loop poles [")
+    assert text.endswith("] not asymptotically stable; weight the states with marginal modes "
+                         "(x, psi) or their integrals")

@@ -340,11 +340,9 @@ def _finish(model: LinearModel, K: np.ndarray, *, method: str, dt: float | None,
             closed_loop_poles: np.ndarray | None = None) -> StateFeedbackDesign:
     N = reference_gain(model.A, model.B, K, scaling=scaling, tracked=tracked, dt=dt)
     if closed_loop_poles is None:
-        if dt is None:
-            closed_loop_poles = np.linalg.eigvals(model.A - model.B @ K)
-        else:
-            Ad, Bd = discretize_zoh(model.A, model.B, dt)
-            closed_loop_poles = np.linalg.eigvals(Ad - Bd @ K)
+        # a continuous design's s-plane poles: the one discrete design (lqr with dt) always
+        # passes its own z-plane poles, those of its augmented loop
+        closed_loop_poles = np.linalg.eigvals(model.A - model.B @ K)
     return StateFeedbackDesign(
         K=K, N=N, closed_loop_poles=_sorted(closed_loop_poles), model=model, method=method,
         dt=dt, reference_scaling=scaling,
