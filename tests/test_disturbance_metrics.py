@@ -81,3 +81,20 @@ def test_disturbance_response_reports_its_band():
     assert r.band == pytest.approx(0.1 * r.peak_deviation, rel=1e-15)
     flat = disturbance_response(t, np.zeros_like(t), start=2.0, end=2.1)
     assert flat.band == 1e-9 and flat.recovery_time == 0.0
+
+
+def test_back_in_the_band_only_inside_the_averaging_tail_has_no_recovery_time():
+    # coarse, uneven samples: the last sample outside the band is at 7 s and the next one,
+    # 9.5 s, lies in the window's last tenth (>= 9 s), the tail the final value is averaged
+    # over; the signal is not shown to stay back, so no recovery time (the same signal
+    # sampled again at 8 s, inside the band, recovers at 8 s - 0.5 s)
+    t = np.array([0.0, 1, 2, 3, 4, 5, 6, 7, 9.5, 10])
+    y = np.array([0.0, 1, 1, 1, 1, 1, 1, 1, 0.02, 0.0])
+    r = disturbance_response(t, y, start=0.0, end=0.5)
+    # final = mean(0.02, 0) = 0.01; band = 0.1 x peak 1 = 0.1; the last fifth (>= 8 s) moves
+    # by 0.02 < band, so this is not the drift check's None
+    assert r.final_value == pytest.approx(0.01, abs=1e-15) and r.band == pytest.approx(0.1)
+    assert r.recovery_time is None
+    t8 = np.insert(t, 8, 8.0)
+    y8 = np.insert(y, 8, 0.02)
+    assert disturbance_response(t8, y8, start=0.0, end=0.5).recovery_time == 7.5

@@ -107,6 +107,15 @@ def test_undershoot_of_a_non_minimum_phase_start() -> None:
     assert m.overshoot == 0.0
 
 
+def test_a_response_without_undershoot_reports_plus_zero() -> None:
+    # z starts at 0, so -min(z) is -0.0 and np.maximum(0.0, -0.0) keeps the -0.0: the
+    # metric must read +0.0 (a report or JSON file showing "-0.0 %" undershoot is wrong)
+    y = 1 - np.exp(-3.0 * T)
+    m = step_metrics(T, y, target=1.0)
+    assert m.undershoot == 0.0 and math.copysign(1.0, m.undershoot) == 1.0
+    assert json.dumps(m.to_dict()["undershoot"]) == "0.0"
+
+
 def test_undamped_oscillation_never_settles() -> None:
     y = 1 - np.cos(2.0 * T)
     m = step_metrics(T, y, target=1.0)
@@ -355,6 +364,19 @@ def test_simulation_metrics_of_a_hand_built_run():
     assert zero["command_peak"] == 0.0 and zero["command_rms"] == 0.0
     assert all(s == {"skipped": "starts on its target (no step)"}
                for s in zero["steps"].values())
+
+
+def test_simulation_metrics_of_a_robot_fallen_at_its_first_sample():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    # robot 1 ends at index 0 (fallen at t = 0): one sample, u = (1, 0) there
+    out = simulation_metrics(_hand_result(status=("ok", "fallen"), end_index=[4000, 0]),
+                             robot=1)
+    assert (out["status"], out["end_time"], out["fall_time"]) == ("fallen", 0.0, 0.0)
+    assert out["command_peak"] == 1.0 and out["command_rms"] is None
+    assert out["step_window_end"] == 0.0
+    assert out["steps"] == {k: {"skipped": "run ended early (fallen)"}
+                            for k in ("phi", "v", "psi")}
 
 
 def test_simulation_metrics_measure_the_step_up_to_the_first_push_and_each_push_apart():

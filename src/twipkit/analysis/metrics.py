@@ -422,7 +422,8 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
     -------
     dict
         ``status``, ``end_time`` (s), ``fall_time`` (s or None), ``command_peak`` and
-        ``command_rms`` (input unit, over the robot's trajectory, both wheels), ``input_unit``
+        ``command_rms`` (input unit, over the robot's trajectory, both wheels; rms None for
+        a one-sample trajectory), ``input_unit``
         ``steps``: per signal in :data:`STEP_SIGNALS`, :func:`step_metrics` as a dict, or
         ``{"skipped": reason}`` where the signal starts on its target (no step) or the run
         did not finish. Each step's target is the reference at the last sample (a ramp's
@@ -439,7 +440,7 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
         value, so its metrics read as tracking the end point).
     """
     r = result.robot(robot)
-    n = r.trajectory_length(0)
+    n = r.trajectory_length(0)      # >= 1: a trajectory holds at least its initial sample
     t = r.t[:n]
     u = r.commands[0, :n]
     ref = r.references[0, n - 1]
@@ -448,7 +449,7 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
         "robot": robot, "status": status, "end_time": float(r.end_time[0]),
         "fall_time": None if status == "ok" else float(r.end_time[0]),
         "input_unit": r.input_unit,
-        "command_peak": float(np.max(np.abs(u))) if u.size else None,
+        "command_peak": float(np.max(np.abs(u))),
         "command_rms": float(np.mean(np.atleast_1d(rms(t, u.T)))) if n > 1 else None,
         "steps": {},
     }
@@ -459,7 +460,7 @@ def simulation_metrics(result: SimResult, *, robot: int = 0) -> dict[str, Any]:
     cut = n
     if pushes and pushes[0]["start"] > t[0]:
         cut = int(np.searchsorted(t, pushes[0]["start"], side="left"))
-    out["step_window_end"] = float(t[cut - 1]) if n else None
+    out["step_window_end"] = float(t[cut - 1])
     course = result.description.get("scenario", {}).get("course")
     if course is not None:
         from twipkit.analysis.course import course_metrics
