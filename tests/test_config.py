@@ -697,3 +697,49 @@ def test_sensor_readout_and_pid_anti_windup_reach_the_engine(tmp_path):
     doc["controller"]["options"]["anti_windup"] = "clamp"
     with pytest.raises(ConfigError, match="anti_windup"):
         scenario_from_dict(doc, where="r.toml", base_dir=EXAMPLES)
+
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SCENARIO_EXAMPLES = sorted(p for p in EXAMPLES.glob("*.toml") if not p.stem.startswith("sweep"))
+
+
+def test_run_scenario_designs_a_preset_once_and_repeats_bit_for_bit():
+    """run_scenario keeps a preset's design model and controller per thread: the runs of
+    every example, interleaved and repeated, equal uncached runs bit for bit (a design
+    that kept a run's state, or a cache that mixed two files' designs, would differ)."""
+    import dataclasses
+
+    from twipkit.config.assembly import assemble, run_scenario
+
+    scenarios = [dataclasses.replace(load_scenario(p), duration=0.5) for p in
+                 SCENARIO_EXAMPLES]
+    assert len(scenarios) >= 8 and any("preset" in s.robot for s in scenarios)
+    fresh = [assemble(s).simulate() for s in scenarios]
+    for _ in range(2):
+        for s, want in zip(scenarios, fresh):
+            got = run_scenario(s)
+            np.testing.assert_array_equal(got.states, want.states, err_msg=s.source)
+            np.testing.assert_array_equal(got.commands, want.commands, err_msg=s.source)
+            assert got.status == want.status
+
+
+def test_the_design_cache_keys_on_what_the_design_reads_and_keeps_the_latest(monkeypatch):
+    import dataclasses
+    import threading
+
+    from twipkit.config import assembly
+
+    # a cache of its own, with room for one design per kind
+    monkeypatch.setattr(assembly, "_local", threading.local())
+    monkeypatch.setattr(assembly, "_CACHE_SIZE", 1)
+    base = load_scenario(EXAMPLES / "muhammad2013_lqr.toml")
+    first = assembly.assemble(base, cache=True).controller
+    assert assembly.assemble(base, cache=True).controller is first
+    assert assembly.assemble(base).controller is not first          # cache=False designs
+    # a different controller rate is another design (the discrete gains depend on it)
+    slower = dataclasses.replace(base, controller={**base.controller,
+                                                   "rate_hz": base.controller["rate_hz"] / 2})
+    second = assembly.assemble(slower, cache=True).controller
+    assert second is not first and second.dt == 2 * first.dt
+    # ... and it pushed the first design out
+    assert assembly.assemble(base, cache=True).controller is not first

@@ -35,6 +35,7 @@ import json
 import math
 import os
 import threading
+from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -304,13 +305,20 @@ _SENSOR_OF = {"accel": "accelerometer", "gyro": "gyro", "tilt": "tilt", "wheel":
 
 
 _local = threading.local()      # per thread: design models and controllers (they hold state)
+_CACHE_SIZE = 64
+"""Design models (and controllers) kept per thread: the most recently used, so a notebook
+looping over thousands of designs does not keep them all."""
 
 
 def _cached(kind: str, key: Any, build: Callable[[], Any]) -> Any:
-    cache = _local.__dict__.setdefault(kind, {})
+    cache = _local.__dict__.setdefault(kind, OrderedDict())
     text = json.dumps(key, sort_keys=True, default=str)
-    if text not in cache:
+    if text in cache:
+        cache.move_to_end(text)
+    else:
         cache[text] = build()
+        if len(cache) > _CACHE_SIZE:
+            cache.popitem(last=False)
     return cache[text]
 
 
@@ -451,8 +459,10 @@ def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str |
     scenario : Scenario
         From :func:`twipkit.sim.scenario.load_scenario` (or a sweep's batch of runs).
     cache : bool
-        Reuse this thread's design model and controller for the same robot and controller
-        (sweeps: every batch of a controller uses one design).
+        Reuse this thread's design model and controller for the same robot, controller
+        (with its rate) and estimator (sweeps: every batch of a controller uses one design;
+        :func:`run_scenario` of a preset robot). A robot file is read when first used: a
+        cached design does not see the file change on disk.
     controller_where : str, optional
         What a design error blames (a sweep's ``[[controller]] 2``); default the scenario's
         [controller].
@@ -483,7 +493,10 @@ def assemble(scenario: Scenario, *, cache: bool = False, controller_where: str |
     disturbances = build_disturbances(scenario, model)
     estimator = build_estimator(scenario, model, sensors)   # cheap: before the design
     if cache:
-        controller = _cached("controllers", [scenario.robot, scenario.controller],
+        # everything the design reads: the robot, [controller] (with its rate) and the
+        # estimator (an observer design, what the controller is fed)
+        controller = _cached("controllers", [scenario.robot, scenario.controller,
+                                             scenario.estimator],
                              lambda: build_controller(scenario, model, where=controller_where))
     else:
         controller = build_controller(scenario, model, where=controller_where)
@@ -504,7 +517,10 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
 
     The engine's inputs come from :func:`assemble` (model, plant parameters, controller,
     sensors with their noise streams, estimator, actuator, disturbances, reference, initial
-    state); the run is :func:`twipkit.sim.engine.simulate`.
+    state); the run is :func:`twipkit.sim.engine.simulate`. For a preset robot the design
+    model and controller are kept per thread (the 64 most recently used) and reused by the
+    next run of the same robot, controller and estimator, so a repeated run does not
+    redesign; the result is the same, bit for bit.
 
     Parameters
     ----------
@@ -522,4 +538,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[int, int], None] | None
     if not isinstance(scenario, Scenario):
         raise ConfigError(f"run_scenario needs a Scenario (load_scenario(path)); got "
                           f"{type(scenario).__name__}")
-    return assemble(scenario, laws=laws).simulate(progress=progress)
+    # a preset's design model and controller are the same on every run of the same file:
+    # designed once per thread (about a millisecond, a sixth of a 20 s run at 1 kHz); never
+    # with ``laws``, which may take the controller apart
+    cache = laws is None and "preset" in scenario.robot
+    return assemble(scenario, laws=laws, cache=cache).simulate(progress=progress)
