@@ -849,18 +849,28 @@ def _block_setup(model: Plant, code: int, carr: dict[str, Any], act_code: int, a
     """The block layout (see _W): the block array S and the gain tuple G."""
     CC = _plant_constants(model, P)
     n_blocks = -(-batch // _W)
-    # robot by robot (one column per row of the layout), then lanes within blocks
-    cols = np.zeros((n_blocks * _W, _N_ROWS))
-    cols[:batch, _RY:_RY + _N_Y] = y
-    cols[:batch, _RALIVE] = active
-    cols[:batch, _RSTATUS] = status
-    cols[:batch, _REND] = end_time
+    rows = np.zeros((n_blocks, _N_ROWS, _W))
+    robots = rows.transpose(0, 2, 1)      # a view: (block, lane, row of the layout)
+
+    def put(row: int, values: np.ndarray) -> None:
+        """Robot i's values into rows row.. of lane i % _W of block i // _W; through a
+        padded copy of these few columns only (a copy of the whole layout at once would
+        double the set-up's peak memory)."""
+        v = np.asarray(values, dtype=float)
+        v = v[:, None] if v.ndim == 1 else v      # (batch, k), or (1, k) shared by all
+        padded = np.zeros((n_blocks * _W, v.shape[1]))
+        padded[:batch] = v
+        robots[:, :, row:row + v.shape[1]] = padded.reshape(n_blocks, _W, -1)
+
+    put(_RY, y)
+    put(_RALIVE, active)
+    put(_RSTATUS, status)
+    put(_REND, end_time)
     if ref_kind in (0, 1):
-        cols[:batch, _RRA:_RRA + N_STATES] = ref_a[0]
+        put(_RRA, ref_a[0])
         if ref_kind == 1:
-            cols[:batch, _RRB:_RRB + N_STATES] = ref_b[0]
-    cols[:batch, _RV:CC.shape[1]] = CC[:, _RV:]
-    rows = np.ascontiguousarray(cols.reshape(n_blocks, _W, _N_ROWS).transpose(0, 2, 1))
+            put(_RRB, ref_b[0])
+    put(_RV, CC[:, _RV:])
     lim = math.inf
     if act_code == _TORQUE and act.torque_limit is not None:
         lim = float(act.torque_limit)
