@@ -98,3 +98,56 @@ def test_back_in_the_band_only_inside_the_averaging_tail_has_no_recovery_time():
     t8 = np.insert(t, 8, 8.0)
     y8 = np.insert(y, 8, 0.02)
     assert disturbance_response(t8, y8, start=0.0, end=0.5).recovery_time == 7.5
+
+
+def _coarse(extra_t, extra_y):
+    """One push that holds y at 1 over 1-7 s, then coarse samples: t = 0..7 s, the extra
+    samples, and y = 0 before it."""
+    return (np.concatenate([np.arange(8.0), extra_t]),
+            np.concatenate([[0.0], np.ones(7), extra_y]))
+
+
+@pytest.mark.parametrize("extra_t, extra_y, recovery", [
+    # the drift check looks at the window's last fifth, t >= 10 - 0.2 x 10 = 8 s: the sample
+    # at 7.8 s (inside the band, 0.09 from the final value 0) is before it, the tail's two
+    # (+/-0.04) move 0.08 < band 0.1: no drift, back inside at 7.8 s, 7.3 s after the 0.5 s
+    # release
+    ([7.8, 9.6, 10.0], [0.09, -0.04, 0.04], 7.3),
+    # the same samples with the first at 8.04 s: in the last fifth, where the signal moves
+    # by 0.13 > band: a drift, no recovery time
+    ([8.04, 9.6, 10.0], [0.09, -0.04, 0.04], None),
+    # back inside at 9.02 s, within the last tenth (>= 9 s), the averaging tail: no
+    # recovery time either (not shown to stay back)
+    ([9.02, 9.6, 10.0], [0.0, 0.0, 0.0], None),
+])
+def test_drift_and_tail_windows_are_fractions_of_the_whole_window(extra_t, extra_y, recovery):
+    t, y = _coarse(extra_t, extra_y)
+    r = disturbance_response(t, y, start=0.0, end=0.5)
+    assert r.peak_deviation == 1.0 and r.band == pytest.approx(0.1, abs=1e-15)
+    if recovery is None:
+        assert r.recovery_time is None
+    else:
+        assert r.recovery_time == pytest.approx(recovery, abs=1e-12)
+
+
+def test_a_window_of_two_samples_is_enough_and_its_end_is_reported():
+    t = np.linspace(0.0, 1.0, 11)
+    y = np.where(t < 0.95, 0.0, 0.5)
+    r = disturbance_response(t, y, start=0.9, end=0.95)
+    # the window holds 0.9 and 1.0 s only: the peak is the last sample's 0.5
+    assert (r.before, r.peak_deviation, r.window_end) == (0.0, 0.5, 1.0)
+    assert r.peak_time == pytest.approx(0.1, abs=1e-12)
+    assert disturbance_response(t, y, start=0.0, end=0.1, window_end=0.6).window_end == 0.6
+    with pytest.raises(ConfigError, match=r"^disturbance window 1-1 s holds fewer than 2"):
+        disturbance_response(t, y, start=1.0, end=1.1)
+
+
+def test_disturbance_input_errors_name_the_argument():
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(ConfigError) as exc:
+        disturbance_response(t, np.zeros(10), start=0.0, end=0.1)
+    assert str(exc.value) == "y must have the shape of t (11,); got (10,)"
+    y = np.zeros(11)
+    y[5] = np.nan
+    with pytest.raises(ConfigError, match=r"^y must be finite; got 1 NaN or inf value\(s\)"):
+        disturbance_response(t, y, start=0.0, end=0.1)

@@ -396,7 +396,9 @@ def test_simulation_metrics_measure_the_step_up_to_the_first_push_and_each_push_
     assert [d["start"] for d in out["disturbances"]] == [2.0, 3.0]
     first, second = out["disturbances"]
     assert (first["kind"], first["on"], first["duration"]) == ("impulse", "body", 0.1)
-    assert second["duration"] is None and "fell" not in first
+    # a robot that stays up: no push is flagged as followed by a fall (the last push's
+    # window ends with the record, at the robot's end time)
+    assert second["duration"] is None and "fell" not in first and "fell" not in second
     for entry, end, window in ((first, 2.1, 3.0), (second, math.inf, 4.0)):
         for name, j in (("phi", 4), ("v", 1)):
             assert entry["signals"][name] == disturbance_response(
