@@ -75,6 +75,16 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
                    ["tests/test_estimators.py", "tests/test_estimation_settings.py"]),
     "pid": (["src/twipkit/control/pid.py"], ["tests/test_pid.py", "tests/test_pid_settings.py"]),
     "scheduled": (["src/twipkit/control/scheduled.py"], ["tests/test_scheduled.py"]),
+    "youla": (["src/twipkit/control/youla.py"], ["tests/test_youla.py", "tests/test_factory.py"]),
+    # the engine's Python: set-up and validation, dispatch, the stepping session, the
+    # offline steppers, the law codes, the disturbances (its compiled laws are the hand
+    # mutants'); against the engine's fast tests (the conformance matrix would take minutes
+    # per mutant)
+    "engine": (["src/twipkit/sim/engine/setup.py", "src/twipkit/sim/engine/run.py",
+                "src/twipkit/sim/engine/loop.py", "src/twipkit/sim/engine/offline.py",
+                "src/twipkit/sim/engine/codes.py", "src/twipkit/sim/disturbances.py"],
+               ["tests/test_sim_engine.py", "tests/test_engine_laws.py", "tests/test_stepper.py",
+                "tests/test_offline.py", "tests/test_engine_jit.py"]),
     "sweep_statistics": (["src/twipkit/analysis/sweeps/statistics.py"],
                          ["tests/test_sweep_statistics.py",
                           "tests/test_robustness.py::test_wilson_interval_against_hand_"
