@@ -66,7 +66,8 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     # of a mutated file holds its trampolines, so that test fails on every run, clean included.
     "model_generated": (["src/twipkit/model/generated/torque.py",
                          "src/twipkit/model/generated/voltage.py"],
-                        ["tests/test_model.py", "tests/test_muhammad2013_models.py",
+                        ["tests/test_model.py", "tests/test_model_generated.py",
+                         "tests/test_muhammad2013_models.py",
                          "tests/test_model_contracts.py", "--deselect",
                          "tests/test_model.py::test_generated_code_is_what_the_generator_writes"]),
     "estimation": (["src/twipkit/estimation/complementary.py",
@@ -75,6 +76,16 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
                    ["tests/test_estimators.py", "tests/test_estimation_settings.py"]),
     "pid": (["src/twipkit/control/pid.py"], ["tests/test_pid.py", "tests/test_pid_settings.py"]),
     "scheduled": (["src/twipkit/control/scheduled.py"], ["tests/test_scheduled.py"]),
+    "youla": (["src/twipkit/control/youla.py"], ["tests/test_youla.py", "tests/test_factory.py"]),
+    # the engine's Python: set-up and validation, dispatch, the stepping session, the
+    # offline steppers, the law codes, the disturbances (its compiled laws are the hand
+    # mutants'); against the engine's fast tests (the conformance matrix would take minutes
+    # per mutant)
+    "engine": (["src/twipkit/sim/engine/setup.py", "src/twipkit/sim/engine/run.py",
+                "src/twipkit/sim/engine/loop.py", "src/twipkit/sim/engine/offline.py",
+                "src/twipkit/sim/engine/codes.py", "src/twipkit/sim/disturbances.py"],
+               ["tests/test_sim_engine.py", "tests/test_engine_laws.py", "tests/test_stepper.py",
+                "tests/test_offline.py", "tests/test_engine_jit.py"]),
     "sweep_statistics": (["src/twipkit/analysis/sweeps/statistics.py"],
                          ["tests/test_sweep_statistics.py",
                           "tests/test_robustness.py::test_wilson_interval_against_hand_"
