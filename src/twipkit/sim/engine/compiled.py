@@ -18,7 +18,8 @@ delay and no force disturbances (:func:`_block_reason` says why not otherwise): 
 structure-of-arrays blocks of ``_W`` lanes (every quantity of block ``b`` at ``S[b, row *
 _W + lane]``, so all offsets are compile-time constants from one base pointer and LLVM's
 loop vectoriser needs no run-time alias checks), the time loop outside, inner loops over
-the lanes whose bodies are straight-line arithmetic: the controller, then the four RK4
+the lanes whose bodies are straight-line arithmetic: the controller (the tick loop's
+state-feedback law, :func:`_sf_output` of :func:`_state_feedback`, inlined), then the four RK4
 stages with the generated accelerations inlined (``accelerations_sloped_at``:
 parameter-only subexpressions hoisted into per-robot constants, one row each), a polynomial
 sin/cos (:func:`_sincos`, no libm call) and the fall / divergence checks as masks.
@@ -258,12 +259,7 @@ def _state_feedback(x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
     ``z`` of ``(x - r)[int_idx]`` (state ``st``, stepped after the output)."""
     nz = int_idx.shape[0]
     for c in range(2):
-        kx = 0.0
-        nr = 0.0
-        for j in range(6):
-            kx += (x[j] - x_op[j]) * K[c, j]
-            nr += (r[j] - x_op[j]) * Nr[c, j]
-        uc = u_op[c] - kx + nr
+        uc = _sf_output(x, r, K, Nr, x_op, u_op, c)
         if nz:
             kz = 0.0
             for m in range(nz):
@@ -273,6 +269,20 @@ def _state_feedback(x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndarray,
     for m in range(nz):
         j = int_idx[m]
         st[m] = st[m] + dt * (x[j] - r[j])
+
+
+@_lane_law
+def _sf_output(x: Any, r: Any, K: np.ndarray, Nr: np.ndarray, x_op: np.ndarray,
+               u_op: np.ndarray, c: int) -> float:
+    """Input ``c`` of :func:`_state_feedback` before its integral action: ``u_op[c] -
+    K[c] (x - x_op) + Nr[c] (r - x_op)`` (``x``, ``r``: arrays or tuples; the block
+    kernel, which runs no integral action, runs this part alone)."""
+    kx = 0.0
+    nr = 0.0
+    for j in range(6):
+        kx += (x[j] - x_op[j]) * K[c, j]
+        nr += (r[j] - x_op[j]) * Nr[c, j]
+    return u_op[c] - kx + nr
 
 
 @njit(cache=True, fastmath=_FASTMATH)
@@ -632,35 +642,24 @@ def _rk4_lanes(S: np.ndarray, b: int, nl: int, h: float, limit: float,
         S[b, _REND * W + lane] = t_end if bad | fell else te
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _sf_lanes(S: np.ndarray, b: int, nl: int, t: float, tab: tuple, G: tuple) -> None:
-    """State feedback u = u_op - K (x - x_op) + N (r - x_op) for lanes 0 .. nl-1, and
-    the torque limit (G: K row-major, N row-major, x_op, u_op, limit)."""
+def _sf_lanes(S: np.ndarray, b: int, nl: int, t: float, tab: tuple, K: np.ndarray,
+              Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, lim: float) -> None:
+    """State feedback without integral action for lanes 0 .. nl-1 of block b, into the
+    block's request rows, then the torque limit: the tick loop's law
+    (:func:`_state_feedback`'s :func:`_sf_output`, inlined into the loop over the lanes,
+    each lane's state and reference as tuples)."""
     W = _W
-    lim = G[32]
     for lane in range(nl):
-        x0 = S[b, 0 * W + lane] - G[24]
-        x1 = S[b, 1 * W + lane] - G[25]
-        x2 = S[b, 2 * W + lane] - G[26]
-        x3 = S[b, 3 * W + lane] - G[27]
-        x4 = S[b, 4 * W + lane] - G[28]
-        x5 = S[b, 5 * W + lane] - G[29]
-        r0 = S[b, _RRA * W + lane] + S[b, _RRB * W + lane] * t + tab[0] - G[24]
-        r1 = S[b, (_RRA + 1) * W + lane] + S[b, (_RRB + 1) * W + lane] * t + tab[1] \
-            - G[25]
-        r2 = S[b, (_RRA + 2) * W + lane] + S[b, (_RRB + 2) * W + lane] * t + tab[2] \
-            - G[26]
-        r3 = S[b, (_RRA + 3) * W + lane] + S[b, (_RRB + 3) * W + lane] * t + tab[3] \
-            - G[27]
-        r4 = S[b, (_RRA + 4) * W + lane] + S[b, (_RRB + 4) * W + lane] * t + tab[4] \
-            - G[28]
-        r5 = S[b, (_RRA + 5) * W + lane] + S[b, (_RRB + 5) * W + lane] * t + tab[5] \
-            - G[29]
-        kx = x0 * G[0] + x1 * G[1] + x2 * G[2] + x3 * G[3] + x4 * G[4] + x5 * G[5]
-        nr = r0 * G[12] + r1 * G[13] + r2 * G[14] + r3 * G[15] + r4 * G[16] + r5 * G[17]
-        u0 = G[30] - kx + nr
-        kx = x0 * G[6] + x1 * G[7] + x2 * G[8] + x3 * G[9] + x4 * G[10] + x5 * G[11]
-        nr = r0 * G[18] + r1 * G[19] + r2 * G[20] + r3 * G[21] + r4 * G[22] + r5 * G[23]
-        u1 = G[31] - kx + nr
+        x = (S[b, lane], S[b, W + lane], S[b, 2 * W + lane], S[b, 3 * W + lane],
+             S[b, 4 * W + lane], S[b, 5 * W + lane])
+        r = (S[b, _RRA * W + lane] + S[b, _RRB * W + lane] * t + tab[0],
+             S[b, (_RRA + 1) * W + lane] + S[b, (_RRB + 1) * W + lane] * t + tab[1],
+             S[b, (_RRA + 2) * W + lane] + S[b, (_RRB + 2) * W + lane] * t + tab[2],
+             S[b, (_RRA + 3) * W + lane] + S[b, (_RRB + 3) * W + lane] * t + tab[3],
+             S[b, (_RRA + 4) * W + lane] + S[b, (_RRB + 4) * W + lane] * t + tab[4],
+             S[b, (_RRA + 5) * W + lane] + S[b, (_RRB + 5) * W + lane] * t + tab[5])
+        u0 = _sf_output(x, r, K, Nr, x_op, u_op, 0)
+        u1 = _sf_output(x, r, K, Nr, x_op, u_op, 1)
         S[b, _RUREQ * W + lane] = u0
         S[b, (_RUREQ + 1) * W + lane] = u1
         S[b, _RUCMD * W + lane] = min(max(u0, -lim), lim)
@@ -668,13 +667,15 @@ def _sf_lanes(S: np.ndarray, b: int, nl: int, t: float, tab: tuple, G: tuple) ->
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
 def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
-                 substeps: int, h: float, limit: float, S: np.ndarray, G: tuple,
+                 substeps: int, h: float, limit: float, S: np.ndarray, K: np.ndarray,
+                 Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, lim: float,
                  table: np.ndarray, ref_k0: int, end_slot: np.ndarray, every: int,
                  rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
                  rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
     """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) of block b."""
     # borrowed (no reference counting: the caller's arrays live for the call)
     S, table, end_slot = _borrow(S), _borrow(table), _borrow(end_slot)
+    K, Nr, x_op, u_op = _borrow(K), _borrow(Nr), _borrow(x_op), _borrow(u_op)
     rec_states, rec_xy, rec_cmd = _borrow(rec_states), _borrow(rec_xy), _borrow(rec_cmd)
     rec_req, rec_ref = _borrow(rec_req), _borrow(rec_ref)
     n_slots = rec_states.shape[1]
@@ -689,7 +690,7 @@ def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
                    table[row, 4], table[row, 5])
         else:
             tab = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        _sf_lanes(S, b, nl, t, tab, G)
+        _sf_lanes(S, b, nl, t, tab, K, Nr, x_op, u_op, lim)
         slot = _record_slot(k, every, n_ticks, n_slots)
         if slot >= 0:
             for lane in range(nl):
@@ -712,13 +713,15 @@ def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
 
 @njit(cache=True, fastmath=_FASTMATH, parallel=True, error_model="numpy")
 def _block_kernel(k0: int, k1: int, n_ticks: int, n: int, dt: float, substeps: int,
-                  h: float, limit: float, S: np.ndarray, G: tuple, table: np.ndarray,
+                  h: float, limit: float, S: np.ndarray, K: np.ndarray, Nr: np.ndarray,
+                  x_op: np.ndarray, u_op: np.ndarray, lim: float, table: np.ndarray,
                   ref_k0: int, end_slot: np.ndarray, every: int, rec_states: np.ndarray,
                   rec_xy: np.ndarray, rec_cmd: np.ndarray, rec_req: np.ndarray,
                   rec_ref: np.ndarray) -> None:
     """_block_ticks for every block, blocks spread over the cores."""
     for b in prange(S.shape[0]):
-        _block_ticks(b, k0, k1, n_ticks, n, dt, substeps, h, limit, S, G, table, ref_k0,
+        _block_ticks(b, k0, k1, n_ticks, n, dt, substeps, h, limit, S, K, Nr, x_op, u_op,
+                     lim, table, ref_k0,
                      end_slot, every, rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
 
 
@@ -846,7 +849,8 @@ def _block_setup(model: Plant, code: int, carr: dict[str, Any], act_code: int, a
                  P: np.ndarray, y: np.ndarray, active: np.ndarray, status: np.ndarray,
                  end_time: np.ndarray, ref_kind: int, ref_a: np.ndarray | None,
                  ref_b: np.ndarray, batch: int) -> tuple[np.ndarray, tuple]:
-    """The block layout (see _W): the block array S and the gain tuple G."""
+    """The block layout (see _W): the block array S, and the state-feedback law's arrays
+    and the torque limit (:func:`_sf_lanes`)."""
     CC = _plant_constants(model, P)
     n_blocks = -(-batch // _W)
     rows = np.zeros((n_blocks, _N_ROWS, _W))
@@ -874,9 +878,8 @@ def _block_setup(model: Plant, code: int, carr: dict[str, Any], act_code: int, a
     lim = math.inf
     if act_code == _TORQUE and act.torque_limit is not None:
         lim = float(act.torque_limit)
-    G = tuple(float(g) for g in (*carr["K"].ravel(), *carr["Nr"].ravel(), *carr["x_op"],
-                                 *carr["u_op"], lim))
-    return rows.reshape(n_blocks, -1), G
+    law = (carr["K"], carr["Nr"], carr["x_op"], carr["u_op"], lim)   # (no integral action)
+    return rows.reshape(n_blocks, -1), law
 
 
 _TABLE_BYTES = 32 * 2**20   # a tabulated callable reference is built in chunks this large
@@ -960,7 +963,7 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
     if _block_reason(code, carr, act_code, act, delay, n_d,
                      ref_kind == 2 and width != 1) is not None:
         return None     # the tick kernel's (twipkit.sim.engine.run.run)
-    S, G = _block_setup(model, code, carr, act_code, act, P, y, active, status,
+    S, law = _block_setup(model, code, carr, act_code, act, P, y, active, status,
                         end_time, ref_kind, ref_a if ref_kind != 2 else None, ref_b,
                         batch)
     no_table = np.zeros((0, N_STATES))
@@ -980,7 +983,7 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
                 ref_a, ref_k0 = table, k0
             else:
                 ref_k0 = 0
-            args = (k0, k1, n_ticks, batch, dt, substeps, h, limit, S, G,
+            args = (k0, k1, n_ticks, batch, dt, substeps, h, limit, S, *law,
                     ref_a[:, 0] if ref_kind == 2 else no_table, ref_k0, end_slot, every,
                     rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
             if S.shape[0] == 1:   # one block: no thread launch (its latency is ms on
