@@ -111,3 +111,25 @@ def test_params_are_frozen_and_scalable():
     doubled = p.scaled(body_mass=2.0, body_inertia=2.0)
     assert doubled.body_mass == 30.0 and doubled.inertia_pitch == 2.24
     assert isinstance(doubled, RobotParams) and p.body_mass == 15.0
+
+
+def test_a_robot_file_is_read_again_only_when_it_changes(tmp_path):
+    """load_params keeps what it read: the same unchanged file gives the same (frozen)
+    parameters; an edited file is read again, and a file gone is an error again."""
+    import os
+
+    robot = tmp_path / "robot.toml"
+    text = preset_path("muhammad2013").read_text()
+    robot.write_text(text)
+    first = load_params(robot)
+    assert load_params(robot) is first and load_params(str(robot)) == first
+    assert load_params("muhammad2013") is load_params("muhammad2013")
+    # the same size and modification time, another value: read again (the contents count)
+    stat = robot.stat()
+    robot.write_text(text.replace("mass = 15.0", "mass = 16.0", 1))
+    os.utime(robot, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    edited = load_params(robot)
+    assert edited.body_mass == 16.0 and first.body_mass == 15.0
+    robot.unlink()
+    with pytest.raises(ParameterError, match="does not exist"):
+        load_params(robot)

@@ -209,6 +209,24 @@ def preset_path(name: str) -> Path:
     return Path(str(resources.files("twipkit") / "presets" / f"{name}.toml"))
 
 
+def robot_file_path(robot: str | Path) -> Path:
+    """The file of a robot preset name or robot file.
+
+    Raises
+    ------
+    ParameterError
+        An unknown preset, a missing file.
+    """
+    text_path = Path(robot)
+    if isinstance(robot, str) and not robot.endswith(".toml") and robot in list_presets():
+        return preset_path(robot)
+    if not text_path.is_file():
+        if isinstance(robot, str) and not robot.endswith(".toml"):
+            preset_path(robot)  # raises with the list of presets
+        raise ParameterError(f"robot file {str(robot)!r} does not exist")
+    return text_path
+
+
 def read_robot_file(robot: str | Path) -> tuple[dict[str, Any], str]:
     """The parsed TOML of a robot preset name or robot file, and the name errors give it.
 
@@ -217,13 +235,7 @@ def read_robot_file(robot: str | Path) -> tuple[dict[str, Any], str]:
     ParameterError
         An unknown preset, a missing file, invalid TOML.
     """
-    text_path = Path(robot)
-    if isinstance(robot, str) and not robot.endswith(".toml") and robot in list_presets():
-        text_path = preset_path(robot)
-    elif not text_path.is_file():
-        if isinstance(robot, str) and not robot.endswith(".toml"):
-            preset_path(robot)  # raises with the list of presets
-        raise ParameterError(f"robot file {str(robot)!r} does not exist")
+    text_path = robot_file_path(robot)
     data = read_toml(text_path, what="robot file", error=ParameterError)
     return data, str(text_path)
 
@@ -243,11 +255,31 @@ def load_params(robot: str | Path | RobotParams) -> RobotParams:
     """
     if isinstance(robot, RobotParams):
         return robot
+    # the same file with the same contents gives the same parameters: kept, as studies and
+    # sweeps ask for one robot thousands of times (reading the bytes is cheap; parsing and
+    # validating them is what costs, about 2 ms)
+    path = robot_file_path(robot)
+    try:
+        contents = path.read_bytes()
+    except OSError:
+        contents = None             # read_robot_file below says what is wrong
+    key = (str(robot), str(path.resolve()), contents)
+    if contents is not None and key in _LOADED:
+        return _LOADED[key]
     data, where = read_robot_file(robot)
     if is_linear_robot(data):
         raise ParameterError(f"robot {robot!s} is a published linear model without physical "
                              "parameters; this needs a physical robot (e.g. muhammad2013)")
-    return params_from_dict(data, where)
+    params = params_from_dict(data, where)
+    if contents is not None:
+        if len(_LOADED) >= 64:
+            _LOADED.clear()
+        _LOADED[key] = params
+    return params
+
+
+_LOADED: dict[tuple[str, str, bytes | None], RobotParams] = {}
+"""Robot files read by :func:`load_params` (RobotParams are frozen: safe to share)."""
 
 
 def params_from_dict(data: dict[str, Any], where: str = "<dict>") -> RobotParams:
