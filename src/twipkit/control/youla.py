@@ -37,9 +37,9 @@ The Q-parameterisation paper (2016) picks ``Q = Y(0) / Nt(0)`` "for unit DC gain
 the position has a double pole at s = 0, so ``D(0) = 0`` and ``h11(0) = 1`` for *every* stable Q;
 what the paper's choice does is make ``Y - Q Nt`` vanish at DC, which puts an integrator into K (the
 printed K(s) has a factor s in its denominator) and rejects a constant pendulum force without a
-position offset. This is therefore not an error: ``Y - Q Nt`` is rejected (DesignError) only when it
-is singular at infinity (K improper, the loop ill-posed) or identically singular. ``Nt(0) = 0`` (no
-finite scalar Q) is a DesignError.
+position offset. This is therefore not an error, and it cannot make the loop ill-posed: the plant
+channel is strictly proper, so ``Y(inf) = I`` and ``Nt(inf) = 0``, ``Y - Q Nt`` tends to ``I`` at
+infinity for every proper Q, and K is proper. ``Nt(0) = 0`` (no finite scalar Q) is a DesignError.
 
 Position alone, and disturbances
 --------------------------------
@@ -561,23 +561,6 @@ def _controller_realization(f: CoprimeFactorization, Q: QParameter
     return Ak, Bk, Ck, Dk
 
 
-def _check_well_posed(f: CoprimeFactorization, Q: QParameter) -> None:
-    m = f.B.shape[1]
-    # At infinity: Y(inf) - Q(inf) Nt(inf) = I - Dq * 0 for a strictly proper plant; check
-    # the general expression so that a plant with feedthrough would be caught too.
-    at_inf = np.eye(m) - Q.D @ f.realization("Nt")[3]
-    if abs(np.linalg.det(at_inf)) < 1e-12:
-        raise DesignError("Y - Q Nt is singular at infinity: K = (Y - Q Nt)^-1 (X + Q Dt) "
-                          "would be improper (the loop is ill-posed); reduce Q's feedthrough")
-    rng = np.random.default_rng(0)
-    pts = (rng.uniform(-1, 1, 5) + 1j * rng.uniform(-1, 1, 5)) * (
-        1.0 if f.dt is not None else np.max(np.abs(np.linalg.eigvals(f.A0))))
-    vals = [abs(np.linalg.det(f.evaluate("Y", z)[0] - Q.evaluate(z)[0] @ f.evaluate("Nt", z)[0]))
-            for z in pts]
-    if max(vals) < 1e-12:
-        raise DesignError("Y - Q Nt is identically singular: no controller K exists for this Q")
-
-
 def _assemble(f: CoprimeFactorization, Q: QParameter, *, model: LinearModel,
               outputs: tuple[str, ...], yaw_gain: np.ndarray,
               optimization: QOptimization | None = None) -> QParamDesign:
@@ -587,7 +570,9 @@ def _assemble(f: CoprimeFactorization, Q: QParameter, *, model: LinearModel,
     if (Q.dt is None) != (f.dt is None) or (Q.dt is not None and not np.isclose(Q.dt, f.dt)):
         raise DesignError(f"Q (dt={Q.dt}) and the factorisation (dt={f.dt}) must share their "
                           f"time base")
-    _check_well_posed(f, Q)
+    # Well-posed for every proper Q: the plant channel is strictly proper (no feedthrough
+    # in the factorisation), so Y(inf) = I and Nt(inf) = 0, and Y - Q Nt -> I at infinity:
+    # never singular there, so never identically singular, and K is proper
     Ak, Bk, Ck, Dk = _controller_realization(f, Q)
     design = QParamDesign(factorization=f, Q=Q, Ak=Ak, Bk=Bk, Ck=Ck, Dk=Dk, outputs=outputs,
                           model=model, yaw_gain=yaw_gain, dt=f.dt,

@@ -1,0 +1,292 @@
+"""The Q-parameterised design's checks, messages, factors and optimiser settings, each against
+what its docstring states (control/youla.py; the mutation group ``youla``)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from twipkit.control.specs import design_spec
+from twipkit.control.state_feedback import DRIVE_STATES
+from twipkit.control.youla import (
+    CoprimeFactorization,
+    QParamController,
+    QParameter,
+    coprime_factorization,
+    drive_channel,
+    optimize_q,
+    qparam2016_gains,
+    qparam_design,
+    scalar_q,
+)
+from twipkit.errors import ConfigError, DesignError
+from twipkit.model.linear import discretize_zoh
+
+DT = 1e-3
+# the moderate design of test_youla.py: 2 s settling, observer poles -30 .. -60 rad/s
+MODERATE = {"drive_poles": design_spec(overshoot=10, settling_time=2.0).poles((6, 10)),
+            "observer_poles": [-30.0, -40.0, -50.0, -60.0]}
+# a few optimiser steps are enough for what these tests check (the settings, not the optimum)
+FEW = 30
+
+
+@pytest.fixture(scope="module")
+def upright(model):
+    return model.linearize()
+
+
+# ------------------------------------------------------------------ the factorisation's checks
+def _two_states():
+    """A - B F = diag(-1, 1.23456789 - 5) stable, A = diag(-1, 1.23456789) unstable."""
+    A = np.diag([-1.0, 1.23456789])
+    return A, np.array([[0.0], [1.0]]), np.array([[1.0, 1.0]]), np.array([[0.0, 5.0]])
+
+
+@pytest.mark.parametrize("wrong, shapes", [
+    ({"A": np.zeros((2, 3))}, "A (2, 3), B (2, 1), C (1, 2), F (1, 2), L (2, 1)"),
+    ({"B": np.zeros((3, 1))}, "A (2, 2), B (3, 1), C (1, 2), F (1, 2), L (2, 1)"),
+    ({"C": np.zeros((1, 3))}, "A (2, 2), B (2, 1), C (1, 3), F (1, 2), L (2, 1)"),
+    ({"F": np.zeros((1, 3))}, "A (2, 2), B (2, 1), C (1, 2), F (1, 3), L (2, 1)"),
+    ({"L": np.zeros((3, 1))}, "A (2, 2), B (2, 1), C (1, 2), F (1, 2), L (3, 1)"),
+])
+def test_each_wrong_shape_alone_is_refused_with_every_shape_named(wrong, shapes):
+    A, B, C, F = _two_states()
+    kw = {"A": A, "B": B, "C": C, "F": F, "L": np.zeros((2, 1))} | wrong
+    with pytest.raises(DesignError) as exc:
+        CoprimeFactorization(**kw)
+    assert str(exc.value) == ("coprime factorisation needs A (n, n), B (n, m), C (p, n), "
+                              f"F (m, n), L (n, p); got {shapes}")
+
+
+@pytest.mark.parametrize("dt, A_diag, region", [
+    (None, [-1.0, 1.23456789], "the open left half-plane"),
+    (0.01, [0.5, 1.23456789], "the unit disc"),
+])
+def test_an_unstable_observer_is_named_with_its_region_and_eigenvalues(dt, A_diag, region):
+    A = np.diag(A_diag)
+    B, C = np.array([[0.0], [1.0]]), np.array([[1.0, 1.0]])
+    F = np.array([[0.0, 5.0]]) if dt is None else np.array([[0.0, 1.0]])   # A - B F stable
+    with pytest.raises(DesignError) as exc:
+        coprime_factorization(A, B, C, F=F, L=np.zeros((2, 1)), dt=dt)
+    # the eigenvalues rounded to 6 decimals: 1.23456789 -> 1.234568
+    assert str(exc.value) == (f"A - L C must have every eigenvalue in {region} for a coprime "
+                              f"factorisation; got [{A_diag[0]}, 1.234568]")
+
+
+def test_a_factor_outside_the_eight_is_refused_by_name(upright):
+    f = qparam_design(upright, dt=DT, q=0.0, **MODERATE).factorization
+    with pytest.raises(DesignError) as exc:
+        f.realization("Q")
+    assert str(exc.value) == ("factor name must be one of ['N', 'D', 'Nt', 'Dt', 'X', 'Y', "
+                              "'Xt', 'Yt']; got 'Q'")
+
+
+@pytest.mark.parametrize("dt", [None, DT])
+def test_to_control_gives_the_eight_factors_in_their_time_base(upright, dt):
+    import control
+
+    f = qparam_design(upright, dt=dt, q=0.0, **MODERATE).factorization
+    systems = f.to_control()
+    assert list(systems) == ["N", "D", "Nt", "Dt", "X", "Y", "Xt", "Yt"]
+    z = np.array([0.3 + 0.7j, 2.0 + 1.0j]) if dt is not None else np.array([3 + 7j, 20 + 1j])
+    for name, sys in systems.items():
+        assert control.isctime(sys, strict=True) if dt is None else sys.dt == dt
+        # python-control's own evaluation of C (zI - A)^-1 B + D at each point
+        got = np.stack([np.atleast_2d(sys(p)) for p in z])
+        np.testing.assert_allclose(got, f.evaluate(name, z), rtol=1e-9, atol=1e-12)
+
+
+def test_the_drive_channel_must_be_controllable_from_the_common_mode_input(upright):
+    A, b, C = drive_channel(upright)
+    with pytest.raises(DesignError, match=r"^the drive channel \(x, v, phi, phi_dot\) with the "
+                                          r"common-mode input is not controllable"):
+        qparam2016_gains(A, np.zeros_like(b), C)
+
+
+def test_yaw_poles_are_counted_for_the_yaw_subsystem(upright):
+    with pytest.raises(DesignError) as exc:
+        qparam_design(upright, dt=DT, q=0.0, yaw_poles=[-1.0, -2.0, -3.0], **MODERATE)
+    assert str(exc.value) == ("yaw subsystem (psi, psi_dot) needs exactly 2 poles; got 3: "
+                              "[(-1+0j), (-2+0j), (-3+0j)]")
+
+
+# ------------------------------------------------------------------ Q
+@pytest.mark.parametrize("dt", [None, 0.01])
+def test_fixed_poles_q_is_the_stated_transfer_function(dt):
+    """Q = (c0 w^n + ... + cn) / prod(w - w_i), w_i = -P_i (s) or exp(-P_i dt) (z)."""
+    num, poles = [2.0, -3.0, 5.0], [-4.0, -9.0]
+    Q = QParameter.fixed_poles(num, poles, dt=dt)
+    w_i = np.asarray(poles) if dt is None else np.exp(np.asarray(poles) * dt)
+    pts = np.array([0.5 + 0.8j, -0.3 + 1.7j, 2.0 + 0.0j])
+    want = np.polyval(num, pts) / np.prod(pts[:, None] - w_i[None, :], axis=1)
+    np.testing.assert_allclose(Q.evaluate(pts)[:, 0, 0], want, rtol=1e-12)
+    np.testing.assert_allclose(np.sort_complex(Q.poles), np.sort_complex(w_i.astype(complex)),
+                               rtol=1e-12)
+    assert Q.kind == "fixed-poles" and Q.dt == dt
+
+
+@pytest.mark.parametrize("poles", [[0.0], [0.5], [-1.0, 2.0], [], [-np.inf]])
+def test_fixed_poles_must_be_negative_finite_and_some(poles):
+    with pytest.raises(DesignError) as exc:
+        QParameter.fixed_poles(np.ones(len(poles) + 1), poles)
+    assert str(exc.value) == ("fixed poles of Q must be negative real numbers (rad/s); got "
+                              f"{[float(p) for p in poles]}")
+
+
+def test_fixed_poles_count_the_numerator_against_the_order():
+    with pytest.raises(DesignError) as exc:
+        QParameter.fixed_poles([1.0, 2.0, 3.0], [-5.0])
+    assert str(exc.value) == "a Q of order 1 takes 2 numerator coefficients; got 3"
+
+
+def test_scalar_q_does_not_depend_on_the_output_units(upright):
+    """Q = Y(0) / Nt(0): measuring the position in units 1e14 times larger (C / 1e14, L x
+    1e14, so L C and Y are unchanged) divides Nt by 1e14 and multiplies Q by 1e14; a tiny
+    Nt is no zero at DC (the test is relative to Nt's own size)."""
+    f = qparam_design(upright, dt=DT, q=0.0, **MODERATE).factorization
+    k = 1e-14
+    g = coprime_factorization(f.A, f.B, f.C * k, F=f.F, L=f.L / k, dt=DT)
+    assert scalar_q(g) == pytest.approx(scalar_q(f) / k, rel=1e-9)
+
+
+# ------------------------------------------------------------------ the design
+def test_the_closed_loop_position_output_and_disturbance_column(upright):
+    d = qparam_design(upright, dt=DT, q="scalar", outputs=("phi", "x"), **MODERATE)
+    n, nk = d.factorization.A.shape[0], d.Ak.shape[0]
+    lp = d.loop(disturbance=[1, 2, 3, 4])
+    # Cx reads the plant's x out of (plant states, controller states), nothing else
+    want = np.zeros((1, n + nk))
+    want[0, DRIVE_STATES.index("x")] = 1.0
+    np.testing.assert_array_equal(lp["Cx"], want)
+    np.testing.assert_array_equal(lp["Bd"][:, 0], np.r_[1.0, 2.0, 3.0, 4.0, np.zeros(nk)])
+    assert lp["Bd"].dtype == float and lp["Acl"].shape == (n + nk, n + nk)
+
+
+def test_the_design_summary_names_every_part(upright):
+    d = qparam_design(upright, dt=DT, q="scalar", **MODERATE)
+    out = d.to_dict()
+    assert list(out) == ["kind", "dt", "outputs", "F", "L", "Q", "controller", "yaw_gain",
+                         "closed_loop_poles"]
+    assert out["L"] == d.factorization.L.tolist() and out["F"] == d.factorization.F.tolist()
+    assert out["yaw_gain"] == d.yaw_gain.tolist()
+    assert out["closed_loop_poles"] == [[p.real, p.imag] for p in d.closed_loop_poles]
+    assert out["Q"]["kind"] == "scalar" and out["controller"]["D"] == d.Dk.tolist()
+
+
+@pytest.mark.parametrize("dt", [None, DT])
+def test_y_minus_q_nt_tends_to_the_identity_for_any_proper_q(upright, dt):
+    """Why no design is ill-posed (youla.py's _assemble): the channel is strictly proper, so
+    Y - Q Nt -> I at infinity for every proper Q, here a static and a dynamic one."""
+    f = qparam_design(upright, dt=dt, q=0.0, **MODERATE).factorization
+    far = np.array([1e9 + 1e9j, -3e9j])
+    for Q in (QParameter.static(1e6, dt=dt),
+              QParameter.fixed_poles([1e4, -2e3], [-20.0], dt=dt)):
+        M = f.evaluate("Y", far) - Q.evaluate(far) @ f.evaluate("Nt", far)
+        # |Nt| ~ |C B| / |s| ~ 1e-9 per unit of Q at |s| = 1e9 (z likewise): a 1e6 Q moves
+        # Y - Q Nt from I by ~1e-3 at most
+        np.testing.assert_allclose(M[:, 0, 0], 1.0, atol=2e-3)
+
+
+def test_the_controller_needs_a_design_object():
+    with pytest.raises(ConfigError) as exc:
+        QParamController("a design", dt=DT)
+    assert str(exc.value) == "QParamController needs a QParamDesign; got str"
+
+
+# ------------------------------------------------------------------ the optimiser
+def _hand_ise(d, column, *, impulse, steps):
+    """dt sum_k x_k^2 of the closed loop, by iteration: from x0 = the disturbance column
+    (a 1 N s impulse), or under a 1 N step held on the ZOH column."""
+    lp = d.loop(disturbance=column)
+    Acl, Bd, Cx = lp["Acl"], lp["Bd"][:, 0], lp["Cx"][0]
+    x = np.zeros(Acl.shape[0])
+    total = 0.0
+    if impulse:
+        x[:column.size] = column
+        total += (Cx @ x) ** 2
+    for _ in range(steps):
+        x = Acl @ x + (0.0 if impulse else Bd)
+        total += (Cx @ x) ** 2
+    return total * DT
+
+
+def test_the_nominal_costs_are_the_stated_ise_of_the_impulse_and_the_step(upright, model):
+    from twipkit.control.state_feedback import DRIVE_INDEX
+    from twipkit.names import DISTURBANCE_NAMES
+
+    e_col = upright.E[:, DISTURBANCE_NAMES.index("f_body")][DRIVE_INDEX]
+    A_c, _, _ = drive_channel(upright)
+    _, Ed = discretize_zoh(A_c, e_col[:, None], DT)
+    nominal = qparam_design(upright, dt=DT, q=0.0, **MODERATE)
+    # impulse: the infinite-horizon sum from x0 = the column (a discrete Lyapunov equation)
+    # against 20 s of iteration from k = 0, where the slowest pole (-2 rad/s) has decayed by
+    # e^-40: the tail is far below the 1e-8 asked (the Lyapunov solve's own round-off)
+    imp = optimize_q(upright, dt=DT, h21_limit=1e6, q_poles=[-20.0], max_evaluations=FEW,
+                     **MODERATE).optimization
+    want = _hand_ise(nominal, e_col, impulse=True, steps=20000)
+    assert imp.cost_nominal == pytest.approx(want, rel=1e-8)
+    assert imp.disturbance == "impulse in f_body"
+    step = optimize_q(upright, dt=DT, h21_limit=1e6, q_poles=[-20.0], max_evaluations=FEW,
+                      disturbance_kind="step", horizon=0.5, **MODERATE).optimization
+    want = _hand_ise(nominal, Ed[:, 0], impulse=False, steps=500)
+    # the same sum in the same order (k = 1 .. 500): equal up to round-off
+    assert step.cost_nominal == pytest.approx(want, rel=1e-12)
+    assert step.disturbance == "step in f_body"
+
+
+def test_a_given_disturbance_column_is_reported_as_given(upright):
+    col = upright.E[:, 0]
+    o = optimize_q(upright, dt=DT, h21_limit=1e6, q_poles=[-20.0], disturbance=col,
+                   max_evaluations=FEW, **MODERATE).optimization
+    assert o.disturbance == "impulse in given"
+
+
+def test_q_acts_on_the_position_innovation_only(upright):
+    d = optimize_q(upright, dt=DT, h21_limit=1e5, q_poles=[-20.0], outputs=("phi", "x"),
+                   max_evaluations=FEW, **MODERATE)
+    # the phi innovation (column 0) reaches neither Q's state nor its output
+    assert np.all(d.Q.B[:, 0] == 0.0) and d.Q.D[0, 0] == 0.0
+    assert np.any(d.Q.B[:, 1] != 0.0)
+
+
+def test_the_peaks_are_taken_on_400_frequencies_up_to_nyquist(upright):
+    import control
+
+    d = optimize_q(upright, dt=DT, h21_limit=1e5, h22_limit=1e9, q_poles=[-20.0],
+                   max_evaluations=FEW, **MODERATE)
+    lp = d.loop()
+    # python-control's frequency response of reference -> u_c on the documented grid
+    w = np.logspace(np.log10(1e-3 * np.pi), np.log10(np.pi), 400) / DT
+    sys = control.ss(lp["Acl"], lp["Br"], lp["Cu"], lp["Du_r"], DT)
+    mag = np.abs(sys(np.exp(1j * w * DT))).ravel()
+    assert d.optimization.h21_peak == pytest.approx(float(np.max(mag)), rel=1e-9)
+
+
+def test_an_effort_limit_on_the_disturbance_channel_is_met(upright):
+    """h22 (disturbance -> u_c) limited to 0.9 of an optimum without that limit: the new
+    optimum meets it."""
+    free = optimize_q(upright, dt=DT, h21_limit=1e6, q_poles=[-20.0], max_evaluations=FEW,
+                      **MODERATE).optimization
+    limit = 0.9 * free.h22_peak
+    o = optimize_q(upright, dt=DT, h21_limit=1e6, h22_limit=limit, q_poles=[-20.0],
+                   max_evaluations=200, **MODERATE).optimization
+    assert o.h22_limit == limit and o.feasible and o.h22_peak <= limit * (1 + 1e-3)
+    assert o.h22_peak < 0.95 * free.h22_peak        # the limit, not the start, decided it
+
+
+def test_the_h22_limit_must_be_positive(upright):
+    with pytest.raises(DesignError) as exc:
+        optimize_q(upright, dt=DT, h21_limit=1e5, h22_limit=-1.0)
+    assert str(exc.value) == "h22_limit must be a positive number; got -1.0"
+
+
+def test_the_optimiser_runs_with_its_stated_settings_without_warnings(upright):
+    # scipy warns about an option it does not know (a misspelt initial simplex or tolerance
+    # would be ignored in silence otherwise)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        d = optimize_q(upright, dt=DT, h21_limit=1e5, q_poles=[-20.0], max_evaluations=FEW,
+                       **MODERATE)
+    assert d.optimization.evaluations <= FEW + 2      # Nelder-Mead may finish its step
