@@ -75,7 +75,13 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
                    ["tests/test_estimators.py", "tests/test_estimation_settings.py"]),
     "pid": (["src/twipkit/control/pid.py"], ["tests/test_pid.py", "tests/test_pid_settings.py"]),
     "scheduled": (["src/twipkit/control/scheduled.py"], ["tests/test_scheduled.py"]),
-    "youla": (["src/twipkit/control/youla.py"], ["tests/test_youla.py", "tests/test_factory.py"]),
+    "youla": (["src/twipkit/control/youla.py"],
+              ["tests/test_youla.py", "tests/test_youla_settings.py", "tests/test_factory.py"]),
+    # the rest of control/: the controller interface, command playback, and the factory that
+    # builds every controller from its file table
+    "control": (["src/twipkit/control/base.py", "src/twipkit/control/playback.py",
+                 "src/twipkit/control/factory.py"],
+                ["tests/test_factory.py", "tests/test_stepper.py", "tests/test_config.py"]),
     # the engine's Python: set-up and validation, dispatch, the stepping session, the
     # offline steppers, the law codes, the disturbances (its compiled laws are the hand
     # mutants'); against the engine's fast tests (the conformance matrix would take minutes
