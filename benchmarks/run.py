@@ -29,6 +29,7 @@ import json
 import math
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -315,10 +316,13 @@ def startup(quick: bool) -> dict[str, Any]:
             model_load._fresh(model_load.COLD, 1))
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}   # an empty cache, then a full one
-        runs = []
+        runs, cpus = [], []
         for _ in range(2):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             proc = subprocess.run([sys.executable, "-c", JIT], capture_output=True, text=True,
                                   check=True, env=env)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime))
             lines = proc.stdout.strip().splitlines()
             runs.append(float(lines[0]))
             asm = [ln.split()[1:] for ln in lines if ln.startswith("ASM")]
@@ -328,6 +332,9 @@ def startup(quick: bool) -> dict[str, Any]:
                            "vector_registers": " ".join(asm[0][2:])}
     out["jit_first_call_empty_cache_s"] = runs[0]
     out["jit_first_call_cached_s"] = runs[1]
+    # the whole process's CPU time (the compile is single-threaded; steadier under load)
+    out["jit_empty_cache_process_cpu_s"] = cpus[0]
+    out["jit_cached_process_cpu_s"] = cpus[1]
     if asm_found := locals().get("out_asm"):
         out["block_kernel_asm"] = asm_found
     return out
@@ -695,8 +702,6 @@ def engine_start() -> dict[str, Any]:
     run of a new combination of laws (another controller, estimator and sensor set); with
     the process's CPU time, which a loaded machine inflates far less than wall time (the
     compile is single-threaded)."""
-    import resource
-
     out: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
@@ -756,7 +761,8 @@ def engine_verdicts(e: dict[str, Any]) -> list[str]:
     lines.append(f"realistic batch / ideal batch: {b['realistic_over_ideal']:.2f} (target >= "
                  f"1/3: {v(b['realistic_over_ideal'] >= 1 / 3)})")
     st = e["start"]
-    lines.append(f"empty-cache first run {st['empty_cache_first_run_s']:.1f} s (target: no "
+    lines.append(f"empty-cache first run {st['empty_cache_first_run_s']:.1f} s, process CPU "
+                 f"{st['empty_cache_process_cpu_s']:.1f} s (target: no "
                  f"slower than about 9 s: {v(st['empty_cache_first_run_s'] <= 9)}); cached "
                  f"{st['cached_first_run_s']:.2f} s, new combination cached "
                  f"{st['cached_new_combo_first_run_s']:.2f} s (target < 1 s: "
