@@ -166,7 +166,13 @@ def _configs() -> dict[str, Any]:
     keys = tuple(k for s in sensors() for k in s.keys)
     est_sf = None
     try:
-        est_sf = build_estimator(model, {"kind": "complementary", "a": 0.98}, DT, keys)
+        # a = 0.999: a 1 s time constant at 1 kHz. With 0.98 (49 ms) the filter follows the
+        # accelerometer's tilt, which the robot's own acceleration corrupts (a / g): under
+        # the conventional gains the tilt estimate lags the true tilt by a factor 3-4, the
+        # loop oscillates and every robot falls within 5-12 s (ok = 0 on the 20 s rows,
+        # even at a zero reference); at 0.999 all 100 robots of the N = 100 row balance
+        # the 20 s at both 0.5 m/s and 0 (0.995: none, 0.998: 0 and 88 %)
+        est_sf = build_estimator(model, {"kind": "complementary", "a": 0.999}, DT, keys)
     except Exception as exc:  # reported, not fatal
         print(f"  (complementary estimator unavailable: {exc})")
     return {

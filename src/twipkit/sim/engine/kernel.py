@@ -75,7 +75,7 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
         if not some:
             continue
         if c[L.SC_NOISY] != 0.0:
-            rng.normals_lanes(NK, NS, s, i0, nl, Z, ZU)
+            rng.normals_lanes(NK, NS, s, i0, nl, Z, ZU, 3 if s == L.S_GYRO else 1)
         else:
             for lane in range(nl):
                 Z[0, lane] = Z[1, lane] = Z[2, lane] = Z[3, lane] = 0.0

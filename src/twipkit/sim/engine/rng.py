@@ -137,12 +137,13 @@ def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
 
 @njit(cache=True, error_model="numpy", fastmath=False)
 def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
-                  Z: np.ndarray, q: np.ndarray) -> None:
+                  Z: np.ndarray, q: np.ndarray, pairs: int = 3) -> None:
     """The four normals of the next sample of sensor ``stream`` of robots i0 .. i0+nl-1,
     ``Z[j, lane]`` for robot i0 + lane: :func:`normals4` at each robot's key row
     ``NK[i, stream]`` (layout.NK_*) and sample index ``NS[i, stream]``, for a block of
     robots at once (one loop over the lanes, the generator and the transform inlined and
-    free of libm calls, so that it compiles to SIMD code)."""
+    free of libm calls, so that it compiles to SIMD code). ``pairs`` as in
+    :func:`normals4` (3 or 1: rows 2, 3 left as they are when 1)."""
     # the lanes' counters and keys into contiguous rows first (a loop over them, with the
     # sensor's column a run-time index, does not vectorise), then the generator and the
     # transform in one loop over those rows; ``q`` (4, >= nl) uint64: scratch for them
@@ -153,11 +154,17 @@ def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
         q[2, lane] = NK[i, stream, 0]
         q[3, lane] = NK[i, stream, 1]
     s = np.uint64(stream)
-    for lane in range(nl):
-        w0, w1, w2, w3 = philox4x64(q[0, lane], s, q[1, lane], np.uint64(0), q[2, lane],
-                                    q[3, lane])
-        Z[0, lane], Z[1, lane] = _box_muller(w0, w1)
-        Z[2, lane], Z[3, lane] = _box_muller(w2, w3)
+    if pairs & 2:
+        for lane in range(nl):
+            w0, w1, w2, w3 = philox4x64(q[0, lane], s, q[1, lane], np.uint64(0),
+                                        q[2, lane], q[3, lane])
+            Z[0, lane], Z[1, lane] = _box_muller(w0, w1)
+            Z[2, lane], Z[3, lane] = _box_muller(w2, w3)
+    else:
+        for lane in range(nl):
+            w0, w1, w2, w3 = philox4x64(q[0, lane], s, q[1, lane], np.uint64(0),
+                                        q[2, lane], q[3, lane])
+            Z[0, lane], Z[1, lane] = _box_muller(w0, w1)
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
