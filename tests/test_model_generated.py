@@ -34,10 +34,14 @@ from twipkit.model.generated import voltage as V
 from twipkit.params import MotorParams, load_params
 
 BASE = load_params("muhammad2013")
+# The motor's constants are chosen so that no product of them is 1 and K_e != K_t: with
+# test_model.py's motor (N_g K_t / R_a = 30 x 0.05 / 1.5 = 1) a term multiplied or divided by
+# that gain reads the same, and a wrong one survives (it did: voltage.jacobian's t4 t46 t93
+# -> t4 / t46 t93).
 FULL = dataclasses.replace(
     BASE, name="full", friction_body_wheel=0.3, friction_wheel_ground=0.1, slope=0.05,
     motor=MotorParams(gear_ratio=30.0, rotor_inertia=2e-5, torque_constant=0.05,
-                      back_emf_constant=0.05, resistance=1.5, voltage_limit=24.0),
+                      back_emf_constant=0.04, resistance=1.2, voltage_limit=24.0),
 )
 # Parameter vector indices (twipkit.params.PARAM_NAMES order).
 G, M_B, D, I_P, I_Y, I_R, M_W, R, L, J_S, J_D, N_G, J_R, K_T, K_E, R_A, C_BW, C_WG, ALPHA = \
@@ -126,8 +130,8 @@ def test_jacobian_with_every_force_on_matches_central_differences(gen, p):
         mine = np.concatenate([jac[:15].reshape(3, 5), jac[15:21].reshape(3, 2),
                                jac[21:30].reshape(3, 3)], axis=1)
         # central differences: truncation h^2 |f'''| / 6 ~ 1e-11, round-off eps |f| / h with
-        # |f| up to ~120 here: ~3e-8 at worst (measured at most 8.7e-9 (1 + |entry|)); 1e-7
-        # (1 + |entry|) is ten times that. A wrong term (f_b d sin phi with f_b ~ 20 N)
+        # |f| up to ~120 here: ~3e-8 at worst (measured at most 1.4e-8 (1 + |entry|)); 1e-7
+        # (1 + |entry|) is seven times that. A wrong term (f_b d sin phi with f_b ~ 20 N)
         # moves an entry by 1 or more.
         np.testing.assert_allclose(mine, fd, rtol=1e-7, atol=1e-7)
 
@@ -389,8 +393,8 @@ def test_sector_form_at_zero_tilt_is_exact_to_first_order_in_the_tilt(gen, p):
 # --------------------------------------------------------------------------- hoisted forms
 @pytest.mark.parametrize(("gen", "p"), CASES, ids=IDS)
 def test_hoisted_and_per_lane_forms_equal_the_general_accelerations(gen, p):
-    """constants_sloped/accelerations_sloped (for the torque robot with a geared rotor too,
-    whose rotor terms no preset exercises), constants_level/accelerations_level and the
+    """constants_sloped/accelerations_sloped and constants_level/accelerations_level (for the
+    torque robot with a geared rotor too, whose rotor terms no preset exercises), and the
     per-lane accelerations_level_at (which only the compiled block kernel calls in a run),
     reading its constants from a block C[b, i + j w], against the general accelerations. Same
     equations, other arrangement: 1e-13 of 1 + |a| (test_model.py measured up to 2.3e-14)."""
@@ -407,9 +411,11 @@ def test_hoisted_and_per_lane_forms_equal_the_general_accelerations(gen, p):
         assert np.all(np.abs(a - b) <= tol)
     cl = gen.constants_level(*level(p))
     assert len(cl) == len(gen.CONSTANTS_LEVEL)
+    level_form = np.array(gen.accelerations_level(np.sin(phi), np.cos(phi), v, w, pd, *u, *f,
+                                                  *cl))
+    assert np.all(np.abs(a - level_form) <= tol)           # a, tol: the level robot's
     C = np.zeros((2, 1 + 3 * len(cl)))
     C[1, 1::3] = cl
-    a = np.array(gen.accelerations(psi, phi, v, w, pd, *u, *f, *level(p)))
     at = np.array([gen.accelerations_level_at(np.sin(phi[k]), np.cos(phi[k]), v[k], w[k],
                                               pd[k], u[0, k], u[1, k], f[0, k], f[1, k],
                                               f[2, k], C, 1, 1, 3) for k in range(n)]).T
