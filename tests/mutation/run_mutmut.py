@@ -109,7 +109,7 @@ CRITICAL = ("specs", "sweep_statistics", "actuators")
 GROUPS["critical"] = ([f for g in CRITICAL for f in GROUPS[g][0]],
                       [t for g in CRITICAL for t in GROUPS[g][1]])
 
-COPY = ("src", "tests", "examples", "pyproject.toml", "README.md")
+COPY = ("src", "tests", "examples", "docs", "pyproject.toml", "README.md")
 
 
 def _scratch(work: Path, files: list[str], tests: list[str]) -> None:
@@ -131,7 +131,7 @@ def _scratch(work: Path, files: list[str], tests: list[str]) -> None:
               'source_paths = ["src/twipkit"]\n'
               f"pytest_add_cli_args_test_selection = {json.dumps(tests)}\n"
               'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q"]\n'
-              'also_copy = ["examples", "tests"]\n')
+              'also_copy = ["examples", "tests", "docs"]\n')
     text = text.replace(block.group(0), config) if block else text + "\n" + config
     (work / "pyproject.toml").write_text(text)
 
