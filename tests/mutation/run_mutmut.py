@@ -82,7 +82,8 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     # builds every controller from its file table
     "control": (["src/twipkit/control/base.py", "src/twipkit/control/playback.py",
                  "src/twipkit/control/factory.py"],
-                ["tests/test_factory.py", "tests/test_stepper.py", "tests/test_config.py"]),
+                ["tests/test_factory.py", "tests/test_factory_settings.py",
+                 "tests/test_stepper.py", "tests/test_config.py"]),
     # the engine's Python: set-up and validation, dispatch, the stepping session, the
     # offline steppers, the law codes, the disturbances (its compiled laws are the hand
     # mutants'); against the engine's fast tests (the conformance matrix would take minutes

@@ -1,0 +1,246 @@
+"""Every option of a controller or estimator table reaches its design (control/factory.py):
+the factory's controller equals the library call with the same arguments written out, and
+each refusal says what the docs say (the mutation group ``control``)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from twipkit.control import factory
+from twipkit.control import state_feedback as sf
+from twipkit.control.base import check_step_arrays
+from twipkit.control.factory import build_controller, build_estimator, design_linear_model
+from twipkit.errors import ConfigError, DesignError, SimulationError
+from twipkit.model import load_model
+
+MODEL = load_model("muhammad2013")
+ARDUINO = load_model("arduino_pd")
+DT = 1e-3
+Q = {"x": 1.0, "v": 1.0, "psi": 1.0, "psi_dot": 1.0, "phi": 100.0, "phi_dot": 1.0}
+
+
+# ------------------------------------------------------------------ the operating point
+def test_at_must_be_a_table_of_state_names():
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "lqr", "q": Q, "at": 3}, DT)
+    assert str(exc.value) == "controller lqr: 'at' must be a table of state names; got 3"
+    with pytest.raises(ConfigError) as exc:
+        design_linear_model(MODEL, {"at": {"theta": 0.1}}, "controller pole-placement")
+    assert str(exc.value) == ("controller pole-placement: unknown state 'theta' in 'at'; "
+                              "expected x, v, psi, psi_dot, phi, phi_dot")
+
+
+def test_the_design_model_is_taken_at_every_coordinate_of_at():
+    at = {"phi": 0.1, "phi_dot": 0.2, "v": 0.5, "psi_dot": 0.3}
+    jac = design_linear_model(MODEL, {"at": at})
+    want = MODEL.linearize(at)
+    np.testing.assert_array_equal(jac.A, want.A)
+    np.testing.assert_array_equal(jac.B, want.B)
+    sector = design_linear_model(MODEL, {"method": "sector", "at": at})
+    want = MODEL.sector_model(0.1, 0.2, v=0.5, psi_dot=0.3)
+    np.testing.assert_array_equal(sector.A, want.A)
+    np.testing.assert_array_equal(sector.B, want.B)
+    # and each coordinate matters here (a dropped one would give another model)
+    assert not np.array_equal(want.A, MODEL.sector_model(0.1, 0.2, v=0.5).A)
+    assert not np.array_equal(want.A, MODEL.sector_model(0.1, 0.2, psi_dot=0.3).A)
+    assert not np.array_equal(want.A, MODEL.sector_model(0.0, 0.2, v=0.5, psi_dot=0.3).A)
+
+
+# ------------------------------------------------------------------ state feedback
+@pytest.mark.parametrize("q", [None, {}, [1, 2]])
+def test_lqr_needs_a_non_empty_table_of_weights(q):
+    config = {"kind": "lqr"} if q is None else {"kind": "lqr", "q": q}
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, config, DT)
+    assert str(exc.value) == ("controller lqr: 'q' must be a table of state weights, e.g. "
+                              "{phi = 100, x = 1}")
+
+
+@pytest.mark.parametrize("options, call", [
+    ({"r": 10.0}, {"r": 10.0}),
+    ({"discrete": True}, {"dt": DT}),
+    ({"reference_scaling": "steady-state"}, {"reference_scaling": "steady-state"}),
+])
+def test_each_lqr_option_reaches_the_design(options, call):
+    got = build_controller(MODEL, {"kind": "lqr", "q": Q, **options}, DT).design
+    want = sf.lqr(MODEL.linearize(), q=Q, **call)
+    default = sf.lqr(MODEL.linearize(), q=Q)
+    np.testing.assert_array_equal(got.K, want.K)
+    np.testing.assert_array_equal(got.N, want.N)
+    assert got.dt == want.dt
+    # the option changes the design (a silently dropped option would give the default)
+    assert not (np.array_equal(want.K, default.K) and np.array_equal(want.N, default.N)
+                and want.dt == default.dt and want.integral == default.integral)
+
+
+def test_pole_placement_reference_scaling_and_structure_reach_the_design():
+    poles = [-1 + 1j, -1 - 1j, -4, -4, -8, -8]
+    got = build_controller(MODEL, {"kind": "pole-placement", "poles": poles,
+                                   "reference_scaling": "steady-state"}, DT).design
+    want = sf.pole_placement(MODEL.linearize(), poles=poles, reference_scaling="steady-state")
+    np.testing.assert_array_equal(got.N, want.N)
+    assert got.reference_scaling == "steady-state"
+
+
+# ------------------------------------------------------------------ design checks
+@pytest.mark.parametrize("name", ["K", "N", "K_integral", "Ak", "Bk", "Ck", "Dk"])
+def test_a_non_finite_gain_is_named(name):
+    design = SimpleNamespace(**{name: np.array([[1.0, math.inf]])}, dt=DT,
+                             closed_loop_poles=np.array([0.5]))
+    with pytest.raises(DesignError) as exc:
+        factory.check_design(design, DT, "controller lqr")
+    assert str(exc.value) == (f"controller lqr: the designed {name} is not finite (the "
+                              "design overflowed; check the poles or weights)")
+
+
+def test_non_finite_poles_and_absurd_discrete_poles_are_refused():
+    bad = SimpleNamespace(dt=None, closed_loop_poles=np.array([-1.0, math.nan]))
+    with pytest.raises(DesignError) as exc:
+        factory.check_design(bad, DT, "controller lqr")
+    assert str(exc.value) == ("controller lqr: the closed-loop poles are not finite (the "
+                              "design overflowed; check the poles or weights)")
+    absurd = SimpleNamespace(dt=DT, closed_loop_poles=np.array([0.5, -2e6 + 0j, 3e6j]))
+    with pytest.raises(DesignError) as exc:
+        factory.check_design(absurd, DT, "controller qparam")
+    assert str(exc.value) == ("controller qparam: discrete closed-loop pole z = 0+3e+06j is "
+                              "absurd (|z| > 1e6); check the design")
+    # |z| = 1e6 exactly is the bound, not beyond it; a continuous design is held to
+    # |pole| dt instead
+    factory.check_design(SimpleNamespace(dt=DT, closed_loop_poles=np.array([1e6])), DT, "c")
+    with pytest.raises(DesignError, match=r"has \|pole\| dt = 60 at 1000 Hz"):
+        factory.check_design(SimpleNamespace(dt=None, closed_loop_poles=np.array([-6e4])),
+                             DT, "c")
+
+
+def test_closed_loop_poles_of_a_state_feedback_design_and_none_without_one():
+    c = build_controller(MODEL, {"kind": "lqr", "q": Q}, DT)
+    np.testing.assert_array_equal(factory.closed_loop_poles(MODEL, c),
+                                  np.asarray(c.design.closed_loop_poles))
+    pid = build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1, "kd": 0.1}}, DT)
+    assert factory.closed_loop_poles(MODEL, pid) is None
+
+
+# ------------------------------------------------------------------ scheduled
+def test_scheduled_interpolation_and_mirror_reach_the_controller():
+    c = build_controller(MODEL, {"kind": "scheduled", "interpolation": "linear"}, DT)
+    assert c.interpolation == "linear"
+    # Muhammad et al. (2013)'s 14 points and their 13 point mirrors (phi = 0 is its own)
+    m = build_controller(MODEL, {"kind": "scheduled", "mirror": "point"}, DT)
+    assert len(m.schedule.premises) == 27
+    d = build_controller(MODEL, {"kind": "scheduled"}, DT)
+    assert d.interpolation == "nearest" and len(d.schedule.premises) == 39   # 13 x 3
+
+
+# ------------------------------------------------------------------ qparam
+MODERATE = {"overshoot": 10.0, "settling": 2.0, "observer_poles": [-30, -40, -50, -60]}
+
+
+def test_an_optimised_q_needs_its_effort_limit():
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "qparam", "q": "optimized", **MODERATE}, DT)
+    assert str(exc.value) == "controller qparam: q = 'optimized' needs h21_limit (N m per m)"
+
+
+def test_an_optimised_q_is_optimize_q_with_the_tables_settings():
+    from twipkit.control import youla
+    from twipkit.control.specs import QPARAM2016_EXTRA_FACTORS, design_spec
+
+    c = build_controller(MODEL, {"kind": "qparam", "q": "optimized", "h21_limit": 1e5,
+                                 "outputs": ["x", "phi"], **MODERATE}, DT)
+    poles = design_spec(overshoot=10.0, settling_time=2.0, zeta_decimals=1).poles(
+        QPARAM2016_EXTRA_FACTORS)
+    want = youla.optimize_q(MODEL.linearize(), dt=DT, h21_limit=1e5, outputs=("x", "phi"),
+                            drive_poles=list(poles), observer_poles=[-30, -40, -50, -60])
+    for name in ("Ak", "Bk", "Ck", "Dk"):
+        np.testing.assert_array_equal(getattr(c.design, name), getattr(want, name))
+    assert c.design.outputs == ("x", "phi") and c.design.optimization.h21_limit == 1e5
+
+
+# ------------------------------------------------------------------ pid
+def test_pid_units_follow_the_gains_unless_given():
+    si = build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1.0, "kd": 0.1}}, DT)
+    assert si.units.name == "si" and si.units.output_unit == "N m"
+    # named (Arduino) gains are in PWM counts by default; units = "si" overrides it
+    pwm = build_controller(ARDUINO, {"kind": "pid", "gains": "PD_7_20"}, DT)
+    assert pwm.units.name == "arduino_pwm"
+    # the battery from the robot's motor (its voltage limit) unless given
+    assert pwm.units.command_per_output == pytest.approx(
+        ARDUINO.params.motor.voltage_limit / 255.0, rel=1e-12)
+    given = build_controller(ARDUINO, {"kind": "pid", "gains": "PD_7_20",
+                                       "battery_voltage": 7.4}, DT)
+    assert given.units.command_per_output == pytest.approx(7.4 / 255.0, rel=1e-12)
+    forced = build_controller(ARDUINO, {"kind": "pid", "gains": "PD_7_20", "units": "si"}, DT)
+    assert forced.units.name == "si"
+
+
+def test_named_gains_take_the_loop_period_and_switching_signal():
+    from twipkit.control import pid
+
+    c = build_controller(ARDUINO, {"kind": "pid", "gains": "PD_7_20", "loop_period": 0.01},
+                         DT)
+    assert c.balance == pid.adaptive_pd_gains("PD_7_20", loop_period=0.01)
+    assert c.balance.kd == pytest.approx(20.0 * 0.01, rel=1e-12)
+    default = build_controller(ARDUINO, {"kind": "pid", "gains": "adaptive_tuned"}, DT)
+    assert default.balance.signal == "error"
+    ref = build_controller(ARDUINO, {"kind": "pid", "gains": "adaptive_tuned",
+                                     "signal": "reference"}, DT)
+    assert ref.balance.signal == "reference"
+
+
+# ------------------------------------------------------------------ estimators
+def test_estimator_kind_none_is_no_estimator():
+    assert build_estimator(MODEL, {"kind": "none"}, DT, ()) is None
+    assert build_estimator(MODEL, None, DT, ()) is None
+
+
+def test_a_complementary_coefficient_given_is_kept():
+    sensors = ("accel_forward", "accel_up", "gyro_pitch", "wheel_left", "wheel_right")
+    given = build_estimator(MODEL, {"kind": "complementary", "a": 0.95}, DT, sensors)
+    assert given.a == 0.95
+    # neither a nor tau: the Arduino adaptive-PD robot's 0.80
+    assert build_estimator(MODEL, {"kind": "complementary"}, DT, sensors).a == 0.80
+
+
+def test_an_observer_is_not_held_to_the_odometry_geometry_rule():
+    """The odometry's wheel-geometry rule (and its "encoders = false" way out) is for the
+    estimators that run odometry; the observer reads the encoders through its own
+    measurement model and says so itself."""
+    lee = load_model("lee_kaist")
+    sensors = ("tilt", "gyro_pitch", "wheel_left", "wheel_right")
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(lee, {"kind": "observer", "process": {"phi": 1e-4},
+                              "measurement": {"tilt": 1e-4}}, DT, sensors)
+    assert str(exc.value).startswith("encoder outputs need wheel_radius and half_track (m)")
+    measured = {"x": 1e-6, "psi": 1e-6, "phi": 1e-4, "phi_dot": 1e-4}
+    process = dict.fromkeys(("x", "v", "psi", "psi_dot", "phi", "phi_dot"), 1e-4)
+    est = build_estimator(lee, {"kind": "observer", "process": process,
+                                "measurement": measured, "wheel_radius": 0.05,
+                                "half_track": 0.1}, DT, sensors)
+    assert type(est).__name__ == "LinearKalmanObserver"
+
+
+# ------------------------------------------------------------------ the controller interface
+def test_step_arrays_come_back_float_with_the_reference_broadcast_per_robot():
+    obs = np.zeros((3, 6), dtype=int)
+    o, r = check_step_arrays(obs, np.arange(6), 3)
+    assert o.dtype == float and r.dtype == float
+    assert r.shape == (3, 6) and np.all(r == np.arange(6.0))
+
+
+def test_a_builtin_controller_has_no_python_step_and_says_where_to_step_it():
+    c = build_controller(MODEL, {"kind": "lqr", "q": Q}, DT)
+    with pytest.raises(SimulationError, match=r"^StateFeedbackController describes a compiled "
+                                              r"law and has no "):
+        c.step(0.0, np.zeros((1, 6)), np.zeros((1, 6)))
+
+
+def test_a_qparam_design_gone_absurd_is_refused_by_the_design_check():
+    # a static Q of 1e308 N m/m: finite, but the loop it closes has poles beyond any sampled
+    # loop (|z| ~ 1e286)
+    with pytest.raises(DesignError, match=r"^controller qparam: discrete closed-loop pole "
+                                          r"z = .* is absurd \(\|z\| > 1e6\); check the design$"):
+        build_controller(MODEL, {"kind": "qparam", "q": 1e308, **MODERATE}, DT)
