@@ -122,6 +122,9 @@ def test_closed_loop_poles_of_a_state_feedback_design_and_none_without_one():
                                   np.asarray(c.design.closed_loop_poles))
     pid = build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1, "kd": 0.1}}, DT)
     assert factory.closed_loop_poles(MODEL, pid) is None
+    # a controller of one's own whose design has no closed-loop poles: none either
+    own = SimpleNamespace(design=SimpleNamespace(K=np.zeros((2, 6))))
+    assert factory.closed_loop_poles(MODEL, own) is None
 
 
 # ------------------------------------------------------------------ scheduled
