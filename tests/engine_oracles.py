@@ -277,28 +277,47 @@ STREAMS = {"Accelerometer": 0, "Gyro": 1, "TiltSensor": 2}
 """The stream word of each sensor kind's counter (twipkit.sim.sensors, "Random streams")."""
 
 
+def philox4x32_10(counter, key):
+    """Philox4x32-10 (Salmon et al. 2011; Random123's philox4x32_R(10, ...)) in Python
+    ints: ten rounds of ``(c0, c1, c2, c3) -> (hi(M1 c2) ^ c1 ^ k0, lo(M1 c2), hi(M0 c0) ^
+    c3 ^ k1, lo(M0 c0))``, the key bumped by the Weyl increments between rounds; 32-bit
+    words."""
+    m = 0xFFFFFFFF
+    c = [int(v) & m for v in counter]
+    k0, k1 = (int(v) & m for v in key)
+    for r in range(10):
+        if r:
+            k0, k1 = (k0 + 0x9E3779B9) & m, (k1 + 0xBB67AE85) & m
+        p0, p1 = 0xD2511F53 * c[0], 0xCD9E8D57 * c[2]
+        c = [(p1 >> 32) ^ c[1] ^ k0, p1 & m, (p0 >> 32) ^ c[3] ^ k1, p0 & m]
+    return c
+
+
 class Philox:
-    """One robot's noise stream for one sensor, from the sensors' docstring: the k-th sample's
-    four normals are Box-Muller of the four 64-bit words of Philox4x64-10 at counter (k,
-    stream, robot word, 0) under the seed's key. The words come from numpy's own Philox bit
-    generator (an independent implementation of the same published function), which
-    increments its counter before each block: so it is started one below."""
+    """One robot's noise stream for one sensor, from the sensors' docstring: the k-th
+    sample's four normals are two Box-Muller pairs, pair j from the four 32-bit words of
+    Philox4x32-10 at counter (k mod 2^32, (k >> 32) 8 + stream 2 + j, robot word, the key's
+    high 32 bits) under the key's low 64 bits (:func:`philox4x32_10`, a transcription of
+    the published round function checked against Random123's vectors in test_rng)."""
 
     def __init__(self, seed, stream, word):
         if isinstance(seed, np.random.SeedSequence):
-            k = seed.generate_state(2, np.uint64)
-            self.key = int(k[0]) + (int(k[1]) << 64)
+            k = [int(v) for v in seed.generate_state(3, np.uint32)]
+            self.key = k[0] + (k[1] << 32) + (k[2] << 64)
         else:
             self.key = int(seed)
         self.stream, self.word = stream, word
         self.normals = [0.0] * 4
 
     def draw(self, k):
-        counter = k + (self.stream << 64) + (self.word << 128)
-        bits = np.random.Philox(counter=(counter - 1) % 2 ** 256, key=self.key)
-        words = [int(w) for w in bits.random_raw(4)]
+        m = 0xFFFFFFFF
+        key = (self.key & m, (self.key >> 32) & m)
         out = []
-        for a, b in ((words[0], words[1]), (words[2], words[3])):
+        for pair in (0, 1):
+            counter = (k & m, ((k >> 32) << 3) | (self.stream << 1) | pair, self.word,
+                       self.key >> 64)
+            w = philox4x32_10(counter, key)
+            a, b = w[0] | (w[1] << 32), w[2] | (w[3] << 32)
             u1 = ((a >> 11) + 1) * 2.0 ** -53
             u2 = (b >> 11) * 2.0 ** -53
             r = math.sqrt(-2.0 * math.log(u1))

@@ -169,8 +169,8 @@ def test_sensor_faster_than_the_controller_is_sampled_between_ticks(model):
     gets is the latest sample (decimation), taken at the tick, and the gyro's bias walks
     once per 1 ms sample: five steps per tick. The oracle: the bias at tick k is the walk's
     scale times the sum of the first normal of samples 1 .. 5k of the gyro's stream (the
-    sensors' docstring), from tests/engine_oracles.Philox (numpy's Philox); a 200 Hz gyro
-    with the same seed takes samples 1 .. k at its own scale."""
+    sensors' docstring), from tests/engine_oracles.Philox (the Python Philox4x32-10); a
+    200 Hz gyro with the same seed takes samples 1 .. k at its own scale."""
     dt = 0.005
     walk = 0.1
     gyro = Gyro(rate_hz=1000.0, bias_random_walk=walk, seed=5)

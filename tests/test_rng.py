@@ -1,8 +1,9 @@
-"""The compiled sensor noise generator (twipkit.sim.engine.rng): Philox4x64-10 against
-Random123's published known-answer vectors and numpy's Philox bit generator; its normals
-against the normal distribution; independence across keys, robots and streams; and the
-stream contract in simulations (the same file repeats bit for bit, a robot's noise does not
-depend on its batch)."""
+"""The compiled sensor noise generator (twipkit.sim.engine.rng): Philox4x32-10 against
+Random123's published known-answer vectors and a plain-Python transcription of the
+published round function (tests/engine_oracles.philox4x32_10); its normals against the
+normal distribution; independence across keys, robots and streams; and the stream contract
+in simulations (the same file repeats bit for bit, a robot's noise does not depend on its
+batch)."""
 
 from __future__ import annotations
 
@@ -13,21 +14,19 @@ import pytest
 from numba import njit
 from scipy import stats
 
+from tests.engine_oracles import philox4x32_10
 from twipkit.sim.engine import rng
 
 U = np.uint64
-MASK = 2 ** 64 - 1
+MASK = 2 ** 32 - 1
 
-# Random123's kat_vectors file (Salmon et al. 2011), "philox4x64 10" lines: counter (4
+# Random123's kat_vectors file (Salmon et al. 2011), "philox4x32 10" lines: counter (4
 # words), key (2 words), the four output words
 KAT = [
-    ((0, 0, 0, 0), (0, 0),
-     (0x16554d9eca36314c, 0xdb20fe9d672d0fdc, 0xd7e772cee186176b, 0x7e68b68aec7ba23b)),
-    ((MASK,) * 4, (MASK,) * 2,
-     (0x87b092c3013fe90b, 0x438c3c67be8d0224, 0x9cc7d7c69cd777b6, 0xa09caebf594f0ba0)),
-    ((0x243f6a8885a308d3, 0x13198a2e03707344, 0xa4093822299f31d0, 0x082efa98ec4e6c89),
-     (0x452821e638d01377, 0xbe5466cf34e90c6c),
-     (0xa528f45403e61d95, 0x38c72dbd566e9788, 0xa5a1610e72fd18b5, 0x57bd43b5e52b7fe6)),
+    ((0, 0, 0, 0), (0, 0), (0x6627e8d5, 0xe169c58d, 0xbc57ac4c, 0x9b00dbd8)),
+    ((MASK,) * 4, (MASK,) * 2, (0x408f276d, 0x41c83b0e, 0xa20bc7c6, 0x6d5451fd)),
+    ((0x243f6a88, 0x85a308d3, 0x13198a2e, 0x03707344), (0xa4093822, 0x299f31d0),
+     (0xd16cfe09, 0x94fdcceb, 0x5001e420, 0x24126ea1)),
 ]
 
 # one check's false-alarm probability: 1e-5 (two-sided normal quantile 4.42); the file makes
@@ -39,23 +38,21 @@ Z = stats.norm.isf(ALPHA / 2)
 
 @pytest.mark.parametrize(("counter", "key", "words"), KAT)
 def test_philox_known_answers(counter, key, words):
-    got = rng.philox4x64(*map(U, counter), *map(U, key))
+    got = rng.philox4x32(*map(U, counter), *map(U, key))
     assert [int(w) for w in got] == list(words)
+    assert philox4x32_10(counter, key) == list(words)       # the oracle too
 
 
-def test_philox_equals_numpys_bit_generator():
-    """numpy's Philox is Philox4x64-10 too; it increments its 256-bit counter before each
-    block, so a generator started at c - 1 gives the block at c. Random counters and keys,
-    with carries across words."""
+def test_philox_equals_the_plain_python_transcription():
+    """The compiled rounds (32-bit words held in uint64) against the published round
+    function in Python ints, on random counters and keys and the words' extremes."""
     g = np.random.default_rng(0)
-    for _ in range(50):
-        c = [int(v) for v in g.integers(0, 2 ** 64, size=4, dtype=np.uint64)]
-        k = [int(v) for v in g.integers(0, 2 ** 64, size=2, dtype=np.uint64)]
+    for _ in range(200):
+        c = [int(v) for v in g.integers(0, 2 ** 32, size=4, dtype=np.uint64)]
+        k = [int(v) for v in g.integers(0, 2 ** 32, size=2, dtype=np.uint64)]
         c[0] = [0, 1, MASK, c[0]][int(g.integers(4))]
-        value = c[0] + (c[1] << 64) + (c[2] << 128) + (c[3] << 192)
-        ref = np.random.Philox(counter=(value - 1) % 2 ** 256, key=k[0] + (k[1] << 64))
-        got = rng.philox4x64(*map(U, c), *map(U, k))
-        assert [int(w) for w in got] == [int(w) for w in ref.random_raw(4)]
+        got = rng.philox4x32(*map(U, c), *map(U, k))
+        assert [int(w) for w in got] == philox4x32_10(c, k)
 
 
 @njit(cache=False)
@@ -74,17 +71,28 @@ def _normals(k0=7, k1=0, stream=1, robot=0, start=0, n=25_000):
 
 
 def test_normals_are_box_muller_of_the_words():
-    """The transform of the module docstring, written out on the words."""
-    z = _normals(n=3, start=5)
+    """The counter and the transform of the module docstring, written out on the words:
+    sample k's pair j is the call at counter (k, stream * 2 + j, robot, key high word)
+    under the key's low 64 bits, its words joined into two 64-bit ones."""
+    z = _normals(n=3, start=5, k0=7 + (3 << 32), k1=9, robot=2)
     for j in range(3):
-        w = [int(v) for v in rng.philox4x64(U(5 + j), U(1), U(0), U(0), U(7), U(0))]
         want = []
-        for a, b in ((w[0], w[1]), (w[2], w[3])):
+        for pair in (0, 1):
+            w = philox4x32_10((5 + j, 1 * 2 + pair, 2, 9), (7, 3))
+            a, b = w[0] | (w[1] << 32), w[2] | (w[3] << 32)
             u1 = ((a >> 11) + 1) * 2.0 ** -53
             u2 = (b >> 11) * 2.0 ** -53
             r = math.sqrt(-2.0 * math.log(u1))
             want += [r * math.cos(2 * math.pi * u2), r * math.sin(2 * math.pi * u2)]
         np.testing.assert_allclose(z[j], want, rtol=1e-15, atol=1e-15)
+    # a sample index past 2**32 carries into the second word (no wrap onto sample 0)
+    far = _normals(n=1, start=2 ** 32 + 5, k0=7 + (3 << 32), k1=9, robot=2)
+    assert not np.any(far[0] == z[0])
+    w = philox4x32_10((5, (1 << 3) + 1 * 2, 2, 9), (7, 3))
+    a, b = w[0] | (w[1] << 32), w[2] | (w[3] << 32)
+    r = math.sqrt(-2.0 * math.log(((a >> 11) + 1) * 2.0 ** -53))
+    assert far[0, 0] == pytest.approx(r * math.cos(2 * math.pi * (b >> 11) * 2.0 ** -53),
+                                      rel=1e-15)
 
 
 def test_normals_have_the_normal_distribution():
@@ -138,8 +146,9 @@ def test_positions_within_a_block_are_uncorrelated():
 
 
 def test_stream_keys():
-    """An int seed is the key (low word first); a SeedSequence its generate_state; one seed
-    for the batch gives every robot its index as its word; per-robot seeds word 0."""
+    """An int seed is the 96-bit key (its low 64 bits, then its high 32); a SeedSequence
+    its generate_state(3, uint32); one seed for the batch gives every robot its index as
+    its word; per-robot seeds word 0."""
     k = rng.stream_keys(5, 3)
     assert k.dtype == np.uint64 and k.tolist() == [[5, 0, 0], [5, 0, 1], [5, 0, 2]]
     big = 3 + (9 << 64)
@@ -147,14 +156,17 @@ def test_stream_keys():
     per = rng.stream_keys((4, 2 ** 64 - 1), 2)
     assert per.tolist() == [[4, 0, 0], [2 ** 64 - 1, 0, 0]]
     ss = np.random.SeedSequence(11)
-    want = [int(v) for v in ss.generate_state(2, np.uint64)]
+    w = [int(v) for v in ss.generate_state(3, np.uint32)]
+    want = [w[0] | (w[1] << 32), w[2]]
     assert rng.stream_keys(ss, 2)[:, :2].tolist() == [want, want]
     assert rng.stream_keys((ss, 4), 2).tolist() == [[*want, 0], [4, 0, 0]]
     g = np.random.default_rng(1)
     first, second = rng.stream_keys(g, 1), rng.stream_keys(g, 1)
     assert first.tolist() != second.tolist()          # a Generator continues
-    with pytest.raises(ValueError, match="2\\*\\*128"):
-        rng.stream_keys(2 ** 128, 1)
+    assert first[0, 1] < 2 ** 32 and second[0, 1] < 2 ** 32
+    assert rng.stream_keys(2 ** 96 - 1, 1).tolist() == [[2 ** 64 - 1, 2 ** 32 - 1, 0]]
+    with pytest.raises(ValueError, match="2\\*\\*96"):
+        rng.stream_keys(2 ** 96, 1)
 
 
 # ------------------------------------------------------------------ the contract in runs

@@ -119,18 +119,24 @@ BAD = [
     (lambda: WheelEncoders(rate_hz=None, counts_per_rev=512, wheel_radius=0.05, half_track=0.0),
      "encoders half_track (m) must be positive; got 0.0"),
     (lambda: Gyro(rate_hz=None, seed=-1),
-     "gyro seed must be a non-negative int, a numpy SeedSequence, a Generator, or a sequence "
+     "gyro seed must be an int in [0, 2**96), a numpy SeedSequence, a Generator, or a sequence "
      "of per-robot ints / SeedSequences; got -1"),
     (lambda: Gyro(rate_hz=None, seed=True),
-     "gyro seed must be a non-negative int, a numpy SeedSequence, a Generator, or a sequence "
+     "gyro seed must be an int in [0, 2**96), a numpy SeedSequence, a Generator, or a sequence "
      "of per-robot ints / SeedSequences; got True"),
     (lambda: Gyro(rate_hz=None, seed=np.zeros((2, 2), dtype=int)),
-     "gyro seed must be a non-negative int, a numpy SeedSequence, a Generator, or a sequence "
+     "gyro seed must be an int in [0, 2**96), a numpy SeedSequence, a Generator, or a sequence "
      "of per-robot ints / SeedSequences; got array([[0, 0],\n       [0, 0]])"),
     (lambda: Gyro(rate_hz=None, seed=[1, -2]),
-     "gyro per-robot seeds must be non-negative ints or numpy SeedSequences; seed[1] is -2"),
+     "gyro per-robot seeds must be ints in [0, 2**96) or numpy SeedSequences; seed[1] is -2"),
     (lambda: Gyro(rate_hz=None, seed=[1, 2.0]),
-     "gyro per-robot seeds must be non-negative ints or numpy SeedSequences; seed[1] is 2.0"),
+     "gyro per-robot seeds must be ints in [0, 2**96) or numpy SeedSequences; seed[1] is 2.0"),
+    (lambda: Gyro(rate_hz=None, seed=2 ** 96),       # a noise key has 96 bits
+     "gyro seed must be an int in [0, 2**96), a numpy SeedSequence, a Generator, or a sequence "
+     f"of per-robot ints / SeedSequences; got {2 ** 96}"),
+    (lambda: Gyro(rate_hz=None, seed=[1, 2 ** 96]),
+     "gyro per-robot seeds must be ints in [0, 2**96) or numpy SeedSequences; seed[1] is "
+     f"{2 ** 96}"),
     (lambda: Gyro(rate_hz=None, seed=[]),
      "gyro per-robot seeds must be a non-empty sequence; got []"),
     (lambda: SensorSuite([Gyro(rate_hz=None), 3]), "sensors must be Sensor objects; got int"),

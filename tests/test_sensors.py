@@ -390,9 +390,9 @@ def test_per_robot_seeds_robot_alone_equals_row_of_any_batch(model, kind):
 
 def test_int_seed_is_one_key_for_the_batch_pinned_to_philox(model):
     """An int seed keys every robot's stream, robot i's counter word its index i: sample k
-    of robot i takes the four normals of counter (k, 1 (the gyro's stream), i, 0), bias
+    of robot i takes the four normals of sample index k, stream 1 (the gyro's), word i, bias
     walk from the first two (from the second sample on), pitch and yaw noise from the last
-    two -- pinned against numpy's Philox (tests/engine_oracles.Philox)."""
+    two -- pinned against the Python Philox4x32-10 (tests/engine_oracles.Philox)."""
     from tests.engine_oracles import Philox
 
     s, b, dt, n = 0.01, 0.002, 0.001, 3
@@ -436,7 +436,7 @@ def test_per_robot_seed_and_setting_errors(model):
     gyro = Gyro(rate_hz=None, noise_std=0.01, seed=[1, 2, 3])
     with pytest.raises(ConfigError, match="gyro has 3 per-robot seeds but the batch has 2"):
         _reset(gyro, model, batch=2)
-    with pytest.raises(ConfigError, match=r"per-robot seeds must be non-negative ints or "
+    with pytest.raises(ConfigError, match=r"per-robot seeds must be ints in \[0, 2\*\*96\) or "
                        r"numpy SeedSequences; seed\[1\] is -1"):
         Gyro(rate_hz=None, noise_std=0.01, seed=[1, -1])
     with pytest.raises(ConfigError, match=r"seed\[0\] is Generator"):

@@ -14,7 +14,7 @@ disturbance is reported before any design work. Resources are estimated before t
 count is absurd, is refused with the estimate and the key to change.
 
 Random streams (the noise-seeding contract, here once; twipkit.sim.sensors, "Random
-streams"; the generator: twipkit.sim.engine.rng, Philox4x64-10):
+streams"; the generator: twipkit.sim.engine.rng, Philox4x32-10):
 
 * **One robot** (no batch in [variation]): every noisy sensor is keyed by the scenario
   ``seed``; the sensors' streams differ by the counter's stream word (accelerometer 0,

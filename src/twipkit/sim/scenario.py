@@ -12,7 +12,7 @@ inputs with the one assembly and simulates: the simulator runs what it is given.
 Random streams (the sensors' contract: twipkit.sim.sensors, "Random streams"):
 
 * **One robot** (no batch in [variation]): every noisy sensor is keyed by the scenario
-  ``seed`` (Philox4x64-10, :mod:`twipkit.sim.engine.rng`); the sensors' streams differ by
+  ``seed`` (Philox4x32-10, :mod:`twipkit.sim.engine.rng`); the sensors' streams differ by
   the stream word of the generator's counter (accelerometer 0, gyro 1, tilt 2), so adding
   a sensor never changes another's noise.
 * **A batch** ([variation] with ``robots`` or any per-robot list, N robots): every robot has

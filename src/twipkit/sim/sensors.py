@@ -37,15 +37,15 @@ Random streams
 --------------
 The engine computes each noisy sensor's standard normals where the sensor samples, inside
 the compiled loop, from a counter-based generator (:mod:`twipkit.sim.engine.rng`):
-Philox4x64-10 (Salmon et al. 2011, the Random123 generator; numpy's
-:class:`numpy.random.Philox` is the same function) of a 128-bit key and the counter
-(sample index, stream, robot word, 0), turned into normals by the Box-Muller transform.
-The stream is the sensor kind (accelerometer 0, gyro 1, tilt sensor 2), so two sensors with
-the same seed still have independent noise. Nothing is drawn ahead or held in Python. Every
-noisy sensor takes a ``seed`` in one of two forms:
+Philox4x32-10 (Salmon et al. 2011, the Random123 generator; cuRAND's default Philox) of a
+96-bit key and the counter (sample index, stream and pair, robot word, the key's high 32
+bits), each call's four 32-bit words turned into a pair of normals by the Box-Muller
+transform (53-bit uniforms). The stream is the sensor kind (accelerometer 0, gyro 1, tilt
+sensor 2), so two sensors with the same seed still have independent noise. Nothing is
+drawn ahead or held in Python. Every noisy sensor takes a ``seed`` in one of two forms:
 
-* **one seed for the batch** -- an int (below 2**128: the key itself), a
-  :class:`numpy.random.SeedSequence` (the key its ``generate_state(2, uint64)``) or a
+* **one seed for the batch** -- an int (below 2**96: the key itself), a
+  :class:`numpy.random.SeedSequence` (the key its ``generate_state(3, uint32)``) or a
   :class:`numpy.random.Generator` (a key drawn from it each run, so it continues). Robot i's
   counter carries its index i in the batch: robots get independent noise, and robot i's
   values depend on its index only, not on the batch size.
@@ -54,12 +54,12 @@ noisy sensor takes a ``seed`` in one of two forms:
   0: exactly a one-robot run with ``seed=seed[i]``. So robot i's readings are identical
   whatever batch it runs in -- alone, or as row k of a batch of any size.
 
-A sensor's k-th sample (k = 0, 1, ...) takes the four normals of counter k: an
-accelerometer uses the first two (forward, up), a gyro the first two for its bias walk
-(from its second sample on) and the last two for its noise (pitch, yaw), a tilt sensor the
-first. The same file therefore gives the same noise bit for bit, on every run and in any
-batch. A restarted robot (``Stepper.reset_robots``) re-samples with its latest sample's
-normals and then runs on in its stream.
+A sensor's k-th sample (k = 0, 1, ...) takes the four normals of sample index k (two
+pairs, one generator call each): an accelerometer uses the first two (forward, up), a gyro
+the first two for its bias walk (from its second sample on) and the last two for its noise
+(pitch, yaw), a tilt sensor the first. The same file therefore gives the same noise bit
+for bit, on every run and in any batch. A restarted robot (``Stepper.reset_robots``)
+re-samples with its latest sample's normals and then runs on in its stream.
 
 The noise settings (``noise_std``, ``noise_density``, ``resolution``) are one number or one
 per robot (a sequence of N); a robot whose setting is zero gets no noise.
@@ -119,7 +119,8 @@ def _robot_seed(seed: Any) -> RobotSeed | None:
     """An int (>= 0) or SeedSequence as it is stored; None if it is neither."""
     if isinstance(seed, np.random.SeedSequence):
         return seed
-    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0:
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and \
+            0 <= seed < 2 ** 96:      # (a noise key has 96 bits: twipkit.sim.engine.rng)
         return int(seed)
     return None
 
@@ -138,11 +139,11 @@ def _seed(seed: Any, what: str) -> SeedLike | tuple[RobotSeed, ...]:
         if seeds and not bad:
             return tuple(seeds)  # type: ignore[arg-type]
         if bad:
-            raise ConfigError(f"{what} per-robot seeds must be non-negative ints or numpy "
+            raise ConfigError(f"{what} per-robot seeds must be ints in [0, 2**96) or numpy "
                               f"SeedSequences; seed[{bad[0]}] is {seed[bad[0]]!r}")
         raise ConfigError(f"{what} per-robot seeds must be a non-empty sequence; got "
                           f"{seed!r}")
-    raise ConfigError(f"{what} seed must be a non-negative int, a numpy SeedSequence, a "
+    raise ConfigError(f"{what} seed must be an int in [0, 2**96), a numpy SeedSequence, a "
                       f"Generator, or a sequence of per-robot ints / SeedSequences; got "
                       f"{seed!r}")
 

@@ -19,7 +19,7 @@ Sensors (one of each kind at most, :class:`~twipkit.sim.sensors.SensorSuite` rul
 * :func:`accelerometer`, :func:`gyro`, :func:`tilt_sensor`, :func:`encoders`: the models of
   :mod:`twipkit.sim.sensors` (its docstrings state the equations); noise enters as
   ``std * z`` with ``z`` a standard normal computed where the sensor samples, from its
-  counter-based stream (:mod:`twipkit.sim.engine.rng`: Philox4x64-10 of the robot's key
+  counter-based stream (:mod:`twipkit.sim.engine.rng`: Philox4x32-10 of the robot's key
   and the sample index, then Box-Muller).
 
 Estimators: :func:`tilt_odometry` (complementary, direct, Kalman tilt with gyro bias; wheel

@@ -73,8 +73,8 @@ SENSOR_KEYS: tuple[tuple[int, ...], ...] = (
     (M_ACCEL_FORWARD, M_ACCEL_UP), (M_GYRO_PITCH, M_GYRO_YAW), (M_TILT,),
     (M_WHEEL_LEFT, M_WHEEL_RIGHT))
 # noise (twipkit.sim.engine.rng): each robot's key row NK (N, N_SENSOR_KINDS, NK_WIDTH)
-# uint64 per kind (the Philox key, the robot's counter word), and NS (N, N_SENSOR_KINDS)
-# int64, the samples each sensor has taken (the counter's sample index)
+# uint64 per kind (the key's low 64 and high 32 bits, the robot's counter word), and NS
+# (N, N_SENSOR_KINDS) int64, the samples each sensor has taken (the counter's sample index)
 NK_KEY0, NK_KEY1, NK_ROBOT = range(3)
 NK_WIDTH = 3
 # config row SC[kind] (shared by the batch)

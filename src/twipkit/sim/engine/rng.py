@@ -1,26 +1,32 @@
-"""Counter-based random numbers for the compiled sensor laws: Philox4x64-10 and Box-Muller.
+"""Counter-based random numbers for the compiled sensor laws: Philox4x32-10 and Box-Muller.
 
 A sensor's noise is a pure function of (its key, the sample index, its stream, the robot's
 word): no generator state is carried, so each robot's noise is computed where its sensor
 samples, inside the compiled tick loop, and is the same whatever batch the robot runs in.
 
-* **Generator**: Philox4x64-10 (J. K. Salmon, M. A. Moraes, R. O. Dror and D. E. Shaw,
+* **Generator**: Philox4x32-10 (J. K. Salmon, M. A. Moraes, R. O. Dror and D. E. Shaw,
   "Parallel random numbers: as easy as 1, 2, 3", SC '11, 2011, doi:10.1145/2063384.2063405;
-  the Random123 library's ``philox4x64_R(10, ctr, key)``), the same function as numpy's
-  :class:`numpy.random.Philox` bit generator: a 256-bit counter ``(c0, c1, c2, c3)`` and a
-  128-bit key ``(k0, k1)`` give four 64-bit words. tests/test_rng.py checks it against
-  Random123's published known-answer vectors and against numpy's ``Philox``.
-* **Counter**: ``c0`` the sensor's sample index (0 for its first sample), ``c1`` the stream
-  (the sensor kind: 0 accelerometer, 1 gyro, 2 tilt sensor), ``c2`` the robot's word (its
-  index in the batch for a sensor seeded once for the batch, 0 for per-robot seeds), ``c3``
-  0. The key comes from the seed (:func:`stream_keys`).
-* **Normals**: the four words make four standard normals by the Box-Muller transform (G. E.
-  P. Box and M. E. Muller, "A note on the generation of random normal deviates", Ann. Math.
-  Statist. 29, 1958): words ``2j`` and ``2j + 1`` give ``u1 = (w >> 11 + 1) 2^-53`` in
-  (0, 1] and ``u2 = (w >> 11) 2^-53`` in [0, 1), then ``r = sqrt(-2 ln u1)``,
-  ``z_2j = r cos(2 pi u2)``, ``z_2j+1 = r sin(2 pi u2)``: exact normals up to rounding. Each
-  sample of a sensor takes one block of four (an accelerometer uses z0, z1; a gyro z0, z1 for
-  its bias walk and z2, z3 for its noise; a tilt sensor z0).
+  the Random123 library's ``philox4x32_R(10, ctr, key)``, cuRAND's default Philox): a
+  128-bit counter ``(c0, c1, c2, c3)`` of four 32-bit words and a 64-bit key ``(k0, k1)``
+  give four 32-bit words. Its rounds are 32 x 32 -> 64-bit products, which SIMD units
+  compute natively (Philox4x64's 64 x 64 -> 128-bit products are emulated from four
+  32-bit ones: about 3.7 times the cost per call). tests/test_rng.py checks it against
+  Random123's published known-answer vectors and a plain-Python transcription.
+* **Key**: 96 bits from the seed (:func:`stream_keys`): its low 64 bits are the Philox key
+  (low word first), its high 32 bits the counter's ``c3``.
+* **Counter**: ``c0`` the sensor's sample index (0 for its first sample), low 32 bits;
+  ``c1 = (sample >> 32) * 8 + stream * 2 + pair``, with the stream the sensor kind (0
+  accelerometer, 1 gyro, 2 tilt sensor) and ``pair`` 0 or 1 (a sample's first or second
+  pair of normals); ``c2`` the robot's word (its index in the batch for a sensor seeded
+  once for the batch, 0 for per-robot seeds); ``c3`` the key's high 32 bits.
+* **Normals**: each call's four words make one pair of standard normals by the Box-Muller
+  transform (G. E. P. Box and M. E. Muller, "A note on the generation of random normal
+  deviates", Ann. Math. Statist. 29, 1958): ``a = w0 + 2^32 w1`` and ``b = w2 + 2^32 w3``
+  give ``u1 = (a >> 11 + 1) 2^-53`` in (0, 1] and ``u2 = (b >> 11) 2^-53`` in [0, 1), then
+  ``r = sqrt(-2 ln u1)``, ``z0 = r cos(2 pi u2)``, ``z1 = r sin(2 pi u2)``: exact normals up
+  to rounding, from 53-bit uniforms. A sample's four normals are pair 0's (z0, z1) and
+  pair 1's (z2, z3); each sensor computes only the pairs it uses (an accelerometer z0, z1;
+  a gyro z0, z1 for its bias walk and z2, z3 for its noise; a tilt sensor z0).
 
 These functions are compiled without fastmath, so the words are exact integers. The
 logarithm, sine and cosine are not libm's but :mod:`twipkit.sim.engine.elementary`'s
@@ -42,68 +48,76 @@ from numba import njit
 from twipkit.sim.engine.elementary import log_pos, sincos_turns53
 from twipkit.sim.engine.jit import compiled_callers
 
-__all__ = ["normals4", "normals_lanes", "normals_rows", "philox4x64", "stream_keys"]
+__all__ = ["normals4", "normals_lanes", "normals_rows", "philox4x32", "stream_keys"]
 
-_M0 = np.uint64(0xD2E7470EE14C6C93)     # Philox4x64 multipliers (Salmon et al. 2011)
-_M1 = np.uint64(0xCA5A826395121157)
-_W0 = np.uint64(0x9E3779B97F4A7C15)     # key schedule (Weyl) increments
-_W1 = np.uint64(0xBB67AE8584CAA73B)
+_M0 = np.uint64(0xD2511F53)      # Philox4x32 multipliers (Salmon et al. 2011)
+_M1 = np.uint64(0xCD9E8D57)
+_W0 = np.uint64(0x9E3779B9)      # key schedule (Weyl) increments
+_W1 = np.uint64(0xBB67AE85)
 _LO32 = np.uint64(0xFFFFFFFF)
 _S32 = np.uint64(32)
 _S11 = np.uint64(11)
 _TWO_M53 = 2.0 ** -53
-
-
-@njit(inline="always", error_model="numpy")
-def _mulhilo(a: np.uint64, b: np.uint64) -> tuple[np.uint64, np.uint64]:
-    """(high, low) 64-bit halves of the 128-bit product a * b, from 32-bit pieces."""
-    a_lo, a_hi = a & _LO32, a >> _S32
-    b_lo, b_hi = b & _LO32, b >> _S32
-    ll = a_lo * b_lo
-    lh = a_lo * b_hi
-    hl = a_hi * b_lo
-    hh = a_hi * b_hi
-    mid = (ll >> _S32) + (hl & _LO32) + (lh & _LO32)
-    hi = hh + (hl >> _S32) + (lh >> _S32) + (mid >> _S32)
-    return hi, a * b
+_MAX_SAMPLE = 2 ** 61           # c1 holds the sample index's high bits times 8
 
 
 @njit(inline="always", error_model="numpy")
 def _round(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64,
            k1: np.uint64) -> tuple[np.uint64, np.uint64, np.uint64, np.uint64]:
-    """One Philox4x64 round under the round key (k0, k1)."""
-    hi0, lo0 = _mulhilo(_M0, c0)
-    hi1, lo1 = _mulhilo(_M1, c2)
-    return hi1 ^ c1 ^ k0, lo1, hi0 ^ c3 ^ k1, lo0
+    """One Philox4x32 round under the round key (k0, k1): 32-bit words held in uint64, the
+    32 x 32-bit products exact in 64 bits (high half, low half)."""
+    p0 = _M0 * c0
+    p1 = _M1 * c2
+    return (p1 >> _S32) ^ c1 ^ k0, p1 & _LO32, (p0 >> _S32) ^ c3 ^ k1, p0 & _LO32
 
 
 @njit(inline="always", error_model="numpy")
-def philox4x64(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64,
+def _bump(k0: np.uint64, k1: np.uint64) -> tuple[np.uint64, np.uint64]:
+    """The next round key: the Weyl increments, modulo 2^32."""
+    return (k0 + _W0) & _LO32, (k1 + _W1) & _LO32
+
+
+@njit(inline="always", error_model="numpy")
+def philox4x32(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64,
                k1: np.uint64) -> tuple[np.uint64, np.uint64, np.uint64, np.uint64]:
-    """Philox4x64-10 of counter (c0, c1, c2, c3) under key (k0, k1): four 64-bit words.
+    """Philox4x32-10 of counter (c0, c1, c2, c3) under key (k0, k1): four 32-bit words
+    (each argument a 32-bit word held in a uint64).
 
     The ten rounds are written out (the key bumped by the Weyl increments between them):
     a loop over the rounds inside a loop over lanes would keep the lane loop from
     vectorising (LLVM vectorises innermost loops only)."""
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     c0, c1, c2, c3 = _round(c0, c1, c2, c3, k0, k1)
-    k0, k1 = k0 + _W0, k1 + _W1
+    k0, k1 = _bump(k0, k1)
     return _round(c0, c1, c2, c3, k0, k1)
+
+
+@njit(inline="always", error_model="numpy")
+def _pair(key: np.uint64, key_hi: np.uint64, sample: np.uint64, stream: np.uint64,
+          pair: np.uint64, robot: np.uint64) -> tuple[float, float]:
+    """The normal pair ``pair`` (0 or 1) of one sample (module docstring): the counter
+    ``(sample low word, (sample >> 32) * 8 + stream * 2 + pair, robot, key_hi)`` under the
+    key's low 64 bits, its four words Box-Muller'd."""
+    c1 = ((sample >> _S32) << np.uint64(3)) | (stream << np.uint64(1)) | pair
+    # (every word masked to 32 bits, so that LLVM uses 32 x 32-bit SIMD products)
+    w0, w1, w2, w3 = philox4x32(sample & _LO32, c1 & _LO32, robot & _LO32, key_hi & _LO32,
+                                key & _LO32, key >> _S32)
+    return _box_muller(w0 | (w1 << _S32), w2 | (w3 << _S32))
 
 
 @njit(inline="always", error_model="numpy")
@@ -121,18 +135,19 @@ def _box_muller(a: np.uint64, b: np.uint64) -> tuple[float, float]:
 @njit(cache=True, error_model="numpy", fastmath=False)
 def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
              robot: np.uint64, z: np.ndarray, pairs: np.int64 = 3) -> None:
-    """The four standard normals of one sample into ``z[0:4]`` (module docstring).
+    """The four standard normals of one sample into ``z[0:4]`` (module docstring), for the
+    key row ``(k0, k1, robot)`` of :func:`stream_keys` (k0 the key's low 64 bits, k1 its
+    high 32).
 
     ``pairs``: which Box-Muller pairs to compute (bit 0: z0, z1; bit 1: z2, z3), the others
     left as they are: a sensor that uses only some of its block skips the rest (the values
     it uses do not change).
     """
-    w0, w1, w2, w3 = philox4x64(np.uint64(sample), np.uint64(stream), robot, np.uint64(0),
-                                k0, k1)
+    s, st = np.uint64(sample), np.uint64(stream)
     if pairs & 1:
-        z[0], z[1] = _box_muller(w0, w1)
+        z[0], z[1] = _pair(k0, k1, s, st, np.uint64(0), robot)
     if pairs & 2:
-        z[2], z[3] = _box_muller(w2, w3)
+        z[2], z[3] = _pair(k0, k1, s, st, np.uint64(1), robot)
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -156,15 +171,14 @@ def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
     s = np.uint64(stream)
     if pairs & 2:
         for lane in range(nl):
-            w0, w1, w2, w3 = philox4x64(q[0, lane], s, q[1, lane], np.uint64(0),
-                                        q[2, lane], q[3, lane])
-            Z[0, lane], Z[1, lane] = _box_muller(w0, w1)
-            Z[2, lane], Z[3, lane] = _box_muller(w2, w3)
+            Z[0, lane], Z[1, lane] = _pair(q[2, lane], q[3, lane], q[0, lane], s,
+                                           np.uint64(0), q[1, lane])
+            Z[2, lane], Z[3, lane] = _pair(q[2, lane], q[3, lane], q[0, lane], s,
+                                           np.uint64(1), q[1, lane])
     else:
         for lane in range(nl):
-            w0, w1, w2, w3 = philox4x64(q[0, lane], s, q[1, lane], np.uint64(0),
-                                        q[2, lane], q[3, lane])
-            Z[0, lane], Z[1, lane] = _box_muller(w0, w1)
+            Z[0, lane], Z[1, lane] = _pair(q[2, lane], q[3, lane], q[0, lane], s,
+                                           np.uint64(0), q[1, lane])
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -178,23 +192,26 @@ def normals_rows(keys: np.ndarray, sample: int, stream: int, out: np.ndarray) ->
 
 # ----------------------------------------------------------------------------- keys
 _MASK64 = (1 << 64) - 1
+KEY_BITS = 96
+"""Bits of a noise key: Philox4x32's 64-bit key and the counter's word c3."""
 
 
 def _key_of(seed: Any) -> tuple[int, int]:
-    """The 128-bit key (k0, k1) of one seed: an int below 2**128 is the key itself (low
-    word first, as numpy's ``Philox(key=int)``); a SeedSequence gives
-    ``generate_state(2, uint64)``."""
+    """The 96-bit key of one seed as (its low 64 bits, its high 32 bits): an int below
+    2**96 is the key itself; a SeedSequence gives ``generate_state(3, uint32)`` (low word
+    first)."""
     if isinstance(seed, np.random.SeedSequence):
-        k = seed.generate_state(2, np.uint64)
-        return int(k[0]), int(k[1])
+        k = [int(v) for v in seed.generate_state(3, np.uint32)]
+        return k[0] | (k[1] << 32), k[2]
     s = int(seed)
-    if not 0 <= s < 2 ** 128:
-        raise ValueError(f"a noise seed must be an int in [0, 2**128); got {seed!r}")
+    if not 0 <= s < 2 ** KEY_BITS:
+        raise ValueError(f"a noise seed must be an int in [0, 2**{KEY_BITS}); got {seed!r}")
     return s & _MASK64, s >> 64
 
 
 def stream_keys(seed: Any, batch: int) -> np.ndarray:
-    """Each robot's (k0, k1, robot word) for a sensor's ``seed``, (batch, 3) uint64.
+    """Each robot's (key low 64 bits, key high 32 bits, robot word) for a sensor's
+    ``seed``, (batch, 3) uint64.
 
     Parameters
     ----------
@@ -216,7 +233,8 @@ def stream_keys(seed: Any, batch: int) -> np.ndarray:
             out[:, :2] = np.array([_key_of(s) for s in seed], dtype=np.uint64)
         return out
     if isinstance(seed, np.random.Generator):
-        k0, k1 = (int(v) for v in seed.integers(0, 2 ** 64, size=2, dtype=np.uint64))
+        k0 = int(seed.integers(0, 2 ** 64, dtype=np.uint64))
+        k1 = int(seed.integers(0, 2 ** 32, dtype=np.uint64))
     else:
         k0, k1 = _key_of(seed)
     out[:, 0] = k0

@@ -8,7 +8,7 @@ oracles of the tests to rounding (tests/test_engine_conformance.py states the bo
 
 Random streams: every noisy sensor's standard normals are computed inside the compiled
 loop where it samples, from a counter-based generator (:mod:`twipkit.sim.engine.rng`:
-Philox4x64-10 of the robot's key, the sensor's stream and the sample index). So a run is
+Philox4x32-10 of the robot's key, the sensor's stream and the sample index). So a run is
 reproducible bit for bit from its seeds, no noise is drawn or held in Python, and robot
 i's noise does not depend on the rest of the batch.
 """
