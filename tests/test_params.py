@@ -133,3 +133,23 @@ def test_a_robot_file_is_read_again_only_when_it_changes(tmp_path):
     robot.unlink()
     with pytest.raises(ParameterError, match="does not exist"):
         load_params(robot)
+
+
+def test_the_robot_file_cache_holds_at_most_64_files(tmp_path):
+    """load_params keeps at most 64 parsed files (then starts afresh), so a sweep over many
+    generated robot files does not grow the process without bound: 65 distinct files, and
+    the cache never holds more than 64; the files read after a clear are kept again."""
+    from twipkit import params as params_module
+
+    text = preset_path("muhammad2013").read_text()
+    assert "mass = 15.0" in text
+    params_module._LOADED.clear()
+    sizes = []
+    for k in range(65):
+        robot = tmp_path / f"robot{k}.toml"
+        robot.write_text(text.replace("mass = 15.0", f"mass = {15.0 + k}", 1))
+        assert load_params(robot).body_mass == 15.0 + k
+        sizes.append(len(params_module._LOADED))
+    assert sizes[:64] == list(range(1, 65))       # one entry per distinct file, up to 64
+    assert sizes[64] == 1                         # the 65th starts a fresh cache
+    assert load_params(tmp_path / "robot64.toml") is load_params(tmp_path / "robot64.toml")
