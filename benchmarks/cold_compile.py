@@ -48,7 +48,8 @@ def _child(script: str, env: dict[str, str]) -> tuple[float, float, str]:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     words = proc.stdout.split()
-    kernel = words[2] if len(words) > 2 and not words[2].startswith("ASM") else "compiled-block"
+    # ENGINE_START prints the kernel third; JIT (the block kernel) prints none
+    kernel = words[2] if len(words) > 2 and words[1] != "ASM" else "compiled-block"
     return float(words[0]), cpu, kernel
 
 
