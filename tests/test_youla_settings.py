@@ -290,3 +290,82 @@ def test_the_optimiser_runs_with_its_stated_settings_without_warnings(upright):
         d = optimize_q(upright, dt=DT, h21_limit=1e5, q_poles=[-20.0], max_evaluations=FEW,
                        **MODERATE)
     assert d.optimization.evaluations <= FEW + 2      # Nelder-Mead may finish its step
+
+
+# ------------------------------------------------------------------ second round (seed 19)
+def test_a_pole_on_the_stability_boundary_is_not_stable():
+    A, B, C, _ = _two_states()
+    # A - B F = diag(-1, 0): a pole at s = 0, on the boundary of the open left half-plane
+    with pytest.raises(DesignError, match=r"^A - B F must have every eigenvalue in the open "
+                                          r"left half-plane"):
+        CoprimeFactorization(A=A, B=B, C=C, F=np.array([[0.0, 1.23456789]]),
+                             L=np.array([[0.0], [10.0]]))
+
+
+def test_the_factorisation_and_q_keep_their_matrices_as_float_arrays_of_the_stated_shapes():
+    # lists in, (L given as a flat list: a column), float arrays out
+    f = CoprimeFactorization(A=[[-1, 0], [0, 2]], B=[[0], [1]], C=[[1, 1]], F=[0, 5],
+                             L=[0, 3])
+    for name, shape in (("A", (2, 2)), ("B", (2, 1)), ("C", (1, 2)), ("F", (1, 2)),
+                        ("L", (2, 1))):
+        value = getattr(f, name)
+        assert isinstance(value, np.ndarray) and value.dtype == float, name
+        assert value.shape == shape, name
+    Q = QParameter(A=[[-1.0]], B=[1.0], C=[2.0], D=[[0.5]])
+    for name, shape in (("A", (1, 1)), ("B", (1, 1)), ("C", (1, 1)), ("D", (1, 1))):
+        value = getattr(Q, name)
+        assert isinstance(value, np.ndarray) and value.shape == shape, name
+
+
+@pytest.mark.parametrize("key, label", [("poles", "Q-parameterisation state feedback"),
+                                        ("observer_poles", "Q-parameterisation observer")])
+def test_the_papers_pole_sets_are_counted_by_name(upright, key, label):
+    A, b, C = drive_channel(upright)
+    with pytest.raises(DesignError) as exc:
+        qparam2016_gains(A, b, C, **{key: [-1.0, -2.0, -3.0]})
+    assert str(exc.value) == (f"{label} needs exactly 4 poles; got 3: "
+                              "[(-1+0j), (-2+0j), (-3+0j)]")
+
+
+def test_the_reference_enters_through_one_column(upright):
+    d = qparam_design(upright, dt=DT, q="scalar", outputs=("x", "phi"), **MODERATE)
+    lp = d.loop()
+    n = d.factorization.A.shape[0] + d.Ak.shape[0]
+    assert lp["Br"].shape == (n, 1) and lp["Du_r"].shape == (1, 1)
+    assert lp["Cu"].shape == (1, n)
+
+
+def test_the_summary_names_q_and_the_controller_rate(upright):
+    d = qparam_design(upright, dt=DT, q="scalar", **MODERATE)
+    assert list(d.to_dict()["Q"]) == ["kind", "A", "B", "C", "D"]
+    assert d.to_dict()["Q"]["D"] == d.Q.D.tolist()
+    out = QParamController(d, dt=DT).describe()
+    assert out["dt"] == DT and set(out) == set(d.to_dict())
+
+
+def test_a_q_of_the_wrong_size_is_named_with_both_sizes(upright):
+    with pytest.raises(DesignError) as exc:
+        qparam_design(upright, dt=DT, q=QParameter.static(np.ones((1, 2)), dt=DT), **MODERATE)
+    assert str(exc.value) == "Q must be 1 x 1 (inputs x outputs); got (1, 2)"
+
+
+def test_the_yaw_subsystem_must_be_controllable_from_the_differential_input(upright):
+    import dataclasses
+
+    # both wheels act alike: the common-mode channel is intact, the differential one gone
+    B = upright.B.copy()
+    B[:, 1] = B[:, 0]
+    same = dataclasses.replace(upright, B=B)
+    with pytest.raises(DesignError, match=r"^the yaw subsystem \(psi, psi_dot\) with the "
+                                          r"differential input is not controllable"):
+        qparam_design(same, dt=DT, q=0.0, **MODERATE)
+
+
+def test_a_named_disturbance_needs_the_models_disturbance_matrix(upright):
+    import dataclasses
+
+    bare = dataclasses.replace(upright, E=None)
+    with pytest.raises(DesignError) as exc:
+        optimize_q(bare, dt=DT, h21_limit=1e5, max_evaluations=FEW, **MODERATE)
+    assert str(exc.value) == ("the jacobian model has no disturbance matrix E; use "
+                              "model.linearize() or give the disturbance column as a 6-vector")

@@ -861,7 +861,6 @@ class QParamController(BuiltinController):
             raise ConfigError(f"the design is for dt = {design.dt} s; got dt = {self.dt} s")
         self.design = design
         self._out = [STATE_INDEX[s] for s in design.outputs]
-        self._yaw = list(YAW_INDEX)
         self._x_op = design.model.state_vector()
         self._u_op = np.asarray(design.model.operating_input, dtype=float)
         self.reset(1)
