@@ -178,6 +178,13 @@ def test_a_pole_is_real_up_to_1e_9_of_max_1_and_its_size(jacobian):
     d = pole_placement_decoupled(jacobian, drive_poles=[-0.5 + 1e-9j, -1, -2, -10 + 5e-9j],
                                  yaw_poles=[-3, -4])
     assert np.all(np.isfinite(d.K)) and np.isrealobj(d.K)
+    # such a pole is passed on as real: scipy's place_poles refuses a complex pole without
+    # its conjugate, however small its imaginary part
+    m = pole_placement_mimo(jacobian, poles=[-0.5 + 1e-9j, -1, -2, -3, -4, -10 + 5e-9j])
+    assert np.all(m.requested_poles.imag == 0.0)
+    np.testing.assert_allclose(np.sort(m.closed_loop_poles.real), [-10, -4, -3, -2, -1, -0.5],
+                               rtol=1e-6)     # place_poles' accuracy on distinct real poles
+    assert np.all(d.requested_poles.imag == 0.0)
     with _raises(f"{drive} poles: complex pole (-0.5+1.5e-09j) has no conjugate in the list "
                  "[(-0.5+1.5e-09j), (-1+0j), (-2+0j), (-10+0j)]"):
         pole_placement_decoupled(jacobian, drive_poles=[-0.5 + 1.5e-9j, -1, -2, -10],

@@ -178,7 +178,8 @@ def _as_poles(poles: Any, n: int, what: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise DesignError(f"{what} poles must be finite; got {arr.tolist()}")
     # Complex poles must come in conjugate pairs, or K would be complex.
-    rest = [p for p in arr if abs(p.imag) > _CONJ_TOL * max(1.0, abs(p))]
+    real = np.abs(arr.imag) <= _CONJ_TOL * np.maximum(1.0, np.abs(arr))
+    rest = [p for p, is_real in zip(arr, real) if not is_real]
     while rest:
         p = rest.pop(0)
         match = [i for i, q in enumerate(rest) if abs(q - np.conj(p)) <= 1e-6 * max(1.0, abs(p))]
@@ -186,7 +187,9 @@ def _as_poles(poles: Any, n: int, what: str) -> np.ndarray:
             raise DesignError(f"{what} poles: complex pole {p} has no conjugate in the list "
                               f"{arr.tolist()}")
         rest.pop(match[0])
-    return arr
+    # a pole within the tolerance of the real axis is real: passed on with its rounding-size
+    # imaginary part, scipy's place_poles would refuse it for want of a conjugate
+    return np.where(real, arr.real, arr).astype(complex)
 
 
 def _check_multiplicity(poles: np.ndarray, n_inputs: int, what: str) -> None:
