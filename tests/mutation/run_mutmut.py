@@ -86,12 +86,19 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     # the engine's Python: set-up and validation, dispatch, the stepping session, the
     # offline steppers, the law codes, the disturbances (its compiled laws are the hand
     # mutants'); against the engine's fast tests (the conformance matrix would take minutes
-    # per mutant)
+    # per mutant): the sensors', estimators' and actuators' tests drive SensorSteps,
+    # EstimatorSteps and ActuatorSteps (offline.py), and the two Q-parameterisation tests
+    # run the LTI controller's set-up against an independent closed loop
     "engine": (["src/twipkit/sim/engine/setup.py", "src/twipkit/sim/engine/run.py",
                 "src/twipkit/sim/engine/loop.py", "src/twipkit/sim/engine/offline.py",
                 "src/twipkit/sim/engine/codes.py", "src/twipkit/sim/disturbances.py"],
                ["tests/test_sim_engine.py", "tests/test_engine_laws.py", "tests/test_stepper.py",
-                "tests/test_offline.py", "tests/test_engine_jit.py"]),
+                "tests/test_offline.py", "tests/test_engine_jit.py",
+                "tests/test_engine_setup.py", "tests/test_sensors.py",
+                "tests/test_estimators.py", "tests/test_actuators.py",
+                "tests/test_youla.py::test_disturbance_response_matches_an_independent_"
+                "closed_loop",
+                "tests/test_youla.py::test_the_yaw_loop_opposes_a_yaw_error"]),
     "sweep_statistics": (["src/twipkit/analysis/sweeps/statistics.py"],
                          ["tests/test_sweep_statistics.py",
                           "tests/test_robustness.py::test_wilson_interval_against_hand_"

@@ -1,0 +1,212 @@
+"""The engine's set-up, as its docstrings state it: references (constant, callable, ramp)
+as the run sees them, the run's description, the stepping session's clock and end times,
+the controller's command with a reference, and the documented refusals. Short runs on
+small batches (the compiled kernels are cached), each against a value computed here."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twipkit.errors import ConfigError, SimulationError
+from twipkit.estimation.complementary import ComplementaryEstimator
+from twipkit.model import LinearPlant
+from twipkit.sim.disturbances import force_impulse, force_pulse, force_step
+from twipkit.sim.engine import (
+    ControllerSteps,
+    RampReference,
+    Stepper,
+    estimate_offline,
+    simulate,
+)
+from twipkit.sim.sensors import Accelerometer, Gyro, SensorSuite, WheelEncoders
+
+DT = 0.005
+X0 = np.array([0.0, 0.0, 0.0, 0.0, 0.05, 0.0])
+
+
+@pytest.fixture(scope="module")
+def lqr(model):
+    from twipkit.control.factory import build_controller
+
+    return build_controller(model, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}},
+                            DT)
+
+
+def _law(controller, x, r):
+    """The state-feedback law written out (StateFeedbackController's docstring, deviation
+    form): ``u = u_op - K (x - x_op) + N (r - x_op)``, per robot."""
+    d = controller.design
+    from twipkit.names import STATE_NAMES
+
+    x_op = np.array([d.model.operating_point[name] for name in STATE_NAMES], dtype=float)
+    u_op = np.asarray(d.model.operating_input, dtype=float)
+    return u_op - (np.atleast_2d(x) - x_op) @ d.K.T + (np.atleast_2d(r) - x_op) @ d.N.T
+
+
+# --------------------------------------------------------------------------- references
+
+def test_a_callable_reference_is_evaluated_at_every_tick(model, lqr):
+    # a step of x_ref from 0 to 0.2 m at t = 0.05 s: the run's recorded reference is the
+    # callable at each tick's time, and each tick's request is the law (written out here)
+    # on that tick's state and reference (ideal sensing, no delay)
+    def ref(t):
+        return np.array([0.2 if t >= 0.05 - 1e-12 else 0.0, 0, 0, 0, 0, 0])
+
+    res = simulate(model, lqr, duration=0.2, x0=np.zeros(6), reference=ref)
+    expected = np.array([ref(t) for t in res.t])
+    np.testing.assert_array_equal(res.references[0], expected)
+    # float rounding of the 12-term sums only (commands of order 1 N m)
+    np.testing.assert_allclose(res.requested[0], _law(lqr, res.states[0], expected),
+                               rtol=0, atol=1e-9)
+    assert np.any(res.requested[0, 12:] != 0.0)      # the step moved the command
+
+
+def test_a_ramp_reference_is_start_plus_rate_times_t(model, lqr):
+    # RampReference's docstring: r(t) = start + rate t, shape (6,) or (N, 6); per robot
+    start = np.array([[0.1, 0, 0, 0, 0, 0], [-0.1, 0, 0, 0, 0, 0]])
+    rate = np.array([0.5, 0, 0.2, 0, 0, 0])
+    res = simulate(model, lqr, duration=0.2, x0=np.zeros((2, 6)),
+                   reference=RampReference(start, rate))
+    t = res.t
+    for i in range(2):
+        expected = start[i][None, :] + rate[None, :] * t[:, None]
+        # the kernel evaluates start + rate (k dt) in floating point: rounding only
+        np.testing.assert_allclose(res.references[i], expected, rtol=0, atol=1e-12)
+
+
+def test_a_ramp_reference_of_the_wrong_batch_is_refused(model, lqr):
+    bad = RampReference(np.zeros((3, 6)), np.zeros(6))
+    with pytest.raises(SimulationError, match=r"reference must have shape \(6,\) or \(2, 6\)"):
+        simulate(model, lqr, duration=0.05, x0=np.zeros((2, 6)), reference=bad)
+
+
+def test_a_constant_reference_per_robot_is_held(model, lqr):
+    ref = np.array([[0.1, 0, 0, 0, 0, 0], [0.3, 0, 0, 0, 0, 0]])
+    res = simulate(model, lqr, duration=0.05, x0=np.zeros((2, 6)), reference=ref)
+    for i in range(2):
+        np.testing.assert_array_equal(res.references[i], np.broadcast_to(ref[i],
+                                                                          (len(res.t), 6)))
+
+
+def test_stepper_command_uses_the_reference(model, lqr):
+    # Stepper.command(): the controller's request at t from the state and the reference
+    # there, the state-feedback law written out in this file
+    r = np.array([0.3, 0.0, 0.1, 0.0, 0.0, 0.0])
+    s = Stepper(model, lqr, x0=X0, reference=r)
+    np.testing.assert_allclose(s.command(), _law(lqr, X0, r), rtol=1e-12, atol=1e-12)
+    s0 = Stepper(model, lqr, x0=X0)
+    np.testing.assert_allclose(s0.command(), _law(lqr, X0, np.zeros(6)), rtol=1e-12,
+                               atol=1e-12)
+
+
+def test_controller_steps_broadcast_one_reference_row_to_every_robot(lqr):
+    # ControllerSteps.step: the reference (N, 6) or (6,) (one row for every robot)
+    steps = ControllerSteps(lqr, batch=2)
+    x = np.array([[0, 0, 0, 0, 0.1, 0], [0.2, 0, 0, 0, -0.05, 0]], dtype=float)
+    r = np.array([0.5, 0, 0, 0, 0, 0])
+    u = steps.step(0.0, x, r)
+    np.testing.assert_allclose(u, _law(lqr, x, np.vstack([r, r])), rtol=1e-12, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- description
+
+def test_the_description_names_every_part_that_ran(model, lqr):
+    # describe_run: the caller's entries first, then robot, controller, estimator, sensors,
+    # actuator, disturbances and delay, each part's own describe()
+    sensors = [Accelerometer(rate_hz=None, mount_height=0.1), Gyro(rate_hz=None),
+               WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+    est = ComplementaryEstimator.from_params(model.params, dt=DT, a=0.98)
+    pushes = (force_pulse(start=0.01, duration=0.01, force=2.0),
+              force_step(start=0.02, force=1.0, on="wheels"))
+    res = simulate(model, lqr, duration=0.03, x0=X0, sensors=sensors, estimator=est,
+                   disturbances=pushes, delay_ticks=1, description={"robot": "mine", "n": 3})
+    d = res.description
+    assert d["robot"] == "mine" and d["n"] == 3               # the caller's entries win
+    assert d["controller"] == lqr.describe()
+    assert d["estimator"] == est.describe()
+    assert d["sensors"] == SensorSuite(sensors).describe()
+    assert d["disturbances"] == [p.describe() for p in pushes]
+    assert d["delay_ticks"] == 1
+    bare = simulate(model, lqr, duration=0.01, x0=X0).description
+    assert bare["robot"] == model.name and bare["disturbances"] == []
+    assert "estimator" not in bare and "sensors" not in bare
+
+
+# --------------------------------------------------------------------------- the Stepper
+
+def test_stepper_end_time_is_inf_while_robots_run(model, lqr):
+    # Stepper.end_time: "(N,) s: when each finished robot stopped (inf while it runs)"
+    s = Stepper(model, lqr, batch=2, x0=np.array([[0, 0, 0, 0, 0.05, 0],
+                                                   [0, 0, 0, 0, 1.5, 0]]))
+    assert s.end_time[0] == math.inf          # running
+    assert s.end_time[1] == 0.0               # beyond 80 degrees at t = 0: fallen there
+    s.advance(ticks=3)
+    assert s.end_time[0] == math.inf and s.status[0] == "ok"
+
+
+# --------------------------------------------------------------------------- refusals
+
+def test_a_disturbance_starting_before_t0_is_refused():
+    for make in (lambda: force_pulse(start=-0.1, duration=0.05, force=1.0),
+                 lambda: force_step(start=-0.1, force=1.0),
+                 lambda: force_impulse(start=-0.1, impulse=1.0, duration=0.01)):
+        with pytest.raises(ConfigError, match=r"start \(s\)"):
+            make()
+
+
+def test_an_estimator_without_sensors_is_refused(model, lqr):
+    est = ComplementaryEstimator.from_params(model.params, dt=DT, a=0.98)
+    with pytest.raises(SimulationError, match="an estimator needs sensors; give sensors="):
+        simulate(model, lqr, duration=0.01, x0=X0, estimator=est)
+
+
+def test_x0_of_the_wrong_shape_is_refused_naming_the_shape_given(model, lqr):
+    with pytest.raises(SimulationError, match=r"x0 must have shape \(6,\) or \(N, 6\).*"
+                                              r"got \(3,\)$"):
+        simulate(model, lqr, duration=0.01, x0=[0.0, 0.0, 0.1])
+
+
+def test_params_for_a_published_linear_model_are_refused(model, lqr):
+    plant = LinearPlant(model.linearize())
+    if getattr(plant, "params", None) is not None:
+        pytest.fail("LinearPlant is expected to carry no physical parameters")
+    with pytest.raises(SimulationError, match="has no physical parameters to vary"):
+        simulate(plant, lqr, duration=0.01, x0=X0, params=model.param_vector())
+
+
+def test_accept_of_the_wrong_shape_is_refused_naming_both_shapes(model, lqr):
+    s = Stepper(model, lqr, x0=X0)
+    s.hold()
+    with pytest.raises(SimulationError, match=r"state must have shape \(1, 6\) and XY "
+                                              r"\(1, 2\); got \(6,\) and \(2,\)"):
+        s.accept(np.zeros(6), np.zeros(2))
+
+
+def test_a_reference_law_of_the_wrong_shape_is_refused(model, lqr):
+    from twipkit.sim.reference import ReferenceLaw
+
+    class Bad(ReferenceLaw):
+        def reset(self, batch):
+            pass
+
+        def __call__(self, t, x, XY):
+            return np.zeros(6)            # not (N, 6)
+
+    with pytest.raises(SimulationError, match=r"a reference law must return shape \(1, 6\); "
+                                              r"got \(6,\)"):
+        simulate(model, lqr, duration=0.02, x0=X0, reference=Bad())
+
+
+def test_estimate_offline_refuses_non_finite_and_missing_readings():
+    est = ComplementaryEstimator(dt=0.01, a=0.98, encoders=False)
+    good = {"accel_forward": np.zeros(5), "accel_up": np.full(5, 9.81),
+            "gyro_pitch": np.zeros(5)}
+    bad = dict(good, gyro_pitch=np.array([0.0, np.nan, 0.0, 0.0, 0.0]))
+    with pytest.raises(SimulationError, match=r"^readings must be finite$"):
+        estimate_offline(est, bad)
+    with pytest.raises(SimulationError, match=r"^estimator ComplementaryEstimator reads "
+                                              r"\['gyro_pitch'\]"):
+        estimate_offline(est, {k: v for k, v in good.items() if k != "gyro_pitch"})
