@@ -210,3 +210,158 @@ def test_estimate_offline_refuses_non_finite_and_missing_readings():
     with pytest.raises(SimulationError, match=r"^estimator ComplementaryEstimator reads "
                                               r"\['gyro_pitch'\]"):
         estimate_offline(est, {k: v for k, v in good.items() if k != "gyro_pitch"})
+
+
+# --------------------------------------------------------------------------- every message
+
+def _refusals(model, lqr):
+    """(what, call, the message the user reads, written out): the engine's input checks,
+    each naming what was expected and what was given (the project's error standard)."""
+    from twipkit.params import PARAM_NAMES
+    from twipkit.sim.actuators import TorqueActuator
+    from twipkit.sim.disturbances import application_vector, varied_params
+
+    p = model.param_vector()
+    n = p.shape[0]
+    nan_x0 = np.array([np.nan, 0, 0, 0, 0, 0])
+
+    def run(**kw):
+        args = dict(duration=0.02, x0=X0)
+        args.update(kw)
+        controller = args.pop("controller", lqr)
+        return lambda: simulate(model, controller, **args)
+
+    def stepper(**kw):
+        args = dict(x0=X0)
+        args.update(kw)
+        controller = args.pop("controller", lqr)
+        return lambda: Stepper(model, controller, **args)
+
+    def held_then(action):
+        def go():
+            s = Stepper(model, lqr, x0=X0)
+            s.hold()
+            action(s)
+        return go
+
+    bare = lambda: Stepper(model, None, dt=DT, x0=X0)      # noqa: E731
+    return [
+        ("x0 and params rows", run(x0=np.zeros((2, 6)), params=np.tile(p, (3, 1))),
+         "x0 and params give different numbers of robots: [2, 3]; give one row each or a "
+         "single shared row"),
+        ("x0 finite", run(x0=nan_x0),
+         "x0 must be finite; got [[nan, 0.0, 0.0, 0.0, 0.0, 0.0]]"),
+        ("params shape", run(params=np.zeros(3)),
+         f"params must have shape ({n},) or (N, {n}) (PARAM_NAMES order); got (3,)"),
+        ("params finite", run(params=np.where(np.arange(n) == 0, np.nan, p)),
+         "params must be finite"),
+        ("constant reference shape", run(reference=np.zeros(5)),
+         "reference must have shape (6,) or (1, 6); got (5,)"),
+        ("callable reference shape", run(reference=lambda t: np.zeros(5)),
+         "reference(0) must have shape (6,) or (1, 6); got (5,)"),
+        ("controller type", run(controller="lqr"),
+         "controller must be a twipkit Controller; got str"),
+        ("delay_ticks", run(delay_ticks=-1),
+         "delay_ticks must be a non-negative integer; got -1"),
+        ("fall_limit", run(fall_limit=4.0), "fall_limit must be in (0, pi] rad; got 4.0"),
+        ("duration type", run(duration="long"),
+         "duration must be a number of seconds; got 'long'"),
+        ("duration sign", run(duration=-1.0), "duration must be positive seconds; got -1.0"),
+        ("record_every", run(record_every=0),
+         "record_every must be a positive integer; got 0"),
+        ("substeps", run(substeps=0), "substeps must be a positive integer; got 0"),
+        ("disturbance type", run(disturbances=[1.0]),
+         "disturbances must be ForceDisturbance objects; got float"),
+        ("actuator type", run(actuator="ideal"),
+         "the engine cannot run this configuration: actuator str is not compiled (the "
+         "plant, actuator and sensors must be built-in laws; a controller, estimator or "
+         "reference law of one's own runs in Python between ticks)"),
+        ("backend", run(backend="python"),
+         "backend must be 'auto' (the compiled engine; the numpy loop 'python' was removed: "
+         "to run the engine as plain Python for debugging, set NUMBA_DISABLE_JIT=1); got "
+         "'python'"),
+        ("per-robot magnitudes", run(x0=np.zeros((2, 6)), disturbances=[
+            force_pulse(start=0.0, duration=0.01, force=[1.0, 2.0, 3.0])]),
+         "a disturbance with per-robot magnitudes has 3 values; the batch has 2 robots"),
+        ("Stepper dt against the controller's", stepper(dt=0.01),
+         "dt = 0.01 s disagrees with the controller's period 0.005 s; give one or make them "
+         "agree"),
+        ("Stepper without dt or controller", stepper(controller=None),
+         "give dt (s) or a controller (whose period is the tick)"),
+        ("Stepper dt type", stepper(controller=None, dt="fast"),
+         "dt must be a positive number of seconds; got 'fast'"),
+        ("Stepper dt sign", stepper(controller=None, dt=-1),
+         "dt must be a positive number of seconds; got -1.0"),
+        ("Stepper batch", stepper(batch=0), "batch must be a positive integer; got 0"),
+        ("Stepper batch against x0", stepper(batch=2, x0=np.zeros((3, 6))),
+         "batch = 2 robots, but x0/params give 3"),
+        ("Stepper estimator without sensors",
+         stepper(estimator=ComplementaryEstimator.from_params(model.params, dt=DT, a=0.98)),
+         "an estimator needs sensors; give sensors=..."),
+        ("reset_robots mask", lambda: Stepper(model, lqr, x0=X0).reset_robots([True, False],
+                                                                                np.zeros((1, 6))),
+         "robots must be a boolean mask of shape (1,); got (2,)"),
+        ("reset_robots x0", lambda: Stepper(model, lqr, x0=X0).reset_robots([True],
+                                                                             np.zeros(6)),
+         "x0 must be finite, one row of 6 per restarting robot (1, 6); got (6,)"),
+        ("advance ticks", lambda: Stepper(model, lqr, x0=X0).advance(ticks=0),
+         "ticks must be a positive integer; got 0"),
+        ("advance while a tick is held", held_then(lambda s: s.advance()),
+         "a tick begun with hold() is open: close it with accept()"),
+        ("advance without controller or commands", lambda: bare().advance(),
+         "this Stepper has no controller: give commands (N, 2)"),
+        ("hold without controller or commands", lambda: bare().hold(),
+         "this Stepper has no controller: give commands (N, 2)"),
+        ("command without controller", lambda: bare().command(),
+         "this Stepper has no controller to ask for a command"),
+        ("accept without hold", lambda: Stepper(model, lqr, x0=X0).accept(X0[None],
+                                                                          np.zeros((1, 2))),
+         "accept() closes a tick that hold() began; call hold()"),
+        ("commands shape", lambda: bare().advance(np.zeros(3)),
+         "commands must have shape (1, 2) (left, right per robot); got (3,)"),
+        ("commands finite", lambda: bare().advance([np.nan, 0.0]), "commands must be finite"),
+        ("hold with a lagging actuator",
+         lambda: Stepper(model, lqr, x0=X0, actuator=TorqueActuator(torque_limit=5.0,
+                                                                 time_constant=0.01)
+                         ).hold(),
+         "an externally integrated tick needs an ideal actuator (a lag or a PWM driver "
+         "changes the input within it)"),
+        ("force target", lambda: application_vector("head"),
+         "a force acts on one of ['body', 'left', 'right', 'wheels']; got 'head'"),
+        ("force height without com_height", lambda: application_vector("body", height=0.1),
+         "a force at a height needs the robot's com_height (a physical robot); got none"),
+        ("force value", lambda: force_step(start=0.0, force=[[1.0]]),
+         "step force must be a finite number (N) or one per robot; got [[1.0]]"),
+        ("force height off the body", lambda: force_step(start=0.0, force=1.0, on="wheels",
+                                                         height=0.1),
+         "a force height applies to on='body' only; got on='wheels' with height=0.1"),
+        ("varied base", lambda: varied_params(np.zeros(3)),
+         f"base parameters must be a ({len(PARAM_NAMES)},) vector; got (3,)"),
+        ("varied lengths", lambda: varied_params(p, mass_scale=[1.0, 2.0],
+                                                 inertia_scale=[1.0, 2.0, 3.0]),
+         "per-robot variations must all have the same length (the number of robots); got "
+         "lengths {'mass_scale': 2, 'inertia_scale': 3}"),
+        ("varied lengths against batch", lambda: varied_params(p, mass_scale=[1.0, 2.0],
+                                                               batch=3),
+         "per-robot variations must all have the same length (the number of robots, 3); got "
+         "lengths {'mass_scale': 2, 'inertia_scale': 1}"),
+        ("varied factors", lambda: varied_params(p, inertia_scale=[1.0, 0.0]),
+         "inertia_scale must be positive factors; got [1.0, 0.0]"),
+        ("varied slope", lambda: varied_params(p, slope=2.0),
+         "slope must be in (-pi/2, pi/2) rad; got 2.0"),
+    ]
+
+
+def test_every_refusal_names_what_was_expected_and_what_was_given(model, lqr):
+    from twipkit.errors import TwipError
+
+    wrong = []
+    for what, call, message in _refusals(model, lqr):
+        try:
+            call()
+        except TwipError as err:
+            if str(err) != message:
+                wrong.append(f"{what}: {err}")
+        else:
+            wrong.append(f"{what}: not refused")
+    assert not wrong, "\n".join(wrong)
