@@ -349,7 +349,95 @@ def _refusals(model, lqr):
          "inertia_scale must be positive factors; got [1.0, 0.0]"),
         ("varied slope", lambda: varied_params(p, slope=2.0),
          "slope must be in (-pi/2, pi/2) rad; got 2.0"),
+        *_offline_refusals(model, lqr),
     ]
+
+
+def _offline_refusals(model, lqr):
+    """The offline steppers' and estimate_offline's checks (sim/engine/offline.py); a
+    class of one's own is refused with why_not's reason, "<what> <Class> is not compiled"."""
+    from twipkit.control.base import Controller
+    from twipkit.estimation.base import Estimator
+    from twipkit.sim.actuators import IdealActuator
+    from twipkit.sim.engine import ActuatorSteps, EstimatorSteps, SensorSteps
+
+    class MyController(Controller):
+        def step(self, t, observation, reference):
+            return np.zeros(2)                  # not (N, 2)
+
+    class MyEstimator(Estimator):
+        required_measurements = ("gyro_pitch",)
+
+        def update(self, t, measurements, command):
+            return np.zeros(6)
+
+    class MyActuator(IdealActuator):
+        pass
+
+    est = ComplementaryEstimator(dt=0.01, a=0.98, encoders=False)
+    good = {"accel_forward": np.zeros(4), "accel_up": np.full(4, 9.81),
+            "gyro_pitch": np.zeros(4)}
+    acc = [Accelerometer(rate_hz=None, mount_height=0.1)]
+    return [
+        ("ControllerSteps type", lambda: ControllerSteps("lqr"),
+         "controller must be a Controller (twipkit.control); got str"),
+        ("ControllerSteps of one's own", lambda: ControllerSteps(MyController(dt=DT)),
+         "ControllerSteps runs built-in controllers' compiled laws; controller MyController "
+         "is not compiled (call its own step)"),
+        ("ControllerSteps batch", lambda: ControllerSteps(lqr, batch=0),
+         "batch must be a positive integer; got 0"),
+        ("ControllerSteps reset batch", lambda: ControllerSteps(lqr).reset(True),
+         "batch must be a positive integer; got True"),
+        ("ControllerSteps shapes", lambda: ControllerSteps(lqr, batch=2).step(
+            0.0, np.zeros((3, 6))),
+         "observation and reference must have shape (2, 6) for the 2 robots; got (3, 6) and "
+         "(3, 6)"),
+        ("EstimatorSteps type", lambda: EstimatorSteps("kalman"),
+         "estimator must be an Estimator (twipkit.estimation); got str"),
+        ("EstimatorSteps of one's own", lambda: EstimatorSteps(MyEstimator(dt=DT)),
+         "EstimatorSteps runs built-in estimators' compiled laws; estimator MyEstimator is "
+         "not compiled (call its own update)"),
+        ("EstimatorSteps batch", lambda: EstimatorSteps(est, batch=0),
+         "batch must be a positive integer; got 0"),
+        ("ActuatorSteps of one's own", lambda: ActuatorSteps(MyActuator(), model, h=1e-3),
+         "ActuatorSteps runs built-in actuators' compiled laws; actuator MyActuator is not "
+         "compiled"),
+        ("ActuatorSteps request shape", lambda: ActuatorSteps(None, model, h=1e-3).duty(
+            np.zeros((2, 2))),
+         "request must have shape (1, 2); got (2, 2)"),
+        ("SensorSteps batch", lambda: SensorSteps(acc, model, dt=DT, batch=0),
+         "batch must be a positive integer; got 0"),
+        ("SensorSteps without sensors", lambda: SensorSteps([], model, dt=DT),
+         "SensorSteps needs at least one sensor; got none"),
+        ("SensorSteps state shape", lambda: SensorSteps(acc, model, dt=DT).read(
+            0.0, np.zeros((2, 6)), np.zeros(6)),
+         "state x must be finite, of shape (1, 6) or (6,); got (2, 6)"),
+        ("SensorSteps accelerometer without xdot", lambda: SensorSteps(acc, model, dt=DT
+                                                                       ).read(0.0, X0),
+         "the accelerometer needs the state derivative; give xdot (N, 6)"),
+        ("estimate_offline type", lambda: estimate_offline("kalman", good),
+         "estimator must be an Estimator (twipkit.estimation); got str"),
+        ("estimate_offline no readings", lambda: estimate_offline(est, {}),
+         "readings must be a non-empty dict of measurement key -> array (T,) or (N, T)"),
+        ("estimate_offline unknown key", lambda: estimate_offline(est, dict(good, sonar=[0.0])),
+         "readings has unknown keys ['sonar']; measurement keys are "
+         f"{list(_measurement_keys())}"),
+        ("estimate_offline commands", lambda: estimate_offline(est, good,
+                                                               commands=np.zeros((3, 2))),
+         "commands must be finite, of shape (4, 2); got (3, 2)"),
+        ("estimate_offline own estimator shape", lambda: estimate_offline(
+            MyEstimator(dt=DT), {"gyro_pitch": np.zeros(3)}),
+         "estimator.update must return shape (1, 6); got (6,)"),
+        ("a Python controller's command shape", lambda: simulate(
+            model, MyController(dt=DT), duration=0.01, x0=X0),
+         "controller.step must return shape (1, 2) (left, right per robot); got (2,)"),
+    ]
+
+
+def _measurement_keys():
+    """Every measurement key the sensors can give, sorted (the README's sensor table)."""
+    return ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "tilt", "wheel_left",
+            "wheel_right")
 
 
 def test_every_refusal_names_what_was_expected_and_what_was_given(model, lqr):
