@@ -102,6 +102,47 @@ def test_stepper_command_uses_the_reference(model, lqr):
                                atol=1e-12)
 
 
+def test_stepper_follows_a_callable_reference_and_a_ramp(model, lqr):
+    # Stepper: the controller's request at t from the state and the reference there; a
+    # callable reference is evaluated at each tick's time, a RampReference is start +
+    # rate t (its docstring): after 4 ticks the request is the law written out here on
+    # the state and r(4 dt), not r(0)
+    start = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0])
+    rate = np.array([2.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    for reference in (lambda t: start + rate * t, RampReference(start, rate)):
+        s = Stepper(model, lqr, x0=X0, reference=reference)
+        s.advance(ticks=4)
+        assert s.t == pytest.approx(4 * DT, abs=1e-15)
+        r = start + rate * s.t
+        np.testing.assert_allclose(s.command(), _law(lqr, s.state, r), rtol=1e-12,
+                                   atol=1e-12)
+
+
+def test_stepper_command_asks_a_reference_law_of_ones_own(model, lqr):
+    # a ReferenceLaw (sim/reference.py) is called each tick with the time and the robots'
+    # state; Stepper.command() decides on what it returns
+    from twipkit.sim.reference import ReferenceLaw
+
+    class Ahead(ReferenceLaw):
+        """Half a metre ahead of each robot, heading 0.1 rad."""
+
+        def reset(self, batch):
+            pass
+
+        def __call__(self, t, x, XY):
+            r = np.zeros_like(x)
+            r[:, 0], r[:, 2] = x[:, 0] + 0.5, 0.1
+            return r
+
+    s = Stepper(model, lqr, x0=X0, reference=Ahead())
+    s.advance(ticks=2)
+    r = s.state.copy()
+    r[:, 0] += 0.5
+    r[:, 1:] = 0.0
+    r[:, 2] = 0.1
+    np.testing.assert_allclose(s.command(), _law(lqr, s.state, r), rtol=1e-12, atol=1e-12)
+
+
 def test_controller_steps_broadcast_one_reference_row_to_every_robot(lqr):
     # ControllerSteps.step: the reference (N, 6) or (6,) (one row for every robot)
     steps = ControllerSteps(lqr, batch=2)
@@ -109,6 +150,11 @@ def test_controller_steps_broadcast_one_reference_row_to_every_robot(lqr):
     r = np.array([0.5, 0, 0, 0, 0, 0])
     u = steps.step(0.0, x, r)
     np.testing.assert_allclose(u, _law(lqr, x, np.vstack([r, r])), rtol=1e-12, atol=1e-12)
+    # one observation row and one reference row: both robots get the same command
+    steps.reset()
+    u = steps.step(0.0, x[1], r)
+    np.testing.assert_allclose(u, _law(lqr, np.vstack([x[1], x[1]]), np.vstack([r, r])),
+                               rtol=1e-12, atol=1e-12)
 
 
 # --------------------------------------------------------------------------- description
@@ -407,6 +453,8 @@ def _offline_refusals(model, lqr):
          "request must have shape (1, 2); got (2, 2)"),
         ("SensorSteps batch", lambda: SensorSteps(acc, model, dt=DT, batch=0),
          "batch must be a positive integer; got 0"),
+        ("SensorSteps dt", lambda: SensorSteps(acc, model, dt=0.0),
+         "dt (s) must be positive; got 0.0"),
         ("SensorSteps without sensors", lambda: SensorSteps([], model, dt=DT),
          "SensorSteps needs at least one sensor; got none"),
         ("SensorSteps state shape", lambda: SensorSteps(acc, model, dt=DT).read(
@@ -428,6 +476,9 @@ def _offline_refusals(model, lqr):
         ("estimate_offline own estimator shape", lambda: estimate_offline(
             MyEstimator(dt=DT), {"gyro_pitch": np.zeros(3)}),
          "estimator.update must return shape (1, 6); got (6,)"),
+        ("Stepper with an estimator of one's own and no sensors", lambda: Stepper(
+            model, lqr, x0=X0, estimator=MyEstimator(dt=DT)),
+         "an estimator needs sensors; give sensors=..."),
         ("a Python controller's command shape", lambda: simulate(
             model, MyController(dt=DT), duration=0.01, x0=X0),
          "controller.step must return shape (1, 2) (left, right per robot); got (2,)"),
@@ -453,3 +504,14 @@ def test_every_refusal_names_what_was_expected_and_what_was_given(model, lqr):
         else:
             wrong.append(f"{what}: not refused")
     assert not wrong, "\n".join(wrong)
+
+
+def test_actuator_steps_with_robot_parameters_latch_the_request_itself(model):
+    # ActuatorSteps.duty: the PWM driver's duty, "else the request itself"; per-robot
+    # parameters (params, PARAM_NAMES order) do not change an ideal actuator's latch
+    from twipkit.sim.engine import ActuatorSteps
+
+    request = np.array([[0.3, -1.2], [2.0, 0.0]])
+    steps = ActuatorSteps(None, model, batch=2, h=1e-3,
+                          params=np.tile(model.param_vector(), (2, 1)))
+    np.testing.assert_array_equal(steps.duty(request), request)

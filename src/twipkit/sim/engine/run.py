@@ -299,9 +299,7 @@ class Session:
             # run in Python between ticks (its estimate written into XH)
             from twipkit.estimation.base import check_measurements
 
-            if suite is None:
-                raise SimulationError("an estimator needs sensors; give sensors=...")
-            estimator.reset(n)
+            estimator.reset(n)       # with a suite: an estimator without one is refused above
             check_measurements({key: np.zeros(n) for key in suite.keys},
                                estimator.required_measurements, n)
             est = _estimator_setup(None, suite, n)
