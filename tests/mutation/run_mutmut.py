@@ -82,7 +82,8 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     # builds every controller from its file table
     "control": (["src/twipkit/control/base.py", "src/twipkit/control/playback.py",
                  "src/twipkit/control/factory.py"],
-                ["tests/test_factory.py", "tests/test_stepper.py", "tests/test_config.py"]),
+                ["tests/test_factory.py", "tests/test_factory_settings.py",
+                 "tests/test_stepper.py", "tests/test_config.py"]),
     # the engine's Python: set-up and validation, dispatch, the stepping session, the
     # offline steppers, the law codes, the disturbances (its compiled laws are the hand
     # mutants'); against the engine's fast tests (the conformance matrix would take minutes
@@ -116,7 +117,7 @@ CRITICAL = ("specs", "sweep_statistics", "actuators")
 GROUPS["critical"] = ([f for g in CRITICAL for f in GROUPS[g][0]],
                       [t for g in CRITICAL for t in GROUPS[g][1]])
 
-COPY = ("src", "tests", "examples", "pyproject.toml", "README.md")
+COPY = ("src", "tests", "examples", "docs", "pyproject.toml", "README.md")
 
 
 def _scratch(work: Path, files: list[str], tests: list[str]) -> None:
@@ -138,7 +139,7 @@ def _scratch(work: Path, files: list[str], tests: list[str]) -> None:
               'source_paths = ["src/twipkit"]\n'
               f"pytest_add_cli_args_test_selection = {json.dumps(tests)}\n"
               'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q"]\n'
-              'also_copy = ["examples", "tests"]\n')
+              'also_copy = ["examples", "tests", "docs"]\n')
     text = text.replace(block.group(0), config) if block else text + "\n" + config
     (work / "pyproject.toml").write_text(text)
 
