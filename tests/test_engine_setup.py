@@ -1,0 +1,517 @@
+"""The engine's set-up, as its docstrings state it: references (constant, callable, ramp)
+as the run sees them, the run's description, the stepping session's clock and end times,
+the controller's command with a reference, and the documented refusals. Short runs on
+small batches (the compiled kernels are cached), each against a value computed here."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twipkit.errors import ConfigError, SimulationError
+from twipkit.estimation.complementary import ComplementaryEstimator
+from twipkit.model import LinearPlant
+from twipkit.sim.disturbances import force_impulse, force_pulse, force_step
+from twipkit.sim.engine import (
+    ControllerSteps,
+    RampReference,
+    Stepper,
+    estimate_offline,
+    simulate,
+)
+from twipkit.sim.sensors import Accelerometer, Gyro, SensorSuite, WheelEncoders
+
+DT = 0.005
+X0 = np.array([0.0, 0.0, 0.0, 0.0, 0.05, 0.0])
+
+
+@pytest.fixture(scope="module")
+def lqr(model):
+    from twipkit.control.factory import build_controller
+
+    return build_controller(model, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}},
+                            DT)
+
+
+def _law(controller, x, r):
+    """The state-feedback law written out (StateFeedbackController's docstring, deviation
+    form): ``u = u_op - K (x - x_op) + N (r - x_op)``, per robot."""
+    d = controller.design
+    from twipkit.names import STATE_NAMES
+
+    x_op = np.array([d.model.operating_point[name] for name in STATE_NAMES], dtype=float)
+    u_op = np.asarray(d.model.operating_input, dtype=float)
+    return u_op - (np.atleast_2d(x) - x_op) @ d.K.T + (np.atleast_2d(r) - x_op) @ d.N.T
+
+
+# --------------------------------------------------------------------------- references
+
+def test_a_callable_reference_is_evaluated_at_every_tick(model, lqr):
+    # a step of x_ref from 0 to 0.2 m at t = 0.05 s: the run's recorded reference is the
+    # callable at each tick's time, and each tick's request is the law (written out here)
+    # on that tick's state and reference (ideal sensing, no delay)
+    def ref(t):
+        return np.array([0.2 if t >= 0.05 - 1e-12 else 0.0, 0, 0, 0, 0, 0])
+
+    res = simulate(model, lqr, duration=0.2, x0=np.zeros(6), reference=ref)
+    expected = np.array([ref(t) for t in res.t])
+    np.testing.assert_array_equal(res.references[0], expected)
+    # float rounding of the 12-term sums only (commands of order 1 N m)
+    np.testing.assert_allclose(res.requested[0], _law(lqr, res.states[0], expected),
+                               rtol=0, atol=1e-9)
+    assert np.any(res.requested[0, 12:] != 0.0)      # the step moved the command
+
+
+def test_a_ramp_reference_is_start_plus_rate_times_t(model, lqr):
+    # RampReference's docstring: r(t) = start + rate t, shape (6,) or (N, 6); per robot
+    start = np.array([[0.1, 0, 0, 0, 0, 0], [-0.1, 0, 0, 0, 0, 0]])
+    rate = np.array([0.5, 0, 0.2, 0, 0, 0])
+    res = simulate(model, lqr, duration=0.2, x0=np.zeros((2, 6)),
+                   reference=RampReference(start, rate))
+    t = res.t
+    for i in range(2):
+        expected = start[i][None, :] + rate[None, :] * t[:, None]
+        # the kernel evaluates start + rate (k dt) in floating point: rounding only
+        np.testing.assert_allclose(res.references[i], expected, rtol=0, atol=1e-12)
+
+
+def test_a_ramp_reference_of_the_wrong_batch_is_refused(model, lqr):
+    bad = RampReference(np.zeros((3, 6)), np.zeros(6))
+    with pytest.raises(SimulationError, match=r"reference must have shape \(6,\) or \(2, 6\)"):
+        simulate(model, lqr, duration=0.05, x0=np.zeros((2, 6)), reference=bad)
+
+
+def test_a_constant_reference_per_robot_is_held(model, lqr):
+    ref = np.array([[0.1, 0, 0, 0, 0, 0], [0.3, 0, 0, 0, 0, 0]])
+    res = simulate(model, lqr, duration=0.05, x0=np.zeros((2, 6)), reference=ref)
+    for i in range(2):
+        np.testing.assert_array_equal(res.references[i], np.broadcast_to(ref[i],
+                                                                          (len(res.t), 6)))
+
+
+def test_stepper_command_uses_the_reference(model, lqr):
+    # Stepper.command(): the controller's request at t from the state and the reference
+    # there, the state-feedback law written out in this file
+    r = np.array([0.3, 0.0, 0.1, 0.0, 0.0, 0.0])
+    s = Stepper(model, lqr, x0=X0, reference=r)
+    np.testing.assert_allclose(s.command(), _law(lqr, X0, r), rtol=1e-12, atol=1e-12)
+    s0 = Stepper(model, lqr, x0=X0)
+    np.testing.assert_allclose(s0.command(), _law(lqr, X0, np.zeros(6)), rtol=1e-12,
+                               atol=1e-12)
+
+
+def test_stepper_follows_a_callable_reference_and_a_ramp(model, lqr):
+    # Stepper: the controller's request at t from the state and the reference there; a
+    # callable reference is evaluated at each tick's time, a RampReference is start +
+    # rate t (its docstring): after 4 ticks the request is the law written out here on
+    # the state and r(4 dt), not r(0)
+    start = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0])
+    rate = np.array([2.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    for reference in (lambda t: start + rate * t, RampReference(start, rate)):
+        s = Stepper(model, lqr, x0=X0, reference=reference)
+        s.advance(ticks=4)
+        assert s.t == pytest.approx(4 * DT, abs=1e-15)
+        r = start + rate * s.t
+        np.testing.assert_allclose(s.command(), _law(lqr, s.state, r), rtol=1e-12,
+                                   atol=1e-12)
+
+
+def test_stepper_command_asks_a_reference_law_of_ones_own(model, lqr):
+    # a ReferenceLaw (sim/reference.py) is called each tick with the time and the robots'
+    # state; Stepper.command() decides on what it returns
+    from twipkit.sim.reference import ReferenceLaw
+
+    class Ahead(ReferenceLaw):
+        """Half a metre ahead of each robot, heading 0.1 rad."""
+
+        def reset(self, batch):
+            pass
+
+        def __call__(self, t, x, XY):
+            r = np.zeros_like(x)
+            r[:, 0], r[:, 2] = x[:, 0] + 0.5, 0.1
+            return r
+
+    s = Stepper(model, lqr, x0=X0, reference=Ahead())
+    s.advance(ticks=2)
+    r = s.state.copy()
+    r[:, 0] += 0.5
+    r[:, 1:] = 0.0
+    r[:, 2] = 0.1
+    np.testing.assert_allclose(s.command(), _law(lqr, s.state, r), rtol=1e-12, atol=1e-12)
+
+
+def test_controller_steps_broadcast_one_reference_row_to_every_robot(lqr):
+    # ControllerSteps.step: the reference (N, 6) or (6,) (one row for every robot)
+    steps = ControllerSteps(lqr, batch=2)
+    x = np.array([[0, 0, 0, 0, 0.1, 0], [0.2, 0, 0, 0, -0.05, 0]], dtype=float)
+    r = np.array([0.5, 0, 0, 0, 0, 0])
+    u = steps.step(0.0, x, r)
+    np.testing.assert_allclose(u, _law(lqr, x, np.vstack([r, r])), rtol=1e-12, atol=1e-12)
+    # one observation row and one reference row: both robots get the same command
+    steps.reset()
+    u = steps.step(0.0, x[1], r)
+    np.testing.assert_allclose(u, _law(lqr, np.vstack([x[1], x[1]]), np.vstack([r, r])),
+                               rtol=1e-12, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- description
+
+def test_the_description_names_every_part_that_ran(model, lqr):
+    # describe_run: the caller's entries first, then robot, controller, estimator, sensors,
+    # actuator, disturbances and delay, each part's own describe()
+    sensors = [Accelerometer(rate_hz=None, mount_height=0.1), Gyro(rate_hz=None),
+               WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+    est = ComplementaryEstimator.from_params(model.params, dt=DT, a=0.98)
+    pushes = (force_pulse(start=0.01, duration=0.01, force=2.0),
+              force_step(start=0.02, force=1.0, on="wheels"))
+    res = simulate(model, lqr, duration=0.03, x0=X0, sensors=sensors, estimator=est,
+                   disturbances=pushes, delay_ticks=1, description={"robot": "mine", "n": 3})
+    d = res.description
+    assert d["robot"] == "mine" and d["n"] == 3               # the caller's entries win
+    assert d["controller"] == lqr.describe()
+    assert d["estimator"] == est.describe()
+    assert d["sensors"] == SensorSuite(sensors).describe()
+    assert d["disturbances"] == [p.describe() for p in pushes]
+    assert d["delay_ticks"] == 1
+    bare = simulate(model, lqr, duration=0.01, x0=X0).description
+    assert bare["robot"] == model.name and bare["disturbances"] == []
+    assert "estimator" not in bare and "sensors" not in bare
+
+
+# --------------------------------------------------------------------------- the Stepper
+
+def test_stepper_end_time_is_inf_while_robots_run(model, lqr):
+    # Stepper.end_time: "(N,) s: when each finished robot stopped (inf while it runs)"
+    s = Stepper(model, lqr, batch=2, x0=np.array([[0, 0, 0, 0, 0.05, 0],
+                                                   [0, 0, 0, 0, 1.5, 0]]))
+    assert s.end_time[0] == math.inf          # running
+    assert s.end_time[1] == 0.0               # beyond 80 degrees at t = 0: fallen there
+    s.advance(ticks=3)
+    assert s.end_time[0] == math.inf and s.status[0] == "ok"
+
+
+# --------------------------------------------------------------------------- refusals
+
+def test_a_disturbance_starting_before_t0_is_refused():
+    for make in (lambda: force_pulse(start=-0.1, duration=0.05, force=1.0),
+                 lambda: force_step(start=-0.1, force=1.0),
+                 lambda: force_impulse(start=-0.1, impulse=1.0, duration=0.01)):
+        with pytest.raises(ConfigError, match=r"start \(s\)"):
+            make()
+
+
+def test_an_estimator_without_sensors_is_refused(model, lqr):
+    est = ComplementaryEstimator.from_params(model.params, dt=DT, a=0.98)
+    with pytest.raises(SimulationError, match="an estimator needs sensors; give sensors="):
+        simulate(model, lqr, duration=0.01, x0=X0, estimator=est)
+
+
+def test_x0_of_the_wrong_shape_is_refused_naming_the_shape_given(model, lqr):
+    with pytest.raises(SimulationError, match=r"x0 must have shape \(6,\) or \(N, 6\).*"
+                                              r"got \(3,\)$"):
+        simulate(model, lqr, duration=0.01, x0=[0.0, 0.0, 0.1])
+
+
+def test_params_for_a_published_linear_model_are_refused(model, lqr):
+    plant = LinearPlant(model.linearize())
+    if getattr(plant, "params", None) is not None:
+        pytest.fail("LinearPlant is expected to carry no physical parameters")
+    with pytest.raises(SimulationError, match="has no physical parameters to vary"):
+        simulate(plant, lqr, duration=0.01, x0=X0, params=model.param_vector())
+
+
+def test_accept_of_the_wrong_shape_is_refused_naming_both_shapes(model, lqr):
+    s = Stepper(model, lqr, x0=X0)
+    s.hold()
+    with pytest.raises(SimulationError, match=r"state must have shape \(1, 6\) and XY "
+                                              r"\(1, 2\); got \(6,\) and \(2,\)"):
+        s.accept(np.zeros(6), np.zeros(2))
+
+
+def test_a_reference_law_of_the_wrong_shape_is_refused(model, lqr):
+    from twipkit.sim.reference import ReferenceLaw
+
+    class Bad(ReferenceLaw):
+        def reset(self, batch):
+            pass
+
+        def __call__(self, t, x, XY):
+            return np.zeros(6)            # not (N, 6)
+
+    with pytest.raises(SimulationError, match=r"a reference law must return shape \(1, 6\); "
+                                              r"got \(6,\)"):
+        simulate(model, lqr, duration=0.02, x0=X0, reference=Bad())
+
+
+def test_estimate_offline_refuses_non_finite_and_missing_readings():
+    est = ComplementaryEstimator(dt=0.01, a=0.98, encoders=False)
+    good = {"accel_forward": np.zeros(5), "accel_up": np.full(5, 9.81),
+            "gyro_pitch": np.zeros(5)}
+    bad = dict(good, gyro_pitch=np.array([0.0, np.nan, 0.0, 0.0, 0.0]))
+    with pytest.raises(SimulationError, match=r"^readings must be finite$"):
+        estimate_offline(est, bad)
+    with pytest.raises(SimulationError, match=r"^estimator ComplementaryEstimator reads "
+                                              r"\['gyro_pitch'\]"):
+        estimate_offline(est, {k: v for k, v in good.items() if k != "gyro_pitch"})
+
+
+# --------------------------------------------------------------------------- every message
+
+def _refusals(model, lqr):
+    """(what, call, the message the user reads, written out): the engine's input checks,
+    each naming what was expected and what was given (the project's error standard)."""
+    from twipkit.params import PARAM_NAMES
+    from twipkit.sim.actuators import TorqueActuator
+    from twipkit.sim.disturbances import application_vector, varied_params
+
+    p = model.param_vector()
+    n = p.shape[0]
+    nan_x0 = np.array([np.nan, 0, 0, 0, 0, 0])
+
+    def run(**kw):
+        args = dict(duration=0.02, x0=X0)
+        args.update(kw)
+        controller = args.pop("controller", lqr)
+        return lambda: simulate(model, controller, **args)
+
+    def stepper(**kw):
+        args = dict(x0=X0)
+        args.update(kw)
+        controller = args.pop("controller", lqr)
+        return lambda: Stepper(model, controller, **args)
+
+    def held_then(action):
+        def go():
+            s = Stepper(model, lqr, x0=X0)
+            s.hold()
+            action(s)
+        return go
+
+    bare = lambda: Stepper(model, None, dt=DT, x0=X0)      # noqa: E731
+    return [
+        ("x0 and params rows", run(x0=np.zeros((2, 6)), params=np.tile(p, (3, 1))),
+         "x0 and params give different numbers of robots: [2, 3]; give one row each or a "
+         "single shared row"),
+        ("x0 finite", run(x0=nan_x0),
+         "x0 must be finite; got [[nan, 0.0, 0.0, 0.0, 0.0, 0.0]]"),
+        ("params shape", run(params=np.zeros(3)),
+         f"params must have shape ({n},) or (N, {n}) (PARAM_NAMES order); got (3,)"),
+        ("params finite", run(params=np.where(np.arange(n) == 0, np.nan, p)),
+         "params must be finite"),
+        ("constant reference shape", run(reference=np.zeros(5)),
+         "reference must have shape (6,) or (1, 6); got (5,)"),
+        ("callable reference shape", run(reference=lambda t: np.zeros(5)),
+         "reference(0) must have shape (6,) or (1, 6); got (5,)"),
+        ("controller type", run(controller="lqr"),
+         "controller must be a twipkit Controller; got str"),
+        ("delay_ticks", run(delay_ticks=-1),
+         "delay_ticks must be a non-negative integer; got -1"),
+        ("fall_limit", run(fall_limit=4.0), "fall_limit must be in (0, pi] rad; got 4.0"),
+        ("duration type", run(duration="long"),
+         "duration must be a number of seconds; got 'long'"),
+        ("duration sign", run(duration=-1.0), "duration must be positive seconds; got -1.0"),
+        ("record_every", run(record_every=0),
+         "record_every must be a positive integer; got 0"),
+        ("substeps", run(substeps=0), "substeps must be a positive integer; got 0"),
+        ("disturbance type", run(disturbances=[1.0]),
+         "disturbances must be ForceDisturbance objects; got float"),
+        ("actuator type", run(actuator="ideal"),
+         "the engine cannot run this configuration: actuator str is not compiled (the "
+         "plant, actuator and sensors must be built-in laws; a controller, estimator or "
+         "reference law of one's own runs in Python between ticks)"),
+        ("backend", run(backend="python"),
+         "backend must be 'auto' (the compiled engine; the numpy loop 'python' was removed: "
+         "to run the engine as plain Python for debugging, set NUMBA_DISABLE_JIT=1); got "
+         "'python'"),
+        ("per-robot magnitudes", run(x0=np.zeros((2, 6)), disturbances=[
+            force_pulse(start=0.0, duration=0.01, force=[1.0, 2.0, 3.0])]),
+         "a disturbance with per-robot magnitudes has 3 values; the batch has 2 robots"),
+        ("Stepper dt against the controller's", stepper(dt=0.01),
+         "dt = 0.01 s disagrees with the controller's period 0.005 s; give one or make them "
+         "agree"),
+        ("Stepper without dt or controller", stepper(controller=None),
+         "give dt (s) or a controller (whose period is the tick)"),
+        ("Stepper dt type", stepper(controller=None, dt="fast"),
+         "dt must be a positive number of seconds; got 'fast'"),
+        ("Stepper dt sign", stepper(controller=None, dt=-1),
+         "dt must be a positive number of seconds; got -1.0"),
+        ("Stepper batch", stepper(batch=0), "batch must be a positive integer; got 0"),
+        ("Stepper batch against x0", stepper(batch=2, x0=np.zeros((3, 6))),
+         "batch = 2 robots, but x0/params give 3"),
+        ("Stepper estimator without sensors",
+         stepper(estimator=ComplementaryEstimator.from_params(model.params, dt=DT, a=0.98)),
+         "an estimator needs sensors; give sensors=..."),
+        ("reset_robots mask", lambda: Stepper(model, lqr, x0=X0).reset_robots([True, False],
+                                                                                np.zeros((1, 6))),
+         "robots must be a boolean mask of shape (1,); got (2,)"),
+        ("reset_robots x0", lambda: Stepper(model, lqr, x0=X0).reset_robots([True],
+                                                                             np.zeros(6)),
+         "x0 must be finite, one row of 6 per restarting robot (1, 6); got (6,)"),
+        ("advance ticks", lambda: Stepper(model, lqr, x0=X0).advance(ticks=0),
+         "ticks must be a positive integer; got 0"),
+        ("advance while a tick is held", held_then(lambda s: s.advance()),
+         "a tick begun with hold() is open: close it with accept()"),
+        ("advance without controller or commands", lambda: bare().advance(),
+         "this Stepper has no controller: give commands (N, 2)"),
+        ("hold without controller or commands", lambda: bare().hold(),
+         "this Stepper has no controller: give commands (N, 2)"),
+        ("command without controller", lambda: bare().command(),
+         "this Stepper has no controller to ask for a command"),
+        ("accept without hold", lambda: Stepper(model, lqr, x0=X0).accept(X0[None],
+                                                                          np.zeros((1, 2))),
+         "accept() closes a tick that hold() began; call hold()"),
+        ("commands shape", lambda: bare().advance(np.zeros(3)),
+         "commands must have shape (1, 2) (left, right per robot); got (3,)"),
+        ("commands finite", lambda: bare().advance([np.nan, 0.0]), "commands must be finite"),
+        ("hold with a lagging actuator",
+         lambda: Stepper(model, lqr, x0=X0, actuator=TorqueActuator(torque_limit=5.0,
+                                                                 time_constant=0.01)
+                         ).hold(),
+         "an externally integrated tick needs an ideal actuator (a lag or a PWM driver "
+         "changes the input within it)"),
+        ("force target", lambda: application_vector("head"),
+         "a force acts on one of ['body', 'left', 'right', 'wheels']; got 'head'"),
+        ("force height without com_height", lambda: application_vector("body", height=0.1),
+         "a force at a height needs the robot's com_height (a physical robot); got none"),
+        ("force value", lambda: force_step(start=0.0, force=[[1.0]]),
+         "step force must be a finite number (N) or one per robot; got [[1.0]]"),
+        ("force height off the body", lambda: force_step(start=0.0, force=1.0, on="wheels",
+                                                         height=0.1),
+         "a force height applies to on='body' only; got on='wheels' with height=0.1"),
+        ("varied base", lambda: varied_params(np.zeros(3)),
+         f"base parameters must be a ({len(PARAM_NAMES)},) vector; got (3,)"),
+        ("varied lengths", lambda: varied_params(p, mass_scale=[1.0, 2.0],
+                                                 inertia_scale=[1.0, 2.0, 3.0]),
+         "per-robot variations must all have the same length (the number of robots); got "
+         "lengths {'mass_scale': 2, 'inertia_scale': 3}"),
+        ("varied lengths against batch", lambda: varied_params(p, mass_scale=[1.0, 2.0],
+                                                               batch=3),
+         "per-robot variations must all have the same length (the number of robots, 3); got "
+         "lengths {'mass_scale': 2, 'inertia_scale': 1}"),
+        ("varied factors", lambda: varied_params(p, inertia_scale=[1.0, 0.0]),
+         "inertia_scale must be positive factors; got [1.0, 0.0]"),
+        ("varied slope", lambda: varied_params(p, slope=2.0),
+         "slope must be in (-pi/2, pi/2) rad; got 2.0"),
+        *_offline_refusals(model, lqr),
+    ]
+
+
+def _offline_refusals(model, lqr):
+    """The offline steppers' and estimate_offline's checks (sim/engine/offline.py); a
+    class of one's own is refused with why_not's reason, "<what> <Class> is not compiled"."""
+    from twipkit.control.base import Controller
+    from twipkit.estimation.base import Estimator
+    from twipkit.sim.actuators import IdealActuator
+    from twipkit.sim.engine import ActuatorSteps, EstimatorSteps, SensorSteps
+
+    class MyController(Controller):
+        def step(self, t, observation, reference):
+            return np.zeros(2)                  # not (N, 2)
+
+    class MyEstimator(Estimator):
+        required_measurements = ("gyro_pitch",)
+
+        def update(self, t, measurements, command):
+            return np.zeros(6)
+
+    class MyActuator(IdealActuator):
+        pass
+
+    est = ComplementaryEstimator(dt=0.01, a=0.98, encoders=False)
+    good = {"accel_forward": np.zeros(4), "accel_up": np.full(4, 9.81),
+            "gyro_pitch": np.zeros(4)}
+    acc = [Accelerometer(rate_hz=None, mount_height=0.1)]
+    return [
+        ("ControllerSteps type", lambda: ControllerSteps("lqr"),
+         "controller must be a Controller (twipkit.control); got str"),
+        ("ControllerSteps of one's own", lambda: ControllerSteps(MyController(dt=DT)),
+         "ControllerSteps runs built-in controllers' compiled laws; controller MyController "
+         "is not compiled (call its own step)"),
+        ("ControllerSteps batch", lambda: ControllerSteps(lqr, batch=0),
+         "batch must be a positive integer; got 0"),
+        ("ControllerSteps reset batch", lambda: ControllerSteps(lqr).reset(True),
+         "batch must be a positive integer; got True"),
+        ("ControllerSteps shapes", lambda: ControllerSteps(lqr, batch=2).step(
+            0.0, np.zeros((3, 6))),
+         "observation and reference must have shape (2, 6) for the 2 robots; got (3, 6) and "
+         "(3, 6)"),
+        ("EstimatorSteps type", lambda: EstimatorSteps("kalman"),
+         "estimator must be an Estimator (twipkit.estimation); got str"),
+        ("EstimatorSteps of one's own", lambda: EstimatorSteps(MyEstimator(dt=DT)),
+         "EstimatorSteps runs built-in estimators' compiled laws; estimator MyEstimator is "
+         "not compiled (call its own update)"),
+        ("EstimatorSteps batch", lambda: EstimatorSteps(est, batch=0),
+         "batch must be a positive integer; got 0"),
+        ("ActuatorSteps of one's own", lambda: ActuatorSteps(MyActuator(), model, h=1e-3),
+         "ActuatorSteps runs built-in actuators' compiled laws; actuator MyActuator is not "
+         "compiled"),
+        ("ActuatorSteps request shape", lambda: ActuatorSteps(None, model, h=1e-3).duty(
+            np.zeros((2, 2))),
+         "request must have shape (1, 2); got (2, 2)"),
+        ("SensorSteps batch", lambda: SensorSteps(acc, model, dt=DT, batch=0),
+         "batch must be a positive integer; got 0"),
+        ("SensorSteps dt", lambda: SensorSteps(acc, model, dt=0.0),
+         "dt (s) must be positive; got 0.0"),
+        ("SensorSteps without sensors", lambda: SensorSteps([], model, dt=DT),
+         "SensorSteps needs at least one sensor; got none"),
+        ("SensorSteps state shape", lambda: SensorSteps(acc, model, dt=DT).read(
+            0.0, np.zeros((2, 6)), np.zeros(6)),
+         "state x must be finite, of shape (1, 6) or (6,); got (2, 6)"),
+        ("SensorSteps accelerometer without xdot", lambda: SensorSteps(acc, model, dt=DT
+                                                                       ).read(0.0, X0),
+         "the accelerometer needs the state derivative; give xdot (N, 6)"),
+        ("estimate_offline type", lambda: estimate_offline("kalman", good),
+         "estimator must be an Estimator (twipkit.estimation); got str"),
+        ("estimate_offline no readings", lambda: estimate_offline(est, {}),
+         "readings must be a non-empty dict of measurement key -> array (T,) or (N, T)"),
+        ("estimate_offline unknown key", lambda: estimate_offline(est, dict(good, sonar=[0.0])),
+         "readings has unknown keys ['sonar']; measurement keys are "
+         f"{list(_measurement_keys())}"),
+        ("estimate_offline commands", lambda: estimate_offline(est, good,
+                                                               commands=np.zeros((3, 2))),
+         "commands must be finite, of shape (4, 2); got (3, 2)"),
+        ("estimate_offline own estimator shape", lambda: estimate_offline(
+            MyEstimator(dt=DT), {"gyro_pitch": np.zeros(3)}),
+         "estimator.update must return shape (1, 6); got (6,)"),
+        ("Stepper with an estimator of one's own and no sensors", lambda: Stepper(
+            model, lqr, x0=X0, estimator=MyEstimator(dt=DT)),
+         "an estimator needs sensors; give sensors=..."),
+        ("a Python controller's command shape", lambda: simulate(
+            model, MyController(dt=DT), duration=0.01, x0=X0),
+         "controller.step must return shape (1, 2) (left, right per robot); got (2,)"),
+    ]
+
+
+def _measurement_keys():
+    """Every measurement key the sensors can give, sorted (the README's sensor table)."""
+    return ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "tilt", "wheel_left",
+            "wheel_right")
+
+
+def test_every_refusal_names_what_was_expected_and_what_was_given(model, lqr):
+    from twipkit.errors import TwipError
+
+    wrong = []
+    for what, call, message in _refusals(model, lqr):
+        try:
+            call()
+        except TwipError as err:
+            if str(err) != message:
+                wrong.append(f"{what}: {err}")
+        else:
+            wrong.append(f"{what}: not refused")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_actuator_steps_with_robot_parameters_latch_the_request_itself(model):
+    # ActuatorSteps.duty: the PWM driver's duty, "else the request itself"; per-robot
+    # parameters (params, PARAM_NAMES order) do not change an ideal actuator's latch
+    from twipkit.sim.engine import ActuatorSteps
+
+    request = np.array([[0.3, -1.2], [2.0, 0.0]])
+    steps = ActuatorSteps(None, model, batch=2, h=1e-3,
+                          params=np.tile(model.param_vector(), (2, 1)))
+    np.testing.assert_array_equal(steps.duty(request), request)
