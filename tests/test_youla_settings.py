@@ -369,3 +369,43 @@ def test_a_named_disturbance_needs_the_models_disturbance_matrix(upright):
         optimize_q(bare, dt=DT, h21_limit=1e5, max_evaluations=FEW, **MODERATE)
     assert str(exc.value) == ("the jacobian model has no disturbance matrix E; use "
                               "model.linearize() or give the disturbance column as a 6-vector")
+
+
+# ------------------------------------------------------------------ third round (seed 20)
+def test_the_summary_names_its_kind_and_the_controller_matrices(upright):
+    out = qparam_design(upright, dt=DT, q=0.0, **MODERATE).to_dict()
+    assert out["kind"] == "qparam"
+    assert list(out["controller"]) == ["A", "B", "C", "D"]
+
+
+def test_an_unobservable_drive_channel_is_named_with_its_outputs(upright):
+    A, b, C = drive_channel(upright)
+    with pytest.raises(DesignError, match=r"^the observer of the drive channel from 1 "
+                                          r"output\(s\) \(observability\) is not controllable"):
+        qparam2016_gains(A, b, np.zeros_like(C))
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"h21_limit": -1.0}, "h21_limit must be a positive number; got -1.0"),
+    ({"h21_limit": 1e5, "disturbance_kind": "ramp"},
+     "disturbance_kind must be 'impulse' or 'step'; got 'ramp'"),
+])
+def test_the_optimisers_settings_are_refused_by_name(upright, kw, message):
+    with pytest.raises(DesignError) as exc:
+        optimize_q(upright, dt=DT, **kw)
+    assert str(exc.value) == message
+
+
+def test_the_optimiser_counts_every_evaluation(upright):
+    o = optimize_q(upright, dt=DT, h21_limit=1e5, q_poles=[-20.0], max_evaluations=FEW,
+                   **MODERATE).optimization
+    # Nelder-Mead spends its whole budget here (it has not converged in 30), and may finish
+    # the step it is in
+    assert FEW <= o.evaluations <= FEW + 2
+
+
+def test_the_controllers_initial_estimate_is_one_of_two(upright):
+    d = qparam_design(upright, dt=DT, q=0.0, **MODERATE)
+    with pytest.raises(ConfigError) as exc:
+        QParamController(d, dt=DT, initial_estimate="guess")
+    assert str(exc.value) == "initial_estimate must be 'observation' or 'zero'; got 'guess'"
