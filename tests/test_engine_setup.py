@@ -515,3 +515,46 @@ def test_actuator_steps_with_robot_parameters_latch_the_request_itself(model):
     steps = ActuatorSteps(None, model, batch=2, h=1e-3,
                           params=np.tile(model.param_vector(), (2, 1)))
     np.testing.assert_array_equal(steps.duty(request), request)
+
+
+# --------------------------------------------------------------------------- disturbances
+
+def test_force_targets_map_to_body_and_wheel_forces():
+    # application_vector's docstring: the body (at G), one wheel centre, or both wheel
+    # centres split equally, as (f_body, f_left, f_right)
+    from twipkit.sim.disturbances import application_vector
+
+    np.testing.assert_array_equal(application_vector("body"), [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(application_vector("left"), [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(application_vector("right"), [0.0, 0.0, 1.0])
+    np.testing.assert_array_equal(application_vector("wheels"), [0.0, 0.5, 0.5])
+
+
+def test_a_disturbance_describes_itself_as_given():
+    one = force_pulse(start=0.1, duration=0.05, force=3.0, on="left").describe()
+    assert one == {"kind": "pulse", "on": "left", "height": None, "start": 0.1,
+                   "duration": 0.05, "force": 3.0}
+    per_robot = force_step(start=0.2, force=[1.0, 2.0]).describe()
+    assert per_robot["force"] == [1.0, 2.0] and per_robot["duration"] is None
+
+
+def test_an_impulse_at_a_height_keeps_its_height():
+    # force_impulse: impulse / duration N over duration s, at height m above the axle
+    # (body only); the height moves part of the force into the wheels (application_vector)
+    from twipkit.sim.disturbances import application_vector
+
+    imp = force_impulse(start=0.0, impulse=1.0, duration=0.1, height=0.3, com_height=0.2)
+    assert imp.height == 0.3
+    assert imp.describe()["force"] == pytest.approx(10.0, rel=1e-15)
+    np.testing.assert_array_equal(imp.vector,
+                                  application_vector("body", height=0.3, com_height=0.2))
+    assert not np.array_equal(imp.vector, application_vector("body"))
+
+
+def test_varied_params_accept_any_slope_below_a_right_angle(model):
+    # varied_params: slope in (-pi/2, pi/2) rad; 1.2 rad (69 degrees) is inside
+    from twipkit.params import PARAM_NAMES
+    from twipkit.sim.disturbances import varied_params
+
+    rows = varied_params(model.param_vector(), slope=[1.2, -1.5])
+    np.testing.assert_array_equal(rows[:, PARAM_NAMES.index("slope")], [1.2, -1.5])
