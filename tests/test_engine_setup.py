@@ -558,3 +558,31 @@ def test_varied_params_accept_any_slope_below_a_right_angle(model):
 
     rows = varied_params(model.param_vector(), slope=[1.2, -1.5])
     np.testing.assert_array_equal(rows[:, PARAM_NAMES.index("slope")], [1.2, -1.5])
+
+
+def test_progress_of_a_run_with_a_python_controller_counts_ticks_done(model):
+    """progress(ticks_done, ticks_total): every hundredth of the run, the last at the end."""
+    from twipkit.control.base import Controller
+
+    class Hold(Controller):
+        def step(self, t, observation, reference):
+            return np.zeros((observation.shape[0], 2))
+
+    calls = []
+    simulate(model, Hold(dt=DT), duration=200 * DT, x0=np.zeros(6),
+             progress=lambda done, total: calls.append((done, total)))
+    # 200 ticks, reported every 2: after ticks 2, 4, ..., 200; then once more at the end
+    assert calls[:100] == [(k, 200) for k in range(2, 201, 2)]
+    assert calls[100:] == [(200, 200)]
+
+
+def test_a_tilt_sensor_without_a_range_does_not_saturate(model, lqr):
+    """TiltSensor(range=None): the reading follows the tilt however large (no clip)."""
+    from twipkit.sim.sensors import TiltSensor
+
+    x0 = np.zeros(6)
+    x0[4] = 1.2                                   # 69 deg: beyond any tilt sensor's range
+    res = simulate(model, lqr, duration=DT, x0=x0, fall_limit=1.5,
+                   sensors=[TiltSensor(rate_hz=None, resolution=0.0)])
+    # the first reading is taken at t = 0, on the initial state (noise-free: resolution 0)
+    assert res.measurements["tilt"][0, 0] == pytest.approx(1.2, abs=1e-12)
