@@ -3,6 +3,7 @@ what its docstring states (control/youla.py; the mutation group ``youla``)."""
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -409,3 +410,51 @@ def test_the_controllers_initial_estimate_is_one_of_two(upright):
     with pytest.raises(ConfigError) as exc:
         QParamController(d, dt=DT, initial_estimate="guess")
     assert str(exc.value) == "initial_estimate must be 'observation' or 'zero'; got 'guess'"
+
+
+# ------------------------------------------------------------------ fourth round (seed 21)
+@pytest.mark.parametrize("part", ["A", "B", "C", "D"])
+def test_a_q_with_a_non_finite_entry_anywhere_is_refused(part):
+    kw = {"A": [[-1.0]], "B": [[1.0]], "C": [[1.0]], "D": [[0.0]]}
+    kw[part] = [[math.nan]] if part != "A" else [[-math.inf]]
+    # (an infinite A was a raw numpy LinAlgError from the stability check before)
+    with pytest.raises(DesignError) as exc:
+        QParameter(**kw)
+    assert str(exc.value) == "Q's realisation must be finite; got NaN or inf"
+
+
+def test_scalar_q_needs_a_single_input_channel():
+    f = CoprimeFactorization(A=[[-1.0, 0.0], [0.0, -2.0]], B=np.eye(2), C=[[1.0, 1.0]],
+                             F=np.zeros((2, 2)), L=np.zeros((2, 1)))
+    with pytest.raises(DesignError) as exc:
+        scalar_q(f)
+    assert str(exc.value) == "scalar_q needs a single-input channel; got 2 inputs"
+
+
+def test_given_gains_make_the_same_design_as_the_poles_they_come_from(upright):
+    A, b, C = drive_channel(upright)
+    F, L = qparam2016_gains(A, b, C, dt=DT, poles=MODERATE["drive_poles"],
+                            observer_poles=MODERATE["observer_poles"])
+    placed = qparam_design(upright, dt=DT, q="scalar", **MODERATE)
+    given = qparam_design(upright, dt=DT, q="scalar", F=F, L=L)
+    for name in ("Ak", "Bk", "Ck", "Dk"):
+        np.testing.assert_array_equal(getattr(given, name), getattr(placed, name))
+
+
+def test_a_numeric_q_acts_on_the_position_innovation_only(upright):
+    d = qparam_design(upright, dt=DT, q=5.0, outputs=("phi", "x"), **MODERATE)
+    np.testing.assert_array_equal(d.Q.D, [[0.0, 5.0]])
+
+
+@pytest.mark.parametrize("disturbance, message", [
+    ("f_wind", "disturbance must be one of ['f_body', 'f_left', 'f_right'] or a 6-vector; "
+               "got 'f_wind'"),
+    (np.ones(5), "a disturbance column must be 6 finite numbers; got array([1., 1., 1., 1., "
+                 "1.])"),
+    (np.r_[1.0, np.nan, 0, 0, 0, 0], "a disturbance column must be 6 finite numbers; got "
+                                     "array([ 1., nan,  0.,  0.,  0.,  0.])"),
+])
+def test_a_disturbance_is_a_named_input_or_six_finite_numbers(upright, disturbance, message):
+    with pytest.raises(DesignError) as exc:
+        optimize_q(upright, dt=DT, h21_limit=1e5, disturbance=disturbance, **MODERATE)
+    assert str(exc.value) == message

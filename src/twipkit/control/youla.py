@@ -268,12 +268,13 @@ class QParameter:
         nq = A.shape[0]
         B = np.asarray(self.B, dtype=float).reshape(nq, D.shape[1])
         C = np.asarray(self.C, dtype=float).reshape(D.shape[0], nq)
-        if nq and not _stable(np.linalg.eigvals(A), self.dt):
-            raise DesignError(f"Q must be stable (the closed loop inherits its poles); got poles "
-                              f"{np.round(np.linalg.eigvals(A), 6).tolist()}")
+        # finite first: the eigenvalues of a matrix with NaN or inf cannot be computed
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(C))
                 and np.all(np.isfinite(D))):
             raise DesignError("Q's realisation must be finite; got NaN or inf")
+        if nq and not _stable(np.linalg.eigvals(A), self.dt):
+            raise DesignError(f"Q must be stable (the closed loop inherits its poles); got poles "
+                              f"{np.round(np.linalg.eigvals(A), 6).tolist()}")
         for name, val in (("A", A), ("B", B), ("C", C), ("D", D)):
             object.__setattr__(self, name, val)
 
