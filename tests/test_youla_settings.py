@@ -9,7 +9,8 @@ import warnings
 import numpy as np
 import pytest
 
-from twipkit.control.specs import design_spec
+# the moderate design (2 s settling, observer poles -30 .. -60 rad/s) and rate of test_youla.py
+from tests.test_youla import DT, MODERATE
 from twipkit.control.state_feedback import DRIVE_STATES
 from twipkit.control.youla import (
     CoprimeFactorization,
@@ -25,10 +26,6 @@ from twipkit.control.youla import (
 from twipkit.errors import ConfigError, DesignError
 from twipkit.model.linear import discretize_zoh
 
-DT = 1e-3
-# the moderate design of test_youla.py: 2 s settling, observer poles -30 .. -60 rad/s
-MODERATE = {"drive_poles": design_spec(overshoot=10, settling_time=2.0).poles((6, 10)),
-            "observer_poles": [-30.0, -40.0, -50.0, -60.0]}
 # a few optimiser steps are enough for what these tests check (the settings, not the optimum)
 FEW = 30
 
