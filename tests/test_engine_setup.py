@@ -395,6 +395,18 @@ def _refusals(model, lqr):
          "inertia_scale must be positive factors; got [1.0, 0.0]"),
         ("varied slope", lambda: varied_params(p, slope=2.0),
          "slope must be in (-pi/2, pi/2) rad; got 2.0"),
+        ("force height value", lambda: application_vector("body", height="high",
+                                                          com_height=0.2),
+         "force height (m above the axle) must be a number; got 'high'"),
+        ("force com_height value", lambda: application_vector("body", height=0.1,
+                                                              com_height=-0.2),
+         "com_height (m) must be positive; got -0.2"),
+        ("ramp reference batch (block kernel)", run(
+            x0=np.zeros((2, 6)), reference=RampReference(np.zeros((3, 6)), np.zeros(6))),
+         "reference must have shape (6,) or (2, 6); got (3, 6)"),
+        ("ramp reference batch (tick kernel)", stepper(
+            x0=np.zeros((2, 6)), reference=RampReference(np.zeros(6), np.zeros((3, 6)))),
+         "reference must have shape (6,) or (2, 6); got (3, 6)"),
         *_offline_refusals(model, lqr),
     ]
 
@@ -463,6 +475,23 @@ def _offline_refusals(model, lqr):
         ("SensorSteps accelerometer without xdot", lambda: SensorSteps(acc, model, dt=DT
                                                                        ).read(0.0, X0),
          "the accelerometer needs the state derivative; give xdot (N, 6)"),
+        ("SensorSteps substep states on the first read", lambda: SensorSteps(
+            Gyro(rate_hz=1000.0), model, dt=DT, substeps=5).read(0.0, X0,
+                                                                 substep_states=np.zeros((4, 6))),
+         "substep_states on the first read: the run starts at it, with no substep boundaries "
+         "before it"),
+        ("SensorSteps fast accelerometer without substep_xdot (one boundary)",
+         _second_read_without_substep_xdot(model),
+         "the accelerometer samples between ticks and needs the state derivative there; give "
+         "substep_xdot (1, 1, 6)"),
+        ("estimate_offline readings of three axes", lambda: estimate_offline(
+            est, {key: np.zeros((2, 3, 4)) for key in good}),
+         "readings must all have one shape, (T,) or (N, T) with T >= 1; got "
+         "[('accel_forward', (2, 3, 4)), ('accel_up', (2, 3, 4)), ('gyro_pitch', (2, 3, 4))]"),
+        ("estimate_offline empty readings", lambda: estimate_offline(
+            est, {key: np.zeros(0) for key in good}),
+         "readings must all have one shape, (T,) or (N, T) with T >= 1; got "
+         "[('accel_forward', (0,)), ('accel_up', (0,)), ('gyro_pitch', (0,))]"),
         ("estimate_offline type", lambda: estimate_offline("kalman", good),
          "estimator must be an Estimator (twipkit.estimation); got str"),
         ("estimate_offline no readings", lambda: estimate_offline(est, {}),
@@ -483,6 +512,19 @@ def _offline_refusals(model, lqr):
             model, MyController(dt=DT), duration=0.01, x0=X0),
          "controller.step must return shape (1, 2) (left, right per robot); got (2,)"),
     ]
+
+
+def _second_read_without_substep_xdot(model):
+    """A 1 kHz accelerometer under a 500 Hz loop with 2 RK4 substeps: one boundary between
+    ticks, where it samples too, so the second read needs the derivative there."""
+    from twipkit.sim.engine import SensorSteps
+
+    def go():
+        steps = SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1), model,
+                            dt=0.002, substeps=2)
+        steps.read(0.0, X0, np.zeros(6))
+        steps.read(0.002, X0, np.zeros(6), substep_states=np.zeros((1, 6)))
+    return go
 
 
 def _measurement_keys():
@@ -586,3 +628,152 @@ def test_a_tilt_sensor_without_a_range_does_not_saturate(model, lqr):
                    sensors=[TiltSensor(rate_hz=None, resolution=0.0)])
     # the first reading is taken at t = 0, on the initial state (noise-free: resolution 0)
     assert res.measurements["tilt"][0, 0] == pytest.approx(1.2, abs=1e-12)
+
+
+# ------------------------------------------------------------ the fresh samples' survivors
+
+def test_varied_params_scale_mass_and_inertias_per_robot(model):
+    # varied_params: the body's mass times mass_scale, its three inertias times
+    # inertia_scale, per robot; RobotParams.scaled does the same to one robot (docstring)
+    from twipkit.params import PARAM_NAMES
+    from twipkit.sim.disturbances import varied_params
+
+    base = model.param_vector()
+    rows = varied_params(base, mass_scale=[2.0, 1.0], inertia_scale=[1.5, 0.5])
+    for row, (m, i) in zip(rows, [(2.0, 1.5), (1.0, 0.5)], strict=True):
+        scaled = model.params.scaled(body_mass=m, body_inertia=i)
+        np.testing.assert_array_equal(row, np.array(scaled.vector(), dtype=float))
+        for name in ("inertia_pitch", "inertia_yaw", "inertia_roll"):
+            k = PARAM_NAMES.index(name)
+            assert row[k] == base[k] * i               # and by hand: times the factor
+
+
+def test_simulate_reference_splits_a_tick_at_a_force_switch(model):
+    # simulate_reference: each tick integrated by solve_ivp, split at the disturbances'
+    # switching times. A 4 N push on the body from 2.5 ms to 12.5 ms (both inside a 5 ms
+    # tick) on the linearised robot with no command: x' = A x + E f(t) from rest, whose
+    # exact solution is x(T) = e^(A (T - t1)) (int_0^(t1 - t0) e^(A s) ds) E f, from the
+    # block matrix exponential expm([[A, E f], [0, 0]] tau) (Van Loan), computed here
+    from scipy.linalg import expm
+
+    from twipkit.control.playback import CommandPlayback
+    from twipkit.sim.engine import simulate_reference
+
+    lin = model.linearize()
+    plant = LinearPlant(lin)
+    t0, t1, T, F = 0.0025, 0.0125, 0.02, 4.0
+    push = force_pulse(start=t0, duration=t1 - t0, force=F)       # on the body, at G
+    res = simulate_reference(plant, CommandPlayback(np.zeros((5, 2)), dt=DT), duration=T,
+                             x0=np.zeros(6), disturbances=(push,), fall_limit=math.pi)
+    A, Ef = lin.A, lin.E @ push.vector * F
+    M = np.zeros((7, 7))
+    M[:6, :6], M[:6, 6] = A, Ef
+    during = expm(M * (t1 - t0))[:6, 6]                 # the state at t1, from rest at t0
+    exact = expm(A * (T - t1)) @ during
+    assert res.t[-1] == pytest.approx(T, abs=1e-15)
+    # solve_ivp at rtol 1e-10, atol 1e-12 on states of order 1e-4: 1e-9 of the largest
+    # entry leaves room; applying the push over the whole first tick (no split) is off by
+    # a quarter of it
+    np.testing.assert_allclose(res.states[0, -1], exact, rtol=0,
+                               atol=1e-9 * np.max(np.abs(exact)))
+
+
+def test_simulate_reference_runs_a_python_controller_on_the_reference(model):
+    # simulate_reference with a controller of one's own: its step gets each tick's
+    # reference, the run records it, and SimResult.kernel names the Python part
+    from twipkit.control.base import Controller
+    from twipkit.sim.engine import simulate_reference
+
+    seen = []
+
+    class Hold(Controller):
+        def step(self, t, observation, reference):
+            seen.append(np.array(reference))
+            return np.zeros((observation.shape[0], 2))
+
+    r = np.array([0.2, 0.0, 0.1, 0.0, 0.0, 0.0])
+    res = simulate_reference(model, Hold(dt=DT), duration=3 * DT, x0=np.zeros(6), reference=r)
+    assert res.kernel == "compiled laws+python controller+solve_ivp DOP853"
+    np.testing.assert_array_equal(res.references[0], np.tile(r, (4, 1)))
+    assert len(seen) == 4 and all(np.array_equal(s, r[None]) for s in seen)
+
+
+def test_stepper_hold_asks_a_reference_law_of_ones_own(model, lqr):
+    # Stepper.hold: the controller's request, on the state and the reference there, held
+    # over the tick (ideal actuator, no delay): the law written out in this file on the
+    # ReferenceLaw's reference
+    from twipkit.sim.reference import ReferenceLaw
+
+    class Ahead(ReferenceLaw):
+        def reset(self, batch):
+            pass
+
+        def __call__(self, t, x, XY):
+            r = np.zeros_like(x)
+            r[:, 0] = x[:, 0] + 0.5
+            return r
+
+    s = Stepper(model, lqr, x0=X0, reference=Ahead())
+    r = np.zeros((1, 6))
+    r[0, 0] = X0[0] + 0.5
+    np.testing.assert_allclose(s.hold(), _law(lqr, X0, r), rtol=1e-12, atol=1e-12)
+
+
+def test_stepper_reset_keeps_its_robots(model, lqr):
+    # Stepper.reset(x0): back to t = 0 at the new state; a (6,) state is every robot's,
+    # and the robots are those the Stepper was built with
+    s = Stepper(model, lqr, x0=np.array([[0, 0, 0, 0, 0.05, 0], [0, 0, 0, 0, -0.05, 0]]))
+    s.advance(ticks=2)
+    new = np.array([0.1, 0.0, 0.0, 0.0, 0.02, 0.0])
+    s.reset(new)
+    assert s.batch == 2 and s.t == 0.0
+    np.testing.assert_array_equal(s.state, np.vstack([new, new]))
+    np.testing.assert_allclose(s.command(), _law(lqr, np.vstack([new, new]), np.zeros(6)),
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_a_robot_restarted_at_t0_reads_as_a_fresh_one(model, lqr):
+    # reset_robots: a restarted robot's sensors are sampled again at its new state with the
+    # normals of each sensor's latest sample, "so its next ticks are those of a fresh robot
+    # started at x0": at t = 0 (one sample taken) the readings equal a new Stepper's there
+    def sensors():
+        return [Gyro(rate_hz=None, noise_std=0.01, seed=7)]
+
+    new = np.array([0.0, 0.0, 0.0, 0.0, 0.03, 0.4])
+    s = Stepper(model, lqr, x0=X0, sensors=sensors())
+    s.reset_robots([True], new[None])
+    fresh = Stepper(model, lqr, x0=new, sensors=sensors())
+    assert s.readings["gyro_pitch"][0] != new[5]           # noisy: the normals matter
+    assert set(s.readings) == set(fresh.readings) == {"gyro_pitch", "gyro_yaw"}
+    for key in fresh.readings:
+        np.testing.assert_array_equal(s.readings[key], fresh.readings[key])
+    s.advance(ticks=3)
+    fresh.advance(ticks=3)
+    np.testing.assert_array_equal(s.readings["gyro_pitch"], fresh.readings["gyro_pitch"])
+
+
+def test_the_q_controller_starts_its_estimate_at_the_first_observation(model):
+    # QParamController(initial_estimate=...): after reset Q's state is zero and the
+    # observer's estimate starts at the first observation's drive states ("observation")
+    # or at zero ("zero"); the first tick's drive command is u_c = Ck xk + Dk e (the
+    # class docstring), written out here on each start
+    from tests.test_youla import MODERATE
+    from twipkit.control.state_feedback import DRIVE_INDEX
+    from twipkit.control.youla import QParamController, qparam_design
+
+    upright = model.linearize()
+    dt = 1e-3
+    d = qparam_design(upright, dt=dt, q=0.0, **MODERATE)
+    x = np.array([[0.05, 0.1, 0.0, 0.0, 0.02, -0.1]])        # no yaw: u = (u_c, u_c)
+    x_op = d.model.state_vector()
+    e = x[0, [["x", "v", "psi", "psi_dot", "phi", "phi_dot"].index(o)   # y - r, r = 0
+              for o in d.outputs]]
+    xk = np.zeros(d.Ak.shape[0])
+    xk[:4] = (x[0] - x_op)[list(DRIVE_INDEX)]
+    u_op = np.asarray(d.model.operating_input, dtype=float)
+    for start, state in (("observation", xk), ("zero", np.zeros_like(xk))):
+        u_c = float((d.Ck @ state + d.Dk @ e)[0])
+        u = ControllerSteps(QParamController(d, dt=dt, initial_estimate=start)).step(0.0, x)
+        # sums of a few terms of order 1e2-1e4: rounding only
+        np.testing.assert_allclose(u[0], u_op + u_c, rtol=1e-12, atol=1e-9)
+    assert abs(float((d.Ck @ xk)[0])) > 1e-3              # the two starts differ

@@ -948,7 +948,7 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
         for arr in (ref_a, ref_b):
             if arr.shape[1] not in (1, batch):
                 raise SimulationError(f"reference must have shape (6,) or ({batch}, 6); got "
-                                      f"{arr.shape}")
+                                      f"{arr.shape[1:]}")       # the shape given
         chunk = n_ticks + 1
     else:
         ref_kind, ref_b = 2, np.zeros((1, 1, N_STATES))

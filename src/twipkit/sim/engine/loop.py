@@ -235,6 +235,13 @@ def simulate_reference(model: Plant, controller: Controller, *, duration: float,
         solve_ivp method (default ``"DOP853"``).
 
     Other parameters as :func:`simulate`.
+
+    Returns
+    -------
+    SimResult
+        As :func:`simulate`'s; its ``kernel`` is ``"compiled laws+solve_ivp DOP853"`` (the
+        method's name), with ``+python controller`` after ``compiled laws`` for a
+        controller without a compiled law.
     """
     from scipy.integrate import solve_ivp
 
@@ -267,8 +274,9 @@ def simulate_reference(model: Plant, controller: Controller, *, duration: float,
                 sol = solve_ivp(lambda tt, z, d=d, u=u: plant_rhs(model, z.reshape(shape), u,
                                                                   d, s.p).ravel(),
                                 (a, b), y_new.ravel(), method=method, rtol=rtol, atol=atol)
-                z = sol.y[:, -1] if sol.y.shape[1] else np.full(y_new.size, np.nan)
-                y_new = z.reshape(shape)
+                # solve_ivp's y holds the start at least: the state reached, finite or
+                # not (accept() then marks a non-finite robot "diverged")
+                y_new = sol.y[:, -1].reshape(shape)
             s.accept(y_new)
     parts = ["compiled laws", f"solve_ivp {method}"]
     if ticker.python_controller:
@@ -381,12 +389,8 @@ class Stepper:
         from twipkit.sim.engine.run import UNBOUNDED, Session
 
         args = dict(self._args)
-        if x0 is not None:
-            args["x0"] = x0
-            if args["batch"] is None:
-                args["batch"] = setup.batch_of(np.asarray(self._args["x0"], dtype=float),
-                                               None if args["params"] is None else
-                                               np.asarray(args["params"], dtype=float))
+        if x0 is not None:                  # reset(x0): the robots stay those built
+            args["x0"], args["batch"] = x0, self._s.batch
         self._s = Session(n_ticks=UNBOUNDED, record=False, **args)
         self._ticker = _PythonTicks(self._s)
         self._held = False

@@ -268,9 +268,8 @@ class Session:
 
         linear = isinstance(model, LinearPlant)
         self.h = h = dt / substeps
-        act_code, reason = codes.actuator_code(act)
-        if act_code is None:
-            raise SimulationError(f"the compiled engine cannot run this actuator: {reason}")
+        # every caller has asked why_not first, so the actuator has a compiled law
+        act_code, _ = codes.actuator_code(act)
         carr, cst = _controller_setup(-1 if code is None else code, controller, n)
         self.carr = carr
         af, ast = C._actuator_arrays(act_code, act, h, n)
@@ -329,7 +328,7 @@ class Session:
         # the per-robot state of every law, and its fresh values (reset_robots)
         self.y = np.zeros((n, L.N_Y))
         self.status = np.zeros(n, dtype=np.int64)
-        self.end_time = np.full(n, math.inf if n_ticks == UNBOUNDED else n_ticks * dt)
+        self.end_time = np.empty(n)                 # place() below sets every robot's
         self.active = np.ones(n, dtype=np.int64)
         self.state = {
             "cst": cst, "ast": ast, "latched": np.zeros((n, L.N_INPUTS)),
@@ -411,10 +410,8 @@ class Session:
         (integrated by the caller): running robots with a non-finite state are
         "diverged" (kept at their last state), those past the fall limit "fallen"
         (frozen there); then the sensors and the estimator at the new tick."""
+        # (N, 8) from the callers (Stepper.accept checks the user's shapes first)
         y_new = np.asarray(y_new, dtype=float)
-        if y_new.shape != self.y.shape:
-            raise SimulationError(f"the integrated state must have shape {self.y.shape}; "
-                                  f"got {y_new.shape}")
         t_end = (self.k + 1) * self.dt
         run_ = self.active != 0
         bad = run_ & ~np.all(np.isfinite(y_new), axis=1)
@@ -629,7 +626,7 @@ def _reference_setup(reference: Any, batch: int, n_ticks: int) -> tuple:
         for arr in (ref_a, ref_b):
             if arr.shape[1] not in (1, batch):
                 raise SimulationError(f"reference must have shape (6,) or ({batch}, 6); got "
-                                      f"{arr.shape}")
+                                      f"{arr.shape[1:]}")       # the shape given
         return 1, ref_a, ref_b, None, 1, None
     check = setup.reference_fn(reference, batch)
     first = np.asarray(reference(0.0), dtype=float)

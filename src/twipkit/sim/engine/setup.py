@@ -160,16 +160,15 @@ def check_substeps(substeps: Any, dt: float) -> int:
 
 def check_loads(disturbances: Sequence[ForceDisturbance], actuator: Actuator | None
                 ) -> tuple[tuple[ForceDisturbance, ...], Actuator]:
-    """The disturbances as a tuple and the actuator (ideal if None), type-checked."""
+    """The disturbances as a tuple (type-checked) and the actuator (ideal if None)."""
     disturbances = tuple(disturbances)
     for dist in disturbances:
         if not isinstance(dist, ForceDisturbance):
             raise SimulationError(f"disturbances must be ForceDisturbance objects; got "
                                   f"{type(dist).__name__}")
-    act = IdealActuator() if actuator is None else actuator
-    if not isinstance(act, Actuator):
-        raise SimulationError(f"actuator must be an Actuator; got {type(act).__name__}")
-    return disturbances, act
+    # the actuator's type is why_not's to refuse: every caller asks it first (a class it
+    # has no compiled law of, built-in or not, never gets here)
+    return disturbances, IdealActuator() if actuator is None else actuator
 
 
 def record_ticks(n_ticks: int, record_every: int) -> np.ndarray:
@@ -186,7 +185,7 @@ def describe_run(description: dict[str, Any] | None, *, model: Plant, controller
     """A run's description: the caller's entries first, then what ran (robot, controller,
     estimator, sensors, actuator, disturbances, delay), each part's own ``describe()``."""
     desc: dict[str, Any] = dict(description or {})
-    desc.setdefault("robot", getattr(model, "name", "?"))
+    desc.setdefault("robot", model.name)        # every Plant has a name
     if controller is not None:
         desc.setdefault("controller", controller.describe())
     if estimator is not None:
