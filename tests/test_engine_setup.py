@@ -416,7 +416,8 @@ def _offline_refusals(model, lqr):
     class of one's own is refused with why_not's reason, "<what> <Class> is not compiled"."""
     from twipkit.control.base import Controller
     from twipkit.estimation.base import Estimator
-    from twipkit.sim.actuators import IdealActuator
+    from twipkit.model import load_model
+    from twipkit.sim.actuators import IdealActuator, PWMMotorDriver
     from twipkit.sim.engine import ActuatorSteps, EstimatorSteps, SensorSteps
 
     class MyController(Controller):
@@ -460,6 +461,11 @@ def _offline_refusals(model, lqr):
         ("ActuatorSteps of one's own", lambda: ActuatorSteps(MyActuator(), model, h=1e-3),
          "ActuatorSteps runs built-in actuators' compiled laws; actuator MyActuator is not "
          "compiled"),
+        ("ActuatorSteps PWM on a published linear plant", lambda: ActuatorSteps(
+            PWMMotorDriver(nominal_voltage=12.0),
+            LinearPlant(load_model("arduino_pd").linearize()), h=1e-3),
+         "ActuatorSteps runs built-in actuators' compiled laws; a PWM driver on a published "
+         "linear plant (no motor model)"),
         ("ActuatorSteps request shape", lambda: ActuatorSteps(None, model, h=1e-3).duty(
             np.zeros((2, 2))),
          "request must have shape (1, 2); got (2, 2)"),

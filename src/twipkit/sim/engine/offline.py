@@ -301,18 +301,20 @@ class ActuatorSteps:
         from twipkit.sim.engine.compiled import _actuator_arrays
 
         act = IdealActuator() if actuator is None else actuator
-        code, reason = codes.actuator_code(act)
-        if code is None:
+        # the engine's own refusal (a class it has no law of; a PWM driver on a published
+        # linear plant, which has no motor parameters for it to read)
+        reason = codes.why_not(model, None, actuator=act)
+        if reason is not None:
             raise SimulationError(f"ActuatorSteps runs built-in actuators' compiled laws; "
                                   f"{reason}")
+        code, _ = codes.actuator_code(act)
         n = int(batch)
         p = None if params is None else np.ascontiguousarray(params, dtype=float)
         act.reset(n, model=model, params=p)
         self.actuator, self.code, self.batch, self.h = act, int(code), n, float(h)
         self.voltage = model.input_unit == "V"
-        self.P = p if p is not None else np.ascontiguousarray(
-            model.param_vector()[None, :] if hasattr(model, "param_vector") else
-            np.zeros((1, 19)), dtype=float)
+        self.P = p if p is not None else np.ascontiguousarray(model.param_vector()[None, :],
+                                                              dtype=float)
         self.af, self.ast = _actuator_arrays(self.code, act, self.h, n)
         self.latched = np.zeros((n, L.N_INPUTS))
 
