@@ -247,3 +247,114 @@ def test_a_qparam_design_gone_absurd_is_refused_by_the_design_check():
     with pytest.raises(DesignError, match=r"^controller qparam: discrete closed-loop pole "
                                           r"z = .* is absurd \(\|z\| > 1e6\); check the design$"):
         build_controller(MODEL, {"kind": "qparam", "q": 1e308, **MODERATE}, DT)
+
+
+# ------------------------------------------------------------------ defaults and messages
+def test_a_sector_point_leaves_unnamed_speeds_at_zero():
+    # "v, psi_dot: 0 as in the paper" (TwipModel.sector_model): a table naming only phi and
+    # psi_dot is the model at v = 0 and phi_dot = 0, and one naming only phi and v is the
+    # model at psi_dot = 0 (the speed-product terms make each of them matter here)
+    got = design_linear_model(MODEL, {"method": "sector", "at": {"phi": 0.1, "psi_dot": 0.3}})
+    np.testing.assert_array_equal(got.A, MODEL.sector_model(0.1, 0.0, v=0.0, psi_dot=0.3).A)
+    assert not np.array_equal(got.A, MODEL.sector_model(0.1, 0.0, v=1.0, psi_dot=0.3).A)
+    got = design_linear_model(MODEL, {"method": "sector", "at": {"phi": 0.1, "v": 0.5}})
+    np.testing.assert_array_equal(got.A, MODEL.sector_model(0.1, 0.0, v=0.5, psi_dot=0.0).A)
+    assert not np.array_equal(got.A, MODEL.sector_model(0.1, 0.0, v=0.5, psi_dot=1.0).A)
+
+
+@pytest.mark.parametrize("kind", ["pole-placement", "qparam"])
+@pytest.mark.parametrize("given", [{"overshoot": 10.0}, {"settling": 2.0}])
+def test_a_spec_needs_both_overshoot_and_settling(kind, given):
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": kind, **given}, DT)
+    assert str(exc.value) == (f"controller {kind}: give either poles or both overshoot (%) "
+                              "and settling (s)")
+
+
+@pytest.mark.parametrize("kind, options", [
+    ("state-feedback", {"K": [[0.0] * 6] * 2}),
+    ("lqr", {"q": Q}),
+    ("pole-placement", {"poles": [-1, -2, -3, -4, -5, -6]}),
+])
+def test_a_bad_design_model_method_is_named_with_the_controller_kind(kind, options):
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": kind, "method": "taylor", **options}, DT)
+    assert str(exc.value) == (f"controller {kind}: method: expected 'jacobian' or 'sector'; "
+                              "got 'taylor'")
+
+
+def test_an_unknown_controller_kind_lists_every_kind():
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "fuzzy"}, DT)
+    # the kinds docs/reference/scenario.md lists, in its order
+    assert str(exc.value) == ("controller: unknown kind 'fuzzy'; expected one of "
+                              "pole-placement, lqr, state-feedback, scheduled, conventional, "
+                              "qparam, pid")
+
+
+def test_a_qparam_table_without_q_is_the_scalar_q_design():
+    from twipkit.control import youla
+
+    got = build_controller(MODEL, {"kind": "qparam", "observer_poles": [-30, -40, -50, -60]},
+                           DT).design
+    want = youla.qparam_design(MODEL.linearize(), dt=DT, outputs=("x",), q="scalar",
+                               observer_poles=[-30, -40, -50, -60])
+    for name in ("Ak", "Bk", "Ck", "Dk"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+
+
+def test_pwm_units_without_a_battery_on_a_robot_without_a_motor_are_refused():
+    # Muhammad et al. 2013's robot takes wheel torques: no motor, so no voltage limit
+    assert getattr(MODEL.params, "motor", None) is None
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "pid", "gains": "PD_7_20"}, DT)
+    assert str(exc.value) == ("controller pid: PWM units need battery_voltage (V); the robot "
+                              "has no motor to take it from")
+
+
+def test_an_si_output_limit_reaches_the_units():
+    c = build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1.0}, "output_limit": 2.5},
+                         DT)
+    assert c.units.output_limit == 2.5
+    assert build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1.0}},
+                            DT).units.output_limit is None
+
+
+def test_an_unknown_estimator_option_is_named_with_the_estimator_kind():
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(MODEL, {"kind": "direct", "a": 0.5}, DT, ("tilt",))
+    # the direct estimator's keys, as docs/reference/scenario.md lists them
+    assert str(exc.value) == ("estimator direct: unknown option 'a'; expected tilt_source, "
+                              "encoders, rate_tau, wheel_radius, half_track, yaw_rate")
+
+
+def test_a_pole_of_exactly_the_largest_pole_dt_is_accepted():
+    # MAX_POLE_DT = 50 is the largest |pole| dt allowed ("|pole| dt <= 50"): at dt = 0.5 s
+    # a pole of -100 1/s is exactly 50 (exact in binary), one just beyond it is refused
+    factory.check_design(SimpleNamespace(dt=None, closed_loop_poles=np.array([-100.0])), 0.5,
+                         "c")
+    with pytest.raises(DesignError, match=r"has \|pole\| dt = 50 at 2 Hz"):
+        factory.check_design(SimpleNamespace(dt=None, closed_loop_poles=np.array([-100.0001])),
+                             0.5, "c")
+
+
+def test_a_controller_of_ones_own_describes_its_kind_and_rate():
+    from twipkit.control.base import Controller
+
+    class Hold(Controller):
+        kind = "hold"
+
+        def step(self, t, observation, reference):
+            return np.zeros((len(observation), 2))
+
+    assert Hold(dt=0.02).describe() == {"kind": "hold", "dt": 0.02}
+
+
+@pytest.mark.parametrize("shape", [(0, 2), (3, 0, 2)])
+def test_a_playback_table_without_rows_is_refused(shape):
+    from twipkit.control.playback import CommandPlayback
+
+    with pytest.raises(ConfigError) as exc:
+        CommandPlayback(np.zeros(shape), dt=DT)
+    assert str(exc.value) == ("playback commands must have shape (ticks, 2) or (N, ticks, 2) "
+                              f"(left, right at each tick); got {shape}")

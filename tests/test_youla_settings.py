@@ -455,3 +455,91 @@ def test_a_disturbance_is_a_named_input_or_six_finite_numbers(upright, disturban
     with pytest.raises(DesignError) as exc:
         optimize_q(upright, dt=DT, h21_limit=1e5, disturbance=disturbance, **MODERATE)
     assert str(exc.value) == message
+
+
+# ------------------------------------------------------------------ fifth round
+@pytest.mark.parametrize("q_dt, f_dt", [(2e-3, DT), (None, DT), (DT, None)])
+def test_q_and_the_factorisation_must_share_their_time_base(upright, q_dt, f_dt):
+    # two sample periods, or one discrete and one continuous: either is refused
+    q = QParameter.static(1.0, dt=q_dt)
+    with pytest.raises(DesignError) as exc:
+        qparam_design(upright, dt=f_dt, q=q, **MODERATE)
+    assert str(exc.value) == (f"Q (dt={q_dt}) and the factorisation (dt={f_dt}) must share "
+                              "their time base")
+
+
+@pytest.mark.parametrize("given", ["F", "L"])
+def test_given_gains_come_as_a_pair(upright, given):
+    with pytest.raises(DesignError) as exc:
+        qparam_design(upright, dt=DT, **{given: np.zeros((1, 4)) if given == "F"
+                                         else np.zeros((4, 1))})
+    assert str(exc.value) == ("give both F and L, or neither (then they are placed from the "
+                              "poles)")
+
+
+def _slow_zero_channel(dc_gain):
+    """A stable two-state channel with F = L = 0 (so Nt = P and Y = 1) whose transfer
+    function ``(s + e) / ((s + 1)(s + 2))`` has a zero near DC (``e = 2 dc_gain``, so
+    ``Nt(0) = dc_gain``) and its peak gain, about 0.33, near 1.4 rad/s. Returns the
+    factorisation and the peak of ``|Nt|`` over scalar_q's stated 30 frequencies, computed
+    from the polynomials."""
+    num, den = np.array([1.0, 2.0 * dc_gain]), np.poly([-1.0, -2.0])
+    A = np.array([[0.0, 1.0], [-den[2], -den[1]]])     # controllable canonical form
+    f = CoprimeFactorization(A=A, B=[[0.0], [1.0]], C=[[num[1], num[0]]], F=np.zeros((1, 2)),
+                             L=np.zeros((2, 1)))
+    s = 1j * np.logspace(-2, 3, 30)
+    return f, float(np.max(np.abs(np.polyval(num, s) / np.polyval(den, s))))
+
+
+def test_a_dc_gain_below_1e_12_of_the_peak_gain_is_a_zero_at_dc():
+    """scalar_q's "Nt(0) is zero": ``|Nt(0)| <= 1e-12`` times Nt's peak gain over 30
+    frequencies from 0.01 to 1000 rad/s. This Nt peaks near 1.4 rad/s, 33 times above its
+    gain anywhere from 100 rad/s up, so the whole band matters."""
+    _, peak = _slow_zero_channel(0.0)                  # the peak with the zero at DC exactly
+    f, _ = _slow_zero_channel(0.5e-12 * peak)
+    with pytest.raises(DesignError, match=r"^Nt\(0\) = .*: the plant has a transmission zero "
+                                          r"at DC from the input to output 0, so no finite "
+                                          r"scalar Q = Y\(0\)/Nt\(0\) exists$"):
+        scalar_q(f)
+    # twice the tolerance is a gain, not a zero: Q = Y(0) / Nt(0) = 1 / Nt(0) (Y = 1, F = 0)
+    f, _ = _slow_zero_channel(2e-12 * peak)
+    # Nt(0) = C (-A)^-1 B = e / 2 + 0 in two exact steps: 1e-6 leaves room for round-off
+    assert scalar_q(f) == pytest.approx(1.0 / (2e-12 * peak), rel=1e-6)
+
+
+def test_the_optimum_records_its_limits_as_given(upright):
+    o = optimize_q(upright, dt=DT, h21_limit=100000, h22_limit=10**9, q_poles=[-20.0],
+                   max_evaluations=FEW, **MODERATE).optimization
+    assert o.h21_limit == 1e5 and type(o.h21_limit) is float
+    assert o.h22_limit == 1e9 and type(o.h22_limit) is float
+
+
+def test_an_h22_limit_missed_by_half_is_not_feasible(upright):
+    """``feasible``: the limits hold at the optimum (to 0.1 %). An h22 limit below what any
+    Q of the search reaches: the optimum misses it by about half, and says so."""
+    least = optimize_q(upright, dt=DT, h21_limit=1e6, h22_limit=1e-9, q_poles=[-20.0],
+                       max_evaluations=FEW, **MODERATE).optimization.h22_peak
+    limit = least / 1.5
+    o = optimize_q(upright, dt=DT, h21_limit=1e6, h22_limit=limit, q_poles=[-20.0],
+                   max_evaluations=FEW, **MODERATE).optimization
+    assert 1.4 < o.h22_peak / limit < 1.6     # the premise: missed by far more than 0.1 %
+    assert o.h21_peak <= 1e6 and not o.feasible
+
+
+def test_a_controller_with_a_zero_initial_estimate_starts_its_observer_at_zero(upright):
+    """``initial_estimate``: "zero" starts xhat at 0, "observation" at the first
+    observation's drive states; Q's state starts at zero either way. The first command is
+    then ``u_c = Ck xk + Dk e`` with ``xk = (xhat, 0)`` and ``e = y - r_y`` (x measured),
+    the same on both wheels (no yaw error; the upright model's operating input is 0)."""
+    from twipkit.sim.engine import ControllerSteps
+
+    d = qparam_design(upright, dt=DT, q=0.0, **MODERATE)
+    obs = np.array([[0.1, 0.2, 0.0, 0.0, 0.05, -0.3]])      # x, v, psi, psi_dot, phi, phi_dot
+    e = obs[0, [0]]                                          # y - r_y, r = 0
+    for start, xhat in (("zero", np.zeros(4)), ("observation", obs[0, [0, 1, 4, 5]])):
+        c = QParamController(d, dt=DT, initial_estimate=start)
+        assert c.initial_estimate == start and c.batch == 1   # built ready for one robot
+        xk = np.concatenate([xhat, np.zeros(d.Ak.shape[0] - 4)])
+        u_c = float((d.Ck @ xk + d.Dk @ e)[0])
+        u = ControllerSteps(c, batch=1).step(0.0, obs, np.zeros((1, 6)))
+        np.testing.assert_allclose(u, [[u_c, u_c]], rtol=1e-9, atol=1e-12)

@@ -351,7 +351,9 @@ def scalar_q(factorization: CoprimeFactorization, *, output: int = 0) -> float:
     Raises
     ------
     DesignError
-        If ``Nt(0)`` is zero (the plant has a zero at DC: no finite scalar Q).
+        If ``Nt(0)`` is zero (the plant has a zero at DC: no finite scalar Q): at most
+        1e-12 times Nt's peak gain over 30 frequencies, log-spaced from 0.01 to 1000 rad/s
+        (a discrete design: 30 angles from 0.01 to pi rad per sample on the unit circle).
     """
     f = factorization
     if f.B.shape[1] != 1:
@@ -444,7 +446,7 @@ class QOptimization:
     h21_limit, h22_limit : float or None
         The limits imposed.
     feasible : bool
-        Whether the limits hold at the optimum.
+        Whether the limits hold at the optimum (each peak within 0.1 % of its limit).
     disturbance : str
         ``"impulse"`` or ``"step"``, with its input (e.g. ``f_body``).
     evaluations : int
