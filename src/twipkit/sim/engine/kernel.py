@@ -59,6 +59,11 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
     whose readout is the mean adds its sample to the sums in ``SS[i]`` instead
     (:func:`readout_mean` turns them into the tick's reading). ``now`` (>= nl,) bool:
     scratch."""
+    # borrowed (no reference counts: the caller's arrays live for the call); a count per
+    # array a lane's law receives is a call in the loop, which stops it vectorising
+    YX, run, SC, SR, SS = _borrow(YX), _borrow(run), _borrow(SC), _borrow(SR), _borrow(SS)
+    RD, NK, NS, Z, ZU = _borrow(RD), _borrow(NK), _borrow(NS), _borrow(Z), _borrow(ZU)
+    now = _borrow(now)
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
         if c[L.SC_PRESENT] == 0.0 or (fast_only and c[L.SC_FAST] == 0.0):
@@ -166,6 +171,7 @@ def readout_mean(SC: np.ndarray, SS: np.ndarray, RD: np.ndarray, i0: int, nl: in
     """At a tick: each fast sensor whose readout is the mean reads the mean of its samples
     since the previous tick (this tick's included), and its sums start again; robots
     i0 .. i0+nl-1 (``run[lane]``)."""
+    SC, SS, RD, run = _borrow(SC), _borrow(SS), _borrow(RD), _borrow(run)
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
         if c[L.SC_PRESENT] == 0.0 or c[L.SC_MEAN] == 0.0 or c[L.SC_FAST] == 0.0:

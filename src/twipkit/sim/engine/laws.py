@@ -50,6 +50,7 @@ import numpy as np
 from numba import njit
 
 from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.compiled import _borrow
 from twipkit.sim.engine.elementary import atan2, sincos
 from twipkit.sim.engine.jit import compiled_callers
 
@@ -277,6 +278,7 @@ def tilt_odometry_lanes(RD: np.ndarray, EC: np.ndarray, ES: np.ndarray, X: np.nd
     """:func:`tilt_odometry` of robots i0 .. i0+nl-1 (``run[lane]``) into ``X[lane]``: the
     readings ``RD[i]``, the state ``ES[i]`` of robot i = i0 + lane (a block of the tick
     loop at once, the law inlined in one loop over the lanes)."""
+    RD, EC, ES, X, run = _borrow(RD), _borrow(EC), _borrow(ES), _borrow(X), _borrow(run)
     for lane in range(nl):
         if run[lane]:
             tilt_odometry(RD, i0 + lane, EC, ES, i0 + lane, X, lane)

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from twipkit.sim.engine.compiled import _borrow
 from twipkit.sim.engine.elementary import log_pos, sincos_turns53
 from twipkit.sim.engine.jit import compiled_callers
 
@@ -162,6 +163,7 @@ def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
     # the lanes' counters and keys into contiguous rows first (a loop over them, with the
     # sensor's column a run-time index, does not vectorise), then the generator and the
     # transform in one loop over those rows; ``q`` (4, >= nl) uint64: scratch for them
+    NK, NS, Z, q = _borrow(NK), _borrow(NS), _borrow(Z), _borrow(q)   # (no counts)
     for lane in range(nl):
         i = i0 + lane
         q[0, lane] = NS[i, stream]
