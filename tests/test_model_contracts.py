@@ -21,7 +21,7 @@ import pytest
 from twipkit.errors import DesignError, ParameterError, SimulationError
 from twipkit.model import load_model, load_robot
 from twipkit.model.dynamics import LinearPlant, TwipModel, linear_model_from_dict
-from twipkit.model.linear import LinearModel, discretize_zoh
+from twipkit.model.linear import LinearModel, discretize_zoh, observability_report
 from twipkit.names import STATE_INDEX, STATE_NAMES
 from twipkit.params import (
     PARAM_NAMES,
@@ -542,3 +542,54 @@ def test_zoh_discretisation_matches_the_integral_definition():
     Ad2, Bd2 = discretize_zoh([[0, 1], [0, 0]], [[0], [1]], 0.1)
     assert Ad2.ravel().tolist() == pytest.approx([1.0, 0.1, 0.0, 1.0])
     assert Bd2.ravel().tolist() == pytest.approx([0.005, 0.1])
+
+
+def test_rank_reports_default_tolerance_is_the_documented_formula():
+    """The default threshold is ``max(rows, columns) * eps * sigma_max * 1000`` of the
+    column-scaled matrix (the docstring's formula, computed here from numpy's SVD of the
+    scaled matrix). With A = I and one unit input every block is the same unit column:
+    the scaled 6 x 12 controllability matrix has sigma_max = sqrt(6) and no other
+    non-zero singular value, so a formula taking sigma_2 (0) or 1 instead of sigma_max, or
+    another factor than 1000, gives another threshold."""
+    B = np.zeros((6, 2))
+    B[0, 0] = 1.0
+    rep = _lin(np.eye(6), B).controllability()
+    blocks = np.hstack([B] * 6)
+    kept = blocks[:, np.linalg.norm(blocks, axis=0) > 0]
+    sigma_max = np.linalg.svd(kept / np.linalg.norm(kept, axis=0), compute_uv=False)[0]
+    assert sigma_max == pytest.approx(math.sqrt(6), rel=1e-12)
+    # abs=0: the threshold is about 6.5e-12, below pytest.approx's default abs of 1e-12
+    assert rep.tolerance == pytest.approx(12 * np.finfo(float).eps * sigma_max * 1000,
+                                          rel=1e-12, abs=0.0)
+    assert rep.rank == 1
+
+
+def test_rank_counts_singular_values_strictly_above_the_tolerance():
+    """One input into a state that nothing moves (A = 0): the scaled controllability
+    matrix is the single column e1, whose one singular value is exactly 1.0. A tolerance of
+    exactly 1.0 does not count it ("strictly above"); just under 1.0 does."""
+    B = np.zeros((6, 2))
+    B[0, 0] = 1.0
+    lin = _lin(np.zeros((6, 6)), B)
+    assert lin.controllability().singular_values[0] == 1.0
+    assert lin.controllability(tolerance=1.0).rank == 0
+    assert lin.controllability(tolerance=1.0 - 1e-12).rank == 1
+
+
+def test_observability_report_sees_the_rank_lost_by_sampling_at_the_nyquist_period():
+    """A harmonic oscillator x'' = -w^2 x measured in x is observable; sampled with
+    dt = pi / w its transition matrix is exp(A dt) = -I, and the samples x_k = (-1)^k x_0
+    no longer show the velocity: the sampled pair has rank 1 (the loss of observability by
+    pathological sampling, Kalman, Ho and Narendra 1963: eigenvalues i w and -i w map to
+    the one eigenvalue -1)."""
+    w = 3.0
+    A = np.array([[0.0, 1.0], [-w * w, 0.0]])
+    C = np.array([[1.0, 0.0]])
+    assert observability_report(A, C).rank == 2
+    Ad, _ = discretize_zoh(A, np.zeros((2, 1)), math.pi / w)
+    assert np.allclose(Ad, -np.eye(2), atol=1e-12)
+    sampled = observability_report(Ad, C)
+    assert (sampled.rank, sampled.full) == (1, False)
+    # half that period is fine: exp(A pi / (2w)) turns x into the velocity
+    Ad, _ = discretize_zoh(A, np.zeros((2, 1)), math.pi / (2 * w))
+    assert observability_report(Ad, C).full

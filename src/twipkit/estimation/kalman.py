@@ -43,7 +43,7 @@ from twipkit.estimation.base import BuiltinEstimator, check_sensor_names
 from twipkit.estimation.complementary import (
     TiltOdometryEstimator,
 )
-from twipkit.model.linear import LinearModel, discretize_zoh
+from twipkit.model.linear import LinearModel, discretize_zoh, observability_report
 from twipkit.names import N_STATES, STATE_INDEX, STATE_NAMES
 from twipkit.validation import check_number
 
@@ -74,22 +74,6 @@ def odometry_variances(*, counts_per_rev: int, wheel_radius: float,
     R = check_number(wheel_radius, "wheel_radius (m)", positive=True)
     L = check_number(half_track, "half_track (m)", positive=True)
     return {"x": R * R * s2 / 2.0, "psi": R * R * s2 / (2.0 * L * L)}
-
-
-def _observability_rank(Ad: np.ndarray, C: np.ndarray) -> int:
-    # column-scaled SVD as LinearModel.observability does: metres and radians mix here
-    n = Ad.shape[0]
-    blocks = [C]
-    for _ in range(n - 1):
-        blocks.append(blocks[-1] @ Ad)
-    matrix = np.vstack(blocks)
-    norms = np.linalg.norm(matrix, axis=0)
-    if not np.any(norms > 0):
-        return 0
-    scaled = matrix[:, norms > 0] / norms[norms > 0]
-    sv = np.linalg.svd(scaled, compute_uv=False)
-    tol = max(matrix.shape) * np.finfo(float).eps * sv[0] * 1e3
-    return int(np.sum(sv > tol))
 
 
 # ---------------------------------------------------------------------------- tilt + bias
@@ -262,7 +246,7 @@ class LinearKalmanObserver(BuiltinEstimator):
                  half_track: float | None = None,
                  initial_state: np.ndarray | None = None) -> None:
         super().__init__(dt=dt)
-        for attr in ("A", "B", "operating_input", "state_vector", "observability"):
+        for attr in ("A", "B", "operating_input", "state_vector"):
             if not hasattr(model, attr):
                 raise ConfigError(f"model must be a LinearModel; got {type(model).__name__}")
         self.model = model
@@ -285,8 +269,11 @@ class LinearKalmanObserver(BuiltinEstimator):
                 C[row, STATE_INDEX["phi"]] = -self.wheel_radius   # encoders turn with the body
         self.C = C
         self.Ad, self.Bd = discretize_zoh(model.A, model.B, self.dt)
-        rank = _observability_rank(self.Ad, C)
-        if rank < n or not model.observability(self.outputs).full:
+        # the sampled pair is the one the observer runs on; it cannot be observable when the
+        # continuous pair is not (an unobservable eigenvector v of A, C v = 0, is one of
+        # Ad = exp(A dt) too), so this one test covers both
+        rank = observability_report(self.Ad, C).rank
+        if rank < n:
             raise DesignError(
                 f"the state observer cannot be designed: measuring {list(self.outputs)} "
                 f"(from sensors {list(self.sensors)}) leaves the model of "

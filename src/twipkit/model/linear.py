@@ -13,7 +13,7 @@ from twipkit.names import DISTURBANCE_NAMES, INPUT_NAMES, STATE_INDEX, STATE_NAM
 if TYPE_CHECKING:
     import control
 
-__all__ = ["LinearModel", "RankReport", "discretize_zoh"]
+__all__ = ["LinearModel", "RankReport", "discretize_zoh", "observability_report"]
 
 
 def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +163,16 @@ class LinearModel:
         return ev[np.lexsort((ev.imag, ev.real))]
 
     def controllability(self, *, tolerance: float | None = None) -> RankReport:
-        """Rank of ``[B, AB, ..., A^(n-1) B]`` with its conditioning."""
+        """Rank of ``[B, AB, ..., A^(n-1) B]`` with its conditioning.
+
+        Parameters
+        ----------
+        tolerance : float, optional
+            Singular values strictly above it count towards the rank. Default:
+            ``max(rows, columns) * eps * sigma_max * 1000`` of the column-scaled matrix
+            (numpy's ``matrix_rank`` default, loosened 1000 times: the entries come from
+            measured parameters through several products, not from exact data).
+        """
         blocks = [self.B]
         for _ in range(self.n_states - 1):
             blocks.append(self.A @ blocks[-1])
@@ -178,12 +187,10 @@ class LinearModel:
         ----------
         outputs : sequence of str
             State names that are measured, e.g. ``("x", "psi", "phi")``.
+        tolerance : float, optional
+            As in :meth:`controllability`.
         """
-        C = self.output_matrix(outputs)
-        blocks = [C]
-        for _ in range(self.n_states - 1):
-            blocks.append(blocks[-1] @ self.A)
-        return _rank_report(np.vstack(blocks).T, self.n_states, tolerance)
+        return observability_report(self.A, self.output_matrix(outputs), tolerance=tolerance)
 
     def output_matrix(self, outputs: tuple[str, ...] | list[str]) -> np.ndarray:
         """Selection matrix C (len(outputs) x 6) that measures the named states."""
@@ -239,6 +246,28 @@ class LinearModel:
             "eigenvalues": [[float(e.real), float(e.imag)] for e in ev],
             "controllable": bool(self.controllability().full),
         }
+
+
+def observability_report(A: np.ndarray, C: np.ndarray, *, tolerance: float | None = None
+                         ) -> RankReport:
+    """Rank of ``[C; CA; ...; C A^(n-1)]`` for any output matrix, continuous or discrete.
+
+    :meth:`LinearModel.observability` runs it on ``(A, selection matrix)``; an observer
+    runs it on its own sampled pair ``(Ad, C)``, whose rows may mix states.
+
+    Parameters
+    ----------
+    A : numpy.ndarray (n, n)
+        State matrix (continuous ``A`` or discrete ``Ad``).
+    C : numpy.ndarray (p, n)
+        Output matrix.
+    tolerance : float, optional
+        As in :meth:`LinearModel.controllability`.
+    """
+    blocks = [C]
+    for _ in range(A.shape[0] - 1):
+        blocks.append(blocks[-1] @ A)
+    return _rank_report(np.vstack(blocks).T, A.shape[0], tolerance)
 
 
 def _rank_report(matrix: np.ndarray, n: int, tolerance: float | None) -> RankReport:
