@@ -23,7 +23,7 @@ def test_the_kernels_laws_are_marked_and_their_entry_points_are_not():
         assert law.targetoptions["no_cpython_wrapper"]
     for entry in (kernel.tick_range, compiled._block_ticks, compiled._block_kernel,
                   rng.normals_rows):
-        assert type(entry) is CPUDispatcher, entry
+        assert type(entry) is jit._Entry, entry      # (compiles under its file lock)
         assert not entry.targetoptions.get("no_cpython_wrapper", False)
 
 
@@ -48,7 +48,7 @@ def test_compiled_callers_marks_a_namespace_except_its_entries():
           "not_a_law": 3}
     jit.compiled_callers(ns, entries=("twice",))
     assert isinstance(ns["plus_one"], jit._Law)
-    assert type(ns["twice"]) is CPUDispatcher
+    assert type(ns["twice"]) is jit._Entry
     law = ns["plus_one"]
 
     @njit
@@ -60,10 +60,11 @@ def test_compiled_callers_marks_a_namespace_except_its_entries():
     assert law(1.0) == 2.0            # from Python: the twin
     assert "_twin" in law.__dict__
     # a law compiled already keeps what it was compiled with
-    ns2 = {"__name__": "tests.fake_laws2", "twice": ns["twice"]}
-    ns["twice"](1.0)
+    done = njit(twice)
+    done(1.0)
+    ns2 = {"__name__": "tests.fake_laws2", "done": done}
     jit.compiled_callers(ns2)
-    assert type(ns2["twice"]) is CPUDispatcher
+    assert type(ns2["done"]) is CPUDispatcher
 
 
 def _fma_candidate(a, b, c):

@@ -604,6 +604,35 @@ scenario_app = typer.Typer(help="Start scenario files.", no_args_is_help=True)
 app.add_typer(scenario_app, name="scenario")
 
 
+@app.command("precompile")
+@_cli_errors
+def precompile_command() -> None:
+    """Compile the simulator's kernels now, into numba's on-disk cache.
+
+    Not needed: the first run compiles the kernel it needs (about 20 s once per machine)
+    and the others in the background, and later runs load them from the cache. Use it to
+    fill the cache ahead of time (a container image, a CI cache). Prints each kernel,
+    whether it was compiled or loaded, and where the cache is.
+
+    Example: twip precompile
+    """
+    from twipkit.sim.engine import warm
+
+    where = warm.cache_dir()
+    if where is None:
+        _out.print("numba cannot cache here (NUMBA_DISABLE_JIT=1, or no writable cache "
+                   "directory): each process compiles on first use", markup=False)
+        return
+
+    def show(row: dict[str, Any]) -> None:
+        how = "compiled" if row["compiled"] else "loaded from the cache"
+        _out.print(f"{row['kernel']}: {how} in {row['wall_s']:.1f} s "
+                   f"({row['cpu_s']:.1f} s CPU)", markup=False)
+
+    warm.precompile(report=show)
+    _out.print(f"cache: {where}", markup=False)
+
+
 @app.command("schema")
 @_cli_errors
 def schema_command(

@@ -47,7 +47,7 @@ import numpy as np
 
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.elementary import sincos
-from twipkit.sim.engine.jit import compiled_callers
+from twipkit.sim.engine.jit import compiled_callers, plain_array
 from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 
 __all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
@@ -720,7 +720,9 @@ def _block_kernel(k0: int, k1: int, n_ticks: int, n: int, dt: float, substeps: i
                   rec_ref: np.ndarray) -> None:
     """_block_ticks for every block, blocks spread over the cores."""
     for b in prange(S.shape[0]):
-        _block_ticks(b, k0, k1, n_ticks, n, dt, substeps, h, limit, S, K, Nr, x_op, u_op,
+        # prange's index is unsigned: as int64, the one signature of _block_ticks that a
+        # one-block call compiles too (else a second compile of it, ~2 s)
+        _block_ticks(np.int64(b), k0, k1, n_ticks, n, dt, substeps, h, limit, S, K, Nr, x_op, u_op,
                      lim, table, ref_k0,
                      end_slot, every, rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
 
@@ -967,6 +969,7 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
                         end_time, ref_kind, ref_a if ref_kind != 2 else None, ref_b,
                         batch)
     no_table = np.zeros((0, N_STATES))
+    law = tuple(plain_array(a) for a in law)   # (one compiled signature: twipkit.sim.engine.warm)
     k0 = 0
     with np.errstate(all="ignore"):
         while k0 <= n_ticks:

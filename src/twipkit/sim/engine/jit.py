@@ -20,28 +20,161 @@ function's numba IR into every call site and types and lowers each copy again (m
 the tick loop's first compile: the nine call sites of ``sincos`` and the three of
 ``atan2``/``log_pos``/``sincos_turns53`` cost about 4 s of CPU of 27; the same machine
 code either way, so the same numbers).
+
+Every engine function compiles under a file lock beside its cache files
+(:func:`cache_lock`): a process that finds a function missing from the cache while another
+process compiles it waits for that compile and loads the result, rather than compiling it a
+second time (a test session and a command run at once; the background compile of
+:mod:`twipkit.sim.engine.warm`). A kernel entry point (:func:`compiled_callers`' ``entries``)
+that starts compiling tells :mod:`twipkit.sim.engine.warm`, which compiles the other kernels
+in the background.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import inspect
+import os
+import time
 import types
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 import numba
+import numpy as np
 from numba import njit
+from numba.core import event, sigutils
 from numba.core.caching import NullCache
+from numba.core.compiler_lock import global_compiler_lock
 from numba.core.registry import CPUDispatcher
 
-__all__ = ["compiled_callers", "inlined"]
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: no file locks (each process compiles)
+    fcntl = None  # type: ignore[assignment]
+
+__all__ = ["cache_lock", "compiled_callers", "inlined", "plain_array"]
 
 _NO_ENTRY = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 _TWIN_SUFFIX = "__from_python"
+LOCK_TIMEOUT = 900.0
+"""Seconds a compile waits for another process's compile of the same function before it
+compiles the function itself (a hung process must not block others for ever)."""
+_LOCK_POLL = 0.02       # s between tries of a held lock
 
 
-class _Law(CPUDispatcher):
+def plain_array(a: Any) -> Any:
+    """``a`` as a kernel's one compiled signature takes an array: C-contiguous, writable
+    and aligned (a copy where it is not; anything else as it is).
+
+    numba types a read-only, strided or unaligned array as another type, and compiles the
+    whole kernel again for it (about 20 s for the tick kernel, in every process: the cache
+    holds each signature it has seen, but a new one is a new compile). Only for arrays the
+    kernel reads: a copy of an array it writes would drop the writes.
+    """
+    f = getattr(a, "flags", None)
+    if f is None or (f.c_contiguous and f.writeable and f.aligned):
+        return a
+    return np.array(a, order="C", copy=True)
+
+
+def lock_path(dispatcher: Any) -> str | None:
+    """The lock file of a cached numba function: beside its cache index (``NAME.lock`` for
+    ``NAME.nbi``); None for a function without a cache."""
+    cache = getattr(dispatcher, "_cache", None)
+    if cache is None or isinstance(cache, NullCache):
+        return None
+    try:
+        index = cache._cache_file._index_name
+        return os.path.join(cache._cache_path, index.rsplit(".", 1)[0] + ".lock")
+    except AttributeError:   # pragma: no cover - another numba's cache layout
+        return None
+
+
+@contextlib.contextmanager
+def cache_lock(path: str | None, timeout: float = LOCK_TIMEOUT,
+               shared: bool = False) -> Iterator[bool]:
+    """Hold the file lock ``path`` (exclusive, or ``shared``) for the block; yields whether
+    it is held.
+
+    An advisory ``flock`` on a file of its own: released when the block ends or the process
+    dies (so a killed compile never leaves a stale lock). Where there is no lock (``path``
+    None, a cache directory that cannot be written, no ``fcntl``) or it stays taken for
+    ``timeout`` seconds, the block runs without it: numba writes each cache file whole
+    (a temporary file renamed into place), so two compiles of one function at once cost
+    time, never a broken cache.
+    """
+    if path is None or fcntl is None:
+        yield False
+        return
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:
+        yield False
+        return
+    try:
+        mode = (fcntl.LOCK_SH if shared else fcntl.LOCK_EX) | fcntl.LOCK_NB
+        deadline = time.monotonic() + timeout
+        held = False
+        while True:
+            try:
+                fcntl.flock(fd, mode)
+                held = True
+                break
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    break
+                time.sleep(_LOCK_POLL)
+            except OSError:     # a file system without locks
+                break
+        yield held
+    finally:
+        os.close(fd)        # (releases the lock)
+
+
+class _Locked(CPUDispatcher):
+    """A cached numba function that compiles under its file lock (:func:`cache_lock`), so
+    another process compiling it at the same time is waited for and its result loaded."""
+
+    def compile(self, sig: Any) -> Any:
+        args, _ = sigutils.normalize_signature(sig)
+        if tuple(args) in self.overloads:
+            return super().compile(sig)
+        # numba's compiler lock first: a thread of this process never holds a file lock
+        # while it waits for the compiler lock (another thread holding the compiler lock
+        # may be waiting for that file lock)
+        with global_compiler_lock, cache_lock(lock_path(self)):
+            return super().compile(sig)
+
+
+class _Entry(_Locked):
+    """A kernel entry point called from Python: compiled with its wrappers, under its file
+    lock; its first compile in a process starts the background compile of the other
+    kernels (:mod:`twipkit.sim.engine.warm`)."""
+
+
+class _EntryCompiles(event.Listener):
+    """Tells :mod:`twipkit.sim.engine.warm` when an entry point starts compiling (numba
+    fires ``numba:compile`` only after a cache miss: a load from the cache is silent)."""
+
+    def on_start(self, ev: event.Event) -> None:
+        dispatcher = ev.data["dispatcher"] if isinstance(ev.data, dict) else None
+        if isinstance(dispatcher, _Entry):
+            from twipkit.sim.engine import warm
+
+            warm.entry_compiling(dispatcher)
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
+if not numba.config.DISABLE_JIT:
+    event.register("numba:compile", _EntryCompiles())
+
+
+class _Law(_Locked):
     """A law compiled for compiled callers only (no Python entry point); a call from
     Python runs its twin (module docstring)."""
 
@@ -133,7 +266,8 @@ def compiled_callers(namespace: dict[str, Any], *, entries: Iterable[str] = ()) 
 
     Every numba function defined there and not yet compiled is marked, except
     ``entries``: the functions Python calls to run a kernel (those keep their wrappers,
-    compiled once with them). Call it at the end of the module.
+    compiled once with them). All of them compile under their file lock
+    (:func:`cache_lock`). Call it at the end of the module.
 
     Parameters
     ----------
@@ -144,10 +278,13 @@ def compiled_callers(namespace: dict[str, Any], *, entries: Iterable[str] = ()) 
     """
     keep = set(entries)
     for name, obj in list(namespace.items()):
-        if type(obj) is not CPUDispatcher or name in keep or obj.signatures:
+        if type(obj) is not CPUDispatcher or obj.signatures:
             continue
         home = obj.py_func.__module__
         if home != namespace.get("__name__") and home.startswith("twipkit.sim.engine."):
             continue        # imported from another engine module: its own to mark
+        if name in keep:
+            obj.__class__ = _Entry
+            continue
         obj.targetoptions.update(_NO_ENTRY)     # read by the compiler at each compile
         obj.__class__ = _Law

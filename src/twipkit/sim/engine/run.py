@@ -25,6 +25,7 @@ from twipkit.errors import SimulationError
 from twipkit.sim.engine import codes, setup
 from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import layout as L
+from twipkit.sim.engine.jit import plain_array
 from twipkit.sim.result import SimResult
 
 if TYPE_CHECKING:  # annotations only
@@ -371,6 +372,14 @@ class Session:
         self.no_cmd = np.zeros((1, L.N_INPUTS))
         self.all_robots = np.ones(1, dtype=np.int64)
         self.k = 0
+        # the kernel's read-only inputs as its one compiled signature takes them: a law's
+        # array given read-only or strided would otherwise compile the kernel anew
+        # (jit.plain_array); the arrays the kernel writes are this session's own
+        self.carr = {k: plain_array(v) for k, v in self.carr.items()}
+        self.est = {k: v if k == "ES" else plain_array(v) for k, v in self.est.items()}
+        for name in ("P", "CC", "A", "B", "E", "af", "SC", "SR", "NK", "CW", "CP"):
+            setattr(self, name, plain_array(getattr(self, name)))
+        self.d = tuple(plain_array(a) for a in self.d)
 
     # ----------------------------------------------------------------- state
     def place(self, mask: np.ndarray, x: np.ndarray, t: float) -> None:
@@ -452,7 +461,8 @@ class Session:
         # a small call runs on this thread alone: waking the worker threads costs more
         # than the work (milliseconds on a loaded machine)
         work = (self.batch if select is None else 1) * max(k1 - k0, 1) * self.substeps
-        self._kernel(k0, k1, ints, ref_a, ref_k0, commands, select,
+        self._kernel(int(k0), int(k1), ints, plain_array(ref_a), int(ref_k0),
+                     None if commands is None else plain_array(commands), select,
                      1 if work < _PARALLEL_WORK else None)
 
     def _kernel(self, k0: int, k1: int, ints: np.ndarray, ref_a: np.ndarray, ref_k0: int,
@@ -462,9 +472,11 @@ class Session:
 
         st, c, d = self.state, self.carr, self.d
         est = self.est
-        tick_kernel(k0, k1, self.n_ticks, self.dt, self.substeps, self.h, self.limit, ints,
+        tick_kernel(k0, k1, int(self.n_ticks), float(self.dt), int(self.substeps),
+                    float(self.h), float(self.limit), ints,
                     self.y, self.P, self.CC, self.A, self.B, self.E, self.active,
-                    self.status, self.end_time, self.end_slot, ref_a, self.ref_b, ref_k0,
+                    self.status, self.end_time, self.end_slot, ref_a,
+                    plain_array(self.ref_b), ref_k0,
                     self.CW, self.CP, st["CS"],
                     st["cst"], c["K"], c["Nr"], c["x_op"], c["u_op"], c["Ki"], c["int_idx"],
                     c["Ks"], c["Ns"], c["prem"], c["grid_phi"], c["grid_rate"],

@@ -1,0 +1,213 @@
+"""Compiled once per machine: the kernels' cache, its locks and the background compile
+(twipkit.sim.engine.warm, twipkit.sim.engine.jit)."""
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+from numba import njit
+
+from twipkit.control.factory import build_controller
+from twipkit.sim.engine import Stepper, compiled, jit, kernel, simulate, warm
+
+pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="the plain path compiles "
+                                "nothing")
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+X0 = [0.0, 0.0, 0.0, 0.0, 0.05, 0.0]
+
+
+def test_plain_array_copies_only_what_a_kernel_would_compile_anew_for():
+    a = np.zeros((3, 2))
+    assert jit.plain_array(a) is a
+    assert jit.plain_array(3.0) == 3.0
+    ro = np.broadcast_to(np.arange(2.0), (3, 2))
+    strided = np.zeros((3, 4))[:, ::2]
+    for given in (ro, strided):
+        got = jit.plain_array(given)
+        assert got.flags.c_contiguous and got.flags.writeable
+        np.testing.assert_array_equal(got, given)
+
+
+def test_read_only_and_strided_inputs_run_the_one_compiled_signature(model):
+    """A read-only reference, commands as a broadcast view, a read-only gain: the same
+    compiled tick and block kernels (a new signature would be a whole new compile)."""
+    c = build_controller(model, {"kind": "conventional"}, 1e-3)
+    ref = np.zeros(6)
+    ref.setflags(write=False)
+    simulate(model, c, duration=0.005, x0=X0, delay_ticks=1, reference=ref)
+    s = Stepper(model, None, dt=1e-3, x0=X0)
+    s.advance(np.broadcast_to(np.zeros(2), (1, 2)), ticks=3)
+    s.advance(np.zeros((1, 4))[:, ::2], ticks=2)
+    c.design.K.setflags(write=False)        # a design's gain, read-only
+    for x0 in (X0, [X0] * 33):
+        r = simulate(model, c, duration=0.005, x0=x0)
+        assert r.kernel == "compiled-block"
+    assert len(kernel.tick_range.signatures) == 1
+    assert len(compiled._block_ticks.signatures) == 1   # (one block, and inside prange)
+    assert len(compiled._block_kernel.signatures) == 1
+
+
+def test_a_file_lock_excludes_another_holder_until_released(tmp_path):
+    path = str(tmp_path / "f.lock")
+    with jit.cache_lock(path) as held:
+        assert held
+        with jit.cache_lock(path, timeout=0.05) as other:
+            assert not other            # taken: the block ran without it, after the wait
+        with jit.cache_lock(path, timeout=0.05, shared=True) as other:
+            assert not other
+    with jit.cache_lock(path, shared=True) as a, jit.cache_lock(path, shared=True,
+                                                                  timeout=0.05) as b:
+        assert a and b                  # shared holders (background compiles) coexist
+    with jit.cache_lock(path, timeout=0.05) as again:
+        assert again
+    with jit.cache_lock(None) as none:
+        assert not none
+
+
+def _square_plus(x):
+    return x * x + 1.0
+
+
+def test_a_compile_waits_for_another_holder_of_the_functions_lock():
+    """The lock beside the cache: a process (here a thread on its own descriptor) that
+    holds it makes the compile wait; it compiles, or loads, once it is free."""
+    f = njit(cache=True)(_square_plus)
+    f.__class__ = jit._Entry
+    path = jit.lock_path(f)
+    assert path is not None and path.endswith(".lock")
+    assert os.path.dirname(path) == f._cache._cache_path      # beside the cache index
+    acquired, released = threading.Event(), threading.Event()
+
+    def hold():
+        with jit.cache_lock(path) as held:
+            assert held
+            acquired.set()
+            time.sleep(0.3)
+            released.set()
+
+    t = threading.Thread(target=hold)
+    t.start()
+    assert acquired.wait(10.0)
+    assert f(2.0) == 5.0
+    assert released.is_set()        # the compile (or load) came after the holder let go
+    t.join()
+
+
+def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_others(
+        monkeypatch):
+    started = []
+    monkeypatch.setattr(warm, "start_background", lambda ks: started.append(list(ks)) or 0)
+    monkeypatch.setattr(warm, "_started", [])
+    monkeypatch.delenv(warm._ENV_WORKER, raising=False)
+    monkeypatch.setenv(warm.ENV_OPT_OUT, "0")
+    warm.entry_compiling(kernel.tick_range)
+    assert started == []                            # turned off
+    monkeypatch.setenv(warm.ENV_OPT_OUT, "1")
+    warm.entry_compiling(njit(_square_plus))        # not a kernel: nothing
+    assert started == []
+    warm.entry_compiling(compiled._block_ticks)
+    warm.entry_compiling(kernel.tick_range)         # once per process
+    assert started == [["block-batch", "tick"]]
+    monkeypatch.setattr(warm, "_started", [])
+    monkeypatch.setenv(warm._ENV_WORKER, "1")       # the background process itself
+    warm.entry_compiling(kernel.tick_range)
+    assert started == [["block-batch", "tick"]]
+
+
+_FIRST = r"""
+import json, os
+from twipkit.model import load_model
+from twipkit.control.factory import build_controller
+from twipkit.sim.engine import simulate, warm, compiled
+m = load_model("muhammad2013")
+c = build_controller(m, {"kind": "conventional"}, 1e-3)
+r = simulate(m, c, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0])
+try:
+    os.waitpid(-1, os.WNOHANG)
+    children = True
+except ChildProcessError:
+    children = False
+print(json.dumps({"kernel": r.kernel, "started": warm._started, "children": children,
+                  "misses": sum(compiled._block_ticks.stats.cache_misses.values()),
+                  "cache": warm.cache_dir()}))
+"""
+
+_LATER = r"""
+import json
+from twipkit.model import load_model
+from twipkit.control.factory import build_controller, build_estimator
+from twipkit.sim.engine import simulate, warm, compiled, kernel
+from twipkit.sim.sensors import Gyro, TiltSensor, WheelEncoders
+assert warm.wait_background(600.0)
+m = load_model("muhammad2013")
+c = build_controller(m, {"kind": "pid", "gains": {"kp": 60.0, "ki": 0.0, "kd": 6.0},
+                         "units": "si"}, 1e-3)
+s = [Gyro(rate_hz=500.0, noise_std=0.01, seed=1), TiltSensor(rate_hz=None, resolution=1e-3,
+     seed=3), WheelEncoders(rate_hz=None, counts_per_rev=2048)]
+e = build_estimator(m, {"kind": "kalman", "tilt_source": "tilt", "gyro_variance": 1e-4,
+                    "bias_walk": 1e-6, "angle_variance": 1e-6}, 1e-3,
+                    ("gyro_pitch", "gyro_yaw", "tilt", "wheel_left", "wheel_right"))
+r1 = simulate(m, c, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0], sensors=s, estimator=e)
+sf = build_controller(m, {"kind": "conventional"}, 1e-3)
+r2 = simulate(m, sf, duration=0.005, x0=[[0, 0, 0, 0, 0.05, 0]] * 40)
+out = {"kernels": [r1.kernel, r2.kernel], "started": warm._started}
+for name, d in (("tick", kernel.tick_range), ("batch", compiled._block_kernel)):
+    out[name] = [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
+print(json.dumps(out))
+"""
+
+
+def _python(script, env):
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          env=env, timeout=900, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_after_a_block_kernel_run_on_an_empty_cache_a_tick_kernel_run_loads_from_it(
+        tmp_path):
+    """The cross-kernel case, end to end in fresh processes on an empty cache: the first
+    run (one robot, ideal state feedback: the block kernel) compiles its kernel and starts
+    the background compile of the others; a later process, a sensed run with a new
+    combination of laws (the tick kernel) and a batch (the parallel block kernel), loads
+    both from the cache: numba reports cache hits and no compile."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": SRC}
+    env.pop(warm.ENV_OPT_OUT, None)
+    env.pop(warm._ENV_WORKER, None)
+    first = _python(_FIRST, env)
+    assert first["kernel"] == "compiled-block"
+    assert first["misses"] == 1                 # compiled here: the cache was empty
+    assert first["started"] == [0]              # the launcher exited cleanly ...
+    assert first["children"] is False           # ... and left no child process behind
+    later = _python(_LATER, env)
+    assert later["kernels"] == ["compiled", "compiled-block"]
+    assert later["tick"][0] >= 1 and later["tick"][1] == 0, later
+    assert later["batch"][0] >= 1 and later["batch"][1] == 0, later
+    assert later["started"] == []               # nothing compiled: no background either
+    log = Path(first["cache"], "twipkit-precompile.log").read_text()
+    assert "block-batch: compiled" in log and "tick: compiled" in log, log
+    assert "failed" not in log
+
+
+def test_twip_precompile_compiles_or_loads_every_kernel_and_says_where(monkeypatch):
+    from tests.cli_here import twip_here
+
+    monkeypatch.setattr(warm, "_started", [])
+    got = twip_here("precompile")
+    assert got.returncode == 0, got.stderr
+    lines = got.stdout.splitlines()
+    assert [ln.split(":")[0] for ln in lines[:3]] == list(warm.KERNELS)
+    assert all(("compiled in" in ln) or ("loaded from the cache in" in ln)
+               for ln in lines[:3])
+    assert lines[3] == f"cache: {warm.cache_dir()}"
+    assert warm._started == [0]         # all in the foreground: no background process
+    for name in warm.KERNELS:
+        assert warm._entry(name).signatures     # each kernel in this process now
