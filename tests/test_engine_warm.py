@@ -104,29 +104,30 @@ def test_a_compile_waits_for_another_holder_of_the_functions_lock():
 def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_others(
         monkeypatch):
     started = []
-    monkeypatch.setattr(warm, "start_background", lambda ks: started.append(list(ks)) or 0)
-    monkeypatch.setattr(warm, "_started", [])
-    monkeypatch.delenv(warm._ENV_WORKER, raising=False)
-    monkeypatch.setenv(warm.ENV_OPT_OUT, "0")
-    warm.entry_compiling(kernel.tick_range)
+    monkeypatch.setattr(jit, "start_background",
+                        lambda ks, cache: started.append((list(ks), cache)) or 0)
+    monkeypatch.setattr(jit, "_started", [])
+    monkeypatch.delenv(jit._ENV_WORKER, raising=False)
+    monkeypatch.setenv(jit.ENV_OPT_OUT, "0")
+    jit.entry_compiling(kernel.tick_range)
     assert started == []                            # turned off
-    monkeypatch.setenv(warm.ENV_OPT_OUT, "1")
-    warm.entry_compiling(njit(_square_plus))        # not a kernel: nothing
+    monkeypatch.setenv(jit.ENV_OPT_OUT, "1")
+    jit.entry_compiling(njit(_square_plus))         # not a kernel: nothing
     assert started == []
-    warm.entry_compiling(compiled._block_ticks)
-    warm.entry_compiling(kernel.tick_range)         # once per process
-    assert started == [["block-batch", "tick"]]
-    monkeypatch.setattr(warm, "_started", [])
-    monkeypatch.setenv(warm._ENV_WORKER, "1")       # the background process itself
-    warm.entry_compiling(kernel.tick_range)
-    assert started == [["block-batch", "tick"]]
+    jit.entry_compiling(compiled._block_ticks)
+    jit.entry_compiling(kernel.tick_range)          # once per process
+    assert started == [(["block-batch", "tick"], warm.cache_dir())]
+    monkeypatch.setattr(jit, "_started", [])
+    monkeypatch.setenv(jit._ENV_WORKER, "1")        # the background process itself
+    jit.entry_compiling(kernel.tick_range)
+    assert len(started) == 1
 
 
 _FIRST = r"""
 import json, os
 from twipkit.model import load_model
 from twipkit.control.factory import build_controller
-from twipkit.sim.engine import simulate, warm, compiled
+from twipkit.sim.engine import simulate, warm, compiled, jit
 m = load_model("muhammad2013")
 c = build_controller(m, {"kind": "conventional"}, 1e-3)
 r = simulate(m, c, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0])
@@ -135,7 +136,7 @@ try:
     children = True
 except ChildProcessError:
     children = False
-print(json.dumps({"kernel": r.kernel, "started": warm._started, "children": children,
+print(json.dumps({"kernel": r.kernel, "started": jit._started, "children": children,
                   "misses": sum(compiled._block_ticks.stats.cache_misses.values()),
                   "cache": warm.cache_dir()}))
 """
@@ -144,7 +145,7 @@ _LATER = r"""
 import json
 from twipkit.model import load_model
 from twipkit.control.factory import build_controller, build_estimator
-from twipkit.sim.engine import simulate, warm, compiled, kernel
+from twipkit.sim.engine import simulate, warm, compiled, kernel, jit
 from twipkit.sim.sensors import Gyro, TiltSensor, WheelEncoders
 assert warm.wait_background(600.0)
 m = load_model("muhammad2013")
@@ -158,7 +159,7 @@ e = build_estimator(m, {"kind": "kalman", "tilt_source": "tilt", "gyro_variance"
 r1 = simulate(m, c, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0], sensors=s, estimator=e)
 sf = build_controller(m, {"kind": "conventional"}, 1e-3)
 r2 = simulate(m, sf, duration=0.005, x0=[[0, 0, 0, 0, 0.05, 0]] * 40)
-out = {"kernels": [r1.kernel, r2.kernel], "started": warm._started}
+out = {"kernels": [r1.kernel, r2.kernel], "started": jit._started}
 for name, d in (("tick", kernel.tick_range), ("batch", compiled._block_kernel)):
     out[name] = [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
 print(json.dumps(out))
@@ -180,8 +181,8 @@ def test_after_a_block_kernel_run_on_an_empty_cache_a_tick_kernel_run_loads_from
     combination of laws (the tick kernel) and a batch (the parallel block kernel), loads
     both from the cache: numba reports cache hits and no compile."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": SRC}
-    env.pop(warm.ENV_OPT_OUT, None)
-    env.pop(warm._ENV_WORKER, None)
+    env.pop(jit.ENV_OPT_OUT, None)
+    env.pop(jit._ENV_WORKER, None)
     first = _python(_FIRST, env)
     assert first["kernel"] == "compiled-block"
     assert first["misses"] == 1                 # compiled here: the cache was empty
@@ -200,7 +201,7 @@ def test_after_a_block_kernel_run_on_an_empty_cache_a_tick_kernel_run_loads_from
 def test_twip_precompile_compiles_or_loads_every_kernel_and_says_where(monkeypatch):
     from tests.cli_here import twip_here
 
-    monkeypatch.setattr(warm, "_started", [])
+    monkeypatch.setattr(jit, "_started", [])
     got = twip_here("precompile")
     assert got.returncode == 0, got.stderr
     lines = got.stdout.splitlines()
@@ -208,6 +209,6 @@ def test_twip_precompile_compiles_or_loads_every_kernel_and_says_where(monkeypat
     assert all(("compiled in" in ln) or ("loaded from the cache in" in ln)
                for ln in lines[:3])
     assert lines[3] == f"cache: {warm.cache_dir()}"
-    assert warm._started == [0]         # all in the foreground: no background process
+    assert jit._started == [0]          # all in the foreground: no background process
     for name in warm.KERNELS:
         assert warm._entry(name).signatures     # each kernel in this process now

@@ -26,8 +26,8 @@ Every engine function compiles under a file lock beside its cache files
 process compiles it waits for that compile and loads the result, rather than compiling it a
 second time (a test session and a command run at once; the background compile of
 :mod:`twipkit.sim.engine.warm`). A kernel entry point (:func:`compiled_callers`' ``entries``)
-that starts compiling tells :mod:`twipkit.sim.engine.warm`, which compiles the other kernels
-in the background.
+that starts compiling starts a background process that compiles the other kernels
+(:func:`entry_compiling`, :mod:`twipkit.sim.engine.warm`).
 """
 
 from __future__ import annotations
@@ -155,16 +155,105 @@ class _Entry(_Locked):
     kernels (:mod:`twipkit.sim.engine.warm`)."""
 
 
+# --------------------------------------------------------------------------- background
+ENV_OPT_OUT = "TWIPKIT_PRECOMPILE"
+"""Environment variable: ``0`` (or ``no``, ``off``, ``false``) turns the background compile
+off."""
+_ENV_WORKER = "TWIPKIT_PRECOMPILE_WORKER"   # set in the background process itself
+_BUSY = "twipkit-precompile.busy"
+_LOG = "twipkit-precompile.log"
+
+KERNELS: dict[str, tuple[str, str]] = {
+    "block": ("twipkit.sim.engine.compiled", "_block_ticks"),
+    "block-batch": ("twipkit.sim.engine.compiled", "_block_kernel"),
+    "tick": ("twipkit.sim.engine.kernel", "tick_range"),
+}
+"""Kernel name -> (module, entry function), in the order the background compiles them
+(shortest first); :mod:`twipkit.sim.engine.warm` runs each."""
+
+_started: list[int] = []    # a background compile was started here (its launcher's status)
+
+
+def _opted_out() -> bool:
+    return os.environ.get(ENV_OPT_OUT, "1").strip().lower() in ("0", "no", "off", "false")
+
+
+def _kernel_of(dispatcher: Any) -> str | None:
+    f = dispatcher.py_func
+    for name, (module, attr) in KERNELS.items():
+        if f.__module__ == module and f.__name__ == attr:
+            return name
+    return None
+
+
+def entry_compiling(dispatcher: Any) -> None:
+    """A kernel entry point started compiling (a cache miss): compile the other kernels
+    in a background process (:func:`start_background`), once per process, unless turned
+    off (:data:`ENV_OPT_OUT`) or this is the background process itself."""
+    name = _kernel_of(dispatcher)
+    if name is None or _started or _opted_out() or os.environ.get(_ENV_WORKER):
+        return
+    path = lock_path(dispatcher)
+    if path is None:
+        return
+    try:
+        _started.append(start_background([k for k in KERNELS if k != name],
+                                         os.path.dirname(path)))
+    except Exception:   # never fail a run for its background helper
+        _started.append(-1)
+
+
+# a tiny launcher: takes the busy lock (shared), forks a child that starts a new session
+# and becomes the background process (keeping the locked descriptor: the lock lives as
+# long as it does), and exits at once; so the caller waits only for this launcher, and the
+# background process, whose parent is gone, is reaped by init (no zombie)
+_LAUNCHER = r"""
+import fcntl, os, sys
+busy, argv = sys.argv[1], sys.argv[2:]
+fd = os.open(busy, os.O_RDWR | os.O_CREAT, 0o666)
+fcntl.flock(fd, fcntl.LOCK_SH)
+os.set_inheritable(fd, True)
+if os.fork() == 0:
+    os.setsid()
+    null = os.open(os.devnull, os.O_RDWR)
+    for k in (0, 1, 2):
+        os.dup2(null, k)
+    os.execv(argv[0], argv)
+os._exit(0)
+"""
+
+
+def start_background(kernels: Iterable[str], cache: str) -> int:
+    """Start the background compile (``python -m twipkit.sim.engine.warm``) of ``kernels``
+    on the cache directory ``cache``, detached (:data:`_LAUNCHER`); returns the launcher's
+    exit status (0)."""
+    import subprocess
+    import sys
+
+    os.makedirs(cache, exist_ok=True)
+    env = dict(os.environ)
+    env[_ENV_WORKER] = "1"
+    # the same twipkit as this process, whatever put it on sys.path here
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__)))))
+    env["PYTHONPATH"] = os.pathsep.join(
+        [root] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    argv = [sys.executable, "-m", "twipkit.sim.engine.warm", "--background", *kernels]
+    proc = subprocess.run([sys.executable, "-c", _LAUNCHER, os.path.join(cache, _BUSY),
+                           *argv], env=env, stdin=subprocess.DEVNULL,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=60,
+                          check=False)
+    return proc.returncode
+
+
 class _EntryCompiles(event.Listener):
-    """Tells :mod:`twipkit.sim.engine.warm` when an entry point starts compiling (numba
-    fires ``numba:compile`` only after a cache miss: a load from the cache is silent)."""
+    """Calls :func:`entry_compiling` when an entry point starts compiling (numba fires
+    ``numba:compile`` only after a cache miss: a load from the cache is silent)."""
 
     def on_start(self, ev: event.Event) -> None:
         dispatcher = ev.data["dispatcher"] if isinstance(ev.data, dict) else None
         if isinstance(dispatcher, _Entry):
-            from twipkit.sim.engine import warm
-
-            warm.entry_compiling(dispatcher)
+            entry_compiling(dispatcher)
 
     def on_end(self, ev: event.Event) -> None:
         pass

@@ -6,7 +6,8 @@ configuration), the block kernel for ideal state feedback on one block of robots
 same over many blocks in parallel. numba compiles each on its first use and caches its
 machine code on disk (``cache=True``); a later process loads it. So that the first run that
 needs *another* kernel does not compile it then, the first compile of any kernel in a
-process starts a background process (:func:`entry_compiling`) that compiles the others
+process starts a background process
+(:func:`twipkit.sim.engine.jit.entry_compiling`) that compiles the others
 into the same cache, on another core while this one compiles its own, and goes on after
 this process ends: any later run, of any kernel, loads from the cache.
 
@@ -32,31 +33,16 @@ options, wherever they are compiled.
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
-__all__ = ["KERNELS", "cache_dir", "entry_compiling", "precompile", "wait_background",
+from twipkit.sim.engine import jit
+from twipkit.sim.engine.jit import ENV_OPT_OUT, KERNELS
+
+__all__ = ["ENV_OPT_OUT", "KERNELS", "cache_dir", "precompile", "wait_background",
            "warm_up"]
-
-ENV_OPT_OUT = "TWIPKIT_PRECOMPILE"
-"""Environment variable: ``0`` (or ``no``, ``off``, ``false``) turns the background compile
-off."""
-_ENV_WORKER = "TWIPKIT_PRECOMPILE_WORKER"   # set in the background process itself
-_BUSY = "twipkit-precompile.busy"
-_LOG = "twipkit-precompile.log"
-
-KERNELS: dict[str, tuple[str, str]] = {
-    "block": ("twipkit.sim.engine.compiled", "_block_ticks"),
-    "block-batch": ("twipkit.sim.engine.compiled", "_block_kernel"),
-    "tick": ("twipkit.sim.engine.kernel", "tick_range"),
-}
-"""Kernel name -> (module, entry function); the order the background compiles them in
-(shortest first)."""
-
-_started: list[int] = []    # a background compile was started (its launcher's status)
 
 
 def _entry(name: str) -> Any:
@@ -67,93 +53,20 @@ def _entry(name: str) -> Any:
 
 
 def cache_dir() -> str | None:
-    """The directory of the tick kernel's numba cache (``NUMBA_CACHE_DIR``'s tree, else
+    """The directory of the kernels' numba cache (``NUMBA_CACHE_DIR``'s tree, else
     ``__pycache__`` beside the engine's sources or numba's per-user cache); None where
     numba cannot cache (no writable place, or ``NUMBA_DISABLE_JIT=1``)."""
-    from twipkit.sim.engine import jit
-
     path = jit.lock_path(_entry("tick"))
     return None if path is None else os.path.dirname(path)
-
-
-def _opted_out() -> bool:
-    return os.environ.get(ENV_OPT_OUT, "1").strip().lower() in ("0", "no", "off", "false")
-
-
-def _kernel_of(dispatcher: Any) -> str | None:
-    for name, (module, attr) in KERNELS.items():
-        if dispatcher.py_func.__module__ == module and dispatcher.py_func.__name__ == attr:
-            return name
-    return None
-
-
-def entry_compiling(dispatcher: Any) -> None:
-    """An entry point started compiling (a cache miss, :mod:`twipkit.sim.engine.jit`):
-    compile the other kernels in a background process, once per process, unless turned
-    off (:data:`ENV_OPT_OUT`) or this is the background process itself."""
-    name = _kernel_of(dispatcher)
-    if name is None or _started or _opted_out() or os.environ.get(_ENV_WORKER):
-        return
-    others = [k for k in KERNELS if k != name]
-    try:
-        _started.append(start_background(others))
-    except Exception:   # never fail a run for its background helper
-        _started.append(-1)
-
-
-# a tiny launcher: takes the busy lock (shared), forks a child that starts a new session
-# and becomes the background process (keeping the locked descriptor: the lock lives as
-# long as it does), and exits at once; so the caller waits only for this launcher, and the
-# background process, whose parent is gone, is reaped by init (no zombie)
-_LAUNCHER = r"""
-import fcntl, os, sys
-busy, argv = sys.argv[1], sys.argv[2:]
-fd = os.open(busy, os.O_RDWR | os.O_CREAT, 0o666)
-fcntl.flock(fd, fcntl.LOCK_SH)
-os.set_inheritable(fd, True)
-if os.fork() == 0:
-    os.setsid()
-    null = os.open(os.devnull, os.O_RDWR)
-    for k in (0, 1, 2):
-        os.dup2(null, k)
-    os.execv(argv[0], argv)
-os._exit(0)
-"""
-
-
-def start_background(kernels: Iterable[str]) -> int:
-    """Start the background compile of ``kernels`` (detached: :data:`_LAUNCHER`); returns
-    the launcher's exit status (0)."""
-    import twipkit
-
-    busy_dir = cache_dir()
-    if busy_dir is None:
-        return -1
-    os.makedirs(busy_dir, exist_ok=True)
-    env = dict(os.environ)
-    env[_ENV_WORKER] = "1"
-    # the same twipkit as this process, whatever put it on sys.path here
-    root = os.path.dirname(os.path.dirname(os.path.abspath(twipkit.__file__)))
-    env["PYTHONPATH"] = os.pathsep.join([root] + [p for p in
-                                                 env.get("PYTHONPATH", "").split(os.pathsep)
-                                                 if p])
-    argv = [sys.executable, "-m", "twipkit.sim.engine.warm", "--background", *kernels]
-    proc = subprocess.run([sys.executable, "-c", _LAUNCHER, os.path.join(busy_dir, _BUSY),
-                           *argv], env=env, stdin=subprocess.DEVNULL,
-                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=60,
-                          check=False)
-    return proc.returncode
 
 
 def wait_background(timeout: float = 600.0) -> bool:
     """Wait until no background compile runs on this cache (its busy lock is free);
     returns False after ``timeout`` seconds."""
-    from twipkit.sim.engine import jit
-
     path = cache_dir()
     if path is None:
         return True
-    with jit.cache_lock(os.path.join(path, _BUSY), timeout=timeout) as held:
+    with jit.cache_lock(os.path.join(path, jit._BUSY), timeout=timeout) as held:
         return held
 
 
@@ -161,12 +74,12 @@ def wait_background(timeout: float = 600.0) -> bool:
 def _scenario(name: str) -> None:
     """A tiny run of kernel ``name`` through :func:`~twipkit.sim.engine.simulate` (its
     arguments made as every run makes them, so the same compiled signature)."""
-    from twipkit.control.factory import build_controller
+    from twipkit.control.scheduled import conventional_controller
     from twipkit.model import load_model
     from twipkit.sim.engine import simulate
 
     m = load_model("muhammad2013")
-    c = build_controller(m, {"kind": "conventional"}, 1e-3)
+    c = conventional_controller(m, dt=1e-3)     # (Muhammad et al. 2013's single gain)
     x0 = [0.0, 0.0, 0.0, 0.0, 0.05, 0.0]
     if name == "tick":          # a computation delay: the tick kernel's
         r = simulate(m, c, duration=2e-3, x0=x0, delay_ticks=1)
@@ -195,7 +108,7 @@ def precompile(kernels: Iterable[str] | None = None,
                report: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """Compile (or load) every kernel in this process (``twip precompile``): one
     :func:`warm_up` each, ``report`` called with each result."""
-    _started.append(0)      # (no background compile: this process compiles them all)
+    jit._started.append(0)      # (no background compile: this process compiles them all)
     out = []
     for name in KERNELS if kernels is None else kernels:
         row = warm_up(name)
@@ -212,7 +125,7 @@ def _background(kernels: list[str]) -> None:
     except OSError:   # pragma: no cover - not permitted: same priority
         pass
     path = cache_dir()
-    log = None if path is None else os.path.join(path, _LOG)
+    log = None if path is None else os.path.join(path, jit._LOG)
 
     def write(line: str) -> None:
         if log is not None:
