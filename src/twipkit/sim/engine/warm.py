@@ -1,0 +1,147 @@
+"""The kernels' compiled code: every kernel compiled once per machine, the ones a run does
+not need compiled in the background.
+
+The engine has three compiled entry points (:data:`KERNELS`): the tick kernel (every
+configuration), the block kernel for ideal state feedback on one block of robots, and the
+same over many blocks in parallel. numba compiles each on its first use and caches its
+machine code on disk (``cache=True``); a later process loads it. So that the first run that
+needs *another* kernel does not compile it then, the first compile of any kernel in a
+process starts a background process
+(:func:`twipkit.sim.engine.jit.entry_compiling`) that compiles the others
+into the same cache, on another core while this one compiles its own, and goes on after
+this process ends: any later run, of any kernel, loads from the cache.
+
+* The background process is detached (its own session, reparented to init: no zombie),
+  runs at lower priority (``nice``), and compiles by running a tiny scenario of each
+  kernel through :func:`~twipkit.sim.engine.simulate` (:func:`warm_up`), so it compiles
+  exactly what a real run of that kernel would.
+* Every compile holds a file lock beside the function's cache files
+  (:func:`twipkit.sim.engine.jit.cache_lock`): a process that needs a function another
+  process is compiling waits for it and loads it. numba writes each cache file whole (a
+  temporary file renamed into place), so a compile killed half way leaves no broken cache.
+* The background process holds a shared lock on ``twipkit-precompile.busy`` in the cache
+  directory while it runs (:func:`wait_background` waits for it), and appends what it did to
+  ``twipkit-precompile.log`` there.
+* ``TWIPKIT_PRECOMPILE=0`` in the environment: no background compile (each kernel is
+  compiled on its own first use). ``twip precompile`` compiles every kernel in the
+  foreground (:func:`precompile`), for an image or a CI cache.
+
+The numbers do not depend on any of this: the same functions, compiled with the same
+options, wherever they are compiled.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from twipkit.sim.engine import jit
+from twipkit.sim.engine.jit import ENV_OPT_OUT, KERNELS
+
+__all__ = ["ENV_OPT_OUT", "KERNELS", "cache_dir", "precompile", "wait_background",
+           "warm_up"]
+
+
+def _entry(name: str) -> Any:
+    import importlib
+
+    module, attr = KERNELS[name]
+    return getattr(importlib.import_module(module), attr)
+
+
+def cache_dir() -> str | None:
+    """The directory of the kernels' numba cache (``NUMBA_CACHE_DIR``'s tree, else
+    ``__pycache__`` beside the engine's sources or numba's per-user cache); None where
+    numba cannot cache (no writable place, or ``NUMBA_DISABLE_JIT=1``)."""
+    path = jit.lock_path(_entry("tick"))
+    return None if path is None else os.path.dirname(path)
+
+
+def wait_background(timeout: float = 600.0) -> bool:
+    """Wait until no background compile runs on this cache (its busy lock is free);
+    returns False after ``timeout`` seconds."""
+    path = cache_dir()
+    if path is None:
+        return True
+    with jit.cache_lock(os.path.join(path, jit._BUSY), timeout=timeout) as held:
+        return held
+
+
+# --------------------------------------------------------------------------- warm-ups
+def _scenario(name: str) -> None:
+    """A tiny run of kernel ``name`` through :func:`~twipkit.sim.engine.simulate` (its
+    arguments made as every run makes them, so the same compiled signature)."""
+    from twipkit.control.scheduled import conventional_controller
+    from twipkit.model import load_model
+    from twipkit.sim.engine import simulate
+
+    m = load_model("muhammad2013")
+    c = conventional_controller(m, dt=1e-3)     # (Muhammad et al. 2013's single gain)
+    x0 = [0.0, 0.0, 0.0, 0.0, 0.05, 0.0]
+    if name == "tick":          # a computation delay: the tick kernel's
+        r = simulate(m, c, duration=2e-3, x0=x0, delay_ticks=1)
+    elif name == "block":       # one robot, ideal sensing: the block kernel, one block
+        r = simulate(m, c, duration=2e-3, x0=x0)
+    else:                       # two blocks: the block kernel over blocks in parallel
+        r = simulate(m, c, duration=2e-3, x0=[x0] * 33)
+    want = "compiled" if name == "tick" else "compiled-block"
+    if r.kernel != want:        # pragma: no cover - the engine's dispatch changed
+        raise RuntimeError(f"the {name!r} warm-up ran {r.kernel!r}, not {want!r}")
+
+
+def warm_up(name: str) -> dict[str, Any]:
+    """Compile (or load) kernel ``name`` (:data:`KERNELS`) in this process: what it did
+    (``compiled``: numba compiled the entry point here, else it was loaded from the
+    cache), wall and CPU seconds."""
+    entry = _entry(name)
+    misses = sum(entry.stats.cache_misses.values())
+    t0, c0 = time.perf_counter(), time.process_time()
+    _scenario(name)
+    return {"kernel": name, "compiled": sum(entry.stats.cache_misses.values()) > misses,
+            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+
+
+def precompile(kernels: Iterable[str] | None = None,
+               report: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Compile (or load) every kernel in this process (``twip precompile``): one
+    :func:`warm_up` each, ``report`` called with each result."""
+    jit._started.append(0)      # (no background compile: this process compiles them all)
+    out = []
+    for name in KERNELS if kernels is None else kernels:
+        row = warm_up(name)
+        out.append(row)
+        if report is not None:
+            report(row)
+    return out
+
+
+def _background(kernels: list[str]) -> None:
+    """The background process: compile ``kernels``, log a line each."""
+    try:
+        os.nice(10)
+    except OSError:   # pragma: no cover - not permitted: same priority
+        pass
+    path = cache_dir()
+    log = None if path is None else os.path.join(path, jit._LOG)
+
+    def write(line: str) -> None:
+        if log is not None:
+            with open(log, "a", encoding="utf-8") as f:
+                f.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} pid {os.getpid()} {line}\n")
+
+    for name in kernels:
+        try:
+            row = warm_up(name)
+            write(f"{name}: {'compiled' if row['compiled'] else 'loaded'} in "
+                  f"{row['wall_s']:.1f} s ({row['cpu_s']:.1f} s CPU)")
+        except Exception as exc:  # logged; the kernel compiles on first use
+            write(f"{name}: failed: {type(exc).__name__}: {exc}")
+    write(f"done, process CPU {time.process_time():.1f} s")
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["--background"]:
+        _background([k for k in sys.argv[2:] if k in KERNELS])
