@@ -212,6 +212,10 @@ def run(name: str) -> tuple[str, str]:
         if compiled:
             shutil.rmtree(cache, ignore_errors=True)
         env = {**os.environ, "PYTHONPATH": str(WORK / "src"), "NUMBA_CACHE_DIR": str(cache)}
+        if compiled:
+            # no background compile of the kernels the mutant's tests do not run: its cache
+            # is deleted after them (the engine's TWIPKIT_PRECOMPILE, README)
+            env["TWIPKIT_PRECOMPILE"] = "0"
         proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p",
                                "no:cacheprovider", *args], cwd=WORK, env=env,
                               capture_output=True, text=True)
