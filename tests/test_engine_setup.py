@@ -395,6 +395,8 @@ def _refusals(model, lqr):
          "inertia_scale must be positive factors; got [1.0, 0.0]"),
         ("varied slope", lambda: varied_params(p, slope=2.0),
          "slope must be in (-pi/2, pi/2) rad; got 2.0"),
+        ("pulse duration", lambda: force_pulse(start=0.0, duration=-0.01, force=1.0),
+         "pulse duration (s) must be positive; got -0.01"),
         ("force height value", lambda: application_vector("body", height="high",
                                                           com_height=0.2),
          "force height (m above the axle) must be a number; got 'high'"),
@@ -445,6 +447,10 @@ def _offline_refusals(model, lqr):
          "is not compiled (call its own step)"),
         ("ControllerSteps batch", lambda: ControllerSteps(lqr, batch=0),
          "batch must be a positive integer; got 0"),
+        ("ControllerSteps batch True", lambda: ControllerSteps(lqr, batch=True),
+         "batch must be a positive integer; got True"),
+        ("ControllerSteps batch not whole", lambda: ControllerSteps(lqr, batch=2.5),
+         "batch must be a positive integer; got 2.5"),
         ("ControllerSteps reset batch", lambda: ControllerSteps(lqr).reset(True),
          "batch must be a positive integer; got True"),
         ("ControllerSteps shapes", lambda: ControllerSteps(lqr, batch=2).step(
@@ -783,3 +789,118 @@ def test_the_q_controller_starts_its_estimate_at_the_first_observation(model):
         # sums of a few terms of order 1e2-1e4: rounding only
         np.testing.assert_allclose(u[0], u_op + u_c, rtol=1e-12, atol=1e-9)
     assert abs(float((d.Ck @ xk)[0])) > 1e-3              # the two starts differ
+
+
+def test_varied_params_of_a_whole_number_vector_are_float_rows(model):
+    # varied_params: base, the (19,) parameter vector, as numbers; the rows are float, the
+    # body's mass times mass_scale (a vector typed as whole numbers is not truncated)
+    from twipkit.params import PARAM_NAMES
+    from twipkit.sim.disturbances import varied_params
+
+    base = list(range(1, len(PARAM_NAMES) + 1))
+    rows = varied_params(base, mass_scale=[1.5, 0.5], slope=[0.1, 0.0])
+    assert rows.dtype == np.float64
+    m, a = PARAM_NAMES.index("body_mass"), PARAM_NAMES.index("slope")
+    assert rows[:, m].tolist() == [1.5 * (m + 1), 0.5 * (m + 1)]
+    assert rows[:, a].tolist() == [0.1, 0.0]
+
+
+def test_the_course_follower_runs_compiled_a_law_of_ones_own_in_python(model, lqr):
+    # simulate's reference: the course follower compiled in the tick loop, a ReferenceLaw of
+    # one's own in Python between kernel calls, "SimResult.kernel says which"
+    from twipkit.sim.course import Course, CourseFollower
+    from twipkit.sim.reference import ReferenceLaw
+
+    class Still(ReferenceLaw):
+        def reset(self, batch):
+            pass
+
+        def __call__(self, t, x, XY):
+            return np.zeros_like(x)
+
+    course = Course([[0, 0], [1, 0]], speed=0.5, lookahead=0.3)
+    assert simulate(model, lqr, duration=0.02, x0=np.zeros(6),
+                    reference=CourseFollower(course)).kernel == "compiled"
+    assert simulate(model, lqr, duration=0.02, x0=np.zeros(6),
+                    reference=Still()).kernel == "compiled+python reference"
+
+
+def test_progress_never_passes_the_ticks_total(model):
+    """progress(ticks_done, ticks_total): 50 ticks reported every tick, the last at the end;
+    never more done than there are."""
+    from twipkit.control.base import Controller
+
+    class Hold(Controller):
+        def step(self, t, observation, reference):
+            return np.zeros((observation.shape[0], 2))
+
+    calls = []
+    simulate(model, Hold(dt=DT), duration=50 * DT, x0=np.zeros(6),
+             progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(k, 50) for k in range(1, 51)] + [(50, 50)]
+
+
+def test_simulate_reference_meets_its_tolerances_over_long_ticks(model):
+    # simulate_reference integrates each tick adaptively to rtol 1e-10, atol 1e-12 (its
+    # defaults): over 0.5 s ticks (where one fixed step would be far off: the linearised
+    # robot's unstable pole is near 5 rad/s, 2.5 per tick) the open-loop linearised robot
+    # from a 1 mrad tilt follows x(t) = e^(A t) x0, computed here by matrix exponential
+    from scipy.linalg import expm
+
+    from twipkit.control.playback import CommandPlayback
+    from twipkit.sim.engine import simulate_reference
+
+    lin = model.linearize()
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, 1e-3, 0.0])
+    res = simulate_reference(LinearPlant(lin), CommandPlayback(np.zeros((3, 2)), dt=0.5),
+                             duration=1.0, x0=x0, fall_limit=math.pi)
+    for k, t in enumerate(res.t):
+        exact = expm(lin.A * t) @ x0
+        # the tolerances' own size on states of order 1e-3 to 0.1, with room: 1e-8 of the
+        # largest entry (an atol of 1 leaves errors of a percent)
+        np.testing.assert_allclose(res.states[0, k], exact, rtol=0,
+                                   atol=1e-8 * np.max(np.abs(exact)))
+
+
+def test_actuator_steps_take_one_row_for_every_robot(model):
+    # ActuatorSteps.duty / apply: a (2,) request or a (6,) state is every robot's
+    from twipkit.sim.engine import ActuatorSteps
+
+    steps = ActuatorSteps(None, model, batch=2, h=1e-3)
+    np.testing.assert_array_equal(steps.duty([0.3, -1.2]), [[0.3, -1.2], [0.3, -1.2]])
+    steps.set_request([0.5, 0.25])
+    np.testing.assert_array_equal(steps.apply(X0), [[0.5, 0.25], [0.5, 0.25]])
+
+
+def test_a_fast_accelerometer_with_one_substep_needs_no_substep_derivative(model):
+    # SensorSteps.read: substep_states and substep_xdot are needed when a sensor is faster
+    # than the controller "and substeps > 1"; with one substep there is no boundary between
+    # ticks, and an empty substep_states without substep_xdot reads as none given
+    from twipkit.sim.engine import SensorSteps
+
+    def steps():
+        return SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1), model, dt=0.002,
+                           substeps=1)
+
+    x1 = np.array([0.0, 0.0, 0.0, 0.0, 0.05, 0.0])
+    xd = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.2])
+    a, b = steps(), steps()
+    for s in (a, b):
+        s.read(0.0, X0, np.zeros(6))
+    ra = a.read(0.002, x1, xd, substep_states=np.zeros((0, 6)))
+    rb = b.read(0.002, x1, xd)
+    for key in rb:
+        np.testing.assert_array_equal(ra[key], rb[key])
+
+
+def test_the_description_names_the_robot_and_actuator_on_the_tick_kernel(model, lqr):
+    # describe_run on the tick kernel (sensors given): the robot's name and the actuator's
+    # own describe() when the caller gives neither
+    from twipkit.sim.actuators import TorqueActuator
+
+    act = TorqueActuator(torque_limit=5.0, time_constant=0.01)
+    res = simulate(model, lqr, duration=0.01, x0=X0, actuator=act,
+                   sensors=[Gyro(rate_hz=None)])
+    assert res.kernel == "compiled"
+    d = res.description
+    assert d["robot"] == model.name and d["actuator"] == act.describe()

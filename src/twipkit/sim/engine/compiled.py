@@ -1001,12 +1001,8 @@ def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: A
     end_time = rows[:, _REND].reshape(-1)[:batch].copy()
 
     end_index = np.where(end_slot < 0, T - 1, end_slot)
-    desc: dict[str, Any] = dict(description or {})
-    desc.setdefault("robot", getattr(model, "name", "?"))
-    desc.setdefault("controller", controller.describe())
-    desc.setdefault("actuator", act.describe())
-    desc.setdefault("disturbances", [dd.describe() for dd in disturbances])
-    desc.setdefault("delay_ticks", delay)
+    desc = eng.describe_run(description, model=model, controller=controller, estimator=None,
+                            suite=None, actuator=act, disturbances=disturbances, delay=delay)
     return SimResult(
         t=ticks * dt, states=rec_states, X=rec_xy[0], Y=rec_xy[1],
         commands=rec_cmd, requested=rec_req, references=rec_ref, measurements={},

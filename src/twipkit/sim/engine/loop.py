@@ -133,15 +133,14 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     SimulationError
         Inconsistent shapes or settings.
     """
-    dt = float(controller.dt) if isinstance(controller, Controller) else 0.0
-    n_sub = setup.check_substeps(substeps, dt)
     if backend != "auto":
         raise SimulationError(f"backend must be 'auto' (the compiled engine; the numpy loop "
                               f"'python' was removed: to run the engine as plain Python for "
                               f"debugging, set NUMBA_DISABLE_JIT=1); got {backend!r}")
     from twipkit.sim.engine import codes, compiled, run
 
-    setup.check_common(controller, duration, delay_ticks, fall_limit, record_every)
+    dt, *_ = setup.check_common(controller, duration, delay_ticks, fall_limit, record_every)
+    n_sub = setup.check_substeps(substeps, dt)
     reason = run.why_not(model, None, actuator=actuator, sensors=sensors)
     if reason is not None:
         raise SimulationError(f"the engine cannot run this configuration: {reason} (the "
@@ -669,7 +668,9 @@ class _PythonTicks:
     def _python_step(self, ref: np.ndarray) -> np.ndarray:
         s = self.s
         t = s.k * s.dt
-        obs = s.state["XH"] if s.estimator is not None else s.y[:, :N_STATES]
+        # the kernel's observation at this tick: the estimate, or under ideal sensing the
+        # state (each call closes on it; resample writes it for restarted robots)
+        obs = s.state["XH"]
         u = setup.check_command(s.controller.step(t, obs.copy(), ref), s.batch)
         return np.ascontiguousarray(u, dtype=float)
 

@@ -328,20 +328,22 @@ class ActuatorSteps:
         return np.ascontiguousarray(a)
 
     def duty(self, request: Any) -> np.ndarray:
-        """What the actuator latches for a request (N, 2) without latching it: the PWM
-        driver's duty in [-1, 1] (rounded half away from zero to its levels), else the
-        request itself."""
+        """What the actuator latches for a request (N, 2) (or (2,) for every robot) without
+        latching it: the PWM driver's duty in [-1, 1] (rounded half away from zero to its
+        levels), else the request itself."""
         out = np.zeros((self.batch, L.N_INPUTS))
         latch_requests(self.code, self._rows(request, L.N_INPUTS, "request"), self.af, out)
         return out
 
     def set_request(self, request: Any) -> None:
-        """Latch a tick's request (N, 2), robot input unit (N m or V)."""
+        """Latch a tick's request (N, 2) (or (2,) for every robot), robot input unit (N m
+        or V)."""
         latch_requests(self.code, self._rows(request, L.N_INPUTS, "request"), self.af,
                        self.latched)
 
     def apply(self, x: Any) -> np.ndarray:
-        """The plant input (N, 2) over the next substep from the state ``x`` (N, 6)."""
+        """The plant input (N, 2) over the next substep from the state ``x`` (N, 6) (or
+        (6,) for every robot)."""
         y = np.zeros((self.batch, L.N_Y))
         y[:, :L.N_STATES] = self._rows(x, L.N_STATES, "state")
         u = np.zeros((self.batch, L.N_INPUTS))
