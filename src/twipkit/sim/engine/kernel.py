@@ -70,13 +70,26 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
             continue
         period = c[L.SC_PERIOD]
         some = False
+        # the lanes due: once for the block when its robots share their next due time
+        # (robots that run together sample together), else lane by lane
+        col = L.SS_NEXT_DUE + s
+        nd0 = SS[i0, col]
+        same = True
         for lane in range(nl):
-            d = False
-            if run[lane]:
-                i = i0 + lane
-                d, SS[i, L.SS_NEXT_DUE + s] = laws.due(t, SS[i, L.SS_NEXT_DUE + s], period)
-            now[lane] = d
-            some = some or d
+            same = same & ((SS[i0 + lane, col] == nd0) | (not run[lane]))
+        if same:
+            d, nd = laws.due(t, nd0, period)
+            for lane in range(nl):
+                now[lane] = d & run[lane]
+                some = some | now[lane]
+                SS[i0 + lane, col] = nd if now[lane] else SS[i0 + lane, col]
+        else:
+            for lane in range(nl):
+                d = False
+                if run[lane]:
+                    d, SS[i0 + lane, col] = laws.due(t, SS[i0 + lane, col], period)
+                now[lane] = d
+                some = some or d
         if not some:
             continue
         if c[L.SC_NOISY] != 0.0:
@@ -110,20 +123,28 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                 if now[lane]:
                     _store(SS, RD, i0 + lane, s, m0, two, mean, Z[7, lane], Z[8, lane])
         elif s == L.S_GYRO:
+            # a law with state: what it senses over every lane in one branch-free loop
+            # (SIMD), then the law lane by lane for the lanes due
+            for lane in range(nl):
+                Z[4, lane], Z[5, lane] = laws.body_rates(_six(YX, b, lane, W))
             for lane in range(nl):
                 if now[lane]:
                     i = i0 + lane
-                    y = _six(YX, b, lane, W)
-                    a, bb = laws.gyro(t, y, c, SS, i, SR[i, L.SR_GYRO_STD], Z[0, lane],
-                                      Z[1, lane], Z[2, lane], Z[3, lane])
+                    a, bb = laws.gyro(t, Z[4, lane], Z[5, lane], c, SS, i,
+                                      SR[i, L.SR_GYRO_STD], Z[0, lane], Z[1, lane],
+                                      Z[2, lane], Z[3, lane])
                     _store(SS, RD, i, s, m0, two, mean, a, bb)
         elif s == L.S_TILT:
+            # as the gyro
+            for lane in range(nl):
+                Z[4, lane] = SR[i0 + lane, L.SR_ALPHA]
+            for lane in range(nl):
+                Z[5, lane] = laws.true_tilt(_six(YX, b, lane, W), Z[4, lane])
             for lane in range(nl):
                 if now[lane]:
                     i = i0 + lane
-                    y = _six(YX, b, lane, W)
-                    a = laws.tilt_sensor(t, y, c, SS, i, SR[i, L.SR_ALPHA],
-                                         SR[i, L.SR_TILT_STD], Z[0, lane])
+                    a = laws.tilt_sensor(t, Z[5, lane], c, SS, i, SR[i, L.SR_TILT_STD],
+                                         Z[0, lane])
                     _store(SS, RD, i, s, m0, two, mean, a, 0.0)
         else:
             # stateless too: as the accelerometer
@@ -297,6 +318,29 @@ def _derivative(plant: int, S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np
             XD[j * W + lane] = out[j]
 
 
+@njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def _sf_row(X1: np.ndarray, UQ1: np.ndarray, nl: int, t: float, row: int, ramp: bool,
+            ref_a: np.ndarray, ref_b: np.ndarray, K: np.ndarray, Nr: np.ndarray,
+            x_op: np.ndarray, u_op: np.ndarray) -> None:
+    """The state-feedback law without integral action (:func:`~twipkit.sim.engine.
+    compiled._sf_output`, :func:`~twipkit.sim.engine.compiled._state_feedback`'s) of
+    lanes 0 .. nl-1: the estimates ``X1[lane * 6 + j]`` into the requests ``UQ1[lane * 2 +
+    c]``, under the batch's reference (row ``row`` of ``ref_a``, plus ``ref_b t`` for a
+    ramp), in one loop over the lanes (SIMD)."""
+    if ramp:
+        r = (ref_a[0, 0, 0] + ref_b[0, 0, 0] * t, ref_a[0, 0, 1] + ref_b[0, 0, 1] * t,
+             ref_a[0, 0, 2] + ref_b[0, 0, 2] * t, ref_a[0, 0, 3] + ref_b[0, 0, 3] * t,
+             ref_a[0, 0, 4] + ref_b[0, 0, 4] * t, ref_a[0, 0, 5] + ref_b[0, 0, 5] * t)
+    else:
+        r = (ref_a[row, 0, 0], ref_a[row, 0, 1], ref_a[row, 0, 2], ref_a[row, 0, 3],
+             ref_a[row, 0, 4], ref_a[row, 0, 5])
+    for lane in range(nl):
+        o = lane * L.N_STATES
+        x = (X1[o], X1[o + 1], X1[o + 2], X1[o + 3], X1[o + 4], X1[o + 5])
+        UQ1[2 * lane] = C._sf_output(x, r, K, Nr, x_op, u_op, 0)
+        UQ1[2 * lane + 1] = C._sf_output(x, r, K, Nr, x_op, u_op, 1)
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B,
                E,
@@ -393,7 +437,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3 + 12))
     bw = np.zeros(2 * W, dtype=np.bool_)
     uw = np.zeros(4 * W, dtype=np.uint64)
-    fb, bb, ZU = _borrow(fw), _borrow(bw), _borrow(uw).reshape((4, W))
+    fb, bb, ZU = _borrow(fw), _borrow(bw), _borrow(_borrow(uw).reshape((4, W)))
     run, now = bb[0:W], bb[W:2 * W]
     y, ys, tmp = fb[0:n_y], fb[2 * n_y:3 * n_y], fb[3 * n_y:4 * n_y]
     k1v, k2v, k3v = fb[4 * n_y:5 * n_y], fb[5 * n_y:6 * n_y], fb[6 * n_y:7 * n_y]
@@ -401,16 +445,21 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     o = 8 * n_y
     r, U = fb[o:o + n_x], fb[o + n_x:o + n_x + n_u]
     o += n_x + n_u
-    X = fb[o:o + W * n_x].reshape((W, n_x))
+    # (X1, UQ1: the same lane rows flat, every offset a constant: _sf_row's loop)
+    X1, X = fb[o:o + W * n_x], _borrow(fb[o:o + W * n_x].reshape((W, n_x)))
     o += W * n_x
-    UQ = fb[o:o + W * n_u].reshape((W, n_u))
+    UQ1, UQ = fb[o:o + W * n_u], _borrow(fb[o:o + W * n_u].reshape((W, n_u)))
     o += W * n_u
-    UC = fb[o:o + W * n_u].reshape((W, n_u))
+    UC = _borrow(fb[o:o + W * n_u].reshape((W, n_u)))
     o += W * n_u
-    F = fb[o:o + W * 3].reshape((W, 3))
+    F = _borrow(fb[o:o + W * 3].reshape((W, 3)))
     o += W * 3
-    Z = fb[o:o + 12 * W].reshape((12, W))   # a sample's normals per lane, scratch (sense)
+    Z = _borrow(fb[o:o + 12 * W].reshape((12, W)))   # normals per lane, scratch (sense)
     n8 = L.N_Y * W
+    # state feedback without integral action under a reference shared by the batch (the
+    # common case): the law over every lane of a block in one loop (_sf_row: SIMD)
+    sf_lanes = ctrl == L.CTRL_SF and not given and int_idx.shape[0] == 0 and \
+        ref_kind != L.REF_COURSE and s_a == 0 and s_b == 0
     for b in range(lo // W, (hi + W - 1) // W):
         i0 = b * W
         nl = min(W, hi - i0)
@@ -462,7 +511,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     readout_mean(SC, SS, RD, i0, nl, run)
             if est == L.EST_TILT:
                 if observe:
-                    laws.tilt_odometry_lanes(RD, EC, ES, X, i0, nl, run)
+                    laws.tilt_odometry_lanes(RD, EC, ES, X, i0, nl, run, Z)
             elif est != L.EST_GIVEN:    # EST_GIVEN: XH, written by the caller
                 for lane in range(nl):
                     if not run[lane]:
@@ -479,6 +528,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
             if k == k1:
                 break      # the closing observation only
             slot = _record_slot(k, every, n_ticks, n_slots)
+            if sf_lanes:
+                _sf_row(X1, UQ1, nl, t, k - ref_k0 if ref_kind == L.REF_TABLE else 0,
+                        ref_kind == L.REF_RAMP, ref_a, ref_b, K, Nr, x_op, u_op)
             # the reference, the controller (or the given commands), the delay and the
             # actuator's latch, lane by lane, and the record; decide 1 stops after the
             # controller, 2 after the latch (the caller integrates the plant); at the last
@@ -490,9 +542,11 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 x = X[lane]
                 u_req = UQ[lane]
                 u_cmd = UC[lane]
-                # the reference
+                # the reference (with sf_lanes only for the record)
                 ia = i * s_a
-                if ref_kind == L.REF_COURSE:
+                if sf_lanes and slot < 0:
+                    pass
+                elif ref_kind == L.REF_COURSE:
                     for j in range(L.N_Y):
                         y[j] = S[b, j * W + lane]
                     laws.pure_pursuit(y, CW, CP, CS[i], r)
@@ -508,6 +562,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 if given:
                     u_req[0] = cmd[i, 0]
                     u_req[1] = cmd[i, 1]
+                elif sf_lanes:
+                    pass       # (_sf_row above)
                 elif ctrl == L.CTRL_LTI:
                     laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain,
                                         yaw_idx, Wt, x_op, u_op, cst[i], u_req)

@@ -23,7 +23,8 @@ Sensors (one of each kind at most, :class:`~twipkit.sim.sensors.SensorSuite` rul
   and the sample index, then Box-Muller).
 
 Estimators: :func:`tilt_odometry` (complementary, direct, Kalman tilt with gyro bias; wheel
-odometry), :func:`linear_observer` (the steady-state Kalman filter of LQG).
+odometry: :func:`tilt_filter` of the tilt :func:`tilt_angle` reads), :func:`linear_observer`
+(the steady-state Kalman filter of LQG).
 
 Controllers: :func:`lti_controller` (a discrete state-space filter: the Q-parameterised
 controller of the Q-parameterisation paper (2016), or any LTI law in that form),
@@ -139,9 +140,19 @@ def accelerometer(x: Any, xdot: Any, c: np.ndarray, g: float, alpha: float,
 
 
 @_law
-def gyro(t: float, x: Any, c: np.ndarray, st: np.ndarray, row: int, std: float,
-         z0: float, z1: float, z2: float, z3: float) -> tuple[float, float]:
-    """(pitch, yaw) rates, rad/s: low-passed body rates plus bias (a random walk) and noise.
+def body_rates(x: Any) -> tuple[float, float]:
+    """The body's (pitch, yaw) rates, rad/s, that :func:`gyro` senses: ``phi_dot`` and the
+    yaw rate about the body's own axis, ``psi_dot cos(phi)``. Straight-line code: over a
+    block's lanes it compiles to SIMD code."""
+    return x[L.PHI_DOT], x[L.PSI_DOT] * sincos(x[L.PHI])[1]
+
+
+@_law
+def gyro(t: float, pitch_rate: float, yaw_rate: float, c: np.ndarray, st: np.ndarray,
+         row: int, std: float, z0: float, z1: float, z2: float,
+         z3: float) -> tuple[float, float]:
+    """(pitch, yaw) rates, rad/s: the low-passed body rates (:func:`body_rates`) plus bias
+    (a random walk) and noise.
 
     State ``st[row]``: layout.SS_GYRO_* (bias pitch/yaw, started, two low-pass states).
     Normals: the walk's two steps ``z0, z1`` (from the second sample on), then pitch and
@@ -153,8 +164,8 @@ def gyro(t: float, x: Any, c: np.ndarray, st: np.ndarray, row: int, std: float,
         st[row, L.SS_GYRO_BIAS + 1] += walk * z1
     st[row, L.SS_GYRO_STARTED] = 1.0
     tau = c[L.GYRO_TAU]
-    p = lowpass(t, x[L.PHI_DOT], st, row, L.SS_GYRO_LP, tau)
-    y = lowpass(t, x[L.PSI_DOT] * sincos(x[L.PHI])[1], st, row, L.SS_GYRO_LP + 4, tau)
+    p = lowpass(t, pitch_rate, st, row, L.SS_GYRO_LP, tau)
+    y = lowpass(t, yaw_rate, st, row, L.SS_GYRO_LP + 4, tau)
     pitch = p + st[row, L.SS_GYRO_BIAS] + std * z2
     yaw = y + st[row, L.SS_GYRO_BIAS + 1] + std * z3
     rng = c[L.GYRO_RANGE]
@@ -162,16 +173,25 @@ def gyro(t: float, x: Any, c: np.ndarray, st: np.ndarray, row: int, std: float,
 
 
 @_law
-def tilt_sensor(t: float, x: Any, c: np.ndarray, st: np.ndarray, row: int, alpha: float,
-                std: float, z0: float) -> float:
-    """Inclinometer reading, rad: low-passed tilt from the true vertical, noise, range."""
+def true_tilt(x: Any, alpha: float) -> float:
+    """The body's tilt from the true vertical, rad, on a slope of ``alpha`` rad (what
+    :func:`tilt_sensor` senses). Straight-line code: over a block's lanes it compiles to
+    SIMD code."""
     phi, psi = x[L.PHI], x[L.PSI]
     sa, ca = sincos(alpha)
     s_phi, c_phi = sincos(phi)
     c_psi = sincos(psi)[1]
     up_f = -ca * s_phi + sa * c_psi * c_phi
     up_u = ca * c_phi + sa * c_psi * s_phi
-    y = lowpass(t, atan2(-up_f, up_u), st, row, L.SS_TILT_LP, c[L.TILT_TAU])
+    return atan2(-up_f, up_u)
+
+
+@_law
+def tilt_sensor(t: float, tilt: float, c: np.ndarray, st: np.ndarray, row: int,
+                std: float, z0: float) -> float:
+    """Inclinometer reading, rad: the low-passed tilt from the true vertical
+    (:func:`true_tilt`), noise, range."""
+    y = lowpass(t, tilt, st, row, L.SS_TILT_LP, c[L.TILT_TAU])
     rng = c[L.TILT_RANGE]
     return clip(y + std * z0, -rng, rng)
 
@@ -189,16 +209,29 @@ def encoders(x: Any, q: float, R: float, half: float) -> tuple[float, float]:
 def tilt_odometry(m: np.ndarray, im: int, c: np.ndarray, st: np.ndarray, row: int,
                   out: np.ndarray, io: int) -> None:
     """The tilt-filter estimators: ``out[io]`` (6,) from the readings ``m[im]``
-    (layout.M_*).
+    (layout.M_*): :func:`tilt_filter` of the tilt :func:`tilt_angle` reads.
 
     Config ``c`` (layout.EC_*): the filter (complementary, direct, Kalman tilt), the tilt
     source, odometry on/off, yaw rate source; state ``st[row]`` (layout.ES_*).
     """
+    angle = tilt_angle(c[L.EC_TILT_FROM_ACCEL] != 0.0, m[im, L.M_ACCEL_FORWARD],
+                       m[im, L.M_ACCEL_UP], m[im, L.M_TILT])
+    tilt_filter(angle, m, im, c, st, row, out, io)
+
+
+@_law
+def tilt_angle(from_accel: bool, forward: float, up: float, tilt: float) -> float:
+    """The tilt a tilt filter reads, rad: from the accelerometer's specific force
+    (forward, up) in body axes, ``atan2(-forward, up)``, or the tilt sensor's reading.
+    Straight-line code (a select): over a block's lanes it compiles to SIMD code."""
+    return atan2(-forward, up) if from_accel else tilt
+
+
+@_law
+def tilt_filter(angle: float, m: np.ndarray, im: int, c: np.ndarray, st: np.ndarray,
+                row: int, out: np.ndarray, io: int) -> None:
+    """:func:`tilt_odometry` given the tilt ``angle`` (rad) it reads."""
     dt = c[L.EC_DT]
-    if c[L.EC_TILT_FROM_ACCEL] != 0.0:
-        angle = atan2(-m[im, L.M_ACCEL_FORWARD], m[im, L.M_ACCEL_UP])
-    else:
-        angle = m[im, L.M_TILT]
     rate = m[im, L.M_GYRO_PITCH]
     kind = c[L.EC_FILTER]
     primed = st[row, L.ES_PRIMED] != 0.0
@@ -274,14 +307,26 @@ def tilt_odometry(m: np.ndarray, im: int, c: np.ndarray, st: np.ndarray, row: in
 
 @njit(**LAW_FLAGS)
 def tilt_odometry_lanes(RD: np.ndarray, EC: np.ndarray, ES: np.ndarray, X: np.ndarray,
-                        i0: int, nl: int, run: np.ndarray) -> None:
+                        i0: int, nl: int, run: np.ndarray, Z: np.ndarray) -> None:
     """:func:`tilt_odometry` of robots i0 .. i0+nl-1 (``run[lane]``) into ``X[lane]``: the
     readings ``RD[i]``, the state ``ES[i]`` of robot i = i0 + lane (a block of the tick
-    loop at once, the law inlined in one loop over the lanes)."""
+    loop at once). The readings go into the scratch rows ``Z[1:4]`` (4, >= nl), the tilt
+    into ``Z[0]``: :func:`tilt_angle` in one loop over those contiguous rows (SIMD: its
+    arctangent was most of the estimator's time lane by lane), then :func:`tilt_filter`
+    lane by lane."""
     RD, EC, ES, X, run = _borrow(RD), _borrow(EC), _borrow(ES), _borrow(X), _borrow(run)
+    Z = _borrow(Z)
+    for lane in range(nl):
+        i = i0 + lane
+        Z[1, lane] = RD[i, L.M_ACCEL_FORWARD]
+        Z[2, lane] = RD[i, L.M_ACCEL_UP]
+        Z[3, lane] = RD[i, L.M_TILT]
+    from_accel = EC[L.EC_TILT_FROM_ACCEL] != 0.0
+    for lane in range(nl):
+        Z[0, lane] = tilt_angle(from_accel, Z[1, lane], Z[2, lane], Z[3, lane])
     for lane in range(nl):
         if run[lane]:
-            tilt_odometry(RD, i0 + lane, EC, ES, i0 + lane, X, lane)
+            tilt_filter(Z[0, lane], RD, i0 + lane, EC, ES, i0 + lane, X, lane)
 
 
 @njit(cache=True, fastmath=FASTMATH)
