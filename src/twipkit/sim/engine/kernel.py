@@ -319,14 +319,19 @@ def _derivative(plant: int, S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np
 
 
 @njit(inline="always", fastmath=FASTMATH, error_model="numpy")
-def _sf_row(X1: np.ndarray, UQ1: np.ndarray, nl: int, t: float, row: int, ramp: bool,
-            ref_a: np.ndarray, ref_b: np.ndarray, K: np.ndarray, Nr: np.ndarray,
+def _sf_row(X1: np.ndarray, T1: np.ndarray, UQ1: np.ndarray, nl: int, t: float, row: int,
+            ramp: bool, ref_a: np.ndarray, ref_b: np.ndarray, K: np.ndarray, Nr: np.ndarray,
             x_op: np.ndarray, u_op: np.ndarray) -> None:
     """The state-feedback law without integral action (:func:`~twipkit.sim.engine.
     compiled._sf_output`, :func:`~twipkit.sim.engine.compiled._state_feedback`'s) of
     lanes 0 .. nl-1: the estimates ``X1[lane * 6 + j]`` into the requests ``UQ1[lane * 2 +
     c]``, under the batch's reference (row ``row`` of ``ref_a``, plus ``ref_b t`` for a
-    ramp), in one loop over the lanes (SIMD)."""
+    ramp): the estimates into lane-contiguous rows of the scratch ``T1`` (>= 8 * BLOCK),
+    the law over every lane in one loop on those rows alone (SIMD), then the requests."""
+    W = BLOCK
+    for lane in range(nl):
+        for j in range(L.N_STATES):
+            T1[j * W + lane] = X1[lane * L.N_STATES + j]
     if ramp:
         r = (ref_a[0, 0, 0] + ref_b[0, 0, 0] * t, ref_a[0, 0, 1] + ref_b[0, 0, 1] * t,
              ref_a[0, 0, 2] + ref_b[0, 0, 2] * t, ref_a[0, 0, 3] + ref_b[0, 0, 3] * t,
@@ -335,10 +340,13 @@ def _sf_row(X1: np.ndarray, UQ1: np.ndarray, nl: int, t: float, row: int, ramp: 
         r = (ref_a[row, 0, 0], ref_a[row, 0, 1], ref_a[row, 0, 2], ref_a[row, 0, 3],
              ref_a[row, 0, 4], ref_a[row, 0, 5])
     for lane in range(nl):
-        o = lane * L.N_STATES
-        x = (X1[o], X1[o + 1], X1[o + 2], X1[o + 3], X1[o + 4], X1[o + 5])
-        UQ1[2 * lane] = C._sf_output(x, r, K, Nr, x_op, u_op, 0)
-        UQ1[2 * lane + 1] = C._sf_output(x, r, K, Nr, x_op, u_op, 1)
+        x = (T1[lane], T1[W + lane], T1[2 * W + lane], T1[3 * W + lane], T1[4 * W + lane],
+             T1[5 * W + lane])
+        T1[6 * W + lane] = C._sf_output(x, r, K, Nr, x_op, u_op, 0)
+        T1[7 * W + lane] = C._sf_output(x, r, K, Nr, x_op, u_op, 1)
+    for lane in range(nl):
+        UQ1[2 * lane] = T1[6 * W + lane]
+        UQ1[2 * lane + 1] = T1[7 * W + lane]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
@@ -454,7 +462,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     o += W * n_u
     F = _borrow(fb[o:o + W * 3].reshape((W, 3)))
     o += W * 3
-    Z = _borrow(fb[o:o + 12 * W].reshape((12, W)))   # normals per lane, scratch (sense)
+    # a sample's normals per lane, scratch (sense); Z1: the same flat (_sf_row)
+    Z1, Z = fb[o:o + 12 * W], _borrow(fb[o:o + 12 * W].reshape((12, W)))
     n8 = L.N_Y * W
     # state feedback without integral action under a reference shared by the batch (the
     # common case): the law over every lane of a block in one loop (_sf_row: SIMD)
@@ -529,7 +538,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 break      # the closing observation only
             slot = _record_slot(k, every, n_ticks, n_slots)
             if sf_lanes:
-                _sf_row(X1, UQ1, nl, t, k - ref_k0 if ref_kind == L.REF_TABLE else 0,
+                _sf_row(X1, Z1, UQ1, nl, t, k - ref_k0 if ref_kind == L.REF_TABLE else 0,
                         ref_kind == L.REF_RAMP, ref_a, ref_b, K, Nr, x_op, u_op)
             # the reference, the controller (or the given commands), the delay and the
             # actuator's latch, lane by lane, and the record; decide 1 stops after the
