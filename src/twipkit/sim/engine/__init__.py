@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+# first: the cache stamp over all the engine's sources, before any engine function exists
+from twipkit.sim.engine import freshness  # noqa: F401  isort: skip
 from twipkit.control.playback import CommandPlayback
 from twipkit.sim.engine.compiled import RampReference
 from twipkit.sim.engine.layout import MAX_SUBSTEP
