@@ -123,44 +123,66 @@ def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_othe
     assert len(started) == 1
 
 
+def test_the_tick_laws_plan_is_what_the_tick_kernel_compiles(model):
+    """Each law of twipkit.sim.engine.compile_plan, with the signature it names, is what
+    the tick kernel compiled (in this process, or into the cache it loaded from): else the
+    background compile of the tick kernel's laws compiles laws nobody loads. After a
+    change of a law's arguments: python -m twipkit.sim.engine.warm --write-plan."""
+    from twipkit.sim.engine import compile_plan
+
+    c = build_controller(model, {"kind": "conventional"}, 1e-3)
+    simulate(model, c, duration=0.002, x0=X0, delay_ticks=1)     # the tick kernel
+    entries = warm.plan()
+    assert len(entries) == len(compile_plan.TICK_LAWS) >= 10
+    stale = [(law.py_func.__name__, sig) for law, sig in entries
+             if sig not in law.overloads
+             and law._cache.load_overload(sig, law.targetctx) is None]
+    assert not stale, ("the plan is stale: python -m twipkit.sim.engine.warm --write-plan",
+                       stale)
+
+
 _FIRST = r"""
 import json, os
 from twipkit.model import load_model
-from twipkit.control.factory import build_controller
-from twipkit.sim.engine import simulate, warm, compiled, jit
+from twipkit.control.factory import build_controller, build_estimator
+from twipkit.sim.engine import simulate, warm, jit
+from twipkit.sim.sensors import Gyro, Accelerometer, WheelEncoders
 m = load_model("muhammad2013")
-c = build_controller(m, {"kind": "conventional"}, 1e-3)
-r = simulate(m, c, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0])
+c = build_controller(m, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}}, 1e-3)
+s = [Gyro(rate_hz=None, noise_std=0.01, seed=1),
+     Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.02, seed=2),
+     WheelEncoders(rate_hz=None, counts_per_rev=1024)]
+e = build_estimator(m, {"kind": "complementary", "a": 0.98}, 1e-3,
+                    ("gyro_pitch", "gyro_yaw", "accel_forward", "accel_up", "wheel_left",
+                     "wheel_right"))
+r = simulate(m, c, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0], sensors=s, estimator=e)
 try:
     os.waitpid(-1, os.WNOHANG)
     children = True
 except ChildProcessError:
     children = False
+from twipkit.sim.engine import kernel
+laws = warm.plan()
 print(json.dumps({"kernel": r.kernel, "started": jit._started, "children": children,
-                  "misses": sum(compiled._block_ticks.stats.cache_misses.values()),
+                  "misses": sum(kernel.tick_range.stats.cache_misses.values()),
+                  "laws_loaded": sum(sum(law.stats.cache_hits.values()) for law, _ in laws),
+                  "laws_compiled": sum(sum(law.stats.cache_misses.values())
+                                       for law, _ in laws),
                   "cache": warm.cache_dir()}))
 """
 
 _LATER = r"""
 import json
 from twipkit.model import load_model
-from twipkit.control.factory import build_controller, build_estimator
+from twipkit.control.factory import build_controller
 from twipkit.sim.engine import simulate, warm, compiled, kernel, jit
-from twipkit.sim.sensors import Gyro, TiltSensor, WheelEncoders
 assert warm.wait_background(600.0)
 m = load_model("muhammad2013")
-c = build_controller(m, {"kind": "pid", "gains": {"kp": 60.0, "ki": 0.0, "kd": 6.0},
-                         "units": "si"}, 1e-3)
-s = [Gyro(rate_hz=500.0, noise_std=0.01, seed=1), TiltSensor(rate_hz=None, resolution=1e-3,
-     seed=3), WheelEncoders(rate_hz=None, counts_per_rev=2048)]
-e = build_estimator(m, {"kind": "kalman", "tilt_source": "tilt", "gyro_variance": 1e-4,
-                    "bias_walk": 1e-6, "angle_variance": 1e-6}, 1e-3,
-                    ("gyro_pitch", "gyro_yaw", "tilt", "wheel_left", "wheel_right"))
-r1 = simulate(m, c, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0], sensors=s, estimator=e)
 sf = build_controller(m, {"kind": "conventional"}, 1e-3)
+r1 = simulate(m, sf, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0])
 r2 = simulate(m, sf, duration=0.005, x0=[[0, 0, 0, 0, 0.05, 0]] * 40)
 out = {"kernels": [r1.kernel, r2.kernel], "started": jit._started}
-for name, d in (("tick", kernel.tick_range), ("batch", compiled._block_kernel)):
+for name, d in (("block", compiled._block_ticks), ("batch", compiled._block_kernel)):
     out[name] = [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
 print(json.dumps(out))
 """
@@ -173,29 +195,35 @@ def _python(script, env):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def test_after_a_block_kernel_run_on_an_empty_cache_a_tick_kernel_run_loads_from_it(
+def test_after_a_tick_kernel_run_on_an_empty_cache_block_kernel_runs_load_from_it(
         tmp_path):
     """The cross-kernel case, end to end in fresh processes on an empty cache: the first
-    run (one robot, ideal state feedback: the block kernel) compiles its kernel and starts
-    the background compile of the others; a later process, a sensed run with a new
-    combination of laws (the tick kernel) and a batch (the parallel block kernel), loads
-    both from the cache: numba reports cache hits and no compile."""
+    run (sensors and a filter: the tick kernel) compiles its kernel and starts the
+    background process, which compiles the tick kernel's laws from the end of their order
+    (the first run loads those: numba's cache hits) and then the block kernels; a later
+    process runs ideal state feedback on one robot and on a batch (the block kernel, one
+    block and in parallel) and loads both from the cache: hits, no compile. (The other
+    direction, block kernel first, is benchmarks/cold_compile.py's tick_after_block.)"""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": SRC}
     env.pop(jit.ENV_OPT_OUT, None)
     env.pop(jit._ENV_WORKER, None)
     first = _python(_FIRST, env)
-    assert first["kernel"] == "compiled-block"
+    assert first["kernel"] == "compiled"
     assert first["misses"] == 1                 # compiled here: the cache was empty
     assert first["started"] == [0]              # the launcher exited cleanly ...
     assert first["children"] is False           # ... and left no child process behind
+    # the laws split between the two processes: this one compiled some, and loaded the
+    # ones the background process compiled first (it starts within a second or two of a
+    # compile of about 20 s of CPU)
+    assert first["laws_compiled"] >= 1 and first["laws_loaded"] >= 1, first
     later = _python(_LATER, env)
-    assert later["kernels"] == ["compiled", "compiled-block"]
-    assert later["tick"][0] >= 1 and later["tick"][1] == 0, later
+    assert later["kernels"] == ["compiled-block", "compiled-block"]
+    assert later["block"][0] >= 1 and later["block"][1] == 0, later
     assert later["batch"][0] >= 1 and later["batch"][1] == 0, later
     assert later["started"] == []               # nothing compiled: no background either
     log = Path(first["cache"], "twipkit-precompile.log").read_text()
-    assert "block-batch: compiled" in log and "tick: compiled" in log, log
-    assert "failed" not in log
+    assert "tick-laws: " in log and "block: compiled" in log, log
+    assert "block-batch: compiled" in log and "failed" not in log, log
 
 
 def test_twip_precompile_compiles_or_loads_every_kernel_and_says_where(monkeypatch):

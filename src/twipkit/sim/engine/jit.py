@@ -196,9 +196,11 @@ def entry_compiling(dispatcher: Any) -> None:
     path = lock_path(dispatcher)
     if path is None:
         return
+    jobs = [k for k in KERNELS if k != name]
+    if name == "tick":      # its laws first, from the end of its compile (warm.laws_backwards)
+        jobs.insert(0, "tick-laws")
     try:
-        _started.append(start_background([k for k in KERNELS if k != name],
-                                         os.path.dirname(path)))
+        _started.append(start_background(jobs, os.path.dirname(path)))
     except Exception:   # never fail a run for its background helper
         _started.append(-1)
 

@@ -118,12 +118,150 @@ def precompile(kernels: Iterable[str] | None = None,
     return out
 
 
+# --------------------------------------------------------------------------- the tick laws
+# The tick kernel's first compile is one long chain on one core: numba types tick_range
+# and compiles each law it calls where the typing first meets it (each law's own typing,
+# lowering and LLVM passes), then lowers tick_range and optimises the whole. The laws'
+# part (about two thirds) can run elsewhere: the background process compiles the laws
+# from the *end* of that order backwards (the signatures each law is compiled for, in the
+# order numba starts them: twipkit.sim.engine.compile_plan), while this process works
+# forward from the start; each law compiles under its lock (jit.cache_lock), so where they
+# meet one loads what the other compiled. The background stops at the first law it finds
+# compiled (or being compiled) by the other.
+TICK_LAWS = "tick-laws"
+"""The background job name of the tick kernel's laws (:func:`laws_backwards`)."""
+
+_ENGINE_MODULES = ("twipkit.sim.engine.kernel", "twipkit.sim.engine.compiled",
+                   "twipkit.sim.engine.laws", "twipkit.sim.engine.rng",
+                   "twipkit.sim.engine.elementary")
+
+
+def _engine_laws() -> dict[int, tuple[str, str]]:
+    """id(law) -> (module, name) of every law in the engine's modules (not one with
+    ``*args``: numba's compile signature of it is not the one it is called with)."""
+    import importlib
+    import inspect
+
+    out: dict[int, tuple[str, str]] = {}
+    for module in _ENGINE_MODULES:
+        for attr, obj in vars(importlib.import_module(module)).items():
+            if isinstance(obj, jit._Law) and not any(
+                    p.kind is p.VAR_POSITIONAL
+                    for p in inspect.signature(obj.py_func).parameters.values()):
+                out.setdefault(id(obj), (module, attr))
+    return out
+
+
+def _numba_type(text: str) -> Any:
+    """A numba type from its ``repr`` (the plan's: arrays, tuples, scalars, literals)."""
+    import re
+
+    from numba.core import types
+
+    text = re.sub(r"Literal\[int\]\((-?\d+)\)", r"IntegerLiteral(\1)", text)
+    text = re.sub(r"Literal\[bool\]\((True|False)\)", r"BooleanLiteral(\1)", text)
+    return eval(text, {"__builtins__": {}}, vars(types))   # (the plan file's own text)
+
+
+def record_plan() -> list[tuple[str, str, tuple[str, ...]]]:
+    """Compile the tick kernel here (on an empty cache: ``--write-plan`` runs it in a fresh
+    process) and return each law's compile, in the order numba starts them: (module,
+    name, the argument types' ``repr``)."""
+    from numba.core import event
+
+    names = _engine_laws()
+    rows: list[tuple[str, str, tuple[str, ...]]] = []
+
+    class Record(event.Listener):
+        def on_start(self, ev: event.Event) -> None:
+            d = ev.data["dispatcher"]
+            if id(d) in names:
+                rows.append((*names[id(d)], tuple(repr(a) for a in ev.data["args"])))
+
+        def on_end(self, ev: event.Event) -> None:
+            pass
+
+    with event.install_listener("numba:compile", Record()):
+        _scenario("tick")
+    return rows
+
+
+def write_plan(path: str | None = None) -> str:
+    """Record the tick kernel's law plan in a fresh process on an empty cache and write
+    it as :mod:`twipkit.sim.engine.compile_plan` (``--write-plan``)."""
+    import json
+    import subprocess
+    import tempfile
+
+    import numba
+
+    target = path or os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                  "compile_plan.py")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, ENV_OPT_OUT: "0"}
+        code = ("import json; from twipkit.sim.engine import warm; "
+                "print(json.dumps(warm.record_plan()))")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env=env, check=True).stdout
+    rows = json.loads(out.strip().splitlines()[-1])
+    lines = ['"""The tick kernel\'s laws in the order numba starts compiling them, each with the',
+             "argument types it is compiled for (generated: ``python -m twipkit.sim.engine.warm",
+             "--write-plan``; tests/test_engine_warm.py checks it is current). The background",
+             "compile (:mod:`twipkit.sim.engine.warm`) compiles them from the end backwards.",
+             '"""', "", f"NUMBA = {numba.__version__!r}", "", "TICK_LAWS = ("]
+    for module, attr, args in rows:
+        lines.append(f"    ({module!r}, {attr!r}, (")
+        lines.extend(f"        {a!r}," for a in args)
+        lines.append("    )),")
+    lines.append(")")
+    if max(len(line) for line in lines) > 100:
+        lines[6:6] = ["# ruff: noqa: E501  (a type's repr is one string)", ""]
+    with open(target, "w", encoding="utf-8") as f:
+        f.write("\n".join(lines) + "\n")
+    return target
+
+
+def plan() -> list[tuple[Any, tuple[Any, ...]]]:
+    """(law, signature) of :mod:`twipkit.sim.engine.compile_plan`, in its order (under
+    another numba than the one that wrote it, a type may read differently: that law is
+    left out, or compiled for a signature the kernel does not use; time lost, nothing
+    else)."""
+    import importlib
+
+    from twipkit.sim.engine import compile_plan
+
+    out = []
+    for module, attr, args in compile_plan.TICK_LAWS:
+        try:
+            law = getattr(importlib.import_module(module), attr)
+            out.append((law, tuple(_numba_type(a) for a in args)))
+        except Exception:   # a law renamed or removed since: the foreground compiles it
+            continue
+    return out
+
+
+def laws_backwards() -> int:
+    """Compile the plan's laws from its end backwards until meeting a law another process
+    compiled or is compiling (module comment); returns how many were compiled here."""
+    done = 0
+    for law, sig in reversed(plan()):
+        if sig in law.overloads:
+            continue
+        with jit.cache_lock(jit.lock_path(law), timeout=0.0) as free:
+            pass
+        if not free:
+            break           # the other process compiles it now: met
+        hits = sum(law.stats.cache_hits.values())
+        law.compile(sig)
+        if sum(law.stats.cache_hits.values()) > hits:
+            break           # compiled by the other process already: met
+        done += 1
+    return done
+
+
 def _background(kernels: list[str]) -> None:
-    """The background process: compile ``kernels``, log a line each."""
-    try:
-        os.nice(10)
-    except OSError:   # pragma: no cover - not permitted: same priority
-        pass
+    """The background process: compile ``kernels``, log a line each (the tick kernel's
+    laws at the caller's priority: the caller waits for them; the rest niced)."""
     path = cache_dir()
     log = None if path is None else os.path.join(path, jit._LOG)
 
@@ -132,8 +270,21 @@ def _background(kernels: list[str]) -> None:
             with open(log, "a", encoding="utf-8") as f:
                 f.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} pid {os.getpid()} {line}\n")
 
+    niced = False
     for name in kernels:
+        if name != TICK_LAWS and not niced:
+            niced = True
+            try:
+                os.nice(10)
+            except OSError:   # pragma: no cover - not permitted: same priority
+                pass
         try:
+            if name == TICK_LAWS:
+                t0, c0 = time.perf_counter(), time.process_time()
+                n = laws_backwards()
+                write(f"{name}: {n} compiled in {time.perf_counter() - t0:.1f} s "
+                      f"({time.process_time() - c0:.1f} s CPU)")
+                continue
             row = warm_up(name)
             write(f"{name}: {'compiled' if row['compiled'] else 'loaded'} in "
                   f"{row['wall_s']:.1f} s ({row['cpu_s']:.1f} s CPU)")
@@ -144,4 +295,6 @@ def _background(kernels: list[str]) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--background"]:
-        _background([k for k in sys.argv[2:] if k in KERNELS])
+        _background([k for k in sys.argv[2:] if k in KERNELS or k == TICK_LAWS])
+    elif sys.argv[1:2] == ["--write-plan"]:
+        print(f"wrote {write_plan()}")
