@@ -310,6 +310,23 @@ for sig, fn in compiled._rk4_lanes.overloads.items():
 """
 
 
+_WAIT_BACKGROUND = """
+try:
+    from twipkit.sim.engine import warm
+except ImportError:     # a tree without the background compile
+    pass
+else:
+    warm.wait_background(900.0)
+"""
+
+
+def _wait_background(env: dict[str, str]) -> None:
+    """Wait for the engine's background compile on ``env``'s numba cache (the first
+    compile in a process starts one: twipkit.sim.engine.warm) before that cache is
+    deleted, and before the next measurement shares the cores with it."""
+    subprocess.run([sys.executable, "-c", _WAIT_BACKGROUND], env=env, check=False)
+
+
 def startup(quick: bool) -> dict[str, Any]:
     out = {
         "warm_import_load_linearize_s": statistics.median(
@@ -336,6 +353,7 @@ def startup(quick: bool) -> dict[str, Any]:
                 out_asm = {"packed_double_ops": int(asm[0][0]),
                            "scalar_double_ops": int(asm[0][1]),
                            "vector_registers": " ".join(asm[0][2:])}
+        _wait_background(env)
     out["jit_first_call_empty_cache_s"] = runs[0]
     out["jit_first_call_cached_s"] = runs[1]
     # the whole process's CPU time (the compile is single-threaded; steadier under load)
@@ -723,6 +741,10 @@ def engine_start() -> dict[str, Any]:
             out[f"{name}_process_cpu_s"] = cpu
             print(f"  {name}: first simulate {float(first):.2f} s ({kernel}), whole script "
                   f"{float(total):.2f} s, {cpu:.2f} s of CPU")
+            if name == "empty_cache":
+                # the cached runs after the background compile (it compiled the tick
+                # kernel's second half of laws and the block kernels meanwhile)
+                _wait_background(env)
     return out
 
 
