@@ -543,3 +543,97 @@ def test_a_controller_with_a_zero_initial_estimate_starts_its_observer_at_zero(u
         u_c = float((d.Ck @ xk + d.Dk @ e)[0])
         u = ControllerSteps(c, batch=1).step(0.0, obs, np.zeros((1, 6)))
         np.testing.assert_allclose(u, [[u_c, u_c]], rtol=1e-9, atol=1e-12)
+
+
+# ------------------------------------------------------------------ sixth round
+def test_a_q_keeps_an_integer_realisation_as_floats_and_takes_empty_lists_as_static():
+    Q = QParameter(A=[[-1]], B=[[1]], C=[[2]], D=[[0]])
+    for name in ("A", "B", "C", "D"):
+        assert getattr(Q, name).dtype == float, name
+    # "A may be (0, 0) for a static Q": given as empty lists too
+    static = QParameter(A=[], B=[], C=[], D=[[2.0]])
+    assert static.A.shape == (0, 0) and static.B.shape == (0, 1) and static.C.shape == (1, 0)
+    np.testing.assert_array_equal(static.evaluate([0.5j]), [[[2.0]]])
+
+
+def test_an_unstable_q_is_named_with_its_poles():
+    # one pole at s = +0.1234567 (continuous) or z = 1.1234567 (discrete), rounded to 6
+    # decimals in the message
+    with pytest.raises(DesignError) as exc:
+        QParameter(A=[[0.1234567]], B=[[1.0]], C=[[1.0]], D=[[0.0]])
+    assert str(exc.value) == ("Q must be stable (the closed loop inherits its poles); got "
+                              "poles [0.123457]")
+    with pytest.raises(DesignError) as exc:
+        QParameter(A=[[1.1234567]], B=[[1.0]], C=[[1.0]], D=[[0.0]], dt=DT)
+    assert str(exc.value) == ("Q must be stable (the closed loop inherits its poles); got "
+                              "poles [1.123457]")
+
+
+def test_the_design_takes_the_scalar_q_by_default_on_the_position_output(upright):
+    default = qparam_design(upright, dt=DT, **MODERATE)
+    assert default.Q.kind == "scalar"
+    np.testing.assert_array_equal(default.Dk, qparam_design(upright, dt=DT, q="scalar",
+                                                            **MODERATE).Dk)
+    # with the tilt measured first, Q = Y(1) / Nt(1) of the position output (row 1), by
+    # hand: Nt(1) = C (I - At0)^-1 B and Y(1) = 1 + F (I - At0)^-1 B
+    d = qparam_design(upright, dt=DT, outputs=("phi", "x"), **MODERATE)
+    f = d.factorization
+    col = np.linalg.solve(np.eye(4) - (f.A - f.L @ f.C), f.B)
+    q = (1.0 + (f.F @ col)[0, 0]) / (f.C @ col)[1, 0]
+    np.testing.assert_allclose(d.Q.D, [[0.0, q]], rtol=1e-9)
+    assert abs((f.C @ col)[0, 0]) > 1e-3 * abs((f.C @ col)[1, 0])   # the phi row differs
+
+
+@pytest.mark.parametrize("name", ["h21_limit", "h22_limit"])
+def test_an_effort_limit_of_zero_is_refused(upright, name):
+    kw = {"h21_limit": 1e5, name: 0}
+    with pytest.raises(DesignError) as exc:
+        optimize_q(upright, dt=DT, **kw)
+    assert str(exc.value) == f"{name} must be a positive number; got 0"
+
+
+def test_a_step_horizon_of_one_sample_sums_one_sample(upright):
+    from twipkit.control.state_feedback import DRIVE_INDEX
+    from twipkit.names import DISTURBANCE_NAMES
+
+    e_col = upright.E[:, DISTURBANCE_NAMES.index("f_body")][DRIVE_INDEX]
+    A_c, _, _ = drive_channel(upright)
+    _, Ed = discretize_zoh(A_c, e_col[:, None], DT)
+    nominal = qparam_design(upright, dt=DT, q=0.0, **MODERATE)
+    o = optimize_q(upright, dt=DT, h21_limit=1e6, q_poles=[-20.0], max_evaluations=FEW,
+                   disturbance_kind="step", horizon=DT, **MODERATE).optimization
+    # J = dt x_1^2 (round(horizon / dt) = 1 sample): the same single product, so equal up
+    # to round-off
+    assert o.cost_nominal == pytest.approx(_hand_ise(nominal, Ed[:, 0], impulse=False,
+                                                     steps=1), rel=1e-12)
+
+
+def test_a_continuous_design_is_refused_by_the_controller_by_name(upright):
+    d = qparam_design(upright, dt=None, q=0.0, **MODERATE)
+    with pytest.raises(ConfigError) as exc:
+        QParamController(d, dt=DT)
+    assert str(exc.value) == ("this Q-parameterised design is continuous; design it in "
+                              "discrete time for this rate: qparam_design(model, dt=0.001)")
+
+
+def test_a_discrete_dc_gain_below_1e_12_of_the_peak_gain_is_a_zero_at_dc():
+    """The discrete band of scalar_q's tolerance: 30 angles from 0.01 to pi rad per sample.
+    ``Nt(z) = 2^-10 / (z - a) - 2^-9 / (z - b) + g / (2 (z - 1/2))`` with ``1 - a = 2^-10``
+    and ``1 - b = 2^-9`` (exact in binary, so ``Nt(1) = 1 - 1 + g`` is ``g`` without
+    round-off): it peaks below 0.01 rad per sample, so the band's low end decides its
+    reference gain (about 0.1 at 0.01 rad; below 0.02 from 0.06 rad up)."""
+    a, b = 1.0 - 2.0**-10, 1.0 - 2.0**-9
+
+    def channel(g):
+        C = [[2.0**-10, -(2.0**-9), g / 2.0]]
+        return CoprimeFactorization(A=np.diag([a, b, 0.5]), B=np.ones((3, 1)), C=C,
+                                    F=np.zeros((1, 3)), L=np.zeros((3, 1)), dt=DT)
+
+    z = np.exp(1j * np.linspace(0.01, np.pi, 30))
+    peak = float(np.max(np.abs(2.0**-10 / (z - a) - 2.0**-9 / (z - b))))
+    assert 0.05 < peak < 0.2
+    with pytest.raises(DesignError, match=r"^Nt\(0\) = .*: the plant has a transmission zero"):
+        scalar_q(channel(0.5e-12 * peak))
+    # twice the tolerance is a gain: Q = Y(1) / Nt(1) = 1 / g (F = 0, so Y = 1); g's own
+    # part of Nt(1), g / (2 (1 - 1/2)) = g, is exact, so 1e-9 is room for the solve alone
+    assert scalar_q(channel(2e-12 * peak)) == pytest.approx(1.0 / (2e-12 * peak), rel=1e-9)
