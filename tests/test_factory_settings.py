@@ -74,7 +74,7 @@ def test_each_lqr_option_reaches_the_design(options, call):
     assert got.dt == want.dt
     # the option changes the design (a silently dropped option would give the default)
     assert not (np.array_equal(want.K, default.K) and np.array_equal(want.N, default.N)
-                and want.dt == default.dt and want.integral == default.integral)
+                and want.dt == default.dt and want.integral_states == default.integral_states)
 
 
 def test_pole_placement_reference_scaling_and_structure_reach_the_design():
@@ -358,3 +358,110 @@ def test_a_playback_table_without_rows_is_refused(shape):
         CommandPlayback(np.zeros(shape), dt=DT)
     assert str(exc.value) == ("playback commands must have shape (ticks, 2) or (N, ticks, 2) "
                               f"(left, right at each tick); got {shape}")
+
+
+# ------------------------------------------------------------------ second round
+def test_a_reset_needs_a_positive_batch_and_a_single_observation_is_one_robot():
+    c = build_controller(MODEL, {"kind": "lqr", "q": Q}, DT)
+    with pytest.raises(ConfigError) as exc:
+        c.reset(0)
+    assert str(exc.value) == "batch must be a positive number of robots; got 0"
+    # one robot's (6,) observation and reference are the (1, 6) batch of one
+    o, r = check_step_arrays(np.arange(6.0), np.ones(6), 1)
+    assert o.shape == (1, 6) and r.shape == (1, 6)
+    np.testing.assert_array_equal(o[0], np.arange(6.0))
+
+
+@pytest.mark.parametrize("text, pole", [("-0.4+0.5458i", complex(-0.4, 0.5458)),
+                                        ("-2-1i", complex(-2.0, -1.0)),
+                                        ("-3+2J", complex(-3.0, 2.0))])
+def test_a_pole_may_be_written_with_i_or_j(text, pole):
+    assert factory.parse_pole(text) == pole
+
+
+def test_a_pole_that_is_no_number_is_named():
+    with pytest.raises(ConfigError) as exc:
+        factory.parse_pole("fast")
+    assert str(exc.value) == "a pole must be a number, 'a+bj' or [re, im]; got 'fast'"
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "pole-placement", "poles": "fast"}, DT)
+    assert str(exc.value) == "controller pole-placement: poles must be a list; got 'fast'"
+
+
+def test_a_sector_design_without_at_is_the_upright_sector_model():
+    got = design_linear_model(MODEL, {"method": "sector"})
+    np.testing.assert_array_equal(got.A, MODEL.sector_model(0.0, 0.0).A)
+
+
+def test_lqr_integral_states_and_the_pole_placement_structure_reach_the_design():
+    got = build_controller(MODEL, {"kind": "lqr", "q": {**Q, "integral_x": 1.0},
+                                   "integral": ["x"]}, DT).design
+    want = sf.lqr(MODEL.linearize(), q={**Q, "integral_x": 1.0}, integral=("x",))
+    assert got.integral_states == ("x",)
+    np.testing.assert_array_equal(got.K_integral, want.K_integral)
+    poles = [-1 + 1j, -1 - 1j, -4, -5, -8, -9]
+    mimo = build_controller(MODEL, {"kind": "pole-placement", "poles": poles,
+                                    "structure": "mimo"}, DT).design
+    want = sf.pole_placement(MODEL.linearize(), poles=poles, structure="mimo")
+    np.testing.assert_array_equal(mimo.K, want.K)
+    # the structure matters here (a dropped one would give the decoupled design)
+    assert not np.array_equal(want.K, sf.pole_placement(MODEL.linearize(), poles=poles).K)
+
+
+def test_the_design_check_names_a_fast_pole_in_full_and_holds_a_design_without_dt_to_it():
+    fast = SimpleNamespace(dt=None, closed_loop_poles=np.array([-1.0, -6e4]))
+    with pytest.raises(DesignError) as exc:
+        factory.check_design(fast, DT, "controller lqr")
+    assert str(exc.value) == ("controller lqr: closed-loop pole -6e+04+0j 1/s has |pole| dt = "
+                              "60 at 1000 Hz; the rate can represent |pole| dt <= 50 (slow the "
+                              "pole to |pole| <= 5e+04 1/s or raise the rate)")
+    # a design object without dt is a continuous one
+    with pytest.raises(DesignError, match=r"has \|pole\| dt = 60 at 1000 Hz"):
+        factory.check_design(SimpleNamespace(closed_loop_poles=np.array([-6e4])), DT, "c")
+    # the discrete bound |z| <= 1e6 is sharp
+    with pytest.raises(DesignError, match=r"is absurd \(\|z\| > 1e6\)"):
+        factory.check_design(SimpleNamespace(dt=DT, closed_loop_poles=np.array([1e6 + 0.5])),
+                             DT, "c")
+
+
+def test_a_state_feedback_table_is_held_to_the_design_check():
+    # poles of -1e5 1/s at 1 kHz: |pole| dt = 100
+    poles = [-1e5, -1e5 + 1, -4, -5, -8, -9]
+    with pytest.raises(DesignError, match=r"^controller pole-placement: closed-loop pole "
+                                          r".* has \|pole\| dt = 100 at 1000 Hz"):
+        build_controller(MODEL, {"kind": "pole-placement", "poles": poles}, DT)
+
+
+def test_pid_gains_default_to_the_arduino_p_set_and_their_keys_are_named():
+    from twipkit.control import pid
+
+    c = build_controller(ARDUINO, {"kind": "pid"}, DT)
+    assert c.balance == pid.adaptive_pd_gains("P")
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1, "kx": 2}}, DT)
+    assert str(exc.value) == ("controller pid gains: unknown option 'kx'; expected kp, ki, "
+                              "kd")
+    immediate = build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1.0},
+                                         "indexing": "immediate"}, DT)
+    assert immediate.indexing == "immediate"
+
+
+def test_an_estimator_table_without_kind_is_no_estimator_and_an_observer_needs_its_tables():
+    assert build_estimator(MODEL, {"encoders": False}, DT, ("tilt",)) is None
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(MODEL, {"kind": "observer", "measurement": {"tilt": 1e-4}}, DT,
+                        ("tilt",))
+    assert str(exc.value) == ("estimator observer: missing table 'process' of variances by "
+                              "state name")
+
+
+def test_a_playback_table_is_kept_as_floats_and_reset_defaults_to_one_robot():
+    from twipkit.control.playback import CommandPlayback
+
+    c = CommandPlayback([[1, 2], [3, 4]], dt=DT)
+    assert c.table.dtype == float and c.table.shape == (1, 2, 2)
+    two = CommandPlayback(np.zeros((2, 3, 2)), dt=DT)
+    with pytest.raises(ConfigError) as exc:
+        two.reset()
+    assert str(exc.value) == ("playback has 2 per-robot tables but the batch has 1 robots; "
+                              "give one table or one per robot")

@@ -230,7 +230,7 @@ def test_the_nominal_costs_are_the_stated_ise_of_the_impulse_and_the_step(uprigh
                       disturbance_kind="step", horizon=0.5, **MODERATE).optimization
     want = _hand_ise(nominal, Ed[:, 0], impulse=False, steps=500)
     # the same sum in the same order (k = 1 .. 500): equal up to round-off
-    assert step.cost_nominal == pytest.approx(want, rel=1e-12)
+    assert step.cost_nominal == pytest.approx(want, rel=1e-12, abs=0.0)
     assert step.disturbance == "step in f_body"
 
 
@@ -603,9 +603,9 @@ def test_a_step_horizon_of_one_sample_sums_one_sample(upright):
     o = optimize_q(upright, dt=DT, h21_limit=1e6, q_poles=[-20.0], max_evaluations=FEW,
                    disturbance_kind="step", horizon=DT, **MODERATE).optimization
     # J = dt x_1^2 (round(horizon / dt) = 1 sample): the same single product, so equal up
-    # to round-off
+    # to round-off; abs=0, as J is about 1e-18 m^2 s here (two samples' would be 17 times it)
     assert o.cost_nominal == pytest.approx(_hand_ise(nominal, Ed[:, 0], impulse=False,
-                                                     steps=1), rel=1e-12)
+                                                     steps=1), rel=1e-12, abs=0.0)
 
 
 def test_a_continuous_design_is_refused_by_the_controller_by_name(upright):
