@@ -99,6 +99,7 @@ TICK_LAWS = (
         'int64',
         'int64',
         "Array(bool, 1, 'C', False, aligned=True)",
+        "Array(float64, 2, 'C', False, aligned=True)",
     )),
     ('twipkit.sim.engine.laws', 'linear_observer', (
         "Array(float64, 1, 'C', False, aligned=True)",
