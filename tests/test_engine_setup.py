@@ -904,3 +904,26 @@ def test_the_description_names_the_robot_and_actuator_on_the_tick_kernel(model, 
     assert res.kernel == "compiled"
     d = res.description
     assert d["robot"] == model.name and d["actuator"] == act.describe()
+
+
+def test_fast_sensor_reads_come_dt_apart_to_within_1e9_dt_inclusive(model):
+    # SensorSteps.read: with a sensor faster than the controller the reads come dt apart
+    # "to rounding: within 1e-9 dt, inclusive". dt = 2^-32 / 1e-9 s (0.233 s), for which
+    # 1e-9 dt is exactly 2^-32 in floating point, as is (dt + 2^-32) - dt: a read exactly
+    # 1e-9 dt late is accepted, one 2 x 2^-32 late refused
+    from twipkit.errors import SimulationError
+    from twipkit.sim.engine import SensorSteps
+
+    e = 2.0 ** -32
+    dt = 0.23283064365386963
+    assert 1e-9 * dt == e and (dt + e) - dt == e            # the edge, exactly
+
+    def second_read(t):
+        steps = SensorSteps(Gyro(rate_hz=100.0), model, dt=dt)
+        steps.read(0.0, X0)
+        between = np.zeros((steps.substeps - 1, 6))
+        return steps.read(t, X0, substep_states=between)
+
+    assert set(second_read(dt + e)) == {"gyro_pitch", "gyro_yaw"}
+    with pytest.raises(SimulationError, match=r"read every tick, dt apart"):
+        second_read(dt + 2 * e)

@@ -593,8 +593,9 @@ class SensorSteps:
         controller sample first (the others ignore them); ``substep_xdot`` their
         derivatives (under the input applied over the substep just ended), for a fast
         accelerometer. Required on every read after the first when a sensor is faster
-        than the controller (and ``substeps > 1``), and the reads then come ``dt`` apart;
-        never on the first read (the run starts at it).
+        than the controller (and ``substeps > 1``), and the reads then come ``dt`` apart
+        (to rounding: within 1e-9 dt, inclusive); never on the first read (the run starts
+        at it).
 
         Raises
         ------
