@@ -189,6 +189,7 @@ def test_stepper_end_time_is_inf_while_robots_run(model, lqr):
                                                    [0, 0, 0, 0, 1.5, 0]]))
     assert s.end_time[0] == math.inf          # running
     assert s.end_time[1] == 0.0               # beyond 80 degrees at t = 0: fallen there
+    assert s.status.tolist() == ["ok", "fallen"] and s.active.tolist() == [True, False]
     s.advance(ticks=3)
     assert s.end_time[0] == math.inf and s.status[0] == "ok"
 
@@ -397,6 +398,8 @@ def _refusals(model, lqr):
          "slope must be in (-pi/2, pi/2) rad; got 2.0"),
         ("pulse duration", lambda: force_pulse(start=0.0, duration=-0.01, force=1.0),
          "pulse duration (s) must be positive; got -0.01"),
+        ("impulse duration", lambda: force_impulse(start=0.0, impulse=1.0, duration=0.0),
+         "impulse duration (s) must be positive; got 0.0"),
         ("force height value", lambda: application_vector("body", height="high",
                                                           com_height=0.2),
          "force height (m above the axle) must be a number; got 'high'"),
@@ -927,3 +930,103 @@ def test_fast_sensor_reads_come_dt_apart_to_within_1e9_dt_inclusive(model):
     assert set(second_read(dt + e)) == {"gyro_pitch", "gyro_yaw"}
     with pytest.raises(SimulationError, match=r"read every tick, dt apart"):
         second_read(dt + 2 * e)
+
+
+# ------------------------------------------------------------ the seed-23 sample's survivors
+
+def test_a_force_jumps_at_its_start_and_a_pulse_at_its_end():
+    # ForceDisturbance.breakpoints: the times where the force jumps (a step: its start)
+    assert force_step(start=0.1, force=1.0).breakpoints() == (0.1,)
+    assert force_pulse(start=0.1, duration=0.05, force=1.0).breakpoints() == (0.1, 0.1 + 0.05)
+
+
+def test_a_pulse_at_a_height_keeps_its_height():
+    # force_pulse at a height on the body: application_vector's split, the height kept
+    from twipkit.sim.disturbances import application_vector
+
+    pulse = force_pulse(start=0.0, duration=0.1, force=2.0, height=0.3, com_height=0.2)
+    assert pulse.height == 0.3 and pulse.describe()["height"] == 0.3
+    np.testing.assert_array_equal(pulse.vector,
+                                  application_vector("body", height=0.3, com_height=0.2))
+    # the split written out: (h/d) at G, (1 - h/d)/2 at each wheel centre (module docstring)
+    np.testing.assert_allclose(pulse.vector, [1.5, -0.25, -0.25], rtol=1e-15)
+
+
+def test_ideal_state_feedback_runs_on_the_block_kernel(model, lqr):
+    # simulate: the block kernel for ideal state feedback; SimResult.kernel says what ran
+    assert simulate(model, lqr, duration=0.02, x0=X0).kernel == "compiled-block"
+    with_sensor = simulate(model, lqr, duration=0.02, x0=X0, sensors=[Gyro(rate_hz=None)])
+    assert with_sensor.kernel == "compiled"
+
+
+def test_a_robot_restarted_in_place_reads_as_before(model, lqr):
+    # reset_robots re-samples with "the normals of each sensor's latest sample": a robot
+    # restarted at the state it is in (a noisy gyro: no bias walk, no filter) reads what
+    # it read, after several samples too
+    s = Stepper(model, lqr, x0=X0, sensors=[Gyro(rate_hz=None, noise_std=0.01, seed=3)])
+    s.advance(ticks=4)
+    before = s.readings
+    s.reset_robots([True], s.state)
+    for key in before:
+        np.testing.assert_array_equal(s.readings[key], before[key])
+
+
+def test_progress_on_the_tick_kernel_counts_ticks_done(model, lqr):
+    # progress(ticks_done, ticks_total) on the tick kernel (sensors given): about 100
+    # calls, rising, never past the total, the last at the end
+    calls = []
+    simulate(model, lqr, duration=200 * DT, x0=X0, sensors=[Gyro(rate_hz=None)],
+             progress=lambda done, total: calls.append((done, total)))
+    done = [c[0] for c in calls]
+    assert {c[1] for c in calls} == {200} and done[-1] == 200
+    assert done == sorted(done) and max(done) <= 200 and 90 <= len(calls) <= 110
+
+
+def test_a_callable_reference_of_one_row_is_every_robots_on_the_tick_kernel(model, lqr):
+    # a callable reference returning (6,) is every robot's: three robots on the tick
+    # kernel record it at each tick
+    def ref(t):
+        return np.array([0.1 + t, 0.0, 0.05, 0.0, 0.0, 0.0])
+
+    res = simulate(model, lqr, duration=0.02, x0=np.zeros((3, 6)), reference=ref,
+                   sensors=[Gyro(rate_hz=None)])
+    assert res.kernel == "compiled"
+    expected = np.array([ref(t) for t in res.t])
+    for i in range(3):
+        np.testing.assert_array_equal(res.references[i], expected)
+
+
+def test_sensors_given_as_a_dict_are_its_values(model, lqr):
+    # simulate's sensors: a dict of name -> Sensor (build_sensors' form) is its values
+    res = simulate(model, lqr, duration=0.01, x0=X0,
+                   sensors={"imu": Gyro(rate_hz=None), "tilt": Accelerometer(
+                       rate_hz=None, mount_height=0.1)})
+    assert set(res.measurements) == {"gyro_pitch", "gyro_yaw", "accel_forward", "accel_up"}
+    np.testing.assert_allclose(res.measurements["gyro_pitch"][0], res.states[0, :, 5],
+                               rtol=0, atol=1e-15)
+
+
+def test_the_observer_starts_from_its_initial_state():
+    # LinearKalmanObserver(initial_state=...): the estimate before the first measurement;
+    # the first tick corrects it once, xhat = x0 + K (y - C x0) (steady-state gain, no
+    # prediction before the first measurement: the compiled law's first step), written out
+    # here on the deviation from the operating point
+    from tests.test_estimators import SENSORS, _observer
+
+    x_init = np.array([0.02, 0.1, 0.0, 0.0, 0.03, -0.2])
+    est = _observer(initial_state=x_init)
+    readings = {"wheel_left": np.array([0.4]), "wheel_right": np.array([0.4]),
+                "gyro_pitch": np.array([0.05]), "tilt": np.array([0.01])}
+    assert set(readings) == set(SENSORS)
+    xhat = estimate_offline(est, readings)[0]
+    R, half = 0.05, 0.10                           # the observer's wheel radius, half track
+    measured = {"x": 0.5 * R * (0.4 + 0.4), "psi": R / (2 * half) * (0.4 - 0.4),
+                "phi": 0.01, "phi_dot": 0.05}
+    y = np.array([measured[o] for o in est.outputs])
+    x_op = est._x_op
+    dx0 = x_init - x_op
+    expected = x_op + dx0 + est.gain @ (y - est.C @ x_op - est.C @ dx0)
+    # a few products of order 1: rounding only
+    np.testing.assert_allclose(xhat, expected, rtol=0, atol=1e-12)
+    # the start shows through: one started at the operating point estimates otherwise
+    assert np.max(np.abs(xhat - estimate_offline(_observer(), readings)[0])) > 1e-3

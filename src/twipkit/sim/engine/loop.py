@@ -91,8 +91,9 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     actuator : Actuator, optional
         :class:`~twipkit.sim.actuators.TorqueActuator` or
         :class:`~twipkit.sim.actuators.PWMMotorDriver`; None: the plant gets the command.
-    sensors : SensorSuite or sequence of Sensor, optional
-        Fitted sensors; their readings are recorded and given to the estimator.
+    sensors : SensorSuite, sequence of Sensor or dict of name to Sensor, optional
+        Fitted sensors (a dict's values, as ``build_sensors`` gives them); their readings
+        are recorded and given to the estimator.
     estimator : Estimator, optional
         Turns readings into the controller's observation; without one the controller sees
         the true state (ideal sensing).

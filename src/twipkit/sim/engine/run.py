@@ -508,16 +508,14 @@ class Session:
         nd[mask] = kept
         self.NS[mask] = counts
 
-    def advance(self, ticks: int, commands: np.ndarray | None = None,
-                ref_rows: np.ndarray | None = None) -> None:
+    def advance(self, ticks: int, commands: np.ndarray | None = None) -> None:
         """``ticks`` ticks from the present one, closing on the observation at the new
-        present tick (as many kernel calls as the noise drawn ahead bounds)."""
+        present tick (as many kernel calls as the tabulated reference's chunk bounds; a
+        reference evaluated in Python goes tick by tick through :meth:`call` instead)."""
         done = 0
         while done < ticks:
             m = min(ticks - done, self.chunk)
-            rows = None if ref_rows is None else ref_rows[done:done + m]
-            self.call(self.k, self.k + m, resume=True, end=True, commands=commands,
-                      ref_rows=rows)
+            self.call(self.k, self.k + m, resume=True, end=True, commands=commands)
             self.k += m
             done += m
 
