@@ -139,6 +139,12 @@ BAD = [
      f"{2 ** 96}"),
     (lambda: Gyro(rate_hz=None, seed=[]),
      "gyro per-robot seeds must be a non-empty sequence; got []"),
+    # (bools among ints: numpy would hold them as ints; the seed-by-seed check refuses them)
+    (lambda: Gyro(rate_hz=None, seed=[3, True]),
+     "gyro per-robot seeds must be ints in [0, 2**96) or numpy SeedSequences; seed[1] is True"),
+    (lambda: Gyro(rate_hz=None, seed=np.array([True, False])),
+     "gyro per-robot seeds must be ints in [0, 2**96) or numpy SeedSequences; seed[0] is "
+     "np.True_"),
     (lambda: SensorSuite([Gyro(rate_hz=None), 3]), "sensors must be Sensor objects; got int"),
     (lambda: SensorSuite([Gyro(rate_hz=None), Gyro(rate_hz=100.0)]),
      "measurement 'gyro_pitch' would come from two sensors (gyro and gyro); fit one"),
@@ -149,6 +155,27 @@ BAD = [
 def test_every_sensor_setting_refuses_bad_input_with_its_whole_message(call, message):
     with _raises(message):
         call()
+
+
+def test_per_robot_int_seeds_are_kept_as_ints_however_given():
+    """A batch's per-robot int seeds (checked at once, in numpy) are the same Python ints
+    and noise keys as when they are checked one by one (a SeedSequence or an int above
+    2**64 among them)."""
+    from twipkit.sim.engine.rng import stream_keys
+
+    ints = [0, 7, 2 ** 63 + 5, 2 ** 64 - 1]
+    for given in (ints, tuple(ints), np.array(ints, dtype=np.uint64)):
+        seed = Gyro(rate_hz=None, seed=given).seed
+        assert seed == tuple(ints) and all(type(s) is int for s in seed)
+        np.testing.assert_array_equal(stream_keys(seed, 4)[:, 0],
+                                      np.array(ints, dtype=np.uint64))
+    seq = np.random.SeedSequence(3)
+    mixed = Gyro(rate_hz=None, seed=[5, seq, 2 ** 64 + 9]).seed
+    assert mixed == (5, seq, 2 ** 64 + 9)
+    keys = stream_keys(mixed, 3)
+    assert keys[0, :2].tolist() == [5, 0] and keys[2, :2].tolist() == [9, 1]
+    w = [int(v) for v in seq.generate_state(3, np.uint32)]    # (a SeedSequence's key)
+    assert keys[1, :2].tolist() == [w[0] | (w[1] << 32), w[2]]
 
 
 def test_reset_checks_the_batch_and_the_geometry():

@@ -125,6 +125,22 @@ def _robot_seed(seed: Any) -> RobotSeed | None:
     return None
 
 
+def _int_seeds(seeds: Any) -> tuple[int, ...] | None:
+    """Per-robot seeds that are all Python ints (or an integer array) in [0, 2**64), as a
+    tuple of ints, checked in one numpy pass (a batch's seeds: one Python check per robot
+    cost about 0.4 ms per thousand robots at each run); None for anything else (the caller
+    checks it seed by seed: bools, SeedSequences, larger ints)."""
+    if isinstance(seeds, np.ndarray):
+        a = seeds
+    elif set(map(type, seeds)) == {int}:
+        a = np.asarray(seeds)       # (an int above 2**64: an object array)
+    else:
+        return None
+    if a.ndim != 1 or a.size == 0 or a.dtype.kind not in "iu" or a.min() < 0:
+        return None
+    return tuple(a.tolist())
+
+
 def _seed(seed: Any, what: str) -> SeedLike | tuple[RobotSeed, ...]:
     """One seed for the batch, or a tuple of per-robot seeds (module docstring)."""
     if isinstance(seed, np.random.Generator):
@@ -134,6 +150,9 @@ def _seed(seed: Any, what: str) -> SeedLike | tuple[RobotSeed, ...]:
         return single
     if isinstance(seed, (list, tuple, np.ndarray)) and not (
             isinstance(seed, np.ndarray) and seed.ndim != 1):
+        ints = _int_seeds(seed)
+        if ints is not None:
+            return ints
         seeds = [_robot_seed(s) for s in seed]
         bad = [i for i, s in enumerate(seeds) if s is None]
         if seeds and not bad:

@@ -229,8 +229,9 @@ def stream_keys(seed: Any, batch: int) -> np.ndarray:
     if seed is None:
         return out
     if isinstance(seed, tuple):
-        if all(isinstance(s, (int, np.integer)) and 0 <= s < 2 ** 64 for s in seed):
-            out[:, 0] = np.asarray(seed, dtype=np.uint64)      # one C loop, no per-robot work
+        a = np.asarray(seed)    # (ints below 2**64: an integer array; else objects)
+        if a.ndim == 1 and a.size and a.dtype.kind in "iu" and a.min() >= 0:
+            out[:, 0] = a.astype(np.uint64)      # one C loop, no per-robot work
         else:
             out[:, :2] = np.array([_key_of(s) for s in seed], dtype=np.uint64)
         return out
