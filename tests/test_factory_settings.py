@@ -379,7 +379,7 @@ def test_a_pole_may_be_written_with_i_or_j(text, pole):
     assert factory.parse_pole(text) == pole
 
 
-def test_a_pole_that_is_no_number_is_named():
+def test_a_pole_that_is_no_number_and_poles_that_are_no_list_are_named():
     with pytest.raises(ConfigError) as exc:
         factory.parse_pole("fast")
     assert str(exc.value) == "a pole must be a number, 'a+bj' or [re, im]; got 'fast'"
@@ -432,7 +432,7 @@ def test_a_state_feedback_table_is_held_to_the_design_check():
         build_controller(MODEL, {"kind": "pole-placement", "poles": poles}, DT)
 
 
-def test_pid_gains_default_to_the_arduino_p_set_and_their_keys_are_named():
+def test_pid_gains_default_to_the_arduino_p_set_their_keys_are_named_and_indexing_is_kept():
     from twipkit.control import pid
 
     c = build_controller(ARDUINO, {"kind": "pid"}, DT)

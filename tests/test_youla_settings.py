@@ -526,7 +526,7 @@ def test_an_h22_limit_missed_by_half_is_not_feasible(upright):
     assert o.h21_peak <= 1e6 and not o.feasible
 
 
-def test_a_controller_with_a_zero_initial_estimate_starts_its_observer_at_zero(upright):
+def test_the_first_command_starts_the_observer_at_zero_or_at_the_observation(upright):
     """``initial_estimate``: "zero" starts xhat at 0, "observation" at the first
     observation's drive states; Q's state starts at zero either way. The first command is
     then ``u_c = Ck xk + Dk e`` with ``xk = (xhat, 0)`` and ``e = y - r_y`` (x measured),
