@@ -465,3 +465,77 @@ def test_a_playback_table_is_kept_as_floats_and_reset_defaults_to_one_robot():
         two.reset()
     assert str(exc.value) == ("playback has 2 per-robot tables but the batch has 1 robots; "
                               "give one table or one per robot")
+
+
+# ------------------------------------------------------------------ third round
+@pytest.mark.parametrize("dt", [-1.0, math.inf, 0.0])
+def test_a_controller_period_must_be_a_positive_finite_number(dt):
+    from twipkit.control.base import Controller
+
+    class Hold(Controller):
+        def step(self, t, observation, reference):
+            return np.zeros((len(observation), 2))
+
+    with pytest.raises(ConfigError) as exc:
+        Hold(dt=dt)
+    assert str(exc.value) == ("controller sample period dt must be a positive number of "
+                              f"seconds; got {dt!r}")
+
+
+def test_step_arrays_of_the_wrong_width_or_batch_are_named():
+    # a wrong reference alone is refused (the observation is right)
+    with pytest.raises(ConfigError) as exc:
+        check_step_arrays(np.zeros((1, 6)), np.zeros((1, 5)), 1)
+    assert str(exc.value) == ("observation and reference must have 6 entries per robot "
+                              "(states x, v, psi, psi_dot, phi, phi_dot); got (1, 6) and (1, 5)")
+    with pytest.raises(ConfigError) as exc:
+        check_step_arrays(np.zeros((2, 6)), np.zeros(6), 3)
+    assert str(exc.value) == "controller was reset for 3 robots but got an observation for 2"
+
+
+def test_a_missing_kind_and_an_option_of_a_kind_without_options_are_named():
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {}, DT)
+    assert str(exc.value) == ("controller: missing key 'kind'; expected one of "
+                              "pole-placement, lqr, state-feedback, scheduled, conventional, "
+                              "qparam, pid")
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "conventional", "poles": [1]}, DT)
+    assert str(exc.value) == "controller conventional: unknown option 'poles'; expected no options"
+
+
+def test_a_design_without_dt_and_with_slow_poles_passes_the_design_check():
+    # no dt attribute: a continuous design, and |pole| dt = 1e-3 is far inside the bound
+    factory.check_design(SimpleNamespace(closed_loop_poles=np.array([-1.0])), DT, "c")
+
+
+def test_pid_loop_tables_gain_tables_and_their_messages():
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1.0}, "speed_loop": 3}, DT)
+    assert str(exc.value) == "controller pid: speed_loop must be a table; got 3"
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1.0},
+                                 "speed_loop": {"kp": 1.0, "kx": 2.0}}, DT)
+    assert str(exc.value) == ("controller pid speed_loop: unknown option 'kx'; expected kp, "
+                              "ki, error_limit, tilt_limit")
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "pid", "gains": [1, 2]}, DT)
+    # the Arduino adaptive-PD robot's named sets, as docs/reference/scenario.md lists them
+    assert str(exc.value) == ("controller pid: gains must be an Arduino adaptive-PD set name "
+                              "(P, PD_7_20, PD_4_40, PI, PID, adaptive_untuned, "
+                              "adaptive_tuned) or a table {kp, ki, kd}")
+    c = build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1.0}}, DT)
+    assert c.balance.note == "given in the configuration"
+
+
+def test_an_estimators_wheel_geometry_must_be_positive_and_is_named_with_the_kind():
+    lee = load_model("lee_kaist")
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(lee, {"kind": "direct", "wheel_radius": 0, "half_track": 0.1}, DT,
+                        ("tilt",))
+    assert str(exc.value) == ("estimator direct: wheel_radius must be a positive number of "
+                              "metres; got 0")
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(lee, {"kind": "direct", "wheel_radius": 0.05}, DT, ("tilt",))
+    assert str(exc.value) == ("estimator direct: give wheel_radius and half_track (m) "
+                              "together; got wheel_radius without half_track")
