@@ -1030,3 +1030,25 @@ def test_the_observer_starts_from_its_initial_state():
     np.testing.assert_allclose(xhat, expected, rtol=0, atol=1e-12)
     # the start shows through: one started at the operating point estimates otherwise
     assert np.max(np.abs(xhat - estimate_offline(_observer(), readings)[0])) > 1e-3
+
+
+# ------------------------------------------------------------ the seed-24 sample's survivors
+
+def test_end_index_is_the_integer_sample_where_a_fallen_robot_stopped(model):
+    # SimResult.end_index (N,) of int: samples 0 .. end_index are a robot's trajectory; on
+    # the tick kernel (sensors given), with no command, a robot started upright stays up
+    # and one tilted 0.5 rad falls
+    from twipkit.control.playback import CommandPlayback
+
+    x0 = np.array([[0, 0, 0, 0, 0.0, 0], [0, 0, 0, 0, 0.5, 0]], dtype=float)
+    res = simulate(model, CommandPlayback(np.zeros((1, 2)), dt=DT), duration=1.0, x0=x0,
+                   sensors=[Gyro(rate_hz=None)])
+    assert res.kernel == "compiled" and res.status == ("ok", "fallen")
+    assert res.end_index.dtype.kind == "i"
+    assert res.end_index[0] == len(res.t) - 1
+    k = int(res.end_index[1])
+    # the first recorded sample past the 80 degree limit, and no earlier one
+    assert abs(res.states[1, k, 4]) > math.radians(80.0)
+    assert np.all(np.abs(res.states[1, :k, 4]) <= math.radians(80.0))
+    # it fell within the substep that ends at or before that sample's tick
+    assert res.t[k - 1] < res.end_time[1] <= res.t[k] + 1e-12
