@@ -637,3 +637,12 @@ def test_a_discrete_dc_gain_below_1e_12_of_the_peak_gain_is_a_zero_at_dc():
     # twice the tolerance is a gain: Q = Y(1) / Nt(1) = 1 / g (F = 0, so Y = 1); g's own
     # part of Nt(1), g / (2 (1 - 1/2)) = g, is exact, so 1e-9 is room for the solve alone
     assert scalar_q(channel(2e-12 * peak)) == pytest.approx(1.0 / (2e-12 * peak), rel=1e-9)
+
+
+# ------------------------------------------------------------------ seventh round
+@pytest.mark.parametrize("q", [math.nan, math.inf, [1.0]])
+def test_a_q_that_is_no_finite_number_is_named(upright, q):
+    with pytest.raises(DesignError) as exc:
+        qparam_design(upright, dt=DT, q=q, **MODERATE)
+    assert str(exc.value) == (f"q must be 'scalar', a finite number or a QParameter; got "
+                              f"{q!r}")
