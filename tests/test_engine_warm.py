@@ -116,11 +116,14 @@ def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_othe
     assert started == []
     jit.entry_compiling(compiled._block_ticks)
     jit.entry_compiling(kernel.tick_range)          # once per process
-    assert started == [(["block-batch", "tick"], warm.cache_dir())]
+    assert started == [(["block-batch", "tick-laws", "tick"], warm.cache_dir())]
+    monkeypatch.setattr(jit, "_started", [])
+    jit.entry_compiling(kernel.tick_range)          # the tick kernel's laws split first
+    assert started[1] == (["tick-laws", "block", "block-batch"], warm.cache_dir())
     monkeypatch.setattr(jit, "_started", [])
     monkeypatch.setenv(jit._ENV_WORKER, "1")        # the background process itself
     jit.entry_compiling(kernel.tick_range)
-    assert len(started) == 1
+    assert len(started) == 2
 
 
 def test_the_tick_laws_plan_is_what_the_tick_kernel_compiles(model):

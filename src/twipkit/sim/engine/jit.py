@@ -197,8 +197,11 @@ def entry_compiling(dispatcher: Any) -> None:
     if path is None:
         return
     jobs = [k for k in KERNELS if k != name]
-    if name == "tick":      # its laws first, from the end of its compile (warm.laws_backwards)
-        jobs.insert(0, "tick-laws")
+    # the tick kernel's laws from the end of its compile order backwards
+    # (warm.laws_backwards) first: this process, or one started meanwhile, compiling the
+    # tick kernel forward meets the background process half way (the other kernel then
+    # only loads them)
+    jobs.insert(0 if name == "tick" else jobs.index("tick"), "tick-laws")
     try:
         _started.append(start_background(jobs, os.path.dirname(path)))
     except Exception:   # never fail a run for its background helper
