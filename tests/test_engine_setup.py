@@ -865,6 +865,33 @@ def test_simulate_reference_meets_its_tolerances_over_long_ticks(model):
                                    atol=1e-8 * np.max(np.abs(exact)))
 
 
+def test_simulate_reference_integrates_with_the_method_given(model):
+    # simulate_reference(method=...) is solve_ivp's method: at a loose tolerance RK23 and
+    # RK45 take other steps, so their states differ (beyond rounding), each within its
+    # tolerance of the exact x(t) = e^(A t) x0 of the open-loop linearised robot
+    from scipy.linalg import expm
+
+    from twipkit.control.playback import CommandPlayback
+    from twipkit.sim.engine import simulate_reference
+
+    lin = model.linearize()
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, 1e-3, 0.0])
+    states = {}
+    for method in ("RK23", "RK45"):
+        res = simulate_reference(LinearPlant(lin), CommandPlayback(np.zeros((3, 2)), dt=0.5),
+                                 duration=1.0, x0=x0, fall_limit=math.pi, rtol=1e-3,
+                                 atol=1e-9, method=method)
+        assert res.kernel == f"compiled laws+solve_ivp {method}"
+        exact = np.array([expm(lin.A * t) @ x0 for t in res.t])
+        # rtol 1e-3 per adaptive step over 0.5 s ticks: within a few per cent of the
+        # largest entry (the states grow about 12-fold over the run)
+        np.testing.assert_allclose(res.states[0], exact, rtol=0,
+                                   atol=5e-2 * np.max(np.abs(exact)))
+        states[method] = res.states[0]
+    gap = np.max(np.abs(states["RK23"] - states["RK45"]))
+    assert gap > 1e-9 * np.max(np.abs(states["RK45"]))
+
+
 def test_actuator_steps_take_one_row_for_every_robot(model):
     # ActuatorSteps.duty / apply: a (2,) request or a (6,) state is every robot's
     from twipkit.sim.engine import ActuatorSteps
