@@ -21,6 +21,7 @@ from twipkit.sim.engine import (
     estimate_offline,
     simulate,
 )
+from twipkit.sim.reference import ReferenceLaw
 from twipkit.sim.sensors import Accelerometer, Gyro, SensorSuite, WheelEncoders
 
 DT = 0.005
@@ -118,23 +119,25 @@ def test_stepper_follows_a_callable_reference_and_a_ramp(model, lqr):
                                    atol=1e-12)
 
 
+class _Ahead(ReferenceLaw):
+    """A reference law of one's own: half a metre ahead of each robot, at a heading."""
+
+    def __init__(self, heading: float = 0.0) -> None:
+        self.heading = heading
+
+    def reset(self, batch):
+        pass
+
+    def __call__(self, t, x, XY):
+        r = np.zeros_like(x)
+        r[:, 0], r[:, 2] = x[:, 0] + 0.5, self.heading
+        return r
+
+
 def test_stepper_command_asks_a_reference_law_of_ones_own(model, lqr):
     # a ReferenceLaw (sim/reference.py) is called each tick with the time and the robots'
     # state; Stepper.command() decides on what it returns
-    from twipkit.sim.reference import ReferenceLaw
-
-    class Ahead(ReferenceLaw):
-        """Half a metre ahead of each robot, heading 0.1 rad."""
-
-        def reset(self, batch):
-            pass
-
-        def __call__(self, t, x, XY):
-            r = np.zeros_like(x)
-            r[:, 0], r[:, 2] = x[:, 0] + 0.5, 0.1
-            return r
-
-    s = Stepper(model, lqr, x0=X0, reference=Ahead())
+    s = Stepper(model, lqr, x0=X0, reference=_Ahead(heading=0.1))
     s.advance(ticks=2)
     r = s.state.copy()
     r[:, 0] += 0.5
@@ -233,8 +236,6 @@ def test_accept_of_the_wrong_shape_is_refused_naming_both_shapes(model, lqr):
 
 
 def test_a_reference_law_of_the_wrong_shape_is_refused(model, lqr):
-    from twipkit.sim.reference import ReferenceLaw
-
     class Bad(ReferenceLaw):
         def reset(self, batch):
             pass
@@ -717,18 +718,7 @@ def test_stepper_hold_asks_a_reference_law_of_ones_own(model, lqr):
     # Stepper.hold: the controller's request, on the state and the reference there, held
     # over the tick (ideal actuator, no delay): the law written out in this file on the
     # ReferenceLaw's reference
-    from twipkit.sim.reference import ReferenceLaw
-
-    class Ahead(ReferenceLaw):
-        def reset(self, batch):
-            pass
-
-        def __call__(self, t, x, XY):
-            r = np.zeros_like(x)
-            r[:, 0] = x[:, 0] + 0.5
-            return r
-
-    s = Stepper(model, lqr, x0=X0, reference=Ahead())
+    s = Stepper(model, lqr, x0=X0, reference=_Ahead())
     r = np.zeros((1, 6))
     r[0, 0] = X0[0] + 0.5
     np.testing.assert_allclose(s.hold(), _law(lqr, X0, r), rtol=1e-12, atol=1e-12)
@@ -812,8 +802,6 @@ def test_the_course_follower_runs_compiled_a_law_of_ones_own_in_python(model, lq
     # simulate's reference: the course follower compiled in the tick loop, a ReferenceLaw of
     # one's own in Python between kernel calls, "SimResult.kernel says which"
     from twipkit.sim.course import Course, CourseFollower
-    from twipkit.sim.reference import ReferenceLaw
-
     class Still(ReferenceLaw):
         def reset(self, batch):
             pass
