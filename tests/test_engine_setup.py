@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from twipkit.control.base import Controller
 from twipkit.errors import ConfigError, SimulationError
 from twipkit.estimation.complementary import ComplementaryEstimator
 from twipkit.model import LinearPlant
@@ -618,16 +619,17 @@ def test_varied_params_accept_any_slope_below_a_right_angle(model):
     np.testing.assert_array_equal(rows[:, PARAM_NAMES.index("slope")], [1.2, -1.5])
 
 
+class _ZeroCommand(Controller):
+    """A controller of one's own (no compiled law): zero on both wheels."""
+
+    def step(self, t, observation, reference):
+        return np.zeros((observation.shape[0], 2))
+
+
 def test_progress_of_a_run_with_a_python_controller_counts_ticks_done(model):
     """progress(ticks_done, ticks_total): every hundredth of the run, the last at the end."""
-    from twipkit.control.base import Controller
-
-    class Hold(Controller):
-        def step(self, t, observation, reference):
-            return np.zeros((observation.shape[0], 2))
-
     calls = []
-    simulate(model, Hold(dt=DT), duration=200 * DT, x0=np.zeros(6),
+    simulate(model, _ZeroCommand(dt=DT), duration=200 * DT, x0=np.zeros(6),
              progress=lambda done, total: calls.append((done, total)))
     # 200 ticks, reported every 2: after ticks 2, 4, ..., 200; then once more at the end
     assert calls[:100] == [(k, 200) for k in range(2, 201, 2)]
@@ -819,14 +821,8 @@ def test_the_course_follower_runs_compiled_a_law_of_ones_own_in_python(model, lq
 def test_progress_never_passes_the_ticks_total(model):
     """progress(ticks_done, ticks_total): 50 ticks reported every tick, the last at the end;
     never more done than there are."""
-    from twipkit.control.base import Controller
-
-    class Hold(Controller):
-        def step(self, t, observation, reference):
-            return np.zeros((observation.shape[0], 2))
-
     calls = []
-    simulate(model, Hold(dt=DT), duration=50 * DT, x0=np.zeros(6),
+    simulate(model, _ZeroCommand(dt=DT), duration=50 * DT, x0=np.zeros(6),
              progress=lambda done, total: calls.append((done, total)))
     assert calls == [(k, 50) for k in range(1, 51)] + [(50, 50)]
 
