@@ -421,7 +421,6 @@ def _refusals(model, lqr):
 def _offline_refusals(model, lqr):
     """The offline steppers' and estimate_offline's checks (sim/engine/offline.py); a
     class of one's own is refused with why_not's reason, "<what> <Class> is not compiled"."""
-    from twipkit.control.base import Controller
     from twipkit.estimation.base import Estimator
     from twipkit.model import load_model
     from twipkit.sim.actuators import IdealActuator, PWMMotorDriver
@@ -699,7 +698,6 @@ def test_simulate_reference_splits_a_tick_at_a_force_switch(model):
 def test_simulate_reference_runs_a_python_controller_on_the_reference(model):
     # simulate_reference with a controller of one's own: its step gets each tick's
     # reference, the run records it, and SimResult.kernel names the Python part
-    from twipkit.control.base import Controller
     from twipkit.sim.engine import simulate_reference
 
     seen = []
