@@ -414,8 +414,28 @@ def _refusals(model, lqr):
         ("ramp reference batch (tick kernel)", stepper(
             x0=np.zeros((2, 6)), reference=RampReference(np.zeros(6), np.zeros((3, 6)))),
          "reference must have shape (6,) or (2, 6); got (3, 6)"),
+        ("Stepper dt zero", stepper(controller=None, dt=0.0),
+         "dt must be a positive number of seconds; got 0.0"),
+        ("Stepper dt within 1e-9 but not 1e-12 of the controller's",
+         stepper(dt=DT * (1 + 1e-10)),
+         f"dt = {DT * (1 + 1e-10)!r} s disagrees with the controller's period 0.005 s; give "
+         "one or make them agree"),
+        ("Stepper batch True", stepper(batch=True), "batch must be a positive integer; got True"),
+        ("Stepper with a sensor of one's own", stepper(sensors=[_MyGyro(rate_hz=None)]),
+         "the engine cannot run this configuration: sensor _MyGyro is not compiled"),
+        ("advance ticks True", lambda: Stepper(model, lqr, x0=X0).advance(ticks=True),
+         "ticks must be a positive integer; got True"),
+        ("accept with XY alone of the wrong shape",
+         held_then(lambda s: s.accept(X0[None], np.zeros((1, 3)))),
+         "state must have shape (1, 6) and XY (1, 2); got (1, 6) and (1, 3)"),
+        ("varied slope at a right angle", lambda: varied_params(p, slope=math.pi / 2),
+         f"slope must be in (-pi/2, pi/2) rad; got {math.pi / 2!r}"),
         *_offline_refusals(model, lqr),
     ]
+
+
+class _MyGyro(Gyro):
+    """A sensor of one's own (a subclass is another law: the engine has none of it)."""
 
 
 def _offline_refusals(model, lqr):
@@ -425,6 +445,7 @@ def _offline_refusals(model, lqr):
     from twipkit.model import load_model
     from twipkit.sim.actuators import IdealActuator, PWMMotorDriver
     from twipkit.sim.engine import ActuatorSteps, EstimatorSteps, SensorSteps
+    from twipkit.sim.engine.offline import disturbance_forces
 
     class MyController(Controller):
         def step(self, t, observation, reference):
@@ -479,6 +500,20 @@ def _offline_refusals(model, lqr):
         ("ActuatorSteps request shape", lambda: ActuatorSteps(None, model, h=1e-3).duty(
             np.zeros((2, 2))),
          "request must have shape (1, 2); got (2, 2)"),
+        ("ActuatorSteps latched request shape", lambda: ActuatorSteps(
+            None, model, h=1e-3).set_request(np.zeros((2, 2))),
+         "request must have shape (1, 2); got (2, 2)"),
+        ("ActuatorSteps state shape", lambda: ActuatorSteps(None, model, h=1e-3).apply(
+            np.zeros((2, 6))),
+         "state must have shape (1, 6); got (2, 6)"),
+        ("EstimatorSteps batch True", lambda: EstimatorSteps(est, batch=True),
+         "batch must be a positive integer; got True"),
+        ("disturbance_forces batch True", lambda: disturbance_forces([], 0.0, batch=True),
+         "batch must be a positive integer; got True"),
+        ("disturbance_forces batch not whole", lambda: disturbance_forces([], 0.0, batch=2.5),
+         "batch must be a positive integer; got 2.5"),
+        ("disturbance_forces batch zero", lambda: disturbance_forces([], 0.0, batch=0),
+         "batch must be a positive integer; got 0"),
         ("SensorSteps batch", lambda: SensorSteps(acc, model, dt=DT, batch=0),
          "batch must be a positive integer; got 0"),
         ("SensorSteps dt", lambda: SensorSteps(acc, model, dt=0.0),
@@ -1061,3 +1096,287 @@ def test_end_index_is_the_integer_sample_where_a_fallen_robot_stopped(model):
     assert np.all(np.abs(res.states[1, :k, 4]) <= math.radians(80.0))
     # it fell within the substep that ends at or before that sample's tick
     assert res.t[k - 1] < res.end_time[1] <= res.t[k] + 1e-12
+
+
+# --------------------------------------------------------------------------- the full run's
+# survivors (session 8): each test states what a docstring promises, against a value
+# computed here (tests/mutation/results/engine-full.txt lists the mutants they kill)
+
+class _CountingLaw(ReferenceLaw):
+    """A reference law of one's own that records the times it is asked at."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+
+    def reset(self, batch):
+        self.times = []
+
+    def __call__(self, t, x, XY):
+        self.times.append(t)
+        r = np.zeros_like(x)
+        r[:, 0] = 0.3
+        return r
+
+
+class _EchoReference(Controller):
+    """A controller of one's own whose request is (r_x, phi seen): what it was given."""
+
+    def step(self, t, observation, reference):
+        return np.column_stack([reference[:, 0], observation[:, 4]])
+
+
+def test_given_commands_under_a_reference_law_are_held_and_the_law_asked_every_tick(
+        model, lqr):
+    # Stepper.advance(commands): "the request held over every one of these ticks, in place
+    # of the controller's output"; a ReferenceLaw "is called in Python once per tick"
+    law = _CountingLaw()
+    s = Stepper(model, lqr, x0=X0, reference=law)
+    s.advance([0.2, -0.1], ticks=3)
+    np.testing.assert_array_equal(s.requested, [[0.2, -0.1]])
+    # once at each tick advanced
+    assert law.times == pytest.approx([0.0, DT, 2 * DT], abs=1e-15)
+
+
+def test_advance_follows_a_callable_reference_at_each_tick(model, lqr):
+    # a compiled controller under a callable reference: the request of the tick advanced
+    # is the law on the state and r(t) at that tick, not a zero reference
+    def ref(t):
+        return np.array([0.1 + 2.0 * t, 0, 0.05, 0, 0, 0])
+
+    s = Stepper(model, lqr, x0=X0, reference=ref)
+    s.advance(ticks=2)
+    x1, t1 = s.state, s.t
+    s.advance(ticks=1)
+    np.testing.assert_allclose(s.requested, _law(lqr, x1, ref(t1)), rtol=1e-12, atol=1e-12)
+
+
+def test_command_of_a_python_controller_is_given_the_reference(model):
+    s = Stepper(model, _EchoReference(dt=DT), x0=X0,
+                reference=np.array([0.4, 0, 0, 0, 0, 0]))
+    np.testing.assert_array_equal(s.command(), [[0.4, X0[4]]])
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_command_then_advance_with_it_is_the_tick_advance_runs(model, lqr, delay):
+    # Stepper.command(): "the controller's state steps once, as at a tick (give it to
+    # advance next to run that tick)": nothing else moves, so the tick run with it reads,
+    # estimates and moves as the plain advance (noisy gyro, filter, delay line)
+    def build():
+        sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=3),
+                   Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=4)]
+        est = ComplementaryEstimator(dt=DT, a=0.98, encoders=False)
+        return Stepper(model, lqr, x0=X0, sensors=sensors, estimator=est,
+                       delay_ticks=delay)
+
+    a, b = build(), build()
+    for _ in range(3):
+        a.advance(a.command())
+        b.advance()
+    np.testing.assert_array_equal(a.state, b.state)
+    np.testing.assert_array_equal(a.estimate, b.estimate)
+    for key in b.readings:
+        np.testing.assert_array_equal(a.readings[key], b.readings[key])
+
+
+def test_a_python_controller_sees_a_restarted_robot_at_its_new_state(model):
+    # reset_robots without sensors (ideal sensing): the controller's observation of the
+    # restarted robot is its new state at once
+    s = Stepper(model, _EchoReference(dt=DT), x0=np.tile(X0, (2, 1)))
+    s.advance(ticks=2)
+    s.reset_robots([False, True], np.array([[0, 0, 0, 0, -0.07, 0]]))
+    u = s.command()
+    assert u[1, 1] == -0.07
+    assert u[0, 1] == s.state[0, 4]
+
+
+def test_a_run_of_more_ticks_than_a_reference_chunk_advances_them_all(model, lqr,
+                                                                      monkeypatch):
+    # Session.advance splits a run into kernel calls bounded by the tabulated reference's
+    # chunk: 12 values per call here (2 ticks of one row), 7 ticks in one advance
+    from twipkit.sim.engine import run as engine_run
+
+    def ref(t):
+        return np.array([0.1 + t, 0, 0, 0, 0, 0])
+
+    whole = Stepper(model, lqr, x0=X0, reference=ref)
+    monkeypatch.setattr(engine_run, "_CHUNK_VALUES", 12)
+    split = Stepper(model, lqr, x0=X0, reference=ref)
+    assert split._s.chunk == 2
+    whole.advance(ticks=7)
+    split.advance(ticks=7)
+    assert split.t == pytest.approx(7 * DT, abs=1e-15)
+    np.testing.assert_allclose(split.state, whole.state, rtol=1e-12, atol=1e-15)
+
+
+def test_a_tabulated_reference_that_changes_shape_later_is_refused(model, lqr):
+    def ref(t):
+        return np.zeros(6) if t < DT / 2 else np.zeros(5)
+
+    s = Stepper(model, lqr, x0=X0, reference=ref)
+    with pytest.raises(SimulationError) as err:
+        s.advance(ticks=2)
+    assert str(err.value) == "reference(0.005) must have shape (6,) or (1, 6); got (5,)"
+
+
+def test_hold_with_commands_holds_them_and_accept_opens_the_next_tick(model, lqr):
+    # Stepper.hold(commands): the given request through the (ideal) actuator is the plant
+    # input over the tick; accept() closes it, so the next advance runs
+    s = Stepper(model, lqr, x0=X0)
+    np.testing.assert_array_equal(s.hold([0.25, -0.5]), [[0.25, -0.5]])
+    s.accept(s.state, s.XY)
+    s.advance(ticks=1)
+    assert s.t == pytest.approx(2 * DT, abs=1e-15)
+
+
+def test_a_steppers_params_and_substeps_are_the_runs(model, lqr):
+    # Stepper(params=..., substeps=...) as for simulate: the same plant and integration
+    from twipkit.sim.disturbances import varied_params
+
+    p = varied_params(model.param_vector(), mass_scale=1.5)
+    for kw in ({"params": p}, {"substeps": 1}):
+        s = Stepper(model, lqr, x0=X0, **kw)
+        s.advance(ticks=10)
+        res = simulate(model, lqr, duration=10 * DT, x0=X0, **kw)
+        np.testing.assert_allclose(s.state, res.states[:, -1], rtol=1e-12, atol=1e-14)
+    plain = Stepper(model, lqr, x0=X0)
+    plain.advance(ticks=10)
+    assert not np.allclose(plain.state, s.state, rtol=1e-9, atol=0)
+
+
+def test_a_robot_restarted_past_the_limit_ends_now_and_a_01_mask_is_boolean(model, lqr):
+    # reset_robots: a robot restarted beyond the fall limit is fallen at once, its end
+    # time the present t; a mask of 0/1 selects as the booleans it stands for
+    sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=5)]
+    s = Stepper(model, lqr, x0=np.tile(X0, (2, 1)), sensors=sensors)
+    s.advance(ticks=3)
+    s.reset_robots(np.array([1, 0]), np.array([[0, 0, 0, 0, 1.5, 0]]))
+    assert s.status.tolist() == ["fallen", "ok"]
+    assert s.end_time[0] == pytest.approx(3 * DT, abs=1e-15) and np.isinf(s.end_time[1])
+    b = Stepper(model, lqr, x0=np.tile(X0, (2, 1)),
+                sensors=[Gyro(rate_hz=None, noise_std=0.01, seed=5)])
+    b.advance(ticks=3)
+    b.reset_robots(np.array([True, False]), np.array([[0, 0, 0, 0, 1.5, 0]]))
+    for key in b.readings:
+        np.testing.assert_array_equal(s.readings[key], b.readings[key])
+
+
+@pytest.mark.parametrize("interpolation", ["nearest", "linear"])
+def test_the_scheduled_controller_runs_its_interpolation_on_the_engine(model,
+                                                                       interpolation):
+    # ScheduledController (Muhammad et al. 2013's schedule, mirrored): the engine's first
+    # request is u = -K(phi, phi_dot) x with K the schedule's gains for that interpolation
+    # (GainSchedule.gains), zero reference and operating point; phi between grid points
+    from twipkit.control.scheduled import ScheduledController, muhammad2013_schedule
+
+    full = muhammad2013_schedule(model, mirror="full")
+    c = ScheduledController(full, dt=DT, interpolation=interpolation)
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, 1.3 * np.pi / 18, 2.0])
+    K, _ = full.gains(np.array([x0[4]]), np.array([x0[5]]), interpolation=interpolation)
+    res = simulate(model, c, duration=DT, x0=x0)
+    np.testing.assert_allclose(res.requested[0, 0], -K[0] @ x0, rtol=1e-12, atol=1e-12)
+    other = "linear" if interpolation == "nearest" else "nearest"
+    K2, _ = full.gains(np.array([x0[4]]), np.array([x0[5]]), interpolation=other)
+    assert not np.allclose(-K2[0] @ x0, -K[0] @ x0, rtol=1e-6, atol=0)
+
+
+def test_estimate_offline_gives_an_own_estimator_the_commands_for_every_robot():
+    # estimate_offline with an estimator of one's own: its update gets each tick's command,
+    # and readings (N, T) give estimates (N, T, 6)
+    from twipkit.estimation.base import Estimator
+
+    class Commanded(Estimator):
+        required_measurements = ("gyro_pitch",)
+
+        def update(self, t, measurements, command):
+            out = np.zeros((command.shape[0], 6))
+            out[:, 0], out[:, 1] = command[:, 0], measurements["gyro_pitch"]
+            return out
+
+    u = np.arange(2 * 3 * 2, dtype=float).reshape(2, 3, 2)
+    gyro = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
+    x = estimate_offline(Commanded(dt=DT), {"gyro_pitch": gyro}, commands=u)
+    assert x.shape == (2, 3, 6)
+    np.testing.assert_array_equal(x[:, :, 0], u[:, :, 0])
+    np.testing.assert_array_equal(x[:, :, 1], gyro)
+
+
+def test_disturbance_forces_are_one_robots_by_default():
+    from twipkit.sim.engine.offline import disturbance_forces
+
+    F = disturbance_forces([force_step(start=0.0, force=2.0)], 0.1)
+    np.testing.assert_array_equal(F, [[2.0, 0.0, 0.0]])
+
+
+def test_varied_params_defaults_keep_mass_and_inertia_and_one_row(model):
+    # varied_params: mass_scale and inertia_scale 1 by default; batch: "by default the
+    # length of the longest sequence given (1 if none)", else the batch given
+    from twipkit.sim.disturbances import varied_params
+
+    p = model.param_vector()
+    one = varied_params(p, slope=0.1)
+    assert one.shape == (1, p.shape[0])
+    expected = p.copy()
+    expected[-1] = 0.1                      # slope is PARAM_NAMES' last
+    np.testing.assert_array_equal(one[0], expected)
+    three = varied_params(p, mass_scale=1.5, batch=3)
+    assert three.shape == (3, p.shape[0])
+
+
+def test_an_impulse_describes_itself_as_an_impulse():
+    d = force_impulse(start=0.1, impulse=0.5, duration=0.01)
+    assert d.kind == "impulse" and d.describe()["kind"] == "impulse"
+
+
+def test_actuator_steps_read_the_motor_from_the_robot_parameters_given():
+    # ActuatorSteps(params=...): the PWM driver's battery sag at rest is
+    # R_int * sum(duty * V / R_a) with each robot's own armature resistance R_a
+    # (test_actuators.py's battery-sag law), here R_a doubled for the second robot
+    from twipkit.model import load_model
+    from twipkit.params import PARAM_NAMES
+    from twipkit.sim.actuators import PWMMotorDriver
+    from twipkit.sim.engine import ActuatorSteps
+
+    robot = load_model("arduino_pd")
+    p = np.tile(robot.param_vector(), (2, 1))
+    p[1, PARAM_NAMES.index("resistance")] *= 2.0
+    Ra = p[:, PARAM_NAMES.index("resistance")]
+    drv = ActuatorSteps(PWMMotorDriver(nominal_voltage=12.0, internal_resistance=0.3,
+                                       pwm_bits=None), robot, batch=2, h=1e-3, params=p)
+    drv.set_request(np.array([6.0, 12.0]))
+    x = np.zeros(6)
+    drv.apply(x)
+    drv.apply(x)
+    v = 12.0 - 0.3 * (0.5 * 6.0 / Ra + 12.0 / Ra)
+    np.testing.assert_allclose(drv.supply_voltage, v, rtol=1e-12)
+
+
+def test_a_run_reported_by_progress_is_the_run_without_it(model, lqr):
+    # simulate(progress=...) on the tick kernel reports "about 100 times", so it runs in
+    # chunks of (ticks + 1) // 100 ticks (at least 1): 198 ticks, chunks of 1, each tick
+    # reported with its whole count; the chunks join so that nothing is sampled twice (a
+    # noisy gyro and accelerometer, a complementary filter): the same run as in one call
+    def run(progress=None):
+        sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=3),
+                   Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=4)]
+        est = ComplementaryEstimator(dt=DT, a=0.98, encoders=False)
+        return simulate(model, lqr, duration=198 * DT, x0=X0, sensors=sensors,
+                        estimator=est, progress=progress)
+
+    calls = []
+    chunked = run(lambda done, total: calls.append((done, total)))
+    whole = run()
+    assert calls == [(k, 198) for k in range(1, 199)] + [(198, 198)]
+    for name in ("states", "commands", "requested", "references"):
+        np.testing.assert_array_equal(getattr(chunked, name), getattr(whole, name))
+    for key in whole.measurements:
+        np.testing.assert_array_equal(chunked.measurements[key], whole.measurements[key])
+    for key in whole.estimates:
+        np.testing.assert_array_equal(chunked.estimates[key], whole.estimates[key])
+
+
+def test_a_constant_reference_per_robot_on_the_tick_kernel_is_each_robots(model, lqr):
+    # a (N, 6) constant reference: robot i's request is the law on its own row
+    ref = np.array([[0.1, 0, 0, 0, 0, 0], [0.3, 0, 0.2, 0, 0, 0]])
+    s = Stepper(model, lqr, x0=np.zeros((2, 6)), reference=ref)
+    np.testing.assert_allclose(s.command(), _law(lqr, np.zeros((2, 6)), ref), rtol=1e-12,
+                               atol=1e-12)
