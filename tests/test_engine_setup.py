@@ -478,6 +478,8 @@ def _offline_refusals(model, lqr):
          "batch must be a positive integer; got 2.5"),
         ("ControllerSteps reset batch", lambda: ControllerSteps(lqr).reset(True),
          "batch must be a positive integer; got True"),
+        ("ControllerSteps reset batch not whole", lambda: ControllerSteps(lqr).reset(2.5),
+         "batch must be a positive integer; got 2.5"),
         ("ControllerSteps shapes", lambda: ControllerSteps(lqr, batch=2).step(
             0.0, np.zeros((3, 6))),
          "observation and reference must have shape (2, 6) for the 2 robots; got (3, 6) and "
@@ -1380,3 +1382,37 @@ def test_a_constant_reference_per_robot_on_the_tick_kernel_is_each_robots(model,
     s = Stepper(model, lqr, x0=np.zeros((2, 6)), reference=ref)
     np.testing.assert_allclose(s.command(), _law(lqr, np.zeros((2, 6)), ref), rtol=1e-12,
                                atol=1e-12)
+
+
+def test_a_per_robot_callable_reference_on_the_tick_kernel_is_each_robots(model, lqr):
+    # a callable returning (N, 6): robot i follows its own row, each tick; a later value
+    # of another shape is refused with the engine's message
+    def ref(t):
+        return np.array([[0.1 + t, 0, 0, 0, 0, 0], [-0.2, 0, 0.3 * t, 0, 0, 0]])
+
+    s = Stepper(model, lqr, x0=np.zeros((2, 6)), reference=ref)
+    s.advance(ticks=2)
+    np.testing.assert_allclose(s.command(), _law(lqr, s.state, ref(s.t)), rtol=1e-12,
+                               atol=1e-12)
+
+    def changes(t):
+        return np.zeros((2, 6)) if t < DT / 2 else np.zeros((2, 5))
+
+    s = Stepper(model, lqr, x0=np.zeros((2, 6)), reference=changes)
+    with pytest.raises(SimulationError) as err:
+        s.advance(ticks=2)
+    assert str(err.value) == "reference(0.005) must have shape (6,) or (2, 6); got (2, 5)"
+
+
+def test_a_shared_constant_reference_is_every_robots_on_the_tick_kernel(model, lqr):
+    ref = np.array([0.2, 0, 0.1, 0, 0, 0])
+    s = Stepper(model, lqr, x0=np.zeros((3, 6)), reference=ref)
+    np.testing.assert_allclose(s.command(), _law(lqr, np.zeros((3, 6)), np.tile(ref, (3, 1))),
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_controller_steps_are_for_one_robot_by_default(lqr):
+    steps = ControllerSteps(lqr)
+    assert steps.batch == 1
+    u = steps.step(0.0, X0)
+    np.testing.assert_allclose(u, _law(lqr, X0, np.zeros(6)), rtol=1e-12, atol=1e-12)
