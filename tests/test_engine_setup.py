@@ -484,11 +484,19 @@ def _offline_refusals(model, lqr):
             0.0, np.zeros((3, 6))),
          "observation and reference must have shape (2, 6) for the 2 robots; got (3, 6) and "
          "(3, 6)"),
+        ("ControllerSteps reference shape alone", lambda: ControllerSteps(lqr, batch=2).step(
+            0.0, np.zeros((2, 6)), np.zeros((3, 6))),
+         "observation and reference must have shape (2, 6) for the 2 robots; got (2, 6) and "
+         "(3, 6)"),
         ("EstimatorSteps type", lambda: EstimatorSteps("kalman"),
          "estimator must be an Estimator (twipkit.estimation); got str"),
         ("EstimatorSteps of one's own", lambda: EstimatorSteps(MyEstimator(dt=DT)),
          "EstimatorSteps runs built-in estimators' compiled laws; estimator MyEstimator is "
          "not compiled (call its own update)"),
+        ("EstimatorSteps keys without what it reads", lambda: EstimatorSteps(
+            est, keys=("gyro_pitch",)),
+         "estimator needs measurements ['gyro_pitch', 'accel_forward', 'accel_up']; missing "
+         "['accel_forward', 'accel_up'] (given ['gyro_pitch'])"),
         ("EstimatorSteps batch", lambda: EstimatorSteps(est, batch=0),
          "batch must be a positive integer; got 0"),
         ("ActuatorSteps of one's own", lambda: ActuatorSteps(MyActuator(), model, h=1e-3),
@@ -518,6 +526,11 @@ def _offline_refusals(model, lqr):
          "batch must be a positive integer; got 0"),
         ("SensorSteps batch", lambda: SensorSteps(acc, model, dt=DT, batch=0),
          "batch must be a positive integer; got 0"),
+        ("SensorSteps batch True", lambda: SensorSteps(acc, model, dt=DT, batch=True),
+         "batch must be a positive integer; got True"),
+        ("SensorSteps substep derivative shape", _second_read_with_short_substep_xdot(model),
+         "substep_xdot must be finite, of shape (1, 4, 6) or (4, 6) (the 4 RK4 substep "
+         "boundaries between ticks, substeps = 5); got (1, 3, 6)"),
         ("SensorSteps dt", lambda: SensorSteps(acc, model, dt=0.0),
          "dt (s) must be positive; got 0.0"),
         ("SensorSteps without sensors", lambda: SensorSteps([], model, dt=DT),
@@ -525,6 +538,9 @@ def _offline_refusals(model, lqr):
         ("SensorSteps state shape", lambda: SensorSteps(acc, model, dt=DT).read(
             0.0, np.zeros((2, 6)), np.zeros(6)),
          "state x must be finite, of shape (1, 6) or (6,); got (2, 6)"),
+        ("SensorSteps derivative shape", lambda: SensorSteps(acc, model, dt=DT).read(
+            0.0, X0, np.zeros((2, 6))),
+         "derivative xdot must be finite, of shape (1, 6) or (6,); got (2, 6)"),
         ("SensorSteps accelerometer without xdot", lambda: SensorSteps(acc, model, dt=DT
                                                                        ).read(0.0, X0),
          "the accelerometer needs the state derivative; give xdot (N, 6)"),
@@ -533,6 +549,17 @@ def _offline_refusals(model, lqr):
                                                                  substep_states=np.zeros((4, 6))),
          "substep_states on the first read: the run starts at it, with no substep boundaries "
          "before it"),
+        ("SensorSteps substep states on the first read (one boundary)", lambda: SensorSteps(
+            Gyro(rate_hz=1000.0), model, dt=0.002, substeps=2).read(
+                0.0, X0, substep_states=np.zeros((1, 6))),
+         "substep_states on the first read: the run starts at it, with no substep boundaries "
+         "before it"),
+        ("SensorSteps fast gyro without substep states (one boundary)",
+         _second_read_without_substep_states(model),
+         "the gyro (1000 Hz, readout 'latest') sample(s) faster than the ticks (dt = 0.002 "
+         "s): inside simulate it samples at the 1 RK4 substep boundaries between ticks too "
+         "(substeps = 2), so a read from the tick states alone would differ; give those "
+         "states as substep_states (1, 1, 6)"),
         ("SensorSteps fast accelerometer without substep_xdot (one boundary)",
          _second_read_without_substep_xdot(model),
          "the accelerometer samples between ticks and needs the state derivative there; give "
@@ -565,6 +592,32 @@ def _offline_refusals(model, lqr):
             model, MyController(dt=DT), duration=0.01, x0=X0),
          "controller.step must return shape (1, 2) (left, right per robot); got (2,)"),
     ]
+
+
+def _second_read_with_short_substep_xdot(model):
+    """A 1 kHz accelerometer under a 200 Hz loop with 5 substeps, given 3 derivatives
+    between ticks where there are 4 boundaries."""
+    from twipkit.sim.engine import SensorSteps
+
+    def go():
+        steps = SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1), model,
+                            dt=0.005, substeps=5)
+        steps.read(0.0, X0, np.zeros(6))
+        steps.read(0.005, X0, np.zeros(6), substep_states=np.zeros((4, 6)),
+                   substep_xdot=np.zeros((3, 6)))
+    return go
+
+
+def _second_read_without_substep_states(model):
+    """A 1 kHz gyro under a 500 Hz loop with 2 RK4 substeps: one boundary between ticks,
+    so the second read needs the state there."""
+    from twipkit.sim.engine import SensorSteps
+
+    def go():
+        steps = SensorSteps(Gyro(rate_hz=1000.0), model, dt=0.002, substeps=2)
+        steps.read(0.0, X0)
+        steps.read(0.002, X0)
+    return go
 
 
 def _second_read_without_substep_xdot(model):
@@ -1416,3 +1469,41 @@ def test_controller_steps_are_for_one_robot_by_default(lqr):
     assert steps.batch == 1
     u = steps.step(0.0, X0)
     np.testing.assert_allclose(u, _law(lqr, X0, np.zeros(6)), rtol=1e-12, atol=1e-12)
+
+
+def test_with_one_substep_empty_substep_states_are_accepted_on_every_read(model):
+    # SensorSteps.read: substep_states are "the states at the RK4 substep boundaries ...
+    # j = 1 .. substeps - 1": with one substep there are none, so a caller that always
+    # passes them (empty) is read as one passing none, the first read included
+    from twipkit.sim.engine import SensorSteps
+
+    def reads(empty):
+        steps = SensorSteps(Gyro(rate_hz=1000.0, noise_std=0.01, seed=2), model, dt=0.002,
+                            substeps=1)
+        kw = {"substep_states": np.zeros((0, 6))} if empty else {}
+        return [steps.read(k * 0.002, X0, **kw)["gyro_pitch"] for k in range(3)]
+
+    np.testing.assert_array_equal(reads(True), reads(False))
+
+
+def test_a_fast_accelerometers_mean_is_the_mean_of_its_samples_at_the_boundaries(model):
+    # SensorSteps.read with substep_xdot: a 1 kHz accelerometer (readout "mean") under a
+    # 200 Hz loop with 5 substeps reads, at the tick, the mean of its samples at the four
+    # boundaries and the tick; the same sensor read "latest" at each of those instants (a
+    # 1 kHz loop, one substep) gives the samples (noise-free: the law alone)
+    from twipkit.sim.engine import SensorSteps
+
+    rng = np.random.default_rng(1)
+    xs = 0.05 * rng.standard_normal((6, 6))       # the states at 0, 1, ..., 5 ms
+    xds = rng.standard_normal((6, 6))             # and their derivatives
+    mean = SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1, readout="mean"),
+                       model, dt=0.005, substeps=5)
+    mean.read(0.0, xs[0], xds[0])
+    got = mean.read(0.005, xs[5], xds[5], substep_states=xs[1:5], substep_xdot=xds[1:5])
+    one = SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1), model, dt=0.001,
+                      substeps=1)
+    samples = [one.read(0.001 * k, xs[k], xds[k]) for k in range(6)]
+    for key in ("accel_forward", "accel_up"):
+        expected = np.mean([r[key][0] for r in samples[1:]])
+        assert got[key][0] == pytest.approx(expected, rel=1e-12, abs=0)
+        assert not np.isclose(samples[1][key][0], samples[5][key][0])
