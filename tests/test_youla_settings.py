@@ -646,3 +646,36 @@ def test_a_q_that_is_no_finite_number_is_named(upright, q):
         qparam_design(upright, dt=DT, q=q, **MODERATE)
     assert str(exc.value) == (f"q must be 'scalar', a finite number or a QParameter; got "
                               f"{q!r}")
+
+
+# ------------------------------------------------------------------ session 8 (full run)
+def test_the_searchs_first_step_in_each_coefficient_scales_with_the_denominators(upright,
+                                                                                  monkeypatch):
+    """optimize_q's docstring: the search starts at Q = 0 with a first step of ``h21_limit / 2 *
+    max(1, |d_i|)`` in numerator coefficient i. A Q of order 2 with slow poles (-1 and -2 rad/s
+    at 1 kHz) has ``d = (1, -(exp(-dt) + exp(-2 dt)), exp(-3 dt))``, its middle coefficient
+    1.997: the middle step is 1.997 times the others (divided, it would be 0.5 times)."""
+    original = QParameter.fixed_poles
+    numerators = []
+
+    def spy(cls, numerator, poles, **kw):
+        numerators.append(np.array(numerator, dtype=float))
+        return original(numerator, poles, **kw)
+
+    monkeypatch.setattr(QParameter, "fixed_poles", classmethod(spy))
+    limit = 1e5
+    optimize_q(upright, dt=DT, h21_limit=limit, q_poles=[-1.0, -2.0], max_evaluations=6,
+               **MODERATE)
+    d = np.array([1.0, -(math.exp(-DT) + math.exp(-2 * DT)), math.exp(-3 * DT)])
+    step = limit / 2 * np.maximum(1.0, np.abs(d))
+    assert step[1] == pytest.approx(limit / 2 * 1.997, rel=1e-5)
+    # the calls: the poles' validation (ones), the nominal design (zeros), then the simplex's
+    # vertices: zeros and each coefficient stepped alone, in order
+    assert np.array_equal(numerators[0], np.ones(3))
+    assert np.array_equal(numerators[1], np.zeros(3))
+    assert np.array_equal(numerators[2], np.zeros(3))
+    for i in range(3):
+        expected = np.zeros(3)
+        expected[i] = step[i]
+        # the same product as the code's (theta * scale), so equal up to one rounding
+        np.testing.assert_allclose(numerators[3 + i], expected, rtol=1e-15, atol=0)

@@ -718,7 +718,10 @@ def optimize_q(model: LinearModel, *, dt: float, h21_limit: float,
     h21_limit`` (position reference -> common-mode torque, N m per m) and optionally ``max_w |h22|
     <= h22_limit`` (disturbance -> torque, N m per N), the peaks taken on a grid of 400 frequencies
     up to Nyquist. The search (Nelder-Mead on scaled coefficients in units of ``h21_limit``,
-    constraint by a quadratic penalty) starts at ``Q = 0``, the plain observer-based controller.
+    constraint by a quadratic penalty) starts at ``Q = 0``, the plain observer-based controller,
+    with a first step of ``h21_limit / 2 * max(1, |d_i|)`` in coefficient ``c_i`` (``d_i``: the
+    coefficients of Q's denominator ``prod(z - exp(-P_i dt))``, which approach the binomial
+    coefficients ``C(n, i)`` for slow poles; for order 1 every step is ``h21_limit / 2``).
     (The 2016 Q-parameterisation paper's scalar Q is no start: on a real robot with the 2016
     Q-parameterisation paper's poles it is of order 1e15 N m/m, K's high-frequency gain, which is
     the unconstrained "spike" the paper reports.) Q is stable by construction, so every candidate
