@@ -1507,3 +1507,73 @@ def test_a_fast_accelerometers_mean_is_the_mean_of_its_samples_at_the_boundaries
         expected = np.mean([r[key][0] for r in samples[1:]])
         assert got[key][0] == pytest.approx(expected, rel=1e-12, abs=0)
         assert not np.isclose(samples[1][key][0], samples[5][key][0])
+
+
+def test_simulate_reference_runs_the_robots_of_the_params_given(model, lqr):
+    # simulate_reference(params=...): the per-robot plant, as simulate's; RK4 at 1 ms
+    # against DOP853 at rtol 1e-10 over 0.1 s agree to well within 1e-6 (fourth order:
+    # test_sim_engine.py measures the error), while 1.5 times the body mass moves the
+    # tilt by far more; SciPy carries each tick whole (no RK4 substeps recorded)
+    from twipkit.sim.disturbances import varied_params
+    from twipkit.sim.engine import simulate_reference
+
+    p = varied_params(model.param_vector(), mass_scale=1.5)
+    ref = simulate_reference(model, lqr, duration=0.1, x0=X0, params=p)
+    rk4 = simulate(model, lqr, duration=0.1, x0=X0, params=p)
+    nominal = simulate(model, lqr, duration=0.1, x0=X0)
+    np.testing.assert_allclose(ref.states, rk4.states, rtol=0, atol=1e-6)
+    assert np.max(np.abs(nominal.states - rk4.states)) > 1e-4
+    assert ref.substeps == 1
+
+
+def test_a_sensor_at_exactly_the_fast_threshold_is_read_as_a_tick_sensor(model):
+    # SensorSteps (and the engine) count a sensor as faster than the controller when its
+    # period is below dt (1 - 1e-9): at exactly that period it samples at the ticks only,
+    # so its reads need no substep states
+    from twipkit.sim.engine import SensorSteps
+
+    gyro = Gyro(rate_hz=200.0000002)
+    steps = SensorSteps(gyro, model, dt=0.005, substeps=5)
+    assert gyro.period == 0.005 * (1.0 - 1e-9)       # (this rate's period, exactly)
+    steps.read(0.0, X0)
+    out = steps.read(0.005, X0)
+    assert out["gyro_pitch"][0] == X0[5]
+
+
+def test_accept_reads_the_sensors_at_the_new_state_and_falls_past_the_limit_only(model,
+                                                                                  lqr):
+    # Stepper.accept: "then the sensors and the estimator sample at the new t" (a
+    # noise-free gyro reads the accepted pitch rate); a robot "past the fall limit" is
+    # fallen: at exactly the limit it still runs
+    s = Stepper(model, lqr, x0=np.tile(X0, (2, 1)), sensors=[Gyro(rate_hz=None)],
+                fall_limit=1.0)
+    s.hold()
+    new = np.array([[0, 0, 0, 0, 1.0, 0.3], [0, 0, 0, 0, -np.nextafter(1.0, 2.0), 0.0]])
+    s.accept(new, np.zeros((2, 2)))
+    np.testing.assert_array_equal(s.readings["gyro_pitch"], [0.3, 0.0])
+    assert s.status.tolist() == ["ok", "fallen"]
+
+
+def test_a_tick_kernel_result_records_its_settings_and_a_fall_at_t0(model, lqr):
+    # SimResult from the tick kernel: the input unit, tick, recording interval, substeps
+    # and fall limit the run used; a robot fallen at t = 0 stopped at sample 0
+    x0 = np.array([[0, 0, 0, 0, 0.05, 0], [0, 0, 0, 0, 1.4, 0]])
+    res = simulate(model, lqr, duration=10 * DT, x0=x0, sensors=[Gyro(rate_hz=None)],
+                   record_every=2, substeps=3, fall_limit=1.2)
+    assert res.kernel == "compiled"
+    assert (res.input_unit, res.dt, res.record_every, res.substeps, res.fall_limit) == (
+        model.input_unit, DT, 2, 3, 1.2)
+    assert res.status == ("ok", "fallen")
+    assert res.end_index.tolist() == [len(res.t) - 1, 0]
+
+
+def test_hold_decides_on_a_callable_reference_at_the_tick(model, lqr):
+    # Stepper.hold(): the controller's request at t (through an ideal actuator, no delay:
+    # the input held) on the callable reference r(t), here after two ticks
+    def ref(t):
+        return np.array([0.1 + 2.0 * t, 0, 0.05, 0, 0, 0])
+
+    s = Stepper(model, lqr, x0=X0, reference=ref)
+    s.advance(ticks=2)
+    np.testing.assert_allclose(s.hold(), _law(lqr, s.state, ref(s.t)), rtol=1e-12,
+                               atol=1e-12)
