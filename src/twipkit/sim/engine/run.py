@@ -521,8 +521,9 @@ class Session:
 
     # ----------------------------------------------------------------- results
     def result(self, description: dict[str, Any] | None, kernel: str) -> SimResult:
-        """The recorded run as a :class:`SimResult`."""
-        n_ticks, dt = self.n_ticks, self.dt
+        """The recorded run as a :class:`SimResult` (of a run with an end: ``end_time`` is
+        the run's end for a robot still running, :meth:`place` sets it)."""
+        dt = self.dt
         T = len(self.ticks)
         end_index = np.where(self.end_slot < 0, T - 1, self.end_slot)
         measurements: dict[str, np.ndarray] = {}
@@ -542,7 +543,7 @@ class Session:
             Y=self.rec_xy[:, :, 1].copy(), commands=self.rec_cmd, requested=self.rec_req,
             references=self.rec_ref, measurements=measurements, estimates=estimates,
             status=tuple(L.STATUS[s] for s in self.status),
-            end_time=np.where(np.isinf(self.end_time), n_ticks * dt, self.end_time),
+            end_time=self.end_time.copy(),
             end_index=end_index, input_unit=self.model.input_unit, dt=dt,
             record_every=self.every, substeps=self.substeps, fall_limit=self.limit,
             description=desc, kernel=kernel)
