@@ -1577,3 +1577,63 @@ def test_hold_decides_on_a_callable_reference_at_the_tick(model, lqr):
     s.advance(ticks=2)
     np.testing.assert_allclose(s.hold(), _law(lqr, s.state, ref(s.t)), rtol=1e-12,
                                atol=1e-12)
+
+
+class _FromXY(ReferenceLaw):
+    """A reference law of one's own on the world position: half a metre beyond X."""
+
+    def reset(self, batch):
+        pass
+
+    def __call__(self, t, x, XY):
+        r = np.zeros_like(x)
+        r[:, 0] = XY[:, 0] + 0.5
+        return r
+
+
+def test_a_python_controller_gets_the_callable_reference_at_each_ticks_time(model):
+    # under a controller run in Python, a callable reference is evaluated at t = k dt of
+    # each tick: the echo's request is r_x(t) of the last tick advanced
+    s = Stepper(model, _EchoReference(dt=DT), x0=X0,
+                reference=lambda t: np.array([1.0 + t, 0, 0, 0, 0, 0]))
+    s.advance(ticks=3)
+    assert s.requested[0, 0] == pytest.approx(1.0 + 2 * DT, rel=1e-15, abs=0)
+
+
+def test_a_reference_law_is_given_the_world_position(model):
+    # ReferenceLaw.__call__(t, x, XY): XY the robots' world position at t
+    s = Stepper(model, _EchoReference(dt=DT), x0=np.array([0, 0.5, 0, 0, 0, 0]),
+                reference=_FromXY())
+    s.advance([0.0, 0.0], ticks=4)
+    assert s.XY[0, 0] > 0.005
+    assert s.command()[0, 0] == pytest.approx(s.XY[0, 0] + 0.5, rel=1e-15, abs=0)
+
+
+def test_progress_of_a_python_controller_run_every_hundredth_of_an_odd_length(model):
+    # 350 ticks: reported every 350 // 100 = 3 ticks done (3, 6, ..., 348), then at the end
+    calls = []
+    simulate(model, _ZeroCommand(dt=DT), duration=350 * DT, x0=np.zeros(6),
+             progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(k, 350) for k in range(3, 349, 3)] + [(350, 350)]
+
+
+def test_a_python_controller_runs_description_keeps_the_callers_entries(model):
+    res = simulate(model, _ZeroCommand(dt=DT), duration=2 * DT, x0=X0,
+                   description={"scenario": "push"})
+    assert res.kernel == "compiled+python controller"
+    assert res.description["scenario"] == "push"
+
+
+def test_hold_samples_nothing_again(model, lqr):
+    # Session.hold resumes the tick the last call closed: the readings and estimate at t
+    # stay as they are (a noisy gyro would read a new sample if it sampled again)
+    est = ComplementaryEstimator(dt=DT, a=0.98, encoders=False)
+    sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=3),
+               Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=4)]
+    s = Stepper(model, lqr, x0=X0, sensors=sensors, estimator=est)
+    s.advance(ticks=2)
+    before, estimate = s.readings, s.estimate
+    s.hold()
+    for key in before:
+        np.testing.assert_array_equal(s.readings[key], before[key])
+    np.testing.assert_array_equal(s.estimate, estimate)
