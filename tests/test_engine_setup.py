@@ -318,6 +318,8 @@ def _refusals(model, lqr):
         ("duration sign", run(duration=-1.0), "duration must be positive seconds; got -1.0"),
         ("record_every", run(record_every=0),
          "record_every must be a positive integer; got 0"),
+        ("record_every True", run(record_every=True),
+         "record_every must be a positive integer; got True"),
         ("substeps", run(substeps=0), "substeps must be a positive integer; got 0"),
         ("disturbance type", run(disturbances=[1.0]),
          "disturbances must be ForceDisturbance objects; got float"),
@@ -1637,3 +1639,9 @@ def test_hold_samples_nothing_again(model, lqr):
     for key in before:
         np.testing.assert_array_equal(s.readings[key], before[key])
     np.testing.assert_array_equal(s.estimate, estimate)
+
+
+def test_a_run_of_one_tick_records_its_start_and_end(model, lqr):
+    # simulate(duration=...): "rounded up to whole ticks": one tick, two samples (t = 0, dt)
+    res = simulate(model, lqr, duration=DT, x0=X0)
+    np.testing.assert_allclose(res.t, [0.0, DT], rtol=0, atol=1e-15)
