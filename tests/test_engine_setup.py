@@ -587,6 +587,10 @@ def _offline_refusals(model, lqr):
         ("estimate_offline own estimator shape", lambda: estimate_offline(
             MyEstimator(dt=DT), {"gyro_pitch": np.zeros(3)}),
          "estimator.update must return shape (1, 6); got (6,)"),
+        ("an estimator of one's own returning one row", lambda: simulate(
+            model, lqr, duration=0.01, x0=X0, sensors=[Gyro(rate_hz=None)],
+            estimator=MyEstimator(dt=DT)),
+         "estimator.update must return shape (1, 6); got (6,)"),
         ("Stepper with an estimator of one's own and no sensors", lambda: Stepper(
             model, lqr, x0=X0, estimator=MyEstimator(dt=DT)),
          "an estimator needs sensors; give sensors=..."),
