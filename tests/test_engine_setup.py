@@ -423,6 +423,10 @@ def _refusals(model, lqr):
          f"dt = {DT * (1 + 1e-10)!r} s disagrees with the controller's period 0.005 s; give "
          "one or make them agree"),
         ("Stepper batch True", stepper(batch=True), "batch must be a positive integer; got True"),
+        ("a run with a sensor of one's own", run(sensors=[_MyGyro(rate_hz=None)]),
+         "the engine cannot run this configuration: sensor _MyGyro is not compiled (the "
+         "plant, actuator and sensors must be built-in laws; a controller, estimator or "
+         "reference law of one's own runs in Python between ticks)"),
         ("Stepper with a sensor of one's own", stepper(sensors=[_MyGyro(rate_hz=None)]),
          "the engine cannot run this configuration: sensor _MyGyro is not compiled"),
         ("advance ticks True", lambda: Stepper(model, lqr, x0=X0).advance(ticks=True),
@@ -1168,9 +1172,10 @@ class _CountingLaw(ReferenceLaw):
 
     def __init__(self) -> None:
         self.times: list[float] = []
+        self.batch = None
 
     def reset(self, batch):
-        self.times = []
+        self.times, self.batch = [], batch
 
     def __call__(self, t, x, XY):
         self.times.append(t)
@@ -1192,6 +1197,7 @@ def test_given_commands_under_a_reference_law_are_held_and_the_law_asked_every_t
     # of the controller's output"; a ReferenceLaw "is called in Python once per tick"
     law = _CountingLaw()
     s = Stepper(model, lqr, x0=X0, reference=law)
+    assert law.batch == 1                   # reset for the Stepper's robots
     s.advance([0.2, -0.1], ticks=3)
     np.testing.assert_array_equal(s.requested, [[0.2, -0.1]])
     # once at each tick advanced
@@ -1649,3 +1655,24 @@ def test_a_run_of_one_tick_records_its_start_and_end(model, lqr):
     # simulate(duration=...): "rounded up to whole ticks": one tick, two samples (t = 0, dt)
     res = simulate(model, lqr, duration=DT, x0=X0)
     np.testing.assert_allclose(res.t, [0.0, DT], rtol=0, atol=1e-15)
+
+
+def test_the_course_follower_runs_compiled_beside_an_estimator_of_ones_own(model, lqr):
+    # an estimator of one's own runs in Python between ticks; the course follower stays
+    # the compiled law: its reference at t = 0 is the compiled run's
+    from twipkit.estimation.base import Estimator
+    from twipkit.sim.course import Course, CourseFollower
+
+    class Zero(Estimator):
+        required_measurements = ("gyro_pitch",)
+
+        def update(self, t, measurements, command):
+            return np.zeros((command.shape[0], 6))
+
+    course = Course([[0, 0], [1, 0]], speed=0.5, lookahead=0.3)
+    res = simulate(model, lqr, duration=0.02, x0=np.zeros(6), sensors=[Gyro(rate_hz=None)],
+                   estimator=Zero(dt=DT), reference=CourseFollower(course))
+    plain = simulate(model, lqr, duration=0.02, x0=np.zeros(6),
+                     reference=CourseFollower(course))
+    assert res.kernel == "compiled+python estimator"
+    np.testing.assert_array_equal(res.references[:, 0], plain.references[:, 0])
