@@ -312,6 +312,16 @@ def _refusals(model, lqr):
          "controller must be a twipkit Controller; got str"),
         ("delay_ticks", run(delay_ticks=-1),
          "delay_ticks must be a non-negative integer; got -1"),
+        ("delay_ticks not whole", run(delay_ticks=2.5),
+         "delay_ticks must be a non-negative integer; got 2.5"),
+        ("fall_limit zero", run(fall_limit=0.0), "fall_limit must be in (0, pi] rad; got 0.0"),
+        ("x0 of five states", run(x0=np.zeros(5)),
+         "x0 must have shape (6,) or (N, 6) with N = 1 (states x, v, psi, psi_dot, phi, "
+         "phi_dot); got (5,)"),
+        ("a plant of one's own", lambda: simulate(_MyPlant(), lqr, duration=0.02, x0=X0),
+         "the engine cannot run this configuration: plant _MyPlant is not compiled (the "
+         "plant, actuator and sensors must be built-in laws; a controller, estimator or "
+         "reference law of one's own runs in Python between ticks)"),
         ("fall_limit", run(fall_limit=4.0), "fall_limit must be in (0, pi] rad; got 4.0"),
         ("duration type", run(duration="long"),
          "duration must be a number of seconds; got 'long'"),
@@ -438,6 +448,13 @@ def _refusals(model, lqr):
          f"slope must be in (-pi/2, pi/2) rad; got {math.pi / 2!r}"),
         *_offline_refusals(model, lqr),
     ]
+
+
+class _MyPlant:
+    """A plant of one's own: the engine has no compiled law of it."""
+
+    name = "mine"
+    input_unit = "N m"
 
 
 class _MyGyro(Gyro):
