@@ -1693,3 +1693,23 @@ def test_the_course_follower_runs_compiled_beside_an_estimator_of_ones_own(model
                      reference=CourseFollower(course))
     assert res.kernel == "compiled+python estimator"
     np.testing.assert_array_equal(res.references[:, 0], plain.references[:, 0])
+
+
+def test_the_block_kernel_reports_progress_and_keeps_the_callers_description(model, lqr):
+    # ideal state feedback runs on the block kernel; progress and description as for any
+    # run: about 100 reports, rising to the total, the caller's entries in the description
+    calls = []
+    res = simulate(model, lqr, duration=200 * DT, x0=X0, description={"scenario": "calm"},
+                   progress=lambda done, total: calls.append((done, total)))
+    assert res.kernel == "compiled-block"
+    assert res.description["scenario"] == "calm"
+    done = [c[0] for c in calls]
+    assert {c[1] for c in calls} == {200} and done[-1] == 200
+    assert done == sorted(done) and 90 <= len(calls) <= 110
+
+
+def test_a_robot_starting_at_exactly_the_fall_limit_runs(model, lqr):
+    # "|phi| (rad) beyond which a robot has fallen": at the limit itself it is upright
+    s = Stepper(model, lqr, x0=np.array([[0, 0, 0, 0, 1.0, 0], [0, 0, 0, 0, -1.0, 0]]),
+                fall_limit=1.0)
+    assert s.status.tolist() == ["ok", "ok"]
