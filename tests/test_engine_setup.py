@@ -331,6 +331,7 @@ def _refusals(model, lqr):
         ("record_every True", run(record_every=True),
          "record_every must be a positive integer; got True"),
         ("substeps", run(substeps=0), "substeps must be a positive integer; got 0"),
+        ("substeps True", run(substeps=True), "substeps must be a positive integer; got True"),
         ("disturbance type", run(disturbances=[1.0]),
          "disturbances must be ForceDisturbance objects; got float"),
         ("actuator type", run(actuator="ideal"),
@@ -1594,6 +1595,8 @@ def test_a_tick_kernel_result_records_its_settings_and_a_fall_at_t0(model, lqr):
         model.input_unit, DT, 2, 3, 1.2)
     assert res.status == ("ok", "fallen")
     assert res.end_index.tolist() == [len(res.t) - 1, 0]
+    # end_time: when each robot stopped, the run's end for one still running
+    np.testing.assert_allclose(res.end_time, [10 * DT, 0.0], rtol=1e-15, atol=0)
 
 
 def test_hold_decides_on_a_callable_reference_at_the_tick(model, lqr):
