@@ -450,6 +450,9 @@ def test_a_numeric_q_acts_on_the_position_innovation_only(upright):
                  "1.])"),
     (np.r_[1.0, np.nan, 0, 0, 0, 0], "a disturbance column must be 6 finite numbers; got "
                                      "array([ 1., nan,  0.,  0.,  0.,  0.])"),
+    # six Nones are six missing numbers (NaN as floats): refused by name, not a numpy TypeError
+    ([None] * 6, "a disturbance column must be 6 finite numbers; got [None, None, None, None, "
+                 "None, None]"),
 ])
 def test_a_disturbance_is_a_named_input_or_six_finite_numbers(upright, disturbance, message):
     with pytest.raises(DesignError) as exc:
@@ -664,8 +667,11 @@ def test_the_searchs_first_step_in_each_coefficient_scales_with_the_denominators
 
     monkeypatch.setattr(QParameter, "fixed_poles", classmethod(spy))
     limit = 1e5
-    optimize_q(upright, dt=DT, h21_limit=limit, q_poles=[-1.0, -2.0], max_evaluations=6,
-               **MODERATE)
+    o = optimize_q(upright, dt=DT, h21_limit=limit, q_poles=[-1.0, -2.0], max_evaluations=6,
+                   **MODERATE).optimization
+    # every evaluation builds one Q; besides them, the validation, the nominal and the final
+    # design build one each
+    assert o.evaluations == len(numerators) - 3
     d = np.array([1.0, -(math.exp(-DT) + math.exp(-2 * DT)), math.exp(-3 * DT)])
     step = limit / 2 * np.maximum(1.0, np.abs(d))
     assert step[1] == pytest.approx(limit / 2 * 1.997, rel=1e-5)
@@ -679,3 +685,120 @@ def test_the_searchs_first_step_in_each_coefficient_scales_with_the_denominators
         expected[i] = step[i]
         # the same product as the code's (theta * scale), so equal up to one rounding
         np.testing.assert_allclose(numerators[3 + i], expected, rtol=1e-15, atol=0)
+
+
+class _Stop(Exception):
+    """Raised by a stand-in for scipy's minimize once it has what a test reads."""
+
+
+def _objective(upright, monkeypatch, **kw):
+    """optimize_q's objective function and Nelder-Mead options, as passed to scipy's minimize
+    (the search itself is not run)."""
+    import scipy.optimize
+
+    seen = {}
+
+    def stand_in(fun, x0, **options):
+        seen.update(fun=fun, x0=x0, **options)
+        raise _Stop
+
+    monkeypatch.setattr(scipy.optimize, "minimize", stand_in)
+    with pytest.raises(_Stop):
+        optimize_q(upright, dt=DT, **MODERATE, **kw)
+    return seen
+
+
+def test_the_searchs_objective_is_the_normalised_cost_plus_the_stated_penalty(upright,
+                                                                             monkeypatch):
+    """optimize_q's docstring: ``J / J_nominal + 1e4 v^2 + 1e3 v`` with ``v`` the largest
+    relative excess over a limit, at most ``max_evaluations`` (400 by default) evaluations.
+    At Q = 0 (theta = 0) J is J_nominal, so the cost term is 1 exactly."""
+    h21_0 = optimize_q(upright, dt=DT, h21_limit=1e6, max_evaluations=1,
+                       **MODERATE).optimization.h21_nominal
+    zero = np.zeros(2)
+    seen = _objective(upright, monkeypatch, h21_limit=2 * h21_0)
+    assert seen["options"]["maxfev"] == 400
+    assert seen["fun"](zero) == 1.0                        # within the limit: no penalty
+    # limits of a half and a quarter of the peak: v = 1 and v = 3 exactly (halving is exact
+    # in binary), so 1 + 1e4 + 1e3 and 1 + 1e4 * 9 + 1e3 * 3, to round-off
+    for fraction, value in ((2, 11001.0), (4, 93001.0)):
+        seen = _objective(upright, monkeypatch, h21_limit=h21_0 / fraction)
+        assert seen["fun"](zero) == pytest.approx(value, rel=1e-12, abs=0)
+    # an h22 limit far above every peak adds nothing
+    seen = _objective(upright, monkeypatch, h21_limit=2 * h21_0, h22_limit=1e30)
+    assert seen["fun"](zero) == 1.0
+
+
+def test_a_step_costs_three_seconds_by_default(upright):
+    """optimize_q's ``horizon`` defaults to 3 s: the step's nominal J is dt sum_k x_k^2 over
+    3000 samples at 1 kHz (4000 give a J 35 % larger here)."""
+    from twipkit.control.state_feedback import DRIVE_INDEX
+    from twipkit.names import DISTURBANCE_NAMES
+
+    e_col = upright.E[:, DISTURBANCE_NAMES.index("f_body")][DRIVE_INDEX]
+    A_c, _, _ = drive_channel(upright)
+    _, Ed = discretize_zoh(A_c, e_col[:, None], DT)
+    nominal = qparam_design(upright, dt=DT, q=0.0, **MODERATE)
+    o = optimize_q(upright, dt=DT, h21_limit=1e6, max_evaluations=1, disturbance_kind="step",
+                   **MODERATE).optimization
+    want = _hand_ise(nominal, Ed[:, 0], impulse=False, steps=3000)
+    # the same sum in the same order: equal up to round-off
+    assert o.cost_nominal == pytest.approx(want, rel=1e-12, abs=0.0)
+
+
+def test_optimize_q_without_dt_is_refused_by_name(upright):
+    with pytest.raises(DesignError) as exc:
+        optimize_q(upright, dt=None, h21_limit=1e5, **MODERATE)
+    assert str(exc.value) == "optimize_q designs the discrete controller; give dt (s)"
+
+
+def test_the_optimised_design_places_the_given_yaw_poles(upright):
+    given = qparam_design(upright, dt=DT, q=0.0, yaw_poles=[-3.0, -4.0], **MODERATE)
+    default = qparam_design(upright, dt=DT, q=0.0, **MODERATE)
+    assert not np.allclose(given.yaw_gain, default.yaw_gain)
+    d = optimize_q(upright, dt=DT, h21_limit=1e6, max_evaluations=1, yaw_poles=[-3.0, -4.0],
+                   **MODERATE)
+    # the same placement from the same poles
+    np.testing.assert_array_equal(d.yaw_gain, given.yaw_gain)
+
+
+def test_the_search_starts_and_stops_as_stated(upright, monkeypatch):
+    """optimize_q's docstring: the start Q = 0 and each (scaled) coefficient stepped alone by
+    a half; stop at 1e-6 in the coefficients and 1e-9 in the objective."""
+    seen = _objective(upright, monkeypatch, h21_limit=1e5, q_poles=[-20.0, -30.0])
+    np.testing.assert_array_equal(seen["x0"], np.zeros(3))
+    np.testing.assert_array_equal(seen["options"]["initial_simplex"],
+                                  np.vstack([np.zeros(3), 0.5 * np.eye(3)]))
+    assert seen["options"]["xatol"] == 1e-6 and seen["options"]["fatol"] == 1e-9
+
+
+def _just_at(peak):
+    """The limit whose ``limit * (1 + 1e-3)`` is ``peak`` to the last bit (a neighbour of
+    ``peak / 1.001``)."""
+    limit = peak / (1 + 1e-3)
+    for _ in range(4):
+        if limit * (1 + 1e-3) == peak:
+            return limit
+        limit = math.nextafter(limit, math.inf if limit * (1 + 1e-3) < peak else -math.inf)
+    raise AssertionError(f"no float limit puts {peak} exactly at the tolerance")
+
+
+def test_a_peak_exactly_at_the_tolerance_is_feasible_and_one_bit_above_is_not(upright):
+    """QOptimization.feasible: ``peak <= limit * (1 + 1e-3)``. One evaluation leaves the
+    search at its start, Q = 0, so the optimum's peaks are the nominal design's whatever the
+    limits (checked)."""
+    def run(h21_limit, h22_limit=None):
+        return optimize_q(upright, dt=DT, h21_limit=h21_limit, h22_limit=h22_limit,
+                          max_evaluations=1, **MODERATE).optimization
+
+    start = run(1e30, 1e30)
+    h21, h22 = start.h21_peak, start.h22_peak
+    assert h21 == start.h21_nominal and start.cost == start.cost_nominal
+    for name, limits in (("h21", lambda lim: (lim, None)), ("h22", lambda lim: (1e30, lim))):
+        peak = h21 if name == "h21" else h22
+        at = _just_at(peak)
+        o = run(*limits(at))
+        assert (o.h21_peak, o.h22_peak) == (h21, h22)
+        assert o.feasible, name
+        assert not run(*limits(math.nextafter(at, 0.0))).feasible, name
+        assert not run(*limits(peak / 1.5)).feasible, name     # 50 % above

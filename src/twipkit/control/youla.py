@@ -446,7 +446,8 @@ class QOptimization:
     h21_limit, h22_limit : float or None
         The limits imposed.
     feasible : bool
-        Whether the limits hold at the optimum (each peak within 0.1 % of its limit).
+        Whether the limits hold at the optimum (each peak at most 0.1 % above its limit:
+        ``peak <= limit * (1 + 1e-3)``).
     disturbance : str
         ``"impulse"`` or ``"step"``, with its input (e.g. ``f_body``).
     evaluations : int
@@ -717,11 +718,16 @@ def optimize_q(model: LinearModel, *, dt: float, h21_limit: float,
     a 1 N step, J over ``horizon`` seconds), subject to the control-effort limits ``max_w |h21| <=
     h21_limit`` (position reference -> common-mode torque, N m per m) and optionally ``max_w |h22|
     <= h22_limit`` (disturbance -> torque, N m per N), the peaks taken on a grid of 400 frequencies
-    up to Nyquist. The search (Nelder-Mead on scaled coefficients in units of ``h21_limit``,
-    constraint by a quadratic penalty) starts at ``Q = 0``, the plain observer-based controller,
-    with a first step of ``h21_limit / 2 * max(1, |d_i|)`` in coefficient ``c_i`` (``d_i``: the
-    coefficients of Q's denominator ``prod(z - exp(-P_i dt))``, which approach the binomial
-    coefficients ``C(n, i)`` for slow poles; for order 1 every step is ``h21_limit / 2``).
+    up to Nyquist. The search (Nelder-Mead on scaled coefficients in units of ``h21_limit``, at
+    most ``max_evaluations`` of the objective ``J / J_nominal + 1e4 v^2 + 1e3 v``, where ``v =
+    max(0, h21 / h21_limit - 1, h22 / h22_limit - 1)`` is the largest relative excess of a peak
+    over its limit and ``J_nominal`` is J at ``Q = 0``; a candidate whose design fails scores
+    1e12) starts at ``Q = 0``, the plain observer-based controller, with a first step of
+    ``h21_limit / 2 * max(1, |d_i|)`` in coefficient ``c_i`` (``d_i``: the coefficients of Q's
+    denominator ``prod(z - exp(-P_i dt))``, which approach the binomial coefficients ``C(n, i)``
+    for slow poles; for order 1 every step is ``h21_limit / 2``), and stops when the simplex
+    spans at most 1e-6 in the scaled coefficients and 1e-9 in the objective (scipy's ``xatol``
+    and ``fatol``) or the evaluations run out.
     (The 2016 Q-parameterisation paper's scalar Q is no start: on a real robot with the 2016
     Q-parameterisation paper's poles it is of order 1e15 N m/m, K's high-frequency gain, which is
     the unconstrained "spike" the paper reports.) Q is stable by construction, so every candidate
