@@ -802,3 +802,83 @@ def test_a_peak_exactly_at_the_tolerance_is_feasible_and_one_bit_above_is_not(up
         assert o.feasible, name
         assert not run(*limits(math.nextafter(at, 0.0))).feasible, name
         assert not run(*limits(peak / 1.5)).feasible, name     # 50 % above
+
+
+@pytest.mark.parametrize("numerator, poles, message", [
+    ([None, 1.0], [-1.0], "Q's realisation must be finite; got NaN or inf"),
+    ([1.0, 1.0], [None], "fixed poles of Q must be negative real numbers (rad/s); got [nan]"),
+])
+def test_a_missing_coefficient_or_pole_of_a_fixed_poles_q_is_refused_by_name(numerator, poles,
+                                                                             message):
+    # None is a missing number (NaN as a float): the design's refusal, not a numpy TypeError
+    with pytest.raises(DesignError) as exc:
+        QParameter.fixed_poles(numerator, poles)
+    assert str(exc.value) == message
+
+
+def _channel_with_dc_term(A, B, C, g, dt):
+    """F = L = 0 (so Nt = P and Y = 1): a main channel (A, B, C) with a zero at DC, beside one
+    more state whose whole part of Nt(0) is g, exactly: ``g / (s + 1)`` or, discrete,
+    ``(g / 2) / (z - 1/2)``."""
+    n = len(A)
+    A = np.block([[np.asarray(A, float), np.zeros((n, 1))],
+                  [np.zeros((1, n)), np.array([[-1.0 if dt is None else 0.5]])]])
+    B = np.vstack([np.asarray(B, float), [[1.0]]])
+    C = np.hstack([np.asarray(C, float), [[g if dt is None else g / 2]]])
+    return CoprimeFactorization(A=A, B=B, C=C, F=np.zeros((1, n + 1)),
+                                L=np.zeros((n + 1, 1)), dt=dt)
+
+
+_W0 = 3000.0
+_ZERO_AT_DC_CHANNELS = {
+    # s / ((s + 1)(s + 2)): a smooth peak of 1/3 at sqrt(2) rad/s, between two of the 30
+    # frequencies, so its peak on a grid depends on where every point falls
+    "continuous, a peak inside the band": ([[0.0, 1.0], [-2.0, -3.0]], [[0.0], [1.0]],
+                                           [[0.0, 1.0]], None),
+    # w0^2 s / ((s + 1)(s^2 + w0 s + w0^2)), w0 = 3000 rad/s: still rising at the band's
+    # top, 1000 rad/s, so its peak on a grid depends on where the band ends
+    "continuous, rising past the band's top": (
+        [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-_W0**2, -(_W0**2 + _W0), -(_W0 + 1.0)]],
+        [[0.0], [0.0], [1.0]], [[0.0, _W0**2, 0.0]], None),
+    # (z - 1) / (z^2 - 2 r cos(1) z + r^2), r = 0.8: a smooth peak near 1 rad per sample,
+    # between two of the 30 angles
+    "discrete, a peak inside the band": (
+        [[0.0, 1.0], [-0.64, 1.6 * math.cos(1.0)]], [[0.0], [1.0]], [[-1.0, 1.0]], DT),
+}
+
+
+@pytest.mark.parametrize("case", list(_ZERO_AT_DC_CHANNELS))
+def test_scalar_qs_zero_at_dc_is_1e_12_of_the_peak_on_exactly_the_stated_grid(case):
+    """scalar_q's docstring: Nt(0) is zero when ``|Nt(0)| <= 1e-12`` times the largest |Nt| on
+    30 frequencies log-spaced from 0.01 to 1000 rad/s (discrete: 30 angles from 0.01 to pi).
+    The threshold is taken here on exactly that grid; a part in a million on either side of
+    it decides, and so does the threshold itself (inclusive). Another grid's peak differs by
+    more than that on these channels (their peaks fall between grid points or past the top)."""
+    A, B, C, dt = _ZERO_AT_DC_CHANNELS[case]
+    grid = (1j * np.logspace(-2, 3, 30) if dt is None
+            else np.exp(1j * np.linspace(0.01, np.pi, 30)))
+
+    def threshold(g):
+        return 1e-12 * float(np.max(np.abs(_channel_with_dc_term(A, B, C, g, dt)
+                                           .evaluate("Nt", grid))))
+
+    f = _channel_with_dc_term(A, B, C, 1e-9, dt)
+    assert f.evaluate("Nt", f.dc_point)[0, 0, 0] == 1e-9         # the DC term alone, exact
+    t = threshold(0.0)
+    for g, zero in ((t * (1 - 1e-6), True), (t * (1 + 1e-6), False)):
+        f = _channel_with_dc_term(A, B, C, g, dt)
+        if zero:
+            with pytest.raises(DesignError, match=r"^Nt\(0\) = "):
+                scalar_q(f)
+        else:
+            # Q = Y(0) / Nt(0) = 1 / g (Y = 1): one division
+            assert scalar_q(f) == pytest.approx(1.0 / g, rel=1e-12, abs=0)
+    # exactly at the threshold (g feeds back into the peak at 1e-12 of it: a fixed point)
+    g = t
+    for _ in range(5):
+        if threshold(g) == g:
+            break
+        g = threshold(g)
+    assert threshold(g) == g
+    with pytest.raises(DesignError, match=r"^Nt\(0\) = "):
+        scalar_q(_channel_with_dc_term(A, B, C, g, dt))
