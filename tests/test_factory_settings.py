@@ -539,3 +539,93 @@ def test_an_estimators_wheel_geometry_must_be_positive_and_is_named_with_the_kin
         build_estimator(lee, {"kind": "direct", "wheel_radius": 0.05}, DT, ("tilt",))
     assert str(exc.value) == ("estimator direct: give wheel_radius and half_track (m) "
                               "together; got wheel_radius without half_track")
+
+
+# ------------------------------------------------------------------ session 8 (full run)
+def test_a_qparam_tables_observer_poles_must_be_a_list_named_with_the_controller():
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "qparam", "observer_poles": 5}, DT)
+    assert str(exc.value) == "controller qparam: poles must be a list; got 5"
+
+
+def test_pwm_units_without_a_battery_on_a_published_linear_model_are_refused():
+    # Lee, Kim and Kwak (KAIST)'s published linear model has no physical parameters at all
+    lee = load_model("lee_kaist")
+    assert lee.params is None
+    with pytest.raises(ConfigError) as exc:
+        build_controller(lee, {"kind": "pid", "gains": "PD_7_20"}, DT)
+    assert str(exc.value) == ("controller pid: PWM units need battery_voltage (V); the robot "
+                              "has no motor to take it from")
+
+
+def test_si_units_output_in_the_robots_input_unit():
+    # the Arduino adaptive-PD robot takes motor voltages, Muhammad et al. 2013's torques
+    assert ARDUINO.input_unit == "V" and MODEL.input_unit == "N m"
+    for robot in (ARDUINO, MODEL):
+        c = build_controller(robot, {"kind": "pid", "gains": {"kp": 1.0}, "units": "si"}, DT)
+        assert c.units.output_unit == robot.input_unit
+
+
+def test_pid_units_are_pwm_or_si():
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "pid", "gains": {"kp": 1.0}, "units": "rpm"}, DT)
+    assert str(exc.value) == "controller pid: units must be 'pwm' or 'si'; got 'rpm'"
+
+
+def test_playback_commands_must_be_finite_and_per_robot_tables_are_described_so():
+    from twipkit.control.playback import CommandPlayback
+
+    with pytest.raises(ConfigError) as exc:
+        CommandPlayback([[0.0, math.nan]], dt=DT)
+    assert str(exc.value) == "playback commands must be finite"
+    assert CommandPlayback(np.zeros((3, 2)), dt=DT).describe()["per_robot"] is False
+    assert CommandPlayback(np.zeros((1, 3, 2)), dt=DT).describe()["per_robot"] is False
+    assert CommandPlayback(np.zeros((2, 3, 2)), dt=DT).describe()["per_robot"] is True
+
+
+def test_a_design_without_closed_loop_poles_is_checked_on_its_gains_alone():
+    # check_design reads what a design has: gains alone pass when finite ...
+    factory.check_design(SimpleNamespace(K=np.ones((2, 6))), DT, "c")
+    # ... and are refused when not
+    with pytest.raises(DesignError) as exc:
+        factory.check_design(SimpleNamespace(K=np.full((2, 6), math.inf)), DT, "c")
+    assert str(exc.value) == ("c: the designed K is not finite (the design overflowed; check "
+                              "the poles or weights)")
+
+
+def test_wheel_geometry_given_for_a_physical_robot_is_named_key_by_key():
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(MODEL, {"kind": "direct", "wheel_radius": 0.05, "half_track": 0.1},
+                        DT, ("tilt",))
+    assert str(exc.value) == ("estimator direct: robot 'muhammad2013' has its own wheel radius "
+                              "and half track; wheel_radius, half_track are only for a "
+                              "published linear model. Remove them")
+
+
+@pytest.mark.parametrize("radius", [True, "0.05", None])
+def test_a_wheel_radius_that_is_no_number_is_refused_by_name(radius):
+    lee = load_model("lee_kaist")
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(lee, {"kind": "direct", "wheel_radius": radius, "half_track": 0.1},
+                        DT, ("tilt",))
+    assert str(exc.value) == (f"estimator direct: wheel_radius must be a positive number of "
+                              f"metres; got {radius!r}")
+
+
+def test_an_unknown_estimator_kind_is_named_with_every_kind():
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(MODEL, {"kind": "particle"}, DT, ("tilt",))
+    assert str(exc.value) == ("estimator: unknown kind 'particle'; expected one of "
+                              f"{', '.join(factory.ESTIMATOR_KINDS)}")
+    assert len(factory.ESTIMATOR_KINDS) > 1          # so the separator shows
+
+
+@pytest.mark.parametrize("given, missing", [
+    ({"gyro_variance": 1e-4, "bias_walk": 1e-8}, "angle_variance"),
+    ({"gyro_variance": 1e-4}, "bias_walk"),
+])
+def test_a_kalman_estimator_names_its_first_missing_noise_variance(given, missing):
+    with pytest.raises(ConfigError) as exc:
+        build_estimator(MODEL, {"kind": "kalman", **given}, DT, ("tilt", "gyro_pitch"))
+    assert str(exc.value) == (f"estimator kalman: missing option {missing!r} (noise variances "
+                              "are physics, never defaulted)")

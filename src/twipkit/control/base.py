@@ -32,7 +32,7 @@ import numpy as np
 
 from twipkit.batch import row_product
 from twipkit.errors import ConfigError, SimulationError
-from twipkit.names import N_INPUTS, N_STATES
+from twipkit.names import N_STATES
 
 __all__ = ["BuiltinController", "Controller", "check_step_arrays", "row_product"]
 
@@ -112,9 +112,3 @@ def check_step_arrays(observation: np.ndarray, reference: np.ndarray,
         raise ConfigError(f"controller was reset for {batch} robots but got an observation "
                           f"for {obs.shape[0]}")
     return obs, ref
-
-
-def zero_command(batch: int) -> np.ndarray:
-    """A (batch, 2) zero command."""
-    return np.zeros((batch, N_INPUTS))
-
