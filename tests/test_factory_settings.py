@@ -629,3 +629,17 @@ def test_a_kalman_estimator_names_its_first_missing_noise_variance(given, missin
         build_estimator(MODEL, {"kind": "kalman", **given}, DT, ("tilt", "gyro_pitch"))
     assert str(exc.value) == (f"estimator kalman: missing option {missing!r} (noise variances "
                               "are physics, never defaulted)")
+
+
+def test_the_design_models_messages_name_the_controller_by_default():
+    with pytest.raises(ConfigError) as exc:
+        design_linear_model(MODEL, {"at": 3})
+    assert str(exc.value) == "controller: 'at' must be a table of state names; got 3"
+
+
+def test_a_state_feedback_table_without_k_is_told_the_gains_shape_and_states():
+    with pytest.raises(ConfigError) as exc:
+        build_controller(MODEL, {"kind": "state-feedback"}, DT)
+    assert str(exc.value) == ("controller state-feedback: missing option 'K', the (2, 6) gain: "
+                              "two rows (left, right) of six numbers (x, v, psi, psi_dot, phi, "
+                              "phi_dot)")

@@ -882,3 +882,18 @@ def test_scalar_qs_zero_at_dc_is_1e_12_of_the_peak_on_exactly_the_stated_grid(ca
     assert threshold(g) == g
     with pytest.raises(DesignError, match=r"^Nt\(0\) = "):
         scalar_q(_channel_with_dc_term(A, B, C, g, dt))
+
+
+def test_only_a_siso_q_acts_on_one_output():
+    with pytest.raises(DesignError) as exc:
+        QParameter.static(np.ones((1, 2))).on_output(0, 2)
+    assert str(exc.value) == "on_output needs a SISO Q; got (1, 2)"
+
+
+def test_the_controller_refuses_a_design_for_a_rate_a_part_in_a_million_away(upright):
+    """QParamController: the design's dt must equal the controller's to 1e-9 (relative)."""
+    d = qparam_design(upright, dt=DT, q=0.0, **MODERATE)
+    QParamController(d, dt=DT * (1 + 1e-10))                 # within 1e-9: the same rate
+    with pytest.raises(ConfigError) as exc:
+        QParamController(d, dt=DT * (1 + 1e-6))
+    assert str(exc.value) == f"the design is for dt = {DT} s; got dt = {DT * (1 + 1e-6)} s"
