@@ -643,3 +643,28 @@ def test_a_state_feedback_table_without_k_is_told_the_gains_shape_and_states():
     assert str(exc.value) == ("controller state-feedback: missing option 'K', the (2, 6) gain: "
                               "two rows (left, right) of six numbers (x, v, psi, psi_dot, phi, "
                               "phi_dot)")
+
+
+def test_a_sector_model_names_every_coordinate_it_is_not_scheduled_on():
+    with pytest.raises(ConfigError) as exc:
+        design_linear_model(MODEL, {"method": "sector", "at": {"x": 0.1, "psi": 0.2}})
+    assert str(exc.value) == ("controller: a sector model is scheduled on phi and phi_dot; "
+                              "got psi, x in 'at'")
+
+
+def test_a_controller_counts_no_robots_before_its_first_reset_and_one_by_default():
+    from twipkit.control.base import Controller
+
+    class Hold(Controller):
+        def step(self, t, observation, reference):
+            obs, _ = check_step_arrays(observation, reference, self.batch)
+            return np.zeros((obs.shape[0], 2))
+
+    c = Hold(dt=DT)
+    assert c.batch == 0
+    # not reset yet: any number of robots passes the step arrays' check
+    assert c.step(0.0, np.zeros((3, 6)), np.zeros(6)).shape == (3, 2)
+    c.reset()
+    assert c.batch == 1
+    with pytest.raises(ConfigError):
+        c.step(0.0, np.zeros((3, 6)), np.zeros(6))

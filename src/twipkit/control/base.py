@@ -46,6 +46,9 @@ class Controller(ABC):
         Sample period, s. The controller is called once every ``dt``.
     kind : str
         Short name of the controller kind (``"pole-placement"``, ``"lqr"``, ...).
+    batch : int
+        Robots of the last :meth:`reset` (one by default); 0 before the first, when
+        :func:`check_step_arrays` checks no number of robots.
     """
 
     kind: str = "controller"
