@@ -1716,3 +1716,25 @@ def test_a_robot_starting_at_exactly_the_fall_limit_runs(model, lqr):
     s = Stepper(model, lqr, x0=np.array([[0, 0, 0, 0, 1.0, 0], [0, 0, 0, 0, -1.0, 0]]),
                 fall_limit=1.0)
     assert s.status.tolist() == ["ok", "ok"]
+
+
+def test_a_force_per_robot_or_shared_on_the_tick_kernel_pushes_each_robot_its_own(model,
+                                                                                   lqr):
+    # disturbances on the tick kernel (sensors given): a per-robot magnitude pushes robot i
+    # with its own force, a shared one every robot alike (three robots as one)
+    def run(force, n, **kw):
+        return simulate(model, lqr, duration=0.05, x0=np.zeros((n, 6)),
+                        sensors=[Gyro(rate_hz=None)],
+                        disturbances=[force_pulse(start=0.0, duration=0.02, force=force)],
+                        **kw)
+
+    both = run([10.0, 30.0], 2)
+    for i, f in enumerate((10.0, 30.0)):
+        one = run(f, 1)
+        np.testing.assert_allclose(both.states[i], one.states[0], rtol=1e-12, atol=1e-15)
+    shared = run(20.0, 3)
+    one = run(20.0, 1)
+    for i in range(3):
+        np.testing.assert_allclose(shared.states[i], one.states[0], rtol=1e-12, atol=1e-15)
+    assert np.max(np.abs(one.states[0, :, 4])) > 1e-5          # the push tilts the robot
+    assert not np.allclose(both.states[0], both.states[1], rtol=1e-6, atol=0)
