@@ -1738,3 +1738,20 @@ def test_a_force_per_robot_or_shared_on_the_tick_kernel_pushes_each_robot_its_ow
         np.testing.assert_allclose(shared.states[i], one.states[0], rtol=1e-12, atol=1e-15)
     assert np.max(np.abs(one.states[0, :, 4])) > 1e-5          # the push tilts the robot
     assert not np.allclose(both.states[0], both.states[1], rtol=1e-6, atol=0)
+
+
+def test_a_runs_sensors_read_each_robots_own_geometry(model, lqr):
+    # per-robot params reach the sensors' geometry: encoders of 1024 counts per revolution
+    # on robots rolled 5 cm forward, upright, read floor(0.05 / R / q) q with each robot's
+    # wheel radius R (q = 2 pi / 1024: SensorSteps' docstring example), here R and 2 R
+    from twipkit.params import PARAM_NAMES
+
+    p = np.tile(model.param_vector(), (2, 1))
+    p[1, PARAM_NAMES.index("wheel_radius")] *= 2.0
+    R = p[:, PARAM_NAMES.index("wheel_radius")]
+    x0 = np.array([0.05, 0, 0, 0, 0, 0])
+    res = simulate(model, lqr, duration=DT, x0=x0, params=p,
+                   sensors=[WheelEncoders(rate_hz=None, counts_per_rev=1024)])
+    q = 2 * np.pi / 1024
+    np.testing.assert_allclose(res.measurements["wheel_left"][:, 0],
+                               np.floor(0.05 / R / q) * q, rtol=1e-12, atol=0)
