@@ -1696,6 +1696,12 @@ def test_the_course_follower_runs_compiled_beside_an_estimator_of_ones_own(model
                      reference=CourseFollower(course))
     assert res.kernel == "compiled+python estimator"
     np.testing.assert_array_equal(res.references[:, 0], plain.references[:, 0])
+    # the reference at t = 0 is the follower's law at the start (called from Python)
+    follower = CourseFollower(course)
+    follower.reset(1)
+    r0 = follower(0.0, np.zeros((1, 6)), np.zeros((1, 2)))
+    assert np.any(r0 != 0.0)
+    np.testing.assert_allclose(plain.references[:, 0], r0, rtol=1e-12, atol=1e-15)
 
 
 def test_the_block_kernel_reports_progress_and_keeps_the_callers_description(model, lqr):
