@@ -1761,3 +1761,21 @@ def test_a_runs_sensors_read_each_robots_own_geometry(model, lqr):
     q = 2 * np.pi / 1024
     np.testing.assert_allclose(res.measurements["wheel_left"][:, 0],
                                np.floor(0.05 / R / q) * q, rtol=1e-12, atol=0)
+
+
+def test_a_pwm_drivers_battery_sags_under_load_on_the_tick_kernel():
+    # PWMMotorDriver(internal_resistance=...) on a voltage-input robot (the Arduino
+    # adaptive-PD robot): the supply sags by R_int times the motors' current, so the plant
+    # gets less than the same driver with a stiff battery (test_actuators.py has the law)
+    from twipkit.model import load_model
+    from twipkit.sim.actuators import PWMMotorDriver
+
+    robot = load_model("arduino_pd")
+    applied = []
+    for r_int in (0.0, 0.5):
+        s = Stepper(robot, dt=0.01, x0=np.zeros(6),
+                    actuator=PWMMotorDriver(nominal_voltage=12.0, internal_resistance=r_int,
+                                            pwm_bits=None))
+        s.advance([6.0, 12.0], ticks=2)
+        applied.append(s.applied)
+    assert np.all(applied[1] < applied[0] - 1e-3)
