@@ -151,3 +151,79 @@ def test_disturbance_input_errors_name_the_argument():
     y[5] = np.nan
     with pytest.raises(ConfigError, match=r"^y must be finite; got 1 NaN or inf value\(s\)"):
         disturbance_response(t, y, start=0.0, end=0.1)
+
+
+# ------------------------------------------------------------------ session 8 (full run)
+# Coarse windows that start at 20 s (so that tw[0] is not 0 and a sum or a wrong anchor of
+# the window's span shows), with samples on the edges of the averaging tail (the last tenth,
+# from 29 s) and of the drift check (the last fifth, from 28 s): both edges are exact in
+# binary here (30 - 0.1 x 10 = 29, 30 - 0.2 x 10 = 28).
+_T = np.array([0.0, 10.0, *np.arange(20.0, 31.0)])
+
+
+def test_a_window_away_from_zero_by_hand():
+    # before 2 at 20 s; 3 (a deviation of 1) over 21-26 s; back to 2 at 27 s; the tail
+    # {29, 30} s averages 2.02 and 2.0: final 2.01, band 0.1; back inside at 27 s, 6.5 s
+    # after the 20.5 s release; the last fifth {28, 29, 30} moves by 0.02: no drift. A
+    # window_end past the record ends at the record's last sample.
+    y = np.array([5.0, 5.0, 2.0, *[3.0] * 6, 2.0, 2.0, 2.02, 2.0])
+    r = disturbance_response(_T, y, start=20.0, end=20.5, window_end=100.0)
+    assert (r.start, r.end, r.window_end, r.before) == (20.0, 20.5, 30.0, 2.0)
+    assert r.peak_deviation == pytest.approx(1.0, abs=1e-15) and r.peak_time == 1.0
+    assert r.final_value == pytest.approx(2.01, abs=1e-15)
+    assert r.band == pytest.approx(0.1, abs=1e-15)
+    assert r.recovery_time == 6.5
+    assert r.command_energy is None                       # no command given
+    assert r.to_dict()["end"] == 20.5                     # a finite end stays
+
+
+def test_on_the_band_is_inside_and_a_last_fifth_moving_by_the_band_is_no_drift():
+    # before 0, a peak of 1: band 0.1 exactly; 0.1 at 22 s is on the band (inside: the test
+    # is |y - final| > band); the last fifth holds -0.05, 0.05, -0.05, which move by 0.1, the
+    # band itself (a drift is more than the band); final = mean(0.05, -0.05) = 0
+    y = np.array([0.0, 0.0, 0.0, 1.0, 0.1, *[0.0] * 5, -0.05, 0.05, -0.05])
+    r = disturbance_response(_T, y, start=20.0, end=20.5)
+    assert r.final_value == 0.0 and r.band == 0.1
+    assert r.recovery_time == 1.5                          # back inside at 22 s
+
+
+def test_a_sample_on_the_last_fifths_edge_counts_for_the_drift():
+    # 2.15 at 28 s, the last fifth's first sample: it moves by 0.15 > band 0.1 there
+    y = np.array([2.0, 2.0, 2.0, 3.0, *[2.0] * 6, 2.15, 2.0, 2.0])
+    assert disturbance_response(_T, y, start=20.0, end=20.5).recovery_time is None
+
+
+@pytest.mark.parametrize("back, recovery", [
+    # back inside at 28.5 s, after the last fifth starts (28 s) but before the tail (29 s)
+    (28.5, 8.0),
+    # back inside at 29 s exactly, the tail's first instant: back before the tail (the
+    # test is strict), so it recovers
+    (29.0, 8.5),
+])
+def test_back_inside_just_before_or_on_the_tails_edge_recovers(back, recovery):
+    t = np.array([*np.arange(20.0, 28.0), back, *([29.0] if back < 29.0 else []), 30.0])
+    y = np.where(t < back, 3.0, 2.0)
+    y[0] = 2.0
+    r = disturbance_response(t, y, start=20.0, end=20.5)
+    assert r.final_value == 2.0 and r.recovery_time == recovery
+
+
+def test_samples_within_1e_12_s_of_the_windows_ends_belong_to_it():
+    # a time axis's round-off: a sample stamped 1e-12 s before the start is the value at
+    # the start; one 1e-12 s after window_end is the window's last
+    t = np.array([0.0, 20.0 - 1e-12, 21.0, 22.0, 23.0])
+    r = disturbance_response(t, np.array([5.0, 2.0, 3.0, 2.0, 2.0]), start=20.0, end=20.5)
+    assert r.before == 2.0
+    t = np.array([20.0, 21.0, 22.0, 23.0, 24.0, 25.0 + 1e-12, 26.0, 27.0])
+    y = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.04, 0.5, 0.0])
+    r = disturbance_response(t, y, start=20.0, end=20.5, window_end=25.0)
+    # the tail (from 24.5 s) is that last sample alone; 26 s is outside the window
+    assert r.window_end == 25.0 and r.final_value == 0.04
+
+
+def test_a_non_finite_command_is_named():
+    t = np.linspace(0.0, 1.0, 11)
+    u = np.zeros(11)
+    u[5] = np.inf
+    with pytest.raises(ConfigError, match=r"^command must be finite; got 1 NaN or inf"):
+        disturbance_response(t, np.zeros(11), start=0.0, end=0.1, command=u)

@@ -897,3 +897,22 @@ def test_the_controller_refuses_a_design_for_a_rate_a_part_in_a_million_away(upr
     with pytest.raises(ConfigError) as exc:
         QParamController(d, dt=DT * (1 + 1e-6))
     assert str(exc.value) == f"the design is for dt = {DT} s; got dt = {DT * (1 + 1e-6)} s"
+
+
+@pytest.mark.parametrize("dt", [None, DT])
+def test_the_yaw_loop_has_the_given_poles_in_its_time_base(upright, dt):
+    """The yaw subsystem (psi, psi_dot) with the differential input, closed by
+    ``u_d = -yaw_gain (psi, psi_dot)``, has the yaw poles p (continuous), or ``exp(p dt)``
+    on its ZOH discretisation (discrete): written out here from the model's matrices."""
+    from twipkit.control.state_feedback import WHEEL_TRANSFORM, YAW_INDEX
+
+    d = qparam_design(upright, dt=dt, q=0.0, yaw_poles=[-3.0, -4.0], **MODERATE)
+    A = upright.A[np.ix_(YAW_INDEX, YAW_INDEX)]
+    b = (upright.B @ WHEEL_TRANSFORM)[YAW_INDEX, 1:]
+    want = np.array([-4.0, -3.0])
+    if dt is not None:
+        A, b = discretize_zoh(A, b, dt)
+        want = np.exp(want * dt)
+    got = np.sort(np.linalg.eigvals(A - b @ d.yaw_gain).real)
+    # pole placement on a 2-state system: exact up to round-off
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=0)

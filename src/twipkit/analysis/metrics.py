@@ -526,9 +526,9 @@ class DisturbanceResponse:
         equilibrium).
     recovery_time : float or None
         s after the disturbance ends (after ``start`` for a held step) until |y - final_value|
-        stays within ``band`` to the end of the window; None if it never does, or only in the
-        window's last 10 %, or if it still moves by more than ``band`` over the window's last
-        fifth (a drift, not a recovery).
+        stays within ``band`` to the end of the window; None if it never does, or is back only
+        after the window's last 10 % begins, or if it still moves by more than ``band`` over the
+        window's last fifth (a drift, not a recovery).
     band : float
         10 % of ``peak_deviation`` (at least 1e-9), y's unit.
     command_energy : float or None
