@@ -916,3 +916,22 @@ def test_the_yaw_loop_has_the_given_poles_in_its_time_base(upright, dt):
     got = np.sort(np.linalg.eigvals(A - b @ d.yaw_gain).real)
     # pole placement on a 2-state system: exact up to round-off
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=0)
+
+
+def test_a_discrete_pole_on_the_unit_circle_is_not_stable():
+    # A - B F = diag(0.5, 1.0): a pole at z = 1, on the boundary of the unit disc
+    A, B, C = np.diag([0.5, 1.5]), np.array([[0.0], [1.0]]), np.array([[1.0, 1.0]])
+    with pytest.raises(DesignError, match=r"^A - B F must have every eigenvalue in the unit "
+                                          r"disc"):
+        CoprimeFactorization(A=A, B=B, C=C, F=np.array([[0.0, 0.5]]),
+                             L=np.zeros((2, 1)), dt=DT)
+
+
+def test_a_failed_observer_placement_from_two_outputs_is_named(upright):
+    A, b, C = drive_channel(upright, outputs=("x", "phi"))
+    # a pole three times over from two outputs: more than the output rank allows
+    with pytest.raises(DesignError) as exc:
+        qparam2016_gains(A, b, C, dt=None, poles=MODERATE["drive_poles"],
+                         observer_poles=[-30.0, -30.0, -30.0, -40.0])
+    assert str(exc.value) == ("observer pole placement failed: at least one of the requested "
+                              "pole is repeated more than rank(B) times")
