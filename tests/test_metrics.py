@@ -528,3 +528,190 @@ def test_integral_metrics_name_the_non_finite_argument(fn, name):
     t = np.linspace(0.0, 1.0, 5)
     with pytest.raises(ConfigError, match=rf"^{name} must be finite; got 1 NaN or inf"):
         fn(t, np.array([0.0, 1.0, np.nan, 1.0, 0.0]))
+
+
+# ------------------------------------------------------------------ session 8 (full run)
+def _pushes_at(*starts):
+    return [{"kind": "force", "on": "body", "start": s, "duration": 0.05} for s in starts]
+
+
+def test_a_steps_target_is_the_reference_at_the_last_sample():
+    """A ramp's target is its final value: the reference at the robot's last sample."""
+    import dataclasses
+
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result()
+    refs = res.references.copy()
+    refs[1, -1, 1] = 0.6                         # v's reference moves at the very end
+    out = simulation_metrics(dataclasses.replace(res, references=refs), robot=1)
+    assert out["steps"]["v"]["target"] == 0.6
+
+
+def test_a_two_sample_trajectory_has_a_command_rms():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result(status=("ok", "fallen"), end_index=[4000, 1])
+    out = simulation_metrics(res, robot=1)
+    want = np.mean(rms(res.t[:2], res.commands[1, :2].T))
+    assert out["command_rms"] == pytest.approx(float(want), rel=1e-12)
+
+
+@pytest.mark.parametrize("start, window_end, measured", [
+    (0.0, 4.0, True),        # a push at the first sample does not cut the step's window
+    (0.0005, 0.0, False),    # one between the first two samples leaves one sample
+    (0.003, 0.002, True),    # three samples before it are enough
+    (0.002, 0.001, False),   # two are not
+])
+def test_the_step_window_ends_before_the_first_push(start, window_end, measured):
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result(disturbances=_pushes_at(start))
+    out = simulation_metrics(res, robot=1)
+    assert out["step_window_end"] == window_end
+    phi = out["steps"]["phi"]
+    if measured:
+        cut = round(window_end / 1e-3) + 1
+        assert phi == step_metrics(res.t[:cut], res.states[1, :cut, 4], target=0.0,
+                                   initial=0.1, command=res.commands[1, :cut]).to_dict()
+    else:
+        assert phi == {"skipped": "too few samples before the first disturbance"}
+
+
+def test_a_run_of_two_samples_has_too_few_for_a_step():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    out = simulation_metrics(_hand_result(end_index=[1, 1]), robot=1)
+    assert out["status"] == "ok"
+    assert out["steps"]["phi"] == {"skipped": "too few samples"}
+
+
+def test_on_its_target_means_within_1e_12_whatever_the_target():
+    import dataclasses
+
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result()
+    states, refs = res.states.copy(), res.references.copy()
+    # psi 1e-13 off its 0.2 rad reference: on it; psi 1e-8 off a 100 rad reference (a part
+    # in 1e10): a step, however small against the target
+    states[1, :, 2] = 0.2 + 1e-13
+    out = simulation_metrics(dataclasses.replace(res, states=states), robot=1)
+    assert out["steps"]["psi"] == {"skipped": "starts on its target (no step)"}
+    states[1, :, 2] = 100.0 + 1e-8
+    states[1, -1, 2] = 100.0
+    refs[1, :, 2] = 100.0
+    out = simulation_metrics(dataclasses.replace(res, states=states, references=refs),
+                             robot=1)
+    assert "skipped" not in out["steps"]["psi"]
+
+
+def test_each_push_is_measured_until_the_next_and_one_at_the_end_is_skipped():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result(disturbances=_pushes_at(1.0, 2.0, 3.0, 3.999, 4.0))
+    out = simulation_metrics(res, robot=1)
+    windows = [d["signals"]["phi"]["window_end"] if d["signals"] else None
+               for d in out["disturbances"]]
+    # the one at 3.999 s has two samples (3.999 and 4.0 s); the one at the last sample, none
+    assert windows == [2.0, 3.0, 3.999, 4.0, None]
+    assert out["disturbances"][-1]["skipped"] == "the run ended (ok) before it"
+
+
+def test_a_fall_at_the_next_pushs_start_is_flagged_on_the_push_before():
+    from twipkit.analysis.metrics import simulation_metrics
+
+    res = _hand_result(status=("ok", "fallen"), end_index=[4000, 2500],
+                       disturbances=_pushes_at(1.0, 2.5))
+    first, second = simulation_metrics(res, robot=1)["disturbances"]
+    assert first["fell"] is True and "skipped" in second
+
+
+def test_a_looped_course_in_the_description_is_measured_as_a_loop():
+    import dataclasses
+
+    from twipkit.analysis.course import course_metrics
+    from twipkit.analysis.metrics import simulation_metrics
+    from twipkit.sim.course import Course
+
+    res = _hand_result()
+    T = res.t.size
+    # a square lap (0,0) -> (1,0) -> (1,1) -> (0,1) -> back to (0,0), evenly over the run
+    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], dtype=float)
+    s = np.linspace(0.0, 4.0, T)
+    leg = np.minimum(s.astype(int), 3)
+    XY = corners[leg] + (s - leg)[:, None] * (corners[leg + 1] - corners[leg])
+    X, Y = np.zeros((2, T)), np.zeros((2, T))
+    X[1], Y[1] = XY[:, 0], XY[:, 1]
+    course = {"waypoints": corners[:4].tolist(), "speed": 0.5, "loop": True,
+              "lookahead": 0.3, "reach_radius": 0.1}
+    res = dataclasses.replace(res, X=X, Y=Y,
+                              description={"disturbances": [], "scenario": {"course": course}})
+    got = simulation_metrics(res, robot=1)["course"]
+    want = course_metrics(Course(course["waypoints"], 0.5, loop=True, lookahead=0.3,
+                                 reach_radius=0.1), res.t, X[1], Y[1])
+    assert got == want
+    # the loop's return to the start is its fifth waypoint, reached at the end
+    assert (got["waypoints_total"], got["waypoints_reached"], got["finished"]) == (5, 5, True)
+
+
+def test_a_batchs_dictionary_holds_floats_and_nan_where_a_quantity_does_not_exist():
+    t = np.arange(11.0)
+    # robot 0 never rises past 50 % and keeps moving (no convergence); robot 1 is an
+    # integer step that settles; integer commands
+    y = np.array([[0, 1, 2, 3, 4, 5, 4, 3, 4, 5, 4], [0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]])
+    batch = step_metrics_batch(t, y, target=10.0)
+    d = batch.to_dict()
+    assert math.isnan(d["rise_time"][0]) and math.isnan(d["steady_state_error"][0])
+    assert math.isnan(d["command_rms"][0]) and math.isnan(d["command_peak"][1])
+    assert d["min_hold"] == 1.0 and isinstance(d["peak"][1], float)
+    u = step_metrics_batch(t, y, target=10.0, command=np.ones((2, 11), dtype=int)).to_dict()
+    assert isinstance(u["command_peak"][0], float) and u["command_peak"] == [1.0, 1.0]
+
+
+def test_the_zero_step_message_counts_the_responses_without_a_step():
+    t = np.arange(5.0)
+    y = np.zeros((3, 5))
+    with pytest.raises(ConfigError) as err:
+        step_metrics_batch(t, y, target=np.array([3.0, 0.0, 2.0]))
+    assert "got target == initial for 1 response(s)" in str(err.value)
+
+
+def test_a_plateau_exactly_on_the_10_percent_level_crosses_at_its_first_sample():
+    t = np.arange(8.0)
+    y = np.array([0.0, 0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 1.0])
+    m = step_metrics(t, y, target=1.0)
+    # 10 % at 1 s (the plateau's first sample); 90 % between 2 and 3 s: 2 + 0.8 / 0.9
+    assert m.rise_time == pytest.approx(2.0 + 0.8 / 0.9 - 1.0, abs=1e-12)
+
+
+def test_a_response_starting_on_the_10_percent_level_rises_from_its_first_sample():
+    t = np.arange(6.0)
+    y = np.array([0.1, 0.5, 1.0, 1.0, 1.0, 1.0])
+    m = step_metrics(t, y, target=1.0, initial=0.0)
+    # 10 % at t = 0 exactly; 90 % at 1 + 0.4 / 0.5
+    assert m.rise_time == pytest.approx(1.8, abs=1e-12)
+
+
+def test_settling_at_the_edges_of_the_record():
+    t = np.arange(11.0)
+    # inside the band from the first sample, held for the whole record: settled at 0
+    whole = step_metrics(t, np.ones(11), target=1.0, initial=0.0, min_hold=10.0)
+    assert whole.settled_2 and whole.settling_time_2 == 0.0
+    # with no hold asked: back inside only at the last sample settles between the last two
+    # (excess 0.08 then -0.02: a fifth of the way); out at the last sample does not settle
+    y = np.ones(11)
+    y[-2] = 1.1
+    m = step_metrics(t, y, target=1.0, initial=0.0, min_hold=0.0)
+    assert m.settled_2 and m.settling_time_2 == pytest.approx(9.8, abs=1e-12)
+    y = np.ones(11)
+    y[-1] = 1.1
+    assert not step_metrics(t, y, target=1.0, initial=0.0, min_hold=0.0).settled_2
+
+
+def test_a_batch_settles_each_response_on_its_own():
+    t = np.arange(11.0)
+    y = np.vstack([np.ones(11), np.r_[0.0, np.ones(10)]])
+    b = step_metrics_batch(t, y, target=1.0, initial=0.0)
+    # the first never leaves the 2 % band: settled at 0; the second enters it at 1 s
+    assert b.settling_time_2.tolist() == [0.0, pytest.approx(1.0 - 0.02, abs=1e-12)]
