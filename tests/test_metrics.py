@@ -715,3 +715,22 @@ def test_a_batch_settles_each_response_on_its_own():
     b = step_metrics_batch(t, y, target=1.0, initial=0.0)
     # the first never leaves the 2 % band: settled at 0; the second enters it at 1 s
     assert b.settling_time_2.tolist() == [0.0, pytest.approx(1.0 - 0.02, abs=1e-12)]
+
+
+def test_convergence_is_within_2_percent_of_the_step_inclusive():
+    """``converged``: every sample of the final-value window within 0.02 |step| of the final
+    value. A step of 50 makes that 1.0 exactly: the window's samples 100 and 102 (final
+    101) are on the edge, converged; 100 and 104 (final 102, 2 away) are not."""
+    t = np.arange(11.0)
+    y = np.zeros((2, 11))
+    y[:, 1:] = 100.0
+    y[0, -1], y[1, -1] = 102.0, 104.0
+    b = step_metrics_batch(t, y, target=50.0, min_hold=1.0)
+    assert b.converged.tolist() == [True, False]
+
+
+def test_integer_sample_times_give_float_times():
+    t = np.arange(11)
+    y = np.r_[0.0, np.ones(10)][None, :]
+    d = step_metrics_batch(t, y, target=1.0).to_dict()
+    assert isinstance(d["peak_time"][0], float) and d["peak_time"] == [1.0]
