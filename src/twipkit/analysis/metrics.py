@@ -317,9 +317,7 @@ def step_metrics_batch(t: np.ndarray, y: np.ndarray, *, target: np.ndarray | flo
     rise = np.where(rose, t90 - t10, np.nan)
     ts2, settled2 = _settling(t, z, 0.02, hold)
     ts5, settled5 = _settling(t, z, 0.05, hold)
-    tail = t >= t[-1] - hold
-    if np.sum(tail) < 1:
-        tail[-1] = True
+    tail = t >= t[-1] - hold           # never empty: hold >= 0 keeps the last sample
     final = Y[:, tail].mean(axis=1)
     converged = np.all(np.abs(Y[:, tail] - final[:, None]) <= 0.02 * np.abs(step)[:, None],
                        axis=1)
