@@ -312,13 +312,26 @@ def _refusals(model, lqr):
          "controller must be a twipkit Controller; got str"),
         ("delay_ticks", run(delay_ticks=-1),
          "delay_ticks must be a non-negative integer; got -1"),
+        ("delay_ticks not whole", run(delay_ticks=2.5),
+         "delay_ticks must be a non-negative integer; got 2.5"),
+        ("fall_limit zero", run(fall_limit=0.0), "fall_limit must be in (0, pi] rad; got 0.0"),
+        ("x0 of five states", run(x0=np.zeros(5)),
+         "x0 must have shape (6,) or (N, 6) with N = 1 (states x, v, psi, psi_dot, phi, "
+         "phi_dot); got (5,)"),
+        ("a plant of one's own", lambda: simulate(_MyPlant(), lqr, duration=0.02, x0=X0),
+         "the engine cannot run this configuration: plant _MyPlant is not compiled (the "
+         "plant, actuator and sensors must be built-in laws; a controller, estimator or "
+         "reference law of one's own runs in Python between ticks)"),
         ("fall_limit", run(fall_limit=4.0), "fall_limit must be in (0, pi] rad; got 4.0"),
         ("duration type", run(duration="long"),
          "duration must be a number of seconds; got 'long'"),
         ("duration sign", run(duration=-1.0), "duration must be positive seconds; got -1.0"),
         ("record_every", run(record_every=0),
          "record_every must be a positive integer; got 0"),
+        ("record_every True", run(record_every=True),
+         "record_every must be a positive integer; got True"),
         ("substeps", run(substeps=0), "substeps must be a positive integer; got 0"),
+        ("substeps True", run(substeps=True), "substeps must be a positive integer; got True"),
         ("disturbance type", run(disturbances=[1.0]),
          "disturbances must be ForceDisturbance objects; got float"),
         ("actuator type", run(actuator="ideal"),
@@ -421,6 +434,10 @@ def _refusals(model, lqr):
          f"dt = {DT * (1 + 1e-10)!r} s disagrees with the controller's period 0.005 s; give "
          "one or make them agree"),
         ("Stepper batch True", stepper(batch=True), "batch must be a positive integer; got True"),
+        ("a run with a sensor of one's own", run(sensors=[_MyGyro(rate_hz=None)]),
+         "the engine cannot run this configuration: sensor _MyGyro is not compiled (the "
+         "plant, actuator and sensors must be built-in laws; a controller, estimator or "
+         "reference law of one's own runs in Python between ticks)"),
         ("Stepper with a sensor of one's own", stepper(sensors=[_MyGyro(rate_hz=None)]),
          "the engine cannot run this configuration: sensor _MyGyro is not compiled"),
         ("advance ticks True", lambda: Stepper(model, lqr, x0=X0).advance(ticks=True),
@@ -432,6 +449,13 @@ def _refusals(model, lqr):
          f"slope must be in (-pi/2, pi/2) rad; got {math.pi / 2!r}"),
         *_offline_refusals(model, lqr),
     ]
+
+
+class _MyPlant:
+    """A plant of one's own: the engine has no compiled law of it."""
+
+    name = "mine"
+    input_unit = "N m"
 
 
 class _MyGyro(Gyro):
@@ -584,6 +608,10 @@ def _offline_refusals(model, lqr):
          "commands must be finite, of shape (4, 2); got (3, 2)"),
         ("estimate_offline own estimator shape", lambda: estimate_offline(
             MyEstimator(dt=DT), {"gyro_pitch": np.zeros(3)}),
+         "estimator.update must return shape (1, 6); got (6,)"),
+        ("an estimator of one's own returning one row", lambda: simulate(
+            model, lqr, duration=0.01, x0=X0, sensors=[Gyro(rate_hz=None)],
+            estimator=MyEstimator(dt=DT)),
          "estimator.update must return shape (1, 6); got (6,)"),
         ("Stepper with an estimator of one's own and no sensors", lambda: Stepper(
             model, lqr, x0=X0, estimator=MyEstimator(dt=DT)),
@@ -1162,9 +1190,10 @@ class _CountingLaw(ReferenceLaw):
 
     def __init__(self) -> None:
         self.times: list[float] = []
+        self.batch = None
 
     def reset(self, batch):
-        self.times = []
+        self.times, self.batch = [], batch
 
     def __call__(self, t, x, XY):
         self.times.append(t)
@@ -1186,6 +1215,7 @@ def test_given_commands_under_a_reference_law_are_held_and_the_law_asked_every_t
     # of the controller's output"; a ReferenceLaw "is called in Python once per tick"
     law = _CountingLaw()
     s = Stepper(model, lqr, x0=X0, reference=law)
+    assert law.batch == 1                   # reset for the Stepper's robots
     s.advance([0.2, -0.1], ticks=3)
     np.testing.assert_array_equal(s.requested, [[0.2, -0.1]])
     # once at each tick advanced
@@ -1507,3 +1537,182 @@ def test_a_fast_accelerometers_mean_is_the_mean_of_its_samples_at_the_boundaries
         expected = np.mean([r[key][0] for r in samples[1:]])
         assert got[key][0] == pytest.approx(expected, rel=1e-12, abs=0)
         assert not np.isclose(samples[1][key][0], samples[5][key][0])
+
+
+def test_simulate_reference_runs_the_robots_of_the_params_given(model, lqr):
+    # simulate_reference(params=...): the per-robot plant, as simulate's; RK4 at 1 ms
+    # against DOP853 at rtol 1e-10 over 0.1 s agree to well within 1e-6 (fourth order:
+    # test_sim_engine.py measures the error), while 1.5 times the body mass moves the
+    # tilt by far more; SciPy carries each tick whole (no RK4 substeps recorded)
+    from twipkit.sim.disturbances import varied_params
+    from twipkit.sim.engine import simulate_reference
+
+    p = varied_params(model.param_vector(), mass_scale=1.5)
+    ref = simulate_reference(model, lqr, duration=0.1, x0=X0, params=p)
+    rk4 = simulate(model, lqr, duration=0.1, x0=X0, params=p)
+    nominal = simulate(model, lqr, duration=0.1, x0=X0)
+    np.testing.assert_allclose(ref.states, rk4.states, rtol=0, atol=1e-6)
+    assert np.max(np.abs(nominal.states - rk4.states)) > 1e-4
+    assert ref.substeps == 1
+
+
+def test_a_sensor_at_exactly_the_fast_threshold_is_read_as_a_tick_sensor(model):
+    # SensorSteps (and the engine) count a sensor as faster than the controller when its
+    # period is below dt (1 - 1e-9): at exactly that period it samples at the ticks only,
+    # so its reads need no substep states
+    from twipkit.sim.engine import SensorSteps
+
+    gyro = Gyro(rate_hz=200.0000002)
+    steps = SensorSteps(gyro, model, dt=0.005, substeps=5)
+    assert gyro.period == 0.005 * (1.0 - 1e-9)       # (this rate's period, exactly)
+    steps.read(0.0, X0)
+    out = steps.read(0.005, X0)
+    assert out["gyro_pitch"][0] == X0[5]
+
+
+def test_accept_reads_the_sensors_at_the_new_state_and_falls_past_the_limit_only(model,
+                                                                                  lqr):
+    # Stepper.accept: "then the sensors and the estimator sample at the new t" (a
+    # noise-free gyro reads the accepted pitch rate); a robot "past the fall limit" is
+    # fallen: at exactly the limit it still runs
+    s = Stepper(model, lqr, x0=np.tile(X0, (2, 1)), sensors=[Gyro(rate_hz=None)],
+                fall_limit=1.0)
+    s.hold()
+    new = np.array([[0, 0, 0, 0, 1.0, 0.3], [0, 0, 0, 0, -np.nextafter(1.0, 2.0), 0.0]])
+    s.accept(new, np.zeros((2, 2)))
+    np.testing.assert_array_equal(s.readings["gyro_pitch"], [0.3, 0.0])
+    assert s.status.tolist() == ["ok", "fallen"]
+
+
+def test_a_tick_kernel_result_records_its_settings_and_a_fall_at_t0(model, lqr):
+    # SimResult from the tick kernel: the input unit, tick, recording interval, substeps
+    # and fall limit the run used; a robot fallen at t = 0 stopped at sample 0
+    x0 = np.array([[0, 0, 0, 0, 0.05, 0], [0, 0, 0, 0, 1.4, 0]])
+    res = simulate(model, lqr, duration=10 * DT, x0=x0, sensors=[Gyro(rate_hz=None)],
+                   record_every=2, substeps=3, fall_limit=1.2)
+    assert res.kernel == "compiled"
+    assert (res.input_unit, res.dt, res.record_every, res.substeps, res.fall_limit) == (
+        model.input_unit, DT, 2, 3, 1.2)
+    assert res.status == ("ok", "fallen")
+    assert res.end_index.tolist() == [len(res.t) - 1, 0]
+    # end_time: when each robot stopped, the run's end for one still running
+    np.testing.assert_allclose(res.end_time, [10 * DT, 0.0], rtol=1e-15, atol=0)
+
+
+def test_hold_decides_on_a_callable_reference_at_the_tick(model, lqr):
+    # Stepper.hold(): the controller's request at t (through an ideal actuator, no delay:
+    # the input held) on the callable reference r(t), here after two ticks
+    def ref(t):
+        return np.array([0.1 + 2.0 * t, 0, 0.05, 0, 0, 0])
+
+    s = Stepper(model, lqr, x0=X0, reference=ref)
+    s.advance(ticks=2)
+    np.testing.assert_allclose(s.hold(), _law(lqr, s.state, ref(s.t)), rtol=1e-12,
+                               atol=1e-12)
+
+
+class _FromXY(ReferenceLaw):
+    """A reference law of one's own on the world position: half a metre beyond X."""
+
+    def reset(self, batch):
+        pass
+
+    def __call__(self, t, x, XY):
+        r = np.zeros_like(x)
+        r[:, 0] = XY[:, 0] + 0.5
+        return r
+
+
+def test_a_python_controller_gets_the_callable_reference_at_each_ticks_time(model):
+    # under a controller run in Python, a callable reference is evaluated at t = k dt of
+    # each tick: the echo's request is r_x(t) of the last tick advanced
+    s = Stepper(model, _EchoReference(dt=DT), x0=X0,
+                reference=lambda t: np.array([1.0 + t, 0, 0, 0, 0, 0]))
+    s.advance(ticks=3)
+    assert s.requested[0, 0] == pytest.approx(1.0 + 2 * DT, rel=1e-15, abs=0)
+
+
+def test_a_reference_law_is_given_the_world_position(model):
+    # ReferenceLaw.__call__(t, x, XY): XY the robots' world position at t
+    s = Stepper(model, _EchoReference(dt=DT), x0=np.array([0, 0.5, 0, 0, 0, 0]),
+                reference=_FromXY())
+    s.advance([0.0, 0.0], ticks=4)
+    assert s.XY[0, 0] > 0.005
+    assert s.command()[0, 0] == pytest.approx(s.XY[0, 0] + 0.5, rel=1e-15, abs=0)
+
+
+def test_progress_of_a_python_controller_run_every_hundredth_of_an_odd_length(model):
+    # 350 ticks: reported every 350 // 100 = 3 ticks done (3, 6, ..., 348), then at the end
+    calls = []
+    simulate(model, _ZeroCommand(dt=DT), duration=350 * DT, x0=np.zeros(6),
+             progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(k, 350) for k in range(3, 349, 3)] + [(350, 350)]
+
+
+def test_a_python_controller_runs_description_keeps_the_callers_entries(model):
+    res = simulate(model, _ZeroCommand(dt=DT), duration=2 * DT, x0=X0,
+                   description={"scenario": "push"})
+    assert res.kernel == "compiled+python controller"
+    assert res.description["scenario"] == "push"
+
+
+def test_hold_samples_nothing_again(model, lqr):
+    # Session.hold resumes the tick the last call closed: the readings and estimate at t
+    # stay as they are (a noisy gyro would read a new sample if it sampled again)
+    est = ComplementaryEstimator(dt=DT, a=0.98, encoders=False)
+    sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=3),
+               Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=4)]
+    s = Stepper(model, lqr, x0=X0, sensors=sensors, estimator=est)
+    s.advance(ticks=2)
+    before, estimate = s.readings, s.estimate
+    s.hold()
+    for key in before:
+        np.testing.assert_array_equal(s.readings[key], before[key])
+    np.testing.assert_array_equal(s.estimate, estimate)
+
+
+def test_a_run_of_one_tick_records_its_start_and_end(model, lqr):
+    # simulate(duration=...): "rounded up to whole ticks": one tick, two samples (t = 0, dt)
+    res = simulate(model, lqr, duration=DT, x0=X0)
+    np.testing.assert_allclose(res.t, [0.0, DT], rtol=0, atol=1e-15)
+
+
+def test_the_course_follower_runs_compiled_beside_an_estimator_of_ones_own(model, lqr):
+    # an estimator of one's own runs in Python between ticks; the course follower stays
+    # the compiled law: its reference at t = 0 is the compiled run's
+    from twipkit.estimation.base import Estimator
+    from twipkit.sim.course import Course, CourseFollower
+
+    class Zero(Estimator):
+        required_measurements = ("gyro_pitch",)
+
+        def update(self, t, measurements, command):
+            return np.zeros((command.shape[0], 6))
+
+    course = Course([[0, 0], [1, 0]], speed=0.5, lookahead=0.3)
+    res = simulate(model, lqr, duration=0.02, x0=np.zeros(6), sensors=[Gyro(rate_hz=None)],
+                   estimator=Zero(dt=DT), reference=CourseFollower(course))
+    plain = simulate(model, lqr, duration=0.02, x0=np.zeros(6),
+                     reference=CourseFollower(course))
+    assert res.kernel == "compiled+python estimator"
+    np.testing.assert_array_equal(res.references[:, 0], plain.references[:, 0])
+
+
+def test_the_block_kernel_reports_progress_and_keeps_the_callers_description(model, lqr):
+    # ideal state feedback runs on the block kernel; progress and description as for any
+    # run: about 100 reports, rising to the total, the caller's entries in the description
+    calls = []
+    res = simulate(model, lqr, duration=200 * DT, x0=X0, description={"scenario": "calm"},
+                   progress=lambda done, total: calls.append((done, total)))
+    assert res.kernel == "compiled-block"
+    assert res.description["scenario"] == "calm"
+    done = [c[0] for c in calls]
+    assert {c[1] for c in calls} == {200} and done[-1] == 200
+    assert done == sorted(done) and 90 <= len(calls) <= 110
+
+
+def test_a_robot_starting_at_exactly_the_fall_limit_runs(model, lqr):
+    # "|phi| (rad) beyond which a robot has fallen": at the limit itself it is upright
+    s = Stepper(model, lqr, x0=np.array([[0, 0, 0, 0, 1.0, 0], [0, 0, 0, 0, -1.0, 0]]),
+                fall_limit=1.0)
+    assert s.status.tolist() == ["ok", "ok"]
