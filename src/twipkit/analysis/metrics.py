@@ -317,9 +317,7 @@ def step_metrics_batch(t: np.ndarray, y: np.ndarray, *, target: np.ndarray | flo
     rise = np.where(rose, t90 - t10, np.nan)
     ts2, settled2 = _settling(t, z, 0.02, hold)
     ts5, settled5 = _settling(t, z, 0.05, hold)
-    tail = t >= t[-1] - hold
-    if np.sum(tail) < 1:
-        tail[-1] = True
+    tail = t >= t[-1] - hold           # never empty: hold >= 0 keeps the last sample
     final = Y[:, tail].mean(axis=1)
     converged = np.all(np.abs(Y[:, tail] - final[:, None]) <= 0.02 * np.abs(step)[:, None],
                        axis=1)
@@ -526,9 +524,9 @@ class DisturbanceResponse:
         equilibrium).
     recovery_time : float or None
         s after the disturbance ends (after ``start`` for a held step) until |y - final_value|
-        stays within ``band`` to the end of the window; None if it never does, or only in the
-        window's last 10 %, or if it still moves by more than ``band`` over the window's last
-        fifth (a drift, not a recovery).
+        stays within ``band`` to the end of the window; None if it never does, or is back only
+        after the window's last 10 % begins, or if it still moves by more than ``band`` over the
+        window's last fifth (a drift, not a recovery).
     band : float
         10 % of ``peak_deviation`` (at least 1e-9), y's unit.
     command_energy : float or None
