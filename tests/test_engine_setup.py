@@ -1779,3 +1779,12 @@ def test_a_pwm_drivers_battery_sags_under_load_on_the_tick_kernel():
         s.advance([6.0, 12.0], ticks=2)
         applied.append(s.applied)
     assert np.all(applied[1] < applied[0] - 1e-3)
+
+
+def test_a_complementary_filter_with_yaw_rate_gyro_reads_psi_dot_from_the_gyro():
+    # ComplementaryEstimator(yaw_rate="gyro"): "psi_dot from ... gyro_yaw" (encoders=False:
+    # no odometry, so nothing else gives it)
+    est = ComplementaryEstimator(dt=DT, a=0.98, encoders=False, yaw_rate="gyro")
+    x = estimate_offline(est, {"accel_forward": np.zeros(5), "accel_up": np.full(5, 9.81),
+                               "gyro_pitch": np.zeros(5), "gyro_yaw": np.full(5, 0.3)})
+    np.testing.assert_array_equal(x[:, 3], np.full(5, 0.3))
