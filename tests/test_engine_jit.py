@@ -16,11 +16,16 @@ pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="the plain path
 
 
 def test_the_kernels_laws_are_marked_and_their_entry_points_are_not():
-    for law in (compiled._control, compiled._actuate, compiled._stage_lanes,
-                compiled._rk4_lanes, kernel.sense, kernel._derivative, laws.gyro,
-                rng.normals4):
+    for law in (compiled._control, compiled._pid_control, compiled._stage_lanes,
+                compiled._rk4_lanes, kernel.sense, kernel._derivative,
+                laws.tilt_odometry_lanes, rng.normals4):
         assert isinstance(law, jit._Law), law
         assert law.targetoptions["no_cpython_wrapper"]
+    # the laws and helpers run per lane inside those: inlined by LLVM (jit.inlined), not
+    # by numba's inline="always" (typed again at every call site)
+    for small in (compiled._actuate, compiled._state_feedback, compiled._f_lane,
+                  kernel._six, laws.gyro, laws.lowpass, rng.philox4x32, rng._round):
+        assert isinstance(small, jit._Inlined), small
     for entry in (kernel.tick_range, compiled._block_ticks, compiled._block_kernel,
                   rng.normals_rows):
         assert type(entry) is jit._Entry, entry      # (compiles under its file lock)

@@ -47,7 +47,7 @@ import numpy as np
 
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.elementary import sincos
-from twipkit.sim.engine.jit import compiled_callers, plain_array
+from twipkit.sim.engine.jit import compiled_callers, inlined, plain_array
 from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
 
 __all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
@@ -248,7 +248,7 @@ def _pid_step(st: np.ndarray, base: int, e: float, use_rate: bool, rate: float,
 # a law the tick loop runs in its loops over a block's lanes: inlined there (no call, no
 # array views counted per lane); its other callers (_control, the offline steppers) run the
 # same function
-_lane_law = njit(inline="always", fastmath=_FASTMATH)
+_lane_law = inlined(python={"fastmath": _FASTMATH})
 
 
 @_lane_law
@@ -470,7 +470,7 @@ def _sign(x: float) -> float:
     """numpy.sign for a float: -1, 0 or 1."""
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
-@njit(inline="always")
+@inlined()
 def _record_slot(k: int, every: int, n_ticks: int, n_slots: int) -> int:
     """Recording slot of tick k: every ``every``-th tick and the last one; else -1."""
     if k % every == 0:
@@ -518,13 +518,13 @@ _RC = _RVOLT + 1    # the generated constants (CONSTANTS_SLOPED order)
 _RK = _RC + len(_torque_gen.CONSTANTS_SLOPED)  # 32 rows: the four RK4 stages' derivatives
 _N_ROWS = _RK + 4 * _N_Y
 
-_inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+_inline = inlined(python={"fastmath": _FASTMATH, "error_model": "numpy"})
 _acc_sloped = _inline(_torque_gen.accelerations_sloped_at)
 _motor_torque = _inline(_voltage_gen.wheel_torque_at)     # the motor law (generated)
 
 _sincos = sincos       # (sin x, cos x) without a libm call (elementary.sincos)
 
-@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+@_inline
 def _f_lane(S: np.ndarray, b: int, lane: int, W: int, v: float, psi: float, w: float,
             phi: float, pd: float, ul: float, ur: float, fb: float, fl: float,
             fr: float) -> tuple[float, float, float, float, float]:

@@ -27,7 +27,7 @@ from typing import Any
 
 import numba
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic
 
 from twipkit.sim.engine.jit import inlined
@@ -67,7 +67,7 @@ if numba.config.DISABLE_JIT:      # the plain path (the same functions in Python
         return struct.unpack("<d", struct.pack("<q", int(i)))[0]
 
 
-_inline = njit(inline="always", error_model="numpy")
+_inline = inlined(python={"error_model": "numpy"})
 
 
 # --------------------------------------------------------------------------- sin, cos

@@ -319,7 +319,8 @@ class _Inlined:
         return f"<inlined {self.__module__}.{self.__qualname__}>"
 
 
-def inlined(**options: Any) -> Callable[[Callable[..., Any]], Any]:
+def inlined(*, python: dict[str, Any] | None = None,
+            **options: Any) -> Callable[[Callable[..., Any]], Any]:
     """Decorator: a function that compiled code calls, inlined into its callers by LLVM.
 
     The function is compiled, on its first use from compiled code with a given set of
@@ -328,13 +329,18 @@ def inlined(**options: Any) -> Callable[[Callable[..., Any]], Any]:
     and an IEEE one, each its own code), once for all the call sites of that compile, and
     marked ``alwaysinline``: LLVM puts it into each call site (and a loop around it still
     vectorises). numba's ``inline="always"`` does the same but at its IR level, where each
-    call site is typed and lowered anew (module docstring). A call from Python runs a
-    twin, compiled with ``options``.
+    call site is typed and lowered anew (module docstring; measured on the tick kernel's
+    first compile: its laws, Philox's rounds and the lane helpers inlined that way cost
+    about a fifth of it). A call from Python runs a twin, compiled with ``options`` and
+    then ``python``.
 
     Under ``NUMBA_DISABLE_JIT=1`` the function is returned as it is.
 
     Parameters
     ----------
+    python : dict, optional
+        jit options of the Python twin only (a law whose compiled callers' flags are its
+        own, as under ``inline="always"``, called from Python as it always was).
     **options
         numba jit options (not ``inline``, ``cache``).
     """
@@ -343,7 +349,7 @@ def inlined(**options: Any) -> Callable[[Callable[..., Any]], Any]:
             return py_func
         from numba.extending import overload
 
-        law = _Inlined(py_func, dict(options))
+        law = _Inlined(py_func, {**options, **(python or {})})
 
         def typer(*args: Any, **kws: Any) -> Any:
             return py_func

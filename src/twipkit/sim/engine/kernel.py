@@ -25,7 +25,7 @@ from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import laws, rng
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _borrow, _control, _record_slot, _set_request
-from twipkit.sim.engine.jit import compiled_callers
+from twipkit.sim.engine.jit import compiled_callers, inlined
 from twipkit.sim.engine.laws import FASTMATH
 
 
@@ -161,7 +161,7 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                     _store(SS, RD, i0 + lane, s, m0, two, mean, Z[6, lane], Z[7, lane])
 
 
-@njit(inline="always")
+@inlined()
 def _six(YX: np.ndarray, b: int, o: int, W: int) -> tuple:
     """The six values of block ``b``'s rows 0-5 at column ``o`` of each (the block layout:
     row j of a lane at ``j * W + o``): a lane's state, or its derivative's with ``o``
@@ -170,7 +170,7 @@ def _six(YX: np.ndarray, b: int, o: int, W: int) -> tuple:
             YX[b, 5 * W + o])
 
 
-@njit(inline="always")
+@inlined()
 def _store(SS: np.ndarray, RD: np.ndarray, i: int, s: int, m0: int, two: bool, mean: bool,
            a: float, b: float) -> None:
     """A sample of sensor s (its values a, b) as robot i's reading, or into the sums of a
@@ -318,6 +318,9 @@ def _derivative(plant: int, S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np
             XD[j * W + lane] = out[j]
 
 
+# (numba's inlining, not jit.inlined: compiled on its own and inlined by LLVM, its loop gave
+# some robots' commands another last bit in another lane of the block, measured:
+# tests/test_robustness.py's chunk sizes 7 and 50; a robot's numbers must not depend on it)
 @njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def _sf_row(X1: np.ndarray, T1: np.ndarray, UQ1: np.ndarray, nl: int, t: float, row: int,
             ramp: bool, ref_a: np.ndarray, ref_b: np.ndarray, K: np.ndarray, Nr: np.ndarray,

@@ -53,19 +53,21 @@ from numba import njit
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _borrow
 from twipkit.sim.engine.elementary import atan2, sincos
-from twipkit.sim.engine.jit import compiled_callers
+from twipkit.sim.engine.jit import compiled_callers, inlined
 
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 # a sensor or estimator law, run per lane inside the tick loop's loops over a block:
-# inlined (no call, no array views counted per lane); its scalar callers (offline, tests)
-# call the same function. Inlined code takes its caller's flags: the callers that run these
-# laws (kernel.sense, tilt_odometry_lanes, the offline steppers) are compiled without
-# fastmath (LAW_FLAGS; "fastmath": False said explicitly, else a callee compiled for a
-# fastmath caller inherits its flags), so that every operation is the IEEE one, the same in
-# a SIMD lane as in a scalar one and in every caller (fused multiply-adds, which fastmath's
-# "contract" allows, are chosen by the code generator and could differ between them)
-_law = njit(inline="always", error_model="numpy")
+# inlined by LLVM (jit.inlined: typed and lowered once, not at every call site as numba's
+# inline="always" would; no call, no array views counted per lane); its scalar callers
+# (offline, tests) call the same function. Inlined code takes its caller's flags: the
+# callers that run these laws (kernel.sense, tilt_odometry_lanes, the offline steppers)
+# are compiled without fastmath (LAW_FLAGS; "fastmath": False said explicitly, else a
+# callee compiled for a fastmath caller inherits its flags), so that every operation is
+# the IEEE one, the same in a SIMD lane as in a scalar one and in every caller (fused
+# multiply-adds, which fastmath's "contract" allows, are chosen by the code generator and
+# could differ between them)
+_law = inlined(python={"error_model": "numpy"})
 LAW_FLAGS = {"cache": True, "error_model": "numpy", "fastmath": False}
 
 

@@ -47,7 +47,7 @@ from numba import njit
 
 from twipkit.sim.engine.compiled import _borrow
 from twipkit.sim.engine.elementary import log_pos, sincos_turns53
-from twipkit.sim.engine.jit import compiled_callers
+from twipkit.sim.engine.jit import compiled_callers, inlined
 
 __all__ = ["normals4", "normals_lanes", "normals_rows", "philox4x32", "stream_keys"]
 
@@ -62,7 +62,7 @@ _TWO_M53 = 2.0 ** -53
 _MAX_SAMPLE = 2 ** 61           # c1 holds the sample index's high bits times 8
 
 
-@njit(inline="always", error_model="numpy")
+@inlined(python={"error_model": "numpy"})
 def _round(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64,
            k1: np.uint64) -> tuple[np.uint64, np.uint64, np.uint64, np.uint64]:
     """One Philox4x32 round under the round key (k0, k1): 32-bit words held in uint64, the
@@ -72,13 +72,13 @@ def _round(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.ui
     return (p1 >> _S32) ^ c1 ^ k0, p1 & _LO32, (p0 >> _S32) ^ c3 ^ k1, p0 & _LO32
 
 
-@njit(inline="always", error_model="numpy")
+@inlined(python={"error_model": "numpy"})
 def _bump(k0: np.uint64, k1: np.uint64) -> tuple[np.uint64, np.uint64]:
     """The next round key: the Weyl increments, modulo 2^32."""
     return (k0 + _W0) & _LO32, (k1 + _W1) & _LO32
 
 
-@njit(inline="always", error_model="numpy")
+@inlined(python={"error_model": "numpy"})
 def philox4x32(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64,
                k1: np.uint64) -> tuple[np.uint64, np.uint64, np.uint64, np.uint64]:
     """Philox4x32-10 of counter (c0, c1, c2, c3) under key (k0, k1): four 32-bit words
@@ -108,7 +108,7 @@ def philox4x32(c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: n
     return _round(c0, c1, c2, c3, k0, k1)
 
 
-@njit(inline="always", error_model="numpy")
+@inlined(python={"error_model": "numpy"})
 def _pair(key: np.uint64, key_hi: np.uint64, sample: np.uint64, stream: np.uint64,
           pair: np.uint64, robot: np.uint64) -> tuple[float, float]:
     """The normal pair ``pair`` (0 or 1) of one sample (module docstring): the counter
@@ -121,7 +121,7 @@ def _pair(key: np.uint64, key_hi: np.uint64, sample: np.uint64, stream: np.uint6
     return _box_muller(w0 | (w1 << _S32), w2 | (w3 << _S32))
 
 
-@njit(inline="always", error_model="numpy")
+@inlined(python={"error_model": "numpy"})
 def _box_muller(a: np.uint64, b: np.uint64) -> tuple[float, float]:
     """The normal pair of two words (module docstring), without libm calls: u1 is taken
     as the integer ``m = (a >> 11) + 1`` (u1 = m 2^-53, exact), the angle as the integer
