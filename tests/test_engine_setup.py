@@ -312,13 +312,26 @@ def _refusals(model, lqr):
          "controller must be a twipkit Controller; got str"),
         ("delay_ticks", run(delay_ticks=-1),
          "delay_ticks must be a non-negative integer; got -1"),
+        ("delay_ticks not whole", run(delay_ticks=2.5),
+         "delay_ticks must be a non-negative integer; got 2.5"),
+        ("fall_limit zero", run(fall_limit=0.0), "fall_limit must be in (0, pi] rad; got 0.0"),
+        ("x0 of five states", run(x0=np.zeros(5)),
+         "x0 must have shape (6,) or (N, 6) with N = 1 (states x, v, psi, psi_dot, phi, "
+         "phi_dot); got (5,)"),
+        ("a plant of one's own", lambda: simulate(_MyPlant(), lqr, duration=0.02, x0=X0),
+         "the engine cannot run this configuration: plant _MyPlant is not compiled (the "
+         "plant, actuator and sensors must be built-in laws; a controller, estimator or "
+         "reference law of one's own runs in Python between ticks)"),
         ("fall_limit", run(fall_limit=4.0), "fall_limit must be in (0, pi] rad; got 4.0"),
         ("duration type", run(duration="long"),
          "duration must be a number of seconds; got 'long'"),
         ("duration sign", run(duration=-1.0), "duration must be positive seconds; got -1.0"),
         ("record_every", run(record_every=0),
          "record_every must be a positive integer; got 0"),
+        ("record_every True", run(record_every=True),
+         "record_every must be a positive integer; got True"),
         ("substeps", run(substeps=0), "substeps must be a positive integer; got 0"),
+        ("substeps True", run(substeps=True), "substeps must be a positive integer; got True"),
         ("disturbance type", run(disturbances=[1.0]),
          "disturbances must be ForceDisturbance objects; got float"),
         ("actuator type", run(actuator="ideal"),
@@ -414,8 +427,39 @@ def _refusals(model, lqr):
         ("ramp reference batch (tick kernel)", stepper(
             x0=np.zeros((2, 6)), reference=RampReference(np.zeros(6), np.zeros((3, 6)))),
          "reference must have shape (6,) or (2, 6); got (3, 6)"),
+        ("Stepper dt zero", stepper(controller=None, dt=0.0),
+         "dt must be a positive number of seconds; got 0.0"),
+        ("Stepper dt within 1e-9 but not 1e-12 of the controller's",
+         stepper(dt=DT * (1 + 1e-10)),
+         f"dt = {DT * (1 + 1e-10)!r} s disagrees with the controller's period 0.005 s; give "
+         "one or make them agree"),
+        ("Stepper batch True", stepper(batch=True), "batch must be a positive integer; got True"),
+        ("a run with a sensor of one's own", run(sensors=[_MyGyro(rate_hz=None)]),
+         "the engine cannot run this configuration: sensor _MyGyro is not compiled (the "
+         "plant, actuator and sensors must be built-in laws; a controller, estimator or "
+         "reference law of one's own runs in Python between ticks)"),
+        ("Stepper with a sensor of one's own", stepper(sensors=[_MyGyro(rate_hz=None)]),
+         "the engine cannot run this configuration: sensor _MyGyro is not compiled"),
+        ("advance ticks True", lambda: Stepper(model, lqr, x0=X0).advance(ticks=True),
+         "ticks must be a positive integer; got True"),
+        ("accept with XY alone of the wrong shape",
+         held_then(lambda s: s.accept(X0[None], np.zeros((1, 3)))),
+         "state must have shape (1, 6) and XY (1, 2); got (1, 6) and (1, 3)"),
+        ("varied slope at a right angle", lambda: varied_params(p, slope=math.pi / 2),
+         f"slope must be in (-pi/2, pi/2) rad; got {math.pi / 2!r}"),
         *_offline_refusals(model, lqr),
     ]
+
+
+class _MyPlant:
+    """A plant of one's own: the engine has no compiled law of it."""
+
+    name = "mine"
+    input_unit = "N m"
+
+
+class _MyGyro(Gyro):
+    """A sensor of one's own (a subclass is another law: the engine has none of it)."""
 
 
 def _offline_refusals(model, lqr):
@@ -425,6 +469,7 @@ def _offline_refusals(model, lqr):
     from twipkit.model import load_model
     from twipkit.sim.actuators import IdealActuator, PWMMotorDriver
     from twipkit.sim.engine import ActuatorSteps, EstimatorSteps, SensorSteps
+    from twipkit.sim.engine.offline import disturbance_forces
 
     class MyController(Controller):
         def step(self, t, observation, reference):
@@ -457,15 +502,25 @@ def _offline_refusals(model, lqr):
          "batch must be a positive integer; got 2.5"),
         ("ControllerSteps reset batch", lambda: ControllerSteps(lqr).reset(True),
          "batch must be a positive integer; got True"),
+        ("ControllerSteps reset batch not whole", lambda: ControllerSteps(lqr).reset(2.5),
+         "batch must be a positive integer; got 2.5"),
         ("ControllerSteps shapes", lambda: ControllerSteps(lqr, batch=2).step(
             0.0, np.zeros((3, 6))),
          "observation and reference must have shape (2, 6) for the 2 robots; got (3, 6) and "
+         "(3, 6)"),
+        ("ControllerSteps reference shape alone", lambda: ControllerSteps(lqr, batch=2).step(
+            0.0, np.zeros((2, 6)), np.zeros((3, 6))),
+         "observation and reference must have shape (2, 6) for the 2 robots; got (2, 6) and "
          "(3, 6)"),
         ("EstimatorSteps type", lambda: EstimatorSteps("kalman"),
          "estimator must be an Estimator (twipkit.estimation); got str"),
         ("EstimatorSteps of one's own", lambda: EstimatorSteps(MyEstimator(dt=DT)),
          "EstimatorSteps runs built-in estimators' compiled laws; estimator MyEstimator is "
          "not compiled (call its own update)"),
+        ("EstimatorSteps keys without what it reads", lambda: EstimatorSteps(
+            est, keys=("gyro_pitch",)),
+         "estimator needs measurements ['gyro_pitch', 'accel_forward', 'accel_up']; missing "
+         "['accel_forward', 'accel_up'] (given ['gyro_pitch'])"),
         ("EstimatorSteps batch", lambda: EstimatorSteps(est, batch=0),
          "batch must be a positive integer; got 0"),
         ("ActuatorSteps of one's own", lambda: ActuatorSteps(MyActuator(), model, h=1e-3),
@@ -479,8 +534,27 @@ def _offline_refusals(model, lqr):
         ("ActuatorSteps request shape", lambda: ActuatorSteps(None, model, h=1e-3).duty(
             np.zeros((2, 2))),
          "request must have shape (1, 2); got (2, 2)"),
+        ("ActuatorSteps latched request shape", lambda: ActuatorSteps(
+            None, model, h=1e-3).set_request(np.zeros((2, 2))),
+         "request must have shape (1, 2); got (2, 2)"),
+        ("ActuatorSteps state shape", lambda: ActuatorSteps(None, model, h=1e-3).apply(
+            np.zeros((2, 6))),
+         "state must have shape (1, 6); got (2, 6)"),
+        ("EstimatorSteps batch True", lambda: EstimatorSteps(est, batch=True),
+         "batch must be a positive integer; got True"),
+        ("disturbance_forces batch True", lambda: disturbance_forces([], 0.0, batch=True),
+         "batch must be a positive integer; got True"),
+        ("disturbance_forces batch not whole", lambda: disturbance_forces([], 0.0, batch=2.5),
+         "batch must be a positive integer; got 2.5"),
+        ("disturbance_forces batch zero", lambda: disturbance_forces([], 0.0, batch=0),
+         "batch must be a positive integer; got 0"),
         ("SensorSteps batch", lambda: SensorSteps(acc, model, dt=DT, batch=0),
          "batch must be a positive integer; got 0"),
+        ("SensorSteps batch True", lambda: SensorSteps(acc, model, dt=DT, batch=True),
+         "batch must be a positive integer; got True"),
+        ("SensorSteps substep derivative shape", _second_read_with_short_substep_xdot(model),
+         "substep_xdot must be finite, of shape (1, 4, 6) or (4, 6) (the 4 RK4 substep "
+         "boundaries between ticks, substeps = 5); got (1, 3, 6)"),
         ("SensorSteps dt", lambda: SensorSteps(acc, model, dt=0.0),
          "dt (s) must be positive; got 0.0"),
         ("SensorSteps without sensors", lambda: SensorSteps([], model, dt=DT),
@@ -488,6 +562,9 @@ def _offline_refusals(model, lqr):
         ("SensorSteps state shape", lambda: SensorSteps(acc, model, dt=DT).read(
             0.0, np.zeros((2, 6)), np.zeros(6)),
          "state x must be finite, of shape (1, 6) or (6,); got (2, 6)"),
+        ("SensorSteps derivative shape", lambda: SensorSteps(acc, model, dt=DT).read(
+            0.0, X0, np.zeros((2, 6))),
+         "derivative xdot must be finite, of shape (1, 6) or (6,); got (2, 6)"),
         ("SensorSteps accelerometer without xdot", lambda: SensorSteps(acc, model, dt=DT
                                                                        ).read(0.0, X0),
          "the accelerometer needs the state derivative; give xdot (N, 6)"),
@@ -496,6 +573,17 @@ def _offline_refusals(model, lqr):
                                                                  substep_states=np.zeros((4, 6))),
          "substep_states on the first read: the run starts at it, with no substep boundaries "
          "before it"),
+        ("SensorSteps substep states on the first read (one boundary)", lambda: SensorSteps(
+            Gyro(rate_hz=1000.0), model, dt=0.002, substeps=2).read(
+                0.0, X0, substep_states=np.zeros((1, 6))),
+         "substep_states on the first read: the run starts at it, with no substep boundaries "
+         "before it"),
+        ("SensorSteps fast gyro without substep states (one boundary)",
+         _second_read_without_substep_states(model),
+         "the gyro (1000 Hz, readout 'latest') sample(s) faster than the ticks (dt = 0.002 "
+         "s): inside simulate it samples at the 1 RK4 substep boundaries between ticks too "
+         "(substeps = 2), so a read from the tick states alone would differ; give those "
+         "states as substep_states (1, 1, 6)"),
         ("SensorSteps fast accelerometer without substep_xdot (one boundary)",
          _second_read_without_substep_xdot(model),
          "the accelerometer samples between ticks and needs the state derivative there; give "
@@ -521,6 +609,10 @@ def _offline_refusals(model, lqr):
         ("estimate_offline own estimator shape", lambda: estimate_offline(
             MyEstimator(dt=DT), {"gyro_pitch": np.zeros(3)}),
          "estimator.update must return shape (1, 6); got (6,)"),
+        ("an estimator of one's own returning one row", lambda: simulate(
+            model, lqr, duration=0.01, x0=X0, sensors=[Gyro(rate_hz=None)],
+            estimator=MyEstimator(dt=DT)),
+         "estimator.update must return shape (1, 6); got (6,)"),
         ("Stepper with an estimator of one's own and no sensors", lambda: Stepper(
             model, lqr, x0=X0, estimator=MyEstimator(dt=DT)),
          "an estimator needs sensors; give sensors=..."),
@@ -528,6 +620,32 @@ def _offline_refusals(model, lqr):
             model, MyController(dt=DT), duration=0.01, x0=X0),
          "controller.step must return shape (1, 2) (left, right per robot); got (2,)"),
     ]
+
+
+def _second_read_with_short_substep_xdot(model):
+    """A 1 kHz accelerometer under a 200 Hz loop with 5 substeps, given 3 derivatives
+    between ticks where there are 4 boundaries."""
+    from twipkit.sim.engine import SensorSteps
+
+    def go():
+        steps = SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1), model,
+                            dt=0.005, substeps=5)
+        steps.read(0.0, X0, np.zeros(6))
+        steps.read(0.005, X0, np.zeros(6), substep_states=np.zeros((4, 6)),
+                   substep_xdot=np.zeros((3, 6)))
+    return go
+
+
+def _second_read_without_substep_states(model):
+    """A 1 kHz gyro under a 500 Hz loop with 2 RK4 substeps: one boundary between ticks,
+    so the second read needs the state there."""
+    from twipkit.sim.engine import SensorSteps
+
+    def go():
+        steps = SensorSteps(Gyro(rate_hz=1000.0), model, dt=0.002, substeps=2)
+        steps.read(0.0, X0)
+        steps.read(0.002, X0)
+    return go
 
 
 def _second_read_without_substep_xdot(model):
@@ -1061,3 +1179,540 @@ def test_end_index_is_the_integer_sample_where_a_fallen_robot_stopped(model):
     assert np.all(np.abs(res.states[1, :k, 4]) <= math.radians(80.0))
     # it fell within the substep that ends at or before that sample's tick
     assert res.t[k - 1] < res.end_time[1] <= res.t[k] + 1e-12
+
+
+# --------------------------------------------------------------------------- the full run's
+# survivors (session 8): each test states what a docstring promises, against a value
+# computed here (tests/mutation/results/engine-full.txt lists the mutants they kill)
+
+class _CountingLaw(ReferenceLaw):
+    """A reference law of one's own that records the times it is asked at."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+        self.batch = None
+
+    def reset(self, batch):
+        self.times, self.batch = [], batch
+
+    def __call__(self, t, x, XY):
+        self.times.append(t)
+        r = np.zeros_like(x)
+        r[:, 0] = 0.3
+        return r
+
+
+class _EchoReference(Controller):
+    """A controller of one's own whose request is (r_x, phi seen): what it was given."""
+
+    def step(self, t, observation, reference):
+        return np.column_stack([reference[:, 0], observation[:, 4]])
+
+
+def test_given_commands_under_a_reference_law_are_held_and_the_law_asked_every_tick(
+        model, lqr):
+    # Stepper.advance(commands): "the request held over every one of these ticks, in place
+    # of the controller's output"; a ReferenceLaw "is called in Python once per tick"
+    law = _CountingLaw()
+    s = Stepper(model, lqr, x0=X0, reference=law)
+    assert law.batch == 1                   # reset for the Stepper's robots
+    s.advance([0.2, -0.1], ticks=3)
+    np.testing.assert_array_equal(s.requested, [[0.2, -0.1]])
+    # once at each tick advanced
+    assert law.times == pytest.approx([0.0, DT, 2 * DT], abs=1e-15)
+
+
+def test_advance_follows_a_callable_reference_at_each_tick(model, lqr):
+    # a compiled controller under a callable reference: the request of the tick advanced
+    # is the law on the state and r(t) at that tick, not a zero reference
+    def ref(t):
+        return np.array([0.1 + 2.0 * t, 0, 0.05, 0, 0, 0])
+
+    s = Stepper(model, lqr, x0=X0, reference=ref)
+    s.advance(ticks=2)
+    x1, t1 = s.state, s.t
+    s.advance(ticks=1)
+    np.testing.assert_allclose(s.requested, _law(lqr, x1, ref(t1)), rtol=1e-12, atol=1e-12)
+
+
+def test_command_of_a_python_controller_is_given_the_reference(model):
+    s = Stepper(model, _EchoReference(dt=DT), x0=X0,
+                reference=np.array([0.4, 0, 0, 0, 0, 0]))
+    np.testing.assert_array_equal(s.command(), [[0.4, X0[4]]])
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_command_then_advance_with_it_is_the_tick_advance_runs(model, lqr, delay):
+    # Stepper.command(): "the controller's state steps once, as at a tick (give it to
+    # advance next to run that tick)": nothing else moves, so the tick run with it reads,
+    # estimates and moves as the plain advance (noisy gyro, filter, delay line)
+    def build():
+        sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=3),
+                   Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=4)]
+        est = ComplementaryEstimator(dt=DT, a=0.98, encoders=False)
+        return Stepper(model, lqr, x0=X0, sensors=sensors, estimator=est,
+                       delay_ticks=delay)
+
+    a, b = build(), build()
+    for _ in range(3):
+        a.advance(a.command())
+        b.advance()
+    np.testing.assert_array_equal(a.state, b.state)
+    np.testing.assert_array_equal(a.estimate, b.estimate)
+    for key in b.readings:
+        np.testing.assert_array_equal(a.readings[key], b.readings[key])
+
+
+def test_a_python_controller_sees_a_restarted_robot_at_its_new_state(model):
+    # reset_robots without sensors (ideal sensing): the controller's observation of the
+    # restarted robot is its new state at once
+    s = Stepper(model, _EchoReference(dt=DT), x0=np.tile(X0, (2, 1)))
+    s.advance(ticks=2)
+    s.reset_robots([False, True], np.array([[0, 0, 0, 0, -0.07, 0]]))
+    u = s.command()
+    assert u[1, 1] == -0.07
+    assert u[0, 1] == s.state[0, 4]
+
+
+def test_a_run_of_more_ticks_than_a_reference_chunk_advances_them_all(model, lqr,
+                                                                      monkeypatch):
+    # Session.advance splits a run into kernel calls bounded by the tabulated reference's
+    # chunk: 12 values per call here (2 ticks of one row), 7 ticks in one advance
+    from twipkit.sim.engine import run as engine_run
+
+    def ref(t):
+        return np.array([0.1 + t, 0, 0, 0, 0, 0])
+
+    whole = Stepper(model, lqr, x0=X0, reference=ref)
+    monkeypatch.setattr(engine_run, "_CHUNK_VALUES", 12)
+    split = Stepper(model, lqr, x0=X0, reference=ref)
+    assert split._s.chunk == 2
+    whole.advance(ticks=7)
+    split.advance(ticks=7)
+    assert split.t == pytest.approx(7 * DT, abs=1e-15)
+    np.testing.assert_allclose(split.state, whole.state, rtol=1e-12, atol=1e-15)
+
+
+def test_a_tabulated_reference_that_changes_shape_later_is_refused(model, lqr):
+    def ref(t):
+        return np.zeros(6) if t < DT / 2 else np.zeros(5)
+
+    s = Stepper(model, lqr, x0=X0, reference=ref)
+    with pytest.raises(SimulationError) as err:
+        s.advance(ticks=2)
+    assert str(err.value) == "reference(0.005) must have shape (6,) or (1, 6); got (5,)"
+
+
+def test_hold_with_commands_holds_them_and_accept_opens_the_next_tick(model, lqr):
+    # Stepper.hold(commands): the given request through the (ideal) actuator is the plant
+    # input over the tick; accept() closes it, so the next advance runs
+    s = Stepper(model, lqr, x0=X0)
+    np.testing.assert_array_equal(s.hold([0.25, -0.5]), [[0.25, -0.5]])
+    s.accept(s.state, s.XY)
+    s.advance(ticks=1)
+    assert s.t == pytest.approx(2 * DT, abs=1e-15)
+
+
+def test_a_steppers_params_and_substeps_are_the_runs(model, lqr):
+    # Stepper(params=..., substeps=...) as for simulate: the same plant and integration
+    from twipkit.sim.disturbances import varied_params
+
+    p = varied_params(model.param_vector(), mass_scale=1.5)
+    for kw in ({"params": p}, {"substeps": 1}):
+        s = Stepper(model, lqr, x0=X0, **kw)
+        s.advance(ticks=10)
+        res = simulate(model, lqr, duration=10 * DT, x0=X0, **kw)
+        np.testing.assert_allclose(s.state, res.states[:, -1], rtol=1e-12, atol=1e-14)
+    plain = Stepper(model, lqr, x0=X0)
+    plain.advance(ticks=10)
+    assert not np.allclose(plain.state, s.state, rtol=1e-9, atol=0)
+
+
+def test_a_robot_restarted_past_the_limit_ends_now_and_a_01_mask_is_boolean(model, lqr):
+    # reset_robots: a robot restarted beyond the fall limit is fallen at once, its end
+    # time the present t; a mask of 0/1 selects as the booleans it stands for
+    sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=5)]
+    s = Stepper(model, lqr, x0=np.tile(X0, (2, 1)), sensors=sensors)
+    s.advance(ticks=3)
+    s.reset_robots(np.array([1, 0]), np.array([[0, 0, 0, 0, 1.5, 0]]))
+    assert s.status.tolist() == ["fallen", "ok"]
+    assert s.end_time[0] == pytest.approx(3 * DT, abs=1e-15) and np.isinf(s.end_time[1])
+    b = Stepper(model, lqr, x0=np.tile(X0, (2, 1)),
+                sensors=[Gyro(rate_hz=None, noise_std=0.01, seed=5)])
+    b.advance(ticks=3)
+    b.reset_robots(np.array([True, False]), np.array([[0, 0, 0, 0, 1.5, 0]]))
+    for key in b.readings:
+        np.testing.assert_array_equal(s.readings[key], b.readings[key])
+
+
+@pytest.mark.parametrize("interpolation", ["nearest", "linear"])
+def test_the_scheduled_controller_runs_its_interpolation_on_the_engine(model,
+                                                                       interpolation):
+    # ScheduledController (Muhammad et al. 2013's schedule, mirrored): the engine's first
+    # request is u = -K(phi, phi_dot) x with K the schedule's gains for that interpolation
+    # (GainSchedule.gains), zero reference and operating point; phi between grid points
+    from twipkit.control.scheduled import ScheduledController, muhammad2013_schedule
+
+    full = muhammad2013_schedule(model, mirror="full")
+    c = ScheduledController(full, dt=DT, interpolation=interpolation)
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, 1.3 * np.pi / 18, 2.0])
+    K, _ = full.gains(np.array([x0[4]]), np.array([x0[5]]), interpolation=interpolation)
+    res = simulate(model, c, duration=DT, x0=x0)
+    np.testing.assert_allclose(res.requested[0, 0], -K[0] @ x0, rtol=1e-12, atol=1e-12)
+    other = "linear" if interpolation == "nearest" else "nearest"
+    K2, _ = full.gains(np.array([x0[4]]), np.array([x0[5]]), interpolation=other)
+    assert not np.allclose(-K2[0] @ x0, -K[0] @ x0, rtol=1e-6, atol=0)
+
+
+def test_estimate_offline_gives_an_own_estimator_the_commands_for_every_robot():
+    # estimate_offline with an estimator of one's own: its update gets each tick's command,
+    # and readings (N, T) give estimates (N, T, 6)
+    from twipkit.estimation.base import Estimator
+
+    class Commanded(Estimator):
+        required_measurements = ("gyro_pitch",)
+
+        def update(self, t, measurements, command):
+            out = np.zeros((command.shape[0], 6))
+            out[:, 0], out[:, 1] = command[:, 0], measurements["gyro_pitch"]
+            return out
+
+    u = np.arange(2 * 3 * 2, dtype=float).reshape(2, 3, 2)
+    gyro = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
+    x = estimate_offline(Commanded(dt=DT), {"gyro_pitch": gyro}, commands=u)
+    assert x.shape == (2, 3, 6)
+    np.testing.assert_array_equal(x[:, :, 0], u[:, :, 0])
+    np.testing.assert_array_equal(x[:, :, 1], gyro)
+
+
+def test_disturbance_forces_are_one_robots_by_default():
+    from twipkit.sim.engine.offline import disturbance_forces
+
+    F = disturbance_forces([force_step(start=0.0, force=2.0)], 0.1)
+    np.testing.assert_array_equal(F, [[2.0, 0.0, 0.0]])
+
+
+def test_varied_params_defaults_keep_mass_and_inertia_and_one_row(model):
+    # varied_params: mass_scale and inertia_scale 1 by default; batch: "by default the
+    # length of the longest sequence given (1 if none)", else the batch given
+    from twipkit.sim.disturbances import varied_params
+
+    p = model.param_vector()
+    one = varied_params(p, slope=0.1)
+    assert one.shape == (1, p.shape[0])
+    expected = p.copy()
+    expected[-1] = 0.1                      # slope is PARAM_NAMES' last
+    np.testing.assert_array_equal(one[0], expected)
+    three = varied_params(p, mass_scale=1.5, batch=3)
+    assert three.shape == (3, p.shape[0])
+
+
+def test_an_impulse_describes_itself_as_an_impulse():
+    d = force_impulse(start=0.1, impulse=0.5, duration=0.01)
+    assert d.kind == "impulse" and d.describe()["kind"] == "impulse"
+
+
+def test_actuator_steps_read_the_motor_from_the_robot_parameters_given():
+    # ActuatorSteps(params=...): the PWM driver's battery sag at rest is
+    # R_int * sum(duty * V / R_a) with each robot's own armature resistance R_a
+    # (test_actuators.py's battery-sag law), here R_a doubled for the second robot
+    from twipkit.model import load_model
+    from twipkit.params import PARAM_NAMES
+    from twipkit.sim.actuators import PWMMotorDriver
+    from twipkit.sim.engine import ActuatorSteps
+
+    robot = load_model("arduino_pd")
+    p = np.tile(robot.param_vector(), (2, 1))
+    p[1, PARAM_NAMES.index("resistance")] *= 2.0
+    Ra = p[:, PARAM_NAMES.index("resistance")]
+    drv = ActuatorSteps(PWMMotorDriver(nominal_voltage=12.0, internal_resistance=0.3,
+                                       pwm_bits=None), robot, batch=2, h=1e-3, params=p)
+    drv.set_request(np.array([6.0, 12.0]))
+    x = np.zeros(6)
+    drv.apply(x)
+    drv.apply(x)
+    v = 12.0 - 0.3 * (0.5 * 6.0 / Ra + 12.0 / Ra)
+    np.testing.assert_allclose(drv.supply_voltage, v, rtol=1e-12)
+
+
+def test_a_run_reported_by_progress_is_the_run_without_it(model, lqr):
+    # simulate(progress=...) on the tick kernel reports "about 100 times", so it runs in
+    # chunks of (ticks + 1) // 100 ticks (at least 1): 198 ticks, chunks of 1, each tick
+    # reported with its whole count; the chunks join so that nothing is sampled twice (a
+    # noisy gyro and accelerometer, a complementary filter): the same run as in one call
+    def run(progress=None):
+        sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=3),
+                   Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=4)]
+        est = ComplementaryEstimator(dt=DT, a=0.98, encoders=False)
+        return simulate(model, lqr, duration=198 * DT, x0=X0, sensors=sensors,
+                        estimator=est, progress=progress)
+
+    calls = []
+    chunked = run(lambda done, total: calls.append((done, total)))
+    whole = run()
+    assert calls == [(k, 198) for k in range(1, 199)] + [(198, 198)]
+    for name in ("states", "commands", "requested", "references"):
+        np.testing.assert_array_equal(getattr(chunked, name), getattr(whole, name))
+    for key in whole.measurements:
+        np.testing.assert_array_equal(chunked.measurements[key], whole.measurements[key])
+    for key in whole.estimates:
+        np.testing.assert_array_equal(chunked.estimates[key], whole.estimates[key])
+
+
+def test_a_constant_reference_per_robot_on_the_tick_kernel_is_each_robots(model, lqr):
+    # a (N, 6) constant reference: robot i's request is the law on its own row
+    ref = np.array([[0.1, 0, 0, 0, 0, 0], [0.3, 0, 0.2, 0, 0, 0]])
+    s = Stepper(model, lqr, x0=np.zeros((2, 6)), reference=ref)
+    np.testing.assert_allclose(s.command(), _law(lqr, np.zeros((2, 6)), ref), rtol=1e-12,
+                               atol=1e-12)
+
+
+def test_a_per_robot_callable_reference_on_the_tick_kernel_is_each_robots(model, lqr):
+    # a callable returning (N, 6): robot i follows its own row, each tick; a later value
+    # of another shape is refused with the engine's message
+    def ref(t):
+        return np.array([[0.1 + t, 0, 0, 0, 0, 0], [-0.2, 0, 0.3 * t, 0, 0, 0]])
+
+    s = Stepper(model, lqr, x0=np.zeros((2, 6)), reference=ref)
+    s.advance(ticks=2)
+    np.testing.assert_allclose(s.command(), _law(lqr, s.state, ref(s.t)), rtol=1e-12,
+                               atol=1e-12)
+
+    def changes(t):
+        return np.zeros((2, 6)) if t < DT / 2 else np.zeros((2, 5))
+
+    s = Stepper(model, lqr, x0=np.zeros((2, 6)), reference=changes)
+    with pytest.raises(SimulationError) as err:
+        s.advance(ticks=2)
+    assert str(err.value) == "reference(0.005) must have shape (6,) or (2, 6); got (2, 5)"
+
+
+def test_a_shared_constant_reference_is_every_robots_on_the_tick_kernel(model, lqr):
+    ref = np.array([0.2, 0, 0.1, 0, 0, 0])
+    s = Stepper(model, lqr, x0=np.zeros((3, 6)), reference=ref)
+    np.testing.assert_allclose(s.command(), _law(lqr, np.zeros((3, 6)), np.tile(ref, (3, 1))),
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_controller_steps_are_for_one_robot_by_default(lqr):
+    steps = ControllerSteps(lqr)
+    assert steps.batch == 1
+    u = steps.step(0.0, X0)
+    np.testing.assert_allclose(u, _law(lqr, X0, np.zeros(6)), rtol=1e-12, atol=1e-12)
+
+
+def test_with_one_substep_empty_substep_states_are_accepted_on_every_read(model):
+    # SensorSteps.read: substep_states are "the states at the RK4 substep boundaries ...
+    # j = 1 .. substeps - 1": with one substep there are none, so a caller that always
+    # passes them (empty) is read as one passing none, the first read included
+    from twipkit.sim.engine import SensorSteps
+
+    def reads(empty):
+        steps = SensorSteps(Gyro(rate_hz=1000.0, noise_std=0.01, seed=2), model, dt=0.002,
+                            substeps=1)
+        kw = {"substep_states": np.zeros((0, 6))} if empty else {}
+        return [steps.read(k * 0.002, X0, **kw)["gyro_pitch"] for k in range(3)]
+
+    np.testing.assert_array_equal(reads(True), reads(False))
+
+
+def test_a_fast_accelerometers_mean_is_the_mean_of_its_samples_at_the_boundaries(model):
+    # SensorSteps.read with substep_xdot: a 1 kHz accelerometer (readout "mean") under a
+    # 200 Hz loop with 5 substeps reads, at the tick, the mean of its samples at the four
+    # boundaries and the tick; the same sensor read "latest" at each of those instants (a
+    # 1 kHz loop, one substep) gives the samples (noise-free: the law alone)
+    from twipkit.sim.engine import SensorSteps
+
+    rng = np.random.default_rng(1)
+    xs = 0.05 * rng.standard_normal((6, 6))       # the states at 0, 1, ..., 5 ms
+    xds = rng.standard_normal((6, 6))             # and their derivatives
+    mean = SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1, readout="mean"),
+                       model, dt=0.005, substeps=5)
+    mean.read(0.0, xs[0], xds[0])
+    got = mean.read(0.005, xs[5], xds[5], substep_states=xs[1:5], substep_xdot=xds[1:5])
+    one = SensorSteps(Accelerometer(rate_hz=1000.0, mount_height=0.1), model, dt=0.001,
+                      substeps=1)
+    samples = [one.read(0.001 * k, xs[k], xds[k]) for k in range(6)]
+    for key in ("accel_forward", "accel_up"):
+        expected = np.mean([r[key][0] for r in samples[1:]])
+        assert got[key][0] == pytest.approx(expected, rel=1e-12, abs=0)
+        assert not np.isclose(samples[1][key][0], samples[5][key][0])
+
+
+def test_simulate_reference_runs_the_robots_of_the_params_given(model, lqr):
+    # simulate_reference(params=...): the per-robot plant, as simulate's; RK4 at 1 ms
+    # against DOP853 at rtol 1e-10 over 0.1 s agree to well within 1e-6 (fourth order:
+    # test_sim_engine.py measures the error), while 1.5 times the body mass moves the
+    # tilt by far more; SciPy carries each tick whole (no RK4 substeps recorded)
+    from twipkit.sim.disturbances import varied_params
+    from twipkit.sim.engine import simulate_reference
+
+    p = varied_params(model.param_vector(), mass_scale=1.5)
+    ref = simulate_reference(model, lqr, duration=0.1, x0=X0, params=p)
+    rk4 = simulate(model, lqr, duration=0.1, x0=X0, params=p)
+    nominal = simulate(model, lqr, duration=0.1, x0=X0)
+    np.testing.assert_allclose(ref.states, rk4.states, rtol=0, atol=1e-6)
+    assert np.max(np.abs(nominal.states - rk4.states)) > 1e-4
+    assert ref.substeps == 1
+
+
+def test_a_sensor_at_exactly_the_fast_threshold_is_read_as_a_tick_sensor(model):
+    # SensorSteps (and the engine) count a sensor as faster than the controller when its
+    # period is below dt (1 - 1e-9): at exactly that period it samples at the ticks only,
+    # so its reads need no substep states
+    from twipkit.sim.engine import SensorSteps
+
+    gyro = Gyro(rate_hz=200.0000002)
+    steps = SensorSteps(gyro, model, dt=0.005, substeps=5)
+    assert gyro.period == 0.005 * (1.0 - 1e-9)       # (this rate's period, exactly)
+    steps.read(0.0, X0)
+    out = steps.read(0.005, X0)
+    assert out["gyro_pitch"][0] == X0[5]
+
+
+def test_accept_reads_the_sensors_at_the_new_state_and_falls_past_the_limit_only(model,
+                                                                                  lqr):
+    # Stepper.accept: "then the sensors and the estimator sample at the new t" (a
+    # noise-free gyro reads the accepted pitch rate); a robot "past the fall limit" is
+    # fallen: at exactly the limit it still runs
+    s = Stepper(model, lqr, x0=np.tile(X0, (2, 1)), sensors=[Gyro(rate_hz=None)],
+                fall_limit=1.0)
+    s.hold()
+    new = np.array([[0, 0, 0, 0, 1.0, 0.3], [0, 0, 0, 0, -np.nextafter(1.0, 2.0), 0.0]])
+    s.accept(new, np.zeros((2, 2)))
+    np.testing.assert_array_equal(s.readings["gyro_pitch"], [0.3, 0.0])
+    assert s.status.tolist() == ["ok", "fallen"]
+
+
+def test_a_tick_kernel_result_records_its_settings_and_a_fall_at_t0(model, lqr):
+    # SimResult from the tick kernel: the input unit, tick, recording interval, substeps
+    # and fall limit the run used; a robot fallen at t = 0 stopped at sample 0
+    x0 = np.array([[0, 0, 0, 0, 0.05, 0], [0, 0, 0, 0, 1.4, 0]])
+    res = simulate(model, lqr, duration=10 * DT, x0=x0, sensors=[Gyro(rate_hz=None)],
+                   record_every=2, substeps=3, fall_limit=1.2)
+    assert res.kernel == "compiled"
+    assert (res.input_unit, res.dt, res.record_every, res.substeps, res.fall_limit) == (
+        model.input_unit, DT, 2, 3, 1.2)
+    assert res.status == ("ok", "fallen")
+    assert res.end_index.tolist() == [len(res.t) - 1, 0]
+    # end_time: when each robot stopped, the run's end for one still running
+    np.testing.assert_allclose(res.end_time, [10 * DT, 0.0], rtol=1e-15, atol=0)
+
+
+def test_hold_decides_on_a_callable_reference_at_the_tick(model, lqr):
+    # Stepper.hold(): the controller's request at t (through an ideal actuator, no delay:
+    # the input held) on the callable reference r(t), here after two ticks
+    def ref(t):
+        return np.array([0.1 + 2.0 * t, 0, 0.05, 0, 0, 0])
+
+    s = Stepper(model, lqr, x0=X0, reference=ref)
+    s.advance(ticks=2)
+    np.testing.assert_allclose(s.hold(), _law(lqr, s.state, ref(s.t)), rtol=1e-12,
+                               atol=1e-12)
+
+
+class _FromXY(ReferenceLaw):
+    """A reference law of one's own on the world position: half a metre beyond X."""
+
+    def reset(self, batch):
+        pass
+
+    def __call__(self, t, x, XY):
+        r = np.zeros_like(x)
+        r[:, 0] = XY[:, 0] + 0.5
+        return r
+
+
+def test_a_python_controller_gets_the_callable_reference_at_each_ticks_time(model):
+    # under a controller run in Python, a callable reference is evaluated at t = k dt of
+    # each tick: the echo's request is r_x(t) of the last tick advanced
+    s = Stepper(model, _EchoReference(dt=DT), x0=X0,
+                reference=lambda t: np.array([1.0 + t, 0, 0, 0, 0, 0]))
+    s.advance(ticks=3)
+    assert s.requested[0, 0] == pytest.approx(1.0 + 2 * DT, rel=1e-15, abs=0)
+
+
+def test_a_reference_law_is_given_the_world_position(model):
+    # ReferenceLaw.__call__(t, x, XY): XY the robots' world position at t
+    s = Stepper(model, _EchoReference(dt=DT), x0=np.array([0, 0.5, 0, 0, 0, 0]),
+                reference=_FromXY())
+    s.advance([0.0, 0.0], ticks=4)
+    assert s.XY[0, 0] > 0.005
+    assert s.command()[0, 0] == pytest.approx(s.XY[0, 0] + 0.5, rel=1e-15, abs=0)
+
+
+def test_progress_of_a_python_controller_run_every_hundredth_of_an_odd_length(model):
+    # 350 ticks: reported every 350 // 100 = 3 ticks done (3, 6, ..., 348), then at the end
+    calls = []
+    simulate(model, _ZeroCommand(dt=DT), duration=350 * DT, x0=np.zeros(6),
+             progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(k, 350) for k in range(3, 349, 3)] + [(350, 350)]
+
+
+def test_a_python_controller_runs_description_keeps_the_callers_entries(model):
+    res = simulate(model, _ZeroCommand(dt=DT), duration=2 * DT, x0=X0,
+                   description={"scenario": "push"})
+    assert res.kernel == "compiled+python controller"
+    assert res.description["scenario"] == "push"
+
+
+def test_hold_samples_nothing_again(model, lqr):
+    # Session.hold resumes the tick the last call closed: the readings and estimate at t
+    # stay as they are (a noisy gyro would read a new sample if it sampled again)
+    est = ComplementaryEstimator(dt=DT, a=0.98, encoders=False)
+    sensors = [Gyro(rate_hz=None, noise_std=0.01, seed=3),
+               Accelerometer(rate_hz=None, mount_height=0.1, noise_std=0.05, seed=4)]
+    s = Stepper(model, lqr, x0=X0, sensors=sensors, estimator=est)
+    s.advance(ticks=2)
+    before, estimate = s.readings, s.estimate
+    s.hold()
+    for key in before:
+        np.testing.assert_array_equal(s.readings[key], before[key])
+    np.testing.assert_array_equal(s.estimate, estimate)
+
+
+def test_a_run_of_one_tick_records_its_start_and_end(model, lqr):
+    # simulate(duration=...): "rounded up to whole ticks": one tick, two samples (t = 0, dt)
+    res = simulate(model, lqr, duration=DT, x0=X0)
+    np.testing.assert_allclose(res.t, [0.0, DT], rtol=0, atol=1e-15)
+
+
+def test_the_course_follower_runs_compiled_beside_an_estimator_of_ones_own(model, lqr):
+    # an estimator of one's own runs in Python between ticks; the course follower stays
+    # the compiled law: its reference at t = 0 is the compiled run's
+    from twipkit.estimation.base import Estimator
+    from twipkit.sim.course import Course, CourseFollower
+
+    class Zero(Estimator):
+        required_measurements = ("gyro_pitch",)
+
+        def update(self, t, measurements, command):
+            return np.zeros((command.shape[0], 6))
+
+    course = Course([[0, 0], [1, 0]], speed=0.5, lookahead=0.3)
+    res = simulate(model, lqr, duration=0.02, x0=np.zeros(6), sensors=[Gyro(rate_hz=None)],
+                   estimator=Zero(dt=DT), reference=CourseFollower(course))
+    plain = simulate(model, lqr, duration=0.02, x0=np.zeros(6),
+                     reference=CourseFollower(course))
+    assert res.kernel == "compiled+python estimator"
+    np.testing.assert_array_equal(res.references[:, 0], plain.references[:, 0])
+
+
+def test_the_block_kernel_reports_progress_and_keeps_the_callers_description(model, lqr):
+    # ideal state feedback runs on the block kernel; progress and description as for any
+    # run: about 100 reports, rising to the total, the caller's entries in the description
+    calls = []
+    res = simulate(model, lqr, duration=200 * DT, x0=X0, description={"scenario": "calm"},
+                   progress=lambda done, total: calls.append((done, total)))
+    assert res.kernel == "compiled-block"
+    assert res.description["scenario"] == "calm"
+    done = [c[0] for c in calls]
+    assert {c[1] for c in calls} == {200} and done[-1] == 200
+    assert done == sorted(done) and 90 <= len(calls) <= 110
+
+
+def test_a_robot_starting_at_exactly_the_fall_limit_runs(model, lqr):
+    # "|phi| (rad) beyond which a robot has fallen": at the limit itself it is upright
+    s = Stepper(model, lqr, x0=np.array([[0, 0, 0, 0, 1.0, 0], [0, 0, 0, 0, -1.0, 0]]),
+                fall_limit=1.0)
+    assert s.status.tolist() == ["ok", "ok"]

@@ -32,7 +32,7 @@ import numpy as np
 
 from twipkit.batch import row_product
 from twipkit.errors import ConfigError, SimulationError
-from twipkit.names import N_INPUTS, N_STATES
+from twipkit.names import N_STATES
 
 __all__ = ["BuiltinController", "Controller", "check_step_arrays", "row_product"]
 
@@ -46,6 +46,9 @@ class Controller(ABC):
         Sample period, s. The controller is called once every ``dt``.
     kind : str
         Short name of the controller kind (``"pole-placement"``, ``"lqr"``, ...).
+    batch : int
+        Robots of the last :meth:`reset` (one by default); 0 before the first, when
+        :func:`check_step_arrays` checks no number of robots.
     """
 
     kind: str = "controller"
@@ -112,9 +115,3 @@ def check_step_arrays(observation: np.ndarray, reference: np.ndarray,
         raise ConfigError(f"controller was reset for {batch} robots but got an observation "
                           f"for {obs.shape[0]}")
     return obs, ref
-
-
-def zero_command(batch: int) -> np.ndarray:
-    """A (batch, 2) zero command."""
-    return np.zeros((batch, N_INPUTS))
-
