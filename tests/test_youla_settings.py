@@ -935,3 +935,23 @@ def test_a_failed_observer_placement_from_two_outputs_is_named(upright):
                          observer_poles=[-30.0, -30.0, -30.0, -40.0])
     assert str(exc.value) == ("observer pole placement failed: at least one of the requested "
                               "pole is repeated more than rank(B) times")
+
+
+@pytest.mark.parametrize("A, B, C, shapes", [
+    (np.zeros((2, 3)), np.zeros((2, 1)), np.zeros((1, 2)), "A (2, 3), B (2, 1), C (1, 2)"),
+    (-np.eye(2), np.zeros((3, 1)), np.zeros((1, 2)), "A (2, 2), B (3, 1), C (1, 2)"),
+    (-np.eye(2), np.zeros((2, 1)), np.zeros((1, 3)), "A (2, 2), B (2, 1), C (1, 3)"),
+])
+def test_a_q_realisation_of_the_wrong_shapes_is_refused_with_every_shape_named(A, B, C, shapes):
+    with pytest.raises(DesignError) as exc:
+        QParameter(A=A, B=B, C=C, D=np.zeros((1, 1)))
+    assert str(exc.value) == ("Q's realisation needs A (n, n), B (n, p) and C (m, n) for D "
+                              f"(m, p); got {shapes}, D (1, 1)")
+
+
+def test_a_q_realisation_takes_b_and_c_of_the_right_size_in_any_shape():
+    # QParameter reshapes B and C to (n, p) and (m, n): flat lists of the right size do
+    q = QParameter(A=[[-1.0, 0.0], [0.0, -2.0]], B=[1.0, 2.0, 3.0, 4.0], C=[5.0, 6.0],
+                   D=np.zeros((1, 2)))
+    assert q.B.shape == (2, 2) and q.C.shape == (1, 2)
+    np.testing.assert_array_equal(q.B, [[1.0, 2.0], [3.0, 4.0]])

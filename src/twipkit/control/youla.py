@@ -266,6 +266,11 @@ class QParameter:
             (0, 0))
         D = np.atleast_2d(np.asarray(self.D, dtype=float))
         nq = A.shape[0]
+        if (A.shape[1] != nq or np.size(self.B) != nq * D.shape[1]
+                or np.size(self.C) != D.shape[0] * nq):
+            raise DesignError(f"Q's realisation needs A (n, n), B (n, p) and C (m, n) for D "
+                              f"(m, p); got A {A.shape}, B {np.shape(self.B)}, C "
+                              f"{np.shape(self.C)}, D {D.shape}")
         B = np.asarray(self.B, dtype=float).reshape(nq, D.shape[1])
         C = np.asarray(self.C, dtype=float).reshape(D.shape[0], nq)
         # finite first: the eigenvalues of a matrix with NaN or inf cannot be computed
