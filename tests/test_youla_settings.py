@@ -939,6 +939,8 @@ def test_a_failed_observer_placement_from_two_outputs_is_named(upright):
 
 @pytest.mark.parametrize("A, B, C, shapes", [
     (np.zeros((2, 3)), np.zeros((2, 1)), np.zeros((1, 2)), "A (2, 3), B (2, 1), C (1, 2)"),
+    # B and C of the sizes A's columns would ask for: A's rows still decide
+    (np.zeros((2, 3)), np.zeros((3, 1)), np.zeros((1, 3)), "A (2, 3), B (3, 1), C (1, 3)"),
     (-np.eye(2), np.zeros((3, 1)), np.zeros((1, 2)), "A (2, 2), B (3, 1), C (1, 2)"),
     (-np.eye(2), np.zeros((2, 1)), np.zeros((1, 3)), "A (2, 2), B (2, 1), C (1, 3)"),
 ])
