@@ -1788,3 +1788,19 @@ def test_a_complementary_filter_with_yaw_rate_gyro_reads_psi_dot_from_the_gyro()
     x = estimate_offline(est, {"accel_forward": np.zeros(5), "accel_up": np.full(5, 9.81),
                                "gyro_pitch": np.zeros(5), "gyro_yaw": np.full(5, 0.3)})
     np.testing.assert_array_equal(x[:, 3], np.full(5, 0.3))
+
+
+def test_a_fast_gyro_read_latest_reads_the_ticks_sample_not_the_mean(model):
+    # readout="latest" (the default): the tick reads its own sample, even when the sensor
+    # sampled four times between ticks (SensorSteps' docstring example, read "latest")
+    from twipkit.sim.engine import SensorSteps
+
+    gyro = SensorSteps(Gyro(rate_hz=1000.0), model, dt=0.005, substeps=5)
+
+    def rate(ms):
+        return np.array([0, 0, 0, 0, 0, 0.1 * ms])
+
+    gyro.read(0.0, rate(0))
+    between = np.array([rate(ms) for ms in (1, 2, 3, 4)])
+    out = gyro.read(0.005, rate(5), substep_states=between)
+    assert out["gyro_pitch"][0] == pytest.approx(0.5, rel=1e-12, abs=0)
