@@ -1804,3 +1804,17 @@ def test_a_fast_gyro_read_latest_reads_the_ticks_sample_not_the_mean(model):
     between = np.array([rate(ms) for ms in (1, 2, 3, 4)])
     out = gyro.read(0.005, rate(5), substep_states=between)
     assert out["gyro_pitch"][0] == pytest.approx(0.5, rel=1e-12, abs=0)
+
+
+def test_a_runs_gyro_saturates_at_its_range_and_a_plain_tilt_sensor_reads_the_tilt(model,
+                                                                                    lqr):
+    # on the tick kernel: a gyro with range=0.2 rad/s reads a 0.5 rad/s pitch rate as 0.2
+    # at t = 0; a tilt sensor without bandwidth or range, resolution 0, reads phi at each tick
+    from twipkit.sim.sensors import TiltSensor
+
+    x0 = np.array([0, 0, 0, 0, 0.05, 0.5])
+    res = simulate(model, lqr, duration=5 * DT, x0=x0,
+                   sensors=[Gyro(rate_hz=None, range=0.2), TiltSensor(rate_hz=None, resolution=0.0)])
+    assert res.measurements["gyro_pitch"][0, 0] == 0.2
+    np.testing.assert_allclose(res.measurements["tilt"][0], res.states[0, :, 4], rtol=1e-12,
+                               atol=0)
