@@ -1814,7 +1814,8 @@ def test_a_runs_gyro_saturates_at_its_range_and_a_plain_tilt_sensor_reads_the_ti
 
     x0 = np.array([0, 0, 0, 0, 0.05, 0.5])
     res = simulate(model, lqr, duration=5 * DT, x0=x0,
-                   sensors=[Gyro(rate_hz=None, range=0.2), TiltSensor(rate_hz=None, resolution=0.0)])
+                   sensors=[Gyro(rate_hz=None, range=0.2),
+                            TiltSensor(rate_hz=None, resolution=0.0)])
     assert res.measurements["gyro_pitch"][0, 0] == 0.2
     np.testing.assert_allclose(res.measurements["tilt"][0], res.states[0, :, 4], rtol=1e-12,
                                atol=0)
