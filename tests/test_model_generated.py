@@ -38,8 +38,12 @@ BASE = load_params("muhammad2013")
 # test_model.py's motor (N_g K_t / R_a = 30 x 0.05 / 1.5 = 1) a term multiplied or divided by
 # that gain reads the same, and a wrong one survives (it did: voltage.jacobian's t4 t46 t93
 # -> t4 / t46 t93).
+# The roll inertia differs from the yaw inertia (Muhammad et al. 2013's body has I_r = I_y =
+# 0.63 kg m^2): the yaw row's coupling terms hold I_r - I_y, which vanishes there, and every
+# wrong sign or operand in them survived (session 8's full run: jacobian's t64, t65, t75).
 FULL = dataclasses.replace(
     BASE, name="full", friction_body_wheel=0.3, friction_wheel_ground=0.1, slope=0.05,
+    inertia_roll=0.41,
     motor=MotorParams(gear_ratio=30.0, rotor_inertia=2e-5, torque_constant=0.05,
                       back_emf_constant=0.04, resistance=1.2, voltage_limit=24.0),
 )
@@ -390,6 +394,29 @@ def test_sector_form_at_zero_tilt_is_exact_to_first_order_in_the_tilt(gen, p):
         assert np.all(forcing[:, [0, 2]] == 0.0)
 
 
+@pytest.mark.parametrize(("gen", "p"), CASES, ids=IDS)
+def test_jacobian_at_the_upright_matches_central_differences(gen, p):
+    """At phi = 0 exactly, where TwipModel.linearize evaluates it for an upright operating point
+    (the random states above never hit it): every entry finite and equal to central differences
+    (tolerance as above)."""
+    rng = np.random.default_rng(5)
+    h = 1e-6
+    for v, w, pd in rng.uniform(-2.0, 2.0, (4, 3)):
+        u, f = rng.normal(size=2) * 2.0, rng.normal(size=3) * 20.0
+        z = np.array([0.3, 0.0, v, w, pd, *u, *f])
+        jac = np.array(gen.jacobian(*z, *p), float)
+        fd = np.empty((3, 10))
+        for j in range(10):
+            e = np.zeros(10)
+            e[j] = h
+            fd[:, j] = (np.array(gen.accelerations(*(z + e), *p))
+                        - np.array(gen.accelerations(*(z - e), *p))) / (2 * h)
+        mine = np.concatenate([jac[:15].reshape(3, 5), jac[15:21].reshape(3, 2),
+                               jac[21:30].reshape(3, 3)], axis=1)
+        assert np.all(np.isfinite(mine))
+        assert np.all(np.abs(mine - fd) <= 1e-7 * (1.0 + np.abs(mine)))
+
+
 # --------------------------------------------------------------------------- hoisted forms
 @pytest.mark.parametrize(("gen", "p"), CASES, ids=IDS)
 def test_hoisted_and_per_lane_forms_equal_the_general_accelerations(gen, p):
@@ -409,6 +436,15 @@ def test_hoisted_and_per_lane_forms_equal_the_general_accelerations(gen, p):
         b = np.array(gen.accelerations_sloped(np.sin(psi), np.cos(psi), np.sin(phi),
                                               np.cos(phi), v, w, pd, *u, *f, *c))
         assert np.all(np.abs(a - b) <= tol)
+        # the per-lane sloped form reads the same constants from a block C[b, i + j w] (i = 2,
+        # w = 3: every other slot holds another number, so a wrong index reads a wrong value)
+        C = rng.uniform(-5.0, 5.0, (2, 2 + 3 * len(c)))
+        C[1, 2::3] = c
+        at = np.array([gen.accelerations_sloped_at(np.sin(psi[k]), np.cos(psi[k]),
+                                                   np.sin(phi[k]), np.cos(phi[k]), v[k], w[k],
+                                                   pd[k], u[0, k], u[1, k], f[0, k], f[1, k],
+                                                   f[2, k], C, 1, 2, 3) for k in range(n)]).T
+        np.testing.assert_array_equal(at, b)
     cl = gen.constants_level(*level(p))
     assert len(cl) == len(gen.CONSTANTS_LEVEL)
     level_form = np.array(gen.accelerations_level(np.sin(phi), np.cos(phi), v, w, pd, *u, *f,
