@@ -1159,6 +1159,27 @@ def test_the_observer_starts_from_its_initial_state():
     assert np.max(np.abs(xhat - estimate_offline(_observer(), readings)[0])) > 1e-3
 
 
+def test_an_observer_without_a_tilt_sensor_takes_its_tilt_from_the_accelerometer():
+    # LinearKalmanObserver with an accelerometer and no tilt sensor measures phi as
+    # atan2(-forward, up) (laws.tilt_angle's documented formula): the same observer fed that
+    # angle from a tilt sensor gives the same estimates (same outputs, variances, gain)
+    from tests.test_estimators import _observer
+
+    imu = ("wheel_left", "wheel_right", "gyro_pitch", "accel_forward", "accel_up")
+    by_accel = _observer(sensors=imu)
+    assert by_accel._source["phi"] == "accelerometer"
+    fwd, up = -9.81 * math.sin(0.04), 9.81 * math.cos(0.04)
+    n = 5
+    wheels = {"wheel_left": np.linspace(0.0, 0.2, n), "wheel_right": np.linspace(0.0, 0.3, n),
+              "gyro_pitch": np.full(n, 0.05)}
+    got = estimate_offline(by_accel, {**wheels, "accel_forward": np.full(n, fwd),
+                                      "accel_up": np.full(n, up)})
+    want = estimate_offline(_observer(), {**wheels, "tilt": np.full(n, math.atan2(-fwd, up))})
+    # the same arithmetic after one atan2 (rounding only)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert np.max(np.abs(got[..., 4])) > 0.01              # phi (state 4) shows the tilt
+
+
 # ------------------------------------------------------------ the seed-24 sample's survivors
 
 def test_end_index_is_the_integer_sample_where_a_fallen_robot_stopped(model):
