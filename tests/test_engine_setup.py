@@ -18,6 +18,7 @@ from twipkit.sim.disturbances import force_impulse, force_pulse, force_step
 from twipkit.sim.engine import (
     ControllerSteps,
     RampReference,
+    SensorSteps,
     Stepper,
     estimate_offline,
     simulate,
@@ -468,7 +469,7 @@ def _offline_refusals(model, lqr):
     from twipkit.estimation.base import Estimator
     from twipkit.model import load_model
     from twipkit.sim.actuators import IdealActuator, PWMMotorDriver
-    from twipkit.sim.engine import ActuatorSteps, EstimatorSteps, SensorSteps
+    from twipkit.sim.engine import ActuatorSteps, EstimatorSteps
     from twipkit.sim.engine.offline import disturbance_forces
 
     class MyController(Controller):
@@ -1840,3 +1841,16 @@ def test_a_runs_gyro_saturates_at_its_range_and_a_plain_tilt_sensor_reads_the_ti
     assert res.measurements["gyro_pitch"][0, 0] == 0.2
     np.testing.assert_allclose(res.measurements["tilt"][0], res.states[0, :, 4], rtol=1e-12,
                                atol=0)
+
+
+@pytest.mark.parametrize(("options", "dt"), [({"noise_std": 1.0}, 0.01),
+                                           ({"bias_random_walk": 2.0}, 0.25)],
+                         ids=["noise-std-1", "bias-walk-step-1"])
+def test_a_gyro_noise_level_or_bias_walk_step_of_exactly_one_is_drawn(model, options, dt):
+    # a white-noise level of 1.0 rad/s per sample, or a bias walk whose step per sample is 1.0
+    # rad/s (2.0 rad/s/sqrt(s) sampled every 0.25 s: 2.0 * sqrt(0.25), exactly 1.0), is noise
+    # like any other level: a gyro on robots at rest reads something else at each tick
+    steps = SensorSteps([Gyro(rate_hz=None, seed=3, **options)], model, dt=dt, batch=4)
+    rest = np.zeros((4, 6))
+    reads = np.array([steps.read(k * dt, rest)["gyro_pitch"] for k in range(5)])
+    assert np.all(np.ptp(reads, axis=0) > 1e-3)
