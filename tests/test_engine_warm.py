@@ -126,6 +126,39 @@ def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_othe
     assert len(started) == 2
 
 
+def test_an_uncached_tick_kernel_starts_the_background_compile_at_its_import(model,
+                                                                              monkeypatch):
+    """kernel.py's import on a cache without the tick kernel's machine code (the first
+    run on a machine) starts the background compile of every kernel at once, so it
+    overlaps the caller's set-up; a cached kernel, the opt-out, the background process
+    itself or a background already started: nothing."""
+    c = build_controller(model, {"kind": "conventional"}, 1e-3)
+    simulate(model, c, duration=0.002, x0=X0, delay_ticks=1)     # the tick kernel, cached
+    started = []
+    monkeypatch.setattr(jit, "start_background",
+                        lambda ks, cache: started.append((list(ks), cache)) or 0)
+    monkeypatch.setattr(jit, "_started", [])
+    monkeypatch.delenv(jit._ENV_WORKER, raising=False)
+    monkeypatch.setenv(jit.ENV_OPT_OUT, "1")
+    assert jit._cached(kernel.tick_range)
+    jit.kernel_defined(kernel.tick_range)
+    assert started == []                        # cached: nothing to compile
+    monkeypatch.setattr(jit, "_cached", lambda dispatcher: False)
+    monkeypatch.setenv(jit.ENV_OPT_OUT, "0")
+    jit.kernel_defined(kernel.tick_range)
+    assert started == []                        # turned off
+    monkeypatch.setenv(jit.ENV_OPT_OUT, "1")
+    monkeypatch.setenv(jit._ENV_WORKER, "1")
+    jit.kernel_defined(kernel.tick_range)
+    assert started == []                        # the background process itself
+    monkeypatch.delenv(jit._ENV_WORKER)
+    jit.kernel_defined(kernel.tick_range)
+    jit.kernel_defined(kernel.tick_range)       # once per process
+    jit.entry_compiling(kernel.tick_range)      # (and not again at the first compile)
+    assert started == [(["tick-laws", "block", "block-batch", "tick"], warm.cache_dir())]
+    assert jit._started == [0]
+
+
 def test_the_tick_laws_plan_is_what_the_tick_kernel_compiles(model):
     """Each law of twipkit.sim.engine.compile_plan, with the signature it names, is what
     the tick kernel compiled (in this process, or into the cache it loaded from): else the
@@ -150,6 +183,7 @@ from twipkit.model import load_model
 from twipkit.control.factory import build_controller, build_estimator
 from twipkit.sim.engine import simulate, warm, jit
 from twipkit.sim.sensors import Gyro, Accelerometer, WheelEncoders
+at_import = list(jit._started)      # (the engine imported, nothing compiled yet)
 m = load_model("muhammad2013")
 c = build_controller(m, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}}, 1e-3)
 s = [Gyro(rate_hz=None, noise_std=0.01, seed=1),
@@ -167,6 +201,7 @@ except ChildProcessError:
 from twipkit.sim.engine import kernel
 laws = warm.plan()
 print(json.dumps({"kernel": r.kernel, "started": jit._started, "children": children,
+                  "at_import": at_import,
                   "misses": sum(kernel.tick_range.stats.cache_misses.values()),
                   "laws_loaded": sum(sum(law.stats.cache_hits.values()) for law, _ in laws),
                   "laws_compiled": sum(sum(law.stats.cache_misses.values())
@@ -201,8 +236,9 @@ def _python(script, env):
 def test_after_a_tick_kernel_run_on_an_empty_cache_block_kernel_runs_load_from_it(
         tmp_path):
     """The cross-kernel case, end to end in fresh processes on an empty cache: the first
-    run (sensors and a filter: the tick kernel) compiles its kernel and starts the
-    background process, which compiles the tick kernel's laws from the end of their order
+    run's import of the engine starts the background process (the cache lacks the tick
+    kernel), the run (sensors and a filter: the tick kernel) compiles its kernel; the
+    background process compiles the tick kernel's laws from the end of their order
     (the first run loads those: numba's cache hits) and then the block kernels; a later
     process runs ideal state feedback on one robot and on a batch (the block kernel, one
     block and in parallel) and loads both from the cache: hits, no compile. (The other
@@ -213,7 +249,8 @@ def test_after_a_tick_kernel_run_on_an_empty_cache_block_kernel_runs_load_from_i
     first = _python(_FIRST, env)
     assert first["kernel"] == "compiled"
     assert first["misses"] == 1                 # compiled here: the cache was empty
-    assert first["started"] == [0]              # the launcher exited cleanly ...
+    assert first["at_import"] == [0]            # started at the engine's import ...
+    assert first["started"] == [0]              # (once) the launcher exited cleanly ...
     assert first["children"] is False           # ... and left no child process behind
     # the laws split between the two processes: this one compiled some, and loaded the
     # ones the background process compiled first (it starts within a second or two of a

@@ -27,7 +27,9 @@ process compiles it waits for that compile and loads the result, rather than com
 second time (a test session and a command run at once; the background compile of
 :mod:`twipkit.sim.engine.warm`). A kernel entry point (:func:`compiled_callers`' ``entries``)
 that starts compiling starts a background process that compiles the other kernels
-(:func:`entry_compiling`, :mod:`twipkit.sim.engine.warm`).
+(:func:`entry_compiling`, :mod:`twipkit.sim.engine.warm`); so does the import of the tick
+kernel's module where the cache lacks that kernel (:func:`kernel_defined`: the compile then
+overlaps the caller's set-up of its first run).
 """
 
 from __future__ import annotations
@@ -205,6 +207,40 @@ def entry_compiling(dispatcher: Any) -> None:
     try:
         _started.append(start_background(jobs, os.path.dirname(path)))
     except Exception:   # never fail a run for its background helper
+        _started.append(-1)
+
+
+def _cached(dispatcher: Any) -> bool:
+    """Whether the cache holds machine code of ``dispatcher`` for the current sources (its
+    index names at least one compiled signature under the engine's stamp); True where
+    that cannot be read (a cache layout of another numba: no early start then)."""
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:   # pragma: no cover - another numba's cache layout
+        return True
+
+
+def kernel_defined(dispatcher: Any) -> None:
+    """The tick kernel (``dispatcher``) was defined, at the import of its module: where
+    the cache lacks its machine code (the first run on a machine, or the engine's sources
+    changed), start the background compile of every kernel now, once per process, unless
+    turned off (:data:`ENV_OPT_OUT`) or this is the background process itself.
+
+    The compile then overlaps whatever the caller does before its first run (building a
+    model, designing a controller: about 2 s in ``benchmarks/run.py``'s first run), and
+    the tick kernel's laws are compiled from the end of its compile order on (as when the
+    first compile starts it, :func:`entry_compiling`), then the block kernels, then the
+    tick kernel itself (loaded, where this process compiled it meanwhile; the run that
+    needs it compiles it itself rather than wait)."""
+    if _started or _opted_out() or os.environ.get(_ENV_WORKER):
+        return
+    path = lock_path(dispatcher)
+    if path is None or _cached(dispatcher):
+        return
+    try:
+        _started.append(start_background(["tick-laws", "block", "block-batch", "tick"],
+                                         os.path.dirname(path)))
+    except Exception:   # never fail an import for its background helper
         _started.append(-1)
 
 

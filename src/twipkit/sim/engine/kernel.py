@@ -25,7 +25,7 @@ from twipkit.sim.engine import compiled as C
 from twipkit.sim.engine import laws, rng
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _borrow, _control, _record_slot, _set_request
-from twipkit.sim.engine.jit import compiled_callers, inlined
+from twipkit.sim.engine.jit import compiled_callers, inlined, kernel_defined
 from twipkit.sim.engine.laws import FASTMATH
 
 
@@ -703,3 +703,5 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
 
 
 compiled_callers(globals(), entries=("tick_range",))   # (twipkit.sim.engine.jit)
+if not numba.config.DISABLE_JIT:
+    kernel_defined(tick_range)      # an empty cache: its compile starts now, in background

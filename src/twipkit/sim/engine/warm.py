@@ -9,7 +9,10 @@ needs *another* kernel does not compile it then, the first compile of any kernel
 process starts a background process
 (:func:`twipkit.sim.engine.jit.entry_compiling`) that compiles the others
 into the same cache, on another core while this one compiles its own, and goes on after
-this process ends: any later run, of any kernel, loads from the cache.
+this process ends: any later run, of any kernel, loads from the cache. Where the cache
+lacks the tick kernel, the import of its module starts that process already
+(:func:`twipkit.sim.engine.jit.kernel_defined`: every kernel, the tick kernel's laws
+first), so it works while the caller builds its model, controller and sensors.
 
 * The background process is detached (its own session, reparented to init: no zombie),
   runs at lower priority (``nice``), and compiles by running a tiny scenario of each
