@@ -423,4 +423,9 @@ def compiled_callers(namespace: dict[str, Any], *, entries: Iterable[str] = ()) 
             obj.__class__ = _Entry
             continue
         obj.targetoptions.update(_NO_ENTRY)     # read by the compiler at each compile
+        # an option not given is the caller's (numba's flags stack): a law first compiled
+        # inside a forceinline caller (an `inlined` function, a piece of tick_range) would
+        # be inlined itself, and another process compiling it on its own not: its cached
+        # code would depend on which process compiled it first
+        obj.targetoptions.setdefault("forceinline", False)
         obj.__class__ = _Law

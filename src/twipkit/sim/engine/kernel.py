@@ -352,6 +352,242 @@ def _sf_row(X1: np.ndarray, T1: np.ndarray, UQ1: np.ndarray, nl: int, t: float, 
         UQ1[2 * lane + 1] = T1[7 * W + lane]
 
 
+# (a piece of tick_range: compiled on its own, inlined by LLVM; tick_range's docstring)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", forceinline=True)
+def _decide(b, i0, nl, k, t, slot, run, S, X, UQ, UC, y, r, U, sf_lanes, ref_kind, ref_a,
+            ref_b, s_a, s_b, ref_k0, CW, CP, CS, given, cmd, ctrl, cst, K, Nr, x_op, u_op, Ki,
+            int_idx, Ks, Ns, prem, grid_phi, grid_rate, grid_index, cf, ci, dt, Ak, Bk, Ck, Dk,
+            e_idx, init_idx, yaw_gain, yaw_idx, Wt, table, s_t, table_k0, decide, delay, pend,
+            pend_pos, act, voltage, af, latched, ast, P, s_p, n_ticks, record_meas, RD,
+            rec_states, rec_xy, rec_cmd, rec_req, rec_ref, rec_meas, rec_est, end_slot,
+            u_prev_cmd, u_prev_app):
+    """One tick's reference, controller (or the given commands), delay, actuator latch and record
+    of lanes 0 .. nl-1 of block b (robots i0 ..) at tick k (time t, record slot slot):
+    tick_range's arguments and work arrays of the same names."""
+    W = BLOCK
+    RA = C._RALIVE * W
+    for lane in range(nl):
+        if not run[lane]:
+            continue
+        i = i0 + lane
+        x = X[lane]
+        u_req = UQ[lane]
+        u_cmd = UC[lane]
+        # the reference (with sf_lanes only for the record)
+        ia = i * s_a
+        if sf_lanes and slot < 0:
+            pass
+        elif ref_kind == L.REF_COURSE:
+            for j in range(L.N_Y):
+                y[j] = S[b, j * W + lane]
+            laws.pure_pursuit(y, CW, CP, CS[i], r)
+        elif ref_kind == L.REF_RAMP:
+            ib = i * s_b
+            for j in range(L.N_STATES):
+                r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
+        else:
+            row = k - ref_k0 if ref_kind == L.REF_TABLE else 0
+            for j in range(L.N_STATES):
+                r[j] = ref_a[row, ia, j]
+        # the controller
+        if given:
+            u_req[0] = cmd[i, 0]
+            u_req[1] = cmd[i, 1]
+        elif sf_lanes:
+            pass       # (_sf_row above)
+        elif ctrl == L.CTRL_LTI:
+            laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain,
+                                yaw_idx, Wt, x_op, u_op, cst[i], u_req)
+        elif ctrl == L.CTRL_PLAYBACK:
+            laws.playback(table, i * s_t, k - table_k0, u_req)
+        elif ctrl == L.CTRL_SF:
+            # inlined here (the lane loop's hot law); _control runs the same one
+            C._state_feedback(x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, dt,
+                              u_req)
+        else:
+            _control(ctrl, x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
+                     grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
+        if decide == 1:
+            continue   # the request only (UREQ)
+        # computation delay
+        if delay:
+            pos = pend_pos[i]
+            u_cmd[0] = pend[i, pos, 0]
+            u_cmd[1] = pend[i, pos, 1]
+            pend[i, pos, 0] = u_req[0]
+            pend[i, pos, 1] = u_req[1]
+            pend_pos[i] = (pos + 1) % delay
+        else:
+            u_cmd[0] = u_req[0]
+            u_cmd[1] = u_req[1]
+        lat = latched[i]
+        _set_request(act, u_cmd, af, lat)
+        if slot >= 0:
+            for j in range(L.N_STATES):
+                rec_states[i, slot, j] = S[b, j * W + lane]
+                rec_ref[i, slot, j] = r[j]
+            rec_xy[i, slot, 0] = S[b, L.WORLD_X * W + lane]
+            rec_xy[i, slot, 1] = S[b, L.WORLD_Y * W + lane]
+            rec_req[i, slot, 0] = u_req[0]
+            rec_req[i, slot, 1] = u_req[1]
+            if record_meas:
+                for j in range(L.N_MEAS):
+                    rec_meas[i, slot, j] = RD[i, j]
+                for j in range(L.N_STATES):
+                    rec_est[i, slot, j] = x[j]
+            if end_slot[i] < 0 and S[b, RA + lane] == 0.0:
+                end_slot[i] = slot
+        if decide == 2:
+            # the input is held over the tick: the caller integrates the plant
+            if slot >= 0:
+                rec_cmd[i, slot, 0] = lat[0]
+                rec_cmd[i, slot, 1] = lat[1]
+            u_prev_app[i, 0] = lat[0]
+            u_prev_app[i, 1] = lat[1]
+            u_prev_cmd[i, 0] = u_cmd[0]
+            u_prev_cmd[i, 1] = u_cmd[1]
+        elif k == n_ticks and slot >= 0:
+            if act == L.ACT_PWM:    # (the only actuator law that reads the state)
+                for j in range(L.N_Y):
+                    y[j] = S[b, j * W + lane]
+            _actuate(act, voltage, y, lat, ast[i], af, P[i * s_p], U)
+            rec_cmd[i, slot, 0] = U[0]
+            rec_cmd[i, slot, 1] = U[1]
+
+
+# (a piece of tick_range: compiled on its own, inlined by LLVM; tick_range's docstring)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", forceinline=True)
+def _lanes_in(b, i0, nl, every_robot, sel, run, S, F, X, UQ, y_all, active, status, end_time,
+              XH, UREQ):
+    """Robots i0 .. i0+nl-1 into the lanes of block b: their states, status and end times into the
+    block array S, their latest estimates and requests into the lanes' rows X, UQ, the force
+    rows zeroed; run[lane]: the robot runs in this call."""
+    W = BLOCK
+    RA, RF = C._RALIVE * W, C._RF * W
+    for lane in range(nl):
+        i = i0 + lane
+        run[lane] = every_robot or sel[i] != 0
+        for j in range(L.N_Y):
+            S[b, j * W + lane] = y_all[i, j]
+        S[b, RA + lane] = float(active[i]) if run[lane] else 0.0
+        S[b, C._RSTATUS * W + lane] = float(status[i])
+        S[b, C._REND * W + lane] = end_time[i]
+        for j in range(3):
+            F[lane, j] = 0.0
+            S[b, RF + j * W + lane] = 0.0
+        for j in range(L.N_STATES):
+            X[lane, j] = XH[i, j]
+        UQ[lane, 0] = UREQ[i, 0]
+        UQ[lane, 1] = UREQ[i, 1]
+
+
+# (a piece of tick_range: compiled on its own, inlined by LLVM; tick_range's docstring)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", forceinline=True)
+def _lanes_out(b, i0, nl, run, S, X, UQ, y_all, active, status, end_time, XH, UREQ):
+    """The lanes of block b back into robots i0 .. i0+nl-1 (those that ran: run[lane]), as
+    _lanes_in took them."""
+    W = BLOCK
+    RA = C._RALIVE * W
+    for lane in range(nl):
+        if not run[lane]:
+            continue
+        i = i0 + lane
+        for j in range(L.N_Y):
+            y_all[i, j] = S[b, j * W + lane]
+        active[i] = 1 if S[b, RA + lane] != 0.0 else 0
+        status[i] = int(S[b, C._RSTATUS * W + lane])
+        end_time[i] = S[b, C._REND * W + lane]
+        for j in range(L.N_STATES):
+            XH[i, j] = X[lane, j]
+        UREQ[i, 0] = UQ[lane, 0]
+        UREQ[i, 1] = UQ[lane, 1]
+
+
+# (a piece of tick_range: compiled on its own, inlined by LLVM; tick_range's docstring)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", forceinline=True)
+def _estimate(b, i0, nl, observe, run, S, est, RD, EC, ES, X, Z, outputs, Ad, Bd, Cm, Kg,
+              ox_op, ou_op, u_prev_cmd):
+    """The estimator of lanes 0 .. nl-1 of block b (robots i0 ..) on their readings at a tick
+    (observe: not a call's resumed first tick), into their estimates X: tick_range's arguments
+    and work arrays of the same names."""
+    W = BLOCK
+    if est == L.EST_TILT:
+        if observe:
+            laws.tilt_odometry_lanes(RD, EC, ES, X, i0, nl, run, Z)
+    elif est != L.EST_GIVEN:    # EST_GIVEN: XH, written by the caller
+        for lane in range(nl):
+            if not run[lane]:
+                continue
+            i = i0 + lane
+            x = X[lane]
+            if est == L.EST_OBSERVER:
+                if observe:
+                    laws.linear_observer(RD[i], u_prev_cmd[i], EC, outputs, Ad, Bd,
+                                         Cm, Kg, ox_op, ou_op, ES[i], x)
+            else:
+                for j in range(L.N_STATES):
+                    x[j] = S[b, j * W + lane]
+
+
+# (a piece of tick_range: compiled on its own, inlined by LLVM; tick_range's docstring)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", forceinline=True)
+def _held_inputs(b, i0, nl, t, h, run, S, F, forces, d_start, d_end, d_vec, d_mag, s_d,
+                 u_prev_app):
+    """The inputs held before tick t (the actuator's last output, the forces half a substep h
+    before) into the input rows of block b's lanes 0 .. nl-1 (robots i0 ..), for the derivative
+    an accelerometer senses at the tick: tick_range's arguments and work arrays of the same
+    names."""
+    W = BLOCK
+    RU, RF = C._RUCMD * W, C._RF * W
+    for lane in range(nl):
+        if run[lane]:
+            i = i0 + lane
+            S[b, RU + lane] = u_prev_app[i, 0]
+            S[b, RU + W + lane] = u_prev_app[i, 1]
+            if forces:      # (else the force rows hold zeros)
+                f = F[lane]
+                laws.force(d_start, d_end, d_vec, d_mag, i * s_d,
+                           max(t - 0.5 * h, 0.0), f)
+                for j in range(3):
+                    S[b, RF + j * W + lane] = f[j]
+
+
+# (a piece of tick_range: compiled on its own, inlined by LLVM; tick_range's docstring)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", forceinline=True)
+def _substep_inputs(b, i0, nl, t_mid, first, steady, slot, run, S, F, y, U, act, voltage,
+                    latched, ast, af, P, s_p, forces, d_start, d_end, d_vec, d_mag, s_d,
+                    rec_cmd, u_prev_app):
+    """The actuator's output over a substep (asked again at each substep unless steady) and the
+    forces at its midpoint t_mid, lane by lane into the input rows of block b's lanes 0 .. nl-1
+    (robots i0 ..); first: the tick's first substep (its output recorded in slot slot):
+    tick_range's arguments and work arrays of the same names."""
+    W = BLOCK
+    RA, RU, RF = C._RALIVE * W, C._RUCMD * W, C._RF * W
+    again = first or not steady
+    for lane in range(nl):
+        if not run[lane]:
+            continue
+        i = i0 + lane
+        if again:
+            if act == L.ACT_PWM:    # (the only actuator law reading the state)
+                for j in range(L.N_Y):
+                    y[j] = S[b, j * W + lane]
+            _actuate(act, voltage, y, latched[i], ast[i], af, P[i * s_p], U)
+            if first and slot >= 0:
+                rec_cmd[i, slot, 0] = U[0]
+                rec_cmd[i, slot, 1] = U[1]
+            u_prev_app[i, 0] = U[0]
+            u_prev_app[i, 1] = U[1]
+            S[b, RU + lane] = U[0]
+            S[b, RU + W + lane] = U[1]
+        if forces and S[b, RA + lane] != 0.0:
+            f = F[lane]
+            laws.force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
+            S[b, RF + lane] = f[0]
+            S[b, RF + W + lane] = f[1]
+            S[b, RF + 2 * W + lane] = f[2]
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, CC, A, B,
                E,
@@ -396,6 +632,18 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     ``NK`` (N, kinds, ``NK_WIDTH``) uint64 each robot's noise keys, ``NS`` (N, kinds) the
     samples each sensor has taken (:func:`sense`); ``sel`` (N,) int, or (1,) for every
     robot: the robots this call runs.
+
+    The lane loops of a tick are pieces of their own (:func:`_lanes_in`,
+    :func:`_held_inputs`, :func:`_estimate`, :func:`_decide`, :func:`_substep_inputs`,
+    :func:`_lanes_out`): each compiled on its own (cached, with ``forceinline``: LLVM puts
+    it back into this loop, so the machine code is the loop's as if written here, the same
+    numbers) so that the first compile on an empty cache types and lowers a few small
+    functions, which the background compile shares (:mod:`twipkit.sim.engine.warm`),
+    instead of one large one in this process (numba's typing of one function grows faster
+    than its length). Measured on the first run's compile (``TWIPKIT_PRECOMPILE=0``, CPU):
+    this function's own part 8.8-9.3 s -> 5.3 s, all compiles 23.1-24.3 s -> 20.0 s. A
+    piece that calls a large compiled law (``sense``, the RK4 stages) would add that law's
+    LLVM passes again in its own compile: those calls stay here.
     """
     # every array borrowed for the call (_borrow): no reference counting below
     CW, CP, CS = _borrow(CW), _borrow(CP), _borrow(CS)
@@ -438,7 +686,6 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     s_t = 1 if table.shape[0] > 1 else 0
     forces = d_start.shape[0] > 0
     W = BLOCK
-    RA, RU, RF = C._RALIVE * W, C._RUCMD * W, C._RF * W
     steady = C._steady(act, af)
     # work arrays, allocated once per call (an allocation per robot costs as much as a
     # robot's tick when a call is one tick: the Stepper's) and borrowed like the rest; per
@@ -480,38 +727,16 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
         XD = S[b, C._RK * W:C._RK * W + n8]
         K4 = S[b, C._RK * W + 3 * n8:C._RK * W + 4 * n8]
         # the block's robots into the lanes
-        for lane in range(nl):
-            i = i0 + lane
-            run[lane] = every_robot or sel[i] != 0
-            for j in range(L.N_Y):
-                S[b, j * W + lane] = y_all[i, j]
-            S[b, RA + lane] = float(active[i]) if run[lane] else 0.0
-            S[b, C._RSTATUS * W + lane] = float(status[i])
-            S[b, C._REND * W + lane] = end_time[i]
-            for j in range(3):
-                F[lane, j] = 0.0
-                S[b, RF + j * W + lane] = 0.0
-            for j in range(L.N_STATES):
-                X[lane, j] = XH[i, j]
-            UQ[lane, 0] = UREQ[i, 0]
-            UQ[lane, 1] = UREQ[i, 1]
+        _lanes_in(b, i0, nl, every_robot, sel, run, S, F, X, UQ, y_all, active, status,
+                  end_time, XH, UREQ)
         for k in range(k0, last):
             t = k * dt
             observe = not (resume and k == k0)
             if sensors and observe and need_xdot:
                 # the derivative at the tick under the input held before it (the
                 # accelerometer's), every lane at once
-                for lane in range(nl):
-                    if run[lane]:
-                        i = i0 + lane
-                        S[b, RU + lane] = u_prev_app[i, 0]
-                        S[b, RU + W + lane] = u_prev_app[i, 1]
-                        if forces:      # (else the force rows hold zeros)
-                            f = F[lane]
-                            laws.force(d_start, d_end, d_vec, d_mag, i * s_d,
-                                       max(t - 0.5 * h, 0.0), f)
-                            for j in range(3):
-                                S[b, RF + j * W + lane] = f[j]
+                _held_inputs(b, i0, nl, t, h, run, S, F, forces, d_start,
+                             d_end, d_vec, d_mag, s_d, u_prev_app)
                 _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
             # the sensors due at the tick, each over the lanes at once (the derivative
             # under the input held before it), then the estimator
@@ -521,22 +746,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                       Z, ZU, now)
                 if fast:
                     readout_mean(SC, SS, RD, i0, nl, run)
-            if est == L.EST_TILT:
-                if observe:
-                    laws.tilt_odometry_lanes(RD, EC, ES, X, i0, nl, run, Z)
-            elif est != L.EST_GIVEN:    # EST_GIVEN: XH, written by the caller
-                for lane in range(nl):
-                    if not run[lane]:
-                        continue
-                    i = i0 + lane
-                    x = X[lane]
-                    if est == L.EST_OBSERVER:
-                        if observe:
-                            laws.linear_observer(RD[i], u_prev_cmd[i], EC, outputs, Ad, Bd,
-                                                 Cm, Kg, ox_op, ou_op, ES[i], x)
-                    else:
-                        for j in range(L.N_STATES):
-                            x[j] = S[b, j * W + lane]
+            _estimate(b, i0, nl, observe, run, S, est, RD, EC, ES, X, Z, outputs,
+                      Ad, Bd, Cm, Kg, ox_op, ou_op, u_prev_cmd)
             if k == k1:
                 break      # the closing observation only
             slot = _record_slot(k, every, n_ticks, n_slots)
@@ -547,93 +758,15 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
             # actuator's latch, lane by lane, and the record; decide 1 stops after the
             # controller, 2 after the latch (the caller integrates the plant); at the last
             # tick the final input is recorded
-            for lane in range(nl):
-                if not run[lane]:
-                    continue
-                i = i0 + lane
-                x = X[lane]
-                u_req = UQ[lane]
-                u_cmd = UC[lane]
-                # the reference (with sf_lanes only for the record)
-                ia = i * s_a
-                if sf_lanes and slot < 0:
-                    pass
-                elif ref_kind == L.REF_COURSE:
-                    for j in range(L.N_Y):
-                        y[j] = S[b, j * W + lane]
-                    laws.pure_pursuit(y, CW, CP, CS[i], r)
-                elif ref_kind == L.REF_RAMP:
-                    ib = i * s_b
-                    for j in range(L.N_STATES):
-                        r[j] = ref_a[0, ia, j] + ref_b[0, ib, j] * t
-                else:
-                    row = k - ref_k0 if ref_kind == L.REF_TABLE else 0
-                    for j in range(L.N_STATES):
-                        r[j] = ref_a[row, ia, j]
-                # the controller
-                if given:
-                    u_req[0] = cmd[i, 0]
-                    u_req[1] = cmd[i, 1]
-                elif sf_lanes:
-                    pass       # (_sf_row above)
-                elif ctrl == L.CTRL_LTI:
-                    laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain,
-                                        yaw_idx, Wt, x_op, u_op, cst[i], u_req)
-                elif ctrl == L.CTRL_PLAYBACK:
-                    laws.playback(table, i * s_t, k - table_k0, u_req)
-                elif ctrl == L.CTRL_SF:
-                    # inlined here (the lane loop's hot law); _control runs the same one
-                    C._state_feedback(x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, dt,
-                                      u_req)
-                else:
-                    _control(ctrl, x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
-                             grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
-                if decide == 1:
-                    continue   # the request only (UREQ)
-                # computation delay
-                if delay:
-                    pos = pend_pos[i]
-                    u_cmd[0] = pend[i, pos, 0]
-                    u_cmd[1] = pend[i, pos, 1]
-                    pend[i, pos, 0] = u_req[0]
-                    pend[i, pos, 1] = u_req[1]
-                    pend_pos[i] = (pos + 1) % delay
-                else:
-                    u_cmd[0] = u_req[0]
-                    u_cmd[1] = u_req[1]
-                lat = latched[i]
-                _set_request(act, u_cmd, af, lat)
-                if slot >= 0:
-                    for j in range(L.N_STATES):
-                        rec_states[i, slot, j] = S[b, j * W + lane]
-                        rec_ref[i, slot, j] = r[j]
-                    rec_xy[i, slot, 0] = S[b, L.WORLD_X * W + lane]
-                    rec_xy[i, slot, 1] = S[b, L.WORLD_Y * W + lane]
-                    rec_req[i, slot, 0] = u_req[0]
-                    rec_req[i, slot, 1] = u_req[1]
-                    if record_meas:
-                        for j in range(L.N_MEAS):
-                            rec_meas[i, slot, j] = RD[i, j]
-                        for j in range(L.N_STATES):
-                            rec_est[i, slot, j] = x[j]
-                    if end_slot[i] < 0 and S[b, RA + lane] == 0.0:
-                        end_slot[i] = slot
-                if decide == 2:
-                    # the input is held over the tick: the caller integrates the plant
-                    if slot >= 0:
-                        rec_cmd[i, slot, 0] = lat[0]
-                        rec_cmd[i, slot, 1] = lat[1]
-                    u_prev_app[i, 0] = lat[0]
-                    u_prev_app[i, 1] = lat[1]
-                    u_prev_cmd[i, 0] = u_cmd[0]
-                    u_prev_cmd[i, 1] = u_cmd[1]
-                elif k == n_ticks and slot >= 0:
-                    if act == L.ACT_PWM:    # (the only actuator law that reads the state)
-                        for j in range(L.N_Y):
-                            y[j] = S[b, j * W + lane]
-                    _actuate(act, voltage, y, lat, ast[i], af, P[i * s_p], U)
-                    rec_cmd[i, slot, 0] = U[0]
-                    rec_cmd[i, slot, 1] = U[1]
+            _decide(b, i0, nl, k, t, slot, run, S, X, UQ, UC, y, r, U, sf_lanes,
+                    ref_kind, ref_a, ref_b, s_a, s_b, ref_k0, CW, CP, CS, given,
+                    cmd, ctrl, cst, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
+                    grid_phi, grid_rate, grid_index, cf, ci, dt, Ak, Bk, Ck, Dk,
+                    e_idx, init_idx, yaw_gain, yaw_idx, Wt, table, s_t, table_k0,
+                    decide, delay, pend, pend_pos, act, voltage, af, latched, ast,
+                    P, s_p, n_ticks, record_meas, RD, rec_states, rec_xy, rec_cmd,
+                    rec_req, rec_ref, rec_meas, rec_est, end_slot, u_prev_cmd,
+                    u_prev_app)
             if decide != 0 or k == n_ticks:
                 break
             for jj in range(substeps):
@@ -644,29 +777,10 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 # lane by lane, into the block's input rows; an actuator whose output is
                 # the same at every substep of a tick (no state, no dependence on the
                 # plant's state) is asked once per tick
-                again = first or not steady
-                for lane in range(nl):
-                    if not run[lane]:
-                        continue
-                    i = i0 + lane
-                    if again:
-                        if act == L.ACT_PWM:    # (the only actuator law reading the state)
-                            for j in range(L.N_Y):
-                                y[j] = S[b, j * W + lane]
-                        _actuate(act, voltage, y, latched[i], ast[i], af, P[i * s_p], U)
-                        if first and slot >= 0:
-                            rec_cmd[i, slot, 0] = U[0]
-                            rec_cmd[i, slot, 1] = U[1]
-                        u_prev_app[i, 0] = U[0]
-                        u_prev_app[i, 1] = U[1]
-                        S[b, RU + lane] = U[0]
-                        S[b, RU + W + lane] = U[1]
-                    if forces and S[b, RA + lane] != 0.0:
-                        f = F[lane]
-                        laws.force(d_start, d_end, d_vec, d_mag, i * s_d, t_mid, f)
-                        S[b, RF + lane] = f[0]
-                        S[b, RF + W + lane] = f[1]
-                        S[b, RF + 2 * W + lane] = f[2]
+                _substep_inputs(b, i0, nl, t_mid, first, steady, slot, run, S,
+                                F, y, U, act, voltage, latched, ast, af, P,
+                                s_p, forces, d_start, d_end, d_vec, d_mag, s_d,
+                                rec_cmd, u_prev_app)
                 # the plant over the substep, every lane at once
                 if plant == L.PLANT_LINEAR:
                     _rk4_linear(S, b, nl, A, B, E, h, limit, t_j + h, ys, tmp, k1v, k2v,
@@ -686,19 +800,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     u_prev_cmd[i, 0] = UC[lane, 0]
                     u_prev_cmd[i, 1] = UC[lane, 1]
         # the lanes back into the robots
-        for lane in range(nl):
-            if not run[lane]:
-                continue
-            i = i0 + lane
-            for j in range(L.N_Y):
-                y_all[i, j] = S[b, j * W + lane]
-            active[i] = 1 if S[b, RA + lane] != 0.0 else 0
-            status[i] = int(S[b, C._RSTATUS * W + lane])
-            end_time[i] = S[b, C._REND * W + lane]
-            for j in range(L.N_STATES):
-                XH[i, j] = X[lane, j]
-            UREQ[i, 0] = UQ[lane, 0]
-            UREQ[i, 1] = UQ[lane, 1]
+        _lanes_out(b, i0, nl, run, S, X, UQ, y_all, active, status, end_time, XH, UREQ)
     _keep(fw, bw, uw)
 
 
