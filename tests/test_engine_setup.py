@@ -1854,3 +1854,106 @@ def test_a_gyro_noise_level_or_bias_walk_step_of_exactly_one_is_drawn(model, opt
     rest = np.zeros((4, 6))
     reads = np.array([steps.read(k * dt, rest)["gyro_pitch"] for k in range(5)])
     assert np.all(np.ptp(reads, axis=0) > 1e-3)
+
+
+# ------------------------------------------------- laws designed about a nonzero operating
+# point (the Q-parameterised controller, the observer) and the noise keys: every design
+# elsewhere in the tests is about the upright at rest (x_op = 0, u_op = 0)
+
+# a Jacobian model of Muhammad et al. 2013's robot about a point that is not the upright at
+# rest: 0.3 m along, 0.2 m/s forward, 0.05 rad tilt, 0.4 N m on each wheel (equilibrium or
+# not, the linearisation holds about it; what matters here is x_op != 0 and u_op != 0)
+_OP_STATE = {"x": 0.3, "v": 0.2, "phi": 0.05}
+_OP_INPUT = [0.4, 0.4]
+
+
+def test_a_q_parameterised_controller_about_a_nonzero_point_runs_its_deviation_form(model):
+    # QParamController's docstring, written out per robot with the design's matrices: on the
+    # first tick xk starts at (x - x_op) on the drive states (x, v, phi, phi_dot: the
+    # observation start), then e = (x - r)[outputs], u_c = Ck xk + Dk e, xk <- Ak xk + Bk e,
+    # u_d = -yaw_gain (x - r)[psi, psi_dot], (left, right) = u_op + (u_c - u_d, u_c + u_d)
+    from twipkit.control.specs import design_spec
+    from twipkit.control.youla import QParamController, qparam_design
+    from twipkit.names import STATE_INDEX
+
+    dt = 0.001
+    lin = model.linearize(x_op=_OP_STATE, u_op=_OP_INPUT)
+    d = qparam_design(lin, dt=dt, q="scalar", outputs=("x", "phi"),
+                      drive_poles=design_spec(overshoot=10, settling_time=2.0).poles((6, 10)),
+                      observer_poles=[-30.0, -40.0, -50.0, -60.0])
+    steps = ControllerSteps(QParamController(d, dt=dt), batch=2)
+    x_op = np.array([0.3, 0.2, 0.0, 0.0, 0.05, 0.0])         # _OP_STATE in STATE_NAMES order
+    u_op = np.array(_OP_INPUT)
+    drive = [STATE_INDEX[s] for s in ("x", "v", "phi", "phi_dot")]
+    out = [STATE_INDEX[s] for s in ("x", "phi")]
+    yaw = [STATE_INDEX["psi"], STATE_INDEX["psi_dot"]]
+    r = x_op + np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])       # 5 cm ahead of the point
+    g = np.random.default_rng(7)
+    xk = [None, None]
+    for k in range(4):
+        x = x_op + g.uniform(-1, 1, (2, 6)) * [0.02, 0.05, 0.02, 0.05, 0.01, 0.05]
+        u = steps.step(k * dt, x, r)
+        for i in range(2):
+            if k == 0:
+                xk[i] = (x[i] - x_op)[drive]
+            e = (x[i] - r)[out]
+            uc = (d.Ck @ xk[i] + d.Dk @ e)[0]
+            xk[i] = d.Ak @ xk[i] + d.Bk @ e
+            ud = -(d.yaw_gain @ (x[i] - r)[yaw])[0]
+            want = u_op + np.array([uc - ud, uc + ud])
+            # sums of a few products, commands of order 10-100 N m: rounding only
+            np.testing.assert_allclose(u[i], want, rtol=1e-12, atol=1e-10)
+
+
+def test_an_observer_about_a_nonzero_point_estimates_x_op_plus_its_deviation(model):
+    # LinearKalmanObserver on a Jacobian model about (x_op, u_op): the estimate is x_op + dx,
+    # the command enters as u - u_op (its docstring); the predictor-corrector written out on
+    # dx: tick 0 corrects the start (dx = 0: the estimate starts at the operating point),
+    # later ticks predict dx <- Ad dx + Bd (u_prev - u_op) first; the measurement is
+    # y = (x, psi) from the encoders, phi from the tilt sensor, phi_dot from the gyro
+    from tests.test_estimators import L_HALF, R_WHEEL, SENSORS, _observer
+
+    lin = model.linearize(x_op=_OP_STATE, u_op=_OP_INPUT)
+    est = _observer(model=lin)
+    x_op = np.array([0.3, 0.2, 0.0, 0.0, 0.05, 0.0])
+    u_op = np.array(_OP_INPUT)
+    n = 6
+    g = np.random.default_rng(3)
+    readings = {"wheel_left": np.linspace(6.0, 6.2, n), "wheel_right": np.linspace(6.0, 6.3, n),
+                "gyro_pitch": g.uniform(-0.1, 0.1, n), "tilt": 0.05 + g.uniform(-0.02, 0.02, n)}
+    assert set(readings) == set(SENSORS)
+    commands = np.zeros((n, 2))
+    commands[1:] = u_op + g.uniform(-0.2, 0.2, (n - 1, 2))     # tick 0's is zeros
+    got = estimate_offline(est, readings, commands)
+    assert est.outputs == ("x", "psi", "phi", "phi_dot")
+    dx = np.zeros(6)
+    for k in range(n):
+        wl, wr = readings["wheel_left"][k], readings["wheel_right"][k]
+        y = np.array([0.5 * R_WHEEL * (wl + wr), R_WHEEL / (2 * L_HALF) * (wr - wl),
+                      readings["tilt"][k], readings["gyro_pitch"][k]])
+        prior = dx if k == 0 else est.Ad @ dx + est.Bd @ (commands[k] - u_op)
+        dx = prior + est.gain @ (y - est.C @ (x_op + prior))
+        # a few products of order 1 per entry: rounding only
+        np.testing.assert_allclose(got[k], x_op + dx, rtol=0, atol=1e-12)
+
+
+def test_a_noisy_sensors_normals_come_from_its_seeds_keys(model, lqr):
+    # a tilt sensor read every tick (no bandwidth, no range) reads phi + resolution z0, with
+    # z0 the first normal of sample k under the sensor's keys (twipkit.sim.engine.rng: the
+    # key row stream_keys(seed, N)[i], stream 2 for a tilt sensor, sample index k): each
+    # robot's readings against the normals computed here from the seed. The seed's 64-bit
+    # key 2^62 + 12345 has bits below a float64's 53 (a key held as a float would differ)
+    from twipkit.sim.engine.rng import normals_rows, stream_keys
+    from twipkit.sim.sensors import TiltSensor
+
+    seed, res_rad, n = 2 ** 62 + 12345, 0.01, 2
+    run = simulate(model, lqr, duration=5 * DT, x0=np.tile(X0, (n, 1)),
+                   sensors=[TiltSensor(rate_hz=None, resolution=res_rad, seed=seed)])
+    assert run.kernel == "compiled"
+    keys = stream_keys(seed, n)
+    z = np.empty((n, 4))
+    for k in range(len(run.t)):
+        normals_rows(keys, k, 2, z)
+        # on level ground the true tilt is phi (atan2 of its own sine and cosine: rounding)
+        np.testing.assert_allclose(run.measurements["tilt"][:, k],
+                                   run.states[:, k, 4] + res_rad * z[:, 0], rtol=0, atol=1e-14)
