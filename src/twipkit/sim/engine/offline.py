@@ -546,7 +546,7 @@ class SensorSteps:
         from twipkit.sim.engine.run import _sensor_setup
 
         SC, SR, SS, NK, need_xdot, _ = _sensor_setup(self.suite, self.model, self.params,
-                                                     self.batch, self.dt, self.substeps)
+                                                     self.batch, self.dt)
         self._SC, self._SR, self._SS, self._NK = SC, SR, SS, NK
         self._NS = np.zeros((self.batch, L.N_SENSOR_KINDS), dtype=np.int64)
         self._RD = np.zeros((self.batch, L.N_MEAS))

@@ -48,27 +48,58 @@ _estimator_code = codes.estimator_code
 why_not = codes.why_not
 
 
+# --------------------------------------------------------------------------- arrays
+def _f64(a: Any) -> np.ndarray:
+    """``a`` as the compiled kernels take a real array: C-contiguous float64 (no copy
+    where it is one already)."""
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _i64(a: Any) -> np.ndarray:
+    """``a`` as the compiled kernels take an index or integer array: C-contiguous int64."""
+    return np.ascontiguousarray(a, dtype=np.int64)
+
+
+# Placeholders. The tick kernel has one compiled signature (jit.plain_array), so it takes
+# every law's arrays on every call, whichever laws the configuration runs; a law that does
+# not run gets these in place of its own. No law of that configuration reads them and none
+# writes them, so one set serves every session; their dtype and number of dimensions are
+# the signature's (a shape that is read is noted).
+_NO_LTI = {     # the Q-parameterised (LTI) controller's and the playback's, for other laws
+    "Ak": np.zeros((0, 0)), "Bk": np.zeros((0, 0)), "Ck": np.zeros((0, 0)),
+    "Dk": np.zeros((0, 0)), "e_idx": np.zeros(0, dtype=np.int64),
+    "init_idx": np.zeros(0, dtype=np.int64), "yaw_gain": np.zeros((0, 0)),
+    "yaw_idx": np.zeros(0, dtype=np.int64), "Wt": np.zeros((2, 0)),
+    "table": np.zeros((1, 1, 2))}
+_NO_OBSERVER = {    # the linear observer's, for the other estimators
+    "outputs": np.zeros(0, dtype=np.int64), "Ad": np.zeros((6, 6)), "Bd": np.zeros((6, 2)),
+    "Cm": np.zeros((0, 6)), "Kg": np.zeros((6, 0)), "ox_op": np.zeros(6),
+    "ou_op": np.zeros(2)}
+_NO_PLANT_ROWS = np.zeros((1, 1))                 # a linear plant's parameters, constants
+_NO_LINEAR = (np.zeros((6, 6)), np.zeros((6, 2)), np.zeros((6, 3)))   # A, B, E: nonlinear
+_ZERO_E = np.zeros((6, 3))  # a linear model without a disturbance input (read: zero rows)
+_NO_REF_ROWS = np.zeros((1, 1, L.N_STATES))      # ref_a or ref_b where no law reads them
+# (ref_b's second size is read: 1 lets the state feedback run its rows in SIMD)
+_NO_COURSE = (np.zeros((2, L.CW_WIDTH)), np.zeros(L.CP_WIDTH))        # CW, CP
+_NO_COMMANDS = np.zeros((1, L.N_INPUTS))          # the commands of a call given none
+_ALL_ROBOTS = np.ones(1, dtype=np.int64)          # the selection of a call over every robot
+_NO_MEAS_RECORD = np.empty((1, 1, L.N_MEAS))      # records of a session that keeps no
+_NO_EST_RECORD = np.empty((1, 1, L.N_STATES))     # measurements (the kernel writes none)
+
+
 # --------------------------------------------------------------------------- controllers
-def _lti_arrays(code: int, controller: Any, batch: int) -> dict[str, Any]:
-    out: dict[str, Any] = {
-        "Ak": np.zeros((0, 0)), "Bk": np.zeros((0, 0)), "Ck": np.zeros((0, 0)),
-        "Dk": np.zeros((0, 0)), "e_idx": np.zeros(0, dtype=np.int64),
-        "init_idx": np.zeros(0, dtype=np.int64), "yaw_gain": np.zeros((0, 0)),
-        "yaw_idx": np.zeros(0, dtype=np.int64), "Wt": np.zeros((2, 0)),
-        "table": np.zeros((1, 1, 2)), "n_state": 0}
+def _lti_arrays(code: int, controller: Any) -> dict[str, Any]:
+    out: dict[str, Any] = dict(_NO_LTI, n_state=0)
     if code == L.CTRL_LTI:
         from twipkit.control.youla import DRIVE_INDEX, WHEEL_TRANSFORM, YAW_INDEX
 
         d = controller.design
-        f = np.ascontiguousarray
-        out.update(Ak=f(d.Ak, dtype=float), Bk=f(d.Bk, dtype=float),
-                   Ck=f(d.Ck, dtype=float), Dk=f(d.Dk, dtype=float),
-                   e_idx=np.asarray(controller._out, dtype=np.int64),
-                   init_idx=np.asarray(DRIVE_INDEX if controller.initial_estimate ==
-                                       "observation" else [], dtype=np.int64),
-                   yaw_gain=f(np.atleast_2d(d.yaw_gain), dtype=float),
-                   yaw_idx=np.asarray(YAW_INDEX, dtype=np.int64),
-                   Wt=f(WHEEL_TRANSFORM, dtype=float), n_state=d.Ak.shape[0] + 1)
+        out.update(Ak=_f64(d.Ak), Bk=_f64(d.Bk), Ck=_f64(d.Ck), Dk=_f64(d.Dk),
+                   e_idx=_i64(controller._out),
+                   init_idx=_i64(DRIVE_INDEX if controller.initial_estimate ==
+                                 "observation" else []),
+                   yaw_gain=_f64(np.atleast_2d(d.yaw_gain)), yaw_idx=_i64(YAW_INDEX),
+                   Wt=_f64(WHEEL_TRANSFORM), n_state=d.Ak.shape[0] + 1)
     elif code == L.CTRL_PLAYBACK:
         out["table"] = controller.table
     return out
@@ -77,26 +108,27 @@ def _lti_arrays(code: int, controller: Any, batch: int) -> dict[str, Any]:
 def _controller_setup(code: int, controller: Any, batch: int) -> tuple[dict[str, Any],
                                                                       np.ndarray]:
     base = C._controller_arrays(code, controller)     # dummies for the codes it lacks
-    lti = _lti_arrays(code, controller, batch)
+    lti = _lti_arrays(code, controller)
     width = max(base["n_state"], lti["n_state"], 1)
     cst = np.zeros((batch, width))
     if code == L.CTRL_LTI:
         cst[:, lti["n_state"] - 1] = 1.0        # the first tick starts the filter's state
-        x_op = np.asarray(controller._x_op, dtype=float).copy()
-        u_op = np.asarray(controller._u_op, dtype=float).copy()
-        base = dict(base, x_op=x_op, u_op=u_op)
+        base = dict(base, x_op=_f64(controller._x_op).copy(),
+                    u_op=_f64(controller._u_op).copy())
     base.update(lti)
     return base, cst
 
 
 # --------------------------------------------------------------------------- sensors
 def _level(value: Any, batch: int) -> np.ndarray:
-    return np.broadcast_to(np.asarray(value, dtype=float), (batch,)).astype(float)
+    """A sensor's noise level (one, or one per robot) for each of ``batch`` robots (a
+    read-only view: the caller copies it into the sensors' array)."""
+    return np.broadcast_to(_f64(value), (batch,))
 
 
-def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int, dt: float,
-                  substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                          bool, bool]:
+def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int,
+                  dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool,
+                                      bool]:
     """(SC, SR, SS, NK the noise keys, needs the derivative, has a fast sensor)."""
     from twipkit.sim.engine.rng import stream_keys
     from twipkit.sim.sensors import geometry_from_params
@@ -161,14 +193,12 @@ def _estimator_setup(estimator: Any, suite: Any, batch: int) -> dict[str, Any]:
 
     code, filt, _ = _estimator_code(estimator)
     EC = np.zeros(L.EC_WIDTH)
-    out: dict[str, Any] = {"code": code, "EC": EC, "ES": np.zeros((batch, L.ES_WIDTH)),
-                           "outputs": np.zeros(0, dtype=np.int64), "Ad": np.zeros((6, 6)),
-                           "Bd": np.zeros((6, 2)), "Cm": np.zeros((0, 6)),
-                           "Kg": np.zeros((6, 0)), "ox_op": np.zeros(6), "ou_op": np.zeros(2)}
+    out: dict[str, Any] = dict(_NO_OBSERVER, code=code, EC=EC,
+                               ES=np.zeros((batch, L.ES_WIDTH)))
     if estimator is None:
         return out
-    if suite is None:
-        raise SimulationError("an estimator needs sensors; give sensors=...")
+    # (every caller has the sensors' keys here: Session refuses an estimator without
+    # sensors, the offline steppers give their readings' keys)
     estimator.reset(batch)
     # the estimator's own check: every measurement it reads must come from a fitted sensor
     check_measurements({key: np.zeros(batch) for key in suite.keys},
@@ -196,13 +226,10 @@ def _estimator_setup(estimator: Any, suite: Any, batch: int) -> dict[str, Any]:
         EC[L.EC_L] = estimator.half_track or 0.0
         ES = np.zeros((batch, max(L.ES_WIDTH, 7)))
         ES[:, :6] = estimator._initial
-        f = np.ascontiguousarray
-        out.update(ES=ES, outputs=np.asarray([_STATE_NAMES.index(o) for o in
-                                              estimator.outputs], dtype=np.int64),
-                   Ad=f(estimator.Ad, dtype=float), Bd=f(estimator.Bd, dtype=float),
-                   Cm=f(estimator.C, dtype=float), Kg=f(estimator.gain, dtype=float),
-                   ox_op=np.asarray(estimator._x_op, dtype=float).copy(),
-                   ou_op=np.asarray(estimator._u_op, dtype=float).copy())
+        out.update(ES=ES, outputs=_i64([_STATE_NAMES.index(o) for o in estimator.outputs]),
+                   Ad=_f64(estimator.Ad), Bd=_f64(estimator.Bd), Cm=_f64(estimator.C),
+                   Kg=_f64(estimator.gain), ox_op=_f64(estimator._x_op).copy(),
+                   ou_op=_f64(estimator._u_op).copy())
     return out
 
 
@@ -276,19 +303,15 @@ class Session:
         af, ast = C._actuator_arrays(act_code, act, h, n)
         self.af = af
         if linear:
-            self.P = np.zeros((1, 1))
-            self.CC = np.zeros((1, 1))
-            self.A = np.ascontiguousarray(model.linear.A, dtype=float)
-            self.B = np.ascontiguousarray(model.linear.B, dtype=float)
-            self.E = np.zeros((6, 3)) if model.linear.E is None else \
-                np.ascontiguousarray(model.linear.E, dtype=float)
+            self.P = self.CC = _NO_PLANT_ROWS
+            self.A, self.B = _f64(model.linear.A), _f64(model.linear.B)
+            self.E = _ZERO_E if model.linear.E is None else _f64(model.linear.E)
         else:
-            self.P = np.ascontiguousarray(model.param_vector()[None, :] if p is None else p,
-                                          dtype=float)
+            self.P = _f64(model.param_vector()[None, :] if p is None else p)
             self.CC = C._plant_constants(model, self.P)
-            self.A, self.B, self.E = np.zeros((6, 6)), np.zeros((6, 2)), np.zeros((6, 3))
+            self.A, self.B, self.E = _NO_LINEAR
         self.S = _plant_block(self.CC, n)
-        SC, SR, SS, NK, need_xdot, fast = _sensor_setup(suite, model, p, n, dt, substeps)
+        SC, SR, SS, NK, need_xdot, fast = _sensor_setup(suite, model, p, n, dt)
         self.SC, self.SR, self.NK = SC, SR, NK
         # each sensor's samples taken (its noise counter): not law state, so a restarted
         # robot's stream runs on (reset_robots)
@@ -315,15 +338,16 @@ class Session:
             T = len(self.ticks)
         else:
             self.ticks, T, every = np.zeros(1, dtype=np.int64), 1, UNBOUNDED
-        self.rec_every = every
         self.rec_states = np.empty((n, T, L.N_STATES))
         self.rec_xy = np.empty((n, T, 2))
         self.rec_cmd = np.empty((n, T, L.N_INPUTS))
         self.rec_req = np.empty((n, T, L.N_INPUTS))
         self.rec_ref = np.empty((n, T, L.N_STATES))
-        self.rec_meas = np.empty((n, T, L.N_MEAS) if self.record_meas else (1, 1, L.N_MEAS))
-        self.rec_est = np.empty((n, T, L.N_STATES) if self.record_meas else
-                                (1, 1, L.N_STATES))
+        if self.record_meas:
+            self.rec_meas = np.empty((n, T, L.N_MEAS))
+            self.rec_est = np.empty((n, T, L.N_STATES))
+        else:
+            self.rec_meas, self.rec_est = _NO_MEAS_RECORD, _NO_EST_RECORD
         self.end_slot = np.full(n, -1, dtype=np.int64)
 
         # the per-robot state of every law, and its fresh values (reset_robots)
@@ -339,10 +363,10 @@ class Session:
             "u_prev_app": np.zeros((n, L.N_INPUTS)), "XH": np.zeros((n, L.N_STATES)),
             "UREQ": np.zeros((n, L.N_INPUTS)), "CS": np.zeros((n, L.CS_WIDTH))}
         self.fresh = {key: value.copy() for key, value in self.state.items()}
-        self.place(np.ones(n, dtype=bool), x, 0.0)
+        self.place(np.full(n, True), x, 0.0)
 
         self.d = _disturbance_arrays(self.disturbances, n)
-        self.CW, self.CP = np.zeros((2, L.CW_WIDTH)), np.zeros(L.CP_WIDTH)
+        self.CW, self.CP = _NO_COURSE
         self.reference = reference
         python_law = isinstance(reference, ReferenceLaw) and \
             codes.reference_code(reference)[0] is None
@@ -350,26 +374,23 @@ class Session:
             # the caller evaluates the reference per tick (advance(ref=...)): a reference
             # law of one's own, or any reference under a controller run in Python (which
             # needs it before the kernel call)
-            self.ref_kind, self.ref_a, self.ref_b = L.REF_TABLE, None, \
-                np.zeros((1, 1, L.N_STATES))
+            self.ref_kind, self.ref_a, self.ref_b = L.REF_TABLE, None, _NO_REF_ROWS
             self.ref_fn, self.ref_width, self.ref_check = None, n, None
             self.ref_given = True
         else:
             (self.ref_kind, self.ref_a, self.ref_b, self.ref_fn, self.ref_width,
-             self.ref_check) = _reference_setup(reference, n, n_ticks)
+             self.ref_check) = _reference_setup(reference, n)
             self.ref_given = False
             if self.ref_kind == L.REF_COURSE:
                 self.CW, self.CP = reference.arrays()
         # calls: bounded by the tabulated reference
         per_tick = L.N_STATES * self.ref_width if self.ref_kind == L.REF_TABLE else 0
         self.chunk = UNBOUNDED if not per_tick else max(1, _CHUNK_VALUES // per_tick)
-        self.ints = np.array([L.PLANT_LINEAR if linear else L.PLANT_NONLINEAR,
-                              int(model.input_unit == "V"), self.ref_kind,
-                              L.CTRL_SF if code is None else code, act_code, delay,
-                              est["code"], int(suite is not None), int(need_xdot), int(fast),
-                              every, int(self.record_meas), 0, 0, 0, 0], dtype=np.int64)
-        self.no_cmd = np.zeros((1, L.N_INPUTS))
-        self.all_robots = np.ones(1, dtype=np.int64)
+        self.ints = _i64([L.PLANT_LINEAR if linear else L.PLANT_NONLINEAR,
+                          int(model.input_unit == "V"), self.ref_kind,
+                          L.CTRL_SF if code is None else code, act_code, delay, est["code"],
+                          int(suite is not None), int(need_xdot), int(fast), every,
+                          int(self.record_meas), 0, 0, 0, 0])
         self.k = 0
         # the kernel's read-only inputs as its one compiled signature takes them: a law's
         # array given read-only or strided would otherwise compile the kernel anew
@@ -420,7 +441,7 @@ class Session:
         "diverged" (kept at their last state), those past the fall limit "fallen"
         (frozen there); then the sensors and the estimator at the new tick."""
         # (N, 8) from the callers (Stepper.accept checks the user's shapes first)
-        y_new = np.asarray(y_new, dtype=float)
+        y_new = _f64(y_new)
         t_end = (self.k + 1) * self.dt
         run_ = self.active != 0
         bad = run_ & ~np.all(np.isfinite(y_new), axis=1)
@@ -485,8 +506,8 @@ class Session:
                     est["Bd"], est["Cm"], est["Kg"], est["ox_op"], est["ou_op"],
                     st["u_prev_cmd"], st["u_prev_app"], self.rec_states, self.rec_xy,
                     self.rec_cmd, self.rec_req, self.rec_ref, self.rec_meas, self.rec_est,
-                    st["XH"], st["UREQ"], self.no_cmd if commands is None else commands,
-                    self.all_robots if select is None else
+                    st["XH"], st["UREQ"], _NO_COMMANDS if commands is None else commands,
+                    _ALL_ROBOTS if select is None else
                     select.astype(np.int64), self.S, threads=threads)
 
     def resample(self, mask: np.ndarray) -> None:
@@ -605,42 +626,41 @@ def _plant_block(CC: np.ndarray, batch: int) -> np.ndarray:
 
 def _disturbance_arrays(disturbances: Sequence[Any], batch: int) -> tuple[np.ndarray, ...]:
     n_d = len(disturbances)
-    d_start = np.array([dd.start for dd in disturbances], dtype=float)
-    d_end = np.array([dd.start + dd.duration for dd in disturbances], dtype=float)
-    d_vec = np.array([dd.vector for dd in disturbances], dtype=float).reshape(n_d, 3)
-    d_mag = np.zeros((n_d, 1))
-    if n_d:
-        sizes = {dd._mag.shape[0] for dd in disturbances}
-        width = batch if sizes - {1} else 1
-        for size in sizes - {1, batch}:
-            raise SimulationError(f"a disturbance with per-robot magnitudes has {size} "
-                                  f"values; the batch has {batch} robots")
-        d_mag = np.empty((n_d, width))
-        for m, dd in enumerate(disturbances):
-            d_mag[m] = np.broadcast_to(dd._mag, (width,))
+    d_start = _f64([dd.start for dd in disturbances])
+    d_end = _f64([dd.start + dd.duration for dd in disturbances])
+    d_vec = _f64([dd.vector for dd in disturbances]).reshape(n_d, 3)
+    # magnitudes: one column shared by the batch, or one per robot (none: (0, 1))
+    sizes = {dd._mag.shape[0] for dd in disturbances}
+    width = batch if sizes - {1} else 1
+    for size in sizes - {1, batch}:
+        raise SimulationError(f"a disturbance with per-robot magnitudes has {size} "
+                              f"values; the batch has {batch} robots")
+    d_mag = np.empty((n_d, width))
+    for m, dd in enumerate(disturbances):
+        d_mag[m] = np.broadcast_to(dd._mag, (width,))
     return d_start, d_end, d_vec, d_mag
 
 
-def _reference_setup(reference: Any, batch: int, n_ticks: int) -> tuple:
+def _reference_setup(reference: Any, batch: int) -> tuple:
     """(kind, a, b, callable, width, check): kinds ``L.REF_*``, constant, ramp, tabulated
     callable, or the compiled course follower (its arrays: ``CourseFollower.arrays``)."""
-    ref_b = np.zeros((1, 1, L.N_STATES))
+    ref_b = _NO_REF_ROWS
     if codes.reference_code(reference)[0] == L.REF_COURSE:
-        return L.REF_COURSE, np.zeros((1, 1, L.N_STATES)), ref_b, None, 1, None
+        return L.REF_COURSE, _NO_REF_ROWS, ref_b, None, 1, None
     if reference is None or not callable(reference):
         const = setup.reference_fn(reference, batch)(0.0)
         const = const[:1] if np.all(const == const[:1]) else const
-        return 0, np.ascontiguousarray(const, dtype=float)[None], ref_b, None, 1, None
+        return 0, _f64(const)[None], ref_b, None, 1, None
     if isinstance(reference, C.RampReference):
-        ref_a = np.ascontiguousarray(np.atleast_2d(reference.start), dtype=float)[None]
-        ref_b = np.ascontiguousarray(np.atleast_2d(reference.rate), dtype=float)[None]
+        ref_a = _f64(np.atleast_2d(reference.start))[None]
+        ref_b = _f64(np.atleast_2d(reference.rate))[None]
         for arr in (ref_a, ref_b):
             if arr.shape[1] not in (1, batch):
                 raise SimulationError(f"reference must have shape (6,) or ({batch}, 6); got "
                                       f"{arr.shape[1:]}")       # the shape given
         return 1, ref_a, ref_b, None, 1, None
     check = setup.reference_fn(reference, batch)
-    first = np.asarray(reference(0.0), dtype=float)
+    first = _f64(reference(0.0))        # (its shape: one row for all, or one per robot)
     width = 1 if first.shape == (L.N_STATES,) else batch
     return 2, None, ref_b, reference if width == 1 else check, width, check
 
@@ -650,7 +670,7 @@ def _tabulate(fn: Any, check: Any, k0: int, k1: int, dt: float, width: int) -> n
     for k in range(k0, k1):
         value = fn(k * dt)
         if width == 1:
-            value = np.asarray(value, dtype=float)
+            value = _f64(value)
             if value.shape != (L.N_STATES,):
                 value = check(k * dt)     # raises the engine's message
         table[k - k0] = value
