@@ -10,7 +10,7 @@ the
     conventional pole-placement gains K_1/N_1, reference x = 5 t, v = 5, psi = pi/18, x0 phi =
     pi/6): twipkit compiled (a RampReference and the study's Python callable), the engine's
     laws under SciPy's DOP853 (``simulate_reference``), python-control ``interconnect`` +
-    ``input_output_response``, SciPy ``solve_ivp`` RK45; wall time (median) and the error
+    ``input_output_response``, SciPy ``solve_ivp`` RK45; best-of wall and CPU time and the error
     against a tight reference *of the loop each simulates*: twipkit's sampled (ZOH) loop
     against ``simulate_reference`` (DOP853, rtol 1e-10); python-control and SciPy simulate
     the continuous static-feedback loop (python-control cannot mix a discrete controller
@@ -19,7 +19,8 @@ the
 (c) model load, ``import twipkit``, JIT warm-up (empty cache vs cached).
 (d) peak memory per robot (tracemalloc) for growing N.
 
-Ratios, never assertions: targets are reported with their verdict.
+Ratios, never assertions: targets are reported with their verdict. How the ratios are
+measured (interleaved rounds, best-of, CPU or wall time): :data:`METHOD`, benchmarks/README.md.
 """
 
 from __future__ import annotations
@@ -62,6 +63,105 @@ def _median_time(fn: Any, repeats: int) -> tuple[float, Any]:
     return statistics.median(times), out
 
 
+# --------------------------------------------------------------------------- the method
+# How the ratios the targets are judged on are measured (benchmarks/README.md, "How the
+# ratios are measured"): the things compared run side by side in one process, in
+# interleaved rounds (round r runs each once, in turn, the order reversed every other
+# round: A B, B A, A B, ...), so that a change of the machine's load during the
+# measurement falls on every side alike; each call's wall time (perf_counter) and CPU
+# time (process_time: every thread of the process) are kept. The ratio a verdict uses is
+# that of the sides' best-of (their fastest call): on a shared machine the noise is one
+# sided (other jobs, interrupts, a core handed to someone else only ever slow a call
+# down), so the fastest call is the estimate of a side's undisturbed cost (the rationale
+# of Python's timeit: "the lowest value gives a lower bound for how fast your machine can
+# run the given code snippet"). Where both sides run on one thread (one robot, scenario
+# S, python-control) the verdict takes CPU time, which a loaded machine inflates far less
+# than wall time (a call of milliseconds waits for a core as long as it runs); where they
+# run on both cores (the batches) wall time, which is what a user waits for (their CPU
+# time adds both threads' work). Beside it: the other time's ratio, the ratio of the
+# medians, and the spread of the rounds' ratios (each round's pair run seconds apart).
+
+
+METHOD = ("ratios: side by side in one process, interleaved rounds (A B, B A, ...); each "
+          "ratio that of the sides' best-of (fastest) calls, in CPU time where both sides "
+          "run on one thread, in wall time where they run on both cores; [the ratio of the "
+          "medians, the range of the rounds' ratios, the other time's best-of ratio] beside "
+          "it; rounds and calls per side in results.json; benchmarks/README.md, 'How the "
+          "ratios are measured'")
+
+
+def _rounds(fns: dict[str, Any], repeats: int,
+            inner: dict[str, int] | None = None) -> tuple[dict[str, dict[str, list[float]]],
+                                                          dict[str, Any]]:
+    """``repeats`` interleaved rounds of the calls ``fns`` (name -> a function of no
+    arguments): each round calls each once in turn (``inner[name]`` times in a row for a
+    call far shorter than the others), the order reversed every other round.
+
+    Returns each name's samples ``{"wall": [...], "cpu": [...], "round": [...]}`` (s; the
+    round each call ran in) and each function's last return value.
+    """
+    inner = inner or {}
+    samples = {k: {"wall": [], "cpu": [], "round": []} for k in fns}
+    last: dict[str, Any] = {}
+    names = list(fns)
+    for r in range(repeats):
+        for k in (names if r % 2 == 0 else names[::-1]):
+            for _ in range(inner.get(k, 1)):
+                c0 = time.process_time()
+                t0 = time.perf_counter()
+                last[k] = fns[k]()
+                t1 = time.perf_counter()
+                c1 = time.process_time()
+                samples[k]["wall"].append(t1 - t0)
+                samples[k]["cpu"].append(c1 - c0)
+                samples[k]["round"].append(r)
+    return samples, last
+
+
+def _stats(s: dict[str, list[float]]) -> dict[str, Any]:
+    """A side's summary: calls, best-of (min), median and max of wall and CPU time (s)."""
+    w, c = s["wall"], s["cpu"]
+    return {"calls": len(w), "wall_min_s": min(w), "wall_median_s": statistics.median(w),
+            "wall_max_s": max(w), "cpu_min_s": min(c), "cpu_median_s": statistics.median(c)}
+
+
+def _ratio(samples: dict[str, dict[str, list[float]]], num: str, den: str,
+           basis: str = "wall") -> dict[str, Any]:
+    """``num``'s time over ``den``'s: the verdict's ratio, best-of over best-of of the
+    ``basis`` time ("cpu" where both sides run on one thread, "wall" where they run on
+    several), and beside it the same of the other time, the ratio of the medians, and the
+    ratios of the rounds (each round's best of either side) as median and range."""
+    a, b = samples[num], samples[den]
+
+    def per_round(s: dict[str, list[float]]) -> dict[int, float]:
+        out: dict[int, float] = {}
+        for r, w in zip(s["round"], s[basis]):
+            out[r] = min(w, out.get(r, math.inf))
+        return out
+
+    ra, rb = per_round(a), per_round(b)
+    pairs = [ra[r] / rb[r] for r in sorted(ra) if r in rb]
+    return {"ratio": min(a[basis]) / min(b[basis]), "basis": basis,
+            "ratio_wall": min(a["wall"]) / min(b["wall"]),
+            "ratio_cpu": min(a["cpu"]) / min(b["cpu"]),
+            "ratio_median": statistics.median(a[basis]) / statistics.median(b[basis]),
+            "ratio_rounds_median": statistics.median(pairs),
+            "ratio_rounds_range": [min(pairs), max(pairs)], "rounds": len(pairs)}
+
+
+def _ratio_text(r: dict[str, Any]) -> str:
+    """One line of a ratio's figures (:func:`_ratio`)."""
+    lo, hi = r["ratio_rounds_range"]
+    other = "wall" if r["basis"] == "cpu" else "cpu"
+    return (f"{r['ratio']:.3g} best-of {r['basis']} [median {r['ratio_median']:.3g}; "
+            f"{r['rounds']} rounds {lo:.3g}-{hi:.3g}; {other} {r['ratio_' + other]:.3g}]")
+
+
+def _load() -> list[float]:
+    """The machine's load averages (1, 5, 15 min), as ``uptime`` gives them."""
+    return [round(v, 2) for v in os.getloadavg()]
+
+
 def _track(t: float) -> np.ndarray:
     # the study's reference (twipkit.studies.muhammad2013._tracking_reference): a Python callable
     return np.array([5.0 * t, 5.0, math.pi / 18, 0.0, 0.0, 0.0])
@@ -85,9 +185,8 @@ def scenario_s(repeats: int) -> dict[str, Any]:
     def tw(reference: Any) -> Any:
         return simulate(model, ctrl, duration=DURATION, x0=X0, reference=reference)
 
-    tw(ramp)   # JIT / cache load outside the timing
-    t_ramp, res = _median_time(lambda: tw(ramp), repeats)
-    t_call, res_call = _median_time(lambda: tw(_track), repeats)
+    res = tw(ramp)   # JIT / cache load outside the timing (the runs are deterministic)
+    res_call = tw(_track)
     t0 = time.perf_counter()
     ref_zoh = simulate_reference(model, ctrl, duration=DURATION, x0=X0, reference=_track,
                                  rtol=1e-10)
@@ -114,15 +213,23 @@ def scenario_s(repeats: int) -> dict[str, Any]:
     def pc() -> Any:
         return control.input_output_response(loop, tp, r_pts, X0)
 
-    t_pc, resp = _median_time(pc, repeats)
-
     def closed(t: float, x: np.ndarray) -> np.ndarray:
         return model.state_derivative(x, -K @ x + N @ _track(t))
 
     def rk45() -> Any:
         return solve_ivp(closed, (0.0, DURATION), X0, method="RK45", t_eval=tp)
 
-    t_rk45, sol = _median_time(rk45, repeats)
+    # side by side, interleaved rounds (the method: _rounds); twipkit's runs are over 100x
+    # shorter than python-control's, so each round runs them several times
+    samples, last = _rounds({"ramp": lambda: tw(ramp), "callable": lambda: tw(_track),
+                             "python_control": pc, "rk45": rk45}, repeats,
+                            inner={"ramp": 5, "callable": 3})
+    resp, sol = last["python_control"], last["rk45"]
+    st = {k: _stats(v) for k, v in samples.items()}
+    t_ramp, t_call, t_pc, t_rk45 = (st[k]["wall_min_s"] for k in ("ramp", "callable",
+                                                                  "python_control", "rk45"))
+    vs_pc = _ratio(samples, "python_control", "ramp", "cpu")    # (one thread each)
+    print(f"  vs python-control (RampReference): {_ratio_text(vs_pc)}")
     t0 = time.perf_counter()
     tight = solve_ivp(closed, (0.0, DURATION), X0, method="DOP853", t_eval=tp, rtol=1e-12,
                       atol=1e-12)
@@ -140,9 +247,13 @@ def scenario_s(repeats: int) -> dict[str, Any]:
         "ramp_vs_callable_max_diff": agree,
         "python_control_error": err_pc, "scipy_rk45_error": err_rk45,
         "reference_zoh_s": t_ref_zoh, "reference_continuous_s": t_tight,
-        "speedup_vs_python_control": t_pc / t_ramp,
+        "speedup_vs_python_control": vs_pc["ratio"],    # (best-of CPU: the method)
+        "speedup_vs_python_control_wall": t_pc / t_ramp,
         "speedup_vs_python_control_callable": t_pc / t_call,
         "speedup_vs_scipy_rk45": t_rk45 / t_ramp,
+        "method": f"best-of wall time of {repeats} interleaved rounds (twipkit 5 and 3 runs "
+                  "a round)",
+        "timings": st, "speedup_vs_python_control_figures": vs_pc,
     }
 
 
@@ -424,6 +535,7 @@ def realistic_vs_ideal(repeats: int) -> dict[str, Any]:
     for n, duration in ((1, 10.0), (2000, 1.0)):
         cfg = _realistic_setup(n)
         row: dict[str, Any] = {"N": n, "duration_s": duration}
+        fns = {}
         for kind in ("ideal", "realistic"):
             def go(kind: str = kind, cfg: dict = cfg, duration: float = duration) -> Any:
                 extra = {} if kind == "ideal" else {"sensors": cfg["sensors"](),
@@ -432,13 +544,20 @@ def realistic_vs_ideal(repeats: int) -> dict[str, Any]:
                                 record_every=100, **cfg["kw"](), **extra)
 
             go()   # cache load
-            t, res = _median_time(go, repeats)
-            row[f"{kind}_s"] = t
-            row[f"{kind}_kernel"] = res.kernel
-        row["ratio"] = row["realistic_s"] / row["ideal_s"]
+            fns[kind] = go
+        # side by side, interleaved rounds (the method: _rounds); one robot's runs take
+        # milliseconds: five of each a round
+        samples, last = _rounds(fns, repeats, inner={k: 5 if n == 1 else 1 for k in fns})
+        for kind in fns:
+            row[f"{kind}_s"] = min(samples[kind]["wall"])
+            row[f"{kind}_kernel"] = last[kind].kernel
+            row[f"{kind}_timings"] = _stats(samples[kind])
+        fig = _ratio(samples, "realistic", "ideal", "cpu" if n == 1 else "wall")
+        row["ratio"] = fig["ratio"]
+        row["ratio_figures"] = fig
         print(f"  N={n:>5d} {duration:g} s: ideal {row['ideal_s']:.4f} s "
               f"({row['ideal_kernel']}), realistic {row['realistic_s']:.4f} s "
-              f"({row['realistic_kernel']}): {row['ratio']:.2f}x")
+              f"({row['realistic_kernel']}): {_ratio_text(fig)}")
         out[f"N{n}"] = row
     return out
 
@@ -562,34 +681,30 @@ x_rate = 5.0
             np.asarray(ctrl._x_op, dtype=float), np.asarray(ctrl._u_op, dtype=float),
             model.param_vector(), TRACK_START, TRACK_RATE, n, DT, out)
     loop(*args)
-    # the two side by side, one of each in turn (a loaded machine disturbs both alike)
+    # the two side by side, interleaved rounds (the method: _rounds)
     saved = block._block_ticks, tick.tick_kernel
     block._block_ticks, tick.tick_kernel = timed(saved[0]), timed(saved[1])
-    times, hand_times = [], []
     try:
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            res = file_run()
-            times.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            loop(*args)
-            hand_times.append(time.perf_counter() - t0)
+        # (runs of milliseconds: three of each a round)
+        samples, last = _rounds({"file": file_run, "hand": lambda: loop(*args)}, repeats,
+                                inner={"file": 3, "hand": 3})
     finally:
         block._block_ticks, tick.tick_kernel = saved
-    t_file = statistics.median(times)
-    t_kernel = statistics.median(kernel_times)
-    t_hand = statistics.median(hand_times)
+    res = last["file"]
+    fig = _ratio(samples, "file", "hand", "cpu")    # (one thread each)
+    t_file = min(samples["file"]["wall"])
+    # the kernel's share of the fastest file run
+    t_kernel = kernel_times[samples["file"]["wall"].index(t_file)]
+    t_hand = min(samples["hand"]["wall"])
     diff = float(np.max(np.abs(out - res.states[0])))
-    ratio = t_file / t_hand
-    # and the median of the ratios of the pairs run in turn (steadier under load)
-    ratio_pairs = statistics.median(a / b for a, b in zip(times, hand_times))
     print(f"  scenario file {t_file * 1e3:.2f} ms ({res.kernel}: kernel {t_kernel * 1e3:.2f} ms, "
           f"the rest {(t_file - t_kernel) * 1e3:.2f} ms), hand-written scalar "
-          f"{t_hand * 1e3:.2f} ms: {ratio:.2f}x (pairs in turn {ratio_pairs:.2f}x); "
-          f"max |diff| {diff:.2g}")
+          f"{t_hand * 1e3:.2f} ms: {_ratio_text(fig)}; max |diff| {diff:.2g}")
     return {"scenario_file_s": t_file, "kernel": res.kernel, "kernel_call_s": t_kernel,
             "outside_kernel_s": t_file - t_kernel, "hand_scalar_s": t_hand,
-            "ratio": ratio, "ratio_pairs": ratio_pairs, "max_abs_diff": diff}
+            "ratio": fig["ratio"], "ratio_pairs": fig["ratio_rounds_median"],
+            "ratio_figures": fig, "file_timings": _stats(samples["file"]),
+            "hand_timings": _stats(samples["hand"]), "max_abs_diff": diff}
 
 
 def _hand_batch_kernel() -> Any:
@@ -660,19 +775,11 @@ def batch_vs_hand(n: int, ticks: int, repeats: int) -> dict[str, Any]:
         return simulate(model, ctrl, duration=ticks * DT, x0=x0, record_every=ticks)
 
     res = eng()
-    t_eng, _ = _median_time(eng, repeats)
     batch = _hand_batch_kernel()
     p = model.param_vector()
     K = np.ascontiguousarray(ctrl.design.K)
     Y = np.ascontiguousarray(x0.T)
     batch(Y.copy(), K, p, 2, DT)
-    t_hand, _ = _median_time(lambda: batch(Y.copy(), K, p, ticks, DT), repeats)
-    out = {"N": n, "ticks": ticks, "engine_s": t_eng, "engine_kernel": res.kernel,
-           "engine_robot_steps_per_s": n * ticks / t_eng, "hand_s": t_hand,
-           "hand_robot_steps_per_s": n * ticks / t_hand, "ratio": t_hand / t_eng}
-    print(f"  N={n} {ticks} ticks: engine {out['engine_robot_steps_per_s']:.3g} "
-          f"({res.kernel}), hand-written batch {out['hand_robot_steps_per_s']:.3g} "
-          f"robot-steps/s: engine/hand {out['ratio']:.2f}x")
     # realistic sensors + estimator batch against the ideal one
     cfg = _realistic_setup(n)
     kw = dict(duration=ticks * DT, x0=cfg["x0"], record_every=ticks)
@@ -682,11 +789,26 @@ def batch_vs_hand(n: int, ticks: int, repeats: int) -> dict[str, Any]:
                         estimator=cfg["est"], **kw)
 
     realistic()
-    t_real, _ = _median_time(realistic, repeats)
+    # the three side by side, interleaved rounds (the method: _rounds); all three run on
+    # every core (wall time is what counts; their CPU time is every thread's)
+    samples, _ = _rounds({"engine": eng, "hand": lambda: batch(Y.copy(), K, p, ticks, DT),
+                          "realistic": realistic}, repeats)
+    t_eng, t_hand, t_real = (min(samples[k]["wall"]) for k in ("engine", "hand",
+                                                               "realistic"))
+    vs_hand = _ratio(samples, "hand", "engine")
+    vs_ideal = _ratio(samples, "engine", "realistic")
+    out = {"N": n, "ticks": ticks, "engine_s": t_eng, "engine_kernel": res.kernel,
+           "engine_robot_steps_per_s": n * ticks / t_eng, "hand_s": t_hand,
+           "hand_robot_steps_per_s": n * ticks / t_hand, "ratio": vs_hand["ratio"],
+           "ratio_figures": vs_hand, "timings": {k: _stats(v) for k, v in samples.items()}}
+    print(f"  N={n} {ticks} ticks: engine {out['engine_robot_steps_per_s']:.3g} "
+          f"({res.kernel}), hand-written batch {out['hand_robot_steps_per_s']:.3g} "
+          f"robot-steps/s: engine/hand {_ratio_text(vs_hand)}")
     out["realistic_robot_steps_per_s"] = n * ticks / t_real
-    out["realistic_over_ideal"] = t_eng / t_real
+    out["realistic_over_ideal"] = vs_ideal["ratio"]
+    out["realistic_over_ideal_figures"] = vs_ideal
     print(f"  realistic sensors + estimator batch {out['realistic_robot_steps_per_s']:.3g} "
-          f"robot-steps/s: {out['realistic_over_ideal']:.2f} of the ideal batch")
+          f"robot-steps/s, of the ideal batch: {_ratio_text(vs_ideal)}")
     return out
 
 
@@ -760,10 +882,10 @@ def reproduce_all() -> dict[str, Any]:
 
 def engine_section(quick: bool) -> dict[str, Any]:
     print("(e) the engine ...", flush=True)
-    res: dict[str, Any] = {"realistic_vs_ideal": realistic_vs_ideal(2 if quick else 3),
-                           "scenario_s_vs_hand": scenario_s_vs_hand(9 if quick else 21),
+    res: dict[str, Any] = {"realistic_vs_ideal": realistic_vs_ideal(9 if quick else 11),
+                           "scenario_s_vs_hand": scenario_s_vs_hand(15 if quick else 31),
                            "batch_vs_hand": batch_vs_hand(10000, 200 if quick else 1000,
-                                                          1 if quick else 3),
+                                                          11 if quick else 9),
                            "start": engine_start()}
     if not quick:
         res["reproduce_all"] = reproduce_all()
@@ -774,20 +896,32 @@ def engine_verdicts(e: dict[str, Any]) -> list[str]:
     def v(ok: bool) -> str:
         return "met" if ok else "MISSED"
 
+    def fig(f: dict[str, Any] | None) -> str:
+        # the figures beside the verdict's best-of ratio (the method: _rounds)
+        if not f:
+            return ""
+        lo, hi = f["ratio_rounds_range"]
+        other = "wall" if f["basis"] == "cpu" else "CPU"
+        return (f" ({'CPU' if f['basis'] == 'cpu' else 'wall'} time) [median "
+                f"{f['ratio_median']:.2f}, {f['rounds']} rounds {lo:.2f}-{hi:.2f}, {other} "
+                f"{f['ratio_' + other.lower()]:.2f}]")
+
     lines = []
     for key, row in e["realistic_vs_ideal"].items():
         lines.append(f"realistic vs ideal {key} ({row['duration_s']:g} s): "
-                     f"{row['ratio']:.2f}x (target <= 3x: {v(row['ratio'] <= 3)}; goal 1.5x: "
-                     f"{v(row['ratio'] <= 1.5)})")
+                     f"{row['ratio']:.2f}x{fig(row.get('ratio_figures'))} (target <= 3x: "
+                     f"{v(row['ratio'] <= 3)}; goal 1.5x: {v(row['ratio'] <= 1.5)})")
     s = e["scenario_s_vs_hand"]
     if "ratio" in s:
-        lines.append(f"scenario S file vs hand-written scalar RK4: {s['ratio']:.2f}x (target "
-                     f"<= 2x: {v(s['ratio'] <= 2)}; goal 1.5x: {v(s['ratio'] <= 1.5)})")
+        lines.append(f"scenario S file vs hand-written scalar RK4: {s['ratio']:.2f}x"
+                     f"{fig(s.get('ratio_figures'))} (target <= 2x: {v(s['ratio'] <= 2)}; "
+                     f"goal 1.5x: {v(s['ratio'] <= 1.5)})")
     b = e["batch_vs_hand"]
-    lines.append(f"batch state feedback N={b['N']}: engine/hand-written {b['ratio']:.2f}x "
-                 f"(target >= 1: {v(b['ratio'] >= 1)})")
-    lines.append(f"realistic batch / ideal batch: {b['realistic_over_ideal']:.2f} (target >= "
-                 f"1/3: {v(b['realistic_over_ideal'] >= 1 / 3)})")
+    lines.append(f"batch state feedback N={b['N']}: engine/hand-written {b['ratio']:.2f}x"
+                 f"{fig(b.get('ratio_figures'))} (target >= 1: {v(b['ratio'] >= 1)})")
+    lines.append(f"realistic batch / ideal batch: {b['realistic_over_ideal']:.2f}"
+                 f"{fig(b.get('realistic_over_ideal_figures'))} (target >= 1/3: "
+                 f"{v(b['realistic_over_ideal'] >= 1 / 3)})")
     st = e["start"]
     lines.append(f"empty-cache first run {st['empty_cache_first_run_s']:.1f} s, process CPU "
                  f"{st['empty_cache_process_cpu_s']:.1f} s (target: no "
@@ -803,7 +937,13 @@ def _verdicts(res: dict[str, Any]) -> list[str]:
     s = res["scenario_s"]
     fast = s["speedup_vs_python_control"]
     better = s["twipkit_error"] <= s["python_control_error"]
-    lines = [f"scenario S vs python-control: {fast:.0f}x (target >= 100x; "
+    f = s.get("speedup_vs_python_control_figures")
+    spread = ""
+    if f:
+        lo, hi = f["ratio_rounds_range"]
+        spread = (f" (CPU time) [median {f['ratio_median']:.0f}x, {f['rounds']} rounds "
+                  f"{lo:.0f}-{hi:.0f}x, wall {f['ratio_wall']:.0f}x]")
+    lines = [f"scenario S vs python-control: {fast:.0f}x{spread} (target >= 100x; "
              f"{'met' if fast >= 100 else 'MISSED'}), error {s['twipkit_error']:.2g} vs "
              f"{s['python_control_error']:.2g} ({'equal or better' if better else 'WORSE'})"]
     for name, factor in (("state_feedback", 1.0), ("pid_family", 3.0),
@@ -826,7 +966,7 @@ def _verdicts(res: dict[str, Any]) -> list[str]:
 def table(res: dict[str, Any]) -> str:
     s = res["scenario_s"]
     out = ["(a) scenario S (20 s, 1 kHz, 20,001 points)",
-           f"  {'simulator':42s} {'wall s':>9s} {'vs python-control':>18s} {'max error':>10s}"]
+           f"  {'simulator':42s} {'best s':>9s} {'vs python-control':>18s} {'max error':>10s}"]
     rows = [("twipkit compiled, RampReference", s["twipkit_compiled_ramp_s"], s["twipkit_error"]),
             ("twipkit compiled, Python callable ref.", s["twipkit_compiled_callable_s"],
              s["twipkit_callable_error"]),
@@ -836,6 +976,8 @@ def table(res: dict[str, Any]) -> str:
             ("SciPy solve_ivp RK45*", s["scipy_rk45_s"], s["scipy_rk45_error"])]
     for name, t, e in rows:
         out.append(f"  {name:42s} {t:9.4f} {s['python_control_s'] / t:17.1f}x {e:10.2g}")
+    out.append(f"  best s: the fastest of {s.get('method', 'the runs')}; the reference rows "
+               "run once")
     out.append("  * continuous static-feedback loop (python-control cannot sample the "
                "controller); errors are against each loop's own tight reference")
     out.append("  ** the engine's laws with SciPy's DOP853 (rtol 1e-10) between ticks: the "
@@ -878,19 +1020,26 @@ def main() -> None:
                     help="only section (e), merged into an existing results.json")
     args = ap.parse_args()
     q = args.quick
+    load0 = _load()
+    print(f"load average at the start {load0} (1, 5, 15 min)", flush=True)
     if args.engine_only:
         path = HERE / "results.json"
         res = json.loads(path.read_text()) if path.exists() else {}
         res["engine"] = engine_section(q)
         res["engine_verdicts"] = engine_verdicts(res["engine"])
+        res["method"] = METHOD
+        res.setdefault("machine", {})["load_engine_only"] = [load0, _load()]
         path.write_text(json.dumps(res, indent=2))
+        print(METHOD)
         print("\n".join(res["engine_verdicts"]))
+        print(f"load average at the start {load0}, at the end {_load()}")
         return
     res: dict[str, Any] = {"machine": {"python": platform.python_version(),
                                        "cpus": os.cpu_count(),
-                                       "platform": platform.platform()}}
+                                       "platform": platform.platform(),
+                                       "load_start": load0}}
     print("(a) scenario S ...", flush=True)
-    res["scenario_s"] = scenario_s(repeats=3 if q else 5)
+    res["scenario_s"] = scenario_s(repeats=5 if q else 9)
     print("(b) throughput ...", flush=True)
     sizes = [1, 100, 10000] if q else [1, 100, 10000, 100000]
     res["throughput"] = throughput(sizes, repeats=1 if q else 3, budget=0.3 if q else 1.0)
@@ -902,9 +1051,13 @@ def main() -> None:
     res["engine"] = engine_section(q)
     res["verdicts"] = _verdicts(res)
     res["engine_verdicts"] = engine_verdicts(res["engine"])
+    res["method"] = METHOD
+    res["machine"]["load_end"] = _load()
     (HERE / "results.json").write_text(json.dumps(res, indent=2))
     print(table(res))
+    print(METHOD)
     print("\n".join(res["engine_verdicts"]))
+    print(f"load average at the start {load0}, at the end {res['machine']['load_end']}")
 
 
 if __name__ == "__main__":
