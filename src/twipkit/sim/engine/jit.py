@@ -420,6 +420,10 @@ def compiled_callers(namespace: dict[str, Any], *, entries: Iterable[str] = ()) 
         if home != namespace.get("__name__") and home.startswith("twipkit.sim.engine."):
             continue        # imported from another engine module: its own to mark
         if name in keep:
+            # called from Python only: its CPython wrapper, not the C one (a C entry point
+            # unboxes nothing but is lowered, optimised and code-generated too: for the
+            # tick kernel's 90 arguments, measured, a tenth of its machine code)
+            obj.targetoptions["no_cfunc_wrapper"] = True
             obj.__class__ = _Entry
             continue
         obj.targetoptions.update(_NO_ENTRY)     # read by the compiler at each compile
