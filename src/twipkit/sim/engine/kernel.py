@@ -75,15 +75,19 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
         col = L.SS_NEXT_DUE + s
         nd0 = SS[i0, col]
         same = True
+        every = True        # every lane runs and is due (then no lane tests below)
         for lane in range(nl):
             same = same & ((SS[i0 + lane, col] == nd0) | (not run[lane]))
+            every = every & run[lane]
         if same:
             d, nd = laws.due(t, nd0, period)
+            every = every & d
             for lane in range(nl):
                 now[lane] = d & run[lane]
                 some = some | now[lane]
                 SS[i0 + lane, col] = nd if now[lane] else SS[i0 + lane, col]
         else:
+            every = False
             for lane in range(nl):
                 d = False
                 if run[lane]:
@@ -94,15 +98,22 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
             continue
         if c[L.SC_NOISY] != 0.0:
             rng.normals_lanes(NK, NS, s, i0, nl, Z, ZU, 3 if s == L.S_GYRO else 1)
-        else:
+        elif s != L.S_ENC:      # (the encoders take no normals)
             for lane in range(nl):
                 Z[0, lane] = Z[1, lane] = Z[2, lane] = Z[3, lane] = 0.0
-        for lane in range(nl):
-            if now[lane]:
+        if every:
+            for lane in range(nl):
                 NS[i0 + lane, s] += 1
+        else:
+            for lane in range(nl):
+                if now[lane]:
+                    NS[i0 + lane, s] += 1
         m0 = L.SENSOR_FIRST_KEY[s]
         two = L.SENSOR_N_KEYS[s] == 2
         mean = c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0
+        # the readings straight into RD, without a test per lane, when every lane samples
+        # and the readout is the latest sample
+        direct = every and not mean
         # the law over the lanes due, one loop per kind (no branch on the kind per lane)
         if s == L.S_ACC:
             # a stateless law: the robots' settings into contiguous rows, the law over
@@ -119,21 +130,34 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                 Z[7, lane], Z[8, lane] = laws.accelerometer(y, xdot, c, Z[4, lane],
                                                             Z[5, lane], Z[6, lane],
                                                             Z[0, lane], Z[1, lane])
-            for lane in range(nl):
-                if now[lane]:
-                    _store(SS, RD, i0 + lane, s, m0, two, mean, Z[7, lane], Z[8, lane])
+            if direct:
+                for lane in range(nl):
+                    RD[i0 + lane, m0] = Z[7, lane]
+                    RD[i0 + lane, m0 + 1] = Z[8, lane]
+            else:
+                for lane in range(nl):
+                    if now[lane]:
+                        _store(SS, RD, i0 + lane, s, m0, two, mean, Z[7, lane],
+                               Z[8, lane])
         elif s == L.S_GYRO:
             # a law with state: what it senses over every lane in one branch-free loop
             # (SIMD), then the law lane by lane for the lanes due
             for lane in range(nl):
                 Z[4, lane], Z[5, lane] = laws.body_rates(_six(YX, b, lane, W))
-            for lane in range(nl):
-                if now[lane]:
+            if direct:
+                for lane in range(nl):
                     i = i0 + lane
-                    a, bb = laws.gyro(t, Z[4, lane], Z[5, lane], c, SS, i,
-                                      SR[i, L.SR_GYRO_STD], Z[0, lane], Z[1, lane],
-                                      Z[2, lane], Z[3, lane])
-                    _store(SS, RD, i, s, m0, two, mean, a, bb)
+                    RD[i, m0], RD[i, m0 + 1] = laws.gyro(
+                        t, Z[4, lane], Z[5, lane], c, SS, i, SR[i, L.SR_GYRO_STD],
+                        Z[0, lane], Z[1, lane], Z[2, lane], Z[3, lane])
+            else:
+                for lane in range(nl):
+                    if now[lane]:
+                        i = i0 + lane
+                        a, bb = laws.gyro(t, Z[4, lane], Z[5, lane], c, SS, i,
+                                          SR[i, L.SR_GYRO_STD], Z[0, lane], Z[1, lane],
+                                          Z[2, lane], Z[3, lane])
+                        _store(SS, RD, i, s, m0, two, mean, a, bb)
         elif s == L.S_TILT:
             # as the gyro
             for lane in range(nl):
@@ -156,9 +180,15 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
             for lane in range(nl):
                 y = _six(YX, b, lane, W)
                 Z[6, lane], Z[7, lane] = laws.encoders(y, counts, Z[4, lane], Z[5, lane])
-            for lane in range(nl):
-                if now[lane]:
-                    _store(SS, RD, i0 + lane, s, m0, two, mean, Z[6, lane], Z[7, lane])
+            if direct:
+                for lane in range(nl):
+                    RD[i0 + lane, m0] = Z[6, lane]
+                    RD[i0 + lane, m0 + 1] = Z[7, lane]
+            else:
+                for lane in range(nl):
+                    if now[lane]:
+                        _store(SS, RD, i0 + lane, s, m0, two, mean, Z[6, lane],
+                               Z[7, lane])
 
 
 @inlined()
