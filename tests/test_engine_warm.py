@@ -159,6 +159,31 @@ def test_an_uncached_tick_kernel_starts_the_background_compile_at_its_import(mod
     assert jit._started == [0]
 
 
+def test_whether_a_law_is_inlined_is_its_own_never_its_first_callers(model):
+    """numba gives a function compiled inside another the caller's options where it sets
+    none: a law first compiled inside a forceinline caller (a piece of tick_range, an
+    `inlined` function) would be inlined, the same law compiled by the background process
+    on its own not, and the cached kernel would depend on which process came first. Every
+    law states it (jit.compiled_callers); compiled, each is what it states."""
+    import importlib
+
+    c = build_controller(model, {"kind": "conventional"}, 1e-3)
+    simulate(model, c, duration=0.002, x0=X0, delay_ticks=1)     # the tick kernel
+    laws = {id(obj): obj for module in warm._ENGINE_MODULES
+            for obj in vars(importlib.import_module(module)).values()
+            if isinstance(obj, jit._Law)}
+    assert len(laws) >= 20
+    assert all("forceinline" in law.targetoptions for law in laws.values())
+    assert not kernel.sense.targetoptions["forceinline"]          # (a call: large)
+    assert kernel._decide.targetoptions["forceinline"]            # (a piece: inlined)
+    checked = set()
+    for law, sig in warm.plan():        # each law as the tick kernel compiles it
+        law.compile(sig)                # (compiled here, or loaded from the cache)
+        assert law.overloads[sig].fndesc.inline == law.targetoptions["forceinline"], law
+        checked.add(law.py_func.__name__)
+    assert {"sense", "_decide", "_actuate_pwm", "_control"} <= checked
+
+
 def test_the_tick_laws_plan_is_what_the_tick_kernel_compiles(model):
     """Each law of twipkit.sim.engine.compile_plan, with the signature it names, is what
     the tick kernel compiled (in this process, or into the cache it loaded from): else the

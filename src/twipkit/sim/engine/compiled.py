@@ -192,7 +192,10 @@ if numba.config.DISABLE_JIT:      # the plain path (the same functions in Python
         return arr
 
 
-_current_voltage = njit(cache=True, fastmath=_FASTMATH)(_voltage_gen.motor_current)
+# (forceinline, _actuate_pwm and _sign too: inlined into the actuator's lane loop, as they
+# were where a compile inherited it from the inlined _actuate; jit.compiled_callers)
+_current_voltage = njit(cache=True, fastmath=_FASTMATH, forceinline=True)(
+    _voltage_gen.motor_current)
 _RA = 15    # the armature resistance's place in a parameter row (PARAM_NAMES)
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
@@ -422,7 +425,7 @@ def _steady(code: int, af: np.ndarray) -> bool:
     plant's state)."""
     return code == _IDEAL or (code == _TORQUE and af[1] == 0.0)
 
-@njit(cache=True, fastmath=_FASTMATH)
+@njit(cache=True, fastmath=_FASTMATH, forceinline=True)
 def _actuate_pwm(voltage: bool, y: np.ndarray, req_duty: np.ndarray, ast: np.ndarray,
                  af: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
     """The PWM driver's part of :func:`_actuate` (a function of its own, so that the
@@ -465,7 +468,7 @@ def _actuate_pwm(voltage: bool, y: np.ndarray, req_duty: np.ndarray, ast: np.nda
         ast[c] = a
         u[c] = a
 
-@njit(cache=True, fastmath=_FASTMATH)
+@njit(cache=True, fastmath=_FASTMATH, forceinline=True)
 def _sign(x: float) -> float:
     """numpy.sign for a float: -1, 0 or 1."""
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
