@@ -919,7 +919,8 @@ def engine_verdicts(e: dict[str, Any]) -> list[str]:
     b = e["batch_vs_hand"]
     lines.append(f"batch state feedback N={b['N']}: engine/hand-written {b['ratio']:.2f}x"
                  f"{fig(b.get('ratio_figures'))} (target >= 1: {v(b['ratio'] >= 1)})")
-    lines.append(f"realistic batch / ideal batch: {b['realistic_over_ideal']:.2f}"
+    # (three digits: the target's 1/3 is 0.333)
+    lines.append(f"realistic batch / ideal batch: {b['realistic_over_ideal']:.3f}"
                  f"{fig(b.get('realistic_over_ideal_figures'))} (target >= 1/3: "
                  f"{v(b['realistic_over_ideal'] >= 1 / 3)})")
     st = e["start"]
