@@ -163,8 +163,9 @@ def test_whether_a_law_is_inlined_is_its_own_never_its_first_callers(model):
     """numba gives a function compiled inside another the caller's options where it sets
     none: a law first compiled inside a forceinline caller (a piece of tick_range, an
     `inlined` function) would be inlined, the same law compiled by the background process
-    on its own not, and the cached kernel would depend on which process came first. Every
-    law states it (jit.compiled_callers); compiled, each is what it states."""
+    on its own not, and the cached kernel would depend on which process came first (so
+    with the error model). Every law states both (jit.compiled_callers); compiled, each is
+    inlined as it states; its Python twin keeps numba's default error model."""
     import importlib
 
     c = build_controller(model, {"kind": "conventional"}, 1e-3)
@@ -173,7 +174,8 @@ def test_whether_a_law_is_inlined_is_its_own_never_its_first_callers(model):
             for obj in vars(importlib.import_module(module)).values()
             if isinstance(obj, jit._Law)}
     assert len(laws) >= 20
-    assert all("forceinline" in law.targetoptions for law in laws.values())
+    assert all("forceinline" in law.targetoptions and "error_model" in law.targetoptions
+               for law in laws.values())
     assert not kernel.sense.targetoptions["forceinline"]          # (a call: large)
     assert kernel._decide.targetoptions["forceinline"]            # (a piece: inlined)
     checked = set()
@@ -182,6 +184,9 @@ def test_whether_a_law_is_inlined_is_its_own_never_its_first_callers(model):
         assert law.overloads[sig].fndesc.inline == law.targetoptions["forceinline"], law
         checked.add(law.py_func.__name__)
     assert {"sense", "_decide", "_actuate_pwm", "_control"} <= checked
+    assert compiled._control.targetoptions["error_model"] == "numpy"  # (the kernels')
+    assert "error_model" not in jit._twin(compiled._control).targetoptions
+    assert jit._twin(kernel.sense).targetoptions["error_model"] == "numpy"   # (its own)
 
 
 def test_the_tick_laws_plan_is_what_the_tick_kernel_compiles(model):

@@ -60,6 +60,8 @@ __all__ = ["cache_lock", "compiled_callers", "inlined", "plain_array"]
 
 _NO_ENTRY = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 _TWIN_SUFFIX = "__from_python"
+_LAW_DEFAULTS = {"forceinline": False, "error_model": "numpy"}
+"""A law's options where it gives none (:func:`compiled_callers`): the kernels'."""
 LOCK_TIMEOUT = 900.0
 """Seconds a compile waits for another process's compile of the same function before it
 compiles the function itself (a hung process must not block others for ever)."""
@@ -330,8 +332,9 @@ def _copy(f: Any) -> Any:
 def _twin(law: _Law) -> Any:
     """The law compiled with its Python entry point: a copy of the function under its own
     qualified name (so its own cache entries), with the law's options."""
+    defaulted = law.__dict__.get("_defaulted", ())
     options = {k: v for k, v in law.targetoptions.items()
-               if k not in _NO_ENTRY and k != "nopython"}
+               if k not in _NO_ENTRY and k != "nopython" and k not in defaulted}
     return njit(cache=not isinstance(law._cache, NullCache), **options)(_copy(law.py_func))
 
 
@@ -427,9 +430,16 @@ def compiled_callers(namespace: dict[str, Any], *, entries: Iterable[str] = ()) 
             obj.__class__ = _Entry
             continue
         obj.targetoptions.update(_NO_ENTRY)     # read by the compiler at each compile
-        # an option not given is the caller's (numba's flags stack): a law first compiled
-        # inside a forceinline caller (an `inlined` function, a piece of tick_range) would
-        # be inlined itself, and another process compiling it on its own not: its cached
-        # code would depend on which process compiled it first
-        obj.targetoptions.setdefault("forceinline", False)
+        # an option not given is the caller's (numba's flags stack), and numba's cache
+        # keeps one entry per signature whatever the options: a law first compiled inside
+        # a forceinline caller (an `inlined` function, a piece of tick_range) would be
+        # inlined itself, and under the kernels' error model, where the background process
+        # compiling it on its own would give it neither (numba's default error model,
+        # "python": a check and a raise at every division); its cached code would depend
+        # on which process compiled it first. So a law not saying takes the kernels' (all
+        # of them "numpy"); its Python twin keeps numba's defaults (_twin)
+        for key, value in _LAW_DEFAULTS.items():
+            if key not in obj.targetoptions:
+                obj.targetoptions[key] = value
+                obj.__dict__.setdefault("_defaulted", set()).add(key)
         obj.__class__ = _Law
