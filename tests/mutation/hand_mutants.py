@@ -64,8 +64,8 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                            "B_ss.T @ (B_ss @ K + A_ss))", [ORACLES, "-k", "reference_gain"]),
     "ref-gain-steady-state": ("control/state_feedback.py", "= Nu + K @ Nx", "= Nu - K @ Nx",
                               [ORACLES, "-k", "reference_gain"]),
-    "ref-gain-compiled-sign": ("sim/engine/compiled.py", "uc = u_op[c] - kx + nr",
-                               "uc = u_op[c] - kx - nr", ENGINE),
+    "ref-gain-compiled-sign": ("sim/engine/compiled.py", "return u_op[c] - kx + nr",
+                               "return u_op[c] - kx - nr", ENGINE),
     # ------------------------------------------------------------------ integral action
     "integral-sign-compiled": ("sim/engine/compiled.py", "uc = uc - kz", "uc = uc + kz",
                                [ORACLES, "-k", "integral"]),
