@@ -149,12 +149,22 @@ def _ratio(samples: dict[str, dict[str, list[float]]], num: str, den: str,
             "ratio_rounds_range": [min(pairs), max(pairs)], "rounds": len(pairs)}
 
 
+def _spread(f: dict[str, Any], fmt: str = ".2f", unit: str = "") -> str:
+    """The figures beside a verdict's best-of ratio (:func:`_ratio`): which time it used,
+    then [the ratio of the medians, the range of the rounds' ratios, the other time's
+    best-of ratio], each number formatted with ``fmt`` and followed by ``unit``."""
+    def num(x: float) -> str:
+        return f"{x:{fmt}}{unit}"
+
+    lo, hi = f["ratio_rounds_range"]
+    basis, other = ("CPU", "wall") if f["basis"] == "cpu" else ("wall", "CPU")
+    return (f" ({basis} time) [median {num(f['ratio_median'])}, {f['rounds']} rounds "
+            f"{num(lo)}-{num(hi)}, {other} {num(f['ratio_' + other.lower()])}]")
+
+
 def _ratio_text(r: dict[str, Any]) -> str:
-    """One line of a ratio's figures (:func:`_ratio`)."""
-    lo, hi = r["ratio_rounds_range"]
-    other = "wall" if r["basis"] == "cpu" else "cpu"
-    return (f"{r['ratio']:.3g} best-of {r['basis']} [median {r['ratio_median']:.3g}; "
-            f"{r['rounds']} rounds {lo:.3g}-{hi:.3g}; {other} {r['ratio_' + other]:.3g}]")
+    """One line of a ratio's figures (:func:`_ratio`), for the progress output."""
+    return f"{r['ratio']:.3g}x{_spread(r, '.3g')}"
 
 
 def _load() -> list[float]:
@@ -897,14 +907,8 @@ def engine_verdicts(e: dict[str, Any]) -> list[str]:
         return "met" if ok else "MISSED"
 
     def fig(f: dict[str, Any] | None) -> str:
-        # the figures beside the verdict's best-of ratio (the method: _rounds)
-        if not f:
-            return ""
-        lo, hi = f["ratio_rounds_range"]
-        other = "wall" if f["basis"] == "cpu" else "CPU"
-        return (f" ({'CPU' if f['basis'] == 'cpu' else 'wall'} time) [median "
-                f"{f['ratio_median']:.2f}, {f['rounds']} rounds {lo:.2f}-{hi:.2f}, {other} "
-                f"{f['ratio_' + other.lower()]:.2f}]")
+        # (a results.json of an earlier method has no figures)
+        return _spread(f) if f else ""
 
     lines = []
     for key, row in e["realistic_vs_ideal"].items():
@@ -939,11 +943,7 @@ def _verdicts(res: dict[str, Any]) -> list[str]:
     fast = s["speedup_vs_python_control"]
     better = s["twipkit_error"] <= s["python_control_error"]
     f = s.get("speedup_vs_python_control_figures")
-    spread = ""
-    if f:
-        lo, hi = f["ratio_rounds_range"]
-        spread = (f" (CPU time) [median {f['ratio_median']:.0f}x, {f['rounds']} rounds "
-                  f"{lo:.0f}-{hi:.0f}x, wall {f['ratio_wall']:.0f}x]")
+    spread = _spread(f, ".0f", "x") if f else ""
     lines = [f"scenario S vs python-control: {fast:.0f}x{spread} (target >= 100x; "
              f"{'met' if fast >= 100 else 'MISSED'}), error {s['twipkit_error']:.2g} vs "
              f"{s['python_control_error']:.2g} ({'equal or better' if better else 'WORSE'})"]
