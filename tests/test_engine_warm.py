@@ -101,13 +101,21 @@ def test_a_compile_waits_for_another_holder_of_the_functions_lock():
     t.join()
 
 
-def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_others(
-        monkeypatch):
+def _record_background_starts(monkeypatch) -> list:
+    """From now on, the background compiles this process would start, recorded (kernels,
+    cache folder) in the list returned instead of started; none started yet, and this
+    process is not the background process."""
     started = []
     monkeypatch.setattr(jit, "start_background",
                         lambda ks, cache: started.append((list(ks), cache)) or 0)
     monkeypatch.setattr(jit, "_started", [])
     monkeypatch.delenv(jit._ENV_WORKER, raising=False)
+    return started
+
+
+def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_others(
+        monkeypatch):
+    started = _record_background_starts(monkeypatch)
     monkeypatch.setenv(jit.ENV_OPT_OUT, "0")
     jit.entry_compiling(kernel.tick_range)
     assert started == []                            # turned off
@@ -134,11 +142,7 @@ def test_an_uncached_tick_kernel_starts_the_background_compile_at_its_import(mod
     itself or a background already started: nothing."""
     c = build_controller(model, {"kind": "conventional"}, 1e-3)
     simulate(model, c, duration=0.002, x0=X0, delay_ticks=1)     # the tick kernel, cached
-    started = []
-    monkeypatch.setattr(jit, "start_background",
-                        lambda ks, cache: started.append((list(ks), cache)) or 0)
-    monkeypatch.setattr(jit, "_started", [])
-    monkeypatch.delenv(jit._ENV_WORKER, raising=False)
+    started = _record_background_starts(monkeypatch)
     monkeypatch.setenv(jit.ENV_OPT_OUT, "1")
     assert jit._cached(kernel.tick_range)
     jit.kernel_defined(kernel.tick_range)
