@@ -324,7 +324,7 @@ def throughput(sizes: list[int], repeats: int, budget: float) -> dict[str, Any]:
                                                   **{k: kw.get(k) for k in (
                                                       "actuator", "sensors", "estimator")}
                                                   ) is None else "python parts"
-            # ticks sized for about `budget` seconds a run (the block kernel is ~10x faster)
+            # ticks sized for about `budget` seconds a run
             rate_guess = cfg.get("rate_guess", 5e6) if path == "compiled" else \
                 min(2e6, 3e3 * n)
             ticks = int(min(20000, max(20, budget * rate_guess / n)))
@@ -379,15 +379,14 @@ def plant_profile() -> dict[str, Any]:
     t, _ = _median_time(lambda: evals(y, cc, reps), 3)
     rate = y.shape[0] * reps / t
 
-    # the block kernel's RK4 substep alone (SIMD over the lanes of a block), one core
+    # the tick loop's RK4 substep alone (SIMD over the lanes of a block), one core
+    from twipkit.sim.engine import run as engine_run
+
     n_blocks, ticks = 64, 200
-    x0 = np.zeros((n_blocks * compiled._W, 6))
-    x0[:, 4] = 0.05
-    S, _ = compiled._block_setup(model, compiled._SF, compiled._controller_arrays(
-        compiled._SF, _configs_sf(model)), compiled._IDEAL, None,
-        model.param_vector()[None, :], np.concatenate([x0, np.zeros((len(x0), 2))], axis=1),
-        np.ones(len(x0), dtype=bool), np.zeros(len(x0), dtype=np.int64), np.zeros(len(x0)),
-        0, np.zeros((1, 1, 6)), np.zeros((1, 1, 6)), len(x0))
+    S = engine_run._plant_block(cc, n_blocks * compiled._W)
+    rows = S.reshape(n_blocks, compiled._N_ROWS, compiled._W)     # (a view)
+    rows[:, 4, :] = 0.05                    # phi
+    rows[:, compiled._RALIVE, :] = 1.0
 
     @njit(fastmath=compiled._FASTMATH)
     def block_steps(S: np.ndarray, ticks: int) -> None:
@@ -399,12 +398,6 @@ def plant_profile() -> dict[str, Any]:
     tb, _ = _median_time(lambda: block_steps(S, ticks), 3)
     return {"plant_rhs_evals_per_s": rate, "rk4_step_bound_robot_steps_per_s": rate / 4,
             "block_rk4_steps_per_s_one_core": n_blocks * compiled._W * ticks / tb}
-
-
-def _configs_sf(model: Any) -> Any:
-    from twipkit.control.factory import build_controller
-
-    return build_controller(model, {"kind": "conventional"}, DT)
 
 
 # --------------------------------------------------------------------------- (c) start-up
@@ -481,7 +474,7 @@ def startup(quick: bool) -> dict[str, Any]:
     out["jit_empty_cache_process_cpu_s"] = cpus[0]
     out["jit_cached_process_cpu_s"] = cpus[1]
     if asm_found := locals().get("out_asm"):
-        out["block_kernel_asm"] = asm_found
+        out["plant_lanes_asm"] = asm_found
     return out
 
 
@@ -663,9 +656,8 @@ x_rate = 5.0
             return {"error": f"scenario file not accepted: {exc}"}
     scen = dataclasses.replace(scen)
     run_scenario(scen)
-    # the split: the compiled kernel's own calls (the block kernel's, or the tick loop's)
-    # against everything else of the run (Python: assembly, set-up, the result)
-    from twipkit.sim.engine import compiled as block
+    # the split: the compiled kernel's own calls against everything else of the run
+    # (Python: assembly, set-up, the result)
     from twipkit.sim.engine import kernel as tick
 
     kernel_times: list[float] = []
@@ -692,14 +684,14 @@ x_rate = 5.0
             model.param_vector(), TRACK_START, TRACK_RATE, n, DT, out)
     loop(*args)
     # the two side by side, interleaved rounds (the method: _rounds)
-    saved = block._block_ticks, tick.tick_kernel
-    block._block_ticks, tick.tick_kernel = timed(saved[0]), timed(saved[1])
+    saved = tick.tick_kernel
+    tick.tick_kernel = timed(saved)
     try:
         # (runs of milliseconds: three of each a round)
         samples, last = _rounds({"file": file_run, "hand": lambda: loop(*args)}, repeats,
                                 inner={"file": 3, "hand": 3})
     finally:
-        block._block_ticks, tick.tick_kernel = saved
+        tick.tick_kernel = saved
     res = last["file"]
     fig = _ratio(samples, "file", "hand", "cpu")    # (one thread each)
     t_file = min(samples["file"]["wall"])
@@ -875,7 +867,7 @@ def engine_start() -> dict[str, Any]:
                   f"{float(total):.2f} s, {cpu:.2f} s of CPU")
             if name == "empty_cache":
                 # the cached runs after the background compile (it compiled the tick
-                # kernel's second half of laws and the block kernels meanwhile)
+                # kernel's second half of laws meanwhile)
                 _wait_background(env)
     return out
 
@@ -996,7 +988,7 @@ def table(res: dict[str, Any]) -> str:
                    f"-> RK4 bound {prof['rk4_step_bound_robot_steps_per_s']:.3g} "
                    "robot-steps/s (4 RHS per step)")
         if "block_rk4_steps_per_s_one_core" in prof:
-            out.append(f"  profile: block kernel RK4 substep alone (SIMD lanes), one core "
+            out.append(f"  profile: the plant's RK4 substep alone (SIMD lanes), one core "
                        f"{prof['block_rk4_steps_per_s_one_core']:.3g} robot-steps/s")
     st = res["startup"]
     out.append("(c) start-up")

@@ -1,7 +1,8 @@
-"""The compiled kernels (twipkit.sim.engine.compiled: the block kernel; run: the tick
-kernel) against the scalar oracles of tests/engine_oracles.py and against each other: the
-same SimResult to rounding, dispatch, and the plain path as the same laws with numba's JIT
-disabled."""
+"""The compiled engine (the one tick kernel, twipkit.sim.engine.kernel, with the controller,
+actuator and plant laws of twipkit.sim.engine.compiled) against the scalar oracles of
+tests/engine_oracles.py: the same SimResult to rounding; dispatch; a robot's numbers
+independent of its place in the batch; and the plain path as the same laws with numba's
+JIT disabled."""
 
 from __future__ import annotations
 
@@ -19,15 +20,16 @@ from twipkit.control.pid import PIDBalanceController
 from twipkit.model import load_model
 from twipkit.sim.actuators import PWMMotorDriver, TorqueActuator
 from twipkit.sim.disturbances import force_pulse, force_step, varied_params
-from twipkit.sim.engine import compiled, simulate
+from twipkit.sim.engine import codes, compiled, simulate
 from twipkit.sim.sensors import Gyro
 
-# Agreement bound between the block kernel and the tick kernel. Both are compiled with
-# fastmath (fused multiply-adds, reciprocal division) but lay the arithmetic out
-# differently (32 SIMD lanes and a polynomial sin/cos against scalar code and libm): each
-# operation rounds differently at 1e-16 relative. Through a stable closed loop these stay
-# below 1e-12 relative to the signal's size (Muhammad et al. (2013)'s 20 s tracking run
-# measured 3e-14 m on x = 100 m).
+# Agreement bound between two runs of the same laws whose arithmetic is laid out
+# differently: a reference evaluated in the kernel (RampReference) against the same one
+# tabulated from Python, and the compiled laws (fastmath: fused multiply-adds, reciprocal
+# division) against the same laws with numba's JIT disabled. Each operation rounds
+# differently at 1e-16 relative; through a stable closed loop these stay below 1e-12
+# relative to the signal's size (Muhammad et al. (2013)'s 20 s tracking run measured
+# 3e-14 m on x = 100 m).
 RTOL = 1e-11
 # Agreement bound with the scalar oracles: the same arithmetic again in another order
 # (numpy's sin/cos, the model's own state_derivative), over runs of 1-3 s of up to 3000
@@ -50,16 +52,6 @@ def assert_same(a, b, rtol=RTOL):
     assert a.description == b.description
     assert (a.input_unit, a.dt, a.record_every, a.substeps, a.fall_limit) == \
         (b.input_unit, b.dt, b.record_every, b.substeps, b.fall_limit)
-
-
-def tick_kernel(monkeypatch, model, controller, **kw):
-    """The run on the tick kernel, the block kernel turned down (its entry says "not
-    here": the dispatcher then takes the tick kernel)."""
-    with monkeypatch.context() as m:
-        m.setattr(compiled, "run", lambda *a, **k: None)
-        res = simulate(model, controller, **kw)
-    assert res.kernel == "compiled"
-    return res
 
 
 def assert_oracles(res, model, make_controller, robots, **kw):
@@ -91,16 +83,14 @@ TRACK = compiled.RampReference([0.0, 5.0, math.pi / 18, 0.0, 0.0, 0.0],
 X0 = [0.0, 0.0, 0.0, 0.0, math.pi / 6, 0.0]
 
 
-def test_muhammad2013_tracking_run_agrees(muhammad, monkeypatch):
+def test_muhammad2013_tracking_run_agrees(muhammad):
     """Muhammad et al. (2013)'s tracking run (conventional gains, 1 kHz, 30 deg start, a
-    ramp in x and a heading step): the block kernel equals the tick kernel over 3 s, and
-    the scalar oracles over its first second; a plain callable reference (tabulated per
-    tick) gives the same run."""
+    ramp in x and a heading step) on the tick kernel: the scalar oracles over its first
+    second; a plain callable reference (tabulated per tick) gives the same run over 3 s as
+    the RampReference evaluated in the kernel."""
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     a = simulate(muhammad, ctrl, duration=3.0, x0=X0, reference=TRACK)
-    assert a.kernel == "compiled-block"
-    assert_same(a, tick_kernel(monkeypatch, muhammad, ctrl, duration=3.0, x0=X0,
-                               reference=TRACK))
+    assert a.kernel == "compiled"
     c = simulate(muhammad, ctrl, duration=3.0, x0=X0, reference=lambda t: TRACK(t))
     assert_same(c, a)
     first = simulate(muhammad, ctrl, duration=1.0, x0=X0, reference=TRACK)
@@ -200,16 +190,16 @@ class UserController(Controller):
 
 
 def test_dispatch_picks_compiled_when_possible_plain_otherwise(muhammad):
-    """The result records which kernel ran: the block kernel for ideal state feedback, the
-    tick kernel for sensors, the tick kernel with the controller called in Python for a
+    """The result records which kernel ran: the tick kernel for every built-in law (ideal
+    sensing or sensors), the tick kernel with the controller called in Python for a
     controller without a compiled law."""
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
-    assert compiled.why_not(muhammad, ctrl) is None
-    assert "UserController" in compiled.why_not(muhammad, UserController(dt=1e-3))
-    assert compiled.why_not(muhammad, ctrl, sensors=[Gyro(rate_hz=None)]) is not None
+    assert codes.why_not(muhammad, ctrl) is None
+    assert "UserController" in codes.why_not(muhammad, UserController(dt=1e-3))
+    assert codes.why_not(muhammad, ctrl, sensors=[Gyro(rate_hz=None)]) is None
     assert simulate(muhammad, UserController(dt=1e-3), duration=0.01,
                     x0=X0).kernel == "compiled+python controller"
-    assert simulate(muhammad, ctrl, duration=0.01, x0=X0).kernel == "compiled-block"
+    assert simulate(muhammad, ctrl, duration=0.01, x0=X0).kernel == "compiled"
     assert simulate(muhammad, ctrl, duration=0.01, x0=X0,
                     sensors=[Gyro(rate_hz=None)]).kernel == "compiled"
     assert simulate(muhammad, ctrl, duration=0.01, x0=X0, delay_ticks=1).kernel == "compiled"
@@ -262,10 +252,10 @@ def test_bad_backend_is_an_error(muhammad):
     with pytest.raises(SimulationError, match="NUMBA_DISABLE_JIT=1"):
         simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="python")
     assert simulate(muhammad, ctrl, duration=0.01, x0=X0, backend="auto").kernel == \
-        "compiled-block"
+        "compiled"
 
 
-# ------------------------------------------------------------------ the block (SIMD) kernel
+# ------------------------------------------------------------------ the plant's SIMD lanes
 def test_polynomial_sincos_matches_libm():
     """The kernels' branch-free sin/cos (fdlibm polynomials, Cody-Waite reduction): within
     1.2e-16 of libm for |x| <= 20 rad (fall limits, headings), 1e-15 up to 1e5 rad; not
@@ -282,21 +272,11 @@ def test_polynomial_sincos_matches_libm():
         assert not any(math.isfinite(v) for v in f(bad))
 
 
-def _count_block_calls(monkeypatch, name):
-    """Count the Python-level calls of compiled.<name> (patch only what no kernel that may
-    still compile calls)."""
-    calls = []
-    real = getattr(compiled, name)
-    monkeypatch.setattr(compiled, name, lambda *a: calls.append(name) or real(*a))
-    return calls
-
-
-def test_block_kernel_agrees_batch_params_slope_limit_falls(muhammad, monkeypatch):
+def test_blocks_of_lanes_agree_batch_params_slope_limit_falls(muhammad):
     """70 robots: two full blocks of 32 lanes (the SIMD loop) and a block of 6 (its scalar
     remainder), per-robot mass and slope, a torque limit, one robot starting beyond the fall
-    limit and some falling, a shared callable reference (tabulated): the tick kernel's
-    result to RTOL for every robot (measured 6e-16 relative on this run), and the scalar
-    oracles' for a robot of each block, one starting fallen and one that falls."""
+    limit and some falling, a shared callable reference (tabulated): the scalar oracles'
+    result for a robot of each block, one starting fallen and one that falls."""
     ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
     n = 70
     rng = np.random.default_rng(5)
@@ -308,13 +288,11 @@ def test_block_kernel_agrees_batch_params_slope_limit_falls(muhammad, monkeypatc
     x0[3, 4] = 1.5                # starts beyond the fall limit
     x0[40:44, 4] = 1.1            # fall during the run
     act = TorqueActuator(torque_limit=6.0)
-    calls = _count_block_calls(monkeypatch, "_block_kernel")
     kw = dict(duration=1.5, x0=x0, params=params, record_every=7,
               reference=lambda t: np.array([0.5 * t, 0.5, 0.1 * t, 0.1, 0.0, 0.0]),
               fall_limit=math.radians(75))
     a = simulate(muhammad, ctrl, actuator=act, **kw)
-    assert calls and a.kernel == "compiled-block"
-    assert_same(a, tick_kernel(monkeypatch, muhammad, ctrl, actuator=act, **kw))
+    assert a.kernel == "compiled"
     assert a.status[3] == "fallen" and a.end_time[3] == 0.0
     assert "fallen" in a.status[40:44] and "ok" in a.status
     fell = 40 + [a.status[i] for i in range(40, 44)].index("fallen")
@@ -322,10 +300,10 @@ def test_block_kernel_agrees_batch_params_slope_limit_falls(muhammad, monkeypatc
                    make_actuator=lambda: TorqueActuator(torque_limit=6.0), **kw)
 
 
-def test_block_kernel_agrees_voltage_inputs_ramp_per_robot(arduino, monkeypatch):
-    """A motor-voltage robot on the block path (voltages turned into wheel torques in the
-    kernel), a per-robot RampReference, one block (run without a thread launch): the tick
-    kernel's result, and the scalar oracles' for the first and last robot."""
+def test_voltage_inputs_and_a_ramp_per_robot_agree(arduino):
+    """A motor-voltage robot under state feedback (voltages turned into wheel torques in the
+    plant's lanes), a per-robot RampReference, one block (run without a thread launch): the
+    scalar oracles' result for the first and last robot."""
     ctrl = build_controller(arduino, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0, "psi": 1.0}},
                             1e-2)
     n = 5
@@ -335,55 +313,33 @@ def test_block_kernel_agrees_voltage_inputs_ramp_per_robot(arduino, monkeypatch)
     start[:, 1] = rate[:, 0]
     x0 = np.zeros((n, 6))
     x0[:, 4] = np.linspace(-0.1, 0.1, n)
-    calls = _count_block_calls(monkeypatch, "_block_ticks")
     ramp = compiled.RampReference(start, rate)
     a = simulate(arduino, ctrl, duration=2.0, x0=x0, reference=ramp)
-    assert calls and a.kernel == "compiled-block"
-    assert_same(a, tick_kernel(monkeypatch, arduino, ctrl, duration=2.0, x0=x0,
-                               reference=ramp))
+    assert a.kernel == "compiled"
     assert_oracles(a, arduino, lambda: ctrl, [0, n - 1], duration=2.0, x0=x0,
                    reference=ramp)
 
 
-def test_block_kernel_covers_what_it_claims(muhammad):
-    ctrl = build_controller(muhammad, {"kind": "conventional"}, 1e-3)
-    code, _ = compiled._controller_code(ctrl)
-    carr = compiled._controller_arrays(code, ctrl)
-    ideal = compiled._IDEAL
-    assert compiled._block_reason(code, carr, ideal, None, 0, 0, False) is None
-    assert "delay" in compiled._block_reason(code, carr, ideal, None, 2, 0, False)
-    assert "disturbances" in compiled._block_reason(code, carr, ideal, None, 0, 1, False)
-    assert "lag" in compiled._block_reason(code, carr, compiled._TORQUE,
-                                           TorqueActuator(torque_limit=1.0, time_constant=0.1),
-                                           0, 0, False)
-    pid = build_controller(muhammad, {"kind": "pid", "gains": {"kp": 1.0, "ki": 0.0, "kd": 0.1},
-                                      "units": "si"}, 1e-3)
-    pcode, _ = compiled._controller_code(pid)
-    assert "state feedback" in compiled._block_reason(
-        pcode, compiled._controller_arrays(pcode, pid), ideal, None, 0, 0, False)
-
-
-def test_block_kernel_and_tick_loop_give_the_same_numbers(muhammad, monkeypatch):
-    """Ideal state feedback runs on the block kernel ("compiled-block"); the tick loop runs
-    the same plant (compiled._rk4_lanes over blocks of lanes) and the same controller law,
-    so the same batch on the tick loop gives the same numbers, bit for bit: a batch of 40
-    (a full block of 32 lanes and a partial one), some robots falling."""
+def test_a_robots_numbers_do_not_depend_on_its_place_in_the_batch(muhammad):
+    """A batch of 40 (a full block of 32 lanes and a partial one), some robots falling,
+    under a torque limit: robots in the first, last and partial blocks' lanes run alone
+    give the same numbers, bit for bit (each lane's arithmetic is its own; SIMD or the
+    scalar remainder loop, in one thread or another)."""
     ctrl = build_controller(muhammad, {"kind": "lqr", "q": {"phi": 100.0, "x": 1.0,
                                                       "psi": 1.0}}, 1e-3)
     x0 = np.zeros((40, 6))
     x0[:, 4] = np.linspace(-1.3, 1.3, 40)
     x0[:, 1] = np.linspace(-0.5, 0.5, 40)
 
-    def run():
-        return simulate(muhammad, ctrl, duration=0.2, x0=x0, reference=[0, 0.2, 0, 0, 0, 0],
+    def run(x):
+        return simulate(muhammad, ctrl, duration=0.2, x0=x, reference=[0, 0.2, 0, 0, 0, 0],
                         actuator=TorqueActuator(torque_limit=5.0))
 
-    block = run()
-    monkeypatch.setattr(compiled, "run", lambda *a, **k: None)    # the block kernel declines
-    tick = run()
-    assert (block.kernel, tick.kernel) == ("compiled-block", "compiled")
-    assert "fallen" in block.status and "ok" in block.status
-    np.testing.assert_array_equal(block.states, tick.states)
-    np.testing.assert_array_equal(block.commands, tick.commands)
-    np.testing.assert_array_equal(block.end_time, tick.end_time)
-    assert block.status == tick.status
+    batch = run(x0)
+    assert "fallen" in batch.status and "ok" in batch.status
+    for i in (0, 1, 20, 31, 32, 39):
+        alone = run(x0[i])
+        np.testing.assert_array_equal(alone.states[0], batch.states[i])
+        np.testing.assert_array_equal(alone.commands[0], batch.commands[i])
+        assert alone.end_time[0] == batch.end_time[i]
+        assert alone.status[0] == batch.status[i]

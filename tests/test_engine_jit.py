@@ -26,8 +26,7 @@ def test_the_kernels_laws_are_marked_and_their_entry_points_are_not():
     for small in (compiled._actuate, compiled._state_feedback, compiled._f_lane,
                   kernel._six, laws.gyro, laws.lowpass, rng.philox4x32, rng._round):
         assert isinstance(small, jit._Inlined), small
-    for entry in (kernel.tick_range, compiled._block_ticks, compiled._block_kernel,
-                  rng.normals_rows):
+    for entry in (kernel.tick_range, rng.normals_rows):
         assert type(entry) is jit._Entry, entry      # (compiles under its file lock)
         assert not entry.targetoptions.get("no_cpython_wrapper", False)
 

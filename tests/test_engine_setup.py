@@ -422,10 +422,10 @@ def _refusals(model, lqr):
         ("force com_height value", lambda: application_vector("body", height=0.1,
                                                               com_height=-0.2),
          "com_height (m) must be positive; got -0.2"),
-        ("ramp reference batch (block kernel)", run(
+        ("ramp reference batch (simulate)", run(
             x0=np.zeros((2, 6)), reference=RampReference(np.zeros((3, 6)), np.zeros(6))),
          "reference must have shape (6,) or (2, 6); got (3, 6)"),
-        ("ramp reference batch (tick kernel)", stepper(
+        ("ramp reference batch (Stepper)", stepper(
             x0=np.zeros((2, 6)), reference=RampReference(np.zeros(6), np.zeros((3, 6)))),
          "reference must have shape (6,) or (2, 6); got (3, 6)"),
         ("Stepper dt zero", stepper(controller=None, dt=0.0),
@@ -1080,9 +1080,9 @@ def test_a_pulse_at_a_height_keeps_its_height():
     np.testing.assert_allclose(pulse.vector, [1.5, -0.25, -0.25], rtol=1e-15)
 
 
-def test_ideal_state_feedback_runs_on_the_block_kernel(model, lqr):
-    # simulate: the block kernel for ideal state feedback; SimResult.kernel says what ran
-    assert simulate(model, lqr, duration=0.02, x0=X0).kernel == "compiled-block"
+def test_ideal_and_sensed_state_feedback_run_on_the_tick_kernel(model, lqr):
+    # simulate: one tick loop for every built-in law; SimResult.kernel says what ran
+    assert simulate(model, lqr, duration=0.02, x0=X0).kernel == "compiled"
     with_sensor = simulate(model, lqr, duration=0.02, x0=X0, sensors=[Gyro(rate_hz=None)])
     assert with_sensor.kernel == "compiled"
 
@@ -1726,13 +1726,13 @@ def test_the_course_follower_runs_compiled_beside_an_estimator_of_ones_own(model
     np.testing.assert_allclose(plain.references[:, 0], r0, rtol=1e-12, atol=1e-15)
 
 
-def test_the_block_kernel_reports_progress_and_keeps_the_callers_description(model, lqr):
-    # ideal state feedback runs on the block kernel; progress and description as for any
-    # run: about 100 reports, rising to the total, the caller's entries in the description
+def test_a_run_reports_progress_and_keeps_the_callers_description(model, lqr):
+    # progress and description: about 100 reports, rising to the total, the caller's
+    # entries in the description
     calls = []
     res = simulate(model, lqr, duration=200 * DT, x0=X0, description={"scenario": "calm"},
                    progress=lambda done, total: calls.append((done, total)))
-    assert res.kernel == "compiled-block"
+    assert res.kernel == "compiled"
     assert res.description["scenario"] == "calm"
     done = [c[0] for c in calls]
     assert {c[1] for c in calls} == {200} and done[-1] == 200

@@ -37,8 +37,9 @@ def test_plain_array_copies_only_what_a_kernel_would_compile_anew_for():
 
 
 def test_read_only_and_strided_inputs_run_the_one_compiled_signature(model):
-    """A read-only reference, commands as a broadcast view, a read-only gain: the same
-    compiled tick and block kernels (a new signature would be a whole new compile)."""
+    """A read-only reference, commands as a broadcast view, a read-only gain, one robot or
+    a batch: the same compiled tick kernel (a new signature would be a whole new
+    compile)."""
     c = build_controller(model, {"kind": "conventional"}, 1e-3)
     ref = np.zeros(6)
     ref.setflags(write=False)
@@ -49,10 +50,8 @@ def test_read_only_and_strided_inputs_run_the_one_compiled_signature(model):
     c.design.K.setflags(write=False)        # a design's gain, read-only
     for x0 in (X0, [X0] * 33):
         r = simulate(model, c, duration=0.005, x0=x0)
-        assert r.kernel == "compiled-block"
+        assert r.kernel == "compiled"
     assert len(kernel.tick_range.signatures) == 1
-    assert len(compiled._block_ticks.signatures) == 1   # (one block, and inside prange)
-    assert len(compiled._block_kernel.signatures) == 1
 
 
 def test_a_file_lock_excludes_another_holder_until_released(tmp_path):
@@ -113,7 +112,7 @@ def _record_background_starts(monkeypatch) -> list:
     return started
 
 
-def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_others(
+def test_the_first_compile_of_the_kernel_starts_one_background_compile_of_its_laws(
         monkeypatch):
     started = _record_background_starts(monkeypatch)
     monkeypatch.setenv(jit.ENV_OPT_OUT, "0")
@@ -122,12 +121,12 @@ def test_the_first_compile_of_a_kernel_starts_one_background_compile_of_the_othe
     monkeypatch.setenv(jit.ENV_OPT_OUT, "1")
     jit.entry_compiling(njit(_square_plus))         # not a kernel: nothing
     assert started == []
-    jit.entry_compiling(compiled._block_ticks)
+    jit.entry_compiling(kernel.tick_range)          # the tick kernel's laws, split
     jit.entry_compiling(kernel.tick_range)          # once per process
-    assert started == [(["block-batch", "tick-laws", "tick"], warm.cache_dir())]
+    assert started == [(["tick-laws"], warm.cache_dir())]
     monkeypatch.setattr(jit, "_started", [])
-    jit.entry_compiling(kernel.tick_range)          # the tick kernel's laws split first
-    assert started[1] == (["tick-laws", "block", "block-batch"], warm.cache_dir())
+    jit.entry_compiling(kernel.tick_range)
+    assert len(started) == 2
     monkeypatch.setattr(jit, "_started", [])
     monkeypatch.setenv(jit._ENV_WORKER, "1")        # the background process itself
     jit.entry_compiling(kernel.tick_range)
@@ -159,7 +158,7 @@ def test_an_uncached_tick_kernel_starts_the_background_compile_at_its_import(mod
     jit.kernel_defined(kernel.tick_range)
     jit.kernel_defined(kernel.tick_range)       # once per process
     jit.entry_compiling(kernel.tick_range)      # (and not again at the first compile)
-    assert started == [(["tick-laws", "block", "block-batch", "tick"], warm.cache_dir())]
+    assert started == [(["tick-laws", "tick"], warm.cache_dir())]
     assert jit._started == [0]
 
 
@@ -247,15 +246,20 @@ _LATER = r"""
 import json
 from twipkit.model import load_model
 from twipkit.control.factory import build_controller
-from twipkit.sim.engine import simulate, warm, compiled, kernel, jit
+from twipkit.sim.actuators import TorqueActuator
+from twipkit.sim.engine import simulate, warm, kernel, jit
 assert warm.wait_background(600.0)
 m = load_model("muhammad2013")
 sf = build_controller(m, {"kind": "conventional"}, 1e-3)
 r1 = simulate(m, sf, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0])
 r2 = simulate(m, sf, duration=0.005, x0=[[0, 0, 0, 0, 0.05, 0]] * 40)
-out = {"kernels": [r1.kernel, r2.kernel], "started": jit._started}
-for name, d in (("block", compiled._block_ticks), ("batch", compiled._block_kernel)):
-    out[name] = [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
+pid = build_controller(m, {"kind": "pid", "gains": {"kp": 60.0, "ki": 0.0, "kd": 4.0},
+                           "units": "si"}, 1e-3)
+r3 = simulate(m, pid, duration=0.005, x0=[0, 0, 0, 0, 0.05, 0],
+              actuator=TorqueActuator(torque_limit=5.0, time_constant=0.01))
+out = {"kernels": [r1.kernel, r2.kernel, r3.kernel], "started": jit._started}
+d = kernel.tick_range
+out["tick"] = [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
 print(json.dumps(out))
 """
 
@@ -267,16 +271,14 @@ def _python(script, env):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def test_after_a_tick_kernel_run_on_an_empty_cache_block_kernel_runs_load_from_it(
-        tmp_path):
-    """The cross-kernel case, end to end in fresh processes on an empty cache: the first
-    run's import of the engine starts the background process (the cache lacks the tick
-    kernel), the run (sensors and a filter: the tick kernel) compiles its kernel; the
-    background process compiles the tick kernel's laws from the end of their order
-    (the first run loads those: numba's cache hits) and then the block kernels; a later
-    process runs ideal state feedback on one robot and on a batch (the block kernel, one
-    block and in parallel) and loads both from the cache: hits, no compile. (The other
-    direction, block kernel first, is benchmarks/cold_compile.py's tick_after_block.)"""
+def test_after_a_first_run_on_an_empty_cache_any_later_run_loads_the_kernel(tmp_path):
+    """End to end in fresh processes on an empty cache: the first run's import of the
+    engine starts the background process (the cache lacks the tick kernel), the run
+    (sensors and a filter) compiles the kernel; the background process compiles the tick
+    kernel's laws from the end of their order (the first run loads those: numba's cache
+    hits); a later process runs other combinations of laws (ideal state feedback on one
+    robot and on a batch in threads, a PID under a lagged torque limit) and loads the one
+    kernel from the cache for all: hits, no compile."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": SRC}
     env.pop(jit.ENV_OPT_OUT, None)
     env.pop(jit._ENV_WORKER, None)
@@ -291,13 +293,11 @@ def test_after_a_tick_kernel_run_on_an_empty_cache_block_kernel_runs_load_from_i
     # compile of about 20 s of CPU)
     assert first["laws_compiled"] >= 1 and first["laws_loaded"] >= 1, first
     later = _python(_LATER, env)
-    assert later["kernels"] == ["compiled-block", "compiled-block"]
-    assert later["block"][0] >= 1 and later["block"][1] == 0, later
-    assert later["batch"][0] >= 1 and later["batch"][1] == 0, later
+    assert later["kernels"] == ["compiled"] * 3
+    assert later["tick"][0] >= 1 and later["tick"][1] == 0, later
     assert later["started"] == []               # nothing compiled: no background either
     log = Path(first["cache"], "twipkit-precompile.log").read_text()
-    assert "tick-laws: " in log and "block: compiled" in log, log
-    assert "block-batch: compiled" in log and "failed" not in log, log
+    assert "tick-laws: " in log and "tick: " in log and "failed" not in log, log
 
 
 def test_twip_precompile_compiles_or_loads_every_kernel_and_says_where(monkeypatch):
@@ -307,10 +307,11 @@ def test_twip_precompile_compiles_or_loads_every_kernel_and_says_where(monkeypat
     got = twip_here("precompile")
     assert got.returncode == 0, got.stderr
     lines = got.stdout.splitlines()
-    assert [ln.split(":")[0] for ln in lines[:3]] == list(warm.KERNELS)
+    n = len(warm.KERNELS)
+    assert [ln.split(":")[0] for ln in lines[:n]] == list(warm.KERNELS) == ["tick"]
     assert all(("compiled in" in ln) or ("loaded from the cache in" in ln)
-               for ln in lines[:3])
-    assert lines[3] == f"cache: {warm.cache_dir()}"
+               for ln in lines[:n])
+    assert lines[n] == f"cache: {warm.cache_dir()}"
     assert jit._started == [0]          # all in the foreground: no background process
     for name in warm.KERNELS:
         assert warm._entry(name).signatures     # each kernel in this process now

@@ -2,8 +2,8 @@
 oracles (issue 16).
 
 Each function of the generated text is called directly (plain Python on floats, as
-model/dynamics.py calls it; the per-lane ``*_at`` forms too, which only the compiled block
-kernel calls in a run) and checked against a property that does not come from the same
+model/dynamics.py calls it; the per-lane ``*_at`` forms too, which in a run only the compiled
+engine's plant lanes call) and checked against a property that does not come from the same
 expression:
 
 - the Jacobian against central differences of the accelerations, with every disturbance
@@ -422,7 +422,7 @@ def test_jacobian_at_the_upright_matches_central_differences(gen, p):
 def test_hoisted_and_per_lane_forms_equal_the_general_accelerations(gen, p):
     """constants_sloped/accelerations_sloped and constants_level/accelerations_level (for the
     torque robot with a geared rotor too, whose rotor terms no preset exercises), and the
-    per-lane accelerations_level_at (which only the compiled block kernel calls in a run),
+    per-lane accelerations_level_at (no kernel calls it in a run; the engine takes the sloped one),
     reading its constants from a block C[b, i + j w], against the general accelerations. Same
     equations, other arrangement: 1e-13 of 1 + |a| (test_model.py measured up to 2.3e-14)."""
     rng = np.random.default_rng(19)

@@ -53,8 +53,8 @@ CONTROLLER_CONFIGS = {
     "qparam": {"kind": "qparam"},
     "pid": {"kind": "pid", "gains": {"kp": 80.0, "ki": 0.0, "kd": 8.0}, "units": "si"},
 }
-# Paths through the engine: ideal actuator without delay (the compiled block kernel for
-# state feedback), a one-tick delay and a lagged torque drive (the tick kernel), noise-free
+# Paths through the engine's tick loop: ideal actuator without delay (state feedback on
+# its lanes at once), a one-tick delay and a lagged torque drive (lane by lane), noise-free
 # sensors read by a complementary filter (the controller sees estimates, not the state).
 PATHS = {
     "ideal": {},

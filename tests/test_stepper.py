@@ -279,8 +279,8 @@ def test_playback_rows_hold_and_shapes(model):
 def test_playback_replays_a_closed_loop_run(model, lqr):
     """Recording a closed-loop run's requests and replaying them open loop reproduces the
     run (ideal sensing, no noise): the same requests drive the same plant."""
-    # (an actuator lag: both runs take the tick kernel; the block kernel's polynomial
-    # sin/cos rounds differently)
+    # (an actuator lag: the closed loop's requests go through the lane-by-lane actuator
+    # path, as the replay's do)
     closed = simulate(model, lqr, duration=0.5, x0=X0,
                       actuator=TorqueActuator(torque_limit=None, time_constant=0.01))
     replay = simulate(model, CommandPlayback(closed.requested, dt=lqr.dt), duration=0.5,

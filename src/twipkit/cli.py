@@ -607,12 +607,12 @@ app.add_typer(scenario_app, name="scenario")
 @app.command("precompile")
 @_cli_errors
 def precompile_command() -> None:
-    """Compile the simulator's kernels now, into numba's on-disk cache.
+    """Compile the simulator's kernel now, into numba's on-disk cache.
 
-    Not needed: the first run compiles the kernel it needs (about 20 s once per machine)
-    and the others in the background, and later runs load them from the cache. Use it to
-    fill the cache ahead of time (a container image, a CI cache). Prints each kernel,
-    whether it was compiled or loaded, and where the cache is.
+    Not needed: the first run on a machine compiles it (about 10 s, part of it in a
+    background process), and later runs, of any combination of laws, load it from the
+    cache. Use it to fill the cache ahead of time (a container image, a CI cache). Prints
+    the kernel, whether it was compiled or loaded, and where the cache is.
 
     Example: twip precompile
     """

@@ -69,7 +69,7 @@ class SimResult:
     description : dict
         JSON-ready description of the scenario, controller, estimator, sensors, actuator.
     kernel : str
-        Which of the engine's kernels ran: ``"compiled-block"``, ``"compiled"``, with
+        Which of the engine's kernels ran: ``"compiled"`` (the tick kernel), with
         ``"+python controller"`` / ``"+python estimator"`` / ``"+python reference"`` for
         laws of one's own run in Python between ticks, or ``"compiled laws+solve_ivp ..."``
         (:func:`twipkit.sim.engine.simulate`, :func:`~twipkit.sim.engine.simulate_reference`).

@@ -1,60 +1,52 @@
-"""The block kernel of the engine, and the controller and actuator laws, compiled (numba).
+"""The controller and actuator laws and the plant's RK4 over a block of lanes, compiled (numba).
 
 The controller laws (state feedback in absolute or deviation form with integral action;
 scheduling, nearest or linear; the PID family with its two-level switch, speed and yaw
 loops) and the actuator laws (ideal; torque limit and first-order lag; the PWM driver's
 duty quantisation, battery sag and dead zone) are written here once, as functions of one
 robot's arrays (:func:`_control`, :func:`_actuate`, :func:`_set_request`), and run by the
-tick kernel of :mod:`twipkit.sim.engine.kernel` in every configuration.
+one tick loop, :mod:`twipkit.sim.engine.kernel`'s, in every configuration.
 
-:func:`why_not` says whether the **block kernel** takes an ideal-sensing configuration
-(None), and :func:`run` runs it, returning None for what the block kernel does not cover
-(the caller then runs the tick kernel, :func:`twipkit.sim.engine.run.run`).
-
-The block kernel
-----------------
-State feedback without integral action, an ideal or lag-free torque-limited actuator, no
-delay and no force disturbances (:func:`_block_reason` says why not otherwise): robots in
-structure-of-arrays blocks of ``_W`` lanes (every quantity of block ``b`` at ``S[b, row *
-_W + lane]``, so all offsets are compile-time constants from one base pointer and LLVM's
-loop vectoriser needs no run-time alias checks), the time loop outside, inner loops over
-the lanes whose bodies are straight-line arithmetic: the controller (the tick loop's
-state-feedback law, :func:`_sf_output` of :func:`_state_feedback`, inlined), then the four RK4
-stages with the generated accelerations inlined (``accelerations_sloped_at``:
-parameter-only subexpressions hoisted into per-robot constants, one row each), a polynomial
-sin/cos (:func:`_sincos`, no libm call) and the fall / divergence checks as masks.
-``prange`` spreads blocks over the cores; a single block runs without a thread launch.
-Motor-voltage robots run through the torque model, their wheel torques from the generated
-motor law (``wheel_torque_at`` of :mod:`twipkit.model.generated.voltage`); the sloped form at
-slope 0 is the level-ground model.
+The plant's lanes
+-----------------
+The tick loop keeps its robots in structure-of-arrays blocks of ``_W`` lanes (every quantity
+of block ``b`` at ``S[b, row * _W + lane]``, so all offsets are compile-time constants from
+one base pointer and LLVM's loop vectoriser needs no run-time alias checks). An RK4 substep
+(:func:`_rk4_lanes`) runs over a block's lanes at once, the loop bodies straight-line
+arithmetic: the four stages with the generated accelerations inlined
+(``accelerations_sloped_at``: parameter-only subexpressions hoisted into per-robot
+constants, one row each), a polynomial sin/cos (:func:`_sincos`, no libm call) and the fall
+/ divergence checks as masks. Motor-voltage robots run through the torque model, their
+wheel torques from the generated motor law (``wheel_torque_at`` of
+:mod:`twipkit.model.generated.voltage`); the sloped form at slope 0 is the level-ground
+model.
 
 Numerics: ``fastmath={"nsz", "arcp", "contract", "afn"}``: fused multiply-adds and
 reciprocal division change the rounding (results differ from the scalar oracles of the
-tests and from the tick kernel at the 1e-14 relative level; the tests assert 1e-11 and
-1e-9), but no ``nnan``/``ninf`` (the finiteness test that marks a diverged robot must stay)
-and no ``reassoc`` (the sums keep the order they are written in,
-and the Cody-Waite reduction of sin/cos stays exact). ``cache=True`` stores the machine code
-beside this file, so only the first run on a machine pays the compile.
+tests at the 1e-14 relative level; the tests assert 1e-11 and 1e-9), but no
+``nnan``/``ninf`` (the finiteness test that marks a diverged robot must stay) and no
+``reassoc`` (the sums keep the order they are written in, and the Cody-Waite reduction of
+sin/cos stays exact). ``cache=True`` stores the machine code beside this file, so only the
+first run on a machine pays the compile.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.elementary import sincos
-from twipkit.sim.engine.jit import compiled_callers, inlined, plain_array
-from twipkit.sim.engine.layout import N_INPUTS, N_STATES, PHI
+from twipkit.sim.engine.jit import compiled_callers, inlined
+from twipkit.sim.engine.layout import N_STATES
 
-__all__ = ["NUMBA_AVAILABLE", "RampReference", "run", "why_not"]
+__all__ = ["NUMBA_AVAILABLE", "RampReference"]
 
 import numba
 from llvmlite.ir import Constant
-from numba import njit, prange, types
+from numba import njit, types
 from numba.extending import intrinsic
 
 from twipkit.model.generated import torque as _torque_gen
@@ -115,51 +107,6 @@ class RampReference:
         return self.start + self.rate * t
 
 
-# --------------------------------------------------------------------------- eligibility
-def _controller_code(controller: Any) -> tuple[int | None, str]:
-    from twipkit.sim.engine.codes import controller_code
-
-    return controller_code(controller)
-
-
-def _actuator_code(actuator: Any) -> tuple[int | None, str]:
-    from twipkit.sim.engine.codes import actuator_code
-
-    return actuator_code(actuator)
-
-
-def why_not(model: Plant, controller: Any, *, actuator: Any = None, sensors: Any = None,
-            estimator: Any = None) -> str | None:
-    """Why the block kernel's entry point cannot take a configuration; None when it can.
-
-    The compiled engine runs every configuration :func:`twipkit.sim.engine.codes.why_not`
-    accepts; this says whether the SIMD block kernel's entry may (ideal sensing on the
-    nonlinear plant), :func:`_block_reason` then whether it does.
-
-    Parameters
-    ----------
-    model, controller, actuator, sensors, estimator
-        As given to :func:`~twipkit.sim.engine.simulate`.
-
-    Returns
-    -------
-    str or None
-        A short reason (``"sensors or an estimator are fitted"``, ...).
-    """
-    from twipkit.model.dynamics import TwipModel
-    from twipkit.sim.engine.codes import why_not as engine_why_not
-
-    reason = engine_why_not(model, controller, actuator=actuator, sensors=sensors,
-                            estimator=estimator)
-    if reason is not None:
-        return reason
-    if not isinstance(model, TwipModel):
-        return f"plant {type(model).__name__} is not a nonlinear TwipModel"
-    if sensors is not None or estimator is not None:
-        return "sensors or an estimator are fitted"
-    return None
-
-
 # --------------------------------------------------------------------------- the laws
 
 @intrinsic
@@ -168,7 +115,7 @@ def _borrow(typingctx: Any, arr: Any) -> Any:
     caller's array lives (the whole kernel call). numba counts references to every array
     a function receives or slices, with an atomic instruction each; in the kernels' loops
     that costs more than the laws themselves (measured: 3x on the tick loop's actuator
-    phase, a third of the block kernel's time on one robot), and on a borrowed array the
+    phase, a third of the whole run's time on one robot under ideal state feedback), and on a borrowed array the
     count is a test of NULL."""
     if not isinstance(arr, types.Array):
         return None
@@ -498,23 +445,20 @@ def _set_request(code: int, req: np.ndarray, af: np.ndarray, out: np.ndarray) ->
         out[c] = duty
 
 
-# --------------------------------------------------------------------------- the block kernel
-# Robots in structure-of-arrays blocks of _W lanes: block b is the row S[b], its quantity q
-# (a state, a flag, a constant) for lane l at S[b, q * _W + l]. Every offset is a compile-time
-# constant from one base pointer, so LLVM's loop vectoriser proves the lanes independent
-# without run-time alias checks, and the inner loops over lanes run in SIMD registers.
+# --------------------------------------------------------------------------- the plant's lanes
+# The tick kernel (twipkit.sim.engine.kernel) runs robots in structure-of-arrays blocks of _W
+# lanes: block b is the row S[b], its quantity q (a state, a flag, a constant) for lane l at
+# S[b, q * _W + l]. Every offset is a compile-time constant from one base pointer, so LLVM's
+# loop vectoriser proves the lanes independent without run-time alias checks, and the inner
+# loops over lanes (the RK4 stages below) run in SIMD registers.
 _W = 32
 _RY = 0             # 8 rows: x, v, psi, psi_dot, phi, phi_dot, X, Y
 _RALIVE = 8         # 1.0 while the robot runs, 0.0 once fallen or diverged (a mask)
 _RSTATUS = 9        # status code as a float
 _REND = 10          # end time
-_RUREQ = 11         # 2 rows: the controller's request at this tick
-_RUCMD = 13         # 2 rows: what the actuator applies (the request, torque-limited)
-_RRA = 15           # 6 rows: reference start (or constant)
-_RRB = 21           # 6 rows: reference rate
-_RF = 27            # 3 rows: the force disturbances over the substep (fb, fl, fr; zeros on
-#                     this kernel's path, set per substep by the tick kernel's)
-_RV = 30            # the motor law's constants (generated TORQUE_CONSTANTS of the voltage
+_RUCMD = 11         # 2 rows: the plant's input over the substep (wheel torques or voltages)
+_RF = 13            # 3 rows: the force disturbances over the substep (fb, fl, fr)
+_RV = 16            # the motor law's constants (generated TORQUE_CONSTANTS of the voltage
 #                     model; zeros for a torque-input robot)
 _RVOLT = _RV + len(_voltage_gen.TORQUE_CONSTANTS)   # 1.0: motor voltages in, 0.0: torques
 _RC = _RVOLT + 1    # the generated constants (CONSTANTS_SLOPED order)
@@ -644,92 +588,6 @@ def _rk4_lanes(S: np.ndarray, b: int, nl: int, h: float, limit: float,
         te = S[b, _REND * W + lane]
         S[b, _REND * W + lane] = t_end if bad | fell else te
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _sf_lanes(S: np.ndarray, b: int, nl: int, t: float, tab: tuple, K: np.ndarray,
-              Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, lim: float) -> None:
-    """State feedback without integral action for lanes 0 .. nl-1 of block b, into the
-    block's request rows, then the torque limit: the tick loop's law
-    (:func:`_state_feedback`'s :func:`_sf_output`, inlined into the loop over the lanes,
-    each lane's state and reference as tuples)."""
-    W = _W
-    for lane in range(nl):
-        x = (S[b, lane], S[b, W + lane], S[b, 2 * W + lane], S[b, 3 * W + lane],
-             S[b, 4 * W + lane], S[b, 5 * W + lane])
-        r = (S[b, _RRA * W + lane] + S[b, _RRB * W + lane] * t + tab[0],
-             S[b, (_RRA + 1) * W + lane] + S[b, (_RRB + 1) * W + lane] * t + tab[1],
-             S[b, (_RRA + 2) * W + lane] + S[b, (_RRB + 2) * W + lane] * t + tab[2],
-             S[b, (_RRA + 3) * W + lane] + S[b, (_RRB + 3) * W + lane] * t + tab[3],
-             S[b, (_RRA + 4) * W + lane] + S[b, (_RRB + 4) * W + lane] * t + tab[4],
-             S[b, (_RRA + 5) * W + lane] + S[b, (_RRB + 5) * W + lane] * t + tab[5])
-        u0 = _sf_output(x, r, K, Nr, x_op, u_op, 0)
-        u1 = _sf_output(x, r, K, Nr, x_op, u_op, 1)
-        S[b, _RUREQ * W + lane] = u0
-        S[b, (_RUREQ + 1) * W + lane] = u1
-        S[b, _RUCMD * W + lane] = min(max(u0, -lim), lim)
-        S[b, (_RUCMD + 1) * W + lane] = min(max(u1, -lim), lim)
-
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _block_ticks(b: int, k0: int, k1: int, n_ticks: int, n: int, dt: float,
-                 substeps: int, h: float, limit: float, S: np.ndarray, K: np.ndarray,
-                 Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, lim: float,
-                 table: np.ndarray, ref_k0: int, end_slot: np.ndarray, every: int,
-                 rec_states: np.ndarray, rec_xy: np.ndarray, rec_cmd: np.ndarray,
-                 rec_req: np.ndarray, rec_ref: np.ndarray) -> None:
-    """Ticks k0 .. k1-1 (and the last, n_ticks, if k1 > n_ticks) of block b."""
-    # borrowed (no reference counting: the caller's arrays live for the call)
-    S, table, end_slot = _borrow(S), _borrow(table), _borrow(end_slot)
-    K, Nr, x_op, u_op = _borrow(K), _borrow(Nr), _borrow(x_op), _borrow(u_op)
-    rec_states, rec_xy, rec_cmd = _borrow(rec_states), _borrow(rec_xy), _borrow(rec_cmd)
-    rec_req, rec_ref = _borrow(rec_req), _borrow(rec_ref)
-    n_slots = rec_states.shape[1]
-    W = _W
-    tabulated = table.shape[0] > 0
-    nl = min(W, n - b * W)
-    for k in range(k0, min(k1, n_ticks + 1)):
-        t = k * dt
-        if tabulated:
-            row = k - ref_k0
-            tab = (table[row, 0], table[row, 1], table[row, 2], table[row, 3],
-                   table[row, 4], table[row, 5])
-        else:
-            tab = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        _sf_lanes(S, b, nl, t, tab, K, Nr, x_op, u_op, lim)
-        slot = _record_slot(k, every, n_ticks, n_slots)
-        if slot >= 0:
-            for lane in range(nl):
-                i = b * W + lane
-                for j in range(N_STATES):
-                    rec_states[i, slot, j] = S[b, j * W + lane]
-                    rec_ref[i, slot, j] = S[b, (_RRA + j) * W + lane] + \
-                        S[b, (_RRB + j) * W + lane] * t + tab[j]
-                rec_xy[0, i, slot] = S[b, 6 * W + lane]
-                rec_xy[1, i, slot] = S[b, 7 * W + lane]
-                for c in range(N_INPUTS):
-                    rec_req[i, slot, c] = S[b, (_RUREQ + c) * W + lane]
-                    rec_cmd[i, slot, c] = S[b, (_RUCMD + c) * W + lane]
-                if end_slot[i] < 0 and S[b, _RALIVE * W + lane] == 0.0:
-                    end_slot[i] = slot
-        if k == n_ticks:
-            break
-        for jj in range(substeps):
-            _rk4_lanes(S, b, nl, h, limit, t + jj * h + h)
-
-@njit(cache=True, fastmath=_FASTMATH, parallel=True, error_model="numpy")
-def _block_kernel(k0: int, k1: int, n_ticks: int, n: int, dt: float, substeps: int,
-                  h: float, limit: float, S: np.ndarray, K: np.ndarray, Nr: np.ndarray,
-                  x_op: np.ndarray, u_op: np.ndarray, lim: float, table: np.ndarray,
-                  ref_k0: int, end_slot: np.ndarray, every: int, rec_states: np.ndarray,
-                  rec_xy: np.ndarray, rec_cmd: np.ndarray, rec_req: np.ndarray,
-                  rec_ref: np.ndarray) -> None:
-    """_block_ticks for every block, blocks spread over the cores."""
-    for b in prange(S.shape[0]):
-        # prange's index is unsigned: as int64, the one signature of _block_ticks that a
-        # one-block call compiles too (else a second compile of it, ~2 s)
-        _block_ticks(np.int64(b), k0, k1, n_ticks, n, dt, substeps, h, limit, S, K, Nr, x_op, u_op,
-                     lim, table, ref_k0,
-                     end_slot, every, rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
-
-
 # --------------------------------------------------------------------------- set-up
 def _controller_arrays(code: int, controller: Any) -> dict[str, Any]:
     """The kernel's controller arrays (dummies where unused) and its state columns."""
@@ -815,25 +673,6 @@ def _actuator_arrays(code: int, act: Any, h: float, batch: int) -> tuple[np.ndar
     return af, ast
 
 
-def _block_reason(code: int, carr: dict[str, Any], act_code: int, act: Any, delay: int,
-                  n_dist: int, table_per_robot: bool) -> str | None:
-    """Why a compiled run takes the scalar kernel rather than the block kernel; None when
-    the block kernel covers it (state feedback without integral action, an ideal or
-    lag-free torque actuator, no delay, no disturbances, a reference shared by every robot
-    or given per robot as a constant or a RampReference)."""
-    if code != _SF or carr["n_state"]:
-        return "controller other than state feedback without integral action"
-    if act_code == _PWM or (act_code == _TORQUE and act.time_constant > 0.0):
-        return "PWM driver or actuator lag"
-    if delay:
-        return "computation delay"
-    if n_dist:
-        return "force disturbances"
-    if table_per_robot:
-        return "a callable reference with one row per robot"
-    return None
-
-
 def _plant_constants(model: Plant, P: np.ndarray) -> np.ndarray:
     """Per-robot plant constants (rows of P), shape (len(P), _RC + n): the generated motor
     law's TORQUE_CONSTANTS at _RV (motor-voltage robots), the voltage flag at _RVOLT and the
@@ -850,170 +689,5 @@ def _plant_constants(model: Plant, P: np.ndarray) -> np.ndarray:
     return out
 
 
-def _block_setup(model: Plant, code: int, carr: dict[str, Any], act_code: int, act: Any,
-                 P: np.ndarray, y: np.ndarray, active: np.ndarray, status: np.ndarray,
-                 end_time: np.ndarray, ref_kind: int, ref_a: np.ndarray | None,
-                 ref_b: np.ndarray, batch: int) -> tuple[np.ndarray, tuple]:
-    """The block layout (see _W): the block array S, and the state-feedback law's arrays
-    and the torque limit (:func:`_sf_lanes`)."""
-    CC = _plant_constants(model, P)
-    n_blocks = -(-batch // _W)
-    rows = np.zeros((n_blocks, _N_ROWS, _W))
-    robots = rows.transpose(0, 2, 1)      # a view: (block, lane, row of the layout)
-
-    def put(row: int, values: np.ndarray) -> None:
-        """Robot i's values into rows row.. of lane i % _W of block i // _W; through a
-        padded copy of these few columns only (a copy of the whole layout at once would
-        double the set-up's peak memory)."""
-        v = np.asarray(values, dtype=float)
-        v = v[:, None] if v.ndim == 1 else v      # (batch, k), or (1, k) shared by all
-        padded = np.zeros((n_blocks * _W, v.shape[1]))
-        padded[:batch] = v
-        robots[:, :, row:row + v.shape[1]] = padded.reshape(n_blocks, _W, -1)
-
-    put(_RY, y)
-    put(_RALIVE, active)
-    put(_RSTATUS, status)
-    put(_REND, end_time)
-    if ref_kind in (0, 1):
-        put(_RRA, ref_a[0])
-        if ref_kind == 1:
-            put(_RRB, ref_b[0])
-    put(_RV, CC[:, _RV:])
-    lim = math.inf
-    if act_code == _TORQUE and act.torque_limit is not None:
-        lim = float(act.torque_limit)
-    law = (carr["K"], carr["Nr"], carr["x_op"], carr["u_op"], lim)   # (no integral action)
-    return rows.reshape(n_blocks, -1), law
-
-
-_TABLE_BYTES = 32 * 2**20   # a tabulated callable reference is built in chunks this large
-
-
-def run(model: Plant, controller: Any, *, duration: float, x0: Any, reference: Any,
-        substeps: int, delay_ticks: int, actuator: Any, disturbances: Sequence[Any],
-        params: Any, fall_limit: float, record_every: int,
-        progress: Callable[[int, int], None] | None,
-        description: dict[str, Any] | None) -> Any:
-    """The compiled :func:`~twipkit.sim.engine.simulate` (same arguments, same result).
-
-    Call it only where :func:`why_not` returns None; validation and errors are the engine's.
-    """
-    from twipkit.errors import SimulationError
-    from twipkit.sim.engine import setup as eng
-    from twipkit.sim.result import SimResult
-
-    dt, n_ticks, delay, limit, every = eng.check_common(controller, duration, delay_ticks,
-                                                         fall_limit, record_every)
-    x0_arr = np.asarray(x0, dtype=float)
-    p_arr = None if params is None else np.asarray(params, dtype=float)
-    batch = eng.batch_of(x0_arr, p_arr)
-    x = eng.initial(x0_arr, batch)
-    p = eng.plant_params(model, p_arr, batch)
-    disturbances, act = eng.check_loads(disturbances, actuator)
-    controller.reset(batch)
-    act.reset(batch, model=model, params=p)
-
-    code, _ = _controller_code(controller)
-    act_code, _ = _actuator_code(act)
-    h = dt / substeps
-    carr = _controller_arrays(code, controller)
-    P = np.ascontiguousarray(model.param_vector()[None, :] if p is None else p, dtype=float)
-
-    ticks = eng.record_ticks(n_ticks, every)
-    T = len(ticks)
-    rec_states = np.empty((batch, T, N_STATES))
-    rec_xy = np.empty((2, batch, T))      # X, Y: the result's arrays as they are
-    rec_cmd = np.empty((batch, T, N_INPUTS))
-    rec_req = np.empty((batch, T, N_INPUTS))
-    rec_ref = np.empty((batch, T, N_STATES))
-    end_slot = np.full(batch, -1, dtype=np.int64)
-
-    y = np.ascontiguousarray(np.concatenate([x, np.zeros((batch, 2))], axis=1))
-    status = np.zeros(batch, dtype=np.int64)
-    end_time = np.full(batch, n_ticks * dt)
-    fallen0 = np.abs(x[:, PHI]) > limit
-    status[fallen0] = 1
-    end_time[fallen0] = 0.0
-    active = (~fallen0).astype(np.int64)
-
-    n_d = len(disturbances)
-
-    # the reference: constant, a ramp, or a callable tabulated chunk by chunk
-    if reference is None or not callable(reference):
-        const = eng.reference_fn(reference, batch)(0.0)
-        const = const[:1] if np.all(const == const[:1]) else const
-        ref_kind, ref_a = 0, np.ascontiguousarray(const, dtype=float)[None]
-        ref_b = np.zeros((1, 1, N_STATES))
-        chunk = n_ticks + 1
-    elif isinstance(reference, RampReference):
-        ref_kind = 1
-        ref_a = np.ascontiguousarray(np.atleast_2d(reference.start), dtype=float)[None]
-        ref_b = np.ascontiguousarray(np.atleast_2d(reference.rate), dtype=float)[None]
-        for arr in (ref_a, ref_b):
-            if arr.shape[1] not in (1, batch):
-                raise SimulationError(f"reference must have shape (6,) or ({batch}, 6); got "
-                                      f"{arr.shape[1:]}")       # the shape given
-        chunk = n_ticks + 1
-    else:
-        ref_kind, ref_b = 2, np.zeros((1, 1, N_STATES))
-        check = eng.reference_fn(reference, batch)
-        first = np.asarray(reference(0.0), dtype=float)
-        width = 1 if first.shape == (N_STATES,) else batch
-        chunk = max(1, min(n_ticks + 1, _TABLE_BYTES // (8 * N_STATES * width)))
-        ref_fn = reference if width == 1 else check
-    if progress is not None:
-        chunk = min(chunk, max(1, (n_ticks + 1) // 100))
-
-    if _block_reason(code, carr, act_code, act, delay, n_d,
-                     ref_kind == 2 and width != 1) is not None:
-        return None     # the tick kernel's (twipkit.sim.engine.run.run)
-    S, law = _block_setup(model, code, carr, act_code, act, P, y, active, status,
-                        end_time, ref_kind, ref_a if ref_kind != 2 else None, ref_b,
-                        batch)
-    no_table = np.zeros((0, N_STATES))
-    law = tuple(plain_array(a) for a in law)   # (one compiled signature: twipkit.sim.engine.warm)
-    k0 = 0
-    with np.errstate(all="ignore"):
-        while k0 <= n_ticks:
-            k1 = min(k0 + chunk, n_ticks + 1)
-            if ref_kind == 2:
-                table = np.empty((k1 - k0, width, N_STATES))
-                for k in range(k0, k1):
-                    value = ref_fn(k * dt)
-                    if width == 1:
-                        value = np.asarray(value, dtype=float)
-                        if value.shape != (N_STATES,):
-                            value = check(k * dt)     # raises the engine's message
-                    table[k - k0] = value
-                ref_a, ref_k0 = table, k0
-            else:
-                ref_k0 = 0
-            args = (k0, k1, n_ticks, batch, dt, substeps, h, limit, S, *law,
-                    ref_a[:, 0] if ref_kind == 2 else no_table, ref_k0, end_slot, every,
-                    rec_states, rec_xy, rec_cmd, rec_req, rec_ref)
-            if S.shape[0] == 1:   # one block: no thread launch (its latency is ms on
-                _block_ticks(0, *args)   # a loaded machine)
-            else:
-                _block_kernel(*args)
-            k0 = k1
-            if progress is not None:
-                progress(min(k1, n_ticks), n_ticks)
-    rows = S.reshape(S.shape[0], -1, _W)
-    status = np.rint(rows[:, _RSTATUS].reshape(-1)[:batch]).astype(np.int64)
-    end_time = rows[:, _REND].reshape(-1)[:batch].copy()
-
-    end_index = np.where(end_slot < 0, T - 1, end_slot)
-    desc = eng.describe_run(description, model=model, controller=controller, estimator=None,
-                            suite=None, actuator=act, disturbances=disturbances, delay=delay)
-    return SimResult(
-        t=ticks * dt, states=rec_states, X=rec_xy[0], Y=rec_xy[1],
-        commands=rec_cmd, requested=rec_req, references=rec_ref, measurements={},
-        estimates={}, status=tuple(_STATUS[s] for s in status), end_time=end_time,
-        end_index=end_index, input_unit=model.input_unit, dt=dt, record_every=every,
-        substeps=substeps, fall_limit=limit, description=desc, kernel="compiled-block")
-
-
-# the laws above are compiled for compiled callers only (twipkit.sim.engine.jit); the block
-# kernel's entries keep their Python entry points
-compiled_callers(globals(), entries=("_block_ticks", "_block_kernel"))
+# the laws above are compiled for compiled callers only (twipkit.sim.engine.jit)
+compiled_callers(globals())

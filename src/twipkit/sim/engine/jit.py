@@ -168,12 +168,10 @@ _BUSY = "twipkit-precompile.busy"
 _LOG = "twipkit-precompile.log"
 
 KERNELS: dict[str, tuple[str, str]] = {
-    "block": ("twipkit.sim.engine.compiled", "_block_ticks"),
-    "block-batch": ("twipkit.sim.engine.compiled", "_block_kernel"),
     "tick": ("twipkit.sim.engine.kernel", "tick_range"),
 }
-"""Kernel name -> (module, entry function), in the order the background compiles them
-(shortest first); :mod:`twipkit.sim.engine.warm` runs each."""
+"""Kernel name -> (module, entry function) of the engine's compiled entry points (one: the
+tick loop, in every configuration); :mod:`twipkit.sim.engine.warm` runs each."""
 
 _started: list[int] = []    # a background compile was started here (its launcher's status)
 
@@ -231,7 +229,7 @@ def kernel_defined(dispatcher: Any) -> None:
     The compile then overlaps whatever the caller does before its first run (building a
     model, designing a controller: about 2 s in ``benchmarks/run.py``'s first run), and
     the tick kernel's laws are compiled from the end of its compile order on (as when the
-    first compile starts it, :func:`entry_compiling`), then the block kernels, then the
+    first compile starts it, :func:`entry_compiling`), then the
     tick kernel itself (loaded, where this process compiled it meanwhile; the run that
     needs it compiles it itself rather than wait)."""
     if _started or _opted_out() or os.environ.get(_ENV_WORKER):
@@ -240,7 +238,7 @@ def kernel_defined(dispatcher: Any) -> None:
     if path is None or _cached(dispatcher):
         return
     try:
-        _started.append(start_background(["tick-laws", "block", "block-batch", "tick"],
+        _started.append(start_background(["tick-laws", *KERNELS],
                                          os.path.dirname(path)))
     except Exception:   # never fail an import for its background helper
         _started.append(-1)

@@ -18,9 +18,9 @@ The controller's command is therefore constant between ticks (zero-order hold), 
 ``delay_ticks = k`` the plant receives, over ``[t_j, t_j+1)``, what the controller computed at
 ``t_{j-k}``.
 
-Every law of that loop runs compiled (:mod:`twipkit.sim.engine.kernel`, the tick kernel,
-and :mod:`twipkit.sim.engine.compiled`, the block kernel for ideal state feedback), each
-written once in :mod:`twipkit.sim.engine.laws` and its neighbours. A controller, estimator
+Every law of that loop runs compiled, in one tick loop (:mod:`twipkit.sim.engine.kernel`,
+the tick kernel, with the controller, actuator and plant laws of
+:mod:`twipkit.sim.engine.compiled`), each written once in :mod:`twipkit.sim.engine.laws` and its neighbours. A controller, estimator
 or reference law of one's own (a :class:`~twipkit.control.base.Controller`,
 :class:`~twipkit.estimation.base.Estimator` or :class:`~twipkit.sim.reference.ReferenceLaw`
 subclass: its ``step``/``update``/call) runs in Python once per tick between kernel calls
@@ -113,14 +113,14 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
     description : dict, optional
         Added to the result's description (scenario name, ...).
     backend : {"auto"}
-        The only engine: every law compiled, the block kernel for ideal state feedback,
-        else the tick kernel (:mod:`twipkit.sim.engine.kernel`); a controller, an
-        estimator or a reference law without a compiled form (one's own class, a firmware
-        wrapper; the course follower is compiled) is called in Python once per tick
-        between kernel calls, everything else compiled. An actuator, sensor or plant the
+        The only engine: every law compiled, run by one tick loop
+        (:mod:`twipkit.sim.engine.kernel`); a controller, an estimator or a reference law
+        without a compiled form (one's own class, a firmware wrapper; the course follower
+        is compiled) is called in Python once per tick between kernel calls, everything
+        else compiled. An actuator, sensor or plant the
         engine has no compiled form of is an error that says why. :attr:`SimResult.kernel`
-        says what ran (``"compiled-block"``, ``"compiled"``, ``"compiled+python
-        controller"``, ``"compiled+python estimator"``, ``"compiled+python reference"``).
+        says what ran (``"compiled"``, ``"compiled+python controller"``, ``"compiled+python
+        estimator"``, ``"compiled+python reference"``).
         The older numpy loop (``"python"``) is gone: to debug the engine's own code as
         plain Python, run with ``NUMBA_DISABLE_JIT=1``.
 
@@ -138,7 +138,7 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
         raise SimulationError(f"backend must be 'auto' (the compiled engine; the numpy loop "
                               f"'python' was removed: to run the engine as plain Python for "
                               f"debugging, set NUMBA_DISABLE_JIT=1); got {backend!r}")
-    from twipkit.sim.engine import codes, compiled, run
+    from twipkit.sim.engine import codes, run
 
     dt, *_ = setup.check_common(controller, duration, delay_ticks, fall_limit, record_every)
     n_sub = setup.check_substeps(substeps, dt)
@@ -161,17 +161,6 @@ def simulate(model: Plant, controller: Controller, *, duration: float, x0: Any,
                                  disturbances=disturbances, params=params,
                                  fall_limit=fall_limit, record_every=record_every,
                                  progress=progress, description=description)
-    if not law and compiled.why_not(model, controller, actuator=actuator,
-                                    sensors=sensors, estimator=estimator) is None:
-        # ideal sensing: the block kernel where it applies (None: it does not)
-        res = compiled.run(model, controller, duration=duration, x0=x0,
-                           reference=reference, substeps=n_sub,
-                           delay_ticks=delay_ticks, actuator=actuator,
-                           disturbances=disturbances, params=params,
-                           fall_limit=fall_limit, record_every=record_every,
-                           progress=progress, description=description)
-        if res is not None:
-            return res
     return run.run(model, controller, duration=duration, x0=x0, reference=reference,
                    substeps=n_sub, delay_ticks=delay_ticks, actuator=actuator,
                    sensors=sensors, estimator=estimator, disturbances=disturbances,

@@ -1,18 +1,16 @@
-"""The kernels' compiled code: every kernel compiled once per machine, the ones a run does
-not need compiled in the background.
+"""The kernels' compiled code: every kernel compiled once per machine, in the background
+where it can.
 
-The engine has three compiled entry points (:data:`KERNELS`): the tick kernel (every
-configuration), the block kernel for ideal state feedback on one block of robots, and the
-same over many blocks in parallel. numba compiles each on its first use and caches its
-machine code on disk (``cache=True``); a later process loads it. So that the first run that
-needs *another* kernel does not compile it then, the first compile of any kernel in a
-process starts a background process
-(:func:`twipkit.sim.engine.jit.entry_compiling`) that compiles the others
-into the same cache, on another core while this one compiles its own, and goes on after
-this process ends: any later run, of any kernel, loads from the cache. Where the cache
-lacks the tick kernel, the import of its module starts that process already
-(:func:`twipkit.sim.engine.jit.kernel_defined`: every kernel, the tick kernel's laws
-first), so it works while the caller builds its model, controller and sensors.
+The engine has one compiled entry point (:data:`KERNELS`): the tick kernel, in every
+configuration. numba compiles it, and each law it calls, on first use and caches the machine
+code on disk (``cache=True``); a later process loads it. The first compile in a process
+starts a background process (:func:`twipkit.sim.engine.jit.entry_compiling`) that compiles
+the tick kernel's laws from the end of their compile order (:func:`laws_backwards`) into the
+same cache, on another core while this one compiles from the start, and goes on after this
+process ends: any later run loads from the cache. Where the cache lacks the tick kernel, the
+import of its module starts that process already
+(:func:`twipkit.sim.engine.jit.kernel_defined`), so it works while the caller builds its
+model, controller and sensors.
 
 * The background process is detached (its own session, reparented to init: no zombie),
   runs at lower priority (``nice``), and compiles by running a tiny scenario of each
@@ -84,15 +82,11 @@ def _scenario(name: str) -> None:
     m = load_model("muhammad2013")
     c = conventional_controller(m, dt=1e-3)     # (Muhammad et al. 2013's single gain)
     x0 = [0.0, 0.0, 0.0, 0.0, 0.05, 0.0]
-    if name == "tick":          # a computation delay: the tick kernel's
-        r = simulate(m, c, duration=2e-3, x0=x0, delay_ticks=1)
-    elif name == "block":       # one robot, ideal sensing: the block kernel, one block
-        r = simulate(m, c, duration=2e-3, x0=x0)
-    else:                       # two blocks: the block kernel over blocks in parallel
-        r = simulate(m, c, duration=2e-3, x0=[x0] * 33)
-    want = "compiled" if name == "tick" else "compiled-block"
-    if r.kernel != want:        # pragma: no cover - the engine's dispatch changed
-        raise RuntimeError(f"the {name!r} warm-up ran {r.kernel!r}, not {want!r}")
+    # (every configuration compiles the tick kernel's one signature; this one, with a
+    # computation delay, is the one compile_plan.py was recorded on)
+    r = simulate(m, c, duration=2e-3, x0=x0, delay_ticks=1)
+    if r.kernel != "compiled":  # pragma: no cover - the engine's dispatch changed
+        raise RuntimeError(f"the {name!r} warm-up ran {r.kernel!r}, not the tick kernel")
 
 
 def warm_up(name: str) -> dict[str, Any]:
