@@ -115,8 +115,8 @@ def _borrow(typingctx: Any, arr: Any) -> Any:
     caller's array lives (the whole kernel call). numba counts references to every array
     a function receives or slices, with an atomic instruction each; in the kernels' loops
     that costs more than the laws themselves (measured: 3x on the tick loop's actuator
-    phase, a third of the whole run's time on one robot under ideal state feedback), and on a borrowed array the
-    count is a test of NULL."""
+    phase, a third of the whole run's time on one robot under ideal state feedback), and
+    on a borrowed array the count is a test of NULL."""
     if not isinstance(arr, types.Array):
         return None
 

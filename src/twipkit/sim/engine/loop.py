@@ -20,8 +20,8 @@ The controller's command is therefore constant between ticks (zero-order hold), 
 
 Every law of that loop runs compiled, in one tick loop (:mod:`twipkit.sim.engine.kernel`,
 the tick kernel, with the controller, actuator and plant laws of
-:mod:`twipkit.sim.engine.compiled`), each written once in :mod:`twipkit.sim.engine.laws` and its neighbours. A controller, estimator
-or reference law of one's own (a :class:`~twipkit.control.base.Controller`,
+:mod:`twipkit.sim.engine.compiled`), each written once in :mod:`twipkit.sim.engine.laws`
+and its neighbours. A controller, estimator or reference law of one's own (a :class:`~twipkit.control.base.Controller`,
 :class:`~twipkit.estimation.base.Estimator` or :class:`~twipkit.sim.reference.ReferenceLaw`
 subclass: its ``step``/``update``/call) runs in Python once per tick between kernel calls
 (:class:`_PythonTicks`), everything else still compiled. :func:`simulate` runs a whole run;
