@@ -20,18 +20,17 @@ The controller's command is therefore constant between ticks (zero-order hold), 
 
 Every law of that loop runs compiled, in one tick loop (:mod:`twipkit.sim.engine.kernel`,
 the tick kernel, with the controller, actuator and plant laws of
-:mod:`twipkit.sim.engine.compiled`), each written once in :mod:`twipkit.sim.engine.laws`
-and its neighbours. A controller, estimator or reference law of one's own (a :class:`~twipkit.control.base.Controller`,
-:class:`~twipkit.estimation.base.Estimator` or :class:`~twipkit.sim.reference.ReferenceLaw`
-subclass: its ``step``/``update``/call) runs in Python once per tick between kernel calls
-(:class:`_PythonTicks`), everything else still compiled. :func:`simulate` runs a whole run;
-:class:`Stepper` hands the loop to callers that drive the plant from outside (environments,
-software in the loop, identification); :func:`simulate_reference` runs the same laws with
-SciPy's adaptive ``solve_ivp`` (DOP853, rtol 1e-10) between ticks instead of RK4: the
-accuracy reference for tests. To debug the engine's own code as plain Python, run with the
-environment variable ``NUMBA_DISABLE_JIT=1`` (the same functions, not compiled: slow, the
-same numbers to rounding).
-"""
+:mod:`twipkit.sim.engine.compiled`), each written once in :mod:`twipkit.sim.engine.laws` and
+its neighbours. A controller, estimator or reference law of one's own (a
+:class:`~twipkit.control.base.Controller`, :class:`~twipkit.estimation.base.Estimator` or
+:class:`~twipkit.sim.reference.ReferenceLaw` subclass: its ``step``/``update``/call) runs in
+Python once per tick between kernel calls (:class:`_PythonTicks`), everything else still
+compiled. :func:`simulate` runs a whole run; :class:`Stepper` hands the loop to callers that
+drive the plant from outside (environments, software in the loop, identification);
+:func:`simulate_reference` runs the same laws with SciPy's adaptive ``solve_ivp`` (DOP853,
+rtol 1e-10) between ticks instead of RK4: the accuracy reference for tests. To debug the
+engine's own code as plain Python, run with the environment variable ``NUMBA_DISABLE_JIT=1``
+(the same functions, not compiled: slow, the same numbers to rounding). """
 
 from __future__ import annotations
 
