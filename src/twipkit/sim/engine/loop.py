@@ -30,7 +30,7 @@ drive the plant from outside (environments, software in the loop, identification
 :func:`simulate_reference` runs the same laws with SciPy's adaptive ``solve_ivp`` (DOP853,
 rtol 1e-10) between ticks instead of RK4: the accuracy reference for tests. To debug the
 engine's own code as plain Python, run with the environment variable ``NUMBA_DISABLE_JIT=1``
-(the same functions, not compiled: slow, the same numbers to rounding). """
+(the same functions, not compiled: slow, the same numbers to rounding)."""
 
 from __future__ import annotations
 
