@@ -159,9 +159,8 @@ MUTANTS: dict[str, tuple[str, str, str, list[str]]] = {
                      '"balanced": k, "success_rate": k / (n + 1),',
                      [ORACLES, "-k", "success_rates"]),
 }
-# a clean run that compiles the engine's kernels once (the tick kernel, the block kernel, the
-# laws the conformance tests call directly) for BASE_CACHE, which the plain Python mutants
-# share
+# a clean run that compiles the engine's code once (the tick kernel, the laws the conformance
+# tests call directly) for BASE_CACHE, which the plain Python mutants share
 WARM = [ORACLES, "tests/test_engine_conformance.py", "-k",
         "falls_forwards and lqr or law_oracle or readout_latest"]
 # the numpy law copies issue 9 removes (the numpy _Loop, the classes' numpy step methods): when
