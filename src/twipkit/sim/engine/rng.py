@@ -114,11 +114,20 @@ def _pair(key: np.uint64, key_hi: np.uint64, sample: np.uint64, stream: np.uint6
     """The normal pair ``pair`` (0 or 1) of one sample (module docstring): the counter
     ``(sample low word, (sample >> 32) * 8 + stream * 2 + pair, robot, key_hi)`` under the
     key's low 64 bits, its four words Box-Muller'd."""
+    a, b = _words(key, key_hi, sample, stream, pair, robot)
+    return _box_muller(a, b)
+
+
+@inlined(python={"error_model": "numpy"})
+def _words(key: np.uint64, key_hi: np.uint64, sample: np.uint64, stream: np.uint64,
+           pair: np.uint64, robot: np.uint64) -> tuple[np.uint64, np.uint64]:
+    """The generator's part of :func:`_pair`: its four words as the two 64-bit words
+    ``(w0 + 2^32 w1, w2 + 2^32 w3)`` that :func:`_box_muller` transforms."""
     c1 = ((sample >> _S32) << np.uint64(3)) | (stream << np.uint64(1)) | pair
     # (every word masked to 32 bits, so that LLVM uses 32 x 32-bit SIMD products)
     w0, w1, w2, w3 = philox4x32(sample & _LO32, c1 & _LO32, robot & _LO32, key_hi & _LO32,
                                 key & _LO32, key >> _S32)
-    return _box_muller(w0 | (w1 << _S32), w2 | (w3 << _S32))
+    return w0 | (w1 << _S32), w2 | (w3 << _S32)
 
 
 @inlined(python={"error_model": "numpy"})
@@ -157,12 +166,12 @@ def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
     """The four normals of the next sample of sensor ``stream`` of robots i0 .. i0+nl-1,
     ``Z[j, lane]`` for robot i0 + lane: :func:`normals4` at each robot's key row
     ``NK[i, stream]`` (layout.NK_*) and sample index ``NS[i, stream]``, for a block of
-    robots at once (one loop over the lanes, the generator and the transform inlined and
-    free of libm calls, so that it compiles to SIMD code). ``pairs`` as in
+    robots at once (loops over the lanes, the generator and the transform inlined and
+    free of libm calls, so that they compile to SIMD code). ``pairs`` as in
     :func:`normals4` (3 or 1: rows 2, 3 left as they are when 1)."""
     # the lanes' counters and keys into contiguous rows first (a loop over them, with the
-    # sensor's column a run-time index, does not vectorise), then the generator and the
-    # transform in one loop over those rows; ``q`` (4, >= nl) uint64: scratch for them
+    # sensor's column a run-time index, does not vectorise); ``q`` (4, >= nl) uint64:
+    # scratch for them, then for the generator's words
     NK, NS, Z, q = _borrow(NK), _borrow(NS), _borrow(Z), _borrow(q)   # (no counts)
     for lane in range(nl):
         i = i0 + lane
@@ -170,17 +179,25 @@ def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
         q[1, lane] = NK[i, stream, 2]
         q[2, lane] = NK[i, stream, 0]
         q[3, lane] = NK[i, stream, 1]
+    # then the generator over every lane, its words back into q's rows (each lane's own
+    # column: read, then written), then the transform over every lane: two loops, each
+    # with its own registers (one loop doing both spills: measured 9.2 against 7.0 ns per
+    # lane and pair alone; the same operations, so the same numbers)
     s = np.uint64(stream)
     if pairs & 2:
         for lane in range(nl):
-            Z[0, lane], Z[1, lane] = _pair(q[2, lane], q[3, lane], q[0, lane], s,
-                                           np.uint64(0), q[1, lane])
-            Z[2, lane], Z[3, lane] = _pair(q[2, lane], q[3, lane], q[0, lane], s,
-                                           np.uint64(1), q[1, lane])
+            sample, robot, key, key_hi = q[0, lane], q[1, lane], q[2, lane], q[3, lane]
+            q[0, lane], q[1, lane] = _words(key, key_hi, sample, s, np.uint64(0), robot)
+            q[2, lane], q[3, lane] = _words(key, key_hi, sample, s, np.uint64(1), robot)
+        for lane in range(nl):
+            Z[0, lane], Z[1, lane] = _box_muller(q[0, lane], q[1, lane])
+            Z[2, lane], Z[3, lane] = _box_muller(q[2, lane], q[3, lane])
     else:
         for lane in range(nl):
-            Z[0, lane], Z[1, lane] = _pair(q[2, lane], q[3, lane], q[0, lane], s,
-                                           np.uint64(0), q[1, lane])
+            q[0, lane], q[1, lane] = _words(q[2, lane], q[3, lane], q[0, lane], s,
+                                            np.uint64(0), q[1, lane])
+        for lane in range(nl):
+            Z[0, lane], Z[1, lane] = _box_muller(q[0, lane], q[1, lane])
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
