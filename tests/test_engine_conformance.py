@@ -296,7 +296,7 @@ def test_accelerometer_law_oracle():
 def test_lowpass_law_oracle():
     """A first-order low-pass fed a ramp u = t settles to the lag t - tau exactly (the
     discretisation is exact for inputs linear between samples)."""
-    st = np.zeros((1, 4))
+    st = np.zeros((4, 1))      # (the state one row per field, layout.SS_*)
     tau, y = 0.02, 0.0
     for k in range(400):
         t = k * 0.001

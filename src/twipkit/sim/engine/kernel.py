@@ -40,6 +40,15 @@ BLOCK = C._W
 block's robots at once."""
 
 
+@inlined()
+def _u(i: int) -> np.uint64:
+    """An array index as unsigned. numba wraps a negative signed index around (a select on
+    each index), so an index ``i0 + lane`` that LLVM cannot prove non-negative makes the
+    loads of a loop over the lanes gathers; an unsigned index is used as it is (measured:
+    a loop reading two rows of a (8, 4096) array, 0.57 against 0.09 ns per lane)."""
+    return np.uint64(i)
+
+
 @njit(**laws.LAW_FLAGS)
 def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i0: int,
           nl: int, run: np.ndarray, SC: np.ndarray, SR: np.ndarray, SS: np.ndarray,
@@ -51,16 +60,21 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
 
     The lanes' states are ``YX[b, j * W + l]`` (row j of the integrated vector) and their
     derivatives ``YX[b, xd0 + j * W + l]`` (the tick loop's block array; a caller with
-    robots in rows passes them transposed, W the number of robots). A noisy sensor's
-    normals come for every lane at once from its key rows ``NK[i, s]`` and sample indices
-    ``NS[i, s]`` (:func:`~twipkit.sim.engine.rng.normals_lanes`, into the scratch ``Z``
-    (12, >= nl): rows 0-3, the normals; 4-11, a stateless law's settings and values; ``ZU``
-    (4, >= nl) uint64, the generator's); ``NS[i, s]`` counts the sample. A fast sensor
-    whose readout is the mean adds its sample to the sums in ``SS[i]`` instead
-    (:func:`readout_mean` turns them into the tick's reading). ``now`` (>= nl,) bool:
-    scratch."""
+    robots in rows passes them transposed, W the number of robots). The per-robot sensor
+    arrays ``SR``, ``SS``, ``NK``, ``NS`` have one row per field, the robots along it
+    (layout.py: robot i's settings ``SR[:, i]``, state ``SS[:, i]``), so that each loop
+    below over the lanes reads contiguous memory. A noisy sensor's normals come for every
+    lane at once from its keys ``NK[s, :, i]`` and sample indices ``NS[s, i]``
+    (:func:`~twipkit.sim.engine.rng.normals_lanes`, into the scratch ``Z`` (12, >= nl):
+    rows 0-3, the normals; 4-11, a law's values; ``ZU`` (4, >= nl) uint64, the
+    generator's); ``NS[s, i]`` counts the sample. A fast sensor whose readout is the mean
+    adds its sample to the sums in ``SS[:, i]`` instead (:func:`readout_mean` turns them
+    into the tick's reading). ``now`` (>= nl,) bool: scratch."""
     # borrowed (no reference counts: the caller's arrays live for the call); a count per
-    # array a lane's law receives is a call in the loop, which stops it vectorising
+    # array a lane's law receives is a call in the loop, which stops it vectorising. Robot
+    # indices are unsigned (_u): a signed one gets numba's wrap-around of negative indices,
+    # a select per lane, which makes every load and store of a loop over the lanes a
+    # gather or scatter
     YX, run, SC, SR, SS = _borrow(YX), _borrow(run), _borrow(SC), _borrow(SR), _borrow(SS)
     RD, NK, NS, Z, ZU = _borrow(RD), _borrow(NK), _borrow(NS), _borrow(Z), _borrow(ZU)
     now = _borrow(now)
@@ -73,11 +87,11 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
         # the lanes due: once for the block when its robots share their next due time
         # (robots that run together sample together), else lane by lane
         col = L.SS_NEXT_DUE + s
-        nd0 = SS[i0, col]
+        nd0 = SS[col, i0]
         same = True
         every = True        # every lane runs and is due (then no lane tests below)
         for lane in range(nl):
-            same = same & ((SS[i0 + lane, col] == nd0) | (not run[lane]))
+            same = same & ((SS[col, _u(i0 + lane)] == nd0) | (not run[lane]))
             every = every & run[lane]
         if same:
             d, nd = laws.due(t, nd0, period)
@@ -85,13 +99,13 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
             for lane in range(nl):
                 now[lane] = d & run[lane]
                 some = some | now[lane]
-                SS[i0 + lane, col] = nd if now[lane] else SS[i0 + lane, col]
+                SS[col, _u(i0 + lane)] = nd if now[lane] else SS[col, _u(i0 + lane)]
         else:
             every = False
             for lane in range(nl):
                 d = False
                 if run[lane]:
-                    d, SS[i0 + lane, col] = laws.due(t, SS[i0 + lane, col], period)
+                    d, SS[col, _u(i0 + lane)] = laws.due(t, SS[col, _u(i0 + lane)], period)
                 now[lane] = d
                 some = some or d
         if not some:
@@ -103,11 +117,11 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                 Z[0, lane] = Z[1, lane] = Z[2, lane] = Z[3, lane] = 0.0
         if every:
             for lane in range(nl):
-                NS[i0 + lane, s] += 1
+                NS[s, _u(i0 + lane)] += 1
         else:
             for lane in range(nl):
                 if now[lane]:
-                    NS[i0 + lane, s] += 1
+                    NS[s, _u(i0 + lane)] += 1
         m0 = L.SENSOR_FIRST_KEY[s]
         two = L.SENSOR_N_KEYS[s] == 2
         mean = c[L.SC_MEAN] != 0.0 and c[L.SC_FAST] != 0.0
@@ -116,78 +130,75 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
         direct = every and not mean
         # the law over the lanes due, one loop per kind (no branch on the kind per lane)
         if s == L.S_ACC:
-            # a stateless law: the robots' settings into contiguous rows, the law over
-            # every lane in one branch-free loop (SIMD), then the samples of the lanes due
+            # a stateless law over every lane in one branch-free loop (SIMD), then the
+            # samples of the lanes due
             for lane in range(nl):
-                i = i0 + lane
-                Z[4, lane] = SR[i, L.SR_G]
-                Z[5, lane] = SR[i, L.SR_ALPHA]
-                Z[6, lane] = SR[i, L.SR_ACC_STD]
-            for lane in range(nl):
+                i = _u(i0 + lane)
                 o = xd0 + lane
                 y = _six(YX, b, lane, W)
                 xdot = _six(YX, b, o, W)
-                Z[7, lane], Z[8, lane] = laws.accelerometer(y, xdot, c, Z[4, lane],
-                                                            Z[5, lane], Z[6, lane],
+                Z[7, lane], Z[8, lane] = laws.accelerometer(y, xdot, c, SR[L.SR_G, i],
+                                                            SR[L.SR_ALPHA, i],
+                                                            SR[L.SR_ACC_STD, i],
                                                             Z[0, lane], Z[1, lane])
             if direct:
                 for lane in range(nl):
-                    RD[i0 + lane, m0] = Z[7, lane]
-                    RD[i0 + lane, m0 + 1] = Z[8, lane]
+                    RD[_u(i0 + lane), m0] = Z[7, lane]
+                    RD[_u(i0 + lane), m0 + 1] = Z[8, lane]
             else:
                 for lane in range(nl):
                     if now[lane]:
-                        _store(SS, RD, i0 + lane, s, m0, two, mean, Z[7, lane],
+                        _store(SS, RD, _u(i0 + lane), s, m0, two, mean, Z[7, lane],
                                Z[8, lane])
         elif s == L.S_GYRO:
             # a law with state: what it senses over every lane in one branch-free loop
-            # (SIMD), then the law lane by lane for the lanes due
+            # (SIMD), then the law, over every lane at once (SIMD) when every lane samples
+            # and there is no low-pass (its time constant passed as the constant 0: the
+            # law is straight-line code), else lane by lane for the lanes due
             for lane in range(nl):
                 Z[4, lane], Z[5, lane] = laws.body_rates(_six(YX, b, lane, W))
-            if direct:
+            tau = c[L.GYRO_TAU]
+            if direct and tau == 0.0:
                 for lane in range(nl):
-                    i = i0 + lane
+                    i = _u(i0 + lane)
                     RD[i, m0], RD[i, m0 + 1] = laws.gyro(
-                        t, Z[4, lane], Z[5, lane], c, SS, i, SR[i, L.SR_GYRO_STD],
+                        t, Z[4, lane], Z[5, lane], c, 0.0, SS, i, SR[L.SR_GYRO_STD, i],
                         Z[0, lane], Z[1, lane], Z[2, lane], Z[3, lane])
             else:
                 for lane in range(nl):
                     if now[lane]:
-                        i = i0 + lane
-                        a, bb = laws.gyro(t, Z[4, lane], Z[5, lane], c, SS, i,
-                                          SR[i, L.SR_GYRO_STD], Z[0, lane], Z[1, lane],
+                        i = _u(i0 + lane)
+                        a, bb = laws.gyro(t, Z[4, lane], Z[5, lane], c, tau, SS, i,
+                                          SR[L.SR_GYRO_STD, i], Z[0, lane], Z[1, lane],
                                           Z[2, lane], Z[3, lane])
                         _store(SS, RD, i, s, m0, two, mean, a, bb)
         elif s == L.S_TILT:
             # as the gyro
             for lane in range(nl):
-                Z[4, lane] = SR[i0 + lane, L.SR_ALPHA]
-            for lane in range(nl):
-                Z[5, lane] = laws.true_tilt(_six(YX, b, lane, W), Z[4, lane])
+                Z[5, lane] = laws.true_tilt(_six(YX, b, lane, W),
+                                            SR[L.SR_ALPHA, _u(i0 + lane)])
             for lane in range(nl):
                 if now[lane]:
-                    i = i0 + lane
-                    a = laws.tilt_sensor(t, Z[5, lane], c, SS, i, SR[i, L.SR_TILT_STD],
+                    i = _u(i0 + lane)
+                    a = laws.tilt_sensor(t, Z[5, lane], c, SS, i, SR[L.SR_TILT_STD, i],
                                          Z[0, lane])
                     _store(SS, RD, i, s, m0, two, mean, a, 0.0)
         else:
             # stateless too: as the accelerometer
-            for lane in range(nl):
-                i = i0 + lane
-                Z[4, lane] = SR[i, L.SR_ENC_R]
-                Z[5, lane] = SR[i, L.SR_ENC_L]
             counts = c[L.ENC_Q]
             for lane in range(nl):
+                i = _u(i0 + lane)
                 y = _six(YX, b, lane, W)
-                Z[6, lane], Z[7, lane] = laws.encoders(y, counts, Z[4, lane], Z[5, lane])
+                Z[6, lane], Z[7, lane] = laws.encoders(y, counts, SR[L.SR_ENC_R, i],
+                                                       SR[L.SR_ENC_L, i])
             if direct:
                 for lane in range(nl):
-                    RD[i0 + lane, m0] = Z[6, lane]
-                    RD[i0 + lane, m0 + 1] = Z[7, lane]
+                    RD[_u(i0 + lane), m0] = Z[6, lane]
+                    RD[_u(i0 + lane), m0 + 1] = Z[7, lane]
             else:
                 for lane in range(nl):
                     if now[lane]:
-                        _store(SS, RD, i0 + lane, s, m0, two, mean, Z[6, lane],
+                        _store(SS, RD, _u(i0 + lane), s, m0, two, mean, Z[6, lane],
                                Z[7, lane])
 
 
@@ -196,20 +207,20 @@ def _six(YX: np.ndarray, b: int, o: int, W: int) -> tuple:
     """The six values of block ``b``'s rows 0-5 at column ``o`` of each (the block layout:
     row j of a lane at ``j * W + o``): a lane's state, or its derivative's with ``o``
     offset to the derivative rows."""
-    return (YX[b, o], YX[b, W + o], YX[b, 2 * W + o], YX[b, 3 * W + o], YX[b, 4 * W + o],
-            YX[b, 5 * W + o])
+    return (YX[b, _u(o)], YX[b, _u(W + o)], YX[b, _u(2 * W + o)], YX[b, _u(3 * W + o)],
+            YX[b, _u(4 * W + o)], YX[b, _u(5 * W + o)])
 
 
 @inlined()
 def _store(SS: np.ndarray, RD: np.ndarray, i: int, s: int, m0: int, two: bool, mean: bool,
            a: float, b: float) -> None:
-    """A sample of sensor s (its values a, b) as robot i's reading, or into the sums of a
-    fast sensor whose readout is the mean."""
+    """A sample of sensor s (its values a, b) as robot i's reading, or into the sums
+    ``SS[:, i]`` of a fast sensor whose readout is the mean."""
     if mean:
-        SS[i, L.SS_SUM + m0] += a
+        SS[L.SS_SUM + m0, i] += a
         if two:
-            SS[i, L.SS_SUM + m0 + 1] += b
-        SS[i, L.SS_COUNT + s] += 1.0
+            SS[L.SS_SUM + m0 + 1, i] += b
+        SS[L.SS_COUNT + s, i] += 1.0
     else:
         RD[i, m0] = a
         if two:
@@ -221,7 +232,7 @@ def readout_mean(SC: np.ndarray, SS: np.ndarray, RD: np.ndarray, i0: int, nl: in
                  run: np.ndarray) -> None:
     """At a tick: each fast sensor whose readout is the mean reads the mean of its samples
     since the previous tick (this tick's included), and its sums start again; robots
-    i0 .. i0+nl-1 (``run[lane]``)."""
+    i0 .. i0+nl-1 (``run[lane]``; their sums and counts ``SS[:, i]``)."""
     SC, SS, RD, run = _borrow(SC), _borrow(SS), _borrow(RD), _borrow(run)
     for s in range(L.N_SENSOR_KINDS):
         c = SC[s]
@@ -229,14 +240,14 @@ def readout_mean(SC: np.ndarray, SS: np.ndarray, RD: np.ndarray, i0: int, nl: in
             continue
         m0 = L.SENSOR_FIRST_KEY[s]
         for lane in range(nl):
-            i = i0 + lane
-            n = SS[i, L.SS_COUNT + s]
+            i = _u(i0 + lane)
+            n = SS[L.SS_COUNT + s, i]
             if not run[lane] or n == 0.0:
                 continue
             for j in range(L.SENSOR_N_KEYS[s]):
-                RD[i, m0 + j] = SS[i, L.SS_SUM + m0 + j] / n
-                SS[i, L.SS_SUM + m0 + j] = 0.0
-            SS[i, L.SS_COUNT + s] = 0.0
+                RD[i, m0 + j] = SS[L.SS_SUM + m0 + j, i] / n
+                SS[L.SS_SUM + m0 + j, i] = 0.0
+            SS[L.SS_COUNT + s, i] = 0.0
 
 
 _MIN_ROBOTS_PER_THREAD = 32     # a smaller share is not worth a thread hand-off
@@ -659,8 +670,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     the robots' progress ``CS``, evaluated at each tick from the true position).
 
     ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls;
-    ``NK`` (N, kinds, ``NK_WIDTH``) uint64 each robot's noise keys, ``NS`` (N, kinds) the
-    samples each sensor has taken (:func:`sense`); ``sel`` (N,) int, or (1,) for every
+    ``NK`` (kinds, ``NK_WIDTH``, N) uint64 each robot's noise keys, ``NS`` (kinds, N) the
+    samples each sensor has taken, ``SR``, ``SS`` the sensors' settings and state, one row
+    per field (:func:`sense`); ``sel`` (N,) int, or (1,) for every
     robot: the robots this call runs.
 
     The lane loops of a tick are pieces of their own (:func:`_lanes_in`,

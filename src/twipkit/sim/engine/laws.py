@@ -101,19 +101,20 @@ def lowpass(t: float, u: float, st: np.ndarray, row: int, base: int, tau: float)
     """First-order low-pass ``tau y' = u - y`` exact for an input linear between samples
     (first-order hold), starting settled on the first sample; ``tau = 0``: none.
 
-    State ``st[row, base:base+4]``: y, the previous input, the previous time, primed (0/1).
+    State ``st[base:base+4, row]`` (one row per field, layout.SS_*): y, the previous
+    input, the previous time, primed (0/1).
     """
-    if tau == 0.0 or st[row, base + 3] == 0.0:
+    if tau == 0.0 or st[base + 3, row] == 0.0:
         y = u
     else:
-        step = t - st[row, base + 2]
+        step = t - st[base + 2, row]
         a = math.exp(-step / tau)
-        y0, u0 = st[row, base], st[row, base + 1]
+        y0, u0 = st[base, row], st[base + 1, row]
         y = a * y0 + (1.0 - a) * u0 + (u - u0) * (1.0 - tau * (1.0 - a) / step)
-    st[row, base] = y
-    st[row, base + 1] = u
-    st[row, base + 2] = t
-    st[row, base + 3] = 1.0
+    st[base, row] = y
+    st[base + 1, row] = u
+    st[base + 2, row] = t
+    st[base + 3, row] = 1.0
     return y
 
 
@@ -150,26 +151,31 @@ def body_rates(x: Any) -> tuple[float, float]:
 
 
 @_law
-def gyro(t: float, pitch_rate: float, yaw_rate: float, c: np.ndarray, st: np.ndarray,
-         row: int, std: float, z0: float, z1: float, z2: float,
+def gyro(t: float, pitch_rate: float, yaw_rate: float, c: np.ndarray, tau: float,
+         st: np.ndarray, row: int, std: float, z0: float, z1: float, z2: float,
          z3: float) -> tuple[float, float]:
     """(pitch, yaw) rates, rad/s: the low-passed body rates (:func:`body_rates`) plus bias
     (a random walk) and noise.
 
-    State ``st[row]``: layout.SS_GYRO_* (bias pitch/yaw, started, two low-pass states).
-    Normals: the walk's two steps ``z0, z1`` (from the second sample on), then pitch and
-    yaw noise ``z2, z3``.
+    ``tau``: the low-pass time constant, s (the config row's layout.GYRO_TAU, given apart
+    so that a caller can pass a constant: tau 0, no low-pass, is straight-line code, and a
+    loop over lanes around it vectorises). State ``st[:, row]``: layout.SS_GYRO_* (bias
+    pitch/yaw, started, two low-pass states). Normals: the walk's two steps ``z0, z1``
+    (from the second sample on), then pitch and yaw noise ``z2, z3``.
     """
-    if st[row, L.SS_GYRO_STARTED] != 0.0:
-        walk = c[L.GYRO_WALK]
-        st[row, L.SS_GYRO_BIAS] += walk * z0
-        st[row, L.SS_GYRO_BIAS + 1] += walk * z1
-    st[row, L.SS_GYRO_STARTED] = 1.0
-    tau = c[L.GYRO_TAU]
+    started = st[L.SS_GYRO_STARTED, row] != 0.0
+    walk = c[L.GYRO_WALK]
+    # (selects, not a branch: the same values, and no branch per lane)
+    bp, by = st[L.SS_GYRO_BIAS, row], st[L.SS_GYRO_BIAS + 1, row]
+    bp = bp + walk * z0 if started else bp
+    by = by + walk * z1 if started else by
+    st[L.SS_GYRO_BIAS, row] = bp
+    st[L.SS_GYRO_BIAS + 1, row] = by
+    st[L.SS_GYRO_STARTED, row] = 1.0
     p = lowpass(t, pitch_rate, st, row, L.SS_GYRO_LP, tau)
     y = lowpass(t, yaw_rate, st, row, L.SS_GYRO_LP + 4, tau)
-    pitch = p + st[row, L.SS_GYRO_BIAS] + std * z2
-    yaw = y + st[row, L.SS_GYRO_BIAS + 1] + std * z3
+    pitch = p + bp + std * z2
+    yaw = y + by + std * z3
     rng = c[L.GYRO_RANGE]
     return clip(pitch, -rng, rng), clip(yaw, -rng, rng)
 
@@ -192,7 +198,7 @@ def true_tilt(x: Any, alpha: float) -> float:
 def tilt_sensor(t: float, tilt: float, c: np.ndarray, st: np.ndarray, row: int,
                 std: float, z0: float) -> float:
     """Inclinometer reading, rad: the low-passed tilt from the true vertical
-    (:func:`true_tilt`), noise, range."""
+    (:func:`true_tilt`), noise, range; state ``st[:, row]`` (layout.SS_TILT_LP)."""
     y = lowpass(t, tilt, st, row, L.SS_TILT_LP, c[L.TILT_TAU])
     rng = c[L.TILT_RANGE]
     return clip(y + std * z0, -rng, rng)

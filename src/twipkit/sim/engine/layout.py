@@ -72,9 +72,13 @@ N_SENSOR_KINDS = 4
 SENSOR_KEYS: tuple[tuple[int, ...], ...] = (
     (M_ACCEL_FORWARD, M_ACCEL_UP), (M_GYRO_PITCH, M_GYRO_YAW), (M_TILT,),
     (M_WHEEL_LEFT, M_WHEEL_RIGHT))
-# noise (twipkit.sim.engine.rng): each robot's key row NK (N, N_SENSOR_KINDS, NK_WIDTH)
-# uint64 per kind (the key's low 64 and high 32 bits, the robot's counter word), and NS
-# (N, N_SENSOR_KINDS) int64, the samples each sensor has taken (the counter's sample index)
+# The per-robot sensor arrays (SR, SS, NK, NS) are laid out one row per field, the robots
+# along the row (structure of arrays, as the tick loop's block array): the kernel's loops
+# over a block's lanes read and write contiguous memory, and vectorise.
+# noise (twipkit.sim.engine.rng): the keys NK (N_SENSOR_KINDS, NK_WIDTH, N) uint64, robot
+# i's key of kind s in NK[s, :, i] (the key's low 64 and high 32 bits, the robot's counter
+# word), and NS (N_SENSOR_KINDS, N) int64, the samples each sensor has taken (the counter's
+# sample index)
 NK_KEY0, NK_KEY1, NK_ROBOT = range(3)
 NK_WIDTH = 3
 # config row SC[kind] (shared by the batch)
@@ -90,10 +94,10 @@ SC_WIDTH = 10
 # each kind's first measurement (M_*) and how many it produces
 SENSOR_FIRST_KEY = (M_ACCEL_FORWARD, M_GYRO_PITCH, M_TILT, M_WHEEL_LEFT)
 SENSOR_N_KEYS = (2, 2, 1, 2)
-# per-robot sensor row SR
+# per-robot sensor settings SR (SR_WIDTH, N): robot i's in column SR[:, i]
 SR_ACC_STD, SR_GYRO_STD, SR_TILT_STD, SR_ENC_R, SR_ENC_L, SR_G, SR_ALPHA = range(7)
 SR_WIDTH = 7
-# per-robot sensor state SS
+# per-robot sensor state SS (SS_WIDTH, N): robot i's in column SS[:, i]
 SS_NEXT_DUE = 0                    # 4 entries, one per kind
 SS_GYRO_BIAS = 4                   # 2
 SS_GYRO_STARTED = 6

@@ -548,7 +548,7 @@ class SensorSteps:
         SC, SR, SS, NK, need_xdot, _ = _sensor_setup(self.suite, self.model, self.params,
                                                      self.batch, self.dt)
         self._SC, self._SR, self._SS, self._NK = SC, SR, SS, NK
-        self._NS = np.zeros((self.batch, L.N_SENSOR_KINDS), dtype=np.int64)
+        self._NS = np.zeros((L.N_SENSOR_KINDS, self.batch), dtype=np.int64)
         self._RD = np.zeros((self.batch, L.N_MEAS))
         self.needs_derivative = bool(need_xdot)
         # the sensors faster than the controller (the set-up's SC_FAST): they sample between
@@ -657,7 +657,7 @@ class SensorSteps:
     def gyro_bias(self) -> np.ndarray:
         """The gyro's present bias (pitch, yaw) (N, 2), rad/s: its initial bias plus the
         random walk so far."""
-        return self._SS[:, L.SS_GYRO_BIAS:L.SS_GYRO_BIAS + 2].copy()
+        return self._SS[L.SS_GYRO_BIAS:L.SS_GYRO_BIAS + 2].T.copy()
 
 
 class _Keys:

@@ -164,21 +164,20 @@ def normals4(k0: np.uint64, k1: np.uint64, sample: np.int64, stream: np.int64,
 def normals_lanes(NK: np.ndarray, NS: np.ndarray, stream: int, i0: int, nl: int,
                   Z: np.ndarray, q: np.ndarray, pairs: int = 3) -> None:
     """The four normals of the next sample of sensor ``stream`` of robots i0 .. i0+nl-1,
-    ``Z[j, lane]`` for robot i0 + lane: :func:`normals4` at each robot's key row
-    ``NK[i, stream]`` (layout.NK_*) and sample index ``NS[i, stream]``, for a block of
+    ``Z[j, lane]`` for robot i0 + lane: :func:`normals4` at each robot's key
+    ``NK[stream, :, i]`` (layout.NK_*) and sample index ``NS[stream, i]``, for a block of
     robots at once (loops over the lanes, the generator and the transform inlined and
     free of libm calls, so that they compile to SIMD code). ``pairs`` as in
     :func:`normals4` (3 or 1: rows 2, 3 left as they are when 1)."""
-    # the lanes' counters and keys into contiguous rows first (a loop over them, with the
-    # sensor's column a run-time index, does not vectorise); ``q`` (4, >= nl) uint64:
-    # scratch for them, then for the generator's words
+    # the lanes' counters and keys into the rows of ``q`` (4, >= nl) uint64 first (scratch
+    # for them, then for the generator's words)
     NK, NS, Z, q = _borrow(NK), _borrow(NS), _borrow(Z), _borrow(q)   # (no counts)
     for lane in range(nl):
-        i = i0 + lane
-        q[0, lane] = NS[i, stream]
-        q[1, lane] = NK[i, stream, 2]
-        q[2, lane] = NK[i, stream, 0]
-        q[3, lane] = NK[i, stream, 1]
+        i = np.uint64(i0 + lane)    # (unsigned: no wrap-around, so no gathers; kernel._u)
+        q[0, lane] = NS[stream, i]
+        q[1, lane] = NK[stream, 2, i]
+        q[2, lane] = NK[stream, 0, i]
+        q[3, lane] = NK[stream, 1, i]
     # then the generator over every lane, its words back into q's rows (each lane's own
     # column: read, then written), then the transform over every lane: two loops, each
     # with its own registers (one loop doing both spills: measured 9.2 against 7.0 ns per

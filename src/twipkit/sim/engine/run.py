@@ -129,15 +129,16 @@ def _level(value: Any, batch: int) -> np.ndarray:
 def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int,
                   dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool,
                                       bool]:
-    """(SC, SR, SS, NK the noise keys, needs the derivative, has a fast sensor)."""
+    """(SC, SR, SS, NK the noise keys, needs the derivative, has a fast sensor): SR, SS
+    and NK one row per field, the robots along it (layout.py)."""
     from twipkit.sim.engine.rng import stream_keys
     from twipkit.sim.sensors import geometry_from_params
 
     SC = np.zeros((L.N_SENSOR_KINDS, L.SC_WIDTH))
-    SR = np.zeros((batch, L.SR_WIDTH))
-    SS = np.zeros((batch, L.SS_WIDTH))
-    SS[:, L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS] = -math.inf
-    NK = np.zeros((batch, L.N_SENSOR_KINDS, L.NK_WIDTH), dtype=np.uint64)
+    SR = np.zeros((L.SR_WIDTH, batch))
+    SS = np.zeros((L.SS_WIDTH, batch))
+    SS[L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS] = -math.inf
+    NK = np.zeros((L.N_SENSOR_KINDS, L.NK_WIDTH, batch), dtype=np.uint64)
     if suite is None:
         return SC, SR, SS, NK, False, False
     geometry = geometry_from_params(model, p, batch)
@@ -145,8 +146,8 @@ def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int,
     inf = math.inf
     fast = False
     if "gravity" in geometry:
-        SR[:, L.SR_G] = geometry["gravity"]
-        SR[:, L.SR_ALPHA] = geometry["slope"]
+        SR[L.SR_G] = geometry["gravity"]
+        SR[L.SR_ALPHA] = geometry["slope"]
     for sensor in suite.sensors:
         kind, _ = _sensor_kind(sensor)
         c = SC[kind]
@@ -159,31 +160,31 @@ def _sensor_setup(suite: Any, model: Plant, p: np.ndarray | None, batch: int,
             c[L.ACC_HEIGHT] = sensor.mount_height
             c[L.ACC_BIAS_F], c[L.ACC_BIAS_U] = sensor.bias
             c[L.ACC_RANGE] = inf if sensor.range is None else sensor.range
-            SR[:, L.SR_ACC_STD] = _level(sensor.noise_std, batch)
+            SR[L.SR_ACC_STD] = _level(sensor.noise_std, batch)
         elif kind == L.S_GYRO:
             c[L.GYRO_WALK] = sensor.bias_random_walk * math.sqrt(sensor.period)
             c[L.GYRO_TAU] = 0.0 if sensor.bandwidth_hz is None else \
                 1.0 / (2.0 * math.pi * sensor.bandwidth_hz)
             c[L.GYRO_RANGE] = inf if sensor.range is None else sensor.range
-            SR[:, L.SR_GYRO_STD] = _level(sensor.noise_std, batch)
-            SS[:, L.SS_GYRO_BIAS:L.SS_GYRO_BIAS + 2] = sensor.bias0
+            SR[L.SR_GYRO_STD] = _level(sensor.noise_std, batch)
+            SS[L.SS_GYRO_BIAS:L.SS_GYRO_BIAS + 2] = np.asarray(sensor.bias0, float)[:, None]
         elif kind == L.S_TILT:
             c[L.TILT_TAU] = 0.0 if sensor.bandwidth_hz is None else \
                 1.0 / (2.0 * math.pi * sensor.bandwidth_hz)
             c[L.TILT_RANGE] = inf if sensor.range is None else sensor.range
-            SR[:, L.SR_TILT_STD] = _level(sensor.resolution, batch)
+            SR[L.SR_TILT_STD] = _level(sensor.resolution, batch)
         else:
             c[L.ENC_Q] = sensor.step
-            SR[:, L.SR_ENC_R] = sensor._R
-            SR[:, L.SR_ENC_L] = sensor._L
+            SR[L.SR_ENC_R] = sensor._R
+            SR[L.SR_ENC_L] = sensor._L
         if kind != L.S_ENC:
             # the sensor's stream (twipkit.sim.engine.rng): computed where it samples
-            noisy = np.any(SR[:, (L.SR_ACC_STD, L.SR_GYRO_STD, L.SR_TILT_STD)[kind]] != 0.0)
+            noisy = np.any(SR[(L.SR_ACC_STD, L.SR_GYRO_STD, L.SR_TILT_STD)[kind]] != 0.0)
             if kind == L.S_GYRO:
                 noisy = noisy or c[L.GYRO_WALK] != 0.0
             c[L.SC_NOISY] = 1.0 if noisy else 0.0
             if noisy:
-                NK[:, kind] = stream_keys(sensor.seed, batch)
+                NK[kind] = stream_keys(sensor.seed, batch).T
     return SC, SR, SS, NK, suite.needs_derivative, fast
 
 
@@ -315,7 +316,7 @@ class Session:
         self.SC, self.SR, self.NK = SC, SR, NK
         # each sensor's samples taken (its noise counter): not law state, so a restarted
         # robot's stream runs on (reset_robots)
-        self.NS = np.zeros((n, L.N_SENSOR_KINDS), dtype=np.int64)
+        self.NS = np.zeros((L.N_SENSOR_KINDS, n), dtype=np.int64)
         self.python_estimator = estimator is not None and \
             _estimator_code(estimator)[0] is None
         if self.python_estimator:
@@ -406,7 +407,10 @@ class Session:
         """Robots ``mask`` at states ``x`` (one row each) with fresh law state, at time t."""
         rows = np.flatnonzero(mask)
         for key, value in self.state.items():
-            value[rows] = self.fresh[key][rows]
+            if key == "SS":     # (one row per field, the robots along it: layout.py)
+                value[:, rows] = self.fresh[key][:, rows]
+            else:
+                value[rows] = self.fresh[key][rows]
         self.y[rows] = np.concatenate([x, np.zeros((x.shape[0], 2))], axis=1)
         fallen = np.abs(x[:, L.PHI]) > self.limit
         self.status[rows] = np.where(fallen, L.FALLEN, L.OK)
@@ -520,14 +524,14 @@ class Session:
             # closing observation would do, without a kernel call)
             self.state["XH"][mask] = self.y[mask, :L.N_STATES]
             return
-        nd = self.state["SS"][:, L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS]
-        kept = nd[mask].copy()
-        counts = self.NS[mask].copy()
-        nd[mask] = -math.inf
-        self.NS[mask] = np.maximum(counts - 1, 0)
+        nd = self.state["SS"][L.SS_NEXT_DUE:L.SS_NEXT_DUE + L.N_SENSOR_KINDS]
+        kept = nd[:, mask].copy()
+        counts = self.NS[:, mask].copy()
+        nd[:, mask] = -math.inf
+        self.NS[:, mask] = np.maximum(counts - 1, 0)
         self.call(self.k, self.k, resume=False, end=True, select=mask)
-        nd[mask] = kept
-        self.NS[mask] = counts
+        nd[:, mask] = kept
+        self.NS[:, mask] = counts
 
     def advance(self, ticks: int, commands: np.ndarray | None = None) -> None:
         """``ticks`` ticks from the present one, closing on the observation at the new
