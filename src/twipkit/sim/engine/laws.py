@@ -104,7 +104,9 @@ def lowpass(t: float, u: float, st: np.ndarray, row: int, base: int, tau: float)
     State ``st[base:base+4, row]`` (one row per field, layout.SS_*): y, the previous
     input, the previous time, primed (0/1).
     """
-    if tau == 0.0 or st[base + 3, row] == 0.0:
+    if tau == 0.0:
+        return u        # (no low-pass: its state is never read)
+    if st[base + 3, row] == 0.0:
         y = u
     else:
         step = t - st[base + 2, row]
