@@ -326,8 +326,9 @@ def tilt_odometry_lanes(RD: np.ndarray, EC: np.ndarray, ES: np.ndarray, X: np.nd
     lane by lane."""
     RD, EC, ES, X, run = _borrow(RD), _borrow(EC), _borrow(ES), _borrow(X), _borrow(run)
     Z = _borrow(Z)
+    # (robot indices unsigned: no wrap-around of a negative index, kernel._u)
     for lane in range(nl):
-        i = i0 + lane
+        i = np.uint64(i0 + lane)
         Z[1, lane] = RD[i, L.M_ACCEL_FORWARD]
         Z[2, lane] = RD[i, L.M_ACCEL_UP]
         Z[3, lane] = RD[i, L.M_TILT]
@@ -336,7 +337,8 @@ def tilt_odometry_lanes(RD: np.ndarray, EC: np.ndarray, ES: np.ndarray, X: np.nd
         Z[0, lane] = tilt_angle(from_accel, Z[1, lane], Z[2, lane], Z[3, lane])
     for lane in range(nl):
         if run[lane]:
-            tilt_filter(Z[0, lane], RD, i0 + lane, EC, ES, i0 + lane, X, lane)
+            i = np.uint64(i0 + lane)
+            tilt_filter(Z[0, lane], RD, i, EC, ES, i, X, lane)
 
 
 @njit(cache=True, fastmath=FASTMATH)
