@@ -120,3 +120,100 @@ def test_the_elementary_functions_are_inlined_by_llvm():
     for fn in (elementary.sincos, elementary.atan2, elementary.log_pos,
                elementary.sincos_turns53):
         assert isinstance(fn, jit._Inlined), fn
+
+
+def test_a_law_makes_no_machine_code_of_its_own_and_its_caller_links_it():
+    """A law's compile stops before machine code (jit._LinkOnlyLibrary): its compiled
+    callers link its optimised module and make their own; the execution engine holds no
+    code of the law (a stub of its environment pointer only), and the caller's numbers
+    are the law's."""
+    def cube(x):
+        return x * x * x
+
+    ns = {"__name__": "tests.fake_link_only", "cube": njit(cube)}
+    jit.compiled_callers(ns)
+    law = ns["cube"]
+
+    @njit
+    def caller_jit(x):
+        return law(x) + 1.0
+
+    assert caller_jit(1.5) == 1.5 ** 3 + 1.0
+    cres = law.overloads[law.signatures[0]]
+    assert isinstance(cres.library, jit._LinkOnlyLibrary)
+    engine = cres.library.codegen._engine
+    assert not engine.is_symbol_defined(cres.fndesc.mangled_name)    # no code made
+    assert engine.is_symbol_defined(cres.fndesc.env_name)            # (its stub)
+    assert cres.fndesc.mangled_name in str(cres.library._get_module_for_linking())
+    # the caller made its own code from the law's module
+    assert caller_jit.overloads[caller_jit.signatures[0]].library.get_pointer_to_function(
+        caller_jit.overloads[caller_jit.signatures[0]].fndesc.llvm_cpython_wrapper_name)
+
+
+_LINK_ONLY_MODULE = '''
+from numba import njit
+from twipkit.sim.engine import jit
+
+
+@njit(cache=True)
+def cube(x):
+    return x * x * x
+
+
+@njit(cache=True)
+def caller(x):
+    return cube(x) + 1.0
+
+
+jit.compiled_callers(globals(), entries=("caller",))
+'''
+
+_LINK_ONLY_RUN = '''
+import json, sys
+from numba import float64
+import link_only_laws as m
+if sys.argv[1] == "law":
+    m.cube.compile((float64,))
+    out = {}
+else:
+    out = {"caller": m.caller(1.5)}
+out.update(law=[sum(m.cube.stats.cache_hits.values()), sum(m.cube.stats.cache_misses.values())],
+           entry=[sum(m.caller.stats.cache_hits.values()),
+                  sum(m.caller.stats.cache_misses.values())],
+           library=[type(c.library).__name__ for c in m.cube.overloads.values()])
+print(json.dumps(out))
+'''
+
+
+def test_a_law_without_machine_code_is_cached_and_a_later_processs_caller_links_it(
+        tmp_path):
+    """The cache across processes (jit._LinkOnlyLibrary): a process compiles a law alone
+    (the background compile's part); a later process compiling a caller of the law loads
+    the law from the cache (a hit, no compile) and links it, with the right numbers; a
+    third loads both."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "link_only_laws.py").write_text(_LINK_ONLY_MODULE)
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONPATH": os.pathsep.join([str(tmp_path), src]), jit.ENV_OPT_OUT: "0"}
+
+    def run(what):
+        proc = subprocess.run([sys.executable, "-c", _LINK_ONLY_RUN, what], env=env,
+                              capture_output=True, text=True, timeout=300, check=False)
+        assert proc.returncode == 0, proc.stderr
+        return json.loads(proc.stdout.strip().splitlines()[-1])
+
+    first = run("law")
+    assert first["law"] == [0, 1] and first["library"] == ["_LinkOnlyLibrary"]
+    second = run("caller")
+    assert second["caller"] == 1.5 ** 3 + 1.0
+    assert second["law"] == [1, 0], second          # loaded: not compiled again
+    assert second["entry"] == [0, 1], second        # the caller compiled, linking it
+    third = run("caller")
+    assert third["caller"] == 1.5 ** 3 + 1.0 and third["entry"] == [1, 0], third
+    assert third["law"] == [0, 0], third    # (the caller's code holds the law's)

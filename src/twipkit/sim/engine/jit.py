@@ -48,6 +48,8 @@ import numpy as np
 from numba import njit
 from numba.core import event, sigutils
 from numba.core.caching import NullCache
+from numba.core.codegen import JITCodeLibrary
+from numba.core.compiler import Compiler
 from numba.core.compiler_lock import global_compiler_lock
 from numba.core.registry import CPUDispatcher
 
@@ -306,6 +308,71 @@ if not numba.config.DISABLE_JIT:
     event.register("numba:compile", _EntryCompiles())
 
 
+# --------------------------------------------------------------------------- link-only laws
+_ENV_GLOBAL = "_ZN08NumbaEnv"   # numba's prefix of a function's environment pointer
+
+
+class _LinkOnlyLibrary(JITCodeLibrary):
+    """A law's code library whose machine code is never made (:class:`_LinkOnly`).
+
+    numba finalises every function's library into machine code (MCJIT's code generation
+    of its whole optimised module), and a caller *links the optimised module itself*
+    (its bitcode: numba's ``add_linking_library``) and optimises and code-generates it
+    again as part of its own; so a law's own machine code is used only by a call from
+    Python, which a law has no entry for (its twin is another function), and a caller's
+    call to a law LLVM did not inline goes to the caller's own linked copy of it (in a
+    process that loads the caller from the cache, always). Measured on the tick kernel's
+    first compile on an empty cache: the laws' code generation, about 0.8 s of CPU in
+    each of the two processes.
+
+    This library is finalised as numba's is (its dependencies linked, the same module
+    passes on the same module: the bitcode a caller links is the same, so is the caller's
+    machine code), except that the execution engine gets a stub: a module of the law's
+    environment pointers only (numba sets the law's one at the end of its compile and at
+    a load from the cache), whose machine code, a few bytes, is what the cache stores as
+    the law's object code beside the bitcode. A later process loading the law from the
+    cache needs nothing else: numba's own loader links the stub's object and keeps the
+    bitcode for the law's callers.
+    """
+
+    def _finalize_final_module(self) -> None:
+        # CPUCodeLibrary._finalize_final_module and JITCodeLibrary._finalize_specific
+        # with the stub in place of the final module
+        import weakref
+
+        from llvmlite import binding as ll
+
+        self._finalize_dynamic_globals()
+        self._verify_declare_only_symbols()
+        mod = self._final_module
+        lines = [f'target triple = "{mod.triple}"', f'target datalayout = "{mod.data_layout}"']
+        lines += [str(gv).strip() for gv in mod.global_variables
+                  if gv.name.startswith(_ENV_GLOBAL) and not gv.is_declaration]
+        stub = ll.parse_assembly("\n".join(lines) + "\n")
+        stub.name = mod.name + ".stub"
+        # (the object cache hook finds the library from the module: its code is what the
+        # cache stores, CPUCodeLibrary._object_compiled_hook)
+        stub._CPUCodeLibrary__library = weakref.proxy(self)
+        self._codegen._add_module(stub)
+        self._codegen._scan_and_fix_unresolved_refs(stub)
+        with self._recorded_timings.record_legacy("Finalize object"):
+            self._codegen._engine.finalize_object()
+        self._finalized = True
+
+
+class _LinkOnly(Compiler):
+    """numba's compiler pipeline with a :class:`_LinkOnlyLibrary` as the function's
+    library (numba makes a :class:`~numba.core.codegen.JITCodeLibrary` where the
+    pipeline has none: ``NativeLowering``)."""
+
+    def compile_extra(self, func: Any) -> Any:
+        if self.state.library is None:
+            codegen = self.state.targetctx.codegen()
+            self.state.library = _LinkOnlyLibrary(codegen, func.__qualname__)
+            self.state.library.enable_object_caching()   # (as NativeLowering does)
+        return super().compile_extra(func)
+
+
 class _Law(_Locked):
     """A law compiled for compiled callers only (no Python entry point); a call from
     Python runs its twin (module docstring)."""
@@ -394,7 +461,9 @@ def inlined(*, python: dict[str, Any] | None = None,
             return py_func
 
         typer.__signature__ = inspect.signature(py_func)    # (numba compares the two)
-        overload(law, jit_options={"forceinline": True, **_NO_ENTRY, **options})(typer)
+        # (no machine code of its own either: _LinkOnlyLibrary)
+        overload(law, jit_options={"forceinline": True, **_NO_ENTRY,
+                                   "pipeline_class": _LinkOnly, **options})(typer)
         return law
 
     return decorate
@@ -430,6 +499,7 @@ def compiled_callers(namespace: dict[str, Any], *, entries: Iterable[str] = ()) 
             obj.__class__ = _Entry
             continue
         obj.targetoptions.update(_NO_ENTRY)     # read by the compiler at each compile
+        obj._compiler.pipeline_class = _LinkOnly    # (no machine code of its own)
         # an option not given is the caller's (numba's flags stack), and numba's cache
         # keeps one entry per signature whatever the options: a law first compiled inside
         # a forceinline caller (an `inlined` function, a piece of tick_range) would be
