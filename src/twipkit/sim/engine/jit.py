@@ -11,6 +11,11 @@ stays callable from Python (tests, a script): a call from Python goes to its twi
 same function compiled with the wrappers under cache entries of its own (compiled at the
 first such call). The numbers are the same: the same function, the same options.
 
+Nor does a law get machine code of its own (:class:`_LinkOnlyLibrary`): its compiled
+callers link its optimised LLVM module and generate their own code from it, so the law's
+compile stops after its LLVM passes (measured: about 1 s of CPU of each process's part of
+the tick kernel's first compile).
+
 Under ``NUMBA_DISABLE_JIT=1`` the laws are plain Python functions and nothing is marked.
 
 :func:`inlined` is how a small function (an elementary function, a piece of a law) goes
@@ -316,12 +321,12 @@ class _LinkOnlyLibrary(JITCodeLibrary):
     numba finalises every function's library into machine code (MCJIT's code generation
     of its whole optimised module), and a caller *links the optimised module itself*
     (its bitcode: numba's ``add_linking_library``) and optimises and code-generates it
-    again as part of its own; so a law's own machine code is used only by a call from
-    Python, which a law has no entry for (its twin is another function), and a caller's
-    call to a law LLVM did not inline goes to the caller's own linked copy of it (in a
-    process that loads the caller from the cache, always). Measured on the tick kernel's
-    first compile on an empty cache: the laws' code generation, about 0.8 s of CPU in
-    each of the two processes.
+    again as part of its own. A law's own machine code would serve only a call from
+    Python, which a law has no entry for (its twin is another function): a caller's call
+    to a law that LLVM did not inline goes to the caller's own linked copy of it (in a
+    process that loads the caller from the cache, there is no other). Measured on the
+    tick kernel's first compile on an empty cache: the laws' code generation, about 1 s
+    of CPU in each of the two processes.
 
     This library is finalised as numba's is (its dependencies linked, the same module
     passes on the same module: the bitcode a caller links is the same, so is the caller's
@@ -331,6 +336,14 @@ class _LinkOnlyLibrary(JITCodeLibrary):
     the law's object code beside the bitcode. A later process loading the law from the
     cache needs nothing else: numba's own loader links the stub's object and keeps the
     bitcode for the law's callers.
+
+    The module a caller links is the law's optimised module as numba's passes left it.
+    Before, MCJIT's code generation had run over it first (it works on the module in
+    place: LLVM's IR-level code-generation preparation), so the kernel's optimiser now
+    starts from a slightly different module and its machine code differs in places; the
+    numbers did not (the examples', sweeps', Stepper's and batches' result arrays compared
+    bytewise with the kernel compiled before, fresh and from the cache), nor did the run
+    speed, side by side (benchmarks/README.md, cold compile).
     """
 
     def _finalize_final_module(self) -> None:
