@@ -1,40 +1,26 @@
-"""Cold compile of the engine's kernels: the first `simulate` in a fresh process with an
-empty numba cache, repeated, in wall and CPU time; and the first run of the *other* kernel
-after it (cross-kernel).
+"""Cold compile of the engine's tick kernel: the first `simulate` in a fresh process with an
+empty numba cache, repeated, in wall and CPU time, for this tree and others side by side.
 
 ```
-python benchmarks/cold_compile.py [--repeats 3] [--src PATH] [--label NAME] [--out FILE]
-                                  [--no-cross]
+python benchmarks/cold_compile.py [--repeats 3] [--src PATH ...] [--label NAME] [--out FILE]
 ```
 
-Two first runs, each in a fresh process with its own empty ``NUMBA_CACHE_DIR``:
+Each run is a fresh process on its own empty ``NUMBA_CACHE_DIR`` running
+``benchmarks/run.py``'s ``ENGINE_START`` (Muhammad et al. (2013)'s robot under LQR with an
+IMU, encoders and a complementary filter), as ``run.py``'s empty-cache case does, the
+background compile on (``twipkit.sim.engine.warm``: started at the engine's import, it
+compiles the tick kernel's laws from the end of their compile order while the run works
+forward). After each run the script waits for the background process (its CPU from its log,
+``twipkit-precompile.log``). On the last round each tree also runs the same scenario on the
+filled cache (``cached``) and another combination of laws (PID, Kalman filter, a 500 Hz gyro,
+tilt sensor, encoders: ``cached_new_combo``).
 
-* ``tick``: Muhammad et al. (2013)'s robot under LQR with an IMU, encoders and a
-  complementary filter (the tick kernel, ``benchmarks/run.py``'s ``ENGINE_START``);
-* ``block``: the conventional controller with ideal sensing (the block kernel,
-  ``benchmarks/run.py``'s ``JIT``);
-
-then, on the tick run's filled cache, the same scenario again (``cached``) and another
-combination of laws (PID, Kalman filter, a 500 Hz gyro, tilt sensor, encoders:
-``cached_new_combo``). The cross-kernel cases (last repeat; ``--no-cross`` leaves them
-out), each a fresh process on the cache the first run left:
-
-* ``block_after_tick`` and ``batch_after_tick`` (40 robots: the parallel block kernel)
-  after the tick run;
-* ``tick_after_block`` (the new combination above) after the block run, and
-  ``tick_right_after_block``, the same started at once on another fresh cache (it waits
-  for the background compile rather than compiling its own).
-
-A tree with the background compile (``twipkit.sim.engine.warm``) compiles the other
-kernels in a detached background process from the first run on: the cross-kernel runs wait
-for it first (``warm.wait_background``), except ``tick_right_after_block``; its CPU time,
-from its log, is ``background_cpu_s``. Each row has numba's own account of the entry
-points (``stats``: cache hits and misses per kernel; a miss is a compile in that process).
-CPU time (user + system of the child process) is the steadier figure on a shared machine:
-the compile runs on one thread, and wall time grows with the load. ``--src`` measures
-another source tree (its ``src`` folder on ``PYTHONPATH``: a checkout of an older commit,
-for a before/after); the result is written to ``benchmarks/cold_compile.json`` (``--out``)
-under ``--label``.
+``--src`` adds another source tree (its ``src`` folder on ``PYTHONPATH``: a checkout of
+another commit, for a before/after); the trees run in turn in each round (A B, then B A), so
+that a change of the machine's load falls on both. CPU time (user + system of the run's
+process) is the steadier figure on a shared machine: the compile runs on one thread, and
+wall time grows with the load. The result goes to ``benchmarks/cold_compile.json``
+(``--out``) under ``--label`` (the entries of earlier sessions stay), one row per tree.
 """
 
 from __future__ import annotations
@@ -51,54 +37,44 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from run import ENGINE_START, JIT  # noqa: E402  (the scripts run.py times)
+from run import ENGINE_START  # noqa: E402  (the script run.py times)
 
-# appended to each script: numba's account of the three entry points (hits, misses)
+# appended to the script: numba's account of the tick kernel (cache hits, misses)
 _STATS = r"""
 import json as _json
-from twipkit.sim.engine import compiled as _c, kernel as _k
-print("STATS", _json.dumps({n: [sum(d.stats.cache_hits.values()),
-                                sum(d.stats.cache_misses.values())]
-                            for n, d in (("tick", _k.tick_range), ("block", _c._block_ticks),
-                                         ("batch", _c._block_kernel))}))
+from twipkit.sim.engine import kernel as _k
+print("STATS", _json.dumps([sum(_k.tick_range.stats.cache_hits.values()),
+                            sum(_k.tick_range.stats.cache_misses.values())]))
 """
 
-# the parallel block kernel: 40 robots (two blocks) of JIT's scenario
-BATCH = JIT.replace("x0=[0, 0, 0, 0, 0.1, 0])", "x0=[[0, 0, 0, 0, 0.1, 0]] * 40)")
-
-# wait for a background compile on this cache (a tree without one: nothing to wait for)
+# wait for a background compile on this cache; print its log
 _WAIT = r"""
-try:
-    from twipkit.sim.engine import warm
-except ImportError:
-    pass
-else:
-    warm.wait_background(900.0)
-    import pathlib
-    d = warm.cache_dir()
-    log = pathlib.Path(d, "twipkit-precompile.log") if d else None
-    if log is not None and log.exists():
-        print("BACKGROUND", log.read_text().replace("\n", " | "))
+from twipkit.sim.engine import warm
+warm.wait_background(900.0)
+import pathlib
+d = warm.cache_dir()
+log = pathlib.Path(d, "twipkit-precompile.log") if d else None
+if log is not None and log.exists():
+    print("BACKGROUND", log.read_text().replace("\n", " | "))
 """
 
 
 def _child(script: str, env: dict[str, str]) -> dict[str, Any]:
     """The first simulate's seconds, the process's CPU seconds, the kernel that ran and
-    numba's cache hits / misses of each entry point."""
+    numba's cache hits / misses of the tick kernel."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.run([sys.executable, "-c", script + _STATS], capture_output=True,
                           text=True, check=True, env=env)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     lines = proc.stdout.splitlines()
-    words = lines[0].split()
+    first, _, kernel = lines[0].split()
     stats = json.loads(next(ln for ln in lines if ln.startswith("STATS "))[6:])
-    # ENGINE_START prints the kernel third; JIT (the block kernel) prints none
-    kernel = words[2] if len(words) > 2 else "compiled-block"
-    return {"first_simulate_s": float(words[0]), "process_cpu_s": cpu, "kernel": kernel,
-            "stats": stats}
+    return {"first_simulate_s": float(first), "process_cpu_s": cpu, "kernel": kernel,
+            "tick_hits_misses": stats, "load": os.getloadavg()[0]}
 
 
 def _background(env: dict[str, str]) -> float | None:
@@ -115,86 +91,69 @@ def _background(env: dict[str, str]) -> float | None:
 
 
 def _show(label: str, row: dict[str, Any]) -> None:
+    bg = row.get("background_cpu_s")
     print(f"  {label}: first simulate {row['first_simulate_s']:.2f} s, process CPU "
-          f"{row['process_cpu_s']:.2f} s ({row['kernel']}; numba hits/misses "
-          f"{row['stats']})", flush=True)
+          f"{row['process_cpu_s']:.2f} s" + ("" if bg is None else f", background {bg:.2f} s")
+          + f" ({row['kernel']}; tick kernel hits/misses {row['tick_hits_misses']}; load "
+          f"{row['load']:.1f})", flush=True)
 
 
-def measure(repeats: int, src: str | None, cross: bool = True) -> dict[str, Any]:
-    """The cold runs, ``repeats`` times each (a fresh empty cache each time), the cached
-    ones on the last tick run's cache, and the cross-kernel ones (module docstring)."""
-    env0 = dict(os.environ)
-    if src is not None:
-        env0["PYTHONPATH"] = str(Path(src).resolve() / "src")
-    out: dict[str, Any] = {"tick": [], "block": []}
+def measure(repeats: int, trees: list[Path]) -> dict[str, Any]:
+    """The cold runs of every tree, ``repeats`` rounds (a fresh empty cache each run, the
+    trees in turn), and the cached ones on each tree's last cache (module docstring)."""
+    out: dict[str, Any] = {str(t): {"cold": []} for t in trees}
     for r in range(repeats):
         last = r == repeats - 1
-        for name, script in (("tick", ENGINE_START.format(kind="a")), ("block", JIT)):
+        for tree in trees if r % 2 == 0 else trees[::-1]:
+            env = {**os.environ, "PYTHONPATH": str(tree / "src")}
+            for key in ("TWIPKIT_PRECOMPILE", "TWIPKIT_PRECOMPILE_WORKER"):
+                env.pop(key, None)
+            res = out[str(tree)]
             with tempfile.TemporaryDirectory() as cache:
-                env = {**env0, "NUMBA_CACHE_DIR": cache}
-                row = _child(script, env)
-                out[name].append(row)
-                _show(f"{name} #{r + 1}", row)
-                if not last:
-                    _background(env)        # (before its cache goes)
-                    continue
-                if name == "tick":
+                env["NUMBA_CACHE_DIR"] = cache
+                row = _child(ENGINE_START.format(kind="a"), env)
+                row["background_cpu_s"] = _background(env)   # (before its cache goes)
+                res["cold"].append(row)
+                _show(f"{tree.name} cold #{r + 1}", row)
+                if last:
                     for label, kind in (("cached", "a"), ("cached_new_combo", "b")):
-                        out[label] = _child(ENGINE_START.format(kind=kind), env)
-                        _show(label, out[label])
-                    if cross:
-                        out["background_cpu_s_after_tick"] = _background(env)
-                        for label, script2 in (("block_after_tick", JIT),
-                                               ("batch_after_tick", BATCH)):
-                            out[label] = _child(script2, env)
-                            _show(label, out[label])
-                elif cross:
-                    out["background_cpu_s_after_block"] = _background(env)
-                    out["tick_after_block"] = _child(ENGINE_START.format(kind="b"), env)
-                    _show("tick_after_block", out["tick_after_block"])
-        if last and cross:
-            with tempfile.TemporaryDirectory() as cache:
-                env = {**env0, "NUMBA_CACHE_DIR": cache}
-                _child(JIT, env)
-                row = _child(ENGINE_START.format(kind="b"), env)
-                out["tick_right_after_block"] = row
-                _show("tick_right_after_block", row)
-                _background(env)
-    for name in ("tick", "block"):
-        for key in ("first_simulate_s", "process_cpu_s"):
-            vals = [row[key] for row in out[name]]
-            out[f"{name}_{key}_range"] = [min(vals), max(vals)]
-            out[f"{name}_{key}_median"] = statistics.median(vals)
+                        res[label] = _child(ENGINE_START.format(kind=kind), env)
+                        _show(f"{tree.name} {label}", res[label])
+    for res in out.values():
+        for key in ("first_simulate_s", "process_cpu_s", "background_cpu_s"):
+            vals = [row[key] for row in res["cold"] if row[key] is not None]
+            if vals:
+                res[f"{key}_range"] = [min(vals), max(vals)]
+                res[f"{key}_median"] = statistics.median(vals)
     return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--src", default=None, help="another source tree (its src/ is used)")
+    ap.add_argument("--src", action="append", default=[],
+                    help="another source tree (its src/ is used); may be given again")
     ap.add_argument("--label", default="this tree")
     ap.add_argument("--out", default=str(HERE / "cold_compile.json"))
-    ap.add_argument("--no-cross", action="store_true", help="leave out the cross-kernel runs")
     args = ap.parse_args()
+    trees = [ROOT] + [Path(s).resolve() for s in args.src]
     load = os.getloadavg()
-    res = measure(args.repeats, args.src, cross=not args.no_cross)
-    res["load_average_at_start"] = load
-    res["load_average_at_end"] = os.getloadavg()
+    res = measure(args.repeats, trees)
     path = Path(args.out)
     data = json.loads(path.read_text()) if path.exists() else {}
-    data[args.label] = res
+    data[args.label] = {"load_average_at_start": load, "load_average_at_end": os.getloadavg(),
+                        "trees": res}
     path.write_text(json.dumps(data, indent=2))
-    for name in ("tick", "block"):
-        lo, hi = res[f"{name}_process_cpu_s_range"]
-        wlo, whi = res[f"{name}_first_simulate_s_range"]
-        print(f"{args.label}: {name} kernel cold: CPU {lo:.1f}-{hi:.1f} s, first simulate "
-              f"{wlo:.1f}-{whi:.1f} s wall (load {load[0]:.1f})")
-    for key in ("block_after_tick", "batch_after_tick", "tick_after_block",
-                "tick_right_after_block"):
-        if key in res:
-            row = res[key]
-            print(f"{args.label}: {key}: first simulate {row['first_simulate_s']:.2f} s, "
-                  f"CPU {row['process_cpu_s']:.2f} s")
+    for tree, r in res.items():
+        lo, hi = r["process_cpu_s_range"]
+        wlo, whi = r["first_simulate_s_range"]
+        bg = r.get("background_cpu_s_range")
+        print(f"{tree}: cold CPU {lo:.1f}-{hi:.1f} s (median {r['process_cpu_s_median']:.1f})"
+              + ("" if bg is None else f", background {bg[0]:.1f}-{bg[1]:.1f} s")
+              + f", first simulate {wlo:.1f}-{whi:.1f} s wall; cached "
+              f"{r['cached']['first_simulate_s']:.2f} s, new combination "
+              f"{r['cached_new_combo']['first_simulate_s']:.2f} s (load {load[0]:.1f} at "
+              f"the start)")
 
 
 if __name__ == "__main__":
