@@ -99,7 +99,10 @@ def due(t: float, next_due: float, period: float) -> tuple[bool, float]:
 @_law
 def lowpass(t: float, u: float, st: np.ndarray, row: int, base: int, tau: float) -> float:
     """First-order low-pass ``tau y' = u - y`` exact for an input linear between samples
-    (first-order hold), starting settled on the first sample; ``tau = 0``: none.
+    (first-order hold), starting settled on the first sample; ``tau = 0``: none, the
+    input as it is, the state neither read nor written (a sensor's time constant is fixed
+    for its run, so that state is never read; a caller passing the constant 0 gets
+    straight-line code, so a loop over lanes around it vectorises).
 
     State ``st[base:base+4, row]`` (one row per field, layout.SS_*): y, the previous
     input, the previous time, primed (0/1).
