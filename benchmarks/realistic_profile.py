@@ -6,7 +6,8 @@ Runs ``run.py``'s realistic batch (Muhammad et al. (2013)'s robot under LQR, an 
 per-robot noise streams, 1024-count encoders, a complementary filter; 200 ticks) through
 the compiled tick kernel (``kernel.tick_range``) on this thread, as ``simulate`` calls it,
 and again with parts of the scenario switched off in the kernel's own arrays: the sensors'
-noise (no normals drawn), the sensors, the sensors and the estimator. Each variant's CPU
+noise (no normals drawn), the sensors, the sensors and the estimator, and each sensor alone
+(the accelerometer with the derivative it senses). Each variant's CPU
 time (``time.thread_time``) per robot-tick is the best of ``--rounds`` interleaved rounds
 (benchmarks/README.md, "How the ratios are measured"); the differences are the parts'
 costs. Without noise the robots' runs differ only by the noise; without sensors the
@@ -78,8 +79,18 @@ def main() -> None:
         sensors_off(a)
         a[at["ints"]][6] = L.EST_GIVEN  # the estimate left as it is (XH)
 
+    def sensor_off(kind: int) -> Any:
+        def off(a: list[Any]) -> None:
+            a[at["SC"]][kind, L.SC_PRESENT] = 0.0
+            if kind == L.S_ACC:
+                a[at["ints"]][8] = 0    # ``need_xdot``: nor the derivative it senses
+        return off
+
     variants = {"realistic": None, "without noise": noise_off, "without sensors": sensors_off,
-                "without sensors and estimator": estimator_off}
+                "without sensors and estimator": estimator_off,
+                "without the accelerometer": sensor_off(L.S_ACC),
+                "without the gyro": sensor_off(L.S_GYRO),
+                "without the encoders": sensor_off(L.S_ENC)}
     best = dict.fromkeys(variants, float("inf"))
     names_v = list(variants)
     load0 = os.getloadavg()
@@ -103,6 +114,9 @@ def main() -> None:
           f"{per['without sensors'] - per['without sensors and estimator']:.1f}, the rest "
           f"(reference, controller, actuator, plant, record) "
           f"{per['without sensors and estimator']:.1f}")
+    print("  each sensor with its noise: " + ", ".join(
+        f"{k.removeprefix('without the ')} {r - per[k]:.1f}" for k in per
+        if k.startswith("without the ")) + " (the accelerometer's with its derivative)")
     print(f"load average {[round(v, 2) for v in load0]} -> "
           f"{[round(v, 2) for v in os.getloadavg()]}")
 

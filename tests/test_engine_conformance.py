@@ -304,6 +304,14 @@ def test_lowpass_law_oracle():
     assert y == pytest.approx(0.399 - tau * (1 - math.exp(-0.399 / tau)), abs=1e-12)
 
 
+def test_lowpass_without_a_time_constant_is_its_input_and_keeps_no_state():
+    """tau = 0: no low-pass, the input as it is; the state is neither read (a primed state
+    with another value would change y) nor written (laws.lowpass's docstring)."""
+    st = np.full((4, 2), 7.0)       # primed (row 3 nonzero), y = u = t = 7
+    assert laws.lowpass(0.5, 1.25, st, 1, 0, 0.0) == 1.25
+    assert np.all(st == 7.0)
+
+
 def test_encoder_law_oracle():
     q = 2 * math.pi / 1024
     left, right = laws.encoders(np.array([0.05, 0, 0.01, 0, 0.02, 0]), q, 0.1, 0.2)
