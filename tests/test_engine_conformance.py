@@ -296,12 +296,20 @@ def test_accelerometer_law_oracle():
 def test_lowpass_law_oracle():
     """A first-order low-pass fed a ramp u = t settles to the lag t - tau exactly (the
     discretisation is exact for inputs linear between samples)."""
-    st = np.zeros((1, 4))
+    st = np.zeros((4, 1))      # (the state one row per field, layout.SS_*)
     tau, y = 0.02, 0.0
     for k in range(400):
         t = k * 0.001
         y = laws.lowpass(t, t, st, 0, 0, tau)
     assert y == pytest.approx(0.399 - tau * (1 - math.exp(-0.399 / tau)), abs=1e-12)
+
+
+def test_lowpass_without_a_time_constant_is_its_input_and_keeps_no_state():
+    """tau = 0: no low-pass, the input as it is; the state is neither read (a primed state
+    with another value would change y) nor written (laws.lowpass's docstring)."""
+    st = np.full((4, 2), 7.0)       # primed (row 3 nonzero), y = u = t = 7
+    assert laws.lowpass(0.5, 1.25, st, 1, 0, 0.0) == 1.25
+    assert np.all(st == 7.0)
 
 
 def test_encoder_law_oracle():
