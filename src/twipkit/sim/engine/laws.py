@@ -99,12 +99,17 @@ def due(t: float, next_due: float, period: float) -> tuple[bool, float]:
 @_law
 def lowpass(t: float, u: float, st: np.ndarray, row: int, base: int, tau: float) -> float:
     """First-order low-pass ``tau y' = u - y`` exact for an input linear between samples
-    (first-order hold), starting settled on the first sample; ``tau = 0``: none.
+    (first-order hold), starting settled on the first sample; ``tau = 0``: none, the
+    input as it is, the state neither read nor written (a sensor's time constant is fixed
+    for its run, so that state is never read; a caller passing the constant 0 gets
+    straight-line code, so a loop over lanes around it vectorises).
 
     State ``st[base:base+4, row]`` (one row per field, layout.SS_*): y, the previous
     input, the previous time, primed (0/1).
     """
-    if tau == 0.0 or st[base + 3, row] == 0.0:
+    if tau == 0.0:
+        return u        # (no low-pass: its state is never read)
+    if st[base + 3, row] == 0.0:
         y = u
     else:
         step = t - st[base + 2, row]
@@ -324,8 +329,9 @@ def tilt_odometry_lanes(RD: np.ndarray, EC: np.ndarray, ES: np.ndarray, X: np.nd
     lane by lane."""
     RD, EC, ES, X, run = _borrow(RD), _borrow(EC), _borrow(ES), _borrow(X), _borrow(run)
     Z = _borrow(Z)
+    # (robot indices unsigned: no wrap-around of a negative index, kernel._u)
     for lane in range(nl):
-        i = i0 + lane
+        i = np.uint64(i0 + lane)
         Z[1, lane] = RD[i, L.M_ACCEL_FORWARD]
         Z[2, lane] = RD[i, L.M_ACCEL_UP]
         Z[3, lane] = RD[i, L.M_TILT]
@@ -334,7 +340,8 @@ def tilt_odometry_lanes(RD: np.ndarray, EC: np.ndarray, ES: np.ndarray, X: np.nd
         Z[0, lane] = tilt_angle(from_accel, Z[1, lane], Z[2, lane], Z[3, lane])
     for lane in range(nl):
         if run[lane]:
-            tilt_filter(Z[0, lane], RD, i0 + lane, EC, ES, i0 + lane, X, lane)
+            i = np.uint64(i0 + lane)
+            tilt_filter(Z[0, lane], RD, i, EC, ES, i, X, lane)
 
 
 @njit(cache=True, fastmath=FASTMATH)
