@@ -348,26 +348,36 @@ class _LinkOnlyLibrary(JITCodeLibrary):
 
     def _finalize_final_module(self) -> None:
         # CPUCodeLibrary._finalize_final_module and JITCodeLibrary._finalize_specific
-        # with the stub in place of the final module
+        # (numba 0.68) with the stub in place of the final module
         import weakref
 
         from llvmlite import binding as ll
 
-        self._finalize_dynamic_globals()
-        self._verify_declare_only_symbols()
         mod = self._final_module
-        lines = [f'target triple = "{mod.triple}"', f'target datalayout = "{mod.data_layout}"']
-        lines += [str(gv).strip() for gv in mod.global_variables
-                  if gv.name.startswith(_ENV_GLOBAL) and not gv.is_declaration]
-        stub = ll.parse_assembly("\n".join(lines) + "\n")
+        try:
+            lines = [f'target triple = "{mod.triple}"',
+                     f'target datalayout = "{mod.data_layout}"']
+            lines += [str(gv).strip() for gv in mod.global_variables
+                      if gv.name.startswith(_ENV_GLOBAL) and not gv.is_declaration]
+            stub = ll.parse_assembly("\n".join(lines) + "\n")
+            steps = (self._finalize_dynamic_globals, self._verify_declare_only_symbols,
+                     self._codegen._add_module, self._codegen._scan_and_fix_unresolved_refs,
+                     self._codegen._engine.finalize_object)
+        except Exception:   # pragma: no cover - another numba or llvmlite: its own code
+            super()._finalize_final_module()
+            return
+        finalize_dynamic_globals, verify, add_module, fix_refs, finalize_object = steps
+        finalize_dynamic_globals()
+        verify()
         stub.name = mod.name + ".stub"
         # (the object cache hook finds the library from the module: its code is what the
         # cache stores, CPUCodeLibrary._object_compiled_hook)
         stub._CPUCodeLibrary__library = weakref.proxy(self)
-        self._codegen._add_module(stub)
-        self._codegen._scan_and_fix_unresolved_refs(stub)
-        with self._recorded_timings.record_legacy("Finalize object"):
-            self._codegen._engine.finalize_object()
+        add_module(stub)
+        fix_refs(stub)
+        timings = self._recorded_timings
+        with getattr(timings, "record_legacy", timings.record)("Finalize object"):
+            finalize_object()
         self._finalized = True
 
 
