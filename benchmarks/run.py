@@ -412,10 +412,11 @@ c = build_controller(m, {"kind": "conventional"}, 1e-3)
 t1 = time.perf_counter()
 simulate(m, c, duration=0.01, x0=[0, 0, 0, 0, 0.1, 0])
 print(time.perf_counter() - t1)
-# vectorisation evidence (machine code exists only when compiled, not when loaded from cache)
+# vectorisation evidence (machine code exists only when compiled, not when loaded from cache;
+# the laws have none of their own: the tick kernel's holds the RK4 over a block's lanes)
 import re
-from twipkit.sim.engine import compiled
-for sig, fn in compiled._rk4_lanes.overloads.items():
+from twipkit.sim.engine import kernel
+for sig, fn in kernel.tick_range.overloads.items():
     asm = fn.library.get_asm_str()
     if asm:
         print("ASM", len(re.findall(r"v\w+pd\s+%[yz]mm", asm)),
