@@ -36,6 +36,8 @@ __all__ = ["run", "why_not"]
 _STATE_NAMES = ("x", "v", "psi", "psi_dot", "phi", "phi_dot")
 _MEAS_NAMES = ("accel_forward", "accel_up", "gyro_pitch", "gyro_yaw", "tilt", "wheel_left",
                "wheel_right")
+_STATUS_NAMES = np.array(L.STATUS, dtype=object)   # status code -> name (one gather: a
+#                                                    Python loop took 1.6 ms per 10,000)
 _CHUNK_VALUES = 2 ** 22     # most tabulated reference values held for one chunk of ticks
 _PARALLEL_WORK = 4096       # robot-substeps below which a call runs on one thread
 
@@ -406,6 +408,8 @@ class Session:
     def place(self, mask: np.ndarray, x: np.ndarray, t: float) -> None:
         """Robots ``mask`` at states ``x`` (one row each) with fresh law state, at time t."""
         rows = np.flatnonzero(mask)
+        if rows.size == mask.size:      # every robot (a run's start): a slice, not a gather
+            rows = slice(None)          # (10,000 robots: 6 ms -> 1 ms)
         for key, value in self.state.items():
             if key == "SS":     # (one row per field, the robots along it: layout.py)
                 value[:, rows] = self.fresh[key][:, rows]
@@ -567,7 +571,7 @@ class Session:
             t=self.ticks * dt, states=self.rec_states, X=self.rec_xy[:, :, 0].copy(),
             Y=self.rec_xy[:, :, 1].copy(), commands=self.rec_cmd, requested=self.rec_req,
             references=self.rec_ref, measurements=measurements, estimates=estimates,
-            status=tuple(L.STATUS[s] for s in self.status),
+            status=tuple(_STATUS_NAMES[self.status].tolist()),
             end_time=self.end_time.copy(),
             end_index=end_index, input_unit=self.model.input_unit, dt=dt,
             record_every=self.every, substeps=self.substeps, fall_limit=self.limit,
