@@ -168,6 +168,39 @@ def test_a_restarted_robot_runs_as_a_fresh_one(model):
     assert np.max(np.abs(s.state[0] - other.state[0])) > 1e-3
 
 
+def test_a_restarted_robots_gyro_low_pass_starts_afresh(model):
+    """reset_robots clears the sensors' own state too: a gyro with a low-pass (state of
+    its own, one row per field of the sensor state), robot 0 of 12 restarted after 30
+    ticks, reads and estimates as a fresh Stepper's robot does over 40 more ticks, to
+    1e-12 (not bit for bit: the low-pass's step comes from the batch clock, t - t_prev,
+    which rounds differently at t = 0.3 s than at 0, by about 1e-17 s; measured 2.8e-17 on
+    the rate estimate). A reset that missed the sensor state's layout (a row of one field
+    reset instead of the robot's column) fails here."""
+    dt = 0.01
+
+    def make(x0):
+        return Stepper(model, _pid(model, dt), x0=x0,
+                       sensors=[Accelerometer(rate_hz=None, mount_height=0.1),
+                                Gyro(rate_hz=None, bandwidth_hz=20.0),
+                                WheelEncoders(rate_hz=None, counts_per_rev=1024)],
+                       estimator=_estimator(model, dt))
+
+    start = np.zeros((12, 6))
+    start[:, 4] = np.linspace(-0.15, 0.15, 12)
+    start[:, 5] = 0.4
+    s = make(start)
+    s.advance(ticks=30)
+    x0 = np.array([[0.0, 0.1, 0.0, 0.2, -0.12, 0.1]])
+    s.reset_robots(np.eye(12, dtype=bool)[0], x0)
+    fresh = make(x0)
+    for _ in range(40):
+        np.testing.assert_allclose(s.readings["gyro_pitch"][0], fresh.readings["gyro_pitch"][0],
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.estimate[0], fresh.estimate[0], rtol=0, atol=1e-12)
+        s.advance()
+        fresh.advance()
+
+
 def test_given_commands_replace_the_controller(model):
     """Commands given to advance() reach the plant exactly as a CommandPlayback of the same
     table does in simulate() (through the actuator), for a batch of two."""

@@ -407,9 +407,8 @@ class Session:
     # ----------------------------------------------------------------- state
     def place(self, mask: np.ndarray, x: np.ndarray, t: float) -> None:
         """Robots ``mask`` at states ``x`` (one row each) with fresh law state, at time t."""
-        rows = np.flatnonzero(mask)
-        if rows.size == mask.size:      # every robot (a run's start): a slice, not a gather
-            rows = slice(None)          # (10,000 robots: 6 ms -> 1 ms)
+        # every robot (a run's start): a slice, not a gather (10,000 robots: 6 ms -> 1 ms)
+        rows = slice(None) if mask.all() else np.flatnonzero(mask)
         for key, value in self.state.items():
             if key == "SS":     # (one row per field, the robots along it: layout.py)
                 value[:, rows] = self.fresh[key][:, rows]
