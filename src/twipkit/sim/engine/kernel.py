@@ -141,15 +141,7 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                                                             SR[L.SR_ALPHA, i],
                                                             SR[L.SR_ACC_STD, i],
                                                             Z[0, lane], Z[1, lane])
-            if direct:
-                for lane in range(nl):
-                    RD[_u(i0 + lane), m0] = Z[7, lane]
-                    RD[_u(i0 + lane), m0 + 1] = Z[8, lane]
-            else:
-                for lane in range(nl):
-                    if now[lane]:
-                        _store(SS, RD, _u(i0 + lane), s, m0, two, mean, Z[7, lane],
-                               Z[8, lane])
+            _pairs_out(direct, now, SS, RD, i0, nl, s, m0, two, mean, Z, 7)
         elif s == L.S_GYRO:
             # a law with state: what it senses over every lane in one branch-free loop
             # (SIMD), then the law, over every lane at once (SIMD) when every lane samples
@@ -191,15 +183,7 @@ def sense(t: float, fast_only: bool, YX: np.ndarray, b: int, W: int, xd0: int, i
                 y = _six(YX, b, lane, W)
                 Z[6, lane], Z[7, lane] = laws.encoders(y, counts, SR[L.SR_ENC_R, i],
                                                        SR[L.SR_ENC_L, i])
-            if direct:
-                for lane in range(nl):
-                    RD[_u(i0 + lane), m0] = Z[6, lane]
-                    RD[_u(i0 + lane), m0 + 1] = Z[7, lane]
-            else:
-                for lane in range(nl):
-                    if now[lane]:
-                        _store(SS, RD, _u(i0 + lane), s, m0, two, mean, Z[6, lane],
-                               Z[7, lane])
+            _pairs_out(direct, now, SS, RD, i0, nl, s, m0, two, mean, Z, 6)
 
 
 @inlined()
@@ -225,6 +209,25 @@ def _store(SS: np.ndarray, RD: np.ndarray, i: int, s: int, m0: int, two: bool, m
         RD[i, m0] = a
         if two:
             RD[i, m0 + 1] = b
+
+
+@inlined()
+def _pairs_out(direct: bool, now: np.ndarray, SS: np.ndarray, RD: np.ndarray, i0: int,
+               nl: int, s: int, m0: int, two: bool, mean: bool, Z: np.ndarray,
+               row: int) -> None:
+    """A stateless law's two readings of each lane (rows ``row`` and ``row + 1`` of ``Z``)
+    as the robots' samples: straight into ``RD`` where every lane samples and the readout
+    is the latest (``direct``: no test per lane), else through :func:`_store` for the lanes
+    due (``now``)."""
+    if direct:
+        for lane in range(nl):
+            RD[_u(i0 + lane), m0] = Z[row, lane]
+            RD[_u(i0 + lane), m0 + 1] = Z[row + 1, lane]
+    else:
+        for lane in range(nl):
+            if now[lane]:
+                _store(SS, RD, _u(i0 + lane), s, m0, two, mean, Z[row, lane],
+                       Z[row + 1, lane])
 
 
 @njit(**laws.LAW_FLAGS)
