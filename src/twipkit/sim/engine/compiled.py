@@ -65,8 +65,6 @@ _SF, _SCHED_NEAREST, _SCHED_LINEAR, _PID = (L.CTRL_SF, L.CTRL_SCHED_NEAREST,
                                             L.CTRL_SCHED_LINEAR, L.CTRL_PID)
 # actuator codes
 _IDEAL, _TORQUE, _PWM = L.ACT_IDEAL, L.ACT_TORQUE, L.ACT_PWM
-# status codes
-_STATUS = L.STATUS
 # PID state columns (per robot)
 _BI, _BD, _BPREV, _BPRIMED, _BSAT, _SI, _SD, _SPREV, _SPRIMED, _SSAT, _FAR, _COUNT, _TILT = \
     range(13)
@@ -452,7 +450,7 @@ def _set_request(code: int, req: np.ndarray, af: np.ndarray, out: np.ndarray) ->
 # loop vectoriser proves the lanes independent without run-time alias checks, and the inner
 # loops over lanes (the RK4 stages below) run in SIMD registers.
 _W = 32
-_RY = 0             # 8 rows: x, v, psi, psi_dot, phi, phi_dot, X, Y
+# rows 0-7: x, v, psi, psi_dot, phi, phi_dot, X, Y (the state of L.N_Y entries)
 _RALIVE = 8         # 1.0 while the robot runs, 0.0 once fallen or diverged (a mask)
 _RSTATUS = 9        # status code as a float
 _REND = 10          # end time
