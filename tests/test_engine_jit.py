@@ -216,3 +216,24 @@ def test_a_law_without_machine_code_is_cached_and_a_later_processs_caller_links_
     third = run("caller")
     assert third["caller"] == 1.5 ** 3 + 1.0 and third["entry"] == [1, 0], third
     assert third["law"] == [0, 0], third    # (the caller's code holds the law's)
+
+
+def test_the_engines_compile_flags_are_numbas_with_the_same_identity():
+    """jit._Flags reads the options' values directly (numba hashes and compares a compile's
+    flags at every call it types); its values, hash and equality are numba's."""
+    from numba.core.compiler import Flags
+    from numba.core.targetconfig import TargetConfig
+
+    f = Flags()
+    f.error_model = "numpy"
+    f.forceinline = True
+    f.fastmath = {"nsz", "contract"}
+    fast = jit._Flags(f)
+    assert fast.values() == TargetConfig.values(f) == TargetConfig.values(fast)
+    assert hash(fast) == hash(f) and fast == f and f == fast
+    f.nrt = True        # a copy, as numba's own copy is
+    assert fast != f and jit._Flags(f) == f
+    # every engine function compiles under them (its Python twin under numba's own)
+    for fn in (kernel.tick_range, kernel.sense, compiled._control, laws.tilt_odometry_lanes):
+        assert type(fn._compiler) is jit._FastFlagsCompiler
+    assert type(jit._twin(kernel.sense)._compiler) is not jit._FastFlagsCompiler

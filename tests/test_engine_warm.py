@@ -39,7 +39,8 @@ def test_plain_array_copies_only_what_a_kernel_would_compile_anew_for():
 def test_read_only_and_strided_inputs_run_the_one_compiled_signature(model):
     """A read-only reference, commands as a broadcast view, a read-only gain, one robot or
     a batch: the same compiled tick kernel (a new signature would be a whole new
-    compile)."""
+    compile), one signature per build: these are all on the core build, a PID on the
+    complete build (kernel.complete_build)."""
     c = build_controller(model, {"kind": "conventional"}, 1e-3)
     ref = np.zeros(6)
     ref.setflags(write=False)
@@ -51,7 +52,14 @@ def test_read_only_and_strided_inputs_run_the_one_compiled_signature(model):
     for x0 in (X0, [X0] * 33):
         r = simulate(model, c, duration=0.005, x0=x0)
         assert r.kernel == "compiled"
-    assert len(kernel.tick_range.signatures) == 1
+    core = {sig for sig in kernel.tick_range.signatures if str(sig[-1]) == "none"}
+    assert len(core) == 1
+    pid = build_controller(model, {"kind": "pid", "gains": {"kp": 60.0, "kd": 6.0},
+                                   "units": "si"}, 1e-3)
+    for x0 in (X0, [X0] * 33):
+        simulate(model, pid, duration=0.005, x0=x0, reference=ref)
+    assert len(kernel.tick_range.signatures) == 2
+    assert {str(sig[-1]) for sig in kernel.tick_range.signatures} == {"none", "bool"}
 
 
 def test_a_file_lock_excludes_another_holder_until_released(tmp_path):
@@ -186,7 +194,14 @@ def test_whether_a_law_is_inlined_is_its_own_never_its_first_callers(model):
         law.compile(sig)                # (compiled here, or loaded from the cache)
         assert law.overloads[sig].fndesc.inline == law.targetoptions["forceinline"], law
         checked.add(law.py_func.__name__)
-    assert {"sense", "_decide", "_actuate_pwm", "_control"} <= checked
+    assert {"sense", "_decide", "_control"} <= checked
+    # (the plan is the core build's: the PWM driver is the complete build's alone)
+    assert "_actuate_pwm" not in checked and not compiled._actuate_pwm.overloads
+    row = numba.types.float64[::1]
+    sig = (numba.types.boolean,) + (row,) * 6       # (voltage, y, req_duty, ast, af, p, u)
+    compiled._actuate_pwm.compile(sig)
+    pwm = compiled._actuate_pwm.overloads[sig]
+    assert pwm.fndesc.inline == compiled._actuate_pwm.targetoptions["forceinline"]
     assert compiled._control.targetoptions["error_model"] == "numpy"  # (the kernels')
     assert "error_model" not in jit._twin(compiled._control).targetoptions
     assert jit._twin(kernel.sense).targetoptions["error_model"] == "numpy"   # (its own)
@@ -231,9 +246,12 @@ try:
     children = True
 except ChildProcessError:
     children = False
-from twipkit.sim.engine import kernel
+from twipkit.sim.engine import compiled, kernel, laws as L
 laws = warm.plan()
+complete_only = [L.lti_controller, L.pure_pursuit, L.linear_observer, L.linear_rhs,
+                 compiled._pid_control, compiled._actuate_pwm, kernel._rk4_linear]
 print(json.dumps({"kernel": r.kernel, "started": jit._started, "children": children,
+                  "complete_only": sum(len(f.overloads) for f in complete_only),
                   "at_import": at_import,
                   "misses": sum(kernel.tick_range.stats.cache_misses.values()),
                   "laws_loaded": sum(sum(law.stats.cache_hits.values()) for law, _ in laws),
@@ -277,8 +295,9 @@ def test_after_a_first_run_on_an_empty_cache_any_later_run_loads_the_kernel(tmp_
     (sensors and a filter) compiles the kernel; the background process compiles the tick
     kernel's laws from the end of their order (the first run loads those: numba's cache
     hits); a later process runs other combinations of laws (ideal state feedback on one
-    robot and on a batch in threads, a PID under a lagged torque limit) and loads the one
-    kernel from the cache for all: hits, no compile."""
+    robot and on a batch in threads: the core build; a PID under a lagged torque limit:
+    the complete build, which the background process compiled after the core one) and
+    loads the kernel from the cache for all: hits, no compile."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": SRC}
     env.pop(jit.ENV_OPT_OUT, None)
     env.pop(jit._ENV_WORKER, None)
@@ -292,12 +311,15 @@ def test_after_a_first_run_on_an_empty_cache_any_later_run_loads_the_kernel(tmp_
     # ones the background process compiled first (it starts within a second or two of a
     # compile of about 20 s of CPU)
     assert first["laws_compiled"] >= 1 and first["laws_loaded"] >= 1, first
+    # the core build's compile never met the laws it leaves out (kernel.complete_build)
+    assert first["complete_only"] == 0, first
     later = _python(_LATER, env)
     assert later["kernels"] == ["compiled"] * 3
-    assert later["tick"][0] >= 1 and later["tick"][1] == 0, later
+    assert later["tick"][0] >= 2 and later["tick"][1] == 0, later      # (both builds)
     assert later["started"] == []               # nothing compiled: no background either
     log = Path(first["cache"], "twipkit-precompile.log").read_text()
-    assert "tick-laws: " in log and "tick: " in log and "failed" not in log, log
+    assert "tick-laws: " in log and "failed" not in log, log
+    assert "tick (core build): " in log and "tick (complete build): compiled" in log, log
 
 
 def test_twip_precompile_compiles_or_loads_every_kernel_and_says_where(monkeypatch):
@@ -307,11 +329,13 @@ def test_twip_precompile_compiles_or_loads_every_kernel_and_says_where(monkeypat
     got = twip_here("precompile")
     assert got.returncode == 0, got.stderr
     lines = got.stdout.splitlines()
-    n = len(warm.KERNELS)
-    assert [ln.split(":")[0] for ln in lines[:n]] == list(warm.KERNELS) == ["tick"]
+    n = len(warm.KERNELS) * len(warm.BUILDS)
+    assert list(warm.KERNELS) == ["tick"]
+    assert [ln.split(":")[0] for ln in lines[:n]] == ["tick (core build)",
+                                                      "tick (complete build)"]
     assert all(("compiled in" in ln) or ("loaded from the cache in" in ln)
                for ln in lines[:n])
     assert lines[n] == f"cache: {warm.cache_dir()}"
     assert jit._started == [0]          # all in the foreground: no background process
-    for name in warm.KERNELS:
-        assert warm._entry(name).signatures     # each kernel in this process now
+    for name in warm.KERNELS:           # each kernel's builds in this process now
+        assert len(warm._entry(name).signatures) == len(warm.BUILDS)

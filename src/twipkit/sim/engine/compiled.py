@@ -238,8 +238,11 @@ def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndar
              Nr: np.ndarray, x_op: np.ndarray, u_op: np.ndarray, Ki: np.ndarray,
              int_idx: np.ndarray, Ks: np.ndarray, Ns: np.ndarray, prem: np.ndarray,
              grid_phi: np.ndarray, grid_rate: np.ndarray, grid_index: np.ndarray,
-             cf: np.ndarray, ci: np.ndarray, dt: float, u: np.ndarray) -> None:
-    """One controller tick for one robot: ``u`` (2,) from observation x, reference r."""
+             cf: np.ndarray, ci: np.ndarray, dt: float, u: np.ndarray,
+             complete: bool | None) -> None:
+    """One controller tick for one robot: ``u`` (2,) from observation x, reference r
+    (``complete`` None: the tick kernel's core build, without the PID family:
+    :func:`twipkit.sim.engine.kernel.tick_kernel`)."""
     if code == _SF:
         _state_feedback(x, r, st, K, Nr, x_op, u_op, Ki, int_idx, dt, u)
     elif code == _SCHED_NEAREST:
@@ -282,7 +285,7 @@ def _control(code: int, x: np.ndarray, r: np.ndarray, st: np.ndarray, K: np.ndar
                 kx += kk * x[j]
                 nr += nn * r[j]
             u[c] = -kx + nr
-    else:
+    elif complete is not None:
         _pid_control(x, r, st, cf, ci, dt, u)
 
 @njit(cache=True, fastmath=_FASTMATH)
@@ -345,8 +348,11 @@ def _pid_control(x: np.ndarray, r: np.ndarray, st: np.ndarray, cf: np.ndarray,
 
 @_lane_law
 def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
-             ast: np.ndarray, af: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
-    """Actuator.apply for one robot: ``u`` (2,) over the next substep."""
+             ast: np.ndarray, af: np.ndarray, p: np.ndarray, u: np.ndarray,
+             complete: bool | None) -> None:
+    """Actuator.apply for one robot: ``u`` (2,) over the next substep (``complete``
+    None: the tick kernel's core build, without the PWM driver:
+    :func:`twipkit.sim.engine.kernel.tick_kernel`)."""
     if code == _IDEAL:
         u[0] = req_duty[0]
         u[1] = req_duty[1]
@@ -360,7 +366,7 @@ def _actuate(code: int, voltage: bool, y: np.ndarray, req_duty: np.ndarray,
                 tau = ast[c]
                 u[c] = target + (tau - target) * t_over_h * one_minus
                 ast[c] = target + (tau - target) * decay
-    else:
+    elif complete is not None:
         _actuate_pwm(voltage, y, req_duty, ast, af, p, u)
 
 @njit(cache=True, fastmath=_FASTMATH)

@@ -54,8 +54,9 @@ from numba import njit
 from numba.core import event, sigutils
 from numba.core.caching import NullCache
 from numba.core.codegen import JITCodeLibrary
-from numba.core.compiler import Compiler
+from numba.core.compiler import Compiler, Flags
 from numba.core.compiler_lock import global_compiler_lock
+from numba.core.dispatcher import _FunctionCompiler
 from numba.core.registry import CPUDispatcher
 
 try:
@@ -143,6 +144,29 @@ def cache_lock(path: str | None, timeout: float = LOCK_TIMEOUT,
         yield held
     finally:
         os.close(fd)        # (releases the lock)
+
+
+class _Flags(Flags):
+    """numba's compile flags, with :meth:`values` reading the options' values directly.
+
+    numba keys its cache of an overload's implementations on the flags of the compile that
+    types the call (``templates._get_impl``): each call it types hashes the flags and
+    compares them, and each of those reads every option (about 40) through its property.
+    Over the tick kernel's first compile that was about 40,000 lookups, about 1 s of CPU of
+    22 (measured). The same dictionary, without the properties: ``values`` is numba's own
+    definition of a config's identity (its hash, its equality), unchanged.
+    """
+
+    def values(self) -> dict[str, Any]:
+        v = self._values
+        return {k: v.get(k, o.default) for k, o in self.options.items()}
+
+
+class _FastFlagsCompiler(_FunctionCompiler):
+    """numba's function compiler, whose compile runs under :class:`_Flags`."""
+
+    def _customize_flags(self, flags: Flags) -> Flags:
+        return _Flags(super()._customize_flags(flags))
 
 
 class _Locked(CPUDispatcher):
@@ -512,6 +536,8 @@ def compiled_callers(namespace: dict[str, Any], *, entries: Iterable[str] = ()) 
         home = obj.py_func.__module__
         if home != namespace.get("__name__") and home.startswith("twipkit.sim.engine."):
             continue        # imported from another engine module: its own to mark
+        if type(obj._compiler) is _FunctionCompiler:
+            obj._compiler.__class__ = _FastFlagsCompiler
         if name in keep:
             # called from Python only: its CPython wrapper, not the C one (a C entry point
             # unboxes nothing but is lowered, optimised and code-generated too: for the

@@ -255,6 +255,7 @@ def readout_mean(SC: np.ndarray, SS: np.ndarray, RD: np.ndarray, i0: int, nl: in
 
 _MIN_ROBOTS_PER_THREAD = 32     # a smaller share is not worth a thread hand-off
 _POOL: list[ThreadPoolExecutor] = []
+_READY: set[bool | None] = set()     # the builds this process has run (compiled or loaded)
 
 
 def _threads() -> int:
@@ -268,28 +269,56 @@ def _bounds(n: int, threads: int) -> list[int]:
     return [min(n, (n_blocks * j // threads) * BLOCK) for j in range(threads + 1)]
 
 
+def complete_build(ints: np.ndarray) -> bool | None:
+    """The build of the tick kernel a configuration runs on (its law codes ``ints``, the
+    kernel's ``ints``): None, the *core* build, or True, the *complete* one.
+
+    Both are :func:`tick_range`, compiled from the same source for its last argument
+    ``complete`` None or True. Under None numba's branch pruning (a condition on an
+    argument typed None is decided before typing) takes out the laws the core build
+    leaves out, so they are never typed, lowered or optimised in its compile: the
+    published linear plants, the LTI controller (Youla, any discrete state-space
+    controller), the PID family, the LQG observer, the course follower and the PWM
+    driver. The core build holds the rest: the generated plant, state feedback (fixed or
+    scheduled gains, integral action), given and recorded commands, the tilt estimators,
+    every sensor, the ideal and torque-limited actuators. It is about a fifth less code
+    to compile, which is what a first run on an empty cache waits for
+    (benchmarks/README.md, "Two builds"). A configuration always runs on the same build,
+    so the same file gives the same numbers, bit for bit, wherever it runs.
+    """
+    plant, ref_kind, ctrl, act, est = ints[0], ints[2], ints[3], ints[4], ints[6]
+    core = (plant == L.PLANT_NONLINEAR and ref_kind != L.REF_COURSE
+            and ctrl not in (L.CTRL_PID, L.CTRL_LTI) and act != L.ACT_PWM
+            and est != L.EST_OBSERVER)
+    return None if core else True
+
+
 def tick_kernel(*args: Any, threads: int | None = None) -> None:
     """:func:`tick_range` over every robot, the robots shared among ``threads`` threads
     (by default ``numba.get_num_threads()``) in whole blocks (each robot's run is
-    independent of the others, so the result does not depend on the split).
+    independent of the others, so the result does not depend on the split), on the build
+    the configuration's laws need (:func:`complete_build`).
 
     The compiled code is serial and releases the GIL (``nogil``); the threads are Python's.
     A numba ``prange`` over the robots would compile the whole tick loop a second time as a
     parallel kernel, which doubles a cold compile for no speed.
     """
+    complete = complete_build(args[7])     # (ints)
     n = args[8].shape[0]        # y_all
     threads = min(_threads() if threads is None else threads, n // _MIN_ROBOTS_PER_THREAD,
                   -(-n // BLOCK))
-    if threads <= 1 or not tick_range.signatures:   # (the first call compiles: alone)
-        tick_range(0, n, *args)
+    if threads <= 1 or complete not in _READY:
+        # (the first call of a build compiles it: alone)
+        tick_range(0, n, *args, complete)
+        _READY.add(complete)
         return
     if not _POOL or _POOL[0]._max_workers < threads - 1:
         _POOL[:] = [ThreadPoolExecutor(max_workers=threads - 1,
                                        thread_name_prefix="twipkit-engine")]
     bounds = _bounds(n, threads)
-    futures = [_POOL[0].submit(tick_range, bounds[j], bounds[j + 1], *args)
+    futures = [_POOL[0].submit(tick_range, bounds[j], bounds[j + 1], *args, complete)
                for j in range(1, threads)]
-    tick_range(bounds[0], bounds[1], *args)
+    tick_range(bounds[0], bounds[1], *args, complete)
     for f in futures:
         f.result()
 
@@ -344,12 +373,12 @@ def _rk4_linear(S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np.ndarray,
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _derivative(plant: int, S: np.ndarray, b: int, nl: int, A: np.ndarray, B: np.ndarray,
                 E: np.ndarray, y: np.ndarray, out: np.ndarray, XD: np.ndarray,
-                unused: np.ndarray) -> None:
+                unused: np.ndarray, complete: bool | None) -> None:
     """``y'`` of lanes 0 .. nl-1 of block b under the block's input and force rows into
     ``XD`` (8 rows): the generated model over the lanes at once (the RK4's first stage,
     :func:`twipkit.sim.engine.compiled._stage_lanes`), or the linear one lane by lane."""
     W = BLOCK
-    if plant != L.PLANT_LINEAR:
+    if complete is None or plant != L.PLANT_LINEAR:
         C._stage_lanes(S, b, nl, 0.0, unused, XD)
         return
     for lane in range(nl):
@@ -404,7 +433,7 @@ def _decide(b, i0, nl, k, t, slot, run, S, X, UQ, UC, y, r, U, sf_lanes, ref_kin
             e_idx, init_idx, yaw_gain, yaw_idx, Wt, table, s_t, table_k0, decide, delay, pend,
             pend_pos, act, voltage, af, latched, ast, P, s_p, n_ticks, record_meas, RD,
             rec_states, rec_xy, rec_cmd, rec_req, rec_ref, rec_meas, rec_est, end_slot,
-            u_prev_cmd, u_prev_app):
+            u_prev_cmd, u_prev_app, complete):
     """One tick's reference, controller (or the given commands), delay, actuator latch and record
     of lanes 0 .. nl-1 of block b (robots i0 ..) at tick k (time t, record slot slot):
     tick_range's arguments and work arrays of the same names."""
@@ -421,7 +450,7 @@ def _decide(b, i0, nl, k, t, slot, run, S, X, UQ, UC, y, r, U, sf_lanes, ref_kin
         ia = i * s_a
         if sf_lanes and slot < 0:
             pass
-        elif ref_kind == L.REF_COURSE:
+        elif complete is not None and ref_kind == L.REF_COURSE:
             for j in range(L.N_Y):
                 y[j] = S[b, j * W + lane]
             laws.pure_pursuit(y, CW, CP, CS[i], r)
@@ -439,7 +468,7 @@ def _decide(b, i0, nl, k, t, slot, run, S, X, UQ, UC, y, r, U, sf_lanes, ref_kin
             u_req[1] = cmd[i, 1]
         elif sf_lanes:
             pass       # (_sf_row above)
-        elif ctrl == L.CTRL_LTI:
+        elif complete is not None and ctrl == L.CTRL_LTI:
             laws.lti_controller(x, r, Ak, Bk, Ck, Dk, e_idx, init_idx, yaw_gain,
                                 yaw_idx, Wt, x_op, u_op, cst[i], u_req)
         elif ctrl == L.CTRL_PLAYBACK:
@@ -450,7 +479,7 @@ def _decide(b, i0, nl, k, t, slot, run, S, X, UQ, UC, y, r, U, sf_lanes, ref_kin
                               u_req)
         else:
             _control(ctrl, x, r, cst[i], K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns, prem,
-                     grid_phi, grid_rate, grid_index, cf, ci, dt, u_req)
+                     grid_phi, grid_rate, grid_index, cf, ci, dt, u_req, complete)
         if decide == 1:
             continue   # the request only (UREQ)
         # computation delay
@@ -494,7 +523,7 @@ def _decide(b, i0, nl, k, t, slot, run, S, X, UQ, UC, y, r, U, sf_lanes, ref_kin
             if act == L.ACT_PWM:    # (the only actuator law that reads the state)
                 for j in range(L.N_Y):
                     y[j] = S[b, j * W + lane]
-            _actuate(act, voltage, y, lat, ast[i], af, P[i * s_p], U)
+            _actuate(act, voltage, y, lat, ast[i], af, P[i * s_p], U, complete)
             rec_cmd[i, slot, 0] = U[0]
             rec_cmd[i, slot, 1] = U[1]
 
@@ -550,7 +579,7 @@ def _lanes_out(b, i0, nl, run, S, X, UQ, y_all, active, status, end_time, XH, UR
 # (a piece of tick_range: compiled on its own, inlined by LLVM; tick_range's docstring)
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", forceinline=True)
 def _estimate(b, i0, nl, observe, run, S, est, RD, EC, ES, X, Z, outputs, Ad, Bd, Cm, Kg,
-              ox_op, ou_op, u_prev_cmd):
+              ox_op, ou_op, u_prev_cmd, complete):
     """The estimator of lanes 0 .. nl-1 of block b (robots i0 ..) on their readings at a tick
     (observe: not a call's resumed first tick), into their estimates X: tick_range's arguments
     and work arrays of the same names."""
@@ -564,7 +593,7 @@ def _estimate(b, i0, nl, observe, run, S, est, RD, EC, ES, X, Z, outputs, Ad, Bd
                 continue
             i = i0 + lane
             x = X[lane]
-            if est == L.EST_OBSERVER:
+            if complete is not None and est == L.EST_OBSERVER:
                 if observe:
                     laws.linear_observer(RD[i], u_prev_cmd[i], EC, outputs, Ad, Bd,
                                          Cm, Kg, ox_op, ou_op, ES[i], x)
@@ -600,7 +629,7 @@ def _held_inputs(b, i0, nl, t, h, run, S, F, forces, d_start, d_end, d_vec, d_ma
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", forceinline=True)
 def _substep_inputs(b, i0, nl, t_mid, first, steady, slot, run, S, F, y, U, act, voltage,
                     latched, ast, af, P, s_p, forces, d_start, d_end, d_vec, d_mag, s_d,
-                    rec_cmd, u_prev_app):
+                    rec_cmd, u_prev_app, complete):
     """The actuator's output over a substep (asked again at each substep unless steady) and the
     forces at its midpoint t_mid, lane by lane into the input rows of block b's lanes 0 .. nl-1
     (robots i0 ..); first: the tick's first substep (its output recorded in slot slot):
@@ -616,7 +645,7 @@ def _substep_inputs(b, i0, nl, t_mid, first, steady, slot, run, S, F, y, U, act,
             if act == L.ACT_PWM:    # (the only actuator law reading the state)
                 for j in range(L.N_Y):
                     y[j] = S[b, j * W + lane]
-            _actuate(act, voltage, y, latched[i], ast[i], af, P[i * s_p], U)
+            _actuate(act, voltage, y, latched[i], ast[i], af, P[i * s_p], U, complete)
             if first and slot >= 0:
                 rec_cmd[i, slot, 0] = U[0]
                 rec_cmd[i, slot, 1] = U[1]
@@ -641,7 +670,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
                 d_vec, d_mag, SC, SR, SS, RD, NK, NS, EC, ES, outputs, Ad, Bd, Cm, Kg,
                 ox_op, ou_op, u_prev_cmd, u_prev_app, rec_states, rec_xy, rec_cmd,
-                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, sel, S):
+                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, sel, S, complete):
     """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of robots lo .. hi-1.
 
     Robots run in blocks of ``BLOCK`` lanes (lo a multiple of it), the time loop outside:
@@ -671,6 +700,11 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     t``, the rows ``ref_a[k - ref_k0]`` a caller tabulated, or the course follower
     (:func:`~twipkit.sim.engine.laws.pure_pursuit`: the course ``CW``, its config ``CP``,
     the robots' progress ``CS``, evaluated at each tick from the true position).
+
+    ``complete``: None, the core build, or True, the complete build (:func:`complete_build`:
+    under None the laws only the complete build holds are pruned before typing, here, in
+    the pieces, :func:`~twipkit.sim.engine.compiled._control` and
+    :func:`~twipkit.sim.engine.compiled._actuate`).
 
     ``XH`` (N, 6) and ``UREQ`` (N, 2) hold the latest estimate and request across calls;
     ``NK`` (kinds, ``NK_WIDTH``, N) uint64 each robot's noise keys, ``NS`` (kinds, N) the
@@ -782,7 +816,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 # accelerometer's), every lane at once
                 _held_inputs(b, i0, nl, t, h, run, S, F, forces, d_start,
                              d_end, d_vec, d_mag, s_d, u_prev_app)
-                _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
+                _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4, complete)
             # the sensors due at the tick, each over the lanes at once (the derivative
             # under the input held before it), then the estimator
             if sensors and observe:
@@ -792,7 +826,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 if fast:
                     readout_mean(SC, SS, RD, i0, nl, run)
             _estimate(b, i0, nl, observe, run, S, est, RD, EC, ES, X, Z, outputs,
-                      Ad, Bd, Cm, Kg, ox_op, ou_op, u_prev_cmd)
+                      Ad, Bd, Cm, Kg, ox_op, ou_op, u_prev_cmd, complete)
             if k == k1:
                 break      # the closing observation only
             slot = _record_slot(k, every, n_ticks, n_slots)
@@ -811,7 +845,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     decide, delay, pend, pend_pos, act, voltage, af, latched, ast,
                     P, s_p, n_ticks, record_meas, RD, rec_states, rec_xy, rec_cmd,
                     rec_req, rec_ref, rec_meas, rec_est, end_slot, u_prev_cmd,
-                    u_prev_app)
+                    u_prev_app, complete)
             if decide != 0 or k == n_ticks:
                 break
             for jj in range(substeps):
@@ -825,9 +859,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 _substep_inputs(b, i0, nl, t_mid, first, steady, slot, run, S,
                                 F, y, U, act, voltage, latched, ast, af, P,
                                 s_p, forces, d_start, d_end, d_vec, d_mag, s_d,
-                                rec_cmd, u_prev_app)
+                                rec_cmd, u_prev_app, complete)
                 # the plant over the substep, every lane at once
-                if plant == L.PLANT_LINEAR:
+                if complete is not None and plant == L.PLANT_LINEAR:
                     _rk4_linear(S, b, nl, A, B, E, h, limit, t_j + h, ys, tmp, k1v, k2v,
                                 k3v, k4v)
                 else:
@@ -836,7 +870,7 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 if fast and jj + 1 < substeps:
                     t_next = t + (jj + 1) * h
                     if need_xdot:
-                        _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4)
+                        _derivative(plant, S, b, nl, A, B, E, ys, tmp, XD, K4, complete)
                     sense(t_next, fast, S, b, W, C._RK * W, i0, nl, run, SC, SR, SS, RD,
                           NK, NS, Z, ZU, now)
             for lane in range(nl):

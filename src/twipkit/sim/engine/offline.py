@@ -85,7 +85,7 @@ def control_ticks(code: int, X: np.ndarray, R: np.ndarray, k0: int, dt: float,
                 laws.playback(table, i * s_t, k0 + k, U[i, k])
             else:
                 _control(code, X[i, k], R[i, k], st, K, Nr, x_op, u_op, Ki, int_idx, Ks, Ns,
-                         prem, grid_phi, grid_rate, grid_index, cf, ci, dt, U[i, k])
+                         prem, grid_phi, grid_rate, grid_index, cf, ci, dt, U[i, k], True)
 
 
 class ControllerSteps:
@@ -269,7 +269,7 @@ def actuate_substep(code: int, voltage: bool, Y: np.ndarray, LAT: np.ndarray,
     its state in ``AST[i]`` (lag torques; the PWM driver's last voltages and supply)."""
     s_p = 1 if P.shape[0] > 1 else 0
     for i in range(Y.shape[0]):
-        _actuate(code, voltage, Y[i], LAT[i], AST[i], af, P[i * s_p], U[i])
+        _actuate(code, voltage, Y[i], LAT[i], AST[i], af, P[i * s_p], U[i], True)
 
 
 class ActuatorSteps:

@@ -72,46 +72,62 @@ def wait_background(timeout: float = 600.0) -> bool:
 
 
 # --------------------------------------------------------------------------- warm-ups
-def _scenario(name: str) -> None:
-    """A tiny run of kernel ``name`` through :func:`~twipkit.sim.engine.simulate` (its
-    arguments made as every run makes them, so the same compiled signature)."""
+BUILDS = ("core", "complete")
+"""The tick kernel's two builds (:func:`twipkit.sim.engine.kernel.complete_build`), in the
+order a warm-up compiles them."""
+
+
+def _scenario(build: str) -> None:
+    """A tiny run of the tick kernel's ``build`` through
+    :func:`~twipkit.sim.engine.simulate` (its arguments made as every run makes them, so
+    the same compiled signature)."""
+    from twipkit.control.pid import ControllerUnits, PIDBalanceController, PIDGains
     from twipkit.control.scheduled import conventional_controller
     from twipkit.model import load_model
     from twipkit.sim.engine import simulate
 
     m = load_model("muhammad2013")
-    c = conventional_controller(m, dt=1e-3)     # (Muhammad et al. 2013's single gain)
+    if build == "core":
+        c = conventional_controller(m, dt=1e-3)     # (Muhammad et al. 2013's single gain)
+    else:       # (a PID controller runs on the complete build)
+        c = PIDBalanceController(dt=1e-3, balance=PIDGains(kp=60.0, kd=6.0),
+                                 units=ControllerUnits.si())
     x0 = [0.0, 0.0, 0.0, 0.0, 0.05, 0.0]
-    # (every configuration compiles the tick kernel's one signature; this one, with a
+    # (every configuration of a build compiles its one signature; this one, with a
     # computation delay, is the one compile_plan.py was recorded on)
     r = simulate(m, c, duration=2e-3, x0=x0, delay_ticks=1)
     if r.kernel != "compiled":  # pragma: no cover - the engine's dispatch changed
-        raise RuntimeError(f"the {name!r} warm-up ran {r.kernel!r}, not the tick kernel")
+        raise RuntimeError(f"the {build!r} warm-up ran {r.kernel!r}, not the tick kernel")
 
 
-def warm_up(name: str) -> dict[str, Any]:
-    """Compile (or load) kernel ``name`` (:data:`KERNELS`) in this process: what it did
-    (``compiled``: numba compiled the entry point here, else it was loaded from the
-    cache), wall and CPU seconds."""
+def warm_up(name: str) -> list[dict[str, Any]]:
+    """Compile (or load) kernel ``name`` (:data:`KERNELS`) in this process, each of its
+    builds (:data:`BUILDS`): per build what it did (``compiled``: numba compiled the
+    entry point here, else it was loaded from the cache), wall and CPU seconds."""
     entry = _entry(name)
-    misses = sum(entry.stats.cache_misses.values())
-    t0, c0 = time.perf_counter(), time.process_time()
-    _scenario(name)
-    return {"kernel": name, "compiled": sum(entry.stats.cache_misses.values()) > misses,
-            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+    rows = []
+    for build in BUILDS:
+        misses = sum(entry.stats.cache_misses.values())
+        t0, c0 = time.perf_counter(), time.process_time()
+        _scenario(build)
+        rows.append({"kernel": f"{name} ({build} build)",
+                     "compiled": sum(entry.stats.cache_misses.values()) > misses,
+                     "wall_s": time.perf_counter() - t0,
+                     "cpu_s": time.process_time() - c0})
+    return rows
 
 
 def precompile(kernels: Iterable[str] | None = None,
                report: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """Compile (or load) every kernel in this process (``twip precompile``): one
-    :func:`warm_up` each, ``report`` called with each result."""
+    :func:`warm_up` each, ``report`` called with each build's result."""
     jit._started.append(0)      # (no background compile: this process compiles them all)
     out = []
     for name in KERNELS if kernels is None else kernels:
-        row = warm_up(name)
-        out.append(row)
-        if report is not None:
-            report(row)
+        for row in warm_up(name):
+            out.append(row)
+            if report is not None:
+                report(row)
     return out
 
 
@@ -179,7 +195,7 @@ def record_plan() -> list[tuple[str, str, tuple[str, ...]]]:
             pass
 
     with event.install_listener("numba:compile", Record()):
-        _scenario("tick")
+        _scenario("core")
     return rows
 
 
@@ -282,9 +298,9 @@ def _background(kernels: list[str]) -> None:
                 write(f"{name}: {n} compiled in {time.perf_counter() - t0:.1f} s "
                       f"({time.process_time() - c0:.1f} s CPU)")
                 continue
-            row = warm_up(name)
-            write(f"{name}: {'compiled' if row['compiled'] else 'loaded'} in "
-                  f"{row['wall_s']:.1f} s ({row['cpu_s']:.1f} s CPU)")
+            for row in warm_up(name):
+                write(f"{row['kernel']}: {'compiled' if row['compiled'] else 'loaded'} "
+                      f"in {row['wall_s']:.1f} s ({row['cpu_s']:.1f} s CPU)")
         except Exception as exc:  # logged; the kernel compiles on first use
             write(f"{name}: failed: {type(exc).__name__}: {exc}")
     write(f"done, process CPU {time.process_time():.1f} s")
