@@ -846,30 +846,73 @@ print(time.perf_counter() - t1, time.perf_counter() - t0, r.kernel)
 """
 
 
+FILING_COMMIT = "06e1a50"
+"""main when issue 9 was filed: its first compiled run (ideal state feedback, the only loop it
+compiled; the rest ran in numpy) took 9.1 s on an empty cache then, on that day's machine
+(its benchmarks/results.json): the "about 9 s" the first run must not exceed. It is run
+again here, side by side, since machines differ."""
+
+
+def _timed_child(script: str, env: dict[str, str]) -> tuple[list[str], float]:
+    """A fresh Python process's printed words and its CPU seconds."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          check=True, env=env)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return proc.stdout.split(), (after.ru_utime + after.ru_stime) - (before.ru_utime +
+                                                                     before.ru_stime)
+
+
+def filing_first_run() -> dict[str, Any] | None:
+    """The first compiled run of :data:`FILING_COMMIT` (its ``src`` and its own start
+    script, from git) on an empty cache; None where git or the commit is not at hand."""
+    import re
+
+    with tempfile.TemporaryDirectory() as tree:
+        try:
+            archive = subprocess.run(["git", "-C", str(HERE.resolve().parent), "archive",
+                                      FILING_COMMIT, "src", "benchmarks/run.py"],
+                                     capture_output=True, check=True)
+            subprocess.run(["tar", "-x", "-C", tree], input=archive.stdout, check=True)
+        except (OSError, subprocess.CalledProcessError):
+            print(f"  (no baseline: git archive {FILING_COMMIT} failed)")
+            return None
+        text = Path(tree, "benchmarks", "run.py").read_text()
+        script = re.search(r'JIT = r"""(.*?)\n# vectorisation', text, re.S).group(1)
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache, "PYTHONPATH": str(Path(tree, "src"))}
+            words, cpu = _timed_child(script, env)
+    print(f"  the first compiled run at {FILING_COMMIT} (issue 9 filed), the same machine: "
+          f"{float(words[0]):.2f} s, {cpu:.2f} s of CPU")
+    return {"commit": FILING_COMMIT, "first_run_s": float(words[0]), "process_cpu_s": cpu}
+
+
 def engine_start() -> dict[str, Any]:
-    """The tick kernel's first run with an empty numba cache, a cached run, and a cached
-    run of a new combination of laws (another controller, estimator and sensor set); with
-    the process's CPU time, which a loaded machine inflates far less than wall time (the
-    compile is single-threaded)."""
+    """The tick kernel's first run with an empty numba cache (its core build, and then on
+    another empty cache the complete build: kernel.complete_build), a cached run, and a
+    cached run of a new combination of laws (another controller, estimator and sensor
+    set); with the process's CPU time, which a loaded machine inflates far less than wall
+    time (the compile is single-threaded); and the first compiled run at the issue's
+    filing, side by side (:func:`filing_first_run`)."""
     out: dict[str, Any] = {}
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        for name, kind in (("empty_cache", "a"), ("cached", "a"), ("cached_new_combo", "b")):
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            proc = subprocess.run([sys.executable, "-c", ENGINE_START.format(kind=kind)],
-                                  capture_output=True, text=True, check=True, env=env)
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-            first, total, kernel = proc.stdout.split()
+    cases = (("empty_cache", "a"), ("cached", "a"), ("cached_new_combo", "b"),
+             ("empty_cache_complete", "b"))
+    with tempfile.TemporaryDirectory() as cache, \
+            tempfile.TemporaryDirectory() as other:
+        for name, kind in cases:
+            env = {**os.environ, "NUMBA_CACHE_DIR": other if name.endswith("complete")
+                   else cache}
+            (first, total, kernel), cpu = _timed_child(ENGINE_START.format(kind=kind), env)
             out[f"{name}_first_run_s"] = float(first)
             out[f"{name}_process_s"] = float(total)
             out[f"{name}_process_cpu_s"] = cpu
             print(f"  {name}: first simulate {float(first):.2f} s ({kernel}), whole script "
                   f"{float(total):.2f} s, {cpu:.2f} s of CPU")
-            if name == "empty_cache":
+            if name.startswith("empty_cache"):
                 # the cached runs after the background compile (it compiled the tick
-                # kernel's second half of laws meanwhile)
+                # kernel's second half of laws meanwhile, and the other build)
                 _wait_background(env)
+    out["filing"] = filing_first_run()
     return out
 
 
@@ -921,9 +964,20 @@ def engine_verdicts(e: dict[str, Any]) -> list[str]:
                  f"{fig(b.get('realistic_over_ideal_figures'))} (target >= 1/3: "
                  f"{v(b['realistic_over_ideal'] >= 1 / 3)})")
     st = e["start"]
-    lines.append(f"empty-cache first run {st['empty_cache_first_run_s']:.1f} s, process CPU "
-                 f"{st['empty_cache_process_cpu_s']:.1f} s (target: no "
-                 f"slower than about 9 s: {v(st['empty_cache_first_run_s'] <= 9)}); cached "
+    base = st.get("filing")
+    first = st["empty_cache_first_run_s"]
+    if base:
+        against = (f"the first compiled run at the issue's filing ({base['commit']}), "
+                   f"the same machine: {base['first_run_s']:.1f} s: "
+                   f"{v(first <= base['first_run_s'])}")
+    else:
+        against = f"about 9 s: {v(first <= 9)}"
+    complete = st.get("empty_cache_complete_first_run_s")
+    lines.append(f"empty-cache first run {first:.1f} s (core build), process CPU "
+                 f"{st['empty_cache_process_cpu_s']:.1f} s (target: no slower than "
+                 f"{against})"
+                 + ("" if complete is None else
+                    f"; complete build {complete:.1f} s") + "; cached "
                  f"{st['cached_first_run_s']:.2f} s, new combination cached "
                  f"{st['cached_new_combo_first_run_s']:.2f} s (target < 1 s: "
                  f"{v(max(st['cached_first_run_s'], st['cached_new_combo_first_run_s']) < 1)})")
