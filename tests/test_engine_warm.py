@@ -88,6 +88,7 @@ def test_a_compile_waits_for_another_holder_of_the_functions_lock():
     holds it makes the compile wait; it compiles, or loads, once it is free."""
     f = njit(cache=True)(_square_plus)
     f.__class__ = jit._Entry
+    f._cache.flush()                # (not in the cache: a compile)
     path = jit.lock_path(f)
     assert path is not None and path.endswith(".lock")
     assert os.path.dirname(path) == f._cache._cache_path      # beside the cache index
@@ -105,6 +106,33 @@ def test_a_compile_waits_for_another_holder_of_the_functions_lock():
     assert acquired.wait(10.0)
     assert f(2.0) == 5.0
     assert released.is_set()        # the compile (or load) came after the holder let go
+    t.join()
+
+
+def test_a_signature_in_the_cache_loads_while_another_holds_the_functions_lock():
+    """The lock keeps two compiles of one function apart; a signature the cache holds
+    loads at once (the tick kernel's one build, while the background process compiles the
+    other under the kernel's lock)."""
+    f = njit(cache=True)(_square_plus)
+    f.__class__ = jit._Entry
+    assert f(2.0) == 5.0            # compiled, or loaded: now in the cache
+    g = njit(cache=True)(_square_plus)
+    g.__class__ = jit._Entry
+    acquired, released = threading.Event(), threading.Event()
+
+    def hold():
+        with jit.cache_lock(jit.lock_path(g)) as held:
+            assert held
+            acquired.set()
+            time.sleep(2.0)
+            released.set()
+
+    t = threading.Thread(target=hold)
+    t.start()
+    assert acquired.wait(10.0)
+    assert g(3.0) == 10.0
+    assert not released.is_set()    # loaded with the lock still held
+    assert sum(g.stats.cache_hits.values()) == 1
     t.join()
 
 

@@ -169,13 +169,28 @@ class _FastFlagsCompiler(_FunctionCompiler):
         return _Flags(super()._customize_flags(flags))
 
 
+def _in_cache(dispatcher: Any, sig: Any) -> bool:
+    """Whether ``dispatcher``'s cache index holds machine code for ``sig`` (False where
+    that cannot be read: another numba's cache layout)."""
+    try:
+        cache = dispatcher._cache
+        key = cache._index_key(sig, dispatcher.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:   # pragma: no cover - another numba's cache layout
+        return False
+
+
 class _Locked(CPUDispatcher):
     """A cached numba function that compiles under its file lock (:func:`cache_lock`), so
-    another process compiling it at the same time is waited for and its result loaded."""
+    another process compiling it at the same time is waited for and its result loaded.
+
+    A signature the cache holds already loads without the lock: the lock is the
+    function's, and another process may hold it compiling another signature (the tick
+    kernel's other build: a run must not wait for that)."""
 
     def compile(self, sig: Any) -> Any:
         args, _ = sigutils.normalize_signature(sig)
-        if tuple(args) in self.overloads:
+        if tuple(args) in self.overloads or _in_cache(self, tuple(args)):
             return super().compile(sig)
         # numba's compiler lock first: a thread of this process never holds a file lock
         # while it waits for the compiler lock (another thread holding the compiler lock
