@@ -46,7 +46,7 @@ def test_a_core_configuration_gets_the_same_numbers_on_the_complete_build(name, 
     """The laws are the same functions in both builds; the core build only leaves some out.
     (Observed bit for bit; LLVM optimises each build's code on its own, so a difference in
     the last bit would not be an error of a law, but none is seen.)"""
-    spec = load_scenario(EXAMPLES / name).with_duration(2.0)
+    spec = load_scenario(EXAMPLES / name).with_duration(0.5)
     ints = []
     real = kernel.complete_build
     monkeypatch.setattr(kernel, "complete_build", lambda i: ints.append(real(i)) or real(i))

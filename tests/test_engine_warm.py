@@ -118,13 +118,13 @@ def test_a_signature_in_the_cache_loads_while_another_holds_the_functions_lock()
     assert f(2.0) == 5.0            # compiled, or loaded: now in the cache
     g = njit(cache=True)(_square_plus)
     g.__class__ = jit._Entry
-    acquired, released = threading.Event(), threading.Event()
+    acquired, loaded, released = threading.Event(), threading.Event(), threading.Event()
 
     def hold():
         with jit.cache_lock(jit.lock_path(g)) as held:
             assert held
             acquired.set()
-            time.sleep(2.0)
+            loaded.wait(30.0)       # (held until the load is done, or for 30 s)
             released.set()
 
     t = threading.Thread(target=hold)
@@ -132,6 +132,7 @@ def test_a_signature_in_the_cache_loads_while_another_holds_the_functions_lock()
     assert acquired.wait(10.0)
     assert g(3.0) == 10.0
     assert not released.is_set()    # loaded with the lock still held
+    loaded.set()
     assert sum(g.stats.cache_hits.values()) == 1
     t.join()
 
