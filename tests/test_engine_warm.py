@@ -243,15 +243,46 @@ def test_the_tick_laws_plan_is_what_the_tick_kernel_compiles(model):
     change of a law's arguments: python -m twipkit.sim.engine.warm --write-plan."""
     from twipkit.sim.engine import compile_plan
 
-    c = build_controller(model, {"kind": "conventional"}, 1e-3)
-    simulate(model, c, duration=0.002, x0=X0, delay_ticks=1)     # the tick kernel
-    entries = warm.plan()
-    assert len(entries) == len(compile_plan.TICK_LAWS) >= 10
-    stale = [(law.py_func.__name__, sig) for law, sig in entries
-             if sig not in law.overloads
-             and law._cache.load_overload(sig, law.targetctx) is None]
-    assert not stale, ("the plan is stale: python -m twipkit.sim.engine.warm --write-plan",
-                       stale)
+    for build in warm.BUILDS:
+        warm._scenario(build)                # (a run of that build)
+    for build, table in (("core", compile_plan.TICK_LAWS),
+                         ("complete", compile_plan.TICK_LAWS_COMPLETE)):
+        entries = warm.plan(build)
+        assert len(entries) == len(table) >= 10
+        stale = [(law.py_func.__name__, sig) for law, sig in entries
+                 if sig not in law.overloads
+                 and law._cache.load_overload(sig, law.targetctx) is None]
+        assert not stale, ("the plan is stale: python -m twipkit.sim.engine.warm "
+                           "--write-plan", build, stale)
+    # the complete build's plan has its own pieces and the laws only it holds
+    names = {build: {law.py_func.__name__ for law, _ in warm.plan(build)}
+             for build in warm.BUILDS}
+    assert {"linear_observer", "lti_controller", "_pid_control"} <= names["complete"]
+    assert not {"linear_observer", "lti_controller", "_pid_control"} & names["core"]
+
+
+def test_the_background_compile_takes_the_plan_of_the_build_its_process_runs_first(
+        monkeypatch, tmp_path):
+    """A process that started a background compile names the build it runs first
+    (jit.BUILD_FILE); the background process takes that build's plan."""
+    monkeypatch.setattr(warm, "cache_dir", lambda: str(tmp_path))
+    monkeypatch.setenv(jit.ENV_FOR, "4242")
+    assert warm._announced() is None                     # (not said yet)
+    path = tmp_path / jit.BUILD_FILE.format(pid=4242)
+    for build in warm.BUILDS:
+        path.write_text(build)
+        assert warm._announced() == build
+    path.write_text("neither")
+    assert warm._announced() is None
+    # the kernel writes it at its first call, where this process started the compile
+    monkeypatch.setattr(jit, "_started", [0])
+    monkeypatch.setattr(jit, "lock_path", lambda d: str(tmp_path / "tick_range.lock"))
+    kernel._announce(True)
+    assert (tmp_path / jit.BUILD_FILE.format(pid=os.getpid())).read_text() == "complete"
+    monkeypatch.setattr(jit, "_started", [])
+    (tmp_path / jit.BUILD_FILE.format(pid=os.getpid())).unlink()
+    kernel._announce(None)                               # (no background: nothing)
+    assert not (tmp_path / jit.BUILD_FILE.format(pid=os.getpid())).exists()
 
 
 _FIRST = r"""

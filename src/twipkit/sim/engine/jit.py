@@ -210,8 +210,13 @@ ENV_OPT_OUT = "TWIPKIT_PRECOMPILE"
 """Environment variable: ``0`` (or ``no``, ``off``, ``false``) turns the background compile
 off."""
 _ENV_WORKER = "TWIPKIT_PRECOMPILE_WORKER"   # set in the background process itself
+ENV_FOR = "TWIPKIT_PRECOMPILE_FOR"  # the pid of the process a background compile works for
 _BUSY = "twipkit-precompile.busy"
 _LOG = "twipkit-precompile.log"
+BUILD_FILE = "twipkit-build.{pid}"
+"""In the cache folder: the build of the tick kernel (``core`` or ``complete``) process
+``pid`` runs first, written where it started a background compile, which then compiles that
+build's laws (:func:`twipkit.sim.engine.warm.laws_backwards`)."""
 
 KERNELS: dict[str, tuple[str, str]] = {
     "tick": ("twipkit.sim.engine.kernel", "tick_range"),
@@ -320,6 +325,7 @@ def start_background(kernels: Iterable[str], cache: str) -> int:
     os.makedirs(cache, exist_ok=True)
     env = dict(os.environ)
     env[_ENV_WORKER] = "1"
+    env[ENV_FOR] = str(os.getpid())
     # the same twipkit as this process, whatever put it on sys.path here
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(
         os.path.abspath(__file__)))))

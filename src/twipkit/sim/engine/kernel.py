@@ -14,6 +14,7 @@ builds its arrays.
 from __future__ import annotations
 
 import math
+import os
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -22,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from twipkit.sim.engine import compiled as C
-from twipkit.sim.engine import laws, rng
+from twipkit.sim.engine import jit, laws, rng
 from twipkit.sim.engine import layout as L
 from twipkit.sim.engine.compiled import _actuate, _borrow, _control, _record_slot, _set_request
 from twipkit.sim.engine.jit import compiled_callers, inlined, kernel_defined
@@ -293,6 +294,23 @@ def complete_build(ints: np.ndarray) -> bool | None:
     return None if core else True
 
 
+def _announce(complete: bool | None) -> None:
+    """Tell this process's background compile, if it started one, which build it runs
+    first (:data:`twipkit.sim.engine.jit.BUILD_FILE`)."""
+    if jit._started != [0]:
+        return
+    path = jit.lock_path(tick_range)
+    if path is None:
+        return
+    try:
+        with open(os.path.join(os.path.dirname(path),
+                               jit.BUILD_FILE.format(pid=os.getpid())),
+                  "w", encoding="utf-8") as f:
+            f.write("core" if complete is None else "complete")
+    except OSError:     # (the background compile then takes the core build's laws)
+        pass
+
+
 def tick_kernel(*args: Any, threads: int | None = None) -> None:
     """:func:`tick_range` over every robot, the robots shared among ``threads`` threads
     (by default ``numba.get_num_threads()``) in whole blocks (each robot's run is
@@ -309,6 +327,8 @@ def tick_kernel(*args: Any, threads: int | None = None) -> None:
                   -(-n // BLOCK))
     if threads <= 1 or complete not in _READY:
         # (the first call of a build compiles it: alone)
+        if not _READY:
+            _announce(complete)
         tick_range(0, n, *args, complete)
         _READY.add(complete)
         return

@@ -33,6 +33,7 @@ options, wherever they are compiled.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
@@ -176,7 +177,7 @@ def _numba_type(text: str) -> Any:
     return eval(text, {"__builtins__": {}}, vars(types))   # (the plan file's own text)
 
 
-def record_plan() -> list[tuple[str, str, tuple[str, ...]]]:
+def record_plan(build: str = "core") -> list[tuple[str, str, tuple[str, ...]]]:
     """Compile the tick kernel here (on an empty cache: ``--write-plan`` runs it in a fresh
     process) and return each law's compile, in the order numba starts them: (module,
     name, the argument types' ``repr``)."""
@@ -195,13 +196,13 @@ def record_plan() -> list[tuple[str, str, tuple[str, ...]]]:
             pass
 
     with event.install_listener("numba:compile", Record()):
-        _scenario("core")
+        _scenario(build)
     return rows
 
 
 def write_plan(path: str | None = None) -> str:
-    """Record the tick kernel's law plan in a fresh process on an empty cache and write
-    it as :mod:`twipkit.sim.engine.compile_plan` (``--write-plan``)."""
+    """Record each build's law plan in a fresh process on an empty cache of its own and
+    write them as :mod:`twipkit.sim.engine.compile_plan` (``--write-plan``)."""
     import json
     import subprocess
     import tempfile
@@ -210,41 +211,49 @@ def write_plan(path: str | None = None) -> str:
 
     target = path or os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                   "compile_plan.py")
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache, ENV_OPT_OUT: "0"}
-        code = ("import json; from twipkit.sim.engine import warm; "
-                "print(json.dumps(warm.record_plan()))")
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             env=env, check=True).stdout
-    rows = json.loads(out.strip().splitlines()[-1])
+    plans = {}
+    for build in BUILDS:
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache, ENV_OPT_OUT: "0"}
+            code = ("import json; from twipkit.sim.engine import warm; "
+                    f"print(json.dumps(warm.record_plan({build!r})))")
+            out = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                                 text=True, env=env, check=True).stdout
+            plans[build] = json.loads(out.strip().splitlines()[-1])
     lines = ['"""The tick kernel\'s laws in the order numba starts compiling them, each with the',
-             "argument types it is compiled for (generated: ``python -m twipkit.sim.engine.warm",
-             "--write-plan``; tests/test_engine_warm.py checks it is current). The background",
-             "compile (:mod:`twipkit.sim.engine.warm`) compiles them from the end backwards.",
-             '"""', "", f"NUMBA = {numba.__version__!r}", "", "TICK_LAWS = ("]
-    for module, attr, args in rows:
-        lines.append(f"    ({module!r}, {attr!r}, (")
-        lines.extend(f"        {a!r}," for a in args)
-        lines.append("    )),")
-    lines.append(")")
+             "argument types it is compiled for, for each build (generated: ``python -m",
+             "twipkit.sim.engine.warm --write-plan``; tests/test_engine_warm.py checks it is",
+             "current). The background compile (:mod:`twipkit.sim.engine.warm`) compiles the",
+             "laws of the build its process runs first from the end backwards.",
+             '"""', "", f"NUMBA = {numba.__version__!r}"]
+    for build in BUILDS:
+        lines += ["", f"{_PLAN_NAMES[build]} = ("]
+        for module, attr, args in plans[build]:
+            lines.append(f"    ({module!r}, {attr!r}, (")
+            lines.extend(f"        {a!r}," for a in args)
+            lines.append("    )),")
+        lines.append(")")
     if max(len(line) for line in lines) > 100:
-        lines[6:6] = ["# ruff: noqa: E501  (a type's repr is one string)", ""]
+        lines[8:8] = ["# ruff: noqa: E501  (a type's repr is one string)", ""]
     with open(target, "w", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")
     return target
 
 
-def plan() -> list[tuple[Any, tuple[Any, ...]]]:
-    """(law, signature) of :mod:`twipkit.sim.engine.compile_plan`, in its order (under
-    another numba than the one that wrote it, a type may read differently: that law is
-    left out, or compiled for a signature the kernel does not use; time lost, nothing
-    else)."""
+_PLAN_NAMES = {"core": "TICK_LAWS", "complete": "TICK_LAWS_COMPLETE"}
+
+
+def plan(build: str = "core") -> list[tuple[Any, tuple[Any, ...]]]:
+    """(law, signature) of the ``build``'s plan in :mod:`twipkit.sim.engine.compile_plan`,
+    in its order (under another numba than the one that wrote it, a type may read
+    differently: that law is left out, or compiled for a signature the kernel does not
+    use; time lost, nothing else)."""
     import importlib
 
     from twipkit.sim.engine import compile_plan
 
     out = []
-    for module, attr, args in compile_plan.TICK_LAWS:
+    for module, attr, args in getattr(compile_plan, _PLAN_NAMES[build], ()):
         try:
             law = getattr(importlib.import_module(module), attr)
             out.append((law, tuple(_numba_type(a) for a in args)))
@@ -253,11 +262,38 @@ def plan() -> list[tuple[Any, tuple[Any, ...]]]:
     return out
 
 
+def _announced() -> str | None:
+    """The build the process this background compile works for runs first, once it has
+    said so (``kernel.BUILD_FILE``), else None."""
+    pid, path = os.environ.get(jit.ENV_FOR), cache_dir()
+    if not pid or path is None:
+        return None
+    try:
+        with open(os.path.join(path, jit.BUILD_FILE.format(pid=pid)), encoding="utf-8") as f:
+            build = f.read().strip()
+    except OSError:
+        return None
+    return build if build in BUILDS else None
+
+
 def laws_backwards() -> int:
     """Compile the plan's laws from its end backwards until meeting a law another process
-    compiled or is compiling (module comment); returns how many were compiled here."""
+    compiled or is compiling (module comment); returns how many were compiled here.
+
+    The plan is the core build's until the process this one works for says it runs the
+    complete build first (:func:`_announced`, asked before each law: it says so at its
+    first run, usually while this process compiles its first law or two), then the
+    complete build's, from its end (the laws compiled meanwhile are skipped)."""
+    plans = {build: plan(build) for build in BUILDS}
+    build, left = "core", {b: len(p) for b, p in plans.items()}
     done = 0
-    for law, sig in reversed(plan()):
+    while True:
+        if build == "core" and _announced() == "complete":
+            build = "complete"
+        left[build] -= 1
+        if left[build] < 0:
+            break
+        law, sig = plans[build][left[build]]
         if sig in law.overloads:
             continue
         with jit.cache_lock(jit.lock_path(law), timeout=0.0) as free:
@@ -304,6 +340,9 @@ def _background(kernels: list[str]) -> None:
         except Exception as exc:  # logged; the kernel compiles on first use
             write(f"{name}: failed: {type(exc).__name__}: {exc}")
     write(f"done, process CPU {time.process_time():.1f} s")
+    if path is not None and os.environ.get(jit.ENV_FOR):
+        with contextlib.suppress(OSError):   # (the build the caller announced)
+            os.remove(os.path.join(path, jit.BUILD_FILE.format(pid=os.environ[jit.ENV_FOR])))
 
 
 if __name__ == "__main__":
