@@ -912,7 +912,9 @@ def engine_start() -> dict[str, Any]:
                 # the cached runs after the background compile (it compiled the tick
                 # kernel's second half of laws meanwhile, and the other build)
                 _wait_background(env)
-    out["filing"] = filing_first_run()
+            if name == "empty_cache":
+                # right after it: a machine's speed drifts over minutes
+                out["filing"] = filing_first_run()
     return out
 
 
