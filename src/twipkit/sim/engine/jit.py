@@ -218,6 +218,11 @@ BUILD_FILE = "twipkit-build.{pid}"
 ``pid`` runs first, written where it started a background compile, which then compiles that
 build's laws (:func:`twipkit.sim.engine.warm.laws_backwards`)."""
 
+
+def build_file(cache: str, pid: int | str) -> str:
+    """The path of process ``pid``'s :data:`BUILD_FILE` in the cache folder ``cache``."""
+    return os.path.join(cache, BUILD_FILE.format(pid=pid))
+
 KERNELS: dict[str, tuple[str, str]] = {
     "tick": ("twipkit.sim.engine.kernel", "tick_range"),
 }

@@ -303,9 +303,8 @@ def _announce(complete: bool | None) -> None:
     if path is None:
         return
     try:
-        with open(os.path.join(os.path.dirname(path),
-                               jit.BUILD_FILE.format(pid=os.getpid())),
-                  "w", encoding="utf-8") as f:
+        with open(jit.build_file(os.path.dirname(path), os.getpid()), "w",
+                  encoding="utf-8") as f:
             f.write("core" if complete is None else "complete")
     except OSError:     # (the background compile then takes the core build's laws)
         pass

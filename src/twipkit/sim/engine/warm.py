@@ -269,7 +269,7 @@ def _announced() -> str | None:
     if not pid or path is None:
         return None
     try:
-        with open(os.path.join(path, jit.BUILD_FILE.format(pid=pid)), encoding="utf-8") as f:
+        with open(jit.build_file(path, pid), encoding="utf-8") as f:
             build = f.read().strip()
     except OSError:
         return None
@@ -342,7 +342,7 @@ def _background(kernels: list[str]) -> None:
     write(f"done, process CPU {time.process_time():.1f} s")
     if path is not None and os.environ.get(jit.ENV_FOR):
         with contextlib.suppress(OSError):   # (the build the caller announced)
-            os.remove(os.path.join(path, jit.BUILD_FILE.format(pid=os.environ[jit.ENV_FOR])))
+            os.remove(jit.build_file(path, os.environ[jit.ENV_FOR]))
 
 
 if __name__ == "__main__":
