@@ -13,6 +13,7 @@ import numba
 import numpy as np
 import pytest
 from numba import njit
+from numba.core import event
 
 from twipkit.control.factory import build_controller
 from twipkit.sim.engine import Stepper, compiled, jit, kernel, simulate, warm
@@ -83,15 +84,18 @@ def _square_plus(x):
     return x * x + 1.0
 
 
-def test_a_compile_waits_for_another_holder_of_the_functions_lock():
-    """The lock beside the cache: a process (here a thread on its own descriptor) that
-    holds it makes the compile wait; it compiles, or loads, once it is free."""
+def test_a_compile_waits_for_another_holder_of_its_signatures_lock():
+    """The lock of a signature, beside the cache: a process (here a thread on its own
+    descriptor) that holds it makes that signature's compile wait; it compiles, or loads,
+    once it is free."""
     f = njit(cache=True)(_square_plus)
     f.__class__ = jit._Entry
     f._cache.flush()                # (not in the cache: a compile)
-    path = jit.lock_path(f)
+    path = jit.lock_path(f, (numba.float64,))
     assert path is not None and path.endswith(".lock")
     assert os.path.dirname(path) == f._cache._cache_path      # beside the cache index
+    assert path not in (jit.lock_path(f), jit.lock_path(f, (numba.int64,)))
+    assert path == jit.lock_path(njit(cache=True)(_square_plus), (numba.float64,))
     acquired, released = threading.Event(), threading.Event()
 
     def hold():
@@ -109,10 +113,54 @@ def test_a_compile_waits_for_another_holder_of_the_functions_lock():
     t.join()
 
 
+def test_two_signatures_compile_at_once_and_only_their_saves_take_turns():
+    """Another signature's lock holds no compile back (the tick kernel's two builds
+    compile at once, in a run and its background process); the function's own lock holds
+    back a save into the function's one cache index (each save rewrites it whole: two at
+    once would each drop the other's entry), not the compile before it."""
+    f = njit(cache=True)(_square_plus)
+    f.__class__ = jit._Entry
+    f._cache.flush()
+    with jit.cache_lock(jit.lock_path(f, (numba.int64,))) as other:
+        assert other
+        assert f(2.0) == 5.0        # compiled while the other signature's lock is held
+    g = njit(cache=True)(_square_plus)
+    g.__class__ = jit._Entry
+    acquired, compiled, released = threading.Event(), threading.Event(), threading.Event()
+    seen = {}
+
+    class Compiled(event.Listener):
+        def on_start(self, ev):
+            pass
+
+        def on_end(self, ev):
+            if ev.data["dispatcher"] is g:
+                compiled.set()
+
+    def hold():
+        with jit.cache_lock(jit.lock_path(g)) as held:
+            assert held
+            acquired.set()
+            seen["compiled while held"] = compiled.wait(30.0)
+            time.sleep(0.2)
+            released.set()
+
+    t = threading.Thread(target=hold)
+    t.start()
+    assert acquired.wait(10.0)
+    with event.install_listener("numba:compile", Compiled()):
+        assert g(3) == 10
+        saved_after_release = released.is_set()
+    t.join()
+    assert seen["compiled while held"]      # the compile did not wait for the lock
+    assert saved_after_release              # its save did
+    index = g._cache._cache_file._load_index()
+    assert {key[0] for key in index} == {(numba.float64,), (numba.int64,)}
+
+
 def test_a_signature_in_the_cache_loads_while_another_holds_the_functions_lock():
-    """The lock keeps two compiles of one function apart; a signature the cache holds
-    loads at once (the tick kernel's one build, while the background process compiles the
-    other under the kernel's lock)."""
+    """A signature the cache holds loads at once, whoever holds the function's lock (the
+    background process saving the tick kernel's other build under it)."""
     f = njit(cache=True)(_square_plus)
     f.__class__ = jit._Entry
     assert f(2.0) == 5.0            # compiled, or loaded: now in the cache
@@ -264,14 +312,19 @@ def test_the_tick_laws_plan_is_what_the_tick_kernel_compiles(model):
 def test_the_background_compile_takes_the_plan_of_the_build_its_process_runs_first(
         monkeypatch, tmp_path):
     """A process that started a background compile names the build it runs first
-    (jit.BUILD_FILE); the background process takes that build's plan."""
+    (jit.BUILD_FILE); the background process takes that build's plan, and after the laws
+    compiles the other build first."""
     monkeypatch.setattr(warm, "cache_dir", lambda: str(tmp_path))
     monkeypatch.setenv(jit.ENV_FOR, "4242")
     assert warm._announced() is None                     # (not said yet)
+    assert warm._other_build_first() == warm.BUILDS
     path = tmp_path / jit.BUILD_FILE.format(pid=4242)
     for build in warm.BUILDS:
         path.write_text(build)
         assert warm._announced() == build
+        # (the background process compiles the other build first, beside the caller)
+        order = warm._other_build_first()
+        assert sorted(order) == sorted(warm.BUILDS) and order[-1] == build
     path.write_text("neither")
     assert warm._announced() is None
     # the kernel writes it at its first call, where this process started the compile

@@ -26,21 +26,26 @@ the tick loop's first compile: the nine call sites of ``sincos`` and the three o
 ``atan2``/``log_pos``/``sincos_turns53`` cost about 4 s of CPU of 27; the same machine
 code either way, so the same numbers).
 
-Every engine function compiles under a file lock beside its cache files
-(:func:`cache_lock`): a process that finds a function missing from the cache while another
-process compiles it waits for that compile and loads the result, rather than compiling it a
-second time (a test session and a command run at once; the background compile of
-:mod:`twipkit.sim.engine.warm`). A kernel entry point (:func:`compiled_callers`' ``entries``)
-that starts compiling starts a background process that compiles the other kernels
-(:func:`entry_compiling`, :mod:`twipkit.sim.engine.warm`); so does the import of the tick
-kernel's module where the cache lacks that kernel (:func:`kernel_defined`: the compile then
-overlaps the caller's set-up of its first run).
+Every engine function compiles under a file lock beside its cache files, one per
+signature (:func:`cache_lock`, :func:`lock_path`): a process that finds a signature missing
+from the cache while another process compiles it waits for that compile and loads the
+result, rather than compiling it a second time (a test session and a command run at once;
+the background compile of :mod:`twipkit.sim.engine.warm`). Two signatures of one function
+(the tick kernel's two builds) compile at once in two processes; only their saves into the
+function's one cache index take turns, under the function's own lock.
+
+A kernel entry point (:func:`compiled_callers`' ``entries``) that starts compiling starts a
+background process that compiles the other kernels (:func:`entry_compiling`,
+:mod:`twipkit.sim.engine.warm`); so does the import of the tick kernel's module where the
+cache lacks that kernel (:func:`kernel_defined`: the compile then overlaps the caller's
+set-up of its first run).
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
 import inspect
 import os
 import time
@@ -52,7 +57,7 @@ import numba
 import numpy as np
 from numba import njit
 from numba.core import event, sigutils
-from numba.core.caching import NullCache
+from numba.core.caching import FunctionCache, NullCache
 from numba.core.codegen import JITCodeLibrary
 from numba.core.compiler import Compiler, Flags
 from numba.core.compiler_lock import global_compiler_lock
@@ -91,17 +96,27 @@ def plain_array(a: Any) -> Any:
     return np.array(a, order="C", copy=True)
 
 
-def lock_path(dispatcher: Any) -> str | None:
+def lock_path(dispatcher: Any, sig: tuple[Any, ...] | None = None) -> str | None:
     """The lock file of a cached numba function: beside its cache index (``NAME.lock`` for
-    ``NAME.nbi``); None for a function without a cache."""
+    ``NAME.nbi``), or with ``sig`` (its argument types) the lock of that signature's
+    compile (``NAME-HASH.lock``, the hash of numba's cache key for it); None for a function
+    without a cache."""
     cache = getattr(dispatcher, "_cache", None)
     if cache is None or isinstance(cache, NullCache):
         return None
     try:
-        index = cache._cache_file._index_name
-        return os.path.join(cache._cache_path, index.rsplit(".", 1)[0] + ".lock")
+        if sig is None:
+            return _lock_file(cache)
+        key = cache._index_key(tuple(sig), dispatcher.targetctx.codegen())[:2]
+        return _lock_file(cache, "-" + hashlib.sha256(repr(key).encode()).hexdigest()[:16])
     except AttributeError:   # pragma: no cover - another numba's cache layout
         return None
+
+
+def _lock_file(cache: FunctionCache, tag: str = "") -> str:
+    """``NAME{tag}.lock`` beside the cache index ``NAME.nbi`` of ``cache``."""
+    name = cache._cache_file._index_name.rsplit(".", 1)[0]
+    return os.path.join(cache._cache_path, f"{name}{tag}.lock")
 
 
 @contextlib.contextmanager
@@ -181,22 +196,37 @@ def _in_cache(dispatcher: Any, sig: Any) -> bool:
 
 
 class _Locked(CPUDispatcher):
-    """A cached numba function that compiles under its file lock (:func:`cache_lock`), so
-    another process compiling it at the same time is waited for and its result loaded.
+    """A cached numba function that compiles each signature under that signature's file
+    lock (:func:`cache_lock`, :func:`lock_path`), so another process compiling it at the
+    same time is waited for and its result loaded.
 
-    A signature the cache holds already loads without the lock: the lock is the
-    function's, and another process may hold it compiling another signature (the tick
-    kernel's other build: a run must not wait for that)."""
+    A signature the cache holds already loads without a lock; another signature of the
+    same function compiles beside it (the tick kernel's other build, in the background
+    process: a run must neither wait for it nor wait to compile its own build). Its cache
+    saves under the function's lock (:class:`_SavesUnderLock`)."""
 
     def compile(self, sig: Any) -> Any:
         args, _ = sigutils.normalize_signature(sig)
         if tuple(args) in self.overloads or _in_cache(self, tuple(args)):
             return super().compile(sig)
+        if type(self._cache) is FunctionCache:
+            self._cache.__class__ = _SavesUnderLock
         # numba's compiler lock first: a thread of this process never holds a file lock
         # while it waits for the compiler lock (another thread holding the compiler lock
         # may be waiting for that file lock)
-        with global_compiler_lock, cache_lock(lock_path(self)):
+        with global_compiler_lock, cache_lock(lock_path(self, tuple(args))):
             return super().compile(sig)
+
+
+class _SavesUnderLock(FunctionCache):
+    """numba's cache of a function, saving a signature under the function's file lock
+    (``NAME.lock``): each save reads the cache index, adds its entry and writes the whole
+    index back, so two processes saving two signatures of one function at once would each
+    write an index without the other's entry (and may pick the same data file name)."""
+
+    def save_overload(self, sig: Any, data: Any) -> None:
+        with cache_lock(_lock_file(self)):
+            super().save_overload(sig, data)
 
 
 class _Entry(_Locked):

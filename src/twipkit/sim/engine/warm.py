@@ -16,10 +16,13 @@ model, controller and sensors.
   runs at lower priority (``nice``), and compiles by running a tiny scenario of each
   kernel through :func:`~twipkit.sim.engine.simulate` (:func:`warm_up`), so it compiles
   exactly what a real run of that kernel would.
-* Every compile holds a file lock beside the function's cache files
+* Every compile holds a file lock beside the function's cache files, one per signature
   (:func:`twipkit.sim.engine.jit.cache_lock`): a process that needs a function another
-  process is compiling waits for it and loads it. numba writes each cache file whole (a
-  temporary file renamed into place), so a compile killed half way leaves no broken cache.
+  process is compiling for the same signature waits for it and loads it. After the laws, the
+  background process compiles the build of the tick kernel its caller does not run first,
+  while the caller compiles its own (:func:`_other_build_first`). numba writes each cache
+  file whole (a temporary file renamed into place), so a compile killed half way leaves no
+  broken cache.
 * The background process holds a shared lock on ``twipkit-precompile.busy`` in the cache
   directory while it runs (:func:`wait_background` waits for it), and appends what it did to
   ``twipkit-precompile.log`` there.
@@ -101,13 +104,14 @@ def _scenario(build: str) -> None:
         raise RuntimeError(f"the {build!r} warm-up ran {r.kernel!r}, not the tick kernel")
 
 
-def warm_up(name: str) -> list[dict[str, Any]]:
+def warm_up(name: str, builds: Iterable[str] = BUILDS) -> list[dict[str, Any]]:
     """Compile (or load) kernel ``name`` (:data:`KERNELS`) in this process, each of its
-    builds (:data:`BUILDS`): per build what it did (``compiled``: numba compiled the
-    entry point here, else it was loaded from the cache), wall and CPU seconds."""
+    ``builds`` in turn (:data:`BUILDS`): per build what it did (``compiled``: numba
+    compiled the entry point here, else it was loaded from the cache), wall and CPU
+    seconds."""
     entry = _entry(name)
     rows = []
-    for build in BUILDS:
+    for build in builds:
         misses = sum(entry.stats.cache_misses.values())
         t0, c0 = time.perf_counter(), time.process_time()
         _scenario(build)
@@ -276,6 +280,15 @@ def _announced() -> str | None:
     return build if build in BUILDS else None
 
 
+def _other_build_first() -> tuple[str, ...]:
+    """:data:`BUILDS`, the one the process this background compile works for runs first
+    (:func:`_announced`) last: that process compiles it itself, and the other compiles here
+    at the same time (each signature has a lock of its own: jit.lock_path), where it would
+    otherwise wait for the first and start after it."""
+    first = _announced()
+    return tuple(sorted(BUILDS, key=lambda build: build == first))
+
+
 def laws_backwards() -> int:
     """Compile the plan's laws from its end backwards until meeting a law another process
     compiled or is compiling (module comment); returns how many were compiled here.
@@ -296,7 +309,7 @@ def laws_backwards() -> int:
         law, sig = plans[build][left[build]]
         if sig in law.overloads:
             continue
-        with jit.cache_lock(jit.lock_path(law), timeout=0.0) as free:
+        with jit.cache_lock(jit.lock_path(law, sig), timeout=0.0) as free:
             pass
         if not free:
             break           # the other process compiles it now: met
@@ -334,7 +347,7 @@ def _background(kernels: list[str]) -> None:
                 write(f"{name}: {n} compiled in {time.perf_counter() - t0:.1f} s "
                       f"({time.process_time() - c0:.1f} s CPU)")
                 continue
-            for row in warm_up(name):
+            for row in warm_up(name, _other_build_first()):
                 write(f"{row['kernel']}: {'compiled' if row['compiled'] else 'loaded'} "
                       f"in {row['wall_s']:.1f} s ({row['cpu_s']:.1f} s CPU)")
         except Exception as exc:  # logged; the kernel compiles on first use
