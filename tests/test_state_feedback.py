@@ -249,14 +249,51 @@ def test_coupled_model_refused_by_decoupled_design():
 
 # --------------------------------------------------------------------------- LQR
 def test_lqr_continuous_matches_python_control():
+    """The gain is python-control's (without Slycot, as installed) to the last bit: the
+    same SciPy solver and the same arithmetic after it."""
     import control
 
     m = published_model(1)
     q = {"x": 1.0, "phi": 100.0, "psi": 1.0}
     d = lqr(m, q=q, r=1.0)
     K, _, _ = control.lqr(m.A, m.B, np.diag([1, 0, 1, 0, 100, 0]), np.eye(2))
-    np.testing.assert_allclose(d.K, K, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(d.K, K)
     assert np.all(d.closed_loop_poles.real < 0) and d.method == "lqr"
+
+
+@pytest.mark.parametrize("dt", [None, 0.005])
+def test_lqr_with_integral_action_is_python_controls_on_the_augmented_plant(dt):
+    import control
+
+    m = published_model(2)
+    q = {"x": 2.0, "phi": 50.0, "psi": 1.0, "v": 0.5, "integral_x": 0.3, "integral_psi": 0.2}
+    d = lqr(m, q=q, r={"left": 1.0, "right": 1.5}, dt=dt, integral=["x", "psi"])
+    Ci = np.zeros((2, 6))
+    Ci[0, 0], Ci[1, 2] = 1.0, 1.0       # x, psi (in the order x, v, psi, psi_dot, phi, ...)
+    Q = np.diag([2.0, 0.5, 1.0, 0.0, 50.0, 0.0, 0.3, 0.2])
+    if dt is None:
+        Aa = np.block([[m.A, np.zeros((6, 2))], [Ci, np.zeros((2, 2))]])
+        K, _, _ = control.lqr(Aa, np.vstack([m.B, np.zeros((2, 2))]), Q, np.diag([1, 1.5]))
+    else:
+        Ad, Bd = discretize_zoh(m.A, m.B, dt)
+        Aa = np.block([[Ad, np.zeros((6, 2))], [dt * Ci, np.eye(2)]])
+        K, _, _ = control.dlqr(Aa, np.vstack([Bd, np.zeros((2, 2))]), Q, np.diag([1, 1.5]))
+    np.testing.assert_array_equal(np.hstack([d.K, d.K_integral]), K)
+
+
+def test_an_lqr_design_does_not_import_python_control():
+    """python-control imports scipy.signal and matplotlib (about 2 s): a process that
+    designs an LQR and runs it never pays for that."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from twipkit import load_model, lqr; "
+            "m = load_model('muhammad2013').linearize(); "
+            "lqr(m, q={'phi': 100, 'x': 1, 'psi': 1}); lqr(m, q={'phi': 100, 'x': 1, "
+            "'psi': 1}, dt=1e-3); print(sorted({'control', 'matplotlib'} & set(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
 
 
 def test_lqr_discrete_and_integral():
@@ -267,7 +304,7 @@ def test_lqr_discrete_and_integral():
     d = lqr(m, q={"x": 1, "phi": 100, "psi": 1}, r={"left": 1.0, "right": 2.0}, dt=dt)
     Ad, Bd = discretize_zoh(m.A, m.B, dt)
     K, _, _ = control.dlqr(Ad, Bd, np.diag([1, 0, 1, 0, 100, 0]), np.diag([1, 2]))
-    np.testing.assert_allclose(d.K, K, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(d.K, K)
     assert np.all(np.abs(d.closed_loop_poles) < 1) and d.dt == dt
     di = lqr(m, q={"x": 1, "phi": 100, "psi": 1, "integral_x": 0.5}, r=1, integral=["x"])
     assert di.K_integral.shape == (2, 1) and di.closed_loop_poles.size == 7

@@ -553,7 +553,8 @@ def lqr(model: LinearModel, *, q: Mapping[str, float], r: float | Mapping[str, f
     r : float or dict of str -> float
         Input weight, the same for both wheels, or by input name (``{"left": 1, "right": 1}``).
     dt : float, optional
-        Sample period, s: design by ``control.dlqr`` on the ZOH model for this rate.
+        Sample period, s: a discrete LQR (python-control's ``dlqr``, which this computes as
+        it does) on the ZOH model for this rate; else the continuous LQR (``lqr``).
     integral : sequence of str
         States to give integral action: ``z' = x_i - r_i`` (continuous) or
         ``z_{k+1} = z_k + dt (x_i - r_i)`` (discrete) is appended to the state and
@@ -575,7 +576,7 @@ def lqr(model: LinearModel, *, q: Mapping[str, float], r: float | Mapping[str, f
     >>> d.K.shape, bool((d.closed_loop_poles.real < 0).all())
     ((2, 6), True)
     """
-    import control
+    from scipy.linalg import solve, solve_continuous_are, solve_discrete_are
 
     model = _check_model(model)
     dt = _check_dt(dt)
@@ -599,12 +600,19 @@ def lqr(model: LinearModel, *, q: Mapping[str, float], r: float | Mapping[str, f
         Ad, Bd = discretize_zoh(model.A, model.B, dt)
         Aa = np.block([[Ad, np.zeros((n, ni))], [dt * Ci, np.eye(ni)]])
         Ba = np.vstack([Bd, np.zeros((ni, m))])
+    # python-control's lqr and dlqr (without Slycot: SciPy's Riccati solvers), step for
+    # step, so the same gain to the last bit; without importing python-control, which
+    # imports scipy.signal and matplotlib (about 2 s of a process that designs an LQR)
+    Q, R = np.array(Q, ndmin=2, dtype=float), np.array(R, ndmin=2, dtype=float)
     try:
         if dt is None:
-            Ka, _, _ = control.lqr(Aa, Ba, Q, R)
+            X = solve_continuous_are(Aa, Ba, Q, R)
+            Ka = np.linalg.solve(R, Ba.T @ X)
         else:
-            Ka, _, _ = control.dlqr(Aa, Ba, Q, R)
-    except Exception as exc:  # python-control raises several types from SLICOT/SciPy
+            S = np.zeros((Aa.shape[0], Ba.shape[1]))     # (no cross weight)
+            X = solve_discrete_are(Aa, Ba, Q, R, s=S)
+            Ka = solve(Ba.T @ X @ Ba + R, Ba.T @ X @ Aa + S.T)
+    except (ValueError, np.linalg.LinAlgError) as exc:  # SciPy: no stabilising solution
         raise DesignError(f"LQR has no stabilising solution for weights q={dict(q)}, r={r}: "
                           f"{exc}. Weight every state that is an integrator (x, psi) or a "
                           f"marginal mode") from exc
