@@ -26,6 +26,7 @@ measured (interleaved rounds, best-of, CPU or wall time): :data:`METHOD`, benchm
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -887,19 +888,45 @@ def filing_first_run() -> dict[str, Any] | None:
     return {"commit": FILING_COMMIT, "first_run_s": float(words[0]), "process_cpu_s": cpu}
 
 
-def engine_start() -> dict[str, Any]:
-    """The tick kernel's first run with an empty numba cache (its core build, and then on
-    another empty cache the complete build: kernel.complete_build), a cached run, and a
-    cached run of a new combination of laws (another controller, estimator and sensor
-    set); with the process's CPU time, which a loaded machine inflates far less than wall
-    time (the compile is single-threaded); and the first compiled run at the issue's
-    filing, side by side (:func:`filing_first_run`)."""
+def engine_start(pairs: int = 3) -> dict[str, Any]:
+    """The tick kernel's first run with an empty numba cache (its core build), each beside
+    the first compiled run at the issue's filing (:func:`filing_first_run`), in ``pairs``
+    pairs one after the other (a machine's speed drifts over minutes: only a pair is
+    side by side; the verdict takes each side's best); then a cached run, a cached run of
+    a new combination of laws (another controller, estimator and sensor set), and the
+    complete build's first run on another empty cache (kernel.complete_build); with the
+    process's CPU time, which a loaded machine inflates far less than wall time (the
+    compile is single-threaded)."""
     out: dict[str, Any] = {}
-    cases = (("empty_cache", "a"), ("cached", "a"), ("cached_new_combo", "b"),
-             ("empty_cache_complete", "b"))
+    runs: list[dict[str, float]] = []
+    filing: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as cache, \
             tempfile.TemporaryDirectory() as other:
-        for name, kind in cases:
+        for pair in range(pairs):
+            with (contextlib.nullcontext(cache) if pair == 0
+                  else tempfile.TemporaryDirectory()) as empty:
+                env = {**os.environ, "NUMBA_CACHE_DIR": empty}
+                (first, total, kernel), cpu = _timed_child(ENGINE_START.format(kind="a"),
+                                                           env)
+                runs.append({"first_run_s": float(first), "process_s": float(total),
+                             "process_cpu_s": cpu})
+                print(f"  empty_cache, pair {pair + 1}: first simulate {float(first):.2f} s "
+                      f"({kernel}), whole script {float(total):.2f} s, {cpu:.2f} s of CPU")
+                # (the background compile goes on: wait, as before any measurement)
+                _wait_background(env)
+            base = filing_first_run()       # right after it
+            if base is not None:
+                filing.append(base)
+        best = min(runs, key=lambda r: r["first_run_s"])
+        out.update({f"empty_cache_{k}": v for k, v in best.items()})
+        out["empty_cache_pairs"] = runs
+        if filing:
+            out["filing"] = {"commit": FILING_COMMIT,
+                             "first_run_s": min(f["first_run_s"] for f in filing),
+                             "process_cpu_s": min(f["process_cpu_s"] for f in filing),
+                             "pairs": filing}
+        for name, kind in (("cached", "a"), ("cached_new_combo", "b"),
+                           ("empty_cache_complete", "b")):
             env = {**os.environ, "NUMBA_CACHE_DIR": other if name.endswith("complete")
                    else cache}
             (first, total, kernel), cpu = _timed_child(ENGINE_START.format(kind=kind), env)
@@ -909,12 +936,7 @@ def engine_start() -> dict[str, Any]:
             print(f"  {name}: first simulate {float(first):.2f} s ({kernel}), whole script "
                   f"{float(total):.2f} s, {cpu:.2f} s of CPU")
             if name.startswith("empty_cache"):
-                # the cached runs after the background compile (it compiled the tick
-                # kernel's second half of laws meanwhile, and the other build)
                 _wait_background(env)
-            if name == "empty_cache":
-                # right after it: a machine's speed drifts over minutes
-                out["filing"] = filing_first_run()
     return out
 
 
@@ -934,7 +956,7 @@ def engine_section(quick: bool) -> dict[str, Any]:
                            "scenario_s_vs_hand": scenario_s_vs_hand(15 if quick else 31),
                            "batch_vs_hand": batch_vs_hand(10000, 200 if quick else 1000,
                                                           11 if quick else 9),
-                           "start": engine_start()}
+                           "start": engine_start(2 if quick else 3)}
     if not quick:
         res["reproduce_all"] = reproduce_all()
     return res
@@ -969,9 +991,14 @@ def engine_verdicts(e: dict[str, Any]) -> list[str]:
     base = st.get("filing")
     first = st["empty_cache_first_run_s"]
     if base:
+        pairs = base.get("pairs")
+        each = "" if not pairs else (
+            f", best of {len(pairs)} pairs; the pairs "
+            + ", ".join(f"{r['first_run_s']:.1f}/{f['first_run_s']:.1f} s"
+                        for r, f in zip(st["empty_cache_pairs"], pairs)))
         against = (f"the first compiled run at the issue's filing ({base['commit']}), "
                    f"the same machine: {base['first_run_s']:.1f} s: "
-                   f"{v(first <= base['first_run_s'])}")
+                   f"{v(first <= base['first_run_s'])}{each}")
     else:
         against = f"about 9 s: {v(first <= 9)}"
     complete = st.get("empty_cache_complete_first_run_s")

@@ -314,12 +314,11 @@ def test_lqr_refuses_a_riccati_gain_that_leaves_marginal_modes(jacobian, monkeyp
     position and heading integrators (poles at exactly 0, or on the unit circle for a
     discrete design) is refused, not returned. The solver is replaced by one returning such
     a gain: a real LQR gain with its x and psi columns zeroed."""
-    import control
+    from twipkit.control import state_feedback
 
     good = lqr(jacobian, q=Q, dt=dt).K.copy()
     good[:, [0, 2]] = 0.0
-    name = "lqr" if dt is None else "dlqr"
-    monkeypatch.setattr(control, name, lambda *a, **k: (good, None, None))
+    monkeypatch.setattr(state_feedback, "_riccati_gain", lambda *a, **k: good)
     with pytest.raises(DesignError) as info:
         lqr(jacobian, q=Q, dt=dt)
     text = str(info.value)

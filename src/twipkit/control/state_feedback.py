@@ -534,6 +534,26 @@ def _input_weights(r: float | Mapping[str, float]) -> np.ndarray:
     return np.diag([float(values[name]) for name in INPUT_NAMES])
 
 
+def _riccati_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, *,
+                  discrete: bool) -> np.ndarray:
+    """The LQR gain of ``x' = A x + B u`` (or ``x[k+1] = A x[k] + B u[k]``) for the weights
+    ``Q``, ``R``, from the stabilising solution of the algebraic Riccati equation.
+
+    python-control's ``lqr`` and ``dlqr`` (without Slycot: SciPy's solvers) step for step,
+    so the same gain to the last bit, without importing python-control, which imports
+    scipy.signal and matplotlib (about 2 s of a process that designs an LQR). Raises
+    SciPy's ValueError or LinAlgError where there is no stabilising solution.
+    """
+    from scipy.linalg import solve, solve_continuous_are, solve_discrete_are
+
+    Q, R = np.array(Q, ndmin=2, dtype=float), np.array(R, ndmin=2, dtype=float)
+    if not discrete:
+        return np.linalg.solve(R, B.T @ solve_continuous_are(A, B, Q, R))
+    S = np.zeros((A.shape[0], B.shape[1]))      # (no cross weight: dlqr's zero N)
+    X = solve_discrete_are(A, B, Q, R, s=S)
+    return solve(B.T @ X @ B + R, B.T @ X @ A + S.T)
+
+
 def lqr(model: LinearModel, *, q: Mapping[str, float], r: float | Mapping[str, float] = 1.0,
         dt: float | None = None, integral: Sequence[str] = (),
         reference_scaling: str = "eq21",
@@ -576,8 +596,6 @@ def lqr(model: LinearModel, *, q: Mapping[str, float], r: float | Mapping[str, f
     >>> d.K.shape, bool((d.closed_loop_poles.real < 0).all())
     ((2, 6), True)
     """
-    from scipy.linalg import solve, solve_continuous_are, solve_discrete_are
-
     model = _check_model(model)
     dt = _check_dt(dt)
     int_states = tuple(integral)
@@ -600,18 +618,8 @@ def lqr(model: LinearModel, *, q: Mapping[str, float], r: float | Mapping[str, f
         Ad, Bd = discretize_zoh(model.A, model.B, dt)
         Aa = np.block([[Ad, np.zeros((n, ni))], [dt * Ci, np.eye(ni)]])
         Ba = np.vstack([Bd, np.zeros((ni, m))])
-    # python-control's lqr and dlqr (without Slycot: SciPy's Riccati solvers), step for
-    # step, so the same gain to the last bit; without importing python-control, which
-    # imports scipy.signal and matplotlib (about 2 s of a process that designs an LQR)
-    Q, R = np.array(Q, ndmin=2, dtype=float), np.array(R, ndmin=2, dtype=float)
     try:
-        if dt is None:
-            X = solve_continuous_are(Aa, Ba, Q, R)
-            Ka = np.linalg.solve(R, Ba.T @ X)
-        else:
-            S = np.zeros((Aa.shape[0], Ba.shape[1]))     # (no cross weight)
-            X = solve_discrete_are(Aa, Ba, Q, R, s=S)
-            Ka = solve(Ba.T @ X @ Ba + R, Ba.T @ X @ Aa + S.T)
+        Ka = _riccati_gain(Aa, Ba, Q, R, discrete=dt is not None)
     except (ValueError, np.linalg.LinAlgError) as exc:  # SciPy: no stabilising solution
         raise DesignError(f"LQR has no stabilising solution for weights q={dict(q)}, r={r}: "
                           f"{exc}. Weight every state that is an integrator (x, psi) or a "
