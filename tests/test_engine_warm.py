@@ -313,18 +313,18 @@ def test_the_background_compile_takes_the_plan_of_the_build_its_process_runs_fir
         monkeypatch, tmp_path):
     """A process that started a background compile names the build it runs first
     (jit.BUILD_FILE); the background process takes that build's plan, and after the laws
-    compiles the other build first."""
+    loads that build before it compiles the other."""
     monkeypatch.setattr(warm, "cache_dir", lambda: str(tmp_path))
     monkeypatch.setenv(jit.ENV_FOR, "4242")
     assert warm._announced() is None                     # (not said yet)
-    assert warm._other_build_first() == warm.BUILDS
+    assert warm._callers_build_first() == warm.BUILDS
     path = tmp_path / jit.BUILD_FILE.format(pid=4242)
     for build in warm.BUILDS:
         path.write_text(build)
         assert warm._announced() == build
-        # (the background process compiles the other build first, beside the caller)
-        order = warm._other_build_first()
-        assert sorted(order) == sorted(warm.BUILDS) and order[-1] == build
+        # (the background process loads the caller's build first, then the other)
+        order = warm._callers_build_first()
+        assert sorted(order) == sorted(warm.BUILDS) and order[0] == build
     path.write_text("neither")
     assert warm._announced() is None
     # the kernel writes it at its first call, where this process started the compile

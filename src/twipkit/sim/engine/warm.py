@@ -18,10 +18,11 @@ model, controller and sensors.
   exactly what a real run of that kernel would.
 * Every compile holds a file lock beside the function's cache files, one per signature
   (:func:`twipkit.sim.engine.jit.cache_lock`): a process that needs a function another
-  process is compiling for the same signature waits for it and loads it. After the laws, the
-  background process compiles the build of the tick kernel its caller does not run first,
-  while the caller compiles its own (:func:`_other_build_first`). numba writes each cache
-  file whole (a temporary file renamed into place), so a compile killed half way leaves no
+  process is compiling for the same signature waits for it and loads it; two signatures
+  (the tick kernel's two builds) compile at once in two processes. After the laws, the
+  background process loads the build its caller runs first (compiled by the caller) and
+  then compiles the other (:func:`_callers_build_first`). numba writes each cache file
+  whole (a temporary file renamed into place), so a compile killed half way leaves no
   broken cache.
 * The background process holds a shared lock on ``twipkit-precompile.busy`` in the cache
   directory while it runs (:func:`wait_background` waits for it), and appends what it did to
@@ -280,13 +281,16 @@ def _announced() -> str | None:
     return build if build in BUILDS else None
 
 
-def _other_build_first() -> tuple[str, ...]:
+def _callers_build_first() -> tuple[str, ...]:
     """:data:`BUILDS`, the one the process this background compile works for runs first
-    (:func:`_announced`) last: that process compiles it itself, and the other compiles here
-    at the same time (each signature has a lock of its own: jit.lock_path), where it would
-    otherwise wait for the first and start after it."""
+    (:func:`_announced`) first: that process compiles it, and this one waits for it and
+    loads it, then compiles the other. Compiling the other build at the same time as the
+    caller compiles its own (each signature has a lock of its own: jit.lock_path) had the
+    other build ready about 9 s sooner, but the two compiles share the machine's caches
+    and memory, and the caller's first run measured 0.7-1.0 s longer on average (within
+    the machine's spread; benchmarks/README.md, session 12): the first run comes first."""
     first = _announced()
-    return tuple(sorted(BUILDS, key=lambda build: build == first))
+    return tuple(sorted(BUILDS, key=lambda build: build != first))
 
 
 def laws_backwards() -> int:
@@ -347,7 +351,7 @@ def _background(kernels: list[str]) -> None:
                 write(f"{name}: {n} compiled in {time.perf_counter() - t0:.1f} s "
                       f"({time.process_time() - c0:.1f} s CPU)")
                 continue
-            for row in warm_up(name, _other_build_first()):
+            for row in warm_up(name, _callers_build_first()):
                 write(f"{row['kernel']}: {'compiled' if row['compiled'] else 'loaded'} "
                       f"in {row['wall_s']:.1f} s ({row['cpu_s']:.1f} s CPU)")
         except Exception as exc:  # logged; the kernel compiles on first use
