@@ -888,6 +888,19 @@ def filing_first_run() -> dict[str, Any] | None:
     return {"commit": FILING_COMMIT, "first_run_s": float(words[0]), "process_cpu_s": cpu}
 
 
+def _start_case(label: str, kind: str, cache: str) -> dict[str, float]:
+    """One run of :data:`ENGINE_START` (scenario ``kind``) in a fresh process on the numba
+    cache ``cache``: its first ``simulate``, the whole script and the process's CPU, printed
+    under ``label``; then the background compile it started is waited for (it goes on
+    after the run), as before any measurement."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+    (first, total, kernel), cpu = _timed_child(ENGINE_START.format(kind=kind), env)
+    print(f"  {label}: first simulate {float(first):.2f} s ({kernel}), whole script "
+          f"{float(total):.2f} s, {cpu:.2f} s of CPU")
+    _wait_background(env)
+    return {"first_run_s": float(first), "process_s": float(total), "process_cpu_s": cpu}
+
+
 def engine_start(pairs: int = 3) -> dict[str, Any]:
     """The tick kernel's first run with an empty numba cache (its core build), each beside
     the first compiled run at the issue's filing (:func:`filing_first_run`), in ``pairs``
@@ -905,15 +918,7 @@ def engine_start(pairs: int = 3) -> dict[str, Any]:
         for pair in range(pairs):
             with (contextlib.nullcontext(cache) if pair == 0
                   else tempfile.TemporaryDirectory()) as empty:
-                env = {**os.environ, "NUMBA_CACHE_DIR": empty}
-                (first, total, kernel), cpu = _timed_child(ENGINE_START.format(kind="a"),
-                                                           env)
-                runs.append({"first_run_s": float(first), "process_s": float(total),
-                             "process_cpu_s": cpu})
-                print(f"  empty_cache, pair {pair + 1}: first simulate {float(first):.2f} s "
-                      f"({kernel}), whole script {float(total):.2f} s, {cpu:.2f} s of CPU")
-                # (the background compile goes on: wait, as before any measurement)
-                _wait_background(env)
+                runs.append(_start_case(f"empty_cache, pair {pair + 1}", "a", empty))
             base = filing_first_run()       # right after it
             if base is not None:
                 filing.append(base)
@@ -927,16 +932,8 @@ def engine_start(pairs: int = 3) -> dict[str, Any]:
                              "pairs": filing}
         for name, kind in (("cached", "a"), ("cached_new_combo", "b"),
                            ("empty_cache_complete", "b")):
-            env = {**os.environ, "NUMBA_CACHE_DIR": other if name.endswith("complete")
-                   else cache}
-            (first, total, kernel), cpu = _timed_child(ENGINE_START.format(kind=kind), env)
-            out[f"{name}_first_run_s"] = float(first)
-            out[f"{name}_process_s"] = float(total)
-            out[f"{name}_process_cpu_s"] = cpu
-            print(f"  {name}: first simulate {float(first):.2f} s ({kernel}), whole script "
-                  f"{float(total):.2f} s, {cpu:.2f} s of CPU")
-            if name.startswith("empty_cache"):
-                _wait_background(env)
+            row = _start_case(name, kind, other if name.endswith("complete") else cache)
+            out.update({f"{name}_{k}": v for k, v in row.items()})
     return out
 
 
