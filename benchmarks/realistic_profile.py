@@ -100,7 +100,8 @@ def main() -> None:
             if variants[name] is not None:
                 variants[name](a)
             t0 = time.thread_time()
-            kernel.tick_range(0, n, *a)
+            kernel.tick_range(0, n, *a, *kernel.work_arrays(),
+                              kernel.complete_build(a[7]))
             best[name] = min(best[name], time.thread_time() - t0)
     per = {k: v * 1e9 / (n * (args[1] - args[0])) for k, v in best.items()}
     print(f"realistic batch, {n} robots, {TICKS} ticks, tick kernel on one thread: CPU ns per "

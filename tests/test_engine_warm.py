@@ -338,6 +338,63 @@ def test_the_background_compile_takes_the_plan_of_the_build_its_process_runs_fir
     assert not (tmp_path / jit.BUILD_FILE.format(pid=os.getpid())).exists()
 
 
+class _FakeLaw:
+    """A law of a plan for laws_backwards: records its compile, or finds it in the cache
+    (compiled by the other process)."""
+
+    def __init__(self, name, order, cached=False):
+        self.name, self.order, self.cached = name, order, cached
+        self.overloads = {}
+        self.stats = type("S", (), {"cache_hits": {}})()
+
+    def compile(self, sig):
+        if self.cached:
+            self.stats.cache_hits[sig] = 1
+        else:
+            self.order.append(self.name)
+        self.overloads[sig] = object()
+
+
+def _fake_plan(monkeypatch, tmp_path, names, shared, cached=()):
+    order = []
+    laws = {n: _FakeLaw(n, order, cached=n in cached) for n in names}
+    sig = (numba.types.float64,)
+    monkeypatch.setattr(warm, "plan", lambda build="core": [(laws[n], sig) for n in names])
+    monkeypatch.setattr(warm, "shared", lambda build="core": [(laws[n], sig) for n in shared])
+    monkeypatch.setattr(warm, "_announced", lambda: None)
+    monkeypatch.setattr(jit, "lock_path", lambda law, s=None: str(tmp_path / f"{law.name}.lock"))
+    monkeypatch.setattr(jit, "_in_cache", lambda law, s: law.cached)
+    return order
+
+
+def test_the_background_compiles_the_shared_laws_first_then_walks_back_to_the_other(
+        monkeypatch, tmp_path):
+    """laws_backwards: the plan's shared laws first (a law near the end calls them, the
+    other process needs them near the start), in the plan's order, then the plan from its
+    end backwards until a law the other process compiled (a cache hit) or is compiling
+    (its lock held); a shared law the other process has is passed over, not a stop."""
+    names = ["a", "b", "c", "d", "e", "f"]
+    order = _fake_plan(monkeypatch, tmp_path, names, shared=["b", "c"], cached=["d"])
+    assert warm.laws_backwards() == 4
+    assert order == ["b", "c", "f", "e"]        # (d: compiled by the other: met)
+    # a shared law being compiled by the other process (its lock held) is skipped
+    order = _fake_plan(monkeypatch, tmp_path, names, shared=["a", "b"])
+    with jit.cache_lock(str(tmp_path / "a.lock")), jit.cache_lock(str(tmp_path / "d.lock")):
+        assert warm.laws_backwards() == 3
+    assert order == ["b", "f", "e"]             # (d: being compiled by the other: met)
+
+
+def test_the_plans_shared_laws_are_laws_of_the_plan():
+    """Each build's shared laws (compile_plan's _SHARED) are in its plan, the plant's RK4
+    stages among the core build's (the sensors' derivative and the RK4 substep call
+    them)."""
+    for build in warm.BUILDS:
+        laws = {id(law) for law, _ in warm.plan(build)}
+        shared = warm.shared(build)
+        assert shared and all(id(law) in laws for law, _ in shared)
+    assert compiled._stage_lanes in [law for law, _ in warm.shared("core")]
+
+
 _FIRST = r"""
 import json, os
 from twipkit.model import load_model

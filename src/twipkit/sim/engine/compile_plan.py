@@ -1,8 +1,10 @@
 """The tick kernel's laws in the order numba starts compiling them, each with the
-argument types it is compiled for, for each build (generated: ``python -m
+argument types it is compiled for, for each build, and the laws of those that more
+than one compiled function calls (``_SHARED``; generated: ``python -m
 twipkit.sim.engine.warm --write-plan``; tests/test_engine_warm.py checks it is
 current). The background compile (:mod:`twipkit.sim.engine.warm`) compiles the
-laws of the build its process runs first from the end backwards.
+shared laws of the build its process runs first, then its laws from the end
+backwards.
 """
 
 NUMBA = '0.68.1'
@@ -322,6 +324,11 @@ TICK_LAWS = (
         "Array(float64, 2, 'C', False, aligned=True)",
         "Array(float64, 2, 'C', False, aligned=True)",
     )),
+)
+
+TICK_LAWS_SHARED = (
+    ('twipkit.sim.engine.laws', 'force'),
+    ('twipkit.sim.engine.compiled', '_stage_lanes'),
 )
 
 TICK_LAWS_COMPLETE = (
@@ -775,4 +782,11 @@ TICK_LAWS_COMPLETE = (
         "Array(float64, 2, 'C', False, aligned=True)",
         "Array(float64, 2, 'C', False, aligned=True)",
     )),
+)
+
+TICK_LAWS_COMPLETE_SHARED = (
+    ('twipkit.sim.engine.laws', 'force'),
+    ('twipkit.sim.engine.compiled', '_stage_lanes'),
+    ('twipkit.sim.engine.laws', 'linear_rhs'),
+    ('twipkit.sim.engine.compiled', '_clip'),
 )

@@ -29,13 +29,6 @@ from twipkit.sim.engine.compiled import _actuate, _borrow, _control, _record_slo
 from twipkit.sim.engine.jit import compiled_callers, inlined, kernel_defined
 from twipkit.sim.engine.laws import FASTMATH
 
-
-@njit(cache=True)
-def _keep(*arrays: Any) -> None:
-    """Nothing: a use that keeps its arguments alive until here (their borrowed views
-    are used up to this point)."""
-
-
 BLOCK = C._W
 """Lanes per block of the tick loop (:func:`tick_range`): the plant's RK4 runs over a
 block's robots at once."""
@@ -310,6 +303,20 @@ def _announce(complete: bool | None) -> None:
         pass
 
 
+def work_arrays() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The work arrays of one :func:`tick_range` call (each thread's its own), zeros:
+    ``fw`` float64 (a robot's RK4 vectors, then a block's lane rows), ``bw`` bool (the
+    lanes that run, the lanes due) and ``uw`` uint64 (the noise generator's words).
+
+    Made here rather than in the compiled code: an allocation per call costs nothing
+    beside a call, and ``np.zeros`` in the tick kernel would compile numba's allocation
+    overloads (one per dtype, about 0.7 s, never cached) in every process that compiles it,
+    on the path of the first run on an empty cache."""
+    n_y, n_x, n_u, W = L.N_Y, L.N_STATES, L.N_INPUTS, BLOCK
+    return (np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3 + 12)),
+            np.zeros(2 * W, dtype=np.bool_), np.zeros(4 * W, dtype=np.uint64))
+
+
 def tick_kernel(*args: Any, threads: int | None = None) -> None:
     """:func:`tick_range` over every robot, the robots shared among ``threads`` threads
     (by default ``numba.get_num_threads()``) in whole blocks (each robot's run is
@@ -328,16 +335,17 @@ def tick_kernel(*args: Any, threads: int | None = None) -> None:
         # (the first call of a build compiles it: alone)
         if not _READY:
             _announce(complete)
-        tick_range(0, n, *args, complete)
+        tick_range(0, n, *args, *work_arrays(), complete)
         _READY.add(complete)
         return
     if not _POOL or _POOL[0]._max_workers < threads - 1:
         _POOL[:] = [ThreadPoolExecutor(max_workers=threads - 1,
                                        thread_name_prefix="twipkit-engine")]
     bounds = _bounds(n, threads)
-    futures = [_POOL[0].submit(tick_range, bounds[j], bounds[j + 1], *args, complete)
+    futures = [_POOL[0].submit(tick_range, bounds[j], bounds[j + 1], *args, *work_arrays(),
+                               complete)
                for j in range(1, threads)]
-    tick_range(bounds[0], bounds[1], *args, complete)
+    tick_range(bounds[0], bounds[1], *args, *work_arrays(), complete)
     for f in futures:
         f.result()
 
@@ -689,7 +697,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                 Wt, table, table_k0, ast, latched, af, pend, pend_pos, d_start, d_end,
                 d_vec, d_mag, SC, SR, SS, RD, NK, NS, EC, ES, outputs, Ad, Bd, Cm, Kg,
                 ox_op, ou_op, u_prev_cmd, u_prev_app, rec_states, rec_xy, rec_cmd,
-                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, sel, S, complete):
+                rec_req, rec_ref, rec_meas, rec_est, XH, UREQ, cmd, sel, S, fw, bw, uw,
+                complete):
     """Ticks k0 .. k1-1 (and the final tick n_ticks if k1 > n_ticks) of robots lo .. hi-1.
 
     Robots run in blocks of ``BLOCK`` lanes (lo a multiple of it), the time loop outside:
@@ -729,7 +738,8 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     ``NK`` (kinds, ``NK_WIDTH``, N) uint64 each robot's noise keys, ``NS`` (kinds, N) the
     samples each sensor has taken, ``SR``, ``SS`` the sensors' settings and state, one row
     per field (:func:`sense`); ``sel`` (N,) int, or (1,) for every
-    robot: the robots this call runs.
+    robot: the robots this call runs. ``fw``, ``bw``, ``uw``: the call's work arrays
+    (:func:`work_arrays`).
 
     The lane loops of a tick are pieces of their own (:func:`_lanes_in`,
     :func:`_held_inputs`, :func:`_estimate`, :func:`_decide`, :func:`_substep_inputs`,
@@ -785,14 +795,9 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
     forces = d_start.shape[0] > 0
     W = BLOCK
     steady = C._steady(act, af)
-    # work arrays, allocated once per call (an allocation per robot costs as much as a
-    # robot's tick when a call is one tick: the Stepper's) and borrowed like the rest; per
-    # lane where a lane's value lasts over the call. ``fw``, ``bw`` own them: they are
-    # used again at the end (_keep) so that they live as long as the views.
+    # the work arrays (:func:`work_arrays`), borrowed like the rest; per lane where a
+    # lane's value lasts over the call
     n_y, n_x, n_u = L.N_Y, L.N_STATES, L.N_INPUTS
-    fw = np.zeros(8 * n_y + n_x + n_u + W * (n_x + 2 * n_u + 3 + 12))
-    bw = np.zeros(2 * W, dtype=np.bool_)
-    uw = np.zeros(4 * W, dtype=np.uint64)
     fb, bb, ZU = _borrow(fw), _borrow(bw), _borrow(_borrow(uw).reshape((4, W)))
     run, now = bb[0:W], bb[W:2 * W]
     y, ys, tmp = fb[0:n_y], fb[2 * n_y:3 * n_y], fb[3 * n_y:4 * n_y]
@@ -899,7 +904,6 @@ def tick_range(lo, hi, k0, k1, n_ticks, dt, substeps, h, limit, ints, y_all, P, 
                     u_prev_cmd[i, 1] = UC[lane, 1]
         # the lanes back into the robots
         _lanes_out(b, i0, nl, run, S, X, UQ, y_all, active, status, end_time, XH, UREQ)
-    _keep(fw, bw, uw)
 
 
 compiled_callers(globals(), entries=("tick_range",))   # (twipkit.sim.engine.jit)

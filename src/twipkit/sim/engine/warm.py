@@ -5,7 +5,8 @@ The engine has one compiled entry point (:data:`KERNELS`): the tick kernel, in e
 configuration. numba compiles it, and each law it calls, on first use and caches the machine
 code on disk (``cache=True``); a later process loads it. The first compile in a process
 starts a background process (:func:`twipkit.sim.engine.jit.entry_compiling`) that compiles
-the tick kernel's laws from the end of their compile order (:func:`laws_backwards`) into the
+the tick kernel's shared laws, then its laws from the end of their compile order
+(:func:`laws_backwards`) into the
 same cache, on another core while this one compiles from the start, and goes on after this
 process ends: any later run loads from the cache. Where the cache lacks the tick kernel, the
 import of its module starts that process already
@@ -146,7 +147,11 @@ def precompile(kernels: Iterable[str] | None = None,
 # order numba starts them: twipkit.sim.engine.compile_plan), while this process works
 # forward from the start; each law compiles under its lock (jit.cache_lock), so where they
 # meet one loads what the other compiled. The background stops at the first law it finds
-# compiled (or being compiled) by the other.
+# compiled (or being compiled) by the other. Before that it compiles the *shared* laws, the
+# few that a law near the end calls and the forward walk needs near the start (the plant's
+# RK4 stages: the sensors' derivative and the RK4 substep): walking backwards it would
+# compile them inside the late law, while the forward walk waited for them (measured:
+# about 1 s of the run's first compile spent waiting, with the other core busy).
 TICK_LAWS = "tick-laws"
 """The background job name of the tick kernel's laws (:func:`laws_backwards`)."""
 
@@ -182,27 +187,47 @@ def _numba_type(text: str) -> Any:
     return eval(text, {"__builtins__": {}}, vars(types))   # (the plan file's own text)
 
 
-def record_plan(build: str = "core") -> list[tuple[str, str, tuple[str, ...]]]:
+def record_plan(build: str = "core") -> tuple[list[tuple[str, str, tuple[str, ...]]],
+                                              list[tuple[str, str]]]:
     """Compile the tick kernel here (on an empty cache: ``--write-plan`` runs it in a fresh
     process) and return each law's compile, in the order numba starts them: (module,
-    name, the argument types' ``repr``)."""
+    name, the argument types' ``repr``); and the laws of those with more than one caller
+    among the tick kernel and its laws, in the same order, (module, name): the *shared*
+    laws (:func:`laws_backwards`).
+
+    A law's callers are the compiled functions whose code links the law's (numba's
+    ``_linking_libraries`` of a library: where another numba lacks it, no law is shared,
+    and the background compile only walks backwards)."""
     from numba.core import event
 
     names = _engine_laws()
     rows: list[tuple[str, str, tuple[str, ...]]] = []
+    seen: list[tuple[Any, Any]] = []
 
     class Record(event.Listener):
         def on_start(self, ev: event.Event) -> None:
             d = ev.data["dispatcher"]
             if id(d) in names:
                 rows.append((*names[id(d)], tuple(repr(a) for a in ev.data["args"])))
+                seen.append((d, ev.data["args"]))
 
         def on_end(self, ev: event.Event) -> None:
             pass
 
     with event.install_listener("numba:compile", Record()):
         _scenario(build)
-    return rows
+    callers: dict[int, int] = {}
+    try:
+        libraries = [law.overloads[tuple(args)].library for law, args in seen]
+        libraries += [cres.library for cres in _entry("tick").overloads.values()]
+        mine = {id(lib): k for k, lib in enumerate(libraries[:len(seen)])}
+        for lib in libraries:
+            for callee in {mine.get(id(c)) for c in lib._linking_libraries} - {None}:
+                callers[callee] = callers.get(callee, 0) + 1
+    except (AttributeError, KeyError):   # pragma: no cover - another numba's internals
+        callers = {}
+    shared = [rows[k][:2] for k in range(len(rows)) if callers.get(k, 0) > 1]
+    return rows, shared
 
 
 def write_plan(path: str | None = None) -> str:
@@ -226,20 +251,26 @@ def write_plan(path: str | None = None) -> str:
                                  text=True, env=env, check=True).stdout
             plans[build] = json.loads(out.strip().splitlines()[-1])
     lines = ['"""The tick kernel\'s laws in the order numba starts compiling them, each with the',
-             "argument types it is compiled for, for each build (generated: ``python -m",
+             "argument types it is compiled for, for each build, and the laws of those that more",
+             "than one compiled function calls (``_SHARED``; generated: ``python -m",
              "twipkit.sim.engine.warm --write-plan``; tests/test_engine_warm.py checks it is",
              "current). The background compile (:mod:`twipkit.sim.engine.warm`) compiles the",
-             "laws of the build its process runs first from the end backwards.",
+             "shared laws of the build its process runs first, then its laws from the end",
+             "backwards.",
              '"""', "", f"NUMBA = {numba.__version__!r}"]
     for build in BUILDS:
+        rows, shared = plans[build]
         lines += ["", f"{_PLAN_NAMES[build]} = ("]
-        for module, attr, args in plans[build]:
+        for module, attr, args in rows:
             lines.append(f"    ({module!r}, {attr!r}, (")
             lines.extend(f"        {a!r}," for a in args)
             lines.append("    )),")
         lines.append(")")
+        lines += ["", f"{_PLAN_NAMES[build]}_SHARED = ("]
+        lines.extend(f"    ({module!r}, {attr!r})," for module, attr in shared)
+        lines.append(")")
     if max(len(line) for line in lines) > 100:
-        lines[8:8] = ["# ruff: noqa: E501  (a type's repr is one string)", ""]
+        lines[10:10] = ["# ruff: noqa: E501  (a type's repr is one string)", ""]
     with open(target, "w", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")
     return target
@@ -265,6 +296,19 @@ def plan(build: str = "core") -> list[tuple[Any, tuple[Any, ...]]]:
         except Exception:   # a law renamed or removed since: the foreground compiles it
             continue
     return out
+
+
+def shared(build: str = "core") -> list[tuple[Any, tuple[Any, ...]]]:
+    """(law, signature) of the ``build``'s shared laws (:func:`record_plan`), in the plan's
+    order."""
+    import importlib
+
+    from twipkit.sim.engine import compile_plan
+
+    keep = {(importlib.import_module(module), attr) for module, attr in
+            getattr(compile_plan, _PLAN_NAMES[build] + "_SHARED", ())}
+    keep_ids = {id(getattr(module, attr, None)) for module, attr in keep}
+    return [(law, sig) for law, sig in plan(build) if id(law) in keep_ids]
 
 
 def _announced() -> str | None:
@@ -294,8 +338,9 @@ def _callers_build_first() -> tuple[str, ...]:
 
 
 def laws_backwards() -> int:
-    """Compile the plan's laws from its end backwards until meeting a law another process
-    compiled or is compiling (module comment); returns how many were compiled here.
+    """Compile the plan's shared laws (:func:`shared`), then its laws from the end
+    backwards until meeting a law another process compiled or is compiling (module
+    comment); returns how many were compiled here.
 
     The plan is the core build's until the process this one works for says it runs the
     complete build first (:func:`_announced`, asked before each law: it says so at its
@@ -304,6 +349,19 @@ def laws_backwards() -> int:
     plans = {build: plan(build) for build in BUILDS}
     build, left = "core", {b: len(p) for b, p in plans.items()}
     done = 0
+    if _announced() == "complete":
+        build = "complete"
+    # the shared laws first: the backward walk would compile one where a law near the end
+    # calls it (the plant's RK4 stages under the RK4 substep), while the other process
+    # needs it near the start (the sensors' derivative) and would wait for it here
+    for law, sig in shared(build):
+        if sig in law.overloads or jit._in_cache(law, sig):
+            continue
+        with jit.cache_lock(jit.lock_path(law, sig), timeout=0.0) as free:
+            pass
+        if free:
+            law.compile(sig)
+            done += 1
     while True:
         if build == "core" and _announced() == "complete":
             build = "complete"
