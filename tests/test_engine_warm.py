@@ -370,13 +370,13 @@ def _fake_plan(monkeypatch, tmp_path, names, shared, cached=()):
 def test_the_background_compiles_the_shared_laws_first_then_walks_back_to_the_other(
         monkeypatch, tmp_path):
     """laws_backwards: the plan's shared laws first (a law near the end calls them, the
-    other process needs them near the start), in the plan's order, then the plan from its
+    other process needs them near the start), from the last, then the plan from its
     end backwards until a law the other process compiled (a cache hit) or is compiling
     (its lock held); a shared law the other process has is passed over, not a stop."""
     names = ["a", "b", "c", "d", "e", "f"]
     order = _fake_plan(monkeypatch, tmp_path, names, shared=["b", "c"], cached=["d"])
     assert warm.laws_backwards() == 4
-    assert order == ["b", "c", "f", "e"]        # (d: compiled by the other: met)
+    assert order == ["c", "b", "f", "e"]        # (d: compiled by the other: met)
     # a shared law being compiled by the other process (its lock held) is skipped
     order = _fake_plan(monkeypatch, tmp_path, names, shared=["a", "b"])
     with jit.cache_lock(str(tmp_path / "a.lock")), jit.cache_lock(str(tmp_path / "d.lock")):

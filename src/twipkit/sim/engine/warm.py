@@ -353,8 +353,10 @@ def laws_backwards() -> int:
         build = "complete"
     # the shared laws first: the backward walk would compile one where a law near the end
     # calls it (the plant's RK4 stages under the RK4 substep), while the other process
-    # needs it near the start (the sensors' derivative) and would wait for it here
-    for law, sig in shared(build):
+    # needs it near the start (the sensors' derivative) and would wait for it here. The
+    # last one first, as the walk goes: the other process, which meets them in the plan's
+    # order, compiles itself the first ones it meets before this process is there
+    for law, sig in reversed(shared(build)):
         if sig in law.overloads or jit._in_cache(law, sig):
             continue
         with jit.cache_lock(jit.lock_path(law, sig), timeout=0.0) as free:
