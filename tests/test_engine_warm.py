@@ -360,7 +360,8 @@ def _fake_plan(monkeypatch, tmp_path, names, shared, cached=()):
     laws = {n: _FakeLaw(n, order, cached=n in cached) for n in names}
     sig = (numba.types.float64,)
     monkeypatch.setattr(warm, "plan", lambda build="core": [(laws[n], sig) for n in names])
-    monkeypatch.setattr(warm, "shared", lambda build="core": [(laws[n], sig) for n in shared])
+    monkeypatch.setattr(warm, "shared",
+                        lambda build="core", entries=None: [(laws[n], sig) for n in shared])
     monkeypatch.setattr(warm, "_announced", lambda: None)
     monkeypatch.setattr(jit, "lock_path", lambda law, s=None: str(tmp_path / f"{law.name}.lock"))
     monkeypatch.setattr(jit, "_in_cache", lambda law, s: law.cached)

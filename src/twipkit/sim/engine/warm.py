@@ -298,17 +298,24 @@ def plan(build: str = "core") -> list[tuple[Any, tuple[Any, ...]]]:
     return out
 
 
-def shared(build: str = "core") -> list[tuple[Any, tuple[Any, ...]]]:
+def shared(build: str = "core", entries: list[tuple[Any, tuple[Any, ...]]] | None = None,
+           ) -> list[tuple[Any, tuple[Any, ...]]]:
     """(law, signature) of the ``build``'s shared laws (:func:`record_plan`), in the plan's
-    order."""
+    order: those of ``entries``, the build's :func:`plan` (made here where not given)."""
     import importlib
 
     from twipkit.sim.engine import compile_plan
 
-    keep = {(importlib.import_module(module), attr) for module, attr in
+    keep = {id(getattr(importlib.import_module(module), attr, None)) for module, attr in
             getattr(compile_plan, _PLAN_NAMES[build] + "_SHARED", ())}
-    keep_ids = {id(getattr(module, attr, None)) for module, attr in keep}
-    return [(law, sig) for law, sig in plan(build) if id(law) in keep_ids]
+    return [(law, sig) for law, sig in (plan(build) if entries is None else entries)
+            if id(law) in keep]
+
+
+def _compiling_elsewhere(law: Any, sig: tuple[Any, ...]) -> bool:
+    """Whether another process holds the lock of ``law``'s compile for ``sig`` now."""
+    with jit.cache_lock(jit.lock_path(law, sig), timeout=0.0) as free:
+        return not free
 
 
 def _announced() -> str | None:
@@ -356,12 +363,9 @@ def laws_backwards() -> int:
     # needs it near the start (the sensors' derivative) and would wait for it here. The
     # last one first, as the walk goes: the other process, which meets them in the plan's
     # order, compiles itself the first ones it meets before this process is there
-    for law, sig in reversed(shared(build)):
-        if sig in law.overloads or jit._in_cache(law, sig):
-            continue
-        with jit.cache_lock(jit.lock_path(law, sig), timeout=0.0) as free:
-            pass
-        if free:
+    for law, sig in reversed(shared(build, plans[build])):
+        if not (sig in law.overloads or jit._in_cache(law, sig)
+                or _compiling_elsewhere(law, sig)):
             law.compile(sig)
             done += 1
     while True:
@@ -373,9 +377,7 @@ def laws_backwards() -> int:
         law, sig = plans[build][left[build]]
         if sig in law.overloads:
             continue
-        with jit.cache_lock(jit.lock_path(law, sig), timeout=0.0) as free:
-            pass
-        if not free:
+        if _compiling_elsewhere(law, sig):
             break           # the other process compiles it now: met
         hits = sum(law.stats.cache_hits.values())
         law.compile(sig)
